@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.20)
+project(crane_rehearsal C)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(CRANE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CRANE_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+find_library(CMOCKA_LIBRARY cmocka REQUIRED)
+find_library(MATH_LIBRARY m)
+
+# Warnings for the project's own targets; third-party headers are included as system headers.
+set(CRANE_WARNINGS
+    -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes -Wmissing-prototypes
+    -Wformat=2 -Wvla -Werror)
+# Protocol code packs bits into narrow fields: truncation there is a real bug class.
+set(CRANE_CONVERSION_WARNINGS -Wconversion -Wsign-conversion)
+
+if(CRANE_SANITIZE)
+    add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+    add_link_options(-fsanitize=address,undefined)
+endif()
+if(CRANE_FUZZ)
+    add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=address,undefined)
+endif()
+
+function(crane_target_warnings target)
+    target_compile_options(${target} PRIVATE ${CRANE_WARNINGS})
+endfunction()
+
+enable_testing()
+
+add_subdirectory(common)
+add_subdirectory(sim)
+add_subdirectory(tests)

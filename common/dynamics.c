@@ -1,0 +1,630 @@
+/*
+ * dynamics.c: the suspended system. Hook blocks are point masses, loads are rigid boxes
+ * with full inertia, and ropes and sling legs are unilateral elastic lines (k = n E A / L,
+ * seed 003 eq. 17-19) with axial damping as a ratio of critical (seed 003 eq. 20). The
+ * pendulum modes get Caughey-style viscous damping (seed 000 eq. 20): a force opposing the
+ * velocity of each hung body relative to its rope's top, across the rope, with coefficient
+ * 2 zeta sqrt(g / l) m. For small angles this reduces to seed 000's linearised double
+ * pendulum (eq. 18-19) with effective forces from the moving suspension point (eq. 21-24),
+ * which the validation suite checks.
+ *
+ * Integration is velocity Verlet (kick-drift-kick), symplectic for the conservative part,
+ * so an undamped pendulum keeps its energy over long runs. A step is split into substeps
+ * small enough for the stiffest rope or contact (omega h <= 1). Contacts are penalty
+ * springs at the load's corners and the hook's sphere, critically damped, with sticking
+ * friction anchors so that a resting load neither jitters nor creeps.
+ */
+#include "sim_local.h"
+
+#define CONTACT_OMEGA 60.0   /* rad/s: natural frequency of a body on its contacts */
+#define CONTACT_ZETA 1.0     /* critically damped: no bounce, no jitter */
+#define MAX_CANDIDATES 32    /* obstacles near one body within one step */
+
+typedef struct {
+    vec3 f[SIM_MAX_BODIES];
+    vec3 tau[SIM_MAX_BODIES];
+} forces;
+
+static int is_load(const world *w, int b)
+{
+    return w->def.bodies[b].kind == BODY_LOAD;
+}
+
+/* The hook's sling points turn with its rotator; a load's points with the body. */
+static vec3 body_point_world(const world *w, int b, vec3 local)
+{
+    const body_state *bs = &w->st.body[b];
+    if (is_load(w, b))
+        return v3add(bs->x, qrot(bs->q, local));
+    const body_def *bd = &w->def.bodies[b];
+    double yaw = 0;
+    if (bd->crane >= 0 && bd->rotator_axis >= 0)
+        yaw = w->st.crane[bd->crane].q[bd->rotator_axis];
+    return v3add(bs->x, qrot(qyaw(yaw), local));
+}
+
+vec3 sim_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e)
+{
+    if (e->kind == END_TIP)
+        return k->tip[e->a][e->b];
+    return body_point_world(w, e->a, e->point);
+}
+
+static vec3 rope_end_vel(const world *w, const sim_kin *k, const rope_end *e, vec3 p)
+{
+    if (e->kind == END_TIP)
+        return k->tipv[e->a][e->b];
+    const body_state *bs = &w->st.body[e->a];
+    if (is_load(w, e->a))
+        return v3add(bs->v, v3cross(bs->w, v3sub(p, bs->x)));
+    return bs->v;
+}
+
+static double rope_length0(const world *w, int r)
+{
+    return w->st.rope[r].length0_m;
+}
+
+double sim_rope_keff(const world *w, int r)
+{
+    const rope_def *rd = &w->def.ropes[r];
+    double l0 = rope_length0(w, r);
+    if (l0 < 1e-3)
+        l0 = 1e-3;
+    int n = rd->falls > 0 ? rd->falls : 1;
+    return (double)n * rd->ea_n / l0;
+}
+
+static double end_mass(const world *w, const rope_end *e)
+{
+    if (e->kind == END_TIP)
+        return INFINITY;
+    return w->def.bodies[e->a].mass_kg;
+}
+
+void sim_dyn_wind(const wind_def *wd, double t, vec3 *out)
+{
+    double s = wd->speed_mps;
+    if (wd->gust_amp_mps != 0 && wd->gust_period_s > 0) {
+        /* Two incommensurate sines: a gust pattern that does not repeat every period. */
+        double ph = 2.0 * M_PI * t / wd->gust_period_s;
+        s += wd->gust_amp_mps * (0.7 * sin(ph) + 0.3 * sin(2.618 * ph + 1.0));
+    }
+    *out = v3(s * cos(wd->direction_rad), s * sin(wd->direction_rad), 0);
+}
+
+/* World-frame inverse inertia applied to a vector. */
+static vec3 inv_inertia_apply(const world *w, int b, vec3 v)
+{
+    const body_state *bs = &w->st.body[b];
+    vec3 I = w->inertia[b];
+    vec3 l = qrotinv(bs->q, v);
+    l = v3(l.x / I.x, l.y / I.y, l.z / I.z);
+    return qrot(bs->q, l);
+}
+
+static vec3 inertia_apply(const world *w, int b, vec3 v)
+{
+    const body_state *bs = &w->st.body[b];
+    vec3 I = w->inertia[b];
+    vec3 l = qrotinv(bs->q, v);
+    l = v3(l.x * I.x, l.y * I.y, l.z * I.z);
+    return qrot(bs->q, l);
+}
+
+/* Contact points of a body in its frame: 8 corners of a load, the centre of a hook. */
+static int body_points(const world *w, int b, vec3 *pts, double *radius)
+{
+    const body_def *bd = &w->def.bodies[b];
+    if (bd->kind == BODY_HOOK) {
+        pts[0] = v3(0, 0, 0);
+        *radius = bd->half.x;
+        return 1;
+    }
+    *radius = 0;
+    int n = 0;
+    for (int i = 0; i < 8; i++)
+        pts[n++] = v3((i & 1) ? bd->half.x : -bd->half.x, (i & 2) ? bd->half.y : -bd->half.y,
+                      (i & 4) ? bd->half.z : -bd->half.z);
+    return n;
+}
+
+/* Penetration of a sphere (radius r, r = 0 for a point) into an obstacle box: returns the
+ * depth (> 0 when touching) and the outward normal. */
+static double obstacle_penetration(const obstacle_def *o, vec3 p, double r, vec3 *n)
+{
+    double c = cos(o->yaw), s = sin(o->yaw);
+    vec3 d = v3sub(p, o->center);
+    vec3 l = v3(c * d.x + s * d.y, -s * d.x + c * d.y, d.z);
+    vec3 q = v3(fmax(-o->half.x, fmin(o->half.x, l.x)), fmax(-o->half.y, fmin(o->half.y, l.y)),
+                fmax(-o->half.z, fmin(o->half.z, l.z)));
+    vec3 dl = v3sub(l, q);
+    double dist = v3len(dl);
+    vec3 nl;
+    double pen;
+    if (dist > 1e-12) {
+        if (dist >= r)
+            return -1;
+        nl = v3scale(dl, 1.0 / dist);
+        pen = r - dist;
+    } else {
+        /* Inside: push out through the nearest face. */
+        double px = o->half.x - fabs(l.x), py = o->half.y - fabs(l.y), pz = o->half.z - fabs(l.z);
+        if (pz <= px && pz <= py) {
+            nl = v3(0, 0, l.z >= 0 ? 1 : -1);
+            pen = pz;
+        } else if (px <= py) {
+            nl = v3(l.x >= 0 ? 1 : -1, 0, 0);
+            pen = px;
+        } else {
+            nl = v3(0, l.y >= 0 ? 1 : -1, 0);
+            pen = py;
+        }
+        pen += r;
+    }
+    *n = v3(c * nl.x - s * nl.y, s * nl.x + c * nl.y, nl.z);
+    return pen;
+}
+
+typedef struct {
+    int n;
+    int idx[MAX_CANDIDATES];
+} cand_list;
+
+static void cand_add(int i, void *ctx)
+{
+    cand_list *cl = ctx;
+    if (cl->n < MAX_CANDIDATES)
+        cl->idx[cl->n++] = i;
+}
+
+static void body_candidates(world *w, int b, double margin, cand_list *cl)
+{
+    const body_def *bd = &w->def.bodies[b];
+    const body_state *bs = &w->st.body[b];
+    double r = bd->kind == BODY_HOOK ? bd->half.x : v3len(bd->half);
+    r += margin;
+    cl->n = 0;
+    sim_grid_query(&w->grid, v3(bs->x.x - r, bs->x.y - r, bs->x.z - r),
+                   v3(bs->x.x + r, bs->x.y + r, bs->x.z + r), cand_add, cl);
+}
+
+typedef struct {
+    cand_list cand[SIM_MAX_BODIES];
+} contact_scratch;
+
+static void add_contacts(world *w, int b, const cand_list *cl, forces *F, int commit)
+{
+    const body_def *bd = &w->def.bodies[b];
+    body_state *bs = &w->st.body[b];
+    vec3 pts[8];
+    double radius;
+    int np = body_points(w, b, pts, &radius);
+    double m = bd->mass_kg;
+    /* A load usually stands on four corners; a hook on one point. */
+    double share = bd->kind == BODY_LOAD ? 4.0 : 1.0;
+    double kn = m * CONTACT_OMEGA * CONTACT_OMEGA / share;
+    double cn = 2.0 * CONTACT_ZETA * sqrt(kn * m / share);
+    double support = 0;
+    for (int i = 0; i < np; i++) {
+        vec3 p = is_load(w, b) ? v3add(bs->x, qrot(bs->q, pts[i])) : bs->x;
+        double best = 0;
+        vec3 n = v3(0, 0, 1);
+        double mu = fmin(bd->friction, w->def.ground_friction);
+        double gpen = w->def.ground_z - (p.z - radius);
+        if (gpen > best)
+            best = gpen;
+        for (int c = 0; c < cl->n; c++) {
+            const obstacle_def *o = &w->def.obstacles[cl->idx[c]];
+            vec3 on;
+            double pen = obstacle_penetration(o, p, radius, &on);
+            if (pen > best) {
+                best = pen;
+                n = on;
+                mu = bd->friction;
+            }
+        }
+        if (best <= 0) {
+            if (commit)
+                bs->anchored[i] = 0;
+            continue;
+        }
+        vec3 r = v3sub(p, bs->x);
+        vec3 vp = is_load(w, b) ? v3add(bs->v, v3cross(bs->w, r)) : bs->v;
+        double vn = v3dot(vp, n);
+        double fn = kn * best - cn * vn;
+        if (fn < 0)
+            fn = 0;
+        vec3 f = v3scale(n, fn);
+        /* Sticking friction: a tangential spring to where the point first touched, capped by
+         * mu N; past the cap the anchor slides along. */
+        vec3 vt = v3madd(vp, n, -vn);
+        vec3 anchor = bs->anchored[i] ? bs->anchor[i] : p;
+        vec3 disp = v3sub(p, anchor);
+        disp = v3madd(disp, n, -v3dot(disp, n));
+        vec3 ft = v3sub(v3scale(disp, -kn), v3scale(vt, cn));
+        double ftl = v3len(ft), cap = mu * fn;
+        if (ftl > cap && ftl > 0) {
+            ft = v3scale(ft, cap / ftl);
+            anchor = v3add(p, v3scale(ft, 1.0 / kn));
+        }
+        f = v3add(f, ft);
+        F->f[b] = v3add(F->f[b], f);
+        if (is_load(w, b))
+            F->tau[b] = v3add(F->tau[b], v3cross(r, f));
+        support += fn * n.z;
+        if (commit) {
+            bs->anchor[i] = anchor;
+            bs->anchored[i] = 1;
+        }
+    }
+    if (commit) {
+        bs->n_contacts = np;
+        bs->support_n = support;
+    }
+}
+
+/* Mass of body b carried by each of the ropes whose bottom end is on it. */
+static double bd_share(const world *w, int b)
+{
+    int n = w->n_support[b] > 0 ? w->n_support[b] : 1;
+    return w->def.bodies[b].mass_kg / (double)n;
+}
+
+static void eval_forces(world *w, const sim_kin *k, double t, const contact_scratch *cs,
+                        forces *F, int commit)
+{
+    const scenario *s = &w->def;
+    memset(F, 0, sizeof *F);
+    vec3 wind;
+    sim_dyn_wind(&w->st.wind, t, &wind);
+    for (int b = 0; b < s->n_bodies; b++) {
+        const body_def *bd = &s->bodies[b];
+        const body_state *bs = &w->st.body[b];
+        F->f[b].z -= bd->mass_kg * s->gravity;
+        /* Drag 0.5 rho Cd A |u| u on the projected area across the relative wind. */
+        vec3 u = v3sub(wind, bs->v);
+        double ul = v3len(u);
+        if (ul > 1e-9 && w->st.wind.air_density > 0) {
+            double area;
+            if (bd->kind == BODY_HOOK) {
+                area = M_PI * bd->half.x * bd->half.x;
+            } else {
+                vec3 dl = qrotinv(bs->q, v3scale(u, 1.0 / ul));
+                area = 4.0 * (fabs(dl.x) * bd->half.y * bd->half.z +
+                              fabs(dl.y) * bd->half.x * bd->half.z +
+                              fabs(dl.z) * bd->half.x * bd->half.y);
+            }
+            F->f[b] = v3madd(F->f[b], u, 0.5 * w->st.wind.air_density * bd->drag_cd * area * ul);
+        }
+        add_contacts(w, b, &cs->cand[b], F, commit);
+    }
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        vec3 pt = sim_rope_end_pos(w, k, &rd->top);
+        vec3 pb = sim_rope_end_pos(w, k, &rd->bottom);
+        vec3 d = v3sub(pt, pb);
+        double l = v3len(d);
+        double l0 = rope_length0(w, r);
+        double T = 0;
+        if (l > l0 && l > 1e-9) {
+            vec3 u = v3scale(d, 1.0 / l);
+            vec3 vt = rope_end_vel(w, k, &rd->top, pt);
+            vec3 vb = rope_end_vel(w, k, &rd->bottom, pb);
+            vec3 vrel = v3sub(vt, vb);
+            double ldot = v3dot(vrel, u);
+            double keff = sim_rope_keff(w, r);
+            double mt = end_mass(w, &rd->top), mb = end_mass(w, &rd->bottom);
+            double mred = isinf(mt) ? mb : (mt * mb) / (mt + mb);
+            double c = rd->damping_ratio * 2.0 * sqrt(keff * mred);
+            T = keff * (l - l0) + c * ldot;
+            if (T < 0)
+                T = 0;
+            vec3 f = v3scale(u, T);
+            /* Pendulum damping across the rope, shared among the ropes that hold the body.
+             * As in seed 000 the swing is measured in the frame of the crane member that
+             * carries the rope (the slewing jib), so steady slewing is not damped. */
+            vec3 vswing = vrel;
+            if (rd->top.kind == END_TIP)
+                vswing = v3add(vswing, v3cross(k->tipw[rd->top.a][rd->top.b], v3sub(pb, pt)));
+            vec3 vperp = v3madd(vswing, u, -v3dot(vswing, u));
+            if (rd->bottom.kind == END_BODY && s->sway_damping_ratio > 0) {
+                int bb = rd->bottom.a;
+                double share = bd_share(w, bb);
+                double cs_ = 2.0 * s->sway_damping_ratio * sqrt(s->gravity / l) * share;
+                f = v3madd(f, vperp, cs_);
+            }
+            if (rd->bottom.kind == END_BODY) {
+                int bb = rd->bottom.a;
+                F->f[bb] = v3add(F->f[bb], f);
+                if (is_load(w, bb))
+                    F->tau[bb] = v3add(F->tau[bb], v3cross(v3sub(pb, w->st.body[bb].x), f));
+            }
+            if (rd->top.kind == END_BODY) {
+                int bt = rd->top.a;
+                F->f[bt] = v3sub(F->f[bt], f);
+                if (is_load(w, bt))
+                    F->tau[bt] = v3sub(F->tau[bt], v3cross(v3sub(pt, w->st.body[bt].x), f));
+            }
+        }
+        if (commit) {
+            rope_state *rs = &w->st.rope[r];
+            rs->tension_n = T;
+            rs->length_m = l;
+            rs->slack = T <= 0;
+        }
+    }
+}
+
+void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
+{
+    const scenario *s = &w->def;
+    contact_scratch cs;
+    memset(&cs, 0, sizeof cs);
+    for (int b = 0; b < s->n_bodies; b++)
+        body_candidates(w, b, 0.5 + v3len(w->st.body[b].v) * h, &cs.cand[b]);
+    forces F;
+    eval_forces(w, k0, w->st.t, &cs, &F, 0);
+    vec3 Lh[SIM_MAX_BODIES];
+    for (int b = 0; b < s->n_bodies; b++) {
+        body_state *bs = &w->st.body[b];
+        double im = w->inv_mass[b];
+        bs->v = v3madd(bs->v, F.f[b], 0.5 * h * im);
+        bs->x = v3madd(bs->x, bs->v, h);
+        if (is_load(w, b)) {
+            Lh[b] = v3madd(inertia_apply(w, b, bs->w), F.tau[b], 0.5 * h);
+            bs->w = inv_inertia_apply(w, b, Lh[b]);
+            double wl = v3len(bs->w);
+            if (wl > 1e-15)
+                bs->q = qnorm(qmul(qaxis(bs->w, wl * h), bs->q));
+        }
+    }
+    eval_forces(w, k1, w->st.t + h, &cs, &F, 1);
+    for (int b = 0; b < s->n_bodies; b++) {
+        body_state *bs = &w->st.body[b];
+        bs->v = v3madd(bs->v, F.f[b], 0.5 * h * w->inv_mass[b]);
+        if (is_load(w, b)) {
+            vec3 L = v3madd(Lh[b], F.tau[b], 0.5 * h);
+            bs->w = inv_inertia_apply(w, b, L);
+        }
+    }
+}
+
+/* Substeps for one step of dt: enough that omega_max h <= 1 for the stiffest rope or
+ * contact, where omega_max is bounded per body by summing the stiffness attached to it
+ * (a Gershgorin bound on M^-1 K), with the lever arm of off-centre attachments. */
+int sim_dyn_substeps(const world *w, double dt)
+{
+    const scenario *s = &w->def;
+    double om2[SIM_MAX_BODIES];
+    for (int b = 0; b < s->n_bodies; b++)
+        om2[b] = 4.0 * CONTACT_OMEGA * CONTACT_OMEGA;
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        double k = sim_rope_keff(w, r);
+        const rope_end *ends[2] = {&rd->top, &rd->bottom};
+        for (int e = 0; e < 2; e++) {
+            if (ends[e]->kind != END_BODY)
+                continue;
+            int b = ends[e]->a;
+            double factor = 1.0;
+            if (is_load(w, b)) {
+                vec3 I = w->inertia[b];
+                double imin = fmin(I.x, fmin(I.y, I.z));
+                double r2 = v3dot(ends[e]->point, ends[e]->point);
+                factor += s->bodies[b].mass_kg * r2 / imin;
+            }
+            /* Two-sided coupling doubles the bound for a rope between two bodies. */
+            double twice = (rd->top.kind == END_BODY && rd->bottom.kind == END_BODY) ? 2.0 : 1.0;
+            om2[b] += twice * k * factor * w->inv_mass[b];
+        }
+    }
+    double om = 0;
+    for (int b = 0; b < s->n_bodies; b++)
+        om = fmax(om, sqrt(om2[b]));
+    double n = ceil(dt * om / 1.0);
+    if (!(n >= 1))
+        n = 1;
+    if (n > 512)
+        n = 512;
+    return (int)n;
+}
+
+/* Dense Gaussian elimination with partial pivoting; returns 0, or -1 if singular. */
+static int solve_dense(int n, double *A, double *x, double *b)
+{
+    for (int c = 0; c < n; c++) {
+        int piv = c;
+        for (int r = c + 1; r < n; r++)
+            if (fabs(A[r * n + c]) > fabs(A[piv * n + c]))
+                piv = r;
+        if (fabs(A[piv * n + c]) < 1e-300)
+            return -1;
+        if (piv != c) {
+            for (int k = 0; k < n; k++) {
+                double t = A[c * n + k];
+                A[c * n + k] = A[piv * n + k];
+                A[piv * n + k] = t;
+            }
+            double t = b[c];
+            b[c] = b[piv];
+            b[piv] = t;
+        }
+        for (int r = c + 1; r < n; r++) {
+            double f = A[r * n + c] / A[c * n + c];
+            for (int k = c; k < n; k++)
+                A[r * n + k] -= f * A[c * n + k];
+            b[r] -= f * b[c];
+        }
+    }
+    for (int r = n - 1; r >= 0; r--) {
+        double sum = b[r];
+        for (int k = r + 1; k < n; k++)
+            sum -= A[r * n + k] * x[k];
+        x[r] = sum / A[r * n + r];
+    }
+    return 0;
+}
+
+/* Smallest gap between a body and the ground or any support below it (m). */
+static double body_gap(world *w, int b)
+{
+    vec3 pts[8];
+    double radius;
+    int np = body_points(w, b, pts, &radius);
+    cand_list cl;
+    body_candidates(w, b, 0.1, &cl);
+    const body_state *bs = &w->st.body[b];
+    double gap = INFINITY;
+    for (int i = 0; i < np; i++) {
+        vec3 p = is_load(w, b) ? v3add(bs->x, qrot(bs->q, pts[i])) : bs->x;
+        gap = fmin(gap, p.z - radius - w->def.ground_z);
+        for (int c = 0; c < cl.n; c++) {
+            vec3 n;
+            double pen = obstacle_penetration(&w->def.obstacles[cl.idx[c]], v3sub(p, v3(0, 0, 0.02)),
+                                              radius, &n);
+            if (pen > 0)
+                gap = fmin(gap, 0.0);
+        }
+    }
+    return gap;
+}
+
+/* Rope tensions that hold the bodies where they are, at rest, in the instant of release:
+ * solve for tensions T such that no rope's length accelerates (J M^-1 J^T T = -J M^-1 f),
+ * with bodies that rest on a support held fixed, dropping ropes that would have to push
+ * (an active set). Then set each rope's unstretched length so that it carries T. */
+void sim_dyn_prestretch(world *w, const sim_kin *k)
+{
+    const scenario *s = &w->def;
+    int n = s->n_ropes;
+    if (n == 0)
+        return;
+    int fixed[SIM_MAX_BODIES];
+    for (int b = 0; b < s->n_bodies; b++)
+        fixed[b] = body_gap(w, b) < 0.02;
+    vec3 u[SIM_MAX_ROPES], pt[SIM_MAX_ROPES], pb[SIM_MAX_ROPES];
+    double len[SIM_MAX_ROPES];
+    for (int r = 0; r < n; r++) {
+        pt[r] = sim_rope_end_pos(w, k, &s->ropes[r].top);
+        pb[r] = sim_rope_end_pos(w, k, &s->ropes[r].bottom);
+        vec3 d = v3sub(pt[r], pb[r]);
+        len[r] = v3len(d);
+        u[r] = len[r] > 1e-9 ? v3scale(d, 1.0 / len[r]) : v3(0, 0, 1);
+    }
+    int active[SIM_MAX_ROPES];
+    for (int r = 0; r < n; r++)
+        active[r] = len[r] > 1e-6;
+    double T[SIM_MAX_ROPES] = {0};
+    for (int iter = 0; iter <= n; iter++) {
+        int idx[SIM_MAX_ROPES], m = 0;
+        for (int r = 0; r < n; r++)
+            if (active[r])
+                idx[m++] = r;
+        if (m == 0)
+            break;
+        /* Acceleration of rope end e due to a force f at point p on its body. */
+        double A[SIM_MAX_ROPES * SIM_MAX_ROPES], rhs[SIM_MAX_ROPES], x[SIM_MAX_ROPES];
+        for (int i = 0; i < m; i++) {
+            const rope_def *ri = &s->ropes[idx[i]];
+            /* rhs: length acceleration under gravity alone. */
+            double acc = 0;
+            if (ri->top.kind == END_BODY && !fixed[ri->top.a])
+                acc += -s->gravity * u[idx[i]].z;
+            if (ri->bottom.kind == END_BODY && !fixed[ri->bottom.a])
+                acc -= -s->gravity * u[idx[i]].z;
+            rhs[i] = -acc;
+            for (int j = 0; j < m; j++) {
+                const rope_def *rj = &s->ropes[idx[j]];
+                double aij = 0;
+                /* Unit tension in rope j pulls its bottom body along +u_j and its top
+                 * body along -u_j; measure the effect on rope i's ends. */
+                const rope_end *ei[2] = {&ri->top, &ri->bottom};
+                vec3 epi[2] = {pt[idx[i]], pb[idx[i]]};
+                double sgn_i[2] = {1, -1};
+                const rope_end *ej[2] = {&rj->top, &rj->bottom};
+                vec3 epj[2] = {pt[idx[j]], pb[idx[j]]};
+                double sgn_j[2] = {-1, 1};
+                for (int a = 0; a < 2; a++) {
+                    if (ei[a]->kind != END_BODY || fixed[ei[a]->a])
+                        continue;
+                    for (int c = 0; c < 2; c++) {
+                        if (ej[c]->kind != END_BODY || ej[c]->a != ei[a]->a)
+                            continue;
+                        int b = ei[a]->a;
+                        vec3 f = v3scale(u[idx[j]], sgn_j[c]);
+                        vec3 acc_b = v3scale(f, w->inv_mass[b]);
+                        if (is_load(w, b)) {
+                            vec3 rj_ = v3sub(epj[c], w->st.body[b].x);
+                            vec3 alpha = inv_inertia_apply(w, b, v3cross(rj_, f));
+                            vec3 ri_ = v3sub(epi[a], w->st.body[b].x);
+                            acc_b = v3add(acc_b, v3cross(alpha, ri_));
+                        }
+                        aij += sgn_i[a] * v3dot(u[idx[i]], acc_b);
+                    }
+                }
+                A[i * m + j] = aij;
+            }
+            A[i * m + i] += 1e-12 * (fabs(A[i * m + i]) + 1e-12);
+        }
+        if (solve_dense(m, A, x, rhs) != 0)
+            break;
+        int changed = 0;
+        for (int i = 0; i < m; i++) {
+            T[idx[i]] = x[i];
+            if (x[i] < 0) {
+                active[idx[i]] = 0;
+                T[idx[i]] = 0;
+                changed = 1;
+            }
+        }
+        if (!changed)
+            break;
+    }
+    /* T = n EA (l - L0) / L0  =>  L0 = n EA l / (n EA + T). */
+    for (int r = 0; r < n; r++) {
+        const rope_def *rd = &s->ropes[r];
+        double nea = (double)(rd->falls > 0 ? rd->falls : 1) * rd->ea_n;
+        double l0 = active[r] ? nea * len[r] / (nea + T[r]) : w->st.rope[r].length0_m;
+        w->st.rope[r].length0_m = l0;
+        w->st.rope[r].length_m = len[r];
+        w->st.rope[r].tension_n = active[r] ? T[r] : 0;
+    }
+    /* Hoists carry the length of their ropes (the mean, when one drum drives several). */
+    for (int c = 0; c < s->n_cranes; c++) {
+        for (int a = 0; a < s->cranes[c].n_axes; a++) {
+            if (s->cranes[c].axes[a].kind != AXIS_HOIST)
+                continue;
+            double sum = 0;
+            int cnt = 0;
+            for (int r = 0; r < n; r++)
+                if (s->ropes[r].kind == ROPE_HOIST && s->ropes[r].crane == c &&
+                    s->ropes[r].hoist_axis == a) {
+                    sum += w->st.rope[r].length0_m;
+                    cnt++;
+                }
+            if (cnt > 0)
+                w->st.crane[c].q[a] = sum / cnt;
+        }
+    }
+}
+
+double world_energy(const world *w)
+{
+    const scenario *s = &w->def;
+    double e = 0;
+    for (int b = 0; b < s->n_bodies; b++) {
+        const body_state *bs = &w->st.body[b];
+        double m = s->bodies[b].mass_kg;
+        e += 0.5 * m * v3dot(bs->v, bs->v) + m * s->gravity * bs->x.z;
+        if (is_load(w, b))
+            e += 0.5 * v3dot(bs->w, inertia_apply(w, b, bs->w));
+    }
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_state *rs = &w->st.rope[r];
+        double st = rs->length_m - rs->length0_m;
+        if (st > 0)
+            e += 0.5 * sim_rope_keff(w, r) * st * st;
+    }
+    return e;
+}

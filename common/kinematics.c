@@ -1,0 +1,182 @@
+/*
+ * kinematics.c: where the crane is. Placement on the site (and on a moving deck), the
+ * Denavit-Hartenberg chain of each crane (seed 000 eq. 1-4, seed 001 eq. 7), tip positions,
+ * the operating radius, load chart look-up, and inverse kinematics by damped least squares
+ * on a numerical Jacobian (seed 003 eq. 22-25 solve the same problem for the knuckle boom).
+ * Pure functions of the scenario, the axis values and the time.
+ */
+#include "sim_local.h"
+
+xform sim_deck_xform(const scenario *s, double t)
+{
+    const deck_def *d = &s->deck;
+    if (!d->enabled)
+        return xident();
+    double heave = 0, roll = 0, pitch = 0;
+    if (d->heave_period_s > 0)
+        heave = d->heave_amp_m * sin(2.0 * M_PI * t / d->heave_period_s);
+    if (d->roll_period_s > 0)
+        roll = d->roll_amp_rad * sin(2.0 * M_PI * t / d->roll_period_s);
+    if (d->pitch_period_s > 0)
+        pitch = d->pitch_amp_rad * sin(2.0 * M_PI * t / d->pitch_period_s);
+    /* Rotate about the deck origin, then heave. */
+    xform to = xtrans(v3(-d->origin.x, -d->origin.y, -d->origin.z));
+    xform rx = xrotx(roll), ry = xroty(pitch);
+    xform back = xtrans(v3(d->origin.x, d->origin.y, d->origin.z + heave));
+    xform a = xmul(&ry, &to);
+    xform b = xmul(&rx, &a);
+    return xmul(&back, &b);
+}
+
+xform sim_frame(const scenario *s, int crane, const double *q, double t, int k)
+{
+    const crane_def *c = &s->cranes[crane];
+    xform place = xtrans(c->position);
+    xform yaw = xrotz(c->yaw);
+    xform off = xtrans(c->base_offset);
+    xform a = xmul(&place, &yaw);
+    xform base = xmul(&a, &off);
+    if (c->on_deck) {
+        xform deck = sim_deck_xform(s, t);
+        base = xmul(&deck, &base);
+    }
+    for (int i = 0; i <= k && i < c->n_axes; i++) {
+        const axis_def *ax = &c->axes[i];
+        if (ax->kind != AXIS_REVOLUTE && ax->kind != AXIS_PRISMATIC)
+            break;
+        double theta = ax->theta + (ax->kind == AXIS_REVOLUTE ? q[i] : 0.0);
+        double d = ax->d + (ax->kind == AXIS_PRISMATIC ? q[i] : 0.0);
+        /* Craig's modified DH: RotX(alpha) TransX(a) RotZ(theta) TransZ(d). */
+        xform rx = xrotx(ax->alpha);
+        xform tx = xtrans(v3(ax->a, 0, 0));
+        xform rz = xrotz(theta);
+        xform tz = xtrans(v3(0, 0, d));
+        xform m1 = xmul(&rx, &tx);
+        xform m2 = xmul(&m1, &rz);
+        xform link = xmul(&m2, &tz);
+        base = xmul(&base, &link);
+    }
+    return base;
+}
+
+vec3 sim_tip(const scenario *s, int crane, const double *q, double t, int tip)
+{
+    const tip_def *td = &s->cranes[crane].tips[tip];
+    xform f = sim_frame(s, crane, q, t, td->frame);
+    return xapply(&f, td->offset);
+}
+
+double sim_crane_radius(const scenario *s, int crane, const double *q, double t)
+{
+    const crane_def *c = &s->cranes[crane];
+    if (c->n_tips == 0)
+        return 0;
+    xform f = sim_frame(s, crane, q, t, c->radius_axis);
+    vec3 z = xaxis(&f, 2);
+    vec3 d = v3sub(sim_tip(s, crane, q, t, 0), f.p);
+    vec3 radial = v3madd(d, z, -v3dot(d, z));
+    return v3len(radial);
+}
+
+double sim_chart_capacity(const crane_def *c, double radius_m)
+{
+    if (c->n_charts <= 0)
+        return 0;
+    const chart_def *ch = &c->charts[c->chart >= 0 && c->chart < c->n_charts ? c->chart : 0];
+    /* The conservative chart rule: between listed radii the next longer radius applies. */
+    for (int i = 0; i < ch->rows; i++)
+        if (radius_m <= ch->radius_m[i] + 1e-9)
+            return ch->capacity_kg[i];
+    return 0;
+}
+
+static int is_dh(const axis_def *a)
+{
+    return a->kind == AXIS_REVOLUTE || a->kind == AXIS_PRISMATIC;
+}
+
+void sim_ik_step(const scenario *s, int crane, const double *q, double t, int tip, vec3 dp,
+                 double *dq)
+{
+    const crane_def *c = &s->cranes[crane];
+    double J[3][SIM_MAX_AXES] = {{0}};
+    double qq[SIM_MAX_AXES];
+    memcpy(qq, q, sizeof qq);
+    vec3 p0 = sim_tip(s, crane, q, t, tip);
+    int n = 0;
+    for (int i = 0; i < c->n_axes; i++) {
+        dq[i] = 0;
+        if (!is_dh(&c->axes[i]))
+            continue;
+        n = i + 1;
+        const double eps = 1e-6;
+        qq[i] = q[i] + eps;
+        vec3 p1 = sim_tip(s, crane, qq, t, tip);
+        qq[i] = q[i];
+        J[0][i] = (p1.x - p0.x) / eps;
+        J[1][i] = (p1.y - p0.y) / eps;
+        J[2][i] = (p1.z - p0.z) / eps;
+    }
+    /* dq = J^T (J J^T + lambda^2 I)^-1 dp: well defined near singular poses too. */
+    double A[3][3];
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++) {
+            double sum = 0;
+            for (int i = 0; i < n; i++)
+                sum += J[r][i] * J[k][i];
+            A[r][k] = sum + (r == k ? 1e-8 : 0.0);
+        }
+    double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) -
+                 A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
+                 A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+    if (fabs(det) < 1e-300)
+        return;
+    double inv[3][3] = {
+        {(A[1][1] * A[2][2] - A[1][2] * A[2][1]) / det, (A[0][2] * A[2][1] - A[0][1] * A[2][2]) / det,
+         (A[0][1] * A[1][2] - A[0][2] * A[1][1]) / det},
+        {(A[1][2] * A[2][0] - A[1][0] * A[2][2]) / det, (A[0][0] * A[2][2] - A[0][2] * A[2][0]) / det,
+         (A[0][2] * A[1][0] - A[0][0] * A[1][2]) / det},
+        {(A[1][0] * A[2][1] - A[1][1] * A[2][0]) / det, (A[0][1] * A[2][0] - A[0][0] * A[2][1]) / det,
+         (A[0][0] * A[1][1] - A[0][1] * A[1][0]) / det}};
+    double y[3], v[3] = {dp.x, dp.y, dp.z};
+    for (int r = 0; r < 3; r++)
+        y[r] = inv[r][0] * v[0] + inv[r][1] * v[1] + inv[r][2] * v[2];
+    for (int i = 0; i < n; i++)
+        dq[i] = J[0][i] * y[0] + J[1][i] * y[1] + J[2][i] * y[2];
+}
+
+xform sim_crane_frame_at(const scenario *s, int crane, const double *q, double t, int k)
+{
+    return sim_frame(s, crane, q, t, k);
+}
+
+int world_crane_ik(const world *w, int crane, int tip, vec3 target, double tol_m, double *q_out)
+{
+    const scenario *s = &w->def;
+    if (crane < 0 || crane >= s->n_cranes || tip < 0 || tip >= s->cranes[crane].n_tips)
+        return SIM_EINVAL;
+    const crane_def *c = &s->cranes[crane];
+    double q[SIM_MAX_AXES];
+    memcpy(q, w->st.crane[crane].q, sizeof q);
+    double best = INFINITY;
+    for (int it = 0; it < 200; it++) {
+        vec3 err = v3sub(target, sim_tip(s, crane, q, w->st.t, tip));
+        double e = v3len(err);
+        if (e < best) {
+            best = e;
+            memcpy(q_out, q, sizeof(double) * (size_t)c->n_axes);
+        }
+        if (e < tol_m)
+            return 0;
+        double dq[SIM_MAX_AXES];
+        sim_ik_step(s, crane, q, w->st.t, tip, err, dq);
+        for (int i = 0; i < c->n_axes; i++) {
+            q[i] += dq[i];
+            if (q[i] < c->axes[i].q_min)
+                q[i] = c->axes[i].q_min;
+            if (q[i] > c->axes[i].q_max)
+                q[i] = c->axes[i].q_max;
+        }
+    }
+    return best < tol_m ? 0 : SIM_EINVAL;
+}

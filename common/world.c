@@ -1,0 +1,523 @@
+/*
+ * world.c: one step of the whole site. Actuators turn levers into axis motion (within speed,
+ * acceleration and joint limits; seed 002's tanh ramp as a prescribed profile; heave
+ * compensation by crane or winch, seed 003 eq. 25-26), the kinematic chain places the rope
+ * tips, dynamics.c moves the suspended bodies, then the load moment limiter (seed 004
+ * eq. 3), completion and collision checks run once per step and report events.
+ * The world owns a copy of its scenario; world_state is plain data, hashed for determinism.
+ */
+#include "sim_local.h"
+
+#include <stdlib.h>
+
+#define LMI_FILTER_S 0.5   /* time constant of the load measurement, as an LMI filters it */
+#define LMI_WARN_PCT 90.0
+#define LMI_CUT_PCT 100.0
+#define LMI_HYST_PCT 1.0
+#define REST_SPEED 0.05    /* m/s and rad/s under which a load counts as resting */
+
+void sim_emit(world *w, event_type t, const char *a, const char *b, vec3 p, double value)
+{
+    if (w->n_events >= SIM_MAX_EVENTS) {
+        w->events_dropped++;
+        return;
+    }
+    sim_event *e = &w->events[w->n_events++];
+    memset(e, 0, sizeof *e);
+    e->type = t;
+    e->tick = w->st.tick;
+    sim_strlcpy(e->a, a ? a : "", sizeof e->a);
+    sim_strlcpy(e->b, b ? b : "", sizeof e->b);
+    e->point = p;
+    e->value = value;
+}
+
+static void kin_compute(const world *w, sim_kin *k, double t)
+{
+    const scenario *s = &w->def;
+    for (int c = 0; c < s->n_cranes; c++) {
+        const crane_def *cd = &s->cranes[c];
+        const crane_state *cs = &w->st.crane[c];
+        /* Angular velocity of each DH frame: the sum of the revolute rates about their axes
+         * (frame i's z axis is joint i's axis in the modified convention). */
+        vec3 om[SIM_MAX_AXES + 1];
+        vec3 acc = v3(0, 0, 0);
+        om[0] = acc;
+        for (int a = 0; a < cd->n_axes; a++) {
+            if (cd->axes[a].kind == AXIS_REVOLUTE && cs->qd[a] != 0) {
+                xform f = sim_frame(s, c, cs->q, t, a);
+                acc = v3madd(acc, xaxis(&f, 2), cs->qd[a]);
+            }
+            om[a + 1] = acc;
+        }
+        for (int i = 0; i < cd->n_tips; i++) {
+            k->tip[c][i] = sim_tip(s, c, cs->q, t, i);
+            k->tipv[c][i] = v3(0, 0, 0);
+            k->tipw[c][i] = om[cd->tips[i].frame + 1];
+        }
+    }
+}
+
+static void ropes_follow_hoists(world *w)
+{
+    const scenario *s = &w->def;
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        if (rd->kind == ROPE_HOIST && rd->crane >= 0 && rd->hoist_axis >= 0)
+            w->st.rope[r].length0_m = w->st.crane[rd->crane].q[rd->hoist_axis];
+    }
+}
+
+static double lmi_measure(const world *w, int c)
+{
+    const scenario *s = &w->def;
+    double sum = 0;
+    for (int r = 0; r < s->n_ropes; r++)
+        if (s->ropes[r].kind == ROPE_HOIST && s->ropes[r].crane == c)
+            sum += w->st.rope[r].tension_n;
+    return sum / s->gravity + s->cranes[c].additional_mass_kg;
+}
+
+static double chart_capacity(const crane_def *cd, int chart, double r)
+{
+    const chart_def *ch = &cd->charts[chart];
+    for (int i = 0; i < ch->rows; i++)
+        if (r <= ch->radius_m[i] + 1e-9)
+            return ch->capacity_kg[i];
+    return 0;
+}
+
+static double lmi_pct(const world *w, int c)
+{
+    const crane_def *cd = &w->def.cranes[c];
+    const crane_state *cs = &w->st.crane[c];
+    if (cd->n_charts == 0)
+        return 0;
+    double cap = chart_capacity(cd, cs->chart, cs->radius_m);
+    if (cap <= 0)
+        return cs->load_kg > 0 ? 999.9 : 0;
+    return 100.0 * cs->load_kg / cap;
+}
+
+world *world_create(const scenario *s)
+{
+    if (!s)
+        return NULL;
+    world *w = calloc(1, sizeof *w);
+    if (!w)
+        return NULL;
+    memcpy(&w->def, s, sizeof *s);
+    for (int b = 0; b < s->n_bodies; b++) {
+        const body_def *bd = &s->bodies[b];
+        w->inv_mass[b] = bd->mass_kg > 0 ? 1.0 / bd->mass_kg : 0;
+        vec3 I = bd->inertia;
+        if (!(I.x > 0 && I.y > 0 && I.z > 0)) {
+            double m = bd->mass_kg, a = 2 * bd->half.x, b2 = 2 * bd->half.y, c = 2 * bd->half.z;
+            I = v3(m * (b2 * b2 + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b2 * b2) / 12);
+        }
+        w->inertia[b] = I;
+    }
+    for (int r = 0; r < s->n_ropes; r++)
+        if (s->ropes[r].bottom.kind == END_BODY)
+            w->n_support[s->ropes[r].bottom.a]++;
+    if (sim_grid_build(&w->grid, &w->def) != 0) {
+        free(w);
+        return NULL;
+    }
+    world_reset(w);
+    return w;
+}
+
+void world_destroy(world *w)
+{
+    if (!w)
+        return;
+    sim_grid_free(&w->grid);
+    free(w);
+}
+
+void world_reset(world *w)
+{
+    const scenario *s = &w->def;
+    world_state *st = &w->st;
+    memset(st, 0, sizeof *st);
+    memset(w->hoist_ref, 0, sizeof w->hoist_ref);
+    memset(w->hoist_ref_valid, 0, sizeof w->hoist_ref_valid);
+    w->n_events = 0;
+    st->wind = s->wind;
+    st->heave_comp = s->heave_comp;
+    for (int c = 0; c < s->n_cranes; c++) {
+        const crane_def *cd = &s->cranes[c];
+        st->crane[c].chart = cd->chart;
+        for (int a = 0; a < cd->n_axes; a++)
+            st->crane[c].q[a] = cd->axes[a].q0;
+    }
+    for (int b = 0; b < s->n_bodies; b++) {
+        body_state *bs = &st->body[b];
+        bs->x = s->bodies[b].position;
+        const body_def *bd = &s->bodies[b];
+        bs->q = qmul(qyaw(bd->yaw), qmul(qaxis(v3(0, 1, 0), bd->pitch), qaxis(v3(1, 0, 0), bd->roll)));
+    }
+    for (int r = 0; r < s->n_ropes; r++)
+        st->rope[r].length0_m = s->ropes[r].length0;
+    /* Hoists start at the length their ropes were given. */
+    for (int r = s->n_ropes - 1; r >= 0; r--) {
+        const rope_def *rd = &s->ropes[r];
+        if (rd->kind == ROPE_HOIST && rd->crane >= 0 && rd->hoist_axis >= 0)
+            st->crane[rd->crane].q[rd->hoist_axis] = rd->length0;
+    }
+    sim_kin k;
+    kin_compute(w, &k, 0);
+    if (s->prestretch)
+        sim_dyn_prestretch(w, &k);
+    ropes_follow_hoists(w);
+    /* One zero-length substep fills rope tensions and contact forces consistently. */
+    sim_dyn_substep(w, &k, &k, 0.0);
+    for (int c = 0; c < s->n_cranes; c++) {
+        crane_state *cs = &st->crane[c];
+        cs->radius_m = sim_crane_radius(s, c, cs->q, 0);
+        cs->load_kg = lmi_measure(w, c);
+        cs->capacity_pct = lmi_pct(w, c);
+        cs->warning = cs->capacity_pct >= LMI_WARN_PCT;
+        cs->cutout = cs->capacity_pct >= LMI_CUT_PCT;
+    }
+}
+
+static const profile_def *find_profile(const scenario *s, int c, int a)
+{
+    for (int i = 0; i < s->n_profiles; i++)
+        if (s->profiles[i].enabled && s->profiles[i].crane == c && s->profiles[i].axis == a)
+            return &s->profiles[i];
+    return NULL;
+}
+
+static int is_dh(const axis_def *a)
+{
+    return a->kind == AXIS_REVOLUTE || a->kind == AXIS_PRISMATIC;
+}
+
+/* Vertical speed of tip 0 caused by the deck alone, at time t (m/s). */
+static double deck_tip_vz(const world *w, int c, double t)
+{
+    const double d = 1e-3;
+    vec3 a = sim_tip(&w->def, c, w->st.crane[c].q, t - d, 0);
+    vec3 b = sim_tip(&w->def, c, w->st.crane[c].q, t + d, 0);
+    return (b.z - a.z) / (2 * d);
+}
+
+static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
+{
+    const scenario *s = &w->def;
+    world_state *st = &w->st;
+    double t = st->t;
+    for (int c = 0; c < s->n_cranes; c++) {
+        const crane_def *cd = &s->cranes[c];
+        crane_state *cs = &st->crane[c];
+        uint32_t sw = in->crane[c].switches;
+        cs->switches = sw;
+        int lmi_block = cs->cutout && !(sw & SIM_SW_LMI_BYPASS);
+        double vcmd[SIM_MAX_AXES] = {0};
+        for (int a = 0; a < cd->n_axes; a++) {
+            double lever = in->crane[c].lever[a];
+            if (!isfinite(lever))
+                lever = 0;
+            lever = fmax(-1.0, fmin(1.0, lever));
+            if (sw & SIM_SW_HALT)
+                lever = 0;
+            vcmd[a] = lever * cd->axes[a].v_max;
+            if (lmi_block && cd->axes[a].moment_sign * vcmd[a] > 0)
+                vcmd[a] = 0;
+        }
+        int comp_crane = st->heave_comp == HEAVE_COMP_CRANE && cd->on_deck && s->deck.enabled &&
+                         cd->n_tips > 0;
+        if (comp_crane) {
+            /* Seed 003 eq. 25: move the joints so the tip stays where it is held; the
+             * operator's levers move the held point. Solved for the end of the substep. */
+            if (!w->hoist_ref_valid[c]) {
+                vec3 p = sim_tip(s, c, cs->q, t, 0);
+                w->hoist_ref[c][0] = p.x;
+                w->hoist_ref[c][1] = p.y;
+                w->hoist_ref[c][2] = p.z;
+                w->hoist_ref_valid[c] = 1;
+            }
+            double qn[SIM_MAX_AXES];
+            memcpy(qn, cs->q, sizeof qn);
+            for (int a = 0; a < cd->n_axes; a++)
+                if (is_dh(&cd->axes[a]))
+                    qn[a] += vcmd[a] * h;
+            vec3 moved = v3sub(sim_tip(s, c, qn, t + h, 0), sim_tip(s, c, cs->q, t + h, 0));
+            vec3 ref = v3add(v3(w->hoist_ref[c][0], w->hoist_ref[c][1], w->hoist_ref[c][2]), moved);
+            w->hoist_ref[c][0] = ref.x;
+            w->hoist_ref[c][1] = ref.y;
+            w->hoist_ref[c][2] = ref.z;
+            double dq[SIM_MAX_AXES];
+            sim_ik_step(s, c, cs->q, t + h, 0, v3sub(ref, sim_tip(s, c, cs->q, t + h, 0)), dq);
+            for (int a = 0; a < cd->n_axes; a++)
+                if (is_dh(&cd->axes[a]))
+                    vcmd[a] = dq[a] / h;
+        } else {
+            w->hoist_ref_valid[c] = 0;
+        }
+        for (int a = 0; a < cd->n_axes; a++) {
+            const axis_def *ax = &cd->axes[a];
+            double v = vcmd[a];
+            if (ax->kind == AXIS_HOIST && st->heave_comp == HEAVE_COMP_WINCH && cd->on_deck &&
+                s->deck.enabled)
+                v += deck_tip_vz(w, c, t - s->winch_comp_lag_s); /* seed 003 eq. 26, delayed */
+            double qd = cs->qd[a], qd_new;
+            const profile_def *pr = find_profile(s, c, a);
+            if (pr && !(cs->switches & SIM_SW_HALT)) {
+                /* Seed 002 eq. 3.1.15: the drive follows the tanh ramp with a high gain. */
+                double target = 0.5 * pr->v_end * (1.0 + tanh((t - pr->t_mid) / pr->tau));
+                double acc = pr->gain * (target - qd);
+                if (ax->a_max > 0)
+                    acc = fmax(-ax->a_max, fmin(ax->a_max, acc));
+                qd_new = qd + acc * h;
+            } else {
+                double dv = v - qd;
+                if (ax->a_max > 0)
+                    dv = fmax(-ax->a_max * h, fmin(ax->a_max * h, dv));
+                qd_new = qd + dv;
+            }
+            /* Soft stop: never faster than the limit lets it brake in time. */
+            if (ax->a_max > 0) {
+                double up = sqrt(2.0 * ax->a_max * fmax(0.0, ax->q_max - cs->q[a]));
+                double dn = sqrt(2.0 * ax->a_max * fmax(0.0, cs->q[a] - ax->q_min));
+                qd_new = fmax(-dn, fmin(up, qd_new));
+            }
+            double qn = cs->q[a] + 0.5 * (qd + qd_new) * h;
+            int lim = 0;
+            if (qn >= ax->q_max) {
+                qn = ax->q_max;
+                if (qd_new > 0)
+                    qd_new = 0;
+                lim = v > 0;
+            } else if (qn <= ax->q_min) {
+                qn = ax->q_min;
+                if (qd_new < 0)
+                    qd_new = 0;
+                lim = v < 0;
+            }
+            if (lim && !cs->at_limit[a])
+                limit_hit[c * SIM_MAX_AXES + a] = 1;
+            cs->at_limit[a] = lim;
+            cs->qdd[a] = h > 0 ? (qd_new - qd) / h : 0;
+            cs->qd[a] = qd_new;
+            cs->q[a] = qn;
+        }
+    }
+    ropes_follow_hoists(w);
+}
+
+static void lmi_update(world *w, double dt)
+{
+    const scenario *s = &w->def;
+    for (int c = 0; c < s->n_cranes; c++) {
+        crane_state *cs = &w->st.crane[c];
+        const crane_def *cd = &s->cranes[c];
+        cs->radius_m = sim_crane_radius(s, c, cs->q, w->st.t);
+        double meas = lmi_measure(w, c);
+        cs->load_kg += (meas - cs->load_kg) * (dt / (LMI_FILTER_S + dt));
+        double pct = lmi_pct(w, c);
+        cs->capacity_pct = pct;
+        if (cd->n_charts == 0)
+            continue;
+        if (!cs->warning && pct >= LMI_WARN_PCT) {
+            cs->warning = 1;
+            sim_emit(w, EV_OVERLOAD_WARNING, cd->id, cd->charts[cs->chart].id, v3(0, 0, 0), pct);
+        }
+        if (!cs->cutout && pct >= LMI_CUT_PCT) {
+            cs->cutout = 1;
+            sim_emit(w, EV_OVERLOAD_CUTOUT, cd->id, cd->charts[cs->chart].id, v3(0, 0, 0), pct);
+        }
+        if (cs->cutout && pct < LMI_CUT_PCT - LMI_HYST_PCT)
+            cs->cutout = 0;
+        if (cs->warning && pct < LMI_WARN_PCT - LMI_HYST_PCT) {
+            cs->warning = 0;
+            sim_emit(w, EV_OVERLOAD_CLEAR, cd->id, cd->charts[cs->chart].id, v3(0, 0, 0), pct);
+        }
+    }
+}
+
+static double wrap_pi(double a)
+{
+    return a - 2.0 * M_PI * floor((a + M_PI) / (2.0 * M_PI));
+}
+
+static void completion_update(world *w, double dt)
+{
+    const scenario *s = &w->def;
+    for (int i = 0; i < s->n_targets; i++) {
+        const target_def *td = &s->targets[i];
+        if (w->st.completed[i] || td->load < 0)
+            continue;
+        const body_state *bs = &w->st.body[td->load];
+        const body_def *bd = &s->bodies[td->load];
+        vec3 d = v3sub(bs->x, td->position);
+        double horiz = sqrt(d.x * d.x + d.y * d.y);
+        /* A box looks the same turned half a revolution. */
+        double dyaw = wrap_pi(qheading(bs->q) - td->yaw);
+        if (fabs(dyaw) > M_PI / 2)
+            dyaw = wrap_pi(dyaw + M_PI);
+        int inside = horiz <= td->pos_tol_m && fabs(d.z) <= td->pos_tol_m &&
+                     fabs(dyaw) <= td->yaw_tol_rad;
+        int resting = bs->support_n >= 0.5 * bd->mass_kg * s->gravity &&
+                      v3len(bs->v) < REST_SPEED && v3len(bs->w) < REST_SPEED;
+        if (inside && resting) {
+            w->st.settle_t[i] += dt;
+            if (w->st.settle_t[i] + 1e-9 >= td->settle_s) {
+                w->st.completed[i] = 1;
+                sim_emit(w, EV_COMPLETE, bd->id, td->id, bs->x, sqrt(v3dot(d, d)));
+            }
+        } else {
+            w->st.settle_t[i] = 0;
+        }
+    }
+}
+
+static int state_finite(const world *w)
+{
+    for (int b = 0; b < w->def.n_bodies; b++) {
+        const body_state *bs = &w->st.body[b];
+        if (!v3finite(bs->x) || !v3finite(bs->v) || !v3finite(bs->w) || !isfinite(bs->q.w))
+            return 0;
+    }
+    return 1;
+}
+
+void world_step(world *w, const world_inputs *in, double dt)
+{
+    w->n_events = 0;
+    if (!(dt > 0) || !isfinite(dt) || w->st.paused)
+        return;
+    static const world_inputs none;
+    if (!in)
+        in = &none;
+    world_state before;
+    memcpy(&before, &w->st, sizeof before);
+    const scenario *s = &w->def;
+    int n = sim_dyn_substeps(w, dt);
+    double h = dt / n, t0 = w->st.t;
+    int limit_hit[SIM_MAX_CRANES * SIM_MAX_AXES] = {0};
+    sim_kin k0, k1;
+    kin_compute(w, &k0, t0);
+    for (int i = 0; i < n; i++) {
+        actuate(w, in, h, limit_hit);
+        double t1 = t0 + (i + 1) * h;
+        kin_compute(w, &k1, t1);
+        for (int c = 0; c < s->n_cranes; c++)
+            for (int p = 0; p < s->cranes[c].n_tips; p++) {
+                k1.tipv[c][p] = v3scale(v3sub(k1.tip[c][p], k0.tip[c][p]), 1.0 / h);
+                k0.tipv[c][p] = k1.tipv[c][p];
+            }
+        sim_dyn_substep(w, &k0, &k1, h);
+        w->st.t = t1;
+        k0 = k1;
+    }
+    w->st.t = t0 + dt;
+    if (!state_finite(w)) {
+        /* Never let a non-finite number escape a step: undo it and bring the bodies to
+         * rest where they were. */
+        memcpy(&w->st, &before, sizeof before);
+        for (int b = 0; b < s->n_bodies; b++) {
+            w->st.body[b].v = v3(0, 0, 0);
+            w->st.body[b].w = v3(0, 0, 0);
+        }
+        w->st.faults++;
+        w->st.t = t0 + dt;
+    }
+    w->st.tick++;
+    for (int c = 0; c < s->n_cranes; c++)
+        for (int a = 0; a < s->cranes[c].n_axes; a++)
+            if (limit_hit[c * SIM_MAX_AXES + a])
+                sim_emit(w, EV_LIMIT_REACHED, s->cranes[c].id, s->cranes[c].axes[a].id, v3(0, 0, 0),
+                         w->st.crane[c].q[a]);
+    lmi_update(w, dt);
+    completion_update(w, dt);
+    sim_collide(w, &k1);
+}
+
+const sim_event *world_events(const world *w, int *n)
+{
+    if (n)
+        *n = w->n_events;
+    return w->events;
+}
+
+const scenario *world_scenario(const world *w)
+{
+    return &w->def;
+}
+
+const world_state *world_get_state(const world *w)
+{
+    return &w->st;
+}
+
+void world_set_state(world *w, const world_state *st)
+{
+    memcpy(&w->st, st, sizeof *st);
+}
+
+void world_set_wind(world *w, const wind_def *wind)
+{
+    if (!wind || !isfinite(wind->speed_mps) || !isfinite(wind->direction_rad) ||
+        !isfinite(wind->gust_amp_mps) || !isfinite(wind->gust_period_s) ||
+        !isfinite(wind->air_density))
+        return;
+    w->st.wind = *wind;
+}
+
+void world_set_heave_comp(world *w, heave_comp_mode mode, double lag_s)
+{
+    if (mode < HEAVE_COMP_OFF || mode > HEAVE_COMP_WINCH)
+        return;
+    w->st.heave_comp = mode;
+    if (isfinite(lag_s) && lag_s >= 0)
+        w->def.winch_comp_lag_s = lag_s;
+}
+
+void world_set_chart(world *w, int crane, int chart)
+{
+    if (crane < 0 || crane >= w->def.n_cranes || chart < 0 || chart >= w->def.cranes[crane].n_charts)
+        return;
+    w->st.crane[crane].chart = chart;
+}
+
+uint64_t world_hash(const world *w)
+{
+    /* FNV-1a over the state's bytes. The state is only ever written field by field or by
+     * memcpy into zeroed memory, so padding bytes are zero and the hash is stable. */
+    const unsigned char *p = (const unsigned char *)&w->st;
+    uint64_t h = 1469598103934665603ull;
+    for (size_t i = 0; i < sizeof w->st; i++) {
+        h ^= p[i];
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+xform world_crane_frame(const world *w, int crane, int k)
+{
+    return sim_frame(&w->def, crane, w->st.crane[crane].q, w->st.t, k);
+}
+
+vec3 world_tip_position(const world *w, int crane, int tip)
+{
+    return sim_tip(&w->def, crane, w->st.crane[crane].q, w->st.t, tip);
+}
+
+vec3 world_hook_position(const world *w, int crane)
+{
+    const scenario *s = &w->def;
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        if (rd->kind != ROPE_HOIST || rd->crane != crane)
+            continue;
+        if (rd->bottom.kind == END_BODY)
+            return w->st.body[rd->bottom.a].x;
+    }
+    if (s->cranes[crane].n_tips > 0)
+        return world_tip_position(w, crane, 0);
+    return s->cranes[crane].position;
+}

@@ -1,0 +1,24 @@
+# Every tests/unit/test_*.c and tests/validation/test_*.c is one cmocka program, registered
+# with CTest under its folder's label. Tests run from the source tree so they find data.
+function(crane_add_test_dir dir label)
+    file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/test_*.c)
+    foreach(src ${srcs})
+        get_filename_component(name ${src} NAME_WE)
+        add_executable(${name} ${src})
+        target_link_libraries(${name} PRIVATE common_core ${CMOCKA_LIBRARY})
+        crane_target_warnings(${name})
+        target_compile_definitions(${name} PRIVATE
+            CRANE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+            CRANE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+        add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+        set_tests_properties(${name} PROPERTIES LABELS "${label}" TIMEOUT 600)
+    endforeach()
+endfunction()
+
+crane_add_test_dir(unit unit)
+crane_add_test_dir(validation validation)
+
+# Benchmarks: built with the tests, run by `make bench`, never by ctest.
+add_executable(bench_step bench/bench_step.c)
+target_link_libraries(bench_step PRIVATE common_core)
+crane_target_warnings(bench_step)
