@@ -285,7 +285,9 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
                 double dn = sqrt(2.0 * ax->a_max * fmax(0.0, cs->q[a] - ax->q_min));
                 qd_new = fmax(-dn, fmin(up, qd_new));
             }
-            double qn = cs->q[a] + 0.5 * (qd + qd_new) * h;
+            /* Semi-implicit: the position follows the new rate, so a rate computed to reach
+             * a position (heave compensation) reaches it. */
+            double qn = cs->q[a] + qd_new * h;
             int lim = 0;
             if (qn >= ax->q_max) {
                 qn = ax->q_max;

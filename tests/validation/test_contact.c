@@ -1,0 +1,190 @@
+/*
+ * test_contact.c: contact, robustness and determinism.
+ *  - a load set on the ground comes to rest and stays within 1 mm for 60 s
+ *  - a load resting on a support is lifted off again by hoisting, and set down again
+ *  - rope length 0.3-300 m and load 50 kg-1,000 t stay stable at the default step
+ *    (no NaN, no energy growth)
+ *  - two runs of the same inputs give bit-identical state hashes; other inputs do not
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <stdlib.h>
+
+#include "../support/fixtures.h"
+
+static void test_a_load_set_on_the_ground_rests_within_1_mm_for_60_s(void **state)
+{
+    (void)state;
+    const double masses[] = {500, 4000, 40000};
+    for (int k = 0; k < 3; k++) {
+        scenario *s = calloc(1, sizeof *s);
+        fx_defaults(s);
+        s->ground_z = 0;
+        /* Dropped from 2 cm with a small tilt and a sideways nudge. */
+        int b = fx_body(s, BODY_LOAD, masses[k], v3(2.0, 1.0, 0.5), v3(0, 0, 0.52));
+        s->bodies[b].roll = 0.01;
+        world *w = world_create(s);
+        world_state st = *world_get_state(w);
+        st.body[b].v = v3(0.05, 0, 0);
+        world_set_state(w, &st);
+        world_inputs in = {0};
+        while (world_get_state(w)->t < 10.0)
+            world_step(w, &in, s->dt);
+        vec3 rest = world_get_state(w)->body[b].x;
+        double worst = 0;
+        while (world_get_state(w)->t < 70.0) {
+            world_step(w, &in, s->dt);
+            worst = fmax(worst, fx_dist(world_get_state(w)->body[b].x, rest));
+        }
+        printf("resting %.0f kg load: sink %.2f mm, moved %.4f mm over 60 s\n", masses[k],
+               1e3 * (0.5 - rest.z), 1e3 * worst);
+        assert_true(worst <= 1e-3);
+        assert_true(fabs(rest.z - 0.5) < 0.01);
+        world_destroy(w);
+        free(s);
+    }
+}
+
+static void test_a_resting_load_is_lifted_off_and_set_down_again(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    s->ground_z = 0;
+    s->sway_damping_ratio = 0.002;
+    int c = fx_tower_crane(s, 40, 20);
+    /* Truck bed: a support 1.2 m high. */
+    s->n_obstacles = 1;
+    obstacle_def *o = &s->obstacles[0];
+    snprintf(o->id, sizeof o->id, "truck");
+    o->kind = OBST_SUPPORT;
+    o->center = v3(0, 20, 0.6);
+    o->half = v3(3, 1.5, 0.6);
+    int b = fx_body(s, BODY_LOAD, 4000, v3(1.5, 0.6, 0.4), v3(0, 20, 1.6));
+    int h = fx_body(s, BODY_HOOK, 400, v3(0.3, 0, 0), v3(0, 20, 4.8));
+    vec3 tip = {0, 20, 40};
+    fx_hoist_rope(s, c, 2, h, v3(0, 0, 0), tip, fx_wire_ea(0.02));
+    for (int i = 0; i < 4; i++) {
+        vec3 corner = {(i & 1) ? 1.5 : -1.5, (i & 2) ? 0.6 : -0.6, 0.4};
+        int r = fx_rope(s, ROPE_SLING, fx_at(h, v3(0, 0, 0)), fx_at(b, corner), fx_wire_ea(0.02));
+        s->ropes[r].length0 = 3.3; /* a little slack while the load rests */
+    }
+    world *w = world_create(s);
+    world_inputs in = {0};
+    for (int i = 0; i < 240; i++)
+        world_step(w, &in, s->dt);
+    double z_rest = world_get_state(w)->body[b].x.z;
+    assert_true(world_get_state(w)->body[b].support_n > 0.9 * 4000 * s->gravity);
+    in.crane[c].lever[2] = -0.5; /* hoist up */
+    while (world_get_state(w)->t < 12.0)
+        world_step(w, &in, s->dt);
+    double z_up = world_get_state(w)->body[b].x.z;
+    assert_true(z_up > z_rest + 1.0);
+    assert_true(world_get_state(w)->body[b].support_n == 0);
+    in.crane[c].lever[2] = 0.5; /* lower */
+    while (world_get_state(w)->t < 30.0)
+        world_step(w, &in, s->dt);
+    in.crane[c].lever[2] = 0;
+    for (int i = 0; i < 480; i++)
+        world_step(w, &in, s->dt);
+    const world_state *ws = world_get_state(w);
+    printf("lift-off: rest z %.3f m, lifted to %.3f m, set down at %.3f m\n", z_rest, z_up,
+           ws->body[b].x.z);
+    assert_true(fabs(ws->body[b].x.z - z_rest) < 0.01);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_extreme_ropes_and_loads_stay_stable_at_the_default_step(void **state)
+{
+    (void)state;
+    const double lengths[] = {0.3, 3, 30, 300};
+    const double masses[] = {50, 5000, 1.0e6};
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 3; j++) {
+            double L = lengths[i], m = masses[j];
+            scenario *s = calloc(1, sizeof *s);
+            fx_defaults(s);
+            s->sway_damping_ratio = 0.002;
+            vec3 tip = {0, 0, 400};
+            int c = fx_fixed_crane(s, tip);
+            int b = fx_body(s, BODY_LOAD, m, v3(0.05, 0.05, 0.05),
+                            v3(L * sin(0.2), 0, 400 - L * cos(0.2)));
+            /* A rope sized for the load: working stress keeps the strain near 0.3 %. */
+            double ea = fmax(fx_wire_ea(0.012), m * s->gravity / 0.003);
+            int r = fx_hoist_rope(s, c, 0, b, v3(0, 0, 0), tip, ea);
+            s->ropes[r].damping_ratio = 0.05;
+            world *w = world_create(s);
+            world_inputs in = {0};
+            double e0 = world_energy(w), emax = e0;
+            double ref = m * s->gravity * L; /* energy scale of the swing */
+            double T = 2 * M_PI * sqrt(L / s->gravity);
+            double dur = fmin(60.0, 20 * T);
+            while (world_get_state(w)->t < dur) {
+                world_step(w, &in, s->dt);
+                emax = fmax(emax, world_energy(w));
+            }
+            const world_state *ws = world_get_state(w);
+            int finite = isfinite(ws->body[b].x.x) && isfinite(ws->body[b].v.z);
+            printf("L=%6.1f m  m=%9.0f kg: finite %d, faults %u, energy growth %.2e of mgL\n", L, m,
+                   finite, ws->faults, (emax - e0) / ref);
+            assert_true(finite);
+            assert_int_equal(ws->faults, 0);
+            assert_true((emax - e0) / ref <= 1e-4);
+            world_destroy(w);
+            free(s);
+        }
+}
+
+static uint64_t run_hash(double lever)
+{
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    s->ground_z = 0;
+    s->sway_damping_ratio = 0.002;
+    int c = fx_tower_crane(s, 40, 20);
+    int h = fx_body(s, BODY_HOOK, 400, v3(0.3, 0, 0), v3(0, 20, 20));
+    int b = fx_body(s, BODY_LOAD, 3000, v3(1.5, 0.6, 0.4), v3(0, 20, 16.6));
+    fx_hoist_rope(s, c, 2, h, v3(0, 0, 0), v3(0, 20, 40), fx_wire_ea(0.02));
+    for (int i = 0; i < 4; i++) {
+        vec3 corner = {(i & 1) ? 1.5 : -1.5, (i & 2) ? 0.6 : -0.6, 0.4};
+        fx_rope(s, ROPE_SLING, fx_at(h, v3(0, 0, 0)), fx_at(b, corner), fx_wire_ea(0.02));
+    }
+    world *w = world_create(s);
+    world_inputs in = {0};
+    for (int i = 0; i < 2400; i++) {
+        in.crane[c].lever[0] = lever * sin(i * 0.01);
+        in.crane[c].lever[1] = 0.5 * lever;
+        in.crane[c].lever[2] = i > 1200 ? 0.3 : -0.3;
+        world_step(w, &in, s->dt);
+    }
+    uint64_t hsh = world_hash(w);
+    world_destroy(w);
+    free(s);
+    return hsh;
+}
+
+static void test_the_same_inputs_give_bit_identical_state_hashes(void **state)
+{
+    (void)state;
+    uint64_t a = run_hash(0.8), b = run_hash(0.8), c = run_hash(0.8000001);
+    printf("hashes: %016llx %016llx, perturbed %016llx\n", (unsigned long long)a,
+           (unsigned long long)b, (unsigned long long)c);
+    assert_true(a == b);
+    assert_true(a != c);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_a_load_set_on_the_ground_rests_within_1_mm_for_60_s),
+        cmocka_unit_test(test_a_resting_load_is_lifted_off_and_set_down_again),
+        cmocka_unit_test(test_extreme_ropes_and_loads_stay_stable_at_the_default_step),
+        cmocka_unit_test(test_the_same_inputs_give_bit_identical_state_hashes),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
