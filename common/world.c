@@ -178,8 +178,8 @@ void world_reset(world *w)
         cs->radius_m = sim_crane_radius(s, c, cs->q, 0);
         cs->load_kg = lmi_measure(w, c);
         cs->capacity_pct = lmi_pct(w, c);
-        cs->warning = cs->capacity_pct >= LMI_WARN_PCT;
-        cs->cutout = cs->capacity_pct >= LMI_CUT_PCT;
+        /* Warning and cut-out start clear: an overload present at the start is reported
+         * by the first step like any other. */
     }
 }
 
