@@ -61,8 +61,16 @@ int sim_grid_build(sim_grid *g, const scenario *s)
     int cells = g->nx * g->ny;
     g->start = calloc((size_t)cells + 1, sizeof(int));
     g->stamp = calloc((size_t)n, sizeof(unsigned));
-    if (!g->start || !g->stamp)
+    g->cs = malloc(sizeof(double) * 2 * (size_t)n);
+    g->lo = malloc(sizeof(vec3) * (size_t)n);
+    g->hi = malloc(sizeof(vec3) * (size_t)n);
+    if (!g->start || !g->stamp || !g->cs || !g->lo || !g->hi)
         goto fail;
+    for (int i = 0; i < n; i++) {
+        g->cs[2 * i] = cos(s->obstacles[i].yaw);
+        g->cs[2 * i + 1] = sin(s->obstacles[i].yaw);
+        obstacle_aabb(&s->obstacles[i], &g->lo[i], &g->hi[i]);
+    }
     /* Two passes: count, then fill. */
     for (int pass = 0; pass < 2; pass++) {
         int *cursor = NULL;
@@ -104,6 +112,9 @@ void sim_grid_free(sim_grid *g)
     free(g->start);
     free(g->items);
     free(g->stamp);
+    free(g->cs);
+    free(g->lo);
+    free(g->hi);
     memset(g, 0, sizeof *g);
 }
 
@@ -111,6 +122,14 @@ void sim_grid_query(sim_grid *g, vec3 lo, vec3 hi, void (*fn)(int, void *), void
 {
     if (!g->start)
         return;
+    if (g->n_obst <= 16) {
+        /* A handful of obstacles: a straight scan of their boxes is cheaper than cells. */
+        for (int i = 0; i < g->n_obst; i++)
+            if (!(g->lo[i].x > hi.x || g->hi[i].x < lo.x || g->lo[i].y > hi.y ||
+                  g->hi[i].y < lo.y || g->lo[i].z > hi.z || g->hi[i].z < lo.z))
+                fn(i, ctx);
+        return;
+    }
     double fx0 = floor((lo.x - g->x0) / g->cell), fx1 = floor((hi.x - g->x0) / g->cell);
     double fy0 = floor((lo.y - g->y0) / g->cell), fy1 = floor((hi.y - g->y0) / g->cell);
     if (!(fx1 >= 0 && fy1 >= 0 && fx0 < g->nx && fy0 < g->ny))
@@ -129,15 +148,18 @@ void sim_grid_query(sim_grid *g, vec3 lo, vec3 hi, void (*fn)(int, void *), void
                 if (g->stamp[i] == g->stamp_now)
                     continue;
                 g->stamp[i] = g->stamp_now;
+                if (g->lo[i].x > hi.x || g->hi[i].x < lo.x || g->lo[i].y > hi.y ||
+                    g->hi[i].y < lo.y || g->lo[i].z > hi.z || g->hi[i].z < lo.z)
+                    continue;
                 fn(i, ctx);
             }
         }
 }
 
-static obb obb_of_obstacle(const obstacle_def *o)
+static obb obb_of_obstacle(const sim_grid *g, const obstacle_def *o, int i)
 {
     obb b;
-    double c = cos(o->yaw), s = sin(o->yaw);
+    double c = g->cs[2 * i], s = g->cs[2 * i + 1];
     b.c = o->center;
     b.ax[0] = v3(c, s, 0);
     b.ax[1] = v3(-s, c, 0);
@@ -166,14 +188,14 @@ static obb obb_of_body(const world *w, int i)
     return b;
 }
 
-static obb obb_of_part(const world *w, int c, int p, const double *q, double t)
+static obb obb_of_part(const world *w, int c, int p, const xform *frames)
 {
     const part_def *pd = &w->def.cranes[c].parts[p];
-    xform f = sim_frame(&w->def, c, q, t, pd->frame);
+    const xform *f = &frames[pd->frame + 1];
     obb b;
-    b.c = xapply(&f, pd->center);
+    b.c = xapply(f, pd->center);
     for (int k = 0; k < 3; k++)
-        b.ax[k] = xaxis(&f, k);
+        b.ax[k] = xaxis(f, k);
     b.h = pd->half;
     return b;
 }
@@ -184,10 +206,13 @@ static double obb_radius(const obb *b, vec3 axis)
            b->h.z * fabs(v3dot(b->ax[2], axis));
 }
 
-/* Separating-axis test over the 15 candidate axes. */
+/* Separating-axis test over the 15 candidate axes, after a bounding-sphere rejection. */
 static int obb_overlap(const obb *a, const obb *b)
 {
     vec3 d = v3sub(b->c, a->c);
+    double ra = v3len(a->h), rb = v3len(b->h);
+    if (v3dot(d, d) > (ra + rb) * (ra + rb))
+        return 0;
     vec3 axes[15];
     int n = 0;
     for (int i = 0; i < 3; i++) {
@@ -294,7 +319,7 @@ static void obst_visit(int i, void *ctx)
     const obstacle_def *o = &q->w->def.obstacles[i];
     if (q->structures_only && o->kind != OBST_STRUCTURE)
         return;
-    obb ob = obb_of_obstacle(o);
+    obb ob = obb_of_obstacle(&q->w->grid, o, i);
     if (!obb_overlap(&q->box, &ob))
         return;
     vec3 p1 = obb_closest(&ob, q->box.c);
@@ -332,13 +357,29 @@ void sim_collide(world *w, const sim_kin *k)
     obb parts[SIM_MAX_CRANES][SIM_MAX_PARTS];
     vec3 partv[SIM_MAX_CRANES][SIM_MAX_PARTS];
     for (int c = 0; c < s->n_cranes; c++) {
-        double qprev[SIM_MAX_AXES];
-        for (int a = 0; a < SIM_MAX_AXES; a++)
-            qprev[a] = st->crane[c].q[a] - st->crane[c].qd[a] * s->dt;
-        for (int p = 0; p < s->cranes[c].n_parts; p++) {
-            parts[c][p] = obb_of_part(w, c, p, st->crane[c].q, st->t);
-            obb prev = obb_of_part(w, c, p, qprev, st->t - s->dt);
-            partv[c][p] = v3scale(v3sub(parts[c][p].c, prev.c), 1.0 / s->dt);
+        xform f[SIM_MAX_AXES + 1];
+        sim_frames(s, c, st->crane[c].q, st->t, f);
+        for (int p = 0; p < s->cranes[c].n_parts; p++)
+            parts[c][p] = obb_of_part(w, c, p, f);
+        /* Part velocities (for impact speeds) only matter on a touch; estimate them from the
+         * axis rates: a backward difference over the step. */
+        int moving = 0;
+        for (int a = 0; a < s->cranes[c].n_axes; a++)
+            moving |= st->crane[c].qd[a] != 0;
+        moving |= s->cranes[c].on_deck && s->deck.enabled;
+        if (moving) {
+            double qprev[SIM_MAX_AXES];
+            for (int a = 0; a < SIM_MAX_AXES; a++)
+                qprev[a] = st->crane[c].q[a] - st->crane[c].qd[a] * s->dt;
+            xform fp[SIM_MAX_AXES + 1];
+            sim_frames(s, c, qprev, st->t - s->dt, fp);
+            for (int p = 0; p < s->cranes[c].n_parts; p++) {
+                obb prev = obb_of_part(w, c, p, fp);
+                partv[c][p] = v3scale(v3sub(parts[c][p].c, prev.c), 1.0 / s->dt);
+            }
+        } else {
+            for (int p = 0; p < s->cranes[c].n_parts; p++)
+                partv[c][p] = v3(0, 0, 0);
         }
     }
     for (int i = 0; i < s->n_bodies; i++) {

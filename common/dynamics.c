@@ -131,9 +131,9 @@ static int body_points(const world *w, int b, vec3 *pts, double *radius)
 
 /* Penetration of a sphere (radius r, r = 0 for a point) into an obstacle box: returns the
  * depth (> 0 when touching) and the outward normal. */
-static double obstacle_penetration(const obstacle_def *o, vec3 p, double r, vec3 *n)
+static double obstacle_penetration(const obstacle_def *o, double c, double s, vec3 p, double r,
+                                   vec3 *n)
 {
-    double c = cos(o->yaw), s = sin(o->yaw);
     vec3 d = v3sub(p, o->center);
     vec3 l = v3(c * d.x + s * d.y, -s * d.x + c * d.y, d.z);
     vec3 q = v3(fmax(-o->half.x, fmin(o->half.x, l.x)), fmax(-o->half.y, fmin(o->half.y, l.y)),
@@ -215,9 +215,10 @@ static void add_contacts(world *w, int b, const cand_list *cl, forces *F, int co
         if (gpen > best)
             best = gpen;
         for (int c = 0; c < cl->n; c++) {
-            const obstacle_def *o = &w->def.obstacles[cl->idx[c]];
+            int oi = cl->idx[c];
             vec3 on;
-            double pen = obstacle_penetration(o, p, radius, &on);
+            double pen = obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
+                                              w->grid.cs[2 * oi + 1], p, radius, &on);
             if (pen > best) {
                 best = pen;
                 n = on;
@@ -363,8 +364,19 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
     memset(&cs, 0, sizeof cs);
     for (int b = 0; b < s->n_bodies; b++)
         body_candidates(w, b, 0.5 + v3len(w->st.body[b].v) * h, &cs.cand[b]);
+    /* First same as last: the forces at the end of the previous substep are the forces
+     * at the start of this one (positions and tips are the same; only velocity-dependent
+     * terms lag by half a substep). They live in the state, so a restored state replays
+     * bit for bit. */
     forces F;
-    eval_forces(w, k0, w->st.t, &cs, &F, 0);
+    if (w->st.forces_valid) {
+        for (int b = 0; b < s->n_bodies; b++) {
+            F.f[b] = w->st.body[b].f;
+            F.tau[b] = w->st.body[b].tau;
+        }
+    } else {
+        eval_forces(w, k0, w->st.t, &cs, &F, 0);
+    }
     vec3 Lh[SIM_MAX_BODIES];
     for (int b = 0; b < s->n_bodies; b++) {
         body_state *bs = &w->st.body[b];
@@ -380,8 +392,11 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
         }
     }
     eval_forces(w, k1, w->st.t + h, &cs, &F, 1);
+    w->st.forces_valid = 1;
     for (int b = 0; b < s->n_bodies; b++) {
         body_state *bs = &w->st.body[b];
+        bs->f = F.f[b];
+        bs->tau = F.tau[b];
         bs->v = v3madd(bs->v, F.f[b], 0.5 * h * w->inv_mass[b]);
         if (is_load(w, b)) {
             vec3 L = v3madd(Lh[b], F.tau[b], 0.5 * h);
@@ -481,7 +496,9 @@ static double body_gap(world *w, int b)
         gap = fmin(gap, p.z - radius - w->def.ground_z);
         for (int c = 0; c < cl.n; c++) {
             vec3 n;
-            double pen = obstacle_penetration(&w->def.obstacles[cl.idx[c]], v3sub(p, v3(0, 0, 0.02)),
+            int oi = cl.idx[c];
+            double pen = obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
+                                              w->grid.cs[2 * oi + 1], v3sub(p, v3(0, 0, 0.02)),
                                               radius, &n);
             if (pen > 0)
                 gap = fmin(gap, 0.0);

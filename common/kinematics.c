@@ -28,35 +28,62 @@ xform sim_deck_xform(const scenario *s, double t)
     return xmul(&back, &b);
 }
 
-xform sim_frame(const scenario *s, int crane, const double *q, double t, int k)
+/* The crane's base frame on the site (and on the deck, if it stands on one). */
+static xform base_frame(const scenario *s, int crane, double t)
 {
     const crane_def *c = &s->cranes[crane];
-    xform place = xtrans(c->position);
-    xform yaw = xrotz(c->yaw);
-    xform off = xtrans(c->base_offset);
-    xform a = xmul(&place, &yaw);
-    xform base = xmul(&a, &off);
+    double cy = cos(c->yaw), sy = sin(c->yaw);
+    xform base = {{cy, -sy, 0, sy, cy, 0, 0, 0, 1}, {0, 0, 0}};
+    base.p = v3add(c->position, xrotv(&base, c->base_offset));
     if (c->on_deck) {
         xform deck = sim_deck_xform(s, t);
         base = xmul(&deck, &base);
     }
-    for (int i = 0; i <= k && i < c->n_axes; i++) {
+    return base;
+}
+
+/* One link of Craig's modified DH, RotX(alpha) TransX(a) RotZ(theta) TransZ(d), in closed
+ * form (one matrix instead of four products). */
+static xform dh_link(double a, double ca, double sa, double theta, double d)
+{
+    double ct = cos(theta), st = sin(theta);
+    xform t = {{ct, -st, 0, st * ca, ct * ca, -sa, st * sa, ct * sa, ca}, {a, -sa * d, ca * d}};
+    return t;
+}
+
+int sim_frames(const scenario *s, int crane, const double *q, double t, xform *out)
+{
+    const crane_def *c = &s->cranes[crane];
+    out[0] = base_frame(s, crane, t);
+    int n = 0;
+    for (int i = 0; i < c->n_axes; i++) {
         const axis_def *ax = &c->axes[i];
         if (ax->kind != AXIS_REVOLUTE && ax->kind != AXIS_PRISMATIC)
             break;
         double theta = ax->theta + (ax->kind == AXIS_REVOLUTE ? q[i] : 0.0);
         double d = ax->d + (ax->kind == AXIS_PRISMATIC ? q[i] : 0.0);
-        /* Craig's modified DH: RotX(alpha) TransX(a) RotZ(theta) TransZ(d). */
-        xform rx = xrotx(ax->alpha);
-        xform tx = xtrans(v3(ax->a, 0, 0));
-        xform rz = xrotz(theta);
-        xform tz = xtrans(v3(0, 0, d));
-        xform m1 = xmul(&rx, &tx);
-        xform m2 = xmul(&m1, &rz);
-        xform link = xmul(&m2, &tz);
-        base = xmul(&base, &link);
+        double ca = ax->trig_ready ? ax->cos_alpha : cos(ax->alpha);
+        double sa = ax->trig_ready ? ax->sin_alpha : sin(ax->alpha);
+        xform link = dh_link(ax->a, ca, sa, theta, d);
+        out[i + 1] = xmul(&out[i], &link);
+        n = i + 1;
     }
-    return base;
+    /* Frames past the chain (hoist, rotator) repeat the last one. */
+    for (int i = n; i < c->n_axes; i++)
+        out[i + 1] = out[n];
+    return n;
+}
+
+xform sim_frame(const scenario *s, int crane, const double *q, double t, int k)
+{
+    xform f[SIM_MAX_AXES + 1];
+    const crane_def *c = &s->cranes[crane];
+    if (k < 0) 
+        return base_frame(s, crane, t);
+    sim_frames(s, crane, q, t, f);
+    if (k >= c->n_axes)
+        k = c->n_axes - 1;
+    return f[k + 1];
 }
 
 vec3 sim_tip(const scenario *s, int crane, const double *q, double t, int tip)
@@ -71,9 +98,11 @@ double sim_crane_radius(const scenario *s, int crane, const double *q, double t)
     const crane_def *c = &s->cranes[crane];
     if (c->n_tips == 0)
         return 0;
-    xform f = sim_frame(s, crane, q, t, c->radius_axis);
-    vec3 z = xaxis(&f, 2);
-    vec3 d = v3sub(sim_tip(s, crane, q, t, 0), f.p);
+    xform f[SIM_MAX_AXES + 1];
+    sim_frames(s, crane, q, t, f);
+    const xform *ax = &f[c->radius_axis + 1];
+    vec3 z = xaxis(ax, 2);
+    vec3 d = v3sub(xapply(&f[c->tips[0].frame + 1], c->tips[0].offset), ax->p);
     vec3 radial = v3madd(d, z, -v3dot(d, z));
     return v3len(radial);
 }

@@ -116,6 +116,10 @@ typedef struct {
      * increasing direction. For a hoist, q is rope length, so hoisting up (negative rate)
      * increases the moment: moment_sign = -1. */
     int moment_sign;
+    /* cos and sin of alpha, filled by world_create() (trig_ready = 1) so the chain costs
+     * one sin/cos per revolute joint per evaluation; loaders leave them zero. */
+    double cos_alpha, sin_alpha;
+    int trig_ready;
 } axis_def;
 
 typedef enum {
@@ -233,6 +237,8 @@ typedef struct {
     double length0;        /* initial unstretched length (m) for slings and as a default */
     double ea_n;           /* axial stiffness E*A of one line (N) */
     double damping_ratio;  /* axial damping as a ratio of critical (seed 003 eq. 20) */
+    double damping_ns_per_m; /* axial damping coefficient of one line (N s/m, seed 002's
+                              * d = 4000); when > 0 it replaces damping_ratio (then 0) */
     double mbl_n;          /* minimum breaking load (N), 0 = unknown */
 } rope_def;
 
@@ -424,6 +430,7 @@ typedef struct {
     vec3 anchor[SIM_MAX_CONTACTS];
     int anchored[SIM_MAX_CONTACTS];
     double support_n;  /* total normal force from supports and ground last step (N) */
+    vec3 f, tau;       /* force and torque at the end of the last substep (reused) */
 } body_state;
 
 typedef struct {
@@ -451,6 +458,7 @@ typedef struct {
     double settle_t[SIM_MAX_TARGETS];
     int paused;
     uint32_t faults;   /* count of steps where a non-finite state was caught and undone */
+    int forces_valid;  /* body f/tau hold the forces at the current positions */
 } world_state;
 
 typedef struct world world;

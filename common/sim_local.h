@@ -184,6 +184,8 @@ typedef struct {
     int *items;
     int n_items;
     int n_obst;
+    double *cs;      /* per obstacle: cos and sin of its yaw */
+    vec3 *lo, *hi;   /* per obstacle: world bounding box */
     unsigned *stamp; /* per obstacle, for de-duplicating a query */
     unsigned stamp_now;
 } sim_grid;
@@ -213,6 +215,9 @@ struct world {
 /* kinematics.c */
 xform sim_deck_xform(const scenario *s, double t);
 xform sim_frame(const scenario *s, int crane, const double *q, double t, int k);
+/* All frames of a crane in one pass: out[0] is the base, out[k + 1] the frame after axis k
+ * (SIM_MAX_AXES + 1 entries). Returns the number of DH axes. */
+int sim_frames(const scenario *s, int crane, const double *q, double t, xform *out);
 vec3 sim_tip(const scenario *s, int crane, const double *q, double t, int tip);
 double sim_crane_radius(const scenario *s, int crane, const double *q, double t);
 /* Damped least-squares step: dq (n_axes, zero for non-DH axes) that moves tip by dp. */

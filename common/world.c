@@ -38,22 +38,23 @@ static void kin_compute(const world *w, sim_kin *k, double t)
     for (int c = 0; c < s->n_cranes; c++) {
         const crane_def *cd = &s->cranes[c];
         const crane_state *cs = &w->st.crane[c];
+        xform f[SIM_MAX_AXES + 1];
+        sim_frames(s, c, cs->q, t, f);
         /* Angular velocity of each DH frame: the sum of the revolute rates about their axes
          * (frame i's z axis is joint i's axis in the modified convention). */
         vec3 om[SIM_MAX_AXES + 1];
         vec3 acc = v3(0, 0, 0);
         om[0] = acc;
         for (int a = 0; a < cd->n_axes; a++) {
-            if (cd->axes[a].kind == AXIS_REVOLUTE && cs->qd[a] != 0) {
-                xform f = sim_frame(s, c, cs->q, t, a);
-                acc = v3madd(acc, xaxis(&f, 2), cs->qd[a]);
-            }
+            if (cd->axes[a].kind == AXIS_REVOLUTE)
+                acc = v3madd(acc, xaxis(&f[a + 1], 2), cs->qd[a]);
             om[a + 1] = acc;
         }
         for (int i = 0; i < cd->n_tips; i++) {
-            k->tip[c][i] = sim_tip(s, c, cs->q, t, i);
+            const tip_def *td = &cd->tips[i];
+            k->tip[c][i] = xapply(&f[td->frame + 1], td->offset);
             k->tipv[c][i] = v3(0, 0, 0);
-            k->tipw[c][i] = om[cd->tips[i].frame + 1];
+            k->tipw[c][i] = om[td->frame + 1];
         }
     }
 }
@@ -107,6 +108,13 @@ world *world_create(const scenario *s)
     if (!w)
         return NULL;
     memcpy(&w->def, s, sizeof *s);
+    for (int c = 0; c < w->def.n_cranes; c++)
+        for (int a = 0; a < w->def.cranes[c].n_axes; a++) {
+            axis_def *ax = &w->def.cranes[c].axes[a];
+            ax->cos_alpha = cos(ax->alpha);
+            ax->sin_alpha = sin(ax->alpha);
+            ax->trig_ready = 1;
+        }
     for (int b = 0; b < s->n_bodies; b++) {
         const body_def *bd = &s->bodies[b];
         w->inv_mass[b] = bd->mass_kg > 0 ? 1.0 / bd->mass_kg : 0;

@@ -22,3 +22,22 @@ crane_add_test_dir(validation validation)
 add_executable(bench_step bench/bench_step.c)
 target_link_libraries(bench_step PRIVATE common_core)
 crane_target_warnings(bench_step)
+
+# Fuzz targets (clang, -DCRANE_FUZZ=ON): every tests/fuzz/fuzz_*.c is a libFuzzer program.
+# CTest runs each briefly on its seed corpus (label fuzz); `make fuzz` runs them longer.
+if(CRANE_FUZZ)
+    file(GLOB fuzz_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_*.c)
+    foreach(src ${fuzz_srcs})
+        get_filename_component(name ${src} NAME_WE)
+        string(REPLACE "fuzz_" "" area ${name})
+        add_executable(${name} ${src})
+        target_link_libraries(${name} PRIVATE common_core)
+        target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+        crane_target_warnings(${name})
+        set(corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus-${name})
+        add_test(NAME ${name}
+                 COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
+                         sh -c "rm -rf '${corpus}' && mkdir -p '${corpus}' && cp -r '${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${area}/.' '${corpus}/' 2>/dev/null; exec '$<TARGET_FILE:${name}>' -max_total_time=20 -max_len=16384 '${corpus}'")
+        set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 120)
+    endforeach()
+endif()

@@ -1,0 +1,144 @@
+/*
+ * test_seeds.c: the shipped seed scenarios against the figures their papers give, each
+ * reference computed here from first principles.
+ *  - s3-wire-swing (seed 003): 10 t on a 25 mm wire, 4.59 m, released 2.0 m off centre:
+ *    tension between mg cos(th0) and mg (3 - 2 cos(th0)), i.e. 9.0 t and 12.0 t      +-1 %
+ *  - s2-gantry-travel (seed 002): tanh ramp 0 -> 0.25 m/s, peak acceleration
+ *    0.125 m/s^2 at t = 3 s; mean force in the hanging cable over 0-15 s = m g     +-1 %
+ *  - s4-lr1600-capacity (seed 004): 51.7 t at 35.1 m against 58.5 t -> 88.4 %     +-0.1
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <stdlib.h>
+
+#include "../support/fixtures.h"
+
+static world *load_world(const char *path, scenario **s_out)
+{
+    scenario *s = calloc(1, sizeof *s);
+    char err[512];
+    int rc = scenario_load_file(s, path, NULL, 0, NULL, err, sizeof err);
+    if (rc != 0)
+        printf("%s\n", err);
+    assert_int_equal(rc, 0);
+    world *w = world_create(s);
+    assert_non_null(w);
+    *s_out = s;
+    return w;
+}
+
+static void test_s3_wire_tension_swings_between_9_and_12_tonnes(void **state)
+{
+    (void)state;
+    scenario *s;
+    world *w = load_world("scenarios/s3-wire-swing.json", &s);
+    int r = scenario_find_rope(s, "wire");
+    int c = scenario_find_crane(s, "rig");
+    int b = scenario_find_body(s, "load");
+    assert_true(r >= 0 && c >= 0 && b >= 0);
+    /* The reference from the file's own geometry: offset and length at release. */
+    vec3 tip = world_tip_position(w, c, 0);
+    vec3 x0 = world_get_state(w)->body[b].x;
+    double L = fx_dist(tip, x0);
+    double off = sqrt((x0.x - tip.x) * (x0.x - tip.x) + (x0.y - tip.y) * (x0.y - tip.y));
+    double th0 = asin(off / L), m = s->bodies[b].mass_kg, g = s->gravity;
+    double tmin_ref = m * g * cos(th0), tmax_ref = m * g * (3 - 2 * cos(th0));
+    double tmin = INFINITY, tmax = 0;
+    world_inputs in = {0};
+    while (world_get_state(w)->t < 12.0) {
+        world_step(w, &in, s->dt);
+        double T = world_get_state(w)->rope[r].tension_n;
+        tmin = fmin(tmin, T);
+        tmax = fmax(tmax, T);
+    }
+    printf("s3: L %.3f m, th0 %.2f deg; tension %.3f..%.3f t, reference %.3f..%.3f t\n", L,
+           th0 * 180 / M_PI, tmin / g / 1000, tmax / g / 1000, tmin_ref / g / 1000,
+           tmax_ref / g / 1000);
+    assert_true(fabs(tmin - tmin_ref) <= 0.01 * tmin_ref);
+    assert_true(fabs(tmax - tmax_ref) <= 0.01 * tmax_ref);
+    /* Seed 003 reports 9 t to 12 t. */
+    assert_true(fabs(tmin / g / 1000 - 9.0) <= 0.09);
+    assert_true(fabs(tmax / g / 1000 - 12.0) <= 0.12);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_s2_gantry_ramp_and_mean_hanging_cable_force(void **state)
+{
+    (void)state;
+    scenario *s;
+    world *w = load_world("scenarios/s2-gantry-travel.json", &s);
+    int c = scenario_find_crane(s, "G");
+    int ax = scenario_find_axis(&s->cranes[c], "travel");
+    int r = scenario_find_rope(s, "hanging");
+    int b = scenario_find_body(s, "load");
+    assert_true(c >= 0 && ax >= 0 && r >= 0 && b >= 0);
+    world_inputs in = {0};
+    double peak = 0, t_peak = 0, sum = 0, prev_v = 0;
+    long n = 0;
+    while (world_get_state(w)->t < 15.0 - 1e-9) {
+        world_step(w, &in, s->dt);
+        const world_state *st = world_get_state(w);
+        double v = st->crane[c].qd[ax];
+        double a = (v - prev_v) / s->dt;
+        prev_v = v;
+        if (a > peak) {
+            peak = a;
+            t_peak = st->t;
+        }
+        sum += st->rope[r].tension_n;
+        n++;
+    }
+    double v_end = world_get_state(w)->crane[c].qd[ax];
+    double mean = sum / (double)n, ref = s->bodies[b].mass_kg * s->gravity;
+    printf("s2: v(15 s) %.4f m/s, peak acceleration %.4f m/s^2 at %.3f s, mean hanging force "
+           "%.1f N (m g = %.1f N, %.2f %%)\n",
+           v_end, peak, t_peak, mean, ref, 100 * (mean - ref) / ref);
+    assert_true(fabs(v_end - 0.25) <= 0.0025);
+    assert_true(fabs(peak - 0.125) <= 0.00125);
+    assert_true(fabs(t_peak - 3.0) <= 0.05);
+    assert_true(fabs(mean - ref) <= 0.01 * ref);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_s4_lr1600_capacity_is_88_4_percent(void **state)
+{
+    (void)state;
+    scenario *s;
+    world *w = load_world("scenarios/s4-lr1600-capacity.json", &s);
+    int c = scenario_find_crane(s, "LR1600");
+    assert_true(c >= 0);
+    world_inputs in = {0};
+    while (world_get_state(w)->t < 2.0)
+        world_step(w, &in, s->dt);
+    const crane_state *cs = &world_get_state(w)->crane[c];
+    /* Reference from seed 004 eq. 3 with the scenario's own masses and the chart row. */
+    double total = s->cranes[c].additional_mass_kg;
+    for (int b = 0; b < s->n_bodies; b++)
+        total += s->bodies[b].mass_kg;
+    double chart = sim_chart_capacity(&s->cranes[c], cs->radius_m);
+    printf("s4: radius %.2f m, total %.0f kg, chart %.0f kg, LMI load %.0f kg, capacity %.2f %% "
+           "(eq. 3: %.2f %%)\n",
+           cs->radius_m, total, chart, cs->load_kg, cs->capacity_pct, 100 * total / chart);
+    assert_true(fabs(cs->radius_m - 35.1) <= 0.05);
+    assert_true(fabs(total - 51700) <= 50.0); /* 114,017 lb = 51,717 kg */
+    assert_true(fabs(chart - 58500) <= 1.0);
+    assert_true(fabs(cs->capacity_pct - 88.4) <= 0.1);
+    world_destroy(w);
+    free(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_s3_wire_tension_swings_between_9_and_12_tonnes),
+        cmocka_unit_test(test_s2_gantry_ramp_and_mean_hanging_cable_force),
+        cmocka_unit_test(test_s4_lr1600_capacity_is_88_4_percent),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
