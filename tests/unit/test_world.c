@@ -235,9 +235,56 @@ static void test_a_load_set_on_its_target_completes_once(void **state)
     free(s);
 }
 
+
+static void test_tower_forward_kinematics_matches_seed000_eq4(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    int c = fx_tower_crane(s, 0, 0); /* frame {0} at the top of the tower, as in seed 000 */
+    const double th1s[] = {0, 0.7, -2.1, 3.0}, d2s[] = {5, 17.5, 42, 60};
+    for (int i = 0; i < 4; i++) {
+        double q[SIM_MAX_AXES] = {th1s[i], d2s[i], 0};
+        xform f = sim_crane_frame_at(s, c, q, 0, 1);
+        /* eq. 4 with d3 = 0: P = [-d2 s1, d2 c1, 0] */
+        assert_true(fabs(f.p.x - (-d2s[i] * sin(th1s[i]))) < 1e-9);
+        assert_true(fabs(f.p.y - d2s[i] * cos(th1s[i])) < 1e-9);
+        assert_true(fabs(f.p.z) < 1e-9);
+    }
+    free(s);
+}
+
+static void test_inverse_kinematics_puts_the_tip_on_the_target(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    int c = fx_tower_crane(s, 45, 20);
+    s->cranes[c].axes[1].q_min = 3;
+    s->cranes[c].axes[1].q_max = 60;
+    world *w = world_create(s);
+    vec3 targets[3] = {{-20, 15, 45}, {30, -30, 45}, {0, -55, 45}};
+    for (int i = 0; i < 3; i++) {
+        double q[SIM_MAX_AXES] = {0};
+        assert_int_equal(world_crane_ik(w, c, 0, targets[i], 1e-6, q), 0);
+        xform f = sim_crane_frame_at(s, c, q, 0, 1);
+        assert_true(fx_dist(f.p, targets[i]) < 1e-6);
+        /* The radius is the target's distance from the mast. */
+        assert_true(fabs(q[1] - sqrt(targets[i].x * targets[i].x + targets[i].y * targets[i].y)) < 1e-6);
+    }
+    /* Out of reach: refused, best effort at the limit. */
+    double q[SIM_MAX_AXES] = {0};
+    assert_int_equal(world_crane_ik(w, c, 0, v3(0, 80, 45), 1e-3, q), SIM_EINVAL);
+    assert_true(fabs(q[1] - 60) < 1e-9);
+    world_destroy(w);
+    free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_tower_forward_kinematics_matches_seed000_eq4),
+        cmocka_unit_test(test_inverse_kinematics_puts_the_tip_on_the_target),
         cmocka_unit_test(test_chart_uses_the_next_longer_radius),
         cmocka_unit_test(test_capacity_percent_is_the_suspended_weight_over_the_chart),
         cmocka_unit_test(test_cutout_blocks_trolley_out_and_hoist_up_but_lets_trolley_in),

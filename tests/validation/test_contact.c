@@ -1,6 +1,7 @@
 /*
  * test_contact.c: contact, robustness and determinism.
  *  - a load set on the ground comes to rest and stays within 1 mm for 60 s
+ *  - a load sliding on the ground at v0 stops after v0^2 / (2 mu g) (Coulomb)  +-3 %
  *  - a load resting on a support is lifted off again by hoisting, and set down again
  *  - rope length 0.3-300 m and load 50 kg-1,000 t stay stable at the default step
  *    (no NaN, no energy growth)
@@ -178,10 +179,45 @@ static void test_the_same_inputs_give_bit_identical_state_hashes(void **state)
     assert_true(a != c);
 }
 
+
+static void test_a_sliding_load_stops_after_v2_over_2_mu_g(void **state)
+{
+    (void)state;
+    const double v0s[] = {1.0, 2.0}, mus[] = {0.3, 0.5};
+    for (int k = 0; k < 2; k++) {
+        scenario *s = calloc(1, sizeof *s);
+        fx_defaults(s);
+        s->ground_z = 0;
+        s->ground_friction = 1.0;
+        s->wind.air_density = 0;
+        int b = fx_body(s, BODY_LOAD, 3000, v3(1.0, 1.0, 0.25), v3(0, 0, 0.25 - 3000 * 9.80665 / (3000 * 3600.0)));
+        s->bodies[b].friction = mus[k];
+        world *w = world_create(s);
+        world_inputs in = {0};
+        for (int i = 0; i < 480; i++)
+            world_step(w, &in, s->dt);
+        world_state st = *world_get_state(w);
+        double x0 = st.body[b].x.x;
+        st.body[b].v = v3(v0s[k], 0, 0);
+        world_set_state(w, &st);
+        for (int i = 0; i < 240 * 5; i++)
+            world_step(w, &in, s->dt);
+        double dist = world_get_state(w)->body[b].x.x - x0;
+        double ref = v0s[k] * v0s[k] / (2 * mus[k] * s->gravity);
+        printf("slide v0=%.1f m/s mu=%.1f: %.4f m, v^2/(2 mu g) %.4f m, err %.2f %%\n", v0s[k], mus[k], dist,
+               ref, 100 * fabs(dist - ref) / ref);
+        assert_true(fabs(dist - ref) <= 0.03 * ref);
+        assert_true(fabs(world_get_state(w)->body[b].v.x) < 1e-3);
+        world_destroy(w);
+        free(s);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_a_load_set_on_the_ground_rests_within_1_mm_for_60_s),
+        cmocka_unit_test(test_a_sliding_load_stops_after_v2_over_2_mu_g),
         cmocka_unit_test(test_a_resting_load_is_lifted_off_and_set_down_again),
         cmocka_unit_test(test_extreme_ropes_and_loads_stay_stable_at_the_default_step),
         cmocka_unit_test(test_the_same_inputs_give_bit_identical_state_hashes),

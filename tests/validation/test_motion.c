@@ -2,6 +2,7 @@
  * test_motion.c: the suspended load under crane motion, against closed forms.
  *  - steady trolley acceleration a: mean sway angle atan(a/g)                    +-1 %
  *  - steady slewing at omega, load radius r: cone angle with tan = omega^2 r / g  +-1 %
+ *  - steady wind: deflection atan(drag / weight), drag = 0.5 rho Cd A v^2           +-1 %
  *  - heave compensation (seed 003 eq. 24-27, 1 m / 10 s wave): by crane the tip stays
  *    within 1 mm of still; by winch with a 0.1 s lag the load stays within 0.15 m
  */
@@ -217,11 +218,52 @@ static void test_winch_heave_compensation_with_lag_keeps_the_load_within_15_cm(v
     free(s);
 }
 
+
+static void test_steady_wind_deflects_a_hanging_load_by_atan_drag_over_weight(void **state)
+{
+    (void)state;
+    const double speeds[] = {10, 20};
+    for (int k = 0; k < 2; k++) {
+        scenario *s = calloc(1, sizeof *s);
+        fx_defaults(s);
+        s->sway_damping_ratio = 0.2;
+        s->wind.speed_mps = speeds[k];
+        s->wind.direction_rad = M_PI / 2; /* blowing towards +y */
+        vec3 tip = {0, 0, 60};
+        int c = fx_fixed_crane(s, tip);
+        /* A 4 m x 2 m x 2 m panel, 2 t: drag area across +y is 4 m x 2 m. */
+        int b = fx_body(s, BODY_LOAD, 2000, v3(2.0, 1.0, 1.0), v3(0, 0, 40));
+        s->bodies[b].drag_cd = 1.2;
+        fx_hoist_rope(s, c, 0, b, v3(0, 0, 0), tip, fx_wire_ea(0.02));
+        world *w = world_create(s);
+        world_inputs in = {0};
+        double sum = 0;
+        int n = 0;
+        while (world_get_state(w)->t < 90.0) {
+            world_step(w, &in, s->dt);
+            if (world_get_state(w)->t > 60.0) {
+                vec3 d;
+                rope_angle(w, c, b, &d);
+                sum += atan2(-d.y, d.z);
+                n++;
+            }
+        }
+        double drag = 0.5 * s->wind.air_density * 1.2 * (4.0 * 2.0) * speeds[k] * speeds[k];
+        double ref = atan(drag / (2000 * s->gravity)), got = sum / n;
+        printf("wind %.0f m/s: deflection %.5f rad, atan(D/mg) %.5f rad, err %.3f %%\n", speeds[k], got,
+               ref, 100 * fabs(got - ref) / ref);
+        assert_true(fabs(got - ref) <= 0.01 * ref);
+        world_destroy(w);
+        free(s);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_steady_trolley_acceleration_gives_mean_sway_atan_a_over_g),
         cmocka_unit_test(test_steady_slewing_gives_the_conical_pendulum_angle),
+        cmocka_unit_test(test_steady_wind_deflects_a_hanging_load_by_atan_drag_over_weight),
         cmocka_unit_test(test_crane_heave_compensation_keeps_the_tip_within_1_mm),
         cmocka_unit_test(test_winch_heave_compensation_with_lag_keeps_the_load_within_15_cm),
     };

@@ -1,0 +1,585 @@
+/*
+ * test_scenario.c: the scenario loader (common/scenario.c). Every shipped scenario loads
+ * with the numbers the seeds call for; every file in tests/data/bad/ is refused with its
+ * file name and JSON path; --set overrides, limits and chart look-ups. Runs from the
+ * repository root (CTest sets the working directory).
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "sim.h"
+
+#include <dirent.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+
+static scenario *new_scenario(void)
+{
+    scenario *s = calloc(1, sizeof *s);
+    assert_non_null(s);
+    return s;
+}
+
+/* Loads a file that must load; prints the loader's message when it does not. */
+static scenario *load_ok(const char *path, const char *const *ov, int n_ov)
+{
+    scenario *s = new_scenario();
+    char err[512];
+    int rc = scenario_load_file(s, path, ov, n_ov, NULL, err, sizeof err);
+    if (rc != 0)
+        print_error("%s\n", err);
+    assert_int_equal(rc, 0);
+    return s;
+}
+
+static int ends_with(const char *s, const char *suffix)
+{
+    size_t a = strlen(s), b = strlen(suffix);
+    return a >= b && strcmp(s + a - b, suffix) == 0;
+}
+
+static void test_every_shipped_scenario_loads(void **state)
+{
+    (void)state;
+    DIR *d = opendir("scenarios");
+    struct dirent *e;
+    int n = 0;
+    assert_non_null(d);
+    while ((e = readdir(d)) != NULL) {
+        char path[512], err[512];
+        char *json = NULL;
+        if (!ends_with(e->d_name, ".json"))
+            continue;
+        snprintf(path, sizeof path, "scenarios/%s", e->d_name);
+        scenario *s = new_scenario();
+        int rc = scenario_load_file(s, path, NULL, 0, &json, err, sizeof err);
+        if (rc != 0)
+            print_error("%s\n", err);
+        assert_int_equal(rc, 0);
+        assert_non_null(json);
+        assert_true(s->n_cranes >= 1);
+        assert_true(s->dt > 0);
+        free(json);
+        free(s);
+        n++;
+    }
+    closedir(d);
+    assert_true(n >= 6);
+}
+
+/* Each bad file, the code it must fail with and the JSON path (or line:column) that the
+ * message must name. Every .json in tests/data/bad/ must be listed here. */
+static const struct {
+    const char *file;
+    int code;
+    const char *where;
+} BAD[] = {
+    {"unknown-key.json", SIM_ESCHEMA, ": /ropes/1/lenght_m: unknown key 'lenght_m'"},
+    {"wrong-type.json", SIM_ESCHEMA, ": /cranes/0/definition/axes/1/v_max: expected a number"},
+    {"negative-mass.json", SIM_ESCHEMA, ": /loads/0/mass_kg: must be > 0"},
+    {"huge-number.json", SIM_ESCHEMA, ": /loads/0/mass_kg: not a finite number"},
+    {"missing-field.json", SIM_ESCHEMA, ": /loads/0/size: missing required field"},
+    {"bad-crane-ref.json", SIM_ESCHEMA, ": /hooks/0/crane: no crane 'C9'"},
+    {"duplicate-id.json", SIM_ESCHEMA, ": /loads/1/id: duplicate id 'box'"},
+    {"unsorted-chart.json", SIM_ESCHEMA, ": /cranes/0/definition/charts/0/rows/2: "},
+    {"too-many-obstacles.json", SIM_ELIMIT, ": /obstacles: 2049 entries"},
+    {"too-many-cranes.json", SIM_ELIMIT, ": /cranes: 5 entries"},
+    {"malformed.json", SIM_EPARSE, "malformed.json:126:4: malformed JSON"},
+    {"bad-definition-path.json", SIM_EIO, ": /cranes/0/definition: cannot open"},
+    {"axis-order.json", SIM_ESCHEMA, ": /cranes/0/definition/axes/2/kind: "},
+    {"initial-outside-limits.json", SIM_ESCHEMA, ": /cranes/0/axes/trolley: 25 is outside"},
+    {"rope-bottom-on-a-tip.json", SIM_ESCHEMA, ": /ropes/0/bottom: "},
+    {"target-on-a-hook.json", SIM_ESCHEMA, ": /targets/0/load: 'hook' is a hook block"},
+    {"id-too-long.json", SIM_ELIMIT, ": /loads/0/id: longer than 31 characters"},
+    {"part-on-hoist-frame.json", SIM_ESCHEMA, ": /cranes/0/definition/parts/0/frame: "},
+    {"on-deck-without-deck.json", SIM_ESCHEMA, ": /cranes/0/on_deck: "},
+    {"two-stiffnesses.json", SIM_ESCHEMA, ": /ropes/1: give exactly one of"},
+    {"rope-too-short.json", SIM_ESCHEMA, ": /ropes/1/length_m: the ends are 2.000 m apart"},
+    {"unknown-chart.json", SIM_ESCHEMA, ": /cranes/0/chart: no chart 'superlift'"},
+};
+
+static void test_each_bad_file_is_refused_with_its_file_and_path(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    for (size_t i = 0; i < sizeof BAD / sizeof BAD[0]; i++) {
+        char path[512], err[512];
+        char *json = (char *)"untouched";
+        snprintf(path, sizeof path, "tests/data/bad/%s", BAD[i].file);
+        int rc = scenario_load_file(s, path, NULL, 0, &json, err, sizeof err);
+        if (rc != BAD[i].code || !strstr(err, path) || !strstr(err, BAD[i].where))
+            print_error("%s: rc %d, message \"%s\", expected \"%s\"\n", path, rc, err,
+                        BAD[i].where);
+        assert_int_equal(rc, BAD[i].code);
+        assert_non_null(strstr(err, path));
+        assert_non_null(strstr(err, BAD[i].where));
+        assert_null(json); /* nothing handed out on failure */
+    }
+    free(s);
+}
+
+static void test_every_bad_file_has_an_entry_in_the_table(void **state)
+{
+    (void)state;
+    DIR *d = opendir("tests/data/bad");
+    struct dirent *e;
+    int n = 0;
+    assert_non_null(d);
+    while ((e = readdir(d)) != NULL) {
+        int found = 0;
+        if (!ends_with(e->d_name, ".json"))
+            continue;
+        for (size_t i = 0; i < sizeof BAD / sizeof BAD[0]; i++)
+            found |= strcmp(BAD[i].file, e->d_name) == 0;
+        if (!found)
+            print_error("tests/data/bad/%s has no entry in BAD[]\n", e->d_name);
+        assert_true(found);
+        n++;
+    }
+    closedir(d);
+    assert_int_equal(n, (int)(sizeof BAD / sizeof BAD[0]));
+}
+
+/* A small, complete scenario in memory with an inline crane definition. */
+static const char MINI[] =
+    "{\"name\": \"mini\",\n"
+    " \"cranes\": [{\"id\": \"C\", \"position\": [0, 0, 0], \"definition\": {\n"
+    "   \"model\": \"post\", \"family\": \"tower\", \"base_offset\": [0, 0, 10],\n"
+    "   \"axes\": [{\"id\": \"slew\", \"kind\": \"revolute\", \"dh\": {}, \"min\": -90,\n"
+    "              \"max\": 90, \"v_max\": 6, \"a_max\": 3, \"initial\": 30},\n"
+    "            {\"id\": \"hoist\", \"kind\": \"hoist\", \"min\": 1, \"max\": 9,\n"
+    "             \"v_max\": 1, \"a_max\": 1}],\n"
+    "   \"tips\": [{\"id\": \"t\", \"frame\": \"base\", \"offset\": [0, 0, 0]}],\n"
+    "   \"charts\": [{\"id\": \"main\", \"rows\": [[5, 3000], [10, 2000], [15, 1000]]}]}}],\n"
+    " \"loads\": [{\"id\": \"L\", \"mass_kg\": 1000, \"size\": [2, 1, 0.5],\n"
+    "            \"position\": [0, 0, 6], \"yaw_deg\": 90}],\n"
+    " \"ropes\": [{\"id\": \"r\", \"kind\": \"hoist\", \"top\": {\"crane\": \"C\", \"tip\": "
+    "\"t\"},\n"
+    "            \"bottom\": {\"body\": \"L\"}, \"hoist\": \"hoist\", \"ea_n\": 1e7}]\n"
+    "}\n";
+
+static int load_mini(scenario *s, const char *text, const char *const *ov, int n_ov, char *err,
+                     size_t errlen)
+{
+    return scenario_load_string(s, text, strlen(text), "mini.json", NULL, ov, n_ov, NULL, err,
+                                errlen);
+}
+
+/* Replaces the first occurrence of `from` in MINI by `to`. */
+static char *mini_with(const char *from, const char *to)
+{
+    const char *at = strstr(MINI, from);
+    assert_non_null(at);
+    size_t n = strlen(MINI) - strlen(from) + strlen(to) + 1;
+    char *t = malloc(n);
+    assert_non_null(t);
+    snprintf(t, n, "%.*s%s%s", (int)(at - MINI), MINI, to, at + strlen(from));
+    return t;
+}
+
+static void test_a_small_scenario_fills_the_struct_in_si_units(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[256];
+    assert_int_equal(load_mini(s, MINI, NULL, 0, err, sizeof err), 0);
+    assert_string_equal(s->name, "mini");
+    assert_true(fabs(s->dt - 1.0 / 240.0) < 1e-15);
+    assert_true(fabs(s->gravity - 9.80665) < 1e-15);
+    assert_true(fabs(s->sway_damping_ratio - 0.002) < 1e-15);
+    assert_int_equal(s->prestretch, 1);
+    const crane_def *c = &s->cranes[0];
+    assert_int_equal(c->n_axes, 2);
+    assert_true(fabs(c->axes[0].q0 - 30 * PI / 180) < 1e-12);  /* degrees in, radians out */
+    assert_true(fabs(c->axes[0].v_max - 6 * PI / 180) < 1e-12);
+    assert_true(fabs(c->axes[0].q_min + PI / 2) < 1e-12);
+    assert_true(fabs(c->axes[1].q0 - 4.0) < 1e-12); /* hoist = rope length 10 - 6 */
+    assert_int_equal(c->axes[1].moment_sign, -1);
+    assert_int_equal(c->radius_axis, -1);
+    assert_true(fabs(s->bodies[0].yaw - PI / 2) < 1e-12);
+    /* Solid box inertia: m/12 (b^2 + c^2). */
+    assert_true(fabs(s->bodies[0].inertia.x - 1000.0 / 12 * (1 + 0.25)) < 1e-9);
+    assert_true(fabs(s->bodies[0].half.x - 1.0) < 1e-12);
+    assert_true(fabs(s->ropes[0].length0 - 4.0) < 1e-12);
+    assert_true(fabs(s->ropes[0].damping_ratio - 0.05) < 1e-15);
+    assert_int_equal(s->ropes[0].falls, 1);
+    assert_int_equal(s->ropes[0].crane, 0);
+    assert_int_equal(s->ropes[0].hoist_axis, 1);
+    assert_true(fabs(s->wind.air_density - 1.225) < 1e-15);
+    free(s);
+}
+
+static void test_unknown_key_is_refused_with_its_path(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[256];
+    char *t = mini_with("\"ea_n\": 1e7", "\"ea_n\": 1e7, \"lenght\": 3");
+    assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_ESCHEMA);
+    assert_string_equal(err, "mini.json: /ropes/0/lenght: unknown key 'lenght'");
+    free(t);
+    t = mini_with("\"ea_n\": 1e7", "\"ea_n\": 1e7, \"lenght_m\": 3");
+    assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "unknown key 'lenght_m' (did you mean 'length_m'?)"));
+    free(t);
+    t = mini_with("\"model\": \"post\"", "\"model\": \"post\", \"modle\": 1");
+    assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "mini.json: /cranes/0/definition/modle: unknown key"));
+    free(t);
+    free(s);
+}
+
+static void test_a_duplicated_key_is_refused_not_silently_dropped(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[256];
+    char *t = mini_with("\"mass_kg\": 1000", "\"mass_kg\": 1000, \"mass_kg\": 2000");
+    assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "/loads/0/mass_kg: duplicate key"));
+    free(t);
+    free(s);
+}
+
+static void test_malformed_json_reports_line_and_column(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[256];
+    /* Line 10 of MINI holds the load; drop the comma after its mass. */
+    char *t = mini_with("\"mass_kg\": 1000,", "\"mass_kg\": 1000");
+    assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_EPARSE);
+    assert_non_null(strstr(err, "mini.json:10:"));
+    free(t);
+    const char *trunc = "{\"name\": \"x\",\n \"cranes\": [";
+    assert_int_equal(scenario_load_string(s, trunc, strlen(trunc), "t.json", NULL, NULL, 0, NULL,
+                                          err, sizeof err),
+                     SIM_EPARSE);
+    assert_non_null(strstr(err, "t.json:2:"));
+    free(s);
+}
+
+static void test_text_is_read_by_length_and_a_nul_byte_is_refused(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[256];
+    size_t n = strlen(MINI);
+    char *t = malloc(n + 8);
+    assert_non_null(t);
+    memcpy(t, MINI, n);
+    memcpy(t + n, "garbage", 8); /* beyond len: must not be read */
+    assert_int_equal(scenario_load_string(s, t, n, "m", NULL, NULL, 0, NULL, err, sizeof err), 0);
+    t[20] = '\0';
+    assert_int_equal(scenario_load_string(s, t, n, "m", NULL, NULL, 0, NULL, err, sizeof err),
+                     SIM_EPARSE);
+    assert_non_null(strstr(err, "NUL byte at byte offset 20"));
+    free(t);
+    free(s);
+}
+
+static void test_set_overrides_change_values_before_validation(void **state)
+{
+    (void)state;
+    const char *ov[] = {"/physics/dt=0.002", "/cranes/0/position/0=5.5",
+                        "/cranes/0/definition/axes/1/v_max=0.75", "/cranes/0/chart=main",
+                        "/wind/speed_mps=12", "/physics/prestretch=false"};
+    scenario *s = load_ok("scenarios/s0-tower-lift.json", ov, 6);
+    assert_true(fabs(s->dt - 0.002) < 1e-15);
+    assert_true(fabs(s->cranes[0].position.x - 5.5) < 1e-15);
+    assert_true(fabs(s->cranes[0].axes[1].v_max - 0.75) < 1e-15);
+    assert_true(fabs(s->wind.speed_mps - 12) < 1e-15);
+    assert_int_equal(s->prestretch, 0);
+    free(s);
+}
+
+static void test_set_override_can_create_a_known_missing_key(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[256];
+    const char *ov[] = {"/deck/heave_amp_m=0.5", "/cranes/0/on_deck=true"};
+    assert_int_equal(load_mini(s, MINI, ov, 2, err, sizeof err), 0);
+    assert_int_equal(s->deck.enabled, 1);
+    assert_true(fabs(s->deck.heave_amp_m - 0.5) < 1e-15);
+    assert_int_equal(s->cranes[0].on_deck, 1);
+    free(s);
+}
+
+static void test_bad_set_overrides_are_refused_with_the_override_text(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[256];
+    const char *bad_index[] = {"/cranes/3/position/0=1"};
+    assert_int_equal(load_mini(s, MINI, bad_index, 1, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "/cranes/3"));
+    assert_non_null(strstr(err, "override '/cranes/3/position/0=1'"));
+
+    const char *unknown[] = {"/physics/dtt=0.01"};
+    assert_int_equal(load_mini(s, MINI, unknown, 1, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "/physics/dtt"));
+    assert_non_null(strstr(err, "unknown key 'dtt'"));
+
+    const char *no_eq[] = {"/physics/dt"};
+    assert_int_equal(load_mini(s, MINI, no_eq, 1, err, sizeof err), SIM_EINVAL);
+    assert_non_null(strstr(err, "override '/physics/dt'"));
+
+    const char *through_number[] = {"/loads/0/mass_kg/x=1"};
+    assert_int_equal(load_mini(s, MINI, through_number, 1, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "/loads/0/mass_kg"));
+
+    /* A known key in the wrong object passes the override and is caught by validation. */
+    const char *wrong_place[] = {"/physics/mass_kg=3"};
+    assert_int_equal(load_mini(s, MINI, wrong_place, 1, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "/physics/mass_kg: unknown key"));
+
+    /* A bare word is a string; a string where a number belongs is a type error. */
+    const char *word[] = {"/physics/dt=fast"};
+    assert_int_equal(load_mini(s, MINI, word, 1, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "/physics/dt: expected a number"));
+    free(s);
+}
+
+static void test_override_can_swap_a_definition_for_a_file(void **state)
+{
+    (void)state;
+    const char *ov[] = {"/cranes/0/definition=\"../data/cranes/mobile.json\"",
+                        "/cranes/1/definition=\"../data/cranes/mobile.json\""};
+    /* s1 already uses mobile.json; re-resolving after the override must still work. */
+    scenario *s = load_ok("scenarios/s1-tandem-beam.json", ov, 2);
+    assert_int_equal(s->cranes[0].family, CRANE_MOBILE);
+    free(s);
+}
+
+static void test_errors_inside_a_definition_file_name_that_file(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[512];
+    const char *ov[] = {"/cranes/0/definition/axes/1/v_max=-1"};
+    assert_int_equal(scenario_load_file(s, "scenarios/s0-tower-lift.json", ov, 1, NULL, err,
+                                        sizeof err),
+                     SIM_ESCHEMA);
+    assert_non_null(strstr(err, "data/cranes/tower.json: /axes/1/v_max: must be > 0"));
+    free(s);
+}
+
+static void test_limits_are_refused_with_elimit_and_the_path(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[256];
+    char name[200];
+    memset(name, 'x', sizeof name - 1);
+    name[sizeof name - 1] = '\0';
+    char over[260];
+    snprintf(over, sizeof over, "/name=\"%s\"", name);
+    const char *ov[] = {over};
+    assert_int_equal(load_mini(s, MINI, ov, 1, err, sizeof err), SIM_ELIMIT);
+    assert_non_null(strstr(err, "mini.json: /name: longer than 95 characters"));
+
+    char *t = mini_with("[[5, 3000], [10, 2000], [15, 1000]]",
+                        "[[1,1],[2,1],[3,1],[4,1],[5,1],[6,1],[7,1],[8,1],[9,1],[10,1],"
+                        "[11,1],[12,1],[13,1],[14,1],[15,1],[16,1],[17,1],[18,1],[19,1],[20,1],"
+                        "[21,1],[22,1],[23,1],[24,1],[25,1],[26,1],[27,1],[28,1],[29,1],[30,1],"
+                        "[31,1],[32,1],[33,1],[34,1],[35,1],[36,1],[37,1],[38,1],[39,1],[40,1],"
+                        "[41,1],[42,1],[43,1],[44,1],[45,1],[46,1],[47,1],[48,1],[49,1]]");
+    assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_ELIMIT);
+    assert_non_null(strstr(err, "/cranes/0/definition/charts/0/rows: 49 entries"));
+    free(t);
+    free(s);
+}
+
+static void test_superlift_chart_gives_58_5_t_at_35_1_m_and_88_4_percent(void **state)
+{
+    (void)state;
+    scenario *s = load_ok("scenarios/s4-lr1600-capacity.json", NULL, 0);
+    const crane_def *c = &s->cranes[0];
+    assert_string_equal(c->charts[c->chart].id, "superlift");
+    assert_true(fabs(sim_chart_capacity(c, 35.1) - 58500) < 1e-9);
+    assert_true(fabs(sim_chart_capacity(c, 34.0) - 65500) < 1e-9);
+    assert_true(sim_chart_capacity(c, 200.0) == 0);
+    /* Seed 004 eq. 3: module + rigging + block (all on the hoist rope) + additional. */
+    double suspended = 0;
+    for (int b = 0; b < s->n_bodies; b++)
+        suspended += s->bodies[b].mass_kg;
+    suspended += c->additional_mass_kg;
+    assert_true(fabs(suspended - 51717) < 1e-9);
+    double pct = 100.0 * suspended / sim_chart_capacity(c, 35.1);
+    assert_true(fabs(pct - 88.4) < 0.05);
+    /* The boom head is at 35.1 m from the slew axis, the hook hangs straight below it. */
+    int hook = scenario_find_body(s, "load_block");
+    assert_true(hook >= 0);
+    assert_true(fabs(s->bodies[hook].position.x - 35.1) < 1e-9);
+    assert_true(fabs(s->bodies[hook].mass_kg - 3200) < 1e-9);
+    assert_true(fabs(s->bodies[hook].rigging_mass_kg - 1300) < 1e-9);
+    assert_int_equal(s->bodies[hook].rotator_axis, scenario_find_axis(c, "rigging"));
+    /* The main chart is lower at the same radius. */
+    crane_def main = *c;
+    main.chart = 0;
+    assert_true(sim_chart_capacity(&main, 35.1) < 58500);
+    free(s);
+}
+
+static void test_gantry_cables_take_ea_from_spring_rate_and_length(void **state)
+{
+    (void)state;
+    scenario *s = load_ok("scenarios/s2-gantry-travel.json", NULL, 0);
+    assert_true(fabs(s->gravity - 9.81) < 1e-15);
+    for (int i = 0; i < 2; i++) {
+        int r = scenario_find_rope(s, i ? "lift_r" : "lift_l");
+        assert_true(r >= 0);
+        assert_true(fabs(s->ropes[r].length0 - 2.0) < 1e-9);
+        assert_true(fabs(s->ropes[r].ea_n / s->ropes[r].length0 - 3e5) < 1e-6);
+        assert_true(fabs(s->ropes[r].damping_ns_per_m - 4000) < 1e-12);
+        assert_true(s->ropes[r].damping_ratio == 0);
+    }
+    int h = scenario_find_rope(s, "hanging");
+    int load = scenario_find_body(s, "load");
+    assert_int_equal(s->ropes[h].bottom.a, load);
+    assert_true(fabs(s->bodies[load].mass_kg * s->gravity - 98100) < 1e-6);
+    assert_int_equal(s->n_profiles, 1);
+    const profile_def *p = &s->profiles[0];
+    assert_int_equal(p->axis, scenario_find_axis(&s->cranes[0], "travel"));
+    assert_true(fabs(p->v_end - 0.25) < 1e-15 && fabs(p->t_mid - 3) < 1e-15);
+    assert_true(fabs(p->tau - 1) < 1e-15 && fabs(p->gain - 100 * PI) < 1e-9);
+    free(s);
+}
+
+static void test_wire_swing_has_a_4_59_m_25_mm_wire_2_m_off_centre(void **state)
+{
+    (void)state;
+    scenario *s = load_ok("scenarios/s3-wire-swing.json", NULL, 0);
+    const rope_def *w = &s->ropes[scenario_find_rope(s, "wire")];
+    assert_true(fabs(w->length0 - 4.59) < 1e-9);
+    assert_true(fabs(w->ea_n - 1e11 * 0.58 * PI * 0.025 * 0.025 / 4) < 1e-3);
+    const body_def *b = &s->bodies[scenario_find_body(s, "load")];
+    assert_true(fabs(b->mass_kg - 10000) < 1e-12);
+    assert_true(fabs(b->position.x - 2.0) < 1e-12);
+    assert_int_equal(s->prestretch, 1);
+    free(s);
+}
+
+static void test_knuckle_crane_stands_on_a_heaving_deck(void **state)
+{
+    (void)state;
+    scenario *s = load_ok("scenarios/s5-knuckle-heave.json", NULL, 0);
+    assert_int_equal(s->cranes[0].on_deck, 1);
+    assert_int_equal(s->deck.enabled, 1);
+    assert_true(fabs(s->deck.heave_amp_m - 1.0) < 1e-15);
+    assert_true(fabs(s->deck.heave_period_s - 10.0) < 1e-15);
+    assert_int_equal(s->heave_comp, HEAVE_COMP_OFF);
+    assert_int_equal(s->cranes[0].family, CRANE_KNUCKLE);
+    free(s);
+}
+
+static void test_tower_demo_hangs_the_hook_under_the_trolley(void **state)
+{
+    (void)state;
+    scenario *s = load_ok("scenarios/s0-tower-lift.json", NULL, 0);
+    const crane_def *c = &s->cranes[0];
+    int hoist = scenario_find_rope(s, "hoist");
+    /* Trolley at 20 m, 1 m under the 45 m jib; the hook block is at 5.5 m. */
+    assert_true(fabs(s->ropes[hoist].length0 - 38.5) < 1e-9);
+    assert_true(fabs(c->axes[scenario_find_axis(c, "hoist")].q0 - 38.5) < 1e-9);
+    assert_int_equal(s->ropes[hoist].falls, 2);
+    assert_int_equal(s->n_vantages, 3);
+    assert_int_equal(s->n_targets, 1);
+    assert_int_equal(s->targets[0].load, scenario_find_body(s, "bundle"));
+    /* position of an obstacle is its footprint: the truck bed box stands on the ground. */
+    assert_true(fabs(s->obstacles[0].center.z - 0.6) < 1e-12);
+    assert_true(fabs(sim_chart_capacity(c, 21.0) - 9100) < 1e-9);
+    assert_true(fabs(sim_chart_capacity(c, 5.0) - 10000) < 1e-9);
+    free(s);
+}
+
+static void test_resolved_json_reloads_to_the_same_scenario(void **state)
+{
+    (void)state;
+    const char *files[] = {"scenarios/s0-tower-lift.json", "scenarios/s4-lr1600-capacity.json",
+                           "scenarios/s2-gantry-travel.json"};
+    for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
+        scenario *a = new_scenario(), *b = new_scenario();
+        char err[256], *json = NULL;
+        assert_int_equal(scenario_load_file(a, files[i], NULL, 0, &json, err, sizeof err), 0);
+        assert_non_null(json);
+        assert_null(strstr(json, "\"definition\":\"")); /* definitions are inlined */
+        assert_int_equal(scenario_load_string(b, json, strlen(json), "resolved", NULL, NULL, 0,
+                                              NULL, err, sizeof err),
+                         0);
+        assert_memory_equal(a, b, sizeof *a);
+        free(json);
+        free(a);
+        free(b);
+    }
+}
+
+static void test_find_functions_return_indices_or_minus_one(void **state)
+{
+    (void)state;
+    scenario *s = load_ok("scenarios/s1-tandem-beam.json", NULL, 0);
+    assert_int_equal(scenario_find_crane(s, "B"), 1);
+    assert_int_equal(scenario_find_crane(s, "Z"), -1);
+    assert_int_equal(scenario_find_body(s, "beam"), 2);
+    assert_int_equal(scenario_find_rope(s, "leg_b"), 3);
+    assert_int_equal(scenario_find_axis(&s->cranes[0], "telescope"), 2);
+    assert_int_equal(scenario_find_axis(&s->cranes[0], "nope"), -1);
+    assert_int_equal(scenario_find_crane(NULL, "A"), -1);
+    assert_int_equal(scenario_find_axis(NULL, "slew"), -1);
+    free(s);
+}
+
+static void test_bad_arguments_and_tiny_error_buffers_are_safe(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[16];
+    assert_int_equal(scenario_load_file(NULL, "x", NULL, 0, NULL, err, sizeof err), SIM_EINVAL);
+    assert_int_equal(scenario_load_file(s, NULL, NULL, 0, NULL, err, sizeof err), SIM_EINVAL);
+    assert_int_equal(scenario_load_file(s, "no/such/file.json", NULL, 0, NULL, err, sizeof err),
+                     SIM_EIO);
+    assert_true(strlen(err) < sizeof err);
+    assert_int_equal(scenario_load_file(s, "tests/data/bad/unknown-key.json", NULL, 0, NULL,
+                                        NULL, 0),
+                     SIM_ESCHEMA);
+    assert_int_equal(load_mini(s, MINI, NULL, 1, err, sizeof err), SIM_EINVAL);
+    free(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_every_shipped_scenario_loads),
+        cmocka_unit_test(test_each_bad_file_is_refused_with_its_file_and_path),
+        cmocka_unit_test(test_every_bad_file_has_an_entry_in_the_table),
+        cmocka_unit_test(test_a_small_scenario_fills_the_struct_in_si_units),
+        cmocka_unit_test(test_unknown_key_is_refused_with_its_path),
+        cmocka_unit_test(test_a_duplicated_key_is_refused_not_silently_dropped),
+        cmocka_unit_test(test_malformed_json_reports_line_and_column),
+        cmocka_unit_test(test_text_is_read_by_length_and_a_nul_byte_is_refused),
+        cmocka_unit_test(test_set_overrides_change_values_before_validation),
+        cmocka_unit_test(test_set_override_can_create_a_known_missing_key),
+        cmocka_unit_test(test_bad_set_overrides_are_refused_with_the_override_text),
+        cmocka_unit_test(test_override_can_swap_a_definition_for_a_file),
+        cmocka_unit_test(test_errors_inside_a_definition_file_name_that_file),
+        cmocka_unit_test(test_limits_are_refused_with_elimit_and_the_path),
+        cmocka_unit_test(test_superlift_chart_gives_58_5_t_at_35_1_m_and_88_4_percent),
+        cmocka_unit_test(test_gantry_cables_take_ea_from_spring_rate_and_length),
+        cmocka_unit_test(test_wire_swing_has_a_4_59_m_25_mm_wire_2_m_off_centre),
+        cmocka_unit_test(test_knuckle_crane_stands_on_a_heaving_deck),
+        cmocka_unit_test(test_tower_demo_hangs_the_hook_under_the_trolley),
+        cmocka_unit_test(test_resolved_json_reloads_to_the_same_scenario),
+        cmocka_unit_test(test_find_functions_return_indices_or_minus_one),
+        cmocka_unit_test(test_bad_arguments_and_tiny_error_buffers_are_safe),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
