@@ -5,6 +5,7 @@
  *    tension between mg cos(th0) and mg (3 - 2 cos(th0)), i.e. 9.0 t and 12.0 t      +-1 %
  *  - s2-gantry-travel (seed 002): tanh ramp 0 -> 0.25 m/s, peak acceleration
  *    0.125 m/s^2 at t = 3 s; mean force in the hanging cable over 0-15 s = m g     +-1 %
+ *  - s1-tandem-beam (seed 001): two cranes lift one beam; each holds half of it     +-2 %
  *  - s4-lr1600-capacity (seed 004): 51.7 t at 35.1 m against 58.5 t -> 88.4 %     +-0.1
  */
 #include <setjmp.h>
@@ -16,6 +17,12 @@
 #include <stdlib.h>
 
 #include "../support/fixtures.h"
+
+/* The body's x axis in the world frame. */
+static vec3 qrot_x(quat q)
+{
+    return v3(1 - 2 * (q.y * q.y + q.z * q.z), 2 * (q.x * q.y + q.w * q.z), 2 * (q.x * q.z - q.w * q.y));
+}
 
 static world *load_world(const char *path, scenario **s_out)
 {
@@ -133,12 +140,51 @@ static void test_s4_lr1600_capacity_is_88_4_percent(void **state)
     free(s);
 }
 
+
+static void test_s1_two_cranes_share_one_beam_half_and_half(void **state)
+{
+    (void)state;
+    scenario *s;
+    world *w = load_world("scenarios/s1-tandem-beam.json", &s);
+    int ca = scenario_find_crane(s, "A"), cb = scenario_find_crane(s, "B");
+    int ha = scenario_find_axis(&s->cranes[ca], "hoist"), hb = scenario_find_axis(&s->cranes[cb], "hoist");
+    int ra = scenario_find_rope(s, "hoist_a"), rb = scenario_find_rope(s, "hoist_b");
+    int beam = scenario_find_body(s, "beam");
+    int hka = scenario_find_body(s, "hook_a"), hkb = scenario_find_body(s, "hook_b");
+    assert_true(ca >= 0 && cb >= 0 && ha >= 0 && hb >= 0 && ra >= 0 && rb >= 0 && beam >= 0);
+    double z0 = world_get_state(w)->body[beam].x.z;
+    world_inputs in = {0};
+    in.crane[ca].lever[ha] = -0.5;
+    in.crane[cb].lever[hb] = -0.5;
+    while (world_get_state(w)->t < 20.0)
+        world_step(w, &in, s->dt);
+    in.crane[ca].lever[ha] = 0;
+    in.crane[cb].lever[hb] = 0;
+    while (world_get_state(w)->t < 40.0)
+        world_step(w, &in, s->dt);
+    const world_state *st = world_get_state(w);
+    double g = s->gravity;
+    /* Symmetric lugs: each crane holds half the beam plus its own hook block. */
+    double share_a = 0.5 * s->bodies[beam].mass_kg + s->bodies[hka].mass_kg;
+    double share_b = 0.5 * s->bodies[beam].mass_kg + s->bodies[hkb].mass_kg;
+    double ta = st->rope[ra].tension_n / g, tb = st->rope[rb].tension_n / g;
+    vec3 x = qrot_x(st->body[beam].q);
+    printf("s1: beam lifted %.2f m, tilt %.3f deg; crane A holds %.0f kg (ref %.0f), B %.0f kg (ref %.0f)\n",
+           st->body[beam].x.z - z0, asin(x.z) * 180 / M_PI, ta, share_a, tb, share_b);
+    assert_true(st->body[beam].x.z - z0 > 2.0);
+    assert_true(fabs(ta - share_a) <= 0.02 * share_a);
+    assert_true(fabs(tb - share_b) <= 0.02 * share_b);
+    world_destroy(w);
+    free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_s3_wire_tension_swings_between_9_and_12_tonnes),
         cmocka_unit_test(test_s2_gantry_ramp_and_mean_hanging_cable_force),
         cmocka_unit_test(test_s4_lr1600_capacity_is_88_4_percent),
+        cmocka_unit_test(test_s1_two_cranes_share_one_beam_half_and_half),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
