@@ -317,7 +317,11 @@ static void eval_forces(world *w, const sim_kin *k, double t, const contact_scra
             double keff = sim_rope_keff(w, r);
             double mt = end_mass(w, &rd->top), mb = end_mass(w, &rd->bottom);
             double mred = isinf(mt) ? mb : (mt * mb) / (mt + mb);
-            double c = rd->damping_ratio * 2.0 * sqrt(keff * mred);
+            /* Damping as a ratio of critical (seed 003 eq. 20) or, where the data gives it,
+             * as a coefficient per line (seed 002: d = 4000 N s/m). Falls act in parallel. */
+            double c = rd->damping_ns_per_m > 0
+                           ? rd->damping_ns_per_m * (double)(rd->falls > 0 ? rd->falls : 1)
+                           : rd->damping_ratio * 2.0 * sqrt(keff * mred);
             T = keff * (l - l0) + c * ldot;
             if (T < 0)
                 T = 0;

@@ -160,6 +160,13 @@ void world_reset(world *w)
         for (int a = 0; a < cd->n_axes; a++)
             st->crane[c].q[a] = cd->axes[a].q0;
     }
+    /* A prescribed profile is defined for all time: the drive starts on it, at v(0). */
+    for (int i = 0; i < s->n_profiles; i++) {
+        const profile_def *pr = &s->profiles[i];
+        if (pr->enabled && pr->crane >= 0 && pr->crane < s->n_cranes && pr->axis >= 0)
+            st->crane[pr->crane].qd[pr->axis] =
+                0.5 * pr->v_end * (1.0 + tanh((0.0 - pr->t_mid) / pr->tau));
+    }
     for (int b = 0; b < s->n_bodies; b++) {
         body_state *bs = &st->body[b];
         bs->x = s->bodies[b].position;

@@ -85,7 +85,7 @@ static void test_s2_gantry_ramp_and_mean_hanging_cable_force(void **state)
     int b = scenario_find_body(s, "load");
     assert_true(c >= 0 && ax >= 0 && r >= 0 && b >= 0);
     world_inputs in = {0};
-    double peak = 0, t_peak = 0, sum = 0, prev_v = 0;
+    double peak = 0, t_peak = 0, sum = 0, prev_v = world_get_state(w)->crane[c].qd[ax];
     long n = 0;
     while (world_get_state(w)->t < 15.0 - 1e-9) {
         world_step(w, &in, s->dt);
