@@ -6,6 +6,6 @@ build=${1:-build}
 root=$(cd "$(dirname "$0")/.." && pwd)
 scen="$root/scenarios/s0-tower-lift.json"
 script="$root/scenarios/s0-tower-lift.script"
-args=("$scen" --duration 240 --summary --events -)
+args=("$scen" --duration 240 --summary --events "$root/$build/demo-events.jsonl")
 [ -f "$script" ] && args+=(--script "$script")
 exec "$root/$build/bin/crane-sim" "${args[@]}" --csv "$root/$build/demo.csv"

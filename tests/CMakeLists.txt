@@ -41,3 +41,8 @@ if(CRANE_FUZZ)
         set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 120)
     endforeach()
 endif()
+
+# Refusing broken scenario files is also part of the validation suite.
+if(TARGET test_scenario)
+    set_tests_properties(test_scenario PROPERTIES LABELS "unit;validation")
+endif()

@@ -70,8 +70,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (!s) {
         char lerr[256];
         s = malloc(sizeof *s);
-        if (!s || scenario_load_string(s, scenario_json, strlen(scenario_json), "fuzz.json",
-                                       NULL, NULL, 0, NULL, lerr, sizeof lerr) != 0)
+        if (!s || scenario_load_string(s, scenario_json, strlen(scenario_json), "fuzz.json", NULL,
+                                       NULL, 0, NULL, lerr, sizeof lerr) != 0)
             abort();
         w = world_create(s);
         if (!w)

@@ -73,10 +73,12 @@ static const char scenario_json[] =
     "  {\"id\": \"hook2\", \"crane\": \"tc2\", \"mass_kg\": 200, \"radius_m\": 0.3,"
     "   \"position\": [60, 15, 20]}],"
     " \"ropes\": ["
-    "  {\"id\": \"hoist1\", \"kind\": \"hoist\", \"top\": {\"crane\": \"tc1\", \"tip\": \"trolley\"},"
+    "  {\"id\": \"hoist1\", \"kind\": \"hoist\", \"top\": {\"crane\": \"tc1\", \"tip\": "
+    "\"trolley\"},"
     "   \"bottom\": {\"body\": \"hook1\"}, \"hoist\": \"hoist\", \"falls\": 2,"
     "   \"ea_n\": 1.0e7},"
-    "  {\"id\": \"hoist2\", \"kind\": \"hoist\", \"top\": {\"crane\": \"tc2\", \"tip\": \"trolley\"},"
+    "  {\"id\": \"hoist2\", \"kind\": \"hoist\", \"top\": {\"crane\": \"tc2\", \"tip\": "
+    "\"trolley\"},"
     "   \"bottom\": {\"body\": \"hook2\"}, \"hoist\": \"hoist\", \"falls\": 2,"
     "   \"ea_n\": 1.0e7}],"
     " \"wind\": {\"speed_mps\": 3, \"direction_deg\": 0, \"air_density\": 1.2},"
@@ -94,8 +96,8 @@ static int setup(void **state)
     fixture *f = calloc(1, sizeof *f);
     assert_non_null(f);
     char err[512];
-    int rc = scenario_load_string(&f->s, scenario_json, strlen(scenario_json), "inline.json",
-                                  NULL, NULL, 0, NULL, err, sizeof err);
+    int rc = scenario_load_string(&f->s, scenario_json, strlen(scenario_json), "inline.json", NULL,
+                                  NULL, 0, NULL, err, sizeof err);
     if (rc) {
         print_error("scenario did not load: %s\n", err);
         free(f);
@@ -125,8 +127,8 @@ static void assert_parse_fails(fixture *f, const char *text, const char *expecte
 {
     int rc = parse(f, text);
     if (rc != SIM_ESCRIPT || strncmp(f->err, expected_start, strlen(expected_start)) != 0)
-        print_error("script:\n%s\nrc %d, message '%s', expected it to start with '%s'\n", text,
-                    rc, f->err, expected_start);
+        print_error("script:\n%s\nrc %d, message '%s', expected it to start with '%s'\n", text, rc,
+                    f->err, expected_start);
     assert_int_equal(rc, SIM_ESCRIPT);
     assert_true(strncmp(f->err, expected_start, strlen(expected_start)) == 0);
 }
@@ -293,12 +295,16 @@ static void test_nan_infinity_and_non_numbers_are_refused(void **state)
 {
     fixture *f = *state;
     assert_parse_fails(f, "nan lever tc1 slew 0\n", "t.script:1: time 'nan' is not a finite");
-    assert_parse_fails(f, "0 lever tc1 slew NaN\n", "t.script:1: lever value 'NaN' is not a finite");
-    assert_parse_fails(f, "0 ramp tc1 slew 0 inf\n", "t.script:1: ramp duration 'inf' is not a finite");
-    assert_parse_fails(f, "0 wind -Infinity 0\n", "t.script:1: wind speed '-Infinity' is not a finite");
+    assert_parse_fails(f, "0 lever tc1 slew NaN\n",
+                       "t.script:1: lever value 'NaN' is not a finite");
+    assert_parse_fails(f, "0 ramp tc1 slew 0 inf\n",
+                       "t.script:1: ramp duration 'inf' is not a finite");
+    assert_parse_fails(f, "0 wind -Infinity 0\n",
+                       "t.script:1: wind speed '-Infinity' is not a finite");
     assert_parse_fails(f, "1e999 end\n", "t.script:1: time '1e999' is out of range");
     assert_parse_fails(f, "0x10 end\n", "t.script:1: time '0x10' is not a number");
-    assert_parse_fails(f, "0 lever tc1 slew 0,5\n", "t.script:1: lever value '0,5' is not a number");
+    assert_parse_fails(f, "0 lever tc1 slew 0,5\n",
+                       "t.script:1: lever value '0,5' is not a number");
     assert_parse_fails(f, "0 lever tc1 slew .\n", "t.script:1: lever value '.' is not a number");
     assert_parse_fails(f, "1e end\n", "t.script:1: time '1e' is not a number");
 }
@@ -345,8 +351,10 @@ static void test_hand_signals_must_be_standard_names(void **state)
     assert_parse_fails(f, "0 signal HOIST_UP\n", "t.script:1: unknown hand signal 'HOIST_UP'");
     assert_parse_fails(f, "0 signal hoist\n", "t.script:1: unknown hand signal 'hoist'");
     assert_parse_fails(f, "0 signal MOVE_SLOWLY\n", "t.script:1: MOVE_SLOWLY modifies a motion");
-    assert_parse_fails(f, "0 signal STOP MOVE_SLOWLY\n", "t.script:1: MOVE_SLOWLY cannot modify STOP");
-    assert_parse_fails(f, "0 signal HOIST QUICKLY\n", "t.script:1: expected MOVE_SLOWLY after HOIST");
+    assert_parse_fails(f, "0 signal STOP MOVE_SLOWLY\n",
+                       "t.script:1: MOVE_SLOWLY cannot modify STOP");
+    assert_parse_fails(f, "0 signal HOIST QUICKLY\n",
+                       "t.script:1: expected MOVE_SLOWLY after HOIST");
     assert_int_equal(parse(f, "0 signal LOWER_BOOM_RAISE_LOAD MOVE_SLOWLY\n"), 0);
     assert_string_equal(f->sc.cmd[0].word, "LOWER_BOOM_RAISE_LOAD");
 }
@@ -386,9 +394,9 @@ static void test_a_failed_parse_leaves_the_script_empty(void **state)
     for (int i = 0; i < 100; i++)
         strcat(text, "1 lever tc1 slew 0\n");
     strcat(text, "0 end\n");
-    assert_int_equal(script_parse(&sc, text, strlen(text), "t.script", &f->s, f->err,
-                                  sizeof f->err),
-                     SIM_ESCRIPT);
+    assert_int_equal(
+        script_parse(&sc, text, strlen(text), "t.script", &f->s, f->err, sizeof f->err),
+        SIM_ESCRIPT);
     assert_int_equal(sc.n, 0);
     assert_null(sc.cmd);
     script_free(&sc);
@@ -399,10 +407,22 @@ static void test_signal_names_are_the_osha_set_and_round_trip(void **state)
 {
     (void)state;
     static const char *const expected[] = {
-        "STOP",          "EMERGENCY_STOP", "HOIST",          "LOWER",
-        "SWING_LEFT",    "SWING_RIGHT",    "RAISE_BOOM",     "LOWER_BOOM",
-        "RAISE_BOOM_LOWER_LOAD", "LOWER_BOOM_RAISE_LOAD", "EXTEND_BOOM", "RETRACT_BOOM",
-        "TROLLEY_IN",    "TROLLEY_OUT",    "TRAVEL",         "DOG_EVERYTHING",
+        "STOP",
+        "EMERGENCY_STOP",
+        "HOIST",
+        "LOWER",
+        "SWING_LEFT",
+        "SWING_RIGHT",
+        "RAISE_BOOM",
+        "LOWER_BOOM",
+        "RAISE_BOOM_LOWER_LOAD",
+        "LOWER_BOOM_RAISE_LOAD",
+        "EXTEND_BOOM",
+        "RETRACT_BOOM",
+        "TROLLEY_IN",
+        "TROLLEY_OUT",
+        "TRAVEL",
+        "DOG_EVERYTHING",
         "MOVE_SLOWLY",
     };
     for (size_t i = 0; i < sizeof expected / sizeof *expected; i++) {
@@ -645,9 +665,9 @@ static void test_errors_name_the_script_even_without_a_name(void **state)
     assert_true(strncmp(f->err, "script:1: unknown command 'fly'", 31) == 0);
     /* A tiny error buffer is still terminated. */
     char tiny[8];
-    assert_int_equal(script_parse(&sc, text, strlen(text), "long-name.script", &f->s, tiny,
-                                  sizeof tiny),
-                     SIM_ESCRIPT);
+    assert_int_equal(
+        script_parse(&sc, text, strlen(text), "long-name.script", &f->s, tiny, sizeof tiny),
+        SIM_ESCRIPT);
     assert_int_equal(strlen(tiny), sizeof tiny - 1);
 }
 

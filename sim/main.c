@@ -1,0 +1,620 @@
+/*
+ * main.c: crane-sim, the offline runner. Loads a scenario, plays a timed input script
+ * against it as fast as the CPU allows and writes what happened: a CSV time history, the
+ * events as JSON lines, a human summary, the final state hash. It is the tool behind
+ * `make demo`, the validation tests and anyone rehearsing a lift plan without a server.
+ *
+ * Everything that touches files lives here and in output.c; the simulation itself is
+ * common/, which reads no files but the scenario. Setup allocates (the scenario, the
+ * world, the script); the step loop does not. Usage and formats: docs/crane-sim.md.
+ */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime */
+
+#include "output.h"
+#include "sim.h"
+
+#include <errno.h>
+#include <inttypes.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_BAD_INPUT = 2 };
+
+#define SUMMARY_EVENTS 20
+#define SIGNALS_PER_STEP 64
+
+static const char usage_text[] =
+    "usage: crane-sim SCENARIO.json [options]\n"
+    "Runs a scenario headless, as fast as the CPU allows.\n"
+    "\n"
+    "  --duration S         simulated time to run (default 60 s, or up to the script's 'end';\n"
+    "                       an 'end' before the duration stops the run there)\n"
+    "  --script FILE        timed input script (docs/script-format.md)\n"
+    "  --csv FILE|-         write a CSV time history (columns: docs/crane-sim.md)\n"
+    "  --rate HZ            CSV rows per simulated second (default 10; 0 = every step)\n"
+    "  --events FILE|-      write every event as a JSON line\n"
+    "  --set JSONPATH=VALUE override a scenario value, e.g. --set /wind/speed_mps=8 (repeatable)\n"
+    "  --dt S               physics step instead of the scenario's dt\n"
+    "  --summary            print a human-readable summary at the end\n"
+    "  --hash               print the final world hash (16 hex digits)\n"
+    "  --help               this text\n"
+    "\n"
+    "Exit status: 0 success, 1 runtime failure (non-finite state, write error), 2 bad input.\n";
+
+typedef struct {
+    const char *scenario_path;
+    const char *script_path;
+    const char *csv_path;
+    const char *events_path;
+    double duration, rate, dt;
+    int duration_given;
+    int summary, hash;
+    const char **sets;
+    int n_sets;
+} options;
+
+/* What --summary reports, gathered during the run in fixed arrays. */
+typedef struct {
+    vec3 load_start[SIM_MAX_BODIES];
+    double load_max_z[SIM_MAX_BODIES];
+    double load_path_m[SIM_MAX_BODIES];
+    vec3 load_prev[SIM_MAX_BODIES];
+    double sway_peak_deg[SIM_MAX_ROPES];
+    double sway_peak_t[SIM_MAX_ROPES];
+    double cap_peak[SIM_MAX_CRANES];
+    double cap_peak_t[SIM_MAX_CRANES];
+    int event_count[EV__COUNT];
+    int signal_count;
+    int n_listed;
+    int n_total;
+    char listed[SUMMARY_EVENTS][200];
+} summary;
+
+static int parse_double_arg(const char *opt, const char *text, double *out)
+{
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(text, &end);
+    if (end == text || *end != '\0' || errno == ERANGE || !isfinite(v)) {
+        fprintf(stderr, "crane-sim: %s: '%s' is not a finite number\n", opt, text);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* Accepts "--opt VALUE" and "--opt=VALUE". Returns the value or NULL (with a message). */
+static const char *option_value(int argc, char **argv, int *i, const char *opt)
+{
+    const char *arg = argv[*i];
+    size_t l = strlen(opt);
+    if (arg[l] == '=')
+        return arg + l + 1;
+    if (*i + 1 >= argc) {
+        fprintf(stderr, "crane-sim: %s needs a value (see --help)\n", opt);
+        return NULL;
+    }
+    return argv[++*i];
+}
+
+static int is_option(const char *arg, const char *opt)
+{
+    size_t l = strlen(opt);
+    return strncmp(arg, opt, l) == 0 && (arg[l] == '\0' || arg[l] == '=');
+}
+
+/* Returns 0 to run, 1 after --help, -1 on a usage error. */
+static int parse_args(int argc, char **argv, options *o)
+{
+    *o = (options){.duration = 60.0, .rate = 10.0};
+    o->sets = calloc((size_t)argc, sizeof *o->sets);
+    if (!o->sets) {
+        fprintf(stderr, "crane-sim: out of memory\n");
+        return -1;
+    }
+    for (int i = 1; i < argc; i++) {
+        const char *arg = argv[i], *v;
+        if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
+            fputs(usage_text, stdout);
+            return 1;
+        } else if (strcmp(arg, "--summary") == 0) {
+            o->summary = 1;
+        } else if (strcmp(arg, "--hash") == 0) {
+            o->hash = 1;
+        } else if (is_option(arg, "--duration")) {
+            if (!(v = option_value(argc, argv, &i, "--duration")) ||
+                parse_double_arg("--duration", v, &o->duration))
+                return -1;
+            o->duration_given = 1;
+            if (!(o->duration > 0)) {
+                fprintf(stderr, "crane-sim: --duration must be positive\n");
+                return -1;
+            }
+        } else if (is_option(arg, "--rate")) {
+            if (!(v = option_value(argc, argv, &i, "--rate")) ||
+                parse_double_arg("--rate", v, &o->rate))
+                return -1;
+            if (o->rate < 0) {
+                fprintf(stderr, "crane-sim: --rate must be 0 (every step) or positive\n");
+                return -1;
+            }
+        } else if (is_option(arg, "--dt")) {
+            if (!(v = option_value(argc, argv, &i, "--dt")) || parse_double_arg("--dt", v, &o->dt))
+                return -1;
+            if (!(o->dt > 0 && o->dt <= 1.0)) {
+                fprintf(stderr, "crane-sim: --dt must be in (0, 1] s\n");
+                return -1;
+            }
+        } else if (is_option(arg, "--script")) {
+            if (!(o->script_path = option_value(argc, argv, &i, "--script")))
+                return -1;
+        } else if (is_option(arg, "--csv")) {
+            if (!(o->csv_path = option_value(argc, argv, &i, "--csv")))
+                return -1;
+        } else if (is_option(arg, "--events")) {
+            if (!(o->events_path = option_value(argc, argv, &i, "--events")))
+                return -1;
+        } else if (is_option(arg, "--set")) {
+            if (!(v = option_value(argc, argv, &i, "--set")))
+                return -1;
+            if (v[0] != '/' || !strchr(v, '=')) {
+                fprintf(stderr, "crane-sim: --set '%s': expected /json/path=VALUE\n", v);
+                return -1;
+            }
+            o->sets[o->n_sets++] = v;
+        } else if (arg[0] == '-' && arg[1] != '\0') {
+            fprintf(stderr, "crane-sim: unknown option '%s' (see --help)\n", arg);
+            return -1;
+        } else if (!o->scenario_path) {
+            o->scenario_path = arg;
+        } else {
+            fprintf(stderr, "crane-sim: more than one scenario given ('%s' and '%s')\n",
+                    o->scenario_path, arg);
+            return -1;
+        }
+    }
+    if (!o->scenario_path) {
+        fprintf(stderr, "crane-sim: no scenario given\n%s", usage_text);
+        return -1;
+    }
+    if (o->csv_path && o->events_path && strcmp(o->csv_path, "-") == 0 &&
+        strcmp(o->events_path, "-") == 0) {
+        fprintf(stderr, "crane-sim: only one of --csv and --events can go to stdout\n");
+        return -1;
+    }
+    return 0;
+}
+
+/* Reads a whole file into a malloc'd, NUL-terminated buffer. */
+static char *read_file(const char *path, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    size_t cap = 4096, n = 0;
+    char *buf = malloc(cap);
+    while (buf) {
+        n += fread(buf + n, 1, cap - n - 1, f);
+        if (ferror(f)) {
+            free(buf);
+            buf = NULL;
+            break;
+        }
+        if (feof(f))
+            break;
+        if (n + 1 == cap) {
+            char *grown = realloc(buf, cap * 2);
+            if (!grown) {
+                free(buf);
+                buf = NULL;
+                errno = ENOMEM;
+                break;
+            }
+            buf = grown;
+            cap *= 2;
+        }
+    }
+    int saved = errno;
+    fclose(f);
+    errno = saved;
+    if (buf) {
+        buf[n] = '\0';
+        *len = n;
+    }
+    return buf;
+}
+
+static FILE *open_output(const char *path, const char *what)
+{
+    if (strcmp(path, "-") == 0)
+        return stdout;
+    FILE *f = fopen(path, "w");
+    if (!f)
+        fprintf(stderr, "crane-sim: cannot write %s '%s': %s\n", what, path, strerror(errno));
+    return f;
+}
+
+static int close_output(FILE *f, const char *path, const char *what)
+{
+    if (!f)
+        return 0;
+    int bad = ferror(f);
+    if (f == stdout)
+        bad |= fflush(f) != 0;
+    else
+        bad |= fclose(f) != 0;
+    if (bad) {
+        fprintf(stderr, "crane-sim: error writing %s '%s': %s\n", what, path,
+                errno ? strerror(errno) : "I/O error");
+        return -1;
+    }
+    return 0;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static vec3 vsub(vec3 a, vec3 b)
+{
+    return v3(a.x - b.x, a.y - b.y, a.z - b.z);
+}
+static double vlen(vec3 a)
+{
+    return sqrt(a.x * a.x + a.y * a.y + a.z * a.z);
+}
+
+/* Rotates v by the unit quaternion q. */
+static vec3 qrotate(quat q, vec3 v)
+{
+    vec3 u = v3(q.x, q.y, q.z);
+    vec3 t =
+        v3(2 * (u.y * v.z - u.z * v.y), 2 * (u.z * v.x - u.x * v.z), 2 * (u.x * v.y - u.y * v.x));
+    return v3(v.x + q.w * t.x + (u.y * t.z - u.z * t.y), v.y + q.w * t.y + (u.z * t.x - u.x * t.z),
+              v.z + q.w * t.z + (u.x * t.y - u.y * t.x));
+}
+
+static vec3 rope_end_position(const world *w, const rope_end *e)
+{
+    if (e->kind == END_TIP)
+        return world_tip_position(w, e->a, e->b);
+    const body_state *b = &world_get_state(w)->body[e->a];
+    vec3 r = qrotate(b->q, e->point);
+    return v3(b->x.x + r.x, b->x.y + r.y, b->x.z + r.z);
+}
+
+/* Returns the name of the first body or crane axis whose state is not finite, or NULL. */
+static const char *non_finite_part(const world *w, char *buf, size_t n)
+{
+    const scenario *s = world_scenario(w);
+    const world_state *st = world_get_state(w);
+    for (int b = 0; b < s->n_bodies; b++) {
+        const body_state *bs = &st->body[b];
+        if (!(isfinite(bs->x.x) && isfinite(bs->x.y) && isfinite(bs->x.z) && isfinite(bs->v.x) &&
+              isfinite(bs->v.y) && isfinite(bs->v.z))) {
+            snprintf(buf, n, "body '%s'", s->bodies[b].id);
+            return buf;
+        }
+    }
+    for (int c = 0; c < s->n_cranes; c++)
+        for (int a = 0; a < s->cranes[c].n_axes; a++)
+            if (!isfinite(st->crane[c].q[a])) {
+                snprintf(buf, n, "axis '%s' of crane '%s'", s->cranes[c].axes[a].id,
+                         s->cranes[c].id);
+                return buf;
+            }
+    return NULL;
+}
+
+static void summary_init(summary *sm, const world *w)
+{
+    const scenario *s = world_scenario(w);
+    const world_state *st = world_get_state(w);
+    memset(sm, 0, sizeof *sm);
+    for (int b = 0; b < s->n_bodies; b++) {
+        sm->load_start[b] = sm->load_prev[b] = st->body[b].x;
+        sm->load_max_z[b] = st->body[b].x.z;
+    }
+    for (int c = 0; c < s->n_cranes; c++)
+        sm->cap_peak[c] = st->crane[c].capacity_pct;
+}
+
+static void summary_update(summary *sm, const world *w)
+{
+    const scenario *s = world_scenario(w);
+    const world_state *st = world_get_state(w);
+    for (int b = 0; b < s->n_bodies; b++) {
+        vec3 x = st->body[b].x;
+        sm->load_path_m[b] += vlen(vsub(x, sm->load_prev[b]));
+        sm->load_prev[b] = x;
+        if (x.z > sm->load_max_z[b])
+            sm->load_max_z[b] = x.z;
+    }
+    for (int r = 0; r < s->n_ropes; r++) {
+        /* A slack rope has no direction worth reporting: it lies in a curve. */
+        if (s->ropes[r].kind != ROPE_HOIST || st->rope[r].slack)
+            continue;
+        vec3 d =
+            vsub(rope_end_position(w, &s->ropes[r].top), rope_end_position(w, &s->ropes[r].bottom));
+        double l = vlen(d);
+        if (!(l > 1e-6))
+            continue;
+        double deg = atan2(sqrt(d.x * d.x + d.y * d.y), fabs(d.z)) * (180.0 / M_PI);
+        if (deg > sm->sway_peak_deg[r]) {
+            sm->sway_peak_deg[r] = deg;
+            sm->sway_peak_t[r] = st->t;
+        }
+    }
+    for (int c = 0; c < s->n_cranes; c++)
+        if (st->crane[c].capacity_pct > sm->cap_peak[c]) {
+            sm->cap_peak[c] = st->crane[c].capacity_pct;
+            sm->cap_peak_t[c] = st->t;
+        }
+}
+
+static void summary_list(summary *sm, const char *text)
+{
+    sm->n_total++;
+    if (sm->n_listed < SUMMARY_EVENTS)
+        snprintf(sm->listed[sm->n_listed++], sizeof sm->listed[0], "%s", text);
+}
+
+static void summary_print(FILE *f, const summary *sm, const world *w, double simulated_s,
+                          double wall_s, const char *stop_reason)
+{
+    const scenario *s = world_scenario(w);
+    const world_state *st = world_get_state(w);
+
+    fprintf(f, "scenario   %s\n", s->name[0] ? s->name : "(unnamed)");
+    fprintf(f, "simulated  %.3f s in %" PRIu64 " steps of %.6g s (%s)\n", simulated_s, st->tick,
+            s->dt, stop_reason);
+    fprintf(f, "wall time  %.3f s, %.1f x real time\n", wall_s,
+            wall_s > 0 ? simulated_s / wall_s : 0.0);
+
+    for (int b = 0; b < s->n_bodies; b++) {
+        if (s->bodies[b].kind != BODY_LOAD)
+            continue;
+        vec3 a = sm->load_start[b], e = st->body[b].x;
+        fprintf(f, "load %s\n", s->bodies[b].id);
+        fprintf(f, "  start    (%.3f, %.3f, %.3f) m\n", a.x, a.y, a.z);
+        fprintf(f, "  end      (%.3f, %.3f, %.3f) m\n", e.x, e.y, e.z);
+        fprintf(f, "  moved    %.3f m (horizontal %.3f m, path %.3f m)\n", vlen(vsub(e, a)),
+                sqrt((e.x - a.x) * (e.x - a.x) + (e.y - a.y) * (e.y - a.y)), sm->load_path_m[b]);
+        fprintf(f, "  highest  z = %.3f m, %.3f m above its start\n", sm->load_max_z[b],
+                sm->load_max_z[b] - a.z);
+    }
+    for (int r = 0; r < s->n_ropes; r++)
+        if (s->ropes[r].kind == ROPE_HOIST)
+            fprintf(f, "rope %-12s peak sway %.2f deg from vertical (t = %.2f s)\n", s->ropes[r].id,
+                    sm->sway_peak_deg[r], sm->sway_peak_t[r]);
+    for (int c = 0; c < s->n_cranes; c++)
+        fprintf(f, "crane %-11s peak capacity %.1f %% (t = %.2f s), final radius %.2f m\n",
+                s->cranes[c].id, sm->cap_peak[c], sm->cap_peak_t[c], st->crane[c].radius_m);
+
+    fprintf(f, "events    ");
+    int any = 0;
+    for (int k = 0; k < EV__COUNT; k++)
+        if (sm->event_count[k]) {
+            fprintf(f, " %s %d", sim_event_name((event_type)k), sm->event_count[k]);
+            any = 1;
+        }
+    if (sm->signal_count) {
+        fprintf(f, " signal %d", sm->signal_count);
+        any = 1;
+    }
+    fprintf(f, "%s\n", any ? "" : " none");
+    for (int i = 0; i < sm->n_listed; i++)
+        fprintf(f, "  %s\n", sm->listed[i]);
+    if (sm->n_total > sm->n_listed)
+        fprintf(f, "  ... and %d more (use --events for all)\n", sm->n_total - sm->n_listed);
+}
+
+int main(int argc, char **argv)
+{
+    options o;
+    int rc = parse_args(argc, argv, &o);
+    if (rc) {
+        free(o.sets);
+        return rc > 0 ? EXIT_OK : EXIT_BAD_INPUT;
+    }
+
+    int status = EXIT_OK;
+    scenario *scn = calloc(1, sizeof *scn);
+    world *w = NULL;
+    script sc;
+    char *script_text = NULL;
+    FILE *csv = NULL, *events = NULL;
+    summary *sm = calloc(1, sizeof *sm);
+    char err[1024];
+    memset(&sc, 0, sizeof sc);
+
+    if (!scn || !sm) {
+        fprintf(stderr, "crane-sim: out of memory\n");
+        status = EXIT_RUNTIME;
+        goto done;
+    }
+    rc = scenario_load_file(scn, o.scenario_path, o.sets, o.n_sets, NULL, err, sizeof err);
+    if (rc) {
+        fprintf(stderr, "crane-sim: %s\n", err[0] ? err : sim_strerror(rc));
+        status = rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
+        goto done;
+    }
+    if (o.dt > 0)
+        scn->dt = o.dt;
+    if (!(scn->dt > 0)) {
+        fprintf(stderr, "crane-sim: %s: the scenario's dt %g is not positive\n", o.scenario_path,
+                scn->dt);
+        status = EXIT_BAD_INPUT;
+        goto done;
+    }
+
+    if (o.script_path) {
+        size_t len = 0;
+        script_text = read_file(o.script_path, &len);
+        if (!script_text) {
+            fprintf(stderr, "crane-sim: cannot read script '%s': %s\n", o.script_path,
+                    strerror(errno));
+            status = EXIT_BAD_INPUT;
+            goto done;
+        }
+        rc = script_parse(&sc, script_text, len, o.script_path, scn, err, sizeof err);
+        if (rc) {
+            fprintf(stderr, "crane-sim: %s\n", err[0] ? err : sim_strerror(rc));
+            status = rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
+            goto done;
+        }
+    }
+
+    /* A script that says when it ends sets the duration unless the user did. */
+    if (!o.duration_given && sc.n > 0 && sc.cmd[sc.n - 1].kind == SCMD_END)
+        o.duration = sc.cmd[sc.n - 1].t + scn->dt;
+
+    w = world_create(scn);
+    if (!w) {
+        fprintf(stderr, "crane-sim: cannot create the world (out of memory)\n");
+        status = EXIT_RUNTIME;
+        goto done;
+    }
+    if (o.csv_path && !(csv = open_output(o.csv_path, "CSV"))) {
+        status = EXIT_BAD_INPUT;
+        goto done;
+    }
+    if (o.events_path && !(events = open_output(o.events_path, "events"))) {
+        status = EXIT_BAD_INPUT;
+        goto done;
+    }
+    /* Reports go where the data streams do not. */
+    FILE *report = (csv == stdout || events == stdout) ? stderr : stdout;
+
+    const scenario *s = world_scenario(w);
+    const double dt = s->dt;
+    /* Whole steps; the small slack keeps 60 s / (1/240 s) from becoming 14401 steps. */
+    const uint64_t n_steps = (uint64_t)ceil(o.duration / dt - 1e-9);
+    world_inputs in;
+    script_cmd sigs[SIGNALS_PER_STEP];
+    char text[200], where[160];
+    int64_t last_row = -1;
+    uint64_t last_row_tick = 0;
+    const char *stop_reason = "duration reached";
+
+    memset(&in, 0, sizeof in);
+    summary_init(sm, w);
+    if (csv) {
+        if (out_csv_header(csv, s) || out_csv_row(csv, w))
+            goto write_error;
+        last_row = 0;
+    }
+
+    double wall0 = now_s();
+    for (;;) {
+        const world_state *st = world_get_state(w);
+        /* Played at the middle of the step: a command takes effect from the step boundary
+         * nearest its time (the world's t is a running sum, so "12" may arrive as
+         * 11.999999999), and a ramp is sampled where it best represents the whole step. */
+        int nsig = script_play(&sc, st->t + 0.5 * dt, &in, w, sigs, SIGNALS_PER_STEP);
+        for (int i = 0; i < nsig; i++) {
+            sm->signal_count++;
+            snprintf(text, sizeof text, "t=%9.3f  signal           %s%s", st->t, sigs[i].word,
+                     sigs[i].on ? " MOVE_SLOWLY" : "");
+            summary_list(sm, text);
+            if (events && out_signal_json(events, &sigs[i], st->tick, st->t))
+                goto write_error;
+        }
+        if (sc.ended) {
+            stop_reason = "script end";
+            break;
+        }
+        if (st->tick >= n_steps)
+            break;
+
+        uint32_t faults_before = st->faults;
+        world_step(w, &in, dt);
+        st = world_get_state(w);
+
+        int nev = 0;
+        const sim_event *ev = world_events(w, &nev);
+        for (int i = 0; i < nev; i++) {
+            double et = (double)ev[i].tick * dt;
+            if ((unsigned)ev[i].type < EV__COUNT)
+                sm->event_count[ev[i].type]++;
+            out_event_text(text, sizeof text, &ev[i], et);
+            summary_list(sm, text);
+            if (events && out_event_json(events, &ev[i], et))
+                goto write_error;
+        }
+
+        /* The world undoes a step that went non-finite and counts it in faults, so a
+         * trajectory never holds a NaN; a fault still means the results are not physics. */
+        if (st->faults != faults_before) {
+            fprintf(stderr,
+                    "crane-sim: the step to t = %.6f s (tick %" PRIu64
+                    ") produced a non-finite state; the world undid it and stopped the "
+                    "bodies; stopping (try a smaller --dt)\n",
+                    st->t, st->tick);
+            status = EXIT_RUNTIME;
+            break;
+        }
+        const char *bad = non_finite_part(w, where, sizeof where);
+        if (bad) {
+            fprintf(stderr,
+                    "crane-sim: %s is no longer finite at t = %.6f s (tick %" PRIu64
+                    "); stopping\n",
+                    bad, st->t, st->tick);
+            status = EXIT_RUNTIME;
+            break;
+        }
+        summary_update(sm, w);
+
+        if (csv) {
+            /* Row k is the first step at or after k / rate; rate 0 means every step. */
+            int64_t row = o.rate > 0 ? (int64_t)floor(st->t * o.rate + 1e-9) : (int64_t)st->tick;
+            if (row > last_row) {
+                if (out_csv_row(csv, w))
+                    goto write_error;
+                last_row = row;
+                last_row_tick = st->tick;
+            }
+        }
+    }
+    double wall_s = now_s() - wall0;
+
+    /* The final state always gets a row, so the last line is where the run ended. */
+    if (csv && status == EXIT_OK && last_row_tick != world_get_state(w)->tick &&
+        out_csv_row(csv, w))
+        goto write_error;
+
+    if (status == EXIT_OK) {
+        if (o.summary)
+            summary_print(report, sm, w, world_get_state(w)->t, wall_s, stop_reason);
+        if (o.hash)
+            fprintf(report, "%016" PRIx64 "\n", world_hash(w));
+    }
+    goto done;
+
+write_error:
+    /* close_output() below names the stream that failed. */
+    status = EXIT_RUNTIME;
+
+done:
+    if (close_output(csv, o.csv_path, "CSV") && status == EXIT_OK)
+        status = EXIT_RUNTIME;
+    if (close_output(events, o.events_path, "events") && status == EXIT_OK)
+        status = EXIT_RUNTIME;
+    world_destroy(w);
+    script_free(&sc);
+    free(script_text);
+    free(scn);
+    free(sm);
+    free(o.sets);
+    return status;
+}
