@@ -247,7 +247,8 @@ static vec3 obb_closest(const obb *b, vec3 p)
 
 static vec3 obb_aabb_half(const obb *b)
 {
-    vec3 ex = v3(obb_radius(b, v3(1, 0, 0)), obb_radius(b, v3(0, 1, 0)), obb_radius(b, v3(0, 0, 1)));
+    vec3 ex =
+        v3(obb_radius(b, v3(1, 0, 0)), obb_radius(b, v3(0, 1, 0)), obb_radius(b, v3(0, 0, 1)));
     return ex;
 }
 

@@ -16,9 +16,9 @@
  */
 #include "sim_local.h"
 
-#define CONTACT_OMEGA 60.0   /* rad/s: natural frequency of a body on its contacts */
-#define CONTACT_ZETA 1.0     /* critically damped: no bounce, no jitter */
-#define MAX_CANDIDATES 32    /* obstacles near one body within one step */
+#define CONTACT_OMEGA 60.0 /* rad/s: natural frequency of a body on its contacts */
+#define CONTACT_ZETA 1.0   /* critically damped: no bounce, no jitter */
+#define MAX_CANDIDATES 32  /* obstacles near one body within one step */
 
 typedef struct {
     vec3 f[SIM_MAX_BODIES];
@@ -272,8 +272,8 @@ static double bd_share(const world *w, int b)
     return w->def.bodies[b].mass_kg / (double)n;
 }
 
-static void eval_forces(world *w, const sim_kin *k, double t, const contact_scratch *cs,
-                        forces *F, int commit)
+static void eval_forces(world *w, const sim_kin *k, double t, const contact_scratch *cs, forces *F,
+                        int commit)
 {
     const scenario *s = &w->def;
     memset(F, 0, sizeof *F);
@@ -501,9 +501,9 @@ static double body_gap(world *w, int b)
         for (int c = 0; c < cl.n; c++) {
             vec3 n;
             int oi = cl.idx[c];
-            double pen = obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
-                                              w->grid.cs[2 * oi + 1], v3sub(p, v3(0, 0, 0.02)),
-                                              radius, &n);
+            double pen =
+                obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
+                                     w->grid.cs[2 * oi + 1], v3sub(p, v3(0, 0, 0.02)), radius, &n);
             if (pen > 0)
                 gap = fmin(gap, 0.0);
         }

@@ -78,7 +78,7 @@ xform sim_frame(const scenario *s, int crane, const double *q, double t, int k)
 {
     xform f[SIM_MAX_AXES + 1];
     const crane_def *c = &s->cranes[crane];
-    if (k < 0) 
+    if (k < 0)
         return base_frame(s, crane, t);
     sim_frames(s, crane, q, t, f);
     if (k >= c->n_axes)
@@ -160,13 +160,15 @@ void sim_ik_step(const scenario *s, int crane, const double *q, double t, int ti
                  A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
     if (fabs(det) < 1e-300)
         return;
-    double inv[3][3] = {
-        {(A[1][1] * A[2][2] - A[1][2] * A[2][1]) / det, (A[0][2] * A[2][1] - A[0][1] * A[2][2]) / det,
-         (A[0][1] * A[1][2] - A[0][2] * A[1][1]) / det},
-        {(A[1][2] * A[2][0] - A[1][0] * A[2][2]) / det, (A[0][0] * A[2][2] - A[0][2] * A[2][0]) / det,
-         (A[0][2] * A[1][0] - A[0][0] * A[1][2]) / det},
-        {(A[1][0] * A[2][1] - A[1][1] * A[2][0]) / det, (A[0][1] * A[2][0] - A[0][0] * A[2][1]) / det,
-         (A[0][0] * A[1][1] - A[0][1] * A[1][0]) / det}};
+    double inv[3][3] = {{(A[1][1] * A[2][2] - A[1][2] * A[2][1]) / det,
+                         (A[0][2] * A[2][1] - A[0][1] * A[2][2]) / det,
+                         (A[0][1] * A[1][2] - A[0][2] * A[1][1]) / det},
+                        {(A[1][2] * A[2][0] - A[1][0] * A[2][2]) / det,
+                         (A[0][0] * A[2][2] - A[0][2] * A[2][0]) / det,
+                         (A[0][2] * A[1][0] - A[0][0] * A[1][2]) / det},
+                        {(A[1][0] * A[2][1] - A[1][1] * A[2][0]) / det,
+                         (A[0][1] * A[2][0] - A[0][0] * A[2][1]) / det,
+                         (A[0][0] * A[1][1] - A[0][1] * A[1][0]) / det}};
     double y[3], v[3] = {dp.x, dp.y, dp.z};
     for (int r = 0; r < 3; r++)
         y[r] = inv[r][0] * v[0] + inv[r][1] * v[1] + inv[r][2] * v[2];

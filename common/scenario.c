@@ -87,28 +87,32 @@ static void path_idx(char *out, const char *base, int i)
 /* ------------------------------------------------------------------------------------------
  * Known keys per object kind. The union of all of them is what an override may create.
  */
-static const char *const K_ROOT[] = {
-    "name",  "description", "physics",   "site",    "cranes",         "hooks",
-    "loads", "ropes",       "obstacles", "targets", "vantage_points", "deck",
-    "wind",  "heave_compensation", "profiles", "task", "notes", NULL};
-static const char *const K_PHYSICS[] = {"dt", "gravity", "sway_damping_ratio", "prestretch",
-                                        "notes", NULL};
+static const char *const K_ROOT[] = {"name",           "description",
+                                     "physics",        "site",
+                                     "cranes",         "hooks",
+                                     "loads",          "ropes",
+                                     "obstacles",      "targets",
+                                     "vantage_points", "deck",
+                                     "wind",           "heave_compensation",
+                                     "profiles",       "task",
+                                     "notes",          NULL};
+static const char *const K_PHYSICS[] = {"dt",         "gravity", "sway_damping_ratio",
+                                        "prestretch", "notes",   NULL};
 static const char *const K_SITE[] = {"ground_z", "ground_friction", "notes", NULL};
-static const char *const K_CRANE[] = {"id",    "definition", "position", "yaw_deg",
-                                      "axes",  "chart",      "on_deck",  "notes", NULL};
-static const char *const K_DEF[] = {"model", "family",     "base_offset",        "axes",
-                                    "tips",  "parts",      "radius_axis",        "charts",
-                                    "additional_mass_kg",  "notes", NULL};
-static const char *const K_AXIS[] = {"id",    "kind",    "dh",          "min",   "max",
-                                     "v_max", "a_max",   "initial",     "moment_sign",
-                                     "notes", NULL};
+static const char *const K_CRANE[] = {"id",    "definition", "position", "yaw_deg", "axes",
+                                      "chart", "on_deck",    "notes",    NULL};
+static const char *const K_DEF[] = {
+    "model",       "family", "base_offset",        "axes",  "tips", "parts",
+    "radius_axis", "charts", "additional_mass_kg", "notes", NULL};
+static const char *const K_AXIS[] = {"id",    "kind",    "dh",          "min",   "max", "v_max",
+                                     "a_max", "initial", "moment_sign", "notes", NULL};
 static const char *const K_DH[] = {"a", "alpha_deg", "d", "theta_deg", "notes", NULL};
 static const char *const K_TIP[] = {"id", "frame", "offset", "notes", NULL};
 static const char *const K_PART[] = {"id", "kind", "frame", "center", "size", "notes", NULL};
 static const char *const K_CHART[] = {"id", "rows", "notes", NULL};
-static const char *const K_HOOK[] = {"id",       "crane",  "mass_kg", "rigging_mass_kg",
+static const char *const K_HOOK[] = {"id",       "crane",    "mass_kg", "rigging_mass_kg",
                                      "radius_m", "position", "yaw_deg", "rotator",
-                                     "drag_cd",  "friction", "notes", NULL};
+                                     "drag_cd",  "friction", "notes",   NULL};
 static const char *const K_LOAD[] = {"id",      "mass_kg", "size",     "inertia_kg_m2", "position",
                                      "yaw_deg", "drag_cd", "friction", "notes",         NULL};
 static const char *const K_ROPE[] = {"id",
@@ -129,26 +133,25 @@ static const char *const K_ROPE[] = {"id",
                                      "notes",
                                      NULL};
 static const char *const K_END[] = {"crane", "tip", "body", "point", "notes", NULL};
-static const char *const K_OBST[] = {"id", "kind", "center", "position", "size", "yaw_deg",
-                                     "notes", NULL};
-static const char *const K_TARGET[] = {"id",           "load",          "position",
-                                       "yaw_deg",      "tolerance_m",   "tolerance_deg",
-                                       "settle_s",     "notes",         NULL};
+static const char *const K_OBST[] = {"id",   "kind",    "center", "position",
+                                     "size", "yaw_deg", "notes",  NULL};
+static const char *const K_TARGET[] = {
+    "id", "load", "position", "yaw_deg", "tolerance_m", "tolerance_deg", "settle_s", "notes", NULL};
 static const char *const K_VANTAGE[] = {"id", "role", "position", "look_at", "notes", NULL};
 static const char *const K_DECK[] = {"heave_amp_m",   "heave_period_s", "roll_amp_deg",
                                      "roll_period_s", "pitch_amp_deg",  "pitch_period_s",
                                      "origin",        "notes",          NULL};
-static const char *const K_WIND[] = {"speed_mps",     "direction_deg", "gust_amp_mps",
-                                     "gust_period_s", "air_density",   "notes", NULL};
+static const char *const K_WIND[] = {
+    "speed_mps", "direction_deg", "gust_amp_mps", "gust_period_s", "air_density", "notes", NULL};
 static const char *const K_HEAVE[] = {"mode", "lag_s", "notes", NULL};
-static const char *const K_PROFILE[] = {"crane", "axis", "v_end", "t_mid", "tau", "gain",
-                                        "notes", NULL};
+static const char *const K_PROFILE[] = {"crane", "axis", "v_end", "t_mid",
+                                        "tau",   "gain", "notes", NULL};
 static const char *const K_TASK[] = {"description", "load", "target", "notes", NULL};
 
 static const char *const *const K_ALL[] = {
-    K_ROOT, K_PHYSICS, K_SITE,   K_CRANE, K_DEF,   K_AXIS,    K_DH,   K_TIP,     K_PART,
-    K_CHART, K_HOOK,   K_LOAD,   K_ROPE,  K_END,   K_OBST,    K_TARGET, K_VANTAGE, K_DECK,
-    K_WIND,  K_HEAVE,  K_PROFILE, K_TASK, NULL};
+    K_ROOT,    K_PHYSICS, K_SITE, K_CRANE, K_DEF,     K_AXIS, K_DH,   K_TIP,
+    K_PART,    K_CHART,   K_HOOK, K_LOAD,  K_ROPE,    K_END,  K_OBST, K_TARGET,
+    K_VANTAGE, K_DECK,    K_WIND, K_HEAVE, K_PROFILE, K_TASK, NULL};
 
 static int key_in(const char *key, const char *const *keys)
 {
@@ -285,8 +288,8 @@ static int get_nonneg(ld_ctx *c, const cJSON *o, const char *path, const char *k
     return get_range(c, o, path, key, req, out, 0.0, 0, hi);
 }
 
-static int get_int(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req,
-                   int *out, int lo, int hi)
+static int get_int(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req, int *out,
+                   int lo, int hi)
 {
     char p[PATH_LEN];
     double v = *out;
@@ -295,8 +298,8 @@ static int get_int(ld_ctx *c, const cJSON *o, const char *path, const char *key,
         return 0;
     path_key(p, path, key);
     if (v != floor(v) || v < lo || v > hi)
-        return ld_fail(c, SIM_ESCHEMA, p, "expected a whole number from %d to %d (got %g)", lo,
-                       hi, v);
+        return ld_fail(c, SIM_ESCHEMA, p, "expected a whole number from %d to %d (got %g)", lo, hi,
+                       v);
     *out = (int)v;
     return 0;
 }
@@ -345,8 +348,8 @@ static int get_vec3(ld_ctx *c, const cJSON *o, const char *path, const char *key
     return 0;
 }
 
-static int get_str(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req,
-                   char *buf, size_t len)
+static int get_str(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req, char *buf,
+                   size_t len)
 {
     char p[PATH_LEN];
     const cJSON *v = field(o, key);
@@ -363,8 +366,7 @@ static int get_str(ld_ctx *c, const cJSON *o, const char *path, const char *key,
 
 /* Ids appear in CSV column names ("C.radius_m"), event part names ("crane/part") and
  * script tokens, so they are restricted to letters, digits, '_' and '-'. */
-static int get_id(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req,
-                  char *buf)
+static int get_id(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req, char *buf)
 {
     char p[PATH_LEN];
     TRY(get_str(c, o, path, key, req, buf, SIM_ID_LEN));
@@ -378,14 +380,14 @@ static int get_id(ld_ctx *c, const cJSON *o, const char *path, const char *key, 
         int ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
                  ch == '_' || ch == '-';
         if (!ok)
-            return ld_fail(c, SIM_ESCHEMA, p,
-                           "id '%s' may only hold letters, digits, '_' and '-'", buf);
+            return ld_fail(c, SIM_ESCHEMA, p, "id '%s' may only hold letters, digits, '_' and '-'",
+                           buf);
     }
     return 0;
 }
 
-static int get_enum(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req,
-                    int *out, const char *const *names)
+static int get_enum(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req, int *out,
+                    const char *const *names)
 {
     char p[PATH_LEN], word[SIM_ID_LEN] = "";
     const cJSON *v = field(o, key);
@@ -412,8 +414,8 @@ static int get_enum(ld_ctx *c, const cJSON *o, const char *path, const char *key
 
 /* An array of at most max elements; the count is checked before any element, so a limit
  * error is reported as such even when the elements are wrong too. */
-static int get_array(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req,
-                     int max, const cJSON **arr, int *n)
+static int get_array(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req, int max,
+                     const cJSON **arr, int *n)
 {
     char p[PATH_LEN];
     const cJSON *v = field(o, key);
@@ -478,8 +480,8 @@ static int find_axis_id(const crane_def *cd, const char *id)
     return -1;
 }
 
-static int get_frame(ld_ctx *c, const cJSON *o, const char *path, const crane_def *cd,
-                     int n_dh, int *frame)
+static int get_frame(ld_ctx *c, const cJSON *o, const char *path, const crane_def *cd, int n_dh,
+                     int *frame)
 {
     char p[PATH_LEN], id[SIM_ID_LEN] = "";
     TRY(get_str(c, o, path, "frame", 1, id, sizeof id));
@@ -490,11 +492,15 @@ static int get_frame(ld_ctx *c, const cJSON *o, const char *path, const crane_de
     }
     int k = find_axis_id(cd, id);
     if (k < 0)
-        return ld_fail(c, SIM_ESCHEMA, p, "no axis '%s' (a frame is 'base' or a revolute or "
-                       "prismatic axis id)", id);
+        return ld_fail(c, SIM_ESCHEMA, p,
+                       "no axis '%s' (a frame is 'base' or a revolute or "
+                       "prismatic axis id)",
+                       id);
     if (k >= n_dh)
-        return ld_fail(c, SIM_ESCHEMA, p, "'%s' is a %s axis, not a frame; frames are 'base' or "
-                       "a revolute or prismatic axis", id, AXIS_NAMES[cd->axes[k].kind]);
+        return ld_fail(c, SIM_ESCHEMA, p,
+                       "'%s' is a %s axis, not a frame; frames are 'base' or "
+                       "a revolute or prismatic axis",
+                       id, AXIS_NAMES[cd->axes[k].kind]);
     *frame = k;
     return 0;
 }
@@ -512,8 +518,10 @@ static int load_axis(ld_ctx *c, const cJSON *o, const char *path, axis_def *ax, 
     path_key(p, path, "kind");
     /* Frame k is the frame after the k-th axis of the array, so the chain must come first. */
     if (is_dh(ax->kind) && *seen_nondh)
-        return ld_fail(c, SIM_ESCHEMA, p, "a %s axis after a hoist or rotator axis; list the "
-                       "revolute and prismatic axes (the chain) first", AXIS_NAMES[kind]);
+        return ld_fail(c, SIM_ESCHEMA, p,
+                       "a %s axis after a hoist or rotator axis; list the "
+                       "revolute and prismatic axes (the chain) first",
+                       AXIS_NAMES[kind]);
     if (!is_dh(ax->kind))
         *seen_nondh = 1;
 
@@ -552,8 +560,10 @@ static int load_axis(ld_ctx *c, const cJSON *o, const char *path, axis_def *ax, 
     if (q0 < lo || q0 > hi) {
         if (field(o, "initial"))
             return ld_fail(c, SIM_ESCHEMA, p, "%g is outside the limits [%g, %g]", q0, lo, hi);
-        return ld_fail(c, SIM_ESCHEMA, p, "missing, and the default 0 is outside the limits "
-                       "[%g, %g]", lo, hi);
+        return ld_fail(c, SIM_ESCHEMA, p,
+                       "missing, and the default 0 is outside the limits "
+                       "[%g, %g]",
+                       lo, hi);
     }
     ax->q_min = lo * u;
     ax->q_max = hi * u;
@@ -587,15 +597,18 @@ static int load_chart(ld_ctx *c, const cJSON *o, const char *path, chart_def *ch
         kg = cJSON_GetArrayItem(row, 1);
         if (!cJSON_IsNumber(r) || !cJSON_IsNumber(kg) || !isfinite(r->valuedouble) ||
             !isfinite(kg->valuedouble))
-            return ld_fail(c, SIM_ESCHEMA, p, "expected two finite numbers [radius_m, "
+            return ld_fail(c, SIM_ESCHEMA, p,
+                           "expected two finite numbers [radius_m, "
                            "capacity_kg]");
         if (!(r->valuedouble > 0) || !(kg->valuedouble > 0) || kg->valuedouble > MASS_MAX)
             return ld_fail(c, SIM_ESCHEMA, p, "radius and capacity must be > 0 (got [%g, %g])",
                            r->valuedouble, kg->valuedouble);
         /* The next-longer-radius rule needs a strictly ascending radius column. */
         if (i > 0 && !(r->valuedouble > ch->radius_m[i - 1]))
-            return ld_fail(c, SIM_ESCHEMA, p, "radius %g m is not greater than the row before "
-                           "(%g m); radii must ascend", r->valuedouble, ch->radius_m[i - 1]);
+            return ld_fail(c, SIM_ESCHEMA, p,
+                           "radius %g m is not greater than the row before "
+                           "(%g m); radii must ascend",
+                           r->valuedouble, ch->radius_m[i - 1]);
         ch->radius_m[i] = r->valuedouble;
         ch->capacity_kg[i] = kg->valuedouble;
     }
@@ -709,8 +722,8 @@ static int load_definition(ld_ctx *c, const cJSON *o, const char *path, crane_de
 
 /* One entry of /cranes. deffile is the file its definition came from, or NULL when it is
  * inline: errors inside the definition name the file where the fix has to be made. */
-static int load_crane(ld_ctx *c, const cJSON *o, const char *path, const char *deffile,
-                      scenario *s, int ci, crane_extra *ex)
+static int load_crane(ld_ctx *c, const cJSON *o, const char *path, const char *deffile, scenario *s,
+                      int ci, crane_extra *ex)
 {
     crane_def *cd = &s->cranes[ci];
     const cJSON *def, *axes;
@@ -797,8 +810,8 @@ static int ref_crane(ld_ctx *c, const cJSON *o, const char *path, const char *ke
     return 0;
 }
 
-static int ref_body(ld_ctx *c, const cJSON *o, const char *path, const char *key,
-                    const scenario *s, int *out)
+static int ref_body(ld_ctx *c, const cJSON *o, const char *path, const char *key, const scenario *s,
+                    int *out)
 {
     char id[SIM_ID_LEN] = "", p[PATH_LEN];
     TRY(get_str(c, o, path, key, 1, id, sizeof id));
@@ -809,15 +822,14 @@ static int ref_body(ld_ctx *c, const cJSON *o, const char *path, const char *key
     return 0;
 }
 
-static int ref_load(ld_ctx *c, const cJSON *o, const char *path, const char *key,
-                    const scenario *s, int *out)
+static int ref_load(ld_ctx *c, const cJSON *o, const char *path, const char *key, const scenario *s,
+                    int *out)
 {
     char p[PATH_LEN];
     TRY(ref_body(c, o, path, key, s, out));
     path_key(p, path, key);
     if (s->bodies[*out].kind != BODY_LOAD)
-        return ld_fail(c, SIM_ESCHEMA, p, "'%s' is a hook block, not a load",
-                       s->bodies[*out].id);
+        return ld_fail(c, SIM_ESCHEMA, p, "'%s' is a hook block, not a load", s->bodies[*out].id);
     return 0;
 }
 
@@ -893,14 +905,14 @@ static int load_load(ld_ctx *c, const cJSON *o, const char *path, body_def *b)
     return 0;
 }
 
-static int load_end(ld_ctx *c, const cJSON *o, const char *path, const scenario *s,
-                    rope_end *e)
+static int load_end(ld_ctx *c, const cJSON *o, const char *path, const scenario *s, rope_end *e)
 {
     TRY(want_object(c, o, path, K_END));
     if (field(o, "crane")) {
         char p[PATH_LEN], id[SIM_ID_LEN] = "";
         if (field(o, "body") || field(o, "point"))
-            return ld_fail(c, SIM_ESCHEMA, path, "an end is either {crane, tip} or "
+            return ld_fail(c, SIM_ESCHEMA, path,
+                           "an end is either {crane, tip} or "
                            "{body, point}, not both");
         e->kind = END_TIP;
         TRY(ref_crane(c, o, path, "crane", s, &e->a));
@@ -911,14 +923,14 @@ static int load_end(ld_ctx *c, const cJSON *o, const char *path, const scenario 
             if (strcmp(s->cranes[e->a].tips[i].id, id) == 0)
                 e->b = i;
         if (e->b < 0)
-            return ld_fail(c, SIM_ESCHEMA, p, "no tip '%s' on crane '%s'", id,
-                           s->cranes[e->a].id);
+            return ld_fail(c, SIM_ESCHEMA, p, "no tip '%s' on crane '%s'", id, s->cranes[e->a].id);
         e->point = v3(0, 0, 0);
         return 0;
     }
     if (field(o, "body")) {
         if (field(o, "tip"))
-            return ld_fail(c, SIM_ESCHEMA, path, "an end is either {crane, tip} or "
+            return ld_fail(c, SIM_ESCHEMA, path,
+                           "an end is either {crane, tip} or "
                            "{body, point}, not both");
         e->kind = END_BODY;
         TRY(ref_body(c, o, path, "body", s, &e->a));
@@ -926,7 +938,8 @@ static int load_end(ld_ctx *c, const cJSON *o, const char *path, const scenario 
         e->point = v3(0, 0, 0);
         return get_vec3(c, o, path, "point", 0, &e->point, 0);
     }
-    return ld_fail(c, SIM_ESCHEMA, path, "expected {\"crane\": id, \"tip\": id} or "
+    return ld_fail(c, SIM_ESCHEMA, path,
+                   "expected {\"crane\": id, \"tip\": id} or "
                    "{\"body\": id, \"point\": [x, y, z]}");
 }
 
@@ -954,7 +967,8 @@ static int load_rope(ld_ctx *c, const cJSON *o, const char *path, scenario *s, r
     TRY(load_end(c, field(o, "top"), tp, s, &r->top));
     TRY(load_end(c, field(o, "bottom"), bp, s, &r->bottom));
     if (r->bottom.kind != END_BODY)
-        return ld_fail(c, SIM_ESCHEMA, bp, "the bottom of a rope hangs on a hook or load "
+        return ld_fail(c, SIM_ESCHEMA, bp,
+                       "the bottom of a rope hangs on a hook or load "
                        "{\"body\": id}");
     if (r->top.kind == END_BODY && r->top.a == r->bottom.a)
         return ld_fail(c, SIM_ESCHEMA, bp, "both ends are on '%s'", s->bodies[r->top.a].id);
@@ -981,8 +995,10 @@ static int load_rope(ld_ctx *c, const cJSON *o, const char *path, scenario *s, r
     n_stiff = (field(o, "diameter_m") != NULL) + (field(o, "ea_n") != NULL) +
               (field(o, "stiffness_n_per_m") != NULL);
     if (n_stiff != 1)
-        return ld_fail(c, SIM_ESCHEMA, path, "give exactly one of diameter_m, ea_n and "
-                       "stiffness_n_per_m (got %d)", n_stiff);
+        return ld_fail(c, SIM_ESCHEMA, path,
+                       "give exactly one of diameter_m, ea_n and "
+                       "stiffness_n_per_m (got %d)",
+                       n_stiff);
     if (!field(o, "diameter_m") && (field(o, "modulus_pa") || field(o, "fill_factor"))) {
         path_key(p, path, field(o, "modulus_pa") ? "modulus_pa" : "fill_factor");
         return ld_fail(c, SIM_ESCHEMA, p, "applies only together with diameter_m");
@@ -1025,7 +1041,8 @@ static int load_obstacle(ld_ctx *c, const cJSON *o, const char *path, obstacle_d
     TRY(get_vec3(c, o, path, "size", 1, &size, 1));
     ob->half = v3scale(size, 0.5);
     if ((field(o, "center") != NULL) == (field(o, "position") != NULL))
-        return ld_fail(c, SIM_ESCHEMA, path, "give exactly one of center (box centre) and "
+        return ld_fail(c, SIM_ESCHEMA, path,
+                       "give exactly one of center (box centre) and "
                        "position (centre of the footprint on the ground)");
     if (field(o, "center")) {
         TRY(get_vec3(c, o, path, "center", 1, &ob->center, 0));
@@ -1170,8 +1187,8 @@ static int resolve_ropes(ld_ctx *c, scenario *s, crane_extra *ex, const rope_ext
         snprintf(p, sizeof p, "/ropes/%d", i);
         path_key(lp, p, "length_m");
         if (!rx[i].has_length) {
-            const axis_def *ax = r->kind == ROPE_HOIST ? &s->cranes[r->crane].axes[r->hoist_axis]
-                                                       : NULL;
+            const axis_def *ax =
+                r->kind == ROPE_HOIST ? &s->cranes[r->crane].axes[r->hoist_axis] : NULL;
             if (ax && ex[r->crane].has_initial[r->hoist_axis])
                 r->length0 = ax->q0;
             else if (geo < 1e-3)
@@ -1255,8 +1272,8 @@ static int load_root(ld_ctx *c, const cJSON *root, char deffile[][PATH_LEN], sce
         return ld_fail(c, SIM_ESCHEMA, "/cranes", "a scenario needs at least one crane");
     for (int i = 0; i < n; i++) {
         path_idx(p, "/cranes", i);
-        TRY(load_crane(c, cJSON_GetArrayItem(arr, i), p, deffile[i][0] ? deffile[i] : NULL, s,
-                       i, &ex[i]));
+        TRY(load_crane(c, cJSON_GetArrayItem(arr, i), p, deffile[i][0] ? deffile[i] : NULL, s, i,
+                       &ex[i]));
         for (int j = 0; j < i; j++)
             if (strcmp(s->cranes[j].id, s->cranes[i].id) == 0)
                 return dup_id(c, "/cranes", i, j, s->cranes[i].id);
@@ -1269,7 +1286,8 @@ static int load_root(ld_ctx *c, const cJSON *root, char deffile[][PATH_LEN], sce
     for (int i = 0; i < s->n_cranes; i++)
         if (s->cranes[i].on_deck && !s->deck.enabled) {
             snprintf(p, sizeof p, "/cranes/%d/on_deck", i);
-            return ld_fail(c, SIM_ESCHEMA, p, "the crane stands on a deck but the scenario has "
+            return ld_fail(c, SIM_ESCHEMA, p,
+                           "the crane stands on a deck but the scenario has "
                            "no /deck");
         }
 
@@ -1281,8 +1299,10 @@ static int load_root(ld_ctx *c, const cJSON *root, char deffile[][PATH_LEN], sce
     }
     TRY(get_array(c, root, "", "loads", 0, SIM_MAX_BODIES, &arr, &n));
     if (n_hooks + n > SIM_MAX_BODIES)
-        return ld_fail(c, SIM_ELIMIT, "/loads", "%d hooks and %d loads, at most %d bodies "
-                       "together are supported", n_hooks, n, SIM_MAX_BODIES);
+        return ld_fail(c, SIM_ELIMIT, "/loads",
+                       "%d hooks and %d loads, at most %d bodies "
+                       "together are supported",
+                       n_hooks, n, SIM_MAX_BODIES);
     for (int i = 0; i < n; i++) {
         path_idx(p, "/loads", i);
         TRY(load_load(c, cJSON_GetArrayItem(arr, i), p, &s->bodies[n_hooks + i]));
@@ -1396,8 +1416,7 @@ static int load_root(ld_ctx *c, const cJSON *root, char deffile[][PATH_LEN], sce
         if (strcmp(s->obstacles[i].id, "ground") == 0)
             return ld_fail(c, SIM_ESCHEMA, p, "'ground' is reserved");
         if (scenario_find_body(s, s->obstacles[i].id) >= 0)
-            return ld_fail(c, SIM_ESCHEMA, p, "id '%s' is also a hook or load",
-                           s->obstacles[i].id);
+            return ld_fail(c, SIM_ESCHEMA, p, "id '%s' is also a hook or load", s->obstacles[i].id);
     }
     if (s->n_obstacles > 1) {
         /* Sites may carry thousands of boxes: find duplicates by sorting, not pairwise. */
@@ -1599,8 +1618,10 @@ static int apply_override(ld_ctx *c, cJSON *root, const char *ov)
             int n = cJSON_GetArraySize(node);
             if (!key[0] || *e || idx < 0 || idx >= n || (key[0] == '0' && key[1])) {
                 cJSON_Delete(val);
-                return ld_fail(c, SIM_ESCHEMA, here, "override '%s': no element '%s' (the "
-                               "array has %d)", ov, key, n);
+                return ld_fail(c, SIM_ESCHEMA, here,
+                               "override '%s': no element '%s' (the "
+                               "array has %d)",
+                               ov, key, n);
             }
             if (last) {
                 cJSON_ReplaceItemInArray(node, (int)idx, val);
@@ -1643,8 +1664,8 @@ int scenario_load_string(scenario *out, const char *text, size_t len, const char
                          char **resolved_json, char *err, size_t errlen)
 {
     char local_err[8];
-    ld_ctx ctx = {name ? name : "scenario", err ? err : local_err,
-                  err ? errlen : sizeof local_err, 0};
+    ld_ctx ctx = {name ? name : "scenario", err ? err : local_err, err ? errlen : sizeof local_err,
+                  0};
     ld_ctx *c = &ctx;
     char deffile[SIM_MAX_CRANES][PATH_LEN];
     char *buf = NULL;
@@ -1708,8 +1729,8 @@ int scenario_load_file(scenario *out, const char *path, const char *const *overr
                        int n_overrides, char **resolved_json, char *err, size_t errlen)
 {
     char local_err[8], dir[PATH_LEN];
-    ld_ctx ctx = {path ? path : "scenario", err ? err : local_err,
-                  err ? errlen : sizeof local_err, 0};
+    ld_ctx ctx = {path ? path : "scenario", err ? err : local_err, err ? errlen : sizeof local_err,
+                  0};
     size_t len = 0;
     char *text;
     int rc;
@@ -1733,8 +1754,8 @@ int scenario_load_file(scenario *out, const char *path, const char *const *overr
         *slash = '\0';
     else
         sim_strlcpy(dir, ".", sizeof dir);
-    rc = scenario_load_string(out, text, len, path, dir, overrides, n_overrides, resolved_json,
-                              err, errlen);
+    rc = scenario_load_string(out, text, len, path, dir, overrides, n_overrides, resolved_json, err,
+                              errlen);
     free(text);
     return rc;
 }

@@ -29,15 +29,15 @@ extern "C" {
 /* ------------------------------------------------------------------------------------------
  * Errors
  */
-#define SIM_ERRORS(X)                                                                          \
-    X(SIM_OK, 0, "success")                                                                    \
-    X(SIM_EINVAL, -1, "invalid argument")                                                      \
-    X(SIM_ENOMEM, -2, "out of memory")                                                         \
-    X(SIM_EIO, -3, "cannot read file")                                                         \
-    X(SIM_EPARSE, -4, "malformed JSON")                                                        \
-    X(SIM_ESCHEMA, -5, "scenario does not match the format")                                   \
-    X(SIM_ELIMIT, -6, "scenario exceeds a built-in limit")                                     \
-    X(SIM_ESCRIPT, -7, "malformed input script")                                               \
+#define SIM_ERRORS(X)                                                                              \
+    X(SIM_OK, 0, "success")                                                                        \
+    X(SIM_EINVAL, -1, "invalid argument")                                                          \
+    X(SIM_ENOMEM, -2, "out of memory")                                                             \
+    X(SIM_EIO, -3, "cannot read file")                                                             \
+    X(SIM_EPARSE, -4, "malformed JSON")                                                            \
+    X(SIM_ESCHEMA, -5, "scenario does not match the format")                                       \
+    X(SIM_ELIMIT, -6, "scenario exceeds a built-in limit")                                         \
+    X(SIM_ESCRIPT, -7, "malformed input script")                                                   \
     X(SIM_ENOTFOUND, -8, "no such id")
 
 enum {
@@ -74,19 +74,19 @@ typedef struct {
 #define SIM_ID_LEN 32
 #define SIM_NAME_LEN 96
 #define SIM_MAX_CRANES 4
-#define SIM_MAX_AXES 8      /* actuated degrees of freedom per crane, chain + hoists + rotator */
-#define SIM_MAX_TIPS 4      /* rope attachment points per crane */
-#define SIM_MAX_PARTS 16    /* collision / drawing boxes per crane */
-#define SIM_MAX_CHARTS 4    /* load charts (boom configurations) per crane */
+#define SIM_MAX_AXES 8   /* actuated degrees of freedom per crane, chain + hoists + rotator */
+#define SIM_MAX_TIPS 4   /* rope attachment points per crane */
+#define SIM_MAX_PARTS 16 /* collision / drawing boxes per crane */
+#define SIM_MAX_CHARTS 4 /* load charts (boom configurations) per crane */
 #define SIM_MAX_CHART_ROWS 48
-#define SIM_MAX_BODIES 8    /* hook blocks and loads together */
-#define SIM_MAX_ROPES 24    /* hoist ropes and sling legs together */
+#define SIM_MAX_BODIES 8 /* hook blocks and loads together */
+#define SIM_MAX_ROPES 24 /* hoist ropes and sling legs together */
 #define SIM_MAX_OBSTACLES 2048
 #define SIM_MAX_TARGETS 8
 #define SIM_MAX_VANTAGES 8
-#define SIM_MAX_CONTACTS 8  /* contact points per body (box corners) */
-#define SIM_MAX_EVENTS 64   /* events one world_step() can report */
-#define SIM_MAX_PAIRS 64    /* collision pairs in contact at once */
+#define SIM_MAX_CONTACTS 8 /* contact points per body (box corners) */
+#define SIM_MAX_EVENTS 64  /* events one world_step() can report */
+#define SIM_MAX_PAIRS 64   /* collision pairs in contact at once */
 
 /* ------------------------------------------------------------------------------------------
  * Scenario definition: static data, loaded once, never changed by world_step().
@@ -142,8 +142,8 @@ typedef struct {
 /* A rope attachment point on the crane (boom tip sheave, trolley, gantry cart pulley). */
 typedef struct {
     char id[SIM_ID_LEN];
-    int frame;    /* -1 base, k after the k-th DH axis */
-    vec3 offset;  /* in that frame (m) */
+    int frame;   /* -1 base, k after the k-th DH axis */
+    vec3 offset; /* in that frame (m) */
 } tip_def;
 
 /* A load chart: rated capacity (kg) against radius (m), radii ascending. Between listed
@@ -187,7 +187,7 @@ typedef struct {
     int radius_axis;
     int n_charts;
     chart_def charts[SIM_MAX_CHARTS];
-    int chart; /* the configuration in use (index into charts) */
+    int chart;                 /* the configuration in use (index into charts) */
     double additional_mass_kg; /* e.g. auxiliary ball and runner, in the capacity sum */
 } crane_def;
 
@@ -199,17 +199,17 @@ typedef enum {
 typedef struct {
     char id[SIM_ID_LEN];
     body_kind kind;
-    double mass_kg;   /* for a hook block: block + rigging hung on it */
+    double mass_kg;         /* for a hook block: block + rigging hung on it */
     double rigging_mass_kg; /* part of mass_kg that is rigging (slings, shackles, spreader) */
-    vec3 half;        /* load: box half extents (m); hook: x = sphere radius */
-    vec3 inertia;     /* principal moments about the centre of mass (kg m^2), body axes */
-    vec3 position;    /* initial centre of mass (m) */
-    double yaw;       /* initial heading (rad) */
-    double roll, pitch; /* initial tilt (rad): orientation = RotZ(yaw) RotY(pitch) RotX(roll) */
-    double drag_cd;   /* drag coefficient for wind (default 1.2 for a load, 1.0 hook) */
-    double friction;  /* Coulomb friction coefficient against supports (default 0.5) */
-    int crane;        /* hook: the crane whose rotator turns it (-1 none) */
-    int rotator_axis; /* hook: index of the AXIS_ROTATOR on that crane (-1 none) */
+    vec3 half;              /* load: box half extents (m); hook: x = sphere radius */
+    vec3 inertia;           /* principal moments about the centre of mass (kg m^2), body axes */
+    vec3 position;          /* initial centre of mass (m) */
+    double yaw;             /* initial heading (rad) */
+    double roll, pitch;     /* initial tilt (rad): orientation = RotZ(yaw) RotY(pitch) RotX(roll) */
+    double drag_cd;         /* drag coefficient for wind (default 1.2 for a load, 1.0 hook) */
+    double friction;        /* Coulomb friction coefficient against supports (default 0.5) */
+    int crane;              /* hook: the crane whose rotator turns it (-1 none) */
+    int rotator_axis;       /* hook: index of the AXIS_ROTATOR on that crane (-1 none) */
 } body_def;
 
 typedef enum {
@@ -232,14 +232,14 @@ typedef struct {
     char id[SIM_ID_LEN]; /* "R" in CSV column R.tension_n */
     rope_kind kind;
     rope_end top, bottom;
-    int crane, hoist_axis; /* ROPE_HOIST: the axis that sets the length */
-    int falls;             /* parts of line between tip and block: stiffness x falls^2 ... */
-    double length0;        /* initial unstretched length (m) for slings and as a default */
-    double ea_n;           /* axial stiffness E*A of one line (N) */
-    double damping_ratio;  /* axial damping as a ratio of critical (seed 003 eq. 20) */
+    int crane, hoist_axis;   /* ROPE_HOIST: the axis that sets the length */
+    int falls;               /* parts of line between tip and block: stiffness x falls^2 ... */
+    double length0;          /* initial unstretched length (m) for slings and as a default */
+    double ea_n;             /* axial stiffness E*A of one line (N) */
+    double damping_ratio;    /* axial damping as a ratio of critical (seed 003 eq. 20) */
     double damping_ns_per_m; /* axial damping coefficient of one line (N s/m, seed 002's
                               * d = 4000); when > 0 it replaces damping_ratio (then 0) */
-    double mbl_n;          /* minimum breaking load (N), 0 = unknown */
+    double mbl_n;            /* minimum breaking load (N), 0 = unknown */
 } rope_def;
 
 typedef enum {
@@ -257,12 +257,12 @@ typedef struct {
 
 typedef struct {
     char id[SIM_ID_LEN];
-    int load;            /* body index of the load that should land here */
-    vec3 position;       /* target centre of mass (m) */
-    double yaw;          /* target heading (rad) */
-    double pos_tol_m;    /* horizontal and vertical tolerance (m) */
-    double yaw_tol_rad;  /* heading tolerance (rad), modulo pi for symmetric loads */
-    double settle_s;     /* how long the load must rest inside the tolerances (s) */
+    int load;           /* body index of the load that should land here */
+    vec3 position;      /* target centre of mass (m) */
+    double yaw;         /* target heading (rad) */
+    double pos_tol_m;   /* horizontal and vertical tolerance (m) */
+    double yaw_tol_rad; /* heading tolerance (rad), modulo pi for symmetric loads */
+    double settle_s;    /* how long the load must rest inside the tolerances (s) */
 } target_def;
 
 typedef struct {
@@ -309,9 +309,9 @@ typedef struct {
 typedef struct {
     char name[SIM_NAME_LEN];
     char description[256];
-    double dt;             /* physics step (s), default 1/240 */
-    double gravity;        /* m/s^2, default 9.80665 */
-    double ground_z;       /* m */
+    double dt;       /* physics step (s), default 1/240 */
+    double gravity;  /* m/s^2, default 9.80665 */
+    double ground_z; /* m */
     double ground_friction;
     double sway_damping_ratio; /* Caughey damping of the pendulum modes (seed 000 eq. 20) */
 
@@ -370,8 +370,8 @@ typedef struct {
     uint32_t switches;          /* SIM_SW_* bits */
 } crane_input;
 
-#define SIM_SW_HALT 0x1u        /* "dog everything": all axes brake to rest */
-#define SIM_SW_LMI_BYPASS 0x2u  /* key-switch override of the load moment limiter (logged) */
+#define SIM_SW_HALT 0x1u       /* "dog everything": all axes brake to rest */
+#define SIM_SW_LMI_BYPASS 0x2u /* key-switch override of the load moment limiter (logged) */
 
 typedef struct {
     crane_input crane[SIM_MAX_CRANES];
@@ -397,8 +397,8 @@ typedef struct {
     uint64_t tick;
     char a[2 * SIM_ID_LEN + 2];
     char b[2 * SIM_ID_LEN + 2];
-    vec3 point;          /* collision: contact point (m) */
-    double value;        /* collision: impact speed (m/s); overload: capacity %; */
+    vec3 point;   /* collision: contact point (m) */
+    double value; /* collision: impact speed (m/s); overload: capacity %; */
 } sim_event;
 
 /* Name used on the wire, in JSON lines and in CSV: "collision", "collision_end", ... */
@@ -412,31 +412,31 @@ typedef struct {
     double qd[SIM_MAX_AXES]; /* axis rates */
     double qdd[SIM_MAX_AXES];
     int at_limit[SIM_MAX_AXES];
-    double capacity_pct;     /* filtered, as the LMI shows it */
-    double load_kg;          /* load the LMI measures (rope tension / g + additional) */
+    double capacity_pct; /* filtered, as the LMI shows it */
+    double load_kg;      /* load the LMI measures (rope tension / g + additional) */
     double radius_m;
-    int warning, cutout;     /* LMI state */
-    int chart;               /* active load chart (index into crane_def.charts) */
+    int warning, cutout; /* LMI state */
+    int chart;           /* active load chart (index into crane_def.charts) */
     uint32_t switches;
 } crane_state;
 
 typedef struct {
-    vec3 x;   /* centre of mass (m) */
-    vec3 v;   /* velocity (m/s) */
-    quat q;   /* orientation (loads; hooks keep identity) */
-    vec3 w;   /* angular velocity, world frame (rad/s) */
+    vec3 x; /* centre of mass (m) */
+    vec3 v; /* velocity (m/s) */
+    quat q; /* orientation (loads; hooks keep identity) */
+    vec3 w; /* angular velocity, world frame (rad/s) */
     /* contact anchors for sticking friction, per contact point */
     int n_contacts;
     vec3 anchor[SIM_MAX_CONTACTS];
     int anchored[SIM_MAX_CONTACTS];
-    double support_n;  /* total normal force from supports and ground last step (N) */
-    vec3 f, tau;       /* force and torque at the end of the last substep (reused) */
+    double support_n; /* total normal force from supports and ground last step (N) */
+    vec3 f, tau;      /* force and torque at the end of the last substep (reused) */
 } body_state;
 
 typedef struct {
     double tension_n;
-    double length_m;   /* current geometric length (m) */
-    double length0_m;  /* current unstretched length (m) */
+    double length_m;  /* current geometric length (m) */
+    double length0_m; /* current unstretched length (m) */
     int slack;
 } rope_state;
 
@@ -457,8 +457,8 @@ typedef struct {
     int completed[SIM_MAX_TARGETS];
     double settle_t[SIM_MAX_TARGETS];
     int paused;
-    uint32_t faults;   /* count of steps where a non-finite state was caught and undone */
-    int forces_valid;  /* body f/tau hold the forces at the current positions */
+    uint32_t faults;  /* count of steps where a non-finite state was caught and undone */
+    int forces_valid; /* body f/tau hold the forces at the current positions */
 } world_state;
 
 typedef struct world world;
@@ -518,8 +518,7 @@ double sim_chart_capacity(const crane_def *c, double radius_m);
  * (world frame), starting from the current values, within joint limits. Writes n_axes
  * values into q_out; returns 0 when the residual is under tol_m, SIM_EINVAL otherwise
  * (q_out then holds the best values found). */
-int world_crane_ik(const world *w, int crane, int tip, vec3 target, double tol_m,
-                   double *q_out);
+int world_crane_ik(const world *w, int crane, int tip, vec3 target, double tol_m, double *q_out);
 
 /* Forward kinematics on given axis values at time t, without touching the world. */
 xform sim_crane_frame_at(const scenario *s, int crane, const double *q, double t, int k);
@@ -551,9 +550,9 @@ typedef enum {
 typedef struct {
     double t;
     script_cmd_kind kind;
-    int crane, axis;       /* resolved indices (-1 when not used) */
+    int crane, axis; /* resolved indices (-1 when not used) */
     double value, duration;
-    double wind[4];        /* speed, direction (rad), gust amp, gust period */
+    double wind[4]; /* speed, direction (rad), gust amp, gust period */
     int on;
     char word[SIM_ID_LEN]; /* signal name, chart id, switch name */
     int line;              /* source line for messages */
@@ -575,8 +574,8 @@ typedef struct {
 /* Parses a script text against a scenario (crane and axis ids are resolved). name is
  * used in messages ("name:LINE: what is wrong"). On success fills *out (free with
  * script_free()) and returns 0; on failure returns SIM_ESCRIPT and fills err. */
-int script_parse(script *out, const char *text, size_t len, const char *name,
-                 const scenario *s, char *err, size_t errlen);
+int script_parse(script *out, const char *text, size_t len, const char *name, const scenario *s,
+                 char *err, size_t errlen);
 void script_free(script *sc); /* accepts NULL and zeroed scripts */
 
 /* Plays the script up to time t: fills the inputs' levers and switches and applies
@@ -598,25 +597,25 @@ int script_play(script *sc, double t, world_inputs *in, world *w, script_cmd *si
  * ever appended. MOVE_SLOWLY is a modifier of a motion signal ("HOIST MOVE_SLOWLY"); a
  * script_cmd of kind SCMD_SIGNAL carries the signal number in axis, its name in word and
  * on = 1 when MOVE_SLOWLY modifies it. */
-#define SIM_SIGNALS(X)                                                                         \
-    X(SIG_STOP, "STOP")                                                                        \
-    X(SIG_EMERGENCY_STOP, "EMERGENCY_STOP")                                                    \
-    X(SIG_HOIST, "HOIST")                                                                      \
-    X(SIG_LOWER, "LOWER")                                                                      \
-    X(SIG_SWING_LEFT, "SWING_LEFT")                                                            \
-    X(SIG_SWING_RIGHT, "SWING_RIGHT")                                                          \
-    X(SIG_RAISE_BOOM, "RAISE_BOOM")                                                            \
-    X(SIG_LOWER_BOOM, "LOWER_BOOM")                                                            \
-    X(SIG_RAISE_BOOM_LOWER_LOAD, "RAISE_BOOM_LOWER_LOAD")                                      \
-    X(SIG_LOWER_BOOM_RAISE_LOAD, "LOWER_BOOM_RAISE_LOAD")                                      \
-    X(SIG_EXTEND_BOOM, "EXTEND_BOOM")                                                          \
-    X(SIG_RETRACT_BOOM, "RETRACT_BOOM")                                                        \
-    X(SIG_TROLLEY_IN, "TROLLEY_IN")                                                            \
-    X(SIG_TROLLEY_OUT, "TROLLEY_OUT")                                                          \
-    X(SIG_TRAVEL, "TRAVEL")                                                                    \
-    X(SIG_DOG_EVERYTHING, "DOG_EVERYTHING")                                                    \
-    X(SIG_MOVE_SLOWLY, "MOVE_SLOWLY")                                                          \
-    X(SIG_USE_MAIN_HOIST, "USE_MAIN_HOIST")                                                    \
+#define SIM_SIGNALS(X)                                                                             \
+    X(SIG_STOP, "STOP")                                                                            \
+    X(SIG_EMERGENCY_STOP, "EMERGENCY_STOP")                                                        \
+    X(SIG_HOIST, "HOIST")                                                                          \
+    X(SIG_LOWER, "LOWER")                                                                          \
+    X(SIG_SWING_LEFT, "SWING_LEFT")                                                                \
+    X(SIG_SWING_RIGHT, "SWING_RIGHT")                                                              \
+    X(SIG_RAISE_BOOM, "RAISE_BOOM")                                                                \
+    X(SIG_LOWER_BOOM, "LOWER_BOOM")                                                                \
+    X(SIG_RAISE_BOOM_LOWER_LOAD, "RAISE_BOOM_LOWER_LOAD")                                          \
+    X(SIG_LOWER_BOOM_RAISE_LOAD, "LOWER_BOOM_RAISE_LOAD")                                          \
+    X(SIG_EXTEND_BOOM, "EXTEND_BOOM")                                                              \
+    X(SIG_RETRACT_BOOM, "RETRACT_BOOM")                                                            \
+    X(SIG_TROLLEY_IN, "TROLLEY_IN")                                                                \
+    X(SIG_TROLLEY_OUT, "TROLLEY_OUT")                                                              \
+    X(SIG_TRAVEL, "TRAVEL")                                                                        \
+    X(SIG_DOG_EVERYTHING, "DOG_EVERYTHING")                                                        \
+    X(SIG_MOVE_SLOWLY, "MOVE_SLOWLY")                                                              \
+    X(SIG_USE_MAIN_HOIST, "USE_MAIN_HOIST")                                                        \
     X(SIG_USE_WHIPLINE, "USE_WHIPLINE")
 
 typedef enum {

@@ -10,11 +10,11 @@
 
 #include <stdlib.h>
 
-#define LMI_FILTER_S 0.5   /* time constant of the load measurement, as an LMI filters it */
+#define LMI_FILTER_S 0.5 /* time constant of the load measurement, as an LMI filters it */
 #define LMI_WARN_PCT 90.0
 #define LMI_CUT_PCT 100.0
 #define LMI_HYST_PCT 1.0
-#define REST_SPEED 0.05    /* m/s and rad/s under which a load counts as resting */
+#define REST_SPEED 0.05 /* m/s and rad/s under which a load counts as resting */
 
 void sim_emit(world *w, event_type t, const char *a, const char *b, vec3 p, double value)
 {
@@ -121,7 +121,8 @@ world *world_create(const scenario *s)
         vec3 I = bd->inertia;
         if (!(I.x > 0 && I.y > 0 && I.z > 0)) {
             double m = bd->mass_kg, a = 2 * bd->half.x, b2 = 2 * bd->half.y, c = 2 * bd->half.z;
-            I = v3(m * (b2 * b2 + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b2 * b2) / 12);
+            I = v3(m * (b2 * b2 + c * c) / 12, m * (a * a + c * c) / 12,
+                   m * (a * a + b2 * b2) / 12);
         }
         w->inertia[b] = I;
     }
@@ -171,7 +172,8 @@ void world_reset(world *w)
         body_state *bs = &st->body[b];
         bs->x = s->bodies[b].position;
         const body_def *bd = &s->bodies[b];
-        bs->q = qmul(qyaw(bd->yaw), qmul(qaxis(v3(0, 1, 0), bd->pitch), qaxis(v3(1, 0, 0), bd->roll)));
+        bs->q =
+            qmul(qyaw(bd->yaw), qmul(qaxis(v3(0, 1, 0), bd->pitch), qaxis(v3(1, 0, 0), bd->roll)));
     }
     for (int r = 0; r < s->n_ropes; r++)
         st->rope[r].length0_m = s->ropes[r].length0;
@@ -243,8 +245,8 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
             if (lmi_block && cd->axes[a].moment_sign * vcmd[a] > 0)
                 vcmd[a] = 0;
         }
-        int comp_crane = st->heave_comp == HEAVE_COMP_CRANE && cd->on_deck && s->deck.enabled &&
-                         cd->n_tips > 0;
+        int comp_crane =
+            st->heave_comp == HEAVE_COMP_CRANE && cd->on_deck && s->deck.enabled && cd->n_tips > 0;
         if (comp_crane) {
             /* Seed 003 eq. 25: move the joints so the tip stays where it is held; the
              * operator's levers move the held point. Solved for the end of the substep. */
@@ -376,8 +378,8 @@ static void completion_update(world *w, double dt)
         double dyaw = wrap_pi(qheading(bs->q) - td->yaw);
         if (fabs(dyaw) > M_PI / 2)
             dyaw = wrap_pi(dyaw + M_PI);
-        int inside = horiz <= td->pos_tol_m && fabs(d.z) <= td->pos_tol_m &&
-                     fabs(dyaw) <= td->yaw_tol_rad;
+        int inside =
+            horiz <= td->pos_tol_m && fabs(d.z) <= td->pos_tol_m && fabs(dyaw) <= td->yaw_tol_rad;
         int resting = bs->support_n >= 0.5 * bd->mass_kg * s->gravity &&
                       v3len(bs->v) < REST_SPEED && v3len(bs->w) < REST_SPEED;
         if (inside && resting) {
@@ -496,7 +498,8 @@ void world_set_heave_comp(world *w, heave_comp_mode mode, double lag_s)
 
 void world_set_chart(world *w, int crane, int chart)
 {
-    if (crane < 0 || crane >= w->def.n_cranes || chart < 0 || chart >= w->def.cranes[crane].n_charts)
+    if (crane < 0 || crane >= w->def.n_cranes || chart < 0 ||
+        chart >= w->def.cranes[crane].n_charts)
         return;
     w->st.crane[crane].chart = chart;
 }

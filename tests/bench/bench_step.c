@@ -83,7 +83,8 @@ int main(int argc, char **argv)
     }
     closedir(d);
     qsort(names, (size_t)n, sizeof names[0], cmp_str);
-    printf("world_step benchmark: 60 simulated seconds per scenario, all levers moving, CPU time\n");
+    printf(
+        "world_step benchmark: 60 simulated seconds per scenario, all levers moving, CPU time\n");
     for (int i = 0; i < n; i++) {
         bench_one(names[i]);
         free(names[i]);

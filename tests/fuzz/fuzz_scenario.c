@@ -25,8 +25,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     /* Half the inputs also exercise the override path. */
     int n_ov = size > 0 && (data[0] & 1);
-    int rc = scenario_load_string(a, (const char *)data, size, "fuzz.json", "/nonexistent-dir",
-                                  ov, n_ov, &json, err, sizeof err);
+    int rc = scenario_load_string(a, (const char *)data, size, "fuzz.json", "/nonexistent-dir", ov,
+                                  n_ov, &json, err, sizeof err);
     if (!memchr(err, '\0', sizeof err))
         abort();
     if (rc == 0) {

@@ -151,7 +151,8 @@ static inline int fx_hoist_rope(scenario *s, int crane, int axis, int body, vec3
     rd->crane = crane;
     rd->hoist_axis = axis;
     vec3 p = s->bodies[body].position;
-    vec3 d = {tip_world.x - p.x - point.x, tip_world.y - p.y - point.y, tip_world.z - p.z - point.z};
+    vec3 d = {tip_world.x - p.x - point.x, tip_world.y - p.y - point.y,
+              tip_world.z - p.z - point.z};
     rd->length0 = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
     return r;
 }

@@ -198,7 +198,7 @@ static void test_a_small_scenario_fills_the_struct_in_si_units(void **state)
     assert_int_equal(s->prestretch, 1);
     const crane_def *c = &s->cranes[0];
     assert_int_equal(c->n_axes, 2);
-    assert_true(fabs(c->axes[0].q0 - 30 * PI / 180) < 1e-12);  /* degrees in, radians out */
+    assert_true(fabs(c->axes[0].q0 - 30 * PI / 180) < 1e-12); /* degrees in, radians out */
     assert_true(fabs(c->axes[0].v_max - 6 * PI / 180) < 1e-12);
     assert_true(fabs(c->axes[0].q_min + PI / 2) < 1e-12);
     assert_true(fabs(c->axes[1].q0 - 4.0) < 1e-12); /* hoist = rope length 10 - 6 */
@@ -289,9 +289,12 @@ static void test_text_is_read_by_length_and_a_nul_byte_is_refused(void **state)
 static void test_set_overrides_change_values_before_validation(void **state)
 {
     (void)state;
-    const char *ov[] = {"/physics/dt=0.002", "/cranes/0/position/0=5.5",
-                        "/cranes/0/definition/axes/1/v_max=0.75", "/cranes/0/chart=main",
-                        "/wind/speed_mps=12", "/physics/prestretch=false"};
+    const char *ov[] = {"/physics/dt=0.002",
+                        "/cranes/0/position/0=5.5",
+                        "/cranes/0/definition/axes/1/v_max=0.75",
+                        "/cranes/0/chart=main",
+                        "/wind/speed_mps=12",
+                        "/physics/prestretch=false"};
     scenario *s = load_ok("scenarios/s0-tower-lift.json", ov, 6);
     assert_true(fabs(s->dt - 0.002) < 1e-15);
     assert_true(fabs(s->cranes[0].position.x - 5.5) < 1e-15);
@@ -366,9 +369,9 @@ static void test_errors_inside_a_definition_file_name_that_file(void **state)
     scenario *s = new_scenario();
     char err[512];
     const char *ov[] = {"/cranes/0/definition/axes/1/v_max=-1"};
-    assert_int_equal(scenario_load_file(s, "scenarios/s0-tower-lift.json", ov, 1, NULL, err,
-                                        sizeof err),
-                     SIM_ESCHEMA);
+    assert_int_equal(
+        scenario_load_file(s, "scenarios/s0-tower-lift.json", ov, 1, NULL, err, sizeof err),
+        SIM_ESCHEMA);
     assert_non_null(strstr(err, "data/cranes/tower.json: /axes/1/v_max: must be > 0"));
     free(s);
 }
@@ -548,9 +551,9 @@ static void test_bad_arguments_and_tiny_error_buffers_are_safe(void **state)
     assert_int_equal(scenario_load_file(s, "no/such/file.json", NULL, 0, NULL, err, sizeof err),
                      SIM_EIO);
     assert_true(strlen(err) < sizeof err);
-    assert_int_equal(scenario_load_file(s, "tests/data/bad/unknown-key.json", NULL, 0, NULL,
-                                        NULL, 0),
-                     SIM_ESCHEMA);
+    assert_int_equal(
+        scenario_load_file(s, "tests/data/bad/unknown-key.json", NULL, 0, NULL, NULL, 0),
+        SIM_ESCHEMA);
     assert_int_equal(load_mini(s, MINI, NULL, 1, err, sizeof err), SIM_EINVAL);
     free(s);
 }

@@ -73,7 +73,8 @@ static void test_capacity_percent_is_the_suspended_weight_over_the_chart(void **
         world_step(w, &in, s->dt);
     const crane_state *cs = &world_get_state(w)->crane[0];
     /* 2400 kg at 25 m against the 30 m row (3000 kg): 80 %. */
-    printf("radius %.3f m, load %.1f kg, capacity %.3f %%\n", cs->radius_m, cs->load_kg, cs->capacity_pct);
+    printf("radius %.3f m, load %.1f kg, capacity %.3f %%\n", cs->radius_m, cs->load_kg,
+           cs->capacity_pct);
     assert_true(fabs(cs->radius_m - 25.0) < 1e-9);
     assert_true(fabs(cs->capacity_pct - 80.0) < 0.05);
     assert_int_equal(cs->warning, 0);
@@ -235,7 +236,6 @@ static void test_a_load_set_on_its_target_completes_once(void **state)
     free(s);
 }
 
-
 static void test_tower_forward_kinematics_matches_seed000_eq4(void **state)
 {
     (void)state;
@@ -270,7 +270,8 @@ static void test_inverse_kinematics_puts_the_tip_on_the_target(void **state)
         xform f = sim_crane_frame_at(s, c, q, 0, 1);
         assert_true(fx_dist(f.p, targets[i]) < 1e-6);
         /* The radius is the target's distance from the mast. */
-        assert_true(fabs(q[1] - sqrt(targets[i].x * targets[i].x + targets[i].y * targets[i].y)) < 1e-6);
+        assert_true(fabs(q[1] - sqrt(targets[i].x * targets[i].x + targets[i].y * targets[i].y)) <
+                    1e-6);
     }
     /* Out of reach: refused, best effort at the limit. */
     double q[SIM_MAX_AXES] = {0};

@@ -179,7 +179,6 @@ static void test_the_same_inputs_give_bit_identical_state_hashes(void **state)
     assert_true(a != c);
 }
 
-
 static void test_a_sliding_load_stops_after_v2_over_2_mu_g(void **state)
 {
     (void)state;
@@ -190,7 +189,8 @@ static void test_a_sliding_load_stops_after_v2_over_2_mu_g(void **state)
         s->ground_z = 0;
         s->ground_friction = 1.0;
         s->wind.air_density = 0;
-        int b = fx_body(s, BODY_LOAD, 3000, v3(1.0, 1.0, 0.25), v3(0, 0, 0.25 - 3000 * 9.80665 / (3000 * 3600.0)));
+        int b = fx_body(s, BODY_LOAD, 3000, v3(1.0, 1.0, 0.25),
+                        v3(0, 0, 0.25 - 3000 * 9.80665 / (3000 * 3600.0)));
         s->bodies[b].friction = mus[k];
         world *w = world_create(s);
         world_inputs in = {0};
@@ -204,8 +204,8 @@ static void test_a_sliding_load_stops_after_v2_over_2_mu_g(void **state)
             world_step(w, &in, s->dt);
         double dist = world_get_state(w)->body[b].x.x - x0;
         double ref = v0s[k] * v0s[k] / (2 * mus[k] * s->gravity);
-        printf("slide v0=%.1f m/s mu=%.1f: %.4f m, v^2/(2 mu g) %.4f m, err %.2f %%\n", v0s[k], mus[k], dist,
-               ref, 100 * fabs(dist - ref) / ref);
+        printf("slide v0=%.1f m/s mu=%.1f: %.4f m, v^2/(2 mu g) %.4f m, err %.2f %%\n", v0s[k],
+               mus[k], dist, ref, 100 * fabs(dist - ref) / ref);
         assert_true(fabs(dist - ref) <= 0.03 * ref);
         assert_true(fabs(world_get_state(w)->body[b].v.x) < 1e-3);
         world_destroy(w);

@@ -57,8 +57,8 @@ static void test_steady_trolley_acceleration_gives_mean_sway_atan_a_over_g(void 
             }
         }
         double mean = sum / n, ref = atan(a / s->gravity);
-        printf("trolley a=%.2f m/s^2: mean sway %.5f rad, atan(a/g) %.5f rad, err %.3f %%\n", a, mean,
-               ref, 100 * fabs(mean - ref) / ref);
+        printf("trolley a=%.2f m/s^2: mean sway %.5f rad, atan(a/g) %.5f rad, err %.3f %%\n", a,
+               mean, ref, 100 * fabs(mean - ref) / ref);
         assert_true(fabs(mean - ref) <= 0.01 * ref);
         world_destroy(w);
         free(s);
@@ -99,8 +99,8 @@ static void test_steady_slewing_gives_the_conical_pendulum_angle(void **state)
             }
         }
         double got = sum_tan / n, ref = sum_ref / n;
-        printf("slewing omega=%.2f rad/s: tan(theta) %.6f, omega^2 r/g %.6f, err %.3f %%\n", om, got, ref,
-               100 * fabs(got - ref) / ref);
+        printf("slewing omega=%.2f rad/s: tan(theta) %.6f, omega^2 r/g %.6f, err %.3f %%\n", om,
+               got, ref, 100 * fabs(got - ref) / ref);
         assert_true(fabs(got - ref) <= 0.01 * ref);
         world_destroy(w);
         free(s);
@@ -218,7 +218,6 @@ static void test_winch_heave_compensation_with_lag_keeps_the_load_within_15_cm(v
     free(s);
 }
 
-
 static void test_steady_wind_deflects_a_hanging_load_by_atan_drag_over_weight(void **state)
 {
     (void)state;
@@ -250,8 +249,8 @@ static void test_steady_wind_deflects_a_hanging_load_by_atan_drag_over_weight(vo
         }
         double drag = 0.5 * s->wind.air_density * 1.2 * (4.0 * 2.0) * speeds[k] * speeds[k];
         double ref = atan(drag / (2000 * s->gravity)), got = sum / n;
-        printf("wind %.0f m/s: deflection %.5f rad, atan(D/mg) %.5f rad, err %.3f %%\n", speeds[k], got,
-               ref, 100 * fabs(got - ref) / ref);
+        printf("wind %.0f m/s: deflection %.5f rad, atan(D/mg) %.5f rad, err %.3f %%\n", speeds[k],
+               got, ref, 100 * fabs(got - ref) / ref);
         assert_true(fabs(got - ref) <= 0.01 * ref);
         world_destroy(w);
         free(s);

@@ -67,7 +67,8 @@ static void test_single_pendulum_small_angle_period_matches_2pi_sqrt_L_over_g(vo
         }
         double T = cross_period(&cr);
         double err = fabs(T - T_ref) / T_ref;
-        printf("single pendulum L=%.1f m: T=%.6f s ref=%.6f s err=%.4f %%\n", L, T, T_ref, 100 * err);
+        printf("single pendulum L=%.1f m: T=%.6f s ref=%.6f s err=%.4f %%\n", L, T, T_ref,
+               100 * err);
         assert_true(err <= 0.001);
         world_destroy(w);
         free(s);
@@ -103,7 +104,8 @@ static void run_double(double m1, double m2, double L1, double hx, double hy, do
     double g = 9.80665;
     double L2 = leg_h + hz; /* hook to the load's centre of mass */
     /* Inertia about the axis normal to the swing plane. */
-    double I = plane_y ? m2 * (4 * hy * hy + 4 * hz * hz) / 12 : m2 * (4 * hx * hx + 4 * hz * hz) / 12;
+    double I =
+        plane_y ? m2 * (4 * hy * hy + 4 * hz * hz) / 12 : m2 * (4 * hx * hx + 4 * hz * hz) / 12;
     double lam[2], shape[2][2];
     seed000_modes(m1, m2, L1, L2, I, g, lam, shape);
     for (int mode = 0; mode < 2; mode++) {
@@ -115,13 +117,15 @@ static void run_double(double m1, double m2, double L1, double hx, double hy, do
         int c = fx_fixed_crane(s, tip);
         /* swing in x-z (plane_y = 0) or in y-z (plane_y = 1) */
         vec3 dir = plane_y ? v3(0, 1, 0) : v3(1, 0, 0);
-        vec3 hook = {tip.x + dir.x * L1 * sin(th1), tip.y + dir.y * L1 * sin(th1), tip.z - L1 * cos(th1)};
-        vec3 com = {hook.x + dir.x * L2 * sin(th2), hook.y + dir.y * L2 * sin(th2), hook.z - L2 * cos(th2)};
+        vec3 hook = {tip.x + dir.x * L1 * sin(th1), tip.y + dir.y * L1 * sin(th1),
+                     tip.z - L1 * cos(th1)};
+        vec3 com = {hook.x + dir.x * L2 * sin(th2), hook.y + dir.y * L2 * sin(th2),
+                    hook.z - L2 * cos(th2)};
         int h = fx_body(s, BODY_HOOK, m1, v3(0.3, 0, 0), hook);
         int b = fx_body(s, BODY_LOAD, m2, v3(hx, hy, hz), com);
-        s->bodies[b].inertia = v3(m2 * (4 * hy * hy + 4 * hz * hz) / 12,
-                                  m2 * (4 * hx * hx + 4 * hz * hz) / 12,
-                                  m2 * (4 * hx * hx + 4 * hy * hy) / 12);
+        s->bodies[b].inertia =
+            v3(m2 * (4 * hy * hy + 4 * hz * hz) / 12, m2 * (4 * hx * hx + 4 * hz * hz) / 12,
+               m2 * (4 * hx * hx + 4 * hy * hy) / 12);
         fx_hoist_rope(s, c, 0, h, v3(0, 0, 0), tip, fx_wire_ea(0.03));
         /* The load turns with the lower bar (seed 000's rigid lower element). */
         if (plane_y)
@@ -200,7 +204,8 @@ static void test_free_decay_reproduces_the_damping_ratio(void **state)
         }
         double delta = log(peak_first / peak_last) / (period - 1);
         double zeta = delta / sqrt(4 * M_PI * M_PI + delta * delta);
-        printf("free decay: zeta set %.4f measured %.5f over %d periods\n", zetas[k], zeta, period - 1);
+        printf("free decay: zeta set %.4f measured %.5f over %d periods\n", zetas[k], zeta,
+               period - 1);
         assert_true(fabs(zeta - zetas[k]) <= 0.10 * zetas[k]);
         world_destroy(w);
         free(s);

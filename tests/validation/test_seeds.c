@@ -21,7 +21,8 @@
 /* The body's x axis in the world frame. */
 static vec3 qrot_x(quat q)
 {
-    return v3(1 - 2 * (q.y * q.y + q.z * q.z), 2 * (q.x * q.y + q.w * q.z), 2 * (q.x * q.z - q.w * q.y));
+    return v3(1 - 2 * (q.y * q.y + q.z * q.z), 2 * (q.x * q.y + q.w * q.z),
+              2 * (q.x * q.z - q.w * q.y));
 }
 
 static world *load_world(const char *path, scenario **s_out)
@@ -140,14 +141,14 @@ static void test_s4_lr1600_capacity_is_88_4_percent(void **state)
     free(s);
 }
 
-
 static void test_s1_two_cranes_share_one_beam_half_and_half(void **state)
 {
     (void)state;
     scenario *s;
     world *w = load_world("scenarios/s1-tandem-beam.json", &s);
     int ca = scenario_find_crane(s, "A"), cb = scenario_find_crane(s, "B");
-    int ha = scenario_find_axis(&s->cranes[ca], "hoist"), hb = scenario_find_axis(&s->cranes[cb], "hoist");
+    int ha = scenario_find_axis(&s->cranes[ca], "hoist"),
+        hb = scenario_find_axis(&s->cranes[cb], "hoist");
     int ra = scenario_find_rope(s, "hoist_a"), rb = scenario_find_rope(s, "hoist_b");
     int beam = scenario_find_body(s, "beam");
     int hka = scenario_find_body(s, "hook_a"), hkb = scenario_find_body(s, "hook_b");
@@ -169,7 +170,8 @@ static void test_s1_two_cranes_share_one_beam_half_and_half(void **state)
     double share_b = 0.5 * s->bodies[beam].mass_kg + s->bodies[hkb].mass_kg;
     double ta = st->rope[ra].tension_n / g, tb = st->rope[rb].tension_n / g;
     vec3 x = qrot_x(st->body[beam].q);
-    printf("s1: beam lifted %.2f m, tilt %.3f deg; crane A holds %.0f kg (ref %.0f), B %.0f kg (ref %.0f)\n",
+    printf("s1: beam lifted %.2f m, tilt %.3f deg; crane A holds %.0f kg (ref %.0f), B %.0f kg "
+           "(ref %.0f)\n",
            st->body[beam].x.z - z0, asin(x.z) * 180 / M_PI, ta, share_a, tb, share_b);
     assert_true(st->body[beam].x.z - z0 > 2.0);
     assert_true(fabs(ta - share_a) <= 0.02 * share_a);
