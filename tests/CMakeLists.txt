@@ -46,3 +46,8 @@ endif()
 if(TARGET test_scenario)
     set_tests_properties(test_scenario PROPERTIES LABELS "unit;validation")
 endif()
+
+# crane-sim end to end, as a user runs it.
+add_test(NAME test_crane_sim_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_crane_sim.sh $<TARGET_FILE:crane-sim> ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_crane_sim_cli PROPERTIES LABELS "unit" TIMEOUT 300)
