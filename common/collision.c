@@ -21,6 +21,7 @@ typedef struct {
     vec3 c;
     vec3 ax[3];
     vec3 h;
+    double r; /* bounding-sphere radius, |h| */
 } obb;
 
 static void obstacle_aabb(const obstacle_def *o, vec3 *lo, vec3 *hi)
@@ -165,6 +166,7 @@ static obb obb_of_obstacle(const sim_grid *g, const obstacle_def *o, int i)
     b.ax[1] = v3(-s, c, 0);
     b.ax[2] = v3(0, 0, 1);
     b.h = o->half;
+    b.r = v3len(b.h);
     return b;
 }
 
@@ -185,6 +187,7 @@ static obb obb_of_body(const world *w, int i)
         b.ax[2] = qrot(bs->q, v3(0, 0, 1));
         b.h = bd->half;
     }
+    b.r = v3len(b.h);
     return b;
 }
 
@@ -197,6 +200,7 @@ static obb obb_of_part(const world *w, int c, int p, const xform *frames)
     for (int k = 0; k < 3; k++)
         b.ax[k] = xaxis(f, k);
     b.h = pd->half;
+    b.r = v3len(b.h);
     return b;
 }
 
@@ -210,8 +214,7 @@ static double obb_radius(const obb *b, vec3 axis)
 static int obb_overlap(const obb *a, const obb *b)
 {
     vec3 d = v3sub(b->c, a->c);
-    double ra = v3len(a->h), rb = v3len(b->h);
-    if (v3dot(d, d) > (ra + rb) * (ra + rb))
+    if (v3dot(d, d) > (a->r + b->r) * (a->r + b->r))
         return 0;
     vec3 axes[15];
     int n = 0;
@@ -245,13 +248,6 @@ static vec3 obb_closest(const obb *b, vec3 p)
     return r;
 }
 
-static vec3 obb_aabb_half(const obb *b)
-{
-    vec3 ex =
-        v3(obb_radius(b, v3(1, 0, 0)), obb_radius(b, v3(0, 1, 0)), obb_radius(b, v3(0, 0, 1)));
-    return ex;
-}
-
 void sim_participant_name(const world *w, int code, char *buf, size_t n)
 {
     switch (PKIND(code)) {
@@ -282,11 +278,10 @@ void sim_participant_name(const world *w, int code, char *buf, size_t n)
 typedef struct {
     int a[SIM_MAX_PAIRS * 2], b[SIM_MAX_PAIRS * 2];
     vec3 p[SIM_MAX_PAIRS * 2];
-    double speed[SIM_MAX_PAIRS * 2];
     int n;
 } pair_set;
 
-static void pair_add(pair_set *ps, int a, int b, vec3 p, double speed)
+static void pair_add(pair_set *ps, int a, int b, vec3 p)
 {
     if (a > b) {
         int t = a;
@@ -301,7 +296,6 @@ static void pair_add(pair_set *ps, int a, int b, vec3 p, double speed)
     ps->a[ps->n] = a;
     ps->b[ps->n] = b;
     ps->p[ps->n] = p;
-    ps->speed[ps->n] = speed;
     ps->n++;
 }
 
@@ -309,7 +303,6 @@ typedef struct {
     const world *w;
     obb box;
     int code;
-    vec3 vel;
     int structures_only;
     pair_set *ps;
 } obst_query;
@@ -325,18 +318,17 @@ static void obst_visit(int i, void *ctx)
         return;
     vec3 p1 = obb_closest(&ob, q->box.c);
     vec3 p = v3scale(v3add(p1, obb_closest(&q->box, p1)), 0.5);
-    pair_add(q->ps, q->code, PCODE(P_OBST, 0, i), p, v3len(q->vel));
+    pair_add(q->ps, q->code, PCODE(P_OBST, 0, i), p);
 }
 
-static void query_obstacles(world *w, const obb *b, int code, vec3 vel, int structures_only,
-                            pair_set *ps)
+static void query_obstacles(world *w, const obb *b, int code, int structures_only, pair_set *ps)
 {
-    obst_query q = {w, *b, code, vel, structures_only, ps};
-    vec3 e = obb_aabb_half(b);
+    obst_query q = {w, *b, code, structures_only, ps};
+    vec3 e = v3(b->r, b->r, b->r);
     sim_grid_query(&w->grid, v3sub(b->c, e), v3add(b->c, e), obst_visit, &q);
 }
 
-/* Is load body `load` hung (through slings) from hook body `hook`? Then they may touch. */
+/* Are bodies x and y rigged to each other by a sling? Then they may touch. */
 static int rigged_together(const world *w, int x, int y)
 {
     for (int r = 0; r < w->def.n_ropes; r++) {
@@ -348,77 +340,77 @@ static int rigged_together(const world *w, int x, int y)
     return 0;
 }
 
-void sim_collide(world *w, const sim_kin *k)
+/* Velocity of a participant at point p, for the impact speed of a new contact. A crane
+ * part's comes from a backward difference of its frame over the last step. */
+static vec3 participant_velocity(const world *w, int code, vec3 p)
 {
-    (void)k;
+    const world_state *st = &w->st;
+    switch (PKIND(code)) {
+    case P_BODY: {
+        const body_state *bs = &st->body[PB(code)];
+        return v3add(bs->v, v3cross(bs->w, v3sub(p, bs->x)));
+    }
+    case P_PART: {
+        int c = PA(code);
+        const scenario *s = &w->def;
+        double qprev[SIM_MAX_AXES];
+        for (int a = 0; a < SIM_MAX_AXES; a++)
+            qprev[a] = st->crane[c].q[a] - st->crane[c].qd[a] * s->dt;
+        int frame = s->cranes[c].parts[PB(code)].frame;
+        xform now = sim_frame(s, c, st->crane[c].q, st->t, frame);
+        xform prev = sim_frame(s, c, qprev, st->t - s->dt, frame);
+        /* The point as fixed in the part's frame, where it was a step ago. */
+        vec3 d = v3sub(p, now.p);
+        vec3 local = v3(now.r[0] * d.x + now.r[3] * d.y + now.r[6] * d.z,
+                        now.r[1] * d.x + now.r[4] * d.y + now.r[7] * d.z,
+                        now.r[2] * d.x + now.r[5] * d.y + now.r[8] * d.z);
+        return v3scale(v3sub(p, xapply(&prev, local)), 1.0 / s->dt);
+    }
+    default:
+        return v3(0, 0, 0);
+    }
+}
+
+void sim_collide(world *w, const sim_frameset *frames)
+{
     const scenario *s = &w->def;
     world_state *st = &w->st;
     pair_set ps;
     ps.n = 0;
     obb parts[SIM_MAX_CRANES][SIM_MAX_PARTS];
-    vec3 partv[SIM_MAX_CRANES][SIM_MAX_PARTS];
-    for (int c = 0; c < s->n_cranes; c++) {
-        xform f[SIM_MAX_AXES + 1];
-        sim_frames(s, c, st->crane[c].q, st->t, f);
+    for (int c = 0; c < s->n_cranes; c++)
         for (int p = 0; p < s->cranes[c].n_parts; p++)
-            parts[c][p] = obb_of_part(w, c, p, f);
-        /* Part velocities (for impact speeds) only matter on a touch; estimate them from the
-         * axis rates: a backward difference over the step. */
-        int moving = 0;
-        for (int a = 0; a < s->cranes[c].n_axes; a++)
-            moving |= st->crane[c].qd[a] != 0;
-        moving |= s->cranes[c].on_deck && s->deck.enabled;
-        if (moving) {
-            double qprev[SIM_MAX_AXES];
-            for (int a = 0; a < SIM_MAX_AXES; a++)
-                qprev[a] = st->crane[c].q[a] - st->crane[c].qd[a] * s->dt;
-            xform fp[SIM_MAX_AXES + 1];
-            sim_frames(s, c, qprev, st->t - s->dt, fp);
-            for (int p = 0; p < s->cranes[c].n_parts; p++) {
-                obb prev = obb_of_part(w, c, p, fp);
-                partv[c][p] = v3scale(v3sub(parts[c][p].c, prev.c), 1.0 / s->dt);
-            }
-        } else {
-            for (int p = 0; p < s->cranes[c].n_parts; p++)
-                partv[c][p] = v3(0, 0, 0);
-        }
-    }
+            parts[c][p] = obb_of_part(w, c, p, frames[c].f);
     for (int i = 0; i < s->n_bodies; i++) {
         obb bi = obb_of_body(w, i);
         int code = PCODE(P_BODY, 0, i);
-        vec3 vel = st->body[i].v;
         int hook = s->bodies[i].kind == BODY_HOOK;
         /* A load may rest on supports; a hook block touching anything is a collision. */
-        query_obstacles(w, &bi, code, vel, !hook, &ps);
+        query_obstacles(w, &bi, code, !hook, &ps);
         if (hook && bi.c.z - bi.h.z <= s->ground_z)
-            pair_add(&ps, code, PCODE(P_GROUND, 0, 0), v3(bi.c.x, bi.c.y, s->ground_z), v3len(vel));
+            pair_add(&ps, code, PCODE(P_GROUND, 0, 0), v3(bi.c.x, bi.c.y, s->ground_z));
         for (int c = 0; c < s->n_cranes; c++)
             for (int p = 0; p < s->cranes[c].n_parts; p++)
-                if (obb_overlap(&bi, &parts[c][p])) {
-                    vec3 pc = obb_closest(&parts[c][p], bi.c);
-                    pair_add(&ps, code, PCODE(P_PART, c, p), pc, v3len(v3sub(vel, partv[c][p])));
-                }
+                if (obb_overlap(&bi, &parts[c][p]))
+                    pair_add(&ps, code, PCODE(P_PART, c, p), obb_closest(&parts[c][p], bi.c));
         for (int j = i + 1; j < s->n_bodies; j++) {
             if (rigged_together(w, i, j))
                 continue;
             obb bj = obb_of_body(w, j);
-            if (obb_overlap(&bi, &bj)) {
-                vec3 pc = obb_closest(&bj, bi.c);
-                pair_add(&ps, code, PCODE(P_BODY, 0, j), pc, v3len(v3sub(vel, st->body[j].v)));
-            }
+            if (obb_overlap(&bi, &bj))
+                pair_add(&ps, code, PCODE(P_BODY, 0, j), obb_closest(&bj, bi.c));
         }
     }
     for (int c = 0; c < s->n_cranes; c++)
         for (int p = 0; p < s->cranes[c].n_parts; p++) {
             if (s->cranes[c].parts[p].kind == PART_TRACKS)
                 continue;
-            query_obstacles(w, &parts[c][p], PCODE(P_PART, c, p), partv[c][p], 1, &ps);
+            query_obstacles(w, &parts[c][p], PCODE(P_PART, c, p), 1, &ps);
             for (int c2 = c + 1; c2 < s->n_cranes; c2++)
                 for (int p2 = 0; p2 < s->cranes[c2].n_parts; p2++)
                     if (obb_overlap(&parts[c][p], &parts[c2][p2]))
                         pair_add(&ps, PCODE(P_PART, c, p), PCODE(P_PART, c2, p2),
-                                 obb_closest(&parts[c2][p2], parts[c][p].c),
-                                 v3len(v3sub(partv[c][p], partv[c2][p2])));
+                                 obb_closest(&parts[c2][p2], parts[c][p].c));
         }
     /* New pairs start a collision; pairs no longer touching end one. */
     char na[2 * SIM_ID_LEN + 2], nb[2 * SIM_ID_LEN + 2];
@@ -437,9 +429,11 @@ void sim_collide(world *w, const sim_kin *k)
         for (int i = 0; i < st->n_pairs && !found; i++)
             found = ps.a[j] == st->pairs[i].a && ps.b[j] == st->pairs[i].b;
         if (!found) {
+            vec3 va = participant_velocity(w, ps.a[j], ps.p[j]);
+            vec3 vb = participant_velocity(w, ps.b[j], ps.p[j]);
             sim_participant_name(w, ps.a[j], na, sizeof na);
             sim_participant_name(w, ps.b[j], nb, sizeof nb);
-            sim_emit(w, EV_COLLISION, na, nb, ps.p[j], ps.speed[j]);
+            sim_emit(w, EV_COLLISION, na, nb, ps.p[j], v3len(v3sub(va, vb)));
         }
     }
     st->n_pairs = ps.n < SIM_MAX_PAIRS ? ps.n : SIM_MAX_PAIRS;

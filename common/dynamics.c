@@ -37,10 +37,11 @@ static vec3 body_point_world(const world *w, int b, vec3 local)
     if (is_load(w, b))
         return v3add(bs->x, qrot(bs->q, local));
     const body_def *bd = &w->def.bodies[b];
-    double yaw = 0;
-    if (bd->crane >= 0 && bd->rotator_axis >= 0)
-        yaw = w->st.crane[bd->crane].q[bd->rotator_axis];
-    return v3add(bs->x, qrot(qyaw(yaw), local));
+    if (bd->crane < 0 || bd->rotator_axis < 0)
+        return v3add(bs->x, local);
+    double yaw = w->st.crane[bd->crane].q[bd->rotator_axis];
+    double c = cos(yaw), s = sin(yaw);
+    return v3add(bs->x, v3(c * local.x - s * local.y, s * local.x + c * local.y, local.z));
 }
 
 vec3 sim_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e)
@@ -178,15 +179,27 @@ static void cand_add(int i, void *ctx)
         cl->idx[cl->n++] = i;
 }
 
-static void body_candidates(world *w, int b, double margin, cand_list *cl)
+/* Half extents of a body's world-aligned bounding box: a sphere's radius for a hook, the
+ * rotated box's extents for a load (a long beam is not a big sphere). */
+static vec3 body_extent(const world *w, int b)
 {
     const body_def *bd = &w->def.bodies[b];
+    if (bd->kind == BODY_HOOK)
+        return v3(bd->half.x, bd->half.x, bd->half.x);
+    quat q = w->st.body[b].q;
+    vec3 ax = qrot(q, v3(1, 0, 0)), ay = qrot(q, v3(0, 1, 0)), az = qrot(q, v3(0, 0, 1));
+    vec3 h = bd->half;
+    return v3(fabs(ax.x) * h.x + fabs(ay.x) * h.y + fabs(az.x) * h.z,
+              fabs(ax.y) * h.x + fabs(ay.y) * h.y + fabs(az.y) * h.z,
+              fabs(ax.z) * h.x + fabs(ay.z) * h.y + fabs(az.z) * h.z);
+}
+
+static void body_candidates(world *w, int b, double margin, cand_list *cl)
+{
     const body_state *bs = &w->st.body[b];
-    double r = bd->kind == BODY_HOOK ? bd->half.x : v3len(bd->half);
-    r += margin;
+    vec3 e = v3add(body_extent(w, b), v3(margin, margin, margin));
     cl->n = 0;
-    sim_grid_query(&w->grid, v3(bs->x.x - r, bs->x.y - r, bs->x.z - r),
-                   v3(bs->x.x + r, bs->x.y + r, bs->x.z + r), cand_add, cl);
+    sim_grid_query(&w->grid, v3sub(bs->x, e), v3add(bs->x, e), cand_add, cl);
 }
 
 typedef struct {
@@ -200,6 +213,17 @@ static void add_contacts(world *w, int b, const cand_list *cl, forces *F, int co
     vec3 pts[8];
     double radius;
     int np = body_points(w, b, pts, &radius);
+    /* Nothing near and well clear of the ground: no corner can touch (the common case of
+     * a load in the air), so skip the corner loop. */
+    if (cl->n == 0 && bs->x.z - body_extent(w, b).z > w->def.ground_z) {
+        if (commit) {
+            for (int i = 0; i < np; i++)
+                bs->anchored[i] = 0;
+            bs->n_contacts = np;
+            bs->support_n = 0;
+        }
+        return;
+    }
     double m = bd->mass_kg;
     /* A load usually stands on four corners; a hook on one point. */
     double share = bd->kind == BODY_LOAD ? 4.0 : 1.0;
@@ -412,31 +436,54 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
 /* Substeps for one step of dt: enough that omega_max h <= 1 for the stiffest rope or
  * contact, where omega_max is bounded per body by summing the stiffness attached to it
  * (a Gershgorin bound on M^-1 K), with the lever arm of off-centre attachments. */
-int sim_dyn_substeps(const world *w, double dt)
+static void cand_any(int i, void *ctx)
+{
+    (void)i;
+    *(int *)ctx = 1;
+}
+
+int sim_dyn_substeps(world *w, const sim_kin *kin, double dt)
 {
     const scenario *s = &w->def;
     double om2[SIM_MAX_BODIES];
-    for (int b = 0; b < s->n_bodies; b++)
-        om2[b] = 4.0 * CONTACT_OMEGA * CONTACT_OMEGA;
+    for (int b = 0; b < s->n_bodies; b++) {
+        /* A body touching, or about to touch, the ground or an obstacle needs the contact
+         * springs resolved: their critical damping is stable only for omega h well under 1,
+         * so they count four times their natural frequency. A body in the air does not. */
+        const body_state *bs = &w->st.body[b];
+        double margin = 0.05 + 2.0 * v3len(bs->v) * dt;
+        vec3 ext = v3add(body_extent(w, b), v3(margin, margin, margin));
+        int near = bs->support_n > 0 || bs->x.z - ext.z <= s->ground_z;
+        if (!near)
+            sim_grid_query(&w->grid, v3sub(bs->x, ext), v3add(bs->x, ext), cand_any, &near);
+        om2[b] = near ? 16.0 * CONTACT_OMEGA * CONTACT_OMEGA : 0.0;
+    }
+    /* Each rope adds to the bound of the bodies at its ends: k times the inverse effective
+     * mass of the attachment point along the rope (1/m + (r x u) I^-1 (r x u)), plus the
+     * coupling term k sqrt(e_i e_j) when both ends are bodies (Gershgorin on the mass-
+     * normalised stiffness). */
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_def *rd = &s->ropes[r];
         double k = sim_rope_keff(w, r);
         const rope_end *ends[2] = {&rd->top, &rd->bottom};
+        vec3 p[2];
+        for (int e = 0; e < 2; e++)
+            p[e] = sim_rope_end_pos(w, kin, ends[e]);
+        vec3 u = v3norm(v3sub(p[0], p[1]));
+        double eff[2] = {0, 0};
         for (int e = 0; e < 2; e++) {
             if (ends[e]->kind != END_BODY)
                 continue;
-            int b = ends[e]->a;
-            double factor = 1.0;
-            if (is_load(w, b)) {
-                vec3 I = w->inertia[b];
-                double imin = fmin(I.x, fmin(I.y, I.z));
-                double r2 = v3dot(ends[e]->point, ends[e]->point);
-                factor += s->bodies[b].mass_kg * r2 / imin;
+            int bb = ends[e]->a;
+            eff[e] = w->inv_mass[bb];
+            if (is_load(w, bb)) {
+                vec3 ru = v3cross(v3sub(p[e], w->st.body[bb].x), u);
+                eff[e] += v3dot(ru, inv_inertia_apply(w, bb, ru));
             }
-            /* Two-sided coupling doubles the bound for a rope between two bodies. */
-            double twice = (rd->top.kind == END_BODY && rd->bottom.kind == END_BODY) ? 2.0 : 1.0;
-            om2[b] += twice * k * factor * w->inv_mass[b];
         }
+        for (int e = 0; e < 2; e++)
+            if (ends[e]->kind == END_BODY)
+                om2[ends[e]->a] += k * (eff[e] + sqrt(eff[e] * eff[1 - e]));
     }
     double om = 0;
     for (int b = 0; b < s->n_bodies; b++)

@@ -32,7 +32,8 @@ xform sim_deck_xform(const scenario *s, double t)
 static xform base_frame(const scenario *s, int crane, double t)
 {
     const crane_def *c = &s->cranes[crane];
-    double cy = cos(c->yaw), sy = sin(c->yaw);
+    double cy = c->trig_ready ? c->cos_yaw : cos(c->yaw);
+    double sy = c->trig_ready ? c->sin_yaw : sin(c->yaw);
     xform base = {{cy, -sy, 0, sy, cy, 0, 0, 0, 1}, {0, 0, 0}};
     base.p = v3add(c->position, xrotv(&base, c->base_offset));
     if (c->on_deck) {
@@ -93,18 +94,23 @@ vec3 sim_tip(const scenario *s, int crane, const double *q, double t, int tip)
     return xapply(&f, td->offset);
 }
 
-double sim_crane_radius(const scenario *s, int crane, const double *q, double t)
+double sim_crane_radius_frames(const scenario *s, int crane, const xform *f)
 {
     const crane_def *c = &s->cranes[crane];
     if (c->n_tips == 0)
         return 0;
-    xform f[SIM_MAX_AXES + 1];
-    sim_frames(s, crane, q, t, f);
     const xform *ax = &f[c->radius_axis + 1];
     vec3 z = xaxis(ax, 2);
     vec3 d = v3sub(xapply(&f[c->tips[0].frame + 1], c->tips[0].offset), ax->p);
     vec3 radial = v3madd(d, z, -v3dot(d, z));
     return v3len(radial);
+}
+
+double sim_crane_radius(const scenario *s, int crane, const double *q, double t)
+{
+    xform f[SIM_MAX_AXES + 1];
+    sim_frames(s, crane, q, t, f);
+    return sim_crane_radius_frames(s, crane, f);
 }
 
 double sim_chart_capacity(const crane_def *c, double radius_m)

@@ -1249,7 +1249,7 @@ static int load_root(ld_ctx *c, const cJSON *root, char deffile[][PATH_LEN], sce
     TRY(get_str(c, root, "", "name", 1, s->name, sizeof s->name));
     TRY(get_str(c, root, "", "description", 0, s->description, sizeof s->description));
 
-    s->dt = 1.0 / 240.0;
+    s->dt = 1.0 / 120.0;
     s->gravity = 9.80665;
     s->sway_damping_ratio = 0.002; /* seed 000 eq. 20: 0.2 % Caughey damping */
     s->prestretch = 1;

@@ -173,6 +173,8 @@ typedef struct {
     vec3 position;
     double yaw;
     vec3 base_offset; /* from the placement to DH frame 0 (m) */
+    double cos_yaw, sin_yaw; /* filled by world_create() (trig_ready = 1) */
+    int trig_ready;
     int on_deck;      /* 1 when the crane stands on the scenario's moving deck */
 
     int n_axes;
@@ -309,7 +311,7 @@ typedef struct {
 typedef struct {
     char name[SIM_NAME_LEN];
     char description[256];
-    double dt;       /* physics step (s), default 1/240 */
+    double dt;       /* physics step (s), default 1/120 (two steps per 60 Hz tick) */
     double gravity;  /* m/s^2, default 9.80665 */
     double ground_z; /* m */
     double ground_friction;

@@ -190,6 +190,11 @@ typedef struct {
     unsigned stamp_now;
 } sim_grid;
 
+/* All DH frames of one crane (see sim_frames()). */
+typedef struct {
+    xform f[SIM_MAX_AXES + 1];
+} sim_frameset;
+
 /* Per-substep kinematic snapshot of the cranes: tip positions and velocities. */
 typedef struct {
     vec3 tip[SIM_MAX_CRANES][SIM_MAX_TIPS];
@@ -220,13 +225,15 @@ xform sim_frame(const scenario *s, int crane, const double *q, double t, int k);
 int sim_frames(const scenario *s, int crane, const double *q, double t, xform *out);
 vec3 sim_tip(const scenario *s, int crane, const double *q, double t, int tip);
 double sim_crane_radius(const scenario *s, int crane, const double *q, double t);
+/* The same from frames already computed by sim_frames(). */
+double sim_crane_radius_frames(const scenario *s, int crane, const xform *frames);
 /* Damped least-squares step: dq (n_axes, zero for non-DH axes) that moves tip by dp. */
 void sim_ik_step(const scenario *s, int crane, const double *q, double t, int tip, vec3 dp,
                  double *dq);
 
 /* dynamics.c */
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h);
-int sim_dyn_substeps(const world *w, double dt);
+int sim_dyn_substeps(world *w, const sim_kin *k, double dt);
 void sim_dyn_prestretch(world *w, const sim_kin *k);
 vec3 sim_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e);
 double sim_rope_keff(const world *w, int rope);
@@ -237,7 +244,8 @@ int sim_grid_build(sim_grid *g, const scenario *s);
 void sim_grid_free(sim_grid *g);
 /* Calls fn(i, ctx) once per obstacle whose box may overlap [lo, hi]. */
 void sim_grid_query(sim_grid *g, vec3 lo, vec3 hi, void (*fn)(int, void *), void *ctx);
-void sim_collide(world *w, const sim_kin *k);
+/* frames[c].f as filled by sim_frames() for every crane at the current state. */
+void sim_collide(world *w, const sim_frameset *frames);
 
 /* world.c */
 void sim_emit(world *w, event_type t, const char *a, const char *b, vec3 p, double value);

@@ -108,6 +108,12 @@ world *world_create(const scenario *s)
     if (!w)
         return NULL;
     memcpy(&w->def, s, sizeof *s);
+    for (int c = 0; c < w->def.n_cranes; c++) {
+        crane_def *cd = &w->def.cranes[c];
+        cd->cos_yaw = cos(cd->yaw);
+        cd->sin_yaw = sin(cd->yaw);
+        cd->trig_ready = 1;
+    }
     for (int c = 0; c < w->def.n_cranes; c++)
         for (int a = 0; a < w->def.cranes[c].n_axes; a++) {
             axis_def *ax = &w->def.cranes[c].axes[a];
@@ -328,13 +334,13 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
     ropes_follow_hoists(w);
 }
 
-static void lmi_update(world *w, double dt)
+static void lmi_update(world *w, const sim_frameset *frames, double dt)
 {
     const scenario *s = &w->def;
     for (int c = 0; c < s->n_cranes; c++) {
         crane_state *cs = &w->st.crane[c];
         const crane_def *cd = &s->cranes[c];
-        cs->radius_m = sim_crane_radius(s, c, cs->q, w->st.t);
+        cs->radius_m = sim_crane_radius_frames(s, c, frames[c].f);
         double meas = lmi_measure(w, c);
         cs->load_kg += (meas - cs->load_kg) * (dt / (LMI_FILTER_S + dt));
         double pct = lmi_pct(w, c);
@@ -415,11 +421,12 @@ void world_step(world *w, const world_inputs *in, double dt)
     world_state before;
     memcpy(&before, &w->st, sizeof before);
     const scenario *s = &w->def;
-    int n = sim_dyn_substeps(w, dt);
-    double h = dt / n, t0 = w->st.t;
+    double t0 = w->st.t;
     int limit_hit[SIM_MAX_CRANES * SIM_MAX_AXES] = {0};
     sim_kin k0, k1;
     kin_compute(w, &k0, t0);
+    int n = sim_dyn_substeps(w, &k0, dt);
+    double h = dt / n;
     for (int i = 0; i < n; i++) {
         actuate(w, in, h, limit_hit);
         double t1 = t0 + (i + 1) * h;
@@ -451,9 +458,12 @@ void world_step(world *w, const world_inputs *in, double dt)
             if (limit_hit[c * SIM_MAX_AXES + a])
                 sim_emit(w, EV_LIMIT_REACHED, s->cranes[c].id, s->cranes[c].axes[a].id, v3(0, 0, 0),
                          w->st.crane[c].q[a]);
-    lmi_update(w, dt);
+    sim_frameset frames[SIM_MAX_CRANES];
+    for (int c = 0; c < s->n_cranes; c++)
+        sim_frames(s, c, w->st.crane[c].q, w->st.t, frames[c].f);
+    lmi_update(w, frames, dt);
     completion_update(w, dt);
-    sim_collide(w, &k1);
+    sim_collide(w, frames);
 }
 
 const sim_event *world_events(const world *w, int *n)

@@ -16,11 +16,17 @@
 #include <stdio.h>
 #include <string.h>
 
+/* Number of steps of s->dt in `seconds`. */
+static inline int fx_steps(const scenario *s, double seconds)
+{
+    return (int)(seconds / s->dt + 0.5);
+}
+
 static inline void fx_defaults(scenario *s)
 {
     memset(s, 0, sizeof *s);
     snprintf(s->name, sizeof s->name, "fixture");
-    s->dt = 1.0 / 240.0;
+    s->dt = 1.0 / 120.0;
     s->gravity = 9.80665;
     s->ground_z = -1000.0; /* far below: no contact unless a test wants it */
     s->ground_friction = 0.5;

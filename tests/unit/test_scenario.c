@@ -192,7 +192,7 @@ static void test_a_small_scenario_fills_the_struct_in_si_units(void **state)
     char err[256];
     assert_int_equal(load_mini(s, MINI, NULL, 0, err, sizeof err), 0);
     assert_string_equal(s->name, "mini");
-    assert_true(fabs(s->dt - 1.0 / 240.0) < 1e-15);
+    assert_true(fabs(s->dt - 1.0 / 120.0) < 1e-15);
     assert_true(fabs(s->gravity - 9.80665) < 1e-15);
     assert_true(fabs(s->sway_damping_ratio - 0.002) < 1e-15);
     assert_int_equal(s->prestretch, 1);

@@ -69,7 +69,7 @@ static void test_capacity_percent_is_the_suspended_weight_over_the_chart(void **
     scenario *s = lmi_scenario(2400);
     world *w = world_create(s);
     world_inputs in = {0};
-    for (int i = 0; i < 240; i++)
+    for (int i = 0; i < fx_steps(s, 1); i++)
         world_step(w, &in, s->dt);
     const crane_state *cs = &world_get_state(w)->crane[0];
     /* 2400 kg at 25 m against the 30 m row (3000 kg): 80 %. */
@@ -100,13 +100,13 @@ static void test_cutout_blocks_trolley_out_and_hoist_up_but_lets_trolley_in(void
     /* Trolley out and hoist up increase the moment: blocked. */
     in.crane[0].lever[1] = 1.0;
     in.crane[0].lever[2] = -1.0;
-    for (int i = 0; i < 240; i++)
+    for (int i = 0; i < fx_steps(s, 1); i++)
         world_step(w, &in, s->dt);
     assert_true(fabs(st->crane[0].q[1] - q_trolley) < 1e-12);
     assert_true(fabs(st->crane[0].q[2] - q_hoist) < 1e-12);
     /* The same with the key-switch bypass moves. */
     in.crane[0].switches = SIM_SW_LMI_BYPASS;
-    for (int i = 0; i < 24; i++)
+    for (int i = 0; i < fx_steps(s, 0.1); i++)
         world_step(w, &in, s->dt);
     assert_true(st->crane[0].q[1] > q_trolley);
     in.crane[0].switches = 0;
@@ -114,7 +114,7 @@ static void test_cutout_blocks_trolley_out_and_hoist_up_but_lets_trolley_in(void
     in.crane[0].lever[1] = -1.0;
     in.crane[0].lever[2] = 0;
     int cleared = 0;
-    for (int i = 0; i < 240 * 15; i++) {
+    for (int i = 0; i < fx_steps(s, 15); i++) {
         world_step(w, &in, s->dt);
         count_events(w, EV_OVERLOAD_CLEAR, &cleared);
     }
@@ -136,7 +136,7 @@ static void test_an_axis_stops_softly_at_its_limit_and_reports_it_once(void **st
     world_inputs in = {0};
     in.crane[0].lever[1] = 1.0;
     int limits = 0;
-    for (int i = 0; i < 240 * 60; i++) {
+    for (int i = 0; i < fx_steps(s, 60); i++) {
         world_step(w, &in, s->dt);
         count_events(w, EV_LIMIT_REACHED, &limits);
         assert_true(world_get_state(w)->crane[0].q[1] <= 50.0);
@@ -171,7 +171,7 @@ static void test_a_swinging_load_reports_one_collision_and_its_end(void **state)
     int hits = 0, ends = 0;
     char a[80] = "", bname[80] = "";
     double speed = 0;
-    for (int i = 0; i < 240 * 5; i++) {
+    for (int i = 0; i < fx_steps(s, 5); i++) {
         world_step(w, &in, s->dt);
         int n;
         const sim_event *ev = world_events(w, &n);
@@ -218,7 +218,7 @@ static void test_a_load_set_on_its_target_completes_once(void **state)
     world_inputs in = {0};
     int done = 0;
     uint64_t tick = 0;
-    for (int i = 0; i < 240 * 5; i++) {
+    for (int i = 0; i < fx_steps(s, 5); i++) {
         world_step(w, &in, s->dt);
         int n;
         const sim_event *ev = world_events(w, &n);
@@ -231,7 +231,7 @@ static void test_a_load_set_on_its_target_completes_once(void **state)
     }
     printf("complete at tick %llu\n", (unsigned long long)tick);
     assert_int_equal(done, 1);
-    assert_true(tick >= 240); /* not before it has rested for settle_s */
+    assert_true(tick >= (uint64_t)fx_steps(s, 1)); /* not before it has rested for settle_s */
     world_destroy(w);
     free(s);
 }

@@ -76,7 +76,7 @@ static void test_a_resting_load_is_lifted_off_and_set_down_again(void **state)
     }
     world *w = world_create(s);
     world_inputs in = {0};
-    for (int i = 0; i < 240; i++)
+    for (int i = 0; i < fx_steps(s, 1); i++)
         world_step(w, &in, s->dt);
     double z_rest = world_get_state(w)->body[b].x.z;
     assert_true(world_get_state(w)->body[b].support_n > 0.9 * 4000 * s->gravity);
@@ -90,7 +90,7 @@ static void test_a_resting_load_is_lifted_off_and_set_down_again(void **state)
     while (world_get_state(w)->t < 30.0)
         world_step(w, &in, s->dt);
     in.crane[c].lever[2] = 0;
-    for (int i = 0; i < 480; i++)
+    for (int i = 0; i < fx_steps(s, 2); i++)
         world_step(w, &in, s->dt);
     const world_state *ws = world_get_state(w);
     printf("lift-off: rest z %.3f m, lifted to %.3f m, set down at %.3f m\n", z_rest, z_up,
@@ -157,10 +157,10 @@ static uint64_t run_hash(double lever)
     }
     world *w = world_create(s);
     world_inputs in = {0};
-    for (int i = 0; i < 2400; i++) {
+    for (int i = 0; i < fx_steps(s, 10); i++) {
         in.crane[c].lever[0] = lever * sin(i * 0.01);
         in.crane[c].lever[1] = 0.5 * lever;
-        in.crane[c].lever[2] = i > 1200 ? 0.3 : -0.3;
+        in.crane[c].lever[2] = i > fx_steps(s, 5) ? 0.3 : -0.3;
         world_step(w, &in, s->dt);
     }
     uint64_t hsh = world_hash(w);
@@ -194,13 +194,13 @@ static void test_a_sliding_load_stops_after_v2_over_2_mu_g(void **state)
         s->bodies[b].friction = mus[k];
         world *w = world_create(s);
         world_inputs in = {0};
-        for (int i = 0; i < 480; i++)
+        for (int i = 0; i < fx_steps(s, 2); i++)
             world_step(w, &in, s->dt);
         world_state st = *world_get_state(w);
         double x0 = st.body[b].x.x;
         st.body[b].v = v3(v0s[k], 0, 0);
         world_set_state(w, &st);
-        for (int i = 0; i < 240 * 5; i++)
+        for (int i = 0; i < fx_steps(s, 5); i++)
             world_step(w, &in, s->dt);
         double dist = world_get_state(w)->body[b].x.x - x0;
         double ref = v0s[k] * v0s[k] / (2 * mus[k] * s->gravity);
