@@ -26,17 +26,41 @@ static int cmp_str(const void *a, const void *b)
     return strcmp(*(char *const *)a, *(char *const *)b);
 }
 
-static void bench_one(const char *path)
+/* Adds n structures scattered over a 2 km square around the site, clear of the crane's own
+ * footprint, from a fixed LCG so every run measures the same site. */
+static void add_obstacles(scenario *s, int n)
+{
+    uint32_t seed = 12345;
+    for (int i = 0; i < n && s->n_obstacles < SIM_MAX_OBSTACLES; i++) {
+        obstacle_def *o = &s->obstacles[s->n_obstacles++];
+        memset(o, 0, sizeof *o);
+        snprintf(o->id, sizeof o->id, "bench%d", i);
+        o->kind = OBST_STRUCTURE;
+        double v[3];
+        for (int k = 0; k < 3; k++) {
+            seed = seed * 1664525u + 1013904223u;
+            v[k] = (double)(seed >> 8) / (double)(1u << 24);
+        }
+        double r = 150 + 850 * v[0], a = 6.283185307179586 * v[1];
+        o->center = (vec3){r * cos(a), r * sin(a), 5};
+        o->half = (vec3){2 + 4 * v[2], 2 + 3 * v[2], 5};
+        o->yaw = a;
+    }
+}
+
+/* Runs one scenario; returns microseconds per step. */
+static double bench_one(const char *path, int extra_obstacles)
 {
     static scenario s;
     char err[512];
     if (scenario_load_file(&s, path, NULL, 0, NULL, err, sizeof err) != 0) {
         printf("%-28s load failed: %s\n", strrchr(path, '/') + 1, err);
-        return;
+        return 0;
     }
+    add_obstacles(&s, extra_obstacles);
     world *w = world_create(&s);
     if (!w)
-        return;
+        return 0;
     world_inputs in;
     memset(&in, 0, sizeof in);
     const double sim_s = 60.0;
@@ -59,6 +83,7 @@ static void bench_one(const char *path)
            strrchr(path, '/') + 1, s.n_cranes, s.n_bodies, s.n_ropes, s.n_obstacles, s.dt, us,
            speed, speed / 2000.0);
     world_destroy(w);
+    return us;
 }
 
 int main(int argc, char **argv)
@@ -85,9 +110,21 @@ int main(int argc, char **argv)
     qsort(names, (size_t)n, sizeof names[0], cmp_str);
     printf(
         "world_step benchmark: 60 simulated seconds per scenario, all levers moving, CPU time\n");
+    double base = 0;
     for (int i = 0; i < n; i++) {
-        bench_one(names[i]);
-        free(names[i]);
+        double us = bench_one(names[i], 0);
+        if (strstr(names[i], "s0-"))
+            base = us;
     }
+    /* The broadphase: the default scenario again with 1,000 more structures on the site. */
+    for (int i = 0; i < n; i++)
+        if (strstr(names[i], "s0-") && base > 0) {
+            double us = bench_one(names[i], 1000);
+            printf("broadphase: 1,000 extra obstacles cost %.2fx the step time of the same "
+                   "scenario without them\n",
+                   us / base);
+        }
+    for (int i = 0; i < n; i++)
+        free(names[i]);
     return 0;
 }
