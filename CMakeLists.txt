@@ -12,6 +12,8 @@ option(CRANE_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+pkg_check_modules(LIBUV REQUIRED IMPORTED_TARGET libuv)
+pkg_check_modules(ENET REQUIRED IMPORTED_TARGET libenet)
 find_library(CMOCKA_LIBRARY cmocka REQUIRED)
 find_library(MATH_LIBRARY m)
 
@@ -39,4 +41,10 @@ enable_testing()
 
 add_subdirectory(common)
 add_subdirectory(sim)
+# The network modules: protocol (wire format), server, client.
+foreach(mod protocol server client)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/CMakeLists.txt)
+        add_subdirectory(${mod})
+    endif()
+endforeach()
 add_subdirectory(tests)
