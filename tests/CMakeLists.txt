@@ -6,10 +6,17 @@ function(crane_add_test_dir dir label)
         get_filename_component(name ${src} NAME_WE)
         add_executable(${name} ${src})
         target_link_libraries(${name} PRIVATE common_core ${CMOCKA_LIBRARY})
+        # Network modules, where they exist: protocol_core, server_core, client_core.
+        foreach(lib protocol_core server_core client_core)
+            if(TARGET ${lib})
+                target_link_libraries(${name} PRIVATE ${lib})
+            endif()
+        endforeach()
         crane_target_warnings(${name})
         target_compile_definitions(${name} PRIVATE
             CRANE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-            CRANE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+            CRANE_BINARY_DIR="${PROJECT_BINARY_DIR}"
+            CRANE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
         add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
         set_tests_properties(${name} PROPERTIES LABELS "${label}" TIMEOUT 600)
     endforeach()
@@ -17,6 +24,7 @@ endfunction()
 
 crane_add_test_dir(unit unit)
 crane_add_test_dir(validation validation)
+crane_add_test_dir(integration integration)
 
 # Benchmarks: built with the tests, run by `make bench`, never by ctest.
 add_executable(bench_step bench/bench_step.c)
@@ -32,6 +40,9 @@ if(CRANE_FUZZ)
         string(REPLACE "fuzz_" "" area ${name})
         add_executable(${name} ${src})
         target_link_libraries(${name} PRIVATE common_core)
+        if(TARGET protocol_core)
+            target_link_libraries(${name} PRIVATE protocol_core)
+        endif()
         target_link_options(${name} PRIVATE -fsanitize=fuzzer)
         crane_target_warnings(${name})
         set(corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus-${name})
