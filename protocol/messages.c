@@ -1,0 +1,581 @@
+/*
+ * messages.c: every message except the snapshot (snapshot.c): handshake (hello, welcome,
+ * reject), operator input and acks, events, hand signals, instructor commands, the
+ * session list and the roster. Each encoder refuses with PROTO_EINVAL what its decoder
+ * would refuse, so whatever encodes also decodes to the same struct.
+ *
+ * Every message is byte-aligned. Notation: u8/u16/u32 little-endian, i8 two's complement,
+ * f32/f64 IEEE 754 little-endian, var = LEB128 varint, svar = zigzag varint,
+ * str(N) = var length (<= N) + that many UTF-8 bytes, no NUL, no terminator.
+ *
+ *  all:        u8 magic 0x43 | u8 type
+ *  HELLO 1:    u16 version | str(16) code | str(32) name
+ *              (version stays at offset 2 in every protocol version)
+ *  WELCOME 2:  u32 client_id | u8 role | i8 crane | u32 session_id | u16 tick_hz |
+ *              u16 snapshot_hz | f64 dt | u32 tick | var scenario_len | scenario bytes
+ *  REJECT 3:   u8 reason | str(127) text
+ *  INPUT 4:    var ack_tick | u8 n_axes | u8 n_frames |
+ *              n_frames x { var seq (frame 0) or var gap = previous seq - seq (>= 1) |
+ *                           n_axes x i16 lever | var switches }
+ *  ACK 5:      var ack_tick
+ *  EVENT 7:    var seq | var tick | u8 type | str(65) a | str(65) b |
+ *              svar x mm | svar y mm | svar z mm | f32 value
+ *  SIGNAL 8:   u8 signal | u8 move_slowly
+ *  INSTR 9:    u8 cmd | var session_id | SET_WIND: 4 x f32 | FAULT: u8 fault, i8 crane
+ *  LISTREQ 10: (nothing)
+ *  SESSIONS 11: u8 n | n x { var session_id | str(95) scenario | u8 clients | var tick |
+ *                            u8 paused }
+ *  ROSTER 12:  u8 n | n x { var client_id | u8 role | i8 crane | str(32) name | u16 rtt_ms }
+ */
+#include "protocol_local.h"
+
+#include <math.h>
+#include <string.h>
+
+#define EVENT_STR_MAX (2 * SIM_ID_LEN + 1)
+#define REJECT_STR_MAX 127
+#define MAX_WIND_MPS 100.0f
+
+static int writer_open(proto_writer *w, uint8_t *buf, size_t cap, const void *m)
+{
+    if (!buf || !m)
+        return PROTO_EINVAL;
+    proto_writer_init(w, buf, cap);
+    return 0;
+}
+
+static int crane_ok(int crane)
+{
+    return crane >= -1 && crane < SIM_MAX_CRANES;
+}
+
+static int role_ok(unsigned role)
+{
+    return role <= ROLE_OBSERVER;
+}
+
+/* Finishes a decode: the sticky error, else PROTO_ETRAILING for bytes left over. */
+static int reader_done(proto_reader *r)
+{
+    return proto_reader_finish(r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+int proto_encode_hello(uint8_t *buf, size_t cap, const msg_hello *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    proto__write_header(&w, MSG_HELLO);
+    proto__write_u16(&w, m->version);
+    proto_write_string(&w, m->code, PROTO_CODE_LEN);
+    proto_write_string(&w, m->name, PROTO_NAME_LEN);
+    return proto__writer_result(&w);
+}
+
+int proto_decode_hello(const uint8_t *buf, size_t len, msg_hello *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_HELLO);
+    if (rc)
+        return rc;
+    m->version = proto__read_u16(&r);
+    proto_read_string(&r, m->code, sizeof m->code, PROTO_CODE_LEN);
+    proto_read_string(&r, m->name, sizeof m->name, PROTO_NAME_LEN);
+    return reader_done(&r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static int welcome_ok(const msg_welcome *m)
+{
+    return role_ok(m->role) && crane_ok(m->crane) && m->tick_hz >= 1 && m->snapshot_hz >= 1 &&
+           isfinite(m->dt) && m->dt > 0.0 && m->scenario_len <= PROTO_MAX_WELCOME;
+}
+
+int proto_encode_welcome(uint8_t *buf, size_t cap, const msg_welcome *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (!welcome_ok(m) || (m->scenario_len && !m->scenario))
+        return PROTO_EINVAL;
+    /* The whole message must fit PROTO_MAX_WELCOME. */
+    if (cap > PROTO_MAX_WELCOME)
+        w.cap = PROTO_MAX_WELCOME;
+    proto__write_header(&w, MSG_WELCOME);
+    proto__write_u32(&w, m->client_id);
+    proto__write_u8(&w, m->role);
+    proto__write_u8(&w, (uint8_t)m->crane);
+    proto__write_u32(&w, m->session_id);
+    proto__write_u16(&w, m->tick_hz);
+    proto__write_u16(&w, m->snapshot_hz);
+    proto__write_f64(&w, m->dt);
+    proto__write_u32(&w, m->tick);
+    proto_write_varint(&w, m->scenario_len);
+    proto__write_bytes(&w, m->scenario, m->scenario_len);
+    return proto__writer_result(&w);
+}
+
+int proto_decode_welcome(const uint8_t *buf, size_t len, msg_welcome *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    m->scenario = "";
+    int rc = proto__read_header(&r, buf, len, MSG_WELCOME);
+    if (rc)
+        return rc;
+    m->client_id = proto__read_u32(&r);
+    m->role = proto__read_u8(&r);
+    m->crane = (int8_t)proto__read_u8(&r);
+    m->session_id = proto__read_u32(&r);
+    m->tick_hz = proto__read_u16(&r);
+    m->snapshot_hz = proto__read_u16(&r);
+    m->dt = proto__read_f64(&r);
+    m->tick = proto__read_u32(&r);
+    m->scenario_len = proto__read_varint_max(&r, PROTO_MAX_WELCOME);
+    if (!r.error && !welcome_ok(m))
+        proto__reader_fail(&r, PROTO_ERANGE);
+    const uint8_t *p = proto__read_span(&r, m->scenario_len);
+    if (p && m->scenario_len)
+        m->scenario = (const char *)p;
+    return reader_done(&r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+int proto_encode_reject(uint8_t *buf, size_t cap, const msg_reject *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (m->reason == 0)
+        return PROTO_EINVAL;
+    proto__write_header(&w, MSG_REJECT);
+    proto__write_u8(&w, m->reason);
+    proto_write_string(&w, m->text, REJECT_STR_MAX);
+    return proto__writer_result(&w);
+}
+
+int proto_decode_reject(const uint8_t *buf, size_t len, msg_reject *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_REJECT);
+    if (rc)
+        return rc;
+    m->reason = proto__read_u8(&r);
+    if (!r.error && m->reason == 0)
+        proto__reader_fail(&r, PROTO_ERANGE);
+    proto_read_string(&r, m->text, sizeof m->text, REJECT_STR_MAX);
+    return reader_done(&r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static int input_ok(const msg_input *m)
+{
+    if (m->n_axes > SIM_MAX_AXES || m->n_frames < 1 || m->n_frames > PROTO_INPUT_REDUNDANCY)
+        return 0;
+    for (int f = 0; f < m->n_frames; f++) {
+        if (f > 0 && m->frames[f].seq >= m->frames[f - 1].seq)
+            return 0; /* newest first, strictly decreasing */
+        for (int a = 0; a < m->n_axes; a++)
+            if (m->frames[f].lever[a] < -32767)
+                return 0;
+    }
+    return 1;
+}
+
+int proto_encode_input(uint8_t *buf, size_t cap, const msg_input *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (!input_ok(m))
+        return PROTO_EINVAL;
+    proto__write_header(&w, MSG_INPUT);
+    proto_write_varint(&w, m->ack_tick);
+    proto__write_u8(&w, m->n_axes);
+    proto__write_u8(&w, m->n_frames);
+    for (int f = 0; f < m->n_frames; f++) {
+        const proto_input_frame *fr = &m->frames[f];
+        proto_write_varint(&w, f == 0 ? fr->seq : m->frames[f - 1].seq - fr->seq);
+        for (int a = 0; a < m->n_axes; a++)
+            proto__write_u16(&w, (uint16_t)fr->lever[a]);
+        proto_write_varint(&w, fr->switches);
+    }
+    return proto__writer_result(&w);
+}
+
+int proto_decode_input(const uint8_t *buf, size_t len, msg_input *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_INPUT);
+    if (rc)
+        return rc;
+    m->ack_tick = proto__read_varint_max(&r, UINT32_MAX);
+    m->n_axes = proto__read_u8(&r);
+    m->n_frames = proto__read_u8(&r);
+    if (!r.error &&
+        (m->n_axes > SIM_MAX_AXES || m->n_frames < 1 || m->n_frames > PROTO_INPUT_REDUNDANCY))
+        proto__reader_fail(&r, PROTO_ERANGE);
+    for (int f = 0; f < m->n_frames && !r.error; f++) {
+        proto_input_frame *fr = &m->frames[f];
+        if (f == 0) {
+            fr->seq = proto__read_varint_max(&r, UINT32_MAX);
+        } else {
+            uint32_t prev = m->frames[f - 1].seq;
+            uint32_t gap = proto__read_varint_max(&r, prev);
+            if (!r.error && gap == 0)
+                proto__reader_fail(&r, PROTO_ERANGE);
+            fr->seq = prev - gap;
+        }
+        for (int a = 0; a < m->n_axes; a++) {
+            fr->lever[a] = (int16_t)proto__read_u16(&r);
+            if (fr->lever[a] < -32767)
+                proto__reader_fail(&r, PROTO_ERANGE);
+        }
+        fr->switches = proto__read_varint_max(&r, UINT32_MAX);
+    }
+    return reader_done(&r);
+}
+
+int proto_encode_ack(uint8_t *buf, size_t cap, const msg_ack *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    proto__write_header(&w, MSG_ACK);
+    proto_write_varint(&w, m->ack_tick);
+    return proto__writer_result(&w);
+}
+
+int proto_decode_ack(const uint8_t *buf, size_t len, msg_ack *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_ACK);
+    if (rc)
+        return rc;
+    m->ack_tick = proto__read_varint_max(&r, UINT32_MAX);
+    return reader_done(&r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static int event_type_ok(unsigned t)
+{
+    return t < EV__COUNT || (t >= PEV_SIGNAL && t <= PEV_DEADMAN);
+}
+
+/* Metres to whole millimetres, saturated to int32 (NaN -> 0). */
+static int32_t mm_of(double m)
+{
+    double x = m * 1000.0;
+    if (!(x == x))
+        return 0;
+    if (x >= (double)INT32_MAX)
+        return INT32_MAX;
+    if (x <= (double)INT32_MIN)
+        return INT32_MIN;
+    return (int32_t)lround(x);
+}
+
+int proto_encode_event(uint8_t *buf, size_t cap, const msg_event *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (!event_type_ok(m->type) || !isfinite(m->value))
+        return PROTO_EINVAL;
+    float value = (float)m->value;
+    if (!isfinite(value)) /* finite as a double, too large for a float: saturate */
+        value = m->value > 0 ? 3.40282347e38f : -3.40282347e38f;
+    proto__write_header(&w, MSG_EVENT);
+    proto_write_varint(&w, m->seq);
+    proto_write_varint(&w, m->tick);
+    proto__write_u8(&w, m->type);
+    proto_write_string(&w, m->a, EVENT_STR_MAX);
+    proto_write_string(&w, m->b, EVENT_STR_MAX);
+    proto_write_svarint(&w, mm_of(m->point.x));
+    proto_write_svarint(&w, mm_of(m->point.y));
+    proto_write_svarint(&w, mm_of(m->point.z));
+    proto__write_f32(&w, value);
+    return proto__writer_result(&w);
+}
+
+static double read_mm(proto_reader *r)
+{
+    int64_t v = proto_read_svarint(r);
+    if (v < INT32_MIN || v > INT32_MAX) {
+        proto__reader_fail(r, PROTO_ERANGE);
+        return 0.0;
+    }
+    return (double)v / 1000.0;
+}
+
+int proto_decode_event(const uint8_t *buf, size_t len, msg_event *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_EVENT);
+    if (rc)
+        return rc;
+    m->seq = proto__read_varint_max(&r, UINT32_MAX);
+    m->tick = proto__read_varint_max(&r, UINT32_MAX);
+    m->type = proto__read_u8(&r);
+    if (!r.error && !event_type_ok(m->type))
+        proto__reader_fail(&r, PROTO_ERANGE);
+    proto_read_string(&r, m->a, sizeof m->a, EVENT_STR_MAX);
+    proto_read_string(&r, m->b, sizeof m->b, EVENT_STR_MAX);
+    m->point.x = read_mm(&r);
+    m->point.y = read_mm(&r);
+    m->point.z = read_mm(&r);
+    float v = proto__read_f32(&r);
+    if (!r.error && !isfinite(v))
+        proto__reader_fail(&r, PROTO_ERANGE);
+    m->value = v;
+    return reader_done(&r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static int signal_ok(const msg_signal *m)
+{
+    return m->signal < SIG__COUNT && m->move_slowly <= 1;
+}
+
+int proto_encode_signal(uint8_t *buf, size_t cap, const msg_signal *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (!signal_ok(m))
+        return PROTO_EINVAL;
+    proto__write_header(&w, MSG_SIGNAL);
+    proto__write_u8(&w, m->signal);
+    proto__write_u8(&w, m->move_slowly);
+    return proto__writer_result(&w);
+}
+
+int proto_decode_signal(const uint8_t *buf, size_t len, msg_signal *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_SIGNAL);
+    if (rc)
+        return rc;
+    m->signal = proto__read_u8(&r);
+    m->move_slowly = proto__read_u8(&r);
+    if (!r.error && !signal_ok(m))
+        proto__reader_fail(&r, PROTO_ERANGE);
+    return reader_done(&r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static int wind_ok(const float *wd)
+{
+    for (int i = 0; i < 4; i++)
+        if (!isfinite(wd[i]))
+            return 0;
+    return wd[0] >= 0.0f && wd[0] <= MAX_WIND_MPS && wd[2] >= 0.0f && wd[2] <= MAX_WIND_MPS &&
+           wd[3] >= 0.0f;
+}
+
+static int instructor_ok(const msg_instructor *m)
+{
+    if (m->cmd < ICMD_PAUSE || m->cmd > ICMD_JOIN)
+        return 0;
+    if (m->cmd == ICMD_SET_WIND && !wind_ok(m->wind))
+        return 0;
+    if (m->cmd == ICMD_FAULT &&
+        (m->fault < FAULT_HOIST_BRAKE || m->fault > FAULT_CLEAR || !crane_ok(m->crane)))
+        return 0;
+    return 1;
+}
+
+int proto_encode_instructor(uint8_t *buf, size_t cap, const msg_instructor *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (!instructor_ok(m))
+        return PROTO_EINVAL;
+    proto__write_header(&w, MSG_INSTRUCTOR);
+    proto__write_u8(&w, m->cmd);
+    proto_write_varint(&w, m->session_id);
+    if (m->cmd == ICMD_SET_WIND)
+        for (int i = 0; i < 4; i++)
+            proto__write_f32(&w, m->wind[i]);
+    if (m->cmd == ICMD_FAULT) {
+        proto__write_u8(&w, m->fault);
+        proto__write_u8(&w, (uint8_t)m->crane);
+    }
+    return proto__writer_result(&w);
+}
+
+int proto_decode_instructor(const uint8_t *buf, size_t len, msg_instructor *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    m->crane = -1;
+    int rc = proto__read_header(&r, buf, len, MSG_INSTRUCTOR);
+    if (rc)
+        return rc;
+    m->cmd = proto__read_u8(&r);
+    m->session_id = proto__read_varint_max(&r, UINT32_MAX);
+    if (m->cmd == ICMD_SET_WIND)
+        for (int i = 0; i < 4; i++)
+            m->wind[i] = proto__read_f32(&r);
+    if (m->cmd == ICMD_FAULT) {
+        m->fault = proto__read_u8(&r);
+        m->crane = (int8_t)proto__read_u8(&r);
+    }
+    if (!r.error && !instructor_ok(m))
+        proto__reader_fail(&r, PROTO_ERANGE);
+    return reader_done(&r);
+}
+
+int proto_encode_list_request(uint8_t *buf, size_t cap)
+{
+    proto_writer w;
+    if (!buf)
+        return PROTO_EINVAL;
+    proto_writer_init(&w, buf, cap);
+    proto__write_header(&w, MSG_LIST_REQUEST);
+    return proto__writer_result(&w);
+}
+
+int proto_decode_list_request(const uint8_t *buf, size_t len)
+{
+    proto_reader r;
+    int rc = proto__read_header(&r, buf, len, MSG_LIST_REQUEST);
+    if (rc)
+        return rc;
+    return reader_done(&r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+int proto_encode_session_list(uint8_t *buf, size_t cap, const msg_session_list *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (m->n > PROTO_MAX_SESSIONS_LISTED)
+        return PROTO_EINVAL;
+    for (int i = 0; i < m->n; i++)
+        if (m->s[i].paused > 1)
+            return PROTO_EINVAL;
+    proto__write_header(&w, MSG_SESSION_LIST);
+    proto__write_u8(&w, m->n);
+    for (int i = 0; i < m->n; i++) {
+        proto_write_varint(&w, m->s[i].session_id);
+        proto_write_string(&w, m->s[i].scenario, SIM_NAME_LEN - 1);
+        proto__write_u8(&w, m->s[i].clients);
+        proto_write_varint(&w, m->s[i].tick);
+        proto__write_u8(&w, m->s[i].paused);
+    }
+    return proto__writer_result(&w);
+}
+
+int proto_decode_session_list(const uint8_t *buf, size_t len, msg_session_list *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_SESSION_LIST);
+    if (rc)
+        return rc;
+    m->n = proto__read_u8(&r);
+    if (!r.error && m->n > PROTO_MAX_SESSIONS_LISTED)
+        proto__reader_fail(&r, PROTO_ERANGE);
+    for (int i = 0; i < m->n && !r.error; i++) {
+        m->s[i].session_id = proto__read_varint_max(&r, UINT32_MAX);
+        proto_read_string(&r, m->s[i].scenario, sizeof m->s[i].scenario, SIM_NAME_LEN - 1);
+        m->s[i].clients = proto__read_u8(&r);
+        m->s[i].tick = proto__read_varint_max(&r, UINT32_MAX);
+        m->s[i].paused = proto__read_u8(&r);
+        if (!r.error && m->s[i].paused > 1)
+            proto__reader_fail(&r, PROTO_ERANGE);
+    }
+    return reader_done(&r);
+}
+
+int proto_encode_roster(uint8_t *buf, size_t cap, const msg_roster *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (m->n > PROTO_MAX_ROSTER)
+        return PROTO_EINVAL;
+    for (int i = 0; i < m->n; i++)
+        if (!role_ok(m->c[i].role) || !crane_ok(m->c[i].crane))
+            return PROTO_EINVAL;
+    proto__write_header(&w, MSG_ROSTER);
+    proto__write_u8(&w, m->n);
+    for (int i = 0; i < m->n; i++) {
+        proto_write_varint(&w, m->c[i].client_id);
+        proto__write_u8(&w, m->c[i].role);
+        proto__write_u8(&w, (uint8_t)m->c[i].crane);
+        proto_write_string(&w, m->c[i].name, PROTO_NAME_LEN);
+        proto__write_u16(&w, m->c[i].rtt_ms);
+    }
+    return proto__writer_result(&w);
+}
+
+int proto_decode_roster(const uint8_t *buf, size_t len, msg_roster *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_ROSTER);
+    if (rc)
+        return rc;
+    m->n = proto__read_u8(&r);
+    if (!r.error && m->n > PROTO_MAX_ROSTER)
+        proto__reader_fail(&r, PROTO_ERANGE);
+    for (int i = 0; i < m->n && !r.error; i++) {
+        m->c[i].client_id = proto__read_varint_max(&r, UINT32_MAX);
+        m->c[i].role = proto__read_u8(&r);
+        m->c[i].crane = (int8_t)proto__read_u8(&r);
+        if (!r.error && (!role_ok(m->c[i].role) || !crane_ok(m->c[i].crane)))
+            proto__reader_fail(&r, PROTO_ERANGE);
+        proto_read_string(&r, m->c[i].name, sizeof m->c[i].name, PROTO_NAME_LEN);
+        m->c[i].rtt_ms = proto__read_u16(&r);
+    }
+    return reader_done(&r);
+}

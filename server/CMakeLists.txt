@@ -1,0 +1,21 @@
+# server_core: the server's logic (sessions, handshake, authority, flood filter) and its
+# network loop; crane-server is main.c on top. ENet and libuv are included only in
+# sv_net.c. Needs protocol_core: until the protocol module exists nothing here is built.
+if(TARGET protocol_core)
+    add_library(server_core STATIC
+        sv_args.c
+        sv_codes.c
+        sv_input.c
+        sv_limiter.c
+        sv_net.c
+        sv_server.c
+        sv_session.c)
+    target_include_directories(server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+    target_link_libraries(server_core PUBLIC protocol_core common_core
+                          PRIVATE PkgConfig::LIBUV PkgConfig::ENET)
+    crane_target_warnings(server_core)
+
+    add_executable(crane-server main.c)
+    target_link_libraries(crane-server PRIVATE server_core)
+    crane_target_warnings(crane-server)
+endif()

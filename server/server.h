@@ -1,0 +1,55 @@
+/*
+ * server.h: the public interface of server/, the authoritative crane-server.
+ *
+ * A server owns one ENet host on a libuv loop and any number of sessions; each session
+ * runs one scenario at a fixed tick and fans snapshots and events out to the clients that
+ * joined it with a code. main.c only parses the command line and calls sv_run().
+ * docs/server.md describes the command line, the stdout lines and the behaviour.
+ */
+#ifndef CRANE_SERVER_H
+#define CRANE_SERVER_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define SV_MAX_SCENARIOS 1024
+
+/* Everything the command line sets. Fill with sv_config_defaults(), then override. */
+typedef struct {
+    const char *bind; /* address to bind, "0.0.0.0" by default */
+    int port;         /* UDP port, PROTO_DEFAULT_PORT by default; 0 = ephemeral */
+    const char *scenarios[SV_MAX_SCENARIOS]; /* one session per file, ids 1, 2, ... */
+    int n_scenarios;
+    double tick_hz;      /* server tick, 60 */
+    double snapshot_hz;  /* viewers' snapshot rate, 20 */
+    double operator_hz;  /* operators' snapshot rate, 0 = the tick rate */
+    int max_sessions;    /* 64 */
+    int max_clients;     /* ENet peers, 256 */
+    const char *codes;   /* --codes SPEC for the first session, or NULL */
+    int max_per_address; /* ENet duplicatePeers: connections per IP address, 8 */
+    double rate_limit;   /* datagrams/s per source address:port, 200; 0 = off */
+} sv_config;
+
+/* Exit codes of crane-server. */
+enum { SV_EXIT_OK = 0, SV_EXIT_RUNTIME = 1, SV_EXIT_USAGE = 2 };
+
+void sv_config_defaults(sv_config *cfg);
+
+/* Parses argv into cfg (which must hold the defaults). Returns 0 to run, 1 when --help
+ * was printed to out, or -1 after writing a message naming the bad argument into err.
+ * The strings in cfg point into argv. */
+int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, size_t errlen);
+
+/* Creates the server, binds, prints the stdout lines (listening, seats, ready) to out,
+ * runs the libuv loop until SIGINT/SIGTERM and tears everything down. Returns an
+ * SV_EXIT_* code. Logs go to stderr. */
+int sv_run(const sv_config *cfg, FILE *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

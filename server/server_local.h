@@ -1,0 +1,324 @@
+/*
+ * server_local.h: internals shared by the files of server/. No other folder includes it
+ * (the unit tests in tests/unit/test_server.c do, to test the socket-free logic).
+ *
+ * The layering, bottom up:
+ *   sv_codes.c    join-code specs and random codes
+ *   sv_limiter.c  per-source token buckets (the ENet intercept's flood filter)
+ *   sv_input.c    operator input: authority, staleness, deadman, faults -> world_inputs
+ *   sv_session.c  one scenario: world, seats, members, tick, snapshots, events
+ *   sv_server.c   clients, handshake, message dispatch, sessions
+ *   sv_net.c      ENet host and libuv loop: the only file that sees ENet or libuv
+ * Everything above sv_net.c talks to the network through sv_transport and takes the time
+ * as an argument (milliseconds), so it runs in tests without sockets or clocks.
+ */
+#ifndef CRANE_SERVER_LOCAL_H
+#define CRANE_SERVER_LOCAL_H
+
+#include "protocol.h"
+#include "server.h"
+#include "sim.h"
+
+#include <stdint.h>
+
+/* ------------------------------------------------------------------------------------------
+ * Limits and timings.
+ */
+#define SV_RING 64 /* snapshots kept per session for delta baselines */
+#define SV_MAX_SEATS (SIM_MAX_CRANES + 3)
+#define SV_MAX_MEMBERS PROTO_MAX_ROSTER /* clients per session (the roster lists them all) */
+#define SV_OBSERVER_PLACES 8
+#define SV_HELLO_TIMEOUT_MS 5000
+#define SV_DEADMAN_MS 250
+#define SV_BAD_LIMIT 50 /* more bad messages than this within SV_BAD_WINDOW_MS: kick */
+#define SV_BAD_WINDOW_MS 10000
+#define SV_FAULT_CREEP 0.05 /* hoist lever while FAULT_HOIST_BRAKE is active */
+#define SV_MAX_WAITING_DATA (16 * 1024)
+
+/* Errors of the server's setup functions. */
+#define SV_ERRORS(X)                                                                               \
+    X(SV_OK, 0, "success")                                                                         \
+    X(SV_EINVAL, -1, "invalid argument")                                                           \
+    X(SV_ENOMEM, -2, "out of memory")                                                              \
+    X(SV_ESCENARIO, -3, "bad scenario")                                                            \
+    X(SV_ECODES, -4, "bad join code specification")                                                \
+    X(SV_ENET, -5, "network failure")                                                              \
+    X(SV_ERANDOM, -6, "no random numbers")
+
+enum {
+#define SV_ERR_ENUM(name, val, text) name = val,
+    SV_ERRORS(SV_ERR_ENUM)
+#undef SV_ERR_ENUM
+};
+const char *sv_strerror(int err);
+
+/* ------------------------------------------------------------------------------------------
+ * Join codes (sv_codes.c).
+ */
+#define SV_MAX_CODE_SPECS (SV_MAX_SEATS)
+
+typedef struct {
+    proto_role role;
+    char crane[SIM_ID_LEN]; /* operator seats: the crane id, "" when not given */
+    char code[PROTO_CODE_LEN + 1];
+} sv_code_spec;
+
+/* Parses "ROLE[:CRANE]=CODE,..." (roles operator, signal, instructor, observer; codes 4 to
+ * PROTO_CODE_LEN characters of [0-9A-Za-z]; no role+crane twice, no code twice). Fills
+ * out[0..*n). Returns 0, or SV_ECODES with a message naming the bad item in err. */
+int sv_codes_parse(const char *spec, sv_code_spec *out, int max, int *n, char *err, size_t errlen);
+
+/* A random 6-digit code from getrandom(). Returns 0 or SV_ERANDOM. */
+int sv_codes_random(char out[PROTO_CODE_LEN + 1]);
+
+/* 1 when the text is a well-formed code. */
+int sv_codes_valid(const char *code);
+
+/* ------------------------------------------------------------------------------------------
+ * Flood filter (sv_limiter.c): a fixed table of token buckets, one per source key (IPv4
+ * address and port), 4-way set associative with least-recently-used replacement. An evicted
+ * source comes back with a full bucket, so a flood of many sources can only make the filter
+ * more lenient towards real clients, never starve them. No allocation per datagram.
+ */
+#define SV_LIMITER_SLOTS 1024
+#define SV_LIMITER_WAYS 4
+
+typedef struct {
+    uint64_t key;
+    double tokens;
+    uint64_t last_ms;
+    int used;
+} sv_bucket;
+
+typedef struct {
+    double rate;  /* tokens per second; 0 = everything passes */
+    double burst; /* bucket size */
+    uint64_t passed, dropped;
+    sv_bucket b[SV_LIMITER_SLOTS];
+} sv_limiter;
+
+void sv_limiter_init(sv_limiter *l, double rate, double burst);
+/* 1 when a datagram from `key` at time now_ms may pass (and takes a token), 0 to drop. */
+int sv_limiter_allow(sv_limiter *l, uint64_t key, uint64_t now_ms);
+
+/* ------------------------------------------------------------------------------------------
+ * Operator input per crane (sv_input.c).
+ */
+enum {
+    SV_FAULT_HOIST_BRAKE = 1u << 0,
+    SV_FAULT_SLEW_JAM = 1u << 1,
+    SV_FAULT_LMI_FAIL = 1u << 2,
+};
+
+typedef struct {
+    int n_axes;
+    int hoist_axis;    /* first AXIS_HOIST, or -1 */
+    int slew_axis;     /* first AXIS_REVOLUTE, or -1 */
+    int operator_slot; /* client slot of the operator, or -1 */
+    int ever_operated; /* an operator has held the seat (a loss then halts the crane) */
+    int halted;        /* operator lost: SIM_SW_HALT until the seat is re-taken */
+    int have_seq;
+    uint32_t last_seq;
+    int armed;   /* input seen since the operator joined: the deadman watches */
+    int deadman; /* tripped: levers neutral until input resumes */
+    uint64_t last_input_ms;
+    double lever[SIM_MAX_AXES]; /* held lever state from the newest frame */
+    uint32_t switches;
+    unsigned faults; /* SV_FAULT_* */
+} sv_crane_ctl;
+
+/* Results of sv_input_apply(). */
+typedef struct {
+    int applied; /* frames newer than the last applied one */
+    int stale;   /* frames at or before it (redundant copies, duplicates, reordering) */
+    int invalid; /* frames with a lever of -32768 */
+} sv_input_result;
+
+void sv_input_init(sv_crane_ctl *c, const crane_def *cd);
+/* A new operator took the seat at now_ms: sequence numbers start over, HALT clears. */
+void sv_input_operator_joined(sv_crane_ctl *c, int slot, uint64_t now_ms);
+/* The operator left: the crane halts (brakes) and the levers go neutral. */
+void sv_input_operator_left(sv_crane_ctl *c);
+/* Applies a decoded input message from the crane's operator. Returns SV_EINVAL (nothing
+ * applied) when n_axes does not match, else 0 and the counts in *res. */
+int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, sv_input_result *res);
+/* The deadman at now_ms: returns 1 once when it trips (no input for SV_DEADMAN_MS from an
+ * operator who has sent some), 0 otherwise. */
+int sv_input_deadman(sv_crane_ctl *c, uint64_t now_ms);
+/* The crane's input for the next step: held levers, faults, HALT. */
+void sv_input_fill(const sv_crane_ctl *c, crane_input *out);
+
+/* ------------------------------------------------------------------------------------------
+ * The network as the server logic sees it (sv_net.c fills it; tests put in a fake).
+ * Slots are client slots 0..max_clients-1 (ENet peer indices).
+ */
+typedef struct {
+    void *ctx;
+    /* Sends a copy of buf on channel (PROTO_CH_CONTROL reliable, PROTO_CH_STATE
+     * unreliable). Returns 0 or -1. */
+    int (*send)(void *ctx, int slot, int channel, const uint8_t *buf, size_t len);
+    /* Disconnects after the queued data went out. */
+    void (*disconnect)(void *ctx, int slot);
+    /* Round-trip time in ms (0 when unknown). */
+    uint32_t (*rtt_ms)(void *ctx, int slot);
+} sv_transport;
+
+/* ------------------------------------------------------------------------------------------
+ * Sessions (sv_session.c).
+ */
+typedef struct {
+    proto_role role;
+    int crane; /* operator: crane index, else -1 */
+    int capacity;
+    int occupied;
+    char code[PROTO_CODE_LEN + 1];
+} sv_seat;
+
+typedef struct {
+    uint32_t tick;
+    proto_state st;
+} sv_snap;
+
+typedef struct sv_server sv_server;
+
+typedef struct {
+    uint32_t id;
+    int active; /* 0 after ICMD_END: no stepping, no joins */
+    char path[256];
+    world *w;
+    const scenario *sc; /* world_scenario(w) */
+    char *json;         /* resolved scenario JSON (owned) */
+    size_t json_len;
+    int n_seats;
+    sv_seat seats[SV_MAX_SEATS];
+    int n_members;
+    int members[SV_MAX_MEMBERS]; /* client slots */
+    sv_crane_ctl crane[SIM_MAX_CRANES];
+    world_inputs in;
+    int paused;
+    uint32_t event_seq;
+    double step_acc; /* seconds of simulation owed (ticks that are not a multiple of dt) */
+    int ring_n, ring_head;
+    sv_snap ring[SV_RING];
+    uint64_t steps;
+    world_state scratch; /* ICMD_RESET keeps the tick going forward through it */
+} sv_session;
+
+/* Loads the scenario at path (the loader's message in err on failure) and creates the
+ * session with seats (codes empty). Returns NULL on failure with err filled. */
+sv_session *sv_session_create(uint32_t id, const char *path, char *err, size_t errlen);
+void sv_session_destroy(sv_session *s); /* accepts NULL */
+
+/* Seat with this code, or -1. */
+int sv_session_find_code(const sv_session *s, const char *code);
+
+/* The session's current tick (the world's step count, what events and snapshots carry). */
+uint32_t sv_session_tick_now(const sv_session *s);
+
+/* Membership: the clients that get this session's events and snapshots. add returns 0, or
+ * -1 when the session is full (SV_MAX_MEMBERS). remove accepts a slot that is not there. */
+int sv_session_add_member(sv_session *s, int slot);
+void sv_session_remove_member(sv_session *s, int slot);
+
+/* ------------------------------------------------------------------------------------------
+ * Clients and the server (sv_server.c).
+ */
+typedef enum {
+    SV_CL_FREE = 0,
+    SV_CL_PENDING, /* connected, no valid hello yet */
+    SV_CL_JOINED,
+    SV_CL_CLOSING, /* told to go (reject sent), waiting for the disconnect */
+} sv_client_state;
+
+typedef struct {
+    sv_client_state state;
+    uint32_t id;
+    char addr[64];
+    char name[PROTO_NAME_LEN + 1];
+    proto_role role;
+    int crane;        /* operator: crane index, else -1 */
+    int session;      /* index of the session watched, or -1 */
+    int seat_session; /* index of the session whose seat it holds, or -1 */
+    int seat;
+    uint64_t connect_ms;
+    /* snapshots */
+    uint32_t snap_hz;
+    uint32_t snap_acc;
+    uint32_t acked_tick;
+    uint32_t sent_tick[SV_RING]; /* tick last sent from each ring slot */
+    /* counters */
+    uint64_t n_msgs, n_bad, n_unauth, n_stale, n_snapshots, n_events;
+    uint64_t bad_window_ms;
+    uint32_t bad_in_window;
+} sv_client;
+
+struct sv_server {
+    sv_config cfg;
+    sv_transport tr;
+    int n_sessions;
+    sv_session *sessions[SV_MAX_SCENARIOS];
+    int max_clients;
+    sv_client *clients;
+    uint32_t next_client_id;
+    uint32_t operator_hz, snapshot_hz, tick_hz;
+    double tick_s;
+    uint64_t ticks;
+    int shutting_down;
+    uint8_t *welcome_buf; /* PROTO_MAX_WELCOME bytes, preallocated */
+    size_t max_welcome;   /* the largest welcome any session sends */
+};
+
+/* Creates the server logic from a config: loads every scenario, assigns codes (--codes for
+ * the first session, random for the rest). Returns NULL with err filled ("FILE: /path:
+ * what" for scenarios); *exit_code gets SV_EXIT_USAGE for bad input, SV_EXIT_RUNTIME
+ * otherwise. The transport may be filled in later (before the first event). */
+sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *err, size_t errlen,
+                            int *exit_code);
+void sv_server_destroy(sv_server *srv); /* accepts NULL */
+
+/* Writes a "seat SESSION ROLE CRANE CODE" line per seat of every session. */
+void sv_server_print_seats(const sv_server *srv, FILE *out);
+
+/* Transport events. slot is in 0..max_clients-1; addr is for logs. */
+void sv_server_on_connect(sv_server *srv, int slot, const char *addr, uint64_t now_ms);
+void sv_server_on_receive(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len,
+                          uint64_t now_ms);
+void sv_server_on_disconnect(sv_server *srv, int slot, uint64_t now_ms);
+
+/* One server tick at now_ms: steps every active session, sends events and snapshots,
+ * checks hello timeouts and deadmen. Allocates nothing. */
+void sv_server_tick(sv_server *srv, uint64_t now_ms);
+
+/* Tells every client the server is stopping (events, reject) and disconnects them. */
+void sv_server_shutdown(sv_server *srv);
+
+/* Sends on the transport; counts nothing. */
+int sv_server_send(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len);
+/* Sends MSG_REJECT(reason, text), asks for a disconnect once it went out, and takes the
+ * client out of its session (announce: role_left/operator_lost events and a roster to the
+ * rest). The slot stays SV_CL_CLOSING until the transport reports the disconnect. */
+void sv_server_reject(sv_server *srv, int slot, int reason, const char *text, int announce);
+
+/* Session work that needs the clients (sv_session.c). */
+/* Sends an event (reliable, stamped with the session's tick and the next event seq) to
+ * every member, and logs it. */
+void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, const char *b,
+                     vec3 point, double value);
+/* Sends the roster to every member. */
+void sv_session_send_roster(sv_server *srv, sv_session *s);
+/* One server tick of one session: steps the world (unless paused or ended), events,
+ * deadman, snapshots to the members that are due one. */
+void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms);
+/* Applies an instructor command other than ICMD_JOIN; returns 0, or SV_EINVAL when the
+ * command or its arguments are invalid (nothing changed). */
+int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const msg_instructor *m);
+/* Forgets every baseline (the tick went back or a state changed in place): members get a
+ * full snapshot next. */
+void sv_session_invalidate_ring(sv_server *srv, sv_session *s);
+/* A client acknowledged `tick`: kept when the server sent it that tick. */
+void sv_session_ack(sv_session *s, sv_client *cl, uint32_t tick);
+
+/* Number of clients not yet free (connected or closing). */
+int sv_server_client_count(const sv_server *srv);
+
+#endif

@@ -1,0 +1,135 @@
+/*
+ * sv_input.c: what an operator's input does to a crane. Only frames newer than the last
+ * one applied count (sequence numbers compare modulo 2^32); a message carries the newest
+ * frame and up to three earlier ones, so one lost datagram loses nothing, and a repeated or
+ * reordered one changes nothing. The deadman takes the levers to neutral when the operator
+ * goes quiet; an operator who leaves halts the crane until someone re-takes the seat.
+ * Instructor faults act here, between the operator's levers and the world. Times are
+ * passed in (ms); nothing reads a clock.
+ */
+#include "server_local.h"
+
+#include <string.h>
+
+void sv_input_init(sv_crane_ctl *c, const crane_def *cd)
+{
+    memset(c, 0, sizeof *c);
+    c->n_axes = cd->n_axes;
+    c->hoist_axis = -1;
+    c->slew_axis = -1;
+    c->operator_slot = -1;
+    for (int a = 0; a < cd->n_axes; a++) {
+        if (cd->axes[a].kind == AXIS_HOIST && c->hoist_axis < 0)
+            c->hoist_axis = a;
+        if (cd->axes[a].kind == AXIS_REVOLUTE && c->slew_axis < 0)
+            c->slew_axis = a;
+    }
+}
+
+void sv_input_operator_joined(sv_crane_ctl *c, int slot, uint64_t now_ms)
+{
+    c->operator_slot = slot;
+    c->ever_operated = 1;
+    c->halted = 0;
+    c->have_seq = 0;
+    c->armed = 0;
+    c->deadman = 0;
+    c->last_input_ms = now_ms;
+    memset(c->lever, 0, sizeof c->lever);
+    c->switches = 0;
+}
+
+void sv_input_operator_left(sv_crane_ctl *c)
+{
+    c->operator_slot = -1;
+    c->halted = 1;
+    c->armed = 0;
+    c->deadman = 0;
+    memset(c->lever, 0, sizeof c->lever);
+    c->switches = 0;
+}
+
+/* seq a is newer than b, modulo 2^32. */
+static int seq_newer(uint32_t a, uint32_t b)
+{
+    return (int32_t)(a - b) > 0;
+}
+
+int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, sv_input_result *res)
+{
+    memset(res, 0, sizeof *res);
+    if (m->n_axes != c->n_axes || m->n_frames < 1 || m->n_frames > PROTO_INPUT_REDUNDANCY)
+        return SV_EINVAL;
+    /* Frames oldest first, so the newest valid one is applied last and sets the levers. */
+    int order[PROTO_INPUT_REDUNDANCY];
+    int n = m->n_frames;
+    for (int i = 0; i < n; i++)
+        order[i] = i;
+    for (int i = 1; i < n; i++)
+        for (int j = i; j > 0 && seq_newer(m->frames[order[j - 1]].seq, m->frames[order[j]].seq);
+             j--) {
+            int t = order[j];
+            order[j] = order[j - 1];
+            order[j - 1] = t;
+        }
+    const proto_input_frame *newest = NULL;
+    for (int k = 0; k < n; k++) {
+        const proto_input_frame *f = &m->frames[order[k]];
+        if (c->have_seq && !seq_newer(f->seq, c->last_seq)) {
+            res->stale++;
+            continue;
+        }
+        int bad = 0;
+        for (int a = 0; a < c->n_axes; a++)
+            if (f->lever[a] == INT16_MIN)
+                bad = 1;
+        if (bad) {
+            res->invalid++;
+            continue;
+        }
+        c->have_seq = 1;
+        c->last_seq = f->seq;
+        res->applied++;
+        newest = f;
+    }
+    if (newest) {
+        for (int a = 0; a < c->n_axes; a++)
+            c->lever[a] = (double)newest->lever[a] / 32767.0;
+        c->switches = newest->switches & (SIM_SW_HALT | SIM_SW_LMI_BYPASS);
+        c->last_input_ms = now_ms;
+        c->armed = 1;
+        c->deadman = 0;
+    }
+    return 0;
+}
+
+int sv_input_deadman(sv_crane_ctl *c, uint64_t now_ms)
+{
+    if (c->operator_slot < 0 || !c->armed || c->deadman)
+        return 0;
+    if (now_ms - c->last_input_ms < SV_DEADMAN_MS)
+        return 0;
+    c->deadman = 1;
+    memset(c->lever, 0, sizeof c->lever);
+    return 1;
+}
+
+void sv_input_fill(const sv_crane_ctl *c, crane_input *out)
+{
+    memset(out, 0, sizeof *out);
+    if (!c->deadman && c->operator_slot >= 0) {
+        for (int a = 0; a < c->n_axes; a++)
+            out->lever[a] = c->lever[a];
+        out->switches = c->switches;
+    }
+    if (c->halted)
+        out->switches |= SIM_SW_HALT;
+    if ((c->faults & SV_FAULT_SLEW_JAM) && c->slew_axis >= 0)
+        out->lever[c->slew_axis] = 0.0;
+    if ((c->faults & SV_FAULT_HOIST_BRAKE) && c->hoist_axis >= 0) {
+        double v = out->lever[c->hoist_axis] + SV_FAULT_CREEP;
+        out->lever[c->hoist_axis] = v > 1.0 ? 1.0 : v;
+    }
+    if (c->faults & SV_FAULT_LMI_FAIL)
+        out->switches |= SIM_SW_LMI_BYPASS;
+}

@@ -1,0 +1,338 @@
+/*
+ * sv_net.c: the server's network and loop, the only file that includes ENet and libuv.
+ *
+ * One libuv loop drives everything:
+ *  - a uv_poll on ENet's UDP socket: when it is readable, ENet is serviced with a zero
+ *    timeout until it has no more events;
+ *  - a one-shot uv_timer re-armed for the next tick: a fixed-step accumulator against
+ *    uv_hrtime() runs sv_server_tick() once per due tick (catching up, within reason, after a
+ *    stall) and services ENet, which drives its retransmits and timeouts;
+ *  - uv_signal handles for SIGINT and SIGTERM: the clients are told (events, reject), the
+ *    loop runs at most one more second for the goodbyes to go out, then everything closes.
+ * ENet's intercept hook charges every datagram to its source's token bucket before ENet
+ * parses it (sv_limiter.c). ENet gives the hook no user pointer, so the hook finds this
+ * struct from the event pointer it is handed: every enet_host_service() call here passes
+ * &net->ev, a member of sv_net.
+ */
+#define _POSIX_C_SOURCE 200809L /* uv.h needs pthread_rwlock_t */
+
+#include "server_local.h"
+
+#include <enet/enet.h>
+#include <uv.h>
+
+#include <inttypes.h>
+#include <signal.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SV_MAX_CATCHUP_TICKS 10
+#define SV_SHUTDOWN_MS 1000
+
+typedef struct {
+    ENetEvent ev; /* first: see the file comment */
+    sv_server *srv;
+    ENetHost *host;
+    uv_loop_t loop;
+    uv_poll_t poll;
+    uv_timer_t timer;
+    uv_signal_t sigint, sigterm;
+    int poll_started, timer_started, sig_started;
+    uint64_t period_ns, next_tick_ns;
+    uint64_t overruns, ticks;
+    int stopping;
+    uint64_t stop_deadline_ms;
+    uint64_t drops_logged;
+    uint64_t next_report_ms;
+    sv_limiter lim;
+} sv_net;
+
+static uint64_t now_ms(void)
+{
+    return uv_hrtime() / 1000000u;
+}
+
+static int ENET_CALLBACK net_intercept(ENetHost *host, ENetEvent *event)
+{
+    if (!event)
+        return 0;
+    sv_net *net = (sv_net *)(void *)((char *)event - offsetof(sv_net, ev));
+    uint64_t key = ((uint64_t)host->receivedAddress.host << 16) | host->receivedAddress.port;
+    return sv_limiter_allow(&net->lim, key, now_ms()) ? 0 : 1;
+}
+
+static int tr_send(void *ctx, int slot, int channel, const uint8_t *buf, size_t len)
+{
+    sv_net *net = ctx;
+    ENetPeer *peer = &net->host->peers[slot];
+    ENetPacket *p =
+        enet_packet_create(buf, len, channel == PROTO_CH_CONTROL ? ENET_PACKET_FLAG_RELIABLE : 0);
+    if (!p)
+        return -1;
+    if (enet_peer_send(peer, (enet_uint8)channel, p) < 0) {
+        enet_packet_destroy(p); /* ENet owns the packet only when the send succeeded */
+        return -1;
+    }
+    return 0;
+}
+
+static void tr_disconnect(void *ctx, int slot)
+{
+    sv_net *net = ctx;
+    enet_peer_disconnect_later(&net->host->peers[slot], 0);
+}
+
+static uint32_t tr_rtt(void *ctx, int slot)
+{
+    sv_net *net = ctx;
+    return net->host->peers[slot].roundTripTime;
+}
+
+static void service(sv_net *net)
+{
+    for (;;) {
+        int rc = enet_host_service(net->host, &net->ev, 0);
+        if (rc <= 0)
+            break;
+        ENetPeer *peer = net->ev.peer;
+        int slot = (int)(peer - net->host->peers);
+        uint64_t t = now_ms();
+        switch (net->ev.type) {
+        case ENET_EVENT_TYPE_CONNECT: {
+            char ip[64], addr[80];
+            if (enet_address_get_host_ip(&peer->address, ip, sizeof ip) < 0)
+                snprintf(ip, sizeof ip, "?");
+            snprintf(addr, sizeof addr, "%s:%u", ip, (unsigned)peer->address.port);
+            sv_server_on_connect(net->srv, slot, addr, t);
+            break;
+        }
+        case ENET_EVENT_TYPE_RECEIVE:
+            sv_server_on_receive(net->srv, slot, net->ev.channelID, net->ev.packet->data,
+                                 net->ev.packet->dataLength, t);
+            enet_packet_destroy(net->ev.packet);
+            break;
+        case ENET_EVENT_TYPE_DISCONNECT:
+            sv_server_on_disconnect(net->srv, slot, t);
+            break;
+        default:
+            break;
+        }
+    }
+    enet_host_flush(net->host);
+}
+
+static void on_closed(uv_handle_t *h)
+{
+    (void)h;
+}
+
+static void close_all(sv_net *net)
+{
+    if (net->poll_started && !uv_is_closing((uv_handle_t *)&net->poll))
+        uv_close((uv_handle_t *)&net->poll, on_closed);
+    if (net->timer_started && !uv_is_closing((uv_handle_t *)&net->timer))
+        uv_close((uv_handle_t *)&net->timer, on_closed);
+    if (net->sig_started) {
+        if (!uv_is_closing((uv_handle_t *)&net->sigint))
+            uv_close((uv_handle_t *)&net->sigint, on_closed);
+        if (!uv_is_closing((uv_handle_t *)&net->sigterm))
+            uv_close((uv_handle_t *)&net->sigterm, on_closed);
+    }
+}
+
+static void check_stop(sv_net *net)
+{
+    if (!net->stopping)
+        return;
+    if (sv_server_client_count(net->srv) == 0 || now_ms() >= net->stop_deadline_ms)
+        close_all(net);
+}
+
+static void report(sv_net *net, uint64_t t)
+{
+    if (t < net->next_report_ms)
+        return;
+    net->next_report_ms = t + 10000;
+    if (net->lim.dropped != net->drops_logged) {
+        fprintf(stderr, "flood filter: %" PRIu64 " datagrams dropped (%" PRIu64 " passed)\n",
+                net->lim.dropped, net->lim.passed);
+        net->drops_logged = net->lim.dropped;
+    }
+}
+
+static void on_timer(uv_timer_t *h)
+{
+    sv_net *net = h->data;
+    uint64_t now = uv_hrtime();
+    int n = 0;
+    while (now >= net->next_tick_ns) {
+        if (n == SV_MAX_CATCHUP_TICKS) {
+            /* Too far behind (a stall): drop the ticks owed instead of spinning. */
+            net->overruns++;
+            fprintf(stderr, "tick overrun: %" PRIu64 " ms behind, skipping ahead\n",
+                    (now - net->next_tick_ns) / 1000000u);
+            net->next_tick_ns = now + net->period_ns;
+            break;
+        }
+        sv_server_tick(net->srv, now / 1000000u);
+        net->ticks++;
+        net->next_tick_ns += net->period_ns;
+        n++;
+    }
+    service(net);
+    report(net, now / 1000000u);
+    check_stop(net);
+    if (uv_is_closing((uv_handle_t *)h))
+        return;
+    uint64_t after = uv_hrtime();
+    uint64_t wait_ms =
+        net->next_tick_ns > after ? (net->next_tick_ns - after + 999999u) / 1000000u : 0;
+    uv_timer_start(h, on_timer, wait_ms, 0);
+}
+
+static void on_poll(uv_poll_t *h, int status, int events)
+{
+    sv_net *net = h->data;
+    (void)events;
+    if (status < 0) {
+        fprintf(stderr, "poll: %s\n", uv_strerror(status));
+        return;
+    }
+    service(net);
+    check_stop(net);
+}
+
+static void on_signal(uv_signal_t *h, int signum)
+{
+    sv_net *net = h->data;
+    if (net->stopping) {
+        fprintf(stderr, "signal %d again: stopping now\n", signum);
+        net->stop_deadline_ms = 0;
+        check_stop(net);
+        return;
+    }
+    fprintf(stderr, "signal %d: shutting down\n", signum);
+    net->stopping = 1;
+    net->stop_deadline_ms = now_ms() + SV_SHUTDOWN_MS;
+    sv_server_shutdown(net->srv);
+    enet_host_flush(net->host);
+    check_stop(net);
+}
+
+int sv_run(const sv_config *cfg, FILE *out)
+{
+    char err[1024];
+    int exit_code = SV_EXIT_OK;
+    if (enet_initialize() != 0) {
+        fprintf(stderr, "crane-server: cannot initialise ENet\n");
+        return SV_EXIT_RUNTIME;
+    }
+    sv_net *net = calloc(1, sizeof *net);
+    if (!net) {
+        enet_deinitialize();
+        return SV_EXIT_RUNTIME;
+    }
+    sv_transport tr = {.ctx = net, .send = tr_send, .disconnect = tr_disconnect, .rtt_ms = tr_rtt};
+    net->srv = sv_server_create(cfg, &tr, err, sizeof err, &exit_code);
+    if (!net->srv) {
+        fprintf(stderr, "crane-server: %s\n", err);
+        free(net);
+        enet_deinitialize();
+        return exit_code;
+    }
+    sv_limiter_init(&net->lim, cfg->rate_limit, 2.0 * cfg->rate_limit);
+
+    ENetAddress addr;
+    memset(&addr, 0, sizeof addr);
+    if (enet_address_set_host_ip(&addr, cfg->bind) != 0 &&
+        enet_address_set_host(&addr, cfg->bind) != 0) {
+        fprintf(stderr, "crane-server: --bind: cannot resolve '%s'\n", cfg->bind);
+        exit_code = SV_EXIT_USAGE;
+        goto out;
+    }
+    addr.port = (enet_uint16)cfg->port;
+    net->host = enet_host_create(&addr, (size_t)cfg->max_clients, PROTO_CH_COUNT, 0, 0);
+    if (!net->host) {
+        fprintf(stderr, "crane-server: cannot bind UDP %s:%d\n", cfg->bind, cfg->port);
+        exit_code = SV_EXIT_RUNTIME;
+        goto out;
+    }
+    net->host->duplicatePeers = (size_t)cfg->max_per_address;
+    /* A packet (either way) is at most the largest welcome; clients' messages are checked
+     * against PROTO_MAX_CLIENT_MSG when they arrive. */
+    size_t max_packet = net->srv->max_welcome > 8192 ? net->srv->max_welcome : 8192;
+    net->host->maximumPacketSize = max_packet;
+    net->host->maximumWaitingData = SV_MAX_WAITING_DATA;
+    net->host->intercept = net_intercept;
+
+    ENetAddress bound;
+    if (enet_socket_get_address(net->host->socket, &bound) < 0)
+        bound = addr;
+    char ip[64];
+    if (enet_address_get_host_ip(&addr, ip, sizeof ip) < 0)
+        snprintf(ip, sizeof ip, "%s", cfg->bind);
+
+    if (uv_loop_init(&net->loop) != 0) {
+        fprintf(stderr, "crane-server: cannot create the event loop\n");
+        exit_code = SV_EXIT_RUNTIME;
+        goto out;
+    }
+    int rc = uv_poll_init(&net->loop, &net->poll, net->host->socket);
+    if (rc == 0) {
+        net->poll_started = 1;
+        net->poll.data = net;
+        rc = uv_poll_start(&net->poll, UV_READABLE, on_poll);
+    }
+    if (rc == 0) {
+        rc = uv_timer_init(&net->loop, &net->timer);
+        net->timer_started = rc == 0;
+        net->timer.data = net;
+    }
+    if (rc == 0) {
+        uv_signal_init(&net->loop, &net->sigint);
+        uv_signal_init(&net->loop, &net->sigterm);
+        net->sig_started = 1;
+        net->sigint.data = net;
+        net->sigterm.data = net;
+        rc = uv_signal_start(&net->sigint, on_signal, SIGINT);
+        if (rc == 0)
+            rc = uv_signal_start(&net->sigterm, on_signal, SIGTERM);
+    }
+    if (rc != 0) {
+        fprintf(stderr, "crane-server: event loop setup: %s\n", uv_strerror(rc));
+        exit_code = SV_EXIT_RUNTIME;
+        close_all(net);
+        uv_run(&net->loop, UV_RUN_DEFAULT);
+        uv_loop_close(&net->loop);
+        goto out;
+    }
+    net->period_ns = (uint64_t)(1e9 / (double)net->srv->tick_hz + 0.5);
+    net->next_tick_ns = uv_hrtime() + net->period_ns;
+    uv_timer_start(&net->timer, on_timer, net->period_ns / 1000000u, 0);
+
+    fprintf(out, "listening %s:%u\n", ip, (unsigned)bound.port);
+    sv_server_print_seats(net->srv, out);
+    fprintf(out, "ready\n");
+    fflush(out);
+    fprintf(stderr,
+            "crane-server: %d session(s), tick %u Hz, snapshots %u Hz (operators %u Hz), "
+            "max packet %zu bytes\n",
+            net->srv->n_sessions, net->srv->tick_hz, net->srv->snapshot_hz, net->srv->operator_hz,
+            max_packet);
+
+    uv_run(&net->loop, UV_RUN_DEFAULT);
+    uv_loop_close(&net->loop);
+    fprintf(stderr,
+            "crane-server: stopped after %" PRIu64 " ticks, %" PRIu64 " overruns; flood filter "
+            "dropped %" PRIu64 " of %" PRIu64 " datagrams\n",
+            net->ticks, net->overruns, net->lim.dropped, net->lim.dropped + net->lim.passed);
+    exit_code = SV_EXIT_OK;
+out:
+    if (net->host)
+        enet_host_destroy(net->host);
+    sv_server_destroy(net->srv);
+    free(net);
+    enet_deinitialize();
+    return exit_code;
+}

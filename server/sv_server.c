@@ -1,0 +1,662 @@
+/*
+ * sv_server.c: the server's logic above the transport. It owns the sessions and one
+ * client record per transport slot, runs the handshake (hello -> welcome or reject), and
+ * dispatches every message a joined client sends to what it may do: operators move their
+ * crane, signal persons signal, instructors command, everybody acknowledges snapshots.
+ * Everything else is dropped and counted per client; a client that keeps sending garbage
+ * is kicked. Times come in as arguments; the transport is a table of callbacks, so tests
+ * drive all of it without sockets.
+ */
+#include "server_local.h"
+
+#include <inttypes.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void sv_config_defaults(sv_config *cfg)
+{
+    memset(cfg, 0, sizeof *cfg);
+    cfg->bind = "0.0.0.0";
+    cfg->port = PROTO_DEFAULT_PORT;
+    cfg->tick_hz = 60;
+    cfg->snapshot_hz = 20;
+    cfg->operator_hz = 0;
+    cfg->max_sessions = 64;
+    cfg->max_clients = 256;
+    cfg->max_per_address = 8;
+    cfg->rate_limit = 200;
+}
+
+int sv_server_send(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len)
+{
+    if (!srv->tr.send)
+        return -1;
+    return srv->tr.send(srv->tr.ctx, slot, channel, buf, len);
+}
+
+static const char *role_word(proto_role r)
+{
+    switch (r) {
+    case ROLE_OPERATOR:
+        return "operator";
+    case ROLE_SIGNAL:
+        return "signal";
+    case ROLE_INSTRUCTOR:
+        return "instructor";
+    case ROLE_OBSERVER:
+        return "observer";
+    default:
+        return "none";
+    }
+}
+
+/* Finds the seat for one --codes item in the first session. */
+static int apply_code_spec(sv_session *s, const sv_code_spec *cs, char *err, size_t errlen)
+{
+    for (int i = 0; i < s->n_seats; i++) {
+        sv_seat *seat = &s->seats[i];
+        if (seat->role != cs->role)
+            continue;
+        if (cs->role == ROLE_OPERATOR) {
+            if (cs->crane[0]) {
+                if (strcmp(s->sc->cranes[seat->crane].id, cs->crane) != 0)
+                    continue;
+            } else if (s->sc->n_cranes > 1) {
+                snprintf(err, errlen,
+                         "--codes: %s has %d cranes: name the crane (operator:CRANE=CODE)", s->path,
+                         s->sc->n_cranes);
+                return SV_ECODES;
+            }
+        }
+        snprintf(seat->code, sizeof seat->code, "%s", cs->code);
+        return 0;
+    }
+    snprintf(err, errlen, "--codes: %s has no crane '%s'", s->path, cs->crane);
+    return SV_ECODES;
+}
+
+static int code_in_use(const sv_server *srv, const char *code)
+{
+    for (int i = 0; i < srv->n_sessions; i++)
+        if (sv_session_find_code(srv->sessions[i], code) >= 0)
+            return 1;
+    return 0;
+}
+
+static int welcome_size(sv_server *srv, const sv_session *s)
+{
+    msg_welcome w = {.client_id = 0xffffffffu,
+                     .role = ROLE_INSTRUCTOR,
+                     .crane = -1,
+                     .session_id = s->id,
+                     .tick_hz = (uint16_t)srv->tick_hz,
+                     .snapshot_hz = (uint16_t)srv->tick_hz,
+                     .dt = s->sc->dt,
+                     .tick = 0xffffffffu,
+                     .scenario = s->json,
+                     .scenario_len = (uint32_t)s->json_len};
+    return proto_encode_welcome(srv->welcome_buf, PROTO_MAX_WELCOME, &w);
+}
+
+sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *err, size_t errlen,
+                            int *exit_code)
+{
+    *exit_code = SV_EXIT_USAGE;
+    if (cfg->n_scenarios > cfg->max_sessions) {
+        snprintf(err, errlen, "%d scenarios but --max-sessions %d", cfg->n_scenarios,
+                 cfg->max_sessions);
+        return NULL;
+    }
+    if (!(cfg->tick_hz >= 1 && cfg->tick_hz <= 1000) || !(cfg->snapshot_hz > 0) ||
+        cfg->max_clients < 1 || cfg->max_clients > 4095) {
+        snprintf(err, errlen, "bad rates or limits");
+        return NULL;
+    }
+    sv_server *srv = calloc(1, sizeof *srv);
+    if (!srv) {
+        snprintf(err, errlen, "out of memory");
+        *exit_code = SV_EXIT_RUNTIME;
+        return NULL;
+    }
+    srv->cfg = *cfg;
+    if (tr)
+        srv->tr = *tr;
+    srv->tick_hz = (uint32_t)lround(cfg->tick_hz);
+    srv->tick_s = 1.0 / (double)srv->tick_hz;
+    double op = cfg->operator_hz > 0 ? cfg->operator_hz : (double)srv->tick_hz;
+    srv->operator_hz = (uint32_t)lround(fmin(op, (double)srv->tick_hz));
+    srv->snapshot_hz = (uint32_t)lround(fmin(cfg->snapshot_hz, (double)srv->tick_hz));
+    if (srv->operator_hz < 1)
+        srv->operator_hz = 1;
+    if (srv->snapshot_hz < 1)
+        srv->snapshot_hz = 1;
+    srv->max_clients = cfg->max_clients;
+    srv->next_client_id = 1;
+    srv->clients = calloc((size_t)srv->max_clients, sizeof *srv->clients);
+    srv->welcome_buf = malloc(PROTO_MAX_WELCOME);
+    if (!srv->clients || !srv->welcome_buf) {
+        snprintf(err, errlen, "out of memory");
+        *exit_code = SV_EXIT_RUNTIME;
+        sv_server_destroy(srv);
+        return NULL;
+    }
+    for (int i = 0; i < srv->max_clients; i++) {
+        srv->clients[i].session = -1;
+        srv->clients[i].seat_session = -1;
+    }
+    for (int i = 0; i < cfg->n_scenarios; i++) {
+        sv_session *s = sv_session_create((uint32_t)(i + 1), cfg->scenarios[i], err, errlen);
+        if (!s) {
+            sv_server_destroy(srv);
+            return NULL;
+        }
+        srv->sessions[srv->n_sessions++] = s;
+        int n = welcome_size(srv, s);
+        if (n < 0) {
+            snprintf(err, errlen,
+                     "%s: the resolved scenario (%zu bytes) does not fit a welcome "
+                     "(%d bytes at most)",
+                     s->path, s->json_len, PROTO_MAX_WELCOME);
+            sv_server_destroy(srv);
+            return NULL;
+        }
+        if ((size_t)n > srv->max_welcome)
+            srv->max_welcome = (size_t)n;
+    }
+    if (cfg->codes) {
+        sv_code_spec specs[SV_MAX_CODE_SPECS];
+        int n = 0;
+        if (sv_codes_parse(cfg->codes, specs, SV_MAX_CODE_SPECS, &n, err, errlen) != 0 ||
+            srv->n_sessions == 0) {
+            if (srv->n_sessions == 0)
+                snprintf(err, errlen, "--codes given but no --scenario");
+            sv_server_destroy(srv);
+            return NULL;
+        }
+        for (int i = 0; i < n; i++)
+            if (apply_code_spec(srv->sessions[0], &specs[i], err, errlen) != 0) {
+                sv_server_destroy(srv);
+                return NULL;
+            }
+    }
+    for (int i = 0; i < srv->n_sessions; i++) {
+        sv_session *s = srv->sessions[i];
+        for (int k = 0; k < s->n_seats; k++) {
+            if (s->seats[k].code[0])
+                continue;
+            char code[PROTO_CODE_LEN + 1];
+            do {
+                if (sv_codes_random(code) != 0) {
+                    snprintf(err, errlen, "getrandom failed");
+                    *exit_code = SV_EXIT_RUNTIME;
+                    sv_server_destroy(srv);
+                    return NULL;
+                }
+            } while (code_in_use(srv, code));
+            snprintf(s->seats[k].code, sizeof s->seats[k].code, "%s", code);
+        }
+    }
+    *exit_code = SV_EXIT_OK;
+    return srv;
+}
+
+void sv_server_destroy(sv_server *srv)
+{
+    if (!srv)
+        return;
+    for (int i = 0; i < srv->n_sessions; i++)
+        sv_session_destroy(srv->sessions[i]);
+    free(srv->clients);
+    free(srv->welcome_buf);
+    free(srv);
+}
+
+void sv_server_print_seats(const sv_server *srv, FILE *out)
+{
+    for (int i = 0; i < srv->n_sessions; i++) {
+        const sv_session *s = srv->sessions[i];
+        for (int k = 0; k < s->n_seats; k++) {
+            const sv_seat *seat = &s->seats[k];
+            fprintf(out, "seat %" PRIu32 " %s %s %s\n", s->id, role_word(seat->role),
+                    seat->crane >= 0 ? s->sc->cranes[seat->crane].id : "-", seat->code);
+        }
+    }
+    fflush(out);
+}
+
+int sv_server_client_count(const sv_server *srv)
+{
+    int n = 0;
+    for (int i = 0; i < srv->max_clients; i++)
+        if (srv->clients[i].state != SV_CL_FREE)
+            n++;
+    return n;
+}
+
+static void role_text(const sv_server *srv, const sv_client *cl, char *out, size_t len)
+{
+    if (cl->role == ROLE_OPERATOR && cl->seat_session >= 0)
+        snprintf(out, len, "operator/%s",
+                 srv->sessions[cl->seat_session]->sc->cranes[cl->crane].id);
+    else
+        snprintf(out, len, "%s", role_word(cl->role));
+}
+
+/* Takes a client out of the session it watches and gives up the seat it holds. */
+static void detach(sv_server *srv, int slot, int announce)
+{
+    sv_client *cl = &srv->clients[slot];
+    char role[64];
+    role_text(srv, cl, role, sizeof role);
+    if (cl->seat_session >= 0) {
+        sv_session *hs = srv->sessions[cl->seat_session];
+        sv_seat *seat = &hs->seats[cl->seat];
+        if (seat->occupied > 0)
+            seat->occupied--;
+        if (cl->role == ROLE_OPERATOR && hs->crane[cl->crane].operator_slot == slot) {
+            sv_input_operator_left(&hs->crane[cl->crane]);
+            if (announce && hs->active) {
+                sv_session_remove_member(hs, slot);
+                sv_session_emit(srv, hs, PEV_OPERATOR_LOST, hs->sc->cranes[cl->crane].id, "",
+                                v3(0, 0, 0), 0);
+            }
+        }
+        cl->seat_session = -1;
+    }
+    if (cl->session >= 0) {
+        sv_session *s = srv->sessions[cl->session];
+        sv_session_remove_member(s, slot);
+        cl->session = -1;
+        if (announce && s->active) {
+            sv_session_emit(srv, s, PEV_ROLE_LEFT, cl->name, role, v3(0, 0, 0), 0);
+            sv_session_send_roster(srv, s);
+        }
+    }
+}
+
+static void log_counters(const sv_client *cl, const char *what)
+{
+    fprintf(stderr,
+            "client %" PRIu32 " '%s' (%s) %s: %" PRIu64 " messages, %" PRIu64 " bad, %" PRIu64
+            " unauthorised, %" PRIu64 " stale; sent %" PRIu64 " snapshots, %" PRIu64 " events\n",
+            cl->id, cl->name, cl->addr, what, cl->n_msgs, cl->n_bad, cl->n_unauth, cl->n_stale,
+            cl->n_snapshots, cl->n_events);
+}
+
+void sv_server_reject(sv_server *srv, int slot, int reason, const char *text, int announce)
+{
+    sv_client *cl = &srv->clients[slot];
+    if (cl->state == SV_CL_FREE || cl->state == SV_CL_CLOSING)
+        return;
+    msg_reject r;
+    memset(&r, 0, sizeof r);
+    r.reason = (uint8_t)reason;
+    snprintf(r.text, sizeof r.text, "%s", text);
+    uint8_t buf[192];
+    int n = proto_encode_reject(buf, sizeof buf, &r);
+    if (n > 0)
+        sv_server_send(srv, slot, PROTO_CH_CONTROL, buf, (size_t)n);
+    fprintf(stderr, "%s: rejected (%d): %s\n", cl->addr, reason, text);
+    detach(srv, slot, announce);
+    cl->state = SV_CL_CLOSING;
+    if (srv->tr.disconnect)
+        srv->tr.disconnect(srv->tr.ctx, slot);
+}
+
+void sv_server_on_connect(sv_server *srv, int slot, const char *addr, uint64_t now_ms)
+{
+    if (slot < 0 || slot >= srv->max_clients)
+        return;
+    sv_client *cl = &srv->clients[slot];
+    memset(cl, 0, sizeof *cl);
+    cl->state = SV_CL_PENDING;
+    cl->id = srv->next_client_id++;
+    if (srv->next_client_id == 0)
+        srv->next_client_id = 1;
+    snprintf(cl->addr, sizeof cl->addr, "%s", addr ? addr : "?");
+    cl->session = -1;
+    cl->seat_session = -1;
+    cl->crane = -1;
+    cl->connect_ms = now_ms;
+    cl->bad_window_ms = now_ms;
+    fprintf(stderr, "%s: connected (client %" PRIu32 ")\n", cl->addr, cl->id);
+    if (srv->shutting_down)
+        sv_server_reject(srv, slot, REJECT_SHUTDOWN, "server shutting down", 0);
+}
+
+void sv_server_on_disconnect(sv_server *srv, int slot, uint64_t now_ms)
+{
+    (void)now_ms;
+    if (slot < 0 || slot >= srv->max_clients)
+        return;
+    sv_client *cl = &srv->clients[slot];
+    if (cl->state == SV_CL_FREE)
+        return;
+    detach(srv, slot, !srv->shutting_down);
+    log_counters(cl, "disconnected");
+    cl->state = SV_CL_FREE;
+}
+
+/* Counts a message that could not be decoded or made no sense; kicks the client when it
+ * sent more than SV_BAD_LIMIT of them within SV_BAD_WINDOW_MS. */
+static void note_bad(sv_server *srv, int slot, uint64_t now_ms, const char *what, int err)
+{
+    sv_client *cl = &srv->clients[slot];
+    cl->n_bad++;
+    if (now_ms - cl->bad_window_ms > SV_BAD_WINDOW_MS) {
+        cl->bad_window_ms = now_ms;
+        cl->bad_in_window = 0;
+    }
+    cl->bad_in_window++;
+    if (cl->n_bad <= 5 || cl->n_bad % 100 == 0)
+        fprintf(stderr, "%s: client %" PRIu32 ": bad %s (%s), %" PRIu64 " so far\n", cl->addr,
+                cl->id, what, err ? proto_strerror(err) : "not allowed", cl->n_bad);
+    if (cl->bad_in_window > SV_BAD_LIMIT && cl->state == SV_CL_JOINED)
+        sv_server_reject(srv, slot, REJECT_KICKED, "too many malformed messages", 1);
+}
+
+static void sanitize_name(char *name, uint32_t id)
+{
+    for (char *p = name; *p; p++)
+        if ((unsigned char)*p < 0x20 || *p == 0x7f)
+            *p = '?';
+    if (!name[0])
+        snprintf(name, PROTO_NAME_LEN + 1, "client-%" PRIu32, id);
+}
+
+static void send_welcome(sv_server *srv, int slot)
+{
+    sv_client *cl = &srv->clients[slot];
+    const sv_session *s = srv->sessions[cl->session];
+    msg_welcome w = {.client_id = cl->id,
+                     .role = (uint8_t)cl->role,
+                     .crane = (int8_t)(cl->session == cl->seat_session ? cl->crane : -1),
+                     .session_id = s->id,
+                     .tick_hz = (uint16_t)srv->tick_hz,
+                     .snapshot_hz = (uint16_t)cl->snap_hz,
+                     .dt = s->sc->dt,
+                     .tick = sv_session_tick_now(s),
+                     .scenario = s->json,
+                     .scenario_len = (uint32_t)s->json_len};
+    int n = proto_encode_welcome(srv->welcome_buf, PROTO_MAX_WELCOME, &w);
+    if (n > 0)
+        sv_server_send(srv, slot, PROTO_CH_CONTROL, srv->welcome_buf, (size_t)n);
+}
+
+/* Puts a client into session si as a watcher: welcome, role_joined, roster. */
+static void enter_session(sv_server *srv, int slot, int si)
+{
+    sv_client *cl = &srv->clients[slot];
+    sv_session *s = srv->sessions[si];
+    cl->session = si;
+    cl->snap_hz =
+        (cl->role == ROLE_OPERATOR && si == cl->seat_session) ? srv->operator_hz : srv->snapshot_hz;
+    cl->snap_acc = srv->tick_hz - cl->snap_hz; /* the first snapshot goes out next tick */
+    cl->acked_tick = 0;
+    memset(cl->sent_tick, 0, sizeof cl->sent_tick);
+    sv_session_add_member(s, slot);
+    send_welcome(srv, slot);
+    char role[64];
+    role_text(srv, cl, role, sizeof role);
+    sv_session_emit(srv, s, PEV_ROLE_JOINED, cl->name, role, v3(0, 0, 0), 0);
+    sv_session_send_roster(srv, s);
+}
+
+static void handle_hello(sv_server *srv, int slot, const uint8_t *buf, size_t len, uint64_t now_ms)
+{
+    sv_client *cl = &srv->clients[slot];
+    msg_hello h;
+    int rc =
+        proto_peek_type(buf, len) == MSG_HELLO ? proto_decode_hello(buf, len, &h) : PROTO_ETYPE;
+    if (rc != 0) {
+        cl->n_bad++;
+        sv_server_reject(srv, slot, REJECT_MALFORMED, "expected a hello", 0);
+        return;
+    }
+    if (h.version != PROTO_VERSION) {
+        char text[64];
+        snprintf(text, sizeof text, "server speaks protocol %d", PROTO_VERSION);
+        sv_server_reject(srv, slot, REJECT_VERSION, text, 0);
+        return;
+    }
+    int si = -1, seat = -1;
+    for (int i = 0; i < srv->n_sessions && seat < 0; i++) {
+        seat = sv_session_find_code(srv->sessions[i], h.code);
+        si = i;
+    }
+    if (seat < 0) {
+        sv_server_reject(srv, slot, REJECT_BAD_CODE, "wrong join code", 0);
+        return;
+    }
+    sv_session *s = srv->sessions[si];
+    sv_seat *st = &s->seats[seat];
+    if (!s->active) {
+        sv_server_reject(srv, slot, REJECT_SESSION_ENDED, "session ended", 0);
+        return;
+    }
+    if (st->occupied >= st->capacity) {
+        char text[96];
+        if (st->role == ROLE_OPERATOR)
+            snprintf(text, sizeof text, "operator seat of crane %s is taken",
+                     s->sc->cranes[st->crane].id);
+        else
+            snprintf(text, sizeof text, "all %d %s places are taken", st->capacity,
+                     role_word(st->role));
+        sv_server_reject(srv, slot, REJECT_SEAT_TAKEN, text, 0);
+        return;
+    }
+    if (s->n_members >= SV_MAX_MEMBERS) {
+        sv_server_reject(srv, slot, REJECT_SERVER_FULL, "session full", 0);
+        return;
+    }
+    snprintf(cl->name, sizeof cl->name, "%s", h.name);
+    sanitize_name(cl->name, cl->id);
+    cl->state = SV_CL_JOINED;
+    cl->role = st->role;
+    cl->crane = st->crane;
+    cl->seat_session = si;
+    cl->seat = seat;
+    st->occupied++;
+    if (cl->role == ROLE_OPERATOR)
+        sv_input_operator_joined(&s->crane[cl->crane], slot, now_ms);
+    char role[64];
+    role_text(srv, cl, role, sizeof role);
+    fprintf(stderr, "%s: client %" PRIu32 " '%s' joined session %" PRIu32 " as %s\n", cl->addr,
+            cl->id, cl->name, s->id, role);
+    enter_session(srv, slot, si);
+}
+
+static void send_session_list(sv_server *srv, int slot)
+{
+    msg_session_list l;
+    memset(&l, 0, sizeof l);
+    for (int i = 0; i < srv->n_sessions && l.n < PROTO_MAX_SESSIONS_LISTED; i++) {
+        const sv_session *s = srv->sessions[i];
+        l.s[l.n].session_id = s->id;
+        snprintf(l.s[l.n].scenario, sizeof l.s[l.n].scenario, "%s", s->sc->name);
+        l.s[l.n].clients = (uint8_t)s->n_members;
+        l.s[l.n].tick = sv_session_tick_now(s);
+        l.s[l.n].paused = (uint8_t)(s->paused || !s->active);
+        l.n++;
+    }
+    uint8_t buf[8192];
+    int n = proto_encode_session_list(buf, sizeof buf, &l);
+    if (n > 0)
+        sv_server_send(srv, slot, PROTO_CH_CONTROL, buf, (size_t)n);
+}
+
+/* ICMD_JOIN: an instructor watches another session, keeping instructor rights there. */
+static int instructor_join(sv_server *srv, int slot, uint32_t session_id)
+{
+    sv_client *cl = &srv->clients[slot];
+    int si = -1;
+    for (int i = 0; i < srv->n_sessions; i++)
+        if (srv->sessions[i]->id == session_id)
+            si = i;
+    if (si < 0 || !srv->sessions[si]->active || srv->sessions[si]->n_members >= SV_MAX_MEMBERS)
+        return SV_EINVAL;
+    if (si == cl->session)
+        return 0;
+    sv_session *old = srv->sessions[cl->session];
+    sv_session_remove_member(old, slot);
+    char role[64];
+    role_text(srv, cl, role, sizeof role);
+    sv_session_emit(srv, old, PEV_ROLE_LEFT, cl->name, role, v3(0, 0, 0), 0);
+    sv_session_send_roster(srv, old);
+    fprintf(stderr, "%s: client %" PRIu32 " '%s' now watches session %" PRIu32 "\n", cl->addr,
+            cl->id, cl->name, session_id);
+    enter_session(srv, slot, si);
+    return 0;
+}
+
+static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t len, uint64_t now_ms)
+{
+    sv_client *cl = &srv->clients[slot];
+    sv_session *s = srv->sessions[cl->session];
+    int type = proto_peek_type(buf, len);
+    int rc;
+    switch (type) {
+    case MSG_INPUT: {
+        msg_input m;
+        if ((rc = proto_decode_input(buf, len, &m)) != 0) {
+            note_bad(srv, slot, now_ms, "input", rc);
+            return;
+        }
+        sv_session_ack(s, cl, m.ack_tick);
+        if (cl->role != ROLE_OPERATOR || cl->session != cl->seat_session ||
+            s->crane[cl->crane].operator_slot != slot) {
+            cl->n_unauth++;
+            return;
+        }
+        sv_input_result res;
+        if (sv_input_apply(&s->crane[cl->crane], &m, now_ms, &res) != 0) {
+            note_bad(srv, slot, now_ms, "input (axis count)", PROTO_ERANGE);
+            return;
+        }
+        /* Redundant copies of applied frames are expected; a message with nothing new
+         * (a duplicate, or one overtaken by a later one) is what counts as stale. */
+        if (res.applied == 0 && res.stale > 0)
+            cl->n_stale++;
+        for (int i = 0; i < res.invalid; i++)
+            note_bad(srv, slot, now_ms, "input (lever -32768)", PROTO_ERANGE);
+        return;
+    }
+    case MSG_ACK: {
+        msg_ack m;
+        if ((rc = proto_decode_ack(buf, len, &m)) != 0) {
+            note_bad(srv, slot, now_ms, "ack", rc);
+            return;
+        }
+        sv_session_ack(s, cl, m.ack_tick);
+        return;
+    }
+    case MSG_SIGNAL: {
+        msg_signal m;
+        if ((rc = proto_decode_signal(buf, len, &m)) != 0) {
+            note_bad(srv, slot, now_ms, "signal", rc);
+            return;
+        }
+        if (cl->role != ROLE_SIGNAL && cl->role != ROLE_INSTRUCTOR) {
+            cl->n_unauth++;
+            return;
+        }
+        const char *name = sim_signal_name(m.signal);
+        if (!name) {
+            note_bad(srv, slot, now_ms, "signal number", PROTO_ERANGE);
+            return;
+        }
+        char b[2 * SIM_ID_LEN + 2];
+        snprintf(b, sizeof b, "%s%s", name, m.move_slowly ? " MOVE_SLOWLY" : "");
+        sv_session_emit(srv, s, PEV_SIGNAL, cl->name, b, v3(0, 0, 0), m.signal);
+        return;
+    }
+    case MSG_INSTRUCTOR: {
+        msg_instructor m;
+        if ((rc = proto_decode_instructor(buf, len, &m)) != 0) {
+            note_bad(srv, slot, now_ms, "instructor command", rc);
+            return;
+        }
+        if (cl->role != ROLE_INSTRUCTOR) {
+            cl->n_unauth++;
+            return;
+        }
+        rc = m.cmd == ICMD_JOIN ? instructor_join(srv, slot, m.session_id)
+                                : sv_session_instructor(srv, s, cl, &m);
+        if (rc != 0)
+            note_bad(srv, slot, now_ms, "instructor command", PROTO_ERANGE);
+        return;
+    }
+    case MSG_LIST_REQUEST:
+        if ((rc = proto_decode_list_request(buf, len)) != 0) {
+            note_bad(srv, slot, now_ms, "list request", rc);
+            return;
+        }
+        if (cl->role != ROLE_INSTRUCTOR) {
+            cl->n_unauth++;
+            return;
+        }
+        send_session_list(srv, slot);
+        return;
+    default:
+        note_bad(srv, slot, now_ms, "message", type < 0 ? type : PROTO_ETYPE);
+        return;
+    }
+}
+
+void sv_server_on_receive(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len,
+                          uint64_t now_ms)
+{
+    (void)channel;
+    if (slot < 0 || slot >= srv->max_clients)
+        return;
+    sv_client *cl = &srv->clients[slot];
+    cl->n_msgs++;
+    switch (cl->state) {
+    case SV_CL_PENDING:
+        handle_hello(srv, slot, buf, len, now_ms);
+        return;
+    case SV_CL_JOINED:
+        if (len > PROTO_MAX_CLIENT_MSG) {
+            note_bad(srv, slot, now_ms, "oversized message", PROTO_ERANGE);
+            return;
+        }
+        handle_joined(srv, slot, buf, len, now_ms);
+        return;
+    default:
+        return;
+    }
+}
+
+void sv_server_tick(sv_server *srv, uint64_t now_ms)
+{
+    srv->ticks++;
+    for (int i = 0; i < srv->max_clients; i++) {
+        sv_client *cl = &srv->clients[i];
+        if (cl->state == SV_CL_PENDING && now_ms - cl->connect_ms > SV_HELLO_TIMEOUT_MS) {
+            fprintf(stderr, "%s: no hello within %d ms\n", cl->addr, SV_HELLO_TIMEOUT_MS);
+            cl->state = SV_CL_CLOSING;
+            if (srv->tr.disconnect)
+                srv->tr.disconnect(srv->tr.ctx, i);
+        }
+    }
+    if (srv->shutting_down)
+        return;
+    for (int i = 0; i < srv->n_sessions; i++)
+        sv_session_tick(srv, srv->sessions[i], now_ms);
+}
+
+void sv_server_shutdown(sv_server *srv)
+{
+    if (srv->shutting_down)
+        return;
+    srv->shutting_down = 1;
+    for (int i = 0; i < srv->n_sessions; i++) {
+        sv_session *s = srv->sessions[i];
+        if (s->active && s->n_members > 0)
+            sv_session_emit(srv, s, PEV_SESSION_ENDED, "server", "shutdown", v3(0, 0, 0), 0);
+    }
+    for (int i = 0; i < srv->max_clients; i++)
+        sv_server_reject(srv, i, REJECT_SHUTDOWN, "server shutting down", 0);
+}

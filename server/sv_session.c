@@ -1,0 +1,441 @@
+/*
+ * sv_session.c: one live session. It owns the world of one scenario, the seats and their
+ * codes, the members (clients that watch it), the operators' input per crane and a ring of
+ * the last SV_RING quantised states that snapshot deltas are taken against.
+ *
+ * A tick: step the world as many times as the tick holds physics steps (collecting the
+ * events of every step, in order), run the deadmen, then push the new state into the ring
+ * and send each member that is due one a snapshot against the newest state it
+ * acknowledged. Nothing here allocates after sv_session_create(); the encode buffers are
+ * on the stack. The wire's "tick" is the world's step count (time = tick x dt).
+ */
+#include "server_local.h"
+
+#include <inttypes.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+sv_session *sv_session_create(uint32_t id, const char *path, char *err, size_t errlen)
+{
+    sv_session *s = calloc(1, sizeof *s);
+    scenario *sc = calloc(1, sizeof *sc);
+    if (!s || !sc) {
+        snprintf(err, errlen, "%s: out of memory", path);
+        free(s);
+        free(sc);
+        return NULL;
+    }
+    char *json = NULL;
+    int rc = scenario_load_file(sc, path, NULL, 0, &json, err, errlen);
+    if (rc != 0) {
+        free(sc);
+        free(s);
+        return NULL;
+    }
+    s->w = world_create(sc);
+    free(sc);
+    if (!s->w) {
+        snprintf(err, errlen, "%s: out of memory creating the world", path);
+        free(json);
+        free(s);
+        return NULL;
+    }
+    s->id = id;
+    s->active = 1;
+    snprintf(s->path, sizeof s->path, "%s", path);
+    s->sc = world_scenario(s->w);
+    s->json = json;
+    s->json_len = strlen(json);
+    for (int c = 0; c < s->sc->n_cranes; c++) {
+        sv_input_init(&s->crane[c], &s->sc->cranes[c]);
+        s->seats[s->n_seats++] =
+            (sv_seat){.role = ROLE_OPERATOR, .crane = c, .capacity = 1, .occupied = 0};
+    }
+    int signal_places = s->sc->n_vantages > 2 ? s->sc->n_vantages : 2;
+    s->seats[s->n_seats++] = (sv_seat){.role = ROLE_SIGNAL, .crane = -1, .capacity = signal_places};
+    s->seats[s->n_seats++] = (sv_seat){.role = ROLE_INSTRUCTOR, .crane = -1, .capacity = 1};
+    s->seats[s->n_seats++] =
+        (sv_seat){.role = ROLE_OBSERVER, .crane = -1, .capacity = SV_OBSERVER_PLACES};
+    return s;
+}
+
+void sv_session_destroy(sv_session *s)
+{
+    if (!s)
+        return;
+    world_destroy(s->w);
+    free(s->json);
+    free(s);
+}
+
+int sv_session_find_code(const sv_session *s, const char *code)
+{
+    for (int i = 0; i < s->n_seats; i++)
+        if (s->seats[i].code[0] && strcmp(s->seats[i].code, code) == 0)
+            return i;
+    return -1;
+}
+
+uint32_t sv_session_tick_now(const sv_session *s)
+{
+    return (uint32_t)world_get_state(s->w)->tick;
+}
+
+int sv_session_add_member(sv_session *s, int slot)
+{
+    for (int i = 0; i < s->n_members; i++)
+        if (s->members[i] == slot)
+            return 0;
+    if (s->n_members >= SV_MAX_MEMBERS)
+        return -1;
+    s->members[s->n_members++] = slot;
+    return 0;
+}
+
+void sv_session_remove_member(sv_session *s, int slot)
+{
+    for (int i = 0; i < s->n_members; i++)
+        if (s->members[i] == slot) {
+            memmove(&s->members[i], &s->members[i + 1],
+                    (size_t)(s->n_members - i - 1) * sizeof s->members[0]);
+            s->n_members--;
+            return;
+        }
+}
+
+void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, const char *b,
+                     vec3 point, double value)
+{
+    msg_event ev;
+    memset(&ev, 0, sizeof ev);
+    ev.tick = sv_session_tick_now(s);
+    ev.type = (uint8_t)type;
+    snprintf(ev.a, sizeof ev.a, "%s", a ? a : "");
+    snprintf(ev.b, sizeof ev.b, "%s", b ? b : "");
+    ev.point = point;
+    ev.value = value;
+    ev.seq = ++s->event_seq;
+    uint8_t buf[512];
+    int n = proto_encode_event(buf, sizeof buf, &ev);
+    fprintf(stderr,
+            "session %" PRIu32 " tick %" PRIu32 " event %" PRIu32 " %s a=%s b=%s value=%g\n", s->id,
+            ev.tick, ev.seq, proto_event_name(type), ev.a, ev.b, value);
+    if (n < 0) {
+        fprintf(stderr, "session %" PRIu32 ": cannot encode event: %s\n", s->id, proto_strerror(n));
+        return;
+    }
+    for (int i = 0; i < s->n_members; i++) {
+        sv_client *cl = &srv->clients[s->members[i]];
+        if (cl->state != SV_CL_JOINED)
+            continue;
+        sv_server_send(srv, s->members[i], PROTO_CH_CONTROL, buf, (size_t)n);
+        cl->n_events++;
+    }
+}
+
+void sv_session_send_roster(sv_server *srv, sv_session *s)
+{
+    msg_roster r;
+    memset(&r, 0, sizeof r);
+    for (int i = 0; i < s->n_members && r.n < PROTO_MAX_ROSTER; i++) {
+        const sv_client *cl = &srv->clients[s->members[i]];
+        if (cl->state != SV_CL_JOINED)
+            continue;
+        r.c[r.n].client_id = cl->id;
+        r.c[r.n].role = (uint8_t)cl->role;
+        r.c[r.n].crane = (int8_t)cl->crane;
+        snprintf(r.c[r.n].name, sizeof r.c[r.n].name, "%s", cl->name);
+        uint32_t rtt = srv->tr.rtt_ms ? srv->tr.rtt_ms(srv->tr.ctx, s->members[i]) : 0;
+        r.c[r.n].rtt_ms = (uint16_t)(rtt > 65535 ? 65535 : rtt);
+        r.n++;
+    }
+    uint8_t buf[2048];
+    int n = proto_encode_roster(buf, sizeof buf, &r);
+    if (n < 0)
+        return;
+    for (int i = 0; i < s->n_members; i++)
+        if (srv->clients[s->members[i]].state == SV_CL_JOINED)
+            sv_server_send(srv, s->members[i], PROTO_CH_CONTROL, buf, (size_t)n);
+}
+
+void sv_session_invalidate_ring(sv_server *srv, sv_session *s)
+{
+    s->ring_n = 0;
+    for (int i = 0; i < SV_RING; i++)
+        s->ring[i].tick = 0;
+    for (int i = 0; i < s->n_members; i++) {
+        sv_client *cl = &srv->clients[s->members[i]];
+        cl->acked_tick = 0;
+        memset(cl->sent_tick, 0, sizeof cl->sent_tick);
+    }
+}
+
+/* Ring slot holding `tick`, or -1. */
+static int ring_find(const sv_session *s, uint32_t tick)
+{
+    if (tick == 0)
+        return -1;
+    for (int k = 0, i = s->ring_head; k < s->ring_n; k++, i = (i + SV_RING - 1) % SV_RING)
+        if (s->ring[i].tick == tick)
+            return i;
+    return -1;
+}
+
+void sv_session_ack(sv_session *s, sv_client *cl, uint32_t tick)
+{
+    int i = ring_find(s, tick);
+    if (i < 0 || cl->sent_tick[i] != tick)
+        return;
+    if (cl->acked_tick == 0 || (int32_t)(tick - cl->acked_tick) > 0)
+        cl->acked_tick = tick;
+}
+
+/* Adds the current state to the ring and returns its slot. A state for a tick the ring
+ * already has (paused) is not added again when it is the same; when it differs (an
+ * instructor changed something while paused, or a reset sent the tick back) every
+ * baseline is forgotten, since a tick must name one state only. */
+static int ring_push(sv_server *srv, sv_session *s, const proto_state *st)
+{
+    if (s->ring_n > 0) {
+        sv_snap *h = &s->ring[s->ring_head];
+        if (h->tick == st->tick && memcmp(&h->st, st, sizeof *st) == 0)
+            return s->ring_head;
+        if ((int32_t)(st->tick - h->tick) <= 0)
+            sv_session_invalidate_ring(srv, s);
+    }
+    s->ring_head = (s->ring_head + 1) % SV_RING;
+    if (s->ring_n < SV_RING)
+        s->ring_n++;
+    s->ring[s->ring_head].tick = st->tick;
+    s->ring[s->ring_head].st = *st;
+    /* The slot's previous tick is gone: no member may use it as a baseline any more. */
+    for (int i = 0; i < s->n_members; i++) {
+        sv_client *cl = &srv->clients[s->members[i]];
+        cl->sent_tick[s->ring_head] = 0;
+    }
+    return s->ring_head;
+}
+
+static void send_snapshot(sv_server *srv, sv_session *s, int slot, int ring_slot)
+{
+    sv_client *cl = &srv->clients[slot];
+    const sv_snap *cur = &s->ring[ring_slot];
+    const proto_state *base = NULL;
+    int b = ring_find(s, cl->acked_tick);
+    if (b >= 0 && b != ring_slot && cl->sent_tick[b] == cl->acked_tick)
+        base = &s->ring[b].st;
+    uint8_t buf[PROTO_MAX_SNAPSHOT];
+    int n = proto_encode_snapshot(buf, sizeof buf, &cur->st, base);
+    /* Any failure against the baseline (too large, counts changed, not older): full. */
+    if (n < 0 && base)
+        n = proto_encode_snapshot(buf, sizeof buf, &cur->st, NULL);
+    if (n < 0) {
+        fprintf(stderr, "session %" PRIu32 ": cannot encode snapshot: %s\n", s->id,
+                proto_strerror(n));
+        return;
+    }
+    if (sv_server_send(srv, slot, PROTO_CH_STATE, buf, (size_t)n) == 0) {
+        cl->sent_tick[ring_slot] = cur->tick;
+        cl->n_snapshots++;
+    }
+}
+
+static void step_world(sv_server *srv, sv_session *s)
+{
+    const scenario *sc = s->sc;
+    s->step_acc += srv->tick_s;
+    /* The tolerance keeps 1/60 s in steps of 1/120 s at exactly two steps per tick. */
+    while (s->step_acc >= sc->dt * (1.0 - 1e-9)) {
+        s->step_acc -= sc->dt;
+        for (int c = 0; c < sc->n_cranes; c++)
+            sv_input_fill(&s->crane[c], &s->in.crane[c]);
+        world_step(s->w, &s->in, sc->dt);
+        s->steps++;
+        int n = 0;
+        const sim_event *ev = world_events(s->w, &n);
+        for (int i = 0; i < n; i++) {
+            msg_event me;
+            memset(&me, 0, sizeof me);
+            /* Sim events keep the tick at which they happened. */
+            me.tick = (uint32_t)ev[i].tick;
+            me.type = (uint8_t)(PEV_SIM_BASE + (int)ev[i].type);
+            snprintf(me.a, sizeof me.a, "%s", ev[i].a);
+            snprintf(me.b, sizeof me.b, "%s", ev[i].b);
+            me.point = ev[i].point;
+            me.value = ev[i].value;
+            me.seq = ++s->event_seq;
+            uint8_t buf[512];
+            int len = proto_encode_event(buf, sizeof buf, &me);
+            fprintf(stderr,
+                    "session %" PRIu32 " tick %" PRIu32 " event %" PRIu32
+                    " %s a=%s b=%s value=%g\n",
+                    s->id, me.tick, me.seq, proto_event_name(me.type), me.a, me.b, me.value);
+            if (len < 0)
+                continue;
+            for (int m = 0; m < s->n_members; m++) {
+                sv_client *cl = &srv->clients[s->members[m]];
+                if (cl->state != SV_CL_JOINED)
+                    continue;
+                sv_server_send(srv, s->members[m], PROTO_CH_CONTROL, buf, (size_t)len);
+                cl->n_events++;
+            }
+        }
+    }
+}
+
+void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
+{
+    if (!s->active)
+        return;
+    const scenario *sc = s->sc;
+    for (int c = 0; c < sc->n_cranes; c++)
+        if (sv_input_deadman(&s->crane[c], now_ms))
+            sv_session_emit(srv, s, PEV_DEADMAN, sc->cranes[c].id, "", v3(0, 0, 0),
+                            SV_DEADMAN_MS / 1000.0);
+    if (!s->paused)
+        step_world(srv, s);
+    if (s->n_members == 0)
+        return;
+
+    uint32_t flags[SIM_MAX_CRANES] = {0};
+    for (int c = 0; c < sc->n_cranes; c++) {
+        if (s->crane[c].operator_slot < 0)
+            flags[c] |= PROTO_CF_NO_OPERATOR;
+        if (s->crane[c].halted)
+            flags[c] |= PROTO_CF_HALT;
+    }
+    proto_state st;
+    memset(&st, 0, sizeof st); /* padding too: ring_push compares states bytewise */
+    proto_state_from_world(&st, sc, world_get_state(s->w), flags);
+    st.tick = sv_session_tick_now(s);
+    st.paused = (uint8_t)(s->paused ? 1 : 0);
+    int slot = ring_push(srv, s, &st);
+
+    for (int i = 0; i < s->n_members; i++) {
+        sv_client *cl = &srv->clients[s->members[i]];
+        if (cl->state != SV_CL_JOINED)
+            continue;
+        cl->snap_acc += cl->snap_hz;
+        if (cl->snap_acc < srv->tick_hz)
+            continue;
+        cl->snap_acc -= srv->tick_hz;
+        send_snapshot(srv, s, s->members[i], slot);
+    }
+}
+
+static const char *fault_name(int f)
+{
+    switch (f) {
+    case FAULT_HOIST_BRAKE:
+        return "hoist_brake";
+    case FAULT_SLEW_JAM:
+        return "slew_jam";
+    case FAULT_LMI_FAIL:
+        return "lmi_fail";
+    case FAULT_CLEAR:
+        return "clear";
+    default:
+        return NULL;
+    }
+}
+
+static int finite_f(float v)
+{
+    return isfinite(v);
+}
+
+int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const msg_instructor *m)
+{
+    const scenario *sc = s->sc;
+    vec3 zero = v3(0, 0, 0);
+    switch (m->cmd) {
+    case ICMD_PAUSE:
+        if (!s->paused) {
+            s->paused = 1;
+            sv_session_emit(srv, s, PEV_PAUSED, cl->name, "", zero, 0);
+        }
+        return 0;
+    case ICMD_RESUME:
+        if (s->paused) {
+            s->paused = 0;
+            sv_session_emit(srv, s, PEV_RESUMED, cl->name, "", zero, 0);
+        }
+        return 0;
+    case ICMD_RESET: {
+        /* The world starts over, but the tick goes on: clients order snapshots and events
+         * by tick, and a tick must never name two states. */
+        uint64_t tick = world_get_state(s->w)->tick;
+        world_reset(s->w);
+        s->scratch = *world_get_state(s->w);
+        s->scratch.tick = tick;
+        world_set_state(s->w, &s->scratch);
+        s->step_acc = 0;
+        sv_session_emit(srv, s, PEV_RESET, cl->name, "", zero, 0);
+        return 0;
+    }
+    case ICMD_SET_WIND: {
+        for (int i = 0; i < 4; i++)
+            if (!finite_f(m->wind[i]))
+                return SV_EINVAL;
+        if (m->wind[0] < 0 || m->wind[0] > 100 || m->wind[2] < 0 || m->wind[2] > 100 ||
+            m->wind[3] < 0 || m->wind[3] > 3600)
+            return SV_EINVAL;
+        wind_def wd = world_get_state(s->w)->wind;
+        wd.speed_mps = m->wind[0];
+        wd.direction_rad = m->wind[1];
+        wd.gust_amp_mps = m->wind[2];
+        wd.gust_period_s = m->wind[3];
+        if (!(wd.air_density > 0))
+            wd.air_density = 1.225;
+        world_set_wind(s->w, &wd);
+        sv_session_emit(srv, s, PEV_WIND_SET, cl->name, "", v3(wd.direction_rad, 0, 0),
+                        wd.speed_mps);
+        return 0;
+    }
+    case ICMD_FAULT: {
+        const char *name = fault_name(m->fault);
+        if (!name)
+            return SV_EINVAL;
+        if (m->fault == FAULT_CLEAR && m->crane < 0) {
+            for (int c = 0; c < sc->n_cranes; c++)
+                s->crane[c].faults = 0;
+            sv_session_emit(srv, s, PEV_FAULT, "", name, zero, 0);
+            return 0;
+        }
+        if (m->crane < 0 || m->crane >= sc->n_cranes)
+            return SV_EINVAL;
+        sv_crane_ctl *c = &s->crane[m->crane];
+        switch (m->fault) {
+        case FAULT_HOIST_BRAKE:
+            c->faults |= SV_FAULT_HOIST_BRAKE;
+            break;
+        case FAULT_SLEW_JAM:
+            c->faults |= SV_FAULT_SLEW_JAM;
+            break;
+        case FAULT_LMI_FAIL:
+            c->faults |= SV_FAULT_LMI_FAIL;
+            break;
+        default:
+            c->faults = 0;
+            break;
+        }
+        sv_session_emit(srv, s, PEV_FAULT, sc->cranes[m->crane].id, name, zero, m->fault);
+        return 0;
+    }
+    case ICMD_END: {
+        sv_session_emit(srv, s, PEV_SESSION_ENDED, cl->name, "", zero, 0);
+        s->active = 0;
+        /* Reject from the last member back: sv_server_reject removes it from the list. */
+        while (s->n_members > 0) {
+            int slot = s->members[s->n_members - 1];
+            sv_server_reject(srv, slot, REJECT_SESSION_ENDED, "session ended by the instructor", 0);
+            sv_session_remove_member(s, slot);
+        }
+        return 0;
+    }
+    default:
+        return SV_EINVAL;
+    }
+}

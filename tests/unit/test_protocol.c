@@ -1,0 +1,1520 @@
+/*
+ * test_protocol.c: the wire format (protocol/). Every message round-trips; every decoder
+ * refuses every truncation, a wrong magic or type, trailing bytes and out-of-range fields;
+ * quantisation stays within its stated bounds; a delta decodes to the same state as a
+ * full snapshot; states of real worlds (s1, s4) survive encoding exactly; and no snapshot,
+ * however large its state or adversarial its delta, exceeds 1,200 bytes.
+ *
+ * Stated quantisation bounds checked here: positions and lengths within 0.5 mm, linear
+ * velocities within 0.5 mm/s, revolute axes within 0.5e-4 rad, angular velocities within
+ * 0.5 mrad/s, quaternions within 1e-4 per component (after renormalising, sign aligned),
+ * tensions within 5 N, capacity within 0.05 %.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "protocol.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+#define BUF 4096
+
+/* ------------------------------------------------------------------------------------------
+ * Helpers
+ */
+static uint64_t rng_next(uint64_t *s)
+{
+    /* xorshift64*: deterministic, good enough for test data */
+    *s ^= *s >> 12;
+    *s ^= *s << 25;
+    *s ^= *s >> 27;
+    return *s * 2685821657736338717ull;
+}
+
+static int32_t rng_i32(uint64_t *s)
+{
+    return (int32_t)(uint32_t)rng_next(s);
+}
+
+static double rng_unit(uint64_t *s)
+{
+    return (double)(rng_next(s) >> 11) / 9007199254740992.0;
+}
+
+/* Field-by-field equality of two quantised states (padding bytes are not compared). */
+static int states_differ(const proto_state *a, const proto_state *b, char *why, size_t n)
+{
+#define DIFF(cond, ...)                                                                            \
+    do {                                                                                           \
+        if (cond) {                                                                                \
+            snprintf(why, n, __VA_ARGS__);                                                         \
+            return 1;                                                                              \
+        }                                                                                          \
+    } while (0)
+    DIFF(a->tick != b->tick, "tick %u vs %u", a->tick, b->tick);
+    DIFF(a->n_cranes != b->n_cranes || a->n_bodies != b->n_bodies || a->n_ropes != b->n_ropes,
+         "counts");
+    DIFF(a->paused != b->paused, "paused");
+    DIFF(a->wind_dmps != b->wind_dmps || a->wind_dir_cdeg != b->wind_dir_cdeg, "wind");
+    for (int c = 0; c < a->n_cranes; c++) {
+        DIFF(a->n_axes[c] != b->n_axes[c], "n_axes[%d]", c);
+        for (int i = 0; i < a->n_axes[c]; i++)
+            DIFF(a->crane[c].q[i] != b->crane[c].q[i] || a->crane[c].qd[i] != b->crane[c].qd[i],
+                 "crane %d axis %d", c, i);
+        DIFF(a->crane[c].capacity_dpct != b->crane[c].capacity_dpct, "capacity %d", c);
+        DIFF(a->crane[c].flags != b->crane[c].flags, "flags %d", c);
+    }
+    for (int i = 0; i < a->n_bodies; i++) {
+        const proto_body *p = &a->body[i], *q = &b->body[i];
+        for (int k = 0; k < 3; k++)
+            DIFF(p->x[k] != q->x[k] || p->v[k] != q->v[k] || p->w[k] != q->w[k] ||
+                     p->q3[k] != q->q3[k],
+                 "body %d component %d", i, k);
+        DIFF(p->q_big != q->q_big, "body %d q_big", i);
+    }
+    for (int r = 0; r < a->n_ropes; r++)
+        DIFF(a->rope[r].tension != b->rope[r].tension || a->rope[r].length0 != b->rope[r].length0,
+             "rope %d", r);
+    return 0;
+#undef DIFF
+}
+
+static void assert_states_equal(const proto_state *a, const proto_state *b)
+{
+    char why[128];
+    if (states_differ(a, b, why, sizeof why)) {
+        print_error("states differ: %s\n", why);
+        fail();
+    }
+}
+
+/* A state with every count at its maximum; values random (extreme = 0) or at the
+ * extremes of their ranges (extreme = +1 maxima, -1 minima). */
+static void max_state(proto_state *st, uint64_t *seed, int extreme, uint32_t tick)
+{
+    memset(st, 0, sizeof *st);
+    st->tick = tick;
+    st->n_cranes = SIM_MAX_CRANES;
+    st->n_bodies = SIM_MAX_BODIES;
+    st->n_ropes = SIM_MAX_ROPES;
+    st->paused = 1;
+    st->wind_dmps = extreme > 0 ? INT16_MAX : extreme < 0 ? INT16_MIN : (int16_t)rng_next(seed);
+    st->wind_dir_cdeg = (int16_t)(extreme > 0   ? 18000
+                                  : extreme < 0 ? -18000
+                                                : (int)(rng_next(seed) % 36001) - 18000);
+    for (int c = 0; c < SIM_MAX_CRANES; c++) {
+        st->n_axes[c] = SIM_MAX_AXES;
+        for (int a = 0; a < SIM_MAX_AXES; a++) {
+            st->crane[c].q[a] = extreme > 0 ? INT32_MAX : extreme < 0 ? INT32_MIN : rng_i32(seed);
+            st->crane[c].qd[a] = extreme > 0 ? INT32_MAX : extreme < 0 ? INT32_MIN : rng_i32(seed);
+        }
+        st->crane[c].capacity_dpct = extreme > 0   ? UINT16_MAX
+                                     : extreme < 0 ? 0
+                                                   : (uint16_t)rng_next(seed);
+        st->crane[c].flags = (uint8_t)(extreme ? 0xf : rng_next(seed) & 0xf);
+    }
+    for (int b = 0; b < SIM_MAX_BODIES; b++) {
+        proto_body *p = &st->body[b];
+        for (int k = 0; k < 3; k++) {
+            p->x[k] = extreme > 0 ? INT32_MAX : extreme < 0 ? INT32_MIN : rng_i32(seed);
+            p->v[k] = extreme > 0 ? INT32_MAX : extreme < 0 ? INT32_MIN : rng_i32(seed);
+            p->w[k] = extreme > 0 ? INT32_MAX : extreme < 0 ? INT32_MIN : rng_i32(seed);
+            p->q3[k] = (int16_t)(extreme > 0   ? 32767
+                                 : extreme < 0 ? -32767
+                                               : (int)(rng_next(seed) % 65535) - 32767);
+        }
+        p->q_big = (uint8_t)(extreme > 0 ? 3 : extreme < 0 ? 0 : rng_next(seed) & 3);
+    }
+    for (int r = 0; r < SIM_MAX_ROPES; r++) {
+        st->rope[r].tension = extreme > 0 ? INT32_MAX : extreme < 0 ? INT32_MIN : rng_i32(seed);
+        st->rope[r].length0 = extreme > 0 ? INT32_MAX : extreme < 0 ? INT32_MIN : rng_i32(seed);
+    }
+}
+
+/* A small state like a one-crane site. */
+static void small_state(proto_state *st, uint32_t tick)
+{
+    memset(st, 0, sizeof *st);
+    st->tick = tick;
+    st->n_cranes = 1;
+    st->n_axes[0] = 3;
+    st->crane[0].q[0] = -15708;
+    st->crane[0].q[1] = 20000;
+    st->crane[0].q[2] = 30500;
+    st->crane[0].qd[0] = 120;
+    st->crane[0].capacity_dpct = 553;
+    st->crane[0].flags = PROTO_CF_WARNING;
+    st->n_bodies = 2;
+    st->body[0].x[0] = 20000;
+    st->body[0].x[2] = 5500;
+    st->body[1].x[0] = 20000;
+    st->body[1].x[2] = 1600;
+    st->body[1].q_big = 0;
+    st->body[1].q3[2] = 1234;
+    st->body[1].w[2] = -17;
+    st->n_ropes = 2;
+    st->rope[0].tension = 4460;
+    st->rope[0].length0 = 24500;
+    st->rope[1].tension = 1100;
+    st->rope[1].length0 = 3000;
+    st->wind_dmps = 52;
+    st->wind_dir_cdeg = -9000;
+}
+
+static scenario *load_scenario(const char *path)
+{
+    scenario *s = malloc(sizeof *s);
+    char err[512];
+    assert_non_null(s);
+    int rc = scenario_load_file(s, path, NULL, 0, NULL, err, sizeof err);
+    if (rc != 0)
+        print_error("%s\n", err);
+    assert_int_equal(rc, 0);
+    return s;
+}
+
+/* ------------------------------------------------------------------------------------------
+ * A sample of every message, with a decoder that reports only its code.
+ */
+typedef int (*decode_fn)(const uint8_t *buf, size_t len);
+
+static int dec_hello(const uint8_t *b, size_t n)
+{
+    msg_hello m;
+    return proto_decode_hello(b, n, &m);
+}
+static int dec_welcome(const uint8_t *b, size_t n)
+{
+    msg_welcome m;
+    return proto_decode_welcome(b, n, &m);
+}
+static int dec_reject(const uint8_t *b, size_t n)
+{
+    msg_reject m;
+    return proto_decode_reject(b, n, &m);
+}
+static int dec_input(const uint8_t *b, size_t n)
+{
+    msg_input m;
+    return proto_decode_input(b, n, &m);
+}
+static int dec_ack(const uint8_t *b, size_t n)
+{
+    msg_ack m;
+    return proto_decode_ack(b, n, &m);
+}
+static int dec_event(const uint8_t *b, size_t n)
+{
+    msg_event m;
+    return proto_decode_event(b, n, &m);
+}
+static int dec_signal(const uint8_t *b, size_t n)
+{
+    msg_signal m;
+    return proto_decode_signal(b, n, &m);
+}
+static int dec_instructor(const uint8_t *b, size_t n)
+{
+    msg_instructor m;
+    return proto_decode_instructor(b, n, &m);
+}
+static int dec_list_request(const uint8_t *b, size_t n)
+{
+    return proto_decode_list_request(b, n);
+}
+static int dec_session_list(const uint8_t *b, size_t n)
+{
+    msg_session_list m;
+    return proto_decode_session_list(b, n, &m);
+}
+static int dec_roster(const uint8_t *b, size_t n)
+{
+    msg_roster m;
+    return proto_decode_roster(b, n, &m);
+}
+static int dec_snapshot_full(const uint8_t *b, size_t n)
+{
+    msg_snapshot m;
+    return proto_decode_snapshot(b, n, NULL, &m);
+}
+static int dec_snapshot_delta(const uint8_t *b, size_t n)
+{
+    proto_state base;
+    msg_snapshot m;
+    small_state(&base, 100);
+    return proto_decode_snapshot(b, n, &base, &m);
+}
+
+static const char scenario_text[] = "{\"name\": \"tiny\", \"cranes\": []}";
+
+static msg_hello sample_hello(void)
+{
+    msg_hello m = {.version = PROTO_VERSION};
+    snprintf(m.code, sizeof m.code, "K7Q2-M9XA-3PRT");
+    snprintf(m.name, sizeof m.name, "J\xc3\xb6rg (operator)");
+    return m;
+}
+
+static msg_welcome sample_welcome(void)
+{
+    msg_welcome m = {.client_id = 70001,
+                     .role = ROLE_OPERATOR,
+                     .crane = 1,
+                     .session_id = 3,
+                     .tick_hz = 60,
+                     .snapshot_hz = 30,
+                     .dt = 1.0 / 120.0,
+                     .tick = 123456,
+                     .scenario = scenario_text,
+                     .scenario_len = sizeof scenario_text - 1};
+    return m;
+}
+
+static msg_input sample_input(void)
+{
+    msg_input m = {.ack_tick = 9000, .n_axes = 3, .n_frames = 3};
+    for (int f = 0; f < 3; f++) {
+        m.frames[f].seq = 500u - (uint32_t)f;
+        m.frames[f].lever[0] = (int16_t)(32767 - f);
+        m.frames[f].lever[1] = -32767;
+        m.frames[f].lever[2] = (int16_t)(f * 100);
+        m.frames[f].switches = f == 0 ? SIM_SW_HALT : 0;
+    }
+    return m;
+}
+
+static msg_event sample_event(void)
+{
+    msg_event m = {.tick = 4242,
+                   .type = EV_COLLISION,
+                   .point = {12.345, -6.789, 0.5},
+                   .value = 0.75,
+                   .seq = 17};
+    snprintf(m.a, sizeof m.a, "bundle");
+    snprintf(m.b, sizeof m.b, "TC1/tower");
+    return m;
+}
+
+static msg_instructor sample_wind(void)
+{
+    msg_instructor m = {
+        .cmd = ICMD_SET_WIND, .session_id = 3, .wind = {12.5f, 1.25f, 3.0f, 8.0f}, .crane = -1};
+    return m;
+}
+
+static void sample_session_list(msg_session_list *m)
+{
+    memset(m, 0, sizeof *m);
+    m->n = 3;
+    for (int i = 0; i < 3; i++) {
+        m->s[i].session_id = (uint32_t)(i + 1);
+        snprintf(m->s[i].scenario, sizeof m->s[i].scenario, "Scenario number %d", i);
+        m->s[i].clients = (uint8_t)(i * 2);
+        m->s[i].tick = (uint32_t)(1000 * i);
+        m->s[i].paused = (uint8_t)(i == 1);
+    }
+}
+
+static void sample_roster(msg_roster *m)
+{
+    memset(m, 0, sizeof *m);
+    m->n = 3;
+    const proto_role roles[3] = {ROLE_OPERATOR, ROLE_SIGNAL, ROLE_INSTRUCTOR};
+    for (int i = 0; i < 3; i++) {
+        m->c[i].client_id = (uint32_t)(100 + i);
+        m->c[i].role = (uint8_t)roles[i];
+        m->c[i].crane = (int8_t)(i == 0 ? 0 : -1);
+        snprintf(m->c[i].name, sizeof m->c[i].name, "player %d", i);
+        m->c[i].rtt_ms = (uint16_t)(20 + i);
+    }
+}
+
+typedef struct {
+    const char *name;
+    decode_fn decode;
+    uint8_t buf[BUF];
+    int len;
+} sample;
+
+#define N_SAMPLES 15
+
+/* Encodes one valid sample of every message (and both snapshot kinds). */
+static void make_samples(sample *sm)
+{
+    int k = 0;
+    msg_hello h = sample_hello();
+    sm[k] = (sample){"hello", dec_hello, {0}, 0};
+    sm[k].len = proto_encode_hello(sm[k].buf, BUF, &h);
+    k++;
+    msg_welcome w = sample_welcome();
+    sm[k] = (sample){"welcome", dec_welcome, {0}, 0};
+    sm[k].len = proto_encode_welcome(sm[k].buf, BUF, &w);
+    k++;
+    msg_reject rj = {.reason = REJECT_VERSION};
+    snprintf(rj.text, sizeof rj.text, "protocol version 9 not supported; this server accepts 1");
+    sm[k] = (sample){"reject", dec_reject, {0}, 0};
+    sm[k].len = proto_encode_reject(sm[k].buf, BUF, &rj);
+    k++;
+    msg_input in = sample_input();
+    sm[k] = (sample){"input", dec_input, {0}, 0};
+    sm[k].len = proto_encode_input(sm[k].buf, BUF, &in);
+    k++;
+    msg_ack ack = {.ack_tick = 77777};
+    sm[k] = (sample){"ack", dec_ack, {0}, 0};
+    sm[k].len = proto_encode_ack(sm[k].buf, BUF, &ack);
+    k++;
+    msg_event ev = sample_event();
+    sm[k] = (sample){"event", dec_event, {0}, 0};
+    sm[k].len = proto_encode_event(sm[k].buf, BUF, &ev);
+    k++;
+    msg_signal sg = {.signal = SIG_HOIST, .move_slowly = 1};
+    sm[k] = (sample){"signal", dec_signal, {0}, 0};
+    sm[k].len = proto_encode_signal(sm[k].buf, BUF, &sg);
+    k++;
+    msg_instructor iw = sample_wind();
+    sm[k] = (sample){"instructor wind", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &iw);
+    k++;
+    msg_instructor ifa = {.cmd = ICMD_FAULT, .session_id = 3, .fault = FAULT_SLEW_JAM, .crane = 1};
+    sm[k] = (sample){"instructor fault", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &ifa);
+    k++;
+    msg_instructor ip = {.cmd = ICMD_PAUSE, .session_id = 300000, .crane = -1};
+    sm[k] = (sample){"instructor pause", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &ip);
+    k++;
+    sm[k] = (sample){"list request", dec_list_request, {0}, 0};
+    sm[k].len = proto_encode_list_request(sm[k].buf, BUF);
+    k++;
+    msg_session_list sl;
+    sample_session_list(&sl);
+    sm[k] = (sample){"session list", dec_session_list, {0}, 0};
+    sm[k].len = proto_encode_session_list(sm[k].buf, BUF, &sl);
+    k++;
+    msg_roster ro;
+    sample_roster(&ro);
+    sm[k] = (sample){"roster", dec_roster, {0}, 0};
+    sm[k].len = proto_encode_roster(sm[k].buf, BUF, &ro);
+    k++;
+    proto_state base, cur;
+    small_state(&base, 100);
+    small_state(&cur, 103);
+    cur.crane[0].q[0] += 40;
+    cur.body[1].x[0] -= 3;
+    cur.rope[0].tension += 1;
+    sm[k] = (sample){"snapshot full", dec_snapshot_full, {0}, 0};
+    sm[k].len = proto_encode_snapshot(sm[k].buf, BUF, &cur, NULL);
+    k++;
+    sm[k] = (sample){"snapshot delta", dec_snapshot_delta, {0}, 0};
+    sm[k].len = proto_encode_snapshot(sm[k].buf, BUF, &cur, &base);
+    k++;
+    assert_int_equal(k, N_SAMPLES);
+    for (int i = 0; i < k; i++) {
+        if (sm[i].len <= 0)
+            print_error("%s: encode failed: %s\n", sm[i].name, proto_strerror(sm[i].len));
+        assert_true(sm[i].len > 0);
+    }
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Bits, varints, strings
+ */
+static void test_bits_fill_each_byte_from_its_least_significant_bit(void **state)
+{
+    (void)state;
+    uint8_t buf[4] = {0xff, 0xff, 0xff, 0xff};
+    proto_writer w;
+    proto_writer_init(&w, buf, sizeof buf);
+    proto_write_bits(&w, 1, 1);      /* bit 0 */
+    proto_write_bits(&w, 0x5, 3);    /* bits 1..3 = 101 */
+    proto_write_bits(&w, 0xabc, 12); /* bits 4..15 */
+    assert_int_equal(w.error, 0);
+    assert_int_equal(proto_writer_bytes(&w), 2);
+    assert_int_equal(buf[0], 0x1 | (0x5 << 1) | ((0xabc & 0xf) << 4));
+    assert_int_equal(buf[1], 0xabc >> 4);
+    proto_reader r;
+    proto_reader_init(&r, buf, 2);
+    assert_int_equal(proto_read_bits(&r, 1), 1);
+    assert_int_equal(proto_read_bits(&r, 3), 5);
+    assert_int_equal(proto_read_bits(&r, 12), 0xabc);
+    assert_int_equal(proto_reader_finish(&r), 0);
+    /* A byte-aligned 32-bit field is little-endian. */
+    proto_writer_init(&w, buf, sizeof buf);
+    proto_write_bits(&w, 0x11223344u, 32);
+    assert_int_equal(buf[0], 0x44);
+    assert_int_equal(buf[3], 0x11);
+}
+
+static void test_varints_match_the_worked_example_in_the_docs(void **state)
+{
+    (void)state;
+    uint8_t buf[16];
+    proto_writer w;
+    /* 300 = 0b1_0010_1100 -> 0xac 0x02 */
+    proto_writer_init(&w, buf, sizeof buf);
+    proto_write_varint(&w, 300);
+    assert_int_equal(proto_writer_bytes(&w), 2);
+    assert_int_equal(buf[0], 0xac);
+    assert_int_equal(buf[1], 0x02);
+    /* zigzag: -3 -> 5, 3 -> 6, -1 -> 1 */
+    const int64_t v[] = {0, -1, 1, -3, 3, -150, INT64_MIN, INT64_MAX, INT32_MIN, INT32_MAX};
+    const uint8_t first[] = {0x00, 0x01, 0x02, 0x05, 0x06};
+    for (size_t i = 0; i < sizeof v / sizeof v[0]; i++) {
+        proto_writer_init(&w, buf, sizeof buf);
+        proto_write_svarint(&w, v[i]);
+        assert_int_equal(w.error, 0);
+        if (i < sizeof first)
+            assert_int_equal(buf[0], first[i]);
+        proto_reader r;
+        proto_reader_init(&r, buf, proto_writer_bytes(&w));
+        assert_true(proto_read_svarint(&r) == v[i]);
+        assert_int_equal(proto_reader_finish(&r), 0);
+    }
+    /* -150 -> zigzag 299 -> 0xab 0x02 */
+    proto_writer_init(&w, buf, sizeof buf);
+    proto_write_svarint(&w, -150);
+    assert_int_equal(buf[0], 0xab);
+    assert_int_equal(buf[1], 0x02);
+    /* UINT64_MAX takes ten bytes. */
+    proto_writer_init(&w, buf, sizeof buf);
+    proto_write_varint(&w, UINT64_MAX);
+    assert_int_equal(proto_writer_bytes(&w), 10);
+}
+
+static void test_a_varint_longer_than_ten_bytes_is_out_of_range(void **state)
+{
+    (void)state;
+    uint8_t buf[12];
+    memset(buf, 0x80, sizeof buf);
+    buf[11] = 0;
+    proto_reader r;
+    proto_reader_init(&r, buf, sizeof buf);
+    (void)proto_read_varint(&r);
+    assert_int_equal(r.error, PROTO_ERANGE);
+    /* 10th byte with more than bit 63 */
+    memset(buf, 0xff, 9);
+    buf[9] = 0x02;
+    proto_reader_init(&r, buf, 10);
+    (void)proto_read_varint(&r);
+    assert_int_equal(r.error, PROTO_ERANGE);
+}
+
+static void test_the_sticky_error_stops_every_later_read_and_write(void **state)
+{
+    (void)state;
+    uint8_t buf[2] = {0x12, 0x34};
+    proto_reader r;
+    proto_reader_init(&r, buf, sizeof buf);
+    assert_int_equal(proto_read_bits(&r, 16), 0x3412);
+    assert_int_equal(proto_read_bits(&r, 1), 0);
+    assert_int_equal(r.error, PROTO_ETRUNC);
+    assert_int_equal(proto_read_varint(&r), 0);
+    assert_int_equal(r.bit, 16);
+    assert_int_equal(proto_reader_finish(&r), PROTO_ETRUNC);
+
+    uint8_t out[3] = {0, 0, 0xee};
+    proto_writer w;
+    proto_writer_init(&w, out, 2);
+    proto_write_bits(&w, 0xffff, 12);
+    proto_write_bits(&w, 0x3f, 6); /* does not fit: nothing of it is written */
+    assert_int_equal(w.error, PROTO_ENOSPACE);
+    proto_write_bits(&w, 1, 1);
+    assert_int_equal(w.bit, 12);
+    assert_int_equal(out[1], 0x0f);
+    assert_int_equal(out[2], 0xee);
+}
+
+static void test_strings_are_length_limited_and_never_overrun_the_output(void **state)
+{
+    (void)state;
+    uint8_t buf[64];
+    proto_writer w;
+    proto_writer_init(&w, buf, sizeof buf);
+    proto_write_string(&w, "abcdefghij", 4); /* truncated to its limit */
+    assert_int_equal(buf[0], 4);
+    proto_write_string(&w, "h\xc3\xa9llo", 2); /* the limit would cut the UTF-8 e-acute */
+    proto_reader r;
+    proto_reader_init(&r, buf, proto_writer_bytes(&w));
+    char out[8];
+    proto_read_string(&r, out, sizeof out, 4);
+    assert_string_equal(out, "abcd");
+    proto_read_string(&r, out, sizeof out, 4);
+    assert_string_equal(out, "h");
+    assert_int_equal(proto_reader_finish(&r), 0);
+
+    /* Longer than the reader's limit: out of range. */
+    proto_reader_init(&r, buf, proto_writer_bytes(&w));
+    proto_read_string(&r, out, sizeof out, 3);
+    assert_int_equal(r.error, PROTO_ERANGE);
+    assert_string_equal(out, "");
+    /* Longer than the output buffer: truncated and terminated. */
+    char small[3];
+    proto_reader_init(&r, buf, proto_writer_bytes(&w));
+    proto_read_string(&r, small, sizeof small, 4);
+    assert_int_equal(r.error, 0);
+    assert_string_equal(small, "ab");
+    /* An embedded NUL is refused. */
+    const uint8_t nul[] = {3, 'a', 0, 'b'};
+    proto_reader_init(&r, nul, sizeof nul);
+    proto_read_string(&r, out, sizeof out, 8);
+    assert_int_equal(r.error, PROTO_ERANGE);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Round trips
+ */
+static void test_hello_welcome_and_reject_round_trip(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    msg_hello h = sample_hello(), h2;
+    int n = proto_encode_hello(buf, sizeof buf, &h);
+    assert_true(n > 0);
+    assert_int_equal(buf[0], PROTO_MAGIC);
+    assert_int_equal(buf[1], MSG_HELLO);
+    assert_int_equal(buf[2] | (buf[3] << 8), PROTO_VERSION); /* version stays at offset 2 */
+    assert_int_equal(proto_decode_hello(buf, (size_t)n, &h2), 0);
+    assert_int_equal(h2.version, h.version);
+    assert_string_equal(h2.code, h.code);
+    assert_string_equal(h2.name, h.name);
+
+    msg_welcome w = sample_welcome(), w2;
+    n = proto_encode_welcome(buf, sizeof buf, &w);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_welcome(buf, (size_t)n, &w2), 0);
+    assert_int_equal(w2.client_id, w.client_id);
+    assert_int_equal(w2.role, w.role);
+    assert_int_equal(w2.crane, w.crane);
+    assert_int_equal(w2.session_id, w.session_id);
+    assert_int_equal(w2.tick_hz, w.tick_hz);
+    assert_int_equal(w2.snapshot_hz, w.snapshot_hz);
+    assert_true(w2.dt == w.dt);
+    assert_int_equal(w2.tick, w.tick);
+    assert_int_equal(w2.scenario_len, w.scenario_len);
+    /* The scenario points into the received buffer, not NUL-terminated. */
+    assert_true((const uint8_t *)w2.scenario >= buf &&
+                (const uint8_t *)w2.scenario + w2.scenario_len == buf + n);
+    assert_memory_equal(w2.scenario, w.scenario, w.scenario_len);
+
+    msg_welcome e = sample_welcome();
+    e.scenario = NULL;
+    e.scenario_len = 0;
+    n = proto_encode_welcome(buf, sizeof buf, &e);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_welcome(buf, (size_t)n, &w2), 0);
+    assert_int_equal(w2.scenario_len, 0);
+    assert_non_null(w2.scenario);
+
+    msg_reject rj = {.reason = REJECT_SEAT_TAKEN}, rj2;
+    snprintf(rj.text, sizeof rj.text, "the operator seat of crane TC1 is taken");
+    n = proto_encode_reject(buf, sizeof buf, &rj);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_reject(buf, (size_t)n, &rj2), 0);
+    assert_int_equal(rj2.reason, rj.reason);
+    assert_string_equal(rj2.text, rj.text);
+}
+
+static void test_input_and_ack_round_trip(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    msg_input in = sample_input(), in2;
+    int n = proto_encode_input(buf, sizeof buf, &in);
+    assert_true(n > 0 && n <= PROTO_MAX_CLIENT_MSG);
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
+    assert_int_equal(in2.ack_tick, in.ack_tick);
+    assert_int_equal(in2.n_axes, in.n_axes);
+    assert_int_equal(in2.n_frames, in.n_frames);
+    for (int f = 0; f < in.n_frames; f++) {
+        assert_int_equal(in2.frames[f].seq, in.frames[f].seq);
+        assert_int_equal(in2.frames[f].switches, in.frames[f].switches);
+        for (int a = 0; a < in.n_axes; a++)
+            assert_int_equal(in2.frames[f].lever[a], in.frames[f].lever[a]);
+    }
+    /* The largest input fits the server's client message limit. */
+    msg_input big = {
+        .ack_tick = UINT32_MAX, .n_axes = SIM_MAX_AXES, .n_frames = PROTO_INPUT_REDUNDANCY};
+    for (int f = 0; f < PROTO_INPUT_REDUNDANCY; f++) {
+        big.frames[f].seq = UINT32_MAX - (uint32_t)f * 1000000u;
+        big.frames[f].switches = UINT32_MAX;
+        for (int a = 0; a < SIM_MAX_AXES; a++)
+            big.frames[f].lever[a] = -32767;
+    }
+    n = proto_encode_input(buf, sizeof buf, &big);
+    printf("largest input: %d bytes\n", n);
+    assert_true(n > 0 && n <= PROTO_MAX_CLIENT_MSG);
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
+    assert_int_equal(in2.frames[3].seq, big.frames[3].seq);
+    /* Sequence numbers must fall, newest first. */
+    big.frames[1].seq = big.frames[0].seq;
+    assert_int_equal(proto_encode_input(buf, sizeof buf, &big), PROTO_EINVAL);
+
+    msg_ack a = {.ack_tick = 123456789}, a2;
+    n = proto_encode_ack(buf, sizeof buf, &a);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_ack(buf, (size_t)n, &a2), 0);
+    assert_int_equal(a2.ack_tick, a.ack_tick);
+}
+
+static void test_events_signals_and_instructor_commands_round_trip(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    msg_event e = sample_event(), e2;
+    int n = proto_encode_event(buf, sizeof buf, &e);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_event(buf, (size_t)n, &e2), 0);
+    assert_int_equal(e2.tick, e.tick);
+    assert_int_equal(e2.seq, e.seq);
+    assert_int_equal(e2.type, e.type);
+    assert_string_equal(e2.a, e.a);
+    assert_string_equal(e2.b, e.b);
+    assert_true(fabs(e2.point.x - e.point.x) <= 0.0005 && fabs(e2.point.y - e.point.y) <= 0.0005 &&
+                fabs(e2.point.z - e.point.z) <= 0.0005);
+    assert_true(e2.value == (double)(float)e.value);
+    /* Full-length part names survive. */
+    memset(e.a, 'x', sizeof e.a - 1);
+    e.a[sizeof e.a - 1] = '\0';
+    e.type = PEV_DEADMAN;
+    n = proto_encode_event(buf, sizeof buf, &e);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_event(buf, (size_t)n, &e2), 0);
+    assert_string_equal(e2.a, e.a);
+    e.value = NAN;
+    assert_int_equal(proto_encode_event(buf, sizeof buf, &e), PROTO_EINVAL);
+
+    for (int s = 0; s < SIG__COUNT; s++) {
+        msg_signal sg = {.signal = (uint8_t)s, .move_slowly = (uint8_t)(s & 1)}, sg2;
+        n = proto_encode_signal(buf, sizeof buf, &sg);
+        assert_int_equal(n, 4);
+        assert_int_equal(proto_decode_signal(buf, (size_t)n, &sg2), 0);
+        assert_int_equal(sg2.signal, sg.signal);
+        assert_int_equal(sg2.move_slowly, sg.move_slowly);
+    }
+
+    for (int cmd = ICMD_PAUSE; cmd <= ICMD_JOIN; cmd++) {
+        msg_instructor m = {.cmd = (uint8_t)cmd, .session_id = 42, .crane = -1}, m2;
+        if (cmd == ICMD_SET_WIND)
+            m = sample_wind();
+        if (cmd == ICMD_FAULT) {
+            m.fault = FAULT_HOIST_BRAKE;
+            m.crane = 0;
+        }
+        n = proto_encode_instructor(buf, sizeof buf, &m);
+        assert_true(n > 0);
+        assert_int_equal(proto_decode_instructor(buf, (size_t)n, &m2), 0);
+        assert_int_equal(m2.cmd, m.cmd);
+        assert_int_equal(m2.session_id, m.session_id);
+        assert_memory_equal(m2.wind, m.wind, sizeof m.wind);
+        assert_int_equal(m2.fault, m.fault);
+        assert_int_equal(m2.crane, m.crane);
+    }
+    n = proto_encode_list_request(buf, sizeof buf);
+    assert_int_equal(n, 2);
+    assert_int_equal(proto_decode_list_request(buf, (size_t)n), 0);
+}
+
+static void test_session_list_and_roster_round_trip(void **state)
+{
+    (void)state;
+    uint8_t buf[8192];
+    msg_session_list sl, sl2;
+    sample_session_list(&sl);
+    int n = proto_encode_session_list(buf, sizeof buf, &sl);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_session_list(buf, (size_t)n, &sl2), 0);
+    assert_int_equal(sl2.n, sl.n);
+    for (int i = 0; i < sl.n; i++) {
+        assert_int_equal(sl2.s[i].session_id, sl.s[i].session_id);
+        assert_string_equal(sl2.s[i].scenario, sl.s[i].scenario);
+        assert_int_equal(sl2.s[i].clients, sl.s[i].clients);
+        assert_int_equal(sl2.s[i].tick, sl.s[i].tick);
+        assert_int_equal(sl2.s[i].paused, sl.s[i].paused);
+    }
+    /* The longest list. */
+    sl.n = PROTO_MAX_SESSIONS_LISTED;
+    for (int i = 0; i < sl.n; i++) {
+        memset(sl.s[i].scenario, 'S', SIM_NAME_LEN - 1);
+        sl.s[i].scenario[SIM_NAME_LEN - 1] = '\0';
+        sl.s[i].session_id = UINT32_MAX;
+        sl.s[i].tick = UINT32_MAX;
+    }
+    n = proto_encode_session_list(buf, sizeof buf, &sl);
+    printf("largest session list: %d bytes\n", n);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_session_list(buf, (size_t)n, &sl2), 0);
+    assert_string_equal(sl2.s[31].scenario, sl.s[31].scenario);
+
+    msg_roster ro, ro2;
+    sample_roster(&ro);
+    n = proto_encode_roster(buf, sizeof buf, &ro);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_roster(buf, (size_t)n, &ro2), 0);
+    assert_int_equal(ro2.n, ro.n);
+    for (int i = 0; i < ro.n; i++) {
+        assert_int_equal(ro2.c[i].client_id, ro.c[i].client_id);
+        assert_int_equal(ro2.c[i].role, ro.c[i].role);
+        assert_int_equal(ro2.c[i].crane, ro.c[i].crane);
+        assert_string_equal(ro2.c[i].name, ro.c[i].name);
+        assert_int_equal(ro2.c[i].rtt_ms, ro.c[i].rtt_ms);
+    }
+}
+
+static void test_snapshots_round_trip_full_and_delta(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    proto_state base, cur;
+    msg_snapshot out;
+    small_state(&base, 100);
+    small_state(&cur, 103);
+    cur.crane[0].q[0] += 40;
+    cur.crane[0].flags = PROTO_CF_CUTOUT | PROTO_CF_NO_OPERATOR;
+    cur.body[1].q_big = 2;
+    cur.paused = 1;
+    int n = proto_encode_snapshot(buf, sizeof buf, &cur, NULL);
+    assert_true(n > 0);
+    uint32_t bt = 99;
+    assert_int_equal(proto_snapshot_baseline(buf, (size_t)n, &bt), 0);
+    assert_int_equal(bt, 0);
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, NULL, &out), 0);
+    assert_int_equal(out.tick, 103);
+    assert_int_equal(out.baseline_tick, 0);
+    assert_states_equal(&out.state, &cur);
+
+    n = proto_encode_snapshot(buf, sizeof buf, &cur, &base);
+    assert_true(n > 0);
+    assert_int_equal(proto_snapshot_baseline(buf, (size_t)n, &bt), 0);
+    assert_int_equal(bt, 100);
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &base, &out), 0);
+    assert_int_equal(out.baseline_tick, 100);
+    assert_states_equal(&out.state, &cur);
+
+    /* The output may be the very snapshot that holds the baseline. */
+    msg_snapshot alias;
+    alias.state = base;
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &alias.state, &alias), 0);
+    assert_states_equal(&alias.state, &cur);
+
+    /* Baselines: missing, wrong tick, different counts. */
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, NULL, &out), PROTO_EBASELINE);
+    proto_state other = base;
+    other.tick = 101;
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &other, &out), PROTO_EBASELINE);
+    other = base;
+    other.n_ropes = 3;
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &other, &out), PROTO_EBASELINE);
+    other = base;
+    other.n_axes[0] = 2;
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &other, &out), PROTO_EBASELINE);
+    assert_int_equal(proto_encode_snapshot(buf, sizeof buf, &cur, &other), PROTO_EBASELINE);
+    /* A baseline must be older than the snapshot. */
+    other = base;
+    other.tick = 103;
+    assert_int_equal(proto_encode_snapshot(buf, sizeof buf, &cur, &other), PROTO_EINVAL);
+    /* A baseline of tick 0 means a full snapshot. */
+    other = base;
+    other.tick = 0;
+    n = proto_encode_snapshot(buf, sizeof buf, &cur, &other);
+    assert_int_equal(proto_snapshot_baseline(buf, (size_t)n, &bt), 0);
+    assert_int_equal(bt, 0);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Refusals
+ */
+static void test_every_decoder_refuses_every_truncation(void **state)
+{
+    (void)state;
+    sample *sm = calloc(N_SAMPLES, sizeof *sm);
+    assert_non_null(sm);
+    make_samples(sm);
+    for (int i = 0; i < N_SAMPLES; i++) {
+        assert_int_equal(sm[i].decode(sm[i].buf, (size_t)sm[i].len), 0);
+        for (int len = 0; len < sm[i].len; len++) {
+            /* A copy of exactly `len` bytes, so ASan catches any read past it. */
+            uint8_t *copy = malloc(len ? (size_t)len : 1);
+            assert_non_null(copy);
+            memcpy(copy, sm[i].buf, (size_t)len);
+            int rc = sm[i].decode(copy, (size_t)len);
+            if (rc >= 0)
+                print_error("%s truncated to %d of %d bytes decoded\n", sm[i].name, len, sm[i].len);
+            assert_true(rc < 0);
+            free(copy);
+        }
+        assert_true(sm[i].decode(NULL, 0) < 0);
+    }
+    free(sm);
+}
+
+static void test_every_decoder_refuses_a_wrong_magic_a_wrong_type_and_trailing_bytes(void **state)
+{
+    (void)state;
+    sample *sm = calloc(N_SAMPLES, sizeof *sm);
+    assert_non_null(sm);
+    make_samples(sm);
+    for (int i = 0; i < N_SAMPLES; i++) {
+        uint8_t b[BUF + 1];
+        size_t n = (size_t)sm[i].len;
+        memcpy(b, sm[i].buf, n);
+        assert_int_equal(proto_peek_type(b, n), b[1]);
+        b[0] = 'X';
+        assert_int_equal(sm[i].decode(b, n), PROTO_EMAGIC);
+        assert_int_equal(proto_peek_type(b, n), PROTO_EMAGIC);
+        b[0] = PROTO_MAGIC;
+        uint8_t t = b[1];
+        b[1] = (uint8_t)(t == MSG_ACK ? MSG_HELLO : MSG_ACK);
+        assert_int_equal(sm[i].decode(b, n), PROTO_ETYPE);
+        b[1] = 200;
+        assert_int_equal(sm[i].decode(b, n), PROTO_ETYPE);
+        assert_int_equal(proto_peek_type(b, n), PROTO_ETYPE);
+        b[1] = t;
+        b[n] = 0;
+        int rc = sm[i].decode(b, n + 1);
+        if (rc != PROTO_ETRAILING)
+            print_error("%s with a trailing byte: %s\n", sm[i].name, proto_strerror(rc));
+        assert_int_equal(rc, PROTO_ETRAILING);
+    }
+    free(sm);
+}
+
+static void test_out_of_range_counts_and_fields_are_refused(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    int n;
+
+    /* input: ack(1 byte at 2..3, 9000 takes two) n_axes at 4, n_frames at 5 */
+    msg_input in = sample_input(), in2;
+    n = proto_encode_input(buf, sizeof buf, &in);
+    assert_int_equal(buf[4], 3);
+    buf[4] = SIM_MAX_AXES + 1;
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    buf[4] = 3;
+    buf[5] = 0;
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    buf[5] = PROTO_INPUT_REDUNDANCY + 1;
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    in.n_axes = SIM_MAX_AXES + 1;
+    assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
+    in = sample_input();
+    in.frames[0].lever[0] = -32768;
+    assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
+
+    /* session list and roster: n at 2 */
+    msg_session_list sl;
+    sample_session_list(&sl);
+    n = proto_encode_session_list(buf, sizeof buf, &sl);
+    buf[2] = PROTO_MAX_SESSIONS_LISTED + 1;
+    assert_int_equal(proto_decode_session_list(buf, (size_t)n, &sl), PROTO_ERANGE);
+    msg_roster ro;
+    sample_roster(&ro);
+    n = proto_encode_roster(buf, sizeof buf, &ro);
+    buf[2] = PROTO_MAX_ROSTER + 1;
+    assert_int_equal(proto_decode_roster(buf, (size_t)n, &ro), PROTO_ERANGE);
+    sample_roster(&ro);
+    ro.c[1].role = 9;
+    assert_int_equal(proto_encode_roster(buf, sizeof buf, &ro), PROTO_EINVAL);
+
+    /* event type, signal number */
+    msg_event ev = sample_event(), ev2;
+    ev.type = EV__COUNT;
+    assert_int_equal(proto_encode_event(buf, sizeof buf, &ev), PROTO_EINVAL);
+    ev = sample_event();
+    n = proto_encode_event(buf, sizeof buf, &ev);
+    buf[5] = 20; /* seq 17 at 2, tick 4242 at 3..4: type at 5 */
+    assert_int_equal(proto_decode_event(buf, (size_t)n, &ev2), PROTO_ERANGE);
+    msg_signal sg = {.signal = SIG__COUNT};
+    assert_int_equal(proto_encode_signal(buf, sizeof buf, &sg), PROTO_EINVAL);
+    const uint8_t bad_signal[] = {PROTO_MAGIC, MSG_SIGNAL, 99, 0};
+    assert_int_equal(proto_decode_signal(bad_signal, sizeof bad_signal, &sg), PROTO_ERANGE);
+    const uint8_t bad_slowly[] = {PROTO_MAGIC, MSG_SIGNAL, SIG_HOIST, 2};
+    assert_int_equal(proto_decode_signal(bad_slowly, sizeof bad_slowly, &sg), PROTO_ERANGE);
+
+    /* instructor wind: finite, speed 0..100, gust period >= 0; cmd at 2, session at 3 */
+    msg_instructor iw = sample_wind(), iw2;
+    const float bad[][4] = {{NAN, 0, 0, 0}, {101, 0, 0, 0}, {-1, 0, 0, 0},  {10, INFINITY, 0, 0},
+                            {10, 0, 0, -1}, {10, 0, -2, 5}, {10, 0, 0, NAN}};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        n = proto_encode_instructor(buf, sizeof buf, &iw);
+        memcpy(buf + 4, bad[i], sizeof bad[i]); /* little-endian host, as the wire */
+        assert_int_equal(proto_decode_instructor(buf, (size_t)n, &iw2), PROTO_ERANGE);
+        msg_instructor m = iw;
+        memcpy(m.wind, bad[i], sizeof m.wind);
+        assert_int_equal(proto_encode_instructor(buf, sizeof buf, &m), PROTO_EINVAL);
+    }
+    const uint8_t bad_cmd[] = {PROTO_MAGIC, MSG_INSTRUCTOR, 0, 1};
+    assert_int_equal(proto_decode_instructor(bad_cmd, sizeof bad_cmd, &iw2), PROTO_ERANGE);
+    const uint8_t bad_fault[] = {PROTO_MAGIC, MSG_INSTRUCTOR, ICMD_FAULT, 1, 9, 0};
+    assert_int_equal(proto_decode_instructor(bad_fault, sizeof bad_fault, &iw2), PROTO_ERANGE);
+    const uint8_t bad_crane[] = {PROTO_MAGIC, MSG_INSTRUCTOR, ICMD_FAULT, 1, FAULT_LMI_FAIL, 4};
+    assert_int_equal(proto_decode_instructor(bad_crane, sizeof bad_crane, &iw2), PROTO_ERANGE);
+
+    /* welcome: role at 6, crane at 7, tick_hz at 12 */
+    msg_welcome w = sample_welcome(), w2;
+    n = proto_encode_welcome(buf, sizeof buf, &w);
+    buf[6] = 9;
+    assert_int_equal(proto_decode_welcome(buf, (size_t)n, &w2), PROTO_ERANGE);
+    buf[6] = ROLE_OPERATOR;
+    buf[7] = SIM_MAX_CRANES;
+    assert_int_equal(proto_decode_welcome(buf, (size_t)n, &w2), PROTO_ERANGE);
+    buf[7] = 0;
+    buf[12] = buf[13] = 0;
+    assert_int_equal(proto_decode_welcome(buf, (size_t)n, &w2), PROTO_ERANGE);
+    w.dt = NAN;
+    assert_int_equal(proto_encode_welcome(buf, sizeof buf, &w), PROTO_EINVAL);
+    /* A scenario length past the end of the datagram. */
+    w = sample_welcome();
+    n = proto_encode_welcome(buf, sizeof buf, &w);
+    buf[28] = 0x7f;
+    assert_true(proto_decode_welcome(buf, (size_t)n, &w2) < 0);
+
+    /* snapshot counts */
+    proto_writer wr;
+    msg_snapshot out;
+    const struct {
+        unsigned nc, nb, nr, na;
+    } counts[] = {{5, 1, 1, 1}, {1, 9, 1, 1}, {1, 1, 25, 1}, {1, 1, 1, 9}};
+    for (size_t i = 0; i < sizeof counts / sizeof counts[0]; i++) {
+        proto_writer_init(&wr, buf, sizeof buf);
+        proto_write_bits(&wr, PROTO_MAGIC, 8);
+        proto_write_bits(&wr, MSG_SNAPSHOT, 8);
+        proto_write_varint(&wr, 5);
+        proto_write_varint(&wr, 0);
+        proto_write_bits(&wr, counts[i].nc, 3);
+        proto_write_bits(&wr, counts[i].nb, 4);
+        proto_write_bits(&wr, counts[i].nr, 5);
+        for (unsigned c = 0; c < counts[i].nc; c++)
+            proto_write_bits(&wr, counts[i].na, 4);
+        proto_write_bits(&wr, 0, 32); /* nothing changed */
+        proto_write_bits(&wr, 0, 32);
+        assert_int_equal(proto_decode_snapshot(buf, proto_writer_bytes(&wr), NULL, &out),
+                         PROTO_ERANGE);
+    }
+    /* A baseline at or before tick 0. */
+    proto_writer_init(&wr, buf, sizeof buf);
+    proto_write_bits(&wr, PROTO_MAGIC, 8);
+    proto_write_bits(&wr, MSG_SNAPSHOT, 8);
+    proto_write_varint(&wr, 5);
+    proto_write_varint(&wr, 5);
+    uint32_t bt;
+    assert_int_equal(proto_snapshot_baseline(buf, proto_writer_bytes(&wr), &bt), PROTO_ERANGE);
+    /* Values past their ranges in the encoder. */
+    proto_state st;
+    small_state(&st, 5);
+    st.body[0].q3[1] = -32768;
+    assert_int_equal(proto_encode_snapshot(buf, sizeof buf, &st, NULL), PROTO_EINVAL);
+    small_state(&st, 5);
+    st.crane[0].flags = 0x10;
+    assert_int_equal(proto_encode_snapshot(buf, sizeof buf, &st, NULL), PROTO_EINVAL);
+    small_state(&st, 5);
+    st.n_bodies = SIM_MAX_BODIES + 1;
+    assert_int_equal(proto_encode_snapshot(buf, sizeof buf, &st, NULL), PROTO_EINVAL);
+}
+
+static void test_encoders_report_a_buffer_too_small_and_write_nothing_past_it(void **state)
+{
+    (void)state;
+    sample *sm = calloc(N_SAMPLES, sizeof *sm);
+    assert_non_null(sm);
+    make_samples(sm);
+    uint8_t buf[BUF];
+    msg_hello h = sample_hello();
+    for (size_t cap = 0; cap < (size_t)sm[0].len; cap++) {
+        memset(buf, 0xa5, sizeof buf);
+        assert_int_equal(proto_encode_hello(buf, cap, &h), PROTO_ENOSPACE);
+        for (size_t i = cap; i < 64; i++)
+            assert_int_equal(buf[i], 0xa5);
+    }
+    msg_welcome w = sample_welcome();
+    assert_int_equal(proto_encode_welcome(buf, 20, &w), PROTO_ENOSPACE);
+    proto_state st;
+    small_state(&st, 9);
+    int full = proto_encode_snapshot(buf, sizeof buf, &st, NULL);
+    assert_true(full > 0);
+    for (size_t cap = 0; cap < (size_t)full; cap++) {
+        memset(buf, 0xa5, sizeof buf);
+        assert_int_equal(proto_encode_snapshot(buf, cap, &st, NULL), PROTO_ENOSPACE);
+        for (size_t i = cap; i < 256; i++)
+            assert_int_equal(buf[i], 0xa5);
+    }
+    free(sm);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Quantisation
+ */
+static scenario *mixed_scenario(void)
+{
+    scenario *s = calloc(1, sizeof *s);
+    assert_non_null(s);
+    s->n_cranes = 2;
+    const axis_kind kinds[2][5] = {
+        {AXIS_PRISMATIC, AXIS_REVOLUTE, AXIS_PRISMATIC, AXIS_HOIST, AXIS_ROTATOR},
+        {AXIS_REVOLUTE, AXIS_REVOLUTE, AXIS_HOIST, AXIS_HOIST, AXIS_ROTATOR}};
+    for (int c = 0; c < 2; c++) {
+        s->cranes[c].n_axes = 5;
+        for (int a = 0; a < 5; a++)
+            s->cranes[c].axes[a].kind = kinds[c][a];
+    }
+    s->n_bodies = 3;
+    s->n_ropes = 4;
+    return s;
+}
+
+static int is_angle(const scenario *s, int c, int a)
+{
+    axis_kind k = s->cranes[c].axes[a].kind;
+    return k == AXIS_REVOLUTE || k == AXIS_ROTATOR;
+}
+
+/* Per-component quaternion error after renormalising and aligning the sign. */
+static double quat_error(quat a, quat b)
+{
+    double na = sqrt(a.w * a.w + a.x * a.x + a.y * a.y + a.z * a.z);
+    double dot = a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z;
+    double sg = dot < 0 ? -1.0 : 1.0;
+    double e = fabs(a.w / na - sg * b.w);
+    e = fmax(e, fabs(a.x / na - sg * b.x));
+    e = fmax(e, fabs(a.y / na - sg * b.y));
+    return fmax(e, fabs(a.z / na - sg * b.z));
+}
+
+/* Checks a view of the quantised world against the world, within the stated bounds. */
+static void check_view(const scenario *s, const world_state *ws, const proto_view *v,
+                       double *worst_pos, double *worst_ang, double *worst_quat)
+{
+    const double eps = 1e-9;
+    for (int c = 0; c < s->n_cranes; c++)
+        for (int a = 0; a < s->cranes[c].n_axes; a++) {
+            double bound = is_angle(s, c, a) ? 0.5e-4 : 0.5e-3;
+            double e = fabs(v->q[c][a] - ws->crane[c].q[a]);
+            double ed = fabs(v->qd[c][a] - ws->crane[c].qd[a]);
+            if (e > bound + eps || ed > bound + eps)
+                print_error("crane %d axis %d: error %g, rate error %g\n", c, a, e, ed);
+            assert_true(e <= bound + eps && ed <= bound + eps);
+            if (is_angle(s, c, a))
+                *worst_ang = fmax(*worst_ang, e);
+            else
+                *worst_pos = fmax(*worst_pos, e);
+        }
+    for (int b = 0; b < s->n_bodies; b++) {
+        const body_state *bs = &ws->body[b];
+        const double ex[3] = {v->x[b].x - bs->x.x, v->x[b].y - bs->x.y, v->x[b].z - bs->x.z};
+        const double ev[3] = {v->v[b].x - bs->v.x, v->v[b].y - bs->v.y, v->v[b].z - bs->v.z};
+        const double ew[3] = {v->w[b].x - bs->w.x, v->w[b].y - bs->w.y, v->w[b].z - bs->w.z};
+        for (int k = 0; k < 3; k++) {
+            assert_true(fabs(ex[k]) <= 0.5e-3 + eps);
+            assert_true(fabs(ev[k]) <= 0.5e-3 + eps);
+            assert_true(fabs(ew[k]) <= 0.5e-3 + eps);
+            *worst_pos = fmax(*worst_pos, fabs(ex[k]));
+        }
+        double eq = quat_error(bs->q, v->q_body[b]);
+        if (eq > 1e-4)
+            print_error("body %d: quaternion error %g\n", b, eq);
+        assert_true(eq <= 1e-4);
+        *worst_quat = fmax(*worst_quat, eq);
+    }
+    for (int r = 0; r < s->n_ropes; r++) {
+        assert_true(fabs(v->tension_n[r] - ws->rope[r].tension_n) <= 5.0 + 1e-6);
+        assert_true(fabs(v->length0_m[r] - ws->rope[r].length0_m) <= 0.5e-3 + eps);
+    }
+    for (int c = 0; c < s->n_cranes; c++)
+        assert_true(fabs(v->capacity_pct[c] - ws->crane[c].capacity_pct) <= 0.05 + 1e-9 ||
+                    ws->crane[c].capacity_pct > 6553.5);
+}
+
+static void test_quantisation_stays_within_its_stated_bounds(void **state)
+{
+    (void)state;
+    scenario *s = mixed_scenario();
+    world_state *ws = calloc(1, sizeof *ws);
+    proto_state st;
+    proto_view v;
+    assert_non_null(ws);
+    uint64_t seed = 12345;
+    double wp = 0, wa = 0, wq = 0;
+    for (int trial = 0; trial < 2000; trial++) {
+        memset(ws, 0, sizeof *ws);
+        ws->tick = (uint64_t)trial + 1;
+        for (int c = 0; c < 2; c++) {
+            for (int a = 0; a < 5; a++) {
+                ws->crane[c].q[a] = (rng_unit(&seed) - 0.5) * (is_angle(s, c, a) ? 40.0 : 400.0);
+                ws->crane[c].qd[a] = (rng_unit(&seed) - 0.5) * 4.0;
+            }
+            ws->crane[c].capacity_pct = rng_unit(&seed) * 150.0;
+        }
+        for (int b = 0; b < 3; b++) {
+            body_state *bs = &ws->body[b];
+            bs->x = v3((rng_unit(&seed) - 0.5) * 2000, (rng_unit(&seed) - 0.5) * 2000,
+                       rng_unit(&seed) * 300);
+            bs->v = v3(rng_unit(&seed) - 0.5, rng_unit(&seed) - 0.5, rng_unit(&seed) - 0.5);
+            bs->w = v3(rng_unit(&seed) - 0.5, rng_unit(&seed) - 0.5, rng_unit(&seed) - 0.5);
+            quat q = {rng_unit(&seed) - 0.5, rng_unit(&seed) - 0.5, rng_unit(&seed) - 0.5,
+                      rng_unit(&seed) - 0.5};
+            if (trial % 7 == 0) /* near the axes, where the largest component changes */
+                q = (quat){1.0, 1e-3 * (rng_unit(&seed) - 0.5), 0, 0};
+            bs->q = q;
+        }
+        for (int r = 0; r < 4; r++) {
+            ws->rope[r].tension_n = rng_unit(&seed) * 1e6;
+            ws->rope[r].length0_m = rng_unit(&seed) * 200;
+        }
+        ws->wind.speed_mps = rng_unit(&seed) * 50;
+        ws->wind.direction_rad = (rng_unit(&seed) - 0.5) * 20;
+        proto_state_from_world(&st, s, ws, NULL);
+        proto_state_to_view(&st, s, &v);
+        check_view(s, ws, &v, &wp, &wa, &wq);
+        assert_true(fabs(v.wind_mps - ws->wind.speed_mps) <= 0.05 + 1e-9);
+        double dd = remainder(v.wind_dir_rad - ws->wind.direction_rad, 2 * M_PI);
+        assert_true(fabs(dd) <= 0.005 * M_PI / 180 + 1e-9);
+    }
+    printf("worst errors over 2000 random states: position %.3g m, angle %.3g rad, "
+           "quaternion component %.3g\n",
+           wp, wa, wq);
+    free(ws);
+    free(s);
+}
+
+static void test_huge_and_non_finite_values_saturate(void **state)
+{
+    (void)state;
+    scenario *s = mixed_scenario();
+    world_state *ws = calloc(1, sizeof *ws);
+    assert_non_null(ws);
+    proto_state st;
+    ws->crane[0].q[0] = 1e300;  /* prismatic */
+    ws->crane[0].q[1] = -1e300; /* revolute */
+    ws->crane[0].qd[0] = NAN;
+    ws->crane[0].capacity_pct = -5;
+    ws->crane[1].capacity_pct = 1e9;
+    ws->body[0].x = v3(1e12, -1e12, INFINITY);
+    ws->body[0].q = (quat){0, 0, 0, 0};
+    ws->body[1].q = (quat){NAN, 0, 0, 0};
+    ws->body[2].q = (quat){-0.1, 0.2, -0.9, 0.3};
+    ws->rope[0].tension_n = 1e20;
+    ws->wind.speed_mps = 1e6;
+    ws->wind.direction_rad = NAN;
+    const uint32_t extra[SIM_MAX_CRANES] = {PROTO_CF_NO_OPERATOR, 0xffffffffu, 0, 0};
+    proto_state_from_world(&st, s, ws, extra);
+    assert_int_equal(st.crane[0].q[0], INT32_MAX);
+    assert_int_equal(st.crane[0].q[1], INT32_MIN);
+    assert_int_equal(st.crane[0].qd[0], 0);
+    assert_int_equal(st.crane[0].capacity_dpct, 0);
+    assert_int_equal(st.crane[1].capacity_dpct, UINT16_MAX);
+    assert_int_equal(st.crane[0].flags, PROTO_CF_NO_OPERATOR);
+    assert_int_equal(st.crane[1].flags, 0xf);
+    assert_int_equal(st.body[0].x[0], INT32_MAX);
+    assert_int_equal(st.body[0].x[1], INT32_MIN);
+    assert_int_equal(st.body[0].x[2], INT32_MAX);
+    assert_int_equal(st.body[0].q_big, 0); /* degenerate quaternion: identity */
+    assert_int_equal(st.body[0].q3[0], 0);
+    assert_int_equal(st.body[1].q_big, 0);
+    assert_int_equal(st.body[2].q_big, 2); /* y is the largest; sign flipped so it is positive */
+    assert_true(st.body[2].q3[0] > 0);     /* -w * -1 */
+    assert_int_equal(st.rope[0].tension, INT32_MAX);
+    assert_int_equal(st.wind_dmps, INT16_MAX);
+    assert_int_equal(st.wind_dir_cdeg, 0);
+    /* Whatever from_world makes, the encoder takes. */
+    uint8_t buf[PROTO_MAX_SNAPSHOT];
+    assert_true(proto_encode_snapshot(buf, sizeof buf, &st, NULL) > 0);
+    free(ws);
+    free(s);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Deltas, real worlds, sizes
+ */
+static void test_a_delta_decodes_to_the_same_state_as_a_full_snapshot(void **state)
+{
+    (void)state;
+    uint64_t seed = 99;
+    uint8_t buf[PROTO_MAX_SNAPSHOT];
+    proto_state base, cur;
+    msg_snapshot full, delta;
+    for (int trial = 0; trial < 500; trial++) {
+        max_state(&base, &seed, 0, 1000);
+        base.n_cranes = (uint8_t)(rng_next(&seed) % (SIM_MAX_CRANES + 1));
+        base.n_bodies = (uint8_t)(rng_next(&seed) % (SIM_MAX_BODIES + 1));
+        base.n_ropes = (uint8_t)(rng_next(&seed) % (SIM_MAX_ROPES + 1));
+        for (int c = 0; c < base.n_cranes; c++)
+            base.n_axes[c] = (uint8_t)(rng_next(&seed) % (SIM_MAX_AXES + 1));
+        cur = base;
+        cur.tick = 1000 + 1 + (uint32_t)(rng_next(&seed) % 100);
+        /* Change a few values by small and large amounts. */
+        int changes = (int)(rng_next(&seed) % 12);
+        for (int k = 0; k < changes; k++) {
+            int32_t d = (int32_t)(rng_next(&seed) % 2 ? (int)(rng_next(&seed) % 200) - 100
+                                                      : rng_i32(&seed));
+            switch (rng_next(&seed) % 5) {
+            case 0:
+                if (cur.n_cranes)
+                    cur.crane[0].q[0] = (int32_t)((uint32_t)cur.crane[0].q[0] + (uint32_t)d);
+                break;
+            case 1:
+                if (cur.n_bodies)
+                    cur.body[cur.n_bodies - 1].x[1] =
+                        (int32_t)((uint32_t)cur.body[cur.n_bodies - 1].x[1] + (uint32_t)d);
+                break;
+            case 2:
+                if (cur.n_bodies)
+                    cur.body[0].q_big = (uint8_t)((cur.body[0].q_big + 1) & 3);
+                break;
+            case 3:
+                if (cur.n_ropes)
+                    cur.rope[cur.n_ropes - 1].tension = d;
+                break;
+            default:
+                cur.paused = (uint8_t)!cur.paused;
+                cur.wind_dmps = (int16_t)d;
+                break;
+            }
+        }
+        int nf = proto_encode_snapshot(buf, sizeof buf, &cur, NULL);
+        assert_true(nf > 0);
+        assert_int_equal(proto_decode_snapshot(buf, (size_t)nf, NULL, &full), 0);
+        int nd = proto_encode_snapshot(buf, sizeof buf, &cur, &base);
+        assert_true(nd > 0);
+        assert_int_equal(proto_decode_snapshot(buf, (size_t)nd, &base, &delta), 0);
+        assert_states_equal(&full.state, &delta.state);
+        assert_states_equal(&full.state, &cur);
+    }
+}
+
+/* Steps a real scenario with moving levers and checks that every quantised state survives
+ * a full and a delta snapshot exactly, and that its view is within the stated bounds. */
+static void run_real_world(const char *path, int steps, int *full_max, double *delta_mean)
+{
+    scenario *s = load_scenario(path);
+    world *w = world_create(s);
+    assert_non_null(w);
+    world_inputs in;
+    memset(&in, 0, sizeof in);
+    proto_state prev, cur;
+    proto_view v;
+    msg_snapshot out;
+    uint8_t buf[PROTO_MAX_SNAPSHOT];
+    int have_prev = 0, n_delta = 0;
+    long delta_sum = 0;
+    double wp = 0, wa = 0, wq = 0;
+    *full_max = 0;
+    for (int i = 1; i <= steps; i++) {
+        double t = i * s->dt;
+        for (int c = 0; c < s->n_cranes; c++)
+            for (int a = 0; a < s->cranes[c].n_axes; a++)
+                in.crane[c].lever[a] = 0.8 * sin(0.7 * t + a + 2 * c);
+        world_step(w, &in, s->dt);
+        if (i % 2)
+            continue;
+        const world_state *ws = world_get_state(w);
+        proto_state_from_world(&cur, s, ws, NULL);
+        int nf = proto_encode_snapshot(buf, sizeof buf, &cur, NULL);
+        assert_true(nf > 0);
+        *full_max = nf > *full_max ? nf : *full_max;
+        assert_int_equal(proto_decode_snapshot(buf, (size_t)nf, NULL, &out), 0);
+        assert_states_equal(&out.state, &cur);
+        if (have_prev) {
+            int nd = proto_encode_snapshot(buf, sizeof buf, &cur, &prev);
+            assert_true(nd > 0 && nd <= nf);
+            assert_int_equal(proto_decode_snapshot(buf, (size_t)nd, &prev, &out), 0);
+            assert_states_equal(&out.state, &cur);
+            delta_sum += nd;
+            n_delta++;
+        }
+        proto_state_to_view(&out.state, s, &v);
+        check_view(s, ws, &v, &wp, &wa, &wq);
+        prev = cur;
+        have_prev = 1;
+    }
+    *delta_mean = n_delta ? (double)delta_sum / n_delta : 0;
+    printf("%s: %d cranes, %d bodies, %d ropes; full snapshot up to %d bytes, delta (60 Hz) "
+           "mean %.1f bytes; worst error position %.3g m, angle %.3g rad, quaternion %.3g\n",
+           path, s->n_cranes, s->n_bodies, s->n_ropes, *full_max, *delta_mean, wp, wa, wq);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_states_of_real_worlds_encode_and_decode_exactly(void **state)
+{
+    (void)state;
+    int fmax;
+    double dmean;
+    run_real_world("scenarios/s1-tandem-beam.json", 600, &fmax, &dmean);
+    assert_true(fmax <= PROTO_MAX_SNAPSHOT);
+    run_real_world("scenarios/s4-lr1600-capacity.json", 600, &fmax, &dmean);
+    assert_true(fmax <= PROTO_MAX_SNAPSHOT);
+}
+
+static void test_the_largest_state_fits_in_1200_bytes(void **state)
+{
+    (void)state;
+    uint64_t seed = 7;
+    /* 1200 bytes of room plus a guard band that must stay untouched. */
+    uint8_t buf[PROTO_MAX_SNAPSHOT + 256];
+    proto_state a, b;
+    msg_snapshot out;
+    int worst_full = 0, worst_delta = 0;
+    for (int trial = 0; trial < 300; trial++) {
+        int ea = trial == 0 ? 1 : trial == 1 ? -1 : 0;
+        max_state(&a, &seed, ea, 1000);
+        memset(buf, 0xa5, sizeof buf);
+        int n = proto_encode_snapshot(buf, sizeof buf, &a, NULL);
+        assert_true(n > 0 && n <= PROTO_MAX_SNAPSHOT);
+        for (size_t i = PROTO_MAX_SNAPSHOT; i < sizeof buf; i++)
+            assert_int_equal(buf[i], 0xa5);
+        assert_int_equal(proto_decode_snapshot(buf, (size_t)n, NULL, &out), 0);
+        assert_states_equal(&out.state, &a);
+        worst_full = n > worst_full ? n : worst_full;
+
+        /* Adversarial delta: every value jumps from one extreme to the other (or random). */
+        max_state(&b, &seed, trial == 0 ? -1 : trial == 1 ? 1 : 0, UINT32_MAX);
+        b.paused = 0;
+        memset(buf, 0xa5, sizeof buf);
+        n = proto_encode_snapshot(buf, sizeof buf, &b, &a);
+        assert_true(n == PROTO_ENOSPACE || (n > 0 && n <= PROTO_MAX_SNAPSHOT));
+        for (size_t i = PROTO_MAX_SNAPSHOT; i < sizeof buf; i++)
+            assert_int_equal(buf[i], 0xa5);
+        if (n > 0) {
+            assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &a, &out), 0);
+            assert_states_equal(&out.state, &b);
+            worst_delta = n > worst_delta ? n : worst_delta;
+        }
+    }
+    printf("largest state (%d cranes x %d axes, %d bodies, %d ropes): full snapshot at most %d "
+           "bytes, adversarial delta at most %d bytes (limit %d)\n",
+           SIM_MAX_CRANES, SIM_MAX_AXES, SIM_MAX_BODIES, SIM_MAX_ROPES, worst_full, worst_delta,
+           PROTO_MAX_SNAPSHOT);
+    /* The analytic worst case in snapshot.c and docs/protocol.md. */
+    assert_true(worst_full <= 1067 && worst_delta <= 1067);
+
+    /* A delta that does not fit a smaller buffer is refused, nothing written past it. */
+    max_state(&a, &seed, 1, 1000);
+    max_state(&b, &seed, -1, 2000);
+    memset(buf, 0xa5, sizeof buf);
+    assert_int_equal(proto_encode_snapshot(buf, 600, &b, &a), PROTO_ENOSPACE);
+    for (size_t i = 600; i < sizeof buf; i++)
+        assert_int_equal(buf[i], 0xa5);
+}
+
+static void test_typical_snapshot_sizes_are_small(void **state)
+{
+    (void)state;
+    scenario *s = load_scenario("scenarios/s0-tower-lift.json");
+    world *w = world_create(s);
+    assert_non_null(w);
+    world_inputs in;
+    memset(&in, 0, sizeof in);
+    uint8_t buf[PROTO_MAX_SNAPSHOT];
+    proto_state ring[8], cur;
+    int k = 0;
+    /* Settle, then measure idle deltas. */
+    for (int i = 0; i < 240; i++)
+        world_step(w, &in, s->dt);
+    proto_state_from_world(&ring[0], s, world_get_state(w), NULL);
+    int full = proto_encode_snapshot(buf, sizeof buf, &ring[0], NULL);
+    for (int i = 0; i < 2; i++)
+        world_step(w, &in, s->dt);
+    proto_state_from_world(&cur, s, world_get_state(w), NULL);
+    int idle = proto_encode_snapshot(buf, sizeof buf, &cur, &ring[0]);
+
+    /* Hoist the load off the truck while slewing and trolleying out, at 60 Hz (two steps a
+     * tick) for 8 s: every body and rope moves. */
+    long sum1 = 0, sum6 = 0;
+    int n1 = 0, n6 = 0, max1 = 0, max6 = 0;
+    const double lever[3] = {0.6, 0.5, -1.0}; /* slew, trolley, hoist up */
+    for (int tick = 1; tick <= 480; tick++) {
+        for (int a = 0; a < s->cranes[0].n_axes && a < 3; a++)
+            in.crane[0].lever[a] = lever[a];
+        for (int i = 0; i < 2; i++)
+            world_step(w, &in, s->dt);
+        proto_state_from_world(&cur, s, world_get_state(w), NULL);
+        if (tick > 60) { /* after the ramps, at speed */
+            int d1 = proto_encode_snapshot(buf, sizeof buf, &cur, &ring[(k + 7) % 8]);
+            int d6 = proto_encode_snapshot(buf, sizeof buf, &cur, &ring[(k + 2) % 8]);
+            assert_true(d1 > 0 && d6 > 0);
+            sum1 += d1;
+            sum6 += d6;
+            n1++;
+            n6++;
+            max1 = d1 > max1 ? d1 : max1;
+            max6 = d6 > max6 ? d6 : max6;
+        }
+        ring[k] = cur;
+        k = (k + 1) % 8;
+    }
+    int moving_full = proto_encode_snapshot(buf, sizeof buf, &cur, NULL);
+    printf("s0 sizes: full snapshot %d bytes at rest, %d moving; idle delta %d bytes; moving "
+           "delta against the previous tick mean %.1f (max %d) bytes, against a 6-tick-old "
+           "baseline mean %.1f (max %d) bytes\n",
+           full, moving_full, idle, (double)sum1 / n1, max1, (double)sum6 / n6, max6);
+    assert_true(idle > 0 && idle <= 12);
+    assert_true((double)sum1 / n1 <= 90.0);
+    world_destroy(w);
+    free(s);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Names
+ */
+static void test_names_of_errors_roles_and_events(void **state)
+{
+    (void)state;
+    assert_string_equal(proto_strerror(PROTO_ETRAILING), "trailing bytes after message");
+    assert_string_equal(proto_strerror(-99), "unknown error");
+    assert_string_equal(proto_role_name(ROLE_OPERATOR), "operator");
+    assert_string_equal(proto_role_name(ROLE_SIGNAL), "signal");
+    assert_string_equal(proto_role_name(ROLE_INSTRUCTOR), "instructor");
+    assert_string_equal(proto_role_name(ROLE_OBSERVER), "observer");
+    assert_string_equal(proto_role_name(ROLE_NONE), "none");
+    assert_string_equal(proto_event_name(EV_COLLISION), "collision");
+    assert_string_equal(proto_event_name(EV_OVERLOAD_CUTOUT), "overload_cutout");
+    const char *names[] = {"signal", "role_joined",   "role_left", "operator_lost",
+                           "paused", "resumed",       "reset",     "wind_set",
+                           "fault",  "session_ended", "deadman"};
+    for (int i = 0; i <= PEV_DEADMAN - PEV_SIGNAL; i++)
+        assert_string_equal(proto_event_name(PEV_SIGNAL + i), names[i]);
+    assert_string_equal(proto_event_name(EV__COUNT), "unknown");
+    assert_string_equal(proto_event_name(PEV_DEADMAN + 1), "unknown");
+    assert_string_equal(proto_event_name(-1), "unknown");
+    const uint8_t one[] = {PROTO_MAGIC};
+    assert_int_equal(proto_peek_type(one, 1), PROTO_ETRUNC);
+    assert_int_equal(proto_peek_type(NULL, 0), PROTO_ETRUNC);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_bits_fill_each_byte_from_its_least_significant_bit),
+        cmocka_unit_test(test_varints_match_the_worked_example_in_the_docs),
+        cmocka_unit_test(test_a_varint_longer_than_ten_bytes_is_out_of_range),
+        cmocka_unit_test(test_the_sticky_error_stops_every_later_read_and_write),
+        cmocka_unit_test(test_strings_are_length_limited_and_never_overrun_the_output),
+        cmocka_unit_test(test_hello_welcome_and_reject_round_trip),
+        cmocka_unit_test(test_input_and_ack_round_trip),
+        cmocka_unit_test(test_events_signals_and_instructor_commands_round_trip),
+        cmocka_unit_test(test_session_list_and_roster_round_trip),
+        cmocka_unit_test(test_snapshots_round_trip_full_and_delta),
+        cmocka_unit_test(test_every_decoder_refuses_every_truncation),
+        cmocka_unit_test(test_every_decoder_refuses_a_wrong_magic_a_wrong_type_and_trailing_bytes),
+        cmocka_unit_test(test_out_of_range_counts_and_fields_are_refused),
+        cmocka_unit_test(test_encoders_report_a_buffer_too_small_and_write_nothing_past_it),
+        cmocka_unit_test(test_quantisation_stays_within_its_stated_bounds),
+        cmocka_unit_test(test_huge_and_non_finite_values_saturate),
+        cmocka_unit_test(test_a_delta_decodes_to_the_same_state_as_a_full_snapshot),
+        cmocka_unit_test(test_states_of_real_worlds_encode_and_decode_exactly),
+        cmocka_unit_test(test_the_largest_state_fits_in_1200_bytes),
+        cmocka_unit_test(test_typical_snapshot_sizes_are_small),
+        cmocka_unit_test(test_names_of_errors_roles_and_events),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,941 @@
+/*
+ * test_server.c: the server's logic without sockets. The server runs on a fake transport
+ * that records what it would send, with times passed in, so handshakes, authority,
+ * deadmen, snapshots and events are checked message by message. The pieces below the
+ * server (join-code specs, the flood filter's buckets, input staleness) are tested on
+ * their own first.
+ */
+#include "server_local.h"
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#define SCENARIO CRANE_SOURCE_DIR "/scenarios/s0-tower-lift.json"
+#define TANDEM CRANE_SOURCE_DIR "/scenarios/s1-tandem-beam.json"
+#define CODES "operator:TC1=1111,signal=2222,instructor=3333,observer=4444"
+
+/* ------------------------------------------------------------------------------------------
+ * Fake transport: every message sent, per slot, in order.
+ */
+#define FAKE_SLOTS 16
+#define FAKE_MSGS 4096
+
+typedef struct {
+    int slot, channel;
+    size_t len;
+    uint8_t *data;
+} fake_msg;
+
+typedef struct {
+    int n;
+    fake_msg m[FAKE_MSGS];
+    int disconnected[FAKE_SLOTS];
+} fake_net;
+
+static int fake_send(void *ctx, int slot, int channel, const uint8_t *buf, size_t len)
+{
+    fake_net *f = ctx;
+    if (f->n >= FAKE_MSGS)
+        return -1;
+    fake_msg *m = &f->m[f->n++];
+    m->slot = slot;
+    m->channel = channel;
+    m->len = len;
+    m->data = malloc(len);
+    memcpy(m->data, buf, len);
+    return 0;
+}
+
+static void fake_disconnect(void *ctx, int slot)
+{
+    fake_net *f = ctx;
+    f->disconnected[slot]++;
+}
+
+static uint32_t fake_rtt(void *ctx, int slot)
+{
+    (void)ctx;
+    (void)slot;
+    return 1;
+}
+
+static void fake_clear(fake_net *f)
+{
+    for (int i = 0; i < f->n; i++)
+        free(f->m[i].data);
+    f->n = 0;
+}
+
+typedef struct {
+    fake_net net;
+    sv_server *srv;
+    uint64_t now;
+} fixture;
+
+static fixture *make_fixture(const char *scenario_path, const char *codes)
+{
+    fixture *fx = calloc(1, sizeof *fx);
+    sv_config cfg;
+    sv_config_defaults(&cfg);
+    cfg.scenarios[cfg.n_scenarios++] = scenario_path;
+    cfg.codes = codes;
+    cfg.max_clients = FAKE_SLOTS;
+    sv_transport tr = {
+        .ctx = &fx->net, .send = fake_send, .disconnect = fake_disconnect, .rtt_ms = fake_rtt};
+    char err[512];
+    int ec;
+    fx->srv = sv_server_create(&cfg, &tr, err, sizeof err, &ec);
+    if (!fx->srv)
+        fail_msg("sv_server_create: %s", err);
+    fx->now = 1000;
+    return fx;
+}
+
+static int setup(void **state)
+{
+    *state = make_fixture(SCENARIO, CODES);
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    fixture *fx = *state;
+    fake_clear(&fx->net);
+    sv_server_destroy(fx->srv);
+    free(fx);
+    return 0;
+}
+
+static void send_hello(fixture *fx, int slot, uint16_t version, const char *code, const char *name)
+{
+    msg_hello h = {.version = version};
+    snprintf(h.code, sizeof h.code, "%s", code);
+    snprintf(h.name, sizeof h.name, "%s", name);
+    uint8_t buf[128];
+    int n = proto_encode_hello(buf, sizeof buf, &h);
+    assert_true(n > 0);
+    sv_server_on_receive(fx->srv, slot, PROTO_CH_CONTROL, buf, (size_t)n, fx->now);
+}
+
+static void join(fixture *fx, int slot, const char *code, const char *name)
+{
+    char addr[32];
+    snprintf(addr, sizeof addr, "127.0.0.1:%d", 40000 + slot);
+    sv_server_on_connect(fx->srv, slot, addr, fx->now);
+    send_hello(fx, slot, PROTO_VERSION, code, name);
+}
+
+/* Index of the first message of `type` to `slot` from message `from` on, or -1. */
+static int find_msg(const fixture *fx, int slot, int type, int from)
+{
+    for (int i = from; i < fx->net.n; i++)
+        if (fx->net.m[i].slot == slot &&
+            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) == type)
+            return i;
+    return -1;
+}
+
+static int count_msgs(const fixture *fx, int slot, int type)
+{
+    int n = 0;
+    for (int i = 0; i < fx->net.n; i++)
+        if (fx->net.m[i].slot == slot &&
+            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) == type)
+            n++;
+    return n;
+}
+
+static msg_reject last_reject(const fixture *fx, int slot)
+{
+    msg_reject r;
+    memset(&r, 0, sizeof r);
+    for (int i = fx->net.n - 1; i >= 0; i--)
+        if (fx->net.m[i].slot == slot &&
+            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) == MSG_REJECT) {
+            assert_int_equal(proto_decode_reject(fx->net.m[i].data, fx->net.m[i].len, &r), 0);
+            return r;
+        }
+    fail_msg("no reject sent to slot %d", slot);
+    return r;
+}
+
+/* Number of events of `type` sent to slot (and the last one in *out). */
+static int count_events(const fixture *fx, int slot, int type, msg_event *out)
+{
+    int n = 0;
+    for (int i = 0; i < fx->net.n; i++) {
+        const fake_msg *m = &fx->net.m[i];
+        if (m->slot != slot || proto_peek_type(m->data, m->len) != MSG_EVENT)
+            continue;
+        msg_event ev;
+        assert_int_equal(proto_decode_event(m->data, m->len, &ev), 0);
+        if (ev.type == type) {
+            n++;
+            if (out)
+                *out = ev;
+        }
+    }
+    return n;
+}
+
+static void tick(fixture *fx, int n)
+{
+    for (int i = 0; i < n; i++) {
+        fx->now += 16;
+        sv_server_tick(fx->srv, fx->now);
+    }
+}
+
+static void send_input(fixture *fx, int slot, uint32_t seq, double hoist, uint32_t ack)
+{
+    msg_input m;
+    memset(&m, 0, sizeof m);
+    m.ack_tick = ack;
+    m.n_axes = (uint8_t)fx->srv->sessions[0]->sc->cranes[0].n_axes;
+    m.n_frames = 1;
+    m.frames[0].seq = seq;
+    int h = fx->srv->sessions[0]->crane[0].hoist_axis;
+    m.frames[0].lever[h] = (int16_t)(hoist * 32767);
+    uint8_t buf[PROTO_MAX_CLIENT_MSG];
+    int n = proto_encode_input(buf, sizeof buf, &m);
+    assert_true(n > 0);
+    sv_server_on_receive(fx->srv, slot, PROTO_CH_STATE, buf, (size_t)n, fx->now);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Join codes
+ */
+static void codes_spec_with_every_role_parses(void **state)
+{
+    (void)state;
+    sv_code_spec cs[8];
+    int n;
+    char err[256];
+    assert_int_equal(sv_codes_parse(CODES, cs, 8, &n, err, sizeof err), 0);
+    assert_int_equal(n, 4);
+    assert_int_equal(cs[0].role, ROLE_OPERATOR);
+    assert_string_equal(cs[0].crane, "TC1");
+    assert_string_equal(cs[0].code, "1111");
+    assert_int_equal(cs[3].role, ROLE_OBSERVER);
+    assert_string_equal(cs[3].code, "4444");
+}
+
+static void codes_spec_errors_name_the_item(void **state)
+{
+    (void)state;
+    sv_code_spec cs[8];
+    int n;
+    char err[256];
+    assert_int_equal(sv_codes_parse("pilot=1234", cs, 8, &n, err, sizeof err), SV_ECODES);
+    assert_non_null(strstr(err, "unknown role 'pilot'"));
+    assert_int_equal(sv_codes_parse("signal=1234,observer=1234", cs, 8, &n, err, sizeof err),
+                     SV_ECODES);
+    assert_non_null(strstr(err, "given twice"));
+    assert_int_equal(sv_codes_parse("signal=1234,signal=5678", cs, 8, &n, err, sizeof err),
+                     SV_ECODES);
+    assert_int_equal(sv_codes_parse("signal=12 4", cs, 8, &n, err, sizeof err), SV_ECODES);
+    assert_int_equal(sv_codes_parse("signal=12", cs, 8, &n, err, sizeof err), SV_ECODES);
+    assert_int_equal(sv_codes_parse("signal:TC1=1234", cs, 8, &n, err, sizeof err), SV_ECODES);
+    assert_int_equal(sv_codes_parse("operator", cs, 8, &n, err, sizeof err), SV_ECODES);
+    assert_int_equal(sv_codes_parse("", cs, 8, &n, err, sizeof err), SV_ECODES);
+}
+
+static void random_codes_are_six_digits(void **state)
+{
+    (void)state;
+    for (int i = 0; i < 100; i++) {
+        char c[PROTO_CODE_LEN + 1];
+        assert_int_equal(sv_codes_random(c), 0);
+        assert_int_equal(strlen(c), 6);
+        for (int k = 0; k < 6; k++)
+            assert_true(c[k] >= '0' && c[k] <= '9');
+    }
+}
+
+static void every_seat_gets_a_unique_code(void **state)
+{
+    fixture *fx = make_fixture(TANDEM, "operator:A=1111");
+    const sv_session *s = fx->srv->sessions[0];
+    assert_int_equal(s->n_seats, 5); /* two operators, signal, instructor, observer */
+    assert_string_equal(s->seats[0].code, "1111");
+    for (int i = 0; i < s->n_seats; i++)
+        for (int k = i + 1; k < s->n_seats; k++)
+            assert_string_not_equal(s->seats[i].code, s->seats[k].code);
+    *state = fx;
+    teardown(state);
+}
+
+static void operator_code_without_crane_is_refused_for_two_cranes(void **state)
+{
+    (void)state;
+    sv_config cfg;
+    sv_config_defaults(&cfg);
+    cfg.scenarios[cfg.n_scenarios++] = TANDEM;
+    cfg.codes = "operator=1111";
+    char err[512];
+    int ec;
+    assert_null(sv_server_create(&cfg, NULL, err, sizeof err, &ec));
+    assert_int_equal(ec, SV_EXIT_USAGE);
+    assert_non_null(strstr(err, "name the crane"));
+    cfg.codes = "operator:Z=1111";
+    assert_null(sv_server_create(&cfg, NULL, err, sizeof err, &ec));
+    assert_non_null(strstr(err, "no crane 'Z'"));
+}
+
+static void bad_scenario_names_the_file(void **state)
+{
+    (void)state;
+    sv_config cfg;
+    sv_config_defaults(&cfg);
+    cfg.scenarios[cfg.n_scenarios++] = "no-such-file.json";
+    char err[512];
+    int ec;
+    assert_null(sv_server_create(&cfg, NULL, err, sizeof err, &ec));
+    assert_int_equal(ec, SV_EXIT_USAGE);
+    assert_non_null(strstr(err, "no-such-file.json"));
+}
+
+static void command_line_defaults_and_errors(void **state)
+{
+    (void)state;
+    sv_config cfg;
+    char err[256];
+    sv_config_defaults(&cfg);
+    assert_int_equal(cfg.port, 7771);
+    char *ok[] = {"crane-server", "--port", "0",  "--scenario", "a.json",     "--scenario",
+                  "b.json",       "--tick", "30", "--codes",    "signal=2222"};
+    assert_int_equal(sv_args_parse(&cfg, 11, ok, stdout, err, sizeof err), 0);
+    assert_int_equal(cfg.port, 0);
+    assert_int_equal(cfg.n_scenarios, 2);
+    assert_true(cfg.tick_hz == 30);
+    sv_config_defaults(&cfg);
+    char *bad_port[] = {"crane-server", "--port", "70000"};
+    assert_int_equal(sv_args_parse(&cfg, 3, bad_port, stdout, err, sizeof err), -1);
+    assert_non_null(strstr(err, "--port"));
+    char *missing[] = {"crane-server", "--tick"};
+    assert_int_equal(sv_args_parse(&cfg, 2, missing, stdout, err, sizeof err), -1);
+    char *unknown[] = {"crane-server", "--frobnicate"};
+    assert_int_equal(sv_args_parse(&cfg, 2, unknown, stdout, err, sizeof err), -1);
+    char *codes[] = {"crane-server", "--codes", "boss=1234"};
+    assert_int_equal(sv_args_parse(&cfg, 3, codes, stdout, err, sizeof err), -1);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Flood filter
+ */
+static void bucket_passes_the_burst_then_the_rate(void **state)
+{
+    (void)state;
+    sv_limiter *l = malloc(sizeof *l);
+    sv_limiter_init(l, 200, 400);
+    int passed = 0;
+    for (int i = 0; i < 1000; i++)
+        passed += sv_limiter_allow(l, 42, 5000);
+    assert_int_equal(passed, 400);
+    /* 100 ms later: 20 more tokens. */
+    passed = 0;
+    for (int i = 0; i < 100; i++)
+        passed += sv_limiter_allow(l, 42, 5100);
+    assert_int_equal(passed, 20);
+    /* Another source is not affected. */
+    assert_true(sv_limiter_allow(l, 43, 5100));
+    free(l);
+}
+
+static void flood_from_many_sources_leaves_a_steady_client_alone(void **state)
+{
+    (void)state;
+    sv_limiter *l = malloc(sizeof *l);
+    sv_limiter_init(l, 200, 400);
+    uint64_t client = 0x7f000001ull << 16 | 5555;
+    int client_dropped = 0;
+    uint64_t key = 1;
+    for (uint64_t t = 0; t < 5000; t++) {
+        /* 100 spoofed sources per ms, each new, and the client at 120 datagrams/s. */
+        for (int k = 0; k < 100; k++)
+            sv_limiter_allow(l, key++, t);
+        if (t % 8 == 0)
+            client_dropped += !sv_limiter_allow(l, client, t);
+    }
+    assert_int_equal(client_dropped, 0);
+    /* One source flooding alone is cut to its rate. */
+    uint64_t flooder = 99;
+    int passed = 0;
+    for (uint64_t t = 10000; t < 11000; t++)
+        for (int k = 0; k < 20; k++)
+            passed += sv_limiter_allow(l, flooder, t);
+    assert_true(passed <= 400 + 200 + 1);
+    assert_true(l->dropped > 0);
+    free(l);
+}
+
+static void zero_rate_passes_everything(void **state)
+{
+    (void)state;
+    sv_limiter *l = malloc(sizeof *l);
+    sv_limiter_init(l, 0, 0);
+    for (int i = 0; i < 10000; i++)
+        assert_true(sv_limiter_allow(l, 1, 0));
+    free(l);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Operator input and deadman, on a crane control alone
+ */
+static crane_def two_axis_crane(void)
+{
+    crane_def cd;
+    memset(&cd, 0, sizeof cd);
+    cd.n_axes = 2;
+    cd.axes[0].kind = AXIS_REVOLUTE;
+    cd.axes[1].kind = AXIS_HOIST;
+    return cd;
+}
+
+static msg_input frames(int n, const uint32_t *seqs, const int16_t *hoist)
+{
+    msg_input m;
+    memset(&m, 0, sizeof m);
+    m.n_axes = 2;
+    m.n_frames = (uint8_t)n;
+    for (int i = 0; i < n; i++) {
+        m.frames[i].seq = seqs[i];
+        m.frames[i].lever[1] = hoist[i];
+    }
+    return m;
+}
+
+static void newest_frame_sets_the_levers_and_old_ones_are_stale(void **state)
+{
+    (void)state;
+    crane_def cd = two_axis_crane();
+    sv_crane_ctl c;
+    sv_input_init(&c, &cd);
+    sv_input_operator_joined(&c, 3, 0);
+    sv_input_result r;
+    msg_input m = frames(3, (uint32_t[]){12, 11, 10}, (int16_t[]){32767, 100, 200});
+    assert_int_equal(sv_input_apply(&c, &m, 10, &r), 0);
+    assert_int_equal(r.applied, 3);
+    assert_true(c.lever[1] == 1.0);
+    assert_int_equal(c.last_seq, 12);
+    /* The same message again: everything stale, nothing changes. */
+    m.frames[0].lever[1] = -32767;
+    assert_int_equal(sv_input_apply(&c, &m, 20, &r), 0);
+    assert_int_equal(r.applied, 0);
+    assert_int_equal(r.stale, 3);
+    assert_true(c.lever[1] == 1.0);
+    /* A later message whose redundant frames overlap: only 13 and 14 are new. */
+    m = frames(3, (uint32_t[]){14, 13, 12}, (int16_t[]){-16384, 0, 0});
+    assert_int_equal(sv_input_apply(&c, &m, 30, &r), 0);
+    assert_int_equal(r.applied, 2);
+    assert_int_equal(r.stale, 1);
+    assert_true(c.lever[1] < -0.49 && c.lever[1] > -0.51);
+    /* An older message arriving late changes nothing. */
+    m = frames(1, (uint32_t[]){9}, (int16_t[]){32767});
+    assert_int_equal(sv_input_apply(&c, &m, 40, &r), 0);
+    assert_int_equal(r.stale, 1);
+    assert_true(c.lever[1] < 0);
+}
+
+static void sequence_numbers_wrap(void **state)
+{
+    (void)state;
+    crane_def cd = two_axis_crane();
+    sv_crane_ctl c;
+    sv_input_init(&c, &cd);
+    sv_input_operator_joined(&c, 0, 0);
+    sv_input_result r;
+    msg_input m = frames(1, (uint32_t[]){0xfffffffeu}, (int16_t[]){1});
+    sv_input_apply(&c, &m, 0, &r);
+    m = frames(1, (uint32_t[]){1}, (int16_t[]){2});
+    sv_input_apply(&c, &m, 0, &r);
+    assert_int_equal(r.applied, 1);
+    assert_int_equal(c.last_seq, 1);
+}
+
+static void invalid_levers_and_axis_counts_are_refused(void **state)
+{
+    (void)state;
+    crane_def cd = two_axis_crane();
+    sv_crane_ctl c;
+    sv_input_init(&c, &cd);
+    sv_input_operator_joined(&c, 0, 0);
+    sv_input_result r;
+    msg_input m = frames(1, (uint32_t[]){5}, (int16_t[]){INT16_MIN});
+    assert_int_equal(sv_input_apply(&c, &m, 0, &r), 0);
+    assert_int_equal(r.invalid, 1);
+    assert_int_equal(r.applied, 0);
+    assert_true(c.lever[1] == 0);
+    m = frames(1, (uint32_t[]){6}, (int16_t[]){100});
+    m.n_axes = 3;
+    assert_int_equal(sv_input_apply(&c, &m, 0, &r), SV_EINVAL);
+}
+
+static void deadman_trips_once_after_250_ms_and_clears_on_input(void **state)
+{
+    (void)state;
+    crane_def cd = two_axis_crane();
+    sv_crane_ctl c;
+    sv_input_init(&c, &cd);
+    sv_input_operator_joined(&c, 0, 1000);
+    /* Not armed before the first input. */
+    assert_int_equal(sv_input_deadman(&c, 5000), 0);
+    sv_input_result r;
+    msg_input m = frames(1, (uint32_t[]){1}, (int16_t[]){32767});
+    sv_input_apply(&c, &m, 5000, &r);
+    assert_int_equal(sv_input_deadman(&c, 5249), 0);
+    assert_int_equal(sv_input_deadman(&c, 5250), 1);
+    assert_int_equal(sv_input_deadman(&c, 5300), 0); /* once */
+    crane_input in;
+    sv_input_fill(&c, &in);
+    assert_true(in.lever[1] == 0);
+    m = frames(1, (uint32_t[]){2}, (int16_t[]){32767});
+    sv_input_apply(&c, &m, 6000, &r);
+    sv_input_fill(&c, &in);
+    assert_true(in.lever[1] == 1.0);
+    assert_int_equal(sv_input_deadman(&c, 6100), 0);
+}
+
+static void operator_loss_halts_until_the_seat_is_retaken(void **state)
+{
+    (void)state;
+    crane_def cd = two_axis_crane();
+    sv_crane_ctl c;
+    sv_input_init(&c, &cd);
+    sv_input_operator_joined(&c, 0, 0);
+    sv_input_operator_left(&c);
+    crane_input in;
+    sv_input_fill(&c, &in);
+    assert_true(in.switches & SIM_SW_HALT);
+    sv_input_operator_joined(&c, 1, 10);
+    sv_input_fill(&c, &in);
+    assert_false(in.switches & SIM_SW_HALT);
+}
+
+static void faults_act_between_levers_and_world(void **state)
+{
+    (void)state;
+    crane_def cd = two_axis_crane();
+    sv_crane_ctl c;
+    sv_input_init(&c, &cd);
+    sv_input_operator_joined(&c, 0, 0);
+    sv_input_result r;
+    msg_input m = frames(1, (uint32_t[]){1}, (int16_t[]){0});
+    m.frames[0].lever[0] = 32767;
+    sv_input_apply(&c, &m, 0, &r);
+    c.faults = SV_FAULT_HOIST_BRAKE | SV_FAULT_SLEW_JAM | SV_FAULT_LMI_FAIL;
+    crane_input in;
+    sv_input_fill(&c, &in);
+    assert_true(in.lever[0] == 0);                /* slew jammed */
+    assert_true(in.lever[1] == SV_FAULT_CREEP);   /* hoist creeps down */
+    assert_true(in.switches & SIM_SW_LMI_BYPASS); /* LMI out of service */
+}
+
+/* ------------------------------------------------------------------------------------------
+ * The server on a fake transport
+ */
+static void wrong_code_is_rejected_without_detail(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "9999", "mallory");
+    msg_reject r = last_reject(fx, 0);
+    assert_int_equal(r.reason, REJECT_BAD_CODE);
+    assert_string_equal(r.text, "wrong join code");
+    assert_int_equal(fx->net.disconnected[0], 1);
+    assert_int_equal(count_msgs(fx, 0, MSG_WELCOME), 0);
+}
+
+static void old_protocol_version_is_rejected(void **state)
+{
+    fixture *fx = *state;
+    sv_server_on_connect(fx->srv, 0, "x", fx->now);
+    send_hello(fx, 0, 0, "1111", "old");
+    msg_reject r = last_reject(fx, 0);
+    assert_int_equal(r.reason, REJECT_VERSION);
+    assert_string_equal(r.text, "server speaks protocol 1");
+}
+
+static void garbage_before_hello_is_refused(void **state)
+{
+    fixture *fx = *state;
+    sv_server_on_connect(fx->srv, 0, "x", fx->now);
+    uint8_t junk[] = {1, 2, 3};
+    sv_server_on_receive(fx->srv, 0, 0, junk, sizeof junk, fx->now);
+    assert_int_equal(last_reject(fx, 0).reason, REJECT_MALFORMED);
+}
+
+static void operator_gets_a_welcome_with_the_scenario(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    int i = find_msg(fx, 0, MSG_WELCOME, 0);
+    assert_true(i >= 0);
+    msg_welcome w;
+    assert_int_equal(proto_decode_welcome(fx->net.m[i].data, fx->net.m[i].len, &w), 0);
+    assert_int_equal(w.role, ROLE_OPERATOR);
+    assert_int_equal(w.crane, 0);
+    assert_int_equal(w.session_id, 1);
+    assert_int_equal(w.tick_hz, 60);
+    assert_int_equal(w.snapshot_hz, 60);
+    assert_true(w.scenario_len == fx->srv->sessions[0]->json_len);
+    msg_event ev;
+    assert_int_equal(count_events(fx, 0, PEV_ROLE_JOINED, &ev), 1);
+    assert_string_equal(ev.a, "olga");
+    assert_string_equal(ev.b, "operator/TC1");
+    assert_true(find_msg(fx, 0, MSG_ROSTER, 0) > i);
+    /* A viewer gets the viewers' rate. */
+    join(fx, 1, "4444", "otto");
+    i = find_msg(fx, 1, MSG_WELCOME, 0);
+    assert_int_equal(proto_decode_welcome(fx->net.m[i].data, fx->net.m[i].len, &w), 0);
+    assert_int_equal(w.snapshot_hz, 20);
+    assert_int_equal(w.crane, -1);
+}
+
+static void second_operator_is_refused_and_seat_retaken_after_disconnect(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "2222", "sam");
+    join(fx, 2, "1111", "oscar");
+    assert_int_equal(last_reject(fx, 2).reason, REJECT_SEAT_TAKEN);
+    sv_server_on_disconnect(fx->srv, 2, fx->now);
+
+    sv_server_on_disconnect(fx->srv, 0, fx->now);
+    msg_event ev;
+    assert_int_equal(count_events(fx, 1, PEV_OPERATOR_LOST, &ev), 1);
+    assert_string_equal(ev.a, "TC1");
+    assert_int_equal(count_events(fx, 1, PEV_ROLE_LEFT, &ev), 1);
+    assert_string_equal(ev.a, "olga");
+    assert_true(fx->srv->sessions[0]->crane[0].halted);
+    tick(fx, 3);
+    /* The snapshot says there is no operator. */
+    int i = find_msg(fx, 1, MSG_SNAPSHOT, 0);
+    assert_true(i >= 0);
+    msg_snapshot *snap = malloc(sizeof *snap);
+    assert_int_equal(proto_decode_snapshot(fx->net.m[i].data, fx->net.m[i].len, NULL, snap), 0);
+    assert_true(snap->state.crane[0].flags & PROTO_CF_NO_OPERATOR);
+    free(snap);
+
+    join(fx, 3, "1111", "oscar");
+    assert_true(find_msg(fx, 3, MSG_WELCOME, 0) >= 0);
+    assert_false(fx->srv->sessions[0]->crane[0].halted);
+}
+
+static void forged_input_from_a_signal_person_moves_nothing(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "2222", "sam");
+    const sv_session *s = fx->srv->sessions[0];
+    for (uint32_t k = 1; k <= 30; k++) {
+        send_input(fx, 1, k, -1.0, 0);
+        tick(fx, 1);
+    }
+    assert_int_equal(fx->srv->clients[1].n_unauth, 30);
+    assert_true(s->crane[0].lever[s->crane[0].hoist_axis] == 0);
+    assert_int_equal(fx->srv->clients[1].state, SV_CL_JOINED);
+    /* The operator's does move it. */
+    send_input(fx, 0, 1, -1.0, 0);
+    assert_true(s->crane[0].lever[s->crane[0].hoist_axis] < -0.99);
+}
+
+static void deadman_event_goes_to_everyone_once(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "2222", "sam");
+    send_input(fx, 0, 1, -1.0, 0);
+    tick(fx, 30); /* 480 ms without input */
+    msg_event ev;
+    assert_int_equal(count_events(fx, 1, PEV_DEADMAN, &ev), 1);
+    assert_string_equal(ev.a, "TC1");
+    assert_int_equal(count_events(fx, 0, PEV_DEADMAN, NULL), 1);
+}
+
+static void signals_are_relayed_with_the_modifier(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "2222", "sam");
+    msg_signal sg = {.signal = SIG_HOIST, .move_slowly = 1};
+    uint8_t buf[16];
+    int n = proto_encode_signal(buf, sizeof buf, &sg);
+    sv_server_on_receive(fx->srv, 1, 0, buf, (size_t)n, fx->now);
+    msg_event ev;
+    assert_int_equal(count_events(fx, 0, PEV_SIGNAL, &ev), 1);
+    assert_string_equal(ev.a, "sam");
+    assert_string_equal(ev.b, "HOIST MOVE_SLOWLY");
+    assert_true(ev.value == SIG_HOIST);
+    /* The operator may not signal. */
+    sv_server_on_receive(fx->srv, 0, 0, buf, (size_t)n, fx->now);
+    assert_int_equal(count_events(fx, 1, PEV_SIGNAL, NULL), 1);
+    assert_int_equal(fx->srv->clients[0].n_unauth, 1);
+}
+
+static void send_icmd(fixture *fx, int slot, msg_instructor m)
+{
+    uint8_t buf[64];
+    int n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_true(n > 0);
+    sv_server_on_receive(fx->srv, slot, 0, buf, (size_t)n, fx->now);
+}
+
+static void only_the_instructor_pauses_and_pause_stops_the_clock(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 2, "3333", "ines");
+    send_icmd(fx, 0, (msg_instructor){.cmd = ICMD_PAUSE});
+    assert_int_equal(fx->srv->clients[0].n_unauth, 1);
+    assert_false(fx->srv->sessions[0]->paused);
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_PAUSE});
+    assert_true(fx->srv->sessions[0]->paused);
+    uint32_t t0 = sv_session_tick_now(fx->srv->sessions[0]);
+    tick(fx, 10);
+    assert_int_equal(sv_session_tick_now(fx->srv->sessions[0]), t0);
+    msg_event ev;
+    assert_int_equal(count_events(fx, 0, PEV_PAUSED, &ev), 1);
+    assert_string_equal(ev.a, "ines");
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_RESUME});
+    tick(fx, 10);
+    assert_int_equal(sv_session_tick_now(fx->srv->sessions[0]), t0 + 20);
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_RESET});
+    assert_int_equal(count_events(fx, 0, PEV_RESET, NULL), 1);
+    tick(fx, 1);
+    assert_int_equal(sv_session_tick_now(fx->srv->sessions[0]), t0 + 22); /* never backwards */
+    assert_true(world_get_state(fx->srv->sessions[0]->w)->t < 0.02);
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_FAULT, .fault = FAULT_SLEW_JAM, .crane = 0});
+    assert_true(fx->srv->sessions[0]->crane[0].faults & SV_FAULT_SLEW_JAM);
+    assert_int_equal(count_events(fx, 0, PEV_FAULT, &ev), 1);
+    assert_string_equal(ev.b, "slew_jam");
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_FAULT, .fault = FAULT_CLEAR, .crane = -1});
+    assert_int_equal(fx->srv->sessions[0]->crane[0].faults, 0);
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_SET_WIND, .wind = {12, 1.5f, 0, 0}});
+    assert_int_equal(count_events(fx, 0, PEV_WIND_SET, &ev), 1);
+    assert_true(ev.value > 11.9 && ev.value < 12.1);
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_END});
+    assert_int_equal(count_events(fx, 0, PEV_SESSION_ENDED, NULL), 1);
+    assert_int_equal(last_reject(fx, 0).reason, REJECT_SESSION_ENDED);
+    assert_int_equal(last_reject(fx, 2).reason, REJECT_SESSION_ENDED);
+    assert_int_equal(fx->srv->sessions[0]->n_members, 0);
+}
+
+static void events_reach_every_member_once_in_order(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "2222", "sam");
+    join(fx, 2, "3333", "ines");
+    for (int slot = 0; slot < 3; slot++) {
+        uint32_t last = 0;
+        for (int i = 0; i < fx->net.n; i++) {
+            const fake_msg *m = &fx->net.m[i];
+            if (m->slot != slot || proto_peek_type(m->data, m->len) != MSG_EVENT)
+                continue;
+            msg_event ev;
+            assert_int_equal(proto_decode_event(m->data, m->len, &ev), 0);
+            assert_true(ev.seq > last);
+            last = ev.seq;
+        }
+        assert_true(last > 0);
+    }
+    /* Everyone saw sam's and ines's joins. */
+    assert_int_equal(count_events(fx, 0, PEV_ROLE_JOINED, NULL), 3);
+    assert_int_equal(count_events(fx, 1, PEV_ROLE_JOINED, NULL), 2);
+}
+
+static void snapshots_at_each_rate_and_deltas_after_an_ack(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "4444", "otto");
+    fake_clear(&fx->net);
+    tick(fx, 30);
+    assert_int_equal(count_msgs(fx, 0, MSG_SNAPSHOT), 30);
+    assert_int_equal(count_msgs(fx, 1, MSG_SNAPSHOT), 10);
+    for (int i = 0; i < fx->net.n; i++) {
+        const fake_msg *m = &fx->net.m[i];
+        if (proto_peek_type(m->data, m->len) != MSG_SNAPSHOT)
+            continue;
+        assert_true(m->len <= PROTO_MAX_SNAPSHOT);
+        assert_int_equal(m->channel, PROTO_CH_STATE);
+        uint32_t base = 1;
+        assert_int_equal(proto_snapshot_baseline(m->data, m->len, &base), 0);
+        assert_int_equal(base, 0); /* nothing acknowledged yet: full */
+    }
+    /* Acknowledge the last snapshot the viewer got; the next one is a delta against it. */
+    int last = -1;
+    for (int i = 0; i < fx->net.n; i++)
+        if (fx->net.m[i].slot == 1 &&
+            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) == MSG_SNAPSHOT)
+            last = i;
+    msg_snapshot *snap = malloc(sizeof *snap);
+    assert_int_equal(proto_decode_snapshot(fx->net.m[last].data, fx->net.m[last].len, NULL, snap),
+                     0);
+    uint32_t acked = snap->tick;
+    free(snap);
+    msg_ack a = {.ack_tick = acked};
+    uint8_t buf[16];
+    int n = proto_encode_ack(buf, sizeof buf, &a);
+    sv_server_on_receive(fx->srv, 1, PROTO_CH_STATE, buf, (size_t)n, fx->now);
+    /* A tick never sent to this client is not taken. */
+    a.ack_tick = acked + 1;
+    n = proto_encode_ack(buf, sizeof buf, &a);
+    sv_server_on_receive(fx->srv, 1, PROTO_CH_STATE, buf, (size_t)n, fx->now);
+    assert_int_equal(fx->srv->clients[1].acked_tick, acked);
+    fake_clear(&fx->net);
+    tick(fx, 3);
+    int i = find_msg(fx, 1, MSG_SNAPSHOT, 0);
+    assert_true(i >= 0);
+    uint32_t base = 0;
+    assert_int_equal(proto_snapshot_baseline(fx->net.m[i].data, fx->net.m[i].len, &base), 0);
+    assert_int_equal(base, acked);
+}
+
+static void garbage_gets_a_peer_kicked(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "2222", "sam");
+    uint8_t junk[] = {PROTO_MAGIC, 77, 1, 2};
+    for (int i = 0; i < SV_BAD_LIMIT; i++)
+        sv_server_on_receive(fx->srv, 1, 0, junk, sizeof junk, fx->now);
+    assert_int_equal(fx->srv->clients[1].state, SV_CL_JOINED);
+    sv_server_on_receive(fx->srv, 1, 0, junk, sizeof junk, fx->now);
+    assert_int_equal(last_reject(fx, 1).reason, REJECT_KICKED);
+    assert_int_equal(fx->srv->clients[1].n_bad, SV_BAD_LIMIT + 1);
+    assert_int_equal(count_events(fx, 0, PEV_ROLE_LEFT, NULL), 1);
+}
+
+static void garbage_spread_over_time_is_only_counted(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 1, "2222", "sam");
+    uint8_t junk[] = {0, 0};
+    for (int i = 0; i < 200; i++) {
+        sv_server_on_receive(fx->srv, 1, 0, junk, sizeof junk, fx->now);
+        fx->now += 1000; /* one a second */
+    }
+    assert_int_equal(fx->srv->clients[1].state, SV_CL_JOINED);
+    assert_int_equal(fx->srv->clients[1].n_bad, 200);
+}
+
+static void silent_peer_is_dropped_after_the_hello_timeout(void **state)
+{
+    fixture *fx = *state;
+    sv_server_on_connect(fx->srv, 4, "x", fx->now);
+    tick(fx, 100); /* 1.6 s */
+    assert_int_equal(fx->net.disconnected[4], 0);
+    tick(fx, 250); /* 5.6 s */
+    assert_int_equal(fx->net.disconnected[4], 1);
+}
+
+static void instructor_lists_sessions_and_watches_another_one(void **state)
+{
+    fixture *fx = calloc(1, sizeof *fx);
+    sv_config cfg;
+    sv_config_defaults(&cfg);
+    cfg.scenarios[cfg.n_scenarios++] = SCENARIO;
+    cfg.scenarios[cfg.n_scenarios++] = TANDEM;
+    cfg.codes = CODES;
+    cfg.max_clients = FAKE_SLOTS;
+    sv_transport tr = {
+        .ctx = &fx->net, .send = fake_send, .disconnect = fake_disconnect, .rtt_ms = fake_rtt};
+    char err[512];
+    int ec;
+    fx->srv = sv_server_create(&cfg, &tr, err, sizeof err, &ec);
+    assert_non_null(fx->srv);
+    fx->now = 1000;
+    *state = fx;
+    join(fx, 0, "3333", "ines");
+    join(fx, 1, "2222", "sam");
+    uint8_t buf[16];
+    int n = proto_encode_list_request(buf, sizeof buf);
+    sv_server_on_receive(fx->srv, 1, 0, buf, (size_t)n, fx->now); /* not an instructor */
+    assert_int_equal(fx->srv->clients[1].n_unauth, 1);
+    sv_server_on_receive(fx->srv, 0, 0, buf, (size_t)n, fx->now);
+    int i = find_msg(fx, 0, MSG_SESSION_LIST, 0);
+    assert_true(i >= 0);
+    msg_session_list l;
+    assert_int_equal(proto_decode_session_list(fx->net.m[i].data, fx->net.m[i].len, &l), 0);
+    assert_int_equal(l.n, 2);
+    assert_int_equal(l.s[1].session_id, 2);
+
+    send_icmd(fx, 0, (msg_instructor){.cmd = ICMD_JOIN, .session_id = 2});
+    i = find_msg(fx, 0, MSG_WELCOME, i);
+    assert_true(i >= 0);
+    msg_welcome w;
+    assert_int_equal(proto_decode_welcome(fx->net.m[i].data, fx->net.m[i].len, &w), 0);
+    assert_int_equal(w.session_id, 2);
+    assert_int_equal(w.role, ROLE_INSTRUCTOR);
+    assert_int_equal(count_events(fx, 1, PEV_ROLE_LEFT, NULL), 1);
+    send_icmd(fx, 0, (msg_instructor){.cmd = ICMD_PAUSE});
+    assert_true(fx->srv->sessions[1]->paused);
+    assert_false(fx->srv->sessions[0]->paused);
+    /* A session that does not exist. */
+    send_icmd(fx, 0, (msg_instructor){.cmd = ICMD_JOIN, .session_id = 9});
+    assert_int_equal(fx->srv->clients[0].n_bad, 1);
+    teardown(state);
+}
+
+static void shutdown_tells_everyone(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "2222", "sam");
+    sv_server_shutdown(fx->srv);
+    assert_int_equal(count_events(fx, 0, PEV_SESSION_ENDED, NULL), 1);
+    assert_int_equal(last_reject(fx, 1).reason, REJECT_SHUTDOWN);
+    assert_int_equal(fx->net.disconnected[0], 1);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(codes_spec_with_every_role_parses),
+        cmocka_unit_test(codes_spec_errors_name_the_item),
+        cmocka_unit_test(random_codes_are_six_digits),
+        cmocka_unit_test(every_seat_gets_a_unique_code),
+        cmocka_unit_test(operator_code_without_crane_is_refused_for_two_cranes),
+        cmocka_unit_test(bad_scenario_names_the_file),
+        cmocka_unit_test(command_line_defaults_and_errors),
+        cmocka_unit_test(bucket_passes_the_burst_then_the_rate),
+        cmocka_unit_test(flood_from_many_sources_leaves_a_steady_client_alone),
+        cmocka_unit_test(zero_rate_passes_everything),
+        cmocka_unit_test(newest_frame_sets_the_levers_and_old_ones_are_stale),
+        cmocka_unit_test(sequence_numbers_wrap),
+        cmocka_unit_test(invalid_levers_and_axis_counts_are_refused),
+        cmocka_unit_test(deadman_trips_once_after_250_ms_and_clears_on_input),
+        cmocka_unit_test(operator_loss_halts_until_the_seat_is_retaken),
+        cmocka_unit_test(faults_act_between_levers_and_world),
+        cmocka_unit_test_setup_teardown(wrong_code_is_rejected_without_detail, setup, teardown),
+        cmocka_unit_test_setup_teardown(old_protocol_version_is_rejected, setup, teardown),
+        cmocka_unit_test_setup_teardown(garbage_before_hello_is_refused, setup, teardown),
+        cmocka_unit_test_setup_teardown(operator_gets_a_welcome_with_the_scenario, setup, teardown),
+        cmocka_unit_test_setup_teardown(
+            second_operator_is_refused_and_seat_retaken_after_disconnect, setup, teardown),
+        cmocka_unit_test_setup_teardown(forged_input_from_a_signal_person_moves_nothing, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(deadman_event_goes_to_everyone_once, setup, teardown),
+        cmocka_unit_test_setup_teardown(signals_are_relayed_with_the_modifier, setup, teardown),
+        cmocka_unit_test_setup_teardown(only_the_instructor_pauses_and_pause_stops_the_clock, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(events_reach_every_member_once_in_order, setup, teardown),
+        cmocka_unit_test_setup_teardown(snapshots_at_each_rate_and_deltas_after_an_ack, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(garbage_gets_a_peer_kicked, setup, teardown),
+        cmocka_unit_test_setup_teardown(garbage_spread_over_time_is_only_counted, setup, teardown),
+        cmocka_unit_test_setup_teardown(silent_peer_is_dropped_after_the_hello_timeout, setup,
+                                        teardown),
+        cmocka_unit_test(instructor_lists_sessions_and_watches_another_one),
+        cmocka_unit_test_setup_teardown(shutdown_tells_everyone, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
