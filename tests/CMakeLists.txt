@@ -25,6 +25,10 @@ endfunction()
 crane_add_test_dir(unit unit)
 crane_add_test_dir(validation validation)
 crane_add_test_dir(integration integration)
+# Helpers of the integration tests (proxy, harness), linked into them.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
+    add_subdirectory(integration)
+endif()
 
 # Benchmarks: built with the tests, run by `make bench`, never by ctest.
 add_executable(bench_step bench/bench_step.c)

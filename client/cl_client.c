@@ -1,0 +1,593 @@
+/*
+ * cl_client.c: the client's session logic on top of cl_net.c: the join handshake, the
+ * snapshot path (baseline look-up in the ring, decode, drop what is older than the newest,
+ * interpolation buffer, acknowledgement), the operator's input frames, the event queue and
+ * the timeouts.
+ *
+ * Lifetime, in order: create (allocates the scenario and the client, starts the ENet
+ * connect) -> service, service, ... (no allocation) -> destroy. The state moves
+ * CONNECTING -> JOINED, or to one of the end states REJECTED, TIMED_OUT, CLOSED; an end
+ * state is final.
+ */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime */
+
+#include "cl_local.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+struct cl_client {
+    cl_config cfg;
+    char host[256];
+    char code[PROTO_CODE_LEN + 1];
+    char name[PROTO_NAME_LEN + 1];
+    cl_net *net;
+    cl_state state;
+    char reason[256];
+    int have_reject;
+    msg_reject reject;
+    int joined;
+    int net_up; /* ENet has connected at least once */
+    cl_welcome welcome;
+    scenario *scn;
+    double t_create, last_snapshot_at, last_connect;
+
+    cl_ring ring;
+    cl_interp interp;
+    cl_eventq events;
+    int have_latest;
+    proto_state latest;
+    msg_snapshot snap; /* decode scratch, too big for the stack of a small thread */
+    proto_view view;   /* scratch */
+    double server_now_last;
+
+    int input_set;
+    crane_input input;
+    uint32_t input_seq;
+    proto_input_frame hist[PROTO_INPUT_REDUNDANCY]; /* newest first */
+    int n_hist;
+    double input_period, next_input;
+
+    uint8_t out[PROTO_MAX_CLIENT_MSG];
+    cl_stats stats;
+};
+
+const char *cl_strerror(int err)
+{
+    switch (err) {
+#define CL_ERR_CASE(name, val, text)                                                               \
+    case name:                                                                                     \
+        return text;
+        CL_ERRORS(CL_ERR_CASE)
+#undef CL_ERR_CASE
+    }
+    return "unknown error";
+}
+
+const char *cl_state_name(cl_state s)
+{
+    switch (s) {
+    case CL_STATE_CONNECTING:
+        return "connecting";
+    case CL_STATE_JOINED:
+        return "joined";
+    case CL_STATE_REJECTED:
+        return "rejected";
+    case CL_STATE_TIMED_OUT:
+        return "timed out";
+    case CL_STATE_CLOSED:
+        return "closed";
+    }
+    return "unknown";
+}
+
+static double mono_clock(void *user)
+{
+    (void)user;
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+double cl_client_now(const cl_client *cl)
+{
+    return cl->cfg.clock(cl->cfg.clock_user);
+}
+
+static void set_end(cl_client *cl, cl_state s, const char *reason)
+{
+    if (cl->state != CL_STATE_CONNECTING && cl->state != CL_STATE_JOINED)
+        return; /* the first end state stays */
+    cl->state = s;
+    snprintf(cl->reason, sizeof cl->reason, "%s", reason);
+}
+
+int cl_client_create(const cl_config *cfg, cl_client **out, char *err, size_t errlen)
+{
+    char dummy[8];
+    if (!err) {
+        err = dummy;
+        errlen = sizeof dummy;
+    }
+    if (errlen)
+        err[0] = '\0';
+    *out = NULL;
+    if (!cfg || !cfg->host || (!cfg->code && !cfg->manual_hello)) {
+        snprintf(err, errlen, "a host and a join code are required");
+        return CL_EINVAL;
+    }
+    if (cfg->code && strlen(cfg->code) > PROTO_CODE_LEN) {
+        snprintf(err, errlen, "join code longer than %d characters", PROTO_CODE_LEN);
+        return CL_EINVAL;
+    }
+    cl_client *cl = calloc(1, sizeof *cl);
+    scenario *scn = malloc(sizeof *scn);
+    if (!cl || !scn) {
+        free(cl);
+        free(scn);
+        snprintf(err, errlen, "out of memory");
+        return CL_ENOMEM;
+    }
+    cl->scn = scn;
+    cl->cfg = *cfg;
+    if (!cl->cfg.clock)
+        cl->cfg.clock = mono_clock;
+    if (!(cl->cfg.welcome_timeout_s > 0))
+        cl->cfg.welcome_timeout_s = 5.0;
+    if (!(cl->cfg.snapshot_timeout_s > 0))
+        cl->cfg.snapshot_timeout_s = 5.0;
+    if (cl->cfg.port == 0)
+        cl->cfg.port = PROTO_DEFAULT_PORT;
+    snprintf(cl->host, sizeof cl->host, "%s", cfg->host);
+    snprintf(cl->code, sizeof cl->code, "%s", cfg->code ? cfg->code : "");
+    snprintf(cl->name, sizeof cl->name, "%s", cfg->name ? cfg->name : "headless");
+    cl->cfg.host = cl->host;
+    cl->cfg.code = cl->code;
+    cl->cfg.name = cl->name;
+    cl_ring_clear(&cl->ring);
+    cl_interp_init(&cl->interp, cfg->interp_delay_s,
+                   cfg->extrapolate_s < 0    ? 0.0
+                   : cfg->extrapolate_s == 0 ? 0.25
+                                             : cfg->extrapolate_s);
+    cl_eventq_init(&cl->events);
+    cl->welcome.crane = -1;
+
+    int r = cl_net_open(&cl->net, cl->host, cl->cfg.port, err, errlen);
+    if (r < 0) {
+        free(cl->scn);
+        free(cl);
+        return r;
+    }
+    cl->state = CL_STATE_CONNECTING;
+    cl->t_create = cl->last_connect = cl_client_now(cl);
+    *out = cl;
+    return 0;
+}
+
+void cl_client_destroy(cl_client *cl)
+{
+    if (!cl)
+        return;
+    cl_net_close(cl->net);
+    free(cl->scn);
+    free(cl);
+}
+
+static int send_msg(cl_client *cl, int channel, int len, int reliable)
+{
+    if (len < 0)
+        return CL_EPROTO;
+    int r = cl_net_send(cl->net, channel, cl->out, (size_t)len, reliable);
+    if (r == 0)
+        cl->stats.packets_out++;
+    return r;
+}
+
+static void send_hello(cl_client *cl)
+{
+    msg_hello h;
+    memset(&h, 0, sizeof h);
+    h.version = PROTO_VERSION;
+    snprintf(h.code, sizeof h.code, "%s", cl->code);
+    snprintf(h.name, sizeof h.name, "%s", cl->name);
+    send_msg(cl, PROTO_CH_CONTROL, proto_encode_hello(cl->out, sizeof cl->out, &h), 1);
+}
+
+static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double now)
+{
+    msg_welcome w;
+    if (cl->state != CL_STATE_CONNECTING || proto_decode_welcome(data, len, &w) != 0) {
+        cl->stats.messages_bad++;
+        return;
+    }
+    char err[512];
+    if (!w.scenario || scenario_load_string(cl->scn, w.scenario, w.scenario_len, "welcome", NULL,
+                                            NULL, 0, NULL, err, sizeof err) != 0) {
+        char msg[sizeof cl->reason];
+        snprintf(msg, sizeof msg, "the server's scenario does not load: %.200s",
+                 w.scenario ? err : "missing");
+        set_end(cl, CL_STATE_CLOSED, msg);
+        cl_net_disconnect(cl->net);
+        return;
+    }
+    cl->welcome = (cl_welcome){
+        .client_id = w.client_id,
+        .role = (proto_role)w.role,
+        .crane = w.crane,
+        .session_id = w.session_id,
+        .tick_hz = w.tick_hz,
+        .snapshot_hz = w.snapshot_hz,
+        .dt = w.dt > 0 && isfinite(w.dt) ? w.dt : cl->scn->dt,
+        .tick = w.tick,
+        .arrival = now,
+    };
+    if (cl->welcome.role != ROLE_OPERATOR || w.crane < 0 || w.crane >= cl->scn->n_cranes)
+        cl->welcome.crane = cl->welcome.role == ROLE_OPERATOR ? -1 : w.crane;
+    cl->joined = 1;
+    cl->state = CL_STATE_JOINED;
+    cl->last_snapshot_at = now;
+    cl_interp_clock(&cl->interp, (double)w.tick * cl->welcome.dt, now);
+    double hz = cl->cfg.input_hz > 0 ? cl->cfg.input_hz : w.tick_hz > 0 ? w.tick_hz : 60.0;
+    cl->input_period = 1.0 / hz;
+    cl->next_input = now;
+}
+
+static void on_reject(cl_client *cl, const uint8_t *data, size_t len)
+{
+    msg_reject r;
+    if (proto_decode_reject(data, len, &r) != 0) {
+        cl->stats.messages_bad++;
+        memset(&r, 0, sizeof r);
+        r.reason = REJECT_MALFORMED;
+        snprintf(r.text, sizeof r.text, "rejected (unreadable reason)");
+    }
+    cl->have_reject = 1;
+    cl->reject = r;
+    char msg[sizeof cl->reason];
+    snprintf(msg, sizeof msg, "%s", r.text[0] ? r.text : "rejected by the server");
+    set_end(cl, CL_STATE_REJECTED, msg);
+}
+
+static void send_ack(cl_client *cl, uint32_t tick)
+{
+    msg_ack a = {.ack_tick = tick};
+    if (send_msg(cl, PROTO_CH_STATE, proto_encode_ack(cl->out, sizeof cl->out, &a), 0) == 0)
+        cl->stats.acks_sent++;
+}
+
+static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double now)
+{
+    if (!cl->joined) {
+        cl->stats.messages_bad++;
+        return;
+    }
+    cl->stats.snapshot_bytes += len;
+    if (len > cl->stats.snapshot_bytes_max)
+        cl->stats.snapshot_bytes_max = len;
+    uint32_t base_tick = 0;
+    if (proto_snapshot_baseline(data, len, &base_tick) != 0) {
+        cl->stats.snapshots_bad++;
+        return;
+    }
+    const proto_state *base = NULL;
+    if (base_tick != 0) {
+        base = cl_ring_find(&cl->ring, base_tick);
+        if (!base) {
+            cl->stats.snapshots_no_baseline++;
+            return;
+        }
+    }
+    if (proto_decode_snapshot(data, len, base, &cl->snap) != 0) {
+        cl->stats.snapshots_bad++;
+        return;
+    }
+    /* Unreliable packets arrive late, twice or not at all: only a newer state counts. */
+    if (cl->have_latest && cl->snap.tick <= cl->latest.tick) {
+        cl->stats.snapshots_old++;
+        return;
+    }
+    cl->snap.state.tick = cl->snap.tick;
+    if (base_tick == 0)
+        cl->stats.snapshots_full++;
+    cl->stats.snapshots++;
+    cl_ring_put(&cl->ring, &cl->snap.state);
+    cl->latest = cl->snap.state;
+    cl->have_latest = 1;
+    cl->stats.newest_tick = cl->snap.tick;
+    cl->last_snapshot_at = now;
+    proto_state_to_view(&cl->snap.state, cl->scn, &cl->view);
+    cl->view.tick = cl->snap.tick;
+    cl_interp_push(&cl->interp, &cl->view, (double)cl->snap.tick * cl->welcome.dt, now);
+    /* Operators acknowledge in every input; viewers send an ack per snapshot. */
+    if (cl->welcome.role != ROLE_OPERATOR)
+        send_ack(cl, cl->snap.tick);
+}
+
+static void on_event(cl_client *cl, const uint8_t *data, size_t len)
+{
+    msg_event e;
+    if (proto_decode_event(data, len, &e) != 0) {
+        cl->stats.events_bad++;
+        return;
+    }
+    int r = cl_eventq_push(&cl->events, &e);
+    if (r == 0) {
+        cl->stats.events_dup++;
+        return;
+    }
+    cl->stats.events++;
+    if (r == 2)
+        cl->stats.events_gap++;
+    if (r == -1)
+        cl->stats.events_dropped++;
+}
+
+static void on_receive(cl_client *cl, const uint8_t *data, size_t len, double now)
+{
+    cl->stats.packets_in++;
+    int type = proto_peek_type(data, len);
+    switch (type) {
+    case MSG_WELCOME:
+        on_welcome(cl, data, len, now);
+        break;
+    case MSG_REJECT:
+        on_reject(cl, data, len);
+        break;
+    case MSG_SNAPSHOT:
+        on_snapshot(cl, data, len, now);
+        break;
+    case MSG_EVENT:
+        on_event(cl, data, len);
+        break;
+    case MSG_ROSTER:
+    case MSG_SESSION_LIST:
+        break; /* not used by the headless client */
+    default:
+        if (type < 0)
+            cl->stats.messages_bad++;
+        else
+            cl->stats.messages_unknown++;
+        break;
+    }
+}
+
+static int16_t lever_q(double v)
+{
+    if (!(v == v))
+        return 0;
+    if (v > 1)
+        v = 1;
+    if (v < -1)
+        v = -1;
+    return (int16_t)lround(v * 32767.0);
+}
+
+static void send_input(cl_client *cl)
+{
+    proto_input_frame f;
+    memset(&f, 0, sizeof f);
+    f.seq = ++cl->input_seq;
+    for (int k = 0; k < SIM_MAX_AXES; k++)
+        f.lever[k] = lever_q(cl->input.lever[k]);
+    f.switches = cl->input.switches;
+    memmove(&cl->hist[1], &cl->hist[0], sizeof cl->hist[0] * (PROTO_INPUT_REDUNDANCY - 1));
+    cl->hist[0] = f;
+    if (cl->n_hist < PROTO_INPUT_REDUNDANCY)
+        cl->n_hist++;
+
+    msg_input m;
+    memset(&m, 0, sizeof m);
+    m.ack_tick = cl->have_latest ? cl->latest.tick : 0;
+    m.n_axes = (uint8_t)cl->scn->cranes[cl->welcome.crane].n_axes;
+    m.n_frames = (uint8_t)cl->n_hist;
+    memcpy(m.frames, cl->hist, sizeof m.frames);
+    if (send_msg(cl, PROTO_CH_STATE, proto_encode_input(cl->out, sizeof cl->out, &m), 0) == 0)
+        cl->stats.inputs_sent++;
+}
+
+/* ENet retransmits an unanswered connect after 0.5, 1, 2, 4 s: on a link that loses one
+ * datagram in five the handshake then often misses the welcome timeout. */
+#define CONNECT_RETRY_S 1.0
+
+static void housekeeping(cl_client *cl, double now)
+{
+    if (cl->state == CL_STATE_CONNECTING && !cl_net_connected(cl->net) &&
+        now - cl->last_connect >= CONNECT_RETRY_S) {
+        cl->last_connect = now;
+        cl_net_restart(cl->net);
+    }
+    if (cl->state == CL_STATE_CONNECTING && now - cl->t_create > cl->cfg.welcome_timeout_s) {
+        char msg[96];
+        snprintf(msg, sizeof msg, "no welcome within %.3g s", cl->cfg.welcome_timeout_s);
+        set_end(cl, CL_STATE_TIMED_OUT, msg);
+    }
+    if (cl->state == CL_STATE_JOINED && now - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s) {
+        char msg[96];
+        snprintf(msg, sizeof msg, "no snapshot for %.3g s", cl->cfg.snapshot_timeout_s);
+        set_end(cl, CL_STATE_TIMED_OUT, msg);
+    }
+    if (cl->state == CL_STATE_JOINED && cl->welcome.role == ROLE_OPERATOR &&
+        cl->welcome.crane >= 0 && now >= cl->next_input) {
+        send_input(cl);
+        cl->next_input += cl->input_period;
+        if (cl->next_input < now - 0.1) /* we were not called for a while: no burst */
+            cl->next_input = now + cl->input_period;
+    }
+}
+
+int cl_client_service(cl_client *cl, int timeout_ms)
+{
+    double now = cl_client_now(cl);
+    double deadline = now + (timeout_ms > 0 ? timeout_ms : 0) / 1000.0;
+    for (;;) {
+        double until = deadline;
+        if (cl->state == CL_STATE_JOINED && cl->welcome.role == ROLE_OPERATOR &&
+            cl->next_input < until)
+            until = cl->next_input;
+        int wait = until > now ? (int)ceil((until - now) * 1000.0) : 0;
+        cl_net_event ev;
+        int r = cl_net_poll(cl->net, wait, &ev);
+        if (r < 0)
+            return r;
+        now = cl_client_now(cl);
+        if (r == 1) {
+            switch (ev.kind) {
+            case CL_NET_CONNECTED:
+                cl->net_up = 1;
+                if (!cl->cfg.manual_hello)
+                    send_hello(cl);
+                break;
+            case CL_NET_RECEIVED:
+                on_receive(cl, ev.data, ev.len, now);
+                break;
+            case CL_NET_DISCONNECTED:
+                if (cl->joined) {
+                    set_end(cl, CL_STATE_CLOSED, "the server closed the connection");
+                } else if (cl->net_up) {
+                    set_end(cl, CL_STATE_CLOSED,
+                            "the server closed the connection before the "
+                            "welcome");
+                } else if (cl->state == CL_STATE_CONNECTING) {
+                    /* A failed or superseded connect attempt (a late answer to an earlier
+                     * one ends in a disconnect too): try again until the welcome timeout. */
+                    cl->last_connect = now;
+                    cl_net_restart(cl->net);
+                }
+                break;
+            case CL_NET_NONE:
+                break;
+            }
+        }
+        housekeeping(cl, now);
+        if (r == 0 && now >= deadline)
+            break;
+    }
+    cl_net_flush(cl->net);
+    uint64_t bin = 0, bout = 0;
+    cl_net_totals(cl->net, &bin, &bout);
+    cl->stats.wire_bytes_in = bin;
+    cl->stats.wire_bytes_out = bout;
+    cl->stats.rtt_ms = cl_net_rtt_ms(cl->net);
+    return 0;
+}
+
+void cl_client_disconnect(cl_client *cl, int timeout_ms)
+{
+    if (!cl_net_connected(cl->net))
+        return;
+    cl_net_disconnect(cl->net);
+    double deadline = cl_client_now(cl) + timeout_ms / 1000.0;
+    while (cl_net_connected(cl->net) && cl_client_now(cl) < deadline) {
+        cl_net_event ev;
+        if (cl_net_poll(cl->net, 10, &ev) < 0)
+            break;
+    }
+    set_end(cl, CL_STATE_CLOSED, "disconnected");
+}
+
+cl_state cl_client_state(const cl_client *cl)
+{
+    return cl->state;
+}
+
+const char *cl_client_reason(const cl_client *cl)
+{
+    return cl->reason;
+}
+
+const msg_reject *cl_client_reject(const cl_client *cl)
+{
+    return cl->have_reject ? &cl->reject : NULL;
+}
+
+const cl_welcome *cl_client_welcome(const cl_client *cl)
+{
+    return cl->joined ? &cl->welcome : NULL;
+}
+
+const scenario *cl_client_scenario(const cl_client *cl)
+{
+    return cl->joined ? cl->scn : NULL;
+}
+
+const cl_stats *cl_client_stats(const cl_client *cl)
+{
+    return &cl->stats;
+}
+
+int cl_client_set_input(cl_client *cl, const crane_input *in)
+{
+    if (!cl->joined)
+        return CL_ESTATE;
+    if (cl->welcome.role != ROLE_OPERATOR || cl->welcome.crane < 0)
+        return CL_EROLE;
+    cl->input = *in;
+    cl->input_set = 1;
+    return 0;
+}
+
+int cl_client_send_signal(cl_client *cl, int signal, int move_slowly)
+{
+    if (!cl->joined)
+        return CL_ESTATE;
+    if (cl->welcome.role != ROLE_SIGNAL)
+        return CL_EROLE;
+    if (!sim_signal_name(signal))
+        return CL_EINVAL;
+    msg_signal m = {.signal = (uint8_t)signal, .move_slowly = move_slowly ? 1 : 0};
+    int r = send_msg(cl, PROTO_CH_CONTROL, proto_encode_signal(cl->out, sizeof cl->out, &m), 1);
+    if (r == 0)
+        cl->stats.signals_sent++;
+    return r;
+}
+
+int cl_client_send_instructor(cl_client *cl, const msg_instructor *m)
+{
+    if (!cl->joined)
+        return CL_ESTATE;
+    if (cl->welcome.role != ROLE_INSTRUCTOR)
+        return CL_EROLE;
+    return send_msg(cl, PROTO_CH_CONTROL, proto_encode_instructor(cl->out, sizeof cl->out, m), 1);
+}
+
+int cl_client_send_raw(cl_client *cl, int channel, const void *data, size_t len, int reliable)
+{
+    int r = cl_net_send(cl->net, channel, data, len, reliable);
+    if (r == 0)
+        cl->stats.packets_out++;
+    return r;
+}
+
+int cl_client_next_event(cl_client *cl, msg_event *out)
+{
+    return cl_eventq_pop(&cl->events, out);
+}
+
+const proto_state *cl_client_latest(const cl_client *cl)
+{
+    return cl->have_latest ? &cl->latest : NULL;
+}
+
+double cl_client_server_time(cl_client *cl)
+{
+    if (!cl->joined)
+        return 0.0;
+    double t = cl_interp_server_now(&cl->interp, cl_client_now(cl));
+    if (t < cl->server_now_last)
+        t = cl->server_now_last;
+    cl->server_now_last = t;
+    return t;
+}
+
+int cl_client_view(cl_client *cl, proto_view *out, double *render_t)
+{
+    return cl_interp_sample(&cl->interp, cl_client_now(cl), out, render_t);
+}
+
+const cl_interp *cl_client_interp(const cl_client *cl)
+{
+    return &cl->interp;
+}

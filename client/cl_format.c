@@ -1,0 +1,248 @@
+/*
+ * cl_format.c: what a client derives from a view (hook position, operating radius) and the
+ * two text formats it shares with crane-sim: the CSV time history (same stable columns,
+ * same extras, plus mono_s) and the JSON-lines events (plus "seq", and the server's own
+ * event types). docs/client.md lists the fields.
+ */
+#include "client.h"
+
+#include <inttypes.h>
+#include <math.h>
+#include <string.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+static vec3 xapply(const xform *x, vec3 p)
+{
+    return v3(x->r[0] * p.x + x->r[1] * p.y + x->r[2] * p.z + x->p.x,
+              x->r[3] * p.x + x->r[4] * p.y + x->r[5] * p.z + x->p.y,
+              x->r[6] * p.x + x->r[7] * p.y + x->r[8] * p.z + x->p.z);
+}
+
+vec3 cl_view_tip(const scenario *s, const proto_view *v, int crane, int tip, double t)
+{
+    const crane_def *c = &s->cranes[crane];
+    if (tip < 0 || tip >= c->n_tips)
+        return c->position;
+    xform f = sim_crane_frame_at(s, crane, v->q[crane], t, c->tips[tip].frame);
+    return xapply(&f, c->tips[tip].offset);
+}
+
+vec3 cl_view_hook(const scenario *s, const proto_view *v, int crane, double t)
+{
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        if (rd->kind != ROPE_HOIST || rd->crane != crane)
+            continue;
+        if (rd->bottom.kind == END_BODY && rd->bottom.a >= 0 && rd->bottom.a < s->n_bodies)
+            return v->x[rd->bottom.a];
+    }
+    if (s->cranes[crane].n_tips > 0)
+        return cl_view_tip(s, v, crane, 0, t);
+    return s->cranes[crane].position;
+}
+
+double cl_view_radius(const scenario *s, const proto_view *v, int crane, double t)
+{
+    const crane_def *c = &s->cranes[crane];
+    if (c->n_tips == 0)
+        return 0;
+    xform ax = sim_crane_frame_at(s, crane, v->q[crane], t, c->radius_axis);
+    vec3 z = v3(ax.r[2], ax.r[5], ax.r[8]);
+    vec3 tip = cl_view_tip(s, v, crane, 0, t);
+    vec3 d = v3(tip.x - ax.p.x, tip.y - ax.p.y, tip.z - ax.p.z);
+    double dz = d.x * z.x + d.y * z.y + d.z * z.z;
+    vec3 radial = v3(d.x - z.x * dz, d.y - z.y * dz, d.z - z.z * dz);
+    return sqrt(radial.x * radial.x + radial.y * radial.y + radial.z * radial.z);
+}
+
+static double heading(quat q)
+{
+    double xx = 1.0 - 2.0 * (q.y * q.y + q.z * q.z);
+    double xy = 2.0 * (q.x * q.y + q.w * q.z);
+    return atan2(xy, xx);
+}
+
+/* A header cell: ids are scenario text, so quote them if they contain CSV syntax. */
+static void csv_name(FILE *f, const char *id, const char *suffix)
+{
+    if (strpbrk(id, ",\"\r\n")) {
+        fputc('"', f);
+        for (const char *p = id; *p; p++) {
+            if (*p == '"')
+                fputc('"', f);
+            fputc(*p, f);
+        }
+        fprintf(f, ".%s\"", suffix);
+    } else {
+        fprintf(f, "%s.%s", id, suffix);
+    }
+}
+
+static void csv_num(FILE *f, double v)
+{
+    fprintf(f, ",%.9g", v);
+}
+
+int cl_csv_header(FILE *f, const scenario *s)
+{
+    static const char *const crane_cols[] = {"radius_m", "capacity_pct", "hook_x", "hook_y",
+                                             "hook_z"};
+    static const char *const xyz[] = {"x", "y", "z"};
+    static const char *const load_extra[] = {"vx", "vy", "vz", "yaw_deg"};
+
+    fputs("t", f);
+    for (int c = 0; c < s->n_cranes; c++)
+        for (size_t k = 0; k < sizeof crane_cols / sizeof *crane_cols; k++)
+            fputc(',', f), csv_name(f, s->cranes[c].id, crane_cols[k]);
+    for (int r = 0; r < s->n_ropes; r++)
+        fputc(',', f), csv_name(f, s->ropes[r].id, "tension_n");
+    for (int b = 0; b < s->n_bodies; b++)
+        if (s->bodies[b].kind == BODY_LOAD)
+            for (size_t k = 0; k < 3; k++)
+                fputc(',', f), csv_name(f, s->bodies[b].id, xyz[k]);
+    for (int c = 0; c < s->n_cranes; c++)
+        for (int a = 0; a < s->cranes[c].n_axes; a++)
+            fputc(',', f), csv_name(f, s->cranes[c].id, s->cranes[c].axes[a].id);
+    for (int b = 0; b < s->n_bodies; b++)
+        if (s->bodies[b].kind == BODY_LOAD)
+            for (size_t k = 0; k < 4; k++)
+                fputc(',', f), csv_name(f, s->bodies[b].id, load_extra[k]);
+    for (int b = 0; b < s->n_bodies; b++)
+        if (s->bodies[b].kind == BODY_HOOK)
+            for (size_t k = 0; k < 3; k++)
+                fputc(',', f), csv_name(f, s->bodies[b].id, xyz[k]);
+    fputs(",mono_s\n", f);
+    return ferror(f) ? -1 : 0;
+}
+
+int cl_csv_row(FILE *f, const scenario *s, const proto_view *v, double t, double mono_s)
+{
+    fprintf(f, "%.6f", t);
+    for (int c = 0; c < s->n_cranes; c++) {
+        vec3 h = cl_view_hook(s, v, c, t);
+        csv_num(f, cl_view_radius(s, v, c, t));
+        csv_num(f, v->capacity_pct[c]);
+        csv_num(f, h.x);
+        csv_num(f, h.y);
+        csv_num(f, h.z);
+    }
+    for (int r = 0; r < s->n_ropes; r++)
+        csv_num(f, v->tension_n[r]);
+    for (int b = 0; b < s->n_bodies; b++)
+        if (s->bodies[b].kind == BODY_LOAD) {
+            csv_num(f, v->x[b].x);
+            csv_num(f, v->x[b].y);
+            csv_num(f, v->x[b].z);
+        }
+    for (int c = 0; c < s->n_cranes; c++)
+        for (int a = 0; a < s->cranes[c].n_axes; a++)
+            csv_num(f, v->q[c][a]);
+    for (int b = 0; b < s->n_bodies; b++)
+        if (s->bodies[b].kind == BODY_LOAD) {
+            csv_num(f, v->v[b].x);
+            csv_num(f, v->v[b].y);
+            csv_num(f, v->v[b].z);
+            csv_num(f, heading(v->q_body[b]) * (180.0 / M_PI));
+        }
+    for (int b = 0; b < s->n_bodies; b++)
+        if (s->bodies[b].kind == BODY_HOOK) {
+            csv_num(f, v->x[b].x);
+            csv_num(f, v->x[b].y);
+            csv_num(f, v->x[b].z);
+        }
+    fprintf(f, ",%.6f\n", mono_s);
+    return ferror(f) ? -1 : 0;
+}
+
+/* A JSON string: quotes, backslashes and control characters escaped. */
+static void json_str(FILE *f, const char *s)
+{
+    fputc('"', f);
+    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
+        if (*p == '"' || *p == '\\')
+            fputc('\\', f), fputc(*p, f);
+        else if (*p == '\n')
+            fputs("\\n", f);
+        else if (*p == '\t')
+            fputs("\\t", f);
+        else if (*p < 0x20 || *p == 0x7f)
+            fprintf(f, "\\u%04x", *p);
+        else
+            fputc(*p, f);
+    }
+    fputc('"', f);
+}
+
+/* JSON has no NaN or infinity: those become null. */
+static void json_num(FILE *f, double v)
+{
+    if (isfinite(v))
+        fprintf(f, "%.9g", v);
+    else
+        fputs("null", f);
+}
+
+static void json_point(FILE *f, vec3 p)
+{
+    fputs(",\"point\":[", f);
+    json_num(f, p.x);
+    fputc(',', f);
+    json_num(f, p.y);
+    fputc(',', f);
+    json_num(f, p.z);
+    fputc(']', f);
+}
+
+int cl_event_json(FILE *f, const msg_event *e, double dt)
+{
+    fprintf(f, "{\"seq\":%" PRIu32 ",\"tick\":%" PRIu32 ",\"t\":", e->seq, e->tick);
+    json_num(f, (double)e->tick * dt);
+    fputs(",\"type\":", f);
+    json_str(f, proto_event_name(e->type));
+    fputs(",\"a\":", f);
+    json_str(f, e->a);
+    fputs(",\"b\":", f);
+    json_str(f, e->b);
+    switch (e->type) {
+    case PEV_SIM_BASE + EV_COLLISION:
+        json_point(f, e->point);
+        fputs(",\"speed_mps\":", f);
+        json_num(f, e->value);
+        break;
+    case PEV_SIM_BASE + EV_COMPLETE:
+        /* The load's centre of mass when the server saw it settle, and its distance from
+         * the target. */
+        json_point(f, e->point);
+        fputs(",\"error_m\":", f);
+        json_num(f, e->value);
+        break;
+    case PEV_SIM_BASE + EV_COLLISION_END:
+        break;
+    case PEV_SIM_BASE + EV_OVERLOAD_WARNING:
+    case PEV_SIM_BASE + EV_OVERLOAD_CUTOUT:
+    case PEV_SIM_BASE + EV_OVERLOAD_CLEAR:
+        fputs(",\"capacity_pct\":", f);
+        json_num(f, e->value);
+        break;
+    case PEV_SIGNAL:
+        /* crane-sim writes a signal's name as "name"; a and b stay for the server's who. */
+        fputs(",\"name\":", f);
+        json_str(f, e->b);
+        break;
+    case PEV_WIND_SET:
+        fputs(",\"speed_mps\":", f);
+        json_num(f, e->value);
+        fputs(",\"direction_rad\":", f);
+        json_num(f, e->point.x);
+        break;
+    default:
+        fputs(",\"value\":", f);
+        json_num(f, e->value);
+        break;
+    }
+    fputs("}\n", f);
+    return ferror(f) ? -1 : 0;
+}

@@ -1,0 +1,367 @@
+/*
+ * headless.c: crane-client --headless, a bot without a window. It joins through the client
+ * core, plays a script in server time (an operator's levers, a signal person's hand
+ * signals), writes the session's events as JSON lines and the interpolated state as CSV,
+ * and stops when the task completes, the duration or the script is over, or the session
+ * fails (the exit status says how; app.h).
+ *
+ * Setup allocates (the client, the script); the loop does not. SIGINT and SIGTERM are
+ * blocked and polled with sigpending(), so a stop request is handled between two
+ * iterations without a handler or a global flag.
+ */
+#define _POSIX_C_SOURCE 200809L /* sigprocmask, sigpending */
+
+#include "app.h"
+#include "client.h"
+
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_SIGNALS_PER_STEP 16
+
+typedef struct {
+    const app_options *o;
+    cl_client *cl;
+    FILE *events, *csv;
+    char *script_text;
+    size_t script_len;
+    script sc;
+    int have_script;
+    double script_t;
+    double next_row;
+    int complete;
+    double complete_at;
+    double joined_at;
+    uint64_t n_events;
+    double event_lag_max, event_lag_sum; /* server time now - event time, at arrival */
+    proto_view view;
+} bot;
+
+static char *read_file(const char *path, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    size_t cap = 4096, n = 0;
+    char *buf = malloc(cap);
+    while (buf) {
+        n += fread(buf + n, 1, cap - n - 1, f);
+        if (ferror(f)) {
+            free(buf);
+            buf = NULL;
+            break;
+        }
+        if (feof(f))
+            break;
+        if (n + 1 == cap) {
+            char *grown = realloc(buf, cap * 2);
+            if (!grown) {
+                free(buf);
+                buf = NULL;
+                break;
+            }
+            buf = grown;
+            cap *= 2;
+        }
+    }
+    fclose(f);
+    if (buf) {
+        buf[n] = '\0';
+        *len = n;
+    }
+    return buf;
+}
+
+static FILE *open_output(const char *path, const char *what)
+{
+    if (strcmp(path, "-") == 0)
+        return stdout;
+    FILE *f = fopen(path, "w");
+    if (!f)
+        fprintf(stderr, "crane-client: cannot write %s '%s': %s\n", what, path, strerror(errno));
+    return f;
+}
+
+static int close_output(FILE *f, const char *path, const char *what)
+{
+    if (!f)
+        return 0;
+    int bad = ferror(f);
+    bad |= (f == stdout ? fflush(f) : fclose(f)) != 0;
+    if (bad) {
+        fprintf(stderr, "crane-client: error writing %s '%s'\n", what, path);
+        return -1;
+    }
+    return 0;
+}
+
+static const char *reject_name(int reason)
+{
+    switch (reason) {
+    case REJECT_BAD_CODE:
+        return "bad_code";
+    case REJECT_SEAT_TAKEN:
+        return "seat_taken";
+    case REJECT_VERSION:
+        return "version";
+    case REJECT_SERVER_FULL:
+        return "server_full";
+    case REJECT_MALFORMED:
+        return "malformed";
+    case REJECT_KICKED:
+        return "kicked";
+    case REJECT_SHUTDOWN:
+        return "shutdown";
+    case REJECT_SESSION_ENDED:
+        return "session_ended";
+    }
+    return "unknown";
+}
+
+/* First moment after the welcome: parse the script against the session's scenario, write
+ * the CSV header. Returns 0 or an APP_EXIT_* status. */
+static int on_joined(bot *b)
+{
+    const scenario *s = cl_client_scenario(b->cl);
+    const cl_welcome *w = cl_client_welcome(b->cl);
+    b->joined_at = cl_client_now(b->cl);
+    b->next_row = b->joined_at;
+    if (!b->o->quiet) {
+        fprintf(stderr, "crane-client: joined session %u as %s", (unsigned)w->session_id,
+                proto_role_name(w->role));
+        if (w->crane >= 0)
+            fprintf(stderr, " of crane %s", s->cranes[w->crane].id);
+        fprintf(stderr, " (client %u, tick %u, %d Hz ticks, %d Hz snapshots, scenario \"%s\")\n",
+                (unsigned)w->client_id, (unsigned)w->tick, w->tick_hz, w->snapshot_hz, s->name);
+    }
+    if (b->script_text) {
+        char err[512];
+        if (script_parse(&b->sc, b->script_text, b->script_len, b->o->script_path, s, err,
+                         sizeof err) != 0) {
+            fprintf(stderr, "crane-client: %s\n", err);
+            return APP_EXIT_RUNTIME;
+        }
+        b->have_script = 1;
+    }
+    if (b->csv && cl_csv_header(b->csv, s) != 0)
+        return APP_EXIT_RUNTIME;
+    return 0;
+}
+
+static int write_row(bot *b)
+{
+    double rt = 0;
+    if (cl_client_view(b->cl, &b->view, &rt) != 0)
+        return 0;
+    int r = cl_csv_row(b->csv, cl_client_scenario(b->cl), &b->view, rt, cl_client_now(b->cl));
+    fflush(b->csv);
+    return r;
+}
+
+static int drain_events(bot *b)
+{
+    const cl_welcome *w = cl_client_welcome(b->cl);
+    msg_event e;
+    while (cl_client_next_event(b->cl, &e)) {
+        double lag = cl_client_server_time(b->cl) - (double)e.tick * w->dt;
+        if (lag > b->event_lag_max)
+            b->event_lag_max = lag;
+        b->event_lag_sum += lag;
+        b->n_events++;
+        if (b->events && cl_event_json(b->events, &e, w->dt) != 0)
+            return APP_EXIT_RUNTIME;
+        if (e.type == PEV_SIM_BASE + EV_COMPLETE && !b->complete) {
+            b->complete = 1;
+            b->complete_at = cl_client_now(b->cl);
+            if (!b->o->quiet)
+                fprintf(stderr, "crane-client: task complete: %s on %s at tick %u\n", e.a, e.b,
+                        (unsigned)e.tick);
+        }
+    }
+    /* Flushed per batch: tests and tools read the file while the bot runs. */
+    if (b->events)
+        fflush(b->events);
+    return 0;
+}
+
+/* Plays the script up to the current server time (from the join). Returns 1 when the
+ * script has ended. */
+static int play_script(bot *b)
+{
+    const cl_welcome *w = cl_client_welcome(b->cl);
+    double t = cl_client_server_time(b->cl) - (double)w->tick * w->dt;
+    /* script_play rewinds on an earlier time, which would repeat hand signals. */
+    if (t < b->script_t)
+        t = b->script_t;
+    b->script_t = t;
+    world_inputs in;
+    memset(&in, 0, sizeof in);
+    script_cmd sigs[MAX_SIGNALS_PER_STEP];
+    int n = script_play(&b->sc, t, &in, NULL, sigs, MAX_SIGNALS_PER_STEP);
+    if (w->role == ROLE_OPERATOR && w->crane >= 0)
+        cl_client_set_input(b->cl, &in.crane[w->crane]);
+    if (w->role == ROLE_SIGNAL)
+        for (int i = 0; i < n; i++)
+            cl_client_send_signal(b->cl, sigs[i].axis, sigs[i].on);
+    return b->sc.ended;
+}
+
+static void print_stats(const bot *b)
+{
+    const cl_stats *st = cl_client_stats(b->cl);
+    const cl_interp *ip = cl_client_interp(b->cl);
+    fprintf(stderr,
+            "crane-client: stats snapshots=%llu full=%llu old=%llu no_baseline=%llu bad=%llu "
+            "bytes_avg=%.0f bytes_max=%llu events=%llu dup=%llu gap=%llu inputs=%llu acks=%llu "
+            "signals=%llu rtt_ms=%u delay_ms=%.1f jitter_ms=%.1f event_lag_ms_avg=%.1f "
+            "event_lag_ms_max=%.1f wire_in=%llu wire_out=%llu\n",
+            (unsigned long long)st->snapshots, (unsigned long long)st->snapshots_full,
+            (unsigned long long)st->snapshots_old, (unsigned long long)st->snapshots_no_baseline,
+            (unsigned long long)st->snapshots_bad,
+            st->snapshots ? (double)st->snapshot_bytes / (double)st->snapshots : 0.0,
+            (unsigned long long)st->snapshot_bytes_max, (unsigned long long)st->events,
+            (unsigned long long)st->events_dup, (unsigned long long)st->events_gap,
+            (unsigned long long)st->inputs_sent, (unsigned long long)st->acks_sent,
+            (unsigned long long)st->signals_sent, (unsigned)st->rtt_ms,
+            1000.0 * cl_interp_delay(ip), 1000.0 * ip->jitter,
+            b->n_events ? 1000.0 * b->event_lag_sum / (double)b->n_events : 0.0,
+            1000.0 * b->event_lag_max, (unsigned long long)st->wire_bytes_in,
+            (unsigned long long)st->wire_bytes_out);
+}
+
+static int stop_requested(void)
+{
+    sigset_t pending;
+    if (sigpending(&pending) != 0)
+        return 0;
+    return sigismember(&pending, SIGINT) == 1 || sigismember(&pending, SIGTERM) == 1;
+}
+
+static int run_loop(bot *b)
+{
+    const app_options *o = b->o;
+    int joined = 0;
+    for (;;) {
+        if (stop_requested()) {
+            if (!o->quiet)
+                fprintf(stderr, "crane-client: stopped by a signal\n");
+            return APP_EXIT_OK;
+        }
+        int r = cl_client_service(b->cl, 2);
+        if (r < 0) {
+            fprintf(stderr, "crane-client: network failure: %s\n", cl_strerror(r));
+            return APP_EXIT_RUNTIME;
+        }
+        cl_state st = cl_client_state(b->cl);
+        if (st == CL_STATE_REJECTED) {
+            const msg_reject *rj = cl_client_reject(b->cl);
+            fprintf(stderr, "crane-client: rejected (%s): %s\n", reject_name(rj->reason),
+                    cl_client_reason(b->cl));
+            if (joined)
+                drain_events(b);
+            return joined ? APP_EXIT_CLOSED : APP_EXIT_REJECTED;
+        }
+        if (st == CL_STATE_TIMED_OUT) {
+            fprintf(stderr, "crane-client: timeout: %s\n", cl_client_reason(b->cl));
+            return APP_EXIT_TIMEOUT;
+        }
+        if (st == CL_STATE_CLOSED) {
+            fprintf(stderr, "crane-client: %s\n", cl_client_reason(b->cl));
+            if (joined)
+                drain_events(b);
+            return joined ? APP_EXIT_CLOSED : APP_EXIT_TIMEOUT;
+        }
+        if (st != CL_STATE_JOINED)
+            continue;
+        if (!joined) {
+            joined = 1;
+            if ((r = on_joined(b)) != 0)
+                return r;
+        }
+        if ((r = drain_events(b)) != 0)
+            return r;
+        int script_over = b->have_script ? play_script(b) : 0;
+        double now = cl_client_now(b->cl);
+        if (b->csv && now >= b->next_row) {
+            if (write_row(b) != 0)
+                return APP_EXIT_RUNTIME;
+            b->next_row += 1.0 / o->rate_hz;
+            if (b->next_row < now)
+                b->next_row = now + 1.0 / o->rate_hz;
+        }
+        if (b->complete && now - b->complete_at >= o->linger_s)
+            break;
+        if (o->duration_s > 0 && now - b->joined_at >= o->duration_s)
+            break;
+        if (script_over) {
+            if (!o->quiet)
+                fprintf(stderr, "crane-client: script ended\n");
+            break;
+        }
+    }
+    /* The state at the moment we stop, so every bot's file ends on a comparable row. */
+    if (b->csv && write_row(b) != 0)
+        return APP_EXIT_RUNTIME;
+    return APP_EXIT_OK;
+}
+
+int headless_run(const app_options *o)
+{
+    bot b;
+    memset(&b, 0, sizeof b);
+    b.o = o;
+
+    sigset_t stop;
+    sigemptyset(&stop);
+    sigaddset(&stop, SIGINT);
+    sigaddset(&stop, SIGTERM);
+    sigprocmask(SIG_BLOCK, &stop, NULL);
+
+    if (o->script_path) {
+        b.script_text = read_file(o->script_path, &b.script_len);
+        if (!b.script_text) {
+            fprintf(stderr, "crane-client: cannot read script '%s': %s\n", o->script_path,
+                    strerror(errno));
+            return APP_EXIT_USAGE;
+        }
+    }
+    int status = APP_EXIT_OK;
+    if (o->events_path && !(b.events = open_output(o->events_path, "events")))
+        status = APP_EXIT_USAGE;
+    if (status == 0 && o->csv_path && !(b.csv = open_output(o->csv_path, "CSV")))
+        status = APP_EXIT_USAGE;
+    if (status == 0) {
+        char err[256];
+        cl_config cfg = {
+            .host = o->host,
+            .port = o->port,
+            .code = o->code,
+            .name = o->name,
+            .interp_delay_s = o->delay_s,
+        };
+        int r = cl_client_create(&cfg, &b.cl, err, sizeof err);
+        if (r != 0) {
+            fprintf(stderr, "crane-client: %s\n", err);
+            status = r == CL_ERESOLVE || r == CL_EINVAL ? APP_EXIT_USAGE : APP_EXIT_RUNTIME;
+        }
+    }
+    if (status == 0) {
+        status = run_loop(&b);
+        if (cl_client_state(b.cl) == CL_STATE_JOINED)
+            cl_client_disconnect(b.cl, 200);
+        if (!o->quiet)
+            print_stats(&b);
+    }
+    if (close_output(b.events, o->events_path ? o->events_path : "", "events") != 0 ||
+        close_output(b.csv, o->csv_path ? o->csv_path : "", "CSV") != 0)
+        if (status == APP_EXIT_OK)
+            status = APP_EXIT_RUNTIME;
+    cl_client_destroy(b.cl);
+    script_free(&b.sc);
+    free(b.script_text);
+    return status;
+}

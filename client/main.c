@@ -1,0 +1,195 @@
+/*
+ * main.c: crane-client's command line. It picks the mode (only --headless exists so far;
+ * the windowed client will add its own *_run() beside headless_run()) and hands it the
+ * parsed options. Usage and exit statuses: docs/client.md.
+ */
+#include "app.h"
+#include "protocol.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char usage_text[] =
+    "usage: crane-client --headless --connect HOST[:PORT] --code CODE [options]\n"
+    "Joins a crane-server session. Only the headless mode (a bot without a window) exists.\n"
+    "\n"
+    "  --headless           run without a window\n"
+    "  --connect HOST[:PORT] server address (default port 7771)\n"
+    "  --code CODE          join code; it decides the session and the role\n"
+    "  --name NAME          display name (default \"headless\")\n"
+    "  --script FILE        input script (docs/script-format.md), in server time from the join:\n"
+    "                       an operator sends its levers, a signal person its hand signals\n"
+    "  --duration S         stop after S seconds from the join (default: no limit)\n"
+    "  --events FILE|-      write every session event as a JSON line\n"
+    "  --csv FILE|-         write the interpolated state as CSV (crane-sim columns + mono_s)\n"
+    "  --rate HZ            CSV rows per second (default 10)\n"
+    "  --linger S           keep running S seconds after the task completes (default 0)\n"
+    "  --delay S            minimum interpolation delay (default 0.1)\n"
+    "  --quiet              no progress messages on stderr\n"
+    "  --help               this text\n"
+    "\n"
+    "Exit status: 0 done (task complete, duration or script over), 1 runtime failure,\n"
+    "2 bad usage, 3 rejected by the server, 4 timeout (no welcome within 5 s, no snapshot\n"
+    "for 5 s), 5 connection closed by the server.\n";
+
+static int is_option(const char *arg, const char *opt)
+{
+    size_t l = strlen(opt);
+    return strncmp(arg, opt, l) == 0 && (arg[l] == '\0' || arg[l] == '=');
+}
+
+/* Accepts "--opt VALUE" and "--opt=VALUE". Returns the value or NULL (with a message). */
+static const char *option_value(int argc, char **argv, int *i, const char *opt)
+{
+    const char *arg = argv[*i];
+    size_t l = strlen(opt);
+    if (arg[l] == '=')
+        return arg + l + 1;
+    if (*i + 1 >= argc) {
+        fprintf(stderr, "crane-client: %s needs a value (see --help)\n", opt);
+        return NULL;
+    }
+    return argv[++*i];
+}
+
+static int parse_seconds(const char *opt, const char *text, double lo, double hi, double *out)
+{
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(text, &end);
+    if (end == text || *end != '\0' || errno == ERANGE || !isfinite(v) || v < lo || v > hi) {
+        fprintf(stderr, "crane-client: %s: '%s' is not a number in [%g, %g]\n", opt, text, lo, hi);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* HOST, HOST:PORT, [V6]:PORT. */
+static int parse_connect(const char *text, app_options *o)
+{
+    const char *host = text, *port = NULL;
+    size_t hl = strlen(text);
+    if (text[0] == '[') {
+        const char *close = strchr(text, ']');
+        if (!close) {
+            fprintf(stderr, "crane-client: --connect '%s': missing ']'\n", text);
+            return -1;
+        }
+        host = text + 1;
+        hl = (size_t)(close - host);
+        if (close[1] == ':')
+            port = close + 2;
+    } else {
+        const char *colon = strrchr(text, ':');
+        if (colon && colon == strchr(text, ':')) {
+            hl = (size_t)(colon - text);
+            port = colon + 1;
+        }
+    }
+    if (hl == 0 || hl >= sizeof o->host_buf) {
+        fprintf(stderr, "crane-client: --connect '%s': bad host\n", text);
+        return -1;
+    }
+    memcpy(o->host_buf, host, hl);
+    o->host_buf[hl] = '\0';
+    o->host = o->host_buf;
+    o->port = PROTO_DEFAULT_PORT;
+    if (port) {
+        char *end = NULL;
+        long p = strtol(port, &end, 10);
+        if (end == port || *end != '\0' || p < 1 || p > 65535) {
+            fprintf(stderr, "crane-client: --connect '%s': bad port\n", text);
+            return -1;
+        }
+        o->port = (uint16_t)p;
+    }
+    return 0;
+}
+
+/* Returns 0 to run, 1 after --help, -1 on a usage error. */
+static int parse_args(int argc, char **argv, app_options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->rate_hz = 10.0;
+    for (int i = 1; i < argc; i++) {
+        const char *arg = argv[i], *v;
+        if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
+            fputs(usage_text, stdout);
+            return 1;
+        } else if (strcmp(arg, "--headless") == 0) {
+            o->headless = 1;
+        } else if (strcmp(arg, "--quiet") == 0) {
+            o->quiet = 1;
+        } else if (is_option(arg, "--connect")) {
+            if (!(v = option_value(argc, argv, &i, "--connect")) || parse_connect(v, o))
+                return -1;
+        } else if (is_option(arg, "--code")) {
+            if (!(o->code = option_value(argc, argv, &i, "--code")))
+                return -1;
+            if (strlen(o->code) > PROTO_CODE_LEN) {
+                fprintf(stderr, "crane-client: --code: at most %d characters\n", PROTO_CODE_LEN);
+                return -1;
+            }
+        } else if (is_option(arg, "--name")) {
+            if (!(o->name = option_value(argc, argv, &i, "--name")))
+                return -1;
+        } else if (is_option(arg, "--script")) {
+            if (!(o->script_path = option_value(argc, argv, &i, "--script")))
+                return -1;
+        } else if (is_option(arg, "--events")) {
+            if (!(o->events_path = option_value(argc, argv, &i, "--events")))
+                return -1;
+        } else if (is_option(arg, "--csv")) {
+            if (!(o->csv_path = option_value(argc, argv, &i, "--csv")))
+                return -1;
+        } else if (is_option(arg, "--duration")) {
+            if (!(v = option_value(argc, argv, &i, "--duration")) ||
+                parse_seconds("--duration", v, 1e-3, 1e7, &o->duration_s))
+                return -1;
+        } else if (is_option(arg, "--rate")) {
+            if (!(v = option_value(argc, argv, &i, "--rate")) ||
+                parse_seconds("--rate", v, 0.01, 1000, &o->rate_hz))
+                return -1;
+        } else if (is_option(arg, "--linger")) {
+            if (!(v = option_value(argc, argv, &i, "--linger")) ||
+                parse_seconds("--linger", v, 0, 3600, &o->linger_s))
+                return -1;
+        } else if (is_option(arg, "--delay")) {
+            if (!(v = option_value(argc, argv, &i, "--delay")) ||
+                parse_seconds("--delay", v, 0.001, 5, &o->delay_s))
+                return -1;
+        } else {
+            fprintf(stderr, "crane-client: unknown option '%s' (see --help)\n", arg);
+            return -1;
+        }
+    }
+    if (o->csv_path && o->events_path && strcmp(o->csv_path, "-") == 0 &&
+        strcmp(o->events_path, "-") == 0) {
+        fprintf(stderr, "crane-client: only one of --csv and --events can go to stdout\n");
+        return -1;
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    app_options o;
+    int r = parse_args(argc, argv, &o);
+    if (r > 0)
+        return APP_EXIT_OK;
+    if (r < 0)
+        return APP_EXIT_USAGE;
+    if (!o.headless) {
+        fprintf(stderr, "crane-client: windowed client not built yet; use --headless\n");
+        return APP_EXIT_USAGE;
+    }
+    if (!o.host || !o.code) {
+        fprintf(stderr, "crane-client: --connect HOST[:PORT] and --code CODE are required\n");
+        return APP_EXIT_USAGE;
+    }
+    return headless_run(&o);
+}

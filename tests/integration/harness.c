@@ -1,0 +1,473 @@
+/*
+ * harness.c: child processes, the server's seat lines, and the clients' output files for
+ * the integration tests (harness.h). fork/exec rather than posix_spawn so that each child
+ * can ask the kernel to kill it when the test process dies.
+ */
+#define _GNU_SOURCE /* prctl, mkdtemp, pipe2 */
+
+#include "harness.h"
+
+#include <cjson/cJSON.h>
+
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#ifndef CRANE_BIN_DIR
+#error "CRANE_BIN_DIR must be defined (the build's bin folder)"
+#endif
+
+double it_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void it_sleep(double s)
+{
+    if (!(s > 0))
+        return;
+    struct timespec ts = {(time_t)s, (long)((s - floor(s)) * 1e9)};
+    while (nanosleep(&ts, &ts) != 0 && errno == EINTR)
+        ;
+}
+
+void it_bin(char *out, size_t n, const char *name)
+{
+    snprintf(out, n, "%s/%s", CRANE_BIN_DIR, name);
+}
+
+int it_tmpdir(char *out, size_t n, const char *name)
+{
+    snprintf(out, n, "/tmp/crane-it-%s-XXXXXX", name);
+    return mkdtemp(out) ? 0 : -1;
+}
+
+static void track(it_procs *ps, pid_t pid)
+{
+    if (ps->n < IT_MAX_PROCS)
+        ps->pid[ps->n++] = pid;
+}
+
+static void untrack(it_procs *ps, pid_t pid)
+{
+    for (int i = 0; i < ps->n; i++)
+        if (ps->pid[i] == pid) {
+            ps->pid[i] = ps->pid[--ps->n];
+            return;
+        }
+}
+
+static int open_out(const char *path)
+{
+    return open(path ? path : "/dev/null", O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+}
+
+/* Forks and execs argv; stdout to out_fd (or the file), stderr to the file. */
+static pid_t spawn_fd(it_procs *ps, const char *const *argv, int out_fd, const char *out_path,
+                      const char *err_path)
+{
+    pid_t parent = getpid();
+    pid_t pid = fork();
+    if (pid < 0)
+        return -1;
+    if (pid == 0) {
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
+        if (getppid() != parent)
+            _exit(127);
+        int o = out_fd >= 0 ? out_fd : open_out(out_path);
+        int e = open_out(err_path);
+        int in = open("/dev/null", O_RDONLY);
+        if (o < 0 || e < 0 || in < 0)
+            _exit(127);
+        dup2(in, 0);
+        dup2(o, 1);
+        dup2(e, 2);
+        sigset_t none;
+        sigemptyset(&none);
+        sigprocmask(SIG_SETMASK, &none, NULL);
+        execv(argv[0], (char *const *)argv);
+        _exit(127);
+    }
+    track(ps, pid);
+    return pid;
+}
+
+pid_t it_spawn(it_procs *ps, const char *const *argv, const char *out_path, const char *err_path)
+{
+    return spawn_fd(ps, argv, -1, out_path, err_path);
+}
+
+static int decode_status(int st)
+{
+    if (WIFEXITED(st))
+        return WEXITSTATUS(st);
+    if (WIFSIGNALED(st))
+        return 128 + WTERMSIG(st);
+    return -1;
+}
+
+int it_wait(it_procs *ps, pid_t pid, double timeout_s)
+{
+    double deadline = it_now() + timeout_s;
+    for (;;) {
+        int st = 0;
+        pid_t r = waitpid(pid, &st, WNOHANG);
+        if (r == pid) {
+            untrack(ps, pid);
+            return decode_status(st);
+        }
+        if (r < 0) {
+            untrack(ps, pid);
+            return -1;
+        }
+        if (it_now() > deadline) {
+            kill(pid, SIGKILL);
+            waitpid(pid, &st, 0);
+            untrack(ps, pid);
+            return -1;
+        }
+        it_sleep(0.01);
+    }
+}
+
+int it_alive(pid_t pid)
+{
+    int st;
+    return pid > 0 && waitpid(pid, &st, WNOHANG) == 0;
+}
+
+void it_term(pid_t pid)
+{
+    if (pid > 0)
+        kill(pid, SIGTERM);
+}
+
+void it_kill(pid_t pid)
+{
+    if (pid > 0)
+        kill(pid, SIGKILL);
+}
+
+void it_procs_kill_all(it_procs *ps)
+{
+    for (int i = 0; i < ps->n; i++) {
+        int st;
+        kill(ps->pid[i], SIGKILL);
+        waitpid(ps->pid[i], &st, 0);
+    }
+    ps->n = 0;
+}
+
+void it_client_file(char *out, size_t n, const char *dir, const char *name, const char *ext)
+{
+    snprintf(out, n, "%s/%s.%s", dir, name, ext);
+}
+
+pid_t it_client_start(it_procs *ps, uint16_t port, const char *code, const char *name,
+                      const char *dir, const char *const *extra)
+{
+    char bin[512], connect[64], ev[512], csv[512], err[512];
+    it_bin(bin, sizeof bin, "crane-client");
+    snprintf(connect, sizeof connect, "127.0.0.1:%u", (unsigned)port);
+    it_client_file(ev, sizeof ev, dir, name, "jsonl");
+    it_client_file(csv, sizeof csv, dir, name, "csv");
+    it_client_file(err, sizeof err, dir, name, "err");
+    const char *argv[48] = {bin,      "--headless", "--connect", connect, "--code", code,
+                            "--name", name,         "--events",  ev,      "--csv",  csv};
+    int n = 12;
+    for (int i = 0; extra && extra[i] && n < 47; i++)
+        argv[n++] = extra[i];
+    argv[n] = NULL;
+    return it_spawn(ps, argv, NULL, err);
+}
+
+static int parse_line(it_server *s, const char *line)
+{
+    unsigned port = 0;
+    char addr[64];
+    if (sscanf(line, "listening %63[^:]:%u", addr, &port) == 2) {
+        s->port = (uint16_t)port;
+        return 0;
+    }
+    it_seat seat;
+    memset(&seat, 0, sizeof seat);
+    if (strncmp(line, "seat ", 5) == 0 && s->n_seats < IT_MAX_SEATS &&
+        sscanf(line, "seat %u %15s %31s %31s", &seat.session, seat.role, seat.crane, seat.code) ==
+            4) {
+        s->seats[s->n_seats++] = seat;
+        return 0;
+    }
+    return strcmp(line, "ready") == 0 ? 1 : 0;
+}
+
+int it_server_start(it_procs *ps, it_server *s, const char *const *extra, const char *err_path,
+                    double timeout_s)
+{
+    memset(s, 0, sizeof *s);
+    s->out_fd = -1;
+    snprintf(s->err_path, sizeof s->err_path, "%s", err_path ? err_path : "/dev/null");
+    char bin[512];
+    it_bin(bin, sizeof bin, "crane-server");
+    const char *argv[64] = {bin, "--bind", "127.0.0.1", "--port", "0"};
+    int n = 5;
+    for (int i = 0; extra && extra[i] && n < 63; i++)
+        argv[n++] = extra[i];
+    argv[n] = NULL;
+    int fds[2];
+    if (pipe2(fds, O_CLOEXEC) != 0)
+        return -1;
+    s->pid = spawn_fd(ps, argv, fds[1], NULL, err_path);
+    close(fds[1]);
+    if (s->pid < 0) {
+        close(fds[0]);
+        return -1;
+    }
+    s->out_fd = fds[0];
+    char line[512];
+    size_t len = 0;
+    double deadline = it_now() + timeout_s;
+    while (it_now() < deadline) {
+        struct pollfd p = {.fd = s->out_fd, .events = POLLIN};
+        if (poll(&p, 1, 50) <= 0)
+            continue;
+        char c;
+        ssize_t r = read(s->out_fd, &c, 1);
+        if (r <= 0)
+            return -1; /* the server exited before "ready" */
+        if (c != '\n') {
+            if (len + 1 < sizeof line)
+                line[len++] = c;
+            continue;
+        }
+        line[len] = '\0';
+        len = 0;
+        if (parse_line(s, line) == 1)
+            return s->port ? 0 : -1;
+    }
+    return -1;
+}
+
+const char *it_server_code(const it_server *s, const char *role, const char *crane)
+{
+    for (int i = 0; i < s->n_seats; i++)
+        if (strcmp(s->seats[i].role, role) == 0 &&
+            (!crane || strcmp(s->seats[i].crane, crane) == 0))
+            return s->seats[i].code;
+    return NULL;
+}
+
+int it_server_stop(it_procs *ps, it_server *s, double timeout_s)
+{
+    if (s->pid <= 0)
+        return -1;
+    kill(s->pid, SIGTERM);
+    int r = it_wait(ps, s->pid, timeout_s);
+    s->pid = 0;
+    if (s->out_fd >= 0)
+        close(s->out_fd);
+    s->out_fd = -1;
+    return r;
+}
+
+char *it_read_file(const char *path, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    size_t cap = 4096, n = 0;
+    char *buf = malloc(cap);
+    while (buf) {
+        n += fread(buf + n, 1, cap - n - 1, f);
+        if (feof(f) || ferror(f))
+            break;
+        if (n + 1 == cap) {
+            char *g = realloc(buf, cap * 2);
+            if (!g) {
+                free(buf);
+                buf = NULL;
+                break;
+            }
+            buf = g;
+            cap *= 2;
+        }
+    }
+    fclose(f);
+    if (buf) {
+        buf[n] = '\0';
+        if (len)
+            *len = n;
+    }
+    return buf;
+}
+
+int it_file_wait_for(const char *path, const char *needle, double timeout_s)
+{
+    double deadline = it_now() + timeout_s;
+    do {
+        char *t = it_read_file(path, NULL);
+        int found = t && strstr(t, needle);
+        free(t);
+        if (found)
+            return 1;
+        it_sleep(0.02);
+    } while (it_now() < deadline);
+    return 0;
+}
+
+double it_file_stat(const char *path, const char *key)
+{
+    char *t = it_read_file(path, NULL);
+    if (!t)
+        return NAN;
+    char pat[80];
+    snprintf(pat, sizeof pat, " %s=", key);
+    double v = NAN;
+    const char *p = strstr(t, pat);
+    if (p)
+        v = strtod(p + strlen(pat), NULL);
+    free(t);
+    return v;
+}
+
+static void copy_str(char *out, size_t n, const cJSON *o, const char *key)
+{
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
+    snprintf(out, n, "%s", cJSON_IsString(v) ? v->valuestring : "");
+}
+
+int it_read_events(const char *path, it_event *out, int max)
+{
+    char *t = it_read_file(path, NULL);
+    if (!t)
+        return -1;
+    int n = 0, bad = 0;
+    for (char *line = strtok(t, "\n"); line && n < max; line = strtok(NULL, "\n")) {
+        cJSON *o = cJSON_Parse(line);
+        if (!o) {
+            bad = 1;
+            break;
+        }
+        it_event *e = &out[n++];
+        memset(e, 0, sizeof *e);
+        const cJSON *seq = cJSON_GetObjectItemCaseSensitive(o, "seq");
+        const cJSON *tick = cJSON_GetObjectItemCaseSensitive(o, "tick");
+        e->seq = cJSON_IsNumber(seq) ? (uint32_t)seq->valuedouble : 0;
+        e->tick = cJSON_IsNumber(tick) ? (uint32_t)tick->valuedouble : 0;
+        copy_str(e->type, sizeof e->type, o, "type");
+        copy_str(e->a, sizeof e->a, o, "a");
+        copy_str(e->b, sizeof e->b, o, "b");
+        const cJSON *pt = cJSON_GetObjectItemCaseSensitive(o, "point");
+        if (cJSON_IsArray(pt) && cJSON_GetArraySize(pt) == 3) {
+            e->has_point = 1;
+            for (int k = 0; k < 3; k++)
+                e->point[k] = cJSON_GetArrayItem(pt, k)->valuedouble;
+        }
+        cJSON_Delete(o);
+    }
+    free(t);
+    return bad ? -1 : n;
+}
+
+int it_csv_read(const char *path, it_csv *c)
+{
+    memset(c, 0, sizeof *c);
+    char *t = it_read_file(path, NULL);
+    if (!t)
+        return -1;
+    char *save = NULL;
+    char *line = strtok_r(t, "\n", &save);
+    if (!line) {
+        free(t);
+        return -1;
+    }
+    int cols = 1;
+    for (const char *p = line; *p; p++)
+        cols += *p == ',';
+    c->n_cols = cols;
+    c->names = calloc((size_t)cols, sizeof *c->names);
+    int rows_cap = 1024;
+    c->v = malloc(sizeof(double) * (size_t)rows_cap * (size_t)cols);
+    if (!c->names || !c->v) {
+        free(t);
+        it_csv_free(c);
+        return -1;
+    }
+    char *cell_save = NULL;
+    int k = 0;
+    for (char *cell = strtok_r(line, ",", &cell_save); cell && k < cols;
+         cell = strtok_r(NULL, ",", &cell_save))
+        snprintf(c->names[k++], sizeof c->names[0], "%s", cell);
+    for (line = strtok_r(NULL, "\n", &save); line; line = strtok_r(NULL, "\n", &save)) {
+        if (c->n_rows == rows_cap) {
+            rows_cap *= 2;
+            double *g = realloc(c->v, sizeof(double) * (size_t)rows_cap * (size_t)cols);
+            if (!g) {
+                free(t);
+                it_csv_free(c);
+                return -1;
+            }
+            c->v = g;
+        }
+        double *row = &c->v[(size_t)c->n_rows * (size_t)cols];
+        char *p = line;
+        int j = 0;
+        for (; j < cols; j++) {
+            char *end = NULL;
+            row[j] = strtod(p, &end);
+            if (end == p)
+                break;
+            p = end;
+            if (*p == ',')
+                p++;
+        }
+        if (j == cols) /* a half-written last line is skipped */
+            c->n_rows++;
+    }
+    free(t);
+    return 0;
+}
+
+void it_csv_free(it_csv *c)
+{
+    free(c->names);
+    free(c->v);
+    memset(c, 0, sizeof *c);
+}
+
+int it_csv_col(const it_csv *c, const char *name)
+{
+    for (int i = 0; i < c->n_cols; i++)
+        if (strcmp(c->names[i], name) == 0)
+            return i;
+    return -1;
+}
+
+double it_csv_at(const it_csv *c, int row, int col)
+{
+    if (row < 0 || row >= c->n_rows || col < 0 || col >= c->n_cols)
+        return NAN;
+    return c->v[(size_t)row * (size_t)c->n_cols + (size_t)col];
+}
+
+double it_csv_interp(const it_csv *c, int tcol, double t, int col)
+{
+    for (int r = 1; r < c->n_rows; r++) {
+        double t0 = it_csv_at(c, r - 1, tcol), t1 = it_csv_at(c, r, tcol);
+        if (t0 <= t && t <= t1) {
+            double u = t1 > t0 ? (t - t0) / (t1 - t0) : 0;
+            return it_csv_at(c, r - 1, col) + u * (it_csv_at(c, r, col) - it_csv_at(c, r - 1, col));
+        }
+    }
+    return NAN;
+}

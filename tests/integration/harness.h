@@ -1,0 +1,117 @@
+/*
+ * harness.h: what the integration tests share: starting the real crane-server and
+ * crane-client binaries as child processes (bounded in time, killed on failure, and killed
+ * with the test process if it dies), reading the server's seat lines, and reading back the
+ * clients' JSON-lines events and CSV files.
+ *
+ * Children are tracked in a caller-owned it_procs (no globals); it_procs_kill_all() in a
+ * test's teardown leaves nothing running whatever failed.
+ */
+#ifndef CRANE_IT_HARNESS_H
+#define CRANE_IT_HARNESS_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <sys/types.h>
+
+#define IT_MAX_PROCS 32
+#define IT_MAX_SEATS 16
+
+typedef struct {
+    pid_t pid[IT_MAX_PROCS];
+    int n;
+} it_procs;
+
+typedef struct {
+    uint32_t session;
+    char role[16];
+    char crane[32];
+    char code[32];
+} it_seat;
+
+typedef struct {
+    pid_t pid;
+    int out_fd; /* the server's stdout, kept open so it never gets SIGPIPE */
+    uint16_t port;
+    it_seat seats[IT_MAX_SEATS];
+    int n_seats;
+    char err_path[512];
+} it_server;
+
+/* Seconds on CLOCK_MONOTONIC, the clock of the clients' mono_s CSV column. */
+double it_now(void);
+void it_sleep(double s);
+
+/* Path of a binary in the build's bin folder (CRANE_BIN_DIR), in a static-free buffer. */
+void it_bin(char *out, size_t n, const char *name);
+/* Creates a fresh folder /tmp/crane-it-NAME-XXXXXX for a test's files; 0 or -1. */
+int it_tmpdir(char *out, size_t n, const char *name);
+
+/* Starts argv (argv[0] a path, NULL-terminated) with stdout and stderr to files (NULL:
+ * /dev/null) and registers it. The child dies with the test (PR_SET_PDEATHSIG). Returns the
+ * pid, or -1. */
+pid_t it_spawn(it_procs *ps, const char *const *argv, const char *out_path, const char *err_path);
+/* Waits up to timeout_s for pid to exit; returns its exit status (128 + signal when killed
+ * by one), or -1 after killing it on the timeout. Unregisters it. */
+int it_wait(it_procs *ps, pid_t pid, double timeout_s);
+/* 1 while pid runs. */
+int it_alive(pid_t pid);
+/* Sends SIGTERM (a clean stop request) / SIGKILL (an abrupt end) to pid. */
+void it_term(pid_t pid);
+void it_kill(pid_t pid);
+/* SIGKILLs and reaps every registered child. */
+void it_procs_kill_all(it_procs *ps);
+
+/* Starts crane-server --bind 127.0.0.1 --port 0 plus extra (NULL-terminated, may be NULL),
+ * stderr to err_path, and reads its stdout up to "ready" (at most timeout_s). 0 or -1. */
+int it_server_start(it_procs *ps, it_server *s, const char *const *extra, const char *err_path,
+                    double timeout_s);
+/* The code of the first seat with this role (and crane, when not NULL), or NULL. */
+const char *it_server_code(const it_server *s, const char *role, const char *crane);
+/* SIGTERM, then waits; returns the exit status (or -1 after a SIGKILL on the timeout). */
+int it_server_stop(it_procs *ps, it_server *s, double timeout_s);
+
+/* Starts crane-client --headless --connect 127.0.0.1:port --code code --name name with
+ * --events DIR/NAME.jsonl, --csv DIR/NAME.csv and stderr to DIR/NAME.err, plus extra
+ * arguments (NULL-terminated, may be NULL). Returns the pid, or -1. */
+pid_t it_client_start(it_procs *ps, uint16_t port, const char *code, const char *name,
+                      const char *dir, const char *const *extra);
+/* DIR/NAME.EXT into out. */
+void it_client_file(char *out, size_t n, const char *dir, const char *name, const char *ext);
+
+/* Waits until the file contains needle (at most timeout_s). 1 found, 0 not. */
+int it_file_wait_for(const char *path, const char *needle, double timeout_s);
+/* The whole file, malloc'd and NUL-terminated, or NULL. */
+char *it_read_file(const char *path, size_t *len);
+/* The value of "key=NUMBER" in a file (e.g. the client's stats line), or NaN. */
+double it_file_stat(const char *path, const char *key);
+
+/* A client's events file, parsed. */
+typedef struct {
+    uint32_t seq, tick;
+    char type[32];
+    char a[80], b[80];
+    int has_point;
+    double point[3];
+} it_event;
+
+/* Reads up to max events from a JSON-lines file; returns how many, or -1 (bad line). */
+int it_read_events(const char *path, it_event *out, int max);
+
+/* A CSV file: header names and rows of numbers. */
+typedef struct {
+    int n_cols, n_rows;
+    char (*names)[64];
+    double *v; /* n_rows x n_cols */
+} it_csv;
+
+int it_csv_read(const char *path, it_csv *c);
+void it_csv_free(it_csv *c);
+/* Column index of a name, or -1. */
+int it_csv_col(const it_csv *c, const char *name);
+double it_csv_at(const it_csv *c, int row, int col);
+/* The value of column col linearly interpolated at time t of column tcol (rows ascending in
+ * tcol); NaN outside the rows. */
+double it_csv_interp(const it_csv *c, int tcol, double t, int col);
+
+#endif

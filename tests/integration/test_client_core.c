@@ -1,0 +1,201 @@
+/*
+ * test_client_core.c: the parts of the client core that need no server: the baseline
+ * ring, interpolation and extrapolation, the adaptive delay, and the quantities the CSV
+ * derives from a view (checked against the simulation's own).
+ */
+#include "client.h"
+#include "harness.h"
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SCENARIO CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json"
+
+static void the_ring_keeps_the_last_64_ticks(void **state)
+{
+    (void)state;
+    static cl_ring r;
+    cl_ring_clear(&r);
+    static proto_state st;
+    memset(&st, 0, sizeof st);
+    for (uint32_t t = 1; t <= 70; t++) {
+        st.tick = 2 * t;
+        st.wind_dmps = (int16_t)t;
+        cl_ring_put(&r, &st);
+    }
+    for (uint32_t t = 1; t <= 6; t++)
+        assert_null(cl_ring_find(&r, 2 * t));
+    for (uint32_t t = 7; t <= 70; t++) {
+        const proto_state *f = cl_ring_find(&r, 2 * t);
+        assert_non_null(f);
+        assert_int_equal(f->wind_dmps, (int16_t)t);
+    }
+    assert_null(cl_ring_find(&r, 3));
+}
+
+static void moving_view(proto_view *v, double t)
+{
+    memset(v, 0, sizeof *v);
+    v->n_cranes = 1;
+    v->n_bodies = 1;
+    v->q[0][0] = 0.1 * t;
+    v->qd[0][0] = 0.1;
+    v->x[0] = v3(t, 2.0 * t, 3.0);
+    v->v[0] = v3(1.0, 2.0, 0.0);
+    /* Turning about z at 0.5 rad/s. */
+    v->q_body[0] = (quat){cos(0.25 * t), 0, 0, sin(0.25 * t)};
+    v->w[0] = v3(0, 0, 0.5);
+}
+
+static void views_are_interpolated_linearly_and_extrapolated_at_most_250_ms(void **state)
+{
+    (void)state;
+    proto_view a, b, out;
+    moving_view(&a, 1.0);
+    moving_view(&b, 1.05);
+    cl_interp_blend(&a, 1.0, &b, 1.05, 1.02, 0.25, &out);
+    assert_true(fabs(out.x[0].x - 1.02) < 1e-12);
+    assert_true(fabs(out.x[0].y - 2.04) < 1e-12);
+    assert_true(fabs(out.q[0][0] - 0.102) < 1e-12);
+    assert_true(fabs(out.q_body[0].z - sin(0.25 * 1.02)) < 1e-4);
+    /* 0.1 s past b: extrapolated with the rates; 1 s past: held at 0.25 s. */
+    cl_interp_blend(&a, 1.0, &b, 1.05, 1.15, 0.25, &out);
+    assert_true(fabs(out.x[0].x - 1.15) < 1e-12);
+    assert_true(fabs(out.q_body[0].z - sin(0.25 * 1.15)) < 1e-3);
+    cl_interp_blend(&a, 1.0, &b, 1.05, 2.05, 0.25, &out);
+    assert_true(fabs(out.x[0].x - 1.30) < 1e-12);
+    /* Orientations take the short arc even when the signs differ. */
+    b.q_body[0] = (quat){-b.q_body[0].w, -b.q_body[0].x, -b.q_body[0].y, -b.q_body[0].z};
+    cl_interp_blend(&a, 1.0, &b, 1.05, 1.025, 0.25, &out);
+    double dot = fabs(out.q_body[0].w * cos(0.25 * 1.025) + out.q_body[0].z * sin(0.25 * 1.025));
+    assert_true(dot > 1 - 1e-6);
+}
+
+static void the_render_time_trails_the_server_by_an_adaptive_delay(void **state)
+{
+    (void)state;
+    static cl_interp ip;
+    cl_interp_init(&ip, 0.1, 0.25);
+    proto_view v, out;
+    uint64_t s = 12345;
+    /* 20 Hz snapshots, 10 ms transit: the delay stays at its 100 ms floor. */
+    double t = 0;
+    for (int i = 0; i < 60; i++, t += 0.05) {
+        moving_view(&v, t);
+        assert_int_equal(cl_interp_push(&ip, &v, t, t + 0.01), 1);
+    }
+    double now = t - 0.05 + 0.01, rt = 0;
+    assert_int_equal(cl_interp_sample(&ip, now, &out, &rt), 0);
+    assert_true(fabs(cl_interp_delay(&ip) - 0.1) < 1e-9);
+    assert_true(fabs(rt - (t - 0.05 - 0.1)) < 1e-6);
+    assert_true(fabs(out.x[0].x - rt) < 1e-9);
+    /* An old or repeated snapshot is ignored. */
+    assert_int_equal(cl_interp_push(&ip, &v, t - 0.05, now), 0);
+    /* 30 ms of jitter widens the delay; the render time never goes back. */
+    double last = rt;
+    for (int i = 0; i < 200; i++, t += 0.05) {
+        s = s * 6364136223846793005ull + 1442695040888963407ull;
+        double j = 0.03 * ((double)(s >> 11) / 9007199254740992.0 * 2.0 - 1.0);
+        moving_view(&v, t);
+        cl_interp_push(&ip, &v, t, t + 0.1 + j);
+        assert_int_equal(cl_interp_sample(&ip, t + 0.1 + j, &out, &rt), 0);
+        assert_true(rt >= last);
+        last = rt;
+    }
+    fprintf(stderr, "delay with +-30 ms jitter at 20 Hz: %.0f ms (jitter estimate %.1f ms)\n",
+            1000 * cl_interp_delay(&ip), 1000 * ip.jitter);
+    assert_true(cl_interp_delay(&ip) > 0.12 && cl_interp_delay(&ip) < 0.25);
+    /* No snapshots for a second: extrapolation stops 250 ms past the newest. */
+    double newest = t - 0.05;
+    cl_interp_sample(&ip, t + 1.0, &out, &rt);
+    assert_true(fabs(rt - (newest + 0.25)) < 1e-9);
+}
+
+static void hook_and_radius_from_a_view_match_the_simulation(void **state)
+{
+    (void)state;
+    static scenario sc;
+    char err[512];
+    assert_int_equal(scenario_load_file(&sc, SCENARIO, NULL, 0, NULL, err, sizeof err), 0);
+    world *w = world_create(&sc);
+    assert_non_null(w);
+    world_inputs in;
+    memset(&in, 0, sizeof in);
+    in.crane[0].lever[0] = 0.5; /* slew */
+    in.crane[0].lever[1] = 0.5; /* trolley */
+    in.crane[0].lever[2] = -0.3;
+    for (int i = 0; i < 240; i++)
+        world_step(w, &in, sc.dt);
+    static proto_state ps;
+    static proto_view v;
+    const world_state *st = world_get_state(w);
+    proto_state_from_world(&ps, &sc, st, NULL);
+    proto_state_to_view(&ps, &sc, &v);
+    vec3 h = cl_view_hook(&sc, &v, 0, st->t), hw = world_hook_position(w, 0);
+    double r = cl_view_radius(&sc, &v, 0, st->t);
+    fprintf(stderr, "radius %.4f (world %.4f), hook (%.3f %.3f %.3f) (world %.3f %.3f %.3f)\n", r,
+            st->crane[0].radius_m, h.x, h.y, h.z, hw.x, hw.y, hw.z);
+    assert_true(fabs(r - st->crane[0].radius_m) < 2e-3);
+    assert_true(fabs(h.x - hw.x) < 2e-3 && fabs(h.y - hw.y) < 2e-3 && fabs(h.z - hw.z) < 2e-3);
+    world_destroy(w);
+}
+
+static void events_are_written_as_json_lines_with_their_sequence(void **state)
+{
+    (void)state;
+    char dir[256], path[300];
+    assert_int_equal(it_tmpdir(dir, sizeof dir, "core"), 0);
+    snprintf(path, sizeof path, "%s/ev.jsonl", dir);
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    msg_event e;
+    memset(&e, 0, sizeof e);
+    e.seq = 7;
+    e.tick = 240;
+    e.type = PEV_SIM_BASE + EV_COLLISION;
+    snprintf(e.a, sizeof e.a, "bundle");
+    snprintf(e.b, sizeof e.b, "truck_\"cab\"");
+    e.point = v3(1, 2, 3);
+    e.value = 0.5;
+    assert_int_equal(cl_event_json(f, &e, 1.0 / 120.0), 0);
+    e.seq = 8;
+    e.type = PEV_OPERATOR_LOST;
+    snprintf(e.a, sizeof e.a, "TC1");
+    e.b[0] = '\0';
+    assert_int_equal(cl_event_json(f, &e, 1.0 / 120.0), 0);
+    fclose(f);
+    it_event ev[4];
+    assert_int_equal(it_read_events(path, ev, 4), 2);
+    assert_int_equal(ev[0].seq, 7);
+    assert_int_equal(ev[0].tick, 240);
+    assert_string_equal(ev[0].type, "collision");
+    assert_string_equal(ev[0].b, "truck_\"cab\"");
+    assert_true(ev[0].has_point && ev[0].point[2] == 3);
+    assert_string_equal(ev[1].type, "operator_lost");
+    char *text = it_read_file(path, NULL);
+    assert_non_null(strstr(text, "\"t\":2,"));
+    assert_non_null(strstr(text, "\"speed_mps\":0.5"));
+    free(text);
+    remove(path);
+    remove(dir);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(the_ring_keeps_the_last_64_ticks),
+        cmocka_unit_test(views_are_interpolated_linearly_and_extrapolated_at_most_250_ms),
+        cmocka_unit_test(the_render_time_trails_the_server_by_an_adaptive_delay),
+        cmocka_unit_test(hook_and_radius_from_a_view_match_the_simulation),
+        cmocka_unit_test(events_are_written_as_json_lines_with_their_sequence),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

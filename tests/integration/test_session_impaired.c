@@ -1,0 +1,240 @@
+/*
+ * test_session_impaired.c: the quick lift over a bad link. The operator and one observer
+ * reach the real crane-server through the UDP impairment proxy (20 % loss, 100 +- 30 ms,
+ * 2 % duplicates, 5 % reordered, both directions); a second observer connects directly.
+ * The scripted lift still completes, every client gets the same events once and in order,
+ * and once the impairment stops the impaired observer's state is within 5 cm of the
+ * direct one's at the same server time.
+ *
+ * The impairment starts once each client has joined: with one datagram in five lost each
+ * way, ENet's handshake plus the fragmented welcome miss the client's 5 s welcome timeout
+ * about one time in ten, and the join is not what this test is about.
+ */
+#include "client.h"
+#include "harness.h"
+#include "netproxy.h"
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define DATA CRANE_SOURCE_DIR "/tests/integration/data/"
+#define MAX_EV 256
+
+typedef struct {
+    it_procs ps;
+    it_server srv;
+    np_proxy *px[2];
+    char dir[256];
+} fixture;
+
+static int setup(void **state)
+{
+    fixture *f = calloc(1, sizeof *f);
+    if (!f || it_tmpdir(f->dir, sizeof f->dir, "impaired") != 0)
+        return -1;
+    char err[512];
+    snprintf(err, sizeof err, "%s/server.err", f->dir);
+    const char *args[] = {"--scenario", DATA "quick-lift.json", NULL};
+    if (it_server_start(&f->ps, &f->srv, args, err, 15.0) != 0)
+        return -1;
+    for (int i = 0; i < 2; i++) {
+        np_config pc = {.to_host = "127.0.0.1", .to_port = f->srv.port, .seed = (uint64_t)(17 + i)};
+        if (np_proxy_start(&pc, &f->px[i], err, sizeof err) != 0) {
+            fprintf(stderr, "proxy: %s\n", err);
+            return -1;
+        }
+    }
+    *state = f;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    fixture *f = *state;
+    if (f) {
+        it_procs_kill_all(&f->ps);
+        for (int i = 0; i < 2; i++)
+            np_proxy_stop(f->px[i]);
+        free(f);
+    }
+    return 0;
+}
+
+static double dist3(const it_csv *a, int row, const int *ca, const it_csv *b, int tb, const int *cb,
+                    double t)
+{
+    double s = 0;
+    for (int k = 0; k < 3; k++) {
+        double d = it_csv_at(a, row, ca[k]) - it_csv_interp(b, tb, t, cb[k]);
+        s += d * d;
+    }
+    return sqrt(s);
+}
+
+static void cols(const it_csv *c, const char *prefix, const char *const *suffix, int *out)
+{
+    char name[64];
+    for (int k = 0; k < 3; k++) {
+        snprintf(name, sizeof name, "%s%s", prefix, suffix[k]);
+        out[k] = it_csv_col(c, name);
+        assert_true(out[k] >= 0);
+    }
+}
+
+static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
+{
+    fixture *f = *state;
+    const char *op = it_server_code(&f->srv, "operator", "TC1");
+    const char *obs = it_server_code(&f->srv, "observer", NULL);
+    char path[512];
+    const char *const viewer[] = {"--duration", "50", "--rate", "30", NULL};
+    pid_t clean = it_client_start(&f->ps, f->srv.port, obs, "direct", f->dir, viewer);
+    pid_t impaired =
+        it_client_start(&f->ps, np_proxy_port(f->px[1]), obs, "impaired", f->dir, viewer);
+    it_client_file(path, sizeof path, f->dir, "direct", "err");
+    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    it_client_file(path, sizeof path, f->dir, "impaired", "err");
+    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    const np_impair bad = {
+        .loss_pct = 20, .delay_ms = 100, .jitter_ms = 30, .dup_pct = 2, .reorder_pct = 5};
+    np_proxy_set(f->px[1], &bad, &bad);
+
+    const char *const lift[] = {
+        "--script", DATA "quick-lift.script", "--duration", "50", "--rate", "30", NULL};
+    pid_t oper = it_client_start(&f->ps, np_proxy_port(f->px[0]), op, "operator", f->dir, lift);
+    it_client_file(path, sizeof path, f->dir, "operator", "err");
+    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    np_proxy_set(f->px[0], &bad, &bad);
+    double t_join = it_now();
+
+    /* Ten seconds in, the load is being lowered: the link heals. */
+    it_sleep(10.0);
+    np_impair good = {0};
+    np_proxy_set(f->px[0], &good, &good);
+    np_proxy_set(f->px[1], &good, &good);
+    double t_heal = it_now();
+
+    pid_t pid[3] = {oper, impaired, clean};
+    const char *names[3] = {"operator", "impaired", "direct"};
+    for (int i = 0; i < 3; i++) {
+        int st = it_wait(&f->ps, pid[i], 45.0);
+        if (st != 0) {
+            it_client_file(path, sizeof path, f->dir, names[i], "err");
+            char *t = it_read_file(path, NULL);
+            fprintf(stderr, "%s exited with %d:\n%s\n", names[i], st, t ? t : "");
+            free(t);
+        }
+        assert_int_equal(st, 0);
+    }
+    double lift_s = it_now() - t_join;
+
+    /* Events: once each, in order, the same for all three, `complete` among them. */
+    static it_event ev[3][MAX_EV];
+    int n[3], done[3];
+    uint32_t common = 0;
+    for (int i = 0; i < 3; i++) {
+        it_client_file(path, sizeof path, f->dir, names[i], "jsonl");
+        n[i] = it_read_events(path, ev[i], MAX_EV);
+        assert_true(n[i] > 0);
+        for (int k = 1; k < n[i]; k++)
+            assert_int_equal(ev[i][k].seq, ev[i][k - 1].seq + 1);
+        done[i] = -1;
+        for (int k = 0; k < n[i]; k++)
+            if (strcmp(ev[i][k].type, "complete") == 0) {
+                assert_int_equal(done[i], -1);
+                done[i] = k;
+            }
+        assert_true(done[i] >= 0);
+        if (ev[i][0].seq > common)
+            common = ev[i][0].seq;
+    }
+    for (int i = 1; i < 3; i++) {
+        int s0 = (int)(common - ev[0][0].seq), si = (int)(common - ev[i][0].seq);
+        assert_int_equal(done[i] - si, done[0] - s0);
+        for (int k = 0; k <= done[0] - s0; k++) {
+            assert_int_equal(ev[0][s0 + k].seq, ev[i][si + k].seq);
+            assert_int_equal(ev[0][s0 + k].tick, ev[i][si + k].tick);
+            assert_string_equal(ev[0][s0 + k].type, ev[i][si + k].type);
+            assert_string_equal(ev[0][s0 + k].a, ev[i][si + k].a);
+        }
+    }
+
+    /* State: the impaired observer against the direct one at the same server time. */
+    it_csv a, b;
+    it_client_file(path, sizeof path, f->dir, "impaired", "csv");
+    assert_int_equal(it_csv_read(path, &a), 0);
+    it_client_file(path, sizeof path, f->dir, "direct", "csv");
+    assert_int_equal(it_csv_read(path, &b), 0);
+    static const char *const xyz[] = {"x", "y", "z"};
+    static const char *const hook[] = {"hook_x", "hook_y", "hook_z"};
+    int la[3], lb[3], ha[3], hb[3];
+    cols(&a, "bundle.", xyz, la);
+    cols(&b, "bundle.", xyz, lb);
+    cols(&a, "TC1.", hook, ha);
+    cols(&b, "TC1.", hook, hb);
+    int ma = it_csv_col(&a, "mono_s");
+    double worst_after = 0, worst_before = 0;
+    int rows_after = 0;
+    for (int r = 0; r < a.n_rows; r++) {
+        double t = it_csv_at(&a, r, 0);
+        if (isnan(it_csv_interp(&b, 0, t, lb[0])))
+            continue;
+        double d = fmax(dist3(&a, r, la, &b, 0, lb, t), dist3(&a, r, ha, &b, 0, hb, t));
+        if (it_csv_at(&a, r, ma) >= t_heal + 0.25) {
+            rows_after++;
+            worst_after = fmax(worst_after, d);
+        } else if (it_csv_at(&a, r, ma) < t_heal) {
+            worst_before = fmax(worst_before, d);
+        }
+    }
+    it_csv_free(&a);
+    it_csv_free(&b);
+
+    np_stats ps[2];
+    for (int i = 0; i < 2; i++)
+        np_proxy_get_stats(f->px[i], &ps[i]);
+    fprintf(stderr,
+            "lift done %.1f s after the operator joined; impaired viewer vs direct at equal "
+            "server time: worst %.4f m while impaired, %.4f m from 250 ms after (%d rows)\n",
+            lift_s, worst_before, worst_after, rows_after);
+    for (int i = 0; i < 2; i++)
+        fprintf(stderr,
+                "proxy %s: up %llu in, %llu dropped, %llu dup, %llu reordered; down %llu in, "
+                "%llu dropped, %llu dup, %llu reordered\n",
+                i ? "viewer" : "operator", (unsigned long long)ps[i].up.in,
+                (unsigned long long)ps[i].up.dropped, (unsigned long long)ps[i].up.duplicated,
+                (unsigned long long)ps[i].up.reordered, (unsigned long long)ps[i].down.in,
+                (unsigned long long)ps[i].down.dropped, (unsigned long long)ps[i].down.duplicated,
+                (unsigned long long)ps[i].down.reordered);
+    for (int i = 0; i < 3; i++) {
+        it_client_file(path, sizeof path, f->dir, names[i], "err");
+        fprintf(stderr,
+                "%-9s snapshots %.0f, old %.0f, no baseline %.0f, full %.0f, events %.0f, "
+                "delay %.0f ms, jitter %.1f ms, event lag max %.0f ms\n",
+                names[i], it_file_stat(path, "snapshots"), it_file_stat(path, "old"),
+                it_file_stat(path, "no_baseline"), it_file_stat(path, "full"),
+                it_file_stat(path, "events"), it_file_stat(path, "delay_ms"),
+                it_file_stat(path, "jitter_ms"), it_file_stat(path, "event_lag_ms_max"));
+    }
+    assert_true(ps[0].up.dropped > 0 && ps[0].down.dropped > 0);
+    assert_true(rows_after > 30);
+    assert_true(worst_after < 0.05);
+    assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(the_lift_survives_loss_delay_duplicates_and_reordering,
+                                        setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

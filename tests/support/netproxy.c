@@ -1,0 +1,373 @@
+/*
+ * netproxy.c: the loopback UDP impairment proxy (netproxy.h).
+ *
+ * One thread polls the listening socket and one upstream socket per client. A datagram
+ * that survives the loss draw is put in a delay queue with its release time (now + delay
+ * +- jitter, plus 10..50 ms when drawn for reordering; a duplicate gets a second entry with
+ * its own delay); the thread sends whatever is due and sleeps until the next release or a
+ * new datagram. The queue is a fixed pool allocated at start, scanned for the earliest
+ * release (ties in arrival order): a few hundred entries at most on a test's link.
+ */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime, poll */
+
+#include "netproxy.h"
+
+#include <arpa/inet.h>
+#include <errno.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#define NP_MAX_CLIENTS 32
+#define NP_QUEUE 4096
+#define NP_MAX_DGRAM 2048
+
+typedef struct {
+    int used;
+    double due;
+    uint64_t order;
+    int fd; /* socket to send from */
+    struct sockaddr_in to;
+    size_t len;
+    uint8_t *data; /* NP_MAX_DGRAM bytes in the pool */
+} np_entry;
+
+typedef struct {
+    struct sockaddr_in addr; /* the client as the proxy sees it */
+    int fd;                  /* upstream socket, connected to the server */
+} np_client;
+
+struct np_proxy {
+    int listen_fd;
+    uint16_t port;
+    struct sockaddr_in server;
+    pthread_t thread;
+    atomic_int stop;
+
+    pthread_mutex_t lock; /* settings and stats */
+    np_impair up, down;
+    np_stats stats;
+
+    uint64_t rng;
+    uint64_t order;
+    np_client clients[NP_MAX_CLIENTS];
+    int n_clients;
+    np_entry *q;
+    uint8_t *pool;
+    int q_used;
+};
+
+static double now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
+/* splitmix64: small, seedable, good enough for loss draws. */
+static uint64_t rng_next(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+/* Uniform in [0, 1). */
+static double rng_unit(uint64_t *s)
+{
+    return (double)(rng_next(s) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static void enqueue(np_proxy *p, int fd, const struct sockaddr_in *to, const uint8_t *data,
+                    size_t len, double due, np_dir_stats *st)
+{
+    if (p->q_used == NP_QUEUE || len > NP_MAX_DGRAM) {
+        st->overflow++;
+        return;
+    }
+    for (int i = 0; i < NP_QUEUE; i++) {
+        np_entry *e = &p->q[i];
+        if (e->used)
+            continue;
+        e->used = 1;
+        e->due = due;
+        e->order = p->order++;
+        e->fd = fd;
+        e->to = *to;
+        e->len = len;
+        memcpy(e->data, data, len);
+        p->q_used++;
+        return;
+    }
+}
+
+/* Applies one direction's impairment to a received datagram. */
+static void impair(np_proxy *p, int dir_up, int fd, const struct sockaddr_in *to,
+                   const uint8_t *data, size_t len)
+{
+    pthread_mutex_lock(&p->lock);
+    np_impair im = dir_up ? p->up : p->down;
+    np_dir_stats *st = dir_up ? &p->stats.up : &p->stats.down;
+    st->in++;
+    st->bytes_in += len;
+    double now = now_ms();
+    if (rng_unit(&p->rng) * 100.0 < im.loss_pct) {
+        st->dropped++;
+        pthread_mutex_unlock(&p->lock);
+        return;
+    }
+    int copies = rng_unit(&p->rng) * 100.0 < im.dup_pct ? 2 : 1;
+    if (copies == 2)
+        st->duplicated++;
+    for (int c = 0; c < copies; c++) {
+        double d = im.delay_ms + im.jitter_ms * (2.0 * rng_unit(&p->rng) - 1.0);
+        if (rng_unit(&p->rng) * 100.0 < im.reorder_pct) {
+            d += 10.0 + 40.0 * rng_unit(&p->rng);
+            st->reordered++;
+        }
+        if (d < 0)
+            d = 0;
+        enqueue(p, fd, to, data, len, now + d, st);
+    }
+    pthread_mutex_unlock(&p->lock);
+}
+
+/* Sends everything due; returns the ms until the next release (or -1 when empty). */
+static double flush_due(np_proxy *p)
+{
+    for (;;) {
+        double now = now_ms();
+        int best = -1;
+        for (int i = 0; i < NP_QUEUE && p->q_used; i++) {
+            np_entry *e = &p->q[i];
+            if (e->used && (best < 0 || e->due < p->q[best].due ||
+                            (e->due == p->q[best].due && e->order < p->q[best].order)))
+                best = i;
+        }
+        if (best < 0)
+            return -1;
+        np_entry *e = &p->q[best];
+        if (e->due > now)
+            return e->due - now;
+        ssize_t r = e->fd == p->listen_fd ? sendto(e->fd, e->data, e->len, 0,
+                                                   (const struct sockaddr *)&e->to, sizeof e->to)
+                                          : send(e->fd, e->data, e->len, 0);
+        pthread_mutex_lock(&p->lock);
+        if (r >= 0)
+            (e->fd == p->listen_fd ? &p->stats.down : &p->stats.up)->out++;
+        pthread_mutex_unlock(&p->lock);
+        e->used = 0;
+        p->q_used--;
+    }
+}
+
+static np_client *client_for(np_proxy *p, const struct sockaddr_in *from)
+{
+    for (int i = 0; i < p->n_clients; i++)
+        if (p->clients[i].addr.sin_port == from->sin_port &&
+            p->clients[i].addr.sin_addr.s_addr == from->sin_addr.s_addr)
+            return &p->clients[i];
+    if (p->n_clients == NP_MAX_CLIENTS)
+        return NULL;
+    int fd = socket(AF_INET, SOCK_DGRAM, 0);
+    if (fd < 0)
+        return NULL;
+    struct sockaddr_in any = {.sin_family = AF_INET};
+    any.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (bind(fd, (struct sockaddr *)&any, sizeof any) != 0 ||
+        connect(fd, (const struct sockaddr *)&p->server, sizeof p->server) != 0) {
+        close(fd);
+        return NULL;
+    }
+    np_client *c = &p->clients[p->n_clients++];
+    c->addr = *from;
+    c->fd = fd;
+    pthread_mutex_lock(&p->lock);
+    p->stats.clients = p->n_clients;
+    pthread_mutex_unlock(&p->lock);
+    return c;
+}
+
+static void *proxy_main(void *arg)
+{
+    np_proxy *p = arg;
+    uint8_t buf[65536];
+    struct pollfd pfd[NP_MAX_CLIENTS + 1];
+    while (!atomic_load(&p->stop)) {
+        double wait = flush_due(p);
+        int timeout = wait < 0 ? 20 : wait > 20 ? 20 : (int)wait;
+        pfd[0] = (struct pollfd){.fd = p->listen_fd, .events = POLLIN};
+        for (int i = 0; i < p->n_clients; i++)
+            pfd[i + 1] = (struct pollfd){.fd = p->clients[i].fd, .events = POLLIN};
+        int n = poll(pfd, (nfds_t)(p->n_clients + 1), timeout);
+        if (n <= 0)
+            continue;
+        if (pfd[0].revents & POLLIN) {
+            for (;;) {
+                struct sockaddr_in from;
+                socklen_t fl = sizeof from;
+                ssize_t r = recvfrom(p->listen_fd, buf, sizeof buf, MSG_DONTWAIT,
+                                     (struct sockaddr *)&from, &fl);
+                if (r < 0)
+                    break;
+                np_client *c = client_for(p, &from);
+                if (c)
+                    impair(p, 1, c->fd, &p->server, buf, (size_t)r);
+            }
+        }
+        int nc = p->n_clients; /* client_for() may have added one not in pfd */
+        for (int i = 0; i < nc && i + 1 <= n + nc; i++) {
+            if (!(pfd[i + 1].revents & POLLIN) || pfd[i + 1].fd != p->clients[i].fd)
+                continue;
+            for (;;) {
+                ssize_t r = recv(p->clients[i].fd, buf, sizeof buf, MSG_DONTWAIT);
+                if (r < 0)
+                    break;
+                impair(p, 0, p->listen_fd, &p->clients[i].addr, buf, (size_t)r);
+            }
+        }
+    }
+    return NULL;
+}
+
+int np_proxy_start(const np_config *cfg, np_proxy **out, char *err, size_t errlen)
+{
+    *out = NULL;
+    np_proxy *p = calloc(1, sizeof *p);
+    if (!p) {
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    p->q = calloc(NP_QUEUE, sizeof *p->q);
+    p->pool = malloc((size_t)NP_QUEUE * NP_MAX_DGRAM);
+    if (!p->q || !p->pool) {
+        snprintf(err, errlen, "out of memory");
+        goto fail;
+    }
+    for (int i = 0; i < NP_QUEUE; i++)
+        p->q[i].data = p->pool + (size_t)i * NP_MAX_DGRAM;
+    p->up = cfg->up;
+    p->down = cfg->down;
+    p->rng = cfg->seed ? cfg->seed : 1;
+    p->server.sin_family = AF_INET;
+    p->server.sin_port = htons(cfg->to_port);
+    if (!cfg->to_host || inet_pton(AF_INET, cfg->to_host, &p->server.sin_addr) != 1) {
+        snprintf(err, errlen, "bad server address '%s' (numeric IPv4 expected)",
+                 cfg->to_host ? cfg->to_host : "");
+        goto fail;
+    }
+    p->listen_fd = socket(AF_INET, SOCK_DGRAM, 0);
+    if (p->listen_fd < 0) {
+        snprintf(err, errlen, "socket: %s", strerror(errno));
+        goto fail;
+    }
+    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons(cfg->listen_port)};
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t al = sizeof a;
+    if (bind(p->listen_fd, (struct sockaddr *)&a, sizeof a) != 0 ||
+        getsockname(p->listen_fd, (struct sockaddr *)&a, &al) != 0) {
+        snprintf(err, errlen, "bind 127.0.0.1:%u: %s", (unsigned)cfg->listen_port, strerror(errno));
+        close(p->listen_fd);
+        goto fail;
+    }
+    p->port = ntohs(a.sin_port);
+    pthread_mutex_init(&p->lock, NULL);
+    atomic_init(&p->stop, 0);
+    if (pthread_create(&p->thread, NULL, proxy_main, p) != 0) {
+        snprintf(err, errlen, "cannot start the proxy thread");
+        pthread_mutex_destroy(&p->lock);
+        close(p->listen_fd);
+        goto fail;
+    }
+    *out = p;
+    return 0;
+fail:
+    free(p->q);
+    free(p->pool);
+    free(p);
+    return -1;
+}
+
+uint16_t np_proxy_port(const np_proxy *p)
+{
+    return p->port;
+}
+
+void np_proxy_set(np_proxy *p, const np_impair *up, const np_impair *down)
+{
+    pthread_mutex_lock(&p->lock);
+    if (up)
+        p->up = *up;
+    if (down)
+        p->down = *down;
+    pthread_mutex_unlock(&p->lock);
+}
+
+void np_proxy_get_stats(np_proxy *p, np_stats *out)
+{
+    pthread_mutex_lock(&p->lock);
+    *out = p->stats;
+    pthread_mutex_unlock(&p->lock);
+}
+
+void np_proxy_stop(np_proxy *p)
+{
+    if (!p)
+        return;
+    atomic_store(&p->stop, 1);
+    pthread_join(p->thread, NULL);
+    for (int i = 0; i < p->n_clients; i++)
+        close(p->clients[i].fd);
+    close(p->listen_fd);
+    pthread_mutex_destroy(&p->lock);
+    free(p->q);
+    free(p->pool);
+    free(p);
+}
+
+int np_impair_parse(const char *spec, np_impair *out)
+{
+    np_impair im = *out;
+    const char *s = spec;
+    while (*s) {
+        char key[16];
+        size_t k = 0;
+        while (*s && *s != '=' && *s != ',' && k + 1 < sizeof key)
+            key[k++] = *s++;
+        key[k] = '\0';
+        if (*s != '=')
+            return -1;
+        s++;
+        char *end = NULL;
+        double v = strtod(s, &end);
+        if (end == s || !(v >= 0) || v > 1e6)
+            return -1;
+        s = end;
+        if (strcmp(key, "loss") == 0 && v <= 100)
+            im.loss_pct = v;
+        else if (strcmp(key, "delay") == 0)
+            im.delay_ms = v;
+        else if (strcmp(key, "jitter") == 0)
+            im.jitter_ms = v;
+        else if (strcmp(key, "dup") == 0 && v <= 100)
+            im.dup_pct = v;
+        else if (strcmp(key, "reorder") == 0 && v <= 100)
+            im.reorder_pct = v;
+        else
+            return -1;
+        if (*s == ',')
+            s++;
+        else if (*s)
+            return -1;
+    }
+    *out = im;
+    return 0;
+}
