@@ -32,6 +32,7 @@ typedef struct {
     const char *codes;   /* --codes SPEC for the first session, or NULL */
     int max_per_address; /* ENet duplicatePeers: connections per IP address, 8 */
     double rate_limit;   /* datagrams/s per source address:port, 200; 0 = off */
+    double stats_s;      /* --stats S: a "stats" line on stderr every S s and at exit; 0 = off */
 } sv_config;
 
 /* Exit codes of crane-server. */

@@ -25,6 +25,8 @@ static const char usage_text[] =
     "  --max-per-address N  most connections from one IP address (default 8)\n"
     "  --rate-limit N       datagrams per second per source before dropping (default 200,\n"
     "                       burst 2 s worth; 0 = off)\n"
+    "  --stats S            a 'stats' line on stderr every S seconds and at exit (ticks,\n"
+    "                       late ticks, CPU, ENet traffic; for benchmarks; default off)\n"
     "  --codes SPEC         join codes for the first session: ROLE[:CRANE]=CODE,...\n"
     "                       e.g. operator:TC1=1111,signal=2222,instructor=3333,observer=4444;\n"
     "                       seats without one get a random 6-digit code\n"
@@ -67,7 +69,7 @@ int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, s
         static const char *const with_value[] = {
             "--bind",        "--port",         "--scenario",    "--tick",  "--snapshot-hz",
             "--operator-hz", "--max-sessions", "--max-clients", "--codes", "--max-per-address",
-            "--rate-limit"};
+            "--rate-limit",  "--stats"};
         int known = 0;
         for (size_t k = 0; k < sizeof with_value / sizeof with_value[0]; k++)
             if (strcmp(a, with_value[k]) == 0)
@@ -132,6 +134,11 @@ int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, s
         } else if (strcmp(a, "--rate-limit") == 0) {
             if (parse_hz(v, 0, 1e6, &cfg->rate_limit) < 0) {
                 snprintf(err, errlen, "--rate-limit: '%s' is not in 0..1000000", v);
+                return -1;
+            }
+        } else if (strcmp(a, "--stats") == 0) {
+            if (parse_hz(v, 0, 3600, &cfg->stats_s) < 0) {
+                snprintf(err, errlen, "--stats: '%s' is not a number of seconds in 0..3600", v);
                 return -1;
             }
         } else if (strcmp(a, "--codes") == 0) {

@@ -23,6 +23,7 @@
 
 #include <inttypes.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
@@ -46,6 +47,13 @@ typedef struct {
     uint64_t drops_logged;
     uint64_t next_report_ms;
     sv_limiter lim;
+    /* Measurement only (--stats): nothing here changes what the loop does. */
+    uint64_t start_ns, stats_period_ns, next_stats_ns;
+    uint64_t late;                 /* ticks run more than one period after they were due */
+    uint64_t late_max_ns;          /* the most a tick ran after it was due, since the last line */
+    uint64_t work_ns, work_max_ns; /* time in sv_server_tick(): total, most since last line */
+    uint32_t last_tot[4];          /* ENet's 32-bit totals when last read */
+    uint64_t tot[4]; /* sent bytes, sent datagrams, received bytes, received datagrams */
 } sv_net;
 
 static uint64_t now_ms(void)
@@ -161,6 +169,41 @@ static void report(sv_net *net, uint64_t t)
     }
 }
 
+/* ENet's totals are 32-bit and wrap; they are folded into 64-bit sums at every tick. */
+static void totals_update(sv_net *net)
+{
+    const uint32_t cur[4] = {net->host->totalSentData, net->host->totalSentPackets,
+                             net->host->totalReceivedData, net->host->totalReceivedPackets};
+    for (int k = 0; k < 4; k++) {
+        net->tot[k] += (uint32_t)(cur[k] - net->last_tot[k]);
+        net->last_tot[k] = cur[k];
+    }
+}
+
+/* One "stats" line (docs/server.md, --stats): cumulative counters since the loop started,
+ * so a reader takes the difference of two lines for a period. */
+static void stats_print(sv_net *net, uint64_t now_ns)
+{
+    struct rusage ru;
+    double cpu = 0;
+    if (getrusage(RUSAGE_SELF, &ru) == 0)
+        cpu = (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+              (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+    totals_update(net);
+    fprintf(stderr,
+            "stats t=%.3f ticks=%" PRIu64 " late=%" PRIu64 " skipped=%" PRIu64
+            " late_max_ms=%.3f tick_ms_avg=%.4f tick_ms_max=%.3f cpu_s=%.3f sent_bytes=%" PRIu64
+            " sent_packets=%" PRIu64 " recv_bytes=%" PRIu64 " recv_packets=%" PRIu64
+            " sessions=%d clients=%d\n",
+            1e-9 * (double)(now_ns - net->start_ns), net->ticks, net->late, net->overruns,
+            1e-6 * (double)net->late_max_ns,
+            net->ticks ? 1e-6 * (double)net->work_ns / (double)net->ticks : 0.0,
+            1e-6 * (double)net->work_max_ns, cpu, net->tot[0], net->tot[1], net->tot[2],
+            net->tot[3], net->srv->n_sessions, sv_server_client_count(net->srv));
+    net->late_max_ns = 0; /* the maxima are per line */
+    net->work_max_ns = 0;
+}
+
 static void on_timer(uv_timer_t *h)
 {
     sv_net *net = h->data;
@@ -175,12 +218,29 @@ static void on_timer(uv_timer_t *h)
             net->next_tick_ns = now + net->period_ns;
             break;
         }
+        uint64_t behind = now - net->next_tick_ns;
+        if (behind > net->period_ns)
+            net->late++;
+        if (behind > net->late_max_ns)
+            net->late_max_ns = behind;
+        uint64_t w0 = uv_hrtime();
         sv_server_tick(net->srv, now / 1000000u);
+        uint64_t w = uv_hrtime() - w0;
+        net->work_ns += w;
+        if (w > net->work_max_ns)
+            net->work_max_ns = w;
         net->ticks++;
         net->next_tick_ns += net->period_ns;
         n++;
     }
     service(net);
+    totals_update(net);
+    if (net->stats_period_ns && now >= net->next_stats_ns) {
+        stats_print(net, now);
+        net->next_stats_ns += net->stats_period_ns;
+        if (net->next_stats_ns <= now)
+            net->next_stats_ns = now + net->stats_period_ns;
+    }
     report(net, now / 1000000u);
     check_stop(net);
     if (uv_is_closing((uv_handle_t *)h))
@@ -308,7 +368,10 @@ int sv_run(const sv_config *cfg, FILE *out)
         goto out;
     }
     net->period_ns = (uint64_t)(1e9 / (double)net->srv->tick_hz + 0.5);
-    net->next_tick_ns = uv_hrtime() + net->period_ns;
+    net->start_ns = uv_hrtime();
+    net->next_tick_ns = net->start_ns + net->period_ns;
+    net->stats_period_ns = (uint64_t)(cfg->stats_s * 1e9);
+    net->next_stats_ns = net->start_ns + net->stats_period_ns;
     uv_timer_start(&net->timer, on_timer, net->period_ns / 1000000u, 0);
 
     fprintf(out, "listening %s:%u\n", ip, (unsigned)bound.port);
@@ -323,6 +386,8 @@ int sv_run(const sv_config *cfg, FILE *out)
 
     uv_run(&net->loop, UV_RUN_DEFAULT);
     uv_loop_close(&net->loop);
+    if (net->stats_period_ns)
+        stats_print(net, uv_hrtime());
     fprintf(stderr,
             "crane-server: stopped after %" PRIu64 " ticks, %" PRIu64 " overruns; flood filter "
             "dropped %" PRIu64 " of %" PRIu64 " datagrams\n",

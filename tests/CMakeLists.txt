@@ -66,3 +66,16 @@ endif()
 add_test(NAME test_crane_sim_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_crane_sim.sh $<TARGET_FILE:crane-sim> ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_crane_sim_cli PROPERTIES LABELS "unit" TIMEOUT 300)
+
+# Network benchmarks (make bench): a real crane-server and many client_core bots in one
+# process; see docs/benchmarks.md.
+if(TARGET client_core)
+    add_executable(bench_net bench/bench_net.c)
+    target_link_libraries(bench_net PRIVATE client_core protocol_core common_core m)
+    crane_target_warnings(bench_net)
+endif()
+
+# Render tests of the windowed client (label render), under Xvfb with Mesa llvmpipe.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/render/CMakeLists.txt)
+    add_subdirectory(render)
+endif()

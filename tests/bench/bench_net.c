@@ -1,0 +1,1053 @@
+/*
+ * bench_net: the network figures of `make bench` (docs/benchmarks.md), measured against a
+ * real crane-server on loopback:
+ *   1. sessions per core: N sessions at a 60 Hz tick, 3 bots each (an operator moving its
+ *      levers, two signal persons at --snapshot-hz 30), every bot a cl_client serviced in
+ *      one loop of this one process; the server pinned to CPU 0, this process to CPU 1.
+ *      N steps up, each trial on a fresh server, until the server reports a late tick (one
+ *      run more than one period after it was due) or the generator cannot keep up; the
+ *      largest passing N is then run again for BENCH_NET_SECONDS (default 300).
+ *   2. server overhead: server CPU per session-second (from that final run) / crane-sim CPU
+ *      per simulated second on the s0 scenario and script (wait4 rusage of the child).
+ *   3. operator input -> first snapshot reflecting it, p50/p99/max over many lever flips.
+ *   4. wire bytes per second per client, idle and moving, through a counting UDP relay in
+ *      this process (exact datagram and byte counts; + 28 bytes IPv4+UDP per datagram).
+ * It prints; it fails (exit 1) only when something does not run at all.
+ *
+ * usage: bench_net BIN_DIR SCENARIO_DIR
+ * environment: BENCH_NET_SECONDS (final run, 300), BENCH_NET_SEARCH_SECONDS (each search
+ * trial, 20), BENCH_NET_STEPS (comma list of N, "50,100,150,200,250,300,350,400,500,600,800,1000"),
+ * BENCH_NET_SAMPLES (latency samples, 300), BENCH_NET_BW_SECONDS (each bandwidth phase, 20),
+ * BENCH_NET_ONLY (a subset of "load,latency,bandwidth").
+ */
+#define _GNU_SOURCE /* sched_setaffinity, CPU_SET */
+#include "client.h"
+
+#include <arpa/inet.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <netinet/in.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#define SERVER_CPU 0
+#define BENCH_CPU 1
+#define TICK_HZ 60
+#define VIEWER_HZ 30
+#define IPV4_UDP_HEADER 28 /* 20 bytes IPv4 + 8 bytes UDP per datagram */
+
+static const char *bin_dir, *scn_dir;
+
+static double mono(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double self_cpu(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+           (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
+static double ru_cpu(const struct rusage *ru)
+{
+    return (double)ru->ru_utime.tv_sec + 1e-6 * (double)ru->ru_utime.tv_usec +
+           (double)ru->ru_stime.tv_sec + 1e-6 * (double)ru->ru_stime.tv_usec;
+}
+
+static void sleep_s(double s)
+{
+    if (s <= 0)
+        return;
+    struct timespec ts = {(time_t)s, (long)((s - (double)(time_t)s) * 1e9)};
+    nanosleep(&ts, NULL);
+}
+
+static void pin(pid_t pid, int cpu)
+{
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    if (sched_setaffinity(pid, sizeof set, &set) != 0)
+        fprintf(stderr, "bench_net: cannot pin to CPU %d: %s\n", cpu, strerror(errno));
+}
+
+/* Busy seconds of CPU 0 and CPU 1 from /proc/stat (everything but idle and iowait): with
+ * the server's and the generator's own CPU this says how much other processes took. */
+static void cpu_busy(double busy[2])
+{
+    busy[0] = busy[1] = 0;
+    FILE *f = fopen("/proc/stat", "r");
+    if (!f)
+        return;
+    char line[512];
+    double hz = (double)sysconf(_SC_CLK_TCK);
+    while (fgets(line, sizeof line, f)) {
+        int cpu;
+        unsigned long long v[8] = {0};
+        if (sscanf(line, "cpu%d %llu %llu %llu %llu %llu %llu %llu %llu", &cpu, &v[0], &v[1], &v[2],
+                   &v[3], &v[4], &v[5], &v[6], &v[7]) == 9 &&
+            cpu >= 0 && cpu < 2)
+            busy[cpu] = (double)(v[0] + v[1] + v[2] + v[5] + v[6] + v[7]) / hz;
+    }
+    fclose(f);
+}
+
+static double env_num(const char *name, double def)
+{
+    const char *v = getenv(name);
+    return v && *v ? atof(v) : def;
+}
+
+static int only(const char *what)
+{
+    const char *v = getenv("BENCH_NET_ONLY");
+    return !v || !*v || strstr(v, what) != NULL;
+}
+
+/* ------------------------------------------------------------------------------------------
+ * The server under test: a child process on CPU 0, stdout read up to "ready", stderr to a
+ * log file whose "stats" lines (crane-server --stats 1) are parsed afterwards.
+ */
+typedef struct {
+    char role[16];
+    char code[20];
+    int session;
+} seat;
+
+typedef struct {
+    pid_t pid;
+    int port;
+    char log[256];
+    int n_seats;
+    seat *seats;
+} server_proc;
+
+typedef struct {
+    double t, late_max_ms, tick_ms_avg, tick_ms_max, cpu_s;
+    unsigned long long ticks, late, skipped, sent_bytes, sent_packets, recv_bytes, recv_packets;
+    int sessions, clients;
+} srv_stats;
+
+static int server_start(server_proc *sp, int n_sessions, const char *scn_path, double snap_hz)
+{
+    static int n_started;
+    memset(sp, 0, sizeof *sp);
+    /* One log per server, kept: a failed trial's "tick overrun" lines say when it stalled. */
+    snprintf(sp->log, sizeof sp->log, "/tmp/bench_net_%d_%02d_server.log", (int)getpid(),
+             ++n_started);
+    int n_args = 24 + 2 * n_sessions;
+    char **argv = calloc((size_t)n_args, sizeof *argv);
+    char exe[512], clients[16], sessions[16], hz[16];
+    snprintf(exe, sizeof exe, "%s/crane-server", bin_dir);
+    int mc = 3 * n_sessions + 16;
+    snprintf(clients, sizeof clients, "%d", mc > 4095 ? 4095 : mc);
+    snprintf(sessions, sizeof sessions, "%d", n_sessions);
+    snprintf(hz, sizeof hz, "%g", snap_hz);
+    int k = 0;
+    const char *fixed[] = {exe,         "--port",
+                           "0",         "--bind",
+                           "127.0.0.1", "--tick",
+                           "60",        "--snapshot-hz",
+                           hz,          "--max-sessions",
+                           sessions,    "--max-clients",
+                           clients,     "--max-per-address",
+                           "4095",      "--rate-limit",
+                           "0",         "--stats",
+                           "1"};
+    for (size_t i = 0; i < sizeof fixed / sizeof fixed[0]; i++)
+        argv[k++] = (char *)fixed[i];
+    for (int i = 0; i < n_sessions; i++) {
+        argv[k++] = "--scenario";
+        argv[k++] = (char *)scn_path;
+    }
+    argv[k] = NULL;
+    int out[2];
+    if (pipe(out) != 0) {
+        free(argv);
+        return -1;
+    }
+    pid_t pid = fork();
+    if (pid == 0) {
+        pin(0, SERVER_CPU);
+        int fd = open(sp->log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        dup2(out[1], 1);
+        if (fd >= 0)
+            dup2(fd, 2);
+        close(out[0]);
+        execv(exe, argv);
+        _exit(127);
+    }
+    free(argv);
+    close(out[1]);
+    if (pid < 0)
+        return -1;
+    sp->pid = pid;
+    sp->seats = calloc((size_t)(6 * n_sessions + 8), sizeof *sp->seats);
+    FILE *f = fdopen(out[0], "r");
+    char line[256];
+    int ready = 0;
+    while (f && fgets(line, sizeof line, f)) {
+        seat st;
+        char crane[32];
+        if (strncmp(line, "listening ", 10) == 0) {
+            const char *colon = strrchr(line, ':');
+            sp->port = colon ? atoi(colon + 1) : 0;
+        } else if (sscanf(line, "seat %d %15s %31s %19s", &st.session, st.role, crane, st.code) ==
+                   4) {
+            sp->seats[sp->n_seats++] = st;
+        } else if (strncmp(line, "ready", 5) == 0) {
+            ready = 1;
+            break;
+        }
+    }
+    if (f)
+        fclose(f); /* nothing more comes on stdout */
+    if (!ready || sp->port == 0) {
+        fprintf(stderr, "bench_net: crane-server did not start (log %s)\n", sp->log);
+        kill(pid, SIGKILL);
+        waitpid(pid, NULL, 0);
+        return -1;
+    }
+    return 0;
+}
+
+/* The code of a role's seat in a session, or NULL. */
+static const char *server_code(const server_proc *sp, int session, const char *role)
+{
+    for (int i = 0; i < sp->n_seats; i++)
+        if (sp->seats[i].session == session && strcmp(sp->seats[i].role, role) == 0)
+            return sp->seats[i].code;
+    return NULL;
+}
+
+/* SIGINT, then waits (at most 10 s, then SIGKILL); returns the child's CPU seconds. */
+static double server_stop(server_proc *sp)
+{
+    struct rusage ru;
+    memset(&ru, 0, sizeof ru);
+    kill(sp->pid, SIGINT);
+    double until = mono() + 10;
+    int status;
+    while (wait4(sp->pid, &status, WNOHANG, &ru) == 0) {
+        if (mono() > until) {
+            kill(sp->pid, SIGKILL);
+            wait4(sp->pid, &status, 0, &ru);
+            break;
+        }
+        sleep_s(0.01);
+    }
+    free(sp->seats);
+    sp->seats = NULL;
+    return ru_cpu(&ru);
+}
+
+static int parse_stats(const char *line, srv_stats *s)
+{
+    return sscanf(line,
+                  "stats t=%lf ticks=%llu late=%llu skipped=%llu late_max_ms=%lf tick_ms_avg=%lf "
+                  "tick_ms_max=%lf cpu_s=%lf sent_bytes=%llu sent_packets=%llu recv_bytes=%llu "
+                  "recv_packets=%llu sessions=%d clients=%d",
+                  &s->t, &s->ticks, &s->late, &s->skipped, &s->late_max_ms, &s->tick_ms_avg,
+                  &s->tick_ms_max, &s->cpu_s, &s->sent_bytes, &s->sent_packets, &s->recv_bytes,
+                  &s->recv_packets, &s->sessions, &s->clients) == 14
+               ? 0
+               : -1;
+}
+
+/* The newest stats line with t > after (or the newest at all when after < 0); the largest
+ * per-interval late_max_ms and tick_ms_max of the lines with t in (after, that line] go to
+ * *late_max and *tick_max. Returns 0, or -1 when there is none. */
+static int server_stats(const server_proc *sp, double after, srv_stats *out, double *late_max,
+                        double *tick_max)
+{
+    FILE *f = fopen(sp->log, "r");
+    if (!f)
+        return -1;
+    char line[512];
+    int found = 0;
+    double lm = 0, tm = 0;
+    while (fgets(line, sizeof line, f)) {
+        srv_stats s;
+        if (strncmp(line, "stats ", 6) != 0 || parse_stats(line, &s) != 0)
+            continue;
+        if (s.t <= after)
+            continue;
+        *out = s;
+        found = 1;
+        if (s.late_max_ms > lm)
+            lm = s.late_max_ms;
+        if (s.tick_ms_max > tm)
+            tm = s.tick_ms_max;
+    }
+    fclose(f);
+    if (late_max)
+        *late_max = lm;
+    if (tick_max)
+        *tick_max = tm;
+    return found ? 0 : -1;
+}
+
+/* Waits (at most 5 s) for a stats line newer than `after`. */
+static int server_stats_fresh(const server_proc *sp, double after, srv_stats *out)
+{
+    double until = mono() + 5;
+    while (mono() < until) {
+        if (server_stats(sp, after, out, NULL, NULL) == 0)
+            return 0;
+        sleep_s(0.05);
+    }
+    return -1;
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Bots.
+ */
+typedef struct {
+    cl_client *cl;
+    int op;
+    double phase;
+    uint64_t snaps0, inputs0;
+} bot;
+
+/* Slow, continuous motion of every axis of the operator's crane (never at a stop), with the
+ * hoist kept small so the load stays near where it started. */
+static void bot_drive(bot *b, double now)
+{
+    const scenario *s = cl_client_scenario(b->cl);
+    const cl_welcome *w = cl_client_welcome(b->cl);
+    if (!s || !w || w->crane < 0)
+        return;
+    crane_input in;
+    memset(&in, 0, sizeof in);
+    const crane_def *cd = &s->cranes[w->crane];
+    for (int a = 0; a < cd->n_axes; a++) {
+        double amp = cd->axes[a].kind == AXIS_HOIST ? 0.2 : 0.5;
+        in.lever[a] = amp * sin(0.6 * now + b->phase + 1.3 * a);
+    }
+    cl_client_set_input(b->cl, &in);
+}
+
+static int bot_create(bot *b, int port, const char *code, int op, double phase, double input_hz)
+{
+    char err[256];
+    memset(b, 0, sizeof *b);
+    b->op = op;
+    b->phase = phase;
+    int r = cl_client_create(&(cl_config){.host = "127.0.0.1",
+                                          .port = (uint16_t)port,
+                                          .code = code,
+                                          .name = op ? "bench-op" : "bench-view",
+                                          .input_hz = input_hz,
+                                          .welcome_timeout_s = 30,
+                                          .snapshot_timeout_s = 10},
+                             &b->cl, err, sizeof err);
+    if (r != 0)
+        fprintf(stderr, "bench_net: client: %s\n", err);
+    return r;
+}
+
+static void drain_events(cl_client *cl)
+{
+    msg_event e;
+    while (cl_client_next_event(cl, &e) == 1) {
+    }
+}
+
+/* ------------------------------------------------------------------------------------------
+ * 1. Load trial.
+ */
+typedef struct {
+    int n, ok, generator_limited, joined, lost;
+    double seconds, server_cpu, gen_cpu, loop_hz;
+    double op_snap_ratio, view_snap_ratio, input_ratio;
+    unsigned long long late, skipped;
+    double late_max_ms, tick_ms_avg, tick_ms_max;
+    double down_Bps_client, up_Bps_client; /* server side, with 28 B per datagram */
+    double other[2]; /* CPU 0 and 1 used by other processes (fraction of a core) */
+    int disturbed;   /* other > 10 % on either CPU: the machine was not ours */
+    char log[256];
+} load_result;
+
+static int load_trial(int n, double seconds, const char *scn_path, load_result *res)
+{
+    memset(res, 0, sizeof *res);
+    res->n = n;
+    server_proc sp;
+    if (server_start(&sp, n, scn_path, VIEWER_HZ) != 0)
+        return -1;
+    snprintf(res->log, sizeof res->log, "%s", sp.log);
+    int n_bots = 3 * n;
+    bot *bots = calloc((size_t)n_bots, sizeof *bots);
+    int created = 0;
+    const double loop_period = 1.0 / 120.0;
+    double t_start = mono();
+    /* Join, 20 bots per pass so the handshakes (each welcome carries the scenario) spread. */
+    double join_deadline = t_start + 60;
+    int joined = 0;
+    while (mono() < join_deadline) {
+        for (int k = 0; k < 20 && created < n_bots; k++, created++) {
+            int s = created / 3 + 1;
+            int op = created % 3 == 0;
+            const char *code = server_code(&sp, s, op ? "operator" : "signal");
+            if (!code || bot_create(&bots[created], sp.port, code, op, 0.37 * created, 0) != 0)
+                goto fail;
+        }
+        double t0 = mono();
+        joined = 0;
+        for (int i = 0; i < created; i++) {
+            cl_client_service(bots[i].cl, 0);
+            drain_events(bots[i].cl);
+            if (bots[i].op)
+                bot_drive(&bots[i], t0);
+            joined += cl_client_state(bots[i].cl) == CL_STATE_JOINED;
+        }
+        if (created == n_bots && joined == n_bots)
+            break;
+        sleep_s(loop_period - (mono() - t0));
+    }
+    res->joined = joined;
+    if (joined < n_bots) {
+        fprintf(stderr, "bench_net: N=%d: only %d of %d bots joined\n", n, joined, n_bots);
+    }
+    /* Warm up 3 s, then measure between two stats lines of the server. */
+    double phase_end = mono() + 3;
+    srv_stats a, b;
+    int measuring = 0;
+    double t_meas = 0, cpu0 = 0, busy0[2] = {0, 0}, busy1[2];
+    uint64_t passes = 0;
+    for (;;) {
+        double t0 = mono();
+        if (!measuring && t0 >= phase_end) {
+            /* The newest line is at most 1 s old; the period is the server's t between two
+             * lines. */
+            if (server_stats(&sp, -1, &a, NULL, NULL) != 0)
+                goto fail;
+            measuring = 1;
+            t_meas = t0;
+            cpu0 = self_cpu();
+            cpu_busy(busy0);
+            passes = 0;
+            for (int i = 0; i < n_bots; i++) {
+                const cl_stats *st = cl_client_stats(bots[i].cl);
+                bots[i].snaps0 = st->snapshots;
+                bots[i].inputs0 = st->inputs_sent;
+            }
+            phase_end = t0 + seconds;
+        } else if (measuring && t0 >= phase_end) {
+            break;
+        }
+        for (int i = 0; i < n_bots; i++) {
+            if (bots[i].op)
+                bot_drive(&bots[i], t0);
+            cl_client_service(bots[i].cl, 0);
+            drain_events(bots[i].cl);
+        }
+        passes++;
+        sleep_s(loop_period - (mono() - t0));
+    }
+    double wall = mono() - t_meas;
+    res->gen_cpu = (self_cpu() - cpu0) / wall;
+    cpu_busy(busy1);
+    res->loop_hz = (double)passes / wall;
+    double late_max = 0, tick_max = 0;
+    if (server_stats_fresh(&sp, a.t + seconds - 0.5, &b) != 0 ||
+        server_stats(&sp, a.t, &b, &late_max, &tick_max) != 0)
+        goto fail;
+    double dt = b.t - a.t;
+    res->seconds = dt;
+    res->late = b.late - a.late;
+    res->skipped = b.skipped - a.skipped;
+    res->late_max_ms = late_max;
+    res->tick_ms_max = tick_max;
+    res->tick_ms_avg = b.ticks > a.ticks
+                           ? (b.tick_ms_avg * (double)b.ticks - a.tick_ms_avg * (double)a.ticks) /
+                                 (double)(b.ticks - a.ticks)
+                           : 0;
+    res->server_cpu = (b.cpu_s - a.cpu_s) / dt;
+    res->other[0] = fmax(0, (busy1[0] - busy0[0]) / wall - res->server_cpu);
+    res->other[1] = fmax(0, (busy1[1] - busy0[1]) / wall - res->gen_cpu);
+    res->disturbed = res->other[0] > 0.10 || res->other[1] > 0.10;
+    double clients = n_bots;
+    res->down_Bps_client = ((double)(b.sent_bytes - a.sent_bytes) +
+                            IPV4_UDP_HEADER * (double)(b.sent_packets - a.sent_packets)) /
+                           dt / clients;
+    res->up_Bps_client = ((double)(b.recv_bytes - a.recv_bytes) +
+                          IPV4_UDP_HEADER * (double)(b.recv_packets - a.recv_packets)) /
+                         dt / clients;
+    double op_snaps = 0, view_snaps = 0, inputs = 0;
+    int lost = 0;
+    for (int i = 0; i < n_bots; i++) {
+        const cl_stats *st = cl_client_stats(bots[i].cl);
+        if (cl_client_state(bots[i].cl) != CL_STATE_JOINED)
+            lost++;
+        if (bots[i].op) {
+            op_snaps += (double)(st->snapshots - bots[i].snaps0);
+            inputs += (double)(st->inputs_sent - bots[i].inputs0);
+        } else {
+            view_snaps += (double)(st->snapshots - bots[i].snaps0);
+        }
+    }
+    res->lost = lost + (n_bots - joined);
+    res->op_snap_ratio = op_snaps / (n * TICK_HZ * wall);
+    res->view_snap_ratio = view_snaps / (2.0 * n * VIEWER_HZ * wall);
+    res->input_ratio = inputs / (n * TICK_HZ * wall);
+    int delivered = res->op_snap_ratio >= 0.95 && res->view_snap_ratio >= 0.95 &&
+                    res->input_ratio >= 0.95 && res->lost == 0;
+    res->ok = res->late == 0 && res->skipped == 0 && delivered;
+    res->generator_limited = !delivered && (res->gen_cpu >= 0.9 || res->loop_hz < 100);
+    for (int i = 0; i < n_bots; i++)
+        cl_client_destroy(bots[i].cl);
+    free(bots);
+    server_stop(&sp);
+    return 0;
+fail:
+    for (int i = 0; i < created; i++)
+        cl_client_destroy(bots[i].cl);
+    free(bots);
+    server_stop(&sp);
+    return -1;
+}
+
+static void print_trial(const load_result *r)
+{
+    if (!r->ok && (r->late || r->skipped))
+        printf("  (the server's stderr, with its per-second stats lines, is in %s)\n", r->log);
+    printf("  N=%4d sessions (%4d bots) %5.1f s: server late ticks %llu, skipped %llu, late max "
+           "%.2f ms, tick work avg %.3f ms max %.3f ms, server CPU %.0f %% of a core, "
+           "generator CPU %.0f %% (loop %.0f Hz), delivered snapshots op %.1f %% viewer %.1f "
+           "%%, inputs %.1f %%, bots lost %d; other processes CPU0 %.0f %% CPU1 %.0f %%%s -> %s\n",
+           r->n, 3 * r->n, r->seconds, r->late, r->skipped, r->late_max_ms, r->tick_ms_avg,
+           r->tick_ms_max, 100 * r->server_cpu, 100 * r->gen_cpu, r->loop_hz,
+           100 * r->op_snap_ratio, 100 * r->view_snap_ratio, 100 * r->input_ratio, r->lost,
+           100 * r->other[0], 100 * r->other[1], r->disturbed ? " (DISTURBED)" : "",
+           r->ok                  ? "pass"
+           : r->generator_limited ? "FAIL (generator-limited)"
+                                  : "FAIL");
+    fflush(stdout);
+}
+
+/* crane-sim on the same scenario with its script, on the server's CPU: CPU seconds per
+ * simulated second (the best of 3 runs). */
+static double crane_sim_cpu_per_sim_s(const char *scn_path, const char *script_path, double sim_s)
+{
+    char exe[512], dur[32];
+    snprintf(exe, sizeof exe, "%s/crane-sim", bin_dir);
+    snprintf(dur, sizeof dur, "%g", sim_s);
+    double best = -1;
+    for (int run = 0; run < 3; run++) {
+        pid_t pid = fork();
+        if (pid == 0) {
+            pin(0, SERVER_CPU);
+            int fd = open("/dev/null", O_WRONLY);
+            dup2(fd, 1);
+            execl(exe, exe, scn_path, "--script", script_path, "--duration", dur, (char *)NULL);
+            _exit(127);
+        }
+        struct rusage ru;
+        int status;
+        if (pid < 0 || wait4(pid, &status, 0, &ru) < 0 || !WIFEXITED(status) ||
+            WEXITSTATUS(status) != 0)
+            return -1;
+        double c = ru_cpu(&ru) / sim_s;
+        if (best < 0 || c < best)
+            best = c;
+    }
+    return best;
+}
+
+/* ------------------------------------------------------------------------------------------
+ * 3. Input -> snapshot latency: one operator on an otherwise idle server, a busy loop.
+ */
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double pct(const double *v, int n, double p)
+{
+    int i = (int)ceil(p * n) - 1;
+    return v[i < 0 ? 0 : i >= n ? n - 1 : i];
+}
+
+/* input_hz 0: the client's default input rate (the tick rate), whose schedule is phase-locked
+ * to the server's tick; 1000: the lever change leaves within 1 ms, at a random phase. */
+static int latency(const char *scn_path, int samples, double input_hz)
+{
+    server_proc sp;
+    if (server_start(&sp, 1, scn_path, VIEWER_HZ) != 0)
+        return -1;
+    bot b;
+    if (bot_create(&b, sp.port, server_code(&sp, 1, "operator"), 1, 0, input_hz) != 0) {
+        server_stop(&sp);
+        return -1;
+    }
+    double *from_send = calloc((size_t)samples, sizeof(double));
+    double *from_set = calloc((size_t)samples, sizeof(double));
+    int n = 0, axis = -1, dir = 1;
+    enum { WAIT_REST, ARMED, SENT } st = WAIT_REST;
+    double rest_since = -1, t_fire = 0, t_set = 0, t_sent = 0;
+    uint64_t inputs_before = 0;
+    uint32_t tick_at_set = 0;
+    unsigned rng = 12345;
+    double deadline = mono() + 30 + samples * 1.5;
+    crane_input in;
+    memset(&in, 0, sizeof in);
+    while (n < samples && mono() < deadline) {
+        double before = mono();
+        cl_client_service(b.cl, 0);
+        double now = mono();
+        drain_events(b.cl);
+        if (cl_client_state(b.cl) != CL_STATE_JOINED) {
+            if (cl_client_state(b.cl) != CL_STATE_CONNECTING)
+                break;
+            continue;
+        }
+        const scenario *s = cl_client_scenario(b.cl);
+        int c = cl_client_welcome(b.cl)->crane;
+        if (axis < 0) {
+            for (int a = 0; a < s->cranes[c].n_axes; a++)
+                if (s->cranes[c].axes[a].kind == AXIS_REVOLUTE) {
+                    axis = a;
+                    break;
+                }
+            if (axis < 0)
+                axis = 0;
+            cl_client_set_input(b.cl, &in);
+        }
+        const proto_state *ps = cl_client_latest(b.cl);
+        if (!ps)
+            continue;
+        int32_t qd = ps->crane[c].qd[axis];
+        switch (st) {
+        case WAIT_REST:
+            if (qd != 0) {
+                rest_since = -1;
+            } else if (rest_since < 0) {
+                rest_since = now;
+            } else if (now - rest_since > 0.1) {
+                rng = rng * 1664525u + 1013904223u;
+                t_fire = now + 0.02 + 0.1 * (double)(rng >> 8) / (double)(1u << 24);
+                st = ARMED;
+            }
+            break;
+        case ARMED:
+            if (now >= t_fire) {
+                in.lever[axis] = dir;
+                cl_client_set_input(b.cl, &in);
+                t_set = mono();
+                t_sent = 0;
+                tick_at_set = ps->tick;
+                inputs_before = cl_client_stats(b.cl)->inputs_sent;
+                st = SENT;
+            }
+            break;
+        case SENT:
+            /* The input left in the service call that counted it: its start time is an
+             * upper bound on the send time, so the latency below is never understated. */
+            if (t_sent == 0 && cl_client_stats(b.cl)->inputs_sent > inputs_before)
+                t_sent = before;
+            if (t_sent > 0 && ps->tick != tick_at_set && (int64_t)qd * dir > 0) {
+                from_send[n] = 1e3 * (now - t_sent);
+                from_set[n] = 1e3 * (now - t_set);
+                n++;
+                in.lever[axis] = 0;
+                cl_client_set_input(b.cl, &in);
+                dir = -dir;
+                rest_since = -1;
+                st = WAIT_REST;
+            }
+            break;
+        }
+    }
+    cl_client_destroy(b.cl);
+    server_stop(&sp);
+    if (n == 0) {
+        fprintf(stderr, "bench_net: latency: no sample\n");
+        free(from_send);
+        free(from_set);
+        return -1;
+    }
+    qsort(from_send, (size_t)n, sizeof(double), cmp_double);
+    qsort(from_set, (size_t)n, sizeof(double), cmp_double);
+    double tick_ms = 1000.0 / TICK_HZ, target = tick_ms + 2;
+    if (input_hz > 0)
+        printf("3. operator input -> first snapshot reflecting it (loopback, idle server, %d "
+               "samples, slew lever 0 -> +-1 at random moments, client input rate %g Hz so the "
+               "input leaves at a random phase of the server tick):\n",
+               n, input_hz);
+    else
+        printf("3b. the same with the client's default input rate (%d Hz, the tick rate; its "
+               "schedule keeps one phase against the server tick for the whole run), %d "
+               "samples:\n",
+               TICK_HZ, n);
+    printf("   from the input datagram leaving the client: p50 %.2f ms, p99 %.2f ms, max %.2f ms "
+           "(target p99 <= 1 tick + 2 ms = %.1f ms; baseline 1 tick = %.2f ms; p99/target "
+           "%.2f) %s\n",
+           pct(from_send, n, 0.5), pct(from_send, n, 0.99), from_send[n - 1], target, tick_ms,
+           pct(from_send, n, 0.99) / target, pct(from_send, n, 0.99) <= target ? "MET" : "NOT MET");
+    printf("   from the lever change in the client: p50 %.2f ms, p99 %.2f ms, max %.2f ms\n",
+           pct(from_set, n, 0.5), pct(from_set, n, 0.99), from_set[n - 1]);
+    fflush(stdout);
+    free(from_send);
+    free(from_set);
+    return 0;
+}
+
+/* ------------------------------------------------------------------------------------------
+ * 4. Wire bytes: a counting UDP relay between the bots and the server. Each client source
+ * gets its own upstream socket, so every datagram is attributed to one client.
+ */
+#define RELAY_MAX 4
+
+typedef struct {
+    int down_fd; /* facing the clients */
+    struct sockaddr_in server;
+    int n;
+    struct {
+        struct sockaddr_in client;
+        int up_fd;
+        uint64_t up_pkts, up_bytes, down_pkts, down_bytes;
+    } c[RELAY_MAX];
+} relay;
+
+static int udp_socket(int port)
+{
+    int fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (fd < 0 || bind(fd, (struct sockaddr *)&a, sizeof a) != 0)
+        return -1;
+    return fd;
+}
+
+static int relay_open(relay *r, int server_port)
+{
+    memset(r, 0, sizeof *r);
+    r->down_fd = udp_socket(0);
+    r->server.sin_family = AF_INET;
+    r->server.sin_port = htons((uint16_t)server_port);
+    r->server.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    struct sockaddr_in a;
+    socklen_t al = sizeof a;
+    if (r->down_fd < 0 || getsockname(r->down_fd, (struct sockaddr *)&a, &al) != 0)
+        return -1;
+    return ntohs(a.sin_port);
+}
+
+static void relay_pump(relay *r)
+{
+    uint8_t buf[65536];
+    for (;;) {
+        struct sockaddr_in from;
+        socklen_t fl = sizeof from;
+        ssize_t len = recvfrom(r->down_fd, buf, sizeof buf, 0, (struct sockaddr *)&from, &fl);
+        if (len < 0)
+            break;
+        int k = 0;
+        while (k < r->n && (r->c[k].client.sin_port != from.sin_port ||
+                            r->c[k].client.sin_addr.s_addr != from.sin_addr.s_addr))
+            k++;
+        if (k == r->n) {
+            if (r->n == RELAY_MAX)
+                continue;
+            r->c[k].client = from;
+            r->c[k].up_fd = udp_socket(0);
+            r->n++;
+        }
+        r->c[k].up_pkts++;
+        r->c[k].up_bytes += (uint64_t)len;
+        sendto(r->c[k].up_fd, buf, (size_t)len, 0, (struct sockaddr *)&r->server, sizeof r->server);
+    }
+    for (int k = 0; k < r->n; k++) {
+        for (;;) {
+            ssize_t len = recv(r->c[k].up_fd, buf, sizeof buf, 0);
+            if (len < 0)
+                break;
+            r->c[k].down_pkts++;
+            r->c[k].down_bytes += (uint64_t)len;
+            sendto(r->down_fd, buf, (size_t)len, 0, (struct sockaddr *)&r->c[k].client,
+                   sizeof r->c[k].client);
+        }
+    }
+}
+
+static void relay_close(relay *r)
+{
+    for (int k = 0; k < r->n; k++)
+        close(r->c[k].up_fd);
+    close(r->down_fd);
+}
+
+/* Runs the three bots through the relay for `seconds`, moving or not; fills per-bot
+ * wire bytes per second (with IP/UDP headers) down and up. */
+static void bw_phase(relay *r, bot *bots, int moving, double seconds, double down[3], double up[3])
+{
+    uint64_t d0[RELAY_MAX], u0[RELAY_MAX], dp0[RELAY_MAX], up0[RELAY_MAX];
+    for (int k = 0; k < r->n; k++) {
+        d0[k] = r->c[k].down_bytes;
+        u0[k] = r->c[k].up_bytes;
+        dp0[k] = r->c[k].down_pkts;
+        up0[k] = r->c[k].up_pkts;
+    }
+    double t0 = mono(), end = t0 + seconds;
+    crane_input zero;
+    memset(&zero, 0, sizeof zero);
+    while (mono() < end) {
+        double now = mono();
+        for (int i = 0; i < 3; i++) {
+            if (bots[i].op) {
+                if (moving)
+                    bot_drive(&bots[i], now);
+                else
+                    cl_client_set_input(bots[i].cl, &zero);
+            }
+            cl_client_service(bots[i].cl, 0);
+            drain_events(bots[i].cl);
+        }
+        relay_pump(r);
+        sleep_s(0.0005);
+    }
+    double wall = mono() - t0;
+    /* Bot i is the relay's client i (bandwidth() joins them one after the other). */
+    for (int i = 0; i < 3; i++) {
+        int k = i;
+        down[i] = ((double)(r->c[k].down_bytes - d0[k]) +
+                   IPV4_UDP_HEADER * (double)(r->c[k].down_pkts - dp0[k])) /
+                  wall;
+        up[i] = ((double)(r->c[k].up_bytes - u0[k]) +
+                 IPV4_UDP_HEADER * (double)(r->c[k].up_pkts - up0[k])) /
+                wall;
+    }
+}
+
+static int bandwidth(const char *scn_path, double seconds)
+{
+    server_proc sp;
+    if (server_start(&sp, 1, scn_path, VIEWER_HZ) != 0)
+        return -1;
+    relay r;
+    int port = relay_open(&r, sp.port);
+    if (port < 0) {
+        server_stop(&sp);
+        return -1;
+    }
+    bot bots[3];
+    const char *names[3] = {"operator (60 Hz snapshots)", "viewer 1 (signal, 30 Hz)",
+                            "viewer 2 (signal, 30 Hz)"};
+    /* One after the other, so that relay client i is bot i. */
+    int made = 0;
+    double until = mono() + 10;
+    while (made < 3 && mono() < until) {
+        if (r.n == made) {
+            if (bot_create(&bots[made], port,
+                           server_code(&sp, 1, made == 0 ? "operator" : "signal"), made == 0, 0.5,
+                           0) != 0)
+                break;
+            made++;
+        }
+        for (int i = 0; i < made; i++)
+            cl_client_service(bots[i].cl, 0);
+        relay_pump(&r);
+        sleep_s(0.0005);
+    }
+    if (made < 3 || r.n != 3) {
+        fprintf(stderr, "bench_net: bandwidth: the bots did not come up\n");
+        for (int i = 0; i < made; i++)
+            cl_client_destroy(bots[i].cl);
+        relay_close(&r);
+        server_stop(&sp);
+        return -1;
+    }
+    /* Join and let the scene settle (the crane starts at rest) for 3 s. */
+    until = mono() + 3;
+    while (mono() < until) {
+        for (int i = 0; i < 3; i++) {
+            cl_client_service(bots[i].cl, 0);
+            drain_events(bots[i].cl);
+        }
+        relay_pump(&r);
+        sleep_s(0.0005);
+    }
+    double idle_d[3], idle_u[3], mov_d[3], mov_u[3];
+    bw_phase(&r, bots, 0, seconds, idle_d, idle_u);
+    bw_phase(&r, bots, 1, 2, mov_d, mov_u); /* get moving */
+    bw_phase(&r, bots, 1, seconds, mov_d, mov_u);
+    int all_joined = 1;
+    for (int i = 0; i < 3; i++)
+        all_joined &= cl_client_state(bots[i].cl) == CL_STATE_JOINED;
+    printf("4. wire bytes per client, per second, with 28 B IPv4+UDP per datagram (ENet headers "
+           "inside), counted by a relay; %g s per phase%s:\n",
+           seconds, all_joined ? "" : " (A BOT DROPPED OUT: figures invalid)");
+    printf("   %-28s %12s %12s %12s   %12s %12s %12s\n", "client", "idle down", "idle up",
+           "idle total", "moving down", "moving up", "moving total");
+    for (int i = 0; i < 3; i++)
+        printf("   %-28s %8.0f B/s %8.0f B/s %8.0f B/s   %8.0f B/s %8.0f B/s %8.0f B/s\n", names[i],
+               idle_d[i], idle_u[i], idle_d[i] + idle_u[i], mov_d[i], mov_u[i],
+               mov_d[i] + mov_u[i]);
+    double vi = fmax(idle_d[1] + idle_u[1], idle_d[2] + idle_u[2]);
+    double vm = fmax(mov_d[1] + mov_u[1], mov_d[2] + mov_u[2]);
+    printf("   viewer at 30 Hz (worse of the two): idle %.2f KB/s (target <= 1.5 KB/s, ratio "
+           "%.2f) %s; moving %.2f KB/s (target <= 3 KB/s, ratio %.2f) %s  [1 KB = 1000 B]\n",
+           vi / 1000, vi / 1500, vi <= 1500 ? "MET" : "NOT MET", vm / 1000, vm / 3000,
+           vm <= 3000 ? "MET" : "NOT MET");
+    printf("   operator at 60 Hz: idle %.2f KB/s, moving %.2f KB/s (same targets: %s, %s)\n",
+           (idle_d[0] + idle_u[0]) / 1000, (mov_d[0] + mov_u[0]) / 1000,
+           idle_d[0] + idle_u[0] <= 1500 ? "met" : "not met",
+           mov_d[0] + mov_u[0] <= 3000 ? "met" : "not met");
+    fflush(stdout);
+    for (int i = 0; i < 3; i++)
+        cl_client_destroy(bots[i].cl);
+    relay_close(&r);
+    server_stop(&sp);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 3) {
+        fprintf(stderr, "usage: bench_net BIN_DIR SCENARIO_DIR\n");
+        return 2;
+    }
+    bin_dir = argv[1];
+    scn_dir = argv[2];
+    signal(SIGPIPE, SIG_IGN);
+    pin(0, BENCH_CPU);
+    char scenario_file[512], script_file[512];
+    snprintf(scenario_file, sizeof scenario_file, "%s/s0-tower-lift.json", scn_dir);
+    snprintf(script_file, sizeof script_file, "%s/s0-tower-lift.script", scn_dir);
+    /* 1,500 bots are 1,500 UDP sockets. */
+    struct rlimit rl;
+    if (getrlimit(RLIMIT_NOFILE, &rl) == 0) {
+        rl.rlim_cur = rl.rlim_max;
+        setrlimit(RLIMIT_NOFILE, &rl);
+    }
+    int failures = 0;
+    printf("bench_net: crane-server on CPU %d, this load generator on CPU %d, loopback; "
+           "scenario s0-tower-lift, tick %d Hz, viewers %d Hz\n",
+           SERVER_CPU, BENCH_CPU, TICK_HZ, VIEWER_HZ);
+    fflush(stdout);
+
+    if (only("load")) {
+        double final_s = env_num("BENCH_NET_SECONDS", 300);
+        double search_s = env_num("BENCH_NET_SEARCH_SECONDS", 20);
+        const char *steps_env = getenv("BENCH_NET_STEPS");
+        char steps[256];
+        snprintf(steps, sizeof steps, "%s",
+                 steps_env && *steps_env ? steps_env
+                                         : "50,100,150,200,250,300,350,400,500,600,800,1000");
+        printf("1. sessions per core: search, %g s per trial (3 bots per session: operator "
+               "moving, 2 signal persons):\n",
+               search_s);
+        fflush(stdout);
+        load_result best = {0}, prev = {0}, r;
+        int limited = 0;
+        for (char *tok = strtok(steps, ","); tok; tok = strtok(NULL, ",")) {
+            int n = atoi(tok);
+            if (n < 1 || n > 1024)
+                continue;
+            if (load_trial(n, search_s, scenario_file, &r) != 0) {
+                printf("  N=%d: trial did not run\n", n);
+                failures++;
+                break;
+            }
+            print_trial(&r);
+            if (!r.ok && r.disturbed) {
+                printf("  N=%d again: other processes took the CPUs\n", n);
+                fflush(stdout);
+                if (load_trial(n, search_s, scenario_file, &r) == 0)
+                    print_trial(&r);
+            }
+            if (!r.ok) {
+                limited = r.generator_limited;
+                break;
+            }
+            prev = best;
+            best = r;
+        }
+        if (best.n == 0) {
+            printf("1. sessions per core: no N passed\n");
+        } else {
+            load_result fin;
+            printf("1. final run at N=%d for %g s:\n", best.n, final_s);
+            fflush(stdout);
+            int rc = load_trial(best.n, final_s, scenario_file, &fin);
+            if (rc == 0)
+                print_trial(&fin);
+            if (rc == 0 && !fin.ok && fin.disturbed) {
+                printf("1. final run disturbed by other processes; once more at N=%d:\n", best.n);
+                fflush(stdout);
+                rc = load_trial(best.n, final_s, scenario_file, &fin);
+                if (rc == 0)
+                    print_trial(&fin);
+            }
+            if (rc == 0 && !fin.ok && prev.n > 0) {
+                /* One step back, once, so the figure is a count that held for the period. */
+                printf("1. final run at N=%d failed; again at N=%d for %g s:\n", best.n, prev.n,
+                       final_s);
+                fflush(stdout);
+                rc = load_trial(prev.n, final_s, scenario_file, &fin);
+                if (rc == 0)
+                    print_trial(&fin);
+            }
+            if (rc != 0) {
+                printf("  final run did not run\n");
+                failures++;
+            } else {
+                printf("1. sessions per core (60 Hz, 3 clients each, zero late ticks over %.0f "
+                       "s): %d%s%s (target >= 500, ratio %.2f) %s\n",
+                       fin.seconds, fin.ok ? fin.n : 0,
+                       fin.disturbed ? " [other processes were using the CPUs]" : "",
+                       limited ? " -- the next step was limited by the load generator, not "
+                                 "the server"
+                               : "",
+                       (fin.ok ? fin.n : 0) / 500.0, fin.ok && fin.n >= 500 ? "MET" : "NOT MET");
+                printf("   server CPU at N=%d: %.1f %% of one core (%.2f ms per session-second; "
+                       "N / CPU fraction = %.0f sessions if CPU were the only limit)\n",
+                       fin.n, 100 * fin.server_cpu, 1e3 * fin.server_cpu / fin.n,
+                       fin.n / fin.server_cpu);
+                printf("   at load, per client (server's ENet totals + 28 B/datagram): down "
+                       "%.0f B/s, up %.0f B/s\n",
+                       fin.down_Bps_client, fin.up_Bps_client);
+                double sim = crane_sim_cpu_per_sim_s(scenario_file, script_file, 105);
+                if (sim <= 0) {
+                    printf("2. server overhead: crane-sim did not run\n");
+                    failures++;
+                } else {
+                    double per_session = fin.server_cpu / fin.n;
+                    printf("2. server overhead: server CPU per session-second %.3f ms / "
+                           "crane-sim CPU per simulated second %.3f ms (s0 + script, 105 s, "
+                           "best of 3) = %.2f (target <= 1.5) %s\n",
+                           1e3 * per_session, 1e3 * sim, per_session / sim,
+                           per_session / sim <= 1.5 ? "MET" : "NOT MET");
+                }
+            }
+        }
+        fflush(stdout);
+    }
+    if (only("latency")) {
+        int samples = (int)env_num("BENCH_NET_SAMPLES", 300);
+        if (latency(scenario_file, samples, 1000) != 0)
+            failures++;
+        if (latency(scenario_file, samples / 2, 0) != 0)
+            failures++;
+    }
+    if (only("bandwidth") && bandwidth(scenario_file, env_num("BENCH_NET_BW_SECONDS", 20)) != 0)
+        failures++;
+    return failures ? 1 : 0;
+}
