@@ -35,10 +35,11 @@ build-fuzz: deps $(FUZZ_BUILD)/CMakeCache.txt
 demo: build
 	@bash scripts/demo.sh $(BUILD)
 
-# The normal build, then the whole suite again under ASan+UBSan, then short fuzz runs.
+# The normal build, then the whole suite again under ASan+UBSan (render tests excepted:
+# Mesa's llvmpipe is not ours to leak-check), then short fuzz runs.
 test: build build-asan build-fuzz
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
-	cd $(ASAN_BUILD) && ctest --output-on-failure -j $(JOBS) -LE slow $(CTEST_ARGS)
+	cd $(ASAN_BUILD) && ctest --output-on-failure -j $(JOBS) -LE "slow|render" $(CTEST_ARGS)
 	cd $(FUZZ_BUILD) && ctest --output-on-failure -L fuzz $(CTEST_ARGS)
 
 test-fast: build
