@@ -1,5 +1,8 @@
 # client/: the client core (client_core, reused by the headless bot and the windowed client)
 # and the crane-client program. ENet is included only in cl_net.c.
+# The windowed client (client_gfx: GLFW only in win_glfw.c, OpenGL only in gfx_gl.c) is
+# built when GLFW 3 and libepoxy are installed (scripts/deps.sh); without them crane-client
+# is headless only and says so.
 if(TARGET protocol_core)
     add_library(client_core STATIC
         cl_client.c
@@ -12,7 +15,34 @@ if(TARGET protocol_core)
     target_link_libraries(client_core PUBLIC protocol_core common_core PRIVATE PkgConfig::ENET)
     crane_target_warnings(client_core)
 
+    pkg_check_modules(GLFW3 IMPORTED_TARGET glfw3)
+    pkg_check_modules(EPOXY IMPORTED_TARGET epoxy)
+    if(GLFW3_FOUND AND EPOXY_FOUND)
+        add_library(client_gfx STATIC
+            gfx_camera.c
+            gfx_gl.c
+            gfx_math.c
+            gfx_png.c
+            gfx_scene.c
+            hud_draw.c
+            hud_font.c
+            input_map.c
+            win_app.c
+            win_glfw.c)
+        target_include_directories(client_gfx PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+        target_link_libraries(client_gfx PUBLIC client_core PRIVATE PkgConfig::GLFW3 PkgConfig::EPOXY
+                              ${MATH_LIBRARY})
+        crane_target_warnings(client_gfx)
+        set(CRANE_HAVE_GFX ON PARENT_SCOPE)
+    else()
+        message(STATUS "GLFW 3 or libepoxy not found: crane-client is headless only")
+    endif()
+
     add_executable(crane-client main.c headless.c)
     target_link_libraries(crane-client PRIVATE client_core)
+    if(TARGET client_gfx)
+        target_link_libraries(crane-client PRIVATE client_gfx)
+        target_compile_definitions(crane-client PRIVATE CRANE_HAVE_GFX=1)
+    endif()
     crane_target_warnings(crane-client)
 endif()

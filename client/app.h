@@ -32,11 +32,22 @@ typedef struct {
     double linger_s;         /* keep running this long after `complete` */
     double delay_s;          /* minimum interpolation delay; 0: the core's default */
     int quiet;
+    /* windowed mode (win_app.c) */
+    const char *camera;          /* initial camera name, NULL: the role's default */
+    int fullscreen;
+    int msaa;                    /* MSAA samples: -1 default (4), 0 off */
+    const char *screenshot_path; /* write a PNG after after_s seconds of session, then exit */
+    double after_s;
+    int width, height;           /* window size, 0: 1280 x 720 */
+    const char *gamepad_path;    /* gamepad mapping (data/input/gamepad.json) */
     char host_buf[256];
 } app_options;
 
 /* Runs the headless bot until it is done; returns an APP_EXIT_* status. Messages go to
  * stderr, prefixed "crane-client: ". */
 int headless_run(const app_options *o);
+/* Runs the windowed client (win_app.c) until the window closes; returns an APP_EXIT_*
+ * status. Exists when crane-client was built with GLFW and libepoxy (CRANE_HAVE_GFX). */
+int windowed_run(const app_options *o);
 
 #endif

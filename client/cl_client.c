@@ -4,6 +4,11 @@
  * interpolation buffer, acknowledgement), the operator's input frames, the event queue and
  * the timeouts.
  *
+ * Acknowledgements: operators acknowledge in every INPUT. Viewers send an ACK for a
+ * snapshot only when one is due (ack_due(): a full snapshot, ACK_PERIOD_S since the last
+ * ACK, or a baseline older than ACK_STALE_S), about 6 a second at 30 Hz instead of one per
+ * snapshot; the server's deltas then reference a slightly older baseline.
+ *
  * Lifetime, in order: create (allocates the scenario and the client, starts the ENet
  * connect) -> service, service, ... (no allocation) -> destroy. The state moves
  * CONNECTING -> JOINED, or to one of the end states REJECTED, TIMED_OUT, CLOSED; an end
@@ -40,8 +45,11 @@ struct cl_client {
     cl_eventq events;
     int have_latest;
     proto_state latest;
-    msg_snapshot snap; /* decode scratch, too big for the stack of a small thread */
-    proto_view view;   /* scratch */
+    int prev_unchanged; /* the newest state equalled the one before it */
+    int have_acked;     /* a viewer's ACK went out since the join */
+    double last_ack_at; /* when */
+    msg_snapshot snap;  /* decode scratch, too big for the stack of a small thread */
+    proto_view view;    /* scratch */
     double server_now_last;
 
     int input_set;
@@ -251,11 +259,63 @@ static void on_reject(cl_client *cl, const uint8_t *data, size_t len)
     set_end(cl, CL_STATE_REJECTED, msg);
 }
 
-static void send_ack(cl_client *cl, uint32_t tick)
+/* 1 when two decoded states say the same thing (the tick aside). Field by field: decoded
+ * states need not have zeroed padding. */
+static int state_equal_but_tick(const proto_state *a, const proto_state *b)
+{
+    if (a->n_cranes != b->n_cranes || a->n_bodies != b->n_bodies || a->n_ropes != b->n_ropes ||
+        a->paused != b->paused || a->wind_dmps != b->wind_dmps ||
+        a->wind_dir_cdeg != b->wind_dir_cdeg)
+        return 0;
+    for (int c = 0; c < a->n_cranes && c < SIM_MAX_CRANES; c++) {
+        const proto_crane *x = &a->crane[c], *y = &b->crane[c];
+        if (a->n_axes[c] != b->n_axes[c] || x->capacity_dpct != y->capacity_dpct ||
+            x->flags != y->flags)
+            return 0;
+        for (int k = 0; k < a->n_axes[c] && k < SIM_MAX_AXES; k++)
+            if (x->q[k] != y->q[k] || x->qd[k] != y->qd[k])
+                return 0;
+    }
+    for (int i = 0; i < a->n_bodies && i < SIM_MAX_BODIES; i++) {
+        const proto_body *x = &a->body[i], *y = &b->body[i];
+        if (x->q_big != y->q_big)
+            return 0;
+        for (int k = 0; k < 3; k++)
+            if (x->x[k] != y->x[k] || x->v[k] != y->v[k] || x->q3[k] != y->q3[k] ||
+                x->w[k] != y->w[k])
+                return 0;
+    }
+    for (int r = 0; r < a->n_ropes && r < SIM_MAX_ROPES; r++)
+        if (a->rope[r].tension != b->rope[r].tension || a->rope[r].length0 != b->rope[r].length0)
+            return 0;
+    return 1;
+}
+
+/* Viewers' acknowledgements (operators acknowledge in every INPUT). The server encodes
+ * against the newest acknowledged state in its ring of 64 ticks (about 1 s at 60 Hz), so
+ * ACK_PERIOD_S plus the round trip must stay well inside that. */
+#define ACK_PERIOD_S 0.15 /* at most about one ACK per this interval ... */
+#define ACK_STALE_S 0.5   /* ... but at once when the server's baseline is older than this */
+
+static void send_ack(cl_client *cl, uint32_t tick, double now)
 {
     msg_ack a = {.ack_tick = tick};
-    if (send_msg(cl, PROTO_CH_STATE, proto_encode_ack(cl->out, sizeof cl->out, &a), 0) == 0)
+    if (send_msg(cl, PROTO_CH_STATE, proto_encode_ack(cl->out, sizeof cl->out, &a), 0) == 0) {
         cl->stats.acks_sent++;
+        cl->have_acked = 1;
+        cl->last_ack_at = now;
+    }
+}
+
+/* 1 when a viewer should acknowledge the snapshot of `tick` just decoded against
+ * `base_tick` (0: full). A full snapshot means the server has no usable baseline for us; a
+ * baseline older than ACK_STALE_S means our recent ACKs were lost; after a pause in
+ * arrivals (loss, or sparse snapshots of a still scene) the period has run out anyway. */
+static int ack_due(const cl_client *cl, uint32_t tick, uint32_t base_tick, double now)
+{
+    if (base_tick == 0 || !cl->have_acked || now - cl->last_ack_at >= ACK_PERIOD_S)
+        return 1;
+    return (double)(uint32_t)(tick - base_tick) * cl->welcome.dt > ACK_STALE_S;
 }
 
 static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double now)
@@ -277,6 +337,10 @@ static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double n
         base = cl_ring_find(&cl->ring, base_tick);
         if (!base) {
             cl->stats.snapshots_no_baseline++;
+            /* Tell the server again what we do have. */
+            if (cl->welcome.role != ROLE_OPERATOR && cl->have_latest &&
+                now - cl->last_ack_at >= ACK_PERIOD_S)
+                send_ack(cl, cl->latest.tick, now);
             return;
         }
     }
@@ -293,6 +357,12 @@ static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double n
     if (base_tick == 0)
         cl->stats.snapshots_full++;
     cl->stats.snapshots++;
+    /* Unchanged since the previous state (except the tick): a server may send these
+     * sparsely when nothing moves (docs/protocol.md 6.3: no fixed snapshot rate), so their
+     * spacing says nothing about the interval motion will come at; keep them (and the
+     * first change after them) out of the interval estimate the interpolation delay is
+     * made of. */
+    int unchanged = cl->have_latest && state_equal_but_tick(&cl->latest, &cl->snap.state);
     cl_ring_put(&cl->ring, &cl->snap.state);
     cl->latest = cl->snap.state;
     cl->have_latest = 1;
@@ -300,10 +370,13 @@ static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double n
     cl->last_snapshot_at = now;
     proto_state_to_view(&cl->snap.state, cl->scn, &cl->view);
     cl->view.tick = cl->snap.tick;
+    double interval = cl->interp.interval;
     cl_interp_push(&cl->interp, &cl->view, (double)cl->snap.tick * cl->welcome.dt, now);
-    /* Operators acknowledge in every input; viewers send an ack per snapshot. */
-    if (cl->welcome.role != ROLE_OPERATOR)
-        send_ack(cl, cl->snap.tick);
+    if (unchanged || cl->prev_unchanged)
+        cl->interp.interval = interval;
+    cl->prev_unchanged = unchanged;
+    if (cl->welcome.role != ROLE_OPERATOR && ack_due(cl, cl->snap.tick, base_tick, now))
+        send_ack(cl, cl->snap.tick, now);
 }
 
 static void on_event(cl_client *cl, const uint8_t *data, size_t len)

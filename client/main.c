@@ -1,7 +1,7 @@
 /*
- * main.c: crane-client's command line. It picks the mode (only --headless exists so far;
- * the windowed client will add its own *_run() beside headless_run()) and hands it the
- * parsed options. Usage and exit statuses: docs/client.md.
+ * main.c: crane-client's command line. It picks the mode (--headless: headless_run(), the
+ * bot; otherwise windowed_run(), the window, when built with GLFW and libepoxy) and hands
+ * it the parsed options. Usage and exit statuses: docs/client.md, docs/operating.md.
  */
 #include "app.h"
 #include "protocol.h"
@@ -13,8 +13,10 @@
 #include <string.h>
 
 static const char usage_text[] =
-    "usage: crane-client --headless --connect HOST[:PORT] --code CODE [options]\n"
-    "Joins a crane-server session. Only the headless mode (a bot without a window) exists.\n"
+    "usage: crane-client --connect HOST[:PORT] --code CODE [options]\n"
+    "       crane-client --headless --connect HOST[:PORT] --code CODE [options]\n"
+    "Joins a crane-server session in a window (operator, signal person, instructor or\n"
+    "observer: the code decides), or headless as a bot.\n"
     "\n"
     "  --headless           run without a window\n"
     "  --connect HOST[:PORT] server address (default port 7771)\n"
@@ -29,6 +31,15 @@ static const char usage_text[] =
     "  --linger S           keep running S seconds after the task completes (default 0)\n"
     "  --delay S            minimum interpolation delay (default 0.1)\n"
     "  --quiet              no progress messages on stderr\n"
+    "Windowed mode (keys: docs/operating.md, F1 in the window):\n"
+    "  --camera NAME        start with this camera: cab, cab:CRANE, a vantage point id,\n"
+    "                       free, follow (default: the role's)\n"
+    "  --fullscreen         fullscreen on the primary monitor\n"
+    "  --size WxH           window size (default 1280x720)\n"
+    "  --msaa N             multisample anti-aliasing samples, 0 off (default 4)\n"
+    "  --screenshot FILE.png write a PNG (and FILE.png.json) after --after seconds, then exit\n"
+    "  --after S            seconds of session before the screenshot (default 3)\n"
+    "  --gamepad FILE       gamepad mapping (default data/input/gamepad.json if present)\n"
     "  --help               this text\n"
     "\n"
     "Exit status: 0 done (task complete, duration or script over), 1 runtime failure,\n"
@@ -115,6 +126,7 @@ static int parse_args(int argc, char **argv, app_options *o)
 {
     memset(o, 0, sizeof *o);
     o->rate_hz = 10.0;
+    o->after_s = 3.0;
     for (int i = 1; i < argc; i++) {
         const char *arg = argv[i], *v;
         if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
@@ -158,6 +170,37 @@ static int parse_args(int argc, char **argv, app_options *o)
             if (!(v = option_value(argc, argv, &i, "--linger")) ||
                 parse_seconds("--linger", v, 0, 3600, &o->linger_s))
                 return -1;
+        } else if (strcmp(arg, "--fullscreen") == 0) {
+            o->fullscreen = 1;
+        } else if (is_option(arg, "--msaa")) {
+            double n = 0;
+            if (!(v = option_value(argc, argv, &i, "--msaa")) || parse_seconds("--msaa", v, 0, 16, &n))
+                return -1;
+            o->msaa = n == 0 ? -1 : (int)n;
+        } else if (is_option(arg, "--camera")) {
+            if (!(o->camera = option_value(argc, argv, &i, "--camera")))
+                return -1;
+        } else if (is_option(arg, "--screenshot")) {
+            if (!(o->screenshot_path = option_value(argc, argv, &i, "--screenshot")))
+                return -1;
+        } else if (is_option(arg, "--gamepad")) {
+            if (!(o->gamepad_path = option_value(argc, argv, &i, "--gamepad")))
+                return -1;
+        } else if (is_option(arg, "--after")) {
+            if (!(v = option_value(argc, argv, &i, "--after")) ||
+                parse_seconds("--after", v, 0, 3600, &o->after_s))
+                return -1;
+        } else if (is_option(arg, "--size")) {
+            if (!(v = option_value(argc, argv, &i, "--size")))
+                return -1;
+            int w = 0, h = 0;
+            char tail = 0;
+            if (sscanf(v, "%dx%d%c", &w, &h, &tail) != 2 || w < 64 || h < 64 || w > 8192 || h > 8192) {
+                fprintf(stderr, "crane-client: --size '%s': expected WxH, e.g. 1280x720\n", v);
+                return -1;
+            }
+            o->width = w;
+            o->height = h;
         } else if (is_option(arg, "--delay")) {
             if (!(v = option_value(argc, argv, &i, "--delay")) ||
                 parse_seconds("--delay", v, 0.001, 5, &o->delay_s))
@@ -183,13 +226,25 @@ int main(int argc, char **argv)
         return APP_EXIT_OK;
     if (r < 0)
         return APP_EXIT_USAGE;
-    if (!o.headless) {
-        fprintf(stderr, "crane-client: windowed client not built yet; use --headless\n");
-        return APP_EXIT_USAGE;
-    }
     if (!o.host || !o.code) {
         fprintf(stderr, "crane-client: --connect HOST[:PORT] and --code CODE are required\n");
         return APP_EXIT_USAGE;
+    }
+    if (!o.headless) {
+#ifdef CRANE_HAVE_GFX
+        if (!o.gamepad_path) {
+            FILE *f = fopen("data/input/gamepad.json", "rb");
+            if (f) {
+                fclose(f);
+                o.gamepad_path = "data/input/gamepad.json";
+            }
+        }
+        return windowed_run(&o);
+#else
+        fprintf(stderr, "crane-client: windowed client not built (needs GLFW 3 and libepoxy, "
+                        "scripts/deps.sh); use --headless\n");
+        return APP_EXIT_USAGE;
+#endif
     }
     return headless_run(&o);
 }

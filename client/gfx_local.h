@@ -1,0 +1,377 @@
+/*
+ * gfx_local.h: internals of the windowed client (library client_gfx), shared by its files
+ * and by the render tests. Nothing outside client/ and tests/render/ includes it.
+ *
+ * The split, one concept per file:
+ *   gfx_math.c    4x4 matrices, cameras -> view-projection, projecting points (pure)
+ *   gfx_camera.c  the camera list of a scenario (cab, vantage points, free, follow) (pure)
+ *   gfx_scene.c   the box instances of a frame: site, cranes, ropes, bodies, figures (pure)
+ *   gfx_png.c     a dependency-free PNG writer (stored deflate) and its reader (pure)
+ *   gfx_gl.c      everything OpenGL: shaders, shadow map, instanced boxes, the 2D layer
+ *   hud_font.c    stb_truetype: the font atlas (pure, CPU)
+ *   hud_draw.c    the 2D batch and the HUD panels (LMI, events, signal, roster, help)
+ *   input_map.c   key maps per crane family and role, the gamepad mapping file
+ *   win_glfw.c    everything GLFW: the window, keys, mouse, gamepads
+ *   win_app.c     the windowed mode's main loop (windowed_run)
+ *
+ * Frame-loop rule: nothing here allocates after setup; instance lists and 2D batches are
+ * fixed arrays sized at scene build.
+ */
+#ifndef CRANE_GFX_LOCAL_H
+#define CRANE_GFX_LOCAL_H
+
+#include "client.h"
+
+#include <stddef.h>
+#include <stdint.h>
+
+/* ------------------------------------------------------------------------------------------
+ * Math (gfx_math.c). Matrices are column-major floats, as GL takes them.
+ */
+typedef struct {
+    float m[16];
+} gfx_mat4;
+
+typedef struct {
+    vec3 eye;
+    vec3 fwd; /* unit view direction */
+    vec3 up;  /* approximate up (z); orthogonalised in the view matrix */
+    double fovy_rad;
+    double znear, zfar;
+} gfx_camera;
+
+gfx_mat4 gfx_mat4_identity(void);
+gfx_mat4 gfx_mat4_mul(const gfx_mat4 *a, const gfx_mat4 *b); /* a * b */
+gfx_mat4 gfx_mat4_perspective(double fovy_rad, double aspect, double znear, double zfar);
+gfx_mat4 gfx_mat4_ortho(double l, double r, double b, double t, double n, double f);
+gfx_mat4 gfx_mat4_look(vec3 eye, vec3 fwd, vec3 up);
+/* Box model matrix: rotation r (row-major 3x3 as in xform) * scale(half) then translate. */
+gfx_mat4 gfx_mat4_box(const double *r9, vec3 center, vec3 half);
+/* The camera's view-projection for a viewport of this aspect (width / height). */
+gfx_mat4 gfx_camera_viewproj(const gfx_camera *c, double aspect);
+/* Projects world point p to pixel coordinates of a w x h image (x right, y down from the
+ * top row, as a PNG stores it). Returns 1 when p is in front of the camera and inside the
+ * image, 0 otherwise (px, py are still written when in front). */
+int gfx_project(const gfx_mat4 *vp, vec3 p, int w, int h, double *px, double *py);
+
+vec3 gfx_v3add(vec3 a, vec3 b);
+vec3 gfx_v3sub(vec3 a, vec3 b);
+vec3 gfx_v3scale(vec3 a, double s);
+vec3 gfx_v3cross(vec3 a, vec3 b);
+double gfx_v3dot(vec3 a, vec3 b);
+double gfx_v3len(vec3 a);
+vec3 gfx_v3norm(vec3 a);
+vec3 gfx_xapply(const xform *f, vec3 p);
+/* Rotation matrix (row-major) of a unit quaternion. */
+void gfx_quat_to_r9(quat q, double r[9]);
+
+/* ------------------------------------------------------------------------------------------
+ * Cameras (gfx_camera.c).
+ */
+typedef enum {
+    GFX_CAM_CAB = 0,     /* index: crane */
+    GFX_CAM_VANTAGE = 1, /* index: vantage point */
+    GFX_CAM_FREE = 2,    /* instructor orbit / fly camera */
+    GFX_CAM_FOLLOW = 3,  /* orbits the first load (or hook) */
+} gfx_cam_kind;
+
+#define GFX_MAX_CAMS (SIM_MAX_CRANES + SIM_MAX_VANTAGES + 2)
+
+typedef struct {
+    gfx_cam_kind kind;
+    int index;
+    char name[SIM_ID_LEN + 8];
+    /* free look / orbit state */
+    double yaw, pitch; /* look offsets (cab, vantage) or orbit angles (free, follow) */
+    double dist;       /* orbit distance (free, follow) */
+    vec3 target;       /* orbit centre (free) */
+} gfx_cam;
+
+typedef struct {
+    int n;
+    gfx_cam cam[GFX_MAX_CAMS];
+    int current;
+} gfx_camlist;
+
+/* Fills the camera list of a scenario: "cab" (or "cab:CRANE" for each crane after the
+ * first), every vantage point by its id, "free", "follow". */
+void gfx_camlist_init(gfx_camlist *cl, const scenario *s);
+/* Index of the camera with this name, or -1. */
+int gfx_camlist_find(const gfx_camlist *cl, const char *name);
+/* The camera of entry cam for the view v at server time t. */
+gfx_camera gfx_cam_compute(const gfx_cam *cam, const scenario *s, const proto_view *v, double t);
+/* A vantage point's camera with look offsets (radians; 0, 0: looking at look_at). */
+gfx_camera gfx_camera_vantage(const vantage_def *vp, double yaw, double pitch);
+/* Index of the first load body (or the first body) the follow camera tracks, or -1. */
+int gfx_scene_first_load(const scenario *s);
+
+/* ------------------------------------------------------------------------------------------
+ * Scene (gfx_scene.c): box instances, drawn with one unit-cube mesh.
+ */
+typedef struct {
+    float model[16];
+    float color[4]; /* a = 1 opaque box; a = 2 the ground (grid shading) */
+} gfx_inst;
+
+#define GFX_MAX_INST (SIM_MAX_OBSTACLES + 1024)
+
+/* Colours the render tests look for. */
+#define GFX_COLOR_LOAD 0.95f, 0.38f, 0.04f
+#define GFX_COLOR_STRUCTURE_OBST 0.55f, 0.58f, 0.66f
+#define GFX_COLOR_SUPPORT_OBST 0.62f, 0.46f, 0.27f
+#define GFX_COLOR_TARGET 0.10f, 0.80f, 0.30f
+#define GFX_COLOR_CRANE 0.93f, 0.77f, 0.10f
+#define GFX_COLOR_MARK 0.90f, 0.10f, 0.60f
+
+typedef struct {
+    int n;
+    gfx_inst inst[GFX_MAX_INST];
+    int n_static;              /* ground, obstacles and targets come first and never change */
+    vec3 bounds_lo, bounds_hi; /* the site's extent (for the shadow map) */
+    int signal;                /* signal the figures show (-1 none) */
+    int signal_slowly;
+    int hide_vantage; /* no figure at this vantage (the camera stands there) */
+} gfx_scene;
+
+/* Builds the static part (ground, obstacles, targets) and the bounds. */
+void gfx_scene_build(gfx_scene *sc, const scenario *s);
+/* Rebuilds the dynamic part for view v at time t: cranes from their part boxes in the DH
+ * frames of the interpolated axes, ropes and slings, hook blocks, loads, the landing mark,
+ * and the signal persons' figures at the signal vantage points. No allocation. */
+void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, double t);
+/* Height of the highest surface (ground or obstacle top) under (x, y) not above below_z. */
+double gfx_scene_surface_z(const scenario *s, double x, double y, double below_z);
+
+/* ------------------------------------------------------------------------------------------
+ * PNG (gfx_png.c): 8-bit RGB, stored (uncompressed) deflate, own CRC-32 and Adler-32.
+ */
+/* rgb: w*h*3 bytes; bottom_up: rows start at the bottom (glReadPixels). 0 or -1. */
+int gfx_png_write(const char *path, const uint8_t *rgb, int w, int h, int bottom_up);
+/* Reads a PNG written by gfx_png_write (8-bit RGB, stored deflate, filter 0) into a malloc'd
+ * buffer (caller frees), top row first. 0 or -1 (other PNGs are refused). */
+int gfx_png_read(const char *path, uint8_t **rgb, int *w, int *h);
+
+/* ------------------------------------------------------------------------------------------
+ * Font (hud_font.c) and the 2D layer (hud_draw.c).
+ */
+#define HUD_FONT_SIZES 3 /* small 15 px, medium 22 px, large 56 px */
+#define HUD_ATLAS_W 1024
+#define HUD_ATLAS_H 512
+
+typedef struct {
+    float x0, y0, x1, y1; /* atlas pixels */
+    float xoff, yoff, xadvance;
+} hud_glyph;
+
+typedef struct {
+    uint8_t *atlas; /* HUD_ATLAS_W x HUD_ATLAS_H alpha; texel (0,0) is opaque white */
+    hud_glyph g[HUD_FONT_SIZES][96];
+    float px[HUD_FONT_SIZES];
+    int ok;
+} hud_font;
+
+/* Loads the TTF at path (NULL: DejaVu Sans) and bakes the atlas. 0 or -1 (err filled);
+ * without a font, text is drawn as nothing and the rest of the HUD still works. */
+int hud_font_load(hud_font *f, const char *path, char *err, size_t errlen);
+void hud_font_free(hud_font *f);
+
+typedef struct {
+    float x, y, u, v;
+    float r, g, b, a;
+} hud_vert;
+
+#define HUD_MAX_VERTS (6 * 8192)
+
+typedef struct {
+    int n;
+    hud_vert v[HUD_MAX_VERTS];
+    const hud_font *font;
+} hud_batch;
+
+void hud_batch_clear(hud_batch *b);
+void hud_rect(hud_batch *b, float x, float y, float w, float h, const float rgba[4]);
+/* Draws text with its baseline at y; returns the advance width. */
+float hud_text(hud_batch *b, int size, float x, float y, const float rgba[4], const char *s);
+float hud_text_width(const hud_font *f, int size, const char *s);
+
+/* What the HUD shows; filled by win_app.c each frame. */
+#define HUD_MAX_MSGS 8
+#define HUD_MAX_ROSTER 16
+
+typedef struct {
+    int w, h;
+    int role; /* proto_role */
+    int crane;
+    int imperial;
+    int help;
+    int paused;
+    const scenario *scn;
+    const proto_view *view;
+    double t;
+    /* derived for crane `crane` (or 0) */
+    double radius_m, boom_deg, trolley_m, hook_z, load_kg, capacity_kg, capacity_pct;
+    int has_boom, has_trolley, cutout, warning, halt;
+    double wind_mps, wind_dir_rad;
+    /* messages */
+    int n_msgs;
+    char msg[HUD_MAX_MSGS][128];
+    double msg_t[HUD_MAX_MSGS];
+    float msg_rgb[HUD_MAX_MSGS][3];
+    double now;
+    /* current hand signal */
+    char signal[2 * SIM_ID_LEN + 2];
+    char signal_who[PROTO_NAME_LEN + 2 * SIM_ID_LEN];
+    int signal_slowly;
+    double signal_t;
+    /* connection */
+    uint32_t rtt_ms;
+    double loss_pct;  /* snapshots the core dropped, % */
+    double snap_rate; /* snapshots per second, last second */
+    double delay_ms;
+    int n_roster;
+    char roster[HUD_MAX_ROSTER][PROTO_NAME_LEN + 2 * SIM_ID_LEN + 4];
+    const char *camera;
+    const char *help_text;
+    char status[128]; /* instructor: wind, session selection, faults */
+    double fps;
+} hud_info;
+
+/* Layout of the LMI capacity bar in window pixels (y down), for drawing and for tests. */
+void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *bh);
+/* The signal banner's rectangle (window pixels, y down). */
+void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *bh);
+/* Fill colour of the capacity bar for a capacity %: green < 90, yellow 90-100, red >= 100. */
+void hud_capacity_color(double pct, float rgba[4]);
+/* Colour of the signal banner for a signal (STOP-type red, motion amber). */
+void hud_signal_color(int signal, float rgba[4]);
+/* Fills the batch with the whole HUD. */
+void hud_draw(hud_batch *b, const hud_info *hi);
+
+/* ------------------------------------------------------------------------------------------
+ * Renderer (gfx_gl.c): the only file that calls OpenGL.
+ */
+typedef struct gfx_renderer gfx_renderer;
+
+/* Needs a current GL 3.3 core context. Returns NULL (err filled) on failure. The font's
+ * atlas is uploaded once. */
+gfx_renderer *gfx_renderer_create(const hud_font *font, char *err, size_t errlen);
+void gfx_renderer_destroy(gfx_renderer *r);
+/* Draws the scene from the camera into the default framebuffer (fb_w x fb_h pixels), then
+ * the 2D batch on top (b may be NULL). */
+void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *cam, int fb_w,
+                       int fb_h, const hud_batch *b, int win_w, int win_h);
+/* Reads the back buffer as RGB, bottom row first, into rgb (w*h*3 bytes). */
+void gfx_renderer_read(gfx_renderer *r, int w, int h, uint8_t *rgb);
+/* GL_RENDERER / GL_VERSION strings for messages. */
+const char *gfx_renderer_info(const gfx_renderer *r);
+
+/* ------------------------------------------------------------------------------------------
+ * Window (win_glfw.c): the only file that calls GLFW. Key codes are GLFW's numbers.
+ */
+enum {
+    WK_SPACE = 32,
+    WK_APOSTROPHE = 39,
+    WK_COMMA = 44,
+    WK_MINUS = 45,
+    WK_PERIOD = 46,
+    WK_0 = 48,
+    WK_1 = 49,
+    WK_9 = 57,
+    WK_SEMICOLON = 59,
+    WK_EQUAL = 61,
+    WK_A = 65, /* 'A'..'Z' are 65..90 */
+    WK_LBRACKET = 91,
+    WK_RBRACKET = 93,
+    WK_ESCAPE = 256,
+    WK_ENTER = 257,
+    WK_TAB = 258,
+    WK_BACKSPACE = 259,
+    WK_RIGHT = 262,
+    WK_LEFT = 263,
+    WK_DOWN = 264,
+    WK_UP = 265,
+    WK_PAGE_UP = 266,
+    WK_PAGE_DOWN = 267,
+    WK_F1 = 290, /* F1..F12 are 290..301 */
+    WK_LSHIFT = 340,
+    WK_LCTRL = 341,
+    WK_RSHIFT = 344,
+    WK_RCTRL = 345,
+    WK__COUNT = 349,
+};
+#define WK_LETTER(c) (WK_A + ((c) - 'A'))
+#define WK_F(n) (WK_F1 + (n)-1)
+
+#define WIN_MAX_PRESSES 64
+
+typedef struct {
+    uint8_t down[WK__COUNT];
+    int pressed[WIN_MAX_PRESSES]; /* keys pressed since the last poll, in order */
+    int n_pressed;
+    int shift, ctrl;
+    double mouse_x, mouse_y, mouse_dx, mouse_dy, scroll;
+    int mouse_left, mouse_right, mouse_middle;
+    int gamepad; /* 1 when a gamepad is present */
+    float pad_axes[6];
+    uint8_t pad_buttons[15];
+    uint8_t pad_pressed[15]; /* edges since the last poll */
+} win_input;
+
+typedef struct win_window win_window;
+
+typedef struct {
+    int width, height; /* window size; 0: 1280 x 720 */
+    int fullscreen;
+    int samples; /* MSAA samples; 0: 4, negative: none */
+    int vsync;
+    const char *title;
+} win_config;
+
+/* Creates the window with a current GL 3.3 core context. NULL (err filled) on failure. */
+win_window *win_create(const win_config *cfg, char *err, size_t errlen);
+void win_destroy(win_window *w);
+/* Polls events into *in (presses and deltas since the last poll). */
+void win_poll(win_window *w, win_input *in);
+int win_should_close(const win_window *w);
+void win_request_close(win_window *w);
+void win_swap(win_window *w);
+void win_size(const win_window *w, int *win_w, int *win_h, int *fb_w, int *fb_h);
+int win_samples(const win_window *w);
+/* Captures the mouse (free look) or releases it. */
+void win_capture_mouse(win_window *w, int on);
+
+/* ------------------------------------------------------------------------------------------
+ * Input maps (input_map.c).
+ */
+typedef struct {
+    int key_pos, key_neg; /* WK_* */
+    int axis;             /* index into the crane's axes, -1 unused */
+    const char *label;
+} input_axis_key;
+
+typedef struct {
+    int n;
+    input_axis_key k[SIM_MAX_AXES];
+    /* gamepad */
+    float deadzone;
+    int pad_axis_for[6]; /* crane axis per gamepad axis (-1 none) */
+    float pad_sign[6];
+    int pad_halt_button, pad_camera_button, pad_units_button;
+    char help[2048];
+} input_map;
+
+/* The key map of crane c (by family and axis ids, see docs/operating.md) and the gamepad
+ * mapping from the JSON file at pad_path (NULL or unreadable: the built-in default; err
+ * gets a message when the file was given but bad). */
+void input_map_build(input_map *m, const scenario *s, int crane, const char *pad_path, char *err,
+                     size_t errlen);
+/* The lever frame from keys and gamepad; halt toggles are handled by the caller. */
+void input_map_levers(const input_map *m, const win_input *in, crane_input *out);
+/* Hand signal for a key press of a signal person, or -1. */
+int input_signal_for_key(int key);
+/* Help text per role (static). */
+const char *input_help_signal(void);
+const char *input_help_instructor(void);
+const char *input_help_common(void);
+
+#endif

@@ -1,0 +1,349 @@
+/*
+ * gfx_scene.c: turns a scenario and an interpolated view into box instances. Everything is
+ * a box drawn from one unit-cube mesh: the ground (a = 2: the shader draws the grid),
+ * obstacles (structures and supports in different colours), target pads, every crane part
+ * in its DH frame, ropes and sling legs as thin boxes between their ends, hook blocks,
+ * loads with their orientation, the plumb line and cross under each load, and a stick
+ * figure at each signal vantage point showing the current hand signal. Pure, no GL, and no
+ * allocation: the instance array is fixed.
+ */
+#include "gfx_local.h"
+
+#include <math.h>
+#include <string.h>
+
+static gfx_inst *push(gfx_scene *sc)
+{
+    if (sc->n >= GFX_MAX_INST)
+        return NULL;
+    return &sc->inst[sc->n++];
+}
+
+static void box(gfx_scene *sc, const double *r9, vec3 c, vec3 h, float r, float g, float b, float a)
+{
+    gfx_inst *in = push(sc);
+    if (!in)
+        return;
+    gfx_mat4 m = gfx_mat4_box(r9, c, h);
+    memcpy(in->model, m.m, sizeof in->model);
+    in->color[0] = r;
+    in->color[1] = g;
+    in->color[2] = b;
+    in->color[3] = a;
+}
+
+static void yaw_r9(double yaw, double r[9])
+{
+    double c = cos(yaw), s = sin(yaw);
+    double m[9] = {c, -s, 0, s, c, 0, 0, 0, 1};
+    memcpy(r, m, sizeof m);
+}
+
+/* A box of square section `thick` from a to b. */
+static void segment(gfx_scene *sc, vec3 a, vec3 b, double thick, float r, float g, float bl)
+{
+    vec3 d = gfx_v3sub(b, a);
+    double len = gfx_v3len(d);
+    if (len < 1e-6)
+        return;
+    vec3 ez = gfx_v3scale(d, 1.0 / len);
+    vec3 helper = fabs(ez.z) < 0.9 ? v3(0, 0, 1) : v3(1, 0, 0);
+    vec3 ex = gfx_v3norm(gfx_v3cross(helper, ez));
+    vec3 ey = gfx_v3cross(ez, ex);
+    double r9[9] = {ex.x, ey.x, ez.x, ex.y, ey.y, ez.y, ex.z, ey.z, ez.z};
+    box(sc, r9, gfx_v3scale(gfx_v3add(a, b), 0.5), v3(thick * 0.5, thick * 0.5, len * 0.5), r, g,
+        bl, 1.0f);
+}
+
+static void grow(gfx_scene *sc, vec3 p, double margin)
+{
+    if (p.x - margin < sc->bounds_lo.x)
+        sc->bounds_lo.x = p.x - margin;
+    if (p.y - margin < sc->bounds_lo.y)
+        sc->bounds_lo.y = p.y - margin;
+    if (p.z < sc->bounds_lo.z)
+        sc->bounds_lo.z = p.z;
+    if (p.x + margin > sc->bounds_hi.x)
+        sc->bounds_hi.x = p.x + margin;
+    if (p.y + margin > sc->bounds_hi.y)
+        sc->bounds_hi.y = p.y + margin;
+    if (p.z + margin > sc->bounds_hi.z)
+        sc->bounds_hi.z = p.z + margin;
+}
+
+void gfx_scene_build(gfx_scene *sc, const scenario *s)
+{
+    sc->n = 0;
+    sc->signal = -1;
+    sc->signal_slowly = 0;
+    sc->hide_vantage = -1;
+    sc->bounds_lo = v3(1e9, 1e9, s->ground_z);
+    sc->bounds_hi = v3(-1e9, -1e9, s->ground_z + 10);
+    /* the ground: 4 km square, its top at ground_z; a = 2 selects the grid shading */
+    box(sc, NULL, v3(0, 0, s->ground_z - 0.05), v3(2000, 2000, 0.05), 0.42f, 0.45f, 0.38f, 2.0f);
+    for (int i = 0; i < s->n_obstacles; i++) {
+        const obstacle_def *o = &s->obstacles[i];
+        double r9[9];
+        yaw_r9(o->yaw, r9);
+        if (o->kind == OBST_STRUCTURE)
+            box(sc, r9, o->center, o->half, GFX_COLOR_STRUCTURE_OBST, 1.0f);
+        else
+            box(sc, r9, o->center, o->half, GFX_COLOR_SUPPORT_OBST, 1.0f);
+        grow(sc, o->center, fmax(o->half.x, o->half.y) + 2);
+        grow(sc, gfx_v3add(o->center, o->half), 0);
+    }
+    for (int i = 0; i < s->n_targets; i++) {
+        const target_def *tg = &s->targets[i];
+        vec3 h = v3(1, 1, 0.5);
+        if (tg->load >= 0 && tg->load < s->n_bodies)
+            h = s->bodies[tg->load].half;
+        double r9[9];
+        yaw_r9(tg->yaw, r9);
+        vec3 c = tg->position;
+        c.z = c.z - h.z + 0.012;
+        box(sc, r9, c, v3(h.x + 0.15, h.y + 0.15, 0.012), GFX_COLOR_TARGET, 1.0f);
+        grow(sc, c, fmax(h.x, h.y) + 3);
+    }
+    for (int i = 0; i < s->n_cranes; i++)
+        grow(sc, s->cranes[i].position, 60);
+    for (int i = 0; i < s->n_bodies; i++)
+        grow(sc, s->bodies[i].position, 10);
+    if (sc->bounds_lo.x > sc->bounds_hi.x) {
+        sc->bounds_lo = v3(-50, -50, s->ground_z);
+        sc->bounds_hi = v3(50, 50, s->ground_z + 50);
+    }
+    sc->n_static = sc->n;
+}
+
+double gfx_scene_surface_z(const scenario *s, double x, double y, double below_z)
+{
+    double z = s->ground_z;
+    for (int i = 0; i < s->n_obstacles; i++) {
+        const obstacle_def *o = &s->obstacles[i];
+        double c = cos(-o->yaw), sn = sin(-o->yaw);
+        double lx = c * (x - o->center.x) - sn * (y - o->center.y);
+        double ly = sn * (x - o->center.x) + c * (y - o->center.y);
+        double top = o->center.z + o->half.z;
+        if (fabs(lx) <= o->half.x && fabs(ly) <= o->half.y && top > z && top <= below_z + 1e-3)
+            z = top;
+    }
+    return z;
+}
+
+static vec3 rope_end_pos(const scenario *s, const proto_view *v, const rope_end *e, double t)
+{
+    if (e->kind == END_TIP) {
+        if (e->a < 0 || e->a >= s->n_cranes)
+            return v3(0, 0, 0);
+        return cl_view_tip(s, v, e->a, e->b, t);
+    }
+    if (e->a < 0 || e->a >= v->n_bodies)
+        return v3(0, 0, 0);
+    const body_def *b = &s->bodies[e->a];
+    double r9[9];
+    if (b->kind == BODY_LOAD) {
+        gfx_quat_to_r9(v->q_body[e->a], r9);
+    } else {
+        double yaw = 0;
+        if (b->crane >= 0 && b->crane < s->n_cranes && b->rotator_axis >= 0)
+            yaw = v->q[b->crane][b->rotator_axis];
+        double c = cos(yaw), sn = sin(yaw);
+        double m[9] = {c, -sn, 0, sn, c, 0, 0, 0, 1};
+        memcpy(r9, m, sizeof m);
+    }
+    xform f;
+    memcpy(f.r, r9, sizeof f.r);
+    f.p = v->x[e->a];
+    return gfx_xapply(&f, e->point);
+}
+
+/* Arm poses of a hand signal in the figure's frame (x forward, y left, z up): upper arm and
+ * forearm directions for the right arm [0..1] and the left arm [2..3]. */
+static void signal_pose(int sig, int slowly, vec3 d[4])
+{
+    vec3 down_r = v3(0, -0.18, -1), down_l = v3(0, 0.18, -1);
+    d[0] = d[1] = down_r;
+    d[2] = d[3] = down_l;
+    switch (sig) {
+    case SIG_STOP:
+        d[0] = d[1] = v3(0.6, -0.8, 0);
+        break;
+    case SIG_EMERGENCY_STOP:
+        d[0] = d[1] = v3(0, -1, 0.05);
+        d[2] = d[3] = v3(0, 1, 0.05);
+        break;
+    case SIG_HOIST:
+        d[0] = v3(0, -1, 0);
+        d[1] = v3(0, 0, 1);
+        break;
+    case SIG_LOWER:
+        d[0] = d[1] = v3(0.35, -0.6, -0.7);
+        break;
+    case SIG_SWING_LEFT:
+        d[2] = d[3] = v3(0, 1, 0.1);
+        break;
+    case SIG_SWING_RIGHT:
+        d[0] = d[1] = v3(0, -1, 0.1);
+        break;
+    case SIG_RAISE_BOOM:
+        d[0] = v3(0, -1, 0);
+        d[1] = v3(0, -0.7, 0.7);
+        break;
+    case SIG_LOWER_BOOM:
+        d[0] = v3(0, -1, 0);
+        d[1] = v3(0, -0.7, -0.7);
+        break;
+    case SIG_RAISE_BOOM_LOWER_LOAD:
+        d[0] = v3(0, -1, 0);
+        d[1] = v3(0, -0.7, 0.7);
+        d[2] = d[3] = v3(0.35, 0.6, -0.7);
+        break;
+    case SIG_LOWER_BOOM_RAISE_LOAD:
+        d[0] = v3(0, -1, 0);
+        d[1] = v3(0, -0.7, -0.7);
+        d[2] = v3(0, 1, 0);
+        d[3] = v3(0, 0, 1);
+        break;
+    case SIG_EXTEND_BOOM:
+        d[0] = v3(0.7, -0.2, -0.6);
+        d[1] = v3(0.3, -0.95, 0);
+        d[2] = v3(0.7, 0.2, -0.6);
+        d[3] = v3(0.3, 0.95, 0);
+        break;
+    case SIG_RETRACT_BOOM:
+        d[0] = v3(0.7, -0.4, -0.6);
+        d[1] = v3(0.3, 0.95, 0);
+        d[2] = v3(0.7, 0.4, -0.6);
+        d[3] = v3(0.3, -0.95, 0);
+        break;
+    case SIG_TROLLEY_IN:
+        d[0] = v3(0.8, -0.3, -0.4);
+        d[1] = v3(0.2, 0.95, 0.2);
+        break;
+    case SIG_TROLLEY_OUT:
+        d[0] = v3(0.8, -0.3, -0.4);
+        d[1] = v3(0.2, -0.95, 0.2);
+        break;
+    case SIG_TRAVEL:
+        d[0] = v3(1, -0.1, 0.1);
+        d[1] = v3(0.6, 0, 0.8);
+        break;
+    case SIG_DOG_EVERYTHING:
+        d[0] = v3(0.5, -0.3, -0.8);
+        d[1] = v3(0.4, 0.9, 0.1);
+        d[2] = v3(0.5, 0.3, -0.8);
+        d[3] = v3(0.4, -0.9, 0.1);
+        break;
+    case SIG_USE_MAIN_HOIST:
+        d[0] = v3(0, -0.7, 0.7);
+        d[1] = v3(0, 0.7, 0.7);
+        break;
+    case SIG_USE_WHIPLINE:
+        d[0] = v3(0, -1, 0);
+        d[1] = v3(0, 0, 1);
+        d[2] = v3(0.3, 0.2, -0.9);
+        d[3] = v3(0.3, -0.95, 0.2);
+        break;
+    default:
+        break;
+    }
+    if (slowly && d[2].z < -0.9) { /* the free hand in front of the signalling one */
+        d[2] = v3(0.7, 0.1, -0.3);
+        d[3] = v3(0.4, -0.9, 0.2);
+    }
+}
+
+static void figure(gfx_scene *sc, const vantage_def *vp, int sig, int slowly)
+{
+    vec3 look = gfx_v3sub(vp->look_at, vp->position);
+    double yaw = atan2(look.y, look.x);
+    double c = cos(yaw), s = sin(yaw);
+    double r9[9] = {c, -s, 0, s, c, 0, 0, 0, 1};
+    vec3 feet = v3(vp->position.x, vp->position.y, vp->position.z - 1.7);
+#define LOC(px, py, pz) v3(feet.x + c * (px)-s * (py), feet.y + s * (px) + c * (py), feet.z + (pz))
+#define DIR(d) v3(c *(d).x - s * (d).y, s * (d).x + c * (d).y, (d).z)
+    const float vest[3] = {0.70f, 0.95f, 0.10f};
+    box(sc, r9, LOC(0, 0.1, 0.45), v3(0.08, 0.07, 0.45), 0.15f, 0.18f, 0.35f, 1.0f);
+    box(sc, r9, LOC(0, -0.1, 0.45), v3(0.08, 0.07, 0.45), 0.15f, 0.18f, 0.35f, 1.0f);
+    box(sc, r9, LOC(0, 0, 1.2), v3(0.12, 0.2, 0.3), vest[0], vest[1], vest[2], 1.0f);
+    box(sc, r9, LOC(0, 0, 1.65), v3(0.11, 0.11, 0.13), 0.85f, 0.65f, 0.5f, 1.0f);
+    box(sc, r9, LOC(0, 0, 1.8), v3(0.15, 0.15, 0.05), 0.95f, 0.95f, 0.95f, 1.0f); /* hard hat */
+    vec3 d[4];
+    signal_pose(sig, slowly, d);
+    for (int arm = 0; arm < 2; arm++) {
+        vec3 sh = LOC(0, arm == 0 ? -0.24 : 0.24, 1.45);
+        vec3 el = gfx_v3add(sh, gfx_v3scale(gfx_v3norm(DIR(d[2 * arm])), 0.32));
+        vec3 ha = gfx_v3add(el, gfx_v3scale(gfx_v3norm(DIR(d[2 * arm + 1])), 0.32));
+        segment(sc, sh, el, 0.09, vest[0], vest[1], vest[2]);
+        segment(sc, el, ha, 0.08, vest[0], vest[1], vest[2]);
+        box(sc, NULL, ha, v3(0.06, 0.06, 0.06), 0.85f, 0.65f, 0.5f, 1.0f);
+    }
+#undef LOC
+#undef DIR
+}
+
+void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, double t)
+{
+    sc->n = sc->n_static;
+    for (int ci = 0; ci < s->n_cranes && ci < v->n_cranes; ci++) {
+        const crane_def *c = &s->cranes[ci];
+        xform fr[SIM_MAX_AXES + 1];
+        int have[SIM_MAX_AXES + 1] = {0};
+        for (int i = 0; i < c->n_parts; i++) {
+            const part_def *p = &c->parts[i];
+            int k = p->frame < -1 ? -1 : p->frame >= c->n_axes ? c->n_axes - 1 : p->frame;
+            if (!have[k + 1]) {
+                fr[k + 1] = sim_crane_frame_at(s, ci, v->q[ci], t, k);
+                have[k + 1] = 1;
+            }
+            const xform *f = &fr[k + 1];
+            vec3 centre = gfx_xapply(f, p->center);
+            switch (p->kind) {
+            case PART_COUNTERWEIGHT:
+                box(sc, f->r, centre, p->half, 0.42f, 0.42f, 0.44f, 1);
+                break;
+            case PART_CAB:
+                box(sc, f->r, centre, p->half, 0.80f, 0.86f, 0.92f, 1);
+                break;
+            case PART_TRACKS:
+                box(sc, f->r, centre, p->half, 0.18f, 0.18f, 0.19f, 1);
+                break;
+            default:
+                box(sc, f->r, centre, p->half, GFX_COLOR_CRANE, 1);
+                break;
+            }
+        }
+    }
+    for (int i = 0; i < s->n_ropes; i++) {
+        const rope_def *r = &s->ropes[i];
+        vec3 a = rope_end_pos(s, v, &r->top, t), b = rope_end_pos(s, v, &r->bottom, t);
+        int slack = i < v->n_ropes && v->tension_n[i] < 1.0;
+        float g = slack ? 0.35f : 0.12f;
+        segment(sc, a, b, r->kind == ROPE_HOIST ? 0.06 : 0.04, g, g, g);
+    }
+    for (int i = 0; i < s->n_bodies && i < v->n_bodies; i++) {
+        const body_def *b = &s->bodies[i];
+        if (b->kind == BODY_HOOK) {
+            double rad = b->half.x > 0 ? b->half.x : 0.3;
+            box(sc, NULL, v->x[i], v3(rad * 0.7, rad * 0.45, rad), 0.22f, 0.22f, 0.25f, 1);
+            box(sc, NULL, gfx_v3add(v->x[i], v3(0, 0, -rad * 1.15)),
+                v3(rad * 0.2, rad * 0.2, rad * 0.25), 0.90f, 0.75f, 0.10f, 1);
+            continue;
+        }
+        double r9[9];
+        gfx_quat_to_r9(v->q_body[i], r9);
+        box(sc, r9, v->x[i], b->half, GFX_COLOR_LOAD, 1);
+        /* landing point: plumb line from the load's underside to the surface, and a cross */
+        double hz = fabs(r9[6]) * b->half.x + fabs(r9[7]) * b->half.y + fabs(r9[8]) * b->half.z;
+        vec3 bottom = v3(v->x[i].x, v->x[i].y, v->x[i].z - hz);
+        double zs = gfx_scene_surface_z(s, bottom.x, bottom.y, bottom.z);
+        if (bottom.z - zs > 0.05)
+            segment(sc, bottom, v3(bottom.x, bottom.y, zs), 0.03, GFX_COLOR_MARK);
+        vec3 m = v3(bottom.x, bottom.y, zs + 0.015);
+        box(sc, NULL, m, v3(1.2, 0.05, 0.015), GFX_COLOR_MARK, 1);
+        box(sc, NULL, m, v3(0.05, 1.2, 0.015), GFX_COLOR_MARK, 1);
+    }
+    for (int i = 0; i < s->n_vantages; i++)
+        if (strncmp(s->vantages[i].role, "signal", 6) == 0 && i != sc->hide_vantage)
+            figure(sc, &s->vantages[i], sc->signal, sc->signal_slowly);
+}

@@ -1,0 +1,709 @@
+/*
+ * win_app.c: crane-client's windowed mode (windowed_run). It opens the window, joins the
+ * session through the client core, builds the scene from the scenario in the welcome, and
+ * then every frame: polls input (levers for an operator, hand signals for a signal person,
+ * session commands for an instructor, cameras for everyone), services the network, takes
+ * the interpolated view (cl_client_view), updates the box instances, fills the HUD and
+ * draws. With --screenshot it writes a PNG (and FILE.json with the render time and camera)
+ * after --after seconds of session and exits. Everything the loop touches is allocated
+ * before the first frame.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include "app.h"
+#include "gfx_local.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define DEG (3.14159265358979323846 / 180.0)
+#define FRAME_SAMPLES 8192
+
+typedef struct {
+    const app_options *o;
+    win_window *win;
+    gfx_renderer *ren;
+    hud_font font;
+    gfx_scene *scene;
+    hud_batch *batch;
+    hud_info hud;
+    cl_client *cl;
+    const scenario *scn;
+    gfx_camlist cams;
+    input_map map;
+    win_input in;
+    proto_view view;
+    double render_t;
+    int have_view, built;
+    uint32_t session_id;
+    int crane_shown;
+    uint32_t switches;
+    double last_signal_sent;
+    int instructor_session;
+    int gusts;
+    uint8_t *shot;
+    size_t shot_cap; /* bytes */
+    int shot_req, shot_count;
+    float frame_ms[FRAME_SAMPLES];
+    int n_frames;
+    double t_start, t_first_frame, t_joined;
+    uint32_t first_tick;
+    double rate_t0, snap_rate;
+    uint64_t rate_n0;
+    int exit_status;
+} app;
+
+static double mono_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+/* The display name when --name is not given: the login name, else "crane-client". */
+static const char *default_name(void)
+{
+    const char *u = getenv("USER");
+    return u && *u && strlen(u) <= PROTO_NAME_LEN ? u : "crane-client";
+}
+
+static void add_msg(app *a, float r, float g, float b, const char *fmt, ...)
+    __attribute__((format(printf, 5, 6)));
+
+static void add_msg(app *a, float r, float g, float b, const char *fmt, ...)
+{
+    hud_info *h = &a->hud;
+    if (h->n_msgs == HUD_MAX_MSGS) {
+        memmove(h->msg[0], h->msg[1], sizeof h->msg[0] * (HUD_MAX_MSGS - 1));
+        memmove(h->msg_t, h->msg_t + 1, sizeof h->msg_t[0] * (HUD_MAX_MSGS - 1));
+        memmove(h->msg_rgb[0], h->msg_rgb[1], sizeof h->msg_rgb[0] * (HUD_MAX_MSGS - 1));
+        h->n_msgs--;
+    }
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(h->msg[h->n_msgs], sizeof h->msg[0], fmt, ap);
+    va_end(ap);
+    h->msg_t[h->n_msgs] = mono_now();
+    h->msg_rgb[h->n_msgs][0] = r;
+    h->msg_rgb[h->n_msgs][1] = g;
+    h->msg_rgb[h->n_msgs][2] = b;
+    h->n_msgs++;
+}
+
+static void roster_add(app *a, const char *who, const char *role)
+{
+    hud_info *h = &a->hud;
+    if (h->n_roster >= HUD_MAX_ROSTER)
+        return;
+    snprintf(h->roster[h->n_roster++], sizeof h->roster[0], "%s  (%s)", who, role);
+}
+
+static void roster_remove(app *a, const char *who)
+{
+    hud_info *h = &a->hud;
+    size_t l = strlen(who);
+    for (int i = 0; i < h->n_roster; i++)
+        if (strncmp(h->roster[i], who, l) == 0 && h->roster[i][l] == ' ') {
+            memmove(h->roster[i], h->roster[i + 1],
+                    sizeof h->roster[0] * (size_t)(h->n_roster - i - 1));
+            h->n_roster--;
+            return;
+        }
+}
+
+static void on_event(app *a, const msg_event *e)
+{
+    switch (e->type) {
+    case EV_COLLISION:
+        add_msg(a, 1, 0.35f, 0.3f, "COLLISION  %s  with  %s  (%.2f m/s)", e->a, e->b, e->value);
+        break;
+    case EV_COLLISION_END:
+        add_msg(a, 0.8f, 0.8f, 0.8f, "contact ended: %s - %s", e->a, e->b);
+        break;
+    case EV_COMPLETE:
+        add_msg(a, 0.3f, 1, 0.4f, "COMPLETE: %s landed on %s (error %.2f m)", e->a, e->b, e->value);
+        break;
+    case EV_OVERLOAD_WARNING:
+        add_msg(a, 1, 0.85f, 0.1f, "OVERLOAD WARNING %s: %.1f %%", e->a, e->value);
+        break;
+    case EV_OVERLOAD_CUTOUT:
+        add_msg(a, 1, 0.2f, 0.1f, "LMI CUT-OUT %s: %.1f %%", e->a, e->value);
+        break;
+    case EV_OVERLOAD_CLEAR:
+        add_msg(a, 0.8f, 0.9f, 0.8f, "overload cleared %s", e->a);
+        break;
+    case EV_LIMIT_REACHED:
+        add_msg(a, 0.85f, 0.85f, 0.7f, "limit reached: %s %s", e->a, e->b);
+        break;
+    case PEV_SIGNAL: {
+        /* b is "NAME" or "NAME MOVE_SLOWLY" (the server's relay), value the number */
+        hud_info *h = &a->hud;
+        char name[sizeof e->b];
+        snprintf(name, sizeof name, "%s", e->b);
+        char *sp = strchr(name, ' ');
+        h->signal_slowly = sp && strcmp(sp + 1, "MOVE_SLOWLY") == 0;
+        if (sp)
+            *sp = '\0';
+        int sig = sim_signal_find(name);
+        if (sig < 0 && e->value >= 0 && e->value < SIG__COUNT)
+            sig = (int)e->value;
+        snprintf(h->signal, sizeof h->signal, "%s", name);
+        snprintf(h->signal_who, sizeof h->signal_who, "from %s", e->a);
+        h->signal_t = mono_now();
+        a->scene->signal = sig;
+        a->scene->signal_slowly = h->signal_slowly;
+        add_msg(a, 0.6f, 0.8f, 1, "signal %s from %s", e->b, e->a);
+        break;
+    }
+    case PEV_ROLE_JOINED:
+        roster_add(a, e->a, e->b);
+        add_msg(a, 0.8f, 0.9f, 1, "%s joined as %s", e->a, e->b);
+        break;
+    case PEV_ROLE_LEFT:
+        roster_remove(a, e->a);
+        add_msg(a, 1, 0.7f, 0.4f, "%s left (%s)", e->a, e->b);
+        break;
+    case PEV_OPERATOR_LOST:
+        add_msg(a, 1, 0.4f, 0.2f, "operator of %s disconnected: crane brakes", e->a);
+        break;
+    case PEV_DEADMAN:
+        add_msg(a, 1, 0.6f, 0.2f, "deadman %s: levers to neutral", e->a);
+        break;
+    case PEV_PAUSED:
+        add_msg(a, 1, 0.9f, 0.3f, "paused by %s", e->a);
+        break;
+    case PEV_RESUMED:
+        add_msg(a, 0.8f, 1, 0.8f, "resumed by %s", e->a);
+        break;
+    case PEV_RESET:
+        add_msg(a, 1, 0.9f, 0.3f, "session reset by %s", e->a);
+        break;
+    case PEV_WIND_SET:
+        add_msg(a, 0.8f, 0.9f, 1, "wind set to %.1f m/s by %s", e->value, e->a);
+        break;
+    case PEV_FAULT:
+        add_msg(a, 1, 0.4f, 0.2f, "FAULT %s %s", e->b, e->a);
+        break;
+    case PEV_SESSION_ENDED:
+        add_msg(a, 1, 0.4f, 0.2f, "session ended");
+        break;
+    default:
+        add_msg(a, 0.8f, 0.8f, 0.8f, "%s %s %s", proto_event_name(e->type), e->a, e->b);
+        break;
+    }
+}
+
+static int default_camera(app *a, const cl_welcome *w)
+{
+    const scenario *s = a->scn;
+    int idx = -1;
+    if (a->o->camera) {
+        idx = gfx_camlist_find(&a->cams, a->o->camera);
+        if (idx < 0)
+            fprintf(stderr, "crane-client: no camera '%s'; using the role's default\n",
+                    a->o->camera);
+    }
+    if (idx >= 0)
+        return idx;
+    if (w->role == ROLE_OPERATOR && w->crane >= 0) {
+        for (int i = 0; i < a->cams.n; i++)
+            if (a->cams.cam[i].kind == GFX_CAM_CAB && a->cams.cam[i].index == w->crane)
+                return i;
+    }
+    const char *want = w->role == ROLE_SIGNAL       ? "signal"
+                       : w->role == ROLE_INSTRUCTOR ? "instructor"
+                                                    : NULL;
+    if (want)
+        for (int i = 0; i < a->cams.n; i++)
+            if (a->cams.cam[i].kind == GFX_CAM_VANTAGE &&
+                strncmp(s->vantages[a->cams.cam[i].index].role, want, strlen(want)) == 0)
+                return i;
+    return gfx_camlist_find(&a->cams, w->role == ROLE_OBSERVER ? "follow" : "free");
+}
+
+static void build_scene(app *a)
+{
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    a->scn = cl_client_scenario(a->cl);
+    gfx_scene_build(a->scene, a->scn);
+    gfx_camlist_init(&a->cams, a->scn);
+    a->cams.current = default_camera(a, w);
+    char err[256];
+    input_map_build(&a->map, a->scn, w->role == ROLE_OPERATOR ? w->crane : -1, a->o->gamepad_path,
+                    err, sizeof err);
+    if (err[0])
+        fprintf(stderr, "crane-client: %s\n", err);
+    a->hud.role = w->role;
+    a->crane_shown =
+        w->role == ROLE_OPERATOR && w->crane >= 0 ? w->crane : (a->scn->n_cranes > 0 ? 0 : -1);
+    a->session_id = w->session_id;
+    a->instructor_session = (int)w->session_id;
+    a->hud.n_roster = 0; /* filled from role_joined / role_left, our own join included */
+    static char help[4096];
+    snprintf(help, sizeof help, "%s\n%s",
+             w->role == ROLE_OPERATOR     ? a->map.help
+             : w->role == ROLE_SIGNAL     ? input_help_signal()
+             : w->role == ROLE_INSTRUCTOR ? input_help_instructor()
+                                          : "Observer: watch only.\n",
+             input_help_common());
+    a->hud.help_text = help;
+    a->built = 1;
+    a->first_tick = w->tick;
+    a->t_joined = mono_now();
+    if (!a->o->quiet)
+        fprintf(stderr, "crane-client: joined session %u as %s; scenario '%s'; camera %s\n",
+                w->session_id, proto_role_name(w->role), a->scn->name,
+                a->cams.cam[a->cams.current].name);
+}
+
+static void send_instr(app *a, msg_instructor *m)
+{
+    m->session_id = (uint32_t)a->instructor_session;
+    int r = cl_client_send_instructor(a->cl, m);
+    if (r != 0)
+        add_msg(a, 1, 0.5f, 0.3f, "instructor command failed: %s", cl_strerror(r));
+}
+
+static void handle_keys(app *a)
+{
+    const win_input *in = &a->in;
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    for (int i = 0; i < in->n_pressed; i++) {
+        int k = in->pressed[i];
+        if (k == WK_ESCAPE) {
+            win_request_close(a->win);
+        } else if (k == WK_F1) {
+            a->hud.help = !a->hud.help;
+        } else if (k == WK_LETTER('U') && w->role != ROLE_SIGNAL) {
+            a->hud.imperial = !a->hud.imperial;
+        } else if (k == WK_LETTER('C')) {
+            int n = a->cams.n;
+            a->cams.current = (a->cams.current + (in->shift ? n - 1 : 1)) % n;
+        } else if (k >= WK_1 && k <= WK_9 && !in->ctrl) {
+            int want = k - WK_1, seen = 0;
+            for (int c = 0; c < a->cams.n; c++)
+                if (a->cams.cam[c].kind == GFX_CAM_VANTAGE && seen++ == want)
+                    a->cams.current = c;
+        } else if (k == WK_0) {
+            a->cams.current = gfx_camlist_find(&a->cams, "free");
+        } else if (k == WK_F(12)) {
+            a->shot_req = 1; /* taken after drawing */
+        } else if (w->role == ROLE_OPERATOR && k == WK_LETTER('G')) {
+            a->switches ^= SIM_SW_HALT;
+        } else if (w->role == ROLE_SIGNAL) {
+            int sig = input_signal_for_key(k);
+            if (sig >= 0) {
+                int slowly = in->shift && sim_signal_is_motion(sig);
+                int r = cl_client_send_signal(a->cl, sig, slowly);
+                if (r != 0)
+                    add_msg(a, 1, 0.5f, 0.3f, "signal not sent: %s", cl_strerror(r));
+            }
+        } else if (w->role == ROLE_INSTRUCTOR) {
+            msg_instructor m;
+            memset(&m, 0, sizeof m);
+            double ws = a->view.wind_mps, wd = a->view.wind_dir_rad;
+            if (k == WK_LETTER('P')) {
+                m.cmd = a->view.paused ? ICMD_RESUME : ICMD_PAUSE;
+                send_instr(a, &m);
+            } else if (k == WK_LETTER('R') && in->ctrl) {
+                m.cmd = ICMD_RESET;
+                send_instr(a, &m);
+            } else if (k == WK_LBRACKET || k == WK_RBRACKET || k == WK_SEMICOLON ||
+                       k == WK_APOSTROPHE || k == WK_COMMA) {
+                if (k == WK_LBRACKET)
+                    ws = fmax(0, ws - 2);
+                if (k == WK_RBRACKET)
+                    ws = ws + 2;
+                if (k == WK_SEMICOLON)
+                    wd -= 15 * DEG;
+                if (k == WK_APOSTROPHE)
+                    wd += 15 * DEG;
+                if (k == WK_COMMA)
+                    a->gusts = !a->gusts;
+                m.cmd = ICMD_SET_WIND;
+                m.wind[0] = (float)ws;
+                m.wind[1] = (float)wd;
+                m.wind[2] = a->gusts ? (float)(0.3 * ws + 1.0) : 0.0f;
+                m.wind[3] = 8.0f;
+                send_instr(a, &m);
+            } else if (k >= WK_F(5) && k <= WK_F(8)) {
+                static const uint8_t faults[4] = {FAULT_HOIST_BRAKE, FAULT_SLEW_JAM, FAULT_LMI_FAIL,
+                                                  FAULT_CLEAR};
+                m.cmd = ICMD_FAULT;
+                m.fault = faults[k - WK_F(5)];
+                m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
+                send_instr(a, &m);
+            } else if (k == WK_TAB && a->scn->n_cranes > 0) {
+                a->crane_shown = (a->crane_shown + 1) % a->scn->n_cranes;
+            } else if (k == WK_PAGE_UP) {
+                a->instructor_session++;
+            } else if (k == WK_PAGE_DOWN && a->instructor_session > 1) {
+                a->instructor_session--;
+            } else if (k == WK_ENTER) {
+                m.cmd = ICMD_JOIN;
+                send_instr(a, &m);
+                add_msg(a, 0.8f, 0.9f, 1, "asked to observe session %d", a->instructor_session);
+            }
+        }
+    }
+}
+
+static void handle_camera_input(app *a, double dt)
+{
+    gfx_cam *c = &a->cams.cam[a->cams.current];
+    const win_input *in = &a->in;
+    if (in->mouse_right) {
+        double s = 0.004;
+        if (c->kind == GFX_CAM_FREE || c->kind == GFX_CAM_FOLLOW) {
+            c->yaw -= in->mouse_dx * s;
+            c->pitch += in->mouse_dy * s;
+        } else {
+            c->yaw -= in->mouse_dx * s;
+            c->pitch -= in->mouse_dy * s;
+        }
+        if (c->pitch > 89 * DEG)
+            c->pitch = 89 * DEG;
+        if (c->pitch < -89 * DEG)
+            c->pitch = -89 * DEG;
+    }
+    if ((c->kind == GFX_CAM_FREE || c->kind == GFX_CAM_FOLLOW) && in->scroll != 0) {
+        c->dist *= pow(0.88, in->scroll);
+        if (c->dist < 2)
+            c->dist = 2;
+        if (c->dist > 1500)
+            c->dist = 1500;
+    }
+    if (c->kind == GFX_CAM_FREE) {
+        double sp = c->dist * 0.6 * dt;
+        vec3 fwd = v3(-cos(c->yaw), -sin(c->yaw), 0), right = v3(sin(c->yaw), -cos(c->yaw), 0);
+        if (in->shift) {
+            if (in->down[WK_UP])
+                c->target.z += sp;
+            if (in->down[WK_DOWN])
+                c->target.z -= sp;
+        } else {
+            if (in->down[WK_UP])
+                c->target = gfx_v3add(c->target, gfx_v3scale(fwd, sp));
+            if (in->down[WK_DOWN])
+                c->target = gfx_v3add(c->target, gfx_v3scale(fwd, -sp));
+        }
+        if (in->down[WK_RIGHT])
+            c->target = gfx_v3add(c->target, gfx_v3scale(right, sp));
+        if (in->down[WK_LEFT])
+            c->target = gfx_v3add(c->target, gfx_v3scale(right, -sp));
+    }
+}
+
+static void fill_hud(app *a, int ww, int wh, double fps)
+{
+    hud_info *h = &a->hud;
+    const cl_stats *st = cl_client_stats(a->cl);
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    h->w = ww;
+    h->h = wh;
+    h->scn = a->scn;
+    h->view = &a->view;
+    h->t = a->render_t;
+    h->now = mono_now();
+    h->fps = fps;
+    h->paused = a->view.paused;
+    h->camera = a->cams.cam[a->cams.current].name;
+    h->rtt_ms = st->rtt_ms;
+    h->delay_ms = cl_interp_delay(cl_client_interp(a->cl)) * 1000.0;
+    /* Snapshot rate over the last second. The server may thin snapshots out while nothing
+     * moves (keep-alives), so a count cannot tell loss from idleness; the loss figure is the
+     * share of snapshots the core had to drop (too old, missing baseline, undecodable). */
+    double now = h->now;
+    if (now - a->rate_t0 >= 1.0) {
+        a->snap_rate = (double)(st->snapshots - a->rate_n0) / (now - a->rate_t0);
+        a->rate_t0 = now;
+        a->rate_n0 = st->snapshots;
+    }
+    h->snap_rate = a->snap_rate;
+    uint64_t dropped = st->snapshots_old + st->snapshots_no_baseline + st->snapshots_bad;
+    uint64_t total = st->snapshots + dropped;
+    h->loss_pct = total > 0 ? 100.0 * (double)dropped / (double)total : 0;
+    h->wind_mps = a->view.wind_mps;
+    h->wind_dir_rad = a->view.wind_dir_rad;
+    h->crane = a->crane_shown;
+    int c = a->crane_shown;
+    if (c >= 0 && c < a->scn->n_cranes && c < a->view.n_cranes) {
+        const crane_def *cd = &a->scn->cranes[c];
+        h->radius_m = cl_view_radius(a->scn, &a->view, c, a->render_t);
+        h->capacity_pct = a->view.capacity_pct[c];
+        h->capacity_kg = sim_chart_capacity(cd, h->radius_m);
+        h->load_kg = h->capacity_pct / 100.0 * h->capacity_kg;
+        h->hook_z = cl_view_hook(a->scn, &a->view, c, a->render_t).z - a->scn->ground_z;
+        h->cutout = (a->view.crane_flags[c] & PROTO_CF_CUTOUT) != 0;
+        h->warning = (a->view.crane_flags[c] & PROTO_CF_WARNING) != 0;
+        h->halt = (a->view.crane_flags[c] & PROTO_CF_HALT) != 0 || (a->switches & SIM_SW_HALT);
+        h->has_trolley = h->has_boom = 0;
+        for (int i = 0; i < cd->n_axes; i++) {
+            const axis_def *ax = &cd->axes[i];
+            if (ax->kind == AXIS_PRISMATIC && strcmp(ax->id, "trolley") == 0) {
+                h->has_trolley = 1;
+                h->trolley_m = a->view.q[c][i];
+            } else if (ax->kind == AXIS_REVOLUTE && strcmp(ax->id, "slew") != 0 && !h->has_boom) {
+                /* boom angle above horizontal: from this joint's origin to the tip */
+                xform f = sim_crane_frame_at(a->scn, c, a->view.q[c], a->render_t, i);
+                vec3 tip = cl_view_tip(a->scn, &a->view, c, 0, a->render_t);
+                vec3 d = gfx_v3sub(tip, f.p);
+                h->boom_deg = atan2(d.z, sqrt(d.x * d.x + d.y * d.y)) / DEG;
+                h->has_boom = 1;
+            }
+        }
+    }
+    if (w->role == ROLE_INSTRUCTOR)
+        snprintf(h->status, sizeof h->status, "session %d (PgUp/PgDn, Enter)  gusts %s",
+                 a->instructor_session, a->gusts ? "on" : "off");
+    else
+        h->status[0] = '\0';
+}
+
+static void write_shot(app *a, const char *path, int fb_w, int fb_h, const gfx_camera *cam)
+{
+    size_t need = (size_t)fb_w * (size_t)fb_h * 3;
+    uint8_t *buf = a->shot;
+    if (!buf || need > a->shot_cap) {
+        fprintf(stderr, "crane-client: screenshot buffer too small for %dx%d\n", fb_w, fb_h);
+        return;
+    }
+    gfx_renderer_read(a->ren, fb_w, fb_h, buf);
+    if (gfx_png_write(path, buf, fb_w, fb_h, 1) != 0) {
+        fprintf(stderr, "crane-client: %s: cannot write the PNG\n", path);
+        a->exit_status = APP_EXIT_RUNTIME;
+        return;
+    }
+    char jpath[1024];
+    snprintf(jpath, sizeof jpath, "%s.json", path);
+    FILE *f = fopen(jpath, "w");
+    if (f) {
+        const hud_info *h = &a->hud;
+        fprintf(f,
+                "{\"t\":%.6f,\"tick\":%u,\"camera\":\"%s\",\"width\":%d,\"height\":%d,"
+                "\"eye\":[%.4f,%.4f,%.4f],\"fwd\":[%.5f,%.5f,%.5f],\"fovy_deg\":%.3f,"
+                "\"capacity_pct\":%.2f,\"cutout\":%d,\"signal\":\"%s\",\"frames\":%d}\n",
+                a->render_t, a->view.tick, a->cams.cam[a->cams.current].name, fb_w, fb_h,
+                cam->eye.x, cam->eye.y, cam->eye.z, cam->fwd.x, cam->fwd.y, cam->fwd.z,
+                cam->fovy_rad / DEG, h->capacity_pct, h->cutout, h->signal, a->n_frames);
+        fclose(f);
+    }
+    if (!a->o->quiet)
+        fprintf(stderr, "crane-client: wrote %s (%dx%d)\n", path, fb_w, fb_h);
+}
+
+static int cmp_float(const void *x, const void *y)
+{
+    float a = *(const float *)x, b = *(const float *)y;
+    return (a > b) - (a < b);
+}
+
+static void print_stats(app *a)
+{
+    if (a->o->quiet || a->n_frames == 0)
+        return;
+    int n = a->n_frames < FRAME_SAMPLES ? a->n_frames : FRAME_SAMPLES;
+    qsort(a->frame_ms, (size_t)n, sizeof(float), cmp_float);
+    fprintf(stderr,
+            "crane-client: frames=%d frame_ms_p50=%.2f frame_ms_p95=%.2f "
+            "connect_to_first_frame_ms=%.0f\n",
+            a->n_frames, a->frame_ms[n / 2], a->frame_ms[(n * 95) / 100],
+            (a->t_first_frame - a->t_start) * 1000.0);
+}
+
+static int end_status(cl_client *cl)
+{
+    switch (cl_client_state(cl)) {
+    case CL_STATE_REJECTED: {
+        const msg_reject *r = cl_client_reject(cl);
+        fprintf(stderr, "crane-client: rejected: %s\n", r ? r->text : cl_client_reason(cl));
+        return APP_EXIT_REJECTED;
+    }
+    case CL_STATE_TIMED_OUT:
+        fprintf(stderr, "crane-client: timeout: %s\n", cl_client_reason(cl));
+        return APP_EXIT_TIMEOUT;
+    case CL_STATE_CLOSED:
+        fprintf(stderr, "crane-client: connection closed: %s\n", cl_client_reason(cl));
+        return APP_EXIT_CLOSED;
+    default:
+        return -1;
+    }
+}
+
+int windowed_run(const app_options *o)
+{
+    static app A;
+    app *a = &A;
+    memset(a, 0, sizeof *a);
+    a->o = o;
+    a->t_start = mono_now();
+    a->exit_status = APP_EXIT_OK;
+    char err[512];
+    int ww = o->width > 0 ? o->width : 1280, wh = o->height > 0 ? o->height : 720;
+    a->win = win_create(&(win_config){.width = ww,
+                                      .height = wh,
+                                      .fullscreen = o->fullscreen,
+                                      .vsync = o->screenshot_path ? 0 : 1,
+                                      .title = "crane-client",
+                                      .samples = o->msaa},
+                        err, sizeof err);
+    if (!a->win) {
+        fprintf(stderr, "crane-client: %s\n", err);
+        return APP_EXIT_RUNTIME;
+    }
+    if (hud_font_load(&a->font, NULL, err, sizeof err) != 0)
+        fprintf(stderr, "crane-client: %s; the HUD has no text\n", err);
+    a->ren = gfx_renderer_create(&a->font, err, sizeof err);
+    a->scene = calloc(1, sizeof *a->scene);
+    a->batch = calloc(1, sizeof *a->batch);
+    if (o->screenshot_path) {
+        int fw, fh, w2, h2;
+        win_size(a->win, &w2, &h2, &fw, &fh);
+        a->shot_cap = (size_t)(fw > ww ? fw : ww) * (size_t)(fh > wh ? fh : wh) * 3;
+        a->shot = malloc(a->shot_cap);
+    }
+    if (!a->ren || !a->scene || !a->batch || (o->screenshot_path && !a->shot)) {
+        fprintf(stderr, "crane-client: renderer: %s\n", a->ren ? "out of memory" : err);
+        gfx_renderer_destroy(a->ren);
+        free(a->scene);
+        free(a->batch);
+        free(a->shot);
+        hud_font_free(&a->font);
+        win_destroy(a->win);
+        return APP_EXIT_RUNTIME;
+    }
+    a->batch->font = &a->font;
+    if (!o->quiet)
+        fprintf(stderr, "crane-client: renderer %s\n", gfx_renderer_info(a->ren));
+    if (cl_client_create(&(cl_config){.host = o->host,
+                                      .port = o->port,
+                                      .code = o->code,
+                                      .name = o->name ? o->name : default_name(),
+                                      .interp_delay_s = o->delay_s},
+                         &a->cl, err, sizeof err) != 0) {
+        fprintf(stderr, "crane-client: %s\n", err);
+        a->exit_status = APP_EXIT_TIMEOUT;
+        goto done;
+    }
+    /* an empty scene until the welcome: the sky and the status line */
+    a->scene->bounds_lo = v3(-10, -10, 0);
+    a->scene->bounds_hi = v3(10, 10, 10);
+    a->scene->signal = -1;
+    a->scene->hide_vantage = -1;
+    double last = mono_now(), fps = 0, avg_dt = 0.02, shot_due = -1;
+    while (!win_should_close(a->win)) {
+        double t_frame = mono_now();
+        double dt = t_frame - last;
+        last = t_frame;
+        if (dt > 0 && dt < 1)
+            avg_dt = avg_dt * 0.95 + 0.05 * dt;
+        fps = avg_dt > 0 ? 1.0 / avg_dt : 0;
+        win_poll(a->win, &a->in);
+        cl_client_service(a->cl, 0);
+        int st = end_status(a->cl);
+        if (st >= 0) {
+            a->exit_status = st;
+            break;
+        }
+        if (cl_client_state(a->cl) == CL_STATE_JOINED) {
+            const cl_welcome *w = cl_client_welcome(a->cl);
+            if (!a->built || w->session_id != a->session_id)
+                build_scene(a);
+            msg_event e;
+            while (cl_client_next_event(a->cl, &e))
+                on_event(a, &e);
+            if (cl_client_view(a->cl, &a->view, &a->render_t) == 0)
+                a->have_view = 1;
+        }
+        int win_w, win_h, fb_w, fb_h;
+        win_size(a->win, &win_w, &win_h, &fb_w, &fb_h);
+        gfx_camera cam = {.eye = v3(30, -30, 20),
+                          .fwd = gfx_v3norm(v3(-1, 1, -0.5)),
+                          .up = v3(0, 0, 1),
+                          .fovy_rad = 50 * DEG,
+                          .znear = 0.2,
+                          .zfar = 3000};
+        if (a->built && a->have_view) {
+            handle_keys(a);
+            handle_camera_input(a, dt);
+            const cl_welcome *w = cl_client_welcome(a->cl);
+            if (w->role == ROLE_OPERATOR && w->crane >= 0) {
+                crane_input ci;
+                memset(&ci, 0, sizeof ci);
+                input_map_levers(&a->map, &a->in, &ci);
+                if (a->in.gamepad && a->map.pad_halt_button >= 0 &&
+                    a->in.pad_pressed[a->map.pad_halt_button])
+                    a->switches ^= SIM_SW_HALT;
+                ci.switches = a->switches;
+                cl_client_set_input(a->cl, &ci);
+            }
+            if (a->in.gamepad && a->map.pad_camera_button >= 0 &&
+                a->in.pad_pressed[a->map.pad_camera_button])
+                a->cams.current = (a->cams.current + 1) % a->cams.n;
+            if (a->in.gamepad && a->map.pad_units_button >= 0 &&
+                a->in.pad_pressed[a->map.pad_units_button])
+                a->hud.imperial = !a->hud.imperial;
+            const gfx_cam *gc = &a->cams.cam[a->cams.current];
+            a->scene->hide_vantage = gc->kind == GFX_CAM_VANTAGE ? gc->index : -1;
+            gfx_scene_update(a->scene, a->scn, &a->view, a->render_t);
+            cam = gfx_cam_compute(gc, a->scn, &a->view, a->render_t);
+            fill_hud(a, win_w, win_h, fps);
+            hud_draw(a->batch, &a->hud);
+            if (a->t_first_frame == 0) {
+                a->t_first_frame = mono_now();
+                if (o->screenshot_path)
+                    shot_due = a->t_first_frame + o->after_s;
+            }
+        } else {
+            hud_batch_clear(a->batch);
+            const float c[4] = {1, 1, 1, 1};
+            char line[160];
+            snprintf(line, sizeof line, "connecting to %s:%u ...", o->host, (unsigned)o->port);
+            hud_text(a->batch, 1, 20, 40, c, line);
+        }
+        gfx_renderer_draw(a->ren, a->scene, &cam, fb_w, fb_h, a->batch, win_w, win_h);
+        if (shot_due > 0 && mono_now() >= shot_due) {
+            write_shot(a, o->screenshot_path, fb_w, fb_h, &cam);
+            break;
+        }
+        if (a->shot_req && a->built) {
+            /* F12: a user's screenshot (allocates, but only on that key press) */
+            char name[64];
+            snprintf(name, sizeof name, "crane-shot-%d.png", ++a->shot_count);
+            size_t need = (size_t)fb_w * (size_t)fb_h * 3;
+            if (need > a->shot_cap) {
+                free(a->shot);
+                a->shot = malloc(need);
+                a->shot_cap = a->shot ? need : 0;
+            }
+            write_shot(a, name, fb_w, fb_h, &cam);
+            a->shot_req = 0;
+        }
+        win_swap(a->win);
+        if (a->t_first_frame > 0) {
+            a->frame_ms[a->n_frames % FRAME_SAMPLES] = (float)((mono_now() - t_frame) * 1000.0);
+            a->n_frames++;
+        }
+        /* wait for the network rather than spin: up to the rest of a 1/120 s frame */
+        double spent = mono_now() - t_frame;
+        int wait_ms = (int)((1.0 / 120.0 - spent) * 1000.0);
+        if (wait_ms > 0 && !o->screenshot_path)
+            cl_client_service(a->cl, wait_ms);
+    }
+done:
+    print_stats(a);
+    if (a->cl) {
+        cl_client_disconnect(a->cl, 200);
+        cl_client_destroy(a->cl);
+    }
+    gfx_renderer_destroy(a->ren);
+    free(a->scene);
+    free(a->batch);
+    free(a->shot);
+    hud_font_free(&a->font);
+    win_destroy(a->win);
+    return a->exit_status;
+}

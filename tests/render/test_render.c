@@ -1,0 +1,516 @@
+/*
+ * test_render.c: the windowed client, checked through its pictures. Each case starts the
+ * real crane-server on a copy of the default tower-crane scenario, scripted headless
+ * clients (an operator lifting the bundle, a signal person), and the windowed crane-client
+ * with --screenshot/--after under Xvfb and Mesa llvmpipe (CTest runs this program inside
+ * xvfb-run with LIBGL_ALWAYS_SOFTWARE=1). Then it reads the PNG back and checks what the
+ * picture must show:
+ *   - the load is drawn where the camera math (gfx_camera_vantage + gfx_camera_viewproj,
+ *     the client's own functions) projects the load position the operator's CSV gives for
+ *     the screenshot's render time;
+ *   - the capacity bar has the colour the capacity % says (green, yellow, red + CUT-OUT);
+ *   - every camera of the scenario gives a substantially different picture;
+ *   - a hand signal sent by the signal person appears as the operator's banner.
+ * The images stay in the build folder (tests/render/images) as artifacts.
+ */
+#include "client.h"
+#include "gfx_local.h"
+#include "harness.h"
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#define BASE_SCENARIO CRANE_SOURCE_DIR "/scenarios/s0-tower-lift.json"
+#define IMG_DIR CRANE_RENDER_OUT
+#define W 960
+#define H 540
+
+typedef struct {
+    it_procs ps;
+    it_server srv;
+    char dir[256];
+    char scn_path[512];
+    scenario *scn;
+} fixture;
+
+/* Writes the default scenario with the bundle's mass replaced (0: unchanged) into dir. */
+static int write_scenario(fixture *f, double bundle_kg)
+{
+    size_t len = 0;
+    char *text = it_read_file(BASE_SCENARIO, &len);
+    if (!text)
+        return -1;
+    snprintf(f->scn_path, sizeof f->scn_path, "%s/scenario.json", f->dir);
+    FILE *out = fopen(f->scn_path, "w");
+    if (!out) {
+        free(text);
+        return -1;
+    }
+    /* the crane definition path is relative to the scenario's folder: make it absolute */
+    const char *def = "\"../data/cranes/tower.json\"";
+    const char *mass = "\"mass_kg\": 4000";
+    for (const char *p = text; *p;) {
+        if (strncmp(p, def, strlen(def)) == 0) {
+            fprintf(out, "\"%s/data/cranes/tower.json\"", CRANE_SOURCE_DIR);
+            p += strlen(def);
+        } else if (bundle_kg > 0 && strncmp(p, mass, strlen(mass)) == 0) {
+            fprintf(out, "\"mass_kg\": %.1f", bundle_kg);
+            p += strlen(mass);
+        } else {
+            fputc(*p++, out);
+        }
+    }
+    fclose(out);
+    free(text);
+    f->scn = calloc(1, sizeof *f->scn);
+    char err[512];
+    if (!f->scn || scenario_load_file(f->scn, f->scn_path, NULL, 0, NULL, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return -1;
+    }
+    return 0;
+}
+
+static int start(void **state, const char *name, double bundle_kg)
+{
+    fixture *f = calloc(1, sizeof *f);
+    if (!f || it_tmpdir(f->dir, sizeof f->dir, name) != 0 || write_scenario(f, bundle_kg) != 0)
+        return -1;
+    mkdir(IMG_DIR, 0755);
+    char err[512];
+    snprintf(err, sizeof err, "%s/server.err", f->dir);
+    const char *args[] = {"--scenario", f->scn_path, NULL};
+    if (it_server_start(&f->ps, &f->srv, args, err, 15.0) != 0) {
+        fprintf(stderr, "crane-server did not start; see %s\n", err);
+        return -1;
+    }
+    *state = f;
+    return 0;
+}
+
+static int setup_default(void **state)
+{
+    return start(state, "render", 0);
+}
+static int setup_heavy(void **state)
+{
+    return start(state, "render-heavy", 9100);
+}
+static int setup_over(void **state)
+{
+    return start(state, "render-over", 13000);
+}
+
+static int teardown(void **state)
+{
+    fixture *f = *state;
+    if (f) {
+        it_procs_kill_all(&f->ps);
+        free(f->scn);
+        free(f);
+    }
+    return 0;
+}
+
+static void write_text(const char *path, const char *text)
+{
+    FILE *fp = fopen(path, "w");
+    assert_non_null(fp);
+    fputs(text, fp);
+    fclose(fp);
+}
+
+/* A headless client playing a script; returns its pid. */
+static pid_t headless(fixture *f, const char *role, const char *name, const char *script_text)
+{
+    char script_path[512];
+    snprintf(script_path, sizeof script_path, "%s/%s.script", f->dir, name);
+    write_text(script_path, script_text);
+    const char *code = it_server_code(&f->srv, role, strcmp(role, "operator") == 0 ? "TC1" : NULL);
+    assert_non_null(code);
+    const char *extra[] = {"--script", script_path, "--rate", "30", "--quiet", NULL};
+    pid_t p = it_client_start(&f->ps, f->srv.port, code, name, f->dir, extra);
+    assert_true(p > 0);
+    return p;
+}
+
+/* Starts a windowed client (camera may be NULL); returns its pid. */
+static pid_t windowed(fixture *f, const char *role, const char *camera, const char *png,
+                      double after)
+{
+    char bin[512], conn[64], after_s[32], size[32], err[600];
+    it_bin(bin, sizeof bin, "crane-client");
+    snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->srv.port);
+    snprintf(after_s, sizeof after_s, "%.2f", after);
+    snprintf(size, sizeof size, "%dx%d", W, H);
+    snprintf(err, sizeof err, "%s.err", png);
+    const char *code = it_server_code(&f->srv, role, strcmp(role, "operator") == 0 ? "TC1" : NULL);
+    assert_non_null(code);
+    const char *argv[24];
+    int n = 0;
+    argv[n++] = bin;
+    argv[n++] = "--connect";
+    argv[n++] = conn;
+    argv[n++] = "--code";
+    argv[n++] = code;
+    argv[n++] = "--name";
+    argv[n++] = role;
+    argv[n++] = "--size";
+    argv[n++] = size;
+    argv[n++] = "--msaa";
+    argv[n++] = "0";
+    argv[n++] = "--screenshot";
+    argv[n++] = png;
+    argv[n++] = "--after";
+    argv[n++] = after_s;
+    if (camera) {
+        argv[n++] = "--camera";
+        argv[n++] = camera;
+    }
+    argv[n] = NULL;
+    pid_t p = it_spawn(&f->ps, argv, NULL, err);
+    assert_true(p > 0);
+    return p;
+}
+
+static void wait_ok(fixture *f, pid_t p, const char *what)
+{
+    int st = it_wait(&f->ps, p, 60.0);
+    if (st != 0)
+        fprintf(stderr, "%s exited with %d\n", what, st);
+    assert_int_equal(st, 0);
+}
+
+typedef struct {
+    uint8_t *rgb;
+    int w, h;
+    double t, capacity_pct;
+    int cutout;
+    char signal[80];
+} shot;
+
+static void shot_load(const char *png, shot *s)
+{
+    memset(s, 0, sizeof *s);
+    assert_int_equal(gfx_png_read(png, &s->rgb, &s->w, &s->h), 0);
+    char js[600];
+    snprintf(js, sizeof js, "%s.json", png);
+    char *text = it_read_file(js, NULL);
+    assert_non_null(text);
+    const char *p = strstr(text, "\"t\":");
+    assert_non_null(p);
+    s->t = atof(p + 4);
+    p = strstr(text, "\"capacity_pct\":");
+    assert_non_null(p);
+    s->capacity_pct = atof(p + 15);
+    p = strstr(text, "\"cutout\":");
+    assert_non_null(p);
+    s->cutout = atoi(p + 9);
+    p = strstr(text, "\"signal\":\"");
+    assert_non_null(p);
+    sscanf(p + 10, "%79[^\"]", s->signal);
+    free(text);
+}
+
+static const uint8_t *px(const shot *s, int x, int y)
+{
+    if (x < 0)
+        x = 0;
+    if (y < 0)
+        y = 0;
+    if (x >= s->w)
+        x = s->w - 1;
+    if (y >= s->h)
+        y = s->h - 1;
+    return s->rgb + ((size_t)y * (size_t)s->w + (size_t)x) * 3;
+}
+
+/* The load's orange, lit or in shade: red well above green, blue nearly nothing. */
+static int is_load(const uint8_t *c)
+{
+    return c[0] > 50 && c[0] > 1.7 * c[1] && c[0] > 3.0 * c[2] + 10;
+}
+
+/* Fraction of load-coloured pixels in a (2r+1)^2 square around (x, y). */
+static double load_fraction(const shot *s, double x, double y, int r)
+{
+    int n = 0, k = 0;
+    for (int dy = -r; dy <= r; dy++)
+        for (int dx = -r; dx <= r; dx++, n++)
+            k += is_load(px(s, (int)lround(x) + dx, (int)lround(y) + dy));
+    return (double)k / n;
+}
+
+static int col(const it_csv *c, const char *name)
+{
+    int k = it_csv_col(c, name);
+    if (k < 0)
+        fprintf(stderr, "no column %s\n", name);
+    assert_true(k >= 0);
+    return k;
+}
+
+static void img_path(char *out, size_t n, const char *name)
+{
+    snprintf(out, n, "%s/%s.png", IMG_DIR, name);
+}
+
+/* Mean absolute difference per channel of two same-sized images, below the HUD's top band. */
+static double image_diff(const shot *a, const shot *b)
+{
+    assert_int_equal(a->w, b->w);
+    assert_int_equal(a->h, b->h);
+    double sum = 0;
+    size_t n = 0;
+    for (int y = 300; y < a->h - 60; y += 2)
+        for (int x = 0; x < a->w; x += 2) {
+            const uint8_t *p = px(a, x, y), *q = px(b, x, y);
+            for (int c = 0; c < 3; c++)
+                sum += fabs((double)p[c] - q[c]);
+            n += 3;
+        }
+    return sum / (double)n;
+}
+
+static void check_capacity_bar(const shot *s, double pct)
+{
+    float x, y, bw, bh, want[4];
+    hud_capacity_bar_rect(s->w, s->h, &x, &y, &bw, &bh);
+    hud_capacity_color(pct, want);
+    /* a spot inside the filled part, left of the percentage text */
+    const uint8_t *c = px(s, (int)x + 3, (int)(y + bh * 0.5f));
+    fprintf(stderr, "capacity %.1f %%: bar pixel %u %u %u, want %.0f %.0f %.0f\n", pct, c[0], c[1],
+            c[2], want[0] * 255, want[1] * 255, want[2] * 255);
+    for (int k = 0; k < 3; k++)
+        assert_true(fabs(c[k] - want[k] * 255.0) < 30);
+}
+
+/* The operator lifts the bundle off the truck and holds it; an observer window at the
+ * "ground" vantage point: the load is where the projection says, the bar green. */
+static void test_load_is_drawn_where_the_camera_projects_it(void **state)
+{
+    fixture *f = *state;
+    pid_t op =
+        headless(f, "operator", "op", "0 lever TC1 hoist -1\n3.2 lever TC1 hoist 0\n40 end\n");
+    it_sleep(0.3);
+    char png[512];
+    img_path(png, sizeof png, "load-ground");
+    pid_t win = windowed(f, "observer", "ground", png, 5.0);
+    wait_ok(f, win, "windowed observer");
+    it_term(op);
+    it_wait(&f->ps, op, 10);
+
+    shot s;
+    shot_load(png, &s);
+    char csv_path[512];
+    it_client_file(csv_path, sizeof csv_path, f->dir, "op", "csv");
+    it_csv c;
+    assert_int_equal(it_csv_read(csv_path, &c), 0);
+    int tc = col(&c, "t");
+    vec3 load = v3(it_csv_interp(&c, tc, s.t, col(&c, "bundle.x")),
+                   it_csv_interp(&c, tc, s.t, col(&c, "bundle.y")),
+                   it_csv_interp(&c, tc, s.t, col(&c, "bundle.z")));
+    double cap = it_csv_interp(&c, tc, s.t, col(&c, "TC1.capacity_pct"));
+    it_csv_free(&c);
+    assert_false(isnan(load.x));
+    fprintf(stderr, "render t %.3f: load at %.2f %.2f %.2f (lifted %.2f m)\n", s.t, load.x, load.y,
+            load.z, load.z - 1.6);
+    assert_true(load.z > 2.0); /* off the truck bed: the picture is of a lift */
+
+    int v = -1;
+    for (int i = 0; i < f->scn->n_vantages; i++)
+        if (strcmp(f->scn->vantages[i].id, "ground") == 0)
+            v = i;
+    assert_true(v >= 0);
+    gfx_camera cam = gfx_camera_vantage(&f->scn->vantages[v], 0, 0);
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)s.w / s.h);
+    double x, y;
+    assert_true(gfx_project(&vp, load, s.w, s.h, &x, &y));
+    double inside = load_fraction(&s, x, y, 4);
+    fprintf(stderr, "load projects to (%.1f, %.1f): %.0f %% load colour\n", x, y, inside * 100);
+    assert_true(inside > 0.8);
+    /* 1.5 m above the load there is sky or sling, never the load */
+    double x2, y2;
+    assert_true(gfx_project(&vp, v3(load.x, load.y, load.z + 1.5), s.w, s.h, &x2, &y2));
+    assert_true(load_fraction(&s, x2, y2, 4) < 0.2);
+    /* the load lifted: its old place on the truck bed shows no load any more */
+    double x3, y3;
+    if (gfx_project(&vp, v3(load.x, load.y, 1.3), s.w, s.h, &x3, &y3) && fabs(y3 - y) > 12)
+        assert_true(load_fraction(&s, x3, y3, 2) < 0.5);
+
+    fprintf(stderr, "capacity: csv %.1f %%, hud %.1f %%\n", cap, s.capacity_pct);
+    assert_true(fabs(cap - s.capacity_pct) < 3.0);
+    assert_true(s.capacity_pct > 20 && s.capacity_pct < 90);
+    check_capacity_bar(&s, s.capacity_pct);
+    /* no signal was given: no banner */
+    float bx, by, bw, bh;
+    hud_signal_banner_rect(s.w, s.h, &bx, &by, &bw, &bh);
+    const uint8_t *b = px(&s, (int)bx + 8, (int)by + 8);
+    assert_false(b[2] > 150 && b[0] < 60);
+    free(s.rgb);
+}
+
+static int cut_out_label_pixels(const shot *s)
+{
+    float x, y, bw, bh;
+    hud_capacity_bar_rect(s->w, s->h, &x, &y, &bw, &bh);
+    int red = 0;
+    for (int yy = (int)(y + bh + 6); yy < (int)(y + bh + 30); yy++)
+        for (int xx = (int)(x + bw - 110); xx < (int)(x + bw); xx++) {
+            const uint8_t *c = px(s, xx, yy);
+            red += c[0] > 180 && c[1] < 90 && c[2] < 90;
+        }
+    return red;
+}
+
+static int band(double pct)
+{
+    return pct >= 100 ? 2 : pct >= 90 ? 1 : 0;
+}
+
+/* The operator lifts slowly and holds; the rope still bounces a few per cent, so two
+ * windows take their pictures 0.7 s apart: each bar must have the colour of the % it
+ * shows, and at least one picture must be in the band the load puts the crane in. */
+static void lift_and_check_bar(fixture *f, const char *image, int want_band)
+{
+    pid_t op =
+        headless(f, "operator", "op", "0 ramp TC1 hoist -0.4 2\n4 ramp TC1 hoist 0 2\n40 end\n");
+    it_sleep(0.3);
+    char png[2][512];
+    pid_t win[2];
+    for (int i = 0; i < 2; i++) {
+        char name[64];
+        snprintf(name, sizeof name, "%s-%d", image, i + 1);
+        img_path(png[i], sizeof png[i], name);
+        win[i] = windowed(f, "observer", "ground", png[i], 6.0 + 0.7 * i);
+    }
+    for (int i = 0; i < 2; i++)
+        wait_ok(f, win[i], "windowed observer");
+    it_term(op);
+    it_wait(&f->ps, op, 10);
+    int in_band = 0;
+    for (int i = 0; i < 2; i++) {
+        shot s;
+        shot_load(png[i], &s);
+        fprintf(stderr, "%s-%d: capacity %.1f %%, cut-out %d\n", image, i + 1, s.capacity_pct,
+                s.cutout);
+        check_capacity_bar(&s, s.capacity_pct);
+        int red = cut_out_label_pixels(&s);
+        fprintf(stderr, "CUT-OUT label: %d red pixels\n", red);
+        if (s.cutout)
+            assert_true(red > 40);
+        else
+            assert_true(red < 10);
+        in_band += band(s.capacity_pct) == want_band && (want_band < 2 || s.cutout);
+        free(s.rgb);
+    }
+    assert_true(in_band >= 1);
+}
+
+/* 9.1 t + 460 kg of hook and rigging against 10 t at 20 m: about 96 %: yellow. */
+static void test_capacity_bar_is_yellow_between_90_and_100_percent(void **state)
+{
+    lift_and_check_bar(*state, "capacity-yellow", 1);
+}
+
+/* 13 t: the limiter cuts out; the bar is red and says CUT-OUT. */
+static void test_capacity_bar_is_red_with_cut_out_at_100_percent(void **state)
+{
+    lift_and_check_bar(*state, "capacity-red", 2);
+}
+
+/* Every camera the scenario names gives its own picture. */
+static void test_every_camera_gives_a_different_view(void **state)
+{
+    fixture *f = *state;
+    const char *names[] = {"cab", "ground", "roof", "overview", "follow", "free"};
+    enum { N = sizeof names / sizeof names[0] };
+    char png[N][512];
+    pid_t pid[N];
+    for (int i = 0; i < N; i++) {
+        char img[64];
+        snprintf(img, sizeof img, "camera-%s", names[i]);
+        img_path(png[i], sizeof png[i], img);
+        pid[i] = windowed(f, "observer", names[i], png[i], 1.0);
+        if (i % 2 == 1) { /* two at a time on a small machine */
+            wait_ok(f, pid[i - 1], "windowed observer");
+            wait_ok(f, pid[i], "windowed observer");
+        }
+    }
+    shot s[N];
+    for (int i = 0; i < N; i++)
+        shot_load(png[i], &s[i]);
+    for (int i = 0; i < N; i++)
+        for (int j = i + 1; j < N; j++) {
+            double d = image_diff(&s[i], &s[j]);
+            fprintf(stderr, "%s vs %s: mean difference %.1f\n", names[i], names[j], d);
+            assert_true(d > 8.0);
+        }
+    for (int i = 0; i < N; i++)
+        free(s[i].rgb);
+}
+
+/* A signal person gives SWING LEFT; the operator's window shows it as a big banner. */
+static void test_hand_signal_appears_on_the_operators_screen(void **state)
+{
+    fixture *f = *state;
+    char png[512], err[600];
+    img_path(png, sizeof png, "operator-signal");
+    pid_t win = windowed(f, "operator", NULL, png, 4.0);
+    /* a late joiner does not see earlier events: signal once the operator is in, and keep
+     * signalling as a signal person does (the server lists a joiner a little after its
+     * welcome, slower still under ASan) */
+    snprintf(err, sizeof err, "%s.err", png);
+    assert_true(it_file_wait_for(err, "joined session", 15.0));
+    pid_t sig =
+        headless(f, "signal", "sig",
+                 "0.5 signal SWING_LEFT\n1.2 signal SWING_LEFT\n1.9 signal SWING_LEFT\n30 end\n");
+    wait_ok(f, win, "windowed operator");
+    it_term(sig);
+    it_wait(&f->ps, sig, 10);
+    shot s;
+    shot_load(png, &s);
+    assert_string_equal(s.signal, "SWING_LEFT");
+    float bx, by, bw, bh, want[4];
+    hud_signal_banner_rect(s.w, s.h, &bx, &by, &bw, &bh);
+    hud_signal_color(SIG_SWING_LEFT, want);
+    /* the banner's corners (the text is centred) have the banner colour */
+    int ok = 0, n = 0;
+    for (int i = 0; i < 4; i++) {
+        int x = (int)(bx + (i % 2 ? bw - 10 : 10)), y = (int)(by + (i / 2 ? bh - 4 : 6));
+        const uint8_t *c = px(&s, x, y);
+        n++;
+        ok += c[2] > 150 && c[0] < 60 && c[1] < 130;
+    }
+    fprintf(stderr, "banner: %d of %d corners in the signal colour\n", ok, n);
+    assert_int_equal(ok, n);
+    /* and the banner is big: at least 90 px tall for the operator */
+    assert_true(bh >= 90);
+    free(s.rgb);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_load_is_drawn_where_the_camera_projects_it,
+                                        setup_default, teardown),
+        cmocka_unit_test_setup_teardown(test_every_camera_gives_a_different_view, setup_default,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(test_hand_signal_appears_on_the_operators_screen,
+                                        setup_default, teardown),
+        cmocka_unit_test_setup_teardown(test_capacity_bar_is_yellow_between_90_and_100_percent,
+                                        setup_heavy, teardown),
+        cmocka_unit_test_setup_teardown(test_capacity_bar_is_red_with_cut_out_at_100_percent,
+                                        setup_over, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,199 @@
+/*
+ * test_render_input.c: the windowed client's input maps without a window: the key map per
+ * crane family follows docs/operating.md (seed 004's crawler map, the tower map), Shift
+ * halves a lever, the gamepad's dead-zone and trigger pair work, a gamepad mapping file is
+ * read and a broken one is refused with its byte offset, and the signal keys give the
+ * OSHA signals. Also the PNG writer's output reads back byte for byte.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include "client.h"
+#include "gfx_local.h"
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static scenario *load(const char *name)
+{
+    char path[512], err[512];
+    snprintf(path, sizeof path, "%s/scenarios/%s", CRANE_SOURCE_DIR, name);
+    scenario *s = calloc(1, sizeof *s);
+    assert_non_null(s);
+    assert_int_equal(scenario_load_file(s, path, NULL, 0, NULL, err, sizeof err), 0);
+    return s;
+}
+
+static double lever_for_key(const input_map *m, const scenario *s, int key, const char *axis,
+                            int shift)
+{
+    win_input in;
+    memset(&in, 0, sizeof in);
+    in.down[key] = 1;
+    in.shift = shift;
+    crane_input ci;
+    memset(&ci, 0, sizeof ci);
+    input_map_levers(m, &in, &ci);
+    int a = scenario_find_axis(&s->cranes[0], axis);
+    assert_true(a >= 0);
+    return ci.lever[a];
+}
+
+static void test_crawler_keys_follow_seed_004(void **state)
+{
+    (void)state;
+    scenario *s = load("s4-lr1600-capacity.json");
+    input_map m;
+    char err[256];
+    input_map_build(&m, s, 0, NULL, err, sizeof err);
+    assert_true(lever_for_key(&m, s, WK_LETTER('W'), "travel", 0) == 1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('S'), "travel", 0) == -1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('A'), "slew", 0) == 1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('D'), "slew", 0) == -1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('I'), "luff", 0) == 1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('O'), "luff", 0) == -1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('K'), "hoist", 0) == -1.0); /* up: rope shorter */
+    assert_true(lever_for_key(&m, s, WK_LETTER('L'), "hoist", 0) == 1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('H'), "rigging", 0) == 1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('J'), "rigging", 0) == -1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('A'), "slew", 1) == 0.5); /* Shift: fine */
+    assert_non_null(strstr(m.help, "slew"));
+    free(s);
+}
+
+static void test_tower_keys_drive_slew_trolley_and_hoist(void **state)
+{
+    (void)state;
+    scenario *s = load("s0-tower-lift.json");
+    input_map m;
+    char err[256];
+    input_map_build(&m, s, 0, NULL, err, sizeof err);
+    assert_true(lever_for_key(&m, s, WK_LETTER('A'), "slew", 0) == 1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('W'), "trolley", 0) == 1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('S'), "trolley", 0) == -1.0);
+    assert_true(lever_for_key(&m, s, WK_LETTER('K'), "hoist", 0) == -1.0);
+    free(s);
+}
+
+static void test_gamepad_dead_zone_and_triggers(void **state)
+{
+    (void)state;
+    scenario *s = load("s0-tower-lift.json");
+    input_map m;
+    char err[256], path[512];
+    snprintf(path, sizeof path, "%s/data/input/gamepad.json", CRANE_SOURCE_DIR);
+    input_map_build(&m, s, 0, path, err, sizeof err);
+    assert_string_equal(err, "");
+    win_input in;
+    memset(&in, 0, sizeof in);
+    in.gamepad = 1;
+    in.pad_axes[4] = in.pad_axes[5] = -1; /* triggers released */
+    in.pad_axes[0] = 0.1f;                /* inside the dead-zone */
+    crane_input ci;
+    memset(&ci, 0, sizeof ci);
+    input_map_levers(&m, &in, &ci);
+    int slew = scenario_find_axis(&s->cranes[0], "slew"),
+        hoist = scenario_find_axis(&s->cranes[0], "hoist");
+    assert_true(ci.lever[slew] == 0.0);
+    in.pad_axes[0] = 1.0f; /* full right: swing right = negative slew */
+    in.pad_axes[5] = 1.0f; /* right trigger: lower */
+    input_map_levers(&m, &in, &ci);
+    assert_true(fabs(ci.lever[slew] + 1.0) < 1e-6);
+    assert_true(fabs(ci.lever[hoist] - 1.0) < 1e-6);
+    free(s);
+}
+
+static void test_broken_gamepad_file_is_refused_with_its_offset(void **state)
+{
+    (void)state;
+    scenario *s = load("s0-tower-lift.json");
+    char path[] = "/tmp/crane-pad-XXXXXX";
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    FILE *f = fdopen(fd, "w");
+    fputs("{\"deadzone\": 0.2, \"left_x\" \"slew\"}", f);
+    fclose(f);
+    input_map m;
+    char err[256];
+    input_map_build(&m, s, 0, path, err, sizeof err);
+    remove(path);
+    fprintf(stderr, "%s\n", err);
+    assert_non_null(strstr(err, "byte 27: expected ':'"));
+    assert_true(m.pad_axis_for[0] >= 0); /* the built-in mapping is used */
+    free(s);
+}
+
+static void test_signal_keys_give_osha_signals(void **state)
+{
+    (void)state;
+    assert_int_equal(input_signal_for_key(WK_SPACE), SIG_STOP);
+    assert_int_equal(input_signal_for_key(WK_BACKSPACE), SIG_EMERGENCY_STOP);
+    assert_int_equal(input_signal_for_key(WK_LETTER('H')), SIG_HOIST);
+    assert_int_equal(input_signal_for_key(WK_LETTER('A')), SIG_SWING_LEFT);
+    assert_int_equal(input_signal_for_key(WK_LETTER('O')), SIG_TROLLEY_OUT);
+    assert_int_equal(input_signal_for_key(WK_LETTER('C')), -1); /* camera, not a signal */
+    assert_int_equal(input_signal_for_key(WK_LETTER('U')), -1);
+}
+
+static void test_png_round_trips(void **state)
+{
+    (void)state;
+    enum { w = 300, h = 250 }; /* > 65535 bytes: several stored blocks */
+    uint8_t *rgb = malloc(w * h * 3);
+    assert_non_null(rgb);
+    for (int i = 0; i < w * h * 3; i++)
+        rgb[i] = (uint8_t)(i * 7 + i / 3);
+    char path[] = "/tmp/crane-png-XXXXXX";
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    assert_int_equal(gfx_png_write(path, rgb, w, h, 1), 0);
+    uint8_t *back = NULL;
+    int bw = 0, bh = 0;
+    assert_int_equal(gfx_png_read(path, &back, &bw, &bh), 0);
+    remove(path);
+    assert_int_equal(bw, w);
+    assert_int_equal(bh, h);
+    for (int y = 0; y < h; y++) /* bottom-up in, top row first out */
+        assert_memory_equal(back + (size_t)y * w * 3, rgb + (size_t)(h - 1 - y) * w * 3, w * 3);
+    free(rgb);
+    free(back);
+}
+
+static void test_projection_puts_the_look_at_point_in_the_centre(void **state)
+{
+    (void)state;
+    vantage_def vp;
+    memset(&vp, 0, sizeof vp);
+    vp.position = v3(10, -8, 1.7);
+    vp.look_at = v3(20, 0, 2);
+    gfx_camera c = gfx_camera_vantage(&vp, 0, 0);
+    gfx_mat4 m = gfx_camera_viewproj(&c, 16.0 / 9.0);
+    double x, y;
+    assert_true(gfx_project(&m, vp.look_at, 1280, 720, &x, &y));
+    assert_true(fabs(x - 640) < 0.5 && fabs(y - 360) < 0.5);
+    /* a point above it is higher in the picture (smaller y) */
+    assert_true(gfx_project(&m, v3(20, 0, 4), 1280, 720, &x, &y));
+    assert_true(y < 360);
+    /* behind the camera: not projected */
+    assert_false(gfx_project(&m, v3(0, -16, 1.7), 1280, 720, &x, &y));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_crawler_keys_follow_seed_004),
+        cmocka_unit_test(test_tower_keys_drive_slew_trolley_and_hoist),
+        cmocka_unit_test(test_gamepad_dead_zone_and_triggers),
+        cmocka_unit_test(test_broken_gamepad_file_is_refused_with_its_offset),
+        cmocka_unit_test(test_signal_keys_give_osha_signals),
+        cmocka_unit_test(test_png_round_trips),
+        cmocka_unit_test(test_projection_puts_the_look_at_point_in_the_centre),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
