@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # make demo: runs the product on the default scenario (scenarios/s0-tower-lift.json).
-# With the network built: crane-server on loopback plus a headless scripted operator that
-# performs the lift in real time, printing the join codes and the events as they happen.
+# With the network built: crane-server on loopback, its join codes, then the operator
+# window when there is a display, else a headless scripted operator that performs the lift
+# in real time and prints the events as they happen.
 # Without it (or with DEMO_OFFLINE=1): crane-sim runs the same lift offline with a summary.
 set -euo pipefail
 build=${1:-build}
@@ -23,7 +24,7 @@ fi
 
 offline
 echo
-echo "== crane-server + a headless scripted operator, in real time (about 95 s)"
+echo "== crane-server and the operator client, in real time"
 out=$(mktemp)
 "$bin/crane-server" --bind 127.0.0.1 --port 0 --scenario "$scen" >"$out" 2>"$root/$build/demo-server.log" &
 srv=$!
@@ -40,6 +41,12 @@ op=$(awk '$1 == "seat" && $3 == "operator" {print $5; exit}' "$out")
 sig=$(awk '$1 == "seat" && $3 == "signal" {print $5; exit}' "$out")
 echo "a second person joins as signal person with:"
 echo "  $bin/crane-client --connect 127.0.0.1:$port --code $sig --headless --events -"
-echo "events:"
-"$bin/crane-client" --headless --connect "127.0.0.1:$port" --code "$op" --name operator \
-  --script "$script" --duration 150 --events - --csv "$root/$build/demo-client.csv"
+echo "  (or the same with a window: leave out --headless)"
+if [ -n "${DISPLAY:-}" ] && ldd "$bin/crane-client" 2>/dev/null | grep -q glfw; then
+  echo "opening the operator window (F1 shows the keys; close it to stop the demo)"
+  "$bin/crane-client" --connect "127.0.0.1:$port" --code "$op" --name operator
+else
+  echo "no display: a headless scripted operator drives the lift; events:"
+  "$bin/crane-client" --headless --connect "127.0.0.1:$port" --code "$op" --name operator \
+    --script "$script" --duration 150 --events - --csv "$root/$build/demo-client.csv"
+fi
