@@ -25,6 +25,9 @@
  * Limits and timings.
  */
 #define SV_RING 64 /* snapshots kept per session for delta baselines */
+/* A client that has acknowledged the session's current state (nothing changed since)
+ * gets a snapshot at most this often instead of at its snapshot rate. */
+#define SV_IDLE_SNAPSHOT_MS 250
 #define SV_MAX_SEATS (SIM_MAX_CRANES + 3)
 #define SV_MAX_MEMBERS PROTO_MAX_ROSTER /* clients per session (the roster lists them all) */
 #define SV_OBSERVER_PLACES 8
@@ -200,6 +203,9 @@ typedef struct {
     double step_acc; /* seconds of simulation owed (ticks that are not a multiple of dt) */
     int ring_n, ring_head;
     sv_snap ring[SV_RING];
+    /* First tick of the current run of states that are equal except for their tick (0:
+     * none). A client that acknowledged a tick of this run has the current state. */
+    uint32_t stable_tick;
     uint64_t steps;
     world_state scratch; /* ICMD_RESET keeps the tick going forward through it */
 } sv_session;
@@ -246,6 +252,7 @@ typedef struct {
     uint32_t snap_acc;
     uint32_t acked_tick;
     uint32_t sent_tick[SV_RING]; /* tick last sent from each ring slot */
+    uint64_t last_snap_ms;       /* when the last snapshot went to this client */
     /* counters */
     uint64_t n_msgs, n_bad, n_unauth, n_stale, n_snapshots, n_events;
     uint64_t bad_window_ms;

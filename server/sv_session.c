@@ -6,13 +6,17 @@
  * A tick: step the world as many times as the tick holds physics steps (collecting the
  * events of every step, in order), run the deadmen, then push the new state into the ring
  * and send each member that is due one a snapshot against the newest state it
- * acknowledged. Nothing here allocates after sv_session_create(); the encode buffers are
- * on the stack. The wire's "tick" is the world's step count (time = tick x dt).
+ * acknowledged. A member that has acknowledged a state equal (except for the tick) to the
+ * current one has nothing to learn from a snapshot: it gets one only every
+ * SV_IDLE_SNAPSHOT_MS as a keep-alive (docs/protocol.md 6.4). Nothing here allocates after
+ * sv_session_create(); the encode buffers are on the stack. The wire's "tick" is the
+ * world's step count (time = tick x dt).
  */
 #include "server_local.h"
 
 #include <inttypes.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -163,6 +167,7 @@ void sv_session_send_roster(sv_server *srv, sv_session *s)
 void sv_session_invalidate_ring(sv_server *srv, sv_session *s)
 {
     s->ring_n = 0;
+    s->stable_tick = 0;
     for (int i = 0; i < SV_RING; i++)
         s->ring[i].tick = 0;
     for (int i = 0; i < s->n_members; i++) {
@@ -192,6 +197,14 @@ void sv_session_ack(sv_session *s, sv_client *cl, uint32_t tick)
         cl->acked_tick = tick;
 }
 
+/* 1 when two states are equal in everything but the tick (bytewise: states are zeroed,
+ * padding included, before they are filled). */
+static int same_but_tick(const proto_state *a, const proto_state *b)
+{
+    const size_t off = offsetof(proto_state, n_cranes);
+    return memcmp((const char *)a + off, (const char *)b + off, sizeof *a - off) == 0;
+}
+
 /* Adds the current state to the ring and returns its slot. A state for a tick the ring
  * already has (paused) is not added again when it is the same; when it differs (an
  * instructor changed something while paused, or a reset sent the tick back) every
@@ -205,6 +218,8 @@ static int ring_push(sv_server *srv, sv_session *s, const proto_state *st)
         if ((int32_t)(st->tick - h->tick) <= 0)
             sv_session_invalidate_ring(srv, s);
     }
+    if (s->ring_n == 0 || s->stable_tick == 0 || !same_but_tick(&s->ring[s->ring_head].st, st))
+        s->stable_tick = st->tick;
     s->ring_head = (s->ring_head + 1) % SV_RING;
     if (s->ring_n < SV_RING)
         s->ring_n++;
@@ -218,7 +233,18 @@ static int ring_push(sv_server *srv, sv_session *s, const proto_state *st)
     return s->ring_head;
 }
 
-static void send_snapshot(sv_server *srv, sv_session *s, int slot, int ring_slot)
+/* 1 when the client has acknowledged a state of the current run of unchanged states (so
+ * it holds exactly what a snapshot now would tell it). */
+static int client_up_to_date(const sv_session *s, const sv_client *cl)
+{
+    if (cl->acked_tick == 0 || s->stable_tick == 0 ||
+        (int32_t)(cl->acked_tick - s->stable_tick) < 0)
+        return 0;
+    int b = ring_find(s, cl->acked_tick);
+    return b >= 0 && cl->sent_tick[b] == cl->acked_tick;
+}
+
+static void send_snapshot(sv_server *srv, sv_session *s, int slot, int ring_slot, uint64_t now_ms)
 {
     sv_client *cl = &srv->clients[slot];
     const sv_snap *cur = &s->ring[ring_slot];
@@ -239,6 +265,7 @@ static void send_snapshot(sv_server *srv, sv_session *s, int slot, int ring_slot
     if (sv_server_send(srv, slot, PROTO_CH_STATE, buf, (size_t)n) == 0) {
         cl->sent_tick[ring_slot] = cur->tick;
         cl->n_snapshots++;
+        cl->last_snap_ms = now_ms;
     }
 }
 
@@ -321,7 +348,10 @@ void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
         if (cl->snap_acc < srv->tick_hz)
             continue;
         cl->snap_acc -= srv->tick_hz;
-        send_snapshot(srv, s, s->members[i], slot);
+        /* Idle (the client has the current state): a keep-alive now and then. */
+        if (client_up_to_date(s, cl) && now_ms - cl->last_snap_ms < SV_IDLE_SNAPSHOT_MS)
+            continue;
+        send_snapshot(srv, s, s->members[i], slot, now_ms);
     }
 }
 

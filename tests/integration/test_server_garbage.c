@@ -195,14 +195,15 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     assert_true(wait_joined(fresh, 10.0));
     cl_client_destroy(fresh);
 
-    /* The viewer that watched throughout was never starved: 20 Hz for 8 s. */
+    /* The viewer that watched throughout was never starved. The world is at rest, so the
+     * server sends it only the idle keep-alive (every SV_IDLE_SNAPSHOT_MS = 250 ms, 4 Hz). */
     assert_int_equal(it_wait(&f->ps, watch, 20.0), 0);
     double snaps = it_file_stat(path, "snapshots");
     fprintf(stderr,
             "sprayed %d random datagrams, sent %d malformed messages (the garbler ended %s); "
             "the watcher got %.0f snapshots in 8 s\n",
             sprayed, sent, cl_state_name(bad_state), snaps);
-    assert_true(snaps >= 0.8 * 20 * 8);
+    assert_true(snaps >= 0.8 * 4 * 8);
 
     assert_true(it_alive(f->srv.pid));
     assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);

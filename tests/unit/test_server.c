@@ -791,7 +791,9 @@ static void snapshots_at_each_rate_and_deltas_after_an_ack(void **state)
     sv_server_on_receive(fx->srv, 1, PROTO_CH_STATE, buf, (size_t)n, fx->now);
     assert_int_equal(fx->srv->clients[1].acked_tick, acked);
     fake_clear(&fx->net);
-    tick(fx, 3);
+    /* The world is at rest and the client has its state: the next snapshot is the idle
+     * keep-alive, due within SV_IDLE_SNAPSHOT_MS (docs/protocol.md 6.4). */
+    tick(fx, SV_IDLE_SNAPSHOT_MS / 16 + 2);
     int i = find_msg(fx, 1, MSG_SNAPSHOT, 0);
     assert_true(i >= 0);
     uint32_t base = 0;
