@@ -10,9 +10,6 @@
 #include <math.h>
 #include <string.h>
 
-#ifndef M_PI
-#define M_PI 3.14159265358979323846
-#endif
 
 static vec3 xapply(const xform *x, vec3 p)
 {
@@ -58,102 +55,43 @@ double cl_view_radius(const scenario *s, const proto_view *v, int crane, double 
     return sqrt(radial.x * radial.x + radial.y * radial.y + radial.z * radial.z);
 }
 
-static double heading(quat q)
-{
-    double xx = 1.0 - 2.0 * (q.y * q.y + q.z * q.z);
-    double xy = 2.0 * (q.x * q.y + q.w * q.z);
-    return atan2(xy, xx);
-}
-
-/* A header cell: ids are scenario text, so quote them if they contain CSV syntax. */
-static void csv_name(FILE *f, const char *id, const char *suffix)
-{
-    if (strpbrk(id, ",\"\r\n")) {
-        fputc('"', f);
-        for (const char *p = id; *p; p++) {
-            if (*p == '"')
-                fputc('"', f);
-            fputc(*p, f);
-        }
-        fprintf(f, ".%s\"", suffix);
-    } else {
-        fprintf(f, "%s.%s", id, suffix);
-    }
-}
-
-static void csv_num(FILE *f, double v)
-{
-    fprintf(f, ",%.9g", v);
-}
+/* The CSV lines come from common/history.c, shared with crane-sim; the client adds its
+ * monotonic clock as a last column. 16 KiB holds the longest possible line. */
+#define CL_LINE_MAX 16384
 
 int cl_csv_header(FILE *f, const scenario *s)
 {
-    static const char *const crane_cols[] = {"radius_m", "capacity_pct", "hook_x", "hook_y",
-                                             "hook_z"};
-    static const char *const xyz[] = {"x", "y", "z"};
-    static const char *const load_extra[] = {"vx", "vy", "vz", "yaw_deg"};
-
-    fputs("t", f);
-    for (int c = 0; c < s->n_cranes; c++)
-        for (size_t k = 0; k < sizeof crane_cols / sizeof *crane_cols; k++)
-            fputc(',', f), csv_name(f, s->cranes[c].id, crane_cols[k]);
-    for (int r = 0; r < s->n_ropes; r++)
-        fputc(',', f), csv_name(f, s->ropes[r].id, "tension_n");
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_LOAD)
-            for (size_t k = 0; k < 3; k++)
-                fputc(',', f), csv_name(f, s->bodies[b].id, xyz[k]);
-    for (int c = 0; c < s->n_cranes; c++)
-        for (int a = 0; a < s->cranes[c].n_axes; a++)
-            fputc(',', f), csv_name(f, s->cranes[c].id, s->cranes[c].axes[a].id);
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_LOAD)
-            for (size_t k = 0; k < 4; k++)
-                fputc(',', f), csv_name(f, s->bodies[b].id, load_extra[k]);
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_HOOK)
-            for (size_t k = 0; k < 3; k++)
-                fputc(',', f), csv_name(f, s->bodies[b].id, xyz[k]);
+    char line[CL_LINE_MAX];
+    if (sim_history_header(line, sizeof line, s) < 0)
+        return -1;
+    fputs(line, f);
     fputs(",mono_s\n", f);
     return ferror(f) ? -1 : 0;
 }
 
 int cl_csv_row(FILE *f, const scenario *s, const proto_view *v, double t, double mono_s)
 {
-    fprintf(f, "%.6f", t);
+    sim_history_row row;
+    memset(&row, 0, sizeof row);
+    row.t = t;
     for (int c = 0; c < s->n_cranes; c++) {
-        vec3 h = cl_view_hook(s, v, c, t);
-        csv_num(f, cl_view_radius(s, v, c, t));
-        csv_num(f, v->capacity_pct[c]);
-        csv_num(f, h.x);
-        csv_num(f, h.y);
-        csv_num(f, h.z);
+        row.radius_m[c] = cl_view_radius(s, v, c, t);
+        row.capacity_pct[c] = v->capacity_pct[c];
+        row.hook[c] = cl_view_hook(s, v, c, t);
+        for (int a = 0; a < s->cranes[c].n_axes; a++)
+            row.axis[c][a] = v->q[c][a];
     }
     for (int r = 0; r < s->n_ropes; r++)
-        csv_num(f, v->tension_n[r]);
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_LOAD) {
-            csv_num(f, v->x[b].x);
-            csv_num(f, v->x[b].y);
-            csv_num(f, v->x[b].z);
-        }
-    for (int c = 0; c < s->n_cranes; c++)
-        for (int a = 0; a < s->cranes[c].n_axes; a++)
-            csv_num(f, v->q[c][a]);
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_LOAD) {
-            csv_num(f, v->v[b].x);
-            csv_num(f, v->v[b].y);
-            csv_num(f, v->v[b].z);
-            csv_num(f, heading(v->q_body[b]) * (180.0 / M_PI));
-        }
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_HOOK) {
-            csv_num(f, v->x[b].x);
-            csv_num(f, v->x[b].y);
-            csv_num(f, v->x[b].z);
-        }
-    fprintf(f, ",%.6f\n", mono_s);
+        row.tension_n[r] = v->tension_n[r];
+    for (int b = 0; b < s->n_bodies; b++) {
+        row.x[b] = v->x[b];
+        row.v[b] = v->v[b];
+        row.q[b] = v->q_body[b];
+    }
+    char line[CL_LINE_MAX];
+    if (sim_history_format(line, sizeof line, s, &row) < 0)
+        return -1;
+    fprintf(f, "%s,%.6f\n", line, mono_s);
     return ferror(f) ? -1 : 0;
 }
 

@@ -172,10 +172,10 @@ typedef struct {
      * motion is composed on top. */
     vec3 position;
     double yaw;
-    vec3 base_offset; /* from the placement to DH frame 0 (m) */
+    vec3 base_offset;        /* from the placement to DH frame 0 (m) */
     double cos_yaw, sin_yaw; /* filled by world_create() (trig_ready = 1) */
     int trig_ready;
-    int on_deck;      /* 1 when the crane stands on the scenario's moving deck */
+    int on_deck; /* 1 when the crane stands on the scenario's moving deck */
 
     int n_axes;
     axis_def axes[SIM_MAX_AXES];
@@ -524,6 +524,32 @@ int world_crane_ik(const world *w, int crane, int tip, vec3 target, double tol_m
 
 /* Forward kinematics on given axis values at time t, without touching the world. */
 xform sim_crane_frame_at(const scenario *s, int crane, const double *q, double t, int k);
+
+/* ------------------------------------------------------------------------------------------
+ * Time histories (seed 000's "time-history files"): the CSV that crane-sim and the headless
+ * client write, with the columns DESIGN.md names, then extras. Formatting only: the caller
+ * writes the text where it wants.
+ */
+typedef struct {
+    double t;
+    double radius_m[SIM_MAX_CRANES], capacity_pct[SIM_MAX_CRANES];
+    vec3 hook[SIM_MAX_CRANES];
+    double tension_n[SIM_MAX_ROPES];
+    vec3 x[SIM_MAX_BODIES], v[SIM_MAX_BODIES];
+    quat q[SIM_MAX_BODIES];
+    double axis[SIM_MAX_CRANES][SIM_MAX_AXES];
+} sim_history_row;
+
+/* Writes the header line (no newline): t, then per crane C: C.radius_m, C.capacity_pct,
+ * C.hook_x/y/z; per rope R: R.tension_n; per load L: L.x/y/z; then extras: per crane every
+ * axis C.<axis-id>, per load L.vx/vy/vz/yaw_deg, per hook H.x/y/z. Ids with CSV syntax are
+ * quoted. Returns the length, or -1 if it does not fit in cap (buf then unspecified). */
+int sim_history_header(char *buf, size_t cap, const scenario *s);
+/* Writes one row (no newline) in the header's order; numbers as %.9g, t as %.6f. Returns
+ * the length, or -1 if it does not fit. */
+int sim_history_format(char *buf, size_t cap, const scenario *s, const sim_history_row *r);
+/* Fills a row from the world's current state. */
+void sim_history_from_world(const world *w, sim_history_row *r);
 
 /* ------------------------------------------------------------------------------------------
  * Input scripts (crane-sim, headless clients): a human-writable timed list of commands.

@@ -13,110 +13,29 @@
 #include <math.h>
 #include <string.h>
 
-#ifndef M_PI
-#define M_PI 3.14159265358979323846
-#endif
 
-double out_heading(quat q)
-{
-    /* Body x axis rotated into the world: first column of the rotation matrix. */
-    double xx = 1.0 - 2.0 * (q.y * q.y + q.z * q.z);
-    double xy = 2.0 * (q.x * q.y + q.w * q.z);
-    return atan2(xy, xx);
-}
-
-/* A header cell: ids are scenario text, so quote them if they contain CSV syntax. */
-static void csv_name(FILE *f, const char *id, const char *suffix)
-{
-    if (strpbrk(id, ",\"\r\n")) {
-        fputc('"', f);
-        for (const char *p = id; *p; p++) {
-            if (*p == '"')
-                fputc('"', f);
-            fputc(*p, f);
-        }
-        fprintf(f, ".%s\"", suffix);
-    } else {
-        fprintf(f, "%s.%s", id, suffix);
-    }
-}
-
-static void csv_num(FILE *f, double v)
-{
-    fprintf(f, ",%.9g", v);
-}
+/* The CSV lines themselves come from common/history.c, shared with the headless client.
+ * 16 KiB holds the longest possible line (every limit of sim.h at its maximum). */
+#define OUT_LINE_MAX 16384
 
 int out_csv_header(FILE *f, const scenario *s)
 {
-    static const char *const crane_cols[] = {"radius_m", "capacity_pct", "hook_x", "hook_y",
-                                             "hook_z"};
-    static const char *const load_cols[] = {"x", "y", "z"};
-    static const char *const load_extra[] = {"vx", "vy", "vz", "yaw_deg"};
-
-    fputs("t", f);
-    for (int c = 0; c < s->n_cranes; c++)
-        for (size_t k = 0; k < sizeof crane_cols / sizeof *crane_cols; k++)
-            fputc(',', f), csv_name(f, s->cranes[c].id, crane_cols[k]);
-    for (int r = 0; r < s->n_ropes; r++)
-        fputc(',', f), csv_name(f, s->ropes[r].id, "tension_n");
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_LOAD)
-            for (size_t k = 0; k < 3; k++)
-                fputc(',', f), csv_name(f, s->bodies[b].id, load_cols[k]);
-    /* Extras, after the stable columns so that positional readers keep working. */
-    for (int c = 0; c < s->n_cranes; c++)
-        for (int a = 0; a < s->cranes[c].n_axes; a++)
-            fputc(',', f), csv_name(f, s->cranes[c].id, s->cranes[c].axes[a].id);
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_LOAD)
-            for (size_t k = 0; k < 4; k++)
-                fputc(',', f), csv_name(f, s->bodies[b].id, load_extra[k]);
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_HOOK)
-            for (size_t k = 0; k < 3; k++)
-                fputc(',', f), csv_name(f, s->bodies[b].id, load_cols[k]);
+    char line[OUT_LINE_MAX];
+    if (sim_history_header(line, sizeof line, s) < 0)
+        return -1;
+    fputs(line, f);
     fputc('\n', f);
     return ferror(f) ? -1 : 0;
 }
 
 int out_csv_row(FILE *f, const world *w)
 {
-    const scenario *s = world_scenario(w);
-    const world_state *st = world_get_state(w);
-
-    fprintf(f, "%.6f", st->t);
-    for (int c = 0; c < s->n_cranes; c++) {
-        vec3 h = world_hook_position(w, c);
-        csv_num(f, st->crane[c].radius_m);
-        csv_num(f, st->crane[c].capacity_pct);
-        csv_num(f, h.x);
-        csv_num(f, h.y);
-        csv_num(f, h.z);
-    }
-    for (int r = 0; r < s->n_ropes; r++)
-        csv_num(f, st->rope[r].tension_n);
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_LOAD) {
-            csv_num(f, st->body[b].x.x);
-            csv_num(f, st->body[b].x.y);
-            csv_num(f, st->body[b].x.z);
-        }
-    for (int c = 0; c < s->n_cranes; c++)
-        for (int a = 0; a < s->cranes[c].n_axes; a++)
-            csv_num(f, st->crane[c].q[a]);
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_LOAD) {
-            csv_num(f, st->body[b].v.x);
-            csv_num(f, st->body[b].v.y);
-            csv_num(f, st->body[b].v.z);
-            csv_num(f, out_heading(st->body[b].q) * (180.0 / M_PI));
-        }
-    for (int b = 0; b < s->n_bodies; b++)
-        if (s->bodies[b].kind == BODY_HOOK) {
-            csv_num(f, st->body[b].x.x);
-            csv_num(f, st->body[b].x.y);
-            csv_num(f, st->body[b].x.z);
-        }
+    sim_history_row row;
+    char line[OUT_LINE_MAX];
+    sim_history_from_world(w, &row);
+    if (sim_history_format(line, sizeof line, world_scenario(w), &row) < 0)
+        return -1;
+    fputs(line, f);
     fputc('\n', f);
     return ferror(f) ? -1 : 0;
 }

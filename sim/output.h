@@ -27,7 +27,5 @@ int out_signal_json(FILE *f, const script_cmd *sig, uint64_t tick, double t);
 /* Formats an event as a short human-readable text (for the --summary list). */
 void out_event_text(char *buf, size_t n, const sim_event *e, double t);
 
-/* Heading (rad) of a unit quaternion: the yaw of its body x axis on the ground plane. */
-double out_heading(quat q);
 
 #endif
