@@ -34,6 +34,8 @@ struct cl_client {
     char reason[256];
     int have_reject;
     msg_reject reject;
+    msg_roster roster;   /* the last MSG_ROSTER */
+    uint32_t roster_gen; /* rosters received */
     int joined;
     int net_up; /* ENet has connected at least once */
     cl_welcome welcome;
@@ -416,8 +418,13 @@ static void on_receive(cl_client *cl, const uint8_t *data, size_t len, double no
         on_event(cl, data, len);
         break;
     case MSG_ROSTER:
+        if (proto_decode_roster(data, len, &cl->roster) == 0)
+            cl->roster_gen++;
+        else
+            cl->stats.messages_bad++;
+        break;
     case MSG_SESSION_LIST:
-        break; /* not used by the headless client */
+        break; /* not used yet */
     default:
         if (type < 0)
             cl->stats.messages_bad++;
@@ -663,4 +670,11 @@ int cl_client_view(cl_client *cl, proto_view *out, double *render_t)
 const cl_interp *cl_client_interp(const cl_client *cl)
 {
     return &cl->interp;
+}
+
+const msg_roster *cl_client_roster(const cl_client *cl, uint32_t *generation)
+{
+    if (generation)
+        *generation = cl->roster_gen;
+    return &cl->roster;
 }

@@ -204,6 +204,9 @@ const cl_welcome *cl_client_welcome(const cl_client *cl);
 /* The session's scenario (from the welcome), or NULL before it. */
 const scenario *cl_client_scenario(const cl_client *cl);
 const cl_stats *cl_client_stats(const cl_client *cl);
+/* The session's roster as last sent by the server (n = 0 before the first); *generation
+ * (may be NULL) counts the rosters received, so a caller can tell when it changed. */
+const msg_roster *cl_client_roster(const cl_client *cl, uint32_t *generation);
 /* Local clock (s), the one the client uses. */
 double cl_client_now(const cl_client *cl);
 

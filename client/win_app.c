@@ -54,6 +54,7 @@ typedef struct {
     double rate_t0, snap_rate;
     uint64_t rate_n0;
     int exit_status;
+    uint32_t roster_gen; /* roster generation shown in the HUD */
 } app;
 
 static double mono_now(void)
@@ -93,25 +94,24 @@ static void add_msg(app *a, float r, float g, float b, const char *fmt, ...)
     h->n_msgs++;
 }
 
-static void roster_add(app *a, const char *who, const char *role)
+/* The HUD's roster from the server's MSG_ROSTER (re-sent on every join and leave). */
+static void roster_update(app *a)
 {
-    hud_info *h = &a->hud;
-    if (h->n_roster >= HUD_MAX_ROSTER)
+    uint32_t gen;
+    const msg_roster *r = cl_client_roster(a->cl, &gen);
+    if (gen == a->roster_gen)
         return;
-    snprintf(h->roster[h->n_roster++], sizeof h->roster[0], "%s  (%s)", who, role);
-}
-
-static void roster_remove(app *a, const char *who)
-{
+    a->roster_gen = gen;
     hud_info *h = &a->hud;
-    size_t l = strlen(who);
-    for (int i = 0; i < h->n_roster; i++)
-        if (strncmp(h->roster[i], who, l) == 0 && h->roster[i][l] == ' ') {
-            memmove(h->roster[i], h->roster[i + 1],
-                    sizeof h->roster[0] * (size_t)(h->n_roster - i - 1));
-            h->n_roster--;
-            return;
-        }
+    h->n_roster = 0;
+    for (int i = 0; i < r->n && h->n_roster < HUD_MAX_ROSTER; i++) {
+        const char *crane = r->c[i].crane >= 0 && r->c[i].crane < a->scn->n_cranes
+                                ? a->scn->cranes[r->c[i].crane].id
+                                : NULL;
+        snprintf(h->roster[h->n_roster++], sizeof h->roster[0], "%s  (%s%s%s) %u ms", r->c[i].name,
+                 proto_role_name((proto_role)r->c[i].role), crane ? "/" : "", crane ? crane : "",
+                 (unsigned)r->c[i].rtt_ms);
+    }
 }
 
 static void on_event(app *a, const msg_event *e)
@@ -159,11 +159,9 @@ static void on_event(app *a, const msg_event *e)
         break;
     }
     case PEV_ROLE_JOINED:
-        roster_add(a, e->a, e->b);
         add_msg(a, 0.8f, 0.9f, 1, "%s joined as %s", e->a, e->b);
         break;
     case PEV_ROLE_LEFT:
-        roster_remove(a, e->a);
         add_msg(a, 1, 0.7f, 0.4f, "%s left (%s)", e->a, e->b);
         break;
     case PEV_OPERATOR_LOST:
@@ -241,7 +239,8 @@ static void build_scene(app *a)
         w->role == ROLE_OPERATOR && w->crane >= 0 ? w->crane : (a->scn->n_cranes > 0 ? 0 : -1);
     a->session_id = w->session_id;
     a->instructor_session = (int)w->session_id;
-    a->hud.n_roster = 0; /* filled from role_joined / role_left, our own join included */
+    a->hud.n_roster = 0; /* filled from the server's roster */
+    a->roster_gen = 0;
     static char help[4096];
     snprintf(help, sizeof help, "%s\n%s",
              w->role == ROLE_OPERATOR     ? a->map.help
@@ -615,6 +614,7 @@ int windowed_run(const app_options *o)
             msg_event e;
             while (cl_client_next_event(a->cl, &e))
                 on_event(a, &e);
+            roster_update(a);
             if (cl_client_view(a->cl, &a->view, &a->render_t) == 0)
                 a->have_view = 1;
         }
