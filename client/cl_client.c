@@ -209,9 +209,20 @@ static void send_hello(cl_client *cl)
 static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double now)
 {
     msg_welcome w;
-    if (cl->state != CL_STATE_CONNECTING || proto_decode_welcome(data, len, &w) != 0) {
+    /* A second welcome while joined moves us to another session (an instructor's
+     * ICMD_JOIN): its scenario, ticks and baselines replace the old ones. */
+    int rejoin = cl->state == CL_STATE_JOINED;
+    if ((cl->state != CL_STATE_CONNECTING && !rejoin) || proto_decode_welcome(data, len, &w) != 0 ||
+        (rejoin && w.session_id == cl->welcome.session_id)) {
         cl->stats.messages_bad++;
         return;
+    }
+    if (rejoin) {
+        cl_ring_clear(&cl->ring);
+        cl_interp_clear(&cl->interp);
+        cl_eventq_init(&cl->events);
+        cl->have_latest = 0;
+        memset(&cl->roster, 0, sizeof cl->roster);
     }
     char err[512];
     if (!w.scenario || scenario_load_string(cl->scn, w.scenario, w.scenario_len, "welcome", NULL,
