@@ -34,7 +34,9 @@ struct cl_client {
     char reason[256];
     int have_reject;
     msg_reject reject;
-    msg_roster roster;   /* the last MSG_ROSTER */
+    msg_roster roster;         /* the last MSG_ROSTER */
+    msg_session_list sessions; /* the last MSG_SESSION_LIST */
+    uint32_t sessions_gen;
     uint32_t roster_gen; /* rosters received */
     int joined;
     int net_up; /* ENet has connected at least once */
@@ -435,7 +437,11 @@ static void on_receive(cl_client *cl, const uint8_t *data, size_t len, double no
             cl->stats.messages_bad++;
         break;
     case MSG_SESSION_LIST:
-        break; /* not used yet */
+        if (proto_decode_session_list(data, len, &cl->sessions) == 0)
+            cl->sessions_gen++;
+        else
+            cl->stats.messages_bad++;
+        break;
     default:
         if (type < 0)
             cl->stats.messages_bad++;
@@ -688,4 +694,20 @@ const msg_roster *cl_client_roster(const cl_client *cl, uint32_t *generation)
     if (generation)
         *generation = cl->roster_gen;
     return &cl->roster;
+}
+
+const msg_session_list *cl_client_sessions(const cl_client *cl, uint32_t *generation)
+{
+    if (generation)
+        *generation = cl->sessions_gen;
+    return &cl->sessions;
+}
+
+int cl_client_request_list(cl_client *cl)
+{
+    uint8_t buf[16];
+    int n = proto_encode_list_request(buf, sizeof buf);
+    if (n < 0)
+        return CL_EINVAL;
+    return cl_client_send_raw(cl, PROTO_CH_CONTROL, buf, (size_t)n, 1);
 }

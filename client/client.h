@@ -207,6 +207,11 @@ const cl_stats *cl_client_stats(const cl_client *cl);
 /* The session's roster as last sent by the server (n = 0 before the first); *generation
  * (may be NULL) counts the rosters received, so a caller can tell when it changed. */
 const msg_roster *cl_client_roster(const cl_client *cl, uint32_t *generation);
+/* The last session list the server sent (an instructor asks with cl_client_request_list());
+ * n = 0 before the first. *generation (may be NULL) counts the lists received. */
+const msg_session_list *cl_client_sessions(const cl_client *cl, uint32_t *generation);
+/* Asks the server for its session list (instructors only; others are ignored by it). */
+int cl_client_request_list(cl_client *cl);
 /* Local clock (s), the one the client uses. */
 double cl_client_now(const cl_client *cl);
 

@@ -55,6 +55,7 @@ typedef struct {
     uint64_t rate_n0;
     int exit_status;
     uint32_t roster_gen; /* roster generation shown in the HUD */
+    double list_asked;   /* when the instructor last asked for the session list */
 } app;
 
 static double mono_now(void)
@@ -455,10 +456,24 @@ static void fill_hud(app *a, int ww, int wh, double fps)
             }
         }
     }
-    if (w->role == ROLE_INSTRUCTOR)
-        snprintf(h->status, sizeof h->status, "session %d (PgUp/PgDn, Enter)  gusts %s",
-                 a->instructor_session, a->gusts ? "on" : "off");
-    else
+    if (w->role == ROLE_INSTRUCTOR) {
+        /* The live sessions, refreshed every 2 s: the selected one with its scenario. */
+        if (now - a->list_asked >= 2.0) {
+            cl_client_request_list(a->cl);
+            a->list_asked = now;
+        }
+        const msg_session_list *sl = cl_client_sessions(a->cl, NULL);
+        const char *name = "?";
+        int clients = 0;
+        for (int i = 0; i < sl->n; i++)
+            if ((int)sl->s[i].session_id == a->instructor_session) {
+                name = sl->s[i].scenario;
+                clients = sl->s[i].clients;
+            }
+        snprintf(h->status, sizeof h->status,
+                 "session %d of %d: %.48s (%d in) PgUp/PgDn, Enter  gusts %s",
+                 a->instructor_session, sl->n, name, clients, a->gusts ? "on" : "off");
+    } else
         h->status[0] = '\0';
 }
 

@@ -1,6 +1,6 @@
 /*
  * test_instructor_join.c: an instructor watches any session. Two sessions on one server;
- * the instructor of the first asks for the session list, joins the second with ICMD_JOIN,
+ * the instructor of the first gets the session list, joins the second with ICMD_JOIN,
  * and from then on has the second session's scenario, roster and snapshots.
  */
 #include <setjmp.h>
@@ -34,6 +34,11 @@ static int joined_with_roster(cl_client *cl)
 {
     return cl_client_state(cl) == CL_STATE_JOINED && cl_client_roster(cl, NULL)->n >= 1 &&
            cl_client_latest(cl) != NULL;
+}
+
+static int has_two_sessions(cl_client *cl)
+{
+    return cl_client_sessions(cl, NULL)->n == 2;
 }
 
 static int in_session_2(cl_client *cl)
@@ -70,6 +75,13 @@ static void an_instructor_moves_to_another_session_and_follows_it(void **state)
     assert_string_equal(cl_client_scenario(cl)->cranes[0].id, "TC1");
     const msg_roster *r = cl_client_roster(cl, NULL);
     assert_int_equal(r->c[0].role, ROLE_INSTRUCTOR);
+
+    /* The live sessions, as the instructor's HUD lists them. */
+    assert_int_equal(cl_client_request_list(cl), 0);
+    assert_true(service_for(cl, 5.0, has_two_sessions));
+    const msg_session_list *sl = cl_client_sessions(cl, NULL);
+    assert_int_equal(sl->s[1].session_id, 2);
+    assert_non_null(strstr(sl->s[1].scenario, "Gantry"));
 
     msg_instructor m;
     memset(&m, 0, sizeof m);
