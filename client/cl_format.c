@@ -10,7 +10,6 @@
 #include <math.h>
 #include <string.h>
 
-
 static vec3 xapply(const xform *x, vec3 p)
 {
     return v3(x->r[0] * p.x + x->r[1] * p.y + x->r[2] * p.z + x->p.x,
@@ -95,32 +94,18 @@ int cl_csv_row(FILE *f, const scenario *s, const proto_view *v, double t, double
     return ferror(f) ? -1 : 0;
 }
 
-/* A JSON string: quotes, backslashes and control characters escaped. */
+/* JSON strings and numbers are formatted by common/history.c (shared with crane-sim); ids and
+ * names are short (SIM_ID_LEN), so their escaped form always fits the buffer. */
 static void json_str(FILE *f, const char *s)
 {
-    fputc('"', f);
-    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
-        if (*p == '"' || *p == '\\')
-            fputc('\\', f), fputc(*p, f);
-        else if (*p == '\n')
-            fputs("\\n", f);
-        else if (*p == '\t')
-            fputs("\\t", f);
-        else if (*p < 0x20 || *p == 0x7f)
-            fprintf(f, "\\u%04x", *p);
-        else
-            fputc(*p, f);
-    }
-    fputc('"', f);
+    char b[512];
+    fputs(sim_json_string(b, sizeof b, s) >= 0 ? b : "null", f);
 }
 
-/* JSON has no NaN or infinity: those become null. */
 static void json_num(FILE *f, double v)
 {
-    if (isfinite(v))
-        fprintf(f, "%.9g", v);
-    else
-        fputs("null", f);
+    char b[64];
+    fputs(sim_json_number(b, sizeof b, v) >= 0 ? b : "null", f);
 }
 
 static void json_point(FILE *f, vec3 p)

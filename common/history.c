@@ -2,7 +2,8 @@
  * history.c: the time-history CSV shared by crane-sim and the headless client (seed 000
  * keeps a crane's motion as time-history files). The columns DESIGN.md names come first
  * and stay stable; extras follow, so positional readers keep working. Formatting only, into
- * the caller's buffer: no I/O here.
+ * the caller's buffer: no I/O here. The JSON string and number formatting of the event lines
+ * lives here too, for the same two writers.
  */
 #include "sim_local.h"
 
@@ -127,4 +128,34 @@ void sim_history_from_world(const world *w, sim_history_row *r)
         r->v[b] = st->body[b].v;
         r->q[b] = st->body[b].q;
     }
+}
+
+int sim_json_string(char *buf, size_t cap, const char *s)
+{
+    textbuf tb = {buf, cap, 0, cap == 0};
+    tb_printf(&tb, "\"");
+    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
+        if (*p == '"' || *p == '\\')
+            tb_printf(&tb, "\\%c", *p);
+        else if (*p == '\n')
+            tb_printf(&tb, "\\n");
+        else if (*p == '\t')
+            tb_printf(&tb, "\\t");
+        else if (*p < 0x20 || *p == 0x7f)
+            tb_printf(&tb, "\\u%04x", *p);
+        else
+            tb_printf(&tb, "%c", *p);
+    }
+    tb_printf(&tb, "\"");
+    return tb_done(&tb);
+}
+
+int sim_json_number(char *buf, size_t cap, double v)
+{
+    textbuf tb = {buf, cap, 0, cap == 0};
+    if (isfinite(v))
+        tb_printf(&tb, "%.9g", v);
+    else
+        tb_printf(&tb, "null");
+    return tb_done(&tb);
 }

@@ -551,6 +551,13 @@ int sim_history_format(char *buf, size_t cap, const scenario *s, const sim_histo
 /* Fills a row from the world's current state. */
 void sim_history_from_world(const world *w, sim_history_row *r);
 
+/* JSON pieces for the event lines that crane-sim and the headless client write: a string
+ * with quotes, backslashes and control characters escaped, and a number as %.9g (JSON has
+ * no NaN or infinity: those become null). Each returns the length written into buf (NUL
+ * terminated), or -1 if it does not fit in cap. */
+int sim_json_string(char *buf, size_t cap, const char *s);
+int sim_json_number(char *buf, size_t cap, double v);
+
 /* ------------------------------------------------------------------------------------------
  * Input scripts (crane-sim, headless clients): a human-writable timed list of commands.
  * See docs/script-format.md. Lines:

@@ -13,7 +13,6 @@
 #include <math.h>
 #include <string.h>
 
-
 /* The CSV lines themselves come from common/history.c, shared with the headless client.
  * 16 KiB holds the longest possible line (every limit of sim.h at its maximum). */
 #define OUT_LINE_MAX 16384
@@ -40,32 +39,18 @@ int out_csv_row(FILE *f, const world *w)
     return ferror(f) ? -1 : 0;
 }
 
-/* A JSON string: quotes, backslashes and control characters escaped. */
+/* JSON strings and numbers are formatted by common/history.c (shared with the headless client); ids
+ * and names are short (SIM_ID_LEN), so their escaped form always fits the buffer. */
 static void json_str(FILE *f, const char *s)
 {
-    fputc('"', f);
-    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
-        if (*p == '"' || *p == '\\')
-            fputc('\\', f), fputc(*p, f);
-        else if (*p == '\n')
-            fputs("\\n", f);
-        else if (*p == '\t')
-            fputs("\\t", f);
-        else if (*p < 0x20 || *p == 0x7f)
-            fprintf(f, "\\u%04x", *p);
-        else
-            fputc(*p, f);
-    }
-    fputc('"', f);
+    char b[512];
+    fputs(sim_json_string(b, sizeof b, s) >= 0 ? b : "null", f);
 }
 
-/* A JSON number; JSON has no NaN or infinity, so those become null. */
 static void json_num(FILE *f, double v)
 {
-    if (isfinite(v))
-        fprintf(f, "%.9g", v);
-    else
-        fputs("null", f);
+    char b[64];
+    fputs(sim_json_number(b, sizeof b, v) >= 0 ? b : "null", f);
 }
 
 int out_event_json(FILE *f, const sim_event *e, double t)

@@ -281,11 +281,23 @@ static void test_inverse_kinematics_puts_the_tip_on_the_target(void **state)
     free(s);
 }
 
+static void test_json_strings_are_escaped_and_non_finite_numbers_become_null(void **state)
+{
+    (void)state;
+    char b[64];
+    assert_int_equal(sim_json_string(b, sizeof b, "a\"b\\c\nd\x01"), 18);
+    assert_string_equal(b, "\"a\\\"b\\\\c\\nd\\u0001\"");
+    assert_int_equal(sim_json_string(b, 4, "abcdef"), -1);
+    assert_true(sim_json_number(b, sizeof b, NAN) == 4 && strcmp(b, "null") == 0);
+    assert_true(sim_json_number(b, sizeof b, 0.125) > 0 && strcmp(b, "0.125") == 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_tower_forward_kinematics_matches_seed000_eq4),
         cmocka_unit_test(test_inverse_kinematics_puts_the_tip_on_the_target),
+        cmocka_unit_test(test_json_strings_are_escaped_and_non_finite_numbers_become_null),
         cmocka_unit_test(test_chart_uses_the_next_longer_radius),
         cmocka_unit_test(test_capacity_percent_is_the_suspended_weight_over_the_chart),
         cmocka_unit_test(test_cutout_blocks_trolley_out_and_hoist_up_but_lets_trolley_in),
