@@ -203,6 +203,7 @@ typedef struct {
     double step_acc; /* seconds of simulation owed (ticks that are not a multiple of dt) */
     int ring_n, ring_head;
     sv_snap ring[SV_RING];
+    uint32_t ring_tick[SV_RING]; /* ring[i].tick, packed: ring_find() scans this */
     /* First tick of the current run of states that are equal except for their tick (0:
      * none). A client that acknowledged a tick of this run has the current state. */
     uint32_t stable_tick;

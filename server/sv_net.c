@@ -2,11 +2,18 @@
  * sv_net.c: the server's network and loop, the only file that includes ENet and libuv.
  *
  * One libuv loop drives everything:
- *  - a uv_poll on ENet's UDP socket: when it is readable, ENet is serviced with a zero
- *    timeout until it has no more events;
- *  - a one-shot uv_timer re-armed for the next tick: a fixed-step accumulator against
- *    uv_hrtime() runs sv_server_tick() once per due tick (catching up, within reason, after a
- *    stall) and services ENet, which drives its retransmits and timeouts;
+ *  - a uv_poll on ENet's UDP socket: when it becomes readable, ENet is serviced with a zero
+ *    timeout until it has no more events, and the poll then stops until the next tick. So
+ *    the first datagram after a tick is handled at once (a handshake on an idle server),
+ *    and under load the loop wakes at most twice per tick period instead of once per
+ *    datagram: every wake costs an epoll_wait, a failing recvmsg and two scans of all of
+ *    ENet's peers, which at hundreds of clients cost more than the datagrams themselves.
+ *    Nothing waits longer for it: an operator's input only acts at the next tick anyway;
+ *  - a one-shot uv_timer re-armed for the next tick: it first services ENet (what arrived
+ *    since the poll stopped), then a fixed-step accumulator against uv_hrtime() runs
+ *    sv_server_tick() once per due tick (catching up, within reason, after a stall), then
+ *    ENet is flushed (the snapshots go out; ENet's retransmits and timeouts are driven
+ *    from here too) and the poll restarts;
  *  - uv_signal handles for SIGINT and SIGTERM: the clients are told (events, reject), the
  *    loop runs at most one more second for the goodbyes to go out, then everything closes.
  * ENet's intercept hook charges every datagram to its source's token bucket before ENet
@@ -39,7 +46,7 @@ typedef struct {
     uv_poll_t poll;
     uv_timer_t timer;
     uv_signal_t sigint, sigterm;
-    int poll_started, timer_started, sig_started;
+    int poll_started, poll_active, timer_started, sig_started;
     uint64_t period_ns, next_tick_ns;
     uint64_t overruns, ticks;
     int stopping;
@@ -127,7 +134,6 @@ static void service(sv_net *net)
             break;
         }
     }
-    enet_host_flush(net->host);
 }
 
 static void on_closed(uv_handle_t *h)
@@ -204,9 +210,21 @@ static void stats_print(sv_net *net, uint64_t now_ns)
     net->work_max_ns = 0;
 }
 
+static void on_poll(uv_poll_t *h, int status, int events);
+
+/* Restarts the poll that on_poll() stopped (see the file comment). */
+static void poll_resume(sv_net *net)
+{
+    if (net->poll_active || !net->poll_started || uv_is_closing((uv_handle_t *)&net->poll))
+        return;
+    if (uv_poll_start(&net->poll, UV_READABLE, on_poll) == 0)
+        net->poll_active = 1;
+}
+
 static void on_timer(uv_timer_t *h)
 {
     sv_net *net = h->data;
+    service(net); /* the inputs that arrived while the poll was stopped act in this tick */
     uint64_t now = uv_hrtime();
     int n = 0;
     while (now >= net->next_tick_ns) {
@@ -233,7 +251,8 @@ static void on_timer(uv_timer_t *h)
         net->next_tick_ns += net->period_ns;
         n++;
     }
-    service(net);
+    enet_host_flush(net->host);
+    poll_resume(net);
     totals_update(net);
     if (net->stats_period_ns && now >= net->next_stats_ns) {
         stats_print(net, now);
@@ -260,6 +279,9 @@ static void on_poll(uv_poll_t *h, int status, int events)
         return;
     }
     service(net);
+    enet_host_flush(net->host); /* replies (acknowledgements, a welcome) go out now */
+    if (net->poll_active && uv_poll_stop(h) == 0)
+        net->poll_active = 0;
     check_stop(net);
 }
 
@@ -343,6 +365,7 @@ int sv_run(const sv_config *cfg, FILE *out)
         net->poll_started = 1;
         net->poll.data = net;
         rc = uv_poll_start(&net->poll, UV_READABLE, on_poll);
+        net->poll_active = rc == 0;
     }
     if (rc == 0) {
         rc = uv_timer_init(&net->loop, &net->timer);

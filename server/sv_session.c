@@ -169,7 +169,7 @@ void sv_session_invalidate_ring(sv_server *srv, sv_session *s)
     s->ring_n = 0;
     s->stable_tick = 0;
     for (int i = 0; i < SV_RING; i++)
-        s->ring[i].tick = 0;
+        s->ring[i].tick = s->ring_tick[i] = 0;
     for (int i = 0; i < s->n_members; i++) {
         sv_client *cl = &srv->clients[s->members[i]];
         cl->acked_tick = 0;
@@ -177,13 +177,15 @@ void sv_session_invalidate_ring(sv_server *srv, sv_session *s)
     }
 }
 
-/* Ring slot holding `tick`, or -1. */
+/* Ring slot holding `tick`, or -1. The scan reads ring_tick[], 256 bytes, not the states:
+ * the ring is cold in the cache (64 states of ~840 bytes per session) and a scan of
+ * ring[].tick on every acknowledgement and snapshot cost a cache miss per slot. */
 static int ring_find(const sv_session *s, uint32_t tick)
 {
     if (tick == 0)
         return -1;
     for (int k = 0, i = s->ring_head; k < s->ring_n; k++, i = (i + SV_RING - 1) % SV_RING)
-        if (s->ring[i].tick == tick)
+        if (s->ring_tick[i] == tick)
             return i;
     return -1;
 }
@@ -224,6 +226,7 @@ static int ring_push(sv_server *srv, sv_session *s, const proto_state *st)
     if (s->ring_n < SV_RING)
         s->ring_n++;
     s->ring[s->ring_head].tick = st->tick;
+    s->ring_tick[s->ring_head] = st->tick;
     s->ring[s->ring_head].st = *st;
     /* The slot's previous tick is gone: no member may use it as a baseline any more. */
     for (int i = 0; i < s->n_members; i++) {
