@@ -11,6 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#define CL_PING_MS 1000 /* ENet keep-alive ping interval (ENet: 500) */
+
 struct cl_net {
     ENetHost *host;
     ENetPeer *peer;
@@ -58,6 +60,10 @@ int cl_net_open(cl_net **out, const char *host, uint16_t port, char *err, size_t
     /* The handshake and snapshot timeouts are the core's; ENet's own should not fire first
      * on a lossy link, nor linger for half a minute on a dead one. */
     enet_peer_timeout(n->peer, 32, 5000, 10000);
+    /* ENet pings when no reliable data went out for this long; every ping and its
+     * acknowledgement is a datagram of its own (44 bytes on the wire), and snapshots and
+     * acks keep the link busy anyway: once a second instead of ENet's twice. */
+    enet_peer_ping_interval(n->peer, CL_PING_MS);
     *out = n;
     return 0;
 }
@@ -73,6 +79,7 @@ int cl_net_restart(cl_net *n)
     if (!n->peer)
         return CL_ENET;
     enet_peer_timeout(n->peer, 32, 5000, 10000);
+    enet_peer_ping_interval(n->peer, CL_PING_MS);
     return 0;
 }
 

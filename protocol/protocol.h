@@ -27,15 +27,15 @@
 extern "C" {
 #endif
 
-#define PROTO_VERSION 1
+#define PROTO_VERSION 2
 #define PROTO_DEFAULT_PORT 7771
 #define PROTO_MAGIC 0x43 /* 'C': first byte of every message */
 
 /* ENet channels. */
 enum {
-    PROTO_CH_CONTROL = 0,  /* reliable, ordered: hello, welcome, reject, events, signals,
-                              instructor commands, session lists, roster */
-    PROTO_CH_STATE = 1,    /* unreliable, sequenced: snapshots, inputs, acks */
+    PROTO_CH_CONTROL = 0, /* reliable, ordered: hello, welcome, reject, events, signals,
+                             instructor commands, session lists, roster */
+    PROTO_CH_STATE = 1,   /* unreliable, sequenced: snapshots, inputs, acks */
     PROTO_CH_COUNT = 2,
 };
 
@@ -47,15 +47,15 @@ enum {
 /* The largest welcome (it carries the resolved scenario JSON). */
 #define PROTO_MAX_WELCOME (256 * 1024)
 
-#define PROTO_ERRORS(X)                                                                        \
-    X(PROTO_OK, 0, "success")                                                                  \
-    X(PROTO_ENOSPACE, -1, "buffer too small")                                                  \
-    X(PROTO_ETRUNC, -2, "message truncated")                                                   \
-    X(PROTO_EMAGIC, -3, "not a crane protocol message")                                        \
-    X(PROTO_ETYPE, -4, "unknown or unexpected message type")                                   \
-    X(PROTO_ERANGE, -5, "field out of range")                                                  \
-    X(PROTO_EBASELINE, -6, "snapshot baseline missing")                                        \
-    X(PROTO_ETRAILING, -7, "trailing bytes after message")                                     \
+#define PROTO_ERRORS(X)                                                                            \
+    X(PROTO_OK, 0, "success")                                                                      \
+    X(PROTO_ENOSPACE, -1, "buffer too small")                                                      \
+    X(PROTO_ETRUNC, -2, "message truncated")                                                       \
+    X(PROTO_EMAGIC, -3, "not a crane protocol message")                                            \
+    X(PROTO_ETYPE, -4, "unknown or unexpected message type")                                       \
+    X(PROTO_ERANGE, -5, "field out of range")                                                      \
+    X(PROTO_EBASELINE, -6, "snapshot baseline missing")                                            \
+    X(PROTO_ETRAILING, -7, "trailing bytes after message")                                         \
     X(PROTO_EINVAL, -8, "invalid argument")
 
 enum {
@@ -71,18 +71,18 @@ const char *proto_strerror(int err);
  * Message types: the second byte of every message, after PROTO_MAGIC.
  */
 typedef enum {
-    MSG_HELLO = 1,        /* client -> server, control */
-    MSG_WELCOME = 2,      /* server -> client, control */
-    MSG_REJECT = 3,       /* server -> client, control, then disconnect */
-    MSG_INPUT = 4,        /* operator -> server, state */
-    MSG_ACK = 5,          /* any client -> server, state: last snapshot received */
-    MSG_SNAPSHOT = 6,     /* server -> client, state */
-    MSG_EVENT = 7,        /* server -> client, control */
-    MSG_SIGNAL = 8,       /* signal person -> server, control; relayed as an event */
-    MSG_INSTRUCTOR = 9,   /* instructor -> server, control */
-    MSG_LIST_REQUEST = 10,/* instructor -> server, control */
-    MSG_SESSION_LIST = 11,/* server -> instructor, control */
-    MSG_ROSTER = 12,      /* server -> client, control: who is in the session */
+    MSG_HELLO = 1,         /* client -> server, control */
+    MSG_WELCOME = 2,       /* server -> client, control */
+    MSG_REJECT = 3,        /* server -> client, control, then disconnect */
+    MSG_INPUT = 4,         /* operator -> server, state */
+    MSG_ACK = 5,           /* any client -> server, state: last snapshot received */
+    MSG_SNAPSHOT = 6,      /* server -> client, state */
+    MSG_EVENT = 7,         /* server -> client, control */
+    MSG_SIGNAL = 8,        /* signal person -> server, control; relayed as an event */
+    MSG_INSTRUCTOR = 9,    /* instructor -> server, control */
+    MSG_LIST_REQUEST = 10, /* instructor -> server, control */
+    MSG_SESSION_LIST = 11, /* server -> instructor, control */
+    MSG_ROSTER = 12,       /* server -> client, control: who is in the session */
 } proto_msg_type;
 
 /* Returns the message type of a datagram (> 0), or a negative PROTO_E* code. */
@@ -94,27 +94,27 @@ int proto_peek_type(const uint8_t *buf, size_t len);
  */
 typedef struct {
     uint8_t *buf;
-    size_t cap;    /* bytes */
-    size_t bit;    /* next bit to write */
-    int error;     /* PROTO_ENOSPACE once overflowed */
+    size_t cap; /* bytes */
+    size_t bit; /* next bit to write */
+    int error;  /* PROTO_ENOSPACE once overflowed */
 } proto_writer;
 
 typedef struct {
     const uint8_t *buf;
-    size_t len;    /* bytes */
-    size_t bit;    /* next bit to read */
-    int error;     /* PROTO_ETRUNC once past the end, or PROTO_ERANGE */
+    size_t len; /* bytes */
+    size_t bit; /* next bit to read */
+    int error;  /* PROTO_ETRUNC once past the end, or PROTO_ERANGE */
 } proto_reader;
 
 void proto_writer_init(proto_writer *w, uint8_t *buf, size_t cap);
 void proto_reader_init(proto_reader *r, const uint8_t *buf, size_t len);
-void proto_write_bits(proto_writer *w, uint32_t value, int nbits);     /* 1..32 bits */
+void proto_write_bits(proto_writer *w, uint32_t value, int nbits); /* 1..32 bits */
 uint32_t proto_read_bits(proto_reader *r, int nbits);
-void proto_write_varint(proto_writer *w, uint64_t v);                   /* LEB128 */
-uint64_t proto_read_varint(proto_reader *r);                            /* at most 10 bytes */
-void proto_write_svarint(proto_writer *w, int64_t v);                   /* zigzag + LEB128 */
+void proto_write_varint(proto_writer *w, uint64_t v); /* LEB128 */
+uint64_t proto_read_varint(proto_reader *r);          /* at most 10 bytes */
+void proto_write_svarint(proto_writer *w, int64_t v); /* zigzag + LEB128 */
 int64_t proto_read_svarint(proto_reader *r);
-void proto_write_string(proto_writer *w, const char *s, size_t max);    /* varint length */
+void proto_write_string(proto_writer *w, const char *s, size_t max); /* varint length */
 void proto_read_string(proto_reader *r, char *out, size_t outlen, size_t max);
 /* Bytes used so far (rounded up). */
 size_t proto_writer_bytes(const proto_writer *w);
@@ -138,20 +138,20 @@ const char *proto_role_name(proto_role r); /* "operator", "signal", "instructor"
 
 typedef struct {
     uint16_t version;
-    char code[PROTO_CODE_LEN + 1];  /* join code; decides session and role */
-    char name[PROTO_NAME_LEN + 1];  /* display name */
+    char code[PROTO_CODE_LEN + 1]; /* join code; decides session and role */
+    char name[PROTO_NAME_LEN + 1]; /* display name */
 } msg_hello;
 
 typedef struct {
     uint32_t client_id;
-    uint8_t role;           /* proto_role */
-    int8_t crane;           /* operator: index of the crane in the scenario, else -1 */
+    uint8_t role; /* proto_role */
+    int8_t crane; /* operator: index of the crane in the scenario, else -1 */
     uint32_t session_id;
-    uint16_t tick_hz;       /* server simulation tick rate */
-    uint16_t snapshot_hz;   /* snapshots to this client per second */
-    double dt;              /* physics step of the scenario (s) */
-    uint32_t tick;          /* the session's current tick */
-    const char *scenario;   /* resolved scenario JSON; on decode points into the buffer */
+    uint16_t tick_hz;     /* server simulation tick rate */
+    uint16_t snapshot_hz; /* snapshots to this client per second */
+    double dt;            /* physics step of the scenario (s) */
+    uint32_t tick;        /* the session's current tick */
+    const char *scenario; /* resolved scenario JSON; on decode points into the buffer */
     uint32_t scenario_len;
 } msg_welcome;
 
@@ -161,8 +161,8 @@ typedef enum {
     REJECT_VERSION = 3,
     REJECT_SERVER_FULL = 4,
     REJECT_MALFORMED = 5,
-    REJECT_KICKED = 6,       /* too much garbage from this peer */
-    REJECT_SHUTDOWN = 7,     /* the server is stopping */
+    REJECT_KICKED = 6,   /* too much garbage from this peer */
+    REJECT_SHUTDOWN = 7, /* the server is stopping */
     REJECT_SESSION_ENDED = 8,
 } proto_reject_reason;
 
@@ -184,9 +184,9 @@ typedef struct {
 } proto_input_frame;
 
 typedef struct {
-    uint32_t ack_tick;  /* last snapshot tick received */
+    uint32_t ack_tick; /* last snapshot tick received */
     uint8_t n_axes;
-    uint8_t n_frames;   /* 1..PROTO_INPUT_REDUNDANCY, newest first */
+    uint8_t n_frames; /* 1..PROTO_INPUT_REDUNDANCY, newest first */
     proto_input_frame frames[PROTO_INPUT_REDUNDANCY];
 } msg_input;
 
@@ -199,7 +199,7 @@ typedef struct {
  *   positions 1 mm, linear velocities 1 mm/s, revolute axes 1e-4 rad (0.0057 deg, better
  *   than 0.01 deg), prismatic axes and rope lengths 1 mm, axis rates 1e-4 rad/s or
  *   1 mm/s, orientations smallest-three (3 x 16 bits of the components in [-1/sqrt2,
- *   1/sqrt2]), angular velocities 1 mrad/s, rope tensions 10 N, capacity 0.1 %.
+ *   1/sqrt2]), angular velocities 1 mrad/s, rope tensions 100 N (10 kg of load), capacity 0.1 %.
  */
 typedef struct {
     int32_t q[SIM_MAX_AXES];
@@ -214,25 +214,28 @@ typedef struct {
 #define PROTO_CF_NO_OPERATOR 0x8u
 
 typedef struct {
-    int32_t x[3];    /* mm */
-    int32_t v[3];    /* mm/s */
-    uint8_t q_big;   /* index of the largest quaternion component (w, x, y, z) */
-    int16_t q3[3];   /* the other three, x 32767 * sqrt2 */
-    int32_t w[3];    /* mrad/s */
+    int32_t x[3];  /* mm */
+    int32_t v[3];  /* mm/s */
+    uint8_t q_big; /* index of the largest quaternion component (w, x, y, z) */
+    int16_t q3[3]; /* the other three, x 32767 * sqrt2 */
+    int32_t w[3];  /* mrad/s */
 } proto_body;
 
 typedef struct {
-    int32_t tension;  /* units of 10 N */
-    int32_t length0;  /* mm */
+    int32_t tension; /* units of 100 N */
+    int32_t length0; /* mm */
 } proto_rope;
 
 typedef struct {
     uint32_t tick;
+    uint16_t step_hz; /* physics steps (ticks) per second, round(1 / dt); 0: unknown.
+                       * Sent in full snapshots, inherited by deltas; the deltas of
+                       * positions are against a prediction that uses it. */
     uint8_t n_cranes, n_bodies, n_ropes;
     uint8_t n_axes[SIM_MAX_CRANES];
     uint8_t paused;
-    int16_t wind_dmps;       /* wind speed x 10 */
-    int16_t wind_dir_cdeg;   /* wind direction, centi-degrees */
+    int16_t wind_dmps;     /* wind speed x 10 */
+    int16_t wind_dir_cdeg; /* wind direction, centi-degrees */
     proto_crane crane[SIM_MAX_CRANES];
     proto_body body[SIM_MAX_BODIES];
     proto_rope rope[SIM_MAX_ROPES];
@@ -270,32 +273,34 @@ typedef struct {
 
 /* Encodes `cur` against `base` (NULL, or baseline_tick 0, for a full snapshot). Returns
  * the size, or PROTO_ENOSPACE if it would exceed min(cap, PROTO_MAX_SNAPSHOT). */
-int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, const proto_state *base);
+int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur,
+                          const proto_state *base);
 
 /* Reads the baseline tick of a snapshot without decoding it (0 = full). */
 int proto_snapshot_baseline(const uint8_t *buf, size_t len, uint32_t *baseline_tick);
 
 /* Decodes a snapshot; `base` must be the state of its baseline tick when it has one
  * (PROTO_EBASELINE otherwise). */
-int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *base, msg_snapshot *out);
+int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *base,
+                          msg_snapshot *out);
 
 /* ------------------------------------------------------------------------------------------
  * Events (reliable, tick-stamped). The simulation's events keep their sim.h codes; the
  * server adds its own after them.
  */
 typedef enum {
-    PEV_SIM_BASE = 0,                 /* + event_type from sim.h */
-    PEV_SIGNAL = 32,                  /* a hand signal: a = who, b = signal name */
-    PEV_ROLE_JOINED = 33,             /* a = name, b = role[/crane] */
+    PEV_SIM_BASE = 0,     /* + event_type from sim.h */
+    PEV_SIGNAL = 32,      /* a hand signal: a = who, b = signal name */
+    PEV_ROLE_JOINED = 33, /* a = name, b = role[/crane] */
     PEV_ROLE_LEFT = 34,
-    PEV_OPERATOR_LOST = 35,           /* a = crane: its operator disconnected, crane brakes */
-    PEV_PAUSED = 36,                  /* instructor actions: a = instructor name */
+    PEV_OPERATOR_LOST = 35, /* a = crane: its operator disconnected, crane brakes */
+    PEV_PAUSED = 36,        /* instructor actions: a = instructor name */
     PEV_RESUMED = 37,
     PEV_RESET = 38,
-    PEV_WIND_SET = 39,                /* value = speed (m/s), point.x = direction (rad) */
-    PEV_FAULT = 40,                   /* b = fault name */
+    PEV_WIND_SET = 39, /* value = speed (m/s), point.x = direction (rad) */
+    PEV_FAULT = 40,    /* b = fault name */
     PEV_SESSION_ENDED = 41,
-    PEV_DEADMAN = 42,                 /* a = crane: no input for 250 ms, levers to neutral */
+    PEV_DEADMAN = 42, /* a = crane: no input for 250 ms, levers to neutral */
 } proto_event_type;
 
 /* Wire/JSON name of an event type ("collision", "role_joined", ...), or "unknown". */
@@ -303,12 +308,12 @@ const char *proto_event_name(int type);
 
 typedef struct {
     uint32_t tick;
-    uint8_t type;        /* proto_event_type (sim events: their event_type value) */
+    uint8_t type; /* proto_event_type (sim events: their event_type value) */
     char a[2 * SIM_ID_LEN + 2];
     char b[2 * SIM_ID_LEN + 2];
-    vec3 point;          /* 1 mm on the wire */
-    double value;        /* float32 on the wire */
-    uint32_t seq;        /* per-session event sequence number, from 1 */
+    vec3 point;   /* 1 mm on the wire */
+    double value; /* float32 on the wire */
+    uint32_t seq; /* per-session event sequence number, from 1 */
 } msg_event;
 
 /* ------------------------------------------------------------------------------------------
@@ -323,25 +328,25 @@ typedef enum {
     ICMD_PAUSE = 1,
     ICMD_RESUME = 2,
     ICMD_RESET = 3,
-    ICMD_SET_WIND = 4,   /* speed, direction, gust amplitude, gust period */
-    ICMD_FAULT = 5,      /* fault code below */
+    ICMD_SET_WIND = 4, /* speed, direction, gust amplitude, gust period */
+    ICMD_FAULT = 5,    /* fault code below */
     ICMD_END = 6,
-    ICMD_JOIN = 7,       /* observe session `session_id` (instructor joins any session) */
+    ICMD_JOIN = 7, /* observe session `session_id` (instructor joins any session) */
 } proto_icmd;
 
 typedef enum {
-    FAULT_HOIST_BRAKE = 1,   /* hoist brake slips: the hoist creeps down */
-    FAULT_SLEW_JAM = 2,      /* slew drive stops responding */
-    FAULT_LMI_FAIL = 3,      /* load moment limiter out of service (bypassed) */
-    FAULT_CLEAR = 4,         /* clear all faults */
+    FAULT_HOIST_BRAKE = 1, /* hoist brake slips: the hoist creeps down */
+    FAULT_SLEW_JAM = 2,    /* slew drive stops responding */
+    FAULT_LMI_FAIL = 3,    /* load moment limiter out of service (bypassed) */
+    FAULT_CLEAR = 4,       /* clear all faults */
 } proto_fault;
 
 typedef struct {
-    uint8_t cmd;        /* proto_icmd */
+    uint8_t cmd; /* proto_icmd */
     uint32_t session_id;
-    float wind[4];      /* ICMD_SET_WIND: speed m/s, direction rad, gust amp m/s, gust period s */
-    uint8_t fault;      /* ICMD_FAULT: proto_fault */
-    int8_t crane;       /* ICMD_FAULT: crane index */
+    float wind[4]; /* ICMD_SET_WIND: speed m/s, direction rad, gust amp m/s, gust period s */
+    uint8_t fault; /* ICMD_FAULT: proto_fault */
+    int8_t crane;  /* ICMD_FAULT: crane index */
 } msg_instructor;
 
 #define PROTO_MAX_SESSIONS_LISTED 32

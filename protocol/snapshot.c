@@ -12,6 +12,7 @@
  *   byte 1   u8  type 6
  *   byte 2.. var tick
  *            var back: 0 for a full snapshot, else tick - baseline_tick (1..tick-1)
+ *            var step_hz, in a full snapshot only (a delta inherits its baseline's)
  *   then a bit stream (LSB first), padded with zero bits to a whole byte at the end:
  *            3 bits n_cranes, 4 bits n_bodies, 5 bits n_ropes, 4 bits n_axes per crane
  *            global: 1 bit changed [1 bit paused, one(wind_dmps), one(wind_dir_cdeg)]
@@ -23,10 +24,14 @@
  *            per rope:  1 bit changed [one(tension), one(length0)]
  *   one(v)  = 1 bit nonzero [svar (v - base)]
  *   grp(k)  = 1 bit changed [k x one]
+ * In a delta, the "base" of a body position x and of an axis position q is not the
+ * baseline's value but its prediction from the baseline's rate over the ticks between
+ * (predict()): a moving load's position then costs a byte where it cost two or three.
  *
  * A field absent from the stream equals the baseline's (zero for a full snapshot). The
  * worst case (4 cranes x 8 axes, 8 bodies, 24 ropes, every value a 5-byte varint) is
- * 8532 bits = 1067 bytes, so every snapshot, full or delta, fits PROTO_MAX_SNAPSHOT.
+ * 8556 bits = 1070 bytes (a full snapshot with a 3-byte step_hz), so every snapshot fits
+ * PROTO_MAX_SNAPSHOT.
  */
 #include "protocol_local.h"
 
@@ -121,6 +126,8 @@ void proto_state_from_world(proto_state *out, const scenario *s, const world_sta
     if (!s || !st)
         return;
     out->tick = (uint32_t)st->tick; /* wraps after 2^32 ticks (2.3 years at 60 Hz) */
+    double hz = s->dt > 0 ? 1.0 / s->dt : 0.0;
+    out->step_hz = (uint16_t)(hz >= 1.0 && hz <= 65535.0 ? llround(hz) : 0);
     int nc = s->n_cranes < SIM_MAX_CRANES ? s->n_cranes : SIM_MAX_CRANES;
     int nb = s->n_bodies < SIM_MAX_BODIES ? s->n_bodies : SIM_MAX_BODIES;
     int nr = s->n_ropes < SIM_MAX_ROPES ? s->n_ropes : SIM_MAX_ROPES;
@@ -163,7 +170,7 @@ void proto_state_from_world(proto_state *out, const scenario *s, const world_sta
         quat_pack(bs->q, &pb->q_big, pb->q3);
     }
     for (int r = 0; r < out->n_ropes; r++) {
-        out->rope[r].tension = q32(st->rope[r].tension_n, 0.1);
+        out->rope[r].tension = q32(st->rope[r].tension_n, 0.01);
         out->rope[r].length0 = q32(st->rope[r].length0_m, 1e3);
     }
     out->paused = st->paused ? 1 : 0;
@@ -200,12 +207,42 @@ void proto_state_to_view(const proto_state *st, const scenario *s, proto_view *o
         out->q_body[b] = quat_unpack(pb->q_big, pb->q3);
     }
     for (int r = 0; r < out->n_ropes; r++) {
-        out->tension_n[r] = st->rope[r].tension * 10.0;
+        out->tension_n[r] = st->rope[r].tension * 100.0;
         out->length0_m[r] = st->rope[r].length0 / 1e3;
     }
     out->paused = st->paused;
     out->wind_mps = st->wind_dmps / 10.0;
     out->wind_dir_rad = st->wind_dir_cdeg / 100.0 * (M_PI / 180.0);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+/* Prediction */
+
+/* Deltas longer than this (about 9 minutes at 120 Hz) predict nothing: the product below
+ * stays far inside int64. */
+#define PREDICT_MAX_BACK 65535u
+
+/* The position a baseline value `x` moving at `rate` (units per second) reaches `back`
+ * ticks later, at `step_hz` ticks per second: x + rate * back / step_hz, the quotient
+ * rounded half away from zero, the sum saturated to int32. Integer arithmetic only, so
+ * every implementation predicts exactly the same value (docs/protocol.md 6.1). Without a
+ * rate of ticks (0) or for a very old baseline the prediction is x itself. */
+static int32_t predict(int32_t x, int32_t rate, uint32_t back, uint16_t step_hz)
+{
+    if (step_hz == 0 || back > PREDICT_MAX_BACK)
+        return x;
+    int64_t num = (int64_t)rate * (int64_t)back, d = step_hz;
+    int64_t q = num >= 0 ? (num + d / 2) / d : -((-num + d / 2) / d);
+    int64_t p = (int64_t)x + q;
+    return (int32_t)(p < INT32_MIN ? INT32_MIN : p > INT32_MAX ? INT32_MAX : p);
+}
+
+/* The predictions of n positions from the baseline's positions and rates. */
+static void predict_n(int32_t *out, const int32_t *x, const int32_t *rate, int n, uint32_t back,
+                      uint16_t step_hz)
+{
+    for (int i = 0; i < n; i++)
+        out[i] = predict(x[i], rate[i], back, step_hz);
 }
 
 /* ---------------------------------------------------------------------------------------- */
@@ -264,9 +301,10 @@ static void put_grp32(proto_writer *w, const int32_t *cur, const int32_t *base, 
             put_one(w, cur[i], base[i]);
 }
 
-static int crane_differs(const proto_crane *a, const proto_crane *b, int na)
+/* `pq`: the predicted axis positions. */
+static int crane_differs(const proto_crane *a, const proto_crane *b, const int32_t *pq, int na)
 {
-    return differ32(a->q, b->q, na) || differ32(a->qd, b->qd, na) ||
+    return differ32(a->q, pq, na) || differ32(a->qd, b->qd, na) ||
            a->capacity_dpct != b->capacity_dpct || a->flags != b->flags;
 }
 
@@ -276,9 +314,10 @@ static int quat_differs(const proto_body *a, const proto_body *b)
            a->q3[2] != b->q3[2];
 }
 
-static int body_differs(const proto_body *a, const proto_body *b)
+/* `px`: the predicted position. */
+static int body_differs(const proto_body *a, const proto_body *b, const int32_t *px)
 {
-    return differ32(a->x, b->x, 3) || differ32(a->v, b->v, 3) || differ32(a->w, b->w, 3) ||
+    return differ32(a->x, px, 3) || differ32(a->v, b->v, 3) || differ32(a->w, b->w, 3) ||
            quat_differs(a, b);
 }
 
@@ -302,7 +341,12 @@ int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, cons
     proto_writer_init(&w, buf, cap < PROTO_MAX_SNAPSHOT ? cap : PROTO_MAX_SNAPSHOT);
     proto__write_header(&w, MSG_SNAPSHOT);
     proto_write_varint(&w, cur->tick);
-    proto_write_varint(&w, full ? 0u : cur->tick - base->tick);
+    uint32_t back = full ? 0u : cur->tick - base->tick;
+    proto_write_varint(&w, back);
+    if (full)
+        proto_write_varint(&w, cur->step_hz);
+    /* The rate of ticks of a delta is its baseline's: the decoder knows no other. */
+    uint16_t step_hz = full ? 0 : base->step_hz;
     proto_write_bits(&w, cur->n_cranes, 3);
     proto_write_bits(&w, cur->n_bodies, 4);
     proto_write_bits(&w, cur->n_ropes, 5);
@@ -320,11 +364,13 @@ int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, cons
     for (int c = 0; c < cur->n_cranes; c++) {
         const proto_crane *a = &cur->crane[c], *b = &base->crane[c];
         int na = cur->n_axes[c];
-        int ch = crane_differs(a, b, na);
+        int32_t pq[SIM_MAX_AXES];
+        predict_n(pq, b->q, b->qd, na, back, step_hz);
+        int ch = crane_differs(a, b, pq, na);
         proto_write_bits(&w, (uint32_t)ch, 1);
         if (!ch)
             continue;
-        put_grp32(&w, a->q, b->q, na);
+        put_grp32(&w, a->q, pq, na);
         put_grp32(&w, a->qd, b->qd, na);
         put_one(&w, a->capacity_dpct, b->capacity_dpct);
         proto_write_bits(&w, a->flags != b->flags, 1);
@@ -333,11 +379,13 @@ int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, cons
     }
     for (int i = 0; i < cur->n_bodies; i++) {
         const proto_body *a = &cur->body[i], *b = &base->body[i];
-        int ch = body_differs(a, b);
+        int32_t px[3];
+        predict_n(px, b->x, b->v, 3, back, step_hz);
+        int ch = body_differs(a, b, px);
         proto_write_bits(&w, (uint32_t)ch, 1);
         if (!ch)
             continue;
-        put_grp32(&w, a->x, b->x, 3);
+        put_grp32(&w, a->x, px, 3);
         put_grp32(&w, a->v, b->v, 3);
         int qc = quat_differs(a, b);
         proto_write_bits(&w, (uint32_t)qc, 1);
@@ -365,7 +413,7 @@ int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, cons
 
 /* Reads the header up to and including `back`; fills tick and baseline tick. */
 static int read_snapshot_head(proto_reader *r, const uint8_t *buf, size_t len, uint32_t *tick,
-                              uint32_t *baseline)
+                              uint32_t *baseline, uint16_t *step_hz)
 {
     int rc = proto__read_header(r, buf, len, MSG_SNAPSHOT);
     if (rc)
@@ -378,6 +426,12 @@ static int read_snapshot_head(proto_reader *r, const uint8_t *buf, size_t len, u
     if (back != 0 && back >= *tick)
         return PROTO_ERANGE;
     *baseline = back ? *tick - back : 0;
+    *step_hz = 0;
+    if (back == 0) {
+        *step_hz = (uint16_t)proto__read_varint_max(r, UINT16_MAX);
+        if (r->error)
+            return r->error;
+    }
     return 0;
 }
 
@@ -385,9 +439,10 @@ int proto_snapshot_baseline(const uint8_t *buf, size_t len, uint32_t *baseline_t
 {
     proto_reader r;
     uint32_t tick, bt;
+    uint16_t hz;
     if (!baseline_tick)
         return PROTO_EINVAL;
-    int rc = read_snapshot_head(&r, buf, len, &tick, &bt);
+    int rc = read_snapshot_head(&r, buf, len, &tick, &bt, &hz);
     if (rc)
         return rc;
     *baseline_tick = bt;
@@ -421,9 +476,10 @@ int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *bas
 {
     proto_reader r;
     uint32_t tick, bt;
+    uint16_t full_hz;
     if (!out)
         return PROTO_EINVAL;
-    int rc = read_snapshot_head(&r, buf, len, &tick, &bt);
+    int rc = read_snapshot_head(&r, buf, len, &tick, &bt, &full_hz);
     if (rc)
         return rc;
     if (bt != 0 && (!base || base->tick != bt))
@@ -438,6 +494,9 @@ int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *bas
         b0 = &zero;
     }
     st.tick = tick;
+    st.step_hz = bt == 0 ? full_hz : b0->step_hz;
+    const uint32_t back = bt == 0 ? 0u : tick - bt;
+    const uint16_t step_hz = bt == 0 ? 0 : b0->step_hz; /* as the encoder: see there */
     st.n_cranes = (uint8_t)proto_read_bits(&r, 3);
     st.n_bodies = (uint8_t)proto_read_bits(&r, 4);
     st.n_ropes = (uint8_t)proto_read_bits(&r, 5);
@@ -471,9 +530,13 @@ int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *bas
         /* Values past n_axes are not part of the state. */
         for (int i = na; i < SIM_MAX_AXES; i++)
             a->q[i] = a->qd[i] = 0;
+        int32_t pq[SIM_MAX_AXES];
+        predict_n(pq, b->q, b->qd, na, back, step_hz);
+        /* A crane without the changed bit is exactly its prediction. */
+        memcpy(a->q, pq, (size_t)na * sizeof pq[0]);
         if (!proto_read_bits(&r, 1))
             continue;
-        get_grp32(&r, a->q, b->q, na);
+        get_grp32(&r, a->q, pq, na);
         get_grp32(&r, a->qd, b->qd, na);
         a->capacity_dpct = (uint16_t)get_one(&r, b->capacity_dpct, 0, UINT16_MAX);
         if (proto_read_bits(&r, 1))
@@ -483,9 +546,12 @@ int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *bas
         proto_body *a = &st.body[i];
         const proto_body *b = &b0->body[i];
         *a = *b;
+        int32_t px[3];
+        predict_n(px, b->x, b->v, 3, back, step_hz);
+        memcpy(a->x, px, sizeof px);
         if (!proto_read_bits(&r, 1))
             continue;
-        get_grp32(&r, a->x, b->x, 3);
+        get_grp32(&r, a->x, px, 3);
         get_grp32(&r, a->v, b->v, 3);
         if (proto_read_bits(&r, 1)) {
             a->q_big = (uint8_t)proto_read_bits(&r, 2);

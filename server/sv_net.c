@@ -37,6 +37,7 @@
 
 #define SV_MAX_CATCHUP_TICKS 10
 #define SV_SHUTDOWN_MS 1000
+#define SV_PING_MS 1000 /* ENet keep-alive ping interval (ENet: 500) */
 
 typedef struct {
     ENetEvent ev; /* first: see the file comment */
@@ -115,6 +116,9 @@ static void service(sv_net *net)
         uint64_t t = now_ms();
         switch (net->ev.type) {
         case ENET_EVENT_TYPE_CONNECT: {
+            /* ENet's keep-alive ping, once a second rather than twice (each costs the
+             * client an acknowledgement datagram); see client/cl_net.c. */
+            enet_peer_ping_interval(peer, SV_PING_MS);
             char ip[64], addr[80];
             if (enet_address_get_host_ip(&peer->address, ip, sizeof ip) < 0)
                 snprintf(ip, sizeof ip, "?");

@@ -796,7 +796,10 @@ static void relay_close(relay *r)
 
 /* Runs the three bots through the relay for `seconds`, moving or not; fills per-bot
  * wire bytes per second (with IP/UDP headers) down and up. */
-static void bw_phase(relay *r, bot *bots, int moving, double seconds, double down[3], double up[3])
+/* `origin`: the time the motion counts from, the same in every run, so that every run
+ * measures the same motion (the sinusoids' phase decides how much the load swings). */
+static void bw_phase(relay *r, bot *bots, int moving, double origin, double seconds, double down[3],
+                     double up[3])
 {
     uint64_t d0[RELAY_MAX], u0[RELAY_MAX], dp0[RELAY_MAX], up0[RELAY_MAX];
     for (int k = 0; k < r->n; k++) {
@@ -813,7 +816,7 @@ static void bw_phase(relay *r, bot *bots, int moving, double seconds, double dow
         for (int i = 0; i < 3; i++) {
             if (bots[i].op) {
                 if (moving)
-                    bot_drive(&bots[i], now);
+                    bot_drive(&bots[i], now - origin);
                 else
                     cl_client_set_input(bots[i].cl, &zero);
             }
@@ -885,9 +888,10 @@ static int bandwidth(const char *scn_path, double seconds)
         sleep_s(0.0005);
     }
     double idle_d[3], idle_u[3], mov_d[3], mov_u[3];
-    bw_phase(&r, bots, 0, seconds, idle_d, idle_u);
-    bw_phase(&r, bots, 1, 2, mov_d, mov_u); /* get moving */
-    bw_phase(&r, bots, 1, seconds, mov_d, mov_u);
+    bw_phase(&r, bots, 0, 0, seconds, idle_d, idle_u);
+    double origin = mono();
+    bw_phase(&r, bots, 1, origin, 2, mov_d, mov_u); /* get moving */
+    bw_phase(&r, bots, 1, origin, seconds, mov_d, mov_u);
     int all_joined = 1;
     for (int i = 0; i < 3; i++)
         all_joined &= cl_client_state(bots[i].cl) == CL_STATE_JOINED;

@@ -556,10 +556,12 @@ static void old_protocol_version_is_rejected(void **state)
 {
     fixture *fx = *state;
     sv_server_on_connect(fx->srv, 0, "x", fx->now);
-    send_hello(fx, 0, 0, "1111", "old");
+    send_hello(fx, 0, PROTO_VERSION - 1, "1111", "old"); /* the version before this one */
     msg_reject r = last_reject(fx, 0);
     assert_int_equal(r.reason, REJECT_VERSION);
-    assert_string_equal(r.text, "server speaks protocol 1");
+    char want[64];
+    snprintf(want, sizeof want, "server speaks protocol %d", PROTO_VERSION);
+    assert_string_equal(r.text, want);
 }
 
 static void garbage_before_hello_is_refused(void **state)
