@@ -590,6 +590,11 @@ cl_state cl_client_state(const cl_client *cl)
     return cl->state;
 }
 
+int cl_client_socket(const cl_client *cl)
+{
+    return cl->net ? cl_net_socket(cl->net) : -1;
+}
+
 const char *cl_client_reason(const cl_client *cl)
 {
     return cl->reason;

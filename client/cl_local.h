@@ -45,6 +45,7 @@ void cl_net_flush(cl_net *n);
 /* Asks the peer to disconnect (the CL_NET_DISCONNECTED event follows). */
 void cl_net_disconnect(cl_net *n);
 int cl_net_connected(const cl_net *n);
+int cl_net_socket(const cl_net *n); /* the UDP socket's descriptor, -1 if none */
 uint32_t cl_net_rtt_ms(const cl_net *n);
 void cl_net_totals(const cl_net *n, uint64_t *bytes_in, uint64_t *bytes_out);
 

@@ -161,6 +161,11 @@ void cl_net_disconnect(cl_net *n)
         enet_peer_disconnect(n->peer, 0);
 }
 
+int cl_net_socket(const cl_net *n)
+{
+    return n->host ? (int)n->host->socket : -1;
+}
+
 int cl_net_connected(const cl_net *n)
 {
     return n->connected;

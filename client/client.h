@@ -191,6 +191,10 @@ void cl_client_destroy(cl_client *cl);
  * message, sends the operator's input when due, checks the timeouts. Returns 0, or a
  * negative code on a local failure; the session's fate is in cl_client_state(). */
 int cl_client_service(cl_client *cl, int timeout_ms);
+/* The client's UDP socket descriptor, for a caller that waits on many clients at once
+ * (poll/epoll: when it is readable, call cl_client_service()); -1 if there is none. The
+ * descriptor stays the same for the client's life. Never read from it directly. */
+int cl_client_socket(const cl_client *cl);
 /* Asks the server to close the connection, and services up to timeout_ms for it to. */
 void cl_client_disconnect(cl_client *cl, int timeout_ms);
 

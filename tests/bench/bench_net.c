@@ -4,6 +4,9 @@
  *   1. sessions per core: N sessions at a 60 Hz tick, 3 bots each (an operator moving its
  *      levers, two signal persons at --snapshot-hz 30), every bot a cl_client serviced in
  *      one loop of this one process; the server pinned to CPU 0, this process to CPU 1.
+ *      Operators are serviced on every pass (they send input at 60 Hz); a viewer when its
+ *      socket is readable (epoll) or 100 ms after it was last serviced, as a client with
+ *      its own poll loop would, so that one generator core carries about 1,500 bots.
  *      N steps up, each trial on a fresh server, until the server reports a late tick (one
  *      run more than one period after it was due) or the generator cannot keep up; the
  *      largest passing N is then run again for BENCH_NET_SECONDS (default 300).
@@ -33,6 +36,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/epoll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/time.h>
@@ -321,8 +325,11 @@ typedef struct {
     cl_client *cl;
     int op;
     double phase;
+    double serviced_at; /* viewers: when last serviced (mono()) */
     uint64_t snaps0, inputs0;
 } bot;
+
+#define VIEWER_IDLE_SERVICE_S 0.1 /* a viewer with nothing to read is serviced this often */
 
 /* Slow, continuous motion of every axis of the operator's crane (never at a stop), with the
  * hoist kept small so the load stays near where it started. */
@@ -383,6 +390,15 @@ typedef struct {
     char log[256];
 } load_result;
 
+#define EPOLL_BATCH 256
+
+static void service_viewer(bot *b, double now)
+{
+    cl_client_service(b->cl, 0);
+    drain_events(b->cl);
+    b->serviced_at = now;
+}
+
 static int load_trial(int n, double seconds, const char *scn_path, load_result *res)
 {
     memset(res, 0, sizeof *res);
@@ -392,6 +408,7 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
         return -1;
     snprintf(res->log, sizeof res->log, "%s", sp.log);
     int n_bots = 3 * n;
+    int ep = -1;
     bot *bots = calloc((size_t)n_bots, sizeof *bots);
     int created = 0;
     const double loop_period = 1.0 / 120.0;
@@ -424,6 +441,23 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     if (joined < n_bots) {
         fprintf(stderr, "bench_net: N=%d: only %d of %d bots joined\n", n, joined, n_bots);
     }
+    /* From here on viewers are serviced when their socket is readable. */
+    ep = epoll_create1(0);
+    if (ep < 0) {
+        perror("bench_net: epoll_create1");
+        goto fail;
+    }
+    struct epoll_event evs[EPOLL_BATCH];
+    for (int i = 0; i < n_bots; i++) {
+        int fd = cl_client_socket(bots[i].cl);
+        if (bots[i].op || fd < 0)
+            continue;
+        struct epoll_event ev = {.events = EPOLLIN, .data.u32 = (uint32_t)i};
+        if (epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev) != 0) {
+            perror("bench_net: epoll_ctl");
+            goto fail;
+        }
+    }
     /* Warm up 3 s, then measure between two stats lines of the server. */
     double phase_end = mono() + 3;
     srv_stats a, b;
@@ -452,13 +486,25 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
             break;
         }
         for (int i = 0; i < n_bots; i++) {
-            if (bots[i].op)
+            if (bots[i].op) {
                 bot_drive(&bots[i], t0);
-            cl_client_service(bots[i].cl, 0);
-            drain_events(bots[i].cl);
+                cl_client_service(bots[i].cl, 0);
+                drain_events(bots[i].cl);
+            } else if (t0 - bots[i].serviced_at >= VIEWER_IDLE_SERVICE_S) {
+                service_viewer(&bots[i], t0);
+            }
+        }
+        /* The viewers with datagrams waiting, until the next pass is due. */
+        for (;;) {
+            double left = loop_period - (mono() - t0);
+            if (left <= 0)
+                break;
+            int k = epoll_wait(ep, evs, EPOLL_BATCH, (int)ceil(left * 1000.0));
+            double now = mono();
+            for (int e = 0; e < k; e++)
+                service_viewer(&bots[evs[e].data.u32], now);
         }
         passes++;
-        sleep_s(loop_period - (mono() - t0));
     }
     double wall = mono() - t_meas;
     res->gen_cpu = (self_cpu() - cpu0) / wall;
@@ -510,12 +556,15 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
                     res->input_ratio >= 0.95 && res->lost == 0;
     res->ok = res->late == 0 && res->skipped == 0 && delivered;
     res->generator_limited = !delivered && (res->gen_cpu >= 0.9 || res->loop_hz < 100);
+    close(ep);
     for (int i = 0; i < n_bots; i++)
         cl_client_destroy(bots[i].cl);
     free(bots);
     server_stop(&sp);
     return 0;
 fail:
+    if (ep >= 0)
+        close(ep);
     for (int i = 0; i < created; i++)
         cl_client_destroy(bots[i].cl);
     free(bots);

@@ -34,6 +34,7 @@ static void fuzz_baseline(proto_state *st)
 {
     memset(st, 0, sizeof *st);
     st->tick = 100;
+    st->step_hz = 120; /* deltas against it predict positions from these rates */
     st->n_cranes = 1;
     st->n_axes[0] = 3;
     st->crane[0].q[0] = -15708;
@@ -49,6 +50,8 @@ static void fuzz_baseline(proto_state *st)
     st->body[1].x[2] = 1600;
     st->body[1].q3[2] = 1234;
     st->body[1].w[2] = -17;
+    st->body[0].v[0] = 1500; /* moving, so that a delta's positions are predicted */
+    st->body[0].v[2] = -40000;
     st->n_ropes = 2;
     st->rope[0].tension = 4460;
     st->rope[0].length0 = 24500;
@@ -60,9 +63,9 @@ static void fuzz_baseline(proto_state *st)
 
 static int states_equal(const proto_state *a, const proto_state *b)
 {
-    if (a->tick != b->tick || a->n_cranes != b->n_cranes || a->n_bodies != b->n_bodies ||
-        a->n_ropes != b->n_ropes || a->paused != b->paused || a->wind_dmps != b->wind_dmps ||
-        a->wind_dir_cdeg != b->wind_dir_cdeg)
+    if (a->tick != b->tick || a->step_hz != b->step_hz || a->n_cranes != b->n_cranes ||
+        a->n_bodies != b->n_bodies || a->n_ropes != b->n_ropes || a->paused != b->paused ||
+        a->wind_dmps != b->wind_dmps || a->wind_dir_cdeg != b->wind_dir_cdeg)
         return 0;
     for (int c = 0; c < a->n_cranes; c++) {
         if (a->n_axes[c] != b->n_axes[c] ||
