@@ -37,7 +37,9 @@
 
 #define SV_MAX_CATCHUP_TICKS 10
 #define SV_SHUTDOWN_MS 1000
-#define SV_PING_MS 1000 /* ENet keep-alive ping interval (ENet: 500) */
+#define SV_PING_MS 1000              /* ENet keep-alive ping interval (ENet: 500) */
+#define SV_PEER_TIMEOUT_MIN_MS 2000  /* ENet: 5000 */
+#define SV_PEER_TIMEOUT_MAX_MS 30000 /* ENet's */
 
 typedef struct {
     ENetEvent ev; /* first: see the file comment */
@@ -119,6 +121,14 @@ static void service(sv_net *net)
             /* ENet's keep-alive ping, once a second rather than twice (each costs the
              * client an acknowledgement datagram); see client/cl_net.c. */
             enet_peer_ping_interval(peer, SV_PING_MS);
+            /* A peer is dropped once a reliable command (a ping at least) has gone
+             * unacknowledged for SV_PEER_TIMEOUT_MAX_MS, or for SV_PEER_TIMEOUT_MIN_MS after
+             * ENet's 6th attempt (timeout limit 32 = 2^5 doublings). The 6 attempts take
+             * 63 retransmit timeouts: on a lossy or distant link that is far past the
+             * maximum, so only a short link whose peer is really gone (a killed client) is
+             * dropped at the minimum: operator_lost about 3 s after the kill instead of
+             * ENet's 5 s minimum plus pings (8.5 s measured). */
+            enet_peer_timeout(peer, 32, SV_PEER_TIMEOUT_MIN_MS, SV_PEER_TIMEOUT_MAX_MS);
             char ip[64], addr[80];
             if (enet_address_get_host_ip(&peer->address, ip, sizeof ip) < 0)
                 snprintf(ip, sizeof ip, "?");

@@ -2,7 +2,9 @@
  * test_session_reconnect.c: an operator leaves in the middle of the lift (its crane-client
  * is told to stop while the crane slews). Every viewer gets `operator_lost` for the crane,
  * the crane brakes to rest, and an operator who joins again with the same code moves it
- * again.
+ * again. An operator whose process dies (SIGKILL: no goodbye, like a pulled cable) is
+ * found out by ENet's timeout: on a link this short within about 3 s (the server's minimum
+ * peer timeout of 2 s after the last acknowledged ping, docs/server.md).
  */
 #include "client.h"
 #include "harness.h"
@@ -140,11 +142,51 @@ static void an_operator_who_leaves_mid_lift_brakes_the_crane_and_can_come_back(v
     assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);
 }
 
+/* The operator's process is killed: no disconnect reaches the server. The deadman brakes
+ * the crane after 250 ms (`deadman` event); ENet's timeout on the dead peer then frees the
+ * seat and tells everyone (`operator_lost`). With ENet's default minimum of 5 s and its
+ * 500 ms ping this took 8.5 s on loopback; the server's 2 s minimum (sv_net.c) makes it
+ * ping interval (1 s) + 2 s + the retransmissions, about 3 s. */
+static void an_operator_whose_process_dies_is_reported_lost_within_5_s(void **state)
+{
+    fixture *f = *state;
+    const char *op = it_server_code(&f->srv, "operator", "TC1");
+    const char *obs = it_server_code(&f->srv, "observer", NULL);
+    char path[512];
+    const char *const viewer[] = {"--duration", "30", NULL};
+    pid_t pv = it_client_start(&f->ps, f->srv.port, obs, "observer", f->dir, viewer);
+    it_client_file(path, sizeof path, f->dir, "observer", "err");
+    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    const char *const lift[] = {"--script", DATA "quick-lift.script", "--duration", "30", NULL};
+    pid_t p1 = it_client_start(&f->ps, f->srv.port, op, "doomed", f->dir, lift);
+    it_client_file(path, sizeof path, f->dir, "doomed", "err");
+    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    it_sleep(2.0);
+    double t_kill = it_now();
+    it_kill(p1);
+    it_wait(&f->ps, p1, 5.0); /* reaped; its status is the signal's */
+    it_client_file(path, sizeof path, f->dir, "observer", "jsonl");
+    assert_true(it_file_wait_for(path, "\"deadman\"", 2.0));
+    double deadman_after = it_now() - t_kill;
+    assert_true(it_file_wait_for(path, "\"operator_lost\"", 10.0));
+    double lost_after = it_now() - t_kill;
+    fprintf(stderr,
+            "killed operator: deadman seen %.2f s, operator_lost %.2f s after SIGKILL "
+            "(limit 5 s)\n",
+            deadman_after, lost_after);
+    assert_true(lost_after <= 5.0);
+    it_term(pv);
+    assert_int_equal(it_wait(&f->ps, pv, 10.0), 0);
+    assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(
             an_operator_who_leaves_mid_lift_brakes_the_crane_and_can_come_back, setup, teardown),
+        cmocka_unit_test_setup_teardown(an_operator_whose_process_dies_is_reported_lost_within_5_s,
+                                        setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
