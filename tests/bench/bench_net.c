@@ -619,6 +619,42 @@ static double crane_sim_cpu_per_sim_s(const char *scn_path, const char *script_p
     return best;
 }
 
+/* Writes a crane-sim script that moves the levers of the scenario's first crane as
+ * bot_drive() does (phase 0), as a ramp to each next value every 0.1 s, for sim_s seconds:
+ * a second baseline for the overhead, the simulation doing the work the load trial's
+ * sessions do. Returns 0, or -1 (message printed). */
+static int write_motion_script(const char *scn_path, const char *out_path, double sim_s)
+{
+    scenario *s = malloc(sizeof *s);
+    char err[512];
+    if (!s || scenario_load_file(s, scn_path, NULL, 0, NULL, err, sizeof err) != 0) {
+        fprintf(stderr, "bench_net: %s\n", s ? err : "out of memory");
+        free(s);
+        return -1;
+    }
+    FILE *f = fopen(out_path, "w");
+    if (!f) {
+        perror(out_path);
+        free(s);
+        return -1;
+    }
+    const crane_def *cd = &s->cranes[0];
+    fprintf(f, "# bench_net: the load trial's operator motion (bot_drive, phase 0)\n");
+    const double step = 0.1;
+    for (int k = 0; k * step < sim_s; k++) {
+        double t = k * step;
+        for (int a = 0; a < cd->n_axes; a++) {
+            double amp = cd->axes[a].kind == AXIS_HOIST ? 0.2 : 0.5;
+            fprintf(f, "%.1f ramp %s %s %.6f %.1f\n", t, cd->id, cd->axes[a].id,
+                    amp * sin(0.6 * (t + step) + 1.3 * a), step);
+        }
+    }
+    fprintf(f, "%.1f end\n", sim_s);
+    int bad = fclose(f) != 0;
+    free(s);
+    return bad ? -1 : 0;
+}
+
 /* ------------------------------------------------------------------------------------------
  * 3. Input -> snapshot latency: one operator on an otherwise idle server, a busy loop.
  */
@@ -1088,6 +1124,18 @@ int main(int argc, char **argv)
                            "best of 3) = %.2f (target <= 1.5) %s\n",
                            1e3 * per_session, 1e3 * sim, per_session / sim,
                            per_session / sim <= 1.5 ? "MET" : "NOT MET");
+                    char motion[512];
+                    snprintf(motion, sizeof motion, "/tmp/bench_net_%d_motion.script",
+                             (int)getpid());
+                    double sim2 = write_motion_script(scenario_file, motion, 105) == 0
+                                      ? crane_sim_cpu_per_sim_s(scenario_file, motion, 105)
+                                      : -1;
+                    if (sim2 > 0)
+                        printf("   against crane-sim driven like the load trial's operators "
+                               "(their sinusoids as a script, 105 s, best of 3): %.3f ms per "
+                               "simulated second, ratio %.2f\n",
+                               1e3 * sim2, per_session / sim2);
+                    unlink(motion);
                 }
             }
         }
