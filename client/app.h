@@ -33,13 +33,13 @@ typedef struct {
     double delay_s;          /* minimum interpolation delay; 0: the core's default */
     int quiet;
     /* windowed mode (win_app.c) */
-    const char *camera;          /* initial camera name, NULL: the role's default */
+    const char *camera; /* initial camera name, NULL: the role's default */
     int fullscreen;
-    int msaa;                    /* MSAA samples: -1 default (4), 0 off */
+    int msaa; /* --msaa: 0 not given (4 on hardware, off on software GL), -1 off, N samples */
     const char *screenshot_path; /* write a PNG after after_s seconds of session, then exit */
     double after_s;
-    int width, height;           /* window size, 0: 1280 x 720 */
-    const char *gamepad_path;    /* gamepad mapping (data/input/gamepad.json) */
+    int width, height;        /* window size, 0: 1280 x 720 */
+    const char *gamepad_path; /* gamepad mapping (data/input/gamepad.json) */
     char host_buf[256];
 } app_options;
 

@@ -568,6 +568,7 @@ int cl_client_service(cl_client *cl, int timeout_ms)
     cl->stats.wire_bytes_in = bin;
     cl->stats.wire_bytes_out = bout;
     cl->stats.rtt_ms = cl_net_rtt_ms(cl->net);
+    cl->stats.packet_loss_pct = cl_net_packet_loss_pct(cl->net);
     return 0;
 }
 

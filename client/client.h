@@ -174,6 +174,7 @@ typedef struct {
     uint64_t inputs_sent, acks_sent, signals_sent;
     uint64_t wire_bytes_in, wire_bytes_out; /* ENet's totals (UDP payload) */
     uint32_t rtt_ms;
+    double packet_loss_pct; /* ENet's estimate: reliable packets lost, mean over ~10 s */
     uint32_t newest_tick;
 } cl_stats;
 

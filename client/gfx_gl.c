@@ -1,14 +1,20 @@
 /*
  * gfx_gl.c: the renderer, and the only file that calls OpenGL (3.3 core, through libepoxy).
- * Three passes per frame:
- *   1. shadow map: the depth of every box seen from the sun (orthographic, fitted to the
- *      site's bounds), 2048 x 2048;
- *   2. scene: every box instance from one unit-cube mesh, Lambert-lit by the sun with a
- *      hemispheric ambient, shadowed with 3 x 3 PCF; the ground instance draws a 1 m /
- *      5 m / 10 m grid so distances can be read off it;
- *   3. the 2D batch (HUD) in window pixels with the font atlas.
+ * A frame, in this order (docs/client.md, "Rendering cost", says why each step is cheap):
+ *   1. boxes: every box instance from one unit-cube mesh, back faces culled, lit per vertex
+ *      (Lambert from the sun plus a hemispheric ambient, and distance fog), so the fragment
+ *      shader only writes a colour;
+ *   2. the ground: one quad behind them (depth-tested, not writing depth); its fragment
+ *      shader draws the 1 m / 5 m / 10 m grid with a few arithmetic operations and the fog;
+ *   3. shadows: every box flattened onto the ground plane along the sun (a planar projected
+ *      shadow), blended dark; the stencil lets each pixel darken once where shadows overlap;
+ *   4. the 2D batch (HUD) in window pixels with the font atlas.
+ * With multisampling on (--msaa N, or by default on a hardware renderer) steps 1-3 draw into
+ * a multisampled framebuffer object that is resolved into the window before the HUD; the
+ * window itself never has a multisampled visual (creating one costs 0.2 s under llvmpipe).
  * All buffers are created once; a frame uploads the instances and the batch with
- * glBufferSubData, so nothing allocates while drawing.
+ * glBufferSubData, so nothing allocates while drawing (the multisampled buffers are
+ * re-allocated only when the window size changes).
  */
 #include "gfx_local.h"
 
@@ -18,19 +24,37 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SHADOW_SIZE 1024
+#define GROUND_HALF 2000.0 /* the ground quad spans +-2 km */
+#define SHADOW_ALPHA 0.475f
+
+/* Sky and fog colour, and the fog density (per metre). */
+#define FOG_RGB 0.66, 0.77, 0.90
+#define FOG_DENSITY "0.0012"
 
 struct gfx_renderer {
-    GLuint prog, prog_shadow, prog_hud;
+    GLuint prog_box, prog_ground, prog_shadow, prog_hud;
     GLuint vao, vbo_cube, vbo_inst;
+    GLuint vao_ground, vbo_ground;
     GLuint vao_hud, vbo_hud;
-    GLuint shadow_fbo, shadow_tex;
     GLuint atlas;
-    GLint u_vp, u_light, u_sun, u_shadow, u_eye;
-    GLint us_light;
+    GLint ub_vp, ub_sun;
+    GLint ug_vp, ug_z, ug_base, ug_light, ug_grid;
+    GLint us_vp, us_sun, us_z, us_alpha;
     GLint uh_screen, uh_atlas;
-    char info[256];
+    /* multisampled scene target (samples > 0) */
+    int samples;
+    GLuint ms_fbo, ms_color, ms_depth;
+    int ms_w, ms_h;
+    char info[320];
 };
+
+/* The fog shared by the shaders, as GLSL source: a function of the view depth d (the clip
+ * w, free in every shader) that follows 1 - exp(-k d) (the first three terms of exp in the
+ * denominator), capped at 0.8. Per pixel on the ground it costs a quarter of exp() of the
+ * Euclidean distance under llvmpipe, and the haze looks the same. */
+#define GLSL_FOG                                                                                   \
+    "float fog_of(float d) { float x = d * " FOG_DENSITY "; "                                      \
+    "return min(0.8, 1.0 - 1.0 / (1.0 + x * (1.0 + 0.5 * x))); }\n"
 
 static const char *box_vs =
     "#version 330 core\n"
@@ -42,84 +66,106 @@ static const char *box_vs =
     "layout(location=5) in vec4 i_m3;\n"
     "layout(location=6) in vec4 i_col;\n"
     "uniform mat4 u_vp;\n"
-    "uniform mat4 u_light;\n"
-    "out vec3 v_wpos;\n"
-    "out vec3 v_nrm;\n"
-    "out vec4 v_col;\n"
-    "out vec4 v_lpos;\n"
-    "void main() {\n"
+    "uniform vec3 u_sun;\n" /* direction towards the sun */
+    "out vec3 v_col;\n" GLSL_FOG "void main() {\n"
     "  mat4 M = mat4(i_m0, i_m1, i_m2, i_m3);\n"
     "  vec4 wp = M * vec4(a_pos, 1.0);\n"
+    /* the model matrix is rotation * scale: normals go through rotation * scale^-1 */
     "  vec3 s2 = vec3(dot(i_m0.xyz, i_m0.xyz), dot(i_m1.xyz, i_m1.xyz), dot(i_m2.xyz, i_m2.xyz));\n"
-    "  v_nrm = normalize(mat3(M) * (a_nrm / max(s2, vec3(1e-12))));\n"
-    "  v_wpos = wp.xyz;\n"
-    "  v_col = i_col;\n"
-    "  v_lpos = u_light * wp;\n"
+    "  vec3 n = normalize(mat3(M) * (a_nrm / max(s2, vec3(1e-12))));\n"
+    "  float diff = max(dot(n, u_sun), 0.0);\n"
+    "  float hemi = 0.5 + 0.5 * n.z;\n"
+    "  vec3 c = i_col.rgb * (0.38 + 0.17 * hemi + 0.55 * diff);\n"
     "  gl_Position = u_vp * wp;\n"
+    "  v_col = mix(c, vec3(FOG), fog_of(gl_Position.w));\n"
     "}\n";
 
-static const char *box_fs =
+static const char *box_fs = "#version 330 core\n"
+                            "in vec3 v_col;\n"
+                            "out vec4 o_col;\n"
+                            "void main() { o_col = vec4(v_col, 1.0); }\n";
+
+static const char *ground_vs = "#version 330 core\n"
+                               "layout(location=0) in vec2 a_xy;\n"
+                               "uniform mat4 u_vp;\n"
+                               "uniform float u_z;\n"
+                               "out vec2 v_xy;\n"
+                               "void main() {\n"
+                               "  v_xy = a_xy;\n"
+                               "  gl_Position = u_vp * vec4(a_xy, u_z, 1.0);\n"
+                               "}\n";
+
+/* The grid: lines every 1 m (thin, darker), 5 m (darker still) and 10 m (light). Each set
+ * is the distance to its nearest line against the line's half width, with a one-pixel ramp
+ * from the screen-space derivative (anti-aliased without multisampling), faded out where
+ * its lines come closer than 8 pixels and gone at 4 (no moire towards the horizon). Where a set
+ * has faded out its work is skipped, and blocks of pixels take those branches together.
+ * The dark lines are the ground's colour scaled (k), the light ones a mix. Under llvmpipe
+ * this costs less than sampling a mip-mapped grid texture and less than the same grid with
+ * smoothstep and exp() fog (docs/client.md, "Rendering cost"). */
+static const char *ground_fs =
     "#version 330 core\n"
-    "in vec3 v_wpos;\n"
-    "in vec3 v_nrm;\n"
-    "in vec4 v_col;\n"
-    "in vec4 v_lpos;\n"
-    "uniform vec3 u_sun;\n" /* direction towards the sun */
-    "uniform vec3 u_eye;\n"
-    "uniform sampler2DShadow u_shadow;\n"
-    "out vec4 o_col;\n"
-    "float grid(vec2 p, float step, float width) {\n"
-    "  vec2 g = abs(fract(p / step - 0.5) - 0.5) * step;\n"
-    "  vec2 fw = fwidth(p);\n"
-    "  vec2 l = 1.0 - smoothstep(vec2(width) * 0.5, vec2(width) * 0.5 + fw * 1.5, g);\n"
-    "  float fade = 1.0 - smoothstep(step * 0.15, step * 0.4, max(fw.x, fw.y));\n"
-    "  return max(l.x, l.y) * fade;\n"
+    "in vec2 v_xy;\n"
+    "uniform vec3 u_base;\n"  /* ground colour, lit */
+    "uniform vec3 u_light;\n" /* 10 m line colour, lit */
+    "uniform float u_grid;\n" /* metres per pixel up to which lines show (< 0: none) */
+    "out vec4 o_col;\n" GLSL_FOG "float lines(vec2 p, float step, float halfw, vec2 ifw) {\n"
+    "  vec2 g = abs(fract(p * (1.0 / step) - 0.5) - 0.5) * step;\n"
+    "  vec2 l = clamp(1.0 - (g - halfw) * ifw, 0.0, 1.0);\n"
+    "  return max(l.x, l.y);\n"
     "}\n"
     "void main() {\n"
-    "  vec3 n = normalize(v_nrm);\n"
-    "  vec3 base = v_col.rgb;\n"
-    "  if (v_col.a > 1.5) {\n"
-    "    float g1 = grid(v_wpos.xy, 1.0, 0.03);\n"
-    "    float g5 = grid(v_wpos.xy, 5.0, 0.06);\n"
-    "    float g10 = grid(v_wpos.xy, 10.0, 0.12);\n"
-    "    base = mix(base, vec3(0.30, 0.32, 0.27), g1 * 0.6);\n"
-    "    base = mix(base, vec3(0.24, 0.26, 0.22), g5 * 0.8);\n"
-    "    base = mix(base, vec3(0.92, 0.92, 0.88), g10 * 0.85);\n"
+    "  vec2 fw = fwidth(v_xy);\n"
+    "  float m = max(fw.x, fw.y);\n" /* metres per pixel */
+    "  vec3 c = u_base;\n"
+    "  if (m < u_grid) {\n"
+    "    vec2 ifw = 1.0 / fw;\n"
+    "    float k = 1.0;\n"
+    "    if (m < 1.25) {\n"
+    "      k -= 0.34 * lines(v_xy, 5.0, 0.03, ifw) * clamp(2.0 - m * 1.6, 0.0, 1.0);\n"
+    "      if (m < 0.25)\n"
+    "        k -= 0.17 * lines(v_xy, 1.0, 0.015, ifw) * clamp(2.0 - m * 8.0, 0.0, 1.0);\n"
+    "    }\n"
+    "    float l10 = lines(v_xy, 10.0, 0.06, ifw) * clamp(2.0 - m * 0.8, 0.0, 1.0);\n"
+    "    c = mix(c * k, u_light, 0.85 * l10);\n"
     "  }\n"
-    "  vec3 lp = v_lpos.xyz / v_lpos.w * 0.5 + 0.5;\n"
-    "  float lit = 1.0;\n"
-    "  if (lp.x > 0.0 && lp.x < 1.0 && lp.y > 0.0 && lp.y < 1.0 && lp.z < 1.0) {\n"
-    "    float bias = 0.0015;\n"
-    "    vec2 ts = vec2(1.0 / float(textureSize(u_shadow, 0).x));\n"
-    "    float s = texture(u_shadow, vec3(lp.xy + vec2(-0.5, -0.5) * ts, lp.z - bias));\n"
-    "    s += texture(u_shadow, vec3(lp.xy + vec2(0.5, 0.5) * ts, lp.z - bias));\n"
-    "    lit = s * 0.5;\n"
-    "  }\n"
-    "  float diff = max(dot(n, u_sun), 0.0) * lit;\n"
-    "  float hemi = 0.5 + 0.5 * n.z;\n"
-    "  vec3 c = base * (0.38 + 0.17 * hemi + 0.55 * diff);\n"
-    "  float d = length(v_wpos - u_eye);\n"
-    "  float fog = 1.0 - exp(-d * 0.0012);\n"
-    "  c = mix(c, vec3(0.66, 0.77, 0.90), clamp(fog, 0.0, 0.8));\n"
-    "  o_col = vec4(c, 1.0);\n"
+    "  o_col = vec4(mix(c, vec3(FOG), fog_of(1.0 / gl_FragCoord.w)), 1.0);\n"
     "}\n";
 
+/* A box squashed onto the plane z = u_z along the sun (as gfx_shadow_point does). Only the
+ * faces that look towards the sun are drawn (the others collapse to a point outside the
+ * view): for a box their projections tile its shadow exactly once, so no pixel is
+ * rasterized twice for one box. Points below the plane stay where they meet it. The shadow
+ * fades with the fog so that distant shadows do not stand out of the haze. */
 static const char *shadow_vs =
     "#version 330 core\n"
     "layout(location=0) in vec3 a_pos;\n"
+    "layout(location=1) in vec3 a_nrm;\n"
     "layout(location=2) in vec4 i_m0;\n"
     "layout(location=3) in vec4 i_m1;\n"
     "layout(location=4) in vec4 i_m2;\n"
     "layout(location=5) in vec4 i_m3;\n"
-    "layout(location=6) in vec4 i_col;\n"
-    "uniform mat4 u_light;\n"
-    "void main() {\n"
-    "  if (i_col.a > 1.5) { gl_Position = vec4(2.0, 2.0, 2.0, 1.0); return; }\n"
-    "  gl_Position = u_light * (mat4(i_m0, i_m1, i_m2, i_m3) * vec4(a_pos, 1.0));\n"
+    "uniform mat4 u_vp;\n"
+    "uniform vec3 u_sun;\n"
+    "uniform float u_z;\n"
+    "uniform float u_alpha;\n"
+    "out float v_a;\n" GLSL_FOG "void main() {\n"
+    "  mat4 M = mat4(i_m0, i_m1, i_m2, i_m3);\n"
+    "  vec3 s2 = vec3(dot(i_m0.xyz, i_m0.xyz), dot(i_m1.xyz, i_m1.xyz), dot(i_m2.xyz, i_m2.xyz));\n"
+    "  if (dot(mat3(M) * (a_nrm / max(s2, vec3(1e-12))), u_sun) <= 0.0) {\n"
+    "    gl_Position = vec4(0.0, 0.0, -2.0, 1.0); v_a = 0.0; return;\n"
+    "  }\n"
+    "  vec4 wp = M * vec4(a_pos, 1.0);\n"
+    "  float h = max(wp.z - u_z, 0.0);\n"
+    "  vec3 p = vec3(wp.xy - u_sun.xy * (h / u_sun.z), u_z);\n"
+    "  gl_Position = u_vp * vec4(p, 1.0);\n"
+    "  v_a = u_alpha * (1.0 - fog_of(gl_Position.w));\n"
     "}\n";
 
 static const char *shadow_fs = "#version 330 core\n"
-                               "void main() { }\n";
+                               "in float v_a;\n"
+                               "out vec4 o_col;\n"
+                               "void main() { o_col = vec4(0.0, 0.0, 0.0, v_a); }\n";
 
 static const char *hud_vs = "#version 330 core\n"
                             "layout(location=0) in vec2 a_pos;\n"
@@ -134,18 +180,36 @@ static const char *hud_vs = "#version 330 core\n"
                             "/ u_screen.y * 2.0, 0.0, 1.0);\n"
                             "}\n";
 
-static const char *hud_fs =
-    "#version 330 core\n"
-    "in vec2 v_uv;\n"
-    "in vec4 v_col;\n"
-    "uniform sampler2D u_atlas;\n"
-    "out vec4 o_col;\n"
-    "void main() { o_col = vec4(v_col.rgb, v_col.a * texture(u_atlas, v_uv).r); }\n";
+/* Solid rectangles carry u < 0 and skip the texture fetch, which is most of the cost of a
+ * HUD pixel under llvmpipe; glyphs sample the atlas. */
+static const char *hud_fs = "#version 330 core\n"
+                            "in vec2 v_uv;\n"
+                            "in vec4 v_col;\n"
+                            "uniform sampler2D u_atlas;\n"
+                            "out vec4 o_col;\n"
+                            "void main() {\n"
+                            "  float a = v_col.a;\n"
+                            "  if (v_uv.x >= 0.0) a *= texture(u_atlas, v_uv).r;\n"
+                            "  o_col = vec4(v_col.rgb, a);\n"
+                            "}\n";
+
+/* The constants the shaders share, put in front of every shader's source after #version. */
+static const char *shader_defines(void)
+{
+    static char buf[160];
+    if (!buf[0])
+        snprintf(buf, sizeof buf, "#define FOG %.3f, %.3f, %.3f\n", FOG_RGB);
+    return buf;
+}
 
 static GLuint compile(GLenum type, const char *src, char *err, size_t errlen)
 {
+    /* "#version 330 core\n" must stay first: split it off and insert the defines after it */
+    const char *nl = strchr(src, '\n');
+    const char *parts[3] = {src, shader_defines(), nl ? nl + 1 : ""};
+    GLint lens[3] = {nl ? (GLint)(nl + 1 - src) : (GLint)strlen(src), -1, -1};
     GLuint s = glCreateShader(type);
-    glShaderSource(s, 1, &src, NULL);
+    glShaderSource(s, 3, parts, lens);
     glCompileShader(s);
     GLint ok = 0;
     glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
@@ -217,30 +281,95 @@ static void cube_vertices(float *out)
     }
 }
 
-gfx_renderer *gfx_renderer_create(const hud_font *font, char *err, size_t errlen)
+/* Software rasterizers (Mesa's llvmpipe and softpipe, the classic swrast) pay about 10 ms a
+ * frame at 1280 x 720 for any multisampling (docs/client.md), so they get none unless asked. */
+static int is_software(const char *renderer)
+{
+    return renderer && (strstr(renderer, "llvmpipe") || strstr(renderer, "softpipe") ||
+                        strstr(renderer, "Software") || strstr(renderer, "swrast"));
+}
+
+static void ms_release(gfx_renderer *r)
+{
+    if (r->ms_fbo)
+        glDeleteFramebuffers(1, &r->ms_fbo);
+    if (r->ms_color)
+        glDeleteRenderbuffers(1, &r->ms_color);
+    if (r->ms_depth)
+        glDeleteRenderbuffers(1, &r->ms_depth);
+    r->ms_fbo = r->ms_color = r->ms_depth = 0;
+    r->ms_w = r->ms_h = 0;
+}
+
+/* (Re)creates the multisampled target for a w x h framebuffer; on failure multisampling is
+ * switched off for good (and said in the info string). */
+static void ms_ensure(gfx_renderer *r, int w, int h)
+{
+    if (r->samples <= 0 || (r->ms_fbo && r->ms_w == w && r->ms_h == h) || w <= 0 || h <= 0)
+        return;
+    ms_release(r);
+    glGenFramebuffers(1, &r->ms_fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, r->ms_fbo);
+    glGenRenderbuffers(1, &r->ms_color);
+    glBindRenderbuffer(GL_RENDERBUFFER, r->ms_color);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, r->samples, GL_RGBA8, w, h);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, r->ms_color);
+    glGenRenderbuffers(1, &r->ms_depth);
+    glBindRenderbuffer(GL_RENDERBUFFER, r->ms_depth);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, r->samples, GL_DEPTH24_STENCIL8, w, h);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_STENCIL_ATTACHMENT, GL_RENDERBUFFER,
+                              r->ms_depth);
+    int ok = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glBindRenderbuffer(GL_RENDERBUFFER, 0);
+    if (!ok) {
+        ms_release(r);
+        r->samples = 0;
+        size_t l = strlen(r->info);
+        snprintf(r->info + l, sizeof r->info - l, " (multisampled target refused: off)");
+        return;
+    }
+    r->ms_w = w;
+    r->ms_h = h;
+}
+
+gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
 {
     gfx_renderer *r = calloc(1, sizeof *r);
     if (!r) {
         snprintf(err, errlen, "out of memory");
         return NULL;
     }
-    GLint samples = 0;
-    glGetIntegerv(GL_SAMPLES, &samples);
-    snprintf(r->info, sizeof r->info, "%s, OpenGL %s, %d x MSAA",
-             (const char *)glGetString(GL_RENDERER), (const char *)glGetString(GL_VERSION),
-             (int)samples);
-    if (!(r->prog = link(box_vs, box_fs, err, errlen)) ||
+    const char *name = (const char *)glGetString(GL_RENDERER);
+    GLint max_samples = 0;
+    glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
+    int soft = is_software(name);
+    r->samples = samples >= 0 ? samples : soft ? 0 : 4;
+    if (r->samples > max_samples)
+        r->samples = max_samples;
+    if (r->samples == 1)
+        r->samples = 0;
+    snprintf(r->info, sizeof r->info, "%s, OpenGL %s, %d x MSAA%s", name ? name : "?",
+             (const char *)glGetString(GL_VERSION), r->samples,
+             samples < 0 && soft ? " (software renderer: --msaa N turns it on)" : "");
+    if (!(r->prog_box = link(box_vs, box_fs, err, errlen)) ||
+        !(r->prog_ground = link(ground_vs, ground_fs, err, errlen)) ||
         !(r->prog_shadow = link(shadow_vs, shadow_fs, err, errlen)) ||
         !(r->prog_hud = link(hud_vs, hud_fs, err, errlen))) {
         gfx_renderer_destroy(r);
         return NULL;
     }
-    r->u_vp = glGetUniformLocation(r->prog, "u_vp");
-    r->u_light = glGetUniformLocation(r->prog, "u_light");
-    r->u_sun = glGetUniformLocation(r->prog, "u_sun");
-    r->u_eye = glGetUniformLocation(r->prog, "u_eye");
-    r->u_shadow = glGetUniformLocation(r->prog, "u_shadow");
-    r->us_light = glGetUniformLocation(r->prog_shadow, "u_light");
+    r->ub_vp = glGetUniformLocation(r->prog_box, "u_vp");
+    r->ub_sun = glGetUniformLocation(r->prog_box, "u_sun");
+    r->ug_vp = glGetUniformLocation(r->prog_ground, "u_vp");
+    r->ug_z = glGetUniformLocation(r->prog_ground, "u_z");
+    r->ug_base = glGetUniformLocation(r->prog_ground, "u_base");
+    r->ug_light = glGetUniformLocation(r->prog_ground, "u_light");
+    r->ug_grid = glGetUniformLocation(r->prog_ground, "u_grid");
+    r->us_vp = glGetUniformLocation(r->prog_shadow, "u_vp");
+    r->us_sun = glGetUniformLocation(r->prog_shadow, "u_sun");
+    r->us_z = glGetUniformLocation(r->prog_shadow, "u_z");
+    r->us_alpha = glGetUniformLocation(r->prog_shadow, "u_alpha");
     r->uh_screen = glGetUniformLocation(r->prog_hud, "u_screen");
     r->uh_atlas = glGetUniformLocation(r->prog_hud, "u_atlas");
 
@@ -266,6 +395,17 @@ gfx_renderer *gfx_renderer_create(const hud_font *font, char *err, size_t errlen
         glVertexAttribDivisor((GLuint)(2 + i), 1);
     }
 
+    /* the ground: two triangles, counter-clockwise seen from above */
+    const float g = (float)GROUND_HALF;
+    const float quad[12] = {-g, -g, g, -g, g, g, -g, -g, g, g, -g, g};
+    glGenVertexArrays(1, &r->vao_ground);
+    glBindVertexArray(r->vao_ground);
+    glGenBuffers(1, &r->vbo_ground);
+    glBindBuffer(GL_ARRAY_BUFFER, r->vbo_ground);
+    glBufferData(GL_ARRAY_BUFFER, sizeof quad, quad, GL_STATIC_DRAW);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 2 * sizeof(float), (void *)0);
+
     glGenVertexArrays(1, &r->vao_hud);
     glBindVertexArray(r->vao_hud);
     glGenBuffers(1, &r->vbo_hud);
@@ -280,69 +420,53 @@ gfx_renderer *gfx_renderer_create(const hud_font *font, char *err, size_t errlen
     glVertexAttribPointer(2, 4, GL_FLOAT, GL_FALSE, sizeof(hud_vert), (void *)(4 * sizeof(float)));
     glBindVertexArray(0);
 
-    glGenTextures(1, &r->shadow_tex);
-    glBindTexture(GL_TEXTURE_2D, r->shadow_tex);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT24, SHADOW_SIZE, SHADOW_SIZE, 0,
-                 GL_DEPTH_COMPONENT, GL_FLOAT, NULL);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
-    glGenFramebuffers(1, &r->shadow_fbo);
-    glBindFramebuffer(GL_FRAMEBUFFER, r->shadow_fbo);
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, r->shadow_tex, 0);
-    glDrawBuffer(GL_NONE);
-    glReadBuffer(GL_NONE);
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-        snprintf(err, errlen, "shadow framebuffer incomplete");
-        glBindFramebuffer(GL_FRAMEBUFFER, 0);
-        gfx_renderer_destroy(r);
-        return NULL;
-    }
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
-
+    /* The atlas gets its storage now and its glyphs later (gfx_renderer_set_font), so that a
+     * warm-up draw compiles the HUD shader for the texture format it will really sample. */
     glGenTextures(1, &r->atlas);
     glBindTexture(GL_TEXTURE_2D, r->atlas);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    if (font && font->atlas)
-        glTexImage2D(GL_TEXTURE_2D, 0, GL_R8, HUD_ATLAS_W, HUD_ATLAS_H, 0, GL_RED, GL_UNSIGNED_BYTE,
-                     font->atlas);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_R8, HUD_ATLAS_W, HUD_ATLAS_H, 0, GL_RED, GL_UNSIGNED_BYTE,
+                 NULL);
+    /* glyphs are drawn at their baked size on whole pixels: nearest is exact, and cheaper */
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     glBindTexture(GL_TEXTURE_2D, 0);
     return r;
 }
 
+void gfx_renderer_set_font(gfx_renderer *r, const hud_font *font)
+{
+    if (!font || !font->atlas)
+        return;
+    glBindTexture(GL_TEXTURE_2D, r->atlas);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, HUD_ATLAS_W, HUD_ATLAS_H, GL_RED, GL_UNSIGNED_BYTE,
+                    font->atlas);
+    glBindTexture(GL_TEXTURE_2D, 0);
+}
+
 void gfx_renderer_destroy(gfx_renderer *r)
 {
     if (!r)
         return;
-    if (r->prog)
-        glDeleteProgram(r->prog);
-    if (r->prog_shadow)
-        glDeleteProgram(r->prog_shadow);
-    if (r->prog_hud)
-        glDeleteProgram(r->prog_hud);
-    if (r->vbo_cube)
-        glDeleteBuffers(1, &r->vbo_cube);
-    if (r->vbo_inst)
-        glDeleteBuffers(1, &r->vbo_inst);
-    if (r->vbo_hud)
-        glDeleteBuffers(1, &r->vbo_hud);
-    if (r->vao)
-        glDeleteVertexArrays(1, &r->vao);
-    if (r->vao_hud)
-        glDeleteVertexArrays(1, &r->vao_hud);
-    if (r->shadow_fbo)
-        glDeleteFramebuffers(1, &r->shadow_fbo);
-    if (r->shadow_tex)
-        glDeleteTextures(1, &r->shadow_tex);
+    GLuint progs[4] = {r->prog_box, r->prog_ground, r->prog_shadow, r->prog_hud};
+    for (int i = 0; i < 4; i++)
+        if (progs[i])
+            glDeleteProgram(progs[i]);
+    GLuint bufs[4] = {r->vbo_cube, r->vbo_inst, r->vbo_ground, r->vbo_hud};
+    for (int i = 0; i < 4; i++)
+        if (bufs[i])
+            glDeleteBuffers(1, &bufs[i]);
+    GLuint vaos[3] = {r->vao, r->vao_ground, r->vao_hud};
+    for (int i = 0; i < 3; i++)
+        if (vaos[i])
+            glDeleteVertexArrays(1, &vaos[i]);
     if (r->atlas)
         glDeleteTextures(1, &r->atlas);
+    ms_release(r);
     free(r);
 }
 
@@ -351,72 +475,148 @@ const char *gfx_renderer_info(const gfx_renderer *r)
     return r->info;
 }
 
-void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *cam, int fb_w,
-                       int fb_h, const hud_batch *b, int win_w, int win_h)
+int gfx_renderer_samples(const gfx_renderer *r)
 {
-    vec3 sun = gfx_v3norm(v3(0.35, 0.25, 0.90)); /* towards the sun */
-    vec3 lo = sc->bounds_lo, hi = sc->bounds_hi;
-    vec3 centre = gfx_v3scale(gfx_v3add(lo, hi), 0.5);
-    double rad = 0.5 * gfx_v3len(gfx_v3sub(hi, lo)) + 5;
-    gfx_mat4 lview = gfx_mat4_look(gfx_v3add(centre, gfx_v3scale(sun, rad * 2)),
-                                   gfx_v3scale(sun, -1), v3(0, 0, 1));
-    gfx_mat4 lproj = gfx_mat4_ortho(-rad, rad, -rad, rad, 0.1, rad * 4);
-    gfx_mat4 light = gfx_mat4_mul(&lproj, &lview);
+    return r->samples;
+}
 
-    glBindVertexArray(r->vao);
-    glBindBuffer(GL_ARRAY_BUFFER, r->vbo_inst);
-    glBufferSubData(GL_ARRAY_BUFFER, 0, (GLsizeiptr)((size_t)sc->n * sizeof(gfx_inst)), sc->inst);
+/* One frame of n instances (ground: 0 no plane and no shadows, 1 the ground with its grid,
+ * 2 the sea surface) and nv HUD vertices; gfx_renderer_draw and the warm-up share it so that both
+ * use the same state. */
+static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
+                       double shadow_z, const gfx_camera *cam, int fb_w, int fb_h,
+                       const hud_vert *hv, int nv, int win_w, int win_h)
+{
+    vec3 sun = gfx_sun_dir();
+    gfx_mat4 vp = gfx_camera_viewproj(cam, fb_h > 0 ? (double)fb_w / fb_h : 1.0);
 
-    /* 1. shadow map */
-    glBindFramebuffer(GL_FRAMEBUFFER, r->shadow_fbo);
-    glViewport(0, 0, SHADOW_SIZE, SHADOW_SIZE);
+    ms_ensure(r, fb_w, fb_h);
+    glBindFramebuffer(GL_FRAMEBUFFER, r->samples > 0 ? r->ms_fbo : 0);
+    glViewport(0, 0, fb_w, fb_h);
+    glClearColor(0.62f, 0.75f, 0.90f, 1.0f);
+    glClearStencil(0);
+    glDepthMask(GL_TRUE);
+    glStencilMask(0xFF);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
-    glClear(GL_DEPTH_BUFFER_BIT);
-    glEnable(GL_POLYGON_OFFSET_FILL);
-    glPolygonOffset(1.5f, 2.0f);
-    glUseProgram(r->prog_shadow);
-    glUniformMatrix4fv(r->us_light, 1, GL_FALSE, light.m);
-    glDrawArraysInstanced(GL_TRIANGLES, 0, 36, sc->n);
-    glDisable(GL_POLYGON_OFFSET_FILL);
 
-    /* 2. scene */
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
-    glViewport(0, 0, fb_w, fb_h);
-    glEnable(GL_MULTISAMPLE);
-    glClearColor(0.62f, 0.75f, 0.90f, 1.0f);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-    glEnable(GL_CULL_FACE);
-    glCullFace(GL_BACK);
-    glUseProgram(r->prog);
-    gfx_mat4 vp = gfx_camera_viewproj(cam, fb_h > 0 ? (double)fb_w / fb_h : 1.0);
-    glUniformMatrix4fv(r->u_vp, 1, GL_FALSE, vp.m);
-    glUniformMatrix4fv(r->u_light, 1, GL_FALSE, light.m);
-    glUniform3f(r->u_sun, (float)sun.x, (float)sun.y, (float)sun.z);
-    glUniform3f(r->u_eye, (float)cam->eye.x, (float)cam->eye.y, (float)cam->eye.z);
-    glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_2D, r->shadow_tex);
-    glUniform1i(r->u_shadow, 0);
-    glDrawArraysInstanced(GL_TRIANGLES, 0, 36, sc->n);
+    /* 1. boxes, first: the ground's pixels behind them then fail the early depth test,
+     * which is cheaper than shading them (the ground's shader is the dearest of the frame) */
+    glBindVertexArray(r->vao);
+    if (n > 0) {
+        glBindBuffer(GL_ARRAY_BUFFER, r->vbo_inst);
+        glBufferSubData(GL_ARRAY_BUFFER, 0, (GLsizeiptr)((size_t)n * sizeof(gfx_inst)), inst);
+        glEnable(GL_CULL_FACE);
+        glCullFace(GL_BACK);
+        glUseProgram(r->prog_box);
+        glUniformMatrix4fv(r->ub_vp, 1, GL_FALSE, vp.m);
+        glUniform3f(r->ub_sun, (float)sun.x, (float)sun.y, (float)sun.z);
+        glDrawArraysInstanced(GL_TRIANGLES, 0, 36, n);
+    }
+
+    /* 2. the ground, depth-tested but not writing depth: the depth buffer keeps only the
+     * boxes, which is what the shadows test against. Up-facing, so its light is one number
+     * (the box shader's formula with n = z), folded into its two colours here. */
+    if (ground) {
+        glEnable(GL_CULL_FACE);
+        glCullFace(GL_BACK);
+        glDepthMask(GL_FALSE);
+        glUseProgram(r->prog_ground);
+        glUniformMatrix4fv(r->ug_vp, 1, GL_FALSE, vp.m);
+        float light = (float)(0.38 + 0.17 + 0.55 * sun.z);
+        glUniform1f(r->ug_z, (float)ground_z);
+        if (ground == 2) { /* plain water */
+            glUniform3f(r->ug_base, 0.14f * light, 0.30f * light, 0.42f * light);
+            glUniform1f(r->ug_grid, -1.0f);
+        } else {
+            glUniform3f(r->ug_base, 0.42f * light, 0.45f * light, 0.38f * light);
+            glUniform1f(r->ug_grid, 2.5f);
+        }
+        glUniform3f(r->ug_light, 0.92f * light, 0.92f * light, 0.88f * light);
+        glBindVertexArray(r->vao_ground);
+        glDrawArrays(GL_TRIANGLES, 0, 6);
+        glDepthMask(GL_TRUE);
+        glBindVertexArray(r->vao);
+    }
+
+    /* 3. shadows on the plane. The depth buffer holds only the boxes, so a shadow fragment
+     * passes wherever no box stands in front of that spot of the ground; no depth writes.
+     * The stencil starts at 0 and the first shadow fragment of a pixel raises it, so where
+     * shadows of different boxes overlap the ground darkens once. */
+    if (ground && n > 0) {
+        glDisable(GL_CULL_FACE);
+        glEnable(GL_BLEND);
+        glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+        glDepthMask(GL_FALSE);
+        glEnable(GL_STENCIL_TEST);
+        glStencilFunc(GL_EQUAL, 0, 0xFF);
+        glStencilOp(GL_KEEP, GL_KEEP, GL_INCR);
+        glUseProgram(r->prog_shadow);
+        glUniformMatrix4fv(r->us_vp, 1, GL_FALSE, vp.m);
+        glUniform3f(r->us_sun, (float)sun.x, (float)sun.y, (float)sun.z);
+        glUniform1f(r->us_z, (float)shadow_z);
+        glUniform1f(r->us_alpha, SHADOW_ALPHA);
+        glDrawArraysInstanced(GL_TRIANGLES, 0, 36, n);
+        glDisable(GL_STENCIL_TEST);
+        glDepthMask(GL_TRUE);
+        glDisable(GL_BLEND);
+    }
     glDisable(GL_CULL_FACE);
 
-    /* 3. HUD */
-    if (b && b->n > 0) {
+    if (r->samples > 0) { /* resolve into the window */
+        glBindFramebuffer(GL_READ_FRAMEBUFFER, r->ms_fbo);
+        glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+        glBlitFramebuffer(0, 0, fb_w, fb_h, 0, 0, fb_w, fb_h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+        glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    }
+
+    /* 4. HUD */
+    if (hv && nv > 0) {
         glDisable(GL_DEPTH_TEST);
         glEnable(GL_BLEND);
         glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
         glUseProgram(r->prog_hud);
         glUniform2f(r->uh_screen, (float)win_w, (float)win_h);
+        glActiveTexture(GL_TEXTURE0);
         glBindTexture(GL_TEXTURE_2D, r->atlas);
         glUniform1i(r->uh_atlas, 0);
         glBindVertexArray(r->vao_hud);
         glBindBuffer(GL_ARRAY_BUFFER, r->vbo_hud);
-        glBufferSubData(GL_ARRAY_BUFFER, 0, (GLsizeiptr)((size_t)b->n * sizeof(hud_vert)), b->v);
-        glDrawArrays(GL_TRIANGLES, 0, b->n);
+        glBufferSubData(GL_ARRAY_BUFFER, 0, (GLsizeiptr)((size_t)nv * sizeof(hud_vert)), hv);
+        glDrawArrays(GL_TRIANGLES, 0, nv);
         glDisable(GL_BLEND);
         glEnable(GL_DEPTH_TEST);
     }
     glBindVertexArray(0);
+}
+
+void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *cam, int fb_w,
+                       int fb_h, const hud_batch *b, int win_w, int win_h)
+{
+    draw_frame(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
+               cam, fb_w, fb_h, b ? b->v : NULL, b ? b->n : 0, win_w, win_h);
+}
+
+void gfx_renderer_warm_up(gfx_renderer *r, int fb_w, int fb_h)
+{
+    /* A box behind the camera and a HUD quad: every program is drawn once with the state of
+     * a real frame (llvmpipe compiles its shader variants at the first draw that needs
+     * them), nothing of it is visible, and the result is cleared by the next frame. */
+    gfx_camera cam = {.eye = v3(0, 0, 10),
+                      .fwd = v3(1, 0, 0),
+                      .up = v3(0, 0, 1),
+                      .fovy_rad = 1.0,
+                      .znear = 0.2,
+                      .zfar = 3000};
+    gfx_inst in;
+    gfx_mat4 m = gfx_mat4_box(NULL, v3(-50, 0, 10), v3(1, 1, 1));
+    memcpy(in.model, m.m, sizeof in.model);
+    in.color[0] = in.color[1] = in.color[2] = in.color[3] = 1.0f;
+    hud_vert hv[6];
+    memset(hv, 0, sizeof hv);
+    draw_frame(r, &in, 1, 1, 0.0, 0.0, &cam, fb_w, fb_h, hv, 6, fb_w, fb_h);
+    glFinish();
 }
 
 void gfx_renderer_read(gfx_renderer *r, int w, int h, uint8_t *rgb)

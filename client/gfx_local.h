@@ -7,7 +7,7 @@
  *   gfx_camera.c  the camera list of a scenario (cab, vantage points, free, follow) (pure)
  *   gfx_scene.c   the box instances of a frame: site, cranes, ropes, bodies, figures (pure)
  *   gfx_png.c     a dependency-free PNG writer (stored deflate) and its reader (pure)
- *   gfx_gl.c      everything OpenGL: shaders, shadow map, instanced boxes, the 2D layer
+ *   gfx_gl.c      everything OpenGL: shaders, instanced boxes, ground, planar shadows, 2D
  *   hud_font.c    stb_truetype: the font atlas (pure, CPU)
  *   hud_draw.c    the 2D batch and the HUD panels (LMI, events, signal, roster, help)
  *   input_map.c   key maps per crane family and role, the gamepad mapping file
@@ -110,10 +110,20 @@ int gfx_scene_first_load(const scenario *s);
  */
 typedef struct {
     float model[16];
-    float color[4]; /* a = 1 opaque box; a = 2 the ground (grid shading) */
+    float color[4]; /* rgb; a = 1 (opaque) */
 } gfx_inst;
 
 #define GFX_MAX_INST (SIM_MAX_OBSTACLES + 1024)
+
+/* Scenarios with a moving deck are at sea: the scenario format has no sea level, so the
+ * sea surface is drawn at z = 0 (its ground_z is the sea bed) and a vessel deck of
+ * GFX_DECK_HALF_X x GFX_DECK_HALF_Y (half sizes) and GFX_DECK_DEPTH under the deck-mounted
+ * crane(s), moving with the deck. Drawn only: the vessel is not an obstacle. */
+#define GFX_SEA_Z 0.0
+#define GFX_DECK_HALF_X 6.0
+#define GFX_DECK_HALF_Y 5.0
+#define GFX_DECK_DEPTH 4.0
+#define GFX_COLOR_DECK 0.36f, 0.39f, 0.44f
 
 /* Colours the render tests look for. */
 #define GFX_COLOR_LOAD 0.95f, 0.38f, 0.04f
@@ -126,19 +136,28 @@ typedef struct {
 typedef struct {
     int n;
     gfx_inst inst[GFX_MAX_INST];
-    int n_static;              /* ground, obstacles and targets come first and never change */
-    vec3 bounds_lo, bounds_hi; /* the site's extent (for the shadow map) */
-    int signal;                /* signal the figures show (-1 none) */
+    int n_static;    /* obstacles and targets come first and never change */
+    int ground;      /* 1: draw the ground plane (with the grid) and the shadows */
+    int sea;         /* 1: the plane is the sea surface (plain water, no grid) */
+    double ground_z; /* height of that plane (the sea: GFX_SEA_Z) */
+    double shadow_z; /* height of the plane the shadows fall on (the same plane) */
+    int signal;      /* signal the figures show (-1 none) */
     int signal_slowly;
     int hide_vantage; /* no figure at this vantage (the camera stands there) */
 } gfx_scene;
 
-/* Builds the static part (ground, obstacles, targets) and the bounds. */
+/* Builds the static part (ground plane, obstacles, targets). */
 void gfx_scene_build(gfx_scene *sc, const scenario *s);
 /* Rebuilds the dynamic part for view v at time t: cranes from their part boxes in the DH
  * frames of the interpolated axes, ropes and slings, hook blocks, loads, the landing mark,
  * and the signal persons' figures at the signal vantage points. No allocation. */
 void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, double t);
+/* Unit vector towards the sun: the light of the boxes and the direction the shadows fall
+ * along (away from it). */
+vec3 gfx_sun_dir(void);
+/* Where the sun's shadow of point p falls on the plane z = plane_z (p itself when it is
+ * below the plane): the point the renderer's planar shadow maps p to. */
+vec3 gfx_shadow_point(vec3 p, double plane_z);
 /* Height of the highest surface (ground or obstacle top) under (x, y) not above below_z. */
 double gfx_scene_surface_z(const scenario *s, double x, double y, double below_z);
 
@@ -225,8 +244,9 @@ typedef struct {
     double signal_t;
     /* connection */
     uint32_t rtt_ms;
-    double loss_pct;  /* snapshots the core dropped, % */
-    double snap_rate; /* snapshots per second, last second */
+    double packet_loss_pct; /* ENet's estimate of the link's loss */
+    double loss_pct;        /* snapshots the core dropped, % */
+    double snap_rate;       /* snapshots per second, last second */
     double delay_ms;
     int n_roster;
     char roster[HUD_MAX_ROSTER][PROTO_NAME_LEN + 2 * SIM_ID_LEN + 4];
@@ -252,14 +272,24 @@ void hud_draw(hud_batch *b, const hud_info *hi);
  */
 typedef struct gfx_renderer gfx_renderer;
 
-/* Needs a current GL 3.3 core context. Returns NULL (err filled) on failure. The font's
- * atlas is uploaded once. */
-gfx_renderer *gfx_renderer_create(const hud_font *font, char *err, size_t errlen);
+/* Needs a current GL 3.3 core context. samples: multisampling of the scene (0 off, N
+ * samples, negative: automatic, 4 on a hardware renderer and none on a software one such as
+ * llvmpipe, where it costs more than the rest of the frame). Compiles every shader. Returns
+ * NULL (err filled) on failure. */
+gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen);
 void gfx_renderer_destroy(gfx_renderer *r);
+/* Uploads the font's atlas (once, after hud_font_load; before it text draws as nothing). */
+void gfx_renderer_set_font(gfx_renderer *r, const hud_font *font);
+/* Draws every program once, invisibly, with the state of a real frame into the current
+ * framebuffer (fb_w x fb_h) and waits for it: software renderers compile their shaders at
+ * the first draw that uses them, and this moves that cost out of the first real frame. */
+void gfx_renderer_warm_up(gfx_renderer *r, int fb_w, int fb_h);
 /* Draws the scene from the camera into the default framebuffer (fb_w x fb_h pixels), then
  * the 2D batch on top (b may be NULL). */
 void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *cam, int fb_w,
                        int fb_h, const hud_batch *b, int win_w, int win_h);
+/* The multisampling in use (0: none). */
+int gfx_renderer_samples(const gfx_renderer *r);
 /* Reads the back buffer as RGB, bottom row first, into rgb (w*h*3 bytes). */
 void gfx_renderer_read(gfx_renderer *r, int w, int h, uint8_t *rgb);
 /* GL_RENDERER / GL_VERSION strings for messages. */
@@ -322,12 +352,19 @@ typedef struct win_window win_window;
 typedef struct {
     int width, height; /* window size; 0: 1280 x 720 */
     int fullscreen;
-    int samples; /* MSAA samples; 0: 4, negative: none */
     int vsync;
     const char *title;
 } win_config;
 
-/* Creates the window with a current GL 3.3 core context. NULL (err filled) on failure. */
+/* Connects to the display (glfwInit). 0, or -1 (err filled: no display). Cheap to call again;
+ * win_create calls it too. Lets the caller find out about a missing display before it
+ * starts anything else. */
+int win_init(char *err, size_t errlen);
+/* Undoes win_init when no window was created (win_destroy does it otherwise). */
+void win_terminate(void);
+/* Creates the window with a current GL 3.3 core context, with a depth and a stencil buffer
+ * and without multisampling (the renderer multisamples into its own framebuffer). NULL (err
+ * filled) on failure. */
 win_window *win_create(const win_config *cfg, char *err, size_t errlen);
 void win_destroy(win_window *w);
 /* Polls events into *in (presses and deltas since the last poll). */
@@ -336,7 +373,6 @@ int win_should_close(const win_window *w);
 void win_request_close(win_window *w);
 void win_swap(win_window *w);
 void win_size(const win_window *w, int *win_w, int *win_h, int *fb_w, int *fb_h);
-int win_samples(const win_window *w);
 /* Captures the mouse (free look) or releases it. */
 void win_capture_mouse(win_window *w, int on);
 

@@ -1,11 +1,11 @@
 /*
- * gfx_scene.c: turns a scenario and an interpolated view into box instances. Everything is
- * a box drawn from one unit-cube mesh: the ground (a = 2: the shader draws the grid),
- * obstacles (structures and supports in different colours), target pads, every crane part
- * in its DH frame, ropes and sling legs as thin boxes between their ends, hook blocks,
- * loads with their orientation, the plumb line and cross under each load, and a stick
- * figure at each signal vantage point showing the current hand signal. Pure, no GL, and no
- * allocation: the instance array is fixed.
+ * gfx_scene.c: turns a scenario and an interpolated view into box instances. Everything but
+ * the ground plane (which the renderer draws with its grid) is a box drawn from one
+ * unit-cube mesh: obstacles (structures and supports in different colours), target pads,
+ * every crane part in its DH frame, ropes and sling legs as thin boxes between their ends,
+ * hook blocks, loads with their orientation, the plumb line and cross under each load, and
+ * a stick figure at each signal vantage point showing the current hand signal. Pure, no GL,
+ * and no allocation: the instance array is fixed.
  */
 #include "gfx_local.h"
 
@@ -55,32 +55,18 @@ static void segment(gfx_scene *sc, vec3 a, vec3 b, double thick, float r, float 
         bl, 1.0f);
 }
 
-static void grow(gfx_scene *sc, vec3 p, double margin)
-{
-    if (p.x - margin < sc->bounds_lo.x)
-        sc->bounds_lo.x = p.x - margin;
-    if (p.y - margin < sc->bounds_lo.y)
-        sc->bounds_lo.y = p.y - margin;
-    if (p.z < sc->bounds_lo.z)
-        sc->bounds_lo.z = p.z;
-    if (p.x + margin > sc->bounds_hi.x)
-        sc->bounds_hi.x = p.x + margin;
-    if (p.y + margin > sc->bounds_hi.y)
-        sc->bounds_hi.y = p.y + margin;
-    if (p.z + margin > sc->bounds_hi.z)
-        sc->bounds_hi.z = p.z + margin;
-}
-
 void gfx_scene_build(gfx_scene *sc, const scenario *s)
 {
     sc->n = 0;
     sc->signal = -1;
     sc->signal_slowly = 0;
     sc->hide_vantage = -1;
-    sc->bounds_lo = v3(1e9, 1e9, s->ground_z);
-    sc->bounds_hi = v3(-1e9, -1e9, s->ground_z + 10);
-    /* the ground: 4 km square, its top at ground_z; a = 2 selects the grid shading */
-    box(sc, NULL, v3(0, 0, s->ground_z - 0.05), v3(2000, 2000, 0.05), 0.42f, 0.45f, 0.38f, 2.0f);
+    /* the ground is a plane the renderer draws with its grid; shadows fall on it. At sea
+     * (a moving deck, the ground the sea bed below the surface) the plane is the water. */
+    sc->ground = 1;
+    sc->sea = s->deck.enabled && s->ground_z < GFX_SEA_Z;
+    sc->ground_z = sc->sea ? GFX_SEA_Z : s->ground_z;
+    sc->shadow_z = sc->ground_z;
     for (int i = 0; i < s->n_obstacles; i++) {
         const obstacle_def *o = &s->obstacles[i];
         double r9[9];
@@ -89,8 +75,6 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
             box(sc, r9, o->center, o->half, GFX_COLOR_STRUCTURE_OBST, 1.0f);
         else
             box(sc, r9, o->center, o->half, GFX_COLOR_SUPPORT_OBST, 1.0f);
-        grow(sc, o->center, fmax(o->half.x, o->half.y) + 2);
-        grow(sc, gfx_v3add(o->center, o->half), 0);
     }
     for (int i = 0; i < s->n_targets; i++) {
         const target_def *tg = &s->targets[i];
@@ -102,17 +86,20 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
         vec3 c = tg->position;
         c.z = c.z - h.z + 0.012;
         box(sc, r9, c, v3(h.x + 0.15, h.y + 0.15, 0.012), GFX_COLOR_TARGET, 1.0f);
-        grow(sc, c, fmax(h.x, h.y) + 3);
-    }
-    for (int i = 0; i < s->n_cranes; i++)
-        grow(sc, s->cranes[i].position, 60);
-    for (int i = 0; i < s->n_bodies; i++)
-        grow(sc, s->bodies[i].position, 10);
-    if (sc->bounds_lo.x > sc->bounds_hi.x) {
-        sc->bounds_lo = v3(-50, -50, s->ground_z);
-        sc->bounds_hi = v3(50, 50, s->ground_z + 50);
     }
     sc->n_static = sc->n;
+}
+
+vec3 gfx_sun_dir(void)
+{
+    return gfx_v3norm(v3(0.35, 0.25, 0.90));
+}
+
+vec3 gfx_shadow_point(vec3 p, double plane_z)
+{
+    vec3 sun = gfx_sun_dir();
+    double h = p.z > plane_z ? p.z - plane_z : 0;
+    return v3(p.x - sun.x * h / sun.z, p.y - sun.y * h / sun.z, plane_z);
 }
 
 double gfx_scene_surface_z(const scenario *s, double x, double y, double below_z)
@@ -282,9 +269,52 @@ static void figure(gfx_scene *sc, const vantage_def *vp, int sig, int slowly)
 #undef DIR
 }
 
+/* The vessel deck at time t: a box under the deck-mounted cranes, its top at their base,
+ * moving as the deck does. The deck's pose is the first deck-mounted crane's base frame
+ * (deck motion x placement, common/kinematics.c) with the placement taken off again, so
+ * the drawing follows the simulation's deck exactly. */
+static void deck(gfx_scene *sc, const scenario *s, const proto_view *v, double t)
+{
+    int first = -1, n = 0;
+    vec3 mid = v3(0, 0, 0);
+    for (int i = 0; i < s->n_cranes && i < v->n_cranes; i++)
+        if (s->cranes[i].on_deck) {
+            if (first < 0)
+                first = i;
+            mid = gfx_v3add(mid, s->cranes[i].position);
+            n++;
+        }
+    if (first < 0)
+        return;
+    mid = gfx_v3scale(mid, 1.0 / n);
+    const crane_def *c = &s->cranes[first];
+    /* base = D * P with P = (RotZ(yaw), position + RotZ(yaw) base_offset): D = base * P^-1 */
+    xform base = sim_crane_frame_at(s, first, v->q[first], t, -1);
+    double cy = cos(c->yaw), sy = sin(c->yaw);
+    double pr[9] = {cy, -sy, 0, sy, cy, 0, 0, 0, 1};
+    vec3 pp = v3(c->position.x + cy * c->base_offset.x - sy * c->base_offset.y,
+                 c->position.y + sy * c->base_offset.x + cy * c->base_offset.y,
+                 c->position.z + c->base_offset.z);
+    double dr[9]; /* base.r * pr^T */
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++)
+            dr[r * 3 + k] = base.r[r * 3 + 0] * pr[k * 3 + 0] + base.r[r * 3 + 1] * pr[k * 3 + 1] +
+                            base.r[r * 3 + 2] * pr[k * 3 + 2];
+    xform d;
+    memcpy(d.r, dr, sizeof d.r);
+    d.p = v3(0, 0, 0);
+    vec3 rp = gfx_xapply(&d, pp);
+    d.p = gfx_v3sub(base.p, rp);
+    vec3 centre = v3(mid.x, mid.y, c->position.z - GFX_DECK_DEPTH * 0.5);
+    box(sc, d.r, gfx_xapply(&d, centre), v3(GFX_DECK_HALF_X, GFX_DECK_HALF_Y, GFX_DECK_DEPTH * 0.5),
+        GFX_COLOR_DECK, 1);
+}
+
 void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, double t)
 {
     sc->n = sc->n_static;
+    if (sc->sea)
+        deck(sc, s, v, t);
     for (int ci = 0; ci < s->n_cranes && ci < v->n_cranes; ci++) {
         const crane_def *c = &s->cranes[ci];
         xform fr[SIM_MAX_AXES + 1];

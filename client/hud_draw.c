@@ -1,7 +1,7 @@
 /*
  * hud_draw.c: the 2D layer. A batch of textured, coloured triangles in window pixels (y
- * down) that gfx_gl.c draws in one call over the scene: solid rectangles use the atlas's
- * white corner, text the baked glyphs. On top of it, the HUD panels: the load moment
+ * down) that gfx_gl.c draws in one call over the scene: solid rectangles carry u < 0 (no
+ * texture), text the baked glyphs. On top of it, the HUD panels: the load moment
  * indicator (radius, boom angle or trolley position, hook height, load, rated capacity,
  * capacity bar green/yellow/red with CUT-OUT, wind), the hand-signal banner, event
  * messages, connection quality and roster, the help overlay. Fixed arrays, no allocation.
@@ -45,8 +45,9 @@ static void quad(hud_batch *b, float x0, float y0, float x1, float y1, float u0,
 
 void hud_rect(hud_batch *b, float x, float y, float w, float h, const float c[4])
 {
-    float t = 1.5f / HUD_ATLAS_W, s = 1.5f / HUD_ATLAS_H;
-    quad(b, x, y, x + w, y + h, t, s, t, s, c);
+    /* u < 0: solid, the renderer skips the atlas (the atlas's white corner would give the
+     * same colour at the price of a texture fetch per pixel) */
+    quad(b, x, y, x + w, y + h, -1, -1, -1, -1, c);
 }
 
 float hud_text_width(const hud_font *f, int size, const char *s)
@@ -286,8 +287,8 @@ static void draw_status(hud_batch *b, const hud_info *hi)
     float ph = 52 + 18.0f * (float)hi->n_roster + (hi->status[0] ? 18 : 0);
     float x = (float)hi->w - 342, y = (float)hi->h - 28 - ph;
     hud_rect(b, x, y, 330, ph, PANEL);
-    snprintf(v, sizeof v, "RTT %u ms  %.0f snap/s  drop %.1f %%  delay %.0f ms", hi->rtt_ms,
-             hi->snap_rate, hi->loss_pct, hi->delay_ms);
+    snprintf(v, sizeof v, "RTT %u ms  loss %.1f %%  %.0f snap/s  drop %.1f %%  delay %.0f ms",
+             hi->rtt_ms, hi->packet_loss_pct, hi->snap_rate, hi->loss_pct, hi->delay_ms);
     hud_text(b, 0, x + 10, y + 20, WHITE, v);
     snprintf(v, sizeof v, "%s  cam %s  %s  %.0f fps", proto_role_name((proto_role)hi->role),
              hi->camera ? hi->camera : "-", hi->imperial ? "ft/lb" : "m/t", hi->fps);

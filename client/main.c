@@ -24,7 +24,8 @@ static const char usage_text[] =
     "  --name NAME          display name (default \"headless\")\n"
     "  --script FILE        input script (docs/script-format.md), in server time from the join:\n"
     "                       an operator sends its levers, a signal person its hand signals\n"
-    "  --duration S         stop after S seconds from the join (default: no limit)\n"
+    "  --duration S         stop after S seconds from the join (default: no limit; also\n"
+    "                       in a window)\n"
     "  --events FILE|-      write every session event as a JSON line\n"
     "  --csv FILE|-         write the interpolated state as CSV (crane-sim columns + mono_s)\n"
     "  --rate HZ            CSV rows per second (default 10)\n"
@@ -36,7 +37,8 @@ static const char usage_text[] =
     "                       free, follow (default: the role's)\n"
     "  --fullscreen         fullscreen on the primary monitor\n"
     "  --size WxH           window size (default 1280x720)\n"
-    "  --msaa N             multisample anti-aliasing samples, 0 off (default 4)\n"
+    "  --msaa N             multisample anti-aliasing samples, 0 off (default 4 on a\n"
+    "                       hardware renderer, off on a software one such as llvmpipe)\n"
     "  --screenshot FILE.png write a PNG (and FILE.png.json) after --after seconds, then exit\n"
     "  --after S            seconds of session before the screenshot (default 3)\n"
     "  --gamepad FILE       gamepad mapping (default data/input/gamepad.json if present)\n"
@@ -174,7 +176,8 @@ static int parse_args(int argc, char **argv, app_options *o)
             o->fullscreen = 1;
         } else if (is_option(arg, "--msaa")) {
             double n = 0;
-            if (!(v = option_value(argc, argv, &i, "--msaa")) || parse_seconds("--msaa", v, 0, 16, &n))
+            if (!(v = option_value(argc, argv, &i, "--msaa")) ||
+                parse_seconds("--msaa", v, 0, 16, &n))
                 return -1;
             o->msaa = n == 0 ? -1 : (int)n;
         } else if (is_option(arg, "--camera")) {
@@ -195,7 +198,8 @@ static int parse_args(int argc, char **argv, app_options *o)
                 return -1;
             int w = 0, h = 0;
             char tail = 0;
-            if (sscanf(v, "%dx%d%c", &w, &h, &tail) != 2 || w < 64 || h < 64 || w > 8192 || h > 8192) {
+            if (sscanf(v, "%dx%d%c", &w, &h, &tail) != 2 || w < 64 || h < 64 || w > 8192 ||
+                h > 8192) {
                 fprintf(stderr, "crane-client: --size '%s': expected WxH, e.g. 1280x720\n", v);
                 return -1;
             }

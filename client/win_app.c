@@ -7,16 +7,25 @@
  * draws. With --screenshot it writes a PNG (and FILE.json with the render time and camera)
  * after --after seconds of session and exits. Everything the loop touches is allocated
  * before the first frame.
+ *
+ * Start-up is short because its slow steps overlap: the connection starts as soon as the
+ * display answers, and a helper thread keeps servicing it (handshake, welcome, first
+ * snapshots) and bakes the font while the main thread creates the window and the GL context
+ * and compiles the shaders. The thread is joined before the first frame, so the client core
+ * is only ever used by one thread at a time.
  */
 #define _POSIX_C_SOURCE 200809L
 #include "app.h"
 #include "gfx_local.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <time.h>
 
 #define DEG (3.14159265358979323846 / 180.0)
@@ -50,6 +59,9 @@ typedef struct {
     float frame_ms[FRAME_SAMPLES];
     int n_frames;
     double t_start, t_first_frame, t_joined;
+    /* start-up steps, CLOCK_MONOTONIC (0: not reached) */
+    double t_display, t_window, t_renderer, t_warm, t_font, t_welcome, t_snapshot;
+    double cpu_first_frame; /* process CPU seconds (every thread) at the first frame */
     uint32_t first_tick;
     double rate_t0, snap_rate;
     uint64_t rate_n0;
@@ -412,6 +424,7 @@ static void fill_hud(app *a, int ww, int wh, double fps)
     h->paused = a->view.paused;
     h->camera = a->cams.cam[a->cams.current].name;
     h->rtt_ms = st->rtt_ms;
+    h->packet_loss_pct = st->packet_loss_pct;
     h->delay_ms = cl_interp_delay(cl_client_interp(a->cl)) * 1000.0;
     /* Snapshot rate over the last second. The server may thin snapshots out while nothing
      * moves (keep-alives), so a count cannot tell loss from idleness; the loss figure is the
@@ -515,17 +528,34 @@ static int cmp_float(const void *x, const void *y)
     return (a > b) - (a < b);
 }
 
+/* CPU seconds used by the whole process so far: the frame loop and llvmpipe's threads. */
+static double cpu_now(void)
+{
+    struct rusage ru;
+    if (getrusage(RUSAGE_SELF, &ru) != 0)
+        return 0;
+    return (double)ru.ru_utime.tv_sec + (double)ru.ru_utime.tv_usec * 1e-6 +
+           (double)ru.ru_stime.tv_sec + (double)ru.ru_stime.tv_usec * 1e-6;
+}
+
 static void print_stats(app *a)
 {
     if (a->o->quiet || a->n_frames == 0)
         return;
     int n = a->n_frames < FRAME_SAMPLES ? a->n_frames : FRAME_SAMPLES;
     qsort(a->frame_ms, (size_t)n, sizeof(float), cmp_float);
+#define SINCE(t) ((t) > 0 ? ((t)-a->t_start) * 1000.0 : -1.0)
     fprintf(stderr,
             "crane-client: frames=%d frame_ms_p50=%.2f frame_ms_p95=%.2f "
-            "connect_to_first_frame_ms=%.0f\n",
-            a->n_frames, a->frame_ms[n / 2], a->frame_ms[(n * 95) / 100],
-            (a->t_first_frame - a->t_start) * 1000.0);
+            "connect_to_first_frame_ms=%.0f msaa=%d startup_ms display=%.0f window=%.0f "
+            "renderer=%.0f warm_up=%.0f font=%.0f welcome=%.0f first_snapshot=%.0f "
+            "first_frame=%.0f first_frame_mono_s=%.6f frame_cpu_ms=%.2f\n",
+            a->n_frames, a->frame_ms[n / 2], a->frame_ms[(n * 95) / 100], SINCE(a->t_first_frame),
+            a->ren ? gfx_renderer_samples(a->ren) : 0, SINCE(a->t_display), SINCE(a->t_window),
+            SINCE(a->t_renderer), SINCE(a->t_warm), SINCE(a->t_font), SINCE(a->t_welcome),
+            SINCE(a->t_snapshot), SINCE(a->t_first_frame), a->t_first_frame,
+            a->n_frames > 1 ? (cpu_now() - a->cpu_first_frame) * 1000.0 / (a->n_frames - 1) : 0.0);
+#undef SINCE
 }
 
 static int end_status(cl_client *cl)
@@ -547,6 +577,46 @@ static int end_status(cl_client *cl)
     }
 }
 
+static int connection_ended(cl_client *cl)
+{
+    cl_state st = cl_client_state(cl);
+    return st == CL_STATE_REJECTED || st == CL_STATE_TIMED_OUT || st == CL_STATE_CLOSED;
+}
+
+/* What the helper thread does while the main thread sets up the window: bake the font,
+ * then service the connection until told to stop (or the connection ends). */
+typedef struct {
+    app *a;
+    atomic_int stop;
+    int font_rc;
+    char font_err[256];
+} setup_job;
+
+/* Notes when the welcome and the first snapshot arrived (start-up figures). */
+static void note_progress(app *a)
+{
+    double now = mono_now();
+    if (!a->t_welcome && cl_client_state(a->cl) == CL_STATE_JOINED)
+        a->t_welcome = now;
+    if (!a->t_snapshot && cl_client_stats(a->cl)->snapshots > 0)
+        a->t_snapshot = now;
+}
+
+static void *setup_thread(void *p)
+{
+    setup_job *job = p;
+    app *a = job->a;
+    job->font_rc = hud_font_load(&a->font, NULL, job->font_err, sizeof job->font_err);
+    a->t_font = mono_now();
+    while (!atomic_load(&job->stop)) {
+        cl_client_service(a->cl, 1);
+        note_progress(a);
+        if (connection_ended(a->cl))
+            break; /* rejected, timed out or closed: the main loop reports it */
+    }
+    return NULL;
+}
+
 int windowed_run(const app_options *o)
 {
     static app A;
@@ -557,20 +627,65 @@ int windowed_run(const app_options *o)
     a->exit_status = APP_EXIT_OK;
     char err[512];
     int ww = o->width > 0 ? o->width : 1280, wh = o->height > 0 ? o->height : 720;
+    /* No display: fail before anyone in the session sees us join. */
+    if (win_init(err, sizeof err) != 0) {
+        fprintf(stderr, "crane-client: %s\n", err);
+        return APP_EXIT_RUNTIME;
+    }
+    a->t_display = mono_now();
+    if (cl_client_create(&(cl_config){.host = o->host,
+                                      .port = o->port,
+                                      .code = o->code,
+                                      .name = o->name ? o->name : default_name(),
+                                      .interp_delay_s = o->delay_s},
+                         &a->cl, err, sizeof err) != 0) {
+        fprintf(stderr, "crane-client: %s\n", err);
+        win_terminate();
+        return APP_EXIT_TIMEOUT;
+    }
+    static setup_job job;
+    memset(&job, 0, sizeof job);
+    job.a = a;
+    atomic_init(&job.stop, 0);
+    pthread_t helper;
+    int helper_running = pthread_create(&helper, NULL, setup_thread, &job) == 0;
+    if (!helper_running) { /* no thread: bake the font here; the connection waits */
+        job.font_rc = hud_font_load(&a->font, NULL, job.font_err, sizeof job.font_err);
+        a->t_font = mono_now();
+    }
+
     a->win = win_create(&(win_config){.width = ww,
                                       .height = wh,
                                       .fullscreen = o->fullscreen,
                                       .vsync = o->screenshot_path ? 0 : 1,
-                                      .title = "crane-client",
-                                      .samples = o->msaa},
+                                      .title = "crane-client"},
                         err, sizeof err);
+    a->t_window = mono_now();
+    if (a->win) {
+        /* --msaa: not given (0) automatic, 0 (-1 here) off, N samples */
+        a->ren = gfx_renderer_create(o->msaa == 0  ? -1
+                                     : o->msaa < 0 ? 0
+                                                   : o->msaa,
+                                     err, sizeof err);
+        a->t_renderer = mono_now();
+    }
+    if (a->ren) {
+        int fw, fh, w2, h2;
+        win_size(a->win, &w2, &h2, &fw, &fh);
+        gfx_renderer_warm_up(a->ren, fw, fh);
+        a->t_warm = mono_now();
+    }
+    if (helper_running) {
+        atomic_store(&job.stop, 1);
+        pthread_join(helper, NULL);
+    }
+    if (job.font_rc != 0)
+        fprintf(stderr, "crane-client: %s; the HUD has no text\n", job.font_err);
     if (!a->win) {
         fprintf(stderr, "crane-client: %s\n", err);
-        return APP_EXIT_RUNTIME;
+        a->exit_status = APP_EXIT_RUNTIME;
+        goto done;
     }
-    if (hud_font_load(&a->font, NULL, err, sizeof err) != 0)
-        fprintf(stderr, "crane-client: %s; the HUD has no text\n", err);
-    a->ren = gfx_renderer_create(&a->font, err, sizeof err);
     a->scene = calloc(1, sizeof *a->scene);
     a->batch = calloc(1, sizeof *a->batch);
     if (o->screenshot_path) {
@@ -581,30 +696,15 @@ int windowed_run(const app_options *o)
     }
     if (!a->ren || !a->scene || !a->batch || (o->screenshot_path && !a->shot)) {
         fprintf(stderr, "crane-client: renderer: %s\n", a->ren ? "out of memory" : err);
-        gfx_renderer_destroy(a->ren);
-        free(a->scene);
-        free(a->batch);
-        free(a->shot);
-        hud_font_free(&a->font);
-        win_destroy(a->win);
-        return APP_EXIT_RUNTIME;
+        a->exit_status = APP_EXIT_RUNTIME;
+        goto done;
     }
+    gfx_renderer_set_font(a->ren, &a->font);
     a->batch->font = &a->font;
     if (!o->quiet)
         fprintf(stderr, "crane-client: renderer %s\n", gfx_renderer_info(a->ren));
-    if (cl_client_create(&(cl_config){.host = o->host,
-                                      .port = o->port,
-                                      .code = o->code,
-                                      .name = o->name ? o->name : default_name(),
-                                      .interp_delay_s = o->delay_s},
-                         &a->cl, err, sizeof err) != 0) {
-        fprintf(stderr, "crane-client: %s\n", err);
-        a->exit_status = APP_EXIT_TIMEOUT;
-        goto done;
-    }
-    /* an empty scene until the welcome: the sky and the status line */
-    a->scene->bounds_lo = v3(-10, -10, 0);
-    a->scene->bounds_hi = v3(10, 10, 10);
+    /* until the welcome: the sky, the ground and the status line */
+    a->scene->ground = 1;
     a->scene->signal = -1;
     a->scene->hide_vantage = -1;
     double last = mono_now(), fps = 0, avg_dt = 0.02, shot_due = -1;
@@ -617,6 +717,7 @@ int windowed_run(const app_options *o)
         fps = avg_dt > 0 ? 1.0 / avg_dt : 0;
         win_poll(a->win, &a->in);
         cl_client_service(a->cl, 0);
+        note_progress(a);
         int st = end_status(a->cl);
         if (st >= 0) {
             a->exit_status = st;
@@ -641,7 +742,8 @@ int windowed_run(const app_options *o)
                           .fovy_rad = 50 * DEG,
                           .znear = 0.2,
                           .zfar = 3000};
-        if (a->built && a->have_view) {
+        int session_frame = a->built && a->have_view;
+        if (session_frame) {
             handle_keys(a);
             handle_camera_input(a, dt);
             const cl_welcome *w = cl_client_welcome(a->cl);
@@ -667,11 +769,6 @@ int windowed_run(const app_options *o)
             cam = gfx_cam_compute(gc, a->scn, &a->view, a->render_t);
             fill_hud(a, win_w, win_h, fps);
             hud_draw(a->batch, &a->hud);
-            if (a->t_first_frame == 0) {
-                a->t_first_frame = mono_now();
-                if (o->screenshot_path)
-                    shot_due = a->t_first_frame + o->after_s;
-            }
         } else {
             hud_batch_clear(a->batch);
             const float c[4] = {1, 1, 1, 1};
@@ -698,10 +795,20 @@ int windowed_run(const app_options *o)
             a->shot_req = 0;
         }
         win_swap(a->win);
+        double t_done = mono_now();
+        if (session_frame && a->t_first_frame == 0) {
+            /* the first frame of the session is on screen (swapped) */
+            a->t_first_frame = t_done;
+            a->cpu_first_frame = cpu_now();
+            if (o->screenshot_path)
+                shot_due = a->t_first_frame + o->after_s;
+        }
         if (a->t_first_frame > 0) {
-            a->frame_ms[a->n_frames % FRAME_SAMPLES] = (float)((mono_now() - t_frame) * 1000.0);
+            a->frame_ms[a->n_frames % FRAME_SAMPLES] = (float)((t_done - t_frame) * 1000.0);
             a->n_frames++;
         }
+        if (o->duration_s > 0 && a->t_joined > 0 && t_done - a->t_joined >= o->duration_s)
+            break; /* --duration: S seconds after the join */
         /* wait for the network rather than spin: up to the rest of a 1/120 s frame */
         double spent = mono_now() - t_frame;
         int wait_ms = (int)((1.0 / 120.0 - spent) * 1000.0);

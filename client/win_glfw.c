@@ -1,8 +1,9 @@
 /*
  * win_glfw.c: the window, and the only file that calls GLFW. It opens a GL 3.3 core
- * context (with MSAA when the display offers it), and turns GLFW's callbacks and polls
- * into a win_input: keys held, keys pressed since the last poll (in order), mouse motion and
- * scroll, and the first gamepad through GLFW's gamepad mapping. WK_* codes are GLFW's.
+ * context (depth and stencil, no multisampled visual: see win_create), and turns GLFW's
+ * callbacks and polls into a win_input: keys held, keys pressed since the last poll (in
+ * order), mouse motion and scroll, and the first gamepad through GLFW's gamepad mapping.
+ * WK_* codes are GLFW's.
  */
 #include "gfx_local.h"
 
@@ -19,7 +20,6 @@ _Static_assert(WK_A == GLFW_KEY_A && WK_F1 == GLFW_KEY_F1 && WK_ESCAPE == GLFW_K
 
 struct win_window {
     GLFWwindow *w;
-    int samples;
     /* accumulated between polls by the callbacks */
     int pressed[WIN_MAX_PRESSES];
     int n_pressed;
@@ -50,13 +50,25 @@ static void on_scroll(GLFWwindow *gw, double dx, double dy)
     w->scroll += dy;
 }
 
-win_window *win_create(const win_config *cfg, char *err, size_t errlen)
+int win_init(char *err, size_t errlen)
 {
     glfwSetErrorCallback(on_error);
     if (!glfwInit()) {
         snprintf(err, errlen, "cannot initialise GLFW (no display?) %s", glfw_err);
-        return NULL;
+        return -1;
     }
+    return 0;
+}
+
+void win_terminate(void)
+{
+    glfwTerminate();
+}
+
+win_window *win_create(const win_config *cfg, char *err, size_t errlen)
+{
+    if (win_init(err, errlen) != 0)
+        return NULL;
     win_window *w = calloc(1, sizeof *w);
     if (!w) {
         glfwTerminate();
@@ -68,7 +80,12 @@ win_window *win_create(const win_config *cfg, char *err, size_t errlen)
     glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
     glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
     glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
-    glfwWindowHint(GLFW_SAMPLES, cfg->samples > 0 ? cfg->samples : cfg->samples < 0 ? 0 : 4);
+    /* No multisampled visual: under llvmpipe choosing one doubles the window's creation time
+     * (0.45 s against 0.22 s) and resolving it costs 10 ms a frame; the renderer multisamples
+     * into its own framebuffer when that pays (gfx_renderer_create). */
+    glfwWindowHint(GLFW_SAMPLES, 0);
+    glfwWindowHint(GLFW_DEPTH_BITS, 24);
+    glfwWindowHint(GLFW_STENCIL_BITS, 8); /* the shadows' stencil */
     GLFWmonitor *mon = NULL;
     if (cfg->fullscreen) {
         mon = glfwGetPrimaryMonitor();
@@ -79,10 +96,6 @@ win_window *win_create(const win_config *cfg, char *err, size_t errlen)
         }
     }
     w->w = glfwCreateWindow(width, height, cfg->title ? cfg->title : "crane-client", mon, NULL);
-    if (!w->w) { /* no MSAA visual: try without */
-        glfwWindowHint(GLFW_SAMPLES, 0);
-        w->w = glfwCreateWindow(width, height, cfg->title ? cfg->title : "crane-client", mon, NULL);
-    }
     if (!w->w) {
         snprintf(err, errlen, "cannot open a GL 3.3 core window: %s", glfw_err);
         free(w);
@@ -94,9 +107,6 @@ win_window *win_create(const win_config *cfg, char *err, size_t errlen)
     glfwSetWindowUserPointer(w->w, w);
     glfwSetKeyCallback(w->w, on_key);
     glfwSetScrollCallback(w->w, on_scroll);
-    w->samples = cfg->samples > 0   ? cfg->samples
-                 : cfg->samples < 0 ? 0
-                                    : 4; /* requested; the renderer reports the real count */
     return w;
 }
 
@@ -159,10 +169,6 @@ void win_request_close(win_window *w)
 void win_swap(win_window *w)
 {
     glfwSwapBuffers(w->w);
-}
-int win_samples(const win_window *w)
-{
-    return w->samples;
 }
 
 void win_size(const win_window *w, int *win_w, int *win_h, int *fb_w, int *fb_h)

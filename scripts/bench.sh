@@ -13,3 +13,20 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 if [ -x "$root/$build/bin/bench_net" ]; then
     "$root/$build/bin/bench_net" "$root/$build/bin" "$root/scenarios"
 fi
+# The windowed client's frame time and connect -> first frame (docs/benchmarks.md,
+# "Windowed client"): a real crane-server with the LR 1600 scenario, a scripted headless
+# operator and the windowed crane-client at 1280x720 under Mesa's llvmpipe, in Xvfb when
+# there is no display (as the render tests run). About 2 minutes; BENCH_FRAME_SECONDS (per
+# camera, 8), BENCH_FRAME_STARTS (extra starts, 5).
+if [ -x "$root/$build/bin/bench_frame" ]; then
+    export LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe
+    if [ -n "${DISPLAY:-}" ]; then
+        "$root/$build/bin/bench_frame" "$root/$build/bin" "$root/scenarios"
+    elif command -v xvfb-run >/dev/null 2>&1; then
+        xvfb-run -a -s "-screen 0 1280x720x24" \
+            "$root/$build/bin/bench_frame" "$root/$build/bin" "$root/scenarios"
+    else
+        echo "bench.sh: no display and no xvfb-run (scripts/deps.sh installs xvfb)" >&2
+        exit 1
+    fi
+fi

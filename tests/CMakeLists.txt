@@ -75,6 +75,15 @@ if(TARGET client_core)
     crane_target_warnings(bench_net)
 endif()
 
+# The windowed client's frame time and start-up (make bench, docs/benchmarks.md): needs a
+# display; scripts/bench.sh starts Xvfb when there is none.
+if(TARGET client_gfx)
+    add_executable(bench_frame bench/bench_frame.c)
+    target_link_libraries(bench_frame PRIVATE client_gfx client_core common_core m)
+    crane_target_warnings(bench_frame)
+    add_dependencies(bench_frame crane-server crane-client)
+endif()
+
 # Render tests of the windowed client (label render), under Xvfb with Mesa llvmpipe.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/render/CMakeLists.txt)
     add_subdirectory(render)

@@ -10,7 +10,10 @@
  *     the screenshot's render time;
  *   - the capacity bar has the colour the capacity % says (green, yellow, red + CUT-OUT);
  *   - every camera of the scenario gives a substantially different picture;
- *   - a hand signal sent by the signal person appears as the operator's banner.
+ *   - a hand signal sent by the signal person appears as the operator's banner;
+ *   - the load casts its shadow on the ground where the sun puts it (the ground there is
+ *     darker than the ground beside it), and its landing point is marked (magenta) on the
+ *     surface below it.
  * The images stay in the build folder (tests/render/images) as artifacts.
  */
 #include "client.h"
@@ -294,33 +297,45 @@ static void check_capacity_bar(const shot *s, double pct)
         assert_true(fabs(c[k] - want[k] * 255.0) < 30);
 }
 
-/* The operator lifts the bundle off the truck and holds it; an observer window at the
- * "ground" vantage point: the load is where the projection says, the bar green. */
-static void test_load_is_drawn_where_the_camera_projects_it(void **state)
+/* The scripted operator lifts the bundle; an observer window at `camera` renders `after`
+ * seconds of it into images/`image`.png (loaded into *s). Returns where the operator's CSV
+ * had the load at the render time; *cap (if not NULL) gets the capacity % then. */
+static vec3 lift_and_shoot(fixture *f, const char *script_text, const char *camera,
+                           const char *image, double after, shot *s, double *cap)
 {
-    fixture *f = *state;
-    pid_t op =
-        headless(f, "operator", "op", "0 lever TC1 hoist -1\n3.2 lever TC1 hoist 0\n40 end\n");
+    pid_t op = headless(f, "operator", "op", script_text);
     it_sleep(0.3);
     char png[512];
-    img_path(png, sizeof png, "load-ground");
-    pid_t win = windowed(f, "observer", "ground", png, 5.0);
+    img_path(png, sizeof png, image);
+    pid_t win = windowed(f, "observer", camera, png, after);
     wait_ok(f, win, "windowed observer");
     it_term(op);
     it_wait(&f->ps, op, 10);
 
-    shot s;
-    shot_load(png, &s);
+    shot_load(png, s);
     char csv_path[512];
     it_client_file(csv_path, sizeof csv_path, f->dir, "op", "csv");
     it_csv c;
     assert_int_equal(it_csv_read(csv_path, &c), 0);
     int tc = col(&c, "t");
-    vec3 load = v3(it_csv_interp(&c, tc, s.t, col(&c, "bundle.x")),
-                   it_csv_interp(&c, tc, s.t, col(&c, "bundle.y")),
-                   it_csv_interp(&c, tc, s.t, col(&c, "bundle.z")));
-    double cap = it_csv_interp(&c, tc, s.t, col(&c, "TC1.capacity_pct"));
+    vec3 load = v3(it_csv_interp(&c, tc, s->t, col(&c, "bundle.x")),
+                   it_csv_interp(&c, tc, s->t, col(&c, "bundle.y")),
+                   it_csv_interp(&c, tc, s->t, col(&c, "bundle.z")));
+    if (cap)
+        *cap = it_csv_interp(&c, tc, s->t, col(&c, "TC1.capacity_pct"));
     it_csv_free(&c);
+    return load;
+}
+
+/* The operator lifts the bundle off the truck and holds it; an observer window at the
+ * "ground" vantage point: the load is where the projection says, the bar green. */
+static void test_load_is_drawn_where_the_camera_projects_it(void **state)
+{
+    fixture *f = *state;
+    shot s;
+    double cap;
+    vec3 load = lift_and_shoot(f, "0 lever TC1 hoist -1\n3.2 lever TC1 hoist 0\n40 end\n", "ground",
+                               "load-ground", 5.0, &s, &cap);
     assert_false(isnan(load.x));
     fprintf(stderr, "render t %.3f: load at %.2f %.2f %.2f (lifted %.2f m)\n", s.t, load.x, load.y,
             load.z, load.z - 1.6);
@@ -498,6 +513,77 @@ static void test_hand_signal_appears_on_the_operators_screen(void **state)
     free(s.rgb);
 }
 
+/* Mean luminance of a (2r+1)^2 square; *load_share gets the share of load-coloured pixels. */
+static double luminance(const shot *s, double x, double y, int r, double *load_share)
+{
+    double sum = 0;
+    int n = 0, k = 0;
+    for (int dy = -r; dy <= r; dy++)
+        for (int dx = -r; dx <= r; dx++, n++) {
+            const uint8_t *c = px(s, (int)lround(x) + dx, (int)lround(y) + dy);
+            sum += 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+            k += is_load(c);
+        }
+    if (load_share)
+        *load_share = (double)k / n;
+    return sum / n;
+}
+
+/* The landing mark's magenta (plumb line and cross), lit or fogged. */
+static int is_mark(const uint8_t *c)
+{
+    return c[0] > 120 && c[2] > 70 && c[1] < 0.6 * c[0] && c[1] < 0.8 * c[2];
+}
+
+/* The operator hoists the bundle well clear of the truck bed: from the "overview" camera,
+ * the ground where the sun projects the load's centre is in shadow (darker than bare
+ * ground 4 m further out, which is lit), and the landing mark is on the bed below the load. */
+static void test_load_casts_a_shadow_on_the_ground_below_it(void **state)
+{
+    fixture *f = *state;
+    shot s;
+    vec3 load = lift_and_shoot(f, "0 lever TC1 hoist -1\n7 lever TC1 hoist 0\n40 end\n", "overview",
+                               "load-shadow", 9.0, &s, NULL);
+    assert_false(isnan(load.x));
+    fprintf(stderr, "render t %.3f: load at %.2f %.2f %.2f\n", s.t, load.x, load.y, load.z);
+    assert_true(load.z > 5.0); /* high enough for its shadow to fall beside the truck bed */
+
+    int v = -1;
+    for (int i = 0; i < f->scn->n_vantages; i++)
+        if (strcmp(f->scn->vantages[i].id, "overview") == 0)
+            v = i;
+    assert_true(v >= 0);
+    gfx_camera cam = gfx_camera_vantage(&f->scn->vantages[v], 0, 0);
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)s.w / s.h);
+    vec3 sh = gfx_shadow_point(load, f->scn->ground_z);
+    vec3 ref = v3(sh.x, sh.y - 4.0, sh.z);
+    double xs, ys, xr, yr, share_s, share_r;
+    assert_true(gfx_project(&vp, sh, s.w, s.h, &xs, &ys));
+    assert_true(gfx_project(&vp, ref, s.w, s.h, &xr, &yr));
+    double ls = luminance(&s, xs, ys, 2, &share_s), lr = luminance(&s, xr, yr, 2, &share_r);
+    fprintf(stderr,
+            "shadow point %.2f %.2f -> (%.1f, %.1f) luminance %.1f; bare ground 4 m beyond -> "
+            "(%.1f, %.1f) luminance %.1f; ratio %.2f\n",
+            sh.x, sh.y, xs, ys, ls, xr, yr, lr, ls / lr);
+    assert_true(share_s < 0.1 && share_r < 0.1); /* ground, not the load in front of it */
+    assert_true(lr > 60);                        /* the reference is lit ground */
+    assert_true(ls < 0.8 * lr);                  /* the shadow darkens the ground */
+
+    /* the landing point: magenta at the projection of the surface point below the load */
+    double zs = gfx_scene_surface_z(f->scn, load.x, load.y, load.z);
+    double xm, ym;
+    assert_true(gfx_project(&vp, v3(load.x, load.y, zs + 0.03), s.w, s.h, &xm, &ym));
+    int mark = 0;
+    for (int dy = -4; dy <= 4; dy++)
+        for (int dx = -4; dx <= 4; dx++)
+            mark += is_mark(px(&s, (int)lround(xm) + dx, (int)lround(ym) + dy));
+    fprintf(stderr, "landing mark at z %.2f -> (%.1f, %.1f): %d magenta pixels of 81\n", zs, xm, ym,
+            mark);
+    assert_true(zs > 1.0); /* the truck bed's top */
+    assert_true(mark >= 3);
+    free(s.rgb);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -506,6 +592,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_every_camera_gives_a_different_view, setup_default,
                                         teardown),
         cmocka_unit_test_setup_teardown(test_hand_signal_appears_on_the_operators_screen,
+                                        setup_default, teardown),
+        cmocka_unit_test_setup_teardown(test_load_casts_a_shadow_on_the_ground_below_it,
                                         setup_default, teardown),
         cmocka_unit_test_setup_teardown(test_capacity_bar_is_yellow_between_90_and_100_percent,
                                         setup_heavy, teardown),
