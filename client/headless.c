@@ -41,41 +41,6 @@ typedef struct {
     proto_view view;
 } bot;
 
-static char *read_file(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    size_t cap = 4096, n = 0;
-    char *buf = malloc(cap);
-    while (buf) {
-        n += fread(buf + n, 1, cap - n - 1, f);
-        if (ferror(f)) {
-            free(buf);
-            buf = NULL;
-            break;
-        }
-        if (feof(f))
-            break;
-        if (n + 1 == cap) {
-            char *grown = realloc(buf, cap * 2);
-            if (!grown) {
-                free(buf);
-                buf = NULL;
-                break;
-            }
-            buf = grown;
-            cap *= 2;
-        }
-    }
-    fclose(f);
-    if (buf) {
-        buf[n] = '\0';
-        *len = n;
-    }
-    return buf;
-}
-
 static FILE *open_output(const char *path, const char *what)
 {
     if (strcmp(path, "-") == 0)
@@ -323,7 +288,7 @@ int headless_run(const app_options *o)
     sigprocmask(SIG_BLOCK, &stop, NULL);
 
     if (o->script_path) {
-        b.script_text = read_file(o->script_path, &b.script_len);
+        b.script_text = sim_read_file(o->script_path, SIM_FILE_MAX, &b.script_len);
         if (!b.script_text) {
             fprintf(stderr, "crane-client: cannot read script '%s': %s\n", o->script_path,
                     strerror(errno));

@@ -17,10 +17,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PATH_LEN 256         /* JSON paths and file names in messages */
-#define FILE_MAX (64u << 20) /* refuse absurdly large files before reading them */
-#define COORD_MAX 1.0e5      /* |coordinate| and sizes (m): a site is not 100 km wide */
-#define MASS_MAX 5.0e6       /* kg: the heaviest lifts ever made are under 50,000 t */
+#define PATH_LEN 256    /* JSON paths and file names in messages */
+#define COORD_MAX 1.0e5 /* |coordinate| and sizes (m): a site is not 100 km wide */
+#define MASS_MAX 5.0e6  /* kg: the heaviest lifts ever made are under 50,000 t */
 #define DEG (M_PI / 180.0)
 
 typedef struct {
@@ -1483,42 +1482,56 @@ static cJSON *parse_text(ld_ctx *c, const char *text, size_t len)
     return doc;
 }
 
-/* Reads a whole file into a NUL-terminated buffer. */
-static char *read_file(ld_ctx *c, const char *path, const char *jpath, size_t *len)
+char *sim_read_file(const char *path, size_t max, size_t *len)
 {
     FILE *f = fopen(path, "rb");
-    char *buf = NULL;
-    long n;
-    if (!f) {
-        ld_fail(c, SIM_EIO, jpath, "cannot open '%s': %s", path, strerror(errno));
+    if (!f)
         return NULL;
-    }
-    if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        ld_fail(c, SIM_EIO, jpath, "cannot read '%s'", path);
-        fclose(f);
-        return NULL;
-    }
-    if ((unsigned long)n > FILE_MAX) {
-        ld_fail(c, SIM_ELIMIT, jpath, "'%s' is larger than %u bytes", path, FILE_MAX);
-        fclose(f);
-        return NULL;
-    }
-    buf = malloc((size_t)n + 1);
-    if (!buf) {
-        ld_fail(c, SIM_ENOMEM, jpath, "out of memory reading '%s'", path);
-        fclose(f);
-        return NULL;
-    }
-    if (fread(buf, 1, (size_t)n, f) != (size_t)n) {
-        ld_fail(c, SIM_EIO, jpath, "cannot read '%s'", path);
-        free(buf);
-        fclose(f);
-        return NULL;
+    size_t cap = 4096, n = 0;
+    char *buf = malloc(cap);
+    int err = buf ? 0 : ENOMEM;
+    while (!err) {
+        n += fread(buf + n, 1, cap - n - 1, f);
+        if (ferror(f))
+            err = errno ? errno : EIO;
+        else if (n > max)
+            err = EFBIG;
+        else if (feof(f))
+            break;
+        else if (n + 1 == cap) {
+            char *grown = realloc(buf, cap * 2);
+            if (grown) {
+                buf = grown;
+                cap *= 2;
+            } else {
+                err = ENOMEM;
+            }
+        }
     }
     fclose(f);
+    if (err) {
+        free(buf);
+        errno = err;
+        return NULL;
+    }
     buf[n] = '\0';
-    *len = (size_t)n;
+    *len = n;
     return buf;
+}
+
+/* sim_read_file() with the loader's messages. */
+static char *read_file(ld_ctx *c, const char *path, const char *jpath, size_t *len)
+{
+    char *buf = sim_read_file(path, SIM_FILE_MAX, len);
+    if (buf)
+        return buf;
+    if (errno == EFBIG)
+        ld_fail(c, SIM_ELIMIT, jpath, "'%s' is larger than %u bytes", path, SIM_FILE_MAX);
+    else if (errno == ENOMEM)
+        ld_fail(c, SIM_ENOMEM, jpath, "out of memory reading '%s'", path);
+    else
+        ld_fail(c, SIM_EIO, jpath, "cannot open '%s': %s", path, strerror(errno));
+    return NULL;
 }
 
 /* Replaces every "definition": "path" under /cranes by the parsed file, remembering the

@@ -7,7 +7,8 @@
  * that load, step, hash and query a world.
  *
  * Rules that hold for every function in this header:
- *  - No clocks, no globals, no I/O except scenario_load_file() reading the file it is given.
+ *  - No clocks, no globals, no I/O except scenario_load_file() and sim_read_file() reading
+ *    the file they are given.
  *    world_step() is a pure function of its arguments: the same binary fed the same inputs
  *    produces bit-identical states (check with world_hash()).
  *  - SI units everywhere (m, kg, s, N, rad). World frame right-handed, z up.
@@ -48,6 +49,12 @@ enum {
 
 /* Returns a static, human-readable text for a SIM_E* code (never NULL). */
 const char *sim_strerror(int err);
+
+/* Reads the whole file at path (a pipe too) into a malloc'd buffer, NUL-terminated after
+ * its *len bytes; the caller frees it. Returns NULL with errno set when it cannot: the
+ * open or read error, EFBIG for a file of more than max bytes, ENOMEM. */
+char *sim_read_file(const char *path, size_t max, size_t *len);
+#define SIM_FILE_MAX (64u << 20) /* the largest scenario, definition or script file read */
 
 /* ------------------------------------------------------------------------------------------
  * Math

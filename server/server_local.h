@@ -177,11 +177,6 @@ typedef struct {
     char code[PROTO_CODE_LEN + 1];
 } sv_seat;
 
-typedef struct {
-    uint32_t tick;
-    proto_state st;
-} sv_snap;
-
 typedef struct sv_server sv_server;
 
 typedef struct {
@@ -202,8 +197,8 @@ typedef struct {
     uint32_t event_seq;
     double step_acc; /* seconds of simulation owed (ticks that are not a multiple of dt) */
     int ring_n, ring_head;
-    sv_snap ring[SV_RING];
-    uint32_t ring_tick[SV_RING]; /* ring[i].tick, packed: ring_find() scans this */
+    proto_state ring[SV_RING];
+    uint32_t ring_tick[SV_RING]; /* the tick of ring[i] (0: empty), apart: ring_find() scans it */
     /* First tick of the current run of states that are equal except for their tick (0:
      * none). A client that acknowledged a tick of this run has the current state. */
     uint32_t stable_tick;

@@ -169,7 +169,7 @@ void sv_session_invalidate_ring(sv_server *srv, sv_session *s)
     s->ring_n = 0;
     s->stable_tick = 0;
     for (int i = 0; i < SV_RING; i++)
-        s->ring[i].tick = s->ring_tick[i] = 0;
+        s->ring_tick[i] = 0;
     for (int i = 0; i < s->n_members; i++) {
         sv_client *cl = &srv->clients[s->members[i]];
         cl->acked_tick = 0;
@@ -178,8 +178,8 @@ void sv_session_invalidate_ring(sv_server *srv, sv_session *s)
 }
 
 /* Ring slot holding `tick`, or -1. The scan reads ring_tick[], 256 bytes, not the states:
- * the ring is cold in the cache (64 states of ~840 bytes per session) and a scan of
- * ring[].tick on every acknowledgement and snapshot cost a cache miss per slot. */
+ * the ring is cold in the cache (64 states of ~840 bytes per session) and a scan of the
+ * states' ticks on every acknowledgement and snapshot cost a cache miss per slot. */
 static int ring_find(const sv_session *s, uint32_t tick)
 {
     if (tick == 0)
@@ -214,20 +214,19 @@ static int same_but_tick(const proto_state *a, const proto_state *b)
 static int ring_push(sv_server *srv, sv_session *s, const proto_state *st)
 {
     if (s->ring_n > 0) {
-        sv_snap *h = &s->ring[s->ring_head];
-        if (h->tick == st->tick && memcmp(&h->st, st, sizeof *st) == 0)
+        const proto_state *h = &s->ring[s->ring_head];
+        if (h->tick == st->tick && memcmp(h, st, sizeof *st) == 0)
             return s->ring_head;
         if ((int32_t)(st->tick - h->tick) <= 0)
             sv_session_invalidate_ring(srv, s);
     }
-    if (s->ring_n == 0 || s->stable_tick == 0 || !same_but_tick(&s->ring[s->ring_head].st, st))
+    if (s->ring_n == 0 || s->stable_tick == 0 || !same_but_tick(&s->ring[s->ring_head], st))
         s->stable_tick = st->tick;
     s->ring_head = (s->ring_head + 1) % SV_RING;
     if (s->ring_n < SV_RING)
         s->ring_n++;
-    s->ring[s->ring_head].tick = st->tick;
     s->ring_tick[s->ring_head] = st->tick;
-    s->ring[s->ring_head].st = *st;
+    s->ring[s->ring_head] = *st;
     /* The slot's previous tick is gone: no member may use it as a baseline any more. */
     for (int i = 0; i < s->n_members; i++) {
         sv_client *cl = &srv->clients[s->members[i]];
@@ -250,16 +249,16 @@ static int client_up_to_date(const sv_session *s, const sv_client *cl)
 static void send_snapshot(sv_server *srv, sv_session *s, int slot, int ring_slot, uint64_t now_ms)
 {
     sv_client *cl = &srv->clients[slot];
-    const sv_snap *cur = &s->ring[ring_slot];
+    const proto_state *cur = &s->ring[ring_slot];
     const proto_state *base = NULL;
     int b = ring_find(s, cl->acked_tick);
     if (b >= 0 && b != ring_slot && cl->sent_tick[b] == cl->acked_tick)
-        base = &s->ring[b].st;
+        base = &s->ring[b];
     uint8_t buf[PROTO_MAX_SNAPSHOT];
-    int n = proto_encode_snapshot(buf, sizeof buf, &cur->st, base);
+    int n = proto_encode_snapshot(buf, sizeof buf, cur, base);
     /* Any failure against the baseline (too large, counts changed, not older): full. */
     if (n < 0 && base)
-        n = proto_encode_snapshot(buf, sizeof buf, &cur->st, NULL);
+        n = proto_encode_snapshot(buf, sizeof buf, cur, NULL);
     if (n < 0) {
         fprintf(stderr, "session %" PRIu32 ": cannot encode snapshot: %s\n", s->id,
                 proto_strerror(n));

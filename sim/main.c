@@ -192,45 +192,6 @@ static int parse_args(int argc, char **argv, options *o)
     return 0;
 }
 
-/* Reads a whole file into a malloc'd, NUL-terminated buffer. */
-static char *read_file(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    size_t cap = 4096, n = 0;
-    char *buf = malloc(cap);
-    while (buf) {
-        n += fread(buf + n, 1, cap - n - 1, f);
-        if (ferror(f)) {
-            free(buf);
-            buf = NULL;
-            break;
-        }
-        if (feof(f))
-            break;
-        if (n + 1 == cap) {
-            char *grown = realloc(buf, cap * 2);
-            if (!grown) {
-                free(buf);
-                buf = NULL;
-                errno = ENOMEM;
-                break;
-            }
-            buf = grown;
-            cap *= 2;
-        }
-    }
-    int saved = errno;
-    fclose(f);
-    errno = saved;
-    if (buf) {
-        buf[n] = '\0';
-        *len = n;
-    }
-    return buf;
-}
-
 static FILE *open_output(const char *path, const char *what)
 {
     if (strcmp(path, "-") == 0)
@@ -460,7 +421,7 @@ int main(int argc, char **argv)
 
     if (o.script_path) {
         size_t len = 0;
-        script_text = read_file(o.script_path, &len);
+        script_text = sim_read_file(o.script_path, SIM_FILE_MAX, &len);
         if (!script_text) {
             fprintf(stderr, "crane-sim: cannot read script '%s': %s\n", o.script_path,
                     strerror(errno));

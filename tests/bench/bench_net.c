@@ -6,7 +6,7 @@
  *      one loop of this one process; the server pinned to CPU 0, this process to CPU 1.
  *      Operators are serviced on every pass (they send input at 60 Hz); a viewer when its
  *      socket is readable (epoll) or 100 ms after it was last serviced, as a client with
- *      its own poll loop would, so that one generator core carries about 1,500 bots.
+ *      its own poll loop would, so that one generator core carries about 1,250 bots.
  *      N steps up, each trial on a fresh server, until the server reports a late tick (one
  *      run more than one period after it was due) or the generator cannot keep up; the
  *      largest passing N is then run again for BENCH_NET_SECONDS (default 300).
@@ -325,7 +325,7 @@ typedef struct {
     cl_client *cl;
     int op;
     double phase;
-    double serviced_at; /* viewers: when last serviced (mono()) */
+    double serviced_at; /* when last serviced (mono()): viewers wait for it */
     uint64_t snaps0, inputs0;
 } bot;
 
@@ -333,6 +333,12 @@ typedef struct {
 
 /* Slow, continuous motion of every axis of the operator's crane (never at a stop), with the
  * hoist kept small so the load stays near where it started. */
+static double bot_lever(const crane_def *cd, int a, double t, double phase)
+{
+    double amp = cd->axes[a].kind == AXIS_HOIST ? 0.2 : 0.5;
+    return amp * sin(0.6 * t + phase + 1.3 * a);
+}
+
 static void bot_drive(bot *b, double now)
 {
     const scenario *s = cl_client_scenario(b->cl);
@@ -342,10 +348,8 @@ static void bot_drive(bot *b, double now)
     crane_input in;
     memset(&in, 0, sizeof in);
     const crane_def *cd = &s->cranes[w->crane];
-    for (int a = 0; a < cd->n_axes; a++) {
-        double amp = cd->axes[a].kind == AXIS_HOIST ? 0.2 : 0.5;
-        in.lever[a] = amp * sin(0.6 * now + b->phase + 1.3 * a);
-    }
+    for (int a = 0; a < cd->n_axes; a++)
+        in.lever[a] = bot_lever(cd, a, now, b->phase);
     cl_client_set_input(b->cl, &in);
 }
 
@@ -392,7 +396,7 @@ typedef struct {
 
 #define EPOLL_BATCH 256
 
-static void service_viewer(bot *b, double now)
+static void service_bot(bot *b, double now)
 {
     cl_client_service(b->cl, 0);
     drain_events(b->cl);
@@ -486,13 +490,10 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
             break;
         }
         for (int i = 0; i < n_bots; i++) {
-            if (bots[i].op) {
+            if (bots[i].op)
                 bot_drive(&bots[i], t0);
-                cl_client_service(bots[i].cl, 0);
-                drain_events(bots[i].cl);
-            } else if (t0 - bots[i].serviced_at >= VIEWER_IDLE_SERVICE_S) {
-                service_viewer(&bots[i], t0);
-            }
+            if (bots[i].op || t0 - bots[i].serviced_at >= VIEWER_IDLE_SERVICE_S)
+                service_bot(&bots[i], t0);
         }
         /* The viewers with datagrams waiting, until the next pass is due. */
         for (;;) {
@@ -502,7 +503,7 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
             int k = epoll_wait(ep, evs, EPOLL_BATCH, (int)ceil(left * 1000.0));
             double now = mono();
             for (int e = 0; e < k; e++)
-                service_viewer(&bots[evs[e].data.u32], now);
+                service_bot(&bots[evs[e].data.u32], now);
         }
         passes++;
     }
@@ -643,11 +644,9 @@ static int write_motion_script(const char *scn_path, const char *out_path, doubl
     const double step = 0.1;
     for (int k = 0; k * step < sim_s; k++) {
         double t = k * step;
-        for (int a = 0; a < cd->n_axes; a++) {
-            double amp = cd->axes[a].kind == AXIS_HOIST ? 0.2 : 0.5;
+        for (int a = 0; a < cd->n_axes; a++)
             fprintf(f, "%.1f ramp %s %s %.6f %.1f\n", t, cd->id, cd->axes[a].id,
-                    amp * sin(0.6 * (t + step) + 1.3 * a), step);
-        }
+                    bot_lever(cd, a, t + step, 0), step);
     }
     fprintf(f, "%.1f end\n", sim_s);
     int bad = fclose(f) != 0;

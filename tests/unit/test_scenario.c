@@ -14,6 +14,7 @@
 #include "sim.h"
 
 #include <dirent.h>
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -558,10 +559,40 @@ static void test_bad_arguments_and_tiny_error_buffers_are_safe(void **state)
     free(s);
 }
 
+/* sim_read_file(): the whole file, NUL-terminated; over the limit EFBIG; missing ENOENT. */
+static void test_read_file_reads_it_whole_and_refuses_what_is_too_large(void **state)
+{
+    (void)state;
+    char path[] = "/tmp/test_scenario_read_XXXXXX";
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    FILE *f = fdopen(fd, "w");
+    assert_non_null(f);
+    for (int i = 0; i < 10000; i++) /* past the first 4 KiB buffer */
+        fputc('a' + i % 26, f);
+    assert_int_equal(fclose(f), 0);
+    size_t len = 0;
+    char *text = sim_read_file(path, 10000, &len);
+    assert_non_null(text);
+    assert_int_equal(len, 10000);
+    assert_int_equal(text[0], 'a');
+    assert_int_equal(text[9999], 'a' + 9999 % 26);
+    assert_int_equal(text[10000], '\0');
+    free(text);
+    errno = 0;
+    assert_null(sim_read_file(path, 9999, &len));
+    assert_int_equal(errno, EFBIG);
+    remove(path);
+    errno = 0;
+    assert_null(sim_read_file(path, 10000, &len));
+    assert_int_equal(errno, ENOENT);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_every_shipped_scenario_loads),
+        cmocka_unit_test(test_read_file_reads_it_whole_and_refuses_what_is_too_large),
         cmocka_unit_test(test_each_bad_file_is_refused_with_its_file_and_path),
         cmocka_unit_test(test_every_bad_file_has_an_entry_in_the_table),
         cmocka_unit_test(test_a_small_scenario_fills_the_struct_in_si_units),
