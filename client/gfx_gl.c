@@ -1,14 +1,17 @@
 /*
  * gfx_gl.c: the renderer, and the only file that calls OpenGL (3.3 core, through libepoxy).
  * A frame, in this order (docs/client.md, "Rendering cost", says why each step is cheap):
+ *   0. the HUD's opaque panel backgrounds, at the near plane, so that the scene behind them
+ *      fails the depth test instead of being shaded;
  *   1. boxes: every box instance from one unit-cube mesh, back faces culled, lit per vertex
  *      (Lambert from the sun plus a hemispheric ambient, and distance fog), so the fragment
  *      shader only writes a colour;
- *   2. the ground: one quad behind them (depth-tested, not writing depth); its fragment
- *      shader draws the 1 m / 5 m / 10 m grid with a few arithmetic operations and the fog;
+ *   2. the ground: a disc of rings around the camera behind them (depth-tested, not writing
+ *      depth); fog and pixel footprint per vertex, and its fragment shader draws the
+ *      1 m / 5 m / 10 m grid with a few arithmetic operations;
  *   3. shadows: every box flattened onto the ground plane along the sun (a planar projected
  *      shadow), blended dark; the stencil lets each pixel darken once where shadows overlap;
- *   4. the 2D batch (HUD) in window pixels with the font atlas.
+ *   4. the 2D overlay (HUD texts, bars, banners) in window pixels with the font atlas.
  * With multisampling on (--msaa N, or by default on a hardware renderer) steps 1-3 draw into
  * a multisampled framebuffer object that is resolved into the window before the HUD; the
  * window itself never has a multisampled visual (creating one costs 0.2 s under llvmpipe).
@@ -24,8 +27,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define GROUND_HALF 2000.0 /* the ground quad spans +-2 km */
+#define GROUND_RADIUS 3000.0 /* the ground disc around the camera */
+#define GROUND_RINGS 21
+#define GROUND_SEGS 32
+#define GROUND_GROWTH 1.5
 #define SHADOW_ALPHA 0.475f
+#define HUD_VBO_VERTS (HUD_MAX_VERTS + 6 * HUD_MAX_BACKDROPS)
 
 /* Sky and fog colour, and the fog density (per metre). */
 #define FOG_RGB 0.66, 0.77, 0.90
@@ -38,9 +45,11 @@ struct gfx_renderer {
     GLuint vao_hud, vbo_hud;
     GLuint atlas;
     GLint ub_vp, ub_sun;
-    GLint ug_vp, ug_z, ug_base, ug_light, ug_grid;
+    GLint ug_vp, ug_z, ug_base, ug_light, ug_grid, ug_eye, ug_pix;
+    GLuint ibo_ground;
+    int n_ground_idx;
     GLint us_vp, us_sun, us_z, us_alpha;
-    GLint uh_screen, uh_atlas;
+    GLint uh_screen, uh_atlas, uh_z;
     /* multisampled scene target (samples > 0) */
     int samples;
     GLuint ms_fbo, ms_color, ms_depth;
@@ -85,41 +94,57 @@ static const char *box_fs = "#version 330 core\n"
                             "out vec4 o_col;\n"
                             "void main() { o_col = vec4(v_col, 1.0); }\n";
 
+/* The ground is a disc of rings around the point under the camera (a_off: offset from it),
+ * finer near the centre, so that what changes slowly across the ground is computed per
+ * vertex and interpolated: the fog, and the ground's footprint of one pixel along x and y
+ * (v_fw, metres per pixel: the view depth times the pixel's angle u_pix, stretched by the
+ * grazing angle along the direction away from the camera). The grid then needs no
+ * screen-space derivatives, which were a third of its cost under llvmpipe. */
 static const char *ground_vs = "#version 330 core\n"
-                               "layout(location=0) in vec2 a_xy;\n"
+                               "layout(location=0) in vec2 a_off;\n"
                                "uniform mat4 u_vp;\n"
                                "uniform float u_z;\n"
+                               "uniform vec3 u_eye;\n"
+                               "uniform float u_pix;\n"
                                "out vec2 v_xy;\n"
-                               "void main() {\n"
-                               "  v_xy = a_xy;\n"
-                               "  gl_Position = u_vp * vec4(a_xy, u_z, 1.0);\n"
+                               "out vec2 v_fw;\n"
+                               "out float v_fog;\n" GLSL_FOG "void main() {\n"
+                               "  v_xy = u_eye.xy + a_off;\n"
+                               "  gl_Position = u_vp * vec4(v_xy, u_z, 1.0);\n"
+                               "  float h = max(u_eye.z - u_z, 0.05);\n"
+                               "  float hd = length(a_off);\n"
+                               "  vec2 u = hd > 1e-4 ? a_off / hd : vec2(0.7071);\n"
+                               "  float s = sqrt(hd * hd + h * h) / h;\n"
+                               "  v_fw = gl_Position.w * u_pix * (abs(u.yx) + abs(u) * s);\n"
+                               "  v_fog = fog_of(gl_Position.w);\n"
                                "}\n";
 
 /* The grid: lines every 1 m (thin, darker), 5 m (darker still) and 10 m (light). Each set
  * is the distance to its nearest line against the line's half width, with a one-pixel ramp
- * from the screen-space derivative (anti-aliased without multisampling), faded out where
- * its lines come closer than 8 pixels and gone at 4 (no moire towards the horizon). Where a set
- * has faded out its work is skipped, and blocks of pixels take those branches together.
- * The dark lines are the ground's colour scaled (k), the light ones a mix. Under llvmpipe
- * this costs less than sampling a mip-mapped grid texture and less than the same grid with
- * smoothstep and exp() fog (docs/client.md, "Rendering cost"). */
+ * (anti-aliased without multisampling), faded out where its lines come closer than 8 pixels
+ * and gone at 4 (no moire towards the horizon). Where a set has faded out its work is
+ * skipped, and blocks of pixels take those branches together. The dark lines are the
+ * ground's colour scaled (k), the light ones a mix. Under llvmpipe this costs less than
+ * sampling a mip-mapped grid texture (docs/client.md, "Rendering cost"). */
 static const char *ground_fs =
     "#version 330 core\n"
     "in vec2 v_xy;\n"
+    "in vec2 v_fw;\n"
+    "in float v_fog;\n"
     "uniform vec3 u_base;\n"  /* ground colour, lit */
     "uniform vec3 u_light;\n" /* 10 m line colour, lit */
     "uniform float u_grid;\n" /* metres per pixel up to which lines show (< 0: none) */
-    "out vec4 o_col;\n" GLSL_FOG "float lines(vec2 p, float step, float halfw, vec2 ifw) {\n"
+    "out vec4 o_col;\n"
+    "float lines(vec2 p, float step, float halfw, vec2 ifw) {\n"
     "  vec2 g = abs(fract(p * (1.0 / step) - 0.5) - 0.5) * step;\n"
     "  vec2 l = clamp(1.0 - (g - halfw) * ifw, 0.0, 1.0);\n"
     "  return max(l.x, l.y);\n"
     "}\n"
     "void main() {\n"
-    "  vec2 fw = fwidth(v_xy);\n"
-    "  float m = max(fw.x, fw.y);\n" /* metres per pixel */
+    "  float m = max(v_fw.x, v_fw.y);\n" /* metres per pixel */
     "  vec3 c = u_base;\n"
     "  if (m < u_grid) {\n"
-    "    vec2 ifw = 1.0 / fw;\n"
+    "    vec2 ifw = 1.0 / v_fw;\n"
     "    float k = 1.0;\n"
     "    if (m < 1.25) {\n"
     "      k -= 0.34 * lines(v_xy, 5.0, 0.03, ifw) * clamp(2.0 - m * 1.6, 0.0, 1.0);\n"
@@ -129,7 +154,7 @@ static const char *ground_fs =
     "    float l10 = lines(v_xy, 10.0, 0.06, ifw) * clamp(2.0 - m * 0.8, 0.0, 1.0);\n"
     "    c = mix(c * k, u_light, 0.85 * l10);\n"
     "  }\n"
-    "  o_col = vec4(mix(c, vec3(FOG), fog_of(1.0 / gl_FragCoord.w)), 1.0);\n"
+    "  o_col = vec4(mix(c, vec3(FOG), v_fog), 1.0);\n"
     "}\n";
 
 /* A box squashed onto the plane z = u_z along the sun (as gfx_shadow_point does). Only the
@@ -167,17 +192,19 @@ static const char *shadow_fs = "#version 330 core\n"
                                "out vec4 o_col;\n"
                                "void main() { o_col = vec4(0.0, 0.0, 0.0, v_a); }\n";
 
+/* u_z: 0 for the overlay (no depth test), -1 (the near plane) for the backdrops */
 static const char *hud_vs = "#version 330 core\n"
                             "layout(location=0) in vec2 a_pos;\n"
                             "layout(location=1) in vec2 a_uv;\n"
                             "layout(location=2) in vec4 a_col;\n"
                             "uniform vec2 u_screen;\n"
+                            "uniform float u_z;\n"
                             "out vec2 v_uv;\n"
                             "out vec4 v_col;\n"
                             "void main() {\n"
                             "  v_uv = a_uv; v_col = a_col;\n"
                             "  gl_Position = vec4(a_pos.x / u_screen.x * 2.0 - 1.0, 1.0 - a_pos.y "
-                            "/ u_screen.y * 2.0, 0.0, 1.0);\n"
+                            "/ u_screen.y * 2.0, u_z, 1.0);\n"
                             "}\n";
 
 /* Solid rectangles carry u < 0 and skip the texture fetch, which is most of the cost of a
@@ -366,12 +393,15 @@ gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
     r->ug_base = glGetUniformLocation(r->prog_ground, "u_base");
     r->ug_light = glGetUniformLocation(r->prog_ground, "u_light");
     r->ug_grid = glGetUniformLocation(r->prog_ground, "u_grid");
+    r->ug_eye = glGetUniformLocation(r->prog_ground, "u_eye");
+    r->ug_pix = glGetUniformLocation(r->prog_ground, "u_pix");
     r->us_vp = glGetUniformLocation(r->prog_shadow, "u_vp");
     r->us_sun = glGetUniformLocation(r->prog_shadow, "u_sun");
     r->us_z = glGetUniformLocation(r->prog_shadow, "u_z");
     r->us_alpha = glGetUniformLocation(r->prog_shadow, "u_alpha");
     r->uh_screen = glGetUniformLocation(r->prog_hud, "u_screen");
     r->uh_atlas = glGetUniformLocation(r->prog_hud, "u_atlas");
+    r->uh_z = glGetUniformLocation(r->prog_hud, "u_z");
 
     float cube[36 * 6];
     cube_vertices(cube);
@@ -395,22 +425,61 @@ gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
         glVertexAttribDivisor((GLuint)(2 + i), 1);
     }
 
-    /* the ground: two triangles, counter-clockwise seen from above */
-    const float g = (float)GROUND_HALF;
-    const float quad[12] = {-g, -g, g, -g, g, g, -g, -g, g, g, -g, g};
+    /* the ground: a centre and GROUND_RINGS rings of GROUND_SEGS vertices, radii growing by
+     * GROUND_GROWTH from 1 m to beyond GROUND_RADIUS; counter-clockwise seen from above */
+    static float ring_xy[2 * (1 + GROUND_RINGS * GROUND_SEGS)];
+    static unsigned short ring_idx[3 * GROUND_SEGS * (1 + 2 * (GROUND_RINGS - 1))];
+    int nv = 0, ni = 0;
+    ring_xy[nv++] = 0;
+    ring_xy[nv++] = 0;
+    double rad = 1.0;
+    for (int i = 0; i < GROUND_RINGS; i++, rad *= GROUND_GROWTH) {
+        double rr = i == GROUND_RINGS - 1 ? GROUND_RADIUS : rad;
+        for (int j = 0; j < GROUND_SEGS; j++) {
+            double a = 6.283185307179586 * j / GROUND_SEGS;
+            ring_xy[nv++] = (float)(rr * cos(a));
+            ring_xy[nv++] = (float)(rr * sin(a));
+        }
+    }
+    for (int j = 0; j < GROUND_SEGS; j++) {
+        int j1 = (j + 1) % GROUND_SEGS;
+        ring_idx[ni++] = 0;
+        ring_idx[ni++] = (unsigned short)(1 + j);
+        ring_idx[ni++] = (unsigned short)(1 + j1);
+    }
+    for (int i = 0; i + 1 < GROUND_RINGS; i++)
+        for (int j = 0; j < GROUND_SEGS; j++) {
+            int j1 = (j + 1) % GROUND_SEGS;
+            unsigned short a = (unsigned short)(1 + i * GROUND_SEGS + j),
+                           b = (unsigned short)(1 + i * GROUND_SEGS + j1),
+                           c = (unsigned short)(1 + (i + 1) * GROUND_SEGS + j),
+                           d = (unsigned short)(1 + (i + 1) * GROUND_SEGS + j1);
+            ring_idx[ni++] = a;
+            ring_idx[ni++] = c;
+            ring_idx[ni++] = b;
+            ring_idx[ni++] = b;
+            ring_idx[ni++] = c;
+            ring_idx[ni++] = d;
+        }
+    r->n_ground_idx = ni;
     glGenVertexArrays(1, &r->vao_ground);
     glBindVertexArray(r->vao_ground);
     glGenBuffers(1, &r->vbo_ground);
     glBindBuffer(GL_ARRAY_BUFFER, r->vbo_ground);
-    glBufferData(GL_ARRAY_BUFFER, sizeof quad, quad, GL_STATIC_DRAW);
+    glBufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(nv * sizeof(float)), ring_xy, GL_STATIC_DRAW);
     glEnableVertexAttribArray(0);
     glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 2 * sizeof(float), (void *)0);
+    glGenBuffers(1, &r->ibo_ground);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r->ibo_ground);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, (GLsizeiptr)(ni * sizeof(unsigned short)), ring_idx,
+                 GL_STATIC_DRAW);
 
     glGenVertexArrays(1, &r->vao_hud);
     glBindVertexArray(r->vao_hud);
     glGenBuffers(1, &r->vbo_hud);
     glBindBuffer(GL_ARRAY_BUFFER, r->vbo_hud);
-    glBufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(HUD_MAX_VERTS * sizeof(hud_vert)), NULL,
+    /* the backdrops' vertices after the overlay's: both uploaded before the frame's first draw */
+    glBufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(HUD_VBO_VERTS * sizeof(hud_vert)), NULL,
                  GL_DYNAMIC_DRAW);
     glEnableVertexAttribArray(0);
     glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, sizeof(hud_vert), (void *)0);
@@ -456,8 +525,8 @@ void gfx_renderer_destroy(gfx_renderer *r)
     for (int i = 0; i < 4; i++)
         if (progs[i])
             glDeleteProgram(progs[i]);
-    GLuint bufs[4] = {r->vbo_cube, r->vbo_inst, r->vbo_ground, r->vbo_hud};
-    for (int i = 0; i < 4; i++)
+    GLuint bufs[5] = {r->vbo_cube, r->vbo_inst, r->vbo_ground, r->ibo_ground, r->vbo_hud};
+    for (int i = 0; i < 5; i++)
         if (bufs[i])
             glDeleteBuffers(1, &bufs[i]);
     GLuint vaos[3] = {r->vao, r->vao_ground, r->vao_hud};
@@ -481,11 +550,12 @@ int gfx_renderer_samples(const gfx_renderer *r)
 }
 
 /* One frame of n instances (ground: 0 no plane and no shadows, 1 the ground with its grid,
- * 2 the sea surface) and nv HUD vertices; gfx_renderer_draw and the warm-up share it so that both
- * use the same state. */
+ * 2 the sea surface), nb backdrop vertices and nv HUD overlay vertices; gfx_renderer_draw and
+ * the warm-up share it so that both use the same state. */
 static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
                        double shadow_z, const gfx_camera *cam, int fb_w, int fb_h,
-                       const hud_vert *hv, int nv, int win_w, int win_h)
+                       const hud_vert *hb, int nb, const hud_vert *hv, int nv, int win_w,
+                       int win_h)
 {
     vec3 sun = gfx_sun_dir();
     gfx_mat4 vp = gfx_camera_viewproj(cam, fb_h > 0 ? (double)fb_w / fb_h : 1.0);
@@ -500,6 +570,29 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
+
+    /* 0. the HUD's opaque backdrops, at the near plane: nothing of the scene passes the
+     * depth test behind them. Both HUD lists go into their buffer now, before any draw uses
+     * it (a later upload would make llvmpipe finish the frame's drawing first). */
+    if (hv && nv > 0) {
+        glBindBuffer(GL_ARRAY_BUFFER, r->vbo_hud);
+        glBufferSubData(GL_ARRAY_BUFFER, 0, (GLsizeiptr)((size_t)nv * sizeof(hud_vert)), hv);
+    }
+    if (hb && nb > 0) {
+        glBindBuffer(GL_ARRAY_BUFFER, r->vbo_hud);
+        glBufferSubData(GL_ARRAY_BUFFER, (GLintptr)(HUD_MAX_VERTS * sizeof(hud_vert)),
+                        (GLsizeiptr)((size_t)nb * sizeof(hud_vert)), hb);
+        glDepthFunc(GL_LEQUAL); /* a later backdrop over an earlier one */
+        glUseProgram(r->prog_hud);
+        glUniform2f(r->uh_screen, (float)win_w, (float)win_h);
+        glUniform1f(r->uh_z, -1.0f);
+        glActiveTexture(GL_TEXTURE0);
+        glBindTexture(GL_TEXTURE_2D, r->atlas);
+        glUniform1i(r->uh_atlas, 0);
+        glBindVertexArray(r->vao_hud);
+        glDrawArrays(GL_TRIANGLES, HUD_MAX_VERTS, nb);
+        glDepthFunc(GL_LESS);
+    }
 
     /* 1. boxes, first: the ground's pixels behind them then fail the early depth test,
      * which is cheaper than shading them (the ground's shader is the dearest of the frame) */
@@ -534,8 +627,10 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
             glUniform1f(r->ug_grid, 2.5f);
         }
         glUniform3f(r->ug_light, 0.92f * light, 0.92f * light, 0.88f * light);
+        glUniform3f(r->ug_eye, (float)cam->eye.x, (float)cam->eye.y, (float)cam->eye.z);
+        glUniform1f(r->ug_pix, (float)(2.0 * tan(0.5 * cam->fovy_rad) / (fb_h > 0 ? fb_h : 1)));
         glBindVertexArray(r->vao_ground);
-        glDrawArrays(GL_TRIANGLES, 0, 6);
+        glDrawElements(GL_TRIANGLES, r->n_ground_idx, GL_UNSIGNED_SHORT, (void *)0);
         glDepthMask(GL_TRUE);
         glBindVertexArray(r->vao);
     }
@@ -581,9 +676,8 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glActiveTexture(GL_TEXTURE0);
         glBindTexture(GL_TEXTURE_2D, r->atlas);
         glUniform1i(r->uh_atlas, 0);
+        glUniform1f(r->uh_z, 0.0f);
         glBindVertexArray(r->vao_hud);
-        glBindBuffer(GL_ARRAY_BUFFER, r->vbo_hud);
-        glBufferSubData(GL_ARRAY_BUFFER, 0, (GLsizeiptr)((size_t)nv * sizeof(hud_vert)), hv);
         glDrawArrays(GL_TRIANGLES, 0, nv);
         glDisable(GL_BLEND);
         glEnable(GL_DEPTH_TEST);
@@ -595,7 +689,8 @@ void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *c
                        int fb_h, const hud_batch *b, int win_w, int win_h)
 {
     draw_frame(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
-               cam, fb_w, fb_h, b ? b->v : NULL, b ? b->n : 0, win_w, win_h);
+               cam, fb_w, fb_h, b ? b->back : NULL, b ? b->n_back : 0, b ? b->v : NULL,
+               b ? b->n : 0, win_w, win_h);
 }
 
 void gfx_renderer_warm_up(gfx_renderer *r, int fb_w, int fb_h)
@@ -615,7 +710,7 @@ void gfx_renderer_warm_up(gfx_renderer *r, int fb_w, int fb_h)
     in.color[0] = in.color[1] = in.color[2] = in.color[3] = 1.0f;
     hud_vert hv[6];
     memset(hv, 0, sizeof hv);
-    draw_frame(r, &in, 1, 1, 0.0, 0.0, &cam, fb_w, fb_h, hv, 6, fb_w, fb_h);
+    draw_frame(r, &in, 1, 1, 0.0, 0.0, &cam, fb_w, fb_h, hv, 6, hv, 6, fb_w, fb_h);
     glFinish();
 }
 

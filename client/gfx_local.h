@@ -200,15 +200,24 @@ typedef struct {
 } hud_vert;
 
 #define HUD_MAX_VERTS (6 * 8192)
+#define HUD_MAX_BACKDROPS 8
 
+/* v: the overlay, drawn over the scene in order with blending. back: opaque panel
+ * backgrounds, drawn before the scene into colour and depth at the near plane, so the scene
+ * is not shaded where a panel hides it (under llvmpipe a blended panel over a shaded scene
+ * cost about 0.8 ms a frame); the overlay's texts and bars go on top of them. */
 typedef struct {
-    int n;
+    int n, n_back;
     hud_vert v[HUD_MAX_VERTS];
+    hud_vert back[6 * HUD_MAX_BACKDROPS];
     const hud_font *font;
 } hud_batch;
 
 void hud_batch_clear(hud_batch *b);
 void hud_rect(hud_batch *b, float x, float y, float w, float h, const float rgba[4]);
+/* An opaque panel background (window pixels, y down) under everything of the overlay;
+ * ignored beyond HUD_MAX_BACKDROPS. */
+void hud_backdrop(hud_batch *b, float x, float y, float w, float h, const float rgb[3]);
 /* Draws text with its baseline at y; returns the advance width. */
 float hud_text(hud_batch *b, int size, float x, float y, const float rgba[4], const char *s);
 float hud_text_width(const hud_font *f, int size, const char *s);

@@ -15,6 +15,7 @@
 void hud_batch_clear(hud_batch *b)
 {
     b->n = 0;
+    b->n_back = 0;
 }
 
 static void vert(hud_batch *b, float x, float y, float u, float v, const float c[4])
@@ -48,6 +49,24 @@ void hud_rect(hud_batch *b, float x, float y, float w, float h, const float c[4]
     /* u < 0: solid, the renderer skips the atlas (the atlas's white corner would give the
      * same colour at the price of a texture fetch per pixel) */
     quad(b, x, y, x + w, y + h, -1, -1, -1, -1, c);
+}
+
+void hud_backdrop(hud_batch *b, float x, float y, float w, float h, const float rgb[3])
+{
+    if (b->n_back + 6 > (int)(sizeof b->back / sizeof b->back[0]))
+        return;
+    const float c[4] = {rgb[0], rgb[1], rgb[2], 1.0f};
+    const float px[6] = {x, x + w, x + w, x, x + w, x}, py[6] = {y, y, y + h, y, y + h, y + h};
+    for (int i = 0; i < 6; i++) {
+        hud_vert *p = &b->back[b->n_back++];
+        p->x = px[i];
+        p->y = py[i];
+        p->u = p->v = -1;
+        p->r = c[0];
+        p->g = c[1];
+        p->b = c[2];
+        p->a = c[3];
+    }
 }
 
 float hud_text_width(const hud_font *f, int size, const char *s)
@@ -136,7 +155,8 @@ void hud_signal_color(int sig, float c[4])
 
 static const float WHITE[4] = {1, 1, 1, 1};
 static const float GREY[4] = {0.75f, 0.78f, 0.8f, 1};
-static const float PANEL[4] = {0.05f, 0.06f, 0.08f, 0.78f};
+/* Panel backgrounds are opaque, as an LMI's screen is (hud_backdrop) */
+static const float PANEL[3] = {0.07f, 0.08f, 0.10f};
 
 static void lmi_line(hud_batch *b, float y, const char *label, const char *value)
 {
@@ -163,7 +183,7 @@ static void fmt_mass(char *out, size_t n, double kg, int imperial)
 static void draw_lmi(hud_batch *b, const hud_info *hi)
 {
     char v[64];
-    hud_rect(b, LMI_X, LMI_Y, LMI_W, LMI_H, PANEL);
+    hud_backdrop(b, LMI_X, LMI_Y, LMI_W, LMI_H, PANEL);
     const crane_def *c = hi->scn && hi->crane >= 0 && hi->crane < hi->scn->n_cranes
                              ? &hi->scn->cranes[hi->crane]
                              : NULL;
@@ -282,17 +302,30 @@ static void draw_messages(hud_batch *b, const hud_info *hi)
 
 static void draw_status(hud_batch *b, const hud_info *hi)
 {
-    char v[160];
+    char net[160], who[160];
+    snprintf(net, sizeof net, "RTT %u ms  loss %.1f %%  %.0f snap/s  drop %.1f %%  delay %.0f ms",
+             hi->rtt_ms, hi->packet_loss_pct, hi->snap_rate, hi->loss_pct, hi->delay_ms);
+    snprintf(who, sizeof who, "%s  cam %s  %s  %.0f fps", proto_role_name((proto_role)hi->role),
+             hi->camera ? hi->camera : "-", hi->imperial ? "ft/lb" : "m/t", hi->fps);
+    /* as wide as its longest line (at least 330 px), right-aligned */
+    float tw = hud_text_width(b->font, 0, net);
+    float t2 = hud_text_width(b->font, 0, who);
+    tw = t2 > tw ? t2 : tw;
+    for (int i = 0; i < hi->n_roster; i++) {
+        float t = hud_text_width(b->font, 0, hi->roster[i]);
+        tw = t > tw ? t : tw;
+    }
+    if (hi->status[0]) {
+        float t = hud_text_width(b->font, 0, hi->status);
+        tw = t > tw ? t : tw;
+    }
+    float pw = tw + 20 > 330 ? tw + 20 : 330;
     /* bottom right, above the help hint: the top centre belongs to the signal banner */
     float ph = 52 + 18.0f * (float)hi->n_roster + (hi->status[0] ? 18 : 0);
-    float x = (float)hi->w - 342, y = (float)hi->h - 28 - ph;
-    hud_rect(b, x, y, 330, ph, PANEL);
-    snprintf(v, sizeof v, "RTT %u ms  loss %.1f %%  %.0f snap/s  drop %.1f %%  delay %.0f ms",
-             hi->rtt_ms, hi->packet_loss_pct, hi->snap_rate, hi->loss_pct, hi->delay_ms);
-    hud_text(b, 0, x + 10, y + 20, WHITE, v);
-    snprintf(v, sizeof v, "%s  cam %s  %s  %.0f fps", proto_role_name((proto_role)hi->role),
-             hi->camera ? hi->camera : "-", hi->imperial ? "ft/lb" : "m/t", hi->fps);
-    hud_text(b, 0, x + 10, y + 40, GREY, v);
+    float x = (float)hi->w - 12 - pw, y = (float)hi->h - 28 - ph;
+    hud_backdrop(b, x, y, pw, ph, PANEL);
+    hud_text(b, 0, x + 10, y + 20, WHITE, net);
+    hud_text(b, 0, x + 10, y + 40, GREY, who);
     float yy = y + 58;
     for (int i = 0; i < hi->n_roster; i++, yy += 18)
         hud_text(b, 0, x + 10, yy, WHITE, hi->roster[i]);
@@ -308,6 +341,7 @@ static void draw_help(hud_batch *b, const hud_info *hi)
         lines += *p == '\n';
     float w = 640, h = 40 + 19.0f * (float)lines;
     float x = ((float)hi->w - w) * 0.5f, y = ((float)hi->h - h) * 0.5f;
+    /* over the other panels and their texts: part of the overlay, not a backdrop */
     const float bg[4] = {0.02f, 0.03f, 0.05f, 0.88f};
     hud_rect(b, x, y, w, h, bg);
     char line[160];

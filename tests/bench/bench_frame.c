@@ -3,7 +3,9 @@
  * client"), measured on this machine's display (scripts/bench.sh starts Xvfb when there is
  * none; Mesa's llvmpipe when LIBGL_ALWAYS_SOFTWARE=1):
  *   1. baseline, in this process: frames that only clear the 1280 x 720 window and swap
- *      (the floor any frame pays here), without and with 4x multisampling;
+ *      (the floor any frame pays here), without and with 4x multisampling; then the renderer
+ *      alone: every camera on the scenario's initial state with a full HUD, paced like the
+ *      client, with no server and no other client (what part 2 adds is their contention);
  *   2. frame time: a real crane-server on loopback with the largest scenario (LR 1600,
  *      BENCH_FRAME_SCENARIO), a headless operator slewing and hoisting from a script, and
  *      the windowed crane-client at 1280 x 720 as an observer, once per camera for
@@ -18,7 +20,8 @@
  *
  * usage: bench_frame BIN_DIR SCENARIO_DIR
  * environment: BENCH_FRAME_SECONDS (per camera, 8), BENCH_FRAME_STARTS (extra starts, 5),
- * BENCH_FRAME_SCENARIO (file in SCENARIO_DIR, s4-lr1600-capacity.json).
+ * BENCH_FRAME_SCENARIO (file in SCENARIO_DIR, s4-lr1600-capacity.json), BENCH_FRAME_CAMERAS
+ * (a comma-separated list: only those cameras, e.g. to profile one).
  */
 #define _POSIX_C_SOURCE 200809L
 #include "gfx_local.h"
@@ -107,16 +110,24 @@ static cpu_sample cpu_read(void)
 
 /* ---- part 1: the baseline, in this process ---------------------------------------------- */
 
-static int baseline(int samples, double seconds, double *p50, double *p95)
+/* A 1280 x 720 window without vsync, or NULL (said on stderr). */
+static win_window *bench_window(void)
 {
     char err[512];
     win_window *w = win_create(
         &(win_config){.width = WIDTH, .height = HEIGHT, .vsync = 0, .title = "bench_frame"}, err,
         sizeof err);
-    if (!w) {
+    if (!w)
         fprintf(stderr, "bench_frame: %s\n", err);
+    return w;
+}
+
+static int baseline(int samples, double seconds, double *p50, double *p95)
+{
+    char err[512];
+    win_window *w = bench_window();
+    if (!w)
         return -1;
-    }
     gfx_renderer *r = gfx_renderer_create(samples, err, sizeof err);
     gfx_scene *sc = calloc(1, sizeof *sc);
     static double ms[20000];
@@ -155,6 +166,136 @@ static int baseline(int samples, double seconds, double *p50, double *p95)
     free(sc);
     win_destroy(w);
     return 0;
+}
+
+/* CPU seconds of this process (every thread). */
+static double self_cpu(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* ---- part 1b: the renderer alone, in this process ---------------------------------------- */
+
+/* Every camera of the scenario on its initial state with a full HUD (LMI, a message, the
+ * connection lines), rendered `frames` times, paced like the client (a frame starts every
+ * 1/120 s at most), with nothing else running in this process: the
+ * renderer's own cost, without the network, the interpolation or the other processes of
+ * part 2 (their contention is most of the spread there). */
+static int renderer_alone(const scenario *scn, int frames, double *worst_p95, char *worst_cam,
+                          size_t worst_len)
+{
+    char err[512];
+    win_window *w = bench_window();
+    if (!w)
+        return -1;
+    gfx_renderer *r = gfx_renderer_create(0, err, sizeof err);
+    gfx_scene *sc = calloc(1, sizeof *sc);
+    hud_batch *hb = calloc(1, sizeof *hb);
+    hud_font *font = calloc(1, sizeof *font);
+    world *wd = world_create(scn);
+    proto_state *ps = calloc(1, sizeof *ps);
+    proto_view *pv = calloc(1, sizeof *pv);
+    double *ms = calloc((size_t)frames, sizeof *ms);
+    int rc = -1;
+    if (!r || !sc || !hb || !font || !wd || !ps || !pv || !ms) {
+        fprintf(stderr, "bench_frame: renderer alone: %s\n", r ? "out of memory" : err);
+        goto done;
+    }
+    if (hud_font_load(font, NULL, err, sizeof err) != 0) {
+        fprintf(stderr, "bench_frame: font: %s\n", err);
+        goto done;
+    }
+    gfx_renderer_set_font(r, font);
+    hb->font = font;
+    proto_state_from_world(ps, scn, world_get_state(wd), NULL);
+    proto_state_to_view(ps, scn, pv);
+    gfx_scene_build(sc, scn);
+    gfx_scene_update(sc, scn, pv, 0.0);
+    static gfx_camlist cams;
+    gfx_camlist_init(&cams, scn);
+    static hud_info hi;
+    memset(&hi, 0, sizeof hi);
+    hi.w = WIDTH;
+    hi.h = HEIGHT;
+    hi.role = ROLE_OBSERVER;
+    hi.scn = scn;
+    hi.view = pv;
+    hi.radius_m = cl_view_radius(scn, pv, 0, 0.0);
+    hi.capacity_pct = pv->capacity_pct[0];
+    hi.capacity_kg = scn->n_cranes > 0 ? sim_chart_capacity(&scn->cranes[0], hi.radius_m) : 0;
+    hi.load_kg = hi.capacity_pct / 100.0 * hi.capacity_kg;
+    hi.hook_z = cl_view_hook(scn, pv, 0, 0.0).z - scn->ground_z;
+    hi.has_boom = 1;
+    hi.boom_deg = 60.0;
+    hi.n_msgs = 1;
+    snprintf(hi.msg[0], sizeof hi.msg[0], "bench joined as observer");
+    hi.msg_rgb[0][0] = hi.msg_rgb[0][1] = hi.msg_rgb[0][2] = 1.0f;
+    hi.n_roster = 1;
+    snprintf(hi.roster[0], sizeof hi.roster[0], "bench (observer)");
+    hi.rtt_ms = 5;
+    hi.snap_rate = 20;
+    hi.delay_ms = 100;
+    hi.fps = 150;
+    gfx_renderer_warm_up(r, WIDTH, HEIGHT);
+    win_input in;
+    memset(&in, 0, sizeof in);
+    *worst_p95 = 0;
+    printf("  renderer alone (this process, the scenario's initial state, full HUD, %d frames "
+           "per camera):\n",
+           frames);
+    for (int c = 0; c < cams.n; c++) {
+        gfx_camera cam = gfx_cam_compute(&cams.cam[c], scn, pv, 0.0);
+        hi.camera = cams.cam[c].name;
+        int n = 0;
+        double cpu0 = 0;
+        for (int f = 0; f < frames + 10; f++) {
+            if (f == 10)
+                cpu0 = self_cpu();
+            double t0 = mono();
+            win_poll(w, &in);
+            int ww, wh, fw, fh;
+            win_size(w, &ww, &wh, &fw, &fh);
+            hi.now = t0;
+            hud_batch_clear(hb);
+            hud_draw(hb, &hi);
+            gfx_renderer_draw(r, sc, &cam, fw, fh, hb, ww, wh);
+            win_swap(w);
+            double t1 = mono();
+            if (f >= 10) /* the first frames of a camera settle llvmpipe's bins */
+                ms[n++] = (t1 - t0) * 1000.0;
+            /* paced as the client paces itself: the rest of a 1/120 s frame is idle */
+            double rest = 1.0 / 120.0 - (t1 - t0);
+            if (rest > 0) {
+                struct timespec ts = {0, (long)(rest * 1e9)};
+                nanosleep(&ts, NULL);
+            }
+        }
+        double cpu_ms = n > 0 ? (self_cpu() - cpu0) * 1000.0 / n : 0;
+        double p50 = quantile(ms, n, 0.50), p95 = quantile(ms, n, 0.95);
+        printf("    camera %-10s p50 %6.2f ms  p95 %6.2f ms  CPU per frame %5.2f ms (every thread)\n",
+               cams.cam[c].name, p50, p95, cpu_ms);
+        if (p95 > *worst_p95) {
+            *worst_p95 = p95;
+            snprintf(worst_cam, worst_len, "%s", cams.cam[c].name);
+        }
+    }
+    fflush(stdout);
+    rc = 0;
+done:
+    if (font->atlas)
+        hud_font_free(font);
+    free(font);
+    free(ms);
+    free(pv);
+    free(ps);
+    world_destroy(wd);
+    free(hb);
+    free(sc);
+    gfx_renderer_destroy(r);
+    win_destroy(w);
+    return rc;
 }
 
 /* ---- processes --------------------------------------------------------------------------- */
@@ -416,6 +557,12 @@ int main(int argc, char **argv)
            b50, b95, m50, m95);
     fflush(stdout);
 
+    double alone_p95 = 0;
+    char alone_cam[40] = "";
+    if (renderer_alone(&scn, (int)env_num("BENCH_FRAME_ALONE_FRAMES", 300), &alone_p95, alone_cam,
+                       sizeof alone_cam) != 0)
+        return 1;
+
     /* 2. a server, an operator moving the crane, a window per camera */
     char log[256], script_path[256], op_err[256], win_err[256];
     snprintf(log, sizeof log, "/tmp/bench_frame_%d_server.log", (int)getpid());
@@ -432,6 +579,24 @@ int main(int argc, char **argv)
         snprintf(cams[n_cams++], sizeof cams[0], "%.39s", scn.vantages[i].id);
     snprintf(cams[n_cams++], sizeof cams[0], "follow");
     snprintf(cams[n_cams++], sizeof cams[0], "free");
+    /* BENCH_FRAME_CAMERAS=a,b keeps only those cameras (to profile one of them) */
+    const char *only = getenv("BENCH_FRAME_CAMERAS");
+    if (only && *only) {
+        int k = 0;
+        for (int i = 0; i < n_cams; i++) {
+            size_t len = strlen(cams[i]);
+            for (const char *p = only; *p;) {
+                const char *e = strchr(p, ',');
+                size_t l = e ? (size_t)(e - p) : strlen(p);
+                if (l == len && strncmp(p, cams[i], l) == 0) {
+                    memmove(cams[k++], cams[i], sizeof cams[0]);
+                    break;
+                }
+                p += l + (e ? 1 : 0);
+            }
+        }
+        n_cams = k;
+    }
     double total_s = (seconds + 3) * (n_cams + 1 + starts) + 60;
     pid_t op = -1;
     if (write_script(&scn, script_path, total_s) == 0) {
