@@ -63,6 +63,14 @@ struct cl_client {
     int n_hist;
     double input_period, next_input;
 
+    /* snapshot loss from the gaps in the server's sequence byte: the last CL_LOSS_WINDOW
+     * gaps (1: none lost), their sum, and the newest sequence byte */
+    int have_seq;
+    uint8_t last_seq;
+    uint8_t seq_gap[CL_LOSS_WINDOW];
+    int seq_n, seq_i;
+    unsigned seq_sum;
+
     uint8_t out[PROTO_MAX_CLIENT_MSG];
     cl_stats stats;
 };
@@ -333,6 +341,34 @@ static int ack_due(const cl_client *cl, uint32_t tick, uint32_t base_tick, doubl
     return (double)(uint32_t)(tick - base_tick) * cl->welcome.dt > ACK_STALE_S;
 }
 
+/* Counts the snapshots lost before this one from the gap in the sequence byte. ENet's
+ * sequenced channel delivers each packet once and never an older one, so a gap of g means
+ * g - 1 were lost; g = 0 (a duplicate) and g >= 128 (an older one, or a wrap too far to
+ * tell) are not counted. */
+static void count_seq(cl_client *cl, uint8_t seq)
+{
+    if (!cl->have_seq) {
+        cl->have_seq = 1;
+        cl->last_seq = seq;
+        return;
+    }
+    uint8_t g = (uint8_t)(seq - cl->last_seq);
+    if (g == 0 || g >= 128)
+        return;
+    cl->last_seq = seq;
+    cl->stats.snapshots_lost += (uint64_t)(g - 1);
+    cl->stats.snapshot_seq_span += g;
+    if (cl->seq_n == CL_LOSS_WINDOW)
+        cl->seq_sum -= cl->seq_gap[cl->seq_i];
+    else
+        cl->seq_n++;
+    cl->seq_gap[cl->seq_i] = g;
+    cl->seq_sum += g;
+    cl->seq_i = (cl->seq_i + 1) % CL_LOSS_WINDOW;
+    cl->stats.snapshot_loss_pct =
+        100.0 * (double)(cl->seq_sum - (unsigned)cl->seq_n) / (double)cl->seq_sum;
+}
+
 static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double now)
 {
     if (!cl->joined) {
@@ -343,10 +379,13 @@ static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double n
     if (len > cl->stats.snapshot_bytes_max)
         cl->stats.snapshot_bytes_max = len;
     uint32_t base_tick = 0;
-    if (proto_snapshot_baseline(data, len, &base_tick) != 0) {
+    uint8_t seq = 0;
+    if (proto_snapshot_baseline(data, len, &base_tick) != 0 ||
+        proto_snapshot_seq(data, len, &seq) != 0) {
         cl->stats.snapshots_bad++;
         return;
     }
+    count_seq(cl, seq);
     const proto_state *base = NULL;
     if (base_tick != 0) {
         base = cl_ring_find(&cl->ring, base_tick);
@@ -568,7 +607,6 @@ int cl_client_service(cl_client *cl, int timeout_ms)
     cl->stats.wire_bytes_in = bin;
     cl->stats.wire_bytes_out = bout;
     cl->stats.rtt_ms = cl_net_rtt_ms(cl->net);
-    cl->stats.packet_loss_pct = cl_net_packet_loss_pct(cl->net);
     return 0;
 }
 

@@ -47,7 +47,6 @@ void cl_net_disconnect(cl_net *n);
 int cl_net_connected(const cl_net *n);
 int cl_net_socket(const cl_net *n); /* the UDP socket's descriptor, -1 if none */
 uint32_t cl_net_rtt_ms(const cl_net *n);
-double cl_net_packet_loss_pct(const cl_net *n); /* ENet's packetLoss, in % */
 void cl_net_totals(const cl_net *n, uint64_t *bytes_in, uint64_t *bytes_out);
 
 /* Event queue with sequence tracking (cl_events.c). */

@@ -176,13 +176,6 @@ uint32_t cl_net_rtt_ms(const cl_net *n)
     return n->peer ? n->peer->roundTripTime : 0;
 }
 
-double cl_net_packet_loss_pct(const cl_net *n)
-{
-    /* ENet keeps it as a fraction of ENET_PEER_PACKET_LOSS_SCALE (65536), a running mean
-     * of the share of reliable packets that needed a retransmission. */
-    return n->peer ? 100.0 * (double)n->peer->packetLoss / ENET_PEER_PACKET_LOSS_SCALE : 0.0;
-}
-
 void cl_net_totals(const cl_net *n, uint64_t *bytes_in, uint64_t *bytes_out)
 {
     *bytes_in = n->host->totalReceivedData;

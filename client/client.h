@@ -174,9 +174,15 @@ typedef struct {
     uint64_t inputs_sent, acks_sent, signals_sent;
     uint64_t wire_bytes_in, wire_bytes_out; /* ENet's totals (UDP payload) */
     uint32_t rtt_ms;
-    double packet_loss_pct; /* ENet's estimate: reliable packets lost, mean over ~10 s */
+    /* Snapshots lost on the way from the server, from the gaps in their sequence byte:
+     * over the last CL_LOSS_WINDOW snapshots received (%), and in all since the join
+     * (snapshots_lost of snapshot_seq_span sent after the first one received). */
+    double snapshot_loss_pct;
+    uint64_t snapshots_lost, snapshot_seq_span;
     uint32_t newest_tick;
 } cl_stats;
+
+#define CL_LOSS_WINDOW 128
 
 typedef struct cl_client cl_client;
 

@@ -253,7 +253,7 @@ typedef struct {
     double signal_t;
     /* connection */
     uint32_t rtt_ms;
-    double packet_loss_pct; /* ENet's estimate of the link's loss */
+    double link_loss_pct; /* snapshots lost on the way, over the last CL_LOSS_WINDOW, % */
     double loss_pct;        /* snapshots the core dropped, % */
     double snap_rate;       /* snapshots per second, last second */
     double delay_ms;

@@ -183,7 +183,7 @@ static void print_stats(const bot *b)
         stderr,
         "crane-client: stats snapshots=%llu full=%llu old=%llu no_baseline=%llu bad=%llu "
         "bytes_avg=%.0f bytes_max=%llu events=%llu dup=%llu gap=%llu inputs=%llu acks=%llu "
-        "signals=%llu rtt_ms=%u loss_pct=%.1f delay_ms=%.1f jitter_ms=%.1f event_lag_ms_avg=%.1f "
+        "signals=%llu rtt_ms=%u loss_pct=%.1f lost=%llu seq_span=%llu delay_ms=%.1f jitter_ms=%.1f event_lag_ms_avg=%.1f "
         "event_lag_ms_max=%.1f wire_in=%llu wire_out=%llu\n",
         (unsigned long long)st->snapshots, (unsigned long long)st->snapshots_full,
         (unsigned long long)st->snapshots_old, (unsigned long long)st->snapshots_no_baseline,
@@ -192,7 +192,8 @@ static void print_stats(const bot *b)
         (unsigned long long)st->snapshot_bytes_max, (unsigned long long)st->events,
         (unsigned long long)st->events_dup, (unsigned long long)st->events_gap,
         (unsigned long long)st->inputs_sent, (unsigned long long)st->acks_sent,
-        (unsigned long long)st->signals_sent, (unsigned)st->rtt_ms, st->packet_loss_pct,
+        (unsigned long long)st->signals_sent, (unsigned)st->rtt_ms, st->snapshot_loss_pct,
+        (unsigned long long)st->snapshots_lost, (unsigned long long)st->snapshot_seq_span,
         1000.0 * cl_interp_delay(ip), 1000.0 * ip->jitter,
         b->n_events ? 1000.0 * b->event_lag_sum / (double)b->n_events : 0.0,
         1000.0 * b->event_lag_max, (unsigned long long)st->wire_bytes_in,

@@ -304,7 +304,7 @@ static void draw_status(hud_batch *b, const hud_info *hi)
 {
     char net[160], who[160];
     snprintf(net, sizeof net, "RTT %u ms  loss %.1f %%  %.0f snap/s  drop %.1f %%  delay %.0f ms",
-             hi->rtt_ms, hi->packet_loss_pct, hi->snap_rate, hi->loss_pct, hi->delay_ms);
+             hi->rtt_ms, hi->link_loss_pct, hi->snap_rate, hi->loss_pct, hi->delay_ms);
     snprintf(who, sizeof who, "%s  cam %s  %s  %.0f fps", proto_role_name((proto_role)hi->role),
              hi->camera ? hi->camera : "-", hi->imperial ? "ft/lb" : "m/t", hi->fps);
     /* as wide as its longest line (at least 330 px), right-aligned */

@@ -424,7 +424,7 @@ static void fill_hud(app *a, int ww, int wh, double fps)
     h->paused = a->view.paused;
     h->camera = a->cams.cam[a->cams.current].name;
     h->rtt_ms = st->rtt_ms;
-    h->packet_loss_pct = st->packet_loss_pct;
+    h->link_loss_pct = st->snapshot_loss_pct;
     h->delay_ms = cl_interp_delay(cl_client_interp(a->cl)) * 1000.0;
     /* Snapshot rate over the last second. The server may thin snapshots out while nothing
      * moves (keep-alives), so a count cannot tell loss from idleness; the loss figure is the

@@ -27,7 +27,7 @@
 extern "C" {
 #endif
 
-#define PROTO_VERSION 2
+#define PROTO_VERSION 3
 #define PROTO_DEFAULT_PORT 7771
 #define PROTO_MAGIC 0x43 /* 'C': first byte of every message */
 
@@ -266,10 +266,20 @@ void proto_state_to_view(const proto_state *st, const scenario *s, proto_view *o
  * or full (baseline_tick == 0). The encoder never writes more than PROTO_MAX_SNAPSHOT.
  */
 typedef struct {
+    uint8_t seq;            /* the server's count of snapshots to this client, mod 256 */
     uint32_t tick;
     uint32_t baseline_tick; /* 0: full snapshot */
     proto_state state;      /* decoded result (complete, baseline applied) */
 } msg_snapshot;
+
+/* The sequence byte is at a fixed offset so that a server stamps each client's count into
+ * an encoded snapshot (the encoder writes 0). A client tells lost snapshots from the gaps:
+ * the server thins snapshots while nothing moves, so their rate cannot tell it. */
+#define PROTO_SNAPSHOT_SEQ_OFFSET 2
+/* Writes seq into an encoded snapshot of len bytes (nothing if it is too short). */
+void proto_snapshot_stamp(uint8_t *buf, size_t len, uint8_t seq);
+/* Reads the sequence byte of a snapshot without decoding it. */
+int proto_snapshot_seq(const uint8_t *buf, size_t len, uint8_t *seq);
 
 /* Encodes `cur` against `base` (NULL, or baseline_tick 0, for a full snapshot). Returns
  * the size, or PROTO_ENOSPACE if it would exceed min(cap, PROTO_MAX_SNAPSHOT). */

@@ -10,7 +10,9 @@
  *
  *   byte 0   u8  magic 0x43
  *   byte 1   u8  type 6
- *   byte 2.. var tick
+ *   byte 2   u8  seq: the server's count of snapshots to this client, mod 256 (stamped
+ *                after encoding, proto_snapshot_stamp; the encoder writes 0)
+ *   byte 3.. var tick
  *            var back: 0 for a full snapshot, else tick - baseline_tick (1..tick-1)
  *            var step_hz, in a full snapshot only (a delta inherits its baseline's)
  *   then a bit stream (LSB first), padded with zero bits to a whole byte at the end:
@@ -340,6 +342,7 @@ int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, cons
     proto_writer w;
     proto_writer_init(&w, buf, cap < PROTO_MAX_SNAPSHOT ? cap : PROTO_MAX_SNAPSHOT);
     proto__write_header(&w, MSG_SNAPSHOT);
+    proto_write_bits(&w, 0, 8); /* seq: stamped by the server (proto_snapshot_stamp) */
     proto_write_varint(&w, cur->tick);
     uint32_t back = full ? 0u : cur->tick - base->tick;
     proto_write_varint(&w, back);
@@ -412,12 +415,13 @@ int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, cons
 /* Snapshot decoding */
 
 /* Reads the header up to and including `back`; fills tick and baseline tick. */
-static int read_snapshot_head(proto_reader *r, const uint8_t *buf, size_t len, uint32_t *tick,
-                              uint32_t *baseline, uint16_t *step_hz)
+static int read_snapshot_head(proto_reader *r, const uint8_t *buf, size_t len, uint8_t *seq,
+                              uint32_t *tick, uint32_t *baseline, uint16_t *step_hz)
 {
     int rc = proto__read_header(r, buf, len, MSG_SNAPSHOT);
     if (rc)
         return rc;
+    *seq = proto__read_u8(r);
     *tick = proto__read_varint_max(r, UINT32_MAX);
     uint32_t back = proto__read_varint_max(r, UINT32_MAX);
     if (r->error)
@@ -440,13 +444,30 @@ int proto_snapshot_baseline(const uint8_t *buf, size_t len, uint32_t *baseline_t
     proto_reader r;
     uint32_t tick, bt;
     uint16_t hz;
+    uint8_t seq;
     if (!baseline_tick)
         return PROTO_EINVAL;
-    int rc = read_snapshot_head(&r, buf, len, &tick, &bt, &hz);
+    int rc = read_snapshot_head(&r, buf, len, &seq, &tick, &bt, &hz);
     if (rc)
         return rc;
     *baseline_tick = bt;
     return 0;
+}
+
+int proto_snapshot_seq(const uint8_t *buf, size_t len, uint8_t *seq)
+{
+    proto_reader r;
+    uint32_t tick, bt;
+    uint16_t hz;
+    if (!seq)
+        return PROTO_EINVAL;
+    return read_snapshot_head(&r, buf, len, seq, &tick, &bt, &hz);
+}
+
+void proto_snapshot_stamp(uint8_t *buf, size_t len, uint8_t seq)
+{
+    if (buf && len > PROTO_SNAPSHOT_SEQ_OFFSET)
+        buf[PROTO_SNAPSHOT_SEQ_OFFSET] = seq;
 }
 
 /* Reads one(v): base, or base + a delta that must land in [lo, hi]. */
@@ -477,9 +498,10 @@ int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *bas
     proto_reader r;
     uint32_t tick, bt;
     uint16_t full_hz;
+    uint8_t seq;
     if (!out)
         return PROTO_EINVAL;
-    int rc = read_snapshot_head(&r, buf, len, &tick, &bt, &full_hz);
+    int rc = read_snapshot_head(&r, buf, len, &seq, &tick, &bt, &full_hz);
     if (rc)
         return rc;
     if (bt != 0 && (!base || base->tick != bt))
@@ -574,6 +596,7 @@ int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *bas
         return rc;
     if (!state_ok(&st)) /* a baseline given by the caller may itself be out of range */
         return PROTO_ERANGE;
+    out->seq = seq;
     out->tick = tick;
     out->baseline_tick = bt;
     out->state = st;

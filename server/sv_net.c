@@ -129,6 +129,14 @@ static void service(sv_net *net)
              * dropped at the minimum: operator_lost about 3 s after the kill instead of
              * ENet's 5 s minimum plus pings (8.5 s measured). */
             enet_peer_timeout(peer, 32, SV_PEER_TIMEOUT_MIN_MS, SV_PEER_TIMEOUT_MAX_MS);
+            /* No packet throttle. ENet's default drops unreliable packets at the sender
+             * while the round-trip time varies: on a link with 20 % loss and 100 +- 30 ms
+             * it discarded a third of a viewer's snapshots before they were sent, on top
+             * of the link's own loss (counted from the snapshots' sequence numbers). Our
+             * unreliable traffic is a few kB/s of state that is only useful fresh; there is
+             * nothing to gain by thinning it. The command also reaches the client, whose
+             * operator inputs are then not thinned either. */
+            enet_peer_throttle_configure(peer, ENET_PEER_PACKET_THROTTLE_INTERVAL, 0, 0);
             char ip[64], addr[80];
             if (enet_address_get_host_ip(&peer->address, ip, sizeof ip) < 0)
                 snprintf(ip, sizeof ip, "?");

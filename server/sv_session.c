@@ -264,6 +264,7 @@ static void send_snapshot(sv_server *srv, sv_session *s, int slot, int ring_slot
                 proto_strerror(n));
         return;
     }
+    proto_snapshot_stamp(buf, (size_t)n, (uint8_t)cl->n_snapshots);
     if (sv_server_send(srv, slot, PROTO_CH_STATE, buf, (size_t)n) == 0) {
         cl->sent_tick[ring_slot] = cur->tick;
         cl->n_snapshots++;

@@ -225,6 +225,23 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
                 it_file_stat(path, "jitter_ms"), it_file_stat(path, "event_lag_ms_max"));
     }
     assert_true(ps[0].up.dropped > 0 && ps[0].down.dropped > 0);
+    /* Lost snapshots, counted by each viewer from the snapshots' sequence byte: none on
+     * the direct link; on the impaired one, each was a datagram the proxy dropped or one
+     * ENet discarded for coming after a newer one (reordered), and most of the datagrams
+     * dropped towards the viewer were snapshots (30 a second against a few others). */
+    it_client_file(path, sizeof path, f->dir, "direct", "err");
+    double lost_direct = it_file_stat(path, "lost"), span_direct = it_file_stat(path, "seq_span");
+    it_client_file(path, sizeof path, f->dir, "impaired", "err");
+    double lost = it_file_stat(path, "lost"), span = it_file_stat(path, "seq_span");
+    fprintf(stderr,
+            "snapshots lost by their sequence numbers: direct %.0f of %.0f; impaired %.0f of "
+            "%.0f (the proxy dropped %llu datagrams towards it and reordered %llu)\n",
+            lost_direct, span_direct, lost, span, (unsigned long long)ps[1].down.dropped,
+            (unsigned long long)ps[1].down.reordered);
+    assert_true(span_direct > 100 && lost_direct == 0);
+    assert_true(span > 100);
+    assert_true(lost >= 0.6 * (double)ps[1].down.dropped);
+    assert_true(lost <= (double)(ps[1].down.dropped + ps[1].down.reordered));
     assert_true(rows_after > 30);
     assert_true(worst_after < 0.05);
     assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);

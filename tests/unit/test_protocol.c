@@ -770,6 +770,37 @@ static void test_session_list_and_roster_round_trip(void **state)
     }
 }
 
+/* The server stamps each client's count into an encoded snapshot; the byte reads back
+ * without decoding and with it, and changes nothing else. */
+static void test_a_snapshot_carries_the_sequence_byte_the_server_stamps(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    proto_state base, cur;
+    msg_snapshot out;
+    small_state(&base, 100);
+    small_state(&cur, 104);
+    cur.crane[0].q[0] += 40;
+    for (int delta = 0; delta < 2; delta++) {
+        int n = proto_encode_snapshot(buf, sizeof buf, &cur, delta ? &base : NULL);
+        assert_true(n > PROTO_SNAPSHOT_SEQ_OFFSET);
+        uint8_t seq = 7;
+        assert_int_equal(proto_snapshot_seq(buf, (size_t)n, &seq), 0);
+        assert_int_equal(seq, 0); /* the encoder's */
+        proto_snapshot_stamp(buf, (size_t)n, 201);
+        assert_int_equal(proto_snapshot_seq(buf, (size_t)n, &seq), 0);
+        assert_int_equal(seq, 201);
+        assert_int_equal(proto_decode_snapshot(buf, (size_t)n, delta ? &base : NULL, &out), 0);
+        assert_int_equal(out.seq, 201);
+        assert_int_equal(out.tick, 104);
+        assert_states_equal(&out.state, &cur);
+    }
+    /* too short to hold it: nothing written, and a header-only buffer is refused */
+    proto_snapshot_stamp(buf, PROTO_SNAPSHOT_SEQ_OFFSET, 9);
+    uint8_t seq;
+    assert_true(proto_snapshot_seq(buf, PROTO_SNAPSHOT_SEQ_OFFSET, &seq) < 0);
+}
+
 static void test_snapshots_round_trip_full_and_delta(void **state)
 {
     (void)state;
@@ -880,11 +911,12 @@ static void test_positions_are_sent_against_their_prediction_from_the_rates(void
     assert_int_equal(out.state.step_hz, 120);
     assert_int_equal(proto_decode_snapshot(idle_buf, (size_t)idle, &base, &out), 0);
     assert_states_equal(&out.state, &still);
-    /* Bit count of the predicted delta: header (tick 112 = 1 byte, back 12 = 1 byte), then
+    /* Bit count of the predicted delta: header (magic, type, seq, tick 112 = 1 byte, back 12
+     * = 1 byte), then
      * 3+4+5 count bits, n_axes[0] x 4 bits, and one "changed" bit each for the globals,
      * the crane, the bodies and the ropes, all 0. */
     size_t bits = 12 + 4u * base.n_cranes + 1 + base.n_cranes + base.n_bodies + base.n_ropes;
-    assert_int_equal(n, 4 + (int)((bits + 7) / 8));
+    assert_int_equal(n, 5 + (int)((bits + 7) / 8));
     assert_true(idle > n); /* standing still is now the surprise */
     /* Without a rate of ticks there is no prediction: the same state costs the moves. */
     base.step_hz = 0;
@@ -1055,6 +1087,7 @@ static void test_out_of_range_counts_and_fields_are_refused(void **state)
         proto_writer_init(&wr, buf, sizeof buf);
         proto_write_bits(&wr, PROTO_MAGIC, 8);
         proto_write_bits(&wr, MSG_SNAPSHOT, 8);
+        proto_write_bits(&wr, 0, 8); /* seq */
         proto_write_varint(&wr, 5);
         proto_write_varint(&wr, 0);
         proto_write_varint(&wr, 120); /* step_hz, in a full snapshot */
@@ -1072,6 +1105,7 @@ static void test_out_of_range_counts_and_fields_are_refused(void **state)
     proto_writer_init(&wr, buf, sizeof buf);
     proto_write_bits(&wr, PROTO_MAGIC, 8);
     proto_write_bits(&wr, MSG_SNAPSHOT, 8);
+    proto_write_bits(&wr, 0, 8); /* seq */
     proto_write_varint(&wr, 5);
     proto_write_varint(&wr, 5);
     uint32_t bt;
@@ -1570,6 +1604,7 @@ int main(void)
         cmocka_unit_test(test_input_and_ack_round_trip),
         cmocka_unit_test(test_events_signals_and_instructor_commands_round_trip),
         cmocka_unit_test(test_session_list_and_roster_round_trip),
+        cmocka_unit_test(test_a_snapshot_carries_the_sequence_byte_the_server_stamps),
         cmocka_unit_test(test_snapshots_round_trip_full_and_delta),
         cmocka_unit_test(test_positions_are_sent_against_their_prediction_from_the_rates),
         cmocka_unit_test(test_every_decoder_refuses_every_truncation),
