@@ -9,10 +9,14 @@
  * mean of |transit difference| between consecutive snapshots, and the snapshot interval a
  * running mean in server time, so that lost snapshots widen it.
  *
- * Render time = (local now - offset) - delay, delay = max(delay_min, 2 interval + 2
- * jitter): with two intervals of margin the two snapshots around the render time have
- * normally arrived, even when one was lost. The render time never goes backwards, so a
- * slowly rising offset freezes the picture for a moment rather than rewinding it.
+ * Render time = (local now - offset) - delay. The delay follows its target max(delay_min,
+ * 2 interval + 2 jitter) (with two intervals of margin the two snapshots around the render
+ * time have normally arrived, even when one was lost) at most DELAY_SLEW seconds per
+ * second: the render time then runs between 0.9 and 1.1 times as fast as the clock while
+ * the delay adapts, instead of freezing for the 10-20 ms a lost snapshot adds to the target
+ * at once (measured at 5 % loss: 18 ms holds, seen as a hitch of the load). The render time
+ * never goes backwards either, so a slowly rising offset slows the picture for a moment
+ * rather than rewinding it.
  */
 #include "client.h"
 
@@ -22,6 +26,7 @@
 #define CLOCK_RESYNC_S 1.0
 #define OFFSET_DOWN 0.25 /* share of a lower sample taken at once */
 #define OFFSET_UP 0.02   /* share of a higher sample */
+#define DELAY_SLEW 0.1   /* seconds of delay change per second, at most */
 
 void cl_interp_init(cl_interp *ip, double delay_min_s, double extrap_max_s)
 {
@@ -58,6 +63,7 @@ void cl_interp_clock(cl_interp *ip, double server_t, double arrival_t)
     if (fabs(diff) > CLOCK_RESYNC_S) {
         ip->offset = sample;
         ip->last_render = -INFINITY;
+        ip->delay = 0; /* the next sample takes its target at once */
         ip->resyncs++;
     } else {
         ip->offset += diff * (diff < 0 ? OFFSET_DOWN : OFFSET_UP);
@@ -85,10 +91,31 @@ double cl_interp_server_now(const cl_interp *ip, double now)
     return ip->have_clock ? now - ip->offset : 0.0;
 }
 
-double cl_interp_delay(const cl_interp *ip)
+/* What the delay should be: two snapshot intervals and two jitters, at least delay_min. */
+static double delay_target(const cl_interp *ip)
 {
     double d = 2.0 * ip->interval + 2.0 * ip->jitter;
     return d > ip->delay_min ? d : ip->delay_min;
+}
+
+double cl_interp_delay(const cl_interp *ip)
+{
+    return ip->delay > 0 ? ip->delay : delay_target(ip);
+}
+
+/* Moves the delay towards its target by at most DELAY_SLEW per second of local time. */
+static void delay_follow(cl_interp *ip, double now)
+{
+    double target = delay_target(ip);
+    if (!(ip->delay > 0) || !(now > ip->last_now)) {
+        if (!(ip->delay > 0))
+            ip->delay = target;
+        ip->last_now = now;
+        return;
+    }
+    double step = DELAY_SLEW * (now - ip->last_now), d = target - ip->delay;
+    ip->delay += d > step ? step : d < -step ? -step : d;
+    ip->last_now = now;
 }
 
 static double lerp(double a, double b, double u)
@@ -185,7 +212,8 @@ int cl_interp_sample(cl_interp *ip, double now, proto_view *out, double *render_
         return CL_ENODATA;
     int newest = (ip->head + CL_INTERP_CAP - 1) % CL_INTERP_CAP;
     int oldest = (ip->head + CL_INTERP_CAP - ip->count) % CL_INTERP_CAP;
-    double rt = cl_interp_server_now(ip, now) - cl_interp_delay(ip);
+    delay_follow(ip, now);
+    double rt = cl_interp_server_now(ip, now) - ip->delay;
     if (rt < ip->last_render)
         rt = ip->last_render;
     if (rt > ip->server_t[newest] + ip->extrap_max)
@@ -193,6 +221,9 @@ int cl_interp_sample(cl_interp *ip, double now, proto_view *out, double *render_
     ip->last_render = rt;
     if (render_t)
         *render_t = rt;
+    ip->samples++;
+    if (rt > ip->server_t[newest])
+        ip->extrapolated++;
 
     if (rt <= ip->server_t[oldest]) {
         *out = ip->view[oldest];

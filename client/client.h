@@ -97,7 +97,12 @@ typedef struct {
     double interval; /* mean server-time interval between accepted snapshots (s) */
     double last_arrival, last_server_t;
     double last_render; /* render time never goes back, except after a clock resync */
+    double delay;       /* the delay in use (s; 0: none yet), following its target */
+    double last_now;    /* local time of the last sample */
     uint32_t resyncs;
+    /* samples taken, and those past the newest view (extrapolated, or held at its limit):
+     * what a viewer sees of loss and late snapshots */
+    uint64_t samples, extrapolated;
 } cl_interp;
 
 /* delay_min_s <= 0: 0.1 s; extrap_max_s < 0: 0.25 s (0 disables extrapolation). */

@@ -247,9 +247,94 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
     assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);
 }
 
+/* The windowed client's promise: "a 5 % loss must not make the load stutter visibly". Two
+ * observers at 60 rows a second, one direct and one through 5 % loss each way, while the
+ * operator (direct) lifts. What a viewer draws is the interpolated state at its render
+ * time, so a stutter would show as the render time not keeping pace with the clock (a hold
+ * at the extrapolation limit, or a jump), as samples taken past the newest snapshot, or as
+ * a load away from where the direct observer has it at the same server time. */
+static void five_percent_loss_does_not_make_the_load_stutter(void **state)
+{
+    fixture *f = *state;
+    const char *op = it_server_code(&f->srv, "operator", "TC1");
+    const char *obs = it_server_code(&f->srv, "observer", NULL);
+    char path[512];
+    const char *const viewer[] = {"--duration", "12", "--rate", "60", NULL};
+    const np_impair five = {.loss_pct = 5};
+    np_proxy_set(f->px[1], &five, &five);
+    pid_t direct = it_client_start(&f->ps, f->srv.port, obs, "direct5", f->dir, viewer);
+    pid_t lossy = it_client_start(&f->ps, np_proxy_port(f->px[1]), obs, "lossy5", f->dir, viewer);
+    it_client_file(path, sizeof path, f->dir, "lossy5", "err");
+    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    const char *const lift[] = {
+        "--script", DATA "quick-lift.script", "--duration", "12", "--rate", "30", NULL};
+    pid_t oper = it_client_start(&f->ps, f->srv.port, op, "operator5", f->dir, lift);
+    pid_t pid[3] = {oper, lossy, direct};
+    for (int i = 0; i < 3; i++)
+        assert_int_equal(it_wait(&f->ps, pid[i], 40.0), 0);
+
+    it_client_file(path, sizeof path, f->dir, "lossy5", "err");
+    double lost = it_file_stat(path, "lost"), span = it_file_stat(path, "seq_span");
+    double samples = it_file_stat(path, "samples"), extrap = it_file_stat(path, "extrap");
+    it_csv a, b;
+    it_client_file(path, sizeof path, f->dir, "lossy5", "csv");
+    assert_int_equal(it_csv_read(path, &a), 0);
+    it_client_file(path, sizeof path, f->dir, "direct5", "csv");
+    assert_int_equal(it_csv_read(path, &b), 0);
+    static const char *const xyz[] = {"x", "y", "z"};
+    int la[3], lb[3];
+    cols(&a, "bundle.", xyz, la);
+    cols(&b, "bundle.", xyz, lb);
+    int ma = it_csv_col(&a, "mono_s");
+    /* From the second second on (the delay settles in the first): pace and position. */
+    double t0 = it_csv_at(&a, 0, ma) + 1.0, worst = 0, worst_pace = 0, moved = 0;
+    int rows = 0, off_pace = 0;
+    for (int r = 1; r < a.n_rows - 1; r++) { /* the last row is the one written at exit */
+        if (it_csv_at(&a, r - 1, ma) < t0)
+            continue;
+        double dt = it_csv_at(&a, r, 0) - it_csv_at(&a, r - 1, 0);
+        double dm = it_csv_at(&a, r, ma) - it_csv_at(&a, r - 1, ma);
+        double pace = fabs(dt - dm);
+        worst_pace = fmax(worst_pace, pace);
+        if (pace > 0.2 * dm)
+            off_pace++;
+        rows++;
+        double t = it_csv_at(&a, r, 0);
+        if (!isnan(it_csv_interp(&b, 0, t, lb[0])))
+            worst = fmax(worst, dist3(&a, r, la, &b, 0, lb, t));
+        double s = 0;
+        for (int k = 0; k < 3; k++) {
+            double d = it_csv_at(&a, r, la[k]) - it_csv_at(&a, r - 1, la[k]);
+            s += d * d;
+        }
+        moved += sqrt(s);
+    }
+    fprintf(stderr,
+            "5 %% loss: %.0f of %.0f snapshots lost; %.0f of %.0f samples past the newest "
+            "snapshot; %d rows: render time off the clock's pace by > 20 %% in %d, worst "
+            "%.1f ms; load moved %.2f m, worst %.4f m from the direct observer at equal server "
+            "time\n",
+            lost, span, extrap, samples, rows, off_pace, 1000 * worst_pace, moved, worst);
+    assert_true(rows > 400);
+    assert_true(moved > 0.5); /* the load really moved while we looked */
+    assert_true(lost >= 3 && lost <= 0.12 * span); /* the loss happened, near 5 % */
+    /* Past the newest snapshot the state is extrapolated with its rates (a lost snapshot
+     * at 20 Hz leaves the render time at the newest one's edge); that is no stutter as long
+     * as it stays rare and the position stays right (below). */
+    assert_true(extrap <= 0.05 * samples);
+    assert_true(off_pace <= rows / 100);
+    assert_true(worst_pace < 0.01); /* less than a frame at 60 Hz, anywhere */
+    assert_true(worst < 0.01);
+    it_csv_free(&a);
+    it_csv_free(&b);
+    assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(five_percent_loss_does_not_make_the_load_stutter, setup,
+                                        teardown),
         cmocka_unit_test_setup_teardown(the_lift_survives_loss_delay_duplicates_and_reordering,
                                         setup, teardown),
     };
