@@ -119,6 +119,44 @@ static void the_render_time_trails_the_server_by_an_adaptive_delay(void **state)
     assert_true(fabs(rt - (newest + 0.25)) < 1e-9);
 }
 
+/* 20 Hz snapshots with a fixed 10 ms transit, every twentieth lost, sampled every 10 ms
+ * (a 100 Hz frame rate): each lost snapshot widens the delay's target, and the render time
+ * must still advance 10 ms +- 10 % every frame (the delay moves at most 0.1 s per second)
+ * instead of standing still while the delay jumps. The target is reached in the end. */
+static void a_lost_snapshot_slows_the_render_time_but_never_stops_it(void **state)
+{
+    (void)state;
+    static cl_interp ip;
+    cl_interp_init(&ip, 0.1, 0.25);
+    proto_view v, out;
+    double rt = 0, last = -1, worst = 0, delay_max = 0;
+    int frames = 0;
+    for (int k = 0; k < 400; k++) { /* 20 s of server time */
+        double t = 0.05 * k;
+        if (k % 20 != 19) {
+            moving_view(&v, t);
+            cl_interp_push(&ip, &v, t, t + 0.01);
+        }
+        for (int f = 0; f < 5; f++) {
+            double now = t + 0.01 + 0.01 * f;
+            assert_int_equal(cl_interp_sample(&ip, now, &out, &rt), 0);
+            if (last >= 0 && k >= 20) {
+                worst = fmax(worst, fabs((rt - last) - 0.01));
+                frames++;
+            }
+            last = rt;
+            delay_max = fmax(delay_max, cl_interp_delay(&ip));
+        }
+    }
+    fprintf(stderr,
+            "20 Hz, 5 %% lost: %d frames, render step off 10 ms by at most %.3f ms; delay up to "
+            "%.1f ms\n",
+            frames, 1000 * worst, 1000 * delay_max);
+    assert_true(frames > 1800);
+    assert_true(worst <= 0.001 + 1e-9); /* 10 % of a 10 ms frame */
+    assert_true(delay_max > 0.1);        /* the losses did widen it */
+}
+
 static void hook_and_radius_from_a_view_match_the_simulation(void **state)
 {
     (void)state;
@@ -194,6 +232,7 @@ int main(void)
         cmocka_unit_test(the_ring_keeps_the_last_64_ticks),
         cmocka_unit_test(views_are_interpolated_linearly_and_extrapolated_at_most_250_ms),
         cmocka_unit_test(the_render_time_trails_the_server_by_an_adaptive_delay),
+        cmocka_unit_test(a_lost_snapshot_slows_the_render_time_but_never_stops_it),
         cmocka_unit_test(hook_and_radius_from_a_view_match_the_simulation),
         cmocka_unit_test(events_are_written_as_json_lines_with_their_sequence),
     };
