@@ -302,14 +302,20 @@ static void draw_messages(hud_batch *b, const hud_info *hi)
 
 static void draw_status(hud_batch *b, const hud_info *hi)
 {
-    char net[160], who[160];
-    snprintf(net, sizeof net, "RTT %u ms  loss %.1f %%  %.0f snap/s  drop %.1f %%  delay %.0f ms",
-             hi->rtt_ms, hi->link_loss_pct, hi->snap_rate, hi->loss_pct, hi->delay_ms);
-    snprintf(who, sizeof who, "%s  cam %s  %s  %.0f fps", proto_role_name((proto_role)hi->role),
-             hi->camera ? hi->camera : "-", hi->imperial ? "ft/lb" : "m/t", hi->fps);
-    /* as wide as its longest line (at least 330 px), right-aligned */
+    char net[160], snap[160], who[160];
+    snprintf(net, sizeof net, "RTT %u ms  loss %.1f %%  delay %.0f ms", hi->rtt_ms,
+             hi->link_loss_pct, hi->delay_ms);
+    snprintf(snap, sizeof snap, "%.0f snap/s  drop %.1f %%  %.0f fps", hi->snap_rate,
+             hi->loss_pct, hi->fps);
+    snprintf(who, sizeof who, "%s  cam %s  %s", proto_role_name((proto_role)hi->role),
+             hi->camera ? hi->camera : "-", hi->imperial ? "ft/lb" : "m/t");
+    /* 330 px wide, wider only for a line that would not fit (a long name); right-aligned.
+     * The lines are short enough that it stays 330 px: an opaque panel should hide as
+     * little of the scene as it can in a small window. */
     float tw = hud_text_width(b->font, 0, net);
-    float t2 = hud_text_width(b->font, 0, who);
+    float t2 = hud_text_width(b->font, 0, snap);
+    tw = t2 > tw ? t2 : tw;
+    t2 = hud_text_width(b->font, 0, who);
     tw = t2 > tw ? t2 : tw;
     for (int i = 0; i < hi->n_roster; i++) {
         float t = hud_text_width(b->font, 0, hi->roster[i]);
@@ -321,12 +327,13 @@ static void draw_status(hud_batch *b, const hud_info *hi)
     }
     float pw = tw + 20 > 330 ? tw + 20 : 330;
     /* bottom right, above the help hint: the top centre belongs to the signal banner */
-    float ph = 52 + 18.0f * (float)hi->n_roster + (hi->status[0] ? 18 : 0);
+    float ph = 70 + 18.0f * (float)hi->n_roster + (hi->status[0] ? 18 : 0);
     float x = (float)hi->w - 12 - pw, y = (float)hi->h - 28 - ph;
     hud_backdrop(b, x, y, pw, ph, PANEL);
     hud_text(b, 0, x + 10, y + 20, WHITE, net);
-    hud_text(b, 0, x + 10, y + 40, GREY, who);
-    float yy = y + 58;
+    hud_text(b, 0, x + 10, y + 38, WHITE, snap);
+    hud_text(b, 0, x + 10, y + 58, GREY, who);
+    float yy = y + 76;
     for (int i = 0; i < hi->n_roster; i++, yy += 18)
         hud_text(b, 0, x + 10, yy, WHITE, hi->roster[i]);
     if (hi->status[0])
