@@ -222,11 +222,22 @@ static void fuzz_snapshots(const uint8_t *d, size_t n, uint8_t *out)
     fuzz_baseline(&base);
     int rc = proto_snapshot_baseline(d, n, &bt);
     check_rc(rc);
+    uint8_t seq = 0;
+    int rs = proto_snapshot_seq(d, n, &seq);
+    check_rc(rs);
+    check((rs == 0) == (rc == 0)); /* the same header, read by both */
 
     rc = proto_decode_snapshot(d, n, NULL, &a);
     check_rc(rc);
     if (rc == 0) {
         check(a.baseline_tick == 0 && a.tick == a.state.tick);
+        check(rs == 0 && a.seq == seq);
+        /* The server's stamp changes the sequence byte and nothing else. */
+        int len0 = proto_encode_snapshot(out, PROTO_MAX_SNAPSHOT, &a.state, NULL);
+        check(len0 > 0);
+        proto_snapshot_stamp(out, (size_t)len0, (uint8_t)(seq + 1));
+        check(proto_decode_snapshot(out, (size_t)len0, NULL, &b) == 0);
+        check(b.seq == (uint8_t)(seq + 1) && states_equal(&a.state, &b.state));
         int len = proto_encode_snapshot(out, PROTO_MAX_SNAPSHOT, &a.state, NULL);
         check(len > 0 && len <= PROTO_MAX_SNAPSHOT);
         check(proto_decode_snapshot(out, (size_t)len, NULL, &b) == 0);
