@@ -380,8 +380,7 @@ static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double n
         cl->stats.snapshot_bytes_max = len;
     uint32_t base_tick = 0;
     uint8_t seq = 0;
-    if (proto_snapshot_baseline(data, len, &base_tick) != 0 ||
-        proto_snapshot_seq(data, len, &seq) != 0) {
+    if (proto_snapshot_peek(data, len, &seq, &base_tick) != 0) {
         cl->stats.snapshots_bad++;
         return;
     }

@@ -427,8 +427,8 @@ gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
 
     /* the ground: a centre and GROUND_RINGS rings of GROUND_SEGS vertices, radii growing by
      * GROUND_GROWTH from 1 m to beyond GROUND_RADIUS; counter-clockwise seen from above */
-    static float ring_xy[2 * (1 + GROUND_RINGS * GROUND_SEGS)];
-    static unsigned short ring_idx[3 * GROUND_SEGS * (1 + 2 * (GROUND_RINGS - 1))];
+    float ring_xy[2 * (1 + GROUND_RINGS * GROUND_SEGS)];
+    unsigned short ring_idx[3 * GROUND_SEGS * (1 + 2 * (GROUND_RINGS - 1))];
     int nv = 0, ni = 0;
     ring_xy[nv++] = 0;
     ring_xy[nv++] = 0;
@@ -549,13 +549,26 @@ int gfx_renderer_samples(const gfx_renderer *r)
     return r->samples;
 }
 
+/* Draws count HUD vertices from `first` in the HUD buffer at NDC depth z (window pixels of
+ * win_w x win_h); the caller sets the depth test and blending. */
+static void draw_hud(gfx_renderer *r, int first, int count, float z, int win_w, int win_h)
+{
+    glUseProgram(r->prog_hud);
+    glUniform2f(r->uh_screen, (float)win_w, (float)win_h);
+    glUniform1f(r->uh_z, z);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D, r->atlas);
+    glUniform1i(r->uh_atlas, 0);
+    glBindVertexArray(r->vao_hud);
+    glDrawArrays(GL_TRIANGLES, first, count);
+}
+
 /* One frame of n instances (ground: 0 no plane and no shadows, 1 the ground with its grid,
  * 2 the sea surface), nb backdrop vertices and nv HUD overlay vertices; gfx_renderer_draw and
  * the warm-up share it so that both use the same state. */
 static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
                        double shadow_z, const gfx_camera *cam, int fb_w, int fb_h,
-                       const hud_vert *hb, int nb, const hud_vert *hv, int nv, int win_w,
-                       int win_h)
+                       const hud_vert *hb, int nb, const hud_vert *hv, int nv, int win_w, int win_h)
 {
     vec3 sun = gfx_sun_dir();
     gfx_mat4 vp = gfx_camera_viewproj(cam, fb_h > 0 ? (double)fb_w / fb_h : 1.0);
@@ -583,14 +596,7 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glBufferSubData(GL_ARRAY_BUFFER, (GLintptr)(HUD_MAX_VERTS * sizeof(hud_vert)),
                         (GLsizeiptr)((size_t)nb * sizeof(hud_vert)), hb);
         glDepthFunc(GL_LEQUAL); /* a later backdrop over an earlier one */
-        glUseProgram(r->prog_hud);
-        glUniform2f(r->uh_screen, (float)win_w, (float)win_h);
-        glUniform1f(r->uh_z, -1.0f);
-        glActiveTexture(GL_TEXTURE0);
-        glBindTexture(GL_TEXTURE_2D, r->atlas);
-        glUniform1i(r->uh_atlas, 0);
-        glBindVertexArray(r->vao_hud);
-        glDrawArrays(GL_TRIANGLES, HUD_MAX_VERTS, nb);
+        draw_hud(r, HUD_MAX_VERTS, nb, -1.0f, win_w, win_h);
         glDepthFunc(GL_LESS);
     }
 
@@ -671,14 +677,7 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glDisable(GL_DEPTH_TEST);
         glEnable(GL_BLEND);
         glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
-        glUseProgram(r->prog_hud);
-        glUniform2f(r->uh_screen, (float)win_w, (float)win_h);
-        glActiveTexture(GL_TEXTURE0);
-        glBindTexture(GL_TEXTURE_2D, r->atlas);
-        glUniform1i(r->uh_atlas, 0);
-        glUniform1f(r->uh_z, 0.0f);
-        glBindVertexArray(r->vao_hud);
-        glDrawArrays(GL_TRIANGLES, 0, nv);
+        draw_hud(r, 0, nv, 0.0f, win_w, win_h);
         glDisable(GL_BLEND);
         glEnable(GL_DEPTH_TEST);
     }

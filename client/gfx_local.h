@@ -254,8 +254,8 @@ typedef struct {
     /* connection */
     uint32_t rtt_ms;
     double link_loss_pct; /* snapshots lost on the way, over the last CL_LOSS_WINDOW, % */
-    double loss_pct;        /* snapshots the core dropped, % */
-    double snap_rate;       /* snapshots per second, last second */
+    double loss_pct;      /* snapshots the core dropped, % */
+    double snap_rate;     /* snapshots per second, last second */
     double delay_ms;
     int n_roster;
     char roster[HUD_MAX_ROSTER][PROTO_NAME_LEN + 2 * SIM_ID_LEN + 4];

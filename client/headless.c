@@ -179,26 +179,26 @@ static void print_stats(const bot *b)
 {
     const cl_stats *st = cl_client_stats(b->cl);
     const cl_interp *ip = cl_client_interp(b->cl);
-    fprintf(
-        stderr,
-        "crane-client: stats snapshots=%llu full=%llu old=%llu no_baseline=%llu bad=%llu "
-        "bytes_avg=%.0f bytes_max=%llu events=%llu dup=%llu gap=%llu inputs=%llu acks=%llu "
-        "signals=%llu rtt_ms=%u loss_pct=%.1f lost=%llu seq_span=%llu delay_ms=%.1f jitter_ms=%.1f event_lag_ms_avg=%.1f "
-        "event_lag_ms_max=%.1f wire_in=%llu wire_out=%llu samples=%llu extrap=%llu\n",
-        (unsigned long long)st->snapshots, (unsigned long long)st->snapshots_full,
-        (unsigned long long)st->snapshots_old, (unsigned long long)st->snapshots_no_baseline,
-        (unsigned long long)st->snapshots_bad,
-        st->snapshots ? (double)st->snapshot_bytes / (double)st->snapshots : 0.0,
-        (unsigned long long)st->snapshot_bytes_max, (unsigned long long)st->events,
-        (unsigned long long)st->events_dup, (unsigned long long)st->events_gap,
-        (unsigned long long)st->inputs_sent, (unsigned long long)st->acks_sent,
-        (unsigned long long)st->signals_sent, (unsigned)st->rtt_ms, st->snapshot_loss_pct,
-        (unsigned long long)st->snapshots_lost, (unsigned long long)st->snapshot_seq_span,
-        1000.0 * cl_interp_delay(ip), 1000.0 * ip->jitter,
-        b->n_events ? 1000.0 * b->event_lag_sum / (double)b->n_events : 0.0,
-        1000.0 * b->event_lag_max, (unsigned long long)st->wire_bytes_in,
-        (unsigned long long)st->wire_bytes_out, (unsigned long long)ip->samples,
-        (unsigned long long)ip->extrapolated);
+    fprintf(stderr,
+            "crane-client: stats snapshots=%llu full=%llu old=%llu no_baseline=%llu bad=%llu "
+            "bytes_avg=%.0f bytes_max=%llu events=%llu dup=%llu gap=%llu inputs=%llu acks=%llu "
+            "signals=%llu rtt_ms=%u loss_pct=%.1f lost=%llu seq_span=%llu delay_ms=%.1f "
+            "jitter_ms=%.1f event_lag_ms_avg=%.1f "
+            "event_lag_ms_max=%.1f wire_in=%llu wire_out=%llu samples=%llu extrap=%llu\n",
+            (unsigned long long)st->snapshots, (unsigned long long)st->snapshots_full,
+            (unsigned long long)st->snapshots_old, (unsigned long long)st->snapshots_no_baseline,
+            (unsigned long long)st->snapshots_bad,
+            st->snapshots ? (double)st->snapshot_bytes / (double)st->snapshots : 0.0,
+            (unsigned long long)st->snapshot_bytes_max, (unsigned long long)st->events,
+            (unsigned long long)st->events_dup, (unsigned long long)st->events_gap,
+            (unsigned long long)st->inputs_sent, (unsigned long long)st->acks_sent,
+            (unsigned long long)st->signals_sent, (unsigned)st->rtt_ms, st->snapshot_loss_pct,
+            (unsigned long long)st->snapshots_lost, (unsigned long long)st->snapshot_seq_span,
+            1000.0 * cl_interp_delay(ip), 1000.0 * ip->jitter,
+            b->n_events ? 1000.0 * b->event_lag_sum / (double)b->n_events : 0.0,
+            1000.0 * b->event_lag_max, (unsigned long long)st->wire_bytes_in,
+            (unsigned long long)st->wire_bytes_out, (unsigned long long)ip->samples,
+            (unsigned long long)ip->extrapolated);
 }
 
 static int stop_requested(void)

@@ -18,9 +18,8 @@ void hud_batch_clear(hud_batch *b)
     b->n_back = 0;
 }
 
-static void vert(hud_batch *b, float x, float y, float u, float v, const float c[4])
+static void vert(hud_vert *p, float x, float y, float u, float v, const float c[4])
 {
-    hud_vert *p = &b->v[b->n++];
     p->x = x;
     p->y = y;
     p->u = u;
@@ -31,42 +30,33 @@ static void vert(hud_batch *b, float x, float y, float u, float v, const float c
     p->a = c[3];
 }
 
-static void quad(hud_batch *b, float x0, float y0, float x1, float y1, float u0, float v0, float u1,
-                 float v1, const float c[4])
+/* Two triangles appended to list (*n vertices of cap); nothing when they do not fit. */
+static void quad(hud_vert *list, int *n, int cap, float x0, float y0, float x1, float y1, float u0,
+                 float v0, float u1, float v1, const float c[4])
 {
-    if (b->n + 6 > HUD_MAX_VERTS)
+    if (*n + 6 > cap)
         return;
-    vert(b, x0, y0, u0, v0, c);
-    vert(b, x1, y0, u1, v0, c);
-    vert(b, x1, y1, u1, v1, c);
-    vert(b, x0, y0, u0, v0, c);
-    vert(b, x1, y1, u1, v1, c);
-    vert(b, x0, y1, u0, v1, c);
+    hud_vert *p = list + *n;
+    vert(p++, x0, y0, u0, v0, c);
+    vert(p++, x1, y0, u1, v0, c);
+    vert(p++, x1, y1, u1, v1, c);
+    vert(p++, x0, y0, u0, v0, c);
+    vert(p++, x1, y1, u1, v1, c);
+    vert(p, x0, y1, u0, v1, c);
+    *n += 6;
 }
 
 void hud_rect(hud_batch *b, float x, float y, float w, float h, const float c[4])
 {
     /* u < 0: solid, the renderer skips the atlas (the atlas's white corner would give the
      * same colour at the price of a texture fetch per pixel) */
-    quad(b, x, y, x + w, y + h, -1, -1, -1, -1, c);
+    quad(b->v, &b->n, HUD_MAX_VERTS, x, y, x + w, y + h, -1, -1, -1, -1, c);
 }
 
 void hud_backdrop(hud_batch *b, float x, float y, float w, float h, const float rgb[3])
 {
-    if (b->n_back + 6 > (int)(sizeof b->back / sizeof b->back[0]))
-        return;
     const float c[4] = {rgb[0], rgb[1], rgb[2], 1.0f};
-    const float px[6] = {x, x + w, x + w, x, x + w, x}, py[6] = {y, y, y + h, y, y + h, y + h};
-    for (int i = 0; i < 6; i++) {
-        hud_vert *p = &b->back[b->n_back++];
-        p->x = px[i];
-        p->y = py[i];
-        p->u = p->v = -1;
-        p->r = c[0];
-        p->g = c[1];
-        p->b = c[2];
-        p->a = c[3];
-    }
+    quad(b->back, &b->n_back, 6 * HUD_MAX_BACKDROPS, x, y, x + w, y + h, -1, -1, -1, -1, c);
 }
 
 float hud_text_width(const hud_font *f, int size, const char *s)
@@ -95,8 +85,8 @@ float hud_text(hud_batch *b, int size, float x, float y, const float c[4], const
             ch = '?';
         const hud_glyph *g = &f->g[size][ch - 32];
         float gx = floorf(x + g->xoff + 0.5f), gy = floorf(y + g->yoff + 0.5f);
-        quad(b, gx, gy, gx + (g->x1 - g->x0), gy + (g->y1 - g->y0), g->x0 / HUD_ATLAS_W,
-             g->y0 / HUD_ATLAS_H, g->x1 / HUD_ATLAS_W, g->y1 / HUD_ATLAS_H, c);
+        quad(b->v, &b->n, HUD_MAX_VERTS, gx, gy, gx + (g->x1 - g->x0), gy + (g->y1 - g->y0),
+             g->x0 / HUD_ATLAS_W, g->y0 / HUD_ATLAS_H, g->x1 / HUD_ATLAS_W, g->y1 / HUD_ATLAS_H, c);
         x += g->xadvance;
     }
     return x - x0;
@@ -305,8 +295,8 @@ static void draw_status(hud_batch *b, const hud_info *hi)
     char net[160], snap[160], who[160];
     snprintf(net, sizeof net, "RTT %u ms  loss %.1f %%  delay %.0f ms", hi->rtt_ms,
              hi->link_loss_pct, hi->delay_ms);
-    snprintf(snap, sizeof snap, "%.0f snap/s  drop %.1f %%  %.0f fps", hi->snap_rate,
-             hi->loss_pct, hi->fps);
+    snprintf(snap, sizeof snap, "%.0f snap/s  drop %.1f %%  %.0f fps", hi->snap_rate, hi->loss_pct,
+             hi->fps);
     snprintf(who, sizeof who, "%s  cam %s  %s", proto_role_name((proto_role)hi->role),
              hi->camera ? hi->camera : "-", hi->imperial ? "ft/lb" : "m/t");
     /* 330 px wide, wider only for a line that would not fit (a long name); right-aligned.

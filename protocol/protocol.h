@@ -266,7 +266,7 @@ void proto_state_to_view(const proto_state *st, const scenario *s, proto_view *o
  * or full (baseline_tick == 0). The encoder never writes more than PROTO_MAX_SNAPSHOT.
  */
 typedef struct {
-    uint8_t seq;            /* the server's count of snapshots to this client, mod 256 */
+    uint8_t seq; /* the server's count of snapshots to this client, mod 256 */
     uint32_t tick;
     uint32_t baseline_tick; /* 0: full snapshot */
     proto_state state;      /* decoded result (complete, baseline applied) */
@@ -278,8 +278,9 @@ typedef struct {
 #define PROTO_SNAPSHOT_SEQ_OFFSET 2
 /* Writes seq into an encoded snapshot of len bytes (nothing if it is too short). */
 void proto_snapshot_stamp(uint8_t *buf, size_t len, uint8_t seq);
-/* Reads the sequence byte of a snapshot without decoding it. */
-int proto_snapshot_seq(const uint8_t *buf, size_t len, uint8_t *seq);
+/* Reads the sequence byte and the baseline tick (0 = full) of a snapshot without decoding
+ * it; either pointer may be NULL. proto_snapshot_baseline() is this for the tick alone. */
+int proto_snapshot_peek(const uint8_t *buf, size_t len, uint8_t *seq, uint32_t *baseline_tick);
 
 /* Encodes `cur` against `base` (NULL, or baseline_tick 0, for a full snapshot). Returns
  * the size, or PROTO_ENOSPACE if it would exceed min(cap, PROTO_MAX_SNAPSHOT). */

@@ -32,7 +32,7 @@
  *
  * A field absent from the stream equals the baseline's (zero for a full snapshot). The
  * worst case (4 cranes x 8 axes, 8 bodies, 24 ropes, every value a 5-byte varint) is
- * 8556 bits = 1070 bytes (a full snapshot with a 3-byte step_hz), so every snapshot fits
+ * 8564 bits = 1071 bytes (a full snapshot with a 3-byte step_hz), so every snapshot fits
  * PROTO_MAX_SNAPSHOT.
  */
 #include "protocol_local.h"
@@ -439,29 +439,27 @@ static int read_snapshot_head(proto_reader *r, const uint8_t *buf, size_t len, u
     return 0;
 }
 
-int proto_snapshot_baseline(const uint8_t *buf, size_t len, uint32_t *baseline_tick)
+int proto_snapshot_peek(const uint8_t *buf, size_t len, uint8_t *seq, uint32_t *baseline_tick)
 {
     proto_reader r;
     uint32_t tick, bt;
     uint16_t hz;
-    uint8_t seq;
-    if (!baseline_tick)
-        return PROTO_EINVAL;
-    int rc = read_snapshot_head(&r, buf, len, &seq, &tick, &bt, &hz);
+    uint8_t sq;
+    int rc = read_snapshot_head(&r, buf, len, &sq, &tick, &bt, &hz);
     if (rc)
         return rc;
-    *baseline_tick = bt;
+    if (seq)
+        *seq = sq;
+    if (baseline_tick)
+        *baseline_tick = bt;
     return 0;
 }
 
-int proto_snapshot_seq(const uint8_t *buf, size_t len, uint8_t *seq)
+int proto_snapshot_baseline(const uint8_t *buf, size_t len, uint32_t *baseline_tick)
 {
-    proto_reader r;
-    uint32_t tick, bt;
-    uint16_t hz;
-    if (!seq)
+    if (!baseline_tick)
         return PROTO_EINVAL;
-    return read_snapshot_head(&r, buf, len, seq, &tick, &bt, &hz);
+    return proto_snapshot_peek(buf, len, NULL, baseline_tick);
 }
 
 void proto_snapshot_stamp(uint8_t *buf, size_t len, uint8_t seq)

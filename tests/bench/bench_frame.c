@@ -183,8 +183,7 @@ static double self_cpu(void)
  * 1/120 s at most), with nothing else running in this process: the
  * renderer's own cost, without the network, the interpolation or the other processes of
  * part 2 (their contention is most of the spread there). */
-static int renderer_alone(const scenario *scn, int frames, double *worst_p95, char *worst_cam,
-                          size_t worst_len)
+static int renderer_alone(const scenario *scn, int frames)
 {
     char err[512];
     win_window *w = bench_window();
@@ -241,7 +240,6 @@ static int renderer_alone(const scenario *scn, int frames, double *worst_p95, ch
     gfx_renderer_warm_up(r, WIDTH, HEIGHT);
     win_input in;
     memset(&in, 0, sizeof in);
-    *worst_p95 = 0;
     printf("  renderer alone (this process, the scenario's initial state, full HUD, %d frames "
            "per camera):\n",
            frames);
@@ -274,12 +272,9 @@ static int renderer_alone(const scenario *scn, int frames, double *worst_p95, ch
         }
         double cpu_ms = n > 0 ? (self_cpu() - cpu0) * 1000.0 / n : 0;
         double p50 = quantile(ms, n, 0.50), p95 = quantile(ms, n, 0.95);
-        printf("    camera %-10s p50 %6.2f ms  p95 %6.2f ms  CPU per frame %5.2f ms (every thread)\n",
-               cams.cam[c].name, p50, p95, cpu_ms);
-        if (p95 > *worst_p95) {
-            *worst_p95 = p95;
-            snprintf(worst_cam, worst_len, "%s", cams.cam[c].name);
-        }
+        printf(
+            "    camera %-10s p50 %6.2f ms  p95 %6.2f ms  CPU per frame %5.2f ms (every thread)\n",
+            cams.cam[c].name, p50, p95, cpu_ms);
     }
     fflush(stdout);
     rc = 0;
@@ -557,10 +552,7 @@ int main(int argc, char **argv)
            b50, b95, m50, m95);
     fflush(stdout);
 
-    double alone_p95 = 0;
-    char alone_cam[40] = "";
-    if (renderer_alone(&scn, (int)env_num("BENCH_FRAME_ALONE_FRAMES", 300), &alone_p95, alone_cam,
-                       sizeof alone_cam) != 0)
+    if (renderer_alone(&scn, (int)env_num("BENCH_FRAME_ALONE_FRAMES", 300)) != 0)
         return 1;
 
     /* 2. a server, an operator moving the crane, a window per camera */

@@ -223,7 +223,7 @@ static void fuzz_snapshots(const uint8_t *d, size_t n, uint8_t *out)
     int rc = proto_snapshot_baseline(d, n, &bt);
     check_rc(rc);
     uint8_t seq = 0;
-    int rs = proto_snapshot_seq(d, n, &seq);
+    int rs = proto_snapshot_peek(d, n, &seq, NULL);
     check_rc(rs);
     check((rs == 0) == (rc == 0)); /* the same header, read by both */
 

@@ -154,7 +154,7 @@ static void a_lost_snapshot_slows_the_render_time_but_never_stops_it(void **stat
             frames, 1000 * worst, 1000 * delay_max);
     assert_true(frames > 1800);
     assert_true(worst <= 0.001 + 1e-9); /* 10 % of a 10 ms frame */
-    assert_true(delay_max > 0.1);        /* the losses did widen it */
+    assert_true(delay_max > 0.1);       /* the losses did widen it */
 }
 
 static void hook_and_radius_from_a_view_match_the_simulation(void **state)

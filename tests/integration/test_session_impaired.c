@@ -89,20 +89,31 @@ static void cols(const it_csv *c, const char *prefix, const char *const *suffix,
     }
 }
 
+/* Two observers with the same arguments, `direct` to the server and `impaired` through the
+ * viewer's proxy (px[1]); returns once both have joined. */
+static void start_observers(fixture *f, const char *const *args, const char *direct,
+                            const char *impaired, pid_t pid[2])
+{
+    const char *obs = it_server_code(&f->srv, "observer", NULL);
+    char path[512];
+    pid[0] = it_client_start(&f->ps, f->srv.port, obs, direct, f->dir, args);
+    pid[1] = it_client_start(&f->ps, np_proxy_port(f->px[1]), obs, impaired, f->dir, args);
+    const char *names[2] = {direct, impaired};
+    for (int i = 0; i < 2; i++) {
+        it_client_file(path, sizeof path, f->dir, names[i], "err");
+        assert_true(it_file_wait_for(path, "joined session", 10.0));
+    }
+}
+
 static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
 {
     fixture *f = *state;
     const char *op = it_server_code(&f->srv, "operator", "TC1");
-    const char *obs = it_server_code(&f->srv, "observer", NULL);
     char path[512];
     const char *const viewer[] = {"--duration", "50", "--rate", "30", NULL};
-    pid_t clean = it_client_start(&f->ps, f->srv.port, obs, "direct", f->dir, viewer);
-    pid_t impaired =
-        it_client_start(&f->ps, np_proxy_port(f->px[1]), obs, "impaired", f->dir, viewer);
-    it_client_file(path, sizeof path, f->dir, "direct", "err");
-    assert_true(it_file_wait_for(path, "joined session", 10.0));
-    it_client_file(path, sizeof path, f->dir, "impaired", "err");
-    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    pid_t obs_pid[2];
+    start_observers(f, viewer, "direct", "impaired", obs_pid);
+    pid_t clean = obs_pid[0], impaired = obs_pid[1];
     const np_impair bad = {
         .loss_pct = 20, .delay_ms = 100, .jitter_ms = 30, .dup_pct = 2, .reorder_pct = 5};
     np_proxy_set(f->px[1], &bad, &bad);
@@ -257,15 +268,13 @@ static void five_percent_loss_does_not_make_the_load_stutter(void **state)
 {
     fixture *f = *state;
     const char *op = it_server_code(&f->srv, "operator", "TC1");
-    const char *obs = it_server_code(&f->srv, "observer", NULL);
     char path[512];
     const char *const viewer[] = {"--duration", "12", "--rate", "60", NULL};
     const np_impair five = {.loss_pct = 5};
     np_proxy_set(f->px[1], &five, &five);
-    pid_t direct = it_client_start(&f->ps, f->srv.port, obs, "direct5", f->dir, viewer);
-    pid_t lossy = it_client_start(&f->ps, np_proxy_port(f->px[1]), obs, "lossy5", f->dir, viewer);
-    it_client_file(path, sizeof path, f->dir, "lossy5", "err");
-    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    pid_t obs_pid[2];
+    start_observers(f, viewer, "direct5", "lossy5", obs_pid);
+    pid_t direct = obs_pid[0], lossy = obs_pid[1];
     const char *const lift[] = {
         "--script", DATA "quick-lift.script", "--duration", "12", "--rate", "30", NULL};
     pid_t oper = it_client_start(&f->ps, f->srv.port, op, "operator5", f->dir, lift);
@@ -316,7 +325,7 @@ static void five_percent_loss_does_not_make_the_load_stutter(void **state)
             "time\n",
             lost, span, extrap, samples, rows, off_pace, 1000 * worst_pace, moved, worst);
     assert_true(rows > 400);
-    assert_true(moved > 0.5); /* the load really moved while we looked */
+    assert_true(moved > 0.5);                      /* the load really moved while we looked */
     assert_true(lost >= 3 && lost <= 0.12 * span); /* the loss happened, near 5 % */
     /* Past the newest snapshot the state is extrapolated with its rates (a lost snapshot
      * at 20 Hz leaves the render time at the newest one's edge); that is no stutter as long

@@ -785,10 +785,10 @@ static void test_a_snapshot_carries_the_sequence_byte_the_server_stamps(void **s
         int n = proto_encode_snapshot(buf, sizeof buf, &cur, delta ? &base : NULL);
         assert_true(n > PROTO_SNAPSHOT_SEQ_OFFSET);
         uint8_t seq = 7;
-        assert_int_equal(proto_snapshot_seq(buf, (size_t)n, &seq), 0);
+        assert_int_equal(proto_snapshot_peek(buf, (size_t)n, &seq, NULL), 0);
         assert_int_equal(seq, 0); /* the encoder's */
         proto_snapshot_stamp(buf, (size_t)n, 201);
-        assert_int_equal(proto_snapshot_seq(buf, (size_t)n, &seq), 0);
+        assert_int_equal(proto_snapshot_peek(buf, (size_t)n, &seq, NULL), 0);
         assert_int_equal(seq, 201);
         assert_int_equal(proto_decode_snapshot(buf, (size_t)n, delta ? &base : NULL, &out), 0);
         assert_int_equal(out.seq, 201);
@@ -798,7 +798,7 @@ static void test_a_snapshot_carries_the_sequence_byte_the_server_stamps(void **s
     /* too short to hold it: nothing written, and a header-only buffer is refused */
     proto_snapshot_stamp(buf, PROTO_SNAPSHOT_SEQ_OFFSET, 9);
     uint8_t seq;
-    assert_true(proto_snapshot_seq(buf, PROTO_SNAPSHOT_SEQ_OFFSET, &seq) < 0);
+    assert_true(proto_snapshot_peek(buf, PROTO_SNAPSHOT_SEQ_OFFSET, &seq, NULL) < 0);
 }
 
 static void test_snapshots_round_trip_full_and_delta(void **state)
