@@ -1,6 +1,7 @@
 # server_core: the server's logic (sessions, handshake, authority, flood filter) and its
-# network loop; crane-server is main.c on top. ENet and libuv are included only in
-# sv_net.c. Needs protocol_core: until the protocol module exists nothing here is built.
+# network loop; crane-server is main.c on top. ENet is included only in sv_net.c and
+# sv_udp.c (which replaces ENet's two socket calls), libuv only in sv_net.c. Needs
+# protocol_core: until the protocol module exists nothing here is built.
 if(TARGET protocol_core)
     add_library(server_core STATIC
         sv_args.c
@@ -9,7 +10,8 @@ if(TARGET protocol_core)
         sv_limiter.c
         sv_net.c
         sv_server.c
-        sv_session.c)
+        sv_session.c
+        sv_udp.c)
     target_include_directories(server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
     target_link_libraries(server_core PUBLIC protocol_core common_core
                           PRIVATE PkgConfig::LIBUV PkgConfig::ENET)

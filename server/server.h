@@ -33,6 +33,7 @@ typedef struct {
     int max_per_address; /* ENet duplicatePeers: connections per IP address, 8 */
     double rate_limit;   /* datagrams/s per source address:port, 200; 0 = off */
     double stats_s;      /* --stats S: a "stats" line on stderr every S s and at exit; 0 = off */
+    int udp_batch;       /* 1: sendmmsg/recvmmsg under ENet (server/sv_udp.c), the default */
 } sv_config;
 
 /* Exit codes of crane-server. */

@@ -8,7 +8,8 @@
  *   sv_input.c    operator input: authority, staleness, deadman, faults -> world_inputs
  *   sv_session.c  one scenario: world, seats, members, tick, snapshots, events
  *   sv_server.c   clients, handshake, message dispatch, sessions
- *   sv_net.c      ENet host and libuv loop: the only file that sees ENet or libuv
+ *   sv_udp.c      batched UDP under ENet (sendmmsg/recvmmsg in place of ENet's socket calls)
+ *   sv_net.c      ENet host and libuv loop: with sv_udp.c, the only files that see ENet
  * Everything above sv_net.c talks to the network through sv_transport and takes the time
  * as an argument (milliseconds), so it runs in tests without sockets or clocks.
  */
@@ -103,6 +104,38 @@ typedef struct {
 void sv_limiter_init(sv_limiter *l, double rate, double burst);
 /* 1 when a datagram from `key` at time now_ms may pass (and takes a token), 0 to drop. */
 int sv_limiter_allow(sv_limiter *l, uint64_t key, uint64_t now_ms);
+
+/* ------------------------------------------------------------------------------------------
+ * Batched UDP under ENet (sv_udp.c): ENet's enet_socket_send() and enet_socket_receive() are
+ * defined there, so for the attached socket sends queue until sv_udp_flush() (one sendmmsg()
+ * per SV_UDP_SEND_BATCH datagrams) and receives come from one recvmmsg() per batch. Only
+ * the loop's thread may call these.
+ */
+typedef struct {
+    uint64_t sends, send_calls;       /* datagrams queued; sendmmsg() calls */
+    uint64_t send_errors;             /* datagrams the kernel refused (lost) */
+    uint64_t direct_sends;            /* to the attached socket but sent at once (too long) */
+    uint64_t receives, receive_calls; /* datagrams handed to ENet; recvmmsg() calls */
+    uint64_t skipped;                 /* datagrams too long for ENet's buffer, dropped */
+} sv_udp_stats_t;
+
+/* Asks for `want` bytes of kernel receive and send buffer on fd and reports what was granted
+ * (bytes, as the kernel accounts them; -1 unknown). Returns 0, or -1 when a request failed. */
+int sv_udp_set_buffers(int fd, int want, int *rcvbuf, int *sndbuf);
+/* Datagrams the kernel dropped on fd because its receive buffer was full, since it was
+ * opened; -1 when the kernel does not say (SO_MEMINFO). */
+long long sv_udp_kernel_drops(int fd);
+/* Batches the socket fd from now on (-1 or another socket: nothing is batched). */
+void sv_udp_attach(int fd);
+/* Flushes, then stops batching (datagrams received but not yet read are dropped). */
+void sv_udp_detach(void);
+/* Sends everything queued. Call after every ENet call that may send. */
+void sv_udp_flush(void);
+/* 1 when datagrams received in a batch wait for ENet to read them. */
+int sv_udp_pending(void);
+/* Counters since the start; sends == 0 after ENet has sent means ENet's calls did not come
+ * here (a libenet built without interposable symbols). */
+const sv_udp_stats_t *sv_udp_stats(void);
 
 /* ------------------------------------------------------------------------------------------
  * Operator input per crane (sv_input.c).

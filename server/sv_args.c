@@ -27,6 +27,7 @@ static const char usage_text[] =
     "                       burst 2 s worth; 0 = off)\n"
     "  --stats S            a 'stats' line on stderr every S seconds and at exit (ticks,\n"
     "                       late ticks, CPU, ENet traffic; for benchmarks; default off)\n"
+    "  --udp-batch on|off   many datagrams per system call (sendmmsg/recvmmsg; default on)\n"
     "  --codes SPEC         join codes for the first session: ROLE[:CRANE]=CODE,...\n"
     "                       e.g. operator:TC1=1111,signal=2222,instructor=3333,observer=4444;\n"
     "                       seats without one get a random 6-digit code\n"
@@ -69,7 +70,7 @@ int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, s
         static const char *const with_value[] = {
             "--bind",        "--port",         "--scenario",    "--tick",  "--snapshot-hz",
             "--operator-hz", "--max-sessions", "--max-clients", "--codes", "--max-per-address",
-            "--rate-limit",  "--stats"};
+            "--rate-limit",  "--stats",        "--udp-batch"};
         int known = 0;
         for (size_t k = 0; k < sizeof with_value / sizeof with_value[0]; k++)
             if (strcmp(a, with_value[k]) == 0)
@@ -141,6 +142,12 @@ int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, s
                 snprintf(err, errlen, "--stats: '%s' is not a number of seconds in 0..3600", v);
                 return -1;
             }
+        } else if (strcmp(a, "--udp-batch") == 0) {
+            if (strcmp(v, "on") != 0 && strcmp(v, "off") != 0) {
+                snprintf(err, errlen, "--udp-batch: '%s' is not on or off", v);
+                return -1;
+            }
+            cfg->udp_batch = strcmp(v, "on") == 0;
         } else if (strcmp(a, "--codes") == 0) {
             sv_code_spec specs[SV_MAX_CODE_SPECS];
             int n;

@@ -37,6 +37,7 @@
 
 #define SV_MAX_CATCHUP_TICKS 10
 #define SV_SHUTDOWN_MS 1000
+#define SV_UDP_BUFFER (4 << 20)      /* bytes of kernel buffer asked for, each way */
 #define SV_PING_MS 1000              /* ENet keep-alive ping interval (ENet: 500) */
 #define SV_PEER_TIMEOUT_MIN_MS 2000  /* ENet: 5000 */
 #define SV_PEER_TIMEOUT_MAX_MS 30000 /* ENet's */
@@ -111,8 +112,10 @@ static void service(sv_net *net)
 {
     for (;;) {
         int rc = enet_host_service(net->host, &net->ev, 0);
-        if (rc <= 0)
+        if (rc < 0 || (rc == 0 && !sv_udp_pending()))
             break;
+        if (rc == 0)
+            continue; /* ENet stopped after 256 datagrams; the batch holds more */
         ENetPeer *peer = net->ev.peer;
         int slot = (int)(peer - net->host->peers);
         uint64_t t = now_ms();
@@ -218,16 +221,19 @@ static void stats_print(sv_net *net, uint64_t now_ns)
         cpu = (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
               (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
     totals_update(net);
+    const sv_udp_stats_t *u = sv_udp_stats();
     fprintf(stderr,
             "stats t=%.3f ticks=%" PRIu64 " late=%" PRIu64 " skipped=%" PRIu64
             " late_max_ms=%.3f tick_ms_avg=%.4f tick_ms_max=%.3f cpu_s=%.3f sent_bytes=%" PRIu64
             " sent_packets=%" PRIu64 " recv_bytes=%" PRIu64 " recv_packets=%" PRIu64
-            " sessions=%d clients=%d\n",
+            " sessions=%d clients=%d udp_sends=%" PRIu64 " udp_send_calls=%" PRIu64
+            " udp_receives=%" PRIu64 " udp_receive_calls=%" PRIu64 " udp_drops=%lld\n",
             1e-9 * (double)(now_ns - net->start_ns), net->ticks, net->late, net->overruns,
             1e-6 * (double)net->late_max_ns,
             net->ticks ? 1e-6 * (double)net->work_ns / (double)net->ticks : 0.0,
             1e-6 * (double)net->work_max_ns, cpu, net->tot[0], net->tot[1], net->tot[2],
-            net->tot[3], net->srv->n_sessions, sv_server_client_count(net->srv));
+            net->tot[3], net->srv->n_sessions, sv_server_client_count(net->srv), u->sends,
+            u->send_calls, u->receives, u->receive_calls, sv_udp_kernel_drops(net->host->socket));
     net->late_max_ns = 0; /* the maxima are per line */
     net->work_max_ns = 0;
 }
@@ -274,6 +280,7 @@ static void on_timer(uv_timer_t *h)
         n++;
     }
     enet_host_flush(net->host);
+    sv_udp_flush();
     poll_resume(net);
     totals_update(net);
     if (net->stats_period_ns && now >= net->next_stats_ns) {
@@ -302,6 +309,7 @@ static void on_poll(uv_poll_t *h, int status, int events)
     }
     service(net);
     enet_host_flush(net->host); /* replies (acknowledgements, a welcome) go out now */
+    sv_udp_flush();
     if (net->poll_active && uv_poll_stop(h) == 0)
         net->poll_active = 0;
     check_stop(net);
@@ -321,6 +329,7 @@ static void on_signal(uv_signal_t *h, int signum)
     net->stop_deadline_ms = now_ms() + SV_SHUTDOWN_MS;
     sv_server_shutdown(net->srv);
     enet_host_flush(net->host);
+    sv_udp_flush();
     check_stop(net);
 }
 
@@ -369,6 +378,17 @@ int sv_run(const sv_config *cfg, FILE *out)
     net->host->maximumPacketSize = max_packet;
     net->host->maximumWaitingData = SV_MAX_WAITING_DATA;
     net->host->intercept = net_intercept;
+    sv_udp_attach(cfg->udp_batch ? net->host->socket : -1);
+    /* The poll stops for the rest of a tick once it has woken (see the file comment), so a
+     * tick's datagrams wait in the kernel: about 1 kB of buffer each, 600 per tick at 500
+     * sessions. ENet asks for 256 kB. */
+    int rcvbuf, sndbuf;
+    sv_udp_set_buffers(net->host->socket, SV_UDP_BUFFER, &rcvbuf, &sndbuf);
+    if (rcvbuf < SV_UDP_BUFFER)
+        fprintf(stderr,
+                "crane-server: UDP receive buffer %d bytes (asked for %d; the kernel caps it at "
+                "net.core.rmem_max): under heavy load datagrams may be dropped\n",
+                rcvbuf, SV_UDP_BUFFER);
 
     ENetAddress bound;
     if (enet_socket_get_address(net->host->socket, &bound) < 0)
@@ -437,10 +457,26 @@ int sv_run(const sv_config *cfg, FILE *out)
             "crane-server: stopped after %" PRIu64 " ticks, %" PRIu64 " overruns; flood filter "
             "dropped %" PRIu64 " of %" PRIu64 " datagrams\n",
             net->ticks, net->overruns, net->lim.dropped, net->lim.dropped + net->lim.passed);
+    const sv_udp_stats_t *u = sv_udp_stats();
+    if (u->sends || u->receives)
+        fprintf(stderr,
+                "crane-server: UDP: %" PRIu64 " datagrams sent in %" PRIu64
+                " sendmmsg calls (%" PRIu64 " refused), %" PRIu64 " received in %" PRIu64
+                " recvmmsg calls (%" PRIu64 " too long)\n",
+                u->sends, u->send_calls, u->send_errors, u->receives, u->receive_calls, u->skipped);
+    long long drops = sv_udp_kernel_drops(net->host->socket);
+    if (drops > 0)
+        fprintf(stderr,
+                "crane-server: UDP: the kernel dropped %lld datagrams (receive buffer full)\n",
+                drops);
+    else if (net->tot[1])
+        fprintf(stderr, "crane-server: UDP: ENet's own socket calls were used (not batched)\n");
     exit_code = SV_EXIT_OK;
 out:
-    if (net->host)
+    if (net->host) {
+        sv_udp_detach();
         enet_host_destroy(net->host);
+    }
     sv_server_destroy(net->srv);
     free(net);
     enet_deinitialize();

@@ -27,6 +27,7 @@ void sv_config_defaults(sv_config *cfg)
     cfg->max_clients = 256;
     cfg->max_per_address = 8;
     cfg->rate_limit = 200;
+    cfg->udp_batch = 1;
 }
 
 int sv_server_send(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len)

@@ -70,8 +70,9 @@ set_tests_properties(test_crane_sim_cli PROPERTIES LABELS "unit" TIMEOUT 300)
 # Network benchmarks (make bench): a real crane-server and many client_core bots in one
 # process; see docs/benchmarks.md.
 if(TARGET client_core)
-    add_executable(bench_net bench/bench_net.c)
-    target_link_libraries(bench_net PRIVATE client_core protocol_core common_core m)
+    add_executable(bench_net bench/bench_net.c bench/bench_udp.c)
+    target_link_libraries(bench_net PRIVATE client_core protocol_core common_core
+                          PkgConfig::ENET m)
     crane_target_warnings(bench_net)
 endif()
 

@@ -24,6 +24,7 @@
  * BENCH_NET_ONLY (a subset of "load,latency,bandwidth").
  */
 #define _GNU_SOURCE /* sched_setaffinity, CPU_SET */
+#include "bench_udp.h"
 #include "client.h"
 
 #include <arpa/inet.h>
@@ -145,7 +146,11 @@ typedef struct {
     double t, late_max_ms, tick_ms_avg, tick_ms_max, cpu_s;
     unsigned long long ticks, late, skipped, sent_bytes, sent_packets, recv_bytes, recv_packets;
     int sessions, clients;
+    long long udp_drops; /* datagrams the kernel dropped at the server's socket; -1 unknown */
 } srv_stats;
+
+/* 1: the servers started from now on run with --udp-batch off (the baseline of part 1). */
+static int udp_batch_off;
 
 static int server_start(server_proc *sp, int n_sessions, const char *scn_path, double snap_hz)
 {
@@ -175,6 +180,10 @@ static int server_start(server_proc *sp, int n_sessions, const char *scn_path, d
                            "1"};
     for (size_t i = 0; i < sizeof fixed / sizeof fixed[0]; i++)
         argv[k++] = (char *)fixed[i];
+    if (udp_batch_off) {
+        argv[k++] = "--udp-batch";
+        argv[k++] = "off";
+    }
     for (int i = 0; i < n_sessions; i++) {
         argv[k++] = "--scenario";
         argv[k++] = (char *)scn_path;
@@ -262,6 +271,8 @@ static double server_stop(server_proc *sp)
 
 static int parse_stats(const char *line, srv_stats *s)
 {
+    const char *d = strstr(line, " udp_drops=");
+    s->udp_drops = d ? atoll(d + strlen(" udp_drops=")) : -1;
     return sscanf(line,
                   "stats t=%lf ticks=%llu late=%llu skipped=%llu late_max_ms=%lf tick_ms_avg=%lf "
                   "tick_ms_max=%lf cpu_s=%lf sent_bytes=%llu sent_packets=%llu recv_bytes=%llu "
@@ -330,6 +341,9 @@ typedef struct {
 } bot;
 
 #define VIEWER_IDLE_SERVICE_S 0.1 /* a viewer with nothing to read is serviced this often */
+/* An operator is serviced when a snapshot arrives (at the tick rate) and at least this often,
+ * so its inputs go out at the tick rate even when snapshots are late. */
+#define OPERATOR_IDLE_SERVICE_S (1.0 / TICK_HZ)
 
 /* Slow, continuous motion of every axis of the operator's crane (never at a stop), with the
  * hoist kept small so the load stays near where it started. */
@@ -387,6 +401,7 @@ typedef struct {
     double seconds, server_cpu, gen_cpu, loop_hz;
     double op_snap_ratio, view_snap_ratio, input_ratio;
     unsigned long long late, skipped;
+    long long udp_drops; /* at the server's socket, during the measurement; -1 unknown */
     double late_max_ms, tick_ms_avg, tick_ms_max;
     double down_Bps_client, up_Bps_client; /* server side, with 28 B per datagram */
     double other[2]; /* CPU 0 and 1 used by other processes (fraction of a core) */
@@ -398,6 +413,8 @@ typedef struct {
 
 static void service_bot(bot *b, double now)
 {
+    if (b->op)
+        bot_drive(b, now);
     cl_client_service(b->cl, 0);
     drain_events(b->cl);
     b->serviced_at = now;
@@ -445,7 +462,9 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     if (joined < n_bots) {
         fprintf(stderr, "bench_net: N=%d: only %d of %d bots joined\n", n, joined, n_bots);
     }
-    /* From here on viewers are serviced when their socket is readable. */
+    /* From here on a bot is serviced when its socket is readable, and sockets are read only
+     * then (bench_udp.h); besides, operators at least every OPERATOR_IDLE_SERVICE_S and
+     * viewers every VIEWER_IDLE_SERVICE_S, for ENet's timers. */
     ep = epoll_create1(0);
     if (ep < 0) {
         perror("bench_net: epoll_create1");
@@ -454,10 +473,10 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     struct epoll_event evs[EPOLL_BATCH];
     for (int i = 0; i < n_bots; i++) {
         int fd = cl_client_socket(bots[i].cl);
-        if (bots[i].op || fd < 0)
+        if (fd < 0)
             continue;
         struct epoll_event ev = {.events = EPOLLIN, .data.u32 = (uint32_t)i};
-        if (epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev) != 0) {
+        if (epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev) != 0 || bench_udp_watch(fd) != 0) {
             perror("bench_net: epoll_ctl");
             goto fail;
         }
@@ -490,9 +509,8 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
             break;
         }
         for (int i = 0; i < n_bots; i++) {
-            if (bots[i].op)
-                bot_drive(&bots[i], t0);
-            if (bots[i].op || t0 - bots[i].serviced_at >= VIEWER_IDLE_SERVICE_S)
+            double idle = bots[i].op ? OPERATOR_IDLE_SERVICE_S : VIEWER_IDLE_SERVICE_S;
+            if (t0 - bots[i].serviced_at >= idle)
                 service_bot(&bots[i], t0);
         }
         /* The viewers with datagrams waiting, until the next pass is due. */
@@ -502,8 +520,11 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
                 break;
             int k = epoll_wait(ep, evs, EPOLL_BATCH, (int)ceil(left * 1000.0));
             double now = mono();
-            for (int e = 0; e < k; e++)
-                service_bot(&bots[evs[e].data.u32], now);
+            for (int e = 0; e < k; e++) {
+                bot *bt = &bots[evs[e].data.u32];
+                bench_udp_readable(cl_client_socket(bt->cl));
+                service_bot(bt, now);
+            }
         }
         passes++;
     }
@@ -519,6 +540,7 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     res->seconds = dt;
     res->late = b.late - a.late;
     res->skipped = b.skipped - a.skipped;
+    res->udp_drops = a.udp_drops >= 0 && b.udp_drops >= 0 ? b.udp_drops - a.udp_drops : -1;
     res->late_max_ms = late_max;
     res->tick_ms_max = tick_max;
     res->tick_ms_avg = b.ticks > a.ticks
@@ -555,15 +577,17 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     res->input_ratio = inputs / (n * TICK_HZ * wall);
     int delivered = res->op_snap_ratio >= 0.95 && res->view_snap_ratio >= 0.95 &&
                     res->input_ratio >= 0.95 && res->lost == 0;
-    res->ok = res->late == 0 && res->skipped == 0 && delivered;
+    res->ok = res->late == 0 && res->skipped == 0 && res->udp_drops <= 0 && delivered;
     res->generator_limited = !delivered && (res->gen_cpu >= 0.9 || res->loop_hz < 100);
     close(ep);
+    bench_udp_reset();
     for (int i = 0; i < n_bots; i++)
         cl_client_destroy(bots[i].cl);
     free(bots);
     server_stop(&sp);
     return 0;
 fail:
+    bench_udp_reset();
     if (ep >= 0)
         close(ep);
     for (int i = 0; i < created; i++)
@@ -580,11 +604,12 @@ static void print_trial(const load_result *r)
     printf("  N=%4d sessions (%4d bots) %5.1f s: server late ticks %llu, skipped %llu, late max "
            "%.2f ms, tick work avg %.3f ms max %.3f ms, server CPU %.0f %% of a core, "
            "generator CPU %.0f %% (loop %.0f Hz), delivered snapshots op %.1f %% viewer %.1f "
-           "%%, inputs %.1f %%, bots lost %d; other processes CPU0 %.0f %% CPU1 %.0f %%%s -> %s\n",
+           "%%, inputs %.1f %%, bots lost %d, datagrams dropped at the server's socket %lld; "
+           "other processes CPU0 %.0f %% CPU1 %.0f %%%s -> %s\n",
            r->n, 3 * r->n, r->seconds, r->late, r->skipped, r->late_max_ms, r->tick_ms_avg,
            r->tick_ms_max, 100 * r->server_cpu, 100 * r->gen_cpu, r->loop_hz,
            100 * r->op_snap_ratio, 100 * r->view_snap_ratio, 100 * r->input_ratio, r->lost,
-           100 * r->other[0], 100 * r->other[1], r->disturbed ? " (DISTURBED)" : "",
+           r->udp_drops, 100 * r->other[0], 100 * r->other[1], r->disturbed ? " (DISTURBED)" : "",
            r->ok                  ? "pass"
            : r->generator_limited ? "FAIL (generator-limited)"
                                   : "FAIL");
@@ -1112,6 +1137,21 @@ int main(int argc, char **argv)
                 printf("   at load, per client (server's ENet totals + 28 B/datagram): down "
                        "%.0f B/s, up %.0f B/s\n",
                        fin.down_Bps_client, fin.up_Bps_client);
+                /* Baseline in the same run: ENet's one system call per datagram. */
+                load_result base;
+                udp_batch_off = 1;
+                int brc = load_trial(fin.n, search_s, scenario_file, &base);
+                udp_batch_off = 0;
+                if (brc == 0) {
+                    printf("   baseline, crane-server --udp-batch off (one system call per "
+                           "datagram, ENet's own), N=%d for %.0f s:\n",
+                           fin.n, base.seconds);
+                    print_trial(&base);
+                    printf("   server CPU batched / unbatched: %.1f %% / %.1f %% of a core = "
+                           "%.2f\n",
+                           100 * fin.server_cpu, 100 * base.server_cpu,
+                           base.server_cpu > 0 ? fin.server_cpu / base.server_cpu : 0);
+                }
                 double sim = crane_sim_cpu_per_sim_s(scenario_file, script_file, 105);
                 if (sim <= 0) {
                     printf("2. server overhead: crane-sim did not run\n");

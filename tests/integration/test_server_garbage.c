@@ -65,6 +65,24 @@ static uint64_t rnd(uint64_t *s)
     return *s;
 }
 
+/* n datagrams of 6000 bytes, longer than ENet's receive buffer (4096); returns how many
+ * were sent. */
+static int send_oversized(uint16_t port, int n)
+{
+    struct sockaddr_in to = {.sin_family = AF_INET, .sin_port = htons(port)};
+    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    static uint8_t buf[6000];
+    memset(buf, 0x5a, sizeof buf);
+    int fd = socket(AF_INET, SOCK_DGRAM, 0);
+    assert_true(fd >= 0);
+    int sent = 0;
+    for (int i = 0; i < n; i++)
+        sent += sendto(fd, buf, sizeof buf, 0, (struct sockaddr *)&to, sizeof to) ==
+                (ssize_t)sizeof buf;
+    close(fd);
+    return sent;
+}
+
 /* Random datagrams from n_sockets source ports; returns how many were sent. */
 static int spray_udp(uint16_t port, int n_sockets, int per_socket, uint64_t *seed)
 {
@@ -194,6 +212,11 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     assert_int_equal(cl_client_create(&fc, &fresh, err, sizeof err), 0);
     assert_true(wait_joined(fresh, 10.0));
     cl_client_destroy(fresh);
+    /* Datagrams too long for ENet (the spray above overflows the socket's buffer, so these
+     * come once it has drained). */
+    int oversized = send_oversized(f->srv.port, 3);
+    assert_int_equal(oversized, 3);
+    sprayed += oversized;
 
     /* The viewer that watched throughout was never starved. The world is at rest, so the
      * server sends it only the idle keep-alive (every SV_IDLE_SNAPSHOT_MS = 250 ms, 4 Hz). */
@@ -219,6 +242,24 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     long n_bad = strtol(p + strlen("messages, "), NULL, 10);
     fprintf(stderr, "server counted %ld bad messages from the garbler\n", n_bad);
     assert_true(n_bad > 0);
+    /* The datagrams went through the batched path (server/sv_udp.c), many per system call,
+     * and the oversized ones were dropped there. */
+    unsigned long long sends, send_calls, refused, recvs, recv_calls, too_long;
+    p = strstr(log, "UDP: ");
+    assert_non_null(p);
+    assert_int_equal(sscanf(p,
+                            "UDP: %llu datagrams sent in %llu sendmmsg calls (%llu refused), "
+                            "%llu received in %llu recvmmsg calls (%llu too long)",
+                            &sends, &send_calls, &refused, &recvs, &recv_calls, &too_long),
+                     6);
+    fprintf(stderr,
+            "server UDP: %llu sent in %llu calls, %llu received in %llu calls, %llu too "
+            "long\n",
+            sends, send_calls, recvs, recv_calls, too_long);
+    assert_true(sends > 100 && send_calls < sends);
+    assert_true(recvs > 100 && recv_calls < recvs);
+    assert_true(too_long >= 3);
+    assert_int_equal(refused, 0);
     free(log);
 }
 

@@ -325,6 +325,14 @@ static void command_line_defaults_and_errors(void **state)
     assert_int_equal(sv_args_parse(&cfg, 2, unknown, stdout, err, sizeof err), -1);
     char *codes[] = {"crane-server", "--codes", "boss=1234"};
     assert_int_equal(sv_args_parse(&cfg, 3, codes, stdout, err, sizeof err), -1);
+    sv_config_defaults(&cfg);
+    assert_int_equal(cfg.udp_batch, 1);
+    char *batch_off[] = {"crane-server", "--udp-batch", "off"};
+    assert_int_equal(sv_args_parse(&cfg, 3, batch_off, stdout, err, sizeof err), 0);
+    assert_int_equal(cfg.udp_batch, 0);
+    char *batch_bad[] = {"crane-server", "--udp-batch", "yes"};
+    assert_int_equal(sv_args_parse(&cfg, 3, batch_bad, stdout, err, sizeof err), -1);
+    assert_non_null(strstr(err, "--udp-batch"));
 }
 
 /* ------------------------------------------------------------------------------------------
