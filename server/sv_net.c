@@ -63,8 +63,11 @@ typedef struct {
     uint64_t late;                 /* ticks run more than one period after they were due */
     uint64_t late_max_ns;          /* the most a tick ran after it was due, since the last line */
     uint64_t work_ns, work_max_ns; /* time in sv_server_tick(): total, most since last line */
-    uint32_t last_tot[4];          /* ENet's 32-bit totals when last read */
-    uint64_t tot[4]; /* sent bytes, sent datagrams, received bytes, received datagrams */
+    /* Most since the last line: time in ENet's service (receiving and dispatching), in the
+     * flush (ENet's and sv_udp's sends), and how late the tick's timer fired. */
+    uint64_t service_max_ns, flush_max_ns, wake_max_ns;
+    uint32_t last_tot[4]; /* ENet's 32-bit totals when last read */
+    uint64_t tot[4];      /* sent bytes, sent datagrams, received bytes, received datagrams */
 } sv_net;
 
 static uint64_t now_ms(void)
@@ -227,15 +230,19 @@ static void stats_print(sv_net *net, uint64_t now_ns)
             " late_max_ms=%.3f tick_ms_avg=%.4f tick_ms_max=%.3f cpu_s=%.3f sent_bytes=%" PRIu64
             " sent_packets=%" PRIu64 " recv_bytes=%" PRIu64 " recv_packets=%" PRIu64
             " sessions=%d clients=%d udp_sends=%" PRIu64 " udp_send_calls=%" PRIu64
-            " udp_receives=%" PRIu64 " udp_receive_calls=%" PRIu64 " udp_drops=%lld\n",
+            " udp_receives=%" PRIu64 " udp_receive_calls=%" PRIu64 " udp_drops=%lld"
+            " service_ms_max=%.3f flush_ms_max=%.3f wake_ms_max=%.3f\n",
             1e-9 * (double)(now_ns - net->start_ns), net->ticks, net->late, net->overruns,
             1e-6 * (double)net->late_max_ns,
             net->ticks ? 1e-6 * (double)net->work_ns / (double)net->ticks : 0.0,
             1e-6 * (double)net->work_max_ns, cpu, net->tot[0], net->tot[1], net->tot[2],
             net->tot[3], net->srv->n_sessions, sv_server_client_count(net->srv), u->sends,
-            u->send_calls, u->receives, u->receive_calls, sv_udp_kernel_drops(net->host->socket));
+            u->send_calls, u->receives, u->receive_calls, sv_udp_kernel_drops(net->host->socket),
+            1e-6 * (double)net->service_max_ns, 1e-6 * (double)net->flush_max_ns,
+            1e-6 * (double)net->wake_max_ns);
     net->late_max_ns = 0; /* the maxima are per line */
     net->work_max_ns = 0;
+    net->service_max_ns = net->flush_max_ns = net->wake_max_ns = 0;
 }
 
 static void on_poll(uv_poll_t *h, int status, int events);
@@ -252,8 +259,13 @@ static void poll_resume(sv_net *net)
 static void on_timer(uv_timer_t *h)
 {
     sv_net *net = h->data;
+    uint64_t woke = uv_hrtime();
+    if (woke > net->next_tick_ns && woke - net->next_tick_ns > net->wake_max_ns)
+        net->wake_max_ns = woke - net->next_tick_ns;
     service(net); /* the inputs that arrived while the poll was stopped act in this tick */
     uint64_t now = uv_hrtime();
+    if (now - woke > net->service_max_ns)
+        net->service_max_ns = now - woke;
     int n = 0;
     while (now >= net->next_tick_ns) {
         if (n == SV_MAX_CATCHUP_TICKS) {
@@ -279,8 +291,12 @@ static void on_timer(uv_timer_t *h)
         net->next_tick_ns += net->period_ns;
         n++;
     }
+    uint64_t f0 = uv_hrtime();
     enet_host_flush(net->host);
     sv_udp_flush();
+    uint64_t f = uv_hrtime() - f0;
+    if (f > net->flush_max_ns)
+        net->flush_max_ns = f;
     poll_resume(net);
     totals_update(net);
     if (net->stats_period_ns && now >= net->next_stats_ns) {
@@ -307,9 +323,13 @@ static void on_poll(uv_poll_t *h, int status, int events)
         fprintf(stderr, "poll: %s\n", uv_strerror(status));
         return;
     }
+    uint64_t t0 = uv_hrtime();
     service(net);
     enet_host_flush(net->host); /* replies (acknowledgements, a welcome) go out now */
     sv_udp_flush();
+    uint64_t t = uv_hrtime() - t0;
+    if (t > net->service_max_ns)
+        net->service_max_ns = t;
     if (net->poll_active && uv_poll_stop(h) == 0)
         net->poll_active = 0;
     check_stop(net);
