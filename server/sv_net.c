@@ -34,6 +34,7 @@
 #include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #define SV_MAX_CATCHUP_TICKS 10
 #define SV_SHUTDOWN_MS 1000
@@ -66,9 +67,22 @@ typedef struct {
     /* Most since the last line: time in ENet's service (receiving and dispatching), in the
      * flush (ENet's and sv_udp's sends), and how late the tick's timer fired. */
     uint64_t service_max_ns, flush_max_ns, wake_max_ns;
+    /* Most since the last line, over the timer's callbacks: wall time minus this thread's
+     * CPU time, i.e. time the loop was not running although it had work (preempted, or its
+     * virtual CPU descheduled; the loop never blocks inside a callback). */
+    uint64_t offcpu_max_ns;
     uint32_t last_tot[4]; /* ENet's 32-bit totals when last read */
     uint64_t tot[4];      /* sent bytes, sent datagrams, received bytes, received datagrams */
 } sv_net;
+
+/* This thread's CPU time in ns (0 if the clock is missing). */
+static uint64_t thread_cpu_ns(void)
+{
+    struct timespec ts;
+    if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0)
+        return 0;
+    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
+}
 
 static uint64_t now_ms(void)
 {
@@ -231,7 +245,7 @@ static void stats_print(sv_net *net, uint64_t now_ns)
             " sent_packets=%" PRIu64 " recv_bytes=%" PRIu64 " recv_packets=%" PRIu64
             " sessions=%d clients=%d udp_sends=%" PRIu64 " udp_send_calls=%" PRIu64
             " udp_receives=%" PRIu64 " udp_receive_calls=%" PRIu64 " udp_drops=%lld"
-            " service_ms_max=%.3f flush_ms_max=%.3f wake_ms_max=%.3f\n",
+            " service_ms_max=%.3f flush_ms_max=%.3f wake_ms_max=%.3f offcpu_ms_max=%.3f\n",
             1e-9 * (double)(now_ns - net->start_ns), net->ticks, net->late, net->overruns,
             1e-6 * (double)net->late_max_ns,
             net->ticks ? 1e-6 * (double)net->work_ns / (double)net->ticks : 0.0,
@@ -239,10 +253,10 @@ static void stats_print(sv_net *net, uint64_t now_ns)
             net->tot[3], net->srv->n_sessions, sv_server_client_count(net->srv), u->sends,
             u->send_calls, u->receives, u->receive_calls, sv_udp_kernel_drops(net->host->socket),
             1e-6 * (double)net->service_max_ns, 1e-6 * (double)net->flush_max_ns,
-            1e-6 * (double)net->wake_max_ns);
+            1e-6 * (double)net->wake_max_ns, 1e-6 * (double)net->offcpu_max_ns);
     net->late_max_ns = 0; /* the maxima are per line */
     net->work_max_ns = 0;
-    net->service_max_ns = net->flush_max_ns = net->wake_max_ns = 0;
+    net->service_max_ns = net->flush_max_ns = net->wake_max_ns = net->offcpu_max_ns = 0;
 }
 
 static void on_poll(uv_poll_t *h, int status, int events);
@@ -259,7 +273,7 @@ static void poll_resume(sv_net *net)
 static void on_timer(uv_timer_t *h)
 {
     sv_net *net = h->data;
-    uint64_t woke = uv_hrtime();
+    uint64_t woke = uv_hrtime(), cpu0 = thread_cpu_ns();
     if (woke > net->next_tick_ns && woke - net->next_tick_ns > net->wake_max_ns)
         net->wake_max_ns = woke - net->next_tick_ns;
     service(net); /* the inputs that arrived while the poll was stopped act in this tick */
@@ -297,6 +311,9 @@ static void on_timer(uv_timer_t *h)
     uint64_t f = uv_hrtime() - f0;
     if (f > net->flush_max_ns)
         net->flush_max_ns = f;
+    uint64_t wall = uv_hrtime() - woke, cpu = thread_cpu_ns() - cpu0;
+    if (wall > cpu && wall - cpu > net->offcpu_max_ns)
+        net->offcpu_max_ns = wall - cpu;
     poll_resume(net);
     totals_update(net);
     if (net->stats_period_ns && now >= net->next_stats_ns) {

@@ -146,7 +146,8 @@ typedef struct {
     double t, late_max_ms, tick_ms_avg, tick_ms_max, cpu_s;
     unsigned long long ticks, late, skipped, sent_bytes, sent_packets, recv_bytes, recv_packets;
     int sessions, clients;
-    long long udp_drops; /* datagrams the kernel dropped at the server's socket; -1 unknown */
+    long long udp_drops;  /* datagrams the kernel dropped at the server's socket; -1 unknown */
+    double offcpu_ms_max; /* the loop kept off its CPU inside one callback, most in the line */
 } srv_stats;
 
 /* 1: the servers started from now on run with --udp-batch off (the baseline of part 1). */
@@ -273,6 +274,8 @@ static int parse_stats(const char *line, srv_stats *s)
 {
     const char *d = strstr(line, " udp_drops=");
     s->udp_drops = d ? atoll(d + strlen(" udp_drops=")) : -1;
+    const char *o = strstr(line, " offcpu_ms_max=");
+    s->offcpu_ms_max = o ? atof(o + strlen(" offcpu_ms_max=")) : 0;
     return sscanf(line,
                   "stats t=%lf ticks=%llu late=%llu skipped=%llu late_max_ms=%lf tick_ms_avg=%lf "
                   "tick_ms_max=%lf cpu_s=%lf sent_bytes=%llu sent_packets=%llu recv_bytes=%llu "
@@ -287,33 +290,42 @@ static int parse_stats(const char *line, srv_stats *s)
 /* The newest stats line with t > after (or the newest at all when after < 0); the largest
  * per-interval late_max_ms and tick_ms_max of the lines with t in (after, that line] go to
  * *late_max and *tick_max. Returns 0, or -1 when there is none. */
-static int server_stats(const server_proc *sp, double after, srv_stats *out, double *late_max,
-                        double *tick_max)
+/* Over the stats lines with t in (after, newest]: the largest per-line maxima, and the late
+ * ticks of the lines in which the loop was kept off its CPU for more than a tick period
+ * (offcpu_ms_max, docs/server.md) inside one timer callback. */
+typedef struct {
+    double late_max, tick_max, offcpu_max;
+    unsigned long long late_offcpu;
+} stats_span;
+
+static int server_stats(const server_proc *sp, double after, srv_stats *out, stats_span *span)
 {
     FILE *f = fopen(sp->log, "r");
     if (!f)
         return -1;
-    char line[512];
+    char line[768];
     int found = 0;
-    double lm = 0, tm = 0;
+    stats_span sp_ = {0};
+    unsigned long long prev_late = 0;
     while (fgets(line, sizeof line, f)) {
         srv_stats s;
         if (strncmp(line, "stats ", 6) != 0 || parse_stats(line, &s) != 0)
             continue;
+        unsigned long long new_late = s.late - prev_late;
+        prev_late = s.late;
         if (s.t <= after)
             continue;
         *out = s;
         found = 1;
-        if (s.late_max_ms > lm)
-            lm = s.late_max_ms;
-        if (s.tick_ms_max > tm)
-            tm = s.tick_ms_max;
+        sp_.late_max = fmax(sp_.late_max, s.late_max_ms);
+        sp_.tick_max = fmax(sp_.tick_max, s.tick_ms_max);
+        sp_.offcpu_max = fmax(sp_.offcpu_max, s.offcpu_ms_max);
+        if (s.offcpu_ms_max > 1000.0 / TICK_HZ)
+            sp_.late_offcpu += new_late;
     }
     fclose(f);
-    if (late_max)
-        *late_max = lm;
-    if (tick_max)
-        *tick_max = tm;
+    if (span)
+        *span = sp_;
     return found ? 0 : -1;
 }
 
@@ -322,7 +334,7 @@ static int server_stats_fresh(const server_proc *sp, double after, srv_stats *ou
 {
     double until = mono() + 5;
     while (mono() < until) {
-        if (server_stats(sp, after, out, NULL, NULL) == 0)
+        if (server_stats(sp, after, out, NULL) == 0)
             return 0;
         sleep_s(0.05);
     }
@@ -401,7 +413,9 @@ typedef struct {
     double seconds, server_cpu, gen_cpu, loop_hz;
     double op_snap_ratio, view_snap_ratio, input_ratio;
     unsigned long long late, skipped;
-    long long udp_drops; /* at the server's socket, during the measurement; -1 unknown */
+    long long udp_drops;            /* at the server's socket, during the measurement; -1 unknown */
+    double offcpu_max_ms;           /* longest the loop was kept off its CPU in a callback */
+    unsigned long long late_offcpu; /* late ticks in seconds with offcpu above a tick period */
     double late_max_ms, tick_ms_avg, tick_ms_max;
     double down_Bps_client, up_Bps_client; /* server side, with 28 B per datagram */
     double other[2]; /* CPU 0 and 1 used by other processes (fraction of a core) */
@@ -492,7 +506,7 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
         if (!measuring && t0 >= phase_end) {
             /* The newest line is at most 1 s old; the period is the server's t between two
              * lines. */
-            if (server_stats(&sp, -1, &a, NULL, NULL) != 0)
+            if (server_stats(&sp, -1, &a, NULL) != 0)
                 goto fail;
             measuring = 1;
             t_meas = t0;
@@ -532,17 +546,19 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     res->gen_cpu = (self_cpu() - cpu0) / wall;
     cpu_busy(busy1);
     res->loop_hz = (double)passes / wall;
-    double late_max = 0, tick_max = 0;
+    stats_span span;
     if (server_stats_fresh(&sp, a.t + seconds - 0.5, &b) != 0 ||
-        server_stats(&sp, a.t, &b, &late_max, &tick_max) != 0)
+        server_stats(&sp, a.t, &b, &span) != 0)
         goto fail;
     double dt = b.t - a.t;
     res->seconds = dt;
     res->late = b.late - a.late;
     res->skipped = b.skipped - a.skipped;
     res->udp_drops = a.udp_drops >= 0 && b.udp_drops >= 0 ? b.udp_drops - a.udp_drops : -1;
-    res->late_max_ms = late_max;
-    res->tick_ms_max = tick_max;
+    res->late_max_ms = span.late_max;
+    res->tick_ms_max = span.tick_max;
+    res->offcpu_max_ms = span.offcpu_max;
+    res->late_offcpu = span.late_offcpu;
     res->tick_ms_avg = b.ticks > a.ticks
                            ? (b.tick_ms_avg * (double)b.ticks - a.tick_ms_avg * (double)a.ticks) /
                                  (double)(b.ticks - a.ticks)
@@ -601,15 +617,17 @@ static void print_trial(const load_result *r)
 {
     if (!r->ok && (r->late || r->skipped))
         printf("  (the server's stderr, with its per-second stats lines, is in %s)\n", r->log);
-    printf("  N=%4d sessions (%4d bots) %5.1f s: server late ticks %llu, skipped %llu, late max "
-           "%.2f ms, tick work avg %.3f ms max %.3f ms, server CPU %.0f %% of a core, "
+    printf("  N=%4d sessions (%4d bots) %5.1f s: server late ticks %llu (%llu in seconds when "
+           "it was kept off its CPU for more than a tick, longest %.1f ms), skipped %llu, late "
+           "max %.2f ms, tick work avg %.3f ms max %.3f ms, server CPU %.0f %% of a core, "
            "generator CPU %.0f %% (loop %.0f Hz), delivered snapshots op %.1f %% viewer %.1f "
            "%%, inputs %.1f %%, bots lost %d, datagrams dropped at the server's socket %lld; "
            "other processes CPU0 %.0f %% CPU1 %.0f %%%s -> %s\n",
-           r->n, 3 * r->n, r->seconds, r->late, r->skipped, r->late_max_ms, r->tick_ms_avg,
-           r->tick_ms_max, 100 * r->server_cpu, 100 * r->gen_cpu, r->loop_hz,
-           100 * r->op_snap_ratio, 100 * r->view_snap_ratio, 100 * r->input_ratio, r->lost,
-           r->udp_drops, 100 * r->other[0], 100 * r->other[1], r->disturbed ? " (DISTURBED)" : "",
+           r->n, 3 * r->n, r->seconds, r->late, r->late_offcpu, r->offcpu_max_ms, r->skipped,
+           r->late_max_ms, r->tick_ms_avg, r->tick_ms_max, 100 * r->server_cpu, 100 * r->gen_cpu,
+           r->loop_hz, 100 * r->op_snap_ratio, 100 * r->view_snap_ratio, 100 * r->input_ratio,
+           r->lost, r->udp_drops, 100 * r->other[0], 100 * r->other[1],
+           r->disturbed ? " (DISTURBED)" : "",
            r->ok                  ? "pass"
            : r->generator_limited ? "FAIL (generator-limited)"
                                   : "FAIL");
