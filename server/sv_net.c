@@ -127,12 +127,18 @@ static uint32_t tr_rtt(void *ctx, int slot)
 
 static void service(sv_net *net)
 {
+    int rounds = 0;
     for (;;) {
         int rc = enet_host_service(net->host, &net->ev, 0);
-        if (rc < 0 || (rc == 0 && !sv_udp_pending()))
+        if (rc < 0)
+            break;
+        /* ENet stops after 256 datagrams. When the batch (sv_udp.c) still holds some, one
+         * more round reads them, since the poll cannot see them; more waits for the next
+         * callback, so a flood cannot keep the loop from its ticks. */
+        if (rc == 0 && (!sv_udp_pending() || rounds++ >= 1))
             break;
         if (rc == 0)
-            continue; /* ENet stopped after 256 datagrams; the batch holds more */
+            continue;
         ENetPeer *peer = net->ev.peer;
         int slot = (int)(peer - net->host->peers);
         uint64_t t = now_ms();
