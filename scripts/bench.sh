@@ -11,6 +11,16 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 # trial, 20), BENCH_NET_SAMPLES (latency, 300), BENCH_NET_BW_SECONDS (20),
 # BENCH_NET_ONLY=load,latency,bandwidth.
 if [ -x "$root/$build/bin/bench_net" ]; then
+    # crane-server asks for 4 MB of socket buffer each way (docs/server.md, "UDP batching");
+    # the kernel grants at most net.core.rmem_max/wmem_max (Debian's default: 208 kB, too
+    # little for 500 sessions). Raised when we may (as root), left alone otherwise: the
+    # server then warns, and a trial whose socket dropped datagrams fails.
+    for k in rmem_max wmem_max; do
+        f=/proc/sys/net/core/$k
+        if [ -w "$f" ] && [ "$(cat "$f")" -lt 4194304 ]; then
+            { echo 4194304 > "$f" && echo "bench.sh: net.core.$k raised to 4194304"; } 2>/dev/null || true
+        fi
+    done
     "$root/$build/bin/bench_net" "$root/$build/bin" "$root/scenarios"
 fi
 # The windowed client's frame time and connect -> first frame (docs/benchmarks.md,
