@@ -1098,8 +1098,11 @@ int main(int argc, char **argv)
                 break;
             }
             print_trial(&r);
-            if (!r.ok && r.disturbed) {
-                printf("  N=%d again: other processes took the CPUs\n", n);
+            if (!r.ok) {
+                /* A failure is confirmed once: on a shared VM one stall of the host fails a
+                 * trial at any N (seen: one late tick at N = 50, the server at 10 %). */
+                printf("  N=%d again, to confirm the failure%s:\n", n,
+                       r.disturbed ? " (other processes took the CPUs)" : "");
                 fflush(stdout);
                 if (load_trial(n, search_s, scenario_file, &r) == 0)
                     print_trial(&r);
