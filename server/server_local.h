@@ -114,14 +114,13 @@ int sv_limiter_allow(sv_limiter *l, uint64_t key, uint64_t now_ms);
 typedef struct {
     uint64_t sends, send_calls;       /* datagrams queued; sendmmsg() calls */
     uint64_t send_errors;             /* datagrams the kernel refused (lost) */
-    uint64_t direct_sends;            /* to the attached socket but sent at once (too long) */
     uint64_t receives, receive_calls; /* datagrams handed to ENet; recvmmsg() calls */
     uint64_t skipped;                 /* datagrams too long for ENet's buffer, dropped */
 } sv_udp_stats_t;
 
-/* Asks for `want` bytes of kernel receive and send buffer on fd and reports what was granted
- * (bytes, as the kernel accounts them; -1 unknown). Returns 0, or -1 when a request failed. */
-int sv_udp_set_buffers(int fd, int want, int *rcvbuf, int *sndbuf);
+/* Asks for `want` bytes of kernel receive and send buffer on fd. Returns the receive buffer
+ * the kernel granted (bytes, as it accounts them), or -1 when it does not say. */
+int sv_udp_set_buffers(int fd, int want);
 /* Datagrams the kernel dropped on fd because its receive buffer was full, since it was
  * opened; -1 when the kernel does not say (SO_MEMINFO). */
 long long sv_udp_kernel_drops(int fd);

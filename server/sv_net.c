@@ -425,8 +425,7 @@ int sv_run(const sv_config *cfg, FILE *out)
     /* The poll stops for the rest of a tick once it has woken (see the file comment), so a
      * tick's datagrams wait in the kernel: about 1 kB of buffer each, 600 per tick at 500
      * sessions. ENet asks for 256 kB. */
-    int rcvbuf, sndbuf;
-    sv_udp_set_buffers(net->host->socket, SV_UDP_BUFFER, &rcvbuf, &sndbuf);
+    int rcvbuf = sv_udp_set_buffers(net->host->socket, SV_UDP_BUFFER);
     if (rcvbuf < SV_UDP_BUFFER)
         fprintf(stderr,
                 "crane-server: UDP receive buffer %d bytes (asked for %d; the kernel caps it at "
@@ -507,13 +506,13 @@ int sv_run(const sv_config *cfg, FILE *out)
                 " sendmmsg calls (%" PRIu64 " refused), %" PRIu64 " received in %" PRIu64
                 " recvmmsg calls (%" PRIu64 " too long)\n",
                 u->sends, u->send_calls, u->send_errors, u->receives, u->receive_calls, u->skipped);
+    else if (net->tot[1])
+        fprintf(stderr, "crane-server: UDP: ENet's own socket calls were used (not batched)\n");
     long long drops = sv_udp_kernel_drops(net->host->socket);
     if (drops > 0)
         fprintf(stderr,
                 "crane-server: UDP: the kernel dropped %lld datagrams (receive buffer full)\n",
                 drops);
-    else if (net->tot[1])
-        fprintf(stderr, "crane-server: UDP: ENet's own socket calls were used (not batched)\n");
     exit_code = SV_EXIT_OK;
 out:
     if (net->host) {

@@ -58,22 +58,15 @@ static struct {
     sv_udp_stats_t st;
 } U = {.fd = -1};
 
-int sv_udp_set_buffers(int fd, int want, int *rcvbuf, int *sndbuf)
+int sv_udp_set_buffers(int fd, int want)
 {
     /* The kernel caps a request at net.core.rmem_max / wmem_max and doubles it for its own
-     * bookkeeping; what it granted is read back. */
-    int rc = 0;
-    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &want, sizeof want) != 0)
-        rc = -1;
-    if (setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &want, sizeof want) != 0)
-        rc = -1;
-    socklen_t l = sizeof *rcvbuf;
-    if (getsockopt(fd, SOL_SOCKET, SO_RCVBUF, rcvbuf, &l) != 0)
-        *rcvbuf = -1;
-    l = sizeof *sndbuf;
-    if (getsockopt(fd, SOL_SOCKET, SO_SNDBUF, sndbuf, &l) != 0)
-        *sndbuf = -1;
-    return rc;
+     * bookkeeping; what it granted is read back. A refused request leaves ENet's size. */
+    (void)setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &want, sizeof want);
+    (void)setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &want, sizeof want);
+    int got;
+    socklen_t l = sizeof got;
+    return getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &got, &l) == 0 ? got : -1;
 }
 
 long long sv_udp_kernel_drops(int fd)
@@ -158,10 +151,8 @@ int enet_socket_send(ENetSocket s, const ENetAddress *a, const ENetBuffer *b, si
     size_t len = 0;
     for (size_t k = 0; k < n; k++)
         len += b[k].dataLength;
-    if (s != U.fd || !a || len > SV_UDP_DGRAM_MAX) {
-        U.st.direct_sends += s == U.fd;
+    if (s != U.fd || !a || len > SV_UDP_DGRAM_MAX)
         return send_direct(s, a, b, n);
-    }
     if (U.n_out == SV_UDP_SEND_QUEUE)
         sv_udp_flush();
     int i = U.n_out++;

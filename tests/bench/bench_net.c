@@ -287,9 +287,6 @@ static int parse_stats(const char *line, srv_stats *s)
                : -1;
 }
 
-/* The newest stats line with t > after (or the newest at all when after < 0); the largest
- * per-interval late_max_ms and tick_ms_max of the lines with t in (after, that line] go to
- * *late_max and *tick_max. Returns 0, or -1 when there is none. */
 /* Over the stats lines with t in (after, newest]: the largest per-line maxima, and the late
  * ticks of the lines in which the loop was kept off its CPU for more than a tick period
  * (offcpu_ms_max, docs/server.md) inside one timer callback. */
@@ -298,6 +295,9 @@ typedef struct {
     unsigned long long late_offcpu;
 } stats_span;
 
+/* The newest stats line with t > after (or the newest at all when after < 0) into *out, and
+ * the span of the lines with t in (after, that line] into *span (may be NULL). Returns 0, or
+ * -1 when there is none. */
 static int server_stats(const server_proc *sp, double after, srv_stats *out, stats_span *span)
 {
     FILE *f = fopen(sp->log, "r");
@@ -490,8 +490,12 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
         if (fd < 0)
             continue;
         struct epoll_event ev = {.events = EPOLLIN, .data.u32 = (uint32_t)i};
-        if (epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev) != 0 || bench_udp_watch(fd) != 0) {
+        if (epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev) != 0) {
             perror("bench_net: epoll_ctl");
+            goto fail;
+        }
+        if (bench_udp_watch(fd) != 0) {
+            fprintf(stderr, "bench_net: bench_udp_watch: fd %d out of range or no memory\n", fd);
             goto fail;
         }
     }

@@ -91,6 +91,14 @@ static void cols(const it_csv *c, const char *prefix, const char *const *suffix,
 
 /* Two observers with the same arguments, `direct` to the server and `impaired` through the
  * viewer's proxy (px[1]); returns once both have joined. */
+/* Reads the CSV that client `name` wrote into the test's folder. */
+static void read_client_csv(const fixture *f, const char *name, it_csv *c)
+{
+    char path[512];
+    it_client_file(path, sizeof path, f->dir, name, "csv");
+    assert_int_equal(it_csv_read(path, c), 0);
+}
+
 static void start_observers(fixture *f, const char *const *args, const char *direct,
                             const char *impaired, pid_t pid[2])
 {
@@ -180,10 +188,8 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
 
     /* State: the impaired observer against the direct one at the same server time. */
     it_csv a, b;
-    it_client_file(path, sizeof path, f->dir, "impaired", "csv");
-    assert_int_equal(it_csv_read(path, &a), 0);
-    it_client_file(path, sizeof path, f->dir, "direct", "csv");
-    assert_int_equal(it_csv_read(path, &b), 0);
+    read_client_csv(f, "impaired", &a);
+    read_client_csv(f, "direct", &b);
     static const char *const xyz[] = {"x", "y", "z"};
     static const char *const hook[] = {"hook_x", "hook_y", "hook_z"};
     int la[3], lb[3], ha[3], hb[3];
@@ -286,10 +292,8 @@ static void five_percent_loss_does_not_make_the_load_stutter(void **state)
     double lost = it_file_stat(path, "lost"), span = it_file_stat(path, "seq_span");
     double samples = it_file_stat(path, "samples"), extrap = it_file_stat(path, "extrap");
     it_csv a, b;
-    it_client_file(path, sizeof path, f->dir, "lossy5", "csv");
-    assert_int_equal(it_csv_read(path, &a), 0);
-    it_client_file(path, sizeof path, f->dir, "direct5", "csv");
-    assert_int_equal(it_csv_read(path, &b), 0);
+    read_client_csv(f, "lossy5", &a);
+    read_client_csv(f, "direct5", &b);
     static const char *const xyz[] = {"x", "y", "z"};
     int la[3], lb[3];
     cols(&a, "bundle.", xyz, la);
