@@ -7,8 +7,8 @@
  *      (Lambert from the sun plus a hemispheric ambient, and distance fog), so the fragment
  *      shader only writes a colour;
  *   2. the ground: a disc of rings around the camera behind them (depth-tested, not writing
- *      depth); fog and pixel footprint per vertex, and its fragment shader draws the
- *      1 m / 5 m / 10 m grid with a few arithmetic operations;
+ *      depth); fog, pixel footprint and the grid's fades per vertex, and its fragment shader
+ *      draws the 1 m / 5 m / 10 m grid with a few arithmetic operations;
  *   3. shadows: every box flattened onto the ground plane along the sun (a planar projected
  *      shadow), blended dark; the stencil lets each pixel darken once where shadows overlap;
  *   4. the 2D overlay (HUD texts, bars, banners) in window pixels with the font atlas.
@@ -37,6 +37,13 @@
 /* Sky and fog colour, and the fog density (per metre). */
 #define FOG_RGB 0.66, 0.77, 0.90
 #define FOG_DENSITY "0.0012"
+
+/* Each set of grid lines is weighted by 2 - m k (m: metres of ground per pixel, k below),
+ * clamped to [0, 1]: full up to m = 1 / k, where its lines are 8 pixels apart, and gone at
+ * m = 2 / k, 4 pixels apart. */
+#define GRID_FADE_5 "1.6"
+#define GRID_FADE_1 "8.0"
+#define GRID_FADE_10 "0.8"
 
 struct gfx_renderer {
     GLuint prog_box, prog_ground, prog_shadow, prog_hud;
@@ -96,64 +103,65 @@ static const char *box_fs = "#version 330 core\n"
 
 /* The ground is a disc of rings around the point under the camera (a_off: offset from it),
  * finer near the centre, so that what changes slowly across the ground is computed per
- * vertex and interpolated: the fog, and the ground's footprint of one pixel along x and y
- * (v_fw, metres per pixel: the view depth times the pixel's angle u_pix, stretched by the
- * grazing angle along the direction away from the camera). The grid then needs no
- * screen-space derivatives, which were a third of its cost under llvmpipe. */
-static const char *ground_vs = "#version 330 core\n"
-                               "layout(location=0) in vec2 a_off;\n"
-                               "uniform mat4 u_vp;\n"
-                               "uniform float u_z;\n"
-                               "uniform vec3 u_eye;\n"
-                               "uniform float u_pix;\n"
-                               "out vec2 v_xy;\n"
-                               "out vec2 v_fw;\n"
-                               "out float v_fog;\n" GLSL_FOG "void main() {\n"
-                               "  v_xy = u_eye.xy + a_off;\n"
-                               "  gl_Position = u_vp * vec4(v_xy, u_z, 1.0);\n"
-                               "  float h = max(u_eye.z - u_z, 0.05);\n"
-                               "  float hd = length(a_off);\n"
-                               "  vec2 u = hd > 1e-4 ? a_off / hd : vec2(0.7071);\n"
-                               "  float s = sqrt(hd * hd + h * h) / h;\n"
-                               "  v_fw = gl_Position.w * u_pix * (abs(u.yx) + abs(u) * s);\n"
-                               "  v_fog = fog_of(gl_Position.w);\n"
-                               "}\n";
+ * vertex and interpolated: the fog; the ground's footprint of one pixel along x and y (the
+ * view depth times the pixel's angle u_pix, stretched by the grazing angle along the
+ * direction away from the camera), here as its inverse v_ifw (pixels per metre); and from
+ * the footprint m (metres per pixel) the weight of each set of grid lines, v_fade (5 m,
+ * 1 m, 10 m): full while its lines are 8 pixels apart or more, none at 4 (no moire
+ * towards the horizon). The grid then needs no screen-space derivatives and no branches
+ * (llvmpipe runs both sides of a branch for a block of pixels anyway). */
+static const char *ground_vs =
+    "#version 330 core\n"
+    "layout(location=0) in vec2 a_off;\n"
+    "uniform mat4 u_vp;\n"
+    "uniform float u_z;\n"
+    "uniform vec3 u_eye;\n"
+    "uniform float u_pix;\n"
+    "uniform float u_grid;\n" /* 1: the grid, 0: none */
+    "out vec2 v_xy;\n"
+    "out vec2 v_ifw;\n"
+    "out vec3 v_fade;\n"
+    "out float v_fog;\n" GLSL_FOG "void main() {\n"
+    "  v_xy = u_eye.xy + a_off;\n"
+    "  gl_Position = u_vp * vec4(v_xy, u_z, 1.0);\n"
+    "  float h = max(u_eye.z - u_z, 0.05);\n"
+    "  float hd = length(a_off);\n"
+    "  vec2 u = hd > 1e-4 ? a_off / hd : vec2(0.7071);\n"
+    "  float s = sqrt(hd * hd + h * h) / h;\n"
+    "  vec2 fw = max(gl_Position.w * u_pix * (abs(u.yx) + abs(u) * s), vec2(1e-6));\n"
+    "  float m = max(fw.x, fw.y);\n"
+    "  v_ifw = 1.0 / fw;\n"
+    "  v_fade = u_grid * vec3(0.34, 0.17, 0.85) *\n"
+    "           clamp(2.0 - m * vec3(" GRID_FADE_5 ", " GRID_FADE_1 ", " GRID_FADE_10
+    "), 0.0, 1.0);\n"
+    "  v_fog = fog_of(gl_Position.w);\n"
+    "}\n";
 
-/* The grid: lines every 1 m (thin, darker), 5 m (darker still) and 10 m (light). Each set
- * is the distance to its nearest line against the line's half width, with a one-pixel ramp
- * (anti-aliased without multisampling), faded out where its lines come closer than 8 pixels
- * and gone at 4 (no moire towards the horizon). Where a set has faded out its work is
- * skipped, and blocks of pixels take those branches together. The dark lines are the
- * ground's colour scaled (k), the light ones a mix. Under llvmpipe this costs less than
- * sampling a mip-mapped grid texture (docs/client.md, "Rendering cost"). */
+/* The grid: lines every 1 m (thin, darker), 5 m (darker still) and 10 m (light), each set
+ * the distance to its nearest line against the line's half width, with a one-pixel ramp
+ * (anti-aliased without multisampling). One lattice gives both the 10 m and the 5 m
+ * distances. The dark lines are the ground's colour scaled (k), the light ones a mix.
+ * Under llvmpipe this costs less than sampling a mip-mapped grid texture (docs/client.md,
+ * "Rendering cost"). */
 static const char *ground_fs =
     "#version 330 core\n"
     "in vec2 v_xy;\n"
-    "in vec2 v_fw;\n"
+    "in vec2 v_ifw;\n"
+    "in vec3 v_fade;\n"
     "in float v_fog;\n"
     "uniform vec3 u_base;\n"  /* ground colour, lit */
     "uniform vec3 u_light;\n" /* 10 m line colour, lit */
-    "uniform float u_grid;\n" /* metres per pixel up to which lines show (< 0: none) */
     "out vec4 o_col;\n"
-    "float lines(vec2 p, float step, float halfw, vec2 ifw) {\n"
-    "  vec2 g = abs(fract(p * (1.0 / step) - 0.5) - 0.5) * step;\n"
-    "  vec2 l = clamp(1.0 - (g - halfw) * ifw, 0.0, 1.0);\n"
-    "  return max(l.x, l.y);\n"
+    "float cover(vec2 d, float halfw) {\n"
+    "  vec2 t = (halfw - d) * v_ifw + 1.0;\n"
+    "  return clamp(max(t.x, t.y), 0.0, 1.0);\n"
     "}\n"
     "void main() {\n"
-    "  float m = max(v_fw.x, v_fw.y);\n" /* metres per pixel */
-    "  vec3 c = u_base;\n"
-    "  if (m < u_grid) {\n"
-    "    vec2 ifw = 1.0 / v_fw;\n"
-    "    float k = 1.0;\n"
-    "    if (m < 1.25) {\n"
-    "      k -= 0.34 * lines(v_xy, 5.0, 0.03, ifw) * clamp(2.0 - m * 1.6, 0.0, 1.0);\n"
-    "      if (m < 0.25)\n"
-    "        k -= 0.17 * lines(v_xy, 1.0, 0.015, ifw) * clamp(2.0 - m * 8.0, 0.0, 1.0);\n"
-    "    }\n"
-    "    float l10 = lines(v_xy, 10.0, 0.06, ifw) * clamp(2.0 - m * 0.8, 0.0, 1.0);\n"
-    "    c = mix(c * k, u_light, 0.85 * l10);\n"
-    "  }\n"
+    "  vec2 e = abs(fract(v_xy * 0.1) - 0.5) * 10.0;\n" /* 5 m - distance to a 10 m line */
+    "  vec2 d10 = 5.0 - e;\n"
+    "  float k = 1.0 - v_fade.x * cover(min(e, d10), 0.03) -\n"
+    "            v_fade.y * cover(0.5 - abs(fract(v_xy) - 0.5), 0.015);\n"
+    "  vec3 c = mix(u_base * k, u_light, v_fade.z * cover(d10, 0.06));\n"
     "  o_col = vec4(mix(c, vec3(FOG), v_fog), 1.0);\n"
     "}\n";
 
@@ -627,10 +635,10 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glUniform1f(r->ug_z, (float)ground_z);
         if (ground == 2) { /* plain water */
             glUniform3f(r->ug_base, 0.14f * light, 0.30f * light, 0.42f * light);
-            glUniform1f(r->ug_grid, -1.0f);
+            glUniform1f(r->ug_grid, 0.0f);
         } else {
             glUniform3f(r->ug_base, 0.42f * light, 0.45f * light, 0.38f * light);
-            glUniform1f(r->ug_grid, 2.5f);
+            glUniform1f(r->ug_grid, 1.0f);
         }
         glUniform3f(r->ug_light, 0.92f * light, 0.92f * light, 0.88f * light);
         glUniform3f(r->ug_eye, (float)cam->eye.x, (float)cam->eye.y, (float)cam->eye.z);
