@@ -33,7 +33,7 @@ if [ -x "$root/$build/bin/bench_frame" ]; then
     if [ -n "${DISPLAY:-}" ]; then
         "$root/$build/bin/bench_frame" "$root/$build/bin" "$root/scenarios"
     elif command -v xvfb-run >/dev/null 2>&1; then
-        xvfb-run -a -s "-screen 0 1280x720x24" \
+        xvfb-run -a -s "-screen 0 1280x720x24 -noreset" \
             "$root/$build/bin/bench_frame" "$root/$build/bin" "$root/scenarios"
     else
         echo "bench.sh: no display and no xvfb-run (scripts/deps.sh installs xvfb)" >&2

@@ -23,7 +23,7 @@ if(TARGET client_gfx AND TARGET crane_itest AND XVFB_RUN)
         add_test(NAME ${name}
                  COMMAND ${CMAKE_COMMAND} -E env LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe
                          ASAN_OPTIONS=detect_leaks=0
-                         ${XVFB_RUN} -a -s "-screen 0 1280x720x24" $<TARGET_FILE:${name}>
+                         ${XVFB_RUN} -a -s "-screen 0 1280x720x24 -noreset" $<TARGET_FILE:${name}>
                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
         set_tests_properties(${name} PROPERTIES LABELS render TIMEOUT 240)
     endforeach()
