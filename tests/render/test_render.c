@@ -12,8 +12,9 @@
  *   - every camera of the scenario gives a substantially different picture;
  *   - a hand signal sent by the signal person appears as the operator's banner;
  *   - the load casts its shadow on the ground where the sun puts it (the ground there is
- *     darker than the ground beside it), and its landing point is marked (magenta) on the
- *     surface below it.
+ *     darker than the ground beside it), its landing point is marked (magenta) on the
+ *     surface below it, and the ground's grid is there (a 10 m line, where the camera math
+ *     projects it, is lighter than the ground beside it).
  * The images stay in the build folder (tests/render/images) as artifacts.
  */
 #include "client.h"
@@ -568,6 +569,25 @@ static void test_load_casts_a_shadow_on_the_ground_below_it(void **state)
     assert_true(share_s < 0.1 && share_r < 0.1); /* ground, not the load in front of it */
     assert_true(lr > 60);                        /* the reference is lit ground */
     assert_true(ls < 0.8 * lr);                  /* the shadow darkens the ground */
+
+    /* the ground's scale: beside that bare ground, the 10 m grid line nearest to it (x a
+     * multiple of 10) is lighter than the ground 2.5 m from it, midway between 1 m lines */
+    double gx = 10.0 * floor(ref.x / 10.0 + 0.5);
+    double xl, yl, xg, yg;
+    assert_true(gfx_project(&vp, v3(gx, ref.y, ref.z), s.w, s.h, &xl, &yl));
+    assert_true(gfx_project(&vp, v3(gx - 2.5, ref.y, ref.z), s.w, s.h, &xg, &yg));
+    double lmax = 0;
+    for (int dy = -1; dy <= 1; dy++)
+        for (int dx = -1; dx <= 1; dx++) {
+            double l = luminance(&s, xl + dx, yl + dy, 0, NULL);
+            lmax = l > lmax ? l : lmax;
+        }
+    double lg = luminance(&s, xg, yg, 1, NULL);
+    fprintf(stderr,
+            "10 m line x = %.0f -> (%.1f, %.1f) luminance %.1f (brightest of 3 x 3); "
+            "ground 2.5 m beside it -> (%.1f, %.1f) luminance %.1f\n",
+            gx, xl, yl, lmax, xg, yg, lg);
+    assert_true(lmax > 1.25 * lg);
 
     /* the landing point: magenta at the projection of the surface point below the load */
     double zs = gfx_scene_surface_z(f->scn, load.x, load.y, load.z);
