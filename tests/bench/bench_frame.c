@@ -32,6 +32,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -314,6 +315,7 @@ static int server_start(server_proc *sp, const char *scn_path, const char *log)
     fflush(stdout);
     pid_t pid = fork();
     if (pid == 0) {
+        prctl(PR_SET_PDEATHSIG, SIGKILL); /* the server dies with the benchmark */
         FILE *lf = freopen(log, "w", stderr);
         (void)lf;
         dup2(out[1], 1);
@@ -360,6 +362,7 @@ static pid_t spawn(char *const argv[], const char *err_path)
     fflush(stdout); /* or the child's freopen would print our buffered lines again */
     pid_t pid = fork();
     if (pid == 0) {
+        prctl(PR_SET_PDEATHSIG, SIGKILL); /* the clients die with the benchmark */
         FILE *f = freopen(err_path, "w", stderr);
         (void)f;
         FILE *o = freopen("/dev/null", "w", stdout);

@@ -38,6 +38,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/epoll.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/time.h>
@@ -197,6 +198,7 @@ static int server_start(server_proc *sp, int n_sessions, const char *scn_path, d
     }
     pid_t pid = fork();
     if (pid == 0) {
+        prctl(PR_SET_PDEATHSIG, SIGKILL); /* the server dies with the benchmark */
         pin(0, SERVER_CPU);
         int fd = open(sp->log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         dup2(out[1], 1);
@@ -649,6 +651,7 @@ static double crane_sim_cpu_per_sim_s(const char *scn_path, const char *script_p
     for (int run = 0; run < 3; run++) {
         pid_t pid = fork();
         if (pid == 0) {
+            prctl(PR_SET_PDEATHSIG, SIGKILL);
             pin(0, SERVER_CPU);
             int fd = open("/dev/null", O_WRONLY);
             dup2(fd, 1);
