@@ -210,29 +210,29 @@ static double obb_radius(const obb *b, vec3 axis)
            b->h.z * fabs(v3dot(b->ax[2], axis));
 }
 
-/* Separating-axis test over the 15 candidate axes, after a bounding-sphere rejection. */
+/* Separating-axis test over the 15 candidate axes, after a bounding-sphere rejection: the
+ * six face normals first, then the nine edge cross products. The test along an axis L,
+ * |d.L| > r_a(L) + r_b(L), scales with |L| on both sides, so the cross products need no
+ * normalising; near-parallel edge pairs (|L|^2 <= 1e-12) give no axis. */
+static int separated_along(const obb *a, const obb *b, vec3 d, vec3 axis)
+{
+    return fabs(v3dot(d, axis)) > obb_radius(a, axis) + obb_radius(b, axis);
+}
+
 static int obb_overlap(const obb *a, const obb *b)
 {
     vec3 d = v3sub(b->c, a->c);
     if (v3dot(d, d) > (a->r + b->r) * (a->r + b->r))
         return 0;
-    vec3 axes[15];
-    int n = 0;
-    for (int i = 0; i < 3; i++) {
-        axes[n++] = a->ax[i];
-        axes[n++] = b->ax[i];
-    }
+    for (int i = 0; i < 3; i++)
+        if (separated_along(a, b, d, a->ax[i]) || separated_along(a, b, d, b->ax[i]))
+            return 0;
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) {
             vec3 x = v3cross(a->ax[i], b->ax[j]);
-            if (v3dot(x, x) > 1e-12)
-                axes[n++] = v3norm(x);
+            if (v3dot(x, x) > 1e-12 && separated_along(a, b, d, x))
+                return 0;
         }
-    for (int i = 0; i < n; i++) {
-        double dist = fabs(v3dot(d, axes[i]));
-        if (dist > obb_radius(a, axes[i]) + obb_radius(b, axes[i]))
-            return 0;
-    }
     return 1;
 }
 

@@ -302,11 +302,13 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
                     dv = fmax(-ax->a_max * h, fmin(ax->a_max * h, dv));
                 qd_new = qd + dv;
             }
-            /* Soft stop: never faster than the limit lets it brake in time. */
+            /* Soft stop: never faster than the limit lets it brake in time, sqrt(2 a room)
+             * (compared squared: the root is taken only when it binds). */
             if (ax->a_max > 0) {
-                double up = sqrt(2.0 * ax->a_max * fmax(0.0, ax->q_max - cs->q[a]));
-                double dn = sqrt(2.0 * ax->a_max * fmax(0.0, cs->q[a] - ax->q_min));
-                qd_new = fmax(-dn, fmin(up, qd_new));
+                double room = qd_new > 0 ? ax->q_max - cs->q[a] : cs->q[a] - ax->q_min;
+                double v2 = 2.0 * ax->a_max * fmax(0.0, room);
+                if (qd_new * qd_new > v2)
+                    qd_new = qd_new > 0 ? sqrt(v2) : -sqrt(v2);
             }
             /* Semi-implicit: the position follows the new rate, so a rate computed to reach
              * a position (heave compensation) reaches it. */
