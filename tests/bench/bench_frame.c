@@ -313,9 +313,13 @@ static int server_start(server_proc *sp, const char *scn_path, const char *log)
     if (pipe(out) != 0)
         return -1;
     fflush(stdout);
+    pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
-        prctl(PR_SET_PDEATHSIG, SIGKILL); /* the server dies with the benchmark */
+        /* dies with the benchmark (and at once if the benchmark is already gone) */
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
+        if (getppid() != parent)
+            _exit(127);
         FILE *lf = freopen(log, "w", stderr);
         (void)lf;
         dup2(out[1], 1);
@@ -360,9 +364,13 @@ static int server_start(server_proc *sp, const char *scn_path, const char *log)
 static pid_t spawn(char *const argv[], const char *err_path)
 {
     fflush(stdout); /* or the child's freopen would print our buffered lines again */
+    pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
-        prctl(PR_SET_PDEATHSIG, SIGKILL); /* the clients die with the benchmark */
+        /* dies with the benchmark (and at once if the benchmark is already gone) */
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
+        if (getppid() != parent)
+            _exit(127);
         FILE *f = freopen(err_path, "w", stderr);
         (void)f;
         FILE *o = freopen("/dev/null", "w", stdout);

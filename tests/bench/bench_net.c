@@ -196,9 +196,13 @@ static int server_start(server_proc *sp, int n_sessions, const char *scn_path, d
         free(argv);
         return -1;
     }
+    pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
-        prctl(PR_SET_PDEATHSIG, SIGKILL); /* the server dies with the benchmark */
+        /* dies with the benchmark (and at once if the benchmark is already gone) */
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
+        if (getppid() != parent)
+            _exit(127);
         pin(0, SERVER_CPU);
         int fd = open(sp->log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         dup2(out[1], 1);
@@ -649,9 +653,13 @@ static double crane_sim_cpu_per_sim_s(const char *scn_path, const char *script_p
     snprintf(dur, sizeof dur, "%g", sim_s);
     double best = -1;
     for (int run = 0; run < 3; run++) {
+        pid_t parent = getpid();
         pid_t pid = fork();
         if (pid == 0) {
+            /* dies with the benchmark (and at once if the benchmark is already gone) */
             prctl(PR_SET_PDEATHSIG, SIGKILL);
+            if (getppid() != parent)
+                _exit(127);
             pin(0, SERVER_CPU);
             int fd = open("/dev/null", O_WRONLY);
             dup2(fd, 1);
