@@ -28,9 +28,12 @@
 #include <string.h>
 
 #define GROUND_RADIUS 3000.0 /* the ground disc around the camera */
-#define GROUND_RINGS 21
-#define GROUND_SEGS 32
-#define GROUND_GROWTH 1.5
+/* 9 rings of 12 vertices, radii growing by 2.7 from 1 m: every triangle edge on screen costs
+ * llvmpipe a strip of partly covered pixel blocks, shaded for both triangles; the 21 x 32
+ * disc this replaces cost 5-9 % more per frame and looked the same (docs/client.md) */
+#define GROUND_RINGS 9
+#define GROUND_SEGS 12
+#define GROUND_GROWTH 2.7
 #define SHADOW_ALPHA 0.475f
 #define HUD_VBO_VERTS (HUD_MAX_VERTS + 6 * HUD_MAX_BACKDROPS)
 
@@ -46,7 +49,7 @@
 #define GRID_FADE_10 "0.8"
 
 struct gfx_renderer {
-    GLuint prog_box, prog_ground, prog_shadow, prog_hud;
+    GLuint prog_box, prog_ground, prog_shadow, prog_hud, prog_solid;
     GLuint vao, vbo_cube, vbo_inst;
     GLuint vao_ground, vbo_ground;
     GLuint vao_hud, vbo_hud;
@@ -57,6 +60,7 @@ struct gfx_renderer {
     int n_ground_idx;
     GLint us_vp, us_sun, us_z, us_alpha;
     GLint uh_screen, uh_atlas, uh_z;
+    GLint uq_screen, uq_z;
     /* multisampled scene target (samples > 0) */
     int samples;
     GLuint ms_fbo, ms_color, ms_depth;
@@ -215,8 +219,10 @@ static const char *hud_vs = "#version 330 core\n"
                             "/ u_screen.y * 2.0, u_z, 1.0);\n"
                             "}\n";
 
-/* Solid rectangles carry u < 0 and skip the texture fetch, which is most of the cost of a
- * HUD pixel under llvmpipe; glyphs sample the atlas. */
+/* Solid rectangles carry u < 0 and take their alpha from the vertex; glyphs sample the atlas.
+ * llvmpipe fetches the texture for a whole block of pixels whatever the branch decides, so
+ * the opaque backdrops, the largest solid areas of the HUD, are drawn with hud_solid_fs,
+ * which has no texture at all (2 % of a frame, docs/client.md). */
 static const char *hud_fs = "#version 330 core\n"
                             "in vec2 v_uv;\n"
                             "in vec4 v_col;\n"
@@ -227,6 +233,12 @@ static const char *hud_fs = "#version 330 core\n"
                             "  if (v_uv.x >= 0.0) a *= texture(u_atlas, v_uv).r;\n"
                             "  o_col = vec4(v_col.rgb, a);\n"
                             "}\n";
+
+static const char *hud_solid_fs = "#version 330 core\n"
+                                  "in vec2 v_uv;\n"
+                                  "in vec4 v_col;\n"
+                                  "out vec4 o_col;\n"
+                                  "void main() { o_col = v_col; }\n";
 
 /* The constants the shaders share, put in front of every shader's source after #version. */
 static const char *shader_defines(void)
@@ -390,7 +402,8 @@ gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
     if (!(r->prog_box = link(box_vs, box_fs, err, errlen)) ||
         !(r->prog_ground = link(ground_vs, ground_fs, err, errlen)) ||
         !(r->prog_shadow = link(shadow_vs, shadow_fs, err, errlen)) ||
-        !(r->prog_hud = link(hud_vs, hud_fs, err, errlen))) {
+        !(r->prog_hud = link(hud_vs, hud_fs, err, errlen)) ||
+        !(r->prog_solid = link(hud_vs, hud_solid_fs, err, errlen))) {
         gfx_renderer_destroy(r);
         return NULL;
     }
@@ -410,6 +423,8 @@ gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
     r->uh_screen = glGetUniformLocation(r->prog_hud, "u_screen");
     r->uh_atlas = glGetUniformLocation(r->prog_hud, "u_atlas");
     r->uh_z = glGetUniformLocation(r->prog_hud, "u_z");
+    r->uq_screen = glGetUniformLocation(r->prog_solid, "u_screen");
+    r->uq_z = glGetUniformLocation(r->prog_solid, "u_z");
 
     float cube[36 * 6];
     cube_vertices(cube);
@@ -529,8 +544,8 @@ void gfx_renderer_destroy(gfx_renderer *r)
 {
     if (!r)
         return;
-    GLuint progs[4] = {r->prog_box, r->prog_ground, r->prog_shadow, r->prog_hud};
-    for (int i = 0; i < 4; i++)
+    GLuint progs[5] = {r->prog_box, r->prog_ground, r->prog_shadow, r->prog_hud, r->prog_solid};
+    for (int i = 0; i < 5; i++)
         if (progs[i])
             glDeleteProgram(progs[i]);
     GLuint bufs[5] = {r->vbo_cube, r->vbo_inst, r->vbo_ground, r->ibo_ground, r->vbo_hud};
@@ -558,15 +573,23 @@ int gfx_renderer_samples(const gfx_renderer *r)
 }
 
 /* Draws count HUD vertices from `first` in the HUD buffer at NDC depth z (window pixels of
- * win_w x win_h); the caller sets the depth test and blending. */
-static void draw_hud(gfx_renderer *r, int first, int count, float z, int win_w, int win_h)
+ * win_w x win_h), with the atlas (text) or without it (solid: solid rectangles only); the
+ * caller sets the depth test and blending. */
+static void draw_hud(gfx_renderer *r, int first, int count, float z, int win_w, int win_h,
+                     int solid)
 {
-    glUseProgram(r->prog_hud);
-    glUniform2f(r->uh_screen, (float)win_w, (float)win_h);
-    glUniform1f(r->uh_z, z);
-    glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_2D, r->atlas);
-    glUniform1i(r->uh_atlas, 0);
+    if (solid) {
+        glUseProgram(r->prog_solid);
+        glUniform2f(r->uq_screen, (float)win_w, (float)win_h);
+        glUniform1f(r->uq_z, z);
+    } else {
+        glUseProgram(r->prog_hud);
+        glUniform2f(r->uh_screen, (float)win_w, (float)win_h);
+        glUniform1f(r->uh_z, z);
+        glActiveTexture(GL_TEXTURE0);
+        glBindTexture(GL_TEXTURE_2D, r->atlas);
+        glUniform1i(r->uh_atlas, 0);
+    }
     glBindVertexArray(r->vao_hud);
     glDrawArrays(GL_TRIANGLES, first, count);
 }
@@ -604,7 +627,7 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glBufferSubData(GL_ARRAY_BUFFER, (GLintptr)(HUD_MAX_VERTS * sizeof(hud_vert)),
                         (GLsizeiptr)((size_t)nb * sizeof(hud_vert)), hb);
         glDepthFunc(GL_LEQUAL); /* a later backdrop over an earlier one */
-        draw_hud(r, HUD_MAX_VERTS, nb, -1.0f, win_w, win_h);
+        draw_hud(r, HUD_MAX_VERTS, nb, -1.0f, win_w, win_h, 1);
         glDepthFunc(GL_LESS);
     }
 
@@ -685,7 +708,7 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glDisable(GL_DEPTH_TEST);
         glEnable(GL_BLEND);
         glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
-        draw_hud(r, 0, nv, 0.0f, win_w, win_h);
+        draw_hud(r, 0, nv, 0.0f, win_w, win_h, 0);
         glDisable(GL_BLEND);
         glEnable(GL_DEPTH_TEST);
     }
