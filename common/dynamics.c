@@ -140,12 +140,15 @@ static double obstacle_penetration(const obstacle_def *o, double c, double s, ve
     vec3 q = v3(fmax(-o->half.x, fmin(o->half.x, l.x)), fmax(-o->half.y, fmin(o->half.y, l.y)),
                 fmax(-o->half.z, fmin(o->half.z, l.z)));
     vec3 dl = v3sub(l, q);
-    double dist = v3len(dl);
+    double d2 = v3dot(dl, dl);
     vec3 nl;
     double pen;
-    if (dist > 1e-12) {
-        if (dist >= r)
+    if (d2 > 1e-24) {
+        /* outside: most calls (every corner near an obstacle's box) end here, before the
+         * square root */
+        if (d2 >= r * r)
             return -1;
+        double dist = sqrt(d2);
         nl = v3scale(dl, 1.0 / dist);
         pen = r - dist;
     } else {

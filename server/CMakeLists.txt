@@ -1,6 +1,6 @@
 # server_core: the server's logic (sessions, handshake, authority, flood filter) and its
-# network loop; crane-server is main.c on top. ENet is included only in sv_net.c and
-# sv_udp.c (which replaces ENet's two socket calls), libuv only in sv_net.c. Needs
+# network loop; crane-server is main.c on top. ENet is included only in sv_net.c,
+# sv_udp.c (which replaces ENet's two socket calls) and sv_pool.c (its allocator), libuv only in sv_net.c. Needs
 # protocol_core: until the protocol module exists nothing here is built.
 if(TARGET protocol_core)
     add_library(server_core STATIC
@@ -9,6 +9,7 @@ if(TARGET protocol_core)
         sv_input.c
         sv_limiter.c
         sv_net.c
+        sv_pool.c
         sv_server.c
         sv_session.c
         sv_udp.c)

@@ -9,7 +9,9 @@
  *   sv_session.c  one scenario: world, seats, members, tick, snapshots, events
  *   sv_server.c   clients, handshake, message dispatch, sessions
  *   sv_udp.c      batched UDP under ENet (sendmmsg/recvmmsg in place of ENet's socket calls)
- *   sv_net.c      ENet host and libuv loop: with sv_udp.c, the only files that see ENet
+ *   sv_pool.c     ENet's allocator: free lists of small blocks
+ *   sv_net.c      ENet host and libuv loop: with sv_udp.c and sv_pool.c, the only files
+ *                 that see ENet
  * Everything above sv_net.c talks to the network through sv_transport and takes the time
  * as an argument (milliseconds), so it runs in tests without sockets or clocks.
  */
@@ -20,6 +22,7 @@
 #include "server.h"
 #include "sim.h"
 
+#include <stddef.h>
 #include <stdint.h>
 
 /* ------------------------------------------------------------------------------------------
@@ -352,6 +355,19 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
 void sv_session_invalidate_ring(sv_server *srv, sv_session *s);
 /* A client acknowledged `tick`: kept when the server sent it that tick. */
 void sv_session_ack(sv_session *s, sv_client *cl, uint32_t tick);
+
+/* ENet's allocator (sv_pool.c). sv_pool_enet_initialize() is enet_initialize() with ENet's
+ * small blocks taken from free lists (single-threaded: the process's ENet calls must all
+ * come from one thread); returns enet_initialize's result. sv_pool_release() frees the
+ * blocks kept, after enet_deinitialize(). */
+int sv_pool_enet_initialize(void);
+void sv_pool_release(void);
+/* The allocator itself: blocks of at least `size` bytes, 16-byte aligned, NULL when out of
+ * memory; sv_pool_free takes NULL or a block of sv_pool_malloc. */
+void *sv_pool_malloc(size_t size);
+void sv_pool_free(void *p);
+/* Bytes held on the free lists (at most 8 MiB per size class). */
+size_t sv_pool_kept_bytes(void);
 
 /* Number of clients not yet free (connected or closing). */
 int sv_server_client_count(const sv_server *srv);

@@ -1,5 +1,6 @@
 /*
- * sv_net.c: the server's network and loop, the only file that includes ENet and libuv.
+ * sv_net.c: the server's network and loop, the only file that includes libuv (ENet: also
+ * sv_udp.c, its socket calls, and sv_pool.c, its allocator).
  *
  * One libuv loop drives everything:
  *  - a uv_poll on ENet's UDP socket: when it becomes readable, ENet is serviced with a zero
@@ -380,7 +381,7 @@ int sv_run(const sv_config *cfg, FILE *out)
 {
     char err[1024];
     int exit_code = SV_EXIT_OK;
-    if (enet_initialize() != 0) {
+    if (sv_pool_enet_initialize() != 0) {
         fprintf(stderr, "crane-server: cannot initialise ENet\n");
         return SV_EXIT_RUNTIME;
     }
@@ -522,5 +523,6 @@ out:
     sv_server_destroy(net->srv);
     free(net);
     enet_deinitialize();
+    sv_pool_release();
     return exit_code;
 }

@@ -667,7 +667,10 @@ int main(int argc, char **argv)
     cpu_sample c1 = cpu_read();
     double ours = our_cpu() - ours0;
     if (failed || first_runs == 0)
-        return 1;
+        return 1; /* the logs stay for the failure's message */
+    const char *tmp[4] = {log, script_path, op_err, win_err};
+    for (int i = 0; i < 4; i++)
+        unlink(tmp[i]);
 
     /* The machine's other load while we measured: all busy CPU time minus ours. */
     double hz = (double)sysconf(_SC_CLK_TCK);

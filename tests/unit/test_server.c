@@ -908,12 +908,66 @@ static void shutdown_tells_everyone(void **state)
     assert_int_equal(fx->net.disconnected[0], 1);
 }
 
+/* ------------------------------------------------------------------------------------------
+ * ENet's allocator (sv_pool.c).
+ */
+static void pool_reuses_blocks_by_size_class(void **state)
+{
+    (void)state;
+    sv_pool_release();
+    unsigned char *p = sv_pool_malloc(100);
+    assert_non_null(p);
+    assert_int_equal((uintptr_t)p % 16, 0);
+    memset(p, 0xab, 100);
+    sv_pool_free(p);
+    assert_int_equal(sv_pool_kept_bytes(), 128);
+    /* the same class (65..128 bytes) gets the same block back, another class does not */
+    unsigned char *q = sv_pool_malloc(128);
+    assert_ptr_equal(q, p);
+    assert_int_equal(sv_pool_kept_bytes(), 0);
+    unsigned char *r = sv_pool_malloc(129);
+    assert_non_null(r);
+    assert_ptr_not_equal(r, q);
+    memset(r, 0x5a, 129);
+    assert_int_equal(q[0], 0xab); /* r does not overlap q */
+    /* larger than the largest class: straight from malloc, never kept */
+    unsigned char *big = sv_pool_malloc(100000);
+    assert_non_null(big);
+    assert_int_equal((uintptr_t)big % 16, 0);
+    memset(big, 1, 100000);
+    sv_pool_free(big);
+    sv_pool_free(NULL);
+    sv_pool_free(q);
+    sv_pool_free(r);
+    assert_int_equal(sv_pool_kept_bytes(), 128 + 256);
+    sv_pool_release();
+    assert_int_equal(sv_pool_kept_bytes(), 0);
+}
+
+static void pool_keeps_at_most_8_mib_per_class(void **state)
+{
+    (void)state;
+    enum { N = 5000 }; /* 5000 blocks of 2 KiB: 10 MB */
+    static void *blocks[N];
+    sv_pool_release();
+    for (int i = 0; i < N; i++) {
+        blocks[i] = sv_pool_malloc(2048);
+        assert_non_null(blocks[i]);
+    }
+    for (int i = 0; i < N; i++)
+        sv_pool_free(blocks[i]);
+    assert_int_equal(sv_pool_kept_bytes(), (size_t)8 << 20); /* 4096 blocks */
+    sv_pool_release();
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(codes_spec_with_every_role_parses),
         cmocka_unit_test(codes_spec_errors_name_the_item),
         cmocka_unit_test(random_codes_are_six_digits),
+        cmocka_unit_test(pool_reuses_blocks_by_size_class),
+        cmocka_unit_test(pool_keeps_at_most_8_mib_per_class),
         cmocka_unit_test(every_seat_gets_a_unique_code),
         cmocka_unit_test(operator_code_without_crane_is_refused_for_two_cranes),
         cmocka_unit_test(bad_scenario_names_the_file),
