@@ -30,7 +30,8 @@
 #define GROUND_RADIUS 3000.0 /* the ground disc around the camera */
 /* 9 rings of 12 vertices, radii growing by 2.7 from 1 m: every triangle edge on screen costs
  * llvmpipe a strip of partly covered pixel blocks, shaded for both triangles; the 21 x 32
- * disc this replaces cost 5-9 % more per frame and looked the same (docs/client.md) */
+ * disc this replaces cost 5-9 % more per frame, and the image differs by 0.3-2 levels of 255
+ * on average, at the edges of the grid's lines (docs/client.md) */
 #define GROUND_RINGS 9
 #define GROUND_SEGS 12
 #define GROUND_GROWTH 2.7

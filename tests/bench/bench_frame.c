@@ -25,6 +25,7 @@
  */
 #define _POSIX_C_SOURCE 200809L
 #include "gfx_local.h"
+#include "../support/child.h"
 
 #include <errno.h>
 #include <math.h>
@@ -32,7 +33,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -316,10 +316,7 @@ static int server_start(server_proc *sp, const char *scn_path, const char *log)
     pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
-        /* dies with the benchmark (and at once if the benchmark is already gone) */
-        prctl(PR_SET_PDEATHSIG, SIGKILL);
-        if (getppid() != parent)
-            _exit(127);
+        child_dies_with(parent);
         FILE *lf = freopen(log, "w", stderr);
         (void)lf;
         dup2(out[1], 1);
@@ -367,10 +364,7 @@ static pid_t spawn(char *const argv[], const char *err_path)
     pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
-        /* dies with the benchmark (and at once if the benchmark is already gone) */
-        prctl(PR_SET_PDEATHSIG, SIGKILL);
-        if (getppid() != parent)
-            _exit(127);
+        child_dies_with(parent);
         FILE *f = freopen(err_path, "w", stderr);
         (void)f;
         FILE *o = freopen("/dev/null", "w", stdout);

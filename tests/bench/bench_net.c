@@ -26,6 +26,7 @@
 #define _GNU_SOURCE /* sched_setaffinity, CPU_SET */
 #include "bench_udp.h"
 #include "client.h"
+#include "../support/child.h"
 
 #include <arpa/inet.h>
 #include <errno.h>
@@ -38,7 +39,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/epoll.h>
-#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/time.h>
@@ -199,10 +199,7 @@ static int server_start(server_proc *sp, int n_sessions, const char *scn_path, d
     pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
-        /* dies with the benchmark (and at once if the benchmark is already gone) */
-        prctl(PR_SET_PDEATHSIG, SIGKILL);
-        if (getppid() != parent)
-            _exit(127);
+        child_dies_with(parent);
         pin(0, SERVER_CPU);
         int fd = open(sp->log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         dup2(out[1], 1);
@@ -656,10 +653,7 @@ static double crane_sim_cpu_per_sim_s(const char *scn_path, const char *script_p
         pid_t parent = getpid();
         pid_t pid = fork();
         if (pid == 0) {
-            /* dies with the benchmark (and at once if the benchmark is already gone) */
-            prctl(PR_SET_PDEATHSIG, SIGKILL);
-            if (getppid() != parent)
-                _exit(127);
+            child_dies_with(parent);
             pin(0, SERVER_CPU);
             int fd = open("/dev/null", O_WRONLY);
             dup2(fd, 1);

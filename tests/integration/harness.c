@@ -6,6 +6,7 @@
 #define _GNU_SOURCE /* prctl, mkdtemp, pipe2 */
 
 #include "harness.h"
+#include "../support/child.h"
 
 #include <cjson/cJSON.h>
 
@@ -17,7 +18,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -82,9 +82,7 @@ static pid_t spawn_fd(it_procs *ps, const char *const *argv, int out_fd, const c
     if (pid < 0)
         return -1;
     if (pid == 0) {
-        prctl(PR_SET_PDEATHSIG, SIGKILL);
-        if (getppid() != parent)
-            _exit(127);
+        child_dies_with(parent);
         int o = out_fd >= 0 ? out_fd : open_out(out_path);
         int e = open_out(err_path);
         int in = open("/dev/null", O_RDONLY);
