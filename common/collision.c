@@ -242,7 +242,7 @@ static vec3 obb_closest(const obb *b, vec3 p)
     double h[3] = {b->h.x, b->h.y, b->h.z};
     for (int k = 0; k < 3; k++) {
         double t = v3dot(d, b->ax[k]);
-        t = fmax(-h[k], fmin(h[k], t));
+        t = sim_clamp(t, -h[k], h[k]);
         r = v3madd(r, b->ax[k], t);
     }
     return r;

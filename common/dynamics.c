@@ -132,13 +132,13 @@ static int body_points(const world *w, int b, vec3 *pts, double *radius)
 
 /* Penetration of a sphere (radius r, r = 0 for a point) into an obstacle box: returns the
  * depth (> 0 when touching) and the outward normal. */
-static double obstacle_penetration(const obstacle_def *o, double c, double s, vec3 p, double r,
-                                   vec3 *n)
+static inline double obstacle_penetration(const obstacle_def *o, double c, double s, vec3 p,
+                                          double r, vec3 *n)
 {
     vec3 d = v3sub(p, o->center);
     vec3 l = v3(c * d.x + s * d.y, -s * d.x + c * d.y, d.z);
-    vec3 q = v3(fmax(-o->half.x, fmin(o->half.x, l.x)), fmax(-o->half.y, fmin(o->half.y, l.y)),
-                fmax(-o->half.z, fmin(o->half.z, l.z)));
+    vec3 q = v3(sim_clamp(l.x, -o->half.x, o->half.x), sim_clamp(l.y, -o->half.y, o->half.y),
+                sim_clamp(l.z, -o->half.z, o->half.z));
     vec3 dl = v3sub(l, q);
     double d2 = v3dot(dl, dl);
     vec3 nl;
@@ -226,6 +226,23 @@ static void add_contacts(world *w, int b, const cand_list *cl, forces *F, int co
             bs->support_n = 0;
         }
         return;
+    }
+    /* A load's corners all lie in the sphere of radius |half| about its centre: an obstacle
+     * that sphere does not reach is out of reach of every corner, one test instead of
+     * eight. The sphere is grown by a part in 1e9 so that rounding never drops an obstacle
+     * a corner touches. */
+    cand_list reach;
+    if (np > 1) {
+        double rs = (v3len(bd->half) + radius) * (1.0 + 1e-9) + 1e-9;
+        reach.n = 0;
+        for (int c = 0; c < cl->n; c++) {
+            int oi = cl->idx[c];
+            vec3 on;
+            if (obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
+                                     w->grid.cs[2 * oi + 1], bs->x, rs, &on) > 0)
+                reach.idx[reach.n++] = oi;
+        }
+        cl = &reach;
     }
     double m = bd->mass_kg;
     /* A load usually stands on four corners; a hook on one point. */
@@ -488,9 +505,10 @@ int sim_dyn_substeps(world *w, const sim_kin *kin, double dt)
             if (ends[e]->kind == END_BODY)
                 om2[ends[e]->a] += k * (eff[e] + sqrt(eff[e] * eff[1 - e]));
     }
-    double om = 0;
+    double om2_max = 0; /* a NaN bound is ignored, as fmax did */
     for (int b = 0; b < s->n_bodies; b++)
-        om = fmax(om, sqrt(om2[b]));
+        om2_max = om2[b] > om2_max ? om2[b] : om2_max;
+    double om = sqrt(om2_max);
     double n = ceil(dt * om / 1.0);
     if (!(n >= 1))
         n = 1;

@@ -38,6 +38,12 @@ static inline vec3 v3cross(vec3 a, vec3 b)
 {
     return v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
 }
+/* x limited to [lo, hi] by comparisons, which the compiler keeps inline; fmin and fmax are
+ * library calls unless NaNs may be ignored. A NaN x stays NaN. */
+static inline double sim_clamp(double x, double lo, double hi)
+{
+    return x < lo ? lo : x > hi ? hi : x;
+}
 static inline double v3len(vec3 a)
 {
     return sqrt(v3dot(a, a));

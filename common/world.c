@@ -32,13 +32,16 @@ void sim_emit(world *w, event_type t, const char *a, const char *b, vec3 p, doub
     e->value = value;
 }
 
-static void kin_compute(const world *w, sim_kin *k, double t)
+/* The rope tips, their velocities (zero here; world_step() differences them) and angular
+ * velocities at time t. The cranes' frames are left in `frames`, which world_step() uses
+ * after its last substep instead of computing them again. */
+static void kin_compute(const world *w, sim_kin *k, double t, sim_frameset *frames)
 {
     const scenario *s = &w->def;
     for (int c = 0; c < s->n_cranes; c++) {
         const crane_def *cd = &s->cranes[c];
         const crane_state *cs = &w->st.crane[c];
-        xform f[SIM_MAX_AXES + 1];
+        xform *f = frames[c].f;
         sim_frames(s, c, cs->q, t, f);
         /* Angular velocity of each DH frame: the sum of the revolute rates about their axes
          * (frame i's z axis is joint i's axis in the modified convention). */
@@ -190,7 +193,8 @@ void world_reset(world *w)
             st->crane[rd->crane].q[rd->hoist_axis] = rd->length0;
     }
     sim_kin k;
-    kin_compute(w, &k, 0);
+    sim_frameset frames[SIM_MAX_CRANES];
+    kin_compute(w, &k, 0, frames);
     if (s->prestretch)
         sim_dyn_prestretch(w, &k);
     ropes_follow_hoists(w);
@@ -426,13 +430,15 @@ void world_step(world *w, const world_inputs *in, double dt)
     double t0 = w->st.t;
     int limit_hit[SIM_MAX_CRANES * SIM_MAX_AXES] = {0};
     sim_kin k0, k1;
-    kin_compute(w, &k0, t0);
+    sim_frameset frames[SIM_MAX_CRANES];
+    kin_compute(w, &k0, t0, frames);
     int n = sim_dyn_substeps(w, &k0, dt);
     double h = dt / n;
     for (int i = 0; i < n; i++) {
         actuate(w, in, h, limit_hit);
-        double t1 = t0 + (i + 1) * h;
-        kin_compute(w, &k1, t1);
+        /* the last substep ends exactly at t0 + dt, where the frames are reused below */
+        double t1 = i == n - 1 ? t0 + dt : t0 + (i + 1) * h;
+        kin_compute(w, &k1, t1, frames);
         for (int c = 0; c < s->n_cranes; c++)
             for (int p = 0; p < s->cranes[c].n_tips; p++) {
                 k1.tipv[c][p] = v3scale(v3sub(k1.tip[c][p], k0.tip[c][p]), 1.0 / h);
@@ -453,6 +459,8 @@ void world_step(world *w, const world_inputs *in, double dt)
         }
         w->st.faults++;
         w->st.t = t0 + dt;
+        for (int c = 0; c < s->n_cranes; c++) /* the axes went back too */
+            sim_frames(s, c, w->st.crane[c].q, w->st.t, frames[c].f);
     }
     w->st.tick++;
     for (int c = 0; c < s->n_cranes; c++)
@@ -460,9 +468,6 @@ void world_step(world *w, const world_inputs *in, double dt)
             if (limit_hit[c * SIM_MAX_AXES + a])
                 sim_emit(w, EV_LIMIT_REACHED, s->cranes[c].id, s->cranes[c].axes[a].id, v3(0, 0, 0),
                          w->st.crane[c].q[a]);
-    sim_frameset frames[SIM_MAX_CRANES];
-    for (int c = 0; c < s->n_cranes; c++)
-        sim_frames(s, c, w->st.crane[c].q, w->st.t, frames[c].f);
     lmi_update(w, frames, dt);
     completion_update(w, dt);
     sim_collide(w, frames);

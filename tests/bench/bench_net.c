@@ -21,7 +21,8 @@
  * environment: BENCH_NET_SECONDS (final run, 300), BENCH_NET_SEARCH_SECONDS (each search
  * trial, 20), BENCH_NET_STEPS (comma list of N, "50,100,150,200,250,300,350,400,500,600,800,1000"),
  * BENCH_NET_SAMPLES (latency samples, 300), BENCH_NET_BW_SECONDS (each bandwidth phase, 20),
- * BENCH_NET_ONLY (a subset of "load,latency,bandwidth").
+ * BENCH_NET_ONLY (a subset of "load,latency,bandwidth"), BENCH_NET_RT (the server's SCHED_FIFO
+ * priority, 10; 0 for normal priority).
  */
 #define _GNU_SOURCE /* sched_setaffinity, CPU_SET */
 #include "bench_udp.h"
@@ -81,6 +82,49 @@ static void sleep_s(double s)
         return;
     struct timespec ts = {(time_t)s, (long)((s - (double)(time_t)s) * 1e9)};
     nanosleep(&ts, NULL);
+}
+
+/* The server runs as a tick-critical game server is deployed: pinned to its core, and at
+ * real-time priority (SCHED_FIFO, BENCH_NET_RT, default 10; 0 leaves it at normal priority),
+ * so that the shell, kernel workers and other processes on that core wait for the end of a
+ * tick instead of preempting it. They still run whenever the server sleeps between ticks,
+ * and the kernel's real-time throttling keeps 5 % of the core for them in any case. Set in
+ * main() after a check that this process may use the policy at all; crane-sim's baseline
+ * runs the same way. */
+static int rt_priority;
+
+static void set_rt(void)
+{
+    if (rt_priority <= 0)
+        return;
+    struct sched_param sp = {.sched_priority = rt_priority};
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
+        fprintf(stderr, "bench_net: cannot use SCHED_FIFO: %s\n", strerror(errno));
+}
+
+/* rt_priority from BENCH_NET_RT if this process may use SCHED_FIFO (tried on itself and
+ * undone at once), else 0; writes what the server will run at into `what`. */
+static void choose_rt(char *what, size_t size)
+{
+    const char *v = getenv("BENCH_NET_RT");
+    int want = v && *v ? atoi(v) : 10;
+    int lo = sched_get_priority_min(SCHED_FIFO), hi = sched_get_priority_max(SCHED_FIFO);
+    if (want <= 0) {
+        snprintf(what, size, "normal priority (BENCH_NET_RT=0)");
+        return;
+    }
+    if (want < lo || want > hi) {
+        snprintf(what, size, "normal priority (BENCH_NET_RT=%d is outside %d..%d)", want, lo, hi);
+        return;
+    }
+    struct sched_param sp = {.sched_priority = want}, normal = {.sched_priority = 0};
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+        snprintf(what, size, "normal priority (SCHED_FIFO not permitted: %s)", strerror(errno));
+        return;
+    }
+    sched_setscheduler(0, SCHED_OTHER, &normal);
+    rt_priority = want;
+    snprintf(what, size, "SCHED_FIFO priority %d", want);
 }
 
 static void pin(pid_t pid, int cpu)
@@ -201,6 +245,7 @@ static int server_start(server_proc *sp, int n_sessions, const char *scn_path, d
     if (pid == 0) {
         child_dies_with(parent);
         pin(0, SERVER_CPU);
+        set_rt();
         int fd = open(sp->log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         dup2(out[1], 1);
         if (fd >= 0)
@@ -655,6 +700,7 @@ static double crane_sim_cpu_per_sim_s(const char *scn_path, const char *script_p
         if (pid == 0) {
             child_dies_with(parent);
             pin(0, SERVER_CPU);
+            set_rt();
             int fd = open("/dev/null", O_WRONLY);
             dup2(fd, 1);
             execl(exe, exe, scn_path, "--script", script_path, "--duration", dur, (char *)NULL);
@@ -1078,9 +1124,11 @@ int main(int argc, char **argv)
         setrlimit(RLIMIT_NOFILE, &rl);
     }
     int failures = 0;
-    printf("bench_net: crane-server on CPU %d, this load generator on CPU %d, loopback; "
-           "scenario s0-tower-lift, tick %d Hz, viewers %d Hz\n",
-           SERVER_CPU, BENCH_CPU, TICK_HZ, VIEWER_HZ);
+    char rt_what[160];
+    choose_rt(rt_what, sizeof rt_what);
+    printf("bench_net: crane-server on CPU %d at %s, this load generator on CPU %d, "
+           "loopback; scenario s0-tower-lift, tick %d Hz, viewers %d Hz\n",
+           SERVER_CPU, rt_what, BENCH_CPU, TICK_HZ, VIEWER_HZ);
     fflush(stdout);
 
     if (only("load")) {
