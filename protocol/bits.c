@@ -52,18 +52,16 @@ void proto_write_bits(proto_writer *w, uint32_t value, int nbits)
         return;
     }
     uint64_t v = nbits == 32 ? value : (value & ((1u << nbits) - 1u));
-    unsigned left = (unsigned)nbits;
-    while (left > 0) {
-        size_t byte = w->bit >> 3;
-        unsigned off = (unsigned)(w->bit & 7u);
-        unsigned take = 8u - off < left ? 8u - off : left;
-        unsigned mask = ((1u << take) - 1u) << off;
-        unsigned old = off == 0 ? 0u : w->buf[byte]; /* a fresh byte starts from zero */
-        w->buf[byte] = (uint8_t)((old & ~mask) | (((unsigned)v << off) & mask));
-        v >>= take;
-        left -= take;
-        w->bit += take;
-    }
+    /* The field and the bits already in its first byte in one 64-bit word (off + nbits <=
+     * 39), stored a byte at a time. Bits above the field in its last byte are zero: every
+     * byte is written from its least significant bit up, and a fresh byte starts from 0. */
+    size_t byte = w->bit >> 3;
+    unsigned off = (unsigned)(w->bit & 7u);
+    uint64_t acc = (off ? (uint64_t)(w->buf[byte] & ((1u << off) - 1u)) : 0u) | (v << off);
+    unsigned n = (off + (unsigned)nbits + 7u) >> 3;
+    for (unsigned i = 0; i < n; i++)
+        w->buf[byte + i] = (uint8_t)(acc >> (8u * i));
+    w->bit += (size_t)nbits;
 }
 
 uint32_t proto_read_bits(proto_reader *r, int nbits)
@@ -78,18 +76,17 @@ uint32_t proto_read_bits(proto_reader *r, int nbits)
         r->error = PROTO_ETRUNC;
         return 0;
     }
-    uint64_t v = 0;
-    unsigned got = 0;
-    while (got < (unsigned)nbits) {
-        size_t byte = r->bit >> 3;
-        unsigned off = (unsigned)(r->bit & 7u);
-        unsigned take = 8u - off < (unsigned)nbits - got ? 8u - off : (unsigned)nbits - got;
-        uint64_t part = ((unsigned)r->buf[byte] >> off) & ((1u << take) - 1u);
-        v |= part << got;
-        got += take;
-        r->bit += take;
-    }
-    return (uint32_t)v;
+    /* The bytes the field touches (at most 5, all inside the buffer by the check above)
+     * into one 64-bit word, then the field out of it. */
+    size_t byte = r->bit >> 3;
+    unsigned off = (unsigned)(r->bit & 7u);
+    unsigned n = (off + (unsigned)nbits + 7u) >> 3;
+    uint64_t acc = 0;
+    for (unsigned i = 0; i < n; i++)
+        acc |= (uint64_t)r->buf[byte + i] << (8u * i);
+    r->bit += (size_t)nbits;
+    uint64_t v = acc >> off;
+    return nbits == 32 ? (uint32_t)v : (uint32_t)(v & ((1u << nbits) - 1u));
 }
 
 void proto_write_varint(proto_writer *w, uint64_t v)

@@ -11,7 +11,8 @@
  *      run more than one period after it was due) or the generator cannot keep up; the
  *      largest passing N is then run again for BENCH_NET_SECONDS (default 300).
  *   2. server overhead: server CPU per session-second (from that final run) / crane-sim CPU
- *      per simulated second on the s0 scenario and script (wait4 rusage of the child).
+ *      per simulated second on the s0 scenario and script (wait4 rusage of the child); and
+ *      the datagram floor, what that run's datagrams alone cost a bare process on CPU 0.
  *   3. operator input -> first snapshot reflecting it, p50/p99/max over many lever flips.
  *   4. wire bytes per second per client, idle and moving, through a counting UDP relay in
  *      this process (exact datagram and byte counts; + 28 bytes IPv4+UDP per datagram).
@@ -136,6 +137,20 @@ static void pin(pid_t pid, int cpu)
         fprintf(stderr, "bench_net: cannot pin to CPU %d: %s\n", cpu, strerror(errno));
 }
 
+/* fork() for a child that works where the server does: it dies with this process, runs on
+ * SERVER_CPU and at the server's priority. Returns as fork() does. */
+static pid_t fork_on_server_cpu(void)
+{
+    pid_t parent = getpid();
+    pid_t pid = fork();
+    if (pid == 0) {
+        child_dies_with(parent);
+        pin(0, SERVER_CPU);
+        set_rt();
+    }
+    return pid;
+}
+
 /* Busy seconds of CPU 0 and CPU 1 from /proc/stat (everything but idle and iowait): with
  * the server's and the generator's own CPU this says how much other processes took. */
 static void cpu_busy(double busy[2])
@@ -240,12 +255,8 @@ static int server_start(server_proc *sp, int n_sessions, const char *scn_path, d
         free(argv);
         return -1;
     }
-    pid_t parent = getpid();
-    pid_t pid = fork();
+    pid_t pid = fork_on_server_cpu();
     if (pid == 0) {
-        child_dies_with(parent);
-        pin(0, SERVER_CPU);
-        set_rt();
         int fd = open(sp->log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         dup2(out[1], 1);
         if (fd >= 0)
@@ -466,6 +477,8 @@ typedef struct {
     unsigned long long late_offcpu; /* late ticks in seconds with offcpu above a tick period */
     double late_max_ms, tick_ms_avg, tick_ms_max;
     double down_Bps_client, up_Bps_client; /* server side, with 28 B per datagram */
+    double sent_pps, recv_pps;             /* the server's datagrams per second, out and in */
+    double sent_bytes_avg, recv_bytes_avg; /* UDP payload bytes per datagram */
     double other[2]; /* CPU 0 and 1 used by other processes (fraction of a core) */
     int disturbed;   /* other > 10 % on either CPU: the machine was not ours */
     char log[256];
@@ -626,6 +639,12 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     res->up_Bps_client = ((double)(b.recv_bytes - a.recv_bytes) +
                           IPV4_UDP_HEADER * (double)(b.recv_packets - a.recv_packets)) /
                          dt / clients;
+    double sent_n = (double)(b.sent_packets - a.sent_packets);
+    double recv_n = (double)(b.recv_packets - a.recv_packets);
+    res->sent_pps = sent_n / dt;
+    res->recv_pps = recv_n / dt;
+    res->sent_bytes_avg = sent_n > 0 ? (double)(b.sent_bytes - a.sent_bytes) / sent_n : 0;
+    res->recv_bytes_avg = recv_n > 0 ? (double)(b.recv_bytes - a.recv_bytes) / recv_n : 0;
     double op_snaps = 0, view_snaps = 0, inputs = 0;
     int lost = 0;
     for (int i = 0; i < n_bots; i++) {
@@ -686,6 +705,173 @@ static void print_trial(const load_result *r)
     fflush(stdout);
 }
 
+/* ------------------------------------------------------------------------------------------
+ * The datagram floor: what the final load run's datagrams alone cost a process on the
+ * server's CPU, with no ENet, no protocol and no simulation. A child on CPU 0 (at the
+ * server's priority) sends, on a 60 Hz tick, as many datagrams of the server's average size
+ * as the server sent, from one socket with sendmmsg() in batches of 256 (as sv_udp.c) to 3N
+ * sockets of this process, and reads with recvmmsg() the datagrams this process sends it at
+ * the rate the server received them. This process reads its sockets as the generator does,
+ * waking from epoll, so the child pays the same wake-ups. The child's CPU per session-second
+ * is a floor under the server's for that traffic on this machine.
+ */
+#define FLOOR_BATCH 256
+
+static void floor_child(int fd, const struct sockaddr_in *dst, int n_dst, double out_per_tick,
+                        size_t out_len, double seconds)
+{
+    static uint8_t payload[1500], in_buf[64][1500];
+    struct mmsghdr out[FLOOR_BATCH], in[64];
+    struct iovec out_iov[FLOOR_BATCH], in_iov[64];
+    memset(payload, 0x5a, sizeof payload);
+    for (int i = 0; i < FLOOR_BATCH; i++) {
+        out_iov[i].iov_base = payload;
+        out_iov[i].iov_len = out_len;
+    }
+    for (int i = 0; i < 64; i++) {
+        in_iov[i].iov_base = in_buf[i];
+        in_iov[i].iov_len = sizeof in_buf[i];
+    }
+    double period = 1.0 / TICK_HZ, t0 = mono(), owed = 0;
+    long tick = 0;
+    int next_dst = 0;
+    while (mono() - t0 < seconds) {
+        owed += out_per_tick;
+        int n = (int)owed;
+        owed -= n;
+        while (n > 0) {
+            int k = n < FLOOR_BATCH ? n : FLOOR_BATCH;
+            memset(out, 0, sizeof out[0] * (size_t)k);
+            for (int i = 0; i < k; i++) {
+                out[i].msg_hdr.msg_name = (void *)&dst[next_dst];
+                out[i].msg_hdr.msg_namelen = sizeof dst[0];
+                out[i].msg_hdr.msg_iov = &out_iov[i];
+                out[i].msg_hdr.msg_iovlen = 1;
+                next_dst = (next_dst + 1) % n_dst;
+            }
+            int sent = sendmmsg(fd, out, (unsigned)k, 0);
+            if (sent <= 0)
+                break; /* a full socket buffer: the rest of this tick's datagrams are dropped */
+            n -= sent;
+        }
+        for (;;) {
+            memset(in, 0, sizeof in);
+            for (int i = 0; i < 64; i++) {
+                in[i].msg_hdr.msg_iov = &in_iov[i];
+                in[i].msg_hdr.msg_iovlen = 1;
+            }
+            if (recvmmsg(fd, in, 64, MSG_DONTWAIT, NULL) < 64)
+                break;
+        }
+        tick++;
+        sleep_s(t0 + (double)tick * period - mono());
+    }
+    _exit(0);
+}
+
+/* CPU seconds per session-second of the floor for n sessions' worth of `fin`'s traffic, or
+ * -1 when it could not run. */
+static double datagram_floor(const load_result *fin, double seconds)
+{
+    int n_socks = 3 * fin->n;
+    int *socks = calloc((size_t)n_socks, sizeof *socks);
+    struct sockaddr_in *dst = calloc((size_t)n_socks, sizeof *dst);
+    int ep = epoll_create1(0), child_fd = -1, tx = -1, made = 0;
+    double result = -1;
+    if (!socks || !dst || ep < 0)
+        goto out;
+    struct sockaddr_in lo = {.sin_family = AF_INET, .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+    for (; made < n_socks; made++) {
+        socklen_t len = sizeof dst[made];
+        int fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+        if (fd < 0 || bind(fd, (struct sockaddr *)&lo, sizeof lo) != 0 ||
+            getsockname(fd, (struct sockaddr *)&dst[made], &len) != 0) {
+            if (fd >= 0)
+                close(fd);
+            goto out;
+        }
+        struct epoll_event ev = {.events = EPOLLIN, .data.fd = fd};
+        epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev);
+        socks[made] = fd;
+    }
+    /* The child's socket, with the server's 4 MB buffers; and ours to send to it. */
+    struct sockaddr_in child_addr;
+    socklen_t len = sizeof child_addr;
+    int buf = 4 << 20;
+    child_fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+    tx = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+    if (child_fd < 0 || tx < 0 || bind(child_fd, (struct sockaddr *)&lo, sizeof lo) != 0 ||
+        getsockname(child_fd, (struct sockaddr *)&child_addr, &len) != 0)
+        goto out;
+    setsockopt(child_fd, SOL_SOCKET, SO_RCVBUF, &buf, sizeof buf);
+    setsockopt(child_fd, SOL_SOCKET, SO_SNDBUF, &buf, sizeof buf);
+    size_t out_len = (size_t)lround(fin->sent_bytes_avg),
+           in_len = (size_t)lround(fin->recv_bytes_avg);
+    if (out_len < 1 || out_len > 1400 || in_len < 1 || in_len > 1400)
+        goto out;
+    pid_t pid = fork_on_server_cpu();
+    if (pid == 0) {
+        floor_child(child_fd, dst, n_socks, fin->sent_pps / TICK_HZ, out_len, seconds);
+    }
+    if (pid < 0)
+        goto out;
+    /* Read every socket epoll reports, and send the child its share each 1/60 s. */
+    static uint8_t payload[1500], sink[16][1500];
+    memset(payload, 0xa5, sizeof payload);
+    struct mmsghdr in[16];
+    struct iovec in_iov[16];
+    for (int i = 0; i < 16; i++) {
+        in_iov[i].iov_base = sink[i];
+        in_iov[i].iov_len = sizeof sink[i];
+    }
+    struct epoll_event evs[EPOLL_BATCH];
+    double t0 = mono(), next_send = t0, owed = 0;
+    struct rusage ru;
+    int status = 0;
+    pid_t done = 0;
+    while (done == 0 && mono() - t0 < seconds + 10) {
+        int ne = epoll_wait(ep, evs, EPOLL_BATCH, 2);
+        for (int e = 0; e < ne; e++) {
+            for (;;) {
+                memset(in, 0, sizeof in);
+                for (int i = 0; i < 16; i++) {
+                    in[i].msg_hdr.msg_iov = &in_iov[i];
+                    in[i].msg_hdr.msg_iovlen = 1;
+                }
+                if (recvmmsg(evs[e].data.fd, in, 16, MSG_DONTWAIT, NULL) < 16)
+                    break;
+            }
+        }
+        double now = mono();
+        while (now >= next_send) {
+            owed += fin->recv_pps / TICK_HZ;
+            for (; owed >= 1; owed -= 1)
+                sendto(tx, payload, in_len, MSG_DONTWAIT, (struct sockaddr *)&child_addr,
+                       sizeof child_addr);
+            next_send += 1.0 / TICK_HZ;
+        }
+        done = wait4(pid, &status, WNOHANG, &ru);
+    }
+    if (done == 0) {
+        kill(pid, SIGKILL);
+        waitpid(pid, &status, 0);
+    } else if (done == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+        result = ru_cpu(&ru) / (seconds * (double)fin->n);
+    }
+out:
+    for (int i = 0; i < made; i++)
+        close(socks[i]);
+    if (child_fd >= 0)
+        close(child_fd);
+    if (tx >= 0)
+        close(tx);
+    if (ep >= 0)
+        close(ep);
+    free(socks);
+    free(dst);
+    return result;
+}
+
 /* crane-sim on the same scenario with its script, on the server's CPU: CPU seconds per
  * simulated second (the best of 3 runs). */
 static double crane_sim_cpu_per_sim_s(const char *scn_path, const char *script_path, double sim_s)
@@ -695,12 +881,8 @@ static double crane_sim_cpu_per_sim_s(const char *scn_path, const char *script_p
     snprintf(dur, sizeof dur, "%g", sim_s);
     double best = -1;
     for (int run = 0; run < 3; run++) {
-        pid_t parent = getpid();
-        pid_t pid = fork();
+        pid_t pid = fork_on_server_cpu();
         if (pid == 0) {
-            child_dies_with(parent);
-            pin(0, SERVER_CPU);
-            set_rt();
             int fd = open("/dev/null", O_WRONLY);
             dup2(fd, 1);
             execl(exe, exe, scn_path, "--script", script_path, "--duration", dur, (char *)NULL);
@@ -1253,6 +1435,18 @@ int main(int argc, char **argv)
                                "simulated second, ratio %.2f\n",
                                1e3 * sim2, per_session / sim2);
                     unlink(motion);
+                    double fl = datagram_floor(&fin, 20);
+                    if (fl > 0)
+                        printf("   datagram floor: the final run's datagrams alone (%.0f/s "
+                               "out of %.0f B, %.0f/s in of %.0f B; sendmmsg/recvmmsg, no "
+                               "ENet, no simulation) cost a bare process on CPU 0 %.3f ms "
+                               "per session-second (%.0f %% of the server's); with crane-sim's "
+                               "%.3f ms, a server sending one datagram per snapshot could at "
+                               "best reach a ratio of %.2f here\n",
+                               fin.sent_pps, fin.sent_bytes_avg, fin.recv_pps, fin.recv_bytes_avg,
+                               1e3 * fl, 100 * fl / per_session, 1e3 * sim, (fl + sim) / sim);
+                    else
+                        printf("   datagram floor: did not run\n");
                 }
             }
         }
