@@ -416,6 +416,38 @@ static int state_finite(const world *w)
     return 1;
 }
 
+/* What a step changes before its finiteness check, kept to undo a step that went
+ * non-finite: the time, the forces flag, and the scenario's cranes, bodies and ropes
+ * (actuate() and the substeps touch nothing else). A fifth of the whole state's 5.6 kB for
+ * the default scenario, so the copy no longer stands out in a profile of the server. */
+typedef struct {
+    double t;
+    int forces_valid;
+    crane_state crane[SIM_MAX_CRANES];
+    body_state body[SIM_MAX_BODIES];
+    rope_state rope[SIM_MAX_ROPES];
+} step_undo;
+
+static void undo_save(const world *w, step_undo *u)
+{
+    const scenario *s = &w->def;
+    u->t = w->st.t;
+    u->forces_valid = w->st.forces_valid;
+    memcpy(u->crane, w->st.crane, sizeof u->crane[0] * (size_t)s->n_cranes);
+    memcpy(u->body, w->st.body, sizeof u->body[0] * (size_t)s->n_bodies);
+    memcpy(u->rope, w->st.rope, sizeof u->rope[0] * (size_t)s->n_ropes);
+}
+
+static void undo_restore(world *w, const step_undo *u)
+{
+    const scenario *s = &w->def;
+    w->st.t = u->t;
+    w->st.forces_valid = u->forces_valid;
+    memcpy(w->st.crane, u->crane, sizeof u->crane[0] * (size_t)s->n_cranes);
+    memcpy(w->st.body, u->body, sizeof u->body[0] * (size_t)s->n_bodies);
+    memcpy(w->st.rope, u->rope, sizeof u->rope[0] * (size_t)s->n_ropes);
+}
+
 void world_step(world *w, const world_inputs *in, double dt)
 {
     w->n_events = 0;
@@ -424,8 +456,8 @@ void world_step(world *w, const world_inputs *in, double dt)
     static const world_inputs none;
     if (!in)
         in = &none;
-    world_state before;
-    memcpy(&before, &w->st, sizeof before);
+    step_undo before;
+    undo_save(w, &before);
     const scenario *s = &w->def;
     double t0 = w->st.t;
     int limit_hit[SIM_MAX_CRANES * SIM_MAX_AXES] = {0};
@@ -452,7 +484,7 @@ void world_step(world *w, const world_inputs *in, double dt)
     if (!state_finite(w)) {
         /* Never let a non-finite number escape a step: undo it and bring the bodies to
          * rest where they were. */
-        memcpy(&w->st, &before, sizeof before);
+        undo_restore(w, &before);
         for (int b = 0; b < s->n_bodies; b++) {
             w->st.body[b].v = v3(0, 0, 0);
             w->st.body[b].w = v3(0, 0, 0);

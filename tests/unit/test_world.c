@@ -236,6 +236,44 @@ static void test_a_load_set_on_its_target_completes_once(void **state)
     free(s);
 }
 
+/* A step that goes non-finite is undone: the bodies stay where they were, at rest, the
+ * axes keep their values from before the step although a lever was moving them, the time
+ * and the tick go on, and the fault is counted. The next step is an ordinary one. */
+static void test_a_step_that_goes_non_finite_is_undone(void **state)
+{
+    (void)state;
+    scenario *s = lmi_scenario(1000);
+    world *w = world_create(s);
+    assert_non_null(w);
+    world_inputs in = {0};
+    in.crane[0].lever[0] = 1.0; /* slewing */
+    for (int i = 0; i < 60; i++)
+        world_step(w, &in, s->dt);
+    world_state st = *world_get_state(w);
+    assert_true(st.crane[0].qd[0] != 0);
+    st.body[0].v = v3(NAN, 0, 0);
+    world_set_state(w, &st);
+    world_step(w, &in, s->dt);
+    const world_state *after = world_get_state(w);
+    assert_int_equal(after->faults, st.faults + 1);
+    assert_true(after->body[0].x.x == st.body[0].x.x && after->body[0].x.y == st.body[0].x.y &&
+                after->body[0].x.z == st.body[0].x.z);
+    assert_true(after->body[0].v.x == 0 && after->body[0].v.y == 0 && after->body[0].v.z == 0);
+    for (int a = 0; a < s->cranes[0].n_axes; a++)
+        assert_true(after->crane[0].q[a] == st.crane[0].q[a]);
+    assert_true(after->rope[0].tension_n == st.rope[0].tension_n);
+    assert_int_equal(after->tick, st.tick + 1);
+    assert_true(after->t == st.t + s->dt);
+    double q0 = after->crane[0].q[0];
+    world_step(w, &in, s->dt);
+    after = world_get_state(w);
+    assert_int_equal(after->faults, st.faults + 1);
+    assert_true(after->crane[0].q[0] != q0);
+    assert_true(isfinite(after->body[0].x.x) && isfinite(after->body[0].v.x));
+    world_destroy(w);
+    free(s);
+}
+
 static void test_tower_forward_kinematics_matches_seed000_eq4(void **state)
 {
     (void)state;
@@ -304,6 +342,7 @@ int main(void)
         cmocka_unit_test(test_an_axis_stops_softly_at_its_limit_and_reports_it_once),
         cmocka_unit_test(test_a_swinging_load_reports_one_collision_and_its_end),
         cmocka_unit_test(test_a_load_set_on_its_target_completes_once),
+        cmocka_unit_test(test_a_step_that_goes_non_finite_is_undone),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
