@@ -734,7 +734,7 @@ static void floor_child(int fd, const struct sockaddr_in *dst, int n_dst, double
     }
     double period = 1.0 / TICK_HZ, t0 = mono(), owed = 0;
     long tick = 0;
-    int next_dst = 0;
+    int next_dst = 0, short_sent = 0;
     while (mono() - t0 < seconds) {
         owed += out_per_tick;
         int n = (int)owed;
@@ -750,8 +750,10 @@ static void floor_child(int fd, const struct sockaddr_in *dst, int n_dst, double
                 next_dst = (next_dst + 1) % n_dst;
             }
             int sent = sendmmsg(fd, out, (unsigned)k, 0);
-            if (sent <= 0)
-                break; /* a full socket buffer: the rest of this tick's datagrams are dropped */
+            if (sent <= 0) {
+                short_sent = 1; /* a full socket buffer: the floor would be too low */
+                break;
+            }
             n -= sent;
         }
         for (;;) {
@@ -766,11 +768,11 @@ static void floor_child(int fd, const struct sockaddr_in *dst, int n_dst, double
         tick++;
         sleep_s(t0 + (double)tick * period - mono());
     }
-    _exit(0);
+    _exit(short_sent ? 3 : 0);
 }
 
 /* CPU seconds per session-second of the floor for n sessions' worth of `fin`'s traffic, or
- * -1 when it could not run. */
+ * -1 when it could not run or could not send every datagram. */
 static double datagram_floor(const load_result *fin, double seconds)
 {
     int n_socks = 3 * fin->n;
@@ -1446,7 +1448,8 @@ int main(int argc, char **argv)
                                fin.sent_pps, fin.sent_bytes_avg, fin.recv_pps, fin.recv_bytes_avg,
                                1e3 * fl, 100 * fl / per_session, 1e3 * sim, (fl + sim) / sim);
                     else
-                        printf("   datagram floor: did not run\n");
+                        printf("   datagram floor: did not run, or could not send all its "
+                               "datagrams\n");
                 }
             }
         }
