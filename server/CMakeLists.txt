@@ -1,7 +1,7 @@
 # server_core: the server's logic (sessions, handshake, authority, flood filter) and its
-# network loop; crane-server is main.c on top. ENet is included only in sv_net.c,
-# sv_udp.c (which replaces ENet's two socket calls) and sv_pool.c (its allocator), libuv only in sv_net.c. Needs
-# protocol_core: until the protocol module exists nothing here is built.
+# network loop; crane-server is main.c on top. ENet is included only in sv_net.c, sv_udp.c
+# (which replaces ENet's two socket calls) and sv_pool.c (its allocator), libuv only in
+# sv_net.c. Needs protocol_core: until the protocol module exists nothing here is built.
 if(TARGET protocol_core)
     add_library(server_core STATIC
         sv_args.c

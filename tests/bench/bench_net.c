@@ -716,21 +716,36 @@ static void print_trial(const load_result *r)
  * is a floor under the server's for that traffic on this machine.
  */
 #define FLOOR_BATCH 256
+#define FLOOR_READ 64 /* datagrams per recvmmsg() */
 
+/* Reads fd until it is empty (a recvmmsg() that returns fewer than FLOOR_READ). */
+static void floor_drain(int fd)
+{
+    static uint8_t bufs[FLOOR_READ][1500];
+    struct mmsghdr m[FLOOR_READ];
+    struct iovec iov[FLOOR_READ];
+    do {
+        memset(m, 0, sizeof m);
+        for (int i = 0; i < FLOOR_READ; i++) {
+            iov[i].iov_base = bufs[i];
+            iov[i].iov_len = sizeof bufs[i];
+            m[i].msg_hdr.msg_iov = &iov[i];
+            m[i].msg_hdr.msg_iovlen = 1;
+        }
+    } while (recvmmsg(fd, m, FLOOR_READ, MSG_DONTWAIT, NULL) == FLOOR_READ);
+}
+
+/* Does not return: _exit(0), or 3 when a send came up short. */
 static void floor_child(int fd, const struct sockaddr_in *dst, int n_dst, double out_per_tick,
                         size_t out_len, double seconds)
 {
-    static uint8_t payload[1500], in_buf[64][1500];
-    struct mmsghdr out[FLOOR_BATCH], in[64];
-    struct iovec out_iov[FLOOR_BATCH], in_iov[64];
+    static uint8_t payload[1500];
+    struct mmsghdr out[FLOOR_BATCH];
+    struct iovec out_iov[FLOOR_BATCH];
     memset(payload, 0x5a, sizeof payload);
     for (int i = 0; i < FLOOR_BATCH; i++) {
         out_iov[i].iov_base = payload;
         out_iov[i].iov_len = out_len;
-    }
-    for (int i = 0; i < 64; i++) {
-        in_iov[i].iov_base = in_buf[i];
-        in_iov[i].iov_len = sizeof in_buf[i];
     }
     double period = 1.0 / TICK_HZ, t0 = mono(), owed = 0;
     long tick = 0;
@@ -756,15 +771,7 @@ static void floor_child(int fd, const struct sockaddr_in *dst, int n_dst, double
             }
             n -= sent;
         }
-        for (;;) {
-            memset(in, 0, sizeof in);
-            for (int i = 0; i < 64; i++) {
-                in[i].msg_hdr.msg_iov = &in_iov[i];
-                in[i].msg_hdr.msg_iovlen = 1;
-            }
-            if (recvmmsg(fd, in, 64, MSG_DONTWAIT, NULL) < 64)
-                break;
-        }
+        floor_drain(fd);
         tick++;
         sleep_s(t0 + (double)tick * period - mono());
     }
@@ -812,20 +819,13 @@ static double datagram_floor(const load_result *fin, double seconds)
     if (out_len < 1 || out_len > 1400 || in_len < 1 || in_len > 1400)
         goto out;
     pid_t pid = fork_on_server_cpu();
-    if (pid == 0) {
+    if (pid == 0)
         floor_child(child_fd, dst, n_socks, fin->sent_pps / TICK_HZ, out_len, seconds);
-    }
     if (pid < 0)
         goto out;
     /* Read every socket epoll reports, and send the child its share each 1/60 s. */
-    static uint8_t payload[1500], sink[16][1500];
+    static uint8_t payload[1500];
     memset(payload, 0xa5, sizeof payload);
-    struct mmsghdr in[16];
-    struct iovec in_iov[16];
-    for (int i = 0; i < 16; i++) {
-        in_iov[i].iov_base = sink[i];
-        in_iov[i].iov_len = sizeof sink[i];
-    }
     struct epoll_event evs[EPOLL_BATCH];
     double t0 = mono(), next_send = t0, owed = 0;
     struct rusage ru;
@@ -833,17 +833,8 @@ static double datagram_floor(const load_result *fin, double seconds)
     pid_t done = 0;
     while (done == 0 && mono() - t0 < seconds + 10) {
         int ne = epoll_wait(ep, evs, EPOLL_BATCH, 2);
-        for (int e = 0; e < ne; e++) {
-            for (;;) {
-                memset(in, 0, sizeof in);
-                for (int i = 0; i < 16; i++) {
-                    in[i].msg_hdr.msg_iov = &in_iov[i];
-                    in[i].msg_hdr.msg_iovlen = 1;
-                }
-                if (recvmmsg(evs[e].data.fd, in, 16, MSG_DONTWAIT, NULL) < 16)
-                    break;
-            }
-        }
+        for (int e = 0; e < ne; e++)
+            floor_drain(evs[e].data.fd);
         double now = mono();
         while (now >= next_send) {
             owed += fin->recv_pps / TICK_HZ;
