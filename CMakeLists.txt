@@ -9,6 +9,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(CRANE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CRANE_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+# -Werror is for the project's own builds and CI; a packager whose newer compiler warns of
+# something new turns it off with -DCRANE_WERROR=OFF and keeps the warnings as warnings.
+option(CRANE_WERROR "Treat warnings as errors on the project's own targets" ON)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
@@ -20,7 +23,10 @@ find_library(MATH_LIBRARY m)
 # Warnings for the project's own targets; third-party headers are included as system headers.
 set(CRANE_WARNINGS
     -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes -Wmissing-prototypes
-    -Wformat=2 -Wvla -Werror)
+    -Wformat=2 -Wvla)
+if(CRANE_WERROR)
+    list(APPEND CRANE_WARNINGS -Werror)
+endif()
 # Protocol code packs bits into narrow fields: truncation there is a real bug class.
 set(CRANE_CONVERSION_WARNINGS -Wconversion -Wsign-conversion)
 

@@ -61,26 +61,33 @@ static int ld_fail(ld_ctx *c, int code, const char *path, const char *fmt, ...)
     return c->rc;
 }
 
-/* JSON pointer of a member: '~' and '/' in keys are escaped as RFC 6901 says. */
+/* JSON pointer of a member: '~' and '/' in keys are escaped as RFC 6901 says. The pointer is
+ * built in a local buffer, so out may be base itself (path_key(p, p, "id") extends p). */
 static void path_key(char *out, const char *base, const char *key)
 {
-    size_t n = (size_t)snprintf(out, PATH_LEN, "%s/", base);
+    char buf[PATH_LEN];
+    int w = snprintf(buf, sizeof buf, "%s/", base);
+    size_t n = w < 0 ? 0 : (size_t)w < sizeof buf ? (size_t)w : sizeof buf - 1;
     for (const char *k = key; *k && n + 3 < PATH_LEN; k++) {
         if (*k == '~' || *k == '/') {
-            out[n++] = '~';
-            out[n++] = *k == '~' ? '0' : '1';
+            buf[n++] = '~';
+            buf[n++] = *k == '~' ? '0' : '1';
         } else {
-            out[n++] = *k;
+            buf[n++] = *k;
         }
     }
-    out[n < PATH_LEN ? n : PATH_LEN - 1] = '\0';
+    buf[n] = '\0';
+    memcpy(out, buf, n + 1);
 }
 
+/* The pointer of an array element; out may be base itself, as for path_key. */
 static void path_idx(char *out, const char *base, int i)
 {
+    char buf[PATH_LEN];
     /* A path deeper than PATH_LEN is cut; the message stays readable. */
-    if (snprintf(out, PATH_LEN, "%s/%d", base, i) >= PATH_LEN)
-        out[PATH_LEN - 1] = '\0';
+    if (snprintf(buf, sizeof buf, "%s/%d", base, i) >= PATH_LEN)
+        buf[PATH_LEN - 1] = '\0';
+    memcpy(out, buf, strlen(buf) + 1);
 }
 
 /* ------------------------------------------------------------------------------------------

@@ -99,7 +99,7 @@ static void run_probes(int cl, uint16_t proxy_port, int srv, int n, tally *t)
 static void the_proxy_loses_delays_duplicates_and_reorders_as_configured(void **state)
 {
     (void)state;
-    uint16_t sport, cport;
+    uint16_t sport = 0, cport = 0;
     int srv = udp_socket(&sport), cl = udp_socket(&cport);
     assert_true(srv >= 0 && cl >= 0);
     np_impair bad = {
@@ -140,7 +140,7 @@ static void the_proxy_loses_delays_duplicates_and_reorders_as_configured(void **
 static void replies_go_back_to_the_client_that_asked(void **state)
 {
     (void)state;
-    uint16_t sport, p1, p2;
+    uint16_t sport = 0, p1 = 0, p2 = 0;
     int srv = udp_socket(&sport), c1 = udp_socket(&p1), c2 = udp_socket(&p2);
     np_config cfg = {.to_host = "127.0.0.1", .to_port = sport};
     np_proxy *p = NULL;

@@ -90,6 +90,8 @@ static const struct {
     {"missing-field.json", SIM_ESCHEMA, ": /loads/0/size: missing required field"},
     {"bad-crane-ref.json", SIM_ESCHEMA, ": /hooks/0/crane: no crane 'C9'"},
     {"duplicate-id.json", SIM_ESCHEMA, ": /loads/1/id: duplicate id 'box'"},
+    /* The path of a duplicate inside a definition extends the element's own path in place. */
+    {"duplicate-tip-id.json", SIM_ESCHEMA, ": /cranes/0/definition/tips/1/id: duplicate tip id 't'"},
     {"unsorted-chart.json", SIM_ESCHEMA, ": /cranes/0/definition/charts/0/rows/2: "},
     {"too-many-obstacles.json", SIM_ELIMIT, ": /obstacles: 2049 entries"},
     {"too-many-cranes.json", SIM_ELIMIT, ": /cranes: 5 entries"},
