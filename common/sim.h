@@ -458,6 +458,9 @@ typedef struct {
     double t;
     wind_def wind; /* current wind (instructor may change it) */
     heave_comp_mode heave_comp;
+    double winch_comp_lag_s;             /* heave compensation by the winch: its lag (s) */
+    double hoist_ref[SIM_MAX_CRANES][3]; /* heave compensation by the crane: held tip (m) */
+    int hoist_ref_valid[SIM_MAX_CRANES];
     crane_state crane[SIM_MAX_CRANES];
     body_state body[SIM_MAX_BODIES];
     rope_state rope[SIM_MAX_ROPES];
@@ -494,7 +497,8 @@ const sim_event *world_events(const world *w, int *n);
 const scenario *world_scenario(const world *w);
 const world_state *world_get_state(const world *w);
 
-/* Replaces the state wholesale (replay, tests). */
+/* Replaces the state wholesale (replay, tests). The state is the whole of what changes:
+ * a world created from the same scenario and given a saved state continues bit-identically. */
 void world_set_state(world *w, const world_state *st);
 
 /* Instructor-style changes. They take effect at the next step and are deterministic. */

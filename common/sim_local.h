@@ -219,8 +219,6 @@ struct world {
     double inv_mass[SIM_MAX_BODIES];
     vec3 inertia[SIM_MAX_BODIES];
     int n_support[SIM_MAX_BODIES];       /* ropes whose bottom end is on this body */
-    double hoist_ref[SIM_MAX_CRANES][3]; /* heave compensation: held tip position */
-    int hoist_ref_valid[SIM_MAX_CRANES];
 };
 
 /* kinematics.c */

@@ -159,11 +159,10 @@ void world_reset(world *w)
     const scenario *s = &w->def;
     world_state *st = &w->st;
     memset(st, 0, sizeof *st);
-    memset(w->hoist_ref, 0, sizeof w->hoist_ref);
-    memset(w->hoist_ref_valid, 0, sizeof w->hoist_ref_valid);
     w->n_events = 0;
     st->wind = s->wind;
     st->heave_comp = s->heave_comp;
+    st->winch_comp_lag_s = s->winch_comp_lag_s;
     for (int c = 0; c < s->n_cranes; c++) {
         const crane_def *cd = &s->cranes[c];
         st->crane[c].chart = cd->chart;
@@ -260,12 +259,12 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
         if (comp_crane) {
             /* Seed 003 eq. 25: move the joints so the tip stays where it is held; the
              * operator's levers move the held point. Solved for the end of the substep. */
-            if (!w->hoist_ref_valid[c]) {
+            if (!st->hoist_ref_valid[c]) {
                 vec3 p = sim_tip(s, c, cs->q, t, 0);
-                w->hoist_ref[c][0] = p.x;
-                w->hoist_ref[c][1] = p.y;
-                w->hoist_ref[c][2] = p.z;
-                w->hoist_ref_valid[c] = 1;
+                st->hoist_ref[c][0] = p.x;
+                st->hoist_ref[c][1] = p.y;
+                st->hoist_ref[c][2] = p.z;
+                st->hoist_ref_valid[c] = 1;
             }
             double qn[SIM_MAX_AXES];
             memcpy(qn, cs->q, sizeof qn);
@@ -273,24 +272,25 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
                 if (is_dh(&cd->axes[a]))
                     qn[a] += vcmd[a] * h;
             vec3 moved = v3sub(sim_tip(s, c, qn, t + h, 0), sim_tip(s, c, cs->q, t + h, 0));
-            vec3 ref = v3add(v3(w->hoist_ref[c][0], w->hoist_ref[c][1], w->hoist_ref[c][2]), moved);
-            w->hoist_ref[c][0] = ref.x;
-            w->hoist_ref[c][1] = ref.y;
-            w->hoist_ref[c][2] = ref.z;
+            vec3 ref =
+                v3add(v3(st->hoist_ref[c][0], st->hoist_ref[c][1], st->hoist_ref[c][2]), moved);
+            st->hoist_ref[c][0] = ref.x;
+            st->hoist_ref[c][1] = ref.y;
+            st->hoist_ref[c][2] = ref.z;
             double dq[SIM_MAX_AXES];
             sim_ik_step(s, c, cs->q, t + h, 0, v3sub(ref, sim_tip(s, c, cs->q, t + h, 0)), dq);
             for (int a = 0; a < cd->n_axes; a++)
                 if (is_dh(&cd->axes[a]))
                     vcmd[a] = dq[a] / h;
         } else {
-            w->hoist_ref_valid[c] = 0;
+            st->hoist_ref_valid[c] = 0;
         }
         for (int a = 0; a < cd->n_axes; a++) {
             const axis_def *ax = &cd->axes[a];
             double v = vcmd[a];
             if (ax->kind == AXIS_HOIST && st->heave_comp == HEAVE_COMP_WINCH && cd->on_deck &&
                 s->deck.enabled)
-                v += deck_tip_vz(w, c, t - s->winch_comp_lag_s); /* seed 003 eq. 26, delayed */
+                v += deck_tip_vz(w, c, t - st->winch_comp_lag_s); /* seed 003 eq. 26, delayed */
             double qd = cs->qd[a], qd_new;
             const profile_def *pr = find_profile(s, c, a);
             if (pr && !(cs->switches & SIM_SW_HALT)) {
@@ -417,12 +417,15 @@ static int state_finite(const world *w)
 }
 
 /* What a step changes before its finiteness check, kept to undo a step that went
- * non-finite: the time, the forces flag, and the scenario's cranes, bodies and ropes
- * (actuate() and the substeps touch nothing else). A fifth of the whole state's 5.6 kB for
- * the default scenario, so the copy no longer stands out in a profile of the server. */
+ * non-finite: the time, the forces flag, the held tips of heave compensation, and the
+ * scenario's cranes, bodies and ropes (actuate() and the substeps touch nothing else). A fifth of
+ * the whole state's 5.6 kB for the default scenario, so the copy no longer stands out in a profile
+ * of the server. */
 typedef struct {
     double t;
     int forces_valid;
+    double hoist_ref[SIM_MAX_CRANES][3];
+    int hoist_ref_valid[SIM_MAX_CRANES];
     crane_state crane[SIM_MAX_CRANES];
     body_state body[SIM_MAX_BODIES];
     rope_state rope[SIM_MAX_ROPES];
@@ -433,6 +436,8 @@ static void undo_save(const world *w, step_undo *u)
     const scenario *s = &w->def;
     u->t = w->st.t;
     u->forces_valid = w->st.forces_valid;
+    memcpy(u->hoist_ref, w->st.hoist_ref, sizeof u->hoist_ref);
+    memcpy(u->hoist_ref_valid, w->st.hoist_ref_valid, sizeof u->hoist_ref_valid);
     memcpy(u->crane, w->st.crane, sizeof u->crane[0] * (size_t)s->n_cranes);
     memcpy(u->body, w->st.body, sizeof u->body[0] * (size_t)s->n_bodies);
     memcpy(u->rope, w->st.rope, sizeof u->rope[0] * (size_t)s->n_ropes);
@@ -443,6 +448,8 @@ static void undo_restore(world *w, const step_undo *u)
     const scenario *s = &w->def;
     w->st.t = u->t;
     w->st.forces_valid = u->forces_valid;
+    memcpy(w->st.hoist_ref, u->hoist_ref, sizeof u->hoist_ref);
+    memcpy(w->st.hoist_ref_valid, u->hoist_ref_valid, sizeof u->hoist_ref_valid);
     memcpy(w->st.crane, u->crane, sizeof u->crane[0] * (size_t)s->n_cranes);
     memcpy(w->st.body, u->body, sizeof u->body[0] * (size_t)s->n_bodies);
     memcpy(w->st.rope, u->rope, sizeof u->rope[0] * (size_t)s->n_ropes);
@@ -542,7 +549,7 @@ void world_set_heave_comp(world *w, heave_comp_mode mode, double lag_s)
         return;
     w->st.heave_comp = mode;
     if (isfinite(lag_s) && lag_s >= 0)
-        w->def.winch_comp_lag_s = lag_s;
+        w->st.winch_comp_lag_s = lag_s;
 }
 
 void world_set_chart(world *w, int crane, int chart)
