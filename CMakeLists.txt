@@ -17,6 +17,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(LIBUV REQUIRED IMPORTED_TARGET libuv)
 pkg_check_modules(ENET REQUIRED IMPORTED_TARGET libenet)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 find_library(CMOCKA_LIBRARY cmocka REQUIRED)
 find_library(MATH_LIBRARY m)
 
@@ -39,6 +41,17 @@ if(CRANE_FUZZ)
     add_link_options(-fsanitize=address,undefined)
 endif()
 
+# The build id written into recordings (a replay by another build warns): the commit this
+# tree was configured at, "-dirty" with local changes. Reconfigure to refresh it.
+execute_process(COMMAND git describe --always --dirty --abbrev=12
+                WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                OUTPUT_VARIABLE CRANE_BUILD_ID OUTPUT_STRIP_TRAILING_WHITESPACE
+                RESULT_VARIABLE crane_git_rc ERROR_QUIET)
+if(NOT crane_git_rc EQUAL 0 OR CRANE_BUILD_ID STREQUAL "")
+    set(CRANE_BUILD_ID "unknown")
+endif()
+add_compile_definitions(CRANE_BUILD_ID="${CRANE_BUILD_ID}")
+
 function(crane_target_warnings target)
     target_compile_options(${target} PRIVATE ${CRANE_WARNINGS})
 endfunction()
@@ -46,6 +59,7 @@ endfunction()
 enable_testing()
 
 add_subdirectory(common)
+add_subdirectory(record)
 add_subdirectory(sim)
 # The network modules: protocol (wire format), server, client.
 foreach(mod protocol server client)

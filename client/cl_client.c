@@ -4,6 +4,13 @@
  * interpolation buffer, acknowledgement), the operator's input frames, the event queue and
  * the timeouts.
  *
+ * Same tick: while a session is paused its tick stands still, and the server sends the
+ * same tick again, as a keep-alive every 250 ms and at once when the state changed in
+ * place (the pause flag itself, a wind set while paused). Such a snapshot keeps the
+ * connection alive, replaces the newest state when it differs (ring, latest, view and the
+ * interpolation buffer's newest view), and is acknowledged like any other: until the
+ * server has our acknowledgement of the changed state it resends it at the full rate.
+ *
  * Acknowledgements: operators acknowledge in every INPUT. Viewers send an ACK for a
  * snapshot only when one is due (ack_due(): a full snapshot, ACK_PERIOD_S since the last
  * ACK, or a baseline older than ACK_STALE_S), about 6 a second at 30 Hz instead of one per
@@ -37,6 +44,14 @@ struct cl_client {
     msg_roster roster;         /* the last MSG_ROSTER */
     msg_session_list sessions; /* the last MSG_SESSION_LIST */
     uint32_t sessions_gen;
+    /* Replay sessions: the newest MSG_REPLAY_STATUS (have_replay 0 in a live session) and
+     * the timeline's marks; the catalog from MSG_RECORDING_LIST. */
+    int have_replay;
+    msg_replay_status replay;
+    uint32_t replay_gen;
+    msg_replay_marks marks;
+    msg_recording_list recordings;
+    uint32_t recordings_gen;
     uint32_t roster_gen; /* rosters received */
     int joined;
     int net_up; /* ENet has connected at least once */
@@ -232,6 +247,8 @@ static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double no
         cl_interp_clear(&cl->interp);
         cl_eventq_init(&cl->events);
         cl->have_latest = 0;
+        cl->have_replay = 0; /* the new session says so itself if it is a replay */
+        cl->marks.n = 0;
         memset(&cl->roster, 0, sizeof cl->roster);
     }
     char err[512];
@@ -314,6 +331,12 @@ static int state_equal_but_tick(const proto_state *a, const proto_state *b)
     return 1;
 }
 
+/* 1 when two decoded states are the same in everything, the tick included. */
+static int state_equal(const proto_state *a, const proto_state *b)
+{
+    return a->tick == b->tick && a->step_hz == b->step_hz && state_equal_but_tick(a, b);
+}
+
 /* Viewers' acknowledgements (operators acknowledge in every INPUT). The server encodes
  * against the newest acknowledged state in its ring of 64 ticks (about 1 s at 60 Hz), so
  * ACK_PERIOD_S plus the round trip must stay well inside that. */
@@ -344,17 +367,18 @@ static int ack_due(const cl_client *cl, uint32_t tick, uint32_t base_tick, doubl
 /* Counts the snapshots lost before this one from the gap in the sequence byte. ENet's
  * sequenced channel delivers each packet once and never an older one, so a gap of g means
  * g - 1 were lost; g = 0 (a duplicate) and g >= 128 (an older one, or a wrap too far to
- * tell) are not counted. */
-static void count_seq(cl_client *cl, uint8_t seq)
+ * tell) are not counted. Returns 1 when the snapshot is the newest sent so far (0: a
+ * duplicate or an older one). */
+static int count_seq(cl_client *cl, uint8_t seq)
 {
     if (!cl->have_seq) {
         cl->have_seq = 1;
         cl->last_seq = seq;
-        return;
+        return 1;
     }
     uint8_t g = (uint8_t)(seq - cl->last_seq);
     if (g == 0 || g >= 128)
-        return;
+        return 0;
     cl->last_seq = seq;
     cl->stats.snapshots_lost += (uint64_t)(g - 1);
     cl->stats.snapshot_seq_span += g;
@@ -367,6 +391,27 @@ static void count_seq(cl_client *cl, uint8_t seq)
     cl->seq_i = (cl->seq_i + 1) % CL_LOSS_WINDOW;
     cl->stats.snapshot_loss_pct =
         100.0 * (double)(cl->seq_sum - (unsigned)cl->seq_n) / (double)cl->seq_sum;
+    return 1;
+}
+
+/* A decoded snapshot (in cl->snap) of the newest tick: a keep-alive, and when its state
+ * differs, the newest state changed in place; unless it was sent before the one we have
+ * (seq_newer 0: reordered on the way), which would undo the change. It is no clock sample
+ * and no interval: the server's time has not moved. */
+static void on_same_tick(cl_client *cl, uint32_t base_tick, int seq_newer, double now)
+{
+    cl->stats.snapshots_same_tick++;
+    cl->last_snapshot_at = now;
+    if (seq_newer && !state_equal(&cl->latest, &cl->snap.state)) {
+        cl_ring_put(&cl->ring, &cl->snap.state); /* replaces the state of this tick */
+        cl->latest = cl->snap.state;
+        proto_state_to_view(&cl->snap.state, cl->scn, &cl->view);
+        cl->view.tick = cl->snap.tick;
+        cl_interp_replace(&cl->interp, &cl->view, (double)cl->snap.tick * cl->welcome.dt);
+        cl->prev_unchanged = 0;
+    }
+    if (cl->welcome.role != ROLE_OPERATOR && ack_due(cl, cl->snap.tick, base_tick, now))
+        send_ack(cl, cl->snap.tick, now);
 }
 
 static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double now)
@@ -384,7 +429,7 @@ static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double n
         cl->stats.snapshots_bad++;
         return;
     }
-    count_seq(cl, seq);
+    int seq_newer = count_seq(cl, seq);
     const proto_state *base = NULL;
     if (base_tick != 0) {
         base = cl_ring_find(&cl->ring, base_tick);
@@ -401,12 +446,17 @@ static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double n
         cl->stats.snapshots_bad++;
         return;
     }
-    /* Unreliable packets arrive late, twice or not at all: only a newer state counts. */
-    if (cl->have_latest && cl->snap.tick <= cl->latest.tick) {
+    /* Unreliable packets arrive late, twice or not at all: only a newer state counts, or
+     * the newest tick again (paused). */
+    if (cl->have_latest && cl->snap.tick < cl->latest.tick) {
         cl->stats.snapshots_old++;
         return;
     }
     cl->snap.state.tick = cl->snap.tick;
+    if (cl->have_latest && cl->snap.tick == cl->latest.tick) {
+        on_same_tick(cl, base_tick, seq_newer, now);
+        return;
+    }
     if (base_tick == 0)
         cl->stats.snapshots_full++;
     cl->stats.snapshots++;
@@ -477,6 +527,26 @@ static void on_receive(cl_client *cl, const uint8_t *data, size_t len, double no
     case MSG_SESSION_LIST:
         if (proto_decode_session_list(data, len, &cl->sessions) == 0)
             cl->sessions_gen++;
+        else
+            cl->stats.messages_bad++;
+        break;
+    case MSG_REPLAY_STATUS:
+        if (proto_decode_replay_status(data, len, &cl->replay) == 0) {
+            cl->have_replay = 1;
+            cl->replay_gen++;
+        } else {
+            cl->stats.messages_bad++;
+        }
+        break;
+    case MSG_REPLAY_MARKS:
+        if (proto_decode_replay_marks(data, len, &cl->marks) != 0) {
+            cl->marks.n = 0;
+            cl->stats.messages_bad++;
+        }
+        break;
+    case MSG_RECORDING_LIST:
+        if (proto_decode_recording_list(data, len, &cl->recordings) == 0)
+            cl->recordings_gen++;
         else
             cl->stats.messages_bad++;
         break;
@@ -744,6 +814,25 @@ const msg_session_list *cl_client_sessions(const cl_client *cl, uint32_t *genera
     if (generation)
         *generation = cl->sessions_gen;
     return &cl->sessions;
+}
+
+const msg_replay_status *cl_client_replay_status(const cl_client *cl, uint32_t *generation)
+{
+    if (generation)
+        *generation = cl->replay_gen;
+    return cl->have_replay ? &cl->replay : NULL;
+}
+
+const msg_replay_marks *cl_client_replay_marks(const cl_client *cl)
+{
+    return &cl->marks;
+}
+
+const msg_recording_list *cl_client_recordings(const cl_client *cl, uint32_t *generation)
+{
+    if (generation)
+        *generation = cl->recordings_gen;
+    return &cl->recordings;
 }
 
 int cl_client_request_list(cl_client *cl)

@@ -5,9 +5,16 @@
  * Clock: every accepted snapshot gives a sample of offset = local arrival - server time.
  * The estimate follows the low envelope of the samples (quickly down, slowly up), since
  * the earliest arrivals are the ones with the least queueing; a jump of more than a second
- * (a pause, a reset, a reconnect) resynchronises at once. The jitter is RFC 3550's running
- * mean of |transit difference| between consecutive snapshots, and the snapshot interval a
- * running mean in server time, so that lost snapshots widen it.
+ * (a stall, a reconnect) resynchronises at once, and so does the first view after a paused
+ * one, since the server's clock stood still for a time nobody measured. The jitter is RFC
+ * 3550's running mean of |transit difference| between consecutive snapshots (a resync's
+ * sample is no jitter: a 30 s pause taken as one would make the delay seconds long), and
+ * the snapshot interval a running mean in server time, so that lost snapshots widen it.
+ *
+ * Pause: while the newest view is paused the server's time stands at that view's time, so
+ * the estimate stops there, and the render time goes up to that view and holds it (no
+ * extrapolation). A state that changes while paused keeps its tick: cl_interp_replace()
+ * puts it in place of the newest view instead of adding a view of the same time.
  *
  * Render time = (local now - offset) - delay. The delay follows its target max(delay_min,
  * 2 interval + 2 jitter) (with two intervals of margin the two snapshots around the render
@@ -16,7 +23,8 @@
  * the delay adapts, instead of freezing for the 10-20 ms a lost snapshot adds to the target
  * at once (measured at 5 % loss: 18 ms holds, seen as a hitch of the load). The render time
  * never goes backwards either, so a slowly rising offset slows the picture for a moment
- * rather than rewinding it.
+ * rather than rewinding it, and neither does a resync: the buffer only ever gets newer
+ * views, so a render time that holds until the clock has caught up is always one of them.
  */
 #include "client.h"
 
@@ -41,7 +49,13 @@ void cl_interp_clear(cl_interp *ip)
     cl_interp_init(ip, ip->delay_min, ip->extrap_max);
 }
 
-void cl_interp_clock(cl_interp *ip, double server_t, double arrival_t)
+static int newest_slot(const cl_interp *ip)
+{
+    return (ip->head + CL_INTERP_CAP - 1) % CL_INTERP_CAP;
+}
+
+/* One clock sample; resync: take it as the offset whatever it says. */
+static void clock_sample(cl_interp *ip, double server_t, double arrival_t, int resync)
 {
     double sample = arrival_t - server_t;
     if (!ip->have_clock) {
@@ -51,18 +65,20 @@ void cl_interp_clock(cl_interp *ip, double server_t, double arrival_t)
         ip->last_server_t = server_t;
         return;
     }
+    double diff = sample - ip->offset;
+    resync = resync || fabs(diff) > CLOCK_RESYNC_S;
     if (server_t > ip->last_server_t) {
-        double d = (arrival_t - ip->last_arrival) - (server_t - ip->last_server_t);
-        ip->jitter += (fabs(d) - ip->jitter) / 16.0;
+        if (!resync) {
+            double d = (arrival_t - ip->last_arrival) - (server_t - ip->last_server_t);
+            ip->jitter += (fabs(d) - ip->jitter) / 16.0;
+        }
         double iv = server_t - ip->last_server_t;
         ip->interval = ip->interval > 0 ? ip->interval + (iv - ip->interval) / 8.0 : iv;
         ip->last_arrival = arrival_t;
         ip->last_server_t = server_t;
     }
-    double diff = sample - ip->offset;
-    if (fabs(diff) > CLOCK_RESYNC_S) {
+    if (resync) {
         ip->offset = sample;
-        ip->last_render = -INFINITY;
         ip->delay = 0; /* the next sample takes its target at once */
         ip->resyncs++;
     } else {
@@ -70,14 +86,21 @@ void cl_interp_clock(cl_interp *ip, double server_t, double arrival_t)
     }
 }
 
+void cl_interp_clock(cl_interp *ip, double server_t, double arrival_t)
+{
+    clock_sample(ip, server_t, arrival_t, 0);
+}
+
 int cl_interp_push(cl_interp *ip, const proto_view *v, double server_t, double arrival_t)
 {
+    int after_pause = 0;
     if (ip->count > 0) {
-        int newest = (ip->head + CL_INTERP_CAP - 1) % CL_INTERP_CAP;
+        int newest = newest_slot(ip);
         if (!(server_t > ip->server_t[newest]))
             return 0;
+        after_pause = ip->view[newest].paused;
     }
-    cl_interp_clock(ip, server_t, arrival_t);
+    clock_sample(ip, server_t, arrival_t, after_pause);
     ip->view[ip->head] = *v;
     ip->server_t[ip->head] = server_t;
     ip->head = (ip->head + 1) % CL_INTERP_CAP;
@@ -86,9 +109,32 @@ int cl_interp_push(cl_interp *ip, const proto_view *v, double server_t, double a
     return 1;
 }
 
-double cl_interp_server_now(const cl_interp *ip, double now)
+int cl_interp_replace(cl_interp *ip, const proto_view *v, double server_t)
+{
+    if (ip->count == 0)
+        return 0;
+    int newest = newest_slot(ip);
+    if (ip->server_t[newest] != server_t)
+        return 0;
+    ip->view[newest] = *v;
+    return 1;
+}
+
+/* The clock's estimate, not held by a pause. */
+static double clock_now(const cl_interp *ip, double now)
 {
     return ip->have_clock ? now - ip->offset : 0.0;
+}
+
+double cl_interp_server_now(const cl_interp *ip, double now)
+{
+    double t = clock_now(ip, now);
+    if (ip->count > 0) {
+        int newest = newest_slot(ip);
+        if (ip->view[newest].paused && t > ip->server_t[newest])
+            t = ip->server_t[newest];
+    }
+    return t;
 }
 
 /* What the delay should be: two snapshot intervals and two jitters, at least delay_min. */
@@ -210,14 +256,21 @@ int cl_interp_sample(cl_interp *ip, double now, proto_view *out, double *render_
 {
     if (ip->count == 0)
         return CL_ENODATA;
-    int newest = (ip->head + CL_INTERP_CAP - 1) % CL_INTERP_CAP;
+    int newest = newest_slot(ip);
     int oldest = (ip->head + CL_INTERP_CAP - ip->count) % CL_INTERP_CAP;
     delay_follow(ip, now);
-    double rt = cl_interp_server_now(ip, now) - ip->delay;
+    /* The clock's own estimate, not the paused one: the render time must reach the paused
+     * view (its `paused` and its state) while the server stands still. */
+    double rt = clock_now(ip, now) - ip->delay;
     if (rt < ip->last_render)
         rt = ip->last_render;
-    if (rt > ip->server_t[newest] + ip->extrap_max)
-        rt = ip->server_t[newest] + ip->extrap_max;
+    /* Paused: nothing moves past the newest view, so the render time stops at it (or where
+     * it already was, when the view came after an extrapolation past its time). */
+    double limit = ip->server_t[newest] + (ip->view[newest].paused ? 0.0 : ip->extrap_max);
+    if (limit < ip->last_render)
+        limit = ip->last_render;
+    if (rt > limit)
+        rt = limit;
     ip->last_render = rt;
     if (render_t)
         *render_t = rt;

@@ -81,7 +81,8 @@ const proto_state *cl_ring_find(const cl_ring *r, uint32_t tick);
  *     delay = max(delay_min, 2 * interval + 2 * jitter)
  * Between the two views around the render time the state is interpolated linearly
  * (orientations by normalised lerp); past the newest it is extrapolated with the rates for
- * at most extrap_max seconds and then held.
+ * at most extrap_max seconds and then held. While the newest view is paused the server
+ * time stands at that view's and the render time goes up to it and holds it.
  */
 #define CL_INTERP_CAP 32
 
@@ -96,7 +97,7 @@ typedef struct {
     double jitter;   /* RFC 3550-style mean |transit difference| (s) */
     double interval; /* mean server-time interval between accepted snapshots (s) */
     double last_arrival, last_server_t;
-    double last_render; /* render time never goes back, except after a clock resync */
+    double last_render; /* render time never goes back, not even after a clock resync */
     double delay;       /* the delay in use (s; 0: none yet), following its target */
     double last_now;    /* local time of the last sample */
     uint32_t resyncs;
@@ -112,9 +113,15 @@ void cl_interp_clear(cl_interp *ip);
 /* A clock sample without a view (e.g. the welcome's tick at its arrival). */
 void cl_interp_clock(cl_interp *ip, double server_t, double arrival_t);
 /* Adds a view of server time server_t that arrived at local time arrival_t (s). A view
- * not newer than the newest one is ignored (returns 0 then, 1 when added). */
+ * not newer than the newest one is ignored (returns 0 then, 1 when added). The first view
+ * after a paused one resynchronises the clock. */
 int cl_interp_push(cl_interp *ip, const proto_view *v, double server_t, double arrival_t);
-/* Estimated server time at local time now (s); 0 before any clock sample. */
+/* Replaces the newest view by v when its server time is server_t (the server changed its
+ * state without advancing the tick: a pause, a wind change while paused). Not a clock
+ * sample. Returns 1 when replaced, 0 when there is no view of that time. */
+int cl_interp_replace(cl_interp *ip, const proto_view *v, double server_t);
+/* Estimated server time at local time now (s); 0 before any clock sample. While the
+ * newest view is paused it is at most that view's time (the server's clock stands still). */
 double cl_interp_server_now(const cl_interp *ip, double now);
 /* The current interpolation delay (s). */
 double cl_interp_delay(const cl_interp *ip);
@@ -173,6 +180,10 @@ typedef struct {
 typedef struct {
     uint64_t packets_in, packets_out;
     uint64_t snapshots, snapshots_old, snapshots_no_baseline, snapshots_bad, snapshots_full;
+    /* Snapshots of the newest tick again: keep-alives while paused (the tick stands still),
+     * a few with a state that changed in place (the pause itself, a wind set while paused),
+     * which replaces the newest. Not counted in `snapshots`. */
+    uint64_t snapshots_same_tick;
     uint64_t snapshot_bytes, snapshot_bytes_max;
     uint64_t events, events_dup, events_gap, events_bad, events_dropped;
     uint64_t messages_bad, messages_unknown;
@@ -226,6 +237,14 @@ const msg_roster *cl_client_roster(const cl_client *cl, uint32_t *generation);
 /* The last session list the server sent (an instructor asks with cl_client_request_list());
  * n = 0 before the first. *generation (may be NULL) counts the lists received. */
 const msg_session_list *cl_client_sessions(const cl_client *cl, uint32_t *generation);
+/* In a replay session: the newest replay status (where the replay is, its speed, whether
+ * it plays), or NULL in a live session; *generation (may be NULL) counts those received. */
+const msg_replay_status *cl_client_replay_status(const cl_client *cl, uint32_t *generation);
+/* The replay's timeline marks (n = 0 in a live session). */
+const msg_replay_marks *cl_client_replay_marks(const cl_client *cl);
+/* The last catalog of recordings the server sent (an instructor asks with
+ * cl_client_send_instructor(ICMD_LIST_RECORDINGS)); n = 0 before the first. */
+const msg_recording_list *cl_client_recordings(const cl_client *cl, uint32_t *generation);
 /* Asks the server for its session list (instructors only; others are ignored by it). */
 int cl_client_request_list(cl_client *cl);
 /* Local clock (s), the one the client uses. */
@@ -248,7 +267,8 @@ int cl_client_next_event(cl_client *cl, msg_event *out);
 
 /* The newest decoded snapshot state, or NULL. Valid until the next service call. */
 const proto_state *cl_client_latest(const cl_client *cl);
-/* Estimated current server time (s), monotonic; 0 before the welcome. */
+/* Estimated current server time (s), monotonic; 0 before the welcome. It stands still
+ * while the session is paused. */
 double cl_client_server_time(cl_client *cl);
 /* The interpolated view at the current render time. Returns 0, or CL_ENODATA. */
 int cl_client_view(cl_client *cl, proto_view *out, double *render_t);

@@ -9,7 +9,8 @@
  *   gfx_png.c     a dependency-free PNG writer (stored deflate) and its reader (pure)
  *   gfx_gl.c      everything OpenGL: shaders, instanced boxes, ground, planar shadows, 2D
  *   hud_font.c    stb_truetype: the font atlas (pure, CPU)
- *   hud_draw.c    the 2D batch and the HUD panels (LMI, events, signal, roster, help)
+ *   hud_draw.c    the 2D batch and the HUD panels (LMI, events, signal, roster, help, the
+ *                 replay timeline, the recording picker)
  *   input_map.c   key maps per crane family and role, the gamepad mapping file
  *   win_glfw.c    everything GLFW: the window, keys, mouse, gamepads
  *   win_app.c     the windowed mode's main loop (windowed_run)
@@ -226,6 +227,30 @@ float hud_text_width(const hud_font *f, int size, const char *s);
 #define HUD_MAX_MSGS 8
 #define HUD_MAX_ROSTER 16
 
+/* A replay session's timeline (docs/operating.md, "Replay"), from the newest
+ * MSG_REPLAY_STATUS and the session's MSG_REPLAY_MARKS. */
+typedef struct {
+    int on;       /* 1 in a replay session: the timeline is drawn */
+    double step;  /* the step shown, first..last (advanced between statuses while playing) */
+    uint64_t first, last;
+    double dt;    /* s per step: time = step * dt */
+    float speed;
+    int playing;
+    uint32_t divergences;       /* stored hashes the re-simulation did not match */
+    int diverged;               /* 1 once a replay_diverged event named its step */
+    uint64_t diverged_step;     /* the first such step */
+    const msg_replay_marks *marks; /* owned by the client core */
+} hud_replay;
+
+/* The instructor's recording picker (the catalog, MSG_RECORDING_LIST). */
+typedef struct {
+    int open;
+    int waiting;                   /* asked, no answer yet */
+    int sel;                       /* 0..list->n - 1 (0 when the list is empty) */
+    const msg_recording_list *list; /* owned by the client core */
+    char when[PROTO_MAX_RECORDINGS_LISTED][24]; /* each row's local start time */
+} hud_picker;
+
 typedef struct {
     int w, h;
     int role; /* proto_role */
@@ -263,12 +288,19 @@ typedef struct {
     const char *help_text;
     char status[128]; /* instructor: wind, session selection, faults */
     double fps;
+    hud_replay replay;
+    hud_picker picker;
 } hud_info;
 
 /* Layout of the LMI capacity bar in window pixels (y down), for drawing and for tests. */
 void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *bh);
 /* The signal banner's rectangle (window pixels, y down). */
 void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *bh);
+/* The replay timeline's bar (first..last step, left to right) in window pixels (y down):
+ * what the marks and the playhead are placed along, and where a click seeks. */
+void hud_timeline_rect(int w, int h, float *x, float *y, float *bw, float *bh);
+/* Formats seconds as m:ss, or h:mm:ss from an hour on (negative: 0:00). */
+void hud_format_clock(char *out, size_t n, double s);
 /* Fill colour of the capacity bar for a capacity %: green < 90, yellow 90-100, red >= 100. */
 void hud_capacity_color(double pct, float rgba[4]);
 /* Colour of the signal banner for a signal (STOP-type red, motion amber). */
@@ -331,6 +363,8 @@ enum {
     WK_UP = 265,
     WK_PAGE_UP = 266,
     WK_PAGE_DOWN = 267,
+    WK_HOME = 268,
+    WK_END = 269,
     WK_F1 = 290, /* F1..F12 are 290..301 */
     WK_LSHIFT = 340,
     WK_LCTRL = 341,

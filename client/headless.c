@@ -179,16 +179,20 @@ static void print_stats(const bot *b)
 {
     const cl_stats *st = cl_client_stats(b->cl);
     const cl_interp *ip = cl_client_interp(b->cl);
+    /* snapshot_bytes counts every snapshot received, the dropped and same-tick ones too */
+    uint64_t received = st->snapshots + st->snapshots_same_tick + st->snapshots_old +
+                        st->snapshots_no_baseline + st->snapshots_bad;
     fprintf(stderr,
-            "crane-client: stats snapshots=%llu full=%llu old=%llu no_baseline=%llu bad=%llu "
+            "crane-client: stats snapshots=%llu full=%llu old=%llu same_tick=%llu no_baseline=%llu "
+            "bad=%llu "
             "bytes_avg=%.0f bytes_max=%llu events=%llu dup=%llu gap=%llu inputs=%llu acks=%llu "
             "signals=%llu rtt_ms=%u loss_pct=%.1f lost=%llu seq_span=%llu delay_ms=%.1f "
             "jitter_ms=%.1f event_lag_ms_avg=%.1f "
             "event_lag_ms_max=%.1f wire_in=%llu wire_out=%llu samples=%llu extrap=%llu\n",
             (unsigned long long)st->snapshots, (unsigned long long)st->snapshots_full,
-            (unsigned long long)st->snapshots_old, (unsigned long long)st->snapshots_no_baseline,
-            (unsigned long long)st->snapshots_bad,
-            st->snapshots ? (double)st->snapshot_bytes / (double)st->snapshots : 0.0,
+            (unsigned long long)st->snapshots_old, (unsigned long long)st->snapshots_same_tick,
+            (unsigned long long)st->snapshots_no_baseline, (unsigned long long)st->snapshots_bad,
+            received ? (double)st->snapshot_bytes / (double)received : 0.0,
             (unsigned long long)st->snapshot_bytes_max, (unsigned long long)st->events,
             (unsigned long long)st->events_dup, (unsigned long long)st->events_gap,
             (unsigned long long)st->inputs_sent, (unsigned long long)st->acks_sent,

@@ -4,7 +4,9 @@
  * texture), text the baked glyphs. On top of it, the HUD panels: the load moment
  * indicator (radius, boom angle or trolley position, hook height, load, rated capacity,
  * capacity bar green/yellow/red with CUT-OUT, wind), the hand-signal banner, event
- * messages, connection quality and roster, the help overlay. Fixed arrays, no allocation.
+ * messages, connection quality and roster, the help overlay; in a replay session the
+ * timeline along the bottom (the others move up above it), and the instructor's recording
+ * picker. Fixed arrays, no allocation.
  */
 #include "gfx_local.h"
 
@@ -273,13 +275,15 @@ static void draw_signal(hud_batch *b, const hud_info *hi)
     hud_text(b, 0, x + (w - tw) * 0.5f, y + h - 10, WHITE, who);
 }
 
-static void draw_messages(hud_batch *b, const hud_info *hi)
+static void draw_messages(hud_batch *b, const hud_info *hi, float inset, float top)
 {
-    float y = (float)hi->h - 18;
+    float y = (float)hi->h - 18 - inset;
     for (int i = hi->n_msgs - 1; i >= 0; i--) {
         double age = hi->now - hi->msg_t[i];
         if (age > 15)
             continue;
+        if (y - 22 < top)
+            break; /* the oldest would cover the LMI panel */
         float a = age > 12 ? (float)((15 - age) / 3) : 1.0f;
         float c[4] = {hi->msg_rgb[i][0], hi->msg_rgb[i][1], hi->msg_rgb[i][2], a};
         float bg[4] = {0, 0, 0, 0.55f * a};
@@ -290,7 +294,7 @@ static void draw_messages(hud_batch *b, const hud_info *hi)
     }
 }
 
-static void draw_status(hud_batch *b, const hud_info *hi)
+static void draw_status(hud_batch *b, const hud_info *hi, float inset)
 {
     char net[160], snap[160], who[160];
     snprintf(net, sizeof net, "RTT %u ms  loss %.1f %%  delay %.0f ms", hi->rtt_ms,
@@ -318,7 +322,7 @@ static void draw_status(hud_batch *b, const hud_info *hi)
     float pw = tw + 20 > 330 ? tw + 20 : 330;
     /* bottom right, above the help hint: the top centre belongs to the signal banner */
     float ph = 70 + 18.0f * (float)hi->n_roster + (hi->status[0] ? 18 : 0);
-    float x = (float)hi->w - 12 - pw, y = (float)hi->h - 28 - ph;
+    float x = (float)hi->w - 12 - pw, y = (float)hi->h - 28 - inset - ph;
     hud_backdrop(b, x, y, pw, ph, PANEL);
     hud_text(b, 0, x + 10, y + 20, WHITE, net);
     hud_text(b, 0, x + 10, y + 38, WHITE, snap);
@@ -328,6 +332,261 @@ static void draw_status(hud_batch *b, const hud_info *hi)
         hud_text(b, 0, x + 10, yy, WHITE, hi->roster[i]);
     if (hi->status[0])
         hud_text(b, 0, x + 10, yy, GREY, hi->status);
+}
+
+/* The timeline: a panel along the bottom, TL_H tall, TL_BOTTOM above the window's edge. */
+#define TL_H 62.0f
+#define TL_BOTTOM 8.0f
+#define TL_SIDE 12.0f
+/* How far the other bottom panels move up while it is drawn. */
+#define TL_INSET (TL_H + TL_BOTTOM + 4.0f)
+
+void hud_timeline_rect(int w, int h, float *x, float *y, float *bw, float *bh)
+{
+    float px = TL_SIDE, py = (float)h - TL_BOTTOM - TL_H;
+    *x = px + 16;
+    *y = py + 38;
+    *bw = (float)w - 2 * TL_SIDE - 32;
+    *bh = 12;
+}
+
+void hud_format_clock(char *out, size_t n, double s)
+{
+    long t = s > 0 ? (long)floor(s + 1e-6) : 0;
+    if (t >= 3600)
+        snprintf(out, n, "%ld:%02ld:%02ld", t / 3600, t / 60 % 60, t % 60);
+    else
+        snprintf(out, n, "%ld:%02ld", t / 60, t % 60);
+}
+
+/* Mark colours by kind, and the order they are drawn in (later on top where they crowd). */
+static const float MARK_COLLISION[4] = {0.90f, 0.08f, 0.06f, 1}; /* the capacity bar's red */
+static const float MARK_WARNING[4] = {0.98f, 0.85f, 0.05f, 1};   /* its yellow */
+static const float MARK_CUTOUT[4] = {GFX_COLOR_MARK, 1};         /* magenta */
+static const float MARK_SIGNAL[4] = {0.10f, 0.45f, 1.00f, 1};    /* the banner's blue, lit */
+static const float MARK_COMPLETE[4] = {0.10f, 0.80f, 0.15f, 1};  /* the capacity bar's green */
+static const float MARK_FAULT[4] = {0.96f, 0.96f, 0.96f, 1};     /* faults, operator lost */
+static const float MARK_OTHER[4] = {0.62f, 0.64f, 0.68f, 1};     /* wind, reset */
+
+static const float *mark_color(int type, int *layer)
+{
+    switch (type) {
+    case EV_COLLISION:
+        *layer = 3;
+        return MARK_COLLISION;
+    case EV_OVERLOAD_CUTOUT:
+        *layer = 3;
+        return MARK_CUTOUT;
+    case EV_COMPLETE:
+        *layer = 3;
+        return MARK_COMPLETE;
+    case EV_OVERLOAD_WARNING:
+        *layer = 2;
+        return MARK_WARNING;
+    case PEV_SIGNAL:
+        *layer = 1;
+        return MARK_SIGNAL;
+    case PEV_FAULT:
+    case PEV_OPERATOR_LOST:
+        *layer = 1;
+        return MARK_FAULT;
+    default:
+        *layer = 0;
+        return MARK_OTHER;
+    }
+}
+
+/* x of a step along the bar */
+static float step_x(const hud_replay *r, double step, float bx, float bw)
+{
+    double span = r->last > r->first ? (double)(r->last - r->first) : 1.0;
+    double f = (step - (double)r->first) / span;
+    f = f < 0 ? 0 : f > 1 ? 1 : f;
+    return bx + (float)(f * bw);
+}
+
+/* One legend entry (a swatch and its word); returns the width it took. */
+static float legend_item(hud_batch *b, float x, float y, const float c[4], const char *word)
+{
+    hud_rect(b, x, y - 10, 4, 12, c);
+    return 10 + hud_text(b, 0, x + 9, y, GREY, word) + 14;
+}
+
+static float legend_width(const hud_font *f)
+{
+    static const char *const words[] = {"collision", "LMI warning", "cut-out",
+                                        "signal",    "complete",    "fault"};
+    float w = 0;
+    for (size_t i = 0; i < sizeof words / sizeof words[0]; i++)
+        w += 10 + hud_text_width(f, 0, words[i]) + 14;
+    return w;
+}
+
+static void draw_timeline(hud_batch *b, const hud_info *hi)
+{
+    const hud_replay *r = &hi->replay;
+    float px = TL_SIDE, py = (float)hi->h - TL_BOTTOM - TL_H, pw = (float)hi->w - 2 * TL_SIDE;
+    hud_backdrop(b, px, py, pw, TL_H, PANEL);
+    float bx, by, bw, bh;
+    hud_timeline_rect(hi->w, hi->h, &bx, &by, &bw, &bh);
+
+    /* top row: REPLAY elapsed / total ... speed PLAYING|PAUSED */
+    char now_s[24], total_s[24], line[96];
+    hud_format_clock(now_s, sizeof now_s, r->step * r->dt);
+    hud_format_clock(total_s, sizeof total_s, (double)r->last * r->dt);
+    float ty = py + 25;
+    float x = bx + hud_text(b, 0, bx, ty, GREY, "REPLAY") + 12;
+    snprintf(line, sizeof line, "%s / %s", now_s, total_s);
+    x += hud_text(b, 1, x, ty + 1, WHITE, line) + 18;
+    const float play_c[4] = {0.3f, 1, 0.4f, 1}, pause_c[4] = {1, 0.9f, 0.2f, 1};
+    const char *st = r->playing ? "PLAYING" : "PAUSED";
+    float right = bx + bw - hud_text_width(b->font, 1, st);
+    hud_text(b, 1, right, ty + 1, r->playing ? play_c : pause_c, st);
+    if (r->speed >= 1)
+        snprintf(line, sizeof line, "%.0fx", (double)r->speed);
+    else
+        snprintf(line, sizeof line, "%.2gx", (double)r->speed);
+    right -= hud_text_width(b->font, 1, line) + 14;
+    hud_text(b, 1, right, ty + 1, WHITE, line);
+    right -= 18;
+
+    /* between them: the divergence warning, else the marks' legend when it fits */
+    const float red[4] = {1, 0.2f, 0.15f, 1};
+    if (r->divergences > 0 || r->diverged) {
+        if (r->diverged) {
+            char at[24];
+            hud_format_clock(at, sizeof at, (double)r->diverged_step * r->dt);
+            snprintf(line, sizeof line, "REPLAY DIVERGED at %s (step %llu)", at,
+                     (unsigned long long)r->diverged_step);
+        } else {
+            snprintf(line, sizeof line, "REPLAY DIVERGED (%u checks failed)",
+                     (unsigned)r->divergences);
+        }
+        float tw = hud_text_width(b->font, 1, line);
+        if (tw > right - x) { /* a small window: the short form */
+            snprintf(line, sizeof line, "DIVERGED");
+            tw = hud_text_width(b->font, 1, line);
+        }
+        hud_text(b, 1, x + (right - x - tw) * 0.5f, ty + 1, red, line);
+    } else if (legend_width(b->font) <= right - x) {
+        float lx = x + (right - x - legend_width(b->font)) * 0.5f;
+        lx += legend_item(b, lx, ty - 1, MARK_COLLISION, "collision");
+        lx += legend_item(b, lx, ty - 1, MARK_WARNING, "LMI warning");
+        lx += legend_item(b, lx, ty - 1, MARK_CUTOUT, "cut-out");
+        lx += legend_item(b, lx, ty - 1, MARK_SIGNAL, "signal");
+        lx += legend_item(b, lx, ty - 1, MARK_COMPLETE, "complete");
+        legend_item(b, lx, ty - 1, MARK_FAULT, "fault");
+    }
+
+    /* the bar: played part lighter, then the marks (by layer), then the playhead */
+    const float track[4] = {0.26f, 0.28f, 0.32f, 1}, played[4] = {0.50f, 0.55f, 0.62f, 1};
+    hud_rect(b, bx, by, bw, bh, track);
+    float hx = step_x(r, r->step, bx, bw);
+    hud_rect(b, bx, by, hx - bx, bh, played);
+    const msg_replay_marks *m = r->marks;
+    for (int layer = 0; m && layer < 4; layer++)
+        for (int i = 0; i < m->n; i++) {
+            int l;
+            const float *c = mark_color(m->m[i].type, &l);
+            if (l != layer)
+                continue;
+            float mx = floorf(step_x(r, (double)m->m[i].step, bx, bw));
+            hud_rect(b, mx - 1, by - 5, 3, bh + 10, c);
+        }
+    if (r->diverged) {
+        float dx = floorf(step_x(r, (double)r->diverged_step, bx, bw));
+        hud_rect(b, dx - 4, by + bh + 6, 9, 4, red);
+    }
+    const float dark[4] = {0, 0, 0, 1};
+    hx = floorf(hx);
+    hud_rect(b, hx - 3, by - 9, 7, bh + 18, dark);
+    hud_rect(b, hx - 1, by - 8, 3, bh + 16, WHITE);
+    hud_rect(b, hx - 5, by - 12, 11, 4, WHITE);
+}
+
+static const char *result_name(int result)
+{
+    switch (result) {
+    case 0:
+        return "running";
+    case 1:
+        return "completed";
+    case 2:
+        return "not completed";
+    case 3:
+        return "incomplete";
+    default:
+        return "?";
+    }
+}
+
+/* Text cut to fit width w (with "..." when cut) into out. */
+static void fit_text(const hud_font *f, char *out, size_t n, const char *s, float w)
+{
+    snprintf(out, n, "%s", s);
+    size_t len = strlen(out);
+    while (len > 0 && hud_text_width(f, 0, out) > w) {
+        out[--len] = '\0';
+        if (len > 3)
+            memcpy(out + len - 3, "...", 3);
+    }
+}
+
+static void draw_picker(hud_batch *b, const hud_info *hi)
+{
+    const hud_picker *p = &hi->picker;
+    int n = p->list && !p->waiting ? p->list->n : 0;
+    float row_h = 22;
+    int max_rows = (int)(((float)hi->h * 0.62f) / row_h);
+    if (max_rows < 3)
+        max_rows = 3;
+    int rows = n < max_rows ? n : max_rows;
+    float w = (float)hi->w - 40 < 680 ? (float)hi->w - 40 : 680;
+    float h = 92 + row_h * (float)(rows > 0 ? rows : 1);
+    float x = ((float)hi->w - w) * 0.5f, y = ((float)hi->h - h) * 0.4f;
+    const float bg[4] = {0.02f, 0.03f, 0.05f, 0.92f};
+    hud_rect(b, x, y, w, h, bg);
+    hud_text(b, 1, x + 16, y + 30, WHITE, "Recordings");
+    const char *keys = "Up/Down choose   Enter open   Esc close";
+    hud_text(b, 0, x + w - 16 - hud_text_width(b->font, 0, keys), y + 28, GREY, keys);
+    /* columns: id, scenario, start, duration, result */
+    float cx[5] = {x + 16, x + 70, x + w * 0.50f, x + w * 0.72f, x + w * 0.83f};
+    float yy = y + 56;
+    hud_text(b, 0, cx[0], yy, GREY, "id");
+    hud_text(b, 0, cx[1], yy, GREY, "scenario");
+    hud_text(b, 0, cx[2], yy, GREY, "started");
+    hud_text(b, 0, cx[3], yy, GREY, "length");
+    hud_text(b, 0, cx[4], yy, GREY, "result");
+    yy += row_h + 4;
+    if (p->waiting || !p->list) {
+        hud_text(b, 0, cx[0], yy, GREY, "asking the server for its recordings ...");
+        return;
+    }
+    if (n == 0) {
+        hud_text(b, 0, cx[0], yy, GREY, "no recordings in the server's catalog");
+        return;
+    }
+    int sel = p->sel < 0 ? 0 : p->sel >= n ? n - 1 : p->sel;
+    int first = sel >= rows ? sel - rows + 1 : 0; /* keep the selection in view */
+    const float hl[4] = {0.10f, 0.30f, 0.60f, 0.9f};
+    char v[128];
+    for (int i = first; i < first + rows && i < n; i++, yy += row_h) {
+        const float *c = i == sel ? WHITE : GREY;
+        if (i == sel)
+            hud_rect(b, x + 8, yy - 16, w - 16, row_h, hl);
+        snprintf(v, sizeof v, "#%u", (unsigned)p->list->r[i].id);
+        hud_text(b, 0, cx[0], yy, c, v);
+        fit_text(b->font, v, sizeof v, p->list->r[i].scenario, cx[2] - cx[1] - 12);
+        hud_text(b, 0, cx[1], yy, c, v);
+        hud_text(b, 0, cx[2], yy, c, p->when[i]);
+        hud_format_clock(v, sizeof v, (double)p->list->r[i].duration_s);
+        hud_text(b, 0, cx[3], yy, c, p->list->r[i].result == 0 ? "-" : v);
+        hud_text(b, 0, cx[4], yy, c, result_name(p->list->r[i].result));
+    }
+    if (n > rows) {
+        snprintf(v, sizeof v, "%d of %d", sel + 1, n);
+        hud_text(b, 0, x + w - 16 - hud_text_width(b->font, 0, v), y + h - 10, GREY, v);
+    }
 }
 
 static void draw_help(hud_batch *b, const hud_info *hi)
@@ -359,18 +618,24 @@ static void draw_help(hud_batch *b, const hud_info *hi)
 void hud_draw(hud_batch *b, const hud_info *hi)
 {
     hud_batch_clear(b);
-    if (hi->role == ROLE_OPERATOR || hi->crane >= 0)
+    int lmi = hi->role == ROLE_OPERATOR || hi->crane >= 0;
+    float inset = hi->replay.on ? TL_INSET : 0;
+    if (lmi)
         draw_lmi(b, hi);
     draw_signal(b, hi);
-    draw_messages(b, hi);
-    draw_status(b, hi);
-    if (hi->paused) {
+    draw_messages(b, hi, inset, lmi ? LMI_Y + LMI_H + 8 : 8);
+    draw_status(b, hi, inset);
+    if (hi->replay.on)
+        draw_timeline(b, hi); /* says PLAYING or PAUSED itself */
+    else if (hi->paused) {
         const float c[4] = {1, 0.9f, 0.2f, 1};
         float tw = hud_text_width(b->font, 2, "PAUSED");
         hud_text(b, 2, ((float)hi->w - tw) * 0.5f, (float)hi->h * 0.5f, c, "PAUSED");
     }
+    if (hi->picker.open)
+        draw_picker(b, hi);
     if (hi->help)
         draw_help(b, hi);
     else
-        hud_text(b, 0, (float)hi->w - 150, (float)hi->h - 10, GREY, "F1: help");
+        hud_text(b, 0, (float)hi->w - 150, (float)hi->h - 10 - inset, GREY, "F1: help");
 }

@@ -318,7 +318,10 @@ static void handle_keys(app *a)
             memset(&m, 0, sizeof m);
             double ws = a->view.wind_mps, wd = a->view.wind_dir_rad;
             if (k == WK_LETTER('P')) {
-                m.cmd = a->view.paused ? ICMD_RESUME : ICMD_PAUSE;
+                /* The newest state's flag: the drawn view trails it by the interpolation
+                 * delay. */
+                const proto_state *ls = cl_client_latest(a->cl);
+                m.cmd = (ls ? ls->paused : a->view.paused) ? ICMD_RESUME : ICMD_PAUSE;
                 send_instr(a, &m);
             } else if (k == WK_LETTER('R') && in->ctrl) {
                 m.cmd = ICMD_RESET;

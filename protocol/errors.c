@@ -38,13 +38,14 @@ const char *proto_event_name(int type)
     static const char *const server_names[] = {
         "signal", "role_joined", "role_left", "operator_lost", "paused",  "resumed",
         "reset",  "wind_set",    "fault",     "session_ended", "deadman",
+        "recording_stopped", "replay_diverged", "branch_opened", "replay_end",
     };
-    _Static_assert(sizeof server_names / sizeof server_names[0] == PEV_DEADMAN - PEV_SIGNAL + 1,
+    _Static_assert(sizeof server_names / sizeof server_names[0] == PEV_REPLAY_END - PEV_SIGNAL + 1,
                    "one name per server event");
     _Static_assert((int)EV__COUNT <= (int)PEV_SIGNAL, "sim events fit below the server's");
     if (type >= 0 && type < EV__COUNT)
         return sim_event_name((event_type)type);
-    if (type >= PEV_SIGNAL && type <= PEV_DEADMAN)
+    if (type >= PEV_SIGNAL && type <= PEV_REPLAY_END)
         return server_names[type - PEV_SIGNAL];
     return "unknown";
 }
@@ -57,7 +58,7 @@ int proto_peek_type(const uint8_t *buf, size_t len)
         return PROTO_EMAGIC;
     if (len < 2)
         return PROTO_ETRUNC;
-    if (buf[1] < MSG_HELLO || buf[1] > MSG_ROSTER)
+    if (buf[1] < MSG_HELLO || buf[1] > MSG_RECORDING_LIST)
         return PROTO_ETYPE;
     return buf[1];
 }

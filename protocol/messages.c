@@ -21,11 +21,19 @@
  *  EVENT 7:    var seq | var tick | u8 type | str(65) a | str(65) b |
  *              svar x mm | svar y mm | svar z mm | f32 value
  *  SIGNAL 8:   u8 signal | u8 move_slowly
- *  INSTR 9:    u8 cmd | var session_id | SET_WIND: 4 x f32 | FAULT: u8 fault, i8 crane
+ *  INSTR 9:    u8 cmd | var session_id | SET_WIND: 4 x f32 | FAULT: u8 fault, i8 crane |
+ *              SEEK, OPEN_RECORDING: var arg | SPEED: f32 speed |
+ *              NEXT_EVENT, PREV_EVENT: u8 event_type
  *  LISTREQ 10: (nothing)
  *  SESSIONS 11: u8 n | n x { var session_id | str(95) scenario | u8 clients | var tick |
  *                            u8 paused }
  *  ROSTER 12:  u8 n | n x { var client_id | u8 role | i8 crane | str(32) name | u16 rtt_ms }
+ *  REPLAY_STATUS 13: var step | var first_step | var last_step | f64 dt | f32 speed |
+ *              u8 playing | var divergences | var recording_id
+ *  REPLAY_MARKS 14:  var n | n x { var step gap (from the previous mark, the first from 0) |
+ *                                  u8 type }
+ *  RECORDINGS 15: u8 n | n x { var id | str(95) scenario | var start_unix_s |
+ *                              f32 duration_s | u8 result }
  */
 #include "protocol_local.h"
 
@@ -284,7 +292,7 @@ int proto_decode_ack(const uint8_t *buf, size_t len, msg_ack *m)
 
 static int event_type_ok(unsigned t)
 {
-    return t < EV__COUNT || (t >= PEV_SIGNAL && t <= PEV_DEADMAN);
+    return t < EV__COUNT || (t >= PEV_SIGNAL && t <= PEV_REPLAY_END);
 }
 
 /* Metres to whole millimetres, saturated to int32 (NaN -> 0). */
@@ -410,7 +418,14 @@ static int wind_ok(const float *wd)
 
 static int instructor_ok(const msg_instructor *m)
 {
-    if (m->cmd < ICMD_PAUSE || m->cmd > ICMD_JOIN)
+    if (m->cmd < ICMD_PAUSE || m->cmd > ICMD_LIST_RECORDINGS)
+        return 0;
+    if (m->cmd == ICMD_SPEED && !(m->speed >= PROTO_SPEED_MIN && m->speed <= PROTO_SPEED_MAX))
+        return 0;
+    if ((m->cmd == ICMD_NEXT_EVENT || m->cmd == ICMD_PREV_EVENT) &&
+        m->event_type != PROTO_ANY_EVENT && !event_type_ok(m->event_type))
+        return 0;
+    if ((m->cmd == ICMD_SEEK || m->cmd == ICMD_OPEN_RECORDING) && m->arg > PROTO_MAX_STEP)
         return 0;
     if (m->cmd == ICMD_SET_WIND && !wind_ok(m->wind))
         return 0;
@@ -438,6 +453,12 @@ int proto_encode_instructor(uint8_t *buf, size_t cap, const msg_instructor *m)
         proto__write_u8(&w, m->fault);
         proto__write_u8(&w, (uint8_t)m->crane);
     }
+    if (m->cmd == ICMD_SEEK || m->cmd == ICMD_OPEN_RECORDING)
+        proto_write_varint(&w, m->arg);
+    if (m->cmd == ICMD_SPEED)
+        proto__write_f32(&w, m->speed);
+    if (m->cmd == ICMD_NEXT_EVENT || m->cmd == ICMD_PREV_EVENT)
+        proto__write_u8(&w, m->event_type);
     return proto__writer_result(&w);
 }
 
@@ -460,6 +481,12 @@ int proto_decode_instructor(const uint8_t *buf, size_t len, msg_instructor *m)
         m->fault = proto__read_u8(&r);
         m->crane = (int8_t)proto__read_u8(&r);
     }
+    if (m->cmd == ICMD_SEEK || m->cmd == ICMD_OPEN_RECORDING)
+        m->arg = proto_read_varint(&r);
+    if (m->cmd == ICMD_SPEED)
+        m->speed = proto__read_f32(&r);
+    if (m->cmd == ICMD_NEXT_EVENT || m->cmd == ICMD_PREV_EVENT)
+        m->event_type = proto__read_u8(&r);
     if (!r.error && !instructor_ok(m))
         proto__reader_fail(&r, PROTO_ERANGE);
     return reader_done(&r);
@@ -576,6 +603,154 @@ int proto_decode_roster(const uint8_t *buf, size_t len, msg_roster *m)
             proto__reader_fail(&r, PROTO_ERANGE);
         proto_read_string(&r, m->c[i].name, sizeof m->c[i].name, PROTO_NAME_LEN);
         m->c[i].rtt_ms = proto__read_u16(&r);
+    }
+    return reader_done(&r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static int replay_status_ok(const msg_replay_status *m)
+{
+    return m->first_step <= m->step && m->step <= m->last_step && m->last_step <= PROTO_MAX_STEP &&
+           m->dt > 0 && isfinite(m->dt) && m->speed >= PROTO_SPEED_MIN &&
+           m->speed <= PROTO_SPEED_MAX && m->playing <= 1;
+}
+
+int proto_encode_replay_status(uint8_t *buf, size_t cap, const msg_replay_status *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (!replay_status_ok(m))
+        return PROTO_EINVAL;
+    proto__write_header(&w, MSG_REPLAY_STATUS);
+    proto_write_varint(&w, m->step);
+    proto_write_varint(&w, m->first_step);
+    proto_write_varint(&w, m->last_step);
+    proto__write_f64(&w, m->dt);
+    proto__write_f32(&w, m->speed);
+    proto__write_u8(&w, m->playing);
+    proto_write_varint(&w, m->divergences);
+    proto_write_varint(&w, m->recording_id);
+    return proto__writer_result(&w);
+}
+
+int proto_decode_replay_status(const uint8_t *buf, size_t len, msg_replay_status *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_REPLAY_STATUS);
+    if (rc)
+        return rc;
+    m->step = proto_read_varint(&r);
+    m->first_step = proto_read_varint(&r);
+    m->last_step = proto_read_varint(&r);
+    m->dt = proto__read_f64(&r);
+    m->speed = proto__read_f32(&r);
+    m->playing = proto__read_u8(&r);
+    m->divergences = proto__read_varint_max(&r, UINT32_MAX);
+    m->recording_id = proto__read_varint_max(&r, UINT32_MAX);
+    if (!r.error && !replay_status_ok(m))
+        proto__reader_fail(&r, PROTO_ERANGE);
+    return reader_done(&r);
+}
+
+int proto_encode_replay_marks(uint8_t *buf, size_t cap, const msg_replay_marks *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (m->n > PROTO_MAX_MARKS)
+        return PROTO_EINVAL;
+    uint64_t prev = 0;
+    for (int i = 0; i < m->n; i++) {
+        if (m->m[i].step < prev || m->m[i].step > PROTO_MAX_STEP || !event_type_ok(m->m[i].type))
+            return PROTO_EINVAL;
+        prev = m->m[i].step;
+    }
+    proto__write_header(&w, MSG_REPLAY_MARKS);
+    proto_write_varint(&w, m->n);
+    prev = 0;
+    for (int i = 0; i < m->n; i++) {
+        proto_write_varint(&w, m->m[i].step - prev);
+        proto__write_u8(&w, m->m[i].type);
+        prev = m->m[i].step;
+    }
+    return proto__writer_result(&w);
+}
+
+int proto_decode_replay_marks(const uint8_t *buf, size_t len, msg_replay_marks *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_REPLAY_MARKS);
+    if (rc)
+        return rc;
+    m->n = (uint16_t)proto__read_varint_max(&r, PROTO_MAX_MARKS);
+    uint64_t step = 0;
+    for (int i = 0; i < m->n && !r.error; i++) {
+        uint64_t gap = proto_read_varint(&r);
+        if (!r.error && gap > PROTO_MAX_STEP - step)
+            proto__reader_fail(&r, PROTO_ERANGE);
+        step += gap;
+        m->m[i].step = step;
+        m->m[i].type = proto__read_u8(&r);
+        if (!r.error && !event_type_ok(m->m[i].type))
+            proto__reader_fail(&r, PROTO_ERANGE);
+    }
+    return reader_done(&r);
+}
+
+int proto_encode_recording_list(uint8_t *buf, size_t cap, const msg_recording_list *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (m->n > PROTO_MAX_RECORDINGS_LISTED)
+        return PROTO_EINVAL;
+    for (int i = 0; i < m->n; i++)
+        if (m->r[i].result > 3 || !(m->r[i].duration_s >= 0) || !isfinite(m->r[i].duration_s))
+            return PROTO_EINVAL;
+    proto__write_header(&w, MSG_RECORDING_LIST);
+    proto__write_u8(&w, m->n);
+    for (int i = 0; i < m->n; i++) {
+        proto_write_varint(&w, m->r[i].id);
+        proto_write_string(&w, m->r[i].scenario, SIM_NAME_LEN - 1);
+        proto_write_varint(&w, m->r[i].start_unix_s);
+        proto__write_f32(&w, m->r[i].duration_s);
+        proto__write_u8(&w, m->r[i].result);
+    }
+    return proto__writer_result(&w);
+}
+
+int proto_decode_recording_list(const uint8_t *buf, size_t len, msg_recording_list *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_RECORDING_LIST);
+    if (rc)
+        return rc;
+    m->n = proto__read_u8(&r);
+    if (!r.error && m->n > PROTO_MAX_RECORDINGS_LISTED)
+        proto__reader_fail(&r, PROTO_ERANGE);
+    for (int i = 0; i < m->n && !r.error; i++) {
+        m->r[i].id = proto__read_varint_max(&r, UINT32_MAX);
+        proto_read_string(&r, m->r[i].scenario, sizeof m->r[i].scenario, SIM_NAME_LEN - 1);
+        m->r[i].start_unix_s = proto_read_varint(&r);
+        m->r[i].duration_s = proto__read_f32(&r);
+        m->r[i].result = proto__read_u8(&r);
+        if (!r.error && (m->r[i].result > 3 || !(m->r[i].duration_s >= 0) ||
+                         !isfinite(m->r[i].duration_s)))
+            proto__reader_fail(&r, PROTO_ERANGE);
     }
     return reader_done(&r);
 }

@@ -27,7 +27,7 @@
 extern "C" {
 #endif
 
-#define PROTO_VERSION 3
+#define PROTO_VERSION 4
 #define PROTO_DEFAULT_PORT 7771
 #define PROTO_MAGIC 0x43 /* 'C': first byte of every message */
 
@@ -83,6 +83,9 @@ typedef enum {
     MSG_LIST_REQUEST = 10, /* instructor -> server, control */
     MSG_SESSION_LIST = 11, /* server -> instructor, control */
     MSG_ROSTER = 12,       /* server -> client, control: who is in the session */
+    MSG_REPLAY_STATUS = 13, /* server -> members of a replay session, control */
+    MSG_REPLAY_MARKS = 14,  /* server -> members of a replay session, control, once */
+    MSG_RECORDING_LIST = 15, /* server -> instructor, control: the catalog */
 } proto_msg_type;
 
 /* Returns the message type of a datagram (> 0), or a negative PROTO_E* code. */
@@ -312,6 +315,12 @@ typedef enum {
     PEV_FAULT = 40,    /* b = fault name */
     PEV_SESSION_ENDED = 41,
     PEV_DEADMAN = 42, /* a = crane: no input for 250 ms, levers to neutral */
+    PEV_RECORDING_STOPPED = 43, /* b = why (the session goes on unrecorded) */
+    PEV_REPLAY_DIVERGED = 44,   /* replay: the re-simulated state's hash differs from the
+                                 * recorded one at step value; a = "step N" */
+    PEV_BRANCH_OPENED = 45,     /* to the instructor who asked: a = "session N", b = the
+                                 * operator seat's code */
+    PEV_REPLAY_END = 46,        /* replay: the last recorded step was reached (paused) */
 } proto_event_type;
 
 /* Wire/JSON name of an event type ("collision", "role_joined", ...), or "unknown". */
@@ -343,6 +352,16 @@ typedef enum {
     ICMD_FAULT = 5,    /* fault code below */
     ICMD_END = 6,
     ICMD_JOIN = 7, /* observe session `session_id` (instructor joins any session) */
+    /* Replay sessions only (ICMD_PAUSE and ICMD_RESUME also pause and play them): */
+    ICMD_SEEK = 8,        /* go to recorded step `arg` */
+    ICMD_SPEED = 9,       /* playback speed `speed`, 0.25..16 */
+    ICMD_STEP = 10,       /* one physics step forward (paused) */
+    ICMD_NEXT_EVENT = 11, /* seek to the next recorded event of type `event_type` (255: any) */
+    ICMD_PREV_EVENT = 12, /* ... the previous one */
+    ICMD_BRANCH = 13,     /* a new live session from this replay's current state */
+    /* Any session: */
+    ICMD_OPEN_RECORDING = 14, /* host a replay of catalog row `arg` and watch it */
+    ICMD_LIST_RECORDINGS = 15, /* answered with MSG_RECORDING_LIST */
 } proto_icmd;
 
 typedef enum {
@@ -358,7 +377,48 @@ typedef struct {
     float wind[4]; /* ICMD_SET_WIND: speed m/s, direction rad, gust amp m/s, gust period s */
     uint8_t fault; /* ICMD_FAULT: proto_fault */
     int8_t crane;  /* ICMD_FAULT: crane index */
+    uint64_t arg;  /* ICMD_SEEK: step; ICMD_OPEN_RECORDING: catalog id */
+    float speed;   /* ICMD_SPEED */
+    uint8_t event_type; /* ICMD_NEXT_EVENT, ICMD_PREV_EVENT: proto_event_type, 255 any */
 } msg_instructor;
+
+#define PROTO_MAX_STEP ((uint64_t)1 << 53) /* recorded steps and catalog ids on the wire */
+#define PROTO_SPEED_MIN 0.25f
+#define PROTO_SPEED_MAX 16.0f
+#define PROTO_ANY_EVENT 255
+
+/* Where a replay session is (sent on every change and twice a second). */
+typedef struct {
+    uint64_t step, first_step, last_step; /* recorded physics steps */
+    double dt;                            /* the recording's physics step (s) */
+    float speed;
+    uint8_t playing;     /* 0 paused, 1 playing */
+    uint32_t divergences; /* stored hashes the re-simulation did not match */
+    uint32_t recording_id; /* catalog id, 0 when opened from a file */
+} msg_replay_status;
+
+/* The recorded events a timeline marks (collisions, warnings, cut-outs, signals,
+ * completion, faults), in step order; at most PROTO_MAX_MARKS (the first ones). */
+#define PROTO_MAX_MARKS 512
+typedef struct {
+    uint16_t n;
+    struct {
+        uint64_t step;
+        uint8_t type; /* proto_event_type */
+    } m[PROTO_MAX_MARKS];
+} msg_replay_marks;
+
+#define PROTO_MAX_RECORDINGS_LISTED 32
+typedef struct {
+    uint8_t n;
+    struct {
+        uint32_t id;
+        char scenario[SIM_NAME_LEN];
+        uint64_t start_unix_s;
+        float duration_s;
+        uint8_t result; /* 0 running, 1 completed, 2 not completed, 3 incomplete (crashed) */
+    } r[PROTO_MAX_RECORDINGS_LISTED];
+} msg_recording_list;
 
 #define PROTO_MAX_SESSIONS_LISTED 32
 typedef struct {
@@ -409,6 +469,12 @@ int proto_encode_session_list(uint8_t *buf, size_t cap, const msg_session_list *
 int proto_decode_session_list(const uint8_t *buf, size_t len, msg_session_list *m);
 int proto_encode_roster(uint8_t *buf, size_t cap, const msg_roster *m);
 int proto_decode_roster(const uint8_t *buf, size_t len, msg_roster *m);
+int proto_encode_replay_status(uint8_t *buf, size_t cap, const msg_replay_status *m);
+int proto_decode_replay_status(const uint8_t *buf, size_t len, msg_replay_status *m);
+int proto_encode_replay_marks(uint8_t *buf, size_t cap, const msg_replay_marks *m);
+int proto_decode_replay_marks(const uint8_t *buf, size_t len, msg_replay_marks *m);
+int proto_encode_recording_list(uint8_t *buf, size_t cap, const msg_recording_list *m);
+int proto_decode_recording_list(const uint8_t *buf, size_t len, msg_recording_list *m);
 
 #ifdef __cplusplus
 }

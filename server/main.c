@@ -4,6 +4,7 @@
  */
 #include "server.h"
 
+#include <signal.h>
 #include <stdio.h>
 
 int main(int argc, char **argv)
@@ -18,6 +19,11 @@ int main(int argc, char **argv)
         fprintf(stderr, "crane-server: %s\n", err);
         return SV_EXIT_USAGE;
     }
+    if (cfg.list_recordings)
+        return sv_list_recordings(&cfg, stdout);
+    /* A recording that reaches a file size limit gets EFBIG from write() and stops; the
+     * session goes on. The default action of SIGXFSZ would kill the server. */
+    signal(SIGXFSZ, SIG_IGN);
     /* Line-buffered: tests read the listening/seat/ready lines as they come. */
     setvbuf(stdout, NULL, _IOLBF, 0);
     return sv_run(&cfg, stdout);

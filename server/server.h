@@ -34,6 +34,12 @@ typedef struct {
     double rate_limit;   /* datagrams/s per source address:port, 200; 0 = off */
     double stats_s;      /* --stats S: a "stats" line on stderr every S s and at exit; 0 = off */
     int udp_batch;       /* 1: sendmmsg/recvmmsg under ENet (server/sv_udp.c), the default */
+    const char *data_dir; /* recordings and their catalog, "crane-data" by default */
+    int record;           /* 1: every live session is recorded (the default; --no-record) */
+    const char *replays[SV_MAX_SCENARIOS]; /* --replay FILE: a replay session per file */
+    int n_replays;
+    int list_recordings;  /* --list-recordings: print the catalog and exit */
+    int list_json;        /* ... as JSON (--json) */
 } sv_config;
 
 /* Exit codes of crane-server. */
@@ -50,6 +56,11 @@ int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, s
  * runs the libuv loop until SIGINT/SIGTERM and tears everything down. Returns an
  * SV_EXIT_* code. Logs go to stderr. */
 int sv_run(const sv_config *cfg, FILE *out);
+
+/* crane-server --list-recordings: brings the catalog of cfg->data_dir up to date (rows of a
+ * process that died are marked incomplete from their files) and prints it to out as a
+ * table or JSON. Returns an SV_EXIT_* code; errors go to stderr. */
+int sv_list_recordings(const sv_config *cfg, FILE *out);
 
 #ifdef __cplusplus
 }

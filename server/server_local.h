@@ -19,11 +19,13 @@
 #define CRANE_SERVER_LOCAL_H
 
 #include "protocol.h"
+#include "record.h"
 #include "server.h"
 #include "sim.h"
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 /* ------------------------------------------------------------------------------------------
  * Limits and timings.
@@ -50,7 +52,8 @@
     X(SV_ESCENARIO, -3, "bad scenario")                                                            \
     X(SV_ECODES, -4, "bad join code specification")                                                \
     X(SV_ENET, -5, "network failure")                                                              \
-    X(SV_ERANDOM, -6, "no random numbers")
+    X(SV_ERANDOM, -6, "no random numbers")                                                         \
+    X(SV_EIO, -7, "cannot read or write a file")
 
 enum {
 #define SV_ERR_ENUM(name, val, text) name = val,
@@ -187,6 +190,59 @@ int sv_input_deadman(sv_crane_ctl *c, uint64_t now_ms);
 void sv_input_fill(const sv_crane_ctl *c, crane_input *out);
 
 /* ------------------------------------------------------------------------------------------
+ * The catalog of recordings (sv_catalog.c, the only file that includes sqlite3.h): one row
+ * per recording in DATA_DIR/catalog.sqlite3. The interface is small on purpose, so that a
+ * fleet of servers could later share another database behind it. One connection per
+ * sv_catalog; the loop's thread only. A crane-server --list-recordings in another process
+ * reads while a server writes (WAL journal, busy timeout).
+ */
+typedef enum {
+    SV_REC_RUNNING = 0,       /* being recorded by a live process (pid) */
+    SV_REC_COMPLETED = 1,     /* closed; the lift was completed */
+    SV_REC_NOT_COMPLETED = 2, /* closed; the session ended without completing the lift */
+    SV_REC_INCOMPLETE = 3,    /* the recording process died: the file ends at its last flush */
+} sv_rec_result;
+
+#define SV_CATALOG_FILE "catalog.sqlite3"
+
+typedef struct {
+    int64_t id;                /* catalog id, from 1 (0 before sv_catalog_begin) */
+    int64_t parent_id;         /* branch: the recording it started from, 0 none */
+    uint32_t session_id;
+    char scenario[SIM_NAME_LEN]; /* the scenario's name */
+    char scenario_path[256];
+    char file[512];            /* the recording's path */
+    int64_t start_unix_ms, end_unix_ms; /* end 0 while running */
+    double duration_s;         /* simulated time recorded */
+    char seats[512];           /* who held which seat: "operator C1: Ann; signal: Bo, Cy" */
+    sv_rec_result result;
+    int collisions, lmi_warnings, lmi_cutouts;
+    int64_t bytes;
+    int64_t pid;               /* the process recording it (SV_REC_RUNNING) */
+} sv_rec_entry;
+
+typedef struct sv_catalog sv_catalog;
+
+/* Opens (creating when missing) DATA_DIR/catalog.sqlite3; the directory must exist.
+ * Returns 0, or SV_EIO with "PATH: what" in err. */
+int sv_catalog_open(sv_catalog **out, const char *data_dir, char *err, size_t errlen);
+void sv_catalog_close(sv_catalog *c); /* accepts NULL */
+/* Adds e as a new row (its id is ignored) and sets e->id. Returns 0 or SV_EIO. */
+int sv_catalog_begin(sv_catalog *c, sv_rec_entry *e);
+/* Rewrites every field of row e->id. Returns 0, SV_EINVAL (no such row) or SV_EIO. */
+int sv_catalog_update(sv_catalog *c, const sv_rec_entry *e);
+/* Row `id` into *out. Returns 0, SV_EINVAL (no such row) or SV_EIO. */
+int sv_catalog_get(sv_catalog *c, int64_t id, sv_rec_entry *out);
+/* Every row in id order into a malloc'd array (*out, *n; free() it). Returns 0 or SV_EIO. */
+int sv_catalog_list(sv_catalog *c, sv_rec_entry **out, int *n);
+/* Prints rows as a table (one header line, one line a row) or, json = 1, as one JSON array
+ * (keys as the fields above, result as "running", "completed", "not_completed",
+ * "incomplete"). */
+void sv_catalog_print(FILE *out, const sv_rec_entry *rows, int n, int json);
+/* "running", "completed", ... */
+const char *sv_catalog_result_name(sv_rec_result r);
+
+/* ------------------------------------------------------------------------------------------
  * The network as the server logic sees it (sv_net.c fills it; tests put in a fake).
  * Slots are client slots 0..max_clients-1 (ENet peer indices).
  */
@@ -239,11 +295,32 @@ typedef struct {
     uint32_t stable_tick;
     uint64_t steps;
     world_state scratch; /* ICMD_RESET keeps the tick going forward through it */
+    /* Recording (live sessions, sv_record.c). */
+    struct sv_recorder *rec; /* NULL: not recorded */
+    int borrowed_world;      /* w belongs to the replay's player */
+    int completed;           /* a complete event was sent */
+    /* Replay (sv_replay.c): the world is the player's, not the session's own. */
+    rec_reader *replay_reader;
+    rec_player *player;
+    int64_t recording_id; /* the catalog row replayed (0: a file named on the command line) */
+    double replay_speed;
+    double replay_acc;      /* seconds of recording owed at the current speed */
+    double wire_acc;        /* seconds of wire ticks owed */
+    uint32_t wire_tick;     /* a replay's tick on the wire: advances in real time while it
+                             * plays, never goes back (clients order snapshots by it) */
+    uint64_t last_status_ms;
+    int status_dirty;
+    int replay_event;       /* index of the next recorded event to send */
 } sv_session;
 
 /* Loads the scenario at path (the loader's message in err on failure) and creates the
  * session with seats (codes empty). Returns NULL on failure with err filled. */
 sv_session *sv_session_create(uint32_t id, const char *path, char *err, size_t errlen);
+/* The same from a resolved scenario JSON (a recording's); path names it in messages. When
+ * w is not NULL the session uses that world (owned by someone else: a replay's player)
+ * instead of creating one. */
+sv_session *sv_session_create_json(uint32_t id, const char *path, const char *json, size_t len,
+                                   world *w, char *err, size_t errlen);
 void sv_session_destroy(sv_session *s); /* accepts NULL */
 
 /* Seat with this code, or -1. */
@@ -292,6 +369,9 @@ typedef struct {
 
 struct sv_server {
     sv_config cfg;
+    sv_catalog *catalog; /* NULL: nothing is recorded or listed */
+    char data_dir[256];
+    char recordings_dir[300];
     sv_transport tr;
     int n_sessions;
     sv_session *sessions[SV_MAX_SCENARIOS];
@@ -304,6 +384,9 @@ struct sv_server {
     int shutting_down;
     uint8_t *welcome_buf; /* PROTO_MAX_WELCOME bytes, preallocated */
     size_t max_welcome;   /* the largest welcome any session sends */
+    size_t max_packet;    /* ENet's largest packet (sv_net.c sets it): sessions opened later
+                           * must have welcomes that fit */
+    FILE *out;            /* stdout: the seat lines of sessions opened later (may be NULL) */
 };
 
 /* Creates the server logic from a config: loads every scenario, assigns codes (--codes for
@@ -368,6 +451,61 @@ void *sv_pool_malloc(size_t size);
 void sv_pool_free(void *p);
 /* Bytes held on the free lists (at most 8 MiB per size class). */
 size_t sv_pool_kept_bytes(void);
+
+/* Adds a session (ids go on from the largest), gives its seats random codes and prints its
+ * seat lines on stdout. Returns its index, or -1 (err filled) when the server is full. */
+int sv_server_add_session(sv_server *srv, sv_session *s, char *err, size_t errlen);
+/* The session's index by id, or -1. */
+int sv_server_find_session(const sv_server *srv, uint32_t id);
+
+/* ------------------------------------------------------------------------------------------
+ * Recording of live sessions (sv_record.c): every input that changed, world operation,
+ * event, hash and keyframe of a session goes to its rec_writer; the catalog row follows.
+ * A write error stops the recording (recording_stopped to every client, once) and the
+ * session goes on. parent_id/parent_file/parent_step: a branch's origin (0/NULL/0).
+ */
+void sv_record_start(sv_server *srv, sv_session *s, int64_t parent_id, const char *parent_file,
+                     uint64_t parent_step);
+void sv_record_inputs(sv_session *s);     /* before each world_step() */
+void sv_record_after_step(sv_session *s); /* after each world_step() */
+void sv_record_op(sv_session *s, const rec_op *op);
+void sv_record_event(sv_session *s, const msg_event *ev);
+/* Once a tick: flushes once a second; tells the clients when the recording stopped. */
+void sv_record_tick(sv_server *srv, sv_session *s, uint64_t now_ms);
+/* Closes the recording and finishes its catalog row (session end, server stop). */
+void sv_record_finish(sv_server *srv, sv_session *s);
+/* Tells one client that this session is not being recorded, when that is so (joins). */
+void sv_record_tell(sv_server *srv, sv_session *s, int slot);
+/* Rows of processes that are gone, still marked running: finished from their files as
+ * SV_REC_INCOMPLETE (duration up to the last intact chunk, counts from its events). */
+void sv_record_reconcile(sv_catalog *c);
+/* The data directory, its recordings folder and the catalog (sv_server_create). A directory
+ * that cannot be used leaves srv->catalog NULL and returns SV_EIO: sessions then run
+ * unrecorded and say so. */
+int sv_record_open_catalog(sv_server *srv);
+/* The build id written into recordings and compared on replay. */
+const char *sv_record_build_id(void);
+
+/* ------------------------------------------------------------------------------------------
+ * Replay sessions (sv_replay.c).
+ */
+/* Opens the recording at file and creates a replay session (paused at its first step).
+ * Returns NULL with err filled ("FILE: offset N, chunk K: ..." for a damaged header). */
+sv_session *sv_replay_create(uint32_t id, const char *file, int64_t recording_id, char *err,
+                             size_t errlen);
+/* One server tick of a replay: plays at its speed, sends the recorded events, reports
+ * divergences, and its status twice a second. */
+void sv_replay_tick(sv_server *srv, sv_session *s, uint64_t now_ms);
+/* The replay commands (ICMD_SEEK ... ICMD_BRANCH); SV_EINVAL when not one of them or its
+ * argument is out of range. */
+int sv_replay_instructor(sv_server *srv, sv_session *s, sv_client *cl, const msg_instructor *m);
+/* Sends the replay's status (slot -1: every member) and, to one slot, its timeline marks. */
+void sv_replay_send_status(sv_server *srv, sv_session *s, int slot);
+void sv_replay_send_marks(sv_server *srv, sv_session *s, int slot);
+/* ICMD_OPEN_RECORDING: a replay of catalog row id as a new session; its index or -1. */
+int sv_replay_open_catalog(sv_server *srv, int64_t id, char *err, size_t errlen);
+/* ICMD_LIST_RECORDINGS: the newest rows of the catalog to one client. */
+void sv_replay_send_list(sv_server *srv, int slot);
 
 /* Number of clients not yet free (connected or closing). */
 int sv_server_client_count(const sv_server *srv);

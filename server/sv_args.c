@@ -28,6 +28,10 @@ static const char usage_text[] =
     "  --stats S            a 'stats' line on stderr every S seconds and at exit (ticks,\n"
     "                       late ticks, CPU, ENet traffic; for benchmarks; default off)\n"
     "  --udp-batch on|off   many datagrams per system call (sendmmsg/recvmmsg; default on)\n"
+    "  --data-dir DIR       recordings and their catalog (default ./crane-data)\n"
+    "  --no-record          do not record the live sessions\n"
+    "  --replay FILE        host a replay session of a recording (repeatable)\n"
+    "  --list-recordings    print the catalog of DIR's recordings and exit (--json: as JSON)\n"
     "  --codes SPEC         join codes for the first session: ROLE[:CRANE]=CODE,...\n"
     "                       e.g. operator:TC1=1111,signal=2222,instructor=3333,observer=4444;\n"
     "                       seats without one get a random 6-digit code\n"
@@ -67,10 +71,22 @@ int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, s
             fputs(usage_text, out);
             return 1;
         }
+        if (strcmp(a, "--no-record") == 0) {
+            cfg->record = 0;
+            continue;
+        }
+        if (strcmp(a, "--list-recordings") == 0) {
+            cfg->list_recordings = 1;
+            continue;
+        }
+        if (strcmp(a, "--json") == 0) {
+            cfg->list_json = 1;
+            continue;
+        }
         static const char *const with_value[] = {
             "--bind",        "--port",         "--scenario",    "--tick",  "--snapshot-hz",
             "--operator-hz", "--max-sessions", "--max-clients", "--codes", "--max-per-address",
-            "--rate-limit",  "--stats",        "--udp-batch"};
+            "--rate-limit",  "--stats",        "--udp-batch",   "--data-dir", "--replay"};
         int known = 0;
         for (size_t k = 0; k < sizeof with_value / sizeof with_value[0]; k++)
             if (strcmp(a, with_value[k]) == 0)
@@ -148,6 +164,18 @@ int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, s
                 return -1;
             }
             cfg->udp_batch = strcmp(v, "on") == 0;
+        } else if (strcmp(a, "--data-dir") == 0) {
+            if (!v[0]) {
+                snprintf(err, errlen, "--data-dir: empty path");
+                return -1;
+            }
+            cfg->data_dir = v;
+        } else if (strcmp(a, "--replay") == 0) {
+            if (cfg->n_replays >= SV_MAX_SCENARIOS) {
+                snprintf(err, errlen, "--replay: at most %d", SV_MAX_SCENARIOS);
+                return -1;
+            }
+            cfg->replays[cfg->n_replays++] = v;
         } else if (strcmp(a, "--codes") == 0) {
             sv_code_spec specs[SV_MAX_CODE_SPECS];
             int n;

@@ -419,7 +419,12 @@ int sv_run(const sv_config *cfg, FILE *out)
     /* A packet (either way) is at most the largest welcome; clients' messages are checked
      * against PROTO_MAX_CLIENT_MSG when they arrive. */
     size_t max_packet = net->srv->max_welcome > 8192 ? net->srv->max_welcome : 8192;
+    /* Replays and branches are opened while running: their welcomes must fit too. */
+    if (net->srv->catalog && max_packet < 64 * 1024)
+        max_packet = 64 * 1024;
     net->host->maximumPacketSize = max_packet;
+    net->srv->max_packet = max_packet;
+    net->srv->out = out;
     net->host->maximumWaitingData = SV_MAX_WAITING_DATA;
     net->host->intercept = net_intercept;
     sv_udp_attach(cfg->udp_batch ? net->host->socket : -1);

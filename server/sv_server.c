@@ -28,6 +28,8 @@ void sv_config_defaults(sv_config *cfg)
     cfg->max_per_address = 8;
     cfg->rate_limit = 200;
     cfg->udp_batch = 1;
+    cfg->data_dir = "crane-data";
+    cfg->record = 1;
 }
 
 int sv_server_send(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len)
@@ -86,6 +88,8 @@ static int code_in_use(const sv_server *srv, const char *code)
     return 0;
 }
 
+static void print_session_seats(const sv_server *srv, const sv_session *s, FILE *out);
+
 static int welcome_size(sv_server *srv, const sv_session *s)
 {
     msg_welcome w = {.client_id = 0xffffffffu,
@@ -134,6 +138,7 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
     if (srv->snapshot_hz < 1)
         srv->snapshot_hz = 1;
     srv->max_clients = cfg->max_clients;
+    srv->max_packet = PROTO_MAX_WELCOME;
     srv->next_client_id = 1;
     srv->clients = calloc((size_t)srv->max_clients, sizeof *srv->clients);
     srv->welcome_buf = malloc(PROTO_MAX_WELCOME);
@@ -147,8 +152,20 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
         srv->clients[i].session = -1;
         srv->clients[i].seat_session = -1;
     }
-    for (int i = 0; i < cfg->n_scenarios; i++) {
-        sv_session *s = sv_session_create((uint32_t)(i + 1), cfg->scenarios[i], err, errlen);
+    if (cfg->n_scenarios + cfg->n_replays > cfg->max_sessions) {
+        snprintf(err, errlen, "%d sessions but --max-sessions %d",
+                 cfg->n_scenarios + cfg->n_replays, cfg->max_sessions);
+        sv_server_destroy(srv);
+        return NULL;
+    }
+    if (cfg->record)
+        sv_record_open_catalog(srv);
+    for (int i = 0; i < cfg->n_scenarios + cfg->n_replays; i++) {
+        uint32_t id = (uint32_t)(i + 1);
+        sv_session *s = i < cfg->n_scenarios
+                            ? sv_session_create(id, cfg->scenarios[i], err, errlen)
+                            : sv_replay_create(id, cfg->replays[i - cfg->n_scenarios], 0, err,
+                                               errlen);
         if (!s) {
             sv_server_destroy(srv);
             return NULL;
@@ -199,8 +216,54 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
             snprintf(s->seats[k].code, sizeof s->seats[k].code, "%s", code);
         }
     }
+    for (int i = 0; i < srv->n_sessions; i++)
+        if (!srv->sessions[i]->player)
+            sv_record_start(srv, srv->sessions[i], 0, NULL, 0);
     *exit_code = SV_EXIT_OK;
     return srv;
+}
+
+int sv_server_find_session(const sv_server *srv, uint32_t id)
+{
+    for (int i = 0; i < srv->n_sessions; i++)
+        if (srv->sessions[i]->id == id)
+            return i;
+    return -1;
+}
+
+int sv_server_add_session(sv_server *srv, sv_session *s, char *err, size_t errlen)
+{
+    if (srv->n_sessions >= srv->cfg.max_sessions || srv->n_sessions >= SV_MAX_SCENARIOS) {
+        snprintf(err, errlen, "the server has its %d sessions (--max-sessions)",
+                 srv->cfg.max_sessions);
+        return -1;
+    }
+    int n = welcome_size(srv, s);
+    if (n < 0 || (size_t)n > srv->max_packet) {
+        snprintf(err, errlen, "%s: its scenario does not fit this server's largest packet", s->path);
+        return -1;
+    }
+    uint32_t id = 0;
+    for (int i = 0; i < srv->n_sessions; i++)
+        if (srv->sessions[i]->id > id)
+            id = srv->sessions[i]->id;
+    s->id = id + 1;
+    for (int k = 0; k < s->n_seats; k++) {
+        char code[PROTO_CODE_LEN + 1];
+        do {
+            if (sv_codes_random(code) != 0) {
+                snprintf(err, errlen, "getrandom failed");
+                return -1;
+            }
+        } while (code_in_use(srv, code));
+        snprintf(s->seats[k].code, sizeof s->seats[k].code, "%s", code);
+    }
+    srv->sessions[srv->n_sessions++] = s;
+    if ((size_t)n > srv->max_welcome)
+        srv->max_welcome = (size_t)n;
+    if (srv->out)
+        print_session_seats(srv, s, srv->out);
+    return srv->n_sessions - 1;
 }
 
 void sv_server_destroy(sv_server *srv)
@@ -208,23 +271,30 @@ void sv_server_destroy(sv_server *srv)
     if (!srv)
         return;
     for (int i = 0; i < srv->n_sessions; i++)
+        sv_record_finish(srv, srv->sessions[i]);
+    sv_catalog_close(srv->catalog);
+    for (int i = 0; i < srv->n_sessions; i++)
         sv_session_destroy(srv->sessions[i]);
     free(srv->clients);
     free(srv->welcome_buf);
     free(srv);
 }
 
-void sv_server_print_seats(const sv_server *srv, FILE *out)
+static void print_session_seats(const sv_server *srv, const sv_session *s, FILE *out)
 {
-    for (int i = 0; i < srv->n_sessions; i++) {
-        const sv_session *s = srv->sessions[i];
-        for (int k = 0; k < s->n_seats; k++) {
-            const sv_seat *seat = &s->seats[k];
-            fprintf(out, "seat %" PRIu32 " %s %s %s\n", s->id, role_word(seat->role),
-                    seat->crane >= 0 ? s->sc->cranes[seat->crane].id : "-", seat->code);
-        }
+    (void)srv;
+    for (int k = 0; k < s->n_seats; k++) {
+        const sv_seat *seat = &s->seats[k];
+        fprintf(out, "seat %" PRIu32 " %s %s %s\n", s->id, role_word(seat->role),
+                seat->crane >= 0 ? s->sc->cranes[seat->crane].id : "-", seat->code);
     }
     fflush(out);
+}
+
+void sv_server_print_seats(const sv_server *srv, FILE *out)
+{
+    for (int i = 0; i < srv->n_sessions; i++)
+        print_session_seats(srv, srv->sessions[i], out);
 }
 
 int sv_server_client_count(const sv_server *srv)
@@ -403,6 +473,11 @@ static void enter_session(sv_server *srv, int slot, int si)
     role_text(srv, cl, role, sizeof role);
     sv_session_emit(srv, s, PEV_ROLE_JOINED, cl->name, role, v3(0, 0, 0), 0);
     sv_session_send_roster(srv, s);
+    sv_record_tell(srv, s, slot);
+    if (s->player) {
+        sv_replay_send_marks(srv, s, slot);
+        sv_replay_send_status(srv, s, slot);
+    }
 }
 
 static void handle_hello(sv_server *srv, int slot, const uint8_t *buf, size_t len, uint64_t now_ms)
@@ -526,7 +601,7 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
             return;
         }
         sv_session_ack(s, cl, m.ack_tick);
-        if (cl->role != ROLE_OPERATOR || cl->session != cl->seat_session ||
+        if (cl->role != ROLE_OPERATOR || cl->session != cl->seat_session || s->player ||
             s->crane[cl->crane].operator_slot != slot) {
             cl->n_unauth++;
             return;
@@ -583,8 +658,21 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
             cl->n_unauth++;
             return;
         }
-        rc = m.cmd == ICMD_JOIN ? instructor_join(srv, slot, m.session_id)
-                                : sv_session_instructor(srv, s, cl, &m);
+        if (m.cmd == ICMD_JOIN) {
+            rc = instructor_join(srv, slot, m.session_id);
+        } else if (m.cmd == ICMD_LIST_RECORDINGS) {
+            sv_replay_send_list(srv, slot);
+            rc = 0;
+        } else if (m.cmd == ICMD_OPEN_RECORDING) {
+            char why[512];
+            int si = sv_replay_open_catalog(srv, (int64_t)m.arg, why, sizeof why);
+            if (si < 0)
+                fprintf(stderr, "%s: client %" PRIu32 " cannot open recording %" PRIu64 ": %s\n",
+                        cl->addr, cl->id, m.arg, why);
+            rc = si < 0 ? SV_EINVAL : instructor_join(srv, slot, srv->sessions[si]->id);
+        } else {
+            rc = sv_session_instructor(srv, s, cl, &m);
+        }
         if (rc != 0)
             note_bad(srv, slot, now_ms, "instructor command", PROTO_ERANGE);
         return;

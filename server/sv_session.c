@@ -23,35 +23,61 @@
 
 sv_session *sv_session_create(uint32_t id, const char *path, char *err, size_t errlen)
 {
-    sv_session *s = calloc(1, sizeof *s);
     scenario *sc = calloc(1, sizeof *sc);
-    if (!s || !sc) {
+    if (!sc) {
         snprintf(err, errlen, "%s: out of memory", path);
-        free(s);
-        free(sc);
         return NULL;
     }
     char *json = NULL;
     int rc = scenario_load_file(sc, path, NULL, 0, &json, err, errlen);
-    if (rc != 0) {
-        free(sc);
-        free(s);
-        return NULL;
-    }
-    s->w = world_create(sc);
     free(sc);
-    if (!s->w) {
-        snprintf(err, errlen, "%s: out of memory creating the world", path);
-        free(json);
+    if (rc != 0)
+        return NULL;
+    /* The resolved JSON has every definition inline: the session is made from it, as a
+     * replay of its recording will be. */
+    sv_session *s = sv_session_create_json(id, path, json, strlen(json), NULL, err, errlen);
+    free(json);
+    return s;
+}
+
+sv_session *sv_session_create_json(uint32_t id, const char *path, const char *json, size_t len,
+                                   world *w, char *err, size_t errlen)
+{
+    sv_session *s = calloc(1, sizeof *s);
+    scenario *sc = calloc(1, sizeof *sc);
+    char *copy = malloc(len + 1);
+    if (!s || !sc || !copy) {
+        snprintf(err, errlen, "%s: out of memory", path);
         free(s);
+        free(sc);
+        free(copy);
         return NULL;
     }
+    memcpy(copy, json, len);
+    copy[len] = '\0';
+    s->json = copy;
+    s->json_len = len;
+    if (w) {
+        s->w = w;
+        s->borrowed_world = 1;
+    } else {
+        int rc = scenario_load_string(sc, copy, len, path, NULL, NULL, 0, NULL, err, errlen);
+        if (rc == 0 && !(s->w = world_create(sc))) {
+            snprintf(err, errlen, "%s: out of memory creating the world", path);
+            rc = SIM_ENOMEM;
+        }
+        if (rc != 0) {
+            free(sc);
+            free(copy);
+            free(s);
+            return NULL;
+        }
+    }
+    free(sc);
     s->id = id;
     s->active = 1;
     snprintf(s->path, sizeof s->path, "%s", path);
     s->sc = world_scenario(s->w);
-    s->json = json;
-    s->json_len = strlen(json);
     for (int c = 0; c < s->sc->n_cranes; c++) {
         sv_input_init(&s->crane[c], &s->sc->cranes[c]);
         s->seats[s->n_seats++] =
@@ -69,7 +95,10 @@ void sv_session_destroy(sv_session *s)
 {
     if (!s)
         return;
-    world_destroy(s->w);
+    if (!s->borrowed_world)
+        world_destroy(s->w);
+    rec_player_destroy(s->player);
+    rec_reader_close(s->replay_reader);
     free(s->json);
     free(s);
 }
@@ -84,6 +113,8 @@ int sv_session_find_code(const sv_session *s, const char *code)
 
 uint32_t sv_session_tick_now(const sv_session *s)
 {
+    if (s->player)
+        return s->wire_tick;
     return (uint32_t)world_get_state(s->w)->tick;
 }
 
@@ -121,6 +152,7 @@ void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, con
     ev.point = point;
     ev.value = value;
     ev.seq = ++s->event_seq;
+    sv_record_event(s, &ev);
     uint8_t buf[512];
     int n = proto_encode_event(buf, sizeof buf, &ev);
     fprintf(stderr,
@@ -281,7 +313,9 @@ static void step_world(sv_server *srv, sv_session *s)
         s->step_acc -= sc->dt;
         for (int c = 0; c < sc->n_cranes; c++)
             sv_input_fill(&s->crane[c], &s->in.crane[c]);
+        sv_record_inputs(s);
         world_step(s->w, &s->in, sc->dt);
+        sv_record_after_step(s);
         s->steps++;
         int n = 0;
         const sim_event *ev = world_events(s->w, &n);
@@ -296,6 +330,9 @@ static void step_world(sv_server *srv, sv_session *s)
             me.point = ev[i].point;
             me.value = ev[i].value;
             me.seq = ++s->event_seq;
+            if (ev[i].type == EV_COMPLETE)
+                s->completed = 1;
+            sv_record_event(s, &me);
             uint8_t buf[512];
             int len = proto_encode_event(buf, sizeof buf, &me);
             fprintf(stderr,
@@ -320,17 +357,22 @@ void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
     if (!s->active)
         return;
     const scenario *sc = s->sc;
-    for (int c = 0; c < sc->n_cranes; c++)
-        if (sv_input_deadman(&s->crane[c], now_ms))
-            sv_session_emit(srv, s, PEV_DEADMAN, sc->cranes[c].id, "", v3(0, 0, 0),
-                            SV_DEADMAN_MS / 1000.0);
-    if (!s->paused)
-        step_world(srv, s);
+    if (s->player) {
+        sv_replay_tick(srv, s, now_ms);
+    } else {
+        for (int c = 0; c < sc->n_cranes; c++)
+            if (sv_input_deadman(&s->crane[c], now_ms))
+                sv_session_emit(srv, s, PEV_DEADMAN, sc->cranes[c].id, "", v3(0, 0, 0),
+                                SV_DEADMAN_MS / 1000.0);
+        if (!s->paused)
+            step_world(srv, s);
+        sv_record_tick(srv, s, now_ms);
+    }
     if (s->n_members == 0)
         return;
 
     uint32_t flags[SIM_MAX_CRANES] = {0};
-    for (int c = 0; c < sc->n_cranes; c++) {
+    for (int c = 0; c < sc->n_cranes && !s->player; c++) {
         if (s->crane[c].operator_slot < 0)
             flags[c] |= PROTO_CF_NO_OPERATOR;
         if (s->crane[c].halted)
@@ -383,16 +425,20 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
 {
     const scenario *sc = s->sc;
     vec3 zero = v3(0, 0, 0);
+    if (s->player && m->cmd != ICMD_PAUSE && m->cmd != ICMD_RESUME && m->cmd != ICMD_END)
+        return sv_replay_instructor(srv, s, cl, m);
     switch (m->cmd) {
     case ICMD_PAUSE:
         if (!s->paused) {
             s->paused = 1;
+            s->status_dirty = 1;
             sv_session_emit(srv, s, PEV_PAUSED, cl->name, "", zero, 0);
         }
         return 0;
     case ICMD_RESUME:
         if (s->paused) {
             s->paused = 0;
+            s->status_dirty = 1;
             sv_session_emit(srv, s, PEV_RESUMED, cl->name, "", zero, 0);
         }
         return 0;
@@ -400,6 +446,7 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
         /* The world starts over, but the tick goes on: clients order snapshots and events
          * by tick, and a tick must never name two states. */
         uint64_t tick = world_get_state(s->w)->tick;
+        sv_record_op(s, &(rec_op){.kind = REC_OP_RESET});
         world_reset(s->w);
         s->scratch = *world_get_state(s->w);
         s->scratch.tick = tick;
@@ -423,6 +470,7 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
         if (!(wd.air_density > 0))
             wd.air_density = 1.225;
         world_set_wind(s->w, &wd);
+        sv_record_op(s, &(rec_op){.kind = REC_OP_WIND, .wind = wd});
         sv_session_emit(srv, s, PEV_WIND_SET, cl->name, "", v3(wd.direction_rad, 0, 0),
                         wd.speed_mps);
         return 0;
@@ -460,6 +508,7 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
     case ICMD_END: {
         sv_session_emit(srv, s, PEV_SESSION_ENDED, cl->name, "", zero, 0);
         s->active = 0;
+        sv_record_finish(srv, s);
         /* Reject from the last member back: sv_server_reject removes it from the list. */
         while (s->n_members > 0) {
             int slot = s->members[s->n_members - 1];

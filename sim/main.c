@@ -11,6 +11,9 @@
 #define _POSIX_C_SOURCE 200809L /* clock_gettime */
 
 #include "output.h"
+#include "protocol.h"
+#include "record.h"
+#include "replay.h"
 #include "sim.h"
 
 #include <errno.h>
@@ -23,6 +26,10 @@
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
+#endif
+
+#ifndef CRANE_BUILD_ID
+#define CRANE_BUILD_ID "unknown"
 #endif
 
 enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_BAD_INPUT = 2 };
@@ -44,6 +51,11 @@ static const char usage_text[] =
     "  --dt S               physics step instead of the scenario's dt\n"
     "  --summary            print a human-readable summary at the end\n"
     "  --hash               print the final world hash (16 hex digits)\n"
+    "  --record FILE        also write the run as a recording (docs/recording.md)\n"
+    "  --keyframe-s S       seconds between a recording's keyframes (default 120)\n"
+    "usage: crane-sim --replay FILE [--csv FILE|-] [--events FILE|-] [--rate HZ] [--hash]\n"
+    "  --replay FILE        re-simulate a recording (a server's or crane-sim's) instead of a\n"
+    "                       scenario; the stored state hashes are checked on the way\n"
     "  --help               this text\n"
     "\n"
     "Exit status: 0 success, 1 runtime failure (non-finite state, write error), 2 bad input.\n";
@@ -53,6 +65,9 @@ typedef struct {
     const char *script_path;
     const char *csv_path;
     const char *events_path;
+    const char *record_path;
+    const char *replay_path;
+    double keyframe_s;
     double duration, rate, dt;
     int duration_given;
     int summary, hash;
@@ -110,6 +125,26 @@ static int is_option(const char *arg, const char *opt)
     return strncmp(arg, opt, l) == 0 && (arg[l] == '\0' || arg[l] == '=');
 }
 
+/* A recorded run's environment commands (the script's wind, heave compensation and chart
+ * lines act on the world directly) as the recording's world operations. */
+static void record_script_ops(rec_writer *rec, const world_state *before, const world_state *after,
+                              int n_cranes)
+{
+    if (memcmp(&before->wind, &after->wind, sizeof after->wind) != 0)
+        rec_writer_op(rec, after->tick, &(rec_op){.kind = REC_OP_WIND, .wind = after->wind});
+    if (before->heave_comp != after->heave_comp ||
+        before->winch_comp_lag_s != after->winch_comp_lag_s)
+        rec_writer_op(rec, after->tick,
+                      &(rec_op){.kind = REC_OP_HEAVE_COMP,
+                                .mode = (int)after->heave_comp,
+                                .lag_s = after->winch_comp_lag_s});
+    for (int c = 0; c < n_cranes; c++)
+        if (before->crane[c].chart != after->crane[c].chart)
+            rec_writer_op(
+                rec, after->tick,
+                &(rec_op){.kind = REC_OP_CHART, .crane = c, .chart = after->crane[c].chart});
+}
+
 /* Returns 0 to run, 1 after --help, -1 on a usage error. */
 static int parse_args(int argc, char **argv, options *o)
 {
@@ -152,6 +187,20 @@ static int parse_args(int argc, char **argv, options *o)
                 fprintf(stderr, "crane-sim: --dt must be in (0, 1] s\n");
                 return -1;
             }
+        } else if (is_option(arg, "--record")) {
+            if (!(o->record_path = option_value(argc, argv, &i, "--record")))
+                return -1;
+        } else if (is_option(arg, "--replay")) {
+            if (!(o->replay_path = option_value(argc, argv, &i, "--replay")))
+                return -1;
+        } else if (is_option(arg, "--keyframe-s")) {
+            if (!(v = option_value(argc, argv, &i, "--keyframe-s")) ||
+                parse_double_arg("--keyframe-s", v, &o->keyframe_s))
+                return -1;
+            if (!(o->keyframe_s > 0 && o->keyframe_s <= 86400)) {
+                fprintf(stderr, "crane-sim: --keyframe-s must be in (0, 86400] s\n");
+                return -1;
+            }
         } else if (is_option(arg, "--script")) {
             if (!(o->script_path = option_value(argc, argv, &i, "--script")))
                 return -1;
@@ -180,7 +229,11 @@ static int parse_args(int argc, char **argv, options *o)
             return -1;
         }
     }
-    if (!o->scenario_path) {
+    if (o->replay_path && (o->scenario_path || o->script_path || o->record_path || o->n_sets)) {
+        fprintf(stderr, "crane-sim: --replay takes no scenario, --script, --set or --record\n");
+        return -1;
+    }
+    if (!o->scenario_path && !o->replay_path) {
         fprintf(stderr, "crane-sim: no scenario given\n%s", usage_text);
         return -1;
     }
@@ -388,6 +441,14 @@ int main(int argc, char **argv)
         free(o.sets);
         return rc > 0 ? EXIT_OK : EXIT_BAD_INPUT;
     }
+    if (o.replay_path) {
+        free(o.sets);
+        return sim_replay_main(&(sim_replay_options){.path = o.replay_path,
+                                                     .csv_path = o.csv_path,
+                                                     .events_path = o.events_path,
+                                                     .rate = o.rate,
+                                                     .hash = o.hash});
+    }
 
     int status = EXIT_OK;
     scenario *scn = calloc(1, sizeof *scn);
@@ -397,6 +458,9 @@ int main(int argc, char **argv)
     FILE *csv = NULL, *events = NULL;
     summary *sm = calloc(1, sizeof *sm);
     char err[1024];
+    char *resolved = NULL;
+    rec_writer *rec = NULL;
+    uint32_t rec_seq = 0;
     memset(&sc, 0, sizeof sc);
 
     if (!scn || !sm) {
@@ -404,7 +468,13 @@ int main(int argc, char **argv)
         status = EXIT_RUNTIME;
         goto done;
     }
-    rc = scenario_load_file(scn, o.scenario_path, o.sets, o.n_sets, NULL, err, sizeof err);
+    rc = scenario_load_file(scn, o.scenario_path, o.sets, o.n_sets,
+                            o.record_path ? &resolved : NULL, err, sizeof err);
+    /* A recorded run simulates the world its recording will re-create: the one of the
+     * resolved JSON it stores. */
+    if (rc == 0 && resolved)
+        rc = scenario_load_string(scn, resolved, strlen(resolved), o.scenario_path, NULL, NULL, 0,
+                                  NULL, err, sizeof err);
     if (rc) {
         fprintf(stderr, "crane-sim: %s\n", err[0] ? err : sim_strerror(rc));
         status = rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
@@ -470,6 +540,22 @@ int main(int argc, char **argv)
 
     memset(&in, 0, sizeof in);
     summary_init(sm, w);
+    if (o.record_path) {
+        rec_header h;
+        memset(&h, 0, sizeof h);
+        h.protocol_version = PROTO_VERSION;
+        snprintf(h.build_id, sizeof h.build_id, "%s", CRANE_BUILD_ID);
+        h.dt = dt;
+        h.keyframe_steps = o.keyframe_s > 0 ? (uint32_t)ceil(o.keyframe_s / dt) : 0;
+        h.scenario_json = resolved;
+        h.scenario_len = strlen(resolved);
+        if (rec_writer_open(&rec, o.record_path, &h, w, &in, err, sizeof err) != 0) {
+            fprintf(stderr, "crane-sim: --record: %s\n", err);
+            status = EXIT_BAD_INPUT;
+            goto done;
+        }
+    }
+    const uint64_t flush_steps = (uint64_t)ceil(1.0 / dt); /* a chunk a second, as a server */
     if (csv) {
         if (out_csv_header(csv, s) || out_csv_row(csv, w))
             goto write_error;
@@ -479,11 +565,23 @@ int main(int argc, char **argv)
     double wall0 = now_s();
     for (;;) {
         const world_state *st = world_get_state(w);
+        world_state env_before;
+        if (rec)
+            env_before = *st;
         /* Played at the middle of the step: a command takes effect from the step boundary
          * nearest its time (the world's t is a running sum, so "12" may arrive as
          * 11.999999999), and a ramp is sampled where it best represents the whole step. */
         int nsig = script_play(&sc, st->t + 0.5 * dt, &in, w, sigs, SIGNALS_PER_STEP);
+        if (rec)
+            record_script_ops(rec, &env_before, st, s->n_cranes);
         for (int i = 0; i < nsig; i++) {
+            if (rec) {
+                rec_event re = {
+                    .tick = st->tick, .seq = ++rec_seq, .type = PEV_SIGNAL, .value = sigs[i].axis};
+                snprintf(re.a, sizeof re.a, "script");
+                snprintf(re.b, sizeof re.b, "%s%s", sigs[i].word, sigs[i].on ? " MOVE_SLOWLY" : "");
+                rec_writer_event(rec, &re);
+            }
             sm->signal_count++;
             snprintf(text, sizeof text, "t=%9.3f  signal           %s%s", st->t, sigs[i].word,
                      sigs[i].on ? " MOVE_SLOWLY" : "");
@@ -499,11 +597,32 @@ int main(int argc, char **argv)
             break;
 
         uint32_t faults_before = st->faults;
+        if (rec)
+            rec_writer_inputs(rec, st->tick, &in);
         world_step(w, &in, dt);
         st = world_get_state(w);
 
         int nev = 0;
         const sim_event *ev = world_events(w, &nev);
+        if (rec) {
+            for (int i = 0; i < nev; i++) {
+                rec_event re = {.tick = ev[i].tick,
+                                .seq = ++rec_seq,
+                                .type = (uint8_t)ev[i].type,
+                                .point = ev[i].point,
+                                .value = ev[i].value};
+                snprintf(re.a, sizeof re.a, "%s", ev[i].a);
+                snprintf(re.b, sizeof re.b, "%s", ev[i].b);
+                rec_writer_event(rec, &re);
+            }
+            rec_writer_after_step(rec, w);
+            if (st->tick % flush_steps == 0 && rec_writer_flush(rec) != 0) {
+                rec_writer_error(rec, err, sizeof err);
+                fprintf(stderr, "crane-sim: --record: %s\n", err);
+                status = EXIT_RUNTIME;
+                break;
+            }
+        }
         for (int i = 0; i < nev; i++) {
             double et = (double)ev[i].tick * dt;
             if ((unsigned)ev[i].type < EV__COUNT)
@@ -567,6 +686,11 @@ write_error:
     status = EXIT_RUNTIME;
 
 done:
+    if (rec && rec_writer_close(rec, world_get_state(w)->tick) != 0 && status == EXIT_OK) {
+        fprintf(stderr, "crane-sim: --record: writing %s failed\n", o.record_path);
+        status = EXIT_RUNTIME;
+    }
+    free(resolved);
     if (close_output(csv, o.csv_path, "CSV") && status == EXIT_OK)
         status = EXIT_RUNTIME;
     if (close_output(events, o.events_path, "events") && status == EXIT_OK)

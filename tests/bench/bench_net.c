@@ -213,6 +213,9 @@ typedef struct {
 /* 1: the servers started from now on run with --udp-batch off (the baseline of part 1). */
 static int udp_batch_off;
 
+/* Where the server records, "" for --no-record. */
+static char record_dir[256];
+
 static int server_start(server_proc *sp, int n_sessions, const char *scn_path, double snap_hz)
 {
     static int n_started;
@@ -244,6 +247,14 @@ static int server_start(server_proc *sp, int n_sessions, const char *scn_path, d
     if (udp_batch_off) {
         argv[k++] = "--udp-batch";
         argv[k++] = "off";
+    }
+    /* The load runs measure the server without its recorder unless a data directory is
+     * given (the recorder's cost is measured as on / off at the same load). */
+    if (record_dir[0]) {
+        argv[k++] = "--data-dir";
+        argv[k++] = record_dir;
+    } else {
+        argv[k++] = "--no-record";
     }
     for (int i = 0; i < n_sessions; i++) {
         argv[k++] = "--scenario";

@@ -212,6 +212,36 @@ static void fuzz_messages(const uint8_t *d, size_t n, uint8_t *out)
             check(memcmp(&a, &b, sizeof a) == 0);
         }
     }
+    {
+        msg_replay_status a, b;
+        rc = proto_decode_replay_status(d, n, &a);
+        check_rc(rc);
+        if (rc == 0) {
+            len = proto_encode_replay_status(out, OUT_CAP, &a);
+            check(len > 0 && proto_decode_replay_status(out, (size_t)len, &b) == 0);
+            check(memcmp(&a, &b, sizeof a) == 0);
+        }
+    }
+    {
+        static msg_replay_marks a, b;
+        rc = proto_decode_replay_marks(d, n, &a);
+        check_rc(rc);
+        if (rc == 0) {
+            len = proto_encode_replay_marks(out, OUT_CAP, &a);
+            check(len > 0 && proto_decode_replay_marks(out, (size_t)len, &b) == 0);
+            check(memcmp(&a, &b, sizeof a) == 0);
+        }
+    }
+    {
+        static msg_recording_list a, b;
+        rc = proto_decode_recording_list(d, n, &a);
+        check_rc(rc);
+        if (rc == 0) {
+            len = proto_encode_recording_list(out, OUT_CAP, &a);
+            check(len > 0 && proto_decode_recording_list(out, (size_t)len, &b) == 0);
+            check(memcmp(&a, &b, sizeof a) == 0);
+        }
+    }
 }
 
 static void fuzz_snapshots(const uint8_t *d, size_t n, uint8_t *out)
@@ -278,7 +308,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     memcpy(d, data, size);
 
     int t = proto_peek_type(d, size);
-    check(t > 0 ? (t >= MSG_HELLO && t <= MSG_ROSTER) : (t >= PROTO_EINVAL));
+    check(t > 0 ? (t >= MSG_HELLO && t <= MSG_RECORDING_LIST) : (t >= PROTO_EINVAL));
     fuzz_messages(d, size, out);
     fuzz_snapshots(d, size, out);
     free(d);

@@ -219,8 +219,14 @@ int it_server_start(it_procs *ps, it_server *s, const char *const *extra, const 
     it_bin(bin, sizeof bin, "crane-server");
     const char *argv[64] = {bin, "--bind", "127.0.0.1", "--port", "0"};
     int n = 5;
-    for (int i = 0; extra && extra[i] && n < 63; i++)
+    int data_dir = 0;
+    for (int i = 0; extra && extra[i] && n < 62; i++) {
+        data_dir |= strcmp(extra[i], "--data-dir") == 0 || strcmp(extra[i], "--no-record") == 0;
         argv[n++] = extra[i];
+    }
+    /* Tests that record say where; the others leave nothing in the working tree. */
+    if (!data_dir)
+        argv[n++] = "--no-record";
     argv[n] = NULL;
     int fds[2];
     if (pipe2(fds, O_CLOEXEC) != 0)

@@ -157,6 +157,87 @@ static void a_lost_snapshot_slows_the_render_time_but_never_stops_it(void **stat
     assert_true(delay_max > 0.1);       /* the losses did widen it */
 }
 
+/* 20 Hz views with a 10 ms transit until server time t_pause; the last one is then changed
+ * in place to paused (the server's tick stands still), the buffer is sampled through a
+ * pause of pause_s, and views come again from t_pause + 0.05 on. */
+static void pause_and_resume(double pause_s)
+{
+    static cl_interp ip;
+    cl_interp_init(&ip, 0.1, 0.25);
+    proto_view v, out;
+    double rt = 0, last = -INFINITY, t = 0, t_pause = 2.0;
+    for (; t <= t_pause + 1e-9; t += 0.05) {
+        moving_view(&v, t);
+        assert_int_equal(cl_interp_push(&ip, &v, t, t + 0.01), 1);
+        assert_int_equal(cl_interp_sample(&ip, t + 0.01, &out, &rt), 0);
+        assert_true(rt >= last);
+        last = rt;
+    }
+    t -= 0.05;
+    assert_true(fabs(t - t_pause) < 1e-9);
+    /* The same tick again, changed: it replaces the newest view; an add is refused. */
+    moving_view(&v, t);
+    v.paused = 1;
+    v.wind_mps = 7.0;
+    int count = ip.count;
+    assert_int_equal(cl_interp_replace(&ip, &v, t - 0.05), 0);
+    assert_int_equal(cl_interp_push(&ip, &v, t, t + 0.02), 0);
+    assert_int_equal(cl_interp_replace(&ip, &v, t), 1);
+    assert_int_equal(ip.count, count);
+    uint64_t extrap = ip.extrapolated;
+    uint32_t resyncs = ip.resyncs;
+    /* Paused: the render time goes up to the paused view and holds it; no extrapolation,
+     * and the server clock estimate stands at the paused time. */
+    double now = t + 0.02, end = t + 0.01 + pause_s;
+    for (; now < end; now += 0.01) {
+        assert_int_equal(cl_interp_sample(&ip, now, &out, &rt), 0);
+        assert_true(rt >= last);
+        assert_true(rt <= t);
+        last = rt;
+        assert_true(cl_interp_server_now(&ip, now) <= t);
+        if (now > t + 0.01 + 0.2) { /* the delay (0.1 s) and a view's interval have passed */
+            assert_true(rt == t);
+            assert_int_equal(out.paused, 1);
+            assert_true(out.wind_mps == 7.0);
+            assert_true(out.x[0].x == v.x[0].x);
+        }
+    }
+    assert_int_equal(ip.extrapolated, extrap);
+    /* Resumed: the first view resynchronises the clock (once), the pause is not taken for
+     * jitter, the render time never goes back and is soon the delay behind again. */
+    double arrival = end;
+    for (int k = 1; k <= 40; k++, arrival += 0.05) {
+        double ts = t_pause + 0.05 * k;
+        moving_view(&v, ts);
+        assert_int_equal(cl_interp_push(&ip, &v, ts, arrival), 1);
+        for (int f = 0; f < 5; f++) {
+            assert_int_equal(cl_interp_sample(&ip, arrival + 0.01 * f, &out, &rt), 0);
+            assert_true(rt >= last);
+            last = rt;
+        }
+        if (k == 1) {
+            assert_int_equal(ip.resyncs, resyncs + 1);
+            assert_true(fabs(cl_interp_server_now(&ip, arrival) - ts) < 1e-9);
+        }
+    }
+    fprintf(stderr,
+            "pause of %.1f s: jitter %.2f ms, delay %.1f ms, render %.4f s at server %.4f s\n",
+            pause_s, 1000 * ip.jitter, 1000 * cl_interp_delay(&ip), rt,
+            cl_interp_server_now(&ip, arrival - 0.05 + 0.04));
+    assert_int_equal(ip.resyncs, resyncs + 1);
+    assert_true(ip.jitter < 0.001);
+    assert_true(cl_interp_delay(&ip) < 0.11);
+    assert_int_equal(out.paused, 0);
+    assert_true(fabs(rt - (cl_interp_server_now(&ip, arrival - 0.05 + 0.04) - 0.1)) < 0.01);
+}
+
+static void a_state_changed_in_place_holds_the_render_time_until_the_resume(void **state)
+{
+    (void)state;
+    pause_and_resume(30.0); /* longer than the 1 s resync threshold */
+    pause_and_resume(0.5);  /* shorter: the resume resynchronises all the same */
+}
+
 static void hook_and_radius_from_a_view_match_the_simulation(void **state)
 {
     (void)state;
@@ -233,6 +314,7 @@ int main(void)
         cmocka_unit_test(views_are_interpolated_linearly_and_extrapolated_at_most_250_ms),
         cmocka_unit_test(the_render_time_trails_the_server_by_an_adaptive_delay),
         cmocka_unit_test(a_lost_snapshot_slows_the_render_time_but_never_stops_it),
+        cmocka_unit_test(a_state_changed_in_place_holds_the_render_time_until_the_resume),
         cmocka_unit_test(hook_and_radius_from_a_view_match_the_simulation),
         cmocka_unit_test(events_are_written_as_json_lines_with_their_sequence),
     };

@@ -242,6 +242,21 @@ static int dec_roster(const uint8_t *b, size_t n)
     msg_roster m;
     return proto_decode_roster(b, n, &m);
 }
+static int dec_replay_status(const uint8_t *b, size_t n)
+{
+    msg_replay_status m;
+    return proto_decode_replay_status(b, n, &m);
+}
+static int dec_replay_marks(const uint8_t *b, size_t n)
+{
+    msg_replay_marks m;
+    return proto_decode_replay_marks(b, n, &m);
+}
+static int dec_recording_list(const uint8_t *b, size_t n)
+{
+    msg_recording_list m;
+    return proto_decode_recording_list(b, n, &m);
+}
 static int dec_snapshot_full(const uint8_t *b, size_t n)
 {
     msg_snapshot m;
@@ -346,7 +361,19 @@ typedef struct {
     int len;
 } sample;
 
-#define N_SAMPLES 15
+#define N_SAMPLES 21
+
+static msg_replay_status sample_replay_status(void)
+{
+    return (msg_replay_status){.step = 300,
+                               .first_step = 0,
+                               .last_step = 1000,
+                               .dt = 1.0 / 120,
+                               .speed = 4.0f,
+                               .playing = 1,
+                               .divergences = 0,
+                               .recording_id = 7};
+}
 
 /* Encodes one valid sample of every message (and both snapshot kinds). */
 static void make_samples(sample *sm)
@@ -405,6 +432,49 @@ static void make_samples(sample *sm)
     sample_roster(&ro);
     sm[k] = (sample){"roster", dec_roster, {0}, 0};
     sm[k].len = proto_encode_roster(sm[k].buf, BUF, &ro);
+    k++;
+    msg_instructor isk = {.cmd = ICMD_SEEK, .session_id = 2, .crane = -1, .arg = 43200};
+    sm[k] = (sample){"instructor seek", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &isk);
+    k++;
+    msg_instructor isp = {.cmd = ICMD_SPEED, .session_id = 2, .crane = -1, .speed = 0.25f};
+    sm[k] = (sample){"instructor speed", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &isp);
+    k++;
+    msg_instructor inx = {.cmd = ICMD_NEXT_EVENT, .session_id = 2, .crane = -1, .event_type = 0};
+    sm[k] = (sample){"instructor next event", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &inx);
+    k++;
+    msg_replay_status rs = sample_replay_status();
+    sm[k] = (sample){"replay status", dec_replay_status, {0}, 0};
+    sm[k].len = proto_encode_replay_status(sm[k].buf, BUF, &rs);
+    k++;
+    static msg_replay_marks mk;
+    memset(&mk, 0, sizeof mk);
+    mk.n = 3;
+    mk.m[0].step = 10;
+    mk.m[0].type = EV_COLLISION;
+    mk.m[1].step = 10;
+    mk.m[1].type = PEV_SIGNAL;
+    mk.m[2].step = 5000;
+    mk.m[2].type = EV_COMPLETE;
+    sm[k] = (sample){"replay marks", dec_replay_marks, {0}, 0};
+    sm[k].len = proto_encode_replay_marks(sm[k].buf, BUF, &mk);
+    k++;
+    msg_recording_list rl;
+    memset(&rl, 0, sizeof rl);
+    rl.n = 2;
+    rl.r[0].id = 1;
+    rl.r[0].start_unix_s = 1797580800;
+    rl.r[0].duration_s = 612.5f;
+    rl.r[0].result = 1;
+    snprintf(rl.r[0].scenario, sizeof rl.r[0].scenario, "s0 tower lift");
+    rl.r[1].id = 2;
+    rl.r[1].start_unix_s = 1797584400;
+    rl.r[1].duration_s = 30;
+    rl.r[1].result = 3;
+    sm[k] = (sample){"recording list", dec_recording_list, {0}, 0};
+    sm[k].len = proto_encode_recording_list(sm[k].buf, BUF, &rl);
     k++;
     proto_state base, cur;
     small_state(&base, 100);
@@ -702,8 +772,14 @@ static void test_events_signals_and_instructor_commands_round_trip(void **state)
         assert_int_equal(sg2.move_slowly, sg.move_slowly);
     }
 
-    for (int cmd = ICMD_PAUSE; cmd <= ICMD_JOIN; cmd++) {
+    for (int cmd = ICMD_PAUSE; cmd <= ICMD_LIST_RECORDINGS; cmd++) {
         msg_instructor m = {.cmd = (uint8_t)cmd, .session_id = 42, .crane = -1}, m2;
+        if (cmd == ICMD_SPEED)
+            m.speed = 2.0f;
+        if (cmd == ICMD_SEEK || cmd == ICMD_OPEN_RECORDING)
+            m.arg = 123456789;
+        if (cmd == ICMD_NEXT_EVENT || cmd == ICMD_PREV_EVENT)
+            m.event_type = PROTO_ANY_EVENT;
         if (cmd == ICMD_SET_WIND)
             m = sample_wind();
         if (cmd == ICMD_FAULT) {
@@ -718,10 +794,92 @@ static void test_events_signals_and_instructor_commands_round_trip(void **state)
         assert_memory_equal(m2.wind, m.wind, sizeof m.wind);
         assert_int_equal(m2.fault, m.fault);
         assert_int_equal(m2.crane, m.crane);
+        assert_int_equal(m2.arg, m.arg);
+        assert_int_equal(m2.event_type, m.event_type);
+        assert_memory_equal(&m2.speed, &m.speed, sizeof m.speed);
     }
     n = proto_encode_list_request(buf, sizeof buf);
     assert_int_equal(n, 2);
     assert_int_equal(proto_decode_list_request(buf, (size_t)n), 0);
+}
+
+/* The replay messages against the bytes docs/protocol.md gives for them, then round trips. */
+static void test_replay_messages_match_the_documented_bytes_and_round_trip(void **state)
+{
+    (void)state;
+    uint8_t buf[8192];
+    /* docs/protocol.md 8.2: SEEK of session 2 to step 43200. */
+    msg_instructor m = {.cmd = ICMD_SEEK, .session_id = 2, .crane = -1, .arg = 43200}, m2;
+    static const uint8_t seek[] = {0x43, 0x09, 0x08, 0x02, 0xc0, 0xd1, 0x02};
+    int n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_int_equal(n, (int)sizeof seek);
+    assert_memory_equal(buf, seek, sizeof seek);
+    assert_int_equal(proto_decode_instructor(seek, sizeof seek, &m2), 0);
+    assert_int_equal(m2.cmd, ICMD_SEEK);
+    assert_int_equal(m2.arg, 43200);
+    /* SPEED 4x: f32 4.0 = 00 00 80 40. */
+    static const uint8_t speed[] = {0x43, 0x09, 0x09, 0x02, 0x00, 0x00, 0x80, 0x40};
+    m = (msg_instructor){.cmd = ICMD_SPEED, .session_id = 2, .crane = -1, .speed = 4.0f};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_int_equal(n, (int)sizeof speed);
+    assert_memory_equal(buf, speed, sizeof speed);
+    m.speed = 32.0f;
+    assert_int_equal(proto_encode_instructor(buf, sizeof buf, &m), PROTO_EINVAL);
+    m.speed = 0.1f;
+    assert_int_equal(proto_encode_instructor(buf, sizeof buf, &m), PROTO_EINVAL);
+    /* REPLAY_STATUS: step 300 of 0..1000, dt 1/120, 4x, playing, 0 divergences, id 7. */
+    static const uint8_t status[] = {0x43, 0x0d, 0xac, 0x02, 0x00, 0xe8, 0x07, 0x11, 0x11,
+                                     0x11, 0x11, 0x11, 0x11, 0x81, 0x3f, 0x00, 0x00, 0x80,
+                                     0x40, 0x01, 0x00, 0x07};
+    msg_replay_status rs = sample_replay_status(), rs2;
+    n = proto_encode_replay_status(buf, sizeof buf, &rs);
+    assert_int_equal(n, (int)sizeof status);
+    assert_memory_equal(buf, status, sizeof status);
+    assert_int_equal(proto_decode_replay_status(status, sizeof status, &rs2), 0);
+    assert_int_equal(rs2.step, 300);
+    assert_int_equal(rs2.last_step, 1000);
+    assert_int_equal(rs2.playing, 1);
+    assert_int_equal(rs2.recording_id, 7);
+    assert_memory_equal(&rs2.dt, &rs.dt, sizeof rs.dt);
+    rs.step = 1001; /* past the end */
+    assert_int_equal(proto_encode_replay_status(buf, sizeof buf, &rs), PROTO_EINVAL);
+    /* REPLAY_MARKS: steps as gaps from the previous mark. */
+    static msg_replay_marks mk, mk2;
+    memset(&mk, 0, sizeof mk);
+    mk.n = 2;
+    mk.m[0].step = 10;
+    mk.m[0].type = EV_COLLISION;
+    mk.m[1].step = 200;
+    mk.m[1].type = PEV_SIGNAL;
+    static const uint8_t marks[] = {0x43, 0x0e, 0x02, 0x0a, 0x00, 0xbe, 0x01, 0x20};
+    n = proto_encode_replay_marks(buf, sizeof buf, &mk);
+    assert_int_equal(n, (int)sizeof marks);
+    assert_memory_equal(buf, marks, sizeof marks);
+    assert_int_equal(proto_decode_replay_marks(marks, sizeof marks, &mk2), 0);
+    assert_int_equal(mk2.n, 2);
+    assert_int_equal(mk2.m[1].step, 200);
+    assert_int_equal(mk2.m[1].type, PEV_SIGNAL);
+    mk.m[1].step = 5; /* marks go forward */
+    assert_int_equal(proto_encode_replay_marks(buf, sizeof buf, &mk), PROTO_EINVAL);
+    /* RECORDING_LIST round trip. */
+    msg_recording_list rl, rl2;
+    memset(&rl, 0, sizeof rl);
+    rl.n = 1;
+    rl.r[0].id = 12;
+    snprintf(rl.r[0].scenario, sizeof rl.r[0].scenario, "s4 LR 1600 critical lift");
+    rl.r[0].start_unix_s = 1797580800;
+    rl.r[0].duration_s = 1234.5f;
+    rl.r[0].result = 2;
+    n = proto_encode_recording_list(buf, sizeof buf, &rl);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_recording_list(buf, (size_t)n, &rl2), 0);
+    assert_int_equal(rl2.n, 1);
+    assert_int_equal(rl2.r[0].id, 12);
+    assert_string_equal(rl2.r[0].scenario, rl.r[0].scenario);
+    assert_int_equal(rl2.r[0].start_unix_s, 1797580800);
+    assert_int_equal(rl2.r[0].result, 2);
+    rl.r[0].result = 4;
+    assert_int_equal(proto_encode_recording_list(buf, sizeof buf, &rl), PROTO_EINVAL);
 }
 
 static void test_session_list_and_roster_round_trip(void **state)
@@ -1581,11 +1739,14 @@ static void test_names_of_errors_roles_and_events(void **state)
     assert_string_equal(proto_event_name(EV_OVERLOAD_CUTOUT), "overload_cutout");
     const char *names[] = {"signal", "role_joined",   "role_left", "operator_lost",
                            "paused", "resumed",       "reset",     "wind_set",
-                           "fault",  "session_ended", "deadman"};
-    for (int i = 0; i <= PEV_DEADMAN - PEV_SIGNAL; i++)
+                           "fault",  "session_ended", "deadman", "recording_stopped",
+                           "replay_diverged", "branch_opened", "replay_end"};
+    for (int i = 0; i <= PEV_REPLAY_END - PEV_SIGNAL; i++)
         assert_string_equal(proto_event_name(PEV_SIGNAL + i), names[i]);
     assert_string_equal(proto_event_name(EV__COUNT), "unknown");
-    assert_string_equal(proto_event_name(PEV_DEADMAN + 1), "unknown");
+    assert_string_equal(proto_event_name(PEV_REPLAY_END + 1), "unknown");
+    assert_string_equal(proto_event_name(PEV_RECORDING_STOPPED), "recording_stopped");
+    assert_string_equal(proto_event_name(PEV_REPLAY_END), "replay_end");
     assert_string_equal(proto_event_name(-1), "unknown");
     const uint8_t one[] = {PROTO_MAGIC};
     assert_int_equal(proto_peek_type(one, 1), PROTO_ETRUNC);
@@ -1604,6 +1765,7 @@ int main(void)
         cmocka_unit_test(test_input_and_ack_round_trip),
         cmocka_unit_test(test_events_signals_and_instructor_commands_round_trip),
         cmocka_unit_test(test_session_list_and_roster_round_trip),
+        cmocka_unit_test(test_replay_messages_match_the_documented_bytes_and_round_trip),
         cmocka_unit_test(test_a_snapshot_carries_the_sequence_byte_the_server_stamps),
         cmocka_unit_test(test_snapshots_round_trip_full_and_delta),
         cmocka_unit_test(test_positions_are_sent_against_their_prediction_from_the_rates),

@@ -5,8 +5,12 @@
  * server (join-code specs, the flood filter's buckets, input staleness) are tested on
  * their own first.
  */
+#define _GNU_SOURCE /* mkdtemp, readlink, dup2 */
 #include "server_local.h"
 
+#include <dirent.h>
+#include <fcntl.h>
+#include <unistd.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -79,11 +83,16 @@ typedef struct {
     uint64_t now;
 } fixture;
 
-static fixture *make_fixture(const char *scenario_path, const char *codes)
+/* data_dir NULL: nothing is recorded (unit tests leave no files behind). */
+static fixture *make_recording_fixture(const char *scenario_path, const char *codes,
+                                       const char *data_dir)
 {
     fixture *fx = calloc(1, sizeof *fx);
     sv_config cfg;
     sv_config_defaults(&cfg);
+    cfg.record = data_dir != NULL;
+    if (data_dir)
+        cfg.data_dir = data_dir;
     cfg.scenarios[cfg.n_scenarios++] = scenario_path;
     cfg.codes = codes;
     cfg.max_clients = FAKE_SLOTS;
@@ -96,6 +105,11 @@ static fixture *make_fixture(const char *scenario_path, const char *codes)
         fail_msg("sv_server_create: %s", err);
     fx->now = 1000;
     return fx;
+}
+
+static fixture *make_fixture(const char *scenario_path, const char *codes)
+{
+    return make_recording_fixture(scenario_path, codes, NULL);
 }
 
 static int setup(void **state)
@@ -277,6 +291,7 @@ static void operator_code_without_crane_is_refused_for_two_cranes(void **state)
     (void)state;
     sv_config cfg;
     sv_config_defaults(&cfg);
+    cfg.record = 0; /* unit tests leave no files behind */
     cfg.scenarios[cfg.n_scenarios++] = TANDEM;
     cfg.codes = "operator=1111";
     char err[512];
@@ -294,6 +309,7 @@ static void bad_scenario_names_the_file(void **state)
     (void)state;
     sv_config cfg;
     sv_config_defaults(&cfg);
+    cfg.record = 0; /* unit tests leave no files behind */
     cfg.scenarios[cfg.n_scenarios++] = "no-such-file.json";
     char err[512];
     int ec;
@@ -854,6 +870,7 @@ static void instructor_lists_sessions_and_watches_another_one(void **state)
     fixture *fx = calloc(1, sizeof *fx);
     sv_config cfg;
     sv_config_defaults(&cfg);
+    cfg.record = 0; /* unit tests leave no files behind */
     cfg.scenarios[cfg.n_scenarios++] = SCENARIO;
     cfg.scenarios[cfg.n_scenarios++] = TANDEM;
     cfg.codes = CODES;
@@ -960,10 +977,100 @@ static void pool_keeps_at_most_8_mib_per_class(void **state)
     sv_pool_release();
 }
 
+/* Every file of dir, then dir (the recording tests' data directories). */
+static void remove_tree(const char *dir)
+{
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    assert_int_equal(system(cmd), 0);
+}
+
+/* The descriptor this process has open on a path under `under`, or -1. */
+static int fd_of_file_under(const char *under)
+{
+    DIR *d = opendir("/proc/self/fd");
+    assert_non_null(d);
+    struct dirent *e;
+    int found = -1;
+    while ((e = readdir(d))) {
+        char link[300], target[1024];
+        snprintf(link, sizeof link, "/proc/self/fd/%s", e->d_name);
+        ssize_t n = readlink(link, target, sizeof target - 1);
+        if (n <= 0)
+            continue;
+        target[n] = '\0';
+        if (strncmp(target, under, strlen(under)) == 0 && strstr(target, ".crec"))
+            found = atoi(e->d_name);
+    }
+    closedir(d);
+    return found;
+}
+
+/* A disk that fills up mid-session: the recording's file is swapped for /dev/full, whose
+ * every write fails with ENOSPC. The recording stops, every member hears it once, and the
+ * session goes on stepping; the catalog row keeps what was written. */
+static void a_full_disk_stops_the_recording_not_the_session(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/crane-unit-record-XXXXXX";
+    assert_non_null(mkdtemp(dir));
+    fixture *fx = make_recording_fixture(SCENARIO, CODES, dir);
+    char err[512];
+    sv_session *s = fx->srv->sessions[0];
+    assert_non_null(s->rec);
+    join(fx, 0, "4444", "watcher");
+    join(fx, 1, "2222", "ground");
+    for (int i = 0; i < 120; i++) { /* 2 s: two flushes that work */
+        fx->now += 1000 / 60;
+        sv_server_tick(fx->srv, fx->now);
+    }
+    assert_int_equal(count_events(fx, 0, PEV_RECORDING_STOPPED, NULL), 0);
+    int fd = fd_of_file_under(dir);
+    assert_in_range(fd, 0, 100000);
+    int full = open("/dev/full", O_WRONLY);
+    assert_in_range(full, 0, 100000);
+    assert_int_equal(dup2(full, fd), fd);
+    close(full);
+    uint32_t tick0 = sv_session_tick_now(s);
+    /* A hand signal is an event to record: the next flush writes it and fails. */
+    msg_signal sg = {.signal = SIG_STOP};
+    uint8_t buf[16];
+    int len = proto_encode_signal(buf, sizeof buf, &sg);
+    sv_server_on_receive(fx->srv, 1, PROTO_CH_CONTROL, buf, (size_t)len, fx->now);
+    for (int i = 0; i < 180; i++) {
+        fx->now += 1000 / 60;
+        sv_server_tick(fx->srv, fx->now);
+    }
+    msg_event ev;
+    assert_int_equal(count_events(fx, 0, PEV_RECORDING_STOPPED, &ev), 1);
+    assert_non_null(strstr(ev.b, "No space left on device"));
+    assert_int_equal(count_events(fx, 1, PEV_RECORDING_STOPPED, NULL), 1);
+    assert_in_range(sv_session_tick_now(s), tick0 + 300, tick0 + 400); /* still stepping */
+    fake_clear(&fx->net);
+    sv_server_destroy(fx->srv);
+    free(fx);
+    /* The row says what happened to the session, and the file replays what it holds. */
+    sv_catalog *c = NULL;
+    assert_int_equal(sv_catalog_open(&c, dir, err, sizeof err), 0);
+    sv_rec_entry *rows = NULL;
+    int n = 0;
+    assert_int_equal(sv_catalog_list(c, &rows, &n), 0);
+    assert_int_equal(n, 1);
+    assert_int_equal(rows[0].result, SV_REC_NOT_COMPLETED);
+    rec_reader *r = NULL;
+    assert_int_equal(rec_reader_open(&r, rows[0].file, NULL, err, sizeof err), 0);
+    assert_in_range(rec_reader_info(r)->last_step, 1, (uint64_t)tick0);
+    rec_reader_close(r);
+    free(rows);
+    sv_catalog_close(c);
+    remove_tree(dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(codes_spec_with_every_role_parses),
+        cmocka_unit_test(a_full_disk_stops_the_recording_not_the_session),
         cmocka_unit_test(codes_spec_errors_name_the_item),
         cmocka_unit_test(random_codes_are_six_digits),
         cmocka_unit_test(pool_reuses_blocks_by_size_class),

@@ -1,0 +1,671 @@
+/*
+ * rec_writer.c: writes a recording as a session runs (docs/recording.md has the bytes).
+ *
+ * rec_writer_open() writes the header and the first keyframe; then records (inputs that
+ * changed, world operations, events, state hashes) collect in a 64 kB buffer until the
+ * caller flushes (about once a second) or the buffer fills, and each flush is one chunk:
+ * one write() of its header, its payload (zstd when that is smaller, raw otherwise) and its
+ * CRC-32. Keyframes go into chunks of their own, after the records before them, so the
+ * file is in step order. rec_writer_close() adds the index and the trailer.
+ *
+ * Everything is allocated in rec_writer_open(), zstd's workspace included (rec_zstd.c), so
+ * a session's tick never allocates. The file is written with plain write(): the page cache
+ * survives kill -9, so a killed server loses at most what it had not flushed, and no fsync
+ * holds up the tick. A write error is sticky: the writer stops, and what it wrote before
+ * stays readable (a reader treats the torn chunk at the end as damage and keeps the rest).
+ */
+#define _POSIX_C_SOURCE 200809L /* open flags, O_CLOEXEC */
+
+#include "record_local.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <inttypes.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+#define WR_BUF (64u << 10)     /* records of one chunk */
+#define WR_RECORD_MAX 256      /* the largest record (an event with two full strings) */
+#define WR_KEYFRAMES 3072      /* keyframes listed in the index (more are counted only) */
+#define WR_CHUNK_HEAD (1 + 4 * REC_VARINT_MAX)
+#define WR_KF_INPUTS (1 + REC_VARINT_MAX + SIM_MAX_CRANES * (1 + SIM_MAX_AXES * 10 + 5))
+
+typedef struct {
+    uint64_t step, offset;
+} wr_kf;
+
+struct rec_writer {
+    int fd;
+    char *path;
+    uint64_t offset; /* bytes in the file */
+    int error;       /* sticky REC_E* */
+    char msg[512];
+    rec_zstd *z;
+    uint32_t keyframe_steps, hash_steps;
+
+    /* Steps. now: the tick after_step() last saw. last_end: the end step of the last chunk
+     * written. prev_step: the step the next record's delta is taken from (the last record's,
+     * or last_end when the buffer is empty). No record may go before it. */
+    uint64_t now, last_end, prev_step;
+    uint64_t hashed_tick, keyed_tick; /* after_step() acts once per tick */
+    int hashed, keyed;
+    uint32_t prev_seq;
+    world_inputs last; /* the inputs in effect: the last ones recorded */
+
+    uint8_t *rb; /* records of the chunk being built */
+    size_t rb_used;
+    uint8_t *zb; /* its compressed form */
+    size_t zb_cap;
+    uint8_t *out; /* one chunk as it goes to write() */
+    size_t out_cap;
+    size_t state_size, kf_cap, kz_cap;
+    uint8_t *kf_plain, *kf_xor, *kz_plain, *kz_xor, *kf_prev;
+    int have_prev;
+
+    uint64_t n_chunks, n_inputs, n_ops, n_events, n_hashes, n_keyframes;
+    wr_kf *kft;
+    size_t n_kft;
+};
+
+#define WR_PRINTF(f, a) __attribute__((format(printf, f, a)))
+
+/* The index (seven counts and the listed keyframes, each at most two 10-byte varints) is
+ * built in the record buffer. */
+_Static_assert((8 + 2 * WR_KEYFRAMES) * REC_VARINT_MAX <= WR_BUF, "the index fits the buffer");
+
+static void fail(rec_writer *wr, int code, const char *fmt, ...) WR_PRINTF(3, 4);
+static void fail(rec_writer *wr, int code, const char *fmt, ...)
+{
+    if (wr->error)
+        return;
+    wr->error = code;
+    va_list ap;
+    va_start(ap, fmt);
+    int n = snprintf(wr->msg, sizeof wr->msg, "%s: ", wr->path);
+    if (n >= 0 && (size_t)n < sizeof wr->msg)
+        vsnprintf(wr->msg + n, sizeof wr->msg - (size_t)n, fmt, ap);
+    va_end(ap);
+}
+
+/* write() until done, through EINTR and partial writes. The offset in the message is the
+ * first byte that did not reach the file. */
+static void write_all(rec_writer *wr, const uint8_t *p, size_t n)
+{
+    while (n > 0 && !wr->error) {
+        ssize_t k = write(wr->fd, p, n);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0) {
+            int e = k < 0 ? errno : EIO;
+            fail(wr, REC_EIO, "write at offset %" PRIu64 ": %s", wr->offset, strerror(e));
+            return;
+        }
+        wr->offset += (uint64_t)k;
+        p += k;
+        n -= (size_t)k;
+    }
+}
+
+/* Compresses raw into dst when that is smaller. Returns the stored size; *z says which. */
+static size_t pack(rec_writer *wr, const uint8_t *raw, size_t n, uint8_t *dst, size_t cap, int *z)
+{
+    size_t zn = rec__zstd_compress(wr->z, dst, cap, raw, n);
+    *z = zn > 0;
+    return zn > 0 ? zn : n;
+}
+
+/* One chunk: byte 0, lengths, step span, payload (stored bytes), CRC-32. */
+static void write_chunk(rec_writer *wr, unsigned type, uint64_t start, uint64_t end,
+                        const uint8_t *stored, size_t stored_len, size_t raw_len, int z)
+{
+    if (wr->error)
+        return;
+    uint64_t gap = start - wr->last_end;
+    uint8_t *p = wr->out;
+    *p++ = (uint8_t)(REC_SYNC | (gap ? REC_CHUNK_GAP : 0u) | (z ? REC_CHUNK_ZSTD : 0u) | type);
+    p = rec__put_varint(p, stored_len);
+    if (z)
+        p = rec__put_varint(p, raw_len);
+    if (gap)
+        p = rec__put_varint(p, gap);
+    p = rec__put_varint(p, end - start);
+    memcpy(p, stored, stored_len);
+    p += stored_len;
+    uint32_t crc = rec__crc_update(0, wr->out, (size_t)(p - wr->out));
+    p = rec__put_u32(p, crc);
+    write_all(wr, wr->out, (size_t)(p - wr->out));
+    if (!wr->error) {
+        wr->last_end = end;
+        wr->n_chunks++;
+    }
+}
+
+/* The buffered records as a data chunk ending at `end` (>= every record's step). */
+static void flush_records(rec_writer *wr, uint64_t end)
+{
+    if (wr->error || wr->rb_used == 0)
+        return;
+    int z;
+    size_t sn = pack(wr, wr->rb, wr->rb_used, wr->zb, wr->zb_cap, &z);
+    write_chunk(wr, REC_CHUNK_DATA, wr->last_end, end, z ? wr->zb : wr->rb, sn, wr->rb_used, z);
+    wr->rb_used = 0;
+    wr->prev_step = wr->last_end;
+}
+
+/* Room for one more record. A full buffer becomes a chunk that ends at the last record's
+ * step (not at `now`), so a record at that step may still follow it. */
+static int room(rec_writer *wr)
+{
+    if (wr->error)
+        return 0;
+    if (wr->rb_used + WR_RECORD_MAX > WR_BUF)
+        flush_records(wr, wr->prev_step);
+    return !wr->error;
+}
+
+static int step_ok(rec_writer *wr, uint64_t step, const char *what)
+{
+    if (wr->error)
+        return 0;
+    if (step < wr->prev_step) {
+        fail(wr, REC_EINVAL,
+             "%s: step %" PRIu64 " is before step %" PRIu64
+             ", already recorded (records follow step order)",
+             what, step, wr->prev_step);
+        return 0;
+    }
+    return 1;
+}
+
+/* A lever in the wide form: k as int16, or the escape and the double's 8 bytes. */
+static uint8_t *put_lever_wide(uint8_t *p, double v)
+{
+    int32_t k = rec__lever_k(v);
+    if (k != REC_K_NONE)
+        return rec__put_u16(p, (uint16_t)(int16_t)k);
+    p = rec__put_u16(p, (uint16_t)(int16_t)REC_LEVER_ESCAPE);
+    return rec__put_f64(p, v);
+}
+
+void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
+{
+    if (!wr || !in || !step_ok(wr, step, "rec_writer_inputs"))
+        return;
+    for (int c = 0; c < SIM_MAX_CRANES; c++) {
+        const crane_input *ci = &in->crane[c];
+        crane_input *li = &wr->last.crane[c];
+        unsigned mask = 0, wide = 0;
+        int32_t k[SIM_MAX_AXES];
+        for (int a = 0; a < SIM_MAX_AXES; a++) {
+            if (rec__f64_bits(ci->lever[a]) == rec__f64_bits(li->lever[a]))
+                continue;
+            mask |= 1u << a;
+            k[a] = rec__lever_k(ci->lever[a]);
+            int32_t kp = rec__lever_k(li->lever[a]);
+            /* One byte for a small move of a quantised lever, two for any other quantised
+             * value, eleven for a double that is not k / 32767. */
+            if (k[a] == REC_K_NONE || kp == REC_K_NONE || k[a] - kp < -128 || k[a] - kp > 127)
+                wide |= 1u << a;
+        }
+        int sw = ci->switches != li->switches;
+        if (!mask && !sw)
+            continue;
+        if (!room(wr))
+            return;
+        uint8_t *p = wr->rb + wr->rb_used;
+        unsigned form = !wide ? REC_FORM_NARROW : wide == mask ? REC_FORM_WIDE : REC_FORM_MIXED;
+        *p++ = (uint8_t)(REC_R_INPUTS | (unsigned)c << REC_IN_CRANE_SHIFT | (sw ? REC_IN_SW : 0u) |
+                         form << REC_IN_FORM_SHIFT);
+        p = rec__put_varint(p, step - wr->prev_step);
+        *p++ = (uint8_t)mask;
+        if (form == REC_FORM_MIXED)
+            *p++ = (uint8_t)wide;
+        for (int a = 0; a < SIM_MAX_AXES; a++) {
+            if (!(mask & (1u << a)))
+                continue;
+            if (wide & (1u << a))
+                p = put_lever_wide(p, ci->lever[a]);
+            else
+                *p++ = (uint8_t)rec__zigzag(k[a] - rec__lever_k(li->lever[a]));
+        }
+        if (sw)
+            p = rec__put_varint(p, ci->switches);
+        wr->rb_used = (size_t)(p - wr->rb);
+        wr->prev_step = step;
+        wr->n_inputs++;
+        *li = *ci;
+    }
+}
+
+void rec_writer_op(rec_writer *wr, uint64_t step, const rec_op *op)
+{
+    if (!wr || !op || !step_ok(wr, step, "rec_writer_op"))
+        return;
+    if (op->kind < REC_OP_WIND || op->kind > REC_OP_RESET) {
+        fail(wr, REC_EINVAL, "rec_writer_op: unknown operation %d", (int)op->kind);
+        return;
+    }
+    if (!room(wr))
+        return;
+    uint8_t *p = wr->rb + wr->rb_used;
+    *p++ = (uint8_t)(REC_R_OP | (unsigned)op->kind << REC_OP_SHIFT);
+    p = rec__put_varint(p, step - wr->prev_step);
+    switch (op->kind) {
+    case REC_OP_WIND:
+        p = rec__put_f64(p, op->wind.speed_mps);
+        p = rec__put_f64(p, op->wind.direction_rad);
+        p = rec__put_f64(p, op->wind.gust_amp_mps);
+        p = rec__put_f64(p, op->wind.gust_period_s);
+        p = rec__put_f64(p, op->wind.air_density);
+        break;
+    case REC_OP_HEAVE_COMP:
+        p = rec__put_varint(p, rec__zigzag(op->mode));
+        p = rec__put_f64(p, op->lag_s);
+        break;
+    case REC_OP_CHART:
+        p = rec__put_varint(p, rec__zigzag(op->crane));
+        p = rec__put_varint(p, rec__zigzag(op->chart));
+        break;
+    case REC_OP_RESET:
+        break;
+    }
+    wr->rb_used = (size_t)(p - wr->rb);
+    wr->prev_step = step;
+    wr->n_ops++;
+}
+
+static size_t text_len(const char *s)
+{
+    size_t n = 0;
+    while (n < REC_TEXT_LEN - 1 && s[n])
+        n++;
+    return n;
+}
+
+void rec_writer_event(rec_writer *wr, const rec_event *ev)
+{
+    if (!wr || !ev || !room(wr))
+        return;
+    /* An event may carry a tick before records already written (a server event stamped
+     * earlier): it is filed at the current step with the difference, so steps never go
+     * back in the file and the event keeps its own tick. */
+    uint64_t step = ev->tick > wr->prev_step ? ev->tick : wr->prev_step;
+    uint64_t back = step - ev->tick;
+    int has_point = rec__f64_bits(ev->point.x) || rec__f64_bits(ev->point.y) ||
+                    rec__f64_bits(ev->point.z);
+    int has_value = rec__f64_bits(ev->value) != 0;
+    uint8_t *p = wr->rb + wr->rb_used;
+    *p++ = (uint8_t)(REC_R_EVENT | (has_point ? REC_EV_POINT : 0u) |
+                     (has_value ? REC_EV_VALUE : 0u) | (back ? REC_EV_BACK : 0u));
+    p = rec__put_varint(p, step - wr->prev_step);
+    *p++ = ev->type;
+    p = rec__put_varint(p, rec__zigzag((int64_t)ev->seq - (int64_t)wr->prev_seq));
+    size_t la = text_len(ev->a), lb = text_len(ev->b);
+    *p++ = (uint8_t)la;
+    memcpy(p, ev->a, la);
+    p += la;
+    *p++ = (uint8_t)lb;
+    memcpy(p, ev->b, lb);
+    p += lb;
+    if (has_point) {
+        p = rec__put_f64(p, ev->point.x);
+        p = rec__put_f64(p, ev->point.y);
+        p = rec__put_f64(p, ev->point.z);
+    }
+    if (has_value)
+        p = rec__put_f64(p, ev->value);
+    if (back)
+        p = rec__put_varint(p, back);
+    wr->rb_used = (size_t)(p - wr->rb);
+    wr->prev_step = step;
+    wr->prev_seq = ev->seq;
+    wr->n_events++;
+}
+
+/* The keyframe payload: flags, the inputs in effect (cranes up to the last one that is not
+ * neutral; each an axis mask of the levers that are not +0.0, those levers in the wide form,
+ * the switches), then the state's bytes. Returns the length of the inputs part. */
+static size_t put_kf_inputs(uint8_t *p0, unsigned flags, const world_inputs *in)
+{
+    int n = 0;
+    for (int c = 0; c < SIM_MAX_CRANES; c++) {
+        const crane_input *ci = &in->crane[c];
+        int any = ci->switches != 0;
+        for (int a = 0; a < SIM_MAX_AXES; a++)
+            any |= rec__f64_bits(ci->lever[a]) != 0;
+        if (any)
+            n = c + 1;
+    }
+    uint8_t *p = p0;
+    *p++ = (uint8_t)flags;
+    p = rec__put_varint(p, (uint64_t)n);
+    for (int c = 0; c < n; c++) {
+        const crane_input *ci = &in->crane[c];
+        unsigned mask = 0;
+        for (int a = 0; a < SIM_MAX_AXES; a++)
+            if (rec__f64_bits(ci->lever[a]) != 0)
+                mask |= 1u << a;
+        *p++ = (uint8_t)mask;
+        for (int a = 0; a < SIM_MAX_AXES; a++)
+            if (mask & (1u << a))
+                p = put_lever_wide(p, ci->lever[a]);
+        p = rec__put_varint(p, ci->switches);
+    }
+    return (size_t)(p - p0);
+}
+
+/* A keyframe chunk of w at step `step`: stored against the previous keyframe (XOR) when
+ * that compresses better, which it does when little moved. */
+static void write_keyframe(rec_writer *wr, const world *w, uint64_t step)
+{
+    const uint8_t *st = (const uint8_t *)world_get_state(w);
+    size_t hn = put_kf_inputs(wr->kf_plain, 0, &wr->last);
+    memcpy(wr->kf_plain + hn, st, wr->state_size);
+    size_t n = hn + wr->state_size;
+    int z, zx = 0;
+    size_t sn = pack(wr, wr->kf_plain, n, wr->kz_plain, wr->kz_cap, &z), sx = SIZE_MAX;
+    if (wr->have_prev) {
+        put_kf_inputs(wr->kf_xor, REC_KF_XOR, &wr->last);
+        for (size_t i = 0; i < wr->state_size; i++)
+            wr->kf_xor[hn + i] = st[i] ^ wr->kf_prev[i];
+        sx = pack(wr, wr->kf_xor, n, wr->kz_xor, wr->kz_cap, &zx);
+    }
+    uint64_t offset = wr->offset;
+    if (sx < sn)
+        write_chunk(wr, REC_CHUNK_KEYFRAME, step, step, zx ? wr->kz_xor : wr->kf_xor, sx, n, zx);
+    else
+        write_chunk(wr, REC_CHUNK_KEYFRAME, step, step, z ? wr->kz_plain : wr->kf_plain, sn, n, z);
+    if (wr->error)
+        return;
+    memcpy(wr->kf_prev, st, wr->state_size);
+    wr->have_prev = 1;
+    wr->prev_step = step;
+    if (wr->n_kft < WR_KEYFRAMES)
+        wr->kft[wr->n_kft++] = (wr_kf){step, offset};
+    wr->n_keyframes++;
+}
+
+void rec_writer_after_step(rec_writer *wr, const world *w)
+{
+    if (!wr || !w || wr->error)
+        return;
+    const uint64_t t = world_get_state(w)->tick;
+    if (t > wr->now)
+        wr->now = t;
+    /* A tick before a record already written cannot carry a hash or a keyframe. */
+    if (t < wr->prev_step)
+        return;
+    if (t % wr->hash_steps == 0 && !(wr->hashed && wr->hashed_tick == t) && room(wr)) {
+        uint8_t *p = wr->rb + wr->rb_used;
+        *p++ = REC_R_HASH;
+        p = rec__put_varint(p, t - wr->prev_step);
+        p = rec__put_u64(p, world_hash(w));
+        wr->rb_used = (size_t)(p - wr->rb);
+        wr->prev_step = t;
+        wr->n_hashes++;
+        wr->hashed = 1;
+        wr->hashed_tick = t;
+    }
+    if (t % wr->keyframe_steps == 0 && !(wr->keyed && wr->keyed_tick == t)) {
+        wr->keyed = 1;
+        wr->keyed_tick = t;
+        flush_records(wr, t);
+        if (!wr->error && wr->last_end <= t)
+            write_keyframe(wr, w, t);
+    }
+}
+
+int rec_writer_flush(rec_writer *wr)
+{
+    if (!wr)
+        return REC_EINVAL;
+    flush_records(wr, wr->now > wr->prev_step ? wr->now : wr->prev_step);
+    return wr->error;
+}
+
+int rec_writer_error(const rec_writer *wr, char *msg, size_t msglen)
+{
+    if (msg && msglen)
+        snprintf(msg, msglen, "%s", wr && wr->error ? wr->msg : "");
+    return wr ? wr->error : REC_EINVAL;
+}
+
+uint64_t rec_writer_bytes(const rec_writer *wr)
+{
+    return wr ? wr->offset : 0;
+}
+
+static void writer_free(rec_writer *wr)
+{
+    if (!wr)
+        return;
+    rec__zstd_destroy(wr->z);
+    free(wr->path);
+    free(wr->rb);
+    free(wr->zb);
+    free(wr->out);
+    free(wr->kf_plain);
+    free(wr->kf_xor);
+    free(wr->kz_plain);
+    free(wr->kz_xor);
+    free(wr->kf_prev);
+    free(wr->kft);
+    free(wr);
+}
+
+/* The index: last_step, the counts, then the keyframes listed (the first WR_KEYFRAMES:
+ * step and offset, each as a delta from the previous one). */
+static void write_index(rec_writer *wr, uint64_t last_step)
+{
+    uint8_t *p = wr->rb;
+    p = rec__put_varint(p, last_step);
+    p = rec__put_varint(p, wr->n_chunks);
+    p = rec__put_varint(p, wr->n_inputs);
+    p = rec__put_varint(p, wr->n_ops);
+    p = rec__put_varint(p, wr->n_events);
+    p = rec__put_varint(p, wr->n_hashes);
+    p = rec__put_varint(p, wr->n_keyframes);
+    p = rec__put_varint(p, wr->n_kft);
+    uint64_t ps = 0, po = 0;
+    for (size_t i = 0; i < wr->n_kft; i++) {
+        p = rec__put_varint(p, wr->kft[i].step - ps);
+        p = rec__put_varint(p, wr->kft[i].offset - po);
+        ps = wr->kft[i].step;
+        po = wr->kft[i].offset;
+    }
+    size_t n = (size_t)(p - wr->rb);
+    int z;
+    size_t sn = pack(wr, wr->rb, n, wr->zb, wr->zb_cap, &z);
+    write_chunk(wr, REC_CHUNK_INDEX, wr->last_end, wr->last_end, z ? wr->zb : wr->rb, sn, n, z);
+}
+
+int rec_writer_close(rec_writer *wr, uint64_t last_step)
+{
+    if (!wr)
+        return 0;
+    rec_writer_flush(wr);
+    if (last_step < wr->last_end)
+        last_step = wr->last_end;
+    uint64_t index_offset = wr->offset;
+    write_index(wr, last_step);
+    uint8_t tr[REC_TRAILER_LEN];
+    rec__put_u64(tr, index_offset);
+    memcpy(tr + 8, REC_TRAILER_MAGIC, 4);
+    write_all(wr, tr, sizeof tr);
+    if (close(wr->fd) != 0 && !wr->error)
+        fail(wr, REC_EIO, "close: %s", strerror(errno));
+    int rc = wr->error;
+    writer_free(wr);
+    return rc;
+}
+
+static void set_err(char *err, size_t errlen, const char *fmt, ...) WR_PRINTF(3, 4);
+static void set_err(char *err, size_t errlen, const char *fmt, ...)
+{
+    if (!err || !errlen)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errlen, fmt, ap);
+    va_end(ap);
+}
+
+static size_t str_len(const char *s, size_t cap)
+{
+    size_t n = 0;
+    while (n < cap - 1 && s[n])
+        n++;
+    return n;
+}
+
+/* The header (docs/recording.md, "Header"): fixed fields, strings, seats, the scenario
+ * JSON (zstd when smaller), CRC-32. Returns the malloc'd bytes and their count, or NULL. */
+static uint8_t *build_header(rec_writer *wr, const rec_header *h, size_t *len)
+{
+    size_t jn = h->scenario_len;
+    size_t zcap = rec__zstd_bound(jn);
+    uint8_t *zj = malloc(zcap ? zcap : 1);
+    uint8_t *b = malloc(REC_HDR_FIXED + 2 * REC_VARINT_MAX + REC_BUILD_LEN + REC_PARENT_LEN + 1 +
+                        3 * REC_MAX_SEATS + 1 + 2 * REC_VARINT_MAX + jn + 4);
+    if (!zj || !b) {
+        free(zj);
+        free(b);
+        return NULL;
+    }
+    int z;
+    size_t sn = jn ? pack(wr, (const uint8_t *)h->scenario_json, jn, zj, zcap, &z) : 0;
+    if (!jn)
+        z = 0;
+    uint8_t *p = b;
+    memcpy(p, REC_MAGIC, REC_MAGIC_LEN);
+    p += REC_MAGIC_LEN;
+    p = rec__put_u32(p, REC_FORMAT_VERSION);
+    p += 4; /* header_len, below */
+    p = rec__put_u32(p, h->protocol_version);
+    p = rec__put_u32(p, (uint32_t)sizeof(world_state));
+    p = rec__put_u32(p, h->session_id);
+    p = rec__put_u32(p, wr->keyframe_steps);
+    p = rec__put_u32(p, wr->hash_steps);
+    p = rec__put_u64(p, h->start_unix_ms);
+    p = rec__put_u64(p, h->parent_step);
+    p = rec__put_f64(p, h->tick_hz);
+    p = rec__put_f64(p, h->dt);
+    size_t l = str_len(h->build_id, REC_BUILD_LEN);
+    p = rec__put_varint(p, l);
+    memcpy(p, h->build_id, l);
+    p += l;
+    l = str_len(h->parent, REC_PARENT_LEN);
+    p = rec__put_varint(p, l);
+    memcpy(p, h->parent, l);
+    p += l;
+    *p++ = (uint8_t)h->n_seats;
+    for (int i = 0; i < h->n_seats; i++) {
+        *p++ = h->seats[i].role;
+        *p++ = (uint8_t)h->seats[i].crane;
+        *p++ = h->seats[i].capacity;
+    }
+    *p++ = (uint8_t)(z ? 1 : 0);
+    p = rec__put_varint(p, jn);
+    if (z)
+        p = rec__put_varint(p, sn);
+    memcpy(p, z ? zj : (const uint8_t *)h->scenario_json, z ? sn : jn);
+    p += z ? sn : jn;
+    free(zj);
+    rec__put_u32(b + 12, (uint32_t)(p - b - 16));
+    p = rec__put_u32(p, rec__crc_update(0, b, (size_t)(p - b)));
+    *len = (size_t)(p - b);
+    return b;
+}
+
+int rec_writer_open(rec_writer **out, const char *path, const rec_header *h, const world *w,
+                    const world_inputs *in, char *err, size_t errlen)
+{
+    set_err(err, errlen, "%s", "");
+    if (out)
+        *out = NULL;
+    if (!out || !path || !h || !w) {
+        set_err(err, errlen, "rec_writer_open: %s", rec_strerror(REC_EINVAL));
+        return REC_EINVAL;
+    }
+    if (!h->scenario_json || h->scenario_len > REC_HEADER_MAX / 2) {
+        set_err(err, errlen, "%s: the header needs the scenario JSON (at most %u bytes)", path,
+                REC_HEADER_MAX / 2);
+        return REC_EINVAL;
+    }
+    if (!(h->dt > 0 && h->dt < 1e9) || h->n_seats < 0 || h->n_seats > REC_MAX_SEATS) {
+        set_err(err, errlen, "%s: the header's dt (%g) must be positive and n_seats (%d) in 0..%d",
+                path, h->dt, h->n_seats, REC_MAX_SEATS);
+        return REC_EINVAL;
+    }
+    rec_writer *wr = calloc(1, sizeof *wr);
+    if (!wr) {
+        set_err(err, errlen, "%s: %s", path, rec_strerror(REC_ENOMEM));
+        return REC_ENOMEM;
+    }
+    wr->fd = -1;
+    wr->keyframe_steps = h->keyframe_steps ? h->keyframe_steps : REC_KEYFRAME_STEPS_DEFAULT;
+    wr->hash_steps = h->hash_steps ? h->hash_steps : REC_HASH_STEPS_DEFAULT;
+    wr->state_size = sizeof(world_state);
+    wr->kf_cap = WR_KF_INPUTS + wr->state_size;
+    wr->kz_cap = rec__zstd_bound(wr->kf_cap);
+    wr->zb_cap = rec__zstd_bound(WR_BUF);
+    size_t big = wr->zb_cap > wr->kz_cap ? wr->zb_cap : wr->kz_cap;
+    big = big > wr->kf_cap ? big : wr->kf_cap;
+    big = big > WR_BUF ? big : WR_BUF;
+    wr->out_cap = WR_CHUNK_HEAD + big + 4;
+    size_t pl = strlen(path);
+    wr->path = malloc(pl + 1);
+    wr->rb = malloc(WR_BUF);
+    wr->zb = malloc(wr->zb_cap);
+    wr->out = malloc(wr->out_cap);
+    wr->kf_plain = malloc(wr->kf_cap);
+    wr->kf_xor = malloc(wr->kf_cap);
+    wr->kz_plain = malloc(wr->kz_cap);
+    wr->kz_xor = malloc(wr->kz_cap);
+    wr->kf_prev = malloc(wr->state_size);
+    wr->kft = malloc(WR_KEYFRAMES * sizeof *wr->kft);
+    wr->z = rec__zstd_compressor_create();
+    if (!wr->path || !wr->rb || !wr->zb || !wr->out || !wr->kf_plain || !wr->kf_xor ||
+        !wr->kz_plain || !wr->kz_xor || !wr->kf_prev || !wr->kft || !wr->z) {
+        set_err(err, errlen, "%s: %s", path, rec_strerror(REC_ENOMEM));
+        writer_free(wr);
+        return REC_ENOMEM;
+    }
+    memcpy(wr->path, path, pl + 1);
+    size_t hl = 0;
+    uint8_t *hb = build_header(wr, h, &hl);
+    if (!hb) {
+        set_err(err, errlen, "%s: %s", path, rec_strerror(REC_ENOMEM));
+        writer_free(wr);
+        return REC_ENOMEM;
+    }
+    wr->fd = open(path, O_CREAT | O_EXCL | O_WRONLY | O_CLOEXEC, 0644);
+    if (wr->fd < 0) {
+        set_err(err, errlen, "%s: cannot create the recording: %s", path, strerror(errno));
+        free(hb);
+        writer_free(wr);
+        return REC_EIO;
+    }
+    write_all(wr, hb, hl);
+    free(hb);
+    if (in)
+        wr->last = *in;
+    const uint64_t t = world_get_state(w)->tick;
+    wr->now = wr->prev_step = t;
+    wr->last_end = 0;
+    write_keyframe(wr, w, t);
+    wr->keyed = 1;
+    wr->keyed_tick = t;
+    if (wr->error) {
+        set_err(err, errlen, "%s", wr->msg);
+        close(wr->fd);
+        unlink(path);
+        int rc = wr->error;
+        writer_free(wr);
+        return rc;
+    }
+    *out = wr;
+    return 0;
+}

@@ -1,0 +1,112 @@
+/*
+ * rec_zstd.c: the one file of the project that includes zstd.h. It compresses and
+ * decompresses whole buffers (a chunk's payload, the header's scenario JSON) with a context
+ * made when the writer or reader is made.
+ *
+ * Frames are magicless and carry no checksum, no content size and no dictionary id: the
+ * chunk around them has its own CRC-32 and raw length, so those would be bytes paid twice,
+ * in every chunk. These are zstd's "experimental" parameters (ZSTD_STATIC_LINKING_ONLY); the
+ * symbols are exported by Debian's libzstd 1.5 and have been stable since 1.4.
+ *
+ * The compressor is a static context: its workspace, sized by zstd's own estimate for the
+ * parameters below, is allocated once here, and zstd promises never to allocate or resize
+ * with it, so a writer allocates nothing after rec_writer_open(). A window of 2^17 and
+ * smaller match tables (hash and chain 2^15) keep a writer near 400 kB with hundreds of
+ * sessions each recording; a chunk is at most 64 kB of records, so the ratio is unchanged.
+ */
+#define ZSTD_STATIC_LINKING_ONLY
+#include "record_local.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <zstd.h>
+
+struct rec_zstd {
+    ZSTD_CCtx *c;
+    void *workspace;
+    ZSTD_DCtx *d;
+};
+
+static const struct {
+    ZSTD_cParameter p;
+    int value;
+} cparams[] = {
+    {ZSTD_c_compressionLevel, 3}, {ZSTD_c_windowLog, 17},     {ZSTD_c_hashLog, 15},
+    {ZSTD_c_chainLog, 15},        {ZSTD_c_format, ZSTD_f_zstd1_magicless},
+    {ZSTD_c_checksumFlag, 0},     {ZSTD_c_contentSizeFlag, 0}, {ZSTD_c_dictIDFlag, 0},
+};
+
+rec_zstd *rec__zstd_compressor_create(void)
+{
+    rec_zstd *z = calloc(1, sizeof *z);
+    ZSTD_CCtx_params *params = ZSTD_createCCtxParams();
+    if (!z || !params)
+        goto fail;
+    for (size_t i = 0; i < sizeof cparams / sizeof cparams[0]; i++)
+        if (ZSTD_isError(ZSTD_CCtxParams_setParameter(params, cparams[i].p, cparams[i].value)))
+            goto fail;
+    size_t size = ZSTD_estimateCCtxSize_usingCCtxParams(params);
+    if (ZSTD_isError(size) || !(z->workspace = malloc(size)))
+        goto fail;
+    z->c = ZSTD_initStaticCCtx(z->workspace, size);
+    if (!z->c || ZSTD_isError(ZSTD_CCtx_setParametersUsingCCtxParams(z->c, params)))
+        goto fail;
+    ZSTD_freeCCtxParams(params);
+    return z;
+fail:
+    ZSTD_freeCCtxParams(params);
+    rec__zstd_destroy(z);
+    return NULL;
+}
+
+rec_zstd *rec__zstd_decompressor_create(void)
+{
+    rec_zstd *z = calloc(1, sizeof *z);
+    if (!z || !(z->d = ZSTD_createDCtx()) ||
+        ZSTD_isError(ZSTD_DCtx_setParameter(z->d, ZSTD_d_format, ZSTD_f_zstd1_magicless)) ||
+        ZSTD_isError(ZSTD_DCtx_setParameter(z->d, ZSTD_d_windowLogMax, 23))) {
+        rec__zstd_destroy(z);
+        return NULL;
+    }
+    return z;
+}
+
+void rec__zstd_destroy(rec_zstd *z)
+{
+    if (!z)
+        return;
+    /* A static context lives inside its workspace: freeing the workspace frees it. */
+    free(z->workspace);
+    ZSTD_freeDCtx(z->d);
+    free(z);
+}
+
+size_t rec__zstd_bound(size_t n)
+{
+    return ZSTD_compressBound(n);
+}
+
+size_t rec__zstd_compress(rec_zstd *z, void *dst, size_t cap, const void *src, size_t n)
+{
+    if (!z || !z->c || n == 0)
+        return 0;
+    size_t r = ZSTD_compress2(z->c, dst, cap, src, n);
+    if (ZSTD_isError(r) || r >= n)
+        return 0;
+    return r;
+}
+
+int rec__zstd_decompress(rec_zstd *z, void *dst, size_t raw_len, const void *src, size_t n,
+                         char *why, size_t whylen)
+{
+    size_t r = ZSTD_decompressDCtx(z->d, dst, raw_len, src, n);
+    if (ZSTD_isError(r)) {
+        snprintf(why, whylen, "zstd: %s", ZSTD_getErrorName(r));
+        return -1;
+    }
+    if (r != raw_len) {
+        snprintf(why, whylen, "zstd: %zu bytes where the chunk says %zu", r, raw_len);
+        return -1;
+    }
+    return 0;
+}
