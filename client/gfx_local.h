@@ -230,24 +230,24 @@ float hud_text_width(const hud_font *f, int size, const char *s);
 /* A replay session's timeline (docs/operating.md, "Replay"), from the newest
  * MSG_REPLAY_STATUS and the session's MSG_REPLAY_MARKS. */
 typedef struct {
-    int on;       /* 1 in a replay session: the timeline is drawn */
-    double step;  /* the step shown, first..last (advanced between statuses while playing) */
+    int on;      /* 1 in a replay session: the timeline is drawn */
+    double step; /* the step shown, first..last (advanced between statuses while playing) */
     uint64_t first, last;
-    double dt;    /* s per step: time = step * dt */
+    double dt; /* s per step: time = step * dt */
     float speed;
     int playing;
-    uint32_t divergences;       /* stored hashes the re-simulation did not match */
-    int diverged;               /* 1 once a replay_diverged event named its step */
-    uint64_t diverged_step;     /* the first such step */
+    uint32_t divergences;          /* stored hashes the re-simulation did not match */
+    int diverged;                  /* 1 once a replay_diverged event named its step */
+    uint64_t diverged_step;        /* the first such step */
     const msg_replay_marks *marks; /* owned by the client core */
 } hud_replay;
 
 /* The instructor's recording picker (the catalog, MSG_RECORDING_LIST). */
 typedef struct {
     int open;
-    int waiting;                   /* asked, no answer yet */
-    int sel;                       /* 0..list->n - 1 (0 when the list is empty) */
-    const msg_recording_list *list; /* owned by the client core */
+    int waiting;                                /* asked, no answer yet */
+    int sel;                                    /* 0..list->n - 1 (0 when the list is empty) */
+    const msg_recording_list *list;             /* owned by the client core */
     char when[PROTO_MAX_RECORDINGS_LISTED][24]; /* each row's local start time */
 } hud_picker;
 

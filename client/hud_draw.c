@@ -544,7 +544,7 @@ static void draw_picker(hud_batch *b, const hud_info *hi)
     float w = (float)hi->w - 40 < 680 ? (float)hi->w - 40 : 680;
     float h = 92 + row_h * (float)(rows > 0 ? rows : 1);
     float x = ((float)hi->w - w) * 0.5f, y = ((float)hi->h - h) * 0.4f;
-    const float bg[4] = {0.02f, 0.03f, 0.05f, 0.92f};
+    const float bg[4] = {0.02f, 0.03f, 0.05f, 0.97f};
     hud_rect(b, x, y, w, h, bg);
     hud_text(b, 1, x + 16, y + 30, WHITE, "Recordings");
     const char *keys = "Up/Down choose   Enter open   Esc close";

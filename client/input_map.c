@@ -388,7 +388,14 @@ const char *input_help_instructor(void)
            "  P pause / resume       Ctrl+R reset         [ / ] wind -/+ 2 m/s\n"
            "  ; / ' wind direction -/+ 15 deg             ,  gusts on / off\n"
            "  F5 hoist brake slips   F6 slew jam          F7 LMI failure   F8 clear faults\n"
-           "  PgUp / PgDn choose a session, Enter join it as observer\n";
+           "  PgUp / PgDn choose a session, Enter join it as observer\n"
+           "  L recordings: Up / Down choose, Enter open as a replay, Esc close\n"
+           "Replay (the timeline at the bottom):\n"
+           "  P or Space play / pause   Home / End first / last step\n"
+           "  Left / Right seek -/+ 10 s, Shift: 60 s (in the free camera they fly it)\n"
+           "  - / = speed half / double (0.25x - 16x)   S one physics step (paused)\n"
+           "  N / B next / previous timeline mark   click the bar: seek there\n"
+           "  F9 twice within 2 s: branch a live session from here (paused)\n";
 }
 
 const char *input_help_common(void)
@@ -396,6 +403,6 @@ const char *input_help_common(void)
     return "Everyone:\n"
            "  C next camera, Shift+C previous, 1-9 vantage points, 0 free camera\n"
            "  right mouse drag: look around (cab, vantage) or orbit (free, follow)\n"
-           "  wheel: zoom (free, follow)   arrows / PgUp PgDn: fly the free camera\n"
+           "  wheel: zoom (free, follow)   arrows: fly the free camera (Shift+Up/Down: up/down)\n"
            "  U metric / imperial   F1 this help   F12 screenshot   Esc quit\n";
 }

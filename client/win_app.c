@@ -8,6 +8,12 @@
  * after --after seconds of session and exits. Everything the loop touches is allocated
  * before the first frame.
  *
+ * In a replay session every role sees the timeline (hud_draw.c) and the instructor's keys
+ * drive the replay (play, seek, speed, step, marks, branch). The client checks what the
+ * server would refuse (a step while playing, a seek past the end, a branch while playing,
+ * wind in a replay) before sending: the server counts a refused command as a bad message,
+ * and a peer with too many of those is kicked.
+ *
  * Start-up is short because its slow steps overlap: the connection starts as soon as the
  * display answers, and a helper thread keeps servicing it (handshake, welcome, first
  * snapshots) and bakes the font while the main thread creates the window and the GL context
@@ -68,7 +74,21 @@ typedef struct {
     int exit_status;
     uint32_t roster_gen; /* roster generation shown in the HUD */
     double list_asked;   /* when the instructor last asked for the session list */
+    /* replay: the status generation seen and when it arrived (the playhead runs on from
+     * it while playing); a first F9 arms the branch for BRANCH_CONFIRM_S */
+    uint32_t replay_gen;
+    double replay_at;
+    uint64_t replay_prev_step; /* the step of the status before */
+    double branch_armed;
+    /* the recording picker: catalog generation seen, when asked, the selected row's id */
+    uint32_t rec_gen, rec_gen_asked;
+    double rec_asked;
+    uint32_t rec_sel_id;
+    int mouse_left_prev;
 } app;
+
+#define BRANCH_CONFIRM_S 2.0
+#define PICKER_REFRESH_S 5.0
 
 static double mono_now(void)
 {
@@ -125,6 +145,16 @@ static void roster_update(app *a)
                  proto_role_name((proto_role)r->c[i].role), crane ? "/" : "", crane ? crane : "",
                  (unsigned)r->c[i].rtt_ms);
     }
+}
+
+/* No hand signal on the banner or on the signal persons' figures. */
+static void clear_signal(app *a)
+{
+    a->hud.signal[0] = '\0';
+    a->hud.signal_who[0] = '\0';
+    a->hud.signal_slowly = 0;
+    a->scene->signal = -1;
+    a->scene->signal_slowly = 0;
 }
 
 static void on_event(app *a, const msg_event *e)
@@ -201,6 +231,30 @@ static void on_event(app *a, const msg_event *e)
     case PEV_SESSION_ENDED:
         add_msg(a, 1, 0.4f, 0.2f, "session ended");
         break;
+    case PEV_REPLAY_END:
+        add_msg(a, 1, 0.9f, 0.3f, "replay reached the end");
+        break;
+    case PEV_REPLAY_DIVERGED: {
+        const msg_replay_status *rs = cl_client_replay_status(a->cl, NULL);
+        char at[24];
+        hud_format_clock(at, sizeof at, rs ? e->value * rs->dt : 0);
+        add_msg(a, 1, 0.2f, 0.15f, "REPLAY DIVERGED at %s (%s): the re-simulation differs", at,
+                e->a);
+        hud_replay *r = &a->hud.replay;
+        if (!r->diverged && e->value >= 0) {
+            r->diverged = 1;
+            r->diverged_step = (uint64_t)e->value;
+        }
+        break;
+    }
+    case PEV_RECORDING_STOPPED:
+        add_msg(a, 1, 0.4f, 0.2f, "RECORDING STOPPED: %s", e->b[0] ? e->b : "(no reason given)");
+        break;
+    case PEV_BRANCH_OPENED:
+        add_msg(a, 0.3f, 1, 0.4f, "BRANCH opened: %s, operator code %s", e->a, e->b);
+        if (!a->o->quiet)
+            fprintf(stderr, "crane-client: branch opened: %s, operator code %s\n", e->a, e->b);
+        break;
     default:
         add_msg(a, 0.8f, 0.8f, 0.8f, "%s %s %s", proto_event_name(e->type), e->a, e->b);
         break;
@@ -254,6 +308,13 @@ static void build_scene(app *a)
     a->instructor_session = (int)w->session_id;
     a->hud.n_roster = 0; /* filled from the server's roster */
     a->roster_gen = 0;
+    /* a new session: it says itself whether it is a replay */
+    memset(&a->hud.replay, 0, sizeof a->hud.replay);
+    a->replay_gen = 0;
+    a->replay_prev_step = 0;
+    a->branch_armed = 0;
+    clear_signal(a); /* the last session's */
+    a->hud.picker.open = 0;
     static char help[4096];
     snprintf(help, sizeof help, "%s\n%s",
              w->role == ROLE_OPERATOR     ? a->map.help
@@ -279,12 +340,283 @@ static void send_instr(app *a, msg_instructor *m)
         add_msg(a, 1, 0.5f, 0.3f, "instructor command failed: %s", cl_strerror(r));
 }
 
+/* The newest replay status (NULL in a live session) and, in *step, the step it shows now:
+ * statuses come twice a second, and while the replay plays the playhead runs on from the
+ * last one at its speed. */
+static const msg_replay_status *replay_now(app *a, double *step)
+{
+    uint32_t gen;
+    const msg_replay_status *rs = cl_client_replay_status(a->cl, &gen);
+    if (!rs)
+        return NULL;
+    double now = mono_now();
+    if (gen != a->replay_gen) {
+        a->replay_gen = gen;
+        a->replay_at = now;
+        /* Back in time (a seek, a previous mark): the last signal heard was given after
+         * this moment, so the banner would lie. */
+        if (rs->step < a->replay_prev_step)
+            clear_signal(a);
+        a->replay_prev_step = rs->step;
+    }
+    double s = (double)rs->step;
+    if (rs->playing && rs->dt > 0)
+        s += (now - a->replay_at) * rs->speed / rs->dt;
+    if (s > (double)rs->last_step)
+        s = (double)rs->last_step;
+    if (s < (double)rs->first_step)
+        s = (double)rs->first_step;
+    *step = s;
+    return rs;
+}
+
+/* A replay command for the session on screen (not the one the session picker selects). */
+static void send_replay(app *a, msg_instructor *m)
+{
+    m->session_id = a->session_id;
+    int r = cl_client_send_instructor(a->cl, m);
+    if (r != 0)
+        add_msg(a, 1, 0.5f, 0.3f, "replay command failed: %s", cl_strerror(r));
+}
+
+static void replay_seek(app *a, const msg_replay_status *rs, double step)
+{
+    if (step < (double)rs->first_step)
+        step = (double)rs->first_step;
+    if (step > (double)rs->last_step)
+        step = (double)rs->last_step;
+    msg_instructor m;
+    memset(&m, 0, sizeof m);
+    m.cmd = ICMD_SEEK;
+    m.arg = (uint64_t)llround(step);
+    send_replay(a, &m);
+}
+
+/* 1 when the timeline has a mark after (dir > 0) or before (dir < 0) step. Only the first
+ * PROTO_MAX_MARKS events are marked: past the last one the server may know more. */
+static int mark_beyond(app *a, double step, int dir)
+{
+    const msg_replay_marks *mk = cl_client_replay_marks(a->cl);
+    if (dir > 0 && mk->n == PROTO_MAX_MARKS)
+        return 1;
+    for (int i = 0; i < mk->n; i++)
+        if (dir > 0 ? (double)mk->m[i].step > step + 0.5 : (double)mk->m[i].step < step - 0.5)
+            return 1;
+    return 0;
+}
+
+/* An instructor's key in a replay session. Returns 1 when it was a replay key. */
+static int replay_key(app *a, int k)
+{
+    const win_input *in = &a->in;
+    double step;
+    const msg_replay_status *rs = replay_now(a, &step);
+    if (!rs)
+        return 0;
+    msg_instructor m;
+    memset(&m, 0, sizeof m);
+    char at[24];
+    hud_format_clock(at, sizeof at, step * rs->dt);
+    int free_cam = a->cams.cam[a->cams.current].kind == GFX_CAM_FREE;
+    if (k == WK_LETTER('P') || k == WK_SPACE) {
+        if (rs->playing) {
+            m.cmd = ICMD_PAUSE;
+        } else {
+            if (step >= (double)rs->last_step) /* at the end: play it again from the start */
+                replay_seek(a, rs, (double)rs->first_step);
+            m.cmd = ICMD_RESUME;
+        }
+        send_replay(a, &m);
+    } else if ((k == WK_LEFT || k == WK_RIGHT) && !free_cam) {
+        double s = (in->shift ? 60.0 : 10.0) / rs->dt;
+        replay_seek(a, rs, step + (k == WK_RIGHT ? s : -s));
+    } else if (k == WK_HOME || k == WK_END) {
+        replay_seek(a, rs, k == WK_HOME ? (double)rs->first_step : (double)rs->last_step);
+    } else if (k == WK_MINUS || k == WK_EQUAL) {
+        float sp = k == WK_EQUAL ? rs->speed * 2 : rs->speed * 0.5f;
+        sp = sp < PROTO_SPEED_MIN ? PROTO_SPEED_MIN : sp > PROTO_SPEED_MAX ? PROTO_SPEED_MAX : sp;
+        if (sp == rs->speed) {
+            add_msg(a, 0.8f, 0.8f, 0.8f, "replay speed is at its %s (%gx)",
+                    k == WK_EQUAL ? "maximum" : "minimum", (double)sp);
+        } else {
+            m.cmd = ICMD_SPEED;
+            m.speed = sp;
+            send_replay(a, &m);
+        }
+    } else if (k == WK_LETTER('S')) {
+        if (rs->playing)
+            add_msg(a, 0.8f, 0.8f, 0.8f, "pause the replay (P) to step it");
+        else if (rs->step >= rs->last_step)
+            add_msg(a, 0.8f, 0.8f, 0.8f, "the replay is at its end");
+        else {
+            m.cmd = ICMD_STEP;
+            send_replay(a, &m);
+        }
+    } else if (k == WK_LETTER('N') || k == WK_LETTER('B')) {
+        int dir = k == WK_LETTER('N') ? 1 : -1;
+        if (!mark_beyond(a, step, dir)) {
+            add_msg(a, 0.8f, 0.8f, 0.8f, "no timeline mark %s %s", dir > 0 ? "after" : "before",
+                    at);
+        } else {
+            m.cmd = dir > 0 ? ICMD_NEXT_EVENT : ICMD_PREV_EVENT;
+            m.event_type = PROTO_ANY_EVENT;
+            send_replay(a, &m);
+        }
+    } else if (k == WK_F(9)) {
+        double now = mono_now();
+        if (rs->playing) {
+            add_msg(a, 1, 0.9f, 0.3f, "pause the replay (P) where the branch should start");
+        } else if (a->branch_armed > 0 && now - a->branch_armed <= BRANCH_CONFIRM_S) {
+            a->branch_armed = 0;
+            m.cmd = ICMD_BRANCH;
+            send_replay(a, &m);
+            add_msg(a, 0.8f, 0.9f, 1, "asked for a live session from %s (step %llu)", at,
+                    (unsigned long long)rs->step);
+        } else {
+            a->branch_armed = now;
+            add_msg(a, 1, 0.9f, 0.3f,
+                    "F9 again within 2 s: branch a new live session from %s (step %llu)", at,
+                    (unsigned long long)rs->step);
+        }
+    } else if (k == WK_LBRACKET || k == WK_RBRACKET || k == WK_SEMICOLON || k == WK_APOSTROPHE ||
+               k == WK_COMMA || (k >= WK_F(5) && k <= WK_F(8)) ||
+               (k == WK_LETTER('R') && in->ctrl)) {
+        /* the server refuses these in a replay (and counts each as a bad message) */
+        add_msg(a, 0.8f, 0.8f, 0.8f,
+                "wind, faults and reset belong to live sessions: the recording decides them");
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+/* Keeps the picker's selection on a real entry: 0..n-1, 0 for an empty list. */
+static void picker_clamp(hud_picker *p, int n)
+{
+    if (p->sel > n - 1)
+        p->sel = n - 1;
+    if (p->sel < 0)
+        p->sel = 0;
+}
+
+/* Opens the recording picker and asks for the catalog. */
+static void picker_open(app *a)
+{
+    msg_instructor m;
+    memset(&m, 0, sizeof m);
+    m.cmd = ICMD_LIST_RECORDINGS;
+    send_replay(a, &m);
+    hud_picker *p = &a->hud.picker;
+    p->open = 1;
+    p->waiting = 1;
+    cl_client_recordings(a->cl, &a->rec_gen_asked);
+    a->rec_asked = mono_now();
+}
+
+/* The picker's keys while it is open; every other key but F1 and F12 is swallowed.
+ * Returns 1 when the key was taken. */
+static int picker_key(app *a, int k)
+{
+    hud_picker *p = &a->hud.picker;
+    if (!p->open)
+        return 0;
+    const msg_recording_list *l = cl_client_recordings(a->cl, NULL);
+    int n = p->waiting ? 0 : l->n;
+    picker_clamp(p, n); /* the list may have changed since the last frame */
+    if (k == WK_ESCAPE || k == WK_LETTER('L')) {
+        p->open = 0;
+    } else if (k == WK_UP || k == WK_PAGE_UP) {
+        p->sel -= k == WK_UP ? 1 : 10;
+    } else if (k == WK_DOWN || k == WK_PAGE_DOWN) {
+        p->sel += k == WK_DOWN ? 1 : 10;
+    } else if (k == WK_HOME) {
+        p->sel = 0;
+    } else if (k == WK_END) {
+        p->sel = n - 1;
+    } else if (k == WK_ENTER) {
+        if (p->waiting) {
+            add_msg(a, 0.8f, 0.8f, 0.8f, "the list of recordings has not arrived yet");
+        } else if (n == 0) {
+            add_msg(a, 1, 0.7f, 0.4f, "no recording to open: the server's catalog is empty");
+        } else {
+            msg_instructor m;
+            memset(&m, 0, sizeof m);
+            m.cmd = ICMD_OPEN_RECORDING;
+            m.arg = l->r[p->sel].id;
+            send_replay(a, &m);
+            add_msg(a, 0.8f, 0.9f, 1, "opening recording #%u (%.40s)", (unsigned)l->r[p->sel].id,
+                    l->r[p->sel].scenario);
+            p->open = 0;
+        }
+    } else if (k == WK_F1 || k == WK_F(12)) {
+        return 0;
+    }
+    picker_clamp(p, n); /* never past the real entries */
+    if (n > 0)
+        a->rec_sel_id = l->r[p->sel].id;
+    return 1;
+}
+
+/* The picker's rows when a new catalog arrives (the start times formatted once, not every
+ * frame), the selection kept on the same recording, and a fresh list every few seconds. */
+static void picker_update(app *a, double now)
+{
+    hud_picker *p = &a->hud.picker;
+    uint32_t gen;
+    const msg_recording_list *l = cl_client_recordings(a->cl, &gen);
+    p->list = l;
+    if (!p->open)
+        return;
+    if (gen != a->rec_gen) {
+        a->rec_gen = gen;
+        int sel = 0;
+        for (int i = 0; i < l->n; i++) {
+            time_t t = (time_t)l->r[i].start_unix_s;
+            struct tm tm;
+            if (!localtime_r(&t, &tm) ||
+                strftime(p->when[i], sizeof p->when[i], "%Y-%m-%d %H:%M", &tm) == 0)
+                snprintf(p->when[i], sizeof p->when[i], "-");
+            if (l->r[i].id == a->rec_sel_id)
+                sel = i;
+        }
+        p->sel = sel;
+    }
+    if (p->waiting && gen != a->rec_gen_asked)
+        p->waiting = 0;
+    picker_clamp(p, l->n);
+    if (now - a->rec_asked >= PICKER_REFRESH_S) {
+        msg_instructor m;
+        memset(&m, 0, sizeof m);
+        m.cmd = ICMD_LIST_RECORDINGS;
+        send_replay(a, &m);
+        a->rec_asked = now;
+    }
+}
+
+/* The next listed session id above (dir > 0) or below the selected one; the selection
+ * itself when there is none, so the picker never goes past the sessions that exist. */
+static int session_step(app *a, int dir)
+{
+    const msg_session_list *sl = cl_client_sessions(a->cl, NULL);
+    int cur = a->instructor_session, best = cur;
+    for (int i = 0; i < sl->n; i++) {
+        int id = (int)sl->s[i].session_id;
+        if (dir > 0 && id > cur && (best == cur || id < best))
+            best = id;
+        if (dir < 0 && id < cur && (best == cur || id > best))
+            best = id;
+    }
+    return best;
+}
+
 static void handle_keys(app *a)
 {
     const win_input *in = &a->in;
     const cl_welcome *w = cl_client_welcome(a->cl);
     for (int i = 0; i < in->n_pressed; i++) {
         int k = in->pressed[i];
+        if (w->role == ROLE_INSTRUCTOR && picker_key(a, k))
+            continue;
         if (k == WK_ESCAPE) {
             win_request_close(a->win);
         } else if (k == WK_F1) {
@@ -314,6 +646,8 @@ static void handle_keys(app *a)
                     add_msg(a, 1, 0.5f, 0.3f, "signal not sent: %s", cl_strerror(r));
             }
         } else if (w->role == ROLE_INSTRUCTOR) {
+            if (replay_key(a, k))
+                continue;
             msg_instructor m;
             memset(&m, 0, sizeof m);
             double ws = a->view.wind_mps, wd = a->view.wind_dir_rad;
@@ -326,6 +660,8 @@ static void handle_keys(app *a)
             } else if (k == WK_LETTER('R') && in->ctrl) {
                 m.cmd = ICMD_RESET;
                 send_instr(a, &m);
+            } else if (k == WK_LETTER('L') && !in->ctrl) {
+                picker_open(a);
             } else if (k == WK_LBRACKET || k == WK_RBRACKET || k == WK_SEMICOLON ||
                        k == WK_APOSTROPHE || k == WK_COMMA) {
                 if (k == WK_LBRACKET)
@@ -353,10 +689,8 @@ static void handle_keys(app *a)
                 send_instr(a, &m);
             } else if (k == WK_TAB && a->scn->n_cranes > 0) {
                 a->crane_shown = (a->crane_shown + 1) % a->scn->n_cranes;
-            } else if (k == WK_PAGE_UP) {
-                a->instructor_session++;
-            } else if (k == WK_PAGE_DOWN && a->instructor_session > 1) {
-                a->instructor_session--;
+            } else if (k == WK_PAGE_UP || k == WK_PAGE_DOWN) {
+                a->instructor_session = session_step(a, k == WK_PAGE_UP ? 1 : -1);
             } else if (k == WK_ENTER) {
                 m.cmd = ICMD_JOIN;
                 send_instr(a, &m);
@@ -364,6 +698,29 @@ static void handle_keys(app *a)
             }
         }
     }
+}
+
+/* A left click on the timeline's bar seeks there (instructors, replay sessions). */
+static void handle_timeline_click(app *a, int win_w, int win_h)
+{
+    const win_input *in = &a->in;
+    int press = in->mouse_left && !a->mouse_left_prev;
+    a->mouse_left_prev = in->mouse_left;
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    if (!press || w->role != ROLE_INSTRUCTOR || a->hud.picker.open || a->hud.help)
+        return;
+    double step;
+    const msg_replay_status *rs = replay_now(a, &step);
+    if (!rs)
+        return;
+    float x, y, bw, bh;
+    hud_timeline_rect(win_w, win_h, &x, &y, &bw, &bh);
+    if (in->mouse_x < x - 4 || in->mouse_x > x + bw + 4 || in->mouse_y < y - 12 ||
+        in->mouse_y > y + bh + 12 || bw <= 0)
+        return;
+    double f = (in->mouse_x - x) / bw;
+    f = f < 0 ? 0 : f > 1 ? 1 : f;
+    replay_seek(a, rs, (double)rs->first_step + f * (double)(rs->last_step - rs->first_step));
 }
 
 static void handle_camera_input(app *a, double dt)
@@ -391,7 +748,7 @@ static void handle_camera_input(app *a, double dt)
         if (c->dist > 1500)
             c->dist = 1500;
     }
-    if (c->kind == GFX_CAM_FREE) {
+    if (c->kind == GFX_CAM_FREE && !a->hud.picker.open) { /* the picker has the arrows */
         double sp = c->dist * 0.6 * dt;
         vec3 fwd = v3(-cos(c->yaw), -sin(c->yaw), 0), right = v3(sin(c->yaw), -cos(c->yaw), 0);
         if (in->shift) {
@@ -472,7 +829,22 @@ static void fill_hud(app *a, int ww, int wh, double fps)
             }
         }
     }
+    double step;
+    const msg_replay_status *rs = replay_now(a, &step);
+    hud_replay *r = &h->replay;
+    r->on = rs != NULL;
+    if (rs) {
+        r->step = step;
+        r->first = rs->first_step;
+        r->last = rs->last_step;
+        r->dt = rs->dt;
+        r->speed = rs->speed;
+        r->playing = rs->playing;
+        r->divergences = rs->divergences;
+        r->marks = cl_client_replay_marks(a->cl);
+    }
     if (w->role == ROLE_INSTRUCTOR) {
+        picker_update(a, now);
         /* The live sessions, refreshed every 2 s: the selected one with its scenario. */
         if (now - a->list_asked >= 2.0) {
             cl_client_request_list(a->cl);
@@ -480,15 +852,19 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         }
         const msg_session_list *sl = cl_client_sessions(a->cl, NULL);
         const char *name = "?";
-        int clients = 0;
+        int clients = 0, index = 0;
         for (int i = 0; i < sl->n; i++)
             if ((int)sl->s[i].session_id == a->instructor_session) {
                 name = sl->s[i].scenario;
                 clients = sl->s[i].clients;
+                index = i + 1;
             }
-        snprintf(h->status, sizeof h->status,
-                 "session %d of %d: %.48s (%d in) PgUp/PgDn, Enter  gusts %s",
-                 a->instructor_session, sl->n, name, clients, a->gusts ? "on" : "off");
+        /* the session's id, and its place among the listed ones (ids have gaps) */
+        snprintf(h->status, sizeof h->status, "session %d (%d of %d): %.24s (%d in) PgUp/PgDn, %s",
+                 a->instructor_session, index, sl->n, name, clients,
+                 rs         ? "Enter  L recordings"
+                 : a->gusts ? "Enter  gusts on"
+                            : "Enter  gusts off");
     } else
         h->status[0] = '\0';
 }
@@ -628,6 +1004,7 @@ int windowed_run(const app_options *o)
     a->o = o;
     a->t_start = mono_now();
     a->exit_status = APP_EXIT_OK;
+    tzset(); /* the recording picker's local times: read the zone once, before the loop */
     char err[512];
     int ww = o->width > 0 ? o->width : 1280, wh = o->height > 0 ? o->height : 720;
     /* No display: fail before anyone in the session sees us join. */
@@ -748,6 +1125,7 @@ int windowed_run(const app_options *o)
         int session_frame = a->built && a->have_view;
         if (session_frame) {
             handle_keys(a);
+            handle_timeline_click(a, win_w, win_h);
             handle_camera_input(a, dt);
             const cl_welcome *w = cl_client_welcome(a->cl);
             if (w->role == ROLE_OPERATOR && w->crane >= 0) {

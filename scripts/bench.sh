@@ -5,6 +5,9 @@ set -euo pipefail
 build=${1:-build}
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/$build/bin/bench_step" "$root/scenarios"
+# The recording figures (docs/benchmarks.md, "Recording"): bytes per operating hour of two
+# workloads, the time to open a one-hour recording and to seek in it. About 10 s.
+"$root/$build/bin/bench_record" "$root/scenarios"
 # The network figures (docs/benchmarks.md): a real crane-server pinned to CPU 0 and the
 # bots of bench_net on CPU 1, loopback only. About 10 minutes with the defaults; shorter
 # with e.g. BENCH_NET_SECONDS=60 (final load run), BENCH_NET_SEARCH_SECONDS (each search

@@ -35,6 +35,11 @@ add_executable(bench_step bench/bench_step.c)
 target_link_libraries(bench_step PRIVATE common_core)
 crane_target_warnings(bench_step)
 
+# The recording figures (make bench): bytes per operating hour, open and seek times.
+add_executable(bench_record bench/bench_record.c)
+target_link_libraries(bench_record PRIVATE record_core common_core)
+crane_target_warnings(bench_record)
+
 # Fuzz targets (clang, -DCRANE_FUZZ=ON): every tests/fuzz/fuzz_*.c is a libFuzzer program.
 # CTest runs each briefly on its seed corpus (label fuzz); `make fuzz` runs them longer.
 if(CRANE_FUZZ)

@@ -215,6 +215,8 @@ static int udp_batch_off;
 
 /* Where the server records, "" for --no-record. */
 static char record_dir[256];
+/* The sessions-per-core figure of the load search (0 before it ran, or when it failed). */
+static int final_n;
 
 static int server_start(server_proc *sp, int n_sessions, const char *scn_path, double snap_hz)
 {
@@ -1386,6 +1388,7 @@ int main(int argc, char **argv)
                 printf("  final run did not run\n");
                 failures++;
             } else {
+                final_n = fin.ok ? fin.n : 0;
                 printf("1. sessions per core (60 Hz, 3 clients each, zero late ticks over %.0f "
                        "s): %d%s%s (target >= 500, ratio %.2f) %s\n",
                        fin.seconds, fin.ok ? fin.n : 0,
@@ -1453,6 +1456,61 @@ int main(int argc, char **argv)
                         printf("   datagram floor: did not run, or could not send all its "
                                "datagrams\n");
                 }
+            }
+        }
+        fflush(stdout);
+    }
+    if (only("record")) {
+        /* The recorder's cost: the same load with every session recorded and without, in
+         * turns (off, on, off, on), so drifts of the machine fall on both sides. */
+        int n = (int)env_num("BENCH_NET_RECORD_N", final_n > 0 ? final_n : 500);
+        double secs = env_num("BENCH_NET_RECORD_SECONDS", 20);
+        char dir[] = "/tmp/bench_net_rec_XXXXXX";
+        if (!mkdtemp(dir)) {
+            printf("5. recorder cost: no temporary folder\n");
+            failures++;
+        } else {
+            double cpu_on = 0, cpu_off = 0;
+            int ok = 1, late = 0;
+            for (int i = 0; i < 4 && ok; i++) {
+                load_result r;
+                if (i % 2)
+                    snprintf(record_dir, sizeof record_dir, "%s/data%d", dir, i);
+                else
+                    record_dir[0] = '\0';
+                ok = load_trial(n, secs, scenario_file, &r) == 0;
+                record_dir[0] = '\0';
+                if (ok) {
+                    printf("   recording %s:", i % 2 ? "on" : "off");
+                    print_trial(&r);
+                    late += !r.ok;
+                    *(i % 2 ? &cpu_on : &cpu_off) += r.server_cpu;
+                }
+            }
+            char cmd[300];
+            snprintf(cmd, sizeof cmd, "du -sb %s | cut -f1", dir);
+            FILE *du = popen(cmd, "r");
+            double bytes = 0;
+            if (du) {
+                if (fscanf(du, "%lf", &bytes) != 1)
+                    bytes = 0;
+                pclose(du);
+            }
+            snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+            if (system(cmd) != 0)
+                fprintf(stderr, "bench_net: could not remove %s\n", dir);
+            if (!ok || cpu_off <= 0) {
+                printf("5. recorder cost: a trial did not run\n");
+                failures++;
+            } else {
+                double ratio = cpu_on / cpu_off;
+                printf("5. recorder cost at N=%d (2 x %.0f s each): server CPU per "
+                       "session-second recording on %.3f ms / off %.3f ms = %.3f (target <= "
+                       "1.05) %s%s; %.0f B recorded per session-hour of this load\n",
+                       n, secs, 1e3 * cpu_on / 2 / n, 1e3 * cpu_off / 2 / n, ratio,
+                       ratio <= 1.05 ? "MET" : "NOT MET",
+                       late ? " [a trial had late ticks]" : "",
+                       bytes / (2 * n * secs) * 3600);
             }
         }
         fflush(stdout);

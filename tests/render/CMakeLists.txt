@@ -1,5 +1,6 @@
 # Render tests (label render): the windowed crane-client under Xvfb with Mesa llvmpipe,
-# checked through its screenshots against a live crane-server and scripted headless clients.
+# checked through its screenshots against a live crane-server and scripted headless clients,
+# or a replay session of a recording crane-sim made (test_render_replay).
 # Each test program runs inside its own `xvfb-run -a`; the images stay in
 # ${CMAKE_CURRENT_BINARY_DIR}/images as artifacts. Needs client_gfx (GLFW + libepoxy) and
 # xvfb-run (scripts/deps.sh); skipped with a message otherwise.
@@ -19,7 +20,7 @@ if(TARGET client_gfx AND TARGET crane_itest AND XVFB_RUN)
             CRANE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
             CRANE_RENDER_OUT="${CMAKE_CURRENT_BINARY_DIR}/images")
         crane_target_warnings(${name})
-        add_dependencies(${name} crane-server crane-client)
+        add_dependencies(${name} crane-server crane-client crane-sim) # crane-sim: recordings
         add_test(NAME ${name}
                  COMMAND ${CMAKE_COMMAND} -E env LIBGL_ALWAYS_SOFTWARE=1 GALLIUM_DRIVER=llvmpipe
                          ASAN_OPTIONS=detect_leaks=0

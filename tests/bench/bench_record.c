@@ -1,0 +1,273 @@
+/*
+ * bench_record: the recording figures of issue 13, on the s0 tower crane (make bench).
+ *
+ *  1. Bytes per operating hour, extrapolated to 1,000 hours, for two workloads recorded as
+ *     the server records them (the inputs of every physics step, a chunk flushed every
+ *     second, hashes every 10 s, keyframes every 120 s):
+ *     - keyboard: seed 000's erection cycle (hoist, slew out with trolley taps, lower, set
+ *       down, hoist, slew back, lower, rig the next member) with levers at 0 or full, as
+ *       keys give them, and a signal person's signal at each phase, repeated for an hour;
+ *     - gamepad: the same hour with every lever a smooth stick with a little noise, a new
+ *       value every tick (60 Hz), quantised as the wire quantises it.
+ *     Targets: keyboard <= 30 MB per 1,000 h, gamepad <= 300 MB per 1,000 h (seed 000's).
+ *  2. The time to open the one-hour keyboard recording, and the latency of 100 seeks to
+ *     random steps (p50, p99, max), against the baseline of the same seeks re-simulated
+ *     from the start without keyframes (measured on a sample, in the same run).
+ *     Target p99 <= 50 ms.
+ * Times are CPU time of this process. The recordings go to a temporary folder, removed.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include "record.h"
+#include "sim.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+#define HOUR_S 3600.0
+#define FULL 32767
+
+static double cpu_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double q(int k)
+{
+    return (double)k / 32767.0;
+}
+
+/* The keyboard erection cycle of 150 s: what each key does at time c into the cycle.
+ * Axes of the s0 tower crane: 0 slew, 1 trolley, 2 hoist (negative = up). */
+static int keyboard(double c, double lever[3], const char **signal_out)
+{
+    static const struct {
+        double t0, t1;
+        int slew, trolley, hoist;
+        const char *signal;
+    } phase[] = {
+        {0, 6, 0, 0, -FULL, "HOIST"},
+        {6, 26, FULL, 0, 0, "SWING_LEFT"},
+        {26, 34, 0, FULL, 0, "TROLLEY_OUT"},
+        {34, 46, 0, 0, FULL, "LOWER"},
+        {46, 52, 0, 0, 0, "STOP"}, /* set down, unhook */
+        {52, 58, 0, 0, -FULL, "HOIST"},
+        {58, 78, -FULL, 0, 0, "SWING_RIGHT"},
+        {78, 86, 0, -FULL, 0, "TROLLEY_IN"},
+        {86, 98, 0, 0, FULL, "LOWER"},
+        {98, 150, 0, 0, 0, "STOP"}, /* rig the next member */
+    };
+    int changed = 0;
+    for (size_t i = 0; i < sizeof phase / sizeof phase[0]; i++)
+        if (c >= phase[i].t0 && c < phase[i].t1) {
+            lever[0] = q(phase[i].slew);
+            lever[1] = q(phase[i].trolley);
+            lever[2] = q(phase[i].hoist);
+            /* Taps: a short trolley correction every 5 s while slewing, as an operator
+             * lines the load up. */
+            if (phase[i].slew && fmod(c - phase[i].t0, 5.0) < 0.4)
+                lever[1] = q(phase[i].slew > 0 ? FULL : -FULL);
+            if (signal_out && c - phase[i].t0 < 1e-9 + 1.0 / 120)
+                *signal_out = phase[i].signal, changed = 1;
+        }
+    return changed;
+}
+
+/* A gamepad's sticks: smooth motions with a little noise, one value a tick. */
+static void gamepad(double t, uint32_t *seed, double lever[3])
+{
+    for (int a = 0; a < 3; a++) {
+        *seed = *seed * 1664525u + 1013904223u;
+        double noise = ((double)(*seed >> 8) / 16777216.0 - 0.5) * 0.02;
+        double v = 0.7 * sin(2 * M_PI * t / (40.0 + 13 * a) + a) + noise;
+        lever[a] = q((int)lround(fmax(-1, fmin(1, v)) * FULL));
+    }
+}
+
+/* Records an hour of s0 with one of the workloads; returns the file's size, or -1. */
+static long record_hour(const scenario *sc, const char *json, const char *path, int pad)
+{
+    world *w = world_create(sc);
+    rec_header h;
+    memset(&h, 0, sizeof h);
+    h.dt = sc->dt;
+    h.tick_hz = 60;
+    snprintf(h.build_id, sizeof h.build_id, "bench");
+    h.scenario_json = json;
+    h.scenario_len = strlen(json);
+    world_inputs in;
+    memset(&in, 0, sizeof in);
+    rec_writer *wr = NULL;
+    char err[512];
+    unlink(path);
+    if (!w || rec_writer_open(&wr, path, &h, w, &in, err, sizeof err) != 0) {
+        fprintf(stderr, "bench_record: %s\n", err);
+        world_destroy(w);
+        return -1;
+    }
+    uint64_t steps = (uint64_t)llround(HOUR_S / sc->dt);
+    uint64_t per_s = (uint64_t)llround(1.0 / sc->dt);
+    uint32_t seed = 7, seq = 0;
+    double lever[3] = {0, 0, 0};
+    for (uint64_t k = 0; k < steps; k++) {
+        double t = (double)k * sc->dt;
+        const char *sig = NULL;
+        if (pad) {
+            if (k % 2 == 0) /* the client's inputs come at the 60 Hz tick */
+                gamepad(t, &seed, lever);
+        } else {
+            keyboard(fmod(t, 150.0), lever, &sig);
+        }
+        for (int a = 0; a < 3; a++)
+            in.crane[0].lever[a] = lever[a];
+        if (sig) {
+            rec_event e = {.tick = k, .seq = ++seq, .type = 32 /* signal */};
+            snprintf(e.a, sizeof e.a, "ground");
+            snprintf(e.b, sizeof e.b, "%s", sig);
+            rec_writer_event(wr, &e);
+        }
+        rec_writer_inputs(wr, k, &in);
+        world_step(w, &in, sc->dt);
+        int n = 0;
+        const sim_event *ev = world_events(w, &n);
+        for (int i = 0; i < n; i++) {
+            rec_event e = {.tick = ev[i].tick, .seq = ++seq, .type = (uint8_t)ev[i].type,
+                           .point = ev[i].point, .value = ev[i].value};
+            snprintf(e.a, sizeof e.a, "%s", ev[i].a);
+            snprintf(e.b, sizeof e.b, "%s", ev[i].b);
+            rec_writer_event(wr, &e);
+        }
+        rec_writer_after_step(wr, w);
+        if ((k + 1) % per_s == 0)
+            rec_writer_flush(wr);
+    }
+    uint64_t bytes = rec_writer_bytes(wr);
+    int rc = rec_writer_close(wr, steps);
+    world_destroy(w);
+    if (rc != 0)
+        return -1;
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return -1;
+    fseek(f, 0, SEEK_END);
+    long size = ftell(f);
+    fclose(f);
+    (void)bytes;
+    return size;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+int main(int argc, char **argv)
+{
+    const char *scn_dir = argc > 1 ? argv[1] : "scenarios";
+    char path[512], err[1024];
+    snprintf(path, sizeof path, "%s/s0-tower-lift.json", scn_dir);
+    scenario *sc = calloc(1, sizeof *sc);
+    char *json = NULL;
+    if (!sc || scenario_load_file(sc, path, NULL, 0, &json, err, sizeof err) != 0 ||
+        scenario_load_string(sc, json, strlen(json), path, NULL, NULL, 0, NULL, err,
+                             sizeof err) != 0) {
+        fprintf(stderr, "bench_record: %s\n", err);
+        return 1;
+    }
+    char dir[] = "/tmp/bench_record_XXXXXX";
+    if (!mkdtemp(dir)) {
+        perror("mkdtemp");
+        return 1;
+    }
+    char kb[600], gp[600];
+    snprintf(kb, sizeof kb, "%s/keyboard.crec", dir);
+    snprintf(gp, sizeof gp, "%s/gamepad.crec", dir);
+    printf("bench_record: s0-tower-lift, one simulated hour per workload, dt %.6f s, chunks "
+           "every second, hashes every %d steps, keyframes every %d steps\n",
+           sc->dt, REC_HASH_STEPS_DEFAULT, REC_KEYFRAME_STEPS_DEFAULT);
+    int failures = 0;
+    double t0 = cpu_seconds();
+    long kb_bytes = record_hour(sc, json, kb, 0);
+    double kb_cpu = cpu_seconds() - t0;
+    t0 = cpu_seconds();
+    long gp_bytes = record_hour(sc, json, gp, 1);
+    double gp_cpu = cpu_seconds() - t0;
+    if (kb_bytes < 0 || gp_bytes < 0) {
+        printf("1. bytes per operating hour: the recordings failed\n");
+        return 1;
+    }
+    double kb_mb = kb_bytes * 1000.0 / 1e6, gp_mb = gp_bytes * 1000.0 / 1e6;
+    printf("1. bytes per operating hour, keyboard erection cycle: %ld B/h = %.1f MB per 1,000 h "
+           "(target <= 30, ratio %.2f) %s; recorded in %.2f s of CPU\n",
+           kb_bytes, kb_mb, kb_mb / 30.0, kb_mb <= 30 ? "MET" : "NOT MET", kb_cpu);
+    printf("   gamepad, levers changing every tick: %ld B/h = %.1f MB per 1,000 h (target <= 300, "
+           "seed 000's figure; ratio %.2f) %s; recorded in %.2f s of CPU\n",
+           gp_bytes, gp_mb, gp_mb / 300.0, gp_mb <= 300 ? "MET" : "NOT MET", gp_cpu);
+
+    /* 2. Open and seek. */
+    rec_reader *r = NULL;
+    rec_player *p = NULL;
+    t0 = cpu_seconds();
+    int rc = rec_reader_open(&r, kb, NULL, err, sizeof err);
+    if (rc == 0)
+        rc = rec_player_create(&p, r, err, sizeof err);
+    double open_s = cpu_seconds() - t0;
+    if (rc != 0) {
+        printf("2. seek: cannot open the recording: %s\n", err);
+        return 1;
+    }
+    const rec_info *info = rec_reader_info(r);
+    enum { SEEKS = 100, BASELINE = 5 };
+    double lat[SEEKS];
+    uint64_t steps[SEEKS];
+    uint32_t seed = 12345;
+    for (int i = 0; i < SEEKS; i++) {
+        seed = seed * 1664525u + 1013904223u;
+        steps[i] = info->first_step + (uint64_t)((double)seed / 4294967296.0 *
+                                                 (double)(info->last_step - info->first_step));
+    }
+    for (int i = 0; i < SEEKS; i++) {
+        t0 = cpu_seconds();
+        if (rec_player_seek(p, steps[i]) != 0)
+            failures++;
+        lat[i] = cpu_seconds() - t0;
+    }
+    qsort(lat, SEEKS, sizeof lat[0], cmp_double);
+    double p50 = lat[SEEKS / 2], p99 = lat[(SEEKS * 99) / 100], max = lat[SEEKS - 1];
+    /* Baseline: the same kind of seek without keyframes, re-simulated from step 0. */
+    double base = 0;
+    for (int i = 0; i < BASELINE; i++) {
+        rec_player_seek(p, info->first_step);
+        t0 = cpu_seconds();
+        rec_step_result res;
+        while (rec_player_step_now(p) < steps[i] && rec_player_advance(p, &res) == 0) {
+        }
+        base += cpu_seconds() - t0;
+    }
+    base /= BASELINE;
+    printf("2. open a one-hour recording (%ld B, %d keyframes, %d events): %.1f ms\n", kb_bytes,
+           info->n_keyframes, info->n_events, 1e3 * open_s);
+    printf("   seek to %d random steps: p50 %.1f ms, p99 %.1f ms, max %.1f ms (target p99 <= 50 "
+           "ms, ratio %.2f) %s; baseline without keyframes (re-simulated from the start, mean of "
+           "%d): %.0f ms, %.0fx slower\n",
+           SEEKS, 1e3 * p50, 1e3 * p99, 1e3 * max, 1e3 * p99 / 50.0,
+           1e3 * p99 <= 50 ? "MET" : "NOT MET", BASELINE, 1e3 * base, base / p50);
+    rec_player_destroy(p);
+    rec_reader_close(r);
+    unlink(kb);
+    unlink(gp);
+    rmdir(dir);
+    free(json);
+    free(sc);
+    return failures ? 1 : 0;
+}
