@@ -103,15 +103,16 @@ static const world_state *kf_state(const rec_reader *r, size_t i)
     return (const world_state *)(const void *)(r->states + i * sizeof(world_state));
 }
 
-/* First index in base[0..n) whose uint64 at byte off is >= key (the arrays ascend). */
-static size_t lower_bound(const void *base, size_t n, size_t size, size_t off, uint64_t key)
+/* First index in base[0..n) whose uint64 at byte off is >= key (after: > key). The arrays
+ * ascend. */
+static size_t bound(const void *base, size_t n, size_t size, size_t off, uint64_t key, int after)
 {
     size_t lo = 0, hi = n;
     while (lo < hi) {
         size_t mid = lo + (hi - lo) / 2;
         uint64_t v;
         memcpy(&v, (const uint8_t *)base + mid * size + off, sizeof v);
-        if (v < key)
+        if (v < key || (after && v == key))
             lo = mid + 1;
         else
             hi = mid;
@@ -130,12 +131,10 @@ static void restore(rec_player *p, const world_state *st, const world_inputs *in
     }
     p->in = *in;
     p->step = step;
-    p->oi = lower_bound(r->ops, r->n_ops, sizeof *r->ops, offsetof(rec_op_rec, step), step);
-    p->ii = lower_bound(r->in, r->n_in, sizeof *r->in, offsetof(rec_in_rec, step), step);
-    p->hi = lower_bound(r->hashes, r->n_hash, sizeof *r->hashes, offsetof(rec_hash_rec, step),
-                        step + 1);
-    p->ei = lower_bound(r->events, r->n_ev, sizeof *r->events, offsetof(rec_event, tick),
-                        step + 1);
+    p->oi = bound(r->ops, r->n_ops, sizeof *r->ops, offsetof(rec_op_rec, step), step, 0);
+    p->ii = bound(r->in, r->n_in, sizeof *r->in, offsetof(rec_in_rec, step), step, 0);
+    p->hi = bound(r->hashes, r->n_hash, sizeof *r->hashes, offsetof(rec_hash_rec, step), step, 1);
+    p->ei = bound(r->events, r->n_ev, sizeof *r->events, offsetof(rec_event, tick), step, 1);
 }
 
 static void apply_op(rec_player *p, const rec_op *op, uint64_t step)
@@ -242,16 +241,16 @@ int rec_player_create(rec_player **out, rec_reader *r, char *err, size_t errlen)
     const rec_info *info = &r->info;
     if (r->n_kf == 0) {
         set_err(err, errlen, "%s: no intact keyframe, nothing to replay (%s)", r->name,
-                 info->damaged ? info->damage : "no chunks");
+                info->damaged ? info->damage : "no chunks");
         return REC_ECORRUPT;
     }
     int same = r->h.state_size == sizeof(world_state);
     if (!same && info->first_step != 0) {
         set_err(err, errlen,
-                 "%s: the keyframes hold another build's world state (%" PRIu32
-                 " bytes, this build's %zu) and the recording starts at step %" PRIu64
-                 ", not 0: it cannot be re-simulated here",
-                 r->name, r->h.state_size, sizeof(world_state), info->first_step);
+                "%s: the keyframes hold another build's world state (%" PRIu32
+                " bytes, this build's %zu) and the recording starts at step %" PRIu64
+                ", not 0: it cannot be re-simulated here",
+                r->name, r->h.state_size, sizeof(world_state), info->first_step);
         return REC_ESTATE;
     }
     scenario *s = malloc(sizeof *s);
@@ -263,8 +262,8 @@ int rec_player_create(rec_player **out, rec_reader *r, char *err, size_t errlen)
         return REC_ENOMEM;
     }
     char lerr[512];
-    int rc = scenario_load_string(s, r->json, r->h.scenario_len, r->name, NULL, NULL, 0, NULL,
-                                  lerr, sizeof lerr);
+    int rc = scenario_load_string(s, r->json, r->h.scenario_len, r->name, NULL, NULL, 0, NULL, lerr,
+                                  sizeof lerr);
     if (rc) {
         set_err(err, errlen, "%s", lerr[0] ? lerr : sim_strerror(rc));
         free(s);
@@ -275,9 +274,10 @@ int rec_player_create(rec_player **out, rec_reader *r, char *err, size_t errlen)
         for (size_t i = 0; i < r->n_kf; i++) {
             const char *bad = state_check(s, kf_state(r, i));
             if (bad) {
-                set_err(err, errlen, "%s: offset %" PRIu64 ", chunk %d: the keyframe's state "
-                         "does not fit the scenario: %s",
-                         r->name, r->kf[i].offset, r->kf[i].chunk, bad);
+                set_err(err, errlen,
+                        "%s: offset %" PRIu64 ", chunk %d: the keyframe's state "
+                        "does not fit the scenario: %s",
+                        r->name, r->kf[i].offset, r->kf[i].chunk, bad);
                 free(s);
                 free(p);
                 return REC_ECORRUPT;
@@ -294,9 +294,12 @@ int rec_player_create(rec_player **out, rec_reader *r, char *err, size_t errlen)
     uint64_t span = p->last - p->first, hs = r->h.hash_steps;
     uint64_t m = (span / hs + 1) / PL_MARKS + 1;
     p->mark_every = hs * m;
-    p->mark_base = (p->first / p->mark_every + (p->first % p->mark_every != 0)) * p->mark_every;
-    p->n_marks =
-        p->mark_base > p->last ? 0 : (size_t)((p->last - p->mark_base) / p->mark_every + 1);
+    uint64_t into = p->first % p->mark_every;
+    if (into == 0 || p->first <= UINT64_MAX - (p->mark_every - into)) {
+        p->mark_base = into ? p->first + (p->mark_every - into) : p->first;
+        if (p->mark_base <= p->last)
+            p->n_marks = (size_t)((p->last - p->mark_base) / p->mark_every + 1);
+    }
     if (p->n_marks) {
         p->mark_st = malloc(p->n_marks * sizeof *p->mark_st);
         p->mark_in = malloc(p->n_marks * sizeof *p->mark_in);
@@ -363,8 +366,7 @@ int rec_player_seek(rec_player *p, uint64_t step)
     const world_state *st = NULL;
     const world_inputs *in = NULL;
     if (p->use_kf) {
-        size_t k =
-            lower_bound(r->kf, r->n_kf, sizeof *r->kf, offsetof(rec_kf_rec, step), step + 1);
+        size_t k = bound(r->kf, r->n_kf, sizeof *r->kf, offsetof(rec_kf_rec, step), step, 1);
         if (k > 0 && (!have || r->kf[k - 1].step > best)) {
             have = 1;
             best = r->kf[k - 1].step;

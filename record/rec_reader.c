@@ -49,6 +49,7 @@ typedef struct {
     uint8_t *prev_state; /* the last keyframe's state when states are not kept */
     world_inputs cur;    /* the inputs in effect */
     uint32_t prev_seq;
+    rec_texts texts; /* event texts numbered so far */
     uint64_t prev_end;
     int n_chunks;
 } rd_scan;
@@ -285,8 +286,7 @@ static int chunk_frame(const rec_reader *r, size_t off, uint64_t prev_end, rd_ch
     ck->end = ck->start + span;
     size_t head = (size_t)(c.p - (r->buf + off));
     if (stored + 4 > rec__left(&c)) {
-        snprintf(why, whylen,
-                 "truncated: the chunk needs %" PRIu64 " bytes, the file has %zu left",
+        snprintf(why, whylen, "truncated: the chunk needs %" PRIu64 " bytes, the file has %zu left",
                  head + stored + 4, r->len - off);
         return -1;
     }
@@ -338,15 +338,28 @@ static double get_lever_wide(rec_cursor *c)
     return rec__k_lever(k);
 }
 
-/* Takes n bytes of text into dst (cap bytes, terminated). */
-static int get_text(rec_cursor *c, char *dst, size_t cap)
+/* A text, literal or numbered, into dst (REC_TEXT_LEN bytes, terminated). */
+static int get_text(rec_cursor *c, rec_texts *t, char *dst)
 {
-    uint64_t l = rec__get_varint(c);
-    const uint8_t *s = c->bad || l >= cap ? NULL : rec__take(c, (size_t)l);
+    uint64_t code = rec__get_varint(c), l = code >> 1;
+    if (c->bad)
+        return -1;
+    if (code & 1u) {
+        if (l >= (uint64_t)t->n)
+            return -1;
+        memcpy(dst, t->s[l], t->len[l]);
+        dst[t->len[l]] = '\0';
+        return 0;
+    }
+    const uint8_t *s = l >= REC_TEXT_LEN ? NULL : rec__take(c, (size_t)l);
     if (!s)
         return -1;
     memcpy(dst, s, (size_t)l);
     dst[l] = '\0';
+    if (l && t->n < REC_TEXTS) {
+        memcpy(t->s[t->n], s, (size_t)l);
+        t->len[t->n++] = (uint8_t)l;
+    }
     return 0;
 }
 
@@ -458,7 +471,7 @@ static int decode_event(rec_reader *r, rd_scan *sc, rec_cursor *c, unsigned tag,
     memset(e, 0, sizeof *e);
     e->type = rec__get_u8(c);
     e->seq = (uint32_t)(sc->prev_seq + (uint64_t)rec__unzigzag(rec__get_varint(c)));
-    if (get_text(c, e->a, sizeof e->a) || get_text(c, e->b, sizeof e->b)) {
+    if (get_text(c, &sc->texts, e->a) || get_text(c, &sc->texts, e->b)) {
         r->n_ev--;
         BAD("event: bad text");
     }
@@ -629,9 +642,9 @@ static int index_check(const rec_reader *r, const rd_scan *sc, const uint8_t *p,
     rec_cursor c;
     if (index_parse(p, n, &ix, &c))
         BAD("the index is malformed");
-    if (ix.n_chunks != (uint64_t)sc->n_chunks || ix.n_inputs != r->n_in ||
-        ix.n_ops != r->n_ops || ix.n_events != r->n_ev || ix.n_hashes != r->n_hash ||
-        ix.n_keyframes != r->n_kf || ix.last_step < sc->prev_end)
+    if (ix.n_chunks != (uint64_t)sc->n_chunks || ix.n_inputs != r->n_in || ix.n_ops != r->n_ops ||
+        ix.n_events != r->n_ev || ix.n_hashes != r->n_hash || ix.n_keyframes != r->n_kf ||
+        ix.last_step < sc->prev_end)
         BAD("the index does not match the chunks before it (%" PRIu64 " chunks, %" PRIu64
             " keyframes listed; %d and %zu read)",
             ix.n_chunks, ix.n_keyframes, sc->n_chunks, r->n_kf);
@@ -704,6 +717,7 @@ static int scan(rec_reader *r, rd_scan *sc, size_t off)
         size_t n_hash = r->n_hash, n_kf = r->n_kf;
         world_inputs cur = sc->cur;
         uint32_t prev_seq = sc->prev_seq;
+        int n_texts = sc->texts.n;
         const uint8_t *p = chunk_payload(r, sc, &ck, why, sizeof why);
         int rc = p ? 0 : -1;
         if (p && ck.type == REC_CHUNK_DATA)
@@ -734,6 +748,7 @@ static int scan(rec_reader *r, rd_scan *sc, size_t off)
             r->n_hash = n_hash, r->n_kf = n_kf;
             sc->cur = cur;
             sc->prev_seq = prev_seq;
+            sc->texts.n = n_texts;
             damage(r, off, k, why);
             return 0;
         }

@@ -4,9 +4,10 @@
  * rec_writer_open() writes the header and the first keyframe; then records (inputs that
  * changed, world operations, events, state hashes) collect in a 64 kB buffer until the
  * caller flushes (about once a second) or the buffer fills, and each flush is one chunk:
- * one write() of its header, its payload (zstd when that is smaller, raw otherwise) and its
- * CRC-32. Keyframes go into chunks of their own, after the records before them, so the
- * file is in step order. rec_writer_close() adds the index and the trailer.
+ * one writev() of its header, its payload (zstd when that is smaller, raw otherwise) and its
+ * CRC-32. A flush with nothing buffered writes nothing. Keyframes go into chunks of their own,
+ * after the records before them, so the file is in step order. rec_writer_close() adds the index
+ * and the trailer.
  *
  * Everything is allocated in rec_writer_open(), zstd's workspace included (rec_zstd.c), so
  * a session's tick never allocates. The file is written with plain write(): the page cache
@@ -24,11 +25,12 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <sys/uio.h>
 #include <unistd.h>
 
-#define WR_BUF (64u << 10)     /* records of one chunk */
-#define WR_RECORD_MAX 256      /* the largest record (an event with two full strings) */
-#define WR_KEYFRAMES 3072      /* keyframes listed in the index (more are counted only) */
+#define WR_BUF (64u << 10) /* records of one chunk */
+#define WR_RECORD_MAX 256  /* the largest record (an event with two full strings) */
+#define WR_KEYFRAMES 3072  /* keyframes listed in the index (more are counted only) */
 #define WR_CHUNK_HEAD (1 + 4 * REC_VARINT_MAX)
 #define WR_KF_INPUTS (1 + REC_VARINT_MAX + SIM_MAX_CRANES * (1 + SIM_MAX_AXES * 10 + 5))
 
@@ -53,13 +55,12 @@ struct rec_writer {
     int hashed, keyed;
     uint32_t prev_seq;
     world_inputs last; /* the inputs in effect: the last ones recorded */
+    rec_texts texts;   /* event texts numbered so far */
 
     uint8_t *rb; /* records of the chunk being built */
     size_t rb_used;
     uint8_t *zb; /* its compressed form */
     size_t zb_cap;
-    uint8_t *out; /* one chunk as it goes to write() */
-    size_t out_cap;
     size_t state_size, kf_cap, kz_cap;
     uint8_t *kf_plain, *kf_xor, *kz_plain, *kz_xor, *kf_prev;
     int have_prev;
@@ -116,14 +117,42 @@ static size_t pack(rec_writer *wr, const uint8_t *raw, size_t n, uint8_t *dst, s
     return zn > 0 ? zn : n;
 }
 
-/* One chunk: byte 0, lengths, step span, payload (stored bytes), CRC-32. */
+/* writev() until done, through EINTR and partial writes (the offset in the message is the
+ * first byte that did not reach the file). */
+static void write_vec(rec_writer *wr, struct iovec *iov, int n)
+{
+    while (!wr->error) {
+        while (n > 0 && iov->iov_len == 0)
+            iov++, n--;
+        if (n == 0)
+            return;
+        ssize_t k = writev(wr->fd, iov, n);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0) {
+            int e = k < 0 ? errno : EIO;
+            fail(wr, REC_EIO, "write at offset %" PRIu64 ": %s", wr->offset, strerror(e));
+            return;
+        }
+        wr->offset += (uint64_t)k;
+        size_t left = (size_t)k;
+        for (; n > 0 && left >= iov->iov_len; iov++, n--)
+            left -= iov->iov_len;
+        if (n > 0) {
+            iov->iov_base = (uint8_t *)iov->iov_base + left;
+            iov->iov_len -= left;
+        }
+    }
+}
+
+/* One chunk: byte 0, lengths, step span, payload (stored bytes), CRC-32, in one writev(). */
 static void write_chunk(rec_writer *wr, unsigned type, uint64_t start, uint64_t end,
                         const uint8_t *stored, size_t stored_len, size_t raw_len, int z)
 {
     if (wr->error)
         return;
     uint64_t gap = start - wr->last_end;
-    uint8_t *p = wr->out;
+    uint8_t head[WR_CHUNK_HEAD], tail[4], *p = head;
     *p++ = (uint8_t)(REC_SYNC | (gap ? REC_CHUNK_GAP : 0u) | (z ? REC_CHUNK_ZSTD : 0u) | type);
     p = rec__put_varint(p, stored_len);
     if (z)
@@ -131,11 +160,11 @@ static void write_chunk(rec_writer *wr, unsigned type, uint64_t start, uint64_t 
     if (gap)
         p = rec__put_varint(p, gap);
     p = rec__put_varint(p, end - start);
-    memcpy(p, stored, stored_len);
-    p += stored_len;
-    uint32_t crc = rec__crc_update(0, wr->out, (size_t)(p - wr->out));
-    p = rec__put_u32(p, crc);
-    write_all(wr, wr->out, (size_t)(p - wr->out));
+    uint32_t crc = rec__crc_update(0, head, (size_t)(p - head));
+    rec__put_u32(tail, rec__crc_update(crc, stored, stored_len));
+    struct iovec iov[3] = {
+        {head, (size_t)(p - head)}, {(void *)(uintptr_t)stored, stored_len}, {tail, sizeof tail}};
+    write_vec(wr, iov, 3);
     if (!wr->error) {
         wr->last_end = end;
         wr->n_chunks++;
@@ -197,7 +226,7 @@ void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
         const crane_input *ci = &in->crane[c];
         crane_input *li = &wr->last.crane[c];
         unsigned mask = 0, wide = 0;
-        int32_t k[SIM_MAX_AXES];
+        int32_t k[SIM_MAX_AXES] = {0};
         for (int a = 0; a < SIM_MAX_AXES; a++) {
             if (rec__f64_bits(ci->lever[a]) == rec__f64_bits(li->lever[a]))
                 continue;
@@ -284,6 +313,22 @@ static size_t text_len(const char *s)
     return n;
 }
 
+/* A text by its number when it has one, else literally (and numbered, while there is room). */
+static uint8_t *put_text(uint8_t *p, rec_texts *t, const char *s)
+{
+    size_t n = text_len(s);
+    for (int i = 0; n && i < t->n; i++)
+        if (t->len[i] == n && memcmp(t->s[i], s, n) == 0)
+            return rec__put_varint(p, 2u * (unsigned)i + 1u);
+    p = rec__put_varint(p, 2 * n);
+    memcpy(p, s, n);
+    if (n && t->n < REC_TEXTS) {
+        memcpy(t->s[t->n], s, n);
+        t->len[t->n++] = (uint8_t)n;
+    }
+    return p + n;
+}
+
 void rec_writer_event(rec_writer *wr, const rec_event *ev)
 {
     if (!wr || !ev || !room(wr))
@@ -293,8 +338,8 @@ void rec_writer_event(rec_writer *wr, const rec_event *ev)
      * back in the file and the event keeps its own tick. */
     uint64_t step = ev->tick > wr->prev_step ? ev->tick : wr->prev_step;
     uint64_t back = step - ev->tick;
-    int has_point = rec__f64_bits(ev->point.x) || rec__f64_bits(ev->point.y) ||
-                    rec__f64_bits(ev->point.z);
+    int has_point =
+        rec__f64_bits(ev->point.x) || rec__f64_bits(ev->point.y) || rec__f64_bits(ev->point.z);
     int has_value = rec__f64_bits(ev->value) != 0;
     uint8_t *p = wr->rb + wr->rb_used;
     *p++ = (uint8_t)(REC_R_EVENT | (has_point ? REC_EV_POINT : 0u) |
@@ -302,13 +347,8 @@ void rec_writer_event(rec_writer *wr, const rec_event *ev)
     p = rec__put_varint(p, step - wr->prev_step);
     *p++ = ev->type;
     p = rec__put_varint(p, rec__zigzag((int64_t)ev->seq - (int64_t)wr->prev_seq));
-    size_t la = text_len(ev->a), lb = text_len(ev->b);
-    *p++ = (uint8_t)la;
-    memcpy(p, ev->a, la);
-    p += la;
-    *p++ = (uint8_t)lb;
-    memcpy(p, ev->b, lb);
-    p += lb;
+    p = put_text(p, &wr->texts, ev->a);
+    p = put_text(p, &wr->texts, ev->b);
     if (has_point) {
         p = rec__put_f64(p, ev->point.x);
         p = rec__put_f64(p, ev->point.y);
@@ -445,7 +485,6 @@ static void writer_free(rec_writer *wr)
     free(wr->path);
     free(wr->rb);
     free(wr->zb);
-    free(wr->out);
     free(wr->kf_plain);
     free(wr->kf_xor);
     free(wr->kz_plain);
@@ -611,15 +650,10 @@ int rec_writer_open(rec_writer **out, const char *path, const rec_header *h, con
     wr->kf_cap = WR_KF_INPUTS + wr->state_size;
     wr->kz_cap = rec__zstd_bound(wr->kf_cap);
     wr->zb_cap = rec__zstd_bound(WR_BUF);
-    size_t big = wr->zb_cap > wr->kz_cap ? wr->zb_cap : wr->kz_cap;
-    big = big > wr->kf_cap ? big : wr->kf_cap;
-    big = big > WR_BUF ? big : WR_BUF;
-    wr->out_cap = WR_CHUNK_HEAD + big + 4;
     size_t pl = strlen(path);
     wr->path = malloc(pl + 1);
     wr->rb = malloc(WR_BUF);
     wr->zb = malloc(wr->zb_cap);
-    wr->out = malloc(wr->out_cap);
     wr->kf_plain = malloc(wr->kf_cap);
     wr->kf_xor = malloc(wr->kf_cap);
     wr->kz_plain = malloc(wr->kz_cap);
@@ -627,8 +661,8 @@ int rec_writer_open(rec_writer **out, const char *path, const rec_header *h, con
     wr->kf_prev = malloc(wr->state_size);
     wr->kft = malloc(WR_KEYFRAMES * sizeof *wr->kft);
     wr->z = rec__zstd_compressor_create();
-    if (!wr->path || !wr->rb || !wr->zb || !wr->out || !wr->kf_plain || !wr->kf_xor ||
-        !wr->kz_plain || !wr->kz_xor || !wr->kf_prev || !wr->kft || !wr->z) {
+    if (!wr->path || !wr->rb || !wr->zb || !wr->kf_plain || !wr->kf_xor || !wr->kz_plain ||
+        !wr->kz_xor || !wr->kf_prev || !wr->kft || !wr->z) {
         set_err(err, errlen, "%s: %s", path, rec_strerror(REC_ENOMEM));
         writer_free(wr);
         return REC_ENOMEM;

@@ -17,7 +17,8 @@
 /* ------------------------------------------------------------------------------------------
  * Format numbers
  */
-#define REC_MAGIC "\x89" "CREC\r\n\x1a" /* 8 bytes: a text-mode copy or a truncation shows */
+/* 89 43 52 45 43 0d 0a 1a: a text-mode copy, or a file that is not binary-clean, shows. */
+#define REC_MAGIC "\211CREC\r\n\032"
 #define REC_MAGIC_LEN 8
 #define REC_HDR_FIXED 68 /* magic .. dt: the fixed-width part of the header */
 #define REC_TRAILER_MAGIC "CRIX"
@@ -54,6 +55,16 @@ enum { REC_FORM_NARROW = 0, REC_FORM_WIDE = 1, REC_FORM_MIXED = 2 };
 #define REC_EV_POINT 0x08u
 #define REC_EV_VALUE 0x10u
 #define REC_EV_BACK 0x20u
+
+/* Event texts: a varint c, then for an even c a literal of c / 2 bytes, for an odd c the
+ * text numbered (c - 1) / 2: the first REC_TEXTS distinct non-empty literals of the file are
+ * numbered in order (a part name or a signal repeats all session long). */
+#define REC_TEXTS 64
+typedef struct {
+    int n;
+    uint8_t len[REC_TEXTS];
+    char s[REC_TEXTS][REC_TEXT_LEN];
+} rec_texts;
 
 /* Levers: k / 32767 for an integer k in [-32767, 32767] is coded by k; -32768 in the wide
  * (int16) form escapes to the 8 raw bytes of any other double. */
@@ -234,7 +245,7 @@ uint32_t rec__crc_update(uint32_t crc, const void *buf, size_t n);
  */
 typedef struct rec_zstd rec_zstd;
 
-/* A compressor (level 3, window 2^17) whose workspace is allocated here, once: it never
+/* A compressor (level 3, window 2^16) whose workspace is allocated here, once: it never
  * allocates afterwards. NULL on allocation failure. */
 rec_zstd *rec__zstd_compressor_create(void);
 /* A decompressor that accepts windows up to 2^23. NULL on allocation failure. */

@@ -56,8 +56,8 @@ static void fix_crcs(uint8_t *b, size_t len)
 {
     if (len < 20)
         return;
-    uint32_t hlen = (uint32_t)b[12] | (uint32_t)b[13] << 8 | (uint32_t)b[14] << 16 |
-                    (uint32_t)b[15] << 24;
+    uint32_t hlen =
+        (uint32_t)b[12] | (uint32_t)b[13] << 8 | (uint32_t)b[14] << 16 | (uint32_t)b[15] << 24;
     if (hlen > len - 20)
         return;
     put32(b + 16 + hlen, crc32_bits(b, 16 + (size_t)hlen));
@@ -89,8 +89,8 @@ static void exercise(const uint8_t *b, size_t n)
     if (!memchr(err, '\0', sizeof err))
         abort();
     if (rc != 0) {
-        if (r != NULL || (rc != REC_EFORMAT && rc != REC_EVERSION && rc != REC_ECORRUPT &&
-                          rc != REC_ENOMEM))
+        if (r != NULL ||
+            (rc != REC_EFORMAT && rc != REC_EVERSION && rc != REC_ECORRUPT && rc != REC_ENOMEM))
             abort();
         if (rc != REC_ENOMEM && strncmp(err, "fuzz.rec: offset ", 17) != 0)
             abort();

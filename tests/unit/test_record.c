@@ -20,6 +20,7 @@
 #include <dirent.h>
 #include <errno.h>
 #include <inttypes.h>
+#include <malloc.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
@@ -116,6 +117,7 @@ typedef struct {
     int64_t wind_step, reset_step; /* -1: none */
     int flush_every;               /* steps between flushes */
     int leave_open;                /* return the writer unclosed in *open_writer */
+    int signal_every;              /* a signal person's event every so many steps (0: none) */
     uint64_t start_tick;           /* the world starts at this tick */
     /* results: hash[i] is world_hash() at tick start_tick + i, inputs[i] what step i used */
     uint64_t *hash;
@@ -187,8 +189,11 @@ static void record_run(const char *path, run *r)
         const uint64_t step = world_get_state(w)->tick;
         if ((int64_t)i == r->wind_step) {
             rec_op op = {.kind = REC_OP_WIND,
-                         .wind = {.speed_mps = 9.5, .direction_rad = 0.7, .gust_amp_mps = 3,
-                                  .gust_period_s = 6.5, .air_density = 1.225}};
+                         .wind = {.speed_mps = 9.5,
+                                  .direction_rad = 0.7,
+                                  .gust_amp_mps = 3,
+                                  .gust_period_s = 6.5,
+                                  .air_density = 1.225}};
             rec_writer_op(wr, step, &op);
             world_set_wind(w, &op.wind);
         }
@@ -230,6 +235,14 @@ static void record_run(const char *path, run *r)
             rec_writer_event(wr, &e);
         }
         r->n_events += ne;
+        if (r->signal_every && i % r->signal_every == 0) {
+            static const char *const names[] = {"HOIST", "SWING_LEFT", "STOP", "LOWER"};
+            rec_event e = {.tick = world_get_state(w)->tick, .seq = ++seq, .type = 32};
+            snprintf(e.a, sizeof e.a, "%s", i % 3 ? "ground" : "platform");
+            snprintf(e.b, sizeof e.b, "%s", names[(i / r->signal_every) % 4]);
+            rec_writer_event(wr, &e);
+            r->n_events++;
+        }
         if ((i + 1) % r->flush_every == 0)
             assert_int_equal(rec_writer_flush(wr), 0);
     }
@@ -316,8 +329,8 @@ static void check_replay(run *r, const char *tag)
     const rec_info *info = rec_reader_info(rd);
     printf("%s: %d steps, %" PRIu64 " bytes, %d chunks, %d keyframes, %d hashes, %d inputs, "
            "%d ops, %d events\n",
-           tag, r->n, r->bytes, info->n_chunks, info->n_keyframes, info->n_hashes,
-           info->n_inputs, info->n_ops, info->n_events);
+           tag, r->n, r->bytes, info->n_chunks, info->n_keyframes, info->n_hashes, info->n_inputs,
+           info->n_ops, info->n_events);
     assert_int_equal(info->closed, 1);
     assert_int_equal(info->damaged, 0);
     assert_int_equal(info->other_build, 0);
@@ -349,6 +362,7 @@ static void test_a_recorded_lift_with_wind_and_a_reset_replays_bit_identically(v
     run_defaults(&r);
     r.wind_step = 3000;
     r.reset_step = 7000;
+    r.signal_every = 500;
     check_replay(&r, "s0-default");
     run_free(&r);
 }
@@ -392,6 +406,52 @@ static void test_the_recording_of_the_s0_script_is_small(void **state)
      * bytes each as the script's raw doubles, one or two as k / 32767. */
     assert_in_range(bytes[0], 20000, 60000);
     assert_in_range(bytes[1], 3000, bytes[0] / 2);
+}
+
+/* A change the writer was not told of (here the wind, set without its operation) shows at
+ * the next stored hash, and is counted once however often the player passes it. */
+static void test_an_unrecorded_change_shows_as_a_divergence(void **state)
+{
+    (void)state;
+    char path[256], err[256];
+    new_path(path, sizeof path, "diverge");
+    world *w = world_create(fx.s);
+    rec_header h = s0_header(100, 1000);
+    rec_writer *wr = NULL;
+    assert_int_equal(rec_writer_open(&wr, path, &h, w, NULL, err, sizeof err), 0);
+    for (int i = 0; i < 1000; i++) {
+        if (i == 250) {
+            wind_def wind = {.speed_mps = 15, .direction_rad = 1, .air_density = 1.225};
+            world_set_wind(w, &wind);
+        }
+        world_step(w, NULL, fx.s->dt);
+        rec_writer_after_step(wr, w);
+    }
+    assert_int_equal(rec_writer_close(wr, 1000), 0);
+    world_destroy(w);
+    rec_reader *rd = open_ok(path);
+    rec_player *p = player_ok(rd);
+    rec_step_result res;
+    int checked = 0, diverged = 0;
+    uint64_t first_bad = 0;
+    while (rec_player_advance(p, &res) == 0) {
+        checked += res.hash_checked;
+        if (res.diverged) {
+            assert_int_not_equal(res.expected, res.actual);
+            assert_int_equal(res.actual, world_hash(rec_player_world(p)));
+            if (!diverged++)
+                first_bad = rec_player_step_now(p);
+        }
+    }
+    assert_int_equal(checked, 10); /* at 100, 200, ..., 1000 */
+    assert_int_equal(first_bad, 300);
+    assert_int_equal(rec_player_divergences(p), diverged);
+    assert_int_equal(rec_player_seek(p, 0), 0);
+    while (rec_player_advance(p, &res) == 0)
+        ;
+    assert_int_equal(rec_player_divergences(p), diverged);
+    rec_player_destroy(p);
+    rec_reader_close(rd);
 }
 
 static void test_the_header_comes_back_as_written(void **state)
@@ -452,8 +512,8 @@ static void test_seek_then_play_equals_playing_from_the_start(void **state)
     const uint64_t T = (uint64_t)r.n - 7;
     /* Forwards, backwards, onto a keyframe and a reset, at the ends; fresh and after the
      * player has been everywhere (its marks then help). */
-    const uint64_t ts[] = {0,    1,    1199, 1200, 1201, 8999, 9000, 9001,
-                           5000, 300,  12000, T,   6001, 2,    (uint64_t)r.n};
+    const uint64_t ts[] = {0,    1,   1199,  1200, 1201, 8999, 9000,         9001,
+                           5000, 300, 12000, T,    6001, 2,    (uint64_t)r.n};
     for (int pass = 0; pass < 2; pass++)
         for (size_t i = 0; i < sizeof ts / sizeof ts[0]; i++) {
             assert_int_equal(rec_player_seek(p, ts[i]), 0);
@@ -461,8 +521,8 @@ static void test_seek_then_play_equals_playing_from_the_start(void **state)
             if (world_hash(rec_player_world(p)) != r.hash[ts[i]])
                 fail_msg("seek to %" PRIu64 " (pass %d): not the recorded state", ts[i], pass);
             /* The inputs in effect are those the original used last. */
-            if (ts[i] > 0 && memcmp(rec_player_inputs(p), &r.inputs[ts[i] - 1],
-                                    sizeof(world_inputs)) != 0)
+            if (ts[i] > 0 &&
+                memcmp(rec_player_inputs(p), &r.inputs[ts[i] - 1], sizeof(world_inputs)) != 0)
                 fail_msg("seek to %" PRIu64 " (pass %d): not the inputs in effect", ts[i], pass);
             if (ts[i] <= T) {
                 rec_step_result res;
@@ -539,8 +599,13 @@ static void test_events_come_back_with_their_ticks_texts_and_numbers(void **stat
     assert_int_equal(rec_writer_open(&wr, path, &h, w, NULL, err, sizeof err), 0);
     rec_event e[4];
     memset(e, 0, sizeof e);
-    e[0] = (rec_event){.tick = 5, .seq = 1, .type = 0, .a = "TC1/jib", .b = "building",
-                       .point = {1.5, -2, 3e10}, .value = 0.75};
+    e[0] = (rec_event){.tick = 5,
+                       .seq = 1,
+                       .type = 0,
+                       .a = "TC1/jib",
+                       .b = "building",
+                       .point = {1.5, -2, 3e10},
+                       .value = 0.75};
     e[1] = (rec_event){.tick = 5, .seq = 2, .type = 40, .a = "HOIST"};
     e[2] = (rec_event){.tick = 9, .seq = 7, .type = 2, .value = -0.0};
     memset(e[3].a, 'x', sizeof e[3].a - 1); /* the longest texts */
@@ -693,8 +758,7 @@ static void test_a_flipped_byte_ends_the_recording_at_its_chunk(void **state)
             assert_in_range(off, 0, at);
             /* Cut at the damaged chunk, the file is intact and has exactly K chunks. */
             rec_reader *rd = NULL;
-            assert_int_equal(rec_reader_open_mem(&rd, b, off, "cut.rec", NULL, err, sizeof err),
-                             0);
+            assert_int_equal(rec_reader_open_mem(&rd, b, off, "cut.rec", NULL, err, sizeof err), 0);
             assert_int_equal(rec_reader_info(rd)->damaged, 0);
             assert_int_equal(rec_reader_info(rd)->n_chunks, k);
             assert_int_equal(rec_reader_info(rd)->last_step, info.last_step);
@@ -724,8 +788,8 @@ static void test_a_wrong_format_version_is_refused_with_its_offset(void **state)
     assert_null(rd);
     assert_string_equal(err, "v7.rec: offset 8: format version 7, this build reads 1");
     /* Not a recording at all. */
-    assert_int_equal(rec_reader_open_mem(&rd, (const uint8_t *)"{\"name\": 1}", 11, "x.json",
-                                         NULL, err, sizeof err),
+    assert_int_equal(rec_reader_open_mem(&rd, (const uint8_t *)"{\"name\": 1}", 11, "x.json", NULL,
+                                         err, sizeof err),
                      REC_EFORMAT);
     assert_non_null(strstr(err, "x.json: offset 0: not a recording"));
     assert_int_equal(rec_reader_open_mem(&rd, b, 0, "empty.rec", NULL, err, sizeof err),
@@ -815,8 +879,8 @@ static uint64_t get_varint(const uint8_t *b, size_t *at)
 static uint8_t *forge_other_layout(const uint8_t *b, size_t len, const run *r, size_t *out_len)
 {
     const size_t ss = sizeof(world_state) + 8;
-    uint32_t hlen = (uint32_t)b[12] | (uint32_t)b[13] << 8 | (uint32_t)b[14] << 16 |
-                    (uint32_t)b[15] << 24;
+    uint32_t hlen =
+        (uint32_t)b[12] | (uint32_t)b[13] << 8 | (uint32_t)b[14] << 16 | (uint32_t)b[15] << 24;
     size_t hdr_end = 16 + (size_t)hlen + 4;
     uint8_t *o = malloc(len * 4 + 100000);
     assert_non_null(o);
@@ -911,8 +975,7 @@ static void test_another_builds_state_layout_replays_from_tick_0_or_is_refused(v
         uint8_t *b = read_all(path, &len);
         uint8_t *f = forge_other_layout(b, len, &q, &flen);
         rec_reader *rd = NULL;
-        assert_int_equal(rec_reader_open_mem(&rd, f, flen, "other.rec", NULL, err, sizeof err),
-                         0);
+        assert_int_equal(rec_reader_open_mem(&rd, f, flen, "other.rec", NULL, err, sizeof err), 0);
         const rec_info *info = rec_reader_info(rd);
         assert_int_equal(info->damaged, 0);
         assert_int_equal(info->closed, 0);
@@ -1062,6 +1125,41 @@ static void test_a_write_error_mid_recording_is_sticky_and_keeps_what_was_writte
     rec_reader_close(rd);
 }
 
+/* The heap's in-use bytes do not move while a writer records: no allocation after open
+ * (zstd's workspace included). Under ASan mallinfo2() reports nothing, which passes. */
+static void test_the_writer_allocates_nothing_after_open(void **state)
+{
+    (void)state;
+    char path[256], err[256];
+    new_path(path, sizeof path, "noalloc");
+    world *w = world_create(fx.s);
+    rec_header h = s0_header(30, 90);
+    rec_writer *wr = NULL;
+    assert_int_equal(rec_writer_open(&wr, path, &h, w, NULL, err, sizeof err), 0);
+    world_inputs in;
+    memset(&in, 0, sizeof in);
+    size_t before = mallinfo2().uordblks;
+    for (int i = 0; i < 3000; i++) {
+        uint64_t step = world_get_state(w)->tick;
+        in.crane[0].lever[0] = sin(i * 0.01);
+        in.crane[0].lever[1] = (double)(i % 300) / 32767.0;
+        rec_writer_inputs(wr, step, &in);
+        if (i % 500 == 0) {
+            rec_op op = {.kind = REC_OP_CHART, .crane = 0, .chart = 0};
+            rec_writer_op(wr, step, &op);
+            rec_writer_event(wr, &(rec_event){.tick = step, .seq = (uint32_t)i, .a = "x"});
+        }
+        world_step(w, &in, fx.s->dt);
+        rec_writer_after_step(wr, w);
+        if (i % 120 == 119)
+            assert_int_equal(rec_writer_flush(wr), 0);
+    }
+    size_t after = mallinfo2().uordblks;
+    assert_int_equal(after, before);
+    assert_int_equal(rec_writer_close(wr, world_get_state(w)->tick), 0);
+    world_destroy(w);
+}
+
 static void test_records_out_of_step_order_stop_the_writer(void **state)
 {
     (void)state;
@@ -1090,6 +1188,49 @@ static void test_records_out_of_step_order_stop_the_writer(void **state)
     assert_string_equal(rec_strerror(12345), "unknown error");
 }
 
+/* docs/recording.md's worked example, a data chunk of 16 bytes, appended to a file that
+ * holds only a header and its first keyframe at tick 0: the hoist lever (axis 2) goes to
+ * -1 at step 5 (the wide form, k = -32767) and 10/32767 up from there at step 65 (a
+ * one-byte step), and the chunk reaches step 120. */
+static void test_the_worked_example_of_the_format_document_decodes(void **state)
+{
+    (void)state;
+    static const uint8_t chunk[16] = {0xa1, 0x09, 0x78, 0x40, 0x05, 0x04, 0x01, 0x80,
+                                      0x00, 0x3c, 0x04, 0x14, 0x3b, 0x82, 0x15, 0x4d};
+    char path[256], err[256];
+    new_path(path, sizeof path, "example");
+    world *w = world_create(fx.s);
+    rec_header h = s0_header(0, 0);
+    rec_writer *wr = NULL;
+    assert_int_equal(rec_writer_open(&wr, path, &h, w, NULL, err, sizeof err), 0);
+    size_t len;
+    uint8_t *b = read_all(path, &len);
+    assert_int_equal(rec_writer_close(wr, 0), 0);
+    world_destroy(w);
+    uint8_t *f = malloc(len + sizeof chunk);
+    assert_non_null(f);
+    memcpy(f, b, len);
+    memcpy(f + len, chunk, sizeof chunk);
+    rec_reader *rd = NULL;
+    assert_int_equal(
+        rec_reader_open_mem(&rd, f, len + sizeof chunk, "example.rec", NULL, err, sizeof err), 0);
+    const rec_info *info = rec_reader_info(rd);
+    assert_int_equal(info->damaged, 0);
+    assert_int_equal(info->n_chunks, 2);
+    assert_int_equal(info->n_inputs, 2);
+    assert_int_equal(info->last_step, 120);
+    rec_player *p = player_ok(rd);
+    assert_int_equal(rec_player_seek(p, 6), 0);
+    assert_true(rec_player_inputs(p)->crane[0].lever[2] == -1.0);
+    assert_int_equal(rec_player_seek(p, 66), 0);
+    assert_true(rec_player_inputs(p)->crane[0].lever[2] == -32757.0 / 32767.0);
+    assert_int_equal(rec_player_seek(p, 120), 0);
+    rec_player_destroy(p);
+    rec_reader_close(rd);
+    free(f);
+    free(b);
+}
+
 /* ------------------------------------------------------------------------------------------
  * Fuzz seeds
  */
@@ -1102,13 +1243,14 @@ static void test_the_fuzz_seeds_open_as_their_kind_says(void **state)
     const char *out = getenv("REC_FUZZ_CORPUS");
     struct {
         const char *name;
-        int steps, levers, hash_steps, keyframe_steps, wind, reset, leave_open, cut;
+        int steps, levers, hash_steps, keyframe_steps, wind, reset, leave_open, cut, signals;
     } seeds[] = {
-        {"closed-2s", 240, LEVERS_SCRIPT, 0, 0, -1, -1, 0, 0},
-        {"dense-wire", 480, LEVERS_WIRE, 20, 60, 100, 300, 0, 0},
-        {"gamepad-1s", 120, LEVERS_GAMEPAD, 30, 90, 50, -1, 0, 0},
-        {"unclosed", 360, LEVERS_WIRE, 40, 120, 10, -1, 1, 0},
-        {"truncated", 480, LEVERS_WIRE, 20, 60, 100, 300, 0, 1},
+        {"closed-2s", 240, LEVERS_SCRIPT, 0, 0, -1, -1, 0, 0, 0},
+        {"signals", 360, LEVERS_WIRE, 60, 180, 30, 200, 0, 0, 25},
+        {"dense-wire", 480, LEVERS_WIRE, 20, 60, 100, 300, 0, 0, 0},
+        {"gamepad-1s", 120, LEVERS_GAMEPAD, 30, 90, 50, -1, 0, 0, 0},
+        {"unclosed", 360, LEVERS_WIRE, 40, 120, 10, -1, 1, 0, 0},
+        {"truncated", 480, LEVERS_WIRE, 20, 60, 100, 300, 0, 1, 0},
     };
     for (size_t i = 0; i < sizeof seeds / sizeof seeds[0]; i++) {
         run r;
@@ -1120,6 +1262,7 @@ static void test_the_fuzz_seeds_open_as_their_kind_says(void **state)
         r.wind_step = seeds[i].wind;
         r.reset_step = seeds[i].reset;
         r.leave_open = seeds[i].leave_open;
+        r.signal_every = seeds[i].signals;
         r.flush_every = 60;
         char path[256];
         new_path(path, sizeof path, seeds[i].name);
@@ -1133,8 +1276,7 @@ static void test_the_fuzz_seeds_open_as_their_kind_says(void **state)
         assert_in_range(len, 2000, 16384); /* the fuzz run's -max_len */
         rec_reader *rd = NULL;
         char err[256];
-        assert_int_equal(rec_reader_open_mem(&rd, b, len, seeds[i].name, NULL, err, sizeof err),
-                         0);
+        assert_int_equal(rec_reader_open_mem(&rd, b, len, seeds[i].name, NULL, err, sizeof err), 0);
         assert_int_equal(rec_reader_info(rd)->closed, !seeds[i].leave_open && !seeds[i].cut);
         assert_int_equal(rec_reader_info(rd)->damaged, seeds[i].cut);
         rec_reader_close(rd);
@@ -1155,6 +1297,7 @@ int main(void)
         cmocka_unit_test(test_a_recorded_lift_with_wind_and_a_reset_replays_bit_identically),
         cmocka_unit_test(test_many_keyframes_and_hashes_replay_bit_identically),
         cmocka_unit_test(test_the_recording_of_the_s0_script_is_small),
+        cmocka_unit_test(test_an_unrecorded_change_shows_as_a_divergence),
         cmocka_unit_test(test_the_header_comes_back_as_written),
         cmocka_unit_test(test_seek_then_play_equals_playing_from_the_start),
         cmocka_unit_test(test_gamepad_levers_and_raw_doubles_replay_exactly),
@@ -1166,7 +1309,9 @@ int main(void)
         cmocka_unit_test(test_another_builds_state_layout_replays_from_tick_0_or_is_refused),
         cmocka_unit_test(test_a_writer_under_a_missing_directory_says_why),
         cmocka_unit_test(test_a_write_error_mid_recording_is_sticky_and_keeps_what_was_written),
+        cmocka_unit_test(test_the_writer_allocates_nothing_after_open),
         cmocka_unit_test(test_records_out_of_step_order_stop_the_writer),
+        cmocka_unit_test(test_the_worked_example_of_the_format_document_decodes),
         cmocka_unit_test(test_the_fuzz_seeds_open_as_their_kind_says),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
