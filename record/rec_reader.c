@@ -43,11 +43,17 @@ typedef struct {
 
 /* What a scan carries from chunk to chunk. */
 typedef struct {
-    rec_zstd *z;
+    rec_zstd *z;      /* the header's JSON, keyframes, the index */
+    rec_zstd *zs;     /* the data stream */
     uint8_t *scratch; /* decompressed payload */
     size_t scratch_cap;
     uint8_t *prev_state; /* the last keyframe's state when states are not kept */
     world_inputs cur;    /* the inputs in effect */
+    int32_t dlast[SIM_MAX_CRANES][SIM_MAX_AXES]; /* form 3's predictor (rec__lever_step) */
+    /* The chunk's previous inputs record, for REC_R_AGAIN (again_ok 0 at a chunk's start). */
+    int again_ok;
+    unsigned again_crane, again_mask, again_form;
+    uint64_t again_gap;
     uint32_t prev_seq;
     rec_texts texts; /* event texts numbered so far */
     uint64_t prev_end;
@@ -324,7 +330,12 @@ static const uint8_t *chunk_payload(rec_reader *r, rd_scan *sc, const rd_chunk *
         sc->scratch = p;
         sc->scratch_cap = ck->raw;
     }
-    if (rec__zstd_decompress(sc->z, sc->scratch, ck->raw, ck->payload, ck->stored, why, whylen))
+    int rc =
+        ck->type == REC_CHUNK_DATA
+            ? rec__zstd_unstream(sc->zs, sc->scratch, ck->raw, ck->payload, ck->stored, why, whylen)
+            : rec__zstd_decompress(sc->z, sc->scratch, ck->raw, ck->payload, ck->stored, why,
+                                   whylen);
+    if (rc)
         return NULL;
     return sc->scratch;
 }
@@ -372,13 +383,25 @@ static int get_text(rec_cursor *c, rec_texts *t, char *dst)
 static int decode_inputs(rec_reader *r, rd_scan *sc, rec_cursor *c, unsigned tag, uint64_t step,
                          char *why, size_t whylen)
 {
-    unsigned crane = (tag >> REC_IN_CRANE_SHIFT) & 3u, form = tag >> REC_IN_FORM_SHIFT;
+    unsigned crane, form, mask;
+    if ((tag & REC_TAG_TYPE) == REC_R_AGAIN) {
+        if (!sc->again_ok || (tag & ~REC_TAG_TYPE))
+            BAD("'again' with no inputs record before it in the chunk, or reserved bits set");
+        crane = sc->again_crane;
+        form = sc->again_form;
+        mask = sc->again_mask;
+        tag = REC_R_INPUTS | crane << REC_IN_CRANE_SHIFT | form << REC_IN_FORM_SHIFT;
+    } else {
+        crane = (tag >> REC_IN_CRANE_SHIFT) & 3u;
+        form = tag >> REC_IN_FORM_SHIFT;
+        mask = rec__get_u8(c);
+    }
     if (crane >= SIM_MAX_CRANES)
         BAD("inputs of crane %u", crane);
-    unsigned mask = rec__get_u8(c);
     unsigned wide = form == REC_FORM_MIXED ? rec__get_u8(c) : form == REC_FORM_WIDE ? mask : 0;
-    if (form > REC_FORM_MIXED || (wide & ~mask) ||
-        (form == REC_FORM_MIXED && (wide == 0 || wide == mask)) || (!mask && !(tag & REC_IN_SW)))
+    if (form > REC_FORM_PREDICTED || (wide & ~mask) ||
+        (form == REC_FORM_MIXED && (wide == 0 || wide == mask)) || (!mask && !(tag & REC_IN_SW)) ||
+        (form == REC_FORM_PREDICTED && !mask))
         BAD("inputs: bad axis masks");
     rec_in_rec *ir = PUSH(r, in, n_in, cap_in);
     if (!ir)
@@ -396,15 +419,17 @@ static int decode_inputs(rec_reader *r, rd_scan *sc, rec_cursor *c, unsigned tag
         if (!(mask & (1u << a)))
             continue;
         double v;
+        int32_t kp = rec__lever_k(ci->lever[a]);
         if (wide & (1u << a)) {
             v = get_lever_wide(c);
         } else {
-            int32_t kp = rec__lever_k(ci->lever[a]);
-            int64_t k = kp + rec__unzigzag(rec__get_u8(c));
+            int64_t k = (int64_t)kp + rec__unzigzag(rec__get_u8(c)) +
+                        (form == REC_FORM_PREDICTED ? sc->dlast[crane][a] : 0);
             if (kp == REC_K_NONE || k < -REC_LEVER_SCALE || k > REC_LEVER_SCALE)
                 BAD("inputs: a one-byte lever step from a lever that is not k/32767");
             v = rec__k_lever((int32_t)k);
         }
+        sc->dlast[crane][a] = rec__lever_step(rec__lever_k(v), kp);
         double *slot = PUSH(r, levers, n_lev, cap_lev);
         if (!slot)
             BAD("decodes to more than a reader allows for a file of %zu bytes", r->len);
@@ -417,6 +442,10 @@ static int decode_inputs(rec_reader *r, rd_scan *sc, rec_cursor *c, unsigned tag
             BAD("inputs: switches %" PRIu64, sw);
         ir->switches = ci->switches = (uint32_t)sw;
     }
+    sc->again_ok = mask && (form == REC_FORM_NARROW || form == REC_FORM_PREDICTED);
+    sc->again_crane = crane;
+    sc->again_mask = mask;
+    sc->again_form = form;
     return 0;
 }
 
@@ -498,11 +527,13 @@ static int decode_data(rec_reader *r, rd_scan *sc, const rd_chunk *ck, const uin
 {
     rec_cursor c = rec__cursor(p, n);
     uint64_t step = ck->start;
+    sc->again_ok = 0;
     for (int k = 0; rec__left(&c) > 0; k++) {
         const size_t at = (size_t)(c.p - p);
         char what[160];
         unsigned tag = rec__get_u8(&c);
-        uint64_t d = rec__get_varint(&c);
+        int again = (tag & REC_TAG_TYPE) == REC_R_AGAIN;
+        uint64_t d = again ? sc->again_gap : rec__get_varint(&c);
         if (c.bad || d > ck->end - step) {
             snprintf(why, whylen, "record %d (payload byte %zu): %s", k, at,
                      c.bad ? "truncated" : "step after the chunk's end");
@@ -512,7 +543,10 @@ static int decode_data(rec_reader *r, rd_scan *sc, const rd_chunk *ck, const uin
         int rc = -1;
         switch (tag & REC_TAG_TYPE) {
         case REC_R_INPUTS:
+        case REC_R_AGAIN:
             rc = decode_inputs(r, sc, &c, tag, step, what, sizeof what);
+            if (rc == 0)
+                sc->again_gap = d;
             break;
         case REC_R_OP:
             rc = decode_op(r, &c, tag, step, what, sizeof what);
@@ -822,7 +856,8 @@ static int open_buf(rec_reader **out, uint8_t *buf, size_t len, const char *name
     rd_scan sc;
     memset(&sc, 0, sizeof sc);
     sc.z = rec__zstd_decompressor_create();
-    if (!sc.z) {
+    sc.zs = rec__zstd_decompressor_create();
+    if (!sc.z || !sc.zs) {
         set_err(err, errlen, "%s: %s", name, rec_strerror(REC_ENOMEM));
         rec_reader_close(r);
         return REC_ENOMEM;
@@ -841,6 +876,7 @@ static int open_buf(rec_reader **out, uint8_t *buf, size_t len, const char *name
             rc = REC_ENOMEM;
     }
     rec__zstd_destroy(sc.z);
+    rec__zstd_destroy(sc.zs);
     free(sc.scratch);
     free(sc.prev_state);
     if (rc) {

@@ -44,7 +44,8 @@ struct rec_writer {
     uint64_t offset; /* bytes in the file */
     int error;       /* sticky REC_E* */
     char msg[512];
-    rec_zstd *z;
+    rec_zstd *z;  /* the header's JSON, keyframes */
+    rec_zstd *zs; /* the data stream */
     uint32_t keyframe_steps, hash_steps;
 
     /* Steps. now: the tick after_step() last saw. last_end: the end step of the last chunk
@@ -54,8 +55,13 @@ struct rec_writer {
     uint64_t hashed_tick, keyed_tick; /* after_step() acts once per tick */
     int hashed, keyed;
     uint32_t prev_seq;
-    world_inputs last; /* the inputs in effect: the last ones recorded */
-    rec_texts texts;   /* event texts numbered so far */
+    world_inputs last;                           /* the inputs in effect: the last ones recorded */
+    int32_t dlast[SIM_MAX_CRANES][SIM_MAX_AXES]; /* form 3's predictor (rec__lever_step) */
+    /* The chunk's previous inputs record, for REC_R_AGAIN (again_ok 0 at a chunk's start). */
+    int again_ok;
+    unsigned again_crane, again_mask, again_form;
+    uint64_t again_gap;
+    rec_texts texts; /* event texts numbered so far */
 
     uint8_t *rb; /* records of the chunk being built */
     size_t rb_used;
@@ -176,10 +182,17 @@ static void flush_records(rec_writer *wr, uint64_t end)
 {
     if (wr->error || wr->rb_used == 0)
         return;
-    int z;
-    size_t sn = pack(wr, wr->rb, wr->rb_used, wr->zb, wr->zb_cap, &z);
+    /* Through the data stream unless it is tiny: the choice is made before compressing,
+     * since bytes fed to the stream are in its history for good. */
+    int z = wr->rb_used >= REC_STREAM_MIN;
+    size_t sn = wr->rb_used;
+    if (z && !(sn = rec__zstd_stream(wr->zs, wr->zb, wr->zb_cap, wr->rb, wr->rb_used))) {
+        fail(wr, REC_ENOMEM, "zstd: the data stream failed");
+        return;
+    }
     write_chunk(wr, REC_CHUNK_DATA, wr->last_end, end, z ? wr->zb : wr->rb, sn, wr->rb_used, z);
     wr->rb_used = 0;
+    wr->again_ok = 0;
     wr->prev_step = wr->last_end;
 }
 
@@ -226,17 +239,23 @@ void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
         const crane_input *ci = &in->crane[c];
         crane_input *li = &wr->last.crane[c];
         unsigned mask = 0, wide = 0;
-        int32_t k[SIM_MAX_AXES] = {0};
+        int predicted = 1; /* every changed lever within a byte of its prediction */
+        int32_t k[SIM_MAX_AXES] = {0}, kprev[SIM_MAX_AXES] = {0};
         for (int a = 0; a < SIM_MAX_AXES; a++) {
             if (rec__f64_bits(ci->lever[a]) == rec__f64_bits(li->lever[a]))
                 continue;
             mask |= 1u << a;
             k[a] = rec__lever_k(ci->lever[a]);
-            int32_t kp = rec__lever_k(li->lever[a]);
+            int32_t kp = kprev[a] = rec__lever_k(li->lever[a]);
             /* One byte for a small move of a quantised lever, two for any other quantised
              * value, eleven for a double that is not k / 32767. */
             if (k[a] == REC_K_NONE || kp == REC_K_NONE || k[a] - kp < -128 || k[a] - kp > 127)
                 wide |= 1u << a;
+            int64_t r = k[a] == REC_K_NONE || kp == REC_K_NONE
+                            ? INT64_MAX
+                            : (int64_t)k[a] - kp - wr->dlast[c][a];
+            if (r < -128 || r > 127)
+                predicted = 0;
         }
         int sw = ci->switches != li->switches;
         if (!mask && !sw)
@@ -244,20 +263,38 @@ void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
         if (!room(wr))
             return;
         uint8_t *p = wr->rb + wr->rb_used;
+        uint64_t gap = step - wr->prev_step;
+        /* Form 3 when it applies and the step changed: a smooth stick's residuals are near 0,
+         * which zstd then packs tightly; form 0 otherwise keeps a steady step in one byte. */
         unsigned form = !wide ? REC_FORM_NARROW : wide == mask ? REC_FORM_WIDE : REC_FORM_MIXED;
-        *p++ = (uint8_t)(REC_R_INPUTS | (unsigned)c << REC_IN_CRANE_SHIFT | (sw ? REC_IN_SW : 0u) |
-                         form << REC_IN_FORM_SHIFT);
-        p = rec__put_varint(p, step - wr->prev_step);
-        *p++ = (uint8_t)mask;
-        if (form == REC_FORM_MIXED)
-            *p++ = (uint8_t)wide;
+        if (mask && predicted)
+            form = REC_FORM_PREDICTED;
+        if (wr->again_ok && !sw && (unsigned)c == wr->again_crane && mask == wr->again_mask &&
+            form == wr->again_form && gap == wr->again_gap) {
+            *p++ = REC_R_AGAIN;
+        } else {
+            *p++ = (uint8_t)(REC_R_INPUTS | (unsigned)c << REC_IN_CRANE_SHIFT |
+                             (sw ? REC_IN_SW : 0u) | form << REC_IN_FORM_SHIFT);
+            p = rec__put_varint(p, gap);
+            *p++ = (uint8_t)mask;
+            if (form == REC_FORM_MIXED)
+                *p++ = (uint8_t)wide;
+        }
+        wr->again_ok = mask && (form == REC_FORM_NARROW || form == REC_FORM_PREDICTED);
+        wr->again_crane = (unsigned)c;
+        wr->again_mask = mask;
+        wr->again_form = form;
+        wr->again_gap = gap;
         for (int a = 0; a < SIM_MAX_AXES; a++) {
             if (!(mask & (1u << a)))
                 continue;
-            if (wide & (1u << a))
+            if (form == REC_FORM_PREDICTED)
+                *p++ = (uint8_t)rec__zigzag(k[a] - kprev[a] - wr->dlast[c][a]);
+            else if (wide & (1u << a))
                 p = put_lever_wide(p, ci->lever[a]);
             else
-                *p++ = (uint8_t)rec__zigzag(k[a] - rec__lever_k(li->lever[a]));
+                *p++ = (uint8_t)rec__zigzag(k[a] - kprev[a]);
+            wr->dlast[c][a] = rec__lever_step(k[a], kprev[a]);
         }
         if (sw)
             p = rec__put_varint(p, ci->switches);
@@ -482,6 +519,7 @@ static void writer_free(rec_writer *wr)
     if (!wr)
         return;
     rec__zstd_destroy(wr->z);
+    rec__zstd_destroy(wr->zs);
     free(wr->path);
     free(wr->rb);
     free(wr->zb);
@@ -661,8 +699,9 @@ int rec_writer_open(rec_writer **out, const char *path, const rec_header *h, con
     wr->kf_prev = malloc(wr->state_size);
     wr->kft = malloc(WR_KEYFRAMES * sizeof *wr->kft);
     wr->z = rec__zstd_compressor_create();
+    wr->zs = rec__zstd_stream_compressor_create();
     if (!wr->path || !wr->rb || !wr->zb || !wr->kf_plain || !wr->kf_xor || !wr->kz_plain ||
-        !wr->kz_xor || !wr->kf_prev || !wr->kft || !wr->z) {
+        !wr->kz_xor || !wr->kf_prev || !wr->kft || !wr->z || !wr->zs) {
         set_err(err, errlen, "%s: %s", path, rec_strerror(REC_ENOMEM));
         writer_free(wr);
         return REC_ENOMEM;

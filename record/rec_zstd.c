@@ -42,7 +42,20 @@ static const struct {
     {ZSTD_c_dictIDFlag, 0},
 };
 
+static rec_zstd *compressor_create(int stream);
+
 rec_zstd *rec__zstd_compressor_create(void)
+{
+    return compressor_create(0);
+}
+
+rec_zstd *rec__zstd_stream_compressor_create(void)
+{
+    return compressor_create(1);
+}
+
+/* A stream keeps its window and buffers in the workspace too, so it needs a larger one. */
+static rec_zstd *compressor_create(int stream)
 {
     rec_zstd *z = calloc(1, sizeof *z);
     ZSTD_CCtx_params *params = ZSTD_createCCtxParams();
@@ -51,7 +64,15 @@ rec_zstd *rec__zstd_compressor_create(void)
     for (size_t i = 0; i < sizeof cparams / sizeof cparams[0]; i++)
         if (ZSTD_isError(ZSTD_CCtxParams_setParameter(params, cparams[i].p, cparams[i].value)))
             goto fail;
-    size_t size = ZSTD_estimateCCtxSize_usingCCtxParams(params);
+    /* The data stream compresses a second of records at a time against what went before:
+     * small inputs, so a strong level costs little (docs/recording.md, "Sizes"), and it
+     * packs a gamepad's every-tick levers 1.3x tighter than level 3. The window, hash and
+     * chain limits above keep its memory that of level 3. */
+    if (stream && ZSTD_isError(ZSTD_CCtxParams_setParameter(params, ZSTD_c_compressionLevel,
+                                                            REC_STREAM_LEVEL)))
+        goto fail;
+    size_t size = stream ? ZSTD_estimateCStreamSize_usingCCtxParams(params)
+                         : ZSTD_estimateCCtxSize_usingCCtxParams(params);
     if (ZSTD_isError(size) || !(z->workspace = malloc(size)))
         goto fail;
     z->c = ZSTD_initStaticCCtx(z->workspace, size);
@@ -112,6 +133,55 @@ int rec__zstd_decompress(rec_zstd *z, void *dst, size_t raw_len, const void *src
     }
     if (r != raw_len) {
         snprintf(why, whylen, "zstd: %zu bytes where the chunk says %zu", r, raw_len);
+        return -1;
+    }
+    return 0;
+}
+
+size_t rec__zstd_stream(rec_zstd *z, void *dst, size_t cap, const void *src, size_t n)
+{
+    if (!z || !z->c || n == 0)
+        return 0;
+    ZSTD_outBuffer out = {dst, cap, 0};
+    ZSTD_inBuffer in = {src, n, 0};
+    /* e_flush ends the block here, so the chunk decodes in full, and keeps the frame
+     * going: the next chunk's matches and entropy tables may use this one's. */
+    for (;;) {
+        size_t left = ZSTD_compressStream2(z->c, &out, &in, ZSTD_e_flush);
+        if (ZSTD_isError(left))
+            return 0;
+        if (left == 0 && in.pos == in.size)
+            return out.pos;
+        if (out.pos == out.size)
+            return 0;
+    }
+}
+
+int rec__zstd_unstream(rec_zstd *z, void *dst, size_t raw_len, const void *src, size_t n, char *why,
+                       size_t whylen)
+{
+    ZSTD_outBuffer out = {dst, raw_len, 0};
+    ZSTD_inBuffer in = {src, n, 0};
+    while (in.pos < in.size) {
+        size_t r = ZSTD_decompressStream(z->d, &out, &in);
+        if (ZSTD_isError(r)) {
+            snprintf(why, whylen, "zstd stream: %s", ZSTD_getErrorName(r));
+            return -1;
+        }
+        if (out.pos == out.size && in.pos < in.size) {
+            /* A flushed block is whole: nothing of this chunk may be left over. */
+            uint8_t extra;
+            ZSTD_outBuffer more = {&extra, 1, 0};
+            r = ZSTD_decompressStream(z->d, &more, &in);
+            if (ZSTD_isError(r) || more.pos > 0) {
+                snprintf(why, whylen, "zstd stream: more than the %zu bytes the chunk says",
+                         raw_len);
+                return -1;
+            }
+        }
+    }
+    if (out.pos != raw_len) {
+        snprintf(why, whylen, "zstd stream: %zu bytes where the chunk says %zu", out.pos, raw_len);
         return -1;
     }
     return 0;

@@ -39,7 +39,7 @@
 extern "C" {
 #endif
 
-#define REC_FORMAT_VERSION 1
+#define REC_FORMAT_VERSION 2
 #define REC_KEYFRAME_STEPS_DEFAULT 14400 /* 120 s at dt = 1/120 */
 #define REC_HASH_STEPS_DEFAULT 1200      /* 10 s at dt = 1/120 */
 
@@ -49,7 +49,7 @@ extern "C" {
     X(REC_ENOMEM, -2, "out of memory")                                                             \
     X(REC_EIO, -3, "cannot read or write the recording")                                           \
     X(REC_EFORMAT, -4, "not a recording")                                                          \
-    X(REC_EVERSION, -5, "recording format version not supported")                                 \
+    X(REC_EVERSION, -5, "recording format version not supported")                                  \
     X(REC_ECORRUPT, -6, "damaged recording")                                                       \
     X(REC_ESCENARIO, -7, "the recording's scenario does not load")                                 \
     X(REC_ERANGE, -8, "outside the recorded steps")                                                \
@@ -72,17 +72,17 @@ const char *rec_strerror(int err);
 #define REC_PARENT_LEN 256
 
 typedef struct {
-    uint8_t role;  /* the protocol's role numbers: 1 operator, 2 signal, 3 instructor, 4 observer */
-    int8_t crane;  /* operator seats: crane index, else -1 */
+    uint8_t role; /* the protocol's role numbers: 1 operator, 2 signal, 3 instructor, 4 observer */
+    int8_t crane; /* operator seats: crane index, else -1 */
     uint8_t capacity;
 } rec_seat;
 
 typedef struct {
-    uint32_t format_version;     /* reader: from the file; writer: ignored (REC_FORMAT_VERSION) */
-    uint32_t protocol_version;   /* the wire protocol of the server that recorded */
-    char build_id[REC_BUILD_LEN];  /* e.g. the git commit; a different build replays with a
-                                  * warning (rec_reader_info().other_build) */
-    uint32_t state_size;         /* reader: sizeof(world_state) of the writing build */
+    uint32_t format_version;      /* reader: from the file; writer: ignored (REC_FORMAT_VERSION) */
+    uint32_t protocol_version;    /* the wire protocol of the server that recorded */
+    char build_id[REC_BUILD_LEN]; /* e.g. the git commit; a different build replays with a
+                                   * warning (rec_reader_info().other_build) */
+    uint32_t state_size;          /* reader: sizeof(world_state) of the writing build */
     uint32_t session_id;
     uint64_t start_unix_ms;      /* the caller's wall clock at the start, 0 = unknown */
     char parent[REC_PARENT_LEN]; /* branch: the recording this one started from, "" none */
@@ -123,8 +123,8 @@ typedef struct {
 /* An event as the clients were sent it (the protocol's event types, docs/protocol.md). */
 typedef struct {
     uint64_t tick;
-    uint32_t seq;  /* the session's event sequence number */
-    uint8_t type;  /* proto_event_type (sim events: their event_type) */
+    uint32_t seq; /* the session's event sequence number */
+    uint8_t type; /* proto_event_type (sim events: their event_type) */
     char a[REC_TEXT_LEN];
     char b[REC_TEXT_LEN];
     vec3 point;
@@ -175,12 +175,12 @@ int rec_writer_close(rec_writer *wr, uint64_t last_step);
 typedef struct rec_reader rec_reader;
 
 typedef struct {
-    uint64_t first_step;  /* the first keyframe's step */
-    uint64_t last_step;   /* the last step the intact part reaches */
-    int closed;           /* written to the end and closed (index and trailer found) */
-    int damaged;          /* a damaged or truncated chunk ended the intact part */
-    char damage[256];     /* where and what, when damaged ("offset N, chunk K: ...") */
-    int other_build;      /* build_id differs from the reader's (a warning) */
+    uint64_t first_step; /* the first keyframe's step */
+    uint64_t last_step;  /* the last step the intact part reaches */
+    int closed;          /* written to the end and closed (index and trailer found) */
+    int damaged;         /* a damaged or truncated chunk ended the intact part */
+    char damage[256];    /* where and what, when damaged ("offset N, chunk K: ...") */
+    int other_build;     /* build_id differs from the reader's (a warning) */
     int n_chunks, n_keyframes, n_hashes, n_events, n_inputs, n_ops;
     uint64_t file_bytes;
 } rec_info;
@@ -208,8 +208,8 @@ const rec_event *rec_reader_events(const rec_reader *r, int *n);
 typedef struct rec_player rec_player;
 
 typedef struct {
-    int hash_checked;   /* a hash was stored for the new step and compared */
-    int diverged;       /* ... and it differed */
+    int hash_checked; /* a hash was stored for the new step and compared */
+    int diverged;     /* ... and it differed */
     uint64_t expected, actual;
     const rec_event *events; /* recorded events with the new tick (may be 0 of them) */
     int n_events;

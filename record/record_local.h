@@ -33,7 +33,11 @@
 enum { REC_CHUNK_DATA = 1, REC_CHUNK_KEYFRAME = 2, REC_CHUNK_INDEX = 3 };
 
 /* Limits a reader enforces on untrusted lengths. */
-#define REC_CHUNK_MAX (16u << 20)   /* stored and decompressed bytes of one chunk */
+#define REC_CHUNK_MAX (16u << 20) /* stored and decompressed bytes of one chunk */
+/* A data chunk smaller than this is stored raw: a flushed zstd block costs 3 bytes and
+ * gains nothing on a few bytes. */
+#define REC_STREAM_MIN 24
+#define REC_STREAM_LEVEL 16         /* zstd level of the data stream (btultra within the limits) */
 #define REC_HEADER_MAX (16u << 20)  /* header bytes, and the decompressed scenario JSON */
 #define REC_STATE_MAX (1u << 20)    /* a keyframe's state_size, whatever the build */
 #define REC_FILE_MAX (1024u << 20)  /* rec_reader_open() reads at most this */
@@ -42,13 +46,16 @@ enum { REC_CHUNK_DATA = 1, REC_CHUNK_KEYFRAME = 2, REC_CHUNK_INDEX = 3 };
 
 /* Record tag byte: bits 0-2 the type, bits 3-7 per type. */
 #define REC_TAG_TYPE 0x07u
-enum { REC_R_INPUTS = 0, REC_R_OP = 1, REC_R_EVENT = 2, REC_R_HASH = 3 };
+enum { REC_R_INPUTS = 0, REC_R_OP = 1, REC_R_EVENT = 2, REC_R_HASH = 3, REC_R_AGAIN = 4 };
+/* again: inputs of the crane, axes and form (0 or 3) of the chunk's previous inputs record,
+ * at the same step gap, which is not written: only the levers' bytes follow. A gamepad's
+ * every-tick record is then 1 + n_axes bytes. Bits 3-7 are 0. */
 /* inputs: bits 3-4 crane, bit 5 switches follow, bits 6-7 the levers' form: every changed
  * lever in one byte, every one in the wide form, or a mask of the wide ones follows */
 #define REC_IN_CRANE_SHIFT 3
 #define REC_IN_SW 0x20u
 #define REC_IN_FORM_SHIFT 6
-enum { REC_FORM_NARROW = 0, REC_FORM_WIDE = 1, REC_FORM_MIXED = 2 };
+enum { REC_FORM_NARROW = 0, REC_FORM_WIDE = 1, REC_FORM_MIXED = 2, REC_FORM_PREDICTED = 3 };
 /* op: bits 3-5 rec_op_kind */
 #define REC_OP_SHIFT 3
 /* event: bit 3 point follows, bit 4 value follows, bit 5 tick back follows */
@@ -248,6 +255,8 @@ typedef struct rec_zstd rec_zstd;
 /* A compressor (level 3, window 2^16) whose workspace is allocated here, once: it never
  * allocates afterwards. NULL on allocation failure. */
 rec_zstd *rec__zstd_compressor_create(void);
+/* The same for rec__zstd_stream(). */
+rec_zstd *rec__zstd_stream_compressor_create(void);
 /* A decompressor that accepts windows up to 2^23. NULL on allocation failure. */
 rec_zstd *rec__zstd_decompressor_create(void);
 void rec__zstd_destroy(rec_zstd *z); /* accepts NULL */
@@ -258,6 +267,14 @@ size_t rec__zstd_bound(size_t n);
 size_t rec__zstd_compress(rec_zstd *z, void *dst, size_t cap, const void *src, size_t n);
 /* Decompresses src into exactly raw_len bytes at dst. Returns 0, or -1 with the reason in
  * why (the frame is malformed or its size is not raw_len). */
+/* The data stream (format 2): the data chunks' payloads are the successive flushes of one
+ * zstd frame, so each chunk compresses against the ones before it. rec__zstd_stream feeds
+ * n bytes and flushes (returns the bytes written to dst, 0 on failure); rec__zstd_unstream
+ * decodes one chunk's bytes to exactly raw_len bytes (0, or -1 with why). A context used for
+ * a stream is used for nothing else. */
+size_t rec__zstd_stream(rec_zstd *z, void *dst, size_t cap, const void *src, size_t n);
+int rec__zstd_unstream(rec_zstd *z, void *dst, size_t raw_len, const void *src, size_t n, char *why,
+                       size_t whylen);
 int rec__zstd_decompress(rec_zstd *z, void *dst, size_t raw_len, const void *src, size_t n,
                          char *why, size_t whylen);
 
@@ -314,5 +331,14 @@ struct rec_reader {
     size_t cap_states;
     int states_kept;
 };
+
+/* The step of a quantised lever's previous change, the predictor of form 3: a stick that
+ * moves smoothly changes by about the same step every tick. The writer and the reader
+ * keep it alike, per crane and axis: k - k_prev of that axis's newest change when both are
+ * quantised, else 0. */
+static inline int32_t rec__lever_step(int32_t k, int32_t kp)
+{
+    return k == REC_K_NONE || kp == REC_K_NONE ? 0 : k - kp;
+}
 
 #endif

@@ -570,6 +570,10 @@ static void test_gamepad_levers_and_raw_doubles_replay_exactly(void **state)
                "input records\n",
                mode ? "gamepad" : "script ramps", r.bytes, r.n, quantised, raw,
                rec_reader_info(rd)->n_inputs);
+        /* Smooth sticks every step go as predicted levers through the data stream: 13.2 kB
+         * for these 50 s; with first-order steps (form 0) they took 33 kB. */
+        if (mode)
+            assert_in_range(r.bytes, 2000, 20000);
         if (mode)
             assert_int_equal(raw, 0);
         else
@@ -786,7 +790,7 @@ static void test_a_wrong_format_version_is_refused_with_its_offset(void **state)
     assert_int_equal(rec_reader_open_mem(&rd, b, len, "v7.rec", NULL, err, sizeof err),
                      REC_EVERSION);
     assert_null(rd);
-    assert_string_equal(err, "v7.rec: offset 8: format version 7, this build reads 1");
+    assert_string_equal(err, "v7.rec: offset 8: format version 7, this build reads 2");
     /* Not a recording at all. */
     assert_int_equal(rec_reader_open_mem(&rd, (const uint8_t *)"{\"name\": 1}", 11, "x.json", NULL,
                                          err, sizeof err),
