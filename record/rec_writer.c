@@ -55,8 +55,9 @@ struct rec_writer {
     uint64_t hashed_tick, keyed_tick; /* after_step() acts once per tick */
     int hashed, keyed;
     uint32_t prev_seq;
-    world_inputs last;                           /* the inputs in effect: the last ones recorded */
-    int32_t dlast[SIM_MAX_CRANES][SIM_MAX_AXES]; /* form 3's predictor (rec__lever_step) */
+    world_inputs last;                            /* the inputs in effect: the last ones recorded */
+    int32_t last_k[SIM_MAX_CRANES][SIM_MAX_AXES]; /* rec__lever_k of last's levers */
+    int32_t dlast[SIM_MAX_CRANES][SIM_MAX_AXES];  /* form 3's predictor (rec__lever_step) */
     /* The chunk's previous inputs record, for REC_R_AGAIN (again_ok 0 at a chunk's start). */
     int again_ok;
     unsigned again_crane, again_mask, again_form;
@@ -233,11 +234,19 @@ static uint8_t *put_lever_wide(uint8_t *p, double v)
 
 void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
 {
-    if (!wr || !in || !step_ok(wr, step, "rec_writer_inputs"))
+    if (!wr || !in)
+        return;
+    /* Called before every step of every recorded session: most steps change nothing (a
+     * server's inputs change at most once a tick), and they cost one memcmp. */
+    if (memcmp(in, &wr->last, sizeof *in) == 0)
+        return;
+    if (!step_ok(wr, step, "rec_writer_inputs"))
         return;
     for (int c = 0; c < SIM_MAX_CRANES; c++) {
         const crane_input *ci = &in->crane[c];
         crane_input *li = &wr->last.crane[c];
+        if (memcmp(ci, li, sizeof *ci) == 0)
+            continue;
         unsigned mask = 0, wide = 0;
         int predicted = 1; /* every changed lever within a byte of its prediction */
         int32_t k[SIM_MAX_AXES] = {0}, kprev[SIM_MAX_AXES] = {0};
@@ -246,7 +255,7 @@ void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
                 continue;
             mask |= 1u << a;
             k[a] = rec__lever_k(ci->lever[a]);
-            int32_t kp = kprev[a] = rec__lever_k(li->lever[a]);
+            int32_t kp = kprev[a] = wr->last_k[c][a];
             /* One byte for a small move of a quantised lever, two for any other quantised
              * value, eleven for a double that is not k / 32767. */
             if (k[a] == REC_K_NONE || kp == REC_K_NONE || k[a] - kp < -128 || k[a] - kp > 127)
@@ -302,6 +311,9 @@ void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
         wr->prev_step = step;
         wr->n_inputs++;
         *li = *ci;
+        for (int a = 0; a < SIM_MAX_AXES; a++)
+            if (mask & (1u << a))
+                wr->last_k[c][a] = k[a];
     }
 }
 
@@ -725,6 +737,9 @@ int rec_writer_open(rec_writer **out, const char *path, const rec_header *h, con
     free(hb);
     if (in)
         wr->last = *in;
+    for (int c = 0; c < SIM_MAX_CRANES; c++)
+        for (int a = 0; a < SIM_MAX_AXES; a++)
+            wr->last_k[c][a] = rec__lever_k(wr->last.crane[c].lever[a]);
     const uint64_t t = world_get_state(w)->tick;
     wr->now = wr->prev_step = t;
     wr->last_end = 0;
