@@ -8,7 +8,11 @@
  *   - the load is drawn where the camera math (gfx_camera_vantage + gfx_camera_viewproj,
  *     the client's own functions) projects the load position the operator's CSV gives for
  *     the screenshot's render time;
- *   - the capacity bar has the colour the capacity % says (green, yellow, red + CUT-OUT);
+ *   - the capacity bar has the colour docs/operating.md promises for the capacity % it
+ *     shows: green below 90 %, yellow from 90 % to 100 %, red (and CUT-OUT) at 100 % and
+ *     above. The bands are written down here, not taken from the client's own colour
+ *     function; the live lifts show one capacity in each band, and the HUD drawn in this
+ *     process at chosen capacities either side of 90 % and of 100 % shows the edges;
  *   - every camera of the scenario gives a substantially different picture;
  *   - a hand signal sent by the signal person appears as the operator's banner;
  *   - the load casts its shadow on the ground where the sun puts it (the ground there is
@@ -32,6 +36,24 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+
+/* cmocka 1.1.5 compares integers only: these print both sides (and the tolerance). */
+#define assert_cmp(a, op, b)                                                                       \
+    do {                                                                                           \
+        double a_ = (double)(a), b_ = (double)(b);                                                 \
+        if (!(a_ op b_)) {                                                                         \
+            print_error("%s = %.9g is not %s %s = %.9g\n", #a, a_, #op, #b, b_);                   \
+            fail();                                                                                \
+        }                                                                                          \
+    } while (0)
+#define assert_near(a, b, tol)                                                                     \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(a_ - b_ <= t_ && b_ - a_ <= t_)) {                                                   \
+            print_error("%s = %.9g, %s = %.9g, differ by more than %g\n", #a, a_, #b, b_, t_);     \
+            fail();                                                                                \
+        }                                                                                          \
+    } while (0)
 
 #define BASE_SCENARIO CRANE_SOURCE_DIR "/scenarios/s0-tower-lift.json"
 #define IMG_DIR CRANE_RENDER_OUT
@@ -143,7 +165,7 @@ static pid_t headless(fixture *f, const char *role, const char *name, const char
     assert_non_null(code);
     const char *extra[] = {"--script", script_path, "--rate", "30", "--quiet", NULL};
     pid_t p = it_client_start(&f->ps, f->srv.port, code, name, f->dir, extra);
-    assert_true(p > 0);
+    assert_cmp(p, >, 0);
     return p;
 }
 
@@ -182,7 +204,7 @@ static pid_t windowed(fixture *f, const char *role, const char *camera, const ch
     }
     argv[n] = NULL;
     pid_t p = it_spawn(&f->ps, argv, NULL, err);
-    assert_true(p > 0);
+    assert_cmp(p, >, 0);
     return p;
 }
 
@@ -259,7 +281,7 @@ static int col(const it_csv *c, const char *name)
     int k = it_csv_col(c, name);
     if (k < 0)
         fprintf(stderr, "no column %s\n", name);
-    assert_true(k >= 0);
+    assert_cmp(k, >=, 0);
     return k;
 }
 
@@ -285,17 +307,57 @@ static double image_diff(const shot *a, const shot *b)
     return sum / (double)n;
 }
 
+/* Projects p into the picture; fails, saying where p went, when it is not in it. */
+static void project_into(const gfx_mat4 *vp, vec3 p, const shot *s, double *x, double *y)
+{
+    *x = *y = NAN;
+    if (!gfx_project(vp, p, s->w, s->h, x, y)) {
+        print_error("(%.2f, %.2f, %.2f) projects to (%.1f, %.1f), not into the %d x %d picture\n",
+                    p.x, p.y, p.z, *x, *y, s->w, s->h);
+        fail();
+    }
+}
+
+/* The capacity bar's colour bands as docs/operating.md states them (the LMI panel: "green
+ * below 90 %, yellow 90-100 % (with WARNING), red at 100 % and above"), written here and not
+ * taken from the client: a test that asked hud_capacity_color() would pass with any bands. */
+enum { BAND_GREEN, BAND_YELLOW, BAND_RED, BAND_NONE };
+static const char *const band_names[] = {"green", "yellow", "red", "none of them"};
+
+static int band(double pct)
+{
+    return pct >= 100 ? BAND_RED : pct >= 90 ? BAND_YELLOW : BAND_GREEN;
+}
+
+/* Which band a pixel of the bar's fill is in: each is far from the others and from the
+ * bar's dark grey background, so no colour is in two. Yellow includes amber. */
+static int band_of_pixel(const uint8_t *c)
+{
+    if (c[1] > 150 && c[0] < 110 && c[2] < 110)
+        return BAND_GREEN;
+    if (c[0] > 180 && c[1] > 120 && c[2] < 90)
+        return BAND_YELLOW;
+    if (c[0] > 170 && c[1] < 90 && c[2] < 90)
+        return BAND_RED;
+    return BAND_NONE;
+}
+
+/* c, a pixel inside the bar's filled part (left of the percentage text), is in the band of
+ * pct; `what` names the picture in the message. */
+static void check_bar_pixel(const uint8_t *c, double pct, const char *what)
+{
+    int got = band_of_pixel(c), want = band(pct);
+    fprintf(stderr, "%s: capacity %.1f %%: bar pixel %u %u %u is %s, want %s\n", what, pct, c[0],
+            c[1], c[2], band_names[got], band_names[want]);
+    assert_string_equal(band_names[got], band_names[want]);
+}
+
+/* The bar of a screenshot has the colour of the capacity % the screenshot shows. */
 static void check_capacity_bar(const shot *s, double pct)
 {
-    float x, y, bw, bh, want[4];
+    float x, y, bw, bh;
     hud_capacity_bar_rect(s->w, s->h, &x, &y, &bw, &bh);
-    hud_capacity_color(pct, want);
-    /* a spot inside the filled part, left of the percentage text */
-    const uint8_t *c = px(s, (int)x + 3, (int)(y + bh * 0.5f));
-    fprintf(stderr, "capacity %.1f %%: bar pixel %u %u %u, want %.0f %.0f %.0f\n", pct, c[0], c[1],
-            c[2], want[0] * 255, want[1] * 255, want[2] * 255);
-    for (int k = 0; k < 3; k++)
-        assert_true(fabs(c[k] - want[k] * 255.0) < 30);
+    check_bar_pixel(px(s, (int)x + 3, (int)(y + bh * 0.5f)), pct, "screenshot");
 }
 
 /* The scripted operator lifts the bundle; an observer window at `camera` renders `after`
@@ -340,38 +402,43 @@ static void test_load_is_drawn_where_the_camera_projects_it(void **state)
     assert_false(isnan(load.x));
     fprintf(stderr, "render t %.3f: load at %.2f %.2f %.2f (lifted %.2f m)\n", s.t, load.x, load.y,
             load.z, load.z - 1.6);
-    assert_true(load.z > 2.0); /* off the truck bed: the picture is of a lift */
+    assert_cmp(load.z, >, 2.0); /* off the truck bed: the picture is of a lift */
 
     int v = -1;
     for (int i = 0; i < f->scn->n_vantages; i++)
         if (strcmp(f->scn->vantages[i].id, "ground") == 0)
             v = i;
-    assert_true(v >= 0);
+    assert_cmp(v, >=, 0);
     gfx_camera cam = gfx_camera_vantage(&f->scn->vantages[v], 0, 0);
     gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)s.w / s.h);
     double x, y;
-    assert_true(gfx_project(&vp, load, s.w, s.h, &x, &y));
+    project_into(&vp, load, &s, &x, &y);
     double inside = load_fraction(&s, x, y, 4);
     fprintf(stderr, "load projects to (%.1f, %.1f): %.0f %% load colour\n", x, y, inside * 100);
-    assert_true(inside > 0.8);
+    assert_cmp(inside, >, 0.8);
     /* 1.5 m above the load there is sky or sling, never the load */
     double x2, y2;
-    assert_true(gfx_project(&vp, v3(load.x, load.y, load.z + 1.5), s.w, s.h, &x2, &y2));
-    assert_true(load_fraction(&s, x2, y2, 4) < 0.2);
+    project_into(&vp, v3(load.x, load.y, load.z + 1.5), &s, &x2, &y2);
+    assert_cmp(load_fraction(&s, x2, y2, 4), <, 0.2);
     /* the load lifted: its old place on the truck bed shows no load any more */
     double x3, y3;
     if (gfx_project(&vp, v3(load.x, load.y, 1.3), s.w, s.h, &x3, &y3) && fabs(y3 - y) > 12)
-        assert_true(load_fraction(&s, x3, y3, 2) < 0.5);
+        assert_cmp(load_fraction(&s, x3, y3, 2), <, 0.5);
 
     fprintf(stderr, "capacity: csv %.1f %%, hud %.1f %%\n", cap, s.capacity_pct);
-    assert_true(fabs(cap - s.capacity_pct) < 3.0);
-    assert_true(s.capacity_pct > 20 && s.capacity_pct < 90);
+    assert_near(cap, s.capacity_pct, 3.0);
+    assert_cmp(s.capacity_pct, >, 20);
+    assert_cmp(s.capacity_pct, <, 90);
     check_capacity_bar(&s, s.capacity_pct);
     /* no signal was given: no banner */
     float bx, by, bw, bh;
     hud_signal_banner_rect(s.w, s.h, &bx, &by, &bw, &bh);
     const uint8_t *b = px(&s, (int)bx + 8, (int)by + 8);
-    assert_false(b[2] > 150 && b[0] < 60);
+    if (b[2] > 150 && b[0] < 60) {
+        print_error("no signal was given, but the banner's corner has its blue: %u %u %u\n", b[0],
+                    b[1], b[2]);
+        fail();
+    }
     free(s.rgb);
 }
 
@@ -386,11 +453,6 @@ static int cut_out_label_pixels(const shot *s)
             red += c[0] > 180 && c[1] < 90 && c[2] < 90;
         }
     return red;
-}
-
-static int band(double pct)
-{
-    return pct >= 100 ? 2 : pct >= 90 ? 1 : 0;
 }
 
 /* The operator lifts slowly and holds; the rope still bounces a few per cent, so two
@@ -423,25 +485,100 @@ static void lift_and_check_bar(fixture *f, const char *image, int want_band)
         int red = cut_out_label_pixels(&s);
         fprintf(stderr, "CUT-OUT label: %d red pixels\n", red);
         if (s.cutout)
-            assert_true(red > 40);
+            assert_cmp(red, >, 40);
         else
-            assert_true(red < 10);
-        in_band += band(s.capacity_pct) == want_band && (want_band < 2 || s.cutout);
+            assert_cmp(red, <, 10);
+        in_band += band(s.capacity_pct) == want_band && (want_band != BAND_RED || s.cutout);
         free(s.rgb);
     }
-    assert_true(in_band >= 1);
+    assert_cmp(in_band, >=, 1);
+}
+
+/* The HUD drawn in this process (the client's hud_draw and renderer, a window of our own)
+ * at capacities either side of each edge of the bands: the bar's fill is green up to
+ * 89.9 %, yellow from 90 % to 99.9 %, red from 100 %. A live lift cannot stop at 89.9 %. */
+static void test_capacity_bar_colour_changes_at_90_and_at_100_percent(void **state)
+{
+    (void)state;
+    static const double pcts[] = {0,  20, 60,   85,  89,    89.9, 90,  90.1,
+                                  95, 99, 99.9, 100, 100.1, 101,  115, 150};
+    char err[512];
+    win_window *win =
+        win_create(&(win_config){.width = W, .height = H, .title = "test_render"}, err, sizeof err);
+    if (!win)
+        print_error("no window: %s\n", err);
+    assert_non_null(win);
+    gfx_renderer *ren = gfx_renderer_create(0, err, sizeof err);
+    if (!ren)
+        print_error("no renderer: %s\n", err);
+    assert_non_null(ren);
+    int ww, wh, fw, fh;
+    win_size(win, &ww, &wh, &fw, &fh);
+    assert_int_equal(fw, ww); /* no scaling under Xvfb: window pixels are framebuffer pixels */
+    assert_int_equal(fh, wh);
+    hud_font *font = calloc(1, sizeof *font);
+    hud_batch *b = calloc(1, sizeof *b);
+    gfx_scene *sc = calloc(1, sizeof *sc); /* nothing but the sky */
+    uint8_t *rgb = malloc((size_t)fw * (size_t)fh * 3);
+    assert_non_null(font);
+    assert_non_null(b);
+    assert_non_null(sc);
+    assert_non_null(rgb);
+    if (hud_font_load(font, NULL, err, sizeof err) == 0) /* the percentage text, as drawn */
+        gfx_renderer_set_font(ren, font);
+    b->font = font;
+    gfx_camera cam = {.eye = v3(0, 0, 10),
+                      .fwd = v3(1, 0, 0),
+                      .up = v3(0, 0, 1),
+                      .fovy_rad = 1.0,
+                      .znear = 0.2,
+                      .zfar = 3000};
+    float x, y, bw, bh;
+    hud_capacity_bar_rect(ww, wh, &x, &y, &bw, &bh);
+    for (size_t i = 0; i < sizeof pcts / sizeof pcts[0]; i++) {
+        static hud_info hi;
+        memset(&hi, 0, sizeof hi);
+        hi.w = ww;
+        hi.h = wh;
+        hi.role = ROLE_OPERATOR;
+        hi.crane = 0;
+        hi.capacity_pct = pcts[i];
+        hi.warning = pcts[i] >= 90; /* as the limiter's flags would say */
+        hi.cutout = pcts[i] >= 100;
+        hud_draw(b, &hi);
+        gfx_renderer_draw(ren, sc, &cam, fw, fh, b, ww, wh);
+        gfx_renderer_read(ren, fw, fh, rgb); /* bottom row first */
+        int row = fh - 1 - (int)(y + bh * 0.5f);
+        const uint8_t *c = rgb + ((size_t)row * (size_t)fw + (size_t)((int)x + 3)) * 3;
+        if (band_of_pixel(c) != band(pcts[i])) {
+            char png[512], name[64];
+            snprintf(name, sizeof name, "capacity-hud-%.1f", pcts[i]);
+            img_path(png, sizeof png, name);
+            gfx_png_write(png, rgb, fw, fh, 1);
+            fprintf(stderr, "wrote %s\n", png);
+        }
+        check_bar_pixel(c, pcts[i], "hud");
+        win_swap(win);
+    }
+    free(rgb);
+    free(sc);
+    free(b);
+    hud_font_free(font);
+    free(font);
+    gfx_renderer_destroy(ren);
+    win_destroy(win);
 }
 
 /* 9.1 t + 460 kg of hook and rigging against 10 t at 20 m: about 96 %: yellow. */
 static void test_capacity_bar_is_yellow_between_90_and_100_percent(void **state)
 {
-    lift_and_check_bar(*state, "capacity-yellow", 1);
+    lift_and_check_bar(*state, "capacity-yellow", BAND_YELLOW);
 }
 
 /* 13 t: the limiter cuts out; the bar is red and says CUT-OUT. */
 static void test_capacity_bar_is_red_with_cut_out_at_100_percent(void **state)
 {
-    lift_and_check_bar(*state, "capacity-red", 2);
+    lift_and_check_bar(*state, "capacity-red", BAND_RED);
 }
 
 /* Every camera the scenario names gives its own picture. */
@@ -469,7 +606,7 @@ static void test_every_camera_gives_a_different_view(void **state)
         for (int j = i + 1; j < N; j++) {
             double d = image_diff(&s[i], &s[j]);
             fprintf(stderr, "%s vs %s: mean difference %.1f\n", names[i], names[j], d);
-            assert_true(d > 8.0);
+            assert_cmp(d, >, 8.0);
         }
     for (int i = 0; i < N; i++)
         free(s[i].rgb);
@@ -486,7 +623,7 @@ static void test_hand_signal_appears_on_the_operators_screen(void **state)
      * signalling as a signal person does (the server lists a joiner a little after its
      * welcome, slower still under ASan) */
     snprintf(err, sizeof err, "%s.err", png);
-    assert_true(it_file_wait_for(err, "joined session", 15.0));
+    assert_int_equal(it_file_wait_for(err, "joined session", 15.0), 1);
     pid_t sig =
         headless(f, "signal", "sig",
                  "0.5 signal SWING_LEFT\n1.2 signal SWING_LEFT\n1.9 signal SWING_LEFT\n30 end\n");
@@ -510,7 +647,7 @@ static void test_hand_signal_appears_on_the_operators_screen(void **state)
     fprintf(stderr, "banner: %d of %d corners in the signal colour\n", ok, n);
     assert_int_equal(ok, n);
     /* and the banner is big: at least 90 px tall for the operator */
-    assert_true(bh >= 90);
+    assert_cmp(bh, >=, 90);
     free(s.rgb);
 }
 
@@ -547,35 +684,37 @@ static void test_load_casts_a_shadow_on_the_ground_below_it(void **state)
                                "load-shadow", 9.0, &s, NULL);
     assert_false(isnan(load.x));
     fprintf(stderr, "render t %.3f: load at %.2f %.2f %.2f\n", s.t, load.x, load.y, load.z);
-    assert_true(load.z > 5.0); /* high enough for its shadow to fall beside the truck bed */
+    assert_cmp(load.z, >, 5.0); /* high enough for its shadow to fall beside the truck bed */
 
     int v = -1;
     for (int i = 0; i < f->scn->n_vantages; i++)
         if (strcmp(f->scn->vantages[i].id, "overview") == 0)
             v = i;
-    assert_true(v >= 0);
+    assert_cmp(v, >=, 0);
     gfx_camera cam = gfx_camera_vantage(&f->scn->vantages[v], 0, 0);
     gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)s.w / s.h);
     vec3 sh = gfx_shadow_point(load, f->scn->ground_z);
     vec3 ref = v3(sh.x, sh.y - 4.0, sh.z);
     double xs, ys, xr, yr, share_s, share_r;
-    assert_true(gfx_project(&vp, sh, s.w, s.h, &xs, &ys));
-    assert_true(gfx_project(&vp, ref, s.w, s.h, &xr, &yr));
+    project_into(&vp, sh, &s, &xs, &ys);
+    project_into(&vp, ref, &s, &xr, &yr);
     double ls = luminance(&s, xs, ys, 2, &share_s), lr = luminance(&s, xr, yr, 2, &share_r);
     fprintf(stderr,
             "shadow point %.2f %.2f -> (%.1f, %.1f) luminance %.1f; bare ground 4 m beyond -> "
             "(%.1f, %.1f) luminance %.1f; ratio %.2f\n",
             sh.x, sh.y, xs, ys, ls, xr, yr, lr, ls / lr);
-    assert_true(share_s < 0.1 && share_r < 0.1); /* ground, not the load in front of it */
-    assert_true(lr > 60);                        /* the reference is lit ground */
-    assert_true(ls < 0.8 * lr);                  /* the shadow darkens the ground */
+    /* ground, not the load in front of it */
+    assert_cmp(share_s, <, 0.1);
+    assert_cmp(share_r, <, 0.1);
+    assert_cmp(lr, >, 60);       /* the reference is lit ground */
+    assert_cmp(ls, <, 0.8 * lr); /* the shadow darkens the ground */
 
     /* the ground's scale: beside that bare ground, the 10 m grid line nearest to it (x a
      * multiple of 10) is lighter than the ground 2.5 m from it, midway between 1 m lines */
     double gx = 10.0 * floor(ref.x / 10.0 + 0.5);
     double xl, yl, xg, yg;
-    assert_true(gfx_project(&vp, v3(gx, ref.y, ref.z), s.w, s.h, &xl, &yl));
-    assert_true(gfx_project(&vp, v3(gx - 2.5, ref.y, ref.z), s.w, s.h, &xg, &yg));
+    project_into(&vp, v3(gx, ref.y, ref.z), &s, &xl, &yl);
+    project_into(&vp, v3(gx - 2.5, ref.y, ref.z), &s, &xg, &yg);
     double lmax = 0;
     for (int dy = -1; dy <= 1; dy++)
         for (int dx = -1; dx <= 1; dx++) {
@@ -587,26 +726,27 @@ static void test_load_casts_a_shadow_on_the_ground_below_it(void **state)
             "10 m line x = %.0f -> (%.1f, %.1f) luminance %.1f (brightest of 3 x 3); "
             "ground 2.5 m beside it -> (%.1f, %.1f) luminance %.1f\n",
             gx, xl, yl, lmax, xg, yg, lg);
-    assert_true(lmax > 1.25 * lg);
+    assert_cmp(lmax, >, 1.25 * lg);
 
     /* the landing point: magenta at the projection of the surface point below the load */
     double zs = gfx_scene_surface_z(f->scn, load.x, load.y, load.z);
     double xm, ym;
-    assert_true(gfx_project(&vp, v3(load.x, load.y, zs + 0.03), s.w, s.h, &xm, &ym));
+    project_into(&vp, v3(load.x, load.y, zs + 0.03), &s, &xm, &ym);
     int mark = 0;
     for (int dy = -4; dy <= 4; dy++)
         for (int dx = -4; dx <= 4; dx++)
             mark += is_mark(px(&s, (int)lround(xm) + dx, (int)lround(ym) + dy));
     fprintf(stderr, "landing mark at z %.2f -> (%.1f, %.1f): %d magenta pixels of 81\n", zs, xm, ym,
             mark);
-    assert_true(zs > 1.0); /* the truck bed's top */
-    assert_true(mark >= 3);
+    assert_cmp(zs, >, 1.0); /* the truck bed's top */
+    assert_cmp(mark, >=, 3);
     free(s.rgb);
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_capacity_bar_colour_changes_at_90_and_at_100_percent),
         cmocka_unit_test_setup_teardown(test_load_is_drawn_where_the_camera_projects_it,
                                         setup_default, teardown),
         cmocka_unit_test_setup_teardown(test_every_camera_gives_a_different_view, setup_default,

@@ -1,5 +1,7 @@
 /*
- * test_protocol.c: the wire format (protocol/). Every message round-trips; every decoder
+ * test_protocol.c: the wire format (protocol/). Every message encodes to the bytes of its
+ * example in docs/protocol.md (worked out by hand from the document's tables) and those
+ * bytes decode to the example's fields; every message round-trips; every decoder
  * refuses every truncation, a wrong magic or type, trailing bytes and out-of-range fields;
  * quantisation stays within its stated bounds; a delta decodes to the same state as a
  * full snapshot; states of real worlds (s1, s4) survive encoding exactly; and no snapshot,
@@ -28,6 +30,41 @@
 #endif
 
 #define BUF 4096
+
+/* cmocka 1.1.5 compares integers for equality only, and assert_true() prints no values:
+ * these print both sides (integers as long long, doubles with the tolerance). */
+#define assert_cmp(a, op, b)                                                                       \
+    do {                                                                                           \
+        long long a_ = (long long)(a), b_ = (long long)(b);                                        \
+        if (!(a_ op b_)) {                                                                         \
+            print_error("%s = %lld is not %s %s = %lld\n", #a, a_, #op, #b, b_);                   \
+            fail();                                                                                \
+        }                                                                                          \
+    } while (0)
+#define assert_between(v, lo, hi)                                                                  \
+    do {                                                                                           \
+        long long v_ = (long long)(v), lo_ = (long long)(lo), hi_ = (long long)(hi);               \
+        if (v_ < lo_ || v_ > hi_) {                                                                \
+            print_error("%s = %lld is not in [%lld, %lld]\n", #v, v_, lo_, hi_);                   \
+            fail();                                                                                \
+        }                                                                                          \
+    } while (0)
+#define assert_dbl_cmp(a, op, b)                                                                   \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ op b_)) {                                                                         \
+            print_error("%s = %.17g is not %s %s = %.17g\n", #a, a_, #op, #b, b_);                 \
+            fail();                                                                                \
+        }                                                                                          \
+    } while (0)
+#define assert_near(a, b, tol)                                                                     \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(a_ - b_ <= t_ && b_ - a_ <= t_)) {                                                   \
+            print_error("%s = %.17g, %s = %.17g, differ by more than %g\n", #a, a_, #b, b_, t_);   \
+            fail();                                                                                \
+        }                                                                                          \
+    } while (0)
 
 /* ------------------------------------------------------------------------------------------
  * Helpers
@@ -492,7 +529,7 @@ static void make_samples(sample *sm)
     for (int i = 0; i < k; i++) {
         if (sm[i].len <= 0)
             print_error("%s: encode failed: %s\n", sm[i].name, proto_strerror(sm[i].len));
-        assert_true(sm[i].len > 0);
+        assert_cmp(sm[i].len, >, 0);
     }
 }
 
@@ -547,7 +584,7 @@ static void test_varints_match_the_worked_example_in_the_docs(void **state)
             assert_int_equal(buf[0], first[i]);
         proto_reader r;
         proto_reader_init(&r, buf, proto_writer_bytes(&w));
-        assert_true(proto_read_svarint(&r) == v[i]);
+        assert_cmp(proto_read_svarint(&r), ==, v[i]);
         assert_int_equal(proto_reader_finish(&r), 0);
     }
     /* -150 -> zigzag 299 -> 0xab 0x02 */
@@ -649,7 +686,7 @@ static void test_hello_welcome_and_reject_round_trip(void **state)
     uint8_t buf[BUF];
     msg_hello h = sample_hello(), h2;
     int n = proto_encode_hello(buf, sizeof buf, &h);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(buf[0], PROTO_MAGIC);
     assert_int_equal(buf[1], MSG_HELLO);
     assert_int_equal(buf[2] | (buf[3] << 8), PROTO_VERSION); /* version stays at offset 2 */
@@ -660,7 +697,7 @@ static void test_hello_welcome_and_reject_round_trip(void **state)
 
     msg_welcome w = sample_welcome(), w2;
     n = proto_encode_welcome(buf, sizeof buf, &w);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_welcome(buf, (size_t)n, &w2), 0);
     assert_int_equal(w2.client_id, w.client_id);
     assert_int_equal(w2.role, w.role);
@@ -668,19 +705,18 @@ static void test_hello_welcome_and_reject_round_trip(void **state)
     assert_int_equal(w2.session_id, w.session_id);
     assert_int_equal(w2.tick_hz, w.tick_hz);
     assert_int_equal(w2.snapshot_hz, w.snapshot_hz);
-    assert_true(w2.dt == w.dt);
+    assert_near(w2.dt, w.dt, 0);
     assert_int_equal(w2.tick, w.tick);
     assert_int_equal(w2.scenario_len, w.scenario_len);
     /* The scenario points into the received buffer, not NUL-terminated. */
-    assert_true((const uint8_t *)w2.scenario >= buf &&
-                (const uint8_t *)w2.scenario + w2.scenario_len == buf + n);
+    assert_int_equal((const uint8_t *)w2.scenario - buf, n - (int)w2.scenario_len);
     assert_memory_equal(w2.scenario, w.scenario, w.scenario_len);
 
     msg_welcome e = sample_welcome();
     e.scenario = NULL;
     e.scenario_len = 0;
     n = proto_encode_welcome(buf, sizeof buf, &e);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_welcome(buf, (size_t)n, &w2), 0);
     assert_int_equal(w2.scenario_len, 0);
     assert_non_null(w2.scenario);
@@ -688,7 +724,7 @@ static void test_hello_welcome_and_reject_round_trip(void **state)
     msg_reject rj = {.reason = REJECT_SEAT_TAKEN}, rj2;
     snprintf(rj.text, sizeof rj.text, "the operator seat of crane TC1 is taken");
     n = proto_encode_reject(buf, sizeof buf, &rj);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_reject(buf, (size_t)n, &rj2), 0);
     assert_int_equal(rj2.reason, rj.reason);
     assert_string_equal(rj2.text, rj.text);
@@ -700,7 +736,7 @@ static void test_input_and_ack_round_trip(void **state)
     uint8_t buf[BUF];
     msg_input in = sample_input(), in2;
     int n = proto_encode_input(buf, sizeof buf, &in);
-    assert_true(n > 0 && n <= PROTO_MAX_CLIENT_MSG);
+    assert_between(n, 1, PROTO_MAX_CLIENT_MSG);
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
     assert_int_equal(in2.ack_tick, in.ack_tick);
     assert_int_equal(in2.n_axes, in.n_axes);
@@ -711,18 +747,21 @@ static void test_input_and_ack_round_trip(void **state)
         for (int a = 0; a < in.n_axes; a++)
             assert_int_equal(in2.frames[f].lever[a], in.frames[f].lever[a]);
     }
-    /* The largest input fits the server's client message limit. */
+    /* The largest input (docs/protocol.md 4.4: 113 bytes) fits the server's client message
+     * limit: every varint at its 5 bytes (a u32 of 2^28 or more; the gaps too), 8 axes, 4
+     * frames: 2 + 5 + 1 + 1 + 4 x (5 + 8 x 2 + 5). */
     msg_input big = {
         .ack_tick = UINT32_MAX, .n_axes = SIM_MAX_AXES, .n_frames = PROTO_INPUT_REDUNDANCY};
     for (int f = 0; f < PROTO_INPUT_REDUNDANCY; f++) {
-        big.frames[f].seq = UINT32_MAX - (uint32_t)f * 1000000u;
+        big.frames[f].seq = UINT32_MAX - (uint32_t)f * (1u << 28);
         big.frames[f].switches = UINT32_MAX;
         for (int a = 0; a < SIM_MAX_AXES; a++)
             big.frames[f].lever[a] = -32767;
     }
     n = proto_encode_input(buf, sizeof buf, &big);
     printf("largest input: %d bytes\n", n);
-    assert_true(n > 0 && n <= PROTO_MAX_CLIENT_MSG);
+    assert_int_equal(n, 113);
+    assert_between(n, 1, PROTO_MAX_CLIENT_MSG);
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
     assert_int_equal(in2.frames[3].seq, big.frames[3].seq);
     /* Sequence numbers must fall, newest first. */
@@ -731,7 +770,7 @@ static void test_input_and_ack_round_trip(void **state)
 
     msg_ack a = {.ack_tick = 123456789}, a2;
     n = proto_encode_ack(buf, sizeof buf, &a);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_ack(buf, (size_t)n, &a2), 0);
     assert_int_equal(a2.ack_tick, a.ack_tick);
 }
@@ -742,22 +781,23 @@ static void test_events_signals_and_instructor_commands_round_trip(void **state)
     uint8_t buf[BUF];
     msg_event e = sample_event(), e2;
     int n = proto_encode_event(buf, sizeof buf, &e);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_event(buf, (size_t)n, &e2), 0);
     assert_int_equal(e2.tick, e.tick);
     assert_int_equal(e2.seq, e.seq);
     assert_int_equal(e2.type, e.type);
     assert_string_equal(e2.a, e.a);
     assert_string_equal(e2.b, e.b);
-    assert_true(fabs(e2.point.x - e.point.x) <= 0.0005 && fabs(e2.point.y - e.point.y) <= 0.0005 &&
-                fabs(e2.point.z - e.point.z) <= 0.0005);
-    assert_true(e2.value == (double)(float)e.value);
+    assert_near(e2.point.x, e.point.x, 0.0005);
+    assert_near(e2.point.y, e.point.y, 0.0005);
+    assert_near(e2.point.z, e.point.z, 0.0005);
+    assert_near(e2.value, (double)(float)e.value, 0);
     /* Full-length part names survive. */
     memset(e.a, 'x', sizeof e.a - 1);
     e.a[sizeof e.a - 1] = '\0';
     e.type = PEV_DEADMAN;
     n = proto_encode_event(buf, sizeof buf, &e);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_event(buf, (size_t)n, &e2), 0);
     assert_string_equal(e2.a, e.a);
     e.value = NAN;
@@ -787,7 +827,7 @@ static void test_events_signals_and_instructor_commands_round_trip(void **state)
             m.crane = 0;
         }
         n = proto_encode_instructor(buf, sizeof buf, &m);
-        assert_true(n > 0);
+        assert_cmp(n, >, 0);
         assert_int_equal(proto_decode_instructor(buf, (size_t)n, &m2), 0);
         assert_int_equal(m2.cmd, m.cmd);
         assert_int_equal(m2.session_id, m.session_id);
@@ -808,7 +848,7 @@ static void test_replay_messages_match_the_documented_bytes_and_round_trip(void 
 {
     (void)state;
     uint8_t buf[8192];
-    /* docs/protocol.md 8.2: SEEK of session 2 to step 43200. */
+    /* docs/protocol.md 4.9: SEEK of session 2 to step 43200. */
     msg_instructor m = {.cmd = ICMD_SEEK, .session_id = 2, .crane = -1, .arg = 43200}, m2;
     static const uint8_t seek[] = {0x43, 0x09, 0x08, 0x02, 0xc0, 0xd1, 0x02};
     int n = proto_encode_instructor(buf, sizeof buf, &m);
@@ -828,9 +868,9 @@ static void test_replay_messages_match_the_documented_bytes_and_round_trip(void 
     m.speed = 0.1f;
     assert_int_equal(proto_encode_instructor(buf, sizeof buf, &m), PROTO_EINVAL);
     /* REPLAY_STATUS: step 300 of 0..1000, dt 1/120, 4x, playing, 0 divergences, id 7. */
-    static const uint8_t status[] = {0x43, 0x0d, 0xac, 0x02, 0x00, 0xe8, 0x07, 0x11, 0x11,
-                                     0x11, 0x11, 0x11, 0x11, 0x81, 0x3f, 0x00, 0x00, 0x80,
-                                     0x40, 0x01, 0x00, 0x07};
+    static const uint8_t status[] = {0x43, 0x0d, 0xac, 0x02, 0x00, 0xe8, 0x07, 0x11,
+                                     0x11, 0x11, 0x11, 0x11, 0x11, 0x81, 0x3f, 0x00,
+                                     0x00, 0x80, 0x40, 0x01, 0x00, 0x07};
     msg_replay_status rs = sample_replay_status(), rs2;
     n = proto_encode_replay_status(buf, sizeof buf, &rs);
     assert_int_equal(n, (int)sizeof status);
@@ -871,7 +911,7 @@ static void test_replay_messages_match_the_documented_bytes_and_round_trip(void 
     rl.r[0].duration_s = 1234.5f;
     rl.r[0].result = 2;
     n = proto_encode_recording_list(buf, sizeof buf, &rl);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_recording_list(buf, (size_t)n, &rl2), 0);
     assert_int_equal(rl2.n, 1);
     assert_int_equal(rl2.r[0].id, 12);
@@ -882,6 +922,433 @@ static void test_replay_messages_match_the_documented_bytes_and_round_trip(void 
     assert_int_equal(proto_encode_recording_list(buf, sizeof buf, &rl), PROTO_EINVAL);
 }
 
+/* ------------------------------------------------------------------------------------------
+ * The documented bytes. Each message against its example in docs/protocol.md, the bytes
+ * worked out by hand from the document's tables (not by running the encoder): the example's
+ * struct encodes to exactly those bytes, and those bytes decode to the example's fields. An
+ * encoder and a decoder that drifted away from the document together would still
+ * round-trip; they would not meet these.
+ */
+
+/* Writes up to 48 bytes as hex ("43 06 ..."). */
+static void hex(char *out, size_t cap, const uint8_t *p, size_t n)
+{
+    size_t k = 0;
+    out[0] = '\0';
+    for (size_t i = 0; i < n && i < 48 && k + 4 < cap; i++)
+        k += (size_t)snprintf(out + k, cap - k, "%02x ", p[i]);
+    if (n > 48 && k + 4 < cap)
+        snprintf(out + k, cap - k, "...");
+}
+
+/* An encoder's result (n bytes, or its error) against the documented bytes. */
+static void assert_bytes(const char *what, const uint8_t *got, int n, const uint8_t *want,
+                         size_t want_n)
+{
+    if (n == (int)want_n && memcmp(got, want, want_n) == 0)
+        return;
+    char g[200], w[200];
+    hex(g, sizeof g, got, n > 0 ? (size_t)n : 0);
+    hex(w, sizeof w, want, want_n);
+    print_error("%s: encoded %d bytes%s%s, docs/protocol.md has %zu:\n  encoded    %s\n"
+                "  documented %s\n",
+                what, n, n < 0 ? ": " : "", n < 0 ? proto_strerror(n) : "", want_n, g, w);
+    fail();
+}
+
+static void test_handshake_messages_match_the_documented_bytes(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    int n;
+
+    /* 4.1 HELLO: version 4, code "K7Q2-M9XA", name "operator one". */
+    static const uint8_t hello[] = {0x43, 0x01, 0x04, 0x00, 0x09, 0x4b, 0x37, 0x51, 0x32,
+                                    0x2d, 0x4d, 0x39, 0x58, 0x41, 0x0c, 0x6f, 0x70, 0x65,
+                                    0x72, 0x61, 0x74, 0x6f, 0x72, 0x20, 0x6f, 0x6e, 0x65};
+    msg_hello h = {.version = 4}, h2;
+    snprintf(h.code, sizeof h.code, "K7Q2-M9XA");
+    snprintf(h.name, sizeof h.name, "operator one");
+    n = proto_encode_hello(buf, sizeof buf, &h);
+    assert_bytes("HELLO", buf, n, hello, sizeof hello);
+    assert_int_equal(proto_decode_hello(hello, sizeof hello, &h2), 0);
+    assert_int_equal(h2.version, 4);
+    assert_string_equal(h2.code, "K7Q2-M9XA");
+    assert_string_equal(h2.name, "operator one");
+
+    /* 4.2 WELCOME: client 5, a signal person (crane -1), session 1, 60 Hz ticks, 30 Hz
+     * snapshots, dt 1/120 s, tick 600, the scenario "{}". */
+    static const uint8_t welcome[] = {0x43, 0x02, 0x05, 0x00, 0x00, 0x00, 0x02, 0xff,
+                                      0x01, 0x00, 0x00, 0x00, 0x3c, 0x00, 0x1e, 0x00,
+                                      0x11, 0x11, 0x11, 0x11, 0x11, 0x11, 0x81, 0x3f,
+                                      0x58, 0x02, 0x00, 0x00, 0x02, 0x7b, 0x7d};
+    msg_welcome w = {.client_id = 5,
+                     .role = ROLE_SIGNAL,
+                     .crane = -1,
+                     .session_id = 1,
+                     .tick_hz = 60,
+                     .snapshot_hz = 30,
+                     .dt = 1.0 / 120.0,
+                     .tick = 600,
+                     .scenario = "{}",
+                     .scenario_len = 2},
+                w2;
+    n = proto_encode_welcome(buf, sizeof buf, &w);
+    assert_bytes("WELCOME", buf, n, welcome, sizeof welcome);
+    assert_int_equal(proto_decode_welcome(welcome, sizeof welcome, &w2), 0);
+    assert_int_equal(w2.client_id, 5);
+    assert_int_equal(w2.role, ROLE_SIGNAL);
+    assert_int_equal(w2.crane, -1);
+    assert_int_equal(w2.session_id, 1);
+    assert_int_equal(w2.tick_hz, 60);
+    assert_int_equal(w2.snapshot_hz, 30);
+    assert_near(w2.dt, 1.0 / 120.0, 0);
+    assert_int_equal(w2.tick, 600);
+    assert_int_equal(w2.scenario_len, 2);
+    assert_int_equal((const uint8_t *)w2.scenario - welcome, 29); /* into the message */
+    assert_memory_equal(w2.scenario, "{}", 2);
+
+    /* 4.3 REJECT: REJECT_BAD_CODE, "no such code". */
+    static const uint8_t reject[] = {0x43, 0x03, 0x01, 0x0c, 0x6e, 0x6f, 0x20, 0x73,
+                                     0x75, 0x63, 0x68, 0x20, 0x63, 0x6f, 0x64, 0x65};
+    msg_reject rj = {.reason = REJECT_BAD_CODE}, rj2;
+    snprintf(rj.text, sizeof rj.text, "no such code");
+    n = proto_encode_reject(buf, sizeof buf, &rj);
+    assert_bytes("REJECT", buf, n, reject, sizeof reject);
+    assert_int_equal(proto_decode_reject(reject, sizeof reject, &rj2), 0);
+    assert_int_equal(rj2.reason, REJECT_BAD_CODE);
+    assert_string_equal(rj2.text, "no such code");
+}
+
+static void test_input_and_ack_match_the_documented_bytes(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    int n;
+
+    /* 4.4 INPUT: ack_tick 300, 3 axes, 2 frames: seq 41 with levers 32767, -32767, 0 and
+     * SIM_SW_HALT, then seq 40 (gap 1) with levers 16384, 0, -1 and no switches. */
+    static const uint8_t input[] = {0x43, 0x04, 0xac, 0x02, 0x03, 0x02, 0x29, 0xff,
+                                    0x7f, 0x01, 0x80, 0x00, 0x00, 0x01, 0x01, 0x00,
+                                    0x40, 0x00, 0x00, 0xff, 0xff, 0x00};
+    msg_input in = {.ack_tick = 300, .n_axes = 3, .n_frames = 2}, in2;
+    in.frames[0] = (proto_input_frame){.seq = 41, .lever = {32767, -32767, 0}, .switches = 1};
+    in.frames[1] = (proto_input_frame){.seq = 40, .lever = {16384, 0, -1}, .switches = 0};
+    n = proto_encode_input(buf, sizeof buf, &in);
+    assert_bytes("INPUT", buf, n, input, sizeof input);
+    assert_int_equal(proto_decode_input(input, sizeof input, &in2), 0);
+    assert_int_equal(in2.ack_tick, 300);
+    assert_int_equal(in2.n_axes, 3);
+    assert_int_equal(in2.n_frames, 2);
+    for (int f = 0; f < 2; f++) {
+        assert_int_equal(in2.frames[f].seq, in.frames[f].seq);
+        assert_int_equal(in2.frames[f].switches, in.frames[f].switches);
+        for (int a = 0; a < 3; a++)
+            assert_int_equal(in2.frames[f].lever[a], in.frames[f].lever[a]);
+    }
+    assert_int_equal(in2.frames[0].switches, SIM_SW_HALT);
+
+    /* 4.5 ACK: ack_tick 100000. */
+    static const uint8_t ack[] = {0x43, 0x05, 0xa0, 0x8d, 0x06};
+    msg_ack a = {.ack_tick = 100000}, a2;
+    n = proto_encode_ack(buf, sizeof buf, &a);
+    assert_bytes("ACK", buf, n, ack, sizeof ack);
+    assert_int_equal(proto_decode_ack(ack, sizeof ack, &a2), 0);
+    assert_int_equal(a2.ack_tick, 100000);
+}
+
+static void test_events_signals_and_instructor_commands_match_the_documented_bytes(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    int n;
+
+    /* 4.7 EVENT: number 17, tick 4242, a collision of "bundle" with "ground" at
+     * (12.345, -6.789, 0.5) m at 0.75 m/s. */
+    static const uint8_t event[] = {0x43, 0x07, 0x11, 0x92, 0x21, 0x00, 0x06, 0x62,
+                                    0x75, 0x6e, 0x64, 0x6c, 0x65, 0x06, 0x67, 0x72,
+                                    0x6f, 0x75, 0x6e, 0x64, 0xf2, 0xc0, 0x01, 0x89,
+                                    0x6a, 0xe8, 0x07, 0x00, 0x00, 0x40, 0x3f};
+    msg_event e = {.seq = 17,
+                   .tick = 4242,
+                   .type = EV_COLLISION,
+                   .point = {12.345, -6.789, 0.5},
+                   .value = 0.75},
+              e2;
+    snprintf(e.a, sizeof e.a, "bundle");
+    snprintf(e.b, sizeof e.b, "ground");
+    n = proto_encode_event(buf, sizeof buf, &e);
+    assert_bytes("EVENT", buf, n, event, sizeof event);
+    assert_int_equal(proto_decode_event(event, sizeof event, &e2), 0);
+    assert_int_equal(e2.seq, 17);
+    assert_int_equal(e2.tick, 4242);
+    assert_int_equal(e2.type, EV_COLLISION);
+    assert_string_equal(e2.a, "bundle");
+    assert_string_equal(e2.b, "ground");
+    assert_near(e2.point.x, 12.345, 1e-12);
+    assert_near(e2.point.y, -6.789, 1e-12);
+    assert_near(e2.point.z, 0.5, 1e-12);
+    assert_near(e2.value, 0.75, 0);
+
+    /* 4.8 SIGNAL: HOIST with MOVE SLOWLY. */
+    static const uint8_t signal[] = {0x43, 0x08, 0x02, 0x01};
+    msg_signal sg = {.signal = SIG_HOIST, .move_slowly = 1}, sg2;
+    n = proto_encode_signal(buf, sizeof buf, &sg);
+    assert_bytes("SIGNAL", buf, n, signal, sizeof signal);
+    assert_int_equal(proto_decode_signal(signal, sizeof signal, &sg2), 0);
+    assert_int_equal(sg2.signal, SIG_HOIST);
+    assert_int_equal(sg2.move_slowly, 1);
+
+    /* 4.9 INSTRUCTOR SET_WIND: session 1, 12 m/s towards 1.5 rad, gust 3 m/s every 8 s. */
+    static const uint8_t wind[] = {0x43, 0x09, 0x04, 0x01, 0x00, 0x00, 0x40, 0x41, 0x00, 0x00,
+                                   0xc0, 0x3f, 0x00, 0x00, 0x40, 0x40, 0x00, 0x00, 0x00, 0x41};
+    msg_instructor m = {.cmd = ICMD_SET_WIND,
+                        .session_id = 1,
+                        .wind = {12, 1.5f, 3, 8},
+                        .crane = -1},
+                   m2;
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR SET_WIND", buf, n, wind, sizeof wind);
+    assert_int_equal(proto_decode_instructor(wind, sizeof wind, &m2), 0);
+    assert_int_equal(m2.cmd, ICMD_SET_WIND);
+    assert_int_equal(m2.session_id, 1);
+    for (int i = 0; i < 4; i++)
+        assert_near(m2.wind[i], m.wind[i], 0);
+
+    /* 4.9 INSTRUCTOR FAULT: session 1, the slew drive of every crane. */
+    static const uint8_t fault[] = {0x43, 0x09, 0x05, 0x01, 0x02, 0xff};
+    m = (msg_instructor){.cmd = ICMD_FAULT, .session_id = 1, .fault = FAULT_SLEW_JAM, .crane = -1};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR FAULT", buf, n, fault, sizeof fault);
+    assert_int_equal(proto_decode_instructor(fault, sizeof fault, &m2), 0);
+    assert_int_equal(m2.cmd, ICMD_FAULT);
+    assert_int_equal(m2.session_id, 1);
+    assert_int_equal(m2.fault, FAULT_SLEW_JAM);
+    assert_int_equal(m2.crane, -1);
+
+    /* 4.9 INSTRUCTOR NEXT_EVENT: session 2, the next timeline mark of any kind. */
+    static const uint8_t next[] = {0x43, 0x09, 0x0b, 0x02, 0xff};
+    m = (msg_instructor){
+        .cmd = ICMD_NEXT_EVENT, .session_id = 2, .crane = -1, .event_type = PROTO_ANY_EVENT};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR NEXT_EVENT", buf, n, next, sizeof next);
+    assert_int_equal(proto_decode_instructor(next, sizeof next, &m2), 0);
+    assert_int_equal(m2.cmd, ICMD_NEXT_EVENT);
+    assert_int_equal(m2.session_id, 2);
+    assert_int_equal(m2.event_type, PROTO_ANY_EVENT);
+
+    /* 4.10 LIST_REQUEST: the two header bytes. */
+    static const uint8_t list[] = {0x43, 0x0a};
+    n = proto_encode_list_request(buf, sizeof buf);
+    assert_bytes("LIST_REQUEST", buf, n, list, sizeof list);
+    assert_int_equal(proto_decode_list_request(list, sizeof list), 0);
+}
+
+static void test_the_lists_match_the_documented_bytes(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    int n;
+
+    /* 4.11 SESSION_LIST: session 1 "Quick lift", 2 clients, tick 7200, running; session 2
+     * "Gantry", no client, tick 300, paused. */
+    static const uint8_t sessions[] = {0x43, 0x0b, 0x02, 0x01, 0x0a, 0x51, 0x75, 0x69,
+                                       0x63, 0x6b, 0x20, 0x6c, 0x69, 0x66, 0x74, 0x02,
+                                       0xa0, 0x38, 0x00, 0x02, 0x06, 0x47, 0x61, 0x6e,
+                                       0x74, 0x72, 0x79, 0x00, 0xac, 0x02, 0x01};
+    static msg_session_list sl, sl2;
+    memset(&sl, 0, sizeof sl);
+    sl.n = 2;
+    sl.s[0].session_id = 1;
+    snprintf(sl.s[0].scenario, sizeof sl.s[0].scenario, "Quick lift");
+    sl.s[0].clients = 2;
+    sl.s[0].tick = 7200;
+    sl.s[1].session_id = 2;
+    snprintf(sl.s[1].scenario, sizeof sl.s[1].scenario, "Gantry");
+    sl.s[1].tick = 300;
+    sl.s[1].paused = 1;
+    n = proto_encode_session_list(buf, sizeof buf, &sl);
+    assert_bytes("SESSION_LIST", buf, n, sessions, sizeof sessions);
+    assert_int_equal(proto_decode_session_list(sessions, sizeof sessions, &sl2), 0);
+    assert_int_equal(sl2.n, 2);
+    for (int i = 0; i < 2; i++) {
+        assert_int_equal(sl2.s[i].session_id, sl.s[i].session_id);
+        assert_string_equal(sl2.s[i].scenario, sl.s[i].scenario);
+        assert_int_equal(sl2.s[i].clients, sl.s[i].clients);
+        assert_int_equal(sl2.s[i].tick, sl.s[i].tick);
+        assert_int_equal(sl2.s[i].paused, sl.s[i].paused);
+    }
+
+    /* 4.12 ROSTER: client 1 "Ana", operator of crane 0, 12 ms; client 2 "Ben", instructor,
+     * 300 ms. */
+    static const uint8_t roster[] = {0x43, 0x0c, 0x02, 0x01, 0x01, 0x00, 0x03,
+                                     0x41, 0x6e, 0x61, 0x0c, 0x00, 0x02, 0x03,
+                                     0xff, 0x03, 0x42, 0x65, 0x6e, 0x2c, 0x01};
+    static msg_roster ro, ro2;
+    memset(&ro, 0, sizeof ro);
+    ro.n = 2;
+    ro.c[0].client_id = 1;
+    ro.c[0].role = ROLE_OPERATOR;
+    ro.c[0].crane = 0;
+    snprintf(ro.c[0].name, sizeof ro.c[0].name, "Ana");
+    ro.c[0].rtt_ms = 12;
+    ro.c[1].client_id = 2;
+    ro.c[1].role = ROLE_INSTRUCTOR;
+    ro.c[1].crane = -1;
+    snprintf(ro.c[1].name, sizeof ro.c[1].name, "Ben");
+    ro.c[1].rtt_ms = 300;
+    n = proto_encode_roster(buf, sizeof buf, &ro);
+    assert_bytes("ROSTER", buf, n, roster, sizeof roster);
+    assert_int_equal(proto_decode_roster(roster, sizeof roster, &ro2), 0);
+    assert_int_equal(ro2.n, 2);
+    for (int i = 0; i < 2; i++) {
+        assert_int_equal(ro2.c[i].client_id, ro.c[i].client_id);
+        assert_int_equal(ro2.c[i].role, ro.c[i].role);
+        assert_int_equal(ro2.c[i].crane, ro.c[i].crane);
+        assert_string_equal(ro2.c[i].name, ro.c[i].name);
+        assert_int_equal(ro2.c[i].rtt_ms, ro.c[i].rtt_ms);
+    }
+
+    /* 4.15 RECORDING_LIST: row 12, "s0 tower lift", started at 1797580800 s, 612.5 s
+     * recorded, completed. */
+    static const uint8_t recs[] = {0x43, 0x0f, 0x01, 0x0c, 0x0d, 0x73, 0x30, 0x20, 0x74, 0x6f,
+                                   0x77, 0x65, 0x72, 0x20, 0x6c, 0x69, 0x66, 0x74, 0x80, 0xd0,
+                                   0x93, 0xd9, 0x06, 0x00, 0x20, 0x19, 0x44, 0x01};
+    static msg_recording_list rl, rl2;
+    memset(&rl, 0, sizeof rl);
+    rl.n = 1;
+    rl.r[0].id = 12;
+    snprintf(rl.r[0].scenario, sizeof rl.r[0].scenario, "s0 tower lift");
+    rl.r[0].start_unix_s = 1797580800;
+    rl.r[0].duration_s = 612.5f;
+    rl.r[0].result = 1;
+    n = proto_encode_recording_list(buf, sizeof buf, &rl);
+    assert_bytes("RECORDING_LIST", buf, n, recs, sizeof recs);
+    assert_int_equal(proto_decode_recording_list(recs, sizeof recs, &rl2), 0);
+    assert_int_equal(rl2.n, 1);
+    assert_int_equal(rl2.r[0].id, 12);
+    assert_string_equal(rl2.r[0].scenario, "s0 tower lift");
+    assert_int_equal(rl2.r[0].start_unix_s, 1797580800);
+    assert_near(rl2.r[0].duration_s, 612.5, 0);
+    assert_int_equal(rl2.r[0].result, 1);
+}
+
+/* The state of the full snapshot example of docs/protocol.md 6.1. */
+static void documented_state(proto_state *st)
+{
+    memset(st, 0, sizeof *st);
+    st->tick = 100;
+    st->step_hz = 120;
+    st->n_cranes = 1;
+    st->n_axes[0] = 2;
+    st->crane[0].q[0] = 15708; /* 1.5708 rad */
+    st->crane[0].q[1] = 20000; /* 20 m */
+    st->crane[0].capacity_dpct = 553;
+    st->n_bodies = 1;
+    st->body[0].x[0] = 20000;
+    st->body[0].x[2] = 5500;
+    st->body[0].v[2] = -600;
+    st->n_ropes = 1;
+    st->rope[0].tension = 446;
+    st->rope[0].length0 = 24500;
+}
+
+static void test_snapshots_match_the_documented_bytes(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    msg_snapshot out;
+    int n;
+
+    /* 6.1, full: the client's first snapshot (seq 0), tick 100, step_hz 120. */
+    static const uint8_t full[] = {0x43, 0x06, 0x00, 0x64, 0x00, 0x78, 0x89, 0x20, 0x8e, 0x5b, 0x1f,
+                                   0x10, 0x18, 0x57, 0x40, 0x69, 0x04, 0x07, 0xc6, 0x15, 0x10, 0xbf,
+                                   0x2a, 0x5f, 0x13, 0x98, 0xdf, 0x20, 0xba, 0xbf, 0x00};
+    proto_state s0, s1;
+    documented_state(&s0);
+    n = proto_encode_snapshot(buf, sizeof buf, &s0, NULL);
+    assert_bytes("SNAPSHOT full", buf, n, full, sizeof full);
+    assert_int_equal(proto_decode_snapshot(full, sizeof full, NULL, &out), 0);
+    assert_int_equal(out.seq, 0);
+    assert_int_equal(out.tick, 100);
+    assert_int_equal(out.baseline_tick, 0);
+    assert_int_equal(out.state.step_hz, 120);
+    assert_states_equal(&out.state, &s0);
+
+    /* 6.1, delta: the second snapshot (seq 1), tick 102 against 100. The axis moved 12 past
+     * its prediction (its rate is 0); the body is where its velocity takes it, 5500 +
+     * rdiv(-600 x 2, 120) = 5490 mm, so it is not sent; the tension went up by 1. */
+    static const uint8_t delta[] = {0x43, 0x06, 0x01, 0x66, 0x02, 0x89,
+                                    0x20, 0x8e, 0x01, 0x16, 0x00};
+    s1 = s0;
+    s1.tick = 102;
+    s1.crane[0].q[0] = 15720;
+    s1.body[0].x[2] = 5490;
+    s1.rope[0].tension = 447;
+    n = proto_encode_snapshot(buf, sizeof buf, &s1, &s0);
+    proto_snapshot_stamp(buf, n > 0 ? (size_t)n : 0, 1);
+    assert_bytes("SNAPSHOT delta", buf, n, delta, sizeof delta);
+    assert_int_equal(proto_decode_snapshot(delta, sizeof delta, &s0, &out), 0);
+    assert_int_equal(out.seq, 1);
+    assert_int_equal(out.tick, 102);
+    assert_int_equal(out.baseline_tick, 100);
+    assert_int_equal(out.state.step_hz, 120); /* the baseline's */
+    assert_int_equal(out.state.body[0].x[2], 5490);
+    assert_states_equal(&out.state, &s1);
+
+    /* 6.1, the worked idle delta: tick 102 against 100, one crane of 3 axes, 2 bodies,
+     * 2 ropes, nothing changed (the axis moving at 120e-4 rad/s is 2 further on, as
+     * predicted), the client's fifth snapshot. */
+    static const uint8_t idle[] = {0x43, 0x06, 0x04, 0x66, 0x02, 0x11, 0x31, 0x00};
+    proto_state base, cur;
+    small_state(&base, 100);
+    base.step_hz = 120;
+    cur = base;
+    cur.tick = 102;
+    cur.crane[0].q[0] += 2;
+    n = proto_encode_snapshot(buf, sizeof buf, &cur, &base);
+    proto_snapshot_stamp(buf, n > 0 ? (size_t)n : 0, 4);
+    assert_bytes("SNAPSHOT idle delta", buf, n, idle, sizeof idle);
+    assert_int_equal(proto_decode_snapshot(idle, sizeof idle, &base, &out), 0);
+    assert_int_equal(out.seq, 4);
+    assert_states_equal(&out.state, &cur);
+}
+
+/* docs/protocol.md 6.2: the largest snapshots. Every 32-bit value a 5-byte varint (a full
+ * snapshot: the value INT32_MIN, zigzag 2^32 - 1; a delta: INT32_MAX to INT32_MIN), every
+ * 16-bit one (capacity, q3, wind) a 3-byte one, the flags sent, 4 x 8 axes, 8 bodies, 24
+ * ropes: 8,436 bits after the header. A full snapshot's header has a 5-byte tick, a 1-byte
+ * back and a 3-byte step_hz (12 bytes, 8,532 bits: 1,067 bytes), a delta's a 5-byte tick
+ * and a 5-byte back (13 bytes, 8,540 bits: 1,068 bytes; its baseline is too old for a
+ * prediction). */
+static void test_the_worst_case_snapshots_are_1067_bytes_full_and_1068_as_a_delta(void **state)
+{
+    (void)state;
+    uint64_t seed = 1;
+    uint8_t buf[PROTO_MAX_SNAPSHOT];
+    proto_state lo, hi;
+    msg_snapshot out;
+    max_state(&lo, &seed, -1, UINT32_MAX);
+    for (int c = 0; c < SIM_MAX_CRANES; c++)
+        lo.crane[c].capacity_dpct = UINT16_MAX; /* max_state's minimum is 0: nothing sent */
+    lo.step_hz = UINT16_MAX;
+    int n = proto_encode_snapshot(buf, sizeof buf, &lo, NULL);
+    assert_int_equal(n, 1067);
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, NULL, &out), 0);
+    assert_states_equal(&out.state, &lo);
+
+    max_state(&hi, &seed, 1, 1);
+    for (int c = 0; c < SIM_MAX_CRANES; c++) {
+        hi.crane[c].capacity_dpct = 0;
+        hi.crane[c].flags = 0;
+    }
+    hi.paused = 0;
+    n = proto_encode_snapshot(buf, sizeof buf, &lo, &hi);
+    assert_int_equal(n, 1068);
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &hi, &out), 0);
+    assert_states_equal(&out.state, &lo);
+}
+
 static void test_session_list_and_roster_round_trip(void **state)
 {
     (void)state;
@@ -889,7 +1356,7 @@ static void test_session_list_and_roster_round_trip(void **state)
     msg_session_list sl, sl2;
     sample_session_list(&sl);
     int n = proto_encode_session_list(buf, sizeof buf, &sl);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_session_list(buf, (size_t)n, &sl2), 0);
     assert_int_equal(sl2.n, sl.n);
     for (int i = 0; i < sl.n; i++) {
@@ -909,14 +1376,14 @@ static void test_session_list_and_roster_round_trip(void **state)
     }
     n = proto_encode_session_list(buf, sizeof buf, &sl);
     printf("largest session list: %d bytes\n", n);
-    assert_true(n > 0);
+    assert_int_equal(n, 3459); /* docs/protocol.md 4.11: 3 + 32 x (5 + 1 + 95 + 1 + 5 + 1) */
     assert_int_equal(proto_decode_session_list(buf, (size_t)n, &sl2), 0);
     assert_string_equal(sl2.s[31].scenario, sl.s[31].scenario);
 
     msg_roster ro, ro2;
     sample_roster(&ro);
     n = proto_encode_roster(buf, sizeof buf, &ro);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_roster(buf, (size_t)n, &ro2), 0);
     assert_int_equal(ro2.n, ro.n);
     for (int i = 0; i < ro.n; i++) {
@@ -941,7 +1408,7 @@ static void test_a_snapshot_carries_the_sequence_byte_the_server_stamps(void **s
     cur.crane[0].q[0] += 40;
     for (int delta = 0; delta < 2; delta++) {
         int n = proto_encode_snapshot(buf, sizeof buf, &cur, delta ? &base : NULL);
-        assert_true(n > PROTO_SNAPSHOT_SEQ_OFFSET);
+        assert_cmp(n, >, PROTO_SNAPSHOT_SEQ_OFFSET);
         uint8_t seq = 7;
         assert_int_equal(proto_snapshot_peek(buf, (size_t)n, &seq, NULL), 0);
         assert_int_equal(seq, 0); /* the encoder's */
@@ -956,7 +1423,7 @@ static void test_a_snapshot_carries_the_sequence_byte_the_server_stamps(void **s
     /* too short to hold it: nothing written, and a header-only buffer is refused */
     proto_snapshot_stamp(buf, PROTO_SNAPSHOT_SEQ_OFFSET, 9);
     uint8_t seq;
-    assert_true(proto_snapshot_peek(buf, PROTO_SNAPSHOT_SEQ_OFFSET, &seq, NULL) < 0);
+    assert_cmp(proto_snapshot_peek(buf, PROTO_SNAPSHOT_SEQ_OFFSET, &seq, NULL), <, 0);
 }
 
 static void test_snapshots_round_trip_full_and_delta(void **state)
@@ -972,7 +1439,7 @@ static void test_snapshots_round_trip_full_and_delta(void **state)
     cur.body[1].q_big = 2;
     cur.paused = 1;
     int n = proto_encode_snapshot(buf, sizeof buf, &cur, NULL);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     uint32_t bt = 99;
     assert_int_equal(proto_snapshot_baseline(buf, (size_t)n, &bt), 0);
     assert_int_equal(bt, 0);
@@ -982,7 +1449,7 @@ static void test_snapshots_round_trip_full_and_delta(void **state)
     assert_states_equal(&out.state, &cur);
 
     n = proto_encode_snapshot(buf, sizeof buf, &cur, &base);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_snapshot_baseline(buf, (size_t)n, &bt), 0);
     assert_int_equal(bt, 100);
     assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &base, &out), 0);
@@ -1061,7 +1528,8 @@ static void test_positions_are_sent_against_their_prediction_from_the_rates(void
     cur.crane[0].q[0] += 300;
     cur.crane[0].q[1] -= 5;
     int n = proto_encode_snapshot(buf, sizeof buf, &cur, &base);
-    assert_true(n > 0 && idle > 0);
+    assert_cmp(n, >, 0);
+    assert_cmp(idle, >, 0);
     /* The moved state is what the rates predict: as small as a delta can be, the size a
      * state that stood still (the residual of every position then) cannot reach. */
     assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &base, &out), 0);
@@ -1075,11 +1543,11 @@ static void test_positions_are_sent_against_their_prediction_from_the_rates(void
      * the crane, the bodies and the ropes, all 0. */
     size_t bits = 12 + 4u * base.n_cranes + 1 + base.n_cranes + base.n_bodies + base.n_ropes;
     assert_int_equal(n, 5 + (int)((bits + 7) / 8));
-    assert_true(idle > n); /* standing still is now the surprise */
+    assert_cmp(idle, >, n); /* standing still is now the surprise */
     /* Without a rate of ticks there is no prediction: the same state costs the moves. */
     base.step_hz = 0;
     int n0 = proto_encode_snapshot(buf, sizeof buf, &cur, &base);
-    assert_true(n0 > n);
+    assert_cmp(n0, >, n);
     assert_int_equal(proto_decode_snapshot(buf, (size_t)n0, &base, &out), 0);
     assert_states_equal(&out.state, &cur);
     /* A full snapshot carries step_hz; a delta inherits it from its baseline. */
@@ -1105,10 +1573,10 @@ static void test_every_decoder_refuses_every_truncation(void **state)
             int rc = sm[i].decode(copy, (size_t)len);
             if (rc >= 0)
                 print_error("%s truncated to %d of %d bytes decoded\n", sm[i].name, len, sm[i].len);
-            assert_true(rc < 0);
+            assert_cmp(rc, <, 0);
             free(copy);
         }
-        assert_true(sm[i].decode(NULL, 0) < 0);
+        assert_cmp(sm[i].decode(NULL, 0), <, 0);
     }
     free(sm);
 }
@@ -1233,7 +1701,7 @@ static void test_out_of_range_counts_and_fields_are_refused(void **state)
     w = sample_welcome();
     n = proto_encode_welcome(buf, sizeof buf, &w);
     buf[28] = 0x7f;
-    assert_true(proto_decode_welcome(buf, (size_t)n, &w2) < 0);
+    assert_cmp(proto_decode_welcome(buf, (size_t)n, &w2), <, 0);
 
     /* snapshot counts */
     proto_writer wr;
@@ -1300,7 +1768,7 @@ static void test_encoders_report_a_buffer_too_small_and_write_nothing_past_it(vo
     proto_state st;
     small_state(&st, 9);
     int full = proto_encode_snapshot(buf, sizeof buf, &st, NULL);
-    assert_true(full > 0);
+    assert_cmp(full, >, 0);
     for (size_t cap = 0; cap < (size_t)full; cap++) {
         memset(buf, 0xa5, sizeof buf);
         assert_int_equal(proto_encode_snapshot(buf, cap, &st, NULL), PROTO_ENOSPACE);
@@ -1361,7 +1829,8 @@ static void check_view(const scenario *s, const world_state *ws, const proto_vie
             double ed = fabs(v->qd[c][a] - ws->crane[c].qd[a]);
             if (e > bound + eps || ed > bound + eps)
                 print_error("crane %d axis %d: error %g, rate error %g\n", c, a, e, ed);
-            assert_true(e <= bound + eps && ed <= bound + eps);
+            assert_near(v->q[c][a], ws->crane[c].q[a], bound + eps);
+            assert_near(v->qd[c][a], ws->crane[c].qd[a], bound + eps);
             if (is_angle(s, c, a))
                 *worst_ang = fmax(*worst_ang, e);
             else
@@ -1373,24 +1842,24 @@ static void check_view(const scenario *s, const world_state *ws, const proto_vie
         const double ev[3] = {v->v[b].x - bs->v.x, v->v[b].y - bs->v.y, v->v[b].z - bs->v.z};
         const double ew[3] = {v->w[b].x - bs->w.x, v->w[b].y - bs->w.y, v->w[b].z - bs->w.z};
         for (int k = 0; k < 3; k++) {
-            assert_true(fabs(ex[k]) <= 0.5e-3 + eps);
-            assert_true(fabs(ev[k]) <= 0.5e-3 + eps);
-            assert_true(fabs(ew[k]) <= 0.5e-3 + eps);
+            assert_near(ex[k], 0, 0.5e-3 + eps);
+            assert_near(ev[k], 0, 0.5e-3 + eps);
+            assert_near(ew[k], 0, 0.5e-3 + eps);
             *worst_pos = fmax(*worst_pos, fabs(ex[k]));
         }
         double eq = quat_error(bs->q, v->q_body[b]);
         if (eq > 1e-4)
             print_error("body %d: quaternion error %g\n", b, eq);
-        assert_true(eq <= 1e-4);
+        assert_dbl_cmp(eq, <=, 1e-4);
         *worst_quat = fmax(*worst_quat, eq);
     }
     for (int r = 0; r < s->n_ropes; r++) {
-        assert_true(fabs(v->tension_n[r] - ws->rope[r].tension_n) <= 50.0 + 1e-6);
-        assert_true(fabs(v->length0_m[r] - ws->rope[r].length0_m) <= 0.5e-3 + eps);
+        assert_near(v->tension_n[r], ws->rope[r].tension_n, 50.0 + 1e-6);
+        assert_near(v->length0_m[r], ws->rope[r].length0_m, 0.5e-3 + eps);
     }
     for (int c = 0; c < s->n_cranes; c++)
-        assert_true(fabs(v->capacity_pct[c] - ws->crane[c].capacity_pct) <= 0.05 + 1e-9 ||
-                    ws->crane[c].capacity_pct > 6553.5);
+        if (ws->crane[c].capacity_pct <= 6553.5) /* above it saturates */
+            assert_near(v->capacity_pct[c], ws->crane[c].capacity_pct, 0.05 + 1e-9);
 }
 
 static void test_quantisation_stays_within_its_stated_bounds(void **state)
@@ -1434,9 +1903,9 @@ static void test_quantisation_stays_within_its_stated_bounds(void **state)
         proto_state_from_world(&st, s, ws, NULL);
         proto_state_to_view(&st, s, &v);
         check_view(s, ws, &v, &wp, &wa, &wq);
-        assert_true(fabs(v.wind_mps - ws->wind.speed_mps) <= 0.05 + 1e-9);
+        assert_near(v.wind_mps, ws->wind.speed_mps, 0.05 + 1e-9);
         double dd = remainder(v.wind_dir_rad - ws->wind.direction_rad, 2 * M_PI);
-        assert_true(fabs(dd) <= 0.005 * M_PI / 180 + 1e-9);
+        assert_near(dd, 0, 0.005 * M_PI / 180 + 1e-9);
     }
     printf("worst errors over 2000 random states: position %.3g m, angle %.3g rad, "
            "quaternion component %.3g\n",
@@ -1480,13 +1949,13 @@ static void test_huge_and_non_finite_values_saturate(void **state)
     assert_int_equal(st.body[0].q3[0], 0);
     assert_int_equal(st.body[1].q_big, 0);
     assert_int_equal(st.body[2].q_big, 2); /* y is the largest; sign flipped so it is positive */
-    assert_true(st.body[2].q3[0] > 0);     /* -w * -1 */
+    assert_cmp(st.body[2].q3[0], >, 0);    /* -w * -1 */
     assert_int_equal(st.rope[0].tension, INT32_MAX);
     assert_int_equal(st.wind_dmps, INT16_MAX);
     assert_int_equal(st.wind_dir_cdeg, 0);
     /* Whatever from_world makes, the encoder takes. */
     uint8_t buf[PROTO_MAX_SNAPSHOT];
-    assert_true(proto_encode_snapshot(buf, sizeof buf, &st, NULL) > 0);
+    assert_cmp(proto_encode_snapshot(buf, sizeof buf, &st, NULL), >, 0);
     free(ws);
     free(s);
 }
@@ -1540,10 +2009,10 @@ static void test_a_delta_decodes_to_the_same_state_as_a_full_snapshot(void **sta
             }
         }
         int nf = proto_encode_snapshot(buf, sizeof buf, &cur, NULL);
-        assert_true(nf > 0);
+        assert_cmp(nf, >, 0);
         assert_int_equal(proto_decode_snapshot(buf, (size_t)nf, NULL, &full), 0);
         int nd = proto_encode_snapshot(buf, sizeof buf, &cur, &base);
-        assert_true(nd > 0);
+        assert_cmp(nd, >, 0);
         assert_int_equal(proto_decode_snapshot(buf, (size_t)nd, &base, &delta), 0);
         assert_states_equal(&full.state, &delta.state);
         assert_states_equal(&full.state, &cur);
@@ -1578,13 +2047,13 @@ static void run_real_world(const char *path, int steps, int *full_max, double *d
         const world_state *ws = world_get_state(w);
         proto_state_from_world(&cur, s, ws, NULL);
         int nf = proto_encode_snapshot(buf, sizeof buf, &cur, NULL);
-        assert_true(nf > 0);
+        assert_cmp(nf, >, 0);
         *full_max = nf > *full_max ? nf : *full_max;
         assert_int_equal(proto_decode_snapshot(buf, (size_t)nf, NULL, &out), 0);
         assert_states_equal(&out.state, &cur);
         if (have_prev) {
             int nd = proto_encode_snapshot(buf, sizeof buf, &cur, &prev);
-            assert_true(nd > 0 && nd <= nf);
+            assert_between(nd, 1, nf);
             assert_int_equal(proto_decode_snapshot(buf, (size_t)nd, &prev, &out), 0);
             assert_states_equal(&out.state, &cur);
             delta_sum += nd;
@@ -1609,9 +2078,9 @@ static void test_states_of_real_worlds_encode_and_decode_exactly(void **state)
     int fmax;
     double dmean;
     run_real_world("scenarios/s1-tandem-beam.json", 600, &fmax, &dmean);
-    assert_true(fmax <= PROTO_MAX_SNAPSHOT);
+    assert_cmp(fmax, <=, PROTO_MAX_SNAPSHOT);
     run_real_world("scenarios/s4-lr1600-capacity.json", 600, &fmax, &dmean);
-    assert_true(fmax <= PROTO_MAX_SNAPSHOT);
+    assert_cmp(fmax, <=, PROTO_MAX_SNAPSHOT);
 }
 
 static void test_the_largest_state_fits_in_1200_bytes(void **state)
@@ -1628,7 +2097,7 @@ static void test_the_largest_state_fits_in_1200_bytes(void **state)
         max_state(&a, &seed, ea, 1000);
         memset(buf, 0xa5, sizeof buf);
         int n = proto_encode_snapshot(buf, sizeof buf, &a, NULL);
-        assert_true(n > 0 && n <= PROTO_MAX_SNAPSHOT);
+        assert_between(n, 1, PROTO_MAX_SNAPSHOT);
         for (size_t i = PROTO_MAX_SNAPSHOT; i < sizeof buf; i++)
             assert_int_equal(buf[i], 0xa5);
         assert_int_equal(proto_decode_snapshot(buf, (size_t)n, NULL, &out), 0);
@@ -1640,7 +2109,8 @@ static void test_the_largest_state_fits_in_1200_bytes(void **state)
         b.paused = 0;
         memset(buf, 0xa5, sizeof buf);
         n = proto_encode_snapshot(buf, sizeof buf, &b, &a);
-        assert_true(n == PROTO_ENOSPACE || (n > 0 && n <= PROTO_MAX_SNAPSHOT));
+        if (n != PROTO_ENOSPACE)
+            assert_between(n, 1, PROTO_MAX_SNAPSHOT);
         for (size_t i = PROTO_MAX_SNAPSHOT; i < sizeof buf; i++)
             assert_int_equal(buf[i], 0xa5);
         if (n > 0) {
@@ -1653,8 +2123,10 @@ static void test_the_largest_state_fits_in_1200_bytes(void **state)
            "bytes, adversarial delta at most %d bytes (limit %d)\n",
            SIM_MAX_CRANES, SIM_MAX_AXES, SIM_MAX_BODIES, SIM_MAX_ROPES, worst_full, worst_delta,
            PROTO_MAX_SNAPSHOT);
-    /* The analytic worst case in snapshot.c and docs/protocol.md. */
-    assert_true(worst_full <= 1067 && worst_delta <= 1067);
+    /* The analytic worst cases of docs/protocol.md 6.2 (reached exactly by
+     * test_the_worst_case_snapshots_are_1067_bytes_full_and_1068_as_a_delta). */
+    assert_cmp(worst_full, <=, 1067);
+    assert_cmp(worst_delta, <=, 1068);
 
     /* A delta that does not fit a smaller buffer is refused, nothing written past it. */
     max_state(&a, &seed, 1, 1000);
@@ -1700,7 +2172,8 @@ static void test_typical_snapshot_sizes_are_small(void **state)
         if (tick > 60) { /* after the ramps, at speed */
             int d1 = proto_encode_snapshot(buf, sizeof buf, &cur, &ring[(k + 7) % 8]);
             int d6 = proto_encode_snapshot(buf, sizeof buf, &cur, &ring[(k + 2) % 8]);
-            assert_true(d1 > 0 && d6 > 0);
+            assert_cmp(d1, >, 0);
+            assert_cmp(d6, >, 0);
             sum1 += d1;
             sum6 += d6;
             n1++;
@@ -1716,8 +2189,8 @@ static void test_typical_snapshot_sizes_are_small(void **state)
            "delta against the previous tick mean %.1f (max %d) bytes, against a 6-tick-old "
            "baseline mean %.1f (max %d) bytes\n",
            full, moving_full, idle, (double)sum1 / n1, max1, (double)sum6 / n6, max6);
-    assert_true(idle > 0 && idle <= 12);
-    assert_true((double)sum1 / n1 <= 90.0);
+    assert_between(idle, 1, 12);
+    assert_dbl_cmp((double)sum1 / n1, <=, 90.0);
     world_destroy(w);
     free(s);
 }
@@ -1737,9 +2210,9 @@ static void test_names_of_errors_roles_and_events(void **state)
     assert_string_equal(proto_role_name(ROLE_NONE), "none");
     assert_string_equal(proto_event_name(EV_COLLISION), "collision");
     assert_string_equal(proto_event_name(EV_OVERLOAD_CUTOUT), "overload_cutout");
-    const char *names[] = {"signal", "role_joined",   "role_left", "operator_lost",
-                           "paused", "resumed",       "reset",     "wind_set",
-                           "fault",  "session_ended", "deadman", "recording_stopped",
+    const char *names[] = {"signal",          "role_joined",   "role_left", "operator_lost",
+                           "paused",          "resumed",       "reset",     "wind_set",
+                           "fault",           "session_ended", "deadman",   "recording_stopped",
                            "replay_diverged", "branch_opened", "replay_end"};
     for (int i = 0; i <= PEV_REPLAY_END - PEV_SIGNAL; i++)
         assert_string_equal(proto_event_name(PEV_SIGNAL + i), names[i]);
@@ -1766,6 +2239,11 @@ int main(void)
         cmocka_unit_test(test_events_signals_and_instructor_commands_round_trip),
         cmocka_unit_test(test_session_list_and_roster_round_trip),
         cmocka_unit_test(test_replay_messages_match_the_documented_bytes_and_round_trip),
+        cmocka_unit_test(test_handshake_messages_match_the_documented_bytes),
+        cmocka_unit_test(test_input_and_ack_match_the_documented_bytes),
+        cmocka_unit_test(test_events_signals_and_instructor_commands_match_the_documented_bytes),
+        cmocka_unit_test(test_the_lists_match_the_documented_bytes),
+        cmocka_unit_test(test_snapshots_match_the_documented_bytes),
         cmocka_unit_test(test_a_snapshot_carries_the_sequence_byte_the_server_stamps),
         cmocka_unit_test(test_snapshots_round_trip_full_and_delta),
         cmocka_unit_test(test_positions_are_sent_against_their_prediction_from_the_rates),
@@ -1778,6 +2256,7 @@ int main(void)
         cmocka_unit_test(test_a_delta_decodes_to_the_same_state_as_a_full_snapshot),
         cmocka_unit_test(test_states_of_real_worlds_encode_and_decode_exactly),
         cmocka_unit_test(test_the_largest_state_fits_in_1200_bytes),
+        cmocka_unit_test(test_the_worst_case_snapshots_are_1067_bytes_full_and_1068_as_a_delta),
         cmocka_unit_test(test_typical_snapshot_sizes_are_small),
         cmocka_unit_test(test_names_of_errors_roles_and_events),
     };
