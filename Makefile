@@ -47,6 +47,7 @@ demo: build
 # The normal build, then the whole suite again under ASan+UBSan (render tests excepted:
 # Mesa's llvmpipe is not ours to leak-check), then short fuzz runs.
 test: build build-asan build-fuzz build-release
+	bash scripts/check-includes.sh
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
 	cd $(ASAN_BUILD) && ctest --output-on-failure -j $(JOBS) -LE "slow|render" $(CTEST_ARGS)
 	cd $(FUZZ_BUILD) && ctest --output-on-failure -L fuzz $(CTEST_ARGS)

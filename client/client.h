@@ -1,6 +1,7 @@
 /*
  * client.h: the public interface of client/, the client core that the headless bot
- * (crane-client --headless) uses now and the windowed client will reuse.
+ * (crane-client --headless), the windowed client (client_gfx) and bench_net's load
+ * generator use.
  *
  * The core joins a session (ENet connect, MSG_HELLO, MSG_WELCOME or MSG_REJECT), keeps
  * the snapshot ring that resolves delta baselines, feeds an interpolation buffer, sends an
@@ -297,7 +298,8 @@ int cl_csv_header(FILE *f, const scenario *s);
 /* One row of a view at server time t, written at local time mono_s. No allocation. */
 int cl_csv_row(FILE *f, const scenario *s, const proto_view *v, double t, double mono_s);
 /* One event as a JSON line: {"seq":N,"tick":N,"t":S,"type":"...","a":"...","b":"...",...}
- * with the type's extra fields (docs/client.md); dt converts the tick to seconds. */
+ * with the type's extra fields (common's sim_event_json(), the table in docs/crane-sim.md);
+ * dt converts the tick to seconds. Returns 0 or -1 on a stream error. */
 int cl_event_json(FILE *f, const msg_event *e, double dt);
 
 #ifdef __cplusplus
