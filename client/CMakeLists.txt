@@ -17,7 +17,8 @@ if(TARGET protocol_core)
 
     pkg_check_modules(GLFW3 IMPORTED_TARGET glfw3)
     pkg_check_modules(EPOXY IMPORTED_TARGET epoxy)
-    if(GLFW3_FOUND AND EPOXY_FOUND)
+    pkg_check_modules(STB IMPORTED_TARGET stb)
+    if(GLFW3_FOUND AND EPOXY_FOUND AND STB_FOUND)
         add_library(client_gfx STATIC
             gfx_camera.c
             gfx_gl.c
@@ -31,11 +32,12 @@ if(TARGET protocol_core)
             win_glfw.c)
         target_include_directories(client_gfx PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
         target_link_libraries(client_gfx PUBLIC client_core PRIVATE PkgConfig::GLFW3 PkgConfig::EPOXY
+                              PkgConfig::STB
                               ${MATH_LIBRARY})
         crane_target_warnings(client_gfx)
         set(CRANE_HAVE_GFX ON PARENT_SCOPE)
     else()
-        message(STATUS "GLFW 3 or libepoxy not found: crane-client is headless only")
+        message(STATUS "GLFW 3, libepoxy or libstb not found: crane-client is headless only")
     endif()
 
     add_executable(crane-client main.c headless.c)

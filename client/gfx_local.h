@@ -163,12 +163,12 @@ vec3 gfx_shadow_point(vec3 p, double plane_z);
 double gfx_scene_surface_z(const scenario *s, double x, double y, double below_z);
 
 /* ------------------------------------------------------------------------------------------
- * PNG (gfx_png.c): 8-bit RGB, stored (uncompressed) deflate, own CRC-32 and Adler-32.
+ * PNG (gfx_png.c, with stb_image_write and stb_image).
  */
 /* rgb: w*h*3 bytes; bottom_up: rows start at the bottom (glReadPixels). 0 or -1. */
 int gfx_png_write(const char *path, const uint8_t *rgb, int w, int h, int bottom_up);
-/* Reads a PNG written by gfx_png_write (8-bit RGB, stored deflate, filter 0) into a malloc'd
- * buffer (caller frees), top row first. 0 or -1 (other PNGs are refused). */
+/* Reads any PNG (grey, palette, RGBA are converted) into a malloc'd 8-bit RGB buffer
+ * (caller frees), top row first. 0 or -1. */
 int gfx_png_read(const char *path, uint8_t **rgb, int *w, int *h);
 
 /* ------------------------------------------------------------------------------------------

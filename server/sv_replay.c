@@ -233,8 +233,10 @@ static int branch(sv_server *srv, sv_session *s, sv_client *cl)
         fprintf(stderr, "session %" PRIu32 ": branch: %s\n", s->id, err);
         return SV_EINVAL;
     }
-    /* The branch starts from this moment of the replay, tick and all. */
+    /* The branch starts from this moment of the replay, tick and all, and paused: the load
+     * must not swing on while the trainee connects; the instructor resumes it. */
     world_set_state(b->w, world_get_state(s->w));
+    b->paused = 1;
     if (sv_server_add_session(srv, b, err, sizeof err) < 0) {
         fprintf(stderr, "session %" PRIu32 ": branch: %s\n", s->id, err);
         sv_session_destroy(b);

@@ -82,7 +82,7 @@ static cl_client *join_code(const fixture *f, const char *code, const char *name
     cl_client *cl = NULL;
     char err[256];
     assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
-    double deadline = it_now() + 10;
+    double deadline = it_now() + 30;
     while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
         cl_client_service(cl, 10);
     assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
@@ -194,7 +194,8 @@ static void a_replay_session_plays_seeks_jumps_and_branches(void **state)
     it_csv c;
     assert_int_equal(it_csv_read(f->csv, &c), 0);
 
-    /* Joined paused at the first step, with the timeline's marks. */
+    /* Joined paused at the first step, with the timeline's marks (the waits below guard
+     * against a hang only; nothing here is timed). */
     const msg_replay_status *st = wait_status(both, logs, 2, at_step, 0);
     assert_int_equal(st->last_step, (uint64_t)c.n_rows - 1);
     assert_int_equal(st->first_step, 0);
@@ -255,7 +256,7 @@ static void a_replay_session_plays_seeks_jumps_and_branches(void **state)
     /* A branch from this paused moment: a live session starting from its state. */
     lins.n = 0;
     command(ins, (msg_instructor){.cmd = ICMD_BRANCH});
-    double deadline = it_now() + 10;
+    double deadline = it_now() + 30;
     const msg_event *branch = NULL;
     while (!branch && it_now() < deadline) {
         pump(both, logs, 2, 0.05);
@@ -268,19 +269,17 @@ static void a_replay_session_plays_seeks_jumps_and_branches(void **state)
     cl_client *op = join_code(f, branch->b, "branch operator");
     assert_int_equal(cl_client_welcome(op)->session_id, 2);
     assert_int_equal(cl_client_welcome(op)->role, ROLE_OPERATOR);
-    /* It starts where the replay stood (the tick goes on from the recorded step). */
-    assert_in_range(cl_client_welcome(op)->tick, first_mark, first_mark + 600);
+    /* It starts paused where the replay stood, tick and state: the tick goes on from the
+     * recorded step, and the load is where the recording has it then. */
+    assert_int_equal(cl_client_welcome(op)->tick, first_mark);
     cl_client *ops[1] = {op};
-    pump(ops, NULL, 1, 0.3);
+    double until = it_now() + 20;
+    while (!cl_client_latest(op) && it_now() < until)
+        pump(ops, NULL, 1, 0.05);
     assert_non_null(cl_client_latest(op));
-    /* It has run on for a moment with its levers at rest: the load is still about there. */
-    for (int i = 0; i < 3; i++) {
-        double want = it_csv_at(&c, (int)first_mark, it_csv_col(&c, "bundle.x") + i);
-        double got = cl_client_latest(op)->body[LOAD].x[i] / 1000.0;
-        if (fabs(got - want) > 0.5)
-            fail_msg("the branch's load is at %.3f m on axis %d, the replay's at %.3f m", got, i,
-                     want);
-    }
+    assert_int_equal(cl_client_latest(op)->tick, first_mark);
+    assert_int_equal(cl_client_latest(op)->paused, 1);
+    assert_state_is_the_recorded_one(op, &c, first_mark, 10);
     it_csv_free(&c);
     cl_client_destroy(op);
     cl_client_destroy(obs);
@@ -302,7 +301,7 @@ static void an_instructor_opens_a_recording_of_the_catalog_by_its_id(void **stat
     pump(one, NULL, 1, 1.0);
     /* The session ends: its recording is finished and listed. */
     command(ins, (msg_instructor){.cmd = ICMD_END});
-    double deadline = it_now() + 10;
+    double deadline = it_now() + 30;
     while (cl_client_state(ins) == CL_STATE_JOINED && it_now() < deadline)
         pump(one, NULL, 1, 0.05);
     cl_client_destroy(ins);

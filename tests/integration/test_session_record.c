@@ -72,7 +72,7 @@ static cl_client *join(const fixture *f, const char *role, const char *name)
     cl_client *cl = NULL;
     char err[256];
     assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
-    double deadline = it_now() + 10;
+    double deadline = it_now() + 30;
     while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
         cl_client_service(cl, 10);
     assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
@@ -303,14 +303,17 @@ static void a_kill_9_loses_at_most_the_last_second_and_the_catalog_lists_it(void
     const char *op = it_server_code(&f->srv, "operator", "TC1");
     const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
     assert_true(it_client_start(&f->ps, f->srv.port, op, "operator", f->dir, script_args) > 0);
-    service_all(all, 1, 6.0, NULL, NULL);
-    const proto_state *st = cl_client_latest(obs);
+    /* Some 6 s of the lift (720 steps), however long the machine takes to run them. */
+    double until = it_now() + 60;
+    const proto_state *st = NULL;
+    while (it_now() < until && !((st = cl_client_latest(obs)) && st->tick >= 720))
+        service_all(all, 1, 0.05, NULL, NULL);
     assert_non_null(st);
     uint32_t seen_tick = st->tick;
     it_kill(f->srv.pid);
     assert_int_equal(it_wait(&f->ps, f->srv.pid, 10), 128 + 9);
     cl_client_destroy(obs);
-    assert_in_range(seen_tick, 240, 100000);
+    assert_in_range(seen_tick, 720, 100000);
 
     cJSON *rows = list_recordings(f, f->data);
     assert_int_equal(cJSON_GetArraySize(rows), 1);
@@ -343,7 +346,7 @@ a_data_directory_that_cannot_be_used_leaves_the_session_running_and_says_so(void
     start_server(f, "/dev/null/crane-data");
     cl_client *obs = join(f, "observer", "watcher");
     int told = 0;
-    double deadline = it_now() + 10;
+    double deadline = it_now() + 30;
     msg_event e;
     while (!told && it_now() < deadline) {
         cl_client_service(obs, 10);
@@ -361,7 +364,7 @@ a_data_directory_that_cannot_be_used_leaves_the_session_running_and_says_so(void
     assert_int_equal(cl_client_state(obs), CL_STATE_JOINED);
     assert_in_range(cl_client_latest(obs)->tick, t0 + 1, t0 + 100000);
     cl_client_destroy(obs);
-    assert_true(it_file_wait_for(f->err, "recording is off", 5));
+    assert_true(it_file_wait_for(f->err, "recording is off", 30));
     assert_int_equal(it_server_stop(&f->ps, &f->srv, 15), 0);
 }
 
