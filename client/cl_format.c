@@ -1,12 +1,11 @@
 /*
  * cl_format.c: what a client derives from a view (hook position, operating radius) and the
- * two text formats it shares with crane-sim: the CSV time history (same stable columns,
- * same extras, plus mono_s) and the JSON-lines events (plus "seq", and the server's own
- * event types). docs/client.md lists the fields.
+ * two text formats it shares with crane-sim, both formatted by common/: the CSV time
+ * history (same stable columns, same extras, plus mono_s; docs/client.md) and the JSON-lines
+ * events (plus "seq"; docs/crane-sim.md lists the fields of every type).
  */
 #include "client.h"
 
-#include <inttypes.h>
 #include <math.h>
 #include <string.h>
 
@@ -22,7 +21,7 @@ vec3 cl_view_tip(const scenario *s, const proto_view *v, int crane, int tip, dou
     const crane_def *c = &s->cranes[crane];
     if (tip < 0 || tip >= c->n_tips)
         return c->position;
-    xform f = sim_crane_frame_at(s, crane, v->q[crane], t, c->tips[tip].frame);
+    xform f = sim_kin_frame_at(s, crane, v->q[crane], t, c->tips[tip].frame);
     return xapply(&f, c->tips[tip].offset);
 }
 
@@ -45,7 +44,7 @@ double cl_view_radius(const scenario *s, const proto_view *v, int crane, double 
     const crane_def *c = &s->cranes[crane];
     if (c->n_tips == 0)
         return 0;
-    xform ax = sim_crane_frame_at(s, crane, v->q[crane], t, c->radius_axis);
+    xform ax = sim_kin_frame_at(s, crane, v->q[crane], t, c->radius_axis);
     vec3 z = v3(ax.r[2], ax.r[5], ax.r[8]);
     vec3 tip = cl_view_tip(s, v, crane, 0, t);
     vec3 d = v3(tip.x - ax.p.x, tip.y - ax.p.y, tip.z - ax.p.z);
@@ -94,78 +93,22 @@ int cl_csv_row(FILE *f, const scenario *s, const proto_view *v, double t, double
     return ferror(f) ? -1 : 0;
 }
 
-/* JSON strings and numbers are formatted by common/history.c (shared with crane-sim); ids and
- * names are short (SIM_ID_LEN), so their escaped form always fits the buffer. */
-static void json_str(FILE *f, const char *s)
-{
-    char b[512];
-    fputs(sim_json_string(b, sizeof b, s) >= 0 ? b : "null", f);
-}
-
-static void json_num(FILE *f, double v)
-{
-    char b[64];
-    fputs(sim_json_number(b, sizeof b, v) >= 0 ? b : "null", f);
-}
-
-static void json_point(FILE *f, vec3 p)
-{
-    fputs(",\"point\":[", f);
-    json_num(f, p.x);
-    fputc(',', f);
-    json_num(f, p.y);
-    fputc(',', f);
-    json_num(f, p.z);
-    fputc(']', f);
-}
-
+/* The layout is common's (events_json.c), shared with crane-sim: docs/crane-sim.md,
+ * "Events (JSON lines)". The client adds the session's sequence number. */
 int cl_event_json(FILE *f, const msg_event *e, double dt)
 {
-    fprintf(f, "{\"seq\":%" PRIu32 ",\"tick\":%" PRIu32 ",\"t\":", e->seq, e->tick);
-    json_num(f, (double)e->tick * dt);
-    fputs(",\"type\":", f);
-    json_str(f, proto_event_name(e->type));
-    fputs(",\"a\":", f);
-    json_str(f, e->a);
-    fputs(",\"b\":", f);
-    json_str(f, e->b);
-    switch (e->type) {
-    case PEV_SIM_BASE + EV_COLLISION:
-        json_point(f, e->point);
-        fputs(",\"speed_mps\":", f);
-        json_num(f, e->value);
-        break;
-    case PEV_SIM_BASE + EV_COMPLETE:
-        /* The load's centre of mass when the server saw it settle, and its distance from
-         * the target. */
-        json_point(f, e->point);
-        fputs(",\"error_m\":", f);
-        json_num(f, e->value);
-        break;
-    case PEV_SIM_BASE + EV_COLLISION_END:
-        break;
-    case PEV_SIM_BASE + EV_OVERLOAD_WARNING:
-    case PEV_SIM_BASE + EV_OVERLOAD_CUTOUT:
-    case PEV_SIM_BASE + EV_OVERLOAD_CLEAR:
-        fputs(",\"capacity_pct\":", f);
-        json_num(f, e->value);
-        break;
-    case PEV_SIGNAL:
-        /* crane-sim writes a signal's name as "name"; a and b stay for the server's who. */
-        fputs(",\"name\":", f);
-        json_str(f, e->b);
-        break;
-    case PEV_WIND_SET:
-        fputs(",\"speed_mps\":", f);
-        json_num(f, e->value);
-        fputs(",\"direction_rad\":", f);
-        json_num(f, e->point.x);
-        break;
-    default:
-        fputs(",\"value\":", f);
-        json_num(f, e->value);
-        break;
-    }
-    fputs("}\n", f);
+    char line[SIM_EVENT_JSON_MAX];
+    sim_event_line l = {.type = proto_event_name(e->type),
+                        .seq = e->seq,
+                        .tick = e->tick,
+                        .t = (double)e->tick * dt,
+                        .a = e->a,
+                        .b = e->b,
+                        .point = e->point,
+                        .value = e->value};
+    if (sim_event_json(line, sizeof line, &l) < 0)
+        return -1;
+    fputs(line, f);
+    fputc('\n', f);
     return ferror(f) ? -1 : 0;
 }

@@ -133,7 +133,7 @@ gfx_camera gfx_cam_compute(const gfx_cam *cam, const scenario *s, const proto_vi
         for (int i = 0; i < c->n_parts; i++)
             if (c->parts[i].kind == PART_CAB) {
                 const part_def *p = &c->parts[i];
-                xform f = sim_crane_frame_at(s, ci, v->q[ci], t, p->frame);
+                xform f = sim_kin_frame_at(s, ci, v->q[ci], t, p->frame);
                 eye = gfx_xapply(&f, v3(p->center.x, p->center.y, p->center.z + 0.3 * p->half.z));
                 found = 1;
                 break;
@@ -145,7 +145,7 @@ gfx_camera gfx_cam_compute(const gfx_cam *cam, const scenario *s, const proto_vi
                     k = i;
                     break;
                 }
-            xform f = sim_crane_frame_at(s, ci, v->q[ci], t, k);
+            xform f = sim_kin_frame_at(s, ci, v->q[ci], t, k);
             eye = gfx_xapply(&f, v3(0, 0, 2.0));
         }
         vec3 hook = cl_view_hook(s, v, ci, t);

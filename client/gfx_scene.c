@@ -289,7 +289,7 @@ static void deck(gfx_scene *sc, const scenario *s, const proto_view *v, double t
     mid = gfx_v3scale(mid, 1.0 / n);
     const crane_def *c = &s->cranes[first];
     /* base = D * P with P = (RotZ(yaw), position + RotZ(yaw) base_offset): D = base * P^-1 */
-    xform base = sim_crane_frame_at(s, first, v->q[first], t, -1);
+    xform base = sim_kin_frame_at(s, first, v->q[first], t, -1);
     double cy = cos(c->yaw), sy = sin(c->yaw);
     double pr[9] = {cy, -sy, 0, sy, cy, 0, 0, 0, 1};
     vec3 pp = v3(c->position.x + cy * c->base_offset.x - sy * c->base_offset.y,
@@ -323,7 +323,7 @@ void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, dou
             const part_def *p = &c->parts[i];
             int k = p->frame < -1 ? -1 : p->frame >= c->n_axes ? c->n_axes - 1 : p->frame;
             if (!have[k + 1]) {
-                fr[k + 1] = sim_crane_frame_at(s, ci, v->q[ci], t, k);
+                fr[k + 1] = sim_kin_frame_at(s, ci, v->q[ci], t, k);
                 have[k + 1] = 1;
             }
             const xform *f = &fr[k + 1];

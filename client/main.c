@@ -7,6 +7,7 @@
 #include "protocol.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -47,26 +48,6 @@ static const char usage_text[] =
     "Exit status: 0 done (task complete, duration or script over), 1 runtime failure,\n"
     "2 bad usage, 3 rejected by the server, 4 timeout (no welcome within 5 s, no snapshot\n"
     "for 5 s), 5 connection closed by the server.\n";
-
-static int is_option(const char *arg, const char *opt)
-{
-    size_t l = strlen(opt);
-    return strncmp(arg, opt, l) == 0 && (arg[l] == '\0' || arg[l] == '=');
-}
-
-/* Accepts "--opt VALUE" and "--opt=VALUE". Returns the value or NULL (with a message). */
-static const char *option_value(int argc, char **argv, int *i, const char *opt)
-{
-    const char *arg = argv[*i];
-    size_t l = strlen(opt);
-    if (arg[l] == '=')
-        return arg + l + 1;
-    if (*i + 1 >= argc) {
-        fprintf(stderr, "crane-client: %s needs a value (see --help)\n", opt);
-        return NULL;
-    }
-    return argv[++*i];
-}
 
 static int parse_seconds(const char *opt, const char *text, double lo, double hi, double *out)
 {
@@ -123,79 +104,147 @@ static int parse_connect(const char *text, app_options *o)
     return 0;
 }
 
+enum {
+    OPT_HEADLESS = 256, /* above every char, so getopt_long's optopt tells them apart */
+    OPT_QUIET,
+    OPT_CONNECT,
+    OPT_CODE,
+    OPT_NAME,
+    OPT_SCRIPT,
+    OPT_EVENTS,
+    OPT_CSV,
+    OPT_DURATION,
+    OPT_RATE,
+    OPT_LINGER,
+    OPT_FULLSCREEN,
+    OPT_MSAA,
+    OPT_CAMERA,
+    OPT_SCREENSHOT,
+    OPT_GAMEPAD,
+    OPT_AFTER,
+    OPT_SIZE,
+    OPT_DELAY,
+};
+
+static const struct option long_options[] = {
+    {"help", no_argument, NULL, 'h'},
+    {"headless", no_argument, NULL, OPT_HEADLESS},
+    {"quiet", no_argument, NULL, OPT_QUIET},
+    {"connect", required_argument, NULL, OPT_CONNECT},
+    {"code", required_argument, NULL, OPT_CODE},
+    {"name", required_argument, NULL, OPT_NAME},
+    {"script", required_argument, NULL, OPT_SCRIPT},
+    {"events", required_argument, NULL, OPT_EVENTS},
+    {"csv", required_argument, NULL, OPT_CSV},
+    {"duration", required_argument, NULL, OPT_DURATION},
+    {"rate", required_argument, NULL, OPT_RATE},
+    {"linger", required_argument, NULL, OPT_LINGER},
+    {"fullscreen", no_argument, NULL, OPT_FULLSCREEN},
+    {"msaa", required_argument, NULL, OPT_MSAA},
+    {"camera", required_argument, NULL, OPT_CAMERA},
+    {"screenshot", required_argument, NULL, OPT_SCREENSHOT},
+    {"gamepad", required_argument, NULL, OPT_GAMEPAD},
+    {"after", required_argument, NULL, OPT_AFTER},
+    {"size", required_argument, NULL, OPT_SIZE},
+    {"delay", required_argument, NULL, OPT_DELAY},
+    {NULL, 0, NULL, 0},
+};
+
+/* The message for what getopt_long() refused (it returned c, ':' or '?'). */
+static void option_error(int c, char **argv)
+{
+    const char *name = NULL;
+    for (const struct option *lo = long_options; lo->name; lo++)
+        if (optopt && lo->val == optopt)
+            name = lo->name;
+    if (c == ':')
+        fprintf(stderr, "crane-client: --%s needs a value (see --help)\n", name ? name : "?");
+    else if (name)
+        fprintf(stderr, "crane-client: --%s takes no value (see --help)\n", name);
+    else if (optopt)
+        fprintf(stderr, "crane-client: unknown option '-%c' (see --help)\n", optopt);
+    else
+        fprintf(stderr, "crane-client: unknown option '%s' (see --help)\n", argv[optind - 1]);
+}
+
 /* Returns 0 to run, 1 after --help, -1 on a usage error. */
 static int parse_args(int argc, char **argv, app_options *o)
 {
     memset(o, 0, sizeof *o);
     o->rate_hz = 10.0;
     o->after_s = 3.0;
-    for (int i = 1; i < argc; i++) {
-        const char *arg = argv[i], *v;
-        if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
+    opterr = 0; /* the messages are ours, in the format of the others */
+    int c;
+    double n = 0;
+    while ((c = getopt_long(argc, argv, ":h", long_options, NULL)) != -1) {
+        const char *v = optarg;
+        switch (c) {
+        case 'h':
             fputs(usage_text, stdout);
             return 1;
-        } else if (strcmp(arg, "--headless") == 0) {
+        case OPT_HEADLESS:
             o->headless = 1;
-        } else if (strcmp(arg, "--quiet") == 0) {
+            break;
+        case OPT_QUIET:
             o->quiet = 1;
-        } else if (is_option(arg, "--connect")) {
-            if (!(v = option_value(argc, argv, &i, "--connect")) || parse_connect(v, o))
+            break;
+        case OPT_CONNECT:
+            if (parse_connect(v, o))
                 return -1;
-        } else if (is_option(arg, "--code")) {
-            if (!(o->code = option_value(argc, argv, &i, "--code")))
-                return -1;
+            break;
+        case OPT_CODE:
+            o->code = v;
             if (strlen(o->code) > PROTO_CODE_LEN) {
                 fprintf(stderr, "crane-client: --code: at most %d characters\n", PROTO_CODE_LEN);
                 return -1;
             }
-        } else if (is_option(arg, "--name")) {
-            if (!(o->name = option_value(argc, argv, &i, "--name")))
+            break;
+        case OPT_NAME:
+            o->name = v;
+            break;
+        case OPT_SCRIPT:
+            o->script_path = v;
+            break;
+        case OPT_EVENTS:
+            o->events_path = v;
+            break;
+        case OPT_CSV:
+            o->csv_path = v;
+            break;
+        case OPT_DURATION:
+            if (parse_seconds("--duration", v, 1e-3, 1e7, &o->duration_s))
                 return -1;
-        } else if (is_option(arg, "--script")) {
-            if (!(o->script_path = option_value(argc, argv, &i, "--script")))
+            break;
+        case OPT_RATE:
+            if (parse_seconds("--rate", v, 0.01, 1000, &o->rate_hz))
                 return -1;
-        } else if (is_option(arg, "--events")) {
-            if (!(o->events_path = option_value(argc, argv, &i, "--events")))
+            break;
+        case OPT_LINGER:
+            if (parse_seconds("--linger", v, 0, 3600, &o->linger_s))
                 return -1;
-        } else if (is_option(arg, "--csv")) {
-            if (!(o->csv_path = option_value(argc, argv, &i, "--csv")))
-                return -1;
-        } else if (is_option(arg, "--duration")) {
-            if (!(v = option_value(argc, argv, &i, "--duration")) ||
-                parse_seconds("--duration", v, 1e-3, 1e7, &o->duration_s))
-                return -1;
-        } else if (is_option(arg, "--rate")) {
-            if (!(v = option_value(argc, argv, &i, "--rate")) ||
-                parse_seconds("--rate", v, 0.01, 1000, &o->rate_hz))
-                return -1;
-        } else if (is_option(arg, "--linger")) {
-            if (!(v = option_value(argc, argv, &i, "--linger")) ||
-                parse_seconds("--linger", v, 0, 3600, &o->linger_s))
-                return -1;
-        } else if (strcmp(arg, "--fullscreen") == 0) {
+            break;
+        case OPT_FULLSCREEN:
             o->fullscreen = 1;
-        } else if (is_option(arg, "--msaa")) {
-            double n = 0;
-            if (!(v = option_value(argc, argv, &i, "--msaa")) ||
-                parse_seconds("--msaa", v, 0, 16, &n))
+            break;
+        case OPT_MSAA:
+            if (parse_seconds("--msaa", v, 0, 16, &n))
                 return -1;
             o->msaa = n == 0 ? -1 : (int)n;
-        } else if (is_option(arg, "--camera")) {
-            if (!(o->camera = option_value(argc, argv, &i, "--camera")))
+            break;
+        case OPT_CAMERA:
+            o->camera = v;
+            break;
+        case OPT_SCREENSHOT:
+            o->screenshot_path = v;
+            break;
+        case OPT_GAMEPAD:
+            o->gamepad_path = v;
+            break;
+        case OPT_AFTER:
+            if (parse_seconds("--after", v, 0, 3600, &o->after_s))
                 return -1;
-        } else if (is_option(arg, "--screenshot")) {
-            if (!(o->screenshot_path = option_value(argc, argv, &i, "--screenshot")))
-                return -1;
-        } else if (is_option(arg, "--gamepad")) {
-            if (!(o->gamepad_path = option_value(argc, argv, &i, "--gamepad")))
-                return -1;
-        } else if (is_option(arg, "--after")) {
-            if (!(v = option_value(argc, argv, &i, "--after")) ||
-                parse_seconds("--after", v, 0, 3600, &o->after_s))
-                return -1;
-        } else if (is_option(arg, "--size")) {
-            if (!(v = option_value(argc, argv, &i, "--size")))
-                return -1;
+            break;
+        case OPT_SIZE: {
             int w = 0, h = 0;
             char tail = 0;
             if (sscanf(v, "%dx%d%c", &w, &h, &tail) != 2 || w < 64 || h < 64 || w > 8192 ||
@@ -205,14 +254,20 @@ static int parse_args(int argc, char **argv, app_options *o)
             }
             o->width = w;
             o->height = h;
-        } else if (is_option(arg, "--delay")) {
-            if (!(v = option_value(argc, argv, &i, "--delay")) ||
-                parse_seconds("--delay", v, 0.001, 5, &o->delay_s))
+            break;
+        }
+        case OPT_DELAY:
+            if (parse_seconds("--delay", v, 0.001, 5, &o->delay_s))
                 return -1;
-        } else {
-            fprintf(stderr, "crane-client: unknown option '%s' (see --help)\n", arg);
+            break;
+        default:
+            option_error(c, argv);
             return -1;
         }
+    }
+    if (optind < argc) {
+        fprintf(stderr, "crane-client: unexpected argument '%s' (see --help)\n", argv[optind]);
+        return -1;
     }
     if (o->csv_path && o->events_path && strcmp(o->csv_path, "-") == 0 &&
         strcmp(o->events_path, "-") == 0) {

@@ -821,7 +821,7 @@ static void fill_hud(app *a, int ww, int wh, double fps)
                 h->trolley_m = a->view.q[c][i];
             } else if (ax->kind == AXIS_REVOLUTE && strcmp(ax->id, "slew") != 0 && !h->has_boom) {
                 /* boom angle above horizontal: from this joint's origin to the tip */
-                xform f = sim_crane_frame_at(a->scn, c, a->view.q[c], a->render_t, i);
+                xform f = sim_kin_frame_at(a->scn, c, a->view.q[c], a->render_t, i);
                 vec3 tip = cl_view_tip(a->scn, &a->view, c, 0, a->render_t);
                 vec3 d = gfx_v3sub(tip, f.p);
                 h->boom_deg = atan2(d.z, sqrt(d.x * d.x + d.y * d.y)) / DEG;

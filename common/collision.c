@@ -1,14 +1,11 @@
 /*
- * collision.c: which parts touch. A uniform grid over the site holds the static obstacles
- * (so a thousand of them cost a few cell look-ups per moving part), oriented boxes are
- * tested with the separating-axis theorem, and the set of touching pairs is kept in the
- * world state so that the first touch gives one `collision` event and the end of contact
- * one `collision_end`. Loads may rest on the ground and on supports (truck bed, cribbing,
- * target pads) without an event; everything else that touches is a collision.
+ * collision.c: which parts touch. The grid of grid.c finds the static obstacles near a
+ * moving part, oriented boxes are tested with the separating-axis theorem, and the set of
+ * touching pairs is kept in the world state so that the first touch gives one `collision`
+ * event and the end of contact one `collision_end`. Loads may rest on the ground and on supports
+ * (truck bed, cribbing, target pads) without an event; everything else that touches is a collision.
  */
 #include "sim_local.h"
-
-#include <stdlib.h>
 
 /* Participant codes: kind in the top byte, then crane and index. */
 enum { P_GROUND = 1, P_OBST = 2, P_BODY = 3, P_PART = 4 };
@@ -17,150 +14,10 @@ enum { P_GROUND = 1, P_OBST = 2, P_BODY = 3, P_PART = 4 };
 #define PA(c) (((c) >> 16) & 0xff)
 #define PB(c) ((c)&0xffff)
 
-typedef struct {
-    vec3 c;
-    vec3 ax[3];
-    vec3 h;
-    double r; /* bounding-sphere radius, |h| */
-} obb;
-
-static void obstacle_aabb(const obstacle_def *o, vec3 *lo, vec3 *hi)
+/* An obstacle's box from the cosine and sine of its yaw. */
+static sim_obb obstacle_box(const obstacle_def *o, double c, double s)
 {
-    double c = fabs(cos(o->yaw)), s = fabs(sin(o->yaw));
-    double ex = c * o->half.x + s * o->half.y, ey = s * o->half.x + c * o->half.y;
-    *lo = v3(o->center.x - ex, o->center.y - ey, o->center.z - o->half.z);
-    *hi = v3(o->center.x + ex, o->center.y + ey, o->center.z + o->half.z);
-}
-
-int sim_grid_build(sim_grid *g, const scenario *s)
-{
-    memset(g, 0, sizeof *g);
-    int n = s->n_obstacles;
-    g->cell = 8.0;
-    g->n_obst = n;
-    if (n == 0)
-        return 0;
-    vec3 lo = v3(INFINITY, INFINITY, 0), hi = v3(-INFINITY, -INFINITY, 0);
-    for (int i = 0; i < n; i++) {
-        vec3 a, b;
-        obstacle_aabb(&s->obstacles[i], &a, &b);
-        lo.x = fmin(lo.x, a.x);
-        lo.y = fmin(lo.y, a.y);
-        hi.x = fmax(hi.x, b.x);
-        hi.y = fmax(hi.y, b.y);
-    }
-    g->x0 = lo.x;
-    g->y0 = lo.y;
-    g->nx = (int)((hi.x - lo.x) / g->cell) + 1;
-    g->ny = (int)((hi.y - lo.y) / g->cell) + 1;
-    /* Keep the grid bounded however large the site: grow the cell instead. */
-    while ((long)g->nx * g->ny > 65536) {
-        g->cell *= 2;
-        g->nx = (int)((hi.x - lo.x) / g->cell) + 1;
-        g->ny = (int)((hi.y - lo.y) / g->cell) + 1;
-    }
-    int cells = g->nx * g->ny;
-    g->start = calloc((size_t)cells + 1, sizeof(int));
-    g->stamp = calloc((size_t)n, sizeof(unsigned));
-    g->cs = malloc(sizeof(double) * 2 * (size_t)n);
-    g->lo = malloc(sizeof(vec3) * (size_t)n);
-    g->hi = malloc(sizeof(vec3) * (size_t)n);
-    if (!g->start || !g->stamp || !g->cs || !g->lo || !g->hi)
-        goto fail;
-    for (int i = 0; i < n; i++) {
-        g->cs[2 * i] = cos(s->obstacles[i].yaw);
-        g->cs[2 * i + 1] = sin(s->obstacles[i].yaw);
-        obstacle_aabb(&s->obstacles[i], &g->lo[i], &g->hi[i]);
-    }
-    /* Two passes: count, then fill. */
-    for (int pass = 0; pass < 2; pass++) {
-        int *cursor = NULL;
-        if (pass == 1) {
-            for (int c = 0; c < cells; c++)
-                g->start[c + 1] += g->start[c];
-            g->n_items = g->start[cells];
-            g->items = malloc(sizeof(int) * (size_t)(g->n_items > 0 ? g->n_items : 1));
-            cursor = calloc((size_t)cells, sizeof(int));
-            if (!g->items || !cursor) {
-                free(cursor);
-                goto fail;
-            }
-        }
-        for (int i = 0; i < n; i++) {
-            vec3 a, b;
-            obstacle_aabb(&s->obstacles[i], &a, &b);
-            int x0 = (int)((a.x - g->x0) / g->cell), x1 = (int)((b.x - g->x0) / g->cell);
-            int y0 = (int)((a.y - g->y0) / g->cell), y1 = (int)((b.y - g->y0) / g->cell);
-            for (int y = y0; y <= y1 && y < g->ny; y++)
-                for (int x = x0; x <= x1 && x < g->nx; x++) {
-                    int c = y * g->nx + x;
-                    if (pass == 0)
-                        g->start[c + 1]++;
-                    else
-                        g->items[g->start[c] + cursor[c]++] = i;
-                }
-        }
-        free(cursor);
-    }
-    return 0;
-fail:
-    sim_grid_free(g);
-    return SIM_ENOMEM;
-}
-
-void sim_grid_free(sim_grid *g)
-{
-    free(g->start);
-    free(g->items);
-    free(g->stamp);
-    free(g->cs);
-    free(g->lo);
-    free(g->hi);
-    memset(g, 0, sizeof *g);
-}
-
-void sim_grid_query(sim_grid *g, vec3 lo, vec3 hi, void (*fn)(int, void *), void *ctx)
-{
-    if (!g->start)
-        return;
-    if (g->n_obst <= 16) {
-        /* A handful of obstacles: a straight scan of their boxes is cheaper than cells. */
-        for (int i = 0; i < g->n_obst; i++)
-            if (!(g->lo[i].x > hi.x || g->hi[i].x < lo.x || g->lo[i].y > hi.y ||
-                  g->hi[i].y < lo.y || g->lo[i].z > hi.z || g->hi[i].z < lo.z))
-                fn(i, ctx);
-        return;
-    }
-    double fx0 = floor((lo.x - g->x0) / g->cell), fx1 = floor((hi.x - g->x0) / g->cell);
-    double fy0 = floor((lo.y - g->y0) / g->cell), fy1 = floor((hi.y - g->y0) / g->cell);
-    if (!(fx1 >= 0 && fy1 >= 0 && fx0 < g->nx && fy0 < g->ny))
-        return;
-    int x0 = fx0 < 0 ? 0 : (int)fx0, y0 = fy0 < 0 ? 0 : (int)fy0;
-    int x1 = fx1 >= g->nx ? g->nx - 1 : (int)fx1, y1 = fy1 >= g->ny ? g->ny - 1 : (int)fy1;
-    if (++g->stamp_now == 0) {
-        memset(g->stamp, 0, sizeof(unsigned) * (size_t)g->n_obst);
-        g->stamp_now = 1;
-    }
-    for (int y = y0; y <= y1; y++)
-        for (int x = x0; x <= x1; x++) {
-            int c = y * g->nx + x;
-            for (int k = g->start[c]; k < g->start[c + 1]; k++) {
-                int i = g->items[k];
-                if (g->stamp[i] == g->stamp_now)
-                    continue;
-                g->stamp[i] = g->stamp_now;
-                if (g->lo[i].x > hi.x || g->hi[i].x < lo.x || g->lo[i].y > hi.y ||
-                    g->hi[i].y < lo.y || g->lo[i].z > hi.z || g->hi[i].z < lo.z)
-                    continue;
-                fn(i, ctx);
-            }
-        }
-}
-
-static obb obb_of_obstacle(const sim_grid *g, const obstacle_def *o, int i)
-{
-    obb b;
-    double c = g->cs[2 * i], s = g->cs[2 * i + 1];
+    sim_obb b;
     b.c = o->center;
     b.ax[0] = v3(c, s, 0);
     b.ax[1] = v3(-s, c, 0);
@@ -170,32 +27,46 @@ static obb obb_of_obstacle(const sim_grid *g, const obstacle_def *o, int i)
     return b;
 }
 
-static obb obb_of_body(const world *w, int i)
+static sim_obb obb_of_obstacle(const sim_grid *g, const obstacle_def *o, int i)
 {
-    const body_def *bd = &w->def.bodies[i];
-    const body_state *bs = &w->st.body[i];
-    obb b;
-    b.c = bs->x;
+    return obstacle_box(o, g->cs[2 * i], g->cs[2 * i + 1]);
+}
+
+sim_obb sim_collision_obstacle_box(const obstacle_def *o)
+{
+    return obstacle_box(o, cos(o->yaw), sin(o->yaw));
+}
+
+/* A hook block is a sphere, tested as the box around it; a load is its box. */
+sim_obb sim_collision_body_box(const body_def *bd, vec3 x, quat q)
+{
+    sim_obb b;
+    b.c = x;
     if (bd->kind == BODY_HOOK) {
         b.ax[0] = v3(1, 0, 0);
         b.ax[1] = v3(0, 1, 0);
         b.ax[2] = v3(0, 0, 1);
         b.h = v3(bd->half.x, bd->half.x, bd->half.x);
     } else {
-        b.ax[0] = qrot(bs->q, v3(1, 0, 0));
-        b.ax[1] = qrot(bs->q, v3(0, 1, 0));
-        b.ax[2] = qrot(bs->q, v3(0, 0, 1));
+        b.ax[0] = qrot(q, v3(1, 0, 0));
+        b.ax[1] = qrot(q, v3(0, 1, 0));
+        b.ax[2] = qrot(q, v3(0, 0, 1));
         b.h = bd->half;
     }
     b.r = v3len(b.h);
     return b;
 }
 
-static obb obb_of_part(const world *w, int c, int p, const xform *frames)
+static sim_obb obb_of_body(const world *w, int i)
+{
+    return sim_collision_body_box(&w->def.bodies[i], w->st.body[i].x, w->st.body[i].q);
+}
+
+static sim_obb obb_of_part(const world *w, int c, int p, const xform *frames)
 {
     const part_def *pd = &w->def.cranes[c].parts[p];
     const xform *f = &frames[pd->frame + 1];
-    obb b;
+    sim_obb b;
     b.c = xapply(f, pd->center);
     for (int k = 0; k < 3; k++)
         b.ax[k] = xaxis(f, k);
@@ -204,7 +75,7 @@ static obb obb_of_part(const world *w, int c, int p, const xform *frames)
     return b;
 }
 
-static double obb_radius(const obb *b, vec3 axis)
+static double obb_radius(const sim_obb *b, vec3 axis)
 {
     return b->h.x * fabs(v3dot(b->ax[0], axis)) + b->h.y * fabs(v3dot(b->ax[1], axis)) +
            b->h.z * fabs(v3dot(b->ax[2], axis));
@@ -214,12 +85,12 @@ static double obb_radius(const obb *b, vec3 axis)
  * six face normals first, then the nine edge cross products. The test along an axis L,
  * |d.L| > r_a(L) + r_b(L), scales with |L| on both sides, so the cross products need no
  * normalising; near-parallel edge pairs (|L|^2 <= 1e-12) give no axis. */
-static int separated_along(const obb *a, const obb *b, vec3 d, vec3 axis)
+static int separated_along(const sim_obb *a, const sim_obb *b, vec3 d, vec3 axis)
 {
     return fabs(v3dot(d, axis)) > obb_radius(a, axis) + obb_radius(b, axis);
 }
 
-static int obb_overlap(const obb *a, const obb *b)
+int sim_collision_overlap(const sim_obb *a, const sim_obb *b)
 {
     vec3 d = v3sub(b->c, a->c);
     if (v3dot(d, d) > (a->r + b->r) * (a->r + b->r))
@@ -236,7 +107,7 @@ static int obb_overlap(const obb *a, const obb *b)
     return 1;
 }
 
-static vec3 obb_closest(const obb *b, vec3 p)
+static vec3 obb_closest(const sim_obb *b, vec3 p)
 {
     vec3 d = v3sub(p, b->c), r = b->c;
     double h[3] = {b->h.x, b->h.y, b->h.z};
@@ -248,7 +119,7 @@ static vec3 obb_closest(const obb *b, vec3 p)
     return r;
 }
 
-void sim_participant_name(const world *w, int code, char *buf, size_t n)
+static void participant_name(const world *w, int code, char *buf, size_t n)
 {
     switch (PKIND(code)) {
     case P_GROUND:
@@ -301,7 +172,7 @@ static void pair_add(pair_set *ps, int a, int b, vec3 p)
 
 typedef struct {
     const world *w;
-    obb box;
+    sim_obb box;
     int code;
     int structures_only;
     pair_set *ps;
@@ -313,15 +184,15 @@ static void obst_visit(int i, void *ctx)
     const obstacle_def *o = &q->w->def.obstacles[i];
     if (q->structures_only && o->kind != OBST_STRUCTURE)
         return;
-    obb ob = obb_of_obstacle(&q->w->grid, o, i);
-    if (!obb_overlap(&q->box, &ob))
+    sim_obb ob = obb_of_obstacle(&q->w->grid, o, i);
+    if (!sim_collision_overlap(&q->box, &ob))
         return;
     vec3 p1 = obb_closest(&ob, q->box.c);
     vec3 p = v3scale(v3add(p1, obb_closest(&q->box, p1)), 0.5);
     pair_add(q->ps, q->code, PCODE(P_OBST, 0, i), p);
 }
 
-static void query_obstacles(world *w, const obb *b, int code, int structures_only, pair_set *ps)
+static void query_obstacles(world *w, const sim_obb *b, int code, int structures_only, pair_set *ps)
 {
     obst_query q = {w, *b, code, structures_only, ps};
     vec3 e = v3(b->r, b->r, b->r);
@@ -357,8 +228,8 @@ static vec3 participant_velocity(const world *w, int code, vec3 p)
         for (int a = 0; a < SIM_MAX_AXES; a++)
             qprev[a] = st->crane[c].q[a] - st->crane[c].qd[a] * s->dt;
         int frame = s->cranes[c].parts[PB(code)].frame;
-        xform now = sim_frame(s, c, st->crane[c].q, st->t, frame);
-        xform prev = sim_frame(s, c, qprev, st->t - s->dt, frame);
+        xform now = sim_kin_frame(s, c, st->crane[c].q, st->t, frame);
+        xform prev = sim_kin_frame(s, c, qprev, st->t - s->dt, frame);
         /* The point as fixed in the part's frame, where it was a step ago. */
         vec3 d = v3sub(p, now.p);
         vec3 local = v3(now.r[0] * d.x + now.r[3] * d.y + now.r[6] * d.z,
@@ -371,18 +242,18 @@ static vec3 participant_velocity(const world *w, int code, vec3 p)
     }
 }
 
-void sim_collide(world *w, const sim_frameset *frames)
+void sim_collision_update(world *w, const sim_frameset *frames)
 {
     const scenario *s = &w->def;
     world_state *st = &w->st;
     pair_set ps;
     ps.n = 0;
-    obb parts[SIM_MAX_CRANES][SIM_MAX_PARTS];
+    sim_obb parts[SIM_MAX_CRANES][SIM_MAX_PARTS];
     for (int c = 0; c < s->n_cranes; c++)
         for (int p = 0; p < s->cranes[c].n_parts; p++)
             parts[c][p] = obb_of_part(w, c, p, frames[c].f);
     for (int i = 0; i < s->n_bodies; i++) {
-        obb bi = obb_of_body(w, i);
+        sim_obb bi = obb_of_body(w, i);
         int code = PCODE(P_BODY, 0, i);
         int hook = s->bodies[i].kind == BODY_HOOK;
         /* A load may rest on supports; a hook block touching anything is a collision. */
@@ -391,13 +262,13 @@ void sim_collide(world *w, const sim_frameset *frames)
             pair_add(&ps, code, PCODE(P_GROUND, 0, 0), v3(bi.c.x, bi.c.y, s->ground_z));
         for (int c = 0; c < s->n_cranes; c++)
             for (int p = 0; p < s->cranes[c].n_parts; p++)
-                if (obb_overlap(&bi, &parts[c][p]))
+                if (sim_collision_overlap(&bi, &parts[c][p]))
                     pair_add(&ps, code, PCODE(P_PART, c, p), obb_closest(&parts[c][p], bi.c));
         for (int j = i + 1; j < s->n_bodies; j++) {
             if (rigged_together(w, i, j))
                 continue;
-            obb bj = obb_of_body(w, j);
-            if (obb_overlap(&bi, &bj))
+            sim_obb bj = obb_of_body(w, j);
+            if (sim_collision_overlap(&bi, &bj))
                 pair_add(&ps, code, PCODE(P_BODY, 0, j), obb_closest(&bj, bi.c));
         }
     }
@@ -408,7 +279,7 @@ void sim_collide(world *w, const sim_frameset *frames)
             query_obstacles(w, &parts[c][p], PCODE(P_PART, c, p), 1, &ps);
             for (int c2 = c + 1; c2 < s->n_cranes; c2++)
                 for (int p2 = 0; p2 < s->cranes[c2].n_parts; p2++)
-                    if (obb_overlap(&parts[c][p], &parts[c2][p2]))
+                    if (sim_collision_overlap(&parts[c][p], &parts[c2][p2]))
                         pair_add(&ps, PCODE(P_PART, c, p), PCODE(P_PART, c2, p2),
                                  obb_closest(&parts[c2][p2], parts[c][p].c));
         }
@@ -419,9 +290,9 @@ void sim_collide(world *w, const sim_frameset *frames)
         for (int j = 0; j < ps.n && !found; j++)
             found = ps.a[j] == st->pairs[i].a && ps.b[j] == st->pairs[i].b;
         if (!found) {
-            sim_participant_name(w, st->pairs[i].a, na, sizeof na);
-            sim_participant_name(w, st->pairs[i].b, nb, sizeof nb);
-            sim_emit(w, EV_COLLISION_END, na, nb, v3(0, 0, 0), 0);
+            participant_name(w, st->pairs[i].a, na, sizeof na);
+            participant_name(w, st->pairs[i].b, nb, sizeof nb);
+            sim_event_emit(&w->events, st->tick, EV_COLLISION_END, na, nb, v3(0, 0, 0), 0);
         }
     }
     for (int j = 0; j < ps.n; j++) {
@@ -431,9 +302,10 @@ void sim_collide(world *w, const sim_frameset *frames)
         if (!found) {
             vec3 va = participant_velocity(w, ps.a[j], ps.p[j]);
             vec3 vb = participant_velocity(w, ps.b[j], ps.p[j]);
-            sim_participant_name(w, ps.a[j], na, sizeof na);
-            sim_participant_name(w, ps.b[j], nb, sizeof nb);
-            sim_emit(w, EV_COLLISION, na, nb, ps.p[j], v3len(v3sub(va, vb)));
+            participant_name(w, ps.a[j], na, sizeof na);
+            participant_name(w, ps.b[j], nb, sizeof nb);
+            sim_event_emit(&w->events, st->tick, EV_COLLISION, na, nb, ps.p[j],
+                           v3len(v3sub(va, vb)));
         }
     }
     st->n_pairs = ps.n < SIM_MAX_PAIRS ? ps.n : SIM_MAX_PAIRS;

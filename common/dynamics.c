@@ -16,9 +16,10 @@
  */
 #include "sim_local.h"
 
+#include <stdlib.h>
+
 #define CONTACT_OMEGA 60.0 /* rad/s: natural frequency of a body on its contacts */
 #define CONTACT_ZETA 1.0   /* critically damped: no bounce, no jitter */
-#define MAX_CANDIDATES 32  /* obstacles near one body within one step */
 
 typedef struct {
     vec3 f[SIM_MAX_BODIES];
@@ -44,7 +45,7 @@ static vec3 body_point_world(const world *w, int b, vec3 local)
     return v3add(bs->x, v3(c * local.x - s * local.y, s * local.x + c * local.y, local.z));
 }
 
-vec3 sim_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e)
+vec3 sim_dyn_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e)
 {
     if (e->kind == END_TIP)
         return k->tip[e->a][e->b];
@@ -66,7 +67,7 @@ static double rope_length0(const world *w, int r)
     return w->st.rope[r].length0_m;
 }
 
-double sim_rope_keff(const world *w, int r)
+double sim_dyn_rope_keff(const world *w, int r)
 {
     const rope_def *rd = &w->def.ropes[r];
     double l0 = rope_length0(w, r);
@@ -170,16 +171,37 @@ static inline double obstacle_penetration(const obstacle_def *o, double c, doubl
     return pen;
 }
 
-typedef struct {
-    int n;
-    int idx[MAX_CANDIDATES];
-} cand_list;
-
+/* A grid query reports each obstacle once, so a list never holds more than the scenario's
+ * obstacles, which is the room sim_dyn_init() gives it. */
 static void cand_add(int i, void *ctx)
 {
-    cand_list *cl = ctx;
-    if (cl->n < MAX_CANDIDATES)
-        cl->idx[cl->n++] = i;
+    sim_cand_list *cl = ctx;
+    cl->idx[cl->n++] = i;
+}
+
+int sim_dyn_init(world *w)
+{
+    /* One spare entry: a scenario without obstacles still gets valid pointers. */
+    size_t cap = (size_t)w->def.n_obstacles + 1;
+    for (int b = 0; b < w->def.n_bodies; b++) {
+        w->cand[b].n = 0;
+        w->cand[b].idx = malloc(sizeof(int) * cap);
+        if (!w->cand[b].idx)
+            return SIM_ENOMEM;
+    }
+    w->reach.n = 0;
+    w->reach.idx = malloc(sizeof(int) * cap);
+    return w->reach.idx ? 0 : SIM_ENOMEM;
+}
+
+void sim_dyn_deinit(world *w)
+{
+    for (int b = 0; b < SIM_MAX_BODIES; b++) {
+        free(w->cand[b].idx);
+        w->cand[b].idx = NULL;
+    }
+    free(w->reach.idx);
+    w->reach.idx = NULL;
 }
 
 /* Half extents of a body's world-aligned bounding box: a sphere's radius for a hook, the
@@ -197,7 +219,7 @@ static vec3 body_extent(const world *w, int b)
               fabs(ax.z) * h.x + fabs(ay.z) * h.y + fabs(az.z) * h.z);
 }
 
-static void body_candidates(world *w, int b, double margin, cand_list *cl)
+static void body_candidates(world *w, int b, double margin, sim_cand_list *cl)
 {
     const body_state *bs = &w->st.body[b];
     vec3 e = v3add(body_extent(w, b), v3(margin, margin, margin));
@@ -205,11 +227,7 @@ static void body_candidates(world *w, int b, double margin, cand_list *cl)
     sim_grid_query(&w->grid, v3sub(bs->x, e), v3add(bs->x, e), cand_add, cl);
 }
 
-typedef struct {
-    cand_list cand[SIM_MAX_BODIES];
-} contact_scratch;
-
-static void add_contacts(world *w, int b, const cand_list *cl, forces *F, int commit)
+static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, int commit)
 {
     const body_def *bd = &w->def.bodies[b];
     body_state *bs = &w->st.body[b];
@@ -231,18 +249,18 @@ static void add_contacts(world *w, int b, const cand_list *cl, forces *F, int co
      * that sphere does not reach is out of reach of every corner, one test instead of
      * eight. The sphere is grown by a part in 1e9 so that rounding never drops an obstacle
      * a corner touches. */
-    cand_list reach;
     if (np > 1) {
         double rs = (v3len(bd->half) + radius) * (1.0 + 1e-9) + 1e-9;
-        reach.n = 0;
+        sim_cand_list *reach = &w->reach;
+        reach->n = 0;
         for (int c = 0; c < cl->n; c++) {
             int oi = cl->idx[c];
             vec3 on;
             if (obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
                                      w->grid.cs[2 * oi + 1], bs->x, rs, &on) > 0)
-                reach.idx[reach.n++] = oi;
+                reach->idx[reach->n++] = oi;
         }
-        cl = &reach;
+        cl = reach;
     }
     double m = bd->mass_kg;
     /* A load usually stands on four corners; a hook on one point. */
@@ -316,8 +334,8 @@ static double bd_share(const world *w, int b)
     return w->def.bodies[b].mass_kg / (double)n;
 }
 
-static void eval_forces(world *w, const sim_kin *k, double t, const contact_scratch *cs, forces *F,
-                        int commit)
+/* The forces at the current positions; the contacts use the candidate lists w->cand. */
+static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int commit)
 {
     const scenario *s = &w->def;
     memset(F, 0, sizeof *F);
@@ -342,12 +360,12 @@ static void eval_forces(world *w, const sim_kin *k, double t, const contact_scra
             }
             F->f[b] = v3madd(F->f[b], u, 0.5 * w->st.wind.air_density * bd->drag_cd * area * ul);
         }
-        add_contacts(w, b, &cs->cand[b], F, commit);
+        add_contacts(w, b, &w->cand[b], F, commit);
     }
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_def *rd = &s->ropes[r];
-        vec3 pt = sim_rope_end_pos(w, k, &rd->top);
-        vec3 pb = sim_rope_end_pos(w, k, &rd->bottom);
+        vec3 pt = sim_dyn_rope_end_pos(w, k, &rd->top);
+        vec3 pb = sim_dyn_rope_end_pos(w, k, &rd->bottom);
         vec3 d = v3sub(pt, pb);
         double l = v3len(d);
         double l0 = rope_length0(w, r);
@@ -358,7 +376,7 @@ static void eval_forces(world *w, const sim_kin *k, double t, const contact_scra
             vec3 vb = rope_end_vel(w, k, &rd->bottom, pb);
             vec3 vrel = v3sub(vt, vb);
             double ldot = v3dot(vrel, u);
-            double keff = sim_rope_keff(w, r);
+            double keff = sim_dyn_rope_keff(w, r);
             double mt = end_mass(w, &rd->top), mb = end_mass(w, &rd->bottom);
             double mred = isinf(mt) ? mb : (mt * mb) / (mt + mb);
             /* Damping as a ratio of critical (seed 003 eq. 20) or, where the data gives it,
@@ -408,10 +426,8 @@ static void eval_forces(world *w, const sim_kin *k, double t, const contact_scra
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
 {
     const scenario *s = &w->def;
-    contact_scratch cs;
-    memset(&cs, 0, sizeof cs);
     for (int b = 0; b < s->n_bodies; b++)
-        body_candidates(w, b, 0.5 + v3len(w->st.body[b].v) * h, &cs.cand[b]);
+        body_candidates(w, b, 0.5 + v3len(w->st.body[b].v) * h, &w->cand[b]);
     /* First same as last: the forces at the end of the previous substep are the forces
      * at the start of this one (positions and tips are the same; only velocity-dependent
      * terms lag by half a substep). They live in the state, so a restored state replays
@@ -423,7 +439,7 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
             F.tau[b] = w->st.body[b].tau;
         }
     } else {
-        eval_forces(w, k0, w->st.t, &cs, &F, 0);
+        eval_forces(w, k0, w->st.t, &F, 0);
     }
     vec3 Lh[SIM_MAX_BODIES];
     for (int b = 0; b < s->n_bodies; b++) {
@@ -439,7 +455,7 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
                 bs->q = qnorm(qmul(qaxis(bs->w, wl * h), bs->q));
         }
     }
-    eval_forces(w, k1, w->st.t + h, &cs, &F, 1);
+    eval_forces(w, k1, w->st.t + h, &F, 1);
     w->st.forces_valid = 1;
     for (int b = 0; b < s->n_bodies; b++) {
         body_state *bs = &w->st.body[b];
@@ -484,11 +500,11 @@ int sim_dyn_substeps(world *w, const sim_kin *kin, double dt)
      * normalised stiffness). */
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_def *rd = &s->ropes[r];
-        double k = sim_rope_keff(w, r);
+        double k = sim_dyn_rope_keff(w, r);
         const rope_end *ends[2] = {&rd->top, &rd->bottom};
         vec3 p[2];
         for (int e = 0; e < 2; e++)
-            p[e] = sim_rope_end_pos(w, kin, ends[e]);
+            p[e] = sim_dyn_rope_end_pos(w, kin, ends[e]);
         vec3 u = v3norm(v3sub(p[0], p[1]));
         double eff[2] = {0, 0};
         for (int e = 0; e < 2; e++) {
@@ -559,16 +575,17 @@ static double body_gap(world *w, int b)
     vec3 pts[8];
     double radius;
     int np = body_points(w, b, pts, &radius);
-    cand_list cl;
-    body_candidates(w, b, 0.1, &cl);
+    /* The body's own list: every substep fills it afresh before it is used. */
+    sim_cand_list *cl = &w->cand[b];
+    body_candidates(w, b, 0.1, cl);
     const body_state *bs = &w->st.body[b];
     double gap = INFINITY;
     for (int i = 0; i < np; i++) {
         vec3 p = is_load(w, b) ? v3add(bs->x, qrot(bs->q, pts[i])) : bs->x;
         gap = fmin(gap, p.z - radius - w->def.ground_z);
-        for (int c = 0; c < cl.n; c++) {
+        for (int c = 0; c < cl->n; c++) {
             vec3 n;
-            int oi = cl.idx[c];
+            int oi = cl->idx[c];
             double pen =
                 obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
                                      w->grid.cs[2 * oi + 1], v3sub(p, v3(0, 0, 0.02)), radius, &n);
@@ -595,8 +612,8 @@ void sim_dyn_prestretch(world *w, const sim_kin *k)
     vec3 u[SIM_MAX_ROPES], pt[SIM_MAX_ROPES], pb[SIM_MAX_ROPES];
     double len[SIM_MAX_ROPES];
     for (int r = 0; r < n; r++) {
-        pt[r] = sim_rope_end_pos(w, k, &s->ropes[r].top);
-        pb[r] = sim_rope_end_pos(w, k, &s->ropes[r].bottom);
+        pt[r] = sim_dyn_rope_end_pos(w, k, &s->ropes[r].top);
+        pb[r] = sim_dyn_rope_end_pos(w, k, &s->ropes[r].bottom);
         vec3 d = v3sub(pt[r], pb[r]);
         len[r] = v3len(d);
         u[r] = len[r] > 1e-9 ? v3scale(d, 1.0 / len[r]) : v3(0, 0, 1);
@@ -698,7 +715,7 @@ void sim_dyn_prestretch(world *w, const sim_kin *k)
     }
 }
 
-double world_energy(const world *w)
+double sim_dyn_energy(const world *w)
 {
     const scenario *s = &w->def;
     double e = 0;
@@ -713,7 +730,7 @@ double world_energy(const world *w)
         const rope_state *rs = &w->st.rope[r];
         double st = rs->length_m - rs->length0_m;
         if (st > 0)
-            e += 0.5 * sim_rope_keff(w, r) * st * st;
+            e += 0.5 * sim_dyn_rope_keff(w, r) * st * st;
     }
     return e;
 }

@@ -1,13 +1,15 @@
 /*
  * kinematics.c: where the crane is. Placement on the site (and on a moving deck), the
  * Denavit-Hartenberg chain of each crane (seed 000 eq. 1-4, seed 001 eq. 7), tip positions,
- * the operating radius, load chart look-up, and inverse kinematics by damped least squares
- * on a numerical Jacobian (seed 003 eq. 22-25 solve the same problem for the knuckle boom).
- * Pure functions of the scenario, the axis values and the time.
+ * the operating radius, and inverse kinematics by damped least squares on a numerical
+ * Jacobian (seed 003 eq. 22-25 solve the same problem for the knuckle boom). Pure functions
+ * of the scenario, the axis values and the time: the world calls them with its state, the
+ * scenario loader with the initial axis values (default rope lengths), clients with the
+ * values of a snapshot (sim_kin_frame_at()).
  */
 #include "sim_local.h"
 
-xform sim_deck_xform(const scenario *s, double t)
+xform sim_kin_deck(const scenario *s, double t)
 {
     const deck_def *d = &s->deck;
     if (!d->enabled)
@@ -37,7 +39,7 @@ static xform base_frame(const scenario *s, int crane, double t)
     xform base = {{cy, -sy, 0, sy, cy, 0, 0, 0, 1}, {0, 0, 0}};
     base.p = v3add(c->position, xrotv(&base, c->base_offset));
     if (c->on_deck) {
-        xform deck = sim_deck_xform(s, t);
+        xform deck = sim_kin_deck(s, t);
         base = xmul(&deck, &base);
     }
     return base;
@@ -52,7 +54,7 @@ static xform dh_link(double a, double ca, double sa, double theta, double d)
     return t;
 }
 
-int sim_frames(const scenario *s, int crane, const double *q, double t, xform *out)
+int sim_kin_frames(const scenario *s, int crane, const double *q, double t, xform *out)
 {
     const crane_def *c = &s->cranes[crane];
     out[0] = base_frame(s, crane, t);
@@ -75,26 +77,26 @@ int sim_frames(const scenario *s, int crane, const double *q, double t, xform *o
     return n;
 }
 
-xform sim_frame(const scenario *s, int crane, const double *q, double t, int k)
+xform sim_kin_frame(const scenario *s, int crane, const double *q, double t, int k)
 {
     xform f[SIM_MAX_AXES + 1];
     const crane_def *c = &s->cranes[crane];
     if (k < 0)
         return base_frame(s, crane, t);
-    sim_frames(s, crane, q, t, f);
+    sim_kin_frames(s, crane, q, t, f);
     if (k >= c->n_axes)
         k = c->n_axes - 1;
     return f[k + 1];
 }
 
-vec3 sim_tip(const scenario *s, int crane, const double *q, double t, int tip)
+vec3 sim_kin_tip(const scenario *s, int crane, const double *q, double t, int tip)
 {
     const tip_def *td = &s->cranes[crane].tips[tip];
-    xform f = sim_frame(s, crane, q, t, td->frame);
+    xform f = sim_kin_frame(s, crane, q, t, td->frame);
     return xapply(&f, td->offset);
 }
 
-double sim_crane_radius_frames(const scenario *s, int crane, const xform *f)
+double sim_kin_radius_frames(const scenario *s, int crane, const xform *f)
 {
     const crane_def *c = &s->cranes[crane];
     if (c->n_tips == 0)
@@ -106,47 +108,30 @@ double sim_crane_radius_frames(const scenario *s, int crane, const xform *f)
     return v3len(radial);
 }
 
-double sim_crane_radius(const scenario *s, int crane, const double *q, double t)
+double sim_kin_radius(const scenario *s, int crane, const double *q, double t)
 {
     xform f[SIM_MAX_AXES + 1];
-    sim_frames(s, crane, q, t, f);
-    return sim_crane_radius_frames(s, crane, f);
+    sim_kin_frames(s, crane, q, t, f);
+    return sim_kin_radius_frames(s, crane, f);
 }
 
-double sim_chart_capacity(const crane_def *c, double radius_m)
-{
-    if (c->n_charts <= 0)
-        return 0;
-    const chart_def *ch = &c->charts[c->chart >= 0 && c->chart < c->n_charts ? c->chart : 0];
-    /* The conservative chart rule: between listed radii the next longer radius applies. */
-    for (int i = 0; i < ch->rows; i++)
-        if (radius_m <= ch->radius_m[i] + 1e-9)
-            return ch->capacity_kg[i];
-    return 0;
-}
-
-static int is_dh(const axis_def *a)
-{
-    return a->kind == AXIS_REVOLUTE || a->kind == AXIS_PRISMATIC;
-}
-
-void sim_ik_step(const scenario *s, int crane, const double *q, double t, int tip, vec3 dp,
-                 double *dq)
+void sim_kin_ik_step(const scenario *s, int crane, const double *q, double t, int tip, vec3 dp,
+                     double *dq)
 {
     const crane_def *c = &s->cranes[crane];
     double J[3][SIM_MAX_AXES] = {{0}};
     double qq[SIM_MAX_AXES];
     memcpy(qq, q, sizeof qq);
-    vec3 p0 = sim_tip(s, crane, q, t, tip);
+    vec3 p0 = sim_kin_tip(s, crane, q, t, tip);
     int n = 0;
     for (int i = 0; i < c->n_axes; i++) {
         dq[i] = 0;
-        if (!is_dh(&c->axes[i]))
+        if (!sim_axis_is_dh(c->axes[i].kind))
             continue;
         n = i + 1;
         const double eps = 1e-6;
         qq[i] = q[i] + eps;
-        vec3 p1 = sim_tip(s, crane, qq, t, tip);
+        vec3 p1 = sim_kin_tip(s, crane, qq, t, tip);
         qq[i] = q[i];
         J[0][i] = (p1.x - p0.x) / eps;
         J[1][i] = (p1.y - p0.y) / eps;
@@ -182,22 +167,22 @@ void sim_ik_step(const scenario *s, int crane, const double *q, double t, int ti
         dq[i] = J[0][i] * y[0] + J[1][i] * y[1] + J[2][i] * y[2];
 }
 
-xform sim_crane_frame_at(const scenario *s, int crane, const double *q, double t, int k)
+xform sim_kin_frame_at(const scenario *s, int crane, const double *q, double t, int k)
 {
-    return sim_frame(s, crane, q, t, k);
+    return sim_kin_frame(s, crane, q, t, k);
 }
 
-int world_crane_ik(const world *w, int crane, int tip, vec3 target, double tol_m, double *q_out)
+int sim_kin_ik_solve(const scenario *s, int crane, const double *q0, double t, int tip, vec3 target,
+                     double tol_m, double *q_out)
 {
-    const scenario *s = &w->def;
     if (crane < 0 || crane >= s->n_cranes || tip < 0 || tip >= s->cranes[crane].n_tips)
         return SIM_EINVAL;
     const crane_def *c = &s->cranes[crane];
-    double q[SIM_MAX_AXES];
-    memcpy(q, w->st.crane[crane].q, sizeof q);
+    double q[SIM_MAX_AXES] = {0};
+    memcpy(q, q0, sizeof(double) * (size_t)c->n_axes);
     double best = INFINITY;
     for (int it = 0; it < 200; it++) {
-        vec3 err = v3sub(target, sim_tip(s, crane, q, w->st.t, tip));
+        vec3 err = v3sub(target, sim_kin_tip(s, crane, q, t, tip));
         double e = v3len(err);
         if (e < best) {
             best = e;
@@ -206,7 +191,7 @@ int world_crane_ik(const world *w, int crane, int tip, vec3 target, double tol_m
         if (e < tol_m)
             return 0;
         double dq[SIM_MAX_AXES];
-        sim_ik_step(s, crane, q, w->st.t, tip, err, dq);
+        sim_kin_ik_step(s, crane, q, t, tip, err, dq);
         for (int i = 0; i < c->n_axes; i++) {
             q[i] += dq[i];
             if (q[i] < c->axes[i].q_min)

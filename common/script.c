@@ -8,7 +8,7 @@
  * the lever targets and the ramps in the script's playback state and writes the levers and
  * switches of every crane into a world_inputs. Playback never allocates and reads no clock,
  * so the inputs a world sees are a pure function of the script and t. The format is
- * described in docs/script-format.md; the hand-signal names live here too.
+ * described in docs/script-format.md; the hand-signal names are signals.c's.
  */
 #include "sim_local.h"
 
@@ -23,54 +23,6 @@
 /* Faster than any wind a crane would be operated in by a factor of five; refusing more
  * catches unit mistakes (km/h, knots x 10) without limiting real training scenarios. */
 #define SCRIPT_MAX_WIND_MPS 100.0
-
-/* ------------------------------------------------------------------------------------------
- * Hand signals
- */
-static const char *const signal_names[SIG__COUNT] = {
-#define SIM_SIG_NAME(name, text) [name] = text,
-    SIM_SIGNALS(SIM_SIG_NAME)
-#undef SIM_SIG_NAME
-};
-
-const char *sim_signal_name(int i)
-{
-    if (i < 0 || i >= SIG__COUNT)
-        return NULL;
-    return signal_names[i];
-}
-
-int sim_signal_find(const char *name)
-{
-    if (!name)
-        return -1;
-    for (int i = 0; i < SIG__COUNT; i++)
-        if (strcmp(signal_names[i], name) == 0)
-            return i;
-    return -1;
-}
-
-int sim_signal_is_motion(int i)
-{
-    switch (i) {
-    case SIG_HOIST:
-    case SIG_LOWER:
-    case SIG_SWING_LEFT:
-    case SIG_SWING_RIGHT:
-    case SIG_RAISE_BOOM:
-    case SIG_LOWER_BOOM:
-    case SIG_RAISE_BOOM_LOWER_LOAD:
-    case SIG_LOWER_BOOM_RAISE_LOAD:
-    case SIG_EXTEND_BOOM:
-    case SIG_RETRACT_BOOM:
-    case SIG_TROLLEY_IN:
-    case SIG_TROLLEY_OUT:
-    case SIG_TRAVEL:
-        return 1;
-    default:
-        return 0;
-    }
-}
 
 /* ------------------------------------------------------------------------------------------
  * Parsing
@@ -309,7 +261,7 @@ static int parse_command(parse_ctx *p, script_cmd *cmd)
             return rc;
         if (cmd->wind[0] < 0 || cmd->wind[0] > SCRIPT_MAX_WIND_MPS)
             return fail(p, "wind speed %.40s m/s is outside [0, %g]", a[0], SCRIPT_MAX_WIND_MPS);
-        cmd->wind[1] = deg * (M_PI / 180.0);
+        cmd->wind[1] = deg * SIM_DEG;
         if (p->ntok == 6) {
             if ((rc = parse_number(p, a[2], "gust amplitude", &cmd->wind[2])) ||
                 (rc = parse_number(p, a[3], "gust period", &cmd->wind[3])))

@@ -20,6 +20,7 @@
 #ifndef CRANE_SIM_H
 #define CRANE_SIM_H
 
+#include <math.h> /* sqrt in the small vector helpers at the end */
 #include <stddef.h>
 #include <stdint.h>
 
@@ -62,6 +63,11 @@ char *sim_read_file(const char *path, size_t max, size_t *len);
 typedef struct {
     double x, y, z;
 } vec3;
+
+/* One degree in radians. Files and displays speak degrees, the simulation radians: multiply
+ * by SIM_DEG going in, divide going out. (The digits are M_PI's, which C11's <math.h> need
+ * not define.) */
+#define SIM_DEG (3.14159265358979323846 / 180.0)
 
 /* Unit quaternion, w first. Rotates body-frame vectors into the world frame. */
 typedef struct {
@@ -524,7 +530,9 @@ vec3 world_tip_position(const world *w, int crane, int tip);
 vec3 world_hook_position(const world *w, int crane);
 /* Total mechanical energy of the suspended bodies (kinetic + gravity + rope strain), J. */
 double world_energy(const world *w);
-/* Chart capacity (kg) of crane c at radius r with its active chart, next-longer-radius rule. */
+/* Chart capacity (kg) of crane c at radius r with the chart c->chart (the scenario's; a
+ * world's current one is its crane_state.chart, which world_set_chart() changes),
+ * next-longer-radius rule. */
 double sim_chart_capacity(const crane_def *c, double radius_m);
 
 /* Inverse kinematics: finds axis values that put tip `tip` of crane c at `target`
@@ -534,7 +542,7 @@ double sim_chart_capacity(const crane_def *c, double radius_m);
 int world_crane_ik(const world *w, int crane, int tip, vec3 target, double tol_m, double *q_out);
 
 /* Forward kinematics on given axis values at time t, without touching the world. */
-xform sim_crane_frame_at(const scenario *s, int crane, const double *q, double t, int k);
+xform sim_kin_frame_at(const scenario *s, int crane, const double *q, double t, int k);
 
 /* ------------------------------------------------------------------------------------------
  * Time histories (seed 000's "time-history files"): the CSV that crane-sim and the headless
@@ -686,6 +694,63 @@ static inline vec3 v3(double x, double y, double z)
     vec3 r = {x, y, z};
     return r;
 }
+/* The sums, lengths and rotations of sim_local.h's v3add, v3sub, v3len and qrot, written
+ * the same way so that they give bit-identical results; for the modules above common/
+ * (sim_local.h may define its own in terms of these). */
+static inline vec3 sim_v3add(vec3 a, vec3 b)
+{
+    return v3(a.x + b.x, a.y + b.y, a.z + b.z);
+}
+static inline vec3 sim_v3sub(vec3 a, vec3 b)
+{
+    return v3(a.x - b.x, a.y - b.y, a.z - b.z);
+}
+static inline double sim_v3len(vec3 a)
+{
+    return sqrt(a.x * a.x + a.y * a.y + a.z * a.z);
+}
+/* Rotates v by the unit quaternion q: v + w t + u x t with t = 2 u x v. */
+static inline vec3 sim_qrot(quat q, vec3 v)
+{
+    vec3 u = v3(q.x, q.y, q.z);
+    vec3 uv = v3(u.y * v.z - u.z * v.y, u.z * v.x - u.x * v.z, u.x * v.y - u.y * v.x);
+    vec3 t = v3(uv.x * 2.0, uv.y * 2.0, uv.z * 2.0);
+    vec3 vt = sim_v3add(v, v3(t.x * q.w, t.y * q.w, t.z * q.w));
+    return sim_v3add(vt, v3(u.y * t.z - u.z * t.y, u.z * t.x - u.x * t.z, u.x * t.y - u.y * t.x));
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Event lines (events_json.c): the one JSON-lines writer of crane-sim (runs and --replay)
+ * and crane-client --events. The fields of each type: docs/crane-sim.md, "Events (JSON
+ * lines)". Formatting only, no I/O.
+ */
+typedef struct {
+    const char *type; /* sim_event_name(), or the server's name for its own types
+                       * (proto_event_name()); it picks the extra fields; NULL: "unknown" */
+    uint32_t seq;     /* the session's event number, from 1; 0: no "seq" (crane-sim) */
+    uint64_t tick;
+    double t;          /* s, tick x dt */
+    const char *a, *b; /* NULL: "" */
+    vec3 point;
+    double value;
+    int line; /* a script signal's line, from 1; 0: no "line" */
+} sim_event_line;
+
+/* Holds every line whose type, a and b are at most 2 * SIM_ID_LEN + 1 bytes (sim_event's,
+ * the protocol's and the recorder's texts). */
+#define SIM_EVENT_JSON_MAX 2048
+
+/* Writes e as one JSON object (no newline) into buf: "seq" when e->seq > 0, "tick", "t",
+ * "type", "a", "b", then the type's extra fields. Strings longer than 255 bytes are refused;
+ * bytes that are not UTF-8 come out as U+FFFD (sim_utf8_repair()). Returns the length, or -1
+ * if it does not fit in cap (buf is then ""). */
+int sim_event_json(char *buf, size_t cap, const sim_event_line *e);
+
+/* Copies s into buf with each ill-formed UTF-8 sequence (a stray byte, a cut sequence, an
+ * overlong form, a surrogate, a code point above U+10FFFF) replaced by U+FFFD, one per
+ * maximal ill-formed part as Unicode recommends. The result is at most 3 x strlen(s)
+ * bytes. Returns its length, or -1 if it does not fit in cap (buf is then ""). */
+int sim_utf8_repair(char *buf, size_t cap, const char *s);
 
 #ifdef __cplusplus
 }

@@ -1,6 +1,20 @@
 /*
- * sim_local.h: internals shared by the files of common/. No other folder includes it.
- * Small inline vector, quaternion and transform helpers, and the world struct itself.
+ * sim_local.h: internals shared by the simulation files of common/. No other folder
+ * includes it. Small inline vector, quaternion and transform helpers, the world struct
+ * itself, and the functions the files of the simulation call in each other.
+ *
+ * A function's prefix names its file: world_* is in world.c, scenario_* in scenario*.c
+ * (scenario_find_* in scenario_find.c), script_* in script.c, sim_<file>_* in <file>.c
+ * (sim_kin_* kinematics.c, sim_dyn_* dynamics.c, sim_grid_* grid.c, sim_collision_*
+ * collision.c, sim_chart_* chart.c, sim_event_* events.c, sim_signal_* signals.c,
+ * sim_history_* history.c), and a bare sim_ (sim_strerror, sim_read_file) is sim.c's.
+ *
+ * Calls run one way: world.c -> {chart, collision, dynamics, kinematics, grid, events};
+ * chart.c -> {kinematics, events}; collision.c -> {grid, kinematics, events}; dynamics.c
+ * -> grid; kinematics.c, grid.c and events.c call no other file. history.c reads a world
+ * through the world_* queries of sim.h. The scenario loader (scenario*.c, its internals in
+ * scenario_local.h) produces a scenario struct and uses kinematics.c and collision.c for
+ * geometry; script.c uses scenario_find.c.
  */
 #ifndef CRANE_SIM_LOCAL_H
 #define CRANE_SIM_LOCAL_H
@@ -176,7 +190,12 @@ static inline int sim_strlcpy(char *dst, const char *src, size_t n)
     return 0;
 }
 
-#endif
+/* 1 for the axes that make the DH chain (revolute and prismatic), 0 for hoists and
+ * rotators. */
+static inline int sim_axis_is_dh(axis_kind k)
+{
+    return k == AXIS_REVOLUTE || k == AXIS_PRISMATIC;
+}
 
 /* ------------------------------------------------------------------------------------------
  * The world (opaque outside common/).
@@ -196,7 +215,7 @@ typedef struct {
     unsigned stamp_now;
 } sim_grid;
 
-/* All DH frames of one crane (see sim_frames()). */
+/* All DH frames of one crane (see sim_kin_frames()). */
 typedef struct {
     xform f[SIM_MAX_AXES + 1];
 } sim_frameset;
@@ -208,49 +227,105 @@ typedef struct {
     vec3 tipw[SIM_MAX_CRANES][SIM_MAX_TIPS]; /* angular velocity of the tip's frame */
 } sim_kin;
 
+/* The events of one step (events.c). */
+typedef struct {
+    sim_event ev[SIM_MAX_EVENTS];
+    int n;
+    int dropped; /* events past SIM_MAX_EVENTS in the step, not reported */
+} sim_event_list;
+
+/* Obstacles near one body (dynamics.c): indices into scenario.obstacles. idx has room for
+ * every obstacle of the scenario, so a list can never be cut short. */
+typedef struct {
+    int n;
+    int *idx;
+} sim_cand_list;
+
+/* An oriented box: centre, unit axes, half extents and its bounding-sphere radius |h|. */
+typedef struct {
+    vec3 c;
+    vec3 ax[3];
+    vec3 h;
+    double r;
+} sim_obb;
+
 struct world {
     scenario def;
     world_state st;
-    sim_event events[SIM_MAX_EVENTS];
-    int n_events;
-    int events_dropped;
+    sim_event_list events;
     sim_grid grid;
     /* derived constants, computed at create */
     double inv_mass[SIM_MAX_BODIES];
     vec3 inertia[SIM_MAX_BODIES];
-    int n_support[SIM_MAX_BODIES];       /* ropes whose bottom end is on this body */
+    int n_support[SIM_MAX_BODIES]; /* ropes whose bottom end is on this body */
+    /* Scratch of the contact model, allocated by sim_dyn_init() so the step allocates
+     * nothing: per body the obstacles near it, and one list for the ones within reach. */
+    sim_cand_list cand[SIM_MAX_BODIES];
+    sim_cand_list reach;
 };
 
-/* kinematics.c */
-xform sim_deck_xform(const scenario *s, double t);
-xform sim_frame(const scenario *s, int crane, const double *q, double t, int k);
+/* kinematics.c: pure functions of the scenario, the axis values q and the time t. */
+/* The moving deck's transform at time t (identity without a deck). */
+xform sim_kin_deck(const scenario *s, double t);
+/* Transform of DH frame k of a crane (k = -1: base; past the chain, the last frame). */
+xform sim_kin_frame(const scenario *s, int crane, const double *q, double t, int k);
 /* All frames of a crane in one pass: out[0] is the base, out[k + 1] the frame after axis k
  * (SIM_MAX_AXES + 1 entries). Returns the number of DH axes. */
-int sim_frames(const scenario *s, int crane, const double *q, double t, xform *out);
-vec3 sim_tip(const scenario *s, int crane, const double *q, double t, int tip);
-double sim_crane_radius(const scenario *s, int crane, const double *q, double t);
-/* The same from frames already computed by sim_frames(). */
-double sim_crane_radius_frames(const scenario *s, int crane, const xform *frames);
+int sim_kin_frames(const scenario *s, int crane, const double *q, double t, xform *out);
+vec3 sim_kin_tip(const scenario *s, int crane, const double *q, double t, int tip);
+/* Operating radius: tip 0's distance from the z axis of the radius axis (or the base). */
+double sim_kin_radius(const scenario *s, int crane, const double *q, double t);
+/* The same from frames already computed by sim_kin_frames(). */
+double sim_kin_radius_frames(const scenario *s, int crane, const xform *frames);
 /* Damped least-squares step: dq (n_axes, zero for non-DH axes) that moves tip by dp. */
-void sim_ik_step(const scenario *s, int crane, const double *q, double t, int tip, vec3 dp,
-                 double *dq);
+void sim_kin_ik_step(const scenario *s, int crane, const double *q, double t, int tip, vec3 dp,
+                     double *dq);
+/* Inverse kinematics from q0 (n_axes values): see world_crane_ik() in sim.h. */
+int sim_kin_ik_solve(const scenario *s, int crane, const double *q0, double t, int tip, vec3 target,
+                     double tol_m, double *q_out);
 
 /* dynamics.c */
+/* Allocates the contact scratch of a world whose def and grid are set; 0 or SIM_ENOMEM.
+ * sim_dyn_deinit() frees it (and accepts a world whose init failed or never ran). */
+int sim_dyn_init(world *w);
+void sim_dyn_deinit(world *w);
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h);
 int sim_dyn_substeps(world *w, const sim_kin *k, double dt);
 void sim_dyn_prestretch(world *w, const sim_kin *k);
-vec3 sim_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e);
-double sim_rope_keff(const world *w, int rope);
+vec3 sim_dyn_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e);
+double sim_dyn_rope_keff(const world *w, int rope);
 void sim_dyn_wind(const wind_def *wd, double t, vec3 *out);
+/* Kinetic + gravity + rope strain energy of the suspended bodies (J). */
+double sim_dyn_energy(const world *w);
 
-/* collision.c */
+/* grid.c: the broadphase of the static obstacles. */
 int sim_grid_build(sim_grid *g, const scenario *s);
 void sim_grid_free(sim_grid *g);
 /* Calls fn(i, ctx) once per obstacle whose box may overlap [lo, hi]. */
 void sim_grid_query(sim_grid *g, vec3 lo, vec3 hi, void (*fn)(int, void *), void *ctx);
-/* frames[c].f as filled by sim_frames() for every crane at the current state. */
-void sim_collide(world *w, const sim_frameset *frames);
 
-/* world.c */
-void sim_emit(world *w, event_type t, const char *a, const char *b, vec3 p, double value);
-void sim_participant_name(const world *w, int code, char *buf, size_t n);
+/* collision.c */
+/* The touching pairs at the current state and their collision / collision_end events;
+ * frames[c].f as filled by sim_kin_frames() for every crane. */
+void sim_collision_update(world *w, const sim_frameset *frames);
+/* Separating-axis test of two oriented boxes: 1 when they overlap. */
+int sim_collision_overlap(const sim_obb *a, const sim_obb *b);
+/* The oriented box of an obstacle, and of a body at a position and orientation. */
+sim_obb sim_collision_obstacle_box(const obstacle_def *o);
+sim_obb sim_collision_body_box(const body_def *b, vec3 x, quat q);
+
+/* chart.c: load charts and the load moment limiter (seed 004 eq. 3). */
+/* Capacity (kg) of chart `chart` of crane cd at radius r, next-longer-radius rule. */
+double sim_chart_capacity_at(const crane_def *cd, int chart, double radius_m);
+/* The LMI's radius, measured load and percentage at the start (world_reset()). */
+void sim_chart_lmi_start(world *w);
+/* The LMI after a step of dt: filtered load, percentage, warning and cut-out events. */
+void sim_chart_lmi_step(world *w, const sim_frameset *frames, double dt);
+
+/* events.c */
+void sim_event_clear(sim_event_list *l);
+/* Appends an event stamped with tick; past SIM_MAX_EVENTS it is counted in l->dropped. */
+void sim_event_emit(sim_event_list *l, uint64_t tick, event_type t, const char *a, const char *b,
+                    vec3 p, double value);
+
+#endif

@@ -2,35 +2,17 @@
  * world.c: one step of the whole site. Actuators turn levers into axis motion (within speed,
  * acceleration and joint limits; seed 002's tanh ramp as a prescribed profile; heave
  * compensation by crane or winch, seed 003 eq. 25-26), the kinematic chain places the rope
- * tips, dynamics.c moves the suspended bodies, then the load moment limiter (seed 004
- * eq. 3), completion and collision checks run once per step and report events.
- * The world owns a copy of its scenario; world_state is plain data, hashed for determinism.
+ * tips, dynamics.c moves the suspended bodies, then the load moment limiter (chart.c),
+ * completion (here) and the collision checks (collision.c) run once per step and report
+ * events (events.c). The world owns a copy of its scenario; world_state is plain data,
+ * hashed for determinism. The queries at the end (frames, tips, hook, inverse kinematics,
+ * energy) are the public face of kinematics.c and dynamics.c for a world's current state.
  */
 #include "sim_local.h"
 
 #include <stdlib.h>
 
-#define LMI_FILTER_S 0.5 /* time constant of the load measurement, as an LMI filters it */
-#define LMI_WARN_PCT 90.0
-#define LMI_CUT_PCT 100.0
-#define LMI_HYST_PCT 1.0
 #define REST_SPEED 0.05 /* m/s and rad/s under which a load counts as resting */
-
-void sim_emit(world *w, event_type t, const char *a, const char *b, vec3 p, double value)
-{
-    if (w->n_events >= SIM_MAX_EVENTS) {
-        w->events_dropped++;
-        return;
-    }
-    sim_event *e = &w->events[w->n_events++];
-    memset(e, 0, sizeof *e);
-    e->type = t;
-    e->tick = w->st.tick;
-    sim_strlcpy(e->a, a ? a : "", sizeof e->a);
-    sim_strlcpy(e->b, b ? b : "", sizeof e->b);
-    e->point = p;
-    e->value = value;
-}
 
 /* The rope tips, their velocities (zero here; world_step() differences them) and angular
  * velocities at time t. The cranes' frames are left in `frames`, which world_step() uses
@@ -42,7 +24,7 @@ static void kin_compute(const world *w, sim_kin *k, double t, sim_frameset *fram
         const crane_def *cd = &s->cranes[c];
         const crane_state *cs = &w->st.crane[c];
         xform *f = frames[c].f;
-        sim_frames(s, c, cs->q, t, f);
+        sim_kin_frames(s, c, cs->q, t, f);
         /* Angular velocity of each DH frame: the sum of the revolute rates about their axes
          * (frame i's z axis is joint i's axis in the modified convention). */
         vec3 om[SIM_MAX_AXES + 1];
@@ -70,37 +52,6 @@ static void ropes_follow_hoists(world *w)
         if (rd->kind == ROPE_HOIST && rd->crane >= 0 && rd->hoist_axis >= 0)
             w->st.rope[r].length0_m = w->st.crane[rd->crane].q[rd->hoist_axis];
     }
-}
-
-static double lmi_measure(const world *w, int c)
-{
-    const scenario *s = &w->def;
-    double sum = 0;
-    for (int r = 0; r < s->n_ropes; r++)
-        if (s->ropes[r].kind == ROPE_HOIST && s->ropes[r].crane == c)
-            sum += w->st.rope[r].tension_n;
-    return sum / s->gravity + s->cranes[c].additional_mass_kg;
-}
-
-static double chart_capacity(const crane_def *cd, int chart, double r)
-{
-    const chart_def *ch = &cd->charts[chart];
-    for (int i = 0; i < ch->rows; i++)
-        if (r <= ch->radius_m[i] + 1e-9)
-            return ch->capacity_kg[i];
-    return 0;
-}
-
-static double lmi_pct(const world *w, int c)
-{
-    const crane_def *cd = &w->def.cranes[c];
-    const crane_state *cs = &w->st.crane[c];
-    if (cd->n_charts == 0)
-        return 0;
-    double cap = chart_capacity(cd, cs->chart, cs->radius_m);
-    if (cap <= 0)
-        return cs->load_kg > 0 ? 999.9 : 0;
-    return 100.0 * cs->load_kg / cap;
 }
 
 world *world_create(const scenario *s)
@@ -138,8 +89,8 @@ world *world_create(const scenario *s)
     for (int r = 0; r < s->n_ropes; r++)
         if (s->ropes[r].bottom.kind == END_BODY)
             w->n_support[s->ropes[r].bottom.a]++;
-    if (sim_grid_build(&w->grid, &w->def) != 0) {
-        free(w);
+    if (sim_grid_build(&w->grid, &w->def) != 0 || sim_dyn_init(w) != 0) {
+        world_destroy(w);
         return NULL;
     }
     world_reset(w);
@@ -150,6 +101,7 @@ void world_destroy(world *w)
 {
     if (!w)
         return;
+    sim_dyn_deinit(w);
     sim_grid_free(&w->grid);
     free(w);
 }
@@ -159,7 +111,7 @@ void world_reset(world *w)
     const scenario *s = &w->def;
     world_state *st = &w->st;
     memset(st, 0, sizeof *st);
-    w->n_events = 0;
+    sim_event_clear(&w->events);
     st->wind = s->wind;
     st->heave_comp = s->heave_comp;
     st->winch_comp_lag_s = s->winch_comp_lag_s;
@@ -199,14 +151,7 @@ void world_reset(world *w)
     ropes_follow_hoists(w);
     /* One zero-length substep fills rope tensions and contact forces consistently. */
     sim_dyn_substep(w, &k, &k, 0.0);
-    for (int c = 0; c < s->n_cranes; c++) {
-        crane_state *cs = &st->crane[c];
-        cs->radius_m = sim_crane_radius(s, c, cs->q, 0);
-        cs->load_kg = lmi_measure(w, c);
-        cs->capacity_pct = lmi_pct(w, c);
-        /* Warning and cut-out start clear: an overload present at the start is reported
-         * by the first step like any other. */
-    }
+    sim_chart_lmi_start(w);
 }
 
 static const profile_def *find_profile(const scenario *s, int c, int a)
@@ -217,17 +162,12 @@ static const profile_def *find_profile(const scenario *s, int c, int a)
     return NULL;
 }
 
-static int is_dh(const axis_def *a)
-{
-    return a->kind == AXIS_REVOLUTE || a->kind == AXIS_PRISMATIC;
-}
-
 /* Vertical speed of tip 0 caused by the deck alone, at time t (m/s). */
 static double deck_tip_vz(const world *w, int c, double t)
 {
     const double d = 1e-3;
-    vec3 a = sim_tip(&w->def, c, w->st.crane[c].q, t - d, 0);
-    vec3 b = sim_tip(&w->def, c, w->st.crane[c].q, t + d, 0);
+    vec3 a = sim_kin_tip(&w->def, c, w->st.crane[c].q, t - d, 0);
+    vec3 b = sim_kin_tip(&w->def, c, w->st.crane[c].q, t + d, 0);
     return (b.z - a.z) / (2 * d);
 }
 
@@ -260,7 +200,7 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
             /* Seed 003 eq. 25: move the joints so the tip stays where it is held; the
              * operator's levers move the held point. Solved for the end of the substep. */
             if (!st->hoist_ref_valid[c]) {
-                vec3 p = sim_tip(s, c, cs->q, t, 0);
+                vec3 p = sim_kin_tip(s, c, cs->q, t, 0);
                 st->hoist_ref[c][0] = p.x;
                 st->hoist_ref[c][1] = p.y;
                 st->hoist_ref[c][2] = p.z;
@@ -269,18 +209,19 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
             double qn[SIM_MAX_AXES];
             memcpy(qn, cs->q, sizeof qn);
             for (int a = 0; a < cd->n_axes; a++)
-                if (is_dh(&cd->axes[a]))
+                if (sim_axis_is_dh(cd->axes[a].kind))
                     qn[a] += vcmd[a] * h;
-            vec3 moved = v3sub(sim_tip(s, c, qn, t + h, 0), sim_tip(s, c, cs->q, t + h, 0));
+            vec3 moved = v3sub(sim_kin_tip(s, c, qn, t + h, 0), sim_kin_tip(s, c, cs->q, t + h, 0));
             vec3 ref =
                 v3add(v3(st->hoist_ref[c][0], st->hoist_ref[c][1], st->hoist_ref[c][2]), moved);
             st->hoist_ref[c][0] = ref.x;
             st->hoist_ref[c][1] = ref.y;
             st->hoist_ref[c][2] = ref.z;
             double dq[SIM_MAX_AXES];
-            sim_ik_step(s, c, cs->q, t + h, 0, v3sub(ref, sim_tip(s, c, cs->q, t + h, 0)), dq);
+            sim_kin_ik_step(s, c, cs->q, t + h, 0, v3sub(ref, sim_kin_tip(s, c, cs->q, t + h, 0)),
+                            dq);
             for (int a = 0; a < cd->n_axes; a++)
-                if (is_dh(&cd->axes[a]))
+                if (sim_axis_is_dh(cd->axes[a].kind))
                     vcmd[a] = dq[a] / h;
         } else {
             st->hoist_ref_valid[c] = 0;
@@ -340,36 +281,6 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
     ropes_follow_hoists(w);
 }
 
-static void lmi_update(world *w, const sim_frameset *frames, double dt)
-{
-    const scenario *s = &w->def;
-    for (int c = 0; c < s->n_cranes; c++) {
-        crane_state *cs = &w->st.crane[c];
-        const crane_def *cd = &s->cranes[c];
-        cs->radius_m = sim_crane_radius_frames(s, c, frames[c].f);
-        double meas = lmi_measure(w, c);
-        cs->load_kg += (meas - cs->load_kg) * (dt / (LMI_FILTER_S + dt));
-        double pct = lmi_pct(w, c);
-        cs->capacity_pct = pct;
-        if (cd->n_charts == 0)
-            continue;
-        if (!cs->warning && pct >= LMI_WARN_PCT) {
-            cs->warning = 1;
-            sim_emit(w, EV_OVERLOAD_WARNING, cd->id, cd->charts[cs->chart].id, v3(0, 0, 0), pct);
-        }
-        if (!cs->cutout && pct >= LMI_CUT_PCT) {
-            cs->cutout = 1;
-            sim_emit(w, EV_OVERLOAD_CUTOUT, cd->id, cd->charts[cs->chart].id, v3(0, 0, 0), pct);
-        }
-        if (cs->cutout && pct < LMI_CUT_PCT - LMI_HYST_PCT)
-            cs->cutout = 0;
-        if (cs->warning && pct < LMI_WARN_PCT - LMI_HYST_PCT) {
-            cs->warning = 0;
-            sim_emit(w, EV_OVERLOAD_CLEAR, cd->id, cd->charts[cs->chart].id, v3(0, 0, 0), pct);
-        }
-    }
-}
-
 static double wrap_pi(double a)
 {
     return a - 2.0 * M_PI * floor((a + M_PI) / (2.0 * M_PI));
@@ -398,7 +309,8 @@ static void completion_update(world *w, double dt)
             w->st.settle_t[i] += dt;
             if (w->st.settle_t[i] + 1e-9 >= td->settle_s) {
                 w->st.completed[i] = 1;
-                sim_emit(w, EV_COMPLETE, bd->id, td->id, bs->x, sqrt(v3dot(d, d)));
+                sim_event_emit(&w->events, w->st.tick, EV_COMPLETE, bd->id, td->id, bs->x,
+                               sqrt(v3dot(d, d)));
             }
         } else {
             w->st.settle_t[i] = 0;
@@ -457,7 +369,7 @@ static void undo_restore(world *w, const step_undo *u)
 
 void world_step(world *w, const world_inputs *in, double dt)
 {
-    w->n_events = 0;
+    sim_event_clear(&w->events);
     if (!(dt > 0) || !isfinite(dt) || w->st.paused)
         return;
     static const world_inputs none;
@@ -499,24 +411,24 @@ void world_step(world *w, const world_inputs *in, double dt)
         w->st.faults++;
         w->st.t = t0 + dt;
         for (int c = 0; c < s->n_cranes; c++) /* the axes went back too */
-            sim_frames(s, c, w->st.crane[c].q, w->st.t, frames[c].f);
+            sim_kin_frames(s, c, w->st.crane[c].q, w->st.t, frames[c].f);
     }
     w->st.tick++;
     for (int c = 0; c < s->n_cranes; c++)
         for (int a = 0; a < s->cranes[c].n_axes; a++)
             if (limit_hit[c * SIM_MAX_AXES + a])
-                sim_emit(w, EV_LIMIT_REACHED, s->cranes[c].id, s->cranes[c].axes[a].id, v3(0, 0, 0),
-                         w->st.crane[c].q[a]);
-    lmi_update(w, frames, dt);
+                sim_event_emit(&w->events, w->st.tick, EV_LIMIT_REACHED, s->cranes[c].id,
+                               s->cranes[c].axes[a].id, v3(0, 0, 0), w->st.crane[c].q[a]);
+    sim_chart_lmi_step(w, frames, dt);
     completion_update(w, dt);
-    sim_collide(w, frames);
+    sim_collision_update(w, frames);
 }
 
 const sim_event *world_events(const world *w, int *n)
 {
     if (n)
-        *n = w->n_events;
-    return w->events;
+        *n = w->events.n;
+    return w->events.ev;
 }
 
 const scenario *world_scenario(const world *w)
@@ -575,12 +487,12 @@ uint64_t world_hash(const world *w)
 
 xform world_crane_frame(const world *w, int crane, int k)
 {
-    return sim_frame(&w->def, crane, w->st.crane[crane].q, w->st.t, k);
+    return sim_kin_frame(&w->def, crane, w->st.crane[crane].q, w->st.t, k);
 }
 
 vec3 world_tip_position(const world *w, int crane, int tip)
 {
-    return sim_tip(&w->def, crane, w->st.crane[crane].q, w->st.t, tip);
+    return sim_kin_tip(&w->def, crane, w->st.crane[crane].q, w->st.t, tip);
 }
 
 vec3 world_hook_position(const world *w, int crane)
@@ -596,4 +508,17 @@ vec3 world_hook_position(const world *w, int crane)
     if (s->cranes[crane].n_tips > 0)
         return world_tip_position(w, crane, 0);
     return s->cranes[crane].position;
+}
+
+int world_crane_ik(const world *w, int crane, int tip, vec3 target, double tol_m, double *q_out)
+{
+    if (crane < 0 || crane >= w->def.n_cranes)
+        return SIM_EINVAL;
+    return sim_kin_ik_solve(&w->def, crane, w->st.crane[crane].q, w->st.t, tip, target, tol_m,
+                            q_out);
+}
+
+double world_energy(const world *w)
+{
+    return sim_dyn_energy(w);
 }

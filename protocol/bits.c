@@ -2,8 +2,9 @@
  * bits.c: the bit writer and reader every message is built on, with ioquake3's sticky
  * error: once a write or read overflows, every later call is a no-op and the error stays,
  * so an encoder or decoder checks once at the end and a truncated packet can never make
- * it read outside its buffer. Also the variable-length integers (LEB128, zigzag), strings
- * and the fixed-width little-endian fields of protocol_local.h.
+ * it read outside its buffer. A value that does not fit the width it is written with is
+ * an error of the same kind (PROTO_ERANGE), never cut to its low bits. Also the variable-length
+ * integers (LEB128, zigzag), strings and the fixed-width little-endian fields of protocol_local.h.
  *
  * Bit order: bits fill each byte from its least significant bit; a value of n bits is
  * written least significant bit first. A byte-aligned 8/16/32-bit field is therefore a
@@ -46,12 +47,19 @@ void proto_write_bits(proto_writer *w, uint32_t value, int nbits)
         w->error = PROTO_EINVAL;
         return;
     }
+    /* A value wider than its field would lose its high bits, and the decoder would read
+     * another value without any error: refuse it. This is how a limit raised without its
+     * field (64 bodies in a 4-bit count) shows: as an encoder error, not a wrong state. */
+    if (nbits < 32 && (value >> nbits) != 0u) {
+        w->error = PROTO_ERANGE;
+        return;
+    }
     /* Check the whole field first so an overflow never leaves half a field behind. */
     if (w->bit + (size_t)nbits > w->cap * 8u) {
         w->error = PROTO_ENOSPACE;
         return;
     }
-    uint64_t v = nbits == 32 ? value : (value & ((1u << nbits) - 1u));
+    uint64_t v = value;
     /* The field and the bits already in its first byte in one 64-bit word (off + nbits <=
      * 39), stored a byte at a time. Bits above the field in its last byte are zero: every
      * byte is written from its least significant bit up, and a fresh byte starts from 0. */

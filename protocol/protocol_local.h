@@ -8,6 +8,16 @@
 
 #include "protocol.h"
 
+/* Counts and indices that messages.c writes as one byte (proto__write_u8): each limit must
+ * fit, so raising one past 255 fails the build rather than wrapping on the wire. */
+_Static_assert(SIM_MAX_AXES <= UINT8_MAX, "msg_input.n_axes is one byte");
+_Static_assert(PROTO_INPUT_REDUNDANCY <= UINT8_MAX, "msg_input.n_frames is one byte");
+_Static_assert(SIM_MAX_CRANES < UINT8_MAX, "a crane index is one byte, 255 (-1) for none");
+_Static_assert(PROTO_MAX_SESSIONS_LISTED <= UINT8_MAX, "msg_session_list.n is one byte");
+_Static_assert(PROTO_MAX_ROSTER <= UINT8_MAX, "msg_roster.n is one byte");
+_Static_assert(PROTO_MAX_RECORDINGS_LISTED <= UINT8_MAX, "msg_recording_list.n is one byte");
+_Static_assert(SIG__COUNT <= UINT8_MAX, "a hand signal is one byte");
+
 /* Fixed-width fields. Written at a byte boundary they are plain little-endian bytes. */
 void proto__write_u8(proto_writer *w, uint8_t v);
 void proto__write_u16(proto_writer *w, uint16_t v);

@@ -17,6 +17,7 @@
  *            var step_hz, in a full snapshot only (a delta inherits its baseline's)
  *   then a bit stream (LSB first), padded with zero bits to a whole byte at the end:
  *            3 bits n_cranes, 4 bits n_bodies, 5 bits n_ropes, 4 bits n_axes per crane
+ *            (the *_COUNT_BITS below, each asserted to hold its SIM_MAX_* limit)
  *            global: 1 bit changed [1 bit paused, one(wind_dmps), one(wind_dir_cdeg)]
  *            per crane: 1 bit changed [grp(n_axes) q, grp(n_axes) qd, one(capacity_dpct),
  *                                      1 bit flags changed [4 bits flags]]
@@ -44,6 +45,22 @@
 #define Q3_SCALE (32767.0 * SQRT2)
 #define WIND_DIR_MAX 18000
 #define CF_ALL (PROTO_CF_WARNING | PROTO_CF_CUTOUT | PROTO_CF_HALT | PROTO_CF_NO_OPERATOR)
+
+/* The widths of the stream's fields. A count holds 0..SIM_MAX_*: raising a limit past its
+ * field fails the build here (and proto_write_bits() would refuse the value at run time)
+ * instead of sending a count cut to its low bits that the decoder misreads. */
+#define CRANE_COUNT_BITS 3
+#define BODY_COUNT_BITS 4
+#define ROPE_COUNT_BITS 5
+#define AXIS_COUNT_BITS 4
+#define FLAGS_BITS 4
+#define Q_BIG_BITS 2
+_Static_assert(SIM_MAX_CRANES < (1 << CRANE_COUNT_BITS), "n_cranes does not fit its field");
+_Static_assert(SIM_MAX_BODIES < (1 << BODY_COUNT_BITS), "n_bodies does not fit its field");
+_Static_assert(SIM_MAX_ROPES < (1 << ROPE_COUNT_BITS), "n_ropes does not fit its field");
+_Static_assert(SIM_MAX_AXES < (1 << AXIS_COUNT_BITS), "n_axes does not fit its field");
+_Static_assert(CF_ALL < (1 << FLAGS_BITS), "the crane flags do not fit their field");
+_Static_assert(3 < (1 << Q_BIG_BITS), "q_big (0..3) does not fit its field");
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -214,7 +231,7 @@ void proto_state_to_view(const proto_state *st, const scenario *s, proto_view *o
     }
     out->paused = st->paused;
     out->wind_mps = st->wind_dmps / 10.0;
-    out->wind_dir_rad = st->wind_dir_cdeg / 100.0 * (M_PI / 180.0);
+    out->wind_dir_rad = st->wind_dir_cdeg / 100.0 * SIM_DEG;
 }
 
 /* ---------------------------------------------------------------------------------------- */
@@ -350,11 +367,11 @@ int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, cons
         proto_write_varint(&w, cur->step_hz);
     /* The rate of ticks of a delta is its baseline's: the decoder knows no other. */
     uint16_t step_hz = full ? 0 : base->step_hz;
-    proto_write_bits(&w, cur->n_cranes, 3);
-    proto_write_bits(&w, cur->n_bodies, 4);
-    proto_write_bits(&w, cur->n_ropes, 5);
+    proto_write_bits(&w, cur->n_cranes, CRANE_COUNT_BITS);
+    proto_write_bits(&w, cur->n_bodies, BODY_COUNT_BITS);
+    proto_write_bits(&w, cur->n_ropes, ROPE_COUNT_BITS);
     for (int c = 0; c < cur->n_cranes; c++)
-        proto_write_bits(&w, cur->n_axes[c], 4);
+        proto_write_bits(&w, cur->n_axes[c], AXIS_COUNT_BITS);
 
     int g = cur->paused != base->paused || cur->wind_dmps != base->wind_dmps ||
             cur->wind_dir_cdeg != base->wind_dir_cdeg;
@@ -378,7 +395,7 @@ int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, cons
         put_one(&w, a->capacity_dpct, b->capacity_dpct);
         proto_write_bits(&w, a->flags != b->flags, 1);
         if (a->flags != b->flags)
-            proto_write_bits(&w, a->flags, 4);
+            proto_write_bits(&w, a->flags, FLAGS_BITS);
     }
     for (int i = 0; i < cur->n_bodies; i++) {
         const proto_body *a = &cur->body[i], *b = &base->body[i];
@@ -393,7 +410,7 @@ int proto_encode_snapshot(uint8_t *buf, size_t cap, const proto_state *cur, cons
         int qc = quat_differs(a, b);
         proto_write_bits(&w, (uint32_t)qc, 1);
         if (qc) {
-            proto_write_bits(&w, a->q_big, 2);
+            proto_write_bits(&w, a->q_big, Q_BIG_BITS);
             for (int k = 0; k < 3; k++)
                 put_one(&w, a->q3[k], b->q3[k]);
         }
@@ -517,15 +534,15 @@ int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *bas
     st.step_hz = bt == 0 ? full_hz : b0->step_hz;
     const uint32_t back = bt == 0 ? 0u : tick - bt;
     const uint16_t step_hz = bt == 0 ? 0 : b0->step_hz; /* as the encoder: see there */
-    st.n_cranes = (uint8_t)proto_read_bits(&r, 3);
-    st.n_bodies = (uint8_t)proto_read_bits(&r, 4);
-    st.n_ropes = (uint8_t)proto_read_bits(&r, 5);
+    st.n_cranes = (uint8_t)proto_read_bits(&r, CRANE_COUNT_BITS);
+    st.n_bodies = (uint8_t)proto_read_bits(&r, BODY_COUNT_BITS);
+    st.n_ropes = (uint8_t)proto_read_bits(&r, ROPE_COUNT_BITS);
     if (r.error)
         return r.error;
     if (st.n_cranes > SIM_MAX_CRANES || st.n_bodies > SIM_MAX_BODIES || st.n_ropes > SIM_MAX_ROPES)
         return PROTO_ERANGE;
     for (int c = 0; c < st.n_cranes; c++) {
-        st.n_axes[c] = (uint8_t)proto_read_bits(&r, 4);
+        st.n_axes[c] = (uint8_t)proto_read_bits(&r, AXIS_COUNT_BITS);
         if (!r.error && st.n_axes[c] > SIM_MAX_AXES)
             return PROTO_ERANGE;
     }
@@ -560,7 +577,7 @@ int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *bas
         get_grp32(&r, a->qd, b->qd, na);
         a->capacity_dpct = (uint16_t)get_one(&r, b->capacity_dpct, 0, UINT16_MAX);
         if (proto_read_bits(&r, 1))
-            a->flags = (uint8_t)proto_read_bits(&r, 4);
+            a->flags = (uint8_t)proto_read_bits(&r, FLAGS_BITS);
     }
     for (int i = 0; i < st.n_bodies && !r.error; i++) {
         proto_body *a = &st.body[i];
@@ -574,7 +591,7 @@ int proto_decode_snapshot(const uint8_t *buf, size_t len, const proto_state *bas
         get_grp32(&r, a->x, px, 3);
         get_grp32(&r, a->v, b->v, 3);
         if (proto_read_bits(&r, 1)) {
-            a->q_big = (uint8_t)proto_read_bits(&r, 2);
+            a->q_big = (uint8_t)proto_read_bits(&r, Q_BIG_BITS);
             for (int k = 0; k < 3; k++)
                 a->q3[k] = (int16_t)get_one(&r, b->q3[k], -32767, 32767);
         }

@@ -1,10 +1,13 @@
 /*
- * sv_args.c: crane-server's command line. Every option is checked here, before anything is
- * loaded or bound, so a typo exits with status 2 and a message naming the option.
+ * sv_args.c: crane-server's command line, read with getopt_long() as the other programs
+ * read theirs ("--port 0", "--port=0", unique abbreviations, "--" ends the options). Every
+ * option is checked here, before anything is loaded or bound, so a typo exits with status 2
+ * and a message naming the option.
  */
 #include "server_local.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <limits.h>
 #include <math.h>
 #include <stdlib.h>
@@ -63,126 +66,204 @@ static int parse_hz(const char *text, double lo, double hi, double *out)
     return 0;
 }
 
+enum {
+    OPT_BIND = 256, /* above every char, so getopt_long's optopt tells them apart */
+    OPT_PORT,
+    OPT_SCENARIO,
+    OPT_TICK,
+    OPT_SNAPSHOT_HZ,
+    OPT_OPERATOR_HZ,
+    OPT_MAX_SESSIONS,
+    OPT_MAX_CLIENTS,
+    OPT_CODES,
+    OPT_MAX_PER_ADDRESS,
+    OPT_RATE_LIMIT,
+    OPT_STATS,
+    OPT_UDP_BATCH,
+    OPT_DATA_DIR,
+    OPT_REPLAY,
+    OPT_NO_RECORD,
+    OPT_LIST_RECORDINGS,
+    OPT_JSON,
+};
+
+static const struct option long_options[] = {
+    {"help", no_argument, NULL, 'h'},
+    {"bind", required_argument, NULL, OPT_BIND},
+    {"port", required_argument, NULL, OPT_PORT},
+    {"scenario", required_argument, NULL, OPT_SCENARIO},
+    {"tick", required_argument, NULL, OPT_TICK},
+    {"snapshot-hz", required_argument, NULL, OPT_SNAPSHOT_HZ},
+    {"operator-hz", required_argument, NULL, OPT_OPERATOR_HZ},
+    {"max-sessions", required_argument, NULL, OPT_MAX_SESSIONS},
+    {"max-clients", required_argument, NULL, OPT_MAX_CLIENTS},
+    {"codes", required_argument, NULL, OPT_CODES},
+    {"max-per-address", required_argument, NULL, OPT_MAX_PER_ADDRESS},
+    {"rate-limit", required_argument, NULL, OPT_RATE_LIMIT},
+    {"stats", required_argument, NULL, OPT_STATS},
+    {"udp-batch", required_argument, NULL, OPT_UDP_BATCH},
+    {"data-dir", required_argument, NULL, OPT_DATA_DIR},
+    {"replay", required_argument, NULL, OPT_REPLAY},
+    {"no-record", no_argument, NULL, OPT_NO_RECORD},
+    {"list-recordings", no_argument, NULL, OPT_LIST_RECORDINGS},
+    {"json", no_argument, NULL, OPT_JSON},
+    {NULL, 0, NULL, 0},
+};
+
+/* The message for what getopt_long() refused (it returned c, ':' or '?'). */
+static void option_error(int c, char **argv, char *err, size_t errlen)
+{
+    const char *name = NULL;
+    for (const struct option *lo = long_options; lo->name; lo++)
+        if (optopt && lo->val == optopt)
+            name = lo->name;
+    if (c == ':')
+        snprintf(err, errlen, "--%s needs a value", name ? name : "?");
+    else if (name)
+        snprintf(err, errlen, "--%s takes no value", name);
+    else if (optopt)
+        snprintf(err, errlen, "unknown option '-%c' (try --help)", optopt);
+    else
+        snprintf(err, errlen, "unknown option '%s' (try --help)", argv[optind - 1]);
+}
+
+/* One option with its value v (NULL for a flag). 0, or -1 with err filled. */
+static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errlen)
+{
+    long l;
+    switch (opt) {
+    case OPT_NO_RECORD:
+        cfg->record = 0;
+        break;
+    case OPT_LIST_RECORDINGS:
+        cfg->list_recordings = 1;
+        break;
+    case OPT_JSON:
+        cfg->list_json = 1;
+        break;
+    case OPT_BIND:
+        cfg->bind = v;
+        break;
+    case OPT_PORT:
+        if (parse_long(v, 0, 65535, &l) < 0) {
+            snprintf(err, errlen, "--port: '%s' is not a port number (0-65535)", v);
+            return -1;
+        }
+        cfg->port = (int)l;
+        break;
+    case OPT_SCENARIO:
+        if (cfg->n_scenarios >= SV_MAX_SCENARIOS) {
+            snprintf(err, errlen, "--scenario: at most %d", SV_MAX_SCENARIOS);
+            return -1;
+        }
+        cfg->scenarios[cfg->n_scenarios++] = v;
+        break;
+    case OPT_TICK:
+        if (parse_hz(v, 1, 1000, &cfg->tick_hz) < 0) {
+            snprintf(err, errlen, "--tick: '%s' is not a rate in 1..1000 Hz", v);
+            return -1;
+        }
+        break;
+    case OPT_SNAPSHOT_HZ:
+        if (parse_hz(v, 1, 1000, &cfg->snapshot_hz) < 0) {
+            snprintf(err, errlen, "--snapshot-hz: '%s' is not a rate in 1..1000 Hz", v);
+            return -1;
+        }
+        break;
+    case OPT_OPERATOR_HZ:
+        if (parse_hz(v, 1, 1000, &cfg->operator_hz) < 0) {
+            snprintf(err, errlen, "--operator-hz: '%s' is not a rate in 1..1000 Hz", v);
+            return -1;
+        }
+        break;
+    case OPT_MAX_SESSIONS:
+        if (parse_long(v, 1, SV_MAX_SCENARIOS, &l) < 0) {
+            snprintf(err, errlen, "--max-sessions: '%s' is not in 1..%d", v, SV_MAX_SCENARIOS);
+            return -1;
+        }
+        cfg->max_sessions = (int)l;
+        break;
+    case OPT_MAX_CLIENTS:
+        if (parse_long(v, 1, 4095, &l) < 0) {
+            snprintf(err, errlen, "--max-clients: '%s' is not in 1..4095", v);
+            return -1;
+        }
+        cfg->max_clients = (int)l;
+        break;
+    case OPT_MAX_PER_ADDRESS:
+        if (parse_long(v, 1, 4095, &l) < 0) {
+            snprintf(err, errlen, "--max-per-address: '%s' is not in 1..4095", v);
+            return -1;
+        }
+        cfg->max_per_address = (int)l;
+        break;
+    case OPT_RATE_LIMIT:
+        if (parse_hz(v, 0, 1e6, &cfg->rate_limit) < 0) {
+            snprintf(err, errlen, "--rate-limit: '%s' is not in 0..1000000", v);
+            return -1;
+        }
+        break;
+    case OPT_STATS:
+        if (parse_hz(v, 0, 3600, &cfg->stats_s) < 0) {
+            snprintf(err, errlen, "--stats: '%s' is not a number of seconds in 0..3600", v);
+            return -1;
+        }
+        break;
+    case OPT_UDP_BATCH:
+        if (strcmp(v, "on") != 0 && strcmp(v, "off") != 0) {
+            snprintf(err, errlen, "--udp-batch: '%s' is not on or off", v);
+            return -1;
+        }
+        cfg->udp_batch = strcmp(v, "on") == 0;
+        break;
+    case OPT_DATA_DIR:
+        if (!v[0]) {
+            snprintf(err, errlen, "--data-dir: empty path");
+            return -1;
+        }
+        cfg->data_dir = v;
+        break;
+    case OPT_REPLAY:
+        if (cfg->n_replays >= SV_MAX_SCENARIOS) {
+            snprintf(err, errlen, "--replay: at most %d", SV_MAX_SCENARIOS);
+            return -1;
+        }
+        cfg->replays[cfg->n_replays++] = v;
+        break;
+    case OPT_CODES: {
+        sv_code_spec specs[SV_MAX_CODE_SPECS];
+        int n;
+        if (sv_codes_parse(v, specs, SV_MAX_CODE_SPECS, &n, err, errlen) != 0)
+            return -1;
+        cfg->codes = v;
+        break;
+    }
+    }
+    return 0;
+}
+
 int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, size_t errlen)
 {
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+    /* getopt_long() keeps its place in globals: 0 restarts the scan (glibc, musl), so the
+     * unit tests may parse several command lines in one process. */
+    optind = 0;
+    opterr = 0; /* the messages go to err, for main() to print */
+    int c;
+    while ((c = getopt_long(argc, argv, ":h", long_options, NULL)) != -1) {
+        if (c == 'h') {
             fputs(usage_text, out);
             return 1;
         }
-        if (strcmp(a, "--no-record") == 0) {
-            cfg->record = 0;
-            continue;
-        }
-        if (strcmp(a, "--list-recordings") == 0) {
-            cfg->list_recordings = 1;
-            continue;
-        }
-        if (strcmp(a, "--json") == 0) {
-            cfg->list_json = 1;
-            continue;
-        }
-        static const char *const with_value[] = {
-            "--bind",        "--port",         "--scenario",    "--tick",  "--snapshot-hz",
-            "--operator-hz", "--max-sessions", "--max-clients", "--codes", "--max-per-address",
-            "--rate-limit",  "--stats",        "--udp-batch",   "--data-dir", "--replay"};
-        int known = 0;
-        for (size_t k = 0; k < sizeof with_value / sizeof with_value[0]; k++)
-            if (strcmp(a, with_value[k]) == 0)
-                known = 1;
-        if (!known) {
-            snprintf(err, errlen, "unknown option '%s' (try --help)", a);
+        if (c == ':' || c == '?') {
+            option_error(c, argv, err, errlen);
             return -1;
         }
-        if (i + 1 >= argc) {
-            snprintf(err, errlen, "%s needs a value", a);
+        if (apply(cfg, c, optarg, err, errlen) != 0)
             return -1;
-        }
-        const char *v = argv[++i];
-        long l;
-        if (strcmp(a, "--bind") == 0) {
-            cfg->bind = v;
-        } else if (strcmp(a, "--port") == 0) {
-            if (parse_long(v, 0, 65535, &l) < 0) {
-                snprintf(err, errlen, "--port: '%s' is not a port number (0-65535)", v);
-                return -1;
-            }
-            cfg->port = (int)l;
-        } else if (strcmp(a, "--scenario") == 0) {
-            if (cfg->n_scenarios >= SV_MAX_SCENARIOS) {
-                snprintf(err, errlen, "--scenario: at most %d", SV_MAX_SCENARIOS);
-                return -1;
-            }
-            cfg->scenarios[cfg->n_scenarios++] = v;
-        } else if (strcmp(a, "--tick") == 0) {
-            if (parse_hz(v, 1, 1000, &cfg->tick_hz) < 0) {
-                snprintf(err, errlen, "--tick: '%s' is not a rate in 1..1000 Hz", v);
-                return -1;
-            }
-        } else if (strcmp(a, "--snapshot-hz") == 0) {
-            if (parse_hz(v, 1, 1000, &cfg->snapshot_hz) < 0) {
-                snprintf(err, errlen, "--snapshot-hz: '%s' is not a rate in 1..1000 Hz", v);
-                return -1;
-            }
-        } else if (strcmp(a, "--operator-hz") == 0) {
-            if (parse_hz(v, 1, 1000, &cfg->operator_hz) < 0) {
-                snprintf(err, errlen, "--operator-hz: '%s' is not a rate in 1..1000 Hz", v);
-                return -1;
-            }
-        } else if (strcmp(a, "--max-sessions") == 0) {
-            if (parse_long(v, 1, SV_MAX_SCENARIOS, &l) < 0) {
-                snprintf(err, errlen, "--max-sessions: '%s' is not in 1..%d", v, SV_MAX_SCENARIOS);
-                return -1;
-            }
-            cfg->max_sessions = (int)l;
-        } else if (strcmp(a, "--max-clients") == 0) {
-            if (parse_long(v, 1, 4095, &l) < 0) {
-                snprintf(err, errlen, "--max-clients: '%s' is not in 1..4095", v);
-                return -1;
-            }
-            cfg->max_clients = (int)l;
-        } else if (strcmp(a, "--max-per-address") == 0) {
-            if (parse_long(v, 1, 4095, &l) < 0) {
-                snprintf(err, errlen, "--max-per-address: '%s' is not in 1..4095", v);
-                return -1;
-            }
-            cfg->max_per_address = (int)l;
-        } else if (strcmp(a, "--rate-limit") == 0) {
-            if (parse_hz(v, 0, 1e6, &cfg->rate_limit) < 0) {
-                snprintf(err, errlen, "--rate-limit: '%s' is not in 0..1000000", v);
-                return -1;
-            }
-        } else if (strcmp(a, "--stats") == 0) {
-            if (parse_hz(v, 0, 3600, &cfg->stats_s) < 0) {
-                snprintf(err, errlen, "--stats: '%s' is not a number of seconds in 0..3600", v);
-                return -1;
-            }
-        } else if (strcmp(a, "--udp-batch") == 0) {
-            if (strcmp(v, "on") != 0 && strcmp(v, "off") != 0) {
-                snprintf(err, errlen, "--udp-batch: '%s' is not on or off", v);
-                return -1;
-            }
-            cfg->udp_batch = strcmp(v, "on") == 0;
-        } else if (strcmp(a, "--data-dir") == 0) {
-            if (!v[0]) {
-                snprintf(err, errlen, "--data-dir: empty path");
-                return -1;
-            }
-            cfg->data_dir = v;
-        } else if (strcmp(a, "--replay") == 0) {
-            if (cfg->n_replays >= SV_MAX_SCENARIOS) {
-                snprintf(err, errlen, "--replay: at most %d", SV_MAX_SCENARIOS);
-                return -1;
-            }
-            cfg->replays[cfg->n_replays++] = v;
-        } else if (strcmp(a, "--codes") == 0) {
-            sv_code_spec specs[SV_MAX_CODE_SPECS];
-            int n;
-            if (sv_codes_parse(v, specs, SV_MAX_CODE_SPECS, &n, err, errlen) != 0)
-                return -1;
-            cfg->codes = v;
-        }
+    }
+    if (optind < argc) {
+        snprintf(err, errlen, "unexpected argument '%s' (try --help)", argv[optind]);
+        return -1;
     }
     return 0;
 }

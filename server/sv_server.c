@@ -39,22 +39,6 @@ int sv_server_send(sv_server *srv, int slot, int channel, const uint8_t *buf, si
     return srv->tr.send(srv->tr.ctx, slot, channel, buf, len);
 }
 
-static const char *role_word(proto_role r)
-{
-    switch (r) {
-    case ROLE_OPERATOR:
-        return "operator";
-    case ROLE_SIGNAL:
-        return "signal";
-    case ROLE_INSTRUCTOR:
-        return "instructor";
-    case ROLE_OBSERVER:
-        return "observer";
-    default:
-        return "none";
-    }
-}
-
 /* Finds the seat for one --codes item in the first session. */
 static int apply_code_spec(sv_session *s, const sv_code_spec *cs, char *err, size_t errlen)
 {
@@ -162,10 +146,10 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
         sv_record_open_catalog(srv);
     for (int i = 0; i < cfg->n_scenarios + cfg->n_replays; i++) {
         uint32_t id = (uint32_t)(i + 1);
-        sv_session *s = i < cfg->n_scenarios
-                            ? sv_session_create(id, cfg->scenarios[i], err, errlen)
-                            : sv_replay_create(id, cfg->replays[i - cfg->n_scenarios], 0, err,
-                                               errlen);
+        sv_session *s =
+            i < cfg->n_scenarios
+                ? sv_session_create(id, cfg->scenarios[i], err, errlen)
+                : sv_replay_create(id, cfg->replays[i - cfg->n_scenarios], 0, err, errlen);
         if (!s) {
             sv_server_destroy(srv);
             return NULL;
@@ -240,7 +224,8 @@ int sv_server_add_session(sv_server *srv, sv_session *s, char *err, size_t errle
     }
     int n = welcome_size(srv, s);
     if (n < 0 || (size_t)n > srv->max_packet) {
-        snprintf(err, errlen, "%s: its scenario does not fit this server's largest packet", s->path);
+        snprintf(err, errlen, "%s: its scenario does not fit this server's largest packet",
+                 s->path);
         return -1;
     }
     uint32_t id = 0;
@@ -285,7 +270,7 @@ static void print_session_seats(const sv_server *srv, const sv_session *s, FILE 
     (void)srv;
     for (int k = 0; k < s->n_seats; k++) {
         const sv_seat *seat = &s->seats[k];
-        fprintf(out, "seat %" PRIu32 " %s %s %s\n", s->id, role_word(seat->role),
+        fprintf(out, "seat %" PRIu32 " %s %s %s\n", s->id, proto_role_name(seat->role),
                 seat->crane >= 0 ? s->sc->cranes[seat->crane].id : "-", seat->code);
     }
     fflush(out);
@@ -312,7 +297,7 @@ static void role_text(const sv_server *srv, const sv_client *cl, char *out, size
         snprintf(out, len, "operator/%s",
                  srv->sessions[cl->seat_session]->sc->cranes[cl->crane].id);
     else
-        snprintf(out, len, "%s", role_word(cl->role));
+        snprintf(out, len, "%s", proto_role_name(cl->role));
 }
 
 /* Takes a client out of the session it watches and gives up the seat it holds. */
@@ -519,7 +504,7 @@ static void handle_hello(sv_server *srv, int slot, const uint8_t *buf, size_t le
                      s->sc->cranes[st->crane].id);
         else
             snprintf(text, sizeof text, "all %d %s places are taken", st->capacity,
-                     role_word(st->role));
+                     proto_role_name(st->role));
         sv_server_reject(srv, slot, REJECT_SEAT_TAKEN, text, 0);
         return;
     }

@@ -17,6 +17,7 @@
 #include "sim.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
@@ -37,18 +38,34 @@ enum { EXIT_OK = 0, EXIT_RUNTIME = 1, EXIT_BAD_INPUT = 2 };
 #define SUMMARY_EVENTS 20
 #define SIGNALS_PER_STEP 64
 
+/* The limits of a run, refused before it starts (docs/crane-sim.md). Beyond them a run is a
+ * typo rather than a plan, and would overflow the step count or run for days:
+ *  - a step of at least 10 us: the world substeps stiff ropes itself, so a finer outer step
+ *    buys no accuracy (the scenarios run at 1/120 s);
+ *  - at most 30 days of simulated time, longer than any rehearsal or soak run;
+ *  - at most 1e9 steps: at the 3 to 5 us a step costs (docs/benchmarks.md) about an hour of
+ *    CPU, and 30 days at the default 1/120 s are 3.1e8;
+ *  - at most 1e6 CSV rows per simulated second: a row every step even at the finest dt, and
+ *    t x rate stays far inside the row counter's int64. */
+#define DT_MIN_S 1e-5
+#define DURATION_MAX_S (30.0 * 86400.0)
+#define STEPS_MAX 1e9
+#define RATE_MAX_HZ 1e6
+
 static const char usage_text[] =
     "usage: crane-sim SCENARIO.json [options]\n"
     "Runs a scenario headless, as fast as the CPU allows.\n"
     "\n"
     "  --duration S         simulated time to run (default 60 s, or up to the script's 'end';\n"
-    "                       an 'end' before the duration stops the run there)\n"
+    "                       an 'end' before the duration stops the run there; at most 30\n"
+    "                       days and 1e9 steps)\n"
     "  --script FILE        timed input script (docs/script-format.md)\n"
     "  --csv FILE|-         write a CSV time history (columns: docs/crane-sim.md)\n"
-    "  --rate HZ            CSV rows per simulated second (default 10; 0 = every step)\n"
+    "  --rate HZ            CSV rows per simulated second (default 10; 0 = every step;\n"
+    "                       at most 1e6)\n"
     "  --events FILE|-      write every event as a JSON line\n"
     "  --set JSONPATH=VALUE override a scenario value, e.g. --set /wind/speed_mps=8 (repeatable)\n"
-    "  --dt S               physics step instead of the scenario's dt\n"
+    "  --dt S               physics step instead of the scenario's dt (1e-5 to 1 s)\n"
     "  --summary            print a human-readable summary at the end\n"
     "  --hash               print the final world hash (16 hex digits)\n"
     "  --record FILE        also write the run as a recording (docs/recording.md)\n"
@@ -92,7 +109,9 @@ typedef struct {
     char listed[SUMMARY_EVENTS][200];
 } summary;
 
-static int parse_double_arg(const char *opt, const char *text, double *out)
+/* A number in [lo, hi]; the message names the option and the range in unit. */
+static int parse_number(const char *opt, const char *text, double lo, double hi, const char *unit,
+                        double *out)
 {
     char *end = NULL;
     errno = 0;
@@ -101,28 +120,13 @@ static int parse_double_arg(const char *opt, const char *text, double *out)
         fprintf(stderr, "crane-sim: %s: '%s' is not a finite number\n", opt, text);
         return -1;
     }
+    if (v < lo || v > hi) {
+        fprintf(stderr, "crane-sim: %s: '%s' is out of range: %.10g to %.10g %s\n", opt, text, lo,
+                hi, unit);
+        return -1;
+    }
     *out = v;
     return 0;
-}
-
-/* Accepts "--opt VALUE" and "--opt=VALUE". Returns the value or NULL (with a message). */
-static const char *option_value(int argc, char **argv, int *i, const char *opt)
-{
-    const char *arg = argv[*i];
-    size_t l = strlen(opt);
-    if (arg[l] == '=')
-        return arg + l + 1;
-    if (*i + 1 >= argc) {
-        fprintf(stderr, "crane-sim: %s needs a value (see --help)\n", opt);
-        return NULL;
-    }
-    return argv[++*i];
-}
-
-static int is_option(const char *arg, const char *opt)
-{
-    size_t l = strlen(opt);
-    return strncmp(arg, opt, l) == 0 && (arg[l] == '\0' || arg[l] == '=');
 }
 
 /* A recorded run's environment commands (the script's wind, heave compensation and chart
@@ -145,6 +149,55 @@ static void record_script_ops(rec_writer *rec, const world_state *before, const 
                 &(rec_op){.kind = REC_OP_CHART, .crane = c, .chart = after->crane[c].chart});
 }
 
+enum {
+    OPT_DURATION = 256, /* above every char, so getopt_long's optopt tells them apart */
+    OPT_SCRIPT,
+    OPT_CSV,
+    OPT_RATE,
+    OPT_EVENTS,
+    OPT_SET,
+    OPT_DT,
+    OPT_SUMMARY,
+    OPT_HASH,
+    OPT_RECORD,
+    OPT_KEYFRAME_S,
+    OPT_REPLAY,
+};
+
+static const struct option long_options[] = {
+    {"help", no_argument, NULL, 'h'},
+    {"duration", required_argument, NULL, OPT_DURATION},
+    {"script", required_argument, NULL, OPT_SCRIPT},
+    {"csv", required_argument, NULL, OPT_CSV},
+    {"rate", required_argument, NULL, OPT_RATE},
+    {"events", required_argument, NULL, OPT_EVENTS},
+    {"set", required_argument, NULL, OPT_SET},
+    {"dt", required_argument, NULL, OPT_DT},
+    {"summary", no_argument, NULL, OPT_SUMMARY},
+    {"hash", no_argument, NULL, OPT_HASH},
+    {"record", required_argument, NULL, OPT_RECORD},
+    {"keyframe-s", required_argument, NULL, OPT_KEYFRAME_S},
+    {"replay", required_argument, NULL, OPT_REPLAY},
+    {NULL, 0, NULL, 0},
+};
+
+/* The message for what getopt_long() refused (it returned c, ':' or '?'). */
+static void option_error(int c, char **argv)
+{
+    const char *name = NULL;
+    for (const struct option *lo = long_options; lo->name; lo++)
+        if (optopt && lo->val == optopt)
+            name = lo->name;
+    if (c == ':')
+        fprintf(stderr, "crane-sim: --%s needs a value (see --help)\n", name ? name : "?");
+    else if (name)
+        fprintf(stderr, "crane-sim: --%s takes no value (see --help)\n", name);
+    else if (optopt)
+        fprintf(stderr, "crane-sim: unknown option '-%c' (see --help)\n", optopt);
+    else
+        fprintf(stderr, "crane-sim: unknown option '%s' (see --help)\n", argv[optind - 1]);
+}
+
 /* Returns 0 to run, 1 after --help, -1 on a usage error. */
 static int parse_args(int argc, char **argv, options *o)
 {
@@ -154,80 +207,79 @@ static int parse_args(int argc, char **argv, options *o)
         fprintf(stderr, "crane-sim: out of memory\n");
         return -1;
     }
-    for (int i = 1; i < argc; i++) {
-        const char *arg = argv[i], *v;
-        if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
+    opterr = 0; /* the messages are ours, in the format of the others */
+    int c;
+    while ((c = getopt_long(argc, argv, ":h", long_options, NULL)) != -1) {
+        switch (c) {
+        case 'h':
             fputs(usage_text, stdout);
             return 1;
-        } else if (strcmp(arg, "--summary") == 0) {
+        case OPT_SUMMARY:
             o->summary = 1;
-        } else if (strcmp(arg, "--hash") == 0) {
+            break;
+        case OPT_HASH:
             o->hash = 1;
-        } else if (is_option(arg, "--duration")) {
-            if (!(v = option_value(argc, argv, &i, "--duration")) ||
-                parse_double_arg("--duration", v, &o->duration))
+            break;
+        case OPT_DURATION:
+            if (parse_number("--duration", optarg, 0, DURATION_MAX_S, "s (30 days)", &o->duration))
                 return -1;
             o->duration_given = 1;
             if (!(o->duration > 0)) {
                 fprintf(stderr, "crane-sim: --duration must be positive\n");
                 return -1;
             }
-        } else if (is_option(arg, "--rate")) {
-            if (!(v = option_value(argc, argv, &i, "--rate")) ||
-                parse_double_arg("--rate", v, &o->rate))
+            break;
+        case OPT_RATE:
+            if (parse_number("--rate", optarg, 0, RATE_MAX_HZ, "Hz", &o->rate))
                 return -1;
-            if (o->rate < 0) {
-                fprintf(stderr, "crane-sim: --rate must be 0 (every step) or positive\n");
+            break;
+        case OPT_DT:
+            if (parse_number("--dt", optarg, DT_MIN_S, 1.0, "s", &o->dt))
                 return -1;
-            }
-        } else if (is_option(arg, "--dt")) {
-            if (!(v = option_value(argc, argv, &i, "--dt")) || parse_double_arg("--dt", v, &o->dt))
+            break;
+        case OPT_RECORD:
+            o->record_path = optarg;
+            break;
+        case OPT_REPLAY:
+            o->replay_path = optarg;
+            break;
+        case OPT_KEYFRAME_S:
+            if (parse_number("--keyframe-s", optarg, 0, 86400, "s", &o->keyframe_s))
                 return -1;
-            if (!(o->dt > 0 && o->dt <= 1.0)) {
-                fprintf(stderr, "crane-sim: --dt must be in (0, 1] s\n");
-                return -1;
-            }
-        } else if (is_option(arg, "--record")) {
-            if (!(o->record_path = option_value(argc, argv, &i, "--record")))
-                return -1;
-        } else if (is_option(arg, "--replay")) {
-            if (!(o->replay_path = option_value(argc, argv, &i, "--replay")))
-                return -1;
-        } else if (is_option(arg, "--keyframe-s")) {
-            if (!(v = option_value(argc, argv, &i, "--keyframe-s")) ||
-                parse_double_arg("--keyframe-s", v, &o->keyframe_s))
-                return -1;
-            if (!(o->keyframe_s > 0 && o->keyframe_s <= 86400)) {
-                fprintf(stderr, "crane-sim: --keyframe-s must be in (0, 86400] s\n");
+            if (!(o->keyframe_s > 0)) {
+                fprintf(stderr, "crane-sim: --keyframe-s must be positive\n");
                 return -1;
             }
-        } else if (is_option(arg, "--script")) {
-            if (!(o->script_path = option_value(argc, argv, &i, "--script")))
-                return -1;
-        } else if (is_option(arg, "--csv")) {
-            if (!(o->csv_path = option_value(argc, argv, &i, "--csv")))
-                return -1;
-        } else if (is_option(arg, "--events")) {
-            if (!(o->events_path = option_value(argc, argv, &i, "--events")))
-                return -1;
-        } else if (is_option(arg, "--set")) {
-            if (!(v = option_value(argc, argv, &i, "--set")))
-                return -1;
-            if (v[0] != '/' || !strchr(v, '=')) {
-                fprintf(stderr, "crane-sim: --set '%s': expected /json/path=VALUE\n", v);
+            break;
+        case OPT_SCRIPT:
+            o->script_path = optarg;
+            break;
+        case OPT_CSV:
+            o->csv_path = optarg;
+            break;
+        case OPT_EVENTS:
+            o->events_path = optarg;
+            break;
+        case OPT_SET:
+            if (optarg[0] != '/' || !strchr(optarg, '=')) {
+                fprintf(stderr, "crane-sim: --set '%s': expected /json/path=VALUE\n", optarg);
                 return -1;
             }
-            o->sets[o->n_sets++] = v;
-        } else if (arg[0] == '-' && arg[1] != '\0') {
-            fprintf(stderr, "crane-sim: unknown option '%s' (see --help)\n", arg);
-            return -1;
-        } else if (!o->scenario_path) {
-            o->scenario_path = arg;
-        } else {
-            fprintf(stderr, "crane-sim: more than one scenario given ('%s' and '%s')\n",
-                    o->scenario_path, arg);
+            o->sets[o->n_sets++] = optarg;
+            break;
+        default:
+            option_error(c, argv);
             return -1;
         }
+    }
+    /* getopt_long() moved the operands after the options. */
+    for (int i = optind; i < argc; i++) {
+        if (o->scenario_path) {
+            fprintf(stderr, "crane-sim: more than one scenario given ('%s' and '%s')\n",
+                    o->scenario_path, argv[i]);
+            return -1;
+        }
+        o->scenario_path = argv[i];
     }
     if (o->replay_path && (o->scenario_path || o->script_path || o->record_path || o->n_sets)) {
         fprintf(stderr, "crane-sim: --replay takes no scenario, --script, --set or --record\n");
@@ -279,35 +331,17 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static vec3 vsub(vec3 a, vec3 b)
-{
-    return v3(a.x - b.x, a.y - b.y, a.z - b.z);
-}
-static double vlen(vec3 a)
-{
-    return sqrt(a.x * a.x + a.y * a.y + a.z * a.z);
-}
-
-/* Rotates v by the unit quaternion q. */
-static vec3 qrotate(quat q, vec3 v)
-{
-    vec3 u = v3(q.x, q.y, q.z);
-    vec3 t =
-        v3(2 * (u.y * v.z - u.z * v.y), 2 * (u.z * v.x - u.x * v.z), 2 * (u.x * v.y - u.y * v.x));
-    return v3(v.x + q.w * t.x + (u.y * t.z - u.z * t.y), v.y + q.w * t.y + (u.z * t.x - u.x * t.z),
-              v.z + q.w * t.z + (u.x * t.y - u.y * t.x));
-}
-
 static vec3 rope_end_position(const world *w, const rope_end *e)
 {
     if (e->kind == END_TIP)
         return world_tip_position(w, e->a, e->b);
     const body_state *b = &world_get_state(w)->body[e->a];
-    vec3 r = qrotate(b->q, e->point);
-    return v3(b->x.x + r.x, b->x.y + r.y, b->x.z + r.z);
+    return sim_v3add(b->x, sim_qrot(b->q, e->point));
 }
 
-/* Returns the name of the first body or crane axis whose state is not finite, or NULL. */
+/* Returns the name of the first body, rope or crane axis whose state is not finite, or
+ * NULL. The world undoes a step whose bodies went non-finite (faults), but it does not look
+ * at the ropes' tensions and lengths, nor at the axes. */
 static const char *non_finite_part(const world *w, char *buf, size_t n)
 {
     const scenario *s = world_scenario(w);
@@ -317,6 +351,13 @@ static const char *non_finite_part(const world *w, char *buf, size_t n)
         if (!(isfinite(bs->x.x) && isfinite(bs->x.y) && isfinite(bs->x.z) && isfinite(bs->v.x) &&
               isfinite(bs->v.y) && isfinite(bs->v.z))) {
             snprintf(buf, n, "body '%s'", s->bodies[b].id);
+            return buf;
+        }
+    }
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_state *rs = &st->rope[r];
+        if (!(isfinite(rs->tension_n) && isfinite(rs->length_m) && isfinite(rs->length0_m))) {
+            snprintf(buf, n, "rope '%s'", s->ropes[r].id);
             return buf;
         }
     }
@@ -349,7 +390,7 @@ static void summary_update(summary *sm, const world *w)
     const world_state *st = world_get_state(w);
     for (int b = 0; b < s->n_bodies; b++) {
         vec3 x = st->body[b].x;
-        sm->load_path_m[b] += vlen(vsub(x, sm->load_prev[b]));
+        sm->load_path_m[b] += sim_v3len(sim_v3sub(x, sm->load_prev[b]));
         sm->load_prev[b] = x;
         if (x.z > sm->load_max_z[b])
             sm->load_max_z[b] = x.z;
@@ -358,9 +399,9 @@ static void summary_update(summary *sm, const world *w)
         /* A slack rope has no direction worth reporting: it lies in a curve. */
         if (s->ropes[r].kind != ROPE_HOIST || st->rope[r].slack)
             continue;
-        vec3 d =
-            vsub(rope_end_position(w, &s->ropes[r].top), rope_end_position(w, &s->ropes[r].bottom));
-        double l = vlen(d);
+        vec3 d = sim_v3sub(rope_end_position(w, &s->ropes[r].top),
+                           rope_end_position(w, &s->ropes[r].bottom));
+        double l = sim_v3len(d);
         if (!(l > 1e-6))
             continue;
         double deg = atan2(sqrt(d.x * d.x + d.y * d.y), fabs(d.z)) * (180.0 / M_PI);
@@ -402,7 +443,8 @@ static void summary_print(FILE *f, const summary *sm, const world *w, double sim
         fprintf(f, "load %s\n", s->bodies[b].id);
         fprintf(f, "  start    (%.3f, %.3f, %.3f) m\n", a.x, a.y, a.z);
         fprintf(f, "  end      (%.3f, %.3f, %.3f) m\n", e.x, e.y, e.z);
-        fprintf(f, "  moved    %.3f m (horizontal %.3f m, path %.3f m)\n", vlen(vsub(e, a)),
+        fprintf(f, "  moved    %.3f m (horizontal %.3f m, path %.3f m)\n",
+                sim_v3len(sim_v3sub(e, a)),
                 sqrt((e.x - a.x) * (e.x - a.x) + (e.y - a.y) * (e.y - a.y)), sm->load_path_m[b]);
         fprintf(f, "  highest  z = %.3f m, %.3f m above its start\n", sm->load_max_z[b],
                 sm->load_max_z[b] - a.z);
@@ -507,9 +549,29 @@ int main(int argc, char **argv)
     }
 
     /* A script that says when it ends sets the duration unless the user did. */
-    if (!o.duration_given && sc.n > 0 && sc.cmd[sc.n - 1].kind == SCMD_END)
+    const char *duration_from = o.duration_given ? "--duration" : "the default duration";
+    if (!o.duration_given && sc.n > 0 && sc.cmd[sc.n - 1].kind == SCMD_END) {
         o.duration = sc.cmd[sc.n - 1].t + scn->dt;
+        duration_from = "the script's end";
+    }
 
+    /* Whole steps; the small slack keeps 60 s / (1/240 s) from becoming 14401 steps. The
+     * count is checked as a double, before it becomes an integer (1e300 s would not fit). */
+    const double steps = ceil(o.duration / scn->dt - 1e-9);
+    if (!(o.duration <= DURATION_MAX_S)) { /* --duration was checked; the script's end not */
+        fprintf(stderr, "crane-sim: %s at %.10g s is past the limit of %.10g s (30 days)\n",
+                duration_from, o.duration, DURATION_MAX_S);
+        status = EXIT_BAD_INPUT;
+        goto done;
+    }
+    if (!(steps <= STEPS_MAX)) {
+        fprintf(stderr,
+                "crane-sim: %s %.10g s at dt %.6g s is %.3g steps; at most %.0e (shorten the "
+                "duration or raise --dt)\n",
+                duration_from, o.duration, scn->dt, steps, STEPS_MAX);
+        status = EXIT_BAD_INPUT;
+        goto done;
+    }
     w = world_create(scn);
     if (!w) {
         fprintf(stderr, "crane-sim: cannot create the world (out of memory)\n");
@@ -529,8 +591,7 @@ int main(int argc, char **argv)
 
     const scenario *s = world_scenario(w);
     const double dt = s->dt;
-    /* Whole steps; the small slack keeps 60 s / (1/240 s) from becoming 14401 steps. */
-    const uint64_t n_steps = (uint64_t)ceil(o.duration / dt - 1e-9);
+    const uint64_t n_steps = (uint64_t)steps;
     world_inputs in;
     script_cmd sigs[SIGNALS_PER_STEP];
     char text[200], where[160];
@@ -546,7 +607,10 @@ int main(int argc, char **argv)
         h.protocol_version = PROTO_VERSION;
         snprintf(h.build_id, sizeof h.build_id, "%s", CRANE_BUILD_ID);
         h.dt = dt;
-        h.keyframe_steps = o.keyframe_s > 0 ? (uint32_t)ceil(o.keyframe_s / dt) : 0;
+        /* Up to 86400 s / 1e-5 s, which is past a uint32; any count above the run's
+         * (at most STEPS_MAX, below UINT32_MAX) means the same: no keyframe after the first. */
+        double kf = ceil(o.keyframe_s / dt);
+        h.keyframe_steps = o.keyframe_s > 0 ? (uint32_t)(kf < UINT32_MAX ? kf : UINT32_MAX) : 0;
         h.scenario_json = resolved;
         h.scenario_len = strlen(resolved);
         if (rec_writer_open(&rec, o.record_path, &h, w, &in, err, sizeof err) != 0) {
@@ -575,18 +639,19 @@ int main(int argc, char **argv)
         if (rec)
             record_script_ops(rec, &env_before, st, s->n_cranes);
         for (int i = 0; i < nsig; i++) {
+            char words[REC_TEXT_LEN];
+            out_signal_words(words, sizeof words, &sigs[i]);
             if (rec) {
                 rec_event re = {
                     .tick = st->tick, .seq = ++rec_seq, .type = PEV_SIGNAL, .value = sigs[i].axis};
-                snprintf(re.a, sizeof re.a, "script");
-                snprintf(re.b, sizeof re.b, "%s%s", sigs[i].word, sigs[i].on ? " MOVE_SLOWLY" : "");
+                snprintf(re.a, sizeof re.a, "%s", OUT_SCRIPT_WHO);
+                snprintf(re.b, sizeof re.b, "%s", words);
                 rec_writer_event(rec, &re);
             }
             sm->signal_count++;
-            snprintf(text, sizeof text, "t=%9.3f  signal           %s%s", st->t, sigs[i].word,
-                     sigs[i].on ? " MOVE_SLOWLY" : "");
+            snprintf(text, sizeof text, "t=%9.3f  signal           %s", st->t, words);
             summary_list(sm, text);
-            if (events && out_signal_json(events, &sigs[i], st->tick, st->t))
+            if (events && out_signal_json(events, &sigs[i], st->tick, dt))
                 goto write_error;
         }
         if (sc.ended) {
@@ -629,7 +694,7 @@ int main(int argc, char **argv)
                 sm->event_count[ev[i].type]++;
             out_event_text(text, sizeof text, &ev[i], et);
             summary_list(sm, text);
-            if (events && out_event_json(events, &ev[i], et))
+            if (events && out_event_json(events, &ev[i], dt))
                 goto write_error;
         }
 

@@ -1,5 +1,6 @@
 /*
- * output.c: the CSV time history and the JSON-lines events of crane-sim.
+ * output.c: the CSV time history and the JSON-lines events of crane-sim, both formatted by
+ * common/ (history.c, events_json.c) as the client's are.
  *
  * CSV columns (docs/crane-sim.md): t, then per crane C.radius_m, C.capacity_pct, C.hook_x,
  * C.hook_y, C.hook_z; per rope and sling leg R.tension_n; per load L.x, L.y, L.z; then the
@@ -8,10 +9,6 @@
  * enough to round-trip a float and to see millimetres on a kilometre-sized site.
  */
 #include "output.h"
-
-#include <inttypes.h>
-#include <math.h>
-#include <string.h>
 
 /* The CSV lines themselves come from common/history.c, shared with the headless client.
  * 16 KiB holds the longest possible line (every limit of sim.h at its maximum). */
@@ -39,69 +36,43 @@ int out_csv_row(FILE *f, const world *w)
     return ferror(f) ? -1 : 0;
 }
 
-/* JSON strings and numbers are formatted by common/history.c (shared with the headless client); ids
- * and names are short (SIM_ID_LEN), so their escaped form always fits the buffer. */
-static void json_str(FILE *f, const char *s)
+int out_event_line(FILE *f, const sim_event_line *e)
 {
-    char b[512];
-    fputs(sim_json_string(b, sizeof b, s) >= 0 ? b : "null", f);
-}
-
-static void json_num(FILE *f, double v)
-{
-    char b[64];
-    fputs(sim_json_number(b, sizeof b, v) >= 0 ? b : "null", f);
-}
-
-int out_event_json(FILE *f, const sim_event *e, double t)
-{
-    fprintf(f, "{\"tick\":%" PRIu64 ",\"t\":", e->tick);
-    json_num(f, t);
-    fputs(",\"type\":", f);
-    json_str(f, sim_event_name(e->type));
-    fputs(",\"a\":", f);
-    json_str(f, e->a);
-    fputs(",\"b\":", f);
-    json_str(f, e->b);
-    switch (e->type) {
-    case EV_COLLISION:
-        fputs(",\"point\":[", f);
-        json_num(f, e->point.x);
-        fputc(',', f);
-        json_num(f, e->point.y);
-        fputc(',', f);
-        json_num(f, e->point.z);
-        fputs("],\"speed_mps\":", f);
-        json_num(f, e->value);
-        break;
-    case EV_COLLISION_END: /* the world reports no point for a separation */
-    case EV_COMPLETE:
-        break;
-    case EV_OVERLOAD_WARNING:
-    case EV_OVERLOAD_CUTOUT:
-    case EV_OVERLOAD_CLEAR:
-        fputs(",\"capacity_pct\":", f);
-        json_num(f, e->value);
-        break;
-    default:
-        fputs(",\"value\":", f);
-        json_num(f, e->value);
-        break;
-    }
-    fputs("}\n", f);
+    char line[SIM_EVENT_JSON_MAX];
+    if (sim_event_json(line, sizeof line, e) < 0)
+        return -1;
+    fputs(line, f);
+    fputc('\n', f);
     return ferror(f) ? -1 : 0;
 }
 
-int out_signal_json(FILE *f, const script_cmd *sig, uint64_t tick, double t)
+int out_event_json(FILE *f, const sim_event *e, double dt)
 {
-    fprintf(f, "{\"tick\":%" PRIu64 ",\"t\":", tick);
-    json_num(f, t);
-    fputs(",\"type\":\"signal\",\"name\":", f);
-    json_str(f, sig->word);
-    if (sig->on)
-        fputs(",\"modifier\":\"MOVE_SLOWLY\"", f);
-    fprintf(f, ",\"line\":%d}\n", sig->line);
-    return ferror(f) ? -1 : 0;
+    return out_event_line(f, &(sim_event_line){.type = sim_event_name(e->type),
+                                               .tick = e->tick,
+                                               .t = (double)e->tick * dt,
+                                               .a = e->a,
+                                               .b = e->b,
+                                               .point = e->point,
+                                               .value = e->value});
+}
+
+void out_signal_words(char *buf, size_t n, const script_cmd *sig)
+{
+    snprintf(buf, n, "%s%s", sig->word, sig->on ? " MOVE_SLOWLY" : "");
+}
+
+int out_signal_json(FILE *f, const script_cmd *sig, uint64_t tick, double dt)
+{
+    char b[2 * SIM_ID_LEN + 2];
+    out_signal_words(b, sizeof b, sig);
+    return out_event_line(f, &(sim_event_line){.type = "signal",
+                                               .tick = tick,
+                                               .t = (double)tick * dt,
+                                               .a = OUT_SCRIPT_WHO,
+                                               .b = b,
+                                               .value = sig->axis,
+                                               .line = sig->line});
 }
 
 void out_event_text(char *buf, size_t n, const sim_event *e, double t)

@@ -1,7 +1,7 @@
 /*
  * output.h: what crane-sim writes while it runs: the CSV time history and the JSON-lines
- * event stream. Kept apart from main.c so that the column list and the event layout, which
- * tools and tests rely on (docs/crane-sim.md), live in one short file.
+ * event stream. The columns and the event layout, which tools and tests rely on
+ * (docs/crane-sim.md), are common/'s, shared with crane-client; this file writes them.
  */
 #ifndef CRANE_SIM_OUTPUT_H
 #define CRANE_SIM_OUTPUT_H
@@ -18,14 +18,25 @@ int out_csv_header(FILE *f, const scenario *s);
  * Does not allocate. Returns 0, or -1 when the stream reports an error. */
 int out_csv_row(FILE *f, const world *w);
 
-/* Writes a world event as one JSON line, t being its simulation time (s). */
-int out_event_json(FILE *f, const sim_event *e, double t);
+/* Writes one event line of common's writer (sim_event_json()) and its newline. Returns 0,
+ * or -1 when it does not fit or the stream reports an error. */
+int out_event_line(FILE *f, const sim_event_line *e);
 
-/* Writes a script's hand signal as one JSON line of type "signal". */
-int out_signal_json(FILE *f, const script_cmd *sig, uint64_t tick, double t);
+/* Writes a world event as one JSON line; its t is tick x dt. */
+int out_event_json(FILE *f, const sim_event *e, double dt);
+
+/* Who gives a script's signals: their events' "a", live and in recordings. */
+#define OUT_SCRIPT_WHO "script"
+
+/* A script's hand signal as the server relays one: its name, then " MOVE_SLOWLY" when the
+ * modifier is on. The events' "b" and the --summary text. */
+void out_signal_words(char *buf, size_t n, const script_cmd *sig);
+
+/* Writes a script's hand signal as one JSON line of type "signal": a "script", b its words,
+ * line its script line; its t is tick x dt. */
+int out_signal_json(FILE *f, const script_cmd *sig, uint64_t tick, double dt);
 
 /* Formats an event as a short human-readable text (for the --summary list). */
 void out_event_text(char *buf, size_t n, const sim_event *e, double t);
-
 
 #endif

@@ -22,32 +22,18 @@
 #define CRANE_BUILD_ID "unknown"
 #endif
 
-/* One recorded event as a JSON line: a world event in the layout of a scripted run, any
- * other (signals, joins, instructor actions) with its protocol name. */
+/* One recorded event as a JSON line, as a scripted run writes it (no "seq"): the world's
+ * events and the server's (signals, joins, instructor actions) alike go through common's
+ * writer, so a replay's line of a type reads as the live run's and the clients'. */
 static int event_line(FILE *f, const rec_event *e, double dt)
 {
-    double t = (double)e->tick * dt;
-    if (e->type < EV__COUNT) {
-        sim_event se;
-        memset(&se, 0, sizeof se);
-        se.type = (event_type)e->type;
-        se.tick = e->tick;
-        snprintf(se.a, sizeof se.a, "%s", e->a);
-        snprintf(se.b, sizeof se.b, "%s", e->b);
-        se.point = e->point;
-        se.value = e->value;
-        return out_event_json(f, &se, t);
-    }
-    char a[160], b[160], num[40];
-    if (sim_json_string(a, sizeof a, e->a) < 0 || sim_json_string(b, sizeof b, e->b) < 0 ||
-        sim_json_number(num, sizeof num, t) < 0)
-        return -1;
-    fprintf(f, "{\"tick\":%" PRIu64 ",\"t\":%s,\"type\":\"%s\",\"a\":%s,\"b\":%s", e->tick, num,
-            proto_event_name(e->type), a, b);
-    if (sim_json_number(num, sizeof num, e->value) < 0)
-        return -1;
-    fprintf(f, ",\"value\":%s}\n", num);
-    return ferror(f) ? -1 : 0;
+    return out_event_line(f, &(sim_event_line){.type = proto_event_name(e->type),
+                                               .tick = e->tick,
+                                               .t = (double)e->tick * dt,
+                                               .a = e->a,
+                                               .b = e->b,
+                                               .point = e->point,
+                                               .value = e->value});
 }
 
 static FILE *open_out(const char *path)

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # crane-sim end to end: the scripted default lift completes, the CSV has the columns
 # DESIGN.md names, two runs give the same state hash, --set changes the result, and bad
-# input exits 2 with a message naming the file and the path.
+# input exits 2 with a message naming the file and the path. The event lines have the
+# layout of docs/crane-sim.md's table, the same in a run and in its replay; options take
+# "--opt VALUE" and "--opt=VALUE"; values past the limits of a run are refused, naming them.
 set -u
 bin=$1
 root=$2
@@ -11,6 +13,22 @@ fail=0
 pass=0
 check() { # name, condition (command)
   if eval "$2"; then pass=$((pass + 1)); echo "ok   $1"; else fail=$((fail + 1)); echo "FAIL $1"; fi
+}
+check_eq() { # name, expected, actual: on a failure both are printed
+  if [ "$2" = "$3" ]; then pass=$((pass + 1)); echo "ok   $1"; else
+    fail=$((fail + 1)); printf 'FAIL %s\n  expected: %s\n  actual:   %s\n' "$1" "$2" "$3"; fi
+}
+# A command that must be refused: exit 2 within 10 s, the message holding each of the texts.
+check_refused() { # name, "texts|..." , command...
+  local name=$1 want=$2; shift 2
+  local out rc t
+  out=$(timeout 10 "$@" 2>&1 >/dev/null); rc=$?
+  check_eq "$name: exit status" 2 "$rc"
+  local IFS='|'
+  for t in $want; do
+    case $out in *"$t"*) pass=$((pass + 1)); echo "ok   $name: says '$t'" ;;
+    *) fail=$((fail + 1)); printf "FAIL %s: says '%s'\n  actual:   %s\n" "$name" "$t" "$out" ;; esac
+  done
 }
 
 scen="$root/scenarios/s0-tower-lift.json"
@@ -42,6 +60,60 @@ printf '0 lever TC1 trolly 1\n' >"$tmp/bad.script"
 "$bin" "$scen" --script "$tmp/bad.script" >"$tmp/e.out" 2>&1
 rc=$?
 check "a bad script exits 2 naming its line" "[ $rc -eq 2 ] && grep -q 'bad.script:1' '$tmp/e.out'"
+
+# The event lines (docs/crane-sim.md, "Events (JSON lines)"): complete has the load's
+# point and its distance from the target, as the client's has; a script's signal says who
+# (a) and what (b) as the server's do, with its name, modifier and script line.
+complete_pat='^\{"tick":[0-9]+,"t":[0-9.]+,"type":"complete","a":"bundle","b":"pad_set","point":\[[-0-9.e]+,[-0-9.e]+,[-0-9.e]+\],"error_m":[0-9.e-]+\}$'
+check "complete has point and error_m ($(grep '"complete"' "$tmp/a.jsonl"))" \
+  'grep -Eq "$complete_pat" "$tmp/a.jsonl"'
+sig_line=$(grep -m 1 '"modifier"' "$tmp/a.jsonl")
+check_eq "a signal with its modifier" \
+  '{"tick":0,"t":0,"type":"signal","a":"script","b":"HOIST MOVE_SLOWLY","name":"HOIST","modifier":"MOVE_SLOWLY","line":10}' \
+  "$sig_line"
+
+# A recorded run and its replay write the same lines (a replay knows no script lines).
+"$bin" "$scen" --script "$script" --events "$tmp/r.jsonl" --record "$tmp/r.rec" >/dev/null 2>&1
+"$bin" --replay "$tmp/r.rec" --events "$tmp/p.jsonl" >/dev/null 2>&1
+rc=$?
+check_eq "the replay exits 0" 0 "$rc"
+live=$(sed 's/,"line":[0-9]*//' "$tmp/r.jsonl")
+replayed=$(cat "$tmp/p.jsonl")
+check "the replay's event lines are the run's ($(wc -l <"$tmp/p.jsonl") lines)" \
+  '[ -n "$replayed" ] && [ "$live" = "$replayed" ] || { diff <(echo "$live") <(echo "$replayed"); false; }'
+
+# getopt_long: --opt=VALUE as --opt VALUE, unique abbreviations, the bad option named.
+"$bin" "$scen" --duration=2 --rate=5 --csv="$tmp/eq.csv" --set=/wind/speed_mps=3 --hash >"$tmp/eq.out" 2>&1
+rc=$?
+"$bin" --dur 2 --rate 5 --csv "$tmp/sp.csv" --set /wind/speed_mps=3 --hash "$scen" >"$tmp/sp.out" 2>&1
+check_eq "--opt=VALUE runs" 0 "$rc"
+check_eq "--opt=VALUE, an abbreviation and the scenario last give the same run" \
+  "$(cat "$tmp/sp.out")" "$(cat "$tmp/eq.out")"
+check_eq "--duration=2 --rate=5: 11 rows and the header" 12 "$(wc -l <"$tmp/eq.csv")"
+check_refused "an unknown option" "unknown option '--frobnicate'" "$bin" "$scen" --frobnicate
+check_refused "an unknown option=value" "unknown option '--frobnicate=3'" "$bin" "$scen" --frobnicate=3
+check_refused "a flag given a value" "--summary takes no value" "$bin" "$scen" --summary=yes
+check_refused "an option without its value" "--duration needs a value" "$bin" "$scen" --duration
+check_refused "a bad number" "--rate: 'fast' is not a finite number" "$bin" "$scen" --rate fast
+
+# The limits of a run (docs/crane-sim.md): refused at once, the message naming the limit.
+# Before them, --duration 1e300 overflowed the step count and ran 0 steps with exit 0, and
+# --dt 1e-9 ran for hours.
+check_refused "--duration 1e300" "--duration|2592000 s (30 days)" "$bin" "$scen" --duration 1e300
+check_refused "--dt 1e-30" "--dt|1e-05 to 1 s" "$bin" "$scen" --dt 1e-30
+check_refused "--dt 1e-9" "--dt|1e-05 to 1 s" "$bin" "$scen" --dt=1e-9
+check_refused "a run of 1e11 steps" "1e+11 steps|at most 1e+09" "$bin" "$scen" --duration 1e6 --dt 1e-5
+check_refused "--rate 1e300" "--rate|1000000 Hz" "$bin" "$scen" --rate 1e300
+printf '2600000 end\n' >"$tmp/late.script"
+check_refused "a script ending after 30 days" "the script's end at 2600000|2592000 s (30 days)" \
+  "$bin" "$scen" --script "$tmp/late.script"
+printf '1 end\n' >"$tmp/end.script"
+"$bin" "$scen" --duration 2592000 --script "$tmp/end.script" --hash >"$tmp/long.out" 2>&1
+rc=$?
+check_eq "a duration of 30 days is accepted" 0 "$rc"
+"$bin" "$scen" --duration 1e-3 --dt 1e-5 --hash >"$tmp/fine.out" 2>&1
+rc=$?
+check_eq "a step of 1e-5 s is accepted" 0 "$rc"
 
 echo "$pass passed, $fail failed"
 [ $fail -eq 0 ]

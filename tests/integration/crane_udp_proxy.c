@@ -41,17 +41,27 @@ static int num(const char *opt, const char *text, double lo, double hi, double *
     return 0;
 }
 
+/* The mean of the delays a direction scheduled (ms), 0 when it scheduled none. */
+static double delay_avg(const np_dir_stats *d)
+{
+    return d->scheduled ? d->delay_sum_ms / (double)d->scheduled : 0.0;
+}
+
 static void print_stats(np_proxy *p)
 {
     np_stats st;
     np_proxy_get_stats(p, &st);
     printf("stats clients=%d up_in=%llu up_out=%llu up_dropped=%llu up_dup=%llu up_reordered=%llu "
-           "down_in=%llu down_out=%llu down_dropped=%llu down_dup=%llu down_reordered=%llu\n",
+           "down_in=%llu down_out=%llu down_dropped=%llu down_dup=%llu down_reordered=%llu "
+           "up_delay_ms_avg=%.1f up_delay_ms_min=%.1f up_delay_ms_max=%.1f "
+           "down_delay_ms_avg=%.1f down_delay_ms_min=%.1f down_delay_ms_max=%.1f\n",
            st.clients, (unsigned long long)st.up.in, (unsigned long long)st.up.out,
            (unsigned long long)st.up.dropped, (unsigned long long)st.up.duplicated,
            (unsigned long long)st.up.reordered, (unsigned long long)st.down.in,
            (unsigned long long)st.down.out, (unsigned long long)st.down.dropped,
-           (unsigned long long)st.down.duplicated, (unsigned long long)st.down.reordered);
+           (unsigned long long)st.down.duplicated, (unsigned long long)st.down.reordered,
+           delay_avg(&st.up), st.up.delay_min_ms, st.up.delay_max_ms, delay_avg(&st.down),
+           st.down.delay_min_ms, st.down.delay_max_ms);
     fflush(stdout);
 }
 

@@ -262,6 +262,35 @@ int it_server_start(it_procs *ps, it_server *s, const char *const *extra, const 
     return -1;
 }
 
+int it_fixture_start(it_fixture *f, const char *name, const char *const *server_args)
+{
+    memset(f, 0, sizeof *f);
+    f->srv.out_fd = -1;
+    if (it_tmpdir(f->dir, sizeof f->dir, name) != 0) {
+        fprintf(stderr, "cannot make a folder /tmp/crane-it-%s-*: %s\n", name, strerror(errno));
+        return -1;
+    }
+    char err[512];
+    snprintf(err, sizeof err, "%s/server.err", f->dir);
+    if (it_server_start(&f->ps, &f->srv, server_args, err, 15.0) != 0) {
+        fprintf(stderr, "crane-server did not start; see %s\n", err);
+        it_fixture_stop(f);
+        return -1;
+    }
+    return 0;
+}
+
+void it_fixture_stop(it_fixture *f)
+{
+    if (!f)
+        return;
+    it_procs_kill_all(&f->ps);
+    if (f->srv.out_fd >= 0)
+        close(f->srv.out_fd);
+    f->srv.out_fd = -1;
+    f->srv.pid = 0;
+}
+
 const char *it_server_code(const it_server *s, const char *role, const char *crane)
 {
     for (int i = 0; i < s->n_seats; i++)
@@ -474,4 +503,27 @@ double it_csv_interp(const it_csv *c, int tcol, double t, int col)
         }
     }
     return NAN;
+}
+
+long it_utf8_bad_offset(const char *s, size_t n)
+{
+    const unsigned char *p = (const unsigned char *)s;
+    size_t i = 0;
+    while (i < n) {
+        unsigned c = p[i];
+        size_t len = c < 0x80 ? 1 : (c >> 5) == 6 ? 2 : (c >> 4) == 14 ? 3 : (c >> 3) == 30 ? 4 : 0;
+        if (len == 0 || i + len > n)
+            return (long)i;
+        uint32_t cp = len == 1 ? c : c & (0x7Fu >> len);
+        for (size_t k = 1; k < len; k++) {
+            if ((p[i + k] & 0xC0) != 0x80)
+                return (long)i;
+            cp = cp << 6 | (p[i + k] & 0x3Fu);
+        }
+        static const uint32_t least[5] = {0, 0, 0x80, 0x800, 0x10000}; /* no overlong forms */
+        if (cp < least[len] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF))
+            return (long)i;
+        i += len;
+    }
+    return -1;
 }

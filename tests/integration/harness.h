@@ -71,6 +71,22 @@ const char *it_server_code(const it_server *s, const char *role, const char *cra
 /* SIGTERM, then waits; returns the exit status (or -1 after a SIGKILL on the timeout). */
 int it_server_stop(it_procs *ps, it_server *s, double timeout_s);
 
+/* What most tests set up around each case: a fresh folder for its files and a crane-server
+ * (its stderr in DIR/server.err). Embed it in a test's own fixture struct. */
+typedef struct {
+    it_procs ps;
+    it_server srv;
+    char dir[256];
+} it_fixture;
+
+/* Zeroes f, creates /tmp/crane-it-NAME-XXXXXX and starts crane-server with server_args as
+ * it_server_start() does (15 s to get ready). 0; or -1 after a message on stderr saying
+ * where to look, with nothing left running. */
+int it_fixture_start(it_fixture *f, const char *name, const char *const *server_args);
+/* SIGKILLs and reaps every child and closes the server's pipe; the folder stays, with the
+ * files a failure is read from. f may be NULL. */
+void it_fixture_stop(it_fixture *f);
+
 /* Starts crane-client --headless --connect 127.0.0.1:port --code code --name name with
  * --events DIR/NAME.jsonl, --csv DIR/NAME.csv and stderr to DIR/NAME.err, plus extra
  * arguments (NULL-terminated, may be NULL). Returns the pid, or -1. */
@@ -97,6 +113,9 @@ typedef struct {
 
 /* Reads up to max events from a JSON-lines file; returns how many, or -1 (bad line). */
 int it_read_events(const char *path, it_event *out, int max);
+/* The offset of the first byte of s[0..n) that is not well-formed UTF-8 (RFC 3629), or -1
+ * when all are. cJSON takes any bytes in a string, so the tests check this apart. */
+long it_utf8_bad_offset(const char *s, size_t n);
 
 /* A CSV file: header names and rows of numbers. */
 typedef struct {

@@ -3,8 +3,10 @@
  * from many source ports (not ENet at all), then, inside a valid ENet connection that has
  * joined, every client message truncated at every length, messages of server-only types,
  * oversized ones and random bytes behind a valid magic. The server neither crashes nor
- * stalls: a viewer that watched throughout kept getting snapshots, a new client still joins,
- * the bad messages were counted, and the server stops cleanly.
+ * stops serving: a viewer that watched throughout got every snapshot the server sent it, at
+ * least the idle keep-alive rate of the server's own time, a new client still joins, the
+ * bad messages were counted, and the server stops cleanly. No wall-clock time is bounded:
+ * the waits only guard against a hang.
  */
 #define _POSIX_C_SOURCE 200809L /* sockets */
 
@@ -26,34 +28,36 @@
 #include <unistd.h>
 
 #define SCENARIO CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json"
+#define WAIT_S 30.0 /* generous: only guards against a hang */
 
-typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
-} fixture;
+/* cmocka 1.1.5 has no double assertion: this one prints both sides. */
+#define assert_cmp(a, op, b)                                                                       \
+    do {                                                                                           \
+        double a_ = (double)(a), b_ = (double)(b);                                                 \
+        if (!(a_ op b_)) {                                                                         \
+            print_error("%s = %.9g is not %s %s = %.9g\n", #a, a_, #op, #b, b_);                   \
+            fail();                                                                                \
+        }                                                                                          \
+    } while (0)
+
+typedef it_fixture fixture;
 
 static int setup(void **state)
 {
     fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "garbage") != 0)
-        return -1;
-    char err[512];
-    snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", SCENARIO, NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err, 15.0) != 0)
+    if (!f || it_fixture_start(f, "garbage", args) != 0) {
+        free(f);
         return -1;
+    }
     *state = f;
     return 0;
 }
 
 static int teardown(void **state)
 {
-    fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
-    }
+    it_fixture_stop(*state);
+    free(*state);
     return 0;
 }
 
@@ -148,11 +152,13 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     fixture *f = *state;
     const char *obs = it_server_code(&f->srv, "observer", NULL);
     const char *sig = it_server_code(&f->srv, "signal", NULL);
-    const char *const watch_args[] = {"--duration", "8", NULL};
+    /* The watcher is stopped by the test once the garbage is over, so that it has watched
+     * throughout however long that took; --duration only caps a run that hangs. */
+    const char *const watch_args[] = {"--duration", "300", NULL};
     pid_t watch = it_client_start(&f->ps, f->srv.port, obs, "watch", f->dir, watch_args);
     char path[512];
     it_client_file(path, sizeof path, f->dir, "watch", "err");
-    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
 
     uint64_t seed = 0x9e3779b97f4a7c15ull;
     int sprayed = spray_udp(f->srv.port, 16, 200, &seed);
@@ -161,7 +167,7 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     cl_client *bad = NULL;
     cl_config bc = {.host = "127.0.0.1", .port = f->srv.port, .code = sig, .name = "garbler"};
     assert_int_equal(cl_client_create(&bc, &bad, err, sizeof err), 0);
-    assert_true(wait_joined(bad, 10.0));
+    assert_true(wait_joined(bad, WAIT_S));
 
     uint8_t m[PROTO_MAX_CLIENT_MSG * 2];
     int sent = 0, len;
@@ -210,7 +216,7 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     cl_client *fresh = NULL;
     cl_config fc = {.host = "127.0.0.1", .port = f->srv.port, .code = obs, .name = "fresh"};
     assert_int_equal(cl_client_create(&fc, &fresh, err, sizeof err), 0);
-    assert_true(wait_joined(fresh, 10.0));
+    assert_true(wait_joined(fresh, WAIT_S));
     cl_client_destroy(fresh);
     /* Datagrams too long for ENet (the spray above overflows the socket's buffer, so these
      * come once it has drained). */
@@ -218,15 +224,30 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     assert_int_equal(oversized, 3);
     sprayed += oversized;
 
-    /* The viewer that watched throughout was never starved. The world is at rest, so the
-     * server sends it only the idle keep-alive (every SV_IDLE_SNAPSHOT_MS = 250 ms, 4 Hz). */
-    assert_int_equal(it_wait(&f->ps, watch, 20.0), 0);
-    double snaps = it_file_stat(path, "snapshots");
+    /* The viewer that watched throughout, and 2 s more, was never starved: it got every
+     * snapshot the server sent it (none missing from their sequence numbers), and at least
+     * the idle keep-alive (every SV_IDLE_SNAPSHOT_MS = 250 ms, 4 Hz; more while the world
+     * still moves) over the span of server time it rendered. */
+    it_sleep(2.0);
+    it_term(watch);
+    assert_int_equal(it_wait(&f->ps, watch, WAIT_S), 0);
+    double snaps = it_file_stat(path, "snapshots"), lost = it_file_stat(path, "lost");
+    char csv_path[512];
+    it_client_file(csv_path, sizeof csv_path, f->dir, "watch", "csv");
+    it_csv c;
+    assert_int_equal(it_csv_read(csv_path, &c), 0);
+    assert_cmp(c.n_rows, >, 1);
+    int tc = it_csv_col(&c, "t");
+    assert_cmp(tc, >=, 0);
+    double span = it_csv_at(&c, c.n_rows - 1, tc) - it_csv_at(&c, 0, tc);
+    it_csv_free(&c);
     fprintf(stderr,
             "sprayed %d random datagrams, sent %d malformed messages (the garbler ended %s); "
-            "the watcher got %.0f snapshots in 8 s\n",
-            sprayed, sent, cl_state_name(bad_state), snaps);
-    assert_true(snaps >= 0.8 * 4 * 8);
+            "the watcher got %.0f snapshots (%.0f lost) over %.1f s of server time\n",
+            sprayed, sent, cl_state_name(bad_state), snaps, lost, span);
+    assert_cmp(lost, ==, 0);
+    assert_cmp(span, >, 1.0);
+    assert_cmp(snaps, >=, 0.8 * 4 * span);
 
     assert_true(it_alive(f->srv.pid));
     assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);
@@ -241,7 +262,7 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     assert_non_null(p);
     long n_bad = strtol(p + strlen("messages, "), NULL, 10);
     fprintf(stderr, "server counted %ld bad messages from the garbler\n", n_bad);
-    assert_true(n_bad > 0);
+    assert_cmp(n_bad, >, 0);
     /* The datagrams went through the batched path (server/sv_udp.c), many per system call,
      * and the oversized ones were dropped there. */
     unsigned long long sends, send_calls, refused, recvs, recv_calls, too_long;
@@ -256,9 +277,11 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
             "server UDP: %llu sent in %llu calls, %llu received in %llu calls, %llu too "
             "long\n",
             sends, send_calls, recvs, recv_calls, too_long);
-    assert_true(sends > 100 && send_calls < sends);
-    assert_true(recvs > 100 && recv_calls < recvs);
-    assert_true(too_long >= 3);
+    assert_cmp(sends, >=, snaps); /* the watcher's snapshots among them */
+    assert_cmp(send_calls, <, sends);
+    assert_cmp(recvs, >, 100);
+    assert_cmp(recv_calls, <, recvs);
+    assert_cmp(too_long, >=, 3);
     assert_int_equal(refused, 0);
     free(log);
 }

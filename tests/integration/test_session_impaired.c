@@ -9,6 +9,11 @@
  * The impairment starts once each client has joined: with one datagram in five lost each
  * way, ENet's handshake plus the fragmented welcome miss the client's 5 s welcome timeout
  * about one time in ten, and the join is not what this test is about.
+ *
+ * Nothing here bounds how long anything takes: the clients' --duration and every wait are
+ * caps against a hang, several times what an idle machine needs. The checks are on what the
+ * code decided (events, states at equal server time, the proxy's counts, the viewers'
+ * snapshot counts); figures that depend on when processes ran are printed only.
  */
 #include "client.h"
 #include "harness.h"
@@ -27,28 +32,41 @@
 
 #define DATA CRANE_SOURCE_DIR "/tests/integration/data/"
 #define MAX_EV 256
+#define WAIT_S 30.0 /* generous: only guards against a hang */
+
+/* cmocka 1.1.5 has no double assertion: this one prints both sides. */
+#define assert_cmp(a, op, b)                                                                       \
+    do {                                                                                           \
+        double a_ = (double)(a), b_ = (double)(b);                                                 \
+        if (!(a_ op b_)) {                                                                         \
+            print_error("%s = %.9g is not %s %s = %.9g\n", #a, a_, #op, #b, b_);                   \
+            fail();                                                                                \
+        }                                                                                          \
+    } while (0)
 
 typedef struct {
-    it_procs ps;
-    it_server srv;
+    it_fixture it; /* the folder and the server */
     np_proxy *px[2];
-    char dir[256];
 } fixture;
 
 static int setup(void **state)
 {
     fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "impaired") != 0)
-        return -1;
-    char err[512];
-    snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", DATA "quick-lift.json", NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err, 15.0) != 0)
+    if (!f || it_fixture_start(&f->it, "impaired", args) != 0) {
+        free(f);
         return -1;
+    }
+    char err[512];
     for (int i = 0; i < 2; i++) {
-        np_config pc = {.to_host = "127.0.0.1", .to_port = f->srv.port, .seed = (uint64_t)(17 + i)};
+        np_config pc = {
+            .to_host = "127.0.0.1", .to_port = f->it.srv.port, .seed = (uint64_t)(17 + i)};
         if (np_proxy_start(&pc, &f->px[i], err, sizeof err) != 0) {
             fprintf(stderr, "proxy: %s\n", err);
+            /* cmocka runs no teardown after a failed setup */
+            np_proxy_stop(f->px[0]);
+            it_fixture_stop(&f->it);
+            free(f);
             return -1;
         }
     }
@@ -60,7 +78,7 @@ static int teardown(void **state)
 {
     fixture *f = *state;
     if (f) {
-        it_procs_kill_all(&f->ps);
+        it_fixture_stop(&f->it);
         for (int i = 0; i < 2; i++)
             np_proxy_stop(f->px[i]);
         free(f);
@@ -95,30 +113,31 @@ static void cols(const it_csv *c, const char *prefix, const char *const *suffix,
 static void read_client_csv(const fixture *f, const char *name, it_csv *c)
 {
     char path[512];
-    it_client_file(path, sizeof path, f->dir, name, "csv");
+    it_client_file(path, sizeof path, f->it.dir, name, "csv");
     assert_int_equal(it_csv_read(path, c), 0);
 }
 
 static void start_observers(fixture *f, const char *const *args, const char *direct,
                             const char *impaired, pid_t pid[2])
 {
-    const char *obs = it_server_code(&f->srv, "observer", NULL);
+    const char *obs = it_server_code(&f->it.srv, "observer", NULL);
     char path[512];
-    pid[0] = it_client_start(&f->ps, f->srv.port, obs, direct, f->dir, args);
-    pid[1] = it_client_start(&f->ps, np_proxy_port(f->px[1]), obs, impaired, f->dir, args);
+    pid[0] = it_client_start(&f->it.ps, f->it.srv.port, obs, direct, f->it.dir, args);
+    pid[1] = it_client_start(&f->it.ps, np_proxy_port(f->px[1]), obs, impaired, f->it.dir, args);
     const char *names[2] = {direct, impaired};
     for (int i = 0; i < 2; i++) {
-        it_client_file(path, sizeof path, f->dir, names[i], "err");
-        assert_true(it_file_wait_for(path, "joined session", 10.0));
+        it_client_file(path, sizeof path, f->it.dir, names[i], "err");
+        assert_true(it_file_wait_for(path, "joined session", WAIT_S));
     }
 }
 
 static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
 {
     fixture *f = *state;
-    const char *op = it_server_code(&f->srv, "operator", "TC1");
+    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
     char path[512];
-    const char *const viewer[] = {"--duration", "50", "--rate", "30", NULL};
+    /* The lift takes about 15 s; --duration only caps a run that would never complete. */
+    const char *const viewer[] = {"--duration", "120", "--rate", "30", NULL};
     pid_t obs_pid[2];
     start_observers(f, viewer, "direct", "impaired", obs_pid);
     pid_t clean = obs_pid[0], impaired = obs_pid[1];
@@ -127,10 +146,11 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
     np_proxy_set(f->px[1], &bad, &bad);
 
     const char *const lift[] = {
-        "--script", DATA "quick-lift.script", "--duration", "50", "--rate", "30", NULL};
-    pid_t oper = it_client_start(&f->ps, np_proxy_port(f->px[0]), op, "operator", f->dir, lift);
-    it_client_file(path, sizeof path, f->dir, "operator", "err");
-    assert_true(it_file_wait_for(path, "joined session", 10.0));
+        "--script", DATA "quick-lift.script", "--duration", "120", "--rate", "30", NULL};
+    pid_t oper =
+        it_client_start(&f->it.ps, np_proxy_port(f->px[0]), op, "operator", f->it.dir, lift);
+    it_client_file(path, sizeof path, f->it.dir, "operator", "err");
+    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
     np_proxy_set(f->px[0], &bad, &bad);
     double t_join = it_now();
 
@@ -144,9 +164,9 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
     pid_t pid[3] = {oper, impaired, clean};
     const char *names[3] = {"operator", "impaired", "direct"};
     for (int i = 0; i < 3; i++) {
-        int st = it_wait(&f->ps, pid[i], 45.0);
+        int st = it_wait(&f->it.ps, pid[i], 150.0);
         if (st != 0) {
-            it_client_file(path, sizeof path, f->dir, names[i], "err");
+            it_client_file(path, sizeof path, f->it.dir, names[i], "err");
             char *t = it_read_file(path, NULL);
             fprintf(stderr, "%s exited with %d:\n%s\n", names[i], st, t ? t : "");
             free(t);
@@ -160,7 +180,7 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
     int n[3], done[3];
     uint32_t common = 0;
     for (int i = 0; i < 3; i++) {
-        it_client_file(path, sizeof path, f->dir, names[i], "jsonl");
+        it_client_file(path, sizeof path, f->it.dir, names[i], "jsonl");
         n[i] = it_read_events(path, ev[i], MAX_EV);
         assert_true(n[i] > 0);
         for (int k = 1; k < n[i]; k++)
@@ -232,7 +252,7 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
                 (unsigned long long)ps[i].down.dropped, (unsigned long long)ps[i].down.duplicated,
                 (unsigned long long)ps[i].down.reordered);
     for (int i = 0; i < 3; i++) {
-        it_client_file(path, sizeof path, f->dir, names[i], "err");
+        it_client_file(path, sizeof path, f->it.dir, names[i], "err");
         fprintf(stderr,
                 "%-9s snapshots %.0f, old %.0f, no baseline %.0f, full %.0f, events %.0f, "
                 "delay %.0f ms, jitter %.1f ms, event lag max %.0f ms\n",
@@ -241,41 +261,50 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
                 it_file_stat(path, "events"), it_file_stat(path, "delay_ms"),
                 it_file_stat(path, "jitter_ms"), it_file_stat(path, "event_lag_ms_max"));
     }
-    assert_true(ps[0].up.dropped > 0 && ps[0].down.dropped > 0);
+    assert_cmp(ps[0].up.dropped, >, 0);
+    assert_cmp(ps[0].down.dropped, >, 0);
     /* Lost snapshots, counted by each viewer from the snapshots' sequence byte: none on
      * the direct link; on the impaired one, each was a datagram the proxy dropped or one
      * ENet discarded for coming after a newer one (reordered), and most of the datagrams
      * dropped towards the viewer were snapshots (30 a second against a few others). */
-    it_client_file(path, sizeof path, f->dir, "direct", "err");
+    it_client_file(path, sizeof path, f->it.dir, "direct", "err");
     double lost_direct = it_file_stat(path, "lost"), span_direct = it_file_stat(path, "seq_span");
-    it_client_file(path, sizeof path, f->dir, "impaired", "err");
+    it_client_file(path, sizeof path, f->it.dir, "impaired", "err");
     double lost = it_file_stat(path, "lost"), span = it_file_stat(path, "seq_span");
     fprintf(stderr,
             "snapshots lost by their sequence numbers: direct %.0f of %.0f; impaired %.0f of "
             "%.0f (the proxy dropped %llu datagrams towards it and reordered %llu)\n",
             lost_direct, span_direct, lost, span, (unsigned long long)ps[1].down.dropped,
             (unsigned long long)ps[1].down.reordered);
-    assert_true(span_direct > 100 && lost_direct == 0);
-    assert_true(span > 100);
-    assert_true(lost >= 0.6 * (double)ps[1].down.dropped);
-    assert_true(lost <= (double)(ps[1].down.dropped + ps[1].down.reordered));
-    assert_true(rows_after > 30);
-    assert_true(worst_after < 0.05);
-    assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);
+    assert_cmp(span_direct, >, 100);
+    assert_cmp(lost_direct, ==, 0);
+    assert_cmp(span, >, 100);
+    assert_cmp(lost, >=, 0.6 * (double)ps[1].down.dropped);
+    assert_cmp(lost, <=, (double)(ps[1].down.dropped + ps[1].down.reordered));
+    assert_cmp(rows_after, >, 30);
+    assert_cmp(worst_after, <, 0.05);
+    assert_int_equal(it_server_stop(&f->it.ps, &f->it.srv, 10.0), 0);
 }
 
 /* The windowed client's promise: "a 5 % loss must not make the load stutter visibly". Two
  * observers at 60 rows a second, one direct and one through 5 % loss each way, while the
  * operator (direct) lifts. What a viewer draws is the interpolated state at its render
- * time, so a stutter would show as the render time not keeping pace with the clock (a hold
- * at the extrapolation limit, or a jump), as samples taken past the newest snapshot, or as
- * a load away from where the direct observer has it at the same server time. */
+ * time, so a stutter would show as a render time that goes back, or as a load away from
+ * where the direct observer has it at the same server time: both are the client's own
+ * decisions, checked here. How evenly the render time kept pace with the wall clock, and
+ * how often it ran past the newest snapshot, also depend on when the processes were
+ * scheduled and the datagrams came, so on a loaded machine they say little about the code:
+ * they are printed, and test_client_core checks the same pacing against a synthetic clock
+ * (a_lost_snapshot_slows_the_render_time_but_never_stops_it: 20 Hz, 5 % lost, every frame
+ * within 10 % of its step). */
 static void five_percent_loss_does_not_make_the_load_stutter(void **state)
 {
     fixture *f = *state;
-    const char *op = it_server_code(&f->srv, "operator", "TC1");
+    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
     char path[512];
     const char *const viewer[] = {"--duration", "12", "--rate", "60", NULL};
+    np_stats ps0;
+    np_proxy_get_stats(f->px[1], &ps0);
     const np_impair five = {.loss_pct = 5};
     np_proxy_set(f->px[1], &five, &five);
     pid_t obs_pid[2];
@@ -283,12 +312,15 @@ static void five_percent_loss_does_not_make_the_load_stutter(void **state)
     pid_t direct = obs_pid[0], lossy = obs_pid[1];
     const char *const lift[] = {
         "--script", DATA "quick-lift.script", "--duration", "12", "--rate", "30", NULL};
-    pid_t oper = it_client_start(&f->ps, f->srv.port, op, "operator5", f->dir, lift);
+    pid_t oper = it_client_start(&f->it.ps, f->it.srv.port, op, "operator5", f->it.dir, lift);
     pid_t pid[3] = {oper, lossy, direct};
     for (int i = 0; i < 3; i++)
-        assert_int_equal(it_wait(&f->ps, pid[i], 40.0), 0);
+        assert_int_equal(it_wait(&f->it.ps, pid[i], 120.0), 0);
+    np_stats ps;
+    np_proxy_get_stats(f->px[1], &ps);
+    uint64_t down_in = ps.down.in - ps0.down.in, down_dropped = ps.down.dropped - ps0.down.dropped;
 
-    it_client_file(path, sizeof path, f->dir, "lossy5", "err");
+    it_client_file(path, sizeof path, f->it.dir, "lossy5", "err");
     double lost = it_file_stat(path, "lost"), span = it_file_stat(path, "seq_span");
     double samples = it_file_stat(path, "samples"), extrap = it_file_stat(path, "extrap");
     it_csv a, b;
@@ -301,7 +333,7 @@ static void five_percent_loss_does_not_make_the_load_stutter(void **state)
     int ma = it_csv_col(&a, "mono_s");
     /* From the second second on (the delay settles in the first): pace and position. */
     double t0 = it_csv_at(&a, 0, ma) + 1.0, worst = 0, worst_pace = 0, moved = 0;
-    int rows = 0, off_pace = 0;
+    int rows = 0, off_pace = 0, back = 0;
     for (int r = 1; r < a.n_rows - 1; r++) { /* the last row is the one written at exit */
         if (it_csv_at(&a, r - 1, ma) < t0)
             continue;
@@ -311,6 +343,7 @@ static void five_percent_loss_does_not_make_the_load_stutter(void **state)
         worst_pace = fmax(worst_pace, pace);
         if (pace > 0.2 * dm)
             off_pace++;
+        back += dt < 0;
         rows++;
         double t = it_csv_at(&a, r, 0);
         if (!isnan(it_csv_interp(&b, 0, t, lb[0])))
@@ -323,24 +356,30 @@ static void five_percent_loss_does_not_make_the_load_stutter(void **state)
         moved += sqrt(s);
     }
     fprintf(stderr,
-            "5 %% loss: %.0f of %.0f snapshots lost; %.0f of %.0f samples past the newest "
-            "snapshot; %d rows: render time off the clock's pace by > 20 %% in %d, worst "
-            "%.1f ms; load moved %.2f m, worst %.4f m from the direct observer at equal server "
-            "time\n",
-            lost, span, extrap, samples, rows, off_pace, 1000 * worst_pace, moved, worst);
-    assert_true(rows > 400);
-    assert_true(moved > 0.5);                      /* the load really moved while we looked */
-    assert_true(lost >= 3 && lost <= 0.12 * span); /* the loss happened, near 5 % */
-    /* Past the newest snapshot the state is extrapolated with its rates (a lost snapshot
-     * at 20 Hz leaves the render time at the newest one's edge); that is no stutter as long
-     * as it stays rare and the position stays right (below). */
-    assert_true(extrap <= 0.05 * samples);
-    assert_true(off_pace <= rows / 100);
-    assert_true(worst_pace < 0.01); /* less than a frame at 60 Hz, anywhere */
-    assert_true(worst < 0.01);
+            "5 %% loss: the proxy dropped %llu of %llu datagrams towards the viewer; %.0f of "
+            "%.0f snapshots lost; %d rows, render time back in %d; load moved %.2f m, worst "
+            "%.4f m from the direct observer at equal server time. Timing (not checked): "
+            "%.0f of %.0f samples past the newest snapshot, render time off the clock's pace "
+            "by > 20 %% in %d rows, worst %.1f ms\n",
+            (unsigned long long)down_dropped, (unsigned long long)down_in, lost, span, rows, back,
+            moved, worst, extrap, samples, off_pace, 1000 * worst_pace);
+    /* Enough rows to judge (about 650 on an idle machine; a loaded one writes fewer). */
+    assert_cmp(rows, >, 100);
+    assert_cmp(moved, >, 0.5); /* the load really moved while we looked */
+    /* The loss happened at the rate set: the proxy's drops towards the viewer within 4
+     * binomial sd of 5 % of what it forwarded (about 300 datagrams: 15 +- 15), and every
+     * snapshot the viewer missed was one of them (nothing is delayed or reordered). */
+    double p = five.loss_pct / 100, n = (double)down_in;
+    assert_cmp(fabs((double)down_dropped - n * p), <=, 4 * sqrt(n * p * (1 - p)));
+    assert_cmp(lost, >=, 1);
+    assert_cmp(lost, <=, (double)down_dropped);
+    /* No stutter the client decided: the render time never went back, and the load was
+     * where the direct observer had it at the same server time, within 1 cm. */
+    assert_int_equal(back, 0);
+    assert_cmp(worst, <, 0.01);
     it_csv_free(&a);
     it_csv_free(&b);
-    assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);
+    assert_int_equal(it_server_stop(&f->it.ps, &f->it.srv, 10.0), 0);
 }
 
 int main(void)

@@ -3,6 +3,8 @@
  * operator, two signal persons and an instructor join as real crane-client --headless
  * processes; the operator's script completes the lift. All four see the same events in the
  * same order, each once, and end on the same state as the server's completion point.
+ * Every client stops when the lift completes; their --duration and the waits only guard
+ * against a hang, and the wall-clock figures at the end are printed, not checked.
  */
 #include "client.h"
 #include "harness.h"
@@ -22,23 +24,16 @@
 #define SCRIPT CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.script"
 #define SIGNALS CRANE_SOURCE_DIR "/tests/integration/data/signals.script"
 #define MAX_EV 256
+#define WAIT_S 30.0 /* generous: only guards against a hang */
 
-typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
-} fixture;
+typedef it_fixture fixture;
 
 static int setup(void **state)
 {
     fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "lift") != 0)
-        return -1;
-    char err[512];
-    snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", SCENARIO, NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err, 15.0) != 0) {
-        fprintf(stderr, "crane-server did not start; see %s\n", err);
+    if (!f || it_fixture_start(f, "lift", args) != 0) {
+        free(f);
         return -1;
     }
     *state = f;
@@ -47,11 +42,8 @@ static int setup(void **state)
 
 static int teardown(void **state)
 {
-    fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
-    }
+    it_fixture_stop(*state);
+    free(*state);
     return 0;
 }
 
@@ -91,10 +83,11 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
 
     static const char *const names[4] = {"instructor", "ground", "roof", "operator"};
     const char *codes[4] = {ins, sig, sig, op};
-    const char *const viewer_args[] = {"--duration", "45", "--rate", "20", NULL};
-    const char *const signal_args[] = {"--duration", "45",    "--rate", "20",
+    /* The lift takes about 15 s; --duration only caps a run that would never complete. */
+    const char *const viewer_args[] = {"--duration", "120", "--rate", "20", NULL};
+    const char *const signal_args[] = {"--duration", "120",   "--rate", "20",
                                        "--script",   SIGNALS, NULL};
-    const char *const script_args[] = {"--duration", "45",   "--rate", "20",
+    const char *const script_args[] = {"--duration", "120",  "--rate", "20",
                                        "--script",   SCRIPT, NULL};
     pid_t pid[4];
     char path[512];
@@ -104,13 +97,13 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
                                  i == 0 ? viewer_args : signal_args);
         assert_true(pid[i] > 0);
         it_client_file(path, sizeof path, f->dir, names[i], "err");
-        assert_true(it_file_wait_for(path, "joined session", 10.0));
+        assert_true(it_file_wait_for(path, "joined session", WAIT_S));
     }
     double t0 = it_now();
     pid[3] = it_client_start(&f->ps, f->srv.port, op, names[3], f->dir, script_args);
     assert_true(pid[3] > 0);
     for (int i = 3; i >= 0; i--) {
-        int st = it_wait(&f->ps, pid[i], 50.0);
+        int st = it_wait(&f->ps, pid[i], 150.0);
         if (st != 0) {
             it_client_file(path, sizeof path, f->dir, names[i], "err");
             char *t = it_read_file(path, NULL);

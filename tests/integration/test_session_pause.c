@@ -37,9 +37,7 @@ static const char *const cl_names[N_CL] = {"operator", "instructor"};
 static const char *const bot_names[N_BOT] = {"ground", "observer"};
 
 typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
+    it_fixture it; /* the folder and the server */
     cl_client *cl[N_CL];
     double last_rt[N_CL]; /* the render time must never go back */
     pid_t bot[N_BOT];
@@ -48,13 +46,9 @@ typedef struct {
 static int setup(void **state)
 {
     fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "pause") != 0)
-        return -1;
-    char err[512];
-    snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", SCENARIO, NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err, 15.0) != 0) {
-        fprintf(stderr, "crane-server did not start; see %s\n", err);
+    if (!f || it_fixture_start(&f->it, "pause", args) != 0) {
+        free(f);
         return -1;
     }
     for (int i = 0; i < N_CL; i++)
@@ -69,7 +63,7 @@ static int teardown(void **state)
     if (f) {
         for (int i = 0; i < N_CL; i++)
             cl_client_destroy(f->cl[i]);
-        it_procs_kill_all(&f->ps);
+        it_fixture_stop(&f->it);
         free(f);
     }
     return 0;
@@ -109,13 +103,6 @@ static int service_until(fixture *f, double timeout_s, int (*pred)(fixture *))
     }
 }
 
-static void service_for(fixture *f, double s)
-{
-    double end = it_now() + s;
-    while (it_now() < end)
-        service_all(f);
-}
-
 static int clients_joined(fixture *f)
 {
     for (int i = 0; i < N_CL; i++)
@@ -129,7 +116,7 @@ static int bots_joined(fixture *f)
 {
     char path[512];
     for (int b = 0; b < N_BOT; b++) {
-        it_client_file(path, sizeof path, f->dir, bot_names[b], "err");
+        it_client_file(path, sizeof path, f->it.dir, bot_names[b], "err");
         char *t = it_read_file(path, NULL);
         int ok = t && strstr(t, "joined session");
         free(t);
@@ -179,6 +166,27 @@ static int wind_arrived(fixture *f)
     return 1;
 }
 
+/* Running for a while is measured in server time, the ticks: every client has seen
+ * run_to_tick (instead of servicing for so many seconds of a clock that a loaded machine
+ * stretches). */
+static uint32_t run_to_tick;
+
+static int all_reached_run_to_tick(fixture *f)
+{
+    for (int i = 0; i < N_CL; i++)
+        if (cl_client_latest(f->cl[i])->tick < run_to_tick)
+            return 0;
+    return 1;
+}
+
+/* run_to_tick = s seconds of server time after the operator's newest tick. */
+static void run_for(fixture *f, double s)
+{
+    uint32_t now = cl_client_latest(f->cl[OP])->tick;
+    run_to_tick = now + (uint32_t)lround(s / cl_client_welcome(f->cl[OP])->dt);
+    assert_true(service_until(f, WAIT_S + s, all_reached_run_to_tick));
+}
+
 static void instruct(fixture *f, int cmd, double wind)
 {
     msg_instructor m;
@@ -203,7 +211,7 @@ static void bots_alive(const fixture *f)
  * pause would show as signals stamped with the paused tick. */
 static void write_signal_script(const fixture *f, char *path, size_t n)
 {
-    snprintf(path, n, "%s/signals-every-second.script", f->dir);
+    snprintf(path, n, "%s/signals-every-second.script", f->it.dir);
     FILE *s = fopen(path, "w");
     assert_non_null(s);
     for (int t = 1; t <= 80; t++)
@@ -215,28 +223,28 @@ static void write_signal_script(const fixture *f, char *path, size_t n)
 static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **state)
 {
     fixture *f = *state;
-    const char *codes[N_CL] = {it_server_code(&f->srv, "operator", "TC1"),
-                               it_server_code(&f->srv, "instructor", NULL)};
-    const char *bot_codes[N_BOT] = {it_server_code(&f->srv, "signal", NULL),
-                                    it_server_code(&f->srv, "observer", NULL)};
+    const char *codes[N_CL] = {it_server_code(&f->it.srv, "operator", "TC1"),
+                               it_server_code(&f->it.srv, "instructor", NULL)};
+    const char *bot_codes[N_BOT] = {it_server_code(&f->it.srv, "signal", NULL),
+                                    it_server_code(&f->it.srv, "observer", NULL)};
     for (int i = 0; i < N_CL; i++) {
         assert_non_null(codes[i]);
         char e[256];
         cl_config cfg = {
-            .host = "127.0.0.1", .port = f->srv.port, .code = codes[i], .name = cl_names[i]};
+            .host = "127.0.0.1", .port = f->it.srv.port, .code = codes[i], .name = cl_names[i]};
         assert_int_equal(cl_client_create(&cfg, &f->cl[i], e, sizeof e), 0);
     }
     assert_true(service_until(f, WAIT_S, clients_joined));
 
     char script_path[512];
     write_signal_script(f, script_path, sizeof script_path);
-    const char *const sig_args[] = {"--duration", "90",        "--rate", "10",
+    const char *const sig_args[] = {"--duration", "300",       "--rate", "10",
                                     "--script",   script_path, NULL};
-    const char *const obs_args[] = {"--duration", "90", "--rate", "10", NULL};
+    const char *const obs_args[] = {"--duration", "300", "--rate", "10", NULL};
     for (int b = 0; b < N_BOT; b++) {
         assert_non_null(bot_codes[b]);
-        f->bot[b] = it_client_start(&f->ps, f->srv.port, bot_codes[b], bot_names[b], f->dir,
-                                    b == SIG ? sig_args : obs_args);
+        f->bot[b] = it_client_start(&f->it.ps, f->it.srv.port, bot_codes[b], bot_names[b],
+                                    f->it.dir, b == SIG ? sig_args : obs_args);
         assert_true(f->bot[b] > 0);
     }
     assert_true(service_until(f, WAIT_S, bots_joined));
@@ -248,8 +256,8 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
     in.lever[0] = 0.5;
     assert_int_equal(cl_client_set_input(f->cl[OP], &in), 0);
     uint32_t t_run = cl_client_latest(f->cl[OP])->tick;
-    service_for(f, 1.0);
-    assert_true(cl_client_latest(f->cl[OP])->tick > t_run);
+    run_for(f, 1.0);
+    assert_in_range(cl_client_latest(f->cl[OP])->tick, t_run + 1, UINT32_MAX);
     assert_int_equal(cl_client_latest(f->cl[OP])->paused, 0);
 
     /* Pause: the flag comes in a snapshot of the tick the clients already have. */
@@ -325,9 +333,9 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
     instruct(f, ICMD_RESUME, 0);
     assert_true(service_until(f, WAIT_S, all_running_past_pause));
     uint32_t t_resumed = cl_client_latest(f->cl[OP])->tick;
-    service_for(f, 2.0);
+    run_for(f, 2.0);
     for (int i = 0; i < N_CL; i++) {
-        assert_true(cl_client_latest(f->cl[i])->tick > t_resumed);
+        assert_in_range(cl_client_latest(f->cl[i])->tick, t_resumed + 1, UINT32_MAX);
         assert_int_equal(cl_client_latest(f->cl[i])->paused, 0);
         assert_true(cl_client_server_time(f->cl[i]) > paused_tick * dt);
         assert_true(f->last_rt[i] > paused_tick * dt);
@@ -339,8 +347,8 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
     for (int b = 0; b < N_BOT; b++) {
         it_term(f->bot[b]);
         char path[512];
-        it_client_file(path, sizeof path, f->dir, bot_names[b], "err");
-        int st = it_wait(&f->ps, f->bot[b], WAIT_S);
+        it_client_file(path, sizeof path, f->it.dir, bot_names[b], "err");
+        int st = it_wait(&f->it.ps, f->bot[b], WAIT_S);
         char *text = it_read_file(path, NULL);
         if (st != 0)
             fprintf(stderr, "%s exited with %d:\n%s\n", bot_names[b], st, text ? text : "");
@@ -353,7 +361,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
         /* CSV: every value finite, render times never back, and standing still through
          * the pause (rows well inside it: 5 s, the client's own timeout, to let the flag
          * reach a process on a loaded machine). */
-        it_client_file(path, sizeof path, f->dir, bot_names[b], "csv");
+        it_client_file(path, sizeof path, f->it.dir, bot_names[b], "csv");
         it_csv c;
         assert_int_equal(it_csv_read(path, &c), 0);
         int tc = it_csv_col(&c, "t"), mc = it_csv_col(&c, "mono_s");
@@ -383,7 +391,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
         /* Events: parse, paused and resumed once each, no hand signal sent while paused
          * (the script's clock is server time, which stood still; one in flight as the pause
          * began may land on the paused tick). */
-        it_client_file(path, sizeof path, f->dir, bot_names[b], "jsonl");
+        it_client_file(path, sizeof path, f->it.dir, bot_names[b], "jsonl");
         static it_event ev[MAX_EV];
         int n = it_read_events(path, ev, MAX_EV);
         assert_true(n > 0);

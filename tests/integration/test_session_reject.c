@@ -3,7 +3,8 @@
  * crane-server. A wrong code and a second operator on a taken seat are refused with their
  * reasons (crane-client exits 3); a hello of protocol version 0 is refused as a version
  * mismatch (client core, hand-made hello); a signal person's forged operator inputs move
- * nothing.
+ * nothing; a display name that is not UTF-8 is written as valid JSON. The waits only guard against
+ * a hang.
  */
 #include "client.h"
 #include "harness.h"
@@ -20,34 +21,26 @@
 #include <string.h>
 
 #define SCENARIO CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json"
+#define WAIT_S 30.0 /* generous: only guards against a hang */
 
-typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
-} fixture;
+typedef it_fixture fixture;
 
 static int group_setup(void **state)
 {
     fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "reject") != 0)
-        return -1;
-    char err[512];
-    snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", SCENARIO, NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err, 15.0) != 0)
+    if (!f || it_fixture_start(f, "reject", args) != 0) {
+        free(f);
         return -1;
+    }
     *state = f;
     return 0;
 }
 
 static int group_teardown(void **state)
 {
-    fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
-    }
+    it_fixture_stop(*state);
+    free(*state);
     return 0;
 }
 
@@ -66,7 +59,7 @@ static void a_wrong_code_is_rejected_and_the_client_exits_3(void **state)
     fixture *f = *state;
     pid_t p = it_client_start(&f->ps, f->srv.port, "not-a-code", "wrong", f->dir, NULL);
     assert_true(p > 0);
-    assert_int_equal(it_wait(&f->ps, p, 15.0), 3);
+    assert_int_equal(it_wait(&f->ps, p, WAIT_S), 3);
     char path[512];
     it_client_file(path, sizeof path, f->dir, "wrong", "err");
     assert_true(file_has(path, "rejected (bad_code)"));
@@ -77,21 +70,22 @@ static void a_second_operator_on_a_taken_seat_is_rejected(void **state)
     fixture *f = *state;
     const char *op = it_server_code(&f->srv, "operator", "TC1");
     assert_non_null(op);
-    const char *const args[] = {"--duration", "20", NULL};
+    /* The first holds the seat until the test stops it; --duration only caps a hang. */
+    const char *const args[] = {"--duration", "300", NULL};
     pid_t first = it_client_start(&f->ps, f->srv.port, op, "first", f->dir, args);
     char path[512];
     it_client_file(path, sizeof path, f->dir, "first", "err");
-    assert_true(it_file_wait_for(path, "joined session", 10.0));
+    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
 
     pid_t second = it_client_start(&f->ps, f->srv.port, op, "second", f->dir, NULL);
-    assert_int_equal(it_wait(&f->ps, second, 15.0), 3);
+    assert_int_equal(it_wait(&f->ps, second, WAIT_S), 3);
     it_client_file(path, sizeof path, f->dir, "second", "err");
     assert_true(file_has(path, "rejected (seat_taken)"));
 
     /* The first operator was not disturbed: it stops cleanly on request. */
     assert_true(it_alive(first));
     it_term(first);
-    assert_int_equal(it_wait(&f->ps, first, 10.0), 0);
+    assert_int_equal(it_wait(&f->ps, first, WAIT_S), 0);
 }
 
 /* Services clients until pred(cl) holds for the first one or the time is up. */
@@ -127,14 +121,14 @@ static void an_old_protocol_version_is_rejected(void **state)
     int len = proto_encode_hello(buf, sizeof buf, &h);
     assert_true(len > 0);
     /* Until ENet has connected, a send is refused with CL_ESTATE. */
-    double deadline = it_now() + 5.0;
+    double deadline = it_now() + WAIT_S;
     int sent = CL_ESTATE;
     while (sent == CL_ESTATE && it_now() < deadline) {
         cl_client_service(cl, 5);
         sent = cl_client_send_raw(cl, PROTO_CH_CONTROL, buf, (size_t)len, 1);
     }
     assert_int_equal(sent, 0);
-    assert_true(service_until(&cl, 1, 5.0, is_ended));
+    assert_true(service_until(&cl, 1, WAIT_S, is_ended));
     assert_int_equal(cl_client_state(cl), CL_STATE_REJECTED);
     const msg_reject *rj = cl_client_reject(cl);
     assert_non_null(rj);
@@ -164,19 +158,22 @@ static void a_signal_persons_forged_input_moves_nothing(void **state)
     assert_int_equal(cl_client_create(&wc, &watch, err, sizeof err), 0);
     assert_int_equal(cl_client_create(&sc, &sig, err, sizeof err), 0);
     cl_client *both[2] = {watch, sig};
-    assert_true(service_until(both, 2, 10.0, has_snapshot));
+    assert_true(service_until(both, 2, WAIT_S, has_snapshot));
     cl_client *rev[2] = {sig, watch};
-    assert_true(service_until(rev, 2, 10.0, has_snapshot));
+    assert_true(service_until(rev, 2, WAIT_S, has_snapshot));
     assert_int_equal(cl_client_welcome(sig)->role, ROLE_SIGNAL);
-    /* Nobody holds the operator seat now, so only the forger could move the crane. */
+    /* Nobody holds the operator seat, and nobody has (the crane is not halted), so only
+     * the forger could move the crane. */
     proto_crane before = cl_client_latest(watch)->crane[0];
     assert_int_equal(cl_client_set_input(sig, &(crane_input){.lever = {1, 1, 1}}), CL_EROLE);
 
+    /* 90 forged inputs, one per 1/60 s as an operator's client sends them (counted, not
+     * timed, so a loaded machine sends as many). */
     uint8_t buf[PROTO_MAX_CLIENT_MSG];
     uint32_t seq = 0;
-    double end = it_now() + 1.5, next = 0;
+    double next = 0;
     uint64_t forged = 0;
-    while (it_now() < end) {
+    while (seq < 90) {
         if (it_now() >= next) {
             msg_input m;
             memset(&m, 0, sizeof m);
@@ -195,12 +192,17 @@ static void a_signal_persons_forged_input_moves_nothing(void **state)
         cl_client_service(watch, 1);
         cl_client_service(sig, 1);
     }
-    /* Let whatever the server did reach the watcher. */
-    double settle = it_now() + 0.5;
-    while (it_now() < settle) {
+    /* Let whatever the server did reach the watcher: wait for a state from at least 0.5 s
+     * of server time after the forger's newest tick. */
+    uint32_t settle_tick =
+        cl_client_latest(sig)->tick + (uint32_t)lround(0.5 / cl_client_welcome(watch)->dt);
+    double deadline = it_now() + WAIT_S;
+    while (cl_client_latest(watch)->tick < settle_tick && it_now() < deadline) {
         cl_client_service(watch, 5);
         cl_client_service(sig, 0);
     }
+    assert_in_range(cl_client_latest(watch)->tick, settle_tick, UINT32_MAX);
+    assert_in_range(forged, 1, 90);
     const proto_crane *after = &cl_client_latest(watch)->crane[0];
     for (int k = 0; k < 3; k++) {
         assert_int_equal(after->q[k], before.q[k]);
@@ -215,13 +217,64 @@ static void a_signal_persons_forged_input_moves_nothing(void **state)
     cl_client_destroy(watch);
 }
 
+/* Display names are whatever bytes a client sends, and the server relays them: a name that
+ * is not UTF-8 still makes every client's --events valid UTF-8 (so valid JSON), each bad
+ * part written as U+FFFD (common/events_json.c). */
+static void a_name_that_is_not_utf8_is_written_as_valid_json(void **state)
+{
+    fixture *f = *state;
+    const char *obs = it_server_code(&f->srv, "observer", NULL);
+    assert_non_null(obs);
+    /* A stray byte, a lead byte cut short by '(', and a sequence cut by the end. */
+    static const char name[] = "bad\xff\xc3(n\xe2\x82";
+    static const char shown[] = "bad\xef\xbf\xbd\xef\xbf\xbd(n\xef\xbf\xbd";
+    const char *const args[] = {"--duration", "300", NULL};
+    pid_t watch = it_client_start(&f->ps, f->srv.port, obs, "watch", f->dir, args);
+    char path[512];
+    it_client_file(path, sizeof path, f->dir, "watch", "err");
+    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    pid_t named = it_client_start(&f->ps, f->srv.port, obs, name, f->dir, args);
+    it_client_file(path, sizeof path, f->dir, "watch", "jsonl");
+    assert_true(it_file_wait_for(path, "(n", WAIT_S)); /* its role_joined, however written */
+    it_term(named);
+    it_term(watch);
+    assert_int_equal(it_wait(&f->ps, named, WAIT_S), 0);
+    assert_int_equal(it_wait(&f->ps, watch, WAIT_S), 0);
+
+    const char *const who[2] = {"watch", name}; /* the other's join, and its own */
+    for (int i = 0; i < 2; i++) {
+        it_client_file(path, sizeof path, f->dir, who[i], "jsonl");
+        size_t len = 0;
+        char *text = it_read_file(path, &len);
+        assert_non_null(text);
+        long bad = it_utf8_bad_offset(text, len);
+        if (bad >= 0)
+            fprintf(stderr, "%s: not UTF-8 at byte %ld:\n%s\n", path, bad, text);
+        assert_int_equal(bad, -1);
+        free(text);
+        it_event ev[16];
+        int n = it_read_events(path, ev, 16);
+        assert_in_range(n, 1, 16);
+        const char *a = NULL;
+        for (int k = 0; k < n; k++)
+            if (strcmp(ev[k].type, "role_joined") == 0 && strstr(ev[k].a, "(n"))
+                a = ev[k].a;
+        assert_non_null(a);
+        assert_string_equal(a, shown);
+    }
+}
+
 int main(void)
 {
+    /* The forged input first, while no operator has held the seat: once one has left, the
+     * crane is halted (SIM_SW_HALT until an operator joins again) and no input could move
+     * it, so that the forged one does not would prove nothing. */
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(a_signal_persons_forged_input_moves_nothing),
         cmocka_unit_test(a_wrong_code_is_rejected_and_the_client_exits_3),
         cmocka_unit_test(a_second_operator_on_a_taken_seat_is_rejected),
         cmocka_unit_test(an_old_protocol_version_is_rejected),
-        cmocka_unit_test(a_signal_persons_forged_input_moves_nothing),
+        cmocka_unit_test(a_name_that_is_not_utf8_is_written_as_valid_json),
     };
     return cmocka_run_group_tests(tests, group_setup, group_teardown);
 }

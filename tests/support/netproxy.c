@@ -7,6 +7,10 @@
  * its own delay); the thread sends whatever is due and sleeps until the next release or a
  * new datagram. The queue is a fixed pool allocated at start, scanned for the earliest
  * release (ties in arrival order): a few hundred entries at most on a test's link.
+ *
+ * Times are ms since np_proxy_start(), so that a logged decision holds the very doubles the
+ * queue compared (np_decision: due = at_ms + delay_ms) and a test can rebuild the order of
+ * release from the log alone.
  */
 #define _POSIX_C_SOURCE 200809L /* clock_gettime, poll */
 
@@ -25,6 +29,12 @@
 #include <time.h>
 #include <unistd.h>
 
+/* One direction's decision log; the first cap datagrams are kept. */
+typedef struct {
+    np_decision *rec;
+    size_t cap;
+} np_log;
+
 #define NP_MAX_CLIENTS 32
 #define NP_QUEUE 4096
 #define NP_MAX_DGRAM 2048
@@ -36,7 +46,9 @@ typedef struct {
     int fd; /* socket to send from */
     struct sockaddr_in to;
     size_t len;
-    uint8_t *data; /* NP_MAX_DGRAM bytes in the pool */
+    uint8_t *data;    /* NP_MAX_DGRAM bytes in the pool */
+    np_decision *rec; /* its datagram's log record, or NULL when not kept */
+    int copy;         /* which copy of it this is (0 or 1) */
 } np_entry;
 
 typedef struct {
@@ -51,9 +63,11 @@ struct np_proxy {
     pthread_t thread;
     atomic_int stop;
 
-    pthread_mutex_t lock; /* settings and stats */
+    pthread_mutex_t lock; /* settings, stats and the logs */
     np_impair up, down;
     np_stats stats;
+    np_log log_up, log_down;
+    double t0; /* CLOCK_MONOTONIC ms at start: the zero of every time here */
 
     uint64_t rng;
     uint64_t order;
@@ -64,11 +78,17 @@ struct np_proxy {
     int q_used;
 };
 
-static double now_ms(void)
+static double mono_ms(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
+/* ms since start; non-decreasing, as the queue's order needs. */
+static double now_ms(const np_proxy *p)
+{
+    return mono_ms() - p->t0;
 }
 
 /* splitmix64: small, seedable, good enough for loss draws. */
@@ -86,8 +106,10 @@ static double rng_unit(uint64_t *s)
     return (double)(rng_next(s) >> 11) * (1.0 / 9007199254740992.0);
 }
 
+/* Queues one copy and notes its delay; called with the lock held. */
 static void enqueue(np_proxy *p, int fd, const struct sockaddr_in *to, const uint8_t *data,
-                    size_t len, double due, np_dir_stats *st)
+                    size_t len, double now, double delay, np_dir_stats *st, np_decision *rec,
+                    int copy)
 {
     if (p->q_used == NP_QUEUE || len > NP_MAX_DGRAM) {
         st->overflow++;
@@ -98,15 +120,23 @@ static void enqueue(np_proxy *p, int fd, const struct sockaddr_in *to, const uin
         if (e->used)
             continue;
         e->used = 1;
-        e->due = due;
+        e->due = now + delay;
         e->order = p->order++;
         e->fd = fd;
         e->to = *to;
         e->len = len;
+        e->rec = rec;
+        e->copy = copy;
         memcpy(e->data, data, len);
         p->q_used++;
-        return;
+        break;
     }
+    if (st->scheduled == 0 || delay < st->delay_min_ms)
+        st->delay_min_ms = delay;
+    if (st->scheduled == 0 || delay > st->delay_max_ms)
+        st->delay_max_ms = delay;
+    st->delay_sum_ms += delay;
+    st->scheduled++;
 }
 
 /* Applies one direction's impairment to a received datagram. */
@@ -116,26 +146,41 @@ static void impair(np_proxy *p, int dir_up, int fd, const struct sockaddr_in *to
     pthread_mutex_lock(&p->lock);
     np_impair im = dir_up ? p->up : p->down;
     np_dir_stats *st = dir_up ? &p->stats.up : &p->stats.down;
+    np_log *log = dir_up ? &p->log_up : &p->log_down;
+    np_decision *rec = st->in < log->cap ? &log->rec[st->in] : NULL;
     st->in++;
     st->bytes_in += len;
-    double now = now_ms();
+    double now = now_ms(p);
+    if (rec)
+        *rec = (np_decision){.at_ms = now,
+                             .len = (uint32_t)len,
+                             .sent_ms = {-1, -1},
+                             .sent_rank = {NP_UNSENT, NP_UNSENT}};
     if (rng_unit(&p->rng) * 100.0 < im.loss_pct) {
         st->dropped++;
+        if (rec)
+            rec->dropped = 1;
         pthread_mutex_unlock(&p->lock);
         return;
     }
     int copies = rng_unit(&p->rng) * 100.0 < im.dup_pct ? 2 : 1;
     if (copies == 2)
         st->duplicated++;
+    if (rec)
+        rec->copies = (uint8_t)copies;
     for (int c = 0; c < copies; c++) {
         double d = im.delay_ms + im.jitter_ms * (2.0 * rng_unit(&p->rng) - 1.0);
         if (rng_unit(&p->rng) * 100.0 < im.reorder_pct) {
             d += 10.0 + 40.0 * rng_unit(&p->rng);
             st->reordered++;
+            if (rec)
+                rec->reordered[c] = 1;
         }
         if (d < 0)
             d = 0;
-        enqueue(p, fd, to, data, len, now + d, st);
+        if (rec)
+            rec->delay_ms[c] = d;
+        enqueue(p, fd, to, data, len, now, d, st, rec, c);
     }
     pthread_mutex_unlock(&p->lock);
 }
@@ -144,7 +189,7 @@ static void impair(np_proxy *p, int dir_up, int fd, const struct sockaddr_in *to
 static double flush_due(np_proxy *p)
 {
     for (;;) {
-        double now = now_ms();
+        double now = now_ms(p);
         int best = -1;
         for (int i = 0; i < NP_QUEUE && p->q_used; i++) {
             np_entry *e = &p->q[i];
@@ -161,8 +206,14 @@ static double flush_due(np_proxy *p)
                                                    (const struct sockaddr *)&e->to, sizeof e->to)
                                           : send(e->fd, e->data, e->len, 0);
         pthread_mutex_lock(&p->lock);
-        if (r >= 0)
-            (e->fd == p->listen_fd ? &p->stats.down : &p->stats.up)->out++;
+        if (r >= 0) {
+            np_dir_stats *st = e->fd == p->listen_fd ? &p->stats.down : &p->stats.up;
+            if (e->rec) {
+                e->rec->sent_ms[e->copy] = now;
+                e->rec->sent_rank[e->copy] = st->out;
+            }
+            st->out++;
+        }
         pthread_mutex_unlock(&p->lock);
         e->used = 0;
         p->q_used--;
@@ -248,7 +299,11 @@ int np_proxy_start(const np_config *cfg, np_proxy **out, char *err, size_t errle
     }
     p->q = calloc(NP_QUEUE, sizeof *p->q);
     p->pool = malloc((size_t)NP_QUEUE * NP_MAX_DGRAM);
-    if (!p->q || !p->pool) {
+    if (cfg->log_cap > 0) {
+        p->log_up = (np_log){calloc(cfg->log_cap, sizeof(np_decision)), cfg->log_cap};
+        p->log_down = (np_log){calloc(cfg->log_cap, sizeof(np_decision)), cfg->log_cap};
+    }
+    if (!p->q || !p->pool || (cfg->log_cap > 0 && (!p->log_up.rec || !p->log_down.rec))) {
         snprintf(err, errlen, "out of memory");
         goto fail;
     }
@@ -281,6 +336,7 @@ int np_proxy_start(const np_config *cfg, np_proxy **out, char *err, size_t errle
     p->port = ntohs(a.sin_port);
     pthread_mutex_init(&p->lock, NULL);
     atomic_init(&p->stop, 0);
+    p->t0 = mono_ms();
     if (pthread_create(&p->thread, NULL, proxy_main, p) != 0) {
         snprintf(err, errlen, "cannot start the proxy thread");
         pthread_mutex_destroy(&p->lock);
@@ -292,6 +348,8 @@ int np_proxy_start(const np_config *cfg, np_proxy **out, char *err, size_t errle
 fail:
     free(p->q);
     free(p->pool);
+    free(p->log_up.rec);
+    free(p->log_down.rec);
     free(p);
     return -1;
 }
@@ -318,6 +376,20 @@ void np_proxy_get_stats(np_proxy *p, np_stats *out)
     pthread_mutex_unlock(&p->lock);
 }
 
+size_t np_proxy_get_log(np_proxy *p, np_dir dir, size_t first, np_decision *out, size_t max)
+{
+    pthread_mutex_lock(&p->lock);
+    const np_log *log = dir == NP_UP ? &p->log_up : &p->log_down;
+    uint64_t read = dir == NP_UP ? p->stats.up.in : p->stats.down.in;
+    size_t have = read < log->cap ? (size_t)read : log->cap, n = 0;
+    if (first < have) {
+        n = have - first < max ? have - first : max;
+        memcpy(out, log->rec + first, n * sizeof *out);
+    }
+    pthread_mutex_unlock(&p->lock);
+    return n;
+}
+
 void np_proxy_stop(np_proxy *p)
 {
     if (!p)
@@ -330,6 +402,8 @@ void np_proxy_stop(np_proxy *p)
     pthread_mutex_destroy(&p->lock);
     free(p->q);
     free(p->pool);
+    free(p->log_up.rec);
+    free(p->log_down.rec);
     free(p);
 }
 

@@ -6,6 +6,12 @@
  * delays (mean +- uniform jitter), duplicates and reorders datagrams with its own settings,
  * drawn from a seeded PRNG, and the settings can change while it runs.
  *
+ * What it decided can be read back, so that a test checks the decisions rather than timing
+ * the link: counters and a summary of the scheduled delays per direction (np_stats), and,
+ * when asked for (np_config.log_cap), a record per datagram of its draws and the delay
+ * scheduled for each copy (np_proxy_get_log()). Both directions draw from the one seeded
+ * PRNG, so the decisions depend only on the order the datagrams arrive in, not on when.
+ *
  * The proxy runs on a thread of its own. Every function here may be called from any thread;
  * np_proxy_stop() must be the last call on a proxy.
  */
@@ -29,10 +35,16 @@ typedef struct {
 } np_impair;
 
 typedef struct {
-    uint64_t in, out; /* datagrams received, datagrams sent (copies included) */
-    uint64_t dropped, duplicated, reordered;
-    uint64_t overflow; /* dropped because the delay queue was full */
+    uint64_t in, out;    /* datagrams received, datagrams sent (copies included) */
+    uint64_t dropped;    /* by the loss draw */
+    uint64_t duplicated; /* datagrams that drew a second copy */
+    uint64_t reordered;  /* copies that drew the extra 10..50 ms hold */
+    uint64_t overflow;   /* copies dropped because the delay queue was full */
     uint64_t bytes_in;
+    /* Copies put in the delay queue, and the delays scheduled for them (jitter and reorder
+     * hold included; min and max are 0 while scheduled is 0). */
+    uint64_t scheduled;
+    double delay_sum_ms, delay_min_ms, delay_max_ms;
 } np_dir_stats;
 
 typedef struct {
@@ -46,8 +58,28 @@ typedef struct {
     const char *to_host;  /* IPv4 address of the server, numeric ("127.0.0.1") */
     uint16_t to_port;
     np_impair up, down;
-    uint64_t seed; /* PRNG seed; 0 means 1 */
+    uint64_t seed;  /* PRNG seed; 0 means 1 */
+    size_t log_cap; /* datagrams per direction whose decisions are kept (the first ones); 0: none */
 } np_config;
+
+typedef enum { NP_UP, NP_DOWN } np_dir;
+
+#define NP_UNSENT UINT64_MAX
+
+/* What the proxy decided for one received datagram (np_proxy_get_log()). Copy c of it was
+ * due at at_ms + delay_ms[c], exactly (the queue compares these same doubles); copies go out
+ * in the order of their due times, ties in the order they were queued. */
+typedef struct {
+    double at_ms;          /* when the proxy read it, ms since np_proxy_start() */
+    uint32_t len;          /* bytes */
+    uint8_t dropped;       /* lost by the loss draw */
+    uint8_t copies;        /* copies scheduled: 0 when dropped, 2 when duplicated */
+    uint8_t reordered[2];  /* copy c drew the reorder hold */
+    double delay_ms[2];    /* delay scheduled for copy c (>= 0) */
+    double sent_ms[2];     /* when copy c was sent, ms since start; -1 until then (or never) */
+    uint64_t sent_rank[2]; /* copy c was the direction's sent_rank-th datagram out, from 0;
+                            * NP_UNSENT until sent (or when the queue was full) */
+} np_decision;
 
 typedef struct np_proxy np_proxy;
 
@@ -60,6 +92,11 @@ uint16_t np_proxy_port(const np_proxy *p);
  * queued keep their release times. */
 void np_proxy_set(np_proxy *p, const np_impair *up, const np_impair *down);
 void np_proxy_get_stats(np_proxy *p, np_stats *out);
+/* Copies the decisions about datagrams first .. first + max - 1 of direction dir (numbered
+ * from 0 in the order the proxy read them; only the first cfg->log_cap are kept) into out.
+ * Returns how many it copied: fewer than max when fewer have been read or kept. A copy not
+ * yet sent shows sent_rank NP_UNSENT; read again once np_stats.out says it has gone. */
+size_t np_proxy_get_log(np_proxy *p, np_dir dir, size_t first, np_decision *out, size_t max);
 /* Stops the thread, drops what is queued, closes the sockets and frees. Accepts NULL. */
 void np_proxy_stop(np_proxy *p);
 

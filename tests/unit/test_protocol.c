@@ -632,7 +632,7 @@ static void test_the_sticky_error_stops_every_later_read_and_write(void **state)
     uint8_t out[3] = {0, 0, 0xee};
     proto_writer w;
     proto_writer_init(&w, out, 2);
-    proto_write_bits(&w, 0xffff, 12);
+    proto_write_bits(&w, 0xfff, 12);
     proto_write_bits(&w, 0x3f, 6); /* does not fit: nothing of it is written */
     assert_int_equal(w.error, PROTO_ENOSPACE);
     proto_write_bits(&w, 1, 1);

@@ -1,5 +1,5 @@
 /*
- * test_scenario.c: the scenario loader (common/scenario.c). Every shipped scenario loads
+ * test_scenario.c: the scenario loader (common/scenario*.c). Every shipped scenario loads
  * with the numbers the seeds call for; every file in tests/data/bad/ is refused with its
  * file name and JSON path; --set overrides, limits and chart look-ups. Runs from the
  * repository root (CTest sets the working directory).
@@ -91,7 +91,8 @@ static const struct {
     {"bad-crane-ref.json", SIM_ESCHEMA, ": /hooks/0/crane: no crane 'C9'"},
     {"duplicate-id.json", SIM_ESCHEMA, ": /loads/1/id: duplicate id 'box'"},
     /* The path of a duplicate inside a definition extends the element's own path in place. */
-    {"duplicate-tip-id.json", SIM_ESCHEMA, ": /cranes/0/definition/tips/1/id: duplicate tip id 't'"},
+    {"duplicate-tip-id.json", SIM_ESCHEMA,
+     ": /cranes/0/definition/tips/1/id: duplicate tip id 't'"},
     {"unsorted-chart.json", SIM_ESCHEMA, ": /cranes/0/definition/charts/0/rows/2: "},
     {"too-many-obstacles.json", SIM_ELIMIT, ": /obstacles: 2049 entries"},
     {"too-many-cranes.json", SIM_ELIMIT, ": /cranes: 5 entries"},
@@ -107,6 +108,23 @@ static const struct {
     {"two-stiffnesses.json", SIM_ESCHEMA, ": /ropes/1: give exactly one of"},
     {"rope-too-short.json", SIM_ESCHEMA, ": /ropes/1/length_m: the ends are 2.000 m apart"},
     {"unknown-chart.json", SIM_ESCHEMA, ": /cranes/0/chart: no chart 'superlift'"},
+    /* Deeper than cJSON's CJSON_NESTING_LIMIT (1000): not malformed, too deep. */
+    {"deep-nesting.json", SIM_ELIMIT, "deep-nesting.json:1:1009: JSON nested deeper than 1000"},
+    /* What no real site can be (common/scenario_check.c). */
+    {"inertia-impossible.json", SIM_ESCHEMA,
+     ": /loads/0/inertia_kg_m2/2: Izz = 1000 kg m^2 is more than Ixx + Iyy = 200"},
+    {"inertia-beyond-its-box.json", SIM_ESCHEMA,
+     ": /loads/0/inertia_kg_m2/0: Ixx = 600 kg m^2, but 1000 kg inside the 1 x 1 x 1 m box"},
+    {"load-inside-structure.json", SIM_ESCHEMA,
+     ": /loads/0/position: 'box' starts inside structure 'wall' (/obstacles/0)"},
+    {"load-in-the-ground.json", SIM_ESCHEMA, ": /loads/0/position: 'box' starts 0.300 m into"},
+    {"hook-below-load.json", SIM_ESCHEMA,
+     ": /hooks/0/position: hook 'hook' starts 1.500 m below the centre of mass of load 'box'"},
+    {"target-below-ground.json", SIM_ESCHEMA, ": /targets/0/position: z = -1 is below the ground"},
+    {"target-lower-than-its-load-can-rest.json", SIM_ESCHEMA,
+     ": /targets/0/position: z = 0.1 is too low"},
+    {"target-out-of-reach.json", SIM_ESCHEMA,
+     ": /targets/0/position: out of reach: load 'box' hangs from crane 'C1'"},
 };
 
 static void test_each_bad_file_is_refused_with_its_file_and_path(void **state)
@@ -379,6 +397,85 @@ static void test_errors_inside_a_definition_file_name_that_file(void **state)
     free(s);
 }
 
+/* An override that puts an inline definition where a file's was (or a whole crane entry)
+ * made errors inside it name the old file with a path inside that file. */
+static void test_an_override_that_inlines_a_definition_names_the_scenario(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[512];
+    const char *def = "{\"model\": \"post\", \"family\": \"tower\", \"axes\": [{\"id\": \"h\", "
+                      "\"kind\": \"hoist\", \"min\": 1, \"max\": 9, \"v_max\": -1, "
+                      "\"a_max\": 1}], \"tips\": [{\"id\": \"t\", \"frame\": \"base\"}]}";
+    char ov1[512], ov2[600];
+    snprintf(ov1, sizeof ov1, "/cranes/0/definition=%s", def);
+    snprintf(ov2, sizeof ov2,
+             "/cranes/0={\"id\": \"TC1\", \"position\": [0, 0, 0], \"definition\": %s}", def);
+    const char *inline_def[] = {ov1}, *whole_crane[] = {ov2};
+    assert_int_equal(
+        scenario_load_file(s, "scenarios/s0-tower-lift.json", inline_def, 1, NULL, err, sizeof err),
+        SIM_ESCHEMA);
+    assert_string_equal(err, "scenarios/s0-tower-lift.json: /cranes/0/definition/axes/0/v_max: "
+                             "must be > 0 (got -1)");
+    assert_int_equal(scenario_load_file(s, "scenarios/s0-tower-lift.json", whole_crane, 1, NULL,
+                                        err, sizeof err),
+                     SIM_ESCHEMA);
+    assert_string_equal(err, "scenarios/s0-tower-lift.json: /cranes/0/definition/axes/0/v_max: "
+                             "must be > 0 (got -1)");
+    /* Replaced by a path again, the definition's errors name that file (here a scenario
+     * file read as a definition). */
+    const char *as_file[] = {ov1, "/cranes/0/definition=\"../tests/data/bad/unknown-key.json\""};
+    assert_int_equal(
+        scenario_load_file(s, "scenarios/s0-tower-lift.json", as_file, 2, NULL, err, sizeof err),
+        SIM_ESCHEMA);
+    assert_string_equal(err, "scenarios/../tests/data/bad/unknown-key.json: /name: unknown key "
+                             "'name'");
+    free(s);
+}
+
+/* The contact model used to keep the first 32 obstacles near a body and drop the rest
+ * silently: a load set on a pad listed after 40 posts around it fell through the pad. */
+static void test_a_load_among_many_obstacles_rests_on_the_last_one_listed(void **state)
+{
+    (void)state;
+    enum { POSTS = 40 };
+    size_t cap = 8192, n = 0;
+    char *t = malloc(cap);
+    assert_non_null(t);
+    const char *head = strstr(MINI, " \"loads\"");
+    assert_non_null(head);
+    n += (size_t)snprintf(t + n, cap - n, "%.*s", (int)(head - MINI), MINI);
+    n += (size_t)snprintf(t + n, cap - n,
+                          " \"loads\": [{\"id\": \"L\", \"mass_kg\": 1000, \"size\": [1, 1, 0.5],"
+                          " \"position\": [30, 0, 1.25]}],\n \"obstacles\": [");
+    for (int i = 0; i < POSTS; i++) /* around the load, 0.3 m from its sides */
+        n += (size_t)snprintf(t + n, cap - n,
+                              "{\"id\": \"post%d\", \"kind\": \"structure\", \"size\": [0.05, "
+                              "0.05, 0.05], \"center\": [%g, %g, 1.25]},",
+                              i, 30 + (i % 2 ? 0.85 : -0.85), -0.45 + 0.9 * (i / 2) / (POSTS / 2));
+    n += (size_t)snprintf(t + n, cap - n,
+                          "{\"id\": \"pad\", \"kind\": \"support\", \"size\": [2, 2, 1], "
+                          "\"position\": [30, 0, 0]}]}\n");
+    assert_in_range(n, 0, cap - 1);
+    scenario *s = new_scenario();
+    char err[256] = "";
+    int rc = load_mini(s, t, NULL, 0, err, sizeof err);
+    if (rc != 0)
+        print_error("%s\n", err);
+    assert_int_equal(rc, 0);
+    assert_int_equal(s->n_obstacles, POSTS + 1);
+    world *w = world_create(s);
+    assert_non_null(w);
+    for (int i = 0; i < 240; i++) /* 2 s */
+        world_step(w, NULL, s->dt);
+    const world_state *st = world_get_state(w);
+    int load = scenario_find_body(s, "L");
+    assert_float_equal(st->body[load].x.z, 1.25, 0.01); /* on the pad, not on the ground */
+    world_destroy(w);
+    free(s);
+    free(t);
+}
+
 static void test_limits_are_refused_with_elimit_and_the_path(void **state)
 {
     (void)state;
@@ -607,6 +704,8 @@ int main(void)
         cmocka_unit_test(test_bad_set_overrides_are_refused_with_the_override_text),
         cmocka_unit_test(test_override_can_swap_a_definition_for_a_file),
         cmocka_unit_test(test_errors_inside_a_definition_file_name_that_file),
+        cmocka_unit_test(test_an_override_that_inlines_a_definition_names_the_scenario),
+        cmocka_unit_test(test_a_load_among_many_obstacles_rests_on_the_last_one_listed),
         cmocka_unit_test(test_limits_are_refused_with_elimit_and_the_path),
         cmocka_unit_test(test_superlift_chart_gives_58_5_t_at_35_1_m_and_88_4_percent),
         cmocka_unit_test(test_gantry_cables_take_ea_from_spring_rate_and_length),

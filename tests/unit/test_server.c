@@ -337,8 +337,10 @@ static void command_line_defaults_and_errors(void **state)
     assert_non_null(strstr(err, "--port"));
     char *missing[] = {"crane-server", "--tick"};
     assert_int_equal(sv_args_parse(&cfg, 2, missing, stdout, err, sizeof err), -1);
+    assert_string_equal(err, "--tick needs a value");
     char *unknown[] = {"crane-server", "--frobnicate"};
     assert_int_equal(sv_args_parse(&cfg, 2, unknown, stdout, err, sizeof err), -1);
+    assert_string_equal(err, "unknown option '--frobnicate' (try --help)");
     char *codes[] = {"crane-server", "--codes", "boss=1234"};
     assert_int_equal(sv_args_parse(&cfg, 3, codes, stdout, err, sizeof err), -1);
     sv_config_defaults(&cfg);
@@ -349,6 +351,59 @@ static void command_line_defaults_and_errors(void **state)
     char *batch_bad[] = {"crane-server", "--udp-batch", "yes"};
     assert_int_equal(sv_args_parse(&cfg, 3, batch_bad, stdout, err, sizeof err), -1);
     assert_non_null(strstr(err, "--udp-batch"));
+}
+
+/* getopt_long's conventions, as the client's and crane-sim's: --opt=VALUE, unique
+ * abbreviations, "--" before operands; the refusals name the option. */
+static void command_line_takes_opt_equals_value(void **state)
+{
+    (void)state;
+    sv_config cfg;
+    char err[256] = "";
+    sv_config_defaults(&cfg);
+    char *eq[] = {
+        "crane-server",    "--port=0",  "--scenario=a.json",   "--scenario",        "b.json",
+        "--udp-batch=off", "--tick=30", "--codes=signal=2222", "--data-dir=/tmp/x", "--max-cl=12",
+        "--no-record"};
+    int rc = sv_args_parse(&cfg, 11, eq, stdout, err, sizeof err);
+    if (rc != 0)
+        fprintf(stderr, "err: %s\n", err);
+    assert_int_equal(rc, 0);
+    assert_int_equal(cfg.port, 0);
+    assert_int_equal(cfg.n_scenarios, 2);
+    assert_string_equal(cfg.scenarios[0], "a.json");
+    assert_string_equal(cfg.scenarios[1], "b.json");
+    assert_int_equal(cfg.udp_batch, 0);
+    assert_int_equal((int)cfg.tick_hz, 30);
+    assert_string_equal(cfg.codes, "signal=2222");
+    assert_string_equal(cfg.data_dir, "/tmp/x");
+    assert_int_equal(cfg.max_clients, 12);
+    assert_int_equal(cfg.record, 0);
+
+    sv_config_defaults(&cfg);
+    char *bad_eq[] = {"crane-server", "--port=70000"};
+    assert_int_equal(sv_args_parse(&cfg, 2, bad_eq, stdout, err, sizeof err), -1);
+    assert_string_equal(err, "--port: '70000' is not a port number (0-65535)");
+    char *empty[] = {"crane-server", "--tick="};
+    assert_int_equal(sv_args_parse(&cfg, 2, empty, stdout, err, sizeof err), -1);
+    assert_string_equal(err, "--tick: '' is not a rate in 1..1000 Hz");
+    char *missing[] = {"crane-server", "--port"};
+    assert_int_equal(sv_args_parse(&cfg, 2, missing, stdout, err, sizeof err), -1);
+    assert_string_equal(err, "--port needs a value");
+    char *unknown[] = {"crane-server", "--frobnicate=1"};
+    assert_int_equal(sv_args_parse(&cfg, 2, unknown, stdout, err, sizeof err), -1);
+    assert_string_equal(err, "unknown option '--frobnicate=1' (try --help)");
+    char *flag_value[] = {"crane-server", "--no-record=yes"};
+    assert_int_equal(sv_args_parse(&cfg, 2, flag_value, stdout, err, sizeof err), -1);
+    assert_string_equal(err, "--no-record takes no value");
+    char *operand[] = {"crane-server", "--port", "0", "stray"};
+    assert_int_equal(sv_args_parse(&cfg, 4, operand, stdout, err, sizeof err), -1);
+    assert_string_equal(err, "unexpected argument 'stray' (try --help)");
+    /* Parsed again from the start: getopt_long's place is reset on every call. */
+    sv_config_defaults(&cfg);
+    char *again[] = {"crane-server", "--port=9"};
+    assert_int_equal(sv_args_parse(&cfg, 2, again, stdout, err, sizeof err), 0);
+    assert_int_equal(cfg.port, 9);
 }
 
 /* ------------------------------------------------------------------------------------------
@@ -1079,6 +1134,7 @@ int main(void)
         cmocka_unit_test(operator_code_without_crane_is_refused_for_two_cranes),
         cmocka_unit_test(bad_scenario_names_the_file),
         cmocka_unit_test(command_line_defaults_and_errors),
+        cmocka_unit_test(command_line_takes_opt_equals_value),
         cmocka_unit_test(bucket_passes_the_burst_then_the_rate),
         cmocka_unit_test(flood_from_many_sources_leaves_a_steady_client_alone),
         cmocka_unit_test(zero_rate_passes_everything),

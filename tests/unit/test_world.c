@@ -283,7 +283,7 @@ static void test_tower_forward_kinematics_matches_seed000_eq4(void **state)
     const double th1s[] = {0, 0.7, -2.1, 3.0}, d2s[] = {5, 17.5, 42, 60};
     for (int i = 0; i < 4; i++) {
         double q[SIM_MAX_AXES] = {th1s[i], d2s[i], 0};
-        xform f = sim_crane_frame_at(s, c, q, 0, 1);
+        xform f = sim_kin_frame_at(s, c, q, 0, 1);
         /* eq. 4 with d3 = 0: P = [-d2 s1, d2 c1, 0] */
         assert_true(fabs(f.p.x - (-d2s[i] * sin(th1s[i]))) < 1e-9);
         assert_true(fabs(f.p.y - d2s[i] * cos(th1s[i])) < 1e-9);
@@ -305,7 +305,7 @@ static void test_inverse_kinematics_puts_the_tip_on_the_target(void **state)
     for (int i = 0; i < 3; i++) {
         double q[SIM_MAX_AXES] = {0};
         assert_int_equal(world_crane_ik(w, c, 0, targets[i], 1e-6, q), 0);
-        xform f = sim_crane_frame_at(s, c, q, 0, 1);
+        xform f = sim_kin_frame_at(s, c, q, 0, 1);
         assert_true(fx_dist(f.p, targets[i]) < 1e-6);
         /* The radius is the target's distance from the mast. */
         assert_true(fabs(q[1] - sqrt(targets[i].x * targets[i].x + targets[i].y * targets[i].y)) <

@@ -146,7 +146,7 @@ static int knuckle_on_deck(scenario *s, vec3 *tip_out, int *load_out)
     cd->radius_axis = 0;
     double q[SIM_MAX_AXES] = {0, 0.6, -1.2, 0};
     vec3 tip = {0, 0, 0};
-    xform f = sim_crane_frame_at(s, c, q, 0, 2);
+    xform f = sim_kin_frame_at(s, c, q, 0, 2);
     tip = v3(f.r[0] * 8.0 + f.p.x, f.r[3] * 8.0 + f.p.y, f.r[6] * 8.0 + f.p.z);
     int b = fx_body(s, BODY_LOAD, 10000, v3(0.3, 0.3, 0.3), v3(tip.x, tip.y, tip.z - 10));
     fx_hoist_rope(s, c, 3, b, v3(0, 0, 0), tip, fx_wire_ea(0.025));

@@ -1,0 +1,102 @@
+/*
+ * chart.c: rated capacity and the load moment limiter (seed 004 eq. 3). A load chart lists
+ * the rated capacity against the radius; between listed radii the next longer radius
+ * applies (the conservative chart rule) and beyond the last one the capacity is zero. The
+ * limiter measures the load as a real one does, from the hoist ropes' tension plus the
+ * crane's additional mass, filters it, and compares it with the active chart at the
+ * current radius: warning at 90 %, cut-out at 100 %, 1 % hysteresis. world_step() calls it
+ * once per step; actuate() in world.c applies the cut-out to the levers.
+ */
+#include "sim_local.h"
+
+#define LMI_FILTER_S 0.5 /* time constant of the load measurement, as an LMI filters it */
+#define LMI_WARN_PCT 90.0
+#define LMI_CUT_PCT 100.0
+#define LMI_HYST_PCT 1.0
+
+double sim_chart_capacity_at(const crane_def *cd, int chart, double r)
+{
+    const chart_def *ch = &cd->charts[chart];
+    for (int i = 0; i < ch->rows; i++)
+        if (r <= ch->radius_m[i] + 1e-9)
+            return ch->capacity_kg[i];
+    return 0;
+}
+
+double sim_chart_capacity(const crane_def *c, double radius_m)
+{
+    if (c->n_charts <= 0)
+        return 0;
+    return sim_chart_capacity_at(c, c->chart >= 0 && c->chart < c->n_charts ? c->chart : 0,
+                                 radius_m);
+}
+
+/* The load the limiter measures (kg): hoist rope tension / g + the additional mass. */
+static double lmi_measure(const world *w, int c)
+{
+    const scenario *s = &w->def;
+    double sum = 0;
+    for (int r = 0; r < s->n_ropes; r++)
+        if (s->ropes[r].kind == ROPE_HOIST && s->ropes[r].crane == c)
+            sum += w->st.rope[r].tension_n;
+    return sum / s->gravity + s->cranes[c].additional_mass_kg;
+}
+
+static double lmi_pct(const world *w, int c)
+{
+    const crane_def *cd = &w->def.cranes[c];
+    const crane_state *cs = &w->st.crane[c];
+    if (cd->n_charts == 0)
+        return 0;
+    double cap = sim_chart_capacity_at(cd, cs->chart, cs->radius_m);
+    if (cap <= 0)
+        return cs->load_kg > 0 ? 999.9 : 0;
+    return 100.0 * cs->load_kg / cap;
+}
+
+void sim_chart_lmi_start(world *w)
+{
+    const scenario *s = &w->def;
+    for (int c = 0; c < s->n_cranes; c++) {
+        crane_state *cs = &w->st.crane[c];
+        cs->radius_m = sim_kin_radius(s, c, cs->q, 0);
+        cs->load_kg = lmi_measure(w, c);
+        cs->capacity_pct = lmi_pct(w, c);
+        /* Warning and cut-out start clear: an overload present at the start is reported
+         * by the first step like any other. */
+    }
+}
+
+void sim_chart_lmi_step(world *w, const sim_frameset *frames, double dt)
+{
+    const scenario *s = &w->def;
+    for (int c = 0; c < s->n_cranes; c++) {
+        crane_state *cs = &w->st.crane[c];
+        const crane_def *cd = &s->cranes[c];
+        cs->radius_m = sim_kin_radius_frames(s, c, frames[c].f);
+        double meas = lmi_measure(w, c);
+        cs->load_kg += (meas - cs->load_kg) * (dt / (LMI_FILTER_S + dt));
+        double pct = lmi_pct(w, c);
+        cs->capacity_pct = pct;
+        if (cd->n_charts == 0)
+            continue;
+        const char *chart = cd->charts[cs->chart].id;
+        if (!cs->warning && pct >= LMI_WARN_PCT) {
+            cs->warning = 1;
+            sim_event_emit(&w->events, w->st.tick, EV_OVERLOAD_WARNING, cd->id, chart, v3(0, 0, 0),
+                           pct);
+        }
+        if (!cs->cutout && pct >= LMI_CUT_PCT) {
+            cs->cutout = 1;
+            sim_event_emit(&w->events, w->st.tick, EV_OVERLOAD_CUTOUT, cd->id, chart, v3(0, 0, 0),
+                           pct);
+        }
+        if (cs->cutout && pct < LMI_CUT_PCT - LMI_HYST_PCT)
+            cs->cutout = 0;
+        if (cs->warning && pct < LMI_WARN_PCT - LMI_HYST_PCT) {
+            cs->warning = 0;
+            sim_event_emit(&w->events, w->st.tick, EV_OVERLOAD_CLEAR, cd->id, chart, v3(0, 0, 0),
+                           pct);
+        }
+    }
+}

@@ -1,0 +1,59 @@
+/*
+ * sim.c: what belongs to the module as a whole rather than to one of its objects: the text
+ * of the SIM_E* codes, and reading a whole file into memory (scenarios, crane definitions
+ * and input scripts are all read this way, and so are recordings by record/).
+ */
+#include "sim.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+const char *sim_strerror(int err)
+{
+    switch (err) {
+#define SIM_ERR_CASE(name, val, text)                                                              \
+    case val:                                                                                      \
+        return text;
+        SIM_ERRORS(SIM_ERR_CASE)
+#undef SIM_ERR_CASE
+    }
+    return "unknown error";
+}
+
+char *sim_read_file(const char *path, size_t max, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    size_t cap = 4096, n = 0;
+    char *buf = malloc(cap);
+    int err = buf ? 0 : ENOMEM;
+    while (!err) {
+        n += fread(buf + n, 1, cap - n - 1, f);
+        if (ferror(f))
+            err = errno ? errno : EIO;
+        else if (n > max)
+            err = EFBIG;
+        else if (feof(f))
+            break;
+        else if (n + 1 == cap) {
+            char *grown = realloc(buf, cap * 2);
+            if (grown) {
+                buf = grown;
+                cap *= 2;
+            } else {
+                err = ENOMEM;
+            }
+        }
+    }
+    fclose(f);
+    if (err) {
+        free(buf);
+        errno = err;
+        return NULL;
+    }
+    buf[n] = '\0';
+    *len = n;
+    return buf;
+}
