@@ -50,3 +50,8 @@ else
   "$bin/crane-client" --headless --connect "127.0.0.1:$port" --code "$op" --name operator \
     --script "$script" --duration 150 --events - --csv "$root/$build/demo-client.csv"
 fi
+# The server records every live session (docs/server.md, "Recording and replay").
+echo "the session is recorded under crane-data/: list the recordings with"
+echo "  $bin/crane-server --list-recordings"
+echo "and replay one with $bin/crane-server --replay FILE (a replay session to join) or"
+echo "  $bin/crane-sim --replay FILE --csv - (offline, re-simulated)"
