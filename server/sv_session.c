@@ -309,11 +309,15 @@ static void step_world(sv_server *srv, sv_session *s)
     const scenario *sc = s->sc;
     s->step_acc += srv->tick_s;
     /* The tolerance keeps 1/60 s in steps of 1/120 s at exactly two steps per tick. */
-    while (s->step_acc >= sc->dt * (1.0 - 1e-9)) {
+    for (int first = 1; s->step_acc >= sc->dt * (1.0 - 1e-9); first = 0) {
         s->step_acc -= sc->dt;
-        for (int c = 0; c < sc->n_cranes; c++)
-            sv_input_fill(&s->crane[c], &s->in.crane[c]);
-        sv_record_inputs(s);
+        /* The inputs change only between ticks (messages, deadmen, faults, operator loss),
+         * so the steps of one tick use the same ones: fill and record them once a tick. */
+        if (first) {
+            for (int c = 0; c < sc->n_cranes; c++)
+                sv_input_fill(&s->crane[c], &s->in.crane[c]);
+            sv_record_inputs(s);
+        }
         world_step(s->w, &s->in, sc->dt);
         sv_record_after_step(s);
         s->steps++;
