@@ -20,6 +20,38 @@
 #include <stdlib.h>
 #include <string.h>
 
+#define assert_near_lt(a, b, tol)                                                                  \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(fabs(a_ - b_) < t_))                                                                 \
+            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g >= tol %.3g", #a, a_, #b, b_,              \
+                     fabs(a_ - b_), t_);                                                           \
+    } while (0)
+#define assert_dbl_eq(a, b)                                                                        \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ == b_))                                                                           \
+            fail_msg("%s = %.17g != %s = %.17g", #a, a_, #b, b_);                                  \
+    } while (0)
+#define assert_lt(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ < b_))                                                                            \
+            fail_msg("%s = %.9g >= %s = %.9g", #a, a_, #b, b_);                                    \
+    } while (0)
+#define assert_gt(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ > b_))                                                                            \
+            fail_msg("%s = %.9g <= %s = %.9g", #a, a_, #b, b_);                                    \
+    } while (0)
+#define assert_int_ge(a, b)                                                                        \
+    do {                                                                                           \
+        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
+        if (!(a_ >= b_))                                                                           \
+            fail_msg("%s = %jd < %s = %jd", #a, a_, #b, b_);                                       \
+    } while (0)
+
 #define PI 3.14159265358979323846
 
 static scenario *new_scenario(void)
@@ -66,14 +98,14 @@ static void test_every_shipped_scenario_loads(void **state)
             print_error("%s\n", err);
         assert_int_equal(rc, 0);
         assert_non_null(json);
-        assert_true(s->n_cranes >= 1);
-        assert_true(s->dt > 0);
+        assert_int_ge(s->n_cranes, 1);
+        assert_gt(s->dt, 0);
         free(json);
         free(s);
         n++;
     }
     closedir(d);
-    assert_true(n >= 6);
+    assert_int_ge(n, 6);
 }
 
 /* Each bad file, the code it must fail with and the JSON path (or line:column) that the
@@ -213,28 +245,28 @@ static void test_a_small_scenario_fills_the_struct_in_si_units(void **state)
     char err[256];
     assert_int_equal(load_mini(s, MINI, NULL, 0, err, sizeof err), 0);
     assert_string_equal(s->name, "mini");
-    assert_true(fabs(s->dt - 1.0 / 120.0) < 1e-15);
-    assert_true(fabs(s->gravity - 9.80665) < 1e-15);
-    assert_true(fabs(s->sway_damping_ratio - 0.002) < 1e-15);
+    assert_near_lt(s->dt, 1.0 / 120.0, 1e-15);
+    assert_near_lt(s->gravity, 9.80665, 1e-15);
+    assert_near_lt(s->sway_damping_ratio, 0.002, 1e-15);
     assert_int_equal(s->prestretch, 1);
     const crane_def *c = &s->cranes[0];
     assert_int_equal(c->n_axes, 2);
-    assert_true(fabs(c->axes[0].q0 - 30 * PI / 180) < 1e-12); /* degrees in, radians out */
-    assert_true(fabs(c->axes[0].v_max - 6 * PI / 180) < 1e-12);
-    assert_true(fabs(c->axes[0].q_min + PI / 2) < 1e-12);
-    assert_true(fabs(c->axes[1].q0 - 4.0) < 1e-12); /* hoist = rope length 10 - 6 */
+    assert_near_lt(c->axes[0].q0, 30 * PI / 180, 1e-12); /* degrees in, radians out */
+    assert_near_lt(c->axes[0].v_max, 6 * PI / 180, 1e-12);
+    assert_near_lt(c->axes[0].q_min, -PI / 2, 1e-12);
+    assert_near_lt(c->axes[1].q0, 4.0, 1e-12); /* hoist = rope length 10 - 6 */
     assert_int_equal(c->axes[1].moment_sign, -1);
     assert_int_equal(c->radius_axis, -1);
-    assert_true(fabs(s->bodies[0].yaw - PI / 2) < 1e-12);
+    assert_near_lt(s->bodies[0].yaw, PI / 2, 1e-12);
     /* Solid box inertia: m/12 (b^2 + c^2). */
-    assert_true(fabs(s->bodies[0].inertia.x - 1000.0 / 12 * (1 + 0.25)) < 1e-9);
-    assert_true(fabs(s->bodies[0].half.x - 1.0) < 1e-12);
-    assert_true(fabs(s->ropes[0].length0 - 4.0) < 1e-12);
-    assert_true(fabs(s->ropes[0].damping_ratio - 0.05) < 1e-15);
+    assert_near_lt(s->bodies[0].inertia.x, 1000.0 / 12 * (1 + 0.25), 1e-9);
+    assert_near_lt(s->bodies[0].half.x, 1.0, 1e-12);
+    assert_near_lt(s->ropes[0].length0, 4.0, 1e-12);
+    assert_near_lt(s->ropes[0].damping_ratio, 0.05, 1e-15);
     assert_int_equal(s->ropes[0].falls, 1);
     assert_int_equal(s->ropes[0].crane, 0);
     assert_int_equal(s->ropes[0].hoist_axis, 1);
-    assert_true(fabs(s->wind.air_density - 1.225) < 1e-15);
+    assert_near_lt(s->wind.air_density, 1.225, 1e-15);
     free(s);
 }
 
@@ -317,10 +349,10 @@ static void test_set_overrides_change_values_before_validation(void **state)
                         "/wind/speed_mps=12",
                         "/physics/prestretch=false"};
     scenario *s = load_ok("scenarios/s0-tower-lift.json", ov, 6);
-    assert_true(fabs(s->dt - 0.002) < 1e-15);
-    assert_true(fabs(s->cranes[0].position.x - 5.5) < 1e-15);
-    assert_true(fabs(s->cranes[0].axes[1].v_max - 0.75) < 1e-15);
-    assert_true(fabs(s->wind.speed_mps - 12) < 1e-15);
+    assert_near_lt(s->dt, 0.002, 1e-15);
+    assert_near_lt(s->cranes[0].position.x, 5.5, 1e-15);
+    assert_near_lt(s->cranes[0].axes[1].v_max, 0.75, 1e-15);
+    assert_near_lt(s->wind.speed_mps, 12, 1e-15);
     assert_int_equal(s->prestretch, 0);
     free(s);
 }
@@ -333,7 +365,7 @@ static void test_set_override_can_create_a_known_missing_key(void **state)
     const char *ov[] = {"/deck/heave_amp_m=0.5", "/cranes/0/on_deck=true"};
     assert_int_equal(load_mini(s, MINI, ov, 2, err, sizeof err), 0);
     assert_int_equal(s->deck.enabled, 1);
-    assert_true(fabs(s->deck.heave_amp_m - 0.5) < 1e-15);
+    assert_near_lt(s->deck.heave_amp_m, 0.5, 1e-15);
     assert_int_equal(s->cranes[0].on_deck, 1);
     free(s);
 }
@@ -508,28 +540,28 @@ static void test_superlift_chart_gives_58_5_t_at_35_1_m_and_88_4_percent(void **
     scenario *s = load_ok("scenarios/s4-lr1600-capacity.json", NULL, 0);
     const crane_def *c = &s->cranes[0];
     assert_string_equal(c->charts[c->chart].id, "superlift");
-    assert_true(fabs(sim_chart_capacity(c, 35.1) - 58500) < 1e-9);
-    assert_true(fabs(sim_chart_capacity(c, 34.0) - 65500) < 1e-9);
-    assert_true(sim_chart_capacity(c, 200.0) == 0);
+    assert_near_lt(sim_chart_capacity(c, 35.1), 58500, 1e-9);
+    assert_near_lt(sim_chart_capacity(c, 34.0), 65500, 1e-9);
+    assert_dbl_eq(sim_chart_capacity(c, 200.0), 0);
     /* Seed 004 eq. 3: module + rigging + block (all on the hoist rope) + additional. */
     double suspended = 0;
     for (int b = 0; b < s->n_bodies; b++)
         suspended += s->bodies[b].mass_kg;
     suspended += c->additional_mass_kg;
-    assert_true(fabs(suspended - 51717) < 1e-9);
+    assert_near_lt(suspended, 51717, 1e-9);
     double pct = 100.0 * suspended / sim_chart_capacity(c, 35.1);
-    assert_true(fabs(pct - 88.4) < 0.05);
+    assert_near_lt(pct, 88.4, 0.05);
     /* The boom head is at 35.1 m from the slew axis, the hook hangs straight below it. */
     int hook = scenario_find_body(s, "load_block");
-    assert_true(hook >= 0);
-    assert_true(fabs(s->bodies[hook].position.x - 35.1) < 1e-9);
-    assert_true(fabs(s->bodies[hook].mass_kg - 3200) < 1e-9);
-    assert_true(fabs(s->bodies[hook].rigging_mass_kg - 1300) < 1e-9);
+    assert_int_ge(hook, 0);
+    assert_near_lt(s->bodies[hook].position.x, 35.1, 1e-9);
+    assert_near_lt(s->bodies[hook].mass_kg, 3200, 1e-9);
+    assert_near_lt(s->bodies[hook].rigging_mass_kg, 1300, 1e-9);
     assert_int_equal(s->bodies[hook].rotator_axis, scenario_find_axis(c, "rigging"));
     /* The main chart is lower at the same radius. */
     crane_def main = *c;
     main.chart = 0;
-    assert_true(sim_chart_capacity(&main, 35.1) < 58500);
+    assert_lt(sim_chart_capacity(&main, 35.1), 58500);
     free(s);
 }
 
@@ -537,24 +569,26 @@ static void test_gantry_cables_take_ea_from_spring_rate_and_length(void **state)
 {
     (void)state;
     scenario *s = load_ok("scenarios/s2-gantry-travel.json", NULL, 0);
-    assert_true(fabs(s->gravity - 9.81) < 1e-15);
+    assert_near_lt(s->gravity, 9.81, 1e-15);
     for (int i = 0; i < 2; i++) {
         int r = scenario_find_rope(s, i ? "lift_r" : "lift_l");
-        assert_true(r >= 0);
-        assert_true(fabs(s->ropes[r].length0 - 2.0) < 1e-9);
-        assert_true(fabs(s->ropes[r].ea_n / s->ropes[r].length0 - 3e5) < 1e-6);
-        assert_true(fabs(s->ropes[r].damping_ns_per_m - 4000) < 1e-12);
-        assert_true(s->ropes[r].damping_ratio == 0);
+        assert_int_ge(r, 0);
+        assert_near_lt(s->ropes[r].length0, 2.0, 1e-9);
+        assert_near_lt(s->ropes[r].ea_n / s->ropes[r].length0, 3e5, 1e-6);
+        assert_near_lt(s->ropes[r].damping_ns_per_m, 4000, 1e-12);
+        assert_dbl_eq(s->ropes[r].damping_ratio, 0);
     }
     int h = scenario_find_rope(s, "hanging");
     int load = scenario_find_body(s, "load");
     assert_int_equal(s->ropes[h].bottom.a, load);
-    assert_true(fabs(s->bodies[load].mass_kg * s->gravity - 98100) < 1e-6);
+    assert_near_lt(s->bodies[load].mass_kg * s->gravity, 98100, 1e-6);
     assert_int_equal(s->n_profiles, 1);
     const profile_def *p = &s->profiles[0];
     assert_int_equal(p->axis, scenario_find_axis(&s->cranes[0], "travel"));
-    assert_true(fabs(p->v_end - 0.25) < 1e-15 && fabs(p->t_mid - 3) < 1e-15);
-    assert_true(fabs(p->tau - 1) < 1e-15 && fabs(p->gain - 100 * PI) < 1e-9);
+    assert_near_lt(p->v_end, 0.25, 1e-15);
+    assert_near_lt(p->t_mid, 3, 1e-15);
+    assert_near_lt(p->tau, 1, 1e-15);
+    assert_near_lt(p->gain, 100 * PI, 1e-9);
     free(s);
 }
 
@@ -563,11 +597,11 @@ static void test_wire_swing_has_a_4_59_m_25_mm_wire_2_m_off_centre(void **state)
     (void)state;
     scenario *s = load_ok("scenarios/s3-wire-swing.json", NULL, 0);
     const rope_def *w = &s->ropes[scenario_find_rope(s, "wire")];
-    assert_true(fabs(w->length0 - 4.59) < 1e-9);
-    assert_true(fabs(w->ea_n - 1e11 * 0.58 * PI * 0.025 * 0.025 / 4) < 1e-3);
+    assert_near_lt(w->length0, 4.59, 1e-9);
+    assert_near_lt(w->ea_n, 1e11 * 0.58 * PI * 0.025 * 0.025 / 4, 1e-3);
     const body_def *b = &s->bodies[scenario_find_body(s, "load")];
-    assert_true(fabs(b->mass_kg - 10000) < 1e-12);
-    assert_true(fabs(b->position.x - 2.0) < 1e-12);
+    assert_near_lt(b->mass_kg, 10000, 1e-12);
+    assert_near_lt(b->position.x, 2.0, 1e-12);
     assert_int_equal(s->prestretch, 1);
     free(s);
 }
@@ -578,8 +612,8 @@ static void test_knuckle_crane_stands_on_a_heaving_deck(void **state)
     scenario *s = load_ok("scenarios/s5-knuckle-heave.json", NULL, 0);
     assert_int_equal(s->cranes[0].on_deck, 1);
     assert_int_equal(s->deck.enabled, 1);
-    assert_true(fabs(s->deck.heave_amp_m - 1.0) < 1e-15);
-    assert_true(fabs(s->deck.heave_period_s - 10.0) < 1e-15);
+    assert_near_lt(s->deck.heave_amp_m, 1.0, 1e-15);
+    assert_near_lt(s->deck.heave_period_s, 10.0, 1e-15);
     assert_int_equal(s->heave_comp, HEAVE_COMP_OFF);
     assert_int_equal(s->cranes[0].family, CRANE_KNUCKLE);
     free(s);
@@ -592,16 +626,16 @@ static void test_tower_demo_hangs_the_hook_under_the_trolley(void **state)
     const crane_def *c = &s->cranes[0];
     int hoist = scenario_find_rope(s, "hoist");
     /* Trolley at 20 m, 1 m under the 45 m jib; the hook block is at 5.5 m. */
-    assert_true(fabs(s->ropes[hoist].length0 - 38.5) < 1e-9);
-    assert_true(fabs(c->axes[scenario_find_axis(c, "hoist")].q0 - 38.5) < 1e-9);
+    assert_near_lt(s->ropes[hoist].length0, 38.5, 1e-9);
+    assert_near_lt(c->axes[scenario_find_axis(c, "hoist")].q0, 38.5, 1e-9);
     assert_int_equal(s->ropes[hoist].falls, 2);
     assert_int_equal(s->n_vantages, 3);
     assert_int_equal(s->n_targets, 1);
     assert_int_equal(s->targets[0].load, scenario_find_body(s, "bundle"));
     /* position of an obstacle is its footprint: the truck bed box stands on the ground. */
-    assert_true(fabs(s->obstacles[0].center.z - 0.6) < 1e-12);
-    assert_true(fabs(sim_chart_capacity(c, 21.0) - 9100) < 1e-9);
-    assert_true(fabs(sim_chart_capacity(c, 5.0) - 10000) < 1e-9);
+    assert_near_lt(s->obstacles[0].center.z, 0.6, 1e-12);
+    assert_near_lt(sim_chart_capacity(c, 21.0), 9100, 1e-9);
+    assert_near_lt(sim_chart_capacity(c, 5.0), 10000, 1e-9);
     free(s);
 }
 
@@ -650,7 +684,7 @@ static void test_bad_arguments_and_tiny_error_buffers_are_safe(void **state)
     assert_int_equal(scenario_load_file(s, NULL, NULL, 0, NULL, err, sizeof err), SIM_EINVAL);
     assert_int_equal(scenario_load_file(s, "no/such/file.json", NULL, 0, NULL, err, sizeof err),
                      SIM_EIO);
-    assert_true(strlen(err) < sizeof err);
+    assert_in_range(strlen(err), 0, sizeof err - 1);
     assert_int_equal(
         scenario_load_file(s, "tests/data/bad/unknown-key.json", NULL, 0, NULL, NULL, 0),
         SIM_ESCHEMA);
@@ -664,7 +698,7 @@ static void test_read_file_reads_it_whole_and_refuses_what_is_too_large(void **s
     (void)state;
     char path[] = "/tmp/test_scenario_read_XXXXXX";
     int fd = mkstemp(path);
-    assert_true(fd >= 0);
+    assert_int_ge(fd, 0);
     FILE *f = fdopen(fd, "w");
     assert_non_null(f);
     for (int i = 0; i < 10000; i++) /* past the first 4 KiB buffer */

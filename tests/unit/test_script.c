@@ -19,6 +19,33 @@
 
 #include "sim.h"
 
+#define assert_near(a, b, tol)                                                                     \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(fabs(a_ - b_) <= t_))                                                                \
+            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g > tol %.3g", #a, a_, #b, b_,               \
+                     fabs(a_ - b_), t_);                                                           \
+    } while (0)
+#define assert_near_lt(a, b, tol)                                                                  \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(fabs(a_ - b_) < t_))                                                                 \
+            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g >= tol %.3g", #a, a_, #b, b_,              \
+                     fabs(a_ - b_), t_);                                                           \
+    } while (0)
+#define assert_dbl_eq(a, b)                                                                        \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ == b_))                                                                           \
+            fail_msg("%s = %.17g != %s = %.17g", #a, a_, #b, b_);                                  \
+    } while (0)
+#define assert_int_ge(a, b)                                                                        \
+    do {                                                                                           \
+        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
+        if (!(a_ >= b_))                                                                           \
+            fail_msg("%s = %jd < %s = %jd", #a, a_, #b, b_);                                       \
+    } while (0)
+
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
@@ -144,14 +171,14 @@ static double lever(fixture *f, double t, int crane, int axis)
 static int crane_index(fixture *f, const char *id)
 {
     int c = scenario_find_crane(&f->s, id);
-    assert_true(c >= 0);
+    assert_int_ge(c, 0);
     return c;
 }
 
 static int axis_index(fixture *f, const char *crane, const char *axis)
 {
     int a = scenario_find_axis(&f->s.cranes[crane_index(f, crane)], axis);
-    assert_true(a >= 0);
+    assert_int_ge(a, 0);
     return a;
 }
 
@@ -178,28 +205,32 @@ static void test_a_script_with_every_command_parses_into_resolved_commands(void 
     assert_int_equal(c[0].kind, SCMD_LEVER);
     assert_int_equal(c[0].crane, crane_index(f, "tc1"));
     assert_int_equal(c[0].axis, axis_index(f, "tc1", "slew"));
-    assert_true(c[0].value == 0.5);
+    assert_dbl_eq(c[0].value, 0.5);
     assert_int_equal(c[0].line, 1);
 
     assert_int_equal(c[1].kind, SCMD_RAMP);
     assert_int_equal(c[1].crane, crane_index(f, "tc2"));
     assert_int_equal(c[1].axis, axis_index(f, "tc2", "hoist"));
-    assert_true(c[1].value == -1.0 && c[1].duration == 2.5 && c[1].t == 1.0);
+    assert_dbl_eq(c[1].value, -1.0);
+    assert_dbl_eq(c[1].duration, 2.5);
+    assert_dbl_eq(c[1].t, 1.0);
 
     assert_int_equal(c[2].kind, SCMD_SWITCH);
     assert_string_equal(c[2].word, "halt");
     assert_int_equal(c[2].on, 1);
 
     assert_int_equal(c[3].kind, SCMD_WIND);
-    assert_true(c[3].wind[0] == 7.5);
-    assert_true(fabs(c[3].wind[1] - M_PI / 2) < 1e-15);
-    assert_true(c[3].wind[2] == 0 && c[3].wind[3] == 0);
-    assert_true(fabs(c[4].wind[1] - M_PI) < 1e-15);
-    assert_true(c[4].wind[2] == 2 && c[4].wind[3] == 8);
+    assert_dbl_eq(c[3].wind[0], 7.5);
+    assert_near_lt(c[3].wind[1], M_PI / 2, 1e-15);
+    assert_dbl_eq(c[3].wind[2], 0);
+    assert_dbl_eq(c[3].wind[3], 0);
+    assert_near_lt(c[4].wind[1], M_PI, 1e-15);
+    assert_dbl_eq(c[4].wind[2], 2);
+    assert_dbl_eq(c[4].wind[3], 8);
 
     assert_int_equal(c[5].kind, SCMD_HEAVE_COMP);
     assert_int_equal(c[5].on, HEAVE_COMP_WINCH);
-    assert_true(c[5].value == 0.25);
+    assert_dbl_eq(c[5].value, 0.25);
 
     assert_int_equal(c[6].kind, SCMD_CHART);
     assert_int_equal(c[6].axis, 1); /* the second chart of tc1 */
@@ -226,7 +257,8 @@ static void test_comments_blank_lines_and_crlf_line_ends_are_ignored(void **stat
     assert_int_equal(parse(f, text), 0);
     assert_int_equal(f->sc.n, 3);
     assert_int_equal(f->sc.cmd[0].line, 4);
-    assert_true(f->sc.cmd[0].t == 0.5 && f->sc.cmd[0].value == -0.25);
+    assert_dbl_eq(f->sc.cmd[0].t, 0.5);
+    assert_dbl_eq(f->sc.cmd[0].value, -0.25);
     assert_string_equal(f->sc.cmd[1].word, "STOP");
     assert_int_equal(f->sc.cmd[2].kind, SCMD_END);
     assert_int_equal(f->sc.cmd[2].line, 6);
@@ -237,7 +269,7 @@ static void test_an_empty_script_is_valid_and_leaves_every_lever_at_zero(void **
     fixture *f = *state;
     assert_int_equal(parse(f, ""), 0);
     assert_int_equal(f->sc.n, 0);
-    assert_true(lever(f, 10, 0, 0) == 0.0);
+    assert_dbl_eq(lever(f, 10, 0, 0), 0.0);
     assert_int_equal(parse(f, "# nothing but a comment\n\n"), 0);
     assert_int_equal(f->sc.n, 0);
 }
@@ -247,7 +279,7 @@ static void test_heave_compensation_without_a_lag_takes_the_scenarios_lag(void *
     fixture *f = *state;
     assert_int_equal(parse(f, "0 heave_comp crane\n1 heave_comp off\n"), 0);
     assert_int_equal(f->sc.cmd[0].on, HEAVE_COMP_CRANE);
-    assert_true(f->sc.cmd[0].value == f->s.winch_comp_lag_s);
+    assert_dbl_eq(f->sc.cmd[0].value, f->s.winch_comp_lag_s);
     assert_int_equal(f->sc.cmd[1].on, HEAVE_COMP_OFF);
 }
 
@@ -448,16 +480,16 @@ static void test_a_lever_holds_its_value_until_changed(void **state)
     fixture *f = *state;
     assert_int_equal(parse(f, "1 lever tc1 slew 0.5\n3 lever tc1 slew -0.25\n"), 0);
     int c = crane_index(f, "tc1"), a = axis_index(f, "tc1", "slew");
-    assert_true(lever(f, 0.0, c, a) == 0.0);
-    assert_true(lever(f, 0.999, c, a) == 0.0);
-    assert_true(lever(f, 1.0, c, a) == 0.5);
-    assert_true(lever(f, 2.9, c, a) == 0.5);
-    assert_true(lever(f, 3.0, c, a) == -0.25);
-    assert_true(lever(f, 1000.0, c, a) == -0.25);
+    assert_dbl_eq(lever(f, 0.0, c, a), 0.0);
+    assert_dbl_eq(lever(f, 0.999, c, a), 0.0);
+    assert_dbl_eq(lever(f, 1.0, c, a), 0.5);
+    assert_dbl_eq(lever(f, 2.9, c, a), 0.5);
+    assert_dbl_eq(lever(f, 3.0, c, a), -0.25);
+    assert_dbl_eq(lever(f, 1000.0, c, a), -0.25);
     /* Other axes and cranes are written too, and stay at zero. */
-    assert_true(lever(f, 5.0, c, axis_index(f, "tc1", "hoist")) == 0.0);
-    assert_true(lever(f, 5.0, crane_index(f, "tc2"), a) == 0.0);
-    assert_true(lever(f, 5.0, SIM_MAX_CRANES - 1, SIM_MAX_AXES - 1) == 0.0);
+    assert_dbl_eq(lever(f, 5.0, c, axis_index(f, "tc1", "hoist")), 0.0);
+    assert_dbl_eq(lever(f, 5.0, crane_index(f, "tc2"), a), 0.0);
+    assert_dbl_eq(lever(f, 5.0, SIM_MAX_CRANES - 1, SIM_MAX_AXES - 1), 0.0);
 }
 
 static void test_ramp_interpolates_the_lever_linearly(void **state)
@@ -478,7 +510,7 @@ static void test_ramp_interpolates_the_lever_linearly(void **state)
         double got = lever(f, t, c, a);
         if (fabs(got - expect) > 1e-12)
             print_error("t %g: lever %.17g, expected %.17g\n", t, got, expect);
-        assert_true(fabs(got - expect) <= 1e-12);
+        assert_near(got, expect, 1e-12);
     }
 }
 
@@ -489,19 +521,19 @@ static void test_a_ramp_started_during_a_ramp_starts_from_the_current_value(void
      * value(t) = 0.5 + (-1.5) * (t - 2) / 2 from t = 2 to 4. */
     assert_int_equal(parse(f, "0 ramp tc1 hoist 1 4\n2 ramp tc1 hoist -1 2\n"), 0);
     int c = crane_index(f, "tc1"), a = axis_index(f, "tc1", "hoist");
-    assert_true(fabs(lever(f, 1.0, c, a) - 0.25) < 1e-12);
-    assert_true(fabs(lever(f, 2.0, c, a) - 0.5) < 1e-12);
-    assert_true(fabs(lever(f, 3.0, c, a) - (0.5 - 1.5 * 0.5)) < 1e-12);
-    assert_true(lever(f, 4.0, c, a) == -1.0);
-    assert_true(lever(f, 9.0, c, a) == -1.0);
+    assert_near_lt(lever(f, 1.0, c, a), 0.25, 1e-12);
+    assert_near_lt(lever(f, 2.0, c, a), 0.5, 1e-12);
+    assert_near_lt(lever(f, 3.0, c, a), (0.5 - 1.5 * 0.5), 1e-12);
+    assert_dbl_eq(lever(f, 4.0, c, a), -1.0);
+    assert_dbl_eq(lever(f, 9.0, c, a), -1.0);
 }
 
 static void test_a_ramp_of_zero_duration_is_a_step(void **state)
 {
     fixture *f = *state;
     assert_int_equal(parse(f, "1 ramp tc1 slew 0.75 0\n"), 0);
-    assert_true(lever(f, 0.5, 0, 0) == 0.0);
-    assert_true(lever(f, 1.0, 0, 0) == 0.75);
+    assert_dbl_eq(lever(f, 0.5, 0, 0), 0.0);
+    assert_dbl_eq(lever(f, 1.0, 0, 0), 0.75);
 }
 
 static void test_switches_set_and_clear_halt_and_lmi_bypass(void **state)
@@ -625,9 +657,9 @@ static void test_playing_an_earlier_time_rewinds_the_playback(void **state)
     script_play(&f->sc, 1.5, &in, NULL, NULL, 0);
     assert_false(f->sc.ended);
     assert_int_equal(in.crane[0].switches, 0);
-    assert_true(in.crane[0].lever[0] == 1.0);
+    assert_dbl_eq(in.crane[0].lever[0], 1.0);
     script_play(&f->sc, 0, &in, NULL, NULL, 0);
-    assert_true(in.crane[0].lever[0] == 0.0);
+    assert_dbl_eq(in.crane[0].lever[0], 0.0);
 }
 
 static void test_environment_commands_reach_the_world(void **state)
@@ -640,14 +672,15 @@ static void test_environment_commands_reach_the_world(void **state)
     double rho = world_get_state(w)->wind.air_density;
 
     script_play(&f->sc, 0.5, &in, w, NULL, 0);
-    assert_true(world_get_state(w)->wind.speed_mps == f->s.wind.speed_mps);
+    assert_dbl_eq(world_get_state(w)->wind.speed_mps, f->s.wind.speed_mps);
 
     script_play(&f->sc, 1, &in, w, NULL, 0);
     const wind_def *wd = &world_get_state(w)->wind;
-    assert_true(wd->speed_mps == 12);
-    assert_true(fabs(wd->direction_rad - M_PI / 2) < 1e-15);
-    assert_true(wd->gust_amp_mps == 3 && wd->gust_period_s == 6);
-    assert_true(wd->air_density == rho); /* kept */
+    assert_dbl_eq(wd->speed_mps, 12);
+    assert_near_lt(wd->direction_rad, M_PI / 2, 1e-15);
+    assert_dbl_eq(wd->gust_amp_mps, 3);
+    assert_dbl_eq(wd->gust_period_s, 6);
+    assert_dbl_eq(wd->air_density, rho); /* kept */
 
     script_play(&f->sc, 3, &in, w, NULL, 0);
     assert_int_equal(world_get_state(w)->heave_comp, HEAVE_COMP_WINCH);

@@ -14,6 +14,62 @@
 
 #include "../support/fixtures.h"
 
+#define assert_near_lt(a, b, tol)                                                                  \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(fabs(a_ - b_) < t_))                                                                 \
+            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g >= tol %.3g", #a, a_, #b, b_,              \
+                     fabs(a_ - b_), t_);                                                           \
+    } while (0)
+#define assert_dbl_eq(a, b)                                                                        \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ == b_))                                                                           \
+            fail_msg("%s = %.17g != %s = %.17g", #a, a_, #b, b_);                                  \
+    } while (0)
+#define assert_dbl_ne(a, b)                                                                        \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ != b_))                                                                           \
+            fail_msg("%s = %.17g == %s = %.17g", #a, a_, #b, b_);                                  \
+    } while (0)
+#define assert_lt(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ < b_))                                                                            \
+            fail_msg("%s = %.9g >= %s = %.9g", #a, a_, #b, b_);                                    \
+    } while (0)
+#define assert_le(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ <= b_))                                                                           \
+            fail_msg("%s = %.9g > %s = %.9g", #a, a_, #b, b_);                                     \
+    } while (0)
+#define assert_gt(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ > b_))                                                                            \
+            fail_msg("%s = %.9g <= %s = %.9g", #a, a_, #b, b_);                                    \
+    } while (0)
+#define assert_int_le(a, b)                                                                        \
+    do {                                                                                           \
+        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
+        if (!(a_ <= b_))                                                                           \
+            fail_msg("%s = %jd > %s = %jd", #a, a_, #b, b_);                                       \
+    } while (0)
+#define assert_int_gt(a, b)                                                                        \
+    do {                                                                                           \
+        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
+        if (!(a_ > b_))                                                                            \
+            fail_msg("%s = %jd <= %s = %jd", #a, a_, #b, b_);                                      \
+    } while (0)
+#define assert_int_ge(a, b)                                                                        \
+    do {                                                                                           \
+        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
+        if (!(a_ >= b_))                                                                           \
+            fail_msg("%s = %jd < %s = %jd", #a, a_, #b, b_);                                       \
+    } while (0)
+
 static int count_events(const world *w, event_type t, int *total)
 {
     int n, k = 0;
@@ -54,12 +110,12 @@ static void test_chart_uses_the_next_longer_radius(void **state)
     (void)state;
     scenario *s = lmi_scenario(1000);
     const crane_def *cd = &s->cranes[0];
-    assert_true(sim_chart_capacity(cd, 5.0) == 10000);
-    assert_true(sim_chart_capacity(cd, 10.0) == 10000);
-    assert_true(sim_chart_capacity(cd, 10.01) == 6000);
-    assert_true(sim_chart_capacity(cd, 20.0) == 6000);
-    assert_true(sim_chart_capacity(cd, 29.99) == 3000);
-    assert_true(sim_chart_capacity(cd, 30.5) == 0);
+    assert_dbl_eq(sim_chart_capacity(cd, 5.0), 10000);
+    assert_dbl_eq(sim_chart_capacity(cd, 10.0), 10000);
+    assert_dbl_eq(sim_chart_capacity(cd, 10.01), 6000);
+    assert_dbl_eq(sim_chart_capacity(cd, 20.0), 6000);
+    assert_dbl_eq(sim_chart_capacity(cd, 29.99), 3000);
+    assert_dbl_eq(sim_chart_capacity(cd, 30.5), 0);
     free(s);
 }
 
@@ -75,8 +131,8 @@ static void test_capacity_percent_is_the_suspended_weight_over_the_chart(void **
     /* 2400 kg at 25 m against the 30 m row (3000 kg): 80 %. */
     printf("radius %.3f m, load %.1f kg, capacity %.3f %%\n", cs->radius_m, cs->load_kg,
            cs->capacity_pct);
-    assert_true(fabs(cs->radius_m - 25.0) < 1e-9);
-    assert_true(fabs(cs->capacity_pct - 80.0) < 0.05);
+    assert_near_lt(cs->radius_m, 25.0, 1e-9);
+    assert_near_lt(cs->capacity_pct, 80.0, 0.05);
     assert_int_equal(cs->warning, 0);
     world_destroy(w);
     free(s);
@@ -102,13 +158,13 @@ static void test_cutout_blocks_trolley_out_and_hoist_up_but_lets_trolley_in(void
     in.crane[0].lever[2] = -1.0;
     for (int i = 0; i < fx_steps(s, 1); i++)
         world_step(w, &in, s->dt);
-    assert_true(fabs(st->crane[0].q[1] - q_trolley) < 1e-12);
-    assert_true(fabs(st->crane[0].q[2] - q_hoist) < 1e-12);
+    assert_near_lt(st->crane[0].q[1], q_trolley, 1e-12);
+    assert_near_lt(st->crane[0].q[2], q_hoist, 1e-12);
     /* The same with the key-switch bypass moves. */
     in.crane[0].switches = SIM_SW_LMI_BYPASS;
     for (int i = 0; i < fx_steps(s, 0.1); i++)
         world_step(w, &in, s->dt);
-    assert_true(st->crane[0].q[1] > q_trolley);
+    assert_gt(st->crane[0].q[1], q_trolley);
     in.crane[0].switches = 0;
     /* Trolley in reduces it: allowed, and the cut-out clears below 20 m (6000 kg row). */
     in.crane[0].lever[1] = -1.0;
@@ -120,7 +176,7 @@ static void test_cutout_blocks_trolley_out_and_hoist_up_but_lets_trolley_in(void
     }
     printf("after trolley in: radius %.2f m, capacity %.1f %%, cutout %d\n", st->crane[0].radius_m,
            st->crane[0].capacity_pct, st->crane[0].cutout);
-    assert_true(st->crane[0].radius_m < 20.0);
+    assert_lt(st->crane[0].radius_m, 20.0);
     assert_int_equal(st->crane[0].cutout, 0);
     assert_int_equal(cleared, 1);
     world_destroy(w);
@@ -139,9 +195,9 @@ static void test_an_axis_stops_softly_at_its_limit_and_reports_it_once(void **st
     for (int i = 0; i < fx_steps(s, 60); i++) {
         world_step(w, &in, s->dt);
         count_events(w, EV_LIMIT_REACHED, &limits);
-        assert_true(world_get_state(w)->crane[0].q[1] <= 50.0);
+        assert_le(world_get_state(w)->crane[0].q[1], 50.0);
     }
-    assert_true(fabs(world_get_state(w)->crane[0].q[1] - 50.0) < 1e-9);
+    assert_near_lt(world_get_state(w)->crane[0].q[1], 50.0, 1e-9);
     assert_int_equal(limits, 1);
     world_destroy(w);
     free(s);
@@ -188,12 +244,13 @@ static void test_a_swinging_load_reports_one_collision_and_its_end(void **state)
         }
     }
     printf("collision %s <-> %s at %.2f m/s; %d hits, %d ends\n", a, bname, speed, hits, ends);
-    assert_true(hits >= 1);
-    assert_true(ends >= 1);
-    assert_true(hits - ends <= 1 && hits - ends >= 0);
+    assert_int_ge(hits, 1);
+    assert_int_ge(ends, 1);
+    assert_int_le(hits - ends, 1);
+    assert_int_ge(hits - ends, 0);
     assert_true((strcmp(a, "wall") == 0 && strcmp(bname, "load0") == 0) ||
                 (strcmp(a, "load0") == 0 && strcmp(bname, "wall") == 0));
-    assert_true(speed > 0.5);
+    assert_gt(speed, 0.5);
     world_destroy(w);
     free(s);
 }
@@ -231,7 +288,8 @@ static void test_a_load_set_on_its_target_completes_once(void **state)
     }
     printf("complete at tick %llu\n", (unsigned long long)tick);
     assert_int_equal(done, 1);
-    assert_true(tick >= (uint64_t)fx_steps(s, 1)); /* not before it has rested for settle_s */
+    assert_in_range(tick, (uint64_t)fx_steps(s, 1),
+                    UINT64_MAX); /* not before it has rested for settle_s */
     world_destroy(w);
     free(s);
 }
@@ -250,25 +308,28 @@ static void test_a_step_that_goes_non_finite_is_undone(void **state)
     for (int i = 0; i < 60; i++)
         world_step(w, &in, s->dt);
     world_state st = *world_get_state(w);
-    assert_true(st.crane[0].qd[0] != 0);
+    assert_dbl_ne(st.crane[0].qd[0], 0);
     st.body[0].v = v3(NAN, 0, 0);
     world_set_state(w, &st);
     world_step(w, &in, s->dt);
     const world_state *after = world_get_state(w);
     assert_int_equal(after->faults, st.faults + 1);
-    assert_true(after->body[0].x.x == st.body[0].x.x && after->body[0].x.y == st.body[0].x.y &&
-                after->body[0].x.z == st.body[0].x.z);
-    assert_true(after->body[0].v.x == 0 && after->body[0].v.y == 0 && after->body[0].v.z == 0);
+    assert_dbl_eq(after->body[0].x.x, st.body[0].x.x);
+    assert_dbl_eq(after->body[0].x.y, st.body[0].x.y);
+    assert_dbl_eq(after->body[0].x.z, st.body[0].x.z);
+    assert_dbl_eq(after->body[0].v.x, 0);
+    assert_dbl_eq(after->body[0].v.y, 0);
+    assert_dbl_eq(after->body[0].v.z, 0);
     for (int a = 0; a < s->cranes[0].n_axes; a++)
-        assert_true(after->crane[0].q[a] == st.crane[0].q[a]);
-    assert_true(after->rope[0].tension_n == st.rope[0].tension_n);
+        assert_dbl_eq(after->crane[0].q[a], st.crane[0].q[a]);
+    assert_dbl_eq(after->rope[0].tension_n, st.rope[0].tension_n);
     assert_int_equal(after->tick, st.tick + 1);
-    assert_true(after->t == st.t + s->dt);
+    assert_dbl_eq(after->t, st.t + s->dt);
     double q0 = after->crane[0].q[0];
     world_step(w, &in, s->dt);
     after = world_get_state(w);
     assert_int_equal(after->faults, st.faults + 1);
-    assert_true(after->crane[0].q[0] != q0);
+    assert_dbl_ne(after->crane[0].q[0], q0);
     assert_true(isfinite(after->body[0].x.x) && isfinite(after->body[0].v.x));
     world_destroy(w);
     free(s);
@@ -285,9 +346,9 @@ static void test_tower_forward_kinematics_matches_seed000_eq4(void **state)
         double q[SIM_MAX_AXES] = {th1s[i], d2s[i], 0};
         xform f = sim_kin_frame_at(s, c, q, 0, 1);
         /* eq. 4 with d3 = 0: P = [-d2 s1, d2 c1, 0] */
-        assert_true(fabs(f.p.x - (-d2s[i] * sin(th1s[i]))) < 1e-9);
-        assert_true(fabs(f.p.y - d2s[i] * cos(th1s[i])) < 1e-9);
-        assert_true(fabs(f.p.z) < 1e-9);
+        assert_near_lt(f.p.x, (-d2s[i] * sin(th1s[i])), 1e-9);
+        assert_near_lt(f.p.y, d2s[i] * cos(th1s[i]), 1e-9);
+        assert_lt(fabs(f.p.z), 1e-9);
     }
     free(s);
 }
@@ -306,15 +367,14 @@ static void test_inverse_kinematics_puts_the_tip_on_the_target(void **state)
         double q[SIM_MAX_AXES] = {0};
         assert_int_equal(world_crane_ik(w, c, 0, targets[i], 1e-6, q), 0);
         xform f = sim_kin_frame_at(s, c, q, 0, 1);
-        assert_true(fx_dist(f.p, targets[i]) < 1e-6);
+        assert_lt(fx_dist(f.p, targets[i]), 1e-6);
         /* The radius is the target's distance from the mast. */
-        assert_true(fabs(q[1] - sqrt(targets[i].x * targets[i].x + targets[i].y * targets[i].y)) <
-                    1e-6);
+        assert_near_lt(q[1], sqrt(targets[i].x * targets[i].x + targets[i].y * targets[i].y), 1e-6);
     }
     /* Out of reach: refused, best effort at the limit. */
     double q[SIM_MAX_AXES] = {0};
     assert_int_equal(world_crane_ik(w, c, 0, v3(0, 80, 45), 1e-3, q), SIM_EINVAL);
-    assert_true(fabs(q[1] - 60) < 1e-9);
+    assert_near_lt(q[1], 60, 1e-9);
     world_destroy(w);
     free(s);
 }
@@ -326,8 +386,10 @@ static void test_json_strings_are_escaped_and_non_finite_numbers_become_null(voi
     assert_int_equal(sim_json_string(b, sizeof b, "a\"b\\c\nd\x01"), 18);
     assert_string_equal(b, "\"a\\\"b\\\\c\\nd\\u0001\"");
     assert_int_equal(sim_json_string(b, 4, "abcdef"), -1);
-    assert_true(sim_json_number(b, sizeof b, NAN) == 4 && strcmp(b, "null") == 0);
-    assert_true(sim_json_number(b, sizeof b, 0.125) > 0 && strcmp(b, "0.125") == 0);
+    assert_int_equal(sim_json_number(b, sizeof b, NAN), 4);
+    assert_string_equal(b, "null");
+    assert_int_gt(sim_json_number(b, sizeof b, 0.125), 0);
+    assert_string_equal(b, "0.125");
 }
 
 int main(void)

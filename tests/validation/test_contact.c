@@ -17,6 +17,45 @@
 
 #include "../support/fixtures.h"
 
+#define assert_near(a, b, tol)                                                                     \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(fabs(a_ - b_) <= t_))                                                                \
+            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g > tol %.3g", #a, a_, #b, b_,               \
+                     fabs(a_ - b_), t_);                                                           \
+    } while (0)
+#define assert_near_lt(a, b, tol)                                                                  \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(fabs(a_ - b_) < t_))                                                                 \
+            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g >= tol %.3g", #a, a_, #b, b_,              \
+                     fabs(a_ - b_), t_);                                                           \
+    } while (0)
+#define assert_dbl_eq(a, b)                                                                        \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ == b_))                                                                           \
+            fail_msg("%s = %.17g != %s = %.17g", #a, a_, #b, b_);                                  \
+    } while (0)
+#define assert_lt(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ < b_))                                                                            \
+            fail_msg("%s = %.9g >= %s = %.9g", #a, a_, #b, b_);                                    \
+    } while (0)
+#define assert_le(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ <= b_))                                                                           \
+            fail_msg("%s = %.9g > %s = %.9g", #a, a_, #b, b_);                                     \
+    } while (0)
+#define assert_gt(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ > b_))                                                                            \
+            fail_msg("%s = %.9g <= %s = %.9g", #a, a_, #b, b_);                                    \
+    } while (0)
+
 static void test_a_load_set_on_the_ground_rests_within_1_mm_for_60_s(void **state)
 {
     (void)state;
@@ -43,8 +82,8 @@ static void test_a_load_set_on_the_ground_rests_within_1_mm_for_60_s(void **stat
         }
         printf("resting %.0f kg load: sink %.2f mm, moved %.4f mm over 60 s\n", masses[k],
                1e3 * (0.5 - rest.z), 1e3 * worst);
-        assert_true(worst <= 1e-3);
-        assert_true(fabs(rest.z - 0.5) < 0.01);
+        assert_le(worst, 1e-3);
+        assert_near_lt(rest.z, 0.5, 0.01);
         world_destroy(w);
         free(s);
     }
@@ -79,13 +118,13 @@ static void test_a_resting_load_is_lifted_off_and_set_down_again(void **state)
     for (int i = 0; i < fx_steps(s, 1); i++)
         world_step(w, &in, s->dt);
     double z_rest = world_get_state(w)->body[b].x.z;
-    assert_true(world_get_state(w)->body[b].support_n > 0.9 * 4000 * s->gravity);
+    assert_gt(world_get_state(w)->body[b].support_n, 0.9 * 4000 * s->gravity);
     in.crane[c].lever[2] = -0.5; /* hoist up */
     while (world_get_state(w)->t < 12.0)
         world_step(w, &in, s->dt);
     double z_up = world_get_state(w)->body[b].x.z;
-    assert_true(z_up > z_rest + 1.0);
-    assert_true(world_get_state(w)->body[b].support_n == 0);
+    assert_gt(z_up, z_rest + 1.0);
+    assert_dbl_eq(world_get_state(w)->body[b].support_n, 0);
     in.crane[c].lever[2] = 0.5; /* lower */
     while (world_get_state(w)->t < 30.0)
         world_step(w, &in, s->dt);
@@ -95,7 +134,7 @@ static void test_a_resting_load_is_lifted_off_and_set_down_again(void **state)
     const world_state *ws = world_get_state(w);
     printf("lift-off: rest z %.3f m, lifted to %.3f m, set down at %.3f m\n", z_rest, z_up,
            ws->body[b].x.z);
-    assert_true(fabs(ws->body[b].x.z - z_rest) < 0.01);
+    assert_near_lt(ws->body[b].x.z, z_rest, 0.01);
     world_destroy(w);
     free(s);
 }
@@ -135,7 +174,7 @@ static void test_extreme_ropes_and_loads_stay_stable_at_the_default_step(void **
                    finite, ws->faults, (emax - e0) / ref);
             assert_true(finite);
             assert_int_equal(ws->faults, 0);
-            assert_true((emax - e0) / ref <= 1e-4);
+            assert_le((emax - e0) / ref, 1e-4);
             world_destroy(w);
             free(s);
         }
@@ -175,8 +214,8 @@ static void test_the_same_inputs_give_bit_identical_state_hashes(void **state)
     uint64_t a = run_hash(0.8), b = run_hash(0.8), c = run_hash(0.8000001);
     printf("hashes: %016llx %016llx, perturbed %016llx\n", (unsigned long long)a,
            (unsigned long long)b, (unsigned long long)c);
-    assert_true(a == b);
-    assert_true(a != c);
+    assert_int_equal(a, b);
+    assert_int_not_equal(a, c);
 }
 
 static void test_a_sliding_load_stops_after_v2_over_2_mu_g(void **state)
@@ -206,8 +245,8 @@ static void test_a_sliding_load_stops_after_v2_over_2_mu_g(void **state)
         double ref = v0s[k] * v0s[k] / (2 * mus[k] * s->gravity);
         printf("slide v0=%.1f m/s mu=%.1f: %.4f m, v^2/(2 mu g) %.4f m, err %.2f %%\n", v0s[k],
                mus[k], dist, ref, 100 * fabs(dist - ref) / ref);
-        assert_true(fabs(dist - ref) <= 0.03 * ref);
-        assert_true(fabs(world_get_state(w)->body[b].v.x) < 1e-3);
+        assert_near(dist, ref, 0.03 * ref);
+        assert_lt(fabs(world_get_state(w)->body[b].v.x), 1e-3);
         world_destroy(w);
         free(s);
     }

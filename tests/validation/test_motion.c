@@ -16,6 +16,26 @@
 
 #include "../support/fixtures.h"
 
+#define assert_near(a, b, tol)                                                                     \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(fabs(a_ - b_) <= t_))                                                                \
+            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g > tol %.3g", #a, a_, #b, b_,               \
+                     fabs(a_ - b_), t_);                                                           \
+    } while (0)
+#define assert_le(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ <= b_))                                                                           \
+            fail_msg("%s = %.9g > %s = %.9g", #a, a_, #b, b_);                                     \
+    } while (0)
+#define assert_ge(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ >= b_))                                                                           \
+            fail_msg("%s = %.9g < %s = %.9g", #a, a_, #b, b_);                                     \
+    } while (0)
+
 static double rope_angle(const world *w, int crane, int body, vec3 *d_out)
 {
     vec3 tip = world_tip_position(w, crane, 0);
@@ -59,7 +79,7 @@ static void test_steady_trolley_acceleration_gives_mean_sway_atan_a_over_g(void 
         double mean = sum / n, ref = atan(a / s->gravity);
         printf("trolley a=%.2f m/s^2: mean sway %.5f rad, atan(a/g) %.5f rad, err %.3f %%\n", a,
                mean, ref, 100 * fabs(mean - ref) / ref);
-        assert_true(fabs(mean - ref) <= 0.01 * ref);
+        assert_near(mean, ref, 0.01 * ref);
         world_destroy(w);
         free(s);
     }
@@ -101,7 +121,7 @@ static void test_steady_slewing_gives_the_conical_pendulum_angle(void **state)
         double got = sum_tan / n, ref = sum_ref / n;
         printf("slewing omega=%.2f rad/s: tan(theta) %.6f, omega^2 r/g %.6f, err %.3f %%\n", om,
                got, ref, 100 * fabs(got - ref) / ref);
-        assert_true(fabs(got - ref) <= 0.01 * ref);
+        assert_near(got, ref, 0.01 * ref);
         world_destroy(w);
         free(s);
     }
@@ -189,8 +209,8 @@ static void test_crane_heave_compensation_keeps_the_tip_within_1_mm(void **state
     }
     printf("crane compensation: tip within %.4f mm of still (uncompensated: %.3f m)\n", 1e3 * worst,
            moved);
-    assert_true(fmax(worst, engage) <= 1e-3);
-    assert_true(moved >= 0.9);
+    assert_le(fmax(worst, engage), 1e-3);
+    assert_ge(moved, 0.9);
     world_destroy(w);
     free(s);
 }
@@ -213,7 +233,7 @@ static void test_winch_heave_compensation_with_lag_keeps_the_load_within_15_cm(v
         worst = fmax(worst, fabs(world_get_state(w)->body[b].x.z - z0));
     }
     printf("winch compensation, 0.1 s lag: load within %.3f m of still\n", worst);
-    assert_true(worst <= 0.15);
+    assert_le(worst, 0.15);
     world_destroy(w);
     free(s);
 }
@@ -251,7 +271,7 @@ static void test_steady_wind_deflects_a_hanging_load_by_atan_drag_over_weight(vo
         double ref = atan(drag / (2000 * s->gravity)), got = sum / n;
         printf("wind %.0f m/s: deflection %.5f rad, atan(D/mg) %.5f rad, err %.3f %%\n", speeds[k],
                got, ref, 100 * fabs(got - ref) / ref);
-        assert_true(fabs(got - ref) <= 0.01 * ref);
+        assert_near(got, ref, 0.01 * ref);
         world_destroy(w);
         free(s);
     }

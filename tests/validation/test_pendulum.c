@@ -20,6 +20,26 @@
 
 #include "../support/fixtures.h"
 
+#define assert_near(a, b, tol)                                                                     \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(fabs(a_ - b_) <= t_))                                                                \
+            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g > tol %.3g", #a, a_, #b, b_,               \
+                     fabs(a_ - b_), t_);                                                           \
+    } while (0)
+#define assert_le(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ <= b_))                                                                           \
+            fail_msg("%s = %.9g > %s = %.9g", #a, a_, #b, b_);                                     \
+    } while (0)
+#define assert_int_ge(a, b)                                                                        \
+    do {                                                                                           \
+        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
+        if (!(a_ >= b_))                                                                           \
+            fail_msg("%s = %jd < %s = %jd", #a, a_, #b, b_);                                       \
+    } while (0)
+
 /* Times of upward zero crossings of a sampled signal, linearly interpolated. */
 typedef struct {
     double t[4096];
@@ -39,7 +59,7 @@ static void cross_feed(crossings *c, double t, double v)
 
 static double cross_period(const crossings *c)
 {
-    assert_true(c->n >= 3);
+    assert_int_ge(c->n, 3);
     return (c->t[c->n - 1] - c->t[0]) / (c->n - 1);
 }
 
@@ -69,7 +89,7 @@ static void test_single_pendulum_small_angle_period_matches_2pi_sqrt_L_over_g(vo
         double err = fabs(T - T_ref) / T_ref;
         printf("single pendulum L=%.1f m: T=%.6f s ref=%.6f s err=%.4f %%\n", L, T, T_ref,
                100 * err);
-        assert_true(err <= 0.001);
+        assert_le(err, 0.001);
         world_destroy(w);
         free(s);
     }
@@ -152,7 +172,7 @@ static void run_double(double m1, double m2, double L1, double hx, double hy, do
         printf("double pendulum m1=%.0f m2=%.0f L1=%.1f L2=%.2f I=%.0f plane=%s mode %d: "
                "T=%.5f s ref=%.5f s err=%.3f %%\n",
                m1, m2, L1, L2, I, plane_y ? "y-z" : "x-z", mode + 1, T, T_ref, 100 * err);
-        assert_true(err <= 0.005);
+        assert_le(err, 0.005);
         world_destroy(w);
         free(s);
     }
@@ -206,7 +226,7 @@ static void test_free_decay_reproduces_the_damping_ratio(void **state)
         double zeta = delta / sqrt(4 * M_PI * M_PI + delta * delta);
         printf("free decay: zeta set %.4f measured %.5f over %d periods\n", zetas[k], zeta,
                period - 1);
-        assert_true(fabs(zeta - zetas[k]) <= 0.10 * zetas[k]);
+        assert_near(zeta, zetas[k], 0.10 * zetas[k]);
         world_destroy(w);
         free(s);
     }
@@ -242,7 +262,7 @@ static void test_undamped_energy_drift_over_ten_minutes_is_under_a_tenth_of_a_pe
     }
     printf("energy: swing energy %.1f J, worst deviation %.4f J (%.5f %%)\n", ref, worst,
            100 * worst / ref);
-    assert_true(worst / ref <= 0.001);
+    assert_le(worst / ref, 0.001);
     world_destroy(w);
     free(s);
 }

@@ -18,6 +18,26 @@
 
 #include "../support/fixtures.h"
 
+#define assert_near(a, b, tol)                                                                     \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
+        if (!(fabs(a_ - b_) <= t_))                                                                \
+            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g > tol %.3g", #a, a_, #b, b_,               \
+                     fabs(a_ - b_), t_);                                                           \
+    } while (0)
+#define assert_gt(a, b)                                                                            \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ > b_))                                                                            \
+            fail_msg("%s = %.9g <= %s = %.9g", #a, a_, #b, b_);                                    \
+    } while (0)
+#define assert_int_ge(a, b)                                                                        \
+    do {                                                                                           \
+        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
+        if (!(a_ >= b_))                                                                           \
+            fail_msg("%s = %jd < %s = %jd", #a, a_, #b, b_);                                       \
+    } while (0)
+
 /* The body's x axis in the world frame. */
 static vec3 qrot_x(quat q)
 {
@@ -47,7 +67,9 @@ static void test_s3_wire_tension_swings_between_9_and_12_tonnes(void **state)
     int r = scenario_find_rope(s, "wire");
     int c = scenario_find_crane(s, "rig");
     int b = scenario_find_body(s, "load");
-    assert_true(r >= 0 && c >= 0 && b >= 0);
+    assert_int_ge(r, 0);
+    assert_int_ge(c, 0);
+    assert_int_ge(b, 0);
     /* The reference from the file's own geometry: offset and length at release. */
     vec3 tip = world_tip_position(w, c, 0);
     vec3 x0 = world_get_state(w)->body[b].x;
@@ -66,11 +88,11 @@ static void test_s3_wire_tension_swings_between_9_and_12_tonnes(void **state)
     printf("s3: L %.3f m, th0 %.2f deg; tension %.3f..%.3f t, reference %.3f..%.3f t\n", L,
            th0 * 180 / M_PI, tmin / g / 1000, tmax / g / 1000, tmin_ref / g / 1000,
            tmax_ref / g / 1000);
-    assert_true(fabs(tmin - tmin_ref) <= 0.01 * tmin_ref);
-    assert_true(fabs(tmax - tmax_ref) <= 0.01 * tmax_ref);
+    assert_near(tmin, tmin_ref, 0.01 * tmin_ref);
+    assert_near(tmax, tmax_ref, 0.01 * tmax_ref);
     /* Seed 003 reports 9 t to 12 t. */
-    assert_true(fabs(tmin / g / 1000 - 9.0) <= 0.09);
-    assert_true(fabs(tmax / g / 1000 - 12.0) <= 0.12);
+    assert_near(tmin / g / 1000, 9.0, 0.09);
+    assert_near(tmax / g / 1000, 12.0, 0.12);
     world_destroy(w);
     free(s);
 }
@@ -84,7 +106,10 @@ static void test_s2_gantry_ramp_and_mean_hanging_cable_force(void **state)
     int ax = scenario_find_axis(&s->cranes[c], "travel");
     int r = scenario_find_rope(s, "hanging");
     int b = scenario_find_body(s, "load");
-    assert_true(c >= 0 && ax >= 0 && r >= 0 && b >= 0);
+    assert_int_ge(c, 0);
+    assert_int_ge(ax, 0);
+    assert_int_ge(r, 0);
+    assert_int_ge(b, 0);
     world_inputs in = {0};
     double peak = 0, t_peak = 0, sum = 0, prev_v = world_get_state(w)->crane[c].qd[ax];
     long n = 0;
@@ -106,10 +131,10 @@ static void test_s2_gantry_ramp_and_mean_hanging_cable_force(void **state)
     printf("s2: v(15 s) %.4f m/s, peak acceleration %.4f m/s^2 at %.3f s, mean hanging force "
            "%.1f N (m g = %.1f N, %.2f %%)\n",
            v_end, peak, t_peak, mean, ref, 100 * (mean - ref) / ref);
-    assert_true(fabs(v_end - 0.25) <= 0.0025);
-    assert_true(fabs(peak - 0.125) <= 0.00125);
-    assert_true(fabs(t_peak - 3.0) <= 0.05);
-    assert_true(fabs(mean - ref) <= 0.01 * ref);
+    assert_near(v_end, 0.25, 0.0025);
+    assert_near(peak, 0.125, 0.00125);
+    assert_near(t_peak, 3.0, 0.05);
+    assert_near(mean, ref, 0.01 * ref);
     world_destroy(w);
     free(s);
 }
@@ -120,7 +145,7 @@ static void test_s4_lr1600_capacity_is_88_4_percent(void **state)
     scenario *s;
     world *w = load_world("scenarios/s4-lr1600-capacity.json", &s);
     int c = scenario_find_crane(s, "LR1600");
-    assert_true(c >= 0);
+    assert_int_ge(c, 0);
     world_inputs in = {0};
     while (world_get_state(w)->t < 2.0)
         world_step(w, &in, s->dt);
@@ -133,10 +158,10 @@ static void test_s4_lr1600_capacity_is_88_4_percent(void **state)
     printf("s4: radius %.2f m, total %.0f kg, chart %.0f kg, LMI load %.0f kg, capacity %.2f %% "
            "(eq. 3: %.2f %%)\n",
            cs->radius_m, total, chart, cs->load_kg, cs->capacity_pct, 100 * total / chart);
-    assert_true(fabs(cs->radius_m - 35.1) <= 0.05);
-    assert_true(fabs(total - 51700) <= 50.0); /* 114,017 lb = 51,717 kg */
-    assert_true(fabs(chart - 58500) <= 1.0);
-    assert_true(fabs(cs->capacity_pct - 88.4) <= 0.1);
+    assert_near(cs->radius_m, 35.1, 0.05);
+    assert_near(total, 51700, 50.0); /* 114,017 lb = 51,717 kg */
+    assert_near(chart, 58500, 1.0);
+    assert_near(cs->capacity_pct, 88.4, 0.1);
     world_destroy(w);
     free(s);
 }
@@ -152,7 +177,13 @@ static void test_s1_two_cranes_share_one_beam_half_and_half(void **state)
     int ra = scenario_find_rope(s, "hoist_a"), rb = scenario_find_rope(s, "hoist_b");
     int beam = scenario_find_body(s, "beam");
     int hka = scenario_find_body(s, "hook_a"), hkb = scenario_find_body(s, "hook_b");
-    assert_true(ca >= 0 && cb >= 0 && ha >= 0 && hb >= 0 && ra >= 0 && rb >= 0 && beam >= 0);
+    assert_int_ge(ca, 0);
+    assert_int_ge(cb, 0);
+    assert_int_ge(ha, 0);
+    assert_int_ge(hb, 0);
+    assert_int_ge(ra, 0);
+    assert_int_ge(rb, 0);
+    assert_int_ge(beam, 0);
     double z0 = world_get_state(w)->body[beam].x.z;
     world_inputs in = {0};
     in.crane[ca].lever[ha] = -0.5;
@@ -173,9 +204,9 @@ static void test_s1_two_cranes_share_one_beam_half_and_half(void **state)
     printf("s1: beam lifted %.2f m, tilt %.3f deg; crane A holds %.0f kg (ref %.0f), B %.0f kg "
            "(ref %.0f)\n",
            st->body[beam].x.z - z0, asin(x.z) * 180 / M_PI, ta, share_a, tb, share_b);
-    assert_true(st->body[beam].x.z - z0 > 2.0);
-    assert_true(fabs(ta - share_a) <= 0.02 * share_a);
-    assert_true(fabs(tb - share_b) <= 0.02 * share_b);
+    assert_gt(st->body[beam].x.z - z0, 2.0);
+    assert_near(ta, share_a, 0.02 * share_a);
+    assert_near(tb, share_b, 0.02 * share_b);
     world_destroy(w);
     free(s);
 }
