@@ -12,39 +12,14 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "sim.h"
-
-#define assert_near(a, b, tol)                                                                     \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
-        if (!(fabs(a_ - b_) <= t_))                                                                \
-            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g > tol %.3g", #a, a_, #b, b_,               \
-                     fabs(a_ - b_), t_);                                                           \
-    } while (0)
-#define assert_near_lt(a, b, tol)                                                                  \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
-        if (!(fabs(a_ - b_) < t_))                                                                 \
-            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g >= tol %.3g", #a, a_, #b, b_,              \
-                     fabs(a_ - b_), t_);                                                           \
-    } while (0)
-#define assert_dbl_eq(a, b)                                                                        \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b);                                                                 \
-        if (!(a_ == b_))                                                                           \
-            fail_msg("%s = %.17g != %s = %.17g", #a, a_, #b, b_);                                  \
-    } while (0)
-#define assert_int_ge(a, b)                                                                        \
-    do {                                                                                           \
-        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
-        if (!(a_ >= b_))                                                                           \
-            fail_msg("%s = %jd < %s = %jd", #a, a_, #b, b_);                                       \
-    } while (0)
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846

@@ -12,6 +12,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <stdlib.h>
 
 #ifndef M_PI
@@ -19,26 +21,6 @@
 #endif
 
 #include "../support/fixtures.h"
-
-#define assert_near(a, b, tol)                                                                     \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
-        if (!(fabs(a_ - b_) <= t_))                                                                \
-            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g > tol %.3g", #a, a_, #b, b_,               \
-                     fabs(a_ - b_), t_);                                                           \
-    } while (0)
-#define assert_le(a, b)                                                                            \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b);                                                                 \
-        if (!(a_ <= b_))                                                                           \
-            fail_msg("%s = %.9g > %s = %.9g", #a, a_, #b, b_);                                     \
-    } while (0)
-#define assert_int_ge(a, b)                                                                        \
-    do {                                                                                           \
-        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
-        if (!(a_ >= b_))                                                                           \
-            fail_msg("%s = %jd < %s = %jd", #a, a_, #b, b_);                                       \
-    } while (0)
 
 /* Times of upward zero crossings of a sampled signal, linearly interpolated. */
 typedef struct {

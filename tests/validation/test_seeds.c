@@ -14,29 +14,11 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <stdlib.h>
 
 #include "../support/fixtures.h"
-
-#define assert_near(a, b, tol)                                                                     \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
-        if (!(fabs(a_ - b_) <= t_))                                                                \
-            fail_msg("%s = %.9g, %s = %.9g, |diff| %.3g > tol %.3g", #a, a_, #b, b_,               \
-                     fabs(a_ - b_), t_);                                                           \
-    } while (0)
-#define assert_gt(a, b)                                                                            \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b);                                                                 \
-        if (!(a_ > b_))                                                                            \
-            fail_msg("%s = %.9g <= %s = %.9g", #a, a_, #b, b_);                                    \
-    } while (0)
-#define assert_int_ge(a, b)                                                                        \
-    do {                                                                                           \
-        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
-        if (!(a_ >= b_))                                                                           \
-            fail_msg("%s = %jd < %s = %jd", #a, a_, #b, b_);                                       \
-    } while (0)
 
 /* The body's x axis in the world frame. */
 static vec3 qrot_x(quat q)
