@@ -57,7 +57,7 @@ typedef struct {
     uint32_t prev_seq;
     rec_texts texts; /* event texts numbered so far */
     uint64_t prev_end;
-    int n_chunks;
+    int n_chunks, n_plain_data;
 } rd_scan;
 
 static void set_err(char *err, size_t errlen, const char *fmt, ...) RD_PRINTF(3, 4);
@@ -788,6 +788,7 @@ static int scan(rec_reader *r, rd_scan *sc, size_t off)
         }
         sc->prev_end = ck.end;
         sc->n_chunks++;
+        sc->n_plain_data += ck.type == REC_CHUNK_DATA && !ck.z;
         off += ck.total;
     }
     return 0;
@@ -887,6 +888,7 @@ static int open_buf(rec_reader **out, uint8_t *buf, size_t len, const char *name
     }
     rec_info *in = &r->info;
     in->n_chunks = sc.n_chunks;
+    in->n_plain_data = sc.n_plain_data;
     in->n_keyframes = to_int(r->n_kf);
     in->n_hashes = to_int(r->n_hash);
     in->n_events = to_int(r->n_ev);

@@ -29,6 +29,11 @@
 #include <unistd.h>
 
 #define WR_BUF (64u << 10) /* records of one chunk */
+/* The data stream's runs of plain chunks (flush_records): it must save 1/16 of a chunk. */
+#define WR_PLAIN_GAIN 16u
+#define WR_PLAIN_FIRST 4u
+#define WR_PLAIN_MAX 64u
+#define WR_PLAIN_MIN 256u
 #define WR_RECORD_MAX 256  /* the largest record (an event with two full strings) */
 #define WR_KEYFRAMES 3072  /* keyframes listed in the index (more are counted only) */
 #define WR_CHUNK_HEAD (1 + 4 * REC_VARINT_MAX)
@@ -71,6 +76,12 @@ struct rec_writer {
     size_t state_size, kf_cap, kz_cap;
     uint8_t *kf_plain, *kf_xor, *kz_plain, *kz_xor, *kf_prev;
     int have_prev;
+
+    /* The data stream pays only where records repeat: levers read at jittered moments are
+     * as random as their bits, and zstd then costs a server CPU for nothing (see
+     * flush_records). plain_left: data chunks still to store plain; plain_run: the last run's
+     * length, doubled each time the stream is tried again and still does not pay. */
+    unsigned plain_left, plain_run;
 
     uint64_t n_chunks, n_inputs, n_ops, n_events, n_hashes, n_keyframes;
     wr_kf *kft;
@@ -183,13 +194,30 @@ static void flush_records(rec_writer *wr, uint64_t end)
 {
     if (wr->error || wr->rb_used == 0)
         return;
-    /* Through the data stream unless it is tiny: the choice is made before compressing,
-     * since bytes fed to the stream are in its history for good. */
-    int z = wr->rb_used >= REC_STREAM_MIN;
+    /* Through the data stream unless it is tiny or the stream has stopped paying: the
+     * choice is made before compressing, since bytes fed to the stream are in its history
+     * for good. A chunk of WR_PLAIN_MIN bytes or more that the stream shrinks by less than
+     * 1/WR_PLAIN_GAIN starts a run of plain chunks of that size (4, then 8, ... up to
+     * WR_PLAIN_MAX while it keeps not paying), after which one tries the stream again; one
+     * that pays ends the runs. Smaller chunks cost zstd little and always go through it. At the bench_net
+     * load (every lever moving, read at jittered moments) zstd saves nothing, and the stream
+     * took a third of the simulation's CPU; a smooth stick's records shrink 3x and stay in it. */
+    int big = wr->rb_used >= WR_PLAIN_MIN;
+    int z = wr->rb_used >= REC_STREAM_MIN && !(big && wr->plain_left > 0);
+    if (big && wr->plain_left > 0)
+        wr->plain_left--;
     size_t sn = wr->rb_used;
     if (z && !(sn = rec__zstd_stream(wr->zs, wr->zb, wr->zb_cap, wr->rb, wr->rb_used))) {
         fail(wr, REC_ENOMEM, "zstd: the data stream failed");
         return;
+    }
+    if (z && big && sn * WR_PLAIN_GAIN > wr->rb_used * (WR_PLAIN_GAIN - 1)) {
+        wr->plain_run = wr->plain_run ? 2 * wr->plain_run : WR_PLAIN_FIRST;
+        if (wr->plain_run > WR_PLAIN_MAX)
+            wr->plain_run = WR_PLAIN_MAX;
+        wr->plain_left = wr->plain_run;
+    } else if (z && big) {
+        wr->plain_run = 0;
     }
     write_chunk(wr, REC_CHUNK_DATA, wr->last_end, end, z ? wr->zb : wr->rb, sn, wr->rb_used, z);
     wr->rb_used = 0;

@@ -182,6 +182,7 @@ typedef struct {
     char damage[256];    /* where and what, when damaged ("offset N, chunk K: ...") */
     int other_build;     /* build_id differs from the reader's (a warning) */
     int n_chunks, n_keyframes, n_hashes, n_events, n_inputs, n_ops;
+    int n_plain_data; /* data chunks stored as they are, not through the data stream */
     uint64_t file_bytes;
 } rec_info;
 

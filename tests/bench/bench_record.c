@@ -14,6 +14,9 @@
  *     random steps (p50, p99, max), against the baseline of the same seeks re-simulated
  *     from the start without keyframes (measured on a sample, in the same run).
  *     Target p99 <= 50 ms.
+ *  3. The recorder's cost in one process: 300 worlds stepped round robin as the server
+ *     steps them, with bench_net's lever motions, with a writer each and without (the
+ *     figure bench_net measures in the server, without the network's share).
  * Times are CPU time of this process. The recordings go to a temporary folder, removed.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -90,12 +93,9 @@ static void gamepad(double t, uint32_t *seed, double noise_amp, double lever[3])
     }
 }
 
-/* Records an hour of s0 with one of the workloads; returns the file's size, or -1. */
-/* pad 0: the keyboard cycle; otherwise a gamepad with noise of pad_noise. */
-static long record_hour(const scenario *sc, const char *json, const char *path, int pad,
-                        double pad_noise)
+/* The header the server would write for s0 (no seats: they do not change the figures). */
+static rec_header bench_header(const scenario *sc, const char *json)
 {
-    world *w = world_create(sc);
     rec_header h;
     memset(&h, 0, sizeof h);
     h.dt = sc->dt;
@@ -103,6 +103,16 @@ static long record_hour(const scenario *sc, const char *json, const char *path, 
     snprintf(h.build_id, sizeof h.build_id, "bench");
     h.scenario_json = json;
     h.scenario_len = strlen(json);
+    return h;
+}
+
+/* Records an hour of s0 with one of the workloads; returns the file's size, or -1. */
+/* pad 0: the keyboard cycle; otherwise a gamepad with noise of pad_noise. */
+static long record_hour(const scenario *sc, const char *json, const char *path, int pad,
+                        double pad_noise)
+{
+    world *w = world_create(sc);
+    rec_header h = bench_header(sc, json);
     world_inputs in;
     memset(&in, 0, sizeof in);
     rec_writer *wr = NULL;
@@ -165,6 +175,75 @@ static long record_hour(const scenario *sc, const char *json, const char *path, 
     fclose(f);
     (void)bytes;
     return size;
+}
+
+/* bench_net's operator bot moves every axis of its crane; the server steps with the
+ * lever the client read last, 0-16 ms before the tick (its input rate and the network's
+ * jitter), quantised by the wire. */
+static double bot_lever(const crane_def *cd, int a, double t, double phase)
+{
+    double amp = cd->axes[a].kind == AXIS_HOIST ? 0.2 : 0.5;
+    return q((int)lround(amp * sin(0.6 * t + phase + 1.3 * a) * FULL));
+}
+
+/* CPU seconds to run n worlds for secs simulated seconds round robin, tick by tick (60 Hz,
+ * the server's order: inputs, steps, a flush a second), with a writer each when dir is
+ * given (opened and closed outside the time measured). *bytes gets the files' sizes. */
+static double recorder_round(const scenario *sc, const char *json, world **w, int n,
+                             double secs, const char *dir, uint64_t *bytes)
+{
+    rec_writer **wr = calloc((size_t)n, sizeof *wr);
+    world_inputs *in = calloc((size_t)n, sizeof *in);
+    double cpu = -1;
+    char path[600], err[512];
+    if (!wr || !in)
+        goto out;
+    for (int i = 0; dir && i < n; i++) {
+        rec_header h = bench_header(sc, json);
+        snprintf(path, sizeof path, "%s/cost%d.crec", dir, i);
+        unlink(path);
+        if (rec_writer_open(&wr[i], path, &h, w[i], &in[i], err, sizeof err) != 0) {
+            fprintf(stderr, "bench_record: %s\n", err);
+            goto out;
+        }
+    }
+    int per_tick = (int)lround(1.0 / 60 / sc->dt), ticks = (int)lround(secs * 60);
+    if (per_tick < 1)
+        per_tick = 1;
+    const crane_def *cd = &sc->cranes[0];
+    uint32_t seed = 99;
+    double t0 = cpu_seconds();
+    for (int t = 0; t < ticks; t++) {
+        for (int i = 0; i < n; i++) {
+            const world_state *st = world_get_state(w[i]);
+            seed = seed * 1664525u + 1013904223u;
+            double read_at = (double)st->tick * sc->dt - (double)(seed >> 8) / 16777216.0 * 0.016;
+            for (int a = 0; a < cd->n_axes; a++)
+                in[i].crane[0].lever[a] = bot_lever(cd, a, read_at, 0.37 * i);
+            for (int k = 0; k < per_tick; k++) {
+                if (wr[i])
+                    rec_writer_inputs(wr[i], world_get_state(w[i])->tick, &in[i]);
+                world_step(w[i], &in[i], sc->dt);
+                if (wr[i])
+                    rec_writer_after_step(wr[i], w[i]);
+            }
+            if (wr[i] && t % 60 == 59)
+                rec_writer_flush(wr[i]);
+        }
+    }
+    cpu = cpu_seconds() - t0;
+out:
+    for (int i = 0; wr && i < n; i++) {
+        if (!wr[i])
+            continue;
+        *bytes += rec_writer_bytes(wr[i]);
+        rec_writer_close(wr[i], world_get_state(w[i])->tick);
+        snprintf(path, sizeof path, "%s/cost%d.crec", dir, i);
+        unlink(path);
+    }
+    free(wr);
+    free(in);
+    return cpu;
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -271,6 +350,39 @@ int main(int argc, char **argv)
            "%d): %.0f ms, %.0fx slower\n",
            SEEKS, 1e3 * p50, 1e3 * p99, 1e3 * max, 1e3 * p99 / 50.0,
            1e3 * p99 <= 50 ? "MET" : "NOT MET", BASELINE, 1e3 * base, base / p50);
+
+    /* 3. The recorder's cost, in one process: what bench_net's recorder figure measures in
+     * the server, without the network's share of the server's CPU (so the ratio is larger
+     * here); rounds with and without writers alternate so the machine's drifts fall on both. */
+    enum { COST_N = 300, COST_ROUNDS = 3 };
+    const double cost_s = 20;
+    world **ws = calloc(COST_N, sizeof *ws);
+    int made = 0;
+    while (ws && made < COST_N && (ws[made] = world_create(sc)))
+        made++;
+    double on = 0, off = 0;
+    uint64_t cost_bytes = 0;
+    for (int round = 0; made == COST_N && round < 2 * COST_ROUNDS && on >= 0 && off >= 0;
+         round++) {
+        double c = recorder_round(sc, json, ws, COST_N, cost_s, round % 2 ? dir : NULL,
+                                  &cost_bytes);
+        *(round % 2 ? &on : &off) += c < 0 ? -1e9 : c;
+    }
+    if (made != COST_N || on <= 0 || off <= 0) {
+        printf("3. recorder cost in one process: the worlds or the writers failed\n");
+        failures++;
+    } else {
+        printf("3. recorder cost in one process, %d worlds of s0 round robin, every lever moving "
+               "(bench_net's bots), %d x %.0f s with writers and without: CPU per "
+               "session-second %.1f us / %.1f us = %.3f; %.0f B recorded per session-hour\n",
+               COST_N, COST_ROUNDS, cost_s, 1e6 * on / (COST_N * COST_ROUNDS * cost_s),
+               1e6 * off / (COST_N * COST_ROUNDS * cost_s), on / off,
+               (double)cost_bytes / (COST_N * COST_ROUNDS * cost_s) * 3600);
+    }
+    for (int i = 0; i < made; i++)
+        world_destroy(ws[i]);
+    free(ws);
+
     rec_player_destroy(p);
     rec_reader_close(r);
     unlink(kb);

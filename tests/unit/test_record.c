@@ -108,7 +108,7 @@ static void write_all(const char *path, const uint8_t *b, size_t n)
 /* ------------------------------------------------------------------------------------------
  * A recorded run: s0 driven by its script, as a session would feed a writer.
  */
-enum { LEVERS_SCRIPT = 0, LEVERS_GAMEPAD = 1, LEVERS_WIRE = 2 };
+enum { LEVERS_SCRIPT = 0, LEVERS_GAMEPAD = 1, LEVERS_WIRE = 2, LEVERS_JITTER = 3 };
 
 typedef struct {
     uint32_t hash_steps, keyframe_steps; /* 0: the defaults */
@@ -184,7 +184,7 @@ static void record_run(const char *path, run *r)
         print_error("%s\n", err);
     assert_int_equal(rc, 0);
     r->hash[0] = world_hash(w);
-    uint32_t seq = 0;
+    uint32_t seq = 0, rnd = 12345;
     for (int i = 0; i < n; i++) {
         const uint64_t step = world_get_state(w)->tick;
         if ((int64_t)i == r->wind_step) {
@@ -211,6 +211,13 @@ static void record_run(const char *path, run *r)
             in.crane[0].lever[0] = (double)(int)(20000 * sin(i * 0.013)) / 32767.0;
             in.crane[0].lever[1] = (double)(int)(9000 * sin(i * 0.007 + 1)) / 32767.0;
             in.crane[0].lever[2] = (double)(int)(32767 * sin(i * 0.02)) / 32767.0;
+        }
+        if (r->levers == LEVERS_JITTER) {
+            /* bench_net's bots: slow sticks that the server reads 0-16 ms late. */
+            rnd = rnd * 1664525u + 1013904223u;
+            double t = i * dt - (double)(rnd >> 8) / 16777216.0 * 0.016;
+            for (int a = 0; a < 3; a++)
+                in.crane[0].lever[a] = (double)lround(16383 * sin(0.6 * t + 1.3 * a)) / 32767.0;
         }
         if (r->levers == LEVERS_WIRE) /* the script as a client would send it */
             for (int a = 0; a < SIM_MAX_AXES; a++)
@@ -314,6 +321,20 @@ static int play_to_end(rec_player *p, const run *r)
         events += res.n_events;
     }
     return events;
+}
+
+/* Plays every step of r from the start: each uses the inputs recorded for it and reaches
+ * the original's hash. */
+static void play_inputs_exactly(rec_player *p, const run *r)
+{
+    rec_step_result res;
+    for (int i = 0; i < r->n; i++) {
+        assert_int_equal(rec_player_advance(p, &res), 0);
+        if (memcmp(rec_player_inputs(p), &r->inputs[i], sizeof(world_inputs)) != 0)
+            fail_msg("step %d: the inputs differ from the recorded ones", i);
+        assert_int_equal(world_hash(rec_player_world(p)), r->hash[i + 1]);
+    }
+    assert_int_equal(rec_player_divergences(p), 0);
 }
 
 /* ------------------------------------------------------------------------------------------
@@ -578,14 +599,47 @@ static void test_gamepad_levers_and_raw_doubles_replay_exactly(void **state)
             assert_int_equal(raw, 0);
         else
             assert_in_range(raw, 100, 3 * r.n); /* the ramps are not multiples of 1/32767 */
-        rec_step_result res;
-        for (int i = 0; i < r.n; i++) {
-            assert_int_equal(rec_player_advance(p, &res), 0);
-            if (memcmp(rec_player_inputs(p), &r.inputs[i], sizeof(world_inputs)) != 0)
-                fail_msg("step %d: the inputs differ from the recorded ones", i);
-            assert_int_equal(world_hash(rec_player_world(p)), r.hash[i + 1]);
+        play_inputs_exactly(p, &r);
+        rec_player_destroy(p);
+        rec_reader_close(rd);
+        run_free(&r);
+    }
+}
+
+/* The data stream is skipped where it does not pay: records as random as their bytes go
+ * plain, with one chunk through the stream now and then to see whether that changed; a
+ * smooth stick's chunks all go through it. Either way the inputs come back exactly. */
+static void test_chunks_that_do_not_compress_skip_the_data_stream(void **state)
+{
+    (void)state;
+    for (int mode = 0; mode < 2; mode++) {
+        run r;
+        run_defaults(&r);
+        r.levers = mode ? LEVERS_GAMEPAD : LEVERS_JITTER;
+        r.steps = 14400; /* 120 s, a chunk a second */
+        char path[256];
+        new_path(path, sizeof path, mode ? "smooth" : "jitter");
+        record_run(path, &r);
+        rec_reader *rd = open_ok(path);
+        const rec_info *info = rec_reader_info(rd);
+        /* Every chunk but the keyframes and the index is a data chunk of one second. */
+        int n_data = info->n_chunks - info->n_keyframes - 1;
+        printf("%s levers: %" PRIu64 " bytes, %d data chunks, %d of them plain\n",
+               mode ? "smooth" : "jittered", r.bytes, n_data, info->n_plain_data);
+        assert_int_equal(n_data, r.steps / r.flush_every);
+        if (mode) {
+            assert_int_equal(info->n_plain_data, 0);
+        } else {
+            /* Runs of 4, 8, ... plain chunks after the first and after each retry that does
+             * not pay (a retry that pays starts the runs again): most chunks skip the
+             * stream, and at least the first goes through it. */
+            assert_in_range(info->n_plain_data, n_data / 2, n_data - 1);
+            /* A record a step: its head, the step and the mask (3 bytes, or an `again` byte),
+             * and one or two bytes per lever. */
+            assert_in_range(r.bytes, (uint64_t)r.steps * 4, (uint64_t)r.steps * 10);
         }
-        assert_int_equal(rec_player_divergences(p), 0);
+        rec_player *p = player_ok(rd);
+        play_inputs_exactly(p, &r);
         rec_player_destroy(p);
         rec_reader_close(rd);
         run_free(&r);
@@ -1305,6 +1359,7 @@ int main(void)
         cmocka_unit_test(test_the_header_comes_back_as_written),
         cmocka_unit_test(test_seek_then_play_equals_playing_from_the_start),
         cmocka_unit_test(test_gamepad_levers_and_raw_doubles_replay_exactly),
+        cmocka_unit_test(test_chunks_that_do_not_compress_skip_the_data_stream),
         cmocka_unit_test(test_events_come_back_with_their_ticks_texts_and_numbers),
         cmocka_unit_test(test_a_file_truncated_anywhere_keeps_its_intact_prefix),
         cmocka_unit_test(test_a_flipped_byte_ends_the_recording_at_its_chunk),
