@@ -7,15 +7,14 @@
  */
 #include "sim_local.h"
 
-/* Participant codes: kind in the top byte, then crane and index. */
-enum { P_GROUND = 1, P_OBST = 2, P_BODY = 3, P_PART = 4 };
-#define PCODE(kind, a, b) (((kind) << 24) | ((a) << 16) | (b))
+/* Participant codes (sim_local.h): kind in the top byte, then crane and index. */
+enum { P_GROUND = SIM_P_GROUND, P_OBST = SIM_P_OBST, P_BODY = SIM_P_BODY, P_PART = SIM_P_PART };
+#define PCODE(kind, a, b) SIM_PCODE(kind, a, b)
 #define PKIND(c) (((c) >> 24) & 0xff)
 #define PA(c) (((c) >> 16) & 0xff)
 #define PB(c) ((c)&0xffff)
 
-/* An obstacle's box from the cosine and sine of its yaw. */
-static sim_obb obstacle_box(const obstacle_def *o, double c, double s)
+sim_obb sim_collision_obstacle_box_cs(const obstacle_def *o, double c, double s)
 {
     sim_obb b;
     b.c = o->center;
@@ -29,12 +28,12 @@ static sim_obb obstacle_box(const obstacle_def *o, double c, double s)
 
 static sim_obb obb_of_obstacle(const sim_grid *g, const obstacle_def *o, int i)
 {
-    return obstacle_box(o, g->cs[2 * i], g->cs[2 * i + 1]);
+    return sim_collision_obstacle_box_cs(o, g->cs[2 * i], g->cs[2 * i + 1]);
 }
 
 sim_obb sim_collision_obstacle_box(const obstacle_def *o)
 {
-    return obstacle_box(o, cos(o->yaw), sin(o->yaw));
+    return sim_collision_obstacle_box_cs(o, cos(o->yaw), sin(o->yaw));
 }
 
 /* A hook block is a sphere, tested as the box around it; a load is its box. */
@@ -62,9 +61,9 @@ static sim_obb obb_of_body(const world *w, int i)
     return sim_collision_body_box(&w->def.bodies[i], w->st.body[i].x, w->st.body[i].q);
 }
 
-static sim_obb obb_of_part(const world *w, int c, int p, const xform *frames)
+sim_obb sim_collision_part_box(const scenario *s, int c, int p, const xform *frames)
 {
-    const part_def *pd = &w->def.cranes[c].parts[p];
+    const part_def *pd = &s->cranes[c].parts[p];
     const xform *f = &frames[pd->frame + 1];
     sim_obb b;
     b.c = xapply(f, pd->center);
@@ -248,10 +247,8 @@ void sim_collision_update(world *w, const sim_frameset *frames)
     world_state *st = &w->st;
     pair_set ps;
     ps.n = 0;
-    sim_obb parts[SIM_MAX_CRANES][SIM_MAX_PARTS];
-    for (int c = 0; c < s->n_cranes; c++)
-        for (int p = 0; p < s->cranes[c].n_parts; p++)
-            parts[c][p] = obb_of_part(w, c, p, frames[c].f);
+    (void)frames;
+    sim_obb(*parts)[SIM_MAX_PARTS] = w->parts.box; /* at these frames (world.c) */
     for (int i = 0; i < s->n_bodies; i++) {
         sim_obb bi = obb_of_body(w, i);
         int code = PCODE(P_BODY, 0, i);
@@ -260,9 +257,17 @@ void sim_collision_update(world *w, const sim_frameset *frames)
         query_obstacles(w, &bi, code, !hook, &ps);
         if (hook && bi.c.z - bi.h.z <= s->ground_z)
             pair_add(&ps, code, PCODE(P_GROUND, 0, 0), v3(bi.c.x, bi.c.y, s->ground_z));
+        /* Only the parts within the step's reach of the body (dynamics.c, w->pcand) can
+         * touch it, and the tracks, which are no candidates since they push nothing. */
+        for (int k = 0; k < w->n_pcand[i]; k++) {
+            int c = w->pcand[i][k] >> 8, p = w->pcand[i][k] & 0xff;
+            if (sim_contact_overlap(&bi, &parts[c][p]))
+                pair_add(&ps, code, PCODE(P_PART, c, p), obb_closest(&parts[c][p], bi.c));
+        }
         for (int c = 0; c < s->n_cranes; c++)
             for (int p = 0; p < s->cranes[c].n_parts; p++)
-                if (sim_collision_overlap(&bi, &parts[c][p]))
+                if (s->cranes[c].parts[p].kind == PART_TRACKS &&
+                    sim_collision_overlap(&bi, &parts[c][p]))
                     pair_add(&ps, code, PCODE(P_PART, c, p), obb_closest(&parts[c][p], bi.c));
         for (int j = i + 1; j < s->n_bodies; j++) {
             if (rigged_together(w, i, j))

@@ -20,6 +20,10 @@
 
 #define CONTACT_OMEGA 60.0 /* rad/s: natural frequency of a body on its contacts */
 #define CONTACT_ZETA 1.0   /* critically damped: no bounce, no jitter */
+/* The rotator's servo: natural frequency on the hook's own yaw inertia, and the torque of a
+ * drive whose scenario gives none. */
+#define ROTATOR_OMEGA 30.0
+#define ROTATOR_TORQUE_DEFAULT 50000.0
 
 typedef struct {
     vec3 f[SIM_MAX_BODIES];
@@ -31,18 +35,19 @@ static int is_load(const world *w, int b)
     return w->def.bodies[b].kind == BODY_LOAD;
 }
 
-/* The hook's sling points turn with its rotator; a load's points with the body. */
+/* A hook turns only when it has a rotator (about z); a load turns freely. */
+static int turns(const world *w, int b)
+{
+    const body_def *bd = &w->def.bodies[b];
+    return bd->kind == BODY_LOAD || (bd->crane >= 0 && bd->rotator_axis >= 0);
+}
+
+/* A point fixed in body b (body frame): a load's turn with the body, a hook's with its yaw,
+ * which its rotator sets (identity without one). */
 static vec3 body_point_world(const world *w, int b, vec3 local)
 {
     const body_state *bs = &w->st.body[b];
-    if (is_load(w, b))
-        return v3add(bs->x, qrot(bs->q, local));
-    const body_def *bd = &w->def.bodies[b];
-    if (bd->crane < 0 || bd->rotator_axis < 0)
-        return v3add(bs->x, local);
-    double yaw = w->st.crane[bd->crane].q[bd->rotator_axis];
-    double c = cos(yaw), s = sin(yaw);
-    return v3add(bs->x, v3(c * local.x - s * local.y, s * local.x + c * local.y, local.z));
+    return v3add(bs->x, qrot(bs->q, local));
 }
 
 vec3 sim_dyn_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e)
@@ -57,9 +62,7 @@ static vec3 rope_end_vel(const world *w, const sim_kin *k, const rope_end *e, ve
     if (e->kind == END_TIP)
         return k->tipv[e->a][e->b];
     const body_state *bs = &w->st.body[e->a];
-    if (is_load(w, e->a))
-        return v3add(bs->v, v3cross(bs->w, v3sub(p, bs->x)));
-    return bs->v;
+    return v3add(bs->v, v3cross(bs->w, v3sub(p, bs->x)));
 }
 
 static double rope_length0(const world *w, int r)
@@ -114,63 +117,6 @@ static vec3 inertia_apply(const world *w, int b, vec3 v)
     return qrot(bs->q, l);
 }
 
-/* Contact points of a body in its frame: 8 corners of a load, the centre of a hook. */
-static int body_points(const world *w, int b, vec3 *pts, double *radius)
-{
-    const body_def *bd = &w->def.bodies[b];
-    if (bd->kind == BODY_HOOK) {
-        pts[0] = v3(0, 0, 0);
-        *radius = bd->half.x;
-        return 1;
-    }
-    *radius = 0;
-    int n = 0;
-    for (int i = 0; i < 8; i++)
-        pts[n++] = v3((i & 1) ? bd->half.x : -bd->half.x, (i & 2) ? bd->half.y : -bd->half.y,
-                      (i & 4) ? bd->half.z : -bd->half.z);
-    return n;
-}
-
-/* Penetration of a sphere (radius r, r = 0 for a point) into an obstacle box: returns the
- * depth (> 0 when touching) and the outward normal. */
-static inline double obstacle_penetration(const obstacle_def *o, double c, double s, vec3 p,
-                                          double r, vec3 *n)
-{
-    vec3 d = v3sub(p, o->center);
-    vec3 l = v3(c * d.x + s * d.y, -s * d.x + c * d.y, d.z);
-    vec3 q = v3(sim_clamp(l.x, -o->half.x, o->half.x), sim_clamp(l.y, -o->half.y, o->half.y),
-                sim_clamp(l.z, -o->half.z, o->half.z));
-    vec3 dl = v3sub(l, q);
-    double d2 = v3dot(dl, dl);
-    vec3 nl;
-    double pen;
-    if (d2 > 1e-24) {
-        /* outside: most calls (every corner near an obstacle's box) end here, before the
-         * square root */
-        if (d2 >= r * r)
-            return -1;
-        double dist = sqrt(d2);
-        nl = v3scale(dl, 1.0 / dist);
-        pen = r - dist;
-    } else {
-        /* Inside: push out through the nearest face. */
-        double px = o->half.x - fabs(l.x), py = o->half.y - fabs(l.y), pz = o->half.z - fabs(l.z);
-        if (pz <= px && pz <= py) {
-            nl = v3(0, 0, l.z >= 0 ? 1 : -1);
-            pen = pz;
-        } else if (px <= py) {
-            nl = v3(l.x >= 0 ? 1 : -1, 0, 0);
-            pen = px;
-        } else {
-            nl = v3(0, l.y >= 0 ? 1 : -1, 0);
-            pen = py;
-        }
-        pen += r;
-    }
-    *n = v3(c * nl.x - s * nl.y, s * nl.x + c * nl.y, nl.z);
-    return pen;
-}
-
 /* A grid query reports each obstacle once, so a list never holds more than the scenario's
  * obstacles, which is the room sim_dyn_init() gives it. */
 static void cand_add(int i, void *ctx)
@@ -191,7 +137,25 @@ int sim_dyn_init(world *w)
     }
     w->reach.n = 0;
     w->reach.idx = malloc(sizeof(int) * cap);
-    return w->reach.idx ? 0 : SIM_ENOMEM;
+    /* Every contact point one body can have at once: the ground, each obstacle and each crane
+     * part, SIM_CONTACT_PER_PAIR points each. */
+    int parts = 0;
+    for (int c = 0; c < w->def.n_cranes; c++)
+        parts += w->def.cranes[c].n_parts;
+    w->n_parts_total = parts;
+    w->cpts_cap = SIM_CONTACT_PER_PAIR * (1 + w->def.n_obstacles + parts);
+    w->cpts = malloc(sizeof(sim_contact_pt) * (size_t)w->cpts_cap);
+    for (int i = 0; i < w->def.n_bodies; i++)
+        for (int j = 0; j < w->def.n_bodies; j++)
+            w->rigged[i][j] = 0;
+    for (int r = 0; r < w->def.n_ropes; r++) {
+        const rope_def *rd = &w->def.ropes[r];
+        if (rd->top.kind == END_BODY && rd->bottom.kind == END_BODY) {
+            w->rigged[rd->top.a][rd->bottom.a] = 1;
+            w->rigged[rd->bottom.a][rd->top.a] = 1;
+        }
+    }
+    return w->reach.idx && w->cpts ? 0 : SIM_ENOMEM;
 }
 
 void sim_dyn_deinit(world *w)
@@ -202,6 +166,8 @@ void sim_dyn_deinit(world *w)
     }
     free(w->reach.idx);
     w->reach.idx = NULL;
+    free(w->cpts);
+    w->cpts = NULL;
 }
 
 /* Half extents of a body's world-aligned bounding box: a sphere's radius for a hook, the
@@ -219,6 +185,58 @@ static vec3 body_extent(const world *w, int b)
               fabs(ax.z) * h.x + fabs(ay.z) * h.y + fabs(az.z) * h.z);
 }
 
+static sim_obb body_obb(const world *w, int b);
+
+/* The crane parts (tracks excepted) whose boxes overlap body b's grown by margin, into
+ * w->pcand[b], marking them needed; returns how many. A bounding sphere around the grown
+ * box rejects most parts before the separating-axis test. */
+static int part_candidates(world *w, int b, double margin)
+{
+    int n = 0;
+    sim_obb bb = body_obb(w, b);
+    bb.h = v3add(bb.h, v3(margin, margin, margin));
+    bb.r = v3len(bb.h);
+    for (int c = 0; c < w->def.n_cranes; c++)
+        for (int p = 0; p < w->def.cranes[c].n_parts; p++) {
+            const sim_obb *pb = &w->parts.box[c][p];
+            if (w->def.cranes[c].parts[p].kind == PART_TRACKS)
+                continue;
+            /* The grown box's bounding sphere against the part's box (the distance to its
+             * nearest point), then the separating axes. */
+            vec3 d = v3sub(bb.c, pb->c);
+            if (v3dot(d, d) > (pb->r + bb.r) * (pb->r + bb.r))
+                continue;
+            double h[3] = {pb->h.x, pb->h.y, pb->h.z}, out2 = 0;
+            for (int k = 0; k < 3; k++) {
+                double e = fabs(v3dot(d, pb->ax[k])) - h[k];
+                if (e > 0)
+                    out2 += e * e;
+            }
+            if (out2 > bb.r * bb.r || !sim_contact_overlap(&bb, pb))
+                continue;
+            w->pcand[b][n++] = c << 8 | p;
+            w->part_needed[c][p] = 1;
+        }
+    w->n_pcand[b] = n;
+    return n;
+}
+
+void sim_dyn_part_candidates(world *w, double dt)
+{
+    const scenario *s = &w->def;
+    for (int c = 0; c < s->n_cranes; c++)
+        for (int p = 0; p < s->cranes[c].n_parts; p++)
+            w->part_needed[c][p] = 0;
+    /* The margin covers the body's own travel over the step twice and 0.5 m of the parts'
+     * (60 m/s at the default step): a function of the state alone, so a restored state picks
+     * the same parts. */
+    for (int b = 0; b < s->n_bodies; b++) {
+        w->n_pcand[b] = 0;
+        if (w->n_parts_total > 0)
+            part_candidates(w, b, 0.5 + 2.0 * dt * v3len(w->st.body[b].v));
+    }
+}
+
 static void body_candidates(world *w, int b, double margin, sim_cand_list *cl)
 {
     const body_state *bs = &w->st.body[b];
@@ -227,111 +245,278 @@ static void body_candidates(world *w, int b, double margin, sim_cand_list *cl)
     sim_grid_query(&w->grid, v3sub(bs->x, e), v3add(bs->x, e), cand_add, cl);
 }
 
+static sim_obb obstacle_obb(const world *w, int i)
+{
+    return sim_collision_obstacle_box_cs(&w->def.obstacles[i], w->grid.cs[2 * i],
+                                         w->grid.cs[2 * i + 1]);
+}
+
+static sim_obb body_obb(const world *w, int b)
+{
+    return sim_collision_body_box(&w->def.bodies[b], w->st.body[b].x, w->st.body[b].q);
+}
+
+/* The manifold of body b (box bb) against box ob: a hook is a sphere. */
+static int manifold_vs_box(const world *w, int b, const sim_obb *bb, const sim_obb *ob,
+                           sim_manifold *m)
+{
+    if (w->def.bodies[b].kind == BODY_HOOK)
+        return sim_contact_sphere_box(bb->c, w->def.bodies[b].half.x, ob, m);
+    return sim_contact_box_box(bb, ob, m);
+}
+
+static void push_points(world *w, int *n, const sim_manifold *m, vec3 vo, vec3 omega, vec3 o,
+                        double mu, int code, int anchor)
+{
+    for (int i = 0; i < m->np && *n < w->cpts_cap; i++) {
+        sim_contact_pt *cp = &w->cpts[(*n)++];
+        cp->p = m->p[i];
+        cp->n = m->n;
+        cp->depth = m->depth[i];
+        cp->vo = v3add(vo, v3cross(omega, v3sub(m->p[i], o)));
+        cp->mu = mu;
+        cp->code = code;
+        cp->anchor = anchor;
+    }
+}
+
+/* Every point where body b touches the ground, an obstacle or a crane part, into w->cpts. */
+static int gather_contacts(world *w, int b, const sim_cand_list *cl)
+{
+    const body_def *bd = &w->def.bodies[b];
+    const body_state *bs = &w->st.body[b];
+    sim_obb bb = body_obb(w, b);
+    sim_manifold m;
+    int n = 0;
+    vec3 zero = v3(0, 0, 0);
+    if (bd->kind == BODY_HOOK) {
+        double depth = w->def.ground_z - (bs->x.z - bd->half.x);
+        if (depth > 0) {
+            m.n = v3(0, 0, 1);
+            m.np = 1;
+            m.p[0] = v3(bs->x.x, bs->x.y, w->def.ground_z);
+            m.depth[0] = depth;
+            push_points(w, &n, &m, zero, zero, zero, fmin(bd->friction, w->def.ground_friction),
+                        SIM_PCODE(SIM_P_GROUND, 0, 0), 1);
+        }
+    } else if (sim_contact_box_ground(&bb, w->def.ground_z, &m) > 0) {
+        push_points(w, &n, &m, zero, zero, zero, fmin(bd->friction, w->def.ground_friction),
+                    SIM_PCODE(SIM_P_GROUND, 0, 0), 1);
+    }
+    for (int c = 0; c < cl->n; c++) {
+        int oi = cl->idx[c];
+        sim_obb ob = obstacle_obb(w, oi);
+        if (manifold_vs_box(w, b, &bb, &ob, &m) > 0)
+            push_points(w, &n, &m, zero, zero, zero, bd->friction, SIM_PCODE(SIM_P_OBST, 0, oi),
+                        w->def.obstacles[oi].kind == OBST_SUPPORT);
+    }
+    /* Crane parts push back too (a load swung into the crane's own tower is stopped); their
+     * surface moves with the crane, so no sticking anchor. Tracks lie on the ground. */
+    for (int i = 0; i < w->n_pcand[b]; i++) {
+        int c = w->pcand[b][i] >> 8, p = w->pcand[b][i] & 0xff;
+        const sim_obb *pb = &w->parts.box[c][p];
+        if (manifold_vs_box(w, b, &bb, pb, &m) > 0)
+            push_points(w, &n, &m, w->parts.v[c][p], w->parts.w[c][p], pb->c, bd->friction,
+                        SIM_PCODE(SIM_P_PART, c, p), 0);
+    }
+    return n;
+}
+
+/* Penalty force of one contact point on a body of mass m (stiffness kn, damping cn), with
+ * its friction: held by a sticking anchor (slot *a of the body, or none when a < 0) or, on a
+ * moving surface, viscous up to the Coulomb cap. Returns the force; fn gets its normal part. */
+static vec3 contact_force(world *w, int b, const sim_contact_pt *cp, double kn, double cn,
+                          body_state *nb, int slot, double *fn_out)
+{
+    body_state *bs = &w->st.body[b];
+    vec3 r = v3sub(cp->p, bs->x);
+    vec3 vp = v3add(bs->v, v3cross(bs->w, r));
+    vec3 vrel = v3sub(vp, cp->vo);
+    double vn = v3dot(vrel, cp->n);
+    double fn = kn * cp->depth - cn * vn;
+    if (fn < 0)
+        fn = 0;
+    *fn_out = fn;
+    vec3 vt = v3madd(vrel, cp->n, -vn);
+    vec3 ft;
+    double cap = cp->mu * fn;
+    if (slot >= 0) {
+        /* Sticking friction: a tangential spring from the body's material point to where it
+         * first touched the support, capped by mu N; past the cap the anchor slides along. */
+        vec3 mat = body_point_world(w, b, nb->anchor_body[slot]);
+        vec3 anchor = nb->anchor[slot];
+        vec3 disp = v3sub(mat, anchor);
+        disp = v3madd(disp, cp->n, -v3dot(disp, cp->n));
+        ft = v3sub(v3scale(disp, -kn), v3scale(vt, cn));
+        double ftl = v3len(ft);
+        if (ftl > cap && ftl > 0) {
+            ft = v3scale(ft, cap / ftl);
+            disp = v3scale(ft, -1.0 / kn);
+        }
+        /* The anchor follows the contact point: the material point is re-taken at the
+         * contact, keeping the spring's stretch, so a beam sliding over a pier's corner
+         * stays held at that corner. */
+        nb->anchor_body[slot] = qrotinv(bs->q, v3sub(cp->p, bs->x));
+        nb->anchor[slot] = v3sub(cp->p, disp);
+    } else {
+        ft = v3scale(vt, -cn);
+        double ftl = v3len(ft);
+        if (ftl > cap && ftl > 0)
+            ft = v3scale(ft, cap / ftl);
+    }
+    return v3add(v3scale(cp->n, fn), ft);
+}
+
+/* The slot of the old anchors that holds this point: same support, within 5 cm. */
+static int anchor_match(const body_state *bs, const sim_contact_pt *cp, const unsigned char *taken)
+{
+    for (int i = 0; i < bs->n_contacts; i++) {
+        if (taken[i] || bs->anchor_code[i] != cp->code)
+            continue;
+        vec3 d = v3sub(bs->anchor[i], cp->p);
+        if (v3dot(d, d) < 0.05 * 0.05)
+            return i;
+    }
+    return -1;
+}
+
+/* Keeps the first n anchors of a body and zeroes the slots after them that were in use, so
+ * unused slots are always zero (the state is hashed byte by byte). */
+static void clear_anchors(body_state *bs, int n)
+{
+    for (int i = n; i < bs->n_contacts; i++) {
+        bs->anchor_code[i] = 0;
+        bs->anchor[i] = v3(0, 0, 0);
+        bs->anchor_body[i] = v3(0, 0, 0);
+    }
+    bs->n_contacts = n;
+}
+
 static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, int commit)
 {
     const body_def *bd = &w->def.bodies[b];
     body_state *bs = &w->st.body[b];
-    vec3 pts[8];
-    double radius;
-    int np = body_points(w, b, pts, &radius);
-    /* Nothing near and well clear of the ground: no corner can touch (the common case of
-     * a load in the air), so skip the corner loop. */
-    if (cl->n == 0 && bs->x.z - body_extent(w, b).z > w->def.ground_z) {
+    /* Nothing near, well clear of the ground and of every crane part (the common case of a
+     * load in the air): no point can touch. */
+    if (cl->n == 0 && w->n_pcand[b] == 0 && bs->x.z - body_extent(w, b).z > w->def.ground_z) {
         if (commit) {
-            for (int i = 0; i < np; i++)
-                bs->anchored[i] = 0;
-            bs->n_contacts = np;
+            clear_anchors(bs, 0);
             bs->support_n = 0;
         }
         return;
     }
-    /* A load's corners all lie in the sphere of radius |half| about its centre: an obstacle
-     * that sphere does not reach is out of reach of every corner, one test instead of
-     * eight. The sphere is grown by a part in 1e9 so that rounding never drops an obstacle
-     * a corner touches. */
-    if (np > 1) {
-        double rs = (v3len(bd->half) + radius) * (1.0 + 1e-9) + 1e-9;
-        sim_cand_list *reach = &w->reach;
-        reach->n = 0;
-        for (int c = 0; c < cl->n; c++) {
-            int oi = cl->idx[c];
-            vec3 on;
-            if (obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
-                                     w->grid.cs[2 * oi + 1], bs->x, rs, &on) > 0)
-                reach->idx[reach->n++] = oi;
+    int np = gather_contacts(w, b, cl);
+    if (np == 0) {
+        if (commit) {
+            clear_anchors(bs, 0);
+            bs->support_n = 0;
         }
-        cl = reach;
+        return;
     }
     double m = bd->mass_kg;
-    /* A load usually stands on four corners; a hook on one point. */
+    /* The body's contact stiffness is shared among its points (a load usually stands on four,
+     * a hook on one), so a beam on two piers sinks as far as a box on the ground. */
     double share = bd->kind == BODY_LOAD ? 4.0 : 1.0;
+    if (np > share)
+        share = np;
     double kn = m * CONTACT_OMEGA * CONTACT_OMEGA / share;
     double cn = 2.0 * CONTACT_ZETA * sqrt(kn * m / share);
     double support = 0;
+    /* The anchors of this evaluation: matched to the old ones by support and place, new ones
+     * where a point first touches; only a commit keeps them. */
+    body_state nb;
+    nb.n_contacts = 0;
+    unsigned char taken[SIM_MAX_CONTACTS] = {0};
     for (int i = 0; i < np; i++) {
-        vec3 p = is_load(w, b) ? v3add(bs->x, qrot(bs->q, pts[i])) : bs->x;
-        double best = 0;
-        vec3 n = v3(0, 0, 1);
-        double mu = fmin(bd->friction, w->def.ground_friction);
-        double gpen = w->def.ground_z - (p.z - radius);
-        if (gpen > best)
-            best = gpen;
-        for (int c = 0; c < cl->n; c++) {
-            int oi = cl->idx[c];
-            vec3 on;
-            double pen = obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
-                                              w->grid.cs[2 * oi + 1], p, radius, &on);
-            if (pen > best) {
-                best = pen;
-                n = on;
-                mu = bd->friction;
+        const sim_contact_pt *cp = &w->cpts[i];
+        int slot = -1;
+        if (cp->anchor && nb.n_contacts < SIM_MAX_CONTACTS) {
+            slot = nb.n_contacts++;
+            int old = anchor_match(bs, cp, taken);
+            nb.anchor_code[slot] = cp->code;
+            if (old >= 0) {
+                taken[old] = 1;
+                nb.anchor[slot] = bs->anchor[old];
+                nb.anchor_body[slot] = bs->anchor_body[old];
+            } else {
+                nb.anchor[slot] = cp->p;
+                nb.anchor_body[slot] = qrotinv(bs->q, v3sub(cp->p, bs->x));
             }
         }
-        if (best <= 0) {
-            if (commit)
-                bs->anchored[i] = 0;
-            continue;
-        }
-        vec3 r = v3sub(p, bs->x);
-        vec3 vp = is_load(w, b) ? v3add(bs->v, v3cross(bs->w, r)) : bs->v;
-        double vn = v3dot(vp, n);
-        double fn = kn * best - cn * vn;
-        if (fn < 0)
-            fn = 0;
-        vec3 f = v3scale(n, fn);
-        /* Sticking friction: a tangential spring to where the point first touched, capped by
-         * mu N; past the cap the anchor slides along. */
-        vec3 vt = v3madd(vp, n, -vn);
-        vec3 anchor = bs->anchored[i] ? bs->anchor[i] : p;
-        vec3 disp = v3sub(p, anchor);
-        disp = v3madd(disp, n, -v3dot(disp, n));
-        vec3 ft = v3sub(v3scale(disp, -kn), v3scale(vt, cn));
-        double ftl = v3len(ft), cap = mu * fn;
-        if (ftl > cap && ftl > 0) {
-            ft = v3scale(ft, cap / ftl);
-            anchor = v3add(p, v3scale(ft, 1.0 / kn));
-        }
-        f = v3add(f, ft);
+        double fn;
+        vec3 f = contact_force(w, b, cp, kn, cn, &nb, slot, &fn);
         F->f[b] = v3add(F->f[b], f);
-        if (is_load(w, b))
-            F->tau[b] = v3add(F->tau[b], v3cross(r, f));
-        support += fn * n.z;
-        if (commit) {
-            bs->anchor[i] = anchor;
-            bs->anchored[i] = 1;
-        }
+        F->tau[b] = v3add(F->tau[b], v3cross(v3sub(cp->p, bs->x), f));
+        support += fn * cp->n.z;
     }
     if (commit) {
-        bs->n_contacts = np;
+        memcpy(bs->anchor_code, nb.anchor_code, sizeof(int) * (size_t)nb.n_contacts);
+        memcpy(bs->anchor, nb.anchor, sizeof(vec3) * (size_t)nb.n_contacts);
+        memcpy(bs->anchor_body, nb.anchor_body, sizeof(vec3) * (size_t)nb.n_contacts);
+        clear_anchors(bs, nb.n_contacts);
         bs->support_n = support;
     }
 }
 
-/* Mass of body b carried by each of the ropes whose bottom end is on it. */
-static double bd_share(const world *w, int b)
+/* Bodies against each other (loads, and a hook against a load it does not carry): one
+ * manifold per pair, equal and opposite forces with the pair's reduced mass, viscous
+ * friction up to the Coulomb cap. Support from a load below counts in support_n. */
+static void add_body_contacts(world *w, forces *F, int commit)
 {
-    int n = w->n_support[b] > 0 ? w->n_support[b] : 1;
-    return w->def.bodies[b].mass_kg / (double)n;
+    const scenario *s = &w->def;
+    for (int i = 0; i < s->n_bodies; i++)
+        for (int j = i + 1; j < s->n_bodies; j++) {
+            if (w->rigged[i][j])
+                continue;
+            const body_def *di = &s->bodies[i], *dj = &s->bodies[j];
+            if (di->kind == BODY_HOOK && dj->kind == BODY_HOOK)
+                continue;
+            body_state *si = &w->st.body[i], *sj = &w->st.body[j];
+            sim_obb bi = body_obb(w, i), bj = body_obb(w, j);
+            vec3 d = v3sub(bi.c, bj.c);
+            if (v3dot(d, d) > (bi.r + bj.r) * (bi.r + bj.r))
+                continue;
+            sim_manifold m;
+            int np;
+            if (di->kind == BODY_HOOK)
+                np = sim_contact_sphere_box(bi.c, di->half.x, &bj, &m);
+            else if (dj->kind == BODY_HOOK) {
+                np = sim_contact_sphere_box(bj.c, dj->half.x, &bi, &m);
+                m.n = v3scale(m.n, -1);
+            } else
+                np = sim_contact_box_box(&bi, &bj, &m);
+            if (np == 0)
+                continue;
+            double mi = di->mass_kg, mj = dj->mass_kg;
+            double mr = mi * mj / (mi + mj);
+            double share = np > 4 ? np : 4;
+            double kn = mr * CONTACT_OMEGA * CONTACT_OMEGA / share;
+            double cn = 2.0 * CONTACT_ZETA * sqrt(kn * mr / share);
+            double mu = fmin(di->friction, dj->friction);
+            for (int k = 0; k < np; k++) {
+                vec3 p = m.p[k];
+                vec3 vi = v3add(si->v, v3cross(si->w, v3sub(p, si->x)));
+                vec3 vj = v3add(sj->v, v3cross(sj->w, v3sub(p, sj->x)));
+                vec3 vrel = v3sub(vi, vj);
+                double vn = v3dot(vrel, m.n);
+                double fn = kn * m.depth[k] - cn * vn;
+                if (fn < 0)
+                    fn = 0;
+                vec3 ft = v3scale(v3madd(vrel, m.n, -vn), -cn);
+                double ftl = v3len(ft), cap = mu * fn;
+                if (ftl > cap && ftl > 0)
+                    ft = v3scale(ft, cap / ftl);
+                vec3 f = v3add(v3scale(m.n, fn), ft); /* on i */
+                F->f[i] = v3add(F->f[i], f);
+                F->tau[i] = v3add(F->tau[i], v3cross(v3sub(p, si->x), f));
+                F->f[j] = v3sub(F->f[j], f);
+                F->tau[j] = v3sub(F->tau[j], v3cross(v3sub(p, sj->x), f));
+                if (commit && m.n.z > 0)
+                    si->support_n += fn * m.n.z;
+                else if (commit && m.n.z < 0)
+                    sj->support_n -= fn * m.n.z;
+            }
+        }
 }
 
 /* The forces at the current positions; the contacts use the candidate lists w->cand. */
@@ -360,8 +545,32 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             }
             F->f[b] = v3madd(F->f[b], u, 0.5 * w->st.wind.air_density * bd->drag_cd * area * ul);
         }
+        /* Sway damping, mass part: on the velocity relative to the suspension, moving with
+         * the crane member that carries it, across the line to it (see sim_dyn_sway()). */
+        if (w->sway_body[b] > 0) {
+            int c = w->sway_crane[b], tp = w->sway_tip[b];
+            vec3 rel = v3sub(bs->x, k->tip[c][tp]);
+            vec3 vref = v3add(k->tipv[c][tp], v3cross(k->tipw[c][tp], rel));
+            vec3 dv = v3sub(bs->v, vref);
+            vec3 ur = v3norm(rel);
+            dv = v3madd(dv, ur, -v3dot(dv, ur));
+            F->f[b] = v3madd(F->f[b], dv, -w->sway_body[b]);
+        }
+        /* The rotator's drive turns the hook's lower part towards the axis value, a stiff
+         * servo whose torque is capped at the drive's limit. */
+        if (bd->kind == BODY_HOOK && turns(w, b)) {
+            const crane_state *cs = &w->st.crane[bd->crane];
+            double Iz = w->inertia[b].z;
+            double e = cs->q[bd->rotator_axis] - qheading(bs->q);
+            e -= 2.0 * M_PI * floor((e + M_PI) / (2.0 * M_PI));
+            double tq = Iz * ROTATOR_OMEGA * ROTATOR_OMEGA * e +
+                        2.0 * Iz * ROTATOR_OMEGA * (cs->qd[bd->rotator_axis] - bs->w.z);
+            double lim = bd->rotator_torque_nm > 0 ? bd->rotator_torque_nm : ROTATOR_TORQUE_DEFAULT;
+            F->tau[b].z += sim_clamp(tq, -lim, lim);
+        }
         add_contacts(w, b, &w->cand[b], F, commit);
     }
+    add_body_contacts(w, F, commit);
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_def *rd = &s->ropes[r];
         vec3 pt = sim_dyn_rope_end_pos(w, k, &rd->top);
@@ -388,30 +597,25 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             if (T < 0)
                 T = 0;
             vec3 f = v3scale(u, T);
-            /* Pendulum damping across the rope, shared among the ropes that hold the body.
-             * As in seed 000 the swing is measured in the frame of the crane member that
+            /* Sway damping, stiffness part: across the rope, on the relative velocity of its
+             * ends. As in seed 000 the swing is measured in the frame of the crane member that
              * carries the rope (the slewing jib), so steady slewing is not damped. */
-            vec3 vswing = vrel;
-            if (rd->top.kind == END_TIP)
-                vswing = v3add(vswing, v3cross(k->tipw[rd->top.a][rd->top.b], v3sub(pb, pt)));
-            vec3 vperp = v3madd(vswing, u, -v3dot(vswing, u));
-            if (rd->bottom.kind == END_BODY && s->sway_damping_ratio > 0) {
-                int bb = rd->bottom.a;
-                double share = bd_share(w, bb);
-                double cs_ = 2.0 * s->sway_damping_ratio * sqrt(s->gravity / l) * share;
-                f = v3madd(f, vperp, cs_);
+            if (w->sway_rope[r] > 0) {
+                vec3 vswing = vrel;
+                if (rd->top.kind == END_TIP)
+                    vswing = v3add(vswing, v3cross(k->tipw[rd->top.a][rd->top.b], v3sub(pb, pt)));
+                vec3 vperp = v3madd(vswing, u, -v3dot(vswing, u));
+                f = v3madd(f, vperp, w->sway_rope[r]);
             }
             if (rd->bottom.kind == END_BODY) {
                 int bb = rd->bottom.a;
                 F->f[bb] = v3add(F->f[bb], f);
-                if (is_load(w, bb))
-                    F->tau[bb] = v3add(F->tau[bb], v3cross(v3sub(pb, w->st.body[bb].x), f));
+                F->tau[bb] = v3add(F->tau[bb], v3cross(v3sub(pb, w->st.body[bb].x), f));
             }
             if (rd->top.kind == END_BODY) {
                 int bt = rd->top.a;
                 F->f[bt] = v3sub(F->f[bt], f);
-                if (is_load(w, bt))
-                    F->tau[bt] = v3sub(F->tau[bt], v3cross(v3sub(pt, w->st.body[bt].x), f));
+                F->tau[bt] = v3sub(F->tau[bt], v3cross(v3sub(pt, w->st.body[bt].x), f));
             }
         }
         if (commit) {
@@ -453,6 +657,11 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
             double wl = v3len(bs->w);
             if (wl > 1e-15)
                 bs->q = qnorm(qmul(qaxis(bs->w, wl * h), bs->q));
+        } else if (turns(w, b)) {
+            /* A hook with a rotator turns about z alone: the hoist reeving holds its tilt. */
+            bs->w = v3(0, 0, bs->w.z + 0.5 * h * F.tau[b].z / w->inertia[b].z);
+            if (bs->w.z != 0)
+                bs->q = qnorm(qmul(qyaw(bs->w.z * h), bs->q));
         }
     }
     eval_forces(w, k1, w->st.t + h, &F, 1);
@@ -465,6 +674,8 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
         if (is_load(w, b)) {
             vec3 L = v3madd(Lh[b], F.tau[b], 0.5 * h);
             bs->w = inv_inertia_apply(w, b, L);
+        } else if (turns(w, b)) {
+            bs->w.z += 0.5 * h * F.tau[b].z / w->inertia[b].z;
         }
     }
 }
@@ -492,7 +703,35 @@ int sim_dyn_substeps(world *w, const sim_kin *kin, double dt)
         int near = bs->support_n > 0 || bs->x.z - ext.z <= s->ground_z;
         if (!near)
             sim_grid_query(&w->grid, v3sub(bs->x, ext), v3add(bs->x, ext), cand_any, &near);
-        om2[b] = near ? 16.0 * CONTACT_OMEGA * CONTACT_OMEGA : 0.0;
+        double rb = v3len(ext);
+        for (int j = 0; j < s->n_bodies && !near; j++) {
+            if (j == b || w->rigged[b][j])
+                continue;
+            vec3 d = v3sub(w->st.body[j].x, bs->x);
+            double rj = v3len(body_extent(w, j)) + margin;
+            near = v3dot(d, d) <= (rj + rb) * (rj + rb);
+        }
+        /* Of the crane parts in reach this step, one that is closer than the body and a part
+         * (at up to 3 m/s) can travel in the step. A hook block is a point mass on one
+         * sphere: velocity Verlet keeps its critically damped spring stable up to
+         * omega h = 2 / (1 + sqrt 2) = 0.83, so sqrt 2 times its frequency (omega h <= 0.71)
+         * is enough; a load's box can also rock on its points, so it counts four times, as
+         * on the ground. */
+        int near_part = 0;
+        if (!near && w->n_pcand[b] > 0) {
+            sim_obb bb = body_obb(w, b);
+            double mp = margin + 6.0 * dt;
+            bb.h = v3add(bb.h, v3(mp, mp, mp));
+            bb.r = v3len(bb.h);
+            for (int i = 0; i < w->n_pcand[b] && !near_part; i++)
+                near_part = sim_contact_overlap(
+                    &bb, &w->parts.box[w->pcand[b][i] >> 8][w->pcand[b][i] & 0xff]);
+        }
+        om2[b] = near || (near_part && is_load(w, b)) ? 16.0 * CONTACT_OMEGA * CONTACT_OMEGA
+                 : near_part                          ? 2.0 * CONTACT_OMEGA * CONTACT_OMEGA
+                                                      : 0.0;
+        if (turns(w, b) && !is_load(w, b))
+            om2[b] += ROTATOR_OMEGA * ROTATOR_OMEGA;
     }
     /* Each rope adds to the bound of the bodies at its ends: k times the inverse effective
      * mass of the attachment point along the rope (1/m + (r x u) I^-1 (r x u)), plus the
@@ -515,6 +754,9 @@ int sim_dyn_substeps(world *w, const sim_kin *kin, double dt)
             if (is_load(w, bb)) {
                 vec3 ru = v3cross(v3sub(p[e], w->st.body[bb].x), u);
                 eff[e] += v3dot(ru, inv_inertia_apply(w, bb, ru));
+            } else if (turns(w, bb)) {
+                vec3 ru = v3cross(v3sub(p[e], w->st.body[bb].x), u);
+                eff[e] += ru.z * ru.z / w->inertia[bb].z;
             }
         }
         for (int e = 0; e < 2; e++)
@@ -569,31 +811,58 @@ static int solve_dense(int n, double *A, double *x, double *b)
     return 0;
 }
 
-/* Smallest gap between a body and the ground or any support below it (m). */
+/* Smallest gap between a body and the ground, or 0 when it is within 2 cm above an
+ * obstacle (m). */
 static double body_gap(world *w, int b)
 {
-    vec3 pts[8];
-    double radius;
-    int np = body_points(w, b, pts, &radius);
     /* The body's own list: every substep fills it afresh before it is used. */
     sim_cand_list *cl = &w->cand[b];
     body_candidates(w, b, 0.1, cl);
-    const body_state *bs = &w->st.body[b];
-    double gap = INFINITY;
-    for (int i = 0; i < np; i++) {
-        vec3 p = is_load(w, b) ? v3add(bs->x, qrot(bs->q, pts[i])) : bs->x;
-        gap = fmin(gap, p.z - radius - w->def.ground_z);
-        for (int c = 0; c < cl->n; c++) {
-            vec3 n;
-            int oi = cl->idx[c];
-            double pen =
-                obstacle_penetration(&w->def.obstacles[oi], w->grid.cs[2 * oi],
-                                     w->grid.cs[2 * oi + 1], v3sub(p, v3(0, 0, 0.02)), radius, &n);
-            if (pen > 0)
-                gap = fmin(gap, 0.0);
-        }
+    double gap = w->st.body[b].x.z - body_extent(w, b).z - w->def.ground_z;
+    sim_obb bb = body_obb(w, b);
+    bb.c.z -= 0.02;
+    sim_manifold m;
+    for (int c = 0; c < cl->n; c++) {
+        sim_obb ob = obstacle_obb(w, cl->idx[c]);
+        if (manifold_vs_box(w, b, &bb, &ob, &m) > 0)
+            gap = fmin(gap, 0.0);
     }
     return gap;
+}
+
+/* Acceleration of rope i's length (along u_i, top minus bottom) caused by a unit tension in
+ * rope j, which pulls its bottom body along +u_j and its top body along -u_j; bodies resting
+ * on a support are held fixed. */
+static double length_accel(const world *w, const int *fixed, const vec3 *u, const vec3 *pt,
+                           const vec3 *pb, int i, int j)
+{
+    const rope_def *ri = &w->def.ropes[i], *rj = &w->def.ropes[j];
+    double aij = 0;
+    const rope_end *ei[2] = {&ri->top, &ri->bottom};
+    vec3 epi[2] = {pt[i], pb[i]};
+    double sgn_i[2] = {1, -1};
+    const rope_end *ej[2] = {&rj->top, &rj->bottom};
+    vec3 epj[2] = {pt[j], pb[j]};
+    double sgn_j[2] = {-1, 1};
+    for (int a = 0; a < 2; a++) {
+        if (ei[a]->kind != END_BODY || fixed[ei[a]->a])
+            continue;
+        for (int c = 0; c < 2; c++) {
+            if (ej[c]->kind != END_BODY || ej[c]->a != ei[a]->a)
+                continue;
+            int b = ei[a]->a;
+            vec3 f = v3scale(u[j], sgn_j[c]);
+            vec3 acc_b = v3scale(f, w->inv_mass[b]);
+            if (is_load(w, b)) {
+                vec3 rj_ = v3sub(epj[c], w->st.body[b].x);
+                vec3 alpha = inv_inertia_apply(w, b, v3cross(rj_, f));
+                vec3 ri_ = v3sub(epi[a], w->st.body[b].x);
+                acc_b = v3add(acc_b, v3cross(alpha, ri_));
+            }
+            aij += sgn_i[a] * v3dot(u[i], acc_b);
+        }
+    }
+    return aij;
 }
 
 /* Rope tensions that hold the bodies where they are, at rest, in the instant of release:
@@ -618,9 +887,15 @@ void sim_dyn_prestretch(world *w, const sim_kin *k)
         len[r] = v3len(d);
         u[r] = len[r] > 1e-9 ? v3scale(d, 1.0 / len[r]) : v3(0, 0, 1);
     }
+    /* A sling whose length the scenario gave keeps it: its tension is known (zero when it
+     * is longer than its span) and only the others are solved for. */
     int active[SIM_MAX_ROPES];
-    for (int r = 0; r < n; r++)
-        active[r] = len[r] > 1e-6;
+    double Tk[SIM_MAX_ROPES] = {0};
+    for (int r = 0; r < n; r++) {
+        active[r] = len[r] > 1e-6 && !s->ropes[r].length_given;
+        if (s->ropes[r].length_given && len[r] > w->st.rope[r].length0_m)
+            Tk[r] = sim_dyn_rope_keff(w, r) * (len[r] - w->st.rope[r].length0_m);
+    }
     double T[SIM_MAX_ROPES] = {0};
     for (int iter = 0; iter <= n; iter++) {
         int idx[SIM_MAX_ROPES], m = 0;
@@ -640,35 +915,11 @@ void sim_dyn_prestretch(world *w, const sim_kin *k)
             if (ri->bottom.kind == END_BODY && !fixed[ri->bottom.a])
                 acc -= -s->gravity * u[idx[i]].z;
             rhs[i] = -acc;
+            for (int k2 = 0; k2 < n; k2++)
+                if (Tk[k2] > 0)
+                    rhs[i] -= length_accel(w, fixed, u, pt, pb, idx[i], k2) * Tk[k2];
             for (int j = 0; j < m; j++) {
-                const rope_def *rj = &s->ropes[idx[j]];
-                double aij = 0;
-                /* Unit tension in rope j pulls its bottom body along +u_j and its top
-                 * body along -u_j; measure the effect on rope i's ends. */
-                const rope_end *ei[2] = {&ri->top, &ri->bottom};
-                vec3 epi[2] = {pt[idx[i]], pb[idx[i]]};
-                double sgn_i[2] = {1, -1};
-                const rope_end *ej[2] = {&rj->top, &rj->bottom};
-                vec3 epj[2] = {pt[idx[j]], pb[idx[j]]};
-                double sgn_j[2] = {-1, 1};
-                for (int a = 0; a < 2; a++) {
-                    if (ei[a]->kind != END_BODY || fixed[ei[a]->a])
-                        continue;
-                    for (int c = 0; c < 2; c++) {
-                        if (ej[c]->kind != END_BODY || ej[c]->a != ei[a]->a)
-                            continue;
-                        int b = ei[a]->a;
-                        vec3 f = v3scale(u[idx[j]], sgn_j[c]);
-                        vec3 acc_b = v3scale(f, w->inv_mass[b]);
-                        if (is_load(w, b)) {
-                            vec3 rj_ = v3sub(epj[c], w->st.body[b].x);
-                            vec3 alpha = inv_inertia_apply(w, b, v3cross(rj_, f));
-                            vec3 ri_ = v3sub(epi[a], w->st.body[b].x);
-                            acc_b = v3add(acc_b, v3cross(alpha, ri_));
-                        }
-                        aij += sgn_i[a] * v3dot(u[idx[i]], acc_b);
-                    }
-                }
+                double aij = length_accel(w, fixed, u, pt, pb, idx[i], idx[j]);
                 A[i * m + j] = aij;
             }
             A[i * m + i] += 1e-12 * (fabs(A[i * m + i]) + 1e-12);
@@ -694,7 +945,7 @@ void sim_dyn_prestretch(world *w, const sim_kin *k)
         double l0 = active[r] ? nea * len[r] / (nea + T[r]) : w->st.rope[r].length0_m;
         w->st.rope[r].length0_m = l0;
         w->st.rope[r].length_m = len[r];
-        w->st.rope[r].tension_n = active[r] ? T[r] : 0;
+        w->st.rope[r].tension_n = active[r] ? T[r] : Tk[r];
     }
     /* Hoists carry the length of their ropes (the mean, when one drum drives several). */
     for (int c = 0; c < s->n_cranes; c++) {
@@ -733,4 +984,200 @@ double sim_dyn_energy(const world *w)
             e += 0.5 * sim_dyn_rope_keff(w, r) * st * st;
     }
     return e;
+}
+
+/* Smallest and largest eigenvalue of the symmetric n x n matrix a (destroyed), by cyclic
+ * Jacobi rotations: n is at most SIM_MAX_BODIES, so a few sweeps converge. */
+static void sym_eig_range(int n, double *a, double *lo, double *hi)
+{
+    for (int sweep = 0; sweep < 30; sweep++) {
+        double off = 0, diag = 0;
+        for (int p = 0; p < n; p++)
+            for (int q = 0; q < n; q++)
+                if (p != q)
+                    off += a[p * n + q] * a[p * n + q];
+                else
+                    diag += a[p * n + q] * a[p * n + q];
+        if (off <= 1e-30 * diag)
+            break;
+        for (int p = 0; p < n; p++)
+            for (int q = p + 1; q < n; q++) {
+                double apq = a[p * n + q];
+                if (apq == 0)
+                    continue;
+                double theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
+                double t = (theta >= 0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+                double c = 1.0 / sqrt(t * t + 1.0), s = t * c;
+                for (int k = 0; k < n; k++) {
+                    double akp = a[k * n + p], akq = a[k * n + q];
+                    a[k * n + p] = c * akp - s * akq;
+                    a[k * n + q] = s * akp + c * akq;
+                }
+                for (int k = 0; k < n; k++) {
+                    double apk = a[p * n + k], aqk = a[q * n + k];
+                    a[p * n + k] = c * apk - s * aqk;
+                    a[q * n + k] = s * apk + c * aqk;
+                }
+            }
+    }
+    *lo = INFINITY;
+    *hi = -INFINITY;
+    for (int p = 0; p < n; p++) {
+        *lo = fmin(*lo, a[p * n + p]);
+        *hi = fmax(*hi, a[p * n + p]);
+    }
+}
+
+/* The same for 3 x 3 in closed form (the trigonometric solution of the characteristic
+ * cubic, Smith 1961): a hook-beam-hook tandem is three bodies. */
+static void sym3_eig_range(const double *a, double *lo, double *hi)
+{
+    double p1 = a[1] * a[1] + a[2] * a[2] + a[5] * a[5];
+    double q = (a[0] + a[4] + a[8]) / 3.0;
+    double p2 =
+        (a[0] - q) * (a[0] - q) + (a[4] - q) * (a[4] - q) + (a[8] - q) * (a[8] - q) + 2.0 * p1;
+    double p = sqrt(p2 / 6.0);
+    if (!(p > 1e-300 * (fabs(q) + 1e-300))) {
+        *lo = *hi = q;
+        return;
+    }
+    double b[9];
+    for (int i = 0; i < 9; i++)
+        b[i] = (a[i] - (i % 4 == 0 ? q : 0.0)) / p;
+    double r = 0.5 * (b[0] * (b[4] * b[8] - b[5] * b[7]) - b[1] * (b[3] * b[8] - b[5] * b[6]) +
+                      b[2] * (b[3] * b[7] - b[4] * b[6]));
+    double phi = r <= -1 ? M_PI / 3.0 : r >= 1 ? 0.0 : acos(r) / 3.0;
+    *hi = q + 2.0 * p * cos(phi);
+    *lo = q + 2.0 * p * cos(phi + 2.0 * M_PI / 3.0);
+}
+
+/* Caughey damping of the pendulum modes (seed 000 eq. 20) as its two-term series,
+ * C = a0 M + a1 K (Rayleigh), which gives every mode of a hook and a load, and any chain of
+ * two bodies, exactly the set ratio zeta when a0 = 2 zeta w1 w2 / (w1 + w2) and
+ * a1 = 2 zeta / (w1 + w2), w1 and w2 the lowest and highest pendulum frequencies (modes in
+ * between, with three or more bodies, get a little less). K is the linearised lateral
+ * stiffness of the hung bodies as point masses: each taut rope stiffens the relative sideways
+ * motion of its ends by W / h, its tension's vertical part over the height from its top to
+ * the centre of mass of the body it holds (T / l for a plumb rope; the legs of a bridle add up
+ * to m g / L with L from their meeting point to the load's centre). a1 K acts across each
+ * rope, a0 M on each body's velocity relative to its suspension. */
+void sim_dyn_sway(world *w, const sim_kin *k)
+{
+    const scenario *s = &w->def;
+    for (int b = 0; b < s->n_bodies; b++) {
+        w->sway_body[b] = 0;
+        w->sway_crane[b] = -1;
+        w->sway_tip[b] = 0;
+    }
+    for (int r = 0; r < s->n_ropes; r++)
+        w->sway_rope[r] = 0;
+    double zeta = s->sway_damping_ratio;
+    if (!(zeta > 0))
+        return;
+    double kr[SIM_MAX_ROPES], up_w[SIM_MAX_BODIES];
+    int up[SIM_MAX_BODIES];
+    for (int b = 0; b < s->n_bodies; b++) {
+        up[b] = -1;
+        up_w[b] = 0;
+    }
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        kr[r] = 0;
+        double T = w->st.rope[r].tension_n;
+        if (rd->bottom.kind != END_BODY || !(T > 0))
+            continue;
+        vec3 pt = sim_dyn_rope_end_pos(w, k, &rd->top);
+        vec3 pb = sim_dyn_rope_end_pos(w, k, &rd->bottom);
+        double l = v3len(v3sub(pt, pb));
+        double h = pt.z - w->st.body[rd->bottom.a].x.z;
+        double W = l > 1e-9 ? T * (pt.z - pb.z) / l : 0;
+        if (!(W > 0) || !(h > 0.05))
+            continue;
+        kr[r] = W / h;
+        if (W > up_w[rd->bottom.a]) {
+            up_w[rd->bottom.a] = W;
+            up[rd->bottom.a] = r;
+        }
+    }
+    /* Each body's suspension: up its strongest rope to a crane tip. */
+    for (int b = 0; b < s->n_bodies; b++) {
+        int cur = b;
+        for (int depth = 0; depth < SIM_MAX_BODIES && up[cur] >= 0; depth++) {
+            const rope_end *top = &s->ropes[up[cur]].top;
+            if (top->kind == END_TIP) {
+                w->sway_crane[b] = top->a;
+                w->sway_tip[b] = top->b;
+                break;
+            }
+            cur = top->a;
+        }
+    }
+    /* Groups of bodies joined by taut ropes (union by smallest index). */
+    int grp[SIM_MAX_BODIES];
+    for (int b = 0; b < s->n_bodies; b++)
+        grp[b] = b;
+    for (int changed = 1, pass = 0; changed && pass < SIM_MAX_BODIES; pass++) {
+        changed = 0;
+        for (int r = 0; r < s->n_ropes; r++) {
+            const rope_def *rd = &s->ropes[r];
+            if (kr[r] > 0 && rd->top.kind == END_BODY) {
+                int a = rd->top.a, b = rd->bottom.a;
+                int g = grp[a] < grp[b] ? grp[a] : grp[b];
+                changed |= grp[a] != g || grp[b] != g;
+                grp[a] = grp[b] = g;
+            }
+        }
+    }
+    for (int g = 0; g < s->n_bodies; g++) {
+        int idx[SIM_MAX_BODIES], pos[SIM_MAX_BODIES], n = 0;
+        for (int b = 0; b < s->n_bodies; b++) {
+            pos[b] = -1;
+            if (grp[b] == g && w->sway_crane[b] >= 0) {
+                pos[b] = n;
+                idx[n++] = b;
+            }
+        }
+        if (n == 0)
+            continue;
+        double K[SIM_MAX_BODIES * SIM_MAX_BODIES] = {0};
+        for (int r = 0; r < s->n_ropes; r++) {
+            const rope_def *rd = &s->ropes[r];
+            if (!(kr[r] > 0) || pos[rd->bottom.a] < 0)
+                continue;
+            int i = pos[rd->bottom.a];
+            K[i * n + i] += kr[r];
+            if (rd->top.kind == END_BODY && pos[rd->top.a] >= 0) {
+                int j = pos[rd->top.a];
+                K[j * n + j] += kr[r];
+                K[i * n + j] -= kr[r];
+                K[j * n + i] -= kr[r];
+            }
+        }
+        /* The mass-normalised stiffness M^-1/2 K M^-1/2 has the squared frequencies. */
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++)
+                K[i * n + j] /= sqrt(s->bodies[idx[i]].mass_kg * s->bodies[idx[j]].mass_kg);
+        double lo, hi;
+        if (n == 1) {
+            lo = hi = K[0];
+        } else if (n == 2) {
+            double tr = K[0] + K[3], det = K[0] * K[3] - K[1] * K[2];
+            double disc = sqrt(fmax(0.0, 0.25 * tr * tr - det));
+            lo = 0.5 * tr - disc;
+            hi = 0.5 * tr + disc;
+        } else if (n == 3) {
+            sym3_eig_range(K, &lo, &hi);
+        } else {
+            sym_eig_range(n, K, &lo, &hi);
+        }
+        if (!(lo > 0) || !(hi > 0))
+            continue;
+        double w1 = sqrt(lo), w2 = sqrt(hi);
+        double a0 = 2.0 * zeta * w1 * w2 / (w1 + w2), a1 = 2.0 * zeta / (w1 + w2);
+        for (int i = 0; i < n; i++)
+            w->sway_body[idx[i]] = a0 * s->bodies[idx[i]].mass_kg;
+        for (int r = 0; r < s->n_ropes; r++)
+            if (kr[r] > 0 && pos[s->ropes[r].bottom.a] >= 0)
+                w->sway_rope[r] = a1 * kr[r];
+    }
 }

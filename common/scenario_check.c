@@ -13,6 +13,7 @@
 #include "scenario_local.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 
 /* Inertia given to three significant digits is off by 0.05 %; a body's moments are off
  * by more than this share only when they describe no body at all. */
@@ -241,8 +242,196 @@ static int check_target_height(ld_ctx *c, const scenario *s, int t)
                               td->position.z, s->ground_z, bd->id, lowest, td->pos_tol_m);
 }
 
+/* ------------------------------------------------------------------------------------------
+ * Built-in limits that a step could reach. A world never cuts a list short in silence: what
+ * could overflow is bounded here, from the geometry, and a scenario that could pass a bound
+ * is refused with the path of what makes it so.
+ *
+ * Solids that touch one solid of bounding radius r at once all lie within 2 r of each other,
+ * so the obstacles one body or part can touch at once are at most, over every obstacle o,
+ * the obstacles whose world boxes are within 2 r of o's (o included).
+ */
+typedef struct {
+    vec3 lo, hi;
+} aabb;
+
+static aabb obstacle_aabb(const obstacle_def *o)
+{
+    double cy = fabs(cos(o->yaw)), sy = fabs(sin(o->yaw));
+    vec3 e = v3(cy * o->half.x + sy * o->half.y, sy * o->half.x + cy * o->half.y, o->half.z);
+    aabb a = {v3sub(o->center, e), v3add(o->center, e)};
+    return a;
+}
+
+static double aabb_gap(const aabb *a, const aabb *b)
+{
+    double g = 0;
+    g = fmax(g, fmax(a->lo.x - b->hi.x, b->lo.x - a->hi.x));
+    g = fmax(g, fmax(a->lo.y - b->hi.y, b->lo.y - a->hi.y));
+    g = fmax(g, fmax(a->lo.z - b->hi.z, b->lo.z - a->hi.z));
+    return g;
+}
+
+/* For n solids of bounding radius r[e], touching obstacles of the kinds in mask[e]
+ * (1 << kind): the most such obstacles each can touch at once, into bound[e], and an obstacle
+ * of that cluster, into which[e]. Obstacles sorted by their boxes' low x are scanned forward
+ * only as far as the largest 2 r reaches, so a sparse site costs little more than its size. */
+static int touch_bounds(const scenario *s, const aabb *box, int n, const double *r,
+                        const unsigned *mask, int *bound, int *which)
+{
+    int no = s->n_obstacles;
+    int *ord = malloc(sizeof(int) * (size_t)(no + 1));
+    int *cnt = calloc((size_t)n * (size_t)(no + 1), sizeof(int));
+    if (!ord || !cnt) {
+        free(ord);
+        free(cnt);
+        return SIM_ENOMEM;
+    }
+    double rmax = 0;
+    for (int e = 0; e < n; e++)
+        rmax = fmax(rmax, r[e]);
+    for (int o = 0; o < no; o++) {
+        ord[o] = o;
+        for (int e = 0; e < n; e++)
+            if (mask[e] & (1u << s->obstacles[o].kind))
+                cnt[e * no + o] = 1;
+    }
+    for (int i = 1; i < no; i++) { /* insertion sort: stable, no callback */
+        int v = ord[i], j = i - 1;
+        while (j >= 0 && box[ord[j]].lo.x > box[v].lo.x) {
+            ord[j + 1] = ord[j];
+            j--;
+        }
+        ord[j + 1] = v;
+    }
+    for (int i = 0; i < no; i++) {
+        int o = ord[i];
+        for (int k = i + 1; k < no && box[ord[k]].lo.x - box[o].hi.x <= 2.0 * rmax; k++) {
+            int j = ord[k];
+            double g = aabb_gap(&box[o], &box[j]);
+            if (g > 2.0 * rmax)
+                continue;
+            unsigned ko = 1u << s->obstacles[o].kind, kj = 1u << s->obstacles[j].kind;
+            for (int e = 0; e < n; e++)
+                if ((mask[e] & ko) && (mask[e] & kj) && g <= 2.0 * r[e]) {
+                    cnt[e * no + o]++;
+                    cnt[e * no + j]++;
+                }
+        }
+    }
+    for (int e = 0; e < n; e++) {
+        bound[e] = 0;
+        which[e] = -1;
+        for (int o = 0; o < no; o++)
+            if (cnt[e * no + o] > bound[e]) {
+                bound[e] = cnt[e * no + o];
+                which[e] = o;
+            }
+    }
+    free(ord);
+    free(cnt);
+    return 0;
+}
+
+static double body_radius(const body_def *bd)
+{
+    return bd->kind == BODY_HOOK ? bd->half.x : v3len(bd->half);
+}
+
+static int check_limits(ld_ctx *c, const scenario *s)
+{
+    const unsigned SUP = 1u << OBST_SUPPORT, STR = 1u << OBST_STRUCTURE;
+    /* The solids whose touches are bounded: per body its supports (friction anchors) and the
+     * obstacles it collides with (a hook: all; a load rests on supports without a collision);
+     * per crane part (tracks excepted) the structures. */
+    enum { MAXE = 2 * SIM_MAX_BODIES + SIM_MAX_CRANES * SIM_MAX_PARTS };
+    double r[MAXE];
+    unsigned mask[MAXE];
+    int bound[MAXE], which[MAXE], n = 0;
+    for (int b = 0; b < s->n_bodies; b++) {
+        const body_def *bd = &s->bodies[b];
+        r[n] = r[n + 1] = body_radius(bd);
+        mask[n] = SUP;
+        mask[n + 1] = bd->kind == BODY_HOOK ? SUP | STR : STR;
+        n += 2;
+    }
+    int parts = 0;
+    for (int k = 0; k < s->n_cranes; k++)
+        for (int q = 0; q < s->cranes[k].n_parts; q++) {
+            parts++;
+            r[n] = v3len(s->cranes[k].parts[q].half);
+            mask[n++] = s->cranes[k].parts[q].kind == PART_TRACKS ? 0 : STR;
+        }
+    aabb *box = malloc(sizeof(aabb) * (size_t)(s->n_obstacles + 1));
+    if (!box)
+        return scenario_read_fail(c, SIM_ENOMEM, "", "out of memory");
+    for (int o = 0; o < s->n_obstacles; o++)
+        box[o] = obstacle_aabb(&s->obstacles[o]);
+    int rc = touch_bounds(s, box, n, r, mask, bound, which);
+    free(box);
+    if (rc != 0)
+        return scenario_read_fail(c, rc, "", "out of memory");
+    char p[PATH_LEN];
+    /* The collision pairs (collision.c): each body against the obstacles it may collide with,
+     * the ground, every crane part and the later bodies; each crane part against the
+     * structures and the parts of the later cranes. */
+    int pairs = 0, worst = 0;
+    char worst_path[PATH_LEN] = "";
+    for (int b = 0; b < s->n_bodies; b++) {
+        const body_def *bd = &s->bodies[b];
+        /* Friction anchors: SIM_CONTACT_PER_PAIR per support and the ground for a load, one
+         * each for a hook's sphere. */
+        int sup = bound[2 * b];
+        int per = bd->kind == BODY_LOAD ? SIM_CONTACT_PER_PAIR : 1;
+        if (per * (sup + 1) > SIM_MAX_CONTACTS) {
+            scenario_site_body_path(p, s, b);
+            return scenario_read_fail(
+                c, SIM_ELIMIT, p,
+                "'%s' could rest on %d supports at once (around '%s') and the ground: %d "
+                "contact points, more than the %d friction anchors a body has",
+                bd->id, sup, s->obstacles[which[2 * b]].id, per * (sup + 1), SIM_MAX_CONTACTS);
+        }
+        int nb = bound[2 * b + 1] + 1 + parts + (s->n_bodies - 1 - b);
+        pairs += nb;
+        if (nb > worst) {
+            worst = nb;
+            scenario_site_body_path(worst_path, s, b);
+        }
+    }
+    int e = 2 * s->n_bodies;
+    for (int k = 0; k < s->n_cranes; k++) {
+        const crane_def *cd = &s->cranes[k];
+        int later = 0;
+        for (int k2 = k + 1; k2 < s->n_cranes; k2++)
+            later += s->cranes[k2].n_parts;
+        int nk = 0;
+        for (int q = 0; q < cd->n_parts; q++, e++)
+            if (cd->parts[q].kind != PART_TRACKS)
+                nk += bound[e] + later;
+        pairs += nk;
+        if (nk > worst) {
+            worst = nk;
+            snprintf(worst_path, sizeof worst_path, "/cranes/%d", k);
+        }
+    }
+    if (pairs > SIM_MAX_PAIRS)
+        return scenario_read_fail(c, SIM_ELIMIT, worst_path,
+                                  "up to %d collision pairs could touch at once (%d of them "
+                                  "here), more than the %d a world keeps",
+                                  pairs, worst, SIM_MAX_PAIRS);
+    /* With the pairs bounded, so are the events of a step (see SIM_MAX_EVENTS). */
+    int axes = 0;
+    for (int k = 0; k < s->n_cranes; k++)
+        axes += s->cranes[k].n_axes;
+    if (2 * pairs + 3 * s->n_cranes + s->n_targets + axes > SIM_MAX_EVENTS)
+        return scenario_read_fail(c, SIM_ELIMIT, "", "a step could report more than %d events",
+                                  SIM_MAX_EVENTS);
+    return 0;
+}
+
 int scenario_check_physics(ld_ctx *c, const scenario *s)
 {
+    TRY(check_limits(c, s));
     for (int b = 0; b < s->n_bodies; b++) {
         if (s->bodies[b].kind == BODY_LOAD)
             TRY(check_inertia(c, s, b));

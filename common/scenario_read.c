@@ -87,9 +87,10 @@ static const char *const K_DH[] = {"a", "alpha_deg", "d", "theta_deg", "notes", 
 static const char *const K_TIP[] = {"id", "frame", "offset", "notes", NULL};
 static const char *const K_PART[] = {"id", "kind", "frame", "center", "size", "notes", NULL};
 static const char *const K_CHART[] = {"id", "rows", "notes", NULL};
-static const char *const K_HOOK[] = {"id",       "crane",    "mass_kg", "rigging_mass_kg",
-                                     "radius_m", "position", "yaw_deg", "rotator",
-                                     "drag_cd",  "friction", "notes",   NULL};
+static const char *const K_HOOK[] = {
+    "id",       "crane",   "mass_kg", "rigging_mass_kg",   "radius_m",
+    "position", "yaw_deg", "rotator", "rotator_torque_nm", "drag_cd",
+    "friction", "notes",   NULL};
 static const char *const K_LOAD[] = {"id",      "mass_kg", "size",     "inertia_kg_m2", "position",
                                      "yaw_deg", "drag_cd", "friction", "notes",         NULL};
 static const char *const K_ROPE[] = {"id",

@@ -44,6 +44,8 @@ static int load_hook(ld_ctx *c, const cJSON *o, const char *path, scenario *s, b
             return scenario_read_fail(c, SIM_ESCHEMA, p, "'%s' is not a rotator axis",
                                       cd->axes[b->rotator_axis].id);
     }
+    b->rotator_torque_nm = 0;
+    TRY(scenario_read_pos(c, o, path, "rotator_torque_nm", 0, &b->rotator_torque_nm, 1e9));
     return 0;
 }
 
@@ -509,6 +511,9 @@ int scenario_site_resolve_ropes(ld_ctx *c, scenario *s, crane_extra *ex, const r
                 r->length0);
         if (rx[i].k_n_per_m > 0)
             r->ea_n = rx[i].k_n_per_m * r->length0; /* k = EA / L at the initial length */
+        /* A sling keeps the length it was given (slack when longer than its span); a hoist
+         * rope's length is its drum's, which the prestretch sets. */
+        r->length_given = r->kind == ROPE_SLING && rx[i].has_length;
     }
     /* A hoist's initial value is the length of the rope it reels, unless given. */
     for (int i = 0; i < s->n_ropes; i++) {

@@ -97,9 +97,17 @@ typedef struct {
 #define SIM_MAX_OBSTACLES 2048
 #define SIM_MAX_TARGETS 8
 #define SIM_MAX_VANTAGES 8
-#define SIM_MAX_CONTACTS 8 /* contact points per body (box corners) */
-#define SIM_MAX_EVENTS 64  /* events one world_step() can report */
-#define SIM_MAX_PAIRS 64   /* collision pairs in contact at once */
+/* Sticking-friction anchors per body: one per contact point on the ground or a support, at
+ * most SIM_CONTACT_PER_PAIR points per touching pair. The loader refuses a load that could
+ * rest on more supports at once than these anchors cover (scenario_check.c). */
+#define SIM_MAX_CONTACTS 24
+#define SIM_CONTACT_PER_PAIR 4 /* contact points of one touching pair (manifold, contact.c) */
+#define SIM_MAX_PAIRS 128      /* collision pairs in contact at once: refused at load beyond */
+/* Events one world_step() can report: every pair ending and another starting, plus each
+ * crane's limiter events, each target's completion and each axis reaching a limit, so a
+ * scenario that passes the pair check never loses an event. */
+#define SIM_MAX_EVENTS                                                                             \
+    (2 * SIM_MAX_PAIRS + 3 * SIM_MAX_CRANES + SIM_MAX_TARGETS + SIM_MAX_CRANES * SIM_MAX_AXES)
 
 /* ------------------------------------------------------------------------------------------
  * Scenario definition: static data, loaded once, never changed by world_step().
@@ -225,6 +233,10 @@ typedef struct {
     double friction;        /* Coulomb friction coefficient against supports (default 0.5) */
     int crane;              /* hook: the crane whose rotator turns it (-1 none) */
     int rotator_axis;       /* hook: index of the AXIS_ROTATOR on that crane (-1 none) */
+    /* Hook with a rotator: the most torque the rotator's drive gives (N m) to turn the block's
+     * lower part (and with it the sling points) towards the rotator axis's value. 0 = the
+     * default, 50 kN m. */
+    double rotator_torque_nm;
 } body_def;
 
 typedef enum {
@@ -250,6 +262,8 @@ typedef struct {
     int crane, hoist_axis;   /* ROPE_HOIST: the axis that sets the length */
     int falls;               /* parts of line between tip and block: stiffness x falls^2 ... */
     double length0;          /* initial unstretched length (m) for slings and as a default */
+    int length_given;        /* sling: 1 when the scenario gave length0 (length_m): the
+                              * prestretch keeps it, so a longer sling starts slack */
     double ea_n;             /* axial stiffness E*A of one line (N) */
     double damping_ratio;    /* axial damping as a ratio of critical (seed 003 eq. 20) */
     double damping_ns_per_m; /* axial damping coefficient of one line (N s/m, seed 002's
@@ -438,12 +452,15 @@ typedef struct {
 typedef struct {
     vec3 x; /* centre of mass (m) */
     vec3 v; /* velocity (m/s) */
-    quat q; /* orientation (loads; hooks keep identity) */
-    vec3 w; /* angular velocity, world frame (rad/s) */
-    /* contact anchors for sticking friction, per contact point */
+    quat q; /* orientation (loads; a hook: its yaw about z, turned by its rotator) */
+    vec3 w; /* angular velocity, world frame (rad/s); a hook's is about z only */
+    /* Sticking-friction anchors, one per contact point on the ground or a support: anchor_code
+     * names the support (collision participant code), anchor the point on the support, and
+     * anchor_body the body's material point (body frame) that is held to it. */
     int n_contacts;
+    int anchor_code[SIM_MAX_CONTACTS];
     vec3 anchor[SIM_MAX_CONTACTS];
-    int anchored[SIM_MAX_CONTACTS];
+    vec3 anchor_body[SIM_MAX_CONTACTS];
     double support_n; /* total normal force from supports and ground last step (N) */
     vec3 f, tau;      /* force and torque at the end of the last substep (reused) */
 } body_state;

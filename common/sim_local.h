@@ -6,15 +6,16 @@
  * A function's prefix names its file: world_* is in world.c, scenario_* in scenario*.c
  * (scenario_find_* in scenario_find.c), script_* in script.c, sim_<file>_* in <file>.c
  * (sim_kin_* kinematics.c, sim_dyn_* dynamics.c, sim_grid_* grid.c, sim_collision_*
- * collision.c, sim_chart_* chart.c, sim_event_* events.c, sim_signal_* signals.c,
- * sim_history_* history.c), and a bare sim_ (sim_strerror, sim_read_file) is sim.c's.
+ * collision.c, sim_contact_* contact.c, sim_chart_* chart.c, sim_event_* events.c, sim_signal_*
+ * signals.c, sim_history_* history.c), and a bare sim_ (sim_strerror, sim_read_file) is sim.c's.
  *
  * Calls run one way: world.c -> {chart, collision, dynamics, kinematics, grid, events};
- * chart.c -> {kinematics, events}; collision.c -> {grid, kinematics, events}; dynamics.c
- * -> grid; kinematics.c, grid.c and events.c call no other file. history.c reads a world
- * through the world_* queries of sim.h. The scenario loader (scenario*.c, its internals in
- * scenario_local.h) produces a scenario struct and uses kinematics.c and collision.c for
- * geometry; script.c uses scenario_find.c.
+ * chart.c -> {kinematics, events}; collision.c -> {grid, kinematics, events, contact}; dynamics.c
+ * -> {grid, contact, collision (the boxes of bodies and obstacles)}; kinematics.c, grid.c,
+ * contact.c and events.c call no other file. history.c reads a world through the world_*
+ * queries of sim.h. The scenario loader (scenario*.c, its internals in scenario_local.h)
+ * produces a scenario struct and uses kinematics.c and collision.c for geometry; script.c
+ * uses scenario_find.c.
  */
 #ifndef CRANE_SIM_LOCAL_H
 #define CRANE_SIM_LOCAL_H
@@ -201,6 +202,14 @@ static inline int sim_axis_is_dh(axis_kind k)
  * The world (opaque outside common/).
  */
 
+/* An oriented box: centre, unit axes, half extents and its bounding-sphere radius |h|. */
+typedef struct {
+    vec3 c;
+    vec3 ax[3];
+    vec3 h;
+    double r;
+} sim_obb;
+
 /* Uniform grid over the site for the static obstacles: cell -> obstacle indices (CSR). */
 typedef struct {
     double x0, y0, cell;
@@ -234,20 +243,45 @@ typedef struct {
     int dropped; /* events past SIM_MAX_EVENTS in the step, not reported */
 } sim_event_list;
 
+/* Collision participants (collision.c names them, dynamics.c keys friction anchors by
+ * them): kind in the top byte, then crane and index. Never 0. */
+enum { SIM_P_GROUND = 1, SIM_P_OBST = 2, SIM_P_BODY = 3, SIM_P_PART = 4 };
+#define SIM_PCODE(kind, a, b) (((kind) << 24) | ((a) << 16) | (b))
+
+/* A contact manifold (contact.c): the unit normal n, pointing from the second solid towards
+ * the first (the way to push the first out), and np points with their depths (m). */
+#define SIM_MANIFOLD_MAX 8
+typedef struct {
+    vec3 n;
+    int np;
+    vec3 p[SIM_MANIFOLD_MAX];
+    double depth[SIM_MANIFOLD_MAX];
+} sim_manifold;
+
+/* One contact point of a body, gathered before its forces are applied (dynamics.c). */
+typedef struct {
+    vec3 p, n;    /* point and the normal that pushes the body out */
+    double depth; /* m */
+    vec3 vo;      /* velocity of the other side at p */
+    double mu;
+    int code;   /* the other side's participant code */
+    int anchor; /* 1: a sticking anchor holds it (ground and supports) */
+} sim_contact_pt;
+
+/* The boxes of the crane parts at the current substep, with their motion (world.c fills
+ * them, dynamics.c pushes bodies out of them). */
+typedef struct {
+    sim_obb box[SIM_MAX_CRANES][SIM_MAX_PARTS];
+    vec3 v[SIM_MAX_CRANES][SIM_MAX_PARTS]; /* velocity of the box's centre */
+    vec3 w[SIM_MAX_CRANES][SIM_MAX_PARTS]; /* angular velocity of its frame */
+} sim_partset;
+
 /* Obstacles near one body (dynamics.c): indices into scenario.obstacles. idx has room for
  * every obstacle of the scenario, so a list can never be cut short. */
 typedef struct {
     int n;
     int *idx;
 } sim_cand_list;
-
-/* An oriented box: centre, unit axes, half extents and its bounding-sphere radius |h|. */
-typedef struct {
-    vec3 c;
-    vec3 ax[3];
-    vec3 h;
-    double r;
-} sim_obb;
 
 struct world {
     scenario def;
@@ -262,6 +296,26 @@ struct world {
      * nothing: per body the obstacles near it, and one list for the ones within reach. */
     sim_cand_list cand[SIM_MAX_BODIES];
     sim_cand_list reach;
+    /* Room for every contact point one body can have (ground, every obstacle, every crane
+     * part, SIM_CONTACT_PER_PAIR each), so none is ever dropped; sized by sim_dyn_init(). */
+    sim_contact_pt *cpts;
+    int cpts_cap;
+    /* Pairs of bodies hung on each other by a sling: they do not push each other. */
+    unsigned char rigged[SIM_MAX_BODIES][SIM_MAX_BODIES];
+    /* Sway damping of this step (sim_dyn_sway()): per rope the coefficient across it (N s/m),
+     * per body the one on its velocity relative to its suspension (N s/m), and that
+     * suspension: crane and tip, or -1. */
+    double sway_rope[SIM_MAX_ROPES];
+    double sway_body[SIM_MAX_BODIES];
+    int sway_crane[SIM_MAX_BODIES], sway_tip[SIM_MAX_BODIES];
+    sim_partset parts;
+    int parts_valid; /* parts.box matches the state's axes and time (world.c) */
+    /* Per body, the crane parts its box (grown by the substep's margin) overlaps: c << 8 | p. */
+    int n_pcand[SIM_MAX_BODIES];
+    int pcand[SIM_MAX_BODIES][SIM_MAX_CRANES * SIM_MAX_PARTS];
+    unsigned char part_needed[SIM_MAX_CRANES][SIM_MAX_PARTS]; /* a candidate of some body */
+    vec3 part_c_prev[SIM_MAX_CRANES][SIM_MAX_PARTS];          /* box centres a substep before */
+    int n_parts_total;
 };
 
 /* kinematics.c: pure functions of the scenario, the axis values q and the time t. */
@@ -298,6 +352,23 @@ void sim_dyn_wind(const wind_def *wd, double t, vec3 *out);
 /* Kinetic + gravity + rope strain energy of the suspended bodies (J). */
 double sim_dyn_energy(const world *w);
 
+/* Rayleigh-Caughey sway damping coefficients for the coming step, from the rope tensions and
+ * lengths of the state (see dynamics.c). */
+void sim_dyn_sway(world *w, const sim_kin *k);
+/* The crane parts each body may touch during the coming step of dt (w->pcand), from the
+ * parts' boxes at its start; only those are moved with the substeps. */
+void sim_dyn_part_candidates(world *w, double dt);
+
+/* contact.c: contact manifolds. Each returns the number of points (0: apart), at most
+ * SIM_CONTACT_PER_PAIR, and fills m (n from the first solid's partner towards it). */
+int sim_contact_box_box(const sim_obb *a, const sim_obb *b, sim_manifold *m);
+/* 1 when the boxes overlap: the same separating axes in a's frame (Gottschalk's test),
+ * cheaper than sim_collision_overlap() for boxes that are close, dearer for far ones. */
+int sim_contact_overlap(const sim_obb *a, const sim_obb *b);
+int sim_contact_sphere_box(vec3 c, double r, const sim_obb *b, sim_manifold *m);
+/* A box against the ground plane z = ground_z: its corners below it, n = +z. */
+int sim_contact_box_ground(const sim_obb *a, double ground_z, sim_manifold *m);
+
 /* grid.c: the broadphase of the static obstacles. */
 int sim_grid_build(sim_grid *g, const scenario *s);
 void sim_grid_free(sim_grid *g);
@@ -306,12 +377,17 @@ void sim_grid_query(sim_grid *g, vec3 lo, vec3 hi, void (*fn)(int, void *), void
 
 /* collision.c */
 /* The touching pairs at the current state and their collision / collision_end events;
- * frames[c].f as filled by sim_kin_frames() for every crane. */
+ * frames[c].f as filled by sim_kin_frames() for every crane, and w->parts.box the parts'
+ * boxes in them. */
 void sim_collision_update(world *w, const sim_frameset *frames);
 /* Separating-axis test of two oriented boxes: 1 when they overlap. */
 int sim_collision_overlap(const sim_obb *a, const sim_obb *b);
+/* The oriented box of crane part p of crane c, in the frames of sim_kin_frames(). */
+sim_obb sim_collision_part_box(const scenario *s, int c, int p, const xform *frames);
 /* The oriented box of an obstacle, and of a body at a position and orientation. */
 sim_obb sim_collision_obstacle_box(const obstacle_def *o);
+/* The same from the cosine and sine of its yaw (the grid keeps them). */
+sim_obb sim_collision_obstacle_box_cs(const obstacle_def *o, double c, double s);
 sim_obb sim_collision_body_box(const body_def *b, vec3 x, quat q);
 
 /* chart.c: load charts and the load moment limiter (seed 004 eq. 3). */

@@ -17,7 +17,9 @@
 /* The rope tips, their velocities (zero here; world_step() differences them) and angular
  * velocities at time t. The cranes' frames are left in `frames`, which world_step() uses
  * after its last substep instead of computing them again. */
-static void kin_compute(const world *w, sim_kin *k, double t, sim_frameset *frames)
+enum { PARTS_NONE, PARTS_NEEDED, PARTS_ALL };
+
+static void kin_compute(world *w, sim_kin *k, double t, sim_frameset *frames, int parts)
 {
     const scenario *s = &w->def;
     for (int c = 0; c < s->n_cranes; c++) {
@@ -41,7 +43,28 @@ static void kin_compute(const world *w, sim_kin *k, double t, sim_frameset *fram
             k->tipv[c][i] = v3(0, 0, 0);
             k->tipw[c][i] = om[td->frame + 1];
         }
+        /* The parts' boxes, for the contacts of the bodies; their velocities are differenced
+         * by parts_motion(). */
+        for (int p = 0; p < cd->n_parts; p++) {
+            if (parts == PARTS_NONE || (parts == PARTS_NEEDED && !w->part_needed[c][p]))
+                continue;
+            w->parts.box[c][p] = sim_collision_part_box(s, c, p, f);
+            w->parts.w[c][p] = om[cd->parts[p].frame + 1];
+        }
     }
+    if (parts == PARTS_ALL)
+        w->parts_valid = 1;
+}
+
+/* The crane parts' velocities over a substep of h, from where their boxes were before. */
+static void parts_motion(world *w, double h)
+{
+    const scenario *s = &w->def;
+    for (int c = 0; c < s->n_cranes; c++)
+        for (int p = 0; p < s->cranes[c].n_parts; p++)
+            if (w->part_needed[c][p])
+                w->parts.v[c][p] =
+                    v3scale(v3sub(w->parts.box[c][p].c, w->part_c_prev[c][p]), 1.0 / h);
 }
 
 static void ropes_follow_hoists(world *w)
@@ -145,10 +168,13 @@ void world_reset(world *w)
     }
     sim_kin k;
     sim_frameset frames[SIM_MAX_CRANES];
-    kin_compute(w, &k, 0, frames);
+    memset(&w->parts, 0, sizeof w->parts);
+    kin_compute(w, &k, 0, frames, PARTS_ALL);
+    sim_dyn_part_candidates(w, s->dt);
     if (s->prestretch)
         sim_dyn_prestretch(w, &k);
     ropes_follow_hoists(w);
+    sim_dyn_sway(w, &k);
     /* One zero-length substep fills rope tensions and contact forces consistently. */
     sim_dyn_substep(w, &k, &k, 0.0);
     sim_chart_lmi_start(w);
@@ -382,14 +408,26 @@ void world_step(world *w, const world_inputs *in, double dt)
     int limit_hit[SIM_MAX_CRANES * SIM_MAX_AXES] = {0};
     sim_kin k0, k1;
     sim_frameset frames[SIM_MAX_CRANES];
-    kin_compute(w, &k0, t0, frames);
+    /* The parts' boxes at the end of the last step are the boxes at this step's start (same
+     * axis values, same time), unless the state was replaced since. */
+    kin_compute(w, &k0, t0, frames, w->parts_valid ? PARTS_NONE : PARTS_ALL);
+    for (int c = 0; c < s->n_cranes; c++)
+        for (int p = 0; p < s->cranes[c].n_parts; p++)
+            w->parts.v[c][p] = v3(0, 0, 0); /* parts_motion() sets it after each substep */
+    sim_dyn_part_candidates(w, dt);
+    sim_dyn_sway(w, &k0);
     int n = sim_dyn_substeps(w, &k0, dt);
     double h = dt / n;
     for (int i = 0; i < n; i++) {
         actuate(w, in, h, limit_hit);
         /* the last substep ends exactly at t0 + dt, where the frames are reused below */
         double t1 = i == n - 1 ? t0 + dt : t0 + (i + 1) * h;
-        kin_compute(w, &k1, t1, frames);
+        for (int c = 0; c < s->n_cranes; c++)
+            for (int p = 0; p < s->cranes[c].n_parts; p++)
+                if (w->part_needed[c][p])
+                    w->part_c_prev[c][p] = w->parts.box[c][p].c;
+        kin_compute(w, &k1, t1, frames, i == n - 1 ? PARTS_ALL : PARTS_NEEDED);
+        parts_motion(w, h);
         for (int c = 0; c < s->n_cranes; c++)
             for (int p = 0; p < s->cranes[c].n_tips; p++) {
                 k1.tipv[c][p] = v3scale(v3sub(k1.tip[c][p], k0.tip[c][p]), 1.0 / h);
@@ -412,6 +450,9 @@ void world_step(world *w, const world_inputs *in, double dt)
         w->st.t = t0 + dt;
         for (int c = 0; c < s->n_cranes; c++) /* the axes went back too */
             sim_kin_frames(s, c, w->st.crane[c].q, w->st.t, frames[c].f);
+        for (int c = 0; c < s->n_cranes; c++)
+            for (int p = 0; p < s->cranes[c].n_parts; p++)
+                w->parts.box[c][p] = sim_collision_part_box(s, c, p, frames[c].f);
     }
     w->st.tick++;
     for (int c = 0; c < s->n_cranes; c++)
@@ -444,6 +485,7 @@ const world_state *world_get_state(const world *w)
 void world_set_state(world *w, const world_state *st)
 {
     memcpy(&w->st, st, sizeof *st);
+    w->parts_valid = 0;
 }
 
 void world_set_wind(world *w, const wind_def *wind)

@@ -437,6 +437,107 @@ static void test_an_override_that_inlines_a_definition_names_the_scenario(void *
 
 /* The contact model used to keep the first 32 obstacles near a body and drop the rest
  * silently: a load set on a pad listed after 40 posts around it fell through the pad. */
+/* MINI with the load put on the ground at x = 30 and n obstacles of `kind`, 0.4 m cubes on a
+ * line `spacing` apart from x = 28, under the load. */
+static char *mini_with_cribs(int n, const char *kind, double spacing)
+{
+    size_t cap = 16384, len = 0;
+    char *t = malloc(cap);
+    assert_non_null(t);
+    const char *head = strstr(MINI, " \"loads\"");
+    assert_non_null(head);
+    len += (size_t)snprintf(t + len, cap - len, "%.*s", (int)(head - MINI), MINI);
+    len +=
+        (size_t)snprintf(t + len, cap - len,
+                         " \"loads\": [{\"id\": \"beam\", \"mass_kg\": 1000, \"size\": [4, 1, 0.5],"
+                         " \"position\": [30, 0, 0.65]}],\n \"obstacles\": [");
+    for (int i = 0; i < n; i++)
+        len += (size_t)snprintf(t + len, cap - len,
+                                "%s{\"id\": \"crib%d\", \"kind\": \"%s\", \"size\": [0.4, 0.4, "
+                                "0.4], \"position\": [%g, 0, 0]}",
+                                i ? ", " : "", i, kind, 28.0 + spacing * i);
+    len += (size_t)snprintf(t + len, cap - len, "]}\n");
+    assert_in_range(len, 0, cap - 1);
+    return t;
+}
+
+static void test_a_load_on_more_supports_than_its_anchors_is_refused_with_its_path(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[512] = "";
+    /* Five supports under a 4 m beam: (5 + ground) x 4 points = 24 anchors, the most a body
+     * has; six are one support too many. */
+    char *t = mini_with_cribs(5, "support", 0.5);
+    int rc = load_mini(s, t, NULL, 0, err, sizeof err);
+    if (rc != 0)
+        print_error("%s\n", err);
+    assert_int_equal(rc, 0);
+    free(t);
+    t = mini_with_cribs(6, "support", 0.5);
+    rc = load_mini(s, t, NULL, 0, err, sizeof err);
+    print_message("%s\n", err);
+    assert_int_equal(rc, SIM_ELIMIT);
+    assert_non_null(strstr(err, "mini.json: /loads/0: 'beam' could rest on 6 supports at once"));
+    assert_non_null(strstr(err, "28 contact points, more than the 24 friction anchors"));
+    free(t);
+    free(s);
+}
+
+static void test_a_site_with_more_touching_pairs_than_a_world_keeps_is_refused(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[512] = "";
+    /* 140 structures within reach of each other around one load: more than 128 pairs. */
+    char *t = mini_with_cribs(140, "structure", 0.02);
+    int rc = load_mini(s, t, NULL, 0, err, sizeof err);
+    print_message("%s\n", err);
+    assert_int_equal(rc, SIM_ELIMIT);
+    assert_non_null(strstr(err, "mini.json: /loads/0: up to "));
+    assert_non_null(strstr(err, "collision pairs could touch at once"));
+    assert_non_null(strstr(err, "more than the 128 a world keeps"));
+    free(t);
+    free(s);
+}
+
+static void test_a_sling_keeps_the_length_it_was_given(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[512] = "";
+    /* A second load hung 1.5 m under the first by two slings, one given 1.8 m. */
+    char *t1 = mini_with("\"yaw_deg\": 90}]",
+                         "\"yaw_deg\": 90}, {\"id\": \"M\", \"mass_kg\": 100, \"size\": "
+                         "[0.5, 0.5, 0.5], \"position\": [0, 0, 4]}]");
+    const char *from = "\"ea_n\": 1e7}]";
+    const char *to = "\"ea_n\": 1e7},\n {\"id\": \"given\", \"kind\": \"sling\", \"top\": "
+                     "{\"body\": \"L\", \"point\": [0, 0, -0.25]}, \"bottom\": {\"body\": "
+                     "\"M\", \"point\": [0, 0, 0.25]}, \"ea_n\": 1e7, \"length_m\": 1.8},\n "
+                     "{\"id\": \"spanned\", \"kind\": \"sling\", \"top\": {\"body\": \"L\", "
+                     "\"point\": [0, 0, -0.25]}, \"bottom\": {\"body\": \"M\", \"point\": [0, 0, "
+                     "0.25]}, \"ea_n\": 1e7}]";
+    const char *at = strstr(t1, from);
+    assert_non_null(at);
+    size_t n = strlen(t1) - strlen(from) + strlen(to) + 1;
+    char *t = malloc(n);
+    assert_non_null(t);
+    snprintf(t, n, "%.*s%s%s", (int)(at - t1), t1, to, at + strlen(from));
+    free(t1);
+    int rc = load_mini(s, t, NULL, 0, err, sizeof err);
+    if (rc != 0)
+        print_error("%s\n", err);
+    assert_int_equal(rc, 0);
+    int g = scenario_find_rope(s, "given"), sp = scenario_find_rope(s, "spanned");
+    assert_int_equal(s->ropes[g].length_given, 1);
+    assert_float_equal(s->ropes[g].length0, 1.8, 0);
+    assert_int_equal(s->ropes[sp].length_given, 0);
+    assert_float_equal(s->ropes[sp].length0, 1.5, 1e-12);
+    assert_int_equal(s->ropes[0].length_given, 0); /* a hoist rope's is its drum's */
+    free(t);
+    free(s);
+}
+
 static void test_a_load_among_many_obstacles_rests_on_the_last_one_listed(void **state)
 {
     (void)state;
@@ -710,6 +811,9 @@ int main(void)
         cmocka_unit_test(test_errors_inside_a_definition_file_name_that_file),
         cmocka_unit_test(test_an_override_that_inlines_a_definition_names_the_scenario),
         cmocka_unit_test(test_a_load_among_many_obstacles_rests_on_the_last_one_listed),
+        cmocka_unit_test(test_a_load_on_more_supports_than_its_anchors_is_refused_with_its_path),
+        cmocka_unit_test(test_a_site_with_more_touching_pairs_than_a_world_keeps_is_refused),
+        cmocka_unit_test(test_a_sling_keeps_the_length_it_was_given),
         cmocka_unit_test(test_limits_are_refused_with_elimit_and_the_path),
         cmocka_unit_test(test_superlift_chart_gives_58_5_t_at_35_1_m_and_88_4_percent),
         cmocka_unit_test(test_gantry_cables_take_ea_from_spring_rate_and_length),

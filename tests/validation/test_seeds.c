@@ -128,9 +128,28 @@ static void test_s4_lr1600_capacity_is_88_4_percent(void **state)
     world *w = load_world("scenarios/s4-lr1600-capacity.json", &s);
     int c = scenario_find_crane(s, "LR1600");
     assert_int_ge(c, 0);
+    /* The module starts on its trailer: pick it (hoist until it is 1 m up), then let the
+     * limiter's 0.5 s filter and the pick's bounce settle. */
+    int mod = scenario_find_body(s, "module"), hoist = scenario_find_axis(&s->cranes[c], "hoist");
+    assert_int_ge(mod, 0);
+    double z0 = world_get_state(w)->body[mod].x.z;
     world_inputs in = {0};
-    while (world_get_state(w)->t < 2.0)
+    in.crane[c].lever[hoist] = -1;
+    while (world_get_state(w)->body[mod].x.z < z0 + 1.0 && world_get_state(w)->t < 60.0)
         world_step(w, &in, s->dt);
+    in.crane[c].lever[hoist] = 0;
+    double t1 = world_get_state(w)->t + 20.0;
+    while (world_get_state(w)->t < t1)
+        world_step(w, &in, s->dt);
+    /* The hung module keeps a slow, lightly damped bounce from the pick: the limiter's mean
+     * over 30 s is the static reading. */
+    double sum = 0;
+    int n = 0;
+    for (; n < fx_steps(s, 30.0); n++) {
+        world_step(w, &in, s->dt);
+        sum += world_get_state(w)->crane[c].capacity_pct;
+    }
+    double mean_pct = sum / n;
     const crane_state *cs = &world_get_state(w)->crane[c];
     /* Reference from seed 004 eq. 3 with the scenario's own masses and the chart row. */
     double total = s->cranes[c].additional_mass_kg;
@@ -138,12 +157,13 @@ static void test_s4_lr1600_capacity_is_88_4_percent(void **state)
         total += s->bodies[b].mass_kg;
     double chart = sim_chart_capacity(&s->cranes[c], cs->radius_m);
     printf("s4: radius %.2f m, total %.0f kg, chart %.0f kg, LMI load %.0f kg, capacity %.2f %% "
-           "(eq. 3: %.2f %%)\n",
-           cs->radius_m, total, chart, cs->load_kg, cs->capacity_pct, 100 * total / chart);
+           "(mean over 30 s %.2f %%; eq. 3: %.2f %%)\n",
+           cs->radius_m, total, chart, cs->load_kg, cs->capacity_pct, mean_pct,
+           100 * total / chart);
     assert_near(cs->radius_m, 35.1, 0.05);
     assert_near(total, 51700, 50.0); /* 114,017 lb = 51,717 kg */
     assert_near(chart, 58500, 1.0);
-    assert_near(cs->capacity_pct, 88.4, 0.1);
+    assert_near(mean_pct, 88.4, 0.1);
     world_destroy(w);
     free(s);
 }

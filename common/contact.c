@@ -1,0 +1,357 @@
+/*
+ * contact.c: where two solids touch, as a contact manifold: a normal, and up to four points
+ * with their depths. Box against box is the separating-axis test over the 15 axes (the six
+ * face normals and the nine edge cross products) that keeps the axis of least penetration;
+ * on a face axis the nearest face of the other box (the incident face) is clipped against the
+ * side planes of the reference face (Sutherland-Hodgman), and the clipped points below the
+ * reference face are the contact polygon; on an edge axis the two closest edges give one
+ * point. This is the scheme of ODE's dBoxBox and Box2D's polygon collider, written here for
+ * our boxes: a 20 m beam on a 1 m pier touches at the pier's four top corners, a module on a
+ * narrower trailer bed where their edges cross, neither of which is a corner of the beam or
+ * the module. Polygons of more than four points are reduced to the four that span the
+ * largest area (the deepest first), so a pair never holds more than SIM_CONTACT_PER_PAIR
+ * points and the number of friction anchors a body can need is known when a scenario loads.
+ *
+ * Pure geometry: no state, no allocation, deterministic.
+ */
+#include "sim_local.h"
+
+static double half_k(const sim_obb *b, int k)
+{
+    return k == 0 ? b->h.x : k == 1 ? b->h.y : b->h.z;
+}
+
+static double radius_along(const sim_obb *b, vec3 axis)
+{
+    return b->h.x * fabs(v3dot(b->ax[0], axis)) + b->h.y * fabs(v3dot(b->ax[1], axis)) +
+           b->h.z * fabs(v3dot(b->ax[2], axis));
+}
+
+/* Keeps the part of polygon in (n points) where dot(p - o, dir) <= lim; returns the count. */
+#define CLIP_MAX 16 /* a quad clipped by four planes has at most 8 vertices; room for rounding */
+static int clip_side(const vec3 *in, int n, vec3 o, vec3 dir, double lim, vec3 *out)
+{
+    int m = 0;
+    for (int i = 0; i < n && m < CLIP_MAX - 1; i++) {
+        vec3 p = in[i], q = in[(i + 1) % n];
+        double dp = v3dot(v3sub(p, o), dir) - lim, dq = v3dot(v3sub(q, o), dir) - lim;
+        if (dp <= 0)
+            out[m++] = p;
+        if ((dp < 0 && dq > 0) || (dp > 0 && dq < 0))
+            out[m++] = v3madd(p, v3sub(q, p), dp / (dp - dq));
+    }
+    return m;
+}
+
+static double tri_area2(vec3 a, vec3 b, vec3 c)
+{
+    return v3len(v3cross(v3sub(b, a), v3sub(c, a)));
+}
+
+/* Reduces m to the deepest point, the one farthest from it, the one that spans the largest
+ * triangle with those, and the one that adds most area outside that triangle. */
+static void reduce(sim_manifold *m)
+{
+    if (m->np <= SIM_CONTACT_PER_PAIR)
+        return;
+    int pick[4], used[SIM_MANIFOLD_MAX] = {0};
+    int k = 0;
+    for (int i = 1; i < m->np; i++)
+        if (m->depth[i] > m->depth[k])
+            k = i;
+    pick[0] = k;
+    used[k] = 1;
+    for (int s = 1; s < 4; s++) {
+        int best = -1;
+        double bv = -1;
+        for (int i = 0; i < m->np; i++) {
+            if (used[i])
+                continue;
+            double v;
+            if (s == 1)
+                v = v3len(v3sub(m->p[i], m->p[pick[0]]));
+            else if (s == 2)
+                v = tri_area2(m->p[pick[0]], m->p[pick[1]], m->p[i]);
+            else
+                v = tri_area2(m->p[pick[0]], m->p[pick[1]], m->p[i]) +
+                    tri_area2(m->p[pick[1]], m->p[pick[2]], m->p[i]) +
+                    tri_area2(m->p[pick[2]], m->p[pick[0]], m->p[i]) -
+                    tri_area2(m->p[pick[0]], m->p[pick[1]], m->p[pick[2]]);
+            if (v > bv) {
+                bv = v;
+                best = i;
+            }
+        }
+        pick[s] = best;
+        used[best] = 1;
+    }
+    vec3 p[4];
+    double d[4];
+    for (int s = 0; s < 4; s++) {
+        p[s] = m->p[pick[s]];
+        d[s] = m->depth[pick[s]];
+    }
+    for (int s = 0; s < 4; s++) {
+        m->p[s] = p[s];
+        m->depth[s] = d[s];
+    }
+    m->np = 4;
+}
+
+/* The face case: ref's face along +-ax[k] (outward normal nref, towards inc) against the face
+ * of inc that faces it most squarely. Points are put midway between the two surfaces. */
+static void face_contact(const sim_obb *ref, int k, vec3 nref, const sim_obb *inc, sim_manifold *m)
+{
+    vec3 rc = v3madd(ref->c, nref, half_k(ref, k));
+    int u = (k + 1) % 3, v = (k + 2) % 3;
+    int j = 0;
+    double bj = -1;
+    for (int i = 0; i < 3; i++) {
+        double a = fabs(v3dot(inc->ax[i], nref));
+        if (a > bj) {
+            bj = a;
+            j = i;
+        }
+    }
+    double sj = v3dot(inc->ax[j], nref) > 0 ? -1.0 : 1.0;
+    vec3 ic = v3madd(inc->c, inc->ax[j], sj * half_k(inc, j));
+    vec3 e1 = v3scale(inc->ax[(j + 1) % 3], half_k(inc, (j + 1) % 3));
+    vec3 e2 = v3scale(inc->ax[(j + 2) % 3], half_k(inc, (j + 2) % 3));
+    vec3 a[CLIP_MAX], b[CLIP_MAX];
+    a[0] = v3add(v3add(ic, e1), e2);
+    a[1] = v3add(v3sub(ic, e1), e2);
+    a[2] = v3sub(v3sub(ic, e1), e2);
+    a[3] = v3sub(v3add(ic, e1), e2);
+    int n = 4;
+    double hu = half_k(ref, u), hv = half_k(ref, v);
+    n = clip_side(a, n, rc, ref->ax[u], hu, b);
+    n = clip_side(b, n, rc, v3scale(ref->ax[u], -1), hu, a);
+    n = clip_side(a, n, rc, ref->ax[v], hv, b);
+    n = clip_side(b, n, rc, v3scale(ref->ax[v], -1), hv, a);
+    m->np = 0;
+    for (int i = 0; i < n && m->np < SIM_MANIFOLD_MAX; i++) {
+        double depth = -v3dot(v3sub(a[i], rc), nref);
+        if (depth <= 0)
+            continue;
+        m->p[m->np] = v3madd(a[i], nref, 0.5 * depth);
+        m->depth[m->np] = depth;
+        m->np++;
+    }
+}
+
+/* Closest points of the segments p + s d (|s| <= hp) and q + t e (|t| <= hq); returns their
+ * midpoint. */
+static vec3 edge_midpoint(vec3 p, vec3 d, double hp, vec3 q, vec3 e, double hq)
+{
+    vec3 r = v3sub(p, q);
+    double b = v3dot(d, e), c = v3dot(d, r), f = v3dot(e, r);
+    double den = 1.0 - b * b;
+    double s = den > 1e-12 ? (b * f - c) / den : 0.0;
+    s = sim_clamp(s, -hp, hp);
+    double t = sim_clamp(b * s + f, -hq, hq);
+    s = sim_clamp(b * t - c, -hp, hp);
+    return v3scale(v3add(v3madd(p, d, s), v3madd(q, e, t)), 0.5);
+}
+
+int sim_contact_overlap(const sim_obb *a, const sim_obb *b)
+{
+    vec3 d = v3sub(a->c, b->c);
+    if (v3dot(d, d) > (a->r + b->r) * (a->r + b->r))
+        return 0;
+    double R[3][3], AR[3][3], t[3];
+    const double ha[3] = {a->h.x, a->h.y, a->h.z}, hb[3] = {b->h.x, b->h.y, b->h.z};
+    for (int i = 0; i < 3; i++) {
+        t[i] = v3dot(d, a->ax[i]);
+        for (int j = 0; j < 3; j++) {
+            R[i][j] = v3dot(a->ax[i], b->ax[j]);
+            AR[i][j] = fabs(R[i][j]) + 1e-12;
+        }
+    }
+    for (int i = 0; i < 3; i++)
+        if (fabs(t[i]) > ha[i] + hb[0] * AR[i][0] + hb[1] * AR[i][1] + hb[2] * AR[i][2])
+            return 0;
+    for (int j = 0; j < 3; j++)
+        if (fabs(t[0] * R[0][j] + t[1] * R[1][j] + t[2] * R[2][j]) >
+            ha[0] * AR[0][j] + ha[1] * AR[1][j] + ha[2] * AR[2][j] + hb[j])
+            return 0;
+    for (int i = 0; i < 3; i++) {
+        int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+        for (int j = 0; j < 3; j++) {
+            int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+            if (fabs(t[i2] * R[i1][j] - t[i1] * R[i2][j]) >
+                ha[i1] * AR[i2][j] + ha[i2] * AR[i1][j] + hb[j1] * AR[i][j2] + hb[j2] * AR[i][j1])
+                return 0;
+        }
+    }
+    return 1;
+}
+
+int sim_contact_box_box(const sim_obb *a, const sim_obb *b, sim_manifold *m)
+{
+    m->np = 0;
+    vec3 d = v3sub(a->c, b->c);
+    if (v3dot(d, d) > (a->r + b->r) * (a->r + b->r))
+        return 0;
+    /* In a's frame (Gottschalk's OBB test): R[i][j] = a_i . b_j, t = d in a's axes, so each
+     * axis costs a few products instead of two projections of both boxes. */
+    double R[3][3], AR[3][3], t[3];
+    const double ha[3] = {a->h.x, a->h.y, a->h.z}, hb[3] = {b->h.x, b->h.y, b->h.z};
+    for (int i = 0; i < 3; i++) {
+        t[i] = v3dot(d, a->ax[i]);
+        for (int j = 0; j < 3; j++) {
+            R[i][j] = v3dot(a->ax[i], b->ax[j]);
+            AR[i][j] = fabs(R[i][j]) + 1e-12;
+        }
+    }
+    double best = INFINITY;
+    int kind = -1, ia = 0, ib = 0; /* 0: a's face ia, 1: b's face ib, 2: edges ia x ib */
+    for (int i = 0; i < 3; i++) {
+        double rb = hb[0] * AR[i][0] + hb[1] * AR[i][1] + hb[2] * AR[i][2];
+        double pen = ha[i] + rb - fabs(t[i]);
+        if (pen < 0)
+            return 0;
+        if (pen < best) {
+            best = pen;
+            kind = 0;
+            ia = i;
+        }
+    }
+    for (int j = 0; j < 3; j++) {
+        double ra = ha[0] * AR[0][j] + ha[1] * AR[1][j] + ha[2] * AR[2][j];
+        double tj = t[0] * R[0][j] + t[1] * R[1][j] + t[2] * R[2][j];
+        double pen = ra + hb[j] - fabs(tj);
+        if (pen < 0)
+            return 0;
+        if (pen < best) {
+            best = pen;
+            kind = 1;
+            ib = j;
+        }
+    }
+    /* An edge axis wins only when clearly shallower than every face axis, so a box lying flat
+     * keeps its face contact through rounding (ODE and Box2D bias the same way). */
+    double face_best = best;
+    for (int i = 0; i < 3; i++) {
+        int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+        for (int j = 0; j < 3; j++) {
+            int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+            /* L = a_i x b_j, |L| = sqrt(1 - R_ij^2); parallel edges give no axis. */
+            double l2 = 1.0 - R[i][j] * R[i][j];
+            if (l2 < 1e-12)
+                continue;
+            double ra = ha[i1] * AR[i2][j] + ha[i2] * AR[i1][j];
+            double rb = hb[j1] * AR[i][j2] + hb[j2] * AR[i][j1];
+            double tl = t[i2] * R[i1][j] - t[i1] * R[i2][j];
+            double inv = 1.0 / sqrt(l2);
+            double pen = (ra + rb - fabs(tl)) * inv;
+            if (pen < 0)
+                return 0;
+            if (pen < 0.95 * face_best - 1e-5 && pen < best) {
+                best = pen;
+                kind = 2;
+                ia = i;
+                ib = j;
+            }
+        }
+    }
+    vec3 n = kind == 0 ? a->ax[ia] : kind == 1 ? b->ax[ib] : v3norm(v3cross(a->ax[ia], b->ax[ib]));
+    if (v3dot(n, d) < 0)
+        n = v3scale(n, -1);
+    m->n = n; /* from b towards a */
+    if (kind == 0) {
+        face_contact(a, ia, v3scale(n, -1), b, m);
+    } else if (kind == 1) {
+        face_contact(b, ib, n, a, m);
+    } else {
+        /* The edge of a nearest b and the edge of b nearest a. */
+        vec3 pa = a->c, pb = b->c;
+        for (int k = 0; k < 3; k++) {
+            if (k != ia)
+                pa = v3madd(pa, a->ax[k], (v3dot(a->ax[k], n) > 0 ? -1.0 : 1.0) * half_k(a, k));
+            if (k != ib)
+                pb = v3madd(pb, b->ax[k], (v3dot(b->ax[k], n) > 0 ? 1.0 : -1.0) * half_k(b, k));
+        }
+        m->p[0] = edge_midpoint(pa, a->ax[ia], half_k(a, ia), pb, b->ax[ib], half_k(b, ib));
+        m->depth[0] = best;
+        m->np = 1;
+    }
+    if (m->np == 0) {
+        /* Touching along the axis but the clipped face lies just outside (rounding at a
+         * grazing edge): one point at the centre of the overlap keeps the push. */
+        vec3 pa = v3madd(a->c, n, -radius_along(a, n));
+        vec3 pb = v3madd(b->c, n, radius_along(b, n));
+        m->p[0] = v3scale(v3add(pa, pb), 0.5);
+        m->depth[0] = best;
+        m->np = 1;
+    }
+    reduce(m);
+    return m->np;
+}
+
+int sim_contact_sphere_box(vec3 c, double r, const sim_obb *b, sim_manifold *m)
+{
+    m->np = 0;
+    vec3 d = v3sub(c, b->c);
+    if (v3dot(d, d) > (r + b->r) * (r + b->r))
+        return 0;
+    double l[3], h[3] = {b->h.x, b->h.y, b->h.z}, q[3];
+    for (int k = 0; k < 3; k++) {
+        l[k] = v3dot(d, b->ax[k]);
+        q[k] = sim_clamp(l[k], -h[k], h[k]);
+    }
+    vec3 dl = v3(l[0] - q[0], l[1] - q[1], l[2] - q[2]);
+    double d2 = v3dot(dl, dl);
+    vec3 nl;
+    double pen;
+    if (d2 > 1e-24) {
+        if (d2 >= r * r)
+            return 0;
+        double dist = sqrt(d2);
+        nl = v3scale(dl, 1.0 / dist);
+        pen = r - dist;
+    } else {
+        /* The centre is inside: out through the nearest face. */
+        int k = 0;
+        double best = INFINITY;
+        for (int i = 0; i < 3; i++)
+            if (h[i] - fabs(l[i]) < best) {
+                best = h[i] - fabs(l[i]);
+                k = i;
+            }
+        nl = v3(0, 0, 0);
+        if (k == 0)
+            nl.x = l[0] >= 0 ? 1 : -1;
+        else if (k == 1)
+            nl.y = l[1] >= 0 ? 1 : -1;
+        else
+            nl.z = l[2] >= 0 ? 1 : -1;
+        pen = best + r;
+    }
+    m->n = v3add(v3add(v3scale(b->ax[0], nl.x), v3scale(b->ax[1], nl.y)), v3scale(b->ax[2], nl.z));
+    m->p[0] = v3madd(c, m->n, -(r - 0.5 * pen));
+    m->depth[0] = pen;
+    m->np = 1;
+    return 1;
+}
+
+int sim_contact_box_ground(const sim_obb *a, double ground_z, sim_manifold *m)
+{
+    m->np = 0;
+    m->n = v3(0, 0, 1);
+    double ez = a->h.x * fabs(a->ax[0].z) + a->h.y * fabs(a->ax[1].z) + a->h.z * fabs(a->ax[2].z);
+    if (a->c.z - ez > ground_z)
+        return 0;
+    for (int i = 0; i < 8; i++) {
+        vec3 p = a->c;
+        for (int k = 0; k < 3; k++)
+            p = v3madd(p, a->ax[k], ((i >> k) & 1 ? 1.0 : -1.0) * half_k(a, k));
+        double depth = ground_z - p.z;
+        if (depth > 0) {
+            m->p[m->np] = p; /* the corner itself, where the friction anchor is */
+            m->depth[m->np] = depth;
+            m->np++;
+        }
+    }
+    reduce(m);
+    return m->np;
+}
