@@ -83,6 +83,10 @@ static const char *reject_name(int reason)
         return "shutdown";
     case REJECT_SESSION_ENDED:
         return "session_ended";
+    case REJECT_RATE_LIMITED:
+        return "rate_limited";
+    case REJECT_TAKEN_OVER:
+        return "taken_over";
     }
     return "unknown";
 }

@@ -167,6 +167,8 @@ typedef enum {
     REJECT_KICKED = 6,   /* too much garbage from this peer */
     REJECT_SHUTDOWN = 7, /* the server is stopping */
     REJECT_SESSION_ENDED = 8,
+    REJECT_RATE_LIMITED = 11, /* too many wrong codes: the text says how long to wait */
+    REJECT_TAKEN_OVER = 12,   /* the same code joined again from a new connection */
 } proto_reject_reason;
 
 typedef struct {

@@ -73,16 +73,25 @@ typedef struct {
     char code[PROTO_CODE_LEN + 1];
 } sv_code_spec;
 
-/* Parses "ROLE[:CRANE]=CODE,..." (roles operator, signal, instructor, observer; codes 4 to
- * PROTO_CODE_LEN characters of [0-9A-Za-z]; no role+crane twice, no code twice). Fills
- * out[0..*n). Returns 0, or SV_ECODES with a message naming the bad item in err. */
+#define SV_CODE_CHARS 8     /* characters of a random code (40 bits) */
+#define SV_CODE_ALPHABET 32 /* letters and digits without 0, O, 1, I */
+
+/* Parses "ROLE[:CRANE]=CODE,..." (roles operator, signal, instructor, observer; codes of at
+ * most PROTO_CODE_LEN characters, at least 4 of them [0-9A-Za-z], dashes between; no
+ * role+crane twice, no code twice as sv_codes_equal() compares). Fills out[0..*n). Returns
+ * 0, or SV_ECODES with a message naming the bad item in err. */
 int sv_codes_parse(const char *spec, sv_code_spec *out, int max, int *n, char *err, size_t errlen);
 
-/* A random 6-digit code from getrandom(). Returns 0 or SV_ERANDOM. */
+/* A random code from getrandom(): SV_CODE_CHARS characters of the alphabet, a dash in the
+ * middle ("7KQ2-HXM9"). Returns 0 or SV_ERANDOM. */
 int sv_codes_random(char out[PROTO_CODE_LEN + 1]);
 
-/* 1 when the text is a well-formed code. */
+/* 1 when the text is a well-formed code (see sv_codes_parse). */
 int sv_codes_valid(const char *code);
+/* The code as it is compared: upper case, without dashes and spaces. */
+void sv_codes_canonical(const char *code, char out[PROTO_CODE_LEN + 1]);
+/* 1 when two codes are the same code (canonical forms equal and not empty). */
+int sv_codes_equal(const char *a, const char *b);
 
 /* ------------------------------------------------------------------------------------------
  * Flood filter (sv_limiter.c): a fixed table of token buckets, one per source key (IPv4
@@ -110,6 +119,55 @@ typedef struct {
 void sv_limiter_init(sv_limiter *l, double rate, double burst);
 /* 1 when a datagram from `key` at time now_ms may pass (and takes a token), 0 to drop. */
 int sv_limiter_allow(sv_limiter *l, uint64_t key, uint64_t now_ms);
+
+/* ------------------------------------------------------------------------------------------
+ * Failed-join limiter (sv_limiter.c), per IPv4 address and per server. An address's first
+ * SV_JOIN_FREE wrong codes cost nothing; each further one makes it wait SV_JOIN_BACKOFF_MS,
+ * doubling, and the SV_JOIN_BAN_AFTER-th bans it for SV_JOIN_BAN_MS (so does every wrong
+ * code after that). The whole server accepts SV_JOIN_SERVER_RATE wrong codes a second
+ * (burst SV_JOIN_SERVER_BURST); while that budget is spent, addresses with a wrong code on
+ * record are refused unheard, and clean addresses are still heard (a crew's first join
+ * never waits for an attacker). Records are forgotten SV_JOIN_FORGET_MS after an address's
+ * last wrong code; SV_JOIN_SLOTS addresses are remembered (4-way sets, least recently
+ * wrong replaced). No allocation; the caller passes the time in.
+ */
+#define SV_JOIN_SLOTS 4096
+#define SV_JOIN_WAYS 4
+#define SV_JOIN_FREE 3
+#define SV_JOIN_BACKOFF_MS 1000
+#define SV_JOIN_BAN_AFTER 9
+#define SV_JOIN_BAN_MS (15u * 60u * 1000u)
+#define SV_JOIN_FORGET_MS (60u * 60u * 1000u)
+#define SV_JOIN_SERVER_RATE 1.0
+#define SV_JOIN_SERVER_BURST 30.0
+#define SV_JOIN_LOG_MS 10000
+
+enum { SV_JOIN_OK = 0, SV_JOIN_BACKOFF, SV_JOIN_BANNED, SV_JOIN_SERVER_BUSY };
+
+typedef struct {
+    uint32_t ip;
+    uint32_t fails;    /* wrong codes on record; 0: the slot is free */
+    uint64_t last_ms;  /* the last wrong code */
+    uint64_t until_ms; /* refused unheard until then */
+} sv_join_record;
+
+typedef struct {
+    double tokens; /* the server's budget of wrong codes */
+    uint64_t last_ms;
+    uint64_t wrong, refused, bans; /* since the start (stats) */
+    uint64_t logged_wrong, logged_refused, next_log_ms;
+    sv_join_record r[SV_JOIN_SLOTS];
+} sv_join_limiter;
+
+void sv_limiter_join_init(sv_join_limiter *l);
+/* Before a code from ip is looked at: SV_JOIN_OK to look, else why it is refused unheard
+ * (counted) with *wait_ms until the address may try again. */
+int sv_limiter_join_check(sv_join_limiter *l, uint32_t ip, uint64_t now_ms, uint64_t *wait_ms);
+/* A code from ip was wrong (a join code, or any other code that is checked the same way:
+ * call this for each). Returns how long the address now waits (0: none). */
+uint64_t sv_limiter_join_wrong(sv_join_limiter *l, uint32_t ip, uint64_t now_ms);
+/* At most one line every SV_JOIN_LOG_MS to log, when something was counted since the last. */
+void sv_limiter_join_report(sv_join_limiter *l, uint64_t now_ms, FILE *log);
 
 /* ------------------------------------------------------------------------------------------
  * Batched UDP under ENet (sv_udp.c): ENet's enet_socket_send() and enet_socket_receive() are
@@ -348,6 +406,8 @@ typedef struct {
     sv_client_state state;
     uint32_t id;
     char addr[64];
+    uint32_t ip; /* IPv4 address in network order, from addr (0: not an address) */
+    int quiet;   /* a wrong or unheard code: no reject or disconnect lines in the log */
     char name[PROTO_NAME_LEN + 1];
     proto_role role;
     int crane;        /* operator: crane index, else -1 */
@@ -387,6 +447,7 @@ struct sv_server {
     size_t max_packet;    /* ENet's largest packet (sv_net.c sets it): sessions opened later
                            * must have welcomes that fit */
     FILE *out;            /* stdout: the seat lines of sessions opened later (may be NULL) */
+    sv_join_limiter *joins; /* wrong codes per address and server */
 };
 
 /* Creates the server logic from a config: loads every scenario, assigns codes (--codes for
@@ -506,6 +567,14 @@ void sv_replay_send_marks(sv_server *srv, sv_session *s, int slot);
 int sv_replay_open_catalog(sv_server *srv, int64_t id, char *err, size_t errlen);
 /* ICMD_LIST_RECORDINGS: the newest rows of the catalog to one client. */
 void sv_replay_send_list(sv_server *srv, int slot);
+
+/* Before a code from this client is looked at: 0 to look at it, or 1 when the failed-join
+ * limiter refuses it unheard (REJECT_RATE_LIMITED has been sent, with the wait). */
+int sv_server_join_refused(sv_server *srv, int slot, uint64_t now_ms);
+/* The code this client presented was wrong (a join code or any other code checked the same
+ * way): charged to its address and the server, REJECT_BAD_CODE sent with `text`, no log
+ * line (sv_limiter_join_report() sums them up). */
+void sv_server_wrong_code(sv_server *srv, int slot, const char *text, uint64_t now_ms);
 
 /* Number of clients not yet free (connected or closing). */
 int sv_server_client_count(const sv_server *srv);

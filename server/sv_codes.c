@@ -1,7 +1,10 @@
 /*
  * sv_codes.c: join codes. A code decides the session and the role of whoever presents it,
  * so codes are unique across the server. They come from --codes for the first session
- * ("operator:TC1=1111,signal=2222,...") or from getrandom() as six decimal digits.
+ * ("operator:TC1=1111,signal=2222,...") or from getrandom() as 8 characters of a 32-letter
+ * alphabet without look-alikes, grouped "XXXX-XXXX" for reading aloud (40 bits; the
+ * arithmetic against guessing is in docs/server.md, "Join codes"). Codes compare without
+ * regard to case, dashes and spaces, so a code read aloud and typed back matches.
  */
 #define _GNU_SOURCE /* getrandom */
 
@@ -25,15 +28,41 @@ const char *sv_strerror(int err)
     }
 }
 
+/* No 0/O, no 1/I: the two pairs people confuse when a code is read out or written down. */
+static const char alphabet[SV_CODE_ALPHABET + 1] = "23456789ABCDEFGHJKLMNPQRSTUVWXYZ";
+
 int sv_codes_valid(const char *code)
 {
-    size_t n = strlen(code);
-    if (n < 4 || n > PROTO_CODE_LEN)
+    size_t n = strlen(code), chars = 0;
+    if (n > PROTO_CODE_LEN)
         return 0;
-    for (size_t i = 0; i < n; i++)
-        if (!isalnum((unsigned char)code[i]))
+    for (size_t i = 0; i < n; i++) {
+        if (isalnum((unsigned char)code[i]))
+            chars++;
+        else if (code[i] != '-')
             return 0;
-    return 1;
+    }
+    return chars >= 4;
+}
+
+void sv_codes_canonical(const char *code, char out[PROTO_CODE_LEN + 1])
+{
+    size_t k = 0;
+    for (size_t i = 0; code[i] && k < PROTO_CODE_LEN; i++) {
+        unsigned char c = (unsigned char)code[i];
+        if (c == '-' || c == ' ')
+            continue;
+        out[k++] = (char)toupper(c);
+    }
+    out[k] = 0;
+}
+
+int sv_codes_equal(const char *a, const char *b)
+{
+    char ca[PROTO_CODE_LEN + 1], cb[PROTO_CODE_LEN + 1];
+    sv_codes_canonical(a, ca);
+    sv_codes_canonical(b, cb);
+    return ca[0] && strcmp(ca, cb) == 0;
 }
 
 static int role_from_word(const char *w, size_t n, proto_role *out)
@@ -102,12 +131,14 @@ int sv_codes_parse(const char *spec, sv_code_spec *out, int max, int *n, char *e
         }
         memcpy(cs.code, eq + 1, code_len);
         if (!sv_codes_valid(cs.code)) {
-            snprintf(err, errlen, "--codes: item %d: code '%s' must be 4 to %d letters or digits",
+            snprintf(err, errlen,
+                     "--codes: item %d: code '%s' must be 4 to %d letters or digits (dashes "
+                     "allowed between them)",
                      item, cs.code, PROTO_CODE_LEN);
             return SV_ECODES;
         }
         for (int i = 0; i < *n; i++) {
-            if (strcmp(out[i].code, cs.code) == 0) {
+            if (sv_codes_equal(out[i].code, cs.code)) {
                 snprintf(err, errlen, "--codes: item %d: code '%s' given twice", item, cs.code);
                 return SV_ECODES;
             }
@@ -132,12 +163,16 @@ int sv_codes_parse(const char *spec, sv_code_spec *out, int max, int *n, char *e
 
 int sv_codes_random(char out[PROTO_CODE_LEN + 1])
 {
-    uint32_t r;
-    /* Rejection sampling keeps the six digits uniform. */
-    do {
-        if (getrandom(&r, sizeof r, 0) != (ssize_t)sizeof r)
-            return SV_ERANDOM;
-    } while (r >= 4294000000u);
-    snprintf(out, PROTO_CODE_LEN + 1, "%06u", (unsigned)(r % 1000000u));
+    uint8_t r[SV_CODE_CHARS];
+    if (getrandom(r, sizeof r, 0) != (ssize_t)sizeof r)
+        return SV_ERANDOM;
+    /* 256 is a multiple of 32: the low five bits of a random byte are uniform. */
+    size_t k = 0;
+    for (int i = 0; i < SV_CODE_CHARS; i++) {
+        if (i == SV_CODE_CHARS / 2)
+            out[k++] = '-';
+        out[k++] = alphabet[r[i] % SV_CODE_ALPHABET];
+    }
+    out[k] = 0;
     return 0;
 }

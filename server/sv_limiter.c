@@ -67,3 +67,112 @@ int sv_limiter_allow(sv_limiter *l, uint64_t key, uint64_t now_ms)
     l->dropped++;
     return 0;
 }
+
+/* ------------------------------------------------------------------------------------------
+ * The failed-join limiter. Wrong codes are charged to the source's IPv4 address (not its
+ * port: a new port is free to an attacker) and to the whole server. The arithmetic of what
+ * this leaves a guesser is in docs/server.md, "Join codes".
+ */
+void sv_limiter_join_init(sv_join_limiter *l)
+{
+    memset(l, 0, sizeof *l);
+    l->tokens = SV_JOIN_SERVER_BURST;
+}
+
+static void join_refill(sv_join_limiter *l, uint64_t now_ms)
+{
+    if (now_ms > l->last_ms) {
+        l->tokens += SV_JOIN_SERVER_RATE * (double)(now_ms - l->last_ms) / 1000.0;
+        if (l->tokens > SV_JOIN_SERVER_BURST)
+            l->tokens = SV_JOIN_SERVER_BURST;
+    }
+    if (now_ms > l->last_ms || l->last_ms == 0)
+        l->last_ms = now_ms;
+}
+
+/* The record of ip; with create, a new one in place of the least recently used of its set. */
+static sv_join_record *join_find(sv_join_limiter *l, uint32_t ip, uint64_t now_ms, int create)
+{
+    size_t set = (size_t)(mix(ip) % (SV_JOIN_SLOTS / SV_JOIN_WAYS)) * SV_JOIN_WAYS;
+    sv_join_record *victim = &l->r[set];
+    for (size_t i = set; i < set + SV_JOIN_WAYS; i++) {
+        sv_join_record *c = &l->r[i];
+        if (c->fails && c->ip == ip) {
+            /* Forgotten an hour after the last wrong code, unless still banned. */
+            if (now_ms >= c->last_ms + SV_JOIN_FORGET_MS && now_ms >= c->until_ms) {
+                c->fails = 0;
+                victim = c;
+                break;
+            }
+            return c;
+        }
+        if (victim->fails && (!c->fails || c->last_ms < victim->last_ms))
+            victim = c;
+    }
+    if (!create)
+        return NULL;
+    memset(victim, 0, sizeof *victim);
+    victim->ip = ip;
+    return victim;
+}
+
+int sv_limiter_join_check(sv_join_limiter *l, uint32_t ip, uint64_t now_ms, uint64_t *wait_ms)
+{
+    join_refill(l, now_ms);
+    *wait_ms = 0;
+    sv_join_record *r = join_find(l, ip, now_ms, 0);
+    if (!r)
+        return SV_JOIN_OK; /* a clean address is always heard: the crew gets in */
+    if (now_ms < r->until_ms) {
+        *wait_ms = r->until_ms - now_ms;
+        l->refused++;
+        return r->fails >= SV_JOIN_BAN_AFTER ? SV_JOIN_BANNED : SV_JOIN_BACKOFF;
+    }
+    if (l->tokens < 1.0) {
+        /* The server's budget of wrong codes is spent: addresses that have guessed wrong
+         * before wait until it refills. */
+        *wait_ms = (uint64_t)((1.0 - l->tokens) / SV_JOIN_SERVER_RATE * 1000.0) + 1;
+        l->refused++;
+        return SV_JOIN_SERVER_BUSY;
+    }
+    return SV_JOIN_OK;
+}
+
+uint64_t sv_limiter_join_wrong(sv_join_limiter *l, uint32_t ip, uint64_t now_ms)
+{
+    join_refill(l, now_ms);
+    l->wrong++;
+    l->tokens = l->tokens >= 1.0 ? l->tokens - 1.0 : 0.0;
+    sv_join_record *r = join_find(l, ip, now_ms, 1);
+    r->fails++;
+    r->last_ms = now_ms;
+    uint64_t wait = 0;
+    if (r->fails >= SV_JOIN_BAN_AFTER) {
+        wait = SV_JOIN_BAN_MS;
+        if (r->fails == SV_JOIN_BAN_AFTER)
+            l->bans++;
+    } else if (r->fails > SV_JOIN_FREE) {
+        wait = (uint64_t)SV_JOIN_BACKOFF_MS << (r->fails - SV_JOIN_FREE - 1);
+    }
+    r->until_ms = now_ms + wait;
+    return wait;
+}
+
+void sv_limiter_join_report(sv_join_limiter *l, uint64_t now_ms, FILE *log)
+{
+    if (now_ms < l->next_log_ms)
+        return;
+    l->next_log_ms = now_ms + SV_JOIN_LOG_MS;
+    if (l->wrong == l->logged_wrong && l->refused == l->logged_refused)
+        return;
+    if (log)
+        fprintf(log,
+                "join limiter: %llu wrong codes, %llu joins refused unheard in the last %d s "
+                "(%llu, %llu, %llu addresses banned since the start)\n",
+                (unsigned long long)(l->wrong - l->logged_wrong),
+                (unsigned long long)(l->refused - l->logged_refused), SV_JOIN_LOG_MS / 1000,
+                (unsigned long long)l->wrong, (unsigned long long)l->refused,
+                (unsigned long long)l->bans);
+    l->logged_wrong = l->wrong;
+    l->logged_refused = l->refused;
+}

@@ -222,6 +222,7 @@ static void report(sv_net *net, uint64_t t)
                 net->lim.dropped, net->lim.passed);
         net->drops_logged = net->lim.dropped;
     }
+    sv_limiter_join_report(net->srv->joins, t, stderr);
 }
 
 /* ENet's totals are 32-bit and wrap; they are folded into 64-bit sums at every tick. */
@@ -252,7 +253,8 @@ static void stats_print(sv_net *net, uint64_t now_ns)
             " sent_packets=%" PRIu64 " recv_bytes=%" PRIu64 " recv_packets=%" PRIu64
             " sessions=%d clients=%d udp_sends=%" PRIu64 " udp_send_calls=%" PRIu64
             " udp_receives=%" PRIu64 " udp_receive_calls=%" PRIu64 " udp_drops=%lld"
-            " service_ms_max=%.3f flush_ms_max=%.3f wake_ms_max=%.3f offcpu_ms_max=%.3f\n",
+            " service_ms_max=%.3f flush_ms_max=%.3f wake_ms_max=%.3f offcpu_ms_max=%.3f"
+            " join_wrong=%" PRIu64 " join_refused=%" PRIu64 " join_bans=%" PRIu64 "\n",
             1e-9 * (double)(now_ns - net->start_ns), net->ticks, net->late, net->overruns,
             1e-6 * (double)net->late_max_ns,
             net->ticks ? 1e-6 * (double)net->work_ns / (double)net->ticks : 0.0,
@@ -260,7 +262,8 @@ static void stats_print(sv_net *net, uint64_t now_ns)
             net->tot[3], net->srv->n_sessions, sv_server_client_count(net->srv), u->sends,
             u->send_calls, u->receives, u->receive_calls, sv_udp_kernel_drops(net->host->socket),
             1e-6 * (double)net->service_max_ns, 1e-6 * (double)net->flush_max_ns,
-            1e-6 * (double)net->wake_max_ns, 1e-6 * (double)net->offcpu_max_ns);
+            1e-6 * (double)net->wake_max_ns, 1e-6 * (double)net->offcpu_max_ns,
+            net->srv->joins->wrong, net->srv->joins->refused, net->srv->joins->bans);
     net->late_max_ns = 0; /* the maxima are per line */
     net->work_max_ns = 0;
     net->service_max_ns = net->flush_max_ns = net->wake_max_ns = net->offcpu_max_ns = 0;

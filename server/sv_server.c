@@ -9,6 +9,7 @@
  */
 #include "server_local.h"
 
+#include <arpa/inet.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
@@ -126,7 +127,10 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
     srv->next_client_id = 1;
     srv->clients = calloc((size_t)srv->max_clients, sizeof *srv->clients);
     srv->welcome_buf = malloc(PROTO_MAX_WELCOME);
-    if (!srv->clients || !srv->welcome_buf) {
+    srv->joins = malloc(sizeof *srv->joins);
+    if (srv->joins)
+        sv_limiter_join_init(srv->joins);
+    if (!srv->clients || !srv->welcome_buf || !srv->joins) {
         snprintf(err, errlen, "out of memory");
         *exit_code = SV_EXIT_RUNTIME;
         sv_server_destroy(srv);
@@ -262,6 +266,7 @@ void sv_server_destroy(sv_server *srv)
         sv_session_destroy(srv->sessions[i]);
     free(srv->clients);
     free(srv->welcome_buf);
+    free(srv->joins);
     free(srv);
 }
 
@@ -354,11 +359,51 @@ void sv_server_reject(sv_server *srv, int slot, int reason, const char *text, in
     int n = proto_encode_reject(buf, sizeof buf, &r);
     if (n > 0)
         sv_server_send(srv, slot, PROTO_CH_CONTROL, buf, (size_t)n);
-    fprintf(stderr, "%s: rejected (%d): %s\n", cl->addr, reason, text);
+    if (!cl->quiet)
+        fprintf(stderr, "%s: rejected (%d): %s\n", cl->addr, reason, text);
     detach(srv, slot, announce);
     cl->state = SV_CL_CLOSING;
     if (srv->tr.disconnect)
         srv->tr.disconnect(srv->tr.ctx, slot);
+}
+
+/* The IPv4 address of "A.B.C.D:PORT" in network order, 0 when it is not one. */
+static uint32_t addr_ip(const char *addr)
+{
+    char ip[64];
+    snprintf(ip, sizeof ip, "%s", addr);
+    char *colon = strchr(ip, ':');
+    if (colon)
+        *colon = 0;
+    struct in_addr a;
+    return inet_pton(AF_INET, ip, &a) == 1 ? a.s_addr : 0;
+}
+
+int sv_server_join_refused(sv_server *srv, int slot, uint64_t now_ms)
+{
+    sv_client *cl = &srv->clients[slot];
+    uint64_t wait = 0;
+    int why = sv_limiter_join_check(srv->joins, cl->ip, now_ms, &wait);
+    if (why == SV_JOIN_OK)
+        return 0;
+    char text[96];
+    unsigned s = (unsigned)((wait + 999) / 1000);
+    if (why == SV_JOIN_SERVER_BUSY)
+        snprintf(text, sizeof text, "too many wrong codes on this server: try again in %u s", s);
+    else
+        snprintf(text, sizeof text, "too many wrong codes from this address: try again in %u s",
+                 s);
+    cl->quiet = 1;
+    sv_server_reject(srv, slot, REJECT_RATE_LIMITED, text, 0);
+    return 1;
+}
+
+void sv_server_wrong_code(sv_server *srv, int slot, const char *text, uint64_t now_ms)
+{
+    sv_client *cl = &srv->clients[slot];
+    sv_limiter_join_wrong(srv->joins, cl->ip, now_ms);
+    cl->quiet = 1;
+    sv_server_reject(srv, slot, REJECT_BAD_CODE, text, 0);
 }
 
 void sv_server_on_connect(sv_server *srv, int slot, const char *addr, uint64_t now_ms)
@@ -377,7 +422,9 @@ void sv_server_on_connect(sv_server *srv, int slot, const char *addr, uint64_t n
     cl->crane = -1;
     cl->connect_ms = now_ms;
     cl->bad_window_ms = now_ms;
-    fprintf(stderr, "%s: connected (client %" PRIu32 ")\n", cl->addr, cl->id);
+    cl->ip = addr_ip(cl->addr);
+    /* No line yet: a guesser makes a connection per code, and the join limiter sums those
+     * up; the join, a reject for any other reason, or a hello timeout names the address. */
     if (srv->shutting_down)
         sv_server_reject(srv, slot, REJECT_SHUTDOWN, "server shutting down", 0);
 }
@@ -391,7 +438,8 @@ void sv_server_on_disconnect(sv_server *srv, int slot, uint64_t now_ms)
     if (cl->state == SV_CL_FREE)
         return;
     detach(srv, slot, !srv->shutting_down);
-    log_counters(cl, "disconnected");
+    if (!cl->quiet)
+        log_counters(cl, "disconnected");
     cl->state = SV_CL_FREE;
 }
 
@@ -482,13 +530,15 @@ static void handle_hello(sv_server *srv, int slot, const uint8_t *buf, size_t le
         sv_server_reject(srv, slot, REJECT_VERSION, text, 0);
         return;
     }
+    if (sv_server_join_refused(srv, slot, now_ms))
+        return;
     int si = -1, seat = -1;
     for (int i = 0; i < srv->n_sessions && seat < 0; i++) {
         seat = sv_session_find_code(srv->sessions[i], h.code);
         si = i;
     }
     if (seat < 0) {
-        sv_server_reject(srv, slot, REJECT_BAD_CODE, "wrong join code", 0);
+        sv_server_wrong_code(srv, slot, "wrong join code", now_ms);
         return;
     }
     sv_session *s = srv->sessions[si];

@@ -106,7 +106,7 @@ void sv_session_destroy(sv_session *s)
 int sv_session_find_code(const sv_session *s, const char *code)
 {
     for (int i = 0; i < s->n_seats; i++)
-        if (s->seats[i].code[0] && strcmp(s->seats[i].code, code) == 0)
+        if (s->seats[i].code[0] && sv_codes_equal(s->seats[i].code, code))
             return i;
     return -1;
 }

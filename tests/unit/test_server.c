@@ -261,16 +261,104 @@ static void codes_spec_errors_name_the_item(void **state)
     assert_int_equal(sv_codes_parse("", cs, 8, &n, err, sizeof err), SV_ECODES);
 }
 
-static void random_codes_are_six_digits(void **state)
+/* Random codes are "XXXX-XXXX" from the 32 letters and digits without 0, O, 1 and I, and
+ * every letter is as likely as any other: 2,000 codes give 16,000 letters, 500 of each
+ * expected (binomial sd 22; the range is 4.5 sd). A code without the dash, in lower case
+ * or with spaces is the same code. */
+static void random_codes_are_eight_letters_without_look_alikes(void **state)
 {
     (void)state;
-    for (int i = 0; i < 100; i++) {
+    const char *alphabet = "23456789ABCDEFGHJKLMNPQRSTUVWXYZ";
+    assert_int_equal(strlen(alphabet), SV_CODE_ALPHABET);
+    int count[SV_CODE_ALPHABET] = {0};
+    for (int i = 0; i < 2000; i++) {
         char c[PROTO_CODE_LEN + 1];
         assert_int_equal(sv_codes_random(c), 0);
-        assert_int_equal(strlen(c), 6);
-        for (int k = 0; k < 6; k++)
-            assert_true(c[k] >= '0' && c[k] <= '9');
+        assert_int_equal(strlen(c), 9);
+        assert_int_equal(c[4], '-');
+        assert_true(sv_codes_valid(c));
+        for (int k = 0; k < 9; k++) {
+            if (k == 4)
+                continue;
+            const char *at = strchr(alphabet, c[k]);
+            if (!at || !c[k])
+                fail_msg("code '%s': letter %d '%c' is not in %s", c, k, c[k], alphabet);
+            count[at - alphabet]++;
+        }
     }
+    for (int k = 0; k < SV_CODE_ALPHABET; k++)
+        assert_in_range(count[k], 400, 600);
+    assert_true(sv_codes_equal("K7Q2-M9XA", "k7q2m9xa"));
+    assert_true(sv_codes_equal("K7Q2-M9XA", "k7q2 m9xa"));
+    assert_false(sv_codes_equal("K7Q2-M9XA", "K7Q2-M9XB"));
+    assert_false(sv_codes_equal("-", ""));
+}
+
+/* The failed-join limiter against its schedule written out here: three wrong codes free,
+ * then waits of 1, 2, 4, 8 and 16 s, the 9th wrong code bans for 15 min; the whole server
+ * takes 30 wrong codes at once and then 1 a second, while an address without a wrong code
+ * is still heard; an address is forgotten an hour after its last wrong code. */
+static void wrong_codes_back_off_then_ban(void **state)
+{
+    (void)state;
+    static sv_join_limiter l;
+    sv_limiter_join_init(&l);
+    uint64_t t = 1000, wait = 0;
+    const uint32_t a = 0x0100000a, b = 0x0200000a;
+    const uint64_t schedule[] = {0, 0, 0, 1000, 2000, 4000, 8000, 16000, 900000, 900000};
+    for (int i = 0; i < 10; i++) {
+        assert_int_equal(sv_limiter_join_check(&l, a, t, &wait), SV_JOIN_OK);
+        uint64_t w = sv_limiter_join_wrong(&l, a, t);
+        assert_int_equal(w, schedule[i]);
+        if (w) {
+            assert_int_equal(sv_limiter_join_check(&l, a, t + w - 1, &wait),
+                             i >= 8 ? SV_JOIN_BANNED : SV_JOIN_BACKOFF);
+            assert_int_equal(wait, 1);
+            assert_int_equal(sv_limiter_join_check(&l, b, t + w - 1, &wait), SV_JOIN_OK);
+        }
+        t += w;
+    }
+    assert_int_equal(l.wrong, 10);
+    assert_int_equal(l.bans, 1);
+    /* An hour after the last wrong code (and past the ban) the address starts clean. */
+    t += SV_JOIN_FORGET_MS;
+    assert_int_equal(sv_limiter_join_check(&l, a, t, &wait), SV_JOIN_OK);
+    assert_int_equal(sv_limiter_join_wrong(&l, a, t), 0);
+}
+
+static void the_server_budget_of_wrong_codes_spares_clean_addresses(void **state)
+{
+    (void)state;
+    static sv_join_limiter l;
+    sv_limiter_join_init(&l);
+    uint64_t t = 5000, wait = 0;
+    /* 30 addresses with one wrong code each, all at once: the burst. */
+    for (uint32_t ip = 1; ip <= 30; ip++) {
+        assert_int_equal(sv_limiter_join_check(&l, ip, t, &wait), SV_JOIN_OK);
+        sv_limiter_join_wrong(&l, ip, t);
+    }
+    /* Spent: an address on record waits about a second for the next token ... */
+    assert_int_equal(sv_limiter_join_check(&l, 7, t, &wait), SV_JOIN_SERVER_BUSY);
+    assert_in_range(wait, 1000, 1001);
+    /* ... a clean one is heard. */
+    assert_int_equal(sv_limiter_join_check(&l, 1000, t, &wait), SV_JOIN_OK);
+    /* One token a second. */
+    assert_int_equal(sv_limiter_join_check(&l, 7, t + 999, &wait), SV_JOIN_SERVER_BUSY);
+    assert_int_equal(sv_limiter_join_check(&l, 7, t + 1000, &wait), SV_JOIN_OK);
+    sv_limiter_join_wrong(&l, 7, t + 1000);
+    assert_int_equal(sv_limiter_join_check(&l, 8, t + 1000, &wait), SV_JOIN_SERVER_BUSY);
+    /* One log line for all of it, none again within the period. */
+    FILE *log = tmpfile();
+    assert_non_null(log);
+    sv_limiter_join_report(&l, t + 1000, log);
+    sv_limiter_join_report(&l, t + 2000, log);
+    long size = ftell(log);
+    rewind(log);
+    char line[256] = "";
+    assert_non_null(fgets(line, sizeof line, log));
+    assert_int_equal((long)strlen(line), size);
+    assert_non_null(strstr(line, "join limiter: 31 wrong codes, 3 joins refused"));
+    fclose(log);
 }
 
 static void every_seat_gets_a_unique_code(void **state)
@@ -629,6 +717,42 @@ static void wrong_code_is_rejected_without_detail(void **state)
     assert_string_equal(r.text, "wrong join code");
     assert_int_equal(fx->net.disconnected[0], 1);
     assert_int_equal(count_msgs(fx, 0, MSG_WELCOME), 0);
+}
+
+/* A guesser from one address: three wrong codes are answered REJECT_BAD_CODE at once; the
+ * 4th makes it wait 1 s, in which even the right code from that address (another port) is
+ * refused unheard with REJECT_RATE_LIMITED and the wait; a crew member at another address
+ * joins meanwhile; after the wait the right code joins. Codes match however they are
+ * typed ("k7q2m9xa" for "K7Q2-M9XA"). */
+static void a_guessing_address_waits_and_the_crew_does_not(void **state)
+{
+    fixture *fx = make_fixture(SCENARIO, "operator:TC1=K7Q2-M9XA,observer=4444");
+    *state = fx;
+    for (int i = 0; i < 4; i++) {
+        sv_server_on_connect(fx->srv, i, "10.0.0.66:5000", fx->now);
+        send_hello(fx, i, PROTO_VERSION, "ZZZZ-ZZZZ", "mallory");
+        assert_int_equal(last_reject(fx, i).reason, REJECT_BAD_CODE);
+        sv_server_on_disconnect(fx->srv, i, fx->now);
+    }
+    sv_server_on_connect(fx->srv, 4, "10.0.0.66:5001", fx->now + 999);
+    send_hello(fx, 4, PROTO_VERSION, "K7Q2-M9XA", "mallory");
+    msg_reject r = last_reject(fx, 4);
+    assert_int_equal(r.reason, REJECT_RATE_LIMITED);
+    assert_string_equal(r.text, "too many wrong codes from this address: try again in 1 s");
+    assert_int_equal(count_msgs(fx, 4, MSG_WELCOME), 0);
+    sv_server_on_disconnect(fx->srv, 4, fx->now);
+
+    sv_server_on_connect(fx->srv, 5, "10.0.0.7:6000", fx->now);
+    send_hello(fx, 5, PROTO_VERSION, "4444", "crew");
+    assert_int_equal(count_msgs(fx, 5, MSG_WELCOME), 1);
+
+    fx->now += 1000;
+    sv_server_on_connect(fx->srv, 6, "10.0.0.66:5002", fx->now);
+    send_hello(fx, 6, PROTO_VERSION, "k7q2m9xa", "olga");
+    assert_int_equal(count_msgs(fx, 6, MSG_WELCOME), 1);
+    assert_int_equal(fx->srv->joins->wrong, 4);
+    assert_int_equal(fx->srv->joins->refused, 1);
+    teardown(state);
 }
 
 static void old_protocol_version_is_rejected(void **state)
@@ -1127,7 +1251,10 @@ int main(void)
         cmocka_unit_test(codes_spec_with_every_role_parses),
         cmocka_unit_test(a_full_disk_stops_the_recording_not_the_session),
         cmocka_unit_test(codes_spec_errors_name_the_item),
-        cmocka_unit_test(random_codes_are_six_digits),
+        cmocka_unit_test(random_codes_are_eight_letters_without_look_alikes),
+        cmocka_unit_test(wrong_codes_back_off_then_ban),
+        cmocka_unit_test(the_server_budget_of_wrong_codes_spares_clean_addresses),
+        cmocka_unit_test(a_guessing_address_waits_and_the_crew_does_not),
         cmocka_unit_test(pool_reuses_blocks_by_size_class),
         cmocka_unit_test(pool_keeps_at_most_8_mib_per_class),
         cmocka_unit_test(every_seat_gets_a_unique_code),
