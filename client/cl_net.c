@@ -2,6 +2,12 @@
  * cl_net.c: the client's ENet connection, and the only file of client/ that includes ENet.
  * One host with one outgoing peer and PROTO_CH_COUNT channels; events are handed out one
  * at a time and the packet of the previous one is freed on the next poll.
+ *
+ * Before ENet connects, the cookie handshake (docs/protocol.md §2.1): a COOKIE REQUEST goes
+ * from the host's own socket to the server every CL_COOKIE_RETRY_MS until a COOKIE REPLY
+ * comes back, read straight from the socket (ENet has no peer yet, so nothing else is
+ * expected there); its cookie is the data of enet_host_connect(). The server drops any
+ * connect without a good one.
  */
 #include "cl_local.h"
 
@@ -11,15 +17,75 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define CL_PING_MS 1000 /* ENet keep-alive ping interval (ENet: 500) */
+#define CL_PING_MS 1000       /* ENet keep-alive ping interval (ENet: 500) */
+#define CL_COOKIE_RETRY_MS 200 /* a cookie request unanswered this long is sent again */
 
 struct cl_net {
     ENetHost *host;
-    ENetPeer *peer;
+    ENetPeer *peer; /* NULL while the cookie is asked for */
     ENetAddress addr;
     ENetPacket *held; /* packet of the last CL_NET_RECEIVED event */
     int connected;
+    int asked;                  /* a cookie request has been sent */
+    enet_uint32 cookie_sent_at; /* enet_time_get() of the last request */
 };
+
+static void peer_setup(ENetPeer *peer)
+{
+    /* The handshake and snapshot timeouts are the core's; ENet's own should not fire first
+     * on a lossy link, nor linger for half a minute on a dead one. */
+    enet_peer_timeout(peer, 32, 5000, 10000);
+    /* ENet pings when no reliable data went out for this long; every ping and its
+     * acknowledgement is a datagram of its own (44 bytes on the wire), and snapshots and
+     * acks keep the link busy anyway: once a second instead of ENet's twice. */
+    enet_peer_ping_interval(peer, CL_PING_MS);
+}
+
+static void cookie_ask(cl_net *n)
+{
+    uint8_t req[PROTO_COOKIE_REQUEST_LEN];
+    int len = proto_encode_cookie_request(req, sizeof req);
+    ENetBuffer b = {.data = req, .dataLength = (size_t)len};
+    enet_socket_send(n->host->socket, &n->addr, &b, 1); /* a loss is retried */
+    n->asked = 1;
+    n->cookie_sent_at = enet_time_get();
+}
+
+/* The cookie phase of cl_net_poll(): asks again when due, waits at most timeout_ms for a
+ * reply, and starts ENet's connect with its cookie. Returns 0 or CL_ENET. */
+static int cookie_poll(cl_net *n, int timeout_ms)
+{
+    enet_uint32 since = enet_time_get() - n->cookie_sent_at;
+    if (!n->asked || since >= CL_COOKIE_RETRY_MS) {
+        cookie_ask(n);
+        since = 0;
+    }
+    enet_uint32 wait = CL_COOKIE_RETRY_MS - since;
+    if (timeout_ms >= 0 && (enet_uint32)timeout_ms < wait)
+        wait = (enet_uint32)timeout_ms;
+    enet_uint32 cond = ENET_SOCKET_WAIT_RECEIVE;
+    if (enet_socket_wait(n->host->socket, &cond, wait) < 0)
+        return CL_ENET;
+    for (int i = 0; i < 16 && (cond & ENET_SOCKET_WAIT_RECEIVE); i++) {
+        uint8_t buf[64];
+        ENetAddress from;
+        ENetBuffer b = {.data = buf, .dataLength = sizeof buf};
+        int r = enet_socket_receive(n->host->socket, &from, &b, 1);
+        if (r <= 0)
+            break;
+        uint32_t cookie;
+        if (from.host != n->addr.host || from.port != n->addr.port ||
+            proto_decode_cookie_reply(buf, (size_t)r, &cookie) != 0)
+            continue; /* not the server's reply: dropped */
+        n->peer = enet_host_connect(n->host, &n->addr, PROTO_CH_COUNT, cookie);
+        if (!n->peer)
+            return CL_ENET;
+        peer_setup(n->peer);
+        enet_host_flush(n->host); /* the connect goes out now, not at the next poll */
+        break;
+    }
+    return 0;
+}
 
 int cl_net_open(cl_net **out, const char *host, uint16_t port, char *err, size_t errlen)
 {
@@ -49,21 +115,7 @@ int cl_net_open(cl_net **out, const char *host, uint16_t port, char *err, size_t
         return CL_ENET;
     }
     n->addr = addr;
-    n->peer = enet_host_connect(n->host, &addr, PROTO_CH_COUNT, 0);
-    if (!n->peer) {
-        snprintf(err, errlen, "cannot start an ENet connection to %s:%u", host, (unsigned)port);
-        enet_host_destroy(n->host);
-        free(n);
-        enet_deinitialize();
-        return CL_ENET;
-    }
-    /* The handshake and snapshot timeouts are the core's; ENet's own should not fire first
-     * on a lossy link, nor linger for half a minute on a dead one. */
-    enet_peer_timeout(n->peer, 32, 5000, 10000);
-    /* ENet pings when no reliable data went out for this long; every ping and its
-     * acknowledgement is a datagram of its own (44 bytes on the wire), and snapshots and
-     * acks keep the link busy anyway: once a second instead of ENet's twice. */
-    enet_peer_ping_interval(n->peer, CL_PING_MS);
+    cookie_ask(n);
     *out = n;
     return 0;
 }
@@ -72,14 +124,12 @@ int cl_net_restart(cl_net *n)
 {
     if (n->connected)
         return 0;
-    /* A fresh connect (new connect id) instead of ENet's doubling retransmit timeout; the
-     * server drops the half-open peer of the old attempt on its own. */
-    enet_peer_reset(n->peer);
-    n->peer = enet_host_connect(n->host, &n->addr, PROTO_CH_COUNT, 0);
-    if (!n->peer)
-        return CL_ENET;
-    enet_peer_timeout(n->peer, 32, 5000, 10000);
-    enet_peer_ping_interval(n->peer, CL_PING_MS);
+    /* A fresh connect (new cookie, new connect id) instead of ENet's doubling retransmit
+     * timeout; the server replaces the half-open peer of the old attempt from this port. */
+    if (n->peer)
+        enet_peer_reset(n->peer);
+    n->peer = NULL;
+    cookie_ask(n);
     return 0;
 }
 
@@ -105,6 +155,8 @@ int cl_net_poll(cl_net *n, int timeout_ms, cl_net_event *ev)
         enet_packet_destroy(n->held);
         n->held = NULL;
     }
+    if (!n->peer)
+        return cookie_poll(n, timeout_ms < 0 ? 0 : timeout_ms);
     ENetEvent e;
     int r = enet_host_service(n->host, &e, timeout_ms < 0 ? 0u : (enet_uint32)timeout_ms);
     if (r < 0)

@@ -481,4 +481,39 @@ int proto_decode_recording_list(const uint8_t *buf, size_t len, msg_recording_li
 #ifdef __cplusplus
 }
 #endif
+/* ------------------------------------------------------------------------------------------
+ * The cookie handshake before ENet's connect (cookie.c, docs/protocol.md §2.1). A client
+ * sends a COOKIE REQUEST datagram from the UDP port it will connect from, the server
+ * answers with a COOKIE REPLY carrying a u32 cookie bound to that address, port and the
+ * time, and the client passes the cookie as the data of its ENet connect. Both datagrams
+ * start with 0xFF 0xFF, an ENet header that no ENet peer sends (peer id 0xFFF with the
+ * compressed flag and session 3), then "CK", the kind and PROTO_COOKIE_VERSION.
+ */
+#define PROTO_COOKIE_VERSION 1
+#define PROTO_COOKIE_REQUEST 1
+#define PROTO_COOKIE_REPLY 2
+#define PROTO_COOKIE_REQUEST_LEN 16 /* padded: the reply is never larger than the request */
+#define PROTO_COOKIE_REPLY_LEN 12
+
+/* 1 when the datagram starts with the cookie datagrams' 0xFF 0xFF (then it is not ENet's). */
+int proto_is_cookie_datagram(const uint8_t *buf, size_t len);
+/* A request into buf (cap >= PROTO_COOKIE_REQUEST_LEN): returns its length or PROTO_E*. */
+int proto_encode_cookie_request(uint8_t *buf, size_t cap);
+/* 0 when buf is exactly a request (padding zero), else PROTO_E*. */
+int proto_decode_cookie_request(const uint8_t *buf, size_t len);
+/* A reply carrying cookie into buf (cap >= PROTO_COOKIE_REPLY_LEN): its length or PROTO_E*. */
+int proto_encode_cookie_reply(uint8_t *buf, size_t cap, uint32_t cookie);
+/* 0 with *cookie when buf is exactly a reply, else PROTO_E*. */
+int proto_decode_cookie_reply(const uint8_t *buf, size_t len, uint32_t *cookie);
+typedef struct {
+    uint32_t data;       /* the connect's data: the cookie */
+    uint32_t channels;   /* channelCount */
+    uint32_t connect_id; /* ENet's connectID (a retransmit repeats it) */
+} proto_enet_connect_info;
+/* Reads an ENet datagram addressed to no peer (the connect path): 1 with *out filled when it
+ * is exactly one uncompressed CONNECT command; 0 when it is addressed to a peer (not this
+ * function's business); PROTO_E* when it is addressed to no peer but is anything else (the
+ * server drops it). out may be NULL. */
+int proto_enet_connect(const uint8_t *buf, size_t len, proto_enet_connect_info *out);
+
 #endif

@@ -10,6 +10,7 @@ pkgs=(
   libcjson-dev libcmocka-dev
   libuv1-dev libenet-dev
   libzstd-dev libsqlite3-dev    # recordings (zstd chunks) and their catalog
+  libsodium-dev                 # the server's handshake cookies (keyed hash)
   # the windowed client (client_gfx) and its render tests
   libglfw3-dev libepoxy-dev     # window, input, GL 3.3 core loader
   libstb-dev fonts-dejavu-core  # stb_truetype for the HUD, DejaVu Sans

@@ -1,7 +1,8 @@
 # server_core: the server's logic (sessions, handshake, authority, flood filter) and its
 # network loop; crane-server is main.c on top. ENet is included only in sv_net.c, sv_udp.c
 # (which replaces ENet's two socket calls) and sv_pool.c (its allocator), libuv only in
-# sv_net.c, SQLite only in sv_catalog.c (the catalog of recordings). Recordings are written
+# sv_net.c, SQLite only in sv_catalog.c (the catalog of recordings), libsodium only in sv_cookie.c
+# (the handshake's keyed hash). Recordings are written
 # (sv_record.c) and replayed (sv_replay.c) through record_core. Needs protocol_core:
 # until the protocol module exists nothing here is built.
 if(TARGET protocol_core)
@@ -9,6 +10,7 @@ if(TARGET protocol_core)
         sv_args.c
         sv_catalog.c
         sv_codes.c
+        sv_cookie.c
         sv_input.c
         sv_limiter.c
         sv_net.c
@@ -20,7 +22,8 @@ if(TARGET protocol_core)
         sv_udp.c)
     target_include_directories(server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
     target_link_libraries(server_core PUBLIC protocol_core record_core common_core
-                          PRIVATE PkgConfig::LIBUV PkgConfig::ENET PkgConfig::SQLITE3)
+                          PRIVATE PkgConfig::LIBUV PkgConfig::ENET PkgConfig::SQLITE3
+                                  PkgConfig::SODIUM)
     crane_target_warnings(server_core)
 
     add_executable(crane-server main.c)

@@ -4,7 +4,9 @@
  *
  * The layering, bottom up:
  *   sv_codes.c    join-code specs and random codes
- *   sv_limiter.c  per-source token buckets (the ENet intercept's flood filter)
+ *   sv_limiter.c  per-source token buckets (the ENet intercept's flood filter), and the
+ *                 failed-join limiter
+ *   sv_cookie.c   the cookies of the handshake before ENet's connect (libsodium)
  *   sv_input.c    operator input: authority, staleness, deadman, faults -> world_inputs
  *   sv_session.c  one scenario: world, seats, members, tick, snapshots, events
  *   sv_server.c   clients, handshake, message dispatch, sessions
@@ -168,6 +170,28 @@ int sv_limiter_join_check(sv_join_limiter *l, uint32_t ip, uint64_t now_ms, uint
 uint64_t sv_limiter_join_wrong(sv_join_limiter *l, uint32_t ip, uint64_t now_ms);
 /* At most one line every SV_JOIN_LOG_MS to log, when something was counted since the last. */
 void sv_limiter_join_report(sv_join_limiter *l, uint64_t now_ms, FILE *log);
+
+/* ------------------------------------------------------------------------------------------
+ * Cookies of the handshake before ENet's connect (sv_cookie.c, docs/protocol.md §2.1): a
+ * keyed hash of a source's IPv4 address (network order), UDP port (host order) and time
+ * window. A cookie made at time t verifies until the end of the next window: for
+ * SV_COOKIE_WINDOW_MS to twice that.
+ */
+#define SV_COOKIE_WINDOW_MS 10000u
+
+typedef struct {
+    unsigned char key[16]; /* crypto_shorthash_KEYBYTES */
+} sv_cookie_key;
+
+/* A random key (libsodium). Returns 0 or SV_ERANDOM. */
+int sv_cookie_init(sv_cookie_key *k);
+/* The cookie of a source in window number `window` (now_ms / SV_COOKIE_WINDOW_MS). */
+uint32_t sv_cookie_at(const sv_cookie_key *k, uint32_t ip, uint16_t port, uint64_t window);
+/* The cookie to send a source now. */
+uint32_t sv_cookie_make(const sv_cookie_key *k, uint32_t ip, uint16_t port, uint64_t now_ms);
+/* 1 when cookie is the source's in this window or the one before, else 0. */
+int sv_cookie_check(const sv_cookie_key *k, uint32_t ip, uint16_t port, uint32_t cookie,
+                    uint64_t now_ms);
 
 /* ------------------------------------------------------------------------------------------
  * Batched UDP under ENet (sv_udp.c): ENet's enet_socket_send() and enet_socket_receive() are

@@ -43,6 +43,7 @@
 #define SV_PING_MS 1000              /* ENet keep-alive ping interval (ENet: 500) */
 #define SV_PEER_TIMEOUT_MIN_MS 2000  /* ENet: 5000 */
 #define SV_PEER_TIMEOUT_MAX_MS 30000 /* ENet's */
+#define SV_HALF_OPEN_PER_ADDRESS 16  /* peers an IPv4 address may have half-open */
 
 typedef struct {
     ENetEvent ev; /* first: see the file comment */
@@ -60,6 +61,14 @@ typedef struct {
     uint64_t drops_logged;
     uint64_t next_report_ms;
     sv_limiter lim;
+    sv_cookie_key cookie_key;
+    /* The handshake before ENet (net_intercept): cookies sent, malformed cookie datagrams,
+     * CONNECTs dropped (bad cookie or malformed), half-open peers replaced by a newer
+     * attempt from the same port or refused for their address, connections refused by
+     * --max-per-address. */
+    uint64_t cookies_sent, cookie_bad, connect_dropped;
+    uint64_t half_open_replaced, half_open_refused, per_address_refused;
+    uint64_t connect_dropped_logged;
     /* Measurement only (--stats): nothing here changes what the loop does. */
     uint64_t start_ns, stats_period_ns, next_stats_ns;
     uint64_t late;                 /* ticks run more than one period after they were due */
@@ -90,13 +99,83 @@ static uint64_t now_ms(void)
     return uv_hrtime() / 1000000u;
 }
 
+/* A CONNECT with a good cookie from `from`: 1 to let ENet have it. A source address and
+ * port has at most one half-open peer (a new connect id from it replaces the old attempt,
+ * as cl_net_restart() makes them; a retransmit of the same one passes, ENet ignores it),
+ * and an IPv4 address at most SV_HALF_OPEN_PER_ADDRESS. Connected peers are counted
+ * against --max-per-address when they connect (service()), not here. */
+static int half_open_admit(sv_net *net, const ENetAddress *from, uint32_t connect_id)
+{
+    ENetHost *host = net->host;
+    int same_address = 0;
+    for (ENetPeer *p = host->peers; p < host->peers + host->peerCount; p++) {
+        if (p->state != ENET_PEER_STATE_ACKNOWLEDGING_CONNECT || p->address.host != from->host)
+            continue;
+        if (p->address.port == from->port) {
+            if (ENET_NET_TO_HOST_32(p->connectID) == connect_id)
+                return 1;
+            enet_peer_reset(p); /* no CONNECT event was ever reported for it */
+            net->half_open_replaced++;
+            continue;
+        }
+        same_address++;
+    }
+    if (same_address >= SV_HALF_OPEN_PER_ADDRESS) {
+        net->half_open_refused++;
+        return 0;
+    }
+    return 1;
+}
+
+/* Every datagram, before ENet parses it: the flood filter, then the cookie handshake
+ * (docs/protocol.md §2.1). Returns 1 when the datagram was handled here (answered or
+ * dropped), 0 to hand it to ENet. */
 static int ENET_CALLBACK net_intercept(ENetHost *host, ENetEvent *event)
 {
     if (!event)
         return 0;
     sv_net *net = (sv_net *)(void *)((char *)event - offsetof(sv_net, ev));
-    uint64_t key = ((uint64_t)host->receivedAddress.host << 16) | host->receivedAddress.port;
-    return sv_limiter_allow(&net->lim, key, now_ms()) ? 0 : 1;
+    const ENetAddress *from = &host->receivedAddress;
+    uint64_t t = now_ms();
+    uint64_t key = ((uint64_t)from->host << 16) | from->port;
+    if (!sv_limiter_allow(&net->lim, key, t))
+        return 1;
+    const uint8_t *d = host->receivedData;
+    size_t len = host->receivedDataLength;
+    if (proto_is_cookie_datagram(d, len)) {
+        if (proto_decode_cookie_request(d, len) != 0) {
+            net->cookie_bad++;
+            return 1;
+        }
+        uint8_t reply[PROTO_COOKIE_REPLY_LEN];
+        uint32_t cookie = sv_cookie_make(&net->cookie_key, from->host, from->port, t);
+        int n = proto_encode_cookie_reply(reply, sizeof reply, cookie);
+        ENetBuffer b = {.data = reply, .dataLength = (size_t)n};
+        if (n > 0 && enet_socket_send(host->socket, from, &b, 1) >= 0)
+            net->cookies_sent++;
+        return 1;
+    }
+    proto_enet_connect_info c;
+    int rc = proto_enet_connect(d, len, &c);
+    if (rc == 0)
+        return 0; /* to a peer */
+    if (rc < 0 || !sv_cookie_check(&net->cookie_key, from->host, from->port, c.data, t)) {
+        net->connect_dropped++;
+        return 1;
+    }
+    return half_open_admit(net, from, c.connect_id) ? 0 : 1;
+}
+
+/* Connected peers of the address of `peer`, itself not counted. */
+static int connected_from(const sv_net *net, const ENetPeer *peer)
+{
+    int n = 0;
+    for (const ENetPeer *p = net->host->peers; p < net->host->peers + net->host->peerCount; p++)
+        if (p != peer && p->address.host == peer->address.host &&
+            (p->state == ENET_PEER_STATE_CONNECTED ||
+             p->state == ENET_PEER_STATE_DISCONNECT_LATER))
+            n++;
+    return n;
 }
 
 static int tr_send(void *ctx, int slot, int channel, const uint8_t *buf, size_t len)
@@ -169,6 +248,17 @@ static void service(sv_net *net)
                 snprintf(ip, sizeof ip, "?");
             snprintf(addr, sizeof addr, "%s:%u", ip, (unsigned)peer->address.port);
             sv_server_on_connect(net->srv, slot, addr, t);
+            if (peer->channelCount < PROTO_CH_COUNT) {
+                /* Snapshots go on channel 1: a one-channel peer would sit there blind. */
+                char text[64];
+                snprintf(text, sizeof text, "connect with %d channels, not %u", PROTO_CH_COUNT,
+                         (unsigned)peer->channelCount);
+                sv_server_reject(net->srv, slot, REJECT_MALFORMED, text, 0);
+            } else if (connected_from(net, peer) >= net->srv->cfg.max_per_address) {
+                net->per_address_refused++;
+                sv_server_reject(net->srv, slot, REJECT_SERVER_FULL,
+                                 "too many connections from this address", 0);
+            }
             break;
         }
         case ENET_EVENT_TYPE_RECEIVE:
@@ -222,6 +312,13 @@ static void report(sv_net *net, uint64_t t)
                 net->lim.dropped, net->lim.passed);
         net->drops_logged = net->lim.dropped;
     }
+    if (net->connect_dropped != net->connect_dropped_logged) {
+        fprintf(stderr,
+                "handshake: %" PRIu64 " connects without a good cookie dropped (%" PRIu64
+                " cookies sent)\n",
+                net->connect_dropped, net->cookies_sent);
+        net->connect_dropped_logged = net->connect_dropped;
+    }
     sv_limiter_join_report(net->srv->joins, t, stderr);
 }
 
@@ -254,7 +351,10 @@ static void stats_print(sv_net *net, uint64_t now_ns)
             " sessions=%d clients=%d udp_sends=%" PRIu64 " udp_send_calls=%" PRIu64
             " udp_receives=%" PRIu64 " udp_receive_calls=%" PRIu64 " udp_drops=%lld"
             " service_ms_max=%.3f flush_ms_max=%.3f wake_ms_max=%.3f offcpu_ms_max=%.3f"
-            " join_wrong=%" PRIu64 " join_refused=%" PRIu64 " join_bans=%" PRIu64 "\n",
+            " join_wrong=%" PRIu64 " join_refused=%" PRIu64 " join_bans=%" PRIu64
+            " cookies_sent=%" PRIu64 " cookie_bad=%" PRIu64 " connect_dropped=%" PRIu64
+            " half_open_replaced=%" PRIu64 " half_open_refused=%" PRIu64
+            " per_address_refused=%" PRIu64 "\n",
             1e-9 * (double)(now_ns - net->start_ns), net->ticks, net->late, net->overruns,
             1e-6 * (double)net->late_max_ns,
             net->ticks ? 1e-6 * (double)net->work_ns / (double)net->ticks : 0.0,
@@ -263,7 +363,9 @@ static void stats_print(sv_net *net, uint64_t now_ns)
             u->send_calls, u->receives, u->receive_calls, sv_udp_kernel_drops(net->host->socket),
             1e-6 * (double)net->service_max_ns, 1e-6 * (double)net->flush_max_ns,
             1e-6 * (double)net->wake_max_ns, 1e-6 * (double)net->offcpu_max_ns,
-            net->srv->joins->wrong, net->srv->joins->refused, net->srv->joins->bans);
+            net->srv->joins->wrong, net->srv->joins->refused, net->srv->joins->bans,
+            net->cookies_sent, net->cookie_bad, net->connect_dropped, net->half_open_replaced,
+            net->half_open_refused, net->per_address_refused);
     net->late_max_ns = 0; /* the maxima are per line */
     net->work_max_ns = 0;
     net->service_max_ns = net->flush_max_ns = net->wake_max_ns = net->offcpu_max_ns = 0;
@@ -402,6 +504,11 @@ int sv_run(const sv_config *cfg, FILE *out)
         return exit_code;
     }
     sv_limiter_init(&net->lim, cfg->rate_limit, 2.0 * cfg->rate_limit);
+    if (sv_cookie_init(&net->cookie_key) != 0) {
+        fprintf(stderr, "crane-server: no random numbers for the handshake key\n");
+        exit_code = SV_EXIT_RUNTIME;
+        goto out;
+    }
 
     ENetAddress addr;
     memset(&addr, 0, sizeof addr);
@@ -418,7 +525,9 @@ int sv_run(const sv_config *cfg, FILE *out)
         exit_code = SV_EXIT_RUNTIME;
         goto out;
     }
-    net->host->duplicatePeers = (size_t)cfg->max_per_address;
+    /* ENet's own per-address limit counts half-open peers too; the cookie check and
+     * half_open_admit() bound those, and service() counts connected ones. */
+    net->host->duplicatePeers = ENET_PROTOCOL_MAXIMUM_PEER_ID;
     /* A packet (either way) is at most the largest welcome; clients' messages are checked
      * against PROTO_MAX_CLIENT_MSG when they arrive. */
     size_t max_packet = net->srv->max_welcome > 8192 ? net->srv->max_welcome : 8192;
@@ -506,8 +615,10 @@ int sv_run(const sv_config *cfg, FILE *out)
         stats_print(net, uv_hrtime());
     fprintf(stderr,
             "crane-server: stopped after %" PRIu64 " ticks, %" PRIu64 " overruns; flood filter "
-            "dropped %" PRIu64 " of %" PRIu64 " datagrams\n",
-            net->ticks, net->overruns, net->lim.dropped, net->lim.dropped + net->lim.passed);
+            "dropped %" PRIu64 " of %" PRIu64 " datagrams; handshake: %" PRIu64
+            " cookies sent, %" PRIu64 " connects dropped\n",
+            net->ticks, net->overruns, net->lim.dropped, net->lim.dropped + net->lim.passed,
+            net->cookies_sent, net->connect_dropped);
     const sv_udp_stats_t *u = sv_udp_stats();
     if (u->sends || u->receives)
         fprintf(stderr,

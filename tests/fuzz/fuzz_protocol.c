@@ -1,7 +1,7 @@
 /*
  * fuzz_protocol.c: libFuzzer target for every decoder of protocol/. Any byte string goes to
- * proto_peek_type(), every proto_decode_*() and the snapshot decoder with and without a
- * fixed baseline. A decoder must return 0 or a negative PROTO_E* code and never read
+ * proto_peek_type(), every proto_decode_*() (the cookie datagrams' too, and the reader of
+ * ENet's CONNECT) and the snapshot decoder with and without a fixed baseline. A decoder must return 0 or a negative PROTO_E* code and never read
  * outside the input (ASan watches a copy of exactly `size` bytes). Whatever decodes is
  * encoded again and decoded again, and the two decoded messages must be equal: the
  * encoders accept everything the decoders accept, and nothing is lost on the way.
@@ -295,6 +295,31 @@ static void fuzz_snapshots(const uint8_t *d, size_t n, uint8_t *out)
     }
 }
 
+/* The datagrams of the cookie handshake and the CONNECT reader (cookie.c): what decodes
+ * re-encodes to the same bytes; the CONNECT reader says 1 only for a lone 48-byte command. */
+static void fuzz_cookie(const uint8_t *d, size_t size, uint8_t *out)
+{
+    int rc = proto_decode_cookie_request(d, size);
+    check_rc(rc);
+    if (rc == 0) {
+        check(proto_encode_cookie_request(out, OUT_CAP) == (int)size);
+        check(memcmp(out, d, size) == 0);
+    }
+    uint32_t cookie = 0;
+    rc = proto_decode_cookie_reply(d, size, &cookie);
+    check_rc(rc);
+    if (rc == 0) {
+        check(proto_encode_cookie_reply(out, OUT_CAP, cookie) == (int)size);
+        check(memcmp(out, d, size) == 0);
+    }
+    proto_enet_connect_info c;
+    rc = proto_enet_connect(d, size, &c);
+    check(rc == 1 || (rc <= 0 && rc >= PROTO_EINVAL));
+    if (rc == 1)
+        check(size == 50 || size == 52);
+    (void)proto_is_cookie_datagram(d, size);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static uint8_t *out;
@@ -306,6 +331,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint8_t *d = malloc(size ? size : 1);
     check(d != NULL);
     memcpy(d, data, size);
+
+    fuzz_cookie(d, size, out);
 
     int t = proto_peek_type(d, size);
     check(t > 0 ? (t >= MSG_HELLO && t <= MSG_RECORDING_LIST) : (t >= PROTO_EINVAL));

@@ -2198,6 +2198,78 @@ static void test_typical_snapshot_sizes_are_small(void **state)
 /* ------------------------------------------------------------------------------------------
  * Names
  */
+/* The cookie handshake's datagrams against their golden bytes in docs/protocol.md §2.1, and
+ * the cookie read from the golden ENet CONNECT there (data 0x89ABCDEF, connect id
+ * 0x01234567, 2 channels). */
+static void test_cookie_datagrams_match_the_goldens(void **state)
+{
+    (void)state;
+    static const uint8_t req[] = {0xff, 0xff, 0x43, 0x4b, 0x01, 0x01, 0x00, 0x00,
+                                  0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00};
+    static const uint8_t rep[] = {0xff, 0xff, 0x43, 0x4b, 0x02, 0x01,
+                                  0x00, 0x00, 0xef, 0xcd, 0xab, 0x89};
+    static const uint8_t connect[] = {
+        0x8f, 0xff, 0x04, 0xd2, 0x82, 0xff, 0x00, 0x01, 0x00, 0x00, 0xff, 0xff, 0x00,
+        0x00, 0x05, 0x70, 0x00, 0x00, 0x80, 0x00, 0x00, 0x00, 0x00, 0x02, 0x00, 0x00,
+        0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x13, 0x88, 0x00, 0x00, 0x00,
+        0x02, 0x00, 0x00, 0x00, 0x02, 0x01, 0x23, 0x45, 0x67, 0x89, 0xab, 0xcd, 0xef};
+    uint8_t out[64];
+    assert_int_equal(proto_encode_cookie_request(out, sizeof out), sizeof req);
+    assert_memory_equal(out, req, sizeof req);
+    assert_int_equal(proto_decode_cookie_request(req, sizeof req), 0);
+    assert_int_equal(proto_encode_cookie_reply(out, sizeof out, 0x89abcdefu), sizeof rep);
+    assert_memory_equal(out, rep, sizeof rep);
+    uint32_t cookie = 0;
+    assert_int_equal(proto_decode_cookie_reply(rep, sizeof rep, &cookie), 0);
+    assert_int_equal(cookie, 0x89abcdefu);
+    assert_true(sizeof rep <= sizeof req); /* the reply never outgrows the request */
+    assert_int_equal(proto_is_cookie_datagram(req, sizeof req), 1);
+    assert_int_equal(proto_is_cookie_datagram(connect, sizeof connect), 0);
+
+    /* Wrong sizes, kinds, versions and padding are refused. */
+    uint8_t bad[sizeof req];
+    assert_int_equal(proto_decode_cookie_request(req, sizeof req - 1), PROTO_ETRUNC);
+    memcpy(bad, req, sizeof req);
+    bad[15] = 1;
+    assert_int_equal(proto_decode_cookie_request(bad, sizeof bad), PROTO_ERANGE);
+    memcpy(bad, req, sizeof req);
+    bad[5] = 2;
+    assert_int_equal(proto_decode_cookie_request(bad, sizeof bad), PROTO_ETYPE);
+    assert_int_equal(proto_decode_cookie_request(rep, sizeof rep), PROTO_ETRUNC);
+    assert_int_equal(proto_decode_cookie_reply(req, sizeof req, &cookie), PROTO_ETRAILING);
+
+    proto_enet_connect_info c;
+    assert_int_equal(proto_enet_connect(connect, sizeof connect, &c), 1);
+    assert_int_equal(c.data, 0x89abcdefu);
+    assert_int_equal(c.connect_id, 0x01234567u);
+    assert_int_equal(c.channels, 2);
+    /* Without the sent time (header 2 bytes) it is the same connect. */
+    uint8_t short_head[sizeof connect - 2];
+    memcpy(short_head, connect + 2, sizeof short_head);
+    short_head[0] = 0x0f;
+    short_head[1] = 0xff;
+    memcpy(short_head + 2, connect + 4, sizeof connect - 4);
+    assert_int_equal(proto_enet_connect(short_head, sizeof short_head, &c), 1);
+    assert_int_equal(c.data, 0x89abcdefu);
+    /* To a peer (id 5): not the connect path. */
+    uint8_t to_peer[sizeof connect];
+    memcpy(to_peer, connect, sizeof connect);
+    to_peer[0] = 0x80;
+    to_peer[1] = 0x05;
+    assert_int_equal(proto_enet_connect(to_peer, sizeof to_peer, &c), 0);
+    /* To no peer but not a lone CONNECT: compressed, truncated, longer, another command. */
+    memcpy(to_peer, connect, sizeof connect);
+    to_peer[0] = 0xcf;
+    assert_int_equal(proto_enet_connect(to_peer, sizeof to_peer, &c), PROTO_ERANGE);
+    assert_int_equal(proto_enet_connect(connect, sizeof connect - 1, &c), PROTO_ETRUNC);
+    uint8_t longer[sizeof connect + 1] = {0};
+    memcpy(longer, connect, sizeof connect);
+    assert_int_equal(proto_enet_connect(longer, sizeof longer, &c), PROTO_ETRAILING);
+    memcpy(to_peer, connect, sizeof connect);
+    to_peer[4] = 0x85; /* PING */
+    assert_int_equal(proto_enet_connect(to_peer, sizeof to_peer, &c), PROTO_ETYPE);
+}
+
 static void test_names_of_errors_roles_and_events(void **state)
 {
     (void)state;
@@ -2230,6 +2302,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bits_fill_each_byte_from_its_least_significant_bit),
+        cmocka_unit_test(test_cookie_datagrams_match_the_goldens),
         cmocka_unit_test(test_varints_match_the_worked_example_in_the_docs),
         cmocka_unit_test(test_a_varint_longer_than_ten_bytes_is_out_of_range),
         cmocka_unit_test(test_the_sticky_error_stops_every_later_read_and_write),

@@ -361,6 +361,34 @@ static void the_server_budget_of_wrong_codes_spares_clean_addresses(void **state
     fclose(log);
 }
 
+/* A cookie verifies in the window it was made in and the next one (10 to 20 s), not after;
+ * it is bound to the address, the port and the key. */
+static void cookies_are_bound_to_address_port_key_and_time(void **state)
+{
+    (void)state;
+    sv_cookie_key k, k2;
+    assert_int_equal(sv_cookie_init(&k), 0);
+    assert_int_equal(sv_cookie_init(&k2), 0);
+    const uint32_t ip = 0x0100007f;
+    const uint16_t port = 40000;
+    const uint64_t t = 123 * (uint64_t)SV_COOKIE_WINDOW_MS + 9999; /* the end of a window */
+    uint32_t c = sv_cookie_make(&k, ip, port, t);
+    assert_int_equal(sv_cookie_check(&k, ip, port, c, t), 1);
+    assert_int_equal(sv_cookie_check(&k, ip, port, c, t + SV_COOKIE_WINDOW_MS), 1);
+    assert_int_equal(sv_cookie_check(&k, ip, port, c, t + SV_COOKIE_WINDOW_MS + 1), 0);
+    assert_int_equal(sv_cookie_check(&k, ip, port, c, t - SV_COOKIE_WINDOW_MS), 0);
+    assert_int_equal(sv_cookie_check(&k, ip, (uint16_t)(port + 1), c, t), 0);
+    assert_int_equal(sv_cookie_check(&k, ip + 1, port, c, t), 0);
+    assert_int_equal(sv_cookie_check(&k2, ip, port, c, t), 0);
+    /* Neighbouring ports get unrelated cookies: of 1,000, none repeats. */
+    uint32_t seen[1000];
+    for (int i = 0; i < 1000; i++) {
+        seen[i] = sv_cookie_make(&k, ip, (uint16_t)(port + i), t);
+        for (int j = 0; j < i; j++)
+            assert_int_not_equal(seen[i], seen[j]);
+    }
+}
+
 static void every_seat_gets_a_unique_code(void **state)
 {
     fixture *fx = make_fixture(TANDEM, "operator:A=1111");
@@ -1253,6 +1281,7 @@ int main(void)
         cmocka_unit_test(codes_spec_errors_name_the_item),
         cmocka_unit_test(random_codes_are_eight_letters_without_look_alikes),
         cmocka_unit_test(wrong_codes_back_off_then_ban),
+        cmocka_unit_test(cookies_are_bound_to_address_port_key_and_time),
         cmocka_unit_test(the_server_budget_of_wrong_codes_spares_clean_addresses),
         cmocka_unit_test(a_guessing_address_waits_and_the_crew_does_not),
         cmocka_unit_test(pool_reuses_blocks_by_size_class),
