@@ -611,7 +611,8 @@ static void housekeeping(cl_client *cl, double now)
     }
     if (cl->state == CL_STATE_JOINED && now - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s) {
         char msg[96];
-        snprintf(msg, sizeof msg, "no snapshot for %.3g s", cl->cfg.snapshot_timeout_s);
+        snprintf(msg, sizeof msg, "the server stopped answering (no snapshot for %.3g s)",
+                 cl->cfg.snapshot_timeout_s);
         set_end(cl, CL_STATE_TIMED_OUT, msg);
     }
     if (cl->state == CL_STATE_JOINED && cl->welcome.role == ROLE_OPERATOR &&

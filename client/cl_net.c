@@ -19,6 +19,7 @@
 
 #define CL_PING_MS 1000       /* ENet keep-alive ping interval (ENet: 500) */
 #define CL_COOKIE_RETRY_MS 200 /* a cookie request unanswered this long is sent again */
+#define CL_RTO_CAP_MS 1000     /* no reliable retransmit waits longer (see rto_cap()) */
 
 struct cl_net {
     ENetHost *host;
@@ -39,6 +40,26 @@ static void peer_setup(ENetPeer *peer)
      * acknowledgement is a datagram of its own (44 bytes on the wire), and snapshots and
      * acks keep the link busy anyway: once a second instead of ENet's twice. */
     enet_peer_ping_interval(peer, CL_PING_MS);
+}
+
+/* ENet doubles a reliable command's retransmit timeout at every loss, without a bound, and
+ * gives up on the peer once it has grown 32-fold: on a link that loses one datagram in five
+ * each way that ends a connection every few minutes (docs/client.md, "Lossy links"). The
+ * server caps it the same way (server/sv_net.c); here for the one peer, before each
+ * service, so a lost hello, acknowledgement or fragment of the welcome is retried at least
+ * once a second and only the core's own timeouts (and ENet's 10 s without any
+ * acknowledgement) end the connection. */
+static void rto_cap(ENetPeer *peer)
+{
+    ENetList *in_flight = &peer->sentReliableCommands, *queued = &peer->outgoingCommands;
+    for (ENetListIterator it = enet_list_begin(in_flight); it != enet_list_end(in_flight);
+         it = enet_list_next(it))
+        if (((ENetOutgoingCommand *)it)->roundTripTimeout > CL_RTO_CAP_MS)
+            ((ENetOutgoingCommand *)it)->roundTripTimeout = CL_RTO_CAP_MS;
+    for (ENetListIterator it = enet_list_begin(queued); it != enet_list_end(queued);
+         it = enet_list_next(it))
+        if (((ENetOutgoingCommand *)it)->roundTripTimeout > CL_RTO_CAP_MS)
+            ((ENetOutgoingCommand *)it)->roundTripTimeout = CL_RTO_CAP_MS;
 }
 
 static void cookie_ask(cl_net *n)
@@ -157,6 +178,7 @@ int cl_net_poll(cl_net *n, int timeout_ms, cl_net_event *ev)
     }
     if (!n->peer)
         return cookie_poll(n, timeout_ms < 0 ? 0 : timeout_ms);
+    rto_cap(n->peer);
     ENetEvent e;
     int r = enet_host_service(n->host, &e, timeout_ms < 0 ? 0u : (enet_uint32)timeout_ms);
     if (r < 0)

@@ -62,27 +62,22 @@ static int parse_seconds(const char *opt, const char *text, double lo, double hi
     return 0;
 }
 
-/* HOST, HOST:PORT, [V6]:PORT. */
+/* HOST, HOST:PORT; an IPv6 address (two colons or brackets) is refused. */
 static int parse_connect(const char *text, app_options *o)
 {
     const char *host = text, *port = NULL;
     size_t hl = strlen(text);
-    if (text[0] == '[') {
-        const char *close = strchr(text, ']');
-        if (!close) {
-            fprintf(stderr, "crane-client: --connect '%s': missing ']'\n", text);
-            return -1;
-        }
-        host = text + 1;
-        hl = (size_t)(close - host);
-        if (close[1] == ':')
-            port = close + 2;
-    } else {
-        const char *colon = strrchr(text, ':');
-        if (colon && colon == strchr(text, ':')) {
-            hl = (size_t)(colon - text);
-            port = colon + 1;
-        }
+    if (text[0] == '[' || (strchr(text, ':') && strchr(text, ':') != strrchr(text, ':'))) {
+        fprintf(stderr,
+                "crane-client: --connect '%s': an IPv6 address; ENet 1.3 speaks IPv4 only (use "
+                "an IPv4 address or a host name that has one)\n",
+                text);
+        return -1;
+    }
+    const char *colon = strchr(text, ':');
+    if (colon) {
+        hl = (size_t)(colon - text);
+        port = colon + 1;
     }
     if (hl == 0 || hl >= sizeof o->host_buf) {
         fprintf(stderr, "crane-client: --connect '%s': bad host\n", text);

@@ -85,6 +85,7 @@ typedef struct {
     double rec_asked;
     uint32_t rec_sel_id;
     int mouse_left_prev;
+    int ended; /* the server stopped answering: the last state stays on screen */
 } app;
 
 #define BRANCH_CONFIRM_S 2.0
@@ -1098,10 +1099,14 @@ int windowed_run(const app_options *o)
         win_poll(a->win, &a->in);
         cl_client_service(a->cl, 0);
         note_progress(a);
-        int st = end_status(a->cl);
+        int st = a->ended ? -1 : end_status(a->cl);
         if (st >= 0) {
             a->exit_status = st;
-            break;
+            /* A server that stopped answering leaves its last state on screen, with the
+             * reason, until the window is closed; a reject or a close ends at once. */
+            if (st != APP_EXIT_TIMEOUT || !a->have_view)
+                break;
+            a->ended = 1;
         }
         if (cl_client_state(a->cl) == CL_STATE_JOINED) {
             const cl_welcome *w = cl_client_welcome(a->cl);
@@ -1150,6 +1155,10 @@ int windowed_run(const app_options *o)
             cam = gfx_cam_compute(gc, a->scn, &a->view, a->render_t);
             fill_hud(a, win_w, win_h, fps);
             hud_draw(a->batch, &a->hud);
+            if (a->ended) {
+                const float red[4] = {1, 0.3f, 0.2f, 1};
+                hud_text(a->batch, 1, 20, 70, red, cl_client_reason(a->cl));
+            }
         } else {
             hud_batch_clear(a->batch);
             const float c[4] = {1, 1, 1, 1};

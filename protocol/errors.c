@@ -47,6 +47,8 @@ const char *proto_event_name(int type)
         return sim_event_name((event_type)type);
     if (type >= PEV_SIGNAL && type <= PEV_REPLAY_END)
         return server_names[type - PEV_SIGNAL];
+    if (type == PEV_SEAT_TAKEN_OVER)
+        return "seat_taken_over";
     return "unknown";
 }
 

@@ -521,6 +521,10 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
 /* Forgets every baseline (the tick went back or a state changed in place): members get a
  * full snapshot next. */
 void sv_session_invalidate_ring(sv_server *srv, sv_session *s);
+/* The code of one-place seat `seat` was presented by the client at slot: the client that
+ * holds it gets REJECT_TAKEN_OVER and is dropped, and the seat is free. Returns 0, or -1
+ * when the seat has more places or nobody holds it. */
+int sv_session_take_over(sv_server *srv, sv_session *s, int seat, int slot);
 /* A client acknowledged `tick`: kept when the server sent it that tick. */
 void sv_session_ack(sv_session *s, sv_client *cl, uint32_t tick);
 

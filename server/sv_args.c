@@ -142,6 +142,13 @@ static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errle
         cfg->list_json = 1;
         break;
     case OPT_BIND:
+        if (strchr(v, ':')) {
+            snprintf(err, errlen,
+                     "--bind: '%s' is an IPv6 address; ENet 1.3 speaks IPv4 only (bind an IPv4 "
+                     "address, e.g. 127.0.0.1 or 0.0.0.0)",
+                     v);
+            return -1;
+        }
         cfg->bind = v;
         break;
     case OPT_PORT:

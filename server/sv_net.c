@@ -44,6 +44,12 @@
 #define SV_PEER_TIMEOUT_MIN_MS 2000  /* ENet: 5000 */
 #define SV_PEER_TIMEOUT_MAX_MS 30000 /* ENet's */
 #define SV_HALF_OPEN_PER_ADDRESS 16  /* peers an IPv4 address may have half-open */
+/* ENet doubles a reliable command's retransmit timeout at every loss without a bound, so on
+ * a lossy link one message that is lost a few times in a row ends the connection (see
+ * cap_retransmits()). No retransmit waits longer than this. */
+#define SV_RTO_CAP_MS 1000
+/* A connected peer from which nothing at all arrived for this long is gone. */
+#define SV_SILENT_MS 3000
 
 typedef struct {
     ENetEvent ev; /* first: see the file comment */
@@ -69,6 +75,8 @@ typedef struct {
     uint64_t cookies_sent, cookie_bad, connect_dropped;
     uint64_t half_open_replaced, half_open_refused, per_address_refused;
     uint64_t connect_dropped_logged;
+    uint64_t *heard_ms; /* per peer: when a datagram from it last arrived */
+    uint64_t silent_dropped;
     /* Measurement only (--stats): nothing here changes what the loop does. */
     uint64_t start_ns, stats_period_ns, next_stats_ns;
     uint64_t late;                 /* ticks run more than one period after they were due */
@@ -157,8 +165,14 @@ static int ENET_CALLBACK net_intercept(ENetHost *host, ENetEvent *event)
     }
     proto_enet_connect_info c;
     int rc = proto_enet_connect(d, len, &c);
-    if (rc == 0)
-        return 0; /* to a peer */
+    if (rc == 0) {
+        /* To a peer: it is alive when it is that peer's address (ENet checks the rest). */
+        unsigned id = ((unsigned)d[0] << 8 | d[1]) & 0x0fffu;
+        if (id < host->peerCount && host->peers[id].address.host == from->host &&
+            host->peers[id].address.port == from->port)
+            net->heard_ms[id] = t;
+        return 0;
+    }
     if (rc < 0 || !sv_cookie_check(&net->cookie_key, from->host, from->port, c.data, t)) {
         net->connect_dropped++;
         return 1;
@@ -205,8 +219,54 @@ static uint32_t tr_rtt(void *ctx, int slot)
     return net->host->peers[slot].roundTripTime;
 }
 
+/* Bounds the retransmit timeout of every reliable command in flight or waiting to be resent
+ * at SV_RTO_CAP_MS. ENet 1.3 doubles it at every loss and drops the peer once it has grown
+ * 32-fold (enet_peer_timeout's limit) and timeoutMinimum has passed without any
+ * acknowledgement, or once timeoutMaximum has: at 20 % loss each way a message and its
+ * acknowledgement fail together 36 % of the time, six times in a row for 0.2 % of the
+ * messages, and a live viewer was dropped about every six minutes. Capped, a message is
+ * retried at least once a second for as long as the link lives, and ENet drops a peer only
+ * after timeoutMaximum without an acknowledgement of anything (or, on a short link whose
+ * timeout limit is below the cap, timeoutMinimum). ENet's structures are public; this only
+ * lowers a number ENet itself would have reached later. */
+static void cap_retransmits(ENetHost *host)
+{
+    for (ENetPeer *p = host->peers; p < host->peers + host->peerCount; p++) {
+        if (p->state == ENET_PEER_STATE_DISCONNECTED || p->state == ENET_PEER_STATE_ZOMBIE)
+            continue;
+        ENetList *lists[2] = {&p->sentReliableCommands, &p->outgoingCommands};
+        for (int k = 0; k < 2; k++)
+            for (ENetListIterator it = enet_list_begin(lists[k]); it != enet_list_end(lists[k]);
+                 it = enet_list_next(it)) {
+                ENetOutgoingCommand *c = (ENetOutgoingCommand *)it;
+                if (c->roundTripTimeout > SV_RTO_CAP_MS)
+                    c->roundTripTimeout = SV_RTO_CAP_MS;
+            }
+    }
+}
+
+/* Drops the connected peers from which nothing arrived for SV_SILENT_MS (a killed client, a
+ * pulled cable), as a disconnect. With cap_retransmits() ENet alone would take
+ * timeoutMaximum (30 s) on a long link. */
+static void drop_silent(sv_net *net, uint64_t t)
+{
+    ENetHost *host = net->host;
+    for (size_t i = 0; i < host->peerCount; i++) {
+        ENetPeer *p = &host->peers[i];
+        if (p->state != ENET_PEER_STATE_CONNECTED && p->state != ENET_PEER_STATE_DISCONNECT_LATER)
+            continue;
+        if (t < net->heard_ms[i] + SV_SILENT_MS)
+            continue;
+        fprintf(stderr, "peer %zu: nothing heard for %d ms: dropped\n", i, SV_SILENT_MS);
+        net->silent_dropped++;
+        sv_server_on_disconnect(net->srv, (int)i, t);
+        enet_peer_reset(p);
+    }
+}
+
 static void service(sv_net *net)
 {
+    cap_retransmits(net->host);
     int rounds = 0;
     for (;;) {
         int rc = enet_host_service(net->host, &net->ev, 0);
@@ -224,16 +284,16 @@ static void service(sv_net *net)
         uint64_t t = now_ms();
         switch (net->ev.type) {
         case ENET_EVENT_TYPE_CONNECT: {
+            net->heard_ms[slot] = t;
             /* ENet's keep-alive ping, once a second rather than twice (each costs the
              * client an acknowledgement datagram); see client/cl_net.c. */
             enet_peer_ping_interval(peer, SV_PING_MS);
-            /* A peer is dropped once a reliable command (a ping at least) has gone
-             * unacknowledged for SV_PEER_TIMEOUT_MAX_MS, or for SV_PEER_TIMEOUT_MIN_MS after
-             * ENet's 6th attempt (timeout limit 32 = 2^5 doublings). The 6 attempts take
-             * 63 retransmit timeouts: on a lossy or distant link that is far past the
-             * maximum, so only a short link whose peer is really gone (a killed client) is
-             * dropped at the minimum: operator_lost about 3 s after the kill instead of
-             * ENet's 5 s minimum plus pings (8.5 s measured). */
+            /* ENet drops a peer once nothing it sent was acknowledged for
+             * SV_PEER_TIMEOUT_MAX_MS, or for SV_PEER_TIMEOUT_MIN_MS once a command's
+             * retransmit timeout has grown to 32 times its first value. cap_retransmits()
+             * keeps it under SV_RTO_CAP_MS, so the second rule only acts on a short link
+             * (first timeout under 1000/32 ms), whose dead peer (a killed client) then goes
+             * after about 2.5 s; drop_silent() takes any peer silent for SV_SILENT_MS. */
             enet_peer_timeout(peer, 32, SV_PEER_TIMEOUT_MIN_MS, SV_PEER_TIMEOUT_MAX_MS);
             /* No packet throttle. ENet's default drops unreliable packets at the sender
              * while the round-trip time varies: on a link with 20 % loss and 100 +- 30 ms
@@ -354,7 +414,7 @@ static void stats_print(sv_net *net, uint64_t now_ns)
             " join_wrong=%" PRIu64 " join_refused=%" PRIu64 " join_bans=%" PRIu64
             " cookies_sent=%" PRIu64 " cookie_bad=%" PRIu64 " connect_dropped=%" PRIu64
             " half_open_replaced=%" PRIu64 " half_open_refused=%" PRIu64
-            " per_address_refused=%" PRIu64 "\n",
+            " per_address_refused=%" PRIu64 " silent_dropped=%" PRIu64 "\n",
             1e-9 * (double)(now_ns - net->start_ns), net->ticks, net->late, net->overruns,
             1e-6 * (double)net->late_max_ns,
             net->ticks ? 1e-6 * (double)net->work_ns / (double)net->ticks : 0.0,
@@ -365,7 +425,7 @@ static void stats_print(sv_net *net, uint64_t now_ns)
             1e-6 * (double)net->wake_max_ns, 1e-6 * (double)net->offcpu_max_ns,
             net->srv->joins->wrong, net->srv->joins->refused, net->srv->joins->bans,
             net->cookies_sent, net->cookie_bad, net->connect_dropped, net->half_open_replaced,
-            net->half_open_refused, net->per_address_refused);
+            net->half_open_refused, net->per_address_refused, net->silent_dropped);
     net->late_max_ns = 0; /* the maxima are per line */
     net->work_max_ns = 0;
     net->service_max_ns = net->flush_max_ns = net->wake_max_ns = net->offcpu_max_ns = 0;
@@ -389,6 +449,7 @@ static void on_timer(uv_timer_t *h)
     if (woke > net->next_tick_ns && woke - net->next_tick_ns > net->wake_max_ns)
         net->wake_max_ns = woke - net->next_tick_ns;
     service(net); /* the inputs that arrived while the poll was stopped act in this tick */
+    drop_silent(net, now_ms());
     uint64_t now = uv_hrtime();
     if (now - woke > net->service_max_ns)
         net->service_max_ns = now - woke;
@@ -528,6 +589,12 @@ int sv_run(const sv_config *cfg, FILE *out)
     /* ENet's own per-address limit counts half-open peers too; the cookie check and
      * half_open_admit() bound those, and service() counts connected ones. */
     net->host->duplicatePeers = ENET_PROTOCOL_MAXIMUM_PEER_ID;
+    net->heard_ms = calloc(net->host->peerCount, sizeof *net->heard_ms);
+    if (!net->heard_ms) {
+        fprintf(stderr, "crane-server: out of memory\n");
+        exit_code = SV_EXIT_RUNTIME;
+        goto out;
+    }
     /* A packet (either way) is at most the largest welcome; clients' messages are checked
      * against PROTO_MAX_CLIENT_MSG when they arrive. */
     size_t max_packet = net->srv->max_welcome > 8192 ? net->srv->max_welcome : 8192;
@@ -640,6 +707,7 @@ out:
         enet_host_destroy(net->host);
     }
     sv_server_destroy(net->srv);
+    free(net->heard_ms);
     free(net);
     enet_deinitialize();
     sv_pool_release();

@@ -547,6 +547,7 @@ static void handle_hello(sv_server *srv, int slot, const uint8_t *buf, size_t le
         sv_server_reject(srv, slot, REJECT_SESSION_ENDED, "session ended", 0);
         return;
     }
+    int taken_over = st->occupied >= st->capacity && sv_session_take_over(srv, s, seat, slot) == 0;
     if (st->occupied >= st->capacity) {
         char text[96];
         if (st->role == ROLE_OPERATOR)
@@ -576,6 +577,8 @@ static void handle_hello(sv_server *srv, int slot, const uint8_t *buf, size_t le
     role_text(srv, cl, role, sizeof role);
     fprintf(stderr, "%s: client %" PRIu32 " '%s' joined session %" PRIu32 " as %s\n", cl->addr,
             cl->id, cl->name, s->id, role);
+    if (taken_over)
+        sv_session_emit(srv, s, PEV_SEAT_TAKEN_OVER, cl->name, role, v3(0, 0, 0), 0);
     enter_session(srv, slot, si);
 }
 

@@ -525,3 +525,32 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
         return SV_EINVAL;
     }
 }
+
+/* ------------------------------------------------------------------------------------------
+ * Seat takeover: the code of a one-place seat presented again from a new connection takes
+ * the seat at once (an operator whose client died need not wait for the server to notice).
+ */
+int sv_session_take_over(sv_server *srv, sv_session *s, int seat, int slot)
+{
+    sv_seat *st = &s->seats[seat];
+    if (st->capacity != 1)
+        return -1;
+    int si = -1;
+    for (int i = 0; i < srv->n_sessions; i++)
+        if (srv->sessions[i] == s)
+            si = i;
+    for (int i = 0; i < srv->max_clients; i++) {
+        sv_client *old = &srv->clients[i];
+        if (i == slot || old->state != SV_CL_JOINED || old->seat_session != si ||
+            old->seat != seat)
+            continue;
+        fprintf(stderr, "%s: client %" PRIu32 " '%s' loses its seat to a new connection\n",
+                old->addr, old->id, old->name);
+        /* No operator_lost or role_left: the seat is not empty for a moment, and the new
+         * holder's join announces the change (seat_taken_over, then role_joined). */
+        sv_server_reject(srv, i, REJECT_TAKEN_OVER, "your seat was taken over by a new connection",
+                         0);
+        return 0;
+    }
+    return -1;
+}

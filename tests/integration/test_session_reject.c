@@ -65,27 +65,43 @@ static void a_wrong_code_is_rejected_and_the_client_exits_3(void **state)
     assert_true(file_has(path, "rejected (bad_code)"));
 }
 
-static void a_second_operator_on_a_taken_seat_is_rejected(void **state)
+/* The operator code from a second client takes the seat over at once: the first is told
+ * ("rejected (taken_over)"; exit 5, a connection that had joined and was closed) and the
+ * second has joined as the operator. */
+static void the_same_operator_code_takes_the_seat_over(void **state)
 {
     fixture *f = *state;
     const char *op = it_server_code(&f->srv, "operator", "TC1");
     assert_non_null(op);
-    /* The first holds the seat until the test stops it; --duration only caps a hang. */
+    /* --duration only caps a hang. */
     const char *const args[] = {"--duration", "300", NULL};
     pid_t first = it_client_start(&f->ps, f->srv.port, op, "first", f->dir, args);
     char path[512];
     it_client_file(path, sizeof path, f->dir, "first", "err");
     assert_true(it_file_wait_for(path, "joined session", WAIT_S));
 
-    pid_t second = it_client_start(&f->ps, f->srv.port, op, "second", f->dir, NULL);
-    assert_int_equal(it_wait(&f->ps, second, WAIT_S), 3);
+    pid_t second = it_client_start(&f->ps, f->srv.port, op, "second", f->dir, args);
+    assert_int_equal(it_wait(&f->ps, first, WAIT_S), 5);
+    assert_true(file_has(path, "rejected (taken_over)"));
     it_client_file(path, sizeof path, f->dir, "second", "err");
-    assert_true(file_has(path, "rejected (seat_taken)"));
+    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    assert_true(file_has(path, "as operator"));
+    it_term(second);
+    assert_int_equal(it_wait(&f->ps, second, WAIT_S), 0);
+}
 
-    /* The first operator was not disturbed: it stops cleanly on request. */
-    assert_true(it_alive(first));
-    it_term(first);
-    assert_int_equal(it_wait(&f->ps, first, WAIT_S), 0);
+/* ENet 1.3 has no IPv6: an IPv6 address to --connect is refused at once, saying why. */
+static void an_ipv6_address_is_refused_with_the_reason(void **state)
+{
+    fixture *f = *state;
+    char bin[512], err[600];
+    it_bin(bin, sizeof bin, "crane-client");
+    snprintf(err, sizeof err, "%s/v6.err", f->dir);
+    const char *argv[] = {bin, "--headless", "--connect", "[::1]:7771", "--code", "X", NULL};
+    pid_t p = it_spawn(&f->ps, argv, NULL, err);
+    assert_true(p > 0);
+    assert_int_equal(it_wait(&f->ps, p, WAIT_S), 2);
+    assert_true(file_has(err, "an IPv6 address; ENet 1.3 speaks IPv4 only"));
 }
 
 /* Services clients until pred(cl) holds for the first one or the time is up. */
@@ -272,7 +288,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(a_signal_persons_forged_input_moves_nothing),
         cmocka_unit_test(a_wrong_code_is_rejected_and_the_client_exits_3),
-        cmocka_unit_test(a_second_operator_on_a_taken_seat_is_rejected),
+        cmocka_unit_test(the_same_operator_code_takes_the_seat_over),
+        cmocka_unit_test(an_ipv6_address_is_refused_with_the_reason),
         cmocka_unit_test(an_old_protocol_version_is_rejected),
         cmocka_unit_test(a_name_that_is_not_utf8_is_written_as_valid_json),
     };

@@ -9,6 +9,7 @@
 #include "server_local.h"
 
 #include <dirent.h>
+#include <math.h>
 #include <fcntl.h>
 #include <unistd.h>
 #include <setjmp.h>
@@ -178,6 +179,18 @@ static msg_reject last_reject(const fixture *fx, int slot)
         }
     fail_msg("no reject sent to slot %d", slot);
     return r;
+}
+
+/* The first welcome sent to slot, decoded (fails the test when there is none). */
+static msg_welcome first_welcome(const fixture *fx, int slot)
+{
+    msg_welcome w;
+    memset(&w, 0, sizeof w);
+    int i = find_msg(fx, slot, MSG_WELCOME, 0);
+    if (i < 0)
+        fail_msg("no welcome sent to slot %d", slot);
+    assert_int_equal(proto_decode_welcome(fx->net.m[i].data, fx->net.m[i].len, &w), 0);
+    return w;
 }
 
 /* Number of events of `type` sent to slot (and the last one in *out). */
@@ -459,6 +472,11 @@ static void command_line_defaults_and_errors(void **state)
     assert_string_equal(err, "unknown option '--frobnicate' (try --help)");
     char *codes[] = {"crane-server", "--codes", "boss=1234"};
     assert_int_equal(sv_args_parse(&cfg, 3, codes, stdout, err, sizeof err), -1);
+    /* ENet 1.3 is IPv4 only: an IPv6 address is refused, saying so. */
+    char *v6[] = {"crane-server", "--bind", "::1"};
+    assert_int_equal(sv_args_parse(&cfg, 3, v6, stdout, err, sizeof err), -1);
+    assert_string_equal(err, "--bind: '::1' is an IPv6 address; ENet 1.3 speaks IPv4 only (bind "
+                             "an IPv4 address, e.g. 127.0.0.1 or 0.0.0.0)");
     sv_config_defaults(&cfg);
     assert_int_equal(cfg.udp_batch, 1);
     char *batch_off[] = {"crane-server", "--udp-batch", "off"};
@@ -831,15 +849,57 @@ static void operator_gets_a_welcome_with_the_scenario(void **state)
     assert_int_equal(w.crane, -1);
 }
 
-static void second_operator_is_refused_and_seat_retaken_after_disconnect(void **state)
+/* The operator code from a new connection takes the seat at once: the old holder gets
+ * REJECT_TAKEN_OVER and a disconnect, the others seat_taken_over (a = the new name, b =
+ * operator/TC1) and no operator_lost or role_left for the old one; the crane is not left
+ * halted. A seat of several places that is full still refuses (REJECT_SEAT_TAKEN). */
+static void the_same_code_from_a_new_connection_takes_the_seat_over(void **state)
 {
     fixture *fx = *state;
     join(fx, 0, "1111", "olga");
     join(fx, 1, "2222", "sam");
-    join(fx, 2, "1111", "oscar");
-    assert_int_equal(last_reject(fx, 2).reason, REJECT_SEAT_TAKEN);
-    sv_server_on_disconnect(fx->srv, 2, fx->now);
+    send_input(fx, 0, 1, 0.5, 0);
+    join(fx, 2, "1111", "olga again");
+    msg_reject r = last_reject(fx, 0);
+    assert_int_equal(r.reason, REJECT_TAKEN_OVER);
+    assert_string_equal(r.text, "your seat was taken over by a new connection");
+    assert_int_equal(fx->net.disconnected[0], 1);
+    msg_welcome w = first_welcome(fx, 2);
+    assert_int_equal(w.role, ROLE_OPERATOR);
+    assert_int_equal(w.crane, 0);
+    msg_event ev;
+    assert_int_equal(count_events(fx, 1, PEV_SEAT_TAKEN_OVER, &ev), 1);
+    assert_string_equal(ev.a, "olga again");
+    assert_string_equal(ev.b, "operator/TC1");
+    assert_string_equal(proto_event_name(PEV_SEAT_TAKEN_OVER), "seat_taken_over");
+    assert_int_equal(count_events(fx, 1, PEV_OPERATOR_LOST, NULL), 0);
+    assert_int_equal(count_events(fx, 1, PEV_ROLE_LEFT, NULL), 0);
+    assert_false(fx->srv->sessions[0]->crane[0].halted);
+    assert_int_equal(fx->srv->sessions[0]->crane[0].operator_slot, 2);
+    /* The old connection's late input moves nothing; the new one's does. */
+    send_input(fx, 0, 2, -1.0, 0);
+    const sv_session *s = fx->srv->sessions[0];
+    int h = s->crane[0].hoist_axis;
+    assert_int_equal((int)lround(s->crane[0].lever[h] * 1000), 0);
+    send_input(fx, 2, 1, -1.0, 0);
+    assert_int_equal((int)lround(s->crane[0].lever[h] * 1000), -1000);
+    sv_server_on_disconnect(fx->srv, 0, fx->now);
+    assert_int_equal(count_events(fx, 1, PEV_OPERATOR_LOST, NULL), 0);
 
+    /* Observers: 8 places, the 9th is refused. */
+    for (int k = 3; k < 11; k++)
+        join(fx, k, "4444", "viewer");
+    join(fx, 11, "4444", "ninth");
+    assert_int_equal(last_reject(fx, 11).reason, REJECT_SEAT_TAKEN);
+    for (int k = 3; k < 11; k++)
+        assert_int_equal(count_msgs(fx, k, MSG_REJECT), 0);
+}
+
+static void operator_lost_and_seat_retaken_after_disconnect(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "2222", "sam");
     sv_server_on_disconnect(fx->srv, 0, fx->now);
     msg_event ev;
     assert_int_equal(count_events(fx, 1, PEV_OPERATOR_LOST, &ev), 1);
@@ -1305,7 +1365,9 @@ int main(void)
         cmocka_unit_test_setup_teardown(garbage_before_hello_is_refused, setup, teardown),
         cmocka_unit_test_setup_teardown(operator_gets_a_welcome_with_the_scenario, setup, teardown),
         cmocka_unit_test_setup_teardown(
-            second_operator_is_refused_and_seat_retaken_after_disconnect, setup, teardown),
+            operator_lost_and_seat_retaken_after_disconnect, setup, teardown),
+        cmocka_unit_test_setup_teardown(the_same_code_from_a_new_connection_takes_the_seat_over,
+                                        setup, teardown),
         cmocka_unit_test_setup_teardown(forged_input_from_a_signal_person_moves_nothing, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(deadman_event_goes_to_everyone_once, setup, teardown),
