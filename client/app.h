@@ -14,7 +14,7 @@ enum {
     APP_EXIT_RUNTIME = 1,  /* local failure: a write failed, the server's scenario broke a script */
     APP_EXIT_USAGE = 2,    /* bad command line, unreadable script, windowed mode not built */
     APP_EXIT_REJECTED = 3, /* the server refused the join (the reason is printed) */
-    APP_EXIT_TIMEOUT = 4,  /* no welcome within 5 s, no snapshot for 5 s, no connection */
+    APP_EXIT_TIMEOUT = 4,  /* no answer for 5 s or no welcome in 30 s; no snapshot for 5 s */
     APP_EXIT_CLOSED = 5,   /* the server closed the connection after the join */
 };
 

@@ -58,6 +58,8 @@ struct cl_client {
     cl_welcome welcome;
     scenario *scn;
     double t_create, last_snapshot_at, last_connect;
+    uint64_t heard;  /* cl_net_heard() when it last changed */
+    double heard_at; /* when it did: the join's timeout counts from there */
 
     cl_ring ring;
     cl_interp interp;
@@ -277,7 +279,10 @@ static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double no
     cl->joined = 1;
     cl->state = CL_STATE_JOINED;
     cl->last_snapshot_at = now;
-    cl_interp_clock(&cl->interp, (double)w.tick * cl->welcome.dt, now);
+    /* The welcome's tick is no clock sample: it is reliable, so on a lossy link it may
+     * arrive a retransmission or several later than it was stamped, and as the first sample
+     * it set the clock offset and the jitter (so the interpolation delay) from that. The
+     * first snapshot (unreliable, never resent) starts the clock instead. */
     double hz = cl->cfg.input_hz > 0 ? cl->cfg.input_hz : w.tick_hz > 0 ? w.tick_hz : 60.0;
     cl->input_period = 1.0 / hz;
     cl->next_input = now;
@@ -593,9 +598,16 @@ static void send_input(cl_client *cl)
         cl->stats.inputs_sent++;
 }
 
-/* ENet retransmits an unanswered connect after 0.5, 1, 2, 4 s: on a link that loses one
- * datagram in five the handshake then often misses the welcome timeout. */
-#define CONNECT_RETRY_S 1.0
+/* A connect attempt that has not connected after this long starts again with a new cookie
+ * (docs/protocol.md §2.1). ENet resends the connect itself at least once a second (cl_net.c
+ * caps its retransmit timeout), so a restart only helps when the cookie went stale or the
+ * attempt's half-open peer was lost; restarting every second, as before the cookie, threw
+ * away an attempt that was getting through (at 40 % loss 8 joins in 9 failed). */
+#define CONNECT_RETRY_S 4.0
+/* The join gives up after welcome_timeout_s without hearing anything from the server, and
+ * after this many of them in all: a server that answers keeps a slow join going, as a
+ * lossy link keeps a joined client. */
+#define JOIN_TIMEOUTS_MAX 6
 
 static void housekeeping(cl_client *cl, double now)
 {
@@ -604,10 +616,23 @@ static void housekeeping(cl_client *cl, double now)
         cl->last_connect = now;
         cl_net_restart(cl->net);
     }
-    if (cl->state == CL_STATE_CONNECTING && now - cl->t_create > cl->cfg.welcome_timeout_s) {
+    uint64_t heard = cl_net_heard(cl->net);
+    if (heard != cl->heard) {
+        cl->heard = heard;
+        cl->heard_at = now;
+    }
+    if (cl->state == CL_STATE_CONNECTING) {
+        double quiet = now - (cl->heard_at > cl->t_create ? cl->heard_at : cl->t_create);
         char msg[96];
-        snprintf(msg, sizeof msg, "no welcome within %.3g s", cl->cfg.welcome_timeout_s);
-        set_end(cl, CL_STATE_TIMED_OUT, msg);
+        if (quiet > cl->cfg.welcome_timeout_s) {
+            snprintf(msg, sizeof msg, "no welcome within %.3g s (no answer from the server)",
+                     cl->cfg.welcome_timeout_s);
+            set_end(cl, CL_STATE_TIMED_OUT, msg);
+        } else if (now - cl->t_create > JOIN_TIMEOUTS_MAX * cl->cfg.welcome_timeout_s) {
+            snprintf(msg, sizeof msg, "no welcome within %.3g s",
+                     JOIN_TIMEOUTS_MAX * cl->cfg.welcome_timeout_s);
+            set_end(cl, CL_STATE_TIMED_OUT, msg);
+        }
     }
     if (cl->state == CL_STATE_JOINED && now - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s) {
         char msg[96];

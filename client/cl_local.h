@@ -47,6 +47,9 @@ void cl_net_disconnect(cl_net *n);
 int cl_net_connected(const cl_net *n);
 int cl_net_socket(const cl_net *n); /* the UDP socket's descriptor, -1 if none */
 uint32_t cl_net_rtt_ms(const cl_net *n);
+/* Datagrams received from the server so far (cookie replies and ENet's): any change means
+ * the server answers. */
+uint64_t cl_net_heard(const cl_net *n);
 void cl_net_totals(const cl_net *n, uint64_t *bytes_in, uint64_t *bytes_out);
 
 /* Event queue with sequence tracking (cl_events.c). */

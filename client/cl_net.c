@@ -28,6 +28,7 @@ struct cl_net {
     ENetPacket *held; /* packet of the last CL_NET_RECEIVED event */
     int connected;
     int asked;                  /* a cookie request has been sent */
+    uint64_t cookie_datagrams;  /* datagrams from the server read in the cookie phase */
     enet_uint32 cookie_sent_at; /* enet_time_get() of the last request */
 };
 
@@ -95,9 +96,11 @@ static int cookie_poll(cl_net *n, int timeout_ms)
         if (r <= 0)
             break;
         uint32_t cookie;
-        if (from.host != n->addr.host || from.port != n->addr.port ||
-            proto_decode_cookie_reply(buf, (size_t)r, &cookie) != 0)
-            continue; /* not the server's reply: dropped */
+        if (from.host != n->addr.host || from.port != n->addr.port)
+            continue; /* not from the server: dropped */
+        n->cookie_datagrams++;
+        if (proto_decode_cookie_reply(buf, (size_t)r, &cookie) != 0)
+            continue; /* a late answer to an earlier attempt */
         n->peer = enet_host_connect(n->host, &n->addr, PROTO_CH_COUNT, cookie);
         if (!n->peer)
             return CL_ENET;
@@ -254,4 +257,9 @@ void cl_net_totals(const cl_net *n, uint64_t *bytes_in, uint64_t *bytes_out)
 {
     *bytes_in = n->host->totalReceivedData;
     *bytes_out = n->host->totalSentData;
+}
+
+uint64_t cl_net_heard(const cl_net *n)
+{
+    return n->cookie_datagrams + n->host->totalReceivedPackets;
 }

@@ -156,7 +156,8 @@ typedef struct {
     const char *name;          /* display name; NULL: "headless" */
     int manual_hello;          /* 1: do not send MSG_HELLO on connect (tests send their own) */
     double input_hz;           /* operator input rate; 0: the welcome's tick rate (60) */
-    double welcome_timeout_s;  /* 0: 5 s from cl_client_create() to the welcome */
+    double welcome_timeout_s;  /* 0: 5 s. The join ends after this long without hearing
+                                * from the server, or after 6 times it in all */
     double snapshot_timeout_s; /* 0: 5 s without a snapshot after the welcome */
     double interp_delay_s;     /* minimum interpolation delay; 0: 0.1 s */
     double extrapolate_s;      /* extrapolation limit; 0: 0.25 s; negative: none */

@@ -46,8 +46,8 @@ static const char usage_text[] =
     "  --help               this text\n"
     "\n"
     "Exit status: 0 done (task complete, duration or script over), 1 runtime failure,\n"
-    "2 bad usage, 3 rejected by the server, 4 timeout (no welcome within 5 s, no snapshot\n"
-    "for 5 s), 5 connection closed by the server.\n";
+    "2 bad usage, 3 rejected by the server, 4 timeout (joining: nothing heard for 5 s or no\n"
+    "welcome within 30 s; joined: no snapshot for 5 s), 5 connection closed by the server.\n";
 
 static int parse_seconds(const char *opt, const char *text, double lo, double hi, double *out)
 {

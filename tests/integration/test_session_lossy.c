@@ -1,0 +1,309 @@
+/*
+ * test_session_lossy.c: links that keep their seat, against the real crane-server, with
+ * viewers that reach it through the UDP impairment proxy (tests/support/netproxy.c).
+ *
+ *  - A viewer whose welcome is held back (everything towards it lost for 0.8 s after its
+ *    hello, then 20 % loss and 100 +- 30 ms each way) shows, from its first view on, a
+ *    state less than 300 ms older than the newest it received: the interpolation clock
+ *    starts from the snapshots, not from a retransmitted welcome.
+ *  - Six viewers through 20 % loss each way (100 +- 30 ms, 2 % duplicates, 5 % reordered)
+ *    while the scripted lift runs: none is dropped, each gets every event the direct
+ *    observer gets, once and in order. (`make bench`'s soak runs the same for 10 minutes:
+ *    CRANE_LOSSY_SOAK_S=600.)
+ *  - The server is killed: a viewer says the server stopped answering and keeps its last
+ *    state.
+ *
+ * The checks are on what the code decided (views, events, states); the waits only guard
+ * against a hang, and the run lengths are counted in server ticks.
+ */
+#include "asserts.h"
+#include "client.h"
+#include "harness.h"
+#include "netproxy.h"
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define DATA CRANE_SOURCE_DIR "/tests/integration/data/"
+#define WAIT_S 60.0 /* only guards against a hang */
+#define N_VIEWERS 6
+#define MAX_EV 512
+
+typedef struct {
+    it_fixture it;
+    np_proxy *px;
+} fixture;
+
+static const np_impair lossy = {
+    .loss_pct = 20, .delay_ms = 100, .jitter_ms = 30, .dup_pct = 2, .reorder_pct = 5};
+
+static int setup(void **state)
+{
+    fixture *f = calloc(1, sizeof *f);
+    const char *args[] = {"--scenario", DATA "quick-lift.json", NULL};
+    if (!f || it_fixture_start(&f->it, "lossy", args) != 0) {
+        free(f);
+        return -1;
+    }
+    char err[512];
+    np_config pc = {.to_host = "127.0.0.1",
+                    .to_port = f->it.srv.port,
+                    .seed = 23,
+                    .up = lossy,
+                    .down = lossy};
+    if (np_proxy_start(&pc, &f->px, err, sizeof err) != 0) {
+        fprintf(stderr, "proxy: %s\n", err);
+        it_fixture_stop(&f->it); /* cmocka runs no teardown after a failed setup */
+        free(f);
+        return -1;
+    }
+    *state = f;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    fixture *f = *state;
+    np_proxy_stop(f->px);
+    it_fixture_stop(&f->it);
+    free(f);
+    return 0;
+}
+
+static cl_client *viewer(const fixture *f, uint16_t port, const char *name, int manual_hello)
+{
+    char err[256];
+    cl_client *cl = NULL;
+    cl_config cfg = {.host = "127.0.0.1",
+                     .port = port,
+                     .code = it_server_code(&f->it.srv, "observer", NULL),
+                     .name = name,
+                     .manual_hello = manual_hello};
+    assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
+    return cl;
+}
+
+/* Server time of the newest snapshot received minus the render time of the view shown now:
+ * how old the state on screen is against the newest one the client has; NAN without a view. */
+static double view_age(cl_client *cl)
+{
+    proto_view v;
+    double rt;
+    const proto_state *latest = cl_client_latest(cl);
+    if (!latest || cl_client_view(cl, &v, &rt) != 0)
+        return NAN;
+    return (double)latest->tick * cl_client_welcome(cl)->dt - rt;
+}
+
+static void a_late_welcome_does_not_set_the_view_behind(void **state)
+{
+    fixture *f = *state;
+    cl_client *cl = viewer(f, np_proxy_port(f->px), "late", 1);
+    msg_hello h = {.version = PROTO_VERSION};
+    snprintf(h.code, sizeof h.code, "%s", it_server_code(&f->it.srv, "observer", NULL));
+    snprintf(h.name, sizeof h.name, "late");
+    uint8_t buf[PROTO_MAX_CLIENT_MSG];
+    int len = proto_encode_hello(buf, sizeof buf, &h);
+    double deadline = it_now() + WAIT_S;
+    int sent = CL_ESTATE;
+    while (sent == CL_ESTATE && it_now() < deadline) {
+        cl_client_service(cl, 2);
+        sent = cl_client_send_raw(cl, PROTO_CH_CONTROL, buf, (size_t)len, 1);
+    }
+    assert_int_equal(sent, 0);
+    cl_client_service(cl, 0); /* the hello goes out */
+    /* The welcome's first copies are lost: ENet resends it, seconds' worth of doubling
+     * timeouts capped at 1 s, after its tick was stamped. */
+    const np_impair blackout = {.loss_pct = 100};
+    np_proxy_set(f->px, NULL, &blackout);
+    double until = it_now() + 0.8;
+    while (it_now() < until)
+        cl_client_service(cl, 5);
+    np_proxy_set(f->px, NULL, &lossy);
+    while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
+        cl_client_service(cl, 5);
+    assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
+    uint32_t t0 = cl_client_welcome(cl)->tick;
+
+    /* From the first view on, for 5 s of server time (300 ticks at 60 Hz). */
+    double worst = 0, first = NAN;
+    int samples = 0;
+    while (it_now() < deadline) {
+        cl_client_service(cl, 5);
+        double age = view_age(cl);
+        if (isnan(age))
+            continue;
+        if (isnan(first))
+            first = age;
+        worst = fmax(worst, age);
+        samples++;
+        if (cl_client_latest(cl)->tick >= t0 + 300)
+            break;
+    }
+    const cl_interp *ip = cl_client_interp(cl);
+    fprintf(stderr,
+            "late welcome: first view %.0f ms old, worst %.0f ms over %d samples; delay %.0f ms, "
+            "jitter %.1f ms\n",
+            1000 * first, 1000 * worst, samples, 1000 * cl_interp_delay(ip), 1000 * ip->jitter);
+    assert_int_gt(samples, 0);
+    assert_lt(worst, 0.3);
+    assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
+    cl_client_destroy(cl);
+}
+
+typedef struct {
+    uint32_t seq[MAX_EV];
+    int type[MAX_EV];
+    int n, dups, out_of_order;
+} evlog;
+
+static void drain_events(cl_client *cl, evlog *l)
+{
+    msg_event e;
+    while (cl_client_next_event(cl, &e)) {
+        if (l->n > 0 && e.seq <= l->seq[l->n - 1]) {
+            if (e.seq == l->seq[l->n - 1])
+                l->dups++;
+            else
+                l->out_of_order++;
+            continue;
+        }
+        if (l->n < MAX_EV) {
+            l->seq[l->n] = e.seq;
+            l->type[l->n] = e.type;
+            l->n++;
+        }
+    }
+}
+
+static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **state)
+{
+    fixture *f = *state;
+    cl_client *direct = viewer(f, f->it.srv.port, "direct", 0);
+    cl_client *v[N_VIEWERS];
+    for (int i = 0; i < N_VIEWERS; i++) {
+        char name[32];
+        snprintf(name, sizeof name, "lossy-%d", i);
+        v[i] = viewer(f, np_proxy_port(f->px), name, 0);
+    }
+    /* Everyone joins (through the loss: the join is part of what is tested). */
+    double deadline = it_now() + WAIT_S;
+    int joined = 0;
+    while (joined < N_VIEWERS + 1 && it_now() < deadline) {
+        joined = cl_client_state(direct) == CL_STATE_JOINED;
+        cl_client_service(direct, 1);
+        for (int i = 0; i < N_VIEWERS; i++) {
+            cl_client_service(v[i], 1);
+            joined += cl_client_state(v[i]) == CL_STATE_JOINED;
+        }
+    }
+    for (int i = 0; i < N_VIEWERS; i++)
+        if (cl_client_state(v[i]) != CL_STATE_JOINED)
+            fprintf(stderr, "lossy-%d did not join: %s\n", i, cl_client_reason(v[i]));
+    assert_int_equal(joined, N_VIEWERS + 1);
+
+    /* The scripted lift, by a directly connected operator. */
+    const char *op_args[] = {"--script", DATA "quick-lift.script", "--duration", "120", NULL};
+    pid_t op = it_client_start(&f->it.ps, f->it.srv.port,
+                               it_server_code(&f->it.srv, "operator", "TC1"), "op", f->it.dir,
+                               op_args);
+    assert_true(op > 0);
+    const char *soak = getenv("CRANE_LOSSY_SOAK_S");
+    double run_s = soak ? atof(soak) : 30.0;
+    uint32_t t0 = 0;
+    evlog ld = {0}, lv[N_VIEWERS];
+    memset(lv, 0, sizeof lv);
+    deadline = it_now() + run_s * 3 + WAIT_S;
+    while (it_now() < deadline) {
+        cl_client_service(direct, 1);
+        drain_events(direct, &ld);
+        for (int i = 0; i < N_VIEWERS; i++) {
+            cl_client_service(v[i], 1);
+            drain_events(v[i], &lv[i]);
+        }
+        const proto_state *s = cl_client_latest(direct);
+        if (s && !t0)
+            t0 = s->tick;
+        if (s && s->tick >= t0 + (uint32_t)(run_s * 60))
+            break;
+    }
+    /* What is still on its way arrives within a few retransmissions. */
+    double until = it_now() + 3.0;
+    while (it_now() < until)
+        for (int i = 0; i < N_VIEWERS; i++) {
+            cl_client_service(v[i], 1);
+            drain_events(v[i], &lv[i]);
+        }
+    np_stats ps;
+    np_proxy_get_stats(f->px, &ps);
+    fprintf(stderr,
+            "%.0f s of server time: direct %d events; proxy up %llu in %llu lost, down %llu in "
+            "%llu lost\n",
+            run_s, ld.n, (unsigned long long)ps.up.dropped, (unsigned long long)ps.up.in,
+            (unsigned long long)ps.down.dropped, (unsigned long long)ps.down.in);
+    assert_int_gt(ld.n, 3);
+    for (int i = 0; i < N_VIEWERS; i++) {
+        const cl_stats *st = cl_client_stats(v[i]);
+        fprintf(stderr, "lossy-%d: %d events, %d dup, %d out of order; snapshots %llu, rtt %u ms\n",
+                i, lv[i].n, lv[i].dups, lv[i].out_of_order, (unsigned long long)st->snapshots,
+                (unsigned)st->rtt_ms);
+        if (cl_client_state(v[i]) != CL_STATE_JOINED)
+            fail_msg("lossy-%d dropped: %s", i, cl_client_reason(v[i]));
+        assert_int_equal(lv[i].dups, 0);
+        assert_int_equal(lv[i].out_of_order, 0);
+        /* Every event the direct observer got after this viewer's first one, in order. */
+        int k = 0;
+        while (k < ld.n && ld.seq[k] < lv[i].seq[0])
+            k++;
+        for (int j = 0; j < lv[i].n && k + j < ld.n; j++) {
+            assert_int_equal(lv[i].seq[j], ld.seq[k + j]);
+            assert_int_equal(lv[i].type[j], ld.type[k + j]);
+        }
+        assert_int_ge(lv[i].n, ld.n - k);
+    }
+    it_kill(op);
+    for (int i = 0; i < N_VIEWERS; i++)
+        cl_client_destroy(v[i]);
+    cl_client_destroy(direct);
+}
+
+static void a_dead_server_is_reported_and_the_last_state_kept(void **state)
+{
+    fixture *f = *state;
+    cl_client *cl = viewer(f, f->it.srv.port, "survivor", 0);
+    double deadline = it_now() + WAIT_S;
+    while (!cl_client_latest(cl) && it_now() < deadline)
+        cl_client_service(cl, 5);
+    assert_non_null(cl_client_latest(cl));
+    it_kill(f->it.srv.pid);
+    while (cl_client_state(cl) == CL_STATE_JOINED && it_now() < deadline)
+        cl_client_service(cl, 5);
+    assert_int_equal(cl_client_state(cl), CL_STATE_TIMED_OUT);
+    assert_string_equal(cl_client_reason(cl), "the server stopped answering (no snapshot for 5 s)");
+    assert_non_null(cl_client_latest(cl));
+    proto_view v;
+    double rt;
+    assert_int_equal(cl_client_view(cl, &v, &rt), 0);
+    cl_client_destroy(cl);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(a_late_welcome_does_not_set_the_view_behind, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(six_viewers_through_twenty_percent_loss_keep_their_seats,
+                                        setup, teardown),
+        cmocka_unit_test_setup_teardown(a_dead_server_is_reported_and_the_last_state_kept, setup,
+                                        teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
