@@ -12,6 +12,7 @@
 #include <arpa/inet.h>
 #include <inttypes.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -513,21 +514,30 @@ static void enter_session(sv_server *srv, int slot, int si)
     }
 }
 
-static void handle_hello(sv_server *srv, int slot, const uint8_t *buf, size_t len, uint64_t now_ms)
+static void handle_hello(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len,
+                         uint64_t now_ms)
 {
     sv_client *cl = &srv->clients[slot];
+    int is_hello = proto_peek_type(buf, len) == MSG_HELLO;
+    if (is_hello && channel != PROTO_CH_CONTROL) {
+        cl->n_bad++;
+        sv_server_reject(srv, slot, REJECT_MALFORMED, "expected a hello on the control channel", 0);
+        return;
+    }
+    /* The version is read first, at offset 2 in every version, so that a hello of another
+     * version is told so whatever its body is. */
+    if (is_hello && len >= 4 && (unsigned)(buf[2] | buf[3] << 8) != PROTO_VERSION) {
+        char text[96];
+        snprintf(text, sizeof text, "protocol version %u not supported; this server accepts %d",
+                 (unsigned)(buf[2] | buf[3] << 8), PROTO_VERSION);
+        sv_server_reject(srv, slot, REJECT_VERSION, text, 0);
+        return;
+    }
     msg_hello h;
-    int rc =
-        proto_peek_type(buf, len) == MSG_HELLO ? proto_decode_hello(buf, len, &h) : PROTO_ETYPE;
+    int rc = is_hello ? proto_decode_hello(buf, len, &h) : PROTO_ETYPE;
     if (rc != 0) {
         cl->n_bad++;
         sv_server_reject(srv, slot, REJECT_MALFORMED, "expected a hello", 0);
-        return;
-    }
-    if (h.version != PROTO_VERSION) {
-        char text[64];
-        snprintf(text, sizeof text, "server speaks protocol %d", PROTO_VERSION);
-        sv_server_reject(srv, slot, REJECT_VERSION, text, 0);
         return;
     }
     if (sv_server_join_refused(srv, slot, now_ms))
@@ -735,22 +745,30 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
 void sv_server_on_receive(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len,
                           uint64_t now_ms)
 {
-    (void)channel;
     if (slot < 0 || slot >= srv->max_clients)
         return;
     sv_client *cl = &srv->clients[slot];
     cl->n_msgs++;
     switch (cl->state) {
     case SV_CL_PENDING:
-        handle_hello(srv, slot, buf, len, now_ms);
+        handle_hello(srv, slot, channel, buf, len, now_ms);
         return;
-    case SV_CL_JOINED:
+    case SV_CL_JOINED: {
         if (len > PROTO_MAX_CLIENT_MSG) {
             note_bad(srv, slot, now_ms, "oversized message", PROTO_ERANGE);
             return;
         }
+        /* Each message type has its channel (docs/protocol.md §1): INPUT and ACK the state
+         * channel, the rest the control channel. */
+        int type = proto_peek_type(buf, len);
+        int want = (type == MSG_INPUT || type == MSG_ACK) ? PROTO_CH_STATE : PROTO_CH_CONTROL;
+        if (type > 0 && channel != want) {
+            note_bad(srv, slot, now_ms, "message on the wrong channel", 0);
+            return;
+        }
         handle_joined(srv, slot, buf, len, now_ms);
         return;
+    }
     default:
         return;
     }

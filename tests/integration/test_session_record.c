@@ -357,7 +357,11 @@ a_data_directory_that_cannot_be_used_leaves_the_session_running_and_says_so(void
             }
     }
     assert_int_equal(told, 1);
-    /* The session goes on. */
+    /* The session goes on. (The event can come before the first snapshot: it follows the
+     * welcome on the control channel, the snapshot comes with the next tick.) */
+    while (!cl_client_latest(obs) && it_now() < deadline)
+        cl_client_service(obs, 10);
+    assert_non_null(cl_client_latest(obs));
     uint32_t t0 = cl_client_latest(obs)->tick;
     cl_client *all[1] = {obs};
     service_all(all, 1, 1.0, NULL, NULL);

@@ -808,9 +808,63 @@ static void old_protocol_version_is_rejected(void **state)
     send_hello(fx, 0, PROTO_VERSION - 1, "1111", "old"); /* the version before this one */
     msg_reject r = last_reject(fx, 0);
     assert_int_equal(r.reason, REJECT_VERSION);
-    char want[64];
-    snprintf(want, sizeof want, "server speaks protocol %d", PROTO_VERSION);
-    assert_string_equal(r.text, want);
+    char want[96];
+    snprintf(want, sizeof want, "protocol version %d not supported; this server accepts %d",
+             PROTO_VERSION - 1, PROTO_VERSION);
+    assert_string_equal(r.text, want); /* docs/protocol.md §2, "Versioning" */
+    /* Issue 17 item 2: the version is read before the body, so a hello of another version
+     * whose body is not this version's is still told about the version. */
+    sv_server_on_connect(fx->srv, 1, "x", fx->now);
+    const uint8_t v7[] = {0x43, 0x01, 0x07, 0x00, 0xff};
+    sv_server_on_receive(fx->srv, 1, PROTO_CH_CONTROL, v7, sizeof v7, fx->now);
+    r = last_reject(fx, 1);
+    assert_int_equal(r.reason, REJECT_VERSION);
+    assert_string_equal(r.text, "protocol version 7 not supported; this server accepts 4");
+}
+
+/* Issue 17 item 4: every message type has its channel (docs/protocol.md §1); on the other
+ * one it is dropped and counted as bad, and a hello on the state channel is refused. */
+static void a_message_on_the_wrong_channel_is_dropped_and_counted(void **state)
+{
+    fixture *fx = *state;
+    sv_server_on_connect(fx->srv, 2, "127.0.0.1:40002", fx->now);
+    msg_hello hh = {.version = PROTO_VERSION};
+    snprintf(hh.code, sizeof hh.code, "2222");
+    uint8_t hb[64];
+    int hn = proto_encode_hello(hb, sizeof hb, &hh);
+    sv_server_on_receive(fx->srv, 2, PROTO_CH_STATE, hb, (size_t)hn, fx->now);
+    assert_int_equal(last_reject(fx, 2).reason, REJECT_MALFORMED);
+    assert_string_equal(last_reject(fx, 2).text, "expected a hello on the control channel");
+
+    join(fx, 0, "1111", "olga");
+    join(fx, 1, "2222", "sam");
+    msg_signal sg = {.signal = SIG_HOIST};
+    uint8_t buf[PROTO_MAX_CLIENT_MSG];
+    int n = proto_encode_signal(buf, sizeof buf, &sg);
+    sv_server_on_receive(fx->srv, 1, PROTO_CH_STATE, buf, (size_t)n, fx->now);
+    assert_int_equal(count_events(fx, 0, PEV_SIGNAL, NULL), 0);
+    assert_int_equal(fx->srv->clients[1].n_bad, 1);
+    msg_input m;
+    memset(&m, 0, sizeof m);
+    m.n_axes = (uint8_t)fx->srv->sessions[0]->sc->cranes[0].n_axes;
+    m.n_frames = 1;
+    m.frames[0].seq = 1;
+    m.frames[0].lever[fx->srv->sessions[0]->crane[0].hoist_axis] = -32767;
+    n = proto_encode_input(buf, sizeof buf, &m);
+    sv_server_on_receive(fx->srv, 0, PROTO_CH_CONTROL, buf, (size_t)n, fx->now);
+    const sv_session *s = fx->srv->sessions[0];
+    assert_int_equal((int)lround(s->crane[0].lever[s->crane[0].hoist_axis] * 1000), 0);
+    assert_int_equal(fx->srv->clients[0].n_bad, 1);
+    /* On its own channel each works. */
+    sv_server_on_receive(fx->srv, 0, PROTO_CH_STATE, buf, (size_t)n, fx->now);
+    assert_int_equal((int)lround(s->crane[0].lever[s->crane[0].hoist_axis] * 1000), -1000);
+    /* Issue 17 item 10: switch bits other than HALT and LMI_BYPASS are masked off. */
+    m.frames[0].seq = 2;
+    m.frames[0].switches = 0xfffffff0u | SIM_SW_LMI_BYPASS;
+    n = proto_encode_input(buf, sizeof buf, &m);
+    assert_true(n > 0);
+    sv_server_on_receive(fx->srv, 0, PROTO_CH_STATE, buf, (size_t)n, fx->now);
+    assert_int_equal(s->crane[0].switches, SIM_SW_LMI_BYPASS);
 }
 
 static void garbage_before_hello_is_refused(void **state)
@@ -970,6 +1024,18 @@ static void signals_are_relayed_with_the_modifier(void **state)
     sv_server_on_receive(fx->srv, 0, 0, buf, (size_t)n, fx->now);
     assert_int_equal(count_events(fx, 1, PEV_SIGNAL, NULL), 1);
     assert_int_equal(fx->srv->clients[0].n_unauth, 1);
+    /* Issue 17 item 17: signals are relayed as sent (docs/protocol.md section 8), the
+     * modifier alone and with a stop too. */
+    sg = (msg_signal){.signal = SIG_MOVE_SLOWLY};
+    n = proto_encode_signal(buf, sizeof buf, &sg);
+    sv_server_on_receive(fx->srv, 1, 0, buf, (size_t)n, fx->now);
+    assert_int_equal(count_events(fx, 0, PEV_SIGNAL, &ev), 2);
+    assert_string_equal(ev.b, "MOVE_SLOWLY");
+    sg = (msg_signal){.signal = SIG_EMERGENCY_STOP, .move_slowly = 1};
+    n = proto_encode_signal(buf, sizeof buf, &sg);
+    sv_server_on_receive(fx->srv, 1, 0, buf, (size_t)n, fx->now);
+    assert_int_equal(count_events(fx, 0, PEV_SIGNAL, &ev), 3);
+    assert_string_equal(ev.b, "EMERGENCY_STOP MOVE_SLOWLY");
 }
 
 static void send_icmd(fixture *fx, int slot, msg_instructor m)
@@ -1013,6 +1079,9 @@ static void only_the_instructor_pauses_and_pause_stops_the_clock(void **state)
     send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_SET_WIND, .wind = {12, 1.5f, 0, 0}});
     assert_int_equal(count_events(fx, 0, PEV_WIND_SET, &ev), 1);
     assert_true(ev.value > 11.9 && ev.value < 12.1);
+    /* Issue 17 item 7: the direction rides in the point's x, whose wire unit is the
+     * millimetre: 1.5 rad is the integer 1500 (milliradians), read back as 1.5. */
+    assert_int_equal((int)lround(ev.point.x * 1000), 1500);
     send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_END});
     assert_int_equal(count_events(fx, 0, PEV_SESSION_ENDED, NULL), 1);
     assert_int_equal(last_reject(fx, 0).reason, REJECT_SESSION_ENDED);
@@ -1367,6 +1436,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(
             operator_lost_and_seat_retaken_after_disconnect, setup, teardown),
         cmocka_unit_test_setup_teardown(the_same_code_from_a_new_connection_takes_the_seat_over,
+                                        setup, teardown),
+        cmocka_unit_test_setup_teardown(a_message_on_the_wrong_channel_is_dropped_and_counted,
                                         setup, teardown),
         cmocka_unit_test_setup_teardown(forged_input_from_a_signal_person_moves_nothing, setup,
                                         teardown),
