@@ -26,6 +26,11 @@ if [ -x "$root/$build/bin/bench_net" ]; then
     done
     "$root/$build/bin/bench_net" "$root/$build/bin" "$root/scenarios"
 fi
+# Lossy links (docs/benchmarks.md, L2): test_session_lossy with its six viewers through 20 %
+# loss for BENCH_LOSSY_SOAK_S seconds of server time (600) instead of make test's 30.
+if [ -x "$root/$build/bin/test_session_lossy" ]; then
+    CRANE_LOSSY_SOAK_S=${BENCH_LOSSY_SOAK_S:-600} "$root/$build/bin/test_session_lossy"
+fi
 # The windowed client's frame time and connect -> first frame (docs/benchmarks.md,
 # "Windowed client"): a real crane-server with the LR 1600 scenario, a scripted headless
 # operator and the windowed crane-client at 1280x720 under Mesa's llvmpipe, in Xvfb when
