@@ -464,6 +464,20 @@ static void note_bad(sv_server *srv, int slot, uint64_t now_ms, const char *what
 
 static void sanitize_name(char *name, uint32_t id)
 {
+    /* Ill-formed UTF-8 becomes U+FFFD (str(N) is UTF-8 on the wire, and every client would
+     * otherwise get the bytes relayed), cut back to PROTO_NAME_LEN bytes on a character
+     * boundary. */
+    char fixed[3 * PROTO_NAME_LEN + 1];
+    if (sim_utf8_repair(fixed, sizeof fixed, name) >= 0) {
+        size_t n = strlen(fixed);
+        if (n > PROTO_NAME_LEN) {
+            n = PROTO_NAME_LEN;
+            while (n > 0 && ((unsigned char)fixed[n] & 0xc0) == 0x80)
+                n--;
+        }
+        memcpy(name, fixed, n);
+        name[n] = 0;
+    }
     for (char *p = name; *p; p++)
         if ((unsigned char)*p < 0x20 || *p == 0x7f)
             *p = '?';

@@ -822,6 +822,27 @@ static void old_protocol_version_is_rejected(void **state)
     assert_string_equal(r.text, "protocol version 7 not supported; this server accepts 4");
 }
 
+/* Issue 17 item 14: a display name that is not UTF-8 is repaired (U+FFFD) before it is
+ * relayed, and one that grows past 32 bytes that way is cut on a character boundary. */
+static void display_names_are_relayed_as_utf8(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 1, "2222", "sam");
+    join(fx, 0, "1111", "ol\xff" "ga");
+    msg_event ev;
+    assert_int_equal(count_events(fx, 1, PEV_ROLE_JOINED, &ev), 2);
+    assert_string_equal(ev.a, "ol\xef\xbf\xbd" "ga");
+    sv_server_on_disconnect(fx->srv, 0, fx->now);
+    char bad[PROTO_NAME_LEN + 1];
+    memset(bad, 0xff, PROTO_NAME_LEN);
+    bad[PROTO_NAME_LEN] = 0;
+    join(fx, 2, "1111", bad);
+    assert_int_equal(count_events(fx, 1, PEV_ROLE_JOINED, &ev), 3);
+    assert_int_equal(strlen(ev.a), 30); /* ten U+FFFD of 3 bytes */
+    for (int i = 0; i < 30; i += 3)
+        assert_memory_equal(ev.a + i, "\xef\xbf\xbd", 3);
+}
+
 /* Issue 17 item 4: every message type has its channel (docs/protocol.md §1); on the other
  * one it is dropped and counted as bad, and a hello on the state channel is refused. */
 static void a_message_on_the_wrong_channel_is_dropped_and_counted(void **state)
@@ -1439,6 +1460,7 @@ int main(void)
                                         setup, teardown),
         cmocka_unit_test_setup_teardown(a_message_on_the_wrong_channel_is_dropped_and_counted,
                                         setup, teardown),
+        cmocka_unit_test_setup_teardown(display_names_are_relayed_as_utf8, setup, teardown),
         cmocka_unit_test_setup_teardown(forged_input_from_a_signal_person_moves_nothing, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(deadman_event_goes_to_everyone_once, setup, teardown),
