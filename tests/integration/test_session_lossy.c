@@ -131,18 +131,20 @@ static void a_late_welcome_does_not_set_the_view_behind(void **state)
     while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
         cl_client_service(cl, 5);
     assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
-    uint32_t t0 = cl_client_welcome(cl)->tick;
 
     /* From the first view on, for 5 s of server time (300 ticks at 60 Hz). */
     double worst = 0, first = NAN;
     int samples = 0;
+    uint32_t t0 = 0;
     while (it_now() < deadline) {
         cl_client_service(cl, 5);
         double age = view_age(cl);
         if (isnan(age))
             continue;
-        if (isnan(first))
+        if (isnan(first)) {
             first = age;
+            t0 = cl_client_latest(cl)->tick;
+        }
         worst = fmax(worst, age);
         samples++;
         if (cl_client_latest(cl)->tick >= t0 + 300)
