@@ -36,7 +36,7 @@ typedef struct {
     int complete;
     double complete_at;
     double joined_at;
-    uint64_t n_events;
+    uint64_t n_lagged; /* events that arrived with the server clock running */
     double event_lag_max, event_lag_sum; /* server time now - event time, at arrival */
     proto_view view;
 } bot;
@@ -136,11 +136,15 @@ static int drain_events(bot *b)
     const cl_welcome *w = cl_client_welcome(b->cl);
     msg_event e;
     while (cl_client_next_event(b->cl, &e)) {
-        double lag = cl_client_server_time(b->cl) - (double)e.tick * w->dt;
-        if (lag > b->event_lag_max)
-            b->event_lag_max = lag;
-        b->event_lag_sum += lag;
-        b->n_events++;
+        /* The server clock starts with the first snapshot (not the welcome): an event that
+         * comes before it has no lag to measure. */
+        if (cl_client_latest(b->cl)) {
+            double lag = cl_client_server_time(b->cl) - (double)e.tick * w->dt;
+            if (lag > b->event_lag_max)
+                b->event_lag_max = lag;
+            b->event_lag_sum += lag;
+            b->n_lagged++;
+        }
         if (b->events && cl_event_json(b->events, &e, w->dt) != 0)
             return APP_EXIT_RUNTIME;
         if (e.type == PEV_SIM_BASE + EV_COMPLETE && !b->complete) {
@@ -203,7 +207,7 @@ static void print_stats(const bot *b)
             (unsigned long long)st->signals_sent, (unsigned)st->rtt_ms, st->snapshot_loss_pct,
             (unsigned long long)st->snapshots_lost, (unsigned long long)st->snapshot_seq_span,
             1000.0 * cl_interp_delay(ip), 1000.0 * ip->jitter,
-            b->n_events ? 1000.0 * b->event_lag_sum / (double)b->n_events : 0.0,
+            b->n_lagged ? 1000.0 * b->event_lag_sum / (double)b->n_lagged : 0.0,
             1000.0 * b->event_lag_max, (unsigned long long)st->wire_bytes_in,
             (unsigned long long)st->wire_bytes_out, (unsigned long long)ip->samples,
             (unsigned long long)ip->extrapolated);
