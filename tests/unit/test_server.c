@@ -1067,6 +1067,40 @@ static void send_icmd(fixture *fx, int slot, msg_instructor m)
     sv_server_on_receive(fx->srv, slot, 0, buf, (size_t)n, fx->now);
 }
 
+/* Issue 17 item 9 (docs/protocol.md 6.4): once a viewer has acknowledged the paused state,
+ * every snapshot it gets is full (same tick, no older baseline), every 250 ms. */
+static void while_paused_every_snapshot_is_full(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 1, "4444", "vera");
+    join(fx, 2, "3333", "ines");
+    tick(fx, 20);
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_PAUSE});
+    tick(fx, 10);
+    uint32_t t0 = sv_session_tick_now(fx->srv->sessions[0]);
+    msg_ack a = {.ack_tick = t0};
+    uint8_t buf[16];
+    int n = proto_encode_ack(buf, sizeof buf, &a);
+    sv_server_on_receive(fx->srv, 1, PROTO_CH_STATE, buf, (size_t)n, fx->now);
+    fake_clear(&fx->net);
+    tick(fx, 63); /* 1,008 ms */
+    msg_snapshot *snap = malloc(sizeof *snap);
+    int full = 0, all = 0;
+    for (int i = 0; i < fx->net.n; i++) {
+        const fake_msg *m = &fx->net.m[i];
+        if (m->slot != 1 || proto_peek_type(m->data, m->len) != MSG_SNAPSHOT)
+            continue;
+        all++;
+        /* Without a baseline only a full snapshot decodes. */
+        if (proto_decode_snapshot(m->data, m->len, NULL, snap) == 0 && snap->baseline_tick == 0 &&
+            snap->tick == t0)
+            full++;
+    }
+    free(snap);
+    assert_int_equal(full, all);
+    assert_in_range(all, 3, 4); /* one at the first tick 250 ms after the last: 256 ms apart */
+}
+
 static void only_the_instructor_pauses_and_pause_stops_the_clock(void **state)
 {
     fixture *fx = *state;
@@ -1461,6 +1495,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(a_message_on_the_wrong_channel_is_dropped_and_counted,
                                         setup, teardown),
         cmocka_unit_test_setup_teardown(display_names_are_relayed_as_utf8, setup, teardown),
+        cmocka_unit_test_setup_teardown(while_paused_every_snapshot_is_full, setup, teardown),
         cmocka_unit_test_setup_teardown(forged_input_from_a_signal_person_moves_nothing, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(deadman_event_goes_to_everyone_once, setup, teardown),
