@@ -2270,6 +2270,49 @@ static void test_cookie_datagrams_match_the_goldens(void **state)
     assert_int_equal(proto_enet_connect(to_peer, sizeof to_peer, &c), PROTO_ETYPE);
 }
 
+/* Issue 17 item 13 (docs/protocol.md 6.1): when a body turns past the point where another
+ * quaternion component is the largest, a delta carries the new q_big and the three values
+ * as differences against the baseline's q3 at the same index (which then named other
+ * components). A body upright (q_big w, q3 0) turned 120 degrees about x is (0.5, 0.866, 0,
+ * 0): q_big x, q3 = (w, y, z) = (round(0.5 * 32767 * sqrt2) = 23170, 0, 0). */
+static void test_an_orientation_delta_across_a_change_of_the_largest_component(void **state)
+{
+    (void)state;
+    static proto_state base, cur;
+    memset(&base, 0, sizeof base);
+    base.tick = 100;
+    base.step_hz = 120;
+    base.n_bodies = 1;
+    base.body[0].x[2] = 5000;
+    cur = base;
+    cur.tick = 106;
+    cur.body[0].q_big = 1;
+    cur.body[0].q3[0] = 23170;
+    uint8_t buf[PROTO_MAX_SNAPSHOT];
+    int n = proto_encode_snapshot(buf, sizeof buf, &cur, &base);
+    if (n <= 0)
+        fail_msg("encode: %s", proto_strerror(n));
+    msg_snapshot *out = malloc(sizeof *out);
+    assert_non_null(out);
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &base, out), 0);
+    assert_int_equal(out->baseline_tick, 100);
+    assert_int_equal(out->state.body[0].q_big, 1);
+    assert_int_equal(out->state.body[0].q3[0], 23170);
+    assert_int_equal(out->state.body[0].q3[1], 0);
+    assert_int_equal(out->state.body[0].q3[2], 0);
+    /* And back (q_big x -> w) against the turned one, with a baseline q3 of 23170 at index
+     * 0 that the new w-largest q3[0] (the x component, 0 again) differs from. */
+    static proto_state back;
+    back = base;
+    back.tick = 112;
+    n = proto_encode_snapshot(buf, sizeof buf, &back, &cur);
+    assert_true(n > 0);
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &cur, out), 0);
+    assert_int_equal(out->state.body[0].q_big, 0);
+    assert_int_equal(out->state.body[0].q3[0], 0);
+    free(out);
+}
+
 static void test_names_of_errors_roles_and_events(void **state)
 {
     (void)state;
@@ -2303,6 +2346,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bits_fill_each_byte_from_its_least_significant_bit),
         cmocka_unit_test(test_cookie_datagrams_match_the_goldens),
+        cmocka_unit_test(test_an_orientation_delta_across_a_change_of_the_largest_component),
         cmocka_unit_test(test_varints_match_the_worked_example_in_the_docs),
         cmocka_unit_test(test_a_varint_longer_than_ten_bytes_is_out_of_range),
         cmocka_unit_test(test_the_sticky_error_stops_every_later_read_and_write),
