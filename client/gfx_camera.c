@@ -1,9 +1,18 @@
 /*
  * gfx_camera.c: the cameras a scenario offers, and where each one is for a view.
- *   cab       the operator's seat: the crane's cab part (it moves with the slewing part),
- *             else the origin of the first revolute axis's frame, looking at the hook
- *   VANTAGE   every scenario vantage point by id, looking at its look_at (free look adds
- *             yaw and pitch offsets)
+ *   cab       the operator's seat in the crane's cab part (it moves with the slewing part),
+ *             looking out through the windshield along the boom or jib: between the boom
+ *             (a quarter of the way from the slew axis to the tip) and the hook, so a
+ *             luffing boom and its load are both in the picture and a tower crane's jib
+ *             runs out across the top; head movement adds yaw and pitch, and look_hook
+ *             aims at the hook block. A crane without a cab (s3's rig) is worked from a
+ *             pendant: the eye stands on the ground 8 m off, looking at the hook.
+ *   VANTAGE   every scenario vantage point by id. A raised one (its position stands on a
+ *             structure's top) puts the eye at standing height at the edge of that top
+ *             nearest the area it must watch, so the edge does not hide the landing (a
+ *             blind lift's signal person stands there), and `walk` moves it along the
+ *             edge; it looks at look_at. A ground one turns to follow the load, as a
+ *             person watching it does. Free look adds yaw and pitch offsets.
  *   free      the instructor's orbit-and-fly camera around a movable centre
  *   follow    orbits the first load at a distance
  * Pure functions of the scenario, the view and the entry's look state.
@@ -98,6 +107,117 @@ static vec3 look_offset(vec3 fwd, double yaw, double pitch)
     return v3(cos(p) * cos(y), cos(p) * sin(y), sin(p));
 }
 
+static gfx_camera base_camera(vec3 eye, vec3 fwd);
+
+#define VANTAGE_EYE_M 1.7    /* a standing person's eye above what they stand on */
+#define VANTAGE_INSET_M 0.4  /* how far from the very edge the feet are */
+#define CAB_FOVY_DEG 70.0    /* a cab's windows see more than a 50 degree frame */
+
+/* The structure whose top a vantage point stands on: an obstacle under its position whose
+ * top is within 2.5 m below it (or -1: on the ground). */
+int gfx_vantage_platform(const scenario *s, int v)
+{
+    const vantage_def *vp = &s->vantages[v];
+    int best = -1;
+    double best_top = -1e30;
+    for (int o = 0; o < s->n_obstacles; o++) {
+        const obstacle_def *ob = &s->obstacles[o];
+        double c = cos(-ob->yaw), sn = sin(-ob->yaw);
+        double dx = vp->position.x - ob->center.x, dy = vp->position.y - ob->center.y;
+        double lx = c * dx - sn * dy, ly = sn * dx + c * dy;
+        double top = ob->center.z + ob->half.z;
+        if (fabs(lx) <= ob->half.x && fabs(ly) <= ob->half.y && top <= vp->position.z &&
+            vp->position.z - top <= 2.5 && top > best_top) {
+            best = o;
+            best_top = top;
+        }
+    }
+    return best;
+}
+
+/* A point of the rectangle (half sizes hx, hy) perimeter at arc length u from the corner
+ * (+hx, -hy), counter-clockwise. */
+static void perimeter_point(double hx, double hy, double u, double *x, double *y)
+{
+    double p = 4 * (hx + hy);
+    u = fmod(fmod(u, p) + p, p);
+    if (u < 2 * hy) {
+        *x = hx, *y = -hy + u;
+    } else if ((u -= 2 * hy) < 2 * hx) {
+        *x = hx - u, *y = hy;
+    } else if ((u -= 2 * hx) < 2 * hy) {
+        *x = -hx, *y = hy - u;
+    } else {
+        u -= 2 * hy;
+        *x = -hx + u, *y = -hy;
+    }
+}
+
+/* Arc length (as perimeter_point) of the perimeter point nearest (x, y). */
+static double perimeter_param(double hx, double hy, double x, double y)
+{
+    x = x < -hx ? -hx : x > hx ? hx : x;
+    y = y < -hy ? -hy : y > hy ? hy : y;
+    double d[4] = {hx - x, hy - y, x + hx, y + hy}; /* to the +x, +y, -x, -y sides */
+    int k = 0;
+    for (int i = 1; i < 4; i++)
+        if (d[i] < d[k])
+            k = i;
+    switch (k) {
+    case 0:
+        return y + hy;
+    case 1:
+        return 2 * hy + (hx - x);
+    case 2:
+        return 2 * hy + 2 * hx + (hy - y);
+    default:
+        return 4 * hy + 2 * hx + (x + hx);
+    }
+}
+
+vec3 gfx_vantage_eye(const scenario *s, int v, double walk)
+{
+    const vantage_def *vp = &s->vantages[v];
+    int o = gfx_vantage_platform(s, v);
+    if (o < 0)
+        return vp->position;
+    const obstacle_def *ob = &s->obstacles[o];
+    double hx = ob->half.x - VANTAGE_INSET_M, hy = ob->half.y - VANTAGE_INSET_M;
+    if (hx <= 0 || hy <= 0)
+        return vp->position;
+    /* in the top's frame: the edge point nearest the watched area, then `walk` along it */
+    double c = cos(-ob->yaw), sn = sin(-ob->yaw);
+    double dx = vp->look_at.x - ob->center.x, dy = vp->look_at.y - ob->center.y;
+    double lx = c * dx - sn * dy, ly = sn * dx + c * dy;
+    double px, py;
+    perimeter_point(hx, hy, perimeter_param(hx, hy, lx, ly) + walk, &px, &py);
+    double cw = cos(ob->yaw), sw = sin(ob->yaw);
+    return v3(ob->center.x + cw * px - sw * py, ob->center.y + sw * px + cw * py,
+              ob->center.z + ob->half.z + VANTAGE_EYE_M);
+}
+
+gfx_camera gfx_camera_vantage_at(const scenario *s, int v, double walk, vec3 look, double yaw,
+                                 double pitch)
+{
+    vec3 eye = gfx_vantage_eye(s, v, walk);
+    vec3 fwd = gfx_v3sub(look, eye);
+    if (gfx_v3len(fwd) < 1e-6)
+        fwd = v3(1, 0, 0);
+    return base_camera(eye, look_offset(fwd, yaw, pitch));
+}
+
+vec3 gfx_vantage_look(const scenario *s, int v, const proto_view *view)
+{
+    const vantage_def *vp = &s->vantages[v];
+    if (gfx_vantage_platform(s, v) >= 0 || !view)
+        return vp->look_at; /* a raised point watches its landing area */
+    /* On the ground a person turns to watch the load: the load, where it is in view. */
+    int b = gfx_scene_first_load(s);
+    if (b < 0 || b >= view->n_bodies)
+        return vp->look_at;
+    return view->x[b];
+}
+
 static gfx_camera base_camera(vec3 eye, vec3 fwd)
 {
     gfx_camera c;
@@ -128,34 +248,61 @@ gfx_camera gfx_cam_compute(const gfx_cam *cam, const scenario *s, const proto_vi
     case GFX_CAM_CAB: {
         int ci = cam->index;
         const crane_def *c = &s->cranes[ci];
-        vec3 eye;
-        int found = 0;
-        for (int i = 0; i < c->n_parts; i++)
-            if (c->parts[i].kind == PART_CAB) {
-                const part_def *p = &c->parts[i];
-                xform f = sim_kin_frame_at(s, ci, v->q[ci], t, p->frame);
-                eye = gfx_xapply(&f, v3(p->center.x, p->center.y, p->center.z + 0.3 * p->half.z));
-                found = 1;
-                break;
-            }
-        if (!found) {
-            int k = -1;
-            for (int i = 0; i < c->n_axes; i++)
-                if (c->axes[i].kind == AXIS_REVOLUTE) {
-                    k = i;
-                    break;
-                }
-            xform f = sim_kin_frame_at(s, ci, v->q[ci], t, k);
-            eye = gfx_xapply(&f, v3(0, 0, 2.0));
-        }
         vec3 hook = cl_view_hook(s, v, ci, t);
-        vec3 fwd = gfx_v3sub(hook, eye);
-        if (gfx_v3len(fwd) < 0.5)
-            fwd = v3(1, 0, -0.3);
-        return base_camera(eye, look_offset(fwd, cam->yaw, cam->pitch));
+        const part_def *cab = NULL;
+        for (int i = 0; i < c->n_parts && !cab; i++)
+            if (c->parts[i].kind == PART_CAB)
+                cab = &c->parts[i];
+        if (!cab) { /* a pendant on the ground, 8 m off the crane's base */
+            vec3 base = c->position;
+            vec3 eye = v3(base.x - 8.0, base.y - 8.0, s->ground_z + VANTAGE_EYE_M);
+            vec3 fwd = gfx_v3sub(hook, eye);
+            if (gfx_v3len(fwd) < 0.5)
+                fwd = v3(1, 1, 0);
+            return base_camera(eye, look_offset(fwd, cam->yaw, cam->pitch));
+        }
+        xform f = sim_kin_frame_at(s, ci, v->q[ci], t, cab->frame);
+        vec3 eye =
+            gfx_xapply(&f, v3(cab->center.x, cab->center.y, cab->center.z + 0.3 * cab->half.z));
+        vec3 fwd;
+        if (cam->look_hook) {
+            fwd = gfx_v3sub(hook, eye);
+        } else {
+            /* through the windshield along the boom: halfway (in angle) between the boom a
+             * quarter of the way out from the slew axis and the hook block */
+            vec3 tip = cl_view_tip(s, v, ci, 0, t);
+            vec3 root = eye;
+            if (c->radius_axis >= 0) {
+                xform fa = sim_kin_frame_at(s, ci, v->q[ci], t, c->radius_axis);
+                root = fa.p;
+            }
+            vec3 boom = gfx_v3add(root, gfx_v3scale(gfx_v3sub(tip, root), 0.25));
+            vec3 to_boom = gfx_v3sub(boom, eye), to_hook = gfx_v3sub(hook, eye);
+            if (gfx_v3len(to_boom) < 0.5)
+                to_boom = gfx_v3sub(tip, eye);
+            if (gfx_v3len(to_boom) < 0.5 || gfx_v3len(to_hook) < 0.5)
+                fwd = gfx_v3len(to_hook) >= 0.5 ? to_hook : v3(1, 0, 0);
+            else
+                fwd = gfx_v3add(gfx_v3norm(to_boom), gfx_v3norm(to_hook));
+            if (gfx_v3len(fwd) < 1e-3)
+                fwd = to_hook;
+            /* no steeper than the windshield lets one look: up at most 30 degrees (the
+             * load of a luffing crane stays in the frame), down at most 30 */
+            fwd = gfx_v3norm(fwd);
+            double el = asin(clampd(fwd.z, -1, 1));
+            el = clampd(el, -30 * DEG, 30 * DEG);
+            double hl = sqrt(fwd.x * fwd.x + fwd.y * fwd.y);
+            if (hl > 1e-9)
+                fwd = v3(fwd.x / hl * cos(el), fwd.y / hl * cos(el), sin(el));
+        }
+        gfx_camera cc = base_camera(eye, look_offset(fwd, cam->yaw, cam->pitch));
+        cc.fovy_rad = CAB_FOVY_DEG * DEG;
+        cc.znear = 0.1;
+        return cc;
     }
     case GFX_CAM_VANTAGE:
-        return gfx_camera_vantage(&s->vantages[cam->index], cam->yaw, cam->pitch);
+        return gfx_camera_vantage_at(s, cam->index, cam->walk,
+                                     gfx_vantage_look(s, cam->index, v), cam->yaw, cam->pitch);
     case GFX_CAM_FREE: {
         vec3 eye = orbit_eye(cam->target, cam->dist, cam->yaw, cam->pitch);
         return base_camera(eye, gfx_v3sub(cam->target, eye));

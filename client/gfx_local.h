@@ -86,6 +86,8 @@ typedef struct {
     double yaw, pitch; /* look offsets (cab, vantage) or orbit angles (free, follow) */
     double dist;       /* orbit distance (free, follow) */
     vec3 target;       /* orbit centre (free) */
+    int look_hook;     /* cab: aim at the hook block instead of along the boom */
+    double walk;       /* raised vantage point: metres walked along the edge */
 } gfx_cam;
 
 typedef struct {
@@ -103,6 +105,19 @@ int gfx_camlist_find(const gfx_camlist *cl, const char *name);
 gfx_camera gfx_cam_compute(const gfx_cam *cam, const scenario *s, const proto_view *v, double t);
 /* A vantage point's camera with look offsets (radians; 0, 0: looking at look_at). */
 gfx_camera gfx_camera_vantage(const vantage_def *vp, double yaw, double pitch);
+/* The structure (obstacle index) whose top vantage point v stands on: one under its
+ * position with its top at most 2.5 m below it; -1 for a point on the ground. */
+int gfx_vantage_platform(const scenario *s, int v);
+/* Where vantage point v puts the eye: on a structure's top, standing height at the edge
+ * nearest its look_at (inset 0.4 m), `walk` metres along the edge (counter-clockwise seen
+ * from above; the edge wraps round); on the ground its position. */
+vec3 gfx_vantage_eye(const scenario *s, int v, double walk);
+/* What vantage point v watches in view (may be NULL): a raised one its look_at (the landing
+ * area), a ground one the first load. */
+vec3 gfx_vantage_look(const scenario *s, int v, const proto_view *view);
+/* The camera of vantage point v walked `walk` m, looking at `look` with offsets. */
+gfx_camera gfx_camera_vantage_at(const scenario *s, int v, double walk, vec3 look, double yaw,
+                                 double pitch);
 /* Index of the first load body (or the first body) the follow camera tracks, or -1. */
 int gfx_scene_first_load(const scenario *s);
 
@@ -223,8 +238,11 @@ void hud_backdrop(hud_batch *b, float x, float y, float w, float h, const float 
 float hud_text(hud_batch *b, int size, float x, float y, const float rgba[4], const char *s);
 float hud_text_width(const hud_font *f, int size, const char *s);
 
-/* What the HUD shows; filled by win_app.c each frame. */
-#define HUD_MAX_MSGS 8
+/* What the HUD shows; filled by win_app.c each frame. HUD_MAX_MSGS is the log (F2); the
+ * screen shows the newest HUD_SHOWN_MSGS of the last HUD_MSG_LIFE_S seconds. */
+#define HUD_MAX_MSGS 64
+#define HUD_SHOWN_MSGS 3
+#define HUD_MSG_LIFE_S 12.0
 #define HUD_MAX_ROSTER 16
 
 /* A replay session's timeline (docs/operating.md, "Replay"), from the newest
@@ -264,12 +282,21 @@ typedef struct {
     /* derived for crane `crane` (or 0) */
     double radius_m, boom_deg, trolley_m, hook_z, load_kg, capacity_kg, capacity_pct;
     int has_boom, has_trolley, cutout, warning, halt;
+    int lmi_state;       /* hud_lmi_state */
+    int has_radius;      /* a slewing crane: radius from its slew axis (a gantry has none) */
+    int has_chart;       /* a load chart: rated capacity and the capacity bar */
+    int has_slew;        /* slew angle shown */
+    double slew_deg;     /* slew angle, 0..360 */
+    const char *hook_ref; /* what the hook height is measured from ("ground", "water") */
+    int halt_key;        /* 1: the viewer has the halt key (operator): "HALT (G)" */
     double wind_mps, wind_dir_rad;
-    /* messages */
+    /* messages, oldest first; a repeat of the newest raises its count instead */
     int n_msgs;
     char msg[HUD_MAX_MSGS][128];
-    double msg_t[HUD_MAX_MSGS];
+    double msg_t[HUD_MAX_MSGS]; /* when it (its newest repeat) came */
     float msg_rgb[HUD_MAX_MSGS][3];
+    int msg_count[HUD_MAX_MSGS]; /* 1, or how many times it came in a row */
+    int log_open;                /* F2: the whole log instead of the newest three */
     double now;
     /* current hand signal */
     char signal[2 * SIM_ID_LEN + 2];
@@ -291,6 +318,29 @@ typedef struct {
     hud_replay replay;
     hud_picker picker;
 } hud_info;
+
+/* What the load moment limiter is doing, as its panel says it. */
+typedef enum {
+    HUD_LMI_NORMAL = 0,
+    HUD_LMI_WARNING,  /* at 90 % or more (1 % hysteresis) */
+    HUD_LMI_CUTOUT,   /* the motions that raise the load moment are blocked */
+    HUD_LMI_BYPASSED, /* the operator's key switch overrides it */
+    HUD_LMI_FAILED,   /* out of service (an instructor's fault): it limits nothing */
+    HUD_LMI_NONE,     /* the crane has no load chart */
+} hud_lmi_state;
+
+/* The state the panel shows from the limiter's flags and what overrides them: a failed
+ * limiter first, then the bypass switch, then cut-out, warning, normal. */
+int hud_lmi_state_of(int has_chart, int warning, int cutout, int bypassed, int failed);
+/* The state's word on the panel ("NORMAL", "WARNING", "CUT-OUT", "BYPASSED", "LMI FAILED"). */
+const char *hud_lmi_state_name(int state);
+/* The bar's fill: the capacity band of pct (hud_capacity_color), raised to the state's
+ * colour, so the bar is red whenever the label says CUT-OUT and never yellow under it. */
+void hud_lmi_bar_color(int state, double pct, float rgba[4]);
+
+/* Appends a message to the HUD's log (oldest dropped when full); the same text as the
+ * newest message raises its count and refreshes its time instead. */
+void hud_msg_add(hud_info *hi, double now, const float rgb[3], const char *text);
 
 /* Layout of the LMI capacity bar in window pixels (y down), for drawing and for tests. */
 void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *bh);

@@ -2,9 +2,10 @@
  * hud_draw.c: the 2D layer. A batch of textured, coloured triangles in window pixels (y
  * down) that gfx_gl.c draws in one call over the scene: solid rectangles carry u < 0 (no
  * texture), text the baked glyphs. On top of it, the HUD panels: the load moment
- * indicator (radius, boom angle or trolley position, hook height, load, rated capacity,
- * capacity bar green/yellow/red with CUT-OUT, wind), the hand-signal banner, event
- * messages, connection quality and roster, the help overlay; in a replay session the
+ * indicator (the lines that mean something for the crane: radius or trolley, boom angle,
+ * slew, hook height above the ground or the water, load, rated capacity; the capacity bar
+ * green/yellow/red and the limiter's state in words; wind), the hand-signal banner, event
+ * messages (the newest three, fading; F2 the whole log), connection quality and roster, the help overlay; in a replay session the
  * timeline along the bottom (the others move up above it), and the instructor's recording
  * picker. Fixed arrays, no allocation.
  */
@@ -172,6 +173,63 @@ static void fmt_mass(char *out, size_t n, double kg, int imperial)
         snprintf(out, n, "%.2f t", kg / 1000.0);
 }
 
+int hud_lmi_state_of(int has_chart, int warning, int cutout, int bypassed, int failed)
+{
+    if (!has_chart)
+        return HUD_LMI_NONE;
+    if (failed)
+        return HUD_LMI_FAILED;
+    if (bypassed)
+        return HUD_LMI_BYPASSED;
+    if (cutout)
+        return HUD_LMI_CUTOUT;
+    return warning ? HUD_LMI_WARNING : HUD_LMI_NORMAL;
+}
+
+const char *hud_lmi_state_name(int state)
+{
+    switch (state) {
+    case HUD_LMI_WARNING:
+        return "WARNING";
+    case HUD_LMI_CUTOUT:
+        return "CUT-OUT";
+    case HUD_LMI_BYPASSED:
+        return "BYPASSED";
+    case HUD_LMI_FAILED:
+        return "LMI FAILED";
+    case HUD_LMI_NONE:
+        return "NO LOAD CHART";
+    default:
+        return "NORMAL";
+    }
+}
+
+void hud_lmi_bar_color(int state, double pct, float c[4])
+{
+    /* The band of the percentage, raised to the state's: the limiter's flags carry a 1 %
+     * hysteresis and a braking margin, so a cut-out can stand at 98.5 % and a warning at
+     * 89.5 %; the bar then takes the label's colour. */
+    double p = pct;
+    if (state == HUD_LMI_CUTOUT && p < 100)
+        p = 100;
+    if (state == HUD_LMI_WARNING && p < 90)
+        p = 90;
+    hud_capacity_color(p, c);
+}
+
+/* Text with a dark outline: readable over the green, yellow and red fill and over the
+ * bar's dark empty part alike. */
+static void text_outlined(hud_batch *b, int size, float x, float y, const float c[4],
+                          const char *s)
+{
+    const float dark[4] = {0, 0, 0, 0.9f};
+    static const float off[8][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1},
+                                    {-1, -1}, {1, 1}, {-1, 1}, {1, -1}};
+    for (int i = 0; i < 8; i++)
+        hud_text(b, size, x + off[i][0], y + off[i][1], dark, s);
+    hud_text(b, size, x, y, c, s);
+}
+
 static void draw_lmi(hud_batch *b, const hud_info *hi)
 {
     char v[64];
@@ -181,59 +239,80 @@ static void draw_lmi(hud_batch *b, const hud_info *hi)
                              : NULL;
     snprintf(v, sizeof v, "LMI  %s", c ? c->id : "-");
     hud_text(b, 1, LMI_X + 14, LMI_Y + 26, WHITE, v);
-    float y = LMI_Y + 54;
-    fmt_len(v, sizeof v, hi->radius_m, hi->imperial);
-    lmi_line(b, y, "RADIUS", v);
-    y += 24;
-    if (hi->has_trolley) {
-        fmt_len(v, sizeof v, hi->trolley_m, hi->imperial);
-        lmi_line(b, y, "TROLLEY", v);
-    } else if (hi->has_boom) {
-        snprintf(v, sizeof v, "%.1f deg", hi->boom_deg);
-        lmi_line(b, y, "BOOM ANGLE", v);
-    } else {
-        lmi_line(b, y, "BOOM", "-");
+    /* The lines that mean something for this crane: a radius only where a slew axis
+     * defines one (not a gantry), the trolley only where there is no radius (the tower
+     * crane's radius is its trolley), the boom angle of a luffing boom, the slew angle. */
+    char label[6][24], value[6][40];
+    int n = 0;
+    if (hi->has_radius) {
+        snprintf(label[n], sizeof label[n], "RADIUS");
+        fmt_len(value[n++], sizeof value[0], hi->radius_m, hi->imperial);
+    } else if (hi->has_trolley) {
+        snprintf(label[n], sizeof label[n], "TROLLEY");
+        fmt_len(value[n++], sizeof value[0], hi->trolley_m, hi->imperial);
     }
-    y += 24;
-    fmt_len(v, sizeof v, hi->hook_z, hi->imperial);
-    lmi_line(b, y, "HOOK HEIGHT", v);
-    y += 24;
-    fmt_mass(v, sizeof v, hi->load_kg, hi->imperial);
-    lmi_line(b, y, "LOAD", v);
-    y += 24;
-    fmt_mass(v, sizeof v, hi->capacity_kg, hi->imperial);
-    lmi_line(b, y, "RATED CAPACITY", v);
+    if (hi->has_boom) {
+        snprintf(label[n], sizeof label[n], "BOOM ANGLE");
+        snprintf(value[n++], sizeof value[0], "%.1f deg", hi->boom_deg);
+    }
+    if (hi->has_slew) {
+        snprintf(label[n], sizeof label[n], "SLEW");
+        snprintf(value[n++], sizeof value[0], "%.1f deg", hi->slew_deg);
+    }
+    snprintf(label[n], sizeof label[n], "HOOK ABOVE %s",
+             hi->hook_ref && !strcmp(hi->hook_ref, "water") ? "WATER" : "GROUND");
+    fmt_len(value[n++], sizeof value[0], hi->hook_z, hi->imperial);
+    snprintf(label[n], sizeof label[n], "LOAD");
+    fmt_mass(value[n++], sizeof value[0], hi->load_kg, hi->imperial);
+    if (hi->has_chart) {
+        snprintf(label[n], sizeof label[n], "RATED CAPACITY");
+        fmt_mass(value[n++], sizeof value[0], hi->capacity_kg, hi->imperial);
+    }
+    float y = LMI_Y + 54, dy = n > 5 ? 20.0f : 24.0f;
+    for (int i = 0; i < n; i++, y += dy)
+        lmi_line(b, y, label[i], value[i]);
 
     float bx, by, bw, bh;
     hud_capacity_bar_rect(hi->w, hi->h, &bx, &by, &bw, &bh);
     const float back[4] = {0.2f, 0.2f, 0.22f, 1};
     hud_rect(b, bx, by, bw, bh, back);
-    float col[4];
-    hud_capacity_color(hi->capacity_pct, col);
-    double frac = hi->capacity_pct / 120.0;
-    if (frac < 0.03)
-        frac = 0.03; /* a sliver of colour even when empty: the colour is the message */
-    if (frac > 1)
-        frac = 1;
-    hud_rect(b, bx, by, (float)(bw * frac), bh, col);
-    const float tick[4] = {1, 1, 1, 0.9f};
-    hud_rect(b, bx + bw * (90.0f / 120.0f), by - 4, 2, bh + 8, tick);
-    hud_rect(b, bx + bw * (100.0f / 120.0f), by - 4, 2, bh + 8, tick);
-    snprintf(v, sizeof v, "%.1f %%", hi->capacity_pct);
-    const float dark[4] = {0, 0, 0, 1};
-    hud_text(b, 1, bx + 8, by + 21, dark, v);
-    if (hi->cutout) {
-        const float red[4] = {1, 0.15f, 0.1f, 1};
-        hud_text(b, 1, bx + bw - hud_text_width(b->font, 1, "CUT-OUT") - 6, by + bh + 26, red,
-                 "CUT-OUT");
-    } else if (hi->warning || hi->capacity_pct >= 90) {
-        const float yel[4] = {1, 0.85f, 0.05f, 1};
-        hud_text(b, 1, bx + bw - hud_text_width(b->font, 1, "WARNING") - 6, by + bh + 26, yel,
-                 "WARNING");
+    int state = hi->has_chart ? hi->lmi_state : HUD_LMI_NONE;
+    if (state != HUD_LMI_NONE) {
+        float col[4];
+        hud_lmi_bar_color(state, hi->capacity_pct, col);
+        double frac = hi->capacity_pct / 120.0;
+        if (frac < 0.03)
+            frac = 0.03; /* a sliver of colour even when empty: the colour is the message */
+        if (frac > 1)
+            frac = 1;
+        hud_rect(b, bx, by, (float)(bw * frac), bh, col);
+        const float tick[4] = {1, 1, 1, 0.9f};
+        hud_rect(b, bx + bw * (90.0f / 120.0f), by - 4, 2, bh + 8, tick);
+        hud_rect(b, bx + bw * (100.0f / 120.0f), by - 4, 2, bh + 8, tick);
+        snprintf(v, sizeof v, "%.1f %%", hi->capacity_pct);
+        text_outlined(b, 1, bx + 8, by + 21, WHITE, v);
     }
+    /* the limiter's state in words, in the bar's colour (orange and white where it no
+     * longer limits) */
+    float sc[4] = {0.3f, 0.9f, 0.35f, 1};
+    if (state == HUD_LMI_WARNING)
+        sc[0] = 1, sc[1] = 0.85f, sc[2] = 0.05f;
+    else if (state == HUD_LMI_CUTOUT)
+        sc[0] = 1, sc[1] = 0.15f, sc[2] = 0.1f;
+    else if (state == HUD_LMI_BYPASSED)
+        sc[0] = 1, sc[1] = 0.55f, sc[2] = 0.1f;
+    else if (state == HUD_LMI_FAILED || state == HUD_LMI_NONE)
+        sc[0] = 0.95f, sc[1] = 0.95f, sc[2] = 0.95f;
+    const char *word = hud_lmi_state_name(state);
+    float ww = hud_text_width(b->font, 1, word);
+    if (state == HUD_LMI_FAILED) { /* out of service: a framed warning, not a reading */
+        const float frame[4] = {0.55f, 0.1f, 0.55f, 1};
+        hud_rect(b, bx + bw - ww - 12, by + bh + 6, ww + 12, 26, frame);
+    }
+    hud_text(b, 1, bx + bw - ww - 6, by + bh + 26, sc, word);
     if (hi->halt) {
         const float red[4] = {1, 0.2f, 0.1f, 1};
-        hud_text(b, 0, bx, by + bh + 24, red, "HALT (G)");
+        hud_text(b, 0, bx, by + bh + 24, red, hi->halt_key ? "HALT (G)" : "HALT");
     }
     if (hi->imperial)
         snprintf(v, sizeof v, "WIND %.1f mph  from %.0f deg", hi->wind_mps * 2.23694,
@@ -275,22 +354,62 @@ static void draw_signal(hud_batch *b, const hud_info *hi)
     hud_text(b, 0, x + (w - tw) * 0.5f, y + h - 10, WHITE, who);
 }
 
+void hud_msg_add(hud_info *h, double now, const float rgb[3], const char *text)
+{
+    if (h->n_msgs > 0 && strcmp(h->msg[h->n_msgs - 1], text) == 0) {
+        h->msg_count[h->n_msgs - 1]++; /* a repeat: one line with a count */
+        h->msg_t[h->n_msgs - 1] = now;
+        return;
+    }
+    if (h->n_msgs == HUD_MAX_MSGS) {
+        memmove(h->msg[0], h->msg[1], sizeof h->msg[0] * (HUD_MAX_MSGS - 1));
+        memmove(h->msg_t, h->msg_t + 1, sizeof h->msg_t[0] * (HUD_MAX_MSGS - 1));
+        memmove(h->msg_rgb[0], h->msg_rgb[1], sizeof h->msg_rgb[0] * (HUD_MAX_MSGS - 1));
+        memmove(h->msg_count, h->msg_count + 1, sizeof h->msg_count[0] * (HUD_MAX_MSGS - 1));
+        h->n_msgs--;
+    }
+    snprintf(h->msg[h->n_msgs], sizeof h->msg[0], "%s", text);
+    h->msg_t[h->n_msgs] = now;
+    memcpy(h->msg_rgb[h->n_msgs], rgb, sizeof h->msg_rgb[0]);
+    h->msg_count[h->n_msgs] = 1;
+    h->n_msgs++;
+}
+
+/* One message line at baseline y with its background; a = opacity. */
+static void message_line(hud_batch *b, const hud_info *hi, int i, float y, float a)
+{
+    char line[160];
+    if (hi->msg_count[i] > 1)
+        snprintf(line, sizeof line, "%s  (x%d)", hi->msg[i], hi->msg_count[i]);
+    else
+        snprintf(line, sizeof line, "%s", hi->msg[i]);
+    float c[4] = {hi->msg_rgb[i][0], hi->msg_rgb[i][1], hi->msg_rgb[i][2], a};
+    float bg[4] = {0, 0, 0, 0.55f * a};
+    float tw = hud_text_width(b->font, 1, line);
+    hud_rect(b, 8, y - 22, tw + 16, 30, bg);
+    hud_text(b, 1, 16, y, c, line);
+}
+
 static void draw_messages(hud_batch *b, const hud_info *hi, float inset, float top)
 {
     float y = (float)hi->h - 18 - inset;
-    for (int i = hi->n_msgs - 1; i >= 0; i--) {
+    if (hi->log_open) { /* F2: the whole log, newest at the bottom, as far up as it fits */
+        for (int i = hi->n_msgs - 1; i >= 0 && y - 22 >= top; i--, y -= 30)
+            message_line(b, hi, i, y, 1.0f);
+        return;
+    }
+    /* The newest three, each fading out over its last three seconds: an operator reads
+     * them at a glance, and the log keeps the rest. */
+    for (int i = hi->n_msgs - 1, shown = 0; i >= 0 && shown < HUD_SHOWN_MSGS; i--) {
         double age = hi->now - hi->msg_t[i];
-        if (age > 15)
-            continue;
+        if (age > HUD_MSG_LIFE_S)
+            break; /* older ones are older still */
         if (y - 22 < top)
             break; /* the oldest would cover the LMI panel */
-        float a = age > 12 ? (float)((15 - age) / 3) : 1.0f;
-        float c[4] = {hi->msg_rgb[i][0], hi->msg_rgb[i][1], hi->msg_rgb[i][2], a};
-        float bg[4] = {0, 0, 0, 0.55f * a};
-        float tw = hud_text_width(b->font, 1, hi->msg[i]);
-        hud_rect(b, 8, y - 22, tw + 16, 30, bg);
-        hud_text(b, 1, 16, y, c, hi->msg[i]);
+        float a = age > HUD_MSG_LIFE_S - 3 ? (float)((HUD_MSG_LIFE_S - age) / 3) : 1.0f;
+        message_line(b, hi, i, y, a);
         y -= 34;
+        shown++;
     }
 }
 

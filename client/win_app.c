@@ -85,6 +85,8 @@ typedef struct {
     double rec_asked;
     uint32_t rec_sel_id;
     int mouse_left_prev;
+    int lmi_failed[SIM_MAX_CRANES]; /* an instructor's LMI fault is on (fault events) */
+    double still_since;             /* the shown crane at rest since (0: moving) */
 } app;
 
 #define BRANCH_CONFIRM_S 2.0
@@ -109,22 +111,59 @@ static void add_msg(app *a, float r, float g, float b, const char *fmt, ...)
 
 static void add_msg(app *a, float r, float g, float b, const char *fmt, ...)
 {
-    hud_info *h = &a->hud;
-    if (h->n_msgs == HUD_MAX_MSGS) {
-        memmove(h->msg[0], h->msg[1], sizeof h->msg[0] * (HUD_MAX_MSGS - 1));
-        memmove(h->msg_t, h->msg_t + 1, sizeof h->msg_t[0] * (HUD_MAX_MSGS - 1));
-        memmove(h->msg_rgb[0], h->msg_rgb[1], sizeof h->msg_rgb[0] * (HUD_MAX_MSGS - 1));
-        h->n_msgs--;
-    }
+    char text[sizeof a->hud.msg[0]];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(h->msg[h->n_msgs], sizeof h->msg[0], fmt, ap);
+    vsnprintf(text, sizeof text, fmt, ap);
     va_end(ap);
-    h->msg_t[h->n_msgs] = mono_now();
-    h->msg_rgb[h->n_msgs][0] = r;
-    h->msg_rgb[h->n_msgs][1] = g;
-    h->msg_rgb[h->n_msgs][2] = b;
-    h->n_msgs++;
+    const float rgb[3] = {r, g, b};
+    hud_msg_add(&a->hud, mono_now(), rgb, text);
+}
+
+/* What a crew calls a participant of an event: "the bundle", "the truck bed", "TC1's jib",
+ * "the rig's post", "the ground" (ids with their underscores as spaces; a crane by its
+ * id). */
+static void crew_name(const scenario *s, const char *id, char *out, size_t n)
+{
+    char w[2 * SIM_ID_LEN + 2];
+    snprintf(w, sizeof w, "%s", id);
+    for (char *p = w; *p; p++)
+        if (*p == '_')
+            *p = ' ';
+    char *slash = strchr(w, '/');
+    if (slash) { /* crane/part */
+        *slash = '\0';
+        int lower = 1;
+        for (const char *p = w; *p; p++)
+            lower &= !(*p >= 'A' && *p <= 'Z');
+        snprintf(out, n, "%s%s's %s", lower ? "the " : "", w, slash + 1);
+        return;
+    }
+    if (s && scenario_find_crane(s, id) >= 0) {
+        snprintf(out, n, "%s", w);
+        return;
+    }
+    snprintf(out, n, "the %s", w);
+}
+
+/* The support a target stands on (the obstacle under its position), for "set on the pad";
+ * the target's own name when there is none. */
+static void target_words(const scenario *s, const char *target_id, char *out, size_t n)
+{
+    for (int t = 0; s && t < s->n_targets; t++) {
+        const target_def *td = &s->targets[t];
+        if (strcmp(td->id, target_id) != 0)
+            continue;
+        for (int o = 0; o < s->n_obstacles; o++) {
+            const obstacle_def *ob = &s->obstacles[o];
+            if (ob->kind == OBST_SUPPORT && fabs(td->position.x - ob->center.x) <= ob->half.x &&
+                fabs(td->position.y - ob->center.y) <= ob->half.y) {
+                crew_name(s, ob->id, out, n);
+                return;
+            }
+        }
+    }
+    crew_name(s, target_id, out, n);
 }
 
 /* The HUD's roster from the server's MSG_ROSTER (re-sent on every join and leave). */
@@ -157,29 +196,59 @@ static void clear_signal(app *a)
     a->scene->signal_slowly = 0;
 }
 
+/* The faults that change what the LMI panel says, per crane (from the fault events). */
+static void note_fault(app *a, const msg_event *e)
+{
+    int c = scenario_find_crane(a->scn, e->a);
+    if (strcmp(e->b, "clear") == 0) {
+        for (int i = 0; i < SIM_MAX_CRANES; i++)
+            if (c < 0 || i == c)
+                a->lmi_failed[i] = 0;
+    } else if (strcmp(e->b, "lmi_fail") == 0 && c >= 0) {
+        a->lmi_failed[c] = 1;
+    }
+}
+
+static const char *fault_words(const char *name)
+{
+    if (strcmp(name, "hoist_brake") == 0)
+        return "the hoist brake slips";
+    if (strcmp(name, "slew_jam") == 0)
+        return "the slew drive jams";
+    if (strcmp(name, "lmi_fail") == 0)
+        return "the load moment limiter is out of service";
+    if (strcmp(name, "clear") == 0)
+        return "faults cleared";
+    return name;
+}
+
 static void on_event(app *a, const msg_event *e)
 {
+    char na[2 * SIM_ID_LEN + 16], nb[2 * SIM_ID_LEN + 16];
+    crew_name(a->scn, e->a, na, sizeof na);
+    crew_name(a->scn, e->b, nb, sizeof nb);
     switch (e->type) {
     case EV_COLLISION:
-        add_msg(a, 1, 0.35f, 0.3f, "COLLISION  %s  with  %s  (%.2f m/s)", e->a, e->b, e->value);
+        add_msg(a, 1, 0.35f, 0.3f, "%s touched %s (%.1f m/s)", na, nb, e->value);
         break;
     case EV_COLLISION_END:
-        add_msg(a, 0.8f, 0.8f, 0.8f, "contact ended: %s - %s", e->a, e->b);
-        break;
+        break; /* the touch was news; its end is not worth a line of three */
     case EV_COMPLETE:
-        add_msg(a, 0.3f, 1, 0.4f, "COMPLETE: %s landed on %s (error %.2f m)", e->a, e->b, e->value);
+        target_words(a->scn, e->b, nb, sizeof nb);
+        add_msg(a, 0.3f, 1, 0.4f, "%s is set on %s (%.0f mm from the mark)", na, nb,
+                e->value * 1000.0);
         break;
     case EV_OVERLOAD_WARNING:
-        add_msg(a, 1, 0.85f, 0.1f, "OVERLOAD WARNING %s: %.1f %%", e->a, e->value);
+        add_msg(a, 1, 0.85f, 0.1f, "%s at %.0f %% of chart: LMI warning", e->a, e->value);
         break;
     case EV_OVERLOAD_CUTOUT:
-        add_msg(a, 1, 0.2f, 0.1f, "LMI CUT-OUT %s: %.1f %%", e->a, e->value);
+        add_msg(a, 1, 0.2f, 0.1f, "%s LMI cut-out at %.0f %%: only moves that take load off",
+                e->a, e->value);
         break;
     case EV_OVERLOAD_CLEAR:
-        add_msg(a, 0.8f, 0.9f, 0.8f, "overload cleared %s", e->a);
-        break;
+        break; /* one message per crossing: the panel says NORMAL again */
     case EV_LIMIT_REACHED:
-        add_msg(a, 0.85f, 0.85f, 0.7f, "limit reached: %s %s", e->a, e->b);
+        add_msg(a, 0.85f, 0.85f, 0.7f, "%s: %s at its end stop", e->a, e->b);
         break;
     case PEV_SIGNAL: {
         /* b is "NAME" or "NAME MOVE_SLOWLY" (the server's relay), value the number */
@@ -198,7 +267,12 @@ static void on_event(app *a, const msg_event *e)
         h->signal_t = mono_now();
         a->scene->signal = sig;
         a->scene->signal_slowly = h->signal_slowly;
-        add_msg(a, 0.6f, 0.8f, 1, "signal %s from %s", e->b, e->a);
+        char words[sizeof e->b];
+        snprintf(words, sizeof words, "%s", e->b);
+        for (char *p = words; *p; p++)
+            if (*p == '_')
+                *p = ' ';
+        add_msg(a, 0.6f, 0.8f, 1, "signal: %s (%s)", words, e->a);
         break;
     }
     case PEV_ROLE_JOINED:
@@ -208,10 +282,10 @@ static void on_event(app *a, const msg_event *e)
         add_msg(a, 1, 0.7f, 0.4f, "%s left (%s)", e->a, e->b);
         break;
     case PEV_OPERATOR_LOST:
-        add_msg(a, 1, 0.4f, 0.2f, "operator of %s disconnected: crane brakes", e->a);
+        add_msg(a, 1, 0.4f, 0.2f, "%s lost its operator: the crane brakes", e->a);
         break;
     case PEV_DEADMAN:
-        add_msg(a, 1, 0.6f, 0.2f, "deadman %s: levers to neutral", e->a);
+        add_msg(a, 1, 0.6f, 0.2f, "%s: no input from the operator, levers to neutral", e->a);
         break;
     case PEV_PAUSED:
         add_msg(a, 1, 0.9f, 0.3f, "paused by %s", e->a);
@@ -221,12 +295,17 @@ static void on_event(app *a, const msg_event *e)
         break;
     case PEV_RESET:
         add_msg(a, 1, 0.9f, 0.3f, "session reset by %s", e->a);
+        clear_signal(a); /* a signal given before the reset is no longer standing */
         break;
     case PEV_WIND_SET:
         add_msg(a, 0.8f, 0.9f, 1, "wind set to %.1f m/s by %s", e->value, e->a);
         break;
     case PEV_FAULT:
-        add_msg(a, 1, 0.4f, 0.2f, "FAULT %s %s", e->b, e->a);
+        note_fault(a, e);
+        if (e->a[0])
+            add_msg(a, 1, 0.4f, 0.2f, "%s: %s", e->a, fault_words(e->b));
+        else
+            add_msg(a, 1, 0.4f, 0.2f, "%s", fault_words(e->b));
         break;
     case PEV_SESSION_ENDED:
         add_msg(a, 1, 0.4f, 0.2f, "session ended");
@@ -316,12 +395,15 @@ static void build_scene(app *a)
     clear_signal(a); /* the last session's */
     a->hud.picker.open = 0;
     static char help[4096];
-    snprintf(help, sizeof help, "%s\n%s",
+    snprintf(help, sizeof help, "%s\n%s%s",
              w->role == ROLE_OPERATOR     ? a->map.help
              : w->role == ROLE_SIGNAL     ? input_help_signal()
              : w->role == ROLE_INSTRUCTOR ? input_help_instructor()
                                           : "Observer: watch only.\n",
-             input_help_common());
+             input_help_common(),
+             "  cab / vantage: arrows turn the head, Home straight ahead; F3 cab: look at the hook\n"
+             "  raised vantage point: Left / Right walk along the edge (Shift: turn the head)\n"
+             "  F2 the whole message log\n");
     a->hud.help_text = help;
     a->built = 1;
     a->first_tick = w->tick;
@@ -621,6 +703,16 @@ static void handle_keys(app *a)
             win_request_close(a->win);
         } else if (k == WK_F1) {
             a->hud.help = !a->hud.help;
+        } else if (k == WK_F(2)) {
+            a->hud.log_open = !a->hud.log_open;
+        } else if (k == WK_F(3) && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB) {
+            gfx_cam *cc = &a->cams.cam[a->cams.current];
+            cc->look_hook = !cc->look_hook; /* look at the hook, and back along the boom */
+            cc->yaw = cc->pitch = 0;
+        } else if (k == WK_HOME && a->cams.cam[a->cams.current].kind != GFX_CAM_FREE &&
+                   !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on)) {
+            gfx_cam *cc = &a->cams.cam[a->cams.current];
+            cc->yaw = cc->pitch = 0; /* head straight again */
         } else if (k == WK_LETTER('U') && w->role != ROLE_SIGNAL) {
             a->hud.imperial = !a->hud.imperial;
         } else if (k == WK_LETTER('C')) {
@@ -748,6 +840,32 @@ static void handle_camera_input(app *a, double dt)
         if (c->dist > 1500)
             c->dist = 1500;
     }
+    /* The cab and the vantage points: arrows turn the head (an instructor's arrows seek
+     * in a replay); on a raised vantage point Left / Right walk along the edge instead
+     * and Shift+arrows turn the head. */
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    int arrows_free = !a->hud.picker.open && !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on);
+    if ((c->kind == GFX_CAM_CAB || c->kind == GFX_CAM_VANTAGE) && arrows_free) {
+        int walks = c->kind == GFX_CAM_VANTAGE && !in->shift &&
+                    gfx_vantage_platform(a->scn, c->index) >= 0;
+        double turn = 60 * DEG * dt;
+        if (walks) {
+            double sp = 1.2 * dt; /* walking pace, m/s */
+            if (in->down[WK_LEFT])
+                c->walk += sp;
+            if (in->down[WK_RIGHT])
+                c->walk -= sp;
+        } else {
+            if (in->down[WK_LEFT])
+                c->yaw += turn;
+            if (in->down[WK_RIGHT])
+                c->yaw -= turn;
+        }
+        if (in->down[WK_UP])
+            c->pitch = fmin(c->pitch + turn, 89 * DEG);
+        if (in->down[WK_DOWN])
+            c->pitch = fmax(c->pitch - turn, -89 * DEG);
+    }
     if (c->kind == GFX_CAM_FREE && !a->hud.picker.open) { /* the picker has the arrows */
         double sp = c->dist * 0.6 * dt;
         vec3 fwd = v3(-cos(c->yaw), -sin(c->yaw), 0), right = v3(sin(c->yaw), -cos(c->yaw), 0);
@@ -767,6 +885,27 @@ static void handle_camera_input(app *a, double dt)
         if (in->down[WK_LEFT])
             c->target = gfx_v3add(c->target, gfx_v3scale(right, -sp));
     }
+}
+
+/* A STOP-type signal is answered once the crane has stood still for SIGNAL_ANSWERED_S:
+ * the banner then clears (a motion signal stands while it is given: the next signal
+ * replaces it). */
+#define SIGNAL_ANSWERED_S 1.5
+static void signal_answered(app *a, int c)
+{
+    hud_info *h = &a->hud;
+    int sig = h->signal[0] ? sim_signal_find(h->signal) : -1;
+    if (sig != SIG_STOP && sig != SIG_EMERGENCY_STOP && sig != SIG_DOG_EVERYTHING)
+        return;
+    const crane_def *cd = &a->scn->cranes[c];
+    int moving = 0;
+    for (int i = 0; i < cd->n_axes; i++)
+        moving |= fabs(a->view.qd[c][i]) > 1e-3;
+    double now = mono_now();
+    if (moving || a->still_since < h->signal_t)
+        a->still_since = moving ? 0 : now;
+    if (!moving && a->still_since > 0 && now - a->still_since >= SIGNAL_ANSWERED_S)
+        clear_signal(a);
 }
 
 static void fill_hud(app *a, int ww, int wh, double fps)
@@ -802,32 +941,59 @@ static void fill_hud(app *a, int ww, int wh, double fps)
     h->wind_mps = a->view.wind_mps;
     h->wind_dir_rad = a->view.wind_dir_rad;
     h->crane = a->crane_shown;
+    h->halt_key = w->role == ROLE_OPERATOR;
     int c = a->crane_shown;
     if (c >= 0 && c < a->scn->n_cranes && c < a->view.n_cranes) {
-        const crane_def *cd = &a->scn->cranes[c];
-        h->radius_m = cl_view_radius(a->scn, &a->view, c, a->render_t);
+        const scenario *sc = a->scn;
+        const crane_def *cd = &sc->cranes[c];
+        h->has_chart = cd->n_charts > 0;
+        h->has_radius = cd->radius_axis >= 0 && cd->radius_axis < cd->n_axes &&
+                        cd->axes[cd->radius_axis].kind == AXIS_REVOLUTE;
+        h->has_slew = h->has_radius;
+        h->radius_m = h->has_radius ? cl_view_radius(sc, &a->view, c, a->render_t) : 0;
+        if (h->has_slew)
+            h->slew_deg = fmod(fmod(a->view.q[c][cd->radius_axis] / DEG, 360.0) + 360.0, 360.0);
         h->capacity_pct = a->view.capacity_pct[c];
-        h->capacity_kg = sim_chart_capacity(cd, h->radius_m);
-        h->load_kg = h->capacity_pct / 100.0 * h->capacity_kg;
-        h->hook_z = cl_view_hook(a->scn, &a->view, c, a->render_t).z - a->scn->ground_z;
+        h->capacity_kg = h->has_chart ? sim_chart_capacity(cd, h->radius_m) : 0;
+        if (h->has_chart && h->capacity_kg > 0) {
+            h->load_kg = h->capacity_pct / 100.0 * h->capacity_kg; /* the LMI's own reading */
+        } else {
+            /* no chart (s3's rig): what the hoist ropes carry, as a load cell reads it */
+            double t_n = 0;
+            for (int r2 = 0; r2 < sc->n_ropes && r2 < a->view.n_ropes; r2++)
+                if (sc->ropes[r2].kind == ROPE_HOIST && sc->ropes[r2].crane == c)
+                    t_n += a->view.tension_n[r2];
+            h->load_kg = t_n / sc->gravity + cd->additional_mass_kg;
+        }
+        /* At sea the ground of the scenario is the harbour bed: a hook's height means
+         * something above the water line. */
+        double ref = sc->deck.enabled ? GFX_SEA_Z : sc->ground_z;
+        h->hook_ref = sc->deck.enabled ? "water" : "ground";
+        h->hook_z = cl_view_hook(sc, &a->view, c, a->render_t).z - ref;
         h->cutout = (a->view.crane_flags[c] & PROTO_CF_CUTOUT) != 0;
         h->warning = (a->view.crane_flags[c] & PROTO_CF_WARNING) != 0;
-        h->halt = (a->view.crane_flags[c] & PROTO_CF_HALT) != 0 || (a->switches & SIM_SW_HALT);
+        int own = w->role == ROLE_OPERATOR && w->crane == c;
+        h->halt = (a->view.crane_flags[c] & PROTO_CF_HALT) != 0 || (own && (a->switches & SIM_SW_HALT));
+        h->lmi_state = hud_lmi_state_of(h->has_chart, h->warning, h->cutout,
+                                        own && (a->switches & SIM_SW_LMI_BYPASS) != 0,
+                                        a->lmi_failed[c]);
         h->has_trolley = h->has_boom = 0;
         for (int i = 0; i < cd->n_axes; i++) {
             const axis_def *ax = &cd->axes[i];
             if (ax->kind == AXIS_PRISMATIC && strcmp(ax->id, "trolley") == 0) {
                 h->has_trolley = 1;
                 h->trolley_m = a->view.q[c][i];
-            } else if (ax->kind == AXIS_REVOLUTE && strcmp(ax->id, "slew") != 0 && !h->has_boom) {
+            } else if (ax->kind == AXIS_REVOLUTE && i != cd->radius_axis &&
+                       strcmp(ax->id, "slew") != 0 && !h->has_boom) {
                 /* boom angle above horizontal: from this joint's origin to the tip */
-                xform f = sim_kin_frame_at(a->scn, c, a->view.q[c], a->render_t, i);
-                vec3 tip = cl_view_tip(a->scn, &a->view, c, 0, a->render_t);
+                xform f = sim_kin_frame_at(sc, c, a->view.q[c], a->render_t, i);
+                vec3 tip = cl_view_tip(sc, &a->view, c, 0, a->render_t);
                 vec3 d = gfx_v3sub(tip, f.p);
                 h->boom_deg = atan2(d.z, sqrt(d.x * d.x + d.y * d.y)) / DEG;
                 h->has_boom = 1;
             }
         }
+        signal_answered(a, c);
     }
     double step;
     const msg_replay_status *rs = replay_now(a, &step);
@@ -891,10 +1057,12 @@ static void write_shot(app *a, const char *path, int fb_w, int fb_h, const gfx_c
         fprintf(f,
                 "{\"t\":%.6f,\"tick\":%u,\"camera\":\"%s\",\"width\":%d,\"height\":%d,"
                 "\"eye\":[%.4f,%.4f,%.4f],\"fwd\":[%.5f,%.5f,%.5f],\"fovy_deg\":%.3f,"
-                "\"capacity_pct\":%.2f,\"cutout\":%d,\"signal\":\"%s\",\"frames\":%d}\n",
+                "\"capacity_pct\":%.2f,\"cutout\":%d,\"warning\":%d,\"lmi\":\"%s\","
+                "\"signal\":\"%s\",\"frames\":%d}\n",
                 a->render_t, a->view.tick, a->cams.cam[a->cams.current].name, fb_w, fb_h,
                 cam->eye.x, cam->eye.y, cam->eye.z, cam->fwd.x, cam->fwd.y, cam->fwd.z,
-                cam->fovy_rad / DEG, h->capacity_pct, h->cutout, h->signal, a->n_frames);
+                cam->fovy_rad / DEG, h->capacity_pct, h->cutout, h->warning,
+                hud_lmi_state_name(h->lmi_state), h->signal, a->n_frames);
         fclose(f);
     }
     if (!a->o->quiet)

@@ -229,7 +229,10 @@ static int renderer_alone(const scenario *scn, int frames)
     hi.hook_z = cl_view_hook(scn, pv, 0, 0.0).z - scn->ground_z;
     hi.has_boom = 1;
     hi.boom_deg = 60.0;
+    hi.has_chart = hi.has_radius = hi.has_slew = 1; /* the whole LMI panel */
+    hi.lmi_state = HUD_LMI_NORMAL;
     hi.n_msgs = 1;
+    hi.msg_count[0] = 1;
     snprintf(hi.msg[0], sizeof hi.msg[0], "bench joined as observer");
     hi.msg_rgb[0][0] = hi.msg_rgb[0][1] = hi.msg_rgb[0][2] = 1.0f;
     hi.n_roster = 1;

@@ -5,7 +5,7 @@
  * with --screenshot/--after under Xvfb and Mesa llvmpipe (CTest runs this program inside
  * xvfb-run with LIBGL_ALWAYS_SOFTWARE=1). Then it reads the PNG back and checks what the
  * picture must show:
- *   - the load is drawn where the camera math (gfx_camera_vantage + gfx_camera_viewproj,
+ *   - the load is drawn where the camera math (gfx_camera_vantage_at + gfx_camera_viewproj,
  *     the client's own functions) projects the load position the operator's CSV gives for
  *     the screenshot's render time;
  *   - the capacity bar has the colour docs/operating.md promises for the capacity % it
@@ -220,7 +220,7 @@ typedef struct {
     uint8_t *rgb;
     int w, h;
     double t, capacity_pct;
-    int cutout;
+    int cutout, warning;
     char signal[80];
 } shot;
 
@@ -241,6 +241,9 @@ static void shot_load(const char *png, shot *s)
     p = strstr(text, "\"cutout\":");
     assert_non_null(p);
     s->cutout = atoi(p + 9);
+    p = strstr(text, "\"warning\":");
+    assert_non_null(p);
+    s->warning = atoi(p + 10);
     p = strstr(text, "\"signal\":\"");
     assert_non_null(p);
     sscanf(p + 10, "%79[^\"]", s->signal);
@@ -329,6 +332,15 @@ static int band(double pct)
     return pct >= 100 ? BAND_RED : pct >= 90 ? BAND_YELLOW : BAND_GREEN;
 }
 
+/* The band with the limiter's state (docs/operating.md: the bar takes the colour of the
+ * state's label where the state is the graver, as in a cut-out at 98.5 % that the braking
+ * margin or the hysteresis holds): red under CUT-OUT, at least yellow under WARNING. */
+static int band_with_state(double pct, int warning, int cutout)
+{
+    int b = band(pct), s = cutout ? BAND_RED : warning ? BAND_YELLOW : BAND_GREEN;
+    return b > s ? b : s;
+}
+
 /* Which band a pixel of the bar's fill is in: each is far from the others and from the
  * bar's dark grey background, so no colour is in two. Yellow includes amber. */
 static int band_of_pixel(const uint8_t *c)
@@ -343,13 +355,19 @@ static int band_of_pixel(const uint8_t *c)
 }
 
 /* c, a pixel inside the bar's filled part (left of the percentage text), is in the band of
- * pct; `what` names the picture in the message. */
-static void check_bar_pixel(const uint8_t *c, double pct, const char *what)
+ * pct and the limiter's state; `what` names the picture in the message. */
+static void check_bar_pixel_state(const uint8_t *c, double pct, int warning, int cutout,
+                                  const char *what)
 {
-    int got = band_of_pixel(c), want = band(pct);
+    int got = band_of_pixel(c), want = band_with_state(pct, warning, cutout);
     fprintf(stderr, "%s: capacity %.1f %%: bar pixel %u %u %u is %s, want %s\n", what, pct, c[0],
             c[1], c[2], band_names[got], band_names[want]);
     assert_string_equal(band_names[got], band_names[want]);
+}
+
+static void check_bar_pixel(const uint8_t *c, double pct, const char *what)
+{
+    check_bar_pixel_state(c, pct, pct >= 90, pct >= 100, what);
 }
 
 /* The bar of a screenshot has the colour of the capacity % the screenshot shows. */
@@ -357,7 +375,8 @@ static void check_capacity_bar(const shot *s, double pct)
 {
     float x, y, bw, bh;
     hud_capacity_bar_rect(s->w, s->h, &x, &y, &bw, &bh);
-    check_bar_pixel(px(s, (int)x + 3, (int)(y + bh * 0.5f)), pct, "screenshot");
+    check_bar_pixel_state(px(s, (int)x + 3, (int)(y + bh * 0.5f)), pct, s->warning, s->cutout,
+                          "screenshot");
 }
 
 /* The scripted operator lifts the bundle; an observer window at `camera` renders `after`
@@ -409,7 +428,8 @@ static void test_load_is_drawn_where_the_camera_projects_it(void **state)
         if (strcmp(f->scn->vantages[i].id, "ground") == 0)
             v = i;
     assert_cmp(v, >=, 0);
-    gfx_camera cam = gfx_camera_vantage(&f->scn->vantages[v], 0, 0);
+    /* a ground vantage point turns to watch the load: it looks at where the load is */
+    gfx_camera cam = gfx_camera_vantage_at(f->scn, v, 0, load, 0, 0);
     gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)s.w / s.h);
     double x, y;
     project_into(&vp, load, &s, &x, &y);
@@ -545,6 +565,8 @@ static void test_capacity_bar_colour_changes_at_90_and_at_100_percent(void **sta
         hi.capacity_pct = pcts[i];
         hi.warning = pcts[i] >= 90; /* as the limiter's flags would say */
         hi.cutout = pcts[i] >= 100;
+        hi.has_chart = 1;
+        hi.lmi_state = hud_lmi_state_of(1, hi.warning, hi.cutout, 0, 0);
         hud_draw(b, &hi);
         gfx_renderer_draw(ren, sc, &cam, fw, fh, b, ww, wh);
         gfx_renderer_read(ren, fw, fh, rgb); /* bottom row first */
@@ -691,7 +713,8 @@ static void test_load_casts_a_shadow_on_the_ground_below_it(void **state)
         if (strcmp(f->scn->vantages[i].id, "overview") == 0)
             v = i;
     assert_cmp(v, >=, 0);
-    gfx_camera cam = gfx_camera_vantage(&f->scn->vantages[v], 0, 0);
+    /* a ground vantage point turns to watch the load: it looks at where the load is */
+    gfx_camera cam = gfx_camera_vantage_at(f->scn, v, 0, load, 0, 0);
     gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)s.w / s.h);
     vec3 sh = gfx_shadow_point(load, f->scn->ground_z);
     vec3 ref = v3(sh.x, sh.y - 4.0, sh.z);

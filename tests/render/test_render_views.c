@@ -1,0 +1,517 @@
+/*
+ * test_render_views.c: the views and the LMI panel (issue 18), drawn in this process with
+ * the client's own scene, cameras, HUD and renderer under Xvfb and llvmpipe, on the
+ * scenarios' initial states (a world made from the scenario file, quantised as a snapshot
+ * would be). What each picture must show, with the references written here:
+ *   - the cab view shows the boom or jib: points along the crane's boom / jib part project
+ *     into the frame and the picture there has the crane's yellow;
+ *   - from each raised vantage point (s0 `roof`, s4 `platform`) the landing target projects
+ *     inside the frame, the straight line from the eye to it crosses no obstacle box (a
+ *     slab test written here, against every structure and support of the scenario) and the
+ *     target pad's green is in the picture there; walking along the edge keeps the eye on
+ *     the roof at standing height;
+ *   - a ground vantage point looks at the load;
+ *   - PAUSED is drawn, in yellow, for an operator;
+ *   - the capacity bar is red whenever the label says CUT-OUT (never yellow under it), the
+ *     percentage is white with a dark outline over any fill, and LMI FAILED is shown.
+ * The images stay in the build folder (tests/render/images) as artifacts.
+ */
+#include "client.h"
+#include "gfx_local.h"
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "../support/asserts.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#define IMG_DIR CRANE_RENDER_OUT
+#define W 960
+#define H 540
+
+typedef struct {
+    win_window *win;
+    gfx_renderer *ren;
+    hud_font *font;
+    hud_batch *batch;
+    gfx_scene *scene;
+    uint8_t *rgb; /* the last picture, top row first */
+    scenario *scn;
+    proto_view *view;
+} rig;
+
+static rig R;
+
+static int setup(void **state)
+{
+    (void)state;
+    char err[512];
+    mkdir(IMG_DIR, 0755);
+    R.win = win_create(&(win_config){.width = W, .height = H, .title = "test_render_views"}, err,
+                       sizeof err);
+    if (!R.win) {
+        fprintf(stderr, "no window: %s\n", err);
+        return -1;
+    }
+    R.ren = gfx_renderer_create(0, err, sizeof err);
+    if (!R.ren) {
+        fprintf(stderr, "no renderer: %s\n", err);
+        return -1;
+    }
+    R.font = calloc(1, sizeof *R.font);
+    R.batch = calloc(1, sizeof *R.batch);
+    R.scene = calloc(1, sizeof *R.scene);
+    R.rgb = malloc((size_t)W * H * 3);
+    R.scn = calloc(1, sizeof *R.scn);
+    R.view = calloc(1, sizeof *R.view);
+    if (!R.font || !R.batch || !R.scene || !R.rgb || !R.scn || !R.view)
+        return -1;
+    if (hud_font_load(R.font, NULL, err, sizeof err) != 0) {
+        fprintf(stderr, "font: %s\n", err);
+        return -1;
+    }
+    gfx_renderer_set_font(R.ren, R.font);
+    R.batch->font = R.font;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    gfx_renderer_destroy(R.ren);
+    win_destroy(R.win);
+    hud_font_free(R.font);
+    free(R.font);
+    free(R.batch);
+    free(R.scene);
+    free(R.rgb);
+    free(R.scn);
+    free(R.view);
+    return 0;
+}
+
+/* Loads a scenario and makes the view of its initial state, as a snapshot carries it. */
+static void load(const char *file)
+{
+    char path[512], err[512];
+    snprintf(path, sizeof path, "%s/scenarios/%s", CRANE_SOURCE_DIR, file);
+    memset(R.scn, 0, sizeof *R.scn);
+    int rc = scenario_load_file(R.scn, path, NULL, 0, NULL, err, sizeof err);
+    if (rc != 0)
+        print_error("%s\n", err);
+    assert_int_equal(rc, 0);
+    world *w = world_create(R.scn);
+    assert_non_null(w);
+    proto_state *ps = calloc(1, sizeof *ps);
+    assert_non_null(ps);
+    proto_state_from_world(ps, R.scn, world_get_state(w), NULL);
+    proto_state_to_view(ps, R.scn, R.view);
+    free(ps);
+    world_destroy(w);
+    gfx_scene_build(R.scene, R.scn);
+    R.scene->signal = -1;
+    R.scene->hide_vantage = -1;
+}
+
+/* Draws the scene from cam (and the batch b, may be NULL) and reads it into R.rgb (top row
+ * first); saves it as images/name.png. */
+static void draw(const gfx_camera *cam, const hud_batch *b, const char *name)
+{
+    gfx_scene_update(R.scene, R.scn, R.view, 0.0);
+    gfx_renderer_draw(R.ren, R.scene, cam, W, H, b, W, H);
+    static uint8_t up[W * H * 3];
+    gfx_renderer_read(R.ren, W, H, up);
+    for (int y = 0; y < H; y++)
+        memcpy(R.rgb + (size_t)y * W * 3, up + (size_t)(H - 1 - y) * W * 3, (size_t)W * 3);
+    char png[512];
+    snprintf(png, sizeof png, "%s/%s.png", IMG_DIR, name);
+    gfx_png_write(png, R.rgb, W, H, 0);
+    win_swap(R.win);
+}
+
+static const uint8_t *px(int x, int y)
+{
+    x = x < 0 ? 0 : x >= W ? W - 1 : x;
+    y = y < 0 ? 0 : y >= H ? H - 1 : y;
+    return R.rgb + ((size_t)y * W + (size_t)x) * 3;
+}
+
+/* The cranes' structure yellow (0.93, 0.77, 0.10), lit or in shade: green close to red, blue
+ * far below both. The load's orange has green under 0.45 of red. */
+static int is_crane(const uint8_t *c)
+{
+    return c[0] > 60 && c[1] > 0.62 * c[0] && c[1] < 1.05 * c[0] && c[2] < 0.45 * c[1];
+}
+
+/* The target pad's green (0.10, 0.80, 0.30). */
+static int is_target(const uint8_t *c)
+{
+    return c[1] > 80 && c[1] > 1.6 * c[0] && c[1] > 1.4 * c[2];
+}
+
+static int count_in(int (*pred)(const uint8_t *), double x, double y, int r)
+{
+    int k = 0;
+    for (int dy = -r; dy <= r; dy++)
+        for (int dx = -r; dx <= r; dx++)
+            k += pred(px((int)lround(x) + dx, (int)lround(y) + dy));
+    return k;
+}
+
+static int camera_index(const gfx_camlist *cl, const char *name)
+{
+    int i = gfx_camlist_find(cl, name);
+    if (i < 0)
+        print_error("no camera %s\n", name);
+    assert_int_ge(i, 0);
+    return i;
+}
+
+/* The crane part that is the boom or jib: a structure in a frame past the slew axis with
+ * the longest box. */
+static const part_def *boom_part(const crane_def *c)
+{
+    const part_def *best = NULL;
+    double len = 0;
+    for (int i = 0; i < c->n_parts; i++) {
+        const part_def *p = &c->parts[i];
+        double l = fmax(p->half.x, fmax(p->half.y, p->half.z));
+        int moving = p->frame >= 0 && (c->radius_axis < 0 || p->frame >= c->radius_axis);
+        if (p->kind == PART_STRUCTURE && moving && l > len && strstr(p->id, "mast") == NULL &&
+            strstr(p->id, "counter") == NULL) {
+            best = p;
+            len = l;
+        }
+    }
+    return best;
+}
+
+static void check_cab_shows_boom(const char *file)
+{
+    load(file);
+    static gfx_camlist cl;
+    gfx_camlist_init(&cl, R.scn);
+    int ci = camera_index(&cl, "cab");
+    const crane_def *c = &R.scn->cranes[0];
+    const part_def *bp = boom_part(c);
+    assert_non_null(bp);
+    gfx_camera cam = gfx_cam_compute(&cl.cam[ci], R.scn, R.view, 0.0);
+    char name[64];
+    snprintf(name, sizeof name, "cab-%.2s", file);
+    draw(&cam, NULL, name);
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+    /* points along the part's longest axis, in the frame of the view's axes */
+    xform f = sim_kin_frame_at(R.scn, 0, R.view->q[0], 0.0, bp->frame);
+    int axis = bp->half.x >= bp->half.y && bp->half.x >= bp->half.z ? 0
+               : bp->half.y >= bp->half.z                          ? 1
+                                                                   : 2;
+    int inside = 0, seen = 0;
+    for (int k = 1; k < 20; k++) {
+        double u = -1 + 2.0 * k / 20;
+        vec3 lp = bp->center;
+        if (axis == 0)
+            lp.x += u * bp->half.x;
+        else if (axis == 1)
+            lp.y += u * bp->half.y;
+        else
+            lp.z += u * bp->half.z;
+        vec3 p = gfx_xapply(&f, lp);
+        double x, y;
+        if (!gfx_project(&vp, p, W, H, &x, &y))
+            continue;
+        inside++;
+        seen += count_in(is_crane, x, y, 3) >= 5;
+    }
+    int total = 0;
+    for (int y = 0; y < H; y += 2)
+        for (int x = 0; x < W; x += 2)
+            total += is_crane(px(x, y));
+    printf("%s cab (%s): eye %.2f %.2f %.2f fwd %.2f %.2f %.2f: %d of 19 points of '%s' in "
+           "the frame, %d of them on crane yellow; %.1f %% of the picture crane yellow\n",
+           file, c->id, cam.eye.x, cam.eye.y, cam.eye.z, cam.fwd.x, cam.fwd.y, cam.fwd.z, inside,
+           bp->id, seen, 100.0 * total / ((W / 2) * (H / 2)));
+    assert_int_ge(inside, 3);
+    assert_int_ge(seen, 3);
+}
+
+static void test_the_cab_view_shows_the_tower_cranes_jib(void **state)
+{
+    (void)state;
+    check_cab_shows_boom("s0-tower-lift.json");
+}
+
+static void test_the_cab_view_shows_the_crawlers_boom(void **state)
+{
+    (void)state;
+    check_cab_shows_boom("s4-lr1600-capacity.json");
+}
+
+static void test_the_cab_view_shows_the_knuckle_booms_jib(void **state)
+{
+    (void)state;
+    check_cab_shows_boom("s5-knuckle-heave.json");
+}
+
+/* 1 when the segment a-b passes through obstacle o's box (slabs in the box's frame). */
+static int segment_hits_box(const obstacle_def *o, vec3 a, vec3 b)
+{
+    double c = cos(-o->yaw), s = sin(-o->yaw);
+    double ax = a.x - o->center.x, ay = a.y - o->center.y, bx = b.x - o->center.x,
+           by = b.y - o->center.y;
+    double p0[3] = {c * ax - s * ay, s * ax + c * ay, a.z - o->center.z};
+    double p1[3] = {c * bx - s * by, s * bx + c * by, b.z - o->center.z};
+    double h[3] = {o->half.x, o->half.y, o->half.z};
+    double t0 = 0, t1 = 1;
+    for (int i = 0; i < 3; i++) {
+        double d = p1[i] - p0[i];
+        if (fabs(d) < 1e-12) {
+            if (p0[i] < -h[i] || p0[i] > h[i])
+                return 0;
+            continue;
+        }
+        double ta = (-h[i] - p0[i]) / d, tb = (h[i] - p0[i]) / d;
+        if (ta > tb) {
+            double t = ta;
+            ta = tb;
+            tb = t;
+        }
+        t0 = fmax(t0, ta);
+        t1 = fmin(t1, tb);
+        if (t0 > t1)
+            return 0;
+    }
+    return 1;
+}
+
+/* The first obstacle the line from eye to p crosses, or -1. */
+static int occluder(vec3 eye, vec3 p)
+{
+    for (int o = 0; o < R.scn->n_obstacles; o++)
+        if (segment_hits_box(&R.scn->obstacles[o], eye, p))
+            return o;
+    return -1;
+}
+
+static void check_vantage_sees_target(const char *file, const char *vantage)
+{
+    load(file);
+    static gfx_camlist cl;
+    gfx_camlist_init(&cl, R.scn);
+    int ci = camera_index(&cl, vantage);
+    int v = cl.cam[ci].index;
+    assert_int_ge(gfx_vantage_platform(R.scn, v), 0); /* it is a raised one */
+    const target_def *tg = &R.scn->targets[0];
+    /* the pad's top surface, where the load is set (the target is its centre of mass) */
+    vec3 h = tg->load >= 0 ? R.scn->bodies[tg->load].half : v3(1, 1, 0.5);
+    vec3 pad = v3(tg->position.x, tg->position.y, tg->position.z - h.z + 0.03);
+    const vantage_def *vd = &R.scn->vantages[v];
+    int old = occluder(vd->position, pad);
+    printf("%s %s: from the scenario's position (%.1f %.1f %.1f) the target is %s%s\n", file,
+           vantage, vd->position.x, vd->position.y, vd->position.z,
+           old >= 0 ? "hidden by " : "in view", old >= 0 ? R.scn->obstacles[old].id : "");
+    gfx_camera cam = gfx_cam_compute(&cl.cam[ci], R.scn, R.view, 0.0);
+    char name[64];
+    snprintf(name, sizeof name, "vantage-%s", vantage);
+    draw(&cam, NULL, name);
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+    double x, y;
+    int in = gfx_project(&vp, pad, W, H, &x, &y);
+    int hit = occluder(cam.eye, pad);
+    int green = in ? count_in(is_target, x, y, 3) : 0;
+    printf("  eye (%.2f %.2f %.2f): the target projects to (%.0f, %.0f) %s the frame, %s, %d "
+           "of 49 pixels there the pad's green\n",
+           cam.eye.x, cam.eye.y, cam.eye.z, x, y, in ? "inside" : "OUTSIDE",
+           hit >= 0 ? R.scn->obstacles[hit].id : "nothing in the way", green);
+    assert_int_equal(in, 1);
+    if (hit >= 0)
+        print_error("the line of sight crosses obstacle %s\n", R.scn->obstacles[hit].id);
+    assert_int_equal(hit, -1);
+    assert_int_ge(green, 25);
+
+    /* walking all the way round the edge: on the top, at standing height, never off it */
+    const obstacle_def *ob = &R.scn->obstacles[gfx_vantage_platform(R.scn, v)];
+    for (double walk = -60; walk <= 60; walk += 1.5) {
+        vec3 e = gfx_vantage_eye(R.scn, v, walk);
+        double c = cos(-ob->yaw), s = sin(-ob->yaw);
+        double dx = e.x - ob->center.x, dy = e.y - ob->center.y;
+        assert_le(fabs(c * dx - s * dy), ob->half.x);
+        assert_le(fabs(s * dx + c * dy), ob->half.y);
+        assert_near(e.z, ob->center.z + ob->half.z + 1.7, 1e-9);
+    }
+}
+
+static void test_from_the_s0_roof_the_landing_pad_is_in_view(void **state)
+{
+    (void)state;
+    check_vantage_sees_target("s0-tower-lift.json", "roof");
+}
+
+static void test_from_the_s4_platform_the_foundation_is_in_view(void **state)
+{
+    (void)state;
+    check_vantage_sees_target("s4-lr1600-capacity.json", "platform");
+}
+
+static void test_a_ground_vantage_point_looks_at_the_load(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    static gfx_camlist cl;
+    gfx_camlist_init(&cl, R.scn);
+    int ci = camera_index(&cl, "ground");
+    int b = gfx_scene_first_load(R.scn);
+    R.view->x[b].x += 3.0; /* the load has moved off the pick-up point */
+    gfx_camera cam = gfx_cam_compute(&cl.cam[ci], R.scn, R.view, 0.0);
+    vec3 d = gfx_v3norm(gfx_v3sub(R.view->x[b], cam.eye));
+    double cosang = gfx_v3dot(d, cam.fwd);
+    printf("ground vantage: the load is %.4f deg off the view's centre\n",
+           acos(fmin(1.0, cosang)) * 57.29577951308232);
+    assert_near(cosang, 1.0, 1e-9);
+}
+
+/* A HUD for crane 0 of the loaded scenario. */
+static void hud_for(hud_info *hi, double pct, int warning, int cutout, int failed)
+{
+    memset(hi, 0, sizeof *hi);
+    hi->w = W;
+    hi->h = H;
+    hi->role = ROLE_OPERATOR;
+    hi->crane = 0;
+    hi->scn = R.scn;
+    hi->has_chart = 1;
+    hi->has_radius = 1;
+    hi->capacity_pct = pct;
+    hi->warning = warning;
+    hi->cutout = cutout;
+    hi->lmi_state = hud_lmi_state_of(1, warning, cutout, 0, failed);
+}
+
+static int is_yellow(const uint8_t *c)
+{
+    return c[0] > 180 && c[1] > 140 && c[2] < 90;
+}
+
+static void test_paused_is_drawn_for_an_operator(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    static hud_info hi;
+    hud_for(&hi, 40, 0, 0, 0);
+    gfx_camera cam = {.eye = v3(0, -40, 30), .fwd = gfx_v3norm(v3(0, 1, -0.4)), .up = v3(0, 0, 1),
+                      .fovy_rad = 0.9, .znear = 0.2, .zfar = 3000};
+    int yellow[2];
+    for (int paused = 0; paused < 2; paused++) {
+        hi.paused = paused;
+        hud_draw(R.batch, &hi);
+        draw(&cam, R.batch, paused ? "operator-paused" : "operator-running");
+        yellow[paused] = 0;
+        for (int y = H / 2 - 50; y < H / 2 + 10; y++)
+            for (int x = W / 2 - 150; x < W / 2 + 150; x++)
+                yellow[paused] += is_yellow(px(x, y));
+    }
+    printf("PAUSED: %d yellow pixels in the middle paused, %d running\n", yellow[1], yellow[0]);
+    assert_int_ge(yellow[1], 300);
+    assert_int_le(yellow[0], 20);
+}
+
+static int red_label_pixels(void)
+{
+    float x, y, bw, bh;
+    hud_capacity_bar_rect(W, H, &x, &y, &bw, &bh);
+    int red = 0;
+    for (int yy = (int)(y + bh + 6); yy < (int)(y + bh + 30); yy++)
+        for (int xx = (int)(x + bw - 110); xx < (int)(x + bw); xx++) {
+            const uint8_t *c = px(xx, yy);
+            red += c[0] > 180 && c[1] < 90 && c[2] < 90;
+        }
+    return red;
+}
+
+static void test_the_bar_is_red_under_cut_out_and_its_text_readable(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    /* what the limiter can say with its braking margin and its hysteresis: a cut-out at
+     * 98.5 %, a warning at 89.5 %, and the plain cases */
+    static const struct {
+        double pct;
+        int warning, cutout;
+    } cases[] = {{0, 0, 0},      {50, 0, 0},      {89.5, 1, 0}, {95, 1, 0},
+                 {98.5, 1, 1},   {99.5, 1, 1},    {105, 1, 1},  {130, 1, 1}};
+    gfx_camera cam = {.eye = v3(0, -40, 30), .fwd = gfx_v3norm(v3(0, 1, -0.4)), .up = v3(0, 0, 1),
+                      .fovy_rad = 0.9, .znear = 0.2, .zfar = 3000};
+    float bx, by, bw, bh;
+    hud_capacity_bar_rect(W, H, &bx, &by, &bw, &bh);
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        static hud_info hi;
+        hud_for(&hi, cases[i].pct, cases[i].warning, cases[i].cutout, 0);
+        hud_draw(R.batch, &hi);
+        char name[64];
+        snprintf(name, sizeof name, "lmi-%.1f-%d%d", cases[i].pct, cases[i].warning,
+                 cases[i].cutout);
+        draw(&cam, R.batch, name);
+        const uint8_t *c = px((int)bx + 3, (int)(by + bh * 0.5f));
+        int red_bar = c[0] > 170 && c[1] < 90 && c[2] < 90;
+        int yellow_bar = is_yellow(c);
+        int red_label = red_label_pixels();
+        /* the percentage: white glyph pixels and dark outline pixels where it is written */
+        int white = 0, dark = 0;
+        for (int y = (int)by + 2; y < (int)(by + bh) - 2; y++)
+            for (int x = (int)bx + 6; x < (int)bx + 80; x++) {
+                const uint8_t *p = px(x, y);
+                white += p[0] > 230 && p[1] > 230 && p[2] > 230;
+                dark += p[0] < 40 && p[1] < 40 && p[2] < 40;
+            }
+        printf("%5.1f %% warning %d cut-out %d: bar pixel %u %u %u (red %d, yellow %d), %d red "
+               "label pixels; text %d white, %d dark\n",
+               cases[i].pct, cases[i].warning, cases[i].cutout, c[0], c[1], c[2], red_bar,
+               yellow_bar, red_label, white, dark);
+        if (cases[i].cutout) {
+            assert_int_ge(red_label, 40);
+            assert_int_equal(red_bar, 1); /* never yellow under a red label */
+        } else {
+            assert_int_le(red_label, 10);
+            assert_int_equal(yellow_bar, cases[i].warning || cases[i].pct >= 90);
+        }
+        assert_int_ge(white, 30);
+        assert_int_ge(dark, 30);
+    }
+    /* a failed limiter says so in white on its frame, not CUT-OUT in red */
+    static hud_info hi;
+    hud_for(&hi, 110.9, 1, 1, 1);
+    hud_draw(R.batch, &hi);
+    draw(&cam, R.batch, "lmi-failed");
+    int red_label = red_label_pixels(), white = 0;
+    for (int y = (int)(by + bh + 6); y < (int)(by + bh + 30); y++)
+        for (int x = (int)(bx + bw - 130); x < (int)(bx + bw); x++) {
+            const uint8_t *p = px(x, y);
+            white += p[0] > 220 && p[1] > 220 && p[2] > 220;
+        }
+    printf("LMI FAILED at 110.9 %%: %d red label pixels, %d white\n", red_label, white);
+    assert_int_le(red_label, 10);
+    assert_int_ge(white, 40);
+    assert_string_equal(hud_lmi_state_name(hi.lmi_state), "LMI FAILED");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_the_cab_view_shows_the_tower_cranes_jib),
+        cmocka_unit_test(test_the_cab_view_shows_the_crawlers_boom),
+        cmocka_unit_test(test_the_cab_view_shows_the_knuckle_booms_jib),
+        cmocka_unit_test(test_from_the_s0_roof_the_landing_pad_is_in_view),
+        cmocka_unit_test(test_from_the_s4_platform_the_foundation_is_in_view),
+        cmocka_unit_test(test_a_ground_vantage_point_looks_at_the_load),
+        cmocka_unit_test(test_paused_is_drawn_for_an_operator),
+        cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
