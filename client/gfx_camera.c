@@ -218,6 +218,37 @@ vec3 gfx_vantage_look(const scenario *s, int v, const proto_view *view)
     return view->x[b];
 }
 
+gfx_camera gfx_camera_hook(const scenario *s, int c, const proto_view *v, double t)
+{
+    vec3 tip = cl_view_tip(s, v, c, 0, t);
+    const crane_def *cd = &s->cranes[c];
+    vec3 out = v3(1, 0, 0);
+    if (cd->radius_axis >= 0) {
+        xform fa = sim_kin_frame_at(s, c, v->q[c], t, cd->radius_axis);
+        vec3 d = gfx_v3sub(tip, fa.p);
+        d.z = 0;
+        if (gfx_v3len(d) > 0.1)
+            out = gfx_v3norm(d);
+    }
+    gfx_camera cam = base_camera(v3(tip.x, tip.y, tip.z - 0.6), v3(0, 0, -1));
+    cam.up = out; /* straight down: "up" in the picture is out along the jib */
+    cam.fovy_rad = 40 * DEG;
+    cam.znear = 0.3;
+    return cam;
+}
+
+void gfx_hook_inset_rect(int win_w, int win_h, int *x, int *y, int *w, int *h)
+{
+    int iw = win_w / 4 < 360 ? win_w / 4 : 360;
+    int ih = iw * 3 / 4;
+    if (ih > win_h / 3)
+        ih = win_h / 3;
+    *w = iw;
+    *h = ih;
+    *x = win_w - 12 - iw;
+    *y = 124; /* under the signal banner (12 .. 112) */
+}
+
 static gfx_camera base_camera(vec3 eye, vec3 fwd)
 {
     gfx_camera c;

@@ -598,40 +598,14 @@ static void draw_hud(gfx_renderer *r, int first, int count, float z, int win_w, 
 /* One frame of n instances (ground: 0 no plane and no shadows, 1 the ground with its grid,
  * 2 the sea surface), nb backdrop vertices and nv HUD overlay vertices; gfx_renderer_draw and
  * the warm-up share it so that both use the same state. */
-static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
-                       double shadow_z, const gfx_camera *cam, int fb_w, int fb_h,
-                       const hud_vert *hb, int nb, const hud_vert *hv, int nv, int win_w, int win_h)
+/* Steps 1-3 of a frame (boxes, ground, shadows) into the current viewport, whose height in
+ * pixels is view_h (the ground's footprint of a pixel depends on it). */
+static void draw_scene(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
+                       double shadow_z, const gfx_camera *cam, const gfx_mat4 *vpm, int view_h,
+                       vec3 sun)
 {
-    vec3 sun = gfx_sun_dir();
-    gfx_mat4 vp = gfx_camera_viewproj(cam, fb_h > 0 ? (double)fb_w / fb_h : 1.0);
-
-    ms_ensure(r, fb_w, fb_h);
-    glBindFramebuffer(GL_FRAMEBUFFER, r->samples > 0 ? r->ms_fbo : 0);
-    glViewport(0, 0, fb_w, fb_h);
-    glClearColor(0.62f, 0.75f, 0.90f, 1.0f);
-    glClearStencil(0);
-    glDepthMask(GL_TRUE);
-    glStencilMask(0xFF);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
-    glEnable(GL_DEPTH_TEST);
-    glDepthFunc(GL_LESS);
-
-    /* 0. the HUD's opaque backdrops, at the near plane: nothing of the scene passes the
-     * depth test behind them. Both HUD lists go into their buffer now, before any draw uses
-     * it (a later upload would make llvmpipe finish the frame's drawing first). */
-    if (hv && nv > 0) {
-        glBindBuffer(GL_ARRAY_BUFFER, r->vbo_hud);
-        glBufferSubData(GL_ARRAY_BUFFER, 0, (GLsizeiptr)((size_t)nv * sizeof(hud_vert)), hv);
-    }
-    if (hb && nb > 0) {
-        glBindBuffer(GL_ARRAY_BUFFER, r->vbo_hud);
-        glBufferSubData(GL_ARRAY_BUFFER, (GLintptr)(HUD_MAX_VERTS * sizeof(hud_vert)),
-                        (GLsizeiptr)((size_t)nb * sizeof(hud_vert)), hb);
-        glDepthFunc(GL_LEQUAL); /* a later backdrop over an earlier one */
-        draw_hud(r, HUD_MAX_VERTS, nb, -1.0f, win_w, win_h, 1);
-        glDepthFunc(GL_LESS);
-    }
-
+    gfx_mat4 vp = *vpm;
+    int fb_h = view_h;
     /* 1. boxes, first: the ground's pixels behind them then fail the early depth test,
      * which is cheaper than shading them (the ground's shader is the dearest of the frame) */
     glBindVertexArray(r->vao);
@@ -697,6 +671,44 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
     }
     glDisable(GL_CULL_FACE);
 
+}
+
+static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
+                       double shadow_z, const gfx_camera *cam, int fb_w, int fb_h,
+                       const hud_vert *hb, int nb, const hud_vert *hv, int nv, int win_w, int win_h)
+{
+    vec3 sun = gfx_sun_dir();
+    gfx_mat4 vp = gfx_camera_viewproj(cam, fb_h > 0 ? (double)fb_w / fb_h : 1.0);
+
+    ms_ensure(r, fb_w, fb_h);
+    glBindFramebuffer(GL_FRAMEBUFFER, r->samples > 0 ? r->ms_fbo : 0);
+    glViewport(0, 0, fb_w, fb_h);
+    glClearColor(0.62f, 0.75f, 0.90f, 1.0f);
+    glClearStencil(0);
+    glDepthMask(GL_TRUE);
+    glStencilMask(0xFF);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+
+    /* 0. the HUD's opaque backdrops, at the near plane: nothing of the scene passes the
+     * depth test behind them. Both HUD lists go into their buffer now, before any draw uses
+     * it (a later upload would make llvmpipe finish the frame's drawing first). */
+    if (hv && nv > 0) {
+        glBindBuffer(GL_ARRAY_BUFFER, r->vbo_hud);
+        glBufferSubData(GL_ARRAY_BUFFER, 0, (GLsizeiptr)((size_t)nv * sizeof(hud_vert)), hv);
+    }
+    if (hb && nb > 0) {
+        glBindBuffer(GL_ARRAY_BUFFER, r->vbo_hud);
+        glBufferSubData(GL_ARRAY_BUFFER, (GLintptr)(HUD_MAX_VERTS * sizeof(hud_vert)),
+                        (GLsizeiptr)((size_t)nb * sizeof(hud_vert)), hb);
+        glDepthFunc(GL_LEQUAL); /* a later backdrop over an earlier one */
+        draw_hud(r, HUD_MAX_VERTS, nb, -1.0f, win_w, win_h, 1);
+        glDepthFunc(GL_LESS);
+    }
+
+    draw_scene(r, inst, n, ground, ground_z, shadow_z, cam, &vp, fb_h, sun);
+
     if (r->samples > 0) { /* resolve into the window */
         glBindFramebuffer(GL_READ_FRAMEBUFFER, r->ms_fbo);
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
@@ -722,6 +734,35 @@ void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *c
     draw_frame(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
                cam, fb_w, fb_h, b ? b->back : NULL, b ? b->n_back : 0, b ? b->v : NULL,
                b ? b->n : 0, win_w, win_h);
+}
+
+void gfx_renderer_draw_inset(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *cam, int x,
+                             int y, int w, int h, int fb_w, int fb_h)
+{
+    if (w <= 0 || h <= 0)
+        return;
+    (void)fb_w;
+    /* Into the window directly (not the multisampled buffer: a small picture does without),
+     * inside a scissor so the clear and the draws stay in the inset; GL's rows count up. */
+    int gy = fb_h - y - h;
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glViewport(x, gy, w, h);
+    glEnable(GL_SCISSOR_TEST);
+    glScissor(x, gy, w, h);
+    glClearColor(0.62f, 0.75f, 0.90f, 1.0f);
+    glClearStencil(0);
+    glDepthMask(GL_TRUE);
+    glStencilMask(0xFF);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    gfx_mat4 vp = gfx_camera_viewproj(cam, (double)w / h);
+    glBindVertexArray(r->vao);
+    draw_scene(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
+               cam, &vp, h, gfx_sun_dir());
+    glBindVertexArray(0);
+    glDisable(GL_SCISSOR_TEST);
+    glViewport(0, 0, fb_w, fb_h);
 }
 
 void gfx_renderer_warm_up(gfx_renderer *r, int fb_w, int fb_h)

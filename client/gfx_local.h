@@ -118,6 +118,12 @@ vec3 gfx_vantage_look(const scenario *s, int v, const proto_view *view);
 /* The camera of vantage point v walked `walk` m, looking at `look` with offsets. */
 gfx_camera gfx_camera_vantage_at(const scenario *s, int v, double walk, vec3 look, double yaw,
                                  double pitch);
+/* The hook camera of crane c: from just under tip 0 (the trolley, the boom head) straight
+ * down along the rope, the picture's top towards the boom's direction out. */
+gfx_camera gfx_camera_hook(const scenario *s, int c, const proto_view *v, double t);
+/* The hook camera's inset in a win_w x win_h window (pixels, y down): the top right, below
+ * the signal banner. */
+void gfx_hook_inset_rect(int win_w, int win_h, int *x, int *y, int *w, int *h);
 /* Index of the first load body (or the first body) the follow camera tracks, or -1. */
 int gfx_scene_first_load(const scenario *s);
 
@@ -289,6 +295,7 @@ typedef struct {
     double slew_deg;     /* slew angle, 0..360 */
     const char *hook_ref; /* what the hook height is measured from ("ground", "water") */
     int halt_key;        /* 1: the viewer has the halt key (operator): "HALT (G)" */
+    int inset[4];        /* the hook camera's inset x, y, w, h (w 0: none): its frame and label */
     double wind_mps, wind_dir_rad;
     /* messages, oldest first; a repeat of the newest raises its count instead */
     int n_msgs;
@@ -379,6 +386,11 @@ void gfx_renderer_warm_up(gfx_renderer *r, int fb_w, int fb_h);
  * the 2D batch on top (b may be NULL). */
 void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *cam, int fb_w,
                        int fb_h, const hud_batch *b, int win_w, int win_h);
+/* Draws the scene from cam into the inset x, y, w, h (window pixels of a fb_w x fb_h
+ * framebuffer, y down from the top) over what is there, HUD included: the hook camera's
+ * picture in the picture. No HUD of its own; not multisampled. */
+void gfx_renderer_draw_inset(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *cam, int x,
+                             int y, int w, int h, int fb_w, int fb_h);
 /* The multisampling in use (0: none). */
 int gfx_renderer_samples(const gfx_renderer *r);
 /* Reads the back buffer as RGB, bottom row first, into rgb (w*h*3 bytes). */

@@ -751,6 +751,13 @@ void hud_draw(hud_batch *b, const hud_info *hi)
         float tw = hud_text_width(b->font, 2, "PAUSED");
         hud_text(b, 2, ((float)hi->w - tw) * 0.5f, (float)hi->h * 0.5f, c, "PAUSED");
     }
+    if (hi->inset[2] > 0) { /* the hook camera's frame; the picture is drawn into it after */
+        const float frame[4] = {0.07f, 0.08f, 0.10f, 1};
+        float x = (float)hi->inset[0], y = (float)hi->inset[1], w = (float)hi->inset[2],
+              h = (float)hi->inset[3];
+        hud_rect(b, x - 3, y - 22, w + 6, h + 25, frame);
+        hud_text(b, 0, x + 4, y - 6, GREY, "HOOK CAMERA  F4");
+    }
     if (hi->picker.open)
         draw_picker(b, hi);
     if (hi->help)

@@ -87,6 +87,7 @@ typedef struct {
     int mouse_left_prev;
     int lmi_failed[SIM_MAX_CRANES]; /* an instructor's LMI fault is on (fault events) */
     double still_since;             /* the shown crane at rest since (0: moving) */
+    int hook_cam;                   /* F4: the hook camera's inset is on */
 } app;
 
 #define BRANCH_CONFIRM_S 2.0
@@ -403,7 +404,7 @@ static void build_scene(app *a)
              input_help_common(),
              "  cab / vantage: arrows turn the head, Home straight ahead; F3 cab: look at the hook\n"
              "  raised vantage point: Left / Right walk along the edge (Shift: turn the head)\n"
-             "  F2 the whole message log\n");
+             "  F2 the whole message log   F4 the hook camera (picture in the picture)\n");
     a->hud.help_text = help;
     a->built = 1;
     a->first_tick = w->tick;
@@ -705,6 +706,8 @@ static void handle_keys(app *a)
             a->hud.help = !a->hud.help;
         } else if (k == WK_F(2)) {
             a->hud.log_open = !a->hud.log_open;
+        } else if (k == WK_F(4) && a->crane_shown >= 0) {
+            a->hook_cam = !a->hook_cam;
         } else if (k == WK_F(3) && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB) {
             gfx_cam *cc = &a->cams.cam[a->cams.current];
             cc->look_hook = !cc->look_hook; /* look at the hook, and back along the boom */
@@ -1317,6 +1320,11 @@ int windowed_run(const app_options *o)
             gfx_scene_update(a->scene, a->scn, &a->view, a->render_t);
             cam = gfx_cam_compute(gc, a->scn, &a->view, a->render_t);
             fill_hud(a, win_w, win_h, fps);
+            if (a->hook_cam && a->crane_shown >= 0)
+                gfx_hook_inset_rect(win_w, win_h, &a->hud.inset[0], &a->hud.inset[1],
+                                    &a->hud.inset[2], &a->hud.inset[3]);
+            else
+                a->hud.inset[2] = 0;
             hud_draw(a->batch, &a->hud);
         } else {
             hud_batch_clear(a->batch);
@@ -1326,6 +1334,14 @@ int windowed_run(const app_options *o)
             hud_text(a->batch, 1, 20, 40, c, line);
         }
         gfx_renderer_draw(a->ren, a->scene, &cam, fb_w, fb_h, a->batch, win_w, win_h);
+        if (session_frame && a->hud.inset[2] > 0 && win_w > 0 && win_h > 0) {
+            /* the hook camera over the picture, in framebuffer pixels */
+            gfx_camera hc = gfx_camera_hook(a->scn, a->crane_shown, &a->view, a->render_t);
+            double sx = (double)fb_w / win_w, sy = (double)fb_h / win_h;
+            gfx_renderer_draw_inset(a->ren, a->scene, &hc, (int)(a->hud.inset[0] * sx),
+                                    (int)(a->hud.inset[1] * sy), (int)(a->hud.inset[2] * sx),
+                                    (int)(a->hud.inset[3] * sy), fb_w, fb_h);
+        }
         if (shot_due > 0 && mono_now() >= shot_due) {
             write_shot(a, o->screenshot_path, fb_w, fb_h, &cam);
             break;

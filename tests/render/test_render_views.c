@@ -11,6 +11,7 @@
  *     target pad's green is in the picture there; walking along the edge keeps the eye on
  *     the roof at standing height;
  *   - a ground vantage point looks at the load;
+ *   - the hook camera's inset looks straight down from the trolley onto the load;
  *   - PAUSED is drawn, in yellow, for an operator;
  *   - the capacity bar is red whenever the label says CUT-OUT (never yellow under it), the
  *     percentage is white with a dark outline over any fill, and LMI FAILED is shown.
@@ -394,6 +395,46 @@ static void hud_for(hud_info *hi, double pct, int warning, int cutout, int faile
     hi->lmi_state = hud_lmi_state_of(1, warning, cutout, 0, failed);
 }
 
+/* The load's orange (0.95, 0.38, 0.04), lit or in shade. */
+static int is_load(const uint8_t *c)
+{
+    return c[0] > 50 && c[0] > 1.7 * c[1] && c[0] > 3.0 * c[2] + 10;
+}
+
+static void test_the_hook_camera_inset_looks_down_on_the_load(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    static gfx_camlist cl;
+    gfx_camlist_init(&cl, R.scn);
+    gfx_camera cam = gfx_cam_compute(&cl.cam[camera_index(&cl, "cab")], R.scn, R.view, 0.0);
+    int x, y, w, h;
+    gfx_hook_inset_rect(W, H, &x, &y, &w, &h);
+    gfx_camera hc = gfx_camera_hook(R.scn, 0, R.view, 0.0);
+    gfx_scene_update(R.scene, R.scn, R.view, 0.0);
+    gfx_renderer_draw(R.ren, R.scene, &cam, W, H, NULL, W, H);
+    gfx_renderer_draw_inset(R.ren, R.scene, &hc, x, y, w, h, W, H);
+    static uint8_t up[W * H * 3];
+    gfx_renderer_read(R.ren, W, H, up);
+    for (int r = 0; r < H; r++)
+        memcpy(R.rgb + (size_t)r * W * 3, up + (size_t)(H - 1 - r) * W * 3, (size_t)W * 3);
+    char png[512];
+    snprintf(png, sizeof png, "%s/hook-camera.png", IMG_DIR);
+    gfx_png_write(png, R.rgb, W, H, 0);
+    win_swap(R.win);
+    /* the bundle hangs (rests) straight below the trolley: the middle of the inset */
+    int b = gfx_scene_first_load(R.scn);
+    gfx_mat4 vp = gfx_camera_viewproj(&hc, (double)w / h);
+    double lx, ly;
+    assert_int_equal(gfx_project(&vp, R.view->x[b], w, h, &lx, &ly), 1);
+    int inside = count_in(is_load, x + lx, y + ly, 4);
+    printf("hook camera: eye %.2f %.2f %.2f; the bundle at (%.0f, %.0f) of the %dx%d inset: %d "
+           "of 81 pixels orange\n",
+           hc.eye.x, hc.eye.y, hc.eye.z, lx, ly, w, h, inside);
+    assert_near(hc.fwd.z, -1.0, 1e-9); /* straight down */
+    assert_int_ge(inside, 60);
+}
+
 static int is_yellow(const uint8_t *c)
 {
     return c[0] > 180 && c[1] > 140 && c[2] < 90;
@@ -510,6 +551,7 @@ int main(void)
         cmocka_unit_test(test_from_the_s0_roof_the_landing_pad_is_in_view),
         cmocka_unit_test(test_from_the_s4_platform_the_foundation_is_in_view),
         cmocka_unit_test(test_a_ground_vantage_point_looks_at_the_load),
+        cmocka_unit_test(test_the_hook_camera_inset_looks_down_on_the_load),
         cmocka_unit_test(test_paused_is_drawn_for_an_operator),
         cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
     };
