@@ -174,6 +174,9 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s);
  * frames of the interpolated axes, ropes and slings, hook blocks, loads, the landing mark,
  * and the signal persons' figures at the signal vantage points. No allocation. */
 void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, double t);
+/* Where the compass rose lies (its centre on the ground; north's arm runs 3.5 m along +y,
+ * the others 2 m): a clear spot 12-30 m from the site's centre. */
+vec3 gfx_scene_compass(const scenario *s);
 /* Unit vector towards the sun: the light of the boxes and the direction the shadows fall
  * along (away from it). */
 vec3 gfx_sun_dir(void);

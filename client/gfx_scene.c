@@ -4,7 +4,8 @@
  * unit-cube mesh: obstacles (structures and supports in different colours), target pads,
  * every crane part in its DH frame, ropes and sling legs as thin boxes between their ends,
  * hook blocks, loads with their orientation, the plumb line and cross under each load, and
- * a stick figure at each signal vantage point showing the current hand signal. Pure, no GL,
+ * a stick figure at each signal vantage point showing the current hand signal, and a compass
+ * rose on the ground (x east, y north). Pure, no GL,
  * and no allocation: the instance array is fixed.
  */
 #include "gfx_local.h"
@@ -55,6 +56,70 @@ static void segment(gfx_scene *sc, vec3 a, vec3 b, double thick, float r, float 
         bl, 1.0f);
 }
 
+/* A clear spot for the compass rose: 12-30 m from the site's centre, the first of 8
+ * directions x 4 radii with nothing (obstacle, target, crane base, vantage point) within
+ * 5 m. */
+vec3 gfx_scene_compass(const scenario *s)
+{
+    vec3 c = v3(0, 0, 0);
+    int n = 0;
+    for (int i = 0; i < s->n_cranes; i++, n++)
+        c = gfx_v3add(c, s->cranes[i].position);
+    for (int i = 0; i < s->n_targets; i++, n++)
+        c = gfx_v3add(c, s->targets[i].position);
+    if (n)
+        c = gfx_v3scale(c, 1.0 / n);
+    for (int ri = 0; ri < 4; ri++)
+        for (int k = 0; k < 8; k++) {
+            double r = 12 + 6 * ri, a = (225 - 45 * k) * 3.14159265358979 / 180;
+            vec3 p = v3(c.x + r * cos(a), c.y + r * sin(a), 0);
+            int clear = 1;
+            for (int o = 0; o < s->n_obstacles && clear; o++) {
+                const obstacle_def *ob = &s->obstacles[o];
+                double ext = fmax(ob->half.x, ob->half.y) + 5;
+                clear = fabs(p.x - ob->center.x) > ext || fabs(p.y - ob->center.y) > ext;
+            }
+            for (int i = 0; i < s->n_targets && clear; i++)
+                clear = hypot(p.x - s->targets[i].position.x, p.y - s->targets[i].position.y) > 5;
+            for (int i = 0; i < s->n_cranes && clear; i++)
+                clear = hypot(p.x - s->cranes[i].position.x, p.y - s->cranes[i].position.y) > 8;
+            for (int i = 0; i < s->n_vantages && clear; i++)
+                clear = hypot(p.x - s->vantages[i].position.x, p.y - s->vantages[i].position.y) > 3;
+            if (clear)
+                return p;
+        }
+    return v3(c.x - 12, c.y - 12, 0);
+}
+
+/* The compass rose on the ground: the world's one convention is x east, y north (z up), and
+ * every heading turns counter-clockwise from east. North's arm is red and longer, with an
+ * arrowhead; the others white. Flat (2 cm), so nothing trips over it. */
+static void compass_rose(gfx_scene *sc, const scenario *s)
+{
+    vec3 p = gfx_scene_compass(s);
+    double z = sc->ground_z + 0.02;
+    double r9[9];
+    yaw_r9(0, r9);
+    box(sc, r9, v3(p.x, p.y + 1.75, z), v3(0.15, 1.75, 0.02), 0.85f, 0.12f, 0.10f, 1.0f); /* N */
+    box(sc, r9, v3(p.x, p.y - 1.0, z), v3(0.12, 1.0, 0.02), 0.92f, 0.92f, 0.90f, 1.0f);  /* S */
+    box(sc, r9, v3(p.x + 1.0, p.y, z), v3(1.0, 0.12, 0.02), 0.92f, 0.92f, 0.90f, 1.0f);  /* E */
+    box(sc, r9, v3(p.x - 1.0, p.y, z), v3(1.0, 0.12, 0.02), 0.92f, 0.92f, 0.90f, 1.0f);  /* W */
+    /* the arrowhead: two short bars at 45 degrees meeting at the north tip */
+    for (int side = -1; side <= 1; side += 2) {
+        double a = side * 0.785398;
+        double rr[9];
+        yaw_r9(a, rr);
+        box(sc, rr, v3(p.x - side * 0.35, p.y + 3.15, z), v3(0.12, 0.5, 0.02), 0.85f, 0.12f, 0.10f,
+            1.0f);
+    }
+    /* an "N" beyond the tip: two uprights and a diagonal */
+    box(sc, r9, v3(p.x - 0.45, p.y + 4.6, z), v3(0.1, 0.6, 0.02), 0.85f, 0.12f, 0.10f, 1.0f);
+    box(sc, r9, v3(p.x + 0.45, p.y + 4.6, z), v3(0.1, 0.6, 0.02), 0.85f, 0.12f, 0.10f, 1.0f);
+    double rd[9];
+    yaw_r9(0.64, rd);
+    box(sc, rd, v3(p.x, p.y + 4.6, z), v3(0.1, 0.72, 0.02), 0.85f, 0.12f, 0.10f, 1.0f);
+}
+
 void gfx_scene_build(gfx_scene *sc, const scenario *s)
 {
     sc->n = 0;
@@ -87,6 +152,7 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
         c.z = c.z - h.z + 0.012;
         box(sc, r9, c, v3(h.x + 0.15, h.y + 0.15, 0.012), GFX_COLOR_TARGET, 1.0f);
     }
+    compass_rose(sc, s);
     sc->n_static = sc->n;
 }
 

@@ -314,12 +314,16 @@ static void draw_lmi(hud_batch *b, const hud_info *hi)
         const float red[4] = {1, 0.2f, 0.1f, 1};
         hud_text(b, 0, bx, by + bh + 24, red, hi->halt_key ? "HALT (G)" : "HALT");
     }
+    /* where the wind comes from as a compass bearing (x east, y north; the wind's direction
+     * is where it blows to, counter-clockwise from east) */
+    double from = fmod(90.0 - (hi->wind_dir_rad * 57.29578 + 180.0) + 1440.0, 360.0);
+    static const char *const card[8] = {"N", "NE", "E", "SE", "S", "SW", "W", "NW"};
+    const char *cw = card[(int)floor(fmod(from + 22.5, 360.0) / 45.0) % 8];
     if (hi->imperial)
-        snprintf(v, sizeof v, "WIND %.1f mph  from %.0f deg", hi->wind_mps * 2.23694,
-                 fmod(hi->wind_dir_rad * 57.29578 + 180.0 + 720.0, 360.0));
+        snprintf(v, sizeof v, "WIND %.1f mph  from %s (%.0f deg)", hi->wind_mps * 2.23694, cw,
+                 from);
     else
-        snprintf(v, sizeof v, "WIND %.1f m/s  from %.0f deg", hi->wind_mps,
-                 fmod(hi->wind_dir_rad * 57.29578 + 180.0 + 720.0, 360.0));
+        snprintf(v, sizeof v, "WIND %.1f m/s  from %s (%.0f deg)", hi->wind_mps, cw, from);
     hud_text(b, 0, LMI_X + 14, LMI_Y + LMI_H - 12, GREY, v);
 }
 

@@ -12,6 +12,8 @@
  *     the roof at standing height;
  *   - a ground vantage point looks at the load;
  *   - the hook camera's inset looks straight down from the trolley onto the load;
+ *   - the compass rose lies in a clear spot with its red arm to the north (+y), the one
+ *     convention (x east, y north) the scenarios' tasks use;
  *   - PAUSED is drawn, in yellow, for an operator;
  *   - the capacity bar is red whenever the label says CUT-OUT (never yellow under it), the
  *     percentage is white with a dark outline over any fill, and LMI FAILED is shown.
@@ -435,6 +437,43 @@ static void test_the_hook_camera_inset_looks_down_on_the_load(void **state)
     assert_int_ge(inside, 60);
 }
 
+/* The rose's red north arm (0.85, 0.12, 0.10) and its white arms. */
+static int is_rose_red(const uint8_t *c)
+{
+    return c[0] > 110 && c[1] < 0.45 * c[0] && c[2] < 0.45 * c[0];
+}
+
+static void test_the_scene_has_a_compass_rose_with_north_along_y(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    vec3 p = gfx_scene_compass(R.scn);
+    /* from 25 m south-west and 30 m up, looking at the rose */
+    vec3 eye = v3(p.x - 18, p.y - 18, p.z + 30);
+    gfx_camera cam = {.eye = eye, .fwd = gfx_v3norm(gfx_v3sub(p, eye)), .up = v3(0, 0, 1),
+                      .fovy_rad = 0.6, .znear = 0.2, .zfar = 3000};
+    draw(&cam, NULL, "compass-rose");
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+    double nx, ny, sx, sy, ex, ey;
+    assert_int_equal(gfx_project(&vp, v3(p.x, p.y + 2.2, p.z), W, H, &nx, &ny), 1);
+    assert_int_equal(gfx_project(&vp, v3(p.x, p.y - 1.2, p.z), W, H, &sx, &sy), 1);
+    assert_int_equal(gfx_project(&vp, v3(p.x + 1.2, p.y, p.z), W, H, &ex, &ey), 1);
+    int red_n = count_in(is_rose_red, nx, ny, 2), red_s = count_in(is_rose_red, sx, sy, 2),
+        red_e = count_in(is_rose_red, ex, ey, 2);
+    printf("compass rose at %.1f %.1f: red pixels 2.2 m north of its centre %d, 1.2 m south %d, "
+           "1.2 m east %d (of 25)\n",
+           p.x, p.y, red_n, red_s, red_e);
+    assert_int_ge(red_n, 12);
+    assert_int_le(red_s, 2);
+    assert_int_le(red_e, 2);
+    /* nothing of the site within 5 m of it */
+    for (int o = 0; o < R.scn->n_obstacles; o++) {
+        const obstacle_def *ob = &R.scn->obstacles[o];
+        assert_gt(fmax(fabs(p.x - ob->center.x) - ob->half.x, fabs(p.y - ob->center.y) - ob->half.y),
+                  4.99);
+    }
+}
+
 static int is_yellow(const uint8_t *c)
 {
     return c[0] > 180 && c[1] > 140 && c[2] < 90;
@@ -552,6 +591,7 @@ int main(void)
         cmocka_unit_test(test_from_the_s4_platform_the_foundation_is_in_view),
         cmocka_unit_test(test_a_ground_vantage_point_looks_at_the_load),
         cmocka_unit_test(test_the_hook_camera_inset_looks_down_on_the_load),
+        cmocka_unit_test(test_the_scene_has_a_compass_rose_with_north_along_y),
         cmocka_unit_test(test_paused_is_drawn_for_an_operator),
         cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
     };
