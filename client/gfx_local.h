@@ -166,6 +166,7 @@ typedef struct {
     int signal;      /* signal the figures show (-1 none) */
     int signal_slowly;
     int hide_vantage; /* no figure at this vantage (the camera stands there) */
+    int show_target;  /* the target whose tolerances are drawn on the ground (-1 none) */
 } gfx_scene;
 
 /* Builds the static part (ground plane, obstacles, targets). */
@@ -278,6 +279,24 @@ typedef struct {
     char when[PROTO_MAX_RECORDINGS_LISTED][24]; /* each row's local start time */
 } hud_picker;
 
+/* The task briefing (F10): the task in words, the lift plan's numbers, and while the load
+ * moves its distance and heading error to the target. */
+typedef struct {
+    int open;
+    const char *task;      /* the scenario's /task/description (may be "") */
+    int has_plan;          /* a load, a target and a crane with a chart */
+    double load_kg;        /* the LMI's total: load, hook block, rigging, additional */
+    double pick_r, set_r;  /* radius at the pick and at the set point (m) */
+    double crit_r;         /* the critical point: the longer of the two */
+    double crit_cap_kg;    /* rated capacity there (the next-longer-radius rule) */
+    double crit_pct;       /* load / that capacity, % */
+    int has_target;
+    int moving;            /* the load is off its start (more than 0.2 m) */
+    double dist_m, dz_m;   /* horizontal distance and height of the load above the target */
+    double yaw_err_deg;    /* heading error (modulo 180: the load is symmetric) */
+    double tol_m, tol_deg; /* the target's tolerances */
+} hud_briefing;
+
 typedef struct {
     int w, h;
     int role; /* proto_role */
@@ -299,6 +318,7 @@ typedef struct {
     const char *hook_ref; /* what the hook height is measured from ("ground", "water") */
     int halt_key;        /* 1: the viewer has the halt key (operator): "HALT (G)" */
     int inset[4];        /* the hook camera's inset x, y, w, h (w 0: none): its frame and label */
+    hud_briefing brief;  /* F10: the task briefing */
     double wind_mps, wind_dir_rad;
     /* messages, oldest first; a repeat of the newest raises its count instead */
     int n_msgs;
@@ -348,6 +368,9 @@ const char *hud_lmi_state_name(int state);
  * colour, so the bar is red whenever the label says CUT-OUT and never yellow under it. */
 void hud_lmi_bar_color(int state, double pct, float rgba[4]);
 
+/* Fills the briefing's numbers for crane c from the scenario and the view v (the task text
+ * points into s); leaves `open` alone. */
+void hud_briefing_fill(hud_briefing *br, const scenario *s, const proto_view *v, int crane);
 /* Appends a message to the HUD's log (oldest dropped when full); the same text as the
  * newest message raises its count and refreshes its time instead. */
 void hud_msg_add(hud_info *hi, double now, const float rgb[3], const char *text);

@@ -126,6 +126,7 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
     sc->signal = -1;
     sc->signal_slowly = 0;
     sc->hide_vantage = -1;
+    sc->show_target = -1;
     /* the ground is a plane the renderer draws with its grid; shadows fall on it. At sea
      * (a moving deck, the ground the sea bed below the surface) the plane is the water. */
     sc->ground = 1;
@@ -376,6 +377,32 @@ static void deck(gfx_scene *sc, const scenario *s, const proto_view *v, double t
         GFX_COLOR_DECK, 1);
 }
 
+/* The target's tolerances on its pad: a ring of the position tolerance round its centre
+ * and two lines at plus and minus the heading tolerance either side of its heading (both
+ * ends: a symmetric load may lie either way round). */
+static void tolerance_marks(gfx_scene *sc, const scenario *s, const target_def *tg)
+{
+    vec3 h = v3(1, 1, 0.5);
+    if (tg->load >= 0 && tg->load < s->n_bodies)
+        h = s->bodies[tg->load].half;
+    double z = tg->position.z - h.z + 0.04; /* just over the target pad */
+    const float c[3] = {0.98f, 0.98f, 0.95f};
+    double r = tg->pos_tol_m > 0 ? tg->pos_tol_m : 0.1;
+    for (int k = 0; k < 24; k++) {
+        double a0 = 2 * 3.14159265358979 * k / 24, a1 = 2 * 3.14159265358979 * (k + 1) / 24;
+        segment(sc, v3(tg->position.x + r * cos(a0), tg->position.y + r * sin(a0), z),
+                v3(tg->position.x + r * cos(a1), tg->position.y + r * sin(a1), z), 0.04, c[0], c[1],
+                c[2]);
+    }
+    double len = fmax(h.x, h.y) + 0.5;
+    for (int side = -1; side <= 1; side += 2) {
+        double a = tg->yaw + side * tg->yaw_tol_rad;
+        vec3 d = v3(cos(a) * len, sin(a) * len, 0);
+        segment(sc, v3(tg->position.x - d.x, tg->position.y - d.y, z),
+                v3(tg->position.x + d.x, tg->position.y + d.y, z), 0.04, c[0], c[1], c[2]);
+    }
+}
+
 void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, double t)
 {
     sc->n = sc->n_static;
@@ -442,4 +469,6 @@ void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, dou
     for (int i = 0; i < s->n_vantages; i++)
         if (strncmp(s->vantages[i].role, "signal", 6) == 0 && i != sc->hide_vantage)
             figure(sc, &s->vantages[i], sc->signal, sc->signal_slowly);
+    if (sc->show_target >= 0 && sc->show_target < s->n_targets)
+        tolerance_marks(sc, s, &s->targets[sc->show_target]);
 }

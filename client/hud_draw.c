@@ -738,6 +738,143 @@ static void draw_help(hud_batch *b, const hud_info *hi)
     }
 }
 
+/* The task briefing's numbers (docs/client.md, "Task briefing"): the lift plan is computed from the scenario alone: the load's share (split evenly between the cranes
+ * with a chart when several carry it), the hook blocks hung from crane c and its
+ * additional mass; the radius at the pick (the load's start) and at the set point (the
+ * target), both measured from the crane's base position (its slew axis); the critical
+ * point is the longer radius, read with the chart rule the LMI uses. */
+void hud_briefing_fill(hud_briefing *br, const scenario *sc, const proto_view *v, int c)
+{
+    br->task = sc->task;
+    br->has_plan = br->has_target = 0;
+    if (sc->n_targets == 0 || c < 0 || c >= sc->n_cranes)
+        return;
+    const target_def *tg = &sc->targets[0];
+    int b = tg->load;
+    if (b < 0 || b >= sc->n_bodies || b >= v->n_bodies)
+        return;
+    const crane_def *cd = &sc->cranes[c];
+    int charted = 0;
+    for (int i = 0; i < sc->n_cranes; i++)
+        charted += sc->cranes[i].n_charts > 0;
+    double kg = sc->bodies[b].mass_kg / (charted > 1 ? charted : 1) + cd->additional_mass_kg;
+    for (int i = 0; i < sc->n_ropes; i++) /* the hook blocks on this crane's hoist ropes */
+        if (sc->ropes[i].kind == ROPE_HOIST && sc->ropes[i].crane == c &&
+            sc->ropes[i].bottom.kind == END_BODY)
+            kg += sc->bodies[sc->ropes[i].bottom.a].mass_kg;
+    br->load_kg = kg;
+    vec3 base = cd->position, pick = sc->bodies[b].position;
+    br->pick_r = hypot(pick.x - base.x, pick.y - base.y);
+    br->set_r = hypot(tg->position.x - base.x, tg->position.y - base.y);
+    br->crit_r = fmax(br->pick_r, br->set_r);
+    br->has_plan = cd->n_charts > 0;
+    br->crit_cap_kg = br->has_plan ? sim_chart_capacity(cd, br->crit_r) : 0;
+    br->crit_pct = br->crit_cap_kg > 0 ? 100.0 * kg / br->crit_cap_kg : 0;
+    br->has_target = 1;
+    br->tol_m = tg->pos_tol_m;
+    br->tol_deg = tg->yaw_tol_rad * (180.0 / 3.14159265358979323846);
+    vec3 x = v->x[b];
+    br->moving = hypot(x.x - pick.x, hypot(x.y - pick.y, x.z - pick.z)) > 0.2;
+    br->dist_m = hypot(x.x - tg->position.x, x.y - tg->position.y);
+    br->dz_m = x.z - tg->position.z;
+    quat q = v->q_body[b];
+    double yaw = atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z));
+    double e = fmod(yaw - tg->yaw, 3.14159265358979323846); /* a box is the same turned 180 */
+    if (e > 3.14159265358979323846 / 2)
+        e -= 3.14159265358979323846;
+    if (e < -3.14159265358979323846 / 2)
+        e += 3.14159265358979323846;
+    br->yaw_err_deg = e * (180.0 / 3.14159265358979323846);
+}
+
+#define BRIEF_W 330.0f
+
+/* Writes s word-wrapped to width w at size 0 from baseline y, line height lh; returns the
+ * y after the last line. Draws nothing when b is NULL (measuring). */
+static float wrap_text(hud_batch *b, const hud_font *f, float x, float y, float w, float lh,
+                       const float c[4], const char *s)
+{
+    char line[160];
+    while (*s) {
+        size_t n = 0, last_space = 0;
+        line[0] = '\0';
+        while (s[n] && n < sizeof line - 1) {
+            memcpy(line, s, n + 1);
+            line[n + 1] = '\0';
+            if (hud_text_width(f, 0, line) > w)
+                break;
+            if (s[n] == ' ')
+                last_space = n;
+            n++;
+        }
+        size_t take = s[n] && last_space > 0 ? last_space : n;
+        if (take == 0)
+            take = 1;
+        memcpy(line, s, take);
+        line[take] = '\0';
+        if (b)
+            hud_text(b, 0, x, y, c, line);
+        y += lh;
+        s += take;
+        while (*s == ' ')
+            s++;
+    }
+    return y;
+}
+
+/* The task briefing under the LMI panel (F10); returns its bottom edge. */
+static float draw_briefing(hud_batch *b, const hud_info *hi, float top)
+{
+    const hud_briefing *br = &hi->brief;
+    const float cyan[4] = {0.55f, 0.85f, 1.0f, 1};
+    char v[96];
+    float x = LMI_X, w = BRIEF_W, lh = 18;
+    float text_h = wrap_text(NULL, b->font, 0, 0, w - 28, lh, WHITE, br->task[0] ? br->task : "-");
+    float h = 38 + text_h + (br->has_plan ? 4 * lh + 8 : 0) + (br->has_target ? 3 * lh + 8 : 0) + 8;
+    hud_rect(b, x, top, w, h, (const float[4]){PANEL[0], PANEL[1], PANEL[2], 0.94f});
+    hud_text(b, 1, x + 14, top + 26, WHITE, "TASK");
+    hud_text(b, 0, x + w - 14 - hud_text_width(b->font, 0, "F10"), top + 24, GREY, "F10");
+    float y = wrap_text(b, b->font, x + 14, top + 48, w - 28, lh, WHITE,
+                        br->task[0] ? br->task : "-");
+    if (br->has_plan) {
+        y += 8;
+        hud_text(b, 0, x + 14, y, cyan, "LIFT PLAN");
+        y += lh;
+        snprintf(v, sizeof v, "load with hook and rigging  %.2f t", br->load_kg / 1000.0);
+        hud_text(b, 0, x + 14, y, WHITE, v);
+        y += lh;
+        snprintf(v, sizeof v, "radius  pick %.1f m  set %.1f m", br->pick_r, br->set_r);
+        hud_text(b, 0, x + 14, y, WHITE, v);
+        y += lh;
+        snprintf(v, sizeof v, "critical %.1f m: %.1f t rated, %.1f %% of chart", br->crit_r,
+                 br->crit_cap_kg / 1000.0, br->crit_pct);
+        hud_text(b, 0, x + 14, y, br->crit_pct >= 90 ? (const float[4]){1, 0.85f, 0.05f, 1} : WHITE,
+                 v);
+        y += lh;
+    }
+    if (br->has_target) {
+        y += 8;
+        hud_text(b, 0, x + 14, y, cyan, br->moving ? "TO THE TARGET" : "TARGET");
+        y += lh;
+        if (br->moving) {
+            snprintf(v, sizeof v, "distance %.2f m  (tolerance %.2f m)", br->dist_m, br->tol_m);
+            hud_text(b, 0, x + 14, y, br->dist_m <= br->tol_m ? (const float[4]){0.3f, 1, 0.4f, 1}
+                                                               : WHITE,
+                     v);
+            y += lh;
+            snprintf(v, sizeof v, "height %.2f m  heading %+.1f deg  (tol. %.0f)", br->dz_m,
+                     br->yaw_err_deg, br->tol_deg);
+            hud_text(b, 0, x + 14, y, WHITE, v);
+        } else {
+            snprintf(v, sizeof v, "within %.2f m, %.0f deg (ring, lines on the pad)",
+                     br->tol_m, br->tol_deg);
+            hud_text(b, 0, x + 14, y, WHITE, v);
+            y += lh;
+        }
+    }
+    return top + h;
+}
+
 void hud_draw(hud_batch *b, const hud_info *hi)
 {
     hud_batch_clear(b);
@@ -745,8 +882,11 @@ void hud_draw(hud_batch *b, const hud_info *hi)
     float inset = hi->replay.on ? TL_INSET : 0;
     if (lmi)
         draw_lmi(b, hi);
+    float top = lmi ? LMI_Y + LMI_H + 8 : 8;
+    if (hi->brief.open)
+        top = draw_briefing(b, hi, top) + 8;
     draw_signal(b, hi);
-    draw_messages(b, hi, inset, lmi ? LMI_Y + LMI_H + 8 : 8);
+    draw_messages(b, hi, inset, top);
     draw_status(b, hi, inset);
     if (hi->replay.on)
         draw_timeline(b, hi); /* says PLAYING or PAUSED itself */

@@ -395,6 +395,7 @@ static void build_scene(app *a)
     a->branch_armed = 0;
     clear_signal(a); /* the last session's */
     a->hud.picker.open = 0;
+    a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
     static char help[4096];
     snprintf(help, sizeof help, "%s\n%s%s",
              w->role == ROLE_OPERATOR     ? a->map.help
@@ -404,7 +405,8 @@ static void build_scene(app *a)
              input_help_common(),
              "  cab / vantage: arrows turn the head, Home straight ahead; F3 cab: look at the hook\n"
              "  raised vantage point: Left / Right walk along the edge (Shift: turn the head)\n"
-             "  F2 the whole message log   F4 the hook camera (picture in the picture)\n");
+             "  F2 the whole message log   F4 the hook camera (picture in the picture)\n"
+             "  F10 the task briefing (the task, the lift plan, distance to the target)\n");
     a->hud.help_text = help;
     a->built = 1;
     a->first_tick = w->tick;
@@ -706,6 +708,9 @@ static void handle_keys(app *a)
             a->hud.help = !a->hud.help;
         } else if (k == WK_F(2)) {
             a->hud.log_open = !a->hud.log_open;
+        } else if (k == WK_F(10)) {
+            a->hud.brief.open = !a->hud.brief.open;
+            a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
         } else if (k == WK_F(4) && a->crane_shown >= 0) {
             a->hook_cam = !a->hook_cam;
         } else if (k == WK_F(3) && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB) {
@@ -998,6 +1003,8 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         }
         signal_answered(a, c);
     }
+    if (h->brief.open)
+        hud_briefing_fill(&h->brief, a->scn, &a->view, c >= 0 ? c : 0);
     double step;
     const msg_replay_status *rs = replay_now(a, &step);
     hud_replay *r = &h->replay;

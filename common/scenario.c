@@ -121,9 +121,9 @@ static int load_profiles(ld_ctx *c, const cJSON *root, scenario *s)
     return 0;
 }
 
-/* /task: the lift to perform. It lives in the resolved JSON for clients; here it is only
- * checked against the loads and targets. */
-static int load_task(ld_ctx *c, const cJSON *root, const scenario *s)
+/* /task: the lift to perform. It lives in the resolved JSON for clients; here it is checked
+ * against the loads and targets, and its description kept for the task briefing. */
+static int load_task(ld_ctx *c, const cJSON *root, scenario *s)
 {
     const cJSON *sub;
     char p[PATH_LEN], sp[PATH_LEN];
@@ -131,7 +131,9 @@ static int load_task(ld_ctx *c, const cJSON *root, const scenario *s)
     if (sub) {
         char desc[512];
         int load = -1;
+        desc[0] = '\0';
         TRY(scenario_read_str(c, sub, sp, "description", 0, desc, sizeof desc));
+        snprintf(s->task, sizeof s->task, "%s", desc);
         if (scenario_read_field(sub, "load"))
             TRY(scenario_read_load_ref(c, sub, sp, "load", s, &load));
         if (scenario_read_field(sub, "target")) {

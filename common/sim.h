@@ -338,6 +338,7 @@ typedef struct {
 typedef struct {
     char name[SIM_NAME_LEN];
     char description[256];
+    char task[256];  /* /task/description: the lift in words, for the task briefing ("") */
     double dt;       /* physics step (s), default 1/120 (two steps per 60 Hz tick) */
     double gravity;  /* m/s^2, default 9.80665 */
     double ground_z; /* m */

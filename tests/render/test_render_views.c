@@ -14,6 +14,8 @@
  *   - the hook camera's inset looks straight down from the trolley onto the load;
  *   - the compass rose lies in a clear spot with its red arm to the north (+y), the one
  *     convention (x east, y north) the scenarios' tasks use;
+ *   - the task briefing's lift plan on s4 is seed 004's (51,717 kg, 58,500 kg at the next
+ *     longer row, 88.4 %), and the target's tolerance ring is drawn on the pad;
  *   - PAUSED is drawn, in yellow, for an operator;
  *   - the capacity bar is red whenever the label says CUT-OUT (never yellow under it), the
  *     percentage is white with a dark outline over any fill, and LMI FAILED is shown.
@@ -474,6 +476,72 @@ static void test_the_scene_has_a_compass_rose_with_north_along_y(void **state)
     }
 }
 
+static int is_white(const uint8_t *c)
+{
+    return c[0] > 200 && c[1] > 200 && c[2] > 190;
+}
+
+/* s4's lift plan against seed 004 as the scenario's notes give it: 51,717 kg at 35.1 m,
+ * 58,500 kg at 36 m (the next longer row), 88.4 %; the briefing panel is drawn, and its
+ * tolerance ring lies on the foundation round the set point. */
+static void test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance(void **state)
+{
+    (void)state;
+    load("s4-lr1600-capacity.json");
+    static hud_info hi;
+    hud_for(&hi, 88.4, 0, 0, 0);
+    hi.brief.open = 1;
+    hud_briefing_fill(&hi.brief, R.scn, R.view, 0);
+    const hud_briefing *br = &hi.brief;
+    printf("s4 plan: %.0f kg, pick %.2f m, set %.2f m, critical %.2f m: %.0f kg rated, %.2f %%; "
+           "task '%s'\n",
+           br->load_kg, br->pick_r, br->set_r, br->crit_r, br->crit_cap_kg, br->crit_pct, br->task);
+    assert_int_equal(br->has_plan, 1);
+    assert_near(br->load_kg, 51717, 1.0);
+    assert_near(br->crit_r, 35.1, 0.01);
+    assert_near(br->crit_cap_kg, 58500, 0.5);
+    assert_near(br->crit_pct, 88.4, 0.05);
+    assert_int_equal(strncmp(br->task, "Critical lift at 88 %", 21), 0);
+    assert_int_equal(br->moving, 0);
+    assert_near(br->tol_m, 0.25, 1e-9);
+    /* the ring: from above the set point, white where the ring runs, not at its centre */
+    const target_def *tg = &R.scn->targets[0];
+    R.scene->show_target = 0;
+    gfx_camera cam = {.eye = v3(tg->position.x, tg->position.y - 1.0, tg->position.z + 4.0),
+                      .fwd = gfx_v3norm(v3(0, 1.0, -4.0)), .up = v3(0, 0, 1), .fovy_rad = 0.5,
+                      .znear = 0.1, .zfar = 3000};
+    hud_draw(R.batch, &hi);
+    draw(&cam, R.batch, "briefing-s4");
+    R.scene->show_target = -1;
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+    double zpad = tg->position.z - R.scn->bodies[tg->load].half.z + 0.04;
+    int ring = 0, centre;
+    for (int k = 0; k < 8; k++) {
+        double a = 2 * 3.14159265358979 * (k + 0.5) / 8, x, y;
+        vec3 p = v3(tg->position.x + tg->pos_tol_m * cos(a), tg->position.y + tg->pos_tol_m * sin(a),
+                    zpad);
+        assert_int_equal(gfx_project(&vp, p, W, H, &x, &y), 1);
+        ring += count_in(is_white, x, y, 1) > 0;
+    }
+    double cx, cy;
+    assert_int_equal(gfx_project(&vp, v3(tg->position.x + 0.12, tg->position.y + 0.05, zpad), W,
+                                 H, &cx, &cy),
+                     1);
+    centre = count_in(is_white, cx, cy, 1);
+    printf("tolerance ring: white at %d of 8 points on it, %d of 9 pixels inside it\n", ring,
+           centre);
+    assert_int_ge(ring, 7);
+    assert_int_equal(centre, 0);
+    /* the panel: its dark backing under the LMI panel */
+    int panel = 0;
+    for (int y = 290; y < 330; y++)
+        for (int x = 20; x < 300; x++) {
+            const uint8_t *c = px(x, y);
+            panel += c[0] < 40 && c[1] < 40 && c[2] < 45;
+        }
+    assert_int_ge(panel, 5000);
+}
+
 static int is_yellow(const uint8_t *c)
 {
     return c[0] > 180 && c[1] > 140 && c[2] < 90;
@@ -592,6 +660,7 @@ int main(void)
         cmocka_unit_test(test_a_ground_vantage_point_looks_at_the_load),
         cmocka_unit_test(test_the_hook_camera_inset_looks_down_on_the_load),
         cmocka_unit_test(test_the_scene_has_a_compass_rose_with_north_along_y),
+        cmocka_unit_test(test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance),
         cmocka_unit_test(test_paused_is_drawn_for_an_operator),
         cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
     };
