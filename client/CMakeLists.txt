@@ -19,7 +19,22 @@ if(TARGET protocol_core)
     pkg_check_modules(EPOXY IMPORTED_TARGET epoxy)
     pkg_check_modules(STB IMPORTED_TARGET stb)
     if(GLFW3_FOUND AND EPOXY_FOUND AND STB_FOUND)
+        # Sound: the synthesis on its own (the unit tests link it), the device through
+        # OpenAL (snd_openal.c, the only file that includes it) when libopenal-dev is
+        # installed, else a silent stand-in (snd_null.c).
+        add_library(client_snd STATIC snd_synth.c)
+        target_include_directories(client_snd PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+        target_link_libraries(client_snd PRIVATE ${MATH_LIBRARY})
+        crane_target_warnings(client_snd)
+        pkg_check_modules(OPENAL IMPORTED_TARGET openal)
+        if(OPENAL_FOUND)
+            set(snd_device snd_openal.c)
+        else()
+            set(snd_device snd_null.c)
+            message(STATUS "OpenAL (libopenal-dev) not found: the windowed client is silent")
+        endif()
         add_library(client_gfx STATIC
+            ${snd_device}
             gfx_camera.c
             gfx_gl.c
             gfx_math.c
@@ -31,9 +46,12 @@ if(TARGET protocol_core)
             win_app.c
             win_glfw.c)
         target_include_directories(client_gfx PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-        target_link_libraries(client_gfx PUBLIC client_core PRIVATE PkgConfig::GLFW3 PkgConfig::EPOXY
-                              PkgConfig::STB
+        target_link_libraries(client_gfx PUBLIC client_core client_snd PRIVATE PkgConfig::GLFW3
+                              PkgConfig::EPOXY PkgConfig::STB
                               ${MATH_LIBRARY})
+        if(OPENAL_FOUND)
+            target_link_libraries(client_gfx PRIVATE PkgConfig::OPENAL)
+        endif()
         crane_target_warnings(client_gfx)
         set(CRANE_HAVE_GFX ON PARENT_SCOPE)
     else()

@@ -40,6 +40,7 @@ typedef struct {
     double after_s;
     int width, height;        /* window size, 0: 1280 x 720 */
     const char *gamepad_path; /* gamepad mapping (data/input/gamepad.json) */
+    int mute;                 /* --mute: no sound device at all */
     char host_buf[256];
 } app_options;
 

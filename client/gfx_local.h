@@ -319,6 +319,7 @@ typedef struct {
     int halt_key;        /* 1: the viewer has the halt key (operator): "HALT (G)" */
     int inset[4];        /* the hook camera's inset x, y, w, h (w 0: none): its frame and label */
     hud_briefing brief;  /* F10: the task briefing */
+    int collapsed;       /* instructor's H: the LMI and status panels as one line each */
     double wind_mps, wind_dir_rad;
     /* messages, oldest first; a repeat of the newest raises its count instead */
     int n_msgs;

@@ -875,19 +875,46 @@ static float draw_briefing(hud_batch *b, const hud_info *hi, float top)
     return top + h;
 }
 
+/* The collapsed panels (the instructor's H): one line for the LMI at the top left, one for
+ * the session at the bottom right, so the scene behind them (the pick-up area) shows. */
+static void draw_collapsed(hud_batch *b, const hud_info *hi, int lmi, float inset)
+{
+    char v[160];
+    if (lmi) {
+        const crane_def *c = hi->scn && hi->crane >= 0 && hi->crane < hi->scn->n_cranes
+                                 ? &hi->scn->cranes[hi->crane]
+                                 : NULL;
+        snprintf(v, sizeof v, "LMI %s  %.1f %%  %s", c ? c->id : "-", hi->capacity_pct,
+                 hud_lmi_state_name(hi->has_chart ? hi->lmi_state : HUD_LMI_NONE));
+        float w = hud_text_width(b->font, 0, v) + 20;
+        hud_backdrop(b, LMI_X, LMI_Y, w, 26, PANEL);
+        hud_text(b, 0, LMI_X + 10, LMI_Y + 18, WHITE, v);
+    }
+    const char *st = hi->status[0] ? hi->status : "H: panels";
+    float w = hud_text_width(b->font, 0, st) + 20;
+    float x = (float)hi->w - 12 - w, y = (float)hi->h - 28 - inset - 26;
+    hud_backdrop(b, x, y, w, 26, PANEL);
+    hud_text(b, 0, x + 10, y + 18, GREY, st);
+}
+
 void hud_draw(hud_batch *b, const hud_info *hi)
 {
     hud_batch_clear(b);
     int lmi = hi->role == ROLE_OPERATOR || hi->crane >= 0;
     float inset = hi->replay.on ? TL_INSET : 0;
-    if (lmi)
+    if (hi->collapsed) {
+        draw_collapsed(b, hi, lmi, inset);
+        lmi = 0;
+    } else if (lmi) {
         draw_lmi(b, hi);
-    float top = lmi ? LMI_Y + LMI_H + 8 : 8;
+    }
+    float top = lmi ? LMI_Y + LMI_H + 8 : hi->collapsed ? LMI_Y + 34 : 8;
     if (hi->brief.open)
         top = draw_briefing(b, hi, top) + 8;
     draw_signal(b, hi);
     draw_messages(b, hi, inset, top);
-    draw_status(b, hi, inset);
+    if (!hi->collapsed)
+        draw_status(b, hi, inset);
     if (hi->replay.on)
         draw_timeline(b, hi); /* says PLAYING or PAUSED itself */
     else if (hi->paused) {

@@ -43,6 +43,7 @@ static const char usage_text[] =
     "  --screenshot FILE.png write a PNG (and FILE.png.json) after --after seconds, then exit\n"
     "  --after S            seconds of session before the screenshot (default 3)\n"
     "  --gamepad FILE       gamepad mapping (default data/input/gamepad.json if present)\n"
+    "  --mute               no sound (alarms, horn, motors, radio click)\n"
     "  --help               this text\n"
     "\n"
     "Exit status: 0 done (task complete, duration or script over), 1 runtime failure,\n"
@@ -124,6 +125,7 @@ enum {
     OPT_AFTER,
     OPT_SIZE,
     OPT_DELAY,
+    OPT_MUTE,
 };
 
 static const struct option long_options[] = {
@@ -147,6 +149,7 @@ static const struct option long_options[] = {
     {"after", required_argument, NULL, OPT_AFTER},
     {"size", required_argument, NULL, OPT_SIZE},
     {"delay", required_argument, NULL, OPT_DELAY},
+    {"mute", no_argument, NULL, OPT_MUTE},
     {NULL, 0, NULL, 0},
 };
 
@@ -239,6 +242,9 @@ static int parse_args(int argc, char **argv, app_options *o)
             break;
         case OPT_GAMEPAD:
             o->gamepad_path = v;
+            break;
+        case OPT_MUTE:
+            o->mute = 1;
             break;
         case OPT_AFTER:
             if (parse_seconds("--after", v, 0, 3600, &o->after_s))

@@ -23,6 +23,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "app.h"
 #include "gfx_local.h"
+#include "snd.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -88,9 +89,12 @@ typedef struct {
     int lmi_failed[SIM_MAX_CRANES]; /* an instructor's LMI fault is on (fault events) */
     double still_since;             /* the shown crane at rest since (0: moving) */
     int hook_cam;                   /* F4: the hook camera's inset is on */
+    snd_system *snd;                /* never NULL after setup (silent without a device) */
+    double end_armed;               /* the instructor's first Ctrl+E (ends on a second) */
 } app;
 
 #define BRANCH_CONFIRM_S 2.0
+#define END_CONFIRM_S 3.0
 #define PICKER_REFRESH_S 5.0
 
 static double mono_now(void)
@@ -274,6 +278,7 @@ static void on_event(app *a, const msg_event *e)
             if (*p == '_')
                 *p = ' ';
         add_msg(a, 0.6f, 0.8f, 1, "signal: %s (%s)", words, e->a);
+        snd_radio_click(a->snd);
         break;
     }
     case PEV_ROLE_JOINED:
@@ -397,16 +402,20 @@ static void build_scene(app *a)
     a->hud.picker.open = 0;
     a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
     static char help[4096];
-    snprintf(help, sizeof help, "%s\n%s%s",
+    snprintf(help, sizeof help, "%s%s\n%s%s",
              w->role == ROLE_OPERATOR     ? a->map.help
              : w->role == ROLE_SIGNAL     ? input_help_signal()
              : w->role == ROLE_INSTRUCTOR ? input_help_instructor()
                                           : "Observer: watch only.\n",
+             w->role == ROLE_INSTRUCTOR
+                 ? "  Ctrl+E twice within 3 s: end the session   H: collapse / show the panels\n"
+                 : "",
              input_help_common(),
              "  cab / vantage: arrows turn the head, Home straight ahead; F3 cab: look at the hook\n"
              "  raised vantage point: Left / Right walk along the edge (Shift: turn the head)\n"
              "  F2 the whole message log   F4 the hook camera (picture in the picture)\n"
-             "  F10 the task briefing (the task, the lift plan, distance to the target)\n");
+             "  F10 the task briefing (the task, the lift plan, distance to the target)\n"
+             "  Space (operator) the horn   --mute: no sound\n");
     a->hud.help_text = help;
     a->built = 1;
     a->first_tick = w->tick;
@@ -760,6 +769,22 @@ static void handle_keys(app *a)
             } else if (k == WK_LETTER('R') && in->ctrl) {
                 m.cmd = ICMD_RESET;
                 send_instr(a, &m);
+            } else if (k == WK_LETTER('E') && in->ctrl) {
+                /* ending a session throws everyone out of it: a second Ctrl+E confirms */
+                double now = mono_now();
+                if (a->end_armed > 0 && now - a->end_armed <= END_CONFIRM_S) {
+                    a->end_armed = 0;
+                    m.cmd = ICMD_END;
+                    send_instr(a, &m);
+                    add_msg(a, 1, 0.6f, 0.3f, "asked to end session %d", a->instructor_session);
+                } else {
+                    a->end_armed = now;
+                    add_msg(a, 1, 0.9f, 0.3f,
+                            "Ctrl+E again within 3 s ends session %d for everyone in it",
+                            a->instructor_session);
+                }
+            } else if (k == WK_LETTER('H') && !in->ctrl) {
+                a->hud.collapsed = !a->hud.collapsed;
             } else if (k == WK_LETTER('L') && !in->ctrl) {
                 picker_open(a);
             } else if (k == WK_LBRACKET || k == WK_RBRACKET || k == WK_SEMICOLON ||
@@ -1045,6 +1070,27 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         h->status[0] = '\0';
 }
 
+/* What should sound this frame: the shown crane's LMI alarms, the operator's horn (Space),
+ * the motors at the speed of the fastest axis (a paused session is silent but for the
+ * alarms). */
+static void update_sound(app *a)
+{
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    snd_state st = {0};
+    const hud_info *h = &a->hud;
+    st.lmi_cutout = h->lmi_state == HUD_LMI_CUTOUT;
+    st.lmi_warning = h->lmi_state == HUD_LMI_WARNING;
+    st.horn = w->role == ROLE_OPERATOR && a->in.down[WK_SPACE];
+    int c = a->crane_shown;
+    if (c >= 0 && c < a->scn->n_cranes && c < a->view.n_cranes && !a->view.paused) {
+        const crane_def *cd = &a->scn->cranes[c];
+        for (int i = 0; i < cd->n_axes; i++)
+            if (cd->axes[i].v_max > 0)
+                st.motor = fmax(st.motor, fabs(a->view.qd[c][i]) / cd->axes[i].v_max);
+    }
+    snd_update(a->snd, &st);
+}
+
 static void write_shot(app *a, const char *path, int fb_w, int fb_h, const gfx_camera *cam)
 {
     size_t need = (size_t)fb_w * (size_t)fb_h * 3;
@@ -1165,6 +1211,7 @@ static void *setup_thread(void *p)
     app *a = job->a;
     job->font_rc = hud_font_load(&a->font, NULL, job->font_err, sizeof job->font_err);
     a->t_font = mono_now();
+    a->snd = snd_create(a->o->mute, a->o->quiet); /* opening a device can take a while */
     while (!atomic_load(&job->stop)) {
         cl_client_service(a->cl, 1);
         note_progress(a);
@@ -1210,6 +1257,7 @@ int windowed_run(const app_options *o)
     if (!helper_running) { /* no thread: bake the font here; the connection waits */
         job.font_rc = hud_font_load(&a->font, NULL, job.font_err, sizeof job.font_err);
         a->t_font = mono_now();
+        a->snd = snd_create(o->mute, o->quiet);
     }
 
     a->win = win_create(&(win_config){.width = ww,
@@ -1327,6 +1375,7 @@ int windowed_run(const app_options *o)
             gfx_scene_update(a->scene, a->scn, &a->view, a->render_t);
             cam = gfx_cam_compute(gc, a->scn, &a->view, a->render_t);
             fill_hud(a, win_w, win_h, fps);
+            update_sound(a);
             if (a->hook_cam && a->crane_shown >= 0)
                 gfx_hook_inset_rect(win_w, win_h, &a->hud.inset[0], &a->hud.inset[1],
                                     &a->hud.inset[2], &a->hud.inset[3]);
@@ -1398,6 +1447,7 @@ done:
     free(a->batch);
     free(a->shot);
     hud_font_free(&a->font);
+    snd_destroy(a->snd);
     win_destroy(a->win);
     return a->exit_status;
 }

@@ -14,6 +14,7 @@ pkgs=(
   libglfw3-dev libepoxy-dev     # window, input, GL 3.3 core loader
   libstb-dev fonts-dejavu-core  # stb_truetype for the HUD, DejaVu Sans
   xvfb xauth libgl1-mesa-dri    # render tests: xvfb-run with Mesa llvmpipe
+  libopenal-dev                 # the windowed client's sound (OpenAL Soft)
 )
 
 missing=()
