@@ -282,11 +282,23 @@ static void on_event(app *a, const msg_event *e)
         break;
     }
     case PEV_ROLE_JOINED:
-        add_msg(a, 0.8f, 0.9f, 1, "%s joined as %s", e->a, e->b);
+    case PEV_ROLE_LEFT: {
+        /* b is "role" or "role/crane": "operator of TC1", "signal person" */
+        char role[sizeof e->b + 24];
+        const char *slash = strchr(e->b, '/');
+        int rl = slash ? (int)(slash - e->b) : (int)strlen(e->b);
+        if (rl == 6 && strncmp(e->b, "signal", 6) == 0)
+            snprintf(role, sizeof role, "signal person");
+        else
+            snprintf(role, sizeof role, "%.*s", rl, e->b);
+        if (slash)
+            snprintf(role + strlen(role), sizeof role - strlen(role), " of %s", slash + 1);
+        if (e->type == PEV_ROLE_JOINED)
+            add_msg(a, 0.8f, 0.9f, 1, "%s joined as %s", e->a, role);
+        else
+            add_msg(a, 1, 0.7f, 0.4f, "%s (%s) left", e->a, role);
         break;
-    case PEV_ROLE_LEFT:
-        add_msg(a, 1, 0.7f, 0.4f, "%s left (%s)", e->a, e->b);
-        break;
+    }
     case PEV_OPERATOR_LOST:
         add_msg(a, 1, 0.4f, 0.2f, "%s lost its operator: the crane brakes", e->a);
         break;

@@ -16,6 +16,8 @@
  *     convention (x east, y north) the scenarios' tasks use;
  *   - the task briefing's lift plan on s4 is seed 004's (51,717 kg, 58,500 kg at the next
  *     longer row, 88.4 %), and the target's tolerance ring is drawn on the pad;
+ *   - messages: a repeat is one line with a count, the log keeps the newest 64, the screen
+ *     shows the newest three and nothing after they faded, F2's log more;
  *   - PAUSED is drawn, in yellow, for an operator;
  *   - the capacity bar is red whenever the label says CUT-OUT (never yellow under it), the
  *     percentage is white with a dark outline over any fill, and LMI FAILED is shown.
@@ -542,6 +544,66 @@ static void test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance(v
     assert_int_ge(panel, 5000);
 }
 
+/* Rows of message text: runs of rows in the messages' column with white glyph pixels. */
+static int message_rows(void)
+{
+    int rows = 0, in = 0;
+    for (int y = H - 1; y > 300; y--) {
+        int white = 0;
+        for (int x = 16; x < 400; x++)
+            white += is_white(px(x, y));
+        if (white > 0 && !in)
+            rows++;
+        in = white > 0;
+    }
+    return rows;
+}
+
+static void test_messages_collapse_repeats_and_show_the_newest_three(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    static hud_info hi;
+    memset(&hi, 0, sizeof hi);
+    hi.w = W;
+    hi.h = H;
+    hi.role = ROLE_OBSERVER;
+    hi.crane = -1;
+    hi.now = 100.0;
+    const float white[3] = {1, 1, 1};
+    for (int i = 0; i < 4; i++)
+        hud_msg_add(&hi, 100.0, white, "TC1 at 91 % of chart: LMI warning");
+    assert_int_equal(hi.n_msgs, 1);
+    assert_int_equal(hi.msg_count[0], 4);
+    char text[64];
+    for (int i = 0; i < 70; i++) {
+        snprintf(text, sizeof text, "message %d", i);
+        hud_msg_add(&hi, 100.0, white, text);
+    }
+    assert_int_equal(hi.n_msgs, HUD_MAX_MSGS); /* the oldest dropped */
+    assert_string_equal(hi.msg[HUD_MAX_MSGS - 1], "message 69");
+    assert_string_equal(hi.msg[0], "message 6");
+    gfx_camera cam = {.eye = v3(0, -40, 30), .fwd = gfx_v3norm(v3(0, 1, 0.6)), .up = v3(0, 0, 1),
+                      .fovy_rad = 0.9, .znear = 0.2, .zfar = 3000}; /* sky behind the text */
+    hud_draw(R.batch, &hi);
+    draw(&cam, R.batch, "messages-newest");
+    int shown = message_rows();
+    hi.log_open = 1;
+    hud_draw(R.batch, &hi);
+    draw(&cam, R.batch, "messages-log");
+    int logged = message_rows();
+    hi.log_open = 0;
+    hi.now = 100.0 + HUD_MSG_LIFE_S + 0.5;
+    hud_draw(R.batch, &hi);
+    draw(&cam, R.batch, "messages-faded");
+    int faded = message_rows();
+    printf("messages: %d rows of text shown, %d with the log open, %d after %.0f s\n", shown,
+           logged, faded, HUD_MSG_LIFE_S + 0.5);
+    assert_int_equal(shown, 3);
+    assert_int_gt(logged, 3);
+    assert_int_equal(faded, 0);
+}
+
 static int is_yellow(const uint8_t *c)
 {
     return c[0] > 180 && c[1] > 140 && c[2] < 90;
@@ -661,6 +723,7 @@ int main(void)
         cmocka_unit_test(test_the_hook_camera_inset_looks_down_on_the_load),
         cmocka_unit_test(test_the_scene_has_a_compass_rose_with_north_along_y),
         cmocka_unit_test(test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance),
+        cmocka_unit_test(test_messages_collapse_repeats_and_show_the_newest_three),
         cmocka_unit_test(test_paused_is_drawn_for_an_operator),
         cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
     };
