@@ -133,7 +133,7 @@ static int load_task(ld_ctx *c, const cJSON *root, scenario *s)
         int load = -1;
         desc[0] = '\0';
         TRY(scenario_read_str(c, sub, sp, "description", 0, desc, sizeof desc));
-        snprintf(s->task, sizeof s->task, "%s", desc);
+        sim_strlcpy(s->task, desc, sizeof s->task); /* a longer text is cut, not refused */
         if (scenario_read_field(sub, "load"))
             TRY(scenario_read_load_ref(c, sub, sp, "load", s, &load));
         if (scenario_read_field(sub, "target")) {
