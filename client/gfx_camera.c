@@ -11,8 +11,9 @@
  *             structure's top) puts the eye at standing height at the edge of that top
  *             nearest the area it must watch, so the edge does not hide the landing (a
  *             blind lift's signal person stands there), and `walk` moves it along the
- *             edge; it looks at look_at. A ground one turns to follow the load, as a
- *             person watching it does. Free look adds yaw and pitch offsets.
+ *             edge; it looks at look_at. A ground one (the eye at most 3 m over the
+ *             surface below) turns to follow the load, as a person watching it does; a
+ *             high overview keeps to its look_at. Free look adds yaw and pitch offsets.
  *   free      the instructor's orbit-and-fly camera around a movable centre
  *   follow    orbits the first load at a distance
  * Pure functions of the scenario, the view and the entry's look state.
@@ -211,7 +212,11 @@ vec3 gfx_vantage_look(const scenario *s, int v, const proto_view *view)
     const vantage_def *vp = &s->vantages[v];
     if (gfx_vantage_platform(s, v) >= 0 || !view)
         return vp->look_at; /* a raised point watches its landing area */
-    /* On the ground a person turns to watch the load: the load, where it is in view. */
+    /* A person standing on the ground (the eye at most 3 m over the surface below it)
+     * turns to watch the load; a high overview (an instructor's, 30 m up) keeps its view. */
+    double below = gfx_scene_surface_z(s, vp->position.x, vp->position.y, vp->position.z);
+    if (vp->position.z - below > 3.0)
+        return vp->look_at;
     int b = gfx_scene_first_load(s);
     if (b < 0 || b >= view->n_bodies)
         return vp->look_at;

@@ -113,7 +113,8 @@ int gfx_vantage_platform(const scenario *s, int v);
  * from above; the edge wraps round); on the ground its position. */
 vec3 gfx_vantage_eye(const scenario *s, int v, double walk);
 /* What vantage point v watches in view (may be NULL): a raised one its look_at (the landing
- * area), a ground one the first load. */
+ * area), one on the ground (its eye at most 3 m over the surface below) the first load,
+ * any other (a high overview) its look_at. */
 vec3 gfx_vantage_look(const scenario *s, int v, const proto_view *view);
 /* The camera of vantage point v walked `walk` m, looking at `look` with offsets. */
 gfx_camera gfx_camera_vantage_at(const scenario *s, int v, double walk, vec3 look, double yaw,
