@@ -713,8 +713,9 @@ static void test_load_casts_a_shadow_on_the_ground_below_it(void **state)
         if (strcmp(f->scn->vantages[i].id, "overview") == 0)
             v = i;
     assert_cmp(v, >=, 0);
-    /* a ground vantage point turns to watch the load: it looks at where the load is */
-    gfx_camera cam = gfx_camera_vantage_at(f->scn, v, 0, load, 0, 0);
+    /* a high overview (25 m up) keeps to its look_at; only a person on the ground turns to
+     * follow the load */
+    gfx_camera cam = gfx_camera_vantage_at(f->scn, v, 0, f->scn->vantages[v].look_at, 0, 0);
     gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)s.w / s.h);
     vec3 sh = gfx_shadow_point(load, f->scn->ground_z);
     vec3 ref = v3(sh.x, sh.y - 4.0, sh.z);
