@@ -218,8 +218,8 @@ static void check_cab_shows_boom(const char *file)
     /* points along the part's longest axis, in the frame of the view's axes */
     xform f = sim_kin_frame_at(R.scn, 0, R.view->q[0], 0.0, bp->frame);
     int axis = bp->half.x >= bp->half.y && bp->half.x >= bp->half.z ? 0
-               : bp->half.y >= bp->half.z                          ? 1
-                                                                   : 2;
+               : bp->half.y >= bp->half.z                           ? 1
+                                                                    : 2;
     int inside = 0, seen = 0;
     for (int k = 1; k < 20; k++) {
         double u = -1 + 2.0 * k / 20;
@@ -454,8 +454,12 @@ static void test_the_scene_has_a_compass_rose_with_north_along_y(void **state)
     vec3 p = gfx_scene_compass(R.scn);
     /* from 25 m south-west and 30 m up, looking at the rose */
     vec3 eye = v3(p.x - 18, p.y - 18, p.z + 30);
-    gfx_camera cam = {.eye = eye, .fwd = gfx_v3norm(gfx_v3sub(p, eye)), .up = v3(0, 0, 1),
-                      .fovy_rad = 0.6, .znear = 0.2, .zfar = 3000};
+    gfx_camera cam = {.eye = eye,
+                      .fwd = gfx_v3norm(gfx_v3sub(p, eye)),
+                      .up = v3(0, 0, 1),
+                      .fovy_rad = 0.6,
+                      .znear = 0.2,
+                      .zfar = 3000};
     draw(&cam, NULL, "compass-rose");
     gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
     double nx, ny, sx, sy, ex, ey;
@@ -473,8 +477,9 @@ static void test_the_scene_has_a_compass_rose_with_north_along_y(void **state)
     /* nothing of the site within 5 m of it */
     for (int o = 0; o < R.scn->n_obstacles; o++) {
         const obstacle_def *ob = &R.scn->obstacles[o];
-        assert_gt(fmax(fabs(p.x - ob->center.x) - ob->half.x, fabs(p.y - ob->center.y) - ob->half.y),
-                  4.99);
+        assert_gt(
+            fmax(fabs(p.x - ob->center.x) - ob->half.x, fabs(p.y - ob->center.y) - ob->half.y),
+            4.99);
     }
 }
 
@@ -510,8 +515,11 @@ static void test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance(v
     const target_def *tg = &R.scn->targets[0];
     R.scene->show_target = 0;
     gfx_camera cam = {.eye = v3(tg->position.x, tg->position.y - 1.0, tg->position.z + 4.0),
-                      .fwd = gfx_v3norm(v3(0, 1.0, -4.0)), .up = v3(0, 0, 1), .fovy_rad = 0.5,
-                      .znear = 0.1, .zfar = 3000};
+                      .fwd = gfx_v3norm(v3(0, 1.0, -4.0)),
+                      .up = v3(0, 0, 1),
+                      .fovy_rad = 0.5,
+                      .znear = 0.1,
+                      .zfar = 3000};
     hud_draw(R.batch, &hi);
     draw(&cam, R.batch, "briefing-s4");
     R.scene->show_target = -1;
@@ -520,15 +528,15 @@ static void test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance(v
     int ring = 0, centre;
     for (int k = 0; k < 8; k++) {
         double a = 2 * 3.14159265358979 * (k + 0.5) / 8, x, y;
-        vec3 p = v3(tg->position.x + tg->pos_tol_m * cos(a), tg->position.y + tg->pos_tol_m * sin(a),
-                    zpad);
+        vec3 p = v3(tg->position.x + tg->pos_tol_m * cos(a),
+                    tg->position.y + tg->pos_tol_m * sin(a), zpad);
         assert_int_equal(gfx_project(&vp, p, W, H, &x, &y), 1);
         ring += count_in(is_white, x, y, 1) > 0;
     }
     double cx, cy;
-    assert_int_equal(gfx_project(&vp, v3(tg->position.x + 0.12, tg->position.y + 0.05, zpad), W,
-                                 H, &cx, &cy),
-                     1);
+    assert_int_equal(
+        gfx_project(&vp, v3(tg->position.x + 0.12, tg->position.y + 0.05, zpad), W, H, &cx, &cy),
+        1);
     centre = count_in(is_white, cx, cy, 1);
     printf("tolerance ring: white at %d of 8 points on it, %d of 9 pixels inside it\n", ring,
            centre);
@@ -583,8 +591,12 @@ static void test_messages_collapse_repeats_and_show_the_newest_three(void **stat
     assert_int_equal(hi.n_msgs, HUD_MAX_MSGS); /* the oldest dropped */
     assert_string_equal(hi.msg[HUD_MAX_MSGS - 1], "message 69");
     assert_string_equal(hi.msg[0], "message 6");
-    gfx_camera cam = {.eye = v3(0, -40, 30), .fwd = gfx_v3norm(v3(0, 1, 0.6)), .up = v3(0, 0, 1),
-                      .fovy_rad = 0.9, .znear = 0.2, .zfar = 3000}; /* sky behind the text */
+    gfx_camera cam = {.eye = v3(0, -40, 30),
+                      .fwd = gfx_v3norm(v3(0, 1, 0.6)),
+                      .up = v3(0, 0, 1),
+                      .fovy_rad = 0.9,
+                      .znear = 0.2,
+                      .zfar = 3000}; /* sky behind the text */
     hud_draw(R.batch, &hi);
     draw(&cam, R.batch, "messages-newest");
     int shown = message_rows();
@@ -615,8 +627,12 @@ static void test_paused_is_drawn_for_an_operator(void **state)
     load("s0-tower-lift.json");
     static hud_info hi;
     hud_for(&hi, 40, 0, 0, 0);
-    gfx_camera cam = {.eye = v3(0, -40, 30), .fwd = gfx_v3norm(v3(0, 1, -0.4)), .up = v3(0, 0, 1),
-                      .fovy_rad = 0.9, .znear = 0.2, .zfar = 3000};
+    gfx_camera cam = {.eye = v3(0, -40, 30),
+                      .fwd = gfx_v3norm(v3(0, 1, -0.4)),
+                      .up = v3(0, 0, 1),
+                      .fovy_rad = 0.9,
+                      .znear = 0.2,
+                      .zfar = 3000};
     int yellow[2];
     for (int paused = 0; paused < 2; paused++) {
         hi.paused = paused;
@@ -654,10 +670,14 @@ static void test_the_bar_is_red_under_cut_out_and_its_text_readable(void **state
     static const struct {
         double pct;
         int warning, cutout;
-    } cases[] = {{0, 0, 0},      {50, 0, 0},      {89.5, 1, 0}, {95, 1, 0},
-                 {98.5, 1, 1},   {99.5, 1, 1},    {105, 1, 1},  {130, 1, 1}};
-    gfx_camera cam = {.eye = v3(0, -40, 30), .fwd = gfx_v3norm(v3(0, 1, -0.4)), .up = v3(0, 0, 1),
-                      .fovy_rad = 0.9, .znear = 0.2, .zfar = 3000};
+    } cases[] = {{0, 0, 0},    {50, 0, 0},   {89.5, 1, 0}, {95, 1, 0},
+                 {98.5, 1, 1}, {99.5, 1, 1}, {105, 1, 1},  {130, 1, 1}};
+    gfx_camera cam = {.eye = v3(0, -40, 30),
+                      .fwd = gfx_v3norm(v3(0, 1, -0.4)),
+                      .up = v3(0, 0, 1),
+                      .fovy_rad = 0.9,
+                      .znear = 0.2,
+                      .zfar = 3000};
     float bx, by, bw, bh;
     hud_capacity_bar_rect(W, H, &bx, &by, &bw, &bh);
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {

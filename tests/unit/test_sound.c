@@ -93,8 +93,8 @@ static void test_the_motor_loop_joins_itself_without_a_seam(void **state)
     for (size_t i = 1; i < used; i++)
         steepest = abs(p[i] - p[i - 1]) > steepest ? abs(p[i] - p[i - 1]) : steepest;
     int seam = abs(p[0] - p[used - 1]);
-    printf("motor: %zu of %zu samples (%.2f Hz), seam step %d, steepest step inside %d\n", used,
-           n, freq_of(p, 0, used), seam, steepest);
+    printf("motor: %zu of %zu samples (%.2f Hz), seam step %d, steepest step inside %d\n", used, n,
+           freq_of(p, 0, used), seam, steepest);
     assert_int_le(seam, steepest);
     assert_int_le(n - used, SND_RATE / 55 + 1);
     assert_near(freq_of(p, 0, used), 55.0, 0.6);

@@ -79,8 +79,8 @@ static void test_s4_cut_out_at_full_luff_speed_stops_within_the_braking_distance
             r_limit = ch->radius_m[i];
             pct_next = i + 1 < ch->rows ? 100 * load / ch->capacity_kg[i + 1] : 999;
         }
-    printf("s4: load %.0f kg; carried up to %.1f m; the next row would be %.1f %%\n", load,
-           r_limit, pct_next);
+    printf("s4: load %.0f kg; carried up to %.1f m; the next row would be %.1f %%\n", load, r_limit,
+           pct_next);
     assert_near(r_limit, 38.0, 1e-9);
     assert_gt(pct_next, 102.0); /* without the margin the step itself overshoots */
 
@@ -112,7 +112,7 @@ static void test_s4_cut_out_at_full_luff_speed_stops_within_the_braking_distance
            travel / SIM_DEG, brake / SIM_DEG, max_r, max_pct, cutouts, warnings);
     assert_int_equal(cutouts, 1);  /* one crossing, one event, however long the lever is held */
     assert_int_equal(warnings, 1); /* the 90 % row was passed once */
-    assert_near(v_max_seen, ax->v_max, 1e-9); /* it was at full luff speed */
+    assert_near(v_max_seen, ax->v_max, 1e-9);    /* it was at full luff speed */
     assert_near(fabs(cs->qd[luff]), 0.0, 1e-12); /* stopped, and stays stopped */
     assert_le(travel, brake + 1e-9);
     assert_le(max_r, r_limit + 1e-6);
