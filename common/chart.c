@@ -90,7 +90,8 @@ static double lmi_stop_radius(const world *w, int c, double dt)
         double v = cs->qd[a];
         if (!sim_axis_is_dh(ax->kind) || ax->moment_sign * v <= 0)
             continue;
-        double d = fabs(v) * dt + (ax->a_max > 0 ? v * v / (2.0 * ax->a_max) : 0.0);
+        double a_brake = ax->a_max * SIM_LMI_BRAKE;
+        double d = fabs(v) * dt + (a_brake > 0 ? v * v / (2.0 * a_brake) : 0.0);
         q[a] += v > 0 ? d : -d;
         q[a] = fmax(ax->q_min, fmin(ax->q_max, q[a]));
         moving = 1;

@@ -393,6 +393,8 @@ sim_obb sim_collision_body_box(const body_def *b, vec3 x, quat q);
 /* chart.c: load charts and the load moment limiter (seed 004 eq. 3). */
 /* Capacity (kg) of chart `chart` of crane cd at radius r, next-longer-radius rule. */
 double sim_chart_capacity_at(const crane_def *cd, int chart, double radius_m);
+/* The deceleration of a motion a cut-out stops, as a fraction of its drive's a_max. */
+#define SIM_LMI_BRAKE 0.5
 /* The LMI's radius, measured load and percentage at the start (world_reset()). */
 void sim_chart_lmi_start(world *w);
 /* The LMI after a step of dt: filtered load, percentage, warning and cut-out events. */

@@ -269,8 +269,14 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
                 qd_new = qd + acc * h;
             } else {
                 double dv = v - qd;
+                /* A cut-out stops a moment-raising motion on a ramp of half the drive's
+                 * deceleration (SIM_LMI_BRAKE): a full-rate stop of a luffing boom bounced
+                 * the load on its rope by 4 % of its weight (chart.c plans the stop). */
+                double am = cs->cutout && !(sw & SIM_SW_LMI_BYPASS) && ax->moment_sign * qd > 0
+                                ? ax->a_max * SIM_LMI_BRAKE
+                                : ax->a_max;
                 if (ax->a_max > 0)
-                    dv = fmax(-ax->a_max * h, fmin(ax->a_max * h, dv));
+                    dv = fmax(-am * h, fmin(am * h, dv));
                 qd_new = qd + dv;
             }
             /* Soft stop: never faster than the limit lets it brake in time, sqrt(2 a room)

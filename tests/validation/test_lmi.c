@@ -3,13 +3,16 @@
  * against references computed here from the scenario's masses and chart rows and from the
  * closed-form braking distance, never from the limiter's own functions:
  *  - luffing down at full speed into the cut-out: the boom stops within its braking
- *    distance (one step plus v^2 / (2 a_max) from the rate it had when the limiter acted),
+ *    distance (one step plus v^2 / (2 a) from the rate it had when the limiter acted, a the
+ *    limiter's stop ramp, half the drive's a_max),
  *    the radius never passes the longest chart radius that still carries the load, and the
  *    capacity never goes more than 2 % past 100 %;
  *  - the boom dithering across a chart row's edge (88 % on one side, 98 % on the other)
  *    gives one warning per crossing of the 1 % band (here one), not one per dither;
- *  - a load swinging so its measured weight crosses 90 % gives one warning per crossing of
- *    the 89-90 % band, counted here from the percentage the state shows.
+ *  - a load lifted off at 89.9 % of chart, swinging and bouncing so its measured weight
+ *    crosses 90 %, gives one warning per crossing of the 89-90 % band, counted here from the
+ *    percentage the state shows.
+ * s4's module starts on the trailer: each case first hoists it clear.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -60,6 +63,21 @@ static int count(const world *w, event_type t)
     return k;
 }
 
+/* s4's module rests on the trailer: the hoist lifts it for 12 s at full speed (2.75 m
+ * clear, more than the 1.3 m the boom's head comes down while luffing out to 38 m), then it
+ * hangs still until t = 20 s. Returns the hoist axis. */
+static int lift_off(world *w, const scenario *s, int c, world_inputs *in)
+{
+    int hoist = scenario_find_axis(&s->cranes[c], "hoist");
+    assert_int_ge(hoist, 0);
+    while (world_get_state(w)->t < 20.0) {
+        in->crane[c].lever[hoist] = world_get_state(w)->t < 12.0 ? -1.0 : 0.0; /* up */
+        world_step(w, in, s->dt);
+    }
+    in->crane[c].lever[hoist] = 0;
+    return hoist;
+}
+
 static void test_s4_cut_out_at_full_luff_speed_stops_within_the_braking_distance(void **state)
 {
     (void)state;
@@ -85,10 +103,13 @@ static void test_s4_cut_out_at_full_luff_speed_stops_within_the_braking_distance
     assert_gt(pct_next, 102.0); /* without the margin the step itself overshoots */
 
     world_inputs in = {0};
+    lift_off(w, s, c, &in);
+    assert_int_equal(world_get_state(w)->crane[c].warning, 0); /* the lift's own warning is over */
+    assert_int_equal(world_get_state(w)->crane[c].cutout, 0);
     in.crane[c].lever[luff] = -1.0; /* boom down: the radius grows */
     int cutouts = 0, warnings = 0;
     double q_cut = 0, v_cut = 0, max_pct = 0, max_r = 0, v_max_seen = 0;
-    while (world_get_state(w)->t < 60.0) {
+    while (world_get_state(w)->t < 80.0) {
         world_step(w, &in, s->dt);
         const crane_state *cs = &world_get_state(w)->crane[c];
         v_max_seen = fmax(v_max_seen, fabs(cs->qd[luff]));
@@ -104,7 +125,9 @@ static void test_s4_cut_out_at_full_luff_speed_stops_within_the_braking_distance
     }
     const crane_state *cs = &world_get_state(w)->crane[c];
     double travel = fabs(cs->q[luff] - q_cut);
-    double brake = fabs(v_cut) * s->dt + v_cut * v_cut / (2 * ax->a_max);
+    /* docs/architecture.md: a cut-out stops the motion at half its drive's deceleration */
+    double a_brake = 0.5 * ax->a_max;
+    double brake = fabs(v_cut) * s->dt + v_cut * v_cut / (2 * a_brake);
     printf("cut-out at luff %.4f deg, rate %.4f deg/s (v_max %.4f, reached %.4f); ran on "
            "%.4f deg, braking distance %.4f deg; radius at most %.3f m; capacity at most "
            "%.2f %%; %d cut-out and %d warning events\n",
@@ -135,13 +158,14 @@ static void test_a_boom_dithering_across_a_chart_row_edge_warns_once(void **stat
     world *w = load_s4(NULL, 0, &s);
     int c = scenario_find_crane(s, "LR1600");
     int luff = scenario_find_axis(&s->cranes[c], "luff");
+    world_inputs in = {0};
+    lift_off(w, s, c, &in);
     /* 36 m is a row edge: 88.4 % inside it, 98.5 % past it. The boom goes out to 36.15 m,
      * then dithers between 35.9 and 36.15 m six times: the band (1 % in %, and 1 % in
      * radius since the chart is a step) is left only below 36 / 1.01 = 35.64 m. */
     double lo = luff_for_radius(35.9), hi = luff_for_radius(36.15);
-    world_inputs in = {0};
     int warnings = 0, clears = 0, passes = 0, going_out = 1;
-    while (world_get_state(w)->t < 240.0 && passes < 12) {
+    while (world_get_state(w)->t < 260.0 && passes < 12) {
         const crane_state *cs = &world_get_state(w)->crane[c];
         double q = cs->q[luff];
         if (going_out && q <= hi) {
@@ -164,7 +188,7 @@ static void test_a_boom_dithering_across_a_chart_row_edge_warns_once(void **stat
     /* and out of the band for real: the boom up to 35.3 m clears it, once */
     in.crane[c].lever[luff] = 0.3;
     while (world_get_state(w)->crane[c].q[luff] < luff_for_radius(35.3) &&
-           world_get_state(w)->t < 400.0) {
+           world_get_state(w)->t < 420.0) {
         world_step(w, &in, s->dt);
         clears += count(w, EV_OVERLOAD_CLEAR);
     }
@@ -176,23 +200,25 @@ static void test_a_boom_dithering_across_a_chart_row_edge_warns_once(void **stat
 static void test_a_swaying_load_near_90_percent_warns_once_per_crossing(void **state)
 {
     (void)state;
-    /* The module 48.95 t instead of 48 t (89.9 % of chart hanging still), hook and load
-     * moved 4 m sideways and let go: the measured weight swings by a few per cent (the
-     * pendulum, and the hook and module swinging against each other). */
-    const char *ov[] = {"/loads/0/mass_kg=48950", "/loads/0/position=[35.1, 4, 5.5]",
-                        "/hooks/0/position=[35.1, 4, 16.6]"};
+    /* The module 48.95 t instead of 48 t (89.9 % of chart hanging still), resting on the
+     * trailer 2 m off the hook's line, hook moved with it, and lifted off (12 s of hoist):
+     * it swings and bounces, and its measured weight by a few per cent about 89.9 %. */
+    const char *ov[] = {"/loads/0/mass_kg=48950", "/loads/0/position=[35.1, 2, 4.0]",
+                        "/hooks/0/position=[35.1, 2, 16.6]"};
     scenario *s;
     world *w = load_s4(ov, 3, &s);
     int c = scenario_find_crane(s, "LR1600");
+    int hoist = scenario_find_axis(&s->cranes[c], "hoist");
     world_inputs in = {0};
     /* Crossings counted from the percentage the state shows, with the band the docs give:
      * a warning when it reaches 90 %, the next only after it fell below 89 %. */
     int armed = 1, crossings = 0, raw_up = 0, warnings = 0;
     double prev = 0, lo = 1e9, hi = 0;
     while (world_get_state(w)->t < 120.0) {
+        in.crane[c].lever[hoist] = world_get_state(w)->t < 12.0 ? -1.0 : 0.0;
         world_step(w, &in, s->dt);
         double p = world_get_state(w)->crane[c].capacity_pct;
-        if (world_get_state(w)->t > 5) {
+        if (world_get_state(w)->t > 14) {
             lo = fmin(lo, p);
             hi = fmax(hi, p);
         }
