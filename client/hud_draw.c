@@ -2,9 +2,10 @@
  * hud_draw.c: the 2D layer. A batch of textured, coloured triangles in window pixels (y
  * down) that gfx_gl.c draws in one call over the scene: solid rectangles carry u < 0 (no
  * texture), text the baked glyphs. On top of it, the HUD panels: the load moment
- * indicator (radius, boom angle or trolley position, hook height, load, rated capacity,
- * capacity bar green/yellow/red with CUT-OUT, wind), the hand-signal banner, event
- * messages, connection quality and roster, the help overlay; in a replay session the
+ * indicator (the lines that mean something for the crane: radius or trolley, boom angle,
+ * slew, hook height above the ground or the water, load, rated capacity; the capacity bar
+ * green/yellow/red and the limiter's state in words; wind), the hand-signal banner, event
+ * messages (the newest three, fading; F2 the whole log), connection quality and roster, the help overlay; in a replay session the
  * timeline along the bottom (the others move up above it), and the instructor's recording
  * picker. Fixed arrays, no allocation.
  */
@@ -172,6 +173,63 @@ static void fmt_mass(char *out, size_t n, double kg, int imperial)
         snprintf(out, n, "%.2f t", kg / 1000.0);
 }
 
+int hud_lmi_state_of(int has_chart, int warning, int cutout, int bypassed, int failed)
+{
+    if (!has_chart)
+        return HUD_LMI_NONE;
+    if (failed)
+        return HUD_LMI_FAILED;
+    if (bypassed)
+        return HUD_LMI_BYPASSED;
+    if (cutout)
+        return HUD_LMI_CUTOUT;
+    return warning ? HUD_LMI_WARNING : HUD_LMI_NORMAL;
+}
+
+const char *hud_lmi_state_name(int state)
+{
+    switch (state) {
+    case HUD_LMI_WARNING:
+        return "WARNING";
+    case HUD_LMI_CUTOUT:
+        return "CUT-OUT";
+    case HUD_LMI_BYPASSED:
+        return "BYPASSED";
+    case HUD_LMI_FAILED:
+        return "LMI FAILED";
+    case HUD_LMI_NONE:
+        return "NO LOAD CHART";
+    default:
+        return "NORMAL";
+    }
+}
+
+void hud_lmi_bar_color(int state, double pct, float c[4])
+{
+    /* The band of the percentage, raised to the state's: the limiter's flags carry a 1 %
+     * hysteresis and a braking margin, so a cut-out can stand at 98.5 % and a warning at
+     * 89.5 %; the bar then takes the label's colour. */
+    double p = pct;
+    if (state == HUD_LMI_CUTOUT && p < 100)
+        p = 100;
+    if (state == HUD_LMI_WARNING && p < 90)
+        p = 90;
+    hud_capacity_color(p, c);
+}
+
+/* Text with a dark outline: readable over the green, yellow and red fill and over the
+ * bar's dark empty part alike. */
+static void text_outlined(hud_batch *b, int size, float x, float y, const float c[4],
+                          const char *s)
+{
+    const float dark[4] = {0, 0, 0, 0.9f};
+    static const float off[8][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1},
+                                    {-1, -1}, {1, 1}, {-1, 1}, {1, -1}};
+    for (int i = 0; i < 8; i++)
+        hud_text(b, size, x + off[i][0], y + off[i][1], dark, s);
+    hud_text(b, size, x, y, c, s);
+}
+
 static void draw_lmi(hud_batch *b, const hud_info *hi)
 {
     char v[64];
@@ -181,66 +239,91 @@ static void draw_lmi(hud_batch *b, const hud_info *hi)
                              : NULL;
     snprintf(v, sizeof v, "LMI  %s", c ? c->id : "-");
     hud_text(b, 1, LMI_X + 14, LMI_Y + 26, WHITE, v);
-    float y = LMI_Y + 54;
-    fmt_len(v, sizeof v, hi->radius_m, hi->imperial);
-    lmi_line(b, y, "RADIUS", v);
-    y += 24;
-    if (hi->has_trolley) {
-        fmt_len(v, sizeof v, hi->trolley_m, hi->imperial);
-        lmi_line(b, y, "TROLLEY", v);
-    } else if (hi->has_boom) {
-        snprintf(v, sizeof v, "%.1f deg", hi->boom_deg);
-        lmi_line(b, y, "BOOM ANGLE", v);
-    } else {
-        lmi_line(b, y, "BOOM", "-");
+    /* The lines that mean something for this crane: a radius only where a slew axis
+     * defines one (not a gantry), the trolley only where there is no radius (the tower
+     * crane's radius is its trolley), the boom angle of a luffing boom, the slew angle. */
+    char label[6][24], value[6][40];
+    int n = 0;
+    if (hi->has_radius) {
+        snprintf(label[n], sizeof label[n], "RADIUS");
+        fmt_len(value[n++], sizeof value[0], hi->radius_m, hi->imperial);
+    } else if (hi->has_trolley) {
+        snprintf(label[n], sizeof label[n], "TROLLEY");
+        fmt_len(value[n++], sizeof value[0], hi->trolley_m, hi->imperial);
     }
-    y += 24;
-    fmt_len(v, sizeof v, hi->hook_z, hi->imperial);
-    lmi_line(b, y, "HOOK HEIGHT", v);
-    y += 24;
-    fmt_mass(v, sizeof v, hi->load_kg, hi->imperial);
-    lmi_line(b, y, "LOAD", v);
-    y += 24;
-    fmt_mass(v, sizeof v, hi->capacity_kg, hi->imperial);
-    lmi_line(b, y, "RATED CAPACITY", v);
+    if (hi->has_boom) {
+        snprintf(label[n], sizeof label[n], "BOOM ANGLE");
+        snprintf(value[n++], sizeof value[0], "%.1f deg", hi->boom_deg);
+    }
+    if (hi->has_slew) {
+        snprintf(label[n], sizeof label[n], "SLEW");
+        snprintf(value[n++], sizeof value[0], "%.1f deg", hi->slew_deg);
+    }
+    snprintf(label[n], sizeof label[n], "HOOK ABOVE %s",
+             hi->hook_ref && !strcmp(hi->hook_ref, "water") ? "WATER" : "GROUND");
+    fmt_len(value[n++], sizeof value[0], hi->hook_z, hi->imperial);
+    snprintf(label[n], sizeof label[n], "LOAD");
+    fmt_mass(value[n++], sizeof value[0], hi->load_kg, hi->imperial);
+    if (hi->has_chart) {
+        snprintf(label[n], sizeof label[n], "RATED CAPACITY");
+        fmt_mass(value[n++], sizeof value[0], hi->capacity_kg, hi->imperial);
+    }
+    float y = LMI_Y + 54, dy = n > 5 ? 20.0f : 24.0f;
+    for (int i = 0; i < n; i++, y += dy)
+        lmi_line(b, y, label[i], value[i]);
 
     float bx, by, bw, bh;
     hud_capacity_bar_rect(hi->w, hi->h, &bx, &by, &bw, &bh);
     const float back[4] = {0.2f, 0.2f, 0.22f, 1};
     hud_rect(b, bx, by, bw, bh, back);
-    float col[4];
-    hud_capacity_color(hi->capacity_pct, col);
-    double frac = hi->capacity_pct / 120.0;
-    if (frac < 0.03)
-        frac = 0.03; /* a sliver of colour even when empty: the colour is the message */
-    if (frac > 1)
-        frac = 1;
-    hud_rect(b, bx, by, (float)(bw * frac), bh, col);
-    const float tick[4] = {1, 1, 1, 0.9f};
-    hud_rect(b, bx + bw * (90.0f / 120.0f), by - 4, 2, bh + 8, tick);
-    hud_rect(b, bx + bw * (100.0f / 120.0f), by - 4, 2, bh + 8, tick);
-    snprintf(v, sizeof v, "%.1f %%", hi->capacity_pct);
-    const float dark[4] = {0, 0, 0, 1};
-    hud_text(b, 1, bx + 8, by + 21, dark, v);
-    if (hi->cutout) {
-        const float red[4] = {1, 0.15f, 0.1f, 1};
-        hud_text(b, 1, bx + bw - hud_text_width(b->font, 1, "CUT-OUT") - 6, by + bh + 26, red,
-                 "CUT-OUT");
-    } else if (hi->warning || hi->capacity_pct >= 90) {
-        const float yel[4] = {1, 0.85f, 0.05f, 1};
-        hud_text(b, 1, bx + bw - hud_text_width(b->font, 1, "WARNING") - 6, by + bh + 26, yel,
-                 "WARNING");
+    int state = hi->has_chart ? hi->lmi_state : HUD_LMI_NONE;
+    if (state != HUD_LMI_NONE) {
+        float col[4];
+        hud_lmi_bar_color(state, hi->capacity_pct, col);
+        double frac = hi->capacity_pct / 120.0;
+        if (frac < 0.03)
+            frac = 0.03; /* a sliver of colour even when empty: the colour is the message */
+        if (frac > 1)
+            frac = 1;
+        hud_rect(b, bx, by, (float)(bw * frac), bh, col);
+        const float tick[4] = {1, 1, 1, 0.9f};
+        hud_rect(b, bx + bw * (90.0f / 120.0f), by - 4, 2, bh + 8, tick);
+        hud_rect(b, bx + bw * (100.0f / 120.0f), by - 4, 2, bh + 8, tick);
+        snprintf(v, sizeof v, "%.1f %%", hi->capacity_pct);
+        text_outlined(b, 1, bx + 8, by + 21, WHITE, v);
     }
+    /* the limiter's state in words, in the bar's colour (orange and white where it no
+     * longer limits) */
+    float sc[4] = {0.3f, 0.9f, 0.35f, 1};
+    if (state == HUD_LMI_WARNING)
+        sc[0] = 1, sc[1] = 0.85f, sc[2] = 0.05f;
+    else if (state == HUD_LMI_CUTOUT)
+        sc[0] = 1, sc[1] = 0.15f, sc[2] = 0.1f;
+    else if (state == HUD_LMI_BYPASSED)
+        sc[0] = 1, sc[1] = 0.55f, sc[2] = 0.1f;
+    else if (state == HUD_LMI_FAILED || state == HUD_LMI_NONE)
+        sc[0] = 0.95f, sc[1] = 0.95f, sc[2] = 0.95f;
+    const char *word = hud_lmi_state_name(state);
+    float ww = hud_text_width(b->font, 1, word);
+    if (state == HUD_LMI_FAILED) { /* out of service: a framed warning, not a reading */
+        const float frame[4] = {0.55f, 0.1f, 0.55f, 1};
+        hud_rect(b, bx + bw - ww - 12, by + bh + 6, ww + 12, 26, frame);
+    }
+    hud_text(b, 1, bx + bw - ww - 6, by + bh + 26, sc, word);
     if (hi->halt) {
         const float red[4] = {1, 0.2f, 0.1f, 1};
-        hud_text(b, 0, bx, by + bh + 24, red, "HALT (G)");
+        hud_text(b, 0, bx, by + bh + 24, red, hi->halt_key ? "HALT (G)" : "HALT");
     }
+    /* where the wind comes from as a compass bearing (x east, y north; the wind's direction
+     * is where it blows to, counter-clockwise from east) */
+    double from = fmod(90.0 - (hi->wind_dir_rad * 57.29578 + 180.0) + 1440.0, 360.0);
+    static const char *const card[8] = {"N", "NE", "E", "SE", "S", "SW", "W", "NW"};
+    const char *cw = card[(int)floor(fmod(from + 22.5, 360.0) / 45.0) % 8];
     if (hi->imperial)
-        snprintf(v, sizeof v, "WIND %.1f mph  from %.0f deg", hi->wind_mps * 2.23694,
-                 fmod(hi->wind_dir_rad * 57.29578 + 180.0 + 720.0, 360.0));
+        snprintf(v, sizeof v, "WIND %.1f mph  from %s (%.0f deg)", hi->wind_mps * 2.23694, cw,
+                 from);
     else
-        snprintf(v, sizeof v, "WIND %.1f m/s  from %.0f deg", hi->wind_mps,
-                 fmod(hi->wind_dir_rad * 57.29578 + 180.0 + 720.0, 360.0));
+        snprintf(v, sizeof v, "WIND %.1f m/s  from %s (%.0f deg)", hi->wind_mps, cw, from);
     hud_text(b, 0, LMI_X + 14, LMI_Y + LMI_H - 12, GREY, v);
 }
 
@@ -275,22 +358,62 @@ static void draw_signal(hud_batch *b, const hud_info *hi)
     hud_text(b, 0, x + (w - tw) * 0.5f, y + h - 10, WHITE, who);
 }
 
+void hud_msg_add(hud_info *h, double now, const float rgb[3], const char *text)
+{
+    if (h->n_msgs > 0 && strcmp(h->msg[h->n_msgs - 1], text) == 0) {
+        h->msg_count[h->n_msgs - 1]++; /* a repeat: one line with a count */
+        h->msg_t[h->n_msgs - 1] = now;
+        return;
+    }
+    if (h->n_msgs == HUD_MAX_MSGS) {
+        memmove(h->msg[0], h->msg[1], sizeof h->msg[0] * (HUD_MAX_MSGS - 1));
+        memmove(h->msg_t, h->msg_t + 1, sizeof h->msg_t[0] * (HUD_MAX_MSGS - 1));
+        memmove(h->msg_rgb[0], h->msg_rgb[1], sizeof h->msg_rgb[0] * (HUD_MAX_MSGS - 1));
+        memmove(h->msg_count, h->msg_count + 1, sizeof h->msg_count[0] * (HUD_MAX_MSGS - 1));
+        h->n_msgs--;
+    }
+    snprintf(h->msg[h->n_msgs], sizeof h->msg[0], "%s", text);
+    h->msg_t[h->n_msgs] = now;
+    memcpy(h->msg_rgb[h->n_msgs], rgb, sizeof h->msg_rgb[0]);
+    h->msg_count[h->n_msgs] = 1;
+    h->n_msgs++;
+}
+
+/* One message line at baseline y with its background; a = opacity. */
+static void message_line(hud_batch *b, const hud_info *hi, int i, float y, float a)
+{
+    char line[160];
+    if (hi->msg_count[i] > 1)
+        snprintf(line, sizeof line, "%s  (x%d)", hi->msg[i], hi->msg_count[i]);
+    else
+        snprintf(line, sizeof line, "%s", hi->msg[i]);
+    float c[4] = {hi->msg_rgb[i][0], hi->msg_rgb[i][1], hi->msg_rgb[i][2], a};
+    float bg[4] = {0, 0, 0, 0.55f * a};
+    float tw = hud_text_width(b->font, 1, line);
+    hud_rect(b, 8, y - 22, tw + 16, 30, bg);
+    hud_text(b, 1, 16, y, c, line);
+}
+
 static void draw_messages(hud_batch *b, const hud_info *hi, float inset, float top)
 {
     float y = (float)hi->h - 18 - inset;
-    for (int i = hi->n_msgs - 1; i >= 0; i--) {
+    if (hi->log_open) { /* F2: the whole log, newest at the bottom, as far up as it fits */
+        for (int i = hi->n_msgs - 1; i >= 0 && y - 22 >= top; i--, y -= 30)
+            message_line(b, hi, i, y, 1.0f);
+        return;
+    }
+    /* The newest three, each fading out over its last three seconds: an operator reads
+     * them at a glance, and the log keeps the rest. */
+    for (int i = hi->n_msgs - 1, shown = 0; i >= 0 && shown < HUD_SHOWN_MSGS; i--) {
         double age = hi->now - hi->msg_t[i];
-        if (age > 15)
-            continue;
+        if (age > HUD_MSG_LIFE_S)
+            break; /* older ones are older still */
         if (y - 22 < top)
             break; /* the oldest would cover the LMI panel */
-        float a = age > 12 ? (float)((15 - age) / 3) : 1.0f;
-        float c[4] = {hi->msg_rgb[i][0], hi->msg_rgb[i][1], hi->msg_rgb[i][2], a};
-        float bg[4] = {0, 0, 0, 0.55f * a};
-        float tw = hud_text_width(b->font, 1, hi->msg[i]);
-        hud_rect(b, 8, y - 22, tw + 16, 30, bg);
-        hud_text(b, 1, 16, y, c, hi->msg[i]);
+        float a = age > HUD_MSG_LIFE_S - 3 ? (float)((HUD_MSG_LIFE_S - age) / 3) : 1.0f;
+        message_line(b, hi, i, y, a);
         y -= 34;
+        shown++;
     }
 }
 
@@ -615,22 +738,196 @@ static void draw_help(hud_batch *b, const hud_info *hi)
     }
 }
 
+/* The task briefing's numbers (docs/client.md, "Task briefing"): the lift plan is computed from the scenario alone: the load's share (split evenly between the cranes
+ * with a chart when several carry it), the hook blocks hung from crane c and its
+ * additional mass; the radius at the pick (the load's start) and at the set point (the
+ * target), both measured from the crane's base position (its slew axis); the critical
+ * point is the longer radius, read with the chart rule the LMI uses. */
+void hud_briefing_fill(hud_briefing *br, const scenario *sc, const proto_view *v, int c)
+{
+    br->task = sc->task;
+    br->has_plan = br->has_target = 0;
+    if (sc->n_targets == 0 || c < 0 || c >= sc->n_cranes)
+        return;
+    const target_def *tg = &sc->targets[0];
+    int b = tg->load;
+    if (b < 0 || b >= sc->n_bodies || b >= v->n_bodies)
+        return;
+    const crane_def *cd = &sc->cranes[c];
+    int charted = 0;
+    for (int i = 0; i < sc->n_cranes; i++)
+        charted += sc->cranes[i].n_charts > 0;
+    double kg = sc->bodies[b].mass_kg / (charted > 1 ? charted : 1) + cd->additional_mass_kg;
+    for (int i = 0; i < sc->n_ropes; i++) /* the hook blocks on this crane's hoist ropes */
+        if (sc->ropes[i].kind == ROPE_HOIST && sc->ropes[i].crane == c &&
+            sc->ropes[i].bottom.kind == END_BODY)
+            kg += sc->bodies[sc->ropes[i].bottom.a].mass_kg;
+    br->load_kg = kg;
+    vec3 base = cd->position, pick = sc->bodies[b].position;
+    br->pick_r = hypot(pick.x - base.x, pick.y - base.y);
+    br->set_r = hypot(tg->position.x - base.x, tg->position.y - base.y);
+    br->crit_r = fmax(br->pick_r, br->set_r);
+    br->has_plan = cd->n_charts > 0;
+    br->crit_cap_kg = br->has_plan ? sim_chart_capacity(cd, br->crit_r) : 0;
+    br->crit_pct = br->crit_cap_kg > 0 ? 100.0 * kg / br->crit_cap_kg : 0;
+    br->has_target = 1;
+    br->tol_m = tg->pos_tol_m;
+    br->tol_deg = tg->yaw_tol_rad * (180.0 / 3.14159265358979323846);
+    vec3 x = v->x[b];
+    br->moving = hypot(x.x - pick.x, hypot(x.y - pick.y, x.z - pick.z)) > 0.2;
+    br->dist_m = hypot(x.x - tg->position.x, x.y - tg->position.y);
+    br->dz_m = x.z - tg->position.z;
+    quat q = v->q_body[b];
+    double yaw = atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z));
+    double e = fmod(yaw - tg->yaw, 3.14159265358979323846); /* a box is the same turned 180 */
+    if (e > 3.14159265358979323846 / 2)
+        e -= 3.14159265358979323846;
+    if (e < -3.14159265358979323846 / 2)
+        e += 3.14159265358979323846;
+    br->yaw_err_deg = e * (180.0 / 3.14159265358979323846);
+}
+
+#define BRIEF_W 330.0f
+
+/* Writes s word-wrapped to width w at size 0 from baseline y, line height lh; returns the
+ * y after the last line. Draws nothing when b is NULL (measuring). */
+static float wrap_text(hud_batch *b, const hud_font *f, float x, float y, float w, float lh,
+                       const float c[4], const char *s)
+{
+    char line[160];
+    while (*s) {
+        size_t n = 0, last_space = 0;
+        line[0] = '\0';
+        while (s[n] && n < sizeof line - 1) {
+            memcpy(line, s, n + 1);
+            line[n + 1] = '\0';
+            if (hud_text_width(f, 0, line) > w)
+                break;
+            if (s[n] == ' ')
+                last_space = n;
+            n++;
+        }
+        size_t take = s[n] && last_space > 0 ? last_space : n;
+        if (take == 0)
+            take = 1;
+        memcpy(line, s, take);
+        line[take] = '\0';
+        if (b)
+            hud_text(b, 0, x, y, c, line);
+        y += lh;
+        s += take;
+        while (*s == ' ')
+            s++;
+    }
+    return y;
+}
+
+/* The task briefing under the LMI panel (F10); returns its bottom edge. */
+static float draw_briefing(hud_batch *b, const hud_info *hi, float top)
+{
+    const hud_briefing *br = &hi->brief;
+    const float cyan[4] = {0.55f, 0.85f, 1.0f, 1};
+    char v[96];
+    float x = LMI_X, w = BRIEF_W, lh = 18;
+    float text_h = wrap_text(NULL, b->font, 0, 0, w - 28, lh, WHITE, br->task[0] ? br->task : "-");
+    float h = 38 + text_h + (br->has_plan ? 4 * lh + 8 : 0) + (br->has_target ? 3 * lh + 8 : 0) + 8;
+    hud_rect(b, x, top, w, h, (const float[4]){PANEL[0], PANEL[1], PANEL[2], 0.94f});
+    hud_text(b, 1, x + 14, top + 26, WHITE, "TASK");
+    hud_text(b, 0, x + w - 14 - hud_text_width(b->font, 0, "F10"), top + 24, GREY, "F10");
+    float y = wrap_text(b, b->font, x + 14, top + 48, w - 28, lh, WHITE,
+                        br->task[0] ? br->task : "-");
+    if (br->has_plan) {
+        y += 8;
+        hud_text(b, 0, x + 14, y, cyan, "LIFT PLAN");
+        y += lh;
+        snprintf(v, sizeof v, "load with hook and rigging  %.2f t", br->load_kg / 1000.0);
+        hud_text(b, 0, x + 14, y, WHITE, v);
+        y += lh;
+        snprintf(v, sizeof v, "radius  pick %.1f m  set %.1f m", br->pick_r, br->set_r);
+        hud_text(b, 0, x + 14, y, WHITE, v);
+        y += lh;
+        snprintf(v, sizeof v, "critical %.1f m: %.1f t rated, %.1f %% of chart", br->crit_r,
+                 br->crit_cap_kg / 1000.0, br->crit_pct);
+        hud_text(b, 0, x + 14, y, br->crit_pct >= 90 ? (const float[4]){1, 0.85f, 0.05f, 1} : WHITE,
+                 v);
+        y += lh;
+    }
+    if (br->has_target) {
+        y += 8;
+        hud_text(b, 0, x + 14, y, cyan, br->moving ? "TO THE TARGET" : "TARGET");
+        y += lh;
+        if (br->moving) {
+            snprintf(v, sizeof v, "distance %.2f m  (tolerance %.2f m)", br->dist_m, br->tol_m);
+            hud_text(b, 0, x + 14, y, br->dist_m <= br->tol_m ? (const float[4]){0.3f, 1, 0.4f, 1}
+                                                               : WHITE,
+                     v);
+            y += lh;
+            snprintf(v, sizeof v, "height %.2f m  heading %+.1f deg  (tol. %.0f)", br->dz_m,
+                     br->yaw_err_deg, br->tol_deg);
+            hud_text(b, 0, x + 14, y, WHITE, v);
+        } else {
+            snprintf(v, sizeof v, "within %.2f m, %.0f deg (ring, lines on the pad)",
+                     br->tol_m, br->tol_deg);
+            hud_text(b, 0, x + 14, y, WHITE, v);
+            y += lh;
+        }
+    }
+    return top + h;
+}
+
+/* The collapsed panels (the instructor's H): one line for the LMI at the top left, one for
+ * the session at the bottom right, so the scene behind them (the pick-up area) shows. */
+static void draw_collapsed(hud_batch *b, const hud_info *hi, int lmi, float inset)
+{
+    char v[160];
+    if (lmi) {
+        const crane_def *c = hi->scn && hi->crane >= 0 && hi->crane < hi->scn->n_cranes
+                                 ? &hi->scn->cranes[hi->crane]
+                                 : NULL;
+        snprintf(v, sizeof v, "LMI %s  %.1f %%  %s", c ? c->id : "-", hi->capacity_pct,
+                 hud_lmi_state_name(hi->has_chart ? hi->lmi_state : HUD_LMI_NONE));
+        float w = hud_text_width(b->font, 0, v) + 20;
+        hud_backdrop(b, LMI_X, LMI_Y, w, 26, PANEL);
+        hud_text(b, 0, LMI_X + 10, LMI_Y + 18, WHITE, v);
+    }
+    const char *st = hi->status[0] ? hi->status : "H: panels";
+    float w = hud_text_width(b->font, 0, st) + 20;
+    float x = (float)hi->w - 12 - w, y = (float)hi->h - 28 - inset - 26;
+    hud_backdrop(b, x, y, w, 26, PANEL);
+    hud_text(b, 0, x + 10, y + 18, GREY, st);
+}
+
 void hud_draw(hud_batch *b, const hud_info *hi)
 {
     hud_batch_clear(b);
     int lmi = hi->role == ROLE_OPERATOR || hi->crane >= 0;
     float inset = hi->replay.on ? TL_INSET : 0;
-    if (lmi)
+    if (hi->collapsed) {
+        draw_collapsed(b, hi, lmi, inset);
+        lmi = 0;
+    } else if (lmi) {
         draw_lmi(b, hi);
+    }
+    float top = lmi ? LMI_Y + LMI_H + 8 : hi->collapsed ? LMI_Y + 34 : 8;
+    if (hi->brief.open)
+        top = draw_briefing(b, hi, top) + 8;
     draw_signal(b, hi);
-    draw_messages(b, hi, inset, lmi ? LMI_Y + LMI_H + 8 : 8);
-    draw_status(b, hi, inset);
+    draw_messages(b, hi, inset, top);
+    if (!hi->collapsed)
+        draw_status(b, hi, inset);
     if (hi->replay.on)
         draw_timeline(b, hi); /* says PLAYING or PAUSED itself */
     else if (hi->paused) {
         const float c[4] = {1, 0.9f, 0.2f, 1};
         float tw = hud_text_width(b->font, 2, "PAUSED");
         hud_text(b, 2, ((float)hi->w - tw) * 0.5f, (float)hi->h * 0.5f, c, "PAUSED");
+    }
+    if (hi->inset[2] > 0) { /* the hook camera's frame; the picture is drawn into it after */
+        const float frame[4] = {0.07f, 0.08f, 0.10f, 1};
+        float x = (float)hi->inset[0], y = (float)hi->inset[1], w = (float)hi->inset[2],
+              h = (float)hi->inset[3];
+        hud_rect(b, x - 3, y - 22, w + 6, h + 25, frame);
+        hud_text(b, 0, x + 4, y - 6, GREY, "HOOK CAMERA  F4");
     }
     if (hi->picker.open)
         draw_picker(b, hi);

@@ -23,6 +23,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "app.h"
 #include "gfx_local.h"
+#include "snd.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -86,9 +87,15 @@ typedef struct {
     uint32_t rec_sel_id;
     int mouse_left_prev;
     int ended; /* the server stopped answering: the last state stays on screen */
+    int lmi_failed[SIM_MAX_CRANES]; /* an instructor's LMI fault is on (fault events) */
+    double still_since;             /* the shown crane at rest since (0: moving) */
+    int hook_cam;                   /* F4: the hook camera's inset is on */
+    snd_system *snd;                /* never NULL after setup (silent without a device) */
+    double end_armed;               /* the instructor's first Ctrl+E (ends on a second) */
 } app;
 
 #define BRANCH_CONFIRM_S 2.0
+#define END_CONFIRM_S 3.0
 #define PICKER_REFRESH_S 5.0
 
 static double mono_now(void)
@@ -110,22 +117,59 @@ static void add_msg(app *a, float r, float g, float b, const char *fmt, ...)
 
 static void add_msg(app *a, float r, float g, float b, const char *fmt, ...)
 {
-    hud_info *h = &a->hud;
-    if (h->n_msgs == HUD_MAX_MSGS) {
-        memmove(h->msg[0], h->msg[1], sizeof h->msg[0] * (HUD_MAX_MSGS - 1));
-        memmove(h->msg_t, h->msg_t + 1, sizeof h->msg_t[0] * (HUD_MAX_MSGS - 1));
-        memmove(h->msg_rgb[0], h->msg_rgb[1], sizeof h->msg_rgb[0] * (HUD_MAX_MSGS - 1));
-        h->n_msgs--;
-    }
+    char text[sizeof a->hud.msg[0]];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(h->msg[h->n_msgs], sizeof h->msg[0], fmt, ap);
+    vsnprintf(text, sizeof text, fmt, ap);
     va_end(ap);
-    h->msg_t[h->n_msgs] = mono_now();
-    h->msg_rgb[h->n_msgs][0] = r;
-    h->msg_rgb[h->n_msgs][1] = g;
-    h->msg_rgb[h->n_msgs][2] = b;
-    h->n_msgs++;
+    const float rgb[3] = {r, g, b};
+    hud_msg_add(&a->hud, mono_now(), rgb, text);
+}
+
+/* What a crew calls a participant of an event: "the bundle", "the truck bed", "TC1's jib",
+ * "the rig's post", "the ground" (ids with their underscores as spaces; a crane by its
+ * id). */
+static void crew_name(const scenario *s, const char *id, char *out, size_t n)
+{
+    char w[2 * SIM_ID_LEN + 2];
+    snprintf(w, sizeof w, "%s", id);
+    for (char *p = w; *p; p++)
+        if (*p == '_')
+            *p = ' ';
+    char *slash = strchr(w, '/');
+    if (slash) { /* crane/part */
+        *slash = '\0';
+        int lower = 1;
+        for (const char *p = w; *p; p++)
+            lower &= !(*p >= 'A' && *p <= 'Z');
+        snprintf(out, n, "%s%s's %s", lower ? "the " : "", w, slash + 1);
+        return;
+    }
+    if (s && scenario_find_crane(s, id) >= 0) {
+        snprintf(out, n, "%s", w);
+        return;
+    }
+    snprintf(out, n, "the %s", w);
+}
+
+/* The support a target stands on (the obstacle under its position), for "set on the pad";
+ * the target's own name when there is none. */
+static void target_words(const scenario *s, const char *target_id, char *out, size_t n)
+{
+    for (int t = 0; s && t < s->n_targets; t++) {
+        const target_def *td = &s->targets[t];
+        if (strcmp(td->id, target_id) != 0)
+            continue;
+        for (int o = 0; o < s->n_obstacles; o++) {
+            const obstacle_def *ob = &s->obstacles[o];
+            if (ob->kind == OBST_SUPPORT && fabs(td->position.x - ob->center.x) <= ob->half.x &&
+                fabs(td->position.y - ob->center.y) <= ob->half.y) {
+                crew_name(s, ob->id, out, n);
+                return;
+            }
+        }
+    }
+    crew_name(s, target_id, out, n);
 }
 
 /* The HUD's roster from the server's MSG_ROSTER (re-sent on every join and leave). */
@@ -158,29 +202,59 @@ static void clear_signal(app *a)
     a->scene->signal_slowly = 0;
 }
 
+/* The faults that change what the LMI panel says, per crane (from the fault events). */
+static void note_fault(app *a, const msg_event *e)
+{
+    int c = scenario_find_crane(a->scn, e->a);
+    if (strcmp(e->b, "clear") == 0) {
+        for (int i = 0; i < SIM_MAX_CRANES; i++)
+            if (c < 0 || i == c)
+                a->lmi_failed[i] = 0;
+    } else if (strcmp(e->b, "lmi_fail") == 0 && c >= 0) {
+        a->lmi_failed[c] = 1;
+    }
+}
+
+static const char *fault_words(const char *name)
+{
+    if (strcmp(name, "hoist_brake") == 0)
+        return "the hoist brake slips";
+    if (strcmp(name, "slew_jam") == 0)
+        return "the slew drive jams";
+    if (strcmp(name, "lmi_fail") == 0)
+        return "the load moment limiter is out of service";
+    if (strcmp(name, "clear") == 0)
+        return "faults cleared";
+    return name;
+}
+
 static void on_event(app *a, const msg_event *e)
 {
+    char na[2 * SIM_ID_LEN + 16], nb[2 * SIM_ID_LEN + 16];
+    crew_name(a->scn, e->a, na, sizeof na);
+    crew_name(a->scn, e->b, nb, sizeof nb);
     switch (e->type) {
     case EV_COLLISION:
-        add_msg(a, 1, 0.35f, 0.3f, "COLLISION  %s  with  %s  (%.2f m/s)", e->a, e->b, e->value);
+        add_msg(a, 1, 0.35f, 0.3f, "%s touched %s (%.1f m/s)", na, nb, e->value);
         break;
     case EV_COLLISION_END:
-        add_msg(a, 0.8f, 0.8f, 0.8f, "contact ended: %s - %s", e->a, e->b);
-        break;
+        break; /* the touch was news; its end is not worth a line of three */
     case EV_COMPLETE:
-        add_msg(a, 0.3f, 1, 0.4f, "COMPLETE: %s landed on %s (error %.2f m)", e->a, e->b, e->value);
+        target_words(a->scn, e->b, nb, sizeof nb);
+        add_msg(a, 0.3f, 1, 0.4f, "%s is set on %s (%.0f mm from the mark)", na, nb,
+                e->value * 1000.0);
         break;
     case EV_OVERLOAD_WARNING:
-        add_msg(a, 1, 0.85f, 0.1f, "OVERLOAD WARNING %s: %.1f %%", e->a, e->value);
+        add_msg(a, 1, 0.85f, 0.1f, "%s at %.0f %% of chart: LMI warning", e->a, e->value);
         break;
     case EV_OVERLOAD_CUTOUT:
-        add_msg(a, 1, 0.2f, 0.1f, "LMI CUT-OUT %s: %.1f %%", e->a, e->value);
+        add_msg(a, 1, 0.2f, 0.1f, "%s LMI cut-out at %.0f %%: only moves that take load off",
+                e->a, e->value);
         break;
     case EV_OVERLOAD_CLEAR:
-        add_msg(a, 0.8f, 0.9f, 0.8f, "overload cleared %s", e->a);
-        break;
+        break; /* one message per crossing: the panel says NORMAL again */
     case EV_LIMIT_REACHED:
-        add_msg(a, 0.85f, 0.85f, 0.7f, "limit reached: %s %s", e->a, e->b);
+        add_msg(a, 0.85f, 0.85f, 0.7f, "%s: %s at its end stop", e->a, e->b);
         break;
     case PEV_SIGNAL: {
         /* b is "NAME" or "NAME MOVE_SLOWLY" (the server's relay), value the number */
@@ -199,20 +273,38 @@ static void on_event(app *a, const msg_event *e)
         h->signal_t = mono_now();
         a->scene->signal = sig;
         a->scene->signal_slowly = h->signal_slowly;
-        add_msg(a, 0.6f, 0.8f, 1, "signal %s from %s", e->b, e->a);
+        char words[sizeof e->b];
+        snprintf(words, sizeof words, "%s", e->b);
+        for (char *p = words; *p; p++)
+            if (*p == '_')
+                *p = ' ';
+        add_msg(a, 0.6f, 0.8f, 1, "signal: %s (%s)", words, e->a);
+        snd_radio_click(a->snd);
         break;
     }
     case PEV_ROLE_JOINED:
-        add_msg(a, 0.8f, 0.9f, 1, "%s joined as %s", e->a, e->b);
+    case PEV_ROLE_LEFT: {
+        /* b is "role" or "role/crane": "operator of TC1", "signal person" */
+        char role[sizeof e->b + 24];
+        const char *slash = strchr(e->b, '/');
+        int rl = slash ? (int)(slash - e->b) : (int)strlen(e->b);
+        if (rl == 6 && strncmp(e->b, "signal", 6) == 0)
+            snprintf(role, sizeof role, "signal person");
+        else
+            snprintf(role, sizeof role, "%.*s", rl, e->b);
+        if (slash)
+            snprintf(role + strlen(role), sizeof role - strlen(role), " of %s", slash + 1);
+        if (e->type == PEV_ROLE_JOINED)
+            add_msg(a, 0.8f, 0.9f, 1, "%s joined as %s", e->a, role);
+        else
+            add_msg(a, 1, 0.7f, 0.4f, "%s (%s) left", e->a, role);
         break;
-    case PEV_ROLE_LEFT:
-        add_msg(a, 1, 0.7f, 0.4f, "%s left (%s)", e->a, e->b);
-        break;
+    }
     case PEV_OPERATOR_LOST:
-        add_msg(a, 1, 0.4f, 0.2f, "operator of %s disconnected: crane brakes", e->a);
+        add_msg(a, 1, 0.4f, 0.2f, "%s lost its operator: the crane brakes", e->a);
         break;
     case PEV_DEADMAN:
-        add_msg(a, 1, 0.6f, 0.2f, "deadman %s: levers to neutral", e->a);
+        add_msg(a, 1, 0.6f, 0.2f, "%s: no input from the operator, levers to neutral", e->a);
         break;
     case PEV_PAUSED:
         add_msg(a, 1, 0.9f, 0.3f, "paused by %s", e->a);
@@ -222,12 +314,17 @@ static void on_event(app *a, const msg_event *e)
         break;
     case PEV_RESET:
         add_msg(a, 1, 0.9f, 0.3f, "session reset by %s", e->a);
+        clear_signal(a); /* a signal given before the reset is no longer standing */
         break;
     case PEV_WIND_SET:
         add_msg(a, 0.8f, 0.9f, 1, "wind set to %.1f m/s by %s", e->value, e->a);
         break;
     case PEV_FAULT:
-        add_msg(a, 1, 0.4f, 0.2f, "FAULT %s %s", e->b, e->a);
+        note_fault(a, e);
+        if (e->a[0])
+            add_msg(a, 1, 0.4f, 0.2f, "%s: %s", e->a, fault_words(e->b));
+        else
+            add_msg(a, 1, 0.4f, 0.2f, "%s", fault_words(e->b));
         break;
     case PEV_SESSION_ENDED:
         add_msg(a, 1, 0.4f, 0.2f, "session ended");
@@ -316,13 +413,22 @@ static void build_scene(app *a)
     a->branch_armed = 0;
     clear_signal(a); /* the last session's */
     a->hud.picker.open = 0;
+    a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
     static char help[4096];
-    snprintf(help, sizeof help, "%s\n%s",
+    snprintf(help, sizeof help, "%s%s\n%s%s",
              w->role == ROLE_OPERATOR     ? a->map.help
              : w->role == ROLE_SIGNAL     ? input_help_signal()
              : w->role == ROLE_INSTRUCTOR ? input_help_instructor()
                                           : "Observer: watch only.\n",
-             input_help_common());
+             w->role == ROLE_INSTRUCTOR
+                 ? "  Ctrl+E twice within 3 s: end the session   H: collapse / show the panels\n"
+                 : "",
+             input_help_common(),
+             "  cab / vantage: arrows turn the head, Home straight ahead; F3 cab: look at the hook\n"
+             "  raised vantage point: Left / Right walk along the edge (Shift: turn the head)\n"
+             "  F2 the whole message log   F4 the hook camera (picture in the picture)\n"
+             "  F10 the task briefing (the task, the lift plan, distance to the target)\n"
+             "  Space (operator) the horn   --mute: no sound\n");
     a->hud.help_text = help;
     a->built = 1;
     a->first_tick = w->tick;
@@ -622,6 +728,21 @@ static void handle_keys(app *a)
             win_request_close(a->win);
         } else if (k == WK_F1) {
             a->hud.help = !a->hud.help;
+        } else if (k == WK_F(2)) {
+            a->hud.log_open = !a->hud.log_open;
+        } else if (k == WK_F(10)) {
+            a->hud.brief.open = !a->hud.brief.open;
+            a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
+        } else if (k == WK_F(4) && a->crane_shown >= 0) {
+            a->hook_cam = !a->hook_cam;
+        } else if (k == WK_F(3) && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB) {
+            gfx_cam *cc = &a->cams.cam[a->cams.current];
+            cc->look_hook = !cc->look_hook; /* look at the hook, and back along the boom */
+            cc->yaw = cc->pitch = 0;
+        } else if (k == WK_HOME && a->cams.cam[a->cams.current].kind != GFX_CAM_FREE &&
+                   !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on)) {
+            gfx_cam *cc = &a->cams.cam[a->cams.current];
+            cc->yaw = cc->pitch = 0; /* head straight again */
         } else if (k == WK_LETTER('U') && w->role != ROLE_SIGNAL) {
             a->hud.imperial = !a->hud.imperial;
         } else if (k == WK_LETTER('C')) {
@@ -661,6 +782,22 @@ static void handle_keys(app *a)
             } else if (k == WK_LETTER('R') && in->ctrl) {
                 m.cmd = ICMD_RESET;
                 send_instr(a, &m);
+            } else if (k == WK_LETTER('E') && in->ctrl) {
+                /* ending a session throws everyone out of it: a second Ctrl+E confirms */
+                double now = mono_now();
+                if (a->end_armed > 0 && now - a->end_armed <= END_CONFIRM_S) {
+                    a->end_armed = 0;
+                    m.cmd = ICMD_END;
+                    send_instr(a, &m);
+                    add_msg(a, 1, 0.6f, 0.3f, "asked to end session %d", a->instructor_session);
+                } else {
+                    a->end_armed = now;
+                    add_msg(a, 1, 0.9f, 0.3f,
+                            "Ctrl+E again within 3 s ends session %d for everyone in it",
+                            a->instructor_session);
+                }
+            } else if (k == WK_LETTER('H') && !in->ctrl) {
+                a->hud.collapsed = !a->hud.collapsed;
             } else if (k == WK_LETTER('L') && !in->ctrl) {
                 picker_open(a);
             } else if (k == WK_LBRACKET || k == WK_RBRACKET || k == WK_SEMICOLON ||
@@ -749,6 +886,32 @@ static void handle_camera_input(app *a, double dt)
         if (c->dist > 1500)
             c->dist = 1500;
     }
+    /* The cab and the vantage points: arrows turn the head (an instructor's arrows seek
+     * in a replay); on a raised vantage point Left / Right walk along the edge instead
+     * and Shift+arrows turn the head. */
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    int arrows_free = !a->hud.picker.open && !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on);
+    if ((c->kind == GFX_CAM_CAB || c->kind == GFX_CAM_VANTAGE) && arrows_free) {
+        int walks = c->kind == GFX_CAM_VANTAGE && !in->shift &&
+                    gfx_vantage_platform(a->scn, c->index) >= 0;
+        double turn = 60 * DEG * dt;
+        if (walks) {
+            double sp = 1.2 * dt; /* walking pace, m/s */
+            if (in->down[WK_LEFT])
+                c->walk += sp;
+            if (in->down[WK_RIGHT])
+                c->walk -= sp;
+        } else {
+            if (in->down[WK_LEFT])
+                c->yaw += turn;
+            if (in->down[WK_RIGHT])
+                c->yaw -= turn;
+        }
+        if (in->down[WK_UP])
+            c->pitch = fmin(c->pitch + turn, 89 * DEG);
+        if (in->down[WK_DOWN])
+            c->pitch = fmax(c->pitch - turn, -89 * DEG);
+    }
     if (c->kind == GFX_CAM_FREE && !a->hud.picker.open) { /* the picker has the arrows */
         double sp = c->dist * 0.6 * dt;
         vec3 fwd = v3(-cos(c->yaw), -sin(c->yaw), 0), right = v3(sin(c->yaw), -cos(c->yaw), 0);
@@ -768,6 +931,27 @@ static void handle_camera_input(app *a, double dt)
         if (in->down[WK_LEFT])
             c->target = gfx_v3add(c->target, gfx_v3scale(right, -sp));
     }
+}
+
+/* A STOP-type signal is answered once the crane has stood still for SIGNAL_ANSWERED_S:
+ * the banner then clears (a motion signal stands while it is given: the next signal
+ * replaces it). */
+#define SIGNAL_ANSWERED_S 1.5
+static void signal_answered(app *a, int c)
+{
+    hud_info *h = &a->hud;
+    int sig = h->signal[0] ? sim_signal_find(h->signal) : -1;
+    if (sig != SIG_STOP && sig != SIG_EMERGENCY_STOP && sig != SIG_DOG_EVERYTHING)
+        return;
+    const crane_def *cd = &a->scn->cranes[c];
+    int moving = 0;
+    for (int i = 0; i < cd->n_axes; i++)
+        moving |= fabs(a->view.qd[c][i]) > 1e-3;
+    double now = mono_now();
+    if (moving || a->still_since < h->signal_t)
+        a->still_since = moving ? 0 : now;
+    if (!moving && a->still_since > 0 && now - a->still_since >= SIGNAL_ANSWERED_S)
+        clear_signal(a);
 }
 
 static void fill_hud(app *a, int ww, int wh, double fps)
@@ -803,33 +987,62 @@ static void fill_hud(app *a, int ww, int wh, double fps)
     h->wind_mps = a->view.wind_mps;
     h->wind_dir_rad = a->view.wind_dir_rad;
     h->crane = a->crane_shown;
+    h->halt_key = w->role == ROLE_OPERATOR;
     int c = a->crane_shown;
     if (c >= 0 && c < a->scn->n_cranes && c < a->view.n_cranes) {
-        const crane_def *cd = &a->scn->cranes[c];
-        h->radius_m = cl_view_radius(a->scn, &a->view, c, a->render_t);
+        const scenario *sc = a->scn;
+        const crane_def *cd = &sc->cranes[c];
+        h->has_chart = cd->n_charts > 0;
+        h->has_radius = cd->radius_axis >= 0 && cd->radius_axis < cd->n_axes &&
+                        cd->axes[cd->radius_axis].kind == AXIS_REVOLUTE;
+        h->has_slew = h->has_radius;
+        h->radius_m = h->has_radius ? cl_view_radius(sc, &a->view, c, a->render_t) : 0;
+        if (h->has_slew)
+            h->slew_deg = fmod(fmod(a->view.q[c][cd->radius_axis] / DEG, 360.0) + 360.0, 360.0);
         h->capacity_pct = a->view.capacity_pct[c];
-        h->capacity_kg = sim_chart_capacity(cd, h->radius_m);
-        h->load_kg = h->capacity_pct / 100.0 * h->capacity_kg;
-        h->hook_z = cl_view_hook(a->scn, &a->view, c, a->render_t).z - a->scn->ground_z;
+        h->capacity_kg = h->has_chart ? sim_chart_capacity(cd, h->radius_m) : 0;
+        if (h->has_chart && h->capacity_kg > 0) {
+            h->load_kg = h->capacity_pct / 100.0 * h->capacity_kg; /* the LMI's own reading */
+        } else {
+            /* no chart (s3's rig): what the hoist ropes carry, as a load cell reads it */
+            double t_n = 0;
+            for (int r2 = 0; r2 < sc->n_ropes && r2 < a->view.n_ropes; r2++)
+                if (sc->ropes[r2].kind == ROPE_HOIST && sc->ropes[r2].crane == c)
+                    t_n += a->view.tension_n[r2];
+            h->load_kg = t_n / sc->gravity + cd->additional_mass_kg;
+        }
+        /* At sea the ground of the scenario is the harbour bed: a hook's height means
+         * something above the water line. */
+        double ref = sc->deck.enabled ? GFX_SEA_Z : sc->ground_z;
+        h->hook_ref = sc->deck.enabled ? "water" : "ground";
+        h->hook_z = cl_view_hook(sc, &a->view, c, a->render_t).z - ref;
         h->cutout = (a->view.crane_flags[c] & PROTO_CF_CUTOUT) != 0;
         h->warning = (a->view.crane_flags[c] & PROTO_CF_WARNING) != 0;
-        h->halt = (a->view.crane_flags[c] & PROTO_CF_HALT) != 0 || (a->switches & SIM_SW_HALT);
+        int own = w->role == ROLE_OPERATOR && w->crane == c;
+        h->halt = (a->view.crane_flags[c] & PROTO_CF_HALT) != 0 || (own && (a->switches & SIM_SW_HALT));
+        h->lmi_state = hud_lmi_state_of(h->has_chart, h->warning, h->cutout,
+                                        own && (a->switches & SIM_SW_LMI_BYPASS) != 0,
+                                        a->lmi_failed[c]);
         h->has_trolley = h->has_boom = 0;
         for (int i = 0; i < cd->n_axes; i++) {
             const axis_def *ax = &cd->axes[i];
             if (ax->kind == AXIS_PRISMATIC && strcmp(ax->id, "trolley") == 0) {
                 h->has_trolley = 1;
                 h->trolley_m = a->view.q[c][i];
-            } else if (ax->kind == AXIS_REVOLUTE && strcmp(ax->id, "slew") != 0 && !h->has_boom) {
+            } else if (ax->kind == AXIS_REVOLUTE && i != cd->radius_axis &&
+                       strcmp(ax->id, "slew") != 0 && !h->has_boom) {
                 /* boom angle above horizontal: from this joint's origin to the tip */
-                xform f = sim_kin_frame_at(a->scn, c, a->view.q[c], a->render_t, i);
-                vec3 tip = cl_view_tip(a->scn, &a->view, c, 0, a->render_t);
+                xform f = sim_kin_frame_at(sc, c, a->view.q[c], a->render_t, i);
+                vec3 tip = cl_view_tip(sc, &a->view, c, 0, a->render_t);
                 vec3 d = gfx_v3sub(tip, f.p);
                 h->boom_deg = atan2(d.z, sqrt(d.x * d.x + d.y * d.y)) / DEG;
                 h->has_boom = 1;
             }
         }
+        signal_answered(a, c);
     }
+    if (h->brief.open)
+        hud_briefing_fill(&h->brief, a->scn, &a->view, c >= 0 ? c : 0);
     double step;
     const msg_replay_status *rs = replay_now(a, &step);
     hud_replay *r = &h->replay;
@@ -870,6 +1083,27 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         h->status[0] = '\0';
 }
 
+/* What should sound this frame: the shown crane's LMI alarms, the operator's horn (Space),
+ * the motors at the speed of the fastest axis (a paused session is silent but for the
+ * alarms). */
+static void update_sound(app *a)
+{
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    snd_state st = {0};
+    const hud_info *h = &a->hud;
+    st.lmi_cutout = h->lmi_state == HUD_LMI_CUTOUT;
+    st.lmi_warning = h->lmi_state == HUD_LMI_WARNING;
+    st.horn = w->role == ROLE_OPERATOR && a->in.down[WK_SPACE];
+    int c = a->crane_shown;
+    if (c >= 0 && c < a->scn->n_cranes && c < a->view.n_cranes && !a->view.paused) {
+        const crane_def *cd = &a->scn->cranes[c];
+        for (int i = 0; i < cd->n_axes; i++)
+            if (cd->axes[i].v_max > 0)
+                st.motor = fmax(st.motor, fabs(a->view.qd[c][i]) / cd->axes[i].v_max);
+    }
+    snd_update(a->snd, &st);
+}
+
 static void write_shot(app *a, const char *path, int fb_w, int fb_h, const gfx_camera *cam)
 {
     size_t need = (size_t)fb_w * (size_t)fb_h * 3;
@@ -892,10 +1126,12 @@ static void write_shot(app *a, const char *path, int fb_w, int fb_h, const gfx_c
         fprintf(f,
                 "{\"t\":%.6f,\"tick\":%u,\"camera\":\"%s\",\"width\":%d,\"height\":%d,"
                 "\"eye\":[%.4f,%.4f,%.4f],\"fwd\":[%.5f,%.5f,%.5f],\"fovy_deg\":%.3f,"
-                "\"capacity_pct\":%.2f,\"cutout\":%d,\"signal\":\"%s\",\"frames\":%d}\n",
+                "\"capacity_pct\":%.2f,\"cutout\":%d,\"warning\":%d,\"lmi\":\"%s\","
+                "\"signal\":\"%s\",\"frames\":%d}\n",
                 a->render_t, a->view.tick, a->cams.cam[a->cams.current].name, fb_w, fb_h,
                 cam->eye.x, cam->eye.y, cam->eye.z, cam->fwd.x, cam->fwd.y, cam->fwd.z,
-                cam->fovy_rad / DEG, h->capacity_pct, h->cutout, h->signal, a->n_frames);
+                cam->fovy_rad / DEG, h->capacity_pct, h->cutout, h->warning,
+                hud_lmi_state_name(h->lmi_state), h->signal, a->n_frames);
         fclose(f);
     }
     if (!a->o->quiet)
@@ -988,6 +1224,7 @@ static void *setup_thread(void *p)
     app *a = job->a;
     job->font_rc = hud_font_load(&a->font, NULL, job->font_err, sizeof job->font_err);
     a->t_font = mono_now();
+    a->snd = snd_create(a->o->mute, a->o->quiet); /* opening a device can take a while */
     while (!atomic_load(&job->stop)) {
         cl_client_service(a->cl, 1);
         note_progress(a);
@@ -1033,6 +1270,7 @@ int windowed_run(const app_options *o)
     if (!helper_running) { /* no thread: bake the font here; the connection waits */
         job.font_rc = hud_font_load(&a->font, NULL, job.font_err, sizeof job.font_err);
         a->t_font = mono_now();
+        a->snd = snd_create(o->mute, o->quiet);
     }
 
     a->win = win_create(&(win_config){.width = ww,
@@ -1154,6 +1392,12 @@ int windowed_run(const app_options *o)
             gfx_scene_update(a->scene, a->scn, &a->view, a->render_t);
             cam = gfx_cam_compute(gc, a->scn, &a->view, a->render_t);
             fill_hud(a, win_w, win_h, fps);
+            update_sound(a);
+            if (a->hook_cam && a->crane_shown >= 0)
+                gfx_hook_inset_rect(win_w, win_h, &a->hud.inset[0], &a->hud.inset[1],
+                                    &a->hud.inset[2], &a->hud.inset[3]);
+            else
+                a->hud.inset[2] = 0;
             hud_draw(a->batch, &a->hud);
             if (a->ended) {
                 const float red[4] = {1, 0.3f, 0.2f, 1};
@@ -1167,6 +1411,14 @@ int windowed_run(const app_options *o)
             hud_text(a->batch, 1, 20, 40, c, line);
         }
         gfx_renderer_draw(a->ren, a->scene, &cam, fb_w, fb_h, a->batch, win_w, win_h);
+        if (session_frame && a->hud.inset[2] > 0 && win_w > 0 && win_h > 0) {
+            /* the hook camera over the picture, in framebuffer pixels */
+            gfx_camera hc = gfx_camera_hook(a->scn, a->crane_shown, &a->view, a->render_t);
+            double sx = (double)fb_w / win_w, sy = (double)fb_h / win_h;
+            gfx_renderer_draw_inset(a->ren, a->scene, &hc, (int)(a->hud.inset[0] * sx),
+                                    (int)(a->hud.inset[1] * sy), (int)(a->hud.inset[2] * sx),
+                                    (int)(a->hud.inset[3] * sy), fb_w, fb_h);
+        }
         if (shot_due > 0 && mono_now() >= shot_due) {
             write_shot(a, o->screenshot_path, fb_w, fb_h, &cam);
             break;
@@ -1216,6 +1468,7 @@ done:
     free(a->batch);
     free(a->shot);
     hud_font_free(&a->font);
+    snd_destroy(a->snd);
     win_destroy(a->win);
     return a->exit_status;
 }
