@@ -60,6 +60,7 @@ endfunction()
 enable_testing()
 
 add_subdirectory(common)
+add_subdirectory(assess)
 add_subdirectory(record)
 add_subdirectory(sim)
 # The network modules: protocol (wire format), server, client.

@@ -72,7 +72,8 @@ static const char *const K_ROOT[] = {"name",           "description",
                                      "vantage_points", "deck",
                                      "wind",           "heave_compensation",
                                      "profiles",       "task",
-                                     "notes",          NULL};
+                                     "assessment",     "notes",
+                                     NULL};
 static const char *const K_PHYSICS[] = {"dt",         "gravity", "sway_damping_ratio",
                                         "prestretch", "notes",   NULL};
 static const char *const K_SITE[] = {"ground_z", "ground_friction", "notes", NULL};

@@ -14,7 +14,7 @@ cd "$root"
 
 doc=docs/architecture.md
 section='## Where each library is included'
-dirs=(common protocol record server client sim tests)
+dirs=(common assess protocol record server client sim tests)
 rule_ref="($doc, \"${section#\#\# }\")"
 
 if [ ! -f "$doc" ]; then

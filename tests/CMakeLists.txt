@@ -8,7 +8,7 @@ function(crane_add_test_dir dir label)
         target_link_libraries(${name} PRIVATE common_core ${CMOCKA_LIBRARY})
         # Network modules, where they exist: protocol_core, server_core, client_core; the
         # windowed client's sound synthesis (client_snd).
-        foreach(lib record_core protocol_core server_core client_core client_snd)
+        foreach(lib assess_core record_core protocol_core server_core client_core client_snd)
             if(TARGET ${lib})
                 target_link_libraries(${name} PRIVATE ${lib})
             endif()
