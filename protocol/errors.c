@@ -47,6 +47,10 @@ const char *proto_event_name(int type)
         return sim_event_name((event_type)type);
     if (type >= PEV_SIGNAL && type <= PEV_REPLAY_END)
         return server_names[type - PEV_SIGNAL];
+    if (type == PEV_DEDUCTION)
+        return "deduction";
+    if (type == PEV_SCORE)
+        return "score";
     if (type == PEV_SEAT_TAKEN_OVER)
         return "seat_taken_over";
     return "unknown";

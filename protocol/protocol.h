@@ -323,6 +323,11 @@ typedef enum {
     PEV_BRANCH_OPENED = 45,     /* to the instructor who asked: a = "session N", b = the
                                  * operator seat's code */
     PEV_REPLAY_END = 46,        /* replay: the last recorded step was reached (paused) */
+    /* The examiner (assess/, docs/debrief.md). 54 is spare. */
+    PEV_DEDUCTION = 52, /* tick = the step it is for; a = rule kind ("collision"), b = what,
+                         * point = where, value = points deducted */
+    PEV_SCORE = 53,     /* at the session's end: a = "pass" or "fail", b = "N deductions",
+                         * value = the score */
     PEV_SEAT_TAKEN_OVER = 55,   /* a = name of the new holder, b = role[/crane]: the seat's
                                  * code joined from a new connection, the old one was dropped */
 } proto_event_type;

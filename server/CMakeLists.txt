@@ -8,9 +8,11 @@
 if(TARGET protocol_core)
     add_library(server_core STATIC
         sv_args.c
+        sv_assess.c
         sv_catalog.c
         sv_codes.c
         sv_cookie.c
+        sv_debrief.c
         sv_input.c
         sv_limiter.c
         sv_net.c
@@ -21,7 +23,7 @@ if(TARGET protocol_core)
         sv_session.c
         sv_udp.c)
     target_include_directories(server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-    target_link_libraries(server_core PUBLIC protocol_core record_core common_core
+    target_link_libraries(server_core PUBLIC protocol_core record_core assess_core common_core
                           PRIVATE PkgConfig::LIBUV PkgConfig::ENET PkgConfig::SQLITE3
                                   PkgConfig::SODIUM)
     crane_target_warnings(server_core)

@@ -21,6 +21,8 @@ int main(int argc, char **argv)
     }
     if (cfg.list_recordings)
         return sv_list_recordings(&cfg, stdout);
+    if (cfg.debrief)
+        return sv_debrief_main(&cfg, stdout);
     /* A recording that reaches a file size limit gets EFBIG from write() and stops; the
      * session goes on. The default action of SIGXFSZ would kill the server. */
     signal(SIGXFSZ, SIG_IGN);

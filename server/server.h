@@ -40,6 +40,7 @@ typedef struct {
     int n_replays;
     int list_recordings;  /* --list-recordings: print the catalog and exit */
     int list_json;        /* ... as JSON (--json) */
+    const char *debrief;  /* --debrief RECORDING: write its debrief and exit */
 } sv_config;
 
 /* Exit codes of crane-server. */
@@ -61,6 +62,11 @@ int sv_run(const sv_config *cfg, FILE *out);
  * process that died are marked incomplete from their files) and prints it to out as a
  * table or JSON. Returns an SV_EXIT_* code; errors go to stderr. */
 int sv_list_recordings(const sv_config *cfg, FILE *out);
+
+/* crane-server --debrief RECORDING: re-simulates and scores the recording and writes its
+ * debrief beside it (RECORDING with .html for .crec, docs/debrief.md); prints "debrief
+ * PATH" to out. Returns an SV_EXIT_* code; errors go to stderr. */
+int sv_debrief_main(const sv_config *cfg, FILE *out);
 
 #ifdef __cplusplus
 }

@@ -20,6 +20,7 @@
 #ifndef CRANE_SERVER_LOCAL_H
 #define CRANE_SERVER_LOCAL_H
 
+#include "assess.h"
 #include "protocol.h"
 #include "record.h"
 #include "server.h"
@@ -301,7 +302,19 @@ typedef struct {
     int collisions, lmi_warnings, lmi_cutouts;
     int64_t bytes;
     int64_t pid;               /* the process recording it (SV_REC_RUNNING) */
+    double score;              /* the assessment's score, NaN when not assessed (yet) */
+    int passed;                /* 1: the score passes */
+    int deductions;            /* how many deductions (sv_catalog_deductions lists them) */
 } sv_rec_entry;
+
+/* One deduction of a recording's assessment, as the catalog keeps it. */
+typedef struct {
+    uint64_t tick;             /* the step (replay time = tick x dt) */
+    double t;                  /* s */
+    char kind[SIM_ID_LEN];     /* assess_kind_name() */
+    double points;
+    char text[AS_TEXT_LEN];
+} sv_rec_deduction;
 
 typedef struct sv_catalog sv_catalog;
 
@@ -323,6 +336,12 @@ int sv_catalog_list(sv_catalog *c, sv_rec_entry **out, int *n);
 void sv_catalog_print(FILE *out, const sv_rec_entry *rows, int n, int json);
 /* "running", "completed", ... */
 const char *sv_catalog_result_name(sv_rec_result r);
+/* Replaces the deductions of recording `id` with d[0..n) (one transaction). Returns 0,
+ * SV_EINVAL or SV_EIO. */
+int sv_catalog_set_deductions(sv_catalog *c, int64_t id, const sv_rec_deduction *d, int n);
+/* The deductions of recording `id` in tick order into a malloc'd array (*out, *n; free()
+ * it; NULL and 0 when there are none). Returns 0 or SV_EIO. */
+int sv_catalog_deductions(sv_catalog *c, int64_t id, sv_rec_deduction **out, int *n);
 
 /* ------------------------------------------------------------------------------------------
  * The network as the server logic sees it (sv_net.c fills it; tests put in a fake).
@@ -379,6 +398,10 @@ typedef struct {
     world_state scratch; /* ICMD_RESET keeps the tick going forward through it */
     /* Recording (live sessions, sv_record.c). */
     struct sv_recorder *rec; /* NULL: not recorded */
+    /* The examiner (live sessions, sv_assess.c); NULL in a replay. */
+    assess *exam;
+    int exam_sent;     /* deductions sent as events so far */
+    int exam_finished; /* the score was sent */
     int borrowed_world;      /* w belongs to the replay's player */
     int completed;           /* a complete event was sent */
     /* Replay (sv_replay.c): the world is the player's, not the session's own. */
@@ -510,6 +533,9 @@ void sv_server_reject(sv_server *srv, int slot, int reason, const char *text, in
  * every member, and logs it. */
 void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, const char *b,
                      vec3 point, double value);
+/* The same stamped with `tick` (an event for a step that has passed: a deduction). */
+void sv_session_emit_at(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
+                        const char *b, vec3 point, double value);
 /* Sends the roster to every member. */
 void sv_session_send_roster(sv_server *srv, sv_session *s);
 /* One server tick of one session: steps the world (unless paused or ended), events,
@@ -574,6 +600,35 @@ void sv_record_reconcile(sv_catalog *c);
 int sv_record_open_catalog(sv_server *srv);
 /* The build id written into recordings and compared on replay. */
 const char *sv_record_build_id(void);
+
+/* ------------------------------------------------------------------------------------------
+ * The live assessment (sv_assess.c): the session's examiner is fed each step's world and
+ * the hand signals relayed; its deductions go to every member as PEV_DEDUCTION events (and
+ * so into the recording) and the score as PEV_SCORE when the session ends.
+ */
+/* Creates s->exam from the rules in the session's scenario JSON. Returns 0, or SIM_E* with
+ * "PATH: /assessment/...: what" in err (the session must then not start). */
+int sv_assess_start(sv_session *s, char *err, size_t errlen);
+/* A PEV_SIGNAL event the session sent (b = "NAME[ MOVE_SLOWLY]"). */
+void sv_assess_event(sv_session *s, const msg_event *ev);
+/* After each world_step(): feeds the examiner and sends its new deductions. */
+void sv_assess_after_step(sv_server *srv, sv_session *s);
+/* The session ends: the last deductions and the score, once. */
+void sv_assess_finish(sv_server *srv, sv_session *s);
+
+/* ------------------------------------------------------------------------------------------
+ * Debriefs (sv_debrief.c): one self-contained HTML file per recording (docs/debrief.md).
+ */
+/* The debrief's path for a recording: the recording's with ".html" in place of ".crec"
+ * (appended when it has no such ending). */
+void sv_debrief_path(char *out, size_t cap, const char *recording);
+/* Re-simulates the recording, scores it and writes its debrief to out_path (through a
+ * temporary file renamed into place, so a reader never sees half of it). Returns 0, or a
+ * negative code with "FILE: what" in err. */
+int sv_debrief_write(const char *recording, const char *out_path, char *err, size_t errlen);
+/* Writes the debrief of a recording that just closed in a detached process, so the loop
+ * does not wait for the re-simulation. Logs where it went, or why not, on stderr. */
+void sv_debrief_spawn(const char *recording);
 
 /* ------------------------------------------------------------------------------------------
  * Replay sessions (sv_replay.c).

@@ -35,6 +35,7 @@ static const char usage_text[] =
     "  --no-record          do not record the live sessions\n"
     "  --replay FILE        host a replay session of a recording (repeatable)\n"
     "  --list-recordings    print the catalog of DIR's recordings and exit (--json: as JSON)\n"
+    "  --debrief RECORDING  write RECORDING's debrief (the .html beside it) and exit\n"
     "  --codes SPEC         join codes for the first session: ROLE[:CRANE]=CODE,...\n"
     "                       e.g. operator:TC1=1111,signal=2222,instructor=3333,observer=4444;\n"
     "                       seats without one get a random 6-digit code\n"
@@ -85,6 +86,7 @@ enum {
     OPT_NO_RECORD,
     OPT_LIST_RECORDINGS,
     OPT_JSON,
+    OPT_DEBRIEF,
 };
 
 static const struct option long_options[] = {
@@ -107,6 +109,7 @@ static const struct option long_options[] = {
     {"no-record", no_argument, NULL, OPT_NO_RECORD},
     {"list-recordings", no_argument, NULL, OPT_LIST_RECORDINGS},
     {"json", no_argument, NULL, OPT_JSON},
+    {"debrief", required_argument, NULL, OPT_DEBRIEF},
     {NULL, 0, NULL, 0},
 };
 
@@ -236,6 +239,13 @@ static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errle
             return -1;
         }
         cfg->replays[cfg->n_replays++] = v;
+        break;
+    case OPT_DEBRIEF:
+        if (!v[0]) {
+            snprintf(err, errlen, "--debrief: empty path");
+            return -1;
+        }
+        cfg->debrief = v;
         break;
     case OPT_CODES: {
         sv_code_spec specs[SV_MAX_CODE_SPECS];

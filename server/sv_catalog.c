@@ -14,6 +14,11 @@
  * Every statement is a compile-time constant: values go in through bound parameters only.
  * The column list is one X-macro, so the CREATE TABLE, INSERT, UPDATE and SELECT agree on
  * names and order, and a column's index is the same in all of them.
+ *
+ * Schema versions: 1 had the recordings table alone; 2 adds each recording's score (its
+ * assessment: score, passed, deductions) and the table of its deductions. A version 1 file
+ * is migrated when it is opened (three ALTER TABLE ... ADD COLUMN and a CREATE TABLE in one
+ * transaction): its rows stay, with no score (NULL, read as NaN) until a debrief fills it.
  */
 #define _POSIX_C_SOURCE 200809L /* gmtime_r */
 
@@ -30,7 +35,7 @@
 #include <string.h>
 #include <time.h>
 
-#define CATALOG_VERSION 1
+#define CATALOG_VERSION 2
 /* How long a statement waits for another connection's lock before it fails. It only ever
  * waits for another writer (WAL readers take no lock that blocks us), so it is short: it
  * runs on the server's loop thread. */
@@ -53,7 +58,10 @@
     X(lmi_warnings, "INTEGER NOT NULL")                                                            \
     X(lmi_cutouts, "INTEGER NOT NULL")                                                             \
     X(bytes, "INTEGER NOT NULL")                                                                   \
-    X(pid, "INTEGER NOT NULL")
+    X(pid, "INTEGER NOT NULL")                                                                     \
+    X(score, "REAL")                                                                               \
+    X(passed, "INTEGER NOT NULL DEFAULT 0")                                                        \
+    X(deductions, "INTEGER NOT NULL DEFAULT 0")
 
 /* COL_x is x's column in the SELECTs (id is 0) and its parameter in the INSERT and the
  * UPDATE (parameters count from 1); the UPDATE's WHERE id = ? is COL_COUNT. */
@@ -85,11 +93,27 @@ static const char SQL_GET[] =
     "SELECT id" CATALOG_COLUMNS(CATALOG_NAME) " FROM recordings WHERE id = ?";
 static const char SQL_LIST[] =
     "SELECT id" CATALOG_COLUMNS(CATALOG_NAME) " FROM recordings ORDER BY id";
+/* Version 2's additions, which a version 1 file gets by migration. */
+static const char SQL_MIGRATE_1_2[] =
+    "ALTER TABLE recordings ADD COLUMN score REAL;"
+    "ALTER TABLE recordings ADD COLUMN passed INTEGER NOT NULL DEFAULT 0;"
+    "ALTER TABLE recordings ADD COLUMN deductions INTEGER NOT NULL DEFAULT 0";
+static const char SQL_CREATE_DEDUCTIONS[] =
+    "CREATE TABLE IF NOT EXISTS deductions (recording_id INTEGER NOT NULL, idx INTEGER NOT NULL,"
+    " tick INTEGER NOT NULL, t REAL, kind TEXT NOT NULL, points REAL NOT NULL, text TEXT NOT NULL,"
+    " PRIMARY KEY (recording_id, idx))";
+static const char SQL_DEL_DEDUCTIONS[] = "DELETE FROM deductions WHERE recording_id = ?";
+static const char SQL_ADD_DEDUCTION[] =
+    "INSERT INTO deductions (recording_id, idx, tick, t, kind, points, text)"
+    " VALUES (?, ?, ?, ?, ?, ?, ?)";
+static const char SQL_GET_DEDUCTIONS[] =
+    "SELECT tick, t, kind, points, text FROM deductions WHERE recording_id = ? ORDER BY idx";
 /* clang-format on */
 
 struct sv_catalog {
     sqlite3 *db;
     sqlite3_stmt *insert, *update, *get, *list;
+    sqlite3_stmt *del_ded, *add_ded, *get_ded;
     char path[4096]; /* DATA_DIR/catalog.sqlite3, for messages */
 };
 
@@ -158,10 +182,33 @@ static int catalog_create(sv_catalog *c, char *err, size_t errlen)
         rc = catalog_version(c, &version, err, errlen);
     if (rc == 0 && version == 0) {
         rc = catalog_exec(c, SQL_CREATE, err, errlen);
-        /* PRAGMA takes no parameters; the version is a constant, not built at run time. */
-        _Static_assert(CATALOG_VERSION == 1, "the PRAGMA below writes version 1");
         if (rc == 0)
-            rc = catalog_exec(c, "PRAGMA user_version = 1", err, errlen);
+            rc = catalog_exec(c, SQL_CREATE_DEDUCTIONS, err, errlen);
+        /* PRAGMA takes no parameters; the version is a constant, not built at run time. */
+        _Static_assert(CATALOG_VERSION == 2, "the PRAGMA below writes version 2");
+        if (rc == 0)
+            rc = catalog_exec(c, "PRAGMA user_version = 2", err, errlen);
+    }
+    if (rc == 0)
+        return catalog_exec(c, "COMMIT", err, errlen);
+    sqlite3_exec(c->db, "ROLLBACK", NULL, NULL, NULL);
+    return rc;
+}
+
+/* A version 1 file becomes version 2 in one write transaction; the version is read again
+ * under the write lock, so two servers opening it at once migrate it once. */
+static int catalog_migrate(sv_catalog *c, char *err, size_t errlen)
+{
+    int version = 0;
+    int rc = catalog_exec(c, "BEGIN IMMEDIATE", err, errlen);
+    if (rc == 0)
+        rc = catalog_version(c, &version, err, errlen);
+    if (rc == 0 && version == 1) {
+        rc = catalog_exec(c, SQL_MIGRATE_1_2, err, errlen);
+        if (rc == 0)
+            rc = catalog_exec(c, SQL_CREATE_DEDUCTIONS, err, errlen);
+        if (rc == 0)
+            rc = catalog_exec(c, "PRAGMA user_version = 2", err, errlen);
     }
     if (rc == 0)
         return catalog_exec(c, "COMMIT", err, errlen);
@@ -236,6 +283,8 @@ int sv_catalog_open(sv_catalog **out, const char *data_dir, char *err, size_t er
         rc = catalog_exec(c, "PRAGMA synchronous = NORMAL", err, errlen);
     if (rc == 0 && version == 0)
         rc = catalog_create(c, err, errlen);
+    if (rc == 0 && version == 1)
+        rc = catalog_migrate(c, err, errlen);
     if (rc == 0)
         rc = catalog_prepare(c, SQL_INSERT, &c->insert, err, errlen);
     if (rc == 0)
@@ -244,6 +293,12 @@ int sv_catalog_open(sv_catalog **out, const char *data_dir, char *err, size_t er
         rc = catalog_prepare(c, SQL_GET, &c->get, err, errlen);
     if (rc == 0)
         rc = catalog_prepare(c, SQL_LIST, &c->list, err, errlen);
+    if (rc == 0)
+        rc = catalog_prepare(c, SQL_DEL_DEDUCTIONS, &c->del_ded, err, errlen);
+    if (rc == 0)
+        rc = catalog_prepare(c, SQL_ADD_DEDUCTION, &c->add_ded, err, errlen);
+    if (rc == 0)
+        rc = catalog_prepare(c, SQL_GET_DEDUCTIONS, &c->get_ded, err, errlen);
     if (rc != 0) {
         sv_catalog_close(c);
         return SV_EIO;
@@ -260,6 +315,9 @@ void sv_catalog_close(sv_catalog *c)
     sqlite3_finalize(c->update);
     sqlite3_finalize(c->get);
     sqlite3_finalize(c->list);
+    sqlite3_finalize(c->del_ded);
+    sqlite3_finalize(c->add_ded);
+    sqlite3_finalize(c->get_ded);
     /* The last connection to close checkpoints the WAL into the file and removes it. */
     sqlite3_close(c->db);
     free(c);
@@ -293,6 +351,9 @@ static int bind_entry(sqlite3_stmt *st, const sv_rec_entry *e)
     BIND(sqlite3_bind_int(st, COL_lmi_cutouts, e->lmi_cutouts));
     BIND(sqlite3_bind_int64(st, COL_bytes, e->bytes));
     BIND(sqlite3_bind_int64(st, COL_pid, e->pid));
+    BIND(sqlite3_bind_double(st, COL_score, e->score)); /* NaN binds as NULL */
+    BIND(sqlite3_bind_int(st, COL_passed, e->passed));
+    BIND(sqlite3_bind_int(st, COL_deductions, e->deductions));
 #undef BIND
     return rc;
 }
@@ -344,6 +405,10 @@ static void read_entry(sqlite3_stmt *st, sv_rec_entry *e)
     e->lmi_cutouts = column_int(st, COL_lmi_cutouts);
     e->bytes = sqlite3_column_int64(st, COL_bytes);
     e->pid = sqlite3_column_int64(st, COL_pid);
+    e->score = sqlite3_column_type(st, COL_score) == SQLITE_NULL ? NAN
+                                                                 : sqlite3_column_double(st, COL_score);
+    e->passed = column_int(st, COL_passed);
+    e->deductions = column_int(st, COL_deductions);
 }
 
 /* Readies a cached statement for its next use and drops the copies of the bound text. */
@@ -456,6 +521,97 @@ int sv_catalog_list(sv_catalog *c, sv_rec_entry **out, int *n)
     return 0;
 }
 
+int sv_catalog_set_deductions(sv_catalog *c, int64_t id, const sv_rec_deduction *d, int n)
+{
+    if (!c || id <= 0 || n < 0 || (n > 0 && !d))
+        return SV_EINVAL;
+    char err[4400];
+    if (catalog_exec(c, "BEGIN IMMEDIATE", err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return SV_EIO;
+    }
+    int rc = sqlite3_bind_int64(c->del_ded, 1, id);
+    if (rc == SQLITE_OK)
+        rc = sqlite3_step(c->del_ded) == SQLITE_DONE ? SQLITE_OK : SQLITE_ERROR;
+    catalog_done(c->del_ded);
+    for (int i = 0; i < n && rc == SQLITE_OK; i++) {
+        sqlite3_stmt *st = c->add_ded;
+        rc = sqlite3_bind_int64(st, 1, id);
+        if (rc == SQLITE_OK)
+            rc = sqlite3_bind_int(st, 2, i);
+        if (rc == SQLITE_OK)
+            rc = sqlite3_bind_int64(st, 3, (sqlite3_int64)d[i].tick);
+        if (rc == SQLITE_OK)
+            rc = sqlite3_bind_double(st, 4, d[i].t);
+        if (rc == SQLITE_OK)
+            rc = bind_text(st, 5, d[i].kind, sizeof d[i].kind);
+        if (rc == SQLITE_OK)
+            rc = sqlite3_bind_double(st, 6, d[i].points);
+        if (rc == SQLITE_OK)
+            rc = bind_text(st, 7, d[i].text, sizeof d[i].text);
+        if (rc == SQLITE_OK)
+            rc = sqlite3_step(st) == SQLITE_DONE ? SQLITE_OK : SQLITE_ERROR;
+        catalog_done(st);
+    }
+    if (rc != SQLITE_OK) {
+        catalog_report(c, "storing deductions");
+        sqlite3_exec(c->db, "ROLLBACK", NULL, NULL, NULL);
+        return SV_EIO;
+    }
+    if (catalog_exec(c, "COMMIT", err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        sqlite3_exec(c->db, "ROLLBACK", NULL, NULL, NULL);
+        return SV_EIO;
+    }
+    return 0;
+}
+
+int sv_catalog_deductions(sv_catalog *c, int64_t id, sv_rec_deduction **out, int *n)
+{
+    if (!out || !n)
+        return SV_EINVAL;
+    *out = NULL;
+    *n = 0;
+    if (!c)
+        return SV_EINVAL;
+    sv_rec_deduction *rows = NULL;
+    int count = 0, cap = 0, rc = sqlite3_bind_int64(c->get_ded, 1, id);
+    while (rc == SQLITE_OK || rc == SQLITE_ROW) {
+        rc = sqlite3_step(c->get_ded);
+        if (rc != SQLITE_ROW)
+            break;
+        if (count == cap) {
+            int ncap = cap ? cap * 2 : 16;
+            sv_rec_deduction *grown =
+                cap > INT_MAX / 2 ? NULL : realloc(rows, (size_t)ncap * sizeof *rows);
+            if (!grown) {
+                free(rows);
+                catalog_done(c->get_ded);
+                return SV_ENOMEM;
+            }
+            rows = grown;
+            cap = ncap;
+        }
+        sv_rec_deduction *d = &rows[count++];
+        memset(d, 0, sizeof *d);
+        d->tick = (uint64_t)sqlite3_column_int64(c->get_ded, 0);
+        d->t = sqlite3_column_double(c->get_ded, 1);
+        column_text(c->get_ded, 2, d->kind, sizeof d->kind);
+        d->points = sqlite3_column_double(c->get_ded, 3);
+        column_text(c->get_ded, 4, d->text, sizeof d->text);
+    }
+    if (rc != SQLITE_DONE) {
+        catalog_report(c, "reading deductions");
+        free(rows);
+        catalog_done(c->get_ded);
+        return SV_EIO;
+    }
+    catalog_done(c->get_ded);
+    *out = rows;
+    *n = count;
+    return 0;
+}
+
 const char *sv_catalog_result_name(sv_rec_result r)
 {
     switch (r) {
@@ -511,6 +667,7 @@ enum {
     T_START,
     T_DURATION,
     T_RESULT,
+    T_SCORE,
     T_COLLISIONS,
     T_WARNINGS,
     T_CUTOUTS,
@@ -524,7 +681,7 @@ static const struct {
     int right;
 } table_cols[T_COUNT] = {
     {"id", 1},          {"parent", 1},   {"session", 1}, {"scenario", 0},
-    {"start (UTC)", 0}, {"duration", 1}, {"result", 0},  {"collisions", 1},
+    {"start (UTC)", 0}, {"duration", 1}, {"result", 0},  {"score", 1}, {"collisions", 1},
     {"warnings", 1},    {"cutouts", 1},  {"seats", 0},   {"file", 0},
 };
 
@@ -553,6 +710,10 @@ static void table_fill(table_row *t, const sv_rec_entry *e)
     snprintf(t->num[T_SESSION], sizeof t->num[0], "%" PRIu32, e->session_id);
     format_start(t->num[T_START], sizeof t->num[0], e->start_unix_ms);
     format_duration(t->num[T_DURATION], sizeof t->num[0], e->duration_s);
+    if (isfinite(e->score))
+        snprintf(t->num[T_SCORE], sizeof t->num[0], "%.1f", e->score);
+    else
+        snprintf(t->num[T_SCORE], sizeof t->num[0], "-");
     snprintf(t->num[T_COLLISIONS], sizeof t->num[0], "%d", e->collisions);
     snprintf(t->num[T_WARNINGS], sizeof t->num[0], "%d", e->lmi_warnings);
     snprintf(t->num[T_CUTOUTS], sizeof t->num[0], "%d", e->lmi_cutouts);
@@ -645,9 +806,11 @@ static void print_json(FILE *out, const sv_rec_entry *rows, int n)
     fputs("[\n", out);
     for (int r = 0; r < n; r++) {
         const sv_rec_entry *e = &rows[r];
-        char dur[64];
+        char dur[64], score[64];
         if (sim_json_number(dur, sizeof dur, e->duration_s) < 0)
             snprintf(dur, sizeof dur, "null");
+        if (sim_json_number(score, sizeof score, e->score) < 0)
+            snprintf(score, sizeof score, "null");
         fprintf(out,
                 "  {\"id\": %" PRId64 ", \"parent_id\": %" PRId64 ", \"session_id\": %" PRIu32 ", ",
                 e->id, e->parent_id, e->session_id);
@@ -663,9 +826,11 @@ static void print_json(FILE *out, const sv_rec_entry *rows, int n)
         json_string(out, "seats", e->seats, sizeof e->seats);
         fprintf(out,
                 ", \"result\": \"%s\", \"collisions\": %d, \"lmi_warnings\": %d, "
-                "\"lmi_cutouts\": %d, \"bytes\": %" PRId64 ", \"pid\": %" PRId64 "}%s\n",
+                "\"lmi_cutouts\": %d, \"bytes\": %" PRId64 ", \"pid\": %" PRId64
+                ", \"score\": %s, \"passed\": %s, \"deductions\": %d}%s\n",
                 sv_catalog_result_name(e->result), e->collisions, e->lmi_warnings, e->lmi_cutouts,
-                e->bytes, e->pid, r + 1 < n ? "," : "");
+                e->bytes, e->pid, score, e->passed ? "true" : "false", e->deductions,
+                r + 1 < n ? "," : "");
     }
     fputs("]\n", out);
 }

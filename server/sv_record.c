@@ -20,6 +20,7 @@
 
 #include <errno.h>
 #include <inttypes.h>
+#include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -168,6 +169,7 @@ void sv_record_start(sv_server *srv, sv_session *s, int64_t parent_id, const cha
              stamp, (long)getpid(), s->id);
     row->start_unix_ms = now;
     row->result = SV_REC_RUNNING;
+    row->score = NAN; /* until the session's PEV_SCORE */
     row->pid = getpid();
 
     rec_header h;
@@ -241,6 +243,13 @@ void sv_record_event(sv_session *s, const msg_event *ev)
     case PEV_ROLE_JOINED:
         seats_add(row, ev->a, ev->b);
         break;
+    case PEV_DEDUCTION:
+        row->deductions++;
+        break;
+    case PEV_SCORE:
+        row->score = ev->value;
+        row->passed = strcmp(ev->a, "pass") == 0;
+        break;
     default:
         break;
     }
@@ -295,6 +304,27 @@ void sv_record_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
     }
 }
 
+/* The examiner's deductions into the catalog, beside the row. */
+static void store_deductions(sv_catalog *c, int64_t id, const sv_session *s)
+{
+    if (!s->exam)
+        return;
+    int n = 0;
+    const as_deduction *d = assess_deductions(s->exam, &n);
+    sv_rec_deduction *rows = n > 0 ? calloc((size_t)n, sizeof *rows) : NULL;
+    if (n > 0 && !rows)
+        return;
+    for (int i = 0; i < n; i++) {
+        rows[i].tick = d[i].tick;
+        rows[i].t = (double)d[i].tick * s->sc->dt;
+        snprintf(rows[i].kind, sizeof rows[i].kind, "%s", assess_kind_name(d[i].kind));
+        rows[i].points = d[i].points;
+        snprintf(rows[i].text, sizeof rows[i].text, "%s", d[i].text);
+    }
+    sv_catalog_set_deductions(c, id, rows, n);
+    free(rows);
+}
+
 void sv_record_finish(sv_server *srv, sv_session *s)
 {
     struct sv_recorder *r = s->rec;
@@ -317,7 +347,11 @@ void sv_record_finish(sv_server *srv, sv_session *s)
         row->result = s->completed ? SV_REC_COMPLETED : SV_REC_NOT_COMPLETED;
         row->pid = 0;
         sv_catalog_update(srv->catalog, row);
+        store_deductions(srv->catalog, row->id, s);
     }
+    /* The debrief re-simulates the closed file; a file that could not be written has none. */
+    if (row->bytes > 0 || r->stopped == 0)
+        sv_debrief_spawn(row->file);
     free(r);
     s->rec = NULL;
 }
@@ -352,7 +386,7 @@ void sv_record_reconcile(sv_catalog *c)
             e->end_unix_ms = (int64_t)h->start_unix_ms; /* unknown: the start, as a floor */
             int n_ev = 0;
             const rec_event *ev = rec_reader_events(rr, &n_ev);
-            e->collisions = e->lmi_warnings = e->lmi_cutouts = 0;
+            e->collisions = e->lmi_warnings = e->lmi_cutouts = e->deductions = 0;
             for (int k = 0; k < n_ev; k++) {
                 if (ev[k].type == PEV_SIM_BASE + EV_COLLISION)
                     e->collisions++;
@@ -362,6 +396,8 @@ void sv_record_reconcile(sv_catalog *c)
                     e->lmi_cutouts++;
                 if (ev[k].type == PEV_ROLE_JOINED)
                     seats_add(e, ev[k].a, ev[k].b);
+                if (ev[k].type == PEV_DEDUCTION)
+                    e->deductions++;
             }
             rec_reader_close(rr);
         } else {

@@ -167,6 +167,7 @@ static int is_mark(int type)
     case PEV_RESET:
     case PEV_WIND_SET:
     case PEV_FAULT:
+    case PEV_DEDUCTION:
         return 1;
     default:
         return 0;

@@ -260,8 +260,10 @@ void sv_server_destroy(sv_server *srv)
 {
     if (!srv)
         return;
-    for (int i = 0; i < srv->n_sessions; i++)
+    for (int i = 0; i < srv->n_sessions; i++) {
+        sv_assess_finish(srv, srv->sessions[i]);
         sv_record_finish(srv, srv->sessions[i]);
+    }
     sv_catalog_close(srv->catalog);
     for (int i = 0; i < srv->n_sessions; i++)
         sv_session_destroy(srv->sessions[i]);

@@ -76,8 +76,16 @@ sv_session *sv_session_create_json(uint32_t id, const char *path, const char *js
     free(sc);
     s->id = id;
     s->active = 1;
-    snprintf(s->path, sizeof s->path, "%s", path);
     s->sc = world_scenario(s->w);
+    snprintf(s->path, sizeof s->path, "%s", path);
+    /* A live session is assessed; its rules are refused, like the rest of a bad scenario,
+     * before it starts. A replay's world is the player's and is not assessed again. */
+    if (!w && sv_assess_start(s, err, errlen) != 0) {
+        world_destroy(s->w);
+        free(s->json);
+        free(s);
+        return NULL;
+    }
     for (int c = 0; c < s->sc->n_cranes; c++) {
         sv_input_init(&s->crane[c], &s->sc->cranes[c]);
         s->seats[s->n_seats++] =
@@ -97,6 +105,7 @@ void sv_session_destroy(sv_session *s)
         return;
     if (!s->borrowed_world)
         world_destroy(s->w);
+    assess_destroy(s->exam);
     rec_player_destroy(s->player);
     rec_reader_close(s->replay_reader);
     free(s->json);
@@ -143,9 +152,15 @@ void sv_session_remove_member(sv_session *s, int slot)
 void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, const char *b,
                      vec3 point, double value)
 {
+    sv_session_emit_at(srv, s, sv_session_tick_now(s), type, a, b, point, value);
+}
+
+void sv_session_emit_at(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
+                        const char *b, vec3 point, double value)
+{
     msg_event ev;
     memset(&ev, 0, sizeof ev);
-    ev.tick = sv_session_tick_now(s);
+    ev.tick = tick;
     ev.type = (uint8_t)type;
     snprintf(ev.a, sizeof ev.a, "%s", a ? a : "");
     snprintf(ev.b, sizeof ev.b, "%s", b ? b : "");
@@ -153,6 +168,7 @@ void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, con
     ev.value = value;
     ev.seq = ++s->event_seq;
     sv_record_event(s, &ev);
+    sv_assess_event(s, &ev);
     uint8_t buf[512];
     int n = proto_encode_event(buf, sizeof buf, &ev);
     fprintf(stderr,
@@ -353,6 +369,8 @@ static void step_world(sv_server *srv, sv_session *s)
                 cl->n_events++;
             }
         }
+        /* After the step's own events: a deduction follows the collision it is for. */
+        sv_assess_after_step(srv, s);
     }
 }
 
@@ -510,6 +528,7 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
         return 0;
     }
     case ICMD_END: {
+        sv_assess_finish(srv, s);
         sv_session_emit(srv, s, PEV_SESSION_ENDED, cl->name, "", zero, 0);
         s->active = 0;
         sv_record_finish(srv, s);

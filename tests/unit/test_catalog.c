@@ -13,6 +13,7 @@
 
 #include <dirent.h>
 #include <limits.h>
+#include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -107,6 +108,9 @@ static sv_rec_entry make_entry(int i)
     e.lmi_cutouts = 100 * i;
     e.bytes = 5000000000LL * i; /* above 4 GiB */
     e.pid = 40000 + i;
+    e.score = i == 2 ? NAN : 100.0 - 7.5 * i; /* row 2 is not assessed */
+    e.passed = i % 2;
+    e.deductions = 3 * i;
     return e;
 }
 
@@ -128,6 +132,12 @@ static void assert_entry_equal(const sv_rec_entry *a, const sv_rec_entry *b)
     assert_int_equal(a->lmi_cutouts, b->lmi_cutouts);
     assert_int_equal(a->bytes, b->bytes);
     assert_int_equal(a->pid, b->pid);
+    if (isnan(b->score))
+        assert_true(isnan(a->score));
+    else
+        assert_double_near(a->score, b->score, 1e-9);
+    assert_int_equal(a->passed, b->passed);
+    assert_int_equal(a->deductions, b->deductions);
 }
 
 /* Adds rows 1..3 and closes row 2 (completed, with an end time and new counts). */
@@ -320,19 +330,19 @@ static void a_catalog_from_a_newer_server_is_refused(void **state)
     unsigned char v[4];
     assert_int_equal(fseek(fp, 60, SEEK_SET), 0);
     assert_int_equal(fread(v, 1, 4, fp), 4);
-    assert_int_equal(v[0] << 24 | v[1] << 16 | v[2] << 8 | v[3], 1);
-    static const unsigned char two[4] = {0, 0, 0, 2};
+    assert_int_equal(v[0] << 24 | v[1] << 16 | v[2] << 8 | v[3], 2);
+    static const unsigned char three[4] = {0, 0, 0, 3};
     assert_int_equal(fseek(fp, 60, SEEK_SET), 0);
-    assert_int_equal(fwrite(two, 1, 4, fp), 4);
+    assert_int_equal(fwrite(three, 1, 4, fp), 4);
     assert_int_equal(fclose(fp), 0);
 
     char err[512] = "";
     assert_int_equal(sv_catalog_open(&c, f->dir, err, sizeof err), SV_EIO);
     assert_null(c);
-    if (!strstr(err, "version 2"))
+    if (!strstr(err, "version 3"))
         print_error("err = \"%s\"\n", err);
     assert_true(strncmp(err, f->file, strlen(f->file)) == 0);
-    assert_non_null(strstr(err, "version 2"));
+    assert_non_null(strstr(err, "version 3"));
     assert_non_null(strstr(err, "newer"));
 }
 
@@ -525,14 +535,15 @@ static void json_carries_every_field_with_strings_escaped(void **state)
         "\"lmi_warnings\": 10",
         "\"lmi_cutouts\": 100",
         "\"bytes\": 5000000000",
-        "\"pid\": 40001}",
+        "\"pid\": 40001, \"score\": 92.5, \"passed\": true, \"deductions\": 3}",
+        "\"score\": null, \"passed\": false, \"deductions\": 6}",
         "{\"id\": 2, \"parent_id\": 1, \"session_id\": 4000000002, ",
         "\"end_unix_ms\": 1797584335000",
         "\"duration_s\": 3661.5",
         "\"result\": \"completed\"",
         "\"bytes\": 123",
         "\"result\": \"running\"",
-        "\"pid\": 40003}\n]",
+        "\"pid\": 40003, \"score\": 77.5, \"passed\": true, \"deductions\": 9}\n]",
     };
     for (size_t i = 0; i < sizeof want_text / sizeof want_text[0]; i++) {
         if (!strstr(text, want_text[i]))
@@ -542,10 +553,135 @@ static void json_carries_every_field_with_strings_escaped(void **state)
     free(text);
 }
 
+/* Copies the file at src to dst; 0 or -1. */
+static int copy_file(const char *src, const char *dst)
+{
+    FILE *in = fopen(src, "rb"), *out = fopen(dst, "wb");
+    char buf[4096];
+    size_t n;
+    int rc = in && out ? 0 : -1;
+    while (rc == 0 && (n = fread(buf, 1, sizeof buf, in)) > 0)
+        rc = fwrite(buf, 1, n, out) == n ? 0 : -1;
+    if (in)
+        fclose(in);
+    if (out && fclose(out) != 0)
+        rc = -1;
+    return rc;
+}
+
+/* tests/data/catalog/catalog-v1.sqlite3 is a version 1 catalog (the schema of commit e71005e,
+ * made with Python's sqlite3 and the CREATE TABLE of that sv_catalog.c) with two rows. It is
+ * migrated on open: both rows keep every field, have no score, and take scores and
+ * deductions from then on; the file says version 2 afterwards. */
+static void a_version_1_catalog_is_migrated_without_losing_its_rows(void **state)
+{
+    fixture *f = *state;
+    assert_int_equal(copy_file(CRANE_SOURCE_DIR "/tests/data/catalog/catalog-v1.sqlite3", f->file),
+                     0);
+    sv_catalog *c = open_ok(f);
+    sv_rec_entry *rows = NULL;
+    int n = 0;
+    assert_int_equal(sv_catalog_list(c, &rows, &n), 0);
+    assert_int_equal(n, 2);
+    assert_int_equal(rows[0].id, 1);
+    assert_string_equal(rows[0].scenario, "Quick lift (v1)");
+    assert_string_equal(rows[0].file, "/data/recordings/a.crec");
+    assert_int_equal(rows[0].start_unix_ms, 1797580672000LL);
+    assert_double_near(rows[0].duration_s, 28.5, 0);
+    assert_string_equal(rows[0].seats, "operator/TC1: op");
+    assert_int_equal(rows[0].result, SV_REC_COMPLETED);
+    assert_int_equal(rows[0].collisions, 2);
+    assert_int_equal(rows[0].lmi_warnings, 3);
+    assert_int_equal(rows[0].bytes, 12345);
+    assert_int_equal(rows[1].parent_id, 1);
+    assert_int_equal(rows[1].lmi_cutouts, 1);
+    assert_string_equal(rows[1].seats, "operator/TC1: op; signal: sg");
+    for (int i = 0; i < n; i++) {
+        assert_true(isnan(rows[i].score));
+        assert_int_equal(rows[i].deductions, 0);
+    }
+    rows[1].score = 64;
+    rows[1].deductions = 1;
+    assert_int_equal(sv_catalog_update(c, &rows[1]), 0);
+    sv_rec_deduction d = {.tick = 1234, .t = 1234 / 120.0, .kind = "collision", .points = 10};
+    snprintf(d.text, sizeof d.text, "truck_cab/bundle 0.42 m/s");
+    assert_int_equal(sv_catalog_set_deductions(c, rows[1].id, &d, 1), 0);
+    sv_rec_entry got;
+    assert_int_equal(sv_catalog_get(c, 2, &got), 0);
+    assert_entry_equal(&got, &rows[1]);
+    free(rows);
+    sv_catalog_close(c);
+
+    FILE *fp = fopen(f->file, "rb");
+    assert_non_null(fp);
+    unsigned char v[4];
+    assert_int_equal(fseek(fp, 60, SEEK_SET), 0);
+    assert_int_equal(fread(v, 1, 4, fp), 4);
+    fclose(fp);
+    assert_int_equal(v[0] << 24 | v[1] << 16 | v[2] << 8 | v[3], 2);
+    /* and once migrated it opens as version 2 with the deduction kept */
+    c = open_ok(f);
+    sv_rec_deduction *back = NULL;
+    assert_int_equal(sv_catalog_deductions(c, 2, &back, &n), 0);
+    assert_int_equal(n, 1);
+    assert_string_equal(back[0].text, "truck_cab/bundle 0.42 m/s");
+    free(back);
+    sv_catalog_close(c);
+}
+
+/* A recording's deductions round-trip in order, are replaced as a whole, and belong to
+ * their recording only. */
+static void deductions_are_kept_per_recording_in_order(void **state)
+{
+    fixture *f = *state;
+    sv_catalog *c = open_ok(f);
+    sv_rec_entry e1 = make_entry(1), e2 = make_entry(2);
+    assert_int_equal(sv_catalog_begin(c, &e1), 0);
+    assert_int_equal(sv_catalog_begin(c, &e2), 0);
+    sv_rec_deduction d[3];
+    memset(d, 0, sizeof d);
+    for (int i = 0; i < 3; i++) {
+        d[i].tick = 100u * (unsigned)(3 - i);
+        d[i].t = d[i].tick / 120.0;
+        snprintf(d[i].kind, sizeof d[i].kind, "kind%d", i);
+        d[i].points = 1.5 * (i + 1);
+        snprintf(d[i].text, sizeof d[i].text, "what <%d> & \"why\"", i);
+    }
+    assert_int_equal(sv_catalog_set_deductions(c, e1.id, d, 3), 0);
+    assert_int_equal(sv_catalog_set_deductions(c, e2.id, d + 2, 1), 0);
+    sv_rec_deduction *back = NULL;
+    int n = 0;
+    assert_int_equal(sv_catalog_deductions(c, e1.id, &back, &n), 0);
+    assert_int_equal(n, 3);
+    for (int i = 0; i < 3; i++) {
+        assert_int_equal(back[i].tick, d[i].tick);
+        assert_double_near(back[i].t, d[i].t, 0);
+        assert_string_equal(back[i].kind, d[i].kind);
+        assert_double_near(back[i].points, d[i].points, 0);
+        assert_string_equal(back[i].text, d[i].text);
+    }
+    free(back);
+    assert_int_equal(sv_catalog_set_deductions(c, e1.id, d + 1, 1), 0);
+    assert_int_equal(sv_catalog_deductions(c, e1.id, &back, &n), 0);
+    assert_int_equal(n, 1);
+    assert_string_equal(back[0].kind, "kind1");
+    free(back);
+    assert_int_equal(sv_catalog_deductions(c, e2.id, &back, &n), 0);
+    assert_int_equal(n, 1);
+    assert_string_equal(back[0].kind, "kind2");
+    free(back);
+    assert_int_equal(sv_catalog_deductions(c, 99, &back, &n), 0);
+    assert_int_equal(n, 0);
+    assert_null(back);
+    sv_catalog_close(c);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
 #define T(name) cmocka_unit_test_setup_teardown(name, fixture_setup, fixture_teardown)
+        T(a_version_1_catalog_is_migrated_without_losing_its_rows),
+        T(deductions_are_kept_per_recording_in_order),
         T(rows_round_trip_every_field_in_id_order),
         T(a_reopened_catalog_keeps_its_rows_and_ids),
         T(a_second_connection_reads_what_the_first_writes),
