@@ -233,10 +233,12 @@ void assess_signal(assess *a, uint64_t tick, int signal)
     as_signal *s = &a->sig[a->n_sig];
     *s = (as_signal){.tick = tick, .signal = signal, .timed = 1};
     /* A new signal ends the timing of the one before (the signalman moved on). */
+    if (a->pending >= 0)
+        a->sig[a->pending].end_tick = tick;
     a->pending = a->n_sig++;
     if (is_stop(signal) && a->started && a->at_rest) {
         s->answered = 1;
-        s->response_tick = tick;
+        s->response_tick = s->end_tick = tick;
         a->pending = -1;
     }
 }
@@ -389,7 +391,7 @@ static void watch_signal(assess *a, const world_state *st, uint64_t tick)
     if (is_stop(s->signal)) {
         if (crane_at_rest(a, st)) {
             s->answered = 1;
-            s->response_tick = tick;
+            s->response_tick = s->end_tick = tick;
             a->pending = -1;
             return;
         }
@@ -404,7 +406,7 @@ static void watch_signal(assess *a, const world_state *st, uint64_t tick)
     }
     if (motion_matches(a, st, s->signal)) {
         s->answered = 1;
-        s->response_tick = tick;
+        s->response_tick = s->end_tick = tick;
         a->pending = -1;
         return;
     }
@@ -414,8 +416,10 @@ static void watch_signal(assess *a, const world_state *st, uint64_t tick)
                "%s at %.1f s: no motion in %.1f s", name, (double)s->tick * a->sc->dt,
                a->r.motion_limit_s);
     }
-    if (since >= a->r.motion_window_s)
+    if (since >= a->r.motion_window_s) {
+        s->end_tick = tick;
         a->pending = -1;
+    }
 }
 
 static void watch_course(assess *a, const world_state *st, uint64_t tick)
@@ -501,6 +505,7 @@ int assess_finish(assess *a, const world *w)
                    (double)(tick - s->tick) * sc->dt, v3(0, 0, 0), "%s at %.1f s: never at rest",
                    sim_signal_name(s->signal), (double)s->tick * sc->dt);
         }
+        s->end_tick = tick;
         a->pending = -1;
     }
     uint64_t end = a->completed_tick ? a->completed_tick : tick;

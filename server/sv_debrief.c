@@ -484,7 +484,7 @@ static void signals_section(FILE *f, const db_ctx *c)
         double ts = (double)sg[i].tick * c->dt;
         double x = px_of(c, ts);
         if (sg[i].timed) {
-            double te = sg[i].answered ? (double)sg[i].response_tick * c->dt : c->t1;
+            double te = sg[i].end_tick ? (double)sg[i].end_tick * c->dt : c->t1;
             fprintf(f,
                     "<rect class=\"%s\" x=\"%.1f\" y=\"30\" width=\"%.1f\" height=\"8\"/>",
                     sg[i].late ? "late" : "ontime", x, fmax(1.5, px_of(c, te) - x));
@@ -544,6 +544,8 @@ static void seats_section(FILE *f, const db_ctx *c)
     if (c->n_people == 0)
         fputs("<tr><td colspan=\"4\">nobody joined</td></tr>\n", f);
     fputs("</tbody></table>\n<p class=\"note\">Seats of the session: ", f);
+    if (c->h->n_seats == 0)
+        fputs("none recorded", f);
     for (int i = 0; i < c->h->n_seats; i++) {
         const rec_seat *s = &c->h->seats[i];
         fprintf(f, "%s%s", i ? ", " : "", role_word(s->role));
@@ -576,7 +578,7 @@ static const char CSS[] =
     ".target{fill:none;stroke:#17752c}.crane{fill:#222}.path{fill:none}"
     ".dedpt{fill:#d01010}.dedlab{fill:#d01010;font-weight:bold}"
     ".late{fill:#d01010}.ontime{fill:#2a9d4a}.sigpt{fill:#3a78d8}"
-    ".siglab{font-size:9px;fill:#234}.note{color:#555;font-size:12px}"
+    ".plan svg{max-height:520px}.siglab{font-size:9px;fill:#234}.note{color:#555;font-size:12px}"
     ".warning{background:#fff3cd;border:1px solid #e0c060;padding:6px}"
     "@page{size:A4;margin:14mm}"
     "@media print{body{margin:0;max-width:none;font-size:11px}svg{border:none}"

@@ -296,7 +296,7 @@ static void stop_and_motion_signals_are_timed_against_their_limits(void **state)
     }
     uint64_t lower_tick = world_get_state(g->w)->tick;
     assess_signal(g->a, lower_tick, SIG_LOWER);
-    for (int i = 0; i < 600; i++)
+    for (int i = 0; i < 1300; i++)
         step(g, 0);
 
     assert_int_equal(count_kind(g->a, AS_MOTION_RESPONSE), 1);
@@ -319,6 +319,9 @@ static void stop_and_motion_signals_are_timed_against_their_limits(void **state)
     assert_int_equal(s[1].response_tick, rest);
     assert_int_equal(s[2].answered, 0);
     assert_int_equal(s[2].late, 1);
+    /* the LOWER's window (10 s) ran out 1,200 steps after it was given */
+    assert_int_equal(s[2].end_tick, lower_tick + (uint64_t)llround(10.0 / dt));
+    assert_int_equal(s[1].end_tick, rest);
     rig_free(g);
 }
 

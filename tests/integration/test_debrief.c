@@ -1,0 +1,527 @@
+/*
+ * test_debrief.c: the assessment and the debrief of a scripted session, end to end. The
+ * real crane-server runs debrief-lift.json (the quick lift with a lamp post beside the
+ * truck); a headless operator flies quick-lift.script, whose slew makes the bundle graze the
+ * lamp post and runs on through the signal person's first STOP; a headless signal person
+ * gives debrief-signals.script; an instructor watches and ends the session.
+ *
+ * The deductions the session must have are derived from what the recording says happened,
+ * by the rules in debrief-lift.json's "assessment" object: the collision's impact speed
+ * picks its band, the ignored STOP costs its points 2 s (its limit) after the STOP's tick,
+ * and the time beyond the 12 s reference until the completion's tick costs a point a second.
+ * Those three, and nothing else, must be what the instructor was sent live (PEV_DEDUCTION,
+ * then PEV_SCORE), what the catalog stores, and what the debrief the server wrote beside
+ * the recording lists, with the replay time and step of each. crane-server --debrief writes
+ * the same file again. Then headless Chromium renders the debrief: its DOM after layout
+ * holds the score and the deductions, and its screenshot is not blank and shows the plots'
+ * lines and the deduction markers. Where Chromium is not installed that part is skipped
+ * with a message (scripts/deps.sh installs it).
+ */
+#include "client.h"
+#include "harness.h"
+#include "record.h"
+#ifdef CRANE_HAVE_PNG
+#include "gfx_local.h"
+#endif
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <dirent.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#define SCENARIO CRANE_SOURCE_DIR "/tests/integration/data/debrief-lift.json"
+#define SCRIPT CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.script"
+#define SIGNALS CRANE_SOURCE_DIR "/tests/integration/data/debrief-signals.script"
+#define MAX_DED 16
+
+/* debrief-lift.json's rules, as docs/scenario-format.md defines them. */
+#define STOP_LIMIT_S 2.0
+#define STOP_POINTS 10.0
+#define REFERENCE_S 12.0
+#define TIME_POINTS_PER_S 1.0
+#define TIME_MAX_POINTS 10.0
+static double band_points(double speed)
+{
+    return speed <= 0.2 ? 5 : speed <= 2.0 ? 10 : 25;
+}
+
+typedef struct {
+    uint64_t tick;
+    char kind[2 * SIM_ID_LEN + 2];
+    double points;
+} want_ded;
+
+typedef struct {
+    it_procs ps;
+    it_server srv;
+    char dir[256];
+    char data[300];
+    char err[300];
+} fixture;
+
+static int setup(void **state)
+{
+    fixture *f = calloc(1, sizeof *f);
+    if (!f || it_tmpdir(f->dir, sizeof f->dir, "debrief") != 0)
+        return -1;
+    snprintf(f->data, sizeof f->data, "%s/data", f->dir);
+    snprintf(f->err, sizeof f->err, "%s/server.err", f->dir);
+    *state = f;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    fixture *f = *state;
+    if (f) {
+        it_procs_kill_all(&f->ps);
+        free(f);
+    }
+    return 0;
+}
+
+static cl_client *join(const fixture *f, const char *role, const char *name)
+{
+    const char *code = it_server_code(&f->srv, role, NULL);
+    assert_non_null(code);
+    cl_config cfg = {.host = "127.0.0.1", .port = f->srv.port, .code = code, .name = name};
+    cl_client *cl = NULL;
+    char err[256];
+    assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
+    double deadline = it_now() + 30;
+    while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
+        cl_client_service(cl, 10);
+    assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
+    return cl;
+}
+
+/* Runs argv to completion (at most timeout_s), stdout to out_path; returns its status. */
+static int run(fixture *f, const char *const *argv, const char *out_path, double timeout_s)
+{
+    char err[400];
+    snprintf(err, sizeof err, "%s/run.err", f->dir);
+    pid_t pid = it_spawn(&f->ps, argv, out_path, err);
+    assert_true(pid > 0);
+    int st = it_wait(&f->ps, pid, timeout_s);
+    if (st != 0) {
+        char *t = it_read_file(err, NULL);
+        fprintf(stderr, "%s exited with %d:\n%s\n", argv[0], st, t ? t : "");
+        free(t);
+    }
+    return st;
+}
+
+/* The one recording in DATA/recordings. */
+static void find_recording(const fixture *f, char *out, size_t cap)
+{
+    char dir[400];
+    snprintf(dir, sizeof dir, "%s/recordings", f->data);
+    DIR *d = opendir(dir);
+    assert_non_null(d);
+    int found = 0;
+    struct dirent *de;
+    while ((de = readdir(d)) != NULL) {
+        size_t n = strlen(de->d_name);
+        if (n > 5 && strcmp(de->d_name + n - 5, ".crec") == 0) {
+            snprintf(out, cap, "%s/%s", dir, de->d_name);
+            found++;
+        }
+    }
+    closedir(d);
+    assert_int_equal(found, 1);
+}
+
+/* The deductions the rules give for what the recording says happened. */
+static int expected_deductions(const char *file, want_ded *w, double *dt_out)
+{
+    rec_reader *r = NULL;
+    char err[512];
+    if (rec_reader_open(&r, file, NULL, err, sizeof err) != 0)
+        fail_msg("%s", err);
+    double dt = rec_reader_header(r)->dt;
+    int n_ev = 0, n = 0, stops = 0;
+    const rec_event *ev = rec_reader_events(r, &n_ev);
+    uint64_t complete = 0;
+    for (int i = 0; i < n_ev; i++) {
+        const rec_event *e = &ev[i];
+        if (e->type == PEV_SIM_BASE + EV_COLLISION) {
+            assert_string_equal(e->a, "lamp_post");
+            w[n++] = (want_ded){.tick = e->tick, .kind = "collision", .points = band_points(e->value)};
+        }
+        if (e->type == PEV_SIGNAL && strcmp(e->b, "STOP") == 0 && stops++ == 0)
+            /* the first STOP is the one the operator's script runs through */
+            w[n++] = (want_ded){.tick = e->tick + (uint64_t)llround(STOP_LIMIT_S / dt),
+                                .kind = "stop_response",
+                                .points = STOP_POINTS};
+        if (e->type == PEV_SIM_BASE + EV_COMPLETE && !complete)
+            complete = e->tick;
+    }
+    assert_int_equal(stops, 1);
+    assert_true(complete > 0);
+    double took = (double)complete * dt; /* the session's examiner started at tick 0 */
+    if (took > REFERENCE_S)
+        w[n++] = (want_ded){.tick = complete,
+                            .kind = "time",
+                            .points = fmin(TIME_MAX_POINTS, (took - REFERENCE_S) * TIME_POINTS_PER_S)};
+    /* in step order, as the examiner lists them */
+    for (int i = 1; i < n; i++)
+        for (int j = i; j > 0 && w[j].tick < w[j - 1].tick; j--) {
+            want_ded t = w[j];
+            w[j] = w[j - 1];
+            w[j - 1] = t;
+        }
+    rec_reader_close(r);
+    *dt_out = dt;
+    return n;
+}
+
+/* The recorded PEV_DEDUCTION events and the PEV_SCORE. */
+static int recorded_deductions(const char *file, want_ded *out, double *score)
+{
+    rec_reader *r = NULL;
+    char err[512];
+    if (rec_reader_open(&r, file, NULL, err, sizeof err) != 0)
+        fail_msg("%s", err);
+    int n_ev = 0, n = 0, scores = 0;
+    const rec_event *ev = rec_reader_events(r, &n_ev);
+    for (int i = 0; i < n_ev; i++) {
+        if (ev[i].type == PEV_DEDUCTION && n < MAX_DED) {
+            out[n].tick = ev[i].tick;
+            snprintf(out[n].kind, sizeof out[n].kind, "%s", ev[i].a);
+            out[n].points = ev[i].value;
+            n++;
+        }
+        if (ev[i].type == PEV_SCORE) {
+            *score = ev[i].value;
+            scores++;
+        }
+    }
+    assert_int_equal(scores, 1);
+    rec_reader_close(r);
+    return n;
+}
+
+static void assert_same_deductions(const want_ded *got, int n_got, const want_ded *want, int n)
+{
+    if (n_got != n) {
+        for (int i = 0; i < n_got; i++)
+            fprintf(stderr, "got  %s at %llu: %g\n", got[i].kind,
+                    (unsigned long long)got[i].tick, got[i].points);
+        for (int i = 0; i < n; i++)
+            fprintf(stderr, "want %s at %llu: %g\n", want[i].kind,
+                    (unsigned long long)want[i].tick, want[i].points);
+    }
+    assert_int_equal(n_got, n);
+    for (int i = 0; i < n; i++) {
+        assert_string_equal(got[i].kind, want[i].kind);
+        assert_int_equal(got[i].tick, want[i].tick);
+        /* the wire's value is a float32 */
+        if (!(fabs(got[i].points - want[i].points) <= 1e-4))
+            fail_msg("%s at %llu: %.6g points, want %.6g", want[i].kind,
+                     (unsigned long long)want[i].tick, got[i].points, want[i].points);
+    }
+}
+
+/* Counts the non-overlapping occurrences of needle in text. */
+static int count_of(const char *text, const char *needle)
+{
+    int n = 0;
+    for (const char *p = text; (p = strstr(p, needle)) != NULL; p += strlen(needle))
+        n++;
+    return n;
+}
+
+/* The debrief (its HTML, or the DOM Chromium serialised after layout) lists each deduction
+ * as a row: number, replay time, step, rule; and the score. */
+static void assert_debrief_text(const char *html, const want_ded *w, int n, double dt,
+                                double score)
+{
+    assert_int_equal(count_of(html, "<tr class=\"deduction\">"), n);
+    for (int i = 0; i < n; i++) {
+        double t = (double)w[i].tick * dt;
+        long long ds = llround(t * 10);
+        char row[160];
+        snprintf(row, sizeof row,
+                 "<tr class=\"deduction\"><td>%d</td><td>%02lld:%02lld.%lld</td><td>%llu</td>"
+                 "<td>%s</td>",
+                 i + 1, ds / 10 / 60, ds / 10 % 60, ds % 10, (unsigned long long)w[i].tick,
+                 w[i].kind);
+        if (!strstr(html, row))
+            fail_msg("the debrief lacks the row %s", row);
+        char pts[64];
+        snprintf(pts, sizeof pts, "−%.4g</td></tr>", w[i].points);
+        assert_non_null(strstr(html, pts));
+    }
+    char sc[64];
+    snprintf(sc, sizeof sc, "%.1f / 100</span>", score);
+    if (!strstr(html, sc))
+        fail_msg("the debrief lacks the score %s", sc);
+    /* the three plots, the plan view and the signal timeline are drawn */
+    assert_non_null(strstr(html, "id=\"plot-sway\""));
+    assert_non_null(strstr(html, "id=\"plot-capacity\""));
+    assert_non_null(strstr(html, "id=\"plot-height\""));
+    assert_non_null(strstr(html, "id=\"plan\""));
+    assert_non_null(strstr(html, "id=\"signals\""));
+    assert_non_null(strstr(html, ">operator/TC1</td><td>operator</td>"));
+    assert_non_null(strstr(html, ">signal</td><td>ground</td>"));
+    assert_non_null(strstr(html, ">instructor</td><td>instructor</td>"));
+    /* self-contained: nothing is fetched */
+    assert_null(strstr(html, "http://"));
+    assert_null(strstr(html, "https://"));
+    assert_null(strstr(html, "<script"));
+}
+
+/* A browser binary on PATH, or NULL. */
+static const char *find_chromium(char *buf, size_t cap)
+{
+    static const char *const names[] = {"chromium", "chromium-browser", "google-chrome"};
+    const char *path = getenv("PATH");
+    if (!path)
+        return NULL;
+    for (size_t k = 0; k < sizeof names / sizeof names[0]; k++) {
+        const char *p = path;
+        while (*p) {
+            size_t n = strcspn(p, ":");
+            snprintf(buf, cap, "%.*s/%s", (int)n, p, names[k]);
+            if (access(buf, X_OK) == 0)
+                return buf;
+            p += n + (p[n] == ':');
+        }
+    }
+    return NULL;
+}
+
+static void in_the_browser(fixture *f, const char *html_path, const want_ded *w, int n, double dt,
+                           double score)
+{
+    char bin[512];
+    if (!find_chromium(bin, sizeof bin)) {
+        fprintf(stderr, "test_debrief: SKIPPED the browser check: no chromium on PATH "
+                        "(scripts/deps.sh installs Debian's chromium)\n");
+        skip();
+    }
+    char url[800], dom[400], shot[400], prof[400], arg_shot[500], arg_prof[500];
+    snprintf(url, sizeof url, "file://%s", html_path);
+    snprintf(dom, sizeof dom, "%s/dom.html", f->dir);
+    snprintf(shot, sizeof shot, "%s/debrief.png", f->dir);
+    snprintf(prof, sizeof prof, "%s/chromium-profile", f->dir);
+    snprintf(arg_shot, sizeof arg_shot, "--screenshot=%s", shot);
+    snprintf(arg_prof, sizeof arg_prof, "--user-data-dir=%s", prof);
+    const char *dump[] = {bin,         "--headless", "--no-sandbox", "--disable-gpu",
+                          "--no-first-run", arg_prof, "--dump-dom", url, NULL};
+    assert_int_equal(run(f, dump, dom, 180), 0);
+    char *text = it_read_file(dom, NULL);
+    assert_non_null(text);
+    /* the DOM after parsing and layout: the same rows, the same score */
+    assert_debrief_text(text, w, n, dt, score);
+    /* each plot's line has its points (the parser kept the SVG) */
+    assert_in_range(count_of(text, "<polyline class=\"line\""), 3, 12);
+    free(text);
+
+    const char *grab[] = {bin,      "--headless",          "--no-sandbox", "--disable-gpu",
+                          "--no-first-run", "--hide-scrollbars", "--window-size=1000,2600",
+                          arg_prof, arg_shot, url, NULL};
+    assert_int_equal(run(f, grab, NULL, 180), 0);
+#ifdef CRANE_HAVE_PNG
+    uint8_t *rgb = NULL;
+    int wd = 0, ht = 0;
+    assert_int_equal(gfx_png_read(shot, &rgb, &wd, &ht), 0);
+    assert_int_equal(wd, 1000);
+    assert_int_equal(ht, 2600);
+    long inked = 0, red = 0, blue = 0;
+    for (long i = 0; i < (long)wd * ht; i++) {
+        int r = rgb[3 * i], g = rgb[3 * i + 1], b = rgb[3 * i + 2];
+        inked += r < 235 || g < 235 || b < 235;
+        /* the deduction lines and markers (#d01010) */
+        red += r > 170 && g < 90 && b < 90;
+        /* the crane's line in the plots and the plan (#1f5fbf) */
+        blue += r < 90 && g > 60 && g < 140 && b > 150;
+    }
+    free(rgb);
+    /* not blank: a page of text, tables and plots inks some 5 % of its pixels */
+    if (!(inked > (long)wd * ht / 40))
+        fail_msg("the screenshot is nearly blank: %ld of %ld pixels inked", inked,
+                 (long)wd * ht);
+    /* three deduction lines over three plots of 130 px and their markers */
+    if (!(red > 300))
+        fail_msg("%ld red pixels: the deduction marks are not drawn", red);
+    /* the plotted lines: three plots 840 px wide and the hook's path */
+    if (!(blue > 1500))
+        fail_msg("%ld blue pixels: the plots' lines are not drawn", blue);
+#else
+    struct stat sb;
+    assert_int_equal(stat(shot, &sb), 0);
+    fprintf(stderr, "test_debrief: the screenshot's pixels are not checked: no PNG reader "
+                    "(client_gfx is not built)\n");
+#endif
+}
+
+static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(void **state)
+{
+    fixture *f = *state;
+    const char *args[] = {"--scenario", SCENARIO, "--data-dir", f->data, NULL};
+    if (it_server_start(&f->ps, &f->srv, args, f->err, 15.0) != 0)
+        fail_msg("crane-server did not start; see %s", f->err);
+    cl_client *ins = join(f, "instructor", "instructor");
+    const char *sig = it_server_code(&f->srv, "signal", NULL);
+    const char *op = it_server_code(&f->srv, "operator", "TC1");
+    const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
+    const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
+    assert_true(it_client_start(&f->ps, f->srv.port, op, "operator", f->dir, script_args) > 0);
+    assert_true(it_client_start(&f->ps, f->srv.port, sig, "ground", f->dir, signal_args) > 0);
+
+    /* until the lift is complete (the bots leave then) and a second more */
+    double dt = 1.0 / 120;
+    double complete_t = INFINITY;
+    double deadline = it_now() + 90;
+    want_ded live[MAX_DED];
+    int n_live = 0;
+    double live_score = NAN;
+    for (;;) {
+        cl_client_service(ins, 5);
+        msg_event e;
+        while (cl_client_next_event(ins, &e)) {
+            if (e.type == PEV_DEDUCTION && n_live < MAX_DED) {
+                live[n_live].tick = e.tick;
+                snprintf(live[n_live].kind, sizeof live[n_live].kind, "%s", e.a);
+                live[n_live].points = e.value;
+                n_live++;
+            }
+            if (e.type == PEV_SIM_BASE + EV_COMPLETE)
+                complete_t = e.tick * dt;
+        }
+        const proto_state *st = cl_client_latest(ins);
+        if (st && st->tick * dt >= complete_t + 1.0)
+            break;
+        if (it_now() > deadline)
+            fail_msg("the lift was not completed");
+    }
+    msg_instructor end = {.cmd = ICMD_END, .session_id = cl_client_welcome(ins)->session_id,
+                          .crane = -1};
+    assert_int_equal(cl_client_send_instructor(ins, &end), 0);
+    deadline = it_now() + 10;
+    while (it_now() < deadline && isnan(live_score)) {
+        cl_client_service(ins, 5);
+        msg_event e;
+        while (cl_client_next_event(ins, &e)) {
+            if (e.type == PEV_DEDUCTION && n_live < MAX_DED) {
+                live[n_live].tick = e.tick;
+                snprintf(live[n_live].kind, sizeof live[n_live].kind, "%s", e.a);
+                live[n_live].points = e.value;
+                n_live++;
+            }
+            if (e.type == PEV_SCORE)
+                live_score = e.value;
+        }
+    }
+    cl_client_destroy(ins);
+    assert_false(isnan(live_score));
+
+    /* The recording closed when the session ended; its debrief is written beside it. */
+    char file[600], html[700];
+    find_recording(f, file, sizeof file);
+    snprintf(html, sizeof html, "%.*s.html", (int)(strlen(file) - 5), file);
+    want_ded want[MAX_DED];
+    int n = expected_deductions(file, want, &dt);
+    assert_int_equal(n, 3); /* the lamp post, the ignored STOP, the time */
+    double score = 100;
+    for (int i = 0; i < n; i++)
+        score -= want[i].points;
+
+    /* live, to the instructor, and in the recording */
+    assert_same_deductions(live, n_live, want, n);
+    if (!(fabs(live_score - score) <= 1e-4))
+        fail_msg("live score %.6g, want %.6g", live_score, score);
+    want_ded rec[MAX_DED];
+    double rec_score = NAN;
+    int n_rec = recorded_deductions(file, rec, &rec_score);
+    assert_same_deductions(rec, n_rec, want, n);
+
+    /* the catalog keeps the score and the count */
+    char bin[512], list[400];
+    it_bin(bin, sizeof bin, "crane-server");
+    snprintf(list, sizeof list, "%s/list.json", f->dir);
+    const char *ls[] = {bin, "--list-recordings", "--data-dir", f->data, "--json", NULL};
+    assert_int_equal(run(f, ls, list, 30), 0);
+    char *listing = it_read_file(list, NULL);
+    assert_non_null(listing);
+    char want_json[96];
+    snprintf(want_json, sizeof want_json, "\"score\": %.9g, \"passed\": true, \"deductions\": 3",
+             score);
+    if (!strstr(listing, want_json))
+        fail_msg("the catalog lacks %s:\n%s", want_json, listing);
+    free(listing);
+
+    /* the debrief the server wrote */
+    if (!it_file_wait_for(html, "</html>", 120))
+        fail_msg("no debrief at %s (see %s)", html, f->err);
+    size_t len = 0;
+    char *text = it_read_file(html, &len);
+    assert_non_null(text);
+    assert_debrief_text(text, want, n, dt, score);
+
+    /* --debrief writes the same file again */
+    assert_int_equal(unlink(html), 0);
+    char out[400];
+    snprintf(out, sizeof out, "%s/debrief.out", f->dir);
+    const char *db[] = {bin, "--debrief", file, NULL};
+    assert_int_equal(run(f, db, out, 120), 0);
+    size_t len2 = 0;
+    char *again = it_read_file(html, &len2);
+    assert_non_null(again);
+    assert_int_equal(len2, len);
+    assert_memory_equal(again, text, len);
+    free(again);
+    free(text);
+
+    in_the_browser(f, html, want, n, dt, score);
+}
+
+/* A file that is not a recording gets a message naming it and exit status 1. */
+static void debrief_of_a_broken_recording_names_the_file(void **state)
+{
+    fixture *f = *state;
+    char bad[400], out[400], bin[512];
+    snprintf(bad, sizeof bad, "%s/broken.crec", f->dir);
+    FILE *fp = fopen(bad, "wb");
+    assert_non_null(fp);
+    fputs("this is not a recording\n", fp);
+    fclose(fp);
+    snprintf(out, sizeof out, "%s/broken.out", f->dir);
+    it_bin(bin, sizeof bin, "crane-server");
+    const char *db[] = {bin, "--debrief", bad, NULL};
+    char err[400];
+    snprintf(err, sizeof err, "%s/run.err", f->dir);
+    pid_t pid = it_spawn(&f->ps, db, out, err);
+    assert_true(pid > 0);
+    assert_int_equal(it_wait(&f->ps, pid, 30), 1);
+    char *msg = it_read_file(err, NULL);
+    assert_non_null(msg);
+    if (!strstr(msg, "crane-server: --debrief: ") || !strstr(msg, bad))
+        fail_msg("message: %s", msg);
+    free(msg);
+    struct stat sb;
+    char html[450];
+    snprintf(html, sizeof html, "%s/broken.html", f->dir);
+    assert_int_not_equal(stat(html, &sb), 0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(debrief_of_a_broken_recording_names_the_file, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(
+            a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
