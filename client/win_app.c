@@ -9,10 +9,11 @@
  * before the first frame.
  *
  * In a replay session every role sees the timeline (hud_draw.c) and the instructor's keys
- * drive the replay (play, seek, speed, step, marks, branch). The client checks what the
- * server would refuse (a step while playing, a seek past the end, a branch while playing,
- * wind in a replay) before sending: the server counts a refused command as a bad message,
- * and a peer with too many of those is kicked.
+ * drive the replay (play, seek, speed, step, marks, branch, and D: the list of the
+ * recording's deductions, numbered as its debrief numbers them, Enter jumps to one). The
+ * client checks what the server would refuse (a step while playing, a seek past the end, a
+ * branch while playing, wind in a replay) before sending: the server counts a refused
+ * command as a bad message, and a peer with too many of those is kicked.
  *
  * Start-up is short because its slow steps overlap: the connection starts as soon as the
  * display answers, and a helper thread keeps servicing it (handshake, welcome, first
@@ -85,6 +86,8 @@ typedef struct {
     uint32_t rec_gen, rec_gen_asked;
     double rec_asked;
     uint32_t rec_sel_id;
+    /* the deduction list (D in a replay): open, the selected row */
+    int ded_open, ded_sel;
     int mouse_left_prev;
     int ended; /* the server stopped answering: the last state stays on screen */
     int lmi_failed[SIM_MAX_CRANES]; /* an instructor's LMI fault is on (fault events) */
@@ -96,6 +99,7 @@ typedef struct {
 
 #define BRANCH_CONFIRM_S 2.0
 #define END_CONFIRM_S 3.0
+#define DED_ROWS 12 /* deduction rows shown at once */
 #define PICKER_REFRESH_S 5.0
 
 static double mono_now(void)
@@ -512,6 +516,87 @@ static int mark_beyond(app *a, double step, int dir)
     return 0;
 }
 
+/* The recording's deductions, from its timeline marks: their steps in step order, which is
+ * the order the debrief numbers them in, so row #3 here is deduction 3 of the debrief. */
+static int ded_steps(app *a, uint64_t *steps, int max)
+{
+    const msg_replay_marks *mk = cl_client_replay_marks(a->cl);
+    int n = 0;
+    for (int i = 0; mk && i < mk->n && n < max; i++)
+        if (mk->m[i].type == PEV_DEDUCTION)
+            steps[n++] = mk->m[i].step;
+    return n;
+}
+
+/* The deduction list's keys while it is open: up and down select, Enter jumps the replay
+ * to the selected deduction's step, D or Escape closes it. Returns 1 when it took the key. */
+static int ded_key(app *a, int k)
+{
+    if (!a->ded_open)
+        return 0;
+    double step;
+    const msg_replay_status *rs = replay_now(a, &step);
+    uint64_t steps[PROTO_MAX_MARKS];
+    int n = ded_steps(a, steps, PROTO_MAX_MARKS);
+    if (!rs) {
+        a->ded_open = 0; /* not a replay any more */
+        return 0;
+    }
+    if (k == WK_ESCAPE || k == WK_LETTER('D'))
+        a->ded_open = 0;
+    else if (k == WK_UP || k == WK_DOWN)
+        a->ded_sel += k == WK_DOWN ? 1 : -1;
+    else if (k == WK_HOME || k == WK_END)
+        a->ded_sel = k == WK_HOME ? 0 : n - 1;
+    else if (k == WK_ENTER && n > 0) {
+        if (a->ded_sel >= n)
+            a->ded_sel = n - 1;
+        if (a->ded_sel < 0)
+            a->ded_sel = 0;
+        replay_seek(a, rs, (double)steps[a->ded_sel]);
+        char at[24];
+        hud_format_clock(at, sizeof at, (double)steps[a->ded_sel] * rs->dt);
+        add_msg(a, 0.8f, 0.9f, 1, "deduction %d: %s (step %llu)", a->ded_sel + 1, at,
+                (unsigned long long)steps[a->ded_sel]);
+    } else
+        return 0;
+    if (a->ded_sel > n - 1)
+        a->ded_sel = n - 1;
+    if (a->ded_sel < 0)
+        a->ded_sel = 0;
+    return 1;
+}
+
+/* The list, top right, over the scene: number, replay time and step of each deduction. */
+static void ded_draw(app *a, int win_w)
+{
+    double step;
+    const msg_replay_status *rs = replay_now(a, &step);
+    if (!a->ded_open || !rs)
+        return;
+    uint64_t steps[PROTO_MAX_MARKS];
+    int n = ded_steps(a, steps, PROTO_MAX_MARKS);
+    int first = a->ded_sel - DED_ROWS + 1 > 0 ? a->ded_sel - DED_ROWS + 1 : 0;
+    int rows = n - first < DED_ROWS ? n - first : DED_ROWS;
+    float w = 300, line = 20, x = (float)win_w - w - 16, y = 60;
+    static const float back[3] = {0.06f, 0.07f, 0.09f};
+    static const float head[4] = {1, 0.85f, 0.35f, 1}, text[4] = {0.92f, 0.92f, 0.92f, 1};
+    static const float sel[4] = {0.35f, 0.75f, 1, 1};
+    hud_backdrop(a->batch, x - 8, y - 18, w + 16, line * (float)(rows + 2) + 10, back);
+    hud_text(a->batch, 1, x, y, head, n ? "Deductions: Enter jumps, D closes" : "No deductions");
+    for (int i = 0; i < rows; i++) {
+        int d = first + i;
+        char at[24], row[96];
+        hud_format_clock(at, sizeof at, (double)steps[d] * rs->dt);
+        snprintf(row, sizeof row, "%s#%-3d %s  step %llu", d == a->ded_sel ? "> " : "  ", d + 1,
+                 at, (unsigned long long)steps[d]);
+        hud_text(a->batch, 1, x, y + line * (float)(i + 1), d == a->ded_sel ? sel : text, row);
+    }
+    if (n == PROTO_MAX_MARKS)
+        hud_text(a->batch, 1, x, y + line * (float)(rows + 1), text,
+                 "(the first marks only: the debrief has all)");
+}
+
 /* An instructor's key in a replay session. Returns 1 when it was a replay key. */
 static int replay_key(app *a, int k)
 {
@@ -569,6 +654,9 @@ static int replay_key(app *a, int k)
             m.event_type = PROTO_ANY_EVENT;
             send_replay(a, &m);
         }
+    } else if (k == WK_LETTER('D')) {
+        a->ded_open = 1;
+        a->ded_sel = 0;
     } else if (k == WK_F(9)) {
         double now = mono_now();
         if (rs->playing) {
@@ -722,7 +810,7 @@ static void handle_keys(app *a)
     const cl_welcome *w = cl_client_welcome(a->cl);
     for (int i = 0; i < in->n_pressed; i++) {
         int k = in->pressed[i];
-        if (w->role == ROLE_INSTRUCTOR && picker_key(a, k))
+        if (w->role == ROLE_INSTRUCTOR && (picker_key(a, k) || ded_key(a, k)))
             continue;
         if (k == WK_ESCAPE) {
             win_request_close(a->win);
@@ -890,7 +978,8 @@ static void handle_camera_input(app *a, double dt)
      * in a replay); on a raised vantage point Left / Right walk along the edge instead
      * and Shift+arrows turn the head. */
     const cl_welcome *w = cl_client_welcome(a->cl);
-    int arrows_free = !a->hud.picker.open && !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on);
+    int arrows_free = !a->hud.picker.open && !a->ded_open &&
+                      !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on);
     if ((c->kind == GFX_CAM_CAB || c->kind == GFX_CAM_VANTAGE) && arrows_free) {
         int walks = c->kind == GFX_CAM_VANTAGE && !in->shift &&
                     gfx_vantage_platform(a->scn, c->index) >= 0;
@@ -912,7 +1001,8 @@ static void handle_camera_input(app *a, double dt)
         if (in->down[WK_DOWN])
             c->pitch = fmax(c->pitch - turn, -89 * DEG);
     }
-    if (c->kind == GFX_CAM_FREE && !a->hud.picker.open) { /* the picker has the arrows */
+    /* the picker and the deduction list have the arrows */
+    if (c->kind == GFX_CAM_FREE && !a->hud.picker.open && !a->ded_open) {
         double sp = c->dist * 0.6 * dt;
         vec3 fwd = v3(-cos(c->yaw), -sin(c->yaw), 0), right = v3(sin(c->yaw), -cos(c->yaw), 0);
         if (in->shift) {
@@ -1399,6 +1489,7 @@ int windowed_run(const app_options *o)
             else
                 a->hud.inset[2] = 0;
             hud_draw(a->batch, &a->hud);
+            ded_draw(a, win_w);
             if (a->ended) {
                 const float red[4] = {1, 0.3f, 0.2f, 1};
                 hud_text(a->batch, 1, 20, 70, red, cl_client_reason(a->cl));

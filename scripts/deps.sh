@@ -16,6 +16,7 @@ pkgs=(
   libstb-dev fonts-dejavu-core  # stb_truetype for the HUD, DejaVu Sans
   xvfb xauth libgl1-mesa-dri    # render tests: xvfb-run with Mesa llvmpipe
   libopenal-dev                 # the windowed client's sound (OpenAL Soft)
+  chromium                      # test_debrief renders a debrief in headless Chromium
 )
 
 missing=()

@@ -352,6 +352,86 @@ static void a_slow_lift_costs_time_beyond_the_reference_up_to_its_cap(void **sta
     rig_free(g);
 }
 
+/* A 500 kg block on one sling under a hook block, lowered at full speed onto the ground: the
+ * landing is the first step the ground carries half its weight after half a second in the
+ * air, and it costs the sway points when the hoist rope is then more than 2 degrees from the
+ * vertical (the tip straight above the hook is 0). Still: no deduction. Swinging (pushed at
+ * 2 m/s): one, with the rope's angle at that step. */
+static const char LANDING[] =
+    "{\"name\": \"landing rig\","
+    " \"cranes\": [{\"id\": \"C\", \"definition\": \"data/cranes/fixed-tip.json\","
+    "   \"position\": [0, 0, 0]}],"
+    " \"hooks\": [{\"id\": \"hook\", \"crane\": \"C\", \"mass_kg\": 50, \"radius_m\": 0.2,"
+    "   \"position\": [0, 0, 5.0]}],"
+    " \"loads\": [{\"id\": \"block\", \"mass_kg\": 500, \"size\": [1, 1, 1], \"position\": [0, 0, 3.0]}],"
+    " \"ropes\": [{\"id\": \"hoist\", \"kind\": \"hoist\", \"top\": {\"crane\": \"C\", \"tip\": \"tip\"},"
+    "   \"bottom\": {\"body\": \"hook\"}, \"hoist\": \"winch\", \"falls\": 1, \"diameter_m\": 0.016},"
+    "  {\"id\": \"sling\", \"kind\": \"sling\", \"top\": {\"body\": \"hook\"},"
+    "   \"bottom\": {\"body\": \"block\", \"point\": [0, 0, 0.5]}, \"diameter_m\": 0.016}]}";
+
+static void landing(double push, int *n_sway, double *want_angle, double *got_angle)
+{
+    scenario *sc = calloc(1, sizeof *sc);
+    assert_non_null(sc);
+    char err[512] = "";
+    if (scenario_load_string(sc, LANDING, strlen(LANDING), "landing", CRANE_SOURCE_DIR, NULL, 0,
+                             NULL, err, sizeof err) != 0)
+        fail_msg("%s", err);
+    as_rules r;
+    assert_int_equal(assess_rules_parse(&r, sc, LANDING, strlen(LANDING), "landing", err, sizeof err), 0);
+    world *w = world_create(sc);
+    assess *a = assess_create(sc, &r);
+    assert_non_null(w);
+    assert_non_null(a);
+    world_state st = *world_get_state(w);
+    st.body[0].v = v3(push, 0, 0);
+    st.body[1].v = v3(push, 0, 0);
+    world_set_state(w, &st);
+    int b = scenario_find_body(sc, "block"), off = 0, airborne = 0;
+    double weight = 500 * sc->gravity;
+    *want_angle = -1;
+    for (int i = 0; i < 12 * 120; i++) {
+        world_inputs in;
+        memset(&in, 0, sizeof in);
+        in.crane[0].lever[0] = 1.0; /* pay out */
+        world_step(w, &in, sc->dt);
+        assess_step(a, w);
+        const world_state *now = world_get_state(w);
+        if (now->body[b].support_n <= 0) {
+            airborne |= ++off >= 60;
+        } else {
+            off = 0;
+            if (airborne && now->body[b].support_n >= 0.5 * weight && *want_angle < 0) {
+                vec3 tip = world_tip_position(w, 0, 0), hook = now->body[0].x;
+                double dx = tip.x - hook.x, dy = tip.y - hook.y, dz = tip.z - hook.z;
+                *want_angle = atan(sqrt(dx * dx + dy * dy) / fabs(dz));
+                airborne = 0;
+            }
+        }
+    }
+    assert_true(*want_angle >= 0); /* it landed */
+    *n_sway = count_kind(a, AS_LANDING_SWAY);
+    *got_angle = *n_sway ? first_of(a, AS_LANDING_SWAY)->value : 0;
+    assess_destroy(a);
+    world_destroy(w);
+    free(sc);
+}
+
+static void a_load_landed_swinging_costs_the_sway_points(void **state)
+{
+    (void)state;
+    int n = 0;
+    double want = 0, got = 0;
+    landing(0, &n, &want, &got);
+    assert_near_lt(want, 0, 2.0 * SIM_DEG);
+    assert_int_equal(n, 0);
+    landing(2.0, &n, &want, &got);
+    if (!(want > 2.0 * SIM_DEG))
+        fail_msg("the pushed block landed at %.2f deg: not a swinging landing", want / SIM_DEG);
+    assert_int_equal(n, 1);
+    assert_near(got, want, 1e-9);
+}
+
 /* The same feed gives the same deductions, byte for byte. */
 static void two_runs_of_the_same_feed_agree(void **state)
 {
@@ -389,6 +469,7 @@ int main(void)
         cmocka_unit_test(a_knocked_ball_is_a_course_deduction_and_a_pole_a_collision),
         cmocka_unit_test(stop_and_motion_signals_are_timed_against_their_limits),
         cmocka_unit_test(a_slow_lift_costs_time_beyond_the_reference_up_to_its_cap),
+        cmocka_unit_test(a_load_landed_swinging_costs_the_sway_points),
         cmocka_unit_test(two_runs_of_the_same_feed_agree),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
