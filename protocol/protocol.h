@@ -406,7 +406,7 @@ typedef struct {
     uint32_t recording_id; /* catalog id, 0 when opened from a file */
 } msg_replay_status;
 
-/* The recorded events a timeline marks (collisions, warnings, cut-outs, signals,
+/* The recorded events a timeline marks (collisions, warnings, cut-outs, signals, deductions,
  * completion, faults), in step order; at most PROTO_MAX_MARKS (the first ones). */
 #define PROTO_MAX_MARKS 512
 typedef struct {
