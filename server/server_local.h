@@ -609,6 +609,8 @@ const char *sv_record_build_id(void);
 /* Creates s->exam from the rules in the session's scenario JSON. Returns 0, or SIM_E* with
  * "PATH: /assessment/...: what" in err (the session must then not start). */
 int sv_assess_start(sv_session *s, char *err, size_t errlen);
+/* The signal number of a PEV_SIGNAL event's b ("NAME" or "NAME MOVE_SLOWLY"), or -1. */
+int sv_assess_signal_number(const char *b);
 /* A PEV_SIGNAL event the session sent (b = "NAME[ MOVE_SLOWLY]"). */
 void sv_assess_event(sv_session *s, const msg_event *ev);
 /* After each world_step(): feeds the examiner and sends its new deductions. */

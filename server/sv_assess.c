@@ -27,19 +27,24 @@ int sv_assess_start(sv_session *s, char *err, size_t errlen)
     return 0;
 }
 
+int sv_assess_signal_number(const char *b)
+{
+    char name[SIM_ID_LEN];
+    size_t n = strcspn(b, " ");
+    if (n >= sizeof name)
+        return -1;
+    memcpy(name, b, n);
+    name[n] = '\0';
+    return sim_signal_find(name);
+}
+
 void sv_assess_event(sv_session *s, const msg_event *ev)
 {
     if (!s->exam || ev->type != PEV_SIGNAL)
         return;
-    /* b is "NAME" or "NAME MOVE_SLOWLY"; the number is in value too, but the name is what
-     * a recording's reader sees, so both paths read the same field. */
-    char name[SIM_ID_LEN];
-    size_t n = strcspn(ev->b, " ");
-    if (n >= sizeof name)
-        return;
-    memcpy(name, ev->b, n);
-    name[n] = '\0';
-    int sig = sim_signal_find(name);
+    /* The number is in value too, but the name is what a recording's reader sees, so the
+     * live and the offline examiner read the same field. */
+    int sig = sv_assess_signal_number(ev->b);
     if (sig >= 0)
         assess_signal(s->exam, ev->tick, sig);
 }

@@ -171,42 +171,22 @@ static int catalog_wal(sv_catalog *c, char *err, size_t errlen)
     return 0;
 }
 
-/* A new file gets the table and the version in one write transaction. BEGIN IMMEDIATE
- * takes the write lock first and the version is read again under it, so two processes
- * opening a new catalog at once create it once. */
-static int catalog_create(sv_catalog *c, char *err, size_t errlen)
+/* A new file gets the tables and the version, a version 1 file the columns and the table
+ * of version 2, in one write transaction each. BEGIN IMMEDIATE takes the write lock first
+ * and the version is read again under it, so two processes opening a new or an old catalog
+ * at once create or migrate it once. */
+static int catalog_setup(sv_catalog *c, char *err, size_t errlen)
 {
     int version = 0;
     int rc = catalog_exec(c, "BEGIN IMMEDIATE", err, errlen);
     if (rc == 0)
         rc = catalog_version(c, &version, err, errlen);
-    if (rc == 0 && version == 0) {
-        rc = catalog_exec(c, SQL_CREATE, err, errlen);
+    if (rc == 0 && (version == 0 || version == 1)) {
+        rc = catalog_exec(c, version == 0 ? SQL_CREATE : SQL_MIGRATE_1_2, err, errlen);
         if (rc == 0)
             rc = catalog_exec(c, SQL_CREATE_DEDUCTIONS, err, errlen);
         /* PRAGMA takes no parameters; the version is a constant, not built at run time. */
         _Static_assert(CATALOG_VERSION == 2, "the PRAGMA below writes version 2");
-        if (rc == 0)
-            rc = catalog_exec(c, "PRAGMA user_version = 2", err, errlen);
-    }
-    if (rc == 0)
-        return catalog_exec(c, "COMMIT", err, errlen);
-    sqlite3_exec(c->db, "ROLLBACK", NULL, NULL, NULL);
-    return rc;
-}
-
-/* A version 1 file becomes version 2 in one write transaction; the version is read again
- * under the write lock, so two servers opening it at once migrate it once. */
-static int catalog_migrate(sv_catalog *c, char *err, size_t errlen)
-{
-    int version = 0;
-    int rc = catalog_exec(c, "BEGIN IMMEDIATE", err, errlen);
-    if (rc == 0)
-        rc = catalog_version(c, &version, err, errlen);
-    if (rc == 0 && version == 1) {
-        rc = catalog_exec(c, SQL_MIGRATE_1_2, err, errlen);
-        if (rc == 0)
-            rc = catalog_exec(c, SQL_CREATE_DEDUCTIONS, err, errlen);
         if (rc == 0)
             rc = catalog_exec(c, "PRAGMA user_version = 2", err, errlen);
     }
@@ -281,10 +261,8 @@ int sv_catalog_open(sv_catalog **out, const char *data_dir, char *err, size_t er
      * the file consistent either way. */
     if (rc == 0)
         rc = catalog_exec(c, "PRAGMA synchronous = NORMAL", err, errlen);
-    if (rc == 0 && version == 0)
-        rc = catalog_create(c, err, errlen);
-    if (rc == 0 && version == 1)
-        rc = catalog_migrate(c, err, errlen);
+    if (rc == 0 && version < CATALOG_VERSION)
+        rc = catalog_setup(c, err, errlen);
     if (rc == 0)
         rc = catalog_prepare(c, SQL_INSERT, &c->insert, err, errlen);
     if (rc == 0)
@@ -480,6 +458,19 @@ int sv_catalog_get(sv_catalog *c, int64_t id, sv_rec_entry *out)
     return ret;
 }
 
+/* Doubles the array *p of *cap elements of size `size` (16 at first). 0, or -1 with *p
+ * unchanged when out of memory. */
+static int grow(void **p, int *cap, size_t size)
+{
+    int ncap = *cap ? *cap * 2 : 16;
+    void *grown = *cap > INT_MAX / 2 ? NULL : realloc(*p, (size_t)ncap * size);
+    if (!grown)
+        return -1;
+    *p = grown;
+    *cap = ncap;
+    return 0;
+}
+
 int sv_catalog_list(sv_catalog *c, sv_rec_entry **out, int *n)
 {
     if (!out || !n)
@@ -493,19 +484,11 @@ int sv_catalog_list(sv_catalog *c, sv_rec_entry **out, int *n)
     /* One statement, so one read transaction: the list is one consistent snapshot even
      * while a server writes. */
     while ((rc = sqlite3_step(c->list)) == SQLITE_ROW) {
-        if (count == cap) {
-            int ncap = cap ? cap * 2 : 16;
-            sv_rec_entry *grown =
-                cap > INT_MAX / 2 ? NULL : realloc(rows, (size_t)ncap * sizeof *rows);
-            if (!grown) {
-                fprintf(stderr, "%s: listing recordings: out of memory at %d rows\n", c->path,
-                        count);
-                free(rows);
-                catalog_done(c->list);
-                return SV_ENOMEM;
-            }
-            rows = grown;
-            cap = ncap;
+        if (count == cap && grow((void **)&rows, &cap, sizeof *rows) != 0) {
+            fprintf(stderr, "%s: listing recordings: out of memory at %d rows\n", c->path, count);
+            free(rows);
+            catalog_done(c->list);
+            return SV_ENOMEM;
         }
         read_entry(c->list, &rows[count++]);
     }
@@ -580,17 +563,10 @@ int sv_catalog_deductions(sv_catalog *c, int64_t id, sv_rec_deduction **out, int
         rc = sqlite3_step(c->get_ded);
         if (rc != SQLITE_ROW)
             break;
-        if (count == cap) {
-            int ncap = cap ? cap * 2 : 16;
-            sv_rec_deduction *grown =
-                cap > INT_MAX / 2 ? NULL : realloc(rows, (size_t)ncap * sizeof *rows);
-            if (!grown) {
-                free(rows);
-                catalog_done(c->get_ded);
-                return SV_ENOMEM;
-            }
-            rows = grown;
-            cap = ncap;
+        if (count == cap && grow((void **)&rows, &cap, sizeof *rows) != 0) {
+            free(rows);
+            catalog_done(c->get_ded);
+            return SV_ENOMEM;
         }
         sv_rec_deduction *d = &rows[count++];
         memset(d, 0, sizeof *d);

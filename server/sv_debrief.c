@@ -105,13 +105,7 @@ static void on_event(db_ctx *c, const rec_event *e)
     double t = (double)e->tick * c->dt;
     switch (e->type) {
     case PEV_SIGNAL: {
-        char name[SIM_ID_LEN];
-        size_t n = strcspn(e->b, " ");
-        if (n >= sizeof name)
-            break;
-        memcpy(name, e->b, n);
-        name[n] = '\0';
-        int sig = sim_signal_find(name);
+        int sig = sv_assess_signal_number(e->b);
         if (sig < 0)
             break;
         int before = 0, after = 0;

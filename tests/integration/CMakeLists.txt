@@ -10,7 +10,8 @@ if(TARGET client_core AND TARGET server_core)
                 ${CMAKE_CURRENT_LIST_DIR}/harness.c)
     target_include_directories(crane_itest PUBLIC ${CMAKE_CURRENT_LIST_DIR}
                                ${CMAKE_CURRENT_LIST_DIR}/../support)
-    target_link_libraries(crane_itest PUBLIC PkgConfig::CJSON Threads::Threads ${MATH_LIBRARY})
+    target_link_libraries(crane_itest PUBLIC client_core PkgConfig::CJSON Threads::Threads
+                          ${MATH_LIBRARY})
     target_compile_definitions(crane_itest PRIVATE
         CRANE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
     crane_target_warnings(crane_itest)

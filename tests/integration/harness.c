@@ -7,6 +7,7 @@
 
 #include "harness.h"
 #include "../support/child.h"
+#include "client.h"
 
 #include <cjson/cJSON.h>
 
@@ -526,4 +527,39 @@ long it_utf8_bad_offset(const char *s, size_t n)
         i += len;
     }
     return -1;
+}
+
+int it_run(it_procs *ps, const char *const *argv, const char *out_path, const char *err_path,
+           double timeout_s)
+{
+    pid_t pid = it_spawn(ps, argv, out_path, err_path);
+    if (pid <= 0)
+        return -1;
+    int st = it_wait(ps, pid, timeout_s);
+    if (st != 0) {
+        char *t = err_path ? it_read_file(err_path, NULL) : NULL;
+        fprintf(stderr, "%s exited with %d:\n%s\n", argv[0], st, t ? t : "");
+        free(t);
+    }
+    return st;
+}
+
+cl_client *it_join(uint16_t port, const char *code, const char *name, double timeout_s)
+{
+    cl_config cfg = {.host = "127.0.0.1", .port = port, .code = code, .name = name};
+    cl_client *cl = NULL;
+    char err[256];
+    if (!code || cl_client_create(&cfg, &cl, err, sizeof err) != 0) {
+        fprintf(stderr, "it_join: %s\n", code ? err : "no code");
+        return NULL;
+    }
+    double deadline = it_now() + timeout_s;
+    while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
+        cl_client_service(cl, 10);
+    if (cl_client_state(cl) != CL_STATE_JOINED) {
+        fprintf(stderr, "it_join: %s did not join within %.0f s\n", name, timeout_s);
+        cl_client_destroy(cl);
+        return NULL;
+    }
+    return cl;
 }

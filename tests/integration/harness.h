@@ -95,6 +95,16 @@ pid_t it_client_start(it_procs *ps, uint16_t port, const char *code, const char 
 /* DIR/NAME.EXT into out. */
 void it_client_file(char *out, size_t n, const char *dir, const char *name, const char *ext);
 
+/* Runs argv (argv[0] a path, NULL-terminated) to completion, at most timeout_s, with stdout
+ * to out_path (NULL: /dev/null) and stderr to err_path; returns its exit status, after
+ * printing its stderr when that is not 0 (-1 after killing it on the timeout). */
+int it_run(it_procs *ps, const char *const *argv, const char *out_path, const char *err_path,
+           double timeout_s);
+
+/* Joins the server on 127.0.0.1:port with a code through the client core (cl_client of
+ * client.h) within timeout_s. Returns the joined client (cl_client_destroy() it), or NULL. */
+struct cl_client *it_join(uint16_t port, const char *code, const char *name, double timeout_s);
+
 /* Waits until the file contains needle (at most timeout_s). 1 found, 0 not. */
 int it_file_wait_for(const char *path, const char *needle, double timeout_s);
 /* The whole file, malloc'd and NUL-terminated, or NULL. */

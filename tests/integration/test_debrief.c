@@ -61,20 +61,17 @@ typedef struct {
 } want_ded;
 
 typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
+    it_fixture it; /* the server and the folder */
     char data[300];
-    char err[300];
+    char run_err[300];
 } fixture;
 
 static int setup(void **state)
 {
     fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "debrief") != 0)
+    if (!f)
         return -1;
-    snprintf(f->data, sizeof f->data, "%s/data", f->dir);
-    snprintf(f->err, sizeof f->err, "%s/server.err", f->dir);
+    f->it.srv.out_fd = -1; /* no server yet: nothing for it_fixture_stop() to close */
     *state = f;
     return 0;
 }
@@ -82,42 +79,26 @@ static int setup(void **state)
 static int teardown(void **state)
 {
     fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
-    }
+    it_fixture_stop(&f->it);
+    free(f);
     return 0;
 }
 
-static cl_client *join(const fixture *f, const char *role, const char *name)
+/* Starts crane-server on debrief-lift.json with its data directory in the test's folder. */
+static void start(fixture *f)
 {
-    const char *code = it_server_code(&f->srv, role, NULL);
-    assert_non_null(code);
-    cl_config cfg = {.host = "127.0.0.1", .port = f->srv.port, .code = code, .name = name};
-    cl_client *cl = NULL;
-    char err[256];
-    assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
-    double deadline = it_now() + 30;
-    while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
-        cl_client_service(cl, 10);
-    assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
-    return cl;
+    char tmp[256];
+    if (it_tmpdir(tmp, sizeof tmp, "debrief-data") != 0)
+        fail_msg("no temporary folder");
+    snprintf(f->data, sizeof f->data, "%s/data", tmp);
+    const char *args[] = {"--scenario", SCENARIO, "--data-dir", f->data, NULL};
+    assert_int_equal(it_fixture_start(&f->it, "debrief", args), 0);
+    snprintf(f->run_err, sizeof f->run_err, "%s/run.err", f->it.dir);
 }
 
-/* Runs argv to completion (at most timeout_s), stdout to out_path; returns its status. */
 static int run(fixture *f, const char *const *argv, const char *out_path, double timeout_s)
 {
-    char err[400];
-    snprintf(err, sizeof err, "%s/run.err", f->dir);
-    pid_t pid = it_spawn(&f->ps, argv, out_path, err);
-    assert_true(pid > 0);
-    int st = it_wait(&f->ps, pid, timeout_s);
-    if (st != 0) {
-        char *t = it_read_file(err, NULL);
-        fprintf(stderr, "%s exited with %d:\n%s\n", argv[0], st, t ? t : "");
-        free(t);
-    }
-    return st;
+    return it_run(&f->it.ps, argv, out_path, f->run_err, timeout_s);
 }
 
 /* The one recording in DATA/recordings. */
@@ -311,9 +292,9 @@ static void in_the_browser(fixture *f, const char *html_path, const want_ded *w,
     }
     char url[800], dom[400], shot[400], prof[400], arg_shot[500], arg_prof[500];
     snprintf(url, sizeof url, "file://%s", html_path);
-    snprintf(dom, sizeof dom, "%s/dom.html", f->dir);
-    snprintf(shot, sizeof shot, "%s/debrief.png", f->dir);
-    snprintf(prof, sizeof prof, "%s/chromium-profile", f->dir);
+    snprintf(dom, sizeof dom, "%s/dom.html", f->it.dir);
+    snprintf(shot, sizeof shot, "%s/debrief.png", f->it.dir);
+    snprintf(prof, sizeof prof, "%s/chromium-profile", f->it.dir);
     snprintf(arg_shot, sizeof arg_shot, "--screenshot=%s", shot);
     snprintf(arg_prof, sizeof arg_prof, "--user-data-dir=%s", prof);
     const char *dump[] = {bin,         "--headless", "--no-sandbox", "--disable-gpu",
@@ -365,42 +346,53 @@ static void in_the_browser(fixture *f, const char *html_path, const want_ded *w,
 #endif
 }
 
+/* What the instructor was sent: the deductions, the completion's time, the score. */
+typedef struct {
+    want_ded ded[MAX_DED];
+    int n;
+    double complete_t, score;
+} seen_events;
+
+static void drain(cl_client *ins, seen_events *s, double dt)
+{
+    cl_client_service(ins, 5);
+    msg_event e;
+    while (cl_client_next_event(ins, &e)) {
+        if (e.type == PEV_DEDUCTION && s->n < MAX_DED) {
+            s->ded[s->n].tick = e.tick;
+            snprintf(s->ded[s->n].kind, sizeof s->ded[s->n].kind, "%s", e.a);
+            s->ded[s->n].points = e.value;
+            s->n++;
+        }
+        if (e.type == PEV_SIM_BASE + EV_COMPLETE)
+            s->complete_t = e.tick * dt;
+        if (e.type == PEV_SCORE)
+            s->score = e.value;
+    }
+}
+
 static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(void **state)
 {
     fixture *f = *state;
-    const char *args[] = {"--scenario", SCENARIO, "--data-dir", f->data, NULL};
-    if (it_server_start(&f->ps, &f->srv, args, f->err, 15.0) != 0)
-        fail_msg("crane-server did not start; see %s", f->err);
-    cl_client *ins = join(f, "instructor", "instructor");
-    const char *sig = it_server_code(&f->srv, "signal", NULL);
-    const char *op = it_server_code(&f->srv, "operator", "TC1");
+    start(f);
+    cl_client *ins = it_join(f->it.srv.port, it_server_code(&f->it.srv, "instructor", NULL),
+                             "instructor", 30);
+    assert_non_null(ins);
+    const char *sig = it_server_code(&f->it.srv, "signal", NULL);
+    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
     const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
     const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
-    assert_true(it_client_start(&f->ps, f->srv.port, op, "operator", f->dir, script_args) > 0);
-    assert_true(it_client_start(&f->ps, f->srv.port, sig, "ground", f->dir, signal_args) > 0);
+    assert_true(it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir, script_args) > 0);
+    assert_true(it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir, signal_args) > 0);
 
     /* until the lift is complete (the bots leave then) and a second more */
     double dt = 1.0 / 120;
-    double complete_t = INFINITY;
+    seen_events live = {.complete_t = INFINITY, .score = NAN};
     double deadline = it_now() + 90;
-    want_ded live[MAX_DED];
-    int n_live = 0;
-    double live_score = NAN;
     for (;;) {
-        cl_client_service(ins, 5);
-        msg_event e;
-        while (cl_client_next_event(ins, &e)) {
-            if (e.type == PEV_DEDUCTION && n_live < MAX_DED) {
-                live[n_live].tick = e.tick;
-                snprintf(live[n_live].kind, sizeof live[n_live].kind, "%s", e.a);
-                live[n_live].points = e.value;
-                n_live++;
-            }
-            if (e.type == PEV_SIM_BASE + EV_COMPLETE)
-                complete_t = e.tick * dt;
-        }
+        drain(ins, &live, dt);
         const proto_state *st = cl_client_latest(ins);
-        if (st && st->tick * dt >= complete_t + 1.0)
+        if (st && st->tick * dt >= live.complete_t + 1.0)
             break;
         if (it_now() > deadline)
             fail_msg("the lift was not completed");
@@ -409,22 +401,10 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
                           .crane = -1};
     assert_int_equal(cl_client_send_instructor(ins, &end), 0);
     deadline = it_now() + 10;
-    while (it_now() < deadline && isnan(live_score)) {
-        cl_client_service(ins, 5);
-        msg_event e;
-        while (cl_client_next_event(ins, &e)) {
-            if (e.type == PEV_DEDUCTION && n_live < MAX_DED) {
-                live[n_live].tick = e.tick;
-                snprintf(live[n_live].kind, sizeof live[n_live].kind, "%s", e.a);
-                live[n_live].points = e.value;
-                n_live++;
-            }
-            if (e.type == PEV_SCORE)
-                live_score = e.value;
-        }
-    }
+    while (it_now() < deadline && isnan(live.score))
+        drain(ins, &live, dt);
     cl_client_destroy(ins);
-    assert_false(isnan(live_score));
+    assert_false(isnan(live.score));
 
     /* The recording closed when the session ended; its debrief is written beside it. */
     char file[600], html[700];
@@ -438,9 +418,9 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
         score -= want[i].points;
 
     /* live, to the instructor, and in the recording */
-    assert_same_deductions(live, n_live, want, n);
-    if (!(fabs(live_score - score) <= 1e-4))
-        fail_msg("live score %.6g, want %.6g", live_score, score);
+    assert_same_deductions(live.ded, live.n, want, n);
+    if (!(fabs(live.score - score) <= 1e-4))
+        fail_msg("live score %.6g, want %.6g", live.score, score);
     want_ded rec[MAX_DED];
     double rec_score = NAN;
     int n_rec = recorded_deductions(file, rec, &rec_score);
@@ -449,7 +429,7 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
     /* the catalog keeps the score and the count */
     char bin[512], list[400];
     it_bin(bin, sizeof bin, "crane-server");
-    snprintf(list, sizeof list, "%s/list.json", f->dir);
+    snprintf(list, sizeof list, "%s/list.json", f->it.dir);
     const char *ls[] = {bin, "--list-recordings", "--data-dir", f->data, "--json", NULL};
     assert_int_equal(run(f, ls, list, 30), 0);
     char *listing = it_read_file(list, NULL);
@@ -463,7 +443,7 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
 
     /* the debrief the server wrote */
     if (!it_file_wait_for(html, "</html>", 120))
-        fail_msg("no debrief at %s (see %s)", html, f->err);
+        fail_msg("no debrief at %s (see %s/server.err)", html, f->it.dir);
     size_t len = 0;
     char *text = it_read_file(html, &len);
     assert_non_null(text);
@@ -472,7 +452,7 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
     /* --debrief writes the same file again */
     assert_int_equal(unlink(html), 0);
     char out[400];
-    snprintf(out, sizeof out, "%s/debrief.out", f->dir);
+    snprintf(out, sizeof out, "%s/debrief.out", f->it.dir);
     const char *db[] = {bin, "--debrief", file, NULL};
     assert_int_equal(run(f, db, out, 120), 0);
     size_t len2 = 0;
@@ -491,19 +471,20 @@ static void debrief_of_a_broken_recording_names_the_file(void **state)
 {
     fixture *f = *state;
     char bad[400], out[400], bin[512];
-    snprintf(bad, sizeof bad, "%s/broken.crec", f->dir);
+    assert_int_equal(it_tmpdir(f->it.dir, sizeof f->it.dir, "debrief-broken"), 0);
+    snprintf(bad, sizeof bad, "%s/broken.crec", f->it.dir);
     FILE *fp = fopen(bad, "wb");
     assert_non_null(fp);
     fputs("this is not a recording\n", fp);
     fclose(fp);
-    snprintf(out, sizeof out, "%s/broken.out", f->dir);
+    snprintf(out, sizeof out, "%s/broken.out", f->it.dir);
     it_bin(bin, sizeof bin, "crane-server");
     const char *db[] = {bin, "--debrief", bad, NULL};
     char err[400];
-    snprintf(err, sizeof err, "%s/run.err", f->dir);
-    pid_t pid = it_spawn(&f->ps, db, out, err);
+    snprintf(err, sizeof err, "%s/run.err", f->it.dir);
+    pid_t pid = it_spawn(&f->it.ps, db, out, err);
     assert_true(pid > 0);
-    assert_int_equal(it_wait(&f->ps, pid, 30), 1);
+    assert_int_equal(it_wait(&f->it.ps, pid, 30), 1);
     char *msg = it_read_file(err, NULL);
     assert_non_null(msg);
     if (!strstr(msg, "crane-server: --debrief: ") || !strstr(msg, bad))
@@ -511,7 +492,7 @@ static void debrief_of_a_broken_recording_names_the_file(void **state)
     free(msg);
     struct stat sb;
     char html[450];
-    snprintf(html, sizeof html, "%s/broken.html", f->dir);
+    snprintf(html, sizeof html, "%s/broken.html", f->it.dir);
     assert_int_not_equal(stat(html, &sb), 0);
 }
 
