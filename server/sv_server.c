@@ -260,6 +260,9 @@ void sv_server_destroy(sv_server *srv)
 {
     if (!srv)
         return;
+    /* Nobody is told any more (sv_server_shutdown told them, with the scores): what the
+     * sessions still say at their end goes to their recordings only. */
+    srv->tr.send = NULL;
     for (int i = 0; i < srv->n_sessions; i++) {
         sv_assess_finish(srv, srv->sessions[i]);
         sv_record_finish(srv, srv->sessions[i]);
@@ -815,6 +818,9 @@ void sv_server_shutdown(sv_server *srv)
     srv->shutting_down = 1;
     for (int i = 0; i < srv->n_sessions; i++) {
         sv_session *s = srv->sessions[i];
+        /* the session ends: its last deductions and its score first */
+        if (s->active)
+            sv_assess_finish(srv, s);
         if (s->active && s->n_members > 0)
             sv_session_emit(srv, s, PEV_SESSION_ENDED, "server", "shutdown", v3(0, 0, 0), 0);
     }
