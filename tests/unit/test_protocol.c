@@ -775,6 +775,35 @@ static void test_input_and_ack_round_trip(void **state)
     assert_int_equal(a2.ack_tick, a.ack_tick);
 }
 
+/* A deduction carries the step it is for and its points; a score its value. Type 54, the
+ * spare after them, is not an event type (an encoder refuses it, as a decoder would). */
+static void test_deduction_and_score_events_round_trip(void **state)
+{
+    (void)state;
+    uint8_t buf[BUF];
+    msg_event e = sample_event(), e2;
+    e.type = PEV_DEDUCTION;
+    snprintf(e.a, sizeof e.a, "stop_response");
+    snprintf(e.b, sizeof e.b, "STOP at 5.0 s: not at rest in 2.0 s");
+    e.value = 10;
+    int n = proto_encode_event(buf, sizeof buf, &e);
+    assert_cmp(n, >, 0);
+    assert_int_equal(proto_decode_event(buf, (size_t)n, &e2), 0);
+    assert_int_equal(e2.type, PEV_DEDUCTION);
+    assert_int_equal(e2.tick, e.tick);
+    assert_string_equal(e2.b, e.b);
+    assert_near(e2.value, 10, 0);
+    e.type = PEV_SCORE;
+    e.value = 77.3083333;
+    n = proto_encode_event(buf, sizeof buf, &e);
+    assert_cmp(n, >, 0);
+    assert_int_equal(proto_decode_event(buf, (size_t)n, &e2), 0);
+    assert_int_equal(e2.type, PEV_SCORE);
+    assert_near(e2.value, (double)(float)77.3083333, 0);
+    e.type = 54;
+    assert_cmp(proto_encode_event(buf, sizeof buf, &e), <, 0);
+}
+
 static void test_events_signals_and_instructor_commands_round_trip(void **state)
 {
     (void)state;
@@ -2336,6 +2365,10 @@ static void test_names_of_errors_roles_and_events(void **state)
     assert_string_equal(proto_event_name(PEV_RECORDING_STOPPED), "recording_stopped");
     assert_string_equal(proto_event_name(PEV_REPLAY_END), "replay_end");
     assert_string_equal(proto_event_name(-1), "unknown");
+    /* the examiner's (docs/debrief.md); 54 is kept spare */
+    assert_string_equal(proto_event_name(PEV_DEDUCTION), "deduction");
+    assert_string_equal(proto_event_name(PEV_SCORE), "score");
+    assert_string_equal(proto_event_name(54), "unknown");
     const uint8_t one[] = {PROTO_MAGIC};
     assert_int_equal(proto_peek_type(one, 1), PROTO_ETRUNC);
     assert_int_equal(proto_peek_type(NULL, 0), PROTO_ETRUNC);
@@ -2347,6 +2380,7 @@ int main(void)
         cmocka_unit_test(test_bits_fill_each_byte_from_its_least_significant_bit),
         cmocka_unit_test(test_cookie_datagrams_match_the_goldens),
         cmocka_unit_test(test_an_orientation_delta_across_a_change_of_the_largest_component),
+        cmocka_unit_test(test_deduction_and_score_events_round_trip),
         cmocka_unit_test(test_varints_match_the_worked_example_in_the_docs),
         cmocka_unit_test(test_a_varint_longer_than_ten_bytes_is_out_of_range),
         cmocka_unit_test(test_the_sticky_error_stops_every_later_read_and_write),
