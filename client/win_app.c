@@ -352,6 +352,13 @@ static void on_event(app *a, const msg_event *e)
     case PEV_RECORDING_STOPPED:
         add_msg(a, 1, 0.4f, 0.2f, "RECORDING STOPPED: %s", e->b[0] ? e->b : "(no reason given)");
         break;
+    case PEV_DEDUCTION:
+        add_msg(a, 1, 0.55f, 0.2f, "DEDUCTION -%.3g (%s): %s", e->value, e->a, e->b);
+        break;
+    case PEV_SCORE:
+        add_msg(a, strcmp(e->a, "pass") == 0 ? 0.3f : 1, strcmp(e->a, "pass") == 0 ? 1 : 0.4f,
+                0.3f, "SCORE %.1f (%s), %s", e->value, e->a, e->b);
+        break;
     case PEV_BRANCH_OPENED:
         add_msg(a, 0.3f, 1, 0.4f, "BRANCH opened: %s, operator code %s", e->a, e->b);
         if (!a->o->quiet)
