@@ -65,7 +65,9 @@ int sv_list_recordings(const sv_config *cfg, FILE *out);
 
 /* crane-server --debrief RECORDING: re-simulates and scores the recording and writes its
  * debrief beside it (RECORDING with .html for .crec, docs/debrief.md); prints "debrief
- * PATH" to out. Returns an SV_EXIT_* code; errors go to stderr. */
+ * PATH" to out. When cfg->data_dir's catalog (it is not created) has the recording's row,
+ * the row takes the score and deductions ("catalog ID score S"). Returns an SV_EXIT_* code;
+ * errors go to stderr. */
 int sv_debrief_main(const sv_config *cfg, FILE *out);
 
 #ifdef __cplusplus

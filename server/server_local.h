@@ -624,10 +624,20 @@ void sv_assess_finish(sv_server *srv, sv_session *s);
 /* The debrief's path for a recording: the recording's with ".html" in place of ".crec"
  * (appended when it has no such ending). */
 void sv_debrief_path(char *out, size_t cap, const char *recording);
+/* The assessment a debrief found: the score and the deductions (malloc'd, d[0..n); free
+ * it). */
+typedef struct {
+    double score;
+    int passed;
+    int n;
+    sv_rec_deduction *d;
+} sv_debrief_result;
+
 /* Re-simulates the recording, scores it and writes its debrief to out_path (through a
- * temporary file renamed into place, so a reader never sees half of it). Returns 0, or a
- * negative code with "FILE: what" in err. */
-int sv_debrief_write(const char *recording, const char *out_path, char *err, size_t errlen);
+ * temporary file renamed into place, so a reader never sees half of it); res (may be NULL)
+ * receives the assessment. Returns 0, or a negative code with "FILE: what" in err. */
+int sv_debrief_write(const char *recording, const char *out_path, sv_debrief_result *res,
+                     char *err, size_t errlen);
 /* Writes the debrief of a recording that just closed in a detached process, so the loop
  * does not wait for the re-simulation. Logs where it went, or why not, on stderr. */
 void sv_debrief_spawn(const char *recording);

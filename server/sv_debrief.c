@@ -22,6 +22,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -671,7 +672,26 @@ static int write_html(FILE *f, const db_ctx *c, const char *recording)
     return ferror(f) ? -1 : 0;
 }
 
-int sv_debrief_write(const char *recording, const char *out_path, char *err, size_t errlen)
+/* The examiner's score and deductions into res. */
+static void fill_result(const db_ctx *c, sv_debrief_result *res)
+{
+    int n = 0;
+    const as_deduction *d = assess_deductions(c->exam, &n);
+    res->score = assess_score(c->exam);
+    res->passed = assess_passed(c->exam);
+    res->d = n > 0 ? calloc((size_t)n, sizeof *res->d) : NULL;
+    res->n = res->d ? n : 0;
+    for (int i = 0; i < res->n; i++) {
+        res->d[i].tick = d[i].tick;
+        res->d[i].t = (double)d[i].tick * c->dt;
+        snprintf(res->d[i].kind, sizeof res->d[i].kind, "%s", assess_kind_name(d[i].kind));
+        res->d[i].points = d[i].points;
+        snprintf(res->d[i].text, sizeof res->d[i].text, "%s", d[i].text);
+    }
+}
+
+int sv_debrief_write(const char *recording, const char *out_path, sv_debrief_result *res,
+                     char *err, size_t errlen)
 {
     rec_reader *r = NULL;
     rec_player *p = NULL;
@@ -711,6 +731,8 @@ int sv_debrief_write(const char *recording, const char *out_path, char *err, siz
                 remove(tmp);
         }
     }
+    if (rc == 0 && res)
+        fill_result(&c, res);
     assess_destroy(c.exam);
     free(c.s);
     free(c.marks);
@@ -736,7 +758,7 @@ void sv_debrief_spawn(const char *recording)
             _exit(0);
         setsid();
         char err[1024];
-        if (sv_debrief_write(recording, out, err, sizeof err) == 0)
+        if (sv_debrief_write(recording, out, NULL, err, sizeof err) == 0)
             fprintf(stderr, "debrief written to %s\n", out);
         else
             fprintf(stderr, "debrief: %s\n", err);
@@ -746,14 +768,58 @@ void sv_debrief_spawn(const char *recording)
         ;
 }
 
+/* 1 when a and b name the same file (both exist and are one inode, or the same text). */
+static int same_file(const char *a, const char *b)
+{
+    struct stat sa, sb;
+    if (stat(a, &sa) == 0 && stat(b, &sb) == 0)
+        return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+    return strcmp(a, b) == 0;
+}
+
+/* The recording's row in DATA_DIR's catalog, when there is a catalog (none is created) and
+ * the row is there, takes the score and the deductions: a recording made before there
+ * were assessments gets them too. */
+static void store_in_catalog(const sv_config *cfg, const char *recording,
+                             const sv_debrief_result *res, FILE *out)
+{
+    const char *dir = cfg->data_dir ? cfg->data_dir : "crane-data";
+    char file[1200], err[1024];
+    struct stat sb;
+    snprintf(file, sizeof file, "%s/%s", dir, SV_CATALOG_FILE);
+    sv_catalog *c = NULL;
+    if (stat(file, &sb) != 0 || sv_catalog_open(&c, dir, err, sizeof err) != 0)
+        return;
+    sv_rec_entry *rows = NULL;
+    int n = 0;
+    if (sv_catalog_list(c, &rows, &n) == 0)
+        for (int i = 0; i < n; i++) {
+            if (rows[i].result == SV_REC_RUNNING || !same_file(rows[i].file, recording))
+                continue;
+            rows[i].score = res->score;
+            rows[i].passed = res->passed;
+            rows[i].deductions = res->n;
+            if (sv_catalog_update(c, &rows[i]) == 0 &&
+                sv_catalog_set_deductions(c, rows[i].id, res->d, res->n) == 0)
+                fprintf(out, "catalog %" PRId64 " score %.1f\n", rows[i].id, res->score);
+            break;
+        }
+    free(rows);
+    sv_catalog_close(c);
+}
+
 int sv_debrief_main(const sv_config *cfg, FILE *out)
 {
     char path[1024], err[1024];
     sv_debrief_path(path, sizeof path, cfg->debrief);
-    if (sv_debrief_write(cfg->debrief, path, err, sizeof err) != 0) {
+    sv_debrief_result res;
+    memset(&res, 0, sizeof res);
+    if (sv_debrief_write(cfg->debrief, path, &res, err, sizeof err) != 0) {
         fprintf(stderr, "crane-server: --debrief: %s\n", err);
         return SV_EXIT_RUNTIME;
     }
     fprintf(out, "debrief %s\n", path);
+    store_in_catalog(cfg, cfg->debrief, &res, out);
+    free(res.d);
     return SV_EXIT_OK;
 }

@@ -466,6 +466,73 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
     in_the_browser(f, html, want, n, dt, score);
 }
 
+/* A server killed mid-session leaves its recording without a score (the catalog's row is
+ * made incomplete, "score": null); crane-server --debrief scores it, writes its debrief and
+ * gives the row the debrief's score and deductions. */
+static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
+{
+    fixture *f = *state;
+    start(f);
+    const char *sig = it_server_code(&f->it.srv, "signal", NULL);
+    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
+    const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
+    const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
+    assert_true(it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir,
+                                script_args) > 0);
+    assert_true(it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir,
+                                signal_args) > 0);
+    /* past the collision and the ignored STOP's limit (7 s), and a flush */
+    char ev[400];
+    it_client_file(ev, sizeof ev, f->it.dir, "ground", "jsonl");
+    if (!it_file_wait_for(ev, "\"type\":\"deduction\",\"a\":\"stop_response\"", 90))
+        fail_msg("no stop_response deduction reached the signal person (%s)", ev);
+    it_sleep(1.5);
+    it_kill(f->it.srv.pid);
+    assert_int_equal(it_wait(&f->it.ps, f->it.srv.pid, 10), 128 + 9);
+
+    char bin[512], list[400], out[400], file[600], html[700];
+    it_bin(bin, sizeof bin, "crane-server");
+    snprintf(list, sizeof list, "%s/list.json", f->it.dir);
+    const char *ls[] = {bin, "--list-recordings", "--data-dir", f->data, "--json", NULL};
+    assert_int_equal(run(f, ls, list, 30), 0);
+    char *text = it_read_file(list, NULL);
+    assert_non_null(text);
+    if (!strstr(text, "\"result\": \"incomplete\"") || !strstr(text, "\"score\": null"))
+        fail_msg("the crashed session's row:\n%s", text);
+    free(text);
+
+    find_recording(f, file, sizeof file);
+    snprintf(html, sizeof html, "%.*s.html", (int)(strlen(file) - 5), file);
+    snprintf(out, sizeof out, "%s/debrief.out", f->it.dir);
+    const char *db[] = {bin, "--debrief", file, "--data-dir", f->data, NULL};
+    assert_int_equal(run(f, db, out, 120), 0);
+    text = it_read_file(out, NULL);
+    assert_non_null(text);
+    double score = NAN;
+    const char *at = strstr(text, "catalog 1 score ");
+    if (!at || sscanf(at, "catalog 1 score %lf", &score) != 1)
+        fail_msg("--debrief did not score the catalog's row:\n%s", text);
+    free(text);
+    char *page = it_read_file(html, NULL);
+    assert_non_null(page);
+    char want[64];
+    snprintf(want, sizeof want, "%.1f / 100</span>", score);
+    assert_non_null(strstr(page, want));
+    int rows = count_of(page, "<tr class=\"deduction\">");
+    free(page);
+    assert_in_range(rows, 2, MAX_DED); /* the lamp post and the STOP at least */
+
+    assert_int_equal(run(f, ls, list, 30), 0);
+    text = it_read_file(list, NULL);
+    assert_non_null(text);
+    char row[96];
+    snprintf(row, sizeof row, "\"deductions\": %d}", rows);
+    if (strstr(text, "\"score\": null") || !strstr(text, row))
+        fail_msg("the row after --debrief (want %d deductions, score %.1f):\n%s", rows, score,
+                 text);
+    free(text);
+}
+
 /* A file that is not a recording gets a message naming it and exit status 1. */
 static void debrief_of_a_broken_recording_names_the_file(void **state)
 {
@@ -501,6 +568,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(debrief_of_a_broken_recording_names_the_file, setup,
                                         teardown),
+        cmocka_unit_test_setup_teardown(debrief_of_a_crashed_session_scores_its_catalog_row,
+                                        setup, teardown),
         cmocka_unit_test_setup_teardown(
             a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser, setup, teardown),
     };
