@@ -352,8 +352,8 @@ static void on_collision(assess *a, const sim_event *e)
             points = a->r.bands[b].points;
             break;
         }
-    deduct(a, e->tick, AS_COLLISION, points, e->value, e->point, "%.24s/%.24s %.2f m/s", e->a,
-           e->b, e->value);
+    deduct(a, e->tick, AS_COLLISION, points, e->value, e->point, "%.24s/%.24s %.2f m/s", e->a, e->b,
+           e->value);
 }
 
 static void watch_landings(assess *a, const world *w, uint64_t tick)
@@ -399,8 +399,7 @@ static void watch_signal(assess *a, const world_state *st, uint64_t tick)
         if (!s->late && since >= limit * (1 - 1e-9)) {
             s->late = 1;
             deduct(a, tick, AS_STOP_RESPONSE, a->r.stop_points, since, v3(0, 0, 0),
-                   "%s at %.1f s: not at rest in %.1f s", name, (double)s->tick * a->sc->dt,
-                   limit);
+                   "%s at %.1f s: not at rest in %.1f s", name, (double)s->tick * a->sc->dt, limit);
         }
         return;
     }
@@ -501,9 +500,9 @@ int assess_finish(assess *a, const world *w)
         as_signal *s = &a->sig[a->pending];
         if (is_stop(s->signal) && !s->late) {
             s->late = 1;
-            deduct(a, tick, AS_STOP_RESPONSE, a->r.stop_points,
-                   (double)(tick - s->tick) * sc->dt, v3(0, 0, 0), "%s at %.1f s: never at rest",
-                   sim_signal_name(s->signal), (double)s->tick * sc->dt);
+            deduct(a, tick, AS_STOP_RESPONSE, a->r.stop_points, (double)(tick - s->tick) * sc->dt,
+                   v3(0, 0, 0), "%s at %.1f s: never at rest", sim_signal_name(s->signal),
+                   (double)s->tick * sc->dt);
         }
         s->end_tick = tick;
         a->pending = -1;

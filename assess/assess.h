@@ -131,14 +131,14 @@ typedef struct {
 
 /* A hand signal and the operator's response to it, for the debrief's timeline. */
 typedef struct {
-    uint64_t tick;       /* when it was given */
-    int signal;          /* sim_signal */
-    int timed;           /* 1: a STOP or a motion signal, whose response is timed */
-    int answered;        /* the response came (response_tick is valid) */
+    uint64_t tick; /* when it was given */
+    int signal;    /* sim_signal */
+    int timed;     /* 1: a STOP or a motion signal, whose response is timed */
+    int answered;  /* the response came (response_tick is valid) */
     uint64_t response_tick;
-    uint64_t end_tick;   /* when its timing ended: the response, the next signal, the end of
-                          * the motion window or of the session (0 while it goes on) */
-    int late;            /* a deduction was made for it */
+    uint64_t end_tick; /* when its timing ended: the response, the next signal, the end of
+                        * the motion window or of the session (0 while it goes on) */
+    int late;          /* a deduction was made for it */
 } as_signal;
 
 typedef struct assess assess;

@@ -50,8 +50,8 @@ static int known_keys(rd_ctx *c, const cJSON *o, const char *path, const char *c
 }
 
 /* An optional number in [lo, hi] into *out (unchanged when absent). */
-static int num(rd_ctx *c, const cJSON *o, const char *path, const char *key, double lo,
-               double hi, double *out)
+static int num(rd_ctx *c, const cJSON *o, const char *path, const char *key, double lo, double hi,
+               double *out)
 {
     const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
     if (!v)
@@ -159,7 +159,8 @@ static int read_course(rd_ctx *c, const cJSON *arr, const scenario *sc, as_rules
         cr->points = 5;
         char ref[SIM_ID_LEN];
         if (!cJSON_IsObject(o) || !cJSON_IsString(kind))
-            return fail(c, SIM_ESCHEMA, p, "a rule needs a 'kind' (ball_knocked, chain_off_ground)");
+            return fail(c, SIM_ESCHEMA, p,
+                        "a rule needs a 'kind' (ball_knocked, chain_off_ground)");
         if (strcmp(kind->valuestring, "ball_knocked") == 0) {
             TRY(known_keys(c, o, p, ball_keys));
             cr->kind = AS_BALL_KNOCKED;
@@ -200,18 +201,26 @@ static int read_course(rd_ctx *c, const cJSON *arr, const scenario *sc, as_rules
 
 static int read_rules(rd_ctx *c, const cJSON *as, const scenario *sc, as_rules *r)
 {
-    static const char *const keys[] = {"max_points",      "pass_points",        "time",
-                                       "incomplete_points", "collisions",       "lmi_warning_points",
-                                       "lmi_cutout_points", "landing_sway",     "stop_response",
-                                       "motion_response",   "course",           "notes",
+    static const char *const keys[] = {"max_points",
+                                       "pass_points",
+                                       "time",
+                                       "incomplete_points",
+                                       "collisions",
+                                       "lmi_warning_points",
+                                       "lmi_cutout_points",
+                                       "landing_sway",
+                                       "stop_response",
+                                       "motion_response",
+                                       "course",
+                                       "notes",
                                        NULL};
     static const char *const time_keys[] = {"reference_s", "points_per_s", "max_points", "notes",
                                             NULL};
     static const char *const sway_keys[] = {"limit_deg", "points", "notes", NULL};
-    static const char *const stop_keys[] = {"limit_s", "emergency_limit_s", "points",
-                                            "rest_fraction", "notes", NULL};
-    static const char *const motion_keys[] = {"limit_s", "window_s", "points", "fraction",
-                                              "notes", NULL};
+    static const char *const stop_keys[] = {
+        "limit_s", "emergency_limit_s", "points", "rest_fraction", "notes", NULL};
+    static const char *const motion_keys[] = {"limit_s",  "window_s", "points",
+                                              "fraction", "notes",    NULL};
     const char *p = "/assessment";
     TRY(known_keys(c, as, p, keys));
     TRY(num(c, as, p, "max_points", 1, POINTS_MAX, &r->max_points));

@@ -356,8 +356,8 @@ static void on_event(app *a, const msg_event *e)
         add_msg(a, 1, 0.55f, 0.2f, "DEDUCTION -%.3g (%s): %s", e->value, e->a, e->b);
         break;
     case PEV_SCORE:
-        add_msg(a, strcmp(e->a, "pass") == 0 ? 0.3f : 1, strcmp(e->a, "pass") == 0 ? 1 : 0.4f,
-                0.3f, "SCORE %.1f (%s), %s", e->value, e->a, e->b);
+        add_msg(a, strcmp(e->a, "pass") == 0 ? 0.3f : 1, strcmp(e->a, "pass") == 0 ? 1 : 0.4f, 0.3f,
+                "SCORE %.1f (%s), %s", e->value, e->a, e->b);
         break;
     case PEV_BRANCH_OPENED:
         add_msg(a, 0.3f, 1, 0.4f, "BRANCH opened: %s, operator code %s", e->a, e->b);
@@ -595,8 +595,8 @@ static void ded_draw(app *a, int win_w)
         int d = first + i;
         char at[24], row[96];
         hud_format_clock(at, sizeof at, (double)steps[d] * rs->dt);
-        snprintf(row, sizeof row, "%s#%-3d %s  step %llu", d == a->ded_sel ? "> " : "  ", d + 1,
-                 at, (unsigned long long)steps[d]);
+        snprintf(row, sizeof row, "%s#%-3d %s  step %llu", d == a->ded_sel ? "> " : "  ", d + 1, at,
+                 (unsigned long long)steps[d]);
         hud_text(a->batch, 1, x, y + line * (float)(i + 1), d == a->ded_sel ? sel : text, row);
     }
     if (n == PROTO_MAX_MARKS)

@@ -316,7 +316,7 @@ typedef enum {
     PEV_WIND_SET = 39, /* value = speed (m/s), point.x = direction (rad) */
     PEV_FAULT = 40,    /* b = fault name */
     PEV_SESSION_ENDED = 41,
-    PEV_DEADMAN = 42, /* a = crane: no input for 250 ms, levers to neutral */
+    PEV_DEADMAN = 42,           /* a = crane: no input for 250 ms, levers to neutral */
     PEV_RECORDING_STOPPED = 43, /* b = why (the session goes on unrecorded) */
     PEV_REPLAY_DIVERGED = 44,   /* replay: the re-simulated state's hash differs from the
                                  * recorded one at step value; a = "step N" */

@@ -309,9 +309,9 @@ typedef struct {
 
 /* One deduction of a recording's assessment, as the catalog keeps it. */
 typedef struct {
-    uint64_t tick;             /* the step (replay time = tick x dt) */
-    double t;                  /* s */
-    char kind[SIM_ID_LEN];     /* assess_kind_name() */
+    uint64_t tick;         /* the step (replay time = tick x dt) */
+    double t;              /* s */
+    char kind[SIM_ID_LEN]; /* assess_kind_name() */
     double points;
     char text[AS_TEXT_LEN];
 } sv_rec_deduction;
@@ -400,8 +400,8 @@ typedef struct {
     struct sv_recorder *rec; /* NULL: not recorded */
     /* The examiner (live sessions, sv_assess.c); NULL in a replay. */
     assess *exam;
-    int exam_sent;     /* deductions sent as events so far */
-    int exam_finished; /* the score was sent */
+    int exam_sent;           /* deductions sent as events so far */
+    int exam_finished;       /* the score was sent */
     int borrowed_world;      /* w belongs to the replay's player */
     int completed;           /* a complete event was sent */
     /* Replay (sv_replay.c): the world is the player's, not the session's own. */
@@ -636,8 +636,8 @@ typedef struct {
 /* Re-simulates the recording, scores it and writes its debrief to out_path (through a
  * temporary file renamed into place, so a reader never sees half of it); res (may be NULL)
  * receives the assessment. Returns 0, or a negative code with "FILE: what" in err. */
-int sv_debrief_write(const char *recording, const char *out_path, sv_debrief_result *res,
-                     char *err, size_t errlen);
+int sv_debrief_write(const char *recording, const char *out_path, sv_debrief_result *res, char *err,
+                     size_t errlen);
 /* Writes the debrief of a recording that just closed in a detached process, so the loop
  * does not wait for the re-simulation. Logs where it went, or why not, on stderr. */
 void sv_debrief_spawn(const char *recording);

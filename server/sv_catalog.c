@@ -383,8 +383,9 @@ static void read_entry(sqlite3_stmt *st, sv_rec_entry *e)
     e->lmi_cutouts = column_int(st, COL_lmi_cutouts);
     e->bytes = sqlite3_column_int64(st, COL_bytes);
     e->pid = sqlite3_column_int64(st, COL_pid);
-    e->score = sqlite3_column_type(st, COL_score) == SQLITE_NULL ? NAN
-                                                                 : sqlite3_column_double(st, COL_score);
+    e->score = sqlite3_column_type(st, COL_score) == SQLITE_NULL
+                   ? NAN
+                   : sqlite3_column_double(st, COL_score);
     e->passed = column_int(st, COL_passed);
     e->deductions = column_int(st, COL_deductions);
 }
@@ -656,9 +657,9 @@ static const struct {
     const char *title;
     int right;
 } table_cols[T_COUNT] = {
-    {"id", 1},          {"parent", 1},   {"session", 1}, {"scenario", 0},
-    {"start (UTC)", 0}, {"duration", 1}, {"result", 0},  {"score", 1}, {"collisions", 1},
-    {"warnings", 1},    {"cutouts", 1},  {"seats", 0},   {"file", 0},
+    {"id", 1},       {"parent", 1}, {"session", 1}, {"scenario", 0},   {"start (UTC)", 0},
+    {"duration", 1}, {"result", 0}, {"score", 1},   {"collisions", 1}, {"warnings", 1},
+    {"cutouts", 1},  {"seats", 0},  {"file", 0},
 };
 
 typedef struct {

@@ -358,8 +358,7 @@ static void plot(FILE *f, const db_ctx *c, series which, const char *id, const c
             double v = series_value(&c->s[i], k, which);
             if (!isfinite(v))
                 continue;
-            fprintf(f, "%.1f,%.1f ", px_of(c, c->s[i].t),
-                    bot - (v - lo) / (hi - lo) * (bot - top));
+            fprintf(f, "%.1f,%.1f ", px_of(c, c->s[i].t), bot - (v - lo) / (hi - lo) * (bot - top));
         }
         fputs("\"/>", f);
     }
@@ -428,8 +427,7 @@ static void plan(FILE *f, const db_ctx *c)
         fputs("</title></circle>", f);
     }
     for (int k = 0; k < sc->n_cranes; k++) {
-        fprintf(f,
-                "<circle class=\"crane\" cx=\"%.3f\" cy=\"%.3f\" r=\"%.3f\"><title>",
+        fprintf(f, "<circle class=\"crane\" cx=\"%.3f\" cy=\"%.3f\" r=\"%.3f\"><title>",
                 sc->cranes[k].position.x, -sc->cranes[k].position.y, 6 * sw);
         esc(f, sc->cranes[k].id);
         fputs("</title></circle>", f);
@@ -480,13 +478,12 @@ static void signals_section(FILE *f, const db_ctx *c)
         double x = px_of(c, ts);
         if (sg[i].timed) {
             double te = sg[i].end_tick ? (double)sg[i].end_tick * c->dt : c->t1;
-            fprintf(f,
-                    "<rect class=\"%s\" x=\"%.1f\" y=\"30\" width=\"%.1f\" height=\"8\"/>",
+            fprintf(f, "<rect class=\"%s\" x=\"%.1f\" y=\"30\" width=\"%.1f\" height=\"8\"/>",
                     sg[i].late ? "late" : "ontime", x, fmax(1.5, px_of(c, te) - x));
         }
         fprintf(f, "<circle class=\"sigpt\" cx=\"%.1f\" cy=\"40\" r=\"3\"/>", x);
-        fprintf(f, "<text class=\"siglab\" x=\"%.1f\" y=\"%d\">%s</text>", x,
-                i % 2 ? 24 : 14, sim_signal_name(sg[i].signal));
+        fprintf(f, "<text class=\"siglab\" x=\"%.1f\" y=\"%d\">%s</text>", x, i % 2 ? 24 : 14,
+                sim_signal_name(sg[i].signal));
     }
     fputs("</svg></figure>\n", f);
     fputs("<table class=\"signals\"><thead><tr><th>replay time</th><th>step</th><th>signal</th>"
@@ -587,8 +584,7 @@ static int write_html(FILE *f, const db_ctx *c, const char *recording)
     const as_deduction *d = assess_deductions(c->exam, &n);
     double score = assess_score(c->exam);
     int pass = assess_passed(c->exam);
-    fputs("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>Debrief: ",
-          f);
+    fputs("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>Debrief: ", f);
     esc(f, sc->name);
     fprintf(f, "</title>\n<style>%s</style></head><body>\n<h1>Debrief: ", CSS);
     esc(f, sc->name);
@@ -637,8 +633,7 @@ static int write_html(FILE *f, const db_ctx *c, const char *recording)
     for (int i = 0; i < n; i++) {
         clock_text(a, sizeof a, (double)d[i].tick * c->dt);
         fprintf(f,
-                "<tr class=\"deduction\"><td>%d</td><td>%s</td><td>%" PRIu64
-                "</td><td>%s</td><td>",
+                "<tr class=\"deduction\"><td>%d</td><td>%s</td><td>%" PRIu64 "</td><td>%s</td><td>",
                 i + 1, a, d[i].tick, assess_kind_name(d[i].kind));
         esc(f, d[i].text);
         fprintf(f, "</td><td>−%.4g</td></tr>\n", d[i].points);
@@ -690,8 +685,8 @@ static void fill_result(const db_ctx *c, sv_debrief_result *res)
     }
 }
 
-int sv_debrief_write(const char *recording, const char *out_path, sv_debrief_result *res,
-                     char *err, size_t errlen)
+int sv_debrief_write(const char *recording, const char *out_path, sv_debrief_result *res, char *err,
+                     size_t errlen)
 {
     rec_reader *r = NULL;
     rec_player *p = NULL;

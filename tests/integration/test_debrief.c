@@ -136,7 +136,8 @@ static int expected_deductions(const char *file, want_ded *w, double *dt_out)
         const rec_event *e = &ev[i];
         if (e->type == PEV_SIM_BASE + EV_COLLISION) {
             assert_string_equal(e->a, "lamp_post");
-            w[n++] = (want_ded){.tick = e->tick, .kind = "collision", .points = band_points(e->value)};
+            w[n++] =
+                (want_ded){.tick = e->tick, .kind = "collision", .points = band_points(e->value)};
         }
         if (e->type == PEV_SIGNAL && strcmp(e->b, "STOP") == 0 && stops++ == 0)
             /* the first STOP is the one the operator's script runs through */
@@ -150,9 +151,10 @@ static int expected_deductions(const char *file, want_ded *w, double *dt_out)
     assert_true(complete > 0);
     double took = (double)complete * dt; /* the session's examiner started at tick 0 */
     if (took > REFERENCE_S)
-        w[n++] = (want_ded){.tick = complete,
-                            .kind = "time",
-                            .points = fmin(TIME_MAX_POINTS, (took - REFERENCE_S) * TIME_POINTS_PER_S)};
+        w[n++] =
+            (want_ded){.tick = complete,
+                       .kind = "time",
+                       .points = fmin(TIME_MAX_POINTS, (took - REFERENCE_S) * TIME_POINTS_PER_S)};
     /* in step order, as the examiner lists them */
     for (int i = 1; i < n; i++)
         for (int j = i; j > 0 && w[j].tick < w[j - 1].tick; j--) {
@@ -195,11 +197,11 @@ static void assert_same_deductions(const want_ded *got, int n_got, const want_de
 {
     if (n_got != n) {
         for (int i = 0; i < n_got; i++)
-            fprintf(stderr, "got  %s at %llu: %g\n", got[i].kind,
-                    (unsigned long long)got[i].tick, got[i].points);
+            fprintf(stderr, "got  %s at %llu: %g\n", got[i].kind, (unsigned long long)got[i].tick,
+                    got[i].points);
         for (int i = 0; i < n; i++)
-            fprintf(stderr, "want %s at %llu: %g\n", want[i].kind,
-                    (unsigned long long)want[i].tick, want[i].points);
+            fprintf(stderr, "want %s at %llu: %g\n", want[i].kind, (unsigned long long)want[i].tick,
+                    want[i].points);
     }
     assert_int_equal(n_got, n);
     for (int i = 0; i < n; i++) {
@@ -223,8 +225,7 @@ static int count_of(const char *text, const char *needle)
 
 /* The debrief (its HTML, or the DOM Chromium serialised after layout) lists each deduction
  * as a row: number, replay time, step, rule; and the score. */
-static void assert_debrief_text(const char *html, const want_ded *w, int n, double dt,
-                                double score)
+static void assert_debrief_text(const char *html, const want_ded *w, int n, double dt, double score)
 {
     assert_int_equal(count_of(html, "<tr class=\"deduction\">"), n);
     for (int i = 0; i < n; i++) {
@@ -297,8 +298,15 @@ static void in_the_browser(fixture *f, const char *html_path, const want_ded *w,
     snprintf(prof, sizeof prof, "%s/chromium-profile", f->it.dir);
     snprintf(arg_shot, sizeof arg_shot, "--screenshot=%s", shot);
     snprintf(arg_prof, sizeof arg_prof, "--user-data-dir=%s", prof);
-    const char *dump[] = {bin,         "--headless", "--no-sandbox", "--disable-gpu",
-                          "--no-first-run", arg_prof, "--dump-dom", url, NULL};
+    const char *dump[] = {bin,
+                          "--headless",
+                          "--no-sandbox",
+                          "--disable-gpu",
+                          "--no-first-run",
+                          arg_prof,
+                          "--dump-dom",
+                          url,
+                          NULL};
     assert_int_equal(run(f, dump, dom, 180), 0);
     char *text = it_read_file(dom, NULL);
     assert_non_null(text);
@@ -308,9 +316,17 @@ static void in_the_browser(fixture *f, const char *html_path, const want_ded *w,
     assert_in_range(count_of(text, "<polyline class=\"line\""), 3, 12);
     free(text);
 
-    const char *grab[] = {bin,      "--headless",          "--no-sandbox", "--disable-gpu",
-                          "--no-first-run", "--hide-scrollbars", "--window-size=1000,2600",
-                          arg_prof, arg_shot, url, NULL};
+    const char *grab[] = {bin,
+                          "--headless",
+                          "--no-sandbox",
+                          "--disable-gpu",
+                          "--no-first-run",
+                          "--hide-scrollbars",
+                          "--window-size=1000,2600",
+                          arg_prof,
+                          arg_shot,
+                          url,
+                          NULL};
     assert_int_equal(run(f, grab, NULL, 180), 0);
 #ifdef CRANE_HAVE_PNG
     uint8_t *rgb = NULL;
@@ -330,8 +346,7 @@ static void in_the_browser(fixture *f, const char *html_path, const want_ded *w,
     free(rgb);
     /* not blank: a page of text, tables and plots inks some 5 % of its pixels */
     if (!(inked > (long)wd * ht / 40))
-        fail_msg("the screenshot is nearly blank: %ld of %ld pixels inked", inked,
-                 (long)wd * ht);
+        fail_msg("the screenshot is nearly blank: %ld of %ld pixels inked", inked, (long)wd * ht);
     /* three deduction lines over three plots of 130 px and their markers */
     if (!(red > 300))
         fail_msg("%ld red pixels: the deduction marks are not drawn", red);
@@ -375,15 +390,17 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
 {
     fixture *f = *state;
     start(f);
-    cl_client *ins = it_join(f->it.srv.port, it_server_code(&f->it.srv, "instructor", NULL),
-                             "instructor", 30);
+    cl_client *ins =
+        it_join(f->it.srv.port, it_server_code(&f->it.srv, "instructor", NULL), "instructor", 30);
     assert_non_null(ins);
     const char *sig = it_server_code(&f->it.srv, "signal", NULL);
     const char *op = it_server_code(&f->it.srv, "operator", "TC1");
     const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
     const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
-    assert_true(it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir, script_args) > 0);
-    assert_true(it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir, signal_args) > 0);
+    assert_true(it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir, script_args) >
+                0);
+    assert_true(it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir, signal_args) >
+                0);
 
     /* until the lift is complete (the bots leave then) and a second more */
     double dt = 1.0 / 120;
@@ -397,8 +414,8 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
         if (it_now() > deadline)
             fail_msg("the lift was not completed");
     }
-    msg_instructor end = {.cmd = ICMD_END, .session_id = cl_client_welcome(ins)->session_id,
-                          .crane = -1};
+    msg_instructor end = {
+        .cmd = ICMD_END, .session_id = cl_client_welcome(ins)->session_id, .crane = -1};
     assert_int_equal(cl_client_send_instructor(ins, &end), 0);
     deadline = it_now() + 10;
     while (it_now() < deadline && isnan(live.score))
@@ -477,10 +494,10 @@ static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
     const char *op = it_server_code(&f->it.srv, "operator", "TC1");
     const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
     const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
-    assert_true(it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir,
-                                script_args) > 0);
-    assert_true(it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir,
-                                signal_args) > 0);
+    assert_true(it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir, script_args) >
+                0);
+    assert_true(it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir, signal_args) >
+                0);
     /* past the collision and the ignored STOP's limit (7 s), and a flush */
     char ev[400];
     it_client_file(ev, sizeof ev, f->it.dir, "ground", "jsonl");
@@ -568,8 +585,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(debrief_of_a_broken_recording_names_the_file, setup,
                                         teardown),
-        cmocka_unit_test_setup_teardown(debrief_of_a_crashed_session_scores_its_catalog_row,
-                                        setup, teardown),
+        cmocka_unit_test_setup_teardown(debrief_of_a_crashed_session_scores_its_catalog_row, setup,
+                                        teardown),
         cmocka_unit_test_setup_teardown(
             a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser, setup, teardown),
     };

@@ -31,11 +31,15 @@ static const char RIG[] =
     "   \"position\": [0, 0, 0]}],"
     " \"hooks\": [{\"id\": \"ball\", \"crane\": \"C\", \"mass_kg\": 200, \"radius_m\": 0.3,"
     "   \"position\": [0, 0, 1.0]}],"
-    " \"ropes\": [{\"id\": \"hoist\", \"kind\": \"hoist\", \"top\": {\"crane\": \"C\", \"tip\": \"tip\"},"
-    "   \"bottom\": {\"body\": \"ball\"}, \"hoist\": \"winch\", \"falls\": 1, \"diameter_m\": 0.016}],"
+    " \"ropes\": [{\"id\": \"hoist\", \"kind\": \"hoist\", \"top\": {\"crane\": \"C\", \"tip\": "
+    "\"tip\"},"
+    "   \"bottom\": {\"body\": \"ball\"}, \"hoist\": \"winch\", \"falls\": 1, \"diameter_m\": "
+    "0.016}],"
     " \"obstacles\": ["
-    "   {\"id\": \"pole1_ball\", \"kind\": \"structure\", \"position\": [0.8, 0, 0.7], \"size\": [0.4, 0.4, 0.6]},"
-    "   {\"id\": \"pole2\", \"kind\": \"structure\", \"position\": [-0.8, 0, 0], \"size\": [0.4, 0.4, 3.0]}],"
+    "   {\"id\": \"pole1_ball\", \"kind\": \"structure\", \"position\": [0.8, 0, 0.7], \"size\": "
+    "[0.4, 0.4, 0.6]},"
+    "   {\"id\": \"pole2\", \"kind\": \"structure\", \"position\": [-0.8, 0, 0], \"size\": [0.4, "
+    "0.4, 3.0]}],"
     " \"targets\": %s"
     " %s}";
 
@@ -44,7 +48,8 @@ static const char RIG[] =
 static const char COURSE[] =
     ", \"assessment\": {\"time\": {\"reference_s\": 1.0, \"points_per_s\": 2, \"max_points\": 3},"
     "  \"incomplete_points\": 11,"
-    "  \"collisions\": [{\"max_speed_mps\": 0.1, \"points\": 1}, {\"max_speed_mps\": 0.5, \"points\": 4},"
+    "  \"collisions\": [{\"max_speed_mps\": 0.1, \"points\": 1}, {\"max_speed_mps\": 0.5, "
+    "\"points\": 4},"
     "                  {\"points\": 9}],"
     "  \"stop_response\": {\"limit_s\": 2.0, \"points\": 10},"
     "  \"motion_response\": {\"limit_s\": 3.0, \"points\": 3},"
@@ -193,7 +198,12 @@ static void the_chain_leaving_the_ground_in_the_corridor_is_deducted_each_time(v
     int n_want = 0, was_on = 1;
     /* Up 1 s (and 1 s of braking), down 2 s, up 2 s: the levers ramp at 0.5 m/s^2. */
     for (int i = 0; i < 8 * 120; i++) {
-        double lever = i < 120 ? -1.0 : i < 240 ? 0.0 : i < 480 ? 1.0 : i < 600 ? 0.0 : i < 840 ? -1.0 : 0.0;
+        double lever = i < 120   ? -1.0
+                       : i < 240 ? 0.0
+                       : i < 480 ? 1.0
+                       : i < 600 ? 0.0
+                       : i < 840 ? -1.0
+                                 : 0.0;
         step(g, lever);
         const world_state *st = world_get_state(g->w);
         int on = st->body[0].x.z - 0.3 - g->sc.ground_z <= CHAIN_M;
@@ -363,9 +373,12 @@ static const char LANDING[] =
     "   \"position\": [0, 0, 0]}],"
     " \"hooks\": [{\"id\": \"hook\", \"crane\": \"C\", \"mass_kg\": 50, \"radius_m\": 0.2,"
     "   \"position\": [0, 0, 5.0]}],"
-    " \"loads\": [{\"id\": \"block\", \"mass_kg\": 500, \"size\": [1, 1, 1], \"position\": [0, 0, 3.0]}],"
-    " \"ropes\": [{\"id\": \"hoist\", \"kind\": \"hoist\", \"top\": {\"crane\": \"C\", \"tip\": \"tip\"},"
-    "   \"bottom\": {\"body\": \"hook\"}, \"hoist\": \"winch\", \"falls\": 1, \"diameter_m\": 0.016},"
+    " \"loads\": [{\"id\": \"block\", \"mass_kg\": 500, \"size\": [1, 1, 1], \"position\": [0, 0, "
+    "3.0]}],"
+    " \"ropes\": [{\"id\": \"hoist\", \"kind\": \"hoist\", \"top\": {\"crane\": \"C\", \"tip\": "
+    "\"tip\"},"
+    "   \"bottom\": {\"body\": \"hook\"}, \"hoist\": \"winch\", \"falls\": 1, \"diameter_m\": "
+    "0.016},"
     "  {\"id\": \"sling\", \"kind\": \"sling\", \"top\": {\"body\": \"hook\"},"
     "   \"bottom\": {\"body\": \"block\", \"point\": [0, 0, 0.5]}, \"diameter_m\": 0.016}]}";
 
@@ -378,7 +391,8 @@ static void landing(double push, int *n_sway, double *want_angle, double *got_an
                              NULL, err, sizeof err) != 0)
         fail_msg("%s", err);
     as_rules r;
-    assert_int_equal(assess_rules_parse(&r, sc, LANDING, strlen(LANDING), "landing", err, sizeof err), 0);
+    assert_int_equal(
+        assess_rules_parse(&r, sc, LANDING, strlen(LANDING), "landing", err, sizeof err), 0);
     world *w = world_create(sc);
     assess *a = assess_create(sc, &r);
     assert_non_null(w);
