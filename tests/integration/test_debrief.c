@@ -96,6 +96,18 @@ static void start(fixture *f)
     snprintf(f->run_err, sizeof f->run_err, "%s/run.err", f->it.dir);
 }
 
+/* The headless crew: the operator flies quick-lift.script, "ground" signals. */
+static void start_crew(fixture *f)
+{
+    const char *sig = it_server_code(&f->it.srv, "signal", NULL);
+    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
+    const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
+    const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
+    uint16_t port = f->it.srv.port;
+    assert_true(it_client_start(&f->it.ps, port, op, "operator", f->it.dir, script_args) > 0);
+    assert_true(it_client_start(&f->it.ps, port, sig, "ground", f->it.dir, signal_args) > 0);
+}
+
 static int run(fixture *f, const char *const *argv, const char *out_path, double timeout_s)
 {
     return it_run(&f->it.ps, argv, out_path, f->run_err, timeout_s);
@@ -393,14 +405,7 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
     cl_client *ins =
         it_join(f->it.srv.port, it_server_code(&f->it.srv, "instructor", NULL), "instructor", 30);
     assert_non_null(ins);
-    const char *sig = it_server_code(&f->it.srv, "signal", NULL);
-    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
-    const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
-    const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
-    assert_true(it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir, script_args) >
-                0);
-    assert_true(it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir, signal_args) >
-                0);
+    start_crew(f);
 
     /* until the lift is complete (the bots leave then) and a second more */
     double dt = 1.0 / 120;
@@ -490,14 +495,7 @@ static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
 {
     fixture *f = *state;
     start(f);
-    const char *sig = it_server_code(&f->it.srv, "signal", NULL);
-    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
-    const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
-    const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
-    assert_true(it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir, script_args) >
-                0);
-    assert_true(it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir, signal_args) >
-                0);
+    start_crew(f);
     /* past the collision and the ignored STOP's limit (7 s), and a flush */
     char ev[400];
     it_client_file(ev, sizeof ev, f->it.dir, "ground", "jsonl");
