@@ -41,6 +41,7 @@ typedef struct {
     int list_recordings;  /* --list-recordings: print the catalog and exit */
     int list_json;        /* ... as JSON (--json) */
     const char *debrief;  /* --debrief RECORDING: write its debrief and exit */
+    int debriefs;         /* 1: a closed recording gets its debrief (default; --no-debrief) */
 } sv_config;
 
 /* Exit codes of crane-server. */

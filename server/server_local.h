@@ -495,6 +495,9 @@ struct sv_server {
                            * must have welcomes that fit */
     FILE *out;            /* stdout: the seat lines of sessions opened later (may be NULL) */
     sv_join_limiter *joins; /* wrong codes per address and server */
+    /* recordings closed while the server stops, whose debriefs one process writes */
+    char (*debrief_queue)[512];
+    int n_debrief_queue;
 };
 
 /* Creates the server logic from a config: loads every scenario, assigns codes (--codes for
@@ -638,9 +641,11 @@ typedef struct {
  * receives the assessment. Returns 0, or a negative code with "FILE: what" in err. */
 int sv_debrief_write(const char *recording, const char *out_path, sv_debrief_result *res, char *err,
                      size_t errlen);
-/* Writes the debrief of a recording that just closed in a detached process, so the loop
- * does not wait for the re-simulation. Logs where it went, or why not, on stderr. */
-void sv_debrief_spawn(const char *recording);
+/* Writes the debriefs of recordings that just closed (files[0..n)), one after the other,
+ * in one detached process at a low priority, so the loop does not wait for the
+ * re-simulation and a stopping server with many sessions does not start one process per
+ * recording. Logs where each went, or why not, on stderr. */
+void sv_debrief_spawn(char (*files)[512], int n);
 
 /* ------------------------------------------------------------------------------------------
  * Replay sessions (sv_replay.c).

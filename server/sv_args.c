@@ -33,6 +33,7 @@ static const char usage_text[] =
     "  --udp-batch on|off   many datagrams per system call (sendmmsg/recvmmsg; default on)\n"
     "  --data-dir DIR       recordings and their catalog (default ./crane-data)\n"
     "  --no-record          do not record the live sessions\n"
+    "  --no-debrief         do not write a debrief when a recording closes\n"
     "  --replay FILE        host a replay session of a recording (repeatable)\n"
     "  --list-recordings    print the catalog of DIR's recordings and exit (--json: as JSON)\n"
     "  --debrief RECORDING  write RECORDING's debrief (the .html beside it), score its row in\n"
@@ -85,6 +86,7 @@ enum {
     OPT_DATA_DIR,
     OPT_REPLAY,
     OPT_NO_RECORD,
+    OPT_NO_DEBRIEF,
     OPT_LIST_RECORDINGS,
     OPT_JSON,
     OPT_DEBRIEF,
@@ -108,6 +110,7 @@ static const struct option long_options[] = {
     {"data-dir", required_argument, NULL, OPT_DATA_DIR},
     {"replay", required_argument, NULL, OPT_REPLAY},
     {"no-record", no_argument, NULL, OPT_NO_RECORD},
+    {"no-debrief", no_argument, NULL, OPT_NO_DEBRIEF},
     {"list-recordings", no_argument, NULL, OPT_LIST_RECORDINGS},
     {"json", no_argument, NULL, OPT_JSON},
     {"debrief", required_argument, NULL, OPT_DEBRIEF},
@@ -138,6 +141,9 @@ static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errle
     switch (opt) {
     case OPT_NO_RECORD:
         cfg->record = 0;
+        break;
+    case OPT_NO_DEBRIEF:
+        cfg->debriefs = 0;
         break;
     case OPT_LIST_RECORDINGS:
         cfg->list_recordings = 1;

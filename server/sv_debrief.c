@@ -13,7 +13,7 @@
  * recording closes, in a detached process (sv_debrief_spawn) so its loop never waits for
  * the re-simulation; crane-server --debrief RECORDING writes it again.
  */
-#define _POSIX_C_SOURCE 200809L /* fork, setsid */
+#define _XOPEN_SOURCE 700 /* fork, setsid, nice */
 #include "server_local.h"
 
 #include <errno.h>
@@ -736,14 +736,14 @@ int sv_debrief_write(const char *recording, const char *out_path, sv_debrief_res
     return rc;
 }
 
-void sv_debrief_spawn(const char *recording)
+void sv_debrief_spawn(char (*files)[512], int n)
 {
-    char out[1024];
-    sv_debrief_path(out, sizeof out, recording);
+    if (n <= 0)
+        return;
     fflush(NULL); /* nothing buffered is written twice by the child */
     pid_t pid = fork();
     if (pid < 0) {
-        fprintf(stderr, "debrief: %s: cannot fork: %s\n", out, strerror(errno));
+        fprintf(stderr, "debrief: %s: cannot fork: %s\n", files[0], strerror(errno));
         return;
     }
     if (pid == 0) {
@@ -752,11 +752,18 @@ void sv_debrief_spawn(const char *recording)
         if (fork() != 0)
             _exit(0);
         setsid();
-        char err[1024];
-        if (sv_debrief_write(recording, out, NULL, err, sizeof err) == 0)
-            fprintf(stderr, "debrief written to %s\n", out);
-        else
-            fprintf(stderr, "debrief: %s\n", err);
+        /* below the servers and benchmarks that share the machine */
+        errno = 0;
+        if (nice(10) == -1 && errno != 0)
+            fprintf(stderr, "debrief: nice: %s\n", strerror(errno));
+        for (int i = 0; i < n; i++) {
+            char out[1024], err[1024];
+            sv_debrief_path(out, sizeof out, files[i]);
+            if (sv_debrief_write(files[i], out, NULL, err, sizeof err) == 0)
+                fprintf(stderr, "debrief written to %s\n", out);
+            else
+                fprintf(stderr, "debrief: %s\n", err);
+        }
         _exit(0);
     }
     while (waitpid(pid, NULL, 0) < 0 && errno == EINTR)

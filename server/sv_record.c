@@ -349,9 +349,22 @@ void sv_record_finish(sv_server *srv, sv_session *s)
         sv_catalog_update(srv->catalog, row);
         store_deductions(srv->catalog, row->id, s);
     }
-    /* The debrief re-simulates the closed file; a file that could not be written has none. */
-    if (row->bytes > 0 || r->stopped == 0)
-        sv_debrief_spawn(row->file);
+    /* The debrief re-simulates the closed file. A stopping server queues them all for one
+     * writer (sv_server_destroy); a session that ends while the server runs gets its own. */
+    struct stat fb;
+    if (srv->cfg.debriefs && row->file[0] && stat(row->file, &fb) == 0) {
+        if (!srv->shutting_down) {
+            sv_debrief_spawn(&row->file, 1);
+        } else {
+            void *grown = realloc(srv->debrief_queue,
+                                  (size_t)(srv->n_debrief_queue + 1) * sizeof *srv->debrief_queue);
+            if (grown) {
+                srv->debrief_queue = grown;
+                snprintf(srv->debrief_queue[srv->n_debrief_queue++], sizeof *srv->debrief_queue,
+                         "%s", row->file);
+            }
+        }
+    }
     free(r);
     s->rec = NULL;
 }

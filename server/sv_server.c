@@ -32,6 +32,7 @@ void sv_config_defaults(sv_config *cfg)
     cfg->udp_batch = 1;
     cfg->data_dir = "crane-data";
     cfg->record = 1;
+    cfg->debriefs = 1;
 }
 
 int sv_server_send(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len)
@@ -267,6 +268,9 @@ void sv_server_destroy(sv_server *srv)
         sv_assess_finish(srv, srv->sessions[i]);
         sv_record_finish(srv, srv->sessions[i]);
     }
+    if (srv->n_debrief_queue > 0)
+        sv_debrief_spawn(srv->debrief_queue, srv->n_debrief_queue);
+    free(srv->debrief_queue);
     sv_catalog_close(srv->catalog);
     for (int i = 0; i < srv->n_sessions; i++)
         sv_session_destroy(srv->sessions[i]);

@@ -225,7 +225,7 @@ static int server_start(server_proc *sp, int n_sessions, const char *scn_path, d
     /* One log per server, kept: a failed trial's "tick overrun" lines say when it stalled. */
     snprintf(sp->log, sizeof sp->log, "/tmp/bench_net_%d_%02d_server.log", (int)getpid(),
              ++n_started);
-    int n_args = 24 + 2 * n_sessions;
+    int n_args = 25 + 2 * n_sessions;
     char **argv = calloc((size_t)n_args, sizeof *argv);
     char exe[512], clients[16], sessions[16], hz[16];
     snprintf(exe, sizeof exe, "%s/crane-server", bin_dir);
@@ -255,6 +255,8 @@ static int server_start(server_proc *sp, int n_sessions, const char *scn_path, d
     if (record_dir[0]) {
         argv[k++] = "--data-dir";
         argv[k++] = record_dir;
+        /* the debriefs' re-simulations after a run would load the next one */
+        argv[k++] = "--no-debrief";
     } else {
         argv[k++] = "--no-record";
     }
