@@ -22,6 +22,10 @@
  * supports carry at least this share of its weight (completion uses the same half). */
 #define AIRBORNE_S 0.5
 #define LANDED_SHARE 0.5
+/* A pair that touches again this soon after it separated is still the same contact (a box
+ * bouncing on an edge): no new collision deduction. */
+#define REBOUND_S 1.0
+#define MAX_ENDS 16
 
 /* The axis that answers a motion signal, per crane: index and the sign of its rate. */
 typedef struct {
@@ -49,6 +53,12 @@ struct assess {
     int off_steps[SIM_MAX_BODIES];
     /* course rules */
     int fired[AS_MAX_COURSE];
+    /* the last separations (collision_end), for rebounds: a ring */
+    struct {
+        char a[AS_TEXT_LEN], b[AS_TEXT_LEN];
+        uint64_t tick;
+    } ends[MAX_ENDS];
+    int n_ends, next_end;
     int was_inside[AS_MAX_COURSE], was_on[AS_MAX_COURSE];
 };
 
@@ -333,8 +343,33 @@ static int course_ball(const assess *a, const char *name)
     return -1;
 }
 
+static void on_collision_end(assess *a, const sim_event *e)
+{
+    int k = a->next_end;
+    snprintf(a->ends[k].a, sizeof a->ends[k].a, "%s", e->a);
+    snprintf(a->ends[k].b, sizeof a->ends[k].b, "%s", e->b);
+    a->ends[k].tick = e->tick;
+    a->next_end = (k + 1) % MAX_ENDS;
+    if (a->n_ends < MAX_ENDS)
+        a->n_ends++;
+}
+
+/* 1 when the pair of e separated less than REBOUND_S before it. */
+static int is_rebound(const assess *a, const sim_event *e)
+{
+    for (int k = 0; k < a->n_ends; k++)
+        if (e->tick >= a->ends[k].tick &&
+            (double)(e->tick - a->ends[k].tick) * a->sc->dt < REBOUND_S &&
+            ((!strcmp(a->ends[k].a, e->a) && !strcmp(a->ends[k].b, e->b)) ||
+             (!strcmp(a->ends[k].a, e->b) && !strcmp(a->ends[k].b, e->a))))
+            return 1;
+    return 0;
+}
+
 static void on_collision(assess *a, const sim_event *e)
 {
+    if (is_rebound(a, e))
+        return;
     int k = course_ball(a, e->a);
     if (k < 0)
         k = course_ball(a, e->b);
@@ -461,6 +496,9 @@ int assess_step(assess *a, const world *w)
         switch (e->type) {
         case EV_COLLISION:
             on_collision(a, e);
+            break;
+        case EV_COLLISION_END:
+            on_collision_end(a, e);
             break;
         case EV_OVERLOAD_WARNING:
             deduct(a, e->tick, AS_LMI_WARNING, a->r.lmi_warning_points, e->value, e->point,

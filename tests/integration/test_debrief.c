@@ -143,10 +143,17 @@ static int expected_deductions(const char *file, want_ded *w, double *dt_out)
     double dt = rec_reader_header(r)->dt;
     int n_ev = 0, n = 0, stops = 0;
     const rec_event *ev = rec_reader_events(r, &n_ev);
-    uint64_t complete = 0;
+    uint64_t complete = 0, parted = 0;
+    int ended = 0;
     for (int i = 0; i < n_ev; i++) {
         const rec_event *e = &ev[i];
-        if (e->type == PEV_SIM_BASE + EV_COLLISION) {
+        if (e->type == PEV_SIM_BASE + EV_COLLISION_END) {
+            parted = e->tick;
+            ended = 1;
+        }
+        /* a touch within 1 s of the separation is a rebound of the same contact */
+        if (e->type == PEV_SIM_BASE + EV_COLLISION &&
+            !(ended && (double)(e->tick - parted) * dt < 1.0)) {
             assert_string_equal(e->a, "lamp_post");
             w[n++] =
                 (want_ded){.tick = e->tick, .kind = "collision", .points = band_points(e->value)};
@@ -434,7 +441,7 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
     snprintf(html, sizeof html, "%.*s.html", (int)(strlen(file) - 5), file);
     want_ded want[MAX_DED];
     int n = expected_deductions(file, want, &dt);
-    assert_int_equal(n, 3); /* the lamp post, the ignored STOP, the time */
+    assert_int_equal(n, 3); /* the lamp post (one contact), the ignored STOP, the time */
     double score = 100;
     for (int i = 0; i < n; i++)
         score -= want[i].points;

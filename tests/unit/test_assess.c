@@ -227,7 +227,8 @@ static void the_chain_leaving_the_ground_in_the_corridor_is_deducted_each_time(v
 
 /* The ball swings into the ball on pole 1 and back into pole 2: the first touch of the ball
  * costs the course rule's 7 points once (and no collision points), every touch of pole 2
- * the points of its impact speed's band. */
+ * the points of its impact speed's band, but a touch less than 1 s after the pair separated
+ * (a rebound of the same contact). */
 static void a_knocked_ball_is_a_course_deduction_and_a_pole_a_collision(void **state)
 {
     (void)state;
@@ -237,12 +238,17 @@ static void a_knocked_ball_is_a_course_deduction_and_a_pole_a_collision(void **s
     world_set_state(g->w, &st);
     int ball_hits = 0;
     double want_points = 0;
-    uint64_t first_ball = 0;
+    uint64_t first_ball = 0, pole_end = 0;
+    int pole_ended = 0;
     for (int i = 0; i < 8 * 120; i++) {
         step(g, 0);
         int n = 0;
         const sim_event *ev = world_events(g->w, &n);
         for (int e = 0; e < n; e++) {
+            if (ev[e].type == EV_COLLISION_END && !strcmp(ev[e].a, "pole2")) {
+                pole_end = ev[e].tick;
+                pole_ended = 1;
+            }
             if (ev[e].type != EV_COLLISION)
                 continue;
             if (!strcmp(ev[e].a, "pole1_ball") || !strcmp(ev[e].b, "pole1_ball")) {
@@ -250,6 +256,9 @@ static void a_knocked_ball_is_a_course_deduction_and_a_pole_a_collision(void **s
                     first_ball = ev[e].tick;
                 continue;
             }
+            /* a touch within 1 s of the pair's separation is a rebound of the same one */
+            if (pole_ended && (double)(ev[e].tick - pole_end) * g->sc.dt < 1.0)
+                continue;
             /* The bands of COURSE: up to 0.1 m/s 1, up to 0.5 4, beyond 9. */
             want_points += ev[e].value <= 0.1 ? 1 : ev[e].value <= 0.5 ? 4 : 9;
         }
