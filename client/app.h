@@ -31,6 +31,7 @@ typedef struct {
     double rate_hz;          /* CSV rows per second of local time */
     double linger_s;         /* keep running this long after `complete` */
     double delay_s;          /* minimum interpolation delay; 0: the core's default */
+    double time_scale;       /* --time-scale: session time per wall second; 0: 1 */
     int quiet;
     /* windowed mode (win_app.c) */
     const char *camera; /* initial camera name, NULL: the role's default */

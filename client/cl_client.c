@@ -131,7 +131,8 @@ static double mono_clock(void *user)
 
 double cl_client_now(const cl_client *cl)
 {
-    return cl->cfg.clock(cl->cfg.clock_user);
+    double t = cl->cfg.clock(cl->cfg.clock_user);
+    return cl->cfg.time_scale == 1.0 ? t : t * cl->cfg.time_scale;
 }
 
 static void set_end(cl_client *cl, cl_state s, const char *reason)
@@ -176,6 +177,8 @@ int cl_client_create(const cl_config *cfg, cl_client **out, char *err, size_t er
         cl->cfg.welcome_timeout_s = 5.0;
     if (!(cl->cfg.snapshot_timeout_s > 0))
         cl->cfg.snapshot_timeout_s = 5.0;
+    if (!(cl->cfg.time_scale > 0) || !isfinite(cl->cfg.time_scale))
+        cl->cfg.time_scale = 1.0;
     if (cl->cfg.port == 0)
         cl->cfg.port = PROTO_DEFAULT_PORT;
     snprintf(cl->host, sizeof cl->host, "%s", cfg->host);
@@ -611,8 +614,9 @@ static void send_input(cl_client *cl)
 
 static void housekeeping(cl_client *cl, double now)
 {
+    const double k = cl->cfg.time_scale; /* the timeouts are wall seconds */
     if (cl->state == CL_STATE_CONNECTING && !cl_net_connected(cl->net) &&
-        now - cl->last_connect >= CONNECT_RETRY_S) {
+        now - cl->last_connect >= CONNECT_RETRY_S * k) {
         cl->last_connect = now;
         cl_net_restart(cl->net);
     }
@@ -624,17 +628,18 @@ static void housekeeping(cl_client *cl, double now)
     if (cl->state == CL_STATE_CONNECTING) {
         double quiet = now - (cl->heard_at > cl->t_create ? cl->heard_at : cl->t_create);
         char msg[96];
-        if (quiet > cl->cfg.welcome_timeout_s) {
+        if (quiet > cl->cfg.welcome_timeout_s * k) {
             snprintf(msg, sizeof msg, "no welcome within %.3g s (no answer from the server)",
                      cl->cfg.welcome_timeout_s);
             set_end(cl, CL_STATE_TIMED_OUT, msg);
-        } else if (now - cl->t_create > JOIN_TIMEOUTS_MAX * cl->cfg.welcome_timeout_s) {
+        } else if (now - cl->t_create > JOIN_TIMEOUTS_MAX * cl->cfg.welcome_timeout_s * k) {
             snprintf(msg, sizeof msg, "no welcome within %.3g s",
                      JOIN_TIMEOUTS_MAX * cl->cfg.welcome_timeout_s);
             set_end(cl, CL_STATE_TIMED_OUT, msg);
         }
     }
-    if (cl->state == CL_STATE_JOINED && now - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s) {
+    if (cl->state == CL_STATE_JOINED &&
+        now - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s * k) {
         char msg[96];
         snprintf(msg, sizeof msg, "the server stopped answering (no snapshot for %.3g s)",
                  cl->cfg.snapshot_timeout_s);
@@ -652,13 +657,14 @@ static void housekeeping(cl_client *cl, double now)
 int cl_client_service(cl_client *cl, int timeout_ms)
 {
     double now = cl_client_now(cl);
-    double deadline = now + (timeout_ms > 0 ? timeout_ms : 0) / 1000.0;
+    const double k = cl->cfg.time_scale; /* timeout_ms and the waits are wall time */
+    double deadline = now + (timeout_ms > 0 ? timeout_ms : 0) / 1000.0 * k;
     for (;;) {
         double until = deadline;
         if (cl->state == CL_STATE_JOINED && cl->welcome.role == ROLE_OPERATOR &&
             cl->next_input < until)
             until = cl->next_input;
-        int wait = until > now ? (int)ceil((until - now) * 1000.0) : 0;
+        int wait = until > now ? (int)ceil((until - now) * 1000.0 / k) : 0;
         cl_net_event ev;
         int r = cl_net_poll(cl->net, wait, &ev);
         if (r < 0)
@@ -710,7 +716,7 @@ void cl_client_disconnect(cl_client *cl, int timeout_ms)
     if (!cl_net_connected(cl->net))
         return;
     cl_net_disconnect(cl->net);
-    double deadline = cl_client_now(cl) + timeout_ms / 1000.0;
+    double deadline = cl_client_now(cl) + timeout_ms / 1000.0 * cl->cfg.time_scale;
     while (cl_net_connected(cl->net) && cl_client_now(cl) < deadline) {
         cl_net_event ev;
         if (cl_net_poll(cl->net, 10, &ev) < 0)

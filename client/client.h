@@ -164,6 +164,11 @@ typedef struct {
     /* Local clock in seconds; NULL: CLOCK_MONOTONIC. */
     double (*clock)(void *user);
     void *clock_user;
+    /* A session run faster than real time (crane-server --time-scale N): the client's
+     * clock (the monotonic one, or the caller's) runs N times as fast, so the input rate,
+     * the ACKs and the interpolation keep their meaning in session time, and the waits for
+     * the network are divided by N. The timeouts above stay in wall seconds. 0: 1. */
+    double time_scale;
 } cl_config;
 
 /* What the welcome said, in host types. Valid once the state is CL_STATE_JOINED. */

@@ -116,6 +116,14 @@ static int on_joined(bot *b)
         }
         b->have_script = 1;
     }
+    if (w->role == ROLE_OPERATOR && w->crane >= 0 && !b->have_script) {
+        /* The knobs start where the scenario does, so a bot without a script changes
+         * nothing (a script starts there too: script_initial_switches()). */
+        crane_input in;
+        memset(&in, 0, sizeof in);
+        in.switches = script_initial_switches(s, w->crane);
+        cl_client_set_input(b->cl, &in);
+    }
     if (b->csv && cl_csv_header(b->csv, s) != 0)
         return APP_EXIT_RUNTIME;
     return 0;
@@ -322,6 +330,7 @@ int headless_run(const app_options *o)
             .code = o->code,
             .name = o->name,
             .interp_delay_s = o->delay_s,
+            .time_scale = o->time_scale,
         };
         int r = cl_client_create(&cfg, &b.cl, err, sizeof err);
         if (r != 0) {

@@ -32,6 +32,9 @@ static const char usage_text[] =
     "  --rate HZ            CSV rows per second (default 10)\n"
     "  --linger S           keep running S seconds after the task completes (default 0)\n"
     "  --delay S            minimum interpolation delay (default 0.1)\n"
+    "  --time-scale N       the session runs N times faster than real time (crane-server\n"
+    "                       --time-scale N; default 1): the clock, the input rate and\n"
+    "                       --duration, --linger and --rate go by session time\n"
     "  --quiet              no progress messages on stderr\n"
     "Windowed mode (keys: docs/operating.md, F1 in the window):\n"
     "  --camera NAME        start with this camera: cab, cab:CRANE, a vantage point id,\n"
@@ -121,6 +124,7 @@ enum {
     OPT_SIZE,
     OPT_DELAY,
     OPT_MUTE,
+    OPT_TIME_SCALE,
 };
 
 static const struct option long_options[] = {
@@ -145,6 +149,7 @@ static const struct option long_options[] = {
     {"size", required_argument, NULL, OPT_SIZE},
     {"delay", required_argument, NULL, OPT_DELAY},
     {"mute", no_argument, NULL, OPT_MUTE},
+    {"time-scale", required_argument, NULL, OPT_TIME_SCALE},
     {NULL, 0, NULL, 0},
 };
 
@@ -259,6 +264,10 @@ static int parse_args(int argc, char **argv, app_options *o)
         }
         case OPT_DELAY:
             if (parse_seconds("--delay", v, 0.001, 5, &o->delay_s))
+                return -1;
+            break;
+        case OPT_TIME_SCALE:
+            if (parse_seconds("--time-scale", v, 0.1, 64, &o->time_scale))
                 return -1;
             break;
         default:

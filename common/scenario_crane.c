@@ -93,6 +93,14 @@ static int load_axis(ld_ctx *c, const cJSON *o, const char *path, axis_def *ax, 
                                   "a hoist's min is a rope length and must be > 0");
     TRY(scenario_read_pos(c, o, path, "v_max", 1, &v, 1e4));
     TRY(scenario_read_pos(c, o, path, "a_max", 1, &a, 1e5));
+    /* A hoist's fast gear (light loads): the speed SIM_SW_HOIST_FAST selects. */
+    double vf = 0;
+    TRY(scenario_read_nonneg(c, o, path, "v_max_fast", 0, &vf, 1e4));
+    if (vf > 0 && ax->kind != AXIS_HOIST) {
+        scenario_read_path_key(p, path, "v_max_fast");
+        return scenario_read_fail(c, SIM_ESCHEMA, p, "only a hoist has a fast gear");
+    }
+    ax->v_max_fast = vf;
     /* A hoist's initial length comes from the rope it reels (or the scenario); its
      * "initial" in a definition only counts when no rope is reeved on it. */
     *has_initial = scenario_read_field(o, "initial") != NULL && ax->kind != AXIS_HOIST;

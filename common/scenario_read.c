@@ -82,7 +82,7 @@ static const char *const K_DEF[] = {
     "model",       "family", "base_offset",        "axes",  "tips", "parts",
     "radius_axis", "charts", "additional_mass_kg", "notes", NULL};
 static const char *const K_AXIS[] = {"id",    "kind",    "dh",          "min",   "max", "v_max",
-                                     "a_max", "initial", "moment_sign", "notes", NULL};
+                                     "v_max_fast", "a_max", "initial", "moment_sign", "notes", NULL};
 static const char *const K_DH[] = {"a", "alpha_deg", "d", "theta_deg", "notes", NULL};
 static const char *const K_TIP[] = {"id", "frame", "offset", "notes", NULL};
 static const char *const K_PART[] = {"id", "kind", "frame", "center", "size", "notes", NULL};

@@ -203,13 +203,43 @@ static int parse_lever_value(parse_ctx *p, const char *tok, double *out)
     return 0;
 }
 
-static uint32_t switch_bit(const char *word)
+/* The switches a script can set, their states and the bits of each state (sim.h). */
+typedef struct {
+    const char *name;
+    uint32_t mask;
+    const char *states[3]; /* state k sets bits k << shift of mask */
+    int shift;
+} switch_kind;
+
+static const switch_kind SWITCHES[] = {
+    {"halt", SIM_SW_HALT, {"off", "on", NULL}, 0},
+    {"lmi_bypass", SIM_SW_LMI_BYPASS, {"off", "on", NULL}, 1},
+    {"heave", SIM_SW_HEAVE_MASK, {"off", "crane", "winch"}, SIM_SW_HEAVE_SHIFT},
+    {"config", SIM_SW_CONFIG_ALT, {"base", "alt", NULL}, 4},
+    {"hoist_fast", SIM_SW_HOIST_FAST, {"off", "on", NULL}, 5},
+};
+#define N_SWITCHES (int)(sizeof SWITCHES / sizeof SWITCHES[0])
+
+static const switch_kind *switch_find(const char *word)
 {
-    if (strcmp(word, "halt") == 0)
-        return SIM_SW_HALT;
-    if (strcmp(word, "lmi_bypass") == 0)
-        return SIM_SW_LMI_BYPASS;
-    return 0;
+    for (int i = 0; i < N_SWITCHES; i++)
+        if (strcmp(word, SWITCHES[i].name) == 0)
+            return &SWITCHES[i];
+    return NULL;
+}
+
+/* A switch command's state: on/off for the two-state ones, the state's name otherwise. */
+static int parse_switch_state(parse_ctx *p, const switch_kind *k, const char *tok, int *out)
+{
+    if (!k->states[2] && strcmp(k->states[0], "off") == 0)
+        return parse_on_off(p, tok, out);
+    for (int i = 0; i < 3 && k->states[i]; i++)
+        if (strcmp(tok, k->states[i]) == 0) {
+            *out = i;
+            return 0;
+        }
+    return fail(p, "switch %s takes %s|%s%s%s, got '%.40s'", k->name, k->states[0], k->states[1],
+                k->states[2] ? "|" : "", k->states[2] ? k->states[2] : "", tok);
 }
 
 /* Fills cmd from the tokens of one line (time already parsed into cmd->t). */
@@ -241,13 +271,17 @@ static int parse_command(parse_ctx *p, script_cmd *cmd)
     }
     if (strcmp(verb, "switch") == 0) {
         cmd->kind = SCMD_SWITCH;
-        if ((rc = expect_args(p, 3, 3, "<crane> <halt|lmi_bypass> <on|off>")) ||
+        if ((rc = expect_args(p, 3, 3, "<crane> <switch> <state>")) ||
             (rc = resolve_crane(p, a[0], &cmd->crane)))
             return rc;
-        if (!switch_bit(a[1]))
-            return fail(p, "unknown switch '%.40s' (switches: halt, lmi_bypass)", a[1]);
+        const switch_kind *k = switch_find(a[1]);
+        if (!k)
+            return fail(p,
+                        "unknown switch '%.40s' (switches: halt, lmi_bypass, heave, config, "
+                        "hoist_fast)",
+                        a[1]);
         sim_strlcpy(cmd->word, a[1], sizeof cmd->word);
-        return parse_on_off(p, a[2], &cmd->on);
+        return parse_switch_state(p, k, a[2], &cmd->on);
     }
     if (strcmp(verb, "wind") == 0) {
         cmd->kind = SCMD_WIND;
@@ -472,8 +506,21 @@ int script_parse(script *out, const char *text, size_t len, const char *name, co
         free(sc.cmd);
         return rc;
     }
+    for (int c = 0; c < s->n_cranes && c < SIM_MAX_CRANES; c++)
+        sc.switches0[c] = script_initial_switches(s, c);
+    memcpy(sc.switches, sc.switches0, sizeof sc.switches);
     *out = sc;
     return 0;
+}
+
+uint32_t script_initial_switches(const scenario *s, int crane)
+{
+    if (!s || crane < 0 || crane >= s->n_cranes)
+        return 0;
+    uint32_t sw = ((uint32_t)s->heave_comp << SIM_SW_HEAVE_SHIFT) & SIM_SW_HEAVE_MASK;
+    if (s->cranes[crane].chart == 1)
+        sw |= SIM_SW_CONFIG_ALT;
+    return sw;
 }
 
 void script_free(script *sc)
@@ -511,7 +558,7 @@ static void rewind_playback(script *sc)
     memset(sc->lever_to, 0, sizeof sc->lever_to);
     memset(sc->ramp_t0, 0, sizeof sc->ramp_t0);
     memset(sc->ramp_dur, 0, sizeof sc->ramp_dur);
-    memset(sc->switches, 0, sizeof sc->switches);
+    memcpy(sc->switches, sc->switches0, sizeof sc->switches);
 }
 
 int script_play(script *sc, double t, world_inputs *in, world *w, script_cmd *signals,
@@ -541,12 +588,13 @@ int script_play(script *sc, double t, world_inputs *in, world *w, script_cmd *si
             sc->ramp_t0[c][a] = cmd->t;
             sc->ramp_dur[c][a] = cmd->duration;
             break;
-        case SCMD_SWITCH:
-            if (cmd->on)
-                sc->switches[c] |= switch_bit(cmd->word);
-            else
-                sc->switches[c] &= ~switch_bit(cmd->word);
+        case SCMD_SWITCH: {
+            const switch_kind *k = switch_find(cmd->word);
+            if (k)
+                sc->switches[c] =
+                    (sc->switches[c] & ~k->mask) | (((uint32_t)cmd->on << k->shift) & k->mask);
             break;
+        }
         case SCMD_WIND:
             if (w) {
                 wind_def wd = world_get_state(w)->wind;

@@ -131,6 +131,8 @@ typedef struct {
     double q_min, q_max;       /* joint limits (rad or m) */
     double v_max;              /* speed at full lever (rad/s or m/s; hoist: m/s of rope) */
     double a_max;              /* acceleration limit (rad/s^2 or m/s^2) */
+    double v_max_fast;         /* hoist: speed at full lever in the fast gear (SIM_SW_HOIST_FAST),
+                                * 0 when the hoist has one gear */
     double q0;                 /* initial value */
     /* +1 when a positive rate increases the load moment, -1 when a negative rate does,
      * 0 when the axis does not change it. The load moment limiter blocks only the
@@ -402,6 +404,19 @@ typedef struct {
 
 #define SIM_SW_HALT 0x1u       /* "dog everything": all axes brake to rest */
 #define SIM_SW_LMI_BYPASS 0x2u /* key-switch override of the load moment limiter (logged) */
+/* The operator's selectors. They act when they change (world_step() compares them with the
+ * previous step's), so a world operation (a script's heave_comp or chart line, an
+ * instructor) that set the mode since stays in effect until the selector is moved again. */
+#define SIM_SW_HEAVE_MASK 0xCu /* bits 2-3: heave compensation 0 off, 1 crane, 2 winch (3 invalid) */
+#define SIM_SW_HEAVE_SHIFT 2
+#define SIM_SW_CONFIG_ALT 0x10u /* alternate configuration: the crane's second load chart */
+#define SIM_SW_HOIST_FAST 0x20u /* hoists with a fast gear (axis v_max_fast) run on it */
+#define SIM_SW_KNOWN 0x3Fu      /* every defined bit; any other bit is refused on the wire */
+/* 1 when sw holds only defined bits and a defined heave mode. */
+static inline int sim_switches_valid(uint32_t sw)
+{
+    return (sw & ~SIM_SW_KNOWN) == 0 && (sw & SIM_SW_HEAVE_MASK) != SIM_SW_HEAVE_MASK;
+}
 
 typedef struct {
     crane_input crane[SIM_MAX_CRANES];
@@ -600,7 +615,9 @@ int sim_json_number(char *buf, size_t cap, double v);
  * See docs/script-format.md. Lines:
  *   <t> lever <crane> <axis> <value>            set a lever until changed
  *   <t> ramp <crane> <axis> <value> <duration>  move a lever linearly to value
- *   <t> switch <crane> <halt|lmi_bypass> <on|off>
+ *   <t> switch <crane> <halt|lmi_bypass|hoist_fast> <on|off>
+ *   <t> switch <crane> heave <off|crane|winch>     the operator's selectors (SIM_SW_*)
+ *   <t> switch <crane> config <base|alt>
  *   <t> wind <speed> <direction_deg> [gust_amp gust_period]
  *   <t> heave_comp <off|crane|winch> [lag_s]
  *   <t> chart <crane> <chart-id>
@@ -640,6 +657,10 @@ typedef struct {
     double ramp_t0[SIM_MAX_CRANES][SIM_MAX_AXES];
     double ramp_dur[SIM_MAX_CRANES][SIM_MAX_AXES];
     uint32_t switches[SIM_MAX_CRANES];
+    /* where the selectors start: the scenario's heave compensation and charts, as a
+     * client's knobs do (docs/protocol.md 4.4), so "switch C heave off" turns off a mode
+     * the scenario started with */
+    uint32_t switches0[SIM_MAX_CRANES];
     int ended;
 } script;
 
@@ -649,6 +670,10 @@ typedef struct {
 int script_parse(script *out, const char *text, size_t len, const char *name, const scenario *s,
                  char *err, size_t errlen);
 void script_free(script *sc); /* accepts NULL and zeroed scripts */
+/* Where crane's selectors start (SIM_SW_HEAVE_MASK, SIM_SW_CONFIG_ALT): the scenario's heave
+ * compensation mode and, when the crane's chart is its second, the alternate configuration.
+ * A script, a client and the server start there, so nothing changes until a knob moves. */
+uint32_t script_initial_switches(const scenario *s, int crane);
 
 /* Plays the script up to time t: fills the inputs' levers and switches and applies
  * environment commands (wind, heave compensation, chart) to w (may be NULL). Signal

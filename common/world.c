@@ -216,7 +216,10 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
             lever = fmax(-1.0, fmin(1.0, lever));
             if (sw & SIM_SW_HALT)
                 lever = 0;
-            vcmd[a] = lever * cd->axes[a].v_max;
+            double vmax = cd->axes[a].v_max;
+            if ((sw & SIM_SW_HOIST_FAST) && cd->axes[a].v_max_fast > 0)
+                vmax = cd->axes[a].v_max_fast;
+            vcmd[a] = lever * vmax;
             if (lmi_block && cd->axes[a].moment_sign * vcmd[a] > 0)
                 vcmd[a] = 0;
         }
@@ -399,6 +402,21 @@ static void undo_restore(world *w, const step_undo *u)
     memcpy(w->st.rope, u->rope, sizeof u->rope[0] * (size_t)s->n_ropes);
 }
 
+/* The operator's selectors act on a change from the previous step's switches, so a mode
+ * set by a world operation since stays until the selector moves (sim.h). */
+static void selectors_apply(world *w, const world_inputs *in)
+{
+    for (int c = 0; c < w->def.n_cranes; c++) {
+        uint32_t sw = in->crane[c].switches, was = w->st.crane[c].switches;
+        if (!sim_switches_valid(sw))
+            continue;
+        if ((sw ^ was) & SIM_SW_HEAVE_MASK)
+            w->st.heave_comp = (heave_comp_mode)((sw & SIM_SW_HEAVE_MASK) >> SIM_SW_HEAVE_SHIFT);
+        if (((sw ^ was) & SIM_SW_CONFIG_ALT) && w->def.cranes[c].n_charts > 1)
+            w->st.crane[c].chart = (sw & SIM_SW_CONFIG_ALT) ? 1 : 0;
+    }
+}
+
 void world_step(world *w, const world_inputs *in, double dt)
 {
     sim_event_clear(&w->events);
@@ -407,6 +425,7 @@ void world_step(world *w, const world_inputs *in, double dt)
     static const world_inputs none;
     if (!in)
         in = &none;
+    selectors_apply(w, in);
     step_undo before;
     undo_save(w, &before);
     const scenario *s = &w->def;

@@ -39,13 +39,14 @@ const char *proto_event_name(int type)
         "signal", "role_joined", "role_left", "operator_lost", "paused",  "resumed",
         "reset",  "wind_set",    "fault",     "session_ended", "deadman",
         "recording_stopped", "replay_diverged", "branch_opened", "replay_end",
+        "switched",
     };
-    _Static_assert(sizeof server_names / sizeof server_names[0] == PEV_REPLAY_END - PEV_SIGNAL + 1,
+    _Static_assert(sizeof server_names / sizeof server_names[0] == PEV_SWITCHED - PEV_SIGNAL + 1,
                    "one name per server event");
     _Static_assert((int)EV__COUNT <= (int)PEV_SIGNAL, "sim events fit below the server's");
     if (type >= 0 && type < EV__COUNT)
         return sim_event_name((event_type)type);
-    if (type >= PEV_SIGNAL && type <= PEV_REPLAY_END)
+    if (type >= PEV_SIGNAL && type <= PEV_SWITCHED)
         return server_names[type - PEV_SIGNAL];
     if (type == PEV_SEAT_TAKEN_OVER)
         return "seat_taken_over";

@@ -16,7 +16,8 @@
  *  REJECT 3:   u8 reason | str(127) text
  *  INPUT 4:    var ack_tick | u8 n_axes | u8 n_frames |
  *              n_frames x { var seq (frame 0) or var gap = previous seq - seq (>= 1) |
- *                           n_axes x i16 lever | var switches }
+ *                           n_axes x i16 lever | var switches (SIM_SW_KNOWN bits only,
+ *                           heave field 0..2) }
  *  ACK 5:      var ack_tick
  *  EVENT 7:    var seq | var tick | u8 type | str(65) a | str(65) b |
  *              svar x mm | svar y mm | svar z mm | f32 value
@@ -202,6 +203,8 @@ static int input_ok(const msg_input *m)
         for (int a = 0; a < m->n_axes; a++)
             if (m->frames[f].lever[a] < -32767)
                 return 0;
+        if (!sim_switches_valid(m->frames[f].switches))
+            return 0;
     }
     return 1;
 }
@@ -259,7 +262,11 @@ int proto_decode_input(const uint8_t *buf, size_t len, msg_input *m)
             if (fr->lever[a] < -32767)
                 proto__reader_fail(&r, PROTO_ERANGE);
         }
+        /* An unknown bit or heave mode 3 is refused, not ignored: a client that means a
+         * switch this server does not have must not have it silently dropped. */
         fr->switches = proto__read_varint_max(&r, UINT32_MAX);
+        if (!r.error && !sim_switches_valid(fr->switches))
+            proto__reader_fail(&r, PROTO_ERANGE);
     }
     return reader_done(&r);
 }
@@ -292,7 +299,7 @@ int proto_decode_ack(const uint8_t *buf, size_t len, msg_ack *m)
 
 static int event_type_ok(unsigned t)
 {
-    return t < EV__COUNT || (t >= PEV_SIGNAL && t <= PEV_REPLAY_END) || t == PEV_SEAT_TAKEN_OVER;
+    return t < EV__COUNT || (t >= PEV_SIGNAL && t <= PEV_SWITCHED) || t == PEV_SEAT_TAKEN_OVER;
 }
 
 /* Metres to whole millimetres, saturated to int32 (NaN -> 0). */

@@ -323,6 +323,8 @@ typedef enum {
     PEV_BRANCH_OPENED = 45,     /* to the instructor who asked: a = "session N", b = the
                                  * operator seat's code */
     PEV_REPLAY_END = 46,        /* replay: the last recorded step was reached (paused) */
+    PEV_SWITCHED = 47,          /* an operator turned a switch: a = crane, b = "name=state"
+                                 * ("lmi_bypass=on", "heave=crane"), value = all its bits */
     PEV_SEAT_TAKEN_OVER = 55,   /* a = name of the new holder, b = role[/crane]: the seat's
                                  * code joined from a new connection, the old one was dropped */
 } proto_event_type;

@@ -40,6 +40,8 @@ typedef struct {
     int n_replays;
     int list_recordings;  /* --list-recordings: print the catalog and exit */
     int list_json;        /* ... as JSON (--json) */
+    double time_scale;    /* --time-scale N: sessions run N times faster than real time (tests);
+                           * 1 by default */
 } sv_config;
 
 /* Exit codes of crane-server. */

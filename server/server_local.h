@@ -255,9 +255,14 @@ typedef struct {
     int applied; /* frames newer than the last applied one */
     int stale;   /* frames at or before it (redundant copies, duplicates, reordering) */
     int invalid; /* frames with a lever of -32768 */
+    uint32_t switches_before; /* the switches before this message (compare: changed?) */
 } sv_input_result;
 
 void sv_input_init(sv_crane_ctl *c, const crane_def *cd);
+/* The k-th switch that differs between before and after as "name=state" ("heave=crane",
+ * "lmi_bypass=on"; names as in docs/script-format.md) into out; returns 0 when there is no
+ * k-th change. */
+int sv_input_switch_text(uint32_t before, uint32_t after, int k, char *out, size_t cap);
 /* A new operator took the seat at now_ms: sequence numbers start over, HALT clears. */
 void sv_input_operator_joined(sv_crane_ctl *c, int slot, uint64_t now_ms);
 /* The operator left: the crane halts (brakes) and the levers go neutral. */
@@ -510,6 +515,9 @@ void sv_server_reject(sv_server *srv, int slot, int reason, const char *text, in
  * every member, and logs it. */
 void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, const char *b,
                      vec3 point, double value);
+/* Sends one PEV_SWITCHED (a = crane id, b = "name=state", value = the new bits) to every
+ * member of s for each of crane's switches that changed since before. */
+void sv_input_announce(sv_server *srv, sv_session *s, int crane, uint32_t before);
 /* Sends the roster to every member. */
 void sv_session_send_roster(sv_server *srv, sv_session *s);
 /* One server tick of one session: steps the world (unless paused or ended), events,

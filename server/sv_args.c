@@ -35,6 +35,9 @@ static const char usage_text[] =
     "  --no-record          do not record the live sessions\n"
     "  --replay FILE        host a replay session of a recording (repeatable)\n"
     "  --list-recordings    print the catalog of DIR's recordings and exit (--json: as JSON)\n"
+    "  --time-scale N       run N times faster than real time (0.1..64, default 1): every\n"
+    "                       session's ticks, deadman and timers go by a clock N times as\n"
+    "                       fast; the steps, recordings and events stay the same in ticks\n"
     "  --codes SPEC         join codes for the first session: ROLE[:CRANE]=CODE,...\n"
     "                       e.g. operator:TC1=1111,signal=2222,instructor=3333,observer=4444;\n"
     "                       seats without one get a random 6-digit code\n"
@@ -85,6 +88,7 @@ enum {
     OPT_NO_RECORD,
     OPT_LIST_RECORDINGS,
     OPT_JSON,
+    OPT_TIME_SCALE,
 };
 
 static const struct option long_options[] = {
@@ -107,6 +111,7 @@ static const struct option long_options[] = {
     {"no-record", no_argument, NULL, OPT_NO_RECORD},
     {"list-recordings", no_argument, NULL, OPT_LIST_RECORDINGS},
     {"json", no_argument, NULL, OPT_JSON},
+    {"time-scale", required_argument, NULL, OPT_TIME_SCALE},
     {NULL, 0, NULL, 0},
 };
 
@@ -207,6 +212,12 @@ static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errle
     case OPT_RATE_LIMIT:
         if (parse_hz(v, 0, 1e6, &cfg->rate_limit) < 0) {
             snprintf(err, errlen, "--rate-limit: '%s' is not in 0..1000000", v);
+            return -1;
+        }
+        break;
+    case OPT_TIME_SCALE:
+        if (parse_hz(v, 0.1, 64, &cfg->time_scale) < 0) {
+            snprintf(err, errlen, "--time-scale: '%s' is not a factor in 0.1..64", v);
             return -1;
         }
         break;

@@ -6,10 +6,20 @@
  * goes quiet; an operator who leaves halts the crane until someone re-takes the seat.
  * Instructor faults act here, between the operator's levers and the world. Times are
  * passed in (ms); nothing reads a clock.
+ *
+ * Switches: the halt and the LMI key-switch are the operator's hands and go with them (to
+ * neutral on a deadman or when the operator leaves); the selectors (heave compensation,
+ * configuration, hoist gear) stay where they were set, as the knobs in a cab do, so an
+ * operator who drops out does not turn the heave compensation off. Every change of an
+ * operator's switches is an event to every client (PEV_SWITCHED, sv_input_announce()).
  */
 #include "server_local.h"
 
+#include <stdio.h>
 #include <string.h>
+
+#define SW_HANDS (SIM_SW_HALT | SIM_SW_LMI_BYPASS)
+#define SW_SELECTORS (SIM_SW_HEAVE_MASK | SIM_SW_CONFIG_ALT | SIM_SW_HOIST_FAST)
 
 void sv_input_init(sv_crane_ctl *c, const crane_def *cd)
 {
@@ -36,7 +46,7 @@ void sv_input_operator_joined(sv_crane_ctl *c, int slot, uint64_t now_ms)
     c->deadman = 0;
     c->last_input_ms = now_ms;
     memset(c->lever, 0, sizeof c->lever);
-    c->switches = 0;
+    c->switches &= SW_SELECTORS;
 }
 
 void sv_input_operator_left(sv_crane_ctl *c)
@@ -46,7 +56,7 @@ void sv_input_operator_left(sv_crane_ctl *c)
     c->armed = 0;
     c->deadman = 0;
     memset(c->lever, 0, sizeof c->lever);
-    c->switches = 0;
+    c->switches &= SW_SELECTORS;
 }
 
 /* seq a is newer than b, modulo 2^32. */
@@ -95,7 +105,10 @@ int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, sv_inpu
     if (newest) {
         for (int a = 0; a < c->n_axes; a++)
             c->lever[a] = (double)newest->lever[a] / 32767.0;
-        c->switches = newest->switches & (SIM_SW_HALT | SIM_SW_LMI_BYPASS);
+        res->switches_before = c->switches;
+        /* The decoder refuses unknown bits; the mask keeps a caller that skipped it safe. */
+        if (sim_switches_valid(newest->switches))
+            c->switches = newest->switches & SIM_SW_KNOWN;
         c->last_input_ms = now_ms;
         c->armed = 1;
         c->deadman = 0;
@@ -121,6 +134,8 @@ void sv_input_fill(const sv_crane_ctl *c, crane_input *out)
         for (int a = 0; a < c->n_axes; a++)
             out->lever[a] = c->lever[a];
         out->switches = c->switches;
+    } else {
+        out->switches = c->switches & SW_SELECTORS;
     }
     if (c->halted)
         out->switches |= SIM_SW_HALT;
@@ -132,4 +147,40 @@ void sv_input_fill(const sv_crane_ctl *c, crane_input *out)
     }
     if (c->faults & SV_FAULT_LMI_FAIL)
         out->switches |= SIM_SW_LMI_BYPASS;
+}
+
+int sv_input_switch_text(uint32_t before, uint32_t after, int k, char *out, size_t cap)
+{
+    static const char *const heave[] = {"off", "crane", "winch", "?"};
+    int n = 0;
+    uint32_t d = before ^ after;
+    const char *text[5] = {0};
+    char buf[5][24];
+    if (d & SIM_SW_HALT)
+        text[n++] = after & SIM_SW_HALT ? "halt=on" : "halt=off";
+    if (d & SIM_SW_LMI_BYPASS)
+        text[n++] = after & SIM_SW_LMI_BYPASS ? "lmi_bypass=on" : "lmi_bypass=off";
+    if (d & SIM_SW_HEAVE_MASK) {
+        snprintf(buf[n], sizeof buf[n], "heave=%s",
+                 heave[(after & SIM_SW_HEAVE_MASK) >> SIM_SW_HEAVE_SHIFT]);
+        text[n] = buf[n];
+        n++;
+    }
+    if (d & SIM_SW_CONFIG_ALT)
+        text[n++] = after & SIM_SW_CONFIG_ALT ? "config=alt" : "config=base";
+    if (d & SIM_SW_HOIST_FAST)
+        text[n++] = after & SIM_SW_HOIST_FAST ? "hoist_fast=on" : "hoist_fast=off";
+    if (k < 0 || k >= n)
+        return 0;
+    snprintf(out, cap, "%s", text[k]);
+    return 1;
+}
+
+void sv_input_announce(sv_server *srv, sv_session *s, int crane, uint32_t before)
+{
+    char b[32];
+    uint32_t after = s->crane[crane].switches;
+    for (int k = 0; sv_input_switch_text(before, after, k, b, sizeof b); k++)
+        sv_session_emit(srv, s, PEV_SWITCHED, s->sc->cranes[crane].id, b, v3(0, 0, 0),
+                        (double)after);
 }

@@ -79,6 +79,7 @@ typedef struct {
     uint64_t silent_dropped;
     /* Measurement only (--stats): nothing here changes what the loop does. */
     uint64_t start_ns, stats_period_ns, next_stats_ns;
+    double time_scale; /* --time-scale: the server's clock runs this much faster */
     uint64_t late;                 /* ticks run more than one period after they were due */
     uint64_t late_max_ns;          /* the most a tick ran after it was due, since the last line */
     uint64_t work_ns, work_max_ns; /* time in sv_server_tick(): total, most since last line */
@@ -105,6 +106,18 @@ static uint64_t thread_cpu_ns(void)
 static uint64_t now_ms(void)
 {
     return uv_hrtime() / 1000000u;
+}
+
+/* The server's clock (ms) at the wall time ns: the wall clock, or with --time-scale N a clock
+ * that runs N times as fast from the start. Every time handed to sv_server_* is on it, so
+ * ticks, the deadman and the keep-alives keep their meaning in session time; the flood
+ * filter, ENet's timeouts and the shutdown deadline stay on the wall clock. */
+static uint64_t server_ms(const sv_net *net, uint64_t ns)
+{
+    if (net->time_scale == 1.0 || ns < net->start_ns)
+        return ns / 1000000u;
+    return net->start_ns / 1000000u +
+           (uint64_t)((double)(ns - net->start_ns) * net->time_scale / 1e6);
 }
 
 /* A CONNECT with a good cookie from `from`: 1 to let ENet have it. A source address and
@@ -281,7 +294,7 @@ static void service(sv_net *net)
             continue;
         ENetPeer *peer = net->ev.peer;
         int slot = (int)(peer - net->host->peers);
-        uint64_t t = now_ms();
+        uint64_t t = server_ms(net, uv_hrtime());
         switch (net->ev.type) {
         case ENET_EVENT_TYPE_CONNECT: {
             net->heard_ms[slot] = t;
@@ -469,7 +482,7 @@ static void on_timer(uv_timer_t *h)
         if (behind > net->late_max_ns)
             net->late_max_ns = behind;
         uint64_t w0 = uv_hrtime();
-        sv_server_tick(net->srv, now / 1000000u);
+        sv_server_tick(net->srv, server_ms(net, now));
         uint64_t w = uv_hrtime() - w0;
         net->work_ns += w;
         if (w > net->work_max_ns)
@@ -564,7 +577,10 @@ int sv_run(const sv_config *cfg, FILE *out)
         enet_deinitialize();
         return exit_code;
     }
-    sv_limiter_init(&net->lim, cfg->rate_limit, 2.0 * cfg->rate_limit);
+    /* Clients of a faster session send faster (an operator one input per tick). */
+    net->time_scale = cfg->time_scale > 0 ? cfg->time_scale : 1.0;
+    double rate = cfg->rate_limit * (net->time_scale > 1 ? net->time_scale : 1);
+    sv_limiter_init(&net->lim, rate, 2.0 * rate);
     if (sv_cookie_init(&net->cookie_key) != 0) {
         fprintf(stderr, "crane-server: no random numbers for the handshake key\n");
         exit_code = SV_EXIT_RUNTIME;
@@ -659,7 +675,7 @@ int sv_run(const sv_config *cfg, FILE *out)
         uv_loop_close(&net->loop);
         goto out;
     }
-    net->period_ns = (uint64_t)(1e9 / (double)net->srv->tick_hz + 0.5);
+    net->period_ns = (uint64_t)(1e9 / ((double)net->srv->tick_hz * net->time_scale) + 0.5);
     net->start_ns = uv_hrtime();
     net->next_tick_ns = net->start_ns + net->period_ns;
     net->stats_period_ns = (uint64_t)(cfg->stats_s * 1e9);

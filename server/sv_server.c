@@ -32,6 +32,7 @@ void sv_config_defaults(sv_config *cfg)
     cfg->udp_batch = 1;
     cfg->data_dir = "crane-data";
     cfg->record = 1;
+    cfg->time_scale = 1;
 }
 
 int sv_server_send(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len)
@@ -679,6 +680,8 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
             cl->n_stale++;
         for (int i = 0; i < res.invalid; i++)
             note_bad(srv, slot, now_ms, "input (lever -32768)", PROTO_ERANGE);
+        if (res.applied > 0 && res.switches_before != s->crane[cl->crane].switches)
+            sv_input_announce(srv, s, cl->crane, res.switches_before);
         return;
     }
     case MSG_ACK: {

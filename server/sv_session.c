@@ -80,6 +80,7 @@ sv_session *sv_session_create_json(uint32_t id, const char *path, const char *js
     s->sc = world_scenario(s->w);
     for (int c = 0; c < s->sc->n_cranes; c++) {
         sv_input_init(&s->crane[c], &s->sc->cranes[c]);
+        s->crane[c].switches = script_initial_switches(s->sc, c);
         s->seats[s->n_seats++] =
             (sv_seat){.role = ROLE_OPERATOR, .crane = c, .capacity = 1, .occupied = 0};
     }

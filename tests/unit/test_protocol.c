@@ -747,20 +747,21 @@ static void test_input_and_ack_round_trip(void **state)
         for (int a = 0; a < in.n_axes; a++)
             assert_int_equal(in2.frames[f].lever[a], in.frames[f].lever[a]);
     }
-    /* The largest input (docs/protocol.md 4.4: 113 bytes) fits the server's client message
-     * limit: every varint at its 5 bytes (a u32 of 2^28 or more; the gaps too), 8 axes, 4
-     * frames: 2 + 5 + 1 + 1 + 4 x (5 + 8 x 2 + 5). */
+    /* The largest input (docs/protocol.md 4.4: 97 bytes) fits the server's client message
+     * limit: every varint at its 5 bytes (a u32 of 2^28 or more; the gaps too) but the
+     * switches, whose every valid value fits one byte (0x3b: every bit, heave by winch),
+     * 8 axes, 4 frames: 2 + 5 + 1 + 1 + 4 x (5 + 8 x 2 + 1). */
     msg_input big = {
         .ack_tick = UINT32_MAX, .n_axes = SIM_MAX_AXES, .n_frames = PROTO_INPUT_REDUNDANCY};
     for (int f = 0; f < PROTO_INPUT_REDUNDANCY; f++) {
         big.frames[f].seq = UINT32_MAX - (uint32_t)f * (1u << 28);
-        big.frames[f].switches = UINT32_MAX;
+        big.frames[f].switches = SIM_SW_KNOWN & ~(1u << SIM_SW_HEAVE_SHIFT);
         for (int a = 0; a < SIM_MAX_AXES; a++)
             big.frames[f].lever[a] = -32767;
     }
     n = proto_encode_input(buf, sizeof buf, &big);
     printf("largest input: %d bytes\n", n);
-    assert_int_equal(n, 113);
+    assert_int_equal(n, 97);
     assert_between(n, 1, PROTO_MAX_CLIENT_MSG);
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
     assert_int_equal(in2.frames[3].seq, big.frames[3].seq);
@@ -1027,12 +1028,16 @@ static void test_input_and_ack_match_the_documented_bytes(void **state)
     int n;
 
     /* 4.4 INPUT: ack_tick 300, 3 axes, 2 frames: seq 41 with levers 32767, -32767, 0 and
-     * SIM_SW_HALT, then seq 40 (gap 1) with levers 16384, 0, -1 and no switches. */
+     * SIM_SW_HALT, heave compensation by the crane and the hoist's fast gear (0x25), then
+     * seq 40 (gap 1) with levers 16384, 0, -1 and no switches. */
     static const uint8_t input[] = {0x43, 0x04, 0xac, 0x02, 0x03, 0x02, 0x29, 0xff,
-                                    0x7f, 0x01, 0x80, 0x00, 0x00, 0x01, 0x01, 0x00,
+                                    0x7f, 0x01, 0x80, 0x00, 0x00, 0x25, 0x01, 0x00,
                                     0x40, 0x00, 0x00, 0xff, 0xff, 0x00};
     msg_input in = {.ack_tick = 300, .n_axes = 3, .n_frames = 2}, in2;
-    in.frames[0] = (proto_input_frame){.seq = 41, .lever = {32767, -32767, 0}, .switches = 1};
+    in.frames[0] = (proto_input_frame){
+        .seq = 41,
+        .lever = {32767, -32767, 0},
+        .switches = SIM_SW_HALT | (1u << SIM_SW_HEAVE_SHIFT) | SIM_SW_HOIST_FAST};
     in.frames[1] = (proto_input_frame){.seq = 40, .lever = {16384, 0, -1}, .switches = 0};
     n = proto_encode_input(buf, sizeof buf, &in);
     assert_bytes("INPUT", buf, n, input, sizeof input);
@@ -1046,7 +1051,7 @@ static void test_input_and_ack_match_the_documented_bytes(void **state)
         for (int a = 0; a < 3; a++)
             assert_int_equal(in2.frames[f].lever[a], in.frames[f].lever[a]);
     }
-    assert_int_equal(in2.frames[0].switches, SIM_SW_HALT);
+    assert_int_equal(in2.frames[0].switches, 0x25);
 
     /* 4.5 ACK: ack_tick 100000. */
     static const uint8_t ack[] = {0x43, 0x05, 0xa0, 0x8d, 0x06};
@@ -1633,6 +1638,22 @@ static void test_out_of_range_counts_and_fields_are_refused(void **state)
     assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
     in = sample_input();
     in.frames[0].lever[0] = -32768;
+    assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
+    /* Switches: an unknown bit (0x40) and heave mode 3 are refused both ways; frame 0's
+     * switches are its last byte before frame 1's gap (3 levers of 2 bytes after seq). */
+    in = sample_input();
+    n = proto_encode_input(buf, sizeof buf, &in);
+    int sw_at = 2 + 2 + 1 + 1 + 2 + 3 * 2; /* magic type, ack 9000, n_axes, n_frames, seq 500 */
+    assert_int_equal(buf[sw_at], SIM_SW_HALT);
+    buf[sw_at] = 0x40;
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    buf[sw_at] = SIM_SW_HEAVE_MASK;
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    buf[sw_at] = (uint8_t)SIM_SW_KNOWN & ~(uint8_t)(1u << SIM_SW_HEAVE_SHIFT);
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
+    in.frames[1].switches = 0x40;
+    assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
+    in.frames[1].switches = SIM_SW_HEAVE_MASK;
     assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
 
     /* session list and roster: n at 2 */
@@ -2328,11 +2349,11 @@ static void test_names_of_errors_roles_and_events(void **state)
     const char *names[] = {"signal",          "role_joined",   "role_left", "operator_lost",
                            "paused",          "resumed",       "reset",     "wind_set",
                            "fault",           "session_ended", "deadman",   "recording_stopped",
-                           "replay_diverged", "branch_opened", "replay_end"};
-    for (int i = 0; i <= PEV_REPLAY_END - PEV_SIGNAL; i++)
+                           "replay_diverged", "branch_opened", "replay_end", "switched"};
+    for (int i = 0; i <= PEV_SWITCHED - PEV_SIGNAL; i++)
         assert_string_equal(proto_event_name(PEV_SIGNAL + i), names[i]);
     assert_string_equal(proto_event_name(EV__COUNT), "unknown");
-    assert_string_equal(proto_event_name(PEV_REPLAY_END + 1), "unknown");
+    assert_string_equal(proto_event_name(PEV_SWITCHED + 1), "unknown");
     assert_string_equal(proto_event_name(PEV_RECORDING_STOPPED), "recording_stopped");
     assert_string_equal(proto_event_name(PEV_REPLAY_END), "replay_end");
     assert_string_equal(proto_event_name(-1), "unknown");
