@@ -321,6 +321,11 @@ typedef struct {
     int inset[4];        /* the hook camera's inset x, y, w, h (w 0: none): its frame and label */
     hud_briefing brief;  /* F10: the task briefing */
     int collapsed;       /* instructor's H: the LMI and status panels as one line each */
+    /* the operator's switches (their own crane; 0 for the other roles) and which of them
+     * the crane has: the HUD's switch lines */
+    uint32_t switches;
+    int has_heave, has_config, has_fast, is_operator;
+    char chart_id[SIM_ID_LEN];
     double wind_mps, wind_dir_rad;
     /* messages, oldest first; a repeat of the newest raises its count instead */
     int n_msgs;
@@ -526,6 +531,10 @@ typedef struct {
     int pad_axis_for[6]; /* crane axis per gamepad axis (-1 none) */
     float pad_sign[6];
     int pad_halt_button, pad_camera_button, pad_units_button;
+    /* the operator's selectors (docs/operating.md): gamepad buttons, -1 none, and which ones
+     * this crane has (heave compensation on a deck, a second chart, a hoist fast gear) */
+    int pad_heave_button, pad_config_button, pad_fast_button, pad_bypass_button;
+    int has_heave, has_config, has_fast;
     char help[2048];
 } input_map;
 
@@ -536,6 +545,12 @@ void input_map_build(input_map *m, const scenario *s, int crane, const char *pad
                      size_t errlen);
 /* The lever frame from keys and gamepad; halt toggles are handled by the caller. */
 void input_map_levers(const input_map *m, const win_input *in, crane_input *out);
+/* The operator's switches after a key press (E heave compensation off / crane / winch,
+ * Q hoist gear, F3 configuration, F4 LMI key-switch), or sw unchanged for any other key or a
+ * switch this crane does not have. The halt (G) stays the caller's. */
+uint32_t input_map_switch_key(const input_map *m, int key, uint32_t sw);
+/* The same for the gamepad buttons pressed since the last poll, the halt button included. */
+uint32_t input_map_switch_pad(const input_map *m, const win_input *in, uint32_t sw);
 /* Hand signal for a key press of a signal person, or -1. */
 int input_signal_for_key(int key);
 /* Help text per role (static). */

@@ -230,6 +230,38 @@ static void text_outlined(hud_batch *b, int size, float x, float y, const float 
     hud_text(b, size, x, y, c, s);
 }
 
+/* The operator's switches, one short line each, right of HALT: what their knobs are set to
+ * (the server applies them; every client sees the change as a `switched` event). Only the
+ * switches the crane has are shown. */
+static void hud_switch_lines(hud_batch *b, const hud_info *hi, float x, float y)
+{
+    if (!hi->is_operator)
+        return;
+    static const char *const heave[4] = {"OFF", "CRANE", "WINCH", "?"};
+    const float red[4] = {1, 0.2f, 0.1f, 1}, cyan[4] = {0.4f, 0.9f, 1, 1};
+    char t[96];
+    float dx = 0;
+    if (hi->switches & SIM_SW_LMI_BYPASS) {
+        hud_text(b, 0, x + dx, y, red, "LMI BYPASS (F4)");
+        dx += hud_text_width(b->font, 0, "LMI BYPASS (F4)") + 14;
+    }
+    if (hi->has_heave) {
+        snprintf(t, sizeof t, "HEAVE %s (E)",
+                 heave[(hi->switches & SIM_SW_HEAVE_MASK) >> SIM_SW_HEAVE_SHIFT]);
+        hud_text(b, 0, x + dx, y, (hi->switches & SIM_SW_HEAVE_MASK) ? cyan : GREY, t);
+        dx += hud_text_width(b->font, 0, t) + 14;
+    }
+    if (hi->has_config) {
+        snprintf(t, sizeof t, "CHART %s (F3)", hi->chart_id);
+        hud_text(b, 0, x + dx, y, (hi->switches & SIM_SW_CONFIG_ALT) ? cyan : GREY, t);
+        dx += hud_text_width(b->font, 0, t) + 14;
+    }
+    if (hi->has_fast) {
+        snprintf(t, sizeof t, "HOIST %s (Q)", (hi->switches & SIM_SW_HOIST_FAST) ? "FAST" : "SLOW");
+        hud_text(b, 0, x + dx, y, (hi->switches & SIM_SW_HOIST_FAST) ? cyan : GREY, t);
+    }
+}
+
 static void draw_lmi(hud_batch *b, const hud_info *hi)
 {
     char v[64];
@@ -314,6 +346,7 @@ static void draw_lmi(hud_batch *b, const hud_info *hi)
         const float red[4] = {1, 0.2f, 0.1f, 1};
         hud_text(b, 0, bx, by + bh + 24, red, hi->halt_key ? "HALT (G)" : "HALT");
     }
+    hud_switch_lines(b, hi, bx + 90, by + bh + 24);
     /* where the wind comes from as a compass bearing (x east, y north; the wind's direction
      * is where it blows to, counter-clockwise from east) */
     double from = fmod(90.0 - (hi->wind_dir_rad * 57.29578 + 180.0) + 1440.0, 360.0);

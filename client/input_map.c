@@ -176,7 +176,11 @@ static void pad_defaults(kv *d, int *n)
                                    {"triggers", "hoist|winch"},
                                    {"halt", "b"},
                                    {"camera", "y"},
-                                   {"units", "back"}};
+                                   {"units", "back"},
+                                   {"heave", "x"},
+                                   {"hoist_fast", "a"},
+                                   {"config", "up"},
+                                   {"lmi_bypass", "start"}};
     *n = (int)(sizeof def / sizeof def[0]);
     for (int i = 0; i < *n; i++) {
         snprintf(d[i].key, sizeof d[i].key, "%s", def[i][0]);
@@ -193,6 +197,7 @@ void input_map_build(input_map *m, const scenario *s, int crane, const char *pad
     for (int i = 0; i < 6; i++)
         m->pad_axis_for[i] = -1;
     m->pad_halt_button = m->pad_camera_button = m->pad_units_button = -1;
+    m->pad_heave_button = m->pad_config_button = m->pad_fast_button = m->pad_bypass_button = -1;
     if (!s || crane < 0 || crane >= s->n_cranes) {
         snprintf(m->help, sizeof m->help, "(no crane to drive in this role)\n");
         return;
@@ -203,6 +208,11 @@ void input_map_build(input_map *m, const scenario *s, int crane, const char *pad
                             : c->family == CRANE_GANTRY  ? rules_gantry
                             : c->family == CRANE_KNUCKLE ? rules_knuckle
                                                          : rules_mobile;
+    m->has_heave = c->on_deck && s->deck.enabled;
+    m->has_config = c->n_charts > 1;
+    for (int a = 0; a < c->n_axes; a++)
+        if (c->axes[a].kind == AXIS_HOIST && c->axes[a].v_max_fast > 0)
+            m->has_fast = 1;
     int used[SIM_MAX_AXES] = {0};
     size_t hl = 0;
     hl += (size_t)snprintf(m->help + hl, sizeof m->help - hl, "Operator, %s (%s):\n", c->id,
@@ -241,7 +251,12 @@ void input_map_build(input_map *m, const scenario *s, int crane, const char *pad
         snprintf(
             m->help + hl, sizeof m->help - hl,
             "  Shift     half speed (fine control)\n  G         halt (dog everything) on / off\n"
-            "  Gamepad   sticks and triggers (data/input/gamepad.json)\n");
+            "%s%s%s"
+            "  F4        LMI key-switch bypass on / off (every client is told)\n"
+            "  Gamepad   sticks and triggers (data/input/gamepad.json)\n",
+            m->has_heave ? "  E         heave compensation off / crane / winch\n" : "",
+            m->has_fast ? "  Q         hoist gear slow / fast\n" : "",
+            m->has_config ? "  F3        configuration (load chart) base / alternate\n" : "");
 
     /* gamepad mapping */
     kv pairs[32];
@@ -281,6 +296,14 @@ void input_map_build(input_map *m, const scenario *s, int crane, const char *pad
             m->pad_camera_button = button_index(pairs[i].val);
         } else if (strcmp(pairs[i].key, "units") == 0) {
             m->pad_units_button = button_index(pairs[i].val);
+        } else if (strcmp(pairs[i].key, "heave") == 0) {
+            m->pad_heave_button = button_index(pairs[i].val);
+        } else if (strcmp(pairs[i].key, "hoist_fast") == 0) {
+            m->pad_fast_button = button_index(pairs[i].val);
+        } else if (strcmp(pairs[i].key, "config") == 0) {
+            m->pad_config_button = button_index(pairs[i].val);
+        } else if (strcmp(pairs[i].key, "lmi_bypass") == 0) {
+            m->pad_bypass_button = button_index(pairs[i].val);
         }
     }
     for (int st = 0; st < 5; st++)
@@ -336,6 +359,55 @@ void input_map_levers(const input_map *m, const win_input *in, crane_input *out)
         if (v != 0)
             out->lever[a] = v;
     }
+}
+
+/* One press of a selector: heave cycles off -> crane -> winch -> off; the others toggle. */
+static uint32_t press(const input_map *m, int which, uint32_t sw)
+{
+    switch (which) {
+    case 0:
+        if (m->has_heave) {
+            uint32_t mode = (sw & SIM_SW_HEAVE_MASK) >> SIM_SW_HEAVE_SHIFT;
+            mode = (mode + 1) % 3;
+            sw = (sw & ~SIM_SW_HEAVE_MASK) | (mode << SIM_SW_HEAVE_SHIFT);
+        }
+        break;
+    case 1:
+        if (m->has_fast)
+            sw ^= SIM_SW_HOIST_FAST;
+        break;
+    case 2:
+        if (m->has_config)
+            sw ^= SIM_SW_CONFIG_ALT;
+        break;
+    case 3:
+        sw ^= SIM_SW_LMI_BYPASS;
+        break;
+    }
+    return sw;
+}
+
+uint32_t input_map_switch_key(const input_map *m, int key, uint32_t sw)
+{
+    static const int keys[4] = {WK_LETTER('E'), WK_LETTER('Q'), WK_F(3), WK_F(4)};
+    for (int i = 0; i < 4; i++)
+        if (key == keys[i])
+            return press(m, i, sw);
+    return sw;
+}
+
+uint32_t input_map_switch_pad(const input_map *m, const win_input *in, uint32_t sw)
+{
+    if (!in->gamepad)
+        return sw;
+    const int buttons[4] = {m->pad_heave_button, m->pad_fast_button, m->pad_config_button,
+                            m->pad_bypass_button};
+    for (int i = 0; i < 4; i++)
+        if (buttons[i] >= 0 && in->pad_pressed[buttons[i]])
+            sw = press(m, i, sw);
+    if (m->pad_halt_button >= 0 && in->pad_pressed[m->pad_halt_button])
+        sw ^= SIM_SW_HALT;
+    return sw;
 }
 
 /* Signal keys (docs/operating.md). Shift adds MOVE SLOWLY (handled by the caller). */

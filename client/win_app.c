@@ -306,6 +306,12 @@ static void on_event(app *a, const msg_event *e)
     case PEV_DEADMAN:
         add_msg(a, 1, 0.6f, 0.2f, "%s: no input from the operator, levers to neutral", e->a);
         break;
+    case PEV_SWITCHED:
+        if (strncmp(e->b, "lmi_bypass=on", 13) == 0)
+            add_msg(a, 1, 0.3f, 0.2f, "switched %s %s: LMI BYPASSED", e->a, e->b);
+        else
+            add_msg(a, 0.5f, 0.9f, 1, "switched %s %s", e->a, e->b);
+        break;
     case PEV_PAUSED:
         add_msg(a, 1, 0.9f, 0.3f, "paused by %s", e->a);
         break;
@@ -399,6 +405,8 @@ static void build_scene(app *a)
                     err, sizeof err);
     if (err[0])
         fprintf(stderr, "crane-client: %s\n", err);
+    /* The knobs start where the scenario does (docs/protocol.md 4.4). */
+    a->switches = w->role == ROLE_OPERATOR ? script_initial_switches(a->scn, w->crane) : 0;
     a->hud.role = w->role;
     a->crane_shown =
         w->role == ROLE_OPERATOR && w->crane >= 0 ? w->crane : (a->scn->n_cranes > 0 ? 0 : -1);
@@ -759,6 +767,9 @@ static void handle_keys(app *a)
             a->shot_req = 1; /* taken after drawing */
         } else if (w->role == ROLE_OPERATOR && k == WK_LETTER('G')) {
             a->switches ^= SIM_SW_HALT;
+        } else if (w->role == ROLE_OPERATOR &&
+                   input_map_switch_key(&a->map, k, a->switches) != a->switches) {
+            a->switches = input_map_switch_key(&a->map, k, a->switches);
         } else if (w->role == ROLE_SIGNAL) {
             int sig = input_signal_for_key(k);
             if (sig >= 0) {
@@ -1023,6 +1034,17 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         h->lmi_state = hud_lmi_state_of(h->has_chart, h->warning, h->cutout,
                                         own && (a->switches & SIM_SW_LMI_BYPASS) != 0,
                                         a->lmi_failed[c]);
+        h->is_operator = own;
+        h->switches = own ? a->switches : 0;
+        h->has_heave = a->map.has_heave;
+        h->has_config = a->map.has_config;
+        h->has_fast = a->map.has_fast;
+        snprintf(h->chart_id, sizeof h->chart_id, "%s",
+                 cd->n_charts > 0 ? cd->charts[cd->n_charts > 1 && (a->switches & SIM_SW_CONFIG_ALT)
+                                                   ? 1
+                                                   : 0]
+                                        .id
+                                  : "");
         h->has_trolley = h->has_boom = 0;
         for (int i = 0; i < cd->n_axes; i++) {
             const axis_def *ax = &cd->axes[i];
@@ -1375,9 +1397,7 @@ int windowed_run(const app_options *o)
                 crane_input ci;
                 memset(&ci, 0, sizeof ci);
                 input_map_levers(&a->map, &a->in, &ci);
-                if (a->in.gamepad && a->map.pad_halt_button >= 0 &&
-                    a->in.pad_pressed[a->map.pad_halt_button])
-                    a->switches ^= SIM_SW_HALT;
+                a->switches = input_map_switch_pad(&a->map, &a->in, a->switches);
                 ci.switches = a->switches;
                 cl_client_set_input(a->cl, &ci);
             }
