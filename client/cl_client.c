@@ -289,6 +289,11 @@ static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double no
     double hz = cl->cfg.input_hz > 0 ? cl->cfg.input_hz : w.tick_hz > 0 ? w.tick_hz : 60.0;
     cl->input_period = 1.0 / hz;
     cl->next_input = now;
+    /* The first input goes out before the caller sets one: the operator's knobs start where
+     * the scenario does (docs/protocol.md 4.4), so it changes no switch. */
+    memset(&cl->input, 0, sizeof cl->input);
+    if (cl->welcome.role == ROLE_OPERATOR && cl->welcome.crane >= 0)
+        cl->input.switches = script_initial_switches(cl->scn, cl->welcome.crane);
 }
 
 static void on_reject(cl_client *cl, const uint8_t *data, size_t len)

@@ -116,9 +116,9 @@ static int on_joined(bot *b)
         }
         b->have_script = 1;
     }
-    if (w->role == ROLE_OPERATOR && w->crane >= 0 && !b->have_script) {
-        /* The knobs start where the scenario does, so a bot without a script changes
-         * nothing (a script starts there too: script_initial_switches()). */
+    if (w->role == ROLE_OPERATOR && w->crane >= 0) {
+        /* The knobs start where the scenario does, so the first input (sent before the
+         * script plays) changes nothing; a script starts there too. */
         crane_input in;
         memset(&in, 0, sizeof in);
         in.switches = script_initial_switches(s, w->crane);

@@ -245,6 +245,7 @@ typedef struct {
     int armed;   /* input seen since the operator joined: the deadman watches */
     int deadman; /* tripped: levers neutral until input resumes */
     uint64_t last_input_ms;
+    uint64_t deadman_ms; /* SV_DEADMAN_MS, times --time-scale (sv_session_tick sets it) */
     double lever[SIM_MAX_AXES]; /* held lever state from the newest frame */
     uint32_t switches;
     unsigned faults; /* SV_FAULT_* */
@@ -270,7 +271,7 @@ void sv_input_operator_left(sv_crane_ctl *c);
 /* Applies a decoded input message from the crane's operator. Returns SV_EINVAL (nothing
  * applied) when n_axes does not match, else 0 and the counts in *res. */
 int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, sv_input_result *res);
-/* The deadman at now_ms: returns 1 once when it trips (no input for SV_DEADMAN_MS from an
+/* The deadman at now_ms: returns 1 once when it trips (no input for c->deadman_ms from an
  * operator who has sent some), 0 otherwise. */
 int sv_input_deadman(sv_crane_ctl *c, uint64_t now_ms);
 /* The crane's input for the next step: held levers, faults, HALT. */
@@ -469,6 +470,10 @@ struct sv_server {
     uint32_t next_client_id;
     uint32_t operator_hz, snapshot_hz, tick_hz;
     double tick_s;
+    /* The deadman in session ms: SV_DEADMAN_MS, or with --time-scale N > 1 N times that, so
+     * it still trips after 250 ms of the wall clock that a lost link is measured in, and a
+     * busy test machine's scheduling gaps (a 31 ms gap at 8x) do not trip it. */
+    uint64_t deadman_ms;
     uint64_t ticks;
     int shutting_down;
     uint8_t *welcome_buf; /* PROTO_MAX_WELCOME bytes, preallocated */

@@ -28,6 +28,7 @@ void sv_input_init(sv_crane_ctl *c, const crane_def *cd)
     c->hoist_axis = -1;
     c->slew_axis = -1;
     c->operator_slot = -1;
+    c->deadman_ms = SV_DEADMAN_MS;
     for (int a = 0; a < cd->n_axes; a++) {
         if (cd->axes[a].kind == AXIS_HOIST && c->hoist_axis < 0)
             c->hoist_axis = a;
@@ -120,7 +121,7 @@ int sv_input_deadman(sv_crane_ctl *c, uint64_t now_ms)
 {
     if (c->operator_slot < 0 || !c->armed || c->deadman)
         return 0;
-    if (now_ms - c->last_input_ms < SV_DEADMAN_MS)
+    if (now_ms - c->last_input_ms < c->deadman_ms)
         return 0;
     c->deadman = 1;
     memset(c->lever, 0, sizeof c->lever);

@@ -117,6 +117,7 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
         srv->tr = *tr;
     srv->tick_hz = (uint32_t)lround(cfg->tick_hz);
     srv->tick_s = 1.0 / (double)srv->tick_hz;
+    srv->deadman_ms = (uint64_t)llround(SV_DEADMAN_MS * (cfg->time_scale > 1 ? cfg->time_scale : 1));
     double op = cfg->operator_hz > 0 ? cfg->operator_hz : (double)srv->tick_hz;
     srv->operator_hz = (uint32_t)lround(fmin(op, (double)srv->tick_hz));
     srv->snapshot_hz = (uint32_t)lround(fmin(cfg->snapshot_hz, (double)srv->tick_hz));

@@ -365,10 +365,12 @@ void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
     if (s->player) {
         sv_replay_tick(srv, s, now_ms);
     } else {
-        for (int c = 0; c < sc->n_cranes; c++)
+        for (int c = 0; c < sc->n_cranes; c++) {
+            s->crane[c].deadman_ms = srv->deadman_ms;
             if (sv_input_deadman(&s->crane[c], now_ms))
                 sv_session_emit(srv, s, PEV_DEADMAN, sc->cranes[c].id, "", v3(0, 0, 0),
-                                SV_DEADMAN_MS / 1000.0);
+                                (double)srv->deadman_ms / 1000.0);
+        }
         if (!s->paused)
             step_world(srv, s);
         sv_record_tick(srv, s, now_ms);

@@ -19,7 +19,13 @@ function(crane_add_test_dir dir label)
             CRANE_BINARY_DIR="${PROJECT_BINARY_DIR}"
             CRANE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
         add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-        set_tests_properties(${name} PROPERTIES LABELS "${label}" TIMEOUT 600)
+        # The rehearsals through the real server (tests/integration/test_scenario_*.c) are
+        # the `scenario` label (ctest -L scenario), part of the normal run.
+        set(lbl ${label})
+        if(label STREQUAL "integration" AND name MATCHES "^test_scenario_")
+            set(lbl scenario)
+        endif()
+        set_tests_properties(${name} PROPERTIES LABELS "${lbl}" TIMEOUT 600)
     endforeach()
 endfunction()
 

@@ -1,0 +1,307 @@
+/*
+ * test_scenario_rehearsals.c: every rehearsal of scenarios/ (docs/scenarios.md) through the
+ * real crane-server with a real headless crane-client in every seat: the operators with
+ * their reference scripts, the signal persons with theirs, an instructor watching. The
+ * session runs 8 times faster than real time (crane-server and crane-client --time-scale
+ * 8), which changes nothing in ticks. Each case checks that the lift completes (a `complete`
+ * for every target), that the events a rehearsal must have came (the operator's switches,
+ * every hand signal given before completion) and that it touched nothing (no `collision`,
+ * no LMI cut-out), that every client saw the same events in the same order, and that the
+ * server's recording of the session replays bit-identically (crane-sim --replay checks the
+ * recorded state hashes, the switches included).
+ *
+ * CTest label `scenario`. Every limit here only guards against a hang; the wall-clock
+ * figures are printed, not checked.
+ */
+#include "harness.h"
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <dirent.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SCN CRANE_SOURCE_DIR "/scenarios/"
+#define TIME_SCALE "8"
+#define MAX_EV 512
+#define MAX_SEATS 6
+
+typedef struct {
+    const char *role;   /* "operator", "signal", "instructor" */
+    const char *crane;  /* operator: the crane id */
+    const char *name;   /* display name and file name */
+    const char *script; /* in scenarios/, or NULL */
+    int signals;        /* signal person: hand signals its script gives before completion */
+} seat_plan;
+
+typedef struct {
+    const char *name; /* the scenario's file name without .json */
+    int targets;      /* `complete` events expected */
+    const char *switched[4]; /* `switched` events expected, as "crane b", NULL-terminated */
+    double sim_s;            /* about how long the reference lift takes in session time */
+    seat_plan seats[MAX_SEATS];
+} rehearsal;
+
+typedef struct {
+    it_fixture fx;
+    char data[320];
+} fixture;
+
+static int setup(void **state)
+{
+    fixture *f = calloc(1, sizeof *f);
+    if (!f)
+        return -1;
+    *state = f;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    fixture *f = *state;
+    it_fixture_stop(&f->fx);
+    free(f);
+    return 0;
+}
+
+static int count_type(const it_event *ev, int n, const char *type, const char *a, const char *b)
+{
+    int k = 0;
+    for (int i = 0; i < n; i++)
+        if (strcmp(ev[i].type, type) == 0 && (!a || strcmp(ev[i].a, a) == 0) &&
+            (!b || strcmp(ev[i].b, b) == 0))
+            k++;
+    return k;
+}
+
+static void print_file(const char *what, const char *path)
+{
+    char *t = it_read_file(path, NULL);
+    fprintf(stderr, "--- %s (%s):\n%s\n", what, path, t ? t : "(missing)");
+    free(t);
+}
+
+/* The single recording the server wrote into data/recordings, into out. */
+static int find_recording(const char *data, char *out, size_t n)
+{
+    char dir[400];
+    snprintf(dir, sizeof dir, "%s/recordings", data);
+    DIR *d = opendir(dir);
+    if (!d)
+        return -1;
+    int found = 0;
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        size_t l = strlen(e->d_name);
+        if (l > 5 && strcmp(e->d_name + l - 5, ".crec") == 0) {
+            snprintf(out, n, "%s/%s", dir, e->d_name);
+            found++;
+        }
+    }
+    closedir(d);
+    return found == 1 ? 0 : -1;
+}
+
+static void run_rehearsal(fixture *fp, const rehearsal *r)
+{
+#define f (*fp) /* the fixture the teardown stops, whatever fails */
+    char scen[400];
+    snprintf(scen, sizeof scen, SCN "%s.json", r->name);
+    char tmpname[64];
+    snprintf(tmpname, sizeof tmpname, "scenario-%s", r->name);
+    /* The recordings go to a folder of their own, so the one this session wrote is the only
+     * one there. */
+    if (it_tmpdir(f.data, sizeof f.data, tmpname) != 0)
+        fail_msg("cannot make a data folder");
+    const char *args[] = {"--scenario", scen,   "--time-scale", TIME_SCALE,
+                          "--data-dir", f.data, NULL};
+    if (it_fixture_start(&f.fx, tmpname, args) != 0)
+        fail_msg("crane-server did not start for %s", r->name);
+
+    int n_seats = 0;
+    while (n_seats < MAX_SEATS && r->seats[n_seats].role)
+        n_seats++;
+    /* Guards only: the session runs at 8x, the lifts take 1-4 minutes of session time. */
+    char duration[32];
+    snprintf(duration, sizeof duration, "%.0f", r->sim_s * 2 + 60);
+    double guard_s = (r->sim_s * 2 + 60) / 8.0 + 60.0;
+    pid_t pid[MAX_SEATS];
+    char path[512], script[400];
+    double t0 = it_now();
+    /* Viewers and signal persons first, the operators last, so that every client sees the
+     * whole lift; the operators' scripts start at their joins. */
+    for (int pass = 0; pass < 2; pass++)
+        for (int i = 0; i < n_seats; i++) {
+            const seat_plan *sp = &r->seats[i];
+            int is_op = strcmp(sp->role, "operator") == 0;
+            if (is_op != pass)
+                continue;
+            const char *code = it_server_code(&f.fx.srv, sp->role, sp->crane);
+            if (!code)
+                fail_msg("%s: no %s seat%s%s", r->name, sp->role, sp->crane ? " for " : "",
+                         sp->crane ? sp->crane : "");
+            const char *extra[16] = {"--time-scale", TIME_SCALE, "--duration", duration,
+                                     "--linger",     "0.5",      "--rate",     "5"};
+            int ne = 8;
+            if (sp->script) {
+                snprintf(script, sizeof script, SCN "%s", sp->script);
+                extra[ne++] = "--script";
+                extra[ne++] = script;
+            }
+            extra[ne] = NULL;
+            pid[i] = it_client_start(&f.fx.ps, f.fx.srv.port, code, sp->name, f.fx.dir, extra);
+            assert_true(pid[i] > 0);
+            it_client_file(path, sizeof path, f.fx.dir, sp->name, "err");
+            if (!it_file_wait_for(path, "joined session", 30.0)) {
+                print_file(sp->name, path);
+                fail_msg("%s: %s did not join", r->name, sp->name);
+            }
+        }
+    for (int i = 0; i < n_seats; i++) {
+        int st = it_wait(&f.fx.ps, pid[i], guard_s);
+        if (st != 0) {
+            it_client_file(path, sizeof path, f.fx.dir, r->seats[i].name, "err");
+            print_file(r->seats[i].name, path);
+            fail_msg("%s: %s exited with %d", r->name, r->seats[i].name, st);
+        }
+    }
+    double wall = it_now() - t0;
+
+    /* Events: consecutive seqs; from the first seq every client had, the lists are the
+     * same up to the last `complete`. */
+    static it_event ev[MAX_SEATS][MAX_EV];
+    int n[MAX_SEATS] = {0}, last_done[MAX_SEATS] = {0};
+    uint32_t common = 0;
+    for (int i = 0; i < n_seats; i++) {
+        it_client_file(path, sizeof path, f.fx.dir, r->seats[i].name, "jsonl");
+        n[i] = it_read_events(path, ev[i], MAX_EV);
+        assert_in_range(n[i], 1, MAX_EV - 1);
+        for (int k = 1; k < n[i]; k++)
+            assert_int_equal(ev[i][k].seq, ev[i][k - 1].seq + 1);
+        last_done[i] = -1;
+        for (int k = 0; k < n[i]; k++)
+            if (strcmp(ev[i][k].type, "complete") == 0)
+                last_done[i] = k;
+        if (count_type(ev[i], n[i], "complete", NULL, NULL) != r->targets) {
+            print_file(r->seats[i].name, path);
+            fail_msg("%s: %s saw %d complete events, expected %d", r->name, r->seats[i].name,
+                     count_type(ev[i], n[i], "complete", NULL, NULL), r->targets);
+        }
+        if (ev[i][0].seq > common)
+            common = ev[i][0].seq;
+    }
+    int start[MAX_SEATS] = {0};
+    for (int i = 0; i < n_seats; i++) {
+        start[i] = (int)(common - ev[i][0].seq);
+        assert_in_range(start[i], 0, last_done[i]);
+    }
+    int len = last_done[0] - start[0] + 1;
+    for (int i = 1; i < n_seats; i++) {
+        assert_int_equal(last_done[i] - start[i] + 1, len);
+        for (int k = 0; k < len; k++) {
+            const it_event *a = &ev[0][start[0] + k], *b = &ev[i][start[i] + k];
+            assert_int_equal(a->seq, b->seq);
+            assert_int_equal(a->tick, b->tick);
+            assert_string_equal(a->type, b->type);
+            assert_string_equal(a->a, b->a);
+            assert_string_equal(a->b, b->b);
+        }
+    }
+    const it_event *evs = &ev[0][start[0]];
+    assert_int_equal(count_type(evs, len, "collision", NULL, NULL), 0);
+    assert_int_equal(count_type(evs, len, "overload_cutout", NULL, NULL), 0);
+    assert_int_equal(count_type(evs, len, "deadman", NULL, NULL), 0);
+    for (int k = 0; k < 4 && r->switched[k]; k++) {
+        char crane[32], b[48];
+        if (sscanf(r->switched[k], "%31s %47s", crane, b) != 2)
+            fail_msg("bad expectation '%s'", r->switched[k]);
+        if (count_type(evs, len, "switched", crane, b) != 1)
+            fail_msg("%s: expected one 'switched %s %s', got %d", r->name, crane, b,
+                     count_type(evs, len, "switched", crane, b));
+    }
+    /* The operators joined last: everyone saw them join. A signal person's own list has
+     * every signal it gave before the lift completed (it joined before it gave any). */
+    for (int i = 0; i < n_seats; i++) {
+        const seat_plan *sp = &r->seats[i];
+        if (strcmp(sp->role, "operator") == 0)
+            assert_int_equal(count_type(evs, len, "role_joined", sp->name, NULL), 1);
+        if (strcmp(sp->role, "signal") == 0)
+            assert_int_equal(count_type(ev[i], last_done[i] + 1, "signal", sp->name, NULL),
+                             sp->signals);
+    }
+    uint32_t done_tick = ev[0][last_done[0]].tick;
+    fprintf(stderr, "%s: complete at tick %u, %.1f s wall (%.1fx real time)\n", r->name,
+            (unsigned)done_tick, wall, (double)done_tick / 120.0 / wall);
+
+    /* The recording replays bit-identically: crane-sim exits 1 on a stored hash that the
+     * re-simulation does not reproduce. */
+    assert_int_equal(it_server_stop(&f.fx.ps, &f.fx.srv, 10.0), 0);
+    char rec[512], bin[512], out[512], err[512];
+    if (find_recording(f.data, rec, sizeof rec) != 0)
+        fail_msg("%s: no single recording in %s/recordings", r->name, f.data);
+    it_bin(bin, sizeof bin, "crane-sim");
+    snprintf(out, sizeof out, "%s/replay.jsonl", f.fx.dir);
+    snprintf(err, sizeof err, "%s/replay.err", f.fx.dir);
+    const char *argv[] = {bin, "--replay", rec, "--events", out, NULL};
+    pid_t rp = it_spawn(&f.fx.ps, argv, NULL, err);
+    assert_true(rp > 0);
+    int st = it_wait(&f.fx.ps, rp, 120.0);
+    if (st != 0)
+        print_file("crane-sim --replay", err);
+    assert_int_equal(st, 0);
+    static it_event rev[MAX_EV * 2];
+    int rn = it_read_events(out, rev, MAX_EV * 2);
+    assert_int_equal(count_type(rev, rn, "complete", NULL, NULL), r->targets);
+    for (int k = 0; k < 4 && r->switched[k]; k++) {
+        char crane[32], b[48];
+        sscanf(r->switched[k], "%31s %47s", crane, b);
+        assert_int_equal(count_type(rev, rn, "switched", crane, b), 1);
+    }
+#undef f
+}
+
+static const rehearsal S2 = {
+    .name = "s2-gantry-setdown",
+    .targets = 1,
+    .sim_s = 105,
+    .seats = {{"instructor", NULL, "instructor", NULL, 0},
+              {"signal", NULL, "ground", "s2-gantry-setdown.signal.script", 6},
+              {"operator", "G", "operator", "s2-gantry-setdown.script", 0}},
+};
+
+static const rehearsal S3 = {
+    .name = "s3-offshore-transfer",
+    .targets = 1,
+    .switched = {"KB heave=winch", NULL},
+    .sim_s = 60,
+    .seats = {{"instructor", NULL, "instructor", NULL, 0},
+              {"signal", NULL, "banksman", "s3-offshore-transfer.signal.script", 6},
+              {"operator", "KB", "operator", "s3-offshore-transfer.script", 0}},
+};
+
+static void the_gantry_sets_10_t_down_12_m_along_its_rails(void **state)
+{
+    run_rehearsal(*state, &S2);
+}
+
+static void the_knuckle_boom_lands_10_t_from_the_heaving_vessel_on_the_quay(void **state)
+{
+    run_rehearsal(*state, &S3);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(the_gantry_sets_10_t_down_12_m_along_its_rails, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(
+            the_knuckle_boom_lands_10_t_from_the_heaving_vessel_on_the_quay, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
