@@ -45,6 +45,8 @@ typedef struct {
     int targets;      /* `complete` events expected */
     const char *switched[4]; /* `switched` events expected, as "crane b", NULL-terminated */
     double sim_s;            /* about how long the reference lift takes in session time */
+    const char *col_max;     /* a CSV column whose every row of every client must stay ... */
+    double col_max_value;    /* ... at or below this (NULL: none) */
     seat_plan seats[MAX_SEATS];
 } rehearsal;
 
@@ -235,6 +237,22 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
             assert_int_equal(count_type(ev[i], last_done[i] + 1, "signal", sp->name, NULL),
                              sp->signals);
     }
+    if (r->col_max)
+        for (int i = 0; i < n_seats; i++) {
+            it_csv csv;
+            it_client_file(path, sizeof path, f.fx.dir, r->seats[i].name, "csv");
+            assert_int_equal(it_csv_read(path, &csv), 0);
+            int col = it_csv_col(&csv, r->col_max);
+            assert_int_not_equal(col, -1);
+            assert_in_range(csv.n_rows, 10, 1000000);
+            double hi = -INFINITY;
+            for (int k = 0; k < csv.n_rows; k++)
+                hi = fmax(hi, it_csv_at(&csv, k, col));
+            it_csv_free(&csv);
+            if (!(hi <= r->col_max_value))
+                fail_msg("%s: %s of %s reached %.4f (at most %.4f)", r->name, r->col_max,
+                         r->seats[i].name, hi, r->col_max_value);
+        }
     uint32_t done_tick = ev[0][last_done[0]].tick;
     fprintf(stderr, "%s: complete at tick %u, %.1f s wall (%.1fx real time)\n", r->name,
             (unsigned)done_tick, wall, (double)done_tick / 120.0 / wall);
@@ -285,6 +303,24 @@ static const rehearsal S3 = {
               {"operator", "KB", "operator", "s3-offshore-transfer.script", 0}},
 };
 
+/* The chain end (0.25 m, resting at z 0.175 on the start circle's 5 cm pad) keeps
+ * touching the ground the whole way: its centre never rises above 0.2 m. */
+static const rehearsal NCCCO = {
+    .name = "nccco-practice",
+    .targets = 1,
+    .sim_s = 50,
+    .col_max = "chain.z",
+    .col_max_value = 0.2,
+    .seats = {{"instructor", NULL, "instructor", NULL, 0},
+              {"signal", NULL, "examiner", "nccco-practice.signal.script", 3},
+              {"operator", "MC", "operator", "nccco-practice.script", 0}},
+};
+
+static void the_chain_is_dragged_through_the_nccco_corridor_touching_nothing(void **state)
+{
+    run_rehearsal(*state, &NCCCO);
+}
+
 static void the_gantry_sets_10_t_down_12_m_along_its_rails(void **state)
 {
     run_rehearsal(*state, &S2);
@@ -302,6 +338,8 @@ int main(void)
                                         teardown),
         cmocka_unit_test_setup_teardown(
             the_knuckle_boom_lands_10_t_from_the_heaving_vessel_on_the_quay, setup, teardown),
+        cmocka_unit_test_setup_teardown(
+            the_chain_is_dragged_through_the_nccco_corridor_touching_nothing, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
