@@ -33,7 +33,8 @@ typedef struct {
     int have_script;
     double script_t;
     double next_row;
-    int complete;
+    int complete;       /* every target of the scenario is complete */
+    int n_complete;     /* `complete` events so far */
     double complete_at;
     double joined_at;
     uint64_t n_lagged; /* events that arrived with the server clock running */
@@ -155,12 +156,20 @@ static int drain_events(bot *b)
         }
         if (b->events && cl_event_json(b->events, &e, w->dt) != 0)
             return APP_EXIT_RUNTIME;
+        /* A task of several lifts (one target each) is complete with the last of them. */
         if (e.type == PEV_SIM_BASE + EV_COMPLETE && !b->complete) {
-            b->complete = 1;
-            b->complete_at = cl_client_now(b->cl);
+            const scenario *sc = cl_client_scenario(b->cl);
+            int targets = 0;
+            for (int i = 0; i < sc->n_targets; i++)
+                targets += sc->targets[i].load >= 0;
+            b->n_complete++;
+            b->complete = b->n_complete >= targets;
+            if (b->complete)
+                b->complete_at = cl_client_now(b->cl);
             if (!b->o->quiet)
-                fprintf(stderr, "crane-client: task complete: %s on %s at tick %u\n", e.a, e.b,
-                        (unsigned)e.tick);
+                fprintf(stderr, "crane-client: %s: %s on %s at tick %u (%d of %d)\n",
+                        b->complete ? "task complete" : "lift complete", e.a, e.b,
+                        (unsigned)e.tick, b->n_complete, targets);
         }
     }
     /* Flushed per batch: tests and tools read the file while the bot runs. */

@@ -579,7 +579,8 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
         double l = v3len(d);
         double l0 = rope_length0(w, r);
         double T = 0;
-        if (l > l0 && l > 1e-9) {
+        /* A rigged sling off the hook carries nothing (world.c hooks it on and off). */
+        if (l > l0 && l > 1e-9 && !w->st.rope[r].off_hook) {
             vec3 u = v3scale(d, 1.0 / l);
             vec3 vt = rope_end_vel(w, k, &rd->top, pt);
             vec3 vb = rope_end_vel(w, k, &rd->bottom, pb);
@@ -739,6 +740,8 @@ int sim_dyn_substeps(world *w, const sim_kin *kin, double dt)
      * normalised stiffness). */
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_def *rd = &s->ropes[r];
+        if (w->st.rope[r].off_hook)
+            continue;
         double k = sim_dyn_rope_keff(w, r);
         const rope_end *ends[2] = {&rd->top, &rd->bottom};
         vec3 p[2];
@@ -892,8 +895,10 @@ void sim_dyn_prestretch(world *w, const sim_kin *k)
     int active[SIM_MAX_ROPES];
     double Tk[SIM_MAX_ROPES] = {0};
     for (int r = 0; r < n; r++) {
-        active[r] = len[r] > 1e-6 && !s->ropes[r].length_given;
-        if (s->ropes[r].length_given && len[r] > w->st.rope[r].length0_m)
+        /* A rigged sling off the hook carries nothing and is left out. */
+        int off = w->st.rope[r].off_hook;
+        active[r] = len[r] > 1e-6 && !s->ropes[r].length_given && !off;
+        if (s->ropes[r].length_given && !off && len[r] > w->st.rope[r].length0_m)
             Tk[r] = sim_dyn_rope_keff(w, r) * (len[r] - w->st.rope[r].length0_m);
     }
     double T[SIM_MAX_ROPES] = {0};
@@ -980,7 +985,7 @@ double sim_dyn_energy(const world *w)
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_state *rs = &w->st.rope[r];
         double st = rs->length_m - rs->length0_m;
-        if (st > 0)
+        if (st > 0 && !rs->off_hook)
             e += 0.5 * sim_dyn_rope_keff(w, r) * st * st;
     }
     return e;

@@ -108,6 +108,7 @@ static const char *const K_ROPE[] = {"id",
                                      "damping_ns_per_m",
                                      "length_m",
                                      "mbl_n",
+                                     "rigging",
                                      "notes",
                                      NULL};
 static const char *const K_END[] = {"crane", "tip", "body", "point", "notes", NULL};

@@ -197,6 +197,21 @@ static int load_rope(ld_ctx *c, const cJSON *o, const char *path, scenario *s, r
     rx->has_length = scenario_read_field(o, "length_m") != NULL;
     TRY(scenario_read_pos(c, o, path, "length_m", 0, &r->length0, COORD_MAX));
     TRY(scenario_read_nonneg(c, o, path, "mbl_n", 0, &r->mbl_n, 1e10));
+    static const char *const RIG_NAMES[] = {"fixed", "hooked", "unhooked", NULL};
+    r->rigging = RIG_FIXED;
+    TRY(scenario_read_enum(c, o, path, "rigging", 0, &r->rigging, RIG_NAMES));
+    if (r->rigging != RIG_FIXED) {
+        scenario_read_path_key(p, path, "rigging");
+        if (r->kind != ROPE_SLING || r->top.kind != END_BODY ||
+            s->bodies[r->top.a].kind != BODY_HOOK || r->bottom.kind != END_BODY ||
+            s->bodies[r->bottom.a].kind != BODY_LOAD)
+            return scenario_read_fail(c, SIM_ESCHEMA, p,
+                                      "only a sling from a hook block to a load is rigged");
+        if (r->rigging == RIG_UNHOOKED && !rx->has_length)
+            return scenario_read_fail(c, SIM_ESCHEMA, p,
+                                      "an unhooked sling needs its length_m (its ends are "
+                                      "apart)");
+    }
     return 0;
 }
 
@@ -504,7 +519,7 @@ int scenario_site_resolve_ropes(ld_ctx *c, scenario *s, crane_extra *ex, const r
         }
         /* The world prestretches a rope to carry its static load; a rope far shorter than
          * the distance between its ends is a typo, not a stretch. */
-        if (geo > r->length0 * 1.02 + 0.01)
+        if (geo > r->length0 * 1.02 + 0.01 && r->rigging != RIG_UNHOOKED)
             return scenario_read_fail(
                 c, SIM_ESCHEMA, rx[i].has_length ? lp : p,
                 "the ends are %.3f m apart at the start but the rope is %.3f m long", geo,

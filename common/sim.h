@@ -271,7 +271,16 @@ typedef struct {
     double damping_ns_per_m; /* axial damping coefficient of one line (N s/m, seed 002's
                               * d = 4000); when > 0 it replaces damping_ratio (then 0) */
     double mbl_n;            /* minimum breaking load (N), 0 = unknown */
+    /* A sling the rigger hooks on and off (RIG_*): RIG_UNHOOKED starts off the hook and is
+     * hooked on when the hook block is brought over its load within reach and held nearly
+     * still; RIG_HOOKED starts on it. Both are unhooked when their load's target completes
+     * (the member is set and secured). RIG_FIXED (0) stays on for good. */
+    int rigging;
 } rope_def;
+
+#define RIG_FIXED 0
+#define RIG_HOOKED 1
+#define RIG_UNHOOKED 2
 
 typedef enum {
     OBST_STRUCTURE = 0, /* existing structure, building, pipe rack: touching it is a collision */
@@ -486,6 +495,7 @@ typedef struct {
     double length_m;  /* current geometric length (m) */
     double length0_m; /* current unstretched length (m) */
     int slack;
+    int off_hook; /* a rigged sling that is not on the hook: it carries nothing */
 } rope_state;
 
 typedef struct {

@@ -158,8 +158,11 @@ void world_reset(world *w)
         bs->q =
             qmul(qyaw(bd->yaw), qmul(qaxis(v3(0, 1, 0), bd->pitch), qaxis(v3(1, 0, 0), bd->roll)));
     }
-    for (int r = 0; r < s->n_ropes; r++)
+    for (int r = 0; r < s->n_ropes; r++) {
         st->rope[r].length0_m = s->ropes[r].length0;
+        st->rope[r].off_hook = s->ropes[r].rigging == RIG_UNHOOKED;
+        st->rope[r].slack = st->rope[r].off_hook;
+    }
     /* Hoists start at the length their ropes were given. */
     for (int r = s->n_ropes - 1; r >= 0; r--) {
         const rope_def *rd = &s->ropes[r];
@@ -344,6 +347,13 @@ static void completion_update(world *w, double dt)
             w->st.settle_t[i] += dt;
             if (w->st.settle_t[i] + 1e-9 >= td->settle_s) {
                 w->st.completed[i] = 1;
+                /* The member is set: the rigger unhooks its slings. */
+                for (int r = 0; r < s->n_ropes; r++)
+                    if (s->ropes[r].rigging != RIG_FIXED && s->ropes[r].bottom.a == td->load) {
+                        w->st.rope[r].off_hook = 1;
+                        w->st.rope[r].tension_n = 0;
+                        w->st.rope[r].slack = 1;
+                    }
                 sim_event_emit(&w->events, w->st.tick, EV_COMPLETE, bd->id, td->id, bs->x,
                                sqrt(v3dot(d, d)));
             }
@@ -417,6 +427,62 @@ static void selectors_apply(world *w, const world_inputs *in)
     }
 }
 
+/* The rigger hooks an unhooked sling on when the hook block is over its load (no more than
+ * HOOK_ON_REACH_M to the side of the load's centre), within the sling's length of its
+ * attachment point (so the leg goes on slack) and moving slower than HOOK_ON_SPEED: as a
+ * rigger waits for the block to be lowered to them and to steady. A load whose target is
+ * complete stays off. */
+#define HOOK_ON_REACH_M 0.5
+#define HOOK_ON_SPEED 0.2
+static void rigging_update(world *w)
+{
+    const scenario *s = &w->def;
+    /* A load's rigged legs go on together, when every one of them reaches: a rigger does
+     * not lift a member by one leg of its sling. */
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        if (rd->rigging == RIG_FIXED || !w->st.rope[r].off_hook)
+            continue;
+        int load = rd->bottom.a, hook_b = rd->top.a, first = 1, done = 0;
+        for (int q = 0; q < r; q++)
+            if (s->ropes[q].rigging != RIG_FIXED && w->st.rope[q].off_hook &&
+                s->ropes[q].bottom.a == load && s->ropes[q].top.a == hook_b)
+                first = 0;
+        for (int i = 0; i < s->n_targets; i++)
+            if (s->targets[i].load == load && w->st.completed[i])
+                done = 1;
+        if (!first || done)
+            continue;
+        const body_state *hook = &w->st.body[hook_b];
+        const body_state *lb = &w->st.body[load];
+        vec3 c = v3sub(hook->x, lb->x);
+        if (c.z <= 0 || sqrt(c.x * c.x + c.y * c.y) > HOOK_ON_REACH_M ||
+            v3len(hook->v) >= HOOK_ON_SPEED)
+            continue;
+        int reach = 1;
+        for (int q = r; q < s->n_ropes; q++) {
+            const rope_def *qd = &s->ropes[q];
+            if (qd->rigging == RIG_FIXED || !w->st.rope[q].off_hook || qd->bottom.a != load ||
+                qd->top.a != hook_b)
+                continue;
+            vec3 pb = v3add(lb->x, qrot(lb->q, qd->bottom.point));
+            if (v3len(v3sub(hook->x, pb)) > qd->length0)
+                reach = 0;
+        }
+        if (!reach)
+            continue;
+        for (int q = r; q < s->n_ropes; q++) {
+            const rope_def *qd = &s->ropes[q];
+            if (qd->rigging == RIG_FIXED || !w->st.rope[q].off_hook || qd->bottom.a != load ||
+                qd->top.a != hook_b)
+                continue;
+            w->st.rope[q].off_hook = 0;
+            w->st.rope[q].length0_m = qd->length0;
+        }
+        w->st.forces_valid = 0;
+    }
+}
+
 void world_step(world *w, const world_inputs *in, double dt)
 {
     sim_event_clear(&w->events);
@@ -487,6 +553,7 @@ void world_step(world *w, const world_inputs *in, double dt)
                                s->cranes[c].axes[a].id, v3(0, 0, 0), w->st.crane[c].q[a]);
     sim_chart_lmi_step(w, frames, dt);
     completion_update(w, dt);
+    rigging_update(w);
     sim_collision_update(w, frames);
 }
 

@@ -43,7 +43,8 @@ typedef struct {
 typedef struct {
     const char *name; /* the scenario's file name without .json */
     int targets;      /* `complete` events expected */
-    const char *switched[4]; /* `switched` events expected, as "crane b", NULL-terminated */
+    const char *switched[4]; /* `switched` events expected, as "crane b [count]" (count 1
+                              * when absent), NULL-terminated */
     double sim_s;            /* about how long the reference lift takes in session time */
     const char *col_max;     /* a CSV column whose every row of every client must stay ... */
     double col_max_value;    /* ... at or below this (NULL: none) */
@@ -221,10 +222,11 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
     assert_int_equal(count_type(evs, len, "deadman", NULL, NULL), 0);
     for (int k = 0; k < 4 && r->switched[k]; k++) {
         char crane[32], b[48];
-        if (sscanf(r->switched[k], "%31s %47s", crane, b) != 2)
+        int want = 1;
+        if (sscanf(r->switched[k], "%31s %47s %d", crane, b, &want) < 2)
             fail_msg("bad expectation '%s'", r->switched[k]);
-        if (count_type(evs, len, "switched", crane, b) != 1)
-            fail_msg("%s: expected one 'switched %s %s', got %d", r->name, crane, b,
+        if (count_type(evs, len, "switched", crane, b) != want)
+            fail_msg("%s: expected %d 'switched %s %s', got %d", r->name, want, crane, b,
                      count_type(evs, len, "switched", crane, b));
     }
     /* The operators joined last: everyone saw them join. A signal person's own list has
@@ -278,8 +280,9 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
     assert_int_equal(count_type(rev, rn, "complete", NULL, NULL), r->targets);
     for (int k = 0; k < 4 && r->switched[k]; k++) {
         char crane[32], b[48];
-        sscanf(r->switched[k], "%31s %47s", crane, b);
-        assert_int_equal(count_type(rev, rn, "switched", crane, b), 1);
+        int want = 1;
+        sscanf(r->switched[k], "%31s %47s %d", crane, b, &want);
+        assert_int_equal(count_type(rev, rn, "switched", crane, b), want);
     }
 #undef f
 }
@@ -302,6 +305,25 @@ static const rehearsal S3 = {
               {"signal", NULL, "banksman", "s3-offshore-transfer.signal.script", 6},
               {"operator", "KB", "operator", "s3-offshore-transfer.script", 0}},
 };
+
+/* Three members, one after another: a `complete` for each; the operator puts the empty hook
+ * on the fast gear for every return trip and back to slow for every pick. */
+static const rehearsal S0 = {
+    .name = "s0-tower-erection",
+    .targets = 3,
+    .switched = {"TC1 hoist_fast=on 2", "TC1 hoist_fast=off 2", NULL}, /* the last trip home
+                                                                      * is after the last set */
+    .sim_s = 400,
+    .seats = {{"instructor", NULL, "instructor", NULL, 0},
+              {"signal", NULL, "storage", "s0-tower-erection.ground.script", 15},
+              {"signal", NULL, "frame", "s0-tower-erection.frame.script", 15},
+              {"operator", "TC1", "operator", "s0-tower-erection.script", 0}},
+};
+
+static void three_members_go_from_the_storage_onto_the_frame_one_after_another(void **state)
+{
+    run_rehearsal(*state, &S0);
+}
 
 /* The chain end (0.25 m, resting at z 0.175 on the start circle's 5 cm pad) keeps
  * touching the ground the whole way: its centre never rises above 0.2 m. */
@@ -334,6 +356,8 @@ static void the_knuckle_boom_lands_10_t_from_the_heaving_vessel_on_the_quay(void
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(
+            three_members_go_from_the_storage_onto_the_frame_one_after_another, setup, teardown),
         cmocka_unit_test_setup_teardown(the_gantry_sets_10_t_down_12_m_along_its_rails, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(
