@@ -527,3 +527,41 @@ long it_utf8_bad_offset(const char *s, size_t n)
     }
     return -1;
 }
+
+int it_events_agree(const it_event *const *ev, const int *end, int n, int *start, char *why,
+                    size_t whylen)
+{
+    uint32_t common = 0;
+    for (int i = 0; i < n; i++)
+        if (end[i] >= 0 && ev[i][0].seq > common)
+            common = ev[i][0].seq;
+    for (int i = 0; i < n; i++) {
+        start[i] = end[i] >= 0 ? (int)(common - ev[i][0].seq) : -1;
+        if (start[i] < 0 || start[i] > end[i]) {
+            snprintf(why, whylen, "client %d has no event from seq %u to its end", i,
+                     (unsigned)common);
+            return -1;
+        }
+    }
+    int len = end[0] - start[0] + 1;
+    for (int i = 1; i < n; i++) {
+        if (end[i] - start[i] + 1 != len) {
+            snprintf(why, whylen, "client %d has %d events from seq %u, client 0 has %d", i,
+                     end[i] - start[i] + 1, (unsigned)common, len);
+            return -1;
+        }
+        for (int k = 0; k < len; k++) {
+            const it_event *a = &ev[0][start[0] + k], *b = &ev[i][start[i] + k];
+            if (a->seq != b->seq || a->tick != b->tick || strcmp(a->type, b->type) != 0 ||
+                strcmp(a->a, b->a) != 0 || strcmp(a->b, b->b) != 0) {
+                snprintf(why, whylen,
+                         "event %d from seq %u: client 0 has seq %u tick %u %s %s %s, client %d "
+                         "seq %u tick %u %s %s %s",
+                         k, (unsigned)common, (unsigned)a->seq, (unsigned)a->tick, a->type, a->a,
+                         a->b, i, (unsigned)b->seq, (unsigned)b->tick, b->type, b->a, b->b);
+                return -1;
+            }
+        }
+    }
+    return len;
+}

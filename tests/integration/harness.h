@@ -113,6 +113,12 @@ typedef struct {
 
 /* Reads up to max events from a JSON-lines file; returns how many, or -1 (bad line). */
 int it_read_events(const char *path, it_event *out, int max);
+/* Whether n clients saw the same events: from the first seq that every list has, up to
+ * index end[i] of list i, the lists must hold the same events (seq, tick, type, a, b) in
+ * the same order. Fills start[i] (the index in list i of that first seq) and returns the
+ * common length, or -1 with the first difference in why. */
+int it_events_agree(const it_event *const *ev, const int *end, int n, int *start, char *why,
+                    size_t whylen);
 /* The offset of the first byte of s[0..n) that is not well-formed UTF-8 (RFC 3629), or -1
  * when all are. cJSON takes any bytes in a string, so the tests check this apart. */
 long it_utf8_bad_offset(const char *s, size_t n);

@@ -180,7 +180,6 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
      * same up to the last `complete`. */
     static it_event ev[MAX_SEATS][MAX_EV];
     int n[MAX_SEATS] = {0}, last_done[MAX_SEATS] = {0};
-    uint32_t common = 0;
     for (int i = 0; i < n_seats; i++) {
         it_client_file(path, sizeof path, f.fx.dir, r->seats[i].name, "jsonl");
         n[i] = it_read_events(path, ev[i], MAX_EV);
@@ -196,26 +195,15 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
             fail_msg("%s: %s saw %d complete events, expected %d", r->name, r->seats[i].name,
                      count_type(ev[i], n[i], "complete", NULL, NULL), r->targets);
         }
-        if (ev[i][0].seq > common)
-            common = ev[i][0].seq;
     }
     int start[MAX_SEATS] = {0};
-    for (int i = 0; i < n_seats; i++) {
-        start[i] = (int)(common - ev[i][0].seq);
-        assert_in_range(start[i], 0, last_done[i]);
-    }
-    int len = last_done[0] - start[0] + 1;
-    for (int i = 1; i < n_seats; i++) {
-        assert_int_equal(last_done[i] - start[i] + 1, len);
-        for (int k = 0; k < len; k++) {
-            const it_event *a = &ev[0][start[0] + k], *b = &ev[i][start[i] + k];
-            assert_int_equal(a->seq, b->seq);
-            assert_int_equal(a->tick, b->tick);
-            assert_string_equal(a->type, b->type);
-            assert_string_equal(a->a, b->a);
-            assert_string_equal(a->b, b->b);
-        }
-    }
+    const it_event *lists[MAX_SEATS];
+    for (int i = 0; i < n_seats; i++)
+        lists[i] = ev[i];
+    char why[512];
+    int len = it_events_agree(lists, last_done, n_seats, start, why, sizeof why);
+    if (len < 0)
+        fail_msg("%s: the clients saw different events: %s", r->name, why);
     const it_event *evs = &ev[0][start[0]];
     assert_int_equal(count_type(evs, len, "collision", NULL, NULL), 0);
     assert_int_equal(count_type(evs, len, "overload_cutout", NULL, NULL), 0);

@@ -118,7 +118,6 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
      * all four had, the lists are identical up to and including `complete`. */
     static it_event ev[4][MAX_EV];
     int n[4], done[4];
-    uint32_t common = 0;
     for (int i = 0; i < 4; i++) {
         it_client_file(path, sizeof path, f->dir, names[i], "jsonl");
         n[i] = it_read_events(path, ev[i], MAX_EV);
@@ -127,26 +126,13 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
             assert_int_equal(ev[i][k].seq, ev[i][k - 1].seq + 1);
         assert_int_equal(count_type(ev[i], n[i], "complete", NULL), 1);
         done[i] = index_of_type(ev[i], n[i], "complete");
-        if (ev[i][0].seq > common)
-            common = ev[i][0].seq;
     }
     int start[4];
-    for (int i = 0; i < 4; i++) {
-        start[i] = (int)(common - ev[i][0].seq);
-        assert_true(start[i] <= done[i]);
-    }
-    int len = done[0] - start[0] + 1;
-    for (int i = 1; i < 4; i++) {
-        assert_int_equal(done[i] - start[i] + 1, len);
-        for (int k = 0; k < len; k++) {
-            const it_event *a = &ev[0][start[0] + k], *b = &ev[i][start[i] + k];
-            assert_int_equal(a->seq, b->seq);
-            assert_int_equal(a->tick, b->tick);
-            assert_string_equal(a->type, b->type);
-            assert_string_equal(a->a, b->a);
-            assert_string_equal(a->b, b->b);
-        }
-    }
+    const it_event *lists[4] = {ev[0], ev[1], ev[2], ev[3]};
+    char why[512];
+    int len = it_events_agree(lists, done, 4, start, why, sizeof why);
+    if (len < 0)
+        fail_msg("the clients saw different events: %s", why);
     /* The operator joined last: everyone saw it join, and the four signals of each signal
      * person, which start 2 s after their joins. */
     const it_event *evs = &ev[0][start[0]];
