@@ -290,7 +290,7 @@ static const rehearsal S3 = {
     .switched = {"KB heave=winch", NULL},
     .sim_s = 60,
     .seats = {{"instructor", NULL, "instructor", NULL, 0},
-              {"signal", NULL, "banksman", "s3-offshore-transfer.signal.script", 6},
+              {"signal", NULL, "banksman", "s3-offshore-transfer.signal.script", 3},
               {"operator", "KB", "operator", "s3-offshore-transfer.script", 0}},
 };
 
