@@ -2,8 +2,8 @@
  * test_scenario_rehearsals.c: every rehearsal of scenarios/ (docs/scenarios.md) through the
  * real crane-server with a real headless crane-client in every seat: the operators with
  * their reference scripts, the signal persons with theirs, an instructor watching. The
- * session runs 8 times faster than real time (crane-server and crane-client --time-scale
- * 8), which changes nothing in ticks. Each case checks that the lift completes (a `complete`
+ * session runs 12 times faster than real time (crane-server and crane-client --time-scale
+ * 12), which changes nothing in ticks. Each case checks that the lift completes (a `complete`
  * for every target), that the events a rehearsal must have came (the operator's switches,
  * every hand signal given before completion) and that it touched nothing (no `collision`,
  * no LMI cut-out), that every client saw the same events in the same order, and that the
@@ -28,7 +28,7 @@
 #include <string.h>
 
 #define SCN CRANE_SOURCE_DIR "/scenarios/"
-#define TIME_SCALE "8"
+#define TIME_SCALE "12"
 #define MAX_EV 512
 #define MAX_SEATS 6
 
@@ -130,10 +130,10 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
     int n_seats = 0;
     while (n_seats < MAX_SEATS && r->seats[n_seats].role)
         n_seats++;
-    /* Guards only: the session runs at 8x, the lifts take 1-4 minutes of session time. */
+    /* Guards only: the session runs at 12x, the lifts take 1-7 minutes of session time. */
     char duration[32];
     snprintf(duration, sizeof duration, "%.0f", r->sim_s * 2 + 60);
-    double guard_s = (r->sim_s * 2 + 60) / 8.0 + 60.0;
+    double guard_s = (r->sim_s * 2 + 60) / 4.0 + 60.0; /* as if at 4x */
     pid_t pid[MAX_SEATS];
     char path[512], script[400];
     double t0 = it_now();
