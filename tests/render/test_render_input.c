@@ -141,6 +141,50 @@ static void test_signal_keys_give_osha_signals(void **state)
     assert_int_equal(input_signal_for_key(WK_LETTER('U')), -1);
 }
 
+/* docs/operating.md, "Switches": E cycles heave compensation off / crane / winch, Q the
+ * hoist gear, F3 the configuration, F4 the key-switch; the gamepad's X, A, D-pad up and
+ * Start the same; a crane without the switch ignores its key. Bits: docs/protocol.md 4.4. */
+static void test_switch_keys_and_buttons_follow_the_operating_page(void **state)
+{
+    (void)state;
+    scenario *s = load("s3-offshore-transfer.json"); /* on a deck, two charts, no fast gear */
+    input_map m;
+    char err[256];
+    input_map_build(&m, s, 0, NULL, err, sizeof err);
+    uint32_t sw = 0;
+    sw = input_map_switch_key(&m, WK_LETTER('E'), sw);
+    assert_int_equal(sw, 0x4);
+    sw = input_map_switch_key(&m, WK_LETTER('E'), sw);
+    assert_int_equal(sw, 0x8);
+    sw = input_map_switch_key(&m, WK_LETTER('E'), sw);
+    assert_int_equal(sw, 0x0);
+    assert_int_equal(input_map_switch_key(&m, WK_F(3), 0), 0x10);
+    assert_int_equal(input_map_switch_key(&m, WK_F(4), 0), 0x2);
+    assert_int_equal(input_map_switch_key(&m, WK_LETTER('Q'), 0), 0); /* no fast gear */
+    assert_int_equal(input_map_switch_key(&m, WK_LETTER('W'), 0x10), 0x10);
+    win_input in;
+    memset(&in, 0, sizeof in);
+    in.gamepad = 1;
+    in.pad_pressed[2] = 1; /* x */
+    in.pad_pressed[11] = 1; /* up */
+    assert_int_equal(input_map_switch_pad(&m, &in, 0), 0x14);
+    memset(in.pad_pressed, 0, sizeof in.pad_pressed);
+    in.pad_pressed[7] = 1; /* start */
+    in.pad_pressed[1] = 1; /* b: halt */
+    assert_int_equal(input_map_switch_pad(&m, &in, 0), 0x3);
+    free(s);
+    s = load("s0-tower-lift.json"); /* the tower's hoist has a fast gear, one chart, no deck */
+    input_map_build(&m, s, 0, NULL, err, sizeof err);
+    assert_int_equal(input_map_switch_key(&m, WK_LETTER('Q'), 0), 0x20);
+    assert_int_equal(input_map_switch_key(&m, WK_LETTER('E'), 0), 0);
+    assert_int_equal(input_map_switch_key(&m, WK_F(3), 0), 0);
+    memset(&in, 0, sizeof in);
+    in.gamepad = 1;
+    in.pad_pressed[0] = 1; /* a */
+    assert_int_equal(input_map_switch_pad(&m, &in, 0x20), 0);
+    free(s);
+}
+
 static void test_png_round_trips(void **state)
 {
     (void)state;
@@ -192,6 +236,7 @@ int main(void)
         cmocka_unit_test(test_gamepad_dead_zone_and_triggers),
         cmocka_unit_test(test_broken_gamepad_file_is_refused_with_its_offset),
         cmocka_unit_test(test_signal_keys_give_osha_signals),
+        cmocka_unit_test(test_switch_keys_and_buttons_follow_the_operating_page),
         cmocka_unit_test(test_png_round_trips),
         cmocka_unit_test(test_projection_puts_the_look_at_point_in_the_centre),
     };
