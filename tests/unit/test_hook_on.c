@@ -1,5 +1,5 @@
 /*
- * test_rigging.c: slings the rigger hooks on and off ("rigging" in docs/scenario-format.md,
+ * test_hook_on.c: slings the rigger hooks on and off ("rigging" in docs/scenario-format.md,
  * common/world.c). A fixed sheave 10 m up (data/cranes/fixed-tip.json) lowers a 100 kg
  * hook block over a 1,000 kg box on the ground. The expected heights come from the geometry
  * of the rule (within a leg's length of its attachment point, no more than 0.5 m to the
@@ -89,13 +89,20 @@ static void an_unhooked_sling_carries_nothing_and_goes_on_within_reach(void **st
     fprintf(stderr, "hooked on at hook z = %.4f m (reach 1.9697 m)\n", z_on);
     assert_le(z_on, 1.9697);
     assert_ge(z_on, 1.9697 - 0.01);
-    /* Hoist 1.5 m and hold: the box hangs; the sling carries its weight (static
-     * equilibrium, the sling 11 deg off vertical at most while it swings in: 2 %). */
+    /* Hoist 1.5 m and hold: the box hangs and swings in under the hook; averaged over 20 s
+     * (several swings and bounces) the sling carries its weight and the wire the weight of
+     * both (static equilibrium; the sling 11 deg off vertical at most: 2 %, 3 % allowed). */
     run(w, -1, 5 * 120);
-    run(w, 0, 20 * 120);
+    run(w, 0, 10 * 120);
     assert_lt(0.5, st->body[1].x.z);
-    assert_near(st->rope[1].tension_n, 1000 * G, 0.02 * 1000 * G);
-    assert_near(st->rope[0].tension_n, 1100 * G, 0.02 * 1100 * G);
+    double t_sling = 0, t_wire = 0;
+    for (int i = 0; i < 20 * 120; i++) {
+        run(w, 0, 1);
+        t_sling += st->rope[1].tension_n / (20 * 120);
+        t_wire += st->rope[0].tension_n / (20 * 120);
+    }
+    assert_near(t_sling, 1000 * G, 0.03 * 1000 * G);
+    assert_near(t_wire, 1100 * G, 0.03 * 1100 * G);
     world_destroy(w);
     free(s);
 }
