@@ -470,9 +470,9 @@ struct sv_server {
     uint32_t next_client_id;
     uint32_t operator_hz, snapshot_hz, tick_hz;
     double tick_s;
-    /* The deadman in session ms: SV_DEADMAN_MS, or with --time-scale N > 1 N times that, so
-     * it still trips after 250 ms of the wall clock that a lost link is measured in, and a
-     * busy test machine's scheduling gaps (a 31 ms gap at 8x) do not trip it. */
+    /* The deadman in session ms: SV_DEADMAN_MS, or with --time-scale N > 1 N x 1000 ms (1 s
+     * of wall time): a loaded test machine leaves a client unscheduled for 250 ms now and
+     * then, which at 12x is 3 s of session time without input. */
     uint64_t deadman_ms;
     uint64_t ticks;
     int shutting_down;

@@ -117,7 +117,10 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
         srv->tr = *tr;
     srv->tick_hz = (uint32_t)lround(cfg->tick_hz);
     srv->tick_s = 1.0 / (double)srv->tick_hz;
-    srv->deadman_ms = (uint64_t)llround(SV_DEADMAN_MS * (cfg->time_scale > 1 ? cfg->time_scale : 1));
+    /* Faster than real time (a test or a rehearsed plan), a client the machine does not run
+     * for a moment is not a lost operator: the deadman waits 1 s of wall time there. */
+    srv->deadman_ms = cfg->time_scale > 1 ? (uint64_t)llround(1000.0 * cfg->time_scale)
+                                          : (uint64_t)SV_DEADMAN_MS;
     double op = cfg->operator_hz > 0 ? cfg->operator_hz : (double)srv->tick_hz;
     srv->operator_hz = (uint32_t)lround(fmin(op, (double)srv->tick_hz));
     srv->snapshot_hz = (uint32_t)lround(fmin(cfg->snapshot_hz, (double)srv->tick_hz));
