@@ -879,11 +879,22 @@ static void a_message_on_the_wrong_channel_is_dropped_and_counted(void **state)
     /* On its own channel each works. */
     sv_server_on_receive(fx->srv, 0, PROTO_CH_STATE, buf, (size_t)n, fx->now);
     assert_int_equal((int)lround(s->crane[0].lever[s->crane[0].hoist_axis] * 1000), -1000);
-    /* Issue 17 item 10: switch bits other than HALT and LMI_BYPASS are masked off. */
+    /* Issue 17 item 10, as issue 14 settles it: a switch bit the protocol does not define
+     * (docs/protocol.md 4.4) is not masked off but refused: the encoder will not write it,
+     * and an INPUT that carries one is malformed, counted, and changes nothing. */
     m.frames[0].seq = 2;
     m.frames[0].switches = 0xfffffff0u | SIM_SW_LMI_BYPASS;
+    assert_int_equal(proto_encode_input(buf, sizeof buf, &m), PROTO_EINVAL);
+    m.frames[0].switches = SIM_SW_LMI_BYPASS;
     n = proto_encode_input(buf, sizeof buf, &m);
     assert_true(n > 0);
+    assert_int_equal(buf[n - 1], SIM_SW_LMI_BYPASS); /* the last frame's switches, one byte */
+    buf[n - 1] = 0x40;
+    uint32_t before = s->crane[0].switches;
+    sv_server_on_receive(fx->srv, 0, PROTO_CH_STATE, buf, (size_t)n, fx->now);
+    assert_int_equal(fx->srv->clients[0].n_bad, 2);
+    assert_int_equal(s->crane[0].switches, before);
+    buf[n - 1] = SIM_SW_LMI_BYPASS;
     sv_server_on_receive(fx->srv, 0, PROTO_CH_STATE, buf, (size_t)n, fx->now);
     assert_int_equal(s->crane[0].switches, SIM_SW_LMI_BYPASS);
 }
