@@ -323,6 +323,8 @@ typedef enum {
     PEV_BRANCH_OPENED = 45,     /* to the instructor who asked: a = "session N", b = the
                                  * operator seat's code */
     PEV_REPLAY_END = 46,        /* replay: the last recorded step was reached (paused) */
+    PEV_SWITCHED = 47,          /* an operator turned a switch: a = crane, b = "name=state"
+                                 * ("lmi_bypass=on", "heave=crane"), value = all its bits */
     /* The examiner (assess/, docs/debrief.md). 54 is spare. */
     PEV_DEDUCTION = 52, /* tick = the step it is for; a = rule kind ("collision"), b = what,
                          * point = where, value = points deducted */

@@ -42,6 +42,8 @@ typedef struct {
     int list_json;        /* ... as JSON (--json) */
     const char *debrief;  /* --debrief RECORDING: write its debrief and exit */
     int debriefs;         /* 1: a closed recording gets its debrief (default; --no-debrief) */
+    double time_scale;    /* --time-scale N: sessions run N times faster than real time (tests);
+                           * 1 by default */
 } sv_config;
 
 /* Exit codes of crane-server. */

@@ -246,6 +246,7 @@ typedef struct {
     int armed;   /* input seen since the operator joined: the deadman watches */
     int deadman; /* tripped: levers neutral until input resumes */
     uint64_t last_input_ms;
+    uint64_t deadman_ms; /* SV_DEADMAN_MS, times --time-scale (sv_session_tick sets it) */
     double lever[SIM_MAX_AXES]; /* held lever state from the newest frame */
     uint32_t switches;
     unsigned faults; /* SV_FAULT_* */
@@ -256,9 +257,14 @@ typedef struct {
     int applied; /* frames newer than the last applied one */
     int stale;   /* frames at or before it (redundant copies, duplicates, reordering) */
     int invalid; /* frames with a lever of -32768 */
+    uint32_t switches_before; /* the switches before this message (compare: changed?) */
 } sv_input_result;
 
 void sv_input_init(sv_crane_ctl *c, const crane_def *cd);
+/* The k-th switch that differs between before and after as "name=state" ("heave=crane",
+ * "lmi_bypass=on"; names as in docs/script-format.md) into out; returns 0 when there is no
+ * k-th change. */
+int sv_input_switch_text(uint32_t before, uint32_t after, int k, char *out, size_t cap);
 /* A new operator took the seat at now_ms: sequence numbers start over, HALT clears. */
 void sv_input_operator_joined(sv_crane_ctl *c, int slot, uint64_t now_ms);
 /* The operator left: the crane halts (brakes) and the levers go neutral. */
@@ -266,7 +272,7 @@ void sv_input_operator_left(sv_crane_ctl *c);
 /* Applies a decoded input message from the crane's operator. Returns SV_EINVAL (nothing
  * applied) when n_axes does not match, else 0 and the counts in *res. */
 int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, sv_input_result *res);
-/* The deadman at now_ms: returns 1 once when it trips (no input for SV_DEADMAN_MS from an
+/* The deadman at now_ms: returns 1 once when it trips (no input for c->deadman_ms from an
  * operator who has sent some), 0 otherwise. */
 int sv_input_deadman(sv_crane_ctl *c, uint64_t now_ms);
 /* The crane's input for the next step: held levers, faults, HALT. */
@@ -487,6 +493,10 @@ struct sv_server {
     uint32_t next_client_id;
     uint32_t operator_hz, snapshot_hz, tick_hz;
     double tick_s;
+    /* The deadman in session ms: SV_DEADMAN_MS, or with --time-scale N > 1 N x 1000 ms (1 s
+     * of wall time): a loaded test machine leaves a client unscheduled for 250 ms now and
+     * then, which at 12x is 3 s of session time without input. */
+    uint64_t deadman_ms;
     uint64_t ticks;
     int shutting_down;
     uint8_t *welcome_buf; /* PROTO_MAX_WELCOME bytes, preallocated */
@@ -539,6 +549,9 @@ void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, con
 /* The same stamped with `tick` (an event for a step that has passed: a deduction). */
 void sv_session_emit_at(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
                         const char *b, vec3 point, double value);
+/* Sends one PEV_SWITCHED (a = crane id, b = "name=state", value = the new bits) to every
+ * member of s for each of crane's switches that changed since before. */
+void sv_input_announce(sv_server *srv, sv_session *s, int crane, uint32_t before);
 /* Sends the roster to every member. */
 void sv_session_send_roster(sv_server *srv, sv_session *s);
 /* One server tick of one session: steps the world (unless paused or ended), events,

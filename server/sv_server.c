@@ -33,6 +33,7 @@ void sv_config_defaults(sv_config *cfg)
     cfg->data_dir = "crane-data";
     cfg->record = 1;
     cfg->debriefs = 1;
+    cfg->time_scale = 1;
 }
 
 int sv_server_send(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len)
@@ -117,6 +118,10 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
         srv->tr = *tr;
     srv->tick_hz = (uint32_t)lround(cfg->tick_hz);
     srv->tick_s = 1.0 / (double)srv->tick_hz;
+    /* Faster than real time (a test or a rehearsed plan), a client the machine does not run
+     * for a moment is not a lost operator: the deadman waits 1 s of wall time there. */
+    srv->deadman_ms = cfg->time_scale > 1 ? (uint64_t)llround(1000.0 * cfg->time_scale)
+                                          : (uint64_t)SV_DEADMAN_MS;
     double op = cfg->operator_hz > 0 ? cfg->operator_hz : (double)srv->tick_hz;
     srv->operator_hz = (uint32_t)lround(fmin(op, (double)srv->tick_hz));
     srv->snapshot_hz = (uint32_t)lround(fmin(cfg->snapshot_hz, (double)srv->tick_hz));
@@ -688,6 +693,8 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
             cl->n_stale++;
         for (int i = 0; i < res.invalid; i++)
             note_bad(srv, slot, now_ms, "input (lever -32768)", PROTO_ERANGE);
+        if (res.applied > 0 && res.switches_before != s->crane[cl->crane].switches)
+            sv_input_announce(srv, s, cl->crane, res.switches_before);
         return;
     }
     case MSG_ACK: {
