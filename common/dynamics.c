@@ -87,17 +87,6 @@ static double end_mass(const world *w, const rope_end *e)
     return w->def.bodies[e->a].mass_kg;
 }
 
-void sim_dyn_wind(const wind_def *wd, double t, vec3 *out)
-{
-    double s = wd->speed_mps;
-    if (wd->gust_amp_mps != 0 && wd->gust_period_s > 0) {
-        /* Two incommensurate sines: a gust pattern that does not repeat every period. */
-        double ph = 2.0 * M_PI * t / wd->gust_period_s;
-        s += wd->gust_amp_mps * (0.7 * sin(ph) + 0.3 * sin(2.618 * ph + 1.0));
-    }
-    *out = v3(s * cos(wd->direction_rad), s * sin(wd->direction_rad), 0);
-}
-
 /* World-frame inverse inertia applied to a vector. */
 static vec3 inv_inertia_apply(const world *w, int b, vec3 v)
 {
@@ -524,8 +513,11 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
 {
     const scenario *s = &w->def;
     memset(F, 0, sizeof *F);
-    vec3 wind;
-    sim_dyn_wind(&w->st.wind, t, &wind);
+    /* The turbulence's sines are made once per change of the wind, not per force
+     * evaluation: they depend on the wind_def alone, so the cache changes no result. */
+    if (!wind_turb_matches(&w->turb, &w->st.wind))
+        wind_turb_init(&w->turb, &w->st.wind);
+    vec3 wind = wind_at(&w->st.wind, &w->turb, t);
     for (int b = 0; b < s->n_bodies; b++) {
         const body_def *bd = &s->bodies[b];
         const body_state *bs = &w->st.body[b];

@@ -28,6 +28,15 @@ static int load_wind(ld_ctx *c, const cJSON *o, const char *path, wind_def *w)
     TRY(scenario_read_nonneg(c, o, path, "gust_amp_mps", 0, &w->gust_amp_mps, 100.0));
     TRY(scenario_read_pos(c, o, path, "gust_period_s", 0, &w->gust_period_s, 3600.0));
     TRY(scenario_read_pos(c, o, path, "air_density", 0, &w->air_density, 10.0));
+    TRY(scenario_read_nonneg(c, o, path, "turbulence_sigma_mps", 0, &w->turb_sigma_mps, 30.0));
+    TRY(scenario_read_pos(c, o, path, "turbulence_length_m", 0, &w->turb_length_m, 10000.0));
+    double seed = 0;
+    TRY(scenario_read_range(c, o, path, "turbulence_seed", 0, &seed, 0.0, 0, 4294967295.0));
+    w->turb_seed = (uint32_t)seed;
+    TRY(scenario_read_nonneg(c, o, path, "gust_start_s", 0, &w->gust_start_s, 1e7));
+    TRY(scenario_read_nonneg(c, o, path, "gust_rise_s", 0, &w->gust_rise_s, 3600.0));
+    TRY(scenario_read_range(c, o, path, "gust_peak_mps", 0, &w->gust_peak_mps, -100.0, 0, 100.0));
+    TRY(scenario_read_nonneg(c, o, path, "gust_duration_s", 0, &w->gust_duration_s, 3600.0));
     return 0;
 }
 
@@ -86,6 +95,7 @@ static int load_environment(ld_ctx *c, const cJSON *root, scenario *s)
     char sp[PATH_LEN];
     s->wind.air_density = 1.225;
     s->wind.gust_period_s = 10.0;
+    s->wind.turb_length_m = WIND_TURB_L_DEFAULT;
     TRY(scenario_read_sub(c, root, "", "wind", KEYS_WIND, &sub, sp));
     if (sub)
         TRY(load_wind(c, sub, sp, &s->wind));

@@ -121,7 +121,10 @@ static const char *const K_DECK[] = {"heave_amp_m",   "heave_period_s", "roll_am
                                      "roll_period_s", "pitch_amp_deg",  "pitch_period_s",
                                      "origin",        "notes",          NULL};
 static const char *const K_WIND[] = {
-    "speed_mps", "direction_deg", "gust_amp_mps", "gust_period_s", "air_density", "notes", NULL};
+    "speed_mps",       "direction_deg",   "gust_amp_mps",        "gust_period_s",
+    "air_density",     "turbulence_sigma_mps", "turbulence_length_m", "turbulence_seed",
+    "gust_start_s",    "gust_rise_s",     "gust_peak_mps",       "gust_duration_s",
+    "notes",           NULL};
 static const char *const K_HEAVE[] = {"mode", "lag_s", "notes", NULL};
 static const char *const K_PROFILE[] = {"crane", "axis", "v_end", "t_mid",
                                         "tau",   "gain", "notes", NULL};

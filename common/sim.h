@@ -310,15 +310,47 @@ typedef struct {
     vec3 origin; /* point the deck rotates about (m) */
 } deck_def;
 
-/* Wind: steady speed plus a deterministic gust, from a direction (where it blows towards,
- * rad from +x, counter-clockwise). */
+/* Wind: a mean speed from a direction (where it blows towards, rad from +x,
+ * counter-clockwise), plus three optional gust profiles along that direction, all
+ * deterministic functions of the simulation time (common/wind.c, docs/scenario-format.md):
+ *  - a sinusoidal gust (gust_amp_mps, gust_period_s), the oldest and simplest;
+ *  - turbulence with the Kaimal spectrum (IEC 61400-1) of standard deviation
+ *    turb_sigma_mps and integral length scale turb_length_m, from a seed;
+ *  - one discrete gust that starts at gust_start_s (simulation time), rises to
+ *    gust_peak_mps in gust_rise_s as 1 - cos, holds, and falls back the same way by
+ *    gust_start_s + gust_duration_s. */
 typedef struct {
     double speed_mps;
     double direction_rad;
     double gust_amp_mps;
     double gust_period_s;
     double air_density;
+    double turb_sigma_mps; /* 0: no turbulence */
+    double turb_length_m;  /* Kaimal length scale L (default 340.2 m = 8.1 x 42 m) */
+    uint32_t turb_seed;
+    double gust_start_s, gust_rise_s, gust_peak_mps, gust_duration_s; /* peak 0: none */
 } wind_def;
+
+/* Turbulence as a sum of WIND_TURB_N sines (Shinozuka's spectral representation): their
+ * frequencies are the geometric centres of log-spaced cells from WIND_TURB_F_LO to
+ * WIND_TURB_F_HI Hz, each carrying the Kaimal spectrum's exact variance over its cell, with
+ * phases from the seed. Its variance is the Kaimal variance inside the band:
+ * sigma^2 [(1 + 6 f_lo L/U)^(-2/3) - (1 + 6 f_hi L/U)^(-2/3)] (U the mean speed, at least
+ * WIND_TURB_U_MIN). Slower changes than 1/f_lo belong to the mean an instructor sets. */
+#define WIND_TURB_N 48
+#define WIND_TURB_F_LO (1.0 / 600.0)
+#define WIND_TURB_F_HI 2.0
+#define WIND_TURB_U_MIN 1.0
+#define WIND_TURB_L_DEFAULT 340.2
+
+typedef struct {
+    /* The wind_def fields this was made from (wind_turb_init() again when they change). */
+    double sigma, length, mean;
+    uint32_t seed;
+    double f[WIND_TURB_N];     /* Hz */
+    double amp[WIND_TURB_N];   /* m/s */
+    double phase[WIND_TURB_N]; /* rad */
+} wind_turb;
 
 /* Heave compensation modes (seed 003 eq. 25 and 26). */
 typedef enum {
@@ -527,6 +559,10 @@ void world_set_state(world *w, const world_state *st);
 
 /* Instructor-style changes. They take effect at the next step and are deterministic. */
 void world_set_wind(world *w, const wind_def *wind);
+/* The wind vector at the world's current time (m/s): mean, sinusoidal gust, turbulence and
+ * discrete gust along the mean direction. The field is uniform in space, so this is also
+ * what an anemometer on the jib or boom tip reads. */
+vec3 world_wind_now(const world *w);
 void world_set_heave_comp(world *w, heave_comp_mode mode, double lag_s);
 void world_set_chart(world *w, int crane, int chart);
 
@@ -769,6 +805,23 @@ int sim_event_json(char *buf, size_t cap, const sim_event_line *e);
  * maximal ill-formed part as Unicode recommends. The result is at most 3 x strlen(s)
  * bytes. Returns its length, or -1 if it does not fit in cap (buf is then ""). */
 int sim_utf8_repair(char *buf, size_t cap, const char *s);
+
+/* ------------------------------------------------------------------------------------------
+ * Wind profiles (wind.c): pure functions of a wind_def and the time, no state, no clock.
+ */
+/* Precomputes the turbulence of wd (its sigma, length scale, mean speed and seed). */
+void wind_turb_init(wind_turb *wt, const wind_def *wd);
+/* 1 when wt was made from wd's turbulence fields (else wind_turb_init() it again). */
+int wind_turb_matches(const wind_turb *wt, const wind_def *wd);
+/* The turbulent part of the speed at time t (m/s, mean 0); 0 without turbulence. */
+double wind_turb_eval(const wind_turb *wt, double t);
+/* The discrete gust's part of the speed at time t (m/s); 0 outside it. */
+double wind_gust_eval(const wind_def *wd, double t);
+/* The sinusoidal gust's part of the speed at time t (m/s). */
+double wind_sine_eval(const wind_def *wd, double t);
+/* The whole wind vector at t: (mean + the three gust parts) along the mean direction. wt
+ * must match wd (wind_turb_matches()) or be NULL (no turbulence). */
+vec3 wind_at(const wind_def *wd, const wind_turb *wt, double t);
 
 #ifdef __cplusplus
 }

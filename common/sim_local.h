@@ -316,6 +316,7 @@ struct world {
     unsigned char part_needed[SIM_MAX_CRANES][SIM_MAX_PARTS]; /* a candidate of some body */
     vec3 part_c_prev[SIM_MAX_CRANES][SIM_MAX_PARTS];          /* box centres a substep before */
     int n_parts_total;
+    wind_turb turb; /* the turbulence of st.wind (wind.c), remade when the wind changes */
 };
 
 /* kinematics.c: pure functions of the scenario, the axis values q and the time t. */
@@ -348,7 +349,6 @@ int sim_dyn_substeps(world *w, const sim_kin *k, double dt);
 void sim_dyn_prestretch(world *w, const sim_kin *k);
 vec3 sim_dyn_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e);
 double sim_dyn_rope_keff(const world *w, int rope);
-void sim_dyn_wind(const wind_def *wd, double t, vec3 *out);
 /* Kinetic + gravity + rope strain energy of the suspended bodies (J). */
 double sim_dyn_energy(const world *w);
 

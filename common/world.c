@@ -498,9 +498,21 @@ void world_set_wind(world *w, const wind_def *wind)
 {
     if (!wind || !isfinite(wind->speed_mps) || !isfinite(wind->direction_rad) ||
         !isfinite(wind->gust_amp_mps) || !isfinite(wind->gust_period_s) ||
-        !isfinite(wind->air_density))
+        !isfinite(wind->air_density) || !isfinite(wind->turb_sigma_mps) ||
+        !isfinite(wind->turb_length_m) || !isfinite(wind->gust_start_s) ||
+        !isfinite(wind->gust_rise_s) || !isfinite(wind->gust_peak_mps) ||
+        !isfinite(wind->gust_duration_s))
         return;
     w->st.wind = *wind;
+}
+
+vec3 world_wind_now(const world *w)
+{
+    if (wind_turb_matches(&w->turb, &w->st.wind))
+        return wind_at(&w->st.wind, &w->turb, w->st.t);
+    wind_turb wt;
+    wind_turb_init(&wt, &w->st.wind);
+    return wind_at(&w->st.wind, &wt, w->st.t);
 }
 
 void world_set_heave_comp(world *w, heave_comp_mode mode, double lag_s)

@@ -453,11 +453,12 @@ static int decode_op(rec_reader *r, rec_cursor *c, unsigned tag, uint64_t step, 
                      size_t whylen)
 {
     unsigned kind = (tag >> REC_OP_SHIFT) & 7u;
-    if ((tag & 0xc0u) || kind < REC_OP_WIND || kind > REC_OP_RESET)
+    if ((tag & 0xc0u) || kind < REC_OP_WIND || kind > REC__OP_WIND_GUSTS)
         BAD("unknown operation %u", kind);
     rec_op op;
     memset(&op, 0, sizeof op);
-    op.kind = (rec_op_kind)kind;
+    int gusts = kind == REC__OP_WIND_GUSTS;
+    op.kind = gusts ? REC_OP_WIND : (rec_op_kind)kind;
     switch (op.kind) {
     case REC_OP_WIND:
         op.wind.speed_mps = rec__get_f64(c);
@@ -465,6 +466,18 @@ static int decode_op(rec_reader *r, rec_cursor *c, unsigned tag, uint64_t step, 
         op.wind.gust_amp_mps = rec__get_f64(c);
         op.wind.gust_period_s = rec__get_f64(c);
         op.wind.air_density = rec__get_f64(c);
+        if (gusts) {
+            op.wind.turb_sigma_mps = rec__get_f64(c);
+            op.wind.turb_length_m = rec__get_f64(c);
+            uint64_t seed = rec__get_varint(c);
+            if (seed > UINT32_MAX)
+                BAD("turbulence seed %" PRIu64 " is larger than 32 bits", seed);
+            op.wind.turb_seed = (uint32_t)seed;
+            op.wind.gust_start_s = rec__get_f64(c);
+            op.wind.gust_rise_s = rec__get_f64(c);
+            op.wind.gust_peak_mps = rec__get_f64(c);
+            op.wind.gust_duration_s = rec__get_f64(c);
+        }
         break;
     case REC_OP_HEAVE_COMP: {
         int64_t mode = rec__unzigzag(rec__get_varint(c));

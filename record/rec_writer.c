@@ -356,7 +356,10 @@ void rec_writer_op(rec_writer *wr, uint64_t step, const rec_op *op)
     if (!room(wr))
         return;
     uint8_t *p = wr->rb + wr->rb_used;
-    *p++ = (uint8_t)(REC_R_OP | (unsigned)op->kind << REC_OP_SHIFT);
+    /* A wind goes out with its gust profiles as tag kind 5 (REC__OP_WIND_GUSTS); kind 1,
+     * the five fields alone, is what older files hold and is still read. */
+    unsigned kind = op->kind == REC_OP_WIND ? REC__OP_WIND_GUSTS : (unsigned)op->kind;
+    *p++ = (uint8_t)(REC_R_OP | kind << REC_OP_SHIFT);
     p = rec__put_varint(p, step - wr->prev_step);
     switch (op->kind) {
     case REC_OP_WIND:
@@ -365,6 +368,13 @@ void rec_writer_op(rec_writer *wr, uint64_t step, const rec_op *op)
         p = rec__put_f64(p, op->wind.gust_amp_mps);
         p = rec__put_f64(p, op->wind.gust_period_s);
         p = rec__put_f64(p, op->wind.air_density);
+        p = rec__put_f64(p, op->wind.turb_sigma_mps);
+        p = rec__put_f64(p, op->wind.turb_length_m);
+        p = rec__put_varint(p, op->wind.turb_seed);
+        p = rec__put_f64(p, op->wind.gust_start_s);
+        p = rec__put_f64(p, op->wind.gust_rise_s);
+        p = rec__put_f64(p, op->wind.gust_peak_mps);
+        p = rec__put_f64(p, op->wind.gust_duration_s);
         break;
     case REC_OP_HEAVE_COMP:
         p = rec__put_varint(p, rec__zigzag(op->mode));

@@ -56,8 +56,10 @@ enum { REC_R_INPUTS = 0, REC_R_OP = 1, REC_R_EVENT = 2, REC_R_HASH = 3, REC_R_AG
 #define REC_IN_SW 0x20u
 #define REC_IN_FORM_SHIFT 6
 enum { REC_FORM_NARROW = 0, REC_FORM_WIDE = 1, REC_FORM_MIXED = 2, REC_FORM_PREDICTED = 3 };
-/* op: bits 3-5 rec_op_kind */
+/* op: bits 3-5 rec_op_kind, or REC__OP_WIND_GUSTS: a wind with its gust profiles (what
+ * writers write for REC_OP_WIND; readers give it back as REC_OP_WIND) */
 #define REC_OP_SHIFT 3
+#define REC__OP_WIND_GUSTS 5u
 /* event: bit 3 point follows, bit 4 value follows, bit 5 tick back follows */
 #define REC_EV_POINT 0x08u
 #define REC_EV_VALUE 0x10u

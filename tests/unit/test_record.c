@@ -193,7 +193,15 @@ static void record_run(const char *path, run *r)
                                   .direction_rad = 0.7,
                                   .gust_amp_mps = 3,
                                   .gust_period_s = 6.5,
-                                  .air_density = 1.225}};
+                                  .air_density = 1.225,
+                                  /* the gust profiles travel in the op too (kind 5) */
+                                  .turb_sigma_mps = 1.5,
+                                  .turb_length_m = 340.2,
+                                  .turb_seed = 77,
+                                  .gust_start_s = 1.0,
+                                  .gust_rise_s = 0.5,
+                                  .gust_peak_mps = 6,
+                                  .gust_duration_s = 3}};
             rec_writer_op(wr, step, &op);
             world_set_wind(w, &op.wind);
         }
