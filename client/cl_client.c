@@ -53,6 +53,12 @@ struct cl_client {
     msg_recording_list recordings;
     uint32_t recordings_gen;
     uint32_t roster_gen; /* rosters received */
+    /* The admin's: the library, and the newest info of each session (by session id). */
+    msg_scenario_list scenarios;
+    uint32_t scenarios_gen;
+    msg_session_info infos[PROTO_MAX_SESSIONS_LISTED];
+    int n_infos, newest_info;
+    uint32_t infos_gen;
     int joined;
     int net_up; /* ENet has connected at least once */
     cl_welcome welcome;
@@ -254,7 +260,12 @@ static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double no
         memset(&cl->roster, 0, sizeof cl->roster);
     }
     char err[512];
-    if (!w.scenario || scenario_load_string(cl->scn, w.scenario, w.scenario_len, "welcome", NULL,
+    if (w.session_id == PROTO_LOBBY_SESSION && w.scenario_len == 0) {
+        /* The admin's lobby: no scenario, no world, no snapshots. */
+        memset(cl->scn, 0, sizeof *cl->scn);
+        snprintf(cl->scn->name, sizeof cl->scn->name, "lobby");
+        cl->scn->dt = 1.0 / 120.0;
+    } else if (!w.scenario || scenario_load_string(cl->scn, w.scenario, w.scenario_len, "welcome", NULL,
                                             NULL, 0, NULL, err, sizeof err) != 0) {
         char msg[sizeof cl->reason];
         snprintf(msg, sizeof msg, "the server's scenario does not load: %.200s",
@@ -506,6 +517,32 @@ static void on_event(cl_client *cl, const uint8_t *data, size_t len)
         cl->stats.events_dropped++;
 }
 
+/* Keeps the newest info per session; when full, the slot of the lowest session id (the
+ * oldest session) is reused. */
+static void on_session_info(cl_client *cl, const uint8_t *data, size_t len)
+{
+    msg_session_info m;
+    if (proto_decode_session_info(data, len, &m) != 0) {
+        cl->stats.messages_bad++;
+        return;
+    }
+    int k = -1;
+    for (int i = 0; i < cl->n_infos; i++)
+        if (cl->infos[i].session_id == m.session_id)
+            k = i;
+    if (k < 0 && cl->n_infos < PROTO_MAX_SESSIONS_LISTED)
+        k = cl->n_infos++;
+    if (k < 0) {
+        k = 0;
+        for (int i = 1; i < cl->n_infos; i++)
+            if (cl->infos[i].session_id < cl->infos[k].session_id)
+                k = i;
+    }
+    cl->infos[k] = m;
+    cl->newest_info = k;
+    cl->infos_gen++;
+}
+
 static void on_receive(cl_client *cl, const uint8_t *data, size_t len, double now)
 {
     cl->stats.packets_in++;
@@ -554,6 +591,15 @@ static void on_receive(cl_client *cl, const uint8_t *data, size_t len, double no
             cl->recordings_gen++;
         else
             cl->stats.messages_bad++;
+        break;
+    case MSG_SCENARIO_LIST:
+        if (proto_decode_scenario_list(data, len, &cl->scenarios) == 0)
+            cl->scenarios_gen++;
+        else
+            cl->stats.messages_bad++;
+        break;
+    case MSG_SESSION_INFO:
+        on_session_info(cl, data, len);
         break;
     default:
         if (type < 0)
@@ -634,7 +680,9 @@ static void housekeeping(cl_client *cl, double now)
             set_end(cl, CL_STATE_TIMED_OUT, msg);
         }
     }
-    if (cl->state == CL_STATE_JOINED && now - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s) {
+    /* The lobby sends no snapshots; ENet's own timeout notices a dead server there. */
+    if (cl->state == CL_STATE_JOINED && !cl_client_in_lobby(cl) &&
+        now - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s) {
         char msg[96];
         snprintf(msg, sizeof msg, "the server stopped answering (no snapshot for %.3g s)",
                  cl->cfg.snapshot_timeout_s);
@@ -859,6 +907,33 @@ const msg_recording_list *cl_client_recordings(const cl_client *cl, uint32_t *ge
     if (generation)
         *generation = cl->recordings_gen;
     return &cl->recordings;
+}
+
+int cl_client_in_lobby(const cl_client *cl)
+{
+    return cl->joined && cl->welcome.session_id == PROTO_LOBBY_SESSION;
+}
+
+const msg_scenario_list *cl_client_scenarios(const cl_client *cl, uint32_t *generation)
+{
+    if (generation)
+        *generation = cl->scenarios_gen;
+    return &cl->scenarios;
+}
+
+const msg_session_info *cl_client_session_info(const cl_client *cl, uint32_t session_id,
+                                               uint32_t *generation)
+{
+    if (generation)
+        *generation = cl->infos_gen;
+    if (cl->n_infos == 0)
+        return NULL;
+    if (session_id == 0)
+        return &cl->infos[cl->newest_info];
+    for (int i = 0; i < cl->n_infos; i++)
+        if (cl->infos[i].session_id == session_id)
+            return &cl->infos[i];
+    return NULL;
 }
 
 int cl_client_request_list(cl_client *cl)

@@ -247,6 +247,17 @@ const msg_replay_marks *cl_client_replay_marks(const cl_client *cl);
 /* The last catalog of recordings the server sent (an instructor asks with
  * cl_client_send_instructor(ICMD_LIST_RECORDINGS)); n = 0 before the first. */
 const msg_recording_list *cl_client_recordings(const cl_client *cl, uint32_t *generation);
+/* The admin (joined with the admin code, docs/server.md): 1 while in the lobby (session
+ * 0, no scenario: cl_client_scenario() is an empty one, no snapshots come). */
+int cl_client_in_lobby(const cl_client *cl);
+/* The last scenario library the server sent (the admin asks with ICMD_LIST_SCENARIOS);
+ * n = 0 before the first. */
+const msg_scenario_list *cl_client_scenarios(const cl_client *cl, uint32_t *generation);
+/* The newest MSG_SESSION_INFO of a session (sent with every session list, and to the admin
+ * for a session it opened, with the join codes), or NULL. session_id 0: the newest of
+ * any session. *generation (may be NULL) counts the infos received. */
+const msg_session_info *cl_client_session_info(const cl_client *cl, uint32_t session_id,
+                                               uint32_t *generation);
 /* Asks the server for its session list (instructors only; others are ignored by it). */
 int cl_client_request_list(cl_client *cl);
 /* Local clock (s), the one the client uses. */

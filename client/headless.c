@@ -3,7 +3,9 @@
  * core, plays a script in server time (an operator's levers, a signal person's hand
  * signals), writes the session's events as JSON lines and the interpolated state as CSV,
  * and stops when the task completes, the duration or the script is over, or the session
- * fails (the exit status says how; app.h).
+ * fails (the exit status says how; app.h). An instructor's script sends its commands
+ * (wind, gusts, faults, pause, resume, reset) on the time since the join, and the admin's
+ * opens and ends sessions, printing the seat lines of each session it opened on stdout.
  *
  * Setup allocates (the client, the script); the loop does not. SIGINT and SIGTERM are
  * blocked and polled with sigpending(), so a stop request is handled between two
@@ -22,6 +24,8 @@
 #include <string.h>
 
 #define MAX_SIGNALS_PER_STEP 16
+/* How long an admin's open waits for its session before the script goes on. */
+#define OPEN_WAIT_S 3.0
 
 typedef struct {
     const app_options *o;
@@ -39,6 +43,12 @@ typedef struct {
     uint64_t n_lagged; /* events that arrived with the server clock running */
     double event_lag_max, event_lag_sum; /* server time now - event time, at arrival */
     proto_view view;
+    /* Instructor and admin scripts: the next command to send, and the admin's sessions. */
+    int icmd_next;
+    int open_pending;          /* an ICMD_OPEN_SESSION went out, its info has not come */
+    uint32_t info_gen;         /* the infos seen when it went out */
+    double open_sent_at;
+    uint32_t opened_session;   /* the last session this admin opened (0: none) */
 } bot;
 
 static FILE *open_output(const char *path, const char *what)
@@ -183,6 +193,119 @@ static int play_script(bot *b)
     return b->sc.ended;
 }
 
+static int fault_code(const char *name)
+{
+    static const struct {
+        const char *name;
+        int code;
+    } f[] = {{"hoist_brake", FAULT_HOIST_BRAKE}, {"slew_jam", FAULT_SLEW_JAM},
+             {"lmi_fail", FAULT_LMI_FAIL},       {"clear", FAULT_CLEAR},
+             {"lmi_drift", FAULT_LMI_DRIFT},     {"signal_drop", FAULT_SIGNAL_DROP},
+             {"slew_brake", FAULT_SLEW_BRAKE}};
+    for (size_t i = 0; i < sizeof f / sizeof f[0]; i++)
+        if (strcmp(f[i].name, name) == 0)
+            return f[i].code;
+    return -1;
+}
+
+/* The instructor message for one script line, or 0 when the line is not an instructor's. */
+static int icmd_of(const bot *b, const script_cmd *c, msg_instructor *m)
+{
+    const cl_welcome *w = cl_client_welcome(b->cl);
+    memset(m, 0, sizeof *m);
+    m->session_id = w->session_id;
+    m->crane = -1;
+    switch (c->kind) {
+    case SCMD_WIND:
+        m->cmd = ICMD_SET_WIND;
+        for (int i = 0; i < 4; i++)
+            m->wind[i] = (float)c->wind[i];
+        return 1;
+    case SCMD_TURBULENCE:
+        m->cmd = ICMD_SET_GUST;
+        m->gust_kind = PROTO_GUST_TURBULENCE;
+        m->gust[0] = (float)c->wind[0];
+        m->gust[1] = (float)c->wind[1];
+        m->arg = (uint64_t)c->wind[2];
+        return 1;
+    case SCMD_GUST:
+        m->cmd = ICMD_SET_GUST;
+        m->gust_kind = PROTO_GUST_DISCRETE;
+        for (int i = 0; i < 3; i++)
+            m->gust[i] = (float)c->wind[i];
+        return 1;
+    case SCMD_FAULT:
+        m->cmd = ICMD_FAULT;
+        m->fault = (uint8_t)fault_code(c->word);
+        m->crane = (int8_t)c->crane;
+        m->value = (float)c->value;
+        return 1;
+    case SCMD_PAUSE:
+        m->cmd = ICMD_PAUSE;
+        return 1;
+    case SCMD_RESUME:
+        m->cmd = ICMD_RESUME;
+        return 1;
+    case SCMD_RESET:
+        m->cmd = ICMD_RESET;
+        return 1;
+    case SCMD_OPEN:
+        m->cmd = ICMD_OPEN_SESSION;
+        snprintf(m->scenario, sizeof m->scenario, "%s", c->word);
+        return 1;
+    case SCMD_END_SESSION:
+        m->cmd = ICMD_END_SESSION;
+        m->session_id = c->value > 0 ? (uint32_t)c->value : b->opened_session;
+        return 1;
+    default:
+        return 0;
+    }
+}
+
+/* The admin's newly opened session: its seat lines on stdout, as crane-server prints them. */
+static void print_opened(bot *b)
+{
+    uint32_t gen;
+    const msg_session_info *in = cl_client_session_info(b->cl, 0, &gen);
+    if (b->open_pending && cl_client_now(b->cl) - b->open_sent_at > OPEN_WAIT_S) {
+        /* Refused (not the admin, no such file: the server's log says which). */
+        fprintf(stderr, "crane-client: no session was opened within %.0f s\n", OPEN_WAIT_S);
+        b->open_pending = 0;
+    }
+    if (!b->open_pending || gen == b->info_gen || !in)
+        return;
+    b->open_pending = 0;
+    b->opened_session = in->session_id;
+    for (int i = 0; i < in->n_seats; i++)
+        printf("seat %u %s %s %s\n", (unsigned)in->session_id, proto_role_name(in->seat[i].role),
+               in->seat[i].crane[0] ? in->seat[i].crane : "-", in->seat[i].code);
+    fflush(stdout);
+}
+
+/* Sends the instructor lines that are due, on the time since the join (a wall clock: a
+ * paused session's tick stands still, and the script's resume must still come). An open
+ * waits for its session's info before the next line goes, so end_session knows the id. */
+static void play_instructor(bot *b)
+{
+    print_opened(b);
+    double t = cl_client_now(b->cl) - b->joined_at;
+    while (!b->open_pending && b->icmd_next < b->sc.n && b->sc.cmd[b->icmd_next].t <= t) {
+        const script_cmd *c = &b->sc.cmd[b->icmd_next++];
+        msg_instructor m;
+        if (!icmd_of(b, c, &m))
+            continue;
+        if (m.cmd == ICMD_OPEN_SESSION) {
+            cl_client_session_info(b->cl, 0, &b->info_gen);
+            b->open_pending = 1;
+            b->open_sent_at = cl_client_now(b->cl);
+        }
+        int r = cl_client_send_instructor(b->cl, &m);
+        if (r != 0)
+            fprintf(stderr, "crane-client: %s:%d: not sent: %s\n", b->o->script_path, c->line,
+                    cl_strerror(r));
+    }
+}
+
 static void print_stats(const bot *b)
 {
     const cl_stats *st = cl_client_stats(b->cl);
@@ -264,7 +387,17 @@ static int run_loop(bot *b)
         }
         if ((r = drain_events(b)) != 0)
             return r;
-        int script_over = b->have_script ? play_script(b) : 0;
+        int script_over = 0;
+        if (b->have_script && cl_client_welcome(b->cl)->role == ROLE_INSTRUCTOR) {
+            play_instructor(b);
+            /* The levers and signals an instructor's script may hold are not its to send;
+             * the script is over at its end line, once every command went out. */
+            script_over = b->icmd_next >= b->sc.n && !b->open_pending &&
+                          b->sc.n > 0 && b->sc.cmd[b->sc.n - 1].kind == SCMD_END &&
+                          cl_client_now(b->cl) - b->joined_at >= b->sc.cmd[b->sc.n - 1].t;
+        } else if (b->have_script) {
+            script_over = play_script(b);
+        }
         double now = cl_client_now(b->cl);
         if (b->csv && now >= b->next_row) {
             if (write_row(b) != 0)

@@ -53,7 +53,9 @@ static double lmi_measure(const world *w, int c)
     for (int r = 0; r < s->n_ropes; r++)
         if (s->ropes[r].kind == ROPE_HOIST && s->ropes[r].crane == c)
             sum += w->st.rope[r].tension_n;
-    return sum / s->gravity + s->cranes[c].additional_mass_kg;
+    double kg = sum / s->gravity + s->cranes[c].additional_mass_kg;
+    /* A drifting sensor (world_set_lmi_drift) scales what it reads. */
+    return kg * (1.0 + w->st.crane[c].lmi_drift_pct / 100.0);
 }
 
 /* The measured load as a percentage of the active chart at radius r. */

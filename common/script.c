@@ -213,6 +213,8 @@ static uint32_t switch_bit(const char *word)
 }
 
 /* Fills cmd from the tokens of one line (time already parsed into cmd->t). */
+static int parse_instructor(parse_ctx *p, const char *verb, char *const *a, script_cmd *cmd);
+
 static int parse_command(parse_ctx *p, script_cmd *cmd)
 {
     const char *verb = p->tok[1];
@@ -343,9 +345,118 @@ static int parse_command(parse_ctx *p, script_cmd *cmd)
         cmd->kind = SCMD_END;
         return expect_args(p, 0, 0, "no arguments");
     }
+    return parse_instructor(p, verb, a, cmd);
+}
+
+/* The fault names of the instructor's `fault` line (the wire's numbers are protocol.h's;
+ * the client maps the names). */
+static const char *const FAULT_NAMES[] = {"hoist_brake", "slew_jam",   "lmi_fail",  "lmi_drift",
+                                          "signal_drop", "slew_brake", "clear",     NULL};
+
+/* The instructor's and the admin's lines (docs/script-format.md, "Instructor lines"). */
+static int parse_instructor(parse_ctx *p, const char *verb, char *const *a, script_cmd *cmd)
+{
+    int rc;
+    if (strcmp(verb, "turbulence") == 0) {
+        cmd->kind = SCMD_TURBULENCE;
+        if ((rc = expect_args(p, 1, 3, "<sigma_mps> [length_m [seed]]")) ||
+            (rc = parse_number(p, a[0], "turbulence sigma", &cmd->wind[0])))
+            return rc;
+        if (!(cmd->wind[0] >= 0 && cmd->wind[0] <= 30))
+            return fail(p, "turbulence sigma %.40s m/s is outside [0, 30]", a[0]);
+        if (p->ntok >= 4) {
+            if ((rc = parse_number(p, a[1], "turbulence length scale", &cmd->wind[1])))
+                return rc;
+            if (!(cmd->wind[1] >= 1 && cmd->wind[1] <= 10000))
+                return fail(p, "turbulence length scale %.40s m is outside [1, 10000]", a[1]);
+        }
+        if (p->ntok == 5) {
+            if ((rc = parse_number(p, a[2], "turbulence seed", &cmd->wind[2])))
+                return rc;
+            if (!(cmd->wind[2] >= 0 && cmd->wind[2] <= 4294967295.0) ||
+                cmd->wind[2] != floor(cmd->wind[2]))
+                return fail(p, "turbulence seed %.40s is not a whole number in [0, 2^32)", a[2]);
+        }
+        return 0;
+    }
+    if (strcmp(verb, "gust") == 0) {
+        cmd->kind = SCMD_GUST;
+        if ((rc = expect_args(p, 3, 3, "<peak_mps> <rise_s> <duration_s>")) ||
+            (rc = parse_number(p, a[0], "gust peak", &cmd->wind[0])) ||
+            (rc = parse_number(p, a[1], "gust rise time", &cmd->wind[1])) ||
+            (rc = parse_number(p, a[2], "gust duration", &cmd->wind[2])))
+            return rc;
+        if (!(fabs(cmd->wind[0]) <= SCRIPT_MAX_WIND_MPS))
+            return fail(p, "gust peak %.40s m/s is outside [-%g, %g]", a[0], SCRIPT_MAX_WIND_MPS,
+                        SCRIPT_MAX_WIND_MPS);
+        if (!(cmd->wind[2] > 0 && cmd->wind[2] <= 3600))
+            return fail(p, "gust duration %.40s s is outside (0, 3600]", a[2]);
+        if (!(cmd->wind[1] >= 0 && cmd->wind[1] <= 0.5 * cmd->wind[2]))
+            return fail(p, "gust rise time %.40s s is outside [0, half the duration]", a[1]);
+        return 0;
+    }
+    if (strcmp(verb, "fault") == 0) {
+        cmd->kind = SCMD_FAULT;
+        if ((rc = expect_args(p, 2, 3, "<crane|all> <fault> [percent]")))
+            return rc;
+        if (strcmp(a[0], "all") == 0)
+            cmd->crane = -1;
+        else if ((rc = resolve_crane(p, a[0], &cmd->crane)))
+            return rc;
+        int k = 0;
+        while (FAULT_NAMES[k] && strcmp(FAULT_NAMES[k], a[1]) != 0)
+            k++;
+        if (!FAULT_NAMES[k])
+            return fail(p,
+                        "unknown fault '%.40s' (faults: hoist_brake, slew_jam, lmi_fail, "
+                        "lmi_drift, signal_drop, slew_brake, clear)",
+                        a[1]);
+        sim_strlcpy(cmd->word, a[1], sizeof cmd->word);
+        int drift = strcmp(a[1], "lmi_drift") == 0;
+        if (drift != (p->ntok == 5))
+            return fail(p, drift ? "lmi_drift needs the sensor's error in percent"
+                                 : "only lmi_drift takes a percent");
+        if (drift) {
+            if ((rc = parse_number(p, a[2], "LMI drift", &cmd->value)))
+                return rc;
+            if (!(cmd->value >= -90 && cmd->value <= 900))
+                return fail(p, "LMI drift %.40s %% is outside [-90, 900]", a[2]);
+        }
+        return 0;
+    }
+    if (strcmp(verb, "pause") == 0 || strcmp(verb, "resume") == 0 || strcmp(verb, "reset") == 0) {
+        cmd->kind = strcmp(verb, "pause") == 0    ? SCMD_PAUSE
+                    : strcmp(verb, "resume") == 0 ? SCMD_RESUME
+                                                  : SCMD_RESET;
+        return expect_args(p, 0, 0, "no arguments");
+    }
+    if (strcmp(verb, "open") == 0) {
+        cmd->kind = SCMD_OPEN;
+        if ((rc = expect_args(p, 1, 1, "<scenario-file>")))
+            return rc;
+        if (strlen(a[0]) >= sizeof cmd->word || strchr(a[0], '/'))
+            return fail(p, "'%.40s' is not a library file name (no '/', at most %d characters)",
+                        a[0], (int)sizeof cmd->word - 1);
+        sim_strlcpy(cmd->word, a[0], sizeof cmd->word);
+        return 0;
+    }
+    if (strcmp(verb, "end_session") == 0) {
+        cmd->kind = SCMD_END_SESSION;
+        if ((rc = expect_args(p, 0, 1, "[<session-id>]")))
+            return rc;
+        if (p->ntok == 3) {
+            if ((rc = parse_number(p, a[0], "session id", &cmd->value)))
+                return rc;
+            if (!(cmd->value >= 1 && cmd->value <= 4294967295.0) ||
+                cmd->value != floor(cmd->value))
+                return fail(p, "session id %.40s is not a whole number >= 1", a[0]);
+        }
+        return 0;
+    }
     return fail(p,
                 "unknown command '%.40s' (commands: lever, ramp, switch, wind, heave_comp, "
-                "chart, signal, end)",
+                "chart, signal, turbulence, gust, fault, pause, resume, reset, open, "
+                "end_session, end)",
                 verb);
 }
 
@@ -573,6 +684,36 @@ int script_play(script *sc, double t, world_inputs *in, world *w, script_cmd *si
             break;
         case SCMD_END:
             sc->ended = 1;
+            break;
+        case SCMD_TURBULENCE:
+        case SCMD_GUST:
+            if (w) {
+                wind_def wd = world_get_state(w)->wind;
+                if (cmd->kind == SCMD_TURBULENCE) {
+                    wd.turb_sigma_mps = cmd->wind[0];
+                    wd.turb_length_m = cmd->wind[1] > 0 ? cmd->wind[1] : WIND_TURB_L_DEFAULT;
+                    wd.turb_seed = (uint32_t)cmd->wind[2];
+                } else {
+                    wd.gust_peak_mps = cmd->wind[0];
+                    wd.gust_rise_s = cmd->wind[1];
+                    wd.gust_duration_s = cmd->wind[2];
+                    wd.gust_start_s = cmd->t;
+                }
+                world_set_wind(w, &wd);
+            }
+            break;
+        case SCMD_FAULT:
+            /* The LMI's sensor is the world's; the other faults act on a server's inputs. */
+            if (w && strcmp(cmd->word, "lmi_drift") == 0)
+                world_set_lmi_drift(w, c, cmd->value);
+            if (w && strcmp(cmd->word, "clear") == 0)
+                world_set_lmi_drift(w, c, 0);
+            break;
+        case SCMD_PAUSE:
+        case SCMD_RESUME:
+        case SCMD_RESET:
+        case SCMD_OPEN:
+        case SCMD_END_SESSION:
             break;
         }
     }

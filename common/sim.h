@@ -480,6 +480,7 @@ typedef struct {
     int warning, cutout; /* LMI state */
     int chart;           /* active load chart (index into crane_def.charts) */
     uint32_t switches;
+    double lmi_drift_pct; /* the LMI's load sensor reads this % too high (< 0: too low) */
 } crane_state;
 
 typedef struct {
@@ -565,6 +566,10 @@ void world_set_wind(world *w, const wind_def *wind);
 vec3 world_wind_now(const world *w);
 void world_set_heave_comp(world *w, heave_comp_mode mode, double lag_s);
 void world_set_chart(world *w, int crane, int chart);
+/* A drifting load sensor (an instructor's fault): the LMI of crane (-1: every crane) measures
+ * the load pct % too high (negative: too low), and its warning and cut-out act on that
+ * reading. pct in [-90, 900]; 0 clears it. Anything else is ignored. */
+void world_set_lmi_drift(world *w, int crane, double pct);
 
 /* 64-bit FNV-1a hash over the bytes of the state (positions, velocities, ropes, events so
  * far). Equal hashes after equal inputs are the determinism check. */
@@ -641,6 +646,11 @@ int sim_json_number(char *buf, size_t cap, double v);
  *   <t> heave_comp <off|crane|winch> [lag_s]
  *   <t> chart <crane> <chart-id>
  *   <t> signal <name>                           a hand signal (clients) or a no-op (crane-sim)
+ *   <t> turbulence <sigma_mps> [length_m [seed]]  Kaimal turbulence (0: off)
+ *   <t> gust <peak_mps> <rise_s> <duration_s>   a discrete gust from t
+ *   <t> fault <crane|all> <name> [pct]          an instructor's fault (docs/script-format.md)
+ *   <t> pause | resume | reset                  instructor lines (headless instructor only)
+ *   <t> open <file> | end_session [<id>]        the admin's lines (headless admin only)
  *   <t> end
  * '#' starts a comment. Times ascend.
  */
@@ -653,6 +663,16 @@ typedef enum {
     SCMD_CHART,
     SCMD_SIGNAL,
     SCMD_END,
+    /* Instructor lines. crane-sim applies the wind ones and the LMI drift to the world;
+     * the rest act only through a server (the headless instructor sends them). */
+    SCMD_TURBULENCE, /* wind[0] sigma, wind[1] length scale (0: default), wind[2] seed */
+    SCMD_GUST,       /* wind[0] peak, wind[1] rise, wind[2] duration; starts at t */
+    SCMD_FAULT,      /* crane (-1: all), word = fault name, value = drift % */
+    SCMD_PAUSE,
+    SCMD_RESUME,
+    SCMD_RESET,
+    SCMD_OPEN,        /* the admin: word = library file */
+    SCMD_END_SESSION, /* the admin: value = session id (0: the last one it opened) */
 } script_cmd_kind;
 
 typedef struct {

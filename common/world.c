@@ -524,6 +524,15 @@ void world_set_heave_comp(world *w, heave_comp_mode mode, double lag_s)
         w->st.winch_comp_lag_s = lag_s;
 }
 
+void world_set_lmi_drift(world *w, int crane, double pct)
+{
+    if (!(pct >= -90.0 && pct <= 900.0) || crane < -1 || crane >= w->def.n_cranes)
+        return;
+    for (int c = 0; c < w->def.n_cranes; c++)
+        if (crane < 0 || c == crane)
+            w->st.crane[c].lmi_drift_pct = pct;
+}
+
 void world_set_chart(world *w, int crane, int chart)
 {
     if (crane < 0 || crane >= w->def.n_cranes || chart < 0 ||

@@ -53,6 +53,11 @@ const char *proto_event_name(int type)
         return "score";
     if (type == PEV_SEAT_TAKEN_OVER)
         return "seat_taken_over";
+    /* The instructor's events, numbered apart from the ones above. */
+    if (type == PEV_SESSION_OPENED)
+        return "session_opened";
+    if (type == PEV_GUST)
+        return "gust";
     return "unknown";
 }
 
@@ -64,7 +69,7 @@ int proto_peek_type(const uint8_t *buf, size_t len)
         return PROTO_EMAGIC;
     if (len < 2)
         return PROTO_ETRUNC;
-    if (buf[1] < MSG_HELLO || buf[1] > MSG_RECORDING_LIST)
+    if (buf[1] < MSG_HELLO || buf[1] > MSG_SESSION_INFO)
         return PROTO_ETYPE;
     return buf[1];
 }

@@ -293,7 +293,7 @@ int proto_decode_ack(const uint8_t *buf, size_t len, msg_ack *m)
 static int event_type_ok(unsigned t)
 {
     return t < EV__COUNT || (t >= PEV_SIGNAL && t <= PEV_REPLAY_END) || t == PEV_DEDUCTION ||
-           t == PEV_SCORE || t == PEV_SEAT_TAKEN_OVER;
+           t == PEV_SCORE || t == PEV_SEAT_TAKEN_OVER || t == PEV_SESSION_OPENED || t == PEV_GUST;
 }
 
 /* Metres to whole millimetres, saturated to int32 (NaN -> 0). */
@@ -417,9 +417,44 @@ static int wind_ok(const float *wd)
            wd[3] >= 0.0f;
 }
 
+/* A library file name: 1..PROTO_FILE_LEN printable ASCII bytes, no '/' or '\\', not "."
+ * or "..": it names a file in the library and nothing outside it. */
+static int file_name_ok(const char *f)
+{
+    size_t n = strlen(f);
+    if (n == 0 || n > PROTO_FILE_LEN || strcmp(f, ".") == 0 || strcmp(f, "..") == 0)
+        return 0;
+    for (size_t i = 0; i < n; i++)
+        if ((unsigned char)f[i] < 0x21 || (unsigned char)f[i] > 0x7e || f[i] == '/' || f[i] == '\\')
+            return 0;
+    return 1;
+}
+
+static int gust_ok(const msg_instructor *m)
+{
+    for (int i = 0; i < 3; i++)
+        if (!isfinite(m->gust[i]))
+            return 0;
+    if (m->gust_kind == PROTO_GUST_TURBULENCE)
+        return m->gust[0] >= 0 && m->gust[0] <= 30 &&
+               (m->gust[1] == 0 || (m->gust[1] >= 1 && m->gust[1] <= 10000)) && m->gust[2] == 0 &&
+               m->arg <= UINT32_MAX;
+    if (m->gust_kind == PROTO_GUST_DISCRETE)
+        return m->gust[0] >= -100 && m->gust[0] <= 100 && m->gust[1] >= 0 && m->gust[1] <= 3600 &&
+               m->gust[2] >= 0 && m->gust[2] <= 3600 && m->arg == 0;
+    return 0;
+}
+
 static int instructor_ok(const msg_instructor *m)
 {
-    if (m->cmd < ICMD_PAUSE || m->cmd > ICMD_LIST_RECORDINGS)
+    if (m->cmd < ICMD_PAUSE || m->cmd > ICMD_END_SESSION || m->cmd == 19)
+        return 0;
+    if (m->cmd == ICMD_OPEN_SESSION && !file_name_ok(m->scenario))
+        return 0;
+    if (m->cmd == ICMD_SET_GUST && !gust_ok(m))
+        return 0;
+    if (m->cmd == ICMD_FAULT && m->fault == FAULT_LMI_DRIFT &&
+        !(m->value >= -90.0f && m->value <= 900.0f))
         return 0;
     if (m->cmd == ICMD_SPEED && !(m->speed >= PROTO_SPEED_MIN && m->speed <= PROTO_SPEED_MAX))
         return 0;
@@ -431,7 +466,7 @@ static int instructor_ok(const msg_instructor *m)
     if (m->cmd == ICMD_SET_WIND && !wind_ok(m->wind))
         return 0;
     if (m->cmd == ICMD_FAULT &&
-        (m->fault < FAULT_HOIST_BRAKE || m->fault > FAULT_CLEAR || !crane_ok(m->crane)))
+        (m->fault < FAULT_HOIST_BRAKE || m->fault > FAULT_SLEW_BRAKE || !crane_ok(m->crane)))
         return 0;
     return 1;
 }
@@ -453,9 +488,19 @@ int proto_encode_instructor(uint8_t *buf, size_t cap, const msg_instructor *m)
     if (m->cmd == ICMD_FAULT) {
         proto__write_u8(&w, m->fault);
         proto__write_u8(&w, (uint8_t)m->crane);
+        if (m->fault == FAULT_LMI_DRIFT)
+            proto__write_f32(&w, m->value);
     }
     if (m->cmd == ICMD_SEEK || m->cmd == ICMD_OPEN_RECORDING)
         proto_write_varint(&w, m->arg);
+    if (m->cmd == ICMD_OPEN_SESSION)
+        proto_write_string(&w, m->scenario, PROTO_FILE_LEN);
+    if (m->cmd == ICMD_SET_GUST) {
+        proto__write_u8(&w, m->gust_kind);
+        for (int i = 0; i < 3; i++)
+            proto__write_f32(&w, m->gust[i]);
+        proto_write_varint(&w, m->arg);
+    }
     if (m->cmd == ICMD_SPEED)
         proto__write_f32(&w, m->speed);
     if (m->cmd == ICMD_NEXT_EVENT || m->cmd == ICMD_PREV_EVENT)
@@ -481,9 +526,19 @@ int proto_decode_instructor(const uint8_t *buf, size_t len, msg_instructor *m)
     if (m->cmd == ICMD_FAULT) {
         m->fault = proto__read_u8(&r);
         m->crane = (int8_t)proto__read_u8(&r);
+        if (m->fault == FAULT_LMI_DRIFT)
+            m->value = proto__read_f32(&r);
     }
     if (m->cmd == ICMD_SEEK || m->cmd == ICMD_OPEN_RECORDING)
         m->arg = proto_read_varint(&r);
+    if (m->cmd == ICMD_OPEN_SESSION)
+        proto_read_string(&r, m->scenario, sizeof m->scenario, PROTO_FILE_LEN);
+    if (m->cmd == ICMD_SET_GUST) {
+        m->gust_kind = proto__read_u8(&r);
+        for (int i = 0; i < 3; i++)
+            m->gust[i] = proto__read_f32(&r);
+        m->arg = proto_read_varint(&r);
+    }
     if (m->cmd == ICMD_SPEED)
         m->speed = proto__read_f32(&r);
     if (m->cmd == ICMD_NEXT_EVENT || m->cmd == ICMD_PREV_EVENT)
@@ -753,5 +808,136 @@ int proto_decode_recording_list(const uint8_t *buf, size_t len, msg_recording_li
                          !isfinite(m->r[i].duration_s)))
             proto__reader_fail(&r, PROTO_ERANGE);
     }
+    return reader_done(&r);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static int text_ok(const char *t, size_t max)
+{
+    return strlen(t) <= max;
+}
+
+int proto_encode_scenario_list(uint8_t *buf, size_t cap, const msg_scenario_list *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (m->n > PROTO_MAX_SCENARIOS_LISTED)
+        return PROTO_EINVAL;
+    for (int i = 0; i < m->n; i++)
+        if (!file_name_ok(m->e[i].file) || m->e[i].n_cranes > SIM_MAX_CRANES)
+            return PROTO_EINVAL;
+    proto__write_header(&w, MSG_SCENARIO_LIST);
+    proto__write_u8(&w, m->n);
+    for (int i = 0; i < m->n; i++) {
+        proto_write_string(&w, m->e[i].file, PROTO_FILE_LEN);
+        proto_write_string(&w, m->e[i].name, SIM_NAME_LEN - 1);
+        proto__write_u8(&w, m->e[i].n_cranes);
+    }
+    return proto__writer_result(&w);
+}
+
+int proto_decode_scenario_list(const uint8_t *buf, size_t len, msg_scenario_list *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_SCENARIO_LIST);
+    if (rc)
+        return rc;
+    m->n = proto__read_u8(&r);
+    if (!r.error && m->n > PROTO_MAX_SCENARIOS_LISTED)
+        proto__reader_fail(&r, PROTO_ERANGE);
+    for (int i = 0; i < m->n && !r.error; i++) {
+        proto_read_string(&r, m->e[i].file, sizeof m->e[i].file, PROTO_FILE_LEN);
+        proto_read_string(&r, m->e[i].name, sizeof m->e[i].name, SIM_NAME_LEN - 1);
+        m->e[i].n_cranes = proto__read_u8(&r);
+        if (!r.error && (!file_name_ok(m->e[i].file) || m->e[i].n_cranes > SIM_MAX_CRANES))
+            proto__reader_fail(&r, PROTO_ERANGE);
+    }
+    return reader_done(&r);
+}
+
+static int session_info_ok(const msg_session_info *m)
+{
+    if (m->state > PROTO_SESSION_ENDED || m->replay > 1 || m->n_seats > PROTO_MAX_SEATS_LISTED ||
+        m->n_holders > PROTO_MAX_HOLDERS)
+        return 0;
+    for (int i = 0; i < m->n_seats; i++)
+        if (m->seat[i].role < ROLE_OPERATOR || m->seat[i].role > ROLE_OBSERVER)
+            return 0;
+    for (int i = 0; i < m->n_holders; i++)
+        if (m->holder[i].seat >= m->n_seats)
+            return 0;
+    return 1;
+}
+
+int proto_encode_session_info(uint8_t *buf, size_t cap, const msg_session_info *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (!session_info_ok(m))
+        return PROTO_EINVAL;
+    for (int i = 0; i < m->n_seats; i++)
+        if (!text_ok(m->seat[i].crane, SIM_ID_LEN - 1) || !text_ok(m->seat[i].code, PROTO_CODE_LEN))
+            return PROTO_EINVAL;
+    proto__write_header(&w, MSG_SESSION_INFO);
+    proto_write_varint(&w, m->session_id);
+    proto_write_string(&w, m->scenario, SIM_NAME_LEN - 1);
+    proto__write_u8(&w, m->state);
+    proto__write_u8(&w, m->replay);
+    proto_write_varint(&w, m->tick);
+    proto__write_u8(&w, m->n_seats);
+    for (int i = 0; i < m->n_seats; i++) {
+        proto__write_u8(&w, m->seat[i].role);
+        proto_write_string(&w, m->seat[i].crane, SIM_ID_LEN - 1);
+        proto_write_string(&w, m->seat[i].code, PROTO_CODE_LEN);
+        proto__write_u8(&w, m->seat[i].capacity);
+    }
+    proto__write_u8(&w, m->n_holders);
+    for (int i = 0; i < m->n_holders; i++) {
+        proto__write_u8(&w, m->holder[i].seat);
+        proto_write_string(&w, m->holder[i].name, PROTO_NAME_LEN);
+    }
+    return proto__writer_result(&w);
+}
+
+int proto_decode_session_info(const uint8_t *buf, size_t len, msg_session_info *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_SESSION_INFO);
+    if (rc)
+        return rc;
+    m->session_id = proto__read_varint_max(&r, UINT32_MAX);
+    proto_read_string(&r, m->scenario, sizeof m->scenario, SIM_NAME_LEN - 1);
+    m->state = proto__read_u8(&r);
+    m->replay = proto__read_u8(&r);
+    m->tick = proto__read_varint_max(&r, UINT32_MAX);
+    m->n_seats = proto__read_u8(&r);
+    if (!r.error && m->n_seats > PROTO_MAX_SEATS_LISTED)
+        proto__reader_fail(&r, PROTO_ERANGE);
+    for (int i = 0; i < m->n_seats && !r.error; i++) {
+        m->seat[i].role = proto__read_u8(&r);
+        proto_read_string(&r, m->seat[i].crane, sizeof m->seat[i].crane, SIM_ID_LEN - 1);
+        proto_read_string(&r, m->seat[i].code, sizeof m->seat[i].code, PROTO_CODE_LEN);
+        m->seat[i].capacity = proto__read_u8(&r);
+    }
+    m->n_holders = proto__read_u8(&r);
+    if (!r.error && m->n_holders > PROTO_MAX_HOLDERS)
+        proto__reader_fail(&r, PROTO_ERANGE);
+    for (int i = 0; i < m->n_holders && !r.error; i++) {
+        m->holder[i].seat = proto__read_u8(&r);
+        proto_read_string(&r, m->holder[i].name, sizeof m->holder[i].name, PROTO_NAME_LEN);
+    }
+    if (!r.error && !session_info_ok(m))
+        proto__reader_fail(&r, PROTO_ERANGE);
     return reader_done(&r);
 }

@@ -86,6 +86,8 @@ typedef enum {
     MSG_REPLAY_STATUS = 13, /* server -> members of a replay session, control */
     MSG_REPLAY_MARKS = 14,  /* server -> members of a replay session, control, once */
     MSG_RECORDING_LIST = 15, /* server -> instructor, control: the catalog */
+    MSG_SCENARIO_LIST = 16,  /* server -> admin, control: the scenario library */
+    MSG_SESSION_INFO = 17,   /* server -> instructor, control: one session's seats and state */
 } proto_msg_type;
 
 /* Returns the message type of a datagram (> 0), or a negative PROTO_E* code. */
@@ -171,6 +173,10 @@ typedef enum {
     REJECT_TAKEN_OVER = 12,   /* the same code joined again from a new connection */
 } proto_reject_reason;
 
+/* The admin's welcome: session_id 0 and an empty scenario (the lobby). An admin watches no
+ * session until ICMD_JOIN; it opens (ICMD_OPEN_SESSION) and ends (ICMD_END_SESSION) them. */
+#define PROTO_LOBBY_SESSION 0
+
 typedef struct {
     uint8_t reason;
     char text[128];
@@ -249,6 +255,9 @@ typedef struct {
 /* Quantises a world state. The scenario gives the axis kinds (revolute or prismatic). */
 void proto_state_from_world(proto_state *out, const scenario *s, const world_state *st,
                             const uint32_t *crane_flags_extra);
+/* Quantises a wind (speed m/s, direction rad) into out's wind fields: what the server does
+ * with the anemometer's reading (docs/server.md). */
+void proto_state_set_wind(proto_state *out, double speed_mps, double direction_rad);
 
 /* A dequantised view for clients: what a viewer interpolates and draws. */
 typedef struct {
@@ -323,6 +332,11 @@ typedef enum {
     PEV_BRANCH_OPENED = 45,     /* to the instructor who asked: a = "session N", b = the
                                  * operator seat's code */
     PEV_REPLAY_END = 46,        /* replay: the last recorded step was reached (paused) */
+    PEV_SESSION_OPENED = 48,    /* the first event of a session an admin opened: a = the
+                                 * admin's name, b = the library file, value = session id */
+    PEV_GUST = 49,              /* an instructor set a gust profile: a = instructor name,
+                                 * b = "turbulence" or "gust"; value = sigma or peak (m/s);
+                                 * point = (length scale m, seed) or (rise s, duration s) */
     /* The examiner (assess/, docs/debrief.md). 54 is spare. */
     PEV_DEDUCTION = 52, /* tick = the step it is for; a = rule kind ("collision"), b = what,
                          * point = where, value = points deducted */
@@ -353,6 +367,9 @@ typedef struct {
     uint8_t move_slowly; /* the MOVE SLOWLY modifier */
 } msg_signal;
 
+/* A scenario file name in the server's library (no directory). */
+#define PROTO_FILE_LEN 63
+
 typedef enum {
     ICMD_PAUSE = 1,
     ICMD_RESUME = 2,
@@ -371,13 +388,32 @@ typedef enum {
     /* Any session: */
     ICMD_OPEN_RECORDING = 14, /* host a replay of catalog row `arg` and watch it */
     ICMD_LIST_RECORDINGS = 15, /* answered with MSG_RECORDING_LIST */
+    /* The admin only (joined with the admin code): */
+    ICMD_OPEN_SESSION = 16,    /* open a session of library file `scenario`; answered with
+                                * MSG_SESSION_INFO (with its join codes) */
+    ICMD_LIST_SCENARIOS = 17,  /* answered with MSG_SCENARIO_LIST */
+    /* Any instructor, live sessions: */
+    ICMD_SET_GUST = 18,        /* gust profile `gust_kind` with `gust`, seed `arg` */
+    ICMD_END_SESSION = 20,     /* the admin only: end session `session_id` (as ICMD_END) */
 } proto_icmd;
+
+typedef enum {
+    PROTO_GUST_TURBULENCE = 0, /* gust[0] sigma m/s (0..30; 0 off), gust[1] length scale m
+                                * (0: the default, 340.2; else 1..10000), arg = seed */
+    PROTO_GUST_DISCRETE = 1,   /* from now: gust[0] peak m/s (-100..100; 0 off), gust[1]
+                                * rise s (0..3600), gust[2] duration s (0..3600) */
+} proto_gust_kind;
 
 typedef enum {
     FAULT_HOIST_BRAKE = 1, /* hoist brake slips: the hoist creeps down */
     FAULT_SLEW_JAM = 2,    /* slew drive stops responding */
     FAULT_LMI_FAIL = 3,    /* load moment limiter out of service (bypassed) */
     FAULT_CLEAR = 4,       /* clear all faults */
+    FAULT_LMI_DRIFT = 5,   /* the LMI's load sensor reads `value` % wrong (-90..900) */
+    FAULT_SIGNAL_DROP = 6, /* hand signals stop reaching the crane's operator (the signal
+                            * person is not told) */
+    FAULT_SLEW_BRAKE = 7,  /* the slew brake fails to hold: the slew creeps on when the
+                            * lever is released */
 } proto_fault;
 
 typedef struct {
@@ -389,6 +425,10 @@ typedef struct {
     uint64_t arg;  /* ICMD_SEEK: step; ICMD_OPEN_RECORDING: catalog id */
     float speed;   /* ICMD_SPEED */
     uint8_t event_type; /* ICMD_NEXT_EVENT, ICMD_PREV_EVENT: proto_event_type, 255 any */
+    float value;        /* ICMD_FAULT FAULT_LMI_DRIFT: the sensor's error (%) */
+    uint8_t gust_kind;  /* ICMD_SET_GUST: proto_gust_kind */
+    float gust[3];      /* ICMD_SET_GUST: see proto_gust_kind; arg = turbulence seed */
+    char scenario[PROTO_FILE_LEN + 1]; /* ICMD_OPEN_SESSION: a library file name */
 } msg_instructor;
 
 #define PROTO_MAX_STEP ((uint64_t)1 << 53) /* recorded steps and catalog ids on the wire */
@@ -441,6 +481,47 @@ typedef struct {
     } s[PROTO_MAX_SESSIONS_LISTED];
 } msg_session_list;
 
+/* The scenario library (--scenarios DIR): its .json files, by name. */
+#define PROTO_MAX_SCENARIOS_LISTED 64
+typedef struct {
+    uint8_t n;
+    struct {
+        char file[PROTO_FILE_LEN + 1]; /* "s0-tower-lift.json" */
+        char name[SIM_NAME_LEN];       /* the scenario's name */
+        uint8_t n_cranes;
+    } e[PROTO_MAX_SCENARIOS_LISTED];
+} msg_scenario_list;
+
+/* One session as an instructor sees it: scenario, state, seats and who holds them. The
+ * join codes are filled for the admin only (empty for others). */
+#define PROTO_MAX_SEATS_LISTED (SIM_MAX_CRANES + 3)
+#define PROTO_MAX_HOLDERS 16
+typedef enum {
+    PROTO_SESSION_RUNNING = 0,
+    PROTO_SESSION_PAUSED = 1,
+    PROTO_SESSION_COMPLETE = 2, /* the lift was completed (it may still run) */
+    PROTO_SESSION_ENDED = 3,
+} proto_session_state;
+typedef struct {
+    uint32_t session_id;
+    char scenario[SIM_NAME_LEN];
+    uint8_t state; /* proto_session_state */
+    uint8_t replay; /* 1: a replay session */
+    uint32_t tick;
+    uint8_t n_seats;
+    struct {
+        uint8_t role;            /* proto_role */
+        char crane[SIM_ID_LEN];  /* operator seats: the crane id, else "" */
+        char code[PROTO_CODE_LEN + 1];
+        uint8_t capacity;
+    } seat[PROTO_MAX_SEATS_LISTED];
+    uint8_t n_holders; /* the members who hold a seat, across all seats */
+    struct {
+        uint8_t seat; /* index into seat[] */
+        char name[PROTO_NAME_LEN + 1];
+    } holder[PROTO_MAX_HOLDERS];
+} msg_session_info;
+
 #define PROTO_MAX_ROSTER 16
 typedef struct {
     uint8_t n;
@@ -484,6 +565,10 @@ int proto_encode_replay_marks(uint8_t *buf, size_t cap, const msg_replay_marks *
 int proto_decode_replay_marks(const uint8_t *buf, size_t len, msg_replay_marks *m);
 int proto_encode_recording_list(uint8_t *buf, size_t cap, const msg_recording_list *m);
 int proto_decode_recording_list(const uint8_t *buf, size_t len, msg_recording_list *m);
+int proto_encode_scenario_list(uint8_t *buf, size_t cap, const msg_scenario_list *m);
+int proto_decode_scenario_list(const uint8_t *buf, size_t len, msg_scenario_list *m);
+int proto_encode_session_info(uint8_t *buf, size_t cap, const msg_session_info *m);
+int proto_decode_session_info(const uint8_t *buf, size_t len, msg_session_info *m);
 
 #ifdef __cplusplus
 }

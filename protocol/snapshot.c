@@ -193,9 +193,13 @@ void proto_state_from_world(proto_state *out, const scenario *s, const world_sta
         out->rope[r].length0 = q32(st->rope[r].length0_m, 1e3);
     }
     out->paused = st->paused ? 1 : 0;
-    out->wind_dmps = (int16_t)quant(st->wind.speed_mps, 10.0, INT16_MIN, INT16_MAX);
-    double dir =
-        isfinite(st->wind.direction_rad) ? remainder(st->wind.direction_rad, 2.0 * M_PI) : 0.0;
+    proto_state_set_wind(out, st->wind.speed_mps, st->wind.direction_rad);
+}
+
+void proto_state_set_wind(proto_state *out, double speed_mps, double direction_rad)
+{
+    out->wind_dmps = (int16_t)quant(speed_mps, 10.0, INT16_MIN, INT16_MAX);
+    double dir = isfinite(direction_rad) ? remainder(direction_rad, 2.0 * M_PI) : 0.0;
     out->wind_dir_cdeg = (int16_t)quant(dir, 18000.0 / M_PI, -WIND_DIR_MAX, WIND_DIR_MAX);
 }
 

@@ -149,6 +149,9 @@ static void apply_op(rec_player *p, const rec_op *op, uint64_t step)
     case REC_OP_CHART:
         world_set_chart(p->w, op->crane, op->chart);
         break;
+    case REC_OP_LMI_DRIFT:
+        world_set_lmi_drift(p->w, op->crane, op->drift_pct);
+        break;
     case REC_OP_RESET:
         /* The session's reset keeps its tick running: the initial state at this step. */
         world_reset(p->w);

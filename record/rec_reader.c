@@ -453,7 +453,7 @@ static int decode_op(rec_reader *r, rec_cursor *c, unsigned tag, uint64_t step, 
                      size_t whylen)
 {
     unsigned kind = (tag >> REC_OP_SHIFT) & 7u;
-    if ((tag & 0xc0u) || kind < REC_OP_WIND || kind > REC__OP_WIND_GUSTS)
+    if ((tag & 0xc0u) || kind < REC_OP_WIND || kind > REC_OP_LMI_DRIFT)
         BAD("unknown operation %u", kind);
     rec_op op;
     memset(&op, 0, sizeof op);
@@ -493,6 +493,12 @@ static int decode_op(rec_reader *r, rec_cursor *c, unsigned tag, uint64_t step, 
     }
     case REC_OP_RESET:
         break;
+    case REC_OP_LMI_DRIFT: {
+        int64_t cr = rec__unzigzag(rec__get_varint(c));
+        op.crane = cr < INT32_MIN || cr > INT32_MAX ? -2 : (int)cr;
+        op.drift_pct = rec__get_f64(c);
+        break;
+    }
     }
     rec_op_rec *o = PUSH(r, ops, n_ops, cap_ops);
     if (!o)

@@ -349,7 +349,7 @@ void rec_writer_op(rec_writer *wr, uint64_t step, const rec_op *op)
 {
     if (!wr || !op || !step_ok(wr, step, "rec_writer_op"))
         return;
-    if (op->kind < REC_OP_WIND || op->kind > REC_OP_RESET) {
+    if (op->kind < REC_OP_WIND || (op->kind > REC_OP_RESET && op->kind != REC_OP_LMI_DRIFT)) {
         fail(wr, REC_EINVAL, "rec_writer_op: unknown operation %d", (int)op->kind);
         return;
     }
@@ -385,6 +385,10 @@ void rec_writer_op(rec_writer *wr, uint64_t step, const rec_op *op)
         p = rec__put_varint(p, rec__zigzag(op->chart));
         break;
     case REC_OP_RESET:
+        break;
+    case REC_OP_LMI_DRIFT:
+        p = rec__put_varint(p, rec__zigzag(op->crane));
+        p = rec__put_f64(p, op->drift_pct);
         break;
     }
     wr->rb_used = (size_t)(p - wr->rb);

@@ -108,6 +108,8 @@ typedef enum {
     REC_OP_CHART = 3,      /* world_set_chart(crane, chart) */
     REC_OP_RESET = 4,      /* world_reset(), then the tick set back to the step's (the tick
                             * never goes back: the server's reset keeps it running) */
+    /* 5 is the wire form of a wind with gusts (read back as REC_OP_WIND). */
+    REC_OP_LMI_DRIFT = 6,  /* world_set_lmi_drift(crane, drift_pct) */
 } rec_op_kind;
 
 typedef struct {
@@ -116,6 +118,7 @@ typedef struct {
     int mode;
     double lag_s;
     int crane, chart;
+    double drift_pct; /* REC_OP_LMI_DRIFT */
 } rec_op;
 
 #define REC_TEXT_LEN (2 * SIM_ID_LEN + 2)

@@ -14,6 +14,7 @@ if(TARGET protocol_core)
         sv_cookie.c
         sv_debrief.c
         sv_input.c
+        sv_library.c
         sv_limiter.c
         sv_net.c
         sv_pool.c
@@ -27,6 +28,10 @@ if(TARGET protocol_core)
                           PRIVATE PkgConfig::LIBUV PkgConfig::ENET PkgConfig::SQLITE3
                                   PkgConfig::SODIUM)
     crane_target_warnings(server_core)
+    # The project's scenarios/ is the library when --scenarios is not given and the
+    # working directory has none.
+    target_compile_definitions(server_core PRIVATE
+        CRANE_DEFAULT_SCENARIOS="${PROJECT_SOURCE_DIR}/scenarios")
 
     add_executable(crane-server main.c)
     target_link_libraries(crane-server PRIVATE server_core)

@@ -29,7 +29,9 @@ typedef struct {
     double operator_hz;  /* operators' snapshot rate, 0 = the tick rate */
     int max_sessions;    /* 64 */
     int max_clients;     /* ENet peers, 256 */
-    const char *codes;   /* --codes SPEC for the first session, or NULL */
+    const char *codes;   /* --codes SPEC for the first session (and admin=CODE), or NULL */
+    const char *scenario_dir; /* --scenarios DIR: the library sessions are opened from;
+                               * NULL: ./scenarios, else the project's, when present */
     int max_per_address; /* ENet duplicatePeers: connections per IP address, 8 */
     double rate_limit;   /* datagrams/s per source address:port, 200; 0 = off */
     double stats_s;      /* --stats S: a "stats" line on stderr every S s and at exit; 0 = off */

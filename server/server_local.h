@@ -85,6 +85,12 @@ typedef struct {
  * 0, or SV_ECODES with a message naming the bad item in err. */
 int sv_codes_parse(const char *spec, sv_code_spec *out, int max, int *n, char *err, size_t errlen);
 
+/* Splits the admin=CODE item off a --codes spec (sv_args.c): admin gets its code ("" when
+ * there is none), rest the other items in order (for sv_codes_parse; "" when none). Returns
+ * 0, or SV_ECODES with a message in err (a bad or second admin code). */
+int sv_args_split_admin(const char *spec, char *rest, size_t restlen,
+                        char admin[PROTO_CODE_LEN + 1], char *err, size_t errlen);
+
 /* A random code from getrandom(): SV_CODE_CHARS characters of the alphabet, a dash in the
  * middle ("7KQ2-HXM9"). Returns 0 or SV_ERANDOM. */
 int sv_codes_random(char out[PROTO_CODE_LEN + 1]);
@@ -232,7 +238,11 @@ enum {
     SV_FAULT_HOIST_BRAKE = 1u << 0,
     SV_FAULT_SLEW_JAM = 1u << 1,
     SV_FAULT_LMI_FAIL = 1u << 2,
+    SV_FAULT_SIGNAL_DROP = 1u << 3, /* signals do not reach this crane's operator */
+    SV_FAULT_SLEW_BRAKE = 1u << 4,  /* a released slew lever creeps on */
 };
+#define SV_FAULT_SLEW_CREEP 0.03 /* slew lever while FAULT_SLEW_BRAKE and it is released */
+#define SV_SLEW_RELEASED 0.01    /* a slew lever within this of 0 is released */
 
 typedef struct {
     int n_axes;
@@ -249,6 +259,8 @@ typedef struct {
     double lever[SIM_MAX_AXES]; /* held lever state from the newest frame */
     uint32_t switches;
     unsigned faults; /* SV_FAULT_* */
+    double lmi_drift_pct; /* FAULT_LMI_DRIFT's error (%), re-applied after a reset */
+    double slew_last; /* the sign of the last slew lever that moved it (+1 / -1) */
 } sv_crane_ctl;
 
 /* Results of sv_input_apply(). */
@@ -416,6 +428,11 @@ typedef struct {
     uint64_t last_status_ms;
     int status_dirty;
     int replay_event;       /* index of the next recorded event to send */
+    /* The anemometer on the jib or boom tip, as snapshots carry it: sampled once a second
+     * of simulated time (as a crane's display updates) and at once when the wind is set. */
+    double anemo_mps, anemo_dir_rad;
+    uint64_t anemo_step; /* the world step it was sampled at (UINT64_MAX: sample now) */
+    char file[PROTO_FILE_LEN + 1]; /* opened from the library: its file name, else "" */
 } sv_session;
 
 /* Loads the scenario at path (the loader's message in err on failure) and creates the
@@ -461,6 +478,7 @@ typedef struct {
     int session;      /* index of the session watched, or -1 */
     int seat_session; /* index of the session whose seat it holds, or -1 */
     int seat;
+    int admin; /* joined with the admin code: in the lobby (session -1) or watching one */
     uint64_t connect_ms;
     /* snapshots */
     uint32_t snap_hz;
@@ -498,6 +516,8 @@ struct sv_server {
     /* recordings closed while the server stops, whose debriefs one process writes */
     char (*debrief_queue)[512];
     int n_debrief_queue;
+    char admin_code[PROTO_CODE_LEN + 1]; /* opens and ends sessions (--codes admin=) */
+    char library[256];    /* the scenario library (--scenarios DIR), "" when there is none */
 };
 
 /* Creates the server logic from a config: loads every scenario, assigns codes (--codes for
@@ -539,6 +559,16 @@ void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, con
 /* The same stamped with `tick` (an event for a step that has passed: a deduction). */
 void sv_session_emit_at(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
                         const char *b, vec3 point, double value);
+/* As sv_session_emit, but a signal (PEV_SIGNAL) does not reach the operators of cranes with
+ * FAULT_SIGNAL_DROP (it is still logged and recorded: the others saw it). */
+void sv_session_emit_signal(sv_server *srv, sv_session *s, const char *a, const char *b,
+                            double value);
+/* Ends the session (ICMD_END, ICMD_END_SESSION): session_ended from `who`, its recording
+ * finished, every member rejected with REJECT_SESSION_ENDED. */
+void sv_session_end(sv_server *srv, sv_session *s, const char *who);
+/* Fills the MSG_SESSION_INFO of a session; codes only when with_codes. */
+void sv_session_info(const sv_server *srv, const sv_session *s, int with_codes,
+                     msg_session_info *out);
 /* Sends the roster to every member. */
 void sv_session_send_roster(sv_server *srv, sv_session *s);
 /* One server tick of one session: steps the world (unless paused or ended), events,
@@ -573,6 +603,8 @@ size_t sv_pool_kept_bytes(void);
 /* Adds a session (ids go on from the largest), gives its seats random codes and prints its
  * seat lines on stdout. Returns its index, or -1 (err filled) when the server is full. */
 int sv_server_add_session(sv_server *srv, sv_session *s, char *err, size_t errlen);
+/* Takes a joined admin out of any session into the lobby (a welcome to session 0). */
+void sv_server_to_lobby(sv_server *srv, int slot);
 /* The session's index by id, or -1. */
 int sv_server_find_session(const sv_server *srv, uint32_t id);
 
@@ -675,6 +707,18 @@ int sv_server_join_refused(sv_server *srv, int slot, uint64_t now_ms);
  * way): charged to its address and the server, REJECT_BAD_CODE sent with `text`, no log
  * line (sv_limiter_join_report() sums them up). */
 void sv_server_wrong_code(sv_server *srv, int slot, const char *text, uint64_t now_ms);
+/* ------------------------------------------------------------------------------------------
+ * The scenario library (sv_library.c).
+ */
+/* Chooses the library folder: --scenarios DIR, else ./scenarios, else the project's. */
+void sv_library_init(sv_server *srv);
+/* The library's scenario files that load, by file name (at most
+ * PROTO_MAX_SCENARIOS_LISTED). Returns 0 (an empty list without a library), or SV_EIO. */
+int sv_library_list(const sv_server *srv, msg_scenario_list *out);
+/* Opens a new live session of library file `file` (a bare name) for `who`: random codes,
+ * its seat lines on stdout, recorded, session_opened as its first event. Returns its
+ * index, or -1 with err filled. */
+int sv_library_open(sv_server *srv, const char *file, const char *who, char *err, size_t errlen);
 
 /* Number of clients not yet free (connected or closing). */
 int sv_server_client_count(const sv_server *srv);

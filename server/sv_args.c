@@ -20,6 +20,8 @@ static const char usage_text[] =
     "  --bind ADDR          address to bind (default 0.0.0.0)\n"
     "  --port P             UDP port (default 7771; 0 = any free port)\n"
     "  --scenario FILE      start a session running FILE (repeatable; ids 1, 2, ...)\n"
+    "  --scenarios DIR      the scenario library an admin opens sessions from (default:\n"
+    "                       ./scenarios, else the project's scenarios/, when present)\n"
     "  --tick HZ            server tick rate (default 60)\n"
     "  --snapshot-hz HZ     snapshots per second to viewers (default 20)\n"
     "  --operator-hz HZ     snapshots per second to operators (default: the tick rate)\n"
@@ -40,10 +42,12 @@ static const char usage_text[] =
     "                       the catalog of --data-dir (when there is one) and exit\n"
     "  --codes SPEC         join codes for the first session: ROLE[:CRANE]=CODE,...\n"
     "                       e.g. operator:TC1=1111,signal=2222,instructor=3333,observer=4444;\n"
-    "                       seats without one get a random 6-digit code\n"
+    "                       seats without one get a random 6-digit code; admin=CODE sets the\n"
+    "                       admin code (opens and ends sessions; random when not given)\n"
     "  --help               this text\n"
     "\n"
-    "stdout: 'listening ADDR:PORT', one 'seat SESSION ROLE CRANE|- CODE' line per seat, 'ready'.\n"
+    "stdout: 'listening ADDR:PORT', 'admin CODE', one 'seat SESSION ROLE CRANE|- CODE' line per\n"
+    "seat, 'ready'.\n"
     "Logs go to stderr. Exit status: 0 after SIGINT/SIGTERM, 1 runtime failure, 2 bad arguments\n"
     "or scenario. See docs/server.md.\n";
 
@@ -90,6 +94,7 @@ enum {
     OPT_LIST_RECORDINGS,
     OPT_JSON,
     OPT_DEBRIEF,
+    OPT_SCENARIOS,
 };
 
 static const struct option long_options[] = {
@@ -114,6 +119,7 @@ static const struct option long_options[] = {
     {"list-recordings", no_argument, NULL, OPT_LIST_RECORDINGS},
     {"json", no_argument, NULL, OPT_JSON},
     {"debrief", required_argument, NULL, OPT_DEBRIEF},
+    {"scenarios", required_argument, NULL, OPT_SCENARIOS},
     {NULL, 0, NULL, 0},
 };
 
@@ -256,12 +262,18 @@ static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errle
         break;
     case OPT_CODES: {
         sv_code_spec specs[SV_MAX_CODE_SPECS];
+        char rest[1024], admin[PROTO_CODE_LEN + 1];
         int n;
-        if (sv_codes_parse(v, specs, SV_MAX_CODE_SPECS, &n, err, errlen) != 0)
+        if (sv_args_split_admin(v, rest, sizeof rest, admin, err, errlen) != 0)
+            return -1;
+        if (rest[0] && sv_codes_parse(rest, specs, SV_MAX_CODE_SPECS, &n, err, errlen) != 0)
             return -1;
         cfg->codes = v;
         break;
     }
+    case OPT_SCENARIOS:
+        cfg->scenario_dir = v;
+        break;
     }
     return 0;
 }
@@ -288,6 +300,48 @@ int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, s
     if (optind < argc) {
         snprintf(err, errlen, "unexpected argument '%s' (try --help)", argv[optind]);
         return -1;
+    }
+    return 0;
+}
+
+int sv_args_split_admin(const char *spec, char *rest, size_t restlen,
+                        char admin[PROTO_CODE_LEN + 1], char *err, size_t errlen)
+{
+    admin[0] = '\0';
+    if (restlen == 0)
+        return SV_EINVAL;
+    rest[0] = '\0';
+    size_t used = 0;
+    const char *p = spec;
+    while (*p) {
+        const char *end = strchr(p, ',');
+        size_t n = end ? (size_t)(end - p) : strlen(p);
+        if (n > 6 && strncmp(p, "admin=", 6) == 0) {
+            char code[64];
+            snprintf(code, sizeof code, "%.*s", (int)(n - 6 < 63 ? n - 6 : 63), p + 6);
+            if (admin[0]) {
+                snprintf(err, errlen, "--codes: admin given twice");
+                return SV_ECODES;
+            }
+            if (n - 6 > PROTO_CODE_LEN || !sv_codes_valid(code)) {
+                snprintf(err, errlen, "--codes: admin code '%.20s' is not 4 to %d letters or digits",
+                         code, PROTO_CODE_LEN);
+                return SV_ECODES;
+            }
+            memcpy(admin, code, n - 6);
+            admin[n - 6] = '\0';
+        } else {
+            if (used + n + 2 > restlen) {
+                snprintf(err, errlen, "--codes: too long");
+                return SV_ECODES;
+            }
+            if (used)
+                rest[used++] = ',';
+            memcpy(rest + used, p, n);
+            used += n;
+            rest[used] = '\0';
+        }
+        p = end ? end + 1 : p + n;
     }
     return 0;
 }

@@ -9,6 +9,7 @@
  */
 #include "server_local.h"
 
+#include <math.h>
 #include <string.h>
 
 void sv_input_init(sv_crane_ctl *c, const crane_def *cd)
@@ -18,6 +19,7 @@ void sv_input_init(sv_crane_ctl *c, const crane_def *cd)
     c->hoist_axis = -1;
     c->slew_axis = -1;
     c->operator_slot = -1;
+    c->slew_last = 1.0;
     for (int a = 0; a < cd->n_axes; a++) {
         if (cd->axes[a].kind == AXIS_HOIST && c->hoist_axis < 0)
             c->hoist_axis = a;
@@ -95,6 +97,8 @@ int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, sv_inpu
     if (newest) {
         for (int a = 0; a < c->n_axes; a++)
             c->lever[a] = (double)newest->lever[a] / 32767.0;
+        if (c->slew_axis >= 0 && fabs(c->lever[c->slew_axis]) > SV_SLEW_RELEASED)
+            c->slew_last = c->lever[c->slew_axis] > 0 ? 1.0 : -1.0;
         c->switches = newest->switches & (SIM_SW_HALT | SIM_SW_LMI_BYPASS);
         c->last_input_ms = now_ms;
         c->armed = 1;
@@ -126,6 +130,11 @@ void sv_input_fill(const sv_crane_ctl *c, crane_input *out)
         out->switches |= SIM_SW_HALT;
     if ((c->faults & SV_FAULT_SLEW_JAM) && c->slew_axis >= 0)
         out->lever[c->slew_axis] = 0.0;
+    /* A slew brake that fails to hold: a released lever lets the slew creep on the way it
+     * last turned, as wind and the load's swing would carry a free slew ring. */
+    if ((c->faults & SV_FAULT_SLEW_BRAKE) && !(c->faults & SV_FAULT_SLEW_JAM) &&
+        c->slew_axis >= 0 && fabs(out->lever[c->slew_axis]) <= SV_SLEW_RELEASED)
+        out->lever[c->slew_axis] = c->slew_last * SV_FAULT_SLEW_CREEP;
     if ((c->faults & SV_FAULT_HOIST_BRAKE) && c->hoist_axis >= 0) {
         double v = out->lever[c->hoist_axis] + SV_FAULT_CREEP;
         out->lever[c->hoist_axis] = v > 1.0 ? 1.0 : v;

@@ -67,12 +67,19 @@ static int apply_code_spec(sv_session *s, const sv_code_spec *cs, char *err, siz
     return SV_ECODES;
 }
 
-static int code_in_use(const sv_server *srv, const char *code)
+static int seat_code_in_use(const sv_server *srv, const char *code)
 {
     for (int i = 0; i < srv->n_sessions; i++)
         if (sv_session_find_code(srv->sessions[i], code) >= 0)
             return 1;
     return 0;
+}
+
+/* A seat's code or the admin code. */
+static int code_in_use(const sv_server *srv, const char *code)
+{
+    return (srv->admin_code[0] && strcmp(srv->admin_code, code) == 0) ||
+           seat_code_in_use(srv, code);
 }
 
 static void print_session_seats(const sv_server *srv, const sv_session *s, FILE *out);
@@ -173,10 +180,17 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
         if ((size_t)n > srv->max_welcome)
             srv->max_welcome = (size_t)n;
     }
-    if (cfg->codes) {
+    sv_library_init(srv);
+    char seat_codes[1024] = "";
+    if (cfg->codes && sv_args_split_admin(cfg->codes, seat_codes, sizeof seat_codes,
+                                          srv->admin_code, err, errlen) != 0) {
+        sv_server_destroy(srv);
+        return NULL;
+    }
+    if (seat_codes[0]) {
         sv_code_spec specs[SV_MAX_CODE_SPECS];
         int n = 0;
-        if (sv_codes_parse(cfg->codes, specs, SV_MAX_CODE_SPECS, &n, err, errlen) != 0 ||
+        if (sv_codes_parse(seat_codes, specs, SV_MAX_CODE_SPECS, &n, err, errlen) != 0 ||
             srv->n_sessions == 0) {
             if (srv->n_sessions == 0)
                 snprintf(err, errlen, "--codes given but no --scenario");
@@ -205,6 +219,21 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
             } while (code_in_use(srv, code));
             snprintf(s->seats[k].code, sizeof s->seats[k].code, "%s", code);
         }
+    }
+    if (srv->admin_code[0] && seat_code_in_use(srv, srv->admin_code)) {
+        snprintf(err, errlen, "--codes: the admin code is also a seat's code");
+        sv_server_destroy(srv);
+        return NULL;
+    }
+    while (!srv->admin_code[0]) {
+        if (sv_codes_random(srv->admin_code) != 0) {
+            snprintf(err, errlen, "getrandom failed");
+            *exit_code = SV_EXIT_RUNTIME;
+            sv_server_destroy(srv);
+            return NULL;
+        }
+        if (seat_code_in_use(srv, srv->admin_code))
+            srv->admin_code[0] = '\0';
     }
     for (int i = 0; i < srv->n_sessions; i++)
         if (!srv->sessions[i]->player)
@@ -293,6 +322,7 @@ static void print_session_seats(const sv_server *srv, const sv_session *s, FILE 
 
 void sv_server_print_seats(const sv_server *srv, FILE *out)
 {
+    fprintf(out, "admin %s\n", srv->admin_code);
     for (int i = 0; i < srv->n_sessions; i++)
         print_session_seats(srv, srv->sessions[i], out);
 }
@@ -494,6 +524,33 @@ static void sanitize_name(char *name, uint32_t id)
         snprintf(name, PROTO_NAME_LEN + 1, "client-%" PRIu32, id);
 }
 
+/* The admin's welcome to the lobby: session 0, no scenario (docs/protocol.md 4.2). */
+static void send_lobby_welcome(sv_server *srv, int slot)
+{
+    sv_client *cl = &srv->clients[slot];
+    msg_welcome w = {.client_id = cl->id,
+                     .role = ROLE_INSTRUCTOR,
+                     .crane = -1,
+                     .session_id = PROTO_LOBBY_SESSION,
+                     .tick_hz = (uint16_t)srv->tick_hz,
+                     .snapshot_hz = (uint16_t)srv->snapshot_hz,
+                     .dt = 1.0 / 120.0,
+                     .tick = 0,
+                     .scenario = "",
+                     .scenario_len = 0};
+    uint8_t buf[64];
+    int n = proto_encode_welcome(buf, sizeof buf, &w);
+    if (n > 0)
+        sv_server_send(srv, slot, PROTO_CH_CONTROL, buf, (size_t)n);
+}
+
+void sv_server_to_lobby(sv_server *srv, int slot)
+{
+    sv_client *cl = &srv->clients[slot];
+    cl->session = -1;
+    send_lobby_welcome(srv, slot);
+}
+
 static void send_welcome(sv_server *srv, int slot)
 {
     sv_client *cl = &srv->clients[slot];
@@ -565,6 +622,19 @@ static void handle_hello(sv_server *srv, int slot, int channel, const uint8_t *b
     }
     if (sv_server_join_refused(srv, slot, now_ms))
         return;
+    if (srv->admin_code[0] && strcmp(h.code, srv->admin_code) == 0) {
+        snprintf(cl->name, sizeof cl->name, "%s", h.name);
+        sanitize_name(cl->name, cl->id);
+        cl->state = SV_CL_JOINED;
+        cl->role = ROLE_INSTRUCTOR;
+        cl->admin = 1;
+        cl->crane = -1;
+        fprintf(stderr, "%s: client %" PRIu32 " '%s' joined as the admin (lobby)\n", cl->addr,
+                cl->id, cl->name);
+        send_lobby_welcome(srv, slot);
+        return;
+    }
+    /* A wrong admin code is a wrong join code: the same reject, the same accounting. */
     int si = -1, seat = -1;
     for (int i = 0; i < srv->n_sessions && seat < 0; i++) {
         seat = sv_session_find_code(srv->sessions[i], h.code);
@@ -615,6 +685,29 @@ static void handle_hello(sv_server *srv, int slot, int channel, const uint8_t *b
     enter_session(srv, slot, si);
 }
 
+static void send_scenario_list(sv_server *srv, int slot)
+{
+    msg_scenario_list *l = malloc(sizeof *l);
+    uint8_t *buf = malloc(16384);
+    if (l && buf && sv_library_list(srv, l) == 0) {
+        int n = proto_encode_scenario_list(buf, 16384, l);
+        if (n > 0)
+            sv_server_send(srv, slot, PROTO_CH_CONTROL, buf, (size_t)n);
+    }
+    free(l);
+    free(buf);
+}
+
+static void send_session_info(sv_server *srv, int slot, const sv_session *s)
+{
+    msg_session_info info;
+    sv_session_info(srv, s, srv->clients[slot].admin, &info);
+    uint8_t buf[4096];
+    int n = proto_encode_session_info(buf, sizeof buf, &info);
+    if (n > 0)
+        sv_server_send(srv, slot, PROTO_CH_CONTROL, buf, (size_t)n);
+}
+
 static void send_session_list(sv_server *srv, int slot)
 {
     msg_session_list l;
@@ -632,6 +725,9 @@ static void send_session_list(sv_server *srv, int slot)
     int n = proto_encode_session_list(buf, sizeof buf, &l);
     if (n > 0)
         sv_server_send(srv, slot, PROTO_CH_CONTROL, buf, (size_t)n);
+    /* Then each listed session's seats, holders and state (codes for the admin only). */
+    for (int i = 0; i < srv->n_sessions && i < PROTO_MAX_SESSIONS_LISTED; i++)
+        send_session_info(srv, slot, srv->sessions[i]);
 }
 
 /* ICMD_JOIN: an instructor watches another session, keeping instructor rights there. */
@@ -646,12 +742,14 @@ static int instructor_join(sv_server *srv, int slot, uint32_t session_id)
         return SV_EINVAL;
     if (si == cl->session)
         return 0;
-    sv_session *old = srv->sessions[cl->session];
-    sv_session_remove_member(old, slot);
-    char role[64];
-    role_text(srv, cl, role, sizeof role);
-    sv_session_emit(srv, old, PEV_ROLE_LEFT, cl->name, role, v3(0, 0, 0), 0);
-    sv_session_send_roster(srv, old);
+    if (cl->session >= 0) { /* the admin comes from the lobby, not from a session */
+        sv_session *old = srv->sessions[cl->session];
+        sv_session_remove_member(old, slot);
+        char role[64];
+        role_text(srv, cl, role, sizeof role);
+        sv_session_emit(srv, old, PEV_ROLE_LEFT, cl->name, role, v3(0, 0, 0), 0);
+        sv_session_send_roster(srv, old);
+    }
     fprintf(stderr, "%s: client %" PRIu32 " '%s' now watches session %" PRIu32 "\n", cl->addr,
             cl->id, cl->name, session_id);
     enter_session(srv, slot, si);
@@ -661,7 +759,8 @@ static int instructor_join(sv_server *srv, int slot, uint32_t session_id)
 static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t len, uint64_t now_ms)
 {
     sv_client *cl = &srv->clients[slot];
-    sv_session *s = srv->sessions[cl->session];
+    /* NULL: the admin in the lobby, who watches no session. */
+    sv_session *s = cl->session >= 0 ? srv->sessions[cl->session] : NULL;
     int type = proto_peek_type(buf, len);
     int rc;
     switch (type) {
@@ -669,6 +768,10 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
         msg_input m;
         if ((rc = proto_decode_input(buf, len, &m)) != 0) {
             note_bad(srv, slot, now_ms, "input", rc);
+            return;
+        }
+        if (!s) {
+            cl->n_unauth++;
             return;
         }
         sv_session_ack(s, cl, m.ack_tick);
@@ -696,7 +799,8 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
             note_bad(srv, slot, now_ms, "ack", rc);
             return;
         }
-        sv_session_ack(s, cl, m.ack_tick);
+        if (s)
+            sv_session_ack(s, cl, m.ack_tick);
         return;
     }
     case MSG_SIGNAL: {
@@ -705,7 +809,7 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
             note_bad(srv, slot, now_ms, "signal", rc);
             return;
         }
-        if (cl->role != ROLE_SIGNAL && cl->role != ROLE_INSTRUCTOR) {
+        if ((cl->role != ROLE_SIGNAL && cl->role != ROLE_INSTRUCTOR) || !s) {
             cl->n_unauth++;
             return;
         }
@@ -716,7 +820,7 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
         }
         char b[2 * SIM_ID_LEN + 2];
         snprintf(b, sizeof b, "%s%s", name, m.move_slowly ? " MOVE_SLOWLY" : "");
-        sv_session_emit(srv, s, PEV_SIGNAL, cl->name, b, v3(0, 0, 0), m.signal);
+        sv_session_emit_signal(srv, s, cl->name, b, m.signal);
         return;
     }
     case MSG_INSTRUCTOR: {
@@ -729,7 +833,36 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
             cl->n_unauth++;
             return;
         }
-        if (m.cmd == ICMD_JOIN) {
+        if ((m.cmd == ICMD_OPEN_SESSION || m.cmd == ICMD_END_SESSION ||
+             m.cmd == ICMD_LIST_SCENARIOS) &&
+            !cl->admin) {
+            /* Opening and ending sessions takes the admin code; a seat's code is not it. */
+            cl->n_unauth++;
+            fprintf(stderr, "%s: client %" PRIu32 " '%s': %s refused: not the admin\n", cl->addr,
+                    cl->id, cl->name,
+                    m.cmd == ICMD_OPEN_SESSION  ? "open session"
+                    : m.cmd == ICMD_END_SESSION ? "end session"
+                                                : "list scenarios");
+            return;
+        }
+        if (m.cmd == ICMD_OPEN_SESSION) {
+            char why[512];
+            int si = sv_library_open(srv, m.scenario, cl->name, why, sizeof why);
+            if (si < 0)
+                fprintf(stderr, "%s: client %" PRIu32 " cannot open '%s': %s\n", cl->addr, cl->id,
+                        m.scenario, why);
+            else
+                send_session_info(srv, slot, srv->sessions[si]);
+            rc = si < 0 ? SV_EINVAL : 0;
+        } else if (m.cmd == ICMD_LIST_SCENARIOS) {
+            send_scenario_list(srv, slot);
+            rc = 0;
+        } else if (m.cmd == ICMD_END_SESSION) {
+            int si = sv_server_find_session(srv, m.session_id);
+            rc = si < 0 || !srv->sessions[si]->active ? SV_EINVAL : 0;
+            if (rc == 0)
+                sv_session_end(srv, srv->sessions[si], cl->name);
+        } else if (m.cmd == ICMD_JOIN) {
             rc = instructor_join(srv, slot, m.session_id);
         } else if (m.cmd == ICMD_LIST_RECORDINGS) {
             sv_replay_send_list(srv, slot);
@@ -742,7 +875,7 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
                         cl->addr, cl->id, m.arg, why);
             rc = si < 0 ? SV_EINVAL : instructor_join(srv, slot, srv->sessions[si]->id);
         } else {
-            rc = sv_session_instructor(srv, s, cl, &m);
+            rc = s ? sv_session_instructor(srv, s, cl, &m) : SV_EINVAL;
         }
         if (rc != 0)
             note_bad(srv, slot, now_ms, "instructor command", PROTO_ERANGE);

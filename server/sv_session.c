@@ -86,6 +86,7 @@ sv_session *sv_session_create_json(uint32_t id, const char *path, const char *js
         free(s);
         return NULL;
     }
+    s->anemo_step = UINT64_MAX;
     for (int c = 0; c < s->sc->n_cranes; c++) {
         sv_input_init(&s->crane[c], &s->sc->cranes[c]);
         s->seats[s->n_seats++] =
@@ -149,14 +150,38 @@ void sv_session_remove_member(sv_session *s, int slot)
         }
 }
 
+/* 1 when a signal must not reach this member: the operator of a crane whose signal
+ * channel dropped (FAULT_SIGNAL_DROP). */
+static int signal_dropped_for(const sv_session *s, const sv_client *cl, const sv_server *srv)
+{
+    return cl->role == ROLE_OPERATOR && cl->seat_session >= 0 &&
+           srv->sessions[cl->seat_session] == s && cl->crane >= 0 &&
+           (s->crane[cl->crane].faults & SV_FAULT_SIGNAL_DROP);
+}
+
+static void emit(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
+                 const char *b, vec3 point, double value, int drop_signals);
+
 void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, const char *b,
                      vec3 point, double value)
 {
-    sv_session_emit_at(srv, s, sv_session_tick_now(s), type, a, b, point, value);
+    emit(srv, s, sv_session_tick_now(s), type, a, b, point, value, 0);
 }
 
 void sv_session_emit_at(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
                         const char *b, vec3 point, double value)
+{
+    emit(srv, s, tick, type, a, b, point, value, 0);
+}
+
+void sv_session_emit_signal(sv_server *srv, sv_session *s, const char *a, const char *b,
+                            double value)
+{
+    emit(srv, s, sv_session_tick_now(s), PEV_SIGNAL, a, b, v3(0, 0, 0), value, 1);
+}
+
+static void emit(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
+                 const char *b, vec3 point, double value, int drop_signals)
 {
     msg_event ev;
     memset(&ev, 0, sizeof ev);
@@ -181,6 +206,8 @@ void sv_session_emit_at(sv_server *srv, sv_session *s, uint32_t tick, int type, 
     for (int i = 0; i < s->n_members; i++) {
         sv_client *cl = &srv->clients[s->members[i]];
         if (cl->state != SV_CL_JOINED)
+            continue;
+        if (drop_signals && signal_dropped_for(s, cl, srv))
             continue;
         sv_server_send(srv, s->members[i], PROTO_CH_CONTROL, buf, (size_t)n);
         cl->n_events++;
@@ -320,6 +347,27 @@ static void send_snapshot(sv_server *srv, sv_session *s, int slot, int ring_slot
     }
 }
 
+/* The snapshot's wind is the anemometer on the jib or boom tip: the whole wind there (the
+ * mean and every gust profile; the field is uniform), sampled once a second of simulated
+ * time as a crane's display updates, and at once after the wind is set. Sampling keeps an
+ * idle session's states equal between samples, so idle clients stay thinned
+ * (docs/protocol.md 6.4) while the wind gusts. */
+static void anemometer(sv_session *s, proto_state *st)
+{
+    const world_state *ws = world_get_state(s->w);
+    uint64_t per = (uint64_t)llround(1.0 / s->sc->dt);
+    if (per < 1)
+        per = 1;
+    if (s->anemo_step == UINT64_MAX || ws->tick / per != s->anemo_step / per) {
+        vec3 u = world_wind_now(s->w);
+        double v = sqrt(u.x * u.x + u.y * u.y);
+        s->anemo_mps = v;
+        s->anemo_dir_rad = v > 1e-9 ? atan2(u.y, u.x) : ws->wind.direction_rad;
+        s->anemo_step = ws->tick;
+    }
+    proto_state_set_wind(st, s->anemo_mps, s->anemo_dir_rad);
+}
+
 static void step_world(sv_server *srv, sv_session *s)
 {
     const scenario *sc = s->sc;
@@ -403,6 +451,7 @@ void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
     proto_state st;
     memset(&st, 0, sizeof st); /* padding too: ring_push compares states bytewise */
     proto_state_from_world(&st, sc, world_get_state(s->w), flags);
+    anemometer(s, &st);
     st.tick = sv_session_tick_now(s);
     st.paused = (uint8_t)(s->paused ? 1 : 0);
     int slot = ring_push(srv, s, &st);
@@ -433,8 +482,108 @@ static const char *fault_name(int f)
         return "lmi_fail";
     case FAULT_CLEAR:
         return "clear";
+    case FAULT_LMI_DRIFT:
+        return "lmi_drift";
+    case FAULT_SIGNAL_DROP:
+        return "signal_drop";
+    case FAULT_SLEW_BRAKE:
+        return "slew_brake";
     default:
         return NULL;
+    }
+}
+
+/* The LMI drift is the world's (the simulated sensor reads wrong), recorded as an op so a
+ * replay re-simulates the same readings; the other faults act on the inputs (sv_input.c),
+ * which are recorded anyway. */
+static void set_drift(sv_session *s, int crane, double pct)
+{
+    world_set_lmi_drift(s->w, crane, pct);
+    sv_record_op(s, &(rec_op){.kind = REC_OP_LMI_DRIFT, .crane = crane, .drift_pct = pct});
+}
+
+static void apply_fault(sv_session *s, int crane, const msg_instructor *m)
+{
+    sv_crane_ctl *c = &s->crane[crane];
+    switch (m->fault) {
+    case FAULT_HOIST_BRAKE:
+        c->faults |= SV_FAULT_HOIST_BRAKE;
+        break;
+    case FAULT_SLEW_JAM:
+        c->faults |= SV_FAULT_SLEW_JAM;
+        break;
+    case FAULT_LMI_FAIL:
+        c->faults |= SV_FAULT_LMI_FAIL;
+        break;
+    case FAULT_SIGNAL_DROP:
+        c->faults |= SV_FAULT_SIGNAL_DROP;
+        break;
+    case FAULT_SLEW_BRAKE:
+        c->faults |= SV_FAULT_SLEW_BRAKE;
+        break;
+    case FAULT_LMI_DRIFT:
+        c->lmi_drift_pct = m->value;
+        set_drift(s, crane, m->value);
+        break;
+    default: /* FAULT_CLEAR */
+        c->faults = 0;
+        if (c->lmi_drift_pct != 0) {
+            c->lmi_drift_pct = 0;
+            set_drift(s, crane, 0);
+        }
+        break;
+    }
+}
+
+void sv_session_end(sv_server *srv, sv_session *s, const char *who)
+{
+    sv_assess_finish(srv, s);
+    sv_session_emit(srv, s, PEV_SESSION_ENDED, who, "", v3(0, 0, 0), 0);
+    s->active = 0;
+    sv_record_finish(srv, s);
+    /* From the last member back (each leaves the list): the admin goes back to the lobby,
+     * everyone else is told the session ended and disconnected. */
+    while (s->n_members > 0) {
+        int slot = s->members[s->n_members - 1];
+        sv_session_remove_member(s, slot);
+        if (srv->clients[slot].admin) {
+            sv_server_to_lobby(srv, slot);
+            continue;
+        }
+        sv_server_reject(srv, slot, REJECT_SESSION_ENDED, "session ended by the instructor", 0);
+    }
+}
+
+void sv_session_info(const sv_server *srv, const sv_session *s, int with_codes,
+                     msg_session_info *out)
+{
+    memset(out, 0, sizeof *out);
+    out->session_id = s->id;
+    snprintf(out->scenario, sizeof out->scenario, "%s", s->sc->name);
+    out->state = !s->active  ? PROTO_SESSION_ENDED
+                 : s->paused ? PROTO_SESSION_PAUSED
+                 : s->completed ? PROTO_SESSION_COMPLETE
+                                : PROTO_SESSION_RUNNING;
+    out->replay = s->player ? 1 : 0;
+    out->tick = sv_session_tick_now(s);
+    for (int k = 0; k < s->n_seats && out->n_seats < PROTO_MAX_SEATS_LISTED; k++) {
+        const sv_seat *seat = &s->seats[k];
+        out->seat[out->n_seats].role = (uint8_t)seat->role;
+        snprintf(out->seat[out->n_seats].crane, sizeof out->seat[0].crane, "%s",
+                 seat->crane >= 0 ? s->sc->cranes[seat->crane].id : "");
+        if (with_codes)
+            snprintf(out->seat[out->n_seats].code, sizeof out->seat[0].code, "%s", seat->code);
+        out->seat[out->n_seats].capacity = (uint8_t)seat->capacity;
+        out->n_seats++;
+    }
+    for (int i = 0; i < s->n_members && out->n_holders < PROTO_MAX_HOLDERS; i++) {
+        const sv_client *cl = &srv->clients[s->members[i]];
+        if (cl->state != SV_CL_JOINED || cl->seat_session < 0 ||
+            srv->sessions[cl->seat_session] != s || cl->seat >= out->n_seats)
+            continue;
+        out->holder[out->n_holders].seat = (uint8_t)cl->seat;
+        snprintf(out->holder[out->n_holders].name, sizeof out->holder[0].name, "%s", cl->name);
+        out->n_holders++;
     }
 }
 
@@ -474,6 +623,11 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
         s->scratch.tick = tick;
         world_set_state(s->w, &s->scratch);
         s->step_acc = 0;
+        s->anemo_step = UINT64_MAX;
+        /* A drifting LMI sensor is a fault of the crane, not of the lift: it stays. */
+        for (int c = 0; c < sc->n_cranes; c++)
+            if (s->crane[c].lmi_drift_pct != 0)
+                set_drift(s, c, s->crane[c].lmi_drift_pct);
         sv_session_emit(srv, s, PEV_RESET, cl->name, "", zero, 0);
         return 0;
     }
@@ -493,53 +647,62 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
             wd.air_density = 1.225;
         world_set_wind(s->w, &wd);
         sv_record_op(s, &(rec_op){.kind = REC_OP_WIND, .wind = wd});
+        s->anemo_step = UINT64_MAX;
         sv_session_emit(srv, s, PEV_WIND_SET, cl->name, "", v3(wd.direction_rad, 0, 0),
                         wd.speed_mps);
+        return 0;
+    }
+    case ICMD_SET_GUST: {
+        /* The decoder checked the ranges (protocol.h, proto_gust_kind). */
+        wind_def wd = world_get_state(s->w)->wind;
+        if (m->gust_kind == PROTO_GUST_TURBULENCE) {
+            wd.turb_sigma_mps = m->gust[0];
+            wd.turb_length_m = m->gust[1] > 0 ? m->gust[1] : WIND_TURB_L_DEFAULT;
+            wd.turb_seed = (uint32_t)m->arg;
+        } else if (m->gust_kind == PROTO_GUST_DISCRETE) {
+            wd.gust_start_s = world_get_state(s->w)->t;
+            wd.gust_peak_mps = m->gust[0];
+            wd.gust_rise_s = m->gust[1];
+            wd.gust_duration_s = m->gust[2];
+        } else {
+            return SV_EINVAL;
+        }
+        if (!(wd.air_density > 0))
+            wd.air_density = 1.225;
+        world_set_wind(s->w, &wd);
+        sv_record_op(s, &(rec_op){.kind = REC_OP_WIND, .wind = wd});
+        s->anemo_step = UINT64_MAX;
+        int turb = m->gust_kind == PROTO_GUST_TURBULENCE;
+        sv_session_emit(srv, s, PEV_GUST, cl->name, turb ? "turbulence" : "gust",
+                        turb ? v3(wd.turb_length_m, (double)wd.turb_seed, 0)
+                             : v3(wd.gust_rise_s, wd.gust_duration_s, 0),
+                        turb ? wd.turb_sigma_mps : wd.gust_peak_mps);
         return 0;
     }
     case ICMD_FAULT: {
         const char *name = fault_name(m->fault);
         if (!name)
             return SV_EINVAL;
-        if (m->fault == FAULT_CLEAR && m->crane < 0) {
+        if (m->crane < 0 && (m->fault == FAULT_CLEAR || m->fault == FAULT_SIGNAL_DROP ||
+                             m->fault == FAULT_LMI_DRIFT)) {
+            /* Every crane at once: clearing, or the faults that are not one drive's. */
             for (int c = 0; c < sc->n_cranes; c++)
-                s->crane[c].faults = 0;
-            sv_session_emit(srv, s, PEV_FAULT, "", name, zero, 0);
+                apply_fault(s, c, m);
+            sv_session_emit(srv, s, PEV_FAULT, "", name, zero,
+                            m->fault == FAULT_LMI_DRIFT ? m->value : m->fault);
             return 0;
         }
         if (m->crane < 0 || m->crane >= sc->n_cranes)
             return SV_EINVAL;
-        sv_crane_ctl *c = &s->crane[m->crane];
-        switch (m->fault) {
-        case FAULT_HOIST_BRAKE:
-            c->faults |= SV_FAULT_HOIST_BRAKE;
-            break;
-        case FAULT_SLEW_JAM:
-            c->faults |= SV_FAULT_SLEW_JAM;
-            break;
-        case FAULT_LMI_FAIL:
-            c->faults |= SV_FAULT_LMI_FAIL;
-            break;
-        default:
-            c->faults = 0;
-            break;
-        }
-        sv_session_emit(srv, s, PEV_FAULT, sc->cranes[m->crane].id, name, zero, m->fault);
+        apply_fault(s, m->crane, m);
+        /* value: the fault code, or the LMI sensor's error (%) for a drift. */
+        sv_session_emit(srv, s, PEV_FAULT, sc->cranes[m->crane].id, name, zero,
+                        m->fault == FAULT_LMI_DRIFT ? m->value : m->fault);
         return 0;
     }
-    case ICMD_END: {
-        sv_assess_finish(srv, s);
-        sv_session_emit(srv, s, PEV_SESSION_ENDED, cl->name, "", zero, 0);
-        s->active = 0;
-        sv_record_finish(srv, s);
-        /* Reject from the last member back: sv_server_reject removes it from the list. */
-        while (s->n_members > 0) {
-            int slot = s->members[s->n_members - 1];
-            sv_server_reject(srv, slot, REJECT_SESSION_ENDED, "session ended by the instructor", 0);
-            sv_session_remove_member(s, slot);
-        }
+    case ICMD_END:
+        sv_session_end(srv, s, cl->name);
         return 0;
-    }
     default:
         return SV_EINVAL;
     }

@@ -1,0 +1,221 @@
+/*
+ * test_instructor_course.c: a course run the way a trainer runs one (issue 15), with the
+ * real crane-server and real headless crane-clients on loopback.
+ *
+ * The server starts with only its scenario library (--scenarios) and an admin code. The
+ * admin's headless client opens a session of s0-tower-lift.json from a script and prints
+ * the new session's seat lines; a wrong admin code is refused as a wrong join code; the
+ * session's own instructor and its operator cannot open a session. Then an operator sits at
+ * the crane, a signal person signals HOIST, the instructor's script drops the signal channel
+ * and makes the LMI read 25 % high (and sets wind, turbulence and a gust), and a second
+ * signal person signals STOP: the operator never gets it, the signal person and the
+ * instructor do. The operator's LMI reading goes up by the drift's factor. Last the admin
+ * ends the session from the lobby and the operator is told.
+ *
+ * Reference values come from the drift's definition (the sensor reads (1 + 25/100) times
+ * the load), not from the server's code.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "../support/asserts.h"
+#include "harness.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_EV 512
+
+static void write_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs(text, f);
+    fclose(f);
+}
+
+/* Starts a headless client with --script DIR/NAME.script holding `script`; stdout to
+ * DIR/NAME.out. */
+static pid_t scripted(it_procs *ps, uint16_t port, const char *dir, const char *code,
+                      const char *name, const char *script)
+{
+    char sp[512], bin[512], connect[64], ev[512], err[512], out[512];
+    snprintf(sp, sizeof sp, "%s/%s.script", dir, name);
+    write_file(sp, script);
+    it_bin(bin, sizeof bin, "crane-client");
+    snprintf(connect, sizeof connect, "127.0.0.1:%u", (unsigned)port);
+    it_client_file(ev, sizeof ev, dir, name, "jsonl");
+    it_client_file(err, sizeof err, dir, name, "err");
+    it_client_file(out, sizeof out, dir, name, "out");
+    const char *argv[] = {bin,  "--headless", "--connect", connect, "--code", code, "--name",
+                          name, "--events",   ev,          "--script", sp,    NULL};
+    return it_spawn(ps, argv, out, err);
+}
+
+static int count_events(const char *path, const char *type, const char *b)
+{
+    static it_event ev[MAX_EV];
+    int n = it_read_events(path, ev, MAX_EV);
+    int k = 0;
+    for (int i = 0; i < n; i++)
+        if (strcmp(ev[i].type, type) == 0 && (!b || strcmp(ev[i].b, b) == 0))
+            k++;
+    return k;
+}
+
+/* The code of a seat line "seat S ROLE CRANE CODE" in a file. */
+static int seat_code(const char *path, const char *role, char *code, size_t n)
+{
+    char *text = it_read_file(path, NULL);
+    if (!text)
+        return -1;
+    int found = -1;
+    for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
+        unsigned s;
+        char r[32], c[32], k[32];
+        if (sscanf(line, "seat %u %31s %31s %31s", &s, r, c, k) == 4 && strcmp(r, role) == 0) {
+            snprintf(code, n, "%s", k);
+            found = (int)s;
+            break;
+        }
+    }
+    free(text);
+    return found;
+}
+
+/* The mean of the operator CSV's TC1.capacity_pct over rows with mono_s in [t0, t1]. */
+static double mean_capacity(const char *csv_path, double t0, double t1)
+{
+    it_csv c;
+    if (it_csv_read(csv_path, &c) != 0)
+        return NAN;
+    int tc = it_csv_col(&c, "mono_s"), cc = it_csv_col(&c, "TC1.capacity_pct");
+    double sum = 0;
+    int n = 0;
+    for (int r = 0; r < c.n_rows && tc >= 0 && cc >= 0; r++) {
+        double t = it_csv_at(&c, r, tc);
+        if (t >= t0 && t <= t1) {
+            sum += it_csv_at(&c, r, cc);
+            n++;
+        }
+    }
+    it_csv_free(&c);
+    return n ? sum / n : NAN;
+}
+
+static double last_mono(const char *csv_path)
+{
+    it_csv c;
+    if (it_csv_read(csv_path, &c) != 0 || c.n_rows == 0)
+        return NAN;
+    double t = it_csv_at(&c, c.n_rows - 1, it_csv_col(&c, "mono_s"));
+    it_csv_free(&c);
+    return t;
+}
+
+static void a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer(void **state)
+{
+    (void)state;
+    it_fixture f;
+    const char *args[] = {"--scenarios", CRANE_SOURCE_DIR "/scenarios", "--codes",
+                          "admin=ADMIN42", "--no-record", NULL};
+    assert_int_equal(it_fixture_start(&f, "course", args), 0);
+    assert_int_equal(f.srv.n_seats, 0); /* nothing runs before the admin opens it */
+    char path[512], opath[512];
+
+    /* A wrong admin code is a wrong join code. */
+    pid_t p = scripted(&f.ps, f.srv.port, f.dir, "ADMIN43", "guess", "0 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 3 /* APP_EXIT_REJECTED */);
+    it_client_file(path, sizeof path, f.dir, "guess", "err");
+    assert_int_equal(it_file_wait_for(path, "rejected (bad_code)", 1), 1);
+
+    /* The admin opens a session from the library; its seat lines come on stdout. */
+    p = scripted(&f.ps, f.srv.port, f.dir, "ADMIN42", "admin", "0 open s0-tower-lift.json\n0.5 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 0);
+    it_client_file(opath, sizeof opath, f.dir, "admin", "out");
+    char op[32], sig[32], ins[32];
+    assert_int_equal(seat_code(opath, "operator", op, sizeof op), 1);
+    assert_int_equal(seat_code(opath, "signal", sig, sizeof sig), 1);
+    assert_int_equal(seat_code(opath, "instructor", ins, sizeof ins), 1);
+    assert_int_equal(it_file_wait_for(f.srv.err_path, "event 1 session_opened a=admin", 2), 1);
+
+    /* Neither the session's instructor nor its operator can open one. */
+    p = scripted(&f.ps, f.srv.port, f.dir, ins, "notadmin", "0 open s0-tower-lift.json\n0.5 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 0);
+    assert_int_equal(it_file_wait_for(f.srv.err_path, "'notadmin': open session refused: not the admin", 2), 1);
+
+    /* The operator sits at the crane and stays at rest: its CSV has the LMI's reading. */
+    const char *oargs[] = {"--rate", "20", NULL};
+    pid_t oper = it_client_start(&f.ps, f.srv.port, op, "operator", f.dir, oargs);
+    assert_true(oper > 0);
+    char oev[512], ocsv[512];
+    it_client_file(oev, sizeof oev, f.dir, "operator", "jsonl");
+    it_client_file(ocsv, sizeof ocsv, f.dir, "operator", "csv");
+    assert_int_equal(it_file_wait_for(oev, "role_joined", 10), 1);
+
+    /* A signal before the channel drops reaches the operator. */
+    p = scripted(&f.ps, f.srv.port, f.dir, sig, "signal1", "0.2 signal HOIST\n0.6 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 0);
+    assert_int_equal(it_file_wait_for(oev, "\"HOIST\"", 5), 1);
+
+    /* Let the LMI settle, then the instructor's conditions and faults. */
+    it_sleep(1.5);
+    double t_before = last_mono(ocsv);
+    double before = mean_capacity(ocsv, t_before - 1.0, t_before);
+    p = scripted(&f.ps, f.srv.port, f.dir, ins, "instructor",
+                 "0 wind 6 90\n"
+                 "0 turbulence 0.5 340.2 7\n"
+                 "0 gust 3 0.5 2\n"
+                 "0 fault all signal_drop\n"
+                 "0 fault TC1 lmi_drift 25\n"
+                 "0.5 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 0);
+    assert_int_equal(it_file_wait_for(oev, "lmi_drift", 5), 1);
+    it_client_file(path, sizeof path, f.dir, "instructor", "jsonl");
+    assert_int_equal(count_events(path, "fault", "signal_drop"), 1);
+    assert_int_equal(count_events(path, "fault", "lmi_drift"), 1);
+    assert_int_equal(count_events(path, "gust", "turbulence"), 1);
+    assert_int_equal(count_events(path, "gust", "gust"), 1);
+    assert_int_equal(count_events(oev, "fault", "signal_drop"), 1); /* every client is told */
+
+    /* A signal after the drop: the signal person sees it go out, the operator never. */
+    p = scripted(&f.ps, f.srv.port, f.dir, sig, "signal2", "0.2 signal STOP\n0.8 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 0);
+    it_client_file(path, sizeof path, f.dir, "signal2", "jsonl");
+    assert_int_equal(count_events(path, "signal", "STOP"), 1);
+    assert_int_equal(it_file_wait_for(f.srv.err_path, "signal a=signal2 b=STOP", 2), 1);
+
+    /* The LMI's filter (0.5 s) settles within 3 s: the reading is (1 + 25 %) of the load. */
+    it_sleep(3.0);
+    double t_after = last_mono(ocsv);
+    double after = mean_capacity(ocsv, t_after - 1.0, t_after);
+    printf("LMI reading at rest %.3f %%, with a 25 %% drift %.3f %% (ratio %.4f)\n", before, after,
+           after / before);
+    assert_gt(before, 0.5);
+    /* 0.1 % quantisation of each reading, over the mean of about 20 rows. */
+    assert_near(after, 1.25 * before, 0.1 + 0.01 * before);
+
+    /* The admin ends the session from the lobby; the operator is told and let go. */
+    p = scripted(&f.ps, f.srv.port, f.dir, "ADMIN42", "admin2", "0 end_session 1\n0.5 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 0);
+    assert_int_equal(it_wait(&f.ps, oper, 10), 5 /* APP_EXIT_CLOSED */);
+    assert_int_equal(count_events(oev, "session_ended", NULL), 1);
+    assert_int_equal(count_events(oev, "signal", "HOIST"), 1);
+    assert_int_equal(count_events(oev, "signal", "STOP"), 0);
+
+    assert_int_equal(it_server_stop(&f.ps, &f.srv, 10), 0);
+    it_fixture_stop(&f);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
