@@ -242,6 +242,26 @@ static void fuzz_messages(const uint8_t *d, size_t n, uint8_t *out)
             check(memcmp(&a, &b, sizeof a) == 0);
         }
     }
+    {
+        static msg_scenario_list a, b;
+        rc = proto_decode_scenario_list(d, n, &a);
+        check_rc(rc);
+        if (rc == 0) {
+            len = proto_encode_scenario_list(out, OUT_CAP, &a);
+            check(len > 0 && proto_decode_scenario_list(out, (size_t)len, &b) == 0);
+            check(memcmp(&a, &b, sizeof a) == 0);
+        }
+    }
+    {
+        static msg_session_info a, b;
+        rc = proto_decode_session_info(d, n, &a);
+        check_rc(rc);
+        if (rc == 0) {
+            len = proto_encode_session_info(out, OUT_CAP, &a);
+            check(len > 0 && proto_decode_session_info(out, (size_t)len, &b) == 0);
+            check(memcmp(&a, &b, sizeof a) == 0);
+        }
+    }
 }
 
 static void fuzz_snapshots(const uint8_t *d, size_t n, uint8_t *out)
@@ -335,7 +355,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_cookie(d, size, out);
 
     int t = proto_peek_type(d, size);
-    check(t > 0 ? (t >= MSG_HELLO && t <= MSG_RECORDING_LIST) : (t >= PROTO_EINVAL));
+    check(t > 0 ? (t >= MSG_HELLO && t <= MSG_SESSION_INFO) : (t >= PROTO_EINVAL));
     fuzz_messages(d, size, out);
     fuzz_snapshots(d, size, out);
     free(d);

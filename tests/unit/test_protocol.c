@@ -294,6 +294,16 @@ static int dec_recording_list(const uint8_t *b, size_t n)
     msg_recording_list m;
     return proto_decode_recording_list(b, n, &m);
 }
+static int dec_scenario_list(const uint8_t *b, size_t n)
+{
+    static msg_scenario_list m;
+    return proto_decode_scenario_list(b, n, &m);
+}
+static int dec_session_info(const uint8_t *b, size_t n)
+{
+    msg_session_info m;
+    return proto_decode_session_info(b, n, &m);
+}
 static int dec_snapshot_full(const uint8_t *b, size_t n)
 {
     msg_snapshot m;
@@ -398,7 +408,28 @@ typedef struct {
     int len;
 } sample;
 
-#define N_SAMPLES 21
+#define N_SAMPLES 27
+
+/* The MSG_SESSION_INFO of docs/protocol.md 4.17: session 3 "Lift", paused, tick 600; the
+ * operator seat of TC1 (code 1111) held by Ana, the signal seat (2 places), empty. */
+static void sample_session_info(msg_session_info *m)
+{
+    memset(m, 0, sizeof *m);
+    m->session_id = 3;
+    snprintf(m->scenario, sizeof m->scenario, "Lift");
+    m->state = PROTO_SESSION_PAUSED;
+    m->tick = 600;
+    m->n_seats = 2;
+    m->seat[0].role = ROLE_OPERATOR;
+    snprintf(m->seat[0].crane, sizeof m->seat[0].crane, "TC1");
+    snprintf(m->seat[0].code, sizeof m->seat[0].code, "1111");
+    m->seat[0].capacity = 1;
+    m->seat[1].role = ROLE_SIGNAL;
+    m->seat[1].capacity = 2;
+    m->n_holders = 1;
+    m->holder[0].seat = 0;
+    snprintf(m->holder[0].name, sizeof m->holder[0].name, "Ana");
+}
 
 static msg_replay_status sample_replay_status(void)
 {
@@ -512,6 +543,41 @@ static void make_samples(sample *sm)
     rl.r[1].result = 3;
     sm[k] = (sample){"recording list", dec_recording_list, {0}, 0};
     sm[k].len = proto_encode_recording_list(sm[k].buf, BUF, &rl);
+    k++;
+    static msg_scenario_list scl;
+    memset(&scl, 0, sizeof scl);
+    scl.n = 2;
+    snprintf(scl.e[0].file, sizeof scl.e[0].file, "s0.json");
+    snprintf(scl.e[0].name, sizeof scl.e[0].name, "Tower");
+    scl.e[0].n_cranes = 1;
+    snprintf(scl.e[1].file, sizeof scl.e[1].file, "tandem.json");
+    scl.e[1].n_cranes = 2;
+    sm[k] = (sample){"scenario list", dec_scenario_list, {0}, 0};
+    sm[k].len = proto_encode_scenario_list(sm[k].buf, BUF, &scl);
+    k++;
+    msg_session_info si;
+    sample_session_info(&si);
+    sm[k] = (sample){"session info", dec_session_info, {0}, 0};
+    sm[k].len = proto_encode_session_info(sm[k].buf, BUF, &si);
+    k++;
+    msg_instructor iop = {.cmd = ICMD_OPEN_SESSION, .crane = -1, .scenario = "s0.json"};
+    sm[k] = (sample){"instructor open session", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &iop);
+    k++;
+    msg_instructor itu = {.cmd = ICMD_SET_GUST, .session_id = 1, .crane = -1,
+                          .gust_kind = PROTO_GUST_TURBULENCE, .gust = {1.5f, 0, 0}, .arg = 7};
+    sm[k] = (sample){"instructor turbulence", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &itu);
+    k++;
+    msg_instructor igu = {.cmd = ICMD_SET_GUST, .session_id = 1, .crane = -1,
+                          .gust_kind = PROTO_GUST_DISCRETE, .gust = {8, 0.5f, 2}};
+    sm[k] = (sample){"instructor gust", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &igu);
+    k++;
+    msg_instructor idr = {.cmd = ICMD_FAULT, .session_id = 1, .crane = 0,
+                          .fault = FAULT_LMI_DRIFT, .value = 25};
+    sm[k] = (sample){"instructor lmi drift", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &idr);
     k++;
     proto_state base, cur;
     small_state(&base, 100);
@@ -1166,6 +1232,59 @@ static void test_events_signals_and_instructor_commands_match_the_documented_byt
     assert_int_equal(m2.session_id, 2);
     assert_int_equal(m2.event_type, PROTO_ANY_EVENT);
 
+    /* 4.9 INSTRUCTOR FAULT LMI_DRIFT: session 1, crane 0's LMI reads 25 % high. */
+    static const uint8_t drift[] = {0x43, 0x09, 0x05, 0x01, 0x05, 0x00, 0x00, 0x00, 0xc8, 0x41};
+    m = (msg_instructor){
+        .cmd = ICMD_FAULT, .session_id = 1, .fault = FAULT_LMI_DRIFT, .crane = 0, .value = 25};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR FAULT LMI_DRIFT", buf, n, drift, sizeof drift);
+    assert_int_equal(proto_decode_instructor(drift, sizeof drift, &m2), 0);
+    assert_int_equal(m2.fault, FAULT_LMI_DRIFT);
+    assert_int_equal(m2.crane, 0);
+    assert_near(m2.value, 25, 0);
+
+    /* 4.9 INSTRUCTOR SET_GUST: session 1, turbulence of 1.5 m/s, the default length scale,
+     * seed 7; then a discrete gust of 8 m/s rising in 0.5 s, 2 s long. */
+    static const uint8_t turb[] = {0x43, 0x09, 0x12, 0x01, 0x00, 0x00, 0x00, 0xc0, 0x3f,
+                                   0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x07};
+    m = (msg_instructor){.cmd = ICMD_SET_GUST, .session_id = 1, .crane = -1,
+                         .gust_kind = PROTO_GUST_TURBULENCE, .gust = {1.5f, 0, 0}, .arg = 7};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR SET_GUST turbulence", buf, n, turb, sizeof turb);
+    assert_int_equal(proto_decode_instructor(turb, sizeof turb, &m2), 0);
+    assert_int_equal(m2.gust_kind, PROTO_GUST_TURBULENCE);
+    assert_near(m2.gust[0], 1.5, 0);
+    assert_int_equal(m2.arg, 7);
+    static const uint8_t gust[] = {0x43, 0x09, 0x12, 0x01, 0x01, 0x00, 0x00, 0x00, 0x41,
+                                   0x00, 0x00, 0x00, 0x3f, 0x00, 0x00, 0x00, 0x40, 0x00};
+    m = (msg_instructor){.cmd = ICMD_SET_GUST, .session_id = 1, .crane = -1,
+                         .gust_kind = PROTO_GUST_DISCRETE, .gust = {8, 0.5f, 2}};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR SET_GUST gust", buf, n, gust, sizeof gust);
+    assert_int_equal(proto_decode_instructor(gust, sizeof gust, &m2), 0);
+    assert_int_equal(m2.gust_kind, PROTO_GUST_DISCRETE);
+    for (int i = 0; i < 3; i++)
+        assert_near(m2.gust[i], m.gust[i], 0);
+
+    /* 4.9 INSTRUCTOR OPEN_SESSION "s0.json"; END_SESSION 2. */
+    static const uint8_t open[] = {0x43, 0x09, 0x10, 0x00, 0x07, 0x73,
+                                   0x30, 0x2e, 0x6a, 0x73, 0x6f, 0x6e};
+    m = (msg_instructor){.cmd = ICMD_OPEN_SESSION, .crane = -1, .scenario = "s0.json"};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR OPEN_SESSION", buf, n, open, sizeof open);
+    assert_int_equal(proto_decode_instructor(open, sizeof open, &m2), 0);
+    assert_string_equal(m2.scenario, "s0.json");
+    static const uint8_t end[] = {0x43, 0x09, 0x14, 0x02};
+    m = (msg_instructor){.cmd = ICMD_END_SESSION, .session_id = 2, .crane = -1};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR END_SESSION", buf, n, end, sizeof end);
+    assert_int_equal(proto_decode_instructor(end, sizeof end, &m2), 0);
+    assert_int_equal(m2.cmd, ICMD_END_SESSION);
+    assert_int_equal(m2.session_id, 2);
+    /* A file name that leaves the library is refused on the wire. */
+    static const uint8_t up[] = {0x43, 0x09, 0x10, 0x00, 0x05, 0x2e, 0x2e, 0x2f, 0x65, 0x74};
+    assert_int_equal(proto_decode_instructor(up, sizeof up, &m2), PROTO_ERANGE);
+
     /* 4.10 LIST_REQUEST: the two header bytes. */
     static const uint8_t list[] = {0x43, 0x0a};
     n = proto_encode_list_request(buf, sizeof buf);
@@ -1260,6 +1379,45 @@ static void test_the_lists_match_the_documented_bytes(void **state)
     assert_int_equal(rl2.r[0].start_unix_s, 1797580800);
     assert_near(rl2.r[0].duration_s, 612.5, 0);
     assert_int_equal(rl2.r[0].result, 1);
+
+    /* 4.16 SCENARIO_LIST: "s0.json", the scenario "Tower", 1 crane. */
+    static const uint8_t scens[] = {0x43, 0x10, 0x01, 0x07, 0x73, 0x30, 0x2e, 0x6a, 0x73,
+                                    0x6f, 0x6e, 0x05, 0x54, 0x6f, 0x77, 0x65, 0x72, 0x01};
+    static msg_scenario_list scl, scl2;
+    memset(&scl, 0, sizeof scl);
+    scl.n = 1;
+    snprintf(scl.e[0].file, sizeof scl.e[0].file, "s0.json");
+    snprintf(scl.e[0].name, sizeof scl.e[0].name, "Tower");
+    scl.e[0].n_cranes = 1;
+    n = proto_encode_scenario_list(buf, sizeof buf, &scl);
+    assert_bytes("SCENARIO_LIST", buf, n, scens, sizeof scens);
+    assert_int_equal(proto_decode_scenario_list(scens, sizeof scens, &scl2), 0);
+    assert_int_equal(scl2.n, 1);
+    assert_string_equal(scl2.e[0].file, "s0.json");
+    assert_string_equal(scl2.e[0].name, "Tower");
+    assert_int_equal(scl2.e[0].n_cranes, 1);
+
+    /* 4.17 SESSION_INFO: sample_session_info(). */
+    static const uint8_t info[] = {0x43, 0x11, 0x03, 0x04, 0x4c, 0x69, 0x66, 0x74, 0x01, 0x00,
+                                   0xd8, 0x04, 0x02, 0x01, 0x03, 0x54, 0x43, 0x31, 0x04, 0x31,
+                                   0x31, 0x31, 0x31, 0x01, 0x02, 0x00, 0x00, 0x02, 0x01, 0x00,
+                                   0x03, 0x41, 0x6e, 0x61};
+    msg_session_info si, si2;
+    sample_session_info(&si);
+    n = proto_encode_session_info(buf, sizeof buf, &si);
+    assert_bytes("SESSION_INFO", buf, n, info, sizeof info);
+    assert_int_equal(proto_decode_session_info(info, sizeof info, &si2), 0);
+    assert_int_equal(si2.session_id, 3);
+    assert_string_equal(si2.scenario, "Lift");
+    assert_int_equal(si2.state, PROTO_SESSION_PAUSED);
+    assert_int_equal(si2.tick, 600);
+    assert_int_equal(si2.n_seats, 2);
+    assert_string_equal(si2.seat[0].crane, "TC1");
+    assert_string_equal(si2.seat[0].code, "1111");
+    assert_int_equal(si2.seat[1].role, ROLE_SIGNAL);
+    assert_int_equal(si2.seat[1].capacity, 2);
+    assert_int_equal(si2.n_holders, 1);
+    assert_string_equal(si2.holder[0].name, "Ana");
 }
 
 /* The state of the full snapshot example of docs/protocol.md 6.1. */

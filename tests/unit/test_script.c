@@ -663,6 +663,64 @@ static void test_environment_commands_reach_the_world(void **state)
     world_destroy(w);
 }
 
+static void test_instructor_lines_parse_and_reach_the_world_where_they_can(void **state)
+{
+    fixture *f = *state;
+    const char *text = "0 turbulence 1.2 300 7\n"
+                       "1 gust 8 1.5 6\n"
+                       "2 fault tc1 lmi_drift 15\n"
+                       "2 fault all signal_drop\n"
+                       "3 pause\n3 resume\n3 reset\n"
+                       "4 open s0-tower-lift.json\n"
+                       "5 end_session\n5 end_session 3\n"
+                       "6 fault all clear\n"
+                       "7 end\n";
+    assert_int_equal(parse(f, text), 0);
+    assert_int_equal(f->sc.n, 12);
+    assert_int_equal(f->sc.cmd[0].kind, SCMD_TURBULENCE);
+    assert_dbl_eq(f->sc.cmd[0].wind[2], 7);
+    assert_int_equal(f->sc.cmd[2].kind, SCMD_FAULT);
+    assert_int_equal(f->sc.cmd[2].crane, crane_index(f, "tc1"));
+    assert_string_equal(f->sc.cmd[2].word, "lmi_drift");
+    assert_dbl_eq(f->sc.cmd[2].value, 15);
+    assert_int_equal(f->sc.cmd[3].crane, -1);
+    assert_int_equal(f->sc.cmd[4].kind, SCMD_PAUSE);
+    assert_int_equal(f->sc.cmd[5].kind, SCMD_RESUME);
+    assert_int_equal(f->sc.cmd[6].kind, SCMD_RESET);
+    assert_int_equal(f->sc.cmd[7].kind, SCMD_OPEN);
+    assert_string_equal(f->sc.cmd[7].word, "s0-tower-lift.json");
+    assert_dbl_eq(f->sc.cmd[8].value, 0);
+    assert_dbl_eq(f->sc.cmd[9].value, 3);
+
+    world *w = world_create(&f->s);
+    assert_non_null(w);
+    world_inputs in;
+    int c = crane_index(f, "tc1");
+    script_play(&f->sc, 1.5, &in, w, NULL, 0);
+    const wind_def *wd = &world_get_state(w)->wind;
+    assert_dbl_eq(wd->turb_sigma_mps, 1.2);
+    assert_dbl_eq(wd->turb_length_m, 300);
+    assert_int_equal(wd->turb_seed, 7);
+    assert_dbl_eq(wd->gust_peak_mps, 8);
+    assert_dbl_eq(wd->gust_start_s, 1); /* the line's time */
+    assert_dbl_eq(wd->gust_duration_s, 6);
+    script_play(&f->sc, 2, &in, w, NULL, 0);
+    assert_dbl_eq(world_get_state(w)->crane[c].lmi_drift_pct, 15);
+    script_play(&f->sc, 6, &in, w, NULL, 0);
+    assert_dbl_eq(world_get_state(w)->crane[c].lmi_drift_pct, 0);
+    world_destroy(w);
+
+    assert_parse_fails(f, "0 fault tc1 lmi_drift\n", "t.script:1: lmi_drift needs");
+    assert_parse_fails(f, "0 fault tc1 slew_brake 5\n", "t.script:1: only lmi_drift takes");
+    assert_parse_fails(f, "0 fault tc1 brakes\n", "t.script:1: unknown fault 'brakes'");
+    assert_parse_fails(f, "0 fault tc9 clear\n", "t.script:1: unknown crane 'tc9'");
+    assert_parse_fails(f, "0 gust 8 4 6\n", "t.script:1: gust rise time 4 s is outside");
+    assert_parse_fails(f, "0 turbulence 31\n", "t.script:1: turbulence sigma 31 m/s");
+    assert_parse_fails(f, "0 turbulence 1 340 1.5\n", "t.script:1: turbulence seed 1.5");
+    assert_parse_fails(f, "0 open ../etc.json\n", "t.script:1: '../etc.json' is not a library");
+    assert_parse_fails(f, "0 pause now\n", "t.script:1: 'pause' takes no arguments");
+}
+
 static void test_errors_name_the_script_even_without_a_name(void **state)
 {
     fixture *f = *state;
@@ -712,6 +770,7 @@ int main(void)
         T(test_playing_an_earlier_time_rewinds_the_playback),
         T(test_environment_commands_reach_the_world),
         T(test_errors_name_the_script_even_without_a_name),
+        T(test_instructor_lines_parse_and_reach_the_world_where_they_can),
 #undef T
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
