@@ -61,6 +61,13 @@ typedef struct {
     double last_signal_sent;
     int instructor_session;
     int gusts;
+    /* The mean wind this instructor works from: the scenario's at the join, then every
+     * wind_set. The snapshots carry the gusting anemometer reading, which a key press must
+     * not add to (] ] ] from 2 m/s once gave 4, 6, 6.83). */
+    double wind_mean, wind_dir;
+    /* The admin's lobby: the library's row chosen, and when it was last asked for. */
+    int lobby_sel;
+    double lobby_asked;
     uint8_t *shot;
     size_t shot_cap; /* bytes */
     int shot_req, shot_count;
@@ -321,7 +328,12 @@ static void on_event(app *a, const msg_event *e)
         clear_signal(a); /* a signal given before the reset is no longer standing */
         break;
     case PEV_WIND_SET:
+        a->wind_mean = e->value;
+        a->wind_dir = e->point.x;
         add_msg(a, 0.8f, 0.9f, 1, "wind set to %.1f m/s by %s", e->value, e->a);
+        break;
+    case PEV_GUST:
+        add_msg(a, 0.8f, 0.9f, 1, "%s: %.1f m/s by %s", e->b, e->value, e->a);
         break;
     case PEV_FAULT:
         note_fault(a, e);
@@ -415,6 +427,8 @@ static void build_scene(app *a)
         w->role == ROLE_OPERATOR && w->crane >= 0 ? w->crane : (a->scn->n_cranes > 0 ? 0 : -1);
     a->session_id = w->session_id;
     a->instructor_session = (int)w->session_id;
+    a->wind_mean = a->scn->wind.speed_mps;
+    a->wind_dir = a->scn->wind.direction_rad;
     a->hud.n_roster = 0; /* filled from the server's roster */
     a->roster_gen = 0;
     /* a new session: it says itself whether it is a replay */
@@ -811,6 +825,68 @@ static int session_step(app *a, int dir)
     return best;
 }
 
+/* The admin's lobby (docs/client.md): the scenario library, Up/Down to choose, Enter to
+ * open a session of it (its join codes are shown), J to watch the session opened last,
+ * Esc to quit. Plain text on the HUD layer, nothing else is drawn. */
+static void lobby_frame(app *a)
+{
+    const win_input *in = &a->in;
+    double now = mono_now();
+    if (a->lobby_asked == 0 || now - a->lobby_asked > 5.0) {
+        msg_instructor m = {.cmd = ICMD_LIST_SCENARIOS, .crane = -1};
+        cl_client_send_instructor(a->cl, &m);
+        a->lobby_asked = now;
+    }
+    const msg_scenario_list *lib = cl_client_scenarios(a->cl, NULL);
+    uint32_t gen;
+    const msg_session_info *info = cl_client_session_info(a->cl, 0, &gen);
+    for (int i = 0; i < in->n_pressed; i++) {
+        int k = in->pressed[i];
+        if (k == WK_ESCAPE) {
+            win_request_close(a->win);
+        } else if (k == WK_DOWN && lib->n > 0) {
+            a->lobby_sel = (a->lobby_sel + 1) % lib->n;
+        } else if (k == WK_UP && lib->n > 0) {
+            a->lobby_sel = (a->lobby_sel + lib->n - 1) % lib->n;
+        } else if (k == WK_ENTER && a->lobby_sel < lib->n) {
+            msg_instructor m = {.cmd = ICMD_OPEN_SESSION, .crane = -1};
+            snprintf(m.scenario, sizeof m.scenario, "%s", lib->e[a->lobby_sel].file);
+            cl_client_send_instructor(a->cl, &m);
+        } else if (k == WK_LETTER('J') && info) {
+            msg_instructor m = {.cmd = ICMD_JOIN, .session_id = info->session_id, .crane = -1};
+            cl_client_send_instructor(a->cl, &m);
+        }
+    }
+    hud_batch_clear(a->batch);
+    const float white[4] = {1, 1, 1, 1}, dim[4] = {0.7f, 0.75f, 0.8f, 1},
+                sel[4] = {1, 0.85f, 0.3f, 1};
+    char line[200];
+    float y = 40;
+    hud_text(a->batch, 1, 20, y, white,
+             "ADMIN  scenario library: Up/Down choose, Enter open a session, J watch it, Esc quit");
+    y += 28;
+    if (lib->n == 0)
+        hud_text(a->batch, 1, 20, y, dim, "(the server's library is empty or not listed yet)");
+    for (int i = 0; i < lib->n; i++, y += 22) {
+        snprintf(line, sizeof line, "%s %-28s %s (%d crane%s)", i == a->lobby_sel ? ">" : " ",
+                 lib->e[i].file, lib->e[i].name, lib->e[i].n_cranes,
+                 lib->e[i].n_cranes == 1 ? "" : "s");
+        hud_text(a->batch, 1, 20, y, i == a->lobby_sel ? sel : dim, line);
+    }
+    if (info) {
+        y += 16;
+        snprintf(line, sizeof line, "session %u  %s  join codes:", (unsigned)info->session_id,
+                 info->scenario);
+        hud_text(a->batch, 1, 20, y, white, line);
+        for (int s = 0; s < info->n_seats; s++) {
+            y += 22;
+            snprintf(line, sizeof line, "  %-10s %-8s %s", proto_role_name(info->seat[s].role),
+                     info->seat[s].crane[0] ? info->seat[s].crane : "", info->seat[s].code);
+            hud_text(a->batch, 1, 20, y, white, line);
+        }
+    }
+}
+
 static void handle_keys(app *a)
 {
     const win_input *in = &a->in;
@@ -867,7 +943,7 @@ static void handle_keys(app *a)
                 continue;
             msg_instructor m;
             memset(&m, 0, sizeof m);
-            double ws = a->view.wind_mps, wd = a->view.wind_dir_rad;
+            double ws = a->wind_mean, wd = a->wind_dir;
             if (k == WK_LETTER('P')) {
                 /* The newest state's flag: the drawn view trails it by the interpolation
                  * delay. */
@@ -908,6 +984,9 @@ static void handle_keys(app *a)
                 if (k == WK_COMMA)
                     a->gusts = !a->gusts;
                 m.cmd = ICMD_SET_WIND;
+                /* Kept here at once, so a second press before the event adds to this one. */
+                a->wind_mean = ws;
+                a->wind_dir = wd;
                 m.wind[0] = (float)ws;
                 m.wind[1] = (float)wd;
                 m.wind[2] = a->gusts ? (float)(0.3 * ws + 1.0) : 0.0f;
@@ -1462,7 +1541,7 @@ int windowed_run(const app_options *o)
                           .fovy_rad = 50 * DEG,
                           .znear = 0.2,
                           .zfar = 3000};
-        int session_frame = a->built && a->have_view;
+        int session_frame = a->built && a->have_view && !cl_client_in_lobby(a->cl);
         if (session_frame) {
             handle_keys(a);
             handle_timeline_click(a, win_w, win_h);
@@ -1501,6 +1580,8 @@ int windowed_run(const app_options *o)
                 const float red[4] = {1, 0.3f, 0.2f, 1};
                 hud_text(a->batch, 1, 20, 70, red, cl_client_reason(a->cl));
             }
+        } else if (cl_client_state(a->cl) == CL_STATE_JOINED && cl_client_in_lobby(a->cl)) {
+            lobby_frame(a);
         } else {
             hud_batch_clear(a->batch);
             const float c[4] = {1, 1, 1, 1};
