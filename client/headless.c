@@ -193,75 +193,6 @@ static int play_script(bot *b)
     return b->sc.ended;
 }
 
-static int fault_code(const char *name)
-{
-    static const struct {
-        const char *name;
-        int code;
-    } f[] = {{"hoist_brake", FAULT_HOIST_BRAKE}, {"slew_jam", FAULT_SLEW_JAM},
-             {"lmi_fail", FAULT_LMI_FAIL},       {"clear", FAULT_CLEAR},
-             {"lmi_drift", FAULT_LMI_DRIFT},     {"signal_drop", FAULT_SIGNAL_DROP},
-             {"slew_brake", FAULT_SLEW_BRAKE}};
-    for (size_t i = 0; i < sizeof f / sizeof f[0]; i++)
-        if (strcmp(f[i].name, name) == 0)
-            return f[i].code;
-    return -1;
-}
-
-/* The instructor message for one script line, or 0 when the line is not an instructor's. */
-static int icmd_of(const bot *b, const script_cmd *c, msg_instructor *m)
-{
-    const cl_welcome *w = cl_client_welcome(b->cl);
-    memset(m, 0, sizeof *m);
-    m->session_id = w->session_id;
-    m->crane = -1;
-    switch (c->kind) {
-    case SCMD_WIND:
-        m->cmd = ICMD_SET_WIND;
-        for (int i = 0; i < 4; i++)
-            m->wind[i] = (float)c->wind[i];
-        return 1;
-    case SCMD_TURBULENCE:
-        m->cmd = ICMD_SET_GUST;
-        m->gust_kind = PROTO_GUST_TURBULENCE;
-        m->gust[0] = (float)c->wind[0];
-        m->gust[1] = (float)c->wind[1];
-        m->arg = (uint64_t)c->wind[2];
-        return 1;
-    case SCMD_GUST:
-        m->cmd = ICMD_SET_GUST;
-        m->gust_kind = PROTO_GUST_DISCRETE;
-        for (int i = 0; i < 3; i++)
-            m->gust[i] = (float)c->wind[i];
-        return 1;
-    case SCMD_FAULT:
-        m->cmd = ICMD_FAULT;
-        m->fault = (uint8_t)fault_code(c->word);
-        m->crane = (int8_t)c->crane;
-        m->value = (float)c->value;
-        return 1;
-    case SCMD_PAUSE:
-        m->cmd = ICMD_PAUSE;
-        return 1;
-    case SCMD_RESUME:
-        m->cmd = ICMD_RESUME;
-        return 1;
-    case SCMD_RESET:
-        m->cmd = ICMD_RESET;
-        return 1;
-    case SCMD_OPEN:
-        m->cmd = ICMD_OPEN_SESSION;
-        snprintf(m->scenario, sizeof m->scenario, "%s", c->word);
-        return 1;
-    case SCMD_END_SESSION:
-        m->cmd = ICMD_END_SESSION;
-        m->session_id = c->value > 0 ? (uint32_t)c->value : b->opened_session;
-        return 1;
-    default:
-        return 0;
-    }
-}
-
 /* The admin's newly opened session: its seat lines on stdout, as crane-server prints them. */
 static void print_opened(bot *b)
 {
@@ -292,7 +223,8 @@ static void play_instructor(bot *b)
     while (!b->open_pending && b->icmd_next < b->sc.n && b->sc.cmd[b->icmd_next].t <= t) {
         const script_cmd *c = &b->sc.cmd[b->icmd_next++];
         msg_instructor m;
-        if (!icmd_of(b, c, &m))
+        if (!proto_instructor_from_script(c, cl_client_welcome(b->cl)->session_id,
+                                          b->opened_session, &m))
             continue;
         if (m.cmd == ICMD_OPEN_SESSION) {
             cl_client_session_info(b->cl, 0, &b->info_gen);

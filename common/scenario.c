@@ -165,6 +165,62 @@ static int load_task(ld_ctx *c, const cJSON *root, scenario *s)
     return 0;
 }
 
+/* /conditions: an array of script lines ("30 gust 8 1.5 6"), parsed as a script against
+ * this scenario so that a misspelt crane or a bad number is refused with its index. Only
+ * the lines of the conditions of the day may appear: the crew's levers and signals, pause
+ * and reset belong to the people. */
+static int load_conditions(ld_ctx *c, const cJSON *root, scenario *s)
+{
+    const cJSON *a = cJSON_GetObjectItemCaseSensitive(root, "conditions");
+    if (!a)
+        return 0;
+    if (!cJSON_IsArray(a))
+        return scenario_read_fail(c, SIM_ESCHEMA, "/conditions", "expected an array of script lines");
+    size_t used = 0;
+    int i = 0;
+    const cJSON *e;
+    cJSON_ArrayForEach(e, a)
+    {
+        char p[PATH_LEN];
+        snprintf(p, sizeof p, "/conditions/%d", i);
+        if (!cJSON_IsString(e) || strchr(e->valuestring, '\n'))
+            return scenario_read_fail(c, SIM_ESCHEMA, p, "expected one script line (a string)");
+        size_t n = strlen(e->valuestring);
+        if (used + n + 2 > sizeof s->conditions)
+            return scenario_read_fail(c, SIM_ESCHEMA, p, "the conditions exceed %d bytes",
+                                      SIM_CONDITIONS_MAX - 1);
+        memcpy(s->conditions + used, e->valuestring, n);
+        used += n;
+        s->conditions[used++] = '\n';
+        s->conditions[used] = '\0';
+        i++;
+    }
+    script sc;
+    char err[256];
+    if (script_parse(&sc, s->conditions, used, "conditions", s, err, sizeof err) != 0) {
+        /* "conditions:LINE: what": line L is /conditions/L-1. */
+        int line = 0;
+        const char *what = err;
+        if (sscanf(err, "conditions:%d:", &line) == 1 && (what = strchr(err + 11, ':')))
+            what += 2;
+        char p[PATH_LEN];
+        snprintf(p, sizeof p, "/conditions/%d", line > 0 ? line - 1 : 0);
+        return scenario_read_fail(c, SIM_ESCHEMA, p, "%s", what ? what : err);
+    }
+    for (int k = 0; k < sc.n; k++) {
+        script_cmd_kind kd = sc.cmd[k].kind;
+        if (kd != SCMD_WIND && kd != SCMD_TURBULENCE && kd != SCMD_GUST && kd != SCMD_FAULT) {
+            char p[PATH_LEN];
+            snprintf(p, sizeof p, "/conditions/%d", sc.cmd[k].line - 1);
+            script_free(&sc);
+            return scenario_read_fail(c, SIM_ESCHEMA, p,
+                                      "a condition is a wind, turbulence, gust or fault line");
+        }
+    }
+    script_free(&sc);
+    return 0;
+}
+
 /* The whole document, section by section: each section may refer only to what the ones
  * before it defined (a hook names its crane, a rope its bodies, a target its load), and
  * the checks across sections come last. */
@@ -188,6 +244,7 @@ static int load_root(ld_ctx *c, const cJSON *root, char deffile[][PATH_LEN], sce
     TRY(load_task(c, root, s));
     TRY(scenario_site_check_ids(c, s));
     TRY(scenario_site_resolve_ropes(c, s, ex, rx));
+    TRY(load_conditions(c, root, s));
     return scenario_check_physics(c, s);
 }
 

@@ -72,7 +72,8 @@ static const char *const K_ROOT[] = {"name",           "description",
                                      "vantage_points", "deck",
                                      "wind",           "heave_compensation",
                                      "profiles",       "task",
-                                     "assessment",     "notes",
+                                     "assessment",     "conditions",
+                                     "notes",
                                      NULL};
 static const char *const K_PHYSICS[] = {"dt",         "gravity", "sway_damping_ratio",
                                         "prestretch", "notes",   NULL};

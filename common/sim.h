@@ -86,6 +86,7 @@ typedef struct {
  */
 #define SIM_ID_LEN 32
 #define SIM_NAME_LEN 96
+#define SIM_CONDITIONS_MAX 2048
 #define SIM_MAX_CRANES 4
 #define SIM_MAX_AXES 8   /* actuated degrees of freedom per crane, chain + hoists + rotator */
 #define SIM_MAX_TIPS 4   /* rope attachment points per crane */
@@ -399,6 +400,11 @@ typedef struct {
     int prestretch;
     heave_comp_mode heave_comp;
     double winch_comp_lag_s;
+
+    /* The scenario's own timeline of conditions (/conditions): script lines of wind,
+     * turbulence, gust and fault, one a line ('\n'), checked by the loader; "" for none.
+     * A server plays them as instructor commands, crane-sim on its world. */
+    char conditions[SIM_CONDITIONS_MAX];
 } scenario;
 
 /* Loads a scenario from a JSON file. Crane definitions referenced by path are resolved

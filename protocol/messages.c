@@ -941,3 +941,73 @@ int proto_decode_session_info(const uint8_t *buf, size_t len, msg_session_info *
         proto__reader_fail(&r, PROTO_ERANGE);
     return reader_done(&r);
 }
+
+/* ---------------------------------------------------------------------------------------- */
+
+static int fault_of_name(const char *name)
+{
+    static const struct {
+        const char *name;
+        int code;
+    } f[] = {{"hoist_brake", FAULT_HOIST_BRAKE}, {"slew_jam", FAULT_SLEW_JAM},
+             {"lmi_fail", FAULT_LMI_FAIL},       {"clear", FAULT_CLEAR},
+             {"lmi_drift", FAULT_LMI_DRIFT},     {"signal_drop", FAULT_SIGNAL_DROP},
+             {"slew_brake", FAULT_SLEW_BRAKE}};
+    for (size_t i = 0; i < sizeof f / sizeof f[0]; i++)
+        if (strcmp(f[i].name, name) == 0)
+            return f[i].code;
+    return 0;
+}
+
+int proto_instructor_from_script(const script_cmd *c, uint32_t session_id, uint32_t last_opened,
+                                 msg_instructor *m)
+{
+    memset(m, 0, sizeof *m);
+    m->session_id = session_id;
+    m->crane = -1;
+    switch (c->kind) {
+    case SCMD_WIND:
+        m->cmd = ICMD_SET_WIND;
+        for (int i = 0; i < 4; i++)
+            m->wind[i] = (float)c->wind[i];
+        return 1;
+    case SCMD_TURBULENCE:
+        m->cmd = ICMD_SET_GUST;
+        m->gust_kind = PROTO_GUST_TURBULENCE;
+        m->gust[0] = (float)c->wind[0];
+        m->gust[1] = (float)c->wind[1];
+        m->arg = (uint64_t)c->wind[2];
+        return 1;
+    case SCMD_GUST:
+        m->cmd = ICMD_SET_GUST;
+        m->gust_kind = PROTO_GUST_DISCRETE;
+        for (int i = 0; i < 3; i++)
+            m->gust[i] = (float)c->wind[i];
+        return 1;
+    case SCMD_FAULT:
+        m->cmd = ICMD_FAULT;
+        m->fault = (uint8_t)fault_of_name(c->word);
+        m->crane = (int8_t)c->crane;
+        m->value = (float)c->value;
+        return 1;
+    case SCMD_PAUSE:
+        m->cmd = ICMD_PAUSE;
+        return 1;
+    case SCMD_RESUME:
+        m->cmd = ICMD_RESUME;
+        return 1;
+    case SCMD_RESET:
+        m->cmd = ICMD_RESET;
+        return 1;
+    case SCMD_OPEN:
+        m->cmd = ICMD_OPEN_SESSION;
+        strncpy(m->scenario, c->word, sizeof m->scenario - 1); /* word is shorter */
+        return 1;
+    case SCMD_END_SESSION:
+        m->cmd = ICMD_END_SESSION;
+        m->session_id = c->value > 0 ? (uint32_t)c->value : last_opened;
+        return 1;
+    default:
+        return 0;
+    }
+}

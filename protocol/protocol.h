@@ -431,6 +431,13 @@ typedef struct {
     char scenario[PROTO_FILE_LEN + 1]; /* ICMD_OPEN_SESSION: a library file name */
 } msg_instructor;
 
+/* The instructor command of an instructor's script line (wind, turbulence, gust, fault,
+ * pause, resume, reset, open, end_session; docs/script-format.md) for session_id; the
+ * other lines give 0 (not an instructor's), else 1 with *out filled. end_session without
+ * an id gives session_id `last_opened`. */
+int proto_instructor_from_script(const script_cmd *c, uint32_t session_id, uint32_t last_opened,
+                                 msg_instructor *out);
+
 #define PROTO_MAX_STEP ((uint64_t)1 << 53) /* recorded steps and catalog ids on the wire */
 #define PROTO_SPEED_MIN 0.25f
 #define PROTO_SPEED_MAX 16.0f

@@ -433,6 +433,10 @@ typedef struct {
     double anemo_mps, anemo_dir_rad;
     uint64_t anemo_step; /* the world step it was sampled at (UINT64_MAX: sample now) */
     char file[PROTO_FILE_LEN + 1]; /* opened from the library: its file name, else "" */
+    /* The scenario's timeline of conditions (/conditions), played as instructor commands
+     * from "scenario" at their simulated times; again from the start after a reset. */
+    script cond;
+    int cond_next;
 } sv_session;
 
 /* Loads the scenario at path (the loader's message in err on failure) and creates the

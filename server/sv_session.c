@@ -87,6 +87,14 @@ sv_session *sv_session_create_json(uint32_t id, const char *path, const char *js
         return NULL;
     }
     s->anemo_step = UINT64_MAX;
+    /* The loader checked the conditions against this scenario: they parse. A replay plays
+     * its recording instead (borrowed world), where their effects already are. */
+    if (!w && s->sc->conditions[0] &&
+        script_parse(&s->cond, s->sc->conditions, strlen(s->sc->conditions), "conditions", s->sc,
+                     err, errlen) != 0) {
+        sv_session_destroy(s);
+        return NULL;
+    }
     for (int c = 0; c < s->sc->n_cranes; c++) {
         sv_input_init(&s->crane[c], &s->sc->cranes[c]);
         s->seats[s->n_seats++] =
@@ -109,6 +117,7 @@ void sv_session_destroy(sv_session *s)
     assess_destroy(s->exam);
     rec_player_destroy(s->player);
     rec_reader_close(s->replay_reader);
+    script_free(&s->cond);
     free(s->json);
     free(s);
 }
@@ -422,6 +431,26 @@ static void step_world(sv_server *srv, sv_session *s)
     }
 }
 
+/* The scenario's conditions due before this tick's steps: each goes through the same path
+ * as an instructor's command (events, recording), from "scenario". A line takes effect
+ * from the step boundary nearest its time, as crane-sim plays scripts. */
+static void play_conditions(sv_server *srv, sv_session *s)
+{
+    double t = world_get_state(s->w)->t + 0.5 * s->sc->dt;
+    while (s->cond_next < s->cond.n && s->cond.cmd[s->cond_next].t <= t) {
+        const script_cmd *c = &s->cond.cmd[s->cond_next++];
+        msg_instructor m;
+        sv_client who;
+        memset(&who, 0, sizeof who);
+        snprintf(who.name, sizeof who.name, "scenario");
+        who.role = ROLE_INSTRUCTOR;
+        who.session = who.seat_session = -1;
+        if (proto_instructor_from_script(c, s->id, 0, &m) &&
+            sv_session_instructor(srv, s, &who, &m) != 0)
+            fprintf(stderr, "session %" PRIu32 ": condition on line %d refused\n", s->id, c->line);
+    }
+}
+
 void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
 {
     if (!s->active)
@@ -434,8 +463,10 @@ void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
             if (sv_input_deadman(&s->crane[c], now_ms))
                 sv_session_emit(srv, s, PEV_DEADMAN, sc->cranes[c].id, "", v3(0, 0, 0),
                                 SV_DEADMAN_MS / 1000.0);
-        if (!s->paused)
+        if (!s->paused) {
+            play_conditions(srv, s);
             step_world(srv, s);
+        }
         sv_record_tick(srv, s, now_ms);
     }
     if (s->n_members == 0)
@@ -624,6 +655,7 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
         world_set_state(s->w, &s->scratch);
         s->step_acc = 0;
         s->anemo_step = UINT64_MAX;
+        s->cond_next = 0; /* the exercise's timeline starts over with it */
         /* A drifting LMI sensor is a fault of the crane, not of the lift: it stays. */
         for (int c = 0; c < sc->n_cranes; c++)
             if (s->crane[c].lmi_drift_pct != 0)

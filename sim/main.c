@@ -147,6 +147,12 @@ static void record_script_ops(rec_writer *rec, const world_state *before, const 
             rec_writer_op(
                 rec, after->tick,
                 &(rec_op){.kind = REC_OP_CHART, .crane = c, .chart = after->crane[c].chart});
+    for (int c = 0; c < n_cranes; c++)
+        if (before->crane[c].lmi_drift_pct != after->crane[c].lmi_drift_pct)
+            rec_writer_op(rec, after->tick,
+                          &(rec_op){.kind = REC_OP_LMI_DRIFT,
+                                    .crane = c,
+                                    .drift_pct = after->crane[c].lmi_drift_pct});
 }
 
 enum {
@@ -495,7 +501,7 @@ int main(int argc, char **argv)
     int status = EXIT_OK;
     scenario *scn = calloc(1, sizeof *scn);
     world *w = NULL;
-    script sc;
+    script sc, cond;
     char *script_text = NULL;
     FILE *csv = NULL, *events = NULL;
     summary *sm = calloc(1, sizeof *sm);
@@ -504,6 +510,7 @@ int main(int argc, char **argv)
     rec_writer *rec = NULL;
     uint32_t rec_seq = 0;
     memset(&sc, 0, sizeof sc);
+    memset(&cond, 0, sizeof cond);
 
     if (!scn || !sm) {
         fprintf(stderr, "crane-sim: out of memory\n");
@@ -528,6 +535,16 @@ int main(int argc, char **argv)
         fprintf(stderr, "crane-sim: %s: the scenario's dt %g is not positive\n", o.scenario_path,
                 scn->dt);
         status = EXIT_BAD_INPUT;
+        goto done;
+    }
+
+    /* The scenario's own timeline of conditions (checked by the loader), played on the
+     * world before the script at every step. */
+    if (scn->conditions[0] &&
+        (rc = script_parse(&cond, scn->conditions, strlen(scn->conditions), "conditions", scn,
+                           err, sizeof err)) != 0) {
+        fprintf(stderr, "crane-sim: %s: %s\n", o.scenario_path, err);
+        status = rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
         goto done;
     }
 
@@ -635,6 +652,7 @@ int main(int argc, char **argv)
         /* Played at the middle of the step: a command takes effect from the step boundary
          * nearest its time (the world's t is a running sum, so "12" may arrive as
          * 11.999999999), and a ramp is sampled where it best represents the whole step. */
+        script_play(&cond, st->t + 0.5 * dt, NULL, w, NULL, 0);
         int nsig = script_play(&sc, st->t + 0.5 * dt, &in, w, sigs, SIGNALS_PER_STEP);
         if (rec)
             record_script_ops(rec, &env_before, st, s->n_cranes);
@@ -762,6 +780,7 @@ done:
         status = EXIT_RUNTIME;
     world_destroy(w);
     script_free(&sc);
+    script_free(&cond);
     free(script_text);
     free(scn);
     free(sm);

@@ -23,6 +23,7 @@
 
 #include "../support/asserts.h"
 #include "harness.h"
+#include "sim.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -42,11 +43,11 @@ static void write_file(const char *path, const char *text)
 /* Starts a headless client with --script DIR/NAME.script holding `script`; stdout to
  * DIR/NAME.out. */
 static pid_t scripted(it_procs *ps, uint16_t port, const char *dir, const char *code,
-                      const char *name, const char *script)
+                      const char *name, const char *text)
 {
     char sp[512], bin[512], connect[64], ev[512], err[512], out[512];
     snprintf(sp, sizeof sp, "%s/%s.script", dir, name);
-    write_file(sp, script);
+    write_file(sp, text);
     it_bin(bin, sizeof bin, "crane-client");
     snprintf(connect, sizeof connect, "127.0.0.1:%u", (unsigned)port);
     it_client_file(ev, sizeof ev, dir, name, "jsonl");
@@ -212,10 +213,65 @@ static void a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer(void
     it_fixture_stop(&f);
 }
 
+/* A scenario's own timeline of conditions: the quick lift, resolved (its crane definition
+ * inline), with two conditions added, run by the server as commands from "scenario". */
+static void a_scenarios_timeline_of_conditions_runs_as_commands_from_the_scenario(void **state)
+{
+    (void)state;
+    char dir[256], path[512], err[512];
+    assert_int_equal(it_tmpdir(dir, sizeof dir, "conditions"), 0);
+    scenario *sc = calloc(1, sizeof *sc);
+    assert_non_null(sc);
+    char *json = NULL;
+    const char *sets[] = {"/conditions=[\"0.5 gust 4 0.25 1\",\"1 fault TC1 lmi_drift 20\"]"};
+    int rc = scenario_load_file(sc, CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json", sets,
+                                1, &json, err, sizeof err);
+    if (rc)
+        print_error("%s\n", err);
+    assert_int_equal(rc, 0);
+    free(sc);
+    snprintf(path, sizeof path, "%s/conditions.json", dir);
+    write_file(path, json);
+    free(json);
+
+    it_procs ps;
+    memset(&ps, 0, sizeof ps);
+    it_server srv;
+    char serr[512];
+    snprintf(serr, sizeof serr, "%s/server.err", dir);
+    const char *args[] = {"--scenario", path, "--no-record", NULL};
+    assert_int_equal(it_server_start(&ps, &srv, args, serr, 15.0), 0);
+    const char *obs = it_server_code(&srv, "observer", NULL);
+    assert_non_null(obs);
+    const char *oargs[] = {"--duration", "3", NULL};
+    pid_t p = it_client_start(&ps, srv.port, obs, "observer", dir, oargs);
+    assert_int_equal(it_wait(&ps, p, 20), 0);
+    char ev[512];
+    it_client_file(ev, sizeof ev, dir, "observer", "jsonl");
+    static it_event e[MAX_EV];
+    int n = it_read_events(ev, e, MAX_EV);
+    int gust = -1, drift = -1;
+    for (int i = 0; i < n; i++) {
+        if (strcmp(e[i].type, "gust") == 0 && strcmp(e[i].a, "scenario") == 0)
+            gust = i;
+        if (strcmp(e[i].type, "fault") == 0 && strcmp(e[i].b, "lmi_drift") == 0)
+            drift = i;
+    }
+    assert_int_ge(gust, 0);
+    assert_int_ge(drift, 0);
+    /* At their simulated times: tick = t / dt with dt 1/120 s, from the step boundary
+     * nearest (the tick the command went in at, which the event carries). */
+    assert_in_range(e[gust].tick, 60 - 2, 60 + 2);
+    assert_in_range(e[drift].tick, 120 - 2, 120 + 2);
+    assert_int_equal(it_server_stop(&ps, &srv, 10), 0);
+    it_procs_kill_all(&ps);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer),
+        cmocka_unit_test(a_scenarios_timeline_of_conditions_runs_as_commands_from_the_scenario),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -375,6 +375,33 @@ static void test_bad_set_overrides_are_refused_with_the_override_text(void **sta
     free(s);
 }
 
+static void test_conditions_are_script_lines_checked_with_their_index(void **state)
+{
+    (void)state;
+    scenario *s = new_scenario();
+    char err[256];
+    char crane_fault[128];
+    assert_int_equal(load_mini(s, MINI, NULL, 0, err, sizeof err), 0);
+    snprintf(crane_fault, sizeof crane_fault, "/conditions=[\"1 gust 8 0.5 2\",\"2 fault %s lmi_drift 20\"]",
+             s->cranes[0].id);
+    const char *ok[] = {crane_fault};
+    assert_int_equal(load_mini(s, MINI, ok, 1, err, sizeof err), 0);
+    char want[128];
+    snprintf(want, sizeof want, "1 gust 8 0.5 2\n2 fault %s lmi_drift 20\n", s->cranes[0].id);
+    assert_string_equal(s->conditions, want);
+
+    const char *bad_crane[] = {"/conditions=[\"1 gust 8 0.5 2\",\"2 fault nosuch clear\"]"};
+    assert_int_equal(load_mini(s, MINI, bad_crane, 1, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "/conditions/1: unknown crane 'nosuch'"));
+    const char *lever[] = {"/conditions=[\"0 pause\"]"};
+    assert_int_equal(load_mini(s, MINI, lever, 1, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "/conditions/0: a condition is a wind, turbulence, gust or fault"));
+    const char *not_array[] = {"/conditions=\"1 gust 8 0.5 2\""};
+    assert_int_equal(load_mini(s, MINI, not_array, 1, err, sizeof err), SIM_ESCHEMA);
+    assert_non_null(strstr(err, "/conditions: expected an array"));
+    free(s);
+}
+
 static void test_override_can_swap_a_definition_for_a_file(void **state)
 {
     (void)state;
@@ -823,6 +850,7 @@ int main(void)
         cmocka_unit_test(test_resolved_json_reloads_to_the_same_scenario),
         cmocka_unit_test(test_find_functions_return_indices_or_minus_one),
         cmocka_unit_test(test_bad_arguments_and_tiny_error_buffers_are_safe),
+        cmocka_unit_test(test_conditions_are_script_lines_checked_with_their_index),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
