@@ -22,6 +22,12 @@
 
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
 #define SCENARIO CRANE_SOURCE_DIR "/scenarios/s0-tower-lift.json"
 #define TANDEM CRANE_SOURCE_DIR "/scenarios/s1-tandem-beam.json"
 #define CODES "operator:TC1=1111,signal=2222,instructor=3333,observer=4444"
@@ -751,6 +757,30 @@ static void faults_act_between_levers_and_world(void **state)
     assert_true(in.switches & SIM_SW_LMI_BYPASS); /* LMI out of service */
 }
 
+static void a_slew_brake_that_fails_to_hold_creeps_the_way_it_last_turned(void **state)
+{
+    (void)state;
+    crane_def cd = two_axis_crane();
+    sv_crane_ctl c;
+    sv_input_init(&c, &cd);
+    sv_input_operator_joined(&c, 0, 0);
+    sv_input_result r;
+    msg_input m = frames(1, (uint32_t[]){1}, (int16_t[]){0});
+    m.frames[0].lever[0] = -16384; /* slewing the negative way */
+    sv_input_apply(&c, &m, 0, &r);
+    c.faults = SV_FAULT_SLEW_BRAKE;
+    crane_input in;
+    sv_input_fill(&c, &in);
+    assert_near(in.lever[0], -16384 / 32767.0, 1e-12); /* a held lever is the operator's */
+    m = frames(1, (uint32_t[]){2}, (int16_t[]){0}); /* released */
+    sv_input_apply(&c, &m, 10, &r);
+    sv_input_fill(&c, &in);
+    assert_near(in.lever[0], -SV_FAULT_SLEW_CREEP, 1e-12);
+    c.faults = 0;
+    sv_input_fill(&c, &in);
+    assert_near(in.lever[0], 0, 0); /* a holding brake: nothing moves */
+}
+
 /* ------------------------------------------------------------------------------------------
  * The server on a fake transport
  */
@@ -1144,6 +1174,46 @@ static void only_the_instructor_pauses_and_pause_stops_the_clock(void **state)
     assert_int_equal(fx->srv->sessions[0]->n_members, 0);
 }
 
+/* The snapshots' wind is the anemometer: s0's 2 m/s with its sinusoidal gust of 1 m/s every
+ * 8 s (docs/scenario-format.md: amp (0.7 sin phi + 0.3 sin(2.618 phi + 1)), phi = 2 pi t / T),
+ * sampled at each whole second of simulated time and held in between. */
+static void snapshots_carry_the_anemometer_sampled_once_a_second(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 3, "4444", "otto");
+    fake_clear(&fx->net);
+    tick(fx, 60 * 5);
+    msg_snapshot *snap = malloc(sizeof *snap);
+    assert_non_null(snap);
+    int n = 0, changes = 0, prev = -1;
+    uint32_t first = 0;
+    for (int i = 0; i < fx->net.n; i++) {
+        if (fx->net.m[i].slot != 3 ||
+            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) != MSG_SNAPSHOT)
+            continue;
+        assert_int_equal(proto_decode_snapshot(fx->net.m[i].data, fx->net.m[i].len, NULL, snap), 0);
+        /* After the join's second, the sample is the one at the first step of the second
+         * the tick is in (120 steps a second, 2 a server tick, so it falls on it). */
+        uint32_t tick = snap->state.tick;
+        if (n == 0)
+            first = tick;
+        if (tick / 120 > first / 120) {
+            double ts = (double)(tick - tick % 120) / 120.0;
+            double ph = 2 * M_PI * ts / 8.0;
+            double want = 2.0 + 1.0 * (0.7 * sin(ph) + 0.3 * sin(2.618 * ph + 1.0));
+            assert_near(snap->state.wind_dmps / 10.0, want, 0.05 + 1e-9);
+        }
+        if (prev >= 0 && snap->state.wind_dmps != prev)
+            changes++;
+        prev = snap->state.wind_dmps;
+        n++;
+    }
+    free(snap);
+    /* 5 s of 20 Hz snapshots whose wind changed at most once a second. */
+    assert_in_range(n, 90, 101);
+    assert_in_range(changes, 2, 5);
+}
+
 static void events_reach_every_member_once_in_order(void **state)
 {
     fixture *fx = *state;
@@ -1503,6 +1573,9 @@ int main(void)
         cmocka_unit_test_setup_teardown(only_the_instructor_pauses_and_pause_stops_the_clock, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(events_reach_every_member_once_in_order, setup, teardown),
+        cmocka_unit_test_setup_teardown(snapshots_carry_the_anemometer_sampled_once_a_second, setup,
+                                        teardown),
+        cmocka_unit_test(a_slew_brake_that_fails_to_hold_creeps_the_way_it_last_turned),
         cmocka_unit_test_setup_teardown(snapshots_at_each_rate_and_deltas_after_an_ack, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(garbage_gets_a_peer_kicked, setup, teardown),
