@@ -87,6 +87,28 @@ static double end_mass(const world *w, const rope_end *e)
     return w->def.bodies[e->a].mass_kg;
 }
 
+double sim_dyn_turbulence(world *w, double t)
+{
+    /* The sines are made once per change of the wind (they depend on the wind_def alone). */
+    if (!wind_turb_matches(&w->turb, &w->st.wind)) {
+        wind_turb_init(&w->turb, &w->st.wind);
+        w->turb_ok = 0;
+    }
+    double x = t * WIND_TURB_KNOT_HZ;
+    int64_t k = (int64_t)floor(x);
+    if (!w->turb_ok || k != w->turb_knot) {
+        if (w->turb_ok && k == w->turb_knot + 1)
+            w->turb_u0 = w->turb_u1;
+        else
+            w->turb_u0 = wind_turb_eval(&w->turb, (double)k / WIND_TURB_KNOT_HZ);
+        w->turb_u1 = wind_turb_eval(&w->turb, (double)(k + 1) / WIND_TURB_KNOT_HZ);
+        w->turb_knot = k;
+        w->turb_ok = 1;
+    }
+    double f = x - (double)k;
+    return w->turb_u0 + (w->turb_u1 - w->turb_u0) * f;
+}
+
 /* World-frame inverse inertia applied to a vector. */
 static vec3 inv_inertia_apply(const world *w, int b, vec3 v)
 {
@@ -513,11 +535,12 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
 {
     const scenario *s = &w->def;
     memset(F, 0, sizeof *F);
-    /* The turbulence's sines are made once per change of the wind, not per force
-     * evaluation: they depend on the wind_def alone, so the cache changes no result. */
-    if (!wind_turb_matches(&w->turb, &w->st.wind))
-        wind_turb_init(&w->turb, &w->st.wind);
-    vec3 wind = wind_at(&w->st.wind, &w->turb, t);
+    vec3 wind = wind_at(&w->st.wind, NULL, t);
+    if (w->st.wind.turb_sigma_mps > 0) {
+        double u = sim_dyn_turbulence(w, t);
+        wind.x += u * cos(w->st.wind.direction_rad);
+        wind.y += u * sin(w->st.wind.direction_rad);
+    }
     for (int b = 0; b < s->n_bodies; b++) {
         const body_def *bd = &s->bodies[b];
         const body_state *bs = &w->st.body[b];

@@ -283,6 +283,10 @@ typedef struct {
     int *idx;
 } sim_cand_list;
 
+/* The rate the world samples the turbulence at (wind.c's sines are summed there and
+ * interpolated in between): 15 times its highest frequency. */
+#define WIND_TURB_KNOT_HZ 30.0
+
 struct world {
     scenario def;
     world_state st;
@@ -317,6 +321,13 @@ struct world {
     vec3 part_c_prev[SIM_MAX_CRANES][SIM_MAX_PARTS];          /* box centres a substep before */
     int n_parts_total;
     wind_turb turb; /* the turbulence of st.wind (wind.c), remade when the wind changes */
+    /* The turbulence at the knots k / WIND_TURB_KNOT_HZ and k + 1 around the time, which
+     * the forces interpolate linearly: its 48 sines are summed once per knot, not once a
+     * force evaluation (it holds nothing above 2 Hz). A function of the state and the time,
+     * so results stay deterministic. */
+    double turb_u0, turb_u1;
+    int64_t turb_knot;
+    int turb_ok;
 };
 
 /* kinematics.c: pure functions of the scenario, the axis values q and the time t. */
@@ -344,6 +355,9 @@ int sim_kin_ik_solve(const scenario *s, int crane, const double *q0, double t, i
  * sim_dyn_deinit() frees it (and accepts a world whose init failed or never ran). */
 int sim_dyn_init(world *w);
 void sim_dyn_deinit(world *w);
+/* The turbulent part of the wind speed at t (m/s) as the world applies it: wind.c's sum,
+ * sampled at WIND_TURB_KNOT_HZ and interpolated linearly (cached in w). */
+double sim_dyn_turbulence(world *w, double t);
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h);
 int sim_dyn_substeps(world *w, const sim_kin *k, double dt);
 void sim_dyn_prestretch(world *w, const sim_kin *k);

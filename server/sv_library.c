@@ -75,7 +75,9 @@ int sv_library_list(const sv_server *srv, msg_scenario_list *out)
         if (e->d_name[0] == '.' || !has_json_suffix(e->d_name) ||
             strlen(e->d_name) > PROTO_FILE_LEN)
             continue;
-        snprintf(names[n++], sizeof names[0], "%s", e->d_name);
+        size_t len = strlen(e->d_name); /* at most PROTO_FILE_LEN, checked above */
+        memcpy(names[n], e->d_name, len + 1);
+        n++;
     }
     closedir(d);
     qsort(names, (size_t)n, sizeof names[0], by_file);

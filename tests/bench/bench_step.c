@@ -49,7 +49,7 @@ static void add_obstacles(scenario *s, int n)
 }
 
 /* Runs one scenario; returns microseconds per step. */
-static double bench_one(const char *path, int extra_obstacles)
+static double bench_one(const char *path, int extra_obstacles, double turbulence_mps)
 {
     static scenario s;
     char err[512];
@@ -58,6 +58,8 @@ static double bench_one(const char *path, int extra_obstacles)
         return 0;
     }
     add_obstacles(&s, extra_obstacles);
+    s.wind.turb_sigma_mps = turbulence_mps; /* Kaimal turbulence (48 sines per force call) */
+    s.wind.turb_seed = 1;
     world *w = world_create(&s);
     if (!w)
         return 0;
@@ -112,16 +114,20 @@ int main(int argc, char **argv)
         "world_step benchmark: 60 simulated seconds per scenario, all levers moving, CPU time\n");
     double base = 0;
     for (int i = 0; i < n; i++) {
-        double us = bench_one(names[i], 0);
+        double us = bench_one(names[i], 0, 0);
         if (strstr(names[i], "s0-"))
             base = us;
     }
     /* The broadphase: the default scenario again with 1,000 more structures on the site. */
     for (int i = 0; i < n; i++)
         if (strstr(names[i], "s0-") && base > 0) {
-            double us = bench_one(names[i], 1000);
+            double us = bench_one(names[i], 1000, 0);
             printf("broadphase: 1,000 extra obstacles cost %.2fx the step time of the same "
                    "scenario without them\n",
+                   us / base);
+            us = bench_one(names[i], 0, 1.5);
+            printf("turbulence: Kaimal turbulence of 1.5 m/s costs %.2fx the step time of the "
+                   "same scenario without it\n",
                    us / base);
         }
     for (int i = 0; i < n; i++)
