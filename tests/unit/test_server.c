@@ -1214,6 +1214,99 @@ static void snapshots_carry_the_anemometer_sampled_once_a_second(void **state)
     assert_in_range(changes, 2, 5);
 }
 
+/* The newest MSG_SESSION_INFO of session `id` sent to slot, decoded into *out; 0 if none. */
+static int session_info(const fixture *fx, int slot, uint32_t id, msg_session_info *out)
+{
+    int found = 0;
+    for (int i = 0; i < fx->net.n; i++) {
+        const fake_msg *m = &fx->net.m[i];
+        if (m->slot != slot || proto_peek_type(m->data, m->len) != MSG_SESSION_INFO)
+            continue;
+        msg_session_info si;
+        assert_int_equal(proto_decode_session_info(m->data, m->len, &si), 0);
+        if (si.session_id == id) {
+            *out = si;
+            found = 1;
+        }
+    }
+    return found;
+}
+
+static void the_admin_opens_lists_and_ends_sessions_and_nobody_else_can(void **state)
+{
+    (void)state;
+    fixture *fx = make_fixture(SCENARIO, CODES ",admin=9999");
+    join(fx, 0, "1111", "olga");
+    join(fx, 2, "3333", "ines");
+    join(fx, 5, "9999", "boss");
+    /* The admin's welcome is the lobby: session 0, no scenario. */
+    int w = find_msg(fx, 5, MSG_WELCOME, 0);
+    assert_int_ge(w, 0);
+    msg_welcome wel;
+    assert_int_equal(proto_decode_welcome(fx->net.m[w].data, fx->net.m[w].len, &wel), 0);
+    assert_int_equal(wel.session_id, PROTO_LOBBY_SESSION);
+    assert_int_equal(wel.scenario_len, 0);
+    assert_int_equal(fx->srv->clients[5].admin, 1);
+    /* A wrong admin code is a wrong join code. */
+    join(fx, 6, "9998", "guess");
+    assert_int_equal(last_reject(fx, 6).reason, REJECT_BAD_CODE);
+
+    /* The session's instructor and its operator cannot open one. */
+    msg_instructor open = {.cmd = ICMD_OPEN_SESSION, .crane = -1, .scenario = "s0-tower-lift.json"};
+    send_icmd(fx, 2, open);
+    send_icmd(fx, 0, open);
+    assert_int_equal(fx->srv->clients[2].n_unauth, 1);
+    assert_int_equal(fx->srv->clients[0].n_unauth, 1);
+    assert_int_equal(fx->srv->n_sessions, 1);
+
+    /* The admin lists the library and opens a session from it: its codes come back. */
+    send_icmd(fx, 5, (msg_instructor){.cmd = ICMD_LIST_SCENARIOS, .crane = -1});
+    int l = find_msg(fx, 5, MSG_SCENARIO_LIST, 0);
+    assert_int_ge(l, 0);
+    static msg_scenario_list lib;
+    assert_int_equal(proto_decode_scenario_list(fx->net.m[l].data, fx->net.m[l].len, &lib), 0);
+    int have_s0 = 0;
+    for (int i = 0; i < lib.n; i++)
+        have_s0 |= strcmp(lib.e[i].file, "s0-tower-lift.json") == 0;
+    assert_int_equal(have_s0, 1);
+    send_icmd(fx, 5, open);
+    assert_int_equal(fx->srv->n_sessions, 2);
+    msg_session_info si;
+    assert_int_equal(session_info(fx, 5, 2, &si), 1);
+    assert_int_equal(si.seat[0].role, ROLE_OPERATOR);
+    assert_string_equal(si.seat[0].crane, "TC1");
+    assert_int_equal(sv_session_find_code(fx->srv->sessions[1], si.seat[0].code), 0);
+    tick(fx, 1);
+
+    /* An instructor's list: every session's seats and holders, without codes. */
+    uint8_t buf[16];
+    int n = proto_encode_list_request(buf, sizeof buf);
+    sv_server_on_receive(fx->srv, 2, PROTO_CH_CONTROL, buf, (size_t)n, fx->now);
+    assert_int_equal(session_info(fx, 2, 1, &si), 1);
+    assert_string_equal(si.seat[0].code, "");
+    assert_int_equal(si.state, PROTO_SESSION_RUNNING);
+    assert_int_equal(si.n_holders, 2);
+    assert_string_equal(si.holder[0].name, "olga");
+    assert_int_equal(si.seat[si.holder[0].seat].role, ROLE_OPERATOR);
+    assert_string_equal(si.holder[1].name, "ines");
+    assert_int_equal(si.seat[si.holder[1].seat].role, ROLE_INSTRUCTOR);
+    /* ... and the admin's, with them. */
+    sv_server_on_receive(fx->srv, 5, PROTO_CH_CONTROL, buf, (size_t)n, fx->now);
+    assert_int_equal(session_info(fx, 5, 1, &si), 1);
+    assert_string_equal(si.seat[0].code, "1111");
+
+    /* Ending: not by the instructor, by the admin; the session's members are let go. */
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_END_SESSION, .session_id = 1, .crane = -1});
+    assert_int_equal(fx->srv->sessions[0]->active, 1);
+    send_icmd(fx, 5, (msg_instructor){.cmd = ICMD_END_SESSION, .session_id = 1, .crane = -1});
+    assert_int_equal(fx->srv->sessions[0]->active, 0);
+    assert_int_equal(last_reject(fx, 0).reason, REJECT_SESSION_ENDED);
+    assert_int_equal(fx->srv->clients[5].state, SV_CL_JOINED); /* the admin stays */
+    fake_clear(&fx->net);
+    sv_server_destroy(fx->srv);
+    free(fx);
+}
+
 static void events_reach_every_member_once_in_order(void **state)
 {
     fixture *fx = *state;
@@ -1576,6 +1669,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(snapshots_carry_the_anemometer_sampled_once_a_second, setup,
                                         teardown),
         cmocka_unit_test(a_slew_brake_that_fails_to_hold_creeps_the_way_it_last_turned),
+        cmocka_unit_test(the_admin_opens_lists_and_ends_sessions_and_nobody_else_can),
         cmocka_unit_test_setup_teardown(snapshots_at_each_rate_and_deltas_after_an_ack, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(garbage_gets_a_peer_kicked, setup, teardown),
