@@ -491,6 +491,24 @@ static void command_line_defaults_and_errors(void **state)
     char *batch_bad[] = {"crane-server", "--udp-batch", "yes"};
     assert_int_equal(sv_args_parse(&cfg, 3, batch_bad, stdout, err, sizeof err), -1);
     assert_non_null(strstr(err, "--udp-batch"));
+    /* The library and the admin code. */
+    sv_config_defaults(&cfg);
+    char *lib[] = {"crane-server", "--scenarios", "lib", "--codes", "admin=Boss42,signal=2222"};
+    assert_int_equal(sv_args_parse(&cfg, 5, lib, stdout, err, sizeof err), 0);
+    assert_string_equal(cfg.scenario_dir, "lib");
+    char rest[64], admin[PROTO_CODE_LEN + 1];
+    assert_int_equal(
+        sv_args_split_admin("operator:TC1=1111,admin=Boss42,signal=2222", rest, sizeof rest, admin,
+                            err, sizeof err),
+        0);
+    assert_string_equal(admin, "Boss42");
+    assert_string_equal(rest, "operator:TC1=1111,signal=2222");
+    char *short_admin[] = {"crane-server", "--codes", "admin=12"};
+    assert_int_equal(sv_args_parse(&cfg, 3, short_admin, stdout, err, sizeof err), -1);
+    assert_non_null(strstr(err, "admin code '12' is not 4 to 16 letters or digits"));
+    char *twice[] = {"crane-server", "--codes", "admin=1234,admin=5678"};
+    assert_int_equal(sv_args_parse(&cfg, 3, twice, stdout, err, sizeof err), -1);
+    assert_non_null(strstr(err, "admin given twice"));
 }
 
 /* getopt_long's conventions, as the client's and crane-sim's: --opt=VALUE, unique
