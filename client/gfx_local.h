@@ -435,6 +435,7 @@ enum {
     WK_COMMA = 44,
     WK_MINUS = 45,
     WK_PERIOD = 46,
+    WK_SLASH = 47,
     WK_0 = 48,
     WK_1 = 49,
     WK_9 = 57,

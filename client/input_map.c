@@ -388,6 +388,8 @@ const char *input_help_instructor(void)
            "  P pause / resume       Ctrl+R reset         [ / ] wind -/+ 2 m/s\n"
            "  ; / ' wind direction -/+ 15 deg             ,  gusts on / off\n"
            "  F5 hoist brake slips   F6 slew jam          F7 LMI failure   F8 clear faults\n"
+           "  Shift+F5 LMI reads 15 % high  Shift+F6 signals drop  Shift+F7 slew brake slips\n"
+           "  . turbulence on / off  / a gust now\n"
            "  PgUp / PgDn choose a session, Enter join it as observer\n"
            "  L recordings: Up / Down choose, Enter open as a replay, Esc close\n"
            "Replay (the timeline at the bottom):\n"

@@ -61,6 +61,7 @@ typedef struct {
     double last_signal_sent;
     int instructor_session;
     int gusts;
+    int turbulence; /* the '.' key's turbulence is on */
     /* The mean wind this instructor works from: the scenario's at the join, then every
      * wind_set. The snapshots carry the gusting anemometer reading, which a key press must
      * not add to (] ] ] from 2 m/s once gave 4, 6, 6.83). */
@@ -991,6 +992,33 @@ static void handle_keys(app *a)
                 m.wind[1] = (float)wd;
                 m.wind[2] = a->gusts ? (float)(0.3 * ws + 1.0) : 0.0f;
                 m.wind[3] = 8.0f;
+                send_instr(a, &m);
+            } else if (k == WK_PERIOD) {
+                /* Turbulence on the mean: 15 % of it plus 0.5 m/s (a gusty site), seeded by the
+                 * press count so two presses give two different winds. */
+                a->turbulence = !a->turbulence;
+                m.cmd = ICMD_SET_GUST;
+                m.gust_kind = PROTO_GUST_TURBULENCE;
+                m.gust[0] = a->turbulence ? (float)(0.15 * a->wind_mean + 0.5) : 0.0f;
+                m.arg = (uint64_t)(a->n_frames & 0xffff);
+                send_instr(a, &m);
+            } else if (k == WK_SLASH) {
+                /* A discrete gust now: half the mean plus 3 m/s, rising in 2 s, 8 s long. */
+                m.cmd = ICMD_SET_GUST;
+                m.gust_kind = PROTO_GUST_DISCRETE;
+                m.gust[0] = (float)(0.5 * a->wind_mean + 3.0);
+                m.gust[1] = 2.0f;
+                m.gust[2] = 8.0f;
+                send_instr(a, &m);
+            } else if (k >= WK_F(5) && k <= WK_F(7) && in->shift) {
+                /* The faults of issue 15: the LMI reads 15 % high, the signal channel drops,
+                 * the slew brake fails to hold. */
+                static const uint8_t faults[3] = {FAULT_LMI_DRIFT, FAULT_SIGNAL_DROP,
+                                                  FAULT_SLEW_BRAKE};
+                m.cmd = ICMD_FAULT;
+                m.fault = faults[k - WK_F(5)];
+                m.value = m.fault == FAULT_LMI_DRIFT ? 15.0f : 0.0f;
+                m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
                 send_instr(a, &m);
             } else if (k >= WK_F(5) && k <= WK_F(8)) {
                 static const uint8_t faults[4] = {FAULT_HOIST_BRAKE, FAULT_SLEW_JAM, FAULT_LMI_FAIL,
