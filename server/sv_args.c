@@ -324,7 +324,9 @@ int sv_args_split_admin(const char *spec, char *rest, size_t restlen,
                 return SV_ECODES;
             }
             if (n - 6 > PROTO_CODE_LEN || !sv_codes_valid(code)) {
-                snprintf(err, errlen, "--codes: admin code '%.20s' is not 4 to %d letters or digits",
+                snprintf(err, errlen,
+                         "--codes: admin code '%.20s' is not a code (at most %d characters, at least "
+                         "4 letters or digits, dashes between)",
                          code, PROTO_CODE_LEN);
                 return SV_ECODES;
             }

@@ -78,7 +78,7 @@ static int seat_code_in_use(const sv_server *srv, const char *code)
 /* A seat's code or the admin code. */
 static int code_in_use(const sv_server *srv, const char *code)
 {
-    return (srv->admin_code[0] && strcmp(srv->admin_code, code) == 0) ||
+    return (srv->admin_code[0] && sv_codes_equal(srv->admin_code, code)) ||
            seat_code_in_use(srv, code);
 }
 
@@ -622,7 +622,7 @@ static void handle_hello(sv_server *srv, int slot, int channel, const uint8_t *b
     }
     if (sv_server_join_refused(srv, slot, now_ms))
         return;
-    if (srv->admin_code[0] && strcmp(h.code, srv->admin_code) == 0) {
+    if (srv->admin_code[0] && sv_codes_equal(h.code, srv->admin_code)) {
         snprintf(cl->name, sizeof cl->name, "%s", h.name);
         sanitize_name(cl->name, cl->id);
         cl->state = SV_CL_JOINED;

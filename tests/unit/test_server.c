@@ -505,7 +505,7 @@ static void command_line_defaults_and_errors(void **state)
     assert_string_equal(rest, "operator:TC1=1111,signal=2222");
     char *short_admin[] = {"crane-server", "--codes", "admin=12"};
     assert_int_equal(sv_args_parse(&cfg, 3, short_admin, stdout, err, sizeof err), -1);
-    assert_non_null(strstr(err, "admin code '12' is not 4 to 16 letters or digits"));
+    assert_non_null(strstr(err, "admin code '12' is not a code"));
     char *twice[] = {"crane-server", "--codes", "admin=1234,admin=5678"};
     assert_int_equal(sv_args_parse(&cfg, 3, twice, stdout, err, sizeof err), -1);
     assert_non_null(strstr(err, "admin given twice"));
