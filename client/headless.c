@@ -3,7 +3,9 @@
  * core, plays a script in server time (an operator's levers, a signal person's hand
  * signals), writes the session's events as JSON lines and the interpolated state as CSV,
  * and stops when the task completes, the duration or the script is over, or the session
- * fails (the exit status says how; app.h).
+ * fails (the exit status says how; app.h). An instructor's script sends its commands
+ * (wind, gusts, faults, pause, resume, reset) on the time since the join, and the admin's
+ * opens and ends sessions, printing the seat lines of each session it opened on stdout.
  *
  * Setup allocates (the client, the script); the loop does not. SIGINT and SIGTERM are
  * blocked and polled with sigpending(), so a stop request is handled between two
@@ -22,6 +24,8 @@
 #include <string.h>
 
 #define MAX_SIGNALS_PER_STEP 16
+/* How long an admin's open waits for its session before the script goes on. */
+#define OPEN_WAIT_S 3.0
 
 typedef struct {
     const app_options *o;
@@ -40,6 +44,12 @@ typedef struct {
     uint64_t n_lagged; /* events that arrived with the server clock running */
     double event_lag_max, event_lag_sum; /* server time now - event time, at arrival */
     proto_view view;
+    /* Instructor and admin scripts: the next command to send, and the admin's sessions. */
+    int icmd_next;
+    int open_pending;          /* an ICMD_OPEN_SESSION went out, its info has not come */
+    uint32_t info_gen;         /* the infos seen when it went out */
+    double open_sent_at;
+    uint32_t opened_session;   /* the last session this admin opened (0: none) */
 } bot;
 
 static FILE *open_output(const char *path, const char *what)
@@ -200,6 +210,51 @@ static int play_script(bot *b)
     return b->sc.ended;
 }
 
+/* The admin's newly opened session: its seat lines on stdout, as crane-server prints them. */
+static void print_opened(bot *b)
+{
+    uint32_t gen;
+    const msg_session_info *in = cl_client_session_info(b->cl, 0, &gen);
+    if (b->open_pending && cl_client_now(b->cl) - b->open_sent_at > OPEN_WAIT_S) {
+        /* Refused (not the admin, no such file: the server's log says which). */
+        fprintf(stderr, "crane-client: no session was opened within %.0f s\n", OPEN_WAIT_S);
+        b->open_pending = 0;
+    }
+    if (!b->open_pending || gen == b->info_gen || !in)
+        return;
+    b->open_pending = 0;
+    b->opened_session = in->session_id;
+    for (int i = 0; i < in->n_seats; i++)
+        printf("seat %u %s %s %s\n", (unsigned)in->session_id, proto_role_name(in->seat[i].role),
+               in->seat[i].crane[0] ? in->seat[i].crane : "-", in->seat[i].code);
+    fflush(stdout);
+}
+
+/* Sends the instructor lines that are due, on the time since the join (a wall clock: a
+ * paused session's tick stands still, and the script's resume must still come). An open
+ * waits for its session's info before the next line goes, so end_session knows the id. */
+static void play_instructor(bot *b)
+{
+    print_opened(b);
+    double t = cl_client_now(b->cl) - b->joined_at;
+    while (!b->open_pending && b->icmd_next < b->sc.n && b->sc.cmd[b->icmd_next].t <= t) {
+        const script_cmd *c = &b->sc.cmd[b->icmd_next++];
+        msg_instructor m;
+        if (!proto_instructor_from_script(c, cl_client_welcome(b->cl)->session_id,
+                                          b->opened_session, &m))
+            continue;
+        if (m.cmd == ICMD_OPEN_SESSION) {
+            cl_client_session_info(b->cl, 0, &b->info_gen);
+            b->open_pending = 1;
+            b->open_sent_at = cl_client_now(b->cl);
+        }
+        int r = cl_client_send_instructor(b->cl, &m);
+        if (r != 0)
+            fprintf(stderr, "crane-client: %s:%d: not sent: %s\n", b->o->script_path, c->line,
+                    cl_strerror(r));
+    }
+}
+
 static void print_stats(const bot *b)
 {
     const cl_stats *st = cl_client_stats(b->cl);
@@ -281,7 +336,17 @@ static int run_loop(bot *b)
         }
         if ((r = drain_events(b)) != 0)
             return r;
-        int script_over = b->have_script ? play_script(b) : 0;
+        int script_over = 0;
+        if (b->have_script && cl_client_welcome(b->cl)->role == ROLE_INSTRUCTOR) {
+            play_instructor(b);
+            /* The levers and signals an instructor's script may hold are not its to send;
+             * the script is over at its end line, once every command went out. */
+            script_over = b->icmd_next >= b->sc.n && !b->open_pending &&
+                          b->sc.n > 0 && b->sc.cmd[b->sc.n - 1].kind == SCMD_END &&
+                          cl_client_now(b->cl) - b->joined_at >= b->sc.cmd[b->sc.n - 1].t;
+        } else if (b->have_script) {
+            script_over = play_script(b);
+        }
         double now = cl_client_now(b->cl);
         if (b->csv && now >= b->next_row) {
             if (write_row(b) != 0)

@@ -87,15 +87,26 @@ static double end_mass(const world *w, const rope_end *e)
     return w->def.bodies[e->a].mass_kg;
 }
 
-void sim_dyn_wind(const wind_def *wd, double t, vec3 *out)
+double sim_dyn_turbulence(world *w, double t)
 {
-    double s = wd->speed_mps;
-    if (wd->gust_amp_mps != 0 && wd->gust_period_s > 0) {
-        /* Two incommensurate sines: a gust pattern that does not repeat every period. */
-        double ph = 2.0 * M_PI * t / wd->gust_period_s;
-        s += wd->gust_amp_mps * (0.7 * sin(ph) + 0.3 * sin(2.618 * ph + 1.0));
+    /* The sines are made once per change of the wind (they depend on the wind_def alone). */
+    if (!wind_turb_matches(&w->turb, &w->st.wind)) {
+        wind_turb_init(&w->turb, &w->st.wind);
+        w->turb_ok = 0;
     }
-    *out = v3(s * cos(wd->direction_rad), s * sin(wd->direction_rad), 0);
+    double x = t * WIND_TURB_KNOT_HZ;
+    int64_t k = (int64_t)floor(x);
+    if (!w->turb_ok || k != w->turb_knot) {
+        if (w->turb_ok && k == w->turb_knot + 1)
+            w->turb_u0 = w->turb_u1;
+        else
+            w->turb_u0 = wind_turb_eval(&w->turb, (double)k / WIND_TURB_KNOT_HZ);
+        w->turb_u1 = wind_turb_eval(&w->turb, (double)(k + 1) / WIND_TURB_KNOT_HZ);
+        w->turb_knot = k;
+        w->turb_ok = 1;
+    }
+    double f = x - (double)k;
+    return w->turb_u0 + (w->turb_u1 - w->turb_u0) * f;
 }
 
 /* World-frame inverse inertia applied to a vector. */
@@ -524,8 +535,12 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
 {
     const scenario *s = &w->def;
     memset(F, 0, sizeof *F);
-    vec3 wind;
-    sim_dyn_wind(&w->st.wind, t, &wind);
+    vec3 wind = wind_at(&w->st.wind, NULL, t);
+    if (w->st.wind.turb_sigma_mps > 0) {
+        double u = sim_dyn_turbulence(w, t);
+        wind.x += u * cos(w->st.wind.direction_rad);
+        wind.y += u * sin(w->st.wind.direction_rad);
+    }
     for (int b = 0; b < s->n_bodies; b++) {
         const body_def *bd = &s->bodies[b];
         const body_state *bs = &w->st.body[b];

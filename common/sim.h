@@ -86,6 +86,7 @@ typedef struct {
  */
 #define SIM_ID_LEN 32
 #define SIM_NAME_LEN 96
+#define SIM_CONDITIONS_MAX 2048
 #define SIM_MAX_CRANES 4
 #define SIM_MAX_AXES 8   /* actuated degrees of freedom per crane, chain + hoists + rotator */
 #define SIM_MAX_TIPS 4   /* rope attachment points per crane */
@@ -321,15 +322,47 @@ typedef struct {
     vec3 origin; /* point the deck rotates about (m) */
 } deck_def;
 
-/* Wind: steady speed plus a deterministic gust, from a direction (where it blows towards,
- * rad from +x, counter-clockwise). */
+/* Wind: a mean speed from a direction (where it blows towards, rad from +x,
+ * counter-clockwise), plus three optional gust profiles along that direction, all
+ * deterministic functions of the simulation time (common/wind.c, docs/scenario-format.md):
+ *  - a sinusoidal gust (gust_amp_mps, gust_period_s), the oldest and simplest;
+ *  - turbulence with the Kaimal spectrum (IEC 61400-1) of standard deviation
+ *    turb_sigma_mps and integral length scale turb_length_m, from a seed;
+ *  - one discrete gust that starts at gust_start_s (simulation time), rises to
+ *    gust_peak_mps in gust_rise_s as 1 - cos, holds, and falls back the same way by
+ *    gust_start_s + gust_duration_s. */
 typedef struct {
     double speed_mps;
     double direction_rad;
     double gust_amp_mps;
     double gust_period_s;
     double air_density;
+    double turb_sigma_mps; /* 0: no turbulence */
+    double turb_length_m;  /* Kaimal length scale L (default 340.2 m = 8.1 x 42 m) */
+    uint32_t turb_seed;
+    double gust_start_s, gust_rise_s, gust_peak_mps, gust_duration_s; /* peak 0: none */
 } wind_def;
+
+/* Turbulence as a sum of WIND_TURB_N sines (Shinozuka's spectral representation): their
+ * frequencies are the geometric centres of log-spaced cells from WIND_TURB_F_LO to
+ * WIND_TURB_F_HI Hz, each carrying the Kaimal spectrum's exact variance over its cell, with
+ * phases from the seed. Its variance is the Kaimal variance inside the band:
+ * sigma^2 [(1 + 6 f_lo L/U)^(-2/3) - (1 + 6 f_hi L/U)^(-2/3)] (U the mean speed, at least
+ * WIND_TURB_U_MIN). Slower changes than 1/f_lo belong to the mean an instructor sets. */
+#define WIND_TURB_N 48
+#define WIND_TURB_F_LO (1.0 / 600.0)
+#define WIND_TURB_F_HI 2.0
+#define WIND_TURB_U_MIN 1.0
+#define WIND_TURB_L_DEFAULT 340.2
+
+typedef struct {
+    /* The wind_def fields this was made from (wind_turb_init() again when they change). */
+    double sigma, length, mean;
+    uint32_t seed;
+    double f[WIND_TURB_N];     /* Hz */
+    double amp[WIND_TURB_N];   /* m/s */
+    double phase[WIND_TURB_N]; /* rad */
+} wind_turb;
 
 /* Heave compensation modes (seed 003 eq. 25 and 26). */
 typedef enum {
@@ -378,6 +411,11 @@ typedef struct {
     int prestretch;
     heave_comp_mode heave_comp;
     double winch_comp_lag_s;
+
+    /* The scenario's own timeline of conditions (/conditions): script lines of wind,
+     * turbulence, gust and fault, one a line ('\n'), checked by the loader; "" for none.
+     * A server plays them as instructor commands, crane-sim on its world. */
+    char conditions[SIM_CONDITIONS_MAX];
 } scenario;
 
 /* Loads a scenario from a JSON file. Crane definitions referenced by path are resolved
@@ -472,6 +510,7 @@ typedef struct {
     int warning, cutout; /* LMI state */
     int chart;           /* active load chart (index into crane_def.charts) */
     uint32_t switches;
+    double lmi_drift_pct; /* the LMI's load sensor reads this % too high (< 0: too low) */
 } crane_state;
 
 typedef struct {
@@ -552,8 +591,16 @@ void world_set_state(world *w, const world_state *st);
 
 /* Instructor-style changes. They take effect at the next step and are deterministic. */
 void world_set_wind(world *w, const wind_def *wind);
+/* The wind vector at the world's current time (m/s): mean, sinusoidal gust, turbulence and
+ * discrete gust along the mean direction. The field is uniform in space, so this is also
+ * what an anemometer on the jib or boom tip reads. */
+vec3 world_wind_now(const world *w);
 void world_set_heave_comp(world *w, heave_comp_mode mode, double lag_s);
 void world_set_chart(world *w, int crane, int chart);
+/* A drifting load sensor (an instructor's fault): the LMI of crane (-1: every crane) measures
+ * the load pct % too high (negative: too low), and its warning and cut-out act on that
+ * reading. pct in [-90, 900]; 0 clears it. Anything else is ignored. */
+void world_set_lmi_drift(world *w, int crane, double pct);
 
 /* 64-bit FNV-1a hash over the bytes of the state (positions, velocities, ropes, events so
  * far). Equal hashes after equal inputs are the determinism check. */
@@ -632,6 +679,11 @@ int sim_json_number(char *buf, size_t cap, double v);
  *   <t> heave_comp <off|crane|winch> [lag_s]
  *   <t> chart <crane> <chart-id>
  *   <t> signal <name>                           a hand signal (clients) or a no-op (crane-sim)
+ *   <t> turbulence <sigma_mps> [length_m [seed]]  Kaimal turbulence (0: off)
+ *   <t> gust <peak_mps> <rise_s> <duration_s>   a discrete gust from t
+ *   <t> fault <crane|all> <name> [pct]          an instructor's fault (docs/script-format.md)
+ *   <t> pause | resume | reset                  instructor lines (headless instructor only)
+ *   <t> open <file> | end_session [<id>]        the admin's lines (headless admin only)
  *   <t> end
  * '#' starts a comment. Times ascend.
  */
@@ -644,6 +696,16 @@ typedef enum {
     SCMD_CHART,
     SCMD_SIGNAL,
     SCMD_END,
+    /* Instructor lines. crane-sim applies the wind ones and the LMI drift to the world;
+     * the rest act only through a server (the headless instructor sends them). */
+    SCMD_TURBULENCE, /* wind[0] sigma, wind[1] length scale (0: default), wind[2] seed */
+    SCMD_GUST,       /* wind[0] peak, wind[1] rise, wind[2] duration; starts at t */
+    SCMD_FAULT,      /* crane (-1: all), word = fault name, value = drift % */
+    SCMD_PAUSE,
+    SCMD_RESUME,
+    SCMD_RESET,
+    SCMD_OPEN,        /* the admin: word = library file */
+    SCMD_END_SESSION, /* the admin: value = session id (0: the last one it opened) */
 } script_cmd_kind;
 
 typedef struct {
@@ -804,6 +866,23 @@ int sim_event_json(char *buf, size_t cap, const sim_event_line *e);
  * maximal ill-formed part as Unicode recommends. The result is at most 3 x strlen(s)
  * bytes. Returns its length, or -1 if it does not fit in cap (buf is then ""). */
 int sim_utf8_repair(char *buf, size_t cap, const char *s);
+
+/* ------------------------------------------------------------------------------------------
+ * Wind profiles (wind.c): pure functions of a wind_def and the time, no state, no clock.
+ */
+/* Precomputes the turbulence of wd (its sigma, length scale, mean speed and seed). */
+void wind_turb_init(wind_turb *wt, const wind_def *wd);
+/* 1 when wt was made from wd's turbulence fields (else wind_turb_init() it again). */
+int wind_turb_matches(const wind_turb *wt, const wind_def *wd);
+/* The turbulent part of the speed at time t (m/s, mean 0); 0 without turbulence. */
+double wind_turb_eval(const wind_turb *wt, double t);
+/* The discrete gust's part of the speed at time t (m/s); 0 outside it. */
+double wind_gust_eval(const wind_def *wd, double t);
+/* The sinusoidal gust's part of the speed at time t (m/s). */
+double wind_sine_eval(const wind_def *wd, double t);
+/* The whole wind vector at t: (mean + the three gust parts) along the mean direction. wt
+ * must match wd (wind_turb_matches()) or be NULL (no turbulence). */
+vec3 wind_at(const wind_def *wd, const wind_turb *wt, double t);
 
 #ifdef __cplusplus
 }

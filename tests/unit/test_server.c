@@ -22,6 +22,12 @@
 
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
 #define SCENARIO CRANE_SOURCE_DIR "/scenarios/s0-tower-lift.json"
 #define TANDEM CRANE_SOURCE_DIR "/scenarios/s1-tandem-beam.json"
 #define CODES "operator:TC1=1111,signal=2222,instructor=3333,observer=4444"
@@ -485,6 +491,24 @@ static void command_line_defaults_and_errors(void **state)
     char *batch_bad[] = {"crane-server", "--udp-batch", "yes"};
     assert_int_equal(sv_args_parse(&cfg, 3, batch_bad, stdout, err, sizeof err), -1);
     assert_non_null(strstr(err, "--udp-batch"));
+    /* The library and the admin code. */
+    sv_config_defaults(&cfg);
+    char *lib[] = {"crane-server", "--scenarios", "lib", "--codes", "admin=Boss42,signal=2222"};
+    assert_int_equal(sv_args_parse(&cfg, 5, lib, stdout, err, sizeof err), 0);
+    assert_string_equal(cfg.scenario_dir, "lib");
+    char rest[64], admin[PROTO_CODE_LEN + 1];
+    assert_int_equal(
+        sv_args_split_admin("operator:TC1=1111,admin=Boss42,signal=2222", rest, sizeof rest, admin,
+                            err, sizeof err),
+        0);
+    assert_string_equal(admin, "Boss42");
+    assert_string_equal(rest, "operator:TC1=1111,signal=2222");
+    char *short_admin[] = {"crane-server", "--codes", "admin=12"};
+    assert_int_equal(sv_args_parse(&cfg, 3, short_admin, stdout, err, sizeof err), -1);
+    assert_non_null(strstr(err, "admin code '12' is not a code"));
+    char *twice[] = {"crane-server", "--codes", "admin=1234,admin=5678"};
+    assert_int_equal(sv_args_parse(&cfg, 3, twice, stdout, err, sizeof err), -1);
+    assert_non_null(strstr(err, "admin given twice"));
 }
 
 /* getopt_long's conventions, as the client's and crane-sim's: --opt=VALUE, unique
@@ -749,6 +773,30 @@ static void faults_act_between_levers_and_world(void **state)
     assert_true(in.lever[0] == 0);                /* slew jammed */
     assert_true(in.lever[1] == SV_FAULT_CREEP);   /* hoist creeps down */
     assert_true(in.switches & SIM_SW_LMI_BYPASS); /* LMI out of service */
+}
+
+static void a_slew_brake_that_fails_to_hold_creeps_the_way_it_last_turned(void **state)
+{
+    (void)state;
+    crane_def cd = two_axis_crane();
+    sv_crane_ctl c;
+    sv_input_init(&c, &cd);
+    sv_input_operator_joined(&c, 0, 0);
+    sv_input_result r;
+    msg_input m = frames(1, (uint32_t[]){1}, (int16_t[]){0});
+    m.frames[0].lever[0] = -16384; /* slewing the negative way */
+    sv_input_apply(&c, &m, 0, &r);
+    c.faults = SV_FAULT_SLEW_BRAKE;
+    crane_input in;
+    sv_input_fill(&c, &in);
+    assert_near(in.lever[0], -16384 / 32767.0, 1e-12); /* a held lever is the operator's */
+    m = frames(1, (uint32_t[]){2}, (int16_t[]){0}); /* released */
+    sv_input_apply(&c, &m, 10, &r);
+    sv_input_fill(&c, &in);
+    assert_near(in.lever[0], -SV_FAULT_SLEW_CREEP, 1e-12);
+    c.faults = 0;
+    sv_input_fill(&c, &in);
+    assert_near(in.lever[0], 0, 0); /* a holding brake: nothing moves */
 }
 
 /* ------------------------------------------------------------------------------------------
@@ -1155,6 +1203,139 @@ static void only_the_instructor_pauses_and_pause_stops_the_clock(void **state)
     assert_int_equal(fx->srv->sessions[0]->n_members, 0);
 }
 
+/* The snapshots' wind is the anemometer: s0's 2 m/s with its sinusoidal gust of 1 m/s every
+ * 8 s (docs/scenario-format.md: amp (0.7 sin phi + 0.3 sin(2.618 phi + 1)), phi = 2 pi t / T),
+ * sampled at each whole second of simulated time and held in between. */
+static void snapshots_carry_the_anemometer_sampled_once_a_second(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 3, "4444", "otto");
+    fake_clear(&fx->net);
+    tick(fx, 60 * 5);
+    msg_snapshot *snap = malloc(sizeof *snap);
+    assert_non_null(snap);
+    int n = 0, changes = 0, prev = -1;
+    uint32_t first = 0;
+    for (int i = 0; i < fx->net.n; i++) {
+        if (fx->net.m[i].slot != 3 ||
+            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) != MSG_SNAPSHOT)
+            continue;
+        assert_int_equal(proto_decode_snapshot(fx->net.m[i].data, fx->net.m[i].len, NULL, snap), 0);
+        /* After the join's second, the sample is the one at the first step of the second
+         * the tick is in (120 steps a second, 2 a server tick, so it falls on it). */
+        uint32_t tick = snap->state.tick;
+        if (n == 0)
+            first = tick;
+        if (tick / 120 > first / 120) {
+            double ts = (double)(tick - tick % 120) / 120.0;
+            double ph = 2 * M_PI * ts / 8.0;
+            double want = 2.0 + 1.0 * (0.7 * sin(ph) + 0.3 * sin(2.618 * ph + 1.0));
+            assert_near(snap->state.wind_dmps / 10.0, want, 0.05 + 1e-9);
+        }
+        if (prev >= 0 && snap->state.wind_dmps != prev)
+            changes++;
+        prev = snap->state.wind_dmps;
+        n++;
+    }
+    free(snap);
+    /* 5 s of 20 Hz snapshots whose wind changed at most once a second. */
+    assert_in_range(n, 90, 101);
+    assert_in_range(changes, 2, 5);
+}
+
+/* The newest MSG_SESSION_INFO of session `id` sent to slot, decoded into *out; 0 if none. */
+static int session_info(const fixture *fx, int slot, uint32_t id, msg_session_info *out)
+{
+    int found = 0;
+    for (int i = 0; i < fx->net.n; i++) {
+        const fake_msg *m = &fx->net.m[i];
+        if (m->slot != slot || proto_peek_type(m->data, m->len) != MSG_SESSION_INFO)
+            continue;
+        msg_session_info si;
+        assert_int_equal(proto_decode_session_info(m->data, m->len, &si), 0);
+        if (si.session_id == id) {
+            *out = si;
+            found = 1;
+        }
+    }
+    return found;
+}
+
+static void the_admin_opens_lists_and_ends_sessions_and_nobody_else_can(void **state)
+{
+    (void)state;
+    fixture *fx = make_fixture(SCENARIO, CODES ",admin=9999");
+    join(fx, 0, "1111", "olga");
+    join(fx, 2, "3333", "ines");
+    join(fx, 5, "9999", "boss");
+    /* The admin's welcome is the lobby: session 0, no scenario. */
+    int w = find_msg(fx, 5, MSG_WELCOME, 0);
+    assert_int_ge(w, 0);
+    msg_welcome wel;
+    assert_int_equal(proto_decode_welcome(fx->net.m[w].data, fx->net.m[w].len, &wel), 0);
+    assert_int_equal(wel.session_id, PROTO_LOBBY_SESSION);
+    assert_int_equal(wel.scenario_len, 0);
+    assert_int_equal(fx->srv->clients[5].admin, 1);
+    /* A wrong admin code is a wrong join code. */
+    join(fx, 6, "9998", "guess");
+    assert_int_equal(last_reject(fx, 6).reason, REJECT_BAD_CODE);
+
+    /* The session's instructor and its operator cannot open one. */
+    msg_instructor open = {.cmd = ICMD_OPEN_SESSION, .crane = -1, .scenario = "s0-tower-lift.json"};
+    send_icmd(fx, 2, open);
+    send_icmd(fx, 0, open);
+    assert_int_equal(fx->srv->clients[2].n_unauth, 1);
+    assert_int_equal(fx->srv->clients[0].n_unauth, 1);
+    assert_int_equal(fx->srv->n_sessions, 1);
+
+    /* The admin lists the library and opens a session from it: its codes come back. */
+    send_icmd(fx, 5, (msg_instructor){.cmd = ICMD_LIST_SCENARIOS, .crane = -1});
+    int l = find_msg(fx, 5, MSG_SCENARIO_LIST, 0);
+    assert_int_ge(l, 0);
+    static msg_scenario_list lib;
+    assert_int_equal(proto_decode_scenario_list(fx->net.m[l].data, fx->net.m[l].len, &lib), 0);
+    int have_s0 = 0;
+    for (int i = 0; i < lib.n; i++)
+        have_s0 |= strcmp(lib.e[i].file, "s0-tower-lift.json") == 0;
+    assert_int_equal(have_s0, 1);
+    send_icmd(fx, 5, open);
+    assert_int_equal(fx->srv->n_sessions, 2);
+    msg_session_info si;
+    assert_int_equal(session_info(fx, 5, 2, &si), 1);
+    assert_int_equal(si.seat[0].role, ROLE_OPERATOR);
+    assert_string_equal(si.seat[0].crane, "TC1");
+    assert_int_equal(sv_session_find_code(fx->srv->sessions[1], si.seat[0].code), 0);
+    tick(fx, 1);
+
+    /* An instructor's list: every session's seats and holders, without codes. */
+    uint8_t buf[16];
+    int n = proto_encode_list_request(buf, sizeof buf);
+    sv_server_on_receive(fx->srv, 2, PROTO_CH_CONTROL, buf, (size_t)n, fx->now);
+    assert_int_equal(session_info(fx, 2, 1, &si), 1);
+    assert_string_equal(si.seat[0].code, "");
+    assert_int_equal(si.state, PROTO_SESSION_RUNNING);
+    assert_int_equal(si.n_holders, 2);
+    assert_string_equal(si.holder[0].name, "olga");
+    assert_int_equal(si.seat[si.holder[0].seat].role, ROLE_OPERATOR);
+    assert_string_equal(si.holder[1].name, "ines");
+    assert_int_equal(si.seat[si.holder[1].seat].role, ROLE_INSTRUCTOR);
+    /* ... and the admin's, with them. */
+    sv_server_on_receive(fx->srv, 5, PROTO_CH_CONTROL, buf, (size_t)n, fx->now);
+    assert_int_equal(session_info(fx, 5, 1, &si), 1);
+    assert_string_equal(si.seat[0].code, "1111");
+
+    /* Ending: not by the instructor, by the admin; the session's members are let go. */
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_END_SESSION, .session_id = 1, .crane = -1});
+    assert_int_equal(fx->srv->sessions[0]->active, 1);
+    send_icmd(fx, 5, (msg_instructor){.cmd = ICMD_END_SESSION, .session_id = 1, .crane = -1});
+    assert_int_equal(fx->srv->sessions[0]->active, 0);
+    assert_int_equal(last_reject(fx, 0).reason, REJECT_SESSION_ENDED);
+    assert_int_equal(fx->srv->clients[5].state, SV_CL_JOINED); /* the admin stays */
+    fake_clear(&fx->net);
+    sv_server_destroy(fx->srv);
+    free(fx);
+}
+
 static void events_reach_every_member_once_in_order(void **state)
 {
     fixture *fx = *state;
@@ -1514,6 +1695,10 @@ int main(void)
         cmocka_unit_test_setup_teardown(only_the_instructor_pauses_and_pause_stops_the_clock, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(events_reach_every_member_once_in_order, setup, teardown),
+        cmocka_unit_test_setup_teardown(snapshots_carry_the_anemometer_sampled_once_a_second, setup,
+                                        teardown),
+        cmocka_unit_test(a_slew_brake_that_fails_to_hold_creeps_the_way_it_last_turned),
+        cmocka_unit_test(the_admin_opens_lists_and_ends_sessions_and_nobody_else_can),
         cmocka_unit_test_setup_teardown(snapshots_at_each_rate_and_deltas_after_an_ack, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(garbage_gets_a_peer_kicked, setup, teardown),
