@@ -1058,8 +1058,8 @@ static void test_handshake_messages_match_the_documented_bytes(void **state)
     uint8_t buf[BUF];
     int n;
 
-    /* 4.1 HELLO: version 4, code "K7Q2-M9XA", name "operator one". */
-    static const uint8_t hello[] = {0x43, 0x01, 0x04, 0x00, 0x09, 0x4b, 0x37, 0x51, 0x32,
+    /* 4.1 HELLO: version 5, code "K7Q2-M9XA", name "operator one". */
+    static const uint8_t hello[] = {0x43, 0x01, 0x05, 0x00, 0x09, 0x4b, 0x37, 0x51, 0x32,
                                     0x2d, 0x4d, 0x39, 0x58, 0x41, 0x0c, 0x6f, 0x70, 0x65,
                                     0x72, 0x61, 0x74, 0x6f, 0x72, 0x20, 0x6f, 0x6e, 0x65};
     msg_hello h = {.version = 4}, h2;
@@ -2536,11 +2536,12 @@ static void test_names_of_errors_roles_and_events(void **state)
     const char *names[] = {"signal",          "role_joined",   "role_left", "operator_lost",
                            "paused",          "resumed",       "reset",     "wind_set",
                            "fault",           "session_ended", "deadman",   "recording_stopped",
-                           "replay_diverged", "branch_opened", "replay_end", "switched"};
-    for (int i = 0; i <= PEV_SWITCHED - PEV_SIGNAL; i++)
+                           "replay_diverged", "branch_opened", "replay_end", "switched",
+                           "session_opened",  "gust"};
+    for (int i = 0; i <= PEV_GUST - PEV_SIGNAL; i++)
         assert_string_equal(proto_event_name(PEV_SIGNAL + i), names[i]);
     assert_string_equal(proto_event_name(EV__COUNT), "unknown");
-    assert_string_equal(proto_event_name(PEV_SWITCHED + 1), "unknown");
+    assert_string_equal(proto_event_name(PEV_GUST + 1), "unknown");
     assert_string_equal(proto_event_name(PEV_RECORDING_STOPPED), "recording_stopped");
     assert_string_equal(proto_event_name(PEV_REPLAY_END), "replay_end");
     assert_string_equal(proto_event_name(-1), "unknown");
