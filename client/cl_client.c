@@ -366,6 +366,10 @@ static int state_equal(const proto_state *a, const proto_state *b)
  * ACK_PERIOD_S plus the round trip must stay well inside that. */
 #define ACK_PERIOD_S 0.15 /* at most about one ACK per this interval ... */
 #define ACK_STALE_S 0.5   /* ... but at once when the server's baseline is older than this */
+/* ... and at least this often, snapshots or not: the server drops a peer it has heard
+ * nothing from for 3 s (SV_SILENT_MS), and an idle session's thinned snapshots and ENet's
+ * once-a-second ping left a viewer behind 20 % loss silent that long now and then. */
+#define ACK_KEEPALIVE_S 0.3
 
 static void send_ack(cl_client *cl, uint32_t tick, double now)
 {
@@ -689,6 +693,9 @@ static void housekeeping(cl_client *cl, double now)
             set_end(cl, CL_STATE_TIMED_OUT, msg);
         }
     }
+    if (cl->state == CL_STATE_JOINED && cl->have_latest && cl->welcome.role != ROLE_OPERATOR &&
+        now - cl->last_ack_at >= ACK_KEEPALIVE_S * k)
+        send_ack(cl, cl->latest.tick, now);
     /* The lobby sends no snapshots; ENet's own timeout notices a dead server there. */
     if (cl->state == CL_STATE_JOINED && !cl_client_in_lobby(cl) &&
         now - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s * k) {
