@@ -960,7 +960,7 @@ void hud_draw(hud_batch *b, const hud_info *hi)
         float x = (float)hi->inset[0], y = (float)hi->inset[1], w = (float)hi->inset[2],
               h = (float)hi->inset[3];
         hud_rect(b, x - 3, y - 22, w + 6, h + 25, frame);
-        hud_text(b, 0, x + 4, y - 6, GREY, "HOOK CAMERA  F4");
+        hud_text(b, 0, x + 4, y - 6, GREY, "HOOK CAMERA  F11");
     }
     if (hi->picker.open)
         draw_picker(b, hi);

@@ -100,7 +100,7 @@ typedef struct {
     int ended; /* the server stopped answering: the last state stays on screen */
     int lmi_failed[SIM_MAX_CRANES]; /* an instructor's LMI fault is on (fault events) */
     double still_since;             /* the shown crane at rest since (0: moving) */
-    int hook_cam;                   /* F4: the hook camera's inset is on */
+    int hook_cam;                   /* F11: the hook camera's inset is on */
     snd_system *snd;                /* never NULL after setup (silent without a device) */
     double end_armed;               /* the instructor's first Ctrl+E (ends on a second) */
 } app;
@@ -458,9 +458,9 @@ static void build_scene(app *a)
                  ? "  Ctrl+E twice within 3 s: end the session   H: collapse / show the panels\n"
                  : "",
              input_help_common(),
-             "  cab / vantage: arrows turn the head, Home straight ahead; F3 cab: look at the hook\n"
+             "  cab / vantage: arrows turn the head, Home straight ahead; End cab: look at the hook\n"
              "  raised vantage point: Left / Right walk along the edge (Shift: turn the head)\n"
-             "  F2 the whole message log   F4 the hook camera (picture in the picture)\n"
+             "  F2 the whole message log   F11 the hook camera (picture in the picture)\n"
              "  F10 the task briefing (the task, the lift plan, distance to the target)\n"
              "  Space (operator) the horn   --mute: no sound\n");
     a->hud.help_text = help;
@@ -913,9 +913,11 @@ static void handle_keys(app *a)
         } else if (k == WK_F(10)) {
             a->hud.brief.open = !a->hud.brief.open;
             a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
-        } else if (k == WK_F(4) && a->crane_shown >= 0) {
+        } else if (k == WK_F(11) && a->crane_shown >= 0) {
+            /* Not F3/F4: those are the operator's chart and LMI key-switch (input_map.c). */
             a->hook_cam = !a->hook_cam;
-        } else if (k == WK_F(3) && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB) {
+        } else if (k == WK_END && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB &&
+                   !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on)) {
             gfx_cam *cc = &a->cams.cam[a->cams.current];
             cc->look_hook = !cc->look_hook; /* look at the hook, and back along the boom */
             cc->yaw = cc->pitch = 0;
