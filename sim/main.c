@@ -481,144 +481,134 @@ static void summary_print(FILE *f, const summary *sm, const world *w, double sim
         fprintf(f, "  ... and %d more (use --events for all)\n", sm->n_total - sm->n_listed);
 }
 
-int main(int argc, char **argv)
-{
+/* Everything a run holds from one phase to the next; run_close() frees it whichever phase
+ * stopped the run. */
+typedef struct {
     options o;
-    int rc = parse_args(argc, argv, &o);
-    if (rc) {
-        free(o.sets);
-        return rc > 0 ? EXIT_OK : EXIT_BAD_INPUT;
-    }
-    if (o.replay_path) {
-        free(o.sets);
-        return sim_replay_main(&(sim_replay_options){.path = o.replay_path,
-                                                     .csv_path = o.csv_path,
-                                                     .events_path = o.events_path,
-                                                     .rate = o.rate,
-                                                     .hash = o.hash});
-    }
-
-    int status = EXIT_OK;
-    scenario *scn = calloc(1, sizeof *scn);
-    world *w = NULL;
+    scenario *scn;
+    world *w;
     script sc, cond;
-    char *script_text = NULL;
-    FILE *csv = NULL, *events = NULL;
-    summary *sm = calloc(1, sizeof *sm);
+    char *script_text;
+    char *resolved; /* the resolved scenario JSON a recording stores, or NULL */
+    FILE *csv, *events;
+    FILE *report; /* where --summary and --hash go: stdout unless a data stream is there */
+    summary *sm;
+    rec_writer *rec;
+    uint32_t rec_seq;
+    uint64_t n_steps;
+    world_inputs in;
+    uint64_t last_row_tick; /* the tick of the last CSV row written */
+    const char *stop_reason;
+    double wall_s;
     char err[1024];
-    char *resolved = NULL;
-    rec_writer *rec = NULL;
-    uint32_t rec_seq = 0;
-    memset(&sc, 0, sizeof sc);
-    memset(&cond, 0, sizeof cond);
+} run;
 
-    if (!scn || !sm) {
-        fprintf(stderr, "crane-sim: out of memory\n");
-        status = EXIT_RUNTIME;
-        goto done;
-    }
-    rc = scenario_load_file(scn, o.scenario_path, o.sets, o.n_sets,
-                            o.record_path ? &resolved : NULL, err, sizeof err);
+/* Loads the scenario (the resolved one a recording will re-create when --record is given),
+ * its conditions and the script. Returns an exit status. */
+static int run_load(run *r)
+{
+    const options *o = &r->o;
+    int rc = scenario_load_file(r->scn, o->scenario_path, o->sets, o->n_sets,
+                                o->record_path ? &r->resolved : NULL, r->err, sizeof r->err);
     /* A recorded run simulates the world its recording will re-create: the one of the
      * resolved JSON it stores. */
-    if (rc == 0 && resolved)
-        rc = scenario_load_string(scn, resolved, strlen(resolved), o.scenario_path, NULL, NULL, 0,
-                                  NULL, err, sizeof err);
+    if (rc == 0 && r->resolved)
+        rc = scenario_load_string(r->scn, r->resolved, strlen(r->resolved), o->scenario_path, NULL,
+                                  NULL, 0, NULL, r->err, sizeof r->err);
     if (rc) {
-        fprintf(stderr, "crane-sim: %s\n", err[0] ? err : sim_strerror(rc));
-        status = rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
-        goto done;
+        fprintf(stderr, "crane-sim: %s\n", r->err[0] ? r->err : sim_strerror(rc));
+        return rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
     }
-    if (o.dt > 0)
-        scn->dt = o.dt;
-    if (!(scn->dt > 0)) {
-        fprintf(stderr, "crane-sim: %s: the scenario's dt %g is not positive\n", o.scenario_path,
-                scn->dt);
-        status = EXIT_BAD_INPUT;
-        goto done;
+    if (o->dt > 0)
+        r->scn->dt = o->dt;
+    if (!(r->scn->dt > 0)) {
+        fprintf(stderr, "crane-sim: %s: the scenario's dt %g is not positive\n", o->scenario_path,
+                r->scn->dt);
+        return EXIT_BAD_INPUT;
     }
 
     /* The scenario's own timeline of conditions (checked by the loader), played on the
      * world before the script at every step. */
-    if (scn->conditions[0] &&
-        (rc = script_parse(&cond, scn->conditions, strlen(scn->conditions), "conditions", scn,
-                           err, sizeof err)) != 0) {
-        fprintf(stderr, "crane-sim: %s: %s\n", o.scenario_path, err);
-        status = rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
-        goto done;
+    if (r->scn->conditions[0] &&
+        (rc = script_parse(&r->cond, r->scn->conditions, strlen(r->scn->conditions), "conditions",
+                           r->scn, r->err, sizeof r->err)) != 0) {
+        fprintf(stderr, "crane-sim: %s: %s\n", o->scenario_path, r->err);
+        return rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
     }
 
-    if (o.script_path) {
+    if (o->script_path) {
         size_t len = 0;
-        script_text = sim_read_file(o.script_path, SIM_FILE_MAX, &len);
-        if (!script_text) {
-            fprintf(stderr, "crane-sim: cannot read script '%s': %s\n", o.script_path,
+        r->script_text = sim_read_file(o->script_path, SIM_FILE_MAX, &len);
+        if (!r->script_text) {
+            fprintf(stderr, "crane-sim: cannot read script '%s': %s\n", o->script_path,
                     strerror(errno));
-            status = EXIT_BAD_INPUT;
-            goto done;
+            return EXIT_BAD_INPUT;
         }
-        rc = script_parse(&sc, script_text, len, o.script_path, scn, err, sizeof err);
+        rc = script_parse(&r->sc, r->script_text, len, o->script_path, r->scn, r->err,
+                          sizeof r->err);
         if (rc) {
-            fprintf(stderr, "crane-sim: %s\n", err[0] ? err : sim_strerror(rc));
-            status = rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
-            goto done;
+            fprintf(stderr, "crane-sim: %s\n", r->err[0] ? r->err : sim_strerror(rc));
+            return rc == SIM_ENOMEM ? EXIT_RUNTIME : EXIT_BAD_INPUT;
         }
     }
+    return EXIT_OK;
+}
+
+/* Sets the run's step count from --duration or the script's end, refusing one past the
+ * limits. Returns an exit status. */
+static int run_count_steps(run *r)
+{
+    options *o = &r->o;
+    const script *sc = &r->sc;
+    const double dt = r->scn->dt;
 
     /* A script that says when it ends sets the duration unless the user did. */
-    const char *duration_from = o.duration_given ? "--duration" : "the default duration";
-    if (!o.duration_given && sc.n > 0 && sc.cmd[sc.n - 1].kind == SCMD_END) {
-        o.duration = sc.cmd[sc.n - 1].t + scn->dt;
+    const char *duration_from = o->duration_given ? "--duration" : "the default duration";
+    if (!o->duration_given && sc->n > 0 && sc->cmd[sc->n - 1].kind == SCMD_END) {
+        o->duration = sc->cmd[sc->n - 1].t + dt;
         duration_from = "the script's end";
     }
 
     /* Whole steps; the small slack keeps 60 s / (1/240 s) from becoming 14401 steps. The
      * count is checked as a double, before it becomes an integer (1e300 s would not fit). */
-    const double steps = ceil(o.duration / scn->dt - 1e-9);
-    if (!(o.duration <= DURATION_MAX_S)) { /* --duration was checked; the script's end not */
+    const double steps = ceil(o->duration / dt - 1e-9);
+    if (!(o->duration <= DURATION_MAX_S)) { /* --duration was checked; the script's end not */
         fprintf(stderr, "crane-sim: %s at %.10g s is past the limit of %.10g s (30 days)\n",
-                duration_from, o.duration, DURATION_MAX_S);
-        status = EXIT_BAD_INPUT;
-        goto done;
+                duration_from, o->duration, DURATION_MAX_S);
+        return EXIT_BAD_INPUT;
     }
     if (!(steps <= STEPS_MAX)) {
         fprintf(stderr,
                 "crane-sim: %s %.10g s at dt %.6g s is %.3g steps; at most %.0e (shorten the "
                 "duration or raise --dt)\n",
-                duration_from, o.duration, scn->dt, steps, STEPS_MAX);
-        status = EXIT_BAD_INPUT;
-        goto done;
+                duration_from, o->duration, dt, steps, STEPS_MAX);
+        return EXIT_BAD_INPUT;
     }
-    w = world_create(scn);
-    if (!w) {
+    r->n_steps = (uint64_t)steps;
+    return EXIT_OK;
+}
+
+/* Creates the world, opens the CSV, events and recording outputs and writes the CSV's
+ * header and first row. Returns an exit status. */
+static int run_open(run *r)
+{
+    const options *o = &r->o;
+    r->w = world_create(r->scn);
+    if (!r->w) {
         fprintf(stderr, "crane-sim: cannot create the world (out of memory)\n");
-        status = EXIT_RUNTIME;
-        goto done;
+        return EXIT_RUNTIME;
     }
-    if (o.csv_path && !(csv = open_output(o.csv_path, "CSV"))) {
-        status = EXIT_BAD_INPUT;
-        goto done;
-    }
-    if (o.events_path && !(events = open_output(o.events_path, "events"))) {
-        status = EXIT_BAD_INPUT;
-        goto done;
-    }
+    if (o->csv_path && !(r->csv = open_output(o->csv_path, "CSV")))
+        return EXIT_BAD_INPUT;
+    if (o->events_path && !(r->events = open_output(o->events_path, "events")))
+        return EXIT_BAD_INPUT;
     /* Reports go where the data streams do not. */
-    FILE *report = (csv == stdout || events == stdout) ? stderr : stdout;
+    r->report = (r->csv == stdout || r->events == stdout) ? stderr : stdout;
 
-    const scenario *s = world_scenario(w);
-    const double dt = s->dt;
-    const uint64_t n_steps = (uint64_t)steps;
-    world_inputs in;
-    script_cmd sigs[SIGNALS_PER_STEP];
-    char text[200], where[160];
-    int64_t last_row = -1;
-    uint64_t last_row_tick = 0;
-    const char *stop_reason = "duration reached";
-
-    memset(&in, 0, sizeof in);
-    summary_init(sm, w);
-    if (o.record_path) {
+    const double dt = world_scenario(r->w)->dt;
+    memset(&r->in, 0, sizeof r->in);
+    summary_init(r->sm, r->w);
+    if (o->record_path) {
         rec_header h;
         memset(&h, 0, sizeof h);
         h.protocol_version = PROTO_VERSION;
@@ -626,23 +616,42 @@ int main(int argc, char **argv)
         h.dt = dt;
         /* Up to 86400 s / 1e-5 s, which is past a uint32; any count above the run's
          * (at most STEPS_MAX, below UINT32_MAX) means the same: no keyframe after the first. */
-        double kf = ceil(o.keyframe_s / dt);
-        h.keyframe_steps = o.keyframe_s > 0 ? (uint32_t)(kf < UINT32_MAX ? kf : UINT32_MAX) : 0;
-        h.scenario_json = resolved;
-        h.scenario_len = strlen(resolved);
-        if (rec_writer_open(&rec, o.record_path, &h, w, &in, err, sizeof err) != 0) {
-            fprintf(stderr, "crane-sim: --record: %s\n", err);
-            status = EXIT_BAD_INPUT;
-            goto done;
+        double kf = ceil(o->keyframe_s / dt);
+        h.keyframe_steps = o->keyframe_s > 0 ? (uint32_t)(kf < UINT32_MAX ? kf : UINT32_MAX) : 0;
+        h.scenario_json = r->resolved;
+        h.scenario_len = strlen(r->resolved);
+        if (rec_writer_open(&r->rec, o->record_path, &h, r->w, &r->in, r->err, sizeof r->err) !=
+            0) {
+            fprintf(stderr, "crane-sim: --record: %s\n", r->err);
+            return EXIT_BAD_INPUT;
         }
     }
-    const uint64_t flush_steps = (uint64_t)ceil(1.0 / dt); /* a chunk a second, as a server */
-    if (csv) {
-        if (out_csv_header(csv, s) || out_csv_row(csv, w))
-            goto write_error;
-        last_row = 0;
-    }
+    if (r->csv && (out_csv_header(r->csv, world_scenario(r->w)) || out_csv_row(r->csv, r->w)))
+        return EXIT_RUNTIME; /* run_close() names the stream that failed */
+    return EXIT_OK;
+}
 
+/* Plays the conditions and the script step by step until the duration or the script's end,
+ * writing the signals, events, CSV rows and recording as it goes. Returns an exit status;
+ * EXIT_OK leaves why it stopped in r->stop_reason. */
+static int run_play(run *r)
+{
+    world *w = r->w;
+    script *sc = &r->sc;
+    summary *sm = r->sm;
+    FILE *csv = r->csv, *events = r->events;
+    rec_writer *rec = r->rec;
+    world_inputs *in = &r->in;
+    const scenario *s = world_scenario(w);
+    const double dt = s->dt;
+    const uint64_t flush_steps = (uint64_t)ceil(1.0 / dt); /* a chunk a second, as a server */
+    const double rate = r->o.rate;
+    script_cmd sigs[SIGNALS_PER_STEP];
+    char text[200], where[160];
+    int64_t last_row = csv ? 0 : -1;
+    int status = EXIT_OK;
+
+    r->stop_reason = "duration reached";
     double wall0 = now_s();
     for (;;) {
         const world_state *st = world_get_state(w);
@@ -652,16 +661,18 @@ int main(int argc, char **argv)
         /* Played at the middle of the step: a command takes effect from the step boundary
          * nearest its time (the world's t is a running sum, so "12" may arrive as
          * 11.999999999), and a ramp is sampled where it best represents the whole step. */
-        script_play(&cond, st->t + 0.5 * dt, NULL, w, NULL, 0);
-        int nsig = script_play(&sc, st->t + 0.5 * dt, &in, w, sigs, SIGNALS_PER_STEP);
+        script_play(&r->cond, st->t + 0.5 * dt, NULL, w, NULL, 0);
+        int nsig = script_play(sc, st->t + 0.5 * dt, in, w, sigs, SIGNALS_PER_STEP);
         if (rec)
             record_script_ops(rec, &env_before, st, s->n_cranes);
         for (int i = 0; i < nsig; i++) {
             char words[REC_TEXT_LEN];
             out_signal_words(words, sizeof words, &sigs[i]);
             if (rec) {
-                rec_event re = {
-                    .tick = st->tick, .seq = ++rec_seq, .type = PEV_SIGNAL, .value = sigs[i].axis};
+                rec_event re = {.tick = st->tick,
+                                .seq = ++r->rec_seq,
+                                .type = PEV_SIGNAL,
+                                .value = sigs[i].axis};
                 snprintf(re.a, sizeof re.a, "%s", OUT_SCRIPT_WHO);
                 snprintf(re.b, sizeof re.b, "%s", words);
                 rec_writer_event(rec, &re);
@@ -672,17 +683,17 @@ int main(int argc, char **argv)
             if (events && out_signal_json(events, &sigs[i], st->tick, dt))
                 goto write_error;
         }
-        if (sc.ended) {
-            stop_reason = "script end";
+        if (sc->ended) {
+            r->stop_reason = "script end";
             break;
         }
-        if (st->tick >= n_steps)
+        if (st->tick >= r->n_steps)
             break;
 
         uint32_t faults_before = st->faults;
         if (rec)
-            rec_writer_inputs(rec, st->tick, &in);
-        world_step(w, &in, dt);
+            rec_writer_inputs(rec, st->tick, in);
+        world_step(w, in, dt);
         st = world_get_state(w);
 
         int nev = 0;
@@ -690,7 +701,7 @@ int main(int argc, char **argv)
         if (rec) {
             for (int i = 0; i < nev; i++) {
                 rec_event re = {.tick = ev[i].tick,
-                                .seq = ++rec_seq,
+                                .seq = ++r->rec_seq,
                                 .type = (uint8_t)ev[i].type,
                                 .point = ev[i].point,
                                 .value = ev[i].value};
@@ -700,8 +711,8 @@ int main(int argc, char **argv)
             }
             rec_writer_after_step(rec, w);
             if (st->tick % flush_steps == 0 && rec_writer_flush(rec) != 0) {
-                rec_writer_error(rec, err, sizeof err);
-                fprintf(stderr, "crane-sim: --record: %s\n", err);
+                rec_writer_error(rec, r->err, sizeof r->err);
+                fprintf(stderr, "crane-sim: --record: %s\n", r->err);
                 status = EXIT_RUNTIME;
                 break;
             }
@@ -740,50 +751,96 @@ int main(int argc, char **argv)
 
         if (csv) {
             /* Row k is the first step at or after k / rate; rate 0 means every step. */
-            int64_t row = o.rate > 0 ? (int64_t)floor(st->t * o.rate + 1e-9) : (int64_t)st->tick;
+            int64_t row = rate > 0 ? (int64_t)floor(st->t * rate + 1e-9) : (int64_t)st->tick;
             if (row > last_row) {
                 if (out_csv_row(csv, w))
                     goto write_error;
                 last_row = row;
-                last_row_tick = st->tick;
+                r->last_row_tick = st->tick;
             }
         }
     }
-    double wall_s = now_s() - wall0;
-
-    /* The final state always gets a row, so the last line is where the run ended. */
-    if (csv && status == EXIT_OK && last_row_tick != world_get_state(w)->tick &&
-        out_csv_row(csv, w))
-        goto write_error;
-
-    if (status == EXIT_OK) {
-        if (o.summary)
-            summary_print(report, sm, w, world_get_state(w)->t, wall_s, stop_reason);
-        if (o.hash)
-            fprintf(report, "%016" PRIx64 "\n", world_hash(w));
-    }
-    goto done;
+    r->wall_s = now_s() - wall0;
+    return status;
 
 write_error:
-    /* close_output() below names the stream that failed. */
-    status = EXIT_RUNTIME;
+    /* run_close() names the stream that failed. */
+    return EXIT_RUNTIME;
+}
 
-done:
-    if (rec && rec_writer_close(rec, world_get_state(w)->tick) != 0 && status == EXIT_OK) {
-        fprintf(stderr, "crane-sim: --record: writing %s failed\n", o.record_path);
+/* After a run that went well: the final CSV row, --summary and --hash. Returns an exit
+ * status. */
+static int run_report(run *r)
+{
+    const world *w = r->w;
+    /* The final state always gets a row, so the last line is where the run ended. */
+    if (r->csv && r->last_row_tick != world_get_state(w)->tick && out_csv_row(r->csv, w))
+        return EXIT_RUNTIME; /* run_close() names the stream that failed */
+    if (r->o.summary)
+        summary_print(r->report, r->sm, w, world_get_state(w)->t, r->wall_s, r->stop_reason);
+    if (r->o.hash)
+        fprintf(r->report, "%016" PRIx64 "\n", world_hash(w));
+    return EXIT_OK;
+}
+
+/* Closes the outputs and frees what the run holds. Returns status, or EXIT_RUNTIME when
+ * status was EXIT_OK and closing an output failed. */
+static int run_close(run *r, int status)
+{
+    const options *o = &r->o;
+    if (r->rec && rec_writer_close(r->rec, world_get_state(r->w)->tick) != 0 && status == EXIT_OK) {
+        fprintf(stderr, "crane-sim: --record: writing %s failed\n", o->record_path);
         status = EXIT_RUNTIME;
     }
-    free(resolved);
-    if (close_output(csv, o.csv_path, "CSV") && status == EXIT_OK)
+    free(r->resolved);
+    if (close_output(r->csv, o->csv_path, "CSV") && status == EXIT_OK)
         status = EXIT_RUNTIME;
-    if (close_output(events, o.events_path, "events") && status == EXIT_OK)
+    if (close_output(r->events, o->events_path, "events") && status == EXIT_OK)
         status = EXIT_RUNTIME;
-    world_destroy(w);
-    script_free(&sc);
-    script_free(&cond);
-    free(script_text);
-    free(scn);
-    free(sm);
-    free(o.sets);
+    world_destroy(r->w);
+    script_free(&r->sc);
+    script_free(&r->cond);
+    free(r->script_text);
+    free(r->scn);
+    free(r->sm);
+    free(r->o.sets);
     return status;
+}
+
+int main(int argc, char **argv)
+{
+    run r;
+    memset(&r, 0, sizeof r);
+    int rc = parse_args(argc, argv, &r.o);
+    if (rc) {
+        free(r.o.sets);
+        return rc > 0 ? EXIT_OK : EXIT_BAD_INPUT;
+    }
+    if (r.o.replay_path) {
+        free(r.o.sets);
+        return sim_replay_main(&(sim_replay_options){.path = r.o.replay_path,
+                                                     .csv_path = r.o.csv_path,
+                                                     .events_path = r.o.events_path,
+                                                     .rate = r.o.rate,
+                                                     .hash = r.o.hash});
+    }
+
+    int status = EXIT_OK;
+    r.scn = calloc(1, sizeof *r.scn);
+    r.sm = calloc(1, sizeof *r.sm);
+    if (!r.scn || !r.sm) {
+        fprintf(stderr, "crane-sim: out of memory\n");
+        status = EXIT_RUNTIME;
+    }
+    if (status == EXIT_OK)
+        status = run_load(&r);
+    if (status == EXIT_OK)
+        status = run_count_steps(&r);
+    if (status == EXIT_OK)
+        status = run_open(&r);
+    if (status == EXIT_OK)
+        status = run_play(&r);
+    if (status == EXIT_OK)
+        status = run_report(&r);
+    return run_close(&r, status);
 }
