@@ -359,6 +359,20 @@ int it_file_wait_for(const char *path, const char *needle, double timeout_s)
     return 0;
 }
 
+void it_file_print_tail(const char *path, size_t max_bytes)
+{
+    size_t len = 0;
+    char *t = it_read_file(path, &len);
+    if (!t) {
+        fprintf(stderr, "%s: cannot read it: %s\n", path, strerror(errno));
+        return;
+    }
+    const char *from = len > max_bytes ? t + len - max_bytes : t;
+    fprintf(stderr, "%s%s:\n%s%s", from == t ? "" : "the end of ", path, from,
+            len && t[len - 1] != '\n' ? "\n" : "");
+    free(t);
+}
+
 double it_file_stat(const char *path, const char *key)
 {
     char *t = it_read_file(path, NULL);

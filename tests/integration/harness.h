@@ -107,6 +107,19 @@ struct cl_client *it_join(uint16_t port, const char *code, const char *name, dou
 
 /* Waits until the file contains needle (at most timeout_s). 1 found, 0 not. */
 int it_file_wait_for(const char *path, const char *needle, double timeout_s);
+/* Prints the file's last max_bytes on stderr, for a failure message. */
+void it_file_print_tail(const char *path, size_t max_bytes);
+/* it_file_wait_for() as an assert (include <cmocka.h> first): when the text does not come,
+ * the test fails naming the file and the text, after printing the end of the file. */
+#define it_assert_file_wait_for(path, needle, timeout_s)                                           \
+    do {                                                                                           \
+        const char *path_ = (path), *needle_ = (needle);                                           \
+        double timeout_ = (timeout_s);                                                             \
+        if (!it_file_wait_for(path_, needle_, timeout_)) {                                         \
+            it_file_print_tail(path_, 2000);                                                       \
+            fail_msg("%s: no \"%s\" within %g s", path_, needle_, timeout_);                       \
+        }                                                                                          \
+    } while (0)
 /* The whole file, malloc'd and NUL-terminated, or NULL. */
 char *it_read_file(const char *path, size_t *len);
 /* The value of "key=NUMBER" in a file (e.g. the client's stats line), or NaN. */

@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #define assert_near(a, b, tol)                                                                     \
     do {                                                                                           \
@@ -87,6 +88,43 @@
         intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
         if (!(a_ >= b_))                                                                           \
             fail_msg("%s = %jd < %s = %jd", #a, a_, #b, b_);                                       \
+    } while (0)
+
+#define assert_int_lt(a, b)                                                                        \
+    do {                                                                                           \
+        intmax_t a_ = (intmax_t)(a), b_ = (intmax_t)(b);                                           \
+        if (!(a_ < b_))                                                                            \
+            fail_msg("%s = %jd >= %s = %jd", #a, a_, #b, b_);                                      \
+    } while (0)
+
+/* A finite double / a NaN, with the value printed when it is not. */
+#define assert_finite(a)                                                                           \
+    do {                                                                                           \
+        double a_ = (a);                                                                           \
+        if (!isfinite(a_))                                                                         \
+            fail_msg("%s = %.9g is not finite", #a, a_);                                           \
+    } while (0)
+
+#define assert_nan(a)                                                                              \
+    do {                                                                                           \
+        double a_ = (a);                                                                           \
+        if (!isnan(a_))                                                                            \
+            fail_msg("%s = %.9g is not NaN", #a, a_);                                              \
+    } while (0)
+
+/* The string s starts with prefix / contains needle; both are printed when it does not. */
+#define assert_prefix(s, prefix)                                                                   \
+    do {                                                                                           \
+        const char *s_ = (s), *p_ = (prefix);                                                      \
+        if (strncmp(s_, p_, strlen(p_)) != 0)                                                      \
+            fail_msg("%s = \"%s\" does not start with \"%s\"", #s, s_, p_);                        \
+    } while (0)
+
+#define assert_contains(s, needle)                                                                 \
+    do {                                                                                           \
+        const char *s_ = (s), *n_ = (needle);                                                      \
+        if (!strstr(s_, n_))                                                                       \
+            fail_msg("%s = \"%s\" does not contain \"%s\"", #s, s_, n_);                           \
     } while (0)
 
 #endif
