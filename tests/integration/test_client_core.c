@@ -12,6 +12,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -62,21 +64,21 @@ static void views_are_interpolated_linearly_and_extrapolated_at_most_250_ms(void
     moving_view(&a, 1.0);
     moving_view(&b, 1.05);
     cl_interp_blend(&a, 1.0, &b, 1.05, 1.02, 0.25, &out);
-    assert_true(fabs(out.x[0].x - 1.02) < 1e-12);
-    assert_true(fabs(out.x[0].y - 2.04) < 1e-12);
-    assert_true(fabs(out.q[0][0] - 0.102) < 1e-12);
-    assert_true(fabs(out.q_body[0].z - sin(0.25 * 1.02)) < 1e-4);
+    assert_near_lt(out.x[0].x, 1.02, 1e-12);
+    assert_near_lt(out.x[0].y, 2.04, 1e-12);
+    assert_near_lt(out.q[0][0], 0.102, 1e-12);
+    assert_near_lt(out.q_body[0].z, sin(0.25 * 1.02), 1e-4);
     /* 0.1 s past b: extrapolated with the rates; 1 s past: held at 0.25 s. */
     cl_interp_blend(&a, 1.0, &b, 1.05, 1.15, 0.25, &out);
-    assert_true(fabs(out.x[0].x - 1.15) < 1e-12);
-    assert_true(fabs(out.q_body[0].z - sin(0.25 * 1.15)) < 1e-3);
+    assert_near_lt(out.x[0].x, 1.15, 1e-12);
+    assert_near_lt(out.q_body[0].z, sin(0.25 * 1.15), 1e-3);
     cl_interp_blend(&a, 1.0, &b, 1.05, 2.05, 0.25, &out);
-    assert_true(fabs(out.x[0].x - 1.30) < 1e-12);
+    assert_near_lt(out.x[0].x, 1.30, 1e-12);
     /* Orientations take the short arc even when the signs differ. */
     b.q_body[0] = (quat){-b.q_body[0].w, -b.q_body[0].x, -b.q_body[0].y, -b.q_body[0].z};
     cl_interp_blend(&a, 1.0, &b, 1.05, 1.025, 0.25, &out);
     double dot = fabs(out.q_body[0].w * cos(0.25 * 1.025) + out.q_body[0].z * sin(0.25 * 1.025));
-    assert_true(dot > 1 - 1e-6);
+    assert_gt(dot, 1 - 1e-6);
 }
 
 static void the_render_time_trails_the_server_by_an_adaptive_delay(void **state)
@@ -94,9 +96,9 @@ static void the_render_time_trails_the_server_by_an_adaptive_delay(void **state)
     }
     double now = t - 0.05 + 0.01, rt = 0;
     assert_int_equal(cl_interp_sample(&ip, now, &out, &rt), 0);
-    assert_true(fabs(cl_interp_delay(&ip) - 0.1) < 1e-9);
-    assert_true(fabs(rt - (t - 0.05 - 0.1)) < 1e-6);
-    assert_true(fabs(out.x[0].x - rt) < 1e-9);
+    assert_near_lt(cl_interp_delay(&ip), 0.1, 1e-9);
+    assert_near_lt(rt, t - 0.05 - 0.1, 1e-6);
+    assert_near_lt(out.x[0].x, rt, 1e-9);
     /* An old or repeated snapshot is ignored. */
     assert_int_equal(cl_interp_push(&ip, &v, t - 0.05, now), 0);
     /* 30 ms of jitter widens the delay; the render time never goes back. */
@@ -107,16 +109,17 @@ static void the_render_time_trails_the_server_by_an_adaptive_delay(void **state)
         moving_view(&v, t);
         cl_interp_push(&ip, &v, t, t + 0.1 + j);
         assert_int_equal(cl_interp_sample(&ip, t + 0.1 + j, &out, &rt), 0);
-        assert_true(rt >= last);
+        assert_ge(rt, last);
         last = rt;
     }
     fprintf(stderr, "delay with +-30 ms jitter at 20 Hz: %.0f ms (jitter estimate %.1f ms)\n",
             1000 * cl_interp_delay(&ip), 1000 * ip.jitter);
-    assert_true(cl_interp_delay(&ip) > 0.12 && cl_interp_delay(&ip) < 0.25);
+    assert_gt(cl_interp_delay(&ip), 0.12);
+    assert_lt(cl_interp_delay(&ip), 0.25);
     /* No snapshots for a second: extrapolation stops 250 ms past the newest. */
     double newest = t - 0.05;
     cl_interp_sample(&ip, t + 1.0, &out, &rt);
-    assert_true(fabs(rt - (newest + 0.25)) < 1e-9);
+    assert_near_lt(rt, newest + 0.25, 1e-9);
 }
 
 /* 20 Hz snapshots with a fixed 10 ms transit, every twentieth lost, sampled every 10 ms
@@ -152,9 +155,9 @@ static void a_lost_snapshot_slows_the_render_time_but_never_stops_it(void **stat
             "20 Hz, 5 %% lost: %d frames, render step off 10 ms by at most %.3f ms; delay up to "
             "%.1f ms\n",
             frames, 1000 * worst, 1000 * delay_max);
-    assert_true(frames > 1800);
-    assert_true(worst <= 0.001 + 1e-9); /* 10 % of a 10 ms frame */
-    assert_true(delay_max > 0.1);       /* the losses did widen it */
+    assert_int_gt(frames, 1800);
+    assert_le(worst, 0.001 + 1e-9); /* 10 % of a 10 ms frame */
+    assert_gt(delay_max, 0.1);      /* the losses did widen it */
 }
 
 /* 20 Hz views with a 10 ms transit until server time t_pause; the last one is then changed
@@ -170,11 +173,11 @@ static void pause_and_resume(double pause_s)
         moving_view(&v, t);
         assert_int_equal(cl_interp_push(&ip, &v, t, t + 0.01), 1);
         assert_int_equal(cl_interp_sample(&ip, t + 0.01, &out, &rt), 0);
-        assert_true(rt >= last);
+        assert_ge(rt, last);
         last = rt;
     }
     t -= 0.05;
-    assert_true(fabs(t - t_pause) < 1e-9);
+    assert_near_lt(t, t_pause, 1e-9);
     /* The same tick again, changed: it replaces the newest view; an add is refused. */
     moving_view(&v, t);
     v.paused = 1;
@@ -191,15 +194,15 @@ static void pause_and_resume(double pause_s)
     double now = t + 0.02, end = t + 0.01 + pause_s;
     for (; now < end; now += 0.01) {
         assert_int_equal(cl_interp_sample(&ip, now, &out, &rt), 0);
-        assert_true(rt >= last);
-        assert_true(rt <= t);
+        assert_ge(rt, last);
+        assert_le(rt, t);
         last = rt;
-        assert_true(cl_interp_server_now(&ip, now) <= t);
+        assert_le(cl_interp_server_now(&ip, now), t);
         if (now > t + 0.01 + 0.2) { /* the delay (0.1 s) and a view's interval have passed */
-            assert_true(rt == t);
+            assert_dbl_eq(rt, t);
             assert_int_equal(out.paused, 1);
-            assert_true(out.wind_mps == 7.0);
-            assert_true(out.x[0].x == v.x[0].x);
+            assert_dbl_eq(out.wind_mps, 7.0);
+            assert_dbl_eq(out.x[0].x, v.x[0].x);
         }
     }
     assert_int_equal(ip.extrapolated, extrap);
@@ -212,12 +215,12 @@ static void pause_and_resume(double pause_s)
         assert_int_equal(cl_interp_push(&ip, &v, ts, arrival), 1);
         for (int f = 0; f < 5; f++) {
             assert_int_equal(cl_interp_sample(&ip, arrival + 0.01 * f, &out, &rt), 0);
-            assert_true(rt >= last);
+            assert_ge(rt, last);
             last = rt;
         }
         if (k == 1) {
             assert_int_equal(ip.resyncs, resyncs + 1);
-            assert_true(fabs(cl_interp_server_now(&ip, arrival) - ts) < 1e-9);
+            assert_near_lt(cl_interp_server_now(&ip, arrival), ts, 1e-9);
         }
     }
     fprintf(stderr,
@@ -225,10 +228,10 @@ static void pause_and_resume(double pause_s)
             pause_s, 1000 * ip.jitter, 1000 * cl_interp_delay(&ip), rt,
             cl_interp_server_now(&ip, arrival - 0.05 + 0.04));
     assert_int_equal(ip.resyncs, resyncs + 1);
-    assert_true(ip.jitter < 0.001);
-    assert_true(cl_interp_delay(&ip) < 0.11);
+    assert_lt(ip.jitter, 0.001);
+    assert_lt(cl_interp_delay(&ip), 0.11);
     assert_int_equal(out.paused, 0);
-    assert_true(fabs(rt - (cl_interp_server_now(&ip, arrival - 0.05 + 0.04) - 0.1)) < 0.01);
+    assert_near_lt(rt, cl_interp_server_now(&ip, arrival - 0.05 + 0.04) - 0.1, 0.01);
 }
 
 static void a_state_changed_in_place_holds_the_render_time_until_the_resume(void **state)
@@ -262,8 +265,10 @@ static void hook_and_radius_from_a_view_match_the_simulation(void **state)
     double r = cl_view_radius(&sc, &v, 0, st->t);
     fprintf(stderr, "radius %.4f (world %.4f), hook (%.3f %.3f %.3f) (world %.3f %.3f %.3f)\n", r,
             st->crane[0].radius_m, h.x, h.y, h.z, hw.x, hw.y, hw.z);
-    assert_true(fabs(r - st->crane[0].radius_m) < 2e-3);
-    assert_true(fabs(h.x - hw.x) < 2e-3 && fabs(h.y - hw.y) < 2e-3 && fabs(h.z - hw.z) < 2e-3);
+    assert_near_lt(r, st->crane[0].radius_m, 2e-3);
+    assert_near_lt(h.x, hw.x, 2e-3);
+    assert_near_lt(h.y, hw.y, 2e-3);
+    assert_near_lt(h.z, hw.z, 2e-3);
     world_destroy(w);
 }
 
@@ -297,7 +302,8 @@ static void events_are_written_as_json_lines_with_their_sequence(void **state)
     assert_int_equal(ev[0].tick, 240);
     assert_string_equal(ev[0].type, "collision");
     assert_string_equal(ev[0].b, "truck_\"cab\"");
-    assert_true(ev[0].has_point && ev[0].point[2] == 3);
+    assert_true(ev[0].has_point);
+    assert_dbl_eq(ev[0].point[2], 3);
     assert_string_equal(ev[1].type, "operator_lost");
     char *text = it_read_file(path, NULL);
     assert_non_null(strstr(text, "\"t\":2,"));
