@@ -21,6 +21,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -84,7 +86,7 @@ static void service_all(fixture *f)
         proto_view v;
         double rt = 0;
         if (cl_client_view(f->cl[i], &v, &rt) == 0) {
-            assert_true(rt >= f->last_rt[i]);
+            assert_ge(rt, f->last_rt[i]);
             f->last_rt[i] = rt;
         }
     }
@@ -245,7 +247,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
         assert_non_null(bot_codes[b]);
         f->bot[b] = it_client_start(&f->it.ps, f->it.srv.port, bot_codes[b], bot_names[b],
                                     f->it.dir, b == SIG ? sig_args : obs_args);
-        assert_true(f->bot[b] > 0);
+        assert_int_gt(f->bot[b], 0);
     }
     assert_true(service_until(f, WAIT_S, bots_joined));
     assert_true(service_until(f, WAIT_S, roster_of_four));
@@ -304,8 +306,8 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
             if (!(ts <= hold) || !(rt <= rt_hold))
                 fprintf(stderr, "%s: server time %.4f s (held at %.4f), render time %.4f (%.4f)\n",
                         cl_names[i], ts, hold, rt, rt_hold);
-            assert_true(ts <= hold);
-            assert_true(rt <= rt_hold);
+            assert_le(ts, hold);
+            assert_le(rt, rt_hold);
         }
         bots_alive(f);
         if (!wind_sent && it_now() > pause_seen_at + PAUSE_S / 2) {
@@ -322,7 +324,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
                (unsigned long long)(st->snapshots - snaps[i]),
                (unsigned long long)st->snapshots_old);
         assert_int_equal(st->snapshots, snaps[i]); /* no newer tick came */
-        assert_true(st->snapshots_same_tick > same0[i] + 1);
+        assert_gt(st->snapshots_same_tick, same0[i] + 1);
         assert_int_equal(cl_client_state(f->cl[i]), CL_STATE_JOINED);
     }
     assert_int_equal(cl_client_roster(f->cl[INS], NULL)->n, 4);
@@ -337,8 +339,8 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
     for (int i = 0; i < N_CL; i++) {
         assert_in_range(cl_client_latest(f->cl[i])->tick, t_resumed + 1, UINT32_MAX);
         assert_int_equal(cl_client_latest(f->cl[i])->paused, 0);
-        assert_true(cl_client_server_time(f->cl[i]) > paused_tick * dt);
-        assert_true(f->last_rt[i] > paused_tick * dt);
+        assert_gt(cl_client_server_time(f->cl[i]), paused_tick * dt);
+        assert_gt(f->last_rt[i], paused_tick * dt);
     }
     assert_int_equal(cl_client_roster(f->cl[INS], NULL)->n, 4);
     bots_alive(f);
@@ -356,7 +358,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
         assert_non_null(text);
         assert_null(strstr(text, "timeout"));
         free(text);
-        assert_true(it_file_stat(path, "same_tick") >= 2);
+        assert_ge(it_file_stat(path, "same_tick"), 2);
 
         /* CSV: every value finite, render times never back, and standing still through
          * the pause (rows well inside it: 5 s, the client's own timeout, to let the flag
@@ -365,27 +367,28 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
         it_csv c;
         assert_int_equal(it_csv_read(path, &c), 0);
         int tc = it_csv_col(&c, "t"), mc = it_csv_col(&c, "mono_s");
-        assert_true(tc >= 0 && mc >= 0);
+        assert_int_ge(tc, 0);
+        assert_int_ge(mc, 0);
         int in_pause = 0;
         double t_held = NAN;
         for (int r = 0; r < c.n_rows; r++) {
             for (int k = 0; k < c.n_cols; k++)
-                assert_true(isfinite(it_csv_at(&c, r, k)));
+                assert_finite(it_csv_at(&c, r, k));
             if (r > 0)
-                assert_true(it_csv_at(&c, r, tc) >= it_csv_at(&c, r - 1, tc));
+                assert_ge(it_csv_at(&c, r, tc), it_csv_at(&c, r - 1, tc));
             double mono = it_csv_at(&c, r, mc);
             if (mono > pause_seen_at + 5.0 && mono < resume_sent_at) {
                 if (in_pause++ == 0)
                     t_held = it_csv_at(&c, r, tc);
-                assert_true(it_csv_at(&c, r, tc) == t_held);
+                assert_dbl_eq(it_csv_at(&c, r, tc), t_held);
                 /* at the paused tick, or past it by at most the extrapolation (0.25 s) */
-                assert_true(t_held <= paused_tick * dt + 0.25 + 1e-9);
+                assert_le(t_held, paused_tick * dt + 0.25 + 1e-9);
             }
         }
         printf("%s: %d CSV rows, %d of them in the pause at t = %.4f s\n", bot_names[b], c.n_rows,
                in_pause, t_held);
-        assert_true(in_pause > 10);
-        assert_true(it_csv_at(&c, c.n_rows - 1, tc) > paused_tick * dt);
+        assert_int_gt(in_pause, 10);
+        assert_gt(it_csv_at(&c, c.n_rows - 1, tc), paused_tick * dt);
         it_csv_free(&c);
 
         /* Events: parse, paused and resumed once each, no hand signal sent while paused
@@ -394,7 +397,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
         it_client_file(path, sizeof path, f->it.dir, bot_names[b], "jsonl");
         static it_event ev[MAX_EV];
         int n = it_read_events(path, ev, MAX_EV);
-        assert_true(n > 0);
+        assert_int_gt(n, 0);
         int paused = 0, resumed = 0, wind = 0, sig_at_pause = 0, sig_total = 0;
         for (int k = 0; k < n; k++) {
             paused += strcmp(ev[k].type, "paused") == 0;
@@ -410,7 +413,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
         assert_int_equal(paused, 1);
         assert_int_equal(resumed, 1);
         assert_int_equal(wind, 1);
-        assert_true(sig_at_pause <= 1);
+        assert_int_le(sig_at_pause, 1);
     }
     for (int i = 0; i < N_CL; i++)
         assert_int_equal(cl_client_state(f->cl[i]), CL_STATE_JOINED);
