@@ -15,6 +15,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -58,7 +60,7 @@ static void a_wrong_code_is_rejected_and_the_client_exits_3(void **state)
 {
     fixture *f = *state;
     pid_t p = it_client_start(&f->ps, f->srv.port, "not-a-code", "wrong", f->dir, NULL);
-    assert_true(p > 0);
+    assert_int_gt(p, 0);
     assert_int_equal(it_wait(&f->ps, p, WAIT_S), 3);
     char path[512];
     it_client_file(path, sizeof path, f->dir, "wrong", "err");
@@ -78,13 +80,13 @@ static void the_same_operator_code_takes_the_seat_over(void **state)
     pid_t first = it_client_start(&f->ps, f->srv.port, op, "first", f->dir, args);
     char path[512];
     it_client_file(path, sizeof path, f->dir, "first", "err");
-    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    it_assert_file_wait_for(path, "joined session", WAIT_S);
 
     pid_t second = it_client_start(&f->ps, f->srv.port, op, "second", f->dir, args);
     assert_int_equal(it_wait(&f->ps, first, WAIT_S), 5);
     assert_true(file_has(path, "rejected (taken_over)"));
     it_client_file(path, sizeof path, f->dir, "second", "err");
-    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    it_assert_file_wait_for(path, "joined session", WAIT_S);
     assert_true(file_has(path, "as operator"));
     it_term(second);
     assert_int_equal(it_wait(&f->ps, second, WAIT_S), 0);
@@ -99,7 +101,7 @@ static void an_ipv6_address_is_refused_with_the_reason(void **state)
     snprintf(err, sizeof err, "%s/v6.err", f->dir);
     const char *argv[] = {bin, "--headless", "--connect", "[::1]:7771", "--code", "X", NULL};
     pid_t p = it_spawn(&f->ps, argv, NULL, err);
-    assert_true(p > 0);
+    assert_int_gt(p, 0);
     assert_int_equal(it_wait(&f->ps, p, WAIT_S), 2);
     assert_true(file_has(err, "an IPv6 address; ENet 1.3 speaks IPv4 only"));
 }
@@ -135,7 +137,7 @@ static void an_old_protocol_version_is_rejected(void **state)
     snprintf(h.name, sizeof h.name, "old");
     uint8_t buf[PROTO_MAX_CLIENT_MSG];
     int len = proto_encode_hello(buf, sizeof buf, &h);
-    assert_true(len > 0);
+    assert_int_gt(len, 0);
     /* Until ENet has connected, a send is refused with CL_ESTATE. */
     double deadline = it_now() + WAIT_S;
     int sent = CL_ESTATE;
@@ -200,7 +202,7 @@ static void a_signal_persons_forged_input_moves_nothing(void **state)
             for (int k = 0; k < 3; k++)
                 m.frames[0].lever[k] = 32767;
             int len = proto_encode_input(buf, sizeof buf, &m);
-            assert_true(len > 0);
+            assert_int_gt(len, 0);
             if (cl_client_send_raw(sig, PROTO_CH_STATE, buf, (size_t)len, 0) == 0)
                 forged++;
             next = it_now() + 1.0 / 60.0;
@@ -248,10 +250,10 @@ static void a_name_that_is_not_utf8_is_written_as_valid_json(void **state)
     pid_t watch = it_client_start(&f->ps, f->srv.port, obs, "watch", f->dir, args);
     char path[512];
     it_client_file(path, sizeof path, f->dir, "watch", "err");
-    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    it_assert_file_wait_for(path, "joined session", WAIT_S);
     pid_t named = it_client_start(&f->ps, f->srv.port, obs, name, f->dir, args);
     it_client_file(path, sizeof path, f->dir, "watch", "jsonl");
-    assert_true(it_file_wait_for(path, "(n", WAIT_S)); /* its role_joined, however written */
+    it_assert_file_wait_for(path, "(n", WAIT_S); /* its role_joined, however written */
     it_term(named);
     it_term(watch);
     assert_int_equal(it_wait(&f->ps, named, WAIT_S), 0);
