@@ -15,6 +15,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -67,7 +69,7 @@ static int count_type(const it_event *ev, int n, const char *type, const char *a
 static double col_last(const it_csv *c, const char *name)
 {
     int k = it_csv_col(c, name);
-    assert_true(k >= 0);
+    assert_int_ge(k, 0);
     return it_csv_at(c, c->n_rows - 1, k);
 }
 
@@ -95,13 +97,13 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
     for (int i = 0; i < 3; i++) {
         pid[i] = it_client_start(&f->ps, f->srv.port, codes[i], names[i], f->dir,
                                  i == 0 ? viewer_args : signal_args);
-        assert_true(pid[i] > 0);
+        assert_int_gt(pid[i], 0);
         it_client_file(path, sizeof path, f->dir, names[i], "err");
-        assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+        it_assert_file_wait_for(path, "joined session", WAIT_S);
     }
     double t0 = it_now();
     pid[3] = it_client_start(&f->ps, f->srv.port, op, names[3], f->dir, script_args);
-    assert_true(pid[3] > 0);
+    assert_int_gt(pid[3], 0);
     for (int i = 3; i >= 0; i--) {
         int st = it_wait(&f->ps, pid[i], 150.0);
         if (st != 0) {
@@ -121,7 +123,7 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
     for (int i = 0; i < 4; i++) {
         it_client_file(path, sizeof path, f->dir, names[i], "jsonl");
         n[i] = it_read_events(path, ev[i], MAX_EV);
-        assert_true(n[i] > 0);
+        assert_int_gt(n[i], 0);
         for (int k = 1; k < n[i]; k++)
             assert_int_equal(ev[i][k].seq, ev[i][k - 1].seq + 1);
         assert_int_equal(count_type(ev[i], n[i], "complete", NULL), 1);
@@ -136,7 +138,7 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
     /* The operator joined last: everyone saw it join, and the four signals of each signal
      * person, which start 2 s after their joins. */
     const it_event *evs = &ev[0][start[0]];
-    assert_true(count_type(evs, len, "role_joined", "operator") == 1);
+    assert_int_equal(count_type(evs, len, "role_joined", "operator"), 1);
     assert_int_equal(count_type(evs, len, "signal", "ground"), 4);
     assert_int_equal(count_type(evs, len, "signal", "roof"), 4);
 
@@ -148,20 +150,20 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
     for (int i = 0; i < 4; i++) {
         it_client_file(path, sizeof path, f->dir, names[i], "csv");
         assert_int_equal(it_csv_read(path, &csv[i]), 0);
-        assert_true(csv[i].n_rows > 100);
+        assert_gt(csv[i].n_rows, 100);
         double dx = col_last(&csv[i], "bundle.x") - complete->point[0];
         double dy = col_last(&csv[i], "bundle.y") - complete->point[1];
         double dz = col_last(&csv[i], "bundle.z") - complete->point[2];
         double d = sqrt(dx * dx + dy * dy + dz * dz);
         fprintf(stderr, "%-10s final load %.4f m from the server's completion point\n", names[i],
                 d);
-        assert_true(d < 0.05);
+        assert_lt(d, 0.05);
     }
     for (int i = 0; i < 3; i++) {
         double dx = col_last(&csv[i], "TC1.hook_x") - col_last(&csv[3], "TC1.hook_x");
         double dy = col_last(&csv[i], "TC1.hook_y") - col_last(&csv[3], "TC1.hook_y");
         double dz = col_last(&csv[i], "TC1.hook_z") - col_last(&csv[3], "TC1.hook_z");
-        assert_true(sqrt(dx * dx + dy * dy + dz * dz) < 0.05);
+        assert_lt(sqrt(dx * dx + dy * dy + dz * dz), 0.05);
     }
     for (int i = 0; i < 4; i++)
         it_csv_free(&csv[i]);
