@@ -20,6 +20,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -86,14 +88,14 @@ static void an_operator_who_leaves_mid_lift_brakes_the_crane_and_can_come_back(v
     for (int i = 0; i < 2; i++) {
         pv[i] = it_client_start(&f->ps, f->srv.port, vcodes[i], vnames[i], f->dir, viewer);
         it_client_file(path, sizeof path, f->dir, vnames[i], "err");
-        assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+        it_assert_file_wait_for(path, "joined session", WAIT_S);
     }
 
     /* 3.5 s into the quick lift the crane slews at full ramp. */
     const char *const lift[] = {"--script", DATA "quick-lift.script", "--duration", "120", NULL};
     pid_t p1 = it_client_start(&f->ps, f->srv.port, op, "first", f->dir, lift);
     it_client_file(path, sizeof path, f->dir, "first", "err");
-    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    it_assert_file_wait_for(path, "joined session", WAIT_S);
     it_sleep(3.5);
     double t_leave = it_now();
     it_term(p1);
@@ -102,7 +104,7 @@ static void an_operator_who_leaves_mid_lift_brakes_the_crane_and_can_come_back(v
     /* Everyone hears of it. */
     for (int i = 0; i < 2; i++) {
         it_client_file(path, sizeof path, f->dir, vnames[i], "jsonl");
-        assert_true(it_file_wait_for(path, "\"operator_lost\"", WAIT_S));
+        it_assert_file_wait_for(path, "\"operator_lost\"", WAIT_S);
     }
     double lost_after = it_now() - t_leave;
     it_sleep(3.0); /* the crane brakes to rest (checked below, in server time) */
@@ -174,19 +176,19 @@ static void an_operator_whose_process_dies_is_braked_then_reported_lost(void **s
     const char *const viewer[] = {"--duration", "120", NULL};
     pid_t pv = it_client_start(&f->ps, f->srv.port, obs, "observer", f->dir, viewer);
     it_client_file(path, sizeof path, f->dir, "observer", "err");
-    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    it_assert_file_wait_for(path, "joined session", WAIT_S);
     const char *const lift[] = {"--script", DATA "quick-lift.script", "--duration", "120", NULL};
     pid_t p1 = it_client_start(&f->ps, f->srv.port, op, "doomed", f->dir, lift);
     it_client_file(path, sizeof path, f->dir, "doomed", "err");
-    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    it_assert_file_wait_for(path, "joined session", WAIT_S);
     it_sleep(2.0);
     double t_kill = it_now();
     it_kill(p1);
     it_wait(&f->ps, p1, WAIT_S); /* reaped; its status is the signal's */
     it_client_file(path, sizeof path, f->dir, "observer", "jsonl");
-    assert_true(it_file_wait_for(path, "\"deadman\"", WAIT_S));
+    it_assert_file_wait_for(path, "\"deadman\"", WAIT_S);
     double deadman_after = it_now() - t_kill;
-    assert_true(it_file_wait_for(path, "\"operator_lost\"", PEER_TIMEOUT_MAX_S + WAIT_S));
+    it_assert_file_wait_for(path, "\"operator_lost\"", PEER_TIMEOUT_MAX_S + WAIT_S);
     double lost_after = it_now() - t_kill;
     it_term(pv);
     assert_int_equal(it_wait(&f->ps, pv, WAIT_S), 0);
