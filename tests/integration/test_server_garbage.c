@@ -19,6 +19,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <stdio.h>
@@ -78,7 +80,7 @@ static int send_oversized(uint16_t port, int n)
     static uint8_t buf[6000];
     memset(buf, 0x5a, sizeof buf);
     int fd = socket(AF_INET, SOCK_DGRAM, 0);
-    assert_true(fd >= 0);
+    assert_int_ge(fd, 0);
     int sent = 0;
     for (int i = 0; i < n; i++)
         sent += sendto(fd, buf, sizeof buf, 0, (struct sockaddr *)&to, sizeof to) ==
@@ -96,7 +98,7 @@ static int spray_udp(uint16_t port, int n_sockets, int per_socket, uint64_t *see
     int sent = 0;
     for (int s = 0; s < n_sockets; s++) {
         int fd = socket(AF_INET, SOCK_DGRAM, 0);
-        assert_true(fd >= 0);
+        assert_int_ge(fd, 0);
         for (int i = 0; i < per_socket; i++) {
             size_t len = 1 + rnd(seed) % sizeof buf;
             for (size_t k = 0; k < len; k++)
@@ -158,7 +160,7 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     pid_t watch = it_client_start(&f->ps, f->srv.port, obs, "watch", f->dir, watch_args);
     char path[512];
     it_client_file(path, sizeof path, f->dir, "watch", "err");
-    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    it_assert_file_wait_for(path, "joined session", WAIT_S);
 
     uint64_t seed = 0x9e3779b97f4a7c15ull;
     int sprayed = spray_udp(f->srv.port, 16, 200, &seed);
