@@ -25,6 +25,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -103,7 +105,7 @@ static void cols(const it_csv *c, const char *prefix, const char *const *suffix,
     for (int k = 0; k < 3; k++) {
         snprintf(name, sizeof name, "%s%s", prefix, suffix[k]);
         out[k] = it_csv_col(c, name);
-        assert_true(out[k] >= 0);
+        assert_int_ge(out[k], 0);
     }
 }
 
@@ -127,7 +129,7 @@ static void start_observers(fixture *f, const char *const *args, const char *dir
     const char *names[2] = {direct, impaired};
     for (int i = 0; i < 2; i++) {
         it_client_file(path, sizeof path, f->it.dir, names[i], "err");
-        assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+        it_assert_file_wait_for(path, "joined session", WAIT_S);
     }
 }
 
@@ -150,7 +152,7 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
     pid_t oper =
         it_client_start(&f->it.ps, np_proxy_port(f->px[0]), op, "operator", f->it.dir, lift);
     it_client_file(path, sizeof path, f->it.dir, "operator", "err");
-    assert_true(it_file_wait_for(path, "joined session", WAIT_S));
+    it_assert_file_wait_for(path, "joined session", WAIT_S);
     np_proxy_set(f->px[0], &bad, &bad);
     double t_join = it_now();
 
@@ -182,7 +184,7 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
     for (int i = 0; i < 3; i++) {
         it_client_file(path, sizeof path, f->it.dir, names[i], "jsonl");
         n[i] = it_read_events(path, ev[i], MAX_EV);
-        assert_true(n[i] > 0);
+        assert_int_gt(n[i], 0);
         for (int k = 1; k < n[i]; k++)
             assert_int_equal(ev[i][k].seq, ev[i][k - 1].seq + 1);
         done[i] = -1;
@@ -191,7 +193,7 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
                 assert_int_equal(done[i], -1);
                 done[i] = k;
             }
-        assert_true(done[i] >= 0);
+        assert_int_ge(done[i], 0);
         if (ev[i][0].seq > common)
             common = ev[i][0].seq;
     }
