@@ -22,6 +22,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <arpa/inet.h>
 #include <math.h>
 #include <netinet/in.h>
@@ -40,8 +42,9 @@
 #define WINDOW 128
 #define HANG_S 120.0 /* only guards against a hang */
 
-/* cmocka 1.1.5 has no double assertion: these print both sides and the tolerance. */
-#define assert_near(what, x, want, tol)                                                            \
+/* asserts.h's with a description of the figure: these print it, both sides and the
+ * tolerance. */
+#define assert_near_named(what, x, want, tol)                                                      \
     do {                                                                                           \
         double x_ = (x), w_ = (want), t_ = (tol);                                                  \
         if (!(fabs(x_ - w_) <= t_)) {                                                              \
@@ -62,7 +65,7 @@
 #define assert_binomial(what, k, n, p)                                                             \
     do {                                                                                           \
         double n_ = (double)(n), p_ = (p);                                                         \
-        assert_near(what, (double)(k), n_ *p_, 4.0 * sqrt(n_ * p_ * (1.0 - p_)));                  \
+        assert_near_named(what, (double)(k), n_ *p_, 4.0 * sqrt(n_ * p_ * (1.0 - p_)));            \
     } while (0)
 
 typedef struct {
@@ -247,8 +250,8 @@ static void the_proxy_loses_delays_duplicates_and_reorders_as_configured(void **
     (void)state;
     uint16_t sport = 0, cport = 0;
     int srv = udp_socket(&sport), cl = udp_socket(&cport);
-    assert_true(srv >= 0);
-    assert_true(cl >= 0);
+    assert_int_ge(srv, 0);
+    assert_int_ge(cl, 0);
     const double loss = 20, delay = 100, jitter = 30, dup = 2, reorder = 5;
     np_impair bad = {.loss_pct = loss,
                      .delay_ms = delay,
@@ -311,9 +314,11 @@ static void the_proxy_loses_delays_duplicates_and_reorders_as_configured(void **
     assert_int_equal(st.up.scheduled, copies);
     assert_int_equal(st.up.out, copies);
     assert_int_equal(st.up.overflow, 0);
-    assert_near("delay sum (stats against log)", st.up.delay_sum_ms, all_sum, 1e-6);
-    assert_near("delay min (stats against log)", st.up.delay_min_ms, fmin(plain_lo, held_lo), 0);
-    assert_near("delay max (stats against log)", st.up.delay_max_ms, fmax(plain_hi, held_hi), 0);
+    assert_near_named("delay sum (stats against log)", st.up.delay_sum_ms, all_sum, 1e-6);
+    assert_near_named("delay min (stats against log)", st.up.delay_min_ms, fmin(plain_lo, held_lo),
+                      0);
+    assert_near_named("delay max (stats against log)", st.up.delay_max_ms, fmax(plain_hi, held_hi),
+                      0);
 
     double plain_mean = plain_sum / n_plain, held_mean = held_sum / n_held;
     fprintf(stderr,
@@ -335,13 +340,13 @@ static void the_proxy_loses_delays_duplicates_and_reorders_as_configured(void **
     double sd_plain = 2 * jitter / sqrt(12.0);
     assert_between("lowest delay", plain_lo, delay - jitter, delay - jitter + 1);
     assert_between("highest delay", plain_hi, delay + jitter - 1, delay + jitter);
-    assert_near("mean delay", plain_mean, delay, 4 * sd_plain / sqrt(n_plain));
+    assert_near_named("mean delay", plain_mean, delay, 4 * sd_plain / sqrt(n_plain));
     /* Held back: the delay plus uniform 10..50 ms, so in [80, 180], mean 130, sd =
      * sqrt(60^2 / 12 + 40^2 / 12) = 20.8 (+-9.3 ms for n ~ 80). */
     double sd_held = sqrt(sd_plain * sd_plain + 40.0 * 40.0 / 12.0);
     assert_between("lowest held-back delay", held_lo, delay - jitter + 10, delay + jitter + 50);
     assert_between("highest held-back delay", held_hi, delay - jitter + 10, delay + jitter + 50);
-    assert_near("mean held-back delay", held_mean, delay + 30, 4 * sd_held / sqrt(n_held));
+    assert_near_named("mean held-back delay", held_mean, delay + 30, 4 * sd_held / sqrt(n_held));
 
     /* Released in the order of the delays chosen (so later probes overtook), and every
      * copy arrived. */
@@ -372,7 +377,7 @@ static void the_proxy_loses_delays_duplicates_and_reorders_as_configured(void **
         assert_int_equal(log[i].dropped, 0);
         assert_int_equal(log[i].copies, 1);
         assert_int_equal(log[i].reordered[0], 0);
-        assert_near("delay after switching off", log[i].delay_ms[0], 0, 0);
+        assert_near_named("delay after switching off", log[i].delay_ms[0], 0, 0);
     }
     n_rel = release_order(log, N_CLEAN, N_IMPAIRED, rel);
     int clean_later = check_release(rel, n_rel, copies, t.a + before, t.n - before);
@@ -422,8 +427,8 @@ static void replies_go_back_to_the_client_that_asked(void **state)
     assert_int_equal(st.clients, 2);
     assert_int_equal(st.up.in, 2);
     assert_int_equal(st.down.in, 2);
-    assert_near("delay scheduled without impairment", st.up.delay_max_ms + st.down.delay_max_ms, 0,
-                0);
+    assert_near_named("delay scheduled without impairment",
+                      st.up.delay_max_ms + st.down.delay_max_ms, 0, 0);
     np_proxy_stop(p);
     close(srv);
     close(c1);
@@ -435,10 +440,14 @@ static void impairment_specs_parse(void **state)
     (void)state;
     np_impair im = {0};
     assert_int_equal(np_impair_parse("loss=20,delay=100,jitter=30,dup=2,reorder=5", &im), 0);
-    assert_true(im.loss_pct == 20 && im.delay_ms == 100 && im.jitter_ms == 30 && im.dup_pct == 2 &&
-                im.reorder_pct == 5);
+    assert_dbl_eq(im.loss_pct, 20);
+    assert_dbl_eq(im.delay_ms, 100);
+    assert_dbl_eq(im.jitter_ms, 30);
+    assert_dbl_eq(im.dup_pct, 2);
+    assert_dbl_eq(im.reorder_pct, 5);
     assert_int_equal(np_impair_parse("loss=0", &im), 0);
-    assert_true(im.loss_pct == 0 && im.delay_ms == 100);
+    assert_dbl_eq(im.loss_pct, 0);
+    assert_dbl_eq(im.delay_ms, 100);
     assert_int_equal(np_impair_parse("loss=101", &im), -1);
     assert_int_equal(np_impair_parse("speed=3", &im), -1);
     assert_int_equal(np_impair_parse("delay=-1", &im), -1);
