@@ -16,6 +16,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -158,7 +160,9 @@ static void assert_state_is_the_recorded_one(cl_client *obs, const it_csv *c, ui
     const proto_state *st = NULL;
     int kx = it_csv_col(c, "bundle.x"), ky = it_csv_col(c, "bundle.y"),
         kz = it_csv_col(c, "bundle.z");
-    assert_true(kx > 0 && ky > 0 && kz > 0);
+    assert_int_gt(kx, 0);
+    assert_int_gt(ky, 0);
+    assert_int_gt(kz, 0);
     assert_in_range(step, 0, (uint64_t)c->n_rows - 1);
     double want[3] = {it_csv_at(c, (int)step, kx), it_csv_at(c, (int)step, ky),
                       it_csv_at(c, (int)step, kz)};
