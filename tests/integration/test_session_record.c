@@ -16,6 +16,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <cjson/cJSON.h>
 #include <math.h>
 #include <stdio.h>
@@ -86,7 +88,7 @@ static int run(fixture *f, const char *const *argv, const char *out_path, double
     char err[400];
     snprintf(err, sizeof err, "%s/run.err", f->dir);
     pid_t pid = it_spawn(&f->ps, argv, out_path, err);
-    assert_true(pid > 0);
+    assert_int_gt(pid, 0);
     int st = it_wait(&f->ps, pid, timeout_s);
     if (st != 0) {
         char *t = it_read_file(err, NULL);
@@ -170,13 +172,13 @@ static void a_recorded_session_replays_bit_identically_and_as_the_crew_saw_it(vo
     const char *op = it_server_code(&f->srv, "operator", "TC1");
     const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
     const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
-    assert_true(it_client_start(&f->ps, f->srv.port, sig, "ground", f->dir, signal_args) > 0);
-    assert_true(it_client_start(&f->ps, f->srv.port, sig, "roof", f->dir, signal_args) > 0);
+    assert_gt(it_client_start(&f->ps, f->srv.port, sig, "ground", f->dir, signal_args), 0);
+    assert_gt(it_client_start(&f->ps, f->srv.port, sig, "roof", f->dir, signal_args), 0);
     static seen_state seen[MAX_SEEN];
     int n_seen = 0;
     service_all(all, 1, 1.0, seen, &n_seen);
     pid_t opid = it_client_start(&f->ps, f->srv.port, op, "operator", f->dir, script_args);
-    assert_true(opid > 0);
+    assert_int_gt(opid, 0);
     service_all(all, 1, 2.0, seen, &n_seen);
     instructor_cmd(ins, (msg_instructor){.cmd = ICMD_SET_WIND, .wind = {3.0f, 0.5f, 1.0f, 8.0f}});
     service_all(all, 1, 1.0, seen, &n_seen);
@@ -202,7 +204,7 @@ static void a_recorded_session_replays_bit_identically_and_as_the_crew_saw_it(vo
     assert_int_equal(scenario_find_body(cl_client_scenario(ins), "bundle"), LOAD);
     cl_client_destroy(ins);
     assert_int_equal(it_server_stop(&f->ps, &f->srv, 15), 0);
-    assert_true(n_seen > 100);
+    assert_int_gt(n_seen, 100);
 
     /* The catalog: one row, finished, completed, with the seats who held them. */
     cJSON *rows = list_recordings(f, f->data);
@@ -273,7 +275,10 @@ static void a_recorded_session_replays_bit_identically_and_as_the_crew_saw_it(vo
     int kt = it_csv_col(&c, "t");
     int kx = it_csv_col(&c, "bundle.x"), ky = it_csv_col(&c, "bundle.y");
     int kz = it_csv_col(&c, "bundle.z");
-    assert_true(kt >= 0 && kx > 0 && ky > 0 && kz > 0);
+    assert_int_ge(kt, 0);
+    assert_int_gt(kx, 0);
+    assert_int_gt(ky, 0);
+    assert_int_gt(kz, 0);
     double dt = 1.0 / 120;
     int compared = 0;
     for (int i = 0; i < n_seen; i++) {
@@ -302,7 +307,7 @@ static void a_kill_9_loses_at_most_the_last_second_and_the_catalog_lists_it(void
     cl_client *all[1] = {obs};
     const char *op = it_server_code(&f->srv, "operator", "TC1");
     const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
-    assert_true(it_client_start(&f->ps, f->srv.port, op, "operator", f->dir, script_args) > 0);
+    assert_gt(it_client_start(&f->ps, f->srv.port, op, "operator", f->dir, script_args), 0);
     /* Some 6 s of the lift (720 steps), however long the machine takes to run them. */
     double until = it_now() + 60;
     const proto_state *st = NULL;
@@ -368,7 +373,7 @@ a_data_directory_that_cannot_be_used_leaves_the_session_running_and_says_so(void
     assert_int_equal(cl_client_state(obs), CL_STATE_JOINED);
     assert_in_range(cl_client_latest(obs)->tick, t0 + 1, t0 + 100000);
     cl_client_destroy(obs);
-    assert_true(it_file_wait_for(f->err, "recording is off", 30));
+    it_assert_file_wait_for(f->err, "recording is off", 30);
     assert_int_equal(it_server_stop(&f->ps, &f->srv, 15), 0);
 }
 
