@@ -217,7 +217,7 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
     pid_t op = it_client_start(&f->it.ps, f->it.srv.port,
                                it_server_code(&f->it.srv, "operator", "TC1"), "op", f->it.dir,
                                op_args);
-    assert_true(op > 0);
+    assert_int_gt(op, 0);
     const char *soak = getenv("CRANE_LOSSY_SOAK_S");
     double run_s = soak ? atof(soak) : 30.0;
     uint32_t t0 = 0;
