@@ -141,7 +141,7 @@ static void send_hello(fixture *fx, int slot, uint16_t version, const char *code
     snprintf(h.name, sizeof h.name, "%s", name);
     uint8_t buf[128];
     int n = proto_encode_hello(buf, sizeof buf, &h);
-    assert_true(n > 0);
+    assert_int_gt(n, 0);
     sv_server_on_receive(fx->srv, slot, PROTO_CH_CONTROL, buf, (size_t)n, fx->now);
 }
 
@@ -238,7 +238,7 @@ static void send_input(fixture *fx, int slot, uint32_t seq, double hoist, uint32
     m.frames[0].lever[h] = (int16_t)(hoist * 32767);
     uint8_t buf[PROTO_MAX_CLIENT_MSG];
     int n = proto_encode_input(buf, sizeof buf, &m);
-    assert_true(n > 0);
+    assert_int_gt(n, 0);
     sv_server_on_receive(fx->srv, slot, PROTO_CH_STATE, buf, (size_t)n, fx->now);
 }
 
@@ -465,7 +465,7 @@ static void command_line_defaults_and_errors(void **state)
     assert_int_equal(sv_args_parse(&cfg, 11, ok, stdout, err, sizeof err), 0);
     assert_int_equal(cfg.port, 0);
     assert_int_equal(cfg.n_scenarios, 2);
-    assert_true(cfg.tick_hz == 30);
+    assert_dbl_eq(cfg.tick_hz, 30);
     sv_config_defaults(&cfg);
     char *bad_port[] = {"crane-server", "--port", "70000"};
     assert_int_equal(sv_args_parse(&cfg, 3, bad_port, stdout, err, sizeof err), -1);
@@ -608,8 +608,8 @@ static void flood_from_many_sources_leaves_a_steady_client_alone(void **state)
     for (uint64_t t = 10000; t < 11000; t++)
         for (int k = 0; k < 20; k++)
             passed += sv_limiter_allow(l, flooder, t);
-    assert_true(passed <= 400 + 200 + 1);
-    assert_true(l->dropped > 0);
+    assert_le(passed, 400 + 200 + 1);
+    assert_int_gt(l->dropped, 0);
     free(l);
 }
 
@@ -660,25 +660,26 @@ static void newest_frame_sets_the_levers_and_old_ones_are_stale(void **state)
     msg_input m = frames(3, (uint32_t[]){12, 11, 10}, (int16_t[]){32767, 100, 200});
     assert_int_equal(sv_input_apply(&c, &m, 10, &r), 0);
     assert_int_equal(r.applied, 3);
-    assert_true(c.lever[1] == 1.0);
+    assert_dbl_eq(c.lever[1], 1.0);
     assert_int_equal(c.last_seq, 12);
     /* The same message again: everything stale, nothing changes. */
     m.frames[0].lever[1] = -32767;
     assert_int_equal(sv_input_apply(&c, &m, 20, &r), 0);
     assert_int_equal(r.applied, 0);
     assert_int_equal(r.stale, 3);
-    assert_true(c.lever[1] == 1.0);
+    assert_dbl_eq(c.lever[1], 1.0);
     /* A later message whose redundant frames overlap: only 13 and 14 are new. */
     m = frames(3, (uint32_t[]){14, 13, 12}, (int16_t[]){-16384, 0, 0});
     assert_int_equal(sv_input_apply(&c, &m, 30, &r), 0);
     assert_int_equal(r.applied, 2);
     assert_int_equal(r.stale, 1);
-    assert_true(c.lever[1] < -0.49 && c.lever[1] > -0.51);
+    assert_lt(c.lever[1], -0.49);
+    assert_gt(c.lever[1], -0.51);
     /* An older message arriving late changes nothing. */
     m = frames(1, (uint32_t[]){9}, (int16_t[]){32767});
     assert_int_equal(sv_input_apply(&c, &m, 40, &r), 0);
     assert_int_equal(r.stale, 1);
-    assert_true(c.lever[1] < 0);
+    assert_lt(c.lever[1], 0);
 }
 
 static void sequence_numbers_wrap(void **state)
@@ -709,7 +710,7 @@ static void invalid_levers_and_axis_counts_are_refused(void **state)
     assert_int_equal(sv_input_apply(&c, &m, 0, &r), 0);
     assert_int_equal(r.invalid, 1);
     assert_int_equal(r.applied, 0);
-    assert_true(c.lever[1] == 0);
+    assert_dbl_eq(c.lever[1], 0);
     m = frames(1, (uint32_t[]){6}, (int16_t[]){100});
     m.n_axes = 3;
     assert_int_equal(sv_input_apply(&c, &m, 0, &r), SV_EINVAL);
@@ -732,11 +733,11 @@ static void deadman_trips_once_after_250_ms_and_clears_on_input(void **state)
     assert_int_equal(sv_input_deadman(&c, 5300), 0); /* once */
     crane_input in;
     sv_input_fill(&c, &in);
-    assert_true(in.lever[1] == 0);
+    assert_dbl_eq(in.lever[1], 0);
     m = frames(1, (uint32_t[]){2}, (int16_t[]){32767});
     sv_input_apply(&c, &m, 6000, &r);
     sv_input_fill(&c, &in);
-    assert_true(in.lever[1] == 1.0);
+    assert_dbl_eq(in.lever[1], 1.0);
     assert_int_equal(sv_input_deadman(&c, 6100), 0);
 }
 
@@ -770,8 +771,8 @@ static void faults_act_between_levers_and_world(void **state)
     c.faults = SV_FAULT_HOIST_BRAKE | SV_FAULT_SLEW_JAM | SV_FAULT_LMI_FAIL;
     crane_input in;
     sv_input_fill(&c, &in);
-    assert_true(in.lever[0] == 0);                /* slew jammed */
-    assert_true(in.lever[1] == SV_FAULT_CREEP);   /* hoist creeps down */
+    assert_dbl_eq(in.lever[0], 0);                /* slew jammed */
+    assert_dbl_eq(in.lever[1], SV_FAULT_CREEP);   /* hoist creeps down */
     assert_true(in.switches & SIM_SW_LMI_BYPASS); /* LMI out of service */
 }
 
@@ -935,7 +936,7 @@ static void a_message_on_the_wrong_channel_is_dropped_and_counted(void **state)
     assert_int_equal(proto_encode_input(buf, sizeof buf, &m), PROTO_EINVAL);
     m.frames[0].switches = SIM_SW_LMI_BYPASS;
     n = proto_encode_input(buf, sizeof buf, &m);
-    assert_true(n > 0);
+    assert_int_gt(n, 0);
     assert_int_equal(buf[n - 1], SIM_SW_LMI_BYPASS); /* the last frame's switches, one byte */
     buf[n - 1] = 0x40;
     uint32_t before = s->crane[0].switches;
@@ -961,7 +962,7 @@ static void operator_gets_a_welcome_with_the_scenario(void **state)
     fixture *fx = *state;
     join(fx, 0, "1111", "olga");
     int i = find_msg(fx, 0, MSG_WELCOME, 0);
-    assert_true(i >= 0);
+    assert_int_ge(i, 0);
     msg_welcome w;
     assert_int_equal(proto_decode_welcome(fx->net.m[i].data, fx->net.m[i].len, &w), 0);
     assert_int_equal(w.role, ROLE_OPERATOR);
@@ -969,12 +970,12 @@ static void operator_gets_a_welcome_with_the_scenario(void **state)
     assert_int_equal(w.session_id, 1);
     assert_int_equal(w.tick_hz, 60);
     assert_int_equal(w.snapshot_hz, 60);
-    assert_true(w.scenario_len == fx->srv->sessions[0]->json_len);
+    assert_int_equal(w.scenario_len, fx->srv->sessions[0]->json_len);
     msg_event ev;
     assert_int_equal(count_events(fx, 0, PEV_ROLE_JOINED, &ev), 1);
     assert_string_equal(ev.a, "olga");
     assert_string_equal(ev.b, "operator/TC1");
-    assert_true(find_msg(fx, 0, MSG_ROSTER, 0) > i);
+    assert_gt(find_msg(fx, 0, MSG_ROSTER, 0), i);
     /* A viewer gets the viewers' rate. */
     join(fx, 1, "4444", "otto");
     i = find_msg(fx, 1, MSG_WELCOME, 0);
@@ -1044,14 +1045,14 @@ static void operator_lost_and_seat_retaken_after_disconnect(void **state)
     tick(fx, 3);
     /* The snapshot says there is no operator. */
     int i = find_msg(fx, 1, MSG_SNAPSHOT, 0);
-    assert_true(i >= 0);
+    assert_int_ge(i, 0);
     msg_snapshot *snap = malloc(sizeof *snap);
     assert_int_equal(proto_decode_snapshot(fx->net.m[i].data, fx->net.m[i].len, NULL, snap), 0);
     assert_true(snap->state.crane[0].flags & PROTO_CF_NO_OPERATOR);
     free(snap);
 
     join(fx, 3, "1111", "oscar");
-    assert_true(find_msg(fx, 3, MSG_WELCOME, 0) >= 0);
+    assert_int_ge(find_msg(fx, 3, MSG_WELCOME, 0), 0);
     assert_false(fx->srv->sessions[0]->crane[0].halted);
 }
 
@@ -1066,11 +1067,11 @@ static void forged_input_from_a_signal_person_moves_nothing(void **state)
         tick(fx, 1);
     }
     assert_int_equal(fx->srv->clients[1].n_unauth, 30);
-    assert_true(s->crane[0].lever[s->crane[0].hoist_axis] == 0);
+    assert_dbl_eq(s->crane[0].lever[s->crane[0].hoist_axis], 0);
     assert_int_equal(fx->srv->clients[1].state, SV_CL_JOINED);
     /* The operator's does move it. */
     send_input(fx, 0, 1, -1.0, 0);
-    assert_true(s->crane[0].lever[s->crane[0].hoist_axis] < -0.99);
+    assert_lt(s->crane[0].lever[s->crane[0].hoist_axis], -0.99);
 }
 
 static void deadman_event_goes_to_everyone_once(void **state)
@@ -1099,7 +1100,7 @@ static void signals_are_relayed_with_the_modifier(void **state)
     assert_int_equal(count_events(fx, 0, PEV_SIGNAL, &ev), 1);
     assert_string_equal(ev.a, "sam");
     assert_string_equal(ev.b, "HOIST MOVE_SLOWLY");
-    assert_true(ev.value == SIG_HOIST);
+    assert_dbl_eq(ev.value, SIG_HOIST);
     /* The operator may not signal. */
     sv_server_on_receive(fx->srv, 0, 0, buf, (size_t)n, fx->now);
     assert_int_equal(count_events(fx, 1, PEV_SIGNAL, NULL), 1);
@@ -1122,7 +1123,7 @@ static void send_icmd(fixture *fx, int slot, msg_instructor m)
 {
     uint8_t buf[64];
     int n = proto_encode_instructor(buf, sizeof buf, &m);
-    assert_true(n > 0);
+    assert_int_gt(n, 0);
     sv_server_on_receive(fx->srv, slot, 0, buf, (size_t)n, fx->now);
 }
 
@@ -1183,7 +1184,7 @@ static void only_the_instructor_pauses_and_pause_stops_the_clock(void **state)
     assert_int_equal(count_events(fx, 0, PEV_RESET, NULL), 1);
     tick(fx, 1);
     assert_int_equal(sv_session_tick_now(fx->srv->sessions[0]), t0 + 22); /* never backwards */
-    assert_true(world_get_state(fx->srv->sessions[0]->w)->t < 0.02);
+    assert_lt(world_get_state(fx->srv->sessions[0]->w)->t, 0.02);
     send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_FAULT, .fault = FAULT_SLEW_JAM, .crane = 0});
     assert_true(fx->srv->sessions[0]->crane[0].faults & SV_FAULT_SLEW_JAM);
     assert_int_equal(count_events(fx, 0, PEV_FAULT, &ev), 1);
@@ -1192,7 +1193,8 @@ static void only_the_instructor_pauses_and_pause_stops_the_clock(void **state)
     assert_int_equal(fx->srv->sessions[0]->crane[0].faults, 0);
     send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_SET_WIND, .wind = {12, 1.5f, 0, 0}});
     assert_int_equal(count_events(fx, 0, PEV_WIND_SET, &ev), 1);
-    assert_true(ev.value > 11.9 && ev.value < 12.1);
+    assert_gt(ev.value, 11.9);
+    assert_lt(ev.value, 12.1);
     /* Issue 17 item 7: the direction rides in the point's x, whose wire unit is the
      * millimetre: 1.5 rad is the integer 1500 (milliradians), read back as 1.5. */
     assert_int_equal((int)lround(ev.point.x * 1000), 1500);
@@ -1350,10 +1352,10 @@ static void events_reach_every_member_once_in_order(void **state)
                 continue;
             msg_event ev;
             assert_int_equal(proto_decode_event(m->data, m->len, &ev), 0);
-            assert_true(ev.seq > last);
+            assert_gt(ev.seq, last);
             last = ev.seq;
         }
-        assert_true(last > 0);
+        assert_int_gt(last, 0);
     }
     /* Everyone saw sam's and ines's joins. */
     assert_int_equal(count_events(fx, 0, PEV_ROLE_JOINED, NULL), 3);
@@ -1373,7 +1375,7 @@ static void snapshots_at_each_rate_and_deltas_after_an_ack(void **state)
         const fake_msg *m = &fx->net.m[i];
         if (proto_peek_type(m->data, m->len) != MSG_SNAPSHOT)
             continue;
-        assert_true(m->len <= PROTO_MAX_SNAPSHOT);
+        assert_le(m->len, PROTO_MAX_SNAPSHOT);
         assert_int_equal(m->channel, PROTO_CH_STATE);
         uint32_t base = 1;
         assert_int_equal(proto_snapshot_baseline(m->data, m->len, &base), 0);
@@ -1404,7 +1406,7 @@ static void snapshots_at_each_rate_and_deltas_after_an_ack(void **state)
      * keep-alive, due within SV_IDLE_SNAPSHOT_MS (docs/protocol.md 6.4). */
     tick(fx, SV_IDLE_SNAPSHOT_MS / 16 + 2);
     int i = find_msg(fx, 1, MSG_SNAPSHOT, 0);
-    assert_true(i >= 0);
+    assert_int_ge(i, 0);
     uint32_t base = 0;
     assert_int_equal(proto_snapshot_baseline(fx->net.m[i].data, fx->net.m[i].len, &base), 0);
     assert_int_equal(base, acked);
@@ -1474,7 +1476,7 @@ static void instructor_lists_sessions_and_watches_another_one(void **state)
     assert_int_equal(fx->srv->clients[1].n_unauth, 1);
     sv_server_on_receive(fx->srv, 0, 0, buf, (size_t)n, fx->now);
     int i = find_msg(fx, 0, MSG_SESSION_LIST, 0);
-    assert_true(i >= 0);
+    assert_int_ge(i, 0);
     msg_session_list l;
     assert_int_equal(proto_decode_session_list(fx->net.m[i].data, fx->net.m[i].len, &l), 0);
     assert_int_equal(l.n, 2);
@@ -1482,7 +1484,7 @@ static void instructor_lists_sessions_and_watches_another_one(void **state)
 
     send_icmd(fx, 0, (msg_instructor){.cmd = ICMD_JOIN, .session_id = 2});
     i = find_msg(fx, 0, MSG_WELCOME, i);
-    assert_true(i >= 0);
+    assert_int_ge(i, 0);
     msg_welcome w;
     assert_int_equal(proto_decode_welcome(fx->net.m[i].data, fx->net.m[i].len, &w), 0);
     assert_int_equal(w.session_id, 2);
