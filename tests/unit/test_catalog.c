@@ -25,6 +25,8 @@
 
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 /* cmocka 1.1.5 has no double assertion: this one prints both sides. */
 #define assert_double_near(a, b, eps)                                                              \
     do {                                                                                           \
@@ -133,7 +135,7 @@ static void assert_entry_equal(const sv_rec_entry *a, const sv_rec_entry *b)
     assert_int_equal(a->bytes, b->bytes);
     assert_int_equal(a->pid, b->pid);
     if (isnan(b->score))
-        assert_true(isnan(a->score));
+        assert_nan(a->score);
     else
         assert_double_near(a->score, b->score, 1e-9);
     assert_int_equal(a->passed, b->passed);
@@ -279,7 +281,7 @@ static void opening_in_a_missing_directory_is_eio_naming_the_path(void **state)
     snprintf(path, sizeof path, "%s/%s: ", dir, SV_CATALOG_FILE);
     if (strncmp(err, path, strlen(path)) != 0)
         print_error("err = \"%s\"\n", err);
-    assert_true(strncmp(err, path, strlen(path)) == 0);
+    assert_prefix(err, path);
     assert_non_null(strstr(err, "No such file or directory"));
     assert_int_equal(access(dir, F_OK), -1); /* nothing created */
 }
@@ -303,7 +305,7 @@ static void a_file_that_is_not_a_database_is_eio_and_left_alone(void **state)
     assert_null(c);
     if (!strstr(err, "not a database"))
         print_error("err = \"%s\"\n", err);
-    assert_true(strncmp(err, f->file, strlen(f->file)) == 0);
+    assert_prefix(err, f->file);
     assert_non_null(strstr(err, "not a database"));
 
     char back[sizeof text + 16] = "";
@@ -341,7 +343,7 @@ static void a_catalog_from_a_newer_server_is_refused(void **state)
     assert_null(c);
     if (!strstr(err, "version 3"))
         print_error("err = \"%s\"\n", err);
-    assert_true(strncmp(err, f->file, strlen(f->file)) == 0);
+    assert_prefix(err, f->file);
     assert_non_null(strstr(err, "version 3"));
     assert_non_null(strstr(err, "newer"));
 }
@@ -475,9 +477,9 @@ static void an_empty_table_prints_its_header_and_no_recordings(void **state)
     char *text = print_to_string(NULL, 0, 0);
     const char *nl = strchr(text, '\n');
     assert_non_null(nl);
-    assert_true(strncmp(text, "id", 2) == 0);
+    assert_prefix(text, "id");
     assert_non_null(strstr(text, "file"));
-    assert_true(strstr(text, "file") < nl);
+    assert_int_lt(strstr(text, "file") - text, nl - text); /* on the header line */
     assert_string_equal(nl + 1, "(no recordings)\n");
     free(text);
 
@@ -506,7 +508,7 @@ static void json_carries_every_field_with_strings_escaped(void **state)
 
     /* One array, one object per row, separated by commas. */
     assert_int_equal(text[0], '[');
-    assert_true(strlen(text) >= 3);
+    assert_int_ge(strlen(text), 3);
     assert_string_equal(text + strlen(text) - 2, "]\n");
     int objects = 0;
     for (const char *p = text; (p = strstr(p, "{\"id\": ")) != NULL; p++)
@@ -597,7 +599,7 @@ static void a_version_1_catalog_is_migrated_without_losing_its_rows(void **state
     assert_int_equal(rows[1].lmi_cutouts, 1);
     assert_string_equal(rows[1].seats, "operator/TC1: op; signal: sg");
     for (int i = 0; i < n; i++) {
-        assert_true(isnan(rows[i].score));
+        assert_nan(rows[i].score);
         assert_int_equal(rows[i].deductions, 0);
     }
     rows[1].score = 64;
