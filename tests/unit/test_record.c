@@ -15,6 +15,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include "record.h"
 
 #include <dirent.h>
@@ -503,7 +505,7 @@ static void test_the_header_comes_back_as_written(void **state)
     assert_int_equal(h->session_id, 42);
     assert_int_equal(h->start_unix_ms, 1700000000123ull);
     assert_string_equal(h->parent, "");
-    assert_true(h->tick_hz == 60.0);
+    assert_dbl_eq(h->tick_hz, 60.0);
     assert_memory_equal(&h->dt, &fx.s->dt, sizeof h->dt);
     assert_int_equal(h->keyframe_steps, 200);
     assert_int_equal(h->hash_steps, 100);
@@ -775,7 +777,7 @@ static void test_a_file_truncated_anywhere_keeps_its_intact_prefix(void **state)
         }
         opened++;
         damaged += info.damaged;
-        assert_true(info.last_step >= prev_last); /* a longer prefix never keeps less */
+        assert_ge(info.last_step, prev_last); /* a longer prefix never keeps less */
         prev_last = info.last_step;
     }
     printf("%zu bytes cut every 37: %d refused (header), %d opened (%d damaged), last %" PRIu64
@@ -1167,7 +1169,7 @@ static void test_a_write_error_mid_recording_is_sticky_and_keeps_what_was_writte
     new_path(path, sizeof path, "fsize");
     fflush(stdout);
     pid_t pid = fork();
-    assert_true(pid >= 0);
+    assert_int_ge(pid, 0);
     if (pid == 0)
         _exit(child_write_until_the_limit(path));
     int status = 0;
@@ -1287,9 +1289,9 @@ static void test_the_worked_example_of_the_format_document_decodes(void **state)
     assert_int_equal(info->last_step, 120);
     rec_player *p = player_ok(rd);
     assert_int_equal(rec_player_seek(p, 6), 0);
-    assert_true(rec_player_inputs(p)->crane[0].lever[2] == -1.0);
+    assert_dbl_eq(rec_player_inputs(p)->crane[0].lever[2], -1.0);
     assert_int_equal(rec_player_seek(p, 66), 0);
-    assert_true(rec_player_inputs(p)->crane[0].lever[2] == -32757.0 / 32767.0);
+    assert_dbl_eq(rec_player_inputs(p)->crane[0].lever[2], -32757.0 / 32767.0);
     assert_int_equal(rec_player_seek(p, 120), 0);
     rec_player_destroy(p);
     rec_reader_close(rd);
