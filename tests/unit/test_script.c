@@ -132,7 +132,7 @@ static void assert_parse_fails(fixture *f, const char *text, const char *expecte
         print_error("script:\n%s\nrc %d, message '%s', expected it to start with '%s'\n", text, rc,
                     f->err, expected_start);
     assert_int_equal(rc, SIM_ESCRIPT);
-    assert_true(strncmp(f->err, expected_start, strlen(expected_start)) == 0);
+    assert_prefix(f->err, expected_start);
 }
 
 static double lever(fixture *f, double t, int crane, int axis)
@@ -728,7 +728,7 @@ static void test_errors_name_the_script_even_without_a_name(void **state)
     const char *text = "0 fly\n";
     assert_int_equal(script_parse(&sc, text, strlen(text), NULL, &f->s, f->err, sizeof f->err),
                      SIM_ESCRIPT);
-    assert_true(strncmp(f->err, "script:1: unknown command 'fly'", 31) == 0);
+    assert_prefix(f->err, "script:1: unknown command 'fly'");
     /* A tiny error buffer is still terminated. */
     char tiny[8];
     assert_int_equal(
