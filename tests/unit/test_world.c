@@ -276,7 +276,8 @@ static void test_a_step_that_goes_non_finite_is_undone(void **state)
     after = world_get_state(w);
     assert_int_equal(after->faults, st.faults + 1);
     assert_dbl_ne(after->crane[0].q[0], q0);
-    assert_true(isfinite(after->body[0].x.x) && isfinite(after->body[0].v.x));
+    assert_finite(after->body[0].x.x);
+    assert_finite(after->body[0].v.x);
     world_destroy(w);
     free(s);
 }
