@@ -432,7 +432,7 @@ static void landing(double push, int *n_sway, double *want_angle, double *got_an
             }
         }
     }
-    assert_true(*want_angle >= 0); /* it landed */
+    assert_ge(*want_angle, 0); /* it landed */
     *n_sway = count_kind(a, AS_LANDING_SWAY);
     *got_angle = *n_sway ? first_of(a, AS_LANDING_SWAY)->value : 0;
     assess_destroy(a);
