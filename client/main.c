@@ -153,23 +153,6 @@ static const struct option long_options[] = {
     {NULL, 0, NULL, 0},
 };
 
-/* The message for what getopt_long() refused (it returned c, ':' or '?'). */
-static void option_error(int c, char **argv)
-{
-    const char *name = NULL;
-    for (const struct option *lo = long_options; lo->name; lo++)
-        if (optopt && lo->val == optopt)
-            name = lo->name;
-    if (c == ':')
-        fprintf(stderr, "crane-client: --%s needs a value (see --help)\n", name ? name : "?");
-    else if (name)
-        fprintf(stderr, "crane-client: --%s takes no value (see --help)\n", name);
-    else if (optopt)
-        fprintf(stderr, "crane-client: unknown option '-%c' (see --help)\n", optopt);
-    else
-        fprintf(stderr, "crane-client: unknown option '%s' (see --help)\n", argv[optind - 1]);
-}
-
 /* Returns 0 to run, 1 after --help, -1 on a usage error. */
 static int parse_args(int argc, char **argv, app_options *o)
 {
@@ -270,9 +253,13 @@ static int parse_args(int argc, char **argv, app_options *o)
             if (parse_seconds("--time-scale", v, 0.1, 64, &o->time_scale))
                 return -1;
             break;
-        default:
-            option_error(c, argv);
+        default: {
+            char msg[160];
+            sim_option_error(msg, sizeof msg, "crane-client", long_options, c, optopt,
+                             argv[optind - 1]);
+            fprintf(stderr, "%s\n", msg);
             return -1;
+        }
         }
     }
     if (optind < argc) {

@@ -1,11 +1,13 @@
 /*
  * sim.c: what belongs to the module as a whole rather than to one of its objects: the text
- * of the SIM_E* codes, and reading a whole file into memory (scenarios, crane definitions
- * and input scripts are all read this way, and so are recordings by record/).
+ * of the SIM_E* codes, reading a whole file into memory (scenarios, crane definitions
+ * and input scripts are all read this way, and so are recordings by record/), and the
+ * wording of a refused command-line option, which crane-sim and crane-client share.
  */
 #include "sim.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -56,4 +58,21 @@ char *sim_read_file(const char *path, size_t max, size_t *len)
     buf[n] = '\0';
     *len = n;
     return buf;
+}
+
+void sim_option_error(char *buf, size_t cap, const char *prog, const struct option *opts, int c,
+                      int opt, const char *word)
+{
+    const char *name = NULL;
+    for (const struct option *lo = opts; lo->name; lo++)
+        if (opt && lo->val == opt)
+            name = lo->name;
+    if (c == ':')
+        snprintf(buf, cap, "%s: --%s needs a value (see --help)", prog, name ? name : "?");
+    else if (name)
+        snprintf(buf, cap, "%s: --%s takes no value (see --help)", prog, name);
+    else if (opt)
+        snprintf(buf, cap, "%s: unknown option '-%c' (see --help)", prog, opt);
+    else
+        snprintf(buf, cap, "%s: unknown option '%s' (see --help)", prog, word);
 }

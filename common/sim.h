@@ -57,6 +57,15 @@ const char *sim_strerror(int err);
 char *sim_read_file(const char *path, size_t max, size_t *len);
 #define SIM_FILE_MAX (64u << 20) /* the largest scenario, definition or script file read */
 
+struct option; /* <getopt.h> */
+/* The message for what getopt_long() refused on a program's command line, the one wording
+ * every program uses: c is what getopt_long() returned (':' a missing value, '?' anything
+ * else), opt its optopt, word the argument it stopped at (argv[optind - 1]) and opts the
+ * table it was given. Writes "PROG: --NAME needs a value (see --help)" and the like into buf
+ * (cap bytes, NUL-terminated). It takes getopt's globals as arguments, so it reads none. */
+void sim_option_error(char *buf, size_t cap, const char *prog, const struct option *opts, int c,
+                      int opt, const char *word);
+
 /* ------------------------------------------------------------------------------------------
  * Math
  */
@@ -454,7 +463,8 @@ typedef struct {
 /* The operator's selectors. They act when they change (world_step() compares them with the
  * previous step's), so a world operation (a script's heave_comp or chart line, an
  * instructor) that set the mode since stays in effect until the selector is moved again. */
-#define SIM_SW_HEAVE_MASK 0xCu /* bits 2-3: heave compensation 0 off, 1 crane, 2 winch (3 invalid) */
+#define SIM_SW_HEAVE_MASK                                                                          \
+    0xCu /* bits 2-3: heave compensation 0 off, 1 crane, 2 winch (3 invalid) */
 #define SIM_SW_HEAVE_SHIFT 2
 #define SIM_SW_CONFIG_ALT 0x10u /* alternate configuration: the crane's second load chart */
 #define SIM_SW_HOIST_FAST 0x20u /* hoists with a fast gear (axis v_max_fast) run on it */

@@ -187,23 +187,6 @@ static const struct option long_options[] = {
     {NULL, 0, NULL, 0},
 };
 
-/* The message for what getopt_long() refused (it returned c, ':' or '?'). */
-static void option_error(int c, char **argv)
-{
-    const char *name = NULL;
-    for (const struct option *lo = long_options; lo->name; lo++)
-        if (optopt && lo->val == optopt)
-            name = lo->name;
-    if (c == ':')
-        fprintf(stderr, "crane-sim: --%s needs a value (see --help)\n", name ? name : "?");
-    else if (name)
-        fprintf(stderr, "crane-sim: --%s takes no value (see --help)\n", name);
-    else if (optopt)
-        fprintf(stderr, "crane-sim: unknown option '-%c' (see --help)\n", optopt);
-    else
-        fprintf(stderr, "crane-sim: unknown option '%s' (see --help)\n", argv[optind - 1]);
-}
-
 /* Returns 0 to run, 1 after --help, -1 on a usage error. */
 static int parse_args(int argc, char **argv, options *o)
 {
@@ -273,9 +256,13 @@ static int parse_args(int argc, char **argv, options *o)
             }
             o->sets[o->n_sets++] = optarg;
             break;
-        default:
-            option_error(c, argv);
+        default: {
+            char msg[160];
+            sim_option_error(msg, sizeof msg, "crane-sim", long_options, c, optopt,
+                             argv[optind - 1]);
+            fprintf(stderr, "%s\n", msg);
             return -1;
+        }
         }
     }
     /* getopt_long() moved the operands after the options. */
