@@ -90,17 +90,20 @@ typedef struct {
     uint64_t now;
 } fixture;
 
-/* data_dir NULL: nothing is recorded (unit tests leave no files behind). */
-static fixture *make_recording_fixture(const char *scenario_path, const char *codes,
-                                       const char *data_dir)
+/* A server on the fake transport with the scenarios (NULL-terminated) and codes. data_dir
+ * NULL: nothing is recorded (unit tests leave no files behind). */
+static fixture *make_server_fixture(const char *const *scenarios, const char *codes,
+                                    const char *data_dir)
 {
     fixture *fx = calloc(1, sizeof *fx);
+    assert_non_null(fx);
     sv_config cfg;
     sv_config_defaults(&cfg);
     cfg.record = data_dir != NULL;
     if (data_dir)
         cfg.data_dir = data_dir;
-    cfg.scenarios[cfg.n_scenarios++] = scenario_path;
+    for (; *scenarios; scenarios++)
+        cfg.scenarios[cfg.n_scenarios++] = *scenarios;
     cfg.codes = codes;
     cfg.max_clients = FAKE_SLOTS;
     sv_transport tr = {
@@ -116,7 +119,7 @@ static fixture *make_recording_fixture(const char *scenario_path, const char *co
 
 static fixture *make_fixture(const char *scenario_path, const char *codes)
 {
-    return make_recording_fixture(scenario_path, codes, NULL);
+    return make_server_fixture((const char *[]){scenario_path, NULL}, codes, NULL);
 }
 
 static int setup(void **state)
@@ -153,37 +156,64 @@ static void join(fixture *fx, int slot, const char *code, const char *name)
     send_hello(fx, slot, PROTO_VERSION, code, name);
 }
 
-/* Index of the first message of `type` to `slot` from message `from` on, or -1. */
+/* Whether message i is of `type` and went to slot (any slot when slot < 0). */
+static int msg_is(const fixture *fx, int i, int slot, int type)
+{
+    const fake_msg *m = &fx->net.m[i];
+    return (slot < 0 || m->slot == slot) && proto_peek_type(m->data, m->len) == type;
+}
+
+/* Index of the first message of `type` to `slot` (any slot when slot < 0) from message
+ * `from` on, or -1. */
 static int find_msg(const fixture *fx, int slot, int type, int from)
 {
     for (int i = from; i < fx->net.n; i++)
-        if (fx->net.m[i].slot == slot &&
-            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) == type)
+        if (msg_is(fx, i, slot, type))
             return i;
     return -1;
+}
+
+/* Index of the newest message of `type` to `slot`, or -1. */
+static int last_msg(const fixture *fx, int slot, int type)
+{
+    for (int i = fx->net.n - 1; i >= 0; i--)
+        if (msg_is(fx, i, slot, type))
+            return i;
+    return -1;
+}
+
+/* Moves *i on to the next message of `type` to `slot` (any slot when slot < 0); 0 when
+ * there is none. Walks them all, oldest first, as for (int i = -1; next_msg(..., &i);). */
+static int next_msg(const fixture *fx, int slot, int type, int *i)
+{
+    *i = find_msg(fx, slot, type, *i + 1);
+    return *i >= 0;
 }
 
 static int count_msgs(const fixture *fx, int slot, int type)
 {
     int n = 0;
-    for (int i = 0; i < fx->net.n; i++)
-        if (fx->net.m[i].slot == slot &&
-            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) == type)
-            n++;
+    for (int i = -1; next_msg(fx, slot, type, &i);)
+        n++;
     return n;
+}
+
+/* Message i, an event, decoded (fails the test when it does not decode). */
+static msg_event event_at(const fixture *fx, int i)
+{
+    msg_event ev;
+    assert_int_equal(proto_decode_event(fx->net.m[i].data, fx->net.m[i].len, &ev), 0);
+    return ev;
 }
 
 static msg_reject last_reject(const fixture *fx, int slot)
 {
     msg_reject r;
     memset(&r, 0, sizeof r);
-    for (int i = fx->net.n - 1; i >= 0; i--)
-        if (fx->net.m[i].slot == slot &&
-            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) == MSG_REJECT) {
-            assert_int_equal(proto_decode_reject(fx->net.m[i].data, fx->net.m[i].len, &r), 0);
-            return r;
-        }
-    fail_msg("no reject sent to slot %d", slot);
+    int i = last_msg(fx, slot, MSG_REJECT);
+    if (i < 0)
+        fail_msg("no reject sent to slot %d", slot);
+    assert_int_equal(proto_decode_reject(fx->net.m[i].data, fx->net.m[i].len, &r), 0);
     return r;
 }
 
@@ -203,12 +233,8 @@ static msg_welcome first_welcome(const fixture *fx, int slot)
 static int count_events(const fixture *fx, int slot, int type, msg_event *out)
 {
     int n = 0;
-    for (int i = 0; i < fx->net.n; i++) {
-        const fake_msg *m = &fx->net.m[i];
-        if (m->slot != slot || proto_peek_type(m->data, m->len) != MSG_EVENT)
-            continue;
-        msg_event ev;
-        assert_int_equal(proto_decode_event(m->data, m->len, &ev), 0);
+    for (int i = -1; next_msg(fx, slot, MSG_EVENT, &i);) {
+        msg_event ev = event_at(fx, i);
         if (ev.type == type) {
             n++;
             if (out)
@@ -453,6 +479,20 @@ static void bad_scenario_names_the_file(void **state)
     assert_non_null(strstr(err, "no-such-file.json"));
 }
 
+/* The message sv_args_parse() refuses argv (NULL-terminated) with, valid until the next
+ * call; fails the test when it takes it. */
+static const char *refusal(sv_config *cfg, char **argv)
+{
+    static char err[256];
+    int argc = 0;
+    while (argv[argc])
+        argc++;
+    int rc = sv_args_parse(cfg, argc, argv, stdout, err, sizeof err);
+    if (rc != -1)
+        fail_msg("sv_args_parse(%s ...) returned %d, not -1", argv[1], rc);
+    return err;
+}
+
 static void command_line_defaults_and_errors(void **state)
 {
     (void)state;
@@ -467,30 +507,23 @@ static void command_line_defaults_and_errors(void **state)
     assert_int_equal(cfg.n_scenarios, 2);
     assert_dbl_eq(cfg.tick_hz, 30);
     sv_config_defaults(&cfg);
-    char *bad_port[] = {"crane-server", "--port", "70000"};
-    assert_int_equal(sv_args_parse(&cfg, 3, bad_port, stdout, err, sizeof err), -1);
-    assert_non_null(strstr(err, "--port"));
-    char *missing[] = {"crane-server", "--tick"};
-    assert_int_equal(sv_args_parse(&cfg, 2, missing, stdout, err, sizeof err), -1);
-    assert_string_equal(err, "--tick needs a value");
-    char *unknown[] = {"crane-server", "--frobnicate"};
-    assert_int_equal(sv_args_parse(&cfg, 2, unknown, stdout, err, sizeof err), -1);
-    assert_string_equal(err, "unknown option '--frobnicate' (try --help)");
-    char *codes[] = {"crane-server", "--codes", "boss=1234"};
-    assert_int_equal(sv_args_parse(&cfg, 3, codes, stdout, err, sizeof err), -1);
+    assert_contains(refusal(&cfg, (char *[]){"crane-server", "--port", "70000", NULL}), "--port");
+    assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--tick", NULL}),
+                        "--tick needs a value");
+    assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--frobnicate", NULL}),
+                        "unknown option '--frobnicate' (try --help)");
+    refusal(&cfg, (char *[]){"crane-server", "--codes", "boss=1234", NULL});
     /* ENet 1.3 is IPv4 only: an IPv6 address is refused, saying so. */
-    char *v6[] = {"crane-server", "--bind", "::1"};
-    assert_int_equal(sv_args_parse(&cfg, 3, v6, stdout, err, sizeof err), -1);
-    assert_string_equal(err, "--bind: '::1' is an IPv6 address; ENet 1.3 speaks IPv4 only (bind "
-                             "an IPv4 address, e.g. 127.0.0.1 or 0.0.0.0)");
+    assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--bind", "::1", NULL}),
+                        "--bind: '::1' is an IPv6 address; ENet 1.3 speaks IPv4 only (bind "
+                        "an IPv4 address, e.g. 127.0.0.1 or 0.0.0.0)");
     sv_config_defaults(&cfg);
     assert_int_equal(cfg.udp_batch, 1);
     char *batch_off[] = {"crane-server", "--udp-batch", "off"};
     assert_int_equal(sv_args_parse(&cfg, 3, batch_off, stdout, err, sizeof err), 0);
     assert_int_equal(cfg.udp_batch, 0);
-    char *batch_bad[] = {"crane-server", "--udp-batch", "yes"};
-    assert_int_equal(sv_args_parse(&cfg, 3, batch_bad, stdout, err, sizeof err), -1);
-    assert_non_null(strstr(err, "--udp-batch"));
+    assert_contains(refusal(&cfg, (char *[]){"crane-server", "--udp-batch", "yes", NULL}),
+                    "--udp-batch");
     /* The library and the admin code. */
     sv_config_defaults(&cfg);
     char *lib[] = {"crane-server", "--scenarios", "lib", "--codes", "admin=Boss42,signal=2222"};
@@ -503,12 +536,11 @@ static void command_line_defaults_and_errors(void **state)
         0);
     assert_string_equal(admin, "Boss42");
     assert_string_equal(rest, "operator:TC1=1111,signal=2222");
-    char *short_admin[] = {"crane-server", "--codes", "admin=12"};
-    assert_int_equal(sv_args_parse(&cfg, 3, short_admin, stdout, err, sizeof err), -1);
-    assert_non_null(strstr(err, "admin code '12' is not a code"));
-    char *twice[] = {"crane-server", "--codes", "admin=1234,admin=5678"};
-    assert_int_equal(sv_args_parse(&cfg, 3, twice, stdout, err, sizeof err), -1);
-    assert_non_null(strstr(err, "admin given twice"));
+    assert_contains(refusal(&cfg, (char *[]){"crane-server", "--codes", "admin=12", NULL}),
+                    "admin code '12' is not a code");
+    assert_contains(
+        refusal(&cfg, (char *[]){"crane-server", "--codes", "admin=1234,admin=5678", NULL}),
+        "admin given twice");
 }
 
 /* getopt_long's conventions, as the client's and crane-sim's: --opt=VALUE, unique
@@ -539,24 +571,18 @@ static void command_line_takes_opt_equals_value(void **state)
     assert_int_equal(cfg.record, 0);
 
     sv_config_defaults(&cfg);
-    char *bad_eq[] = {"crane-server", "--port=70000"};
-    assert_int_equal(sv_args_parse(&cfg, 2, bad_eq, stdout, err, sizeof err), -1);
-    assert_string_equal(err, "--port: '70000' is not a port number (0-65535)");
-    char *empty[] = {"crane-server", "--tick="};
-    assert_int_equal(sv_args_parse(&cfg, 2, empty, stdout, err, sizeof err), -1);
-    assert_string_equal(err, "--tick: '' is not a rate in 1..1000 Hz");
-    char *missing[] = {"crane-server", "--port"};
-    assert_int_equal(sv_args_parse(&cfg, 2, missing, stdout, err, sizeof err), -1);
-    assert_string_equal(err, "--port needs a value");
-    char *unknown[] = {"crane-server", "--frobnicate=1"};
-    assert_int_equal(sv_args_parse(&cfg, 2, unknown, stdout, err, sizeof err), -1);
-    assert_string_equal(err, "unknown option '--frobnicate=1' (try --help)");
-    char *flag_value[] = {"crane-server", "--no-record=yes"};
-    assert_int_equal(sv_args_parse(&cfg, 2, flag_value, stdout, err, sizeof err), -1);
-    assert_string_equal(err, "--no-record takes no value");
-    char *operand[] = {"crane-server", "--port", "0", "stray"};
-    assert_int_equal(sv_args_parse(&cfg, 4, operand, stdout, err, sizeof err), -1);
-    assert_string_equal(err, "unexpected argument 'stray' (try --help)");
+    assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--port=70000", NULL}),
+                        "--port: '70000' is not a port number (0-65535)");
+    assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--tick=", NULL}),
+                        "--tick: '' is not a rate in 1..1000 Hz");
+    assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--port", NULL}),
+                        "--port needs a value");
+    assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--frobnicate=1", NULL}),
+                        "unknown option '--frobnicate=1' (try --help)");
+    assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--no-record=yes", NULL}),
+                        "--no-record takes no value");
+    assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--port", "0", "stray", NULL}),
+                        "unexpected argument 'stray' (try --help)");
     /* Parsed again from the start: getopt_long's place is reset on every call. */
     sv_config_defaults(&cfg);
     char *again[] = {"crane-server", "--port=9"};
@@ -1146,10 +1172,8 @@ static void while_paused_every_snapshot_is_full(void **state)
     tick(fx, 63); /* 1,008 ms */
     msg_snapshot *snap = malloc(sizeof *snap);
     int full = 0, all = 0;
-    for (int i = 0; i < fx->net.n; i++) {
+    for (int i = -1; next_msg(fx, 1, MSG_SNAPSHOT, &i);) {
         const fake_msg *m = &fx->net.m[i];
-        if (m->slot != 1 || proto_peek_type(m->data, m->len) != MSG_SNAPSHOT)
-            continue;
         all++;
         /* Without a baseline only a full snapshot decodes. */
         if (proto_decode_snapshot(m->data, m->len, NULL, snap) == 0 && snap->baseline_tick == 0 &&
@@ -1218,10 +1242,7 @@ static void snapshots_carry_the_anemometer_sampled_once_a_second(void **state)
     assert_non_null(snap);
     int n = 0, changes = 0, prev = -1;
     uint32_t first = 0;
-    for (int i = 0; i < fx->net.n; i++) {
-        if (fx->net.m[i].slot != 3 ||
-            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) != MSG_SNAPSHOT)
-            continue;
+    for (int i = -1; next_msg(fx, 3, MSG_SNAPSHOT, &i);) {
         assert_int_equal(proto_decode_snapshot(fx->net.m[i].data, fx->net.m[i].len, NULL, snap), 0);
         /* After the join's second, the sample is the one at the first step of the second
          * the tick is in (120 steps a second, 2 a server tick, so it falls on it). */
@@ -1249,10 +1270,8 @@ static void snapshots_carry_the_anemometer_sampled_once_a_second(void **state)
 static int session_info(const fixture *fx, int slot, uint32_t id, msg_session_info *out)
 {
     int found = 0;
-    for (int i = 0; i < fx->net.n; i++) {
+    for (int i = -1; next_msg(fx, slot, MSG_SESSION_INFO, &i);) {
         const fake_msg *m = &fx->net.m[i];
-        if (m->slot != slot || proto_peek_type(m->data, m->len) != MSG_SESSION_INFO)
-            continue;
         msg_session_info si;
         assert_int_equal(proto_decode_session_info(m->data, m->len, &si), 0);
         if (si.session_id == id) {
@@ -1346,12 +1365,8 @@ static void events_reach_every_member_once_in_order(void **state)
     join(fx, 2, "3333", "ines");
     for (int slot = 0; slot < 3; slot++) {
         uint32_t last = 0;
-        for (int i = 0; i < fx->net.n; i++) {
-            const fake_msg *m = &fx->net.m[i];
-            if (m->slot != slot || proto_peek_type(m->data, m->len) != MSG_EVENT)
-                continue;
-            msg_event ev;
-            assert_int_equal(proto_decode_event(m->data, m->len, &ev), 0);
+        for (int i = -1; next_msg(fx, slot, MSG_EVENT, &i);) {
+            msg_event ev = event_at(fx, i);
             assert_gt(ev.seq, last);
             last = ev.seq;
         }
@@ -1371,10 +1386,8 @@ static void snapshots_at_each_rate_and_deltas_after_an_ack(void **state)
     tick(fx, 30);
     assert_int_equal(count_msgs(fx, 0, MSG_SNAPSHOT), 30);
     assert_int_equal(count_msgs(fx, 1, MSG_SNAPSHOT), 10);
-    for (int i = 0; i < fx->net.n; i++) {
+    for (int i = -1; next_msg(fx, -1, MSG_SNAPSHOT, &i);) {
         const fake_msg *m = &fx->net.m[i];
-        if (proto_peek_type(m->data, m->len) != MSG_SNAPSHOT)
-            continue;
         assert_le(m->len, PROTO_MAX_SNAPSHOT);
         assert_int_equal(m->channel, PROTO_CH_STATE);
         uint32_t base = 1;
@@ -1382,11 +1395,8 @@ static void snapshots_at_each_rate_and_deltas_after_an_ack(void **state)
         assert_int_equal(base, 0); /* nothing acknowledged yet: full */
     }
     /* Acknowledge the last snapshot the viewer got; the next one is a delta against it. */
-    int last = -1;
-    for (int i = 0; i < fx->net.n; i++)
-        if (fx->net.m[i].slot == 1 &&
-            proto_peek_type(fx->net.m[i].data, fx->net.m[i].len) == MSG_SNAPSHOT)
-            last = i;
+    int last = last_msg(fx, 1, MSG_SNAPSHOT);
+    assert_int_ge(last, 0);
     msg_snapshot *snap = malloc(sizeof *snap);
     assert_int_equal(proto_decode_snapshot(fx->net.m[last].data, fx->net.m[last].len, NULL, snap),
                      0);
@@ -1452,21 +1462,7 @@ static void silent_peer_is_dropped_after_the_hello_timeout(void **state)
 
 static void instructor_lists_sessions_and_watches_another_one(void **state)
 {
-    fixture *fx = calloc(1, sizeof *fx);
-    sv_config cfg;
-    sv_config_defaults(&cfg);
-    cfg.record = 0; /* unit tests leave no files behind */
-    cfg.scenarios[cfg.n_scenarios++] = SCENARIO;
-    cfg.scenarios[cfg.n_scenarios++] = TANDEM;
-    cfg.codes = CODES;
-    cfg.max_clients = FAKE_SLOTS;
-    sv_transport tr = {
-        .ctx = &fx->net, .send = fake_send, .disconnect = fake_disconnect, .rtt_ms = fake_rtt};
-    char err[512];
-    int ec;
-    fx->srv = sv_server_create(&cfg, &tr, err, sizeof err, &ec);
-    assert_non_null(fx->srv);
-    fx->now = 1000;
+    fixture *fx = make_server_fixture((const char *[]){SCENARIO, TANDEM, NULL}, CODES, NULL);
     *state = fx;
     join(fx, 0, "3333", "ines");
     join(fx, 1, "2222", "sam");
@@ -1599,7 +1595,7 @@ static void a_full_disk_stops_the_recording_not_the_session(void **state)
     (void)state;
     char dir[] = "/tmp/crane-unit-record-XXXXXX";
     assert_non_null(mkdtemp(dir));
-    fixture *fx = make_recording_fixture(SCENARIO, CODES, dir);
+    fixture *fx = make_server_fixture((const char *[]){SCENARIO, NULL}, CODES, dir);
     char err[512];
     sv_session *s = fx->srv->sessions[0];
     assert_non_null(s->rec);
