@@ -92,6 +92,13 @@ static const struct {
     {"missing-field.json", SIM_ESCHEMA, ": /loads/0/size: missing required field"},
     {"bad-crane-ref.json", SIM_ESCHEMA, ": /hooks/0/crane: no crane 'C9'"},
     {"duplicate-id.json", SIM_ESCHEMA, ": /loads/1/id: duplicate id 'box'"},
+    /* Each kind of reference and of id list (read_ref(), scenario_read_unique_id()). */
+    {"bad-body-ref.json", SIM_ESCHEMA, ": /ropes/1/bottom/body: no hook or load 'crate'"},
+    {"bad-axis-ref.json", SIM_ESCHEMA, ": /ropes/0/hoist: no axis 'winch' on crane 'C1'"},
+    {"duplicate-crane-id.json", SIM_ESCHEMA, ": /cranes/1/id: duplicate id 'C1' (also /cranes/0)"},
+    {"duplicate-rope-id.json", SIM_ESCHEMA, ": /ropes/1/id: duplicate id 'hoist' (also /ropes/0)"},
+    {"duplicate-target-id.json", SIM_ESCHEMA,
+     ": /targets/1/id: duplicate id 'spot' (also /targets/0)"},
     /* The path of a duplicate inside a definition extends the element's own path in place. */
     {"duplicate-tip-id.json", SIM_ESCHEMA,
      ": /cranes/0/definition/tips/1/id: duplicate tip id 't'"},
