@@ -404,9 +404,7 @@ int scenario_crane_read_all(ld_ctx *c, const cJSON *root, char deffile[][PATH_LE
         scenario_read_path_idx(p, "/cranes", i);
         TRY(load_crane(c, cJSON_GetArrayItem(arr, i), p, deffile[i][0] ? deffile[i] : NULL, s, i,
                        &ex[i]));
-        for (int j = 0; j < i; j++)
-            if (strcmp(s->cranes[j].id, s->cranes[i].id) == 0)
-                return scenario_read_dup_id(c, "/cranes", i, j, s->cranes[i].id);
+        TRY(scenario_read_unique_id(c, "/cranes", s->cranes[0].id, sizeof s->cranes[0], i));
         s->n_cranes = i + 1;
     }
     return 0;

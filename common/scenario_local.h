@@ -97,6 +97,10 @@ typedef struct {
 int scenario_read_fail(ld_ctx *c, int code, const char *path, const char *fmt, ...) LD_PRINTF(4, 5);
 /* "ARR/I/id: duplicate id 'ID' (also ARR/J)". */
 int scenario_read_dup_id(ld_ctx *c, const char *arr, int i, int j, const char *id);
+/* 0 when entry i of the array at arr has an id no earlier entry has; else the error of
+ * scenario_read_dup_id() for the first repeat. id0 is entry 0's id, the entries stride
+ * bytes apart (s->targets[0].id, sizeof s->targets[0]). */
+int scenario_read_unique_id(ld_ctx *c, const char *arr, const char *id0, size_t stride, int i);
 int scenario_read_missing(ld_ctx *c, const char *path);
 
 /* JSON pointers (RFC 6901): base + "/key" with '~' and '/' escaped, base + "/i". out may be

@@ -73,8 +73,7 @@ static const char *const K_ROOT[] = {"name",           "description",
                                      "wind",           "heave_compensation",
                                      "profiles",       "task",
                                      "assessment",     "conditions",
-                                     "notes",
-                                     NULL};
+                                     "notes",          NULL};
 static const char *const K_PHYSICS[] = {"dt",         "gravity", "sway_damping_ratio",
                                         "prestretch", "notes",   NULL};
 static const char *const K_SITE[] = {"ground_z", "ground_friction", "notes", NULL};
@@ -83,8 +82,9 @@ static const char *const K_CRANE[] = {"id",    "definition", "position", "yaw_de
 static const char *const K_DEF[] = {
     "model",       "family", "base_offset",        "axes",  "tips", "parts",
     "radius_axis", "charts", "additional_mass_kg", "notes", NULL};
-static const char *const K_AXIS[] = {"id",    "kind",    "dh",          "min",   "max", "v_max",
-                                     "v_max_fast", "a_max", "initial", "moment_sign", "notes", NULL};
+static const char *const K_AXIS[] = {"id",      "kind",        "dh",         "min",
+                                     "max",     "v_max",       "v_max_fast", "a_max",
+                                     "initial", "moment_sign", "notes",      NULL};
 static const char *const K_DH[] = {"a", "alpha_deg", "d", "theta_deg", "notes", NULL};
 static const char *const K_TIP[] = {"id", "frame", "offset", "notes", NULL};
 static const char *const K_PART[] = {"id", "kind", "frame", "center", "size", "notes", NULL};
@@ -122,11 +122,20 @@ static const char *const K_VANTAGE[] = {"id", "role", "position", "look_at", "no
 static const char *const K_DECK[] = {"heave_amp_m",   "heave_period_s", "roll_amp_deg",
                                      "roll_period_s", "pitch_amp_deg",  "pitch_period_s",
                                      "origin",        "notes",          NULL};
-static const char *const K_WIND[] = {
-    "speed_mps",       "direction_deg",   "gust_amp_mps",        "gust_period_s",
-    "air_density",     "turbulence_sigma_mps", "turbulence_length_m", "turbulence_seed",
-    "gust_start_s",    "gust_rise_s",     "gust_peak_mps",       "gust_duration_s",
-    "notes",           NULL};
+static const char *const K_WIND[] = {"speed_mps",
+                                     "direction_deg",
+                                     "gust_amp_mps",
+                                     "gust_period_s",
+                                     "air_density",
+                                     "turbulence_sigma_mps",
+                                     "turbulence_length_m",
+                                     "turbulence_seed",
+                                     "gust_start_s",
+                                     "gust_rise_s",
+                                     "gust_peak_mps",
+                                     "gust_duration_s",
+                                     "notes",
+                                     NULL};
 static const char *const K_HEAVE[] = {"mode", "lag_s", "notes", NULL};
 static const char *const K_PROFILE[] = {"crane", "axis", "v_end", "t_mid",
                                         "tau",   "gain", "notes", NULL};
@@ -430,28 +439,47 @@ int scenario_read_sub(ld_ctx *c, const cJSON *o, const char *path, const char *k
 /* ------------------------------------------------------------------------------------------
  * References by id and duplicate ids.
  */
-int scenario_read_crane_ref(ld_ctx *c, const cJSON *o, const char *path, const char *key,
-                            const scenario *s, int *out)
+/* The finders as read_ref() calls them. */
+static int find_crane(const void *s, const char *id)
+{
+    return scenario_find_crane(s, id);
+}
+
+static int find_body(const void *s, const char *id)
+{
+    return scenario_find_body(s, id);
+}
+
+static int find_axis(const void *cd, const char *id)
+{
+    return scenario_find_axis(cd, id);
+}
+
+/* Reads the required id at key and resolves it with find(where, id) into *out; an id that
+ * resolves to nothing is "no NOUN 'ID'SUFFIX" at the key's path. */
+static int read_ref(ld_ctx *c, const cJSON *o, const char *path, const char *key,
+                    int (*find)(const void *where, const char *id), const void *where,
+                    const char *noun, const char *suffix, int *out)
 {
     char id[SIM_ID_LEN] = "", p[PATH_LEN];
     TRY(scenario_read_str(c, o, path, key, 1, id, sizeof id));
     scenario_read_path_key(p, path, key);
-    *out = scenario_find_crane(s, id);
+    *out = find(where, id);
     if (*out < 0)
-        return scenario_read_fail(c, SIM_ESCHEMA, p, "no crane '%s'", id);
+        return scenario_read_fail(c, SIM_ESCHEMA, p, "no %s '%s'%s", noun, id, suffix);
     return 0;
+}
+
+int scenario_read_crane_ref(ld_ctx *c, const cJSON *o, const char *path, const char *key,
+                            const scenario *s, int *out)
+{
+    return read_ref(c, o, path, key, find_crane, s, "crane", "", out);
 }
 
 int scenario_read_body_ref(ld_ctx *c, const cJSON *o, const char *path, const char *key,
                            const scenario *s, int *out)
 {
-    char id[SIM_ID_LEN] = "", p[PATH_LEN];
-    TRY(scenario_read_str(c, o, path, key, 1, id, sizeof id));
-    scenario_read_path_key(p, path, key);
-    *out = scenario_find_body(s, id);
-    if (*out < 0)
-        return scenario_read_fail(c, SIM_ESCHEMA, p, "no hook or load '%s'", id);
-    return 0;
+    return read_ref(c, o, path, key, find_body, s, "hook or load", "", out);
 }
 
 int scenario_read_load_ref(ld_ctx *c, const cJSON *o, const char *path, const char *key,
@@ -469,13 +497,9 @@ int scenario_read_load_ref(ld_ctx *c, const cJSON *o, const char *path, const ch
 int scenario_read_axis_ref(ld_ctx *c, const cJSON *o, const char *path, const char *key,
                            const crane_def *cd, int *out)
 {
-    char id[SIM_ID_LEN] = "", p[PATH_LEN];
-    TRY(scenario_read_str(c, o, path, key, 1, id, sizeof id));
-    scenario_read_path_key(p, path, key);
-    *out = scenario_find_axis(cd, id);
-    if (*out < 0)
-        return scenario_read_fail(c, SIM_ESCHEMA, p, "no axis '%s' on crane '%s'", id, cd->id);
-    return 0;
+    char on[SIM_ID_LEN + 16];
+    snprintf(on, sizeof on, " on crane '%s'", cd->id);
+    return read_ref(c, o, path, key, find_axis, cd, "axis", on, out);
 }
 
 int scenario_read_dup_id(ld_ctx *c, const char *arr, int i, int j, const char *id)
@@ -483,4 +507,13 @@ int scenario_read_dup_id(ld_ctx *c, const char *arr, int i, int j, const char *i
     char p[PATH_LEN];
     snprintf(p, sizeof p, "%s/%d/id", arr, i);
     return scenario_read_fail(c, SIM_ESCHEMA, p, "duplicate id '%s' (also %s/%d)", id, arr, j);
+}
+
+int scenario_read_unique_id(ld_ctx *c, const char *arr, const char *id0, size_t stride, int i)
+{
+    const char *id = id0 + (size_t)i * stride;
+    for (int j = 0; j < i; j++)
+        if (strcmp(id0 + (size_t)j * stride, id) == 0)
+            return scenario_read_dup_id(c, arr, i, j, id);
+    return 0;
 }

@@ -372,9 +372,7 @@ int scenario_site_read_ropes(ld_ctx *c, const cJSON *root, scenario *s, rope_ext
     for (int i = 0; i < n; i++) {
         scenario_read_path_idx(p, "/ropes", i);
         TRY(load_rope(c, cJSON_GetArrayItem(arr, i), p, s, &s->ropes[i], &rx[i]));
-        for (int j = 0; j < i; j++)
-            if (strcmp(s->ropes[j].id, s->ropes[i].id) == 0)
-                return scenario_read_dup_id(c, "/ropes", i, j, s->ropes[i].id);
+        TRY(scenario_read_unique_id(c, "/ropes", s->ropes[0].id, sizeof s->ropes[0], i));
         s->n_ropes = i + 1;
     }
     return 0;
@@ -403,9 +401,7 @@ int scenario_site_read_targets(ld_ctx *c, const cJSON *root, scenario *s)
     for (int i = 0; i < n; i++) {
         scenario_read_path_idx(p, "/targets", i);
         TRY(load_target(c, cJSON_GetArrayItem(arr, i), p, s, &s->targets[i]));
-        for (int j = 0; j < i; j++)
-            if (strcmp(s->targets[j].id, s->targets[i].id) == 0)
-                return scenario_read_dup_id(c, "/targets", i, j, s->targets[i].id);
+        TRY(scenario_read_unique_id(c, "/targets", s->targets[0].id, sizeof s->targets[0], i));
         s->n_targets = i + 1;
     }
     return 0;
@@ -420,9 +416,8 @@ int scenario_site_read_vantages(ld_ctx *c, const cJSON *root, scenario *s)
     for (int i = 0; i < n; i++) {
         scenario_read_path_idx(p, "/vantage_points", i);
         TRY(load_vantage(c, cJSON_GetArrayItem(arr, i), p, &s->vantages[i]));
-        for (int j = 0; j < i; j++)
-            if (strcmp(s->vantages[j].id, s->vantages[i].id) == 0)
-                return scenario_read_dup_id(c, "/vantage_points", i, j, s->vantages[i].id);
+        TRY(scenario_read_unique_id(c, "/vantage_points", s->vantages[0].id, sizeof s->vantages[0],
+                                    i));
         s->n_vantages = i + 1;
     }
     return 0;
