@@ -26,9 +26,16 @@ sim_obb sim_collision_obstacle_box_cs(const obstacle_def *o, double c, double s)
     return b;
 }
 
-static sim_obb obb_of_obstacle(const sim_grid *g, const obstacle_def *o, int i)
+sim_obb sim_collision_obstacle_box_at(const world *w, int i, const sim_deck_motion *dm)
 {
-    return sim_collision_obstacle_box_cs(o, g->cs[2 * i], g->cs[2 * i + 1]);
+    const obstacle_def *o = &w->def.obstacles[i];
+    sim_obb b = sim_collision_obstacle_box_cs(o, w->grid.cs[2 * i], w->grid.cs[2 * i + 1]);
+    if (o->on_deck && dm) {
+        b.c = xapply(&dm->x, b.c);
+        for (int k = 0; k < 3; k++)
+            b.ax[k] = xrotv(&dm->x, b.ax[k]);
+    }
+    return b;
 }
 
 sim_obb sim_collision_obstacle_box(const obstacle_def *o)
@@ -175,6 +182,7 @@ typedef struct {
     int code;
     int structures_only;
     pair_set *ps;
+    const sim_deck_motion *dm;
 } obst_query;
 
 static void obst_visit(int i, void *ctx)
@@ -183,7 +191,7 @@ static void obst_visit(int i, void *ctx)
     const obstacle_def *o = &q->w->def.obstacles[i];
     if (q->structures_only && o->kind != OBST_STRUCTURE)
         return;
-    sim_obb ob = obb_of_obstacle(&q->w->grid, o, i);
+    sim_obb ob = sim_collision_obstacle_box_at(q->w, i, q->dm);
     if (!sim_collision_overlap(&q->box, &ob))
         return;
     vec3 p1 = obb_closest(&ob, q->box.c);
@@ -191,9 +199,10 @@ static void obst_visit(int i, void *ctx)
     pair_add(q->ps, q->code, PCODE(P_OBST, 0, i), p);
 }
 
-static void query_obstacles(world *w, const sim_obb *b, int code, int structures_only, pair_set *ps)
+static void query_obstacles(world *w, const sim_obb *b, int code, int structures_only, pair_set *ps,
+                            const sim_deck_motion *dm)
 {
-    obst_query q = {w, *b, code, structures_only, ps};
+    obst_query q = {w, *b, code, structures_only, ps, dm};
     vec3 e = v3(b->r, b->r, b->r);
     sim_grid_query(&w->grid, v3sub(b->c, e), v3add(b->c, e), obst_visit, &q);
 }
@@ -212,10 +221,15 @@ static int rigged_together(const world *w, int x, int y)
 
 /* Velocity of a participant at point p, for the impact speed of a new contact. A crane
  * part's comes from a backward difference of its frame over the last step. */
-static vec3 participant_velocity(const world *w, int code, vec3 p)
+static vec3 participant_velocity(const world *w, int code, vec3 p, const sim_deck_motion *dm)
 {
     const world_state *st = &w->st;
     switch (PKIND(code)) {
+    case P_OBST:
+        /* A part of the vessel moves with the deck: the impact speed is relative to it. */
+        if (w->def.obstacles[PB(code)].on_deck)
+            return v3add(dm->v, v3cross(dm->w, v3sub(p, dm->o)));
+        return v3(0, 0, 0);
     case P_BODY: {
         const body_state *bs = &st->body[PB(code)];
         return v3add(bs->v, v3cross(bs->w, v3sub(p, bs->x)));
@@ -248,13 +262,15 @@ void sim_collision_update(world *w, const sim_frameset *frames)
     pair_set ps;
     ps.n = 0;
     (void)frames;
+    sim_deck_motion dm;
+    sim_kin_deck_motion(s, st->t, &dm);
     sim_obb(*parts)[SIM_MAX_PARTS] = w->parts.box; /* at these frames (world.c) */
     for (int i = 0; i < s->n_bodies; i++) {
         sim_obb bi = obb_of_body(w, i);
         int code = PCODE(P_BODY, 0, i);
         int hook = s->bodies[i].kind == BODY_HOOK;
         /* A load may rest on supports; a hook block touching anything is a collision. */
-        query_obstacles(w, &bi, code, !hook, &ps);
+        query_obstacles(w, &bi, code, !hook, &ps, &dm);
         if (hook && bi.c.z - bi.h.z <= s->ground_z)
             pair_add(&ps, code, PCODE(P_GROUND, 0, 0), v3(bi.c.x, bi.c.y, s->ground_z));
         /* Only the parts within the step's reach of the body (dynamics.c, w->pcand) can
@@ -281,7 +297,7 @@ void sim_collision_update(world *w, const sim_frameset *frames)
         for (int p = 0; p < s->cranes[c].n_parts; p++) {
             if (s->cranes[c].parts[p].kind == PART_TRACKS)
                 continue;
-            query_obstacles(w, &parts[c][p], PCODE(P_PART, c, p), 1, &ps);
+            query_obstacles(w, &parts[c][p], PCODE(P_PART, c, p), 1, &ps, &dm);
             for (int c2 = c + 1; c2 < s->n_cranes; c2++)
                 for (int p2 = 0; p2 < s->cranes[c2].n_parts; p2++)
                     if (sim_collision_overlap(&parts[c][p], &parts[c2][p2]))
@@ -305,8 +321,8 @@ void sim_collision_update(world *w, const sim_frameset *frames)
         for (int i = 0; i < st->n_pairs && !found; i++)
             found = ps.a[j] == st->pairs[i].a && ps.b[j] == st->pairs[i].b;
         if (!found) {
-            vec3 va = participant_velocity(w, ps.a[j], ps.p[j]);
-            vec3 vb = participant_velocity(w, ps.b[j], ps.p[j]);
+            vec3 va = participant_velocity(w, ps.a[j], ps.p[j], &dm);
+            vec3 vb = participant_velocity(w, ps.b[j], ps.p[j], &dm);
             participant_name(w, ps.a[j], na, sizeof na);
             participant_name(w, ps.b[j], nb, sizeof nb);
             sim_event_emit(&w->events, st->tick, EV_COLLISION, na, nb, ps.p[j],

@@ -154,6 +154,9 @@ int sim_dyn_init(world *w)
     for (int c = 0; c < w->def.n_cranes; c++)
         parts += w->def.cranes[c].n_parts;
     w->n_parts_total = parts;
+    w->deck_obstacles = 0;
+    for (int i = 0; i < w->def.n_obstacles; i++)
+        w->deck_obstacles += w->def.obstacles[i].on_deck && w->def.deck.enabled;
     w->cpts_cap = SIM_CONTACT_PER_PAIR * (1 + w->def.n_obstacles + parts);
     w->cpts = malloc(sizeof(sim_contact_pt) * (size_t)w->cpts_cap);
     for (int i = 0; i < w->def.n_bodies; i++)
@@ -256,10 +259,26 @@ static void body_candidates(world *w, int b, double margin, sim_cand_list *cl)
     sim_grid_query(&w->grid, v3sub(bs->x, e), v3add(bs->x, e), cand_add, cl);
 }
 
-static sim_obb obstacle_obb(const world *w, int i)
+/* An anchor on a part of the vessel is kept in the vessel's own frame (where the point is
+ * with the deck level), so it rides the deck between evaluations; others in the world's. */
+static int anchor_on_deck(const world *w, int code, const sim_deck_motion *dm)
 {
-    return sim_collision_obstacle_box_cs(&w->def.obstacles[i], w->grid.cs[2 * i],
-                                         w->grid.cs[2 * i + 1]);
+    return dm && ((code >> 24) & 0xff) == SIM_P_OBST && w->def.obstacles[code & 0xffff].on_deck;
+}
+
+static vec3 anchor_to_world(const world *w, int code, vec3 a, const sim_deck_motion *dm)
+{
+    return anchor_on_deck(w, code, dm) ? xapply(&dm->x, a) : a;
+}
+
+static vec3 anchor_from_world(const world *w, int code, vec3 p, const sim_deck_motion *dm)
+{
+    if (!anchor_on_deck(w, code, dm))
+        return p;
+    const double *r = dm->x.r;
+    vec3 d = v3sub(p, dm->x.p);
+    return v3(r[0] * d.x + r[3] * d.y + r[6] * d.z, r[1] * d.x + r[4] * d.y + r[7] * d.z,
+              r[2] * d.x + r[5] * d.y + r[8] * d.z);
 }
 
 static sim_obb body_obb(const world *w, int b)
@@ -291,8 +310,9 @@ static void push_points(world *w, int *n, const sim_manifold *m, vec3 vo, vec3 o
     }
 }
 
-/* Every point where body b touches the ground, an obstacle or a crane part, into w->cpts. */
-static int gather_contacts(world *w, int b, const sim_cand_list *cl)
+/* Every point where body b touches the ground, an obstacle or a crane part, into w->cpts;
+ * the parts of the vessel where the deck motion dm puts them, moving with it. */
+static int gather_contacts(world *w, int b, const sim_cand_list *cl, const sim_deck_motion *dm)
 {
     const body_def *bd = &w->def.bodies[b];
     const body_state *bs = &w->st.body[b];
@@ -316,9 +336,11 @@ static int gather_contacts(world *w, int b, const sim_cand_list *cl)
     }
     for (int c = 0; c < cl->n; c++) {
         int oi = cl->idx[c];
-        sim_obb ob = obstacle_obb(w, oi);
+        int deck = w->def.obstacles[oi].on_deck && dm;
+        sim_obb ob = sim_collision_obstacle_box_at(w, oi, dm);
         if (manifold_vs_box(w, b, &bb, &ob, &m) > 0)
-            push_points(w, &n, &m, zero, zero, zero, bd->friction, SIM_PCODE(SIM_P_OBST, 0, oi),
+            push_points(w, &n, &m, deck ? dm->v : zero, deck ? dm->w : zero, deck ? dm->o : zero,
+                        bd->friction, SIM_PCODE(SIM_P_OBST, 0, oi),
                         w->def.obstacles[oi].kind == OBST_SUPPORT);
     }
     /* Crane parts push back too (a load swung into the crane's own tower is stopped); their
@@ -379,12 +401,13 @@ static vec3 contact_force(world *w, int b, const sim_contact_pt *cp, double kn, 
 }
 
 /* The slot of the old anchors that holds this point: same support, within 5 cm. */
-static int anchor_match(const body_state *bs, const sim_contact_pt *cp, const unsigned char *taken)
+static int anchor_match(const world *w, const body_state *bs, const sim_contact_pt *cp,
+                        const unsigned char *taken, const sim_deck_motion *dm)
 {
     for (int i = 0; i < bs->n_contacts; i++) {
         if (taken[i] || bs->anchor_code[i] != cp->code)
             continue;
-        vec3 d = v3sub(bs->anchor[i], cp->p);
+        vec3 d = v3sub(anchor_to_world(w, cp->code, bs->anchor[i], dm), cp->p);
         if (v3dot(d, d) < 0.05 * 0.05)
             return i;
     }
@@ -403,7 +426,8 @@ static void clear_anchors(body_state *bs, int n)
     bs->n_contacts = n;
 }
 
-static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, int commit)
+static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, int commit,
+                         const sim_deck_motion *dm)
 {
     const body_def *bd = &w->def.bodies[b];
     body_state *bs = &w->st.body[b];
@@ -416,7 +440,7 @@ static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, in
         }
         return;
     }
-    int np = gather_contacts(w, b, cl);
+    int np = gather_contacts(w, b, cl, dm);
     if (np == 0) {
         if (commit) {
             clear_anchors(bs, 0);
@@ -443,11 +467,11 @@ static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, in
         int slot = -1;
         if (cp->anchor && nb.n_contacts < SIM_MAX_CONTACTS) {
             slot = nb.n_contacts++;
-            int old = anchor_match(bs, cp, taken);
+            int old = anchor_match(w, bs, cp, taken, dm);
             nb.anchor_code[slot] = cp->code;
             if (old >= 0) {
                 taken[old] = 1;
-                nb.anchor[slot] = bs->anchor[old];
+                nb.anchor[slot] = anchor_to_world(w, cp->code, bs->anchor[old], dm);
                 nb.anchor_body[slot] = bs->anchor_body[old];
             } else {
                 nb.anchor[slot] = cp->p;
@@ -462,7 +486,8 @@ static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, in
     }
     if (commit) {
         memcpy(bs->anchor_code, nb.anchor_code, sizeof(int) * (size_t)nb.n_contacts);
-        memcpy(bs->anchor, nb.anchor, sizeof(vec3) * (size_t)nb.n_contacts);
+        for (int i = 0; i < nb.n_contacts; i++)
+            bs->anchor[i] = anchor_from_world(w, nb.anchor_code[i], nb.anchor[i], dm);
         memcpy(bs->anchor_body, nb.anchor_body, sizeof(vec3) * (size_t)nb.n_contacts);
         clear_anchors(bs, nb.n_contacts);
         bs->support_n = support;
@@ -535,6 +560,9 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
 {
     const scenario *s = &w->def;
     memset(F, 0, sizeof *F);
+    sim_deck_motion dm;
+    if (w->deck_obstacles)
+        sim_kin_deck_motion(s, t, &dm);
     vec3 wind = wind_at(&w->st.wind, NULL, t);
     if (w->st.wind.turb_sigma_mps > 0) {
         double u = sim_dyn_turbulence(w, t);
@@ -583,7 +611,7 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             double lim = bd->rotator_torque_nm > 0 ? bd->rotator_torque_nm : ROTATOR_TORQUE_DEFAULT;
             F->tau[b].z += sim_clamp(tq, -lim, lim);
         }
-        add_contacts(w, b, &w->cand[b], F, commit);
+        add_contacts(w, b, &w->cand[b], F, commit, w->deck_obstacles ? &dm : NULL);
     }
     add_body_contacts(w, F, commit);
     for (int r = 0; r < s->n_ropes; r++) {
@@ -840,8 +868,10 @@ static double body_gap(world *w, int b)
     sim_obb bb = body_obb(w, b);
     bb.c.z -= 0.02;
     sim_manifold m;
+    sim_deck_motion dm;
+    sim_kin_deck_motion(&w->def, w->st.t, &dm);
     for (int c = 0; c < cl->n; c++) {
-        sim_obb ob = obstacle_obb(w, cl->idx[c]);
+        sim_obb ob = sim_collision_obstacle_box_at(w, cl->idx[c], &dm);
         if (manifold_vs_box(w, b, &bb, &ob, &m) > 0)
             gap = fmin(gap, 0.0);
     }

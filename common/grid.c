@@ -1,8 +1,8 @@
 /*
- * grid.c: the broadphase of the static obstacles. A uniform grid over the site (8 m cells,
- * grown until it has at most 65,536 of them) lists in each cell the obstacles whose
- * bounding box covers it (CSR: start[], items[]), so a moving part asks only the cells its
- * own box covers and a thousand obstacles cost a few look-ups. Built once by
+ * grid.c: the broadphase of the obstacles (those on a moving deck by the box they sweep). A uniform
+ * grid over the site (8 m cells, grown until it has at most 65,536 of them) lists in each cell the
+ * obstacles whose bounding box covers it (CSR: start[], items[]), so a moving part asks only the
+ * cells its own box covers and a thousand obstacles cost a few look-ups. Built once by
  * world_create(); the contact model (dynamics.c) and the collision pairs (collision.c)
  * query it.
  */
@@ -10,12 +10,15 @@
 
 #include <stdlib.h>
 
-static void obstacle_aabb(const obstacle_def *o, vec3 *lo, vec3 *hi)
+/* An obstacle on the moving deck is listed wherever the deck can take it. */
+static void obstacle_aabb(const scenario *sc, const obstacle_def *o, vec3 *lo, vec3 *hi)
 {
     double c = fabs(cos(o->yaw)), s = fabs(sin(o->yaw));
-    double ex = c * o->half.x + s * o->half.y, ey = s * o->half.x + c * o->half.y;
-    *lo = v3(o->center.x - ex, o->center.y - ey, o->center.z - o->half.z);
-    *hi = v3(o->center.x + ex, o->center.y + ey, o->center.z + o->half.z);
+    vec3 reach = sim_kin_deck_reach(sc, o);
+    double ex = c * o->half.x + s * o->half.y + reach.x;
+    double ey = s * o->half.x + c * o->half.y + reach.y, ez = o->half.z + reach.z;
+    *lo = v3(o->center.x - ex, o->center.y - ey, o->center.z - ez);
+    *hi = v3(o->center.x + ex, o->center.y + ey, o->center.z + ez);
 }
 
 int sim_grid_build(sim_grid *g, const scenario *s)
@@ -29,7 +32,7 @@ int sim_grid_build(sim_grid *g, const scenario *s)
     vec3 lo = v3(INFINITY, INFINITY, 0), hi = v3(-INFINITY, -INFINITY, 0);
     for (int i = 0; i < n; i++) {
         vec3 a, b;
-        obstacle_aabb(&s->obstacles[i], &a, &b);
+        obstacle_aabb(s, &s->obstacles[i], &a, &b);
         lo.x = fmin(lo.x, a.x);
         lo.y = fmin(lo.y, a.y);
         hi.x = fmax(hi.x, b.x);
@@ -56,7 +59,7 @@ int sim_grid_build(sim_grid *g, const scenario *s)
     for (int i = 0; i < n; i++) {
         g->cs[2 * i] = cos(s->obstacles[i].yaw);
         g->cs[2 * i + 1] = sin(s->obstacles[i].yaw);
-        obstacle_aabb(&s->obstacles[i], &g->lo[i], &g->hi[i]);
+        obstacle_aabb(s, &s->obstacles[i], &g->lo[i], &g->hi[i]);
     }
     /* Two passes: count, then fill. */
     for (int pass = 0; pass < 2; pass++) {
@@ -74,7 +77,7 @@ int sim_grid_build(sim_grid *g, const scenario *s)
         }
         for (int i = 0; i < n; i++) {
             vec3 a, b;
-            obstacle_aabb(&s->obstacles[i], &a, &b);
+            obstacle_aabb(s, &s->obstacles[i], &a, &b);
             int x0 = (int)((a.x - g->x0) / g->cell), x1 = (int)((b.x - g->x0) / g->cell);
             int y0 = (int)((a.y - g->y0) / g->cell), y1 = (int)((b.y - g->y0) / g->cell);
             for (int y = y0; y <= y1 && y < g->ny; y++)

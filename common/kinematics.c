@@ -30,6 +30,54 @@ xform sim_kin_deck(const scenario *s, double t)
     return xmul(&back, &b);
 }
 
+xform sim_kin_deck_at(const scenario *s, double t)
+{
+    return sim_kin_deck(s, t);
+}
+
+/* The deck transform is p -> o + heave z + Rx(roll) Ry(pitch) (p - o), o the origin; a point
+ * of it moves at heave' z + w x (p' - o - heave z), where the angular velocity of Rx Ry is
+ * w = roll' x + Rx(roll) pitch' y. */
+void sim_kin_deck_motion(const scenario *s, double t, sim_deck_motion *m)
+{
+    const deck_def *d = &s->deck;
+    m->x = sim_kin_deck(s, t);
+    m->v = v3(0, 0, 0);
+    m->w = v3(0, 0, 0);
+    m->o = d->origin;
+    if (!d->enabled)
+        return;
+    double roll = 0, rolld = 0, pitchd = 0;
+    if (d->heave_period_s > 0) {
+        double om = 2.0 * M_PI / d->heave_period_s;
+        m->o.z += d->heave_amp_m * sin(om * t);
+        m->v.z = d->heave_amp_m * om * cos(om * t);
+    }
+    if (d->roll_period_s > 0) {
+        double om = 2.0 * M_PI / d->roll_period_s;
+        roll = d->roll_amp_rad * sin(om * t);
+        rolld = d->roll_amp_rad * om * cos(om * t);
+    }
+    if (d->pitch_period_s > 0) {
+        double om = 2.0 * M_PI / d->pitch_period_s;
+        pitchd = d->pitch_amp_rad * om * cos(om * t);
+    }
+    m->w = v3(rolld, pitchd * cos(roll), pitchd * sin(roll));
+}
+
+vec3 sim_kin_deck_reach(const scenario *s, const obstacle_def *o)
+{
+    const deck_def *d = &s->deck;
+    if (!o->on_deck || !d->enabled)
+        return v3(0, 0, 0);
+    /* A turn by roll then pitch is a rotation by at most |roll| + |pitch|, which moves a
+     * point r from the origin by at most r times that angle (the chord is under the arc);
+     * the heave adds its amplitude upwards and downwards. */
+    double r = v3len(v3sub(o->center, d->origin)) + v3len(o->half);
+    double turn = r * (d->roll_amp_rad + d->pitch_amp_rad);
+    return v3(turn, turn, turn + d->heave_amp_m);
+}
+
 /* The crane's base frame on the site (and on the deck, if it stands on one). */
 static xform base_frame(const scenario *s, int crane, double t)
 {

@@ -255,10 +255,12 @@ typedef struct {
     vec3 lo, hi;
 } aabb;
 
-static aabb obstacle_aabb(const obstacle_def *o)
+static aabb obstacle_aabb(const scenario *s, const obstacle_def *o)
 {
+    /* One on the moving deck by the box it sweeps, so the bound holds at every time. */
     double cy = fabs(cos(o->yaw)), sy = fabs(sin(o->yaw));
-    vec3 e = v3(cy * o->half.x + sy * o->half.y, sy * o->half.x + cy * o->half.y, o->half.z);
+    vec3 e = v3add(v3(cy * o->half.x + sy * o->half.y, sy * o->half.x + cy * o->half.y, o->half.z),
+                   sim_kin_deck_reach(s, o));
     aabb a = {v3sub(o->center, e), v3add(o->center, e)};
     return a;
 }
@@ -366,7 +368,7 @@ static int check_limits(ld_ctx *c, const scenario *s)
     if (!box)
         return scenario_read_fail(c, SIM_ENOMEM, "", "out of memory");
     for (int o = 0; o < s->n_obstacles; o++)
-        box[o] = obstacle_aabb(&s->obstacles[o]);
+        box[o] = obstacle_aabb(s, &s->obstacles[o]);
     int rc = touch_bounds(s, box, n, r, mask, bound, which);
     free(box);
     if (rc != 0)

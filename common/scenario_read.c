@@ -114,8 +114,8 @@ static const char *const K_ROPE[] = {"id",
                                      "notes",
                                      NULL};
 static const char *const K_END[] = {"crane", "tip", "body", "point", "notes", NULL};
-static const char *const K_OBST[] = {"id",   "kind",    "center", "position",
-                                     "size", "yaw_deg", "notes",  NULL};
+static const char *const K_OBST[] = {"id",      "kind",    "center", "position", "size",
+                                     "yaw_deg", "on_deck", "notes",  NULL};
 static const char *const K_TARGET[] = {
     "id", "load", "position", "yaw_deg", "tolerance_m", "tolerance_deg", "settle_s", "notes", NULL};
 static const char *const K_VANTAGE[] = {"id", "role", "position", "look_at", "notes", NULL};

@@ -239,6 +239,8 @@ static int load_obstacle(ld_ctx *c, const cJSON *o, const char *path, obstacle_d
     }
     TRY(scenario_read_num(c, o, path, "yaw_deg", 0, &yaw));
     ob->yaw = yaw * SIM_DEG;
+    ob->on_deck = 0;
+    TRY(scenario_read_bool(c, o, path, "on_deck", &ob->on_deck));
     return 0;
 }
 
@@ -390,6 +392,12 @@ int scenario_site_read_obstacles(ld_ctx *c, const cJSON *root, scenario *s)
         scenario_read_path_idx(p, "/obstacles", i);
         TRY(load_obstacle(c, it, p, &s->obstacles[i]));
         s->n_obstacles = i + 1;
+        if (s->obstacles[i].on_deck && !s->deck.enabled) {
+            char q[PATH_LEN];
+            scenario_read_path_key(q, p, "on_deck");
+            return scenario_read_fail(c, SIM_ESCHEMA, q,
+                                      "the obstacle is on a deck but the scenario has no /deck");
+        }
     }
     return 0;
 }

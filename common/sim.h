@@ -294,6 +294,10 @@ typedef struct {
     vec3 center;
     vec3 half;
     double yaw;
+    /* 1: part of the vessel (its hull, its deck): the box is given where it is with the deck
+     * level (t = 0) and moves with the scenario's deck, as a crane on_deck does; bodies
+     * resting on it ride it. */
+    int on_deck;
 } obstacle_def;
 
 typedef struct {
@@ -633,6 +637,9 @@ int world_crane_ik(const world *w, int crane, int tip, vec3 target, double tol_m
 
 /* Forward kinematics on given axis values at time t, without touching the world. */
 xform sim_kin_frame_at(const scenario *s, int crane, const double *q, double t, int k);
+/* The moving deck's transform at time t (identity without a deck): a point of the vessel
+ * (an on_deck obstacle) at p with the deck level is at xapply(deck, p) at t. */
+xform sim_kin_deck_at(const scenario *s, double t);
 
 /* ------------------------------------------------------------------------------------------
  * Time histories (seed 000's "time-history files"): the CSV that crane-sim and the headless

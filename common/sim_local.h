@@ -11,8 +11,9 @@
  *
  * Calls run one way: world.c -> {chart, collision, dynamics, kinematics, grid, events};
  * chart.c -> {kinematics, events}; collision.c -> {grid, kinematics, events, contact}; dynamics.c
- * -> {grid, contact, collision (the boxes of bodies and obstacles)}; kinematics.c, grid.c,
- * contact.c and events.c call no other file. history.c reads a world through the world_*
+ * -> {grid, contact, kinematics (the deck), collision (the boxes of bodies and obstacles)};
+ * grid.c -> kinematics (the reach of the deck); kinematics.c, contact.c and events.c call no
+ * other file. history.c reads a world through the world_*
  * queries of sim.h. The scenario loader (scenario*.c, its internals in scenario_local.h)
  * produces a scenario struct and uses kinematics.c and collision.c for geometry; script.c
  * uses scenario_find.c.
@@ -320,7 +321,8 @@ struct world {
     unsigned char part_needed[SIM_MAX_CRANES][SIM_MAX_PARTS]; /* a candidate of some body */
     vec3 part_c_prev[SIM_MAX_CRANES][SIM_MAX_PARTS];          /* box centres a substep before */
     int n_parts_total;
-    wind_turb turb; /* the turbulence of st.wind (wind.c), remade when the wind changes */
+    int deck_obstacles; /* obstacles that move with the deck (sim_dyn_init()) */
+    wind_turb turb;     /* the turbulence of st.wind (wind.c), remade when the wind changes */
     /* The turbulence at the knots k / WIND_TURB_KNOT_HZ and k + 1 around the time, which
      * the forces interpolate linearly: its 48 sines are summed once per knot, not once a
      * force evaluation (it holds nothing above 2 Hz). A function of the state and the time,
@@ -330,9 +332,22 @@ struct world {
     int turb_ok;
 };
 
+/* The deck's motion at one time: its transform, the velocity v of the point at its moved
+ * origin o and its angular velocity w, so a point p of the vessel moves at v + w x (p - o). */
+typedef struct {
+    xform x;
+    vec3 v, w, o;
+} sim_deck_motion;
+
 /* kinematics.c: pure functions of the scenario, the axis values q and the time t. */
 /* The moving deck's transform at time t (identity without a deck). */
 xform sim_kin_deck(const scenario *s, double t);
+/* The same with its velocities (all zero without a deck). */
+void sim_kin_deck_motion(const scenario *s, double t, sim_deck_motion *m);
+/* How far any point of obstacle o can get from where the scenario puts it as the deck moves,
+ * along x, y and z (m): 0 for an obstacle that is not on the deck. Bounds of its box grow by
+ * this. */
+vec3 sim_kin_deck_reach(const scenario *s, const obstacle_def *o);
 /* Transform of DH frame k of a crane (k = -1: base; past the chain, the last frame). */
 xform sim_kin_frame(const scenario *s, int crane, const double *q, double t, int k);
 /* All frames of a crane in one pass: out[0] is the base, out[k + 1] the frame after axis k
@@ -383,7 +398,7 @@ int sim_contact_sphere_box(vec3 c, double r, const sim_obb *b, sim_manifold *m);
 /* A box against the ground plane z = ground_z: its corners below it, n = +z. */
 int sim_contact_box_ground(const sim_obb *a, double ground_z, sim_manifold *m);
 
-/* grid.c: the broadphase of the static obstacles. */
+/* grid.c: the broadphase of the obstacles (one on the deck listed over all it sweeps). */
 int sim_grid_build(sim_grid *g, const scenario *s);
 void sim_grid_free(sim_grid *g);
 /* Calls fn(i, ctx) once per obstacle whose box may overlap [lo, hi]. */
@@ -402,6 +417,9 @@ sim_obb sim_collision_part_box(const scenario *s, int c, int p, const xform *fra
 sim_obb sim_collision_obstacle_box(const obstacle_def *o);
 /* The same from the cosine and sine of its yaw (the grid keeps them). */
 sim_obb sim_collision_obstacle_box_cs(const obstacle_def *o, double c, double s);
+/* Obstacle i of a world whose grid is built, where the deck motion dm puts it (an on_deck
+ * obstacle; the others, or dm NULL: where the scenario does). */
+sim_obb sim_collision_obstacle_box_at(const world *w, int i, const sim_deck_motion *dm);
 sim_obb sim_collision_body_box(const body_def *b, vec3 x, quat q);
 
 /* chart.c: load charts and the load moment limiter (seed 004 eq. 3). */

@@ -107,6 +107,7 @@ static const struct {
     {"id-too-long.json", SIM_ELIMIT, ": /loads/0/id: longer than 31 characters"},
     {"part-on-hoist-frame.json", SIM_ESCHEMA, ": /cranes/0/definition/parts/0/frame: "},
     {"on-deck-without-deck.json", SIM_ESCHEMA, ": /cranes/0/on_deck: "},
+    {"obstacle-on-deck-without-deck.json", SIM_ESCHEMA, ": /obstacles/0/on_deck: the obstacle is on a deck"},
     {"two-stiffnesses.json", SIM_ESCHEMA, ": /ropes/1: give exactly one of"},
     {"rope-too-short.json", SIM_ESCHEMA, ": /ropes/1/length_m: the ends are 2.000 m apart"},
     {"unknown-chart.json", SIM_ESCHEMA, ": /cranes/0/chart: no chart 'superlift'"},
