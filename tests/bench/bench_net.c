@@ -1464,29 +1464,46 @@ int main(int argc, char **argv)
     }
     if (only("record")) {
         /* The recorder's cost: the same load with every session recorded and without, in
-         * turns (off, on, off, on), so drifts of the machine fall on both sides. */
+         * pairs ordered off-on, on-off, off-on, ... (so a drift of the machine that is
+         * linear over two pairs cancels), each pair giving one ratio on / off. This VM's
+         * speed drifts by several percent between 25 s trials, so the figure is the
+         * median of the pairs' ratios, printed with their range. */
         int n = (int)env_num("BENCH_NET_RECORD_N", final_n > 0 ? final_n : 500);
         double secs = env_num("BENCH_NET_RECORD_SECONDS", 20);
+        int pairs = (int)env_num("BENCH_NET_RECORD_PAIRS", 4);
+        if (pairs < 1)
+            pairs = 1;
+        if (pairs > 32)
+            pairs = 32;
         char dir[] = "/tmp/bench_net_rec_XXXXXX";
         if (!mkdtemp(dir)) {
             printf("5. recorder cost: no temporary folder\n");
             failures++;
         } else {
-            double cpu_on = 0, cpu_off = 0;
-            int ok = 1, late = 0;
-            for (int i = 0; i < 4 && ok; i++) {
-                load_result r;
-                if (i % 2)
-                    snprintf(record_dir, sizeof record_dir, "%s/data%d", dir, i);
-                else
+            double cpu_on = 0, cpu_off = 0, ratios[32];
+            int ok = 1, late = 0, done = 0;
+            for (int pr = 0; pr < pairs && ok; pr++) {
+                double cpu[2] = {0, 0}; /* [0] off, [1] on */
+                for (int j = 0; j < 2 && ok; j++) {
+                    int on = (pr % 2) ? j == 0 : j == 1;
+                    load_result r;
+                    if (on)
+                        snprintf(record_dir, sizeof record_dir, "%s/data%d", dir, pr);
+                    else
+                        record_dir[0] = '\0';
+                    ok = load_trial(n, secs, scenario_file, &r) == 0;
                     record_dir[0] = '\0';
-                ok = load_trial(n, secs, scenario_file, &r) == 0;
-                record_dir[0] = '\0';
-                if (ok) {
-                    printf("   recording %s:", i % 2 ? "on" : "off");
-                    print_trial(&r);
-                    late += !r.ok;
-                    *(i % 2 ? &cpu_on : &cpu_off) += r.server_cpu;
+                    if (ok) {
+                        printf("   pair %d, recording %s:", pr + 1, on ? "on" : "off");
+                        print_trial(&r);
+                        late += !r.ok;
+                        cpu[on] = r.server_cpu;
+                    }
+                }
+                if (ok && cpu[0] > 0) {
+                    ratios[done++] = cpu[1] / cpu[0];
+                    cpu_on += cpu[1];
+                    cpu_off += cpu[0];
                 }
             }
             char cmd[300];
@@ -1501,18 +1518,22 @@ int main(int argc, char **argv)
             snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
             if (system(cmd) != 0)
                 fprintf(stderr, "bench_net: could not remove %s\n", dir);
-            if (!ok || cpu_off <= 0) {
+            if (!ok || done == 0) {
                 printf("5. recorder cost: a trial did not run\n");
                 failures++;
             } else {
-                double ratio = cpu_on / cpu_off;
-                printf("5. recorder cost at N=%d (2 x %.0f s each): server CPU per "
-                       "session-second recording on %.3f ms / off %.3f ms = %.3f (target <= "
-                       "1.05) %s%s; %.0f B recorded per session-hour of this load\n",
-                       n, secs, 1e3 * cpu_on / 2 / n, 1e3 * cpu_off / 2 / n, ratio,
-                       ratio <= 1.05 ? "MET" : "NOT MET",
+                qsort(ratios, (size_t)done, sizeof ratios[0], cmp_double);
+                double median = done % 2 ? ratios[done / 2]
+                                         : 0.5 * (ratios[done / 2 - 1] + ratios[done / 2]);
+                printf("5. recorder cost at N=%d (%d pairs x 2 x %.0f s): server CPU recording "
+                       "on / off, median of the pairs %.3f (range %.3f-%.3f; pooled %.3f ms / "
+                       "%.3f ms per session-second = %.3f) (target <= 1.05) %s%s; %.0f B "
+                       "recorded per session-hour of this load\n",
+                       n, done, secs, median, ratios[0], ratios[done - 1],
+                       1e3 * cpu_on / done / n, 1e3 * cpu_off / done / n, cpu_on / cpu_off,
+                       median <= 1.05 ? "MET" : "NOT MET",
                        late ? " [a trial had late ticks]" : "",
-                       bytes / (2 * n * secs) * 3600);
+                       bytes / (done * n * secs) * 3600);
             }
         }
         fflush(stdout);
