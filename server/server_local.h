@@ -8,7 +8,9 @@
  *                 failed-join limiter
  *   sv_cookie.c   the cookies of the handshake before ENet's connect (libsodium)
  *   sv_input.c    operator input: authority, staleness, deadman, faults -> world_inputs
- *   sv_session.c  one scenario: world, seats, members, tick, snapshots, events
+ *   sv_session.c  one scenario: world, seats, members, tick, snapshots, events; it
+ *                 reaches the clients' connections through its sv_session_link, which
+ *                 sv_server.c fills in, so it calls nothing in sv_server.c
  *   sv_server.c   clients, handshake, message dispatch, sessions
  *   sv_udp.c      batched UDP under ENet (sendmmsg/recvmmsg in place of ENet's socket calls)
  *   sv_pool.c     ENet's allocator: free lists of small blocks
@@ -379,6 +381,25 @@ typedef struct {
 /* ------------------------------------------------------------------------------------------
  * Sessions (sv_session.c).
  */
+/* What a session asks of the server that holds it: the clients' connections. sv_server.c
+ * fills it in when it takes a session (sv_server_create, sv_server_add_session), so
+ * sv_session.c calls nothing in sv_server.c. A zeroed link (a session no server holds
+ * yet) sends nothing and leaves clients where they are. The loop's thread only. */
+typedef struct {
+    void *ctx; /* the server */
+    /* Sends a copy of buf to the client at slot on channel (PROTO_CH_CONTROL reliable,
+     * PROTO_CH_STATE unreliable). Returns 0 or -1; counts nothing. */
+    int (*send)(void *ctx, int slot, int channel, const uint8_t *buf, size_t len);
+    /* Sends MSG_REJECT(reason, text) and disconnects the client once it went out; it leaves
+     * this session's members (announce: role_left/operator_lost and a roster to the rest). */
+    void (*reject)(void *ctx, int slot, int reason, const char *text, int announce);
+    /* The admin at slot leaves the session it watched for the lobby (a welcome to session 0);
+     * the caller has taken it out of the members. */
+    void (*to_lobby)(void *ctx, int slot);
+    /* Round-trip time to the client in ms (0 when unknown). */
+    uint32_t (*rtt_ms)(void *ctx, int slot);
+} sv_session_link;
+
 typedef struct {
     proto_role role;
     int crane; /* operator: crane index, else -1 */
@@ -391,6 +412,7 @@ typedef struct sv_server sv_server;
 
 typedef struct {
     uint32_t id;
+    sv_session_link link; /* set by the server that holds the session */
     int active; /* 0 after ICMD_END: no stepping, no joins */
     char path[256];
     world *w;

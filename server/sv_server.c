@@ -43,6 +43,39 @@ int sv_server_send(sv_server *srv, int slot, int channel, const uint8_t *buf, si
     return srv->tr.send(srv->tr.ctx, slot, channel, buf, len);
 }
 
+/* The session's link (sv_session_link): what sv_session.c may ask of the server. */
+static int link_send(void *ctx, int slot, int channel, const uint8_t *buf, size_t len)
+{
+    return sv_server_send(ctx, slot, channel, buf, len);
+}
+
+static void link_reject(void *ctx, int slot, int reason, const char *text, int announce)
+{
+    sv_server_reject(ctx, slot, reason, text, announce);
+}
+
+static void link_to_lobby(void *ctx, int slot)
+{
+    sv_server_to_lobby(ctx, slot);
+}
+
+static uint32_t link_rtt(void *ctx, int slot)
+{
+    const sv_server *srv = ctx;
+    return srv->tr.rtt_ms ? srv->tr.rtt_ms(srv->tr.ctx, slot) : 0;
+}
+
+/* The server takes session s: it is listed and reaches its members through this server. */
+static void hold_session(sv_server *srv, sv_session *s)
+{
+    s->link = (sv_session_link){.ctx = srv,
+                                .send = link_send,
+                                .reject = link_reject,
+                                .to_lobby = link_to_lobby,
+                                .rtt_ms = link_rtt};
+    srv->sessions[srv->n_sessions++] = s;
+}
+
 /* Finds the seat for one --codes item in the first session. */
 static int apply_code_spec(sv_session *s, const sv_code_spec *cs, char *err, size_t errlen)
 {
@@ -172,7 +205,7 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
             sv_server_destroy(srv);
             return NULL;
         }
-        srv->sessions[srv->n_sessions++] = s;
+        hold_session(srv, s);
         int n = welcome_size(srv, s);
         if (n < 0) {
             snprintf(err, errlen,
@@ -283,7 +316,7 @@ int sv_server_add_session(sv_server *srv, sv_session *s, char *err, size_t errle
         } while (code_in_use(srv, code));
         snprintf(s->seats[k].code, sizeof s->seats[k].code, "%s", code);
     }
-    srv->sessions[srv->n_sessions++] = s;
+    hold_session(srv, s);
     if ((size_t)n > srv->max_welcome)
         srv->max_welcome = (size_t)n;
     if (srv->out)

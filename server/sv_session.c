@@ -11,6 +11,10 @@
  * SV_IDLE_SNAPSHOT_MS as a keep-alive (docs/protocol.md 6.4). Nothing here allocates after
  * sv_session_create(); the encode buffers are on the stack. The wire's "tick" is the
  * world's step count (time = tick x dt).
+ *
+ * The session reaches its members' connections only through its link (sv_session_link,
+ * filled in by the server that holds it): it sends, rejects and sends an admin back to the
+ * lobby through that table and calls nothing in sv_server.c.
  */
 #include "server_local.h"
 
@@ -20,6 +24,20 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* Sends through the link; -1 when no server holds the session (or it stopped sending). */
+static int link_send(const sv_session *s, int slot, int channel, const uint8_t *buf, size_t len)
+{
+    if (!s->link.send)
+        return -1;
+    return s->link.send(s->link.ctx, slot, channel, buf, len);
+}
+
+static void link_reject(const sv_session *s, int slot, int reason, const char *text)
+{
+    if (s->link.reject)
+        s->link.reject(s->link.ctx, slot, reason, text, 0);
+}
 
 sv_session *sv_session_create(uint32_t id, const char *path, char *err, size_t errlen)
 {
@@ -190,6 +208,30 @@ void sv_session_emit_signal(sv_server *srv, sv_session *s, const char *a, const 
     emit(srv, s, sv_session_tick_now(s), PEV_SIGNAL, a, b, v3(0, 0, 0), value, 1);
 }
 
+/* Logs a stamped event and sends it to every joined member (drop_signals: not to the
+ * operators whose signal channel dropped). The caller has recorded it. */
+static void deliver(sv_server *srv, sv_session *s, const msg_event *ev, int drop_signals)
+{
+    uint8_t buf[512];
+    int n = proto_encode_event(buf, sizeof buf, ev);
+    fprintf(stderr,
+            "session %" PRIu32 " tick %" PRIu32 " event %" PRIu32 " %s a=%s b=%s value=%g\n", s->id,
+            ev->tick, ev->seq, proto_event_name(ev->type), ev->a, ev->b, ev->value);
+    if (n < 0) {
+        fprintf(stderr, "session %" PRIu32 ": cannot encode event: %s\n", s->id, proto_strerror(n));
+        return;
+    }
+    for (int i = 0; i < s->n_members; i++) {
+        sv_client *cl = &srv->clients[s->members[i]];
+        if (cl->state != SV_CL_JOINED)
+            continue;
+        if (drop_signals && signal_dropped_for(s, cl, srv))
+            continue;
+        link_send(s, s->members[i], PROTO_CH_CONTROL, buf, (size_t)n);
+        cl->n_events++;
+    }
+}
+
 static void emit(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
                  const char *b, vec3 point, double value, int drop_signals)
 {
@@ -204,24 +246,7 @@ static void emit(sv_server *srv, sv_session *s, uint32_t tick, int type, const c
     ev.seq = ++s->event_seq;
     sv_record_event(s, &ev);
     sv_assess_event(s, &ev);
-    uint8_t buf[512];
-    int n = proto_encode_event(buf, sizeof buf, &ev);
-    fprintf(stderr,
-            "session %" PRIu32 " tick %" PRIu32 " event %" PRIu32 " %s a=%s b=%s value=%g\n", s->id,
-            ev.tick, ev.seq, proto_event_name(type), ev.a, ev.b, value);
-    if (n < 0) {
-        fprintf(stderr, "session %" PRIu32 ": cannot encode event: %s\n", s->id, proto_strerror(n));
-        return;
-    }
-    for (int i = 0; i < s->n_members; i++) {
-        sv_client *cl = &srv->clients[s->members[i]];
-        if (cl->state != SV_CL_JOINED)
-            continue;
-        if (drop_signals && signal_dropped_for(s, cl, srv))
-            continue;
-        sv_server_send(srv, s->members[i], PROTO_CH_CONTROL, buf, (size_t)n);
-        cl->n_events++;
-    }
+    deliver(srv, s, &ev, drop_signals);
 }
 
 void sv_session_send_roster(sv_server *srv, sv_session *s)
@@ -236,7 +261,7 @@ void sv_session_send_roster(sv_server *srv, sv_session *s)
         r.c[r.n].role = (uint8_t)cl->role;
         r.c[r.n].crane = (int8_t)cl->crane;
         snprintf(r.c[r.n].name, sizeof r.c[r.n].name, "%s", cl->name);
-        uint32_t rtt = srv->tr.rtt_ms ? srv->tr.rtt_ms(srv->tr.ctx, s->members[i]) : 0;
+        uint32_t rtt = s->link.rtt_ms ? s->link.rtt_ms(s->link.ctx, s->members[i]) : 0;
         r.c[r.n].rtt_ms = (uint16_t)(rtt > 65535 ? 65535 : rtt);
         r.n++;
     }
@@ -246,7 +271,7 @@ void sv_session_send_roster(sv_server *srv, sv_session *s)
         return;
     for (int i = 0; i < s->n_members; i++)
         if (srv->clients[s->members[i]].state == SV_CL_JOINED)
-            sv_server_send(srv, s->members[i], PROTO_CH_CONTROL, buf, (size_t)n);
+            link_send(s, s->members[i], PROTO_CH_CONTROL, buf, (size_t)n);
 }
 
 void sv_session_invalidate_ring(sv_server *srv, sv_session *s)
@@ -350,7 +375,7 @@ static void send_snapshot(sv_server *srv, sv_session *s, int slot, int ring_slot
         return;
     }
     proto_snapshot_stamp(buf, (size_t)n, (uint8_t)cl->n_snapshots);
-    if (sv_server_send(srv, slot, PROTO_CH_STATE, buf, (size_t)n) == 0) {
+    if (link_send(s, slot, PROTO_CH_STATE, buf, (size_t)n) == 0) {
         cl->sent_tick[ring_slot] = cur->tick;
         cl->n_snapshots++;
         cl->last_snap_ms = now_ms;
@@ -411,21 +436,7 @@ static void step_world(sv_server *srv, sv_session *s)
             if (ev[i].type == EV_COMPLETE)
                 s->completed = 1;
             sv_record_event(s, &me);
-            uint8_t buf[512];
-            int len = proto_encode_event(buf, sizeof buf, &me);
-            fprintf(stderr,
-                    "session %" PRIu32 " tick %" PRIu32 " event %" PRIu32
-                    " %s a=%s b=%s value=%g\n",
-                    s->id, me.tick, me.seq, proto_event_name(me.type), me.a, me.b, me.value);
-            if (len < 0)
-                continue;
-            for (int m = 0; m < s->n_members; m++) {
-                sv_client *cl = &srv->clients[s->members[m]];
-                if (cl->state != SV_CL_JOINED)
-                    continue;
-                sv_server_send(srv, s->members[m], PROTO_CH_CONTROL, buf, (size_t)len);
-                cl->n_events++;
-            }
+            deliver(srv, s, &me, 0);
         }
         /* After the step's own events: a deduction follows the collision it is for. */
         sv_assess_after_step(srv, s);
@@ -581,10 +592,11 @@ void sv_session_end(sv_server *srv, sv_session *s, const char *who)
         int slot = s->members[s->n_members - 1];
         sv_session_remove_member(s, slot);
         if (srv->clients[slot].admin) {
-            sv_server_to_lobby(srv, slot);
+            if (s->link.to_lobby)
+                s->link.to_lobby(s->link.ctx, slot);
             continue;
         }
-        sv_server_reject(srv, slot, REJECT_SESSION_ENDED, "session ended by the instructor", 0);
+        link_reject(s, slot, REJECT_SESSION_ENDED, "session ended by the instructor");
     }
 }
 
@@ -765,8 +777,7 @@ int sv_session_take_over(sv_server *srv, sv_session *s, int seat, int slot)
                 old->addr, old->id, old->name);
         /* No operator_lost or role_left: the seat is not empty for a moment, and the new
          * holder's join announces the change (seat_taken_over, then role_joined). */
-        sv_server_reject(srv, i, REJECT_TAKEN_OVER, "your seat was taken over by a new connection",
-                         0);
+        link_reject(s, i, REJECT_TAKEN_OVER, "your seat was taken over by a new connection");
         return 0;
     }
     return -1;
