@@ -2430,7 +2430,7 @@ static void test_cookie_datagrams_match_the_goldens(void **state)
     uint32_t cookie = 0;
     assert_int_equal(proto_decode_cookie_reply(rep, sizeof rep, &cookie), 0);
     assert_int_equal(cookie, 0x89abcdefu);
-    assert_true(sizeof rep <= sizeof req); /* the reply never outgrows the request */
+    assert_cmp(sizeof rep, <=, sizeof req); /* the reply never outgrows the request */
     assert_int_equal(proto_is_cookie_datagram(req, sizeof req), 1);
     assert_int_equal(proto_is_cookie_datagram(connect, sizeof connect), 0);
 
@@ -2514,11 +2514,119 @@ static void test_an_orientation_delta_across_a_change_of_the_largest_component(v
     back = base;
     back.tick = 112;
     n = proto_encode_snapshot(buf, sizeof buf, &back, &cur);
-    assert_true(n > 0);
+    assert_cmp(n, >, 0);
     assert_int_equal(proto_decode_snapshot(buf, (size_t)n, &cur, out), 0);
     assert_int_equal(out->state.body[0].q_big, 0);
     assert_int_equal(out->state.body[0].q3[0], 0);
     free(out);
+}
+
+/* A load that turns past 90 degrees on its hook, from a real orientation to the bytes of
+ * docs/protocol.md 6.1 ("Example, orientation across a change of the largest component"):
+ * yawed 80 degrees about z (tilted 12 degrees about x) w is its largest component; yawed 105
+ * degrees z is. The quaternion yaw(a) * tilt(b) = (cos a/2 cos b/2, cos a/2 sin b/2,
+ * sin a/2 sin b/2, sin a/2 cos b/2) and its smallest three, round(c * 32767 * sqrt 2) per
+ * section 5, are computed here; the bytes were worked out from the document's bit layout
+ * by a reference written from the document alone, not by this encoder. The delta must
+ * decode to exactly the orientation the turned load's full snapshot carries. */
+static void yawed_tilted(double yaw_deg, double tilt_deg, double c[4])
+{
+    double a = yaw_deg * M_PI / 360.0, b = tilt_deg * M_PI / 360.0;
+    c[0] = cos(a) * cos(b);
+    c[1] = cos(a) * sin(b);
+    c[2] = sin(a) * sin(b);
+    c[3] = sin(a) * cos(b);
+}
+
+/* The load of ws at `tick`, yawed yaw_deg and tilted 12 degrees (its quaternion in c),
+ * quantised into out. */
+static void turned_load(const scenario *sc, world_state *ws, uint32_t tick, double yaw_deg,
+                        double c[4], proto_state *out)
+{
+    yawed_tilted(yaw_deg, 12, c);
+    ws->tick = tick;
+    ws->body[0].q = (quat){c[0], c[1], c[2], c[3]};
+    proto_state_from_world(out, sc, ws, NULL);
+}
+
+/* The body's q_big is `big` and its q3 the other components of c in (w, x, y, z) order,
+ * each round(c * 32767 * sqrt 2) (docs/protocol.md 5). */
+static void expect_smallest_three(const proto_body *b, const double c[4], int big)
+{
+    assert_int_equal(b->q_big, big);
+    for (int i = 0, k = 0; i < 4; i++)
+        if (i != big)
+            assert_int_equal(b->q3[k++], lround(c[i] * 32767 * sqrt(2.0)));
+}
+
+static void test_a_load_turned_past_90_degrees_decodes_from_a_delta_as_from_a_full_snapshot(
+    void **state)
+{
+    (void)state;
+    static scenario sc;
+    static world_state ws;
+    static proto_state base, cur;
+    memset(&sc, 0, sizeof sc);
+    memset(&ws, 0, sizeof ws);
+    sc.dt = 1.0 / 120.0;
+    sc.n_bodies = 1;
+    ws.body[0].x = v3(0, 0, 5.0);
+    ws.body[0].w = v3(0, 0, 0.374); /* 25 degrees in the 140 ticks (1.17 s) between */
+
+    double c[4];
+    turned_load(&sc, &ws, 100, 80, c, &base);
+    expect_smallest_three(&base.body[0], c, 0); /* w largest: x, y, z are sent */
+    turned_load(&sc, &ws, 240, 105, c, &cur);
+    expect_smallest_three(&cur.body[0], c, 3); /* z largest: w, x, y are sent */
+
+    /* docs/protocol.md 6.1: the baseline's full snapshot (seq 0) and the delta (seq 1). */
+    static const uint8_t full[] = {0x43, 0x06, 0x00, 0x64, 0x00, 0x78, 0x08, 0x60, 0x42, 0x3a, 0x49,
+                                   0xff, 0x9c, 0xd4, 0x30, 0xdd, 0x9d, 0x07, 0x92, 0xbd, 0x00};
+    static const uint8_t delta[] = {0x43, 0x06, 0x01, 0xf0, 0x01, 0x8c, 0x01, 0x08, 0x20,
+                                    0x0f, 0xcb, 0x2f, 0x30, 0x59, 0xe0, 0xb9, 0xe4, 0x00};
+    uint8_t buf[PROTO_MAX_SNAPSHOT];
+    int n = proto_encode_snapshot(buf, sizeof buf, &base, NULL);
+    if (n > 0)
+        proto_snapshot_stamp(buf, (size_t)n, 0);
+    assert_bytes("SNAPSHOT (full, yawed 80 degrees)", buf, n, full, sizeof full);
+    n = proto_encode_snapshot(buf, sizeof buf, &cur, &base);
+    if (n > 0)
+        proto_snapshot_stamp(buf, (size_t)n, 1);
+    assert_bytes("SNAPSHOT (delta, yawed 105 degrees)", buf, n, delta, sizeof delta);
+
+    /* A client's view: the documented bytes decoded in turn. */
+    msg_snapshot *got_base = malloc(sizeof *got_base), *got = malloc(sizeof *got),
+                 *got_full = malloc(sizeof *got_full);
+    assert_non_null(got_base);
+    assert_non_null(got);
+    assert_non_null(got_full);
+    assert_int_equal(proto_decode_snapshot(full, sizeof full, NULL, got_base), 0);
+    assert_int_equal(proto_decode_snapshot(delta, sizeof delta, &got_base->state, got), 0);
+    assert_int_equal(got->baseline_tick, 100);
+    n = proto_encode_snapshot(buf, sizeof buf, &cur, NULL);
+    assert_cmp(n, >, 0);
+    assert_int_equal(proto_decode_snapshot(buf, (size_t)n, NULL, got_full), 0);
+    const proto_body *d = &got->state.body[0], *f = &got_full->state.body[0];
+    assert_int_equal(d->q_big, f->q_big);
+    assert_int_equal(d->q_big, 3);
+    for (int k = 0; k < 3; k++) {
+        assert_int_equal(d->q3[k], f->q3[k]);
+        assert_int_equal(d->q3[k], cur.body[0].q3[k]);
+    }
+    assert_int_equal(d->w[2], 374);
+    assert_int_equal(d->x[2], 5000);
+    /* And the rebuilt rotation is the load's, within section 5's 1e-4 per component. */
+    proto_view *v = malloc(sizeof *v);
+    assert_non_null(v);
+    proto_state_to_view(&got->state, &sc, v);
+    assert_near(v->q_body[0].w, c[0], 1e-4);
+    assert_near(v->q_body[0].x, c[1], 1e-4);
+    assert_near(v->q_body[0].y, c[2], 1e-4);
+    assert_near(v->q_body[0].z, c[3], 1e-4);
+    free(v);
+    free(got_base);
+    free(got);
+    free(got_full);
 }
 
 static void test_names_of_errors_roles_and_events(void **state)
@@ -2559,6 +2667,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bits_fill_each_byte_from_its_least_significant_bit),
         cmocka_unit_test(test_cookie_datagrams_match_the_goldens),
+        cmocka_unit_test(
+            test_a_load_turned_past_90_degrees_decodes_from_a_delta_as_from_a_full_snapshot),
         cmocka_unit_test(test_an_orientation_delta_across_a_change_of_the_largest_component),
         cmocka_unit_test(test_deduction_and_score_events_round_trip),
         cmocka_unit_test(test_varints_match_the_worked_example_in_the_docs),
