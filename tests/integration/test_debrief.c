@@ -16,6 +16,11 @@
  * holds the score and the deductions, and its screenshot is not blank and shows the plots'
  * lines and the deduction markers. Where Chromium is not installed that part is skipped
  * with a message (scripts/deps.sh installs it).
+ *
+ * The course of issue 15 is the same crew, three times faster than real time, with an
+ * instructor's script (a gust, an LMI drift, a signal-channel loss) and the admin ending
+ * the session; its deductions (now with the drifted LMI's warnings) are checked the same
+ * way, down to the browser.
  */
 #include "client.h"
 #include "harness.h"
@@ -30,6 +35,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "asserts.h"
+
 #include <dirent.h>
 #include <math.h>
 #include <stdio.h>
@@ -42,6 +49,7 @@
 #define SCRIPT CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.script"
 #define SIGNALS CRANE_SOURCE_DIR "/tests/integration/data/debrief-signals.script"
 #define MAX_DED 16
+#define COURSE_SCALE "3" /* the course's --time-scale */
 
 /* debrief-lift.json's rules, as docs/scenario-format.md defines them. */
 #define STOP_LIMIT_S 2.0
@@ -49,6 +57,9 @@
 #define REFERENCE_S 12.0
 #define TIME_POINTS_PER_S 1.0
 #define TIME_MAX_POINTS 10.0
+#define LMI_WARNING_POINTS 3.0
+#define LMI_CUTOUT_POINTS 10.0
+#define PASS_POINTS 70.0
 static double band_points(double speed)
 {
     return speed <= 0.2 ? 5 : speed <= 2.0 ? 10 : 25;
@@ -84,28 +95,38 @@ static int teardown(void **state)
     return 0;
 }
 
-/* Starts crane-server on debrief-lift.json with its data directory in the test's folder. */
-static void start(fixture *f)
+/* Starts crane-server on debrief-lift.json with its data directory in the test's folder,
+ * and the server arguments `extra` (NULL-terminated; may be NULL). */
+static void start(fixture *f, const char *const *extra)
 {
     char tmp[256];
     if (it_tmpdir(tmp, sizeof tmp, "debrief-data") != 0)
         fail_msg("no temporary folder");
     snprintf(f->data, sizeof f->data, "%s/data", tmp);
-    const char *args[] = {"--scenario", SCENARIO, "--data-dir", f->data, NULL};
+    const char *args[16] = {"--scenario", SCENARIO, "--data-dir", f->data};
+    int n = 4;
+    for (int i = 0; extra && extra[i] && n < 15; i++)
+        args[n++] = extra[i];
+    args[n] = NULL;
     assert_int_equal(it_fixture_start(&f->it, "debrief", args), 0);
     snprintf(f->run_err, sizeof f->run_err, "%s/run.err", f->it.dir);
 }
 
-/* The headless crew: the operator flies quick-lift.script, "ground" signals. */
-static void start_crew(fixture *f)
+/* The headless crew: the operator flies quick-lift.script, "ground" signals; with scale
+ * (may be NULL) as their --time-scale. */
+static void start_crew(fixture *f, const char *scale)
 {
     const char *sig = it_server_code(&f->it.srv, "signal", NULL);
     const char *op = it_server_code(&f->it.srv, "operator", "TC1");
-    const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
-    const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
+    const char *const signal_args[] = {
+        "--duration", "40", "--script", SIGNALS, scale ? "--time-scale" : NULL, scale, NULL};
+    const char *const script_args[] = {
+        "--duration", "40", "--script", SCRIPT, scale ? "--time-scale" : NULL, scale, NULL};
     uint16_t port = f->it.srv.port;
-    assert_true(it_client_start(&f->it.ps, port, op, "operator", f->it.dir, script_args) > 0);
-    assert_true(it_client_start(&f->it.ps, port, sig, "ground", f->it.dir, signal_args) > 0);
+    pid_t oper = it_client_start(&f->it.ps, port, op, "operator", f->it.dir, script_args);
+    assert_int_gt(oper, 0);
+    pid_t ground = it_client_start(&f->it.ps, port, sig, "ground", f->it.dir, signal_args);
+    assert_int_gt(ground, 0);
 }
 
 static int run(fixture *f, const char *const *argv, const char *out_path, double timeout_s)
@@ -145,7 +166,7 @@ static int expected_deductions(const char *file, want_ded *w, double *dt_out)
     const rec_event *ev = rec_reader_events(r, &n_ev);
     uint64_t complete = 0, parted = 0;
     int ended = 0;
-    for (int i = 0; i < n_ev; i++) {
+    for (int i = 0; i < n_ev && n < MAX_DED - 1; i++) {
         const rec_event *e = &ev[i];
         if (e->type == PEV_SIM_BASE + EV_COLLISION_END) {
             parted = e->tick;
@@ -163,11 +184,17 @@ static int expected_deductions(const char *file, want_ded *w, double *dt_out)
             w[n++] = (want_ded){.tick = e->tick + (uint64_t)llround(STOP_LIMIT_S / dt),
                                 .kind = "stop_response",
                                 .points = STOP_POINTS};
+        /* each warning and each cut-out (the world raises them once until they clear) */
+        if (e->type == PEV_SIM_BASE + EV_OVERLOAD_WARNING)
+            w[n++] =
+                (want_ded){.tick = e->tick, .kind = "lmi_warning", .points = LMI_WARNING_POINTS};
+        if (e->type == PEV_SIM_BASE + EV_OVERLOAD_CUTOUT)
+            w[n++] = (want_ded){.tick = e->tick, .kind = "lmi_cutout", .points = LMI_CUTOUT_POINTS};
         if (e->type == PEV_SIM_BASE + EV_COMPLETE && !complete)
             complete = e->tick;
     }
     assert_int_equal(stops, 1);
-    assert_true(complete > 0);
+    assert_int_gt(complete, 0);
     double took = (double)complete * dt; /* the session's examiner started at tick 0 */
     if (took > REFERENCE_S)
         w[n++] =
@@ -405,14 +432,80 @@ static void drain(cl_client *ins, seen_events *s, double dt)
     }
 }
 
+/* A scored session's recording and what was made of it. */
+typedef struct {
+    char file[600], html[700];
+    want_ded want[MAX_DED];
+    int n;
+    double dt, score;
+} scored;
+
+/* The ended session's recording (the one in DATA), scored by the rules from its events:
+ * its recorded deductions and score, the catalog's row and the debrief the server wrote
+ * must all agree with that, and crane-server --debrief writes the same debrief again. */
+static void check_scored_recording(fixture *f, scored *s)
+{
+    find_recording(f, s->file, sizeof s->file);
+    snprintf(s->html, sizeof s->html, "%.*s.html", (int)(strlen(s->file) - 5), s->file);
+    s->n = expected_deductions(s->file, s->want, &s->dt);
+    s->score = 100;
+    for (int i = 0; i < s->n; i++)
+        s->score -= s->want[i].points;
+
+    want_ded rec[MAX_DED];
+    double rec_score = NAN;
+    int n_rec = recorded_deductions(s->file, rec, &rec_score);
+    assert_same_deductions(rec, n_rec, s->want, s->n);
+    if (!(fabs(rec_score - s->score) <= 1e-4))
+        fail_msg("recorded score %.6g, want %.6g", rec_score, s->score);
+
+    /* the catalog keeps the score and the count */
+    char bin[512], list[400];
+    it_bin(bin, sizeof bin, "crane-server");
+    snprintf(list, sizeof list, "%s/list.json", f->it.dir);
+    const char *ls[] = {bin, "--list-recordings", "--data-dir", f->data, "--json", NULL};
+    assert_int_equal(run(f, ls, list, 30), 0);
+    char *listing = it_read_file(list, NULL);
+    assert_non_null(listing);
+    char want_json[96];
+    snprintf(want_json, sizeof want_json, "\"score\": %.9g, \"passed\": %s, \"deductions\": %d",
+             s->score, s->score >= PASS_POINTS ? "true" : "false", s->n);
+    if (!strstr(listing, want_json))
+        fail_msg("the catalog lacks %s:\n%s", want_json, listing);
+    free(listing);
+
+    /* the debrief the server wrote */
+    if (!it_file_wait_for(s->html, "</html>", 120))
+        fail_msg("no debrief at %s (see %s/server.err)", s->html, f->it.dir);
+    size_t len = 0;
+    char *text = it_read_file(s->html, &len);
+    assert_non_null(text);
+    assert_debrief_text(text, s->want, s->n, s->dt, s->score);
+    assert_null(strstr(text, "id=\"incomplete\"")); /* the session ended as sessions do */
+
+    /* --debrief writes the same file again */
+    assert_int_equal(unlink(s->html), 0);
+    char out[400];
+    snprintf(out, sizeof out, "%s/debrief.out", f->it.dir);
+    const char *db[] = {bin, "--debrief", s->file, NULL};
+    assert_int_equal(run(f, db, out, 120), 0);
+    size_t len2 = 0;
+    char *again = it_read_file(s->html, &len2);
+    assert_non_null(again);
+    assert_int_equal(len2, len);
+    assert_memory_equal(again, text, len);
+    free(again);
+    free(text);
+}
+
 static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(void **state)
 {
     fixture *f = *state;
-    start(f);
+    start(f, NULL);
     cl_client *ins =
         it_join(f->it.srv.port, it_server_code(&f->it.srv, "instructor", NULL), "instructor", 30);
     assert_non_null(ins);
-    start_crew(f);
+    start_crew(f, NULL);
 
     /* until the lift is complete (the bots leave then) and a second more */
     double dt = 1.0 / 120;
@@ -436,63 +529,140 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
     assert_false(isnan(live.score));
 
     /* The recording closed when the session ended; its debrief is written beside it. */
-    char file[600], html[700];
-    find_recording(f, file, sizeof file);
-    snprintf(html, sizeof html, "%.*s.html", (int)(strlen(file) - 5), file);
-    want_ded want[MAX_DED];
-    int n = expected_deductions(file, want, &dt);
-    assert_int_equal(n, 3); /* the lamp post (one contact), the ignored STOP, the time */
-    double score = 100;
+    static scored s;
+    check_scored_recording(f, &s);
+    assert_int_equal(s.n, 3); /* the lamp post (one contact), the ignored STOP, the time */
+    /* live, to the instructor, as recorded */
+    assert_same_deductions(live.ded, live.n, s.want, s.n);
+    if (!(fabs(live.score - s.score) <= 1e-4))
+        fail_msg("live score %.6g, want %.6g", live.score, s.score);
+    in_the_browser(f, s.html, s.want, s.n, s.dt, s.score);
+}
+
+/* How many of the deductions are of this kind. */
+static int kind_count(const want_ded *w, int n, const char *kind)
+{
+    int k = 0;
     for (int i = 0; i < n; i++)
-        score -= want[i].points;
+        k += strcmp(w[i].kind, kind) == 0;
+    return k;
+}
 
-    /* live, to the instructor, and in the recording */
-    assert_same_deductions(live.ded, live.n, want, n);
-    if (!(fabs(live.score - score) <= 1e-4))
-        fail_msg("live score %.6g, want %.6g", live.score, score);
-    want_ded rec[MAX_DED];
-    double rec_score = NAN;
-    int n_rec = recorded_deductions(file, rec, &rec_score);
-    assert_same_deductions(rec, n_rec, want, n);
+/* The course of issue 15 as a trainer runs it, eight times faster than real time: the
+ * crew of the test above, an instructor whose script sets a gust, makes the LMI read double
+ * (a 100 % drift: the 44-47 % of capacity the bundle takes then reads 88-94 %, over the
+ * 90 % warning and under the 100 % cut-out) and drops the signal channel after the STOP
+ * (at 6.5 s; the STOP comes at 5 s), and the admin who ends the
+ * session once the lift is complete. The deductions are derived from the recorded events:
+ * the lamp post, the STOP the operator ran through, the time, and one LMI warning for each
+ * the drifted LMI raised; nothing else. The operator got the signals given before the
+ * channel dropped and none after. */
+static void a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_them(void **state)
+{
+    fixture *f = *state;
+    const char *const extra[] = {"--time-scale", COURSE_SCALE, "--codes", "admin=ADMIN42", NULL};
+    start(f, extra);
+    char spath[400];
+    snprintf(spath, sizeof spath, "%s/instructor.script", f->it.dir);
+    FILE *fp = fopen(spath, "w");
+    assert_non_null(fp);
+    fputs("# the conditions of the day, then two faults\n"
+          "0.5  gust 3 0.5 2\n"
+          "0.5  fault TC1 lmi_drift 100\n"
+          "6.5  fault all signal_drop\n"
+          "7    end\n",
+          fp);
+    fclose(fp);
+    const char *const ins_args[] = {"--time-scale", COURSE_SCALE, "--script", spath, NULL};
+    pid_t ins =
+        it_client_start(&f->it.ps, f->it.srv.port, it_server_code(&f->it.srv, "instructor", NULL),
+                        "instructor", f->it.dir, ins_args);
+    assert_int_gt(ins, 0);
+    start_crew(f, COURSE_SCALE);
+    assert_int_equal(it_wait(&f->it.ps, ins, 60), 0);
 
-    /* the catalog keeps the score and the count */
-    char bin[512], list[400];
-    it_bin(bin, sizeof bin, "crane-server");
-    snprintf(list, sizeof list, "%s/list.json", f->it.dir);
-    const char *ls[] = {bin, "--list-recordings", "--data-dir", f->data, "--json", NULL};
-    assert_int_equal(run(f, ls, list, 30), 0);
-    char *listing = it_read_file(list, NULL);
-    assert_non_null(listing);
-    char want_json[96];
-    snprintf(want_json, sizeof want_json, "\"score\": %.9g, \"passed\": true, \"deductions\": 3",
-             score);
-    if (!strstr(listing, want_json))
-        fail_msg("the catalog lacks %s:\n%s", want_json, listing);
-    free(listing);
+    /* The lift completes (the ground's events say so); then the admin ends the session. */
+    char ground[400], oper[400];
+    it_client_file(ground, sizeof ground, f->it.dir, "ground", "jsonl");
+    it_client_file(oper, sizeof oper, f->it.dir, "operator", "jsonl");
+    if (!it_file_wait_for(ground, "\"type\":\"complete\"", 90))
+        fail_msg("the lift was not completed (%s)", ground);
+    it_sleep(0.25);
+    snprintf(spath, sizeof spath, "%s/admin.script", f->it.dir);
+    fp = fopen(spath, "w");
+    assert_non_null(fp);
+    fputs("0 end_session 1\n0.5 end\n", fp);
+    fclose(fp);
+    const char *const admin_args[] = {"--time-scale", COURSE_SCALE, "--script", spath, NULL};
+    pid_t admin =
+        it_client_start(&f->it.ps, f->it.srv.port, "ADMIN42", "admin", f->it.dir, admin_args);
+    assert_int_gt(admin, 0);
+    assert_int_equal(it_wait(&f->it.ps, admin, 30), 0);
+    if (!it_file_wait_for(f->it.srv.err_path, "session 1: score", 10))
+        fail_msg("the session was not scored (%s)", f->it.srv.err_path);
 
-    /* the debrief the server wrote */
-    if (!it_file_wait_for(html, "</html>", 120))
-        fail_msg("no debrief at %s (see %s/server.err)", html, f->it.dir);
-    size_t len = 0;
-    char *text = it_read_file(html, &len);
-    assert_non_null(text);
-    assert_debrief_text(text, want, n, dt, score);
+    static scored s;
+    check_scored_recording(f, &s);
+    for (int i = 0; i < s.n; i++)
+        printf("deduction %d: %s at step %llu (%.3f s), %g points\n", i + 1, s.want[i].kind,
+               (unsigned long long)s.want[i].tick, (double)s.want[i].tick * s.dt, s.want[i].points);
+    int touches = kind_count(s.want, s.n, "collision"); /* the lamp post, each a deduction */
+    assert_in_range(touches, 1, 3);
+    assert_int_equal(kind_count(s.want, s.n, "stop_response"), 1);
+    assert_int_equal(kind_count(s.want, s.n, "time"), 1);
+    int warnings = kind_count(s.want, s.n, "lmi_warning");
+    assert_in_range(warnings, 1, MAX_DED);
+    assert_int_equal(s.n, touches + 2 + warnings + kind_count(s.want, s.n, "lmi_cutout"));
 
-    /* --debrief writes the same file again */
-    assert_int_equal(unlink(html), 0);
-    char out[400];
-    snprintf(out, sizeof out, "%s/debrief.out", f->it.dir);
-    const char *db[] = {bin, "--debrief", file, NULL};
-    assert_int_equal(run(f, db, out, 120), 0);
-    size_t len2 = 0;
-    char *again = it_read_file(html, &len2);
-    assert_non_null(again);
-    assert_int_equal(len2, len);
-    assert_memory_equal(again, text, len);
-    free(again);
-    free(text);
+    /* The recording has the instructor's gust and faults; the operator got exactly the
+     * signals given before the channel dropped. */
+    rec_reader *r = NULL;
+    char err[512];
+    if (rec_reader_open(&r, s.file, NULL, err, sizeof err) != 0)
+        fail_msg("%s", err);
+    int n_ev = 0, gusts = 0, drifts = 0;
+    const rec_event *ev = rec_reader_events(r, &n_ev);
+    uint64_t drop = 0;
+    for (int i = 0; i < n_ev; i++) {
+        gusts += ev[i].type == PEV_GUST && strcmp(ev[i].a, "instructor") == 0;
+        drifts += ev[i].type == PEV_FAULT && strcmp(ev[i].b, "lmi_drift") == 0;
+        if (ev[i].type == PEV_FAULT && strcmp(ev[i].b, "signal_drop") == 0 && !drop)
+            drop = ev[i].tick;
+    }
+    assert_int_equal(gusts, 1);
+    assert_int_equal(drifts, 1);
+    assert_int_gt(drop, 0);
+    static it_event got[512];
+    int n_got = it_read_events(oper, got, 512), k = 0, before = 0, after = 0;
+    assert_in_range(n_got, 1, 512);
+    for (int i = 0; i < n_ev; i++) {
+        if (ev[i].type != PEV_SIGNAL)
+            continue;
+        if (ev[i].tick >= drop) {
+            after++;
+            continue;
+        }
+        before++;
+        while (k < n_got && strcmp(got[k].type, "signal") != 0)
+            k++;
+        if (k == n_got)
+            fail_msg("the operator did not get the %s at step %llu", ev[i].b,
+                     (unsigned long long)ev[i].tick);
+        assert_string_equal(got[k].b, ev[i].b);
+        assert_int_equal(got[k].tick, ev[i].tick);
+        k++;
+    }
+    while (k < n_got && strcmp(got[k].type, "signal") != 0)
+        k++;
+    if (k < n_got)
+        fail_msg("the operator got a %s at step %u, after the channel dropped at %llu", got[k].b,
+                 got[k].tick, (unsigned long long)drop);
+    printf("signals: %d before the drop at step %llu (the operator got them), %d after\n", before,
+           (unsigned long long)drop, after);
+    assert_in_range(after, 1, 16); /* the LOWER at least */
+    rec_reader_close(r);
 
-    in_the_browser(f, html, want, n, dt, score);
+    in_the_browser(f, s.html, s.want, s.n, s.dt, s.score);
 }
 
 /* A server killed mid-session leaves its recording without a score (the catalog's row is
@@ -501,8 +671,8 @@ static void a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser(vo
 static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
 {
     fixture *f = *state;
-    start(f);
-    start_crew(f);
+    start(f, NULL);
+    start_crew(f, NULL);
     /* past the collision and the ignored STOP's limit (7 s), and a flush */
     char ev[400];
     it_client_file(ev, sizeof ev, f->it.dir, "ground", "jsonl");
@@ -572,7 +742,7 @@ static void debrief_of_a_broken_recording_names_the_file(void **state)
     char err[400];
     snprintf(err, sizeof err, "%s/run.err", f->it.dir);
     pid_t pid = it_spawn(&f->it.ps, db, out, err);
-    assert_true(pid > 0);
+    assert_int_gt(pid, 0);
     assert_int_equal(it_wait(&f->it.ps, pid, 30), 1);
     char *msg = it_read_file(err, NULL);
     assert_non_null(msg);
@@ -594,6 +764,9 @@ int main(void)
                                         teardown),
         cmocka_unit_test_setup_teardown(
             a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser, setup, teardown),
+        cmocka_unit_test_setup_teardown(
+            a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_them, setup,
+            teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
