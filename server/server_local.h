@@ -666,8 +666,10 @@ void sv_record_finish(sv_server *srv, sv_session *s);
 /* Tells one client that this session is not being recorded, when that is so (joins). */
 void sv_record_tell(sv_server *srv, sv_session *s, int slot);
 /* Rows of processes that are gone, still marked running: finished from their files as
- * SV_REC_INCOMPLETE (duration up to the last intact chunk, counts from its events). */
-void sv_record_reconcile(sv_catalog *c);
+ * SV_REC_INCOMPLETE (duration up to the last intact chunk, counts from its events). With
+ * debriefs, their recordings' debriefs (the intact part) are written by one detached
+ * process (sv_debrief_spawn), so neither a starting server nor a listing waits for them. */
+void sv_record_reconcile(sv_catalog *c, int debriefs);
 /* The data directory, its recordings folder and the catalog (sv_server_create). A directory
  * that cannot be used leaves srv->catalog NULL and returns SV_EIO: sessions then run
  * unrecorded and say so. */

@@ -584,10 +584,14 @@ static int write_html(FILE *f, const db_ctx *c, const char *recording)
     const as_deduction *d = assess_deductions(c->exam, &n);
     double score = assess_score(c->exam);
     int pass = assess_passed(c->exam);
+    /* A recording not closed is a session whose server died (crash, kill -9): its report
+     * covers the intact part, and says so where a reader cannot miss it. */
+    const char *incomplete = c->info->closed ? "" : " (incomplete)";
     fputs("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>Debrief: ", f);
     esc(f, sc->name);
-    fprintf(f, "</title>\n<style>%s</style></head><body>\n<h1>Debrief: ", CSS);
+    fprintf(f, "%s</title>\n<style>%s</style></head><body>\n<h1>Debrief: ", incomplete, CSS);
     esc(f, sc->name);
+    fputs(incomplete, f);
     fputs("</h1>\n<p class=\"note\">Recording ", f);
     esc(f, recording);
     char a[32], b[32];
@@ -603,6 +607,13 @@ static int write_html(FILE *f, const db_ctx *c, const char *recording)
             fprintf(f, ", started %s", when);
     }
     fputs(".</p>\n", f);
+    if (!c->info->closed)
+        fprintf(f,
+                "<p class=\"warning\" id=\"incomplete\">INCOMPLETE: the server stopped before "
+                "this session ended (it crashed or was killed), and its recording was never "
+                "closed. This report covers the intact part, to %s (step %" PRIu64 "); the "
+                "score counts what happened until then.</p>\n",
+                b, c->info->last_step);
     if (c->divergences > 0 || c->info->damaged)
         fprintf(f,
                 "<p class=\"warning\">The re-simulation of this recording %s: the plots may "

@@ -377,12 +377,16 @@ static int pid_alive(int64_t pid)
     return kill((pid_t)pid, 0) == 0 || errno == EPERM;
 }
 
-void sv_record_reconcile(sv_catalog *c)
+void sv_record_reconcile(sv_catalog *c, int debriefs)
 {
     sv_rec_entry *rows = NULL;
     int n = 0;
     if (sv_catalog_list(c, &rows, &n) != 0)
         return;
+    /* the recordings of crashed sessions, whose debriefs (of the intact part) one detached
+     * writer makes after the loop, as a stopping server's are made */
+    char(*crashed)[512] = NULL;
+    int n_crashed = 0;
     for (int i = 0; i < n; i++) {
         sv_rec_entry *e = &rows[i];
         if (e->result != SV_REC_RUNNING || pid_alive(e->pid))
@@ -413,6 +417,13 @@ void sv_record_reconcile(sv_catalog *c)
                     e->deductions++;
             }
             rec_reader_close(rr);
+            if (debriefs) {
+                void *grown = realloc(crashed, (size_t)(n_crashed + 1) * sizeof *crashed);
+                if (grown) {
+                    crashed = grown;
+                    snprintf(crashed[n_crashed++], sizeof *crashed, "%s", e->file);
+                }
+            }
         } else {
             fprintf(stderr, "catalog: recording %" PRId64 ": %s\n", e->id, err);
         }
@@ -423,6 +434,8 @@ void sv_record_reconcile(sv_catalog *c)
         sv_catalog_update(c, e);
     }
     free(rows);
+    sv_debrief_spawn(crashed, n_crashed);
+    free(crashed);
 }
 
 int sv_list_recordings(const sv_config *cfg, FILE *out)
@@ -433,7 +446,7 @@ int sv_list_recordings(const sv_config *cfg, FILE *out)
         fprintf(stderr, "crane-server: --list-recordings: %s\n", err);
         return SV_EXIT_RUNTIME;
     }
-    sv_record_reconcile(c);
+    sv_record_reconcile(c, cfg->debriefs);
     sv_rec_entry *rows = NULL;
     int n = 0;
     int rc = sv_catalog_list(c, &rows, &n);
@@ -457,6 +470,6 @@ int sv_record_open_catalog(sv_server *srv)
         srv->catalog = NULL;
         return SV_EIO;
     }
-    sv_record_reconcile(srv->catalog);
+    sv_record_reconcile(srv->catalog, srv->cfg.debriefs);
     return 0;
 }

@@ -20,7 +20,9 @@
  * The course of issue 15 is the same crew, three times faster than real time, with an
  * instructor's script (a gust, an LMI drift, a signal-channel loss) and the admin ending
  * the session; its deductions (now with the drifted LMI's warnings) are checked the same
- * way, down to the browser.
+ * way, down to the browser. A server killed with kill -9 leaves a recording whose debrief
+ * (of the intact part, marked incomplete) is written when its catalog row is finished:
+ * by the next listing or the next server to start on the data directory.
  */
 #include "client.h"
 #include "harness.h"
@@ -665,22 +667,59 @@ static void a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_t
     in_the_browser(f, s.html, s.want, s.n, s.dt, s.score);
 }
 
-/* A server killed mid-session leaves its recording without a score (the catalog's row is
- * made incomplete, "score": null); crane-server --debrief scores it, writes its debrief and
- * gives the row the debrief's score and deductions. */
-static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
+/* Runs the lamp-post lift three times faster than real time and kill -9s the server
+ * past the collision and the ignored STOP's limit, and a flush. */
+static void crash_a_session(fixture *f)
 {
-    fixture *f = *state;
-    start(f, NULL);
-    start_crew(f, NULL);
-    /* past the collision and the ignored STOP's limit (7 s), and a flush */
+    const char *const extra[] = {"--time-scale", COURSE_SCALE, NULL};
+    start(f, extra);
+    start_crew(f, COURSE_SCALE);
     char ev[400];
     it_client_file(ev, sizeof ev, f->it.dir, "ground", "jsonl");
     if (!it_file_wait_for(ev, "\"type\":\"deduction\",\"a\":\"stop_response\"", 90))
         fail_msg("no stop_response deduction reached the signal person (%s)", ev);
-    it_sleep(1.5);
+    it_sleep(1.5); /* the recording flushes once a second of session time */
     it_kill(f->it.srv.pid);
     assert_int_equal(it_wait(&f->it.ps, f->it.srv.pid, 10), 128 + 9);
+    close(f->it.srv.out_fd);
+    f->it.srv.out_fd = -1;
+}
+
+/* The debrief a crashed session's recording got when its catalog row was made incomplete:
+ * marked incomplete, up to the last step the recording's intact part reaches, with the
+ * lamp post and the STOP among its deductions. */
+static void assert_incomplete_debrief(const char *file, const char *html)
+{
+    if (!it_file_wait_for(html, "</html>", 120))
+        fail_msg("no debrief at %s for the crashed session", html);
+    rec_reader *r = NULL;
+    char err[512];
+    if (rec_reader_open(&r, file, NULL, err, sizeof err) != 0)
+        fail_msg("%s", err);
+    const rec_info *in = rec_reader_info(r);
+    assert_int_equal(in->closed, 0);
+    char step[64];
+    snprintf(step, sizeof step, "(step %llu); the score", (unsigned long long)in->last_step);
+    rec_reader_close(r);
+    char *page = it_read_file(html, NULL);
+    assert_non_null(page);
+    if (!strstr(page, "<p class=\"warning\" id=\"incomplete\">INCOMPLETE: ") ||
+        !strstr(page, step) || !strstr(page, "(incomplete)</h1>"))
+        fail_msg("the debrief of the crashed session is not marked incomplete to %s:\n%.2000s",
+                 step, page);
+    assert_non_null(strstr(page, "<td>collision</td>"));
+    assert_non_null(strstr(page, "<td>stop_response</td>"));
+    free(page);
+}
+
+/* A server killed mid-session leaves its recording without a score (the catalog's row is
+ * made incomplete, "score": null, when the catalog is next listed) and the listing has its
+ * debrief written, marked incomplete; crane-server --debrief scores it, writes its debrief
+ * and gives the row the debrief's score and deductions. */
+static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
+{
+    fixture *f = *state;
+    crash_a_session(f);
 
     char bin[512], list[400], out[400], file[600], html[700];
     it_bin(bin, sizeof bin, "crane-server");
@@ -695,6 +734,8 @@ static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
 
     find_recording(f, file, sizeof file);
     snprintf(html, sizeof html, "%.*s.html", (int)(strlen(file) - 5), file);
+    assert_incomplete_debrief(file, html);
+
     snprintf(out, sizeof out, "%s/debrief.out", f->it.dir);
     const char *db[] = {bin, "--debrief", file, "--data-dir", f->data, NULL};
     assert_int_equal(run(f, db, out, 120), 0);
@@ -723,6 +764,29 @@ static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
         fail_msg("the row after --debrief (want %d deductions, score %.1f):\n%s", rows, score,
                  text);
     free(text);
+}
+
+/* The next server to start on the data directory finishes the crashed session's row and
+ * writes its debrief (here one with only the scenario library, which records nothing of
+ * its own). */
+static void a_server_starting_after_a_crash_writes_the_crashed_sessions_debrief(void **state)
+{
+    fixture *f = *state;
+    crash_a_session(f);
+    char file[600], html[700], err[400];
+    find_recording(f, file, sizeof file);
+    snprintf(html, sizeof html, "%.*s.html", (int)(strlen(file) - 5), file);
+    struct stat sb;
+    assert_int_not_equal(stat(html, &sb), 0); /* none yet: the server died */
+    snprintf(err, sizeof err, "%s/server2.err", f->it.dir);
+    const char *args[] = {"--scenarios", CRANE_SOURCE_DIR "/scenarios", "--data-dir", f->data,
+                          NULL};
+    assert_int_equal(it_server_start(&f->it.ps, &f->it.srv, args, err, 15.0), 0);
+    assert_int_equal(it_file_wait_for(err, "was left by a process that is gone: incomplete", 10),
+                     1);
+    assert_incomplete_debrief(file, html);
+    assert_int_equal(it_file_wait_for(err, "debrief written to ", 10), 1);
+    assert_int_equal(it_server_stop(&f->it.ps, &f->it.srv, 10), 0);
 }
 
 /* A file that is not a recording gets a message naming it and exit status 1. */
@@ -762,6 +826,8 @@ int main(void)
                                         teardown),
         cmocka_unit_test_setup_teardown(debrief_of_a_crashed_session_scores_its_catalog_row, setup,
                                         teardown),
+        cmocka_unit_test_setup_teardown(
+            a_server_starting_after_a_crash_writes_the_crashed_sessions_debrief, setup, teardown),
         cmocka_unit_test_setup_teardown(
             a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser, setup, teardown),
         cmocka_unit_test_setup_teardown(
