@@ -12,6 +12,10 @@
  * instructor do. The operator's LMI reading goes up by the drift's factor. Last the admin
  * ends the session from the lobby and the operator is told.
  *
+ * A second case takes a seat's code as far as it goes: an operator's (a hostile client's
+ * raw bytes) and the instructor's commands to open and end sessions are refused and
+ * counted, and a wrong admin code is charged to the join limiter like any wrong code.
+ *
  * Reference values come from the drift's definition (the sensor reads (1 + 25/100) times
  * the load), not from the server's code.
  */
@@ -22,6 +26,7 @@
 #include <cmocka.h>
 
 #include "../support/asserts.h"
+#include "client.h"
 #include "harness.h"
 #include "sim.h"
 
@@ -53,8 +58,8 @@ static pid_t scripted(it_procs *ps, uint16_t port, const char *dir, const char *
     it_client_file(ev, sizeof ev, dir, name, "jsonl");
     it_client_file(err, sizeof err, dir, name, "err");
     it_client_file(out, sizeof out, dir, name, "out");
-    const char *argv[] = {bin,  "--headless", "--connect", connect, "--code", code, "--name",
-                          name, "--events",   ev,          "--script", sp,    NULL};
+    const char *argv[] = {bin,  "--headless", "--connect", connect,    "--code", code, "--name",
+                          name, "--events",   ev,          "--script", sp,       NULL};
     return it_spawn(ps, argv, out, err);
 }
 
@@ -123,8 +128,9 @@ static void a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer(void
 {
     (void)state;
     it_fixture f;
-    const char *args[] = {"--scenarios", CRANE_SOURCE_DIR "/scenarios", "--codes",
-                          "admin=ADMIN42", "--no-record", NULL};
+    const char *args[] = {"--scenarios", CRANE_SOURCE_DIR "/scenarios",
+                          "--codes",     "admin=ADMIN42",
+                          "--no-record", NULL};
     assert_int_equal(it_fixture_start(&f, "course", args), 0);
     assert_int_equal(f.srv.n_seats, 0); /* nothing runs before the admin opens it */
     char path[512], opath[512];
@@ -136,7 +142,8 @@ static void a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer(void
     assert_int_equal(it_file_wait_for(path, "rejected (bad_code)", 1), 1);
 
     /* The admin opens a session from the library; its seat lines come on stdout. */
-    p = scripted(&f.ps, f.srv.port, f.dir, "ADMIN42", "admin", "0 open s0-tower-lift.json\n0.5 end\n");
+    p = scripted(&f.ps, f.srv.port, f.dir, "ADMIN42", "admin",
+                 "0 open s0-tower-lift.json\n0.5 end\n");
     assert_int_equal(it_wait(&f.ps, p, 20), 0);
     it_client_file(opath, sizeof opath, f.dir, "admin", "out");
     char op[32], sig[32], ins[32];
@@ -148,12 +155,13 @@ static void a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer(void
     /* Neither the session's instructor nor its operator can open one. */
     p = scripted(&f.ps, f.srv.port, f.dir, ins, "notadmin", "0 open s0-tower-lift.json\n0.5 end\n");
     assert_int_equal(it_wait(&f.ps, p, 20), 0);
-    assert_int_equal(it_file_wait_for(f.srv.err_path, "'notadmin': open session refused: not the admin", 2), 1);
+    assert_int_equal(
+        it_file_wait_for(f.srv.err_path, "'notadmin': open session refused: not the admin", 2), 1);
 
     /* The operator sits at the crane and stays at rest: its CSV has the LMI's reading. */
     const char *oargs[] = {"--rate", "20", NULL};
     pid_t oper = it_client_start(&f.ps, f.srv.port, op, "operator", f.dir, oargs);
-    assert_true(oper > 0);
+    assert_int_gt(oper, 0);
     char oev[512], ocsv[512];
     it_client_file(oev, sizeof oev, f.dir, "operator", "jsonl");
     it_client_file(ocsv, sizeof ocsv, f.dir, "operator", "csv");
@@ -224,8 +232,8 @@ static void a_scenarios_timeline_of_conditions_runs_as_commands_from_the_scenari
     assert_non_null(sc);
     char *json = NULL;
     const char *sets[] = {"/conditions=[\"0.5 gust 4 0.25 1\",\"1 fault TC1 lmi_drift 20\"]"};
-    int rc = scenario_load_file(sc, CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json", sets,
-                                1, &json, err, sizeof err);
+    int rc = scenario_load_file(sc, CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json",
+                                sets, 1, &json, err, sizeof err);
     if (rc)
         print_error("%s\n", err);
     assert_int_equal(rc, 0);
@@ -267,11 +275,117 @@ static void a_scenarios_timeline_of_conditions_runs_as_commands_from_the_scenari
     it_procs_kill_all(&ps);
 }
 
+/* Whether the server's log has a "stats" line whose join_wrong= counter is n. */
+static int stats_join_wrong(const char *log, int n, double timeout_s)
+{
+    char want[48];
+    snprintf(want, sizeof want, " join_wrong=%d ", n);
+    return it_file_wait_for(log, want, timeout_s);
+}
+
+/* What a seat's code cannot do: an operator's commands to open and to end a session are
+ * refused as unauthorised (counted on the operator's line when it leaves), nothing opens
+ * and nothing ends; the session's instructor is refused both by name. A wrong admin code
+ * is charged to the join limiter as a wrong join code is: the server's join_wrong counter
+ * (its --stats line) counts one of each. */
+static void an_operator_cannot_open_or_end_sessions_and_a_wrong_admin_code_counts(void **state)
+{
+    (void)state;
+    it_fixture f;
+    const char *args[] = {"--scenarios", CRANE_SOURCE_DIR "/scenarios",
+                          "--codes",     "admin=ADMIN42",
+                          "--no-record", "--stats",
+                          "0.2",         NULL};
+    assert_int_equal(it_fixture_start(&f, "seatcodes", args), 0);
+    char opath[512];
+    pid_t p = scripted(&f.ps, f.srv.port, f.dir, "ADMIN42", "admin",
+                       "0 open s0-tower-lift.json\n0.5 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 0);
+    it_client_file(opath, sizeof opath, f.dir, "admin", "out");
+    char op[32], ins[32];
+    assert_int_equal(seat_code(opath, "operator", op, sizeof op), 1);
+    assert_int_equal(seat_code(opath, "instructor", ins, sizeof ins), 1);
+    assert_int_equal(stats_join_wrong(f.srv.err_path, 0, 5), 1);
+
+    /* The operator, in process, sends the admin's two commands. */
+    cl_client *oper = it_join(f.srv.port, op, "trainee", 20);
+    assert_non_null(oper);
+    msg_instructor open = {.cmd = ICMD_OPEN_SESSION, .crane = -1};
+    snprintf(open.scenario, sizeof open.scenario, "s0-tower-lift.json");
+    msg_instructor end = {.cmd = ICMD_END_SESSION, .session_id = 1, .crane = -1};
+    /* The client library does not send them from an operator's seat; a hostile client
+     * sends the bytes anyway. */
+    assert_int_equal(cl_client_send_instructor(oper, &open), CL_EROLE);
+    uint8_t buf[512];
+    int n = proto_encode_instructor(buf, sizeof buf, &open);
+    assert_int_gt(n, 0);
+    assert_int_equal(cl_client_send_raw(oper, PROTO_CH_CONTROL, buf, (size_t)n, 1), 0);
+    n = proto_encode_instructor(buf, sizeof buf, &end);
+    assert_int_gt(n, 0);
+    assert_int_equal(cl_client_send_raw(oper, PROTO_CH_CONTROL, buf, (size_t)n, 1), 0);
+    /* the session still runs and the operator is still in it */
+    double until = it_now() + 1.5;
+    while (it_now() < until)
+        cl_client_service(oper, 20);
+    assert_int_equal(cl_client_state(oper), CL_STATE_JOINED);
+    cl_client_destroy(oper);
+    assert_int_equal(it_file_wait_for(f.srv.err_path, "'trainee' (127.0.0.1:", 5), 1);
+    char *log = it_read_file(f.srv.err_path, NULL);
+    assert_non_null(log);
+    const char *line = strstr(log, "'trainee' (127.0.0.1:");
+    assert_non_null(line);
+    unsigned long long msgs = 0, bad = 0, unauth = 0;
+    const char *counts = strstr(line, " disconnected: ");
+    assert_non_null(counts);
+    assert_int_equal(sscanf(counts, " disconnected: %llu messages, %llu bad, %llu unauthorised",
+                            &msgs, &bad, &unauth),
+                     3);
+    assert_int_equal(bad, 0);
+    assert_int_equal(unauth, 2);
+    free(log);
+
+    /* The session's instructor tries both too (two scripts: an open waits for its
+     * session's lines). */
+    p = scripted(&f.ps, f.srv.port, f.dir, ins, "instructor",
+                 "0 open s0-tower-lift.json\n0.5 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 0);
+    p = scripted(&f.ps, f.srv.port, f.dir, ins, "instructor2", "0 end_session 1\n0.5 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 0);
+    assert_int_equal(
+        it_file_wait_for(f.srv.err_path, "'instructor': open session refused: not the admin", 2),
+        1);
+    assert_int_equal(
+        it_file_wait_for(f.srv.err_path, "'instructor2': end session refused: not the admin", 2),
+        1);
+
+    /* One wrong seat-like code and one wrong admin-like code: both are wrong join codes. */
+    p = scripted(&f.ps, f.srv.port, f.dir, "ZZZZ-ZZZZ", "guess1", "0 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 3 /* APP_EXIT_REJECTED */);
+    assert_int_equal(stats_join_wrong(f.srv.err_path, 1, 5), 1);
+    p = scripted(&f.ps, f.srv.port, f.dir, "ADMIN43", "guess2", "0 end\n");
+    assert_int_equal(it_wait(&f.ps, p, 20), 3 /* APP_EXIT_REJECTED */);
+    char path[512];
+    it_client_file(path, sizeof path, f.dir, "guess2", "err");
+    assert_int_equal(it_file_wait_for(path, "rejected (bad_code)", 1), 1);
+    assert_int_equal(stats_join_wrong(f.srv.err_path, 2, 5), 1);
+
+    /* nothing was opened and nothing ended */
+    log = it_read_file(f.srv.err_path, NULL);
+    assert_non_null(log);
+    assert_null(strstr(log, "session 2"));
+    assert_null(strstr(log, "session_ended"));
+    free(log);
+
+    assert_int_equal(it_server_stop(&f.ps, &f.srv, 10), 0);
+    it_fixture_stop(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer),
         cmocka_unit_test(a_scenarios_timeline_of_conditions_runs_as_commands_from_the_scenario),
+        cmocka_unit_test(an_operator_cannot_open_or_end_sessions_and_a_wrong_admin_code_counts),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
