@@ -187,6 +187,9 @@ vec3 gfx_sun_dir(void);
 vec3 gfx_shadow_point(vec3 p, double plane_z);
 /* Height of the highest surface (ground or obstacle top) under (x, y) not above below_z. */
 double gfx_scene_surface_z(const scenario *s, double x, double y, double below_z);
+/* The obstacle whose top is that surface (the highest top at or below below_z whose
+ * footprint holds x, y), or -1 for the ground. */
+int gfx_scene_surface_obstacle(const scenario *s, double x, double y, double below_z);
 
 /* ------------------------------------------------------------------------------------------
  * PNG (gfx_png.c, with stb_image_write and stb_image).
@@ -298,6 +301,22 @@ typedef struct {
     double tol_m, tol_deg; /* the target's tolerances */
 } hud_briefing;
 
+/* The load chart panel (the \ key, docs/operating.md): the rows of the chart in use with
+ * the current point marked, as a real LMI's chart page shows them, and the readings that go
+ * with the point. Filled by win_app.c from the view for the crane the LMI panel shows. */
+typedef struct {
+    int open;
+    int chart;            /* the chart in use: index into the crane's charts (the F3 knob's) */
+    double boom_len_m;    /* boom length, foot pin to boom head (luffing booms; 0: none) */
+    double hook_above_m;  /* hook above the surface under it: a roof, a pad, a truck bed */
+    char hook_over[SIM_ID_LEN]; /* that surface: an obstacle id, "ground" or "water" */
+    double line_pull_n;   /* hoist rope tension per part of line */
+    int parts;            /* parts of line (falls) of the crane's first hoist rope; 0 none */
+} hud_chart;
+
+/* How many chart rows the panel lists at once (a window round the marked row). */
+#define HUD_CHART_ROWS 9
+
 typedef struct {
     int w, h;
     int role; /* proto_role */
@@ -320,6 +339,7 @@ typedef struct {
     int halt_key;        /* 1: the viewer has the halt key (operator): "HALT (G)" */
     int inset[4];        /* the hook camera's inset x, y, w, h (w 0: none): its frame and label */
     hud_briefing brief;  /* F10: the task briefing */
+    hud_chart chartp;    /* the \ key: the load chart panel */
     int collapsed;       /* instructor's H: the LMI and status panels as one line each */
     /* the operator's switches (their own crane; 0 for the other roles) and which of them
      * the crane has: the HUD's switch lines */
@@ -374,6 +394,19 @@ const char *hud_lmi_state_name(int state);
 /* The bar's fill: the capacity band of pct (hud_capacity_color), raised to the state's
  * colour, so the bar is red whenever the label says CUT-OUT and never yellow under it. */
 void hud_lmi_bar_color(int state, double pct, float rgba[4]);
+
+/* The row of chart ch that rates radius r by the next-longer-radius rule (the first row
+ * whose radius is r or more), -1 beyond the last row. */
+int hud_chart_row(const chart_def *ch, double radius_m);
+/* The load chart panel's rows as drawn: up to max (HUD_CHART_ROWS) lines of text into rows,
+ * the window of the chart round the marked row; *first is the chart row of the first line
+ * and *marked the line of the marked row (-1: the radius is beyond the chart). Returns the
+ * number of lines, 0 when the crane has no chart. */
+int hud_chart_lines(const hud_info *hi, char rows[][48], int max, int *first, int *marked);
+/* The panel's rectangle (under the LMI panel) and the baseline of its first row line
+ * (window pixels, y down); row i's baseline is y0 + i * HUD_CHART_ROW_H. */
+void hud_chart_rect(const hud_info *hi, float *x, float *y, float *w, float *h, float *y0);
+#define HUD_CHART_ROW_H 18.0f
 
 /* Fills the briefing's numbers for crane c from the scenario and the view v (the task text
  * points into s); leaves `open` alone. */
@@ -448,6 +481,7 @@ enum {
     WK_EQUAL = 61,
     WK_A = 65, /* 'A'..'Z' are 65..90 */
     WK_LBRACKET = 91,
+    WK_BACKSLASH = 92,
     WK_RBRACKET = 93,
     WK_ESCAPE = 256,
     WK_ENTER = 257,

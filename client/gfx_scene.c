@@ -169,19 +169,28 @@ vec3 gfx_shadow_point(vec3 p, double plane_z)
     return v3(p.x - sun.x * h / sun.z, p.y - sun.y * h / sun.z, plane_z);
 }
 
-double gfx_scene_surface_z(const scenario *s, double x, double y, double below_z)
+int gfx_scene_surface_obstacle(const scenario *s, double x, double y, double below_z)
 {
     double z = s->ground_z;
+    int best = -1;
     for (int i = 0; i < s->n_obstacles; i++) {
         const obstacle_def *o = &s->obstacles[i];
         double c = cos(-o->yaw), sn = sin(-o->yaw);
         double lx = c * (x - o->center.x) - sn * (y - o->center.y);
         double ly = sn * (x - o->center.x) + c * (y - o->center.y);
         double top = o->center.z + o->half.z;
-        if (fabs(lx) <= o->half.x && fabs(ly) <= o->half.y && top > z && top <= below_z + 1e-3)
+        if (fabs(lx) <= o->half.x && fabs(ly) <= o->half.y && top > z && top <= below_z + 1e-3) {
             z = top;
+            best = i;
+        }
     }
-    return z;
+    return best;
+}
+
+double gfx_scene_surface_z(const scenario *s, double x, double y, double below_z)
+{
+    int o = gfx_scene_surface_obstacle(s, x, y, below_z);
+    return o < 0 ? s->ground_z : s->obstacles[o].center.z + s->obstacles[o].half.z;
 }
 
 static vec3 rope_end_pos(const scenario *s, const proto_view *v, const rope_end *e, double t)

@@ -771,6 +771,182 @@ static void draw_help(hud_batch *b, const hud_info *hi)
     }
 }
 
+/* ------------------------------------------------------------------------------------------
+ * The load chart panel (the \ key): the chart page of a real LMI. The rows of the chart in
+ * use (the configuration the F3 knob selects, superlift or not), the row that rates the
+ * current radius marked, and the readings that go with the point: radius or trolley, slew,
+ * boom length, the hook's height above what is under it, line pull and parts of line.
+ */
+
+int hud_chart_row(const chart_def *ch, double r)
+{
+    /* the chart code's next-longer-radius rule (common/chart.c), row by row */
+    for (int i = 0; i < ch->rows; i++)
+        if (r <= ch->radius_m[i] + 1e-9)
+            return i;
+    return -1;
+}
+
+static const chart_def *chart_of(const hud_info *hi)
+{
+    if (!hi->scn || hi->crane < 0 || hi->crane >= hi->scn->n_cranes)
+        return NULL;
+    const crane_def *c = &hi->scn->cranes[hi->crane];
+    if (c->n_charts <= 0)
+        return NULL;
+    int k = hi->chartp.chart >= 0 && hi->chartp.chart < c->n_charts ? hi->chartp.chart : 0;
+    return &c->charts[k];
+}
+
+/* The reading lines above the rows: label and value, only those the crane has. */
+static int chart_readings(const hud_info *hi, char label[][28], char value[][40])
+{
+    int n = 0;
+    const hud_chart *cp = &hi->chartp;
+    if (hi->has_radius) {
+        snprintf(label[n], 28, hi->has_trolley ? "TROLLEY RADIUS" : "RADIUS");
+        fmt_len(value[n++], 40, hi->radius_m, hi->imperial);
+    } else if (hi->has_trolley) {
+        snprintf(label[n], 28, "TROLLEY");
+        fmt_len(value[n++], 40, hi->trolley_m, hi->imperial);
+    }
+    if (hi->has_slew) {
+        snprintf(label[n], 28, "SLEW");
+        snprintf(value[n++], 40, "%.1f deg", hi->slew_deg);
+    }
+    if (hi->has_boom && cp->boom_len_m > 0) {
+        snprintf(label[n], 28, "BOOM LENGTH");
+        fmt_len(value[n++], 40, cp->boom_len_m, hi->imperial);
+    }
+    snprintf(label[n], 28, "HOOK ABOVE %.15s", cp->hook_over[0] ? cp->hook_over : "ground");
+    fmt_len(value[n++], 40, cp->hook_above_m, hi->imperial);
+    if (cp->parts > 0) {
+        snprintf(label[n], 28, "LINE PULL, %d PART%s", cp->parts, cp->parts == 1 ? "" : "S");
+        if (hi->imperial)
+            snprintf(value[n++], 40, "%.0f lbf", cp->line_pull_n * 0.224809);
+        else
+            snprintf(value[n++], 40, "%.1f kN", cp->line_pull_n / 1000.0);
+    }
+    return n;
+}
+
+#define CHART_HEAD_H 56.0f
+
+/* The baseline of the first row line: under the heading, the readings and the column
+ * heads of a panel that starts under the LMI panel. */
+static float chart_y0(const hud_info *hi)
+{
+    char label[6][28], value[6][40];
+    int nr = chart_readings(hi, label, value);
+    return LMI_Y + LMI_H + 8 + CHART_HEAD_H + (float)nr * HUD_CHART_ROW_H + HUD_CHART_ROW_H + 8;
+}
+
+/* How many row lines fit above the window's bottom (at least 3, at most HUD_CHART_ROWS). */
+static int chart_fit(const hud_info *hi)
+{
+    int fit = (int)floorf(((float)hi->h - 12 - chart_y0(hi)) / HUD_CHART_ROW_H);
+    return fit < 3 ? 3 : fit > HUD_CHART_ROWS ? HUD_CHART_ROWS : fit;
+}
+
+int hud_chart_lines(const hud_info *hi, char rows[][48], int max, int *first, int *marked)
+{
+    *first = 0;
+    *marked = -1;
+    const chart_def *ch = chart_of(hi);
+    if (!ch || ch->rows <= 0 || max <= 0)
+        return 0;
+    if (max > chart_fit(hi))
+        max = chart_fit(hi); /* a small window: fewer rows, the marked one still in view */
+    int row = hud_chart_row(ch, hi->radius_m);
+    /* a window of max rows with the marked one in its upper middle (the longer radii that
+     * come next when the load goes out matter more than the shorter ones) */
+    int start = (row < 0 ? ch->rows : row) - max / 3;
+    if (start > ch->rows - max)
+        start = ch->rows - max;
+    if (start < 0)
+        start = 0;
+    int n = ch->rows - start < max ? ch->rows - start : max;
+    for (int i = 0; i < n; i++) {
+        double r = ch->radius_m[start + i], kg = ch->capacity_kg[start + i];
+        if (hi->imperial)
+            snprintf(rows[i], 48, "%7.1f ft  %9.0f lb", r * 3.28084, kg * 2.20462);
+        else
+            snprintf(rows[i], 48, "%6.1f m  %8.2f t", r, kg / 1000.0);
+    }
+    *first = start;
+    *marked = row >= start && row < start + n ? row - start : -1;
+    return n;
+}
+
+void hud_chart_rect(const hud_info *hi, float *x, float *y, float *w, float *h, float *y0)
+{
+    char rows[HUD_CHART_ROWS][48];
+    int first, marked;
+    int nl = hud_chart_lines(hi, rows, HUD_CHART_ROWS, &first, &marked);
+    *x = LMI_X;
+    *y = LMI_Y + LMI_H + 8; /* under the LMI panel, which it goes with */
+    *w = LMI_W;
+    *y0 = chart_y0(hi);
+    *h = *y0 - *y + (float)(nl > 0 ? nl : 1) * HUD_CHART_ROW_H + 4;
+}
+
+/* The panel under the LMI panel; returns its bottom edge. */
+static float draw_chart(hud_batch *b, const hud_info *hi)
+{
+    float x, y, w, h, y0;
+    hud_chart_rect(hi, &x, &y, &w, &h, &y0);
+    float top = y;
+    hud_backdrop(b, x, y, w, h, PANEL);
+    const chart_def *ch = chart_of(hi);
+    const crane_def *c = hi->scn && hi->crane >= 0 && hi->crane < hi->scn->n_cranes
+                             ? &hi->scn->cranes[hi->crane]
+                             : NULL;
+    char v[96];
+    snprintf(v, sizeof v, "LOAD CHART  %s", ch ? ch->id : "-");
+    hud_text(b, 1, x + 14, y + 26, WHITE, v);
+    hud_text(b, 0, x + w - 14 - hud_text_width(b->font, 0, "\\"), y + 24, GREY, "\\");
+    if (c && ch)
+        snprintf(v, sizeof v, "%s, chart %d of %d%s", c->id, hi->chartp.chart + 1, c->n_charts,
+                 c->n_charts > 1 ? " (F3 switches)" : "");
+    else
+        snprintf(v, sizeof v, "%s: no load chart", c ? c->id : "-");
+    hud_text(b, 0, x + 14, y + 44, GREY, v);
+    char label[6][28], value[6][40];
+    int nr = chart_readings(hi, label, value);
+    float yy = y + CHART_HEAD_H + 10;
+    for (int i = 0; i < nr; i++, yy += HUD_CHART_ROW_H) {
+        hud_text(b, 0, x + 14, yy, GREY, label[i]);
+        hud_text(b, 0, x + w - 14 - hud_text_width(b->font, 0, value[i]), yy, WHITE, value[i]);
+    }
+    char rows[HUD_CHART_ROWS][48];
+    int first, marked;
+    int n = hud_chart_lines(hi, rows, HUD_CHART_ROWS, &first, &marked);
+    hud_text(b, 0, x + 34, y0 - HUD_CHART_ROW_H, GREY, "radius      rated");
+    if (n == 0) {
+        hud_text(b, 0, x + 34, y0, GREY, "-");
+        return top + h;
+    }
+    /* the marked row in the LMI's band colour, so it reads like the bar above */
+    const float band[4] = {0.10f, 0.30f, 0.60f, 1};
+    for (int i = 0; i < n; i++) {
+        float by = y0 + (float)i * HUD_CHART_ROW_H;
+        if (i == marked) {
+            hud_rect(b, x + 8, by - 14, w - 16, HUD_CHART_ROW_H, band);
+            hud_text(b, 0, x + 14, by, WHITE, ">");
+        }
+        hud_text(b, 0, x + 34, by, i == marked ? WHITE : GREY, rows[i]);
+    }
+    if (marked < 0) {
+        const float red[4] = {1, 0.2f, 0.1f, 1};
+        hud_text(b, 0, x + 200, y0 - HUD_CHART_ROW_H, red, "beyond the chart");
+    } else if (hi->has_chart) {
+        snprintf(v, sizeof v, "%.1f %%", hi->capacity_pct);
+        hud_text(b, 0, x + w - 14 - hud_text_width(b->font, 0, v),
+                 y0 + (float)marked * HUD_CHART_ROW_H, WHITE, v);
+    }
+    return top + h;
+}
+
 /* The task briefing's numbers (docs/client.md, "Task briefing"): the lift plan is computed from the scenario alone: the load's share (split evenly between the cranes
  * with a chart when several carry it), the hook blocks hung from crane c and its
  * additional mass; the radius at the pick (the load's start) and at the set point (the
@@ -942,6 +1118,8 @@ void hud_draw(hud_batch *b, const hud_info *hi)
         draw_lmi(b, hi);
     }
     float top = lmi ? LMI_Y + LMI_H + 8 : hi->collapsed ? LMI_Y + 34 : 8;
+    if (hi->chartp.open && lmi)
+        top = draw_chart(b, hi) + 8;
     if (hi->brief.open)
         top = draw_briefing(b, hi, top) + 8;
     draw_signal(b, hi);

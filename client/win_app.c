@@ -103,6 +103,9 @@ typedef struct {
     int hook_cam;                   /* F11: the hook camera's inset is on */
     snd_system *snd;                /* never NULL after setup (silent without a device) */
     double end_armed;               /* the instructor's first Ctrl+E (ends on a second) */
+    /* the chart each crane's LMI uses: the scenario's, then every `switched` config=... (the
+     * operator's own knob at once) */
+    int chart_sel[SIM_MAX_CRANES];
 } app;
 
 #define BRANCH_CONFIRM_S 2.0
@@ -240,6 +243,21 @@ static const char *fault_words(const char *name)
     return name;
 }
 
+/* A `switched` event's configuration knob ("config=alt" / "config=base"): the chart the
+ * crane's LMI now uses, for everyone's load chart panel. */
+static void note_config(app *a, const msg_event *e)
+{
+    for (int c = 0; c < a->scn->n_cranes && c < SIM_MAX_CRANES; c++) {
+        const crane_def *cd = &a->scn->cranes[c];
+        if (strcmp(cd->id, e->a) != 0 || cd->n_charts < 2)
+            continue;
+        if (strstr(e->b, "config=alt"))
+            a->chart_sel[c] = 1;
+        else if (strstr(e->b, "config=base"))
+            a->chart_sel[c] = 0;
+    }
+}
+
 static void on_event(app *a, const msg_event *e)
 {
     char na[2 * SIM_ID_LEN + 16], nb[2 * SIM_ID_LEN + 16];
@@ -319,6 +337,7 @@ static void on_event(app *a, const msg_event *e)
         add_msg(a, 1, 0.6f, 0.2f, "%s: no input from the operator, levers to neutral", e->a);
         break;
     case PEV_SWITCHED:
+        note_config(a, e);
         if (strncmp(e->b, "lmi_bypass=on", 13) == 0)
             add_msg(a, 1, 0.3f, 0.2f, "switched %s %s: LMI BYPASSED", e->a, e->b);
         else
@@ -448,6 +467,8 @@ static void build_scene(app *a)
     clear_signal(a); /* the last session's */
     a->hud.picker.open = 0;
     a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
+    for (int c = 0; c < a->scn->n_cranes && c < SIM_MAX_CRANES; c++)
+        a->chart_sel[c] = a->scn->cranes[c].chart;
     static char help[4096];
     snprintf(help, sizeof help, "%s%s\n%s%s",
              w->role == ROLE_OPERATOR     ? a->map.help
@@ -462,6 +483,7 @@ static void build_scene(app *a)
              "  raised vantage point: Left / Right walk along the edge (Shift: turn the head)\n"
              "  F2 the whole message log   F11 the hook camera (picture in the picture)\n"
              "  F10 the task briefing (the task, the lift plan, distance to the target)\n"
+             "  \\ the load chart: its rows, the current point marked, line pull, parts of line\n"
              "  Space (operator) the horn   --mute: no sound\n");
     a->hud.help_text = help;
     a->built = 1;
@@ -913,6 +935,8 @@ static void handle_keys(app *a)
         } else if (k == WK_F(10)) {
             a->hud.brief.open = !a->hud.brief.open;
             a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
+        } else if (k == WK_BACKSLASH) {
+            a->hud.chartp.open = !a->hud.chartp.open;
         } else if (k == WK_F(11) && a->crane_shown >= 0) {
             /* Not F3/F4: those are the operator's chart and LMI key-switch (input_map.c). */
             a->hook_cam = !a->hook_cam;
@@ -1171,6 +1195,30 @@ static void signal_answered(app *a, int c)
         clear_signal(a);
 }
 
+/* The load chart panel's readings for crane c: the hook's height above what is under it
+ * (a roof, a pad, a truck bed; the water at sea), and the first hoist rope's pull per part of
+ * line. */
+static void chart_readings(app *a, int c, vec3 hook)
+{
+    const scenario *sc = a->scn;
+    hud_chart *cp = &a->hud.chartp;
+    int o = gfx_scene_surface_obstacle(sc, hook.x, hook.y, hook.z);
+    double z = o >= 0 ? sc->obstacles[o].center.z + sc->obstacles[o].half.z
+               : sc->deck.enabled ? GFX_SEA_Z
+                                  : sc->ground_z;
+    snprintf(cp->hook_over, sizeof cp->hook_over, "%s",
+             o >= 0 ? sc->obstacles[o].id : sc->deck.enabled ? "water" : "ground");
+    cp->hook_above_m = hook.z - z;
+    cp->parts = 0;
+    cp->line_pull_n = 0;
+    for (int r = 0; r < sc->n_ropes && r < a->view.n_ropes; r++)
+        if (sc->ropes[r].kind == ROPE_HOIST && sc->ropes[r].crane == c) {
+            cp->parts = sc->ropes[r].falls > 0 ? sc->ropes[r].falls : 1;
+            cp->line_pull_n = a->view.tension_n[r] / cp->parts;
+            break;
+        }
+}
+
 static void fill_hud(app *a, int ww, int wh, double fps)
 {
     hud_info *h = &a->hud;
@@ -1217,7 +1265,16 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         if (h->has_slew)
             h->slew_deg = fmod(fmod(a->view.q[c][cd->radius_axis] / DEG, 360.0) + 360.0, 360.0);
         h->capacity_pct = a->view.capacity_pct[c];
-        h->capacity_kg = h->has_chart ? sim_chart_capacity(cd, h->radius_m) : 0;
+        /* the chart the crane's configuration selects: the operator's own knob at once,
+         * the others' from the `switched` events */
+        int own_c = w->role == ROLE_OPERATOR && w->crane == c;
+        int chart = own_c && cd->n_charts > 1 ? ((a->switches & SIM_SW_CONFIG_ALT) ? 1 : 0)
+                                              : a->chart_sel[c];
+        if (chart < 0 || chart >= cd->n_charts)
+            chart = 0;
+        h->chartp.chart = chart;
+        int row = h->has_chart ? hud_chart_row(&cd->charts[chart], h->radius_m) : -1;
+        h->capacity_kg = row >= 0 ? cd->charts[chart].capacity_kg[row] : 0;
         if (h->has_chart && h->capacity_kg > 0) {
             h->load_kg = h->capacity_pct / 100.0 * h->capacity_kg; /* the LMI's own reading */
         } else {
@@ -1232,7 +1289,9 @@ static void fill_hud(app *a, int ww, int wh, double fps)
          * something above the water line. */
         double ref = sc->deck.enabled ? GFX_SEA_Z : sc->ground_z;
         h->hook_ref = sc->deck.enabled ? "water" : "ground";
-        h->hook_z = cl_view_hook(sc, &a->view, c, a->render_t).z - ref;
+        vec3 hook = cl_view_hook(sc, &a->view, c, a->render_t);
+        h->hook_z = hook.z - ref;
+        chart_readings(a, c, hook);
         h->cutout = (a->view.crane_flags[c] & PROTO_CF_CUTOUT) != 0;
         h->warning = (a->view.crane_flags[c] & PROTO_CF_WARNING) != 0;
         int own = w->role == ROLE_OPERATOR && w->crane == c;
@@ -1252,6 +1311,7 @@ static void fill_hud(app *a, int ww, int wh, double fps)
                                         .id
                                   : "");
         h->has_trolley = h->has_boom = 0;
+        h->chartp.boom_len_m = 0;
         for (int i = 0; i < cd->n_axes; i++) {
             const axis_def *ax = &cd->axes[i];
             if (ax->kind == AXIS_PRISMATIC && strcmp(ax->id, "trolley") == 0) {
@@ -1264,6 +1324,7 @@ static void fill_hud(app *a, int ww, int wh, double fps)
                 vec3 tip = cl_view_tip(sc, &a->view, c, 0, a->render_t);
                 vec3 d = gfx_v3sub(tip, f.p);
                 h->boom_deg = atan2(d.z, sqrt(d.x * d.x + d.y * d.y)) / DEG;
+                h->chartp.boom_len_m = sqrt(gfx_v3dot(d, d));
                 h->has_boom = 1;
             }
         }

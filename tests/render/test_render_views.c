@@ -21,6 +21,9 @@
  *   - PAUSED is drawn, in yellow, for an operator;
  *   - the capacity bar is red whenever the label says CUT-OUT (never yellow under it), the
  *     percentage is white with a dark outline over any fill, and LMI FAILED is shown.
+ *   - the load chart panel marks the row the chart code (sim_chart_capacity) rates the radius
+ *     with, and that row's text is the row of the crane definition's JSON (read here with
+ *     cJSON) that the next-longer-radius rule picks, for both of the LR 1600's charts.
  * The images stay in the build folder (tests/render/images) as artifacts.
  */
 #include "client.h"
@@ -33,6 +36,8 @@
 #include <cmocka.h>
 
 #include "../support/asserts.h"
+
+#include <cjson/cJSON.h>
 
 #include <math.h>
 #include <stdio.h>
@@ -552,6 +557,18 @@ static void test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance(v
     assert_int_ge(panel, 5000);
 }
 
+/* A camera 40 m south and 30 m up looking north, tilted by up (sky behind the HUD for
+ * up > 0, the site for up < 0): the backdrop of the HUD pictures. */
+static gfx_camera hud_camera(double up)
+{
+    return (gfx_camera){.eye = v3(0, -40, 30),
+                        .fwd = gfx_v3norm(v3(0, 1, up)),
+                        .up = v3(0, 0, 1),
+                        .fovy_rad = 0.9,
+                        .znear = 0.2,
+                        .zfar = 3000};
+}
+
 /* Rows of message text: runs of rows in the messages' column with white glyph pixels. */
 static int message_rows(void)
 {
@@ -591,12 +608,7 @@ static void test_messages_collapse_repeats_and_show_the_newest_three(void **stat
     assert_int_equal(hi.n_msgs, HUD_MAX_MSGS); /* the oldest dropped */
     assert_string_equal(hi.msg[HUD_MAX_MSGS - 1], "message 69");
     assert_string_equal(hi.msg[0], "message 6");
-    gfx_camera cam = {.eye = v3(0, -40, 30),
-                      .fwd = gfx_v3norm(v3(0, 1, 0.6)),
-                      .up = v3(0, 0, 1),
-                      .fovy_rad = 0.9,
-                      .znear = 0.2,
-                      .zfar = 3000}; /* sky behind the text */
+    gfx_camera cam = hud_camera(0.6); /* sky behind the text */
     hud_draw(R.batch, &hi);
     draw(&cam, R.batch, "messages-newest");
     int shown = message_rows();
@@ -627,12 +639,7 @@ static void test_paused_is_drawn_for_an_operator(void **state)
     load("s0-tower-lift.json");
     static hud_info hi;
     hud_for(&hi, 40, 0, 0, 0);
-    gfx_camera cam = {.eye = v3(0, -40, 30),
-                      .fwd = gfx_v3norm(v3(0, 1, -0.4)),
-                      .up = v3(0, 0, 1),
-                      .fovy_rad = 0.9,
-                      .znear = 0.2,
-                      .zfar = 3000};
+    gfx_camera cam = hud_camera(-0.4);
     int yellow[2];
     for (int paused = 0; paused < 2; paused++) {
         hi.paused = paused;
@@ -672,12 +679,7 @@ static void test_the_bar_is_red_under_cut_out_and_its_text_readable(void **state
         int warning, cutout;
     } cases[] = {{0, 0, 0},    {50, 0, 0},   {89.5, 1, 0}, {95, 1, 0},
                  {98.5, 1, 1}, {99.5, 1, 1}, {105, 1, 1},  {130, 1, 1}};
-    gfx_camera cam = {.eye = v3(0, -40, 30),
-                      .fwd = gfx_v3norm(v3(0, 1, -0.4)),
-                      .up = v3(0, 0, 1),
-                      .fovy_rad = 0.9,
-                      .znear = 0.2,
-                      .zfar = 3000};
+    gfx_camera cam = hud_camera(-0.4);
     float bx, by, bw, bh;
     hud_capacity_bar_rect(W, H, &bx, &by, &bw, &bh);
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
@@ -731,6 +733,126 @@ static void test_the_bar_is_red_under_cut_out_and_its_text_readable(void **state
     assert_string_equal(hud_lmi_state_name(hi.lmi_state), "LMI FAILED");
 }
 
+/* Reads chart `id` of the crane definition file def (relative to the scenario folder) with
+ * cJSON, apart from the scenario loader: rows of [radius m, capacity kg]. */
+static int chart_from_json(const char *def, const char *id, double (*rows)[2], int max)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/scenarios/%s", CRANE_SOURCE_DIR, def);
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    static char text[1 << 16];
+    size_t len = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[len] = '\0';
+    cJSON *root = cJSON_ParseWithOpts(text, NULL, 0);
+    assert_non_null(root);
+    int n = -1;
+    const cJSON *ch;
+    cJSON_ArrayForEach(ch, cJSON_GetObjectItemCaseSensitive(root, "charts"))
+    {
+        const cJSON *cid = cJSON_GetObjectItemCaseSensitive(ch, "id");
+        if (!cJSON_IsString(cid) || strcmp(cid->valuestring, id) != 0)
+            continue;
+        n = 0;
+        const cJSON *row;
+        cJSON_ArrayForEach(row, cJSON_GetObjectItemCaseSensitive(ch, "rows"))
+        {
+            if (n < max) {
+                rows[n][0] = cJSON_GetArrayItem(row, 0)->valuedouble;
+                rows[n][1] = cJSON_GetArrayItem(row, 1)->valuedouble;
+            }
+            n++;
+        }
+    }
+    cJSON_Delete(root);
+    return n;
+}
+
+/* The band behind the marked chart row: (0.10, 0.30, 0.60). */
+static int is_band(const uint8_t *c)
+{
+    return abs(c[0] - 26) < 12 && abs(c[1] - 77) < 12 && abs(c[2] - 153) < 12;
+}
+
+/* The load chart panel on s4 (the LR 1600/2, both charts): for radii on a row, between rows
+ * and past the last one, the row the panel marks is the row the chart code rates the radius
+ * with (sim_chart_capacity), and its text is that row as the crane definition's JSON lists
+ * it (read here with cJSON): the next longer radius of the chart in use. The band is drawn
+ * on the marked line. */
+static void test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_with(void **state)
+{
+    (void)state;
+    load("s4-lr1600-capacity.json");
+    static crane_def cd; /* a copy whose chart is set to each of the two */
+    cd = R.scn->cranes[0];
+    assert_int_equal(cd.n_charts, 2);
+    static const double radii[] = {12.0, 13.0, 20.5, 35.1, 36.0, 36.01, 67.5, 71.9};
+    gfx_camera cam = hud_camera(0.6); /* sky behind the panel */
+    for (int chart = 0; chart < 2; chart++) {
+        double js[64][2];
+        int nj = chart_from_json("../data/cranes/lr1600.json", cd.charts[chart].id, js, 64);
+        assert_int_equal(nj, cd.charts[chart].rows);
+        cd.chart = chart;
+        for (size_t k = 0; k < sizeof radii / sizeof radii[0]; k++) {
+            static hud_info hi;
+            hud_for(&hi, 50, 0, 0, 0);
+            hi.has_slew = 1;
+            hi.radius_m = radii[k];
+            hi.chartp.open = 1;
+            hi.chartp.chart = chart;
+            snprintf(hi.chartp.hook_over, sizeof hi.chartp.hook_over, "ground");
+            char rows[HUD_CHART_ROWS][48];
+            int first, marked;
+            int n = hud_chart_lines(&hi, rows, HUD_CHART_ROWS, &first, &marked);
+            double cap = sim_chart_capacity(&cd, radii[k]); /* the chart code */
+            int jr = -1;                                    /* the JSON's next longer row */
+            for (int i = nj - 1; i >= 0; i--)
+                if (js[i][0] >= radii[k])
+                    jr = i;
+            double r_drawn = -1, t_drawn = -1;
+            if (marked >= 0)
+                assert_int_equal(sscanf(rows[marked], "%lf m %lf t", &r_drawn, &t_drawn), 2);
+            printf("%-9s r %6.2f m: chart code %8.0f kg; JSON row %d%s; panel marks '%s' "
+                   "(line %d of %d, chart row %d)\n",
+                   cd.charts[chart].id, radii[k], cap, jr, jr >= 0 ? "" : " (beyond the chart)",
+                   marked >= 0 ? rows[marked] : "-", marked, n, first + marked);
+            assert_int_gt(n, 0);
+            if (jr < 0) { /* beyond the last row: rated 0, nothing marked */
+                assert_near(cap, 0, 1e-9);
+                assert_int_equal(marked, -1);
+                continue;
+            }
+            assert_near(cap, js[jr][1], 1e-6);
+            assert_int_ge(marked, 0);
+            assert_int_equal(first + marked, jr);
+            assert_near(r_drawn, js[jr][0], 0.05);
+            assert_near(t_drawn * 1000.0, cap, 5.0);
+            if (k != 3)
+                continue;
+            /* the picture: the band lies on the marked line and on no other */
+            hud_draw(R.batch, &hi);
+            draw(&cam, R.batch, chart ? "chart-panel-superlift" : "chart-panel-main");
+            float px0, py0, pw, ph, y0;
+            hud_chart_rect(&hi, &px0, &py0, &pw, &ph, &y0);
+            int on = 0, off = 0;
+            for (int line = 0; line < n; line++) {
+                int yy = (int)(y0 + (float)line * HUD_CHART_ROW_H - 5);
+                int band = 0;
+                for (int x = (int)px0 + 12; x < (int)(px0 + pw) - 12; x++)
+                    band += is_band(px(x, yy));
+                if (line == marked)
+                    on = band;
+                else
+                    off = band > off ? band : off;
+            }
+            printf("  band: %d pixels on the marked line, at most %d on another\n", on, off);
+            assert_int_ge(on, 150);
+            assert_int_le(off, 10);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -746,6 +868,7 @@ int main(void)
         cmocka_unit_test(test_messages_collapse_repeats_and_show_the_newest_three),
         cmocka_unit_test(test_paused_is_drawn_for_an_operator),
         cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
+        cmocka_unit_test(test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_with),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
