@@ -50,16 +50,17 @@
 #define GRID_FADE_10 "0.8"
 
 struct gfx_renderer {
-    GLuint prog_box, prog_ground, prog_shadow, prog_hud, prog_solid;
+    GLuint prog_box, prog_ground, prog_shadow, prog_hud, prog_solid, prog_shadow_clip;
     GLuint vao, vbo_cube, vbo_inst;
     GLuint vao_ground, vbo_ground;
     GLuint vao_hud, vbo_hud;
     GLuint atlas;
-    GLint ub_vp, ub_sun;
+    GLint ub_vp, ub_sun, ub_pix, ub_eye;
     GLint ug_vp, ug_z, ug_base, ug_light, ug_grid, ug_eye, ug_pix;
     GLuint ibo_ground;
     int n_ground_idx;
     GLint us_vp, us_sun, us_z, us_alpha;
+    GLint uc_vp, uc_sun, uc_z, uc_alpha, uc_rect, uc_cs;
     GLint uh_screen, uh_atlas, uh_z;
     GLint uq_screen, uq_z;
     /* multisampled scene target (samples > 0) */
@@ -73,6 +74,9 @@ struct gfx_renderer {
  * w, free in every shader) that follows 1 - exp(-k d) (the first three terms of exp in the
  * denominator), capped at 0.8. Per pixel on the ground it costs a quarter of exp() of the
  * Euclidean distance under llvmpipe, and the haze looks the same. */
+#define GFX_STR_(x) #x
+#define GFX_STR(x) GFX_STR_(x)
+
 #define GLSL_FOG                                                                                   \
     "float fog_of(float d) { float x = d * " FOG_DENSITY "; "                                      \
     "return min(0.8, 1.0 - 1.0 / (1.0 + x * (1.0 + 0.5 * x))); }\n"
@@ -88,9 +92,20 @@ static const char *box_vs =
     "layout(location=6) in vec4 i_col;\n"
     "uniform mat4 u_vp;\n"
     "uniform vec3 u_sun;\n" /* direction towards the sun */
+    "uniform float u_pix;\n" /* a pixel's angle: metres per pixel per metre of view depth */
+    "uniform vec3 u_eye;\n"
     "out vec3 v_col;\n" GLSL_FOG "void main() {\n"
     "  mat4 M = mat4(i_m0, i_m1, i_m2, i_m3);\n"
     "  vec4 wp = M * vec4(a_pos, 1.0);\n"
+    /* a line (rope, plumb line): its section at least GFX_LINE_MIN_PX pixels at this depth,
+     * less as it turns towards the eye (seen end-on it is its section, and stays so) */
+    "  if (i_col.a > 1.5) {\n"
+    "    float hw = length(i_m0.xyz);\n"
+    "    float side = length(cross(normalize(i_m2.xyz), normalize(wp.xyz - u_eye)));\n"
+    "    float need = 0.5 * " GFX_STR(GFX_LINE_MIN_PX) " * u_pix * max((u_vp * wp).w, 0.0) *\n"
+    "                 side;\n"
+    "    if (hw < need) wp = M * vec4(a_pos.xy * (need / max(hw, 1e-6)), a_pos.z, 1.0);\n"
+    "  }\n"
     /* the model matrix is rotation * scale: normals go through rotation * scale^-1 */
     "  vec3 s2 = vec3(dot(i_m0.xyz, i_m0.xyz), dot(i_m1.xyz, i_m1.xyz), dot(i_m2.xyz, i_m2.xyz));\n"
     "  vec3 n = normalize(mat3(M) * (a_nrm / max(s2, vec3(1e-12))));\n"
@@ -170,7 +185,8 @@ static const char *ground_fs =
     "  o_col = vec4(mix(c, vec3(FOG), v_fog), 1.0);\n"
     "}\n";
 
-/* A box squashed onto the plane z = u_z along the sun (as gfx_shadow_point does). Only the
+/* A box squashed onto the plane z = u_z along the sun (as gfx_shadow_point does); a box that
+ * does not rise above the plane casts nothing on it (the receiving roof itself). Only the
  * faces that look towards the sun are drawn (the others collapse to a point outside the
  * view): for a box their projections tile its shadow exactly once, so no pixel is
  * rasterized twice for one box. Points below the plane stay where they meet it. The shadow
@@ -187,15 +203,18 @@ static const char *shadow_vs =
     "uniform vec3 u_sun;\n"
     "uniform float u_z;\n"
     "uniform float u_alpha;\n"
-    "out float v_a;\n" GLSL_FOG "void main() {\n"
+    "out float v_a;\n"
+    "out vec2 v_xy;\n" GLSL_FOG "void main() {\n"
     "  mat4 M = mat4(i_m0, i_m1, i_m2, i_m3);\n"
     "  vec3 s2 = vec3(dot(i_m0.xyz, i_m0.xyz), dot(i_m1.xyz, i_m1.xyz), dot(i_m2.xyz, i_m2.xyz));\n"
-    "  if (dot(mat3(M) * (a_nrm / max(s2, vec3(1e-12))), u_sun) <= 0.0) {\n"
-    "    gl_Position = vec4(0.0, 0.0, -2.0, 1.0); v_a = 0.0; return;\n"
+    "  float top = i_m3.z + abs(i_m0.z) + abs(i_m1.z) + abs(i_m2.z);\n"
+    "  if (top <= u_z + 1e-3 || dot(mat3(M) * (a_nrm / max(s2, vec3(1e-12))), u_sun) <= 0.0) {\n"
+    "    gl_Position = vec4(0.0, 0.0, -2.0, 1.0); v_a = 0.0; v_xy = vec2(0.0); return;\n"
     "  }\n"
     "  vec4 wp = M * vec4(a_pos, 1.0);\n"
     "  float h = max(wp.z - u_z, 0.0);\n"
     "  vec3 p = vec3(wp.xy - u_sun.xy * (h / u_sun.z), u_z);\n"
+    "  v_xy = p.xy;\n"
     "  gl_Position = u_vp * vec4(p, 1.0);\n"
     "  v_a = u_alpha * (1.0 - fog_of(gl_Position.w));\n"
     "}\n";
@@ -204,6 +223,23 @@ static const char *shadow_fs = "#version 330 core\n"
                                "in float v_a;\n"
                                "out vec4 o_col;\n"
                                "void main() { o_col = vec4(0.0, 0.0, 0.0, v_a); }\n";
+
+/* The same shadow on the plane of a receiver's top (a roof, a pad, a truck bed), kept to its
+ * rectangle: u_rect its centre and half sizes, u_cs the cos and sin of its yaw. A separate
+ * program, so that the ground's shadows keep a shader without a discard. */
+static const char *shadow_clip_fs =
+    "#version 330 core\n"
+    "in float v_a;\n"
+    "in vec2 v_xy;\n"
+    "uniform vec4 u_rect;\n"
+    "uniform vec2 u_cs;\n"
+    "out vec4 o_col;\n"
+    "void main() {\n"
+    "  vec2 d = v_xy - u_rect.xy;\n"
+    "  vec2 l = vec2(u_cs.x * d.x + u_cs.y * d.y, u_cs.x * d.y - u_cs.y * d.x);\n"
+    "  if (any(greaterThan(abs(l), u_rect.zw))) discard;\n"
+    "  o_col = vec4(0.0, 0.0, 0.0, v_a);\n"
+    "}\n";
 
 /* u_z: 0 for the overlay (no depth test), -1 (the near plane) for the backdrops */
 static const char *hud_vs = "#version 330 core\n"
@@ -404,12 +440,15 @@ gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
         !(r->prog_ground = link(ground_vs, ground_fs, err, errlen)) ||
         !(r->prog_shadow = link(shadow_vs, shadow_fs, err, errlen)) ||
         !(r->prog_hud = link(hud_vs, hud_fs, err, errlen)) ||
-        !(r->prog_solid = link(hud_vs, hud_solid_fs, err, errlen))) {
+        !(r->prog_solid = link(hud_vs, hud_solid_fs, err, errlen)) ||
+        !(r->prog_shadow_clip = link(shadow_vs, shadow_clip_fs, err, errlen))) {
         gfx_renderer_destroy(r);
         return NULL;
     }
     r->ub_vp = glGetUniformLocation(r->prog_box, "u_vp");
     r->ub_sun = glGetUniformLocation(r->prog_box, "u_sun");
+    r->ub_pix = glGetUniformLocation(r->prog_box, "u_pix");
+    r->ub_eye = glGetUniformLocation(r->prog_box, "u_eye");
     r->ug_vp = glGetUniformLocation(r->prog_ground, "u_vp");
     r->ug_z = glGetUniformLocation(r->prog_ground, "u_z");
     r->ug_base = glGetUniformLocation(r->prog_ground, "u_base");
@@ -421,6 +460,12 @@ gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
     r->us_sun = glGetUniformLocation(r->prog_shadow, "u_sun");
     r->us_z = glGetUniformLocation(r->prog_shadow, "u_z");
     r->us_alpha = glGetUniformLocation(r->prog_shadow, "u_alpha");
+    r->uc_vp = glGetUniformLocation(r->prog_shadow_clip, "u_vp");
+    r->uc_sun = glGetUniformLocation(r->prog_shadow_clip, "u_sun");
+    r->uc_z = glGetUniformLocation(r->prog_shadow_clip, "u_z");
+    r->uc_alpha = glGetUniformLocation(r->prog_shadow_clip, "u_alpha");
+    r->uc_rect = glGetUniformLocation(r->prog_shadow_clip, "u_rect");
+    r->uc_cs = glGetUniformLocation(r->prog_shadow_clip, "u_cs");
     r->uh_screen = glGetUniformLocation(r->prog_hud, "u_screen");
     r->uh_atlas = glGetUniformLocation(r->prog_hud, "u_atlas");
     r->uh_z = glGetUniformLocation(r->prog_hud, "u_z");
@@ -545,8 +590,9 @@ void gfx_renderer_destroy(gfx_renderer *r)
 {
     if (!r)
         return;
-    GLuint progs[5] = {r->prog_box, r->prog_ground, r->prog_shadow, r->prog_hud, r->prog_solid};
-    for (int i = 0; i < 5; i++)
+    GLuint progs[6] = {r->prog_box,   r->prog_ground, r->prog_shadow,
+                       r->prog_hud,   r->prog_solid,  r->prog_shadow_clip};
+    for (int i = 0; i < 6; i++)
         if (progs[i])
             glDeleteProgram(progs[i]);
     GLuint bufs[5] = {r->vbo_cube, r->vbo_inst, r->vbo_ground, r->ibo_ground, r->vbo_hud};
@@ -595,14 +641,89 @@ static void draw_hud(gfx_renderer *r, int first, int count, float z, int win_w, 
     glDrawArrays(GL_TRIANGLES, first, count);
 }
 
+/* Step 3 on the receivers (roofs, pads, truck beds), with the ground's shadow state (blend,
+ * stencil, no depth writes): every box squashed onto the plane just above each top that the
+ * camera sees from above, in a scissor round the top's picture (llvmpipe then rasterizes
+ * little more than the top), the fragment shader keeping the rectangle. The depth test
+ * against the top itself (pulled forward by a polygon offset) hides what stands in front.
+ * The stencil the ground's shadows left lets a pixel darken once here as well. */
+static void draw_recv_shadows(gfx_renderer *r, int n, const gfx_recv *recv, int n_recv,
+                              const gfx_camera *cam, const gfx_mat4 *vp, vec3 sun)
+{
+    if (n_recv <= 0)
+        return;
+    GLint vpt[4], sb[4];
+    glGetIntegerv(GL_VIEWPORT, vpt);
+    GLboolean had_scissor = glIsEnabled(GL_SCISSOR_TEST);
+    glGetIntegerv(GL_SCISSOR_BOX, sb);
+    int lo_x = vpt[0], lo_y = vpt[1], hi_x = vpt[0] + vpt[2], hi_y = vpt[1] + vpt[3];
+    if (had_scissor) { /* the inset's scissor stays the outer bound */
+        lo_x = sb[0] > lo_x ? sb[0] : lo_x;
+        lo_y = sb[1] > lo_y ? sb[1] : lo_y;
+        hi_x = sb[0] + sb[2] < hi_x ? sb[0] + sb[2] : hi_x;
+        hi_y = sb[1] + sb[3] < hi_y ? sb[1] + sb[3] : hi_y;
+    }
+    glUseProgram(r->prog_shadow_clip);
+    glUniformMatrix4fv(r->uc_vp, 1, GL_FALSE, vp->m);
+    glUniform3f(r->uc_sun, (float)sun.x, (float)sun.y, (float)sun.z);
+    glUniform1f(r->uc_alpha, SHADOW_ALPHA);
+    glEnable(GL_SCISSOR_TEST);
+    glEnable(GL_POLYGON_OFFSET_FILL);
+    glPolygonOffset(-1.0f, -4.0f);
+    const float *m = vp->m;
+    for (int i = 0; i < n_recv; i++) {
+        const gfx_recv *rv = &recv[i];
+        if (cam->eye.z <= rv->z + 0.02)
+            continue; /* seen from below or edge-on: its top is not in the picture */
+        double x0 = 1e30, y0 = 1e30, x1 = -1e30, y1 = -1e30;
+        int behind = 0;
+        for (int k = 0; k < 4; k++) {
+            double u = k & 1 ? rv->hx : -rv->hx, v = k & 2 ? rv->hy : -rv->hy;
+            double wx = rv->cx + rv->c * u - rv->s * v, wy = rv->cy + rv->s * u + rv->c * v;
+            double cx = m[0] * wx + m[4] * wy + m[8] * rv->z + m[12];
+            double cy = m[1] * wx + m[5] * wy + m[9] * rv->z + m[13];
+            double cw = m[3] * wx + m[7] * wy + m[11] * rv->z + m[15];
+            if (cw <= 1e-6) {
+                behind = 1; /* a corner behind the eye: no bound from the corners */
+                break;
+            }
+            double px = vpt[0] + (cx / cw + 1) * 0.5 * vpt[2];
+            double py = vpt[1] + (cy / cw + 1) * 0.5 * vpt[3];
+            x0 = px < x0 ? px : x0;
+            x1 = px > x1 ? px : x1;
+            y0 = py < y0 ? py : y0;
+            y1 = py > y1 ? py : y1;
+        }
+        int sx0 = lo_x, sy0 = lo_y, sx1 = hi_x, sy1 = hi_y;
+        if (!behind) {
+            sx0 = (int)floor(x0) - 1 > lo_x ? (int)floor(x0) - 1 : lo_x;
+            sy0 = (int)floor(y0) - 1 > lo_y ? (int)floor(y0) - 1 : lo_y;
+            sx1 = (int)ceil(x1) + 1 < hi_x ? (int)ceil(x1) + 1 : hi_x;
+            sy1 = (int)ceil(y1) + 1 < hi_y ? (int)ceil(y1) + 1 : hi_y;
+        }
+        if (sx1 <= sx0 || sy1 <= sy0)
+            continue; /* off the picture */
+        glScissor(sx0, sy0, sx1 - sx0, sy1 - sy0);
+        glUniform1f(r->uc_z, (float)(rv->z + 0.01));
+        glUniform4f(r->uc_rect, (float)rv->cx, (float)rv->cy, (float)rv->hx, (float)rv->hy);
+        glUniform2f(r->uc_cs, (float)rv->c, (float)rv->s);
+        glDrawArraysInstanced(GL_TRIANGLES, 0, 36, n);
+    }
+    glDisable(GL_POLYGON_OFFSET_FILL);
+    if (had_scissor)
+        glScissor(sb[0], sb[1], sb[2], sb[3]);
+    else
+        glDisable(GL_SCISSOR_TEST);
+}
+
 /* One frame of n instances (ground: 0 no plane and no shadows, 1 the ground with its grid,
  * 2 the sea surface), nb backdrop vertices and nv HUD overlay vertices; gfx_renderer_draw and
  * the warm-up share it so that both use the same state. */
 /* Steps 1-3 of a frame (boxes, ground, shadows) into the current viewport, whose height in
  * pixels is view_h (the ground's footprint of a pixel depends on it). */
 static void draw_scene(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
-                       double shadow_z, const gfx_camera *cam, const gfx_mat4 *vpm, int view_h,
-                       vec3 sun)
+                       double shadow_z, const gfx_recv *recv, int n_recv, const gfx_camera *cam,
+                       const gfx_mat4 *vpm, int view_h, vec3 sun)
 {
     gfx_mat4 vp = *vpm;
     int fb_h = view_h;
@@ -617,6 +738,8 @@ static void draw_scene(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glUseProgram(r->prog_box);
         glUniformMatrix4fv(r->ub_vp, 1, GL_FALSE, vp.m);
         glUniform3f(r->ub_sun, (float)sun.x, (float)sun.y, (float)sun.z);
+        glUniform1f(r->ub_pix, (float)(2.0 * tan(0.5 * cam->fovy_rad) / (fb_h > 0 ? fb_h : 1)));
+        glUniform3f(r->ub_eye, (float)cam->eye.x, (float)cam->eye.y, (float)cam->eye.z);
         glDrawArraysInstanced(GL_TRIANGLES, 0, 36, n);
     }
 
@@ -665,6 +788,7 @@ static void draw_scene(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glUniform1f(r->us_z, (float)shadow_z);
         glUniform1f(r->us_alpha, SHADOW_ALPHA);
         glDrawArraysInstanced(GL_TRIANGLES, 0, 36, n);
+        draw_recv_shadows(r, n, recv, n_recv, cam, &vp, sun);
         glDisable(GL_STENCIL_TEST);
         glDepthMask(GL_TRUE);
         glDisable(GL_BLEND);
@@ -674,7 +798,7 @@ static void draw_scene(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
 }
 
 static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
-                       double shadow_z, const gfx_camera *cam, int fb_w, int fb_h,
+                       double shadow_z, const gfx_recv *recv, int n_recv, const gfx_camera *cam, int fb_w, int fb_h,
                        const hud_vert *hb, int nb, const hud_vert *hv, int nv, int win_w, int win_h)
 {
     vec3 sun = gfx_sun_dir();
@@ -707,7 +831,7 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glDepthFunc(GL_LESS);
     }
 
-    draw_scene(r, inst, n, ground, ground_z, shadow_z, cam, &vp, fb_h, sun);
+    draw_scene(r, inst, n, ground, ground_z, shadow_z, recv, n_recv, cam, &vp, fb_h, sun);
 
     if (r->samples > 0) { /* resolve into the window */
         glBindFramebuffer(GL_READ_FRAMEBUFFER, r->ms_fbo);
@@ -732,6 +856,7 @@ void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *c
                        int fb_h, const hud_batch *b, int win_w, int win_h)
 {
     draw_frame(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
+               sc->recv, sc->n_recv,
                cam, fb_w, fb_h, b ? b->back : NULL, b ? b->n_back : 0, b ? b->v : NULL,
                b ? b->n : 0, win_w, win_h);
 }
@@ -759,6 +884,7 @@ void gfx_renderer_draw_inset(gfx_renderer *r, const gfx_scene *sc, const gfx_cam
     gfx_mat4 vp = gfx_camera_viewproj(cam, (double)w / h);
     glBindVertexArray(r->vao);
     draw_scene(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
+               sc->recv, sc->n_recv,
                cam, &vp, h, gfx_sun_dir());
     glBindVertexArray(0);
     glDisable(GL_SCISSOR_TEST);
@@ -782,7 +908,9 @@ void gfx_renderer_warm_up(gfx_renderer *r, int fb_w, int fb_h)
     in.color[0] = in.color[1] = in.color[2] = in.color[3] = 1.0f;
     hud_vert hv[6];
     memset(hv, 0, sizeof hv);
-    draw_frame(r, &in, 1, 1, 0.0, 0.0, &cam, fb_w, fb_h, hv, 6, hv, 6, fb_w, fb_h);
+    /* a receiver in front of the camera, so its program is compiled too */
+    const gfx_recv rv = {.cx = 30, .cy = 0, .hx = 2, .hy = 2, .c = 1, .s = 0, .z = 1};
+    draw_frame(r, &in, 1, 1, 0.0, 0.0, &rv, 1, &cam, fb_w, fb_h, hv, 6, hv, 6, fb_w, fb_h);
     glFinish();
 }
 

@@ -133,8 +133,13 @@ int gfx_scene_first_load(const scenario *s);
  */
 typedef struct {
     float model[16];
-    float color[4]; /* rgb; a = 1 (opaque) */
+    float color[4]; /* rgb; a = 1 (opaque), GFX_LINE_ALPHA: a line (below) */
 } gfx_inst;
+/* The alpha of a box that is a line along its z axis (a rope, a plumb line): the renderer
+ * widens its x and y to at least GFX_LINE_MIN_PX pixels on screen, so that a rope far
+ * away stays continuous. Drawn opaque like every box. */
+#define GFX_LINE_ALPHA 2.0f
+#define GFX_LINE_MIN_PX 1.2
 
 #define GFX_MAX_INST (SIM_MAX_OBSTACLES + 1024)
 
@@ -156,6 +161,16 @@ typedef struct {
 #define GFX_COLOR_CRANE 0.93f, 0.77f, 0.10f
 #define GFX_COLOR_MARK 0.90f, 0.10f, 0.60f
 
+/* A surface the shadows also fall on besides the ground: the top of a pad, a roof, a truck
+ * bed (an obstacle's top face, a rectangle turned by yaw about its centre). */
+typedef struct {
+    double cx, cy, hx, hy; /* centre and half sizes (m) */
+    double c, s;           /* cos and sin of the yaw */
+    double z;              /* height of the top */
+} gfx_recv;
+/* The shadow receivers a scene keeps: the first obstacles with a top above the ground. */
+#define GFX_MAX_RECV 32
+
 typedef struct {
     int n;
     gfx_inst inst[GFX_MAX_INST];
@@ -164,6 +179,8 @@ typedef struct {
     int sea;         /* 1: the plane is the sea surface (plain water, no grid) */
     double ground_z; /* height of that plane (the sea: GFX_SEA_Z) */
     double shadow_z; /* height of the plane the shadows fall on (the same plane) */
+    int n_recv;      /* obstacle tops the shadows fall on too (gfx_recv) */
+    gfx_recv recv[GFX_MAX_RECV];
     int signal;      /* signal the figures show (-1 none) */
     int signal_slowly;
     int hide_vantage; /* no figure at this vantage (the camera stands there) */

@@ -56,6 +56,17 @@ static void segment(gfx_scene *sc, vec3 a, vec3 b, double thick, float r, float 
         bl, 1.0f);
 }
 
+/* A rope or a plumb line: a segment the renderer keeps at least about a pixel wide however
+ * far away it is (GFX_LINE_ALPHA), so that it stays one continuous line instead of breaking
+ * into dashes where it is thinner than a pixel. */
+static void line_segment(gfx_scene *sc, vec3 a, vec3 b, double thick, float r, float g, float bl)
+{
+    int n = sc->n;
+    segment(sc, a, b, thick, r, g, bl);
+    if (sc->n > n)
+        sc->inst[n].color[3] = GFX_LINE_ALPHA;
+}
+
 /* A clear spot for the compass rose: 12-30 m from the site's centre, the first of 8
  * directions x 4 radii with nothing (obstacle, target, crane base, vantage point) within
  * 5 m. */
@@ -133,6 +144,7 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
     sc->sea = s->deck.enabled && s->ground_z < GFX_SEA_Z;
     sc->ground_z = sc->sea ? GFX_SEA_Z : s->ground_z;
     sc->shadow_z = sc->ground_z;
+    sc->n_recv = 0;
     for (int i = 0; i < s->n_obstacles; i++) {
         const obstacle_def *o = &s->obstacles[i];
         double r9[9];
@@ -141,6 +153,14 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
             box(sc, r9, o->center, o->half, GFX_COLOR_STRUCTURE_OBST, 1.0f);
         else
             box(sc, r9, o->center, o->half, GFX_COLOR_SUPPORT_OBST, 1.0f);
+        /* its top receives shadows when it stands clear of the ground and is more than a
+         * post (a pole's top is a few pixels) */
+        double top = o->center.z + o->half.z;
+        if (sc->n_recv < GFX_MAX_RECV && top > sc->ground_z + 0.05 && o->half.x * o->half.y > 0.1) {
+            gfx_recv *rv = &sc->recv[sc->n_recv++];
+            *rv = (gfx_recv){.cx = o->center.x, .cy = o->center.y, .hx = o->half.x,
+                             .hy = o->half.y, .c = cos(o->yaw), .s = sin(o->yaw), .z = top};
+        }
     }
     for (int i = 0; i < s->n_targets; i++) {
         const target_def *tg = &s->targets[i];
@@ -152,6 +172,11 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
         vec3 c = tg->position;
         c.z = c.z - h.z + 0.012;
         box(sc, r9, c, v3(h.x + 0.15, h.y + 0.15, 0.012), GFX_COLOR_TARGET, 1.0f);
+        if (sc->n_recv < GFX_MAX_RECV) { /* the green lies over its pad: it takes the shadow */
+            gfx_recv *rv = &sc->recv[sc->n_recv++];
+            *rv = (gfx_recv){.cx = c.x, .cy = c.y, .hx = h.x + 0.15, .hy = h.y + 0.15,
+                             .c = cos(tg->yaw), .s = sin(tg->yaw), .z = c.z + 0.012};
+        }
     }
     compass_rose(sc, s);
     sc->n_static = sc->n;
@@ -451,7 +476,7 @@ void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, dou
         vec3 a = rope_end_pos(s, v, &r->top, t), b = rope_end_pos(s, v, &r->bottom, t);
         int slack = i < v->n_ropes && v->tension_n[i] < 1.0;
         float g = slack ? 0.35f : 0.12f;
-        segment(sc, a, b, r->kind == ROPE_HOIST ? 0.06 : 0.04, g, g, g);
+        line_segment(sc, a, b, r->kind == ROPE_HOIST ? 0.06 : 0.04, g, g, g);
     }
     for (int i = 0; i < s->n_bodies && i < v->n_bodies; i++) {
         const body_def *b = &s->bodies[i];
@@ -470,7 +495,7 @@ void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, dou
         vec3 bottom = v3(v->x[i].x, v->x[i].y, v->x[i].z - hz);
         double zs = gfx_scene_surface_z(s, bottom.x, bottom.y, bottom.z);
         if (bottom.z - zs > 0.05)
-            segment(sc, bottom, v3(bottom.x, bottom.y, zs), 0.03, GFX_COLOR_MARK);
+            line_segment(sc, bottom, v3(bottom.x, bottom.y, zs), 0.03, GFX_COLOR_MARK);
         vec3 m = v3(bottom.x, bottom.y, zs + 0.015);
         box(sc, NULL, m, v3(1.2, 0.05, 0.015), GFX_COLOR_MARK, 1);
         box(sc, NULL, m, v3(0.05, 1.2, 0.015), GFX_COLOR_MARK, 1);

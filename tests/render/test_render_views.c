@@ -24,6 +24,9 @@
  *   - the load chart panel marks the row the chart code (sim_chart_capacity) rates the radius
  *     with, and that row's text is the row of the crane definition's JSON (read here with
  *     cJSON) that the next-longer-radius rule picks, for both of the LR 1600's charts.
+ *   - shadows fall on the tops of the building, the truck bed and the pad (a pixel where
+ *     the load's shadow falls by a plane-and-ray computation here is darker with the load
+ *     than without), and a rope 300 m away is a continuous line.
  * The images stay in the build folder (tests/render/images) as artifacts.
  */
 #include "client.h"
@@ -443,7 +446,10 @@ static void test_the_hook_camera_inset_looks_down_on_the_load(void **state)
            "of 81 pixels orange\n",
            hc.eye.x, hc.eye.y, hc.eye.z, lx, ly, w, h, inside);
     assert_near(hc.fwd.z, -1.0, 1e-9); /* straight down */
-    assert_int_ge(inside, 60);
+    /* the sling legs run over the bundle's centre line, and as lines they are drawn at least
+     * GFX_LINE_MIN_PX wide (about two of the nine columns here): 56 of 81 were orange with
+     * them, 60-66 when they were thinner than a pixel */
+    assert_int_ge(inside, 50);
 }
 
 /* The rose's red north arm (0.85, 0.12, 0.10) and its white arms. */
@@ -853,6 +859,123 @@ static void test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_w
     }
 }
 
+static int obstacle_index(const char *id)
+{
+    for (int o = 0; o < R.scn->n_obstacles; o++)
+        if (strcmp(R.scn->obstacles[o].id, id) == 0)
+            return o;
+    print_error("no obstacle %s\n", id);
+    fail();
+    return -1;
+}
+
+/* Mean brightness (r + g + b) of the 5 x 5 pixels round (x, y). */
+static double brightness(double x, double y)
+{
+    double sum = 0;
+    for (int dy = -2; dy <= 2; dy++)
+        for (int dx = -2; dx <= 2; dx++) {
+            const uint8_t *c = px((int)lround(x) + dx, (int)lround(y) + dy);
+            sum += c[0] + c[1] + c[2];
+        }
+    return sum / 25.0;
+}
+
+/* Shadows fall on the tops of things, not only on the ground: the bundle of s0 held 4 m
+ * above the roof of the existing building, the truck bed and the pad. Where its centre's
+ * shadow falls on that top (the point p - d h / d_z along the sun's direction d, worked out
+ * here: a plane and a ray), seen from above and from the side away from the load, the top
+ * is darker than the same pixel with the load taken away: at most 0.75 of it (the planar
+ * shadow's alpha of 0.475 leaves about 0.53). */
+static void test_shadows_fall_on_roofs_pads_and_truck_beds(void **state)
+{
+    (void)state;
+    static const char *const tops[] = {"existing_building", "truck_bed", "pad"};
+    vec3 d = gfx_sun_dir(); /* the sun's direction is the scene's choice; the rest is ours */
+    for (size_t k = 0; k < sizeof tops / sizeof tops[0]; k++) {
+        load("s0-tower-lift.json");
+        const obstacle_def *o = &R.scn->obstacles[obstacle_index(tops[k])];
+        double top = o->center.z + o->half.z;
+        int b = gfx_scene_first_load(R.scn);
+        /* the load 4 m above the top, placed so its shadow's centre falls on the middle */
+        double h = 4.0 + R.scn->bodies[b].half.z;
+        vec3 shadow = v3(o->center.x, o->center.y, top);
+        vec3 p = v3(shadow.x + d.x * h / d.z, shadow.y + d.y * h / d.z, top + h);
+        gfx_camera cam = {.eye = v3(shadow.x - 6 * d.x, shadow.y - 6 * d.y, top + 18),
+                          .up = v3(0, 1, 0),
+                          .fovy_rad = 0.8,
+                          .znear = 0.2,
+                          .zfar = 3000};
+        cam.fwd = gfx_v3norm(gfx_v3sub(shadow, cam.eye));
+        gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+        double sx, sy;
+        assert_int_equal(gfx_project(&vp, shadow, W, H, &sx, &sy), 1);
+        double lit[2];
+        for (int with = 0; with < 2; with++) {
+            R.view->x[b] = with ? p : v3(p.x + 400, p.y, p.z);
+            char name[64];
+            snprintf(name, sizeof name, "shadow-%s-%s", tops[k], with ? "load" : "none");
+            draw(&cam, NULL, name);
+            lit[with] = brightness(sx, sy);
+        }
+        printf("shadow on %s (top at %.2f m): the load at %.1f %.1f %.1f, its shadow's centre "
+               "at %.1f %.1f -> pixel (%.0f, %.0f): brightness %.0f with the load, %.0f "
+               "without (%.2f)\n",
+               tops[k], top, p.x, p.y, p.z, shadow.x, shadow.y, sx, sy, lit[1], lit[0],
+               lit[1] / lit[0]);
+        assert_gt(lit[0], 60); /* the top itself is in the picture, lit */
+        assert_lt(lit[1], 0.75 * lit[0]);
+    }
+}
+
+/* Ropes stay continuous at a distance: s0's hoist rope seen from 300 m against the sky,
+ * where its 6 cm are about a fifth of a pixel. Along the rope's projection (from a quarter
+ * to nine tenths of its length, clear of the truck), a pixel within one of each of 60
+ * points is darker than 0.8 of the sky 10 pixels to its side: at least 57 of the 60 (a line
+ * that breaks into dashes finds the rope at a fraction of them). */
+static void test_ropes_stay_continuous_at_a_distance(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    int r = -1;
+    for (int i = 0; i < R.scn->n_ropes && r < 0; i++)
+        if (R.scn->ropes[i].kind == ROPE_HOIST && R.scn->ropes[i].top.kind == END_TIP &&
+            R.scn->ropes[i].bottom.kind == END_BODY)
+            r = i;
+    assert_int_ge(r, 0);
+    const rope_def *rd = &R.scn->ropes[r];
+    vec3 a = cl_view_tip(R.scn, R.view, rd->top.a, rd->top.b, 0.0), b = R.view->x[rd->bottom.a];
+    vec3 mid = gfx_v3scale(gfx_v3add(a, b), 0.5);
+    gfx_camera cam = {.eye = v3(mid.x, mid.y - 300, 2.0),
+                      .up = v3(0, 0, 1),
+                      .fovy_rad = 0.6,
+                      .znear = 0.2,
+                      .zfar = 3000};
+    cam.fwd = gfx_v3norm(gfx_v3sub(mid, cam.eye));
+    draw(&cam, NULL, "rope-at-300m");
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+    int found = 0, n = 60;
+    for (int k = 0; k < n; k++) {
+        double u = 0.1 + 0.65 * k / (n - 1.0); /* from the hook end (b) up */
+        vec3 p = gfx_v3add(b, gfx_v3scale(gfx_v3sub(a, b), u));
+        double x, y;
+        assert_int_equal(gfx_project(&vp, p, W, H, &x, &y), 1);
+        const uint8_t *sky = px((int)lround(x) + 10, (int)lround(y));
+        double ref = sky[0] + sky[1] + sky[2], dark = 1e9;
+        for (int dy = -1; dy <= 1; dy++)
+            for (int dx = -1; dx <= 1; dx++) {
+                const uint8_t *c = px((int)lround(x) + dx, (int)lround(y) + dy);
+                dark = fmin(dark, c[0] + c[1] + c[2]);
+            }
+        found += dark < 0.8 * ref;
+    }
+    double m_per_px = 2 * tan(0.3) / H * gfx_v3len(gfx_v3sub(mid, cam.eye));
+    printf("hoist rope from %.0f m (%.2f m a pixel, the rope %.2f m): found at %d of %d points "
+           "along it\n",
+           gfx_v3len(gfx_v3sub(mid, cam.eye)), m_per_px, 0.06, found, n);
+    assert_int_ge(found, 57);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -869,6 +992,8 @@ int main(void)
         cmocka_unit_test(test_paused_is_drawn_for_an_operator),
         cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
         cmocka_unit_test(test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_with),
+        cmocka_unit_test(test_shadows_fall_on_roofs_pads_and_truck_beds),
+        cmocka_unit_test(test_ropes_stay_continuous_at_a_distance),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
