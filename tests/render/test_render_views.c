@@ -21,6 +21,12 @@
  *   - PAUSED is drawn, in yellow, for an operator;
  *   - the capacity bar is red whenever the label says CUT-OUT (never yellow under it), the
  *     percentage is white with a dark outline over any fill, and LMI FAILED is shown.
+ *   - the load chart panel marks the row the chart code (sim_chart_capacity) rates the radius
+ *     with, and that row's text is the row of the crane definition's JSON (read here with
+ *     cJSON) that the next-longer-radius rule picks, for both of the LR 1600's charts.
+ *   - shadows fall on the tops of the building, the truck bed and the pad (a pixel where
+ *     the load's shadow falls by a plane-and-ray computation here is darker with the load
+ *     than without), and a rope 300 m away is a continuous line.
  * The images stay in the build folder (tests/render/images) as artifacts.
  */
 #include "client.h"
@@ -33,6 +39,8 @@
 #include <cmocka.h>
 
 #include "../support/asserts.h"
+
+#include <cjson/cJSON.h>
 
 #include <math.h>
 #include <stdio.h>
@@ -438,7 +446,10 @@ static void test_the_hook_camera_inset_looks_down_on_the_load(void **state)
            "of 81 pixels orange\n",
            hc.eye.x, hc.eye.y, hc.eye.z, lx, ly, w, h, inside);
     assert_near(hc.fwd.z, -1.0, 1e-9); /* straight down */
-    assert_int_ge(inside, 60);
+    /* the sling legs run over the bundle's centre line, and as lines they are drawn at least
+     * GFX_LINE_MIN_PX wide (about two of the nine columns here): 56 of 81 were orange with
+     * them, 60-66 when they were thinner than a pixel */
+    assert_int_ge(inside, 50);
 }
 
 /* The rose's red north arm (0.85, 0.12, 0.10) and its white arms. */
@@ -552,6 +563,18 @@ static void test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance(v
     assert_int_ge(panel, 5000);
 }
 
+/* A camera 40 m south and 30 m up looking north, tilted by up (sky behind the HUD for
+ * up > 0, the site for up < 0): the backdrop of the HUD pictures. */
+static gfx_camera hud_camera(double up)
+{
+    return (gfx_camera){.eye = v3(0, -40, 30),
+                        .fwd = gfx_v3norm(v3(0, 1, up)),
+                        .up = v3(0, 0, 1),
+                        .fovy_rad = 0.9,
+                        .znear = 0.2,
+                        .zfar = 3000};
+}
+
 /* Rows of message text: runs of rows in the messages' column with white glyph pixels. */
 static int message_rows(void)
 {
@@ -591,12 +614,7 @@ static void test_messages_collapse_repeats_and_show_the_newest_three(void **stat
     assert_int_equal(hi.n_msgs, HUD_MAX_MSGS); /* the oldest dropped */
     assert_string_equal(hi.msg[HUD_MAX_MSGS - 1], "message 69");
     assert_string_equal(hi.msg[0], "message 6");
-    gfx_camera cam = {.eye = v3(0, -40, 30),
-                      .fwd = gfx_v3norm(v3(0, 1, 0.6)),
-                      .up = v3(0, 0, 1),
-                      .fovy_rad = 0.9,
-                      .znear = 0.2,
-                      .zfar = 3000}; /* sky behind the text */
+    gfx_camera cam = hud_camera(0.6); /* sky behind the text */
     hud_draw(R.batch, &hi);
     draw(&cam, R.batch, "messages-newest");
     int shown = message_rows();
@@ -627,12 +645,7 @@ static void test_paused_is_drawn_for_an_operator(void **state)
     load("s0-tower-lift.json");
     static hud_info hi;
     hud_for(&hi, 40, 0, 0, 0);
-    gfx_camera cam = {.eye = v3(0, -40, 30),
-                      .fwd = gfx_v3norm(v3(0, 1, -0.4)),
-                      .up = v3(0, 0, 1),
-                      .fovy_rad = 0.9,
-                      .znear = 0.2,
-                      .zfar = 3000};
+    gfx_camera cam = hud_camera(-0.4);
     int yellow[2];
     for (int paused = 0; paused < 2; paused++) {
         hi.paused = paused;
@@ -672,12 +685,7 @@ static void test_the_bar_is_red_under_cut_out_and_its_text_readable(void **state
         int warning, cutout;
     } cases[] = {{0, 0, 0},    {50, 0, 0},   {89.5, 1, 0}, {95, 1, 0},
                  {98.5, 1, 1}, {99.5, 1, 1}, {105, 1, 1},  {130, 1, 1}};
-    gfx_camera cam = {.eye = v3(0, -40, 30),
-                      .fwd = gfx_v3norm(v3(0, 1, -0.4)),
-                      .up = v3(0, 0, 1),
-                      .fovy_rad = 0.9,
-                      .znear = 0.2,
-                      .zfar = 3000};
+    gfx_camera cam = hud_camera(-0.4);
     float bx, by, bw, bh;
     hud_capacity_bar_rect(W, H, &bx, &by, &bw, &bh);
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
@@ -731,6 +739,243 @@ static void test_the_bar_is_red_under_cut_out_and_its_text_readable(void **state
     assert_string_equal(hud_lmi_state_name(hi.lmi_state), "LMI FAILED");
 }
 
+/* Reads chart `id` of the crane definition file def (relative to the scenario folder) with
+ * cJSON, apart from the scenario loader: rows of [radius m, capacity kg]. */
+static int chart_from_json(const char *def, const char *id, double (*rows)[2], int max)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/scenarios/%s", CRANE_SOURCE_DIR, def);
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    static char text[1 << 16];
+    size_t len = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[len] = '\0';
+    cJSON *root = cJSON_ParseWithOpts(text, NULL, 0);
+    assert_non_null(root);
+    int n = -1;
+    const cJSON *ch;
+    cJSON_ArrayForEach(ch, cJSON_GetObjectItemCaseSensitive(root, "charts"))
+    {
+        const cJSON *cid = cJSON_GetObjectItemCaseSensitive(ch, "id");
+        if (!cJSON_IsString(cid) || strcmp(cid->valuestring, id) != 0)
+            continue;
+        n = 0;
+        const cJSON *row;
+        cJSON_ArrayForEach(row, cJSON_GetObjectItemCaseSensitive(ch, "rows"))
+        {
+            if (n < max) {
+                rows[n][0] = cJSON_GetArrayItem(row, 0)->valuedouble;
+                rows[n][1] = cJSON_GetArrayItem(row, 1)->valuedouble;
+            }
+            n++;
+        }
+    }
+    cJSON_Delete(root);
+    return n;
+}
+
+/* The band behind the marked chart row: (0.10, 0.30, 0.60). */
+static int is_band(const uint8_t *c)
+{
+    return abs(c[0] - 26) < 12 && abs(c[1] - 77) < 12 && abs(c[2] - 153) < 12;
+}
+
+/* The load chart panel on s4 (the LR 1600/2, both charts): for radii on a row, between rows
+ * and past the last one, the row the panel marks is the row the chart code rates the radius
+ * with (sim_chart_capacity), and its text is that row as the crane definition's JSON lists
+ * it (read here with cJSON): the next longer radius of the chart in use. The band is drawn
+ * on the marked line. */
+static void test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_with(void **state)
+{
+    (void)state;
+    load("s4-lr1600-capacity.json");
+    static crane_def cd; /* a copy whose chart is set to each of the two */
+    cd = R.scn->cranes[0];
+    assert_int_equal(cd.n_charts, 2);
+    static const double radii[] = {12.0, 13.0, 20.5, 35.1, 36.0, 36.01, 67.5, 71.9};
+    gfx_camera cam = hud_camera(0.6); /* sky behind the panel */
+    for (int chart = 0; chart < 2; chart++) {
+        double js[64][2];
+        int nj = chart_from_json("../data/cranes/lr1600.json", cd.charts[chart].id, js, 64);
+        assert_int_equal(nj, cd.charts[chart].rows);
+        cd.chart = chart;
+        for (size_t k = 0; k < sizeof radii / sizeof radii[0]; k++) {
+            static hud_info hi;
+            hud_for(&hi, 50, 0, 0, 0);
+            hi.has_slew = 1;
+            hi.radius_m = radii[k];
+            hi.chartp.open = 1;
+            hi.chartp.chart = chart;
+            snprintf(hi.chartp.hook_over, sizeof hi.chartp.hook_over, "ground");
+            char rows[HUD_CHART_ROWS][48];
+            int first, marked;
+            int n = hud_chart_lines(&hi, rows, HUD_CHART_ROWS, &first, &marked);
+            double cap = sim_chart_capacity(&cd, radii[k]); /* the chart code */
+            int jr = -1;                                    /* the JSON's next longer row */
+            for (int i = nj - 1; i >= 0; i--)
+                if (js[i][0] >= radii[k])
+                    jr = i;
+            double r_drawn = -1, t_drawn = -1;
+            if (marked >= 0)
+                assert_int_equal(sscanf(rows[marked], "%lf m %lf t", &r_drawn, &t_drawn), 2);
+            printf("%-9s r %6.2f m: chart code %8.0f kg; JSON row %d%s; panel marks '%s' "
+                   "(line %d of %d, chart row %d)\n",
+                   cd.charts[chart].id, radii[k], cap, jr, jr >= 0 ? "" : " (beyond the chart)",
+                   marked >= 0 ? rows[marked] : "-", marked, n, first + marked);
+            assert_int_gt(n, 0);
+            if (jr < 0) { /* beyond the last row: rated 0, nothing marked */
+                assert_near(cap, 0, 1e-9);
+                assert_int_equal(marked, -1);
+                continue;
+            }
+            assert_near(cap, js[jr][1], 1e-6);
+            assert_int_ge(marked, 0);
+            assert_int_equal(first + marked, jr);
+            assert_near(r_drawn, js[jr][0], 0.05);
+            assert_near(t_drawn * 1000.0, cap, 5.0);
+            if (k != 3)
+                continue;
+            /* the picture: the band lies on the marked line and on no other */
+            hud_draw(R.batch, &hi);
+            draw(&cam, R.batch, chart ? "chart-panel-superlift" : "chart-panel-main");
+            float px0, py0, pw, ph, y0;
+            hud_chart_rect(&hi, &px0, &py0, &pw, &ph, &y0);
+            int on = 0, off = 0;
+            for (int line = 0; line < n; line++) {
+                int yy = (int)(y0 + (float)line * HUD_CHART_ROW_H - 5);
+                int band = 0;
+                for (int x = (int)px0 + 12; x < (int)(px0 + pw) - 12; x++)
+                    band += is_band(px(x, yy));
+                if (line == marked)
+                    on = band;
+                else
+                    off = band > off ? band : off;
+            }
+            printf("  band: %d pixels on the marked line, at most %d on another\n", on, off);
+            assert_int_ge(on, 150);
+            assert_int_le(off, 10);
+        }
+    }
+}
+
+static int obstacle_index(const char *id)
+{
+    for (int o = 0; o < R.scn->n_obstacles; o++)
+        if (strcmp(R.scn->obstacles[o].id, id) == 0)
+            return o;
+    print_error("no obstacle %s\n", id);
+    fail();
+    return -1;
+}
+
+/* Mean brightness (r + g + b) of the 5 x 5 pixels round (x, y). */
+static double brightness(double x, double y)
+{
+    double sum = 0;
+    for (int dy = -2; dy <= 2; dy++)
+        for (int dx = -2; dx <= 2; dx++) {
+            const uint8_t *c = px((int)lround(x) + dx, (int)lround(y) + dy);
+            sum += c[0] + c[1] + c[2];
+        }
+    return sum / 25.0;
+}
+
+/* Shadows fall on the tops of things, not only on the ground: the bundle of s0 held 4 m
+ * above the roof of the existing building, the truck bed and the pad. Where its centre's
+ * shadow falls on that top (the point p - d h / d_z along the sun's direction d, worked out
+ * here: a plane and a ray), seen from above and from the side away from the load, the top
+ * is darker than the same pixel with the load taken away: at most 0.75 of it (the planar
+ * shadow's alpha of 0.475 leaves about 0.53). */
+static void test_shadows_fall_on_roofs_pads_and_truck_beds(void **state)
+{
+    (void)state;
+    static const char *const tops[] = {"existing_building", "truck_bed", "pad"};
+    vec3 d = gfx_sun_dir(); /* the sun's direction is the scene's choice; the rest is ours */
+    for (size_t k = 0; k < sizeof tops / sizeof tops[0]; k++) {
+        load("s0-tower-lift.json");
+        const obstacle_def *o = &R.scn->obstacles[obstacle_index(tops[k])];
+        double top = o->center.z + o->half.z;
+        int b = gfx_scene_first_load(R.scn);
+        /* the load 4 m above the top, placed so its shadow's centre falls on the middle */
+        double h = 4.0 + R.scn->bodies[b].half.z;
+        vec3 shadow = v3(o->center.x, o->center.y, top);
+        vec3 p = v3(shadow.x + d.x * h / d.z, shadow.y + d.y * h / d.z, top + h);
+        gfx_camera cam = {.eye = v3(shadow.x - 6 * d.x, shadow.y - 6 * d.y, top + 18),
+                          .up = v3(0, 1, 0),
+                          .fovy_rad = 0.8,
+                          .znear = 0.2,
+                          .zfar = 3000};
+        cam.fwd = gfx_v3norm(gfx_v3sub(shadow, cam.eye));
+        gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+        double sx, sy;
+        assert_int_equal(gfx_project(&vp, shadow, W, H, &sx, &sy), 1);
+        double lit[2];
+        for (int with = 0; with < 2; with++) {
+            R.view->x[b] = with ? p : v3(p.x + 400, p.y, p.z);
+            char name[64];
+            snprintf(name, sizeof name, "shadow-%s-%s", tops[k], with ? "load" : "none");
+            draw(&cam, NULL, name);
+            lit[with] = brightness(sx, sy);
+        }
+        printf("shadow on %s (top at %.2f m): the load at %.1f %.1f %.1f, its shadow's centre "
+               "at %.1f %.1f -> pixel (%.0f, %.0f): brightness %.0f with the load, %.0f "
+               "without (%.2f)\n",
+               tops[k], top, p.x, p.y, p.z, shadow.x, shadow.y, sx, sy, lit[1], lit[0],
+               lit[1] / lit[0]);
+        assert_gt(lit[0], 60); /* the top itself is in the picture, lit */
+        assert_lt(lit[1], 0.75 * lit[0]);
+    }
+}
+
+/* Ropes stay continuous at a distance: s0's hoist rope seen from 300 m against the sky,
+ * where its 6 cm are about a fifth of a pixel. Along the rope's projection (from a quarter
+ * to nine tenths of its length, clear of the truck), a pixel within one of each of 60
+ * points is darker than 0.8 of the sky 10 pixels to its side: at least 57 of the 60 (a line
+ * that breaks into dashes finds the rope at a fraction of them). */
+static void test_ropes_stay_continuous_at_a_distance(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    int r = -1;
+    for (int i = 0; i < R.scn->n_ropes && r < 0; i++)
+        if (R.scn->ropes[i].kind == ROPE_HOIST && R.scn->ropes[i].top.kind == END_TIP &&
+            R.scn->ropes[i].bottom.kind == END_BODY)
+            r = i;
+    assert_int_ge(r, 0);
+    const rope_def *rd = &R.scn->ropes[r];
+    vec3 a = cl_view_tip(R.scn, R.view, rd->top.a, rd->top.b, 0.0), b = R.view->x[rd->bottom.a];
+    vec3 mid = gfx_v3scale(gfx_v3add(a, b), 0.5);
+    gfx_camera cam = {.eye = v3(mid.x, mid.y - 300, 2.0),
+                      .up = v3(0, 0, 1),
+                      .fovy_rad = 0.6,
+                      .znear = 0.2,
+                      .zfar = 3000};
+    cam.fwd = gfx_v3norm(gfx_v3sub(mid, cam.eye));
+    draw(&cam, NULL, "rope-at-300m");
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+    int found = 0, n = 60;
+    for (int k = 0; k < n; k++) {
+        double u = 0.1 + 0.65 * k / (n - 1.0); /* from the hook end (b) up */
+        vec3 p = gfx_v3add(b, gfx_v3scale(gfx_v3sub(a, b), u));
+        double x, y;
+        assert_int_equal(gfx_project(&vp, p, W, H, &x, &y), 1);
+        const uint8_t *sky = px((int)lround(x) + 10, (int)lround(y));
+        double ref = sky[0] + sky[1] + sky[2], dark = 1e9;
+        for (int dy = -1; dy <= 1; dy++)
+            for (int dx = -1; dx <= 1; dx++) {
+                const uint8_t *c = px((int)lround(x) + dx, (int)lround(y) + dy);
+                dark = fmin(dark, c[0] + c[1] + c[2]);
+            }
+        found += dark < 0.8 * ref;
+    }
+    double m_per_px = 2 * tan(0.3) / H * gfx_v3len(gfx_v3sub(mid, cam.eye));
+    printf("hoist rope from %.0f m (%.2f m a pixel, the rope %.2f m): found at %d of %d points "
+           "along it\n",
+           gfx_v3len(gfx_v3sub(mid, cam.eye)), m_per_px, 0.06, found, n);
+    assert_int_ge(found, 57);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -746,6 +991,9 @@ int main(void)
         cmocka_unit_test(test_messages_collapse_repeats_and_show_the_newest_three),
         cmocka_unit_test(test_paused_is_drawn_for_an_operator),
         cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
+        cmocka_unit_test(test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_with),
+        cmocka_unit_test(test_shadows_fall_on_roofs_pads_and_truck_beds),
+        cmocka_unit_test(test_ropes_stay_continuous_at_a_distance),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
