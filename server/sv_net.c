@@ -556,51 +556,22 @@ static void on_signal(uv_signal_t *h, int signum)
     check_stop(net);
 }
 
-int sv_run(const sv_config *cfg, FILE *out)
+/* Binds ENet's host on --bind/--port and sets it up for the server above it: packet sizes,
+ * the intercept hook, batched UDP and the kernel's buffers. Fills *addr (what was asked
+ * for). Returns SV_EXIT_OK, or the exit code after saying why on stderr. */
+static int host_open(sv_net *net, const sv_config *cfg, ENetAddress *addr)
 {
-    char err[1024];
-    int exit_code = SV_EXIT_OK;
-    if (sv_pool_enet_initialize() != 0) {
-        fprintf(stderr, "crane-server: cannot initialise ENet\n");
-        return SV_EXIT_RUNTIME;
-    }
-    sv_net *net = calloc(1, sizeof *net);
-    if (!net) {
-        enet_deinitialize();
-        return SV_EXIT_RUNTIME;
-    }
-    sv_transport tr = {.ctx = net, .send = tr_send, .disconnect = tr_disconnect, .rtt_ms = tr_rtt};
-    net->srv = sv_server_create(cfg, &tr, err, sizeof err, &exit_code);
-    if (!net->srv) {
-        fprintf(stderr, "crane-server: %s\n", err);
-        free(net);
-        enet_deinitialize();
-        return exit_code;
-    }
-    /* Clients of a faster session send faster (an operator one input per tick). */
-    net->time_scale = cfg->time_scale > 0 ? cfg->time_scale : 1.0;
-    double rate = cfg->rate_limit * (net->time_scale > 1 ? net->time_scale : 1);
-    sv_limiter_init(&net->lim, rate, 2.0 * rate);
-    if (sv_cookie_init(&net->cookie_key) != 0) {
-        fprintf(stderr, "crane-server: no random numbers for the handshake key\n");
-        exit_code = SV_EXIT_RUNTIME;
-        goto out;
-    }
-
-    ENetAddress addr;
-    memset(&addr, 0, sizeof addr);
-    if (enet_address_set_host_ip(&addr, cfg->bind) != 0 &&
-        enet_address_set_host(&addr, cfg->bind) != 0) {
+    memset(addr, 0, sizeof *addr);
+    if (enet_address_set_host_ip(addr, cfg->bind) != 0 &&
+        enet_address_set_host(addr, cfg->bind) != 0) {
         fprintf(stderr, "crane-server: --bind: cannot resolve '%s'\n", cfg->bind);
-        exit_code = SV_EXIT_USAGE;
-        goto out;
+        return SV_EXIT_USAGE;
     }
-    addr.port = (enet_uint16)cfg->port;
-    net->host = enet_host_create(&addr, (size_t)cfg->max_clients, PROTO_CH_COUNT, 0, 0);
+    addr->port = (enet_uint16)cfg->port;
+    net->host = enet_host_create(addr, (size_t)cfg->max_clients, PROTO_CH_COUNT, 0, 0);
     if (!net->host) {
         fprintf(stderr, "crane-server: cannot bind UDP %s:%d\n", cfg->bind, cfg->port);
-        exit_code = SV_EXIT_RUNTIME;
-        goto out;
+        return SV_EXIT_RUNTIME;
     }
     /* ENet's own per-address limit counts half-open peers too; the cookie check and
      * half_open_admit() bound those, and service() counts connected ones. */
@@ -608,8 +579,7 @@ int sv_run(const sv_config *cfg, FILE *out)
     net->heard_ms = calloc(net->host->peerCount, sizeof *net->heard_ms);
     if (!net->heard_ms) {
         fprintf(stderr, "crane-server: out of memory\n");
-        exit_code = SV_EXIT_RUNTIME;
-        goto out;
+        return SV_EXIT_RUNTIME;
     }
     /* A packet (either way) is at most the largest welcome; clients' messages are checked
      * against PROTO_MAX_CLIENT_MSG when they arrive. */
@@ -619,7 +589,6 @@ int sv_run(const sv_config *cfg, FILE *out)
         max_packet = 64 * 1024;
     net->host->maximumPacketSize = max_packet;
     net->srv->max_packet = max_packet;
-    net->srv->out = out;
     net->host->maximumWaitingData = SV_MAX_WAITING_DATA;
     net->host->intercept = net_intercept;
     sv_udp_attach(cfg->udp_batch ? net->host->socket : -1);
@@ -632,18 +601,16 @@ int sv_run(const sv_config *cfg, FILE *out)
                 "crane-server: UDP receive buffer %d bytes (asked for %d; the kernel caps it at "
                 "net.core.rmem_max): under heavy load datagrams may be dropped\n",
                 rcvbuf, SV_UDP_BUFFER);
+    return SV_EXIT_OK;
+}
 
-    ENetAddress bound;
-    if (enet_socket_get_address(net->host->socket, &bound) < 0)
-        bound = addr;
-    char ip[64];
-    if (enet_address_get_host_ip(&addr, ip, sizeof ip) < 0)
-        snprintf(ip, sizeof ip, "%s", cfg->bind);
-
+/* The loop's handles: the socket's poll, the tick timer (armed) and the two signals.
+ * Returns SV_EXIT_OK, or SV_EXIT_RUNTIME after saying why, with the loop closed again. */
+static int loop_open(sv_net *net, const sv_config *cfg)
+{
     if (uv_loop_init(&net->loop) != 0) {
         fprintf(stderr, "crane-server: cannot create the event loop\n");
-        exit_code = SV_EXIT_RUNTIME;
-        goto out;
+        return SV_EXIT_RUNTIME;
     }
     int rc = uv_poll_init(&net->loop, &net->poll, net->host->socket);
     if (rc == 0) {
@@ -669,11 +636,10 @@ int sv_run(const sv_config *cfg, FILE *out)
     }
     if (rc != 0) {
         fprintf(stderr, "crane-server: event loop setup: %s\n", uv_strerror(rc));
-        exit_code = SV_EXIT_RUNTIME;
         close_all(net);
         uv_run(&net->loop, UV_RUN_DEFAULT);
         uv_loop_close(&net->loop);
-        goto out;
+        return SV_EXIT_RUNTIME;
     }
     net->period_ns = (uint64_t)(1e9 / ((double)net->srv->tick_hz * net->time_scale) + 0.5);
     net->start_ns = uv_hrtime();
@@ -681,7 +647,19 @@ int sv_run(const sv_config *cfg, FILE *out)
     net->stats_period_ns = (uint64_t)(cfg->stats_s * 1e9);
     net->next_stats_ns = net->start_ns + net->stats_period_ns;
     uv_timer_start(&net->timer, on_timer, net->period_ns / 1000000u, 0);
+    return SV_EXIT_OK;
+}
 
+/* The lines a launcher waits for on stdout (docs/server.md): where it listens, the seats'
+ * codes, "ready"; and the server's rates on stderr. */
+static void announce(sv_net *net, const sv_config *cfg, const ENetAddress *addr, FILE *out)
+{
+    ENetAddress bound;
+    if (enet_socket_get_address(net->host->socket, &bound) < 0)
+        bound = *addr;
+    char ip[64];
+    if (enet_address_get_host_ip(addr, ip, sizeof ip) < 0)
+        snprintf(ip, sizeof ip, "%s", cfg->bind);
     fprintf(out, "listening %s:%u\n", ip, (unsigned)bound.port);
     sv_server_print_seats(net->srv, out);
     fprintf(out, "ready\n");
@@ -690,10 +668,12 @@ int sv_run(const sv_config *cfg, FILE *out)
             "crane-server: %d session(s), tick %u Hz, snapshots %u Hz (operators %u Hz), "
             "max packet %zu bytes\n",
             net->srv->n_sessions, net->srv->tick_hz, net->srv->snapshot_hz, net->srv->operator_hz,
-            max_packet);
+            net->host->maximumPacketSize);
+}
 
-    uv_run(&net->loop, UV_RUN_DEFAULT);
-    uv_loop_close(&net->loop);
+/* The summary on stderr once the loop has stopped. */
+static void summary(sv_net *net)
+{
     if (net->stats_period_ns)
         stats_print(net, uv_hrtime());
     fprintf(stderr,
@@ -716,8 +696,46 @@ int sv_run(const sv_config *cfg, FILE *out)
         fprintf(stderr,
                 "crane-server: UDP: the kernel dropped %lld datagrams (receive buffer full)\n",
                 drops);
-    exit_code = SV_EXIT_OK;
-out:
+}
+
+int sv_run(const sv_config *cfg, FILE *out)
+{
+    char err[1024];
+    int exit_code = SV_EXIT_OK;
+    if (sv_pool_enet_initialize() != 0) {
+        fprintf(stderr, "crane-server: cannot initialise ENet\n");
+        return SV_EXIT_RUNTIME;
+    }
+    sv_net *net = calloc(1, sizeof *net);
+    if (!net) {
+        enet_deinitialize();
+        return SV_EXIT_RUNTIME;
+    }
+    sv_transport tr = {.ctx = net, .send = tr_send, .disconnect = tr_disconnect, .rtt_ms = tr_rtt};
+    net->srv = sv_server_create(cfg, &tr, err, sizeof err, &exit_code);
+    if (!net->srv) {
+        fprintf(stderr, "crane-server: %s\n", err);
+        free(net);
+        enet_deinitialize();
+        return exit_code;
+    }
+    /* Clients of a faster session send faster (an operator one input per tick). */
+    net->time_scale = cfg->time_scale > 0 ? cfg->time_scale : 1.0;
+    double rate = cfg->rate_limit * (net->time_scale > 1 ? net->time_scale : 1);
+    sv_limiter_init(&net->lim, rate, 2.0 * rate);
+    ENetAddress addr;
+    if (sv_cookie_init(&net->cookie_key) != 0) {
+        fprintf(stderr, "crane-server: no random numbers for the handshake key\n");
+        exit_code = SV_EXIT_RUNTIME;
+    } else if ((exit_code = host_open(net, cfg, &addr)) == SV_EXIT_OK) {
+        net->srv->out = out;
+        if ((exit_code = loop_open(net, cfg)) == SV_EXIT_OK) {
+            announce(net, cfg, &addr, out);
+            uv_run(&net->loop, UV_RUN_DEFAULT);
+            uv_loop_close(&net->loop);
+            summary(net);
+        }
+    }
     if (net->host) {
         sv_udp_detach();
         enet_host_destroy(net->host);

@@ -133,8 +133,10 @@ static int welcome_size(sv_server *srv, const sv_session *s)
     return proto_encode_welcome(srv->welcome_buf, PROTO_MAX_WELCOME, &w);
 }
 
-sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *err, size_t errlen,
-                            int *exit_code)
+/* The server without sessions: rates, limits and the client table from cfg. Returns NULL
+ * with err filled and *exit_code set. */
+static sv_server *server_alloc(const sv_config *cfg, const sv_transport *tr, char *err,
+                               size_t errlen, int *exit_code)
 {
     *exit_code = SV_EXIT_USAGE;
     if (cfg->n_scenarios > cfg->max_sessions) {
@@ -142,15 +144,20 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
                  cfg->max_sessions);
         return NULL;
     }
+    if (cfg->n_scenarios + cfg->n_replays > cfg->max_sessions) {
+        snprintf(err, errlen, "%d sessions but --max-sessions %d",
+                 cfg->n_scenarios + cfg->n_replays, cfg->max_sessions);
+        return NULL;
+    }
     if (!(cfg->tick_hz >= 1 && cfg->tick_hz <= 1000) || !(cfg->snapshot_hz > 0) ||
         cfg->max_clients < 1 || cfg->max_clients > 4095) {
         snprintf(err, errlen, "bad rates or limits");
         return NULL;
     }
+    *exit_code = SV_EXIT_RUNTIME;
     sv_server *srv = calloc(1, sizeof *srv);
     if (!srv) {
         snprintf(err, errlen, "out of memory");
-        *exit_code = SV_EXIT_RUNTIME;
         return NULL;
     }
     srv->cfg = *cfg;
@@ -179,7 +186,6 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
         sv_limiter_join_init(srv->joins);
     if (!srv->clients || !srv->welcome_buf || !srv->joins) {
         snprintf(err, errlen, "out of memory");
-        *exit_code = SV_EXIT_RUNTIME;
         sv_server_destroy(srv);
         return NULL;
     }
@@ -187,24 +193,23 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
         srv->clients[i].session = -1;
         srv->clients[i].seat_session = -1;
     }
-    if (cfg->n_scenarios + cfg->n_replays > cfg->max_sessions) {
-        snprintf(err, errlen, "%d sessions but --max-sessions %d",
-                 cfg->n_scenarios + cfg->n_replays, cfg->max_sessions);
-        sv_server_destroy(srv);
-        return NULL;
-    }
-    if (cfg->record)
-        sv_record_open_catalog(srv);
+    *exit_code = SV_EXIT_OK;
+    return srv;
+}
+
+/* The sessions of --scenario and --replay, ids from 1, each with a welcome that fits.
+ * Returns 0, or -1 with err filled. */
+static int open_sessions(sv_server *srv, char *err, size_t errlen)
+{
+    const sv_config *cfg = &srv->cfg;
     for (int i = 0; i < cfg->n_scenarios + cfg->n_replays; i++) {
         uint32_t id = (uint32_t)(i + 1);
         sv_session *s =
             i < cfg->n_scenarios
                 ? sv_session_create(id, cfg->scenarios[i], err, errlen)
                 : sv_replay_create(id, cfg->replays[i - cfg->n_scenarios], 0, err, errlen);
-        if (!s) {
-            sv_server_destroy(srv);
-            return NULL;
-        }
+        if (!s)
+            return -1;
         hold_session(srv, s);
         int n = welcome_size(srv, s);
         if (n < 0) {
@@ -212,35 +217,43 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
                      "%s: the resolved scenario (%zu bytes) does not fit a welcome "
                      "(%d bytes at most)",
                      s->path, s->json_len, PROTO_MAX_WELCOME);
-            sv_server_destroy(srv);
-            return NULL;
+            return -1;
         }
         if ((size_t)n > srv->max_welcome)
             srv->max_welcome = (size_t)n;
     }
-    sv_library_init(srv);
+    return 0;
+}
+
+/* --codes: the admin's code and the first session's seats named there. Returns 0, or
+ * SV_ECODES with err filled. */
+static int apply_codes(sv_server *srv, char *err, size_t errlen)
+{
     char seat_codes[1024] = "";
-    if (cfg->codes && sv_args_split_admin(cfg->codes, seat_codes, sizeof seat_codes,
-                                          srv->admin_code, err, errlen) != 0) {
-        sv_server_destroy(srv);
-        return NULL;
+    if (srv->cfg.codes && sv_args_split_admin(srv->cfg.codes, seat_codes, sizeof seat_codes,
+                                              srv->admin_code, err, errlen) != 0)
+        return SV_ECODES;
+    if (!seat_codes[0])
+        return 0;
+    sv_code_spec specs[SV_MAX_CODE_SPECS];
+    int n = 0;
+    if (sv_codes_parse(seat_codes, specs, SV_MAX_CODE_SPECS, &n, err, errlen) != 0)
+        return SV_ECODES;
+    if (srv->n_sessions == 0) {
+        snprintf(err, errlen, "--codes given but no --scenario");
+        return SV_ECODES;
     }
-    if (seat_codes[0]) {
-        sv_code_spec specs[SV_MAX_CODE_SPECS];
-        int n = 0;
-        if (sv_codes_parse(seat_codes, specs, SV_MAX_CODE_SPECS, &n, err, errlen) != 0 ||
-            srv->n_sessions == 0) {
-            if (srv->n_sessions == 0)
-                snprintf(err, errlen, "--codes given but no --scenario");
-            sv_server_destroy(srv);
-            return NULL;
-        }
-        for (int i = 0; i < n; i++)
-            if (apply_code_spec(srv->sessions[0], &specs[i], err, errlen) != 0) {
-                sv_server_destroy(srv);
-                return NULL;
-            }
-    }
+    for (int i = 0; i < n; i++)
+        if (apply_code_spec(srv->sessions[0], &specs[i], err, errlen) != 0)
+            return SV_ECODES;
+    return 0;
+}
+
+/* A random code for every seat without one, and for the admin when --codes gave none, each
+ * unlike every other. Returns 0, SV_ECODES (the admin's code is a seat's) or SV_ERANDOM,
+ * with err filled. */
+static int assign_random_codes(sv_server *srv, char *err, size_t errlen)
+{
     for (int i = 0; i < srv->n_sessions; i++) {
         sv_session *s = srv->sessions[i];
         for (int k = 0; k < s->n_seats; k++) {
@@ -250,9 +263,7 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
             do {
                 if (sv_codes_random(code) != 0) {
                     snprintf(err, errlen, "getrandom failed");
-                    *exit_code = SV_EXIT_RUNTIME;
-                    sv_server_destroy(srv);
-                    return NULL;
+                    return SV_ERANDOM;
                 }
             } while (code_in_use(srv, code));
             snprintf(s->seats[k].code, sizeof s->seats[k].code, "%s", code);
@@ -260,18 +271,41 @@ sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *
     }
     if (srv->admin_code[0] && seat_code_in_use(srv, srv->admin_code)) {
         snprintf(err, errlen, "--codes: the admin code is also a seat's code");
-        sv_server_destroy(srv);
-        return NULL;
+        return SV_ECODES;
     }
     while (!srv->admin_code[0]) {
         if (sv_codes_random(srv->admin_code) != 0) {
             snprintf(err, errlen, "getrandom failed");
-            *exit_code = SV_EXIT_RUNTIME;
-            sv_server_destroy(srv);
-            return NULL;
+            return SV_ERANDOM;
         }
         if (seat_code_in_use(srv, srv->admin_code))
             srv->admin_code[0] = '\0';
+    }
+    return 0;
+}
+
+sv_server *sv_server_create(const sv_config *cfg, const sv_transport *tr, char *err, size_t errlen,
+                            int *exit_code)
+{
+    sv_server *srv = server_alloc(cfg, tr, err, errlen, exit_code);
+    if (!srv)
+        return NULL;
+    *exit_code = SV_EXIT_USAGE;
+    if (cfg->record)
+        sv_record_open_catalog(srv);
+    if (open_sessions(srv, err, errlen) != 0) {
+        sv_server_destroy(srv);
+        return NULL;
+    }
+    sv_library_init(srv);
+    int rc = apply_codes(srv, err, errlen);
+    if (rc == 0)
+        rc = assign_random_codes(srv, err, errlen);
+    if (rc != 0) {
+        if (rc == SV_ERANDOM)
+            *exit_code = SV_EXIT_RUNTIME;
+        sv_server_destroy(srv);
+        return NULL;
     }
     for (int i = 0; i < srv->n_sessions; i++)
         if (!srv->sessions[i]->player)
@@ -632,50 +666,30 @@ static void enter_session(sv_server *srv, int slot, int si)
     }
 }
 
-static void handle_hello(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len,
-                         uint64_t now_ms)
+/* A hello with the admin code: the admin joins the lobby. */
+static void join_admin(sv_server *srv, int slot, const msg_hello *h)
 {
     sv_client *cl = &srv->clients[slot];
-    int is_hello = proto_peek_type(buf, len) == MSG_HELLO;
-    if (is_hello && channel != PROTO_CH_CONTROL) {
-        cl->n_bad++;
-        sv_server_reject(srv, slot, REJECT_MALFORMED, "expected a hello on the control channel", 0);
-        return;
-    }
-    /* The version is read first, at offset 2 in every version, so that a hello of another
-     * version is told so whatever its body is. */
-    if (is_hello && len >= 4 && (unsigned)(buf[2] | buf[3] << 8) != PROTO_VERSION) {
-        char text[96];
-        snprintf(text, sizeof text, "protocol version %u not supported; this server accepts %d",
-                 (unsigned)(buf[2] | buf[3] << 8), PROTO_VERSION);
-        sv_server_reject(srv, slot, REJECT_VERSION, text, 0);
-        return;
-    }
-    msg_hello h;
-    int rc = is_hello ? proto_decode_hello(buf, len, &h) : PROTO_ETYPE;
-    if (rc != 0) {
-        cl->n_bad++;
-        sv_server_reject(srv, slot, REJECT_MALFORMED, "expected a hello", 0);
-        return;
-    }
-    if (sv_server_join_refused(srv, slot, now_ms))
-        return;
-    if (srv->admin_code[0] && sv_codes_equal(h.code, srv->admin_code)) {
-        snprintf(cl->name, sizeof cl->name, "%s", h.name);
-        sanitize_name(cl->name, cl->id);
-        cl->state = SV_CL_JOINED;
-        cl->role = ROLE_INSTRUCTOR;
-        cl->admin = 1;
-        cl->crane = -1;
-        fprintf(stderr, "%s: client %" PRIu32 " '%s' joined as the admin (lobby)\n", cl->addr,
-                cl->id, cl->name);
-        send_lobby_welcome(srv, slot);
-        return;
-    }
+    snprintf(cl->name, sizeof cl->name, "%s", h->name);
+    sanitize_name(cl->name, cl->id);
+    cl->state = SV_CL_JOINED;
+    cl->role = ROLE_INSTRUCTOR;
+    cl->admin = 1;
+    cl->crane = -1;
+    fprintf(stderr, "%s: client %" PRIu32 " '%s' joined as the admin (lobby)\n", cl->addr, cl->id,
+            cl->name);
+    send_lobby_welcome(srv, slot);
+}
+
+/* A hello with any other code: the seat it names, taken over when it is a one-place seat
+ * held by another connection, or a reject. */
+static void join_seat(sv_server *srv, int slot, const msg_hello *h, uint64_t now_ms)
+{
+    sv_client *cl = &srv->clients[slot];
     /* A wrong admin code is a wrong join code: the same reject, the same accounting. */
     int si = -1, seat = -1;
     for (int i = 0; i < srv->n_sessions && seat < 0; i++) {
-        seat = sv_session_find_code(srv->sessions[i], h.code);
+        seat = sv_session_find_code(srv->sessions[i], h->code);
         si = i;
     }
     if (seat < 0) {
@@ -704,7 +718,7 @@ static void handle_hello(sv_server *srv, int slot, int channel, const uint8_t *b
         sv_server_reject(srv, slot, REJECT_SERVER_FULL, "session full", 0);
         return;
     }
-    snprintf(cl->name, sizeof cl->name, "%s", h.name);
+    snprintf(cl->name, sizeof cl->name, "%s", h->name);
     sanitize_name(cl->name, cl->id);
     cl->state = SV_CL_JOINED;
     cl->role = st->role;
@@ -721,6 +735,40 @@ static void handle_hello(sv_server *srv, int slot, int channel, const uint8_t *b
     if (taken_over)
         sv_session_emit(srv, s, PEV_SEAT_TAKEN_OVER, cl->name, role, v3(0, 0, 0), 0);
     enter_session(srv, slot, si);
+}
+
+static void handle_hello(sv_server *srv, int slot, int channel, const uint8_t *buf, size_t len,
+                         uint64_t now_ms)
+{
+    sv_client *cl = &srv->clients[slot];
+    int is_hello = proto_peek_type(buf, len) == MSG_HELLO;
+    if (is_hello && channel != PROTO_CH_CONTROL) {
+        cl->n_bad++;
+        sv_server_reject(srv, slot, REJECT_MALFORMED, "expected a hello on the control channel", 0);
+        return;
+    }
+    /* The version is read first, at offset 2 in every version, so that a hello of another
+     * version is told so whatever its body is. */
+    if (is_hello && len >= 4 && (unsigned)(buf[2] | buf[3] << 8) != PROTO_VERSION) {
+        char text[96];
+        snprintf(text, sizeof text, "protocol version %u not supported; this server accepts %d",
+                 (unsigned)(buf[2] | buf[3] << 8), PROTO_VERSION);
+        sv_server_reject(srv, slot, REJECT_VERSION, text, 0);
+        return;
+    }
+    msg_hello h;
+    int rc = is_hello ? proto_decode_hello(buf, len, &h) : PROTO_ETYPE;
+    if (rc != 0) {
+        cl->n_bad++;
+        sv_server_reject(srv, slot, REJECT_MALFORMED, "expected a hello", 0);
+        return;
+    }
+    if (sv_server_join_refused(srv, slot, now_ms))
+        return;
+    if (srv->admin_code[0] && sv_codes_equal(h.code, srv->admin_code))
+        join_admin(srv, slot, &h);
+    else
+        join_seat(srv, slot, &h, now_ms);
 }
 
 static void send_scenario_list(sv_server *srv, int slot)
@@ -794,6 +842,143 @@ static int instructor_join(sv_server *srv, int slot, uint32_t session_id)
     return 0;
 }
 
+/* MSG_INPUT: every client's acknowledgement; the crane's operator also moves it. */
+static void on_input(sv_server *srv, int slot, sv_session *s, const uint8_t *buf, size_t len,
+                     uint64_t now_ms)
+{
+    sv_client *cl = &srv->clients[slot];
+    msg_input m;
+    int rc = proto_decode_input(buf, len, &m);
+    if (rc != 0) {
+        note_bad(srv, slot, now_ms, "input", rc);
+        return;
+    }
+    if (!s) {
+        cl->n_unauth++;
+        return;
+    }
+    sv_session_ack(s, cl, m.ack_tick);
+    if (cl->role != ROLE_OPERATOR || cl->session != cl->seat_session || s->player ||
+        s->crane[cl->crane].operator_slot != slot) {
+        cl->n_unauth++;
+        return;
+    }
+    sv_input_result res;
+    if (sv_input_apply(&s->crane[cl->crane], &m, now_ms, &res) != 0) {
+        note_bad(srv, slot, now_ms, "input (axis count)", PROTO_ERANGE);
+        return;
+    }
+    /* Redundant copies of applied frames are expected; a message with nothing new
+     * (a duplicate, or one overtaken by a later one) is what counts as stale. */
+    if (res.applied == 0 && res.stale > 0)
+        cl->n_stale++;
+    for (int i = 0; i < res.invalid; i++)
+        note_bad(srv, slot, now_ms, "input (lever -32768)", PROTO_ERANGE);
+    if (res.applied > 0 && res.switches_before != s->crane[cl->crane].switches)
+        sv_input_announce(srv, s, cl->crane, res.switches_before);
+}
+
+/* MSG_SIGNAL from a signal person or an instructor: relayed as a PEV_SIGNAL event. */
+static void on_signal(sv_server *srv, int slot, sv_session *s, const uint8_t *buf, size_t len,
+                      uint64_t now_ms)
+{
+    sv_client *cl = &srv->clients[slot];
+    msg_signal m;
+    int rc = proto_decode_signal(buf, len, &m);
+    if (rc != 0) {
+        note_bad(srv, slot, now_ms, "signal", rc);
+        return;
+    }
+    if ((cl->role != ROLE_SIGNAL && cl->role != ROLE_INSTRUCTOR) || !s) {
+        cl->n_unauth++;
+        return;
+    }
+    const char *name = sim_signal_name(m.signal);
+    if (!name) {
+        note_bad(srv, slot, now_ms, "signal number", PROTO_ERANGE);
+        return;
+    }
+    char b[2 * SIM_ID_LEN + 2];
+    snprintf(b, sizeof b, "%s%s", name, m.move_slowly ? " MOVE_SLOWLY" : "");
+    sv_session_emit_signal(srv, s, cl->name, b, m.signal);
+}
+
+/* The server's instructor commands (sessions, recordings, joining another session); the
+ * rest go to the session watched. Returns 0, or SV_EINVAL when refused. */
+static int server_command(sv_server *srv, int slot, sv_session *s, const msg_instructor *m)
+{
+    sv_client *cl = &srv->clients[slot];
+    char why[512];
+    int si;
+    switch (m->cmd) {
+    case ICMD_OPEN_SESSION:
+        si = sv_library_open(srv, m->scenario, cl->name, why, sizeof why);
+        if (si < 0) {
+            fprintf(stderr, "%s: client %" PRIu32 " cannot open '%s': %s\n", cl->addr, cl->id,
+                    m->scenario, why);
+            return SV_EINVAL;
+        }
+        send_session_info(srv, slot, srv->sessions[si]);
+        return 0;
+    case ICMD_LIST_SCENARIOS:
+        send_scenario_list(srv, slot);
+        return 0;
+    case ICMD_END_SESSION:
+        si = sv_server_find_session(srv, m->session_id);
+        if (si < 0 || !srv->sessions[si]->active)
+            return SV_EINVAL;
+        sv_session_end(srv, srv->sessions[si], cl->name);
+        return 0;
+    case ICMD_JOIN:
+        return instructor_join(srv, slot, m->session_id);
+    case ICMD_LIST_RECORDINGS:
+        sv_replay_send_list(srv, slot);
+        return 0;
+    case ICMD_OPEN_RECORDING:
+        si = sv_replay_open_catalog(srv, (int64_t)m->arg, why, sizeof why);
+        if (si < 0) {
+            fprintf(stderr, "%s: client %" PRIu32 " cannot open recording %" PRIu64 ": %s\n",
+                    cl->addr, cl->id, m->arg, why);
+            return SV_EINVAL;
+        }
+        return instructor_join(srv, slot, srv->sessions[si]->id);
+    default:
+        return s ? sv_session_instructor(srv, s, cl, m) : SV_EINVAL;
+    }
+}
+
+/* MSG_INSTRUCTOR from an instructor; opening and ending sessions and listing the library
+ * take the admin. */
+static void on_instructor(sv_server *srv, int slot, sv_session *s, const uint8_t *buf, size_t len,
+                          uint64_t now_ms)
+{
+    sv_client *cl = &srv->clients[slot];
+    msg_instructor m;
+    int rc = proto_decode_instructor(buf, len, &m);
+    if (rc != 0) {
+        note_bad(srv, slot, now_ms, "instructor command", rc);
+        return;
+    }
+    if (cl->role != ROLE_INSTRUCTOR) {
+        cl->n_unauth++;
+        return;
+    }
+    if ((m.cmd == ICMD_OPEN_SESSION || m.cmd == ICMD_END_SESSION ||
+         m.cmd == ICMD_LIST_SCENARIOS) &&
+        !cl->admin) {
+        /* Opening and ending sessions takes the admin code; a seat's code is not it. */
+        cl->n_unauth++;
+        fprintf(stderr, "%s: client %" PRIu32 " '%s': %s refused: not the admin\n", cl->addr,
+                cl->id, cl->name,
+                m.cmd == ICMD_OPEN_SESSION  ? "open session"
+                : m.cmd == ICMD_END_SESSION ? "end session"
+                                            : "list scenarios");
+        return;
+    }
+    if (server_command(srv, slot, s, &m) != 0)
+        note_bad(srv, slot, now_ms, "instructor command", PROTO_ERANGE);
+}
+
 static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t len, uint64_t now_ms)
 {
     sv_client *cl = &srv->clients[slot];
@@ -802,37 +987,9 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
     int type = proto_peek_type(buf, len);
     int rc;
     switch (type) {
-    case MSG_INPUT: {
-        msg_input m;
-        if ((rc = proto_decode_input(buf, len, &m)) != 0) {
-            note_bad(srv, slot, now_ms, "input", rc);
-            return;
-        }
-        if (!s) {
-            cl->n_unauth++;
-            return;
-        }
-        sv_session_ack(s, cl, m.ack_tick);
-        if (cl->role != ROLE_OPERATOR || cl->session != cl->seat_session || s->player ||
-            s->crane[cl->crane].operator_slot != slot) {
-            cl->n_unauth++;
-            return;
-        }
-        sv_input_result res;
-        if (sv_input_apply(&s->crane[cl->crane], &m, now_ms, &res) != 0) {
-            note_bad(srv, slot, now_ms, "input (axis count)", PROTO_ERANGE);
-            return;
-        }
-        /* Redundant copies of applied frames are expected; a message with nothing new
-         * (a duplicate, or one overtaken by a later one) is what counts as stale. */
-        if (res.applied == 0 && res.stale > 0)
-            cl->n_stale++;
-        for (int i = 0; i < res.invalid; i++)
-            note_bad(srv, slot, now_ms, "input (lever -32768)", PROTO_ERANGE);
-        if (res.applied > 0 && res.switches_before != s->crane[cl->crane].switches)
-            sv_input_announce(srv, s, cl->crane, res.switches_before);
+    case MSG_INPUT:
+        on_input(srv, slot, s, buf, len, now_ms);
         return;
-    }
     case MSG_ACK: {
         msg_ack m;
         if ((rc = proto_decode_ack(buf, len, &m)) != 0) {
@@ -843,84 +1000,12 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
             sv_session_ack(s, cl, m.ack_tick);
         return;
     }
-    case MSG_SIGNAL: {
-        msg_signal m;
-        if ((rc = proto_decode_signal(buf, len, &m)) != 0) {
-            note_bad(srv, slot, now_ms, "signal", rc);
-            return;
-        }
-        if ((cl->role != ROLE_SIGNAL && cl->role != ROLE_INSTRUCTOR) || !s) {
-            cl->n_unauth++;
-            return;
-        }
-        const char *name = sim_signal_name(m.signal);
-        if (!name) {
-            note_bad(srv, slot, now_ms, "signal number", PROTO_ERANGE);
-            return;
-        }
-        char b[2 * SIM_ID_LEN + 2];
-        snprintf(b, sizeof b, "%s%s", name, m.move_slowly ? " MOVE_SLOWLY" : "");
-        sv_session_emit_signal(srv, s, cl->name, b, m.signal);
+    case MSG_SIGNAL:
+        on_signal(srv, slot, s, buf, len, now_ms);
         return;
-    }
-    case MSG_INSTRUCTOR: {
-        msg_instructor m;
-        if ((rc = proto_decode_instructor(buf, len, &m)) != 0) {
-            note_bad(srv, slot, now_ms, "instructor command", rc);
-            return;
-        }
-        if (cl->role != ROLE_INSTRUCTOR) {
-            cl->n_unauth++;
-            return;
-        }
-        if ((m.cmd == ICMD_OPEN_SESSION || m.cmd == ICMD_END_SESSION ||
-             m.cmd == ICMD_LIST_SCENARIOS) &&
-            !cl->admin) {
-            /* Opening and ending sessions takes the admin code; a seat's code is not it. */
-            cl->n_unauth++;
-            fprintf(stderr, "%s: client %" PRIu32 " '%s': %s refused: not the admin\n", cl->addr,
-                    cl->id, cl->name,
-                    m.cmd == ICMD_OPEN_SESSION  ? "open session"
-                    : m.cmd == ICMD_END_SESSION ? "end session"
-                                                : "list scenarios");
-            return;
-        }
-        if (m.cmd == ICMD_OPEN_SESSION) {
-            char why[512];
-            int si = sv_library_open(srv, m.scenario, cl->name, why, sizeof why);
-            if (si < 0)
-                fprintf(stderr, "%s: client %" PRIu32 " cannot open '%s': %s\n", cl->addr, cl->id,
-                        m.scenario, why);
-            else
-                send_session_info(srv, slot, srv->sessions[si]);
-            rc = si < 0 ? SV_EINVAL : 0;
-        } else if (m.cmd == ICMD_LIST_SCENARIOS) {
-            send_scenario_list(srv, slot);
-            rc = 0;
-        } else if (m.cmd == ICMD_END_SESSION) {
-            int si = sv_server_find_session(srv, m.session_id);
-            rc = si < 0 || !srv->sessions[si]->active ? SV_EINVAL : 0;
-            if (rc == 0)
-                sv_session_end(srv, srv->sessions[si], cl->name);
-        } else if (m.cmd == ICMD_JOIN) {
-            rc = instructor_join(srv, slot, m.session_id);
-        } else if (m.cmd == ICMD_LIST_RECORDINGS) {
-            sv_replay_send_list(srv, slot);
-            rc = 0;
-        } else if (m.cmd == ICMD_OPEN_RECORDING) {
-            char why[512];
-            int si = sv_replay_open_catalog(srv, (int64_t)m.arg, why, sizeof why);
-            if (si < 0)
-                fprintf(stderr, "%s: client %" PRIu32 " cannot open recording %" PRIu64 ": %s\n",
-                        cl->addr, cl->id, m.arg, why);
-            rc = si < 0 ? SV_EINVAL : instructor_join(srv, slot, srv->sessions[si]->id);
-        } else {
-            rc = s ? sv_session_instructor(srv, s, cl, &m) : SV_EINVAL;
-        }
-        if (rc != 0)
-            note_bad(srv, slot, now_ms, "instructor command", PROTO_ERANGE);
+    case MSG_INSTRUCTOR:
+        on_instructor(srv, slot, s, buf, len, now_ms);
         return;
-    }
     case MSG_LIST_REQUEST:
         if ((rc = proto_decode_list_request(buf, len)) != 0) {
             note_bad(srv, slot, now_ms, "list request", rc);
