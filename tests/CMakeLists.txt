@@ -30,6 +30,8 @@ function(crane_add_test_dir dir label)
 endfunction()
 
 crane_add_test_dir(unit unit)
+# test_server reads the WELCOME's scenario JSON as a client in another language would.
+target_link_libraries(test_server PRIVATE PkgConfig::CJSON)
 crane_add_test_dir(validation validation)
 crane_add_test_dir(integration integration)
 # Helpers of the integration tests (proxy, harness), linked into them.

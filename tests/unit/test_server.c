@@ -22,6 +22,8 @@
 
 #include <cmocka.h>
 
+#include <cjson/cJSON.h>
+
 #include "../support/asserts.h"
 
 #ifndef M_PI
@@ -1647,6 +1649,98 @@ static void a_full_disk_stops_the_recording_not_the_session(void **state)
     remove_tree(dir);
 }
 
+/* ------------------------------------------------------------------------------------------
+ * Issue 17 item 12: where a client finds the axis kinds (docs/protocol.md 4.2 and 5). For
+ * every shipped scenario, an observer's WELCOME from the server is decoded and its scenario
+ * JSON read as a client in another language would, with a JSON parser at the documented
+ * place: /cranes/C/definition/axes/A/kind, the definition's axes array in order (not
+ * /cranes/C/axes, the initial values by id). Each crane has as many of them as the
+ * snapshot's n_axes, and an axis the document puts in 1e-4 rad ("revolute", "rotator") or
+ * mm ("prismatic", "hoist") is quantised in that unit by the server: 1 (rad or m) is
+ * 10000 or 1000 on the wire.
+ */
+static int observer_seat(const sv_session *s)
+{
+    for (int k = 0; k < s->n_seats; k++)
+        if (s->seats[k].role == ROLE_OBSERVER)
+            return k;
+    fail_msg("%s has no observer seat", s->path);
+    return -1;
+}
+
+/* Reads the kinds of the welcome's scenario (the document's place) and checks them against
+ * the server's quantisation of the session's scenario; returns the axes seen. */
+static int check_axis_kinds(const char *file, const msg_welcome *w, const sv_session *s)
+{
+    cJSON *doc = cJSON_ParseWithLength(w->scenario, w->scenario_len);
+    if (!doc)
+        fail_msg("%s: the welcome's scenario is not JSON", file);
+    const cJSON *cranes = cJSON_GetObjectItemCaseSensitive(doc, "cranes");
+    if (!cJSON_IsArray(cranes))
+        fail_msg("%s: the welcome's scenario has no /cranes array", file);
+    assert_int_equal(cJSON_GetArraySize(cranes), s->sc->n_cranes);
+    static world_state ws;
+    static proto_state st;
+    memset(&ws, 0, sizeof ws);
+    for (int c = 0; c < s->sc->n_cranes; c++)
+        for (int a = 0; a < SIM_MAX_AXES; a++)
+            ws.crane[c].q[a] = 1.0;
+    proto_state_from_world(&st, s->sc, &ws, NULL);
+    int seen = 0;
+    for (int c = 0; c < cJSON_GetArraySize(cranes); c++) {
+        const cJSON *def =
+            cJSON_GetObjectItemCaseSensitive(cJSON_GetArrayItem(cranes, c), "definition");
+        const cJSON *axes = cJSON_GetObjectItemCaseSensitive(def, "axes");
+        if (!cJSON_IsObject(def) || !cJSON_IsArray(axes))
+            fail_msg("%s: /cranes/%d/definition/axes is not an array in the welcome", file, c);
+        assert_int_equal(cJSON_GetArraySize(axes), st.n_axes[c]);
+        for (int a = 0; a < cJSON_GetArraySize(axes); a++) {
+            const cJSON *kind =
+                cJSON_GetObjectItemCaseSensitive(cJSON_GetArrayItem(axes, a), "kind");
+            if (!cJSON_IsString(kind))
+                fail_msg("%s: /cranes/%d/definition/axes/%d/kind is not a string", file, c, a);
+            const char *k = kind->valuestring;
+            int angle = strcmp(k, "revolute") == 0 || strcmp(k, "rotator") == 0;
+            int length = strcmp(k, "prismatic") == 0 || strcmp(k, "hoist") == 0;
+            if (!angle && !length)
+                fail_msg("%s: /cranes/%d/definition/axes/%d/kind is '%s'", file, c, a, k);
+            print_message("%s: /cranes/%d/definition/axes/%d/kind %s: 1 %s = %d\n", file, c, a,
+                          k, angle ? "rad" : "m", (int)st.crane[c].q[a]);
+            assert_int_equal(st.crane[c].q[a], angle ? 10000 : 1000);
+            seen++;
+        }
+    }
+    cJSON_Delete(doc);
+    return seen;
+}
+
+static void every_scenario_s_welcome_has_its_axis_kinds_where_the_document_says(void **state)
+{
+    (void)state;
+    DIR *d = opendir(CRANE_SOURCE_DIR "/scenarios");
+    assert_non_null(d);
+    int scenarios = 0, axes = 0;
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        size_t n = strlen(e->d_name);
+        if (n < 6 || strcmp(e->d_name + n - 5, ".json") != 0)
+            continue;
+        char path[512];
+        snprintf(path, sizeof path, CRANE_SOURCE_DIR "/scenarios/%s", e->d_name);
+        fixture *fx = make_fixture(path, NULL);
+        const sv_session *s = fx->srv->sessions[0];
+        join(fx, 0, s->seats[observer_seat(s)].code, "reader");
+        msg_welcome w = first_welcome(fx, 0);
+        assert_int_equal(w.session_id, s->id);
+        axes += check_axis_kinds(e->d_name, &w, s);
+        scenarios++;
+        teardown((void **)&fx);
+    }
+    closedir(d);
+    assert_int_ge(scenarios, 10); /* the shipped scenarios were found */
+    assert_int_ge(axes, scenarios);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1663,6 +1757,7 @@ int main(void)
         cmocka_unit_test(every_seat_gets_a_unique_code),
         cmocka_unit_test(operator_code_without_crane_is_refused_for_two_cranes),
         cmocka_unit_test(bad_scenario_names_the_file),
+        cmocka_unit_test(every_scenario_s_welcome_has_its_axis_kinds_where_the_document_says),
         cmocka_unit_test(command_line_defaults_and_errors),
         cmocka_unit_test(command_line_takes_opt_equals_value),
         cmocka_unit_test(bucket_passes_the_burst_then_the_rate),
