@@ -32,16 +32,6 @@
 #define SCENARIO CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json"
 #define WAIT_S 30.0 /* generous: only guards against a hang */
 
-/* cmocka 1.1.5 has no double assertion: this one prints both sides. */
-#define assert_cmp(a, op, b)                                                                       \
-    do {                                                                                           \
-        double a_ = (double)(a), b_ = (double)(b);                                                 \
-        if (!(a_ op b_)) {                                                                         \
-            print_error("%s = %.9g is not %s %s = %.9g\n", #a, a_, #op, #b, b_);                   \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
-
 typedef it_fixture fixture;
 
 static int setup(void **state)

@@ -33,16 +33,6 @@
 #define WAIT_S 30.0             /* generous: only guards against a hang */
 #define PEER_TIMEOUT_MAX_S 30.0 /* enet_peer_timeout(peer, 32, 2000, 30000), sv_net.c */
 
-/* cmocka 1.1.5 has no double assertion: this one prints both sides. */
-#define assert_cmp(a, op, b)                                                                       \
-    do {                                                                                           \
-        double a_ = (double)(a), b_ = (double)(b);                                                 \
-        if (!(a_ op b_)) {                                                                         \
-            print_error("%s = %.9g is not %s %s = %.9g\n", #a, a_, #op, #b, b_);                   \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
-
 typedef it_fixture fixture;
 
 static int setup(void **state)

@@ -31,29 +31,13 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-
-/* cmocka 1.1.5 compares integers only: these print both sides (and the tolerance). */
-#define assert_cmp(a, op, b)                                                                       \
-    do {                                                                                           \
-        double a_ = (double)(a), b_ = (double)(b);                                                 \
-        if (!(a_ op b_)) {                                                                         \
-            print_error("%s = %.9g is not %s %s = %.9g\n", #a, a_, #op, #b, b_);                   \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
-#define assert_near(a, b, tol)                                                                     \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
-        if (!(a_ - b_ <= t_ && b_ - a_ <= t_)) {                                                   \
-            print_error("%s = %.9g, %s = %.9g, differ by more than %g\n", #a, a_, #b, b_, t_);     \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
 
 #define BASE_SCENARIO CRANE_SOURCE_DIR "/scenarios/s0-tower-lift.json"
 #define IMG_DIR CRANE_RENDER_OUT

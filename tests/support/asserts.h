@@ -97,6 +97,16 @@
             fail_msg("%s = %jd >= %s = %jd", #a, a_, #b, b_);                                      \
     } while (0)
 
+/* a OP b for any comparison operator, as in assert_cmp(n, <=, max), both sides printed.
+ * The sides are compared as long double, which holds every int64_t, uint64_t and double
+ * exactly where its significand has 64 bits (x86-64), so integers and doubles mix safely. */
+#define assert_cmp(a, op, b)                                                                       \
+    do {                                                                                           \
+        long double a_ = (long double)(a), b_ = (long double)(b);                                  \
+        if (!(a_ op b_))                                                                           \
+            fail_msg("%s = %.21Lg is not %s %s = %.21Lg", #a, a_, #op, #b, b_);                    \
+    } while (0)
+
 /* A finite double / a NaN, with the value printed when it is not. */
 #define assert_finite(a)                                                                           \
     do {                                                                                           \

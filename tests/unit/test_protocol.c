@@ -18,6 +18,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -31,37 +33,13 @@
 
 #define BUF 4096
 
-/* cmocka 1.1.5 compares integers for equality only, and assert_true() prints no values:
- * these print both sides (integers as long long, doubles with the tolerance). */
-#define assert_cmp(a, op, b)                                                                       \
-    do {                                                                                           \
-        long long a_ = (long long)(a), b_ = (long long)(b);                                        \
-        if (!(a_ op b_)) {                                                                         \
-            print_error("%s = %lld is not %s %s = %lld\n", #a, a_, #op, #b, b_);                   \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
+/* An integer in [lo, hi], both bounds printed (cmocka's assert_in_range is unsigned; the
+ * other printing asserts are tests/support/asserts.h's). */
 #define assert_between(v, lo, hi)                                                                  \
     do {                                                                                           \
         long long v_ = (long long)(v), lo_ = (long long)(lo), hi_ = (long long)(hi);               \
         if (v_ < lo_ || v_ > hi_) {                                                                \
             print_error("%s = %lld is not in [%lld, %lld]\n", #v, v_, lo_, hi_);                   \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
-#define assert_dbl_cmp(a, op, b)                                                                   \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b);                                                                 \
-        if (!(a_ op b_)) {                                                                         \
-            print_error("%s = %.17g is not %s %s = %.17g\n", #a, a_, #op, #b, b_);                 \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
-#define assert_near(a, b, tol)                                                                     \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
-        if (!(a_ - b_ <= t_ && b_ - a_ <= t_)) {                                                   \
-            print_error("%s = %.17g, %s = %.17g, differ by more than %g\n", #a, a_, #b, b_, t_);   \
             fail();                                                                                \
         }                                                                                          \
     } while (0)
@@ -2058,7 +2036,7 @@ static void check_view(const scenario *s, const world_state *ws, const proto_vie
         double eq = quat_error(bs->q, v->q_body[b]);
         if (eq > 1e-4)
             print_error("body %d: quaternion error %g\n", b, eq);
-        assert_dbl_cmp(eq, <=, 1e-4);
+        assert_cmp(eq, <=, 1e-4);
         *worst_quat = fmax(*worst_quat, eq);
     }
     for (int r = 0; r < s->n_ropes; r++) {
@@ -2398,7 +2376,7 @@ static void test_typical_snapshot_sizes_are_small(void **state)
            "baseline mean %.1f (max %d) bytes\n",
            full, moving_full, idle, (double)sum1 / n1, max1, (double)sum6 / n6, max6);
     assert_between(idle, 1, 12);
-    assert_dbl_cmp((double)sum1 / n1, <=, 90.0);
+    assert_cmp((double)sum1 / n1, <=, 90.0);
     world_destroy(w);
     free(s);
 }
