@@ -25,6 +25,21 @@
 #define M_PI 3.14159265358979323846
 #endif
 
+/* The slew, trolley and hoist axes, the trolley tip and the radius axis both cranes have. */
+#define TOWER_AXES_AND_TIP                                                                         \
+    "     {\"id\": \"slew\", \"kind\": \"revolute\","                                              \
+    "      \"dh\": {\"a\": 0, \"alpha_deg\": 0, \"d\": 0, \"theta_deg\": 0},"                      \
+    "      \"min\": -360, \"max\": 360, \"v_max\": 4, \"a_max\": 1, \"initial\": 0,"               \
+    "      \"moment_sign\": 0},"                                                                   \
+    "     {\"id\": \"trolley\", \"kind\": \"prismatic\","                                          \
+    "      \"dh\": {\"a\": 0, \"alpha_deg\": -90, \"d\": 0, \"theta_deg\": 0},"                    \
+    "      \"min\": 3, \"max\": 40, \"v_max\": 1, \"a_max\": 0.5, \"initial\": 15,"                \
+    "      \"moment_sign\": 1},"                                                                   \
+    "     {\"id\": \"hoist\", \"kind\": \"hoist\", \"min\": 1, \"max\": 40, \"v_max\": 1,"         \
+    "      \"a_max\": 0.5, \"moment_sign\": -1}],"                                                 \
+    "    \"tips\": [{\"id\": \"trolley\", \"frame\": \"trolley\", \"offset\": [0, 1, 0]}],"        \
+    "    \"radius_axis\": \"slew\","
+
 /* Two cranes so that ids really are resolved to indices: tc2 is crane 1 and its climbing
  * axis comes first, so its trolley and hoist have other indices than tc1's. Two load charts
  * on tc1 for the chart command. */
@@ -34,19 +49,7 @@ static const char scenario_json[] =
     " \"cranes\": ["
     "  {\"id\": \"tc1\", \"position\": [0, 0, 0], \"chart\": \"main\", \"definition\": {"
     "    \"model\": \"test tower\", \"family\": \"tower\", \"base_offset\": [0, 0, 30],"
-    "    \"axes\": ["
-    "     {\"id\": \"slew\", \"kind\": \"revolute\","
-    "      \"dh\": {\"a\": 0, \"alpha_deg\": 0, \"d\": 0, \"theta_deg\": 0},"
-    "      \"min\": -360, \"max\": 360, \"v_max\": 4, \"a_max\": 1, \"initial\": 0,"
-    "      \"moment_sign\": 0},"
-    "     {\"id\": \"trolley\", \"kind\": \"prismatic\","
-    "      \"dh\": {\"a\": 0, \"alpha_deg\": -90, \"d\": 0, \"theta_deg\": 0},"
-    "      \"min\": 3, \"max\": 40, \"v_max\": 1, \"a_max\": 0.5, \"initial\": 15,"
-    "      \"moment_sign\": 1},"
-    "     {\"id\": \"hoist\", \"kind\": \"hoist\", \"min\": 1, \"max\": 40, \"v_max\": 1,"
-    "      \"a_max\": 0.5, \"moment_sign\": -1}],"
-    "    \"tips\": [{\"id\": \"trolley\", \"frame\": \"trolley\", \"offset\": [0, 1, 0]}],"
-    "    \"radius_axis\": \"slew\","
+    "    \"axes\": [" TOWER_AXES_AND_TIP
     "    \"charts\": [{\"id\": \"main\", \"rows\": [[20, 5000], [40, 2500]]},"
     "                {\"id\": \"reduced\", \"rows\": [[20, 3000], [40, 1500]]}]}},"
     "  {\"id\": \"tc2\", \"position\": [60, 0, 0], \"chart\": \"main\", \"definition\": {"
@@ -55,19 +58,7 @@ static const char scenario_json[] =
     "     {\"id\": \"climb\", \"kind\": \"prismatic\","
     "      \"dh\": {\"a\": 0, \"alpha_deg\": 0, \"d\": 0, \"theta_deg\": 0},"
     "      \"min\": 0, \"max\": 10, \"v_max\": 0.01, \"a_max\": 0.01, \"initial\": 0,"
-    "      \"moment_sign\": 0},"
-    "     {\"id\": \"slew\", \"kind\": \"revolute\","
-    "      \"dh\": {\"a\": 0, \"alpha_deg\": 0, \"d\": 0, \"theta_deg\": 0},"
-    "      \"min\": -360, \"max\": 360, \"v_max\": 4, \"a_max\": 1, \"initial\": 0,"
-    "      \"moment_sign\": 0},"
-    "     {\"id\": \"trolley\", \"kind\": \"prismatic\","
-    "      \"dh\": {\"a\": 0, \"alpha_deg\": -90, \"d\": 0, \"theta_deg\": 0},"
-    "      \"min\": 3, \"max\": 40, \"v_max\": 1, \"a_max\": 0.5, \"initial\": 15,"
-    "      \"moment_sign\": 1},"
-    "     {\"id\": \"hoist\", \"kind\": \"hoist\", \"min\": 1, \"max\": 40, \"v_max\": 1,"
-    "      \"a_max\": 0.5, \"moment_sign\": -1}],"
-    "    \"tips\": [{\"id\": \"trolley\", \"frame\": \"trolley\", \"offset\": [0, 1, 0]}],"
-    "    \"radius_axis\": \"slew\","
+    "      \"moment_sign\": 0}," TOWER_AXES_AND_TIP
     "    \"charts\": [{\"id\": \"main\", \"rows\": [[20, 5000], [40, 2500]]}]}}],"
     " \"hooks\": ["
     "  {\"id\": \"hook1\", \"crane\": \"tc1\", \"mass_kg\": 200, \"radius_m\": 0.3,"
