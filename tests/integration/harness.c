@@ -292,6 +292,27 @@ void it_fixture_stop(it_fixture *f)
     f->srv.pid = 0;
 }
 
+void *it_fixture_create(size_t size, const char *name, const char *scenario_path)
+{
+    const char *args[] = {"--scenario", scenario_path, NULL};
+    it_fixture *f = size >= sizeof *f ? calloc(1, size) : NULL;
+    if (!f) {
+        fprintf(stderr, "%s: no memory for a fixture of %zu bytes\n", name, size);
+        return NULL;
+    }
+    if (it_fixture_start(f, name, args) != 0) {
+        free(f);
+        return NULL;
+    }
+    return f;
+}
+
+void it_fixture_destroy(void *f)
+{
+    it_fixture_stop(f);
+    free(f);
+}
+
 const char *it_server_code(const it_server *s, const char *role, const char *crane)
 {
     for (int i = 0; i < s->n_seats; i++)

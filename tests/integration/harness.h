@@ -86,6 +86,13 @@ int it_fixture_start(it_fixture *f, const char *name, const char *const *server_
 /* SIGKILLs and reaps every child and closes the server's pipe; the folder stays, with the
  * files a failure is read from. f may be NULL. */
 void it_fixture_stop(it_fixture *f);
+/* The set-up most tests share: allocates size bytes (zeroed) for a test's fixture whose
+ * first member is an it_fixture (or that is one) and starts that with "--scenario
+ * SCENARIO_PATH" as it_fixture_start() does. Returns it, or NULL after a message on stderr,
+ * with nothing left running. */
+void *it_fixture_create(size_t size, const char *name, const char *scenario_path);
+/* Stops the it_fixture at the start of f and frees f; f may be NULL. */
+void it_fixture_destroy(void *f);
 
 /* Starts crane-client --headless --connect 127.0.0.1:port --code code --name name with
  * --events DIR/NAME.jsonl, --csv DIR/NAME.csv and stderr to DIR/NAME.err, plus extra

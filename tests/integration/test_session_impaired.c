@@ -43,12 +43,9 @@ typedef struct {
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    const char *args[] = {"--scenario", DATA "quick-lift.json", NULL};
-    if (!f || it_fixture_start(&f->it, "impaired", args) != 0) {
-        free(f);
+    fixture *f = it_fixture_create(sizeof *f, "impaired", DATA "quick-lift.json");
+    if (!f)
         return -1;
-    }
     char err[512];
     for (int i = 0; i < 2; i++) {
         np_config pc = {
@@ -57,8 +54,7 @@ static int setup(void **state)
             fprintf(stderr, "proxy: %s\n", err);
             /* cmocka runs no teardown after a failed setup */
             np_proxy_stop(f->px[0]);
-            it_fixture_stop(&f->it);
-            free(f);
+            it_fixture_destroy(f);
             return -1;
         }
     }
@@ -70,10 +66,10 @@ static int teardown(void **state)
 {
     fixture *f = *state;
     if (f) {
-        it_fixture_stop(&f->it);
+        it_fixture_stop(&f->it); /* the clients first, then their proxies */
         for (int i = 0; i < 2; i++)
             np_proxy_stop(f->px[i]);
-        free(f);
+        it_fixture_destroy(f);
     }
     return 0;
 }

@@ -47,12 +47,9 @@ static const np_impair lossy = {
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    const char *args[] = {"--scenario", DATA "quick-lift.json", NULL};
-    if (!f || it_fixture_start(&f->it, "lossy", args) != 0) {
-        free(f);
+    fixture *f = it_fixture_create(sizeof *f, "lossy", DATA "quick-lift.json");
+    if (!f)
         return -1;
-    }
     char err[512];
     np_config pc = {.to_host = "127.0.0.1",
                     .to_port = f->it.srv.port,
@@ -61,8 +58,7 @@ static int setup(void **state)
                     .down = lossy};
     if (np_proxy_start(&pc, &f->px, err, sizeof err) != 0) {
         fprintf(stderr, "proxy: %s\n", err);
-        it_fixture_stop(&f->it); /* cmocka runs no teardown after a failed setup */
-        free(f);
+        it_fixture_destroy(f); /* cmocka runs no teardown after a failed setup */
         return -1;
     }
     *state = f;
@@ -73,8 +69,7 @@ static int teardown(void **state)
 {
     fixture *f = *state;
     np_proxy_stop(f->px);
-    it_fixture_stop(&f->it);
-    free(f);
+    it_fixture_destroy(f);
     return 0;
 }
 

@@ -47,12 +47,9 @@ typedef struct {
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    const char *args[] = {"--scenario", SCENARIO, NULL};
-    if (!f || it_fixture_start(&f->it, "pause", args) != 0) {
-        free(f);
+    fixture *f = it_fixture_create(sizeof *f, "pause", SCENARIO);
+    if (!f)
         return -1;
-    }
     for (int i = 0; i < N_CL; i++)
         f->last_rt[i] = -INFINITY;
     *state = f;
@@ -65,8 +62,7 @@ static int teardown(void **state)
     if (f) {
         for (int i = 0; i < N_CL; i++)
             cl_client_destroy(f->cl[i]);
-        it_fixture_stop(&f->it);
-        free(f);
+        it_fixture_destroy(f);
     }
     return 0;
 }

@@ -37,20 +37,13 @@ typedef it_fixture fixture;
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    const char *args[] = {"--scenario", DATA "quick-lift.json", NULL};
-    if (!f || it_fixture_start(f, "reconnect", args) != 0) {
-        free(f);
-        return -1;
-    }
-    *state = f;
-    return 0;
+    *state = it_fixture_create(sizeof(fixture), "reconnect", DATA "quick-lift.json");
+    return *state ? 0 : -1;
 }
 
 static int teardown(void **state)
 {
-    it_fixture_stop(*state);
-    free(*state);
+    it_fixture_destroy(*state);
     return 0;
 }
 
