@@ -173,6 +173,22 @@ void it_client_file(char *out, size_t n, const char *dir, const char *name, cons
     snprintf(out, n, "%s/%s.%s", dir, name, ext);
 }
 
+pid_t it_client_join(it_procs *ps, uint16_t port, const char *code, const char *name,
+                     const char *dir, const char *const *extra, double timeout_s)
+{
+    pid_t pid = it_client_start(ps, port, code, name, dir, extra);
+    if (pid <= 0)
+        return -1;
+    char path[600];
+    it_client_file(path, sizeof path, dir, name, "err");
+    if (!it_file_wait_for(path, "joined session", timeout_s)) {
+        it_file_print_tail(path, 2000);
+        fprintf(stderr, "%s: no \"joined session\" within %g s\n", path, timeout_s);
+        return -1;
+    }
+    return pid;
+}
+
 pid_t it_client_start(it_procs *ps, uint16_t port, const char *code, const char *name,
                       const char *dir, const char *const *extra)
 {

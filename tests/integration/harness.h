@@ -99,6 +99,11 @@ void it_fixture_destroy(void *f);
  * arguments (NULL-terminated, may be NULL). Returns the pid, or -1. */
 pid_t it_client_start(it_procs *ps, uint16_t port, const char *code, const char *name,
                       const char *dir, const char *const *extra);
+/* it_client_start(), then waits at most timeout_s for "joined session" in DIR/NAME.err.
+ * Returns the pid once joined; -1 when it did not start or join, after printing the end of
+ * its stderr and what it waited for. */
+pid_t it_client_join(it_procs *ps, uint16_t port, const char *code, const char *name,
+                     const char *dir, const char *const *extra, double timeout_s);
 /* DIR/NAME.EXT into out. */
 void it_client_file(char *out, size_t n, const char *dir, const char *name, const char *ext);
 

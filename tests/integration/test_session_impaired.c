@@ -136,9 +136,8 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
     const char *const lift[] = {
         "--script", DATA "quick-lift.script", "--duration", "120", "--rate", "30", NULL};
     pid_t oper =
-        it_client_start(&f->it.ps, np_proxy_port(f->px[0]), op, "operator", f->it.dir, lift);
-    it_client_file(path, sizeof path, f->it.dir, "operator", "err");
-    it_assert_file_wait_for(path, "joined session", WAIT_S);
+        it_client_join(&f->it.ps, np_proxy_port(f->px[0]), op, "operator", f->it.dir, lift, WAIT_S);
+    assert_int_gt(oper, 0);
     np_proxy_set(f->px[0], &bad, &bad);
     double t_join = it_now();
 

@@ -88,11 +88,9 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
     char path[512];
     /* Viewers first, so that the whole lift happens in front of them. */
     for (int i = 0; i < 3; i++) {
-        pid[i] = it_client_start(&f->ps, f->srv.port, codes[i], names[i], f->dir,
-                                 i == 0 ? viewer_args : signal_args);
+        pid[i] = it_client_join(&f->ps, f->srv.port, codes[i], names[i], f->dir,
+                                i == 0 ? viewer_args : signal_args, WAIT_S);
         assert_int_gt(pid[i], 0);
-        it_client_file(path, sizeof path, f->dir, names[i], "err");
-        it_assert_file_wait_for(path, "joined session", WAIT_S);
     }
     double t0 = it_now();
     pid[3] = it_client_start(&f->ps, f->srv.port, op, names[3], f->dir, script_args);

@@ -69,16 +69,14 @@ static void an_operator_who_leaves_mid_lift_brakes_the_crane_and_can_come_back(v
     const char *vnames[2] = {"observer", "instructor"};
     const char *vcodes[2] = {obs, ins};
     for (int i = 0; i < 2; i++) {
-        pv[i] = it_client_start(&f->ps, f->srv.port, vcodes[i], vnames[i], f->dir, viewer);
-        it_client_file(path, sizeof path, f->dir, vnames[i], "err");
-        it_assert_file_wait_for(path, "joined session", WAIT_S);
+        pv[i] = it_client_join(&f->ps, f->srv.port, vcodes[i], vnames[i], f->dir, viewer, WAIT_S);
+        assert_int_gt(pv[i], 0);
     }
 
     /* 3.5 s into the quick lift the crane slews at full ramp. */
     const char *const lift[] = {"--script", DATA "quick-lift.script", "--duration", "120", NULL};
-    pid_t p1 = it_client_start(&f->ps, f->srv.port, op, "first", f->dir, lift);
-    it_client_file(path, sizeof path, f->dir, "first", "err");
-    it_assert_file_wait_for(path, "joined session", WAIT_S);
+    pid_t p1 = it_client_join(&f->ps, f->srv.port, op, "first", f->dir, lift, WAIT_S);
+    assert_int_gt(p1, 0);
     it_sleep(3.5);
     double t_leave = it_now();
     it_term(p1);
@@ -157,13 +155,11 @@ static void an_operator_whose_process_dies_is_braked_then_reported_lost(void **s
     const char *obs = it_server_code(&f->srv, "observer", NULL);
     char path[512];
     const char *const viewer[] = {"--duration", "120", NULL};
-    pid_t pv = it_client_start(&f->ps, f->srv.port, obs, "observer", f->dir, viewer);
-    it_client_file(path, sizeof path, f->dir, "observer", "err");
-    it_assert_file_wait_for(path, "joined session", WAIT_S);
+    pid_t pv = it_client_join(&f->ps, f->srv.port, obs, "observer", f->dir, viewer, WAIT_S);
+    assert_int_gt(pv, 0);
     const char *const lift[] = {"--script", DATA "quick-lift.script", "--duration", "120", NULL};
-    pid_t p1 = it_client_start(&f->ps, f->srv.port, op, "doomed", f->dir, lift);
-    it_client_file(path, sizeof path, f->dir, "doomed", "err");
-    it_assert_file_wait_for(path, "joined session", WAIT_S);
+    pid_t p1 = it_client_join(&f->ps, f->srv.port, op, "doomed", f->dir, lift, WAIT_S);
+    assert_int_gt(p1, 0);
     it_sleep(2.0);
     double t_kill = it_now();
     it_kill(p1);

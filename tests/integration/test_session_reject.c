@@ -247,10 +247,9 @@ static void a_name_that_is_not_utf8_is_written_as_valid_json(void **state)
     static const char name[] = "bad\xff\xc3(n\xe2\x82";
     static const char shown[] = "bad\xef\xbf\xbd\xef\xbf\xbd(n\xef\xbf\xbd";
     const char *const args[] = {"--duration", "300", NULL};
-    pid_t watch = it_client_start(&f->ps, f->srv.port, obs, "watch", f->dir, args);
+    pid_t watch = it_client_join(&f->ps, f->srv.port, obs, "watch", f->dir, args, WAIT_S);
+    assert_int_gt(watch, 0);
     char path[512];
-    it_client_file(path, sizeof path, f->dir, "watch", "err");
-    it_assert_file_wait_for(path, "joined session", WAIT_S);
     pid_t named = it_client_start(&f->ps, f->srv.port, obs, name, f->dir, args);
     it_client_file(path, sizeof path, f->dir, "watch", "jsonl");
     it_assert_file_wait_for(path, "(n", WAIT_S); /* its role_joined, however written */
