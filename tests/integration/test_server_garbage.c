@@ -32,34 +32,17 @@
 #define SCENARIO CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json"
 #define WAIT_S 30.0 /* generous: only guards against a hang */
 
-/* cmocka 1.1.5 has no double assertion: this one prints both sides. */
-#define assert_cmp(a, op, b)                                                                       \
-    do {                                                                                           \
-        double a_ = (double)(a), b_ = (double)(b);                                                 \
-        if (!(a_ op b_)) {                                                                         \
-            print_error("%s = %.9g is not %s %s = %.9g\n", #a, a_, #op, #b, b_);                   \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
-
 typedef it_fixture fixture;
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    const char *args[] = {"--scenario", SCENARIO, NULL};
-    if (!f || it_fixture_start(f, "garbage", args) != 0) {
-        free(f);
-        return -1;
-    }
-    *state = f;
-    return 0;
+    *state = it_fixture_create(sizeof(fixture), "garbage", SCENARIO);
+    return *state ? 0 : -1;
 }
 
 static int teardown(void **state)
 {
-    it_fixture_stop(*state);
-    free(*state);
+    it_fixture_destroy(*state);
     return 0;
 }
 

@@ -36,16 +36,6 @@
 #define MAX_EV 256
 #define WAIT_S 30.0 /* generous: only guards against a hang */
 
-/* cmocka 1.1.5 has no double assertion: this one prints both sides. */
-#define assert_cmp(a, op, b)                                                                       \
-    do {                                                                                           \
-        double a_ = (double)(a), b_ = (double)(b);                                                 \
-        if (!(a_ op b_)) {                                                                         \
-            print_error("%s = %.9g is not %s %s = %.9g\n", #a, a_, #op, #b, b_);                   \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
-
 typedef struct {
     it_fixture it; /* the folder and the server */
     np_proxy *px[2];
@@ -53,12 +43,9 @@ typedef struct {
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    const char *args[] = {"--scenario", DATA "quick-lift.json", NULL};
-    if (!f || it_fixture_start(&f->it, "impaired", args) != 0) {
-        free(f);
+    fixture *f = it_fixture_create(sizeof *f, "impaired", DATA "quick-lift.json");
+    if (!f)
         return -1;
-    }
     char err[512];
     for (int i = 0; i < 2; i++) {
         np_config pc = {
@@ -67,8 +54,7 @@ static int setup(void **state)
             fprintf(stderr, "proxy: %s\n", err);
             /* cmocka runs no teardown after a failed setup */
             np_proxy_stop(f->px[0]);
-            it_fixture_stop(&f->it);
-            free(f);
+            it_fixture_destroy(f);
             return -1;
         }
     }
@@ -80,10 +66,10 @@ static int teardown(void **state)
 {
     fixture *f = *state;
     if (f) {
-        it_fixture_stop(&f->it);
+        it_fixture_stop(&f->it); /* the clients first, then their proxies */
         for (int i = 0; i < 2; i++)
             np_proxy_stop(f->px[i]);
-        free(f);
+        it_fixture_destroy(f);
     }
     return 0;
 }
@@ -150,9 +136,8 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
     const char *const lift[] = {
         "--script", DATA "quick-lift.script", "--duration", "120", "--rate", "30", NULL};
     pid_t oper =
-        it_client_start(&f->it.ps, np_proxy_port(f->px[0]), op, "operator", f->it.dir, lift);
-    it_client_file(path, sizeof path, f->it.dir, "operator", "err");
-    it_assert_file_wait_for(path, "joined session", WAIT_S);
+        it_client_join(&f->it.ps, np_proxy_port(f->px[0]), op, "operator", f->it.dir, lift, WAIT_S);
+    assert_int_gt(oper, 0);
     np_proxy_set(f->px[0], &bad, &bad);
     double t_join = it_now();
 
