@@ -618,6 +618,59 @@ static int run_open(run *r)
     return EXIT_OK;
 }
 
+/* A script's pause, resume or reset line as the event the live server sends for its
+ * instructor command (docs/crane-sim.md: a "script", b ""), to the events stream and the
+ * recording. Returns 0, or -1 when the stream reports an error. */
+static int session_event(FILE *events, rec_writer *rec, uint32_t *rec_seq, const char *type,
+                         uint8_t pev, uint64_t tick, double dt)
+{
+    if (rec) {
+        rec_event re = {.tick = tick, .seq = ++*rec_seq, .type = pev};
+        snprintf(re.a, sizeof re.a, "%s", OUT_SCRIPT_WHO);
+        rec_writer_event(rec, &re);
+    }
+    if (!events)
+        return 0;
+    return out_event_line(events, &(sim_event_line){.type = type,
+                                                    .tick = tick,
+                                                    .t = (double)tick * dt,
+                                                    .a = OUT_SCRIPT_WHO,
+                                                    .b = "",
+                                                    .value = 0});
+}
+
+/* A script's reset, as the live server's ICMD_RESET: the world starts over but the tick
+ * goes on (a tick never names two states), and a drifting LMI sensor, a fault of the
+ * crane and not of the lift, stays. Recorded as the server records it: the reset, then
+ * the drifts. */
+static void session_reset(world *w, rec_writer *rec)
+{
+    const world_state *st = world_get_state(w);
+    const scenario *s = world_scenario(w);
+    uint64_t tick = st->tick;
+    double drift[SIM_MAX_CRANES];
+    for (int c = 0; c < s->n_cranes; c++)
+        drift[c] = st->crane[c].lmi_drift_pct;
+    if (rec)
+        rec_writer_op(rec, tick, &(rec_op){.kind = REC_OP_RESET});
+    world_reset(w);
+    world_state *fresh = malloc(sizeof *fresh);
+    if (fresh) { /* a world_state is large; a reset is rare */
+        *fresh = *world_get_state(w);
+        fresh->tick = tick;
+        world_set_state(w, fresh);
+        free(fresh);
+    }
+    for (int c = 0; c < s->n_cranes; c++)
+        if (drift[c] != 0) {
+            world_set_lmi_drift(w, c, drift[c]);
+            if (rec)
+                rec_writer_op(
+                    rec, tick,
+                    &(rec_op){.kind = REC_OP_LMI_DRIFT, .crane = c, .drift_pct = drift[c]});
+        }
+}
+
 /* Plays the conditions and the script step by step until the duration or the script's end,
  * writing the signals, events, CSV rows and recording as it goes. Returns an exit status;
  * EXIT_OK leaves why it stopped in r->stop_reason. */
@@ -639,17 +692,70 @@ static int run_play(run *r)
     int status = EXIT_OK;
 
     r->stop_reason = "duration reached";
+    /* The script's times are the session's clock, as a live session's instructor and crew
+     * go by theirs: the world's time, plus what the world stood still while paused, plus
+     * the world time each reset took back. Without pause and reset lines it is the world's
+     * time itself, to the bit. The run's length (--duration, the steps) is on that clock. */
+    double clock_off = 0;
+    uint64_t paused_steps = 0;
+    int paused = 0, ctl_next = 0;
     double wall0 = now_s();
     for (;;) {
         const world_state *st = world_get_state(w);
+        /* Played at the middle of the step: a command takes effect from the step boundary
+         * nearest its time (the world's t is a running sum, so "12" may arrive as
+         * 11.999999999), and a ramp is sampled where it best represents the whole step.
+         * Pause, resume and reset go first, before the other lines of their time. */
+        for (; ctl_next < sc->n && sc->cmd[ctl_next].t <= st->t + clock_off + 0.5 * dt;
+             ctl_next++) {
+            int kind = sc->cmd[ctl_next].kind, err_out = 0;
+            if (kind == SCMD_PAUSE && !paused) {
+                paused = 1;
+                err_out =
+                    session_event(events, rec, &r->rec_seq, "paused", PEV_PAUSED, st->tick, dt);
+            } else if (kind == SCMD_RESUME && paused) {
+                paused = 0;
+                err_out =
+                    session_event(events, rec, &r->rec_seq, "resumed", PEV_RESUMED, st->tick, dt);
+            } else if (kind == SCMD_RESET) {
+                double t_before = st->t;
+                session_reset(w, rec);
+                st = world_get_state(w);
+                clock_off += t_before - st->t;
+                err_out = session_event(events, rec, &r->rec_seq, "reset", PEV_RESET, st->tick, dt);
+                if (csv && !err_out) { /* the rows are on the world's time: row 0 again */
+                    err_out = out_csv_row(csv, w);
+                    last_row = 0;
+                    r->last_row_tick = st->tick;
+                }
+            } else {
+                continue;
+            }
+            snprintf(text, sizeof text, "t=%9.3f  %-16s line %d", st->t + clock_off,
+                     kind == SCMD_PAUSE    ? "paused"
+                     : kind == SCMD_RESUME ? "resumed"
+                                           : "reset",
+                     sc->cmd[ctl_next].line);
+            summary_list(sm, text);
+            if (err_out)
+                goto write_error;
+        }
         world_state env_before;
         if (rec)
             env_before = *st;
-        /* Played at the middle of the step: a command takes effect from the step boundary
-         * nearest its time (the world's t is a running sum, so "12" may arrive as
-         * 11.999999999), and a ramp is sampled where it best represents the whole step. */
-        script_play(&r->cond, st->t + 0.5 * dt, NULL, w, NULL, 0);
-        int nsig = script_play(sc, st->t + 0.5 * dt, in, w, sigs, SIGNALS_PER_STEP);
+        /* The scenario's timeline is on the world's time: it stands still while paused and
+         * starts over with a reset, as a live session's does. */
+        if (!paused)
+            script_play(&r->cond, st->t + 0.5 * dt, NULL, w, NULL, 0);
+        double gust_before = st->wind.gust_start_s;
+        int nsig = script_play(sc, st->t + clock_off + 0.5 * dt, in, w, sigs, SIGNALS_PER_STEP);
+        if (clock_off != 0 && st->wind.gust_start_s != gust_before) {
+            /* a script's gust starts at its line's time, on the session's clock; the world's
+             * wind profile is on the world's, where the live server starts it */
+            wind_def wd = st->wind;
+            wd.gust_start_s -= clock_off;
+            world_set_wind(w, &wd);
+        }
         if (rec)
             record_script_ops(rec, &env_before, st, s->n_cranes);
         for (int i = 0; i < nsig; i++) {
@@ -674,8 +780,13 @@ static int run_play(run *r)
             r->stop_reason = "script end";
             break;
         }
-        if (st->tick >= r->n_steps)
+        if (st->tick + paused_steps >= r->n_steps)
             break;
+        if (paused) { /* the world stands still; the session's clock goes on */
+            paused_steps++;
+            clock_off += dt;
+            continue;
+        }
 
         uint32_t faults_before = st->faults;
         if (rec)
@@ -737,7 +848,8 @@ static int run_play(run *r)
         summary_update(sm, w);
 
         if (csv) {
-            /* Row k is the first step at or after k / rate; rate 0 means every step. */
+            /* Row k is the first step at or after k / rate of the world's time (a pause
+             * writes none, a reset starts over at 0); rate 0 means every step. */
             int64_t row = rate > 0 ? (int64_t)floor(st->t * rate + 1e-9) : (int64_t)st->tick;
             if (row > last_row) {
                 if (out_csv_row(csv, w))

@@ -4,6 +4,7 @@
 # input exits 2 with a message naming the file and the path. The event lines have the
 # layout of docs/crane-sim.md's table, the same in a run and in its replay; options take
 # "--opt VALUE" and "--opt=VALUE"; values past the limits of a run are refused, naming them.
+# A script's pause, resume and reset act as they do in a live session.
 set -u
 bin=$1
 root=$2
@@ -114,6 +115,54 @@ check_eq "a duration of 30 days is accepted" 0 "$rc"
 "$bin" "$scen" --duration 1e-3 --dt 1e-5 --hash >"$tmp/fine.out" 2>&1
 rc=$?
 check_eq "a step of 1e-5 s is accepted" 0 "$rc"
+
+# An instructor's pause, resume and reset lines, as a live session runs them (docs/
+# crane-sim.md): the script's times are the session's clock. A pause of 2 s at 10 s with
+# every later line 2 s later is the plain lift: the same rows (world time) to 1e-6 (the
+# levers are sampled on a clock that differs from the world's in its last bits), the
+# same events but for the script lines and the paused and resumed ones, both at tick 1200
+# (the world, and its tick, stand still). A reset at 8 s followed by the whole script 8 s
+# later starts the lift over: the rows after it are the plain run's, and the tick goes on.
+# The recording of such a run replays to its own hash. The references are the plain run's.
+shift_script() { # at, by, file: lines at or after `at` move `by` seconds later
+  awk -v at="$1" -v by="$2" '/^[ \t]*[0-9.]+[ \t]/ { if ($1 + 0 >= at) { t = $1 + by; sub(/^[ \t]*[0-9.]+/, t) } } { print }' "$3"
+}
+rows_agree() { # a.csv b.csv: same header, same number of rows, every value to 1e-6 relative
+  awk -F, 'NR == FNR { a[FNR] = $0; n = FNR; next }
+    { if (!(FNR in a)) { print "extra row " FNR; bad = 1; exit }
+      split(a[FNR], x, ","); if (FNR == 1) { if (a[1] != $0) { print "headers differ"; bad = 1; exit } ; next }
+      for (i = 1; i <= NF; i++) { d = x[i] - $i; if (d < 0) d = -d; m = x[i] < 0 ? -x[i] : x[i];
+        if (d > 1e-6 * (m > 1 ? m : 1)) { print "row " FNR " column " i ": " x[i] " and " $i; bad = 1; exit } } }
+    END { if (!bad && FNR != n) { print FNR " rows and " n; bad = 1 } exit bad }' "$1" "$2"
+}
+{ shift_script 10 2 "$script" | awk '!done && /^[ \t]*[0-9.]+[ \t]/ && $1 + 0 >= 12 { print "10 pause"; print "12 resume"; done = 1 } { print }'; } >"$tmp/pause.script"
+"$bin" "$scen" --script "$tmp/pause.script" --csv "$tmp/pause.csv" --events "$tmp/pause.jsonl" >/dev/null 2>"$tmp/pause.err"
+rc=$?
+check_eq "a script with a pause exits 0" 0 "$rc"
+check "a 2 s pause leaves the lift's rows as they were" 'rows_agree "$tmp/a.csv" "$tmp/pause.csv"'
+check_eq "the pause and the resume are at one tick" \
+  '{"tick":1200,"t":10,"type":"paused","a":"script","b":"","value":0}|{"tick":1200,"t":10,"type":"resumed","a":"script","b":"","value":0}' \
+  "$(grep -E '"(paused|resumed)"' "$tmp/pause.jsonl" | paste -sd '|')"
+strip_lines() { grep -Ev '"(paused|resumed|reset)"' "$1" | sed 's/,"line":[0-9]*//'; }
+check "the events are the plain lift's" '[ "$(strip_lines "$tmp/a.jsonl")" = "$(strip_lines "$tmp/pause.jsonl")" ]'
+
+{ awk '/^[ \t]*[0-9.]+[ \t]/ && $1 + 0 >= 8 { exit } { print }' "$script"; echo "8 reset"
+  echo "8 lever TC1 hoist 0" # a reset starts the world over, not the operator's hands
+  shift_script 0 8 "$script" | grep -E '^[ \t]*[0-9.]+[ \t]'; } >"$tmp/reset.script"
+"$bin" "$scen" --script "$tmp/reset.script" --csv "$tmp/reset.csv" --events "$tmp/reset.jsonl" --record "$tmp/reset.crec" --hash >"$tmp/reset.out" 2>"$tmp/reset.err"
+rc=$?
+check_eq "a script with a reset exits 0" 0 "$rc"
+check_eq "the reset is at tick 960" '{"tick":960,"t":8,"type":"reset","a":"script","b":"","value":0}' \
+  "$(grep '"reset"' "$tmp/reset.jsonl")"
+# the rows after the reset: from the one whose t goes back
+awk -F, 'NR == 1 { print; next } $1 + 0 < last { on = 1 } on { print } { last = $1 + 0 }' "$tmp/reset.csv" >"$tmp/after.csv"
+check "after the reset the lift is the plain one again" 'rows_agree "$tmp/a.csv" "$tmp/after.csv"'
+check "the tick goes on: the completion is 960 steps later" \
+  '[ "$(grep -o "\"tick\":[0-9]*,\"t\":[0-9.]*,\"type\":\"complete\"" "$tmp/a.jsonl" | grep -o "^\"tick\":[0-9]*" | cut -d: -f2)" -eq $(( $(grep -o "\"tick\":[0-9]*,\"t\":[0-9.]*,\"type\":\"complete\"" "$tmp/reset.jsonl" | grep -o "^\"tick\":[0-9]*" | cut -d: -f2) - 960 )) ]'
+"$bin" --replay "$tmp/reset.crec" --hash >"$tmp/reset-replay.out" 2>"$tmp/reset-replay.err"
+rc=$?
+check_eq "the recording with the reset replays without a divergence" 0 "$rc"
+check_eq "to the run's hash" "$(grep -Eo '^[0-9a-f]{16}$' "$tmp/reset.out")" "$(grep -Eo '^[0-9a-f]{16}$' "$tmp/reset-replay.out")"
 
 echo "$pass passed, $fail failed"
 [ $fail -eq 0 ]

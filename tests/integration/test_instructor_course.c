@@ -380,12 +380,124 @@ static void an_operator_cannot_open_or_end_sessions_and_a_wrong_admin_code_count
     it_fixture_stop(&f);
 }
 
+/* The recording the server's log names ("session 1: recording to PATH (catalog id N)"). */
+static void the_recording(const char *log_path, char *out, size_t cap)
+{
+    char *log = it_read_file(log_path, NULL);
+    assert_non_null(log);
+    const char *at = strstr(log, "session 1: recording to ");
+    assert_non_null(at);
+    at += strlen("session 1: recording to ");
+    size_t n = strcspn(at, " \n");
+    snprintf(out, cap, "%.*s", (int)n, at);
+    free(log);
+    assert_non_null(strstr(out, ".crec"));
+}
+
+/* The ticks of the events of this type in a JSON-lines file, in order; their count. */
+static int event_ticks(const char *path, const char *type, uint32_t *ticks, int max)
+{
+    static it_event ev[MAX_EV];
+    int n = it_read_events(path, ev, MAX_EV), k = 0;
+    for (int i = 0; i < n && k < max; i++)
+        if (strcmp(ev[i].type, type) == 0)
+            ticks[k++] = ev[i].tick;
+    return k;
+}
+
+/* An instructor's pause, resume and reset in a recorded live session (the quick lift, three
+ * times faster than real time): crane-sim --replay re-simulates the recording through the
+ * reset to every stored state hash (exit 0, no DIVERGED), and writes the paused, resumed and
+ * reset events at the ticks the live session sent them; the pause and the resume are at one
+ * tick, as crane-sim's own pause lines are (test_crane_sim_cli): the world and its tick
+ * stand still while paused. */
+static void a_live_session_with_pause_and_reset_replays_in_crane_sim_to_its_hashes(void **state)
+{
+    (void)state;
+    char tmp[256], data[300];
+    assert_int_equal(it_tmpdir(tmp, sizeof tmp, "pausereset-data"), 0);
+    snprintf(data, sizeof data, "%s/data", tmp);
+    it_fixture f;
+    const char *args[] = {"--scenario",
+                          CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json",
+                          "--time-scale",
+                          "3",
+                          "--data-dir",
+                          data,
+                          NULL};
+    assert_int_equal(it_fixture_start(&f, "pausereset", args), 0);
+    const char *op = it_server_code(&f.srv, "operator", "TC1");
+    const char *ins = it_server_code(&f.srv, "instructor", NULL);
+    assert_non_null(op);
+    assert_non_null(ins);
+    const char *const oargs[] = {"--time-scale",
+                                 "3",
+                                 "--duration",
+                                 "12",
+                                 "--script",
+                                 CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.script",
+                                 NULL};
+    pid_t oper = it_client_start(&f.ps, f.srv.port, op, "operator", f.dir, oargs);
+    assert_int_gt(oper, 0);
+    char sp[512];
+    snprintf(sp, sizeof sp, "%s/instructor.script", f.dir);
+    write_file(sp, "# a pause mid-slew, a reset, the conditions kept over it\n"
+                   "1 fault TC1 lmi_drift 20\n"
+                   "3 pause\n"
+                   "4 resume\n"
+                   "6 reset\n"
+                   "6.5 gust 3 0.5 2\n"
+                   "8 end\n");
+    const char *const iargs[] = {"--time-scale", "3", "--script", sp, NULL};
+    pid_t ip = it_client_start(&f.ps, f.srv.port, ins, "instructor", f.dir, iargs);
+    assert_int_gt(ip, 0);
+    assert_int_equal(it_wait(&f.ps, ip, 60), 0);
+    assert_int_equal(it_wait(&f.ps, oper, 60), 0);
+    assert_int_equal(it_server_stop(&f.ps, &f.srv, 10), 0);
+
+    char file[600], ev[400], out[400], err[400], bin[512];
+    the_recording(f.srv.err_path, file, sizeof file);
+    it_bin(bin, sizeof bin, "crane-sim");
+    snprintf(ev, sizeof ev, "%s/replay.jsonl", f.dir);
+    snprintf(out, sizeof out, "%s/replay.out", f.dir);
+    snprintf(err, sizeof err, "%s/replay.err", f.dir);
+    const char *rargs[] = {bin, "--replay", file, "--events", ev, "--hash", NULL};
+    int rc = it_run(&f.ps, rargs, out, err, 120);
+    if (rc != 0) {
+        char *msg = it_read_file(err, NULL);
+        fail_msg("crane-sim --replay exited %d: %s", rc, msg ? msg : "");
+    }
+    char *text = it_read_file(err, NULL);
+    assert_non_null(text);
+    assert_null(strstr(text, "DIVERGED"));
+    free(text);
+
+    /* the live session's events, as the instructor got them, and the replay's */
+    char iev[512];
+    it_client_file(iev, sizeof iev, f.dir, "instructor", "jsonl");
+    uint32_t lp[4], lr[4], lx[4], rp[4], rr[4], rx[4];
+    assert_int_equal(event_ticks(iev, "paused", lp, 4), 1);
+    assert_int_equal(event_ticks(iev, "resumed", lr, 4), 1);
+    assert_int_equal(event_ticks(iev, "reset", lx, 4), 1);
+    assert_int_equal(event_ticks(ev, "paused", rp, 4), 1);
+    assert_int_equal(event_ticks(ev, "resumed", rr, 4), 1);
+    assert_int_equal(event_ticks(ev, "reset", rx, 4), 1);
+    printf("live: paused at %u, resumed at %u, reset at %u\n", lp[0], lr[0], lx[0]);
+    assert_int_equal(lp[0], lr[0]);
+    assert_int_equal(rp[0], lp[0]);
+    assert_int_equal(rr[0], lr[0]);
+    assert_int_equal(rx[0], lx[0]);
+    assert_int_gt(lx[0], lr[0]);
+    it_fixture_stop(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer),
         cmocka_unit_test(a_scenarios_timeline_of_conditions_runs_as_commands_from_the_scenario),
         cmocka_unit_test(an_operator_cannot_open_or_end_sessions_and_a_wrong_admin_code_counts),
+        cmocka_unit_test(a_live_session_with_pause_and_reset_replays_in_crane_sim_to_its_hashes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
