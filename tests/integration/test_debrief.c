@@ -17,7 +17,7 @@
  * lines and the deduction markers. Where Chromium is not installed that part is skipped
  * with a message (scripts/deps.sh installs it).
  *
- * The course of issue 15 is the same crew, three times faster than real time, with an
+ * The course of issue 15 is the same crew, twice as fast as real time, with an
  * instructor's script (a gust, an LMI drift, a signal-channel loss) and the admin ending
  * the session; its deductions (now with the drifted LMI's warnings) are checked the same
  * way, down to the browser. A server killed with kill -9 leaves a recording whose debrief
@@ -51,7 +51,15 @@
 #define SCRIPT CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.script"
 #define SIGNALS CRANE_SOURCE_DIR "/tests/integration/data/debrief-signals.script"
 #define MAX_DED 16
-#define COURSE_SCALE "3" /* the course's --time-scale */
+/* The course's --time-scale. The crew's scripts run on their clients' clocks, so a server
+ * that falls behind (a loaded machine, ASan's 2-3x slower code) flies another lift: at 8 on
+ * a busy machine and at 3 under ASan the bundle swung back into the lamp post and the lift
+ * was not completed. */
+#if defined(__SANITIZE_ADDRESS__)
+#define COURSE_SCALE "1"
+#else
+#define COURSE_SCALE "2"
+#endif
 
 /* debrief-lift.json's rules, as docs/scenario-format.md defines them. */
 #define STOP_LIMIT_S 2.0
@@ -550,7 +558,7 @@ static int kind_count(const want_ded *w, int n, const char *kind)
     return k;
 }
 
-/* The course of issue 15 as a trainer runs it, eight times faster than real time: the
+/* The course of issue 15 as a trainer runs it, twice as fast as real time: the
  * crew of the test above, an instructor whose script sets a gust, makes the LMI read double
  * (a 100 % drift: the 44-47 % of capacity the bundle takes then reads 88-94 %, over the
  * 90 % warning and under the 100 % cut-out) and drops the signal channel after the STOP
@@ -667,7 +675,7 @@ static void a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_t
     in_the_browser(f, s.html, s.want, s.n, s.dt, s.score);
 }
 
-/* Runs the lamp-post lift three times faster than real time and kill -9s the server
+/* Runs the lamp-post lift at COURSE_SCALE and kill -9s the server
  * past the collision and the ignored STOP's limit, and a flush. */
 static void crash_a_session(fixture *f)
 {
