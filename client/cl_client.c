@@ -59,6 +59,9 @@ struct cl_client {
     msg_session_info infos[PROTO_MAX_SESSIONS_LISTED];
     int n_infos, newest_info;
     uint32_t infos_gen;
+    /* The CATCH_UP that followed the newest welcome (have_catch_up 0 before it). */
+    int have_catch_up;
+    msg_catch_up catch_up;
     int joined;
     int net_up; /* ENet has connected at least once */
     cl_welcome welcome;
@@ -262,6 +265,7 @@ static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double no
         cl->marks.n = 0;
         memset(&cl->roster, 0, sizeof cl->roster);
     }
+    cl->have_catch_up = 0; /* the new session's follows its welcome */
     char err[512];
     if (w.session_id == PROTO_LOBBY_SESSION && w.scenario_len == 0) {
         /* The admin's lobby: no scenario, no world, no snapshots. */
@@ -613,6 +617,12 @@ static void on_receive(cl_client *cl, const uint8_t *data, size_t len, double no
     case MSG_SESSION_INFO:
         on_session_info(cl, data, len);
         break;
+    case MSG_CATCH_UP:
+        if (cl->joined && proto_decode_catch_up(data, len, &cl->catch_up) == 0)
+            cl->have_catch_up = 1;
+        else
+            cl->stats.messages_bad++;
+        break;
     default:
         if (type < 0)
             cl->stats.messages_bad++;
@@ -802,6 +812,11 @@ const char *cl_client_reason(const cl_client *cl)
 const msg_reject *cl_client_reject(const cl_client *cl)
 {
     return cl->have_reject ? &cl->reject : NULL;
+}
+
+const msg_catch_up *cl_client_catch_up(const cl_client *cl)
+{
+    return cl->joined && cl->have_catch_up ? &cl->catch_up : NULL;
 }
 
 const cl_welcome *cl_client_welcome(const cl_client *cl)

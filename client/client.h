@@ -235,6 +235,10 @@ const char *cl_client_reason(const cl_client *cl);
 const msg_reject *cl_client_reject(const cl_client *cl);
 /* The welcome, or NULL before it. */
 const cl_welcome *cl_client_welcome(const cl_client *cl);
+/* What the server said a joining client had missed (MSG_CATCH_UP, right after each
+ * welcome into a session: the signal in force, the targets done), or NULL before it came.
+ * The session's events after it bring the changes. */
+const msg_catch_up *cl_client_catch_up(const cl_client *cl);
 /* The session's scenario (from the welcome), or NULL before it. */
 const scenario *cl_client_scenario(const cl_client *cl);
 const cl_stats *cl_client_stats(const cl_client *cl);

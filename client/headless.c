@@ -37,6 +37,7 @@ typedef struct {
     int have_script;
     double script_t;
     double next_row;
+    int caught_up;      /* the CATCH_UP after the welcome has been reported */
     int complete;       /* every target of the scenario is complete */
     int n_complete;     /* `complete` events so far */
     double complete_at;
@@ -150,8 +151,43 @@ static int write_row(bot *b)
     return r;
 }
 
+/* The server's CATCH_UP (what happened before the join), once, before the events that
+ * follow it: a line on stderr, and the targets already done count towards the task. */
+static void report_catch_up(bot *b)
+{
+    const msg_catch_up *cu = cl_client_catch_up(b->cl);
+    if (b->caught_up || !cu)
+        return;
+    b->caught_up = 1;
+    const scenario *sc = cl_client_scenario(b->cl);
+    char done[SIM_MAX_TARGETS * SIM_ID_LEN + 8] = "";
+    int n_done = 0, loads = 0;
+    for (int i = 0; i < cu->n_targets && i < sc->n_targets; i++) {
+        loads += sc->targets[i].load >= 0;
+        if (!(cu->done >> i & 1u))
+            continue;
+        n_done += sc->targets[i].load >= 0;
+        size_t k = strlen(done);
+        snprintf(done + k, sizeof done - k, "%s%s", k ? " " : "", sc->targets[i].id);
+    }
+    b->n_complete = n_done;
+    if (b->o->quiet)
+        return;
+    fprintf(stderr, "crane-client: catch-up at tick %u: ", (unsigned)cu->tick);
+    if (cu->flags & PROTO_CU_SIGNAL)
+        fprintf(stderr, "signal %s%s from %s at tick %u (%s)", sim_signal_name(cu->signal),
+                cu->flags & PROTO_CU_SLOWLY ? " MOVE_SLOWLY" : "", cu->signaller,
+                (unsigned)cu->signal_tick,
+                cu->flags & PROTO_CU_ANSWERED ? "answered" : "not answered");
+    else
+        fprintf(stderr, "no signal");
+    fprintf(stderr, "; targets done: %s (%d of %d)%s\n", n_done ? done : "none", n_done, loads,
+            cu->flags & PROTO_CU_COMPLETE ? "; task complete" : "");
+}
+
 static int drain_events(bot *b)
 {
+    report_catch_up(b);
     const cl_welcome *w = cl_client_welcome(b->cl);
     msg_event e;
     while (cl_client_next_event(b->cl, &e)) {

@@ -106,6 +106,7 @@ typedef struct {
     /* the chart each crane's LMI uses: the scenario's, then every `switched` config=... (the
      * operator's own knob at once) */
     int chart_sel[SIM_MAX_CRANES];
+    int caught_up; /* this session's CATCH_UP is shown */
 } app;
 
 #define BRANCH_CONFIRM_S 2.0
@@ -256,6 +257,36 @@ static void note_config(app *a, const msg_event *e)
         else if (strstr(e->b, "config=base"))
             a->chart_sel[c] = 0;
     }
+}
+
+/* What the server says a joiner missed (CATCH_UP, once a session), shown at once: the
+ * signal in force on the banner (not a STOP the crane answered, which is over) and the
+ * targets already done in the messages. */
+static void catch_up(app *a)
+{
+    const msg_catch_up *cu = cl_client_catch_up(a->cl);
+    if (a->caught_up || !cu)
+        return;
+    a->caught_up = 1;
+    int sig = (cu->flags & PROTO_CU_SIGNAL) ? cu->signal : -1;
+    int stop = sig == SIG_STOP || sig == SIG_EMERGENCY_STOP || sig == SIG_DOG_EVERYTHING;
+    if (sig >= 0 && !(stop && (cu->flags & PROTO_CU_ANSWERED))) {
+        hud_info *h = &a->hud;
+        snprintf(h->signal, sizeof h->signal, "%s", sim_signal_name(sig));
+        snprintf(h->signal_who, sizeof h->signal_who, "from %s", cu->signaller);
+        h->signal_slowly = (cu->flags & PROTO_CU_SLOWLY) != 0;
+        h->signal_t = mono_now();
+        a->scene->signal = sig;
+        a->scene->signal_slowly = h->signal_slowly;
+    }
+    char nb[2 * SIM_ID_LEN + 16];
+    for (int i = 0; i < cu->n_targets && i < a->scn->n_targets; i++)
+        if (cu->done >> i & 1u) {
+            target_words(a->scn, a->scn->targets[i].id, nb, sizeof nb);
+            add_msg(a, 0.3f, 1, 0.4f, "%s: set before you joined", nb);
+        }
+    if (cu->flags & PROTO_CU_COMPLETE)
+        add_msg(a, 0.3f, 1, 0.4f, "the task is complete");
 }
 
 static void on_event(app *a, const msg_event *e)
@@ -465,6 +496,7 @@ static void build_scene(app *a)
     a->replay_prev_step = 0;
     a->branch_armed = 0;
     clear_signal(a); /* the last session's */
+    a->caught_up = 0;
     a->hud.picker.open = 0;
     a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
     for (int c = 0; c < a->scn->n_cranes && c < SIM_MAX_CRANES; c++)
@@ -1639,6 +1671,7 @@ int windowed_run(const app_options *o)
             const cl_welcome *w = cl_client_welcome(a->cl);
             if (!a->built || w->session_id != a->session_id)
                 build_scene(a);
+            catch_up(a); /* before the events after it */
             msg_event e;
             while (cl_client_next_event(a->cl, &e))
                 on_event(a, &e);

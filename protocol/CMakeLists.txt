@@ -2,6 +2,7 @@
 # clocks, no allocation). Depends on common_core for the simulation types only.
 add_library(protocol_core STATIC
     bits.c
+    catch_up.c
     cookie.c
     errors.c
     messages.c

@@ -88,6 +88,8 @@ typedef enum {
     MSG_RECORDING_LIST = 15, /* server -> instructor, control: the catalog */
     MSG_SCENARIO_LIST = 16,  /* server -> admin, control: the scenario library */
     MSG_SESSION_INFO = 17,   /* server -> instructor, control: one session's seats and state */
+    MSG_CATCH_UP = 18,       /* server -> client, control: right after each WELCOME into a
+                              * session, the signal in force and the task's state */
 } proto_msg_type;
 
 /* Returns the message type of a datagram (> 0), or a negative PROTO_E* code. */
@@ -531,6 +533,26 @@ typedef struct {
     } holder[PROTO_MAX_HOLDERS];
 } msg_session_info;
 
+/* What a client joining (or rejoining) mid-session has missed (catch_up.c): the hand signal
+ * in force, whether the crane has answered it, and which targets are done. The server sends
+ * it to the joining client right after the WELCOME, so its display is up to date at once;
+ * the events after it bring the changes. */
+#define PROTO_CU_SIGNAL 0x1u   /* a hand signal is in force (the fields below say which) */
+#define PROTO_CU_ANSWERED 0x2u /* the crane answered it (the examiner's rule: at rest after a
+                                * STOP, the signalled motion after a motion signal) */
+#define PROTO_CU_SLOWLY 0x4u   /* it was given with MOVE SLOWLY */
+#define PROTO_CU_COMPLETE 0x8u /* the task is complete: every target with a load is done */
+#define PROTO_CU_KNOWN 0xFu
+typedef struct {
+    uint32_t tick;        /* the session tick this describes (the welcome's) */
+    uint8_t flags;        /* PROTO_CU_* */
+    uint8_t signal;       /* sim_signal; 0 without PROTO_CU_SIGNAL */
+    uint32_t signal_tick; /* when it was given; 0 without PROTO_CU_SIGNAL */
+    char signaller[PROTO_NAME_LEN + 1]; /* who gave it (the signal event's a); "" without */
+    uint8_t n_targets;    /* the scenario's targets, 0..SIM_MAX_TARGETS */
+    uint8_t done;         /* bit i: target i is complete (bits from n_targets up are 0) */
+} msg_catch_up;
+
 #define PROTO_MAX_ROSTER 16
 typedef struct {
     uint8_t n;
@@ -578,6 +600,8 @@ int proto_encode_scenario_list(uint8_t *buf, size_t cap, const msg_scenario_list
 int proto_decode_scenario_list(const uint8_t *buf, size_t len, msg_scenario_list *m);
 int proto_encode_session_info(uint8_t *buf, size_t cap, const msg_session_info *m);
 int proto_decode_session_info(const uint8_t *buf, size_t len, msg_session_info *m);
+int proto_encode_catch_up(uint8_t *buf, size_t cap, const msg_catch_up *m);
+int proto_decode_catch_up(const uint8_t *buf, size_t len, msg_catch_up *m);
 
 #ifdef __cplusplus
 }

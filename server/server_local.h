@@ -465,6 +465,10 @@ typedef struct {
      * from "scenario" at their simulated times; again from the start after a reset. */
     script cond;
     int cond_next;
+    /* The hand signal in force (the last signal event sent, until a reset), for the
+     * CATCH_UP of a client that joins later (sv_session_send_catch_up()). */
+    int have_signal;
+    msg_event last_signal;
 } sv_session;
 
 /* Loads the scenario at path (the loader's message in err on failure) and creates the
@@ -610,6 +614,11 @@ void sv_session_info(const sv_server *srv, const sv_session *s, int with_codes,
                      msg_session_info *out);
 /* Sends the roster to every member. */
 void sv_session_send_roster(sv_server *srv, sv_session *s);
+/* Fills the MSG_CATCH_UP of a session as it is now: the signal in force (answered when the
+ * examiner says so) and the targets done (docs/protocol.md 4.18). */
+void sv_session_catch_up(const sv_session *s, msg_catch_up *out);
+/* Sends it to the client at slot (right after its welcome). */
+void sv_session_send_catch_up(const sv_session *s, int slot);
 /* One server tick of one session: steps the world (unless paused or ended), events,
  * deadman, snapshots to the members that are due one. */
 void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms);

@@ -621,6 +621,7 @@ static void enter_session(sv_server *srv, int slot, int si)
     memset(cl->sent_tick, 0, sizeof cl->sent_tick);
     sv_session_add_member(s, slot);
     send_welcome(srv, slot);
+    sv_session_send_catch_up(s, slot);
     char role[64];
     role_text(srv, cl, role, sizeof role);
     sv_session_emit(srv, s, PEV_ROLE_JOINED, cl->name, role, v3(0, 0, 0), 0);

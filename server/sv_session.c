@@ -232,6 +232,68 @@ static void deliver(sv_server *srv, sv_session *s, const msg_event *ev, int drop
     }
 }
 
+/* The signal in force for a late joiner's CATCH_UP: the newest signal event (live or
+ * replayed), forgotten on a reset as the crew's banners are. */
+static void note_signal(sv_session *s, const msg_event *ev)
+{
+    if (ev->type == PEV_SIGNAL) {
+        s->have_signal = 1;
+        s->last_signal = *ev;
+    } else if (ev->type == PEV_RESET) {
+        s->have_signal = 0;
+    }
+}
+
+void sv_session_catch_up(const sv_session *s, msg_catch_up *out)
+{
+    memset(out, 0, sizeof *out);
+    const world_state *st = world_get_state(s->w);
+    out->tick = sv_session_tick_now(s);
+    int loads = 0, done = 0;
+    out->n_targets = (uint8_t)s->sc->n_targets;
+    for (int i = 0; i < s->sc->n_targets; i++) {
+        if (st->completed[i])
+            out->done |= (uint8_t)(1u << i);
+        if (s->sc->targets[i].load >= 0) {
+            loads++;
+            done += st->completed[i] != 0;
+        }
+    }
+    /* As the headless client counts it: a task of several lifts is complete with the last. */
+    if (loads > 0 && done == loads)
+        out->flags |= PROTO_CU_COMPLETE;
+    int sig = s->have_signal ? sv_assess_signal_number(s->last_signal.b) : -1;
+    if (sig < 0)
+        return;
+    out->flags |= PROTO_CU_SIGNAL;
+    out->signal = (uint8_t)sig;
+    out->signal_tick = s->last_signal.tick;
+    /* The event's a is a client's name (PROTO_NAME_LEN at most). */
+    snprintf(out->signaller, sizeof out->signaller, "%.*s", PROTO_NAME_LEN, s->last_signal.a);
+    if (strstr(s->last_signal.b, " MOVE_SLOWLY"))
+        out->flags |= PROTO_CU_SLOWLY;
+    /* The examiner's list ends with this signal when it heard it (a live session). */
+    int n = 0;
+    const as_signal *as = s->exam ? assess_signals(s->exam, &n) : NULL;
+    if (n > 0 && as[n - 1].tick == s->last_signal.tick && as[n - 1].signal == sig &&
+        as[n - 1].answered)
+        out->flags |= PROTO_CU_ANSWERED;
+}
+
+void sv_session_send_catch_up(const sv_session *s, int slot)
+{
+    msg_catch_up m;
+    sv_session_catch_up(s, &m);
+    uint8_t buf[128];
+    int n = proto_encode_catch_up(buf, sizeof buf, &m);
+    if (n < 0) {
+        fprintf(stderr, "session %" PRIu32 ": cannot encode catch-up: %s\n", s->id,
+                proto_strerror(n));
+        return;
+    }
+    link_send(s, slot, PROTO_CH_CONTROL, buf, (size_t)n);
+}
+
 static void emit(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
                  const char *b, vec3 point, double value, int drop_signals)
 {
@@ -246,6 +308,7 @@ static void emit(sv_server *srv, sv_session *s, uint32_t tick, int type, const c
     ev.seq = ++s->event_seq;
     sv_record_event(s, &ev);
     sv_assess_event(s, &ev);
+    note_signal(s, &ev);
     deliver(srv, s, &ev, drop_signals);
 }
 

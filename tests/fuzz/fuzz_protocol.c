@@ -262,6 +262,16 @@ static void fuzz_messages(const uint8_t *d, size_t n, uint8_t *out)
             check(memcmp(&a, &b, sizeof a) == 0);
         }
     }
+    {
+        msg_catch_up a, b;
+        rc = proto_decode_catch_up(d, n, &a);
+        check_rc(rc);
+        if (rc == 0) {
+            len = proto_encode_catch_up(out, OUT_CAP, &a);
+            check(len > 0 && proto_decode_catch_up(out, (size_t)len, &b) == 0);
+            check(memcmp(&a, &b, sizeof a) == 0);
+        }
+    }
 }
 
 static void fuzz_snapshots(const uint8_t *d, size_t n, uint8_t *out)
@@ -355,7 +365,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_cookie(d, size, out);
 
     int t = proto_peek_type(d, size);
-    check(t > 0 ? (t >= MSG_HELLO && t <= MSG_SESSION_INFO) : (t >= PROTO_EINVAL));
+    check(t > 0 ? (t >= MSG_HELLO && t <= MSG_CATCH_UP) : (t >= PROTO_EINVAL));
     fuzz_messages(d, size, out);
     fuzz_snapshots(d, size, out);
     free(d);

@@ -304,6 +304,11 @@ static int dec_session_info(const uint8_t *b, size_t n)
     msg_session_info m;
     return proto_decode_session_info(b, n, &m);
 }
+static int dec_catch_up(const uint8_t *b, size_t n)
+{
+    msg_catch_up m;
+    return proto_decode_catch_up(b, n, &m);
+}
 static int dec_snapshot_full(const uint8_t *b, size_t n)
 {
     msg_snapshot m;
@@ -408,7 +413,7 @@ typedef struct {
     int len;
 } sample;
 
-#define N_SAMPLES 27
+#define N_SAMPLES 28
 
 /* The MSG_SESSION_INFO of docs/protocol.md 4.17: session 3 "Lift", paused, tick 600; the
  * operator seat of TC1 (code 1111) held by Ana, the signal seat (2 places), empty. */
@@ -429,6 +434,20 @@ static void sample_session_info(msg_session_info *m)
     m->n_holders = 1;
     m->holder[0].seat = 0;
     snprintf(m->holder[0].name, sizeof m->holder[0].name, "Ana");
+}
+
+/* The MSG_CATCH_UP of docs/protocol.md 4.18: at tick 2484, a STOP from "ground" given at
+ * tick 2458 and answered; of two targets the first is done. */
+static void sample_catch_up(msg_catch_up *m)
+{
+    memset(m, 0, sizeof *m);
+    m->tick = 2484;
+    m->flags = PROTO_CU_SIGNAL | PROTO_CU_ANSWERED;
+    m->signal = SIG_STOP;
+    m->signal_tick = 2458;
+    snprintf(m->signaller, sizeof m->signaller, "ground");
+    m->n_targets = 2;
+    m->done = 0x1;
 }
 
 static msg_replay_status sample_replay_status(void)
@@ -578,6 +597,11 @@ static void make_samples(sample *sm)
                           .fault = FAULT_LMI_DRIFT, .value = 25};
     sm[k] = (sample){"instructor lmi drift", dec_instructor, {0}, 0};
     sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &idr);
+    k++;
+    msg_catch_up cu;
+    sample_catch_up(&cu);
+    sm[k] = (sample){"catch up", dec_catch_up, {0}, 0};
+    sm[k].len = proto_encode_catch_up(sm[k].buf, BUF, &cu);
     k++;
     proto_state base, cur;
     small_state(&base, 100);
@@ -1423,6 +1447,33 @@ static void test_the_lists_match_the_documented_bytes(void **state)
     assert_int_equal(si2.seat[1].capacity, 2);
     assert_int_equal(si2.n_holders, 1);
     assert_string_equal(si2.holder[0].name, "Ana");
+
+    /* 4.18 CATCH_UP: sample_catch_up(). 2484 = b4 13, 2458 = 9a 13. */
+    static const uint8_t cub[] = {0x43, 0x12, 0xb4, 0x13, 0x03, 0x00, 0x9a, 0x13, 0x06,
+                                  0x67, 0x72, 0x6f, 0x75, 0x6e, 0x64, 0x02, 0x01};
+    msg_catch_up cu, cu2;
+    sample_catch_up(&cu);
+    n = proto_encode_catch_up(buf, sizeof buf, &cu);
+    assert_bytes("CATCH_UP", buf, n, cub, sizeof cub);
+    assert_int_equal(proto_decode_catch_up(cub, sizeof cub, &cu2), 0);
+    assert_int_equal(cu2.tick, 2484);
+    assert_int_equal(cu2.flags, PROTO_CU_SIGNAL | PROTO_CU_ANSWERED);
+    assert_int_equal(cu2.signal, SIG_STOP);
+    assert_int_equal(cu2.signal_tick, 2458);
+    assert_string_equal(cu2.signaller, "ground");
+    assert_int_equal(cu2.n_targets, 2);
+    assert_int_equal(cu2.done, 1);
+    /* One state, one encoding: a done bit past the targets, an answer without a signal,
+     * an unknown flag are refused both ways. */
+    uint8_t bad[sizeof cub];
+    memcpy(bad, cub, sizeof cub);
+    bad[16] = 0x05; /* target 2 of 2 */
+    assert_int_equal(proto_decode_catch_up(bad, sizeof bad, &cu2), PROTO_ERANGE);
+    memcpy(bad, cub, sizeof cub);
+    bad[4] = 0x10;
+    assert_int_equal(proto_decode_catch_up(bad, sizeof bad, &cu2), PROTO_ERANGE);
+    cu.flags = PROTO_CU_ANSWERED;
+    assert_int_equal(proto_encode_catch_up(buf, sizeof buf, &cu), PROTO_EINVAL);
 }
 
 /* The state of the full snapshot example of docs/protocol.md 6.1. */
