@@ -461,6 +461,7 @@ const char *input_help_instructor(void)
            "  ; / ' wind direction -/+ 15 deg             ,  gusts on / off\n"
            "  F5 hoist brake slips   F6 slew jam          F7 LMI failure   F8 clear faults\n"
            "  Shift+F5 LMI reads 15 % high  Shift+F6 signals drop  Shift+F7 slew brake slips\n"
+           "  faults are hidden from the crew; with Ctrl (Ctrl+F5, Ctrl+Shift+F5, ...) announced\n"
            "  . turbulence on / off  / a gust now\n"
            "  PgUp / PgDn choose a session, Enter join it as observer\n"
            "  L recordings: Up / Down choose, Enter open as a replay, Esc close\n"

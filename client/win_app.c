@@ -394,10 +394,9 @@ static void on_event(app *a, const msg_event *e)
         break;
     case PEV_FAULT:
         note_fault(a, e);
-        if (e->a[0])
-            add_msg(a, 1, 0.4f, 0.2f, "%s: %s", e->a, fault_words(e->b));
-        else
-            add_msg(a, 1, 0.4f, 0.2f, "%s", fault_words(e->b));
+        /* Only an instructor gets a hidden one (point.x 0): say it is hidden from the crew. */
+        add_msg(a, 1, 0.4f, 0.2f, "%s%s%s%s", e->a, e->a[0] ? ": " : "", fault_words(e->b),
+                e->point.x != 0 ? " (announced)" : " (hidden from the crew)");
         break;
     case PEV_SESSION_ENDED:
         add_msg(a, 1, 0.4f, 0.2f, "session ended");
@@ -1088,6 +1087,7 @@ static void handle_keys(app *a)
                 m.fault = faults[k - WK_F(5)];
                 m.value = m.fault == FAULT_LMI_DRIFT ? 15.0f : 0.0f;
                 m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
+                m.announced = in->ctrl ? 1 : 0; /* Ctrl: the crew is told */
                 send_instr(a, &m);
             } else if (k >= WK_F(5) && k <= WK_F(8)) {
                 static const uint8_t faults[4] = {FAULT_HOIST_BRAKE, FAULT_SLEW_JAM, FAULT_LMI_FAIL,
@@ -1095,6 +1095,7 @@ static void handle_keys(app *a)
                 m.cmd = ICMD_FAULT;
                 m.fault = faults[k - WK_F(5)];
                 m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
+                m.announced = in->ctrl ? 1 : 0;
                 send_instr(a, &m);
             } else if (k == WK_TAB && a->scn->n_cranes > 0) {
                 a->crane_shown = (a->crane_shown + 1) % a->scn->n_cranes;

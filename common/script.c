@@ -431,7 +431,12 @@ static int parse_instructor(parse_ctx *p, const char *verb, char *const *a, scri
     }
     if (strcmp(verb, "fault") == 0) {
         cmd->kind = SCMD_FAULT;
-        if ((rc = expect_args(p, 2, 3, "<crane|all> <fault> [percent]")))
+        /* A trailing "announced": the crew is told (the default hides it from them). */
+        if (p->ntok >= 5 && strcmp(p->tok[p->ntok - 1], "announced") == 0) {
+            cmd->on = 1;
+            p->ntok--;
+        }
+        if ((rc = expect_args(p, 2, 3, "<crane|all> <fault> [percent] [announced]")))
             return rc;
         if (strcmp(a[0], "all") == 0)
             cmd->crane = -1;

@@ -717,7 +717,8 @@ typedef enum {
      * the rest act only through a server (the headless instructor sends them). */
     SCMD_TURBULENCE, /* wind[0] sigma, wind[1] length scale (0: default), wind[2] seed */
     SCMD_GUST,       /* wind[0] peak, wind[1] rise, wind[2] duration; starts at t */
-    SCMD_FAULT,      /* crane (-1: all), word = fault name, value = drift % */
+    SCMD_FAULT,      /* crane (-1: all), word = fault name, value = drift %, on = 1:
+                      * announced to the crew (0: hidden, instructors only) */
     SCMD_PAUSE,
     SCMD_RESUME,
     SCMD_RESET,

@@ -22,7 +22,8 @@
  *  EVENT 7:    var seq | var tick | u8 type | str(65) a | str(65) b |
  *              svar x mm | svar y mm | svar z mm | f32 value
  *  SIGNAL 8:   u8 signal | u8 move_slowly
- *  INSTR 9:    u8 cmd | var session_id | SET_WIND: 4 x f32 | FAULT: u8 fault, i8 crane |
+ *  INSTR 9:    u8 cmd | var session_id | SET_WIND: 4 x f32 | FAULT: u8 fault (bit 7:
+ *              announced), i8 crane |
  *              SEEK, OPEN_RECORDING: var arg | SPEED: f32 speed |
  *              NEXT_EVENT, PREV_EVENT: u8 event_type
  *  LISTREQ 10: (nothing)
@@ -472,8 +473,8 @@ static int instructor_ok(const msg_instructor *m)
         return 0;
     if (m->cmd == ICMD_SET_WIND && !wind_ok(m->wind))
         return 0;
-    if (m->cmd == ICMD_FAULT &&
-        (m->fault < FAULT_HOIST_BRAKE || m->fault > FAULT_SLEW_BRAKE || !crane_ok(m->crane)))
+    if (m->cmd == ICMD_FAULT && (m->fault < FAULT_HOIST_BRAKE || m->fault > FAULT_SLEW_BRAKE ||
+                                 !crane_ok(m->crane) || m->announced > 1))
         return 0;
     return 1;
 }
@@ -493,7 +494,7 @@ int proto_encode_instructor(uint8_t *buf, size_t cap, const msg_instructor *m)
         for (int i = 0; i < 4; i++)
             proto__write_f32(&w, m->wind[i]);
     if (m->cmd == ICMD_FAULT) {
-        proto__write_u8(&w, m->fault);
+        proto__write_u8(&w, (uint8_t)(m->fault | (m->announced ? PROTO_FAULT_ANNOUNCED : 0u)));
         proto__write_u8(&w, (uint8_t)m->crane);
         if (m->fault == FAULT_LMI_DRIFT)
             proto__write_f32(&w, m->value);
@@ -531,7 +532,9 @@ int proto_decode_instructor(const uint8_t *buf, size_t len, msg_instructor *m)
         for (int i = 0; i < 4; i++)
             m->wind[i] = proto__read_f32(&r);
     if (m->cmd == ICMD_FAULT) {
-        m->fault = proto__read_u8(&r);
+        uint8_t f = proto__read_u8(&r);
+        m->fault = (uint8_t)(f & ~PROTO_FAULT_ANNOUNCED);
+        m->announced = (f & PROTO_FAULT_ANNOUNCED) ? 1 : 0;
         m->crane = (int8_t)proto__read_u8(&r);
         if (m->fault == FAULT_LMI_DRIFT)
             m->value = proto__read_f32(&r);
@@ -996,6 +999,7 @@ int proto_instructor_from_script(const script_cmd *c, uint32_t session_id, uint3
         m->fault = (uint8_t)fault_of_name(c->word);
         m->crane = (int8_t)c->crane;
         m->value = (float)c->value;
+        m->announced = c->on ? 1 : 0;
         return 1;
     case SCMD_PAUSE:
         m->cmd = ICMD_PAUSE;

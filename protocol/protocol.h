@@ -419,12 +419,18 @@ typedef enum {
     FAULT_SLEW_BRAKE = 7,  /* the slew brake fails to hold: the slew creeps on when the
                             * lever is released */
 } proto_fault;
+/* ICMD_FAULT's fault byte: the code in bits 0-6, this bit when the fault is announced. The
+ * fault event's point.x is 1 for an announced fault and 0 for a hidden one. */
+#define PROTO_FAULT_ANNOUNCED 0x80u
 
 typedef struct {
     uint8_t cmd; /* proto_icmd */
     uint32_t session_id;
     float wind[4]; /* ICMD_SET_WIND: speed m/s, direction rad, gust amp m/s, gust period s */
     uint8_t fault; /* ICMD_FAULT: proto_fault */
+    uint8_t announced; /* ICMD_FAULT: 1 tells the whole crew (the fault byte's bit 7 on the
+                        * wire, PROTO_FAULT_ANNOUNCED); 0, the default, hides it from all but
+                        * the instructors (a detection exercise) */
     int8_t crane;  /* ICMD_FAULT: crane index */
     uint64_t arg;  /* ICMD_SEEK: step; ICMD_OPEN_RECORDING: catalog id */
     float speed;   /* ICMD_SPEED */

@@ -190,6 +190,14 @@ static int signal_dropped_for(const sv_session *s, const sv_client *cl, const sv
 static void emit(sv_server *srv, sv_session *s, uint32_t tick, int type, const char *a,
                  const char *b, vec3 point, double value, int drop_signals);
 
+/* 1 when a fault event must not reach this member: a hidden fault (point.x 0, the default
+ * of a detection exercise) goes to instructors only. It is still logged and recorded, and a
+ * replay of the recording keeps it from the trainees the same way. */
+static int fault_hidden_from(int type, vec3 point, const sv_client *cl)
+{
+    return type == PEV_FAULT && point.x == 0 && cl->role != ROLE_INSTRUCTOR;
+}
+
 void sv_session_emit(sv_server *srv, sv_session *s, int type, const char *a, const char *b,
                      vec3 point, double value)
 {
@@ -226,6 +234,8 @@ static void deliver(sv_server *srv, sv_session *s, const msg_event *ev, int drop
         if (cl->state != SV_CL_JOINED)
             continue;
         if (drop_signals && signal_dropped_for(s, cl, srv))
+            continue;
+        if (fault_hidden_from(ev->type, ev->point, cl))
             continue;
         link_send(s, s->members[i], PROTO_CH_CONTROL, buf, (size_t)n);
         cl->n_events++;
@@ -696,6 +706,12 @@ void sv_session_info(const sv_server *srv, const sv_session *s, int with_codes,
     }
 }
 
+/* The fault event's point: x = 1 when announced to the crew, 0 when hidden from it. */
+static vec3 fault_point(const msg_instructor *m)
+{
+    return v3(m->announced ? 1.0 : 0.0, 0, 0);
+}
+
 static int finite_f(float v)
 {
     return isfinite(v);
@@ -798,7 +814,7 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
             /* Every crane at once: clearing, or the faults that are not one drive's. */
             for (int c = 0; c < sc->n_cranes; c++)
                 apply_fault(s, c, m);
-            sv_session_emit(srv, s, PEV_FAULT, "", name, zero,
+            sv_session_emit(srv, s, PEV_FAULT, "", name, fault_point(m),
                             m->fault == FAULT_LMI_DRIFT ? m->value : m->fault);
             return 0;
         }
@@ -806,7 +822,7 @@ int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const ms
             return SV_EINVAL;
         apply_fault(s, m->crane, m);
         /* value: the fault code, or the LMI sensor's error (%) for a drift. */
-        sv_session_emit(srv, s, PEV_FAULT, sc->cranes[m->crane].id, name, zero,
+        sv_session_emit(srv, s, PEV_FAULT, sc->cranes[m->crane].id, name, fault_point(m),
                         m->fault == FAULT_LMI_DRIFT ? m->value : m->fault);
         return 0;
     }

@@ -180,8 +180,8 @@ static void a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer(void
                  "0 wind 6 90\n"
                  "0 turbulence 0.5 340.2 7\n"
                  "0 gust 3 0.5 2\n"
-                 "0 fault all signal_drop\n"
-                 "0 fault TC1 lmi_drift 25\n"
+                 "0 fault all signal_drop announced\n"
+                 "0 fault TC1 lmi_drift 25 announced\n"
                  "0.5 end\n");
     assert_int_equal(it_wait(&f.ps, p, 20), 0);
     assert_int_equal(it_file_wait_for(oev, "lmi_drift", 5), 1);
@@ -190,7 +190,7 @@ static void a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer(void
     assert_int_equal(count_events(path, "fault", "lmi_drift"), 1);
     assert_int_equal(count_events(path, "gust", "turbulence"), 1);
     assert_int_equal(count_events(path, "gust", "gust"), 1);
-    assert_int_equal(count_events(oev, "fault", "signal_drop"), 1); /* every client is told */
+    assert_int_equal(count_events(oev, "fault", "signal_drop"), 1); /* announced: every client is told */
 
     /* A signal after the drop: the signal person sees it go out, the operator never. */
     p = scripted(&f.ps, f.srv.port, f.dir, sig, "signal2", "0.2 signal STOP\n0.8 end\n");
@@ -231,7 +231,7 @@ static void a_scenarios_timeline_of_conditions_runs_as_commands_from_the_scenari
     scenario *sc = calloc(1, sizeof *sc);
     assert_non_null(sc);
     char *json = NULL;
-    const char *sets[] = {"/conditions=[\"0.5 gust 4 0.25 1\",\"1 fault TC1 lmi_drift 20\"]"};
+    const char *sets[] = {"/conditions=[\"0.5 gust 4 0.25 1\",\"1 fault TC1 lmi_drift 20 announced\"]"};
     int rc = scenario_load_file(sc, CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json",
                                 sets, 1, &json, err, sizeof err);
     if (rc)

@@ -413,7 +413,7 @@ typedef struct {
     int len;
 } sample;
 
-#define N_SAMPLES 28
+#define N_SAMPLES 29
 
 /* The MSG_SESSION_INFO of docs/protocol.md 4.17: session 3 "Lift", paused, tick 600; the
  * operator seat of TC1 (code 1111) held by Ana, the signal seat (2 places), empty. */
@@ -597,6 +597,11 @@ static void make_samples(sample *sm)
                           .fault = FAULT_LMI_DRIFT, .value = 25};
     sm[k] = (sample){"instructor lmi drift", dec_instructor, {0}, 0};
     sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &idr);
+    k++;
+    msg_instructor ian = {.cmd = ICMD_FAULT, .session_id = 1, .crane = 0,
+                          .fault = FAULT_LMI_FAIL, .announced = 1};
+    sm[k] = (sample){"instructor announced fault", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &ian);
     k++;
     msg_catch_up cu;
     sample_catch_up(&cu);
@@ -1249,6 +1254,19 @@ static void test_events_signals_and_instructor_commands_match_the_documented_byt
     assert_int_equal(m2.session_id, 1);
     assert_int_equal(m2.fault, FAULT_SLEW_JAM);
     assert_int_equal(m2.crane, -1);
+    assert_int_equal(m2.announced, 0);
+
+    /* 4.9 INSTRUCTOR FAULT, announced: session 1, crane 0's LMI out of service, the crew
+     * told (the fault byte's bit 7: 0x80 | 3). */
+    static const uint8_t announced[] = {0x43, 0x09, 0x05, 0x01, 0x83, 0x00};
+    m = (msg_instructor){
+        .cmd = ICMD_FAULT, .session_id = 1, .fault = FAULT_LMI_FAIL, .crane = 0, .announced = 1};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR FAULT announced", buf, n, announced, sizeof announced);
+    assert_int_equal(proto_decode_instructor(announced, sizeof announced, &m2), 0);
+    assert_int_equal(m2.fault, FAULT_LMI_FAIL);
+    assert_int_equal(m2.announced, 1);
+    assert_int_equal(m2.crane, 0);
 
     /* 4.9 INSTRUCTOR NEXT_EVENT: session 2, the next timeline mark of any kind. */
     static const uint8_t next[] = {0x43, 0x09, 0x0b, 0x02, 0xff};

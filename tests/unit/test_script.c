@@ -669,7 +669,7 @@ static void test_instructor_lines_parse_and_reach_the_world_where_they_can(void 
     const char *text = "0 turbulence 1.2 300 7\n"
                        "1 gust 8 1.5 6\n"
                        "2 fault tc1 lmi_drift 15\n"
-                       "2 fault all signal_drop\n"
+                       "2 fault all signal_drop announced\n"
                        "3 pause\n3 resume\n3 reset\n"
                        "4 open s0-tower-lift.json\n"
                        "5 end_session\n5 end_session 3\n"
@@ -684,6 +684,10 @@ static void test_instructor_lines_parse_and_reach_the_world_where_they_can(void 
     assert_string_equal(f->sc.cmd[2].word, "lmi_drift");
     assert_dbl_eq(f->sc.cmd[2].value, 15);
     assert_int_equal(f->sc.cmd[3].crane, -1);
+    /* hidden unless the line says announced */
+    assert_int_equal(f->sc.cmd[2].on, 0);
+    assert_int_equal(f->sc.cmd[3].on, 1);
+    assert_string_equal(f->sc.cmd[3].word, "signal_drop");
     assert_int_equal(f->sc.cmd[4].kind, SCMD_PAUSE);
     assert_int_equal(f->sc.cmd[5].kind, SCMD_RESUME);
     assert_int_equal(f->sc.cmd[6].kind, SCMD_RESET);
@@ -711,6 +715,8 @@ static void test_instructor_lines_parse_and_reach_the_world_where_they_can(void 
     world_destroy(w);
 
     assert_parse_fails(f, "0 fault tc1 lmi_drift\n", "t.script:1: lmi_drift needs");
+    assert_parse_fails(f, "0 fault tc1 lmi_drift announced\n", "t.script:1: lmi_drift needs");
+    assert_parse_fails(f, "0 fault tc1 clear loudly\n", "t.script:1: only lmi_drift takes");
     assert_parse_fails(f, "0 fault tc1 slew_brake 5\n", "t.script:1: only lmi_drift takes");
     assert_parse_fails(f, "0 fault tc1 brakes\n", "t.script:1: unknown fault 'brakes'");
     assert_parse_fails(f, "0 fault tc9 clear\n", "t.script:1: unknown crane 'tc9'");

@@ -1194,7 +1194,7 @@ static void only_the_instructor_pauses_and_pause_stops_the_clock(void **state)
     assert_int_equal(fx->srv->clients[0].n_unauth, 1);
     assert_false(fx->srv->sessions[0]->paused);
     send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_PAUSE});
-    assert_true(fx->srv->sessions[0]->paused);
+    assert_int_equal(fx->srv->sessions[0]->paused, 1);
     uint32_t t0 = sv_session_tick_now(fx->srv->sessions[0]);
     tick(fx, 10);
     assert_int_equal(sv_session_tick_now(fx->srv->sessions[0]), t0);
@@ -1209,10 +1209,20 @@ static void only_the_instructor_pauses_and_pause_stops_the_clock(void **state)
     tick(fx, 1);
     assert_int_equal(sv_session_tick_now(fx->srv->sessions[0]), t0 + 22); /* never backwards */
     assert_lt(world_get_state(fx->srv->sessions[0]->w)->t, 0.02);
+    /* Hidden (the default): the instructor is told, the operator is not. */
     send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_FAULT, .fault = FAULT_SLEW_JAM, .crane = 0});
-    assert_true(fx->srv->sessions[0]->crane[0].faults & SV_FAULT_SLEW_JAM);
-    assert_int_equal(count_events(fx, 0, PEV_FAULT, &ev), 1);
+    assert_int_equal(fx->srv->sessions[0]->crane[0].faults & SV_FAULT_SLEW_JAM, SV_FAULT_SLEW_JAM);
+    assert_int_equal(count_events(fx, 0, PEV_FAULT, &ev), 0);
+    assert_int_equal(count_events(fx, 2, PEV_FAULT, &ev), 1);
     assert_string_equal(ev.b, "slew_jam");
+    assert_dbl_eq(ev.point.x, 0);
+    /* Announced: everyone is told, and the event says so. */
+    send_icmd(fx, 2,
+              (msg_instructor){.cmd = ICMD_FAULT, .fault = FAULT_HOIST_BRAKE, .crane = 0,
+                               .announced = 1});
+    assert_int_equal(count_events(fx, 0, PEV_FAULT, &ev), 1);
+    assert_string_equal(ev.b, "hoist_brake");
+    assert_dbl_eq(ev.point.x, 1);
     send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_FAULT, .fault = FAULT_CLEAR, .crane = -1});
     assert_int_equal(fx->srv->sessions[0]->crane[0].faults, 0);
     send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_SET_WIND, .wind = {12, 1.5f, 0, 0}});
