@@ -377,6 +377,7 @@ typedef struct {
     char signal_who[PROTO_NAME_LEN + 2 * SIM_ID_LEN];
     int signal_slowly;
     double signal_t;
+    char horn[8 + SIM_MAX_CRANES * (SIM_ID_LEN + 2)]; /* "HORN TC1": whose horn sounds, or "" */
     /* connection */
     uint32_t rtt_ms;
     double link_loss_pct; /* snapshots lost on the way, over the last CL_LOSS_WINDOW, % */

@@ -1123,6 +1123,13 @@ void hud_draw(hud_batch *b, const hud_info *hi)
     if (hi->brief.open)
         top = draw_briefing(b, hi, top) + 8;
     draw_signal(b, hi);
+    if (hi->horn[0]) { /* one line under the banner's place: whose horn sounds */
+        const float amber[4] = {1, 0.75f, 0.2f, 1};
+        float bx, by, bw, bh;
+        hud_signal_banner_rect(hi->w, hi->h, &bx, &by, &bw, &bh);
+        hud_text(b, 0, bx + (bw - hud_text_width(b->font, 0, hi->horn)) * 0.5f, by + bh + 18,
+                 amber, hi->horn);
+    }
     draw_messages(b, hi, inset, top);
     if (!hi->collapsed)
         draw_status(b, hi, inset);

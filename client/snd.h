@@ -46,7 +46,7 @@ typedef struct snd_system snd_system;
 typedef struct {
     int lmi_warning; /* the LMI's warning stands (the intermittent beep) */
     int lmi_cutout;  /* the cut-out stands (the two-tone alarm, instead of the beep) */
-    int horn;        /* the horn key is held */
+    int horn;        /* a crane's horn sounds (any crane: the whole crew hears it) */
     double motor;    /* speed fraction of the fastest moving axis, 0..1 (0: silent) */
 } snd_state;
 

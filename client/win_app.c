@@ -107,6 +107,7 @@ typedef struct {
      * operator's own knob at once) */
     int chart_sel[SIM_MAX_CRANES];
     int caught_up; /* this session's CATCH_UP is shown */
+    int horn_on[SIM_MAX_CRANES]; /* the crane's horn sounds (horn events; off when lost) */
 } app;
 
 #define BRANCH_CONFIRM_S 2.0
@@ -289,6 +290,14 @@ static void catch_up(app *a)
         add_msg(a, 0.3f, 1, 0.4f, "the task is complete");
 }
 
+/* A crane's horn on or off (its horn events), for the sound and the HUD's HORN line. */
+static void note_horn(app *a, const char *crane, int on)
+{
+    int c = scenario_find_crane(a->scn, crane);
+    if (c >= 0 && c < SIM_MAX_CRANES)
+        a->horn_on[c] = on;
+}
+
 static void on_event(app *a, const msg_event *e)
 {
     char na[2 * SIM_ID_LEN + 16], nb[2 * SIM_ID_LEN + 16];
@@ -363,6 +372,10 @@ static void on_event(app *a, const msg_event *e)
     }
     case PEV_OPERATOR_LOST:
         add_msg(a, 1, 0.4f, 0.2f, "%s lost its operator: the crane brakes", e->a);
+        note_horn(a, e->a, 0); /* a held horn stops with its operator's hands */
+        break;
+    case PEV_HORN:
+        note_horn(a, e->a, strcmp(e->b, "on") == 0);
         break;
     case PEV_DEADMAN:
         add_msg(a, 1, 0.6f, 0.2f, "%s: no input from the operator, levers to neutral", e->a);
@@ -496,6 +509,7 @@ static void build_scene(app *a)
     a->branch_armed = 0;
     clear_signal(a); /* the last session's */
     a->caught_up = 0;
+    memset(a->horn_on, 0, sizeof a->horn_on);
     a->hud.picker.open = 0;
     a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
     for (int c = 0; c < a->scn->n_cranes && c < SIM_MAX_CRANES; c++)
@@ -1363,6 +1377,13 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         }
         signal_answered(a, c);
     }
+    /* HORN and the cranes whose horn sounds (the operator's own at once, from the key). */
+    int own_horn = w->role == ROLE_OPERATOR && a->in.down[WK_SPACE];
+    h->horn[0] = '\0';
+    for (int k = 0; k < a->scn->n_cranes && k < SIM_MAX_CRANES; k++)
+        if (a->horn_on[k] || (own_horn && k == w->crane))
+            snprintf(h->horn + strlen(h->horn), sizeof h->horn - strlen(h->horn), "%s %s",
+                     h->horn[0] ? "," : "HORN", a->scn->cranes[k].id);
     if (h->brief.open)
         hud_briefing_fill(&h->brief, a->scn, &a->view, c >= 0 ? c : 0);
     double step;
@@ -1405,17 +1426,16 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         h->status[0] = '\0';
 }
 
-/* What should sound this frame: the shown crane's LMI alarms, the operator's horn (Space),
+/* What should sound this frame: the shown crane's LMI alarms, every crane's horn (horn events),
  * the motors at the speed of the fastest axis (a paused session is silent but for the
  * alarms). */
 static void update_sound(app *a)
 {
-    const cl_welcome *w = cl_client_welcome(a->cl);
     snd_state st = {0};
     const hud_info *h = &a->hud;
     st.lmi_cutout = h->lmi_state == HUD_LMI_CUTOUT;
     st.lmi_warning = h->lmi_state == HUD_LMI_WARNING;
-    st.horn = w->role == ROLE_OPERATOR && a->in.down[WK_SPACE];
+    st.horn = h->horn[0] != '\0'; /* any crane's horn, heard by the whole crew */
     int c = a->crane_shown;
     if (c >= 0 && c < a->scn->n_cranes && c < a->view.n_cranes && !a->view.paused) {
         const crane_def *cd = &a->scn->cranes[c];
@@ -1699,7 +1719,8 @@ int windowed_run(const app_options *o)
                 memset(&ci, 0, sizeof ci);
                 input_map_levers(&a->map, &a->in, &ci);
                 a->switches = input_map_switch_pad(&a->map, &a->in, a->switches);
-                ci.switches = a->switches;
+                /* The horn sounds while the key is held, as a real horn does. */
+                ci.switches = a->switches | (a->in.down[WK_SPACE] ? SIM_SW_HORN : 0u);
                 cl_client_set_input(a->cl, &ci);
             }
             if (a->in.gamepad && a->map.pad_camera_button >= 0 &&

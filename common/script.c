@@ -217,6 +217,7 @@ static const switch_kind SWITCHES[] = {
     {"heave", SIM_SW_HEAVE_MASK, {"off", "crane", "winch"}, SIM_SW_HEAVE_SHIFT},
     {"config", SIM_SW_CONFIG_ALT, {"base", "alt", NULL}, 4},
     {"hoist_fast", SIM_SW_HOIST_FAST, {"off", "on", NULL}, 5},
+    {"horn", SIM_SW_HORN, {"off", "on", NULL}, 6},
 };
 #define N_SWITCHES (int)(sizeof SWITCHES / sizeof SWITCHES[0])
 
@@ -280,7 +281,7 @@ static int parse_command(parse_ctx *p, script_cmd *cmd)
         if (!k)
             return fail(p,
                         "unknown switch '%.40s' (switches: halt, lmi_bypass, heave, config, "
-                        "hoist_fast)",
+                        "hoist_fast, horn)",
                         a[1]);
         sim_strlcpy(cmd->word, a[1], sizeof cmd->word);
         return parse_switch_state(p, k, a[2], &cmd->on);

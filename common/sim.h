@@ -472,7 +472,9 @@ typedef struct {
 #define SIM_SW_HEAVE_SHIFT 2
 #define SIM_SW_CONFIG_ALT 0x10u /* alternate configuration: the crane's second load chart */
 #define SIM_SW_HOIST_FAST 0x20u /* hoists with a fast gear (axis v_max_fast) run on it */
-#define SIM_SW_KNOWN 0x3Fu      /* every defined bit; any other bit is refused on the wire */
+#define SIM_SW_HORN 0x40u       /* the horn sounds while the key is held (no effect on the world;
+                                 * the server tells every client: PEV_HORN) */
+#define SIM_SW_KNOWN 0x7Fu      /* every defined bit; any other bit is refused on the wire */
 /* 1 when sw holds only defined bits and a defined heave mode. */
 static inline int sim_switches_valid(uint32_t sw)
 {

@@ -54,6 +54,8 @@ const char *proto_event_name(int type)
         return "score";
     if (type == PEV_SEAT_TAKEN_OVER)
         return "seat_taken_over";
+    if (type == PEV_HORN)
+        return "horn";
     /* The instructor's events, numbered apart from the ones above. */
     if (type == PEV_SESSION_OPENED)
         return "session_opened";

@@ -301,7 +301,7 @@ int proto_decode_ack(const uint8_t *buf, size_t len, msg_ack *m)
 static int event_type_ok(unsigned t)
 {
     return t < EV__COUNT || (t >= PEV_SIGNAL && t <= PEV_GUST) || t == PEV_DEDUCTION ||
-           t == PEV_SCORE || t == PEV_SEAT_TAKEN_OVER;
+           t == PEV_SCORE || t == PEV_SEAT_TAKEN_OVER || t == PEV_HORN;
 }
 
 /* Metres to whole millimetres, saturated to int32 (NaN -> 0). */

@@ -346,6 +346,8 @@ typedef enum {
                          * point = where, value = points deducted */
     PEV_SCORE = 53,     /* at the session's end: a = "pass" or "fail", b = "N deductions",
                          * value = the score */
+    PEV_HORN = 56,              /* an operator's horn (SIM_SW_HORN): a = crane, b = "on" when it
+                                 * starts sounding, "off" when it stops; value = all its bits */
     PEV_SEAT_TAKEN_OVER = 55,   /* a = name of the new holder, b = role[/crane]: the seat's
                                  * code joined from a new connection, the old one was dropped */
 } proto_event_type;

@@ -277,7 +277,7 @@ typedef struct {
 void sv_input_init(sv_crane_ctl *c, const crane_def *cd);
 /* The k-th switch that differs between before and after as "name=state" ("heave=crane",
  * "lmi_bypass=on"; names as in docs/script-format.md) into out; returns 0 when there is no
- * k-th change. */
+ * k-th change. The horn is none of them: its changes are PEV_HORN events. */
 int sv_input_switch_text(uint32_t before, uint32_t after, int k, char *out, size_t cap);
 /* A new operator took the seat at now_ms: sequence numbers start over, HALT clears. */
 void sv_input_operator_joined(sv_crane_ctl *c, int slot, uint64_t now_ms);

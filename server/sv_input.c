@@ -8,10 +8,11 @@
  * passed in (ms); nothing reads a clock.
  *
  * Switches: the halt and the LMI key-switch are the operator's hands and go with them (to
- * neutral on a deadman or when the operator leaves); the selectors (heave compensation,
+ * neutral on a deadman or when the operator leaves), and so is the horn; the selectors (heave compensation,
  * configuration, hoist gear) stay where they were set, as the knobs in a cab do, so an
  * operator who drops out does not turn the heave compensation off. Every change of an
- * operator's switches is an event to every client (PEV_SWITCHED, sv_input_announce()).
+ * operator's switches is an event to every client (PEV_SWITCHED, sv_input_announce()); the
+ * horn's is PEV_HORN, which every client plays, as everyone on a site hears a crane's horn.
  */
 #include "server_local.h"
 
@@ -19,7 +20,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#define SW_HANDS (SIM_SW_HALT | SIM_SW_LMI_BYPASS)
+#define SW_HANDS (SIM_SW_HALT | SIM_SW_LMI_BYPASS | SIM_SW_HORN)
 #define SW_SELECTORS (SIM_SW_HEAVE_MASK | SIM_SW_CONFIG_ALT | SIM_SW_HOIST_FAST)
 
 void sv_input_init(sv_crane_ctl *c, const crane_def *cd)
@@ -190,6 +191,9 @@ void sv_input_announce(sv_server *srv, sv_session *s, int crane, uint32_t before
 {
     char b[32];
     uint32_t after = s->crane[crane].switches;
+    if ((before ^ after) & SIM_SW_HORN)
+        sv_session_emit(srv, s, PEV_HORN, s->sc->cranes[crane].id,
+                        after & SIM_SW_HORN ? "on" : "off", v3(0, 0, 0), (double)after);
     for (int k = 0; sv_input_switch_text(before, after, k, b, sizeof b); k++)
         sv_session_emit(srv, s, PEV_SWITCHED, s->sc->cranes[crane].id, b, v3(0, 0, 0),
                         (double)after);

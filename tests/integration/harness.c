@@ -11,6 +11,7 @@
 
 #include <cjson/cJSON.h>
 
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -614,4 +615,33 @@ int it_events_agree(const it_event *const *ev, const int *end, int n, int *start
         }
     }
     return len;
+}
+
+int it_find_file(const char *dir, const char *suffix, char *out, size_t n)
+{
+    DIR *d = opendir(dir);
+    if (!d)
+        return -1;
+    int found = -1;
+    size_t ls = strlen(suffix);
+    for (struct dirent *e; found < 0 && (e = readdir(d));) {
+        size_t l = strlen(e->d_name);
+        if (l > ls && strcmp(e->d_name + l - ls, suffix) == 0) {
+            snprintf(out, n, "%s/%s", dir, e->d_name);
+            found = 0;
+        }
+    }
+    closedir(d);
+    return found;
+}
+
+int it_replay_events(it_procs *ps, const char *data_dir, const char *events_path)
+{
+    char dir[512], rec[800], sim[512];
+    snprintf(dir, sizeof dir, "%s/recordings", data_dir);
+    if (it_find_file(dir, ".crec", rec, sizeof rec) != 0)
+        return -1;
+    it_bin(sim, sizeof sim, "crane-sim");
+    const char *argv[] = {sim, "--replay", rec, "--events", events_path, NULL};
+    return it_run(ps, argv, NULL, NULL, 120);
 }

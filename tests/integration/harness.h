@@ -162,4 +162,12 @@ double it_csv_at(const it_csv *c, int row, int col);
  * tcol); NaN outside the rows. */
 double it_csv_interp(const it_csv *c, int tcol, double t, int col);
 
+/* The path of a file in folder dir whose name ends with suffix into out. 0, or -1 when
+ * there is none or dir cannot be read. */
+int it_find_file(const char *dir, const char *suffix, char *out, size_t n);
+/* Replays the recording a crane-server with --data-dir data_dir wrote (the first .crec of
+ * DATA/recordings) with crane-sim --replay --events events_path. Returns crane-sim's exit
+ * status (0: replayed without divergence), or -1 when there is no recording. */
+int it_replay_events(it_procs *ps, const char *data_dir, const char *events_path);
+
 #endif

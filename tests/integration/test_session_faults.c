@@ -18,7 +18,6 @@
 #include "../support/asserts.h"
 #include "harness.h"
 
-#include <dirent.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -37,26 +36,6 @@ static int count_events(const char *path, const char *type, const char *b)
         if (strcmp(ev[i].type, type) == 0 && (!b || strcmp(ev[i].b, b) == 0))
             k++;
     return k;
-}
-
-/* The one recording (*.crec) under dir/recordings into out; 0 or -1. */
-static int find_recording(const char *dir, char *out, size_t n)
-{
-    char rec[512];
-    snprintf(rec, sizeof rec, "%s/recordings", dir);
-    DIR *d = opendir(rec);
-    if (!d)
-        return -1;
-    int found = -1;
-    for (struct dirent *e; (e = readdir(d));) {
-        size_t l = strlen(e->d_name);
-        if (l > 5 && strcmp(e->d_name + l - 5, ".crec") == 0) {
-            snprintf(out, n, "%s/%s", rec, e->d_name);
-            found = 0;
-        }
-    }
-    closedir(d);
-    return found;
 }
 
 static void a_hidden_fault_reaches_only_the_instructor_and_an_announced_one_everyone(void **state)
@@ -118,12 +97,9 @@ static void a_hidden_fault_reaches_only_the_instructor_and_an_announced_one_ever
     assert_int_equal(it_wait(&f.ps, oper, WAIT_S), 0);
     assert_int_equal(it_wait(&f.ps, ground, WAIT_S), 0);
     assert_int_equal(it_server_stop(&f.ps, &f.srv, 15), 0);
-    char rec[600], sim[512], rev[512];
-    assert_int_equal(find_recording(data, rec, sizeof rec), 0);
-    it_bin(sim, sizeof sim, "crane-sim");
+    char rev[512];
     snprintf(rev, sizeof rev, "%s/replay.jsonl", f.dir);
-    const char *ra[] = {sim, "--replay", rec, "--events", rev, NULL};
-    assert_int_equal(it_run(&f.ps, ra, NULL, NULL, 120), 0);
+    assert_int_equal(it_replay_events(&f.ps, data, rev), 0);
     assert_int_equal(count_events(rev, "fault", "lmi_fail"), 1);
     assert_int_equal(count_events(rev, "fault", "slew_jam"), 1);
     it_fixture_stop(&f);

@@ -1895,19 +1895,19 @@ static void test_out_of_range_counts_and_fields_are_refused(void **state)
     in = sample_input();
     in.frames[0].lever[0] = -32768;
     assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
-    /* Switches: an unknown bit (0x40) and heave mode 3 are refused both ways; frame 0's
+    /* Switches: an unknown bit (0x80) and heave mode 3 are refused both ways; frame 0's
      * switches are its last byte before frame 1's gap (3 levers of 2 bytes after seq). */
     in = sample_input();
     n = proto_encode_input(buf, sizeof buf, &in);
     int sw_at = 2 + 2 + 1 + 1 + 2 + 3 * 2; /* magic type, ack 9000, n_axes, n_frames, seq 500 */
     assert_int_equal(buf[sw_at], SIM_SW_HALT);
-    buf[sw_at] = 0x40;
+    buf[sw_at] = 0x80;
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
     buf[sw_at] = SIM_SW_HEAVE_MASK;
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
     buf[sw_at] = (uint8_t)SIM_SW_KNOWN & ~(uint8_t)(1u << SIM_SW_HEAVE_SHIFT);
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
-    in.frames[1].switches = 0x40;
+    in.frames[1].switches = 0x80;
     assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
     in.frames[1].switches = SIM_SW_HEAVE_MASK;
     assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
@@ -2726,6 +2726,9 @@ static void test_names_of_errors_roles_and_events(void **state)
     assert_string_equal(proto_event_name(PEV_DEDUCTION), "deduction");
     assert_string_equal(proto_event_name(PEV_SCORE), "score");
     assert_string_equal(proto_event_name(54), "unknown");
+    assert_string_equal(proto_event_name(PEV_HORN), "horn");
+    assert_int_equal(PEV_HORN, 56);
+    assert_string_equal(proto_event_name(57), "unknown");
     const uint8_t one[] = {PROTO_MAGIC};
     assert_int_equal(proto_peek_type(one, 1), PROTO_ETRUNC);
     assert_int_equal(proto_peek_type(NULL, 0), PROTO_ETRUNC);

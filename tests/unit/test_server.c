@@ -964,7 +964,7 @@ static void a_message_on_the_wrong_channel_is_dropped_and_counted(void **state)
     n = proto_encode_input(buf, sizeof buf, &m);
     assert_int_gt(n, 0);
     assert_int_equal(buf[n - 1], SIM_SW_LMI_BYPASS); /* the last frame's switches, one byte */
-    buf[n - 1] = 0x40;
+    buf[n - 1] = 0x80; /* 0x40 is the horn */
     uint32_t before = s->crane[0].switches;
     sv_server_on_receive(fx->srv, 0, PROTO_CH_STATE, buf, (size_t)n, fx->now);
     assert_int_equal(fx->srv->clients[0].n_bad, 2);
