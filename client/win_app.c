@@ -106,6 +106,8 @@ typedef struct {
     /* the chart each crane's LMI uses: the scenario's, then every `switched` config=... (the
      * operator's own knob at once) */
     int chart_sel[SIM_MAX_CRANES];
+    int caught_up; /* this session's CATCH_UP is shown */
+    int horn_on[SIM_MAX_CRANES]; /* the crane's horn sounds (horn events; off when lost) */
 } app;
 
 #define BRANCH_CONFIRM_S 2.0
@@ -258,6 +260,44 @@ static void note_config(app *a, const msg_event *e)
     }
 }
 
+/* What the server says a joiner missed (CATCH_UP, once a session), shown at once: the
+ * signal in force on the banner (not a STOP the crane answered, which is over) and the
+ * targets already done in the messages. */
+static void catch_up(app *a)
+{
+    const msg_catch_up *cu = cl_client_catch_up(a->cl);
+    if (a->caught_up || !cu)
+        return;
+    a->caught_up = 1;
+    int sig = (cu->flags & PROTO_CU_SIGNAL) ? cu->signal : -1;
+    int stop = sig == SIG_STOP || sig == SIG_EMERGENCY_STOP || sig == SIG_DOG_EVERYTHING;
+    if (sig >= 0 && !(stop && (cu->flags & PROTO_CU_ANSWERED))) {
+        hud_info *h = &a->hud;
+        snprintf(h->signal, sizeof h->signal, "%s", sim_signal_name(sig));
+        snprintf(h->signal_who, sizeof h->signal_who, "from %s", cu->signaller);
+        h->signal_slowly = (cu->flags & PROTO_CU_SLOWLY) != 0;
+        h->signal_t = mono_now();
+        a->scene->signal = sig;
+        a->scene->signal_slowly = h->signal_slowly;
+    }
+    char nb[2 * SIM_ID_LEN + 16];
+    for (int i = 0; i < cu->n_targets && i < a->scn->n_targets; i++)
+        if (cu->done >> i & 1u) {
+            target_words(a->scn, a->scn->targets[i].id, nb, sizeof nb);
+            add_msg(a, 0.3f, 1, 0.4f, "%s: set before you joined", nb);
+        }
+    if (cu->flags & PROTO_CU_COMPLETE)
+        add_msg(a, 0.3f, 1, 0.4f, "the task is complete");
+}
+
+/* A crane's horn on or off (its horn events), for the sound and the HUD's HORN line. */
+static void note_horn(app *a, const char *crane, int on)
+{
+    int c = scenario_find_crane(a->scn, crane);
+    if (c >= 0 && c < SIM_MAX_CRANES)
+        a->horn_on[c] = on;
+}
+
 static void on_event(app *a, const msg_event *e)
 {
     char na[2 * SIM_ID_LEN + 16], nb[2 * SIM_ID_LEN + 16];
@@ -332,6 +372,10 @@ static void on_event(app *a, const msg_event *e)
     }
     case PEV_OPERATOR_LOST:
         add_msg(a, 1, 0.4f, 0.2f, "%s lost its operator: the crane brakes", e->a);
+        note_horn(a, e->a, 0); /* a held horn stops with its operator's hands */
+        break;
+    case PEV_HORN:
+        note_horn(a, e->a, strcmp(e->b, "on") == 0);
         break;
     case PEV_DEADMAN:
         add_msg(a, 1, 0.6f, 0.2f, "%s: no input from the operator, levers to neutral", e->a);
@@ -363,10 +407,9 @@ static void on_event(app *a, const msg_event *e)
         break;
     case PEV_FAULT:
         note_fault(a, e);
-        if (e->a[0])
-            add_msg(a, 1, 0.4f, 0.2f, "%s: %s", e->a, fault_words(e->b));
-        else
-            add_msg(a, 1, 0.4f, 0.2f, "%s", fault_words(e->b));
+        /* Only an instructor gets a hidden one (point.x 0): say it is hidden from the crew. */
+        add_msg(a, 1, 0.4f, 0.2f, "%s%s%s%s", e->a, e->a[0] ? ": " : "", fault_words(e->b),
+                e->point.x != 0 ? " (announced)" : " (hidden from the crew)");
         break;
     case PEV_SESSION_ENDED:
         add_msg(a, 1, 0.4f, 0.2f, "session ended");
@@ -465,6 +508,8 @@ static void build_scene(app *a)
     a->replay_prev_step = 0;
     a->branch_armed = 0;
     clear_signal(a); /* the last session's */
+    a->caught_up = 0;
+    memset(a->horn_on, 0, sizeof a->horn_on);
     a->hud.picker.open = 0;
     a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
     for (int c = 0; c < a->scn->n_cranes && c < SIM_MAX_CRANES; c++)
@@ -1056,6 +1101,7 @@ static void handle_keys(app *a)
                 m.fault = faults[k - WK_F(5)];
                 m.value = m.fault == FAULT_LMI_DRIFT ? 15.0f : 0.0f;
                 m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
+                m.announced = in->ctrl ? 1 : 0; /* Ctrl: the crew is told */
                 send_instr(a, &m);
             } else if (k >= WK_F(5) && k <= WK_F(8)) {
                 static const uint8_t faults[4] = {FAULT_HOIST_BRAKE, FAULT_SLEW_JAM, FAULT_LMI_FAIL,
@@ -1063,6 +1109,7 @@ static void handle_keys(app *a)
                 m.cmd = ICMD_FAULT;
                 m.fault = faults[k - WK_F(5)];
                 m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
+                m.announced = in->ctrl ? 1 : 0;
                 send_instr(a, &m);
             } else if (k == WK_TAB && a->scn->n_cranes > 0) {
                 a->crane_shown = (a->crane_shown + 1) % a->scn->n_cranes;
@@ -1330,6 +1377,13 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         }
         signal_answered(a, c);
     }
+    /* HORN and the cranes whose horn sounds (the operator's own at once, from the key). */
+    int own_horn = w->role == ROLE_OPERATOR && a->in.down[WK_SPACE];
+    h->horn[0] = '\0';
+    for (int k = 0; k < a->scn->n_cranes && k < SIM_MAX_CRANES; k++)
+        if (a->horn_on[k] || (own_horn && k == w->crane))
+            snprintf(h->horn + strlen(h->horn), sizeof h->horn - strlen(h->horn), "%s %s",
+                     h->horn[0] ? "," : "HORN", a->scn->cranes[k].id);
     if (h->brief.open)
         hud_briefing_fill(&h->brief, a->scn, &a->view, c >= 0 ? c : 0);
     double step;
@@ -1372,17 +1426,16 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         h->status[0] = '\0';
 }
 
-/* What should sound this frame: the shown crane's LMI alarms, the operator's horn (Space),
+/* What should sound this frame: the shown crane's LMI alarms, every crane's horn (horn events),
  * the motors at the speed of the fastest axis (a paused session is silent but for the
  * alarms). */
 static void update_sound(app *a)
 {
-    const cl_welcome *w = cl_client_welcome(a->cl);
     snd_state st = {0};
     const hud_info *h = &a->hud;
     st.lmi_cutout = h->lmi_state == HUD_LMI_CUTOUT;
     st.lmi_warning = h->lmi_state == HUD_LMI_WARNING;
-    st.horn = w->role == ROLE_OPERATOR && a->in.down[WK_SPACE];
+    st.horn = h->horn[0] != '\0'; /* any crane's horn, heard by the whole crew */
     int c = a->crane_shown;
     if (c >= 0 && c < a->scn->n_cranes && c < a->view.n_cranes && !a->view.paused) {
         const crane_def *cd = &a->scn->cranes[c];
@@ -1639,6 +1692,7 @@ int windowed_run(const app_options *o)
             const cl_welcome *w = cl_client_welcome(a->cl);
             if (!a->built || w->session_id != a->session_id)
                 build_scene(a);
+            catch_up(a); /* before the events after it */
             msg_event e;
             while (cl_client_next_event(a->cl, &e))
                 on_event(a, &e);
@@ -1665,7 +1719,8 @@ int windowed_run(const app_options *o)
                 memset(&ci, 0, sizeof ci);
                 input_map_levers(&a->map, &a->in, &ci);
                 a->switches = input_map_switch_pad(&a->map, &a->in, a->switches);
-                ci.switches = a->switches;
+                /* The horn sounds while the key is held, as a real horn does. */
+                ci.switches = a->switches | (a->in.down[WK_SPACE] ? SIM_SW_HORN : 0u);
                 cl_client_set_input(a->cl, &ci);
             }
             if (a->in.gamepad && a->map.pad_camera_button >= 0 &&

@@ -217,6 +217,7 @@ static const switch_kind SWITCHES[] = {
     {"heave", SIM_SW_HEAVE_MASK, {"off", "crane", "winch"}, SIM_SW_HEAVE_SHIFT},
     {"config", SIM_SW_CONFIG_ALT, {"base", "alt", NULL}, 4},
     {"hoist_fast", SIM_SW_HOIST_FAST, {"off", "on", NULL}, 5},
+    {"horn", SIM_SW_HORN, {"off", "on", NULL}, 6},
 };
 #define N_SWITCHES (int)(sizeof SWITCHES / sizeof SWITCHES[0])
 
@@ -280,7 +281,7 @@ static int parse_command(parse_ctx *p, script_cmd *cmd)
         if (!k)
             return fail(p,
                         "unknown switch '%.40s' (switches: halt, lmi_bypass, heave, config, "
-                        "hoist_fast)",
+                        "hoist_fast, horn)",
                         a[1]);
         sim_strlcpy(cmd->word, a[1], sizeof cmd->word);
         return parse_switch_state(p, k, a[2], &cmd->on);
@@ -431,7 +432,12 @@ static int parse_instructor(parse_ctx *p, const char *verb, char *const *a, scri
     }
     if (strcmp(verb, "fault") == 0) {
         cmd->kind = SCMD_FAULT;
-        if ((rc = expect_args(p, 2, 3, "<crane|all> <fault> [percent]")))
+        /* A trailing "announced": the crew is told (the default hides it from them). */
+        if (p->ntok >= 5 && strcmp(p->tok[p->ntok - 1], "announced") == 0) {
+            cmd->on = 1;
+            p->ntok--;
+        }
+        if ((rc = expect_args(p, 2, 3, "<crane|all> <fault> [percent] [announced]")))
             return rc;
         if (strcmp(a[0], "all") == 0)
             cmd->crane = -1;

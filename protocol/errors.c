@@ -54,6 +54,8 @@ const char *proto_event_name(int type)
         return "score";
     if (type == PEV_SEAT_TAKEN_OVER)
         return "seat_taken_over";
+    if (type == PEV_HORN)
+        return "horn";
     /* The instructor's events, numbered apart from the ones above. */
     if (type == PEV_SESSION_OPENED)
         return "session_opened";
@@ -70,7 +72,7 @@ int proto_peek_type(const uint8_t *buf, size_t len)
         return PROTO_EMAGIC;
     if (len < 2)
         return PROTO_ETRUNC;
-    if (buf[1] < MSG_HELLO || buf[1] > MSG_SESSION_INFO)
+    if (buf[1] < MSG_HELLO || buf[1] > MSG_CATCH_UP)
         return PROTO_ETYPE;
     return buf[1];
 }

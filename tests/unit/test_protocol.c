@@ -282,6 +282,11 @@ static int dec_session_info(const uint8_t *b, size_t n)
     msg_session_info m;
     return proto_decode_session_info(b, n, &m);
 }
+static int dec_catch_up(const uint8_t *b, size_t n)
+{
+    msg_catch_up m;
+    return proto_decode_catch_up(b, n, &m);
+}
 static int dec_snapshot_full(const uint8_t *b, size_t n)
 {
     msg_snapshot m;
@@ -386,7 +391,7 @@ typedef struct {
     int len;
 } sample;
 
-#define N_SAMPLES 27
+#define N_SAMPLES 29
 
 /* The MSG_SESSION_INFO of docs/protocol.md 4.17: session 3 "Lift", paused, tick 600; the
  * operator seat of TC1 (code 1111) held by Ana, the signal seat (2 places), empty. */
@@ -407,6 +412,20 @@ static void sample_session_info(msg_session_info *m)
     m->n_holders = 1;
     m->holder[0].seat = 0;
     snprintf(m->holder[0].name, sizeof m->holder[0].name, "Ana");
+}
+
+/* The MSG_CATCH_UP of docs/protocol.md 4.18: at tick 2484, a STOP from "ground" given at
+ * tick 2458 and answered; of two targets the first is done. */
+static void sample_catch_up(msg_catch_up *m)
+{
+    memset(m, 0, sizeof *m);
+    m->tick = 2484;
+    m->flags = PROTO_CU_SIGNAL | PROTO_CU_ANSWERED;
+    m->signal = SIG_STOP;
+    m->signal_tick = 2458;
+    snprintf(m->signaller, sizeof m->signaller, "ground");
+    m->n_targets = 2;
+    m->done = 0x1;
 }
 
 static msg_replay_status sample_replay_status(void)
@@ -556,6 +575,16 @@ static void make_samples(sample *sm)
                           .fault = FAULT_LMI_DRIFT, .value = 25};
     sm[k] = (sample){"instructor lmi drift", dec_instructor, {0}, 0};
     sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &idr);
+    k++;
+    msg_instructor ian = {.cmd = ICMD_FAULT, .session_id = 1, .crane = 0,
+                          .fault = FAULT_LMI_FAIL, .announced = 1};
+    sm[k] = (sample){"instructor announced fault", dec_instructor, {0}, 0};
+    sm[k].len = proto_encode_instructor(sm[k].buf, BUF, &ian);
+    k++;
+    msg_catch_up cu;
+    sample_catch_up(&cu);
+    sm[k] = (sample){"catch up", dec_catch_up, {0}, 0};
+    sm[k].len = proto_encode_catch_up(sm[k].buf, BUF, &cu);
     k++;
     proto_state base, cur;
     small_state(&base, 100);
@@ -1203,6 +1232,19 @@ static void test_events_signals_and_instructor_commands_match_the_documented_byt
     assert_int_equal(m2.session_id, 1);
     assert_int_equal(m2.fault, FAULT_SLEW_JAM);
     assert_int_equal(m2.crane, -1);
+    assert_int_equal(m2.announced, 0);
+
+    /* 4.9 INSTRUCTOR FAULT, announced: session 1, crane 0's LMI out of service, the crew
+     * told (the fault byte's bit 7: 0x80 | 3). */
+    static const uint8_t announced[] = {0x43, 0x09, 0x05, 0x01, 0x83, 0x00};
+    m = (msg_instructor){
+        .cmd = ICMD_FAULT, .session_id = 1, .fault = FAULT_LMI_FAIL, .crane = 0, .announced = 1};
+    n = proto_encode_instructor(buf, sizeof buf, &m);
+    assert_bytes("INSTRUCTOR FAULT announced", buf, n, announced, sizeof announced);
+    assert_int_equal(proto_decode_instructor(announced, sizeof announced, &m2), 0);
+    assert_int_equal(m2.fault, FAULT_LMI_FAIL);
+    assert_int_equal(m2.announced, 1);
+    assert_int_equal(m2.crane, 0);
 
     /* 4.9 INSTRUCTOR NEXT_EVENT: session 2, the next timeline mark of any kind. */
     static const uint8_t next[] = {0x43, 0x09, 0x0b, 0x02, 0xff};
@@ -1401,6 +1443,33 @@ static void test_the_lists_match_the_documented_bytes(void **state)
     assert_int_equal(si2.seat[1].capacity, 2);
     assert_int_equal(si2.n_holders, 1);
     assert_string_equal(si2.holder[0].name, "Ana");
+
+    /* 4.18 CATCH_UP: sample_catch_up(). 2484 = b4 13, 2458 = 9a 13. */
+    static const uint8_t cub[] = {0x43, 0x12, 0xb4, 0x13, 0x03, 0x00, 0x9a, 0x13, 0x06,
+                                  0x67, 0x72, 0x6f, 0x75, 0x6e, 0x64, 0x02, 0x01};
+    msg_catch_up cu, cu2;
+    sample_catch_up(&cu);
+    n = proto_encode_catch_up(buf, sizeof buf, &cu);
+    assert_bytes("CATCH_UP", buf, n, cub, sizeof cub);
+    assert_int_equal(proto_decode_catch_up(cub, sizeof cub, &cu2), 0);
+    assert_int_equal(cu2.tick, 2484);
+    assert_int_equal(cu2.flags, PROTO_CU_SIGNAL | PROTO_CU_ANSWERED);
+    assert_int_equal(cu2.signal, SIG_STOP);
+    assert_int_equal(cu2.signal_tick, 2458);
+    assert_string_equal(cu2.signaller, "ground");
+    assert_int_equal(cu2.n_targets, 2);
+    assert_int_equal(cu2.done, 1);
+    /* One state, one encoding: a done bit past the targets, an answer without a signal,
+     * an unknown flag are refused both ways. */
+    uint8_t bad[sizeof cub];
+    memcpy(bad, cub, sizeof cub);
+    bad[16] = 0x05; /* target 2 of 2 */
+    assert_int_equal(proto_decode_catch_up(bad, sizeof bad, &cu2), PROTO_ERANGE);
+    memcpy(bad, cub, sizeof cub);
+    bad[4] = 0x10;
+    assert_int_equal(proto_decode_catch_up(bad, sizeof bad, &cu2), PROTO_ERANGE);
+    cu.flags = PROTO_CU_ANSWERED;
+    assert_int_equal(proto_encode_catch_up(buf, sizeof buf, &cu), PROTO_EINVAL);
 }
 
 /* The state of the full snapshot example of docs/protocol.md 6.1. */
@@ -1804,19 +1873,19 @@ static void test_out_of_range_counts_and_fields_are_refused(void **state)
     in = sample_input();
     in.frames[0].lever[0] = -32768;
     assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
-    /* Switches: an unknown bit (0x40) and heave mode 3 are refused both ways; frame 0's
+    /* Switches: an unknown bit (0x80) and heave mode 3 are refused both ways; frame 0's
      * switches are its last byte before frame 1's gap (3 levers of 2 bytes after seq). */
     in = sample_input();
     n = proto_encode_input(buf, sizeof buf, &in);
     int sw_at = 2 + 2 + 1 + 1 + 2 + 3 * 2; /* magic type, ack 9000, n_axes, n_frames, seq 500 */
     assert_int_equal(buf[sw_at], SIM_SW_HALT);
-    buf[sw_at] = 0x40;
+    buf[sw_at] = 0x80;
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
     buf[sw_at] = SIM_SW_HEAVE_MASK;
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
     buf[sw_at] = (uint8_t)SIM_SW_KNOWN & ~(uint8_t)(1u << SIM_SW_HEAVE_SHIFT);
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
-    in.frames[1].switches = 0x40;
+    in.frames[1].switches = 0x80;
     assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
     in.frames[1].switches = SIM_SW_HEAVE_MASK;
     assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
@@ -2635,6 +2704,9 @@ static void test_names_of_errors_roles_and_events(void **state)
     assert_string_equal(proto_event_name(PEV_DEDUCTION), "deduction");
     assert_string_equal(proto_event_name(PEV_SCORE), "score");
     assert_string_equal(proto_event_name(54), "unknown");
+    assert_string_equal(proto_event_name(PEV_HORN), "horn");
+    assert_int_equal(PEV_HORN, 56);
+    assert_string_equal(proto_event_name(57), "unknown");
     const uint8_t one[] = {PROTO_MAGIC};
     assert_int_equal(proto_peek_type(one, 1), PROTO_ETRUNC);
     assert_int_equal(proto_peek_type(NULL, 0), PROTO_ETRUNC);
