@@ -17,6 +17,7 @@
 #include "client.h"
 
 #include <errno.h>
+#include <stdint.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
@@ -188,12 +189,25 @@ static int drain_events(bot *b)
     return 0;
 }
 
-/* Plays the script up to the current server time (from the join). Returns 1 when the
- * script has ended. */
+/* Plays the script up to the session time of the newest snapshot, counted from the join.
+ * Returns 1 when the script has ended.
+ *
+ * The script's clock is the session's own tick, not the estimate of the server's clock
+ * (cl_client_server_time(): the local clock minus an offset that follows the snapshots'
+ * arrivals slowly). A server that falls behind its --time-scale on a loaded machine
+ * (ticks owed and caught up, or skipped) leaves that estimate running ahead of the
+ * session, so a timed script ran its commands early by as much as a second of session
+ * time at 12x, and an open-loop lift landed off its target. The newest snapshot's tick is
+ * where the world is: a command then takes effect a snapshot interval and the trip to the
+ * server later than in crane-sim, the same every run. Before the first snapshot nothing
+ * plays; a paused session's tick stands still and so does the script. */
 static int play_script(bot *b)
 {
     const cl_welcome *w = cl_client_welcome(b->cl);
-    double t = cl_client_server_time(b->cl) - (double)w->tick * w->dt;
+    const proto_state *latest = cl_client_latest(b->cl);
+    if (!latest)
+        return 0;
+    double t = (double)((int64_t)latest->tick - (int64_t)w->tick) * w->dt;
     /* script_play rewinds on an earlier time, which would repeat hand signals. */
     if (t < b->script_t)
         t = b->script_t;

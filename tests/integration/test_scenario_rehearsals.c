@@ -303,10 +303,26 @@ static const rehearsal S3 = {
               {"operator", "KB", "operator", "s3-offshore-transfer.script", 0}},
 };
 
-/* s0-tower-erection is not here: its open-loop reference (three hook-ons and landings in
- * 400 s) completes in crane-sim and in most runs through the server, but not when the loaded
- * machine runs the operator's client late (a member set 0.46 m off, a hook-on missed):
- * docs/scenarios.md. A test that fails by the machine's load is not one CI can keep. */
+/* Seed 000's erection cycle: three members from the storage onto the frame, one after
+ * another, the empty hook back on the fast gear after each of the first two (the third
+ * completes the task before its trip home). Its timed reference needs the script's clock
+ * to be the session's tick (client/headless.c): on the estimated server clock a loaded
+ * machine ran its commands early and set 2 of 3 members in 2 of 5 runs. */
+static const rehearsal S0 = {
+    .name = "s0-tower-erection",
+    .targets = 3,
+    .switched = {"TC1 hoist_fast=on 2", "TC1 hoist_fast=off 2", NULL},
+    .sim_s = 390,
+    .seats = {{"instructor", NULL, "instructor", NULL, 0},
+              {"signal", NULL, "storage", "s0-tower-erection.ground.script", 15},
+              {"signal", NULL, "frame", "s0-tower-erection.frame.script", 15},
+              {"operator", "TC1", "operator", "s0-tower-erection.script", 0}},
+};
+
+static void the_tower_crane_sets_three_members_on_the_frame_one_after_another(void **state)
+{
+    run_rehearsal(*state, &S0);
+}
 
 /* Seed 004's critical lift: 88.4 % of chart all the way (89.9 % at the pick's overshoot in
  * crane-sim), the module turned 90 deg with the rotator on the swing and set between the
@@ -355,8 +371,12 @@ static void the_knuckle_boom_lands_10_t_from_the_heaving_vessel_on_the_quay(void
     run_rehearsal(*state, &S3);
 }
 
-int main(void)
+/* An argument runs only the cases whose names match it (cmocka's filter, '*' a wildcard):
+ * `build/bin/test_scenario_rehearsals '*tower*'`. */
+int main(int argc, char **argv)
 {
+    if (argc > 1)
+        cmocka_set_test_filter(argv[1]);
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(the_gantry_sets_10_t_down_12_m_along_its_rails, setup,
                                         teardown),
@@ -366,6 +386,8 @@ int main(void)
             the_chain_is_dragged_through_the_nccco_corridor_touching_nothing, setup, teardown),
         cmocka_unit_test_setup_teardown(
             the_lr1600_sets_the_module_between_the_units_at_88_percent, setup, teardown),
+        cmocka_unit_test_setup_teardown(
+            the_tower_crane_sets_three_members_on_the_frame_one_after_another, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
