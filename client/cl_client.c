@@ -832,13 +832,21 @@ int cl_client_set_input(cl_client *cl, const crane_input *in)
 
 int cl_client_send_signal(cl_client *cl, int signal, int move_slowly)
 {
+    return cl_client_send_signal_to(cl, signal, move_slowly, -1);
+}
+
+int cl_client_send_signal_to(cl_client *cl, int signal, int move_slowly, int crane)
+{
     if (!cl->joined)
         return CL_ESTATE;
     if (cl->welcome.role != ROLE_SIGNAL)
         return CL_EROLE;
-    if (!sim_signal_name(signal))
+    if (!sim_signal_name(signal) || crane < -1 || (cl->scn && crane >= cl->scn->n_cranes))
         return CL_EINVAL;
-    msg_signal m = {.signal = (uint8_t)signal, .move_slowly = move_slowly ? 1 : 0};
+    msg_signal m = {.signal = (uint8_t)signal,
+                    .move_slowly = move_slowly ? 1 : 0,
+                    .addressed = crane >= 0,
+                    .crane = (uint8_t)(crane >= 0 ? crane : 0)};
     int r = send_msg(cl, PROTO_CH_CONTROL, proto_encode_signal(cl->out, sizeof cl->out, &m), 1);
     if (r == 0)
         cl->stats.signals_sent++;

@@ -53,6 +53,66 @@ double cl_view_radius(const scenario *s, const proto_view *v, int crane, double 
     return sqrt(radial.x * radial.x + radial.y * radial.y + radial.z * radial.z);
 }
 
+/* The crane whose hoist rope holds body b (a hook block), or -1. */
+static int crane_of_hook(const scenario *s, int b)
+{
+    for (int r = 0; r < s->n_ropes; r++)
+        if (s->ropes[r].kind == ROPE_HOIST && s->ropes[r].bottom.kind == END_BODY &&
+            s->ropes[r].bottom.a == b)
+            return s->ropes[r].crane;
+    return -1;
+}
+
+static vec3 end_at(const scenario *s, const proto_view *v, const rope_end *e)
+{
+    if (e->a < 0 || e->a >= s->n_bodies)
+        return v3(0, 0, 0);
+    vec3 p = sim_qrot(v->q_body[e->a], e->point);
+    return v3(v->x[e->a].x + p.x, v->x[e->a].y + p.y, v->x[e->a].z + p.z);
+}
+
+int cl_view_share(const scenario *s, const proto_view *v, cl_share *out)
+{
+    for (int b = 0; b < s->n_bodies; b++) {
+        if (s->bodies[b].kind != BODY_LOAD)
+            continue;
+        cl_share sh;
+        memset(&sh, 0, sizeof sh);
+        sh.load = b;
+        int held[SIM_MAX_CRANES] = {0}, n_held = 0;
+        for (int r = 0; r < s->n_ropes; r++) {
+            const rope_def *rd = &s->ropes[r];
+            if (rd->kind != ROPE_SLING || rd->bottom.kind != END_BODY || rd->bottom.a != b ||
+                rd->top.kind != END_BODY)
+                continue;
+            int c = crane_of_hook(s, rd->top.a);
+            if (c < 0 || c >= SIM_MAX_CRANES)
+                continue;
+            vec3 top = end_at(s, v, &rd->top), bot = end_at(s, v, &rd->bottom);
+            vec3 d = v3(top.x - bot.x, top.y - bot.y, top.z - bot.z);
+            double len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+            if (len > 0)
+                sh.share_n[c] += v->tension_n[r] * d.z / len;
+            n_held += !held[c];
+            held[c] = 1;
+        }
+        if (n_held < 2)
+            continue;
+        double weight = s->bodies[b].mass_kg * s->gravity;
+        for (int c = 0; c < SIM_MAX_CRANES; c++)
+            sh.share_pct[c] = weight > 0 ? 100.0 * sh.share_n[c] / weight : 0;
+        /* The longest axis of the box, in the world: its tilt is its angle to the
+         * horizontal plane. */
+        vec3 h = s->bodies[b].half;
+        vec3 axis = h.x >= h.y && h.x >= h.z ? v3(1, 0, 0) : h.y >= h.z ? v3(0, 1, 0) : v3(0, 0, 1);
+        vec3 w = sim_qrot(v->q_body[b], axis);
+        sh.tilt_deg = fabs(asin(fmax(-1.0, fmin(1.0, w.z)))) * (180.0 / 3.14159265358979323846);
+        *out = sh;
+        return 0;
+    }
+    return -1;
+}
+
 /* The CSV lines come from common/history.c, shared with crane-sim; the client adds its
  * monotonic clock as a last column. 16 KiB holds the longest possible line. */
 #define CL_LINE_MAX 16384

@@ -271,8 +271,12 @@ double cl_client_now(const cl_client *cl);
 /* Operator: the lever frame to send from now on (copied). CL_EROLE for other roles,
  * CL_ESTATE before the welcome. Values outside [-1, 1] are clamped, NaN becomes 0. */
 int cl_client_set_input(cl_client *cl, const crane_input *in);
-/* Signal person: sends a hand signal (sim_signal number). */
+/* Signal person: sends a hand signal (sim_signal number) to every crane. */
 int cl_client_send_signal(cl_client *cl, int signal, int move_slowly);
+/* As cl_client_send_signal, to the crane of index `crane` of the session's scenario only
+ * (a lift director signalling one crane of a tandem lift), or to every crane with -1.
+ * CL_EINVAL for a crane the scenario does not have. */
+int cl_client_send_signal_to(cl_client *cl, int signal, int move_slowly, int crane);
 /* Instructor: sends a command. */
 int cl_client_send_instructor(cl_client *cl, const msg_instructor *m);
 /* Sends raw bytes (tests: forged or malformed messages). reliable selects an ENet reliable
@@ -303,6 +307,22 @@ const cl_interp *cl_client_interp(const cl_client *cl);
 vec3 cl_view_hook(const scenario *s, const proto_view *v, int crane, double t);
 /* Operating radius of crane c: horizontal distance of tip 0 from the radius axis. */
 double cl_view_radius(const scenario *s, const proto_view *v, int crane, double t);
+
+/* A load hung from the hooks of two or more cranes (a tandem lift): what each crane
+ * carries of it, and its tilt. */
+typedef struct {
+    int load;                         /* its body index */
+    double share_n[SIM_MAX_CRANES];   /* the upward pull of the crane's slings on it (N) */
+    double share_pct[SIM_MAX_CRANES]; /* the same in % of its weight (m g) */
+    double tilt_deg;                  /* its longest axis against the horizontal, >= 0 */
+} cl_share;
+/* The first load of the scenario that slings from two or more cranes' hooks hold, from
+ * what a client has: the rope tensions and the bodies' poses of the view. Each sling pulls
+ * along the line between its two attachment points; a crane's share is the sum of the
+ * vertical components of its slings to the load (so a beam hanging still on two hooks
+ * shares its weight in the ratio of the lever arms). Returns 0, or -1 when no load is
+ * hung from two cranes (out untouched). */
+int cl_view_share(const scenario *s, const proto_view *v, cl_share *out);
 /* World position of tip `tip` of crane c. */
 vec3 cl_view_tip(const scenario *s, const proto_view *v, int crane, int tip, double t);
 

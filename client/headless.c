@@ -42,6 +42,10 @@ typedef struct {
     int n_complete;     /* `complete` events so far */
     double complete_at;
     double joined_at;
+    /* The script's clock: its time 0 is crew_tick (see play_script); last_operator_join
+     * is the newest operator join seen, our own join until another comes. */
+    int have_crew;
+    uint32_t crew_tick, last_operator_join;
     uint64_t n_lagged; /* events that arrived with the server clock running */
     double event_lag_max, event_lag_sum; /* server time now - event time, at arrival */
     proto_view view;
@@ -111,6 +115,7 @@ static int on_joined(bot *b)
     const cl_welcome *w = cl_client_welcome(b->cl);
     b->joined_at = cl_client_now(b->cl);
     b->next_row = b->joined_at;
+    b->last_operator_join = w->tick;
     if (!b->o->quiet) {
         fprintf(stderr, "crane-client: joined session %u as %s", (unsigned)w->session_id,
                 proto_role_name(w->role));
@@ -167,6 +172,8 @@ static int drain_events(bot *b)
         }
         if (b->events && cl_event_json(b->events, &e, w->dt) != 0)
             return APP_EXIT_RUNTIME;
+        if (e.type == PEV_ROLE_JOINED && strncmp(e.b, "operator/", 9) == 0)
+            b->last_operator_join = e.tick;
         /* A task of several lifts (one target each) is complete with the last of them. */
         if (e.type == PEV_SIM_BASE + EV_COMPLETE && !b->complete) {
             const scenario *sc = cl_client_scenario(b->cl);
@@ -189,8 +196,26 @@ static int drain_events(bot *b)
     return 0;
 }
 
-/* Plays the script up to the session time of the newest snapshot, counted from the join.
- * Returns 1 when the script has ended.
+/* 1 when every crane of the scenario has an operator in the roster; with one crane, at
+ * once (time 0 is the join, see play_script). */
+static int crew_complete(bot *b)
+{
+    const scenario *s = cl_client_scenario(b->cl);
+    if (s->n_cranes < 2)
+        return 1;
+    const msg_roster *r = cl_client_roster(b->cl, NULL);
+    for (int c = 0; c < s->n_cranes; c++) {
+        int manned = 0;
+        for (int i = 0; i < r->n && !manned; i++)
+            manned = r->c[i].role == ROLE_OPERATOR && r->c[i].crane == c;
+        if (!manned)
+            return 0;
+    }
+    return 1;
+}
+
+/* Plays the script up to the session time of the newest snapshot, counted from the tick at
+ * which the crew became complete. Returns 1 when the script has ended.
  *
  * The script's clock is the session's own tick, not the estimate of the server's clock
  * (cl_client_server_time(): the local clock minus an offset that follows the snapshots'
@@ -200,14 +225,24 @@ static int drain_events(bot *b)
  * time at 12x, and an open-loop lift landed off its target. The newest snapshot's tick is
  * where the world is: a command then takes effect a snapshot interval and the trip to the
  * server later than in crane-sim, the same every run. Before the first snapshot nothing
- * plays; a paused session's tick stands still and so does the script. */
+ * plays; a paused session's tick stands still and so does the script.
+ *
+ * Time 0 is the join. With several cranes it is the tick of the join that completed the
+ * crew instead (the role_joined of the last operator: the same tick in every client's
+ * events, and its own welcome's tick for that operator), so the two operators and the lift
+ * director of a tandem lift run their scripts on one clock, however far apart they joined;
+ * until every crane has its operator nothing plays. */
 static int play_script(bot *b)
 {
     const cl_welcome *w = cl_client_welcome(b->cl);
     const proto_state *latest = cl_client_latest(b->cl);
-    if (!latest)
+    if (!b->have_crew && crew_complete(b)) {
+        b->have_crew = 1;
+        b->crew_tick = cl_client_scenario(b->cl)->n_cranes < 2 ? w->tick : b->last_operator_join;
+    }
+    if (!latest || !b->have_crew || (int64_t)latest->tick < (int64_t)b->crew_tick)
         return 0;
-    double t = (double)((int64_t)latest->tick - (int64_t)w->tick) * w->dt;
+    double t = (double)((int64_t)latest->tick - (int64_t)b->crew_tick) * w->dt;
     /* script_play rewinds on an earlier time, which would repeat hand signals. */
     if (t < b->script_t)
         t = b->script_t;
@@ -220,7 +255,7 @@ static int play_script(bot *b)
         cl_client_set_input(b->cl, &in.crane[w->crane]);
     if (w->role == ROLE_SIGNAL)
         for (int i = 0; i < n; i++)
-            cl_client_send_signal(b->cl, sigs[i].axis, sigs[i].on);
+            cl_client_send_signal_to(b->cl, sigs[i].axis, sigs[i].on, sigs[i].crane);
     return b->sc.ended;
 }
 

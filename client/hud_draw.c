@@ -490,6 +490,27 @@ static void draw_status(hud_batch *b, const hud_info *hi, float inset)
         hud_text(b, 0, x + 10, yy, GREY, hi->status);
 }
 
+/* A tandem lift (a load on two or more cranes' hooks, cl_view_share()): each crane's share
+ * of it in kN and % of its weight, and its tilt; top right, for every role. */
+static void draw_tandem(hud_batch *b, const hud_info *hi)
+{
+    cl_share sh;
+    if (!hi->scn || !hi->view || cl_view_share(hi->scn, hi->view, &sh) != 0)
+        return;
+    char line[SIM_MAX_CRANES + 1][96];
+    int n = 0;
+    for (int c = 0; c < hi->scn->n_cranes && c < SIM_MAX_CRANES; c++)
+        snprintf(line[n++], sizeof line[0], "crane %s  %6.1f kN  %5.1f %%", hi->scn->cranes[c].id,
+                 sh.share_n[c] / 1000.0, sh.share_pct[c]);
+    snprintf(line[n++], sizeof line[0], "%s tilt %.1f deg", hi->scn->bodies[sh.load].id,
+             sh.tilt_deg);
+    float pw = 250, ph = 12 + 18.0f * (float)n;
+    float x = (float)hi->w - 12 - pw, y = 8;
+    hud_backdrop(b, x, y, pw, ph, PANEL);
+    for (int i = 0; i < n; i++)
+        hud_text(b, 0, x + 10, y + 20 + 18.0f * (float)i, i < n - 1 ? WHITE : GREY, line[i]);
+}
+
 /* The timeline: a panel along the bottom, TL_H tall, TL_BOTTOM above the window's edge. */
 #define TL_H 62.0f
 #define TL_BOTTOM 8.0f
@@ -1123,6 +1144,7 @@ void hud_draw(hud_batch *b, const hud_info *hi)
     if (hi->brief.open)
         top = draw_briefing(b, hi, top) + 8;
     draw_signal(b, hi);
+    draw_tandem(b, hi);
     draw_messages(b, hi, inset, top);
     if (!hi->collapsed)
         draw_status(b, hi, inset);

@@ -287,19 +287,21 @@ static void on_event(app *a, const msg_event *e)
         add_msg(a, 0.85f, 0.85f, 0.7f, "%s: %s at its end stop", e->a, e->b);
         break;
     case PEV_SIGNAL: {
-        /* b is "NAME" or "NAME MOVE_SLOWLY" (the server's relay), value the number */
+        /* b is "NAME[ MOVE_SLOWLY][ to CRANE]" (the server's relay), value the number */
         hud_info *h = &a->hud;
         char name[sizeof e->b];
         snprintf(name, sizeof name, "%s", e->b);
+        const char *to = strstr(e->b, " to ");
         char *sp = strchr(name, ' ');
-        h->signal_slowly = sp && strcmp(sp + 1, "MOVE_SLOWLY") == 0;
+        h->signal_slowly = sp && strncmp(sp + 1, "MOVE_SLOWLY", 11) == 0 &&
+                           (sp[12] == '\0' || sp[12] == ' ');
         if (sp)
             *sp = '\0';
         int sig = sim_signal_find(name);
         if (sig < 0 && e->value >= 0 && e->value < SIG__COUNT)
             sig = (int)e->value;
         snprintf(h->signal, sizeof h->signal, "%s", name);
-        snprintf(h->signal_who, sizeof h->signal_who, "from %s", e->a);
+        snprintf(h->signal_who, sizeof h->signal_who, "from %s%s", e->a, to ? to : "");
         h->signal_t = mono_now();
         a->scene->signal = sig;
         a->scene->signal_slowly = h->signal_slowly;

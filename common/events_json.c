@@ -131,11 +131,12 @@ static extras extras_of(const char *type)
     return EXTRA_VALUE;
 }
 
-/* A signal's b is the signal, then its modifier after a space ("LOWER MOVE_SLOWLY"), as the
- * server relays it and crane-sim records it; name and modifier are its two words. */
+/* A signal's b is the signal, then its modifier after a space ("LOWER MOVE_SLOWLY"), then
+ * " to CRANE" when it is to one crane, as the server relays it and crane-sim records it;
+ * name, modifier and to are its words. */
 static void put_signal(line_buf *lb, const char *b, int line)
 {
-    char name[TEXT_MAX + 1];
+    char name[TEXT_MAX + 1], mod[TEXT_MAX + 1];
     size_t n = strcspn(b, " ");
     if (n > TEXT_MAX) {
         lb->overflow = 1;
@@ -145,9 +146,18 @@ static void put_signal(line_buf *lb, const char *b, int line)
     name[n] = '\0';
     put(lb, ",\"name\":");
     put_str(lb, name);
-    if (b[n] == ' ' && b[n + 1]) {
+    const char *rest = b[n] == ' ' ? b + n + 1 : b + n;
+    const char *to = strncmp(rest, "to ", 3) == 0 ? rest : strstr(rest, " to ");
+    size_t m = to ? (size_t)(to - rest) : strlen(rest);
+    if (m > 0 && m <= TEXT_MAX) {
+        memcpy(mod, rest, m);
+        mod[m] = '\0';
         put(lb, ",\"modifier\":");
-        put_str(lb, b + n + 1);
+        put_str(lb, mod);
+    }
+    if (to && to[to == rest ? 3 : 4]) {
+        put(lb, ",\"to\":");
+        put_str(lb, to + (to == rest ? 3 : 4));
     }
     if (line > 0) {
         char num[16];

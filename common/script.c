@@ -353,8 +353,18 @@ static int parse_command(parse_ctx *p, script_cmd *cmd)
     }
     if (strcmp(verb, "signal") == 0) {
         cmd->kind = SCMD_SIGNAL;
-        if ((rc = expect_args(p, 1, 2, "<NAME> [MOVE_SLOWLY]")))
+        if ((rc = expect_args(p, 1, 4, "<NAME> [MOVE_SLOWLY] [to <crane>]")))
             return rc;
+        /* "to <crane>" last: a signal to one crane (a lift director's in a tandem lift). */
+        int nw = p->ntok - 2;
+        if (nw >= 3 && strcmp(a[nw - 2], "to") == 0) {
+            if ((rc = resolve_crane(p, a[nw - 1], &cmd->crane)))
+                return rc;
+            nw -= 2;
+        } else if (nw >= 3) {
+            return fail(p, "expected 'to <crane>' at the end of the signal, got '%.40s %.40s'",
+                        a[nw - 2], a[nw - 1]);
+        }
         int sig = sim_signal_find(a[0]);
         if (sig < 0)
             return fail(p,
@@ -364,7 +374,7 @@ static int parse_command(parse_ctx *p, script_cmd *cmd)
         if (sig == SIG_MOVE_SLOWLY)
             return fail(p, "MOVE_SLOWLY modifies a motion signal: write e.g. "
                            "'signal HOIST MOVE_SLOWLY'");
-        if (p->ntok == 4) {
+        if (nw == 2) {
             if (strcmp(a[1], "MOVE_SLOWLY") != 0)
                 return fail(p, "expected MOVE_SLOWLY after %s, got '%.40s'", a[0], a[1]);
             if (!sim_signal_is_motion(sig))

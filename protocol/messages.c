@@ -380,7 +380,8 @@ int proto_decode_event(const uint8_t *buf, size_t len, msg_event *m)
 
 static int signal_ok(const msg_signal *m)
 {
-    return m->signal < SIG__COUNT && m->move_slowly <= 1;
+    return m->signal < SIG__COUNT && m->move_slowly <= 1 && m->addressed <= 1 &&
+           (m->addressed ? m->crane < SIM_MAX_CRANES : m->crane == 0);
 }
 
 int proto_encode_signal(uint8_t *buf, size_t cap, const msg_signal *m)
@@ -394,6 +395,8 @@ int proto_encode_signal(uint8_t *buf, size_t cap, const msg_signal *m)
     proto__write_header(&w, MSG_SIGNAL);
     proto__write_u8(&w, m->signal);
     proto__write_u8(&w, m->move_slowly);
+    if (m->addressed)
+        proto__write_u8(&w, m->crane);
     return proto__writer_result(&w);
 }
 
@@ -408,6 +411,11 @@ int proto_decode_signal(const uint8_t *buf, size_t len, msg_signal *m)
         return rc;
     m->signal = proto__read_u8(&r);
     m->move_slowly = proto__read_u8(&r);
+    /* The address is optional: a signal without it is to every crane. */
+    if (!r.error && len == 5) {
+        m->addressed = 1;
+        m->crane = proto__read_u8(&r);
+    }
     if (!r.error && !signal_ok(m))
         proto__reader_fail(&r, PROTO_ERANGE);
     return reader_done(&r);

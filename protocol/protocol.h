@@ -367,6 +367,10 @@ typedef struct {
 typedef struct {
     uint8_t signal;      /* sim_signal (OSHA 1926 Subpart CC Appendix A), see sim.h */
     uint8_t move_slowly; /* the MOVE SLOWLY modifier */
+    /* 0: to every crane (the 4-byte message); 1: to the crane of index `crane` only (one
+     * more byte), as a lift director signals one crane of a tandem lift. */
+    uint8_t addressed;
+    uint8_t crane; /* 0..SIM_MAX_CRANES-1 when addressed; the server checks its count */
 } msg_signal;
 
 /* A scenario file name in the server's library (no directory). */

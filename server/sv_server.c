@@ -858,8 +858,16 @@ static void handle_joined(sv_server *srv, int slot, const uint8_t *buf, size_t l
             note_bad(srv, slot, now_ms, "signal number", PROTO_ERANGE);
             return;
         }
+        if (m.addressed && m.crane >= s->sc->n_cranes) {
+            note_bad(srv, slot, now_ms, "signal's crane", PROTO_ERANGE);
+            return;
+        }
+        /* "NAME[ MOVE_SLOWLY][ to CRANE]": a signal to one crane names it (a lift director
+         * of a tandem lift). The event's b holds 65 bytes, which only a crane id of more
+         * than 28 characters after the longest signal and its modifier overruns (cut). */
         char b[2 * SIM_ID_LEN + 2];
-        snprintf(b, sizeof b, "%s%s", name, m.move_slowly ? " MOVE_SLOWLY" : "");
+        snprintf(b, sizeof b, "%s%s%s%s", name, m.move_slowly ? " MOVE_SLOWLY" : "",
+                 m.addressed ? " to " : "", m.addressed ? s->sc->cranes[m.crane].id : "");
         sv_session_emit_signal(srv, s, cl->name, b, m.signal);
         return;
     }

@@ -654,7 +654,7 @@ static int run_play(run *r)
             record_script_ops(rec, &env_before, st, s->n_cranes);
         for (int i = 0; i < nsig; i++) {
             char words[REC_TEXT_LEN];
-            out_signal_words(words, sizeof words, &sigs[i]);
+            out_signal_words(words, sizeof words, &sigs[i], s);
             if (rec) {
                 rec_event re = {.tick = st->tick,
                                 .seq = ++r->rec_seq,
@@ -667,7 +667,7 @@ static int run_play(run *r)
             sm->signal_count++;
             snprintf(text, sizeof text, "t=%9.3f  signal           %s", st->t, words);
             summary_list(sm, text);
-            if (events && out_signal_json(events, &sigs[i], st->tick, dt))
+            if (events && out_signal_json(events, &sigs[i], s, st->tick, dt))
                 goto write_error;
         }
         if (sc->ended) {

@@ -57,15 +57,17 @@ int out_event_json(FILE *f, const sim_event *e, double dt)
                                                .value = e->value});
 }
 
-void out_signal_words(char *buf, size_t n, const script_cmd *sig)
+void out_signal_words(char *buf, size_t n, const script_cmd *sig, const scenario *s)
 {
-    snprintf(buf, n, "%s%s", sig->word, sig->on ? " MOVE_SLOWLY" : "");
+    int to = sig->crane >= 0 && sig->crane < s->n_cranes;
+    snprintf(buf, n, "%s%s%s%s", sig->word, sig->on ? " MOVE_SLOWLY" : "", to ? " to " : "",
+             to ? s->cranes[sig->crane].id : "");
 }
 
-int out_signal_json(FILE *f, const script_cmd *sig, uint64_t tick, double dt)
+int out_signal_json(FILE *f, const script_cmd *sig, const scenario *s, uint64_t tick, double dt)
 {
     char b[2 * SIM_ID_LEN + 2];
-    out_signal_words(b, sizeof b, sig);
+    out_signal_words(b, sizeof b, sig, s);
     return out_event_line(f, &(sim_event_line){.type = "signal",
                                                .tick = tick,
                                                .t = (double)tick * dt,

@@ -29,12 +29,13 @@ int out_event_json(FILE *f, const sim_event *e, double dt);
 #define OUT_SCRIPT_WHO "script"
 
 /* A script's hand signal as the server relays one: its name, then " MOVE_SLOWLY" when the
- * modifier is on. The events' "b" and the --summary text. */
-void out_signal_words(char *buf, size_t n, const script_cmd *sig);
+ * modifier is on, then " to CRANE" when it is to one crane of s. The events' "b" and the
+ * --summary text. */
+void out_signal_words(char *buf, size_t n, const script_cmd *sig, const scenario *s);
 
 /* Writes a script's hand signal as one JSON line of type "signal": a "script", b its words,
  * line its script line; its t is tick x dt. */
-int out_signal_json(FILE *f, const script_cmd *sig, uint64_t tick, double dt);
+int out_signal_json(FILE *f, const script_cmd *sig, const scenario *s, uint64_t tick, double dt);
 
 /* Formats an event as a short human-readable text (for the --summary list). */
 void out_event_text(char *buf, size_t n, const sim_event *e, double t);

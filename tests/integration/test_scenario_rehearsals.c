@@ -51,6 +51,10 @@ typedef struct {
     int no_warning;          /* 1: not even an LMI warning (90 %) */
     const char *col_max;     /* a CSV column whose every row of every client must stay ... */
     double col_max_value;    /* ... at or below this (NULL: none) */
+    const char *diff_a, *diff_b; /* two CSV columns whose difference stays within +-diff_max */
+    double diff_max;             /* in every row of every client (NULL: none) ... */
+    const char *while_a, *while_b; /* ... where both these columns exceed while_min */
+    double while_min;
     seat_plan seats[MAX_SEATS];
 } rehearsal;
 
@@ -162,7 +166,7 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
             }
             extra[ne] = NULL;
             pid[i] = it_client_start(&f.fx.ps, f.fx.srv.port, code, sp->name, f.fx.dir, extra);
-            assert_true(pid[i] > 0);
+            assert_in_range(pid[i], 1, INT32_MAX);
             it_client_file(path, sizeof path, f.fx.dir, sp->name, "err");
             if (!it_file_wait_for(path, "joined session", 30.0)) {
                 print_file(sp->name, path);
@@ -226,12 +230,15 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
             fail_msg("%s: expected %d 'switched %s %s', got %d", r->name, want, crane, b,
                      count_type(evs, len, "switched", crane, b));
     }
-    /* The operators joined last: everyone saw them join. A signal person's own list has
-     * every signal it gave before the lift completed (it joined before it gave any). */
+    /* The operators joined last: the first seat (the instructor, who joined first) saw
+     * each of them join (with two operators the common list starts at the last one's). A
+     * signal person's own list has every signal it gave before the lift completed (it
+     * joined before it gave any). */
     for (int i = 0; i < n_seats; i++) {
         const seat_plan *sp = &r->seats[i];
         if (strcmp(sp->role, "operator") == 0)
-            assert_int_equal(count_type(evs, len, "role_joined", sp->name, NULL), 1);
+            assert_int_equal(count_type(ev[0], last_done[0] + 1, "role_joined", sp->name, NULL),
+                             1);
         if (strcmp(sp->role, "signal") == 0)
             assert_int_equal(count_type(ev[i], last_done[i] + 1, "signal", sp->name, NULL),
                              sp->signals);
@@ -252,6 +259,34 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
                 fail_msg("%s: %s of %s reached %.4f (at most %.4f)", r->name, r->col_max,
                          r->seats[i].name, hi, r->col_max_value);
         }
+    if (r->diff_a)
+        for (int i = 0; i < n_seats; i++) {
+            it_csv csv;
+            it_client_file(path, sizeof path, f.fx.dir, r->seats[i].name, "csv");
+            assert_int_equal(it_csv_read(path, &csv), 0);
+            int ca = it_csv_col(&csv, r->diff_a), cb = it_csv_col(&csv, r->diff_b);
+            int wa = it_csv_col(&csv, r->while_a), wb = it_csv_col(&csv, r->while_b);
+            assert_int_not_equal(ca, -1);
+            assert_int_not_equal(cb, -1);
+            assert_int_not_equal(wa, -1);
+            assert_int_not_equal(wb, -1);
+            assert_in_range(csv.n_rows, 10, 1000000);
+            double hi = 0;
+            int rows = 0;
+            for (int k = 0; k < csv.n_rows; k++)
+                if (it_csv_at(&csv, k, wa) > r->while_min && it_csv_at(&csv, k, wb) > r->while_min) {
+                    hi = fmax(hi, fabs(it_csv_at(&csv, k, ca) - it_csv_at(&csv, k, cb)));
+                    rows++;
+                }
+            assert_in_range(rows, 10, 1000000);
+            if (i == 0)
+                fprintf(stderr, "%s: |%s - %s| at most %.4f over %d rows\n", r->name, r->diff_a,
+                        r->diff_b, hi, rows);
+            it_csv_free(&csv);
+            if (!(hi <= r->diff_max))
+                fail_msg("%s: %s - %s of %s reached %.4f (at most %.4f)", r->name, r->diff_a,
+                         r->diff_b, r->seats[i].name, hi, r->diff_max);
+        }
     uint32_t done_tick = ev[0][last_done[0]].tick;
     fprintf(stderr, "%s: complete at tick %u, %.1f s wall (%.1fx real time)\n", r->name,
             (unsigned)done_tick, wall, (double)done_tick / 120.0 / wall);
@@ -267,7 +302,7 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
     snprintf(err, sizeof err, "%s/replay.err", f.fx.dir);
     const char *argv[] = {bin, "--replay", rec, "--events", out, NULL};
     pid_t rp = it_spawn(&f.fx.ps, argv, NULL, err);
-    assert_true(rp > 0);
+    assert_in_range(rp, 1, INT32_MAX);
     int st = it_wait(&f.fx.ps, rp, 120.0);
     if (st != 0)
         print_file("crane-sim --replay", err);
@@ -302,6 +337,35 @@ static const rehearsal S3 = {
               {"signal", NULL, "banksman", "s3-offshore-transfer.signal.script", 3},
               {"operator", "KB", "operator", "s3-offshore-transfer.script", 0}},
 };
+
+/* Seed 001's tandem lift: two operators on one lift plan (each plays its own crane's
+ * lines), a lift director signalling both cranes and each one ("to A"); in a session of
+ * two cranes every script's clock starts when the crew is complete, so the two hoists lift
+ * together and the girder stays level on its way onto the piers. */
+/* While both cranes carry the girder (each sling over 1 kN) the two hooks stay within
+ * 0.15 m of each other's height (0.5 deg over the 16.5 m between the lugs; crane-sim
+ * 0.007 m, through the server 0.01-0.07 m): with each script timed from its own operator's
+ * join (0.8-1 s apart) they were 0.24-0.48 m apart. */
+static const rehearsal S1 = {
+    .name = "s1-tandem-beam",
+    .targets = 1,
+    .sim_s = 80,
+    .diff_a = "A.hook_z",
+    .diff_b = "B.hook_z",
+    .diff_max = 0.15,
+    .while_a = "leg_a.tension_n",
+    .while_b = "leg_b.tension_n",
+    .while_min = 1000,
+    .seats = {{"instructor", NULL, "instructor", NULL, 0},
+              {"signal", NULL, "director", "s1-tandem-beam.director.script", 11},
+              {"operator", "A", "operator_a", "s1-tandem-beam.script", 0},
+              {"operator", "B", "operator_b", "s1-tandem-beam.script", 0}},
+};
+
+static void the_two_cranes_set_the_girder_on_its_piers_level(void **state)
+{
+    run_rehearsal(*state, &S1);
+}
 
 /* Seed 000's erection cycle: three members from the storage onto the frame, one after
  * another, the empty hook back on the fast gear after each of the first two (the third
@@ -388,6 +452,8 @@ int main(int argc, char **argv)
             the_lr1600_sets_the_module_between_the_units_at_88_percent, setup, teardown),
         cmocka_unit_test_setup_teardown(
             the_tower_crane_sets_three_members_on_the_frame_one_after_another, setup, teardown),
+        cmocka_unit_test_setup_teardown(the_two_cranes_set_the_girder_on_its_piers_level, setup,
+                                        teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

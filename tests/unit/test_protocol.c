@@ -1198,6 +1198,22 @@ static void test_events_signals_and_instructor_commands_match_the_documented_byt
     assert_int_equal(proto_decode_signal(signal, sizeof signal, &sg2), 0);
     assert_int_equal(sg2.signal, SIG_HOIST);
     assert_int_equal(sg2.move_slowly, 1);
+    assert_int_equal(sg2.addressed, 0);
+    /* ... and LOWER to the crane of index 1 only (a lift director's). */
+    static const uint8_t signal_to[] = {0x43, 0x08, 0x03, 0x00, 0x01};
+    sg = (msg_signal){.signal = SIG_LOWER, .addressed = 1, .crane = 1};
+    n = proto_encode_signal(buf, sizeof buf, &sg);
+    assert_bytes("SIGNAL to crane 1", buf, n, signal_to, sizeof signal_to);
+    assert_int_equal(proto_decode_signal(signal_to, sizeof signal_to, &sg2), 0);
+    assert_int_equal(sg2.signal, SIG_LOWER);
+    assert_int_equal(sg2.move_slowly, 0);
+    assert_int_equal(sg2.addressed, 1);
+    assert_int_equal(sg2.crane, 1);
+    /* A crane index no session has (SIM_MAX_CRANES), and a sixth byte, are refused. */
+    static const uint8_t signal_bad[] = {0x43, 0x08, 0x03, 0x00, 0x04};
+    assert_int_equal(proto_decode_signal(signal_bad, sizeof signal_bad, &sg2), PROTO_ERANGE);
+    static const uint8_t signal_long[] = {0x43, 0x08, 0x03, 0x00, 0x01, 0x00};
+    assert_int_not_equal(proto_decode_signal(signal_long, sizeof signal_long, &sg2), 0);
 
     /* 4.9 INSTRUCTOR SET_WIND: session 1, 12 m/s towards 1.5 rad, gust 3 m/s every 8 s. */
     static const uint8_t wind[] = {0x43, 0x09, 0x04, 0x01, 0x00, 0x00, 0x40, 0x41, 0x00, 0x00,
@@ -1780,7 +1796,7 @@ static void test_every_decoder_refuses_a_wrong_magic_a_wrong_type_and_trailing_b
     assert_non_null(sm);
     make_samples(sm);
     for (int i = 0; i < N_SAMPLES; i++) {
-        uint8_t b[BUF + 1];
+        uint8_t b[BUF + 2];
         size_t n = (size_t)sm[i].len;
         memcpy(b, sm[i].buf, n);
         assert_int_equal(proto_peek_type(b, n), b[1]);
@@ -1796,7 +1812,10 @@ static void test_every_decoder_refuses_a_wrong_magic_a_wrong_type_and_trailing_b
         assert_int_equal(proto_peek_type(b, n), PROTO_ETYPE);
         b[1] = t;
         b[n] = 0;
-        int rc = sm[i].decode(b, n + 1);
+        b[n + 1] = 0;
+        /* SIGNAL's one optional byte (the crane it is to, 4.8) is not trailing; two are. */
+        size_t extra = strcmp(sm[i].name, "signal") == 0 ? 2 : 1;
+        int rc = sm[i].decode(b, n + extra);
         if (rc != PROTO_ETRAILING)
             print_error("%s with a trailing byte: %s\n", sm[i].name, proto_strerror(rc));
         assert_int_equal(rc, PROTO_ETRAILING);

@@ -364,6 +364,31 @@ static void test_hand_signals_must_be_standard_names(void **state)
                        "t.script:1: expected MOVE_SLOWLY after HOIST");
     assert_int_equal(parse(f, "0 signal LOWER_BOOM_RAISE_LOAD MOVE_SLOWLY\n"), 0);
     assert_string_equal(f->sc.cmd[0].word, "LOWER_BOOM_RAISE_LOAD");
+    assert_int_equal(f->sc.cmd[0].crane, -1);
+}
+
+/* A lift director signals one crane with "to <crane>" last; without it a signal is to
+ * every crane (crane -1). */
+static void test_a_signal_may_name_the_crane_it_is_to(void **state)
+{
+    fixture *f = *state;
+    assert_int_equal(parse(f, "0 signal HOIST MOVE_SLOWLY to tc1\n1 signal STOP to tc1\n"
+                              "2 signal LOWER\n"),
+                     0);
+    assert_int_equal(f->sc.n, 3);
+    assert_int_equal(f->sc.cmd[0].axis, SIG_HOIST);
+    assert_int_equal(f->sc.cmd[0].on, 1);
+    assert_int_equal(f->sc.cmd[0].crane, crane_index(f, "tc1"));
+    assert_int_equal(f->sc.cmd[1].axis, SIG_STOP);
+    assert_int_equal(f->sc.cmd[1].on, 0);
+    assert_int_equal(f->sc.cmd[1].crane, crane_index(f, "tc1"));
+    assert_int_equal(f->sc.cmd[2].crane, -1);
+    assert_parse_fails(f, "0 signal HOIST to tc9\n", "t.script:1: unknown crane 'tc9'");
+    assert_parse_fails(f, "0 signal HOIST MOVE_SLOWLY tc1\n",
+                       "t.script:1: expected 'to <crane>' at the end of the signal");
+    assert_parse_fails(f, "0 signal HOIST to\n", "t.script:1: expected MOVE_SLOWLY after HOIST");
+    assert_parse_fails(f, "0 signal STOP MOVE_SLOWLY to tc1\n",
+                       "t.script:1: MOVE_SLOWLY cannot modify STOP");
 }
 
 static void test_nothing_may_follow_end(void **state)
@@ -754,6 +779,7 @@ int main(void)
         T(test_wrong_argument_counts_are_refused),
         T(test_out_of_range_physical_values_are_refused),
         T(test_hand_signals_must_be_standard_names),
+        T(test_a_signal_may_name_the_crane_it_is_to),
         T(test_nothing_may_follow_end),
         T(test_a_binary_file_is_refused_with_its_line),
         T(test_a_failed_parse_leaves_the_script_empty),

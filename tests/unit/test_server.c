@@ -1143,6 +1143,20 @@ static void signals_are_relayed_with_the_modifier(void **state)
     sv_server_on_receive(fx->srv, 1, 0, buf, (size_t)n, fx->now);
     assert_int_equal(count_events(fx, 0, PEV_SIGNAL, &ev), 3);
     assert_string_equal(ev.b, "EMERGENCY_STOP MOVE_SLOWLY");
+    /* A signal to one crane names it; to a crane the session does not have (it has one) it
+     * is refused as a bad message, not relayed. */
+    sg = (msg_signal){.signal = SIG_LOWER, .move_slowly = 1, .addressed = 1, .crane = 0};
+    n = proto_encode_signal(buf, sizeof buf, &sg);
+    sv_server_on_receive(fx->srv, 1, 0, buf, (size_t)n, fx->now);
+    assert_int_equal(count_events(fx, 0, PEV_SIGNAL, &ev), 4);
+    assert_string_equal(ev.b, "LOWER MOVE_SLOWLY to TC1");
+    assert_int_equal(ev.value, SIG_LOWER);
+    uint64_t bad = fx->srv->clients[1].n_bad;
+    sg.crane = 1;
+    n = proto_encode_signal(buf, sizeof buf, &sg);
+    sv_server_on_receive(fx->srv, 1, 0, buf, (size_t)n, fx->now);
+    assert_int_equal(count_events(fx, 0, PEV_SIGNAL, NULL), 4);
+    assert_int_equal(fx->srv->clients[1].n_bad, bad + 1);
 }
 
 static void send_icmd(fixture *fx, int slot, msg_instructor m)

@@ -5,7 +5,8 @@
  *    tension between mg cos(th0) and mg (3 - 2 cos(th0)), i.e. 9.0 t and 12.0 t      +-1 %
  *  - s2-gantry-travel (seed 002): tanh ramp 0 -> 0.25 m/s, peak acceleration
  *    0.125 m/s^2 at t = 3 s; mean force in the hanging cable over 0-15 s = m g     +-1 %
- *  - s1-tandem-beam (seed 001): two cranes lift one beam; each holds half of it     +-2 %
+ *  - s1-tandem-beam (seed 001): two cranes lift one beam; each holds it in the ratio of
+ *    the lever arms (statics): the hoist ropes and the HUD's share (cl_view_share)  +-2 %
  *  - s4-lr1600-capacity (seed 004): 51.7 t at 35.1 m against 58.5 t -> 88.4 %     +-0.1
  */
 #include <setjmp.h>
@@ -16,7 +17,11 @@
 
 #include "../support/asserts.h"
 
+#include <math.h>
 #include <stdlib.h>
+#include <string.h>
+
+#include "client.h"
 
 #include "../support/fixtures.h"
 
@@ -168,7 +173,13 @@ static void test_s4_lr1600_capacity_is_88_4_percent(void **state)
     free(s);
 }
 
-static void test_s1_two_cranes_share_one_beam_half_and_half(void **state)
+/* A beam on two hooks, hanging still: statics give crane A the weight times the lever arm
+ * of B's lug over the lugs' distance, and B the rest (the lugs 9.5 m west and 7.0 m east of
+ * the centre: 42.4 % and 57.6 %). Both the hoist ropes (beam share + hook block) and the
+ * HUD's share (cl_view_share(), from the slings' tensions and poses a client has) are
+ * checked against it within 2 % (the slings hang vertical; what is left is the bounce of
+ * the stop, damped over 20 s). The tilt the HUD shows is asin of the beam's long axis. */
+static void test_s1_two_cranes_share_one_beam_by_its_lever_arms(void **state)
 {
     (void)state;
     scenario *s;
@@ -177,6 +188,7 @@ static void test_s1_two_cranes_share_one_beam_half_and_half(void **state)
     int ha = scenario_find_axis(&s->cranes[ca], "hoist"),
         hb = scenario_find_axis(&s->cranes[cb], "hoist");
     int ra = scenario_find_rope(s, "hoist_a"), rb = scenario_find_rope(s, "hoist_b");
+    int la = scenario_find_rope(s, "leg_a"), lb = scenario_find_rope(s, "leg_b");
     int beam = scenario_find_body(s, "beam");
     int hka = scenario_find_body(s, "hook_a"), hkb = scenario_find_body(s, "hook_b");
     assert_int_ge(ca, 0);
@@ -185,6 +197,8 @@ static void test_s1_two_cranes_share_one_beam_half_and_half(void **state)
     assert_int_ge(hb, 0);
     assert_int_ge(ra, 0);
     assert_int_ge(rb, 0);
+    assert_int_ge(la, 0);
+    assert_int_ge(lb, 0);
     assert_int_ge(beam, 0);
     double z0 = world_get_state(w)->body[beam].x.z;
     world_inputs in = {0};
@@ -197,20 +211,72 @@ static void test_s1_two_cranes_share_one_beam_half_and_half(void **state)
     while (world_get_state(w)->t < 40.0)
         world_step(w, &in, s->dt);
     const world_state *st = world_get_state(w);
-    double g = s->gravity;
-    /* Symmetric lugs: each crane holds half the beam plus its own hook block. */
-    double share_a = 0.5 * s->bodies[beam].mass_kg + s->bodies[hka].mass_kg;
-    double share_b = 0.5 * s->bodies[beam].mass_kg + s->bodies[hkb].mass_kg;
+    double g = s->gravity, m = s->bodies[beam].mass_kg;
+    /* The lever arms from the scenario's lug points (the beam's frame: x along it). */
+    double xa = s->ropes[la].bottom.point.x, xb = s->ropes[lb].bottom.point.x;
+    double frac_a = xb / (xb - xa), frac_b = -xa / (xb - xa);
+    double share_a = frac_a * m + s->bodies[hka].mass_kg;
+    double share_b = frac_b * m + s->bodies[hkb].mass_kg;
     double ta = st->rope[ra].tension_n / g, tb = st->rope[rb].tension_n / g;
     vec3 x = qrot_x(st->body[beam].q);
-    printf("s1: beam lifted %.2f m, tilt %.3f deg; crane A holds %.0f kg (ref %.0f), B %.0f kg "
-           "(ref %.0f)\n",
-           st->body[beam].x.z - z0, asin(x.z) * 180 / M_PI, ta, share_a, tb, share_b);
+    /* What a client's view holds of it: the poses and the tensions. */
+    static proto_view v;
+    memset(&v, 0, sizeof v);
+    v.n_bodies = s->n_bodies;
+    v.n_ropes = s->n_ropes;
+    for (int b = 0; b < s->n_bodies; b++) {
+        v.x[b] = st->body[b].x;
+        v.q_body[b] = st->body[b].q;
+    }
+    for (int r = 0; r < s->n_ropes; r++)
+        v.tension_n[r] = st->rope[r].tension_n;
+    cl_share sh;
+    assert_int_equal(cl_view_share(s, &v, &sh), 0);
+    printf("s1: beam lifted %.2f m, tilt %.3f deg (HUD %.3f); hoist A %.0f kg (ref %.0f), "
+           "B %.0f kg (ref %.0f); HUD A %.2f %% (ref %.2f), B %.2f %% (ref %.2f), "
+           "%.1f + %.1f kN\n",
+           st->body[beam].x.z - z0, asin(x.z) * 180 / M_PI, sh.tilt_deg, ta, share_a, tb,
+           share_b, sh.share_pct[ca], 100 * frac_a, sh.share_pct[cb], 100 * frac_b,
+           sh.share_n[ca] / 1000, sh.share_n[cb] / 1000);
+    assert_int_equal(sh.load, beam);
     assert_gt(st->body[beam].x.z - z0, 2.0);
     assert_near(ta, share_a, 0.02 * share_a);
     assert_near(tb, share_b, 0.02 * share_b);
+    assert_near(sh.share_pct[ca], 100 * frac_a, 2.0 * frac_a);
+    assert_near(sh.share_pct[cb], 100 * frac_b, 2.0 * frac_b);
+    assert_near(sh.share_n[ca], frac_a * m * g, 0.02 * frac_a * m * g);
+    assert_near(sh.tilt_deg, fabs(asin(x.z)) * 180 / M_PI, 1e-9);
+    assert_lt(sh.tilt_deg, 0.5);
     world_destroy(w);
     free(s);
+}
+
+/* The HUD's tilt of a beam pitched by a known angle about its short axis: the closed form,
+ * asin of its long axis's z; and no share for a load on one crane's hook. */
+static void test_s1_hud_tilt_of_a_beam_pitched_3_degrees(void **state)
+{
+    (void)state;
+    scenario *s;
+    world *w = load_world("scenarios/s1-tandem-beam.json", &s);
+    int beam = scenario_find_body(s, "beam");
+    assert_int_ge(beam, 0);
+    static proto_view v;
+    memset(&v, 0, sizeof v);
+    double a = 3.0 * M_PI / 180; /* about -y: the long axis x rises by sin(a) */
+    for (int b = 0; b < s->n_bodies; b++)
+        v.q_body[b] = (quat){1, 0, 0, 0};
+    v.q_body[beam] = (quat){cos(a / 2), 0, -sin(a / 2), 0};
+    cl_share sh;
+    assert_int_equal(cl_view_share(s, &v, &sh), 0);
+    assert_near(sh.tilt_deg, 3.0, 1e-9);
+    world_destroy(w);
+    free(s);
+    scenario *one;
+    world *w1 = load_world("scenarios/s0-tower-lift.json", &one);
+    memset(&v, 0, sizeof v);
+    assert_int_equal(cl_view_share(one, &v, &sh), -1);
+    world_destroy(w1);
+    free(one);
 }
 
 int main(void)
@@ -219,7 +285,8 @@ int main(void)
         cmocka_unit_test(test_s3_wire_tension_swings_between_9_and_12_tonnes),
         cmocka_unit_test(test_s2_gantry_ramp_and_mean_hanging_cable_force),
         cmocka_unit_test(test_s4_lr1600_capacity_is_88_4_percent),
-        cmocka_unit_test(test_s1_two_cranes_share_one_beam_half_and_half),
+        cmocka_unit_test(test_s1_two_cranes_share_one_beam_by_its_lever_arms),
+        cmocka_unit_test(test_s1_hud_tilt_of_a_beam_pitched_3_degrees),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
