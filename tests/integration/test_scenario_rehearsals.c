@@ -406,17 +406,18 @@ static void the_lr1600_sets_the_module_between_the_units_at_88_percent(void **st
     run_rehearsal(*state, &S4);
 }
 
-/* The chain end (0.25 m, resting at z 0.175 on the start circle's 5 cm pad) keeps
+/* The ball weaves through the zig-zag corridor (a slew at one radius hits 21 poles), and
+ * the chain end (0.25 m, resting at z 0.175 on the start circle's 5 cm pad) keeps
  * touching the ground the whole way: its centre never rises above 0.25 m (its bottom
  * within 0.125 m of the ground). */
 static const rehearsal NCCCO = {
     .name = "nccco-practice",
     .targets = 1,
-    .sim_s = 50,
+    .sim_s = 190,
     .col_max = "chain.z",
     .col_max_value = 0.25,
     .seats = {{"instructor", NULL, "instructor", NULL, 0},
-              {"signal", NULL, "examiner", "nccco-practice.signal.script", 3},
+              {"signal", NULL, "examiner", "nccco-practice.signal.script", 5},
               {"operator", "MC", "operator", "nccco-practice.script", 0}},
 };
 
