@@ -135,10 +135,14 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
     int n_seats = 0;
     while (n_seats < MAX_SEATS && r->seats[n_seats].role)
         n_seats++;
-    /* Guards only: the session runs at 12x, the lifts take 1-7 minutes of session time. */
+    /* Guards only: the session runs at 12x, the lifts take 1-7 minutes of session time.
+     * A client's --duration goes by its own clock (wall time x 12), which runs ahead of a
+     * server that falls behind: under ASan on the loaded machine one ran at about 5x, and
+     * with twice the lift plus a minute the instructor left s1 at 93 s of session time,
+     * before its 101 s completion. So four times the lift plus two minutes. */
     char duration[32];
-    snprintf(duration, sizeof duration, "%.0f", r->sim_s * 2 + 60);
-    double guard_s = (r->sim_s * 2 + 60) / 4.0 + 60.0; /* as if at 4x */
+    snprintf(duration, sizeof duration, "%.0f", r->sim_s * 4 + 120);
+    double guard_s = (r->sim_s * 4 + 120) / 4.0 + 60.0; /* as if at 4x */
     pid_t pid[MAX_SEATS];
     char path[512], script[400];
     double t0 = it_now();
