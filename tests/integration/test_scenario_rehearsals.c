@@ -51,6 +51,8 @@ typedef struct {
     int no_warning;          /* 1: not even an LMI warning (90 %) */
     const char *col_max;     /* a CSV column whose every row of every client must stay ... */
     double col_max_value;    /* ... at or below this (NULL: none) */
+    const char *sync_a, *sync_b; /* two CSV columns (axes of two cranes) that must start */
+    double sync_max_s;           /* moving within this many seconds of each other (NULL: none) */
     seat_plan seats[MAX_SEATS];
 } rehearsal;
 
@@ -133,10 +135,14 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
     int n_seats = 0;
     while (n_seats < MAX_SEATS && r->seats[n_seats].role)
         n_seats++;
-    /* Guards only: the session runs at 12x, the lifts take 1-7 minutes of session time. */
+    /* Guards only: the session runs at 12x, the lifts take 1-7 minutes of session time.
+     * A client's --duration goes by its own clock (wall time x 12), which runs ahead of a
+     * server that falls behind: under ASan on the loaded machine one ran at about 5x, and
+     * with twice the lift plus a minute the instructor left s1 at 93 s of session time,
+     * before its 101 s completion. So four times the lift plus two minutes. */
     char duration[32];
-    snprintf(duration, sizeof duration, "%.0f", r->sim_s * 2 + 60);
-    double guard_s = (r->sim_s * 2 + 60) / 4.0 + 60.0; /* as if at 4x */
+    snprintf(duration, sizeof duration, "%.0f", r->sim_s * 4 + 120);
+    double guard_s = (r->sim_s * 4 + 120) / 4.0 + 60.0; /* as if at 4x */
     pid_t pid[MAX_SEATS];
     char path[512], script[400];
     double t0 = it_now();
@@ -162,7 +168,7 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
             }
             extra[ne] = NULL;
             pid[i] = it_client_start(&f.fx.ps, f.fx.srv.port, code, sp->name, f.fx.dir, extra);
-            assert_true(pid[i] > 0);
+            assert_in_range(pid[i], 1, INT32_MAX);
             it_client_file(path, sizeof path, f.fx.dir, sp->name, "err");
             if (!it_file_wait_for(path, "joined session", 30.0)) {
                 print_file(sp->name, path);
@@ -226,12 +232,15 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
             fail_msg("%s: expected %d 'switched %s %s', got %d", r->name, want, crane, b,
                      count_type(evs, len, "switched", crane, b));
     }
-    /* The operators joined last: everyone saw them join. A signal person's own list has
-     * every signal it gave before the lift completed (it joined before it gave any). */
+    /* The operators joined last: the first seat (the instructor, who joined first) saw
+     * each of them join (with two operators the common list starts at the last one's). A
+     * signal person's own list has every signal it gave before the lift completed (it
+     * joined before it gave any). */
     for (int i = 0; i < n_seats; i++) {
         const seat_plan *sp = &r->seats[i];
         if (strcmp(sp->role, "operator") == 0)
-            assert_int_equal(count_type(evs, len, "role_joined", sp->name, NULL), 1);
+            assert_int_equal(count_type(ev[0], last_done[0] + 1, "role_joined", sp->name, NULL),
+                             1);
         if (strcmp(sp->role, "signal") == 0)
             assert_int_equal(count_type(ev[i], last_done[i] + 1, "signal", sp->name, NULL),
                              sp->signals);
@@ -252,6 +261,33 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
                 fail_msg("%s: %s of %s reached %.4f (at most %.4f)", r->name, r->col_max,
                          r->seats[i].name, hi, r->col_max_value);
         }
+    if (r->sync_a)
+        for (int i = 0; i < n_seats; i++) {
+            it_csv csv;
+            it_client_file(path, sizeof path, f.fx.dir, r->seats[i].name, "csv");
+            assert_int_equal(it_csv_read(path, &csv), 0);
+            int ca = it_csv_col(&csv, r->sync_a), cb = it_csv_col(&csv, r->sync_b);
+            int ct = it_csv_col(&csv, "t");
+            assert_int_not_equal(ca, -1);
+            assert_int_not_equal(cb, -1);
+            assert_int_not_equal(ct, -1);
+            assert_in_range(csv.n_rows, 10, 1000000);
+            /* When each first moved 5 mm from where it was in the first row. */
+            double ta = NAN, tb = NAN;
+            for (int k = 0; k < csv.n_rows; k++) {
+                if (isnan(ta) && fabs(it_csv_at(&csv, k, ca) - it_csv_at(&csv, 0, ca)) > 0.005)
+                    ta = it_csv_at(&csv, k, ct);
+                if (isnan(tb) && fabs(it_csv_at(&csv, k, cb) - it_csv_at(&csv, 0, cb)) > 0.005)
+                    tb = it_csv_at(&csv, k, ct);
+            }
+            it_csv_free(&csv);
+            if (i == 0)
+                fprintf(stderr, "%s: %s started at %.3f s, %s at %.3f s\n", r->name, r->sync_a, ta,
+                        r->sync_b, tb);
+            if (!(fabs(ta - tb) <= r->sync_max_s))
+                fail_msg("%s: %s of %s started at %.3f s, %s at %.3f s (at most %.2f s apart)",
+                         r->name, r->sync_a, r->seats[i].name, ta, r->sync_b, tb, r->sync_max_s);
+        }
     uint32_t done_tick = ev[0][last_done[0]].tick;
     fprintf(stderr, "%s: complete at tick %u, %.1f s wall (%.1fx real time)\n", r->name,
             (unsigned)done_tick, wall, (double)done_tick / 120.0 / wall);
@@ -267,7 +303,7 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
     snprintf(err, sizeof err, "%s/replay.err", f.fx.dir);
     const char *argv[] = {bin, "--replay", rec, "--events", out, NULL};
     pid_t rp = it_spawn(&f.fx.ps, argv, NULL, err);
-    assert_true(rp > 0);
+    assert_in_range(rp, 1, INT32_MAX);
     int st = it_wait(&f.fx.ps, rp, 120.0);
     if (st != 0)
         print_file("crane-sim --replay", err);
@@ -303,10 +339,54 @@ static const rehearsal S3 = {
               {"operator", "KB", "operator", "s3-offshore-transfer.script", 0}},
 };
 
-/* s0-tower-erection is not here: its open-loop reference (three hook-ons and landings in
- * 400 s) completes in crane-sim and in most runs through the server, but not when the loaded
- * machine runs the operator's client late (a member set 0.46 m off, a hook-on missed):
- * docs/scenarios.md. A test that fails by the machine's load is not one CI can keep. */
+/* Seed 001's tandem lift: two operators on one lift plan (each plays its own crane's
+ * lines), a lift director signalling both cranes and each one ("to A"); in a session of
+ * two cranes every script's clock starts when the crew is complete, so the two hoists lift
+ * together and the girder stays level on its way onto the piers. */
+/* The two operators' scripts run on one clock (the crew's): their hoists start within
+ * 0.3 s of each other (through the server 1-2 snapshot intervals). Timed from each one's
+ * own join (0.8-1 s apart in these runs) they do not. Not a check of level lifting: a
+ * client the loaded machine does not run for 0.1 s holds its lever 1.2 s of session time
+ * longer (docs/scenarios.md), so the landing is made robust instead (a long slow
+ * set-down that slackens both slings whichever lands first). */
+static const rehearsal S1 = {
+    .name = "s1-tandem-beam",
+    .targets = 1,
+    .sim_s = 80,
+    .sync_a = "A.hoist",
+    .sync_b = "B.hoist",
+    .sync_max_s = 0.3,
+    .seats = {{"instructor", NULL, "instructor", NULL, 0},
+              {"signal", NULL, "director", "s1-tandem-beam.director.script", 10},
+              {"operator", "A", "operator_a", "s1-tandem-beam.script", 0},
+              {"operator", "B", "operator_b", "s1-tandem-beam.script", 0}},
+};
+
+static void the_two_cranes_set_the_girder_on_its_piers_level(void **state)
+{
+    run_rehearsal(*state, &S1);
+}
+
+/* Seed 000's erection cycle: three members from the storage onto the frame, one after
+ * another, the empty hook back on the fast gear after each of the first two (the third
+ * completes the task before its trip home). Its timed reference needs the script's clock
+ * to be the session's tick (client/headless.c): on the estimated server clock a loaded
+ * machine ran its commands early and set 2 of 3 members in 2 of 5 runs. */
+static const rehearsal S0 = {
+    .name = "s0-tower-erection",
+    .targets = 3,
+    .switched = {"TC1 hoist_fast=on 2", "TC1 hoist_fast=off 2", NULL},
+    .sim_s = 390,
+    .seats = {{"instructor", NULL, "instructor", NULL, 0},
+              {"signal", NULL, "storage", "s0-tower-erection.ground.script", 15},
+              {"signal", NULL, "frame", "s0-tower-erection.frame.script", 15},
+              {"operator", "TC1", "operator", "s0-tower-erection.script", 0}},
+};
+
+static void the_tower_crane_sets_three_members_on_the_frame_one_after_another(void **state)
+{
+    run_rehearsal(*state, &S0);
+}
 
 /* Seed 004's critical lift: 88.4 % of chart all the way (89.9 % at the pick's overshoot in
  * crane-sim), the module turned 90 deg with the rotator on the swing and set between the
@@ -326,17 +406,18 @@ static void the_lr1600_sets_the_module_between_the_units_at_88_percent(void **st
     run_rehearsal(*state, &S4);
 }
 
-/* The chain end (0.25 m, resting at z 0.175 on the start circle's 5 cm pad) keeps
+/* The ball weaves through the zig-zag corridor (a slew at one radius hits 21 poles), and
+ * the chain end (0.25 m, resting at z 0.175 on the start circle's 5 cm pad) keeps
  * touching the ground the whole way: its centre never rises above 0.25 m (its bottom
  * within 0.125 m of the ground). */
 static const rehearsal NCCCO = {
     .name = "nccco-practice",
     .targets = 1,
-    .sim_s = 50,
+    .sim_s = 190,
     .col_max = "chain.z",
     .col_max_value = 0.25,
     .seats = {{"instructor", NULL, "instructor", NULL, 0},
-              {"signal", NULL, "examiner", "nccco-practice.signal.script", 3},
+              {"signal", NULL, "examiner", "nccco-practice.signal.script", 5},
               {"operator", "MC", "operator", "nccco-practice.script", 0}},
 };
 
@@ -355,8 +436,12 @@ static void the_knuckle_boom_lands_10_t_from_the_heaving_vessel_on_the_quay(void
     run_rehearsal(*state, &S3);
 }
 
-int main(void)
+/* An argument runs only the cases whose names match it (cmocka's filter, '*' a wildcard):
+ * `build/bin/test_scenario_rehearsals '*tower*'`. */
+int main(int argc, char **argv)
 {
+    if (argc > 1)
+        cmocka_set_test_filter(argv[1]);
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(the_gantry_sets_10_t_down_12_m_along_its_rails, setup,
                                         teardown),
@@ -366,6 +451,10 @@ int main(void)
             the_chain_is_dragged_through_the_nccco_corridor_touching_nothing, setup, teardown),
         cmocka_unit_test_setup_teardown(
             the_lr1600_sets_the_module_between_the_units_at_88_percent, setup, teardown),
+        cmocka_unit_test_setup_teardown(
+            the_tower_crane_sets_three_members_on_the_frame_one_after_another, setup, teardown),
+        cmocka_unit_test_setup_teardown(the_two_cranes_set_the_girder_on_its_piers_level, setup,
+                                        teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
