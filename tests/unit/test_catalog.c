@@ -384,7 +384,12 @@ static char *print_to_string(const sv_rec_entry *rows, int n, int json)
     assert_non_null(fp);
     sv_catalog_print(fp, rows, n, json);
     assert_int_equal(fclose(fp), 0);
-    return buf;
+    /* A copy: GCC 12's Release build takes buf, whose address open_memstream kept, for a
+     * pointer that may point at buf itself (-Wdangling-pointer) once it is compared. */
+    char *text = strdup(buf);
+    assert_non_null(text);
+    free(buf);
+    return text;
 }
 
 /* Characters (not bytes) from s to p: where a column starts on a terminal. */
