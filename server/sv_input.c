@@ -8,11 +8,11 @@
  * passed in (ms); nothing reads a clock.
  *
  * Switches: the halt and the LMI key-switch are the operator's hands and go with them (to
- * neutral on a deadman or when the operator leaves), and so is the horn; the selectors (heave compensation,
- * configuration, hoist gear) stay where they were set, as the knobs in a cab do, so an
- * operator who drops out does not turn the heave compensation off. Every change of an
- * operator's switches is an event to every client (PEV_SWITCHED, sv_input_announce()); the
- * horn's is PEV_HORN, which every client plays, as everyone on a site hears a crane's horn.
+ * neutral on a deadman or when the operator leaves), and so is the horn; the selectors (heave
+ * compensation, configuration, hoist gear) stay where they were set, as the knobs in a cab do, so
+ * an operator who drops out does not turn the heave compensation off. Every change of an operator's
+ * switches is an event to every client (PEV_SWITCHED, sv_input_announce()); the horn's is PEV_HORN,
+ * which every client plays, as everyone on a site hears a crane's horn.
  */
 #include "server_local.h"
 

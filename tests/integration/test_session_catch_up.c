@@ -102,9 +102,8 @@ static void a_late_viewer_sees_the_signal_in_force_and_the_targets_done(void **s
     /* The late viewer: the STOP, answered, and the bundle's target done, one of two. */
     char *late = observe(&f, obs, "late");
     unsigned at = 0, given = 0;
-    assert_int_equal(sscanf(late, "catch-up at tick %u: signal STOP from ground at tick %u", &at,
-                            &given),
-                     2);
+    assert_int_equal(
+        sscanf(late, "catch-up at tick %u: signal STOP from ground at tick %u", &at, &given), 2);
     assert_int_gt(given, 0);
     assert_int_ge(at, given);
     assert_non_null(strstr(late, "(answered)"));
