@@ -242,6 +242,56 @@ gfx_camera gfx_camera_hook(const scenario *s, int c, const proto_view *v, double
     return cam;
 }
 
+int gfx_signal_vantage(const scenario *s, const char *id)
+{
+    int first = -1;
+    for (int i = 0; i < s->n_vantages; i++) {
+        if (strncmp(s->vantages[i].role, "signal", 6) != 0)
+            continue;
+        if (id && strcmp(s->vantages[i].id, id) == 0)
+            return i;
+        if (first < 0)
+            first = i;
+    }
+    return first;
+}
+
+gfx_camera gfx_camera_signal(const scenario *s, int v, vec3 eye)
+{
+    const vantage_def *vp = &s->vantages[v];
+    double feet = vp->position.z - GFX_FIGURE_EYE;
+    vec3 mid = v3(vp->position.x, vp->position.y, feet + 0.5 * GFX_FIGURE_TOP);
+    /* the viewer's bearing from the figure; looking down from a tower crane's cab the
+     * figure would be foreshortened to a hard hat, so the elevation is kept low */
+    vec3 to = gfx_v3sub(eye, mid);
+    double horiz = hypot(to.x, to.y);
+    double az = horiz > 0.1 ? atan2(to.y, to.x)
+                            : atan2(vp->look_at.y - vp->position.y, vp->look_at.x - vp->position.x);
+    double el = atan2(to.z, horiz > 0.1 ? horiz : 1.0);
+    el = el > GFX_SIGNAL_MAX_EL ? GFX_SIGNAL_MAX_EL : el < -GFX_SIGNAL_MAX_EL ? -GFX_SIGNAL_MAX_EL : el;
+    vec3 dir = v3(cos(el) * cos(az), cos(el) * sin(az), sin(el));
+    gfx_camera cam = base_camera(gfx_v3add(mid, gfx_v3scale(dir, GFX_SIGNAL_DIST)),
+                                 gfx_v3scale(dir, -1));
+    cam.fovy_rad = 2 * atan(0.5 * GFX_FIGURE_TOP / GFX_SIGNAL_FILL / GFX_SIGNAL_DIST);
+    return cam;
+}
+
+void gfx_signal_inset_rect(int win_w, int win_h, int hook_shown, int *x, int *y, int *w, int *h)
+{
+    int hx, hy, hw, hh;
+    gfx_hook_inset_rect(win_w, win_h, &hx, &hy, &hw, &hh);
+    int ih = win_h / 3 < 270 ? win_h / 3 : 270;
+    int iw = ih * 3 / 4;
+    *w = iw;
+    *h = ih;
+    *x = win_w - 12 - iw;
+    /* room for the frame's label (22 px above the picture) under the signal banner (12 ..
+     * 112) and between the two insets */
+    *y = hook_shown ? hy + hh + 34 : hy + 22;
+    if (*y + ih > win_h - 120)           /* a short window: beside the hook camera instead */
+        *x = hx - 20 - iw, *y = hy;
+}
+
 void gfx_hook_inset_rect(int win_w, int win_h, int *x, int *y, int *w, int *h)
 {
     int iw = win_w / 4 < 360 ? win_w / 4 : 360;

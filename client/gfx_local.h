@@ -122,6 +122,24 @@ gfx_camera gfx_camera_vantage_at(const scenario *s, int v, double walk, vec3 loo
 /* The hook camera of crane c: from just under tip 0 (the trolley, the boom head) straight
  * down along the rope, the picture's top towards the boom's direction out. */
 gfx_camera gfx_camera_hook(const scenario *s, int c, const proto_view *v, double t);
+/* The signal person's figure: feet GFX_FIGURE_EYE under its vantage point's position, the
+ * hard hat's top GFX_FIGURE_TOP over the feet (gfx_scene.c draws it). */
+#define GFX_FIGURE_EYE 1.7
+#define GFX_FIGURE_TOP 1.85
+/* The signal vantage point with this id, else the scenario's first signal_* one; -1 none. */
+int gfx_signal_vantage(const scenario *s, const char *id);
+/* The signal inset's camera: the figure of vantage point v as seen from the viewer's side
+ * (eye: the viewer's), close up: GFX_SIGNAL_DIST m from it on the bearing towards eye, at
+ * most GFX_SIGNAL_MAX_EL above or below its middle, the field of view such that the figure
+ * fills GFX_SIGNAL_FILL of the picture's height. Left and right are the viewer's. */
+#define GFX_SIGNAL_FILL 0.7
+#define GFX_SIGNAL_DIST 6.0
+#define GFX_SIGNAL_MAX_EL 0.35 /* rad, 20 degrees */
+gfx_camera gfx_camera_signal(const scenario *s, int v, vec3 eye);
+/* The signal inset (portrait, 3:4) in a win_w x win_h window (pixels, y down): the right
+ * edge, under the hook camera's inset when that is shown (hook_shown), else where it goes. */
+void gfx_signal_inset_rect(int win_w, int win_h, int hook_shown, int *x, int *y, int *w,
+                           int *h);
 /* The hook camera's inset in a win_w x win_h window (pixels, y down): the top right, below
  * the signal banner. */
 void gfx_hook_inset_rect(int win_w, int win_h, int *x, int *y, int *w, int *h);
@@ -355,6 +373,7 @@ typedef struct {
     const char *hook_ref; /* what the hook height is measured from ("ground", "water") */
     int halt_key;        /* 1: the viewer has the halt key (operator): "HALT (G)" */
     int inset[4];        /* the hook camera's inset x, y, w, h (w 0: none): its frame and label */
+    int sig_inset[4];    /* the signal person's inset x, y, w, h (w 0: none): frame and label */
     hud_briefing brief;  /* F10: the task briefing */
     hud_chart chartp;    /* the \ key: the load chart panel */
     int collapsed;       /* instructor's H: the LMI and status panels as one line each */

@@ -347,7 +347,7 @@ static void figure(gfx_scene *sc, const vantage_def *vp, int sig, int slowly)
     double yaw = atan2(look.y, look.x);
     double c = cos(yaw), s = sin(yaw);
     double r9[9] = {c, -s, 0, s, c, 0, 0, 0, 1};
-    vec3 feet = v3(vp->position.x, vp->position.y, vp->position.z - 1.7);
+    vec3 feet = v3(vp->position.x, vp->position.y, vp->position.z - GFX_FIGURE_EYE);
 #define LOC(px, py, pz) v3(feet.x + c * (px)-s * (py), feet.y + s * (px) + c * (py), feet.z + (pz))
 #define DIR(d) v3(c *(d).x - s * (d).y, s * (d).x + c * (d).y, (d).z)
     const float vest[3] = {0.70f, 0.95f, 0.10f};
@@ -355,7 +355,8 @@ static void figure(gfx_scene *sc, const vantage_def *vp, int sig, int slowly)
     box(sc, r9, LOC(0, -0.1, 0.45), v3(0.08, 0.07, 0.45), 0.15f, 0.18f, 0.35f, 1.0f);
     box(sc, r9, LOC(0, 0, 1.2), v3(0.12, 0.2, 0.3), vest[0], vest[1], vest[2], 1.0f);
     box(sc, r9, LOC(0, 0, 1.65), v3(0.11, 0.11, 0.13), 0.85f, 0.65f, 0.5f, 1.0f);
-    box(sc, r9, LOC(0, 0, 1.8), v3(0.15, 0.15, 0.05), 0.95f, 0.95f, 0.95f, 1.0f); /* hard hat */
+    box(sc, r9, LOC(0, 0, GFX_FIGURE_TOP - 0.05), v3(0.15, 0.15, 0.05), 0.95f, 0.95f, 0.95f,
+        1.0f); /* hard hat */
     vec3 d[4];
     signal_pose(sig, slowly, d);
     for (int arm = 0; arm < 2; arm++) {

@@ -1140,6 +1140,13 @@ void hud_draw(hud_batch *b, const hud_info *hi)
         hud_rect(b, x - 3, y - 22, w + 6, h + 25, frame);
         hud_text(b, 0, x + 4, y - 6, GREY, "HOOK CAMERA  F11");
     }
+    if (hi->sig_inset[2] > 0) { /* the signal person's inset: frame and who it is */
+        const float frame[4] = {0.07f, 0.08f, 0.10f, 1};
+        float x = (float)hi->sig_inset[0], y = (float)hi->sig_inset[1],
+              w = (float)hi->sig_inset[2], h = (float)hi->sig_inset[3];
+        hud_rect(b, x - 3, y - 22, w + 6, h + 25, frame);
+        hud_text(b, 0, x + 4, y - 6, GREY, "SIGNAL PERSON");
+    }
     if (hi->picker.open)
         draw_picker(b, hi);
     if (hi->help)

@@ -106,7 +106,16 @@ typedef struct {
     /* the chart each crane's LMI uses: the scenario's, then every `switched` config=... (the
      * operator's own knob at once) */
     int chart_sel[SIM_MAX_CRANES];
+    /* the signal persons who joined (name -> vantage point id, from role_joined), and the
+     * vantage point of the last signal's giver: the signal inset shows that figure */
+    char signaler[8][PROTO_NAME_LEN + 1];
+    char signaler_vp[8][SIM_ID_LEN];
+    int n_signalers;
+    int signal_vantage;
 } app;
+
+/* How long the signal inset stays after a signal (s of the client's clock). */
+#define SIGNAL_INSET_S 8.0
 
 #define BRANCH_CONFIRM_S 2.0
 #define END_CONFIRM_S 3.0
@@ -243,6 +252,36 @@ static const char *fault_words(const char *name)
     return name;
 }
 
+/* A signal person's vantage point by name (the newest join of a name wins; the oldest
+ * entry goes when the table is full). */
+static void note_signaler(app *a, const char *name, const char *vantage)
+{
+    int i = 0;
+    while (i < a->n_signalers && strcmp(a->signaler[i], name) != 0)
+        i++;
+    if (i == 8) {
+        memmove(a->signaler[0], a->signaler[1], sizeof a->signaler[0] * 7);
+        memmove(a->signaler_vp[0], a->signaler_vp[1], sizeof a->signaler_vp[0] * 7);
+        i = 7;
+    } else if (i == a->n_signalers) {
+        a->n_signalers++;
+    }
+    /* the names are cut as the server cuts them (PROTO_NAME_LEN), the ids at SIM_ID_LEN */
+    snprintf(a->signaler[i], sizeof a->signaler[i], "%.*s", (int)sizeof a->signaler[i] - 1, name);
+    snprintf(a->signaler_vp[i], sizeof a->signaler_vp[i], "%.*s",
+             (int)sizeof a->signaler_vp[i] - 1, vantage);
+}
+
+/* The vantage point index of the signal person named name (the first signal vantage point
+ * when the name is not known: one who joined before this client did). */
+static int signaler_vantage(const app *a, const char *name)
+{
+    for (int i = 0; i < a->n_signalers; i++)
+        if (strcmp(a->signaler[i], name) == 0)
+            return gfx_signal_vantage(a->scn, a->signaler_vp[i]);
+    return gfx_signal_vantage(a->scn, NULL);
+}
+
 /* A `switched` event's configuration knob ("config=alt" / "config=base"): the chart the
  * crane's LMI now uses, for everyone's load chart panel. */
 static void note_config(app *a, const msg_event *e)
@@ -303,6 +342,7 @@ static void on_event(app *a, const msg_event *e)
         h->signal_t = mono_now();
         a->scene->signal = sig;
         a->scene->signal_slowly = h->signal_slowly;
+        a->signal_vantage = signaler_vantage(a, e->a);
         char words[sizeof e->b];
         snprintf(words, sizeof words, "%s", e->b);
         for (char *p = words; *p; p++)
@@ -324,6 +364,8 @@ static void on_event(app *a, const msg_event *e)
             snprintf(role, sizeof role, "%.*s", rl, e->b);
         if (slash)
             snprintf(role + strlen(role), sizeof role - strlen(role), " of %s", slash + 1);
+        if (e->type == PEV_ROLE_JOINED && rl == 6 && strncmp(e->b, "signal", 6) == 0 && slash)
+            note_signaler(a, e->a, slash + 1);
         if (e->type == PEV_ROLE_JOINED)
             add_msg(a, 0.8f, 0.9f, 1, "%s joined as %s", e->a, role);
         else
@@ -469,6 +511,8 @@ static void build_scene(app *a)
     a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
     for (int c = 0; c < a->scn->n_cranes && c < SIM_MAX_CRANES; c++)
         a->chart_sel[c] = a->scn->cranes[c].chart;
+    a->n_signalers = 0; /* the last session's */
+    a->signal_vantage = -1;
     static char help[4096];
     snprintf(help, sizeof help, "%s%s\n%s%s",
              w->role == ROLE_OPERATOR     ? a->map.help
@@ -1219,6 +1263,22 @@ static void chart_readings(app *a, int c, vec3 hook)
         }
 }
 
+/* The signal inset (docs/operating.md): for everyone but the signal persons, while a signal
+ * stands and for SIGNAL_INSET_S after it came, the figure of the person who gave it, so
+ * that its arm pose reads however far the viewer stands. */
+static void signal_inset(app *a, int win_w, int win_h)
+{
+    hud_info *h = &a->hud;
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    int on = w->role != ROLE_SIGNAL && h->signal[0] && a->signal_vantage >= 0 &&
+             a->signal_vantage < a->scn->n_vantages && mono_now() - h->signal_t < SIGNAL_INSET_S;
+    if (on)
+        gfx_signal_inset_rect(win_w, win_h, h->inset[2] > 0, &h->sig_inset[0], &h->sig_inset[1],
+                              &h->sig_inset[2], &h->sig_inset[3]);
+    else
+        h->sig_inset[2] = 0;
+}
+
 static void fill_hud(app *a, int ww, int wh, double fps)
 {
     hud_info *h = &a->hud;
@@ -1685,6 +1745,7 @@ int windowed_run(const app_options *o)
                                     &a->hud.inset[2], &a->hud.inset[3]);
             else
                 a->hud.inset[2] = 0;
+            signal_inset(a, win_w, win_h);
             hud_draw(a->batch, &a->hud);
             ded_draw(a, win_w);
             if (a->ended) {
@@ -1708,6 +1769,15 @@ int windowed_run(const app_options *o)
             gfx_renderer_draw_inset(a->ren, a->scene, &hc, (int)(a->hud.inset[0] * sx),
                                     (int)(a->hud.inset[1] * sy), (int)(a->hud.inset[2] * sx),
                                     (int)(a->hud.inset[3] * sy), fb_w, fb_h);
+        }
+        if (session_frame && a->hud.sig_inset[2] > 0 && win_w > 0 && win_h > 0) {
+            /* the signal person as the viewer would see them through binoculars */
+            gfx_camera sc = gfx_camera_signal(a->scn, a->signal_vantage, cam.eye);
+            double sx = (double)fb_w / win_w, sy = (double)fb_h / win_h;
+            gfx_renderer_draw_inset(a->ren, a->scene, &sc, (int)(a->hud.sig_inset[0] * sx),
+                                    (int)(a->hud.sig_inset[1] * sy),
+                                    (int)(a->hud.sig_inset[2] * sx),
+                                    (int)(a->hud.sig_inset[3] * sy), fb_w, fb_h);
         }
         if (shot_due > 0 && mono_now() >= shot_due) {
             write_shot(a, o->screenshot_path, fb_w, fb_h, &cam);

@@ -27,6 +27,8 @@
  *   - shadows fall on the tops of the building, the truck bed and the pad (a pixel where
  *     the load's shadow falls by a plane-and-ray computation here is darker with the load
  *     than without), and a rope 300 m away is a continuous line.
+ *   - the signal inset shows each signal person of s0 and s4 at least 80 pixels tall (the
+ *     figure's feet and hard hat projected) and in view (its vest's colour there).
  * The images stay in the build folder (tests/render/images) as artifacts.
  */
 #include "client.h"
@@ -136,12 +138,20 @@ static void load(const char *file)
     R.scene->hide_vantage = -1;
 }
 
+static void read_and_save(const char *name);
+
 /* Draws the scene from cam (and the batch b, may be NULL) and reads it into R.rgb (top row
  * first); saves it as images/name.png. */
 static void draw(const gfx_camera *cam, const hud_batch *b, const char *name)
 {
     gfx_scene_update(R.scene, R.scn, R.view, 0.0);
     gfx_renderer_draw(R.ren, R.scene, cam, W, H, b, W, H);
+    read_and_save(name);
+}
+
+/* Reads what was drawn into R.rgb (top row first) and saves it as images/name.png. */
+static void read_and_save(const char *name)
+{
     static uint8_t up[W * H * 3];
     gfx_renderer_read(R.ren, W, H, up);
     for (int y = 0; y < H; y++)
@@ -428,14 +438,7 @@ static void test_the_hook_camera_inset_looks_down_on_the_load(void **state)
     gfx_scene_update(R.scene, R.scn, R.view, 0.0);
     gfx_renderer_draw(R.ren, R.scene, &cam, W, H, NULL, W, H);
     gfx_renderer_draw_inset(R.ren, R.scene, &hc, x, y, w, h, W, H);
-    static uint8_t up[W * H * 3];
-    gfx_renderer_read(R.ren, W, H, up);
-    for (int r = 0; r < H; r++)
-        memcpy(R.rgb + (size_t)r * W * 3, up + (size_t)(H - 1 - r) * W * 3, (size_t)W * 3);
-    char png[512];
-    snprintf(png, sizeof png, "%s/hook-camera.png", IMG_DIR);
-    gfx_png_write(png, R.rgb, W, H, 0);
-    win_swap(R.win);
+    read_and_save("hook-camera");
     /* the bundle hangs (rests) straight below the trolley: the middle of the inset */
     int b = gfx_scene_first_load(R.scn);
     gfx_mat4 vp = gfx_camera_viewproj(&hc, (double)w / h);
@@ -976,6 +979,82 @@ static void test_ropes_stay_continuous_at_a_distance(void **state)
     assert_int_ge(found, 57);
 }
 
+/* The signal person's vest (0.70, 0.95, 0.10), lit or in shade. */
+static int is_vest(const uint8_t *c)
+{
+    return c[1] > 90 && c[0] > 0.55 * c[1] && c[0] < 0.9 * c[1] && c[2] < 0.4 * c[1];
+}
+
+/* Projected height (pixels of a picture h high) of the figure of vantage point v from cam. */
+static double figure_px(const gfx_camera *cam, int v, int w, int h)
+{
+    const vantage_def *vp = &R.scn->vantages[v];
+    double feet = vp->position.z - GFX_FIGURE_EYE;
+    gfx_mat4 m = gfx_camera_viewproj(cam, (double)w / h);
+    double x0, y0, x1, y1;
+    int in0 = gfx_project(&m, v3(vp->position.x, vp->position.y, feet), w, h, &x0, &y0);
+    int in1 = gfx_project(&m, v3(vp->position.x, vp->position.y, feet + GFX_FIGURE_TOP), w, h,
+                          &x1, &y1);
+    return in0 && in1 ? hypot(x1 - x0, y1 - y0) : 0;
+}
+
+/* From the cab, a signal person's arm pose must read. N = 80 pixels for the whole figure:
+ * its arm (two 0.32 m segments of a 1.85 m figure) then spans about 28 pixels and its 9 cm
+ * section 4, enough to tell an arm up, level or down and a bent elbow. Looked at from the
+ * cab with the cab's field of view the figures of s0 and s4 are far smaller (printed), and
+ * a tower crane's cab sees them from high above, foreshortened to a hard hat, so the
+ * operator gets the inset (gfx_camera_signal). Every
+ * signal vantage point of s0 and s4, the figure in HOIST's pose: its projected height in
+ * the inset at least N, and its vest's colour there (not hidden behind the site). */
+static void check_signal_inset(const char *file)
+{
+    load(file);
+    static gfx_camlist cl;
+    gfx_camlist_init(&cl, R.scn);
+    gfx_camera cab = gfx_cam_compute(&cl.cam[camera_index(&cl, "cab")], R.scn, R.view, 0.0);
+    R.scene->signal = SIG_HOIST;
+    for (int v = 0; v < R.scn->n_vantages; v++) {
+        if (strncmp(R.scn->vantages[v].role, "signal", 6) != 0)
+            continue;
+        assert_int_equal(gfx_signal_vantage(R.scn, R.scn->vantages[v].id), v);
+        int x, y, w, h;
+        gfx_signal_inset_rect(W, H, 0, &x, &y, &w, &h);
+        gfx_camera sc = gfx_camera_signal(R.scn, v, cab.eye);
+        gfx_scene_update(R.scene, R.scn, R.view, 0.0);
+        gfx_renderer_draw(R.ren, R.scene, &cab, W, H, NULL, W, H);
+        gfx_renderer_draw_inset(R.ren, R.scene, &sc, x, y, w, h, W, H);
+        char name[64];
+        snprintf(name, sizeof name, "signal-inset-%.2s-%s", file, R.scn->vantages[v].id);
+        read_and_save(name);
+        /* the cab's eye and field of view turned to look straight at the figure */
+        gfx_camera look = cab;
+        const vantage_def *vd = &R.scn->vantages[v];
+        look.fwd = gfx_v3norm(gfx_v3sub(
+            v3(vd->position.x, vd->position.y, vd->position.z - GFX_FIGURE_EYE + 0.9), cab.eye));
+        look.up = v3(0, 0, 1);
+        double in_cab = figure_px(&look, v, W, H), in_inset = figure_px(&sc, v, w, h);
+        int vest = 0;
+        for (int yy = y; yy < y + h; yy++)
+            for (int xx = x; xx < x + w; xx++)
+                vest += is_vest(px(xx, yy));
+        printf("%s %s: the figure %.1f m from the cab is %.0f px tall looking at it from the cab "
+               "(%.0f deg field of view, %d px high), %.0f px "
+               "in the %dx%d inset (fov %.1f deg), %d vest pixels there\n",
+               file, vd->id, gfx_v3len(gfx_v3sub(vd->position, cab.eye)), in_cab,
+               cab.fovy_rad * 57.29577951308232, H, in_inset, w, h, sc.fovy_rad * 57.29577951308232, vest);
+        assert_int_ge((int)in_inset, 80);
+        assert_int_ge(vest, 150);
+    }
+    R.scene->signal = -1;
+}
+
+static void test_the_signal_persons_figure_reads_from_the_cabs_of_s0_and_s4(void **state)
+{
+    (void)state;
+    check_signal_inset("s0-tower-lift.json");
+    check_signal_inset("s4-lr1600-capacity.json");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -994,6 +1073,7 @@ int main(void)
         cmocka_unit_test(test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_with),
         cmocka_unit_test(test_shadows_fall_on_roofs_pads_and_truck_beds),
         cmocka_unit_test(test_ropes_stay_continuous_at_a_distance),
+        cmocka_unit_test(test_the_signal_persons_figure_reads_from_the_cabs_of_s0_and_s4),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
