@@ -377,6 +377,8 @@ typedef struct {
     hud_briefing brief;  /* F10: the task briefing */
     hud_chart chartp;    /* the \ key: the load chart panel */
     int collapsed;       /* instructor's H: the LMI and status panels as one line each */
+    float panel_dx, panel_dy; /* the instructor's move of the LMI panel (and what stacks
+                               * under it: load chart, briefing) from its place, pixels */
     /* the operator's switches (their own crane; 0 for the other roles) and which of them
      * the crane has: the HUD's switch lines */
     uint32_t switches;
@@ -451,7 +453,16 @@ void hud_briefing_fill(hud_briefing *br, const scenario *s, const proto_view *v,
  * newest message raises its count and refreshes its time instead. */
 void hud_msg_add(hud_info *hi, double now, const float rgb[3], const char *text);
 
-/* Layout of the LMI capacity bar in window pixels (y down), for drawing and for tests. */
+/* The LMI panel's rectangle where hi puts it (panel_dx, panel_dy; window pixels, y down):
+ * where an instructor grabs it to drag it. */
+void hud_lmi_panel_rect(const hud_info *hi, float *x, float *y, float *w, float *h);
+/* The instructor's M: the offset that puts the LMI panel at the next place of top left,
+ * top right, bottom left (of a w x h window), from the place the offset dx, dy is nearest. */
+void hud_lmi_panel_next(int w, int h, float *dx, float *dy);
+/* Keeps a dragged panel's offset inside a w x h window (at least 40 pixels of it showing). */
+void hud_lmi_panel_clamp(int w, int h, float *dx, float *dy);
+/* Layout of the LMI capacity bar in window pixels (y down), at the panel's own place (the
+ * instructor may move it: add panel_dx, panel_dy), for drawing and for tests. */
 void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *bh);
 /* The signal banner's rectangle (window pixels, y down). */
 void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *bh);

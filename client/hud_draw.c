@@ -1086,7 +1086,7 @@ static float draw_briefing(hud_batch *b, const hud_info *hi, float top)
 
 /* The collapsed panels (the instructor's H): one line for the LMI at the top left, one for
  * the session at the bottom right, so the scene behind them (the pick-up area) shows. */
-static void draw_collapsed(hud_batch *b, const hud_info *hi, int lmi, float inset)
+static void draw_collapsed(hud_batch *b, const hud_info *hi, int lmi, int status, float inset)
 {
     char v[160];
     if (lmi) {
@@ -1099,6 +1099,8 @@ static void draw_collapsed(hud_batch *b, const hud_info *hi, int lmi, float inse
         hud_backdrop(b, LMI_X, LMI_Y, w, 26, PANEL);
         hud_text(b, 0, LMI_X + 10, LMI_Y + 18, WHITE, v);
     }
+    if (!status)
+        return;
     const char *st = hi->status[0] ? hi->status : "H: panels";
     float w = hud_text_width(b->font, 0, st) + 20;
     float x = (float)hi->w - 12 - w, y = (float)hi->h - 28 - inset - 26;
@@ -1106,13 +1108,57 @@ static void draw_collapsed(hud_batch *b, const hud_info *hi, int lmi, float inse
     hud_text(b, 0, x + 10, y + 18, GREY, st);
 }
 
+void hud_lmi_panel_rect(const hud_info *hi, float *x, float *y, float *w, float *h)
+{
+    *x = LMI_X + hi->panel_dx;
+    *y = LMI_Y + hi->panel_dy;
+    *w = LMI_W;
+    *h = hi->collapsed ? 26 : LMI_H;
+}
+
+void hud_lmi_panel_next(int w, int h, float *dx, float *dy)
+{
+    const float places[3][2] = {{0, 0},
+                                {(float)w - 2 * LMI_X - LMI_W, 0},
+                                {0, (float)h - 2 * LMI_Y - LMI_H - 60}};
+    int near = 0;
+    float best = 1e30f;
+    for (int i = 0; i < 3; i++) {
+        float d = fabsf(*dx - places[i][0]) + fabsf(*dy - places[i][1]);
+        if (d < best)
+            best = d, near = i;
+    }
+    *dx = places[(near + 1) % 3][0];
+    *dy = places[(near + 1) % 3][1];
+    hud_lmi_panel_clamp(w, h, dx, dy);
+}
+
+void hud_lmi_panel_clamp(int w, int h, float *dx, float *dy)
+{
+    float lo_x = 40 - LMI_X - LMI_W, hi_x = (float)w - 40 - LMI_X;
+    float lo_y = -LMI_Y, hi_y = (float)h - 40 - LMI_Y;
+    *dx = *dx < lo_x ? lo_x : *dx > hi_x ? hi_x : *dx;
+    *dy = *dy < lo_y ? lo_y : *dy > hi_y ? hi_y : *dy;
+}
+
+/* Moves the vertices from (n, n_back) on by the panel's offset: the LMI panel and what
+ * stacks under it are laid out at their own place and moved as one. */
+static void move_since(hud_batch *b, int n, int n_back, float dx, float dy)
+{
+    for (int i = n; i < b->n; i++)
+        b->v[i].x += dx, b->v[i].y += dy;
+    for (int i = n_back; i < b->n_back; i++)
+        b->back[i].x += dx, b->back[i].y += dy;
+}
+
 void hud_draw(hud_batch *b, const hud_info *hi)
 {
     hud_batch_clear(b);
     int lmi = hi->role == ROLE_OPERATOR || hi->crane >= 0;
     float inset = hi->replay.on ? TL_INSET : 0;
+    int n0 = b->n, nb0 = b->n_back;
     if (hi->collapsed) {
-        draw_collapsed(b, hi, lmi, inset);
+        draw_collapsed(b, hi, lmi, 0, inset); /* the status line after the move, below */
         lmi = 0;
     } else if (lmi) {
         draw_lmi(b, hi);
@@ -1122,6 +1168,13 @@ void hud_draw(hud_batch *b, const hud_info *hi)
         top = draw_chart(b, hi) + 8;
     if (hi->brief.open)
         top = draw_briefing(b, hi, top) + 8;
+    if (hi->panel_dx != 0 || hi->panel_dy != 0) {
+        move_since(b, n0, nb0, hi->panel_dx, hi->panel_dy);
+        /* the messages stay under the panel only while it is on their side, above them */
+        top = hi->panel_dx > LMI_W || top + hi->panel_dy > (float)hi->h * 0.5f ? 8 : top + hi->panel_dy;
+    }
+    if (hi->collapsed)
+        draw_collapsed(b, hi, 0, 1, inset);
     draw_signal(b, hi);
     draw_messages(b, hi, inset, top);
     if (!hi->collapsed)

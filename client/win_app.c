@@ -112,6 +112,7 @@ typedef struct {
     char signaler_vp[8][SIM_ID_LEN];
     int n_signalers;
     int signal_vantage;
+    int panel_drag; /* the instructor is dragging the LMI panel with the left button */
 } app;
 
 /* How long the signal inset stays after a signal (s of the client's clock). */
@@ -521,6 +522,7 @@ static void build_scene(app *a)
                                           : "Observer: watch only.\n",
              w->role == ROLE_INSTRUCTOR
                  ? "  Ctrl+E twice within 3 s: end the session   H: collapse / show the panels\n"
+                   "  M or left-drag: move the LMI panel (top right, bottom left, back)\n"
                  : "",
              input_help_common(),
              "  cab / vantage: arrows turn the head, Home straight ahead; End cab: look at the hook\n"
@@ -1051,6 +1053,9 @@ static void handle_keys(app *a)
                 }
             } else if (k == WK_LETTER('H') && !in->ctrl) {
                 a->hud.collapsed = !a->hud.collapsed;
+            } else if (k == WK_LETTER('M') && !in->ctrl) {
+                /* the LMI panel to its next place, off the pick-up area */
+                hud_lmi_panel_next(a->hud.w, a->hud.h, &a->hud.panel_dx, &a->hud.panel_dy);
             } else if (k == WK_LETTER('L') && !in->ctrl) {
                 picker_open(a);
             } else if (k == WK_LBRACKET || k == WK_RBRACKET || k == WK_SEMICOLON ||
@@ -1119,6 +1124,31 @@ static void handle_keys(app *a)
             }
         }
     }
+}
+
+/* The instructor drags the LMI panel with the left button (press on it, move, release), so
+ * that it does not cover the pick-up area; M puts it at its next place. Returns 1 while a
+ * drag takes the mouse. */
+static int handle_panel_drag(app *a, int win_w, int win_h)
+{
+    const win_input *in = &a->in;
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    if (w->role != ROLE_INSTRUCTOR || !in->mouse_left) {
+        a->panel_drag = 0;
+        return 0;
+    }
+    if (!a->panel_drag && !a->mouse_left_prev) {
+        float x, y, pw, ph;
+        hud_lmi_panel_rect(&a->hud, &x, &y, &pw, &ph);
+        a->panel_drag = in->mouse_x >= x && in->mouse_x < x + pw && in->mouse_y >= y &&
+                        in->mouse_y < y + ph && !a->hud.picker.open && !a->hud.help;
+    }
+    if (!a->panel_drag)
+        return 0;
+    a->hud.panel_dx += (float)in->mouse_dx;
+    a->hud.panel_dy += (float)in->mouse_dy;
+    hud_lmi_panel_clamp(win_w, win_h, &a->hud.panel_dx, &a->hud.panel_dy);
+    return 1;
 }
 
 /* A left click on the timeline's bar seeks there (instructors, replay sessions). */
@@ -1717,7 +1747,10 @@ int windowed_run(const app_options *o)
         int session_frame = a->built && a->have_view && !cl_client_in_lobby(a->cl);
         if (session_frame) {
             handle_keys(a);
-            handle_timeline_click(a, win_w, win_h);
+            if (handle_panel_drag(a, win_w, win_h))
+                a->mouse_left_prev = a->in.mouse_left; /* not a click on the timeline */
+            else
+                handle_timeline_click(a, win_w, win_h);
             handle_camera_input(a, dt);
             const cl_welcome *w = cl_client_welcome(a->cl);
             if (w->role == ROLE_OPERATOR && w->crane >= 0) {

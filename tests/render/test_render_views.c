@@ -1055,6 +1055,62 @@ static void test_the_signal_persons_figure_reads_from_the_cabs_of_s0_and_s4(void
     check_signal_inset("s4-lr1600-capacity.json");
 }
 
+/* Share of the pixels of rectangle x, y, w, h that are the panels' dark backing. */
+static double panel_share(float x, float y, float w, float h)
+{
+    int dark = 0, n = 0;
+    for (int yy = (int)y + 2; yy < (int)(y + h) - 2; yy += 2)
+        for (int xx = (int)x + 2; xx < (int)(x + w) - 2; xx += 2, n++) {
+            const uint8_t *c = px(xx, yy);
+            dark += c[0] < 40 && c[1] < 40 && c[2] < 45;
+        }
+    return n ? (double)dark / n : 0;
+}
+
+/* The instructor moves the LMI panel off the pick-up area: M puts it top right, then bottom
+ * left, then back; a drag's offset keeps at least 40 pixels of it in the window. The panel's
+ * dark backing is where hud_lmi_panel_rect says and gone from where it was. */
+static void test_the_instructor_moves_the_lmi_panel(void **state)
+{
+    (void)state;
+    load("s4-lr1600-capacity.json");
+    static hud_info hi;
+    hud_for(&hi, 60, 0, 0, 0);
+    hi.role = ROLE_INSTRUCTOR;
+    gfx_camera cam = hud_camera(0.6);
+    float x0, y0, w0, h0;
+    hud_lmi_panel_rect(&hi, &x0, &y0, &w0, &h0);
+    static const char *const names[3] = {"panel-top-right", "panel-bottom-left", "panel-home"};
+    for (int k = 0; k < 3; k++) {
+        hud_lmi_panel_next(W, H, &hi.panel_dx, &hi.panel_dy);
+        float x, y, w, h;
+        hud_lmi_panel_rect(&hi, &x, &y, &w, &h);
+        hud_draw(R.batch, &hi);
+        draw(&cam, R.batch, names[k]);
+        double there = panel_share(x, y, w, h), home = panel_share(x0, y0, w0, h0);
+        printf("M %d: the panel at %.0f, %.0f (%.0f x %.0f): %.0f %% of it dark; at its home "
+               "place %.0f %%\n",
+               k + 1, x, y, w, h, 100 * there, 100 * home);
+        assert_gt(there, 0.7); /* the rest is its text and bar */
+        assert_in_range((long)x, 0, W - (long)w);
+        assert_in_range((long)y, 0, H - (long)h);
+        if (k == 0)
+            assert_lt(home, 0.2);
+        else if (k == 1) /* in a 540 px window the bottom place overlaps the top one */
+            assert_gt(y, y0 + 0.5 * h0);
+        else
+            assert_near(x, x0, 1e-6);
+    }
+    hi.panel_dx = -5000;
+    hi.panel_dy = 5000;
+    hud_lmi_panel_clamp(W, H, &hi.panel_dx, &hi.panel_dy);
+    float x, y, w, h;
+    hud_lmi_panel_rect(&hi, &x, &y, &w, &h);
+    printf("dragged far off: the panel at %.0f, %.0f\n", x, y);
+    assert_near(x + w, 40, 1e-3);
+    assert_near(y, H - 40, 1e-3);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1074,6 +1130,7 @@ int main(void)
         cmocka_unit_test(test_shadows_fall_on_roofs_pads_and_truck_beds),
         cmocka_unit_test(test_ropes_stay_continuous_at_a_distance),
         cmocka_unit_test(test_the_signal_persons_figure_reads_from_the_cabs_of_s0_and_s4),
+        cmocka_unit_test(test_the_instructor_moves_the_lmi_panel),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
