@@ -633,11 +633,48 @@ void input_map_levers(const input_map *m, const win_input *in, crane_input *out)
 uint32_t input_map_switch_key(const input_map *m, int key, uint32_t sw);
 /* The same for the gamepad buttons pressed since the last poll, the halt button included. */
 uint32_t input_map_switch_pad(const input_map *m, const win_input *in, uint32_t sw);
+/* What a key press does besides the operator's levers and switches and the signal
+ * person's signals (their own tables): the binding table below, which the window's key
+ * handling dispatches on and the F1 help is written from, so the two cannot drift. */
+typedef enum {
+    IA_NONE = 0,
+    IA_QUIT, IA_HELP, IA_LOG, IA_BRIEF, IA_CHART, IA_HOOK_CAM, IA_LOOK_HOOK, IA_HEAD_HOME,
+    IA_UNITS, IA_CAMERA_NEXT, IA_CAMERA_PREV, IA_VANTAGE, IA_FREE_CAM, IA_SHOT, IA_HALT,
+    /* instructor, live */
+    IA_PAUSE, IA_RESET, IA_END, IA_COLLAPSE, IA_MOVE_PANEL, IA_PICKER, IA_WIND_DOWN,
+    IA_WIND_UP, IA_DIR_DOWN, IA_DIR_UP, IA_GUSTS, IA_TURBULENCE, IA_GUST_NOW, IA_FAULT,
+    IA_FAULT_SHIFT, IA_NEXT_CRANE, IA_SESSION_UP, IA_SESSION_DOWN, IA_JOIN,
+    /* instructor, replay */
+    IA_R_PLAY, IA_R_SEEK, IA_R_ENDS, IA_R_SPEED, IA_R_STEP, IA_R_MARK, IA_R_DEDUCTIONS,
+    IA_R_BRANCH,
+} input_action;
+
+#define IB_SHIFT 1 /* the binding needs Shift held */
+#define IB_CTRL 2  /* needs Ctrl held (without it: Ctrl must be up) */
+#define IB_REPLAY 4 /* an instructor's key in a replay session */
+
+typedef struct {
+    int key, key_hi;   /* WK_* (key_hi: the last of a range, e.g. 1 - 9; else = key) */
+    int flags;         /* IB_* */
+    unsigned roles;    /* 1 << proto_role of the roles it is for */
+    int action;        /* input_action */
+    const char *what;  /* the help's words */
+} input_binding;
+
+/* The binding table (static) and its length. */
+const input_binding *input_bindings(int *n);
+/* The action of a key press for role (replay: 1 for an instructor in a replay session,
+ * whose replay keys come first), IA_NONE when the table binds none; *binding (may be NULL)
+ * gets the row. */
+int input_action_for_key(int key, int shift, int ctrl, int role, int replay,
+                         const input_binding **binding);
+/* A key's name as the help writes it ("F1", "Esc", "A", "[", "PgUp"). */
+const char *input_key_name(int key);
+/* Writes the F1 help of role into out (n bytes): the operator's crane keys (m: their
+ * map), the signal person's signals, then every row of the binding table for the role. */
+void input_help_build(char *out, size_t n, int role, const input_map *m);
+
 /* Hand signal for a key press of a signal person, or -1. */
 int input_signal_for_key(int key);
-/* Help text per role (static). */
-const char *input_help_signal(void);
-const char *input_help_instructor(void);
-const char *input_help_common(void);
 
 #endif

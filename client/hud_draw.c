@@ -751,20 +751,34 @@ static void draw_help(hud_batch *b, const hud_info *hi)
     int lines = 1;
     for (const char *p = t; *p; p++)
         lines += *p == '\n';
-    float w = 640, h = 40 + 19.0f * (float)lines;
+    /* every key of the role: in two columns when one is taller than the window, and the
+     * lines closer together when two are still too tall */
+    int cols = 40 + 19.0f * (float)lines > (float)hi->h - 16 && hi->w >= 800 ? 2 : 1;
+    int per_col = (lines + cols - 1) / cols;
+    float lh = 19;
+    if (40 + lh * (float)per_col > (float)hi->h - 16)
+        lh = ((float)hi->h - 56) / (float)per_col < 12 ? 12 : ((float)hi->h - 56) / (float)per_col;
+    float cw = cols == 2 ? ((float)hi->w - 40) * 0.5f : 640;
+    float w = cw * (float)cols, h = 40 + lh * (float)per_col;
     float x = ((float)hi->w - w) * 0.5f, y = ((float)hi->h - h) * 0.5f;
+    if (y < 8)
+        y = 8;
     /* over the other panels and their texts: part of the overlay, not a backdrop */
     const float bg[4] = {0.02f, 0.03f, 0.05f, 0.88f};
     hud_rect(b, x, y, w, h, bg);
     char line[160];
     float yy = y + 28;
+    int row = 0;
     while (*t) {
         size_t n = strcspn(t, "\n");
         size_t k = n < sizeof line - 1 ? n : sizeof line - 1;
         memcpy(line, t, k);
         line[k] = '\0';
-        hud_text(b, 0, x + 20, yy, WHITE, line);
-        yy += 19;
+        char cut[160];
+        fit_text(b->font, cut, sizeof cut, line, cw - 28); /* a narrow column: "..." */
+        hud_text(b, 0, x + 20 + cw * (float)(row / per_col), yy + lh * (float)(row % per_col),
+                 WHITE, cut);
+        row++;
         t += n;
         if (*t)
             t++;

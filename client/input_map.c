@@ -250,7 +250,7 @@ void input_map_build(input_map *m, const scenario *s, int crane, const char *pad
     if (hl < sizeof m->help)
         snprintf(
             m->help + hl, sizeof m->help - hl,
-            "  Shift     half speed (fine control)\n  G         halt (dog everything) on / off\n"
+            "  Shift     half speed (fine control)\n"
             "%s%s%s"
             "  F4        LMI key-switch bypass on / off (every client is told)\n"
             "  Gamepad   sticks and triggers (data/input/gamepad.json)\n",
@@ -443,40 +443,203 @@ int input_signal_for_key(int key)
     return -1;
 }
 
-const char *input_help_signal(void)
+#define R_ALL ((1u << ROLE_OPERATOR) | (1u << ROLE_SIGNAL) | (1u << ROLE_INSTRUCTOR) | (1u << ROLE_OBSERVER))
+#define R_OP (1u << ROLE_OPERATOR)
+#define R_IN (1u << ROLE_INSTRUCTOR)
+#define R_NOSIG (R_ALL & ~(1u << ROLE_SIGNAL))
+
+/* Every key press the window handles (win_app.c dispatches on the action) and the held keys
+ * it reads (IA_NONE: listed for the help). Rows are matched in order: a Shift row before the
+ * same key's plain one; an instructor's replay rows before the live ones. */
+static const input_binding bindings[] = {
+    /* an instructor in a replay (protocol.md 4.9) */
+    {'P', 'P', IB_REPLAY, R_IN, IA_R_PLAY, "play / pause the replay (at the end: from the start)"},
+    {WK_SPACE, WK_SPACE, IB_REPLAY, R_IN, IA_R_PLAY, "play / pause the replay"},
+    {WK_RIGHT, WK_LEFT, IB_REPLAY, R_IN, IA_R_SEEK,
+     "seek -/+ 10 s, with Shift 60 s (the free camera: fly it)"},
+    {WK_HOME, WK_END, IB_REPLAY, R_IN, IA_R_ENDS, "the first / last step"},
+    {WK_MINUS, WK_MINUS, IB_REPLAY, R_IN, IA_R_SPEED, "replay speed half (down to 0.25x)"},
+    {WK_EQUAL, WK_EQUAL, IB_REPLAY, R_IN, IA_R_SPEED, "replay speed double (up to 16x)"},
+    {'S', 'S', IB_REPLAY, R_IN, IA_R_STEP, "one physics step (paused)"},
+    {'N', 'N', IB_REPLAY, R_IN, IA_R_MARK, "next timeline mark"},
+    {'B', 'B', IB_REPLAY, R_IN, IA_R_MARK, "previous timeline mark"},
+    {'D', 'D', IB_REPLAY, R_IN, IA_R_DEDUCTIONS, "the deductions (Up/Down, Enter seeks, D closes)"},
+    {WK_F1 + 8, WK_F1 + 8, IB_REPLAY, R_IN, IA_R_BRANCH,
+     "twice within 2 s: branch a live session from here (paused)"},
+    /* everyone */
+    {WK_ESCAPE, WK_ESCAPE, 0, R_ALL, IA_QUIT, "quit (a polite disconnect)"},
+    {WK_F1, WK_F1, 0, R_ALL, IA_HELP, "this help"},
+    {WK_F1 + 1, WK_F1 + 1, 0, R_ALL, IA_LOG, "the whole message log / the newest three"},
+    {WK_F1 + 9, WK_F1 + 9, 0, R_ALL, IA_BRIEF,
+     "the task briefing (the task, the lift plan, distance to the target)"},
+    {WK_BACKSLASH, WK_BACKSLASH, 0, R_ALL, IA_CHART,
+     "the load chart: its rows, the current point marked, line pull"},
+    {WK_F1 + 10, WK_F1 + 10, 0, R_ALL, IA_HOOK_CAM, "the hook camera (picture in the picture)"},
+    {WK_END, WK_END, 0, R_ALL, IA_LOOK_HOOK, "cab: look at the hook block, and back along the boom"},
+    {WK_HOME, WK_HOME, 0, R_ALL, IA_HEAD_HOME, "cab, vantage point: head straight ahead again"},
+    {'U', 'U', 0, R_NOSIG, IA_UNITS, "metric / imperial"},
+    {'C', 'C', IB_SHIFT, R_ALL, IA_CAMERA_PREV, "previous camera"},
+    {'C', 'C', 0, R_ALL, IA_CAMERA_NEXT, "next camera"},
+    {WK_1, WK_9, 0, R_ALL, IA_VANTAGE, "vantage point 1 - 9 of the scenario"},
+    {WK_0, WK_0, 0, R_ALL, IA_FREE_CAM, "the free camera"},
+    {WK_F1 + 11, WK_F1 + 11, 0, R_ALL, IA_SHOT, "screenshot to crane-shot-N.png"},
+    {WK_UP, WK_DOWN, 0, R_ALL, IA_NONE,
+     "free camera: fly (Shift+Up/Down: up/down); cab, vantage: turn the head"},
+    {WK_RIGHT, WK_LEFT, 0, R_ALL, IA_NONE,
+     "free camera: fly; raised vantage point: walk the edge (Shift: turn the head)"},
+    /* operator (their levers and switches are their crane's map, above) */
+    {'G', 'G', 0, R_OP, IA_HALT, "halt (dog everything) on / off"},
+    {WK_SPACE, WK_SPACE, 0, R_OP, IA_NONE, "the horn, while held (--mute: no sound)"},
+    /* instructor, live */
+    {'P', 'P', 0, R_IN, IA_PAUSE, "pause / resume"},
+    {'R', 'R', IB_CTRL, R_IN, IA_RESET, "reset the session to its start"},
+    {'E', 'E', IB_CTRL, R_IN, IA_END, "twice within 3 s: end the session for everyone in it"},
+    {'H', 'H', 0, R_IN, IA_COLLAPSE, "collapse / show the LMI and status panels"},
+    {'M', 'M', 0, R_IN, IA_MOVE_PANEL,
+     "move the LMI panel: top right, bottom left, back (or drag it)"},
+    {'L', 'L', 0, R_IN, IA_PICKER, "recordings: Up/Down choose, Enter open a replay, Esc close"},
+    {WK_LBRACKET, WK_LBRACKET, 0, R_IN, IA_WIND_DOWN, "mean wind - 2 m/s"},
+    {WK_RBRACKET, WK_RBRACKET, 0, R_IN, IA_WIND_UP, "mean wind + 2 m/s"},
+    {WK_SEMICOLON, WK_SEMICOLON, 0, R_IN, IA_DIR_DOWN, "wind direction - 15 deg"},
+    {WK_APOSTROPHE, WK_APOSTROPHE, 0, R_IN, IA_DIR_UP, "wind direction + 15 deg"},
+    {WK_COMMA, WK_COMMA, 0, R_IN, IA_GUSTS, "gusts on / off"},
+    {WK_PERIOD, WK_PERIOD, 0, R_IN, IA_TURBULENCE, "turbulence on / off"},
+    {WK_SLASH, WK_SLASH, 0, R_IN, IA_GUST_NOW, "a discrete gust now"},
+    {WK_F1 + 4, WK_F1 + 6, IB_SHIFT, R_IN, IA_FAULT_SHIFT,
+     "faults: LMI reads 15 % high, signals drop, slew brake slips"},
+    {WK_F1 + 4, WK_F1 + 7, 0, R_IN, IA_FAULT,
+     "faults: hoist brake slips, slew jams, LMI fails, clear all"},
+    {WK_TAB, WK_TAB, 0, R_IN, IA_NEXT_CRANE, "next crane in the LMI panel (and for faults)"},
+    {WK_PAGE_UP, WK_PAGE_UP, 0, R_IN, IA_SESSION_UP, "the next listed session"},
+    {WK_PAGE_DOWN, WK_PAGE_DOWN, 0, R_IN, IA_SESSION_DOWN, "the previous listed session"},
+    {WK_ENTER, WK_ENTER, 0, R_IN, IA_JOIN, "observe the chosen session"},
+};
+
+const input_binding *input_bindings(int *n)
 {
-    return "Signal person (OSHA 1926 Subpart CC App. A); hold Shift for MOVE SLOWLY:\n"
-           "  Space STOP       Backspace EMERGENCY STOP    X DOG EVERYTHING\n"
-           "  H HOIST          L LOWER                     A / D SWING LEFT / RIGHT\n"
-           "  R RAISE BOOM     F LOWER BOOM                W TRAVEL\n"
-           "  T RAISE BOOM AND LOWER LOAD     G LOWER BOOM AND RAISE LOAD\n"
-           "  E EXTEND BOOM    Q RETRACT BOOM              O / I TROLLEY OUT / IN\n"
-           "  M USE MAIN HOIST N USE WHIPLINE\n";
+    *n = (int)(sizeof bindings / sizeof bindings[0]);
+    return bindings;
 }
 
-const char *input_help_instructor(void)
+static int in_range(const input_binding *b, int key)
 {
-    return "Instructor:\n"
-           "  P pause / resume       Ctrl+R reset         [ / ] wind -/+ 2 m/s\n"
-           "  ; / ' wind direction -/+ 15 deg             ,  gusts on / off\n"
-           "  F5 hoist brake slips   F6 slew jam          F7 LMI failure   F8 clear faults\n"
-           "  Shift+F5 LMI reads 15 % high  Shift+F6 signals drop  Shift+F7 slew brake slips\n"
-           "  . turbulence on / off  / a gust now\n"
-           "  PgUp / PgDn choose a session, Enter join it as observer\n"
-           "  L recordings: Up / Down choose, Enter open as a replay, Esc close\n"
-           "Replay (the timeline at the bottom):\n"
-           "  P or Space play / pause   Home / End first / last step\n"
-           "  Left / Right seek -/+ 10 s, Shift: 60 s (in the free camera they fly it)\n"
-           "  - / = speed half / double (0.25x - 16x)   S one physics step (paused)\n"
-           "  N / B next / previous timeline mark   click the bar: seek there\n"
-           "  F9 twice within 2 s: branch a live session from here (paused)\n";
+    int lo = b->key < b->key_hi ? b->key : b->key_hi, hi = b->key < b->key_hi ? b->key_hi : b->key;
+    /* a pair such as Right / Left is two keys, not the codes between them */
+    if (b->key != b->key_hi && !(b->key >= WK_0 && b->key_hi <= WK_9) &&
+        !(b->key >= WK_F1 && b->key_hi <= WK_F1 + 11))
+        return key == b->key || key == b->key_hi;
+    return key >= lo && key <= hi;
 }
 
-const char *input_help_common(void)
+int input_action_for_key(int key, int shift, int ctrl, int role, int replay,
+                         const input_binding **binding)
 {
-    return "Everyone:\n"
-           "  C next camera, Shift+C previous, 1-9 vantage points, 0 free camera\n"
-           "  right mouse drag: look around (cab, vantage) or orbit (free, follow)\n"
-           "  wheel: zoom (free, follow)   arrows: fly the free camera (Shift+Up/Down: up/down)\n"
-           "  U metric / imperial   F1 this help   F12 screenshot   Esc quit\n";
+    int n;
+    const input_binding *t = input_bindings(&n);
+    for (int pass = replay ? 0 : 1; pass < 2; pass++)
+        for (int i = 0; i < n; i++) {
+            const input_binding *b = &t[i];
+            if (((b->flags & IB_REPLAY) != 0) != (pass == 0) || role < 0 || role > 31 ||
+                !(b->roles & (1u << role)) || !in_range(b, key))
+                continue;
+            if (((b->flags & IB_CTRL) != 0) != (ctrl != 0) || ((b->flags & IB_SHIFT) && !shift))
+                continue;
+            if (binding)
+                *binding = b;
+            return b->action;
+        }
+    if (binding)
+        *binding = NULL;
+    return IA_NONE;
+}
+
+const char *input_key_name(int key)
+{
+    static const struct {
+        int key;
+        const char *name;
+    } named[] = {{WK_SPACE, "Space"},       {WK_APOSTROPHE, "'"},  {WK_COMMA, ","},
+                 {WK_MINUS, "-"},           {WK_PERIOD, "."},      {WK_SLASH, "/"},
+                 {WK_SEMICOLON, ";"},       {WK_EQUAL, "="},       {WK_LBRACKET, "["},
+                 {WK_BACKSLASH, "\\"},      {WK_RBRACKET, "]"},    {WK_ESCAPE, "Esc"},
+                 {WK_ENTER, "Enter"},       {WK_TAB, "Tab"},       {WK_BACKSPACE, "Backspace"},
+                 {WK_RIGHT, "Right"},       {WK_LEFT, "Left"},     {WK_DOWN, "Down"},
+                 {WK_UP, "Up"},             {WK_PAGE_UP, "PgUp"},  {WK_PAGE_DOWN, "PgDn"},
+                 {WK_HOME, "Home"},         {WK_END, "End"}};
+    static const char *const fkeys[12] = {"F1", "F2", "F3", "F4",  "F5",  "F6",
+                                          "F7", "F8", "F9", "F10", "F11", "F12"};
+    static const char *const chars[] = {"0", "1", "2", "3", "4", "5", "6", "7", "8", "9"};
+    static const char *const letters[] = {"A", "B", "C", "D", "E", "F", "G", "H", "I",
+                                          "J", "K", "L", "M", "N", "O", "P", "Q", "R",
+                                          "S", "T", "U", "V", "W", "X", "Y", "Z"};
+    for (size_t i = 0; i < sizeof named / sizeof named[0]; i++)
+        if (named[i].key == key)
+            return named[i].name;
+    if (key >= WK_F1 && key < WK_F1 + 12)
+        return fkeys[key - WK_F1];
+    if (key >= WK_0 && key <= WK_9)
+        return chars[key - WK_0];
+    if (key >= WK_A && key < WK_A + 26)
+        return letters[key - WK_A];
+    return "?";
+}
+
+/* "Shift+F5 - F7", "Right / Left", "1 - 9", "Ctrl+R": a row's keys as the help writes them. */
+static void binding_keys(const input_binding *b, char *out, size_t n)
+{
+    const char *mod = b->flags & IB_CTRL ? "Ctrl+" : b->flags & IB_SHIFT ? "Shift+" : "";
+    if (b->key == b->key_hi)
+        snprintf(out, n, "%s%s", mod, input_key_name(b->key));
+    else if ((b->key >= WK_0 && b->key_hi <= WK_9) || (b->key >= WK_F1 && b->key_hi <= WK_F1 + 11))
+        snprintf(out, n, "%s%s - %s", mod, input_key_name(b->key), input_key_name(b->key_hi));
+    else
+        snprintf(out, n, "%s%s / %s", mod, input_key_name(b->key), input_key_name(b->key_hi));
+}
+
+#define HELP_APPEND(...)                                                                           \
+    do {                                                                                           \
+        if (len < n)                                                                               \
+            len += (size_t)snprintf(out + len, n - len, __VA_ARGS__);                              \
+    } while (0)
+
+void input_help_build(char *out, size_t n, int role, const input_map *m)
+{
+    size_t len = 0;
+    if (n == 0)
+        return;
+    out[0] = '\0';
+    if (role == ROLE_OPERATOR && m)
+        HELP_APPEND("%s", m->help);
+    if (role == ROLE_SIGNAL) {
+        HELP_APPEND("Signal person (OSHA 1926 Subpart CC App. A); Shift: MOVE SLOWLY:\n");
+        size_t ns = sizeof signal_keys / sizeof signal_keys[0];
+        for (size_t i = 0; i < ns; i++)
+            HELP_APPEND("  %-9s %-26s%s", input_key_name(signal_keys[i].key),
+                        sim_signal_name(signal_keys[i].signal), i % 2 == 1 || i + 1 == ns ? "\n" : "");
+    }
+    int nb;
+    const input_binding *t = input_bindings(&nb);
+    static const char *const heads[3] = {"Instructor, in a replay:\n", "Everyone:\n", ""};
+    static const int order[3] = {1, 2, 0}; /* everyone's, the role's, then the replay's */
+    for (int oi = 0; oi < 3; oi++) {
+        int part = order[oi];
+        int first = 1;
+        for (int i = 0; i < nb; i++) {
+            const input_binding *b = &t[i];
+            int is_replay = (b->flags & IB_REPLAY) != 0;
+            int everyone = b->roles == R_ALL || b->roles == R_NOSIG;
+            if (!(b->roles & (1u << role)) || (part == 0) != is_replay ||
+                (part == 1) != (everyone && !is_replay))
+                continue;
+            if (first && part == 2)
+                HELP_APPEND("%s:\n", role == ROLE_INSTRUCTOR ? "Instructor" : "Operator");
+            else if (first)
+                HELP_APPEND("%s", heads[part]);
+            first = 0;
+            char keys[40];
+            binding_keys(b, keys, sizeof keys);
+            HELP_APPEND("  %-14s %s\n", keys, b->what);
+        }
+    }
+    HELP_APPEND("  right mouse drag: look around (cab, vantage) or orbit (free, follow); wheel: zoom\n");
 }

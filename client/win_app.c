@@ -514,23 +514,9 @@ static void build_scene(app *a)
         a->chart_sel[c] = a->scn->cranes[c].chart;
     a->n_signalers = 0; /* the last session's */
     a->signal_vantage = -1;
-    static char help[4096];
-    snprintf(help, sizeof help, "%s%s\n%s%s",
-             w->role == ROLE_OPERATOR     ? a->map.help
-             : w->role == ROLE_SIGNAL     ? input_help_signal()
-             : w->role == ROLE_INSTRUCTOR ? input_help_instructor()
-                                          : "Observer: watch only.\n",
-             w->role == ROLE_INSTRUCTOR
-                 ? "  Ctrl+E twice within 3 s: end the session   H: collapse / show the panels\n"
-                   "  M or left-drag: move the LMI panel (top right, bottom left, back)\n"
-                 : "",
-             input_help_common(),
-             "  cab / vantage: arrows turn the head, Home straight ahead; End cab: look at the hook\n"
-             "  raised vantage point: Left / Right walk along the edge (Shift: turn the head)\n"
-             "  F2 the whole message log   F11 the hook camera (picture in the picture)\n"
-             "  F10 the task briefing (the task, the lift plan, distance to the target)\n"
-             "  \\ the load chart: its rows, the current point marked, line pull, parts of line\n"
-             "  Space (operator) the horn   --mute: no sound\n");
+    static char help[8192];
+    /* from the binding table the keys are dispatched on (input_map.c): it cannot drift */
+    input_help_build(help, sizeof help, w->role, &a->map);
     a->hud.help_text = help;
     a->built = 1;
     a->first_tick = w->tick;
@@ -708,7 +694,8 @@ static int replay_key(app *a, int k)
     char at[24];
     hud_format_clock(at, sizeof at, step * rs->dt);
     int free_cam = a->cams.cam[a->cams.current].kind == GFX_CAM_FREE;
-    if (k == WK_LETTER('P') || k == WK_SPACE) {
+    int act = input_action_for_key(k, in->shift, in->ctrl, ROLE_INSTRUCTOR, 1, NULL);
+    if (act == IA_R_PLAY) {
         if (rs->playing) {
             m.cmd = ICMD_PAUSE;
         } else {
@@ -717,12 +704,12 @@ static int replay_key(app *a, int k)
             m.cmd = ICMD_RESUME;
         }
         send_replay(a, &m);
-    } else if ((k == WK_LEFT || k == WK_RIGHT) && !free_cam) {
+    } else if (act == IA_R_SEEK && !free_cam) {
         double s = (in->shift ? 60.0 : 10.0) / rs->dt;
         replay_seek(a, rs, step + (k == WK_RIGHT ? s : -s));
-    } else if (k == WK_HOME || k == WK_END) {
+    } else if (act == IA_R_ENDS) {
         replay_seek(a, rs, k == WK_HOME ? (double)rs->first_step : (double)rs->last_step);
-    } else if (k == WK_MINUS || k == WK_EQUAL) {
+    } else if (act == IA_R_SPEED) {
         float sp = k == WK_EQUAL ? rs->speed * 2 : rs->speed * 0.5f;
         sp = sp < PROTO_SPEED_MIN ? PROTO_SPEED_MIN : sp > PROTO_SPEED_MAX ? PROTO_SPEED_MAX : sp;
         if (sp == rs->speed) {
@@ -733,7 +720,7 @@ static int replay_key(app *a, int k)
             m.speed = sp;
             send_replay(a, &m);
         }
-    } else if (k == WK_LETTER('S')) {
+    } else if (act == IA_R_STEP) {
         if (rs->playing)
             add_msg(a, 0.8f, 0.8f, 0.8f, "pause the replay (P) to step it");
         else if (rs->step >= rs->last_step)
@@ -742,7 +729,7 @@ static int replay_key(app *a, int k)
             m.cmd = ICMD_STEP;
             send_replay(a, &m);
         }
-    } else if (k == WK_LETTER('N') || k == WK_LETTER('B')) {
+    } else if (act == IA_R_MARK) {
         int dir = k == WK_LETTER('N') ? 1 : -1;
         if (!mark_beyond(a, step, dir)) {
             add_msg(a, 0.8f, 0.8f, 0.8f, "no timeline mark %s %s", dir > 0 ? "after" : "before",
@@ -752,10 +739,10 @@ static int replay_key(app *a, int k)
             m.event_type = PROTO_ANY_EVENT;
             send_replay(a, &m);
         }
-    } else if (k == WK_LETTER('D')) {
+    } else if (act == IA_R_DEDUCTIONS) {
         a->ded_open = 1;
         a->ded_sel = 0;
-    } else if (k == WK_F(9)) {
+    } else if (act == IA_R_BRANCH) {
         double now = mono_now();
         if (rs->playing) {
             add_msg(a, 1, 0.9f, 0.3f, "pause the replay (P) where the branch should start");
@@ -972,44 +959,46 @@ static void handle_keys(app *a)
         int k = in->pressed[i];
         if (w->role == ROLE_INSTRUCTOR && (picker_key(a, k) || ded_key(a, k)))
             continue;
-        if (k == WK_ESCAPE) {
+        /* replay keys are replay_key's; the live ones are looked up without them */
+        int act = input_action_for_key(k, in->shift, in->ctrl, w->role, 0, NULL);
+        if (act == IA_QUIT) {
             win_request_close(a->win);
-        } else if (k == WK_F1) {
+        } else if (act == IA_HELP) {
             a->hud.help = !a->hud.help;
-        } else if (k == WK_F(2)) {
+        } else if (act == IA_LOG) {
             a->hud.log_open = !a->hud.log_open;
-        } else if (k == WK_F(10)) {
+        } else if (act == IA_BRIEF) {
             a->hud.brief.open = !a->hud.brief.open;
             a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
-        } else if (k == WK_BACKSLASH) {
+        } else if (act == IA_CHART) {
             a->hud.chartp.open = !a->hud.chartp.open;
-        } else if (k == WK_F(11) && a->crane_shown >= 0) {
+        } else if (act == IA_HOOK_CAM && a->crane_shown >= 0) {
             /* Not F3/F4: those are the operator's chart and LMI key-switch (input_map.c). */
             a->hook_cam = !a->hook_cam;
-        } else if (k == WK_END && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB &&
+        } else if (act == IA_LOOK_HOOK && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB &&
                    !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on)) {
             gfx_cam *cc = &a->cams.cam[a->cams.current];
             cc->look_hook = !cc->look_hook; /* look at the hook, and back along the boom */
             cc->yaw = cc->pitch = 0;
-        } else if (k == WK_HOME && a->cams.cam[a->cams.current].kind != GFX_CAM_FREE &&
+        } else if (act == IA_HEAD_HOME && a->cams.cam[a->cams.current].kind != GFX_CAM_FREE &&
                    !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on)) {
             gfx_cam *cc = &a->cams.cam[a->cams.current];
             cc->yaw = cc->pitch = 0; /* head straight again */
-        } else if (k == WK_LETTER('U') && w->role != ROLE_SIGNAL) {
+        } else if (act == IA_UNITS) {
             a->hud.imperial = !a->hud.imperial;
-        } else if (k == WK_LETTER('C')) {
+        } else if (act == IA_CAMERA_NEXT || act == IA_CAMERA_PREV) {
             int n = a->cams.n;
-            a->cams.current = (a->cams.current + (in->shift ? n - 1 : 1)) % n;
-        } else if (k >= WK_1 && k <= WK_9 && !in->ctrl) {
+            a->cams.current = (a->cams.current + (act == IA_CAMERA_PREV ? n - 1 : 1)) % n;
+        } else if (act == IA_VANTAGE) {
             int want = k - WK_1, seen = 0;
             for (int c = 0; c < a->cams.n; c++)
                 if (a->cams.cam[c].kind == GFX_CAM_VANTAGE && seen++ == want)
                     a->cams.current = c;
-        } else if (k == WK_0) {
+        } else if (act == IA_FREE_CAM) {
             a->cams.current = gfx_camlist_find(&a->cams, "free");
-        } else if (k == WK_F(12)) {
+        } else if (act == IA_SHOT) {
             a->shot_req = 1; /* taken after drawing */
-        } else if (w->role == ROLE_OPERATOR && k == WK_LETTER('G')) {
+        } else if (act == IA_HALT) {
             a->switches ^= SIM_SW_HALT;
         } else if (w->role == ROLE_OPERATOR &&
                    input_map_switch_key(&a->map, k, a->switches) != a->switches) {
@@ -1028,16 +1017,16 @@ static void handle_keys(app *a)
             msg_instructor m;
             memset(&m, 0, sizeof m);
             double ws = a->wind_mean, wd = a->wind_dir;
-            if (k == WK_LETTER('P')) {
+            if (act == IA_PAUSE) {
                 /* The newest state's flag: the drawn view trails it by the interpolation
                  * delay. */
                 const proto_state *ls = cl_client_latest(a->cl);
                 m.cmd = (ls ? ls->paused : a->view.paused) ? ICMD_RESUME : ICMD_PAUSE;
                 send_instr(a, &m);
-            } else if (k == WK_LETTER('R') && in->ctrl) {
+            } else if (act == IA_RESET) {
                 m.cmd = ICMD_RESET;
                 send_instr(a, &m);
-            } else if (k == WK_LETTER('E') && in->ctrl) {
+            } else if (act == IA_END) {
                 /* ending a session throws everyone out of it: a second Ctrl+E confirms */
                 double now = mono_now();
                 if (a->end_armed > 0 && now - a->end_armed <= END_CONFIRM_S) {
@@ -1051,24 +1040,24 @@ static void handle_keys(app *a)
                             "Ctrl+E again within 3 s ends session %d for everyone in it",
                             a->instructor_session);
                 }
-            } else if (k == WK_LETTER('H') && !in->ctrl) {
+            } else if (act == IA_COLLAPSE) {
                 a->hud.collapsed = !a->hud.collapsed;
-            } else if (k == WK_LETTER('M') && !in->ctrl) {
+            } else if (act == IA_MOVE_PANEL) {
                 /* the LMI panel to its next place, off the pick-up area */
                 hud_lmi_panel_next(a->hud.w, a->hud.h, &a->hud.panel_dx, &a->hud.panel_dy);
-            } else if (k == WK_LETTER('L') && !in->ctrl) {
+            } else if (act == IA_PICKER) {
                 picker_open(a);
-            } else if (k == WK_LBRACKET || k == WK_RBRACKET || k == WK_SEMICOLON ||
-                       k == WK_APOSTROPHE || k == WK_COMMA) {
-                if (k == WK_LBRACKET)
+            } else if (act == IA_WIND_DOWN || act == IA_WIND_UP || act == IA_DIR_DOWN ||
+                       act == IA_DIR_UP || act == IA_GUSTS) {
+                if (act == IA_WIND_DOWN)
                     ws = fmax(0, ws - 2);
-                if (k == WK_RBRACKET)
+                if (act == IA_WIND_UP)
                     ws = ws + 2;
-                if (k == WK_SEMICOLON)
+                if (act == IA_DIR_DOWN)
                     wd -= 15 * DEG;
-                if (k == WK_APOSTROPHE)
+                if (act == IA_DIR_UP)
                     wd += 15 * DEG;
-                if (k == WK_COMMA)
+                if (act == IA_GUSTS)
                     a->gusts = !a->gusts;
                 m.cmd = ICMD_SET_WIND;
                 /* Kept here at once, so a second press before the event adds to this one. */
@@ -1079,7 +1068,7 @@ static void handle_keys(app *a)
                 m.wind[2] = a->gusts ? (float)(0.3 * ws + 1.0) : 0.0f;
                 m.wind[3] = 8.0f;
                 send_instr(a, &m);
-            } else if (k == WK_PERIOD) {
+            } else if (act == IA_TURBULENCE) {
                 /* Turbulence on the mean: 15 % of it plus 0.5 m/s (a gusty site), seeded by the
                  * press count so two presses give two different winds. */
                 a->turbulence = !a->turbulence;
@@ -1088,7 +1077,7 @@ static void handle_keys(app *a)
                 m.gust[0] = a->turbulence ? (float)(0.15 * a->wind_mean + 0.5) : 0.0f;
                 m.arg = (uint64_t)(a->n_frames & 0xffff);
                 send_instr(a, &m);
-            } else if (k == WK_SLASH) {
+            } else if (act == IA_GUST_NOW) {
                 /* A discrete gust now: half the mean plus 3 m/s, rising in 2 s, 8 s long. */
                 m.cmd = ICMD_SET_GUST;
                 m.gust_kind = PROTO_GUST_DISCRETE;
@@ -1096,7 +1085,7 @@ static void handle_keys(app *a)
                 m.gust[1] = 2.0f;
                 m.gust[2] = 8.0f;
                 send_instr(a, &m);
-            } else if (k >= WK_F(5) && k <= WK_F(7) && in->shift) {
+            } else if (act == IA_FAULT_SHIFT) {
                 /* The faults of issue 15: the LMI reads 15 % high, the signal channel drops,
                  * the slew brake fails to hold. */
                 static const uint8_t faults[3] = {FAULT_LMI_DRIFT, FAULT_SIGNAL_DROP,
@@ -1106,18 +1095,18 @@ static void handle_keys(app *a)
                 m.value = m.fault == FAULT_LMI_DRIFT ? 15.0f : 0.0f;
                 m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
                 send_instr(a, &m);
-            } else if (k >= WK_F(5) && k <= WK_F(8)) {
+            } else if (act == IA_FAULT) {
                 static const uint8_t faults[4] = {FAULT_HOIST_BRAKE, FAULT_SLEW_JAM, FAULT_LMI_FAIL,
                                                   FAULT_CLEAR};
                 m.cmd = ICMD_FAULT;
                 m.fault = faults[k - WK_F(5)];
                 m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
                 send_instr(a, &m);
-            } else if (k == WK_TAB && a->scn->n_cranes > 0) {
+            } else if (act == IA_NEXT_CRANE && a->scn->n_cranes > 0) {
                 a->crane_shown = (a->crane_shown + 1) % a->scn->n_cranes;
-            } else if (k == WK_PAGE_UP || k == WK_PAGE_DOWN) {
-                a->instructor_session = session_step(a, k == WK_PAGE_UP ? 1 : -1);
-            } else if (k == WK_ENTER) {
+            } else if (act == IA_SESSION_UP || act == IA_SESSION_DOWN) {
+                a->instructor_session = session_step(a, act == IA_SESSION_UP ? 1 : -1);
+            } else if (act == IA_JOIN) {
                 m.cmd = ICMD_JOIN;
                 send_instr(a, &m);
                 add_msg(a, 0.8f, 0.9f, 1, "asked to observe session %d", a->instructor_session);

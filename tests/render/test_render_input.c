@@ -3,7 +3,8 @@
  * crane family follows docs/operating.md (seed 004's crawler map, the tower map), Shift
  * halves a lever, the gamepad's dead-zone and trigger pair work, a gamepad mapping file is
  * read and a broken one is refused with its byte offset, and the signal keys give the
- * OSHA signals. Also the PNG writer's output reads back byte for byte.
+ * OSHA signals, and the F1 help names every key the binding table binds for each role.
+ * Also the PNG writer's output reads back byte for byte.
  */
 #define _POSIX_C_SOURCE 200809L
 #include "client.h"
@@ -14,6 +15,8 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <cmocka.h>
+
+#include "../support/asserts.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -41,7 +44,7 @@ static double lever_for_key(const input_map *m, const scenario *s, int key, cons
     memset(&ci, 0, sizeof ci);
     input_map_levers(m, &in, &ci);
     int a = scenario_find_axis(&s->cranes[0], axis);
-    assert_true(a >= 0);
+    assert_int_ge(a, 0);
     return ci.lever[a];
 }
 
@@ -52,17 +55,17 @@ static void test_crawler_keys_follow_seed_004(void **state)
     input_map m;
     char err[256];
     input_map_build(&m, s, 0, NULL, err, sizeof err);
-    assert_true(lever_for_key(&m, s, WK_LETTER('W'), "travel", 0) == 1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('S'), "travel", 0) == -1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('A'), "slew", 0) == 1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('D'), "slew", 0) == -1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('I'), "luff", 0) == 1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('O'), "luff", 0) == -1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('K'), "hoist", 0) == -1.0); /* up: rope shorter */
-    assert_true(lever_for_key(&m, s, WK_LETTER('L'), "hoist", 0) == 1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('H'), "rigging", 0) == 1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('J'), "rigging", 0) == -1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('A'), "slew", 1) == 0.5); /* Shift: fine */
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('W'), "travel", 0), 1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('S'), "travel", 0), -1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('A'), "slew", 0), 1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('D'), "slew", 0), -1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('I'), "luff", 0), 1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('O'), "luff", 0), -1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('K'), "hoist", 0), -1.0); /* up: rope shorter */
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('L'), "hoist", 0), 1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('H'), "rigging", 0), 1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('J'), "rigging", 0), -1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('A'), "slew", 1), 0.5); /* Shift: fine */
     assert_non_null(strstr(m.help, "slew"));
     free(s);
 }
@@ -74,10 +77,10 @@ static void test_tower_keys_drive_slew_trolley_and_hoist(void **state)
     input_map m;
     char err[256];
     input_map_build(&m, s, 0, NULL, err, sizeof err);
-    assert_true(lever_for_key(&m, s, WK_LETTER('A'), "slew", 0) == 1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('W'), "trolley", 0) == 1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('S'), "trolley", 0) == -1.0);
-    assert_true(lever_for_key(&m, s, WK_LETTER('K'), "hoist", 0) == -1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('A'), "slew", 0), 1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('W'), "trolley", 0), 1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('S'), "trolley", 0), -1.0);
+    assert_dbl_eq(lever_for_key(&m, s, WK_LETTER('K'), "hoist", 0), -1.0);
     free(s);
 }
 
@@ -100,12 +103,12 @@ static void test_gamepad_dead_zone_and_triggers(void **state)
     input_map_levers(&m, &in, &ci);
     int slew = scenario_find_axis(&s->cranes[0], "slew"),
         hoist = scenario_find_axis(&s->cranes[0], "hoist");
-    assert_true(ci.lever[slew] == 0.0);
+    assert_dbl_eq(ci.lever[slew], 0.0);
     in.pad_axes[0] = 1.0f; /* full right: swing right = negative slew */
     in.pad_axes[5] = 1.0f; /* right trigger: lower */
     input_map_levers(&m, &in, &ci);
-    assert_true(fabs(ci.lever[slew] + 1.0) < 1e-6);
-    assert_true(fabs(ci.lever[hoist] - 1.0) < 1e-6);
+    assert_near(ci.lever[slew], -1.0, 1e-6);
+    assert_near(ci.lever[hoist], 1.0, 1e-6);
     free(s);
 }
 
@@ -115,7 +118,7 @@ static void test_broken_gamepad_file_is_refused_with_its_offset(void **state)
     scenario *s = load("s0-tower-lift.json");
     char path[] = "/tmp/crane-pad-XXXXXX";
     int fd = mkstemp(path);
-    assert_true(fd >= 0);
+    assert_int_ge(fd, 0);
     FILE *f = fdopen(fd, "w");
     fputs("{\"deadzone\": 0.2, \"left_x\" \"slew\"}", f);
     fclose(f);
@@ -125,7 +128,7 @@ static void test_broken_gamepad_file_is_refused_with_its_offset(void **state)
     remove(path);
     fprintf(stderr, "%s\n", err);
     assert_non_null(strstr(err, "byte 27: expected ':'"));
-    assert_true(m.pad_axis_for[0] >= 0); /* the built-in mapping is used */
+    assert_int_ge(m.pad_axis_for[0], 0); /* the built-in mapping is used */
     free(s);
 }
 
@@ -195,7 +198,7 @@ static void test_png_round_trips(void **state)
         rgb[i] = (uint8_t)(i * 7 + i / 3);
     char path[] = "/tmp/crane-png-XXXXXX";
     int fd = mkstemp(path);
-    assert_true(fd >= 0);
+    assert_int_ge(fd, 0);
     assert_int_equal(gfx_png_write(path, rgb, w, h, 1), 0);
     uint8_t *back = NULL;
     int bw = 0, bh = 0;
@@ -219,13 +222,104 @@ static void test_projection_puts_the_look_at_point_in_the_centre(void **state)
     gfx_camera c = gfx_camera_vantage(&vp, 0, 0);
     gfx_mat4 m = gfx_camera_viewproj(&c, 16.0 / 9.0);
     double x, y;
-    assert_true(gfx_project(&m, vp.look_at, 1280, 720, &x, &y));
-    assert_true(fabs(x - 640) < 0.5 && fabs(y - 360) < 0.5);
+    assert_int_equal(gfx_project(&m, vp.look_at, 1280, 720, &x, &y), 1);
+    assert_near(x, 640, 0.5);
+    assert_near(y, 360, 0.5);
     /* a point above it is higher in the picture (smaller y) */
-    assert_true(gfx_project(&m, v3(20, 0, 4), 1280, 720, &x, &y));
-    assert_true(y < 360);
+    assert_int_equal(gfx_project(&m, v3(20, 0, 4), 1280, 720, &x, &y), 1);
+    assert_lt(y, 360);
     /* behind the camera: not projected */
-    assert_false(gfx_project(&m, v3(0, -16, 1.7), 1280, 720, &x, &y));
+    assert_int_equal(gfx_project(&m, v3(0, -16, 1.7), 1280, 720, &x, &y), 0);
+}
+
+/* 1 when the help names key as a key: "NAME" standing alone ("  F5 - F8", "Shift+C",
+ * "Right / Left"), with the modifier when one is needed. */
+static int help_names(const char *help, const char *mod, const char *name)
+{
+    char want[48];
+    snprintf(want, sizeof want, "%s%s", mod, name);
+    size_t n = strlen(want);
+    for (const char *p = strstr(help, want); p; p = strstr(p + 1, want)) {
+        char before = p == help ? ' ' : p[-1], after = p[n];
+        if ((before == ' ' || before == '+' || before == '\n' || (mod[0] && before != '+')) &&
+            (after == ' ' || after == '\n' || after == '\0'))
+            return 1;
+    }
+    return 0;
+}
+
+/* Whether some row binding key for role (with these modifiers) names it in help: a range
+ * row ("1 - 9", "F5 - F8") names its first and last key. */
+static int help_has_key(const char *help, const input_binding *b, int key)
+{
+    const char *mod = b->flags & IB_CTRL ? "Ctrl+" : b->flags & IB_SHIFT ? "Shift+" : "";
+    if (help_names(help, mod, input_key_name(key)))
+        return 1;
+    int ranged = b->key != b->key_hi && ((b->key >= WK_0 && b->key_hi <= WK_9) ||
+                                        (b->key >= WK_F1 && b->key_hi <= WK_F1 + 11));
+    return ranged && help_names(help, mod, input_key_name(b->key)) &&
+           help_names(help, "", input_key_name(b->key_hi));
+}
+
+/* F1's help lists every key: for each role, every key code with and without Shift and Ctrl
+ * (and an instructor's in a replay) that the binding table the window dispatches on gives an
+ * action is named in the help it writes; so is every lever key of the operator's crane
+ * (s0's tower, s4's crawler, s5's knuckle boom), the switch keys the crane has, and every
+ * key that gives the signal person a signal. */
+static void test_the_help_lists_every_bound_key(void **state)
+{
+    (void)state;
+    static const int roles[4] = {ROLE_OPERATOR, ROLE_SIGNAL, ROLE_INSTRUCTOR, ROLE_OBSERVER};
+    static const char *const files[3] = {"s0-tower-lift.json", "s4-lr1600-capacity.json",
+                                         "s5-knuckle-heave.json"};
+    static char help[8192];
+    int checked = 0;
+    for (int f = 0; f < 3; f++)
+        for (int r = 0; r < 4; r++) {
+            scenario *s = load(files[f]);
+            static input_map m;
+            char err[256];
+            input_map_build(&m, s, 0, NULL, err, sizeof err);
+            input_help_build(help, sizeof help, roles[r], &m);
+            assert_int_le((long)strlen(help), (long)sizeof help - 2); /* nothing cut off */
+            for (int key = 0; key < WK__COUNT; key++)
+                for (int mods = 0; mods < 4; mods++)
+                    for (int replay = 0; replay < 2; replay++) {
+                        const input_binding *b;
+                        int act = input_action_for_key(key, mods & 1, mods & 2, roles[r], replay, &b);
+                        if (!b)
+                            continue;
+                        checked++;
+                        if (!help_has_key(help, b, key))
+                            print_error("role %d (%s): key %s (mods %d, replay %d, action %d) "
+                                        "is bound but not in the help:\n%s\n",
+                                        roles[r], files[f], input_key_name(key), mods, replay,
+                                        act, help);
+                        assert_int_equal(help_has_key(help, b, key), 1);
+                    }
+            if (roles[r] == ROLE_OPERATOR) {
+                for (int i = 0; i < m.n; i++) {
+                    assert_int_equal(help_names(help, "", input_key_name(m.k[i].key_pos)), 1);
+                    assert_int_equal(help_names(help, "", input_key_name(m.k[i].key_neg)), 1);
+                    checked += 2;
+                }
+                static const int sw_keys[4] = {WK_LETTER('E'), WK_LETTER('Q'), WK_F1 + 2, WK_F1 + 3};
+                for (int k = 0; k < 4; k++)
+                    if (input_map_switch_key(&m, sw_keys[k], 0) != 0) {
+                        assert_int_equal(help_names(help, "", input_key_name(sw_keys[k])), 1);
+                        checked++;
+                    }
+            }
+            if (roles[r] == ROLE_SIGNAL)
+                for (int key = 0; key < WK__COUNT; key++)
+                    if (input_signal_for_key(key) >= 0) {
+                        assert_int_equal(help_names(help, "", input_key_name(key)), 1);
+                        checked++;
+                    }
+            free(s);
+        }
+    printf("help: %d bound keys (role, key, modifiers) checked against the help\n", checked);
+    assert_int_gt(checked, 300);
 }
 
 int main(void)
@@ -239,6 +333,7 @@ int main(void)
         cmocka_unit_test(test_switch_keys_and_buttons_follow_the_operating_page),
         cmocka_unit_test(test_png_round_trips),
         cmocka_unit_test(test_projection_puts_the_look_at_point_in_the_centre),
+        cmocka_unit_test(test_the_help_lists_every_bound_key),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1111,6 +1111,42 @@ static void test_the_instructor_moves_the_lmi_panel(void **state)
     assert_near(y, H - 40, 1e-3);
 }
 
+/* The F1 help of the instructor (the longest: 50 lines) fits a 960 x 540 window: the help's
+ * text, in two columns, all inside the picture (white glyph rows from top to bottom stay
+ * off the window's first and last 4 rows). */
+static void test_the_instructors_help_fits_the_window(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    static hud_info hi;
+    hud_for(&hi, 40, 0, 0, 0);
+    hi.role = ROLE_INSTRUCTOR;
+    static input_map m;
+    char err[256];
+    input_map_build(&m, R.scn, 0, NULL, err, sizeof err);
+    static char help[8192];
+    input_help_build(help, sizeof help, ROLE_INSTRUCTOR, &m);
+    hi.help_text = help;
+    hi.help = 1;
+    gfx_camera cam = hud_camera(0.6);
+    hud_draw(R.batch, &hi);
+    draw(&cam, R.batch, "help-instructor");
+    int first = -1, last = -1, lines = 1;
+    for (const char *p = help; *p; p++)
+        lines += *p == '\n';
+    for (int y = 0; y < H; y++)
+        for (int x = W / 2 - 300; x < W / 2 + 300; x++)
+            if (is_white(px(x, y))) {
+                if (first < 0)
+                    first = y;
+                last = y;
+            }
+    printf("instructor help: %d lines, text from row %d to %d of %d\n", lines, first, last, H);
+    assert_int_ge(lines, 45);
+    assert_int_ge(first, 4);
+    assert_int_le(last, H - 5);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1131,6 +1167,7 @@ int main(void)
         cmocka_unit_test(test_ropes_stay_continuous_at_a_distance),
         cmocka_unit_test(test_the_signal_persons_figure_reads_from_the_cabs_of_s0_and_s4),
         cmocka_unit_test(test_the_instructor_moves_the_lmi_panel),
+        cmocka_unit_test(test_the_instructors_help_fits_the_window),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
