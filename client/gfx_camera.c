@@ -268,10 +268,12 @@ gfx_camera gfx_camera_signal(const scenario *s, int v, vec3 eye)
     double az = horiz > 0.1 ? atan2(to.y, to.x)
                             : atan2(vp->look_at.y - vp->position.y, vp->look_at.x - vp->position.x);
     double el = atan2(to.z, horiz > 0.1 ? horiz : 1.0);
-    el = el > GFX_SIGNAL_MAX_EL ? GFX_SIGNAL_MAX_EL : el < -GFX_SIGNAL_MAX_EL ? -GFX_SIGNAL_MAX_EL : el;
+    el = el > GFX_SIGNAL_MAX_EL    ? GFX_SIGNAL_MAX_EL
+         : el < -GFX_SIGNAL_MAX_EL ? -GFX_SIGNAL_MAX_EL
+                                   : el;
     vec3 dir = v3(cos(el) * cos(az), cos(el) * sin(az), sin(el));
-    gfx_camera cam = base_camera(gfx_v3add(mid, gfx_v3scale(dir, GFX_SIGNAL_DIST)),
-                                 gfx_v3scale(dir, -1));
+    gfx_camera cam =
+        base_camera(gfx_v3add(mid, gfx_v3scale(dir, GFX_SIGNAL_DIST)), gfx_v3scale(dir, -1));
     cam.fovy_rad = 2 * atan(0.5 * GFX_FIGURE_TOP / GFX_SIGNAL_FILL / GFX_SIGNAL_DIST);
     return cam;
 }
@@ -288,7 +290,7 @@ void gfx_signal_inset_rect(int win_w, int win_h, int hook_shown, int *x, int *y,
     /* room for the frame's label (22 px above the picture) under the signal banner (12 ..
      * 112) and between the two insets */
     *y = hook_shown ? hy + hh + 34 : hy + 22;
-    if (*y + ih > win_h - 120)           /* a short window: beside the hook camera instead */
+    if (*y + ih > win_h - 120) /* a short window: beside the hook camera instead */
         *x = hx - 20 - iw, *y = hy;
 }
 

@@ -70,13 +70,15 @@ struct gfx_renderer {
     char info[320];
 };
 
+/* A number of the C side as GLSL source. */
+#define GFX_STR_(x) #x
+#define GFX_STR(x) GFX_STR_(x)
+#define LINE_MIN_PX GFX_STR(GFX_LINE_MIN_PX) /* as GLSL source */
+
 /* The fog shared by the shaders, as GLSL source: a function of the view depth d (the clip
  * w, free in every shader) that follows 1 - exp(-k d) (the first three terms of exp in the
  * denominator), capped at 0.8. Per pixel on the ground it costs a quarter of exp() of the
  * Euclidean distance under llvmpipe, and the haze looks the same. */
-#define GFX_STR_(x) #x
-#define GFX_STR(x) GFX_STR_(x)
-
 #define GLSL_FOG                                                                                   \
     "float fog_of(float d) { float x = d * " FOG_DENSITY "; "                                      \
     "return min(0.8, 1.0 - 1.0 / (1.0 + x * (1.0 + 0.5 * x))); }\n"
@@ -102,8 +104,7 @@ static const char *box_vs =
     "  if (i_col.a > 1.5) {\n"
     "    float hw = length(i_m0.xyz);\n"
     "    float side = length(cross(normalize(i_m2.xyz), normalize(wp.xyz - u_eye)));\n"
-    "    float need = 0.5 * " GFX_STR(GFX_LINE_MIN_PX) " * u_pix * max((u_vp * wp).w, 0.0) *\n"
-    "                 side;\n"
+    "    float need = 0.5 * " LINE_MIN_PX " * u_pix * max((u_vp * wp).w, 0.0) * side;\n"
     "    if (hw < need) wp = M * vec4(a_pos.xy * (need / max(hw, 1e-6)), a_pos.z, 1.0);\n"
     "  }\n"
     /* the model matrix is rotation * scale: normals go through rotation * scale^-1 */

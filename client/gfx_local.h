@@ -138,8 +138,7 @@ int gfx_signal_vantage(const scenario *s, const char *id);
 gfx_camera gfx_camera_signal(const scenario *s, int v, vec3 eye);
 /* The signal inset (portrait, 3:4) in a win_w x win_h window (pixels, y down): the right
  * edge, under the hook camera's inset when that is shown (hook_shown), else where it goes. */
-void gfx_signal_inset_rect(int win_w, int win_h, int hook_shown, int *x, int *y, int *w,
-                           int *h);
+void gfx_signal_inset_rect(int win_w, int win_h, int hook_shown, int *x, int *y, int *w, int *h);
 /* The hook camera's inset in a win_w x win_h window (pixels, y down): the top right, below
  * the signal banner. */
 void gfx_hook_inset_rect(int win_w, int win_h, int *x, int *y, int *w, int *h);
@@ -341,12 +340,12 @@ typedef struct {
  * with the point. Filled by win_app.c from the view for the crane the LMI panel shows. */
 typedef struct {
     int open;
-    int chart;            /* the chart in use: index into the crane's charts (the F3 knob's) */
-    double boom_len_m;    /* boom length, foot pin to boom head (luffing booms; 0: none) */
-    double hook_above_m;  /* hook above the surface under it: a roof, a pad, a truck bed */
+    int chart;           /* the chart in use: index into the crane's charts (the F3 knob's) */
+    double boom_len_m;   /* boom length, foot pin to boom head (luffing booms; 0: none) */
+    double hook_above_m; /* hook above the surface under it: a roof, a pad, a truck bed */
     char hook_over[SIM_ID_LEN]; /* that surface: an obstacle id, "ground" or "water" */
-    double line_pull_n;   /* hoist rope tension per part of line */
-    int parts;            /* parts of line (falls) of the crane's first hoist rope; 0 none */
+    double line_pull_n;         /* hoist rope tension per part of line */
+    int parts;                  /* parts of line (falls) of the crane's first hoist rope; 0 none */
 } hud_chart;
 
 /* How many chart rows the panel lists at once (a window round the marked row). */
@@ -638,27 +637,62 @@ uint32_t input_map_switch_pad(const input_map *m, const win_input *in, uint32_t 
  * handling dispatches on and the F1 help is written from, so the two cannot drift. */
 typedef enum {
     IA_NONE = 0,
-    IA_QUIT, IA_HELP, IA_LOG, IA_BRIEF, IA_CHART, IA_HOOK_CAM, IA_LOOK_HOOK, IA_HEAD_HOME,
-    IA_UNITS, IA_CAMERA_NEXT, IA_CAMERA_PREV, IA_VANTAGE, IA_FREE_CAM, IA_SHOT, IA_HALT,
+    IA_QUIT,
+    IA_HELP,
+    IA_LOG,
+    IA_BRIEF,
+    IA_CHART,
+    IA_HOOK_CAM,
+    IA_LOOK_HOOK,
+    IA_HEAD_HOME,
+    IA_UNITS,
+    IA_CAMERA_NEXT,
+    IA_CAMERA_PREV,
+    IA_VANTAGE,
+    IA_FREE_CAM,
+    IA_SHOT,
+    IA_HALT,
     /* instructor, live */
-    IA_PAUSE, IA_RESET, IA_END, IA_COLLAPSE, IA_MOVE_PANEL, IA_PICKER, IA_WIND_DOWN,
-    IA_WIND_UP, IA_DIR_DOWN, IA_DIR_UP, IA_GUSTS, IA_TURBULENCE, IA_GUST_NOW, IA_FAULT,
-    IA_FAULT_SHIFT, IA_NEXT_CRANE, IA_SESSION_UP, IA_SESSION_DOWN, IA_JOIN,
+    IA_PAUSE,
+    IA_RESET,
+    IA_END,
+    IA_COLLAPSE,
+    IA_MOVE_PANEL,
+    IA_PICKER,
+    IA_WIND_DOWN,
+    IA_WIND_UP,
+    IA_DIR_DOWN,
+    IA_DIR_UP,
+    IA_GUSTS,
+    IA_TURBULENCE,
+    IA_GUST_NOW,
+    IA_FAULT,
+    IA_FAULT_SHIFT,
+    IA_NEXT_CRANE,
+    IA_SESSION_UP,
+    IA_SESSION_DOWN,
+    IA_JOIN,
     /* instructor, replay */
-    IA_R_PLAY, IA_R_SEEK, IA_R_ENDS, IA_R_SPEED, IA_R_STEP, IA_R_MARK, IA_R_DEDUCTIONS,
+    IA_R_PLAY,
+    IA_R_SEEK,
+    IA_R_ENDS,
+    IA_R_SPEED,
+    IA_R_STEP,
+    IA_R_MARK,
+    IA_R_DEDUCTIONS,
     IA_R_BRANCH,
 } input_action;
 
-#define IB_SHIFT 1 /* the binding needs Shift held */
-#define IB_CTRL 2  /* needs Ctrl held (without it: Ctrl must be up) */
+#define IB_SHIFT 1  /* the binding needs Shift held */
+#define IB_CTRL 2   /* needs Ctrl held (without it: Ctrl must be up) */
 #define IB_REPLAY 4 /* an instructor's key in a replay session */
 
 typedef struct {
-    int key, key_hi;   /* WK_* (key_hi: the last of a range, e.g. 1 - 9; else = key) */
-    int flags;         /* IB_* */
-    unsigned roles;    /* 1 << proto_role of the roles it is for */
-    int action;        /* input_action */
-    const char *what;  /* the help's words */
+    int key, key_hi;  /* WK_* (key_hi: the last of a range, e.g. 1 - 9; else = key) */
+    int flags;        /* IB_* */
+    unsigned roles;   /* 1 << proto_role of the roles it is for */
+    int action;       /* input_action */
+    const char *what; /* the help's words */
 } input_binding;
 
 /* The binding table (static) and its length. */

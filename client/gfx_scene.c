@@ -158,8 +158,13 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
         double top = o->center.z + o->half.z;
         if (sc->n_recv < GFX_MAX_RECV && top > sc->ground_z + 0.05 && o->half.x * o->half.y > 0.1) {
             gfx_recv *rv = &sc->recv[sc->n_recv++];
-            *rv = (gfx_recv){.cx = o->center.x, .cy = o->center.y, .hx = o->half.x,
-                             .hy = o->half.y, .c = cos(o->yaw), .s = sin(o->yaw), .z = top};
+            *rv = (gfx_recv){.cx = o->center.x,
+                             .cy = o->center.y,
+                             .hx = o->half.x,
+                             .hy = o->half.y,
+                             .c = cos(o->yaw),
+                             .s = sin(o->yaw),
+                             .z = top};
         }
     }
     for (int i = 0; i < s->n_targets; i++) {
@@ -174,8 +179,13 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
         box(sc, r9, c, v3(h.x + 0.15, h.y + 0.15, 0.012), GFX_COLOR_TARGET, 1.0f);
         if (sc->n_recv < GFX_MAX_RECV) { /* the green lies over its pad: it takes the shadow */
             gfx_recv *rv = &sc->recv[sc->n_recv++];
-            *rv = (gfx_recv){.cx = c.x, .cy = c.y, .hx = h.x + 0.15, .hy = h.y + 0.15,
-                             .c = cos(tg->yaw), .s = sin(tg->yaw), .z = c.z + 0.012};
+            *rv = (gfx_recv){.cx = c.x,
+                             .cy = c.y,
+                             .hx = h.x + 0.15,
+                             .hy = h.y + 0.15,
+                             .c = cos(tg->yaw),
+                             .s = sin(tg->yaw),
+                             .z = c.z + 0.012};
         }
     }
     compass_rose(sc, s);

@@ -1132,9 +1132,8 @@ void hud_lmi_panel_rect(const hud_info *hi, float *x, float *y, float *w, float 
 
 void hud_lmi_panel_next(int w, int h, float *dx, float *dy)
 {
-    const float places[3][2] = {{0, 0},
-                                {(float)w - 2 * LMI_X - LMI_W, 0},
-                                {0, (float)h - 2 * LMI_Y - LMI_H - 60}};
+    const float places[3][2] = {
+        {0, 0}, {(float)w - 2 * LMI_X - LMI_W, 0}, {0, (float)h - 2 * LMI_Y - LMI_H - 60}};
     int near = 0;
     float best = 1e30f;
     for (int i = 0; i < 3; i++) {
@@ -1185,7 +1184,8 @@ void hud_draw(hud_batch *b, const hud_info *hi)
     if (hi->panel_dx != 0 || hi->panel_dy != 0) {
         move_since(b, n0, nb0, hi->panel_dx, hi->panel_dy);
         /* the messages stay under the panel only while it is on their side, above them */
-        top = hi->panel_dx > LMI_W || top + hi->panel_dy > (float)hi->h * 0.5f ? 8 : top + hi->panel_dy;
+        top = hi->panel_dx > LMI_W || top + hi->panel_dy > (float)hi->h * 0.5f ? 8
+                                                                               : top + hi->panel_dy;
     }
     if (hi->collapsed)
         draw_collapsed(b, hi, 0, 1, inset);
@@ -1209,8 +1209,8 @@ void hud_draw(hud_batch *b, const hud_info *hi)
     }
     if (hi->sig_inset[2] > 0) { /* the signal person's inset: frame and who it is */
         const float frame[4] = {0.07f, 0.08f, 0.10f, 1};
-        float x = (float)hi->sig_inset[0], y = (float)hi->sig_inset[1],
-              w = (float)hi->sig_inset[2], h = (float)hi->sig_inset[3];
+        float x = (float)hi->sig_inset[0], y = (float)hi->sig_inset[1], w = (float)hi->sig_inset[2],
+              h = (float)hi->sig_inset[3];
         hud_rect(b, x - 3, y - 22, w + 6, h + 25, frame);
         hud_text(b, 0, x + 4, y - 6, GREY, "SIGNAL PERSON");
     }

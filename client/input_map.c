@@ -248,15 +248,14 @@ void input_map_build(input_map *m, const scenario *s, int crane, const char *pad
         spare++;
     }
     if (hl < sizeof m->help)
-        snprintf(
-            m->help + hl, sizeof m->help - hl,
-            "  Shift     half speed (fine control)\n"
-            "%s%s%s"
-            "  F4        LMI key-switch bypass on / off (every client is told)\n"
-            "  Gamepad   sticks and triggers (data/input/gamepad.json)\n",
-            m->has_heave ? "  E         heave compensation off / crane / winch\n" : "",
-            m->has_fast ? "  Q         hoist gear slow / fast\n" : "",
-            m->has_config ? "  F3        configuration (load chart) base / alternate\n" : "");
+        snprintf(m->help + hl, sizeof m->help - hl,
+                 "  Shift     half speed (fine control)\n"
+                 "%s%s%s"
+                 "  F4        LMI key-switch bypass on / off (every client is told)\n"
+                 "  Gamepad   sticks and triggers (data/input/gamepad.json)\n",
+                 m->has_heave ? "  E         heave compensation off / crane / winch\n" : "",
+                 m->has_fast ? "  Q         hoist gear slow / fast\n" : "",
+                 m->has_config ? "  F3        configuration (load chart) base / alternate\n" : "");
 
     /* gamepad mapping */
     kv pairs[32];
@@ -443,7 +442,8 @@ int input_signal_for_key(int key)
     return -1;
 }
 
-#define R_ALL ((1u << ROLE_OPERATOR) | (1u << ROLE_SIGNAL) | (1u << ROLE_INSTRUCTOR) | (1u << ROLE_OBSERVER))
+#define R_ALL                                                                                      \
+    ((1u << ROLE_OPERATOR) | (1u << ROLE_SIGNAL) | (1u << ROLE_INSTRUCTOR) | (1u << ROLE_OBSERVER))
 #define R_OP (1u << ROLE_OPERATOR)
 #define R_IN (1u << ROLE_INSTRUCTOR)
 #define R_NOSIG (R_ALL & ~(1u << ROLE_SIGNAL))
@@ -475,7 +475,8 @@ static const input_binding bindings[] = {
     {WK_BACKSLASH, WK_BACKSLASH, 0, R_ALL, IA_CHART,
      "the load chart: its rows, the current point marked, line pull"},
     {WK_F1 + 10, WK_F1 + 10, 0, R_ALL, IA_HOOK_CAM, "the hook camera (picture in the picture)"},
-    {WK_END, WK_END, 0, R_ALL, IA_LOOK_HOOK, "cab: look at the hook block, and back along the boom"},
+    {WK_END, WK_END, 0, R_ALL, IA_LOOK_HOOK,
+     "cab: look at the hook block, and back along the boom"},
     {WK_HOME, WK_HOME, 0, R_ALL, IA_HEAD_HOME, "cab, vantage point: head straight ahead again"},
     {'U', 'U', 0, R_NOSIG, IA_UNITS, "metric / imperial"},
     {'C', 'C', IB_SHIFT, R_ALL, IA_CAMERA_PREV, "previous camera"},
@@ -558,14 +559,14 @@ const char *input_key_name(int key)
     static const struct {
         int key;
         const char *name;
-    } named[] = {{WK_SPACE, "Space"},       {WK_APOSTROPHE, "'"},  {WK_COMMA, ","},
-                 {WK_MINUS, "-"},           {WK_PERIOD, "."},      {WK_SLASH, "/"},
-                 {WK_SEMICOLON, ";"},       {WK_EQUAL, "="},       {WK_LBRACKET, "["},
-                 {WK_BACKSLASH, "\\"},      {WK_RBRACKET, "]"},    {WK_ESCAPE, "Esc"},
-                 {WK_ENTER, "Enter"},       {WK_TAB, "Tab"},       {WK_BACKSPACE, "Backspace"},
-                 {WK_RIGHT, "Right"},       {WK_LEFT, "Left"},     {WK_DOWN, "Down"},
-                 {WK_UP, "Up"},             {WK_PAGE_UP, "PgUp"},  {WK_PAGE_DOWN, "PgDn"},
-                 {WK_HOME, "Home"},         {WK_END, "End"}};
+    } named[] = {{WK_SPACE, "Space"},  {WK_APOSTROPHE, "'"}, {WK_COMMA, ","},
+                 {WK_MINUS, "-"},      {WK_PERIOD, "."},     {WK_SLASH, "/"},
+                 {WK_SEMICOLON, ";"},  {WK_EQUAL, "="},      {WK_LBRACKET, "["},
+                 {WK_BACKSLASH, "\\"}, {WK_RBRACKET, "]"},   {WK_ESCAPE, "Esc"},
+                 {WK_ENTER, "Enter"},  {WK_TAB, "Tab"},      {WK_BACKSPACE, "Backspace"},
+                 {WK_RIGHT, "Right"},  {WK_LEFT, "Left"},    {WK_DOWN, "Down"},
+                 {WK_UP, "Up"},        {WK_PAGE_UP, "PgUp"}, {WK_PAGE_DOWN, "PgDn"},
+                 {WK_HOME, "Home"},    {WK_END, "End"}};
     static const char *const fkeys[12] = {"F1", "F2", "F3", "F4",  "F5",  "F6",
                                           "F7", "F8", "F9", "F10", "F11", "F12"};
     static const char *const chars[] = {"0", "1", "2", "3", "4", "5", "6", "7", "8", "9"};
@@ -615,7 +616,8 @@ void input_help_build(char *out, size_t n, int role, const input_map *m)
         size_t ns = sizeof signal_keys / sizeof signal_keys[0];
         for (size_t i = 0; i < ns; i++)
             HELP_APPEND("  %-9s %-26s%s", input_key_name(signal_keys[i].key),
-                        sim_signal_name(signal_keys[i].signal), i % 2 == 1 || i + 1 == ns ? "\n" : "");
+                        sim_signal_name(signal_keys[i].signal),
+                        i % 2 == 1 || i + 1 == ns ? "\n" : "");
     }
     int nb;
     const input_binding *t = input_bindings(&nb);
@@ -641,5 +643,6 @@ void input_help_build(char *out, size_t n, int role, const input_map *m)
             HELP_APPEND("  %-14s %s\n", keys, b->what);
         }
     }
-    HELP_APPEND("  right mouse drag: look around (cab, vantage) or orbit (free, follow); wheel: zoom\n");
+    HELP_APPEND(
+        "  right mouse drag: look around (cab, vantage) or orbit (free, follow); wheel: zoom\n");
 }

@@ -269,8 +269,8 @@ static void note_signaler(app *a, const char *name, const char *vantage)
     }
     /* the names are cut as the server cuts them (PROTO_NAME_LEN), the ids at SIM_ID_LEN */
     snprintf(a->signaler[i], sizeof a->signaler[i], "%.*s", (int)sizeof a->signaler[i] - 1, name);
-    snprintf(a->signaler_vp[i], sizeof a->signaler_vp[i], "%.*s",
-             (int)sizeof a->signaler_vp[i] - 1, vantage);
+    snprintf(a->signaler_vp[i], sizeof a->signaler_vp[i], "%.*s", (int)sizeof a->signaler_vp[i] - 1,
+             vantage);
 }
 
 /* The vantage point index of the signal person named name (the first signal vantage point
@@ -1266,11 +1266,13 @@ static void chart_readings(app *a, int c, vec3 hook)
     const scenario *sc = a->scn;
     hud_chart *cp = &a->hud.chartp;
     int o = gfx_scene_surface_obstacle(sc, hook.x, hook.y, hook.z);
-    double z = o >= 0 ? sc->obstacles[o].center.z + sc->obstacles[o].half.z
+    double z = o >= 0             ? sc->obstacles[o].center.z + sc->obstacles[o].half.z
                : sc->deck.enabled ? GFX_SEA_Z
                                   : sc->ground_z;
     snprintf(cp->hook_over, sizeof cp->hook_over, "%s",
-             o >= 0 ? sc->obstacles[o].id : sc->deck.enabled ? "water" : "ground");
+             o >= 0             ? sc->obstacles[o].id
+             : sc->deck.enabled ? "water"
+                                : "ground");
     cp->hook_above_m = hook.z - z;
     cp->parts = 0;
     cp->line_pull_n = 0;

@@ -256,7 +256,7 @@ static int help_has_key(const char *help, const input_binding *b, int key)
     if (help_names(help, mod, input_key_name(key)))
         return 1;
     int ranged = b->key != b->key_hi && ((b->key >= WK_0 && b->key_hi <= WK_9) ||
-                                        (b->key >= WK_F1 && b->key_hi <= WK_F1 + 11));
+                                         (b->key >= WK_F1 && b->key_hi <= WK_F1 + 11));
     return ranged && help_names(help, mod, input_key_name(b->key)) &&
            help_names(help, "", input_key_name(b->key_hi));
 }
@@ -286,15 +286,16 @@ static void test_the_help_lists_every_bound_key(void **state)
                 for (int mods = 0; mods < 4; mods++)
                     for (int replay = 0; replay < 2; replay++) {
                         const input_binding *b;
-                        int act = input_action_for_key(key, mods & 1, mods & 2, roles[r], replay, &b);
+                        int act =
+                            input_action_for_key(key, mods & 1, mods & 2, roles[r], replay, &b);
                         if (!b)
                             continue;
                         checked++;
                         if (!help_has_key(help, b, key))
                             print_error("role %d (%s): key %s (mods %d, replay %d, action %d) "
                                         "is bound but not in the help:\n%s\n",
-                                        roles[r], files[f], input_key_name(key), mods, replay,
-                                        act, help);
+                                        roles[r], files[f], input_key_name(key), mods, replay, act,
+                                        help);
                         assert_int_equal(help_has_key(help, b, key), 1);
                     }
             if (roles[r] == ROLE_OPERATOR) {
@@ -303,7 +304,8 @@ static void test_the_help_lists_every_bound_key(void **state)
                     assert_int_equal(help_names(help, "", input_key_name(m.k[i].key_neg)), 1);
                     checked += 2;
                 }
-                static const int sw_keys[4] = {WK_LETTER('E'), WK_LETTER('Q'), WK_F1 + 2, WK_F1 + 3};
+                static const int sw_keys[4] = {WK_LETTER('E'), WK_LETTER('Q'), WK_F1 + 2,
+                                               WK_F1 + 3};
                 for (int k = 0; k < 4; k++)
                     if (input_map_switch_key(&m, sw_keys[k], 0) != 0) {
                         assert_int_equal(help_names(help, "", input_key_name(sw_keys[k])), 1);

@@ -993,8 +993,8 @@ static double figure_px(const gfx_camera *cam, int v, int w, int h)
     gfx_mat4 m = gfx_camera_viewproj(cam, (double)w / h);
     double x0, y0, x1, y1;
     int in0 = gfx_project(&m, v3(vp->position.x, vp->position.y, feet), w, h, &x0, &y0);
-    int in1 = gfx_project(&m, v3(vp->position.x, vp->position.y, feet + GFX_FIGURE_TOP), w, h,
-                          &x1, &y1);
+    int in1 =
+        gfx_project(&m, v3(vp->position.x, vp->position.y, feet + GFX_FIGURE_TOP), w, h, &x1, &y1);
     return in0 && in1 ? hypot(x1 - x0, y1 - y0) : 0;
 }
 
@@ -1041,7 +1041,8 @@ static void check_signal_inset(const char *file)
                "(%.0f deg field of view, %d px high), %.0f px "
                "in the %dx%d inset (fov %.1f deg), %d vest pixels there\n",
                file, vd->id, gfx_v3len(gfx_v3sub(vd->position, cab.eye)), in_cab,
-               cab.fovy_rad * 57.29577951308232, H, in_inset, w, h, sc.fovy_rad * 57.29577951308232, vest);
+               cab.fovy_rad * 57.29577951308232, H, in_inset, w, h, sc.fovy_rad * 57.29577951308232,
+               vest);
         assert_int_ge((int)in_inset, 80);
         assert_int_ge(vest, 150);
     }
