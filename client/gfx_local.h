@@ -122,6 +122,23 @@ gfx_camera gfx_camera_vantage_at(const scenario *s, int v, double walk, vec3 loo
 /* The hook camera of crane c: from just under tip 0 (the trolley, the boom head) straight
  * down along the rope, the picture's top towards the boom's direction out. */
 gfx_camera gfx_camera_hook(const scenario *s, int c, const proto_view *v, double t);
+/* The signal person's figure: feet GFX_FIGURE_EYE under its vantage point's position, the
+ * hard hat's top GFX_FIGURE_TOP over the feet (gfx_scene.c draws it). */
+#define GFX_FIGURE_EYE 1.7
+#define GFX_FIGURE_TOP 1.85
+/* The signal vantage point with this id, else the scenario's first signal_* one; -1 none. */
+int gfx_signal_vantage(const scenario *s, const char *id);
+/* The signal inset's camera: the figure of vantage point v as seen from the viewer's side
+ * (eye: the viewer's), close up: GFX_SIGNAL_DIST m from it on the bearing towards eye, at
+ * most GFX_SIGNAL_MAX_EL above or below its middle, the field of view such that the figure
+ * fills GFX_SIGNAL_FILL of the picture's height. Left and right are the viewer's. */
+#define GFX_SIGNAL_FILL 0.7
+#define GFX_SIGNAL_DIST 6.0
+#define GFX_SIGNAL_MAX_EL 0.35 /* rad, 20 degrees */
+gfx_camera gfx_camera_signal(const scenario *s, int v, vec3 eye);
+/* The signal inset (portrait, 3:4) in a win_w x win_h window (pixels, y down): the right
+ * edge, under the hook camera's inset when that is shown (hook_shown), else where it goes. */
+void gfx_signal_inset_rect(int win_w, int win_h, int hook_shown, int *x, int *y, int *w, int *h);
 /* The hook camera's inset in a win_w x win_h window (pixels, y down): the top right, below
  * the signal banner. */
 void gfx_hook_inset_rect(int win_w, int win_h, int *x, int *y, int *w, int *h);
@@ -324,12 +341,12 @@ typedef struct {
  * with the point. Filled by win_app.c from the view for the crane the LMI panel shows. */
 typedef struct {
     int open;
-    int chart;            /* the chart in use: index into the crane's charts (the F3 knob's) */
-    double boom_len_m;    /* boom length, foot pin to boom head (luffing booms; 0: none) */
-    double hook_above_m;  /* hook above the surface under it: a roof, a pad, a truck bed */
+    int chart;           /* the chart in use: index into the crane's charts (the F3 knob's) */
+    double boom_len_m;   /* boom length, foot pin to boom head (luffing booms; 0: none) */
+    double hook_above_m; /* hook above the surface under it: a roof, a pad, a truck bed */
     char hook_over[SIM_ID_LEN]; /* that surface: an obstacle id, "ground" or "water" */
-    double line_pull_n;   /* hoist rope tension per part of line */
-    int parts;            /* parts of line (falls) of the crane's first hoist rope; 0 none */
+    double line_pull_n;         /* hoist rope tension per part of line */
+    int parts;                  /* parts of line (falls) of the crane's first hoist rope; 0 none */
 } hud_chart;
 
 /* How many chart rows the panel lists at once (a window round the marked row). */
@@ -356,9 +373,12 @@ typedef struct {
     const char *hook_ref; /* what the hook height is measured from ("ground", "water") */
     int halt_key;        /* 1: the viewer has the halt key (operator): "HALT (G)" */
     int inset[4];        /* the hook camera's inset x, y, w, h (w 0: none): its frame and label */
+    int sig_inset[4];    /* the signal person's inset x, y, w, h (w 0: none): frame and label */
     hud_briefing brief;  /* F10: the task briefing */
     hud_chart chartp;    /* the \ key: the load chart panel */
     int collapsed;       /* instructor's H: the LMI and status panels as one line each */
+    float panel_dx, panel_dy; /* the instructor's move of the LMI panel (and what stacks
+                               * under it: load chart, briefing) from its place, pixels */
     /* the operator's switches (their own crane; 0 for the other roles) and which of them
      * the crane has: the HUD's switch lines */
     uint32_t switches;
@@ -434,7 +454,16 @@ void hud_briefing_fill(hud_briefing *br, const scenario *s, const proto_view *v,
  * newest message raises its count and refreshes its time instead. */
 void hud_msg_add(hud_info *hi, double now, const float rgb[3], const char *text);
 
-/* Layout of the LMI capacity bar in window pixels (y down), for drawing and for tests. */
+/* The LMI panel's rectangle where hi puts it (panel_dx, panel_dy; window pixels, y down):
+ * where an instructor grabs it to drag it. */
+void hud_lmi_panel_rect(const hud_info *hi, float *x, float *y, float *w, float *h);
+/* The instructor's M: the offset that puts the LMI panel at the next place of top left,
+ * top right, bottom left (of a w x h window), from the place the offset dx, dy is nearest. */
+void hud_lmi_panel_next(int w, int h, float *dx, float *dy);
+/* Keeps a dragged panel's offset inside a w x h window (at least 40 pixels of it showing). */
+void hud_lmi_panel_clamp(int w, int h, float *dx, float *dy);
+/* Layout of the LMI capacity bar in window pixels (y down), at the panel's own place (the
+ * instructor may move it: add panel_dx, panel_dy), for drawing and for tests. */
 void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *bh);
 /* The signal banner's rectangle (window pixels, y down). */
 void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *bh);
@@ -605,11 +634,83 @@ void input_map_levers(const input_map *m, const win_input *in, crane_input *out)
 uint32_t input_map_switch_key(const input_map *m, int key, uint32_t sw);
 /* The same for the gamepad buttons pressed since the last poll, the halt button included. */
 uint32_t input_map_switch_pad(const input_map *m, const win_input *in, uint32_t sw);
+/* What a key press does besides the operator's levers and switches and the signal
+ * person's signals (their own tables): the binding table below, which the window's key
+ * handling dispatches on and the F1 help is written from, so the two cannot drift. */
+typedef enum {
+    IA_NONE = 0,
+    IA_QUIT,
+    IA_HELP,
+    IA_LOG,
+    IA_BRIEF,
+    IA_CHART,
+    IA_HOOK_CAM,
+    IA_LOOK_HOOK,
+    IA_HEAD_HOME,
+    IA_UNITS,
+    IA_CAMERA_NEXT,
+    IA_CAMERA_PREV,
+    IA_VANTAGE,
+    IA_FREE_CAM,
+    IA_SHOT,
+    IA_HALT,
+    /* instructor, live */
+    IA_PAUSE,
+    IA_RESET,
+    IA_END,
+    IA_COLLAPSE,
+    IA_MOVE_PANEL,
+    IA_PICKER,
+    IA_WIND_DOWN,
+    IA_WIND_UP,
+    IA_DIR_DOWN,
+    IA_DIR_UP,
+    IA_GUSTS,
+    IA_TURBULENCE,
+    IA_GUST_NOW,
+    IA_FAULT,
+    IA_FAULT_SHIFT,
+    IA_NEXT_CRANE,
+    IA_SESSION_UP,
+    IA_SESSION_DOWN,
+    IA_JOIN,
+    /* instructor, replay */
+    IA_R_PLAY,
+    IA_R_SEEK,
+    IA_R_ENDS,
+    IA_R_SPEED,
+    IA_R_STEP,
+    IA_R_MARK,
+    IA_R_DEDUCTIONS,
+    IA_R_BRANCH,
+} input_action;
+
+#define IB_SHIFT 1  /* the binding needs Shift held */
+#define IB_CTRL 2   /* needs Ctrl held (without it: Ctrl must be up) */
+#define IB_REPLAY 4 /* an instructor's key in a replay session */
+
+typedef struct {
+    int key, key_hi;  /* WK_* (key_hi: the last of a range, e.g. 1 - 9; else = key) */
+    int flags;        /* IB_* */
+    unsigned roles;   /* 1 << proto_role of the roles it is for */
+    int action;       /* input_action */
+    const char *what; /* the help's words */
+} input_binding;
+
+/* The binding table (static) and its length. */
+const input_binding *input_bindings(int *n);
+/* The action of a key press for role (replay: 1 for an instructor in a replay session,
+ * whose replay keys come first), IA_NONE when the table binds none; *binding (may be NULL)
+ * gets the row. */
+int input_action_for_key(int key, int shift, int ctrl, int role, int replay,
+                         const input_binding **binding);
+/* A key's name as the help writes it ("F1", "Esc", "A", "[", "PgUp"). */
+const char *input_key_name(int key);
+/* Writes the F1 help of role into out (n bytes): the operator's crane keys (m: their
+ * map), the signal person's signals, then every row of the binding table for the role. */
+void input_help_build(char *out, size_t n, int role, const input_map *m);
+
 /* Hand signal for a key press of a signal person, or -1. */
 int input_signal_for_key(int key);
-/* Help text per role (static). */
-const char *input_help_signal(void);
-const char *input_help_instructor(void);
-const char *input_help_common(void);
 
 #endif

@@ -160,8 +160,13 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
         double top = o->center.z + o->half.z;
         if (sc->n_recv < GFX_MAX_RECV && top > sc->ground_z + 0.05 && o->half.x * o->half.y > 0.1) {
             gfx_recv *rv = &sc->recv[sc->n_recv++];
-            *rv = (gfx_recv){.cx = o->center.x, .cy = o->center.y, .hx = o->half.x,
-                             .hy = o->half.y, .c = cos(o->yaw), .s = sin(o->yaw), .z = top};
+            *rv = (gfx_recv){.cx = o->center.x,
+                             .cy = o->center.y,
+                             .hx = o->half.x,
+                             .hy = o->half.y,
+                             .c = cos(o->yaw),
+                             .s = sin(o->yaw),
+                             .z = top};
         }
     }
     for (int i = 0; i < s->n_targets; i++) {
@@ -176,8 +181,13 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
         box(sc, r9, c, v3(h.x + 0.15, h.y + 0.15, 0.012), GFX_COLOR_TARGET, 1.0f);
         if (sc->n_recv < GFX_MAX_RECV) { /* the green lies over its pad: it takes the shadow */
             gfx_recv *rv = &sc->recv[sc->n_recv++];
-            *rv = (gfx_recv){.cx = c.x, .cy = c.y, .hx = h.x + 0.15, .hy = h.y + 0.15,
-                             .c = cos(tg->yaw), .s = sin(tg->yaw), .z = c.z + 0.012};
+            *rv = (gfx_recv){.cx = c.x,
+                             .cy = c.y,
+                             .hx = h.x + 0.15,
+                             .hy = h.y + 0.15,
+                             .c = cos(tg->yaw),
+                             .s = sin(tg->yaw),
+                             .z = c.z + 0.012};
         }
     }
     compass_rose(sc, s);
@@ -341,7 +351,7 @@ static void figure(gfx_scene *sc, const vantage_def *vp, int sig, int slowly)
     double yaw = atan2(look.y, look.x);
     double c = cos(yaw), s = sin(yaw);
     double r9[9] = {c, -s, 0, s, c, 0, 0, 0, 1};
-    vec3 feet = v3(vp->position.x, vp->position.y, vp->position.z - 1.7);
+    vec3 feet = v3(vp->position.x, vp->position.y, vp->position.z - GFX_FIGURE_EYE);
 #define LOC(px, py, pz) v3(feet.x + c * (px)-s * (py), feet.y + s * (px) + c * (py), feet.z + (pz))
 #define DIR(d) v3(c *(d).x - s * (d).y, s * (d).x + c * (d).y, (d).z)
     const float vest[3] = {0.70f, 0.95f, 0.10f};
@@ -349,7 +359,8 @@ static void figure(gfx_scene *sc, const vantage_def *vp, int sig, int slowly)
     box(sc, r9, LOC(0, -0.1, 0.45), v3(0.08, 0.07, 0.45), 0.15f, 0.18f, 0.35f, 1.0f);
     box(sc, r9, LOC(0, 0, 1.2), v3(0.12, 0.2, 0.3), vest[0], vest[1], vest[2], 1.0f);
     box(sc, r9, LOC(0, 0, 1.65), v3(0.11, 0.11, 0.13), 0.85f, 0.65f, 0.5f, 1.0f);
-    box(sc, r9, LOC(0, 0, 1.8), v3(0.15, 0.15, 0.05), 0.95f, 0.95f, 0.95f, 1.0f); /* hard hat */
+    box(sc, r9, LOC(0, 0, GFX_FIGURE_TOP - 0.05), v3(0.15, 0.15, 0.05), 0.95f, 0.95f, 0.95f,
+        1.0f); /* hard hat */
     vec3 d[4];
     signal_pose(sig, slowly, d);
     for (int arm = 0; arm < 2; arm++) {

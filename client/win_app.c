@@ -108,7 +108,17 @@ typedef struct {
     int chart_sel[SIM_MAX_CRANES];
     int caught_up; /* this session's CATCH_UP is shown */
     int horn_on[SIM_MAX_CRANES]; /* the crane's horn sounds (horn events; off when lost) */
+    /* the signal persons who joined (name -> vantage point id, from role_joined), and the
+     * vantage point of the last signal's giver: the signal inset shows that figure */
+    char signaler[8][PROTO_NAME_LEN + 1];
+    char signaler_vp[8][SIM_ID_LEN];
+    int n_signalers;
+    int signal_vantage;
+    int panel_drag; /* the instructor is dragging the LMI panel with the left button */
 } app;
+
+/* How long the signal inset stays after a signal (s of the client's clock). */
+#define SIGNAL_INSET_S 8.0
 
 #define BRANCH_CONFIRM_S 2.0
 #define END_CONFIRM_S 3.0
@@ -245,6 +255,36 @@ static const char *fault_words(const char *name)
     return name;
 }
 
+/* A signal person's vantage point by name (the newest join of a name wins; the oldest
+ * entry goes when the table is full). */
+static void note_signaler(app *a, const char *name, const char *vantage)
+{
+    int i = 0;
+    while (i < a->n_signalers && strcmp(a->signaler[i], name) != 0)
+        i++;
+    if (i == 8) {
+        memmove(a->signaler[0], a->signaler[1], sizeof a->signaler[0] * 7);
+        memmove(a->signaler_vp[0], a->signaler_vp[1], sizeof a->signaler_vp[0] * 7);
+        i = 7;
+    } else if (i == a->n_signalers) {
+        a->n_signalers++;
+    }
+    /* the names are cut as the server cuts them (PROTO_NAME_LEN), the ids at SIM_ID_LEN */
+    snprintf(a->signaler[i], sizeof a->signaler[i], "%.*s", (int)sizeof a->signaler[i] - 1, name);
+    snprintf(a->signaler_vp[i], sizeof a->signaler_vp[i], "%.*s", (int)sizeof a->signaler_vp[i] - 1,
+             vantage);
+}
+
+/* The vantage point index of the signal person named name (the first signal vantage point
+ * when the name is not known: one who joined before this client did). */
+static int signaler_vantage(const app *a, const char *name)
+{
+    for (int i = 0; i < a->n_signalers; i++)
+        if (strcmp(a->signaler[i], name) == 0)
+            return gfx_signal_vantage(a->scn, a->signaler_vp[i]);
+    return gfx_signal_vantage(a->scn, NULL);
+}
+
 /* A `switched` event's configuration knob ("config=alt" / "config=base"): the chart the
  * crane's LMI now uses, for everyone's load chart panel. */
 static void note_config(app *a, const msg_event *e)
@@ -345,6 +385,7 @@ static void on_event(app *a, const msg_event *e)
         h->signal_t = mono_now();
         a->scene->signal = sig;
         a->scene->signal_slowly = h->signal_slowly;
+        a->signal_vantage = signaler_vantage(a, e->a);
         char words[sizeof e->b];
         snprintf(words, sizeof words, "%s", e->b);
         for (char *p = words; *p; p++)
@@ -366,6 +407,8 @@ static void on_event(app *a, const msg_event *e)
             snprintf(role, sizeof role, "%.*s", rl, e->b);
         if (slash)
             snprintf(role + strlen(role), sizeof role - strlen(role), " of %s", slash + 1);
+        if (e->type == PEV_ROLE_JOINED && rl == 6 && strncmp(e->b, "signal", 6) == 0 && slash)
+            note_signaler(a, e->a, slash + 1);
         if (e->type == PEV_ROLE_JOINED)
             add_msg(a, 0.8f, 0.9f, 1, "%s joined as %s", e->a, role);
         else
@@ -516,22 +559,11 @@ static void build_scene(app *a)
     a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
     for (int c = 0; c < a->scn->n_cranes && c < SIM_MAX_CRANES; c++)
         a->chart_sel[c] = a->scn->cranes[c].chart;
-    static char help[4096];
-    snprintf(help, sizeof help, "%s%s\n%s%s",
-             w->role == ROLE_OPERATOR     ? a->map.help
-             : w->role == ROLE_SIGNAL     ? input_help_signal()
-             : w->role == ROLE_INSTRUCTOR ? input_help_instructor()
-                                          : "Observer: watch only.\n",
-             w->role == ROLE_INSTRUCTOR
-                 ? "  Ctrl+E twice within 3 s: end the session   H: collapse / show the panels\n"
-                 : "",
-             input_help_common(),
-             "  cab / vantage: arrows turn the head, Home straight ahead; End cab: look at the hook\n"
-             "  raised vantage point: Left / Right walk along the edge (Shift: turn the head)\n"
-             "  F2 the whole message log   F11 the hook camera (picture in the picture)\n"
-             "  F10 the task briefing (the task, the lift plan, distance to the target)\n"
-             "  \\ the load chart: its rows, the current point marked, line pull, parts of line\n"
-             "  Space (operator) the horn   --mute: no sound\n");
+    a->n_signalers = 0; /* the last session's */
+    a->signal_vantage = -1;
+    static char help[8192];
+    /* from the binding table the keys are dispatched on (input_map.c): it cannot drift */
+    input_help_build(help, sizeof help, w->role, &a->map);
     a->hud.help_text = help;
     a->built = 1;
     a->first_tick = w->tick;
@@ -709,7 +741,8 @@ static int replay_key(app *a, int k)
     char at[24];
     hud_format_clock(at, sizeof at, step * rs->dt);
     int free_cam = a->cams.cam[a->cams.current].kind == GFX_CAM_FREE;
-    if (k == WK_LETTER('P') || k == WK_SPACE) {
+    int act = input_action_for_key(k, in->shift, in->ctrl, ROLE_INSTRUCTOR, 1, NULL);
+    if (act == IA_R_PLAY) {
         if (rs->playing) {
             m.cmd = ICMD_PAUSE;
         } else {
@@ -718,12 +751,12 @@ static int replay_key(app *a, int k)
             m.cmd = ICMD_RESUME;
         }
         send_replay(a, &m);
-    } else if ((k == WK_LEFT || k == WK_RIGHT) && !free_cam) {
+    } else if (act == IA_R_SEEK && !free_cam) {
         double s = (in->shift ? 60.0 : 10.0) / rs->dt;
         replay_seek(a, rs, step + (k == WK_RIGHT ? s : -s));
-    } else if (k == WK_HOME || k == WK_END) {
+    } else if (act == IA_R_ENDS) {
         replay_seek(a, rs, k == WK_HOME ? (double)rs->first_step : (double)rs->last_step);
-    } else if (k == WK_MINUS || k == WK_EQUAL) {
+    } else if (act == IA_R_SPEED) {
         float sp = k == WK_EQUAL ? rs->speed * 2 : rs->speed * 0.5f;
         sp = sp < PROTO_SPEED_MIN ? PROTO_SPEED_MIN : sp > PROTO_SPEED_MAX ? PROTO_SPEED_MAX : sp;
         if (sp == rs->speed) {
@@ -734,7 +767,7 @@ static int replay_key(app *a, int k)
             m.speed = sp;
             send_replay(a, &m);
         }
-    } else if (k == WK_LETTER('S')) {
+    } else if (act == IA_R_STEP) {
         if (rs->playing)
             add_msg(a, 0.8f, 0.8f, 0.8f, "pause the replay (P) to step it");
         else if (rs->step >= rs->last_step)
@@ -743,7 +776,7 @@ static int replay_key(app *a, int k)
             m.cmd = ICMD_STEP;
             send_replay(a, &m);
         }
-    } else if (k == WK_LETTER('N') || k == WK_LETTER('B')) {
+    } else if (act == IA_R_MARK) {
         int dir = k == WK_LETTER('N') ? 1 : -1;
         if (!mark_beyond(a, step, dir)) {
             add_msg(a, 0.8f, 0.8f, 0.8f, "no timeline mark %s %s", dir > 0 ? "after" : "before",
@@ -753,10 +786,10 @@ static int replay_key(app *a, int k)
             m.event_type = PROTO_ANY_EVENT;
             send_replay(a, &m);
         }
-    } else if (k == WK_LETTER('D')) {
+    } else if (act == IA_R_DEDUCTIONS) {
         a->ded_open = 1;
         a->ded_sel = 0;
-    } else if (k == WK_F(9)) {
+    } else if (act == IA_R_BRANCH) {
         double now = mono_now();
         if (rs->playing) {
             add_msg(a, 1, 0.9f, 0.3f, "pause the replay (P) where the branch should start");
@@ -973,44 +1006,46 @@ static void handle_keys(app *a)
         int k = in->pressed[i];
         if (w->role == ROLE_INSTRUCTOR && (picker_key(a, k) || ded_key(a, k)))
             continue;
-        if (k == WK_ESCAPE) {
+        /* replay keys are replay_key's; the live ones are looked up without them */
+        int act = input_action_for_key(k, in->shift, in->ctrl, w->role, 0, NULL);
+        if (act == IA_QUIT) {
             win_request_close(a->win);
-        } else if (k == WK_F1) {
+        } else if (act == IA_HELP) {
             a->hud.help = !a->hud.help;
-        } else if (k == WK_F(2)) {
+        } else if (act == IA_LOG) {
             a->hud.log_open = !a->hud.log_open;
-        } else if (k == WK_F(10)) {
+        } else if (act == IA_BRIEF) {
             a->hud.brief.open = !a->hud.brief.open;
             a->scene->show_target = a->hud.brief.open && a->scn->n_targets > 0 ? 0 : -1;
-        } else if (k == WK_BACKSLASH) {
+        } else if (act == IA_CHART) {
             a->hud.chartp.open = !a->hud.chartp.open;
-        } else if (k == WK_F(11) && a->crane_shown >= 0) {
+        } else if (act == IA_HOOK_CAM && a->crane_shown >= 0) {
             /* Not F3/F4: those are the operator's chart and LMI key-switch (input_map.c). */
             a->hook_cam = !a->hook_cam;
-        } else if (k == WK_END && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB &&
+        } else if (act == IA_LOOK_HOOK && a->cams.cam[a->cams.current].kind == GFX_CAM_CAB &&
                    !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on)) {
             gfx_cam *cc = &a->cams.cam[a->cams.current];
             cc->look_hook = !cc->look_hook; /* look at the hook, and back along the boom */
             cc->yaw = cc->pitch = 0;
-        } else if (k == WK_HOME && a->cams.cam[a->cams.current].kind != GFX_CAM_FREE &&
+        } else if (act == IA_HEAD_HOME && a->cams.cam[a->cams.current].kind != GFX_CAM_FREE &&
                    !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on)) {
             gfx_cam *cc = &a->cams.cam[a->cams.current];
             cc->yaw = cc->pitch = 0; /* head straight again */
-        } else if (k == WK_LETTER('U') && w->role != ROLE_SIGNAL) {
+        } else if (act == IA_UNITS) {
             a->hud.imperial = !a->hud.imperial;
-        } else if (k == WK_LETTER('C')) {
+        } else if (act == IA_CAMERA_NEXT || act == IA_CAMERA_PREV) {
             int n = a->cams.n;
-            a->cams.current = (a->cams.current + (in->shift ? n - 1 : 1)) % n;
-        } else if (k >= WK_1 && k <= WK_9 && !in->ctrl) {
+            a->cams.current = (a->cams.current + (act == IA_CAMERA_PREV ? n - 1 : 1)) % n;
+        } else if (act == IA_VANTAGE) {
             int want = k - WK_1, seen = 0;
             for (int c = 0; c < a->cams.n; c++)
                 if (a->cams.cam[c].kind == GFX_CAM_VANTAGE && seen++ == want)
                     a->cams.current = c;
-        } else if (k == WK_0) {
+        } else if (act == IA_FREE_CAM) {
             a->cams.current = gfx_camlist_find(&a->cams, "free");
-        } else if (k == WK_F(12)) {
+        } else if (act == IA_SHOT) {
             a->shot_req = 1; /* taken after drawing */
-        } else if (w->role == ROLE_OPERATOR && k == WK_LETTER('G')) {
+        } else if (act == IA_HALT) {
             a->switches ^= SIM_SW_HALT;
         } else if (w->role == ROLE_OPERATOR &&
                    input_map_switch_key(&a->map, k, a->switches) != a->switches) {
@@ -1029,16 +1064,16 @@ static void handle_keys(app *a)
             msg_instructor m;
             memset(&m, 0, sizeof m);
             double ws = a->wind_mean, wd = a->wind_dir;
-            if (k == WK_LETTER('P')) {
+            if (act == IA_PAUSE) {
                 /* The newest state's flag: the drawn view trails it by the interpolation
                  * delay. */
                 const proto_state *ls = cl_client_latest(a->cl);
                 m.cmd = (ls ? ls->paused : a->view.paused) ? ICMD_RESUME : ICMD_PAUSE;
                 send_instr(a, &m);
-            } else if (k == WK_LETTER('R') && in->ctrl) {
+            } else if (act == IA_RESET) {
                 m.cmd = ICMD_RESET;
                 send_instr(a, &m);
-            } else if (k == WK_LETTER('E') && in->ctrl) {
+            } else if (act == IA_END) {
                 /* ending a session throws everyone out of it: a second Ctrl+E confirms */
                 double now = mono_now();
                 if (a->end_armed > 0 && now - a->end_armed <= END_CONFIRM_S) {
@@ -1052,21 +1087,24 @@ static void handle_keys(app *a)
                             "Ctrl+E again within 3 s ends session %d for everyone in it",
                             a->instructor_session);
                 }
-            } else if (k == WK_LETTER('H') && !in->ctrl) {
+            } else if (act == IA_COLLAPSE) {
                 a->hud.collapsed = !a->hud.collapsed;
-            } else if (k == WK_LETTER('L') && !in->ctrl) {
+            } else if (act == IA_MOVE_PANEL) {
+                /* the LMI panel to its next place, off the pick-up area */
+                hud_lmi_panel_next(a->hud.w, a->hud.h, &a->hud.panel_dx, &a->hud.panel_dy);
+            } else if (act == IA_PICKER) {
                 picker_open(a);
-            } else if (k == WK_LBRACKET || k == WK_RBRACKET || k == WK_SEMICOLON ||
-                       k == WK_APOSTROPHE || k == WK_COMMA) {
-                if (k == WK_LBRACKET)
+            } else if (act == IA_WIND_DOWN || act == IA_WIND_UP || act == IA_DIR_DOWN ||
+                       act == IA_DIR_UP || act == IA_GUSTS) {
+                if (act == IA_WIND_DOWN)
                     ws = fmax(0, ws - 2);
-                if (k == WK_RBRACKET)
+                if (act == IA_WIND_UP)
                     ws = ws + 2;
-                if (k == WK_SEMICOLON)
+                if (act == IA_DIR_DOWN)
                     wd -= 15 * DEG;
-                if (k == WK_APOSTROPHE)
+                if (act == IA_DIR_UP)
                     wd += 15 * DEG;
-                if (k == WK_COMMA)
+                if (act == IA_GUSTS)
                     a->gusts = !a->gusts;
                 m.cmd = ICMD_SET_WIND;
                 /* Kept here at once, so a second press before the event adds to this one. */
@@ -1077,7 +1115,7 @@ static void handle_keys(app *a)
                 m.wind[2] = a->gusts ? (float)(0.3 * ws + 1.0) : 0.0f;
                 m.wind[3] = 8.0f;
                 send_instr(a, &m);
-            } else if (k == WK_PERIOD) {
+            } else if (act == IA_TURBULENCE) {
                 /* Turbulence on the mean: 15 % of it plus 0.5 m/s (a gusty site), seeded by the
                  * press count so two presses give two different winds. */
                 a->turbulence = !a->turbulence;
@@ -1086,7 +1124,7 @@ static void handle_keys(app *a)
                 m.gust[0] = a->turbulence ? (float)(0.15 * a->wind_mean + 0.5) : 0.0f;
                 m.arg = (uint64_t)(a->n_frames & 0xffff);
                 send_instr(a, &m);
-            } else if (k == WK_SLASH) {
+            } else if (act == IA_GUST_NOW) {
                 /* A discrete gust now: half the mean plus 3 m/s, rising in 2 s, 8 s long. */
                 m.cmd = ICMD_SET_GUST;
                 m.gust_kind = PROTO_GUST_DISCRETE;
@@ -1094,7 +1132,7 @@ static void handle_keys(app *a)
                 m.gust[1] = 2.0f;
                 m.gust[2] = 8.0f;
                 send_instr(a, &m);
-            } else if (k >= WK_F(5) && k <= WK_F(7) && in->shift) {
+            } else if (act == IA_FAULT_SHIFT) {
                 /* The faults of issue 15: the LMI reads 15 % high, the signal channel drops,
                  * the slew brake fails to hold. */
                 static const uint8_t faults[3] = {FAULT_LMI_DRIFT, FAULT_SIGNAL_DROP,
@@ -1105,7 +1143,7 @@ static void handle_keys(app *a)
                 m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
                 m.announced = in->ctrl ? 1 : 0; /* Ctrl: the crew is told */
                 send_instr(a, &m);
-            } else if (k >= WK_F(5) && k <= WK_F(8)) {
+            } else if (act == IA_FAULT) {
                 static const uint8_t faults[4] = {FAULT_HOIST_BRAKE, FAULT_SLEW_JAM, FAULT_LMI_FAIL,
                                                   FAULT_CLEAR};
                 m.cmd = ICMD_FAULT;
@@ -1113,17 +1151,42 @@ static void handle_keys(app *a)
                 m.crane = (int8_t)(a->crane_shown < 0 ? 0 : a->crane_shown);
                 m.announced = in->ctrl ? 1 : 0;
                 send_instr(a, &m);
-            } else if (k == WK_TAB && a->scn->n_cranes > 0) {
+            } else if (act == IA_NEXT_CRANE && a->scn->n_cranes > 0) {
                 a->crane_shown = (a->crane_shown + 1) % a->scn->n_cranes;
-            } else if (k == WK_PAGE_UP || k == WK_PAGE_DOWN) {
-                a->instructor_session = session_step(a, k == WK_PAGE_UP ? 1 : -1);
-            } else if (k == WK_ENTER) {
+            } else if (act == IA_SESSION_UP || act == IA_SESSION_DOWN) {
+                a->instructor_session = session_step(a, act == IA_SESSION_UP ? 1 : -1);
+            } else if (act == IA_JOIN) {
                 m.cmd = ICMD_JOIN;
                 send_instr(a, &m);
                 add_msg(a, 0.8f, 0.9f, 1, "asked to observe session %d", a->instructor_session);
             }
         }
     }
+}
+
+/* The instructor drags the LMI panel with the left button (press on it, move, release), so
+ * that it does not cover the pick-up area; M puts it at its next place. Returns 1 while a
+ * drag takes the mouse. */
+static int handle_panel_drag(app *a, int win_w, int win_h)
+{
+    const win_input *in = &a->in;
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    if (w->role != ROLE_INSTRUCTOR || !in->mouse_left) {
+        a->panel_drag = 0;
+        return 0;
+    }
+    if (!a->panel_drag && !a->mouse_left_prev) {
+        float x, y, pw, ph;
+        hud_lmi_panel_rect(&a->hud, &x, &y, &pw, &ph);
+        a->panel_drag = in->mouse_x >= x && in->mouse_x < x + pw && in->mouse_y >= y &&
+                        in->mouse_y < y + ph && !a->hud.picker.open && !a->hud.help;
+    }
+    if (!a->panel_drag)
+        return 0;
+    a->hud.panel_dx += (float)in->mouse_dx;
+    a->hud.panel_dy += (float)in->mouse_dy;
+    hud_lmi_panel_clamp(win_w, win_h, &a->hud.panel_dx, &a->hud.panel_dy);
+    return 1;
 }
 
 /* A left click on the timeline's bar seeks there (instructors, replay sessions). */
@@ -1252,11 +1315,13 @@ static void chart_readings(app *a, int c, vec3 hook)
     const scenario *sc = a->scn;
     hud_chart *cp = &a->hud.chartp;
     int o = gfx_scene_surface_obstacle(sc, hook.x, hook.y, hook.z);
-    double z = o >= 0 ? sc->obstacles[o].center.z + sc->obstacles[o].half.z
+    double z = o >= 0             ? sc->obstacles[o].center.z + sc->obstacles[o].half.z
                : sc->deck.enabled ? GFX_SEA_Z
                                   : sc->ground_z;
     snprintf(cp->hook_over, sizeof cp->hook_over, "%s",
-             o >= 0 ? sc->obstacles[o].id : sc->deck.enabled ? "water" : "ground");
+             o >= 0             ? sc->obstacles[o].id
+             : sc->deck.enabled ? "water"
+                                : "ground");
     cp->hook_above_m = hook.z - z;
     cp->parts = 0;
     cp->line_pull_n = 0;
@@ -1266,6 +1331,22 @@ static void chart_readings(app *a, int c, vec3 hook)
             cp->line_pull_n = a->view.tension_n[r] / cp->parts;
             break;
         }
+}
+
+/* The signal inset (docs/operating.md): for everyone but the signal persons, while a signal
+ * stands and for SIGNAL_INSET_S after it came, the figure of the person who gave it, so
+ * that its arm pose reads however far the viewer stands. */
+static void signal_inset(app *a, int win_w, int win_h)
+{
+    hud_info *h = &a->hud;
+    const cl_welcome *w = cl_client_welcome(a->cl);
+    int on = w->role != ROLE_SIGNAL && h->signal[0] && a->signal_vantage >= 0 &&
+             a->signal_vantage < a->scn->n_vantages && mono_now() - h->signal_t < SIGNAL_INSET_S;
+    if (on)
+        gfx_signal_inset_rect(win_w, win_h, h->inset[2] > 0, &h->sig_inset[0], &h->sig_inset[1],
+                              &h->sig_inset[2], &h->sig_inset[3]);
+    else
+        h->sig_inset[2] = 0;
 }
 
 static void fill_hud(app *a, int ww, int wh, double fps)
@@ -1713,7 +1794,10 @@ int windowed_run(const app_options *o)
         int session_frame = a->built && a->have_view && !cl_client_in_lobby(a->cl);
         if (session_frame) {
             handle_keys(a);
-            handle_timeline_click(a, win_w, win_h);
+            if (handle_panel_drag(a, win_w, win_h))
+                a->mouse_left_prev = a->in.mouse_left; /* not a click on the timeline */
+            else
+                handle_timeline_click(a, win_w, win_h);
             handle_camera_input(a, dt);
             const cl_welcome *w = cl_client_welcome(a->cl);
             if (w->role == ROLE_OPERATOR && w->crane >= 0) {
@@ -1742,6 +1826,7 @@ int windowed_run(const app_options *o)
                                     &a->hud.inset[2], &a->hud.inset[3]);
             else
                 a->hud.inset[2] = 0;
+            signal_inset(a, win_w, win_h);
             hud_draw(a->batch, &a->hud);
             ded_draw(a, win_w);
             if (a->ended) {
@@ -1765,6 +1850,15 @@ int windowed_run(const app_options *o)
             gfx_renderer_draw_inset(a->ren, a->scene, &hc, (int)(a->hud.inset[0] * sx),
                                     (int)(a->hud.inset[1] * sy), (int)(a->hud.inset[2] * sx),
                                     (int)(a->hud.inset[3] * sy), fb_w, fb_h);
+        }
+        if (session_frame && a->hud.sig_inset[2] > 0 && win_w > 0 && win_h > 0) {
+            /* the signal person as the viewer would see them through binoculars */
+            gfx_camera sc = gfx_camera_signal(a->scn, a->signal_vantage, cam.eye);
+            double sx = (double)fb_w / win_w, sy = (double)fb_h / win_h;
+            gfx_renderer_draw_inset(a->ren, a->scene, &sc, (int)(a->hud.sig_inset[0] * sx),
+                                    (int)(a->hud.sig_inset[1] * sy),
+                                    (int)(a->hud.sig_inset[2] * sx),
+                                    (int)(a->hud.sig_inset[3] * sy), fb_w, fb_h);
         }
         if (shot_due > 0 && mono_now() >= shot_due) {
             write_shot(a, o->screenshot_path, fb_w, fb_h, &cam);
