@@ -555,6 +555,69 @@ static void add_body_contacts(world *w, forces *F, int commit)
         }
 }
 
+/* The sway damping force -c v of coefficients c[0] along the horizontal e1, c[1] across it,
+ * and their mean on the vertical (the small part of a swing across a rope that is not
+ * horizontal). */
+static vec3 sway_force(vec3 v, vec3 e1, const double *c)
+{
+    vec3 e2 = v3(-e1.y, e1.x, 0);
+    double v1 = v3dot(v, e1), v2 = v3dot(v, e2);
+    return v3(-(c[0] * v1 * e1.x + c[1] * v2 * e2.x), -(c[0] * v1 * e1.y + c[1] * v2 * e2.y),
+              -0.5 * (c[0] + c[1]) * v.z);
+}
+
+/* Sway damping of the loads on bridles (see sim_dyn_sway()): across the line from the legs'
+ * meeting point to the centre of mass, on the velocity of one relative to the other, and on
+ * the load's swing rate relative to its suspension's, times its inertia about the two
+ * horizontal axes. */
+static void add_bridle_sway(world *w, const sim_kin *k, forces *F)
+{
+    const scenario *s = &w->def;
+    for (int b = 0; b < s->n_bodies; b++) {
+        if (w->sway_bridle_top[b] < -1)
+            continue;
+        const body_state *bs = &w->st.body[b];
+        vec3 meet = v3(0, 0, 0), vmeet = v3(0, 0, 0), wtop = v3(0, 0, 0);
+        int n = 0;
+        for (int r = 0; r < s->n_ropes; r++) {
+            const rope_def *rd = &s->ropes[r];
+            if (!w->sway_leg[r] || rd->bottom.a != b)
+                continue;
+            vec3 pt = sim_dyn_rope_end_pos(w, k, &rd->top);
+            meet = v3add(meet, pt);
+            vmeet = v3add(vmeet, rope_end_vel(w, k, &rd->top, pt));
+            if (rd->top.kind == END_TIP)
+                wtop = k->tipw[rd->top.a][rd->top.b];
+            n++;
+        }
+        if (n == 0)
+            continue;
+        meet = v3scale(meet, 1.0 / n);
+        vmeet = v3scale(vmeet, 1.0 / n);
+        vec3 rel = v3sub(bs->x, meet);
+        /* As for a rope from a tip, the swing is measured in the frame of the member that
+         * carries the bridle, so steady slewing is not damped. */
+        vec3 dv = v3sub(v3sub(bs->v, vmeet), v3cross(wtop, rel));
+        vec3 u = v3norm(rel);
+        vec3 f = sway_force(v3madd(dv, u, -v3dot(dv, u)), w->sway_e1[b], w->sway_bridle[b]);
+        F->f[b] = v3add(F->f[b], f);
+        int t = w->sway_bridle_top[b];
+        if (t >= 0) {
+            F->f[t] = v3sub(F->f[t], f);
+            F->tau[t] = v3sub(F->tau[t], v3cross(v3sub(meet, w->st.body[t].x), f));
+        }
+        if (w->sway_rot[b][0] > 0) {
+            /* A swing along e1 turns the load about e2 = z x e1, one across it about e1. */
+            vec3 wref = w->sway_crane[b] >= 0 ? k->tipw[w->sway_crane[b]][w->sway_tip[b]] : wtop;
+            vec3 dw = v3sub(bs->w, wref);
+            dw.z = 0;
+            vec3 tq = inertia_apply(w, b, dw), e1 = w->sway_e1[b], e2 = v3(-e1.y, e1.x, 0);
+            F->tau[b] = v3madd(F->tau[b], e2, -w->sway_rot[b][0] * v3dot(tq, e2));
+            F->tau[b] = v3madd(F->tau[b], e1, -w->sway_rot[b][1] * v3dot(tq, e1));
+        }
+    }
+}
+
 /* The forces at the current positions; the contacts use the candidate lists w->cand. */
 static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int commit)
 {
@@ -590,14 +653,14 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
         }
         /* Sway damping, mass part: on the velocity relative to the suspension, moving with
          * the crane member that carries it, across the line to it (see sim_dyn_sway()). */
-        if (w->sway_body[b] > 0) {
+        if (w->sway_body[b][0] > 0) {
             int c = w->sway_crane[b], tp = w->sway_tip[b];
             vec3 rel = v3sub(bs->x, k->tip[c][tp]);
             vec3 vref = v3add(k->tipv[c][tp], v3cross(k->tipw[c][tp], rel));
             vec3 dv = v3sub(bs->v, vref);
             vec3 ur = v3norm(rel);
             dv = v3madd(dv, ur, -v3dot(dv, ur));
-            F->f[b] = v3madd(F->f[b], dv, -w->sway_body[b]);
+            F->f[b] = v3add(F->f[b], sway_force(dv, w->sway_e1[b], w->sway_body[b]));
         }
         /* The rotator's drive turns the hook's lower part towards the axis value, a stiff
          * servo whose torque is capped at the drive's limit. */
@@ -644,12 +707,12 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             /* Sway damping, stiffness part: across the rope, on the relative velocity of its
              * ends. As in seed 000 the swing is measured in the frame of the crane member that
              * carries the rope (the slewing jib), so steady slewing is not damped. */
-            if (w->sway_rope[r] > 0) {
+            if (w->sway_rope[r][0] > 0) {
                 vec3 vswing = vrel;
                 if (rd->top.kind == END_TIP)
                     vswing = v3add(vswing, v3cross(k->tipw[rd->top.a][rd->top.b], v3sub(pb, pt)));
                 vec3 vperp = v3madd(vswing, u, -v3dot(vswing, u));
-                f = v3madd(f, vperp, w->sway_rope[r]);
+                f = v3sub(f, sway_force(vperp, w->sway_e1[rd->bottom.a], w->sway_rope[r]));
             }
             if (rd->bottom.kind == END_BODY) {
                 int bb = rd->bottom.a;
@@ -669,6 +732,8 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             rs->slack = T <= 0;
         }
     }
+    if (w->n_bridles > 0)
+        add_bridle_sway(w, k, F);
 }
 
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
@@ -1101,26 +1166,131 @@ static void sym3_eig_range(const double *a, double *lo, double *hi)
     *lo = q + 2.0 * p * cos(phi + 2.0 * M_PI / 3.0);
 }
 
+/* Lowest and highest eigenvalue of K x = lam M x (n x n, symmetric, M positive definite):
+ * with M = L L^T (Cholesky), those of L^-1 K L^-T. M diagonal is the common case. Both
+ * matrices are destroyed; returns -1 when M is not positive definite. */
+static int gen_eig_range(int n, double *K, double *M, double *lo, double *hi)
+{
+    for (int j = 0; j < n; j++) {
+        double d = M[j * n + j];
+        for (int k = 0; k < j; k++)
+            d -= M[j * n + k] * M[j * n + k];
+        if (!(d > 0))
+            return -1;
+        d = sqrt(d);
+        M[j * n + j] = d;
+        for (int i = j + 1; i < n; i++) {
+            double v = M[i * n + j];
+            for (int k = 0; k < j; k++)
+                v -= M[i * n + k] * M[j * n + k];
+            M[i * n + j] = v / d;
+        }
+    }
+    /* K <- L^-1 K (forward substitution on each column), then K <- K L^-T (on each row). */
+    for (int c = 0; c < n; c++)
+        for (int i = 0; i < n; i++) {
+            double v = K[i * n + c];
+            for (int k = 0; k < i; k++)
+                v -= M[i * n + k] * K[k * n + c];
+            K[i * n + c] = v / M[i * n + i];
+        }
+    for (int r = 0; r < n; r++)
+        for (int i = 0; i < n; i++) {
+            double v = K[r * n + i];
+            for (int k = 0; k < i; k++)
+                v -= M[i * n + k] * K[r * n + k];
+            K[r * n + i] = v / M[i * n + i];
+        }
+    for (int i = 0; i < n; i++) /* symmetric up to rounding: make it exactly so */
+        for (int j = i + 1; j < n; j++)
+            K[i * n + j] = K[j * n + i] = 0.5 * (K[i * n + j] + K[j * n + i]);
+    if (n == 1) {
+        *lo = *hi = K[0];
+    } else if (n == 2) {
+        double tr = K[0] + K[3], det = K[0] * K[3] - K[1] * K[2];
+        double disc = sqrt(fmax(0.0, 0.25 * tr * tr - det));
+        *lo = 0.5 * tr - disc;
+        *hi = 0.5 * tr + disc;
+    } else if (n == 3) {
+        sym3_eig_range(K, lo, hi);
+    } else {
+        sym_eig_range(n, K, lo, hi);
+    }
+    return 0;
+}
+
+/* A load hung on two or more taut legs that all start at one top end (a hook block's, or a
+ * crane tip's) is on a bridle: the legs hold it as one rigid pendulum below their meeting
+ * point, its swing angle (x_load - x_top) / L set by the sideways motion, L the height of the
+ * meeting point over its centre of mass. Its swing inertia I then adds I / L^2 to the mass
+ * matrix on the relative motion of load and top. Marks the legs and fills the bridle fields
+ * of w; kr are the ropes' lateral stiffnesses. */
+static void find_bridles(world *w, const double *kr)
+{
+    const scenario *s = &w->def;
+    w->n_bridles = 0;
+    for (int r = 0; r < s->n_ropes; r++)
+        w->sway_leg[r] = 0;
+    for (int b = 0; b < s->n_bodies; b++) {
+        w->sway_bridle_top[b] = -2;
+        if (!is_load(w, b))
+            continue;
+        int n = 0, same = 1;
+        const rope_end *top = NULL;
+        for (int r = 0; r < s->n_ropes; r++) {
+            const rope_def *rd = &s->ropes[r];
+            if (rd->bottom.kind != END_BODY || rd->bottom.a != b || !(kr[r] > 0))
+                continue;
+            if (top && (rd->top.kind != top->kind || rd->top.a != top->a ||
+                        (top->kind == END_TIP && rd->top.b != top->b)))
+                same = 0;
+            top = &rd->top;
+            n++;
+        }
+        if (n < 2 || !same)
+            continue;
+        for (int r = 0; r < s->n_ropes; r++) {
+            const rope_def *rd = &s->ropes[r];
+            w->sway_leg[r] |= rd->bottom.kind == END_BODY && rd->bottom.a == b && kr[r] > 0;
+        }
+        w->sway_bridle_top[b] = top->kind == END_BODY ? top->a : -1;
+        w->n_bridles++;
+    }
+}
+
 /* Caughey damping of the pendulum modes (seed 000 eq. 20) as its two-term series,
  * C = a0 M + a1 K (Rayleigh), which gives every mode of a hook and a load, and any chain of
  * two bodies, exactly the set ratio zeta when a0 = 2 zeta w1 w2 / (w1 + w2) and
  * a1 = 2 zeta / (w1 + w2), w1 and w2 the lowest and highest pendulum frequencies (modes in
  * between, with three or more bodies, get a little less). K is the linearised lateral
- * stiffness of the hung bodies as point masses: each taut rope stiffens the relative sideways
- * motion of its ends by W / h, its tension's vertical part over the height from its top to
- * the centre of mass of the body it holds (T / l for a plumb rope; the legs of a bridle add up
- * to m g / L with L from their meeting point to the load's centre). a1 K acts across each
- * rope, a0 M on each body's velocity relative to its suspension. */
+ * stiffness of the hung bodies: each taut rope stiffens the relative sideways motion of its
+ * ends by W / h, its tension's vertical part over the height from its top to the centre of
+ * mass of the body it holds (T / l for a plumb rope; the legs of a bridle add up to m g / L
+ * with L from their meeting point to the load's centre). M is the bodies' masses, and for a
+ * load on a bridle its swing inertia I / L^2 on its motion relative to the legs' top (seed
+ * 000 eq. 18's rigid lower element: a box slung to its corners swings slower than a point
+ * mass, and its rotation must be damped too). The frequencies are those of K x = w^2 M x
+ * along x and along y (a box's inertia differs), the lowest and the highest of both.
+ * a1 K acts across each rope, and for a bridle across the line from the meeting point to the
+ * centre of mass (the legs' own dampers would act at the corners, off that line); a0 M on
+ * each body's velocity relative to its suspension, and on a bridled load's swing rate. */
 void sim_dyn_sway(world *w, const sim_kin *k)
 {
     const scenario *s = &w->def;
     for (int b = 0; b < s->n_bodies; b++) {
-        w->sway_body[b] = 0;
+        w->sway_body[b][0] = w->sway_body[b][1] = 0;
         w->sway_crane[b] = -1;
         w->sway_tip[b] = 0;
+        w->sway_bridle[b][0] = w->sway_bridle[b][1] = 0;
+        w->sway_rot[b][0] = w->sway_rot[b][1] = 0;
+        w->sway_bridle_top[b] = -2;
+        w->sway_e1[b] = v3(1, 0, 0);
     }
-    for (int r = 0; r < s->n_ropes; r++)
-        w->sway_rope[r] = 0;
+    w->n_bridles = 0;
+    for (int r = 0; r < s->n_ropes; r++) {
+        w->sway_rope[r][0] = w->sway_rope[r][1] = 0;
+        w->sway_leg[r] = 0;
+    }
     double zeta = s->sway_damping_ratio;
     if (!(zeta > 0))
         return;
@@ -1149,6 +1319,7 @@ void sim_dyn_sway(world *w, const sim_kin *k)
             up[rd->bottom.a] = r;
         }
     }
+    find_bridles(w, kr);
     /* Each body's suspension: up its strongest rope to a crane tip. */
     for (int b = 0; b < s->n_bodies; b++) {
         int cur = b;
@@ -1178,6 +1349,22 @@ void sim_dyn_sway(world *w, const sim_kin *k)
             }
         }
     }
+    /* Per bridled load: its lateral stiffness (the legs' sum) and the height L of the legs'
+     * top over its centre of mass. */
+    double kb[SIM_MAX_BODIES], Lb[SIM_MAX_BODIES];
+    for (int b = 0; b < s->n_bodies; b++) {
+        kb[b] = 0;
+        Lb[b] = 1;
+        if (w->sway_bridle_top[b] < -1)
+            continue;
+        double W = 0;
+        for (int r = 0; r < s->n_ropes; r++)
+            if (w->sway_leg[r] && s->ropes[r].bottom.a == b) {
+                kb[b] += kr[r];
+                W += kr[r] * (sim_dyn_rope_end_pos(w, k, &s->ropes[r].top).z - w->st.body[b].x.z);
+            }
+        Lb[b] = W / kb[b];
+    }
     for (int g = 0; g < s->n_bodies; g++) {
         int idx[SIM_MAX_BODIES], pos[SIM_MAX_BODIES], n = 0;
         for (int b = 0; b < s->n_bodies; b++) {
@@ -1203,31 +1390,72 @@ void sim_dyn_sway(world *w, const sim_kin *k)
                 K[j * n + i] -= kr[r];
             }
         }
-        /* The mass-normalised stiffness M^-1/2 K M^-1/2 has the squared frequencies. */
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++)
-                K[i * n + j] /= sqrt(s->bodies[idx[i]].mass_kg * s->bodies[idx[j]].mass_kg);
-        double lo, hi;
-        if (n == 1) {
-            lo = hi = K[0];
-        } else if (n == 2) {
-            double tr = K[0] + K[3], det = K[0] * K[3] - K[1] * K[2];
-            double disc = sqrt(fmax(0.0, 0.25 * tr * tr - det));
-            lo = 0.5 * tr - disc;
-            hi = 0.5 * tr + disc;
-        } else if (n == 3) {
-            sym3_eig_range(K, &lo, &hi);
-        } else {
-            sym_eig_range(n, K, &lo, &hi);
+        /* The swing directions: a bridled load's principal axes of its horizontal inertia
+         * (the first one's, if the group has more), else x and y. */
+        vec3 e1 = v3(1, 0, 0);
+        int first = -1;
+        for (int i = 0; i < n && first < 0; i++)
+            if (w->sway_bridle_top[idx[i]] >= -1)
+                first = idx[i];
+        if (first >= 0) {
+            vec3 ix = inertia_apply(w, first, v3(1, 0, 0)),
+                 iy = inertia_apply(w, first, v3(0, 1, 0));
+            double hxx = ix.x, hxy = ix.y, hyy = iy.y;
+            double ang = 0.5 * atan2(2.0 * hxy, hxx - hyy);
+            e1 = v3(cos(ang), sin(ang), 0);
         }
-        if (!(lo > 0) || !(hi > 0))
+        vec3 e2 = v3(-e1.y, e1.x, 0);
+        double a0[2], a1[2];
+        int ok = 1;
+        for (int d = 0; d < 2 && ok; d++) {
+            double Kd[SIM_MAX_BODIES * SIM_MAX_BODIES], Md[SIM_MAX_BODIES * SIM_MAX_BODIES] = {0};
+            memcpy(Kd, K, sizeof(double) * (size_t)(n * n));
+            for (int i = 0; i < n; i++) {
+                int b = idx[i];
+                Md[i * n + i] += s->bodies[b].mass_kg;
+                if (w->sway_bridle_top[b] < -1)
+                    continue;
+                /* A swing along e1 turns the load about e2, one along e2 about e1. */
+                vec3 ax = d == 0 ? e2 : e1;
+                double c = v3dot(inertia_apply(w, b, ax), ax) / (Lb[b] * Lb[b]);
+                Md[i * n + i] += c;
+                int t = w->sway_bridle_top[b];
+                if (t >= 0 && pos[t] >= 0) {
+                    int j = pos[t];
+                    Md[j * n + j] += c;
+                    Md[i * n + j] -= c;
+                    Md[j * n + i] -= c;
+                }
+            }
+            double lo, hi;
+            ok = gen_eig_range(n, Kd, Md, &lo, &hi) == 0 && lo > 0 && hi > 0;
+            if (ok) {
+                double w1 = sqrt(lo), w2 = sqrt(hi);
+                a0[d] = 2.0 * zeta * w1 * w2 / (w1 + w2);
+                a1[d] = 2.0 * zeta / (w1 + w2);
+            }
+            if (first < 0) { /* point masses: the same across */
+                a0[1] = a0[0];
+                a1[1] = a1[0];
+                break;
+            }
+        }
+        if (!ok)
             continue;
-        double w1 = sqrt(lo), w2 = sqrt(hi);
-        double a0 = 2.0 * zeta * w1 * w2 / (w1 + w2), a1 = 2.0 * zeta / (w1 + w2);
-        for (int i = 0; i < n; i++)
-            w->sway_body[idx[i]] = a0 * s->bodies[idx[i]].mass_kg;
+        for (int i = 0; i < n; i++) {
+            int b = idx[i];
+            w->sway_e1[b] = e1;
+            for (int d = 0; d < 2; d++) {
+                w->sway_body[b][d] = a0[d] * s->bodies[b].mass_kg;
+                if (w->sway_bridle_top[b] >= -1) {
+                    w->sway_bridle[b][d] = a1[d] * kb[b];
+                    w->sway_rot[b][d] = a0[d];
+                }
+            }
+        }
         for (int r = 0; r < s->n_ropes; r++)
-            if (kr[r] > 0 && pos[s->ropes[r].bottom.a] >= 0)
-                w->sway_rope[r] = a1 * kr[r];
+            if (kr[r] > 0 && pos[s->ropes[r].bottom.a] >= 0 && !w->sway_leg[r])
+                for (int d = 0; d < 2; d++)
+                    w->sway_rope[r][d] = a1[d] * kr[r];
     }
 }

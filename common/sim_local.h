@@ -310,9 +310,22 @@ struct world {
     /* Sway damping of this step (sim_dyn_sway()): per rope the coefficient across it (N s/m),
      * per body the one on its velocity relative to its suspension (N s/m), and that
      * suspension: crane and tip, or -1. */
-    double sway_rope[SIM_MAX_ROPES];
-    double sway_body[SIM_MAX_BODIES];
+    double sway_rope[SIM_MAX_ROPES][2];
+    double sway_body[SIM_MAX_BODIES][2];
     int sway_crane[SIM_MAX_BODIES], sway_tip[SIM_MAX_BODIES];
+    /* Each coefficient comes in two, for the swing along the horizontal unit vector sway_e1
+     * of the body's group and for the swing across it (a box's inertia differs along its
+     * sides, and so do its frequencies); a rope takes its bottom body's directions. */
+    vec3 sway_e1[SIM_MAX_BODIES];
+    /* A load on a bridle (two or more taut legs from one top end, which make it a rigid
+     * pendulum below their meeting point): the coefficient across the line from the meeting
+     * point to its centre of mass (N s/m), which replaces its legs' sway_rope; the one on its
+     * swing rate times its inertia (1/s); and the body its legs hang from (-1: a crane tip,
+     * -2: no bridle). sway_leg marks the legs. */
+    double sway_bridle[SIM_MAX_BODIES][2];
+    double sway_rot[SIM_MAX_BODIES][2];
+    int sway_bridle_top[SIM_MAX_BODIES];
+    unsigned char sway_leg[SIM_MAX_ROPES];
     sim_partset parts;
     int parts_valid; /* parts.box matches the state's axes and time (world.c) */
     /* Per body, the crane parts its box (grown by the substep's margin) overlaps: c << 8 | p. */
@@ -321,6 +334,7 @@ struct world {
     unsigned char part_needed[SIM_MAX_CRANES][SIM_MAX_PARTS]; /* a candidate of some body */
     vec3 part_c_prev[SIM_MAX_CRANES][SIM_MAX_PARTS];          /* box centres a substep before */
     int n_parts_total;
+    int n_bridles; /* loads with sway_bridle_top >= -1 this step (sim_dyn_sway()) */
     int deck_obstacles; /* obstacles that move with the deck (sim_dyn_init()) */
     wind_turb turb;     /* the turbulence of st.wind (wind.c), remade when the wind changes */
     /* The turbulence at the knots k / WIND_TURB_KNOT_HZ and k + 1 around the time, which

@@ -8,6 +8,8 @@
  *    then it carries the load's weight                                       exactly 0; +-2 %
  *  - each pendulum mode of a hook with a slung load decays at the set damping ratio, the
  *    modes and frequencies from a linearised 2-DOF modal analysis done here       +-10 %
+ *  - the same for a box slung to its four top corners (seed 000's rigid lower element), in
+ *    both planes, modes from seed 000 eq. 18 with the box's inertia                +-10 %
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -193,6 +195,29 @@ static void modes_2dof(double m1, double m2, double L1, double L2, double g, dou
     }
 }
 
+/* The peaks of a decaying modal coordinate, fed one sample a step, and the damping ratio
+ * from their logarithmic decrement. */
+typedef struct {
+    double peaks[64];
+    int n;
+    double prev2, prev1;
+} peak_track;
+
+static void peak_feed(peak_track *p, double q)
+{
+    if (p->prev1 > p->prev2 && p->prev1 >= q && p->prev1 > 0 && p->n < 64)
+        p->peaks[p->n++] = p->prev1;
+    p->prev2 = p->prev1;
+    p->prev1 = q;
+}
+
+static double peak_ratio(const peak_track *p)
+{
+    assert_int_ge(p->n, 6);
+    double delta = log(p->peaks[0] / p->peaks[p->n - 1]) / (p->n - 1);
+    return delta / sqrt(4 * M_PI * M_PI + delta * delta);
+}
+
 /* Released in one mode shape, the modal coordinate q = phi^T M x / phi^T M phi decays as
  * exp(-zeta w t); zeta from the logarithmic decrement of its peaks. */
 static double measured_ratio(double m1, double m2, double L1, double L2, double zeta, int mode,
@@ -225,26 +250,17 @@ static double measured_ratio(double m1, double m2, double L1, double L2, double 
     double T = 2 * M_PI / wn,
            norm = m1 * phi[mode][0] * phi[mode][0] + m2 * phi[mode][1] * phi[mode][1];
     int periods = 12;
-    double peaks[64];
-    int np = 0;
-    double prev2 = 0, prev1 = 0;
+    peak_track pk = {0};
     world_inputs in = {0};
-    while (world_get_state(w)->t < periods * T && np < 64) {
+    while (world_get_state(w)->t < periods * T && pk.n < 64) {
         world_step(w, &in, s->dt);
         const world_state *st = world_get_state(w);
-        double q =
-            (m1 * phi[mode][0] * st->body[h].x.x + m2 * phi[mode][1] * st->body[b].x.x) / norm;
-        if (prev1 > prev2 && prev1 >= q && prev1 > 0) {
-            peaks[np++] = prev1;
-        }
-        prev2 = prev1;
-        prev1 = q;
+        peak_feed(&pk, (m1 * phi[mode][0] * st->body[h].x.x + m2 * phi[mode][1] * st->body[b].x.x) /
+                           norm);
     }
     world_destroy(w);
     free(s);
-    assert_int_ge(np, 6);
-    double delta = log(peaks[0] / peaks[np - 1]) / (np - 1);
-    return delta / sqrt(4 * M_PI * M_PI + delta * delta);
+    return peak_ratio(&pk);
 }
 
 static void test_each_mode_of_a_hook_and_load_gets_the_set_damping_ratio(void **state)
@@ -270,6 +286,117 @@ static void test_each_mode_of_a_hook_and_load_gets_the_set_damping_ratio(void **
         }
 }
 
+/* Seed 000 eq. 18 for a hook (m1 on L1) and a box (m2, inertia I about the axis normal to
+ * the swing) slung to its top corners, one rigid pendulum L2 from the hook to its centre:
+ * M = [(m1 + m2) L1^2, m2 L1 L2; m2 L1 L2, I + m2 L2^2], K = diag((m1 + m2) g L1, m2 g L2)
+ * in the rope's and the bridle's angles. Eigenvalues lam (ascending), shapes phi[mode][dof]. */
+static void modes_seed000(double m1, double m2, double L1, double L2, double I, double g,
+                          double *lam, double phi[2][2], double Mm[2][2])
+{
+    Mm[0][0] = (m1 + m2) * L1 * L1;
+    Mm[0][1] = Mm[1][0] = m2 * L1 * L2;
+    Mm[1][1] = I + m2 * L2 * L2;
+    double K11 = (m1 + m2) * g * L1, K22 = m2 * g * L2;
+    double a = Mm[0][0] * Mm[1][1] - Mm[0][1] * Mm[0][1];
+    double b = -(K11 * Mm[1][1] + K22 * Mm[0][0]), c = K11 * K22;
+    double disc = sqrt(b * b - 4 * a * c);
+    lam[0] = (-b - disc) / (2 * a);
+    lam[1] = (-b + disc) / (2 * a);
+    for (int i = 0; i < 2; i++) {
+        /* (K11 - lam M11) th1 - lam M12 th2 = 0 */
+        phi[i][0] = lam[i] * Mm[0][1];
+        phi[i][1] = K11 - lam[i] * Mm[0][0];
+        double n = fmax(fabs(phi[i][0]), fabs(phi[i][1]));
+        phi[i][0] /= n;
+        phi[i][1] /= n;
+    }
+}
+
+/* The box of seed 000's configurations on four legs to its top corners, released in one mode
+ * shape in the x-z plane (plane_y 0) or the y-z plane; the modal coordinate
+ * q = phi^T M th / phi^T M phi of the angles th = (rope, bridle) decays as exp(-zeta w t). */
+static double measured_ratio_box(const double *cfg, int plane_y, double zeta, int mode,
+                                 double *omega_out)
+{
+    double m1 = cfg[0], m2 = cfg[1], L1 = cfg[2], hx = cfg[3], hy = cfg[4], hz = cfg[5];
+    double L2 = cfg[6] + hz;
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    s->sway_damping_ratio = zeta;
+    double g = s->gravity, lam[2], phi[2][2], Mm[2][2];
+    vec3 inertia = v3(m2 * (4 * hy * hy + 4 * hz * hz) / 12, m2 * (4 * hx * hx + 4 * hz * hz) / 12,
+                      m2 * (4 * hx * hx + 4 * hy * hy) / 12);
+    modes_seed000(m1, m2, L1, L2, plane_y ? inertia.x : inertia.y, g, lam, phi, Mm);
+    double wn = sqrt(lam[mode]);
+    *omega_out = wn;
+    double eps = 0.004 / fmax(fabs(phi[mode][0]), fabs(phi[mode][1]));
+    double th1 = eps * phi[mode][0], th2 = eps * phi[mode][1];
+    vec3 tip = {0, 0, 200};
+    int c = fx_fixed_crane(s, tip);
+    vec3 dir = plane_y ? v3(0, 1, 0) : v3(1, 0, 0);
+    vec3 hook = {dir.x * L1 * sin(th1), dir.y * L1 * sin(th1), tip.z - L1 * cos(th1)};
+    vec3 com = {hook.x + dir.x * L2 * sin(th2), hook.y + dir.y * L2 * sin(th2),
+                hook.z - L2 * cos(th2)};
+    int h = fx_body(s, BODY_HOOK, m1, v3(0.3, 0, 0), hook);
+    int b = fx_body(s, BODY_LOAD, m2, v3(hx, hy, hz), com);
+    s->bodies[h].drag_cd = 0;
+    s->bodies[b].drag_cd = 0;
+    s->bodies[b].inertia = inertia;
+    if (plane_y)
+        s->bodies[b].roll = th2;
+    else
+        s->bodies[b].pitch = -th2;
+    fx_hoist_rope(s, c, 0, h, v3(0, 0, 0), tip, fx_wire_ea(0.03));
+    for (int i = 0; i < 4; i++) {
+        vec3 corner = {(i & 1) ? hx : -hx, (i & 2) ? hy : -hy, hz};
+        fx_rope(s, ROPE_SLING, fx_at(h, v3(0, 0, 0)), fx_at(b, corner), fx_wire_ea(0.03));
+    }
+    world *w = world_create(s);
+    assert_non_null(w);
+    double T = 2 * M_PI / wn;
+    double Mphi[2] = {Mm[0][0] * phi[mode][0] + Mm[0][1] * phi[mode][1],
+                      Mm[1][0] * phi[mode][0] + Mm[1][1] * phi[mode][1]};
+    double norm = phi[mode][0] * Mphi[0] + phi[mode][1] * Mphi[1];
+    peak_track pk = {0};
+    world_inputs in = {0};
+    while (world_get_state(w)->t < 12 * T && pk.n < 64) {
+        world_step(w, &in, s->dt);
+        const world_state *st = world_get_state(w);
+        vec3 xh = st->body[h].x, xb = st->body[b].x;
+        double a1 = plane_y ? atan2(xh.y, tip.z - xh.z) : atan2(xh.x, tip.z - xh.z);
+        double a2 = plane_y ? atan2(xb.y - xh.y, xh.z - xb.z) : atan2(xb.x - xh.x, xh.z - xb.z);
+        peak_feed(&pk, (Mphi[0] * a1 + Mphi[1] * a2) / norm);
+    }
+    world_destroy(w);
+    free(s);
+    return peak_ratio(&pk);
+}
+
+static void test_each_mode_of_a_box_slung_to_its_corners_gets_the_set_damping_ratio(void **state)
+{
+    (void)state;
+    /* test_pendulum's seed 000 configurations: m1, m2, L1, the box's half sizes, the legs'
+     * height. Before the bridle's inertia was in the damping: mode 2 had 51-75 %. */
+    const double cases[][7] = {
+        {500, 4000, 20.0, 3.0, 1.0, 0.5, 3.0},
+        {2000, 2000, 8.0, 1.0, 1.0, 1.0, 2.0},
+        {300, 10000, 35.0, 6.0, 0.4, 0.4, 4.0},
+        {3200, 48000, 20.0, 2.5, 2.5, 2.0, 5.0},
+    };
+    const double zeta = 0.02;
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++)
+        for (int plane = 0; plane < 2; plane++)
+            for (int mode = 0; mode < 2; mode++) {
+                double wn, z = measured_ratio_box(cases[k], plane, zeta, mode, &wn);
+                printf("hook %.0f kg on %.1f m, box %.0f kg %.1f x %.1f x %.1f m on %.1f m legs, "
+                       "%s plane, mode %d (%.4f rad/s): zeta %.5f, set %.5f (%.1f %%)\n",
+                       cases[k][0], cases[k][2], cases[k][1], 2 * cases[k][3], 2 * cases[k][4],
+                       2 * cases[k][5], cases[k][6], plane ? "y-z" : "x-z", mode + 1, wn, z, zeta,
+                       100 * z / zeta);
+                assert_near(z, zeta, 0.10 * zeta);
+            }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -277,6 +404,7 @@ int main(void)
         cmocka_unit_test(test_a_slack_sling_carries_nothing_until_it_is_taut),
         cmocka_unit_test(test_a_slack_sling_on_a_hung_load_lets_it_drop_until_taut),
         cmocka_unit_test(test_each_mode_of_a_hook_and_load_gets_the_set_damping_ratio),
+        cmocka_unit_test(test_each_mode_of_a_box_slung_to_its_corners_gets_the_set_damping_ratio),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
