@@ -146,7 +146,8 @@ typedef struct {
 /* Scenarios with a moving deck are at sea: the scenario format has no sea level, so the
  * sea surface is drawn at z = 0 (its ground_z is the sea bed) and a vessel deck of
  * GFX_DECK_HALF_X x GFX_DECK_HALF_Y (half sizes) and GFX_DECK_DEPTH under the deck-mounted
- * crane(s), moving with the deck. Drawn only: the vessel is not an obstacle. */
+ * crane(s), moving with the deck, unless the scenario gives its vessel as obstacles on the
+ * deck (on_deck), which are drawn where the deck's motion puts them instead. */
 #define GFX_SEA_Z 0.0
 #define GFX_DECK_HALF_X 6.0
 #define GFX_DECK_HALF_Y 5.0

@@ -147,6 +147,8 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
     sc->n_recv = 0;
     for (int i = 0; i < s->n_obstacles; i++) {
         const obstacle_def *o = &s->obstacles[i];
+        if (o->on_deck && s->deck.enabled)
+            continue; /* part of the vessel: drawn moving with the deck (deck()) */
         double r9[9];
         yaw_r9(o->yaw, r9);
         if (o->kind == OBST_STRUCTURE)
@@ -227,18 +229,10 @@ static vec3 rope_end_pos(const scenario *s, const proto_view *v, const rope_end 
     }
     if (e->a < 0 || e->a >= v->n_bodies)
         return v3(0, 0, 0);
-    const body_def *b = &s->bodies[e->a];
+    /* A hook block's orientation is its own yaw, which the snapshot carries like a load's:
+     * the rotator's servo lags its axis and stops at the drive's torque. */
     double r9[9];
-    if (b->kind == BODY_LOAD) {
-        gfx_quat_to_r9(v->q_body[e->a], r9);
-    } else {
-        double yaw = 0;
-        if (b->crane >= 0 && b->crane < s->n_cranes && b->rotator_axis >= 0)
-            yaw = v->q[b->crane][b->rotator_axis];
-        double c = cos(yaw), sn = sin(yaw);
-        double m[9] = {c, -sn, 0, sn, c, 0, 0, 0, 1};
-        memcpy(r9, m, sizeof m);
-    }
+    gfx_quat_to_r9(v->q_body[e->a], r9);
     xform f;
     memcpy(f.r, r9, sizeof f.r);
     f.p = v->x[e->a];
@@ -370,12 +364,36 @@ static void figure(gfx_scene *sc, const vantage_def *vp, int sig, int slowly)
 #undef DIR
 }
 
-/* The vessel deck at time t: a box under the deck-mounted cranes, its top at their base,
- * moving as the deck does. The deck's pose is the first deck-mounted crane's base frame
- * (deck motion x placement, common/kinematics.c) with the placement taken off again, so
- * the drawing follows the simulation's deck exactly. */
+/* The vessel at time t: the scenario's on_deck obstacles where the deck's motion puts them
+ * (sim_kin_deck_at(), the simulation's own transform); a scenario at sea without them gets
+ * a box under the deck-mounted cranes, its top at their base, moving as the deck does. That
+ * box's pose is the first deck-mounted crane's base frame (deck motion x placement,
+ * common/kinematics.c) with the placement taken off again, so the drawing follows the
+ * simulation's deck exactly. */
 static void deck(gfx_scene *sc, const scenario *s, const proto_view *v, double t)
 {
+    /* A scenario that gives its vessel (on_deck obstacles) is drawn as the simulation has
+     * it: those boxes where the deck's motion puts them, and no box of our own. */
+    int given = 0;
+    xform dk = sim_kin_deck_at(s, t);
+    for (int i = 0; i < s->n_obstacles; i++) {
+        const obstacle_def *o = &s->obstacles[i];
+        if (!o->on_deck)
+            continue;
+        given = 1;
+        double yr[9], r9[9];
+        yaw_r9(o->yaw, yr);
+        for (int r = 0; r < 3; r++)
+            for (int k = 0; k < 3; k++)
+                r9[r * 3 + k] = dk.r[r * 3 + 0] * yr[0 * 3 + k] + dk.r[r * 3 + 1] * yr[1 * 3 + k] +
+                                dk.r[r * 3 + 2] * yr[2 * 3 + k];
+        if (o->kind == OBST_STRUCTURE)
+            box(sc, r9, gfx_xapply(&dk, o->center), o->half, GFX_COLOR_STRUCTURE_OBST, 1.0f);
+        else
+            box(sc, r9, gfx_xapply(&dk, o->center), o->half, GFX_COLOR_SUPPORT_OBST, 1.0f);
+    }
+    if (given || !sc->sea)
+        return;
     int first = -1, n = 0;
     vec3 mid = v3(0, 0, 0);
     for (int i = 0; i < s->n_cranes && i < v->n_cranes; i++)
@@ -440,7 +458,7 @@ static void tolerance_marks(gfx_scene *sc, const scenario *s, const target_def *
 void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, double t)
 {
     sc->n = sc->n_static;
-    if (sc->sea)
+    if (s->deck.enabled)
         deck(sc, s, v, t);
     for (int ci = 0; ci < s->n_cranes && ci < v->n_cranes; ci++) {
         const crane_def *c = &s->cranes[ci];
@@ -480,15 +498,16 @@ void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, dou
     }
     for (int i = 0; i < s->n_bodies && i < v->n_bodies; i++) {
         const body_def *b = &s->bodies[i];
+        double r9[9];
+        gfx_quat_to_r9(v->q_body[i], r9);
         if (b->kind == BODY_HOOK) {
+            /* the block turned by its own yaw (the snapshot's), the hook hanging below it */
             double rad = b->half.x > 0 ? b->half.x : 0.3;
-            box(sc, NULL, v->x[i], v3(rad * 0.7, rad * 0.45, rad), 0.22f, 0.22f, 0.25f, 1);
-            box(sc, NULL, gfx_v3add(v->x[i], v3(0, 0, -rad * 1.15)),
+            box(sc, r9, v->x[i], v3(rad * 0.7, rad * 0.45, rad), 0.22f, 0.22f, 0.25f, 1);
+            box(sc, r9, gfx_v3add(v->x[i], v3(0, 0, -rad * 1.15)),
                 v3(rad * 0.2, rad * 0.2, rad * 0.25), 0.90f, 0.75f, 0.10f, 1);
             continue;
         }
-        double r9[9];
-        gfx_quat_to_r9(v->q_body[i], r9);
         box(sc, r9, v->x[i], b->half, GFX_COLOR_LOAD, 1);
         /* landing point: plumb line from the load's underside to the surface, and a cross */
         double hz = fabs(r9[6]) * b->half.x + fabs(r9[7]) * b->half.y + fabs(r9[8]) * b->half.z;

@@ -976,6 +976,64 @@ static void test_ropes_stay_continuous_at_a_distance(void **state)
     assert_int_ge(found, 57);
 }
 
+/* The instance whose box is centred at c (the first one), or -1. */
+static int inst_at(vec3 c)
+{
+    for (int i = 0; i < R.scene->n; i++) {
+        const float *m = R.scene->inst[i].model;
+        if (fabs(m[12] - c.x) < 1e-3 && fabs(m[13] - c.y) < 1e-3 && fabs(m[14] - c.z) < 1e-3)
+            return i;
+    }
+    return -1;
+}
+
+static void test_the_hook_block_is_drawn_with_its_own_yaw(void **state)
+{
+    (void)state;
+    load("s4-lr1600-capacity.json");
+    int h = -1;
+    for (int b = 0; b < R.scn->n_bodies; b++)
+        if (R.scn->bodies[b].kind == BODY_HOOK && R.scn->bodies[b].rotator_axis >= 0)
+            h = b;
+    assert_int_ge(h, 0);
+    /* The rotator's axis at 0 and the block, which lags it, at 90 degrees. */
+    R.view->q[R.scn->bodies[h].crane][R.scn->bodies[h].rotator_axis] = 0.0;
+    const double pi = 3.14159265358979323846;
+    quat q = {cos(pi / 4), 0, 0, sin(pi / 4)};
+    R.view->q_body[h] = q;
+    gfx_scene_update(R.scene, R.scn, R.view, 0.0);
+    int i = inst_at(R.view->x[h]);
+    assert_int_ge(i, 0);
+    const float *m = R.scene->inst[i].model;
+    double rad = R.scn->bodies[h].half.x;
+    printf("hook block at 90 deg, rotator at 0: its box's x axis (%.3f, %.3f), 0.7 r = %.3f\n",
+           m[0], m[1], 0.7 * rad);
+    assert_near(m[0], 0.0, 1e-4);
+    assert_near(m[1], 0.7 * rad, 1e-4);
+}
+
+static void test_the_vessel_is_drawn_where_the_deck_has_heaved_it(void **state)
+{
+    (void)state;
+    load("s3-offshore-transfer.json");
+    int o = -1;
+    for (int i = 0; i < R.scn->n_obstacles; i++)
+        if (strcmp(R.scn->obstacles[i].id, "hull") == 0)
+            o = i;
+    assert_int_ge(o, 0);
+    assert_int_equal(R.scn->obstacles[o].on_deck, 1);
+    /* A quarter period into the 1 m / 10 s heave the deck is 1 m up (A sin(pi / 2)). */
+    double t = 2.5;
+    vec3 c = R.scn->obstacles[o].center, up = c;
+    up.z += 1.0 * sin(2 * 3.14159265358979323846 * t / 10.0);
+    gfx_scene_update(R.scene, R.scn, R.view, t);
+    int moved = inst_at(up), still = inst_at(c);
+    printf("hull at t = %.1f s: drawn at z = %.3f (instance %d), at the level deck's %.3f: %d\n", t,
+           up.z, moved, c.z, still);
+    assert_int_ge(moved, R.scene->n_static);
+    assert_int_equal(still, -1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -994,6 +1052,8 @@ int main(void)
         cmocka_unit_test(test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_with),
         cmocka_unit_test(test_shadows_fall_on_roofs_pads_and_truck_beds),
         cmocka_unit_test(test_ropes_stay_continuous_at_a_distance),
+        cmocka_unit_test(test_the_hook_block_is_drawn_with_its_own_yaw),
+        cmocka_unit_test(test_the_vessel_is_drawn_where_the_deck_has_heaved_it),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
