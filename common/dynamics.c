@@ -560,6 +560,8 @@ static void add_body_contacts(world *w, forces *F, int commit)
  * horizontal). */
 static vec3 sway_force(vec3 v, vec3 e1, const double *c)
 {
+    if (c[0] == c[1]) /* point masses: the same both ways */
+        return v3scale(v, -c[0]);
     vec3 e2 = v3(-e1.y, e1.x, 0);
     double v1 = v3dot(v, e1), v2 = v3dot(v, e2);
     return v3(-(c[0] * v1 * e1.x + c[1] * v2 * e2.x), -(c[0] * v1 * e1.y + c[1] * v2 * e2.y),
@@ -570,30 +572,24 @@ static vec3 sway_force(vec3 v, vec3 e1, const double *c)
  * meeting point to the centre of mass, on the velocity of one relative to the other, and on
  * the load's swing rate relative to its suspension's, times its inertia about the two
  * horizontal axes. */
-static void add_bridle_sway(world *w, const sim_kin *k, forces *F)
+typedef struct {
+    vec3 p[SIM_MAX_BODIES], v[SIM_MAX_BODIES]; /* sums of the taut legs' top points, velocities */
+    int n[SIM_MAX_BODIES];
+} bridle_tops;
+
+static void add_bridle_sway(world *w, const sim_kin *k, const bridle_tops *bt, forces *F)
 {
     const scenario *s = &w->def;
     for (int b = 0; b < s->n_bodies; b++) {
-        if (w->sway_bridle_top[b] < -1)
+        if (w->sway_bridle_top[b] < -1 || bt->n[b] == 0)
             continue;
         const body_state *bs = &w->st.body[b];
-        vec3 meet = v3(0, 0, 0), vmeet = v3(0, 0, 0), wtop = v3(0, 0, 0);
-        int n = 0;
-        for (int r = 0; r < s->n_ropes; r++) {
-            const rope_def *rd = &s->ropes[r];
-            if (!w->sway_leg[r] || rd->bottom.a != b)
-                continue;
-            vec3 pt = sim_dyn_rope_end_pos(w, k, &rd->top);
-            meet = v3add(meet, pt);
-            vmeet = v3add(vmeet, rope_end_vel(w, k, &rd->top, pt));
-            if (rd->top.kind == END_TIP)
-                wtop = k->tipw[rd->top.a][rd->top.b];
-            n++;
-        }
-        if (n == 0)
-            continue;
-        meet = v3scale(meet, 1.0 / n);
-        vmeet = v3scale(vmeet, 1.0 / n);
+        int t = w->sway_bridle_top[b];
+        /* a bridle from a crane tip: its legs share it */
+        vec3 wtop = v3(0, 0, 0);
+        if (t == -1 && w->sway_crane[b] >= 0)
+            wtop = k->tipw[w->sway_crane[b]][w->sway_tip[b]];
+        vec3 meet = v3scale(bt->p[b], 1.0 / bt->n[b]), vmeet = v3scale(bt->v[b], 1.0 / bt->n[b]);
         vec3 rel = v3sub(bs->x, meet);
         /* As for a rope from a tip, the swing is measured in the frame of the member that
          * carries the bridle, so steady slewing is not damped. */
@@ -601,20 +597,16 @@ static void add_bridle_sway(world *w, const sim_kin *k, forces *F)
         vec3 u = v3norm(rel);
         vec3 f = sway_force(v3madd(dv, u, -v3dot(dv, u)), w->sway_e1[b], w->sway_bridle[b]);
         F->f[b] = v3add(F->f[b], f);
-        int t = w->sway_bridle_top[b];
         if (t >= 0) {
             F->f[t] = v3sub(F->f[t], f);
             F->tau[t] = v3sub(F->tau[t], v3cross(v3sub(meet, w->st.body[t].x), f));
         }
-        if (w->sway_rot[b][0] > 0) {
-            /* A swing along e1 turns the load about e2 = z x e1, one across it about e1. */
-            vec3 wref = w->sway_crane[b] >= 0 ? k->tipw[w->sway_crane[b]][w->sway_tip[b]] : wtop;
-            vec3 dw = v3sub(bs->w, wref);
-            dw.z = 0;
-            vec3 tq = inertia_apply(w, b, dw), e1 = w->sway_e1[b], e2 = v3(-e1.y, e1.x, 0);
-            F->tau[b] = v3madd(F->tau[b], e2, -w->sway_rot[b][0] * v3dot(tq, e2));
-            F->tau[b] = v3madd(F->tau[b], e1, -w->sway_rot[b][1] * v3dot(tq, e1));
-        }
+        /* a0 I on the swing rate, about the two horizontal axes (sim_dyn_sway()) */
+        const double *m = w->sway_rot[b];
+        vec3 wref = w->sway_crane[b] >= 0 ? k->tipw[w->sway_crane[b]][w->sway_tip[b]] : wtop;
+        vec3 dw = v3sub(bs->w, wref);
+        F->tau[b].x -= m[0] * dw.x + m[1] * dw.y;
+        F->tau[b].y -= m[2] * dw.x + m[3] * dw.y;
     }
 }
 
@@ -623,8 +615,13 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
 {
     const scenario *s = &w->def;
     memset(F, 0, sizeof *F);
+    /* The deck's motion, when a body has a part of the vessel among its candidates. */
     sim_deck_motion dm;
-    if (w->deck_obstacles)
+    int deck_near = 0;
+    for (int b = 0; b < s->n_bodies && w->deck_obstacles && !deck_near; b++)
+        for (int c = 0; c < w->cand[b].n && !deck_near; c++)
+            deck_near = s->obstacles[w->cand[b].idx[c]].on_deck;
+    if (deck_near)
         sim_kin_deck_motion(s, t, &dm);
     vec3 wind = wind_at(&w->st.wind, NULL, t);
     if (w->st.wind.turb_sigma_mps > 0) {
@@ -674,9 +671,15 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             double lim = bd->rotator_torque_nm > 0 ? bd->rotator_torque_nm : ROTATOR_TORQUE_DEFAULT;
             F->tau[b].z += sim_clamp(tq, -lim, lim);
         }
-        add_contacts(w, b, &w->cand[b], F, commit, w->deck_obstacles ? &dm : NULL);
+        add_contacts(w, b, &w->cand[b], F, commit, deck_near ? &dm : NULL);
     }
     add_body_contacts(w, F, commit);
+    bridle_tops tops;
+    if (w->n_bridles > 0)
+        for (int b = 0; b < s->n_bodies; b++) {
+            tops.p[b] = tops.v[b] = v3(0, 0, 0);
+            tops.n[b] = 0;
+        }
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_def *rd = &s->ropes[r];
         vec3 pt = sim_dyn_rope_end_pos(w, k, &rd->top);
@@ -692,6 +695,11 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             vec3 vb = rope_end_vel(w, k, &rd->bottom, pb);
             vec3 vrel = v3sub(vt, vb);
             double ldot = v3dot(vrel, u);
+            if (w->sway_leg[r]) { /* its top, for the bridle's damper (add_bridle_sway()) */
+                tops.p[rd->bottom.a] = v3add(tops.p[rd->bottom.a], pt);
+                tops.v[rd->bottom.a] = v3add(tops.v[rd->bottom.a], vt);
+                tops.n[rd->bottom.a]++;
+            }
             double keff = sim_dyn_rope_keff(w, r);
             double mt = end_mass(w, &rd->top), mb = end_mass(w, &rd->bottom);
             double mred = isinf(mt) ? mb : (mt * mb) / (mt + mb);
@@ -733,7 +741,7 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
         }
     }
     if (w->n_bridles > 0)
-        add_bridle_sway(w, k, F);
+        add_bridle_sway(w, k, &tops, F);
 }
 
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
@@ -1171,6 +1179,24 @@ static void sym3_eig_range(const double *a, double *lo, double *hi)
  * matrices are destroyed; returns -1 when M is not positive definite. */
 static int gen_eig_range(int n, double *K, double *M, double *lo, double *hi)
 {
+    if (n == 1) {
+        if (!(M[0] > 0))
+            return -1;
+        *lo = *hi = K[0] / M[0];
+        return 0;
+    }
+    if (n == 2) {
+        /* det(K - lam M) = 0: a lam^2 + b lam + c = 0 with a = det M > 0. */
+        double a = M[0] * M[3] - M[1] * M[2];
+        if (!(M[0] > 0) || !(a > 0))
+            return -1;
+        double b = -(K[0] * M[3] + K[3] * M[0] - K[1] * M[2] - K[2] * M[1]);
+        double c = K[0] * K[3] - K[1] * K[2];
+        double disc = sqrt(fmax(0.0, b * b - 4.0 * a * c));
+        *lo = (-b - disc) / (2.0 * a);
+        *hi = (-b + disc) / (2.0 * a);
+        return 0;
+    }
     for (int j = 0; j < n; j++) {
         double d = M[j * n + j];
         for (int k = 0; k < j; k++)
@@ -1282,7 +1308,8 @@ void sim_dyn_sway(world *w, const sim_kin *k)
         w->sway_crane[b] = -1;
         w->sway_tip[b] = 0;
         w->sway_bridle[b][0] = w->sway_bridle[b][1] = 0;
-        w->sway_rot[b][0] = w->sway_rot[b][1] = 0;
+        for (int i = 0; i < 4; i++)
+            w->sway_rot[b][i] = 0;
         w->sway_bridle_top[b] = -2;
         w->sway_e1[b] = v3(1, 0, 0);
     }
@@ -1294,7 +1321,7 @@ void sim_dyn_sway(world *w, const sim_kin *k)
     double zeta = s->sway_damping_ratio;
     if (!(zeta > 0))
         return;
-    double kr[SIM_MAX_ROPES], up_w[SIM_MAX_BODIES];
+    double kr[SIM_MAX_ROPES], wr[SIM_MAX_ROPES], up_w[SIM_MAX_BODIES];
     int up[SIM_MAX_BODIES];
     for (int b = 0; b < s->n_bodies; b++) {
         up[b] = -1;
@@ -1302,7 +1329,7 @@ void sim_dyn_sway(world *w, const sim_kin *k)
     }
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_def *rd = &s->ropes[r];
-        kr[r] = 0;
+        kr[r] = wr[r] = 0;
         double T = w->st.rope[r].tension_n;
         if (rd->bottom.kind != END_BODY || !(T > 0))
             continue;
@@ -1314,6 +1341,7 @@ void sim_dyn_sway(world *w, const sim_kin *k)
         if (!(W > 0) || !(h > 0.05))
             continue;
         kr[r] = W / h;
+        wr[r] = W;
         if (W > up_w[rd->bottom.a]) {
             up_w[rd->bottom.a] = W;
             up[rd->bottom.a] = r;
@@ -1351,19 +1379,24 @@ void sim_dyn_sway(world *w, const sim_kin *k)
     }
     /* Per bridled load: its lateral stiffness (the legs' sum) and the height L of the legs'
      * top over its centre of mass. */
-    double kb[SIM_MAX_BODIES], Lb[SIM_MAX_BODIES];
+    double kb[SIM_MAX_BODIES], Lb[SIM_MAX_BODIES], Hb[SIM_MAX_BODIES][3];
     for (int b = 0; b < s->n_bodies; b++) {
         kb[b] = 0;
         Lb[b] = 1;
         if (w->sway_bridle_top[b] < -1)
             continue;
+        /* the horizontal block [hxx, hxy; hxy, hyy] of its inertia in the world frame */
+        vec3 ix = inertia_apply(w, b, v3(1, 0, 0)), iy = inertia_apply(w, b, v3(0, 1, 0));
+        Hb[b][0] = ix.x;
+        Hb[b][1] = 0.5 * (ix.y + iy.x);
+        Hb[b][2] = iy.y;
         double W = 0;
         for (int r = 0; r < s->n_ropes; r++)
             if (w->sway_leg[r] && s->ropes[r].bottom.a == b) {
                 kb[b] += kr[r];
-                W += kr[r] * (sim_dyn_rope_end_pos(w, k, &s->ropes[r].top).z - w->st.body[b].x.z);
+                W += wr[r];
             }
-        Lb[b] = W / kb[b];
+        Lb[b] = W / kb[b]; /* the legs' W / h summed: their tops are at one height */
     }
     for (int g = 0; g < s->n_bodies; g++) {
         int idx[SIM_MAX_BODIES], pos[SIM_MAX_BODIES], n = 0;
@@ -1398,11 +1431,12 @@ void sim_dyn_sway(world *w, const sim_kin *k)
             if (w->sway_bridle_top[idx[i]] >= -1)
                 first = idx[i];
         if (first >= 0) {
-            vec3 ix = inertia_apply(w, first, v3(1, 0, 0)),
-                 iy = inertia_apply(w, first, v3(0, 1, 0));
-            double hxx = ix.x, hxy = ix.y, hyy = iy.y;
-            double ang = 0.5 * atan2(2.0 * hxy, hxx - hyy);
-            e1 = v3(cos(ang), sin(ang), 0);
+            /* the eigenvector of its horizontal inertia block of the larger eigenvalue */
+            double hxx = Hb[first][0], hxy = Hb[first][1], hyy = Hb[first][2];
+            double dh = 0.5 * (hxx - hyy), lam = sqrt(dh * dh + hxy * hxy);
+            vec3 v = dh >= 0 ? v3(dh + lam, hxy, 0) : v3(hxy, lam - dh, 0);
+            if (v3dot(v, v) > 1e-300)
+                e1 = v3norm(v);
         }
         vec3 e2 = v3(-e1.y, e1.x, 0);
         double a0[2], a1[2];
@@ -1417,7 +1451,9 @@ void sim_dyn_sway(world *w, const sim_kin *k)
                     continue;
                 /* A swing along e1 turns the load about e2, one along e2 about e1. */
                 vec3 ax = d == 0 ? e2 : e1;
-                double c = v3dot(inertia_apply(w, b, ax), ax) / (Lb[b] * Lb[b]);
+                double c = (ax.x * ax.x * Hb[b][0] + 2.0 * ax.x * ax.y * Hb[b][1] +
+                            ax.y * ax.y * Hb[b][2]) /
+                           (Lb[b] * Lb[b]);
                 Md[i * n + i] += c;
                 int t = w->sway_bridle_top[b];
                 if (t >= 0 && pos[t] >= 0) {
@@ -1447,10 +1483,21 @@ void sim_dyn_sway(world *w, const sim_kin *k)
             w->sway_e1[b] = e1;
             for (int d = 0; d < 2; d++) {
                 w->sway_body[b][d] = a0[d] * s->bodies[b].mass_kg;
-                if (w->sway_bridle_top[b] >= -1) {
+                if (w->sway_bridle_top[b] >= -1)
                     w->sway_bridle[b][d] = a1[d] * kb[b];
-                    w->sway_rot[b][d] = a0[d];
-                }
+            }
+            if (w->sway_bridle_top[b] >= -1) {
+                /* (a0 along e1 on the turn about e2 = z x e1, a0 across on the turn about e1)
+                 * times the horizontal block of the world inertia, held for the step. */
+                vec3 ix = v3(Hb[b][0], Hb[b][1], 0), iy = v3(Hb[b][1], Hb[b][2], 0);
+                double D[4] = {a0[0] * e2.x * e2.x + a0[1] * e1.x * e1.x,
+                               a0[0] * e2.x * e2.y + a0[1] * e1.x * e1.y, 0, 0};
+                D[2] = D[1];
+                D[3] = a0[0] * e2.y * e2.y + a0[1] * e1.y * e1.y;
+                w->sway_rot[b][0] = D[0] * ix.x + D[1] * ix.y;
+                w->sway_rot[b][1] = D[0] * iy.x + D[1] * iy.y;
+                w->sway_rot[b][2] = D[2] * ix.x + D[3] * ix.y;
+                w->sway_rot[b][3] = D[2] * iy.x + D[3] * iy.y;
             }
         }
         for (int r = 0; r < s->n_ropes; r++)

@@ -9,25 +9,42 @@
  */
 #include "sim_local.h"
 
+/* The deck's transform p -> o + heave z + R (p - o), R = RotX(roll) RotY(pitch), o the
+ * origin, in closed form; sin and cos of the angles in sr, cr, sp, cp. */
+static xform deck_xform(const deck_def *d, double heave, double sr, double cr, double sp,
+                        double cp)
+{
+    /* RotX(r) RotY(p) = [cp, 0, sp; sr sp, cr, -sr cp; -cr sp, sr, cr cp] */
+    xform x = {{cp, 0, sp, sr * sp, cr, -sr * cp, -cr * sp, sr, cr * cp}, {0, 0, 0}};
+    vec3 o = d->origin, ro = xrotv(&x, o);
+    x.p = v3(o.x - ro.x, o.y - ro.y, o.z + heave - ro.z);
+    return x;
+}
+
+/* 1 when the deck rolls or pitches; a deck that only heaves (seed 003's case) is a
+ * translation, with no trigonometry of angles that are always 0. */
+static int deck_turns(const deck_def *d)
+{
+    return (d->roll_amp_rad != 0 && d->roll_period_s > 0) ||
+           (d->pitch_amp_rad != 0 && d->pitch_period_s > 0);
+}
+
 xform sim_kin_deck(const scenario *s, double t)
 {
     const deck_def *d = &s->deck;
     if (!d->enabled)
         return xident();
-    double heave = 0, roll = 0, pitch = 0;
+    double heave = 0;
     if (d->heave_period_s > 0)
         heave = d->heave_amp_m * sin(2.0 * M_PI * t / d->heave_period_s);
+    if (!deck_turns(d))
+        return xtrans(v3(0, 0, heave));
+    double roll = 0, pitch = 0;
     if (d->roll_period_s > 0)
         roll = d->roll_amp_rad * sin(2.0 * M_PI * t / d->roll_period_s);
     if (d->pitch_period_s > 0)
         pitch = d->pitch_amp_rad * sin(2.0 * M_PI * t / d->pitch_period_s);
-    /* Rotate about the deck origin, then heave. */
-    xform to = xtrans(v3(-d->origin.x, -d->origin.y, -d->origin.z));
-    xform rx = xrotx(roll), ry = xroty(pitch);
-    xform back = xtrans(v3(d->origin.x, d->origin.y, d->origin.z + heave));
-    xform a = xmul(&ry, &to);
-    xform b = xmul(&rx, &a);
-    return xmul(&back, &b);
+    return deck_xform(d, heave, sin(roll), cos(roll), sin(pitch), cos(pitch));
 }
 
 xform sim_kin_deck_at(const scenario *s, double t)
@@ -35,34 +52,42 @@ xform sim_kin_deck_at(const scenario *s, double t)
     return sim_kin_deck(s, t);
 }
 
-/* The deck transform is p -> o + heave z + Rx(roll) Ry(pitch) (p - o), o the origin; a point
- * of it moves at heave' z + w x (p' - o - heave z), where the angular velocity of Rx Ry is
- * w = roll' x + Rx(roll) pitch' y. */
+/* A point of the deck moves at heave' z + w x (p' - o - heave z), where the angular velocity
+ * of RotX(roll) RotY(pitch) is w = roll' x + RotX(roll) pitch' y. */
 void sim_kin_deck_motion(const scenario *s, double t, sim_deck_motion *m)
 {
     const deck_def *d = &s->deck;
-    m->x = sim_kin_deck(s, t);
     m->v = v3(0, 0, 0);
     m->w = v3(0, 0, 0);
     m->o = d->origin;
-    if (!d->enabled)
+    if (!d->enabled) {
+        m->x = xident();
         return;
-    double roll = 0, rolld = 0, pitchd = 0;
+    }
+    double heave = 0, roll = 0, rolld = 0, pitch = 0, pitchd = 0;
     if (d->heave_period_s > 0) {
-        double om = 2.0 * M_PI / d->heave_period_s;
-        m->o.z += d->heave_amp_m * sin(om * t);
-        m->v.z = d->heave_amp_m * om * cos(om * t);
+        double om = 2.0 * M_PI / d->heave_period_s, ph = 2.0 * M_PI * t / d->heave_period_s;
+        heave = d->heave_amp_m * sin(ph);
+        m->v.z = d->heave_amp_m * om * cos(ph);
+    }
+    m->o.z += heave;
+    if (!deck_turns(d)) {
+        m->x = xtrans(v3(0, 0, heave));
+        return;
     }
     if (d->roll_period_s > 0) {
-        double om = 2.0 * M_PI / d->roll_period_s;
-        roll = d->roll_amp_rad * sin(om * t);
-        rolld = d->roll_amp_rad * om * cos(om * t);
+        double om = 2.0 * M_PI / d->roll_period_s, ph = 2.0 * M_PI * t / d->roll_period_s;
+        roll = d->roll_amp_rad * sin(ph);
+        rolld = d->roll_amp_rad * om * cos(ph);
     }
     if (d->pitch_period_s > 0) {
-        double om = 2.0 * M_PI / d->pitch_period_s;
-        pitchd = d->pitch_amp_rad * om * cos(om * t);
+        double om = 2.0 * M_PI / d->pitch_period_s, ph = 2.0 * M_PI * t / d->pitch_period_s;
+        pitch = d->pitch_amp_rad * sin(ph);
+        pitchd = d->pitch_amp_rad * om * cos(ph);
     }
-    m->w = v3(rolld, pitchd * cos(roll), pitchd * sin(roll));
+    double sr = sin(roll), cr = cos(roll);
+    m->x = deck_xform(d, heave, sr, cr, sin(pitch), cos(pitch));
+    m->w = v3(rolld, pitchd * cr, pitchd * sr);
 }
 
 vec3 sim_kin_deck_reach(const scenario *s, const obstacle_def *o)

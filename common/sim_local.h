@@ -319,11 +319,11 @@ struct world {
     vec3 sway_e1[SIM_MAX_BODIES];
     /* A load on a bridle (two or more taut legs from one top end, which make it a rigid
      * pendulum below their meeting point): the coefficient across the line from the meeting
-     * point to its centre of mass (N s/m), which replaces its legs' sway_rope; the one on its
-     * swing rate times its inertia (1/s); and the body its legs hang from (-1: a crane tip,
+     * point to its centre of mass (N s/m), which replaces its legs' sway_rope; a0 times its
+     * inertia on its swing rate (sway_rot); and the body its legs hang from (-1: a crane tip,
      * -2: no bridle). sway_leg marks the legs. */
     double sway_bridle[SIM_MAX_BODIES][2];
-    double sway_rot[SIM_MAX_BODIES][2];
+    double sway_rot[SIM_MAX_BODIES][4]; /* 2 x 2, on the x and y swing rates (N m s) */
     int sway_bridle_top[SIM_MAX_BODIES];
     unsigned char sway_leg[SIM_MAX_ROPES];
     sim_partset parts;

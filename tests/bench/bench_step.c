@@ -88,9 +88,12 @@ static double bench_one(const char *path, int extra_obstacles, double turbulence
     return us;
 }
 
+/* bench_step [DIR [NAME]]: every scenario of DIR (default scenarios), or only those whose
+ * file name contains NAME (for a profiler's run of one). */
 int main(int argc, char **argv)
 {
     const char *dir = argc > 1 ? argv[1] : "scenarios";
+    const char *only = argc > 2 ? argv[2] : NULL;
     DIR *d = opendir(dir);
     if (!d) {
         fprintf(stderr, "bench_step: cannot open %s\n", dir);
@@ -101,7 +104,8 @@ int main(int argc, char **argv)
     struct dirent *e;
     while ((e = readdir(d)) && n < 256) {
         size_t l = strlen(e->d_name);
-        if (l > 5 && strcmp(e->d_name + l - 5, ".json") == 0) {
+        if (l > 5 && strcmp(e->d_name + l - 5, ".json") == 0 &&
+            (!only || strstr(e->d_name, only))) {
             size_t need = strlen(dir) + l + 2;
             names[n] = malloc(need);
             snprintf(names[n], need, "%s/%s", dir, e->d_name);
