@@ -681,13 +681,16 @@ static int is_mark(const uint8_t *c)
 
 /* The operator hoists the bundle well clear of the truck bed: from the "overview" camera,
  * the ground where the sun projects the load's centre is in shadow (darker than bare
- * ground 4 m further out, which is lit), and the landing mark is on the bed below the load. */
+ * ground 4 m west of it, which is lit), and the landing mark is on the bed below the load. */
 static void test_load_casts_a_shadow_on_the_ground_below_it(void **state)
 {
     fixture *f = *state;
     shot s;
-    vec3 load = lift_and_shoot(f, "0 lever TC1 hoist -1\n7 lever TC1 hoist 0\n40 end\n", "overview",
-                               "load-shadow", 9.0, &s, NULL);
+    /* hoisted 10.5 s (about 11 m up): a 250 ms stall of the operator's client on a busy
+     * machine (the deadman puts the levers to neutral) left the bundle at 8.5 m after 7 s,
+     * where its ground shadow lies against the truck bed's side in this view */
+    vec3 load = lift_and_shoot(f, "0 lever TC1 hoist -1\n10.5 lever TC1 hoist 0\n40 end\n",
+                               "overview", "load-shadow", 12.5, &s, NULL);
     assert_false(isnan(load.x));
     fprintf(stderr, "render t %.3f: load at %.2f %.2f %.2f\n", s.t, load.x, load.y, load.z);
     assert_cmp(load.z, >, 5.0); /* high enough for its shadow to fall beside the truck bed */
@@ -702,13 +705,13 @@ static void test_load_casts_a_shadow_on_the_ground_below_it(void **state)
     gfx_camera cam = gfx_camera_vantage_at(f->scn, v, 0, f->scn->vantages[v].look_at, 0, 0);
     gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)s.w / s.h);
     vec3 sh = gfx_shadow_point(load, f->scn->ground_z);
-    vec3 ref = v3(sh.x, sh.y - 4.0, sh.z);
+    vec3 ref = v3(sh.x - 4.0, sh.y, sh.z); /* west of the shadow, away from the truck */
     double xs, ys, xr, yr, share_s, share_r;
     project_into(&vp, sh, &s, &xs, &ys);
     project_into(&vp, ref, &s, &xr, &yr);
     double ls = luminance(&s, xs, ys, 2, &share_s), lr = luminance(&s, xr, yr, 2, &share_r);
     fprintf(stderr,
-            "shadow point %.2f %.2f -> (%.1f, %.1f) luminance %.1f; bare ground 4 m beyond -> "
+            "shadow point %.2f %.2f -> (%.1f, %.1f) luminance %.1f; bare ground 4 m west -> "
             "(%.1f, %.1f) luminance %.1f; ratio %.2f\n",
             sh.x, sh.y, xs, ys, ls, xr, yr, lr, ls / lr);
     /* ground, not the load in front of it */
