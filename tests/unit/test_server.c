@@ -896,7 +896,7 @@ static void old_protocol_version_is_rejected(void **state)
     sv_server_on_receive(fx->srv, 1, PROTO_CH_CONTROL, v7, sizeof v7, fx->now);
     r = last_reject(fx, 1);
     assert_int_equal(r.reason, REJECT_VERSION);
-    assert_string_equal(r.text, "protocol version 7 not supported; this server accepts 5");
+    assert_string_equal(r.text, "protocol version 7 not supported; this server accepts 6");
 }
 
 /* Issue 17 item 14: a display name that is not UTF-8 is repaired (U+FFFD) before it is
