@@ -88,7 +88,7 @@ static uint32_t rnd(uint64_t *s)
 static int bound_socket(const char *ip)
 {
     int fd = socket(AF_INET, SOCK_DGRAM, 0);
-    assert_true(fd >= 0);
+    assert_int_ge(fd, 0);
     struct sockaddr_in a = {.sin_family = AF_INET};
     assert_int_equal(inet_pton(AF_INET, ip, &a.sin_addr), 1);
     if (bind(fd, (struct sockaddr *)&a, sizeof a) != 0)
@@ -297,13 +297,104 @@ static void spoofed_connects_get_nothing_and_a_real_client_joins(void **state)
             (N_SPOOFED + 1) * PER_SOURCE, (N_SPOOFED + 1) * 3, total_sent, N_SPOOFED + 1,
             total_back, (double)total_back / (double)total_sent);
     assert_lt((double)total_back / (double)total_sent, 1.0);
-    assert_true(joined(cl));
+    assert_int_equal(joined(cl), 1);
     cl_client_destroy(cl);
 
     /* The server counted every CONNECT it dropped (the final stats line at the stop). */
     assert_int_equal(it_server_stop(&f->ps, &f->srv, WAIT_S), 0);
     assert_int_equal(last_stat(f->srv.err_path, "connect_dropped"), (N_SPOOFED + 1) * PER_SOURCE);
     assert_int_equal(last_stat(f->srv.err_path, "cookie_bad"), (N_SPOOFED + 1) * 2);
+}
+
+/* Issue 17 item 3 (docs/protocol.md §2, §2.1): an address that has no cookie gets no reply
+ * but the cookie reply, and that only for exactly a request, 12 bytes for 16. Each datagram
+ * below comes from a socket of its own on its own address (127.0.0.70 and up), so what comes
+ * back is charged to it: the first messages the issue measured before the handshake existed
+ * (0 and 1 byte, a 6-byte hello, which got 19-28-byte REJECTs), ENet commands addressed to no
+ * peer (a PING, a reliable SEND), cookie requests one byte short and long, of kind 2, of
+ * version 2, with the padding not zero, and a 1,400-byte datagram of ff ff. */
+static void before_a_cookie_no_reply_is_larger_than_the_request(void **state)
+{
+    fixture *f = *state;
+    uint8_t req[PROTO_COOKIE_REQUEST_LEN];
+    assert_int_equal(proto_encode_cookie_request(req, sizeof req), PROTO_COOKIE_REQUEST_LEN);
+    enum { N_DG = 12, MAX_DG = 1400 };
+    static uint8_t dg[N_DG][MAX_DG];
+    size_t len[N_DG];
+    memset(dg, 0, sizeof dg);
+    int d = 0;
+    len[d++] = 0;
+    dg[d][0] = 0x43;
+    len[d++] = 1;
+    memcpy(dg[d], (uint8_t[]){0x43, MSG_HELLO, PROTO_VERSION & 0xff, PROTO_VERSION >> 8, 1, 'x'},
+           6);
+    len[d++] = 6;
+    /* ENet header for no peer (0x0FFF) with the sent time, then PING (5 | ACKNOWLEDGE). */
+    memcpy(dg[d], (uint8_t[]){0x8f, 0xff, 0x04, 0xd2, 0x85, 0xff, 0x00, 0x01}, 8);
+    len[d++] = 8;
+    /* SEND_RELIABLE (6 | ACKNOWLEDGE) on channel 0, 16 bytes of a hello. */
+    memcpy(dg[d], (uint8_t[]){0x8f, 0xff, 0x04, 0xd2, 0x86, 0x00, 0x00, 0x01, 0x00, 0x10}, 10);
+    memcpy(dg[d] + 10, (uint8_t[]){0x43, MSG_HELLO, PROTO_VERSION & 0xff, 0, 4, '1', '1', '1',
+                                   '1', 4, 'o', 'l', 'g', 'a', 0, 0},
+           16);
+    len[d++] = 26;
+    memcpy(dg[d], req, sizeof req);
+    len[d++] = sizeof req - 1;
+    memcpy(dg[d], req, sizeof req);
+    len[d++] = sizeof req + 1;
+    memcpy(dg[d], req, sizeof req);
+    dg[d][4] = 2;
+    len[d++] = sizeof req;
+    memcpy(dg[d], req, sizeof req);
+    dg[d][5] = 2;
+    len[d++] = sizeof req;
+    memcpy(dg[d], req, sizeof req);
+    dg[d][6] = 1;
+    len[d++] = sizeof req;
+    memset(dg[d], 0xff, MAX_DG);
+    len[d++] = MAX_DG;
+    memcpy(dg[d], req, sizeof req); /* the one that is answered */
+    len[d++] = sizeof req;
+    assert_int_equal(d, N_DG);
+    int fds[N_DG];
+    for (int i = 0; i < N_DG; i++) {
+        char ip[32];
+        snprintf(ip, sizeof ip, "127.0.0.%d", 70 + i);
+        fds[i] = bound_socket(ip);
+        to_server(fds[i], f->srv.port, dg[i], len[i]);
+    }
+    /* The answer to the last one shows the server has read them all (one socket, in order
+     * of arrival); 1 s more shows any late reply (ENet resends after about 0.5 s). */
+    inbox answered = {0};
+    double deadline = it_now() + WAIT_S;
+    while (answered.cookie_replies == 0 && it_now() < deadline) {
+        inbox in = drain(fds[N_DG - 1], NULL);
+        answered.bytes += in.bytes;
+        answered.datagrams += in.datagrams;
+        answered.cookie_replies += in.cookie_replies;
+        it_sleep(0.002);
+    }
+    it_sleep(1.0);
+    long sent = 0, back = 0;
+    for (int i = 0; i < N_DG; i++) {
+        inbox in = drain(fds[i], NULL);
+        if (i == N_DG - 1) {
+            in.bytes += answered.bytes;
+            in.datagrams += answered.datagrams;
+            assert_int_equal(in.datagrams, 1);
+            assert_int_equal(in.bytes, PROTO_COOKIE_REPLY_LEN);
+            assert_int_le(in.bytes, (long)len[i]);
+        } else if (in.datagrams != 0) {
+            fail_msg("datagram %d (%zu bytes): %ld datagrams, %ld bytes back, want none", i,
+                     len[i], in.datagrams, in.bytes);
+        }
+        sent += (long)len[i];
+        back += in.bytes;
+        close(fds[i]);
+    }
+    fprintf(stderr, "before a cookie: %d datagrams, %ld bytes in, %ld bytes back\n", N_DG, sent,
+            back);
+    assert_int_equal(back, PROTO_COOKIE_REPLY_LEN);
 }
 
 /* With --max-per-address 2: ten half-open peers of 127.0.0.1 (CONNECTs with good cookies that
@@ -404,7 +495,7 @@ static void an_enet_client_needs_the_cookie_and_two_channels(void **state)
             got = n > 0 && proto_decode_cookie_reply(rep, (size_t)n, &cookie) == 0;
         }
     }
-    assert_true(got);
+    assert_int_equal(got, 1);
     p = enet_host_connect(h, &srv, 1, cookie);
     assert_non_null(p);
     assert_int_equal(enet_wait_for(h, ENET_EVENT_TYPE_CONNECT, &ev, WAIT_S), 1);
@@ -423,6 +514,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(spoofed_connects_get_nothing_and_a_real_client_joins,
+                                        setup, teardown),
+        cmocka_unit_test_setup_teardown(before_a_cookie_no_reply_is_larger_than_the_request,
                                         setup, teardown),
         cmocka_unit_test_setup_teardown(half_open_peers_do_not_count_against_an_address,
                                         setup_two_per_address, teardown),

@@ -985,6 +985,52 @@ static void garbage_before_hello_is_refused(void **state)
     assert_int_equal(last_reject(fx, 0).reason, REJECT_MALFORMED);
 }
 
+/* Issue 17 item 3 (docs/protocol.md §2 and §2.1): only the cookie reply answers an address
+ * that has not proven itself, and it is never larger than the request; a peer that reaches
+ * the server has connected with a cookie, so its REJECT carries the whole text however short
+ * its first message was: 0 or 1 byte, a 6-byte hello of this version that does not decode, a
+ * 4-byte hello of another version. The sizes are the document's REJECT layout (4.3: magic,
+ * type, reason, str(127) with a one-byte length below 128), not the encoder's. */
+static void a_short_first_message_gets_the_whole_reject_text(void **state)
+{
+    fixture *fx = *state;
+    char other[64];
+    snprintf(other, sizeof other, "protocol version %d not supported; this server accepts %d",
+             PROTO_VERSION - 1, PROTO_VERSION);
+    const struct {
+        uint8_t msg[8];
+        size_t len;
+        int reason;
+        const char *text;
+    } cases[] = {
+        {{0}, 0, REJECT_MALFORMED, "expected a hello"},
+        {{0x43}, 1, REJECT_MALFORMED, "expected a hello"},
+        {{0x43, MSG_HELLO, PROTO_VERSION & 0xff, PROTO_VERSION >> 8, 0x10, 'x'},
+         6,
+         REJECT_MALFORMED,
+         "expected a hello"},
+        {{0x43, MSG_HELLO, (PROTO_VERSION - 1) & 0xff, (PROTO_VERSION - 1) >> 8},
+         4,
+         REJECT_VERSION,
+         other},
+    };
+    for (int c = 0; c < 4; c++) {
+        int slot = c + 1;
+        sv_server_on_connect(fx->srv, slot, "127.0.0.1:40001", fx->now);
+        sv_server_on_receive(fx->srv, slot, PROTO_CH_CONTROL, cases[c].msg, cases[c].len, fx->now);
+        assert_int_equal(count_msgs(fx, slot, MSG_REJECT), 1);
+        const fake_msg *m = &fx->net.m[last_msg(fx, slot, MSG_REJECT)];
+        msg_reject r = last_reject(fx, slot);
+        assert_int_equal(r.reason, cases[c].reason);
+        assert_string_equal(r.text, cases[c].text);
+        size_t text_len = strlen(cases[c].text);
+        assert_int_lt(text_len, 128);
+        assert_int_equal(m->len, 4 + text_len);
+        assert_int_gt(m->len, cases[c].len); /* larger than what the peer sent: allowed */
+        assert_int_equal(fx->net.disconnected[slot], 1);
+    }
+}
+
 static void operator_gets_a_welcome_with_the_scenario(void **state)
 {
     fixture *fx = *state;
@@ -1796,6 +1842,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(wrong_code_is_rejected_without_detail, setup, teardown),
         cmocka_unit_test_setup_teardown(old_protocol_version_is_rejected, setup, teardown),
         cmocka_unit_test_setup_teardown(garbage_before_hello_is_refused, setup, teardown),
+        cmocka_unit_test_setup_teardown(a_short_first_message_gets_the_whole_reject_text, setup,
+                                        teardown),
         cmocka_unit_test_setup_teardown(operator_gets_a_welcome_with_the_scenario, setup, teardown),
         cmocka_unit_test_setup_teardown(
             operator_lost_and_seat_retaken_after_disconnect, setup, teardown),
