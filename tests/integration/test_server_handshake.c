@@ -397,6 +397,75 @@ static void before_a_cookie_no_reply_is_larger_than_the_request(void **state)
     assert_int_equal(back, PROTO_COOKIE_REPLY_LEN);
 }
 
+/* The number right after `phrase` in docs/NAME, whose runs of white space (line breaks
+ * included) count as one space; fails the test when the phrase is not there. */
+static long doc_number_after(const char *name, const char *phrase)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/docs/%s", CRANE_SOURCE_DIR, name);
+    char *t = it_read_file(path, NULL);
+    if (!t)
+        fail_msg("cannot read %s", path);
+    size_t w = 0;
+    for (size_t r = 0; t[r]; r++) {
+        int sp = t[r] == ' ' || t[r] == '\n' || t[r] == '\t';
+        if (sp && w > 0 && t[w - 1] == ' ')
+            continue;
+        t[w++] = sp ? ' ' : t[r];
+    }
+    t[w] = 0;
+    const char *p = strstr(t, phrase);
+    if (!p) {
+        free(t);
+        fail_msg("docs/%s no longer says \"%s\"", name, phrase);
+    }
+    char *end = NULL;
+    long v = strtol(p + strlen(phrase), &end, 10);
+    int ok = end != p + strlen(phrase);
+    free(t);
+    if (!ok)
+        fail_msg("docs/%s: no number after \"%s\"", name, phrase);
+    return v;
+}
+
+/* Issue 17 item 6 (docs/protocol.md §10, docs/server.md's command line): a server started
+ * without --snapshot-hz, --tick or --operator-hz tells a viewer in its WELCOME the viewers'
+ * default snapshot rate the documents give, and an operator the tick rate they give. The
+ * numbers are read from the documents, so a change of either side fails here. */
+static void the_welcome_has_the_documented_default_rates(void **state)
+{
+    fixture *f = *state;
+    long viewer_hz =
+        doc_number_after("protocol.md", "viewers at the snapshot rate (default ");
+    long operator_hz =
+        doc_number_after("protocol.md", "operators get a snapshot every tick (default ");
+    assert_int_equal(doc_number_after("server.md", "| `--snapshot-hz HZ` | "), viewer_hz);
+    assert_int_equal(doc_number_after("server.md", "| `--tick HZ` | "), operator_hz);
+    const char *roles[2] = {"observer", "operator"};
+    long want[2] = {viewer_hz, operator_hz};
+    for (int i = 0; i < 2; i++) {
+        char err[256];
+        cl_client *cl = NULL;
+        cl_config cfg = {.host = "127.0.0.1",
+                         .port = f->srv.port,
+                         .code = it_server_code(&f->srv, roles[i], NULL),
+                         .name = roles[i]};
+        assert_non_null(cfg.code);
+        assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
+        double deadline = it_now() + WAIT_S;
+        while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
+            cl_client_service(cl, 5);
+        assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
+        const cl_welcome *w = cl_client_welcome(cl);
+        assert_non_null(w);
+        fprintf(stderr, "%s: snapshot_hz %d (documented %ld), tick_hz %d\n", roles[i],
+                w->snapshot_hz, want[i], w->tick_hz);
+        assert_int_equal(w->snapshot_hz, want[i]);
+        assert_int_equal(w->tick_hz, operator_hz);
+        cl_client_destroy(cl);
+    }
+}
+
 /* With --max-per-address 2: ten half-open peers of 127.0.0.1 (CONNECTs with good cookies that
  * never acknowledge the VERIFY_CONNECT) do not keep two clients from joining from the same
  * address; a third connected one is refused for the address. */
@@ -517,6 +586,8 @@ int main(void)
                                         setup, teardown),
         cmocka_unit_test_setup_teardown(before_a_cookie_no_reply_is_larger_than_the_request,
                                         setup, teardown),
+        cmocka_unit_test_setup_teardown(the_welcome_has_the_documented_default_rates, setup,
+                                        teardown),
         cmocka_unit_test_setup_teardown(half_open_peers_do_not_count_against_an_address,
                                         setup_two_per_address, teardown),
         cmocka_unit_test_setup_teardown(an_enet_client_needs_the_cookie_and_two_channels, setup,
