@@ -1338,6 +1338,63 @@ static void snapshots_carry_the_anemometer_sampled_once_a_second(void **state)
     assert_in_range(changes, 2, 5);
 }
 
+/* The wind (m/s, centi-degrees) of the newest snapshot sent to slot since the last
+ * fake_clear; fails the test when there is none. */
+static void newest_wind(const fixture *fx, int slot, double *mps, int *cdeg)
+{
+    int i = last_msg(fx, slot, MSG_SNAPSHOT);
+    if (i < 0)
+        fail_msg("no snapshot sent to slot %d", slot);
+    msg_snapshot *snap = malloc(sizeof *snap);
+    assert_non_null(snap);
+    /* Nothing acknowledged: every snapshot is full and decodes without a baseline. */
+    assert_int_equal(proto_decode_snapshot(fx->net.m[i].data, fx->net.m[i].len, NULL, snap), 0);
+    *mps = snap->state.wind_dmps / 10.0;
+    *cdeg = snap->state.wind_dir_cdeg;
+    free(snap);
+}
+
+/* Issue 17 item 8 (docs/protocol.md section 5, wind_dmps: the anemometer, the whole wind,
+ * mean and gusts, sampled once a second and at once when the wind is set). An instructor
+ * sets 12 m/s towards 1.5 rad without a sinusoidal gust: the next snapshot reads 12.0 m/s
+ * and 85.94 deg (1.5 rad). A discrete gust of 8 m/s (rise 0.5 s, 6 s long,
+ * docs/scenario-format.md) adds its peak while held: 20.0 m/s, neither the steady 12 nor the
+ * gust's 8, and 12.0 again once it is over. */
+static void the_snapshot_wind_is_steady_plus_gust(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 1, "4444", "otto");
+    join(fx, 2, "3333", "ines");
+    tick(fx, 30);
+    send_icmd(fx, 2, (msg_instructor){.cmd = ICMD_SET_WIND, .wind = {12, 1.5f, 0, 0}});
+    fake_clear(&fx->net);
+    tick(fx, 3); /* a viewer's snapshot is due every third tick at 20 Hz */
+    double mps;
+    int cdeg;
+    newest_wind(fx, 1, &mps, &cdeg);
+    assert_near(mps, 12.0, 0.05 + 1e-9);
+    assert_in_range(cdeg, 8593, 8595); /* 1.5 rad = 85.9437 deg */
+    send_icmd(fx, 2,
+              (msg_instructor){.cmd = ICMD_SET_GUST,
+                               .gust_kind = PROTO_GUST_DISCRETE,
+                               .gust = {8, 0.5f, 6}});
+    fake_clear(&fx->net);
+    tick(fx, 3); /* at once: the gust has just started (0 m/s of it) */
+    newest_wind(fx, 1, &mps, &cdeg);
+    assert_near(mps, 12.0, 0.05 + 1e-9);
+    fake_clear(&fx->net);
+    /* 2.5 s on: the newest whole-second sample is 1.5..2.5 s into the gust, held at peak. */
+    tick(fx, 156);
+    newest_wind(fx, 1, &mps, &cdeg);
+    assert_near(mps, 20.0, 0.05 + 1e-9);
+    assert_in_range(cdeg, 8593, 8595); /* a gust changes the speed, not the direction */
+    fake_clear(&fx->net);
+    /* 8.5 s after its start the newest sample is past its 6 s. */
+    tick(fx, 375);
+    newest_wind(fx, 1, &mps, &cdeg);
+    assert_near(mps, 12.0, 0.05 + 1e-9);
+}
+
 /* The newest MSG_SESSION_INFO of session `id` sent to slot, decoded into *out; 0 if none. */
 static int session_info(const fixture *fx, int slot, uint32_t id, msg_session_info *out)
 {
@@ -1860,6 +1917,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(only_the_instructor_pauses_and_pause_stops_the_clock, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(events_reach_every_member_once_in_order, setup, teardown),
+        cmocka_unit_test_setup_teardown(the_snapshot_wind_is_steady_plus_gust, setup, teardown),
         cmocka_unit_test_setup_teardown(snapshots_carry_the_anemometer_sampled_once_a_second, setup,
                                         teardown),
         cmocka_unit_test(a_slew_brake_that_fails_to_hold_creeps_the_way_it_last_turned),
