@@ -1566,6 +1566,55 @@ static void garbage_gets_a_peer_kicked(void **state)
     assert_int_equal(count_events(fx, 0, PEV_ROLE_LEFT, NULL), 1);
 }
 
+/* Issue 17 item 15 (docs/protocol.md §10, docs/server.md "Authority and input checks"):
+ * bad messages are counted in windows of 10 s, each starting at the first bad message after
+ * the previous window ended; the 51st in one window kicks, 50 do not. The numbers are the
+ * documents', not SV_BAD_LIMIT: sam's 50 over 9 s keep the seat and the 51st at 10.000 s
+ * kicks it; ines's 51st at 10.001 s opens a new window, where the 51st kicks again; otto's
+ * messages of 513 bytes (one over PROTO_MAX_CLIENT_MSG) are bad ones too. */
+static void the_51st_bad_message_in_10_s_kicks_and_the_50th_does_not(void **state)
+{
+    fixture *fx = *state;
+    join(fx, 1, "2222", "sam");
+    join(fx, 2, "3333", "ines");
+    join(fx, 3, "4444", "otto");
+    uint8_t junk[] = {PROTO_MAGIC, 77, 1, 2};
+    uint64_t t0 = fx->now;
+    for (int i = 0; i < 50; i++) {
+        uint64_t t = t0 + (uint64_t)i * 9000 / 49; /* 0 .. 9 s */
+        sv_server_on_receive(fx->srv, 1, PROTO_CH_CONTROL, junk, sizeof junk, t);
+        sv_server_on_receive(fx->srv, 2, PROTO_CH_CONTROL, junk, sizeof junk, t);
+    }
+    assert_int_equal(fx->srv->clients[1].state, SV_CL_JOINED);
+    assert_int_equal(fx->srv->clients[2].state, SV_CL_JOINED);
+    assert_int_equal(count_msgs(fx, 1, MSG_REJECT), 0);
+    sv_server_on_receive(fx->srv, 1, PROTO_CH_CONTROL, junk, sizeof junk, t0 + 10000);
+    msg_reject r = last_reject(fx, 1);
+    assert_int_equal(r.reason, REJECT_KICKED);
+    assert_string_equal(r.text, "too many malformed messages");
+    assert_int_equal(fx->net.disconnected[1], 1);
+    sv_server_on_receive(fx->srv, 2, PROTO_CH_CONTROL, junk, sizeof junk, t0 + 10001);
+    assert_int_equal(fx->srv->clients[2].state, SV_CL_JOINED);
+    assert_int_equal(fx->srv->clients[2].n_bad, 51);
+    for (int i = 0; i < 49; i++)
+        sv_server_on_receive(fx->srv, 2, PROTO_CH_CONTROL, junk, sizeof junk, t0 + 12000);
+    assert_int_equal(fx->srv->clients[2].state, SV_CL_JOINED); /* 50 in the second window */
+    sv_server_on_receive(fx->srv, 2, PROTO_CH_CONTROL, junk, sizeof junk, t0 + 12000);
+    assert_int_equal(last_reject(fx, 2).reason, REJECT_KICKED);
+    assert_int_equal(fx->net.disconnected[2], 1);
+
+    static uint8_t big[PROTO_MAX_CLIENT_MSG + 1];
+    msg_ack a = {.ack_tick = 1};
+    assert_int_gt(proto_encode_ack(big, sizeof big, &a), 0); /* an ACK with trailing zeros */
+    for (int i = 0; i < 50; i++)
+        sv_server_on_receive(fx->srv, 3, PROTO_CH_STATE, big, sizeof big, t0 + 13000);
+    assert_int_equal(fx->srv->clients[3].state, SV_CL_JOINED);
+    assert_int_equal(fx->srv->clients[3].n_bad, 50);
+    sv_server_on_receive(fx->srv, 3, PROTO_CH_STATE, big, sizeof big, t0 + 13000);
+    assert_int_equal(last_reject(fx, 3).reason, REJECT_KICKED);
+    assert_int_equal(fx->net.disconnected[3], 1);
+}
+
 static void garbage_spread_over_time_is_only_counted(void **state)
 {
     fixture *fx = *state;
@@ -1926,6 +1975,8 @@ int main(void)
                                         teardown),
         cmocka_unit_test_setup_teardown(garbage_gets_a_peer_kicked, setup, teardown),
         cmocka_unit_test_setup_teardown(garbage_spread_over_time_is_only_counted, setup, teardown),
+        cmocka_unit_test_setup_teardown(the_51st_bad_message_in_10_s_kicks_and_the_50th_does_not,
+                                        setup, teardown),
         cmocka_unit_test_setup_teardown(silent_peer_is_dropped_after_the_hello_timeout, setup,
                                         teardown),
         cmocka_unit_test(instructor_lists_sessions_and_watches_another_one),
