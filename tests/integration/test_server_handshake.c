@@ -530,6 +530,30 @@ static int enet_wait_for(ENetHost *h, ENetEventType type, ENetEvent *ev, double 
     return 0;
 }
 
+/* A cookie for host h's socket from the server at srv, asked for every 200 ms as
+ * docs/protocol.md §2.1 says (fails the test after the guard time). */
+static uint32_t enet_cookie(ENetHost *h, const ENetAddress *srv)
+{
+    uint8_t req[PROTO_COOKIE_REQUEST_LEN], rep[64];
+    proto_encode_cookie_request(req, sizeof req);
+    ENetBuffer b = {.data = req, .dataLength = sizeof req};
+    uint32_t cookie = 0;
+    int got = 0;
+    double deadline = it_now() + WAIT_S;
+    while (!got && it_now() < deadline) {
+        assert_int_equal(enet_socket_send(h->socket, srv, &b, 1), (int)sizeof req);
+        enet_uint32 cond = ENET_SOCKET_WAIT_RECEIVE;
+        if (enet_socket_wait(h->socket, &cond, 200) == 0 && (cond & ENET_SOCKET_WAIT_RECEIVE)) {
+            ENetAddress from;
+            ENetBuffer rb = {.data = rep, .dataLength = sizeof rep};
+            int n = enet_socket_receive(h->socket, &from, &rb, 1);
+            got = n > 0 && proto_decode_cookie_reply(rep, (size_t)n, &cookie) == 0;
+        }
+    }
+    assert_int_equal(got, 1);
+    return cookie;
+}
+
 static void an_enet_client_needs_the_cookie_and_two_channels(void **state)
 {
     fixture *f = *state;
@@ -548,23 +572,7 @@ static void an_enet_client_needs_the_cookie_and_two_channels(void **state)
     enet_peer_reset(p);
 
     /* The cookie from the host's own socket, then a one-channel connect with it. */
-    uint8_t req[PROTO_COOKIE_REQUEST_LEN], rep[64];
-    proto_encode_cookie_request(req, sizeof req);
-    ENetBuffer b = {.data = req, .dataLength = sizeof req};
-    uint32_t cookie = 0;
-    int got = 0;
-    double deadline = it_now() + WAIT_S;
-    while (!got && it_now() < deadline) {
-        assert_int_equal(enet_socket_send(h->socket, &srv, &b, 1), (int)sizeof req);
-        enet_uint32 cond = ENET_SOCKET_WAIT_RECEIVE;
-        if (enet_socket_wait(h->socket, &cond, 200) == 0 && (cond & ENET_SOCKET_WAIT_RECEIVE)) {
-            ENetAddress from;
-            ENetBuffer rb = {.data = rep, .dataLength = sizeof rep};
-            int n = enet_socket_receive(h->socket, &from, &rb, 1);
-            got = n > 0 && proto_decode_cookie_reply(rep, (size_t)n, &cookie) == 0;
-        }
-    }
-    assert_int_equal(got, 1);
+    uint32_t cookie = enet_cookie(h, &srv);
     p = enet_host_connect(h, &srv, 1, cookie);
     assert_non_null(p);
     assert_int_equal(enet_wait_for(h, ENET_EVENT_TYPE_CONNECT, &ev, WAIT_S), 1);
@@ -577,6 +585,135 @@ static void an_enet_client_needs_the_cookie_and_two_channels(void **state)
     assert_int_equal(enet_wait_for(h, ENET_EVENT_TYPE_DISCONNECT, &ev, WAIT_S), 1);
     enet_host_destroy(h);
     enet_deinitialize();
+}
+
+/* Services h for s seconds, adding the REJECTs received to *rejected and the disconnects
+ * to *gone. */
+static void serve_for(ENetHost *h, double s, int *rejected, int *gone)
+{
+    ENetEvent ev;
+    double until = it_now() + s;
+    while (it_now() < until)
+        if (enet_host_service(h, &ev, 5) > 0) {
+            if (ev.type == ENET_EVENT_TYPE_RECEIVE) {
+                *rejected += proto_peek_type(ev.packet->data, ev.packet->dataLength) == MSG_REJECT;
+                enet_packet_destroy(ev.packet);
+            }
+            *gone += ev.type == ENET_EVENT_TYPE_DISCONNECT;
+        }
+}
+
+/* Issue 17 item 15 (docs/protocol.md §10): a message larger than the server's ENet maximum
+ * packet size (the "max packet N bytes" it logs) is dropped by ENet before the server sees
+ * it and is not counted; messages over 512 bytes that do arrive are bad ones, and the 51st
+ * kicks. An observer on ENet itself sends 20 messages of N + 1 bytes (unreliable fragments
+ * on the state channel, so that nothing waits for their acknowledgement), is still joined
+ * 1 s later, then sends 50 reliable 513-byte messages, is still joined 1 s later, and is
+ * kicked by the 51st; the server's counters at the disconnect say 52 messages (the hello and
+ * the 51), 51 bad. The 1 s waits only let the messages arrive (the unit test checks the
+ * window's edge): the 51 bad ones fall in one 10 s window unless the machine stalls. */
+static void oversized_messages_are_dropped_uncounted_and_513_bytes_count(void **state)
+{
+    fixture *f = *state;
+    char *err_log = it_read_file(f->srv.err_path, NULL);
+    assert_non_null(err_log);
+    const char *mp = strstr(err_log, "max packet ");
+    assert_non_null(mp);
+    long max_packet = strtol(mp + strlen("max packet "), NULL, 10);
+    free(err_log);
+    assert_int_ge(max_packet, 8192);
+
+    assert_int_equal(enet_initialize(), 0);
+    ENetHost *h = enet_host_create(NULL, 1, PROTO_CH_COUNT, 0, 0);
+    assert_non_null(h);
+    ENetAddress srv = {.port = f->srv.port};
+    assert_int_equal(enet_address_set_host_ip(&srv, "127.0.0.1"), 0);
+    uint32_t cookie = enet_cookie(h, &srv);
+    ENetPeer *p = enet_host_connect(h, &srv, PROTO_CH_COUNT, cookie);
+    assert_non_null(p);
+    ENetEvent ev;
+    assert_int_equal(enet_wait_for(h, ENET_EVENT_TYPE_CONNECT, &ev, WAIT_S), 1);
+    msg_hello hello = {.version = PROTO_VERSION};
+    snprintf(hello.code, sizeof hello.code, "%s", it_server_code(&f->srv, "observer", NULL));
+    snprintf(hello.name, sizeof hello.name, "oversize");
+    uint8_t buf[128];
+    int n = proto_encode_hello(buf, sizeof buf, &hello);
+    assert_int_gt(n, 0);
+    enet_peer_send(p, PROTO_CH_CONTROL,
+                   enet_packet_create(buf, (size_t)n, ENET_PACKET_FLAG_RELIABLE));
+    int welcomed = 0;
+    double deadline = it_now() + WAIT_S;
+    while (!welcomed && enet_wait_for(h, ENET_EVENT_TYPE_RECEIVE, &ev, deadline - it_now())) {
+        welcomed = proto_peek_type(ev.packet->data, ev.packet->dataLength) == MSG_WELCOME;
+        enet_packet_destroy(ev.packet);
+    }
+    assert_int_equal(welcomed, 1);
+
+    uint8_t *big = calloc(1, (size_t)max_packet + 1);
+    assert_non_null(big);
+    big[0] = PROTO_MAGIC;
+    big[1] = MSG_ACK;
+    uint32_t sent_before = h->totalSentData;
+    for (int i = 0; i < 20; i++)
+        assert_int_equal(enet_peer_send(p, PROTO_CH_STATE,
+                                        enet_packet_create(big, (size_t)max_packet + 1,
+                                                           ENET_PACKET_FLAG_UNRELIABLE_FRAGMENT)),
+                         0);
+    int rejected = 0, gone = 0;
+    serve_for(h, 1.0, &rejected, &gone);
+    /* They did go out (20 x N + 1 bytes, plus headers). */
+    assert_int_ge((long)(h->totalSentData - sent_before), 20 * (max_packet + 1));
+    assert_int_equal(rejected, 0);
+    assert_int_equal(gone, 0);
+    assert_int_equal(p->state, ENET_PEER_STATE_CONNECTED);
+
+    /* 50 bad ones keep the seat (70 would not, had the 20 been counted), the 51st kicks. */
+    for (int i = 0; i < 50; i++)
+        enet_peer_send(p, PROTO_CH_CONTROL,
+                       enet_packet_create(big, PROTO_MAX_CLIENT_MSG + 1, ENET_PACKET_FLAG_RELIABLE));
+    serve_for(h, 1.0, &rejected, &gone);
+    assert_int_equal(rejected, 0);
+    assert_int_equal(gone, 0);
+    enet_peer_send(p, PROTO_CH_CONTROL,
+                   enet_packet_create(big, PROTO_MAX_CLIENT_MSG + 1, ENET_PACKET_FLAG_RELIABLE));
+    free(big);
+    msg_reject r = {0};
+    deadline = it_now() + WAIT_S;
+    while (!gone && it_now() < deadline)
+        if (enet_host_service(h, &ev, 5) > 0) {
+            if (ev.type == ENET_EVENT_TYPE_RECEIVE) {
+                if (proto_peek_type(ev.packet->data, ev.packet->dataLength) == MSG_REJECT)
+                    assert_int_equal(
+                        proto_decode_reject(ev.packet->data, ev.packet->dataLength, &r), 0);
+                enet_packet_destroy(ev.packet);
+            }
+            gone = ev.type == ENET_EVENT_TYPE_DISCONNECT;
+        }
+    assert_int_equal(gone, 1);
+    assert_int_equal(r.reason, REJECT_KICKED);
+    assert_string_equal(r.text, "too many malformed messages");
+    enet_host_destroy(h);
+    enet_deinitialize();
+
+    /* The server's counters for the client, logged at its disconnect. */
+    char *line = NULL;
+    deadline = it_now() + WAIT_S;
+    while (!line && it_now() < deadline) {
+        char *t = it_read_file(f->srv.err_path, NULL);
+        const char *c = t ? strstr(t, "'oversize' (") : NULL;
+        c = c ? strstr(c, "disconnected: ") : NULL;
+        if (c) {
+            const char *e = strchr(c, '\n');
+            line = strndup(c, e ? (size_t)(e - c) : strlen(c));
+        }
+        free(t);
+        if (!line)
+            it_sleep(0.01);
+    }
+    assert_non_null(line);
+    fprintf(stderr, "max packet %ld bytes; server: %s\n", max_packet, line);
+    assert_prefix(line, "disconnected: 52 messages, 51 bad,");
+    free(line);
 }
 
 int main(void)
@@ -592,6 +729,8 @@ int main(void)
                                         setup_two_per_address, teardown),
         cmocka_unit_test_setup_teardown(an_enet_client_needs_the_cookie_and_two_channels, setup,
                                         teardown),
+        cmocka_unit_test_setup_teardown(oversized_messages_are_dropped_uncounted_and_513_bytes_count,
+                                        setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
