@@ -938,8 +938,10 @@ static int session_step(app *a, int dir)
 
 /* The admin's lobby (docs/client.md): the scenario library, Up/Down to choose, Enter to
  * open a session of it (its join codes are shown), J to watch the session opened last,
- * Esc to quit. Plain text on the HUD layer, nothing else is drawn. */
-static void lobby_frame(app *a)
+ * Esc to quit. Plain text on the HUD layer over an opaque panel the size of the window:
+ * without it the pale grey lines stood on the sky and the ground grid behind (the first
+ * file's line on the horizon could not be read). */
+static void lobby_frame(app *a, int win_w, int win_h)
 {
     const win_input *in = &a->in;
     double now = mono_now();
@@ -969,6 +971,8 @@ static void lobby_frame(app *a)
         }
     }
     hud_batch_clear(a->batch);
+    static const float panel[3] = {0.07f, 0.08f, 0.10f};
+    hud_backdrop(a->batch, 0, 0, (float)win_w, (float)win_h, panel);
     const float white[4] = {1, 1, 1, 1}, dim[4] = {0.7f, 0.75f, 0.8f, 1},
                 sel[4] = {1, 0.85f, 0.3f, 1};
     char line[200];
@@ -1754,6 +1758,7 @@ int windowed_run(const app_options *o)
     double last = mono_now(), fps = 0, avg_dt = 0.02, shot_due = -1;
     while (!win_should_close(a->win)) {
         double t_frame = mono_now();
+        int lobby_drawn = 0; /* this frame is the admin's lobby */
         double dt = t_frame - last;
         last = t_frame;
         if (dt > 0 && dt < 1)
@@ -1834,7 +1839,8 @@ int windowed_run(const app_options *o)
                 hud_text(a->batch, 1, 20, 70, red, cl_client_reason(a->cl));
             }
         } else if (cl_client_state(a->cl) == CL_STATE_JOINED && cl_client_in_lobby(a->cl)) {
-            lobby_frame(a);
+            lobby_frame(a, win_w, win_h);
+            lobby_drawn = 1;
         } else {
             hud_batch_clear(a->batch);
             const float c[4] = {1, 1, 1, 1};
@@ -1883,9 +1889,13 @@ int windowed_run(const app_options *o)
             /* the first frame of the session is on screen (swapped) */
             a->t_first_frame = t_done;
             a->cpu_first_frame = cpu_now();
-            if (o->screenshot_path)
+            if (o->screenshot_path && shot_due < 0)
                 shot_due = a->t_first_frame + o->after_s;
         }
+        /* The lobby has no snapshots, so no session frame: its --screenshot counts from its
+         * own first frame on screen, or it would wait for ever. */
+        if (lobby_drawn && o->screenshot_path && shot_due < 0)
+            shot_due = t_done + o->after_s;
         if (a->t_first_frame > 0) {
             a->frame_ms[a->n_frames % FRAME_SAMPLES] = (float)((t_done - t_frame) * 1000.0);
             a->n_frames++;

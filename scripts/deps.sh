@@ -17,6 +17,7 @@ pkgs=(
   xvfb xauth libgl1-mesa-dri    # render tests: xvfb-run with Mesa llvmpipe
   libopenal-dev                 # the windowed client's sound (OpenAL Soft)
   chromium                      # test_debrief renders a debrief in headless Chromium
+  xdotool                       # test_render_lobby presses the admin's keys under Xvfb
 )
 
 missing=()
