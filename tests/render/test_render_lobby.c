@@ -32,6 +32,7 @@
 #include <cmocka.h>
 
 #include "../support/asserts.h"
+#include "render_keys.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -94,7 +95,7 @@ static int setup(void **state)
     if (!f || it_tmpdir(f->dir, sizeof f->dir, "render-lobby") != 0)
         return -1;
     mkdir(IMG_DIR, 0755);
-    f->xdotool = system("xdotool version >/dev/null 2>&1") == 0;
+    f->xdotool = rk_have_xdotool();
     char err[512];
     snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", SCENARIO,       "--scenarios", LIBRARY,
@@ -139,27 +140,6 @@ static pid_t admin_window(fixture *f, const char *name, const char *png, const c
     return p;
 }
 
-/* Presses keys (xdotool key names) in the window of the client pid, one every 150 ms. */
-static void press(pid_t pid, const char *keys)
-{
-    char cmd[512];
-    snprintf(cmd, sizeof cmd,
-             "w=$(xdotool search --sync --pid %ld --name '^crane-client$' | head -1) && "
-             "xdotool windowfocus --sync \"$w\" && xdotool key --delay 150 %s",
-             (long)pid, keys);
-    assert_int_equal(system(cmd), 0);
-}
-
-typedef struct {
-    uint8_t *rgb;
-    int w, h;
-} image;
-
-static const uint8_t *px(const image *s, int x, int y)
-{
-    return s->rgb + ((size_t)y * (size_t)s->w + (size_t)x) * 3;
-}
-
 /* Colour bands, written down here from what an admin should see (docs/operating.md). */
 static int is_yellow(const uint8_t *c) /* the selected file */
 {
@@ -179,25 +159,6 @@ static int is_text(const uint8_t *c) /* any lettering on the lobby's dark panel 
 static int is_panel(const uint8_t *c) /* the lobby's opaque panel: near black, bluish */
 {
     return c[0] < 40 && c[1] < 40 && c[2] < 45;
-}
-
-/* The rows y0..y1 with at least min pixels of a colour in columns x0..x1, grouped into
- * lines (rows less than 4 apart are one line); the lines' first rows go to first[]. */
-static int lines(const image *s, int x0, int x1, int y0, int y1, int min,
-                 int (*band)(const uint8_t *), int *first, int max)
-{
-    int n = 0, last = -100;
-    for (int y = y0; y <= y1 && y < s->h; y++) {
-        int k = 0;
-        for (int x = x0; x <= x1 && x < s->w; x++)
-            k += band(px(s, x, y));
-        if (k < min)
-            continue;
-        if (y - last >= 4 && n < max)
-            first[n++] = y;
-        last = y;
-    }
-    return n;
 }
 
 /* The first join of the session in a client's stderr ("joined session N as ..."). */
@@ -223,17 +184,17 @@ test_the_lobby_opens_a_library_session_and_the_picker_stops_at_real_sessions(voi
     assert_int_equal(it_file_wait_for(f->srv.err_path, "'adm' joined as the admin (lobby)", 60), 1);
     assert_int_equal(joined(err, 0, 60), 1);
     it_sleep(2.0); /* the library's list arrives (asked on the lobby's first frame) */
-    press(p, "Down Return");
+    rk_press(p, "Down Return");
     snprintf(needle, sizeof needle, "session 2: opened from %s/%s by adm", LIBRARY, f->second);
     assert_int_equal(it_file_wait_for(f->srv.err_path, needle, 30), 1);
     it_sleep(1.0); /* the session's info (its join codes) reaches the lobby */
-    press(p, "j");
+    rk_press(p, "j");
     assert_int_equal(joined(err, 2, 30), 1);
     it_sleep(3.0); /* the instructor's session list (asked every 2 s) */
-    press(p, "Next Next Next Return");
+    rk_press(p, "Next Next Next Return");
     assert_int_equal(joined(err, 1, 30), 1);
     it_sleep(3.0);
-    press(p, "Prior Prior Prior Return");
+    rk_press(p, "Prior Prior Prior Return");
     /* joined session 2 a second time: its line after the join of session 1 */
     double t0 = it_now();
     int twice = 0;
@@ -260,13 +221,13 @@ static void test_a_lobby_window_takes_its_screenshot_and_shows_the_library(void 
     if (f->xdotool) {
         assert_int_equal(joined(err, 0, 60), 1);
         it_sleep(2.0); /* the library's list arrives */
-        press(p, "Down");
+        rk_press(p, "Down");
     }
     int st = it_wait(&f->ps, p, 60.0);
     if (st != 0)
         fprintf(stderr, "the lobby window exited with %d; see %s\n", st, err);
     assert_int_equal(st, 0);
-    image s = {0};
+    rk_image s = {0};
     assert_int_equal(gfx_png_read(png, &s.rgb, &s.w, &s.h), 0);
     assert_int_equal(s.w, W);
     assert_int_equal(s.h, H);
@@ -275,20 +236,20 @@ static void test_a_lobby_window_takes_its_screenshot_and_shows_the_library(void 
     int panel = 0;
     for (int y = H - 60; y < H; y++)
         for (int x = 0; x < W; x++)
-            panel += is_panel(px(&s, x, y));
+            panel += is_panel(rk_px(&s, x, y));
     assert_int_equal(panel, 60 * W);
     /* the header: white text across the top */
-    int n_head = lines(&s, 20, 400, 10, 60, 8, is_white, head, 8);
+    int n_head = rk_lines(&s, 20, 400, 10, 60, 8, is_white, head, 8);
     assert_int_equal(n_head, 1);
     /* the library: its lines in the file-name column, below the header */
     int lib_top = head[0] + 20, lib_bottom = lib_top + 22 * f->n_lib + 4;
-    int n_text = lines(&s, 20, 200, lib_top, lib_bottom, 8, is_text, text, 64);
+    int n_text = rk_lines(&s, 20, 200, lib_top, lib_bottom, 8, is_text, text, 64);
     fprintf(stderr, "header at y=%d; %d text lines from y=%d to %d (library %d)\n", head[0], n_text,
             lib_top, lib_bottom, f->n_lib);
     for (int i = 0; i < n_text; i++)
         fprintf(stderr, "  line %d at y=%d\n", i, text[i]);
     assert_int_equal(n_text, f->n_lib);
-    int n_sel = lines(&s, 20, 400, 10, H - 1, 8, is_yellow, sel, 8);
+    int n_sel = rk_lines(&s, 20, 400, 10, H - 1, 8, is_yellow, sel, 8);
     assert_int_equal(n_sel, 1);
     /* Down chose the second file; without xdotool the first stays chosen */
     assert_int_equal(sel[0], text[f->xdotool ? 1 : 0]);
