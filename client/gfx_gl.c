@@ -93,7 +93,7 @@ static const char *box_vs =
     "layout(location=5) in vec4 i_m3;\n"
     "layout(location=6) in vec4 i_col;\n"
     "uniform mat4 u_vp;\n"
-    "uniform vec3 u_sun;\n" /* direction towards the sun */
+    "uniform vec3 u_sun;\n"  /* direction towards the sun */
     "uniform float u_pix;\n" /* a pixel's angle: metres per pixel per metre of view depth */
     "uniform vec3 u_eye;\n"
     "out vec3 v_col;\n" GLSL_FOG "void main() {\n"
@@ -591,8 +591,8 @@ void gfx_renderer_destroy(gfx_renderer *r)
 {
     if (!r)
         return;
-    GLuint progs[6] = {r->prog_box,   r->prog_ground, r->prog_shadow,
-                       r->prog_hud,   r->prog_solid,  r->prog_shadow_clip};
+    GLuint progs[6] = {r->prog_box, r->prog_ground, r->prog_shadow,
+                       r->prog_hud, r->prog_solid,  r->prog_shadow_clip};
     for (int i = 0; i < 6; i++)
         if (progs[i])
             glDeleteProgram(progs[i]);
@@ -795,19 +795,12 @@ static void draw_scene(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glDisable(GL_BLEND);
     }
     glDisable(GL_CULL_FACE);
-
 }
 
-static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
-                       double shadow_z, const gfx_recv *recv, int n_recv, const gfx_camera *cam, int fb_w, int fb_h,
-                       const hud_vert *hb, int nb, const hud_vert *hv, int nv, int win_w, int win_h)
+/* Clears the bound target (within any scissor) to the sky, with depth and stencil, and
+ * sets the depth test the scene is drawn with. */
+static void clear_to_sky(void)
 {
-    vec3 sun = gfx_sun_dir();
-    gfx_mat4 vp = gfx_camera_viewproj(cam, fb_h > 0 ? (double)fb_w / fb_h : 1.0);
-
-    ms_ensure(r, fb_w, fb_h);
-    glBindFramebuffer(GL_FRAMEBUFFER, r->samples > 0 ? r->ms_fbo : 0);
-    glViewport(0, 0, fb_w, fb_h);
     glClearColor(0.62f, 0.75f, 0.90f, 1.0f);
     glClearStencil(0);
     glDepthMask(GL_TRUE);
@@ -815,6 +808,20 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
+}
+
+static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
+                       double shadow_z, const gfx_recv *recv, int n_recv, const gfx_camera *cam,
+                       int fb_w, int fb_h, const hud_vert *hb, int nb, const hud_vert *hv, int nv,
+                       int win_w, int win_h)
+{
+    vec3 sun = gfx_sun_dir();
+    gfx_mat4 vp = gfx_camera_viewproj(cam, fb_h > 0 ? (double)fb_w / fb_h : 1.0);
+
+    ms_ensure(r, fb_w, fb_h);
+    glBindFramebuffer(GL_FRAMEBUFFER, r->samples > 0 ? r->ms_fbo : 0);
+    glViewport(0, 0, fb_w, fb_h);
+    clear_to_sky();
 
     /* 0. the HUD's opaque backdrops, at the near plane: nothing of the scene passes the
      * depth test behind them. Both HUD lists go into their buffer now, before any draw uses
@@ -857,9 +864,8 @@ void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *c
                        int fb_h, const hud_batch *b, int win_w, int win_h)
 {
     draw_frame(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
-               sc->recv, sc->n_recv,
-               cam, fb_w, fb_h, b ? b->back : NULL, b ? b->n_back : 0, b ? b->v : NULL,
-               b ? b->n : 0, win_w, win_h);
+               sc->recv, sc->n_recv, cam, fb_w, fb_h, b ? b->back : NULL, b ? b->n_back : 0,
+               b ? b->v : NULL, b ? b->n : 0, win_w, win_h);
 }
 
 void gfx_renderer_draw_inset(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *cam, int x,
@@ -875,18 +881,11 @@ void gfx_renderer_draw_inset(gfx_renderer *r, const gfx_scene *sc, const gfx_cam
     glViewport(x, gy, w, h);
     glEnable(GL_SCISSOR_TEST);
     glScissor(x, gy, w, h);
-    glClearColor(0.62f, 0.75f, 0.90f, 1.0f);
-    glClearStencil(0);
-    glDepthMask(GL_TRUE);
-    glStencilMask(0xFF);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
-    glEnable(GL_DEPTH_TEST);
-    glDepthFunc(GL_LESS);
+    clear_to_sky();
     gfx_mat4 vp = gfx_camera_viewproj(cam, (double)w / h);
     glBindVertexArray(r->vao);
     draw_scene(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
-               sc->recv, sc->n_recv,
-               cam, &vp, h, gfx_sun_dir());
+               sc->recv, sc->n_recv, cam, &vp, h, gfx_sun_dir());
     glBindVertexArray(0);
     glDisable(GL_SCISSOR_TEST);
     glViewport(0, 0, fb_w, fb_h);
