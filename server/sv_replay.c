@@ -212,6 +212,35 @@ static int find_event(const sv_session *s, int forward, int type)
     return -1;
 }
 
+/* The signal in force at `step`, for a late joiner's CATCH_UP: the newest recorded signal
+ * at or before it, forgotten by a reset after it, as the events played up to `step` would
+ * have left it. A seek backwards must not keep a signal that comes later in the recording.
+ * Its tick is the wire tick it would have had, had the replay played through from it. */
+static void signal_at(sv_session *s, uint64_t step)
+{
+    int n = 0;
+    const rec_event *ev = rec_reader_events(s->replay_reader, &n);
+    const rec_event *last = NULL;
+    for (int i = 0; i < n && ev[i].tick <= step; i++)
+        if (ev[i].type == PEV_SIGNAL)
+            last = &ev[i];
+        else if (ev[i].type == PEV_RESET)
+            last = NULL;
+    s->have_signal = last != NULL;
+    if (!last)
+        return;
+    msg_event *m = &s->last_signal;
+    memset(m, 0, sizeof *m);
+    uint64_t ago = step - last->tick;
+    m->tick = ago < s->wire_tick ? s->wire_tick - (uint32_t)ago : 1;
+    m->type = PEV_SIGNAL;
+    m->seq = last->seq;
+    snprintf(m->a, sizeof m->a, "%s", last->a);
+    snprintf(m->b, sizeof m->b, "%s", last->b);
+    m->point = last->point;
+    m->value = last->value;
+}
+
 /* Goes to `step`: the state changes in place, and the wire tick moves on by one so that
  * every client takes the new state as the newest. */
 static int seek(sv_session *s, uint64_t step)
@@ -221,6 +250,7 @@ static int seek(sv_session *s, uint64_t step)
     s->wire_tick++;
     s->replay_acc = 0;
     s->status_dirty = 1;
+    signal_at(s, rec_player_step_now(s->player));
     return 0;
 }
 

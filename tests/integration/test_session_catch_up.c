@@ -12,8 +12,14 @@
  * client's output names the STOP, from the signal person, answered (the crane stood still
  * when it was given), and the bundle's target done, one of two, the task not complete.
  *
+ * The session's recording is then hosted as a replay: after each seek (forwards past the
+ * STOP, backwards to between the HOIST and the STOP, back to the start), a viewer joining
+ * learns the signal in force at the step sought, as the recorded events up to it leave
+ * it, not the newest signal the replay happened to play.
+ *
  * The references are the scripts' own: the signal person's script gives STOP last, the
- * operator's sets the bundle on pad_set and the crate is never touched.
+ * operator's sets the bundle on pad_set and the crate is never touched; the ticks of the
+ * HOIST and the STOP are read from the live server's log.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -22,6 +28,7 @@
 #include <cmocka.h>
 
 #include "../support/asserts.h"
+#include "client.h"
 #include "harness.h"
 
 #include <stdio.h>
@@ -65,11 +72,114 @@ static char *observe(it_fixture *f, const char *code, const char *name)
     return line;
 }
 
+/* The tick of the server log's line for the (first) signal `name` from ground, or 0. */
+static uint32_t signal_tick_in_log(const char *path, const char *name)
+{
+    char *text = it_read_file(path, NULL);
+    assert_non_null(text);
+    char needle[64];
+    snprintf(needle, sizeof needle, " signal a=ground b=%s", name);
+    uint32_t tick = 0;
+    char *hit = strstr(text, needle);
+    if (hit) {
+        char *line = hit;
+        while (line > text && line[-1] != '\n')
+            line--;
+        unsigned t = 0;
+        if (sscanf(line, "session %*u tick %u", &t) == 1)
+            tick = t;
+    }
+    free(text);
+    return tick;
+}
+
+/* A viewer that joins the replay now: its CATCH_UP's signal (-1 for none) and signaller. */
+static int replay_viewer_signal(const it_server *srv, char *signaller, size_t n)
+{
+    cl_config cfg = {.host = "127.0.0.1",
+                     .port = srv->port,
+                     .code = it_server_code(srv, "observer", NULL),
+                     .name = "late",
+                     .time_scale = 4};
+    cl_client *cl = NULL;
+    char err[256];
+    assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
+    double deadline = it_now() + WAIT_S;
+    while (!cl_client_catch_up(cl) && cl_client_state(cl) != CL_STATE_CLOSED &&
+           it_now() < deadline)
+        cl_client_service(cl, 10);
+    const msg_catch_up *cu = cl_client_catch_up(cl);
+    assert_non_null(cu);
+    int sig = cu->flags & PROTO_CU_SIGNAL ? cu->signal : -1;
+    snprintf(signaller, n, "%s", cu->flags & PROTO_CU_SIGNAL ? cu->signaller : "");
+    cl_client_destroy(cl);
+    return sig;
+}
+
+static void seek_to(cl_client *ins, uint64_t step)
+{
+    msg_instructor m = {.cmd = ICMD_SEEK,
+                        .arg = step,
+                        .crane = -1,
+                        .session_id = cl_client_welcome(ins)->session_id};
+    assert_int_equal(cl_client_send_instructor(ins, &m), 0);
+    double deadline = it_now() + WAIT_S;
+    const msg_replay_status *st = NULL;
+    while (it_now() < deadline) {
+        cl_client_service(ins, 10);
+        st = cl_client_replay_status(ins, NULL);
+        if (st && st->step == step)
+            break;
+    }
+    assert_non_null(st);
+    assert_int_equal(st->step, step);
+}
+
+static void the_replay_tells_a_late_viewer_the_signal_at_the_step_sought(const char *data,
+                                                                         uint32_t hoist,
+                                                                         uint32_t stop)
+{
+    char dir[400], rec[600];
+    snprintf(dir, sizeof dir, "%s/recordings", data);
+    assert_int_equal(it_find_file(dir, ".crec", rec, sizeof rec), 0);
+    it_fixture f;
+    const char *args[] = {"--replay", rec, "--time-scale", "4", "--no-record", NULL};
+    assert_int_equal(it_fixture_start(&f, "catchup-replay", args), 0);
+    cl_config cfg = {.host = "127.0.0.1",
+                     .port = f.srv.port,
+                     .code = it_server_code(&f.srv, "instructor", NULL),
+                     .name = "instructor",
+                     .time_scale = 4};
+    cl_client *ins = NULL;
+    char err[256], who[64];
+    assert_int_equal(cl_client_create(&cfg, &ins, err, sizeof err), 0);
+    double deadline = it_now() + WAIT_S;
+    while (cl_client_state(ins) == CL_STATE_CONNECTING && it_now() < deadline)
+        cl_client_service(ins, 10);
+    assert_int_equal(cl_client_state(ins), CL_STATE_JOINED);
+
+    /* Forwards past the STOP without playing: the STOP is in force. */
+    seek_to(ins, stop + 60);
+    assert_int_equal(replay_viewer_signal(&f.srv, who, sizeof who), SIG_STOP);
+    assert_string_equal(who, "ground");
+    /* Backwards to between the two: the HOIST, not the STOP seen last. */
+    seek_to(ins, (hoist + stop) / 2);
+    assert_int_equal(replay_viewer_signal(&f.srv, who, sizeof who), SIG_HOIST);
+    assert_string_equal(who, "ground");
+    /* Before the HOIST: none. */
+    seek_to(ins, hoist > 1 ? hoist - 1 : 0);
+    assert_int_equal(replay_viewer_signal(&f.srv, who, sizeof who), -1);
+    cl_client_destroy(ins);
+    it_fixture_stop(&f);
+}
+
 static void a_late_viewer_sees_the_signal_in_force_and_the_targets_done(void **state)
 {
     (void)state;
     it_fixture f;
-    const char *args[] = {"--scenario", SCENARIO, "--time-scale", "4", "--no-record", NULL};
+    char data[300];
+    assert_int_equal(it_tmpdir(data, sizeof data, "catchup-data"), 0);
+    const char *args[] = {"--scenario", SCENARIO, "--time-scale", "4", "--data-dir", data, NULL};
     assert_int_equal(it_fixture_start(&f, "catchup", args), 0);
     const char *op = it_server_code(&f.srv, "operator", "TC1");
     const char *sig = it_server_code(&f.srv, "signal", NULL);
@@ -111,7 +221,13 @@ static void a_late_viewer_sees_the_signal_in_force_and_the_targets_done(void **s
     assert_null(strstr(late, "task complete"));
     free(late);
     assert_true(it_alive(ground));
+    uint32_t hoist = signal_tick_in_log(f.srv.err_path, "HOIST");
+    uint32_t stop = signal_tick_in_log(f.srv.err_path, "STOP");
+    assert_int_gt(hoist, 0);
+    assert_int_gt(stop, hoist + 2);
+    assert_int_equal(it_server_stop(&f.ps, &f.srv, WAIT_S), 0); /* the recording closes */
     it_fixture_stop(&f);
+    the_replay_tells_a_late_viewer_the_signal_at_the_step_sought(data, hoist, stop);
 }
 
 int main(void)
