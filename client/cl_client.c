@@ -372,8 +372,10 @@ static int state_equal(const proto_state *a, const proto_state *b)
 #define ACK_STALE_S 0.5   /* ... but at once when the server's baseline is older than this */
 /* ... and at least this often, snapshots or not: the server drops a peer it has heard
  * nothing from for 3 s (SV_SILENT_MS), and an idle session's thinned snapshots and ENet's
- * once-a-second ping left a viewer behind 20 % loss silent that long now and then. */
-#define ACK_KEEPALIVE_S 0.3
+ * once-a-second ping left a viewer behind 20 % loss silent that long now and then. Twenty
+ * datagrams in 3 s are all lost with odds of 0.2^20 = 1e-14 at 20 % loss and 0.4^20 = 1e-8
+ * at 40 % (docs/server.md, "What a link survives"); ten, at 0.3 s, left 1e-4 at 40 %. */
+#define ACK_KEEPALIVE_S 0.15
 
 static void send_ack(cl_client *cl, uint32_t tick, double now)
 {

@@ -48,8 +48,11 @@
  * a lossy link one message that is lost a few times in a row ends the connection (see
  * cap_retransmits()). No retransmit waits longer than this. */
 #define SV_RTO_CAP_MS 1000
-/* A connected peer from which nothing at all arrived for this long is gone. */
+/* A connected peer from which nothing at all arrived for this long is gone ... */
 #define SV_SILENT_MS 3000
+/* ... counted on the awake clock (awake_ms()), on which one gap between two of the loop's
+ * looks at the clock counts this much at most (or four tick periods, when longer). */
+#define SV_AWAKE_STEP_MS 250
 
 typedef struct {
     ENetEvent ev; /* first: see the file comment */
@@ -75,7 +78,8 @@ typedef struct {
     uint64_t cookies_sent, cookie_bad, connect_dropped;
     uint64_t half_open_replaced, half_open_refused, per_address_refused;
     uint64_t connect_dropped_logged;
-    uint64_t *heard_ms; /* per peer: when a datagram from it last arrived */
+    uint64_t *heard_ms; /* per peer: when a datagram from it last arrived (awake clock) */
+    uint64_t awake, awake_wall, awake_step; /* awake_ms(): the clock, its last look, its cap */
     uint64_t silent_dropped;
     /* Measurement only (--stats): nothing here changes what the loop does. */
     uint64_t start_ns, stats_period_ns, next_stats_ns;
@@ -106,6 +110,22 @@ static uint64_t thread_cpu_ns(void)
 static uint64_t now_ms(void)
 {
     return uv_hrtime() / 1000000u;
+}
+
+/* The awake clock (ms) at wall time `wall` (ms): the wall clock, except that a gap between
+ * two looks longer than net->awake_step counts as awake_step. The loop looks at least once
+ * a tick (the timer) and at every datagram, so a longer gap is the server's own stall: its
+ * machine did not run it (2.6 s seen on a loaded 2-core machine, every process held up at
+ * once), and nobody could be heard meanwhile. A peer's silence is counted on this clock,
+ * so the server's stall is not blamed on the peer whose last datagram came just before it. */
+static uint64_t awake_ms(sv_net *net, uint64_t wall)
+{
+    if (wall > net->awake_wall) {
+        uint64_t d = wall - net->awake_wall;
+        net->awake += d < net->awake_step ? d : net->awake_step;
+        net->awake_wall = wall;
+    }
+    return net->awake;
 }
 
 /* The server's clock (ms) at the wall time ns: the wall clock, or with --time-scale N a clock
@@ -183,7 +203,7 @@ static int ENET_CALLBACK net_intercept(ENetHost *host, ENetEvent *event)
         unsigned id = ((unsigned)d[0] << 8 | d[1]) & 0x0fffu;
         if (id < host->peerCount && host->peers[id].address.host == from->host &&
             host->peers[id].address.port == from->port)
-            net->heard_ms[id] = t;
+            net->heard_ms[id] = awake_ms(net, t);
         return 0;
     }
     if (rc < 0 || !sv_cookie_check(&net->cookie_key, from->host, from->port, c.data, t)) {
@@ -258,12 +278,13 @@ static void cap_retransmits(ENetHost *host)
     }
 }
 
-/* Drops the connected peers from which nothing arrived for SV_SILENT_MS (a killed client, a
- * pulled cable), as a disconnect. With cap_retransmits() ENet alone would take
- * timeoutMaximum (30 s) on a long link. */
-static void drop_silent(sv_net *net, uint64_t t)
+/* Drops the connected peers from which nothing arrived for SV_SILENT_MS of the awake clock
+ * (a killed client, a pulled cable), as a disconnect. With cap_retransmits() ENet alone
+ * would take timeoutMaximum (30 s) on a long link. */
+static void drop_silent(sv_net *net, uint64_t wall)
 {
     ENetHost *host = net->host;
+    uint64_t t = awake_ms(net, wall);
     for (size_t i = 0; i < host->peerCount; i++) {
         ENetPeer *p = &host->peers[i];
         if (p->state != ENET_PEER_STATE_CONNECTED && p->state != ENET_PEER_STATE_DISCONNECT_LATER)
@@ -297,7 +318,7 @@ static void service(sv_net *net)
         uint64_t t = server_ms(net, uv_hrtime());
         switch (net->ev.type) {
         case ENET_EVENT_TYPE_CONNECT: {
-            net->heard_ms[slot] = t;
+            net->heard_ms[slot] = awake_ms(net, now_ms());
             /* ENet's keep-alive ping, once a second rather than twice (each costs the
              * client an acknowledgement datagram); see client/cl_net.c. */
             enet_peer_ping_interval(peer, SV_PING_MS);
@@ -643,6 +664,10 @@ static int loop_open(sv_net *net, const sv_config *cfg)
     }
     net->period_ns = (uint64_t)(1e9 / ((double)net->srv->tick_hz * net->time_scale) + 0.5);
     net->start_ns = uv_hrtime();
+    net->awake_wall = net->start_ns / 1000000u;
+    net->awake_step = 4 * net->period_ns / 1000000u > SV_AWAKE_STEP_MS
+                          ? 4 * net->period_ns / 1000000u
+                          : SV_AWAKE_STEP_MS;
     net->next_tick_ns = net->start_ns + net->period_ns;
     net->stats_period_ns = (uint64_t)(cfg->stats_s * 1e9);
     net->next_stats_ns = net->start_ns + net->stats_period_ns;
