@@ -44,13 +44,15 @@ build-release: deps $(REL_BUILD)/CMakeCache.txt
 demo: build
 	@bash scripts/demo.sh $(BUILD)
 
-# The normal build, then the whole suite again under ASan+UBSan (render tests excepted:
-# Mesa's llvmpipe is not ours to leak-check), then short fuzz runs.
+# The normal build, then the suite again under ASan+UBSan (render tests excepted: Mesa's
+# llvmpipe is not ours to leak-check; the rehearsals too: 80 s of the same server and client
+# paths the integration tests run, which would make the whole over 10 minutes), then short
+# fuzz runs, two at a time.
 test: build build-asan build-fuzz build-release
 	bash scripts/check-includes.sh
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
-	cd $(ASAN_BUILD) && ctest --output-on-failure -j $(JOBS) -LE "slow|render" $(CTEST_ARGS)
-	cd $(FUZZ_BUILD) && ctest --output-on-failure -L fuzz $(CTEST_ARGS)
+	cd $(ASAN_BUILD) && ctest --output-on-failure -j $(JOBS) -LE "slow|render|scenario" $(CTEST_ARGS)
+	cd $(FUZZ_BUILD) && ctest --output-on-failure -j $(JOBS) -L fuzz $(CTEST_ARGS)
 
 test-fast: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -L unit

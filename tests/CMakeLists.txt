@@ -29,11 +29,29 @@ function(crane_add_test_dir dir label)
     endforeach()
 endfunction()
 
+# Seconds a test took on this 2-core machine, as CTest's COST: `ctest -j` starts the long
+# ones first, so none is left running alone at the end. A clean clone (CI) has no timing
+# history of its own to sort by, and would start them in the order of the folders.
+function(crane_test_costs)
+    foreach(pair ${ARGN})
+        string(REPLACE ":" ";" pair "${pair}")
+        list(GET pair 0 name)
+        list(GET pair 1 cost)
+        if(TEST ${name})
+            set_tests_properties(${name} PROPERTIES COST ${cost})
+        endif()
+    endforeach()
+endfunction()
+
 crane_add_test_dir(unit unit)
 # test_server reads the WELCOME's scenario JSON as a client in another language would.
 target_link_libraries(test_server PRIVATE PkgConfig::CJSON)
 crane_add_test_dir(validation validation)
 crane_add_test_dir(integration integration)
+crane_test_costs(test_scenario_rehearsals:71 test_debrief:42 test_session_pause:33
+                 test_session_lossy:32 test_instructor_course:24 test_session_impaired:17
+                 test_record:13 test_pendulum:10 test_server_handshake:5 test_session_catch_up:5
+                 test_session_record:4)
 # Helpers of the integration tests (proxy, harness), linked into them.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
     add_subdirectory(integration)

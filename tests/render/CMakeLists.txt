@@ -28,6 +28,8 @@ if(TARGET client_gfx AND TARGET crane_itest AND XVFB_RUN)
                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
         set_tests_properties(${name} PROPERTIES LABELS render TIMEOUT 240)
     endforeach()
+    crane_test_costs(test_render_lost:25 test_render_lobby:18 test_render_deductions:16
+                     test_render:5)
 else()
     message(STATUS "render tests off: need client_gfx (GLFW, libepoxy), crane_itest and xvfb-run")
 endif()
