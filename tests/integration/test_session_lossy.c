@@ -328,6 +328,17 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
     cl_client_destroy(direct);
 }
 
+/* A viewer connected to the server directly, once it has a state. */
+static cl_client *direct_viewer_with_a_state(const fixture *f, const char *name)
+{
+    cl_client *cl = viewer(f, f->it.srv.port, name, 0);
+    double deadline = it_now() + WAIT_S;
+    while (!cl_client_latest(cl) && it_now() < deadline)
+        cl_client_service(cl, 5);
+    assert_non_null(cl_client_latest(cl));
+    return cl;
+}
+
 /* The machine holds everything up at once (seen for 2.6 s on a loaded 2-core machine): the
  * viewer stops being serviced (nothing more is sent), 0.5 s later, once the server has read
  * its last datagrams, the server is stopped for 3 s, and the viewer is serviced again
@@ -337,11 +348,7 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
 static void a_stall_of_the_whole_machine_drops_nobody(void **state)
 {
     fixture *f = *state;
-    cl_client *cl = viewer(f, f->it.srv.port, "stalled", 0);
-    double deadline = it_now() + WAIT_S;
-    while (!cl_client_latest(cl) && it_now() < deadline)
-        cl_client_service(cl, 5);
-    assert_non_null(cl_client_latest(cl));
+    cl_client *cl = direct_viewer_with_a_state(f, "stalled");
     it_sleep(0.5);
     assert_int_equal(kill(f->it.srv.pid, SIGSTOP), 0);
     it_sleep(3.0);
@@ -362,11 +369,8 @@ static void a_stall_of_the_whole_machine_drops_nobody(void **state)
 static void a_dead_server_is_reported_and_the_last_state_kept(void **state)
 {
     fixture *f = *state;
-    cl_client *cl = viewer(f, f->it.srv.port, "survivor", 0);
+    cl_client *cl = direct_viewer_with_a_state(f, "survivor");
     double deadline = it_now() + WAIT_S;
-    while (!cl_client_latest(cl) && it_now() < deadline)
-        cl_client_service(cl, 5);
-    assert_non_null(cl_client_latest(cl));
     it_kill(f->it.srv.pid);
     while (cl_client_state(cl) == CL_STATE_JOINED && it_now() < deadline)
         cl_client_service(cl, 5);
