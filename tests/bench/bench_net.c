@@ -510,15 +510,36 @@ static void service_bot(bot *b, double now)
     b->serviced_at = now;
 }
 
-static int load_trial(int n, double seconds, const char *scn_path, load_result *res)
+#define MAX_TRIAL_SERVERS 2
+
+/* One load trial: n sessions with 3 bots each, on n_servers servers at once (n / n_servers
+ * each, record_dirs[k] the data directory of server k or "" for --no-record; NULL: all as
+ * the global record_dir). The servers run on the same CPU at the same time, so a drift of
+ * the machine's speed reaches them alike. cpu_each (may be NULL) gets each server's CPU
+ * (fraction of a core); res->server_cpu is their sum. */
+static int load_trial_on(int n_servers, int n, double seconds, const char *scn_path,
+                         const char *const *record_dirs, load_result *res, double *cpu_each)
 {
     memset(res, 0, sizeof *res);
     res->n = n;
-    server_proc sp;
-    if (server_start(&sp, n, scn_path, VIEWER_HZ) != 0)
-        return -1;
-    snprintf(res->log, sizeof res->log, "%s", sp.log);
-    int n_bots = 3 * n;
+    server_proc sps[MAX_TRIAL_SERVERS];
+    int n_sp = 0, per = n / n_servers;
+    char saved_dir[sizeof record_dir];
+    snprintf(saved_dir, sizeof saved_dir, "%s", record_dir);
+    for (; n_sp < n_servers; n_sp++) {
+        if (record_dirs)
+            snprintf(record_dir, sizeof record_dir, "%s", record_dirs[n_sp]);
+        int rc = server_start(&sps[n_sp], per, scn_path, VIEWER_HZ);
+        snprintf(record_dir, sizeof record_dir, "%s", saved_dir);
+        if (rc != 0) {
+            for (int k = 0; k < n_sp; k++)
+                server_stop(&sps[k]);
+            return -1;
+        }
+    }
+    server_proc *sp = &sps[0];
+    snprintf(res->log, sizeof res->log, "%s", sp->log);
+    int n_bots = 3 * per * n_servers;
     int ep = -1;
     bot *bots = calloc((size_t)n_bots, sizeof *bots);
     int created = 0;
@@ -529,10 +550,11 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     int joined = 0;
     while (mono() < join_deadline) {
         for (int k = 0; k < 20 && created < n_bots; k++, created++) {
-            int s = created / 3 + 1;
+            const server_proc *to = &sps[created / (3 * per)];
+            int s = (created % (3 * per)) / 3 + 1;
             int op = created % 3 == 0;
-            const char *code = server_code(&sp, s, op ? "operator" : "signal");
-            if (!code || bot_create(&bots[created], sp.port, code, op, 0.37 * created, 0) != 0)
+            const char *code = server_code(to, s, op ? "operator" : "signal");
+            if (!code || bot_create(&bots[created], to->port, code, op, 0.37 * created, 0) != 0)
                 goto fail;
         }
         double t0 = mono();
@@ -577,7 +599,8 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     }
     /* Warm up 3 s, then measure between two stats lines of the server. */
     double phase_end = mono() + 3;
-    srv_stats a, b;
+    srv_stats as[MAX_TRIAL_SERVERS], bs[MAX_TRIAL_SERVERS];
+    srv_stats *a = &as[0], *b = &bs[0];
     int measuring = 0;
     double t_meas = 0, cpu0 = 0, busy0[2] = {0, 0}, busy1[2];
     uint64_t passes = 0;
@@ -586,8 +609,9 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
         if (!measuring && t0 >= phase_end) {
             /* The newest line is at most 1 s old; the period is the server's t between two
              * lines. */
-            if (server_stats(&sp, -1, &a, NULL) != 0)
-                goto fail;
+            for (int k = 0; k < n_sp; k++)
+                if (server_stats(&sps[k], -1, &as[k], NULL) != 0)
+                    goto fail;
             measuring = 1;
             t_meas = t0;
             cpu0 = self_cpu();
@@ -626,40 +650,52 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     res->gen_cpu = (self_cpu() - cpu0) / wall;
     cpu_busy(busy1);
     res->loop_hz = (double)passes / wall;
-    stats_span span;
-    if (server_stats_fresh(&sp, a.t + seconds - 0.5, &b) != 0 ||
-        server_stats(&sp, a.t, &b, &span) != 0)
-        goto fail;
-    double dt = b.t - a.t;
+    stats_span span, span_k;
+    for (int k = 0; k < n_sp; k++)
+        if (server_stats_fresh(&sps[k], as[k].t + seconds - 0.5, &bs[k]) != 0 ||
+            server_stats(&sps[k], as[k].t, &bs[k], k ? &span_k : &span) != 0)
+            goto fail;
+    res->server_cpu = 0;
+    for (int k = 0; k < n_sp; k++) {
+        double cpu = (bs[k].cpu_s - as[k].cpu_s) / (bs[k].t - as[k].t);
+        if (cpu_each)
+            cpu_each[k] = cpu;
+        res->server_cpu += cpu;
+        if (k > 0) { /* the second server's ticks count as the first's */
+            res->late += bs[k].late - as[k].late;
+            res->skipped += bs[k].skipped - as[k].skipped;
+        }
+    }
+    double dt = b->t - a->t;
     res->seconds = dt;
-    res->late = b.late - a.late;
-    res->skipped = b.skipped - a.skipped;
-    res->udp_drops = a.udp_drops >= 0 && b.udp_drops >= 0 ? b.udp_drops - a.udp_drops : -1;
+    res->late += b->late - a->late;
+    res->skipped += b->skipped - a->skipped;
+    res->udp_drops = a->udp_drops >= 0 && b->udp_drops >= 0 ? b->udp_drops - a->udp_drops : -1;
     res->late_max_ms = span.late_max;
     res->tick_ms_max = span.tick_max;
     res->offcpu_max_ms = span.offcpu_max;
     res->late_offcpu = span.late_offcpu;
-    res->tick_ms_avg = b.ticks > a.ticks
-                           ? (b.tick_ms_avg * (double)b.ticks - a.tick_ms_avg * (double)a.ticks) /
-                                 (double)(b.ticks - a.ticks)
-                           : 0;
-    res->server_cpu = (b.cpu_s - a.cpu_s) / dt;
+    res->tick_ms_avg = b->ticks > a->ticks ? (b->tick_ms_avg * (double)b->ticks -
+                                               a->tick_ms_avg * (double)a->ticks) /
+                                                  (double)(b->ticks - a->ticks)
+                                            : 0;
     res->other[0] = fmax(0, (busy1[0] - busy0[0]) / wall - res->server_cpu);
     res->other[1] = fmax(0, (busy1[1] - busy0[1]) / wall - res->gen_cpu);
     res->disturbed = res->other[0] > 0.10 || res->other[1] > 0.10;
     double clients = n_bots;
-    res->down_Bps_client = ((double)(b.sent_bytes - a.sent_bytes) +
-                            IPV4_UDP_HEADER * (double)(b.sent_packets - a.sent_packets)) /
+    clients /= n_sp; /* the traffic figures are the first server's */
+    res->down_Bps_client = ((double)(b->sent_bytes - a->sent_bytes) +
+                            IPV4_UDP_HEADER * (double)(b->sent_packets - a->sent_packets)) /
                            dt / clients;
-    res->up_Bps_client = ((double)(b.recv_bytes - a.recv_bytes) +
-                          IPV4_UDP_HEADER * (double)(b.recv_packets - a.recv_packets)) /
+    res->up_Bps_client = ((double)(b->recv_bytes - a->recv_bytes) +
+                          IPV4_UDP_HEADER * (double)(b->recv_packets - a->recv_packets)) /
                          dt / clients;
-    double sent_n = (double)(b.sent_packets - a.sent_packets);
-    double recv_n = (double)(b.recv_packets - a.recv_packets);
+    double sent_n = (double)(b->sent_packets - a->sent_packets);
+    double recv_n = (double)(b->recv_packets - a->recv_packets);
     res->sent_pps = sent_n / dt;
     res->recv_pps = recv_n / dt;
-    res->sent_bytes_avg = sent_n > 0 ? (double)(b.sent_bytes - a.sent_bytes) / sent_n : 0;
-    res->recv_bytes_avg = recv_n > 0 ? (double)(b.recv_bytes - a.recv_bytes) / recv_n : 0;
+    res->sent_bytes_avg = sent_n > 0 ? (double)(b->sent_bytes - a->sent_bytes) / sent_n : 0;
+    res->recv_bytes_avg = recv_n > 0 ? (double)(b->recv_bytes - a->recv_bytes) / recv_n : 0;
     double op_snaps = 0, view_snaps = 0, inputs = 0;
     int lost = 0;
     for (int i = 0; i < n_bots; i++) {
@@ -674,9 +710,10 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
         }
     }
     res->lost = lost + (n_bots - joined);
-    res->op_snap_ratio = op_snaps / (n * TICK_HZ * wall);
-    res->view_snap_ratio = view_snaps / (2.0 * n * VIEWER_HZ * wall);
-    res->input_ratio = inputs / (n * TICK_HZ * wall);
+    int n_run = per * n_sp;
+    res->op_snap_ratio = op_snaps / (n_run * TICK_HZ * wall);
+    res->view_snap_ratio = view_snaps / (2.0 * n_run * VIEWER_HZ * wall);
+    res->input_ratio = inputs / (n_run * TICK_HZ * wall);
     int delivered = res->op_snap_ratio >= 0.95 && res->view_snap_ratio >= 0.95 &&
                     res->input_ratio >= 0.95 && res->lost == 0;
     res->ok = res->late == 0 && res->skipped == 0 && res->udp_drops <= 0 && delivered;
@@ -686,7 +723,8 @@ static int load_trial(int n, double seconds, const char *scn_path, load_result *
     for (int i = 0; i < n_bots; i++)
         cl_client_destroy(bots[i].cl);
     free(bots);
-    server_stop(&sp);
+    for (int k = 0; k < n_sp; k++)
+        server_stop(&sps[k]);
     return 0;
 fail:
     bench_udp_reset();
@@ -695,8 +733,14 @@ fail:
     for (int i = 0; i < created; i++)
         cl_client_destroy(bots[i].cl);
     free(bots);
-    server_stop(&sp);
+    for (int k = 0; k < n_sp; k++)
+        server_stop(&sps[k]);
     return -1;
+}
+
+static int load_trial(int n, double seconds, const char *scn_path, load_result *res)
+{
+    return load_trial_on(1, n, seconds, scn_path, NULL, res, NULL);
 }
 
 static void print_trial(const load_result *r)
@@ -1463,11 +1507,12 @@ int main(int argc, char **argv)
         fflush(stdout);
     }
     if (only("record")) {
-        /* The recorder's cost: the same load with every session recorded and without, in
-         * pairs ordered off-on, on-off, off-on, ... (so a drift of the machine that is
-         * linear over two pairs cancels), each pair giving one ratio on / off. This VM's
-         * speed drifts by several percent between 25 s trials, so the figure is the
-         * median of the pairs' ratios, printed with their range. */
+        /* The recorder's cost: the load split over two servers that run at the same time on
+         * the same CPU, one recording and one not, roles swapped from pair to pair (so the
+         * order in which the bots are serviced cancels); each pair gives one ratio, on / off.
+         * The two servers see the same drift of this VM's speed, which between trials run one
+         * after another was larger than the effect measured (40-58 % of a core at the same
+         * load). The figure is the median of the pairs' ratios, printed with their range. */
         int n = (int)env_num("BENCH_NET_RECORD_N", final_n > 0 ? final_n : 500);
         double secs = env_num("BENCH_NET_RECORD_SECONDS", 20);
         int pairs = (int)env_num("BENCH_NET_RECORD_PAIRS", 4);
@@ -1475,35 +1520,33 @@ int main(int argc, char **argv)
             pairs = 1;
         if (pairs > 32)
             pairs = 32;
+        n -= n % 2;
         char dir[] = "/tmp/bench_net_rec_XXXXXX";
-        if (!mkdtemp(dir)) {
-            printf("5. recorder cost: no temporary folder\n");
+        if (n < 2 || !mkdtemp(dir)) {
+            printf("5. recorder cost: no temporary folder (or N < 2)\n");
             failures++;
         } else {
             double cpu_on = 0, cpu_off = 0, ratios[32];
             int ok = 1, late = 0, done = 0;
             for (int pr = 0; pr < pairs && ok; pr++) {
-                double cpu[2] = {0, 0}; /* [0] off, [1] on */
-                for (int j = 0; j < 2 && ok; j++) {
-                    int on = (pr % 2) ? j == 0 : j == 1;
-                    load_result r;
-                    if (on)
-                        snprintf(record_dir, sizeof record_dir, "%s/data%d", dir, pr);
-                    else
-                        record_dir[0] = '\0';
-                    ok = load_trial(n, secs, scenario_file, &r) == 0;
-                    record_dir[0] = '\0';
-                    if (ok) {
-                        printf("   pair %d, recording %s:", pr + 1, on ? "on" : "off");
-                        print_trial(&r);
-                        late += !r.ok;
-                        cpu[on] = r.server_cpu;
+                int rec_k = pr % 2; /* the server that records in this pair */
+                char on_dir[300];
+                snprintf(on_dir, sizeof on_dir, "%s/data%d", dir, pr);
+                const char *dirs[2] = {rec_k == 0 ? on_dir : "", rec_k == 1 ? on_dir : ""};
+                load_result r;
+                double cpu[2] = {0, 0};
+                ok = load_trial_on(2, n, secs, scenario_file, dirs, &r, cpu) == 0;
+                if (ok) {
+                    printf("   pair %d, server %d recording, %d sessions each: server CPU "
+                           "recording %.1f %%, not %.1f %% of a core; both:",
+                           pr + 1, rec_k + 1, n / 2, 100 * cpu[rec_k], 100 * cpu[1 - rec_k]);
+                    print_trial(&r);
+                    late += !r.ok;
+                    if (cpu[1 - rec_k] > 0) {
+                        ratios[done++] = cpu[rec_k] / cpu[1 - rec_k];
+                        cpu_on += cpu[rec_k];
+                        cpu_off += cpu[1 - rec_k];
                     }
-                }
-                if (ok && cpu[0] > 0) {
-                    ratios[done++] = cpu[1] / cpu[0];
-                    cpu_on += cpu[1];
-                    cpu_off += cpu[0];
                 }
             }
             char cmd[300];
@@ -1525,15 +1568,16 @@ int main(int argc, char **argv)
                 qsort(ratios, (size_t)done, sizeof ratios[0], cmp_double);
                 double median = done % 2 ? ratios[done / 2]
                                          : 0.5 * (ratios[done / 2 - 1] + ratios[done / 2]);
-                printf("5. recorder cost at N=%d (%d pairs x 2 x %.0f s): server CPU recording "
-                       "on / off, median of the pairs %.3f (range %.3f-%.3f; pooled %.3f ms / "
-                       "%.3f ms per session-second = %.3f) (target <= 1.05) %s%s; %.0f B "
-                       "recorded per session-hour of this load\n",
-                       n, done, secs, median, ratios[0], ratios[done - 1],
-                       1e3 * cpu_on / done / n, 1e3 * cpu_off / done / n, cpu_on / cpu_off,
+                int half = n / 2;
+                printf("5. recorder cost at N=%d (%d pairs of two servers of %d sessions at once, "
+                       "%.0f s): server CPU recording on / off, median of the pairs %.3f (range "
+                       "%.3f-%.3f; pooled %.3f ms / %.3f ms per session-second = %.3f) (target "
+                       "<= 1.05) %s%s; %.0f B recorded per session-hour of this load\n",
+                       n, done, half, secs, median, ratios[0], ratios[done - 1],
+                       1e3 * cpu_on / done / half, 1e3 * cpu_off / done / half, cpu_on / cpu_off,
                        median <= 1.05 ? "MET" : "NOT MET",
                        late ? " [a trial had late ticks]" : "",
-                       bytes / (done * n * secs) * 3600);
+                       bytes / (done * half * secs) * 3600);
             }
         }
         fflush(stdout);
