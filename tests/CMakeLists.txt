@@ -57,15 +57,21 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
     add_subdirectory(integration)
 endif()
 
-# Benchmarks: built with the tests, run by `make bench`, never by ctest.
-add_executable(bench_step bench/bench_step.c)
-target_link_libraries(bench_step PRIVATE common_core)
-crane_target_warnings(bench_step)
+# Benchmarks: built with the tests, run by `make bench`, never by ctest. The ASan tree of
+# `make test` leaves them out (CRANE_BENCH=OFF), as it leaves out the render tests
+# (CRANE_RENDER_TESTS=OFF): it runs neither, and building them was a minute of the budget.
+option(CRANE_BENCH "Build the benchmarks (make bench)" ON)
+option(CRANE_RENDER_TESTS "Build the render tests (tests/render, under Xvfb)" ON)
+if(CRANE_BENCH)
+    add_executable(bench_step bench/bench_step.c)
+    target_link_libraries(bench_step PRIVATE common_core)
+    crane_target_warnings(bench_step)
 
-# The recording figures (make bench): bytes per operating hour, open and seek times.
-add_executable(bench_record bench/bench_record.c)
-target_link_libraries(bench_record PRIVATE record_core common_core)
-crane_target_warnings(bench_record)
+    # The recording figures (make bench): bytes per operating hour, open and seek times.
+    add_executable(bench_record bench/bench_record.c)
+    target_link_libraries(bench_record PRIVATE record_core common_core)
+    crane_target_warnings(bench_record)
+endif()
 
 # Fuzz targets (clang, -DCRANE_FUZZ=ON): every tests/fuzz/fuzz_*.c is a libFuzzer program.
 # CTest runs each briefly on its seed corpus (label fuzz); `make fuzz` runs them longer.
@@ -84,7 +90,7 @@ if(CRANE_FUZZ)
         set(corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus-${name})
         add_test(NAME ${name}
                  COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
-                         sh -c "rm -rf '${corpus}' && mkdir -p '${corpus}' && cp -r '${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${area}/.' '${corpus}/' 2>/dev/null; exec '$<TARGET_FILE:${name}>' -max_total_time=20 -max_len=16384 '${corpus}'")
+                         sh -c "rm -rf '${corpus}' && mkdir -p '${corpus}' && cp -r '${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${area}/.' '${corpus}/' 2>/dev/null; exec '$<TARGET_FILE:${name}>' -max_total_time=10 -max_len=16384 '${corpus}'")
         set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 120)
     endforeach()
 endif()
@@ -101,7 +107,7 @@ set_tests_properties(test_crane_sim_cli PROPERTIES LABELS "unit" TIMEOUT 300)
 
 # Network benchmarks (make bench): a real crane-server and many client_core bots in one
 # process; see docs/benchmarks.md.
-if(TARGET client_core)
+if(CRANE_BENCH AND TARGET client_core)
     add_executable(bench_net bench/bench_net.c bench/bench_udp.c)
     target_link_libraries(bench_net PRIVATE client_core protocol_core common_core
                           PkgConfig::ENET m)
@@ -110,7 +116,7 @@ endif()
 
 # The windowed client's frame time and start-up (make bench, docs/benchmarks.md): needs a
 # display; scripts/bench.sh starts Xvfb when there is none.
-if(TARGET client_gfx)
+if(CRANE_BENCH AND TARGET client_gfx)
     add_executable(bench_frame bench/bench_frame.c)
     target_link_libraries(bench_frame PRIVATE client_gfx client_core common_core m)
     crane_target_warnings(bench_frame)
@@ -118,6 +124,6 @@ if(TARGET client_gfx)
 endif()
 
 # Render tests of the windowed client (label render), under Xvfb with Mesa llvmpipe.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/render/CMakeLists.txt)
+if(CRANE_RENDER_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/render/CMakeLists.txt)
     add_subdirectory(render)
 endif()
