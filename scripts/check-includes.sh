@@ -54,12 +54,18 @@ allowed_in() { # allowed_in FILE ROW: 0 if the row lists FILE or a folder (endin
     return 1
 }
 
+include_re='[<"]([^>"]*)[>"]'
 while IFS= read -r hit; do
     file=${hit%%:*}
     rest=${hit#*:}
     line=${rest%%:*}
     text=${rest#*:}
-    header=$(sed -E 's/^[^<"]*[<"]([^>"]*)[>"].*$/\1/' <<<"$text")
+    # The name between the first < or " and the next > or " (bash's own regex: a sed per
+    # line made this script take 30 s of make test on a busy machine).
+    header=$text
+    if [[ $text =~ $include_re ]]; then
+        header=${BASH_REMATCH[1]}
+    fi
     for i in "${!names[@]}"; do
         matched=0
         for p in ${pats[$i]}; do
