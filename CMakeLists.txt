@@ -37,10 +37,20 @@ if(CRANE_SANITIZE)
     add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
     add_link_options(-fsanitize=address,undefined)
 endif()
+# The fuzzers' coverage and ASan+UBSan go into the libraries the fuzz targets drive and into
+# the targets (crane_fuzz_instrument()); the rest of this clang tree is compiled plainly, for
+# clang's warnings, and links the sanitizers' runtime those libraries need. Instrumenting
+# everything made it the slowest of make test's four builds (5.7 min of 13.5 on a busy
+# machine) for code no fuzz target runs.
 if(CRANE_FUZZ)
-    add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+    set(CRANE_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
     add_link_options(-fsanitize=address,undefined)
 endif()
+function(crane_fuzz_instrument target)
+    if(CRANE_FUZZ)
+        target_compile_options(${target} PRIVATE ${CRANE_FUZZ_FLAGS})
+    endif()
+endfunction()
 
 # The build id written into recordings (a replay by another build warns): the commit this
 # tree was configured at, "-dirty" with local changes. Reconfigure to refresh it.
@@ -67,6 +77,11 @@ add_subdirectory(sim)
 foreach(mod protocol server client)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/CMakeLists.txt)
         add_subdirectory(${mod})
+    endif()
+endforeach()
+foreach(lib common_core assess_core record_core protocol_core)
+    if(TARGET ${lib})
+        crane_fuzz_instrument(${lib})
     endif()
 endforeach()
 add_subdirectory(tests)

@@ -86,6 +86,7 @@ if(CRANE_FUZZ)
             target_link_libraries(${name} PRIVATE protocol_core)
         endif()
         target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+        crane_fuzz_instrument(${name})
         crane_target_warnings(${name})
         set(corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus-${name})
         add_test(NAME ${name}
