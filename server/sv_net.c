@@ -676,9 +676,17 @@ static int loop_open(sv_net *net, const sv_config *cfg)
 }
 
 /* The lines a launcher waits for on stdout (docs/server.md): where it listens, the seats'
- * codes, "ready"; and the server's rates on stderr. */
+ * codes, "ready"; and, written before them, the server's rates on stderr, so that a
+ * launcher that has read "ready" finds them there (test_server_handshake read the log
+ * between the two and missed the line on a busy machine). */
 static void announce(sv_net *net, const sv_config *cfg, const ENetAddress *addr, FILE *out)
 {
+    fprintf(stderr,
+            "crane-server: %d session(s), tick %u Hz, snapshots %u Hz (operators %u Hz), "
+            "max packet %zu bytes\n",
+            net->srv->n_sessions, net->srv->tick_hz, net->srv->snapshot_hz, net->srv->operator_hz,
+            net->host->maximumPacketSize);
+    fflush(stderr);
     ENetAddress bound;
     if (enet_socket_get_address(net->host->socket, &bound) < 0)
         bound = *addr;
@@ -689,11 +697,6 @@ static void announce(sv_net *net, const sv_config *cfg, const ENetAddress *addr,
     sv_server_print_seats(net->srv, out);
     fprintf(out, "ready\n");
     fflush(out);
-    fprintf(stderr,
-            "crane-server: %d session(s), tick %u Hz, snapshots %u Hz (operators %u Hz), "
-            "max packet %zu bytes\n",
-            net->srv->n_sessions, net->srv->tick_hz, net->srv->snapshot_hz, net->srv->operator_hz,
-            net->host->maximumPacketSize);
 }
 
 /* The summary on stderr once the loop has stopped. */
