@@ -18,12 +18,14 @@ static inline int rk_have_xdotool(void)
     return system("xdotool version >/dev/null 2>&1") == 0;
 }
 
-/* Presses keys (xdotool key names) in the window of the client pid, one every 150 ms. */
+/* Presses keys (xdotool key names) in the window of the client pid, one every 150 ms.
+ * --all: xdotool's search matches any one of its conditions unless told, which with two
+ * windows named crane-client found the first one whatever the pid. */
 static inline void rk_press(pid_t pid, const char *keys)
 {
     char cmd[512];
     snprintf(cmd, sizeof cmd,
-             "w=$(xdotool search --sync --pid %ld --name '^crane-client$' | head -1) && "
+             "w=$(xdotool search --all --sync --pid %ld --name '^crane-client$' | head -1) && "
              "xdotool windowfocus --sync \"$w\" && xdotool key --delay 150 %s",
              (long)pid, keys);
     assert_int_equal(system(cmd), 0);
