@@ -110,9 +110,9 @@ static vec3 look_offset(vec3 fwd, double yaw, double pitch)
 
 static gfx_camera base_camera(vec3 eye, vec3 fwd);
 
-#define VANTAGE_EYE_M 1.7    /* a standing person's eye above what they stand on */
-#define VANTAGE_INSET_M 0.4  /* how far from the very edge the feet are */
-#define CAB_FOVY_DEG 70.0    /* a cab's windows see more than a 50 degree frame */
+#define VANTAGE_EYE_M 1.7   /* a standing person's eye above what they stand on */
+#define VANTAGE_INSET_M 0.4 /* how far from the very edge the feet are */
+#define CAB_FOVY_DEG 70.0   /* a cab's windows see more than a 50 degree frame */
 
 /* The structure whose top a vantage point stands on: an obstacle under its position whose
  * top is within 2.5 m below it (or -1: on the ground). */
@@ -303,7 +303,11 @@ void gfx_hook_inset_rect(int win_w, int win_h, int *x, int *y, int *w, int *h)
     *w = iw;
     *h = ih;
     *x = win_w - 12 - iw;
-    *y = 124; /* under the signal banner (12 .. 112) */
+    /* Under the banner (12 .. 112) and the lines under it, with the label strip's 22 px above
+     * the picture: at y 124 the label overlapped the banner's bottom, and the HORN line,
+     * wherever the banner reached over the inset (below 1280 px, and by 12 px at 1280). */
+    float below = hud_banner_line_y(win_w, win_h, HUD_BANNER_LINES - 1) + 6;
+    *y = (int)below + 22;
 }
 
 static gfx_camera base_camera(vec3 eye, vec3 fwd)
@@ -389,8 +393,8 @@ gfx_camera gfx_cam_compute(const gfx_cam *cam, const scenario *s, const proto_vi
         return cc;
     }
     case GFX_CAM_VANTAGE:
-        return gfx_camera_vantage_at(s, cam->index, cam->walk,
-                                     gfx_vantage_look(s, cam->index, v), cam->yaw, cam->pitch);
+        return gfx_camera_vantage_at(s, cam->index, cam->walk, gfx_vantage_look(s, cam->index, v),
+                                     cam->yaw, cam->pitch);
     case GFX_CAM_FREE: {
         vec3 eye = orbit_eye(cam->target, cam->dist, cam->yaw, cam->pitch);
         return base_camera(eye, gfx_v3sub(cam->target, eye));

@@ -140,7 +140,8 @@ gfx_camera gfx_camera_signal(const scenario *s, int v, vec3 eye);
  * edge, under the hook camera's inset when that is shown (hook_shown), else where it goes. */
 void gfx_signal_inset_rect(int win_w, int win_h, int hook_shown, int *x, int *y, int *w, int *h);
 /* The hook camera's inset in a win_w x win_h window (pixels, y down): the top right, below
- * the signal banner. */
+ * the signal banner and the lines under it (hud_banner_line_y), its label strip included, so
+ * that nothing of them overlaps at any window width. */
 void gfx_hook_inset_rect(int win_w, int win_h, int *x, int *y, int *w, int *h);
 /* Index of the first load body (or the first body) the follow camera tracks, or -1. */
 int gfx_scene_first_load(const scenario *s);
@@ -199,7 +200,7 @@ typedef struct {
     double shadow_z; /* height of the plane the shadows fall on (the same plane) */
     int n_recv;      /* obstacle tops the shadows fall on too (gfx_recv) */
     gfx_recv recv[GFX_MAX_RECV];
-    int signal;      /* signal the figures show (-1 none) */
+    int signal; /* signal the figures show (-1 none) */
     int signal_slowly;
     int hide_vantage; /* no figure at this vantage (the camera stands there) */
     int show_target;  /* the target whose tolerances are drawn on the ground (-1 none) */
@@ -322,13 +323,13 @@ typedef struct {
  * moves its distance and heading error to the target. */
 typedef struct {
     int open;
-    const char *task;      /* the scenario's /task/description (may be "") */
-    int has_plan;          /* a load, a target and a crane with a chart */
-    double load_kg;        /* the LMI's total: load, hook block, rigging, additional */
-    double pick_r, set_r;  /* radius at the pick and at the set point (m) */
-    double crit_r;         /* the critical point: the longer of the two */
-    double crit_cap_kg;    /* rated capacity there (the next-longer-radius rule) */
-    double crit_pct;       /* load / that capacity, % */
+    const char *task;     /* the scenario's /task/description (may be "") */
+    int has_plan;         /* a load, a target and a crane with a chart */
+    double load_kg;       /* the LMI's total: load, hook block, rigging, additional */
+    double pick_r, set_r; /* radius at the pick and at the set point (m) */
+    double crit_r;        /* the critical point: the longer of the two */
+    double crit_cap_kg;   /* rated capacity there (the next-longer-radius rule) */
+    double crit_pct;      /* load / that capacity, % */
     int has_target;
     int moving;            /* the load is off its start (more than 0.2 m) */
     double dist_m, dz_m;   /* horizontal distance and height of the load above the target */
@@ -365,18 +366,18 @@ typedef struct {
     /* derived for crane `crane` (or 0) */
     double radius_m, boom_deg, trolley_m, hook_z, load_kg, capacity_kg, capacity_pct;
     int has_boom, has_trolley, cutout, warning, halt;
-    int lmi_state;       /* hud_lmi_state */
-    int has_radius;      /* a slewing crane: radius from its slew axis (a gantry has none) */
-    int has_chart;       /* a load chart: rated capacity and the capacity bar */
-    int has_slew;        /* slew angle shown */
-    double slew_deg;     /* slew angle, 0..360 */
+    int lmi_state;        /* hud_lmi_state */
+    int has_radius;       /* a slewing crane: radius from its slew axis (a gantry has none) */
+    int has_chart;        /* a load chart: rated capacity and the capacity bar */
+    int has_slew;         /* slew angle shown */
+    double slew_deg;      /* slew angle, 0..360 */
     const char *hook_ref; /* what the hook height is measured from ("ground", "water") */
-    int halt_key;        /* 1: the viewer has the halt key (operator): "HALT (G)" */
-    int inset[4];        /* the hook camera's inset x, y, w, h (w 0: none): its frame and label */
-    int sig_inset[4];    /* the signal person's inset x, y, w, h (w 0: none): frame and label */
-    hud_briefing brief;  /* F10: the task briefing */
-    hud_chart chartp;    /* the \ key: the load chart panel */
-    int collapsed;       /* instructor's H: the LMI and status panels as one line each */
+    int halt_key;         /* 1: the viewer has the halt key (operator): "HALT (G)" */
+    int inset[4];         /* the hook camera's inset x, y, w, h (w 0: none): its frame and label */
+    int sig_inset[4];     /* the signal person's inset x, y, w, h (w 0: none): frame and label */
+    hud_briefing brief;   /* F10: the task briefing */
+    hud_chart chartp;     /* the \ key: the load chart panel */
+    int collapsed;        /* instructor's H: the LMI and status panels as one line each */
     float panel_dx, panel_dy; /* the instructor's move of the LMI panel (and what stacks
                                * under it: load chart, briefing) from its place, pixels */
     /* the operator's switches (their own crane; 0 for the other roles) and which of them
@@ -399,6 +400,9 @@ typedef struct {
     int signal_slowly;
     double signal_t;
     char horn[8 + SIM_MAX_CRANES * (SIM_ID_LEN + 2)]; /* "HORN TC1": whose horn sounds, or "" */
+    /* a signal person of a session of two or more cranes: the crane the next signals go to
+     * ("SIGNALS TO A  (Tab)"), "" otherwise */
+    char signal_to[SIM_ID_LEN + 40];
     /* connection */
     uint32_t rtt_ms;
     double link_loss_pct; /* snapshots lost on the way, over the last CL_LOSS_WINDOW, % */
@@ -467,6 +471,14 @@ void hud_lmi_panel_clamp(int w, int h, float *dx, float *dy);
 void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *bh);
 /* The signal banner's rectangle (window pixels, y down). */
 void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *bh);
+/* The baseline (window pixels, y down) of line i (0 or 1) of the small text centred under
+ * the signal banner's place: a signal person's SIGNALS TO, then whose HORN sounds. What
+ * stands under the banner on the right (the hook camera) starts below line 1. */
+#define HUD_BANNER_LINES 2
+float hud_banner_line_y(int w, int h, int i);
+/* The hook camera's label strip ("HOOK CAMERA  F11", the top of its frame) for the inset at
+ * x, y, w, h (gfx_hook_inset_rect): window pixels, y down. */
+void hud_hook_label_rect(int x, int y, int w, int h, float *lx, float *ly, float *lw, float *lh);
 /* The replay timeline's bar (first..last step, left to right) in window pixels (y down):
  * what the marks and the playhead are placed along, and where a click seeks. */
 void hud_timeline_rect(int w, int h, float *x, float *y, float *bw, float *bh);
@@ -654,6 +666,7 @@ typedef enum {
     IA_FREE_CAM,
     IA_SHOT,
     IA_HALT,
+    IA_SIGNAL_CRANE, /* signal person: the crane the next signals go to */
     /* instructor, live */
     IA_PAUSE,
     IA_RESET,

@@ -5,9 +5,9 @@
  * indicator (the lines that mean something for the crane: radius or trolley, boom angle,
  * slew, hook height above the ground or the water, load, rated capacity; the capacity bar
  * green/yellow/red and the limiter's state in words; wind), the hand-signal banner, event
- * messages (the newest three, fading; F2 the whole log), connection quality and roster, the help overlay; in a replay session the
- * timeline along the bottom (the others move up above it), and the instructor's recording
- * picker. Fixed arrays, no allocation.
+ * messages (the newest three, fading; F2 the whole log), connection quality and roster, the help
+ * overlay; in a replay session the timeline along the bottom (the others move up above it), and the
+ * instructor's recording picker. Fixed arrays, no allocation.
  */
 #include "gfx_local.h"
 
@@ -124,6 +124,33 @@ void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *
     *bh = 100;
 }
 
+float hud_banner_line_y(int w, int h, int i)
+{
+    float x, y, bw, bh;
+    hud_signal_banner_rect(w, h, &x, &y, &bw, &bh);
+    return y + bh + 18 + 20 * (float)i;
+}
+
+/* Line i under the signal banner's place, centred on it, on a dark strip. */
+static void banner_line(hud_batch *b, const hud_info *hi, int i, const float c[4], const char *s)
+{
+    float x, y, bw, bh;
+    hud_signal_banner_rect(hi->w, hi->h, &x, &y, &bw, &bh);
+    float tw = hud_text_width(b->font, 0, s), base = hud_banner_line_y(hi->w, hi->h, i);
+    const float bg[4] = {0, 0, 0, 0.55f};
+    hud_rect(b, x + (bw - tw) * 0.5f - 6, base - 14, tw + 12, 19, bg);
+    hud_text(b, 0, x + (bw - tw) * 0.5f, base, c, s);
+}
+
+void hud_hook_label_rect(int x, int y, int w, int h, float *lx, float *ly, float *lw, float *lh)
+{
+    (void)h;
+    *lx = (float)x - 3;
+    *ly = (float)y - 22;
+    *lw = (float)w + 6;
+    *lh = 22;
+}
+
 void hud_capacity_color(double pct, float c[4])
 {
     c[3] = 1;
@@ -219,11 +246,10 @@ void hud_lmi_bar_color(int state, double pct, float c[4])
 
 /* Text with a dark outline: readable over the green, yellow and red fill and over the
  * bar's dark empty part alike. */
-static void text_outlined(hud_batch *b, int size, float x, float y, const float c[4],
-                          const char *s)
+static void text_outlined(hud_batch *b, int size, float x, float y, const float c[4], const char *s)
 {
     const float dark[4] = {0, 0, 0, 0.9f};
-    static const float off[8][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1},
+    static const float off[8][2] = {{-1, 0},  {1, 0}, {0, -1}, {0, 1},
                                     {-1, -1}, {1, 1}, {-1, 1}, {1, -1}};
     for (int i = 0; i < 8; i++)
         hud_text(b, size, x + off[i][0], y + off[i][1], dark, s);
@@ -982,11 +1008,12 @@ static float draw_chart(hud_batch *b, const hud_info *hi)
     return top + h;
 }
 
-/* The task briefing's numbers (docs/client.md, "Task briefing"): the lift plan is computed from the scenario alone: the load's share (split evenly between the cranes
- * with a chart when several carry it), the hook blocks hung from crane c and its
- * additional mass; the radius at the pick (the load's start) and at the set point (the
- * target), both measured from the crane's base position (its slew axis); the critical
- * point is the longer radius, read with the chart rule the LMI uses. */
+/* The task briefing's numbers (docs/client.md, "Task briefing"): the lift plan is computed from the
+ * scenario alone: the load's share (split evenly between the cranes with a chart when several carry
+ * it), the hook blocks hung from crane c and its additional mass; the radius at the pick (the
+ * load's start) and at the set point (the target), both measured from the crane's base position
+ * (its slew axis); the critical point is the longer radius, read with the chart rule the LMI uses.
+ */
 void hud_briefing_fill(hud_briefing *br, const scenario *sc, const proto_view *v, int c)
 {
     br->task = sc->task;
@@ -1078,8 +1105,8 @@ static float draw_briefing(hud_batch *b, const hud_info *hi, float top)
     hud_rect(b, x, top, w, h, (const float[4]){PANEL[0], PANEL[1], PANEL[2], 0.94f});
     hud_text(b, 1, x + 14, top + 26, WHITE, "TASK");
     hud_text(b, 0, x + w - 14 - hud_text_width(b->font, 0, "F10"), top + 24, GREY, "F10");
-    float y = wrap_text(b, b->font, x + 14, top + 48, w - 28, lh, WHITE,
-                        br->task[0] ? br->task : "-");
+    float y =
+        wrap_text(b, b->font, x + 14, top + 48, w - 28, lh, WHITE, br->task[0] ? br->task : "-");
     if (br->has_plan) {
         y += 8;
         hud_text(b, 0, x + 14, y, cyan, "LIFT PLAN");
@@ -1102,16 +1129,15 @@ static float draw_briefing(hud_batch *b, const hud_info *hi, float top)
         y += lh;
         if (br->moving) {
             snprintf(v, sizeof v, "distance %.2f m  (tolerance %.2f m)", br->dist_m, br->tol_m);
-            hud_text(b, 0, x + 14, y, br->dist_m <= br->tol_m ? (const float[4]){0.3f, 1, 0.4f, 1}
-                                                               : WHITE,
-                     v);
+            hud_text(b, 0, x + 14, y,
+                     br->dist_m <= br->tol_m ? (const float[4]){0.3f, 1, 0.4f, 1} : WHITE, v);
             y += lh;
             snprintf(v, sizeof v, "height %.2f m  heading %+.1f deg  (tol. %.0f)", br->dz_m,
                      br->yaw_err_deg, br->tol_deg);
             hud_text(b, 0, x + 14, y, WHITE, v);
         } else {
-            snprintf(v, sizeof v, "within %.2f m, %.0f deg (ring, lines on the pad)",
-                     br->tol_m, br->tol_deg);
+            snprintf(v, sizeof v, "within %.2f m, %.0f deg (ring, lines on the pad)", br->tol_m,
+                     br->tol_deg);
             hud_text(b, 0, x + 14, y, WHITE, v);
             y += lh;
         }
@@ -1211,13 +1237,14 @@ void hud_draw(hud_batch *b, const hud_info *hi)
     if (hi->collapsed)
         draw_collapsed(b, hi, 0, 1, inset);
     draw_signal(b, hi);
-    if (hi->horn[0]) { /* one line under the banner's place: whose horn sounds */
-        const float amber[4] = {1, 0.75f, 0.2f, 1};
-        float bx, by, bw, bh;
-        hud_signal_banner_rect(hi->w, hi->h, &bx, &by, &bw, &bh);
-        hud_text(b, 0, bx + (bw - hud_text_width(b->font, 0, hi->horn)) * 0.5f, by + bh + 18,
-                 amber, hi->horn);
-    }
+    /* the lines under the banner's place: where a signal person's signals go, whose horn
+     * sounds; each on a dark strip, as the messages are, readable over the sky */
+    const float cyan[4] = {0.4f, 0.9f, 1, 1}, amber[4] = {1, 0.75f, 0.2f, 1};
+    int line = 0;
+    if (hi->signal_to[0])
+        banner_line(b, hi, line++, cyan, hi->signal_to);
+    if (hi->horn[0])
+        banner_line(b, hi, line++, amber, hi->horn);
     draw_tandem(b, hi);
     draw_messages(b, hi, inset, top);
     if (!hi->collapsed)
@@ -1231,10 +1258,11 @@ void hud_draw(hud_batch *b, const hud_info *hi)
     }
     if (hi->inset[2] > 0) { /* the hook camera's frame; the picture is drawn into it after */
         const float frame[4] = {0.07f, 0.08f, 0.10f, 1};
-        float x = (float)hi->inset[0], y = (float)hi->inset[1], w = (float)hi->inset[2],
-              h = (float)hi->inset[3];
-        hud_rect(b, x - 3, y - 22, w + 6, h + 25, frame);
-        hud_text(b, 0, x + 4, y - 6, GREY, "HOOK CAMERA  F11");
+        float lx, ly, lw, lh;
+        hud_hook_label_rect(hi->inset[0], hi->inset[1], hi->inset[2], hi->inset[3], &lx, &ly, &lw,
+                            &lh);
+        hud_rect(b, lx, ly, lw, (float)hi->inset[3] + lh + 3, frame);
+        hud_text(b, 0, lx + 7, ly + lh - 6, GREY, "HOOK CAMERA  F11");
     }
     if (hi->sig_inset[2] > 0) { /* the signal person's inset: frame and who it is */
         const float frame[4] = {0.07f, 0.08f, 0.10f, 1};

@@ -446,6 +446,7 @@ int input_signal_for_key(int key)
     ((1u << ROLE_OPERATOR) | (1u << ROLE_SIGNAL) | (1u << ROLE_INSTRUCTOR) | (1u << ROLE_OBSERVER))
 #define R_OP (1u << ROLE_OPERATOR)
 #define R_IN (1u << ROLE_INSTRUCTOR)
+#define R_SIG (1u << ROLE_SIGNAL)
 #define R_NOSIG (R_ALL & ~(1u << ROLE_SIGNAL))
 
 /* Every key press the window handles (win_app.c dispatches on the action) and the held keys
@@ -491,6 +492,9 @@ static const input_binding bindings[] = {
     /* operator (their levers and switches are their crane's map, above) */
     {'G', 'G', 0, R_OP, IA_HALT, "halt (dog everything) on / off"},
     {WK_SPACE, WK_SPACE, 0, R_OP, IA_NONE, "the horn, while held (--mute: no sound)"},
+    /* signal person (their signals are the signal keys, above) */
+    {WK_TAB, WK_TAB, 0, R_SIG, IA_SIGNAL_CRANE,
+     "the crane the next signals go to: all, then each crane (two or more cranes)"},
     /* instructor, live */
     {'P', 'P', 0, R_IN, IA_PAUSE, "pause / resume"},
     {'R', 'R', IB_CTRL, R_IN, IA_RESET, "reset the session to its start"},
@@ -594,9 +598,9 @@ const char *input_key_name(int key)
 static void binding_keys(const input_binding *b, char *out, size_t n)
 {
     const char *mod = (b->flags & IB_CTRL) && (b->flags & IB_SHIFT) ? "Ctrl+Shift+"
-                      : b->flags & IB_CTRL                             ? "Ctrl+"
-                      : b->flags & IB_SHIFT                            ? "Shift+"
-                                                                       : "";
+                      : b->flags & IB_CTRL                          ? "Ctrl+"
+                      : b->flags & IB_SHIFT                         ? "Shift+"
+                                                                    : "";
     if (b->key == b->key_hi)
         snprintf(out, n, "%s%s", mod, input_key_name(b->key));
     else if ((b->key >= WK_0 && b->key_hi <= WK_9) || (b->key >= WK_F1 && b->key_hi <= WK_F1 + 11))
@@ -642,7 +646,9 @@ void input_help_build(char *out, size_t n, int role, const input_map *m)
                 (part == 1) != (everyone && !is_replay))
                 continue;
             if (first && part == 2)
-                HELP_APPEND("%s:\n", role == ROLE_INSTRUCTOR ? "Instructor" : "Operator");
+                HELP_APPEND("%s:\n", role == ROLE_INSTRUCTOR ? "Instructor"
+                                     : role == ROLE_SIGNAL   ? "Signal person"
+                                                             : "Operator");
             else if (first)
                 HELP_APPEND("%s", heads[part]);
             first = 0;

@@ -106,7 +106,7 @@ typedef struct {
     /* the chart each crane's LMI uses: the scenario's, then every `switched` config=... (the
      * operator's own knob at once) */
     int chart_sel[SIM_MAX_CRANES];
-    int caught_up; /* this session's CATCH_UP is shown */
+    int caught_up;               /* this session's CATCH_UP is shown */
     int horn_on[SIM_MAX_CRANES]; /* the crane's horn sounds (horn events; off when lost) */
     /* the signal persons who joined (name -> vantage point id, from role_joined), and the
      * vantage point of the last signal's giver: the signal inset shows that figure */
@@ -115,6 +115,8 @@ typedef struct {
     int n_signalers;
     int signal_vantage;
     int panel_drag; /* the instructor is dragging the LMI panel with the left button */
+    /* a signal person's Tab: the crane index the next signals go to, -1 every crane */
+    int signal_to;
 } app;
 
 /* How long the signal inset stays after a signal (s of the client's clock). */
@@ -358,8 +360,8 @@ static void on_event(app *a, const msg_event *e)
         add_msg(a, 1, 0.85f, 0.1f, "%s at %.0f %% of chart: LMI warning", e->a, e->value);
         break;
     case EV_OVERLOAD_CUTOUT:
-        add_msg(a, 1, 0.2f, 0.1f, "%s LMI cut-out at %.0f %%: only moves that take load off",
-                e->a, e->value);
+        add_msg(a, 1, 0.2f, 0.1f, "%s LMI cut-out at %.0f %%: only moves that take load off", e->a,
+                e->value);
         break;
     case EV_OVERLOAD_CLEAR:
         break; /* one message per crossing: the panel says NORMAL again */
@@ -373,8 +375,8 @@ static void on_event(app *a, const msg_event *e)
         snprintf(name, sizeof name, "%s", e->b);
         const char *to = strstr(e->b, " to ");
         char *sp = strchr(name, ' ');
-        h->signal_slowly = sp && strncmp(sp + 1, "MOVE_SLOWLY", 11) == 0 &&
-                           (sp[12] == '\0' || sp[12] == ' ');
+        h->signal_slowly =
+            sp && strncmp(sp + 1, "MOVE_SLOWLY", 11) == 0 && (sp[12] == '\0' || sp[12] == ' ');
         if (sp)
             *sp = '\0';
         int sig = sim_signal_find(name);
@@ -561,6 +563,7 @@ static void build_scene(app *a)
         a->chart_sel[c] = a->scn->cranes[c].chart;
     a->n_signalers = 0; /* the last session's */
     a->signal_vantage = -1;
+    a->signal_to = -1; /* every crane, until Tab chooses one */
     static char help[8192];
     /* from the binding table the keys are dispatched on (input_map.c): it cannot drift */
     input_help_build(help, sizeof help, w->role, &a->map);
@@ -1051,6 +1054,11 @@ static void handle_keys(app *a)
             a->shot_req = 1; /* taken after drawing */
         } else if (act == IA_HALT) {
             a->switches ^= SIM_SW_HALT;
+        } else if (act == IA_SIGNAL_CRANE) {
+            /* all, then each crane in the scenario's order, then all again (MSG_SIGNAL's
+             * crane byte, docs/protocol.md); one crane is all there is to choose from */
+            if (a->scn->n_cranes >= 2)
+                a->signal_to = a->signal_to + 1 >= a->scn->n_cranes ? -1 : a->signal_to + 1;
         } else if (w->role == ROLE_OPERATOR &&
                    input_map_switch_key(&a->map, k, a->switches) != a->switches) {
             a->switches = input_map_switch_key(&a->map, k, a->switches);
@@ -1058,7 +1066,7 @@ static void handle_keys(app *a)
             int sig = input_signal_for_key(k);
             if (sig >= 0) {
                 int slowly = in->shift && sim_signal_is_motion(sig);
-                int r = cl_client_send_signal(a->cl, sig, slowly);
+                int r = cl_client_send_signal_to(a->cl, sig, slowly, a->signal_to);
                 if (r != 0)
                     add_msg(a, 1, 0.5f, 0.3f, "signal not sent: %s", cl_strerror(r));
             }
@@ -1245,11 +1253,11 @@ static void handle_camera_input(app *a, double dt)
      * in a replay); on a raised vantage point Left / Right walk along the edge instead
      * and Shift+arrows turn the head. */
     const cl_welcome *w = cl_client_welcome(a->cl);
-    int arrows_free = !a->hud.picker.open && !a->ded_open &&
-                      !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on);
+    int arrows_free =
+        !a->hud.picker.open && !a->ded_open && !(w->role == ROLE_INSTRUCTOR && a->hud.replay.on);
     if ((c->kind == GFX_CAM_CAB || c->kind == GFX_CAM_VANTAGE) && arrows_free) {
-        int walks = c->kind == GFX_CAM_VANTAGE && !in->shift &&
-                    gfx_vantage_platform(a->scn, c->index) >= 0;
+        int walks =
+            c->kind == GFX_CAM_VANTAGE && !in->shift && gfx_vantage_platform(a->scn, c->index) >= 0;
         double turn = 60 * DEG * dt;
         if (walks) {
             double sp = 1.2 * dt; /* walking pace, m/s */
@@ -1429,21 +1437,20 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         h->cutout = (a->view.crane_flags[c] & PROTO_CF_CUTOUT) != 0;
         h->warning = (a->view.crane_flags[c] & PROTO_CF_WARNING) != 0;
         int own = w->role == ROLE_OPERATOR && w->crane == c;
-        h->halt = (a->view.crane_flags[c] & PROTO_CF_HALT) != 0 || (own && (a->switches & SIM_SW_HALT));
-        h->lmi_state = hud_lmi_state_of(h->has_chart, h->warning, h->cutout,
-                                        own && (a->switches & SIM_SW_LMI_BYPASS) != 0,
-                                        a->lmi_failed[c]);
+        h->halt =
+            (a->view.crane_flags[c] & PROTO_CF_HALT) != 0 || (own && (a->switches & SIM_SW_HALT));
+        h->lmi_state =
+            hud_lmi_state_of(h->has_chart, h->warning, h->cutout,
+                             own && (a->switches & SIM_SW_LMI_BYPASS) != 0, a->lmi_failed[c]);
         h->is_operator = own;
         h->switches = own ? a->switches : 0;
         h->has_heave = a->map.has_heave;
         h->has_config = a->map.has_config;
         h->has_fast = a->map.has_fast;
         snprintf(h->chart_id, sizeof h->chart_id, "%s",
-                 cd->n_charts > 0 ? cd->charts[cd->n_charts > 1 && (a->switches & SIM_SW_CONFIG_ALT)
-                                                   ? 1
-                                                   : 0]
-                                        .id
-                                  : "");
+                 cd->n_charts > 0
+                     ? cd->charts[cd->n_charts > 1 && (a->switches & SIM_SW_CONFIG_ALT) ? 1 : 0].id
+                     : "");
         h->has_trolley = h->has_boom = 0;
         h->chartp.boom_len_m = 0;
         for (int i = 0; i < cd->n_axes; i++) {
@@ -1464,6 +1471,13 @@ static void fill_hud(app *a, int ww, int wh, double fps)
         }
         signal_answered(a, c);
     }
+    /* A signal person of two or more cranes: where the next signals go (Tab chooses). */
+    h->signal_to[0] = '\0';
+    if (w->role == ROLE_SIGNAL && a->scn->n_cranes >= 2)
+        snprintf(h->signal_to, sizeof h->signal_to, "SIGNALS TO %s  (Tab)",
+                 a->signal_to >= 0 && a->signal_to < a->scn->n_cranes
+                     ? a->scn->cranes[a->signal_to].id
+                     : "ALL CRANES");
     /* HORN and the cranes whose horn sounds (the operator's own at once, from the key). */
     int own_horn = w->role == ROLE_OPERATOR && a->in.down[WK_SPACE];
     h->horn[0] = '\0';

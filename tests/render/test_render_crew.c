@@ -15,7 +15,11 @@
  *     frame on the operator's panel and a fault line in its messages;
  *   - the horn: a headless operator's script turns the horn switch on; the windowed signal
  *     person's and instructor's screens show the amber HORN line under the signal banner's
- *     place, and did not before the operator joined.
+ *     place, and did not before the operator joined;
+ *   - on s1-tandem-beam (cranes A and B) the windowed signal person's Tab chooses the crane
+ *     the next signals go to: all, A, B, all again, as the server's log of the relayed
+ *     signals says (" to A" in b), and the cyan SIGNALS TO line under the banner's place is
+ *     as wide for A as for B and some 40 px narrower than for ALL CRANES.
  * The windows take their pictures with F12 (crane-shot-N.png in their working folder, the
  * test's folder) when the server's log says the event has happened, so no picture depends
  * on how long a start-up took. The colour bands and regions are written down here from
@@ -70,6 +74,19 @@ static int setup_fast(void **state)
 static int setup_real(void **state)
 {
     return start(state, "render-crew", "1");
+}
+
+static int setup_tandem(void **state)
+{
+    const char *args[] = {"--scenario", CRANE_SOURCE_DIR "/scenarios/s1-tandem-beam.json",
+                          "--no-record", NULL};
+    fixture *f = calloc(1, sizeof *f);
+    if (!f || it_fixture_start(f, "render-crew-tandem", args) != 0) {
+        free(f);
+        return -1;
+    }
+    *state = f;
+    return 0;
 }
 
 static int teardown(void **state)
@@ -356,6 +373,56 @@ test_the_operators_horn_shows_on_the_signal_persons_and_instructors_screens(void
     quit(f, inst);
 }
 
+static int is_cyan(const uint8_t *c) /* the SIGNALS TO line */
+{
+    return c[2] > 200 && c[1] > 180 && c[0] < 0.6 * c[1];
+}
+
+/* The width in pixels of the cyan line under the banner's place (0: none). */
+static int signal_to_width(const rk_image *s)
+{
+    float bx, by, bw, bh;
+    hud_signal_banner_rect(s->w, s->h, &bx, &by, &bw, &bh);
+    int x0 = s->w, x1 = -1;
+    for (int y = (int)(by + bh); y < (int)(by + bh + 24); y++)
+        for (int x = (int)bx; x < (int)(bx + bw); x++)
+            if (is_cyan(rk_px(s, x, y))) {
+                x0 = x < x0 ? x : x0;
+                x1 = x > x1 ? x : x1;
+            }
+    return x1 >= x0 ? x1 - x0 + 1 : 0;
+}
+
+/* s1-tandem-beam has cranes A and B: the signal person's Tab goes all -> A -> B -> all, each
+ * HOIST after it goes where the server's log says (" to A" in the relayed signal's b), and
+ * the line under the banner's place says which: "ALL CRANES" is wider than "A" and "B". */
+static void test_the_signal_persons_tab_chooses_the_crane_the_signals_go_to(void **state)
+{
+    fixture *f = *state;
+    need_xdotool();
+    pid_t sigp = windowed(f, "signal", "lead");
+    rk_image img;
+    int width[4];
+    static const char *const want[4] = {"b=HOIST value", "b=HOIST to A value", "b=HOIST to B value",
+                                        "b=HOIST value"};
+    for (int i = 0; i < 4; i++) {
+        if (i > 0)
+            rk_press(sigp, "Tab");
+        rk_press(sigp, "h");
+        wait_log(f, want[i], i == 3 ? 2 : 1);
+        shoot(f, sigp, "lead", i + 1, &img);
+        width[i] = signal_to_width(&img);
+        fprintf(stderr, "after %d Tab: the SIGNALS TO line is %d px wide\n", i, width[i]);
+        free(img.rgb);
+    }
+    assert_int_equal(count_in(f->srv.err_path, " signal a=lead"), 4);
+    assert_int_gt(width[1], 0);
+    assert_int_gt(width[0] - width[1], 40); /* "ALL CRANES" against "A" */
+    assert_int_gt(width[3] - width[2], 40);
+    assert_in_range(width[2], width[1] - 3, width[1] + 3); /* "A" and "B" */
+    quit(f, sigp);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -366,6 +433,9 @@ int main(void)
             teardown),
         cmocka_unit_test_setup_teardown(
             test_the_operators_horn_shows_on_the_signal_persons_and_instructors_screens, setup_real,
+            teardown),
+        cmocka_unit_test_setup_teardown(
+            test_the_signal_persons_tab_chooses_the_crane_the_signals_go_to, setup_tandem,
             teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -27,6 +27,9 @@
  *   - shadows fall on the tops of the building, the truck bed and the pad (a pixel where
  *     the load's shadow falls by a plane-and-ray computation here is darker with the load
  *     than without), and a rope 300 m away is a continuous line.
+ *   - the hook camera's label strip does not overlap the signal banner or the two lines
+ *     under it at any window width from 640 px (the layout's rectangles), and at 640x480
+ *     each box drawn has its own pixels: the banner's red, the label's grey on its frame;
  *   - the signal inset shows each signal person of s0 and s4 at least 80 pixels tall (the
  *     figure's feet and hard hat projected) and in view (its vest's colour there).
  * The images stay in the build folder (tests/render/images) as artifacts.
@@ -1206,6 +1209,107 @@ static void test_the_instructors_help_fits_the_window(void **state)
     assert_int_le(last, H - 5);
 }
 
+/* 1 when the rectangles (x, y, w, h) share a pixel. */
+static int boxes_meet(const float a[4], const float b[4])
+{
+    return a[0] < b[0] + b[2] && b[0] < a[0] + a[2] && a[1] < b[1] + b[3] && b[1] < a[1] + a[3];
+}
+
+/* The layout's boxes for a w x h window: the banner, the two lines under it (their dark
+ * strips: 14 px over the baseline, 5 under), the hook camera's label strip. */
+static void banner_boxes(int w, int h, float box[4][4])
+{
+    hud_signal_banner_rect(w, h, &box[0][0], &box[0][1], &box[0][2], &box[0][3]);
+    for (int i = 0; i < 2; i++) {
+        box[1 + i][0] = box[0][0];
+        box[1 + i][1] = hud_banner_line_y(w, h, i) - 14;
+        box[1 + i][2] = box[0][2];
+        box[1 + i][3] = 19;
+    }
+    int x, y, iw, ih;
+    gfx_hook_inset_rect(w, h, &x, &y, &iw, &ih);
+    hud_hook_label_rect(x, y, iw, ih, &box[3][0], &box[3][1], &box[3][2], &box[3][3]);
+}
+
+static int is_stop_red(const uint8_t *c) /* a STOP banner */
+{
+    return c[0] > 170 && c[1] < 60 && c[2] < 60;
+}
+
+static int is_frame(const uint8_t *c) /* the insets' opaque frame: near black */
+{
+    return c[0] < 40 && c[1] < 40 && c[2] < 45;
+}
+
+static int is_label_grey(const uint8_t *c) /* the label's letters */
+{
+    return c[0] > 120 && c[1] > 120 && c[2] > 120 && abs(c[0] - c[2]) < 40;
+}
+
+static void test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px(void **state)
+{
+    (void)state;
+    /* the boxes from the layout functions, every width from 640 px (the window's height
+     * does not move them; 480 is the smallest the test draws) */
+    for (int w = 640; w <= 3840; w++) {
+        float box[4][4];
+        banner_boxes(w, 480, box);
+        for (int i = 0; i < 3; i++)
+            if (boxes_meet(box[i], box[3]))
+                fail_msg("at %d px the hook camera's label (%.0f, %.0f, %.0f x %.0f) meets box %d "
+                         "(%.0f, %.0f, %.0f x %.0f)",
+                         w, box[3][0], box[3][1], box[3][2], box[3][3], i, box[i][0], box[i][1],
+                         box[i][2], box[i][3]);
+    }
+    /* drawn at 640x480 (the lower left of the test's window: GL's rows count up) with a STOP
+     * on the operator's banner, the horn and the hook camera on */
+    enum { SW = 640, SH = 480 };
+    load("s0-tower-lift.json");
+    static hud_info hi;
+    hud_for(&hi, 40, 0, 0, 0);
+    hi.w = SW;
+    hi.h = SH;
+    snprintf(hi.signal, sizeof hi.signal, "STOP");
+    snprintf(hi.signal_who, sizeof hi.signal_who, "from ground");
+    snprintf(hi.horn, sizeof hi.horn, "HORN TC1");
+    gfx_hook_inset_rect(SW, SH, &hi.inset[0], &hi.inset[1], &hi.inset[2], &hi.inset[3]);
+    hud_draw(R.batch, &hi);
+    gfx_camera cam = hud_camera(0.6);
+    gfx_scene_update(R.scene, R.scn, R.view, 0.0);
+    gfx_renderer_draw(R.ren, R.scene, &cam, SW, SH, R.batch, SW, SH);
+    gfx_camera hc = gfx_camera_hook(R.scn, 0, R.view, 0.0);
+    gfx_renderer_draw_inset(R.ren, R.scene, &hc, hi.inset[0], hi.inset[1], hi.inset[2], hi.inset[3],
+                            SW, SH);
+    static uint8_t up[SW * SH * 3], img[SW * SH * 3];
+    gfx_renderer_read(R.ren, SW, SH, up);
+    for (int y = 0; y < SH; y++)
+        memcpy(img + (size_t)y * SW * 3, up + (size_t)(SH - 1 - y) * SW * 3, (size_t)SW * 3);
+    char png[512];
+    snprintf(png, sizeof png, "%s/hook-label-640.png", IMG_DIR);
+    gfx_png_write(png, img, SW, SH, 0);
+    win_swap(R.win);
+    float box[4][4];
+    banner_boxes(SW, SH, box);
+    int red[4] = {0}, frame[4] = {0}, grey[4] = {0}, n[4] = {0};
+    for (int i = 0; i < 4; i += 3) /* the banner and the label strip */
+        for (int y = (int)box[i][1]; y < (int)(box[i][1] + box[i][3]); y++)
+            for (int x = (int)box[i][0]; x < (int)(box[i][0] + box[i][2]); x++) {
+                const uint8_t *c = img + ((size_t)y * SW + (size_t)x) * 3;
+                red[i] += is_stop_red(c);
+                frame[i] += is_frame(c);
+                grey[i] += is_label_grey(c);
+                n[i]++;
+            }
+    printf("640x480: banner %d of %d px red, %d frame; label strip %d of %d px frame, %d grey, "
+           "%d red\n",
+           red[0], n[0], frame[0], frame[3], n[3], grey[3], red[3]);
+    assert_int_gt(red[0], n[0] * 3 / 4); /* the banner: red but for its lettering */
+    assert_int_equal(frame[0], 0);       /* nothing of the frame over it */
+    assert_int_gt(frame[3], n[3] / 2);   /* the label strip: the frame */
+    assert_int_gt(grey[3], 40);          /* with its letters */
+    assert_int_equal(red[3], 0);         /* and nothing of the banner */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1229,6 +1333,7 @@ int main(void)
         cmocka_unit_test(test_the_signal_persons_figure_reads_from_the_cabs_of_s0_and_s4),
         cmocka_unit_test(test_the_instructor_moves_the_lmi_panel),
         cmocka_unit_test(test_the_instructors_help_fits_the_window),
+        cmocka_unit_test(test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
