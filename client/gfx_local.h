@@ -629,6 +629,7 @@ typedef struct {
     /* the operator's selectors (docs/operating.md): gamepad buttons, -1 none, and which ones
      * this crane has (heave compensation on a deck, a second chart, a hoist fast gear) */
     int pad_heave_button, pad_config_button, pad_fast_button, pad_bypass_button;
+    int pad_horn_button; /* held: the horn, as Space is (-1 none) */
     int has_heave, has_config, has_fast;
     char help[2048];
 } input_map;
@@ -646,6 +647,8 @@ void input_map_levers(const input_map *m, const win_input *in, crane_input *out)
 uint32_t input_map_switch_key(const input_map *m, int key, uint32_t sw);
 /* The same for the gamepad buttons pressed since the last poll, the halt button included. */
 uint32_t input_map_switch_pad(const input_map *m, const win_input *in, uint32_t sw);
+/* 1 while the operator holds the horn: Space, or the gamepad's horn button (default RB). */
+int input_map_horn(const input_map *m, const win_input *in);
 /* What a key press does besides the operator's levers and switches and the signal
  * person's signals (their own tables): the binding table below, which the window's key
  * handling dispatches on and the F1 help is written from, so the two cannot drift. */

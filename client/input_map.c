@@ -180,7 +180,8 @@ static void pad_defaults(kv *d, int *n)
                                    {"heave", "x"},
                                    {"hoist_fast", "a"},
                                    {"config", "up"},
-                                   {"lmi_bypass", "start"}};
+                                   {"lmi_bypass", "start"},
+                                   {"horn", "rb"}};
     *n = (int)(sizeof def / sizeof def[0]);
     for (int i = 0; i < *n; i++) {
         snprintf(d[i].key, sizeof d[i].key, "%s", def[i][0]);
@@ -198,6 +199,7 @@ void input_map_build(input_map *m, const scenario *s, int crane, const char *pad
         m->pad_axis_for[i] = -1;
     m->pad_halt_button = m->pad_camera_button = m->pad_units_button = -1;
     m->pad_heave_button = m->pad_config_button = m->pad_fast_button = m->pad_bypass_button = -1;
+    m->pad_horn_button = -1;
     if (!s || crane < 0 || crane >= s->n_cranes) {
         snprintf(m->help, sizeof m->help, "(no crane to drive in this role)\n");
         return;
@@ -303,7 +305,18 @@ void input_map_build(input_map *m, const scenario *s, int crane, const char *pad
             m->pad_config_button = button_index(pairs[i].val);
         } else if (strcmp(pairs[i].key, "lmi_bypass") == 0) {
             m->pad_bypass_button = button_index(pairs[i].val);
+        } else if (strcmp(pairs[i].key, "horn") == 0) {
+            m->pad_horn_button = button_index(pairs[i].val);
         }
+    }
+    /* the horn's button as the mapping has it (a file may move it or leave it out) */
+    size_t hlen = strlen(m->help);
+    if (m->pad_horn_button >= 0 && hlen < sizeof m->help) {
+        char b[8];
+        snprintf(b, sizeof b, "%s", button_names[m->pad_horn_button]);
+        for (char *q = b; *q; q++)
+            *q = (char)toupper((unsigned char)*q);
+        snprintf(m->help + hlen, sizeof m->help - hlen, "  Pad %-5s the horn, while held\n", b);
     }
     for (int st = 0; st < 5; st++)
         for (int i = 0; i < n; i++)
@@ -407,6 +420,13 @@ uint32_t input_map_switch_pad(const input_map *m, const win_input *in, uint32_t 
     if (m->pad_halt_button >= 0 && in->pad_pressed[m->pad_halt_button])
         sw ^= SIM_SW_HALT;
     return sw;
+}
+
+int input_map_horn(const input_map *m, const win_input *in)
+{
+    if (in->down[WK_SPACE])
+        return 1;
+    return in->gamepad && m->pad_horn_button >= 0 && in->pad_buttons[m->pad_horn_button];
 }
 
 /* Signal keys (docs/operating.md). Shift adds MOVE SLOWLY (handled by the caller). */

@@ -1479,7 +1479,7 @@ static void fill_hud(app *a, int ww, int wh, double fps)
                      ? a->scn->cranes[a->signal_to].id
                      : "ALL CRANES");
     /* HORN and the cranes whose horn sounds (the operator's own at once, from the key). */
-    int own_horn = w->role == ROLE_OPERATOR && a->in.down[WK_SPACE];
+    int own_horn = w->role == ROLE_OPERATOR && input_map_horn(&a->map, &a->in);
     h->horn[0] = '\0';
     for (int k = 0; k < a->scn->n_cranes && k < SIM_MAX_CRANES; k++)
         if (a->horn_on[k] || (own_horn && k == w->crane))
@@ -1824,8 +1824,8 @@ int windowed_run(const app_options *o)
                 memset(&ci, 0, sizeof ci);
                 input_map_levers(&a->map, &a->in, &ci);
                 a->switches = input_map_switch_pad(&a->map, &a->in, a->switches);
-                /* The horn sounds while the key is held, as a real horn does. */
-                ci.switches = a->switches | (a->in.down[WK_SPACE] ? SIM_SW_HORN : 0u);
+                /* The horn sounds while the key (or button) is held, as a real horn does. */
+                ci.switches = a->switches | (input_map_horn(&a->map, &a->in) ? SIM_SW_HORN : 0u);
                 cl_client_set_input(a->cl, &ci);
             }
             if (a->in.gamepad && a->map.pad_camera_button >= 0 &&

@@ -168,7 +168,7 @@ static void test_switch_keys_and_buttons_follow_the_operating_page(void **state)
     win_input in;
     memset(&in, 0, sizeof in);
     in.gamepad = 1;
-    in.pad_pressed[2] = 1; /* x */
+    in.pad_pressed[2] = 1;  /* x */
     in.pad_pressed[11] = 1; /* up */
     assert_int_equal(input_map_switch_pad(&m, &in, 0), 0x14);
     memset(in.pad_pressed, 0, sizeof in.pad_pressed);
@@ -185,6 +185,64 @@ static void test_switch_keys_and_buttons_follow_the_operating_page(void **state)
     in.gamepad = 1;
     in.pad_pressed[0] = 1; /* a */
     assert_int_equal(input_map_switch_pad(&m, &in, 0x20), 0);
+    free(s);
+}
+
+/* docs/operating.md, "Gamepad": the horn sounds while RB is held (GLFW's right bumper,
+ * button 5 of its gamepad state), as while Space is; a mapping file moves it ("horn": "ls",
+ * button 9) or, leaving it out, has none; without a gamepad the buttons count for nothing. */
+static void test_the_gamepads_horn_button_sounds_the_horn_while_held(void **state)
+{
+    (void)state;
+    scenario *s = load("s0-tower-lift.json");
+    input_map m;
+    char err[256], path[512];
+    snprintf(path, sizeof path, "%s/data/input/gamepad.json", CRANE_SOURCE_DIR);
+    const char *files[2] = {NULL, path}; /* the built-in mapping and the shipped file */
+    for (int f = 0; f < 2; f++) {
+        input_map_build(&m, s, 0, files[f], err, sizeof err);
+        assert_string_equal(err, "");
+        win_input in;
+        memset(&in, 0, sizeof in);
+        assert_int_equal(input_map_horn(&m, &in), 0);
+        in.down[WK_SPACE] = 1;
+        assert_int_equal(input_map_horn(&m, &in), 1);
+        in.down[WK_SPACE] = 0;
+        in.gamepad = 1;
+        for (int b = 0; b < 15; b++) {
+            memset(in.pad_buttons, 0, sizeof in.pad_buttons);
+            in.pad_buttons[b] = 1;
+            assert_int_equal(input_map_horn(&m, &in), b == 5); /* RB alone */
+        }
+        in.pad_buttons[5] = 1;
+        in.gamepad = 0; /* a stale button state of an unplugged pad */
+        assert_int_equal(input_map_horn(&m, &in), 0);
+        assert_non_null(strstr(m.help, "Pad RB    the horn, while held"));
+    }
+    char tmp[] = "/tmp/crane-pad-XXXXXX";
+    int fd = mkstemp(tmp);
+    assert_int_ge(fd, 0);
+    FILE *fp = fdopen(fd, "w");
+    fputs("{\"halt\": \"b\", \"horn\": \"ls\"}", fp);
+    fclose(fp);
+    input_map_build(&m, s, 0, tmp, err, sizeof err);
+    win_input in;
+    memset(&in, 0, sizeof in);
+    in.gamepad = 1;
+    in.pad_buttons[9] = 1; /* ls */
+    assert_int_equal(input_map_horn(&m, &in), 1);
+    in.pad_buttons[9] = 0;
+    in.pad_buttons[5] = 1; /* rb: no longer the horn */
+    assert_int_equal(input_map_horn(&m, &in), 0);
+    fp = fopen(tmp, "w");
+    fputs("{\"halt\": \"b\"}", fp); /* no horn button */
+    fclose(fp);
+    input_map_build(&m, s, 0, tmp, err, sizeof err);
+    remove(tmp);
+    for (int b = 0; b < 15; b++)
+        in.pad_buttons[b] = 1;
+    assert_int_equal(input_map_horn(&m, &in), 0);
+    assert_null(strstr(m.help, "the horn"));
     free(s);
 }
 
@@ -333,6 +391,7 @@ int main(void)
         cmocka_unit_test(test_broken_gamepad_file_is_refused_with_its_offset),
         cmocka_unit_test(test_signal_keys_give_osha_signals),
         cmocka_unit_test(test_switch_keys_and_buttons_follow_the_operating_page),
+        cmocka_unit_test(test_the_gamepads_horn_button_sounds_the_horn_while_held),
         cmocka_unit_test(test_png_round_trips),
         cmocka_unit_test(test_projection_puts_the_look_at_point_in_the_centre),
         cmocka_unit_test(test_the_help_lists_every_bound_key),
