@@ -287,6 +287,9 @@ void hud_backdrop(hud_batch *b, float x, float y, float w, float h, const float 
 /* Draws text with its baseline at y; returns the advance width. */
 float hud_text(hud_batch *b, int size, float x, float y, const float rgba[4], const char *s);
 float hud_text_width(const hud_font *f, int size, const char *s);
+/* s into out (n bytes), cut to at most w pixels at font size `size`, ending in "..." when
+ * cut. */
+void hud_fit_text(const hud_font *f, int size, char *out, size_t n, const char *s, float w);
 
 /* What the HUD shows; filled by win_app.c each frame. HUD_MAX_MSGS is the log (F2); the
  * screen shows the newest HUD_SHOWN_MSGS of the last HUD_MSG_LIFE_S seconds. */
@@ -476,6 +479,9 @@ void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *
  * stands under the banner on the right (the hook camera) starts below line 1. */
 #define HUD_BANNER_LINES 2
 float hud_banner_line_y(int w, int h, int i);
+/* The baseline of the replay's deduction list's header (top right, under the banner and
+ * its lines; the rows follow 20 px apart). */
+float hud_deduction_list_y(int w, int h);
 /* The hook camera's label strip ("HOOK CAMERA  F11", the top of its frame) for the inset at
  * x, y, w, h (gfx_hook_inset_rect): window pixels, y down. */
 void hud_hook_label_rect(int x, int y, int w, int h, float *lx, float *ly, float *lw, float *lh);

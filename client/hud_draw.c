@@ -142,6 +142,11 @@ static void banner_line(hud_batch *b, const hud_info *hi, int i, const float c[4
     hud_text(b, 0, x + (bw - tw) * 0.5f, base, c, s);
 }
 
+float hud_deduction_list_y(int w, int h)
+{
+    return hud_banner_line_y(w, h, HUD_BANNER_LINES - 1) + 34;
+}
+
 void hud_hook_label_rect(int x, int y, int w, int h, float *lx, float *ly, float *lw, float *lh)
 {
     (void)h;
@@ -724,11 +729,11 @@ static const char *result_name(int result)
 }
 
 /* Text cut to fit width w (with "..." when cut) into out. */
-static void fit_text(const hud_font *f, char *out, size_t n, const char *s, float w)
+void hud_fit_text(const hud_font *f, int size, char *out, size_t n, const char *s, float w)
 {
     snprintf(out, n, "%s", s);
     size_t len = strlen(out);
-    while (len > 0 && hud_text_width(f, 0, out) > w) {
+    while (len > 0 && hud_text_width(f, size, out) > w) {
         out[--len] = '\0';
         if (len > 3)
             memcpy(out + len - 3, "...", 3);
@@ -779,7 +784,7 @@ static void draw_picker(hud_batch *b, const hud_info *hi)
             hud_rect(b, x + 8, yy - 16, w - 16, row_h, hl);
         snprintf(v, sizeof v, "#%u", (unsigned)p->list->r[i].id);
         hud_text(b, 0, cx[0], yy, c, v);
-        fit_text(b->font, v, sizeof v, p->list->r[i].scenario, cx[2] - cx[1] - 12);
+        hud_fit_text(b->font, 0, v, sizeof v, p->list->r[i].scenario, cx[2] - cx[1] - 12);
         hud_text(b, 0, cx[1], yy, c, v);
         hud_text(b, 0, cx[2], yy, c, p->when[i]);
         hud_format_clock(v, sizeof v, (double)p->list->r[i].duration_s);
@@ -822,7 +827,7 @@ static void draw_help(hud_batch *b, const hud_info *hi)
         memcpy(line, t, k);
         line[k] = '\0';
         char cut[160];
-        fit_text(b->font, cut, sizeof cut, line, cw - 28); /* a narrow column: "..." */
+        hud_fit_text(b->font, 0, cut, sizeof cut, line, cw - 28); /* a narrow column: "..." */
         hud_text(b, 0, x + 20 + cw * (float)(row / per_col), yy + lh * (float)(row % per_col),
                  WHITE, cut);
         row++;

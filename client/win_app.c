@@ -94,8 +94,13 @@ typedef struct {
     uint32_t rec_gen, rec_gen_asked;
     double rec_asked;
     uint32_t rec_sel_id;
-    /* the deduction list (D in a replay): open, the selected row */
+    /* the deduction list (D in a replay): open, the selected row; each row's words (rule,
+     * what, points) once the replay has passed it and sent its recorded event; and the step
+     * an Enter jumped to, for the event that jump brings (it comes before the new status) */
     int ded_open, ded_sel;
+    char ded_text[PROTO_MAX_MARKS][160];
+    uint64_t ded_anchor_step;
+    double ded_anchor_t;
     int mouse_left_prev;
     int ended; /* the server stopped answering: the last state stays on screen */
     int lmi_failed[SIM_MAX_CRANES]; /* an instructor's LMI fault is on (fault events) */
@@ -340,6 +345,8 @@ static void note_horn(app *a, const char *crane, int on)
         a->horn_on[c] = on;
 }
 
+static void ded_note(app *a, const msg_event *e);
+
 static void on_event(app *a, const msg_event *e)
 {
     char na[2 * SIM_ID_LEN + 16], nb[2 * SIM_ID_LEN + 16];
@@ -482,6 +489,7 @@ static void on_event(app *a, const msg_event *e)
         break;
     case PEV_DEDUCTION:
         add_msg(a, 1, 0.55f, 0.2f, "DEDUCTION -%.3g (%s): %s", e->value, e->a, e->b);
+        ded_note(a, e);
         break;
     case PEV_SCORE:
         add_msg(a, strcmp(e->a, "pass") == 0 ? 0.3f : 1, strcmp(e->a, "pass") == 0 ? 1 : 0.4f, 0.3f,
@@ -554,6 +562,8 @@ static void build_scene(app *a)
     a->replay_gen = 0;
     a->replay_prev_step = 0;
     a->branch_armed = 0;
+    memset(a->ded_text, 0, sizeof a->ded_text);
+    a->ded_anchor_t = 0;
     clear_signal(a); /* the last session's */
     a->caught_up = 0;
     memset(a->horn_on, 0, sizeof a->horn_on);
@@ -662,6 +672,42 @@ static int ded_steps(app *a, uint64_t *steps, int max)
     return n;
 }
 
+/* A replayed deduction event (its recorded words). The event carries no step of its own
+ * (its tick is the replay's wire tick) and the marks carry no words, so a row gets its words
+ * when the replay passes it: the row is the one nearest the step the replay stands at (the
+ * step an Enter jumped to, for 2 s after it: that jump's event comes before the status that
+ * says where it went); of several rows at that step, the first without words, unless one
+ * already has these (the replay passing it again). */
+static void ded_note(app *a, const msg_event *e)
+{
+    double step;
+    const msg_replay_status *rs = replay_now(a, &step);
+    if (!rs)
+        return; /* live: the messages have it */
+    if (a->ded_anchor_t > 0 && mono_now() - a->ded_anchor_t < 2.0)
+        step = (double)a->ded_anchor_step;
+    static uint64_t steps[PROTO_MAX_MARKS];
+    int n = ded_steps(a, steps, PROTO_MAX_MARKS), near = -1;
+    for (int i = 0; i < n; i++)
+        if (near < 0 || fabs((double)steps[i] - step) < fabs((double)steps[near] - step))
+            near = i;
+    if (near < 0)
+        return;
+    char words[sizeof a->ded_text[0]];
+    snprintf(words, sizeof words, "-%.3g %s: %s", e->value, e->a, e->b);
+    int empty = -1;
+    for (int i = 0; i < n; i++) {
+        if (steps[i] != steps[near])
+            continue;
+        if (strcmp(a->ded_text[i], words) == 0)
+            return; /* passed again */
+        if (empty < 0 && !a->ded_text[i][0])
+            empty = i;
+    }
+    if (empty >= 0)
+        memcpy(a->ded_text[empty], words, sizeof words);
+}
+
 /* The deduction list's keys while it is open: up and down select, Enter jumps the replay
  * to the selected deduction's step, D or Escape closes it. Returns 1 when it took the key. */
 static int ded_key(app *a, int k)
@@ -687,7 +733,23 @@ static int ded_key(app *a, int k)
             a->ded_sel = n - 1;
         if (a->ded_sel < 0)
             a->ded_sel = 0;
-        replay_seek(a, rs, (double)steps[a->ded_sel]);
+        /* Stand just before it and step onto it (paused), as ICMD_NEXT_EVENT does: the
+         * server then sends its recorded event, whose words the row shows. Playing, the
+         * replay runs onto it by itself. */
+        uint64_t to = steps[a->ded_sel];
+        if (to > rs->first_step) {
+            replay_seek(a, rs, (double)(to - 1));
+            if (!rs->playing) {
+                msg_instructor m;
+                memset(&m, 0, sizeof m);
+                m.cmd = ICMD_STEP;
+                send_replay(a, &m);
+            }
+        } else {
+            replay_seek(a, rs, (double)to);
+        }
+        a->ded_anchor_step = to;
+        a->ded_anchor_t = mono_now();
         char at[24];
         hud_format_clock(at, sizeof at, (double)steps[a->ded_sel] * rs->dt);
         add_msg(a, 0.8f, 0.9f, 1, "deduction %d: %s (step %llu)", a->ded_sel + 1, at,
@@ -702,7 +764,7 @@ static int ded_key(app *a, int k)
 }
 
 /* The list, top right, over the scene: number, replay time and step of each deduction. */
-static void ded_draw(app *a, int win_w)
+static void ded_draw(app *a, int win_w, int win_h)
 {
     double step;
     const msg_replay_status *rs = replay_now(a, &step);
@@ -712,19 +774,29 @@ static void ded_draw(app *a, int win_w)
     int n = ded_steps(a, steps, PROTO_MAX_MARKS);
     int first = a->ded_sel - DED_ROWS + 1 > 0 ? a->ded_sel - DED_ROWS + 1 : 0;
     int rows = n - first < DED_ROWS ? n - first : DED_ROWS;
-    float w = 300, line = 20, x = (float)win_w - w - 16, y = 60;
+    /* wide enough for the words, as the debrief's table has them, and clear of the LMI
+     * panel (its right edge at 342 px), whose lettering would show through */
+    float w = (float)win_w - 382 < 620 ? (float)win_w - 382 : 620, line = 20,
+          x = (float)win_w - w - 16, y = hud_deduction_list_y(win_w, win_h);
     static const float back[3] = {0.06f, 0.07f, 0.09f};
     static const float head[4] = {1, 0.85f, 0.35f, 1}, text[4] = {0.92f, 0.92f, 0.92f, 1};
-    static const float sel[4] = {0.35f, 0.75f, 1, 1};
+    static const float sel[4] = {0.35f, 0.75f, 1, 1}, dim[4] = {0.5f, 0.52f, 0.55f, 1};
     hud_backdrop(a->batch, x - 8, y - 18, w + 16, line * (float)(rows + 2) + 10, back);
     hud_text(a->batch, 1, x, y, head, n ? "Deductions: Enter jumps, D closes" : "No deductions");
     for (int i = 0; i < rows; i++) {
         int d = first + i;
-        char at[24], row[96];
+        char at[24], row[96], words[sizeof a->ded_text[0]];
         hud_format_clock(at, sizeof at, (double)steps[d] * rs->dt);
         snprintf(row, sizeof row, "%s#%-3d %s  step %llu", d == a->ded_sel ? "> " : "  ", d + 1, at,
                  (unsigned long long)steps[d]);
-        hud_text(a->batch, 1, x, y + line * (float)(i + 1), d == a->ded_sel ? sel : text, row);
+        float ry = y + line * (float)(i + 1);
+        float rw = hud_text(a->batch, 1, x, ry, d == a->ded_sel ? sel : text, row) + 12;
+        /* its words once the replay has passed it; until then, where they will come from */
+        hud_fit_text(a->batch->font, 0, words, sizeof words,
+                     a->ded_text[d][0] ? a->ded_text[d] : "(its words when the replay passes it)",
+                     w - rw);
+        hud_text(a->batch, 0, x + rw, ry, a->ded_text[d][0] ? (d == a->ded_sel ? sel : text) : dim,
+                 words);
     }
     if (n == PROTO_MAX_MARKS)
         hud_text(a->batch, 1, x, y + line * (float)(rows + 1), text,
@@ -1840,14 +1912,17 @@ int windowed_run(const app_options *o)
             cam = gfx_cam_compute(gc, a->scn, &a->view, a->render_t);
             fill_hud(a, win_w, win_h, fps);
             update_sound(a);
-            if (a->hook_cam && a->crane_shown >= 0)
+            /* the deduction list takes the top right, where the insets stand */
+            if (a->hook_cam && a->crane_shown >= 0 && !a->ded_open)
                 gfx_hook_inset_rect(win_w, win_h, &a->hud.inset[0], &a->hud.inset[1],
                                     &a->hud.inset[2], &a->hud.inset[3]);
             else
                 a->hud.inset[2] = 0;
             signal_inset(a, win_w, win_h);
+            if (a->ded_open)
+                a->hud.sig_inset[2] = 0;
             hud_draw(a->batch, &a->hud);
-            ded_draw(a, win_w);
+            ded_draw(a, win_w, win_h);
             if (a->ended) {
                 const float red[4] = {1, 0.3f, 0.2f, 1};
                 hud_text(a->batch, 1, 20, 70, red, cl_client_reason(a->cl));

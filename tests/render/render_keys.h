@@ -1,8 +1,9 @@
 /*
  * render_keys.h: what the render tests that press keys share (test_render_lobby.c,
  * test_render_deductions.c): real key presses into a crane-client window under the test's
- * Xvfb (xdotool, scripts/deps.sh), and the screenshot's lines of text found by colour.
- * Include after <cmocka.h>.
+ * Xvfb (xdotool, scripts/deps.sh), a client started in a folder of the test's (its F12
+ * pictures, crane-shot-N.png, go there) and those pictures taken and read, and the
+ * screenshot's lines of text found by colour. Include after <cmocka.h> and harness.h.
  */
 #ifndef CRANE_RENDER_KEYS_H
 #define CRANE_RENDER_KEYS_H
@@ -35,6 +36,33 @@ typedef struct {
     uint8_t *rgb;
     int w, h;
 } rk_image;
+
+/* Starts argv (argv[0] a path, at most 30 words, NULL-terminated) with dir as its working
+ * folder and stderr to err_path, as it_spawn does; returns the pid (the client's own: sh
+ * execs it). */
+static inline pid_t rk_spawn_in(it_procs *ps, const char *dir, const char *const *argv,
+                                const char *err_path)
+{
+    const char *sh[36] = {"/bin/sh", "-c", "cd \"$0\" && exec \"$@\"", dir};
+    int n = 4;
+    for (int i = 0; argv[i] && n < 35; i++)
+        sh[n++] = argv[i];
+    sh[n] = NULL;
+    return it_spawn(ps, sh, NULL, err_path);
+}
+
+/* Presses F12 in the window of pid, started in dir with its stderr in err_path, waits for
+ * its n-th picture (crane-shot-N.png) and reads it into img (free img->rgb). */
+static inline void rk_shoot(pid_t pid, const char *dir, const char *err_path, int n, rk_image *img)
+{
+    char want[64], png[512];
+    snprintf(want, sizeof want, "wrote crane-shot-%d.png", n);
+    rk_press(pid, "F12");
+    it_assert_file_wait_for(err_path, want, 60.0);
+    snprintf(png, sizeof png, "%s/crane-shot-%d.png", dir, n);
+    img->rgb = NULL;
+    assert_int_equal(gfx_png_read(png, &img->rgb, &img->w, &img->h), 0);
+}
 
 static inline const uint8_t *rk_px(const rk_image *s, int x, int y)
 {

@@ -149,36 +149,27 @@ static pid_t windowed(fixture *f, const char *role, const char *name)
     snprintf(err, sizeof err, "%s/%s.err", f->dir, name);
     const char *code = it_server_code(&f->srv, role, strcmp(role, "operator") == 0 ? "TC1" : NULL);
     assert_non_null(code);
-    /* sh runs the client in the test's folder: $0 is the folder, the rest its command */
-    const char *argv[] = {"/bin/sh", "-c",     "cd \"$0\" && exec \"$@\"",
-                          f->dir,    bin,      "--connect",
-                          conn,      "--code", code,
-                          "--name",  name,     "--size",
-                          size,      "--msaa", "0",
-                          "--mute",  NULL};
-    pid_t p = it_spawn(&f->ps, argv, NULL, err);
+    const char *argv[] = {bin,      "--connect", conn,     "--code", code,     "--name", name,
+                          "--size", size,        "--msaa", "0",      "--mute", NULL};
+    pid_t p = rk_spawn_in(&f->ps, f->dir, argv, err);
     assert_int_gt(p, 0);
     it_assert_file_wait_for(err, "joined session", WAIT_S);
     return p;
 }
 
-/* Presses F12 in the window of pid (its picture number n) and loads the picture. */
+/* Presses F12 in the window of pid (its picture number n) and loads the picture; keeps a
+ * copy named after the window and the moment beside the other render images. */
 static void shoot(fixture *f, pid_t pid, const char *name, int n, rk_image *img)
 {
-    char err[600], want[64], png[512];
+    char err[600];
     snprintf(err, sizeof err, "%s/%s.err", f->dir, name);
-    snprintf(want, sizeof want, "wrote crane-shot-%d.png", n);
-    rk_press(pid, "F12");
-    it_assert_file_wait_for(err, want, WAIT_S);
-    snprintf(png, sizeof png, "%s/crane-shot-%d.png", f->dir, n);
-    /* keep a copy named after the window and the moment, beside the other render images */
-    char keep[700];
+    rk_shoot(pid, f->dir, err, n, img);
+    char keep[1200];
     mkdir(CRANE_RENDER_OUT, 0755);
-    snprintf(keep, sizeof keep, "cp '%s' '%s/crew-%s-%d.png'", png, CRANE_RENDER_OUT, name, n);
+    snprintf(keep, sizeof keep, "cp '%s/crane-shot-%d.png' '%s/crew-%s-%d.png'", f->dir, n,
+             CRANE_RENDER_OUT, name, n);
     if (system(keep) != 0)
-        fprintf(stderr, "could not keep a copy of %s\n", png);
-    memset(img, 0, sizeof *img);
-    assert_int_equal(gfx_png_read(png, &img->rgb, &img->w, &img->h), 0);
+        fprintf(stderr, "could not keep a copy of picture %d of %s\n", n, name);
     assert_int_equal(img->w, W);
     assert_int_equal(img->h, H);
 }

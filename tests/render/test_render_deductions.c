@@ -1,15 +1,20 @@
 /*
  * test_render_deductions.c: the replay view's D list of deductions, checked through the
- * windowed client's picture and its screenshot's JSON. A real crane-server runs
- * tests/integration/data/debrief-lift.json twice as fast as real time with a recording; the
- * headless crew of test_debrief (the operator's quick-lift.script grazes the lamp post and
- * runs through the first STOP, the signal person gives debrief-signals.script) flies it to
- * completion; the server is stopped, which closes the recording and writes its debrief. The
- * debrief's rows (number, replay time, step) are the reference. A second crane-server hosts
- * the recording (--replay); a windowed instructor presses D (the list opens), Down and Enter
- * (the replay seeks to the second deduction), and takes its screenshot: the list's panel at
- * the top right has its header and one line per deduction of the debrief, the second line
- * in the selection's blue, and the timeline's playhead at the second deduction's step.
+ * windowed client's pictures. A real crane-server runs tests/integration/data/
+ * debrief-lift.json twice as fast as real time with a recording; the headless crew of
+ * test_debrief (the operator's quick-lift.script grazes the lamp post and runs through the
+ * first STOP, the signal person gives debrief-signals.script) flies it to completion; the
+ * server is stopped, which closes the recording and writes its debrief. The debrief's rows
+ * (number, replay time, step) are the reference. A second crane-server hosts the recording
+ * (--replay); a windowed instructor (pictures by F12 into the test's folder):
+ *   - presses D (the list opens), Down and Enter (the replay steps onto the second
+ *     deduction): the list's panel at the top right has its header and one line per
+ *     deduction of the debrief, the second line in the selection's blue, the timeline's
+ *     playhead at the second deduction's step, and only the rows at that step have their
+ *     words (the rule and what happened, as the debrief's table has them: the recorded
+ *     event that the step brought), the others a dim placeholder;
+ *   - closes it, goes to the first step, plays the replay to its end at up to 16x (the
+ *     server's log says replay_end) and opens it again: every row has its words.
  * No wall-clock upper bounds: every wait is long and only guards against a hang.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -204,6 +209,58 @@ static int is_blue(const uint8_t *c) /* the selected row */
     return c[2] > 200 && c[1] > 140 && c[0] < 140;
 }
 
+static int is_bright(const uint8_t *c) /* a row's words, white or the selection's blue */
+{
+    return c[0] > 180 || c[1] > 180 || c[2] > 180;
+}
+
+/* Bright pixels of row i's words: right of the number, time and step columns (at most 27
+ * characters, under 330 px at the list's size), on the row's own lines. */
+static int words_px(const rk_image *s, int x0, int x1, int i)
+{
+    int base = (int)hud_deduction_list_y(s->w, s->h) + 20 * (i + 1), k = 0;
+    for (int y = base - 11; y <= base + 2; y++)
+        for (int x = x0 + 330; x <= x1; x++)
+            k += is_bright(rk_px(s, x, y));
+    return k;
+}
+
+/* The list: its header and one line per deduction, the second in the selection's blue, the
+ * opaque panel behind; the replay's playhead at the second deduction's step. */
+static void check_list(const fixture *f, const rk_image *s, int x0, int x1)
+{
+    int first[32];
+    int top = (int)hud_deduction_list_y(s->w, s->h); /* the header's baseline */
+    int bottom = top + 20 * f->n_ded + 6; /* the last row's baseline and its descenders */
+    int n = rk_lines(s, x0, x1, top - 16, bottom, 6, is_text, first, 32);
+    for (int i = 0; i < n; i++)
+        fprintf(stderr, "  list line %d at y=%d\n", i, first[i]);
+    assert_int_equal(n, 1 + f->n_ded); /* the header and one line per deduction */
+    int sel[8];
+    int n_sel = rk_lines(s, x0, x1, top - 16, bottom, 6, is_blue, sel, 8);
+    assert_int_equal(n_sel, 1);
+    assert_int_equal(sel[0], first[2]); /* the second deduction is selected */
+    int panel = 0;
+    for (int y = first[0]; y <= bottom; y++)
+        panel += is_panel(rk_px(s, x0 - 4, y));
+    assert_int_equal(panel, bottom - first[0] + 1);
+    float bx, by, bw, bh;
+    hud_timeline_rect(s->w, s->h, &bx, &by, &bw, &bh);
+    int best_x = -1, best = 0;
+    for (int x = (int)bx; x < (int)(bx + bw); x++) {
+        int k = 0;
+        for (int y = (int)by + 2; y < (int)(by + bh) - 2; y++)
+            k += is_white(rk_px(s, x, y));
+        if (k > best) {
+            best = k;
+            best_x = x;
+        }
+    }
+    double want_x = bx + (double)(f->step[1] - f->first) / (double)(f->last - f->first) * bw;
+    fprintf(stderr, "playhead at x=%d, deduction 2 at x=%.1f\n", best_x, want_x);
+    assert_in_range(best_x, (int)(want_x - 3), (int)(want_x + 3));
+}
+
 static void test_the_d_list_shows_the_deductions_and_enter_seeks_to_one(void **state)
 {
     fixture *f = *state;
@@ -213,63 +270,60 @@ static void test_the_d_list_shows_the_deductions_and_enter_seeks_to_one(void **s
     }
     const char *code = it_server_code(&f->replay, "instructor", NULL);
     assert_non_null(code);
-    char bin[512], conn[64], size[32], png[512], err[600], json[600];
+    char bin[512], conn[64], size[32], err[600];
     it_bin(bin, sizeof bin, "crane-client");
     snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->replay.port);
     snprintf(size, sizeof size, "%dx%d", W, H);
-    snprintf(png, sizeof png, "%s/replay-deductions.png", IMG_DIR);
-    snprintf(err, sizeof err, "%s.err", png);
-    snprintf(json, sizeof json, "%s.json", png);
+    snprintf(err, sizeof err, "%s/inst.err", f->dir);
     const char *argv[] = {bin,      "--connect", conn,       "--code",   code,
                           "--name", "inst",      "--size",   size,       "--msaa",
-                          "0",      "--mute",    "--camera", "overview", "--screenshot",
-                          png,      "--after",   "8",        NULL};
-    pid_t p = it_spawn(&f->ps, argv, NULL, err);
+                          "0",      "--mute",    "--camera", "overview", NULL};
+    pid_t p = rk_spawn_in(&f->ps, f->dir, argv, err);
     assert_int_gt(p, 0);
-    assert_int_equal(it_file_wait_for(err, "joined session", 60), 1);
+    it_assert_file_wait_for(err, "joined session", 60);
     it_sleep(2.0); /* the first snapshots and the replay's marks */
-    rk_press(p, "d Down Return");
-    int st = it_wait(&f->ps, p, 120.0);
-    if (st != 0)
-        fprintf(stderr, "the windowed instructor exited with %d; see %s\n", st, err);
-    assert_int_equal(st, 0);
+    /* the list: 16 px from the right edge, clear of the LMI panel (12 .. 342 px) by 24 px */
+    int x0 = W - 16 - (W - 382), x1 = W - 16;
 
+    /* At the first step nothing was replayed: Enter on the second deduction steps onto it,
+     * and its recorded event brings its words; the others wait for the replay. */
+    rk_press(p, "d Down Return");
+    it_sleep(1.0);
     rk_image s = {0};
-    assert_int_equal(gfx_png_read(png, &s.rgb, &s.w, &s.h), 0);
-    /* the list: 300 px wide, 16 px from the right edge, its header at y 60 */
-    int x0 = W - 316, x1 = W - 16, first[32];
-    int bottom = 60 + 20 * f->n_ded + 6; /* the last row's baseline and its descenders */
-    int n = rk_lines(&s, x0, x1, 44, bottom, 6, is_text, first, 32);
-    for (int i = 0; i < n; i++)
-        fprintf(stderr, "  list line %d at y=%d\n", i, first[i]);
-    assert_int_equal(n, 1 + f->n_ded); /* the header and one line per deduction */
-    int sel[8];
-    int n_sel = rk_lines(&s, x0, x1, 44, bottom, 6, is_blue, sel, 8);
-    assert_int_equal(n_sel, 1);
-    assert_int_equal(sel[0], first[2]); /* the second deduction is selected */
-    /* the panel behind it, from its header down past the last row: its left strip */
-    int panel = 0;
-    for (int y = first[0]; y <= bottom; y++)
-        panel += is_panel(rk_px(&s, x0 - 4, y));
-    assert_int_equal(panel, bottom - first[0] + 1);
-    /* the replay sought to the second deduction: the timeline's white playhead is at its
-     * step's place on the bar (within 3 px) */
-    float bx, by, bw, bh;
-    hud_timeline_rect(s.w, s.h, &bx, &by, &bw, &bh);
-    int best_x = -1, best = 0;
-    for (int x = (int)bx; x < (int)(bx + bw); x++) {
-        int k = 0;
-        for (int y = (int)by + 2; y < (int)(by + bh) - 2; y++)
-            k += is_white(rk_px(&s, x, y));
-        if (k > best) {
-            best = k;
-            best_x = x;
-        }
+    rk_shoot(p, f->dir, err, 1, &s);
+    check_list(f, &s, x0, x1);
+    for (int i = 0; i < f->n_ded; i++) {
+        int k = words_px(&s, x0, x1, i);
+        fprintf(stderr, "  before playing: row %d (step %llu): %d px of words\n", i + 1, f->step[i],
+                k);
+        if (f->step[i] == f->step[1])
+            assert_int_gt(k, 30);
+        else
+            assert_int_equal(k, 0);
     }
-    double want_x = bx + (double)(f->step[1] - f->first) / (double)(f->last - f->first) * bw;
-    fprintf(stderr, "playhead at x=%d, deduction 2 at x=%.1f\n", best_x, want_x);
-    assert_in_range(best_x, (int)(want_x - 3), (int)(want_x + 3));
     free(s.rgb);
+
+    /* Played from the start to the end at 16x, every row has its words. */
+    rk_press(p, "d Home equal equal equal equal p");
+    it_assert_file_wait_for(f->replay.err_path, " replay_end ", 120);
+    rk_press(p, "d");
+    it_sleep(1.0);
+    rk_shoot(p, f->dir, err, 2, &s);
+    char keep[1200];
+    snprintf(keep, sizeof keep,
+             "cp '%s/crane-shot-1.png' '%s/replay-deductions.png' && "
+             "cp '%s/crane-shot-2.png' '%s/replay-deductions-played.png'",
+             f->dir, IMG_DIR, f->dir, IMG_DIR);
+    if (system(keep) != 0)
+        fprintf(stderr, "could not keep copies of the pictures in %s\n", f->dir);
+    for (int i = 0; i < f->n_ded; i++) {
+        int k = words_px(&s, x0, x1, i);
+        fprintf(stderr, "  played: row %d: %d px of words\n", i + 1, k);
+        assert_int_gt(k, 30);
+    }
+    free(s.rgb);
+    rk_press(p, "Escape Escape");
+    assert_int_equal(it_wait(&f->ps, p, 60.0), 0);
 }
 
 int main(void)
