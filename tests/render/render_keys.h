@@ -21,13 +21,18 @@ static inline int rk_have_xdotool(void)
 
 /* Presses keys (xdotool key names) in the window of the client pid, one every 150 ms.
  * --all: xdotool's search matches any one of its conditions unless told, which with two
- * windows named crane-client found the first one whatever the pid. */
+ * windows named crane-client found the first one whatever the pid. --onlyvisible: the
+ * window is mapped before it is given the focus (focusing one that is not yet viewable
+ * fails); the search and the focus are tried up to five times, half a second apart, before
+ * the keys go. */
 static inline void rk_press(pid_t pid, const char *keys)
 {
-    char cmd[512];
+    char cmd[768];
     snprintf(cmd, sizeof cmd,
-             "w=$(xdotool search --all --sync --pid %ld --name '^crane-client$' | head -1) && "
-             "xdotool windowfocus --sync \"$w\" && xdotool key --delay 150 %s",
+             "ok=0; for i in 1 2 3 4 5; do "
+             "w=$(xdotool search --all --onlyvisible --sync --pid %ld --name '^crane-client$' "
+             "| head -1) && xdotool windowfocus --sync \"$w\" && { ok=1; break; }; sleep 0.5; "
+             "done; [ $ok = 1 ] && xdotool key --delay 150 %s",
              (long)pid, keys);
     assert_int_equal(system(cmd), 0);
 }
