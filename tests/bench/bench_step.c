@@ -48,6 +48,15 @@ static void add_obstacles(scenario *s, int n)
     }
 }
 
+/* The demo's default scenario, which the broadphase and turbulence lines measure against its
+ * own step time (a substring "s0-" also matched s0-tower-erection, whose time was then
+ * divided by s0-tower-lift's). */
+static int is_default(const char *path)
+{
+    const char *base = strrchr(path, '/');
+    return strcmp(base ? base + 1 : path, "s0-tower-lift.json") == 0;
+}
+
 /* Runs one scenario; returns microseconds per step. */
 static double bench_one(const char *path, int extra_obstacles, double turbulence_mps)
 {
@@ -88,8 +97,9 @@ static double bench_one(const char *path, int extra_obstacles, double turbulence
     return us;
 }
 
-/* bench_step [DIR [NAME]]: every scenario of DIR (default scenarios), or only those whose
- * file name contains NAME (for a profiler's run of one). */
+/* bench_step [DIR [NAME]]: every scenario of DIR (default scenarios) and the broadphase and
+ * turbulence lines, or only the scenarios whose file name contains NAME (for a profiler's
+ * run of one: 60 simulated seconds each, nothing else). */
 int main(int argc, char **argv)
 {
     const char *dir = argc > 1 ? argv[1] : "scenarios";
@@ -119,12 +129,13 @@ int main(int argc, char **argv)
     double base = 0;
     for (int i = 0; i < n; i++) {
         double us = bench_one(names[i], 0, 0);
-        if (strstr(names[i], "s0-"))
+        if (is_default(names[i]))
             base = us;
     }
-    /* The broadphase: the default scenario again with 1,000 more structures on the site. */
-    for (int i = 0; i < n; i++)
-        if (strstr(names[i], "s0-") && base > 0) {
+    /* The broadphase: the default scenario again with 1,000 more structures on the site; in
+     * the full run only, so that a profiler's run of one scenario measures that one alone. */
+    for (int i = 0; i < n && !only; i++)
+        if (is_default(names[i]) && base > 0) {
             double us = bench_one(names[i], 1000, 0);
             printf("broadphase: 1,000 extra obstacles cost %.2fx the step time of the same "
                    "scenario without them\n",
