@@ -13,6 +13,13 @@
  * small enough for the stiffest rope or contact (omega h <= 1). Contacts are penalty
  * springs at the load's corners and the hook's sphere, critically damped, with sticking
  * friction anchors so that a resting load neither jitters nor creeps.
+ *
+ * A load at rest on the ground or on static supports, with nothing that could reach it within
+ * the step, sleeps through the step (sim_dyn_sleep()): it is neither integrated nor evaluated,
+ * and keeps its state bit for bit. The rule is a function of the state at the step's start,
+ * so it is deterministic; the substep count still counts it, so the bodies that are awake
+ * move exactly as they would if it were awake too (nothing reaches it, so nothing it does
+ * can reach them).
  */
 #include "sim_local.h"
 
@@ -24,6 +31,13 @@
  * drive whose scenario gives none. */
 #define ROTATOR_OMEGA 30.0
 #define ROTATOR_TORQUE_DEFAULT 50000.0
+/* Sleeping (sim_dyn_sleep()): a load sleeps when its points move slower than SLEEP_SPEED, its
+ * net force and torque are under SLEEP_FORCE of its weight (times its half diagonal), and
+ * nothing can come within SLEEP_GAP of it during the step; the drag of the strongest wind
+ * the step can bring must be under SLEEP_FORCE of what friction holds. */
+#define SLEEP_SPEED 1e-4 /* m/s */
+#define SLEEP_FORCE 1e-3
+#define SLEEP_GAP 0.1 /* m */
 
 typedef struct {
     vec3 f[SIM_MAX_BODIES];
@@ -249,6 +263,107 @@ void sim_dyn_part_candidates(world *w, double dt)
         if (w->n_parts_total > 0)
             part_candidates(w, b, 0.5 + 2.0 * dt * v3len(w->st.body[b].v));
     }
+}
+
+/* A strict bound on the wind speed any time of the step can bring (m/s): the mean, the sine
+ * gust's two terms, the discrete gust's peak and the turbulence's sines, whose amplitudes sum
+ * to at most sqrt(2 N) sigma (Cauchy-Schwarz on a variance of at most sigma^2). */
+static double wind_bound(const wind_def *wd)
+{
+    return fabs(wd->speed_mps) + fabs(wd->gust_amp_mps) + fabs(wd->gust_peak_mps) +
+           sqrt(2.0 * WIND_TURB_N) * fabs(wd->turb_sigma_mps);
+}
+
+typedef struct {
+    const world *w;
+    int found;
+} deck_query;
+
+static void cand_on_deck(int i, void *ctx)
+{
+    deck_query *q = ctx;
+    q->found |= q->w->def.obstacles[i].on_deck;
+}
+
+/* Can body b sleep through a step of dt? See sim_dyn_sleep(). */
+static int can_sleep(world *w, int b, double dt)
+{
+    const scenario *s = &w->def;
+    const body_def *bd = &s->bodies[b];
+    const body_state *bs = &w->st.body[b];
+    double hl = v3len(bd->half), mg = bd->mass_kg * s->gravity;
+    /* At rest on the ground or on supports (their friction anchors hold it), in balance. */
+    if (!is_load(w, b) || bs->n_contacts == 0 || !(mg > 0) || !(bd->friction > 0))
+        return 0;
+    if (!(v3len(bs->v) <= SLEEP_SPEED && v3len(bs->w) * hl <= SLEEP_SPEED &&
+          v3len(bs->f) <= SLEEP_FORCE * mg && v3len(bs->tau) <= SLEEP_FORCE * mg * hl))
+        return 0;
+    /* No crane part within the step's reach (the candidates' margin covers a part's travel). */
+    if (w->n_pcand[b] > 0)
+        return 0;
+    /* Wind that could move it: the drag of the strongest wind on its largest projected area. */
+    double u = wind_bound(&w->st.wind);
+    double area =
+        4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z + bd->half.x * bd->half.y);
+    if (0.5 * w->st.wind.air_density * bd->drag_cd * area * u * u > SLEEP_FORCE * bd->friction * mg)
+        return 0;
+    /* Every rope on it stays slack through the step: off the hook, or hung from a body (not a
+     * crane tip, whose motion is not known yet) that cannot close the slack within the step. */
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        int top = rd->top.kind == END_BODY && rd->top.a == b;
+        int bottom = rd->bottom.kind == END_BODY && rd->bottom.a == b;
+        if ((!top && !bottom) || w->st.rope[r].off_hook)
+            continue;
+        const rope_end *other = top ? &rd->bottom : &rd->top;
+        if (other->kind != END_BODY || rd->kind == ROPE_HOIST)
+            return 0;
+        const body_state *os = &w->st.body[other->a];
+        double travel = 2.0 * dt * (v3len(os->v) + v3len(os->w) * v3len(other->point));
+        double l = v3len(v3sub(body_point_world(w, rd->top.a, rd->top.point),
+                               body_point_world(w, rd->bottom.a, rd->bottom.point)));
+        if (!(rope_length0(w, r) - l > SLEEP_GAP + travel))
+            return 0;
+    }
+    /* No other body (but those slung to it, which never push it) can come within SLEEP_GAP:
+     * their boxes, grown by twice their travel in the step (a turn moves a point by at most
+     * the angle times its distance from the centre), against its own. */
+    vec3 eb = body_extent(w, b);
+    for (int j = 0; j < s->n_bodies; j++) {
+        if (j == b || w->rigged[b][j])
+            continue;
+        const body_state *js = &w->st.body[j];
+        double travel =
+            SLEEP_GAP + 2.0 * dt * (v3len(js->v) + v3len(js->w) * v3len(s->bodies[j].half));
+        vec3 e = v3add(v3add(eb, body_extent(w, j)), v3(travel, travel, travel));
+        vec3 d = v3sub(js->x, bs->x);
+        if (!(fabs(d.x) > e.x || fabs(d.y) > e.y || fabs(d.z) > e.z))
+            return 0;
+    }
+    /* Nothing of a moving vessel near: its deck would carry the support away. */
+    if (w->deck_obstacles > 0) {
+        deck_query q = {w, 0};
+        vec3 e = v3add(eb, v3(0.5, 0.5, 0.5));
+        sim_grid_query(&w->grid, v3sub(bs->x, e), v3add(bs->x, e), cand_on_deck, &q);
+        if (q.found)
+            return 0;
+    }
+    return 1;
+}
+
+int sim_dyn_sleep(world *w, double dt)
+{
+    int n = 0;
+    for (int b = 0; b < w->def.n_bodies; b++) {
+        w->asleep[b] = (unsigned char)can_sleep(w, b, dt);
+        if (w->asleep[b]) {
+            /* A sleeping body is at rest (it was moving slower than SLEEP_SPEED). */
+            w->st.body[b].v = v3(0, 0, 0);
+            w->st.body[b].w = v3(0, 0, 0);
+        }
+        n += w->asleep[b];
+    }
+    return n;
 }
 
 static void body_candidates(world *w, int b, double margin, sim_cand_list *cl)
@@ -502,7 +617,8 @@ static void add_body_contacts(world *w, forces *F, int commit)
     const scenario *s = &w->def;
     for (int i = 0; i < s->n_bodies; i++)
         for (int j = i + 1; j < s->n_bodies; j++) {
-            if (w->rigged[i][j])
+            /* A sleeping body has no other within SLEEP_GAP of it (sim_dyn_sleep()). */
+            if (w->rigged[i][j] || w->asleep[i] || w->asleep[j])
                 continue;
             const body_def *di = &s->bodies[i], *dj = &s->bodies[j];
             if (di->kind == BODY_HOOK && dj->kind == BODY_HOOK)
@@ -632,6 +748,8 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
     for (int b = 0; b < s->n_bodies; b++) {
         const body_def *bd = &s->bodies[b];
         const body_state *bs = &w->st.body[b];
+        if (w->asleep[b]) /* it keeps its forces, its anchors and its support */
+            continue;
         F->f[b].z -= bd->mass_kg * s->gravity;
         /* Drag 0.5 rho Cd A |u| u on the projected area across the relative wind. */
         vec3 u = v3sub(wind, bs->v);
@@ -747,8 +865,12 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
 {
     const scenario *s = &w->def;
-    for (int b = 0; b < s->n_bodies; b++)
-        body_candidates(w, b, 0.5 + v3len(w->st.body[b].v) * h, &w->cand[b]);
+    for (int b = 0; b < s->n_bodies; b++) {
+        if (w->asleep[b])
+            w->cand[b].n = 0;
+        else
+            body_candidates(w, b, 0.5 + v3len(w->st.body[b].v) * h, &w->cand[b]);
+    }
     /* First same as last: the forces at the end of the previous substep are the forces
      * at the start of this one (positions and tips are the same; only velocity-dependent
      * terms lag by half a substep). They live in the state, so a restored state replays
@@ -765,6 +887,8 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
     vec3 Lh[SIM_MAX_BODIES];
     for (int b = 0; b < s->n_bodies; b++) {
         body_state *bs = &w->st.body[b];
+        if (w->asleep[b])
+            continue;
         double im = w->inv_mass[b];
         bs->v = v3madd(bs->v, F.f[b], 0.5 * h * im);
         bs->x = v3madd(bs->x, bs->v, h);
@@ -785,6 +909,8 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
     w->st.forces_valid = 1;
     for (int b = 0; b < s->n_bodies; b++) {
         body_state *bs = &w->st.body[b];
+        if (w->asleep[b])
+            continue;
         bs->f = F.f[b];
         bs->tau = F.tau[b];
         bs->v = v3madd(bs->v, F.f[b], 0.5 * h * w->inv_mass[b]);
@@ -815,6 +941,7 @@ int sim_dyn_substeps(world *w, const sim_kin *kin, double dt)
          * springs resolved: their critical damping is stable only for omega h well under 1,
          * so they count four times their natural frequency. A body in the air does not. */
         const body_state *bs = &w->st.body[b];
+        om2[b] = 0;
         double margin = 0.05 + 2.0 * v3len(bs->v) * dt;
         vec3 ext = v3add(body_extent(w, b), v3(margin, margin, margin));
         int near = bs->support_n > 0 || bs->x.z - ext.z <= s->ground_z;

@@ -334,7 +334,12 @@ struct world {
     unsigned char part_needed[SIM_MAX_CRANES][SIM_MAX_PARTS]; /* a candidate of some body */
     vec3 part_c_prev[SIM_MAX_CRANES][SIM_MAX_PARTS];          /* box centres a substep before */
     int n_parts_total;
-    int n_bridles; /* loads with sway_bridle_top >= -1 this step (sim_dyn_sway()) */
+    /* Bodies that sleep through this step (sim_dyn_sleep(), at its start): at rest on the
+     * ground or static supports with nothing that could reach them within the step, so they
+     * are neither integrated nor evaluated. A function of the state alone, made afresh every
+     * step, so a restored state sleeps the same bodies. */
+    unsigned char asleep[SIM_MAX_BODIES];
+    int n_bridles;      /* loads with sway_bridle_top >= -1 this step (sim_dyn_sway()) */
     int deck_obstacles; /* obstacles that move with the deck (sim_dyn_init()) */
     wind_turb turb;     /* the turbulence of st.wind (wind.c), remade when the wind changes */
     /* The turbulence at the knots k / WIND_TURB_KNOT_HZ and k + 1 around the time, which
@@ -388,6 +393,10 @@ void sim_dyn_deinit(world *w);
  * sampled at WIND_TURB_KNOT_HZ and interpolated linearly (cached in w). */
 double sim_dyn_turbulence(world *w, double t);
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h);
+/* Marks the bodies that sleep through the coming step of dt (w->asleep) and brings them to
+ * rest (v = w = 0); needs the step's part candidates (sim_dyn_part_candidates()). Returns
+ * how many sleep. */
+int sim_dyn_sleep(world *w, double dt);
 int sim_dyn_substeps(world *w, const sim_kin *k, double dt);
 void sim_dyn_prestretch(world *w, const sim_kin *k);
 vec3 sim_dyn_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e);

@@ -172,6 +172,7 @@ void world_reset(world *w)
     sim_kin k;
     sim_frameset frames[SIM_MAX_CRANES];
     memset(&w->parts, 0, sizeof w->parts);
+    memset(w->asleep, 0, sizeof w->asleep); /* the first step decides */
     kin_compute(w, &k, 0, frames, PARTS_ALL);
     sim_dyn_part_candidates(w, s->dt);
     if (s->prestretch)
@@ -506,6 +507,7 @@ void world_step(world *w, const world_inputs *in, double dt)
         for (int p = 0; p < s->cranes[c].n_parts; p++)
             w->parts.v[c][p] = v3(0, 0, 0); /* parts_motion() sets it after each substep */
     sim_dyn_part_candidates(w, dt);
+    sim_dyn_sleep(w, dt);
     sim_dyn_sway(w, &k0);
     int n = sim_dyn_substeps(w, &k0, dt);
     double h = dt / n;

@@ -6,6 +6,10 @@
  *  - rope length 0.3-300 m and load 50 kg-1,000 t stay stable at the default step
  *    (no NaN, no energy growth)
  *  - two runs of the same inputs give bit-identical state hashes; other inputs do not
+ *  - a load at rest sleeps: its state stays bit for bit, at rest, its supports carrying its
+ *    weight (+-1 %); it wakes when its sling goes taut (lifted, the sling stretched at
+ *    lift-off no more than twice its static stretch) and when another load slides into it
+ *    (pushed, never passed through)
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -16,6 +20,7 @@
 #include "../support/asserts.h"
 
 #include <stdlib.h>
+#include <string.h>
 
 #include "../support/fixtures.h"
 
@@ -215,6 +220,125 @@ static void test_a_sliding_load_stops_after_v2_over_2_mu_g(void **state)
     }
 }
 
+/* A 4 t load resting on the ground, 1.5 x 0.6 x 0.4 m half extents, and a tower crane's hook
+ * 4.4 m above its centre with four slings to its top corners `slack` longer than their span,
+ * after 3 s in which the load settles. */
+static world *sleeper_world(scenario *s, double slack, int *b_out, int *c_out)
+{
+    fx_defaults(s);
+    s->ground_z = 0;
+    int c = fx_tower_crane(s, 40, 20);
+    int b = fx_body(s, BODY_LOAD, 4000, v3(1.5, 0.6, 0.4), v3(0, 20, 0.4));
+    int h = fx_body(s, BODY_HOOK, 400, v3(0.3, 0, 0), v3(0, 20, 4.8));
+    fx_hoist_rope(s, c, 2, h, v3(0, 0, 0), v3(0, 20, 40), fx_wire_ea(0.02));
+    for (int i = 0; i < 4; i++) {
+        vec3 corner = {(i & 1) ? 1.5 : -1.5, (i & 2) ? 0.6 : -0.6, 0.4};
+        int r = fx_rope(s, ROPE_SLING, fx_at(h, v3(0, 0, 0)), fx_at(b, corner), fx_wire_ea(0.02));
+        s->ropes[r].length0 = sqrt(1.5 * 1.5 + 0.6 * 0.6 + 4.0 * 4.0) + slack;
+    }
+    s->prestretch = 0; /* the slings keep their slack */
+    *b_out = b;
+    *c_out = c;
+    world *w = world_create(s);
+    world_inputs in = {0};
+    for (int i = 0; i < fx_steps(s, 3); i++) /* it settles and falls asleep */
+        world_step(w, &in, s->dt);
+    return w;
+}
+
+/* Asserts that one more step leaves body b's state as it was, bit for bit: it sleeps. */
+static void assert_sleeps(world *w, const scenario *s, int b)
+{
+    body_state before = world_get_state(w)->body[b];
+    world_inputs in = {0};
+    world_step(w, &in, s->dt);
+    assert_int_equal(memcmp(&before, &world_get_state(w)->body[b], sizeof before), 0);
+}
+
+static void test_a_load_at_rest_sleeps_bit_for_bit_on_its_supports(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    int b, c;
+    world *w = sleeper_world(s, 0.5, &b, &c);
+    world_inputs in = {0};
+    body_state before = world_get_state(w)->body[b];
+    for (int i = 0; i < fx_steps(s, 10); i++)
+        world_step(w, &in, s->dt);
+    const body_state *after = &world_get_state(w)->body[b];
+    printf("asleep: support %.1f N (weight %.1f N), |v| %.3g m/s, moved %.3g m in 10 s\n",
+           after->support_n, 4000 * s->gravity, fx_dist(after->v, v3(0, 0, 0)),
+           fx_dist(after->x, before.x));
+    assert_int_equal(memcmp(&before, after, sizeof before), 0);
+    assert_dbl_eq(fx_dist(after->v, v3(0, 0, 0)), 0);
+    assert_dbl_eq(fx_dist(after->w, v3(0, 0, 0)), 0);
+    assert_near(after->support_n, 4000 * s->gravity, 0.01 * 4000 * s->gravity);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_a_sleeping_load_wakes_when_its_sling_goes_taut(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    int b, c;
+    world *w = sleeper_world(s, 0.5, &b, &c);
+    assert_sleeps(w, s, b);
+    world_inputs in = {0};
+    double z_rest = world_get_state(w)->body[b].x.z;
+    /* The static stretch of a leg: a quarter of the weight along the leg's slope, over its
+     * stiffness EA / L0. */
+    const rope_def *leg = &s->ropes[1];
+    double l0 = leg->length0, cos_t = 4.0 / sqrt(1.5 * 1.5 + 0.6 * 0.6 + 4.0 * 4.0);
+    double stretch_static = 4000 * s->gravity / 4 / cos_t / (leg->ea_n / l0);
+    double stretch_off = -1;
+    in.crane[c].lever[2] = -0.5; /* hoist up */
+    while (world_get_state(w)->t < 12.0) {
+        world_step(w, &in, s->dt);
+        const world_state *ws = world_get_state(w);
+        if (stretch_off < 0 && ws->body[b].x.z > z_rest + 1e-3)
+            stretch_off = ws->rope[1].length_m - ws->rope[1].length0_m;
+    }
+    double z_up = world_get_state(w)->body[b].x.z;
+    printf("woken by its sling: lifted from %.4f to %.3f m; stretch at lift-off %.2f mm, "
+           "static %.2f mm\n",
+           z_rest, z_up, 1e3 * stretch_off, 1e3 * stretch_static);
+    assert_gt(z_up, z_rest + 1.0);
+    assert_gt(stretch_off, 0);
+    assert_lt(stretch_off, 2.0 * stretch_static);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_a_sleeping_load_wakes_when_another_slides_into_it(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    s->ground_z = 0;
+    int a = fx_body(s, BODY_LOAD, 2000, v3(0.5, 0.5, 0.5), v3(0, 0, 0.5));
+    int b = fx_body(s, BODY_LOAD, 2000, v3(0.5, 0.5, 0.5), v3(-2.0, 0, 0.5));
+    world *w = world_create(s);
+    world_inputs in = {0};
+    for (int i = 0; i < fx_steps(s, 3); i++)
+        world_step(w, &in, s->dt);
+    assert_sleeps(w, s, a);
+    /* 5 m/s on mu = 0.5 slides 2.55 m (v^2 / 2 mu g): B reaches A, 1 m away, at 3.9 m/s. */
+    world_state st = *world_get_state(w);
+    body_state a0 = st.body[a];
+    st.body[b].v = v3(5.0, 0, 0);
+    world_set_state(w, &st);
+    for (int i = 0; i < fx_steps(s, 5); i++)
+        world_step(w, &in, s->dt);
+    const world_state *ws = world_get_state(w);
+    printf("woken by a slide: A pushed %.3f m, B stopped at %.3f m (A at %.3f m)\n",
+           ws->body[a].x.x - a0.x.x, ws->body[b].x.x, ws->body[a].x.x);
+    assert_gt(ws->body[a].x.x - a0.x.x, 0.1);
+    assert_lt(ws->body[b].x.x, ws->body[a].x.x - 0.95);
+    world_destroy(w);
+    free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -223,6 +347,9 @@ int main(void)
         cmocka_unit_test(test_a_resting_load_is_lifted_off_and_set_down_again),
         cmocka_unit_test(test_extreme_ropes_and_loads_stay_stable_at_the_default_step),
         cmocka_unit_test(test_the_same_inputs_give_bit_identical_state_hashes),
+        cmocka_unit_test(test_a_load_at_rest_sleeps_bit_for_bit_on_its_supports),
+        cmocka_unit_test(test_a_sleeping_load_wakes_when_its_sling_goes_taut),
+        cmocka_unit_test(test_a_sleeping_load_wakes_when_another_slides_into_it),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
