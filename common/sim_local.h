@@ -328,6 +328,11 @@ struct world {
     unsigned char sway_leg[SIM_MAX_ROPES];
     sim_partset parts;
     int parts_valid; /* parts.box matches the state's axes and time (world.c) */
+    /* The tips at the end of the last step (its last substep's), which are the next step's
+     * tips at its start: same axis values, same time. kin_valid is cleared wherever the
+     * state is replaced or a step is undone (world.c). */
+    sim_kin kin_end;
+    int kin_valid;
     /* Per body, the crane parts its box (grown by the substep's margin) overlaps: c << 8 | p. */
     int n_pcand[SIM_MAX_BODIES];
     int pcand[SIM_MAX_BODIES][SIM_MAX_CRANES * SIM_MAX_PARTS];

@@ -173,6 +173,7 @@ void world_reset(world *w)
     sim_frameset frames[SIM_MAX_CRANES];
     memset(&w->parts, 0, sizeof w->parts);
     memset(w->asleep, 0, sizeof w->asleep); /* the first step decides */
+    w->kin_valid = 0;
     kin_compute(w, &k, 0, frames, PARTS_ALL);
     sim_dyn_part_candidates(w, s->dt);
     if (s->prestretch)
@@ -502,7 +503,13 @@ void world_step(world *w, const world_inputs *in, double dt)
     sim_frameset frames[SIM_MAX_CRANES];
     /* The parts' boxes at the end of the last step are the boxes at this step's start (same
      * axis values, same time), unless the state was replaced since. */
-    kin_compute(w, &k0, t0, frames, w->parts_valid ? PARTS_NONE : PARTS_ALL);
+    if (w->kin_valid && w->parts_valid) {
+        /* As kin_compute() would make them: the tips' velocities are differenced below. */
+        k0 = w->kin_end;
+        memset(k0.tipv, 0, sizeof k0.tipv);
+    } else {
+        kin_compute(w, &k0, t0, frames, w->parts_valid ? PARTS_NONE : PARTS_ALL);
+    }
     for (int c = 0; c < s->n_cranes; c++)
         for (int p = 0; p < s->cranes[c].n_parts; p++)
             w->parts.v[c][p] = v3(0, 0, 0); /* parts_motion() sets it after each substep */
@@ -531,6 +538,8 @@ void world_step(world *w, const world_inputs *in, double dt)
         k0 = k1;
     }
     w->st.t = t0 + dt;
+    w->kin_end = k1;
+    w->kin_valid = 1;
     if (!state_finite(w)) {
         /* Never let a non-finite number escape a step: undo it and bring the bodies to
          * rest where they were. */
@@ -541,6 +550,7 @@ void world_step(world *w, const world_inputs *in, double dt)
         }
         w->st.faults++;
         w->st.t = t0 + dt;
+        w->kin_valid = 0;                     /* the axes went back: the tips are computed afresh */
         for (int c = 0; c < s->n_cranes; c++) /* the axes went back too */
             sim_kin_frames(s, c, w->st.crane[c].q, w->st.t, frames[c].f);
         for (int c = 0; c < s->n_cranes; c++)
@@ -580,6 +590,7 @@ void world_set_state(world *w, const world_state *st)
 {
     memcpy(&w->st, st, sizeof *st);
     w->parts_valid = 0;
+    w->kin_valid = 0;
 }
 
 void world_set_wind(world *w, const wind_def *wind)

@@ -194,8 +194,10 @@ static void test_a_swinging_load_reports_one_collision_and_its_end(void **state)
     assert_int_ge(ends, 1);
     assert_int_le(hits - ends, 1);
     assert_int_ge(hits - ends, 0);
-    assert_true((strcmp(a, "wall") == 0 && strcmp(bname, "load0") == 0) ||
-                (strcmp(a, "load0") == 0 && strcmp(bname, "wall") == 0));
+    /* The pair in either order: the load and the wall. */
+    int wall_first = strcmp(a, "wall") == 0;
+    assert_string_equal(wall_first ? a : bname, "wall");
+    assert_string_equal(wall_first ? bname : a, "load0");
     assert_gt(speed, 0.5);
     world_destroy(w);
     free(s);
@@ -282,6 +284,33 @@ static void test_a_step_that_goes_non_finite_is_undone(void **state)
     free(s);
 }
 
+/* The world keeps its tips from the end of a step for the next one (world.c, kin_end); a
+ * state set in between is stepped from its own axes: a world that ran elsewhere and was
+ * given another world's state steps to the same bytes as that world. */
+static void test_a_state_set_between_steps_is_stepped_from_its_own_axes(void **state)
+{
+    (void)state;
+    scenario *s = lmi_scenario(1000);
+    world *a = world_create(s), *b = world_create(s);
+    world_inputs in = {0};
+    in.crane[0].lever[0] = 0.8; /* slewing */
+    in.crane[0].lever[1] = 0.5; /* trolley out */
+    for (int i = 0; i < fx_steps(s, 1); i++)
+        world_step(a, &in, s->dt);
+    for (int i = 0; i < fx_steps(s, 2); i++)
+        world_step(b, &in, s->dt);
+    assert_dbl_ne(world_get_state(a)->crane[0].q[0], world_get_state(b)->crane[0].q[0]);
+    world_set_state(b, world_get_state(a));
+    for (int i = 0; i < 3; i++) {
+        world_step(a, &in, s->dt);
+        world_step(b, &in, s->dt);
+    }
+    assert_int_equal(world_hash(a), world_hash(b));
+    world_destroy(a);
+    world_destroy(b);
+    free(s);
+}
+
 static void test_tower_forward_kinematics_matches_seed000_eq4(void **state)
 {
     (void)state;
@@ -352,6 +381,7 @@ int main(void)
         cmocka_unit_test(test_a_swinging_load_reports_one_collision_and_its_end),
         cmocka_unit_test(test_a_load_set_on_its_target_completes_once),
         cmocka_unit_test(test_a_step_that_goes_non_finite_is_undone),
+        cmocka_unit_test(test_a_state_set_between_steps_is_stepped_from_its_own_axes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
