@@ -218,7 +218,7 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
             double lever = in->crane[c].lever[a];
             if (!isfinite(lever))
                 lever = 0;
-            lever = fmax(-1.0, fmin(1.0, lever));
+            lever = sim_clamp(lever, -1.0, 1.0); /* finite here: as fmax(-1, fmin(1, lever)) */
             if (sw & SIM_SW_HALT)
                 lever = 0;
             double vmax = cd->axes[a].v_max;
@@ -283,15 +283,16 @@ static void actuate(world *w, const world_inputs *in, double h, int *limit_hit)
                 double am = cs->cutout && !(sw & SIM_SW_LMI_BYPASS) && ax->moment_sign * qd > 0
                                 ? ax->a_max * SIM_LMI_BRAKE
                                 : ax->a_max;
+                /* As fmax(-am h, fmin(am h, dv)) without the calls: a NaN dv gives am h. */
                 if (ax->a_max > 0)
-                    dv = fmax(-am * h, fmin(am * h, dv));
+                    dv = isnan(dv) ? am * h : sim_clamp(dv, -am * h, am * h);
                 qd_new = qd + dv;
             }
             /* Soft stop: never faster than the limit lets it brake in time, sqrt(2 a room)
              * (compared squared: the root is taken only when it binds). */
             if (ax->a_max > 0) {
                 double room = qd_new > 0 ? ax->q_max - cs->q[a] : cs->q[a] - ax->q_min;
-                double v2 = 2.0 * ax->a_max * fmax(0.0, room);
+                double v2 = 2.0 * ax->a_max * (room > 0 ? room : 0.0); /* a NaN room: 0 */
                 if (qd_new * qd_new > v2)
                     qd_new = qd_new > 0 ? sqrt(v2) : -sqrt(v2);
             }
@@ -499,24 +500,26 @@ void world_step(world *w, const world_inputs *in, double dt)
     const scenario *s = &w->def;
     double t0 = w->st.t;
     int limit_hit[SIM_MAX_CRANES * SIM_MAX_AXES] = {0};
-    sim_kin k0, k1;
+    /* The tips at the start and the end of the substep, swapped after each (no copies). */
+    sim_kin kin_buf[2];
+    sim_kin *k0 = &kin_buf[0], *k1 = &kin_buf[1];
     sim_frameset frames[SIM_MAX_CRANES];
     /* The parts' boxes at the end of the last step are the boxes at this step's start (same
      * axis values, same time), unless the state was replaced since. */
     if (w->kin_valid && w->parts_valid) {
         /* As kin_compute() would make them: the tips' velocities are differenced below. */
-        k0 = w->kin_end;
-        memset(k0.tipv, 0, sizeof k0.tipv);
+        *k0 = w->kin_end;
+        memset(k0->tipv, 0, sizeof k0->tipv);
     } else {
-        kin_compute(w, &k0, t0, frames, w->parts_valid ? PARTS_NONE : PARTS_ALL);
+        kin_compute(w, k0, t0, frames, w->parts_valid ? PARTS_NONE : PARTS_ALL);
     }
     for (int c = 0; c < s->n_cranes; c++)
         for (int p = 0; p < s->cranes[c].n_parts; p++)
             w->parts.v[c][p] = v3(0, 0, 0); /* parts_motion() sets it after each substep */
     sim_dyn_part_candidates(w, dt);
     sim_dyn_sleep(w, dt);
-    sim_dyn_sway(w, &k0);
-    int n = sim_dyn_substeps(w, &k0, dt);
+    sim_dyn_sway(w, k0);
+    int n = sim_dyn_substeps(w, k0, dt);
     double h = dt / n;
     for (int i = 0; i < n; i++) {
         actuate(w, in, h, limit_hit);
@@ -526,19 +529,21 @@ void world_step(world *w, const world_inputs *in, double dt)
             for (int p = 0; p < s->cranes[c].n_parts; p++)
                 if (w->part_needed[c][p])
                     w->part_c_prev[c][p] = w->parts.box[c][p].c;
-        kin_compute(w, &k1, t1, frames, i == n - 1 ? PARTS_ALL : PARTS_NEEDED);
+        kin_compute(w, k1, t1, frames, i == n - 1 ? PARTS_ALL : PARTS_NEEDED);
         parts_motion(w, h);
         for (int c = 0; c < s->n_cranes; c++)
             for (int p = 0; p < s->cranes[c].n_tips; p++) {
-                k1.tipv[c][p] = v3scale(v3sub(k1.tip[c][p], k0.tip[c][p]), 1.0 / h);
-                k0.tipv[c][p] = k1.tipv[c][p];
+                k1->tipv[c][p] = v3scale(v3sub(k1->tip[c][p], k0->tip[c][p]), 1.0 / h);
+                k0->tipv[c][p] = k1->tipv[c][p];
             }
-        sim_dyn_substep(w, &k0, &k1, h);
+        sim_dyn_substep(w, k0, k1, h);
         w->st.t = t1;
+        sim_kin *kt = k0;
         k0 = k1;
+        k1 = kt;
     }
     w->st.t = t0 + dt;
-    w->kin_end = k1;
+    w->kin_end = *k0; /* the last substep's end */
     w->kin_valid = 1;
     if (!state_finite(w)) {
         /* Never let a non-finite number escape a step: undo it and bring the bodies to

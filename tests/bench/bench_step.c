@@ -89,10 +89,11 @@ static double bench_one(const char *path, int extra_obstacles, double turbulence
     double cpu = cpu_seconds() - t0;
     double us = 1e6 * cpu / (double)steps;
     double speed = sim_s / cpu;
+    /* The final state's hash: two builds that claim the same physics print the same. */
     printf("%-28s cranes %d  bodies %d  ropes %2d  obstacles %4d  dt %.5f s  %7.2f us/step  "
-           "%9.0fx real time  (%.2fx the 2000x target)\n",
+           "%9.0fx real time  (%.2fx the 2000x target)  hash %016llx\n",
            strrchr(path, '/') + 1, s.n_cranes, s.n_bodies, s.n_ropes, s.n_obstacles, s.dt, us,
-           speed, speed / 2000.0);
+           speed, speed / 2000.0, (unsigned long long)world_hash(w));
     world_destroy(w);
     return us;
 }
