@@ -372,6 +372,30 @@ static void body_candidates(world *w, int b, double margin, sim_cand_list *cl)
     vec3 e = v3add(body_extent(w, b), v3(margin, margin, margin));
     cl->n = 0;
     sim_grid_query(&w->grid, v3sub(bs->x, e), v3add(bs->x, e), cand_add, cl);
+    /* In the obstacles' order, as a scan of 16 or fewer reports them, so the contact points,
+     * and the sums of their forces, come in the same order whatever the grid's cells. */
+    for (int i = 1; i < cl->n; i++) {
+        int v = cl->idx[i], j = i;
+        for (; j > 0 && cl->idx[j - 1] > v; j--)
+            cl->idx[j] = cl->idx[j - 1];
+        cl->idx[j] = v;
+    }
+}
+
+void sim_dyn_candidates(world *w, double dt)
+{
+    /* Once a step, with a margin of 0.5 m beyond the body's travel and turn over the step
+     * (twice, as for the parts): the substeps' contacts test every obstacle listed, and one
+     * that is not touching adds no point, so the list only has to hold every one that can. */
+    for (int b = 0; b < w->def.n_bodies; b++) {
+        const body_state *bs = &w->st.body[b];
+        if (w->asleep[b]) {
+            w->cand[b].n = 0;
+            continue;
+        }
+        double reach = v3len(bs->v) + v3len(bs->w) * v3len(w->def.bodies[b].half);
+        body_candidates(w, b, 0.5 + 2.0 * dt * reach, &w->cand[b]);
+    }
 }
 
 /* An anchor on a part of the vessel is kept in the vessel's own frame (where the point is
@@ -865,12 +889,6 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)
 {
     const scenario *s = &w->def;
-    for (int b = 0; b < s->n_bodies; b++) {
-        if (w->asleep[b])
-            w->cand[b].n = 0;
-        else
-            body_candidates(w, b, 0.5 + v3len(w->st.body[b].v) * h, &w->cand[b]);
-    }
     /* First same as last: the forces at the end of the previous substep are the forces
      * at the start of this one (positions and tips are the same; only velocity-dependent
      * terms lag by half a substep). They live in the state, so a restored state replays

@@ -402,6 +402,9 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h);
  * rest (v = w = 0); needs the step's part candidates (sim_dyn_part_candidates()). Returns
  * how many sleep. */
 int sim_dyn_sleep(world *w, double dt);
+/* The obstacles each body that is awake can touch within the coming step of dt (w->cand),
+ * in index order; after sim_dyn_sleep(). */
+void sim_dyn_candidates(world *w, double dt);
 int sim_dyn_substeps(world *w, const sim_kin *k, double dt);
 void sim_dyn_prestretch(world *w, const sim_kin *k);
 vec3 sim_dyn_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e);

@@ -181,6 +181,7 @@ void world_reset(world *w)
     ropes_follow_hoists(w);
     sim_dyn_sway(w, &k);
     /* One zero-length substep fills rope tensions and contact forces consistently. */
+    sim_dyn_candidates(w, s->dt);
     sim_dyn_substep(w, &k, &k, 0.0);
     sim_chart_lmi_start(w);
 }
@@ -518,6 +519,7 @@ void world_step(world *w, const world_inputs *in, double dt)
             w->parts.v[c][p] = v3(0, 0, 0); /* parts_motion() sets it after each substep */
     sim_dyn_part_candidates(w, dt);
     sim_dyn_sleep(w, dt);
+    sim_dyn_candidates(w, dt);
     sim_dyn_sway(w, k0);
     int n = sim_dyn_substeps(w, k0, dt);
     double h = dt / n;
