@@ -31,10 +31,17 @@ static double radius_along(const sim_obb *b, vec3 axis)
 #define CLIP_MAX 16 /* a quad clipped by four planes has at most 8 vertices; room for rounding */
 static int clip_side(const vec3 *in, int n, vec3 o, vec3 dir, double lim, vec3 *out)
 {
+    if (n <= 0)
+        return 0;
+    /* Each vertex's distance once: the end of one edge is the start of the next. */
+    double d[CLIP_MAX];
+    for (int i = 0; i < n; i++)
+        d[i] = v3dot(v3sub(in[i], o), dir) - lim;
     int m = 0;
     for (int i = 0; i < n && m < CLIP_MAX - 1; i++) {
-        vec3 p = in[i], q = in[(i + 1) % n];
-        double dp = v3dot(v3sub(p, o), dir) - lim, dq = v3dot(v3sub(q, o), dir) - lim;
+        int j = i + 1 < n ? i + 1 : 0;
+        vec3 p = in[i], q = in[j];
+        double dp = d[i], dq = d[j];
         if (dp <= 0)
             out[m++] = p;
         if ((dp < 0 && dq > 0) || (dp > 0 && dq < 0))

@@ -286,7 +286,17 @@ static void cand_on_deck(int i, void *ctx)
 }
 
 /* Can body b sleep through a step of dt? See sim_dyn_sleep(). */
-static int can_sleep(world *w, int b, double dt)
+/* Body j's half extents, computed once a step for every body's test (ext_ok[j]). */
+static vec3 sleep_extent(const world *w, int j, vec3 *ext, unsigned char *ext_ok)
+{
+    if (!ext_ok[j]) {
+        ext[j] = body_extent(w, j);
+        ext_ok[j] = 1;
+    }
+    return ext[j];
+}
+
+static int can_sleep(world *w, int b, double dt, vec3 *ext, unsigned char *ext_ok)
 {
     const scenario *s = &w->def;
     const body_def *bd = &s->bodies[b];
@@ -328,14 +338,14 @@ static int can_sleep(world *w, int b, double dt)
     /* No other body (but those slung to it, which never push it) can come within SLEEP_GAP:
      * their boxes, grown by twice their travel in the step (a turn moves a point by at most
      * the angle times its distance from the centre), against its own. */
-    vec3 eb = body_extent(w, b);
+    vec3 eb = sleep_extent(w, b, ext, ext_ok);
     for (int j = 0; j < s->n_bodies; j++) {
         if (j == b || w->rigged[b][j])
             continue;
         const body_state *js = &w->st.body[j];
         double travel =
             SLEEP_GAP + 2.0 * dt * (v3len(js->v) + v3len(js->w) * v3len(s->bodies[j].half));
-        vec3 e = v3add(v3add(eb, body_extent(w, j)), v3(travel, travel, travel));
+        vec3 e = v3add(v3add(eb, sleep_extent(w, j, ext, ext_ok)), v3(travel, travel, travel));
         vec3 d = v3sub(js->x, bs->x);
         if (!(fabs(d.x) > e.x || fabs(d.y) > e.y || fabs(d.z) > e.z))
             return 0;
@@ -354,8 +364,10 @@ static int can_sleep(world *w, int b, double dt)
 int sim_dyn_sleep(world *w, double dt)
 {
     int n = 0;
+    vec3 ext[SIM_MAX_BODIES];
+    unsigned char ext_ok[SIM_MAX_BODIES] = {0};
     for (int b = 0; b < w->def.n_bodies; b++) {
-        w->asleep[b] = (unsigned char)can_sleep(w, b, dt);
+        w->asleep[b] = (unsigned char)can_sleep(w, b, dt, ext, ext_ok);
         if (w->asleep[b]) {
             /* A sleeping body is at rest (it was moving slower than SLEEP_SPEED). */
             w->st.body[b].v = v3(0, 0, 0);
