@@ -835,6 +835,10 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             tops.n[b] = 0;
         }
     for (int r = 0; r < s->n_ropes; r++) {
+        /* A rigged sling off the hook carries nothing (world.c hooks it on and off); its
+         * length is measured once, at the end of the step (sim_dyn_slack_lengths()). */
+        if (w->st.rope[r].off_hook)
+            continue;
         const rope_def *rd = &s->ropes[r];
         vec3 pt = sim_dyn_rope_end_pos(w, k, &rd->top);
         vec3 pb = sim_dyn_rope_end_pos(w, k, &rd->bottom);
@@ -842,8 +846,7 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
         double l = v3len(d);
         double l0 = rope_length0(w, r);
         double T = 0;
-        /* A rigged sling off the hook carries nothing (world.c hooks it on and off). */
-        if (l > l0 && l > 1e-9 && !w->st.rope[r].off_hook) {
+        if (l > l0 && l > 1e-9) {
             vec3 u = v3scale(d, 1.0 / l);
             vec3 vt = rope_end_vel(w, k, &rd->top, pt);
             vec3 vb = rope_end_vel(w, k, &rd->bottom, pb);
@@ -896,6 +899,21 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
     }
     if (w->n_bridles > 0)
         add_bridle_sway(w, k, &tops, F);
+}
+
+void sim_dyn_slack_lengths(world *w, const sim_kin *k)
+{
+    for (int r = 0; r < w->def.n_ropes; r++) {
+        if (!w->st.rope[r].off_hook)
+            continue;
+        const rope_def *rd = &w->def.ropes[r];
+        rope_state *rs = &w->st.rope[r];
+        vec3 d =
+            v3sub(sim_dyn_rope_end_pos(w, k, &rd->top), sim_dyn_rope_end_pos(w, k, &rd->bottom));
+        rs->tension_n = 0;
+        rs->length_m = v3len(d);
+        rs->slack = 1;
+    }
 }
 
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h)

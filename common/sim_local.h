@@ -398,6 +398,9 @@ void sim_dyn_deinit(world *w);
  * sampled at WIND_TURB_KNOT_HZ and interpolated linearly (cached in w). */
 double sim_dyn_turbulence(world *w, double t);
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h);
+/* The lengths of the slings off the hook, which the substeps leave alone (they carry
+ * nothing): measured at k, the tips of the step's end, with tension 0 and slack. */
+void sim_dyn_slack_lengths(world *w, const sim_kin *k);
 /* Marks the bodies that sleep through the coming step of dt (w->asleep) and brings them to
  * rest (v = w = 0); needs the step's part candidates (sim_dyn_part_candidates()). Returns
  * how many sleep. */

@@ -183,6 +183,7 @@ void world_reset(world *w)
     /* One zero-length substep fills rope tensions and contact forces consistently. */
     sim_dyn_candidates(w, s->dt);
     sim_dyn_substep(w, &k, &k, 0.0);
+    sim_dyn_slack_lengths(w, &k);
     sim_chart_lmi_start(w);
 }
 
@@ -545,6 +546,7 @@ void world_step(world *w, const world_inputs *in, double dt)
         k1 = kt;
     }
     w->st.t = t0 + dt;
+    sim_dyn_slack_lengths(w, k0);
     w->kin_end = *k0; /* the last substep's end */
     w->kin_valid = 1;
     if (!state_finite(w)) {
