@@ -255,6 +255,23 @@ static vec3 participant_velocity(const world *w, int code, vec3 p, const sim_dec
     }
 }
 
+/* Is body i asleep where it was at the last update, and in no pair then? Then its tests
+ * give what they gave (nothing): its box and the obstacles have not moved, and no crane part
+ * or other body comes within its sleeping gap (dynamics.c, sim_dyn_sleep()). */
+static int frozen_alone(const world *w, int i)
+{
+    const world_state *st = &w->st;
+    if (!w->asleep[i] || !w->coll_valid ||
+        memcmp(&w->coll_x[i], &st->body[i].x, sizeof(vec3)) != 0 ||
+        memcmp(&w->coll_q[i], &st->body[i].q, sizeof(quat)) != 0)
+        return 0;
+    int code = PCODE(P_BODY, 0, i);
+    for (int k = 0; k < st->n_pairs; k++)
+        if (st->pairs[k].a == code || st->pairs[k].b == code)
+            return 0;
+    return 1;
+}
+
 void sim_collision_update(world *w, const sim_frameset *frames)
 {
     const scenario *s = &w->def;
@@ -265,12 +282,16 @@ void sim_collision_update(world *w, const sim_frameset *frames)
     sim_deck_motion dm;
     sim_kin_deck_motion(s, st->t, &dm);
     sim_obb(*parts)[SIM_MAX_PARTS] = w->parts.box; /* at these frames (world.c) */
+    int frozen[SIM_MAX_BODIES];
+    for (int i = 0; i < s->n_bodies; i++)
+        frozen[i] = frozen_alone(w, i);
     for (int i = 0; i < s->n_bodies; i++) {
         sim_obb bi = obb_of_body(w, i);
         int code = PCODE(P_BODY, 0, i);
         int hook = s->bodies[i].kind == BODY_HOOK;
         /* A load may rest on supports; a hook block touching anything is a collision. */
-        query_obstacles(w, &bi, code, !hook, &ps, &dm);
+        if (!frozen[i])
+            query_obstacles(w, &bi, code, !hook, &ps, &dm);
         if (hook && bi.c.z - bi.h.z <= s->ground_z)
             pair_add(&ps, code, PCODE(P_GROUND, 0, 0), v3(bi.c.x, bi.c.y, s->ground_z));
         /* Only the parts within the step's reach of the body (dynamics.c, w->pcand) can
@@ -286,7 +307,7 @@ void sim_collision_update(world *w, const sim_frameset *frames)
                     sim_collision_overlap(&bi, &parts[c][p]))
                     pair_add(&ps, code, PCODE(P_PART, c, p), obb_closest(&parts[c][p], bi.c));
         for (int j = i + 1; j < s->n_bodies; j++) {
-            if (rigged_together(w, i, j))
+            if (frozen[i] || frozen[j] || rigged_together(w, i, j))
                 continue;
             sim_obb bj = obb_of_body(w, j);
             if (sim_collision_overlap(&bi, &bj))
@@ -329,6 +350,11 @@ void sim_collision_update(world *w, const sim_frameset *frames)
                            v3len(v3sub(va, vb)));
         }
     }
+    for (int i = 0; i < s->n_bodies; i++) {
+        w->coll_x[i] = st->body[i].x;
+        w->coll_q[i] = st->body[i].q;
+    }
+    w->coll_valid = 1;
     st->n_pairs = ps.n < SIM_MAX_PAIRS ? ps.n : SIM_MAX_PAIRS;
     for (int j = 0; j < st->n_pairs; j++) {
         st->pairs[j].a = ps.a[j];

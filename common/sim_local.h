@@ -344,6 +344,12 @@ struct world {
      * are neither integrated nor evaluated. A function of the state alone, made afresh every
      * step, so a restored state sleeps the same bodies. */
     unsigned char asleep[SIM_MAX_BODIES];
+    /* The bodies' poses at the last collision update (collision.c), so a sleeping load that
+     * has not moved since and touched nothing then is not tested again; coll_valid is
+     * cleared wherever the state is replaced (world.c). */
+    vec3 coll_x[SIM_MAX_BODIES];
+    quat coll_q[SIM_MAX_BODIES];
+    int coll_valid;
     int n_bridles;      /* loads with sway_bridle_top >= -1 this step (sim_dyn_sway()) */
     int deck_obstacles; /* obstacles that move with the deck (sim_dyn_init()) */
     wind_turb turb;     /* the turbulence of st.wind (wind.c), remade when the wind changes */

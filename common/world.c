@@ -174,6 +174,7 @@ void world_reset(world *w)
     memset(&w->parts, 0, sizeof w->parts);
     memset(w->asleep, 0, sizeof w->asleep); /* the first step decides */
     w->kin_valid = 0;
+    w->coll_valid = 0;
     kin_compute(w, &k, 0, frames, PARTS_ALL);
     sim_dyn_part_candidates(w, s->dt);
     if (s->prestretch)
@@ -600,6 +601,7 @@ void world_set_state(world *w, const world_state *st)
     memcpy(&w->st, st, sizeof *st);
     w->parts_valid = 0;
     w->kin_valid = 0;
+    w->coll_valid = 0;
 }
 
 void world_set_wind(world *w, const wind_def *wind)
