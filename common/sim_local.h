@@ -328,13 +328,29 @@ struct world {
     unsigned char sway_leg[SIM_MAX_ROPES];
     sim_partset parts;
     int parts_valid; /* parts.box matches the state's axes and time (world.c) */
+    /* The tips at the end of the last step (its last substep's), which are the next step's
+     * tips at its start: same axis values, same time. kin_valid is cleared wherever the
+     * state is replaced or a step is undone (world.c). */
+    sim_kin kin_end;
+    int kin_valid;
     /* Per body, the crane parts its box (grown by the substep's margin) overlaps: c << 8 | p. */
     int n_pcand[SIM_MAX_BODIES];
     int pcand[SIM_MAX_BODIES][SIM_MAX_CRANES * SIM_MAX_PARTS];
     unsigned char part_needed[SIM_MAX_CRANES][SIM_MAX_PARTS]; /* a candidate of some body */
     vec3 part_c_prev[SIM_MAX_CRANES][SIM_MAX_PARTS];          /* box centres a substep before */
     int n_parts_total;
-    int n_bridles; /* loads with sway_bridle_top >= -1 this step (sim_dyn_sway()) */
+    /* Bodies that sleep through this step (sim_dyn_sleep(), at its start): at rest on the
+     * ground or static supports with nothing that could reach them within the step, so they
+     * are neither integrated nor evaluated. A function of the state alone, made afresh every
+     * step, so a restored state sleeps the same bodies. */
+    unsigned char asleep[SIM_MAX_BODIES];
+    /* The bodies' poses at the last collision update (collision.c), so a sleeping load that
+     * has not moved since and touched nothing then is not tested again; coll_valid is
+     * cleared wherever the state is replaced (world.c). */
+    vec3 coll_x[SIM_MAX_BODIES];
+    quat coll_q[SIM_MAX_BODIES];
+    int coll_valid;
+    int n_bridles;      /* loads with sway_bridle_top >= -1 this step (sim_dyn_sway()) */
     int deck_obstacles; /* obstacles that move with the deck (sim_dyn_init()) */
     wind_turb turb;     /* the turbulence of st.wind (wind.c), remade when the wind changes */
     /* The turbulence at the knots k / WIND_TURB_KNOT_HZ and k + 1 around the time, which
@@ -388,6 +404,16 @@ void sim_dyn_deinit(world *w);
  * sampled at WIND_TURB_KNOT_HZ and interpolated linearly (cached in w). */
 double sim_dyn_turbulence(world *w, double t);
 void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h);
+/* The lengths of the slings off the hook, which the substeps leave alone (they carry
+ * nothing): measured at k, the tips of the step's end, with tension 0 and slack. */
+void sim_dyn_slack_lengths(world *w, const sim_kin *k);
+/* Marks the bodies that sleep through the coming step of dt (w->asleep) and brings them to
+ * rest (v = w = 0); needs the step's part candidates (sim_dyn_part_candidates()). Returns
+ * how many sleep. */
+int sim_dyn_sleep(world *w, double dt);
+/* The obstacles each body that is awake can touch within the coming step of dt (w->cand),
+ * in index order; after sim_dyn_sleep(). */
+void sim_dyn_candidates(world *w, double dt);
 int sim_dyn_substeps(world *w, const sim_kin *k, double dt);
 void sim_dyn_prestretch(world *w, const sim_kin *k);
 vec3 sim_dyn_rope_end_pos(const world *w, const sim_kin *k, const rope_end *e);
