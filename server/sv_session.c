@@ -717,115 +717,135 @@ static int finite_f(float v)
     return isfinite(v);
 }
 
-int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const msg_instructor *m)
+/* Pause and resume change only the session's flow; a repeated one is a no-op. */
+static int instructor_pause(sv_server *srv, sv_session *s, const sv_client *cl, int pause)
+{
+    if ((s->paused != 0) == (pause != 0))
+        return 0;
+    s->paused = pause;
+    s->status_dirty = 1;
+    sv_session_emit(srv, s, pause ? PEV_PAUSED : PEV_RESUMED, cl->name, "", v3(0, 0, 0), 0);
+    return 0;
+}
+
+static int instructor_reset(sv_server *srv, sv_session *s, const sv_client *cl)
+{
+    /* The world starts over, but the tick goes on: clients order snapshots and events
+     * by tick, and a tick must never name two states. */
+    uint64_t tick = world_get_state(s->w)->tick;
+    sv_record_op(s, &(rec_op){.kind = REC_OP_RESET});
+    world_reset(s->w);
+    s->scratch = *world_get_state(s->w);
+    s->scratch.tick = tick;
+    world_set_state(s->w, &s->scratch);
+    s->step_acc = 0;
+    s->anemo_step = UINT64_MAX;
+    s->cond_next = 0; /* the exercise's timeline starts over with it */
+    /* A drifting LMI sensor is a fault of the crane, not of the lift: it stays. */
+    for (int c = 0; c < s->sc->n_cranes; c++)
+        if (s->crane[c].lmi_drift_pct != 0)
+            set_drift(s, c, s->crane[c].lmi_drift_pct);
+    sv_session_emit(srv, s, PEV_RESET, cl->name, "", v3(0, 0, 0), 0);
+    return 0;
+}
+
+/* The wind's one way into the world from an instructor: recorded as an op so a replay
+ * re-simulates it, and the anemometer reads it at once. */
+static void put_wind(sv_session *s, wind_def *wd)
+{
+    if (!(wd->air_density > 0))
+        wd->air_density = 1.225;
+    world_set_wind(s->w, wd);
+    sv_record_op(s, &(rec_op){.kind = REC_OP_WIND, .wind = *wd});
+    s->anemo_step = UINT64_MAX;
+}
+
+static int instructor_wind(sv_server *srv, sv_session *s, const sv_client *cl,
+                           const msg_instructor *m)
+{
+    for (int i = 0; i < 4; i++)
+        if (!finite_f(m->wind[i]))
+            return SV_EINVAL;
+    if (m->wind[0] < 0 || m->wind[0] > 100 || m->wind[2] < 0 || m->wind[2] > 100 ||
+        m->wind[3] < 0 || m->wind[3] > 3600)
+        return SV_EINVAL;
+    wind_def wd = world_get_state(s->w)->wind;
+    wd.speed_mps = m->wind[0];
+    wd.direction_rad = m->wind[1];
+    wd.gust_amp_mps = m->wind[2];
+    wd.gust_period_s = m->wind[3];
+    put_wind(s, &wd);
+    sv_session_emit(srv, s, PEV_WIND_SET, cl->name, "", v3(wd.direction_rad, 0, 0), wd.speed_mps);
+    return 0;
+}
+
+static int instructor_gust(sv_server *srv, sv_session *s, const sv_client *cl,
+                           const msg_instructor *m)
+{
+    /* The decoder checked the ranges (protocol.h, proto_gust_kind). */
+    wind_def wd = world_get_state(s->w)->wind;
+    if (m->gust_kind == PROTO_GUST_TURBULENCE) {
+        wd.turb_sigma_mps = m->gust[0];
+        wd.turb_length_m = m->gust[1] > 0 ? m->gust[1] : WIND_TURB_L_DEFAULT;
+        wd.turb_seed = (uint32_t)m->arg;
+    } else if (m->gust_kind == PROTO_GUST_DISCRETE) {
+        wd.gust_start_s = world_get_state(s->w)->t;
+        wd.gust_peak_mps = m->gust[0];
+        wd.gust_rise_s = m->gust[1];
+        wd.gust_duration_s = m->gust[2];
+    } else {
+        return SV_EINVAL;
+    }
+    put_wind(s, &wd);
+    int turb = m->gust_kind == PROTO_GUST_TURBULENCE;
+    sv_session_emit(srv, s, PEV_GUST, cl->name, turb ? "turbulence" : "gust",
+                    turb ? v3(wd.turb_length_m, (double)wd.turb_seed, 0)
+                         : v3(wd.gust_rise_s, wd.gust_duration_s, 0),
+                    turb ? wd.turb_sigma_mps : wd.gust_peak_mps);
+    return 0;
+}
+
+static int instructor_fault(sv_server *srv, sv_session *s, const msg_instructor *m)
 {
     const scenario *sc = s->sc;
-    vec3 zero = v3(0, 0, 0);
+    const char *name = fault_name(m->fault);
+    if (!name)
+        return SV_EINVAL;
+    /* value: the fault code, or the LMI sensor's error (%) for a drift. */
+    double value = m->fault == FAULT_LMI_DRIFT ? m->value : m->fault;
+    if (m->crane < 0 &&
+        (m->fault == FAULT_CLEAR || m->fault == FAULT_SIGNAL_DROP || m->fault == FAULT_LMI_DRIFT)) {
+        /* Every crane at once: clearing, or the faults that are not one drive's. */
+        for (int c = 0; c < sc->n_cranes; c++)
+            apply_fault(s, c, m);
+        sv_session_emit(srv, s, PEV_FAULT, "", name, fault_point(m), value);
+        return 0;
+    }
+    if (m->crane < 0 || m->crane >= sc->n_cranes)
+        return SV_EINVAL;
+    apply_fault(s, m->crane, m);
+    sv_session_emit(srv, s, PEV_FAULT, sc->cranes[m->crane].id, name, fault_point(m), value);
+    return 0;
+}
+
+int sv_session_instructor(sv_server *srv, sv_session *s, sv_client *cl, const msg_instructor *m)
+{
+    /* A replay session has no world of its own to change: only its flow is the session's. */
     if (s->player && m->cmd != ICMD_PAUSE && m->cmd != ICMD_RESUME && m->cmd != ICMD_END)
         return sv_replay_instructor(srv, s, cl, m);
     switch (m->cmd) {
     case ICMD_PAUSE:
-        if (!s->paused) {
-            s->paused = 1;
-            s->status_dirty = 1;
-            sv_session_emit(srv, s, PEV_PAUSED, cl->name, "", zero, 0);
-        }
-        return 0;
+        return instructor_pause(srv, s, cl, 1);
     case ICMD_RESUME:
-        if (s->paused) {
-            s->paused = 0;
-            s->status_dirty = 1;
-            sv_session_emit(srv, s, PEV_RESUMED, cl->name, "", zero, 0);
-        }
-        return 0;
-    case ICMD_RESET: {
-        /* The world starts over, but the tick goes on: clients order snapshots and events
-         * by tick, and a tick must never name two states. */
-        uint64_t tick = world_get_state(s->w)->tick;
-        sv_record_op(s, &(rec_op){.kind = REC_OP_RESET});
-        world_reset(s->w);
-        s->scratch = *world_get_state(s->w);
-        s->scratch.tick = tick;
-        world_set_state(s->w, &s->scratch);
-        s->step_acc = 0;
-        s->anemo_step = UINT64_MAX;
-        s->cond_next = 0; /* the exercise's timeline starts over with it */
-        /* A drifting LMI sensor is a fault of the crane, not of the lift: it stays. */
-        for (int c = 0; c < sc->n_cranes; c++)
-            if (s->crane[c].lmi_drift_pct != 0)
-                set_drift(s, c, s->crane[c].lmi_drift_pct);
-        sv_session_emit(srv, s, PEV_RESET, cl->name, "", zero, 0);
-        return 0;
-    }
-    case ICMD_SET_WIND: {
-        for (int i = 0; i < 4; i++)
-            if (!finite_f(m->wind[i]))
-                return SV_EINVAL;
-        if (m->wind[0] < 0 || m->wind[0] > 100 || m->wind[2] < 0 || m->wind[2] > 100 ||
-            m->wind[3] < 0 || m->wind[3] > 3600)
-            return SV_EINVAL;
-        wind_def wd = world_get_state(s->w)->wind;
-        wd.speed_mps = m->wind[0];
-        wd.direction_rad = m->wind[1];
-        wd.gust_amp_mps = m->wind[2];
-        wd.gust_period_s = m->wind[3];
-        if (!(wd.air_density > 0))
-            wd.air_density = 1.225;
-        world_set_wind(s->w, &wd);
-        sv_record_op(s, &(rec_op){.kind = REC_OP_WIND, .wind = wd});
-        s->anemo_step = UINT64_MAX;
-        sv_session_emit(srv, s, PEV_WIND_SET, cl->name, "", v3(wd.direction_rad, 0, 0),
-                        wd.speed_mps);
-        return 0;
-    }
-    case ICMD_SET_GUST: {
-        /* The decoder checked the ranges (protocol.h, proto_gust_kind). */
-        wind_def wd = world_get_state(s->w)->wind;
-        if (m->gust_kind == PROTO_GUST_TURBULENCE) {
-            wd.turb_sigma_mps = m->gust[0];
-            wd.turb_length_m = m->gust[1] > 0 ? m->gust[1] : WIND_TURB_L_DEFAULT;
-            wd.turb_seed = (uint32_t)m->arg;
-        } else if (m->gust_kind == PROTO_GUST_DISCRETE) {
-            wd.gust_start_s = world_get_state(s->w)->t;
-            wd.gust_peak_mps = m->gust[0];
-            wd.gust_rise_s = m->gust[1];
-            wd.gust_duration_s = m->gust[2];
-        } else {
-            return SV_EINVAL;
-        }
-        if (!(wd.air_density > 0))
-            wd.air_density = 1.225;
-        world_set_wind(s->w, &wd);
-        sv_record_op(s, &(rec_op){.kind = REC_OP_WIND, .wind = wd});
-        s->anemo_step = UINT64_MAX;
-        int turb = m->gust_kind == PROTO_GUST_TURBULENCE;
-        sv_session_emit(srv, s, PEV_GUST, cl->name, turb ? "turbulence" : "gust",
-                        turb ? v3(wd.turb_length_m, (double)wd.turb_seed, 0)
-                             : v3(wd.gust_rise_s, wd.gust_duration_s, 0),
-                        turb ? wd.turb_sigma_mps : wd.gust_peak_mps);
-        return 0;
-    }
-    case ICMD_FAULT: {
-        const char *name = fault_name(m->fault);
-        if (!name)
-            return SV_EINVAL;
-        if (m->crane < 0 && (m->fault == FAULT_CLEAR || m->fault == FAULT_SIGNAL_DROP ||
-                             m->fault == FAULT_LMI_DRIFT)) {
-            /* Every crane at once: clearing, or the faults that are not one drive's. */
-            for (int c = 0; c < sc->n_cranes; c++)
-                apply_fault(s, c, m);
-            sv_session_emit(srv, s, PEV_FAULT, "", name, fault_point(m),
-                            m->fault == FAULT_LMI_DRIFT ? m->value : m->fault);
-            return 0;
-        }
-        if (m->crane < 0 || m->crane >= sc->n_cranes)
-            return SV_EINVAL;
-        apply_fault(s, m->crane, m);
-        /* value: the fault code, or the LMI sensor's error (%) for a drift. */
-        sv_session_emit(srv, s, PEV_FAULT, sc->cranes[m->crane].id, name, fault_point(m),
-                        m->fault == FAULT_LMI_DRIFT ? m->value : m->fault);
-        return 0;
-    }
+        return instructor_pause(srv, s, cl, 0);
+    case ICMD_RESET:
+        return instructor_reset(srv, s, cl);
+    case ICMD_SET_WIND:
+        return instructor_wind(srv, s, cl, m);
+    case ICMD_SET_GUST:
+        return instructor_gust(srv, s, cl, m);
+    case ICMD_FAULT:
+        return instructor_fault(srv, s, m);
     case ICMD_END:
         sv_session_end(srv, s, cl->name);
         return 0;
