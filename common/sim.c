@@ -67,12 +67,17 @@ void sim_option_error(char *buf, size_t cap, const char *prog, const struct opti
     for (const struct option *lo = opts; lo->name; lo++)
         if (opt && lo->val == opt)
             name = lo->name;
+    /* No prefix for a caller that adds its own (crane-server's main() prefixes every
+     * refusal of its command line). */
+    const char *sep = prog ? ": " : "";
+    if (!prog)
+        prog = "";
     if (c == ':')
-        snprintf(buf, cap, "%s: --%s needs a value (see --help)", prog, name ? name : "?");
+        snprintf(buf, cap, "%s%s--%s needs a value (see --help)", prog, sep, name ? name : "?");
     else if (name)
-        snprintf(buf, cap, "%s: --%s takes no value (see --help)", prog, name);
+        snprintf(buf, cap, "%s%s--%s takes no value (see --help)", prog, sep, name);
     else if (opt)
-        snprintf(buf, cap, "%s: unknown option '-%c' (see --help)", prog, opt);
+        snprintf(buf, cap, "%s%sunknown option '-%c' (see --help)", prog, sep, opt);
     else
-        snprintf(buf, cap, "%s: unknown option '%s' (see --help)", prog, word);
+        snprintf(buf, cap, "%s%sunknown option '%s' (see --help)", prog, sep, word);
 }

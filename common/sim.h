@@ -62,7 +62,8 @@ struct option; /* <getopt.h> */
  * every program uses: c is what getopt_long() returned (':' a missing value, '?' anything
  * else), opt its optopt, word the argument it stopped at (argv[optind - 1]) and opts the
  * table it was given. Writes "PROG: --NAME needs a value (see --help)" and the like into buf
- * (cap bytes, NUL-terminated). It takes getopt's globals as arguments, so it reads none. */
+ * (cap bytes, NUL-terminated); with prog NULL, the message without the "PROG: ". It takes
+ * getopt's globals as arguments, so it reads none. */
 void sim_option_error(char *buf, size_t cap, const char *prog, const struct option *opts, int c,
                       int opt, const char *word);
 

@@ -128,23 +128,6 @@ static const struct option long_options[] = {
     {NULL, 0, NULL, 0},
 };
 
-/* The message for what getopt_long() refused (it returned c, ':' or '?'). */
-static void option_error(int c, char **argv, char *err, size_t errlen)
-{
-    const char *name = NULL;
-    for (const struct option *lo = long_options; lo->name; lo++)
-        if (optopt && lo->val == optopt)
-            name = lo->name;
-    if (c == ':')
-        snprintf(err, errlen, "--%s needs a value", name ? name : "?");
-    else if (name)
-        snprintf(err, errlen, "--%s takes no value", name);
-    else if (optopt)
-        snprintf(err, errlen, "unknown option '-%c' (try --help)", optopt);
-    else
-        snprintf(err, errlen, "unknown option '%s' (try --help)", argv[optind - 1]);
-}
-
 /* One option with its value v (NULL for a flag). 0, or -1 with err filled. */
 static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errlen)
 {
@@ -302,14 +285,15 @@ int sv_args_parse(sv_config *cfg, int argc, char **argv, FILE *out, char *err, s
             return 1;
         }
         if (c == ':' || c == '?') {
-            option_error(c, argv, err, errlen);
+            /* crane-server's main() puts the program's name in front of every refusal. */
+            sim_option_error(err, errlen, NULL, long_options, c, optopt, argv[optind - 1]);
             return -1;
         }
         if (apply(cfg, c, optarg, err, errlen) != 0)
             return -1;
     }
     if (optind < argc) {
-        snprintf(err, errlen, "unexpected argument '%s' (try --help)", argv[optind]);
+        snprintf(err, errlen, "unexpected argument '%s' (see --help)", argv[optind]);
         return -1;
     }
     return 0;
@@ -335,10 +319,11 @@ int sv_args_split_admin(const char *spec, char *rest, size_t restlen,
                 return SV_ECODES;
             }
             if (n - 6 > PROTO_CODE_LEN || !sv_codes_valid(code)) {
-                snprintf(err, errlen,
-                         "--codes: admin code '%.20s' is not a code (at most %d characters, at least "
-                         "4 letters or digits, dashes between)",
-                         code, PROTO_CODE_LEN);
+                snprintf(
+                    err, errlen,
+                    "--codes: admin code '%.20s' is not a code (at most %d characters, at least "
+                    "4 letters or digits, dashes between)",
+                    code, PROTO_CODE_LEN);
                 return SV_ECODES;
             }
             memcpy(admin, code, n - 6);

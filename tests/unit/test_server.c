@@ -511,9 +511,9 @@ static void command_line_defaults_and_errors(void **state)
     sv_config_defaults(&cfg);
     assert_contains(refusal(&cfg, (char *[]){"crane-server", "--port", "70000", NULL}), "--port");
     assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--tick", NULL}),
-                        "--tick needs a value");
+                        "--tick needs a value (see --help)");
     assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--frobnicate", NULL}),
-                        "unknown option '--frobnicate' (try --help)");
+                        "unknown option '--frobnicate' (see --help)");
     refusal(&cfg, (char *[]){"crane-server", "--codes", "boss=1234", NULL});
     /* ENet 1.3 is IPv4 only: an IPv6 address is refused, saying so. */
     assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--bind", "::1", NULL}),
@@ -578,13 +578,13 @@ static void command_line_takes_opt_equals_value(void **state)
     assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--tick=", NULL}),
                         "--tick: '' is not a rate in 1..1000 Hz");
     assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--port", NULL}),
-                        "--port needs a value");
+                        "--port needs a value (see --help)");
     assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--frobnicate=1", NULL}),
-                        "unknown option '--frobnicate=1' (try --help)");
+                        "unknown option '--frobnicate=1' (see --help)");
     assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--no-record=yes", NULL}),
-                        "--no-record takes no value");
+                        "--no-record takes no value (see --help)");
     assert_string_equal(refusal(&cfg, (char *[]){"crane-server", "--port", "0", "stray", NULL}),
-                        "unexpected argument 'stray' (try --help)");
+                        "unexpected argument 'stray' (see --help)");
     /* Parsed again from the start: getopt_long's place is reset on every call. */
     sv_config_defaults(&cfg);
     char *again[] = {"crane-server", "--port=9"};
