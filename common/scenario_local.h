@@ -151,6 +151,20 @@ int scenario_read_enum(ld_ctx *c, const cJSON *o, const char *path, const char *
  * reported as such); *arr NULL and *n 0 when absent. */
 int scenario_read_array(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req,
                         int max, const cJSON **arr, int *n);
+/* Entry i of an array section (its JSON object o at path) into scenario s; extra is what
+ * the section's reader passed on (the ropes' rope_extra array). 0 or the recorded error. */
+typedef int (*scenario_read_entry_fn)(ld_ctx *c, const cJSON *o, const char *path, scenario *s,
+                                      int i, void *extra);
+/* Reads every entry of arr (from scenario_read_array(); NULL holds none) in order with
+ * read(c, entry, "BASE/i", s, i, extra), adding 1 to *n after each, so *n counts what is
+ * read so far when one fails. 0 or the first failing entry's error. */
+int scenario_read_entries(ld_ctx *c, const cJSON *arr, const char *base,
+                          scenario_read_entry_fn read, scenario *s, void *extra, int *n);
+/* A whole array section of the document, root[key] (optional, at most max entries, all
+ * counted before any is read): scenario_read_array(), then scenario_read_entries() with the
+ * base "/KEY". */
+int scenario_read_section(ld_ctx *c, const cJSON *root, const char *key, int max,
+                          scenario_read_entry_fn read, scenario *s, void *extra, int *n);
 
 /* References by id to what is already loaded: the index into the scenario's arrays. */
 int scenario_read_crane_ref(ld_ctx *c, const cJSON *o, const char *path, const char *key,

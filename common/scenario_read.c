@@ -233,16 +233,40 @@ int scenario_read_missing(ld_ctx *c, const char *path)
     return scenario_read_fail(c, SIM_ESCHEMA, path, "missing required field");
 }
 
+/* Every reader starts here: o[key] into *v and its path into p. 1 when it is given and
+ * is(*v) (is NULL: of any type); 0 when it is absent and optional (the caller keeps its
+ * default); else the error, negative as every SIM_E* code is: a missing required field, or
+ * "expected WHAT". */
+static int lookup(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req, char *p,
+                  const cJSON **v, cJSON_bool (*is)(const cJSON *), const char *what)
+{
+    *v = scenario_read_field(o, key);
+    scenario_read_path_key(p, path, key);
+    if (!*v)
+        return req ? scenario_read_missing(c, p) : 0;
+    if (is && !is(*v))
+        return scenario_read_fail(c, SIM_ESCHEMA, p, "expected %s", what);
+    return 1;
+}
+
+/* The readers that check a number further: the number o[key] into *v (left as it is when
+ * absent) and its path into p, returning as lookup() does. */
+static int lookup_num(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req,
+                      char *p, double *v)
+{
+    TRY(scenario_read_num(c, o, path, key, req, v));
+    scenario_read_path_key(p, path, key);
+    return scenario_read_field(o, key) != NULL;
+}
+
 int scenario_read_num(ld_ctx *c, const cJSON *o, const char *path, const char *key, int req,
                       double *out)
 {
     char p[PATH_LEN];
-    const cJSON *v = scenario_read_field(o, key);
-    scenario_read_path_key(p, path, key);
-    if (!v)
-        return req ? scenario_read_missing(c, p) : 0;
-    if (!cJSON_IsNumber(v))
-        return scenario_read_fail(c, SIM_ESCHEMA, p, "expected a number");
+    const cJSON *v;
+    int given = lookup(c, o, path, key, req, p, &v, cJSON_IsNumber, "a number");
+    if (given != 1)
+        return given;
     if (!isfinite(v->valuedouble))
         return scenario_read_fail(c, SIM_ESCHEMA, p, "not a finite number");
     *out = v->valuedouble;
@@ -254,10 +278,9 @@ int scenario_read_range(ld_ctx *c, const cJSON *o, const char *path, const char 
 {
     char p[PATH_LEN];
     double v = *out;
-    TRY(scenario_read_num(c, o, path, key, req, &v));
-    if (!scenario_read_field(o, key))
-        return 0;
-    scenario_read_path_key(p, path, key);
+    int given = lookup_num(c, o, path, key, req, p, &v);
+    if (given != 1)
+        return given;
     if (lo_open && !(v > lo)) {
         if (lo == 0)
             return scenario_read_fail(c, SIM_ESCHEMA, p, "must be > 0 (got %g)", v);
@@ -287,10 +310,9 @@ int scenario_read_int(ld_ctx *c, const cJSON *o, const char *path, const char *k
 {
     char p[PATH_LEN];
     double v = *out;
-    TRY(scenario_read_num(c, o, path, key, req, &v));
-    if (!scenario_read_field(o, key))
-        return 0;
-    scenario_read_path_key(p, path, key);
+    int given = lookup_num(c, o, path, key, req, p, &v);
+    if (given != 1)
+        return given;
     if (v != floor(v) || v < lo || v > hi)
         return scenario_read_fail(c, SIM_ESCHEMA, p,
                                   "expected a whole number from %d to %d (got %g)", lo, hi, v);
@@ -301,12 +323,10 @@ int scenario_read_int(ld_ctx *c, const cJSON *o, const char *path, const char *k
 int scenario_read_bool(ld_ctx *c, const cJSON *o, const char *path, const char *key, int *out)
 {
     char p[PATH_LEN];
-    const cJSON *v = scenario_read_field(o, key);
-    if (!v)
-        return 0;
-    scenario_read_path_key(p, path, key);
-    if (!cJSON_IsBool(v))
-        return scenario_read_fail(c, SIM_ESCHEMA, p, "expected true or false");
+    const cJSON *v;
+    int given = lookup(c, o, path, key, 0, p, &v, cJSON_IsBool, "true or false");
+    if (given != 1)
+        return given;
     *out = cJSON_IsTrue(v) ? 1 : 0;
     return 0;
 }
@@ -315,11 +335,11 @@ int scenario_read_vec3(ld_ctx *c, const cJSON *o, const char *path, const char *
                        vec3 *out, int positive)
 {
     char p[PATH_LEN];
-    const cJSON *v = scenario_read_field(o, key);
+    const cJSON *v;
     double x[3];
-    scenario_read_path_key(p, path, key);
-    if (!v)
-        return req ? scenario_read_missing(c, p) : 0;
+    int given = lookup(c, o, path, key, req, p, &v, NULL, NULL);
+    if (given != 1)
+        return given;
     if (!cJSON_IsArray(v) || cJSON_GetArraySize(v) != 3)
         return scenario_read_fail(c, SIM_ESCHEMA, p, "expected an array of 3 numbers [x, y, z]");
     for (int i = 0; i < 3; i++) {
@@ -345,12 +365,10 @@ int scenario_read_str(ld_ctx *c, const cJSON *o, const char *path, const char *k
                       char *buf, size_t len)
 {
     char p[PATH_LEN];
-    const cJSON *v = scenario_read_field(o, key);
-    scenario_read_path_key(p, path, key);
-    if (!v)
-        return req ? scenario_read_missing(c, p) : 0;
-    if (!cJSON_IsString(v))
-        return scenario_read_fail(c, SIM_ESCHEMA, p, "expected a string");
+    const cJSON *v;
+    int given = lookup(c, o, path, key, req, p, &v, cJSON_IsString, "a string");
+    if (given != 1)
+        return given;
     if (strlen(v->valuestring) >= len)
         return scenario_read_fail(c, SIM_ELIMIT, p, "longer than %d characters", (int)len - 1);
     sim_strlcpy(buf, v->valuestring, len);
@@ -384,10 +402,10 @@ int scenario_read_enum(ld_ctx *c, const cJSON *o, const char *path, const char *
                        int *out, const char *const *names)
 {
     char p[PATH_LEN], word[SIM_ID_LEN] = "";
-    const cJSON *v = scenario_read_field(o, key);
-    scenario_read_path_key(p, path, key);
-    if (!v)
-        return req ? scenario_read_missing(c, p) : 0;
+    const cJSON *v;
+    int given = lookup(c, o, path, key, req, p, &v, NULL, NULL);
+    if (given != 1)
+        return given;
     if (cJSON_IsString(v))
         for (int i = 0; names[i]; i++)
             if (strcmp(v->valuestring, names[i]) == 0) {
@@ -410,19 +428,43 @@ int scenario_read_array(ld_ctx *c, const cJSON *o, const char *path, const char 
                         int max, const cJSON **arr, int *n)
 {
     char p[PATH_LEN];
-    const cJSON *v = scenario_read_field(o, key);
-    scenario_read_path_key(p, path, key);
+    const cJSON *v;
     *arr = NULL;
     *n = 0;
-    if (!v)
-        return req ? scenario_read_missing(c, p) : 0;
-    if (!cJSON_IsArray(v))
-        return scenario_read_fail(c, SIM_ESCHEMA, p, "expected an array");
+    int given = lookup(c, o, path, key, req, p, &v, cJSON_IsArray, "an array");
+    if (given != 1)
+        return given;
     *n = cJSON_GetArraySize(v);
     if (*n > max)
         return scenario_read_fail(c, SIM_ELIMIT, p, "%d entries, at most %d are supported", *n,
                                   max);
     *arr = v;
+    return 0;
+}
+
+int scenario_read_section(ld_ctx *c, const cJSON *root, const char *key, int max,
+                          scenario_read_entry_fn read, scenario *s, void *extra, int *n)
+{
+    const cJSON *arr;
+    char base[PATH_LEN];
+    int count;
+    TRY(scenario_read_array(c, root, "", key, 0, max, &arr, &count));
+    scenario_read_path_key(base, "", key);
+    return scenario_read_entries(c, arr, base, read, s, extra, n);
+}
+
+int scenario_read_entries(ld_ctx *c, const cJSON *arr, const char *base,
+                          scenario_read_entry_fn read, scenario *s, void *extra, int *n)
+{
+    char p[PATH_LEN];
+    int i = 0;
+    /* By the entries' links: cJSON_GetArrayItem() walks from the first entry on every call,
+     * and a site may hold thousands of obstacles. */
+    for (const cJSON *it = arr ? arr->child : NULL; it; it = it->next, i++) {
+        scenario_read_path_idx(p, base, i);
+        TRY(read(c, it, p, s, i, extra));
+        (*n)++;
+    }
     return 0;
 }
 

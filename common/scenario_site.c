@@ -14,9 +14,28 @@
 static const char *const ROPE_NAMES[] = {"hoist", "sling", NULL};
 static const char *const OBST_NAMES[] = {"structure", "support", NULL};
 
-static int load_hook(ld_ctx *c, const cJSON *o, const char *path, scenario *s, body_def *b)
+/* What hooks and loads both have: the initial pose, drag (default drag_cd: a hook block is
+ * rounder than a box) and friction. */
+static int load_pose_and_surface(ld_ctx *c, const cJSON *o, const char *path, body_def *b,
+                                 double drag_cd)
 {
-    double block = 0, yaw = 0, r = 0.3;
+    double yaw = 0;
+    TRY(scenario_read_vec3(c, o, path, "position", 1, &b->position, 0));
+    TRY(scenario_read_num(c, o, path, "yaw_deg", 0, &yaw));
+    b->yaw = yaw * SIM_DEG;
+    b->drag_cd = drag_cd;
+    TRY(scenario_read_nonneg(c, o, path, "drag_cd", 0, &b->drag_cd, 10.0));
+    b->friction = 0.5;
+    return scenario_read_nonneg(c, o, path, "friction", 0, &b->friction, 5.0);
+}
+
+/* The readers of one entry each, as scenario_read_entries() calls them: entry i of its
+ * section at path. */
+static int load_hook(ld_ctx *c, const cJSON *o, const char *path, scenario *s, int i, void *extra)
+{
+    body_def *b = &s->bodies[i];
+    double block = 0, r = 0.3;
+    (void)extra;
     TRY(scenario_read_object(c, o, path, KEYS_HOOK));
     TRY(scenario_read_id(c, o, path, "id", 1, b->id));
     b->kind = BODY_HOOK;
@@ -27,13 +46,7 @@ static int load_hook(ld_ctx *c, const cJSON *o, const char *path, scenario *s, b
     TRY(scenario_read_pos(c, o, path, "radius_m", 0, &r, 10.0));
     b->half = v3(r, r, r);
     b->inertia = v3(0.4 * block * r * r, 0.4 * block * r * r, 0.4 * block * r * r);
-    TRY(scenario_read_vec3(c, o, path, "position", 1, &b->position, 0));
-    TRY(scenario_read_num(c, o, path, "yaw_deg", 0, &yaw));
-    b->yaw = yaw * SIM_DEG;
-    b->drag_cd = 1.0;
-    TRY(scenario_read_nonneg(c, o, path, "drag_cd", 0, &b->drag_cd, 10.0));
-    b->friction = 0.5;
-    TRY(scenario_read_nonneg(c, o, path, "friction", 0, &b->friction, 5.0));
+    TRY(load_pose_and_surface(c, o, path, b, 1.0));
     b->rotator_axis = -1;
     if (scenario_read_field(o, "rotator")) {
         char p[PATH_LEN];
@@ -49,10 +62,12 @@ static int load_hook(ld_ctx *c, const cJSON *o, const char *path, scenario *s, b
     return 0;
 }
 
-static int load_load(ld_ctx *c, const cJSON *o, const char *path, body_def *b)
+static int load_load(ld_ctx *c, const cJSON *o, const char *path, scenario *s, int i, void *extra)
 {
-    double yaw = 0;
+    body_def *b = &s->bodies[s->n_bodies]; /* the next body: the loads follow the hooks */
     vec3 size = v3(0, 0, 0);
+    (void)i;
+    (void)extra;
     TRY(scenario_read_object(c, o, path, KEYS_LOAD));
     TRY(scenario_read_id(c, o, path, "id", 1, b->id));
     b->kind = BODY_LOAD;
@@ -66,14 +81,7 @@ static int load_load(ld_ctx *c, const cJSON *o, const char *path, body_def *b)
                     b->mass_kg / 12.0 * (size.x * size.x + size.z * size.z),
                     b->mass_kg / 12.0 * (size.x * size.x + size.y * size.y));
     TRY(scenario_read_vec3(c, o, path, "inertia_kg_m2", 0, &b->inertia, 1));
-    TRY(scenario_read_vec3(c, o, path, "position", 1, &b->position, 0));
-    TRY(scenario_read_num(c, o, path, "yaw_deg", 0, &yaw));
-    b->yaw = yaw * SIM_DEG;
-    b->drag_cd = 1.2;
-    TRY(scenario_read_nonneg(c, o, path, "drag_cd", 0, &b->drag_cd, 10.0));
-    b->friction = 0.5;
-    TRY(scenario_read_nonneg(c, o, path, "friction", 0, &b->friction, 5.0));
-    return 0;
+    return load_pose_and_surface(c, o, path, b, 1.2);
 }
 
 static int load_end(ld_ctx *c, const cJSON *o, const char *path, const scenario *s, rope_end *e)
@@ -115,9 +123,10 @@ static int load_end(ld_ctx *c, const cJSON *o, const char *path, const scenario 
                               "{\"body\": id, \"point\": [x, y, z]}");
 }
 
-static int load_rope(ld_ctx *c, const cJSON *o, const char *path, scenario *s, rope_def *r,
-                     rope_extra *rx)
+static int load_rope(ld_ctx *c, const cJSON *o, const char *path, scenario *s, int i, void *extra)
 {
+    rope_def *r = &s->ropes[i];
+    rope_extra *rx = (rope_extra *)extra + i;
     char p[PATH_LEN], tp[PATH_LEN], bp[PATH_LEN];
     int kind = 0, n_stiff = 0;
     TRY(scenario_read_object(c, o, path, KEYS_ROPE));
@@ -212,11 +221,13 @@ static int load_rope(ld_ctx *c, const cJSON *o, const char *path, scenario *s, r
                                       "an unhooked sling needs its length_m (its ends are "
                                       "apart)");
     }
-    return 0;
+    return scenario_read_unique_id(c, "/ropes", s->ropes[0].id, sizeof s->ropes[0], i);
 }
 
-static int load_obstacle(ld_ctx *c, const cJSON *o, const char *path, obstacle_def *ob)
+static int load_obstacle(ld_ctx *c, const cJSON *o, const char *path, scenario *s, int i,
+                         void *extra)
 {
+    obstacle_def *ob = &s->obstacles[i];
     vec3 size = v3(0, 0, 0), at = v3(0, 0, 0);
     double yaw = 0;
     int kind = 0;
@@ -241,12 +252,19 @@ static int load_obstacle(ld_ctx *c, const cJSON *o, const char *path, obstacle_d
     ob->yaw = yaw * SIM_DEG;
     ob->on_deck = 0;
     TRY(scenario_read_bool(c, o, path, "on_deck", &ob->on_deck));
+    (void)extra;
+    if (ob->on_deck && !s->deck.enabled) {
+        char q[PATH_LEN];
+        scenario_read_path_key(q, path, "on_deck");
+        return scenario_read_fail(c, SIM_ESCHEMA, q,
+                                  "the obstacle is on a deck but the scenario has no /deck");
+    }
     return 0;
 }
 
-static int load_target(ld_ctx *c, const cJSON *o, const char *path, const scenario *s,
-                       target_def *t)
+static int load_target(ld_ctx *c, const cJSON *o, const char *path, scenario *s, int i, void *extra)
 {
+    target_def *t = &s->targets[i];
     double yaw = 0, tol_deg = 5.0;
     TRY(scenario_read_object(c, o, path, KEYS_TARGET));
     TRY(scenario_read_id(c, o, path, "id", 1, t->id));
@@ -259,12 +277,16 @@ static int load_target(ld_ctx *c, const cJSON *o, const char *path, const scenar
     t->yaw_tol_rad = tol_deg * SIM_DEG;
     t->settle_s = 1.0;
     TRY(scenario_read_nonneg(c, o, path, "settle_s", 0, &t->settle_s, 3600.0));
-    return 0;
+    (void)extra;
+    return scenario_read_unique_id(c, "/targets", s->targets[0].id, sizeof s->targets[0], i);
 }
 
-static int load_vantage(ld_ctx *c, const cJSON *o, const char *path, vantage_def *v)
+static int load_vantage(ld_ctx *c, const cJSON *o, const char *path, scenario *s, int i,
+                        void *extra)
 {
+    vantage_def *v = &s->vantages[i];
     char p[PATH_LEN];
+    (void)extra;
     TRY(scenario_read_object(c, o, path, KEYS_VANTAGE));
     TRY(scenario_read_id(c, o, path, "id", 1, v->id));
     TRY(scenario_read_str(c, o, path, "role", 1, v->role, sizeof v->role));
@@ -273,7 +295,8 @@ static int load_vantage(ld_ctx *c, const cJSON *o, const char *path, vantage_def
     scenario_read_path_key(p, path, "look_at");
     if (v3len(v3sub(v->look_at, v->position)) < 1e-6)
         return scenario_read_fail(c, SIM_ESCHEMA, p, "look_at is the position itself");
-    return 0;
+    return scenario_read_unique_id(c, "/vantage_points", s->vantages[0].id, sizeof s->vantages[0],
+                                   i);
 }
 
 static int load_deck(ld_ctx *c, const cJSON *o, const char *path, deck_def *d)
@@ -343,92 +366,39 @@ int scenario_site_read_deck(ld_ctx *c, const cJSON *root, scenario *s)
 int scenario_site_read_bodies(ld_ctx *c, const cJSON *root, scenario *s)
 {
     const cJSON *arr;
-    char p[PATH_LEN];
     int n, n_hooks;
     TRY(scenario_read_array(c, root, "", "hooks", 0, SIM_MAX_BODIES, &arr, &n_hooks));
-    for (int i = 0; i < n_hooks; i++) {
-        scenario_read_path_idx(p, "/hooks", i);
-        TRY(load_hook(c, cJSON_GetArrayItem(arr, i), p, s, &s->bodies[i]));
-        s->n_bodies = i + 1;
-    }
+    TRY(scenario_read_entries(c, arr, "/hooks", load_hook, s, NULL, &s->n_bodies));
     TRY(scenario_read_array(c, root, "", "loads", 0, SIM_MAX_BODIES, &arr, &n));
     if (n_hooks + n > SIM_MAX_BODIES)
         return scenario_read_fail(c, SIM_ELIMIT, "/loads",
                                   "%d hooks and %d loads, at most %d bodies "
                                   "together are supported",
                                   n_hooks, n, SIM_MAX_BODIES);
-    for (int i = 0; i < n; i++) {
-        scenario_read_path_idx(p, "/loads", i);
-        TRY(load_load(c, cJSON_GetArrayItem(arr, i), p, &s->bodies[n_hooks + i]));
-        s->n_bodies = n_hooks + i + 1;
-    }
-    return 0;
+    return scenario_read_entries(c, arr, "/loads", load_load, s, NULL, &s->n_bodies);
 }
 
 int scenario_site_read_ropes(ld_ctx *c, const cJSON *root, scenario *s, rope_extra *rx)
 {
-    const cJSON *arr;
-    char p[PATH_LEN];
-    int n;
-    TRY(scenario_read_array(c, root, "", "ropes", 0, SIM_MAX_ROPES, &arr, &n));
-    for (int i = 0; i < n; i++) {
-        scenario_read_path_idx(p, "/ropes", i);
-        TRY(load_rope(c, cJSON_GetArrayItem(arr, i), p, s, &s->ropes[i], &rx[i]));
-        TRY(scenario_read_unique_id(c, "/ropes", s->ropes[0].id, sizeof s->ropes[0], i));
-        s->n_ropes = i + 1;
-    }
-    return 0;
+    return scenario_read_section(c, root, "ropes", SIM_MAX_ROPES, load_rope, s, rx, &s->n_ropes);
 }
 
 int scenario_site_read_obstacles(ld_ctx *c, const cJSON *root, scenario *s)
 {
-    const cJSON *arr;
-    char p[PATH_LEN];
-    int n, i = 0;
-    TRY(scenario_read_array(c, root, "", "obstacles", 0, SIM_MAX_OBSTACLES, &arr, &n));
-    for (const cJSON *it = arr ? arr->child : NULL; it; it = it->next, i++) {
-        scenario_read_path_idx(p, "/obstacles", i);
-        TRY(load_obstacle(c, it, p, &s->obstacles[i]));
-        s->n_obstacles = i + 1;
-        if (s->obstacles[i].on_deck && !s->deck.enabled) {
-            char q[PATH_LEN];
-            scenario_read_path_key(q, p, "on_deck");
-            return scenario_read_fail(c, SIM_ESCHEMA, q,
-                                      "the obstacle is on a deck but the scenario has no /deck");
-        }
-    }
-    return 0;
+    return scenario_read_section(c, root, "obstacles", SIM_MAX_OBSTACLES, load_obstacle, s, NULL,
+                                 &s->n_obstacles);
 }
 
 int scenario_site_read_targets(ld_ctx *c, const cJSON *root, scenario *s)
 {
-    const cJSON *arr;
-    char p[PATH_LEN];
-    int n;
-    TRY(scenario_read_array(c, root, "", "targets", 0, SIM_MAX_TARGETS, &arr, &n));
-    for (int i = 0; i < n; i++) {
-        scenario_read_path_idx(p, "/targets", i);
-        TRY(load_target(c, cJSON_GetArrayItem(arr, i), p, s, &s->targets[i]));
-        TRY(scenario_read_unique_id(c, "/targets", s->targets[0].id, sizeof s->targets[0], i));
-        s->n_targets = i + 1;
-    }
-    return 0;
+    return scenario_read_section(c, root, "targets", SIM_MAX_TARGETS, load_target, s, NULL,
+                                 &s->n_targets);
 }
 
 int scenario_site_read_vantages(ld_ctx *c, const cJSON *root, scenario *s)
 {
-    const cJSON *arr;
-    char p[PATH_LEN];
-    int n;
-    TRY(scenario_read_array(c, root, "", "vantage_points", 0, SIM_MAX_VANTAGES, &arr, &n));
-    for (int i = 0; i < n; i++) {
-        scenario_read_path_idx(p, "/vantage_points", i);
-        TRY(load_vantage(c, cJSON_GetArrayItem(arr, i), p, &s->vantages[i]));
-        TRY(scenario_read_unique_id(c, "/vantage_points", s->vantages[0].id, sizeof s->vantages[0],
-                                    i));
-        s->n_vantages = i + 1;
-    }
-    return 0;
+    return scenario_read_section(c, root, "vantage_points", SIM_MAX_VANTAGES, load_vantage, s, NULL,
+                                 &s->n_vantages);
 }
 
 int scenario_site_check_ids(ld_ctx *c, const scenario *s)
