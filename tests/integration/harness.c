@@ -280,18 +280,33 @@ int it_server_start(it_procs *ps, it_server *s, const char *const *extra, const 
     return -1;
 }
 
-int it_fixture_start(it_fixture *f, const char *name, const char *const *server_args)
+static int fixture_folder(it_fixture *f, const char *name)
 {
-    memset(f, 0, sizeof *f);
-    f->srv.out_fd = -1;
+    f->srv.out_fd = -1; /* no server yet: nothing for it_fixture_stop() to close */
     if (it_tmpdir(f->dir, sizeof f->dir, name) != 0) {
         fprintf(stderr, "cannot make a folder /tmp/crane-it-%s-*: %s\n", name, strerror(errno));
         return -1;
     }
+    return 0;
+}
+
+int it_fixture_serve(it_fixture *f, const char *const *server_args, double timeout_s)
+{
     char err[512];
     snprintf(err, sizeof err, "%s/server.err", f->dir);
-    if (it_server_start(&f->ps, &f->srv, server_args, err, 15.0) != 0) {
+    if (it_server_start(&f->ps, &f->srv, server_args, err, timeout_s) != 0) {
         fprintf(stderr, "crane-server did not start; see %s\n", err);
+        return -1;
+    }
+    return 0;
+}
+
+int it_fixture_start(it_fixture *f, const char *name, const char *const *server_args)
+{
+    memset(f, 0, sizeof *f);
+    if (fixture_folder(f, name) != 0)
+        return -1;
+    if (it_fixture_serve(f, server_args, 15.0) != 0) {
         it_fixture_stop(f);
         return -1;
     }
@@ -309,16 +324,26 @@ void it_fixture_stop(it_fixture *f)
     f->srv.pid = 0;
 }
 
-void *it_fixture_create(size_t size, const char *name, const char *scenario_path)
+void *it_fixture_open(size_t size, const char *name)
 {
-    const char *args[] = {"--scenario", scenario_path, NULL};
     it_fixture *f = size >= sizeof *f ? calloc(1, size) : NULL;
     if (!f) {
         fprintf(stderr, "%s: no memory for a fixture of %zu bytes\n", name, size);
         return NULL;
     }
-    if (it_fixture_start(f, name, args) != 0) {
+    if (fixture_folder(f, name) != 0) {
         free(f);
+        return NULL;
+    }
+    return f;
+}
+
+void *it_fixture_create(size_t size, const char *name, const char *scenario_path)
+{
+    const char *args[] = {"--scenario", scenario_path, NULL};
+    it_fixture *f = it_fixture_open(size, name);
+    if (f && it_fixture_serve(f, args, 15.0) != 0) {
+        it_fixture_destroy(f);
         return NULL;
     }
     return f;
@@ -328,6 +353,12 @@ void it_fixture_destroy(void *f)
 {
     it_fixture_stop(f);
     free(f);
+}
+
+int it_fixture_teardown(void **state)
+{
+    it_fixture_destroy(*state);
+    return 0;
 }
 
 const char *it_server_code(const it_server *s, const char *role, const char *crane)
@@ -350,6 +381,19 @@ int it_server_stop(it_procs *ps, it_server *s, double timeout_s)
         close(s->out_fd);
     s->out_fd = -1;
     return r;
+}
+
+int it_write_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "w");
+    int ok = f && fputs(text, f) >= 0;
+    if (f && fclose(f) != 0)
+        ok = 0;
+    if (!ok) {
+        fprintf(stderr, "cannot write %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    return 0;
 }
 
 char *it_read_file(const char *path, size_t *len)

@@ -91,8 +91,21 @@ void it_fixture_stop(it_fixture *f);
  * SCENARIO_PATH" as it_fixture_start() does. Returns it, or NULL after a message on stderr,
  * with nothing left running. */
 void *it_fixture_create(size_t size, const char *name, const char *scenario_path);
-/* Stops the it_fixture at the start of f and frees f; f may be NULL. */
+/* The set-up of a test that writes files or starts its servers itself: allocates size
+ * bytes (zeroed) for a fixture whose first member is an it_fixture (or that is one) and
+ * makes its folder /tmp/crane-it-NAME-XXXXXX; starts nothing. Returns it, or NULL after a
+ * message on stderr. */
+void *it_fixture_open(size_t size, const char *name);
+/* Starts f's crane-server with server_args as it_server_start() does (stderr in
+ * DIR/server.err), with timeout_s to get ready. 0, or -1 after a message on stderr saying
+ * where to look. */
+int it_fixture_serve(it_fixture *f, const char *const *server_args, double timeout_s);
+/* Stops the it_fixture at the start of f and frees f; f may be NULL. A failed set-up calls
+ * it itself: cmocka runs no teardown after one. */
 void it_fixture_destroy(void *f);
+/* The cmocka teardown of a fixture from it_fixture_create() or it_fixture_open():
+ * it_fixture_destroy(*state). Returns 0. */
+int it_fixture_teardown(void **state);
 
 /* Starts crane-client --headless --connect 127.0.0.1:port --code code --name name with
  * --events DIR/NAME.jsonl, --csv DIR/NAME.csv and stderr to DIR/NAME.err, plus extra
@@ -132,6 +145,9 @@ void it_file_print_tail(const char *path, size_t max_bytes);
             fail_msg("%s: no \"%s\" within %g s", path_, needle_, timeout_);                       \
         }                                                                                          \
     } while (0)
+/* Writes text into the file at path (created or emptied). 0, or -1 after a message on
+ * stderr naming the file. */
+int it_write_file(const char *path, const char *text);
 /* The whole file, malloc'd and NUL-terminated, or NULL. */
 char *it_read_file(const char *path, size_t *len);
 /* The value of "key=NUMBER" in a file (e.g. the client's stats line), or NaN. */

@@ -97,14 +97,6 @@ static int setup(void **state)
     return 0;
 }
 
-static int teardown(void **state)
-{
-    fixture *f = *state;
-    it_fixture_stop(&f->it);
-    free(f);
-    return 0;
-}
-
 /* Starts crane-server on debrief-lift.json with its data directory in the test's folder,
  * and the server arguments `extra` (NULL-terminated; may be NULL). */
 static void start(fixture *f, const char *const *extra)
@@ -574,15 +566,12 @@ static void a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_t
     start(f, extra);
     char spath[400];
     snprintf(spath, sizeof spath, "%s/instructor.script", f->it.dir);
-    FILE *fp = fopen(spath, "w");
-    assert_non_null(fp);
-    fputs("# the conditions of the day, then two faults\n"
-          "0.5  gust 3 0.5 2\n"
-          "0.5  fault TC1 lmi_drift 100\n"
-          "6.5  fault all signal_drop\n"
-          "7    end\n",
-          fp);
-    fclose(fp);
+    assert_int_equal(it_write_file(spath, "# the conditions of the day, then two faults\n"
+                                          "0.5  gust 3 0.5 2\n"
+                                          "0.5  fault TC1 lmi_drift 100\n"
+                                          "6.5  fault all signal_drop\n"
+                                          "7    end\n"),
+                     0);
     const char *const ins_args[] = {"--time-scale", COURSE_SCALE, "--script", spath, NULL};
     pid_t ins =
         it_client_start(&f->it.ps, f->it.srv.port, it_server_code(&f->it.srv, "instructor", NULL),
@@ -599,10 +588,7 @@ static void a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_t
         fail_msg("the lift was not completed (%s)", ground);
     it_sleep(0.25);
     snprintf(spath, sizeof spath, "%s/admin.script", f->it.dir);
-    fp = fopen(spath, "w");
-    assert_non_null(fp);
-    fputs("0 end_session 1\n0.5 end\n", fp);
-    fclose(fp);
+    assert_int_equal(it_write_file(spath, "0 end_session 1\n0.5 end\n"), 0);
     const char *const admin_args[] = {"--time-scale", COURSE_SCALE, "--script", spath, NULL};
     pid_t admin =
         it_client_start(&f->it.ps, f->it.srv.port, "ADMIN42", "admin", f->it.dir, admin_args);
@@ -831,16 +817,18 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(debrief_of_a_broken_recording_names_the_file, setup,
-                                        teardown),
+                                        it_fixture_teardown),
         cmocka_unit_test_setup_teardown(debrief_of_a_crashed_session_scores_its_catalog_row, setup,
-                                        teardown),
+                                        it_fixture_teardown),
         cmocka_unit_test_setup_teardown(
-            a_server_starting_after_a_crash_writes_the_crashed_sessions_debrief, setup, teardown),
+            a_server_starting_after_a_crash_writes_the_crashed_sessions_debrief, setup,
+            it_fixture_teardown),
         cmocka_unit_test_setup_teardown(
-            a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser, setup, teardown),
+            a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser, setup,
+            it_fixture_teardown),
         cmocka_unit_test_setup_teardown(
             a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_them, setup,
-            teardown),
+            it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -37,14 +37,6 @@
 
 #define MAX_EV 512
 
-static void write_file(const char *path, const char *text)
-{
-    FILE *f = fopen(path, "w");
-    assert_non_null(f);
-    fputs(text, f);
-    fclose(f);
-}
-
 /* Starts a headless client with --script DIR/NAME.script holding `script`; stdout to
  * DIR/NAME.out. */
 static pid_t scripted(it_procs *ps, uint16_t port, const char *dir, const char *code,
@@ -52,7 +44,7 @@ static pid_t scripted(it_procs *ps, uint16_t port, const char *dir, const char *
 {
     char sp[512], bin[512], connect[64], ev[512], err[512], out[512];
     snprintf(sp, sizeof sp, "%s/%s.script", dir, name);
-    write_file(sp, text);
+    assert_int_equal(it_write_file(sp, text), 0);
     it_bin(bin, sizeof bin, "crane-client");
     snprintf(connect, sizeof connect, "127.0.0.1:%u", (unsigned)port);
     it_client_file(ev, sizeof ev, dir, name, "jsonl");
@@ -190,7 +182,8 @@ static void a_course_is_opened_conditioned_faulted_and_ended_by_its_trainer(void
     assert_int_equal(count_events(path, "fault", "lmi_drift"), 1);
     assert_int_equal(count_events(path, "gust", "turbulence"), 1);
     assert_int_equal(count_events(path, "gust", "gust"), 1);
-    assert_int_equal(count_events(oev, "fault", "signal_drop"), 1); /* announced: every client is told */
+    assert_int_equal(count_events(oev, "fault", "signal_drop"),
+                     1); /* announced: every client is told */
 
     /* A signal after the drop: the signal person sees it go out, the operator never. */
     p = scripted(&f.ps, f.srv.port, f.dir, sig, "signal2", "0.2 signal STOP\n0.8 end\n");
@@ -231,7 +224,8 @@ static void a_scenarios_timeline_of_conditions_runs_as_commands_from_the_scenari
     scenario *sc = calloc(1, sizeof *sc);
     assert_non_null(sc);
     char *json = NULL;
-    const char *sets[] = {"/conditions=[\"0.5 gust 4 0.25 1\",\"1 fault TC1 lmi_drift 20 announced\"]"};
+    const char *sets[] = {
+        "/conditions=[\"0.5 gust 4 0.25 1\",\"1 fault TC1 lmi_drift 20 announced\"]"};
     int rc = scenario_load_file(sc, CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json",
                                 sets, 1, &json, err, sizeof err);
     if (rc)
@@ -239,7 +233,7 @@ static void a_scenarios_timeline_of_conditions_runs_as_commands_from_the_scenari
     assert_int_equal(rc, 0);
     free(sc);
     snprintf(path, sizeof path, "%s/conditions.json", dir);
-    write_file(path, json);
+    assert_int_equal(it_write_file(path, json), 0);
     free(json);
 
     it_procs ps;
@@ -441,13 +435,14 @@ static void a_live_session_with_pause_and_reset_replays_in_crane_sim_to_its_hash
     assert_int_gt(oper, 0);
     char sp[512];
     snprintf(sp, sizeof sp, "%s/instructor.script", f.dir);
-    write_file(sp, "# a pause mid-slew, a reset, the conditions kept over it\n"
-                   "1 fault TC1 lmi_drift 20\n"
-                   "3 pause\n"
-                   "4 resume\n"
-                   "6 reset\n"
-                   "6.5 gust 3 0.5 2\n"
-                   "8 end\n");
+    assert_int_equal(it_write_file(sp, "# a pause mid-slew, a reset, the conditions kept over it\n"
+                                       "1 fault TC1 lmi_drift 20\n"
+                                       "3 pause\n"
+                                       "4 resume\n"
+                                       "6 reset\n"
+                                       "6.5 gust 3 0.5 2\n"
+                                       "8 end\n"),
+                     0);
     const char *const iargs[] = {"--time-scale", "3", "--script", sp, NULL};
     pid_t ip = it_client_start(&f.ps, f.srv.port, ins, "instructor", f.dir, iargs);
     assert_int_gt(ip, 0);

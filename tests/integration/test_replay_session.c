@@ -29,73 +29,49 @@
 #define MAX_EV 256
 
 typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
+    it_fixture it; /* the folder and the servers the cases start */
     char rec[300];
     char csv[300];
     char events[300];
 } fixture;
 
-static int run(fixture *f, const char *const *argv, double timeout_s)
-{
-    char out[400];
-    snprintf(out, sizeof out, "%s/run.err", f->dir);
-    pid_t pid = it_spawn(&f->ps, argv, NULL, out);
-    if (pid <= 0)
-        return -1;
-    return it_wait(&f->ps, pid, timeout_s);
-}
-
 /* A recording of the scripted quick lift made by crane-sim, and its offline replay. */
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "replay") != 0)
+    fixture *f = it_fixture_open(sizeof *f, "replay");
+    if (!f)
         return -1;
-    snprintf(f->rec, sizeof f->rec, "%s/lift.crec", f->dir);
-    snprintf(f->csv, sizeof f->csv, "%s/lift.csv", f->dir);
-    snprintf(f->events, sizeof f->events, "%s/lift.jsonl", f->dir);
+    snprintf(f->rec, sizeof f->rec, "%s/lift.crec", f->it.dir);
+    snprintf(f->csv, sizeof f->csv, "%s/lift.csv", f->it.dir);
+    snprintf(f->events, sizeof f->events, "%s/lift.jsonl", f->it.dir);
     char sim[512];
     it_bin(sim, sizeof sim, "crane-sim");
     const char *rec[] = {sim,  SCENARIO,   "--script", SCRIPT, "--duration",
                          "20", "--record", f->rec,     NULL};
     const char *rep[] = {sim,      "--replay", f->rec,     "--csv",   f->csv,
                          "--rate", "0",        "--events", f->events, NULL};
-    if (run(f, rec, 60) != 0 || run(f, rep, 60) != 0)
+    char err[400];
+    snprintf(err, sizeof err, "%s/run.err", f->it.dir);
+    if (it_run(&f->it.ps, rec, NULL, err, 60) != 0 || it_run(&f->it.ps, rep, NULL, err, 60) != 0) {
+        it_fixture_destroy(f);
         return -1;
-    *state = f;
-    return 0;
-}
-
-static int teardown(void **state)
-{
-    fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
     }
+    *state = f;
     return 0;
 }
 
 static cl_client *join_code(const fixture *f, const char *code, const char *name)
 {
-    cl_config cfg = {.host = "127.0.0.1", .port = f->srv.port, .code = code, .name = name};
-    cl_client *cl = NULL;
-    char err[256];
-    assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
-    double deadline = it_now() + 30;
-    while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
-        cl_client_service(cl, 10);
-    assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
+    cl_client *cl = it_join(f->it.srv.port, code, name, 30);
+    assert_non_null(cl);
     return cl;
 }
 
 static cl_client *join(const fixture *f, uint32_t session, const char *role, const char *name)
 {
-    for (int i = 0; i < f->srv.n_seats; i++)
-        if (f->srv.seats[i].session == session && strcmp(f->srv.seats[i].role, role) == 0)
-            return join_code(f, f->srv.seats[i].code, name);
+    for (int i = 0; i < f->it.srv.n_seats; i++)
+        if (f->it.srv.seats[i].session == session && strcmp(f->it.srv.seats[i].role, role) == 0)
+            return join_code(f, f->it.srv.seats[i].code, name);
     fail_msg("no %s seat in session %u", role, session);
     return NULL;
 }
@@ -186,9 +162,9 @@ static void a_replay_session_plays_seeks_jumps_and_branches(void **state)
 {
     fixture *f = *state;
     char err_path[400];
-    snprintf(err_path, sizeof err_path, "%s/server.err", f->dir);
+    snprintf(err_path, sizeof err_path, "%s/server.err", f->it.dir);
     const char *args[] = {"--replay", f->rec, "--no-record", NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err_path, 15.0) != 0)
+    if (it_server_start(&f->it.ps, &f->it.srv, args, err_path, 15.0) != 0)
         fail_msg("crane-server did not start; see %s", err_path);
     cl_client *ins = join(f, 1, "instructor", "instructor");
     cl_client *obs = join(f, 1, "observer", "observer");
@@ -288,17 +264,17 @@ static void a_replay_session_plays_seeks_jumps_and_branches(void **state)
     cl_client_destroy(op);
     cl_client_destroy(obs);
     cl_client_destroy(ins);
-    assert_int_equal(it_server_stop(&f->ps, &f->srv, 15), 0);
+    assert_int_equal(it_server_stop(&f->it.ps, &f->it.srv, 15), 0);
 }
 
 static void an_instructor_opens_a_recording_of_the_catalog_by_its_id(void **state)
 {
     fixture *f = *state;
     char err_path[400], data[400];
-    snprintf(err_path, sizeof err_path, "%s/server2.err", f->dir);
-    snprintf(data, sizeof data, "%s/data", f->dir);
+    snprintf(err_path, sizeof err_path, "%s/server2.err", f->it.dir);
+    snprintf(data, sizeof data, "%s/data", f->it.dir);
     const char *args[] = {"--scenario", SCENARIO, "--data-dir", data, NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err_path, 15.0) != 0)
+    if (it_server_start(&f->it.ps, &f->it.srv, args, err_path, 15.0) != 0)
         fail_msg("crane-server did not start; see %s", err_path);
     cl_client *ins = join(f, 1, "instructor", "instructor");
     cl_client *one[1] = {ins};
@@ -310,8 +286,8 @@ static void an_instructor_opens_a_recording_of_the_catalog_by_its_id(void **stat
         pump(one, NULL, 1, 0.05);
     cl_client_destroy(ins);
     /* A server started later on the same data directory has it in its catalog. */
-    assert_int_equal(it_server_stop(&f->ps, &f->srv, 15), 0);
-    if (it_server_start(&f->ps, &f->srv, args, err_path, 15.0) != 0)
+    assert_int_equal(it_server_stop(&f->it.ps, &f->it.srv, 15), 0);
+    if (it_server_start(&f->it.ps, &f->it.srv, args, err_path, 15.0) != 0)
         fail_msg("crane-server did not restart; see %s", err_path);
     ins = join(f, 1, "instructor", "instructor");
     one[0] = ins;
@@ -341,16 +317,16 @@ static void an_instructor_opens_a_recording_of_the_catalog_by_its_id(void **stat
     assert_int_equal(cl_client_replay_status(ins, NULL)->recording_id, 1);
     assert_in_range(cl_client_replay_status(ins, NULL)->last_step, 60, 100000);
     cl_client_destroy(ins);
-    assert_int_equal(it_server_stop(&f->ps, &f->srv, 15), 0);
+    assert_int_equal(it_server_stop(&f->it.ps, &f->it.srv, 15), 0);
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(a_replay_session_plays_seeks_jumps_and_branches, setup,
-                                        teardown),
+                                        it_fixture_teardown),
         cmocka_unit_test_setup_teardown(an_instructor_opens_a_recording_of_the_catalog_by_its_id,
-                                        setup, teardown),
+                                        setup, it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

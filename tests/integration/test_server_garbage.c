@@ -40,12 +40,6 @@ static int setup(void **state)
     return *state ? 0 : -1;
 }
 
-static int teardown(void **state)
-{
-    it_fixture_destroy(*state);
-    return 0;
-}
-
 static uint64_t rnd(uint64_t *s)
 {
     *s ^= *s << 13;
@@ -275,7 +269,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(garbage_at_the_server_port_leaves_real_clients_unaffected,
-                                        setup, teardown),
+                                        setup, it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -49,9 +49,9 @@ typedef it_fixture fixture;
 
 static int start(void **state, const char *const *args)
 {
-    fixture *f = calloc(1, sizeof *f);
-    if (!f || it_fixture_start(f, "handshake", args) != 0) {
-        free(f);
+    fixture *f = it_fixture_open(sizeof *f, "handshake");
+    if (!f || it_fixture_serve(f, args, 15.0) != 0) {
+        it_fixture_destroy(f);
         return -1;
     }
     *state = f;
@@ -68,13 +68,6 @@ static int setup_two_per_address(void **state)
 {
     const char *args[] = {"--scenario", SCENARIO, "--max-per-address", "2", NULL};
     return start(state, args);
-}
-
-static int teardown(void **state)
-{
-    it_fixture_stop(*state);
-    free(*state);
-    return 0;
 }
 
 /* Knuth's MMIX LCG, high half: guessed cookies and connect ids. */
@@ -292,8 +285,9 @@ static void spoofed_connects_get_nothing_and_a_real_client_joins(void **state)
         close(fds[s]);
     }
     close(good);
-    fprintf(stderr, "flood: %d CONNECTs and %d cookie requests (%ld bytes) from %d sources: %ld "
-                    "bytes back, amplification %.3f\n",
+    fprintf(stderr,
+            "flood: %d CONNECTs and %d cookie requests (%ld bytes) from %d sources: %ld "
+            "bytes back, amplification %.3f\n",
             (N_SPOOFED + 1) * PER_SOURCE, (N_SPOOFED + 1) * 3, total_sent, N_SPOOFED + 1,
             total_back, (double)total_back / (double)total_sent);
     assert_lt((double)total_back / (double)total_sent, 1.0);
@@ -334,8 +328,9 @@ static void before_a_cookie_no_reply_is_larger_than_the_request(void **state)
     len[d++] = 8;
     /* SEND_RELIABLE (6 | ACKNOWLEDGE) on channel 0, 16 bytes of a hello. */
     memcpy(dg[d], (uint8_t[]){0x8f, 0xff, 0x04, 0xd2, 0x86, 0x00, 0x00, 0x01, 0x00, 0x10}, 10);
-    memcpy(dg[d] + 10, (uint8_t[]){0x43, MSG_HELLO, PROTO_VERSION & 0xff, 0, 4, '1', '1', '1',
-                                   '1', 4, 'o', 'l', 'g', 'a', 0, 0},
+    memcpy(dg[d] + 10,
+           (uint8_t[]){0x43, MSG_HELLO, PROTO_VERSION & 0xff, 0, 4, '1', '1', '1', '1', 4, 'o', 'l',
+                       'g', 'a', 0, 0},
            16);
     len[d++] = 26;
     memcpy(dg[d], req, sizeof req);
@@ -385,8 +380,8 @@ static void before_a_cookie_no_reply_is_larger_than_the_request(void **state)
             assert_int_equal(in.bytes, PROTO_COOKIE_REPLY_LEN);
             assert_int_le(in.bytes, (long)len[i]);
         } else if (in.datagrams != 0) {
-            fail_msg("datagram %d (%zu bytes): %ld datagrams, %ld bytes back, want none", i,
-                     len[i], in.datagrams, in.bytes);
+            fail_msg("datagram %d (%zu bytes): %ld datagrams, %ld bytes back, want none", i, len[i],
+                     in.datagrams, in.bytes);
         }
         sent += (long)len[i];
         back += in.bytes;
@@ -435,8 +430,7 @@ static long doc_number_after(const char *name, const char *phrase)
 static void the_welcome_has_the_documented_default_rates(void **state)
 {
     fixture *f = *state;
-    long viewer_hz =
-        doc_number_after("protocol.md", "viewers at the snapshot rate (default ");
+    long viewer_hz = doc_number_after("protocol.md", "viewers at the snapshot rate (default ");
     long operator_hz =
         doc_number_after("protocol.md", "operators get a snapshot every tick (default ");
     assert_int_equal(doc_number_after("server.md", "| `--snapshot-hz HZ` | "), viewer_hz);
@@ -669,8 +663,9 @@ static void oversized_messages_are_dropped_uncounted_and_513_bytes_count(void **
 
     /* 50 bad ones keep the seat (70 would not, had the 20 been counted), the 51st kicks. */
     for (int i = 0; i < 50; i++)
-        enet_peer_send(p, PROTO_CH_CONTROL,
-                       enet_packet_create(big, PROTO_MAX_CLIENT_MSG + 1, ENET_PACKET_FLAG_RELIABLE));
+        enet_peer_send(
+            p, PROTO_CH_CONTROL,
+            enet_packet_create(big, PROTO_MAX_CLIENT_MSG + 1, ENET_PACKET_FLAG_RELIABLE));
     serve_for(h, 1.0, &rejected, &gone);
     assert_int_equal(rejected, 0);
     assert_int_equal(gone, 0);
@@ -719,18 +714,19 @@ static void oversized_messages_are_dropped_uncounted_and_513_bytes_count(void **
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(spoofed_connects_get_nothing_and_a_real_client_joins,
-                                        setup, teardown),
-        cmocka_unit_test_setup_teardown(before_a_cookie_no_reply_is_larger_than_the_request,
-                                        setup, teardown),
+        cmocka_unit_test_setup_teardown(spoofed_connects_get_nothing_and_a_real_client_joins, setup,
+                                        it_fixture_teardown),
+        cmocka_unit_test_setup_teardown(before_a_cookie_no_reply_is_larger_than_the_request, setup,
+                                        it_fixture_teardown),
         cmocka_unit_test_setup_teardown(the_welcome_has_the_documented_default_rates, setup,
-                                        teardown),
+                                        it_fixture_teardown),
         cmocka_unit_test_setup_teardown(half_open_peers_do_not_count_against_an_address,
-                                        setup_two_per_address, teardown),
+                                        setup_two_per_address, it_fixture_teardown),
         cmocka_unit_test_setup_teardown(an_enet_client_needs_the_cookie_and_two_channels, setup,
-                                        teardown),
-        cmocka_unit_test_setup_teardown(oversized_messages_are_dropped_uncounted_and_513_bytes_count,
-                                        setup, teardown),
+                                        it_fixture_teardown),
+        cmocka_unit_test_setup_teardown(
+            oversized_messages_are_dropped_uncounted_and_513_bytes_count, setup,
+            it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

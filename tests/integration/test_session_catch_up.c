@@ -197,10 +197,7 @@ static void a_late_viewer_sees_the_signal_in_force_and_the_targets_done(void **s
     /* The lift: HOIST at 1 s, STOP at 17 s (the levers are at neutral from 15 s). */
     char sp[512];
     snprintf(sp, sizeof sp, "%s/ground.script", f.dir);
-    FILE *s = fopen(sp, "w");
-    assert_non_null(s);
-    fputs("1 signal HOIST\n17 signal STOP\n60 end\n", s);
-    assert_int_equal(fclose(s), 0);
+    assert_int_equal(it_write_file(sp, "1 signal HOIST\n17 signal STOP\n60 end\n"), 0);
     const char *oargs[] = {"--time-scale", "4", "--script", SCRIPT, NULL};
     const char *sargs[] = {"--time-scale", "4", "--script", sp, NULL};
     assert_int_gt(it_client_start(&f.ps, f.srv.port, op, "operator", f.dir, oargs), 0);

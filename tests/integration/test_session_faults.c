@@ -68,10 +68,8 @@ static void a_hidden_fault_reaches_only_the_instructor_and_an_announced_one_ever
 
     char sp[512];
     snprintf(sp, sizeof sp, "%s/instructor.script", f.dir);
-    FILE *s = fopen(sp, "w");
-    assert_non_null(s);
-    fputs("0.5 fault TC1 lmi_fail\n1 fault TC1 slew_jam announced\n1.5 end\n", s);
-    assert_int_equal(fclose(s), 0);
+    assert_int_equal(
+        it_write_file(sp, "0.5 fault TC1 lmi_fail\n1 fault TC1 slew_jam announced\n1.5 end\n"), 0);
     const char *iargs[] = {"--script", sp, NULL};
     pid_t instr = it_client_start(&f.ps, f.srv.port, ins, "instructor", f.dir, iargs);
     assert_int_gt(instr, 0);

@@ -73,10 +73,8 @@ static void the_signal_persons_hear_the_operators_horn(void **state)
     }
     char script[512];
     snprintf(script, sizeof script, "%s/operator.script", f.dir);
-    FILE *s = fopen(script, "w");
-    assert_non_null(s);
-    fputs("1 switch TC1 horn on\n2 switch TC1 horn off\n3 end\n", s);
-    assert_int_equal(fclose(s), 0);
+    assert_int_equal(it_write_file(script, "1 switch TC1 horn on\n2 switch TC1 horn off\n3 end\n"),
+                     0);
     const char *oargs[] = {"--time-scale", "4", "--script", script, NULL};
     pid_t oper = it_client_start(&f.ps, f.srv.port, op, "operator", f.dir, oargs);
     assert_int_gt(oper, 0);

@@ -36,12 +36,6 @@ static int setup(void **state)
     return *state ? 0 : -1;
 }
 
-static int teardown(void **state)
-{
-    it_fixture_destroy(*state);
-    return 0;
-}
-
 static int index_of_type(const it_event *ev, int n, const char *type)
 {
     for (int i = 0; i < n; i++)
@@ -179,7 +173,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(
-            an_operator_two_signal_persons_and_an_instructor_share_one_lift, setup, teardown),
+            an_operator_two_signal_persons_and_an_instructor_share_one_lift, setup,
+            it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

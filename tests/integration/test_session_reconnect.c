@@ -41,12 +41,6 @@ static int setup(void **state)
     return *state ? 0 : -1;
 }
 
-static int teardown(void **state)
-{
-    it_fixture_destroy(*state);
-    return 0;
-}
-
 /* Index of the first event of this type (and a) at or after index from, or -1. */
 static int find(const it_event *ev, int n, int from, const char *type, const char *a)
 {
@@ -200,9 +194,10 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(
-            an_operator_who_leaves_mid_lift_brakes_the_crane_and_can_come_back, setup, teardown),
+            an_operator_who_leaves_mid_lift_brakes_the_crane_and_can_come_back, setup,
+            it_fixture_teardown),
         cmocka_unit_test_setup_teardown(an_operator_whose_process_dies_is_braked_then_reported_lost,
-                                        setup, teardown),
+                                        setup, it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -31,53 +31,35 @@
 #define MAX_EV 512
 
 typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
+    it_fixture it; /* the folder and the servers the cases start */
     char data[300];
     char err[300];
 } fixture;
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "record") != 0)
+    fixture *f = it_fixture_open(sizeof *f, "record");
+    if (!f)
         return -1;
-    snprintf(f->data, sizeof f->data, "%s/data", f->dir);
-    snprintf(f->err, sizeof f->err, "%s/server.err", f->dir);
+    snprintf(f->data, sizeof f->data, "%s/data", f->it.dir);
+    snprintf(f->err, sizeof f->err, "%s/server.err", f->it.dir);
     *state = f;
-    return 0;
-}
-
-static int teardown(void **state)
-{
-    fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
-    }
     return 0;
 }
 
 static void start_server(fixture *f, const char *data_dir)
 {
     const char *args[] = {"--scenario", SCENARIO, "--data-dir", data_dir, NULL};
-    if (it_server_start(&f->ps, &f->srv, args, f->err, 15.0) != 0)
+    if (it_server_start(&f->it.ps, &f->it.srv, args, f->err, 15.0) != 0)
         fail_msg("crane-server did not start; see %s", f->err);
 }
 
 static cl_client *join(const fixture *f, const char *role, const char *name)
 {
-    const char *code = it_server_code(&f->srv, role, strcmp(role, "operator") ? NULL : "TC1");
+    const char *code = it_server_code(&f->it.srv, role, strcmp(role, "operator") ? NULL : "TC1");
     assert_non_null(code);
-    cl_config cfg = {.host = "127.0.0.1", .port = f->srv.port, .code = code, .name = name};
-    cl_client *cl = NULL;
-    char err[256];
-    assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
-    double deadline = it_now() + 30;
-    while (cl_client_state(cl) == CL_STATE_CONNECTING && it_now() < deadline)
-        cl_client_service(cl, 10);
-    assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
+    cl_client *cl = it_join(f->it.srv.port, code, name, 30);
+    assert_non_null(cl);
     return cl;
 }
 
@@ -86,16 +68,8 @@ static cl_client *join(const fixture *f, const char *role, const char *name)
 static int run(fixture *f, const char *const *argv, const char *out_path, double timeout_s)
 {
     char err[400];
-    snprintf(err, sizeof err, "%s/run.err", f->dir);
-    pid_t pid = it_spawn(&f->ps, argv, out_path, err);
-    assert_int_gt(pid, 0);
-    int st = it_wait(&f->ps, pid, timeout_s);
-    if (st != 0) {
-        char *t = it_read_file(err, NULL);
-        fprintf(stderr, "%s exited with %d:\n%s\n", argv[0], st, t ? t : "");
-        free(t);
-    }
-    return st;
+    snprintf(err, sizeof err, "%s/run.err", f->it.dir);
+    return it_run(&f->it.ps, argv, out_path, err, timeout_s);
 }
 
 /* The catalog as crane-server --list-recordings --json prints it. */
@@ -103,7 +77,7 @@ static cJSON *list_recordings(fixture *f, const char *data_dir)
 {
     char bin[512], out[400];
     it_bin(bin, sizeof bin, "crane-server");
-    snprintf(out, sizeof out, "%s/list.json", f->dir);
+    snprintf(out, sizeof out, "%s/list.json", f->it.dir);
     const char *argv[] = {bin, "--list-recordings", "--data-dir", data_dir, "--json", NULL};
     assert_int_equal(run(f, argv, out, 30), 0);
     char *text = it_read_file(out, NULL);
@@ -168,16 +142,16 @@ static void a_recorded_session_replays_bit_identically_and_as_the_crew_saw_it(vo
     start_server(f, f->data);
     cl_client *ins = join(f, "instructor", "instructor");
     cl_client *all[1] = {ins};
-    const char *sig = it_server_code(&f->srv, "signal", NULL);
-    const char *op = it_server_code(&f->srv, "operator", "TC1");
+    const char *sig = it_server_code(&f->it.srv, "signal", NULL);
+    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
     const char *const signal_args[] = {"--duration", "40", "--script", SIGNALS, NULL};
     const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
-    assert_gt(it_client_start(&f->ps, f->srv.port, sig, "ground", f->dir, signal_args), 0);
-    assert_gt(it_client_start(&f->ps, f->srv.port, sig, "roof", f->dir, signal_args), 0);
+    assert_gt(it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir, signal_args), 0);
+    assert_gt(it_client_start(&f->it.ps, f->it.srv.port, sig, "roof", f->it.dir, signal_args), 0);
     static seen_state seen[MAX_SEEN];
     int n_seen = 0;
     service_all(all, 1, 1.0, seen, &n_seen);
-    pid_t opid = it_client_start(&f->ps, f->srv.port, op, "operator", f->dir, script_args);
+    pid_t opid = it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir, script_args);
     assert_int_gt(opid, 0);
     service_all(all, 1, 2.0, seen, &n_seen);
     instructor_cmd(ins, (msg_instructor){.cmd = ICMD_SET_WIND, .wind = {3.0f, 0.5f, 1.0f, 8.0f}});
@@ -200,10 +174,10 @@ static void a_recorded_session_replays_bit_identically_and_as_the_crew_saw_it(vo
     }
     assert_int_equal(complete, 1);
     service_all(all, 1, 1.0, seen, &n_seen);
-    assert_int_equal(it_wait(&f->ps, opid, 60), 0);
+    assert_int_equal(it_wait(&f->it.ps, opid, 60), 0);
     assert_int_equal(scenario_find_body(cl_client_scenario(ins), "bundle"), LOAD);
     cl_client_destroy(ins);
-    assert_int_equal(it_server_stop(&f->ps, &f->srv, 15), 0);
+    assert_int_equal(it_server_stop(&f->it.ps, &f->it.srv, 15), 0);
     assert_int_gt(n_seen, 100);
 
     /* The catalog: one row, finished, completed, with the seats who held them. */
@@ -221,11 +195,11 @@ static void a_recorded_session_replays_bit_identically_and_as_the_crew_saw_it(vo
     /* Replayed twice offline: no divergence (exit 0), the same CSV and hash. */
     char sim[512], a_csv[400], b_csv[400], a_ev[400], a_out[400], b_out[400];
     it_bin(sim, sizeof sim, "crane-sim");
-    snprintf(a_csv, sizeof a_csv, "%s/a.csv", f->dir);
-    snprintf(b_csv, sizeof b_csv, "%s/b.csv", f->dir);
-    snprintf(a_ev, sizeof a_ev, "%s/a.jsonl", f->dir);
-    snprintf(a_out, sizeof a_out, "%s/a.out", f->dir);
-    snprintf(b_out, sizeof b_out, "%s/b.out", f->dir);
+    snprintf(a_csv, sizeof a_csv, "%s/a.csv", f->it.dir);
+    snprintf(b_csv, sizeof b_csv, "%s/b.csv", f->it.dir);
+    snprintf(a_ev, sizeof a_ev, "%s/a.jsonl", f->it.dir);
+    snprintf(a_out, sizeof a_out, "%s/a.out", f->it.dir);
+    snprintf(b_out, sizeof b_out, "%s/b.out", f->it.dir);
     const char *ra[] = {sim, "--replay", file, "--csv",  a_csv, "--rate",
                         "0", "--events", a_ev, "--hash", NULL};
     const char *rb[] = {sim, "--replay", file, "--csv", b_csv, "--rate", "0", "--hash", NULL};
@@ -305,9 +279,10 @@ static void a_kill_9_loses_at_most_the_last_second_and_the_catalog_lists_it(void
     start_server(f, f->data);
     cl_client *obs = join(f, "observer", "watcher");
     cl_client *all[1] = {obs};
-    const char *op = it_server_code(&f->srv, "operator", "TC1");
+    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
     const char *const script_args[] = {"--duration", "40", "--script", SCRIPT, NULL};
-    assert_gt(it_client_start(&f->ps, f->srv.port, op, "operator", f->dir, script_args), 0);
+    assert_gt(it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir, script_args),
+              0);
     /* Some 6 s of the lift (720 steps), however long the machine takes to run them. */
     double until = it_now() + 60;
     const proto_state *st = NULL;
@@ -315,8 +290,8 @@ static void a_kill_9_loses_at_most_the_last_second_and_the_catalog_lists_it(void
         service_all(all, 1, 0.05, NULL, NULL);
     assert_non_null(st);
     uint32_t seen_tick = st->tick;
-    it_kill(f->srv.pid);
-    assert_int_equal(it_wait(&f->ps, f->srv.pid, 10), 128 + 9);
+    it_kill(f->it.srv.pid);
+    assert_int_equal(it_wait(&f->it.ps, f->it.srv.pid, 10), 128 + 9);
     cl_client_destroy(obs);
     assert_in_range(seen_tick, 720, 100000);
 
@@ -333,8 +308,8 @@ static void a_kill_9_loses_at_most_the_last_second_and_the_catalog_lists_it(void
 
     char sim[512], csv[400], out[400];
     it_bin(sim, sizeof sim, "crane-sim");
-    snprintf(csv, sizeof csv, "%s/crash.csv", f->dir);
-    snprintf(out, sizeof out, "%s/crash.out", f->dir);
+    snprintf(csv, sizeof csv, "%s/crash.csv", f->it.dir);
+    snprintf(out, sizeof out, "%s/crash.out", f->it.dir);
     const char *argv[] = {sim, "--replay", file, "--csv", csv, "--rate", "0", NULL};
     assert_int_equal(run(f, argv, out, 60), 0);
     it_csv c;
@@ -374,19 +349,21 @@ a_data_directory_that_cannot_be_used_leaves_the_session_running_and_says_so(void
     assert_in_range(cl_client_latest(obs)->tick, t0 + 1, t0 + 100000);
     cl_client_destroy(obs);
     it_assert_file_wait_for(f->err, "recording is off", 30);
-    assert_int_equal(it_server_stop(&f->ps, &f->srv, 15), 0);
+    assert_int_equal(it_server_stop(&f->it.ps, &f->it.srv, 15), 0);
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(
-            a_recorded_session_replays_bit_identically_and_as_the_crew_saw_it, setup, teardown),
+            a_recorded_session_replays_bit_identically_and_as_the_crew_saw_it, setup,
+            it_fixture_teardown),
         cmocka_unit_test_setup_teardown(
-            a_kill_9_loses_at_most_the_last_second_and_the_catalog_lists_it, setup, teardown),
+            a_kill_9_loses_at_most_the_last_second_and_the_catalog_lists_it, setup,
+            it_fixture_teardown),
         cmocka_unit_test_setup_teardown(
             a_data_directory_that_cannot_be_used_leaves_the_session_running_and_says_so, setup,
-            teardown),
+            it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

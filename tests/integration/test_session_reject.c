@@ -29,21 +29,8 @@ typedef it_fixture fixture;
 
 static int group_setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    const char *args[] = {"--scenario", SCENARIO, NULL};
-    if (!f || it_fixture_start(f, "reject", args) != 0) {
-        free(f);
-        return -1;
-    }
-    *state = f;
-    return 0;
-}
-
-static int group_teardown(void **state)
-{
-    it_fixture_stop(*state);
-    free(*state);
-    return 0;
+    *state = it_fixture_create(sizeof(fixture), "reject", SCENARIO);
+    return *state ? 0 : -1;
 }
 
 static int file_has(const char *path, const char *needle)
@@ -294,5 +281,5 @@ int main(void)
         cmocka_unit_test(an_old_protocol_version_is_rejected),
         cmocka_unit_test(a_name_that_is_not_utf8_is_written_as_valid_json),
     };
-    return cmocka_run_group_tests(tests, group_setup, group_teardown);
+    return cmocka_run_group_tests(tests, group_setup, it_fixture_teardown);
 }

@@ -45,9 +45,7 @@
 #define H 540
 
 typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
+    it_fixture it; /* the folder and the server */
     char scn_path[512];
     scenario *scn;
 } fixture;
@@ -59,7 +57,7 @@ static int write_scenario(fixture *f, double bundle_kg)
     char *text = it_read_file(BASE_SCENARIO, &len);
     if (!text)
         return -1;
-    snprintf(f->scn_path, sizeof f->scn_path, "%s/scenario.json", f->dir);
+    snprintf(f->scn_path, sizeof f->scn_path, "%s/scenario.json", f->it.dir);
     FILE *out = fopen(f->scn_path, "w");
     if (!out) {
         free(text);
@@ -92,15 +90,14 @@ static int write_scenario(fixture *f, double bundle_kg)
 
 static int start(void **state, const char *name, double bundle_kg)
 {
-    fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, name) != 0 || write_scenario(f, bundle_kg) != 0)
+    fixture *f = it_fixture_open(sizeof *f, name);
+    if (!f)
         return -1;
     mkdir(IMG_DIR, 0755);
-    char err[512];
-    snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", f->scn_path, NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err, 15.0) != 0) {
-        fprintf(stderr, "crane-server did not start; see %s\n", err);
+    if (write_scenario(f, bundle_kg) != 0 || it_fixture_serve(&f->it, args, 15.0) != 0) {
+        free(f->scn);
+        it_fixture_destroy(f);
         return -1;
     }
     *state = f;
@@ -123,32 +120,22 @@ static int setup_over(void **state)
 static int teardown(void **state)
 {
     fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
+    if (f)
         free(f->scn);
-        free(f);
-    }
-    return 0;
-}
-
-static void write_text(const char *path, const char *text)
-{
-    FILE *fp = fopen(path, "w");
-    assert_non_null(fp);
-    fputs(text, fp);
-    fclose(fp);
+    return it_fixture_teardown(state);
 }
 
 /* A headless client playing a script; returns its pid. */
 static pid_t headless(fixture *f, const char *role, const char *name, const char *script_text)
 {
     char script_path[512];
-    snprintf(script_path, sizeof script_path, "%s/%s.script", f->dir, name);
-    write_text(script_path, script_text);
-    const char *code = it_server_code(&f->srv, role, strcmp(role, "operator") == 0 ? "TC1" : NULL);
+    snprintf(script_path, sizeof script_path, "%s/%s.script", f->it.dir, name);
+    assert_int_equal(it_write_file(script_path, script_text), 0);
+    const char *code =
+        it_server_code(&f->it.srv, role, strcmp(role, "operator") == 0 ? "TC1" : NULL);
     assert_non_null(code);
     const char *extra[] = {"--script", script_path, "--rate", "30", "--quiet", NULL};
-    pid_t p = it_client_start(&f->ps, f->srv.port, code, name, f->dir, extra);
+    pid_t p = it_client_start(&f->it.ps, f->it.srv.port, code, name, f->it.dir, extra);
     assert_cmp(p, >, 0);
     return p;
 }
@@ -159,11 +146,12 @@ static pid_t windowed(fixture *f, const char *role, const char *camera, const ch
 {
     char bin[512], conn[64], after_s[32], size[32], err[600];
     it_bin(bin, sizeof bin, "crane-client");
-    snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->srv.port);
+    snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->it.srv.port);
     snprintf(after_s, sizeof after_s, "%.2f", after);
     snprintf(size, sizeof size, "%dx%d", W, H);
     snprintf(err, sizeof err, "%s.err", png);
-    const char *code = it_server_code(&f->srv, role, strcmp(role, "operator") == 0 ? "TC1" : NULL);
+    const char *code =
+        it_server_code(&f->it.srv, role, strcmp(role, "operator") == 0 ? "TC1" : NULL);
     assert_non_null(code);
     const char *argv[24];
     int n = 0;
@@ -187,14 +175,14 @@ static pid_t windowed(fixture *f, const char *role, const char *camera, const ch
         argv[n++] = camera;
     }
     argv[n] = NULL;
-    pid_t p = it_spawn(&f->ps, argv, NULL, err);
+    pid_t p = it_spawn(&f->it.ps, argv, NULL, err);
     assert_cmp(p, >, 0);
     return p;
 }
 
 static void wait_ok(fixture *f, pid_t p, const char *what)
 {
-    int st = it_wait(&f->ps, p, 60.0);
+    int st = it_wait(&f->it.ps, p, 60.0);
     if (st != 0)
         fprintf(stderr, "%s exited with %d\n", what, st);
     assert_int_equal(st, 0);
@@ -376,11 +364,11 @@ static vec3 lift_and_shoot(fixture *f, const char *script_text, const char *came
     pid_t win = windowed(f, "observer", camera, png, after);
     wait_ok(f, win, "windowed observer");
     it_term(op);
-    it_wait(&f->ps, op, 10);
+    it_wait(&f->it.ps, op, 10);
 
     shot_load(png, s);
     char csv_path[512];
-    it_client_file(csv_path, sizeof csv_path, f->dir, "op", "csv");
+    it_client_file(csv_path, sizeof csv_path, f->it.dir, "op", "csv");
     it_csv c;
     assert_int_equal(it_csv_read(csv_path, &c), 0);
     int tc = col(&c, "t");
@@ -478,7 +466,7 @@ static void lift_and_check_bar(fixture *f, const char *image, int want_band)
     for (int i = 0; i < 2; i++)
         wait_ok(f, win[i], "windowed observer");
     it_term(op);
-    it_wait(&f->ps, op, 10);
+    it_wait(&f->it.ps, op, 10);
     int in_band = 0;
     for (int i = 0; i < 2; i++) {
         shot s;
@@ -635,7 +623,7 @@ static void test_hand_signal_appears_on_the_operators_screen(void **state)
                  "0.5 signal SWING_LEFT\n1.2 signal SWING_LEFT\n1.9 signal SWING_LEFT\n30 end\n");
     wait_ok(f, win, "windowed operator");
     it_term(sig);
-    it_wait(&f->ps, sig, 10);
+    it_wait(&f->it.ps, sig, 10);
     shot s;
     shot_load(png, &s);
     assert_string_equal(s.signal, "SWING_LEFT");

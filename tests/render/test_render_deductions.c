@@ -39,9 +39,9 @@
 #define MAX_DED 16
 
 typedef struct {
-    it_procs ps;
-    it_server live, replay;
-    char dir[256], data[400], rec[800];
+    it_fixture it; /* the folder and the live server, it.srv */
+    it_server replay;
+    char data[400], rec[800];
     unsigned long long step[MAX_DED]; /* the debrief's deductions, in its order */
     int n_ded;
     uint64_t first, last; /* the replay's steps, as its status gives them */
@@ -124,36 +124,34 @@ static int read_steps(fixture *f)
     return f->last > f->first ? 0 : -1;
 }
 
-static int setup(void **state)
+/* The live lift, its recording and debrief, and the replay server: 0 or -1. */
+static int prepare(fixture *f)
 {
-    fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "render-deductions") != 0)
-        return -1;
     mkdir(IMG_DIR, 0755);
-    snprintf(f->data, sizeof f->data, "%s/data", f->dir);
+    snprintf(f->data, sizeof f->data, "%s/data", f->it.dir);
     char err[512];
-    snprintf(err, sizeof err, "%s/live.err", f->dir);
+    snprintf(err, sizeof err, "%s/live.err", f->it.dir);
     const char *args[] = {
         "--scenario", DATA "/debrief-lift.json", "--data-dir", f->data, "--time-scale", "2", NULL};
-    if (it_server_start(&f->ps, &f->live, args, err, 30.0) != 0)
+    if (it_server_start(&f->it.ps, &f->it.srv, args, err, 30.0) != 0)
         return -1;
-    const char *op = it_server_code(&f->live, "operator", "TC1");
-    const char *sig = it_server_code(&f->live, "signal", NULL);
+    const char *op = it_server_code(&f->it.srv, "operator", "TC1");
+    const char *sig = it_server_code(&f->it.srv, "signal", NULL);
     const char *sargs[] = {"--duration",   "40", "--script", DATA "/debrief-signals.script",
                            "--time-scale", "2",  NULL};
     const char *oargs[] = {"--duration",   "40", "--script", DATA "/quick-lift.script",
                            "--time-scale", "2",  NULL};
-    pid_t oper = it_client_start(&f->ps, f->live.port, op, "operator", f->dir, oargs);
-    pid_t ground = it_client_start(&f->ps, f->live.port, sig, "ground", f->dir, sargs);
+    pid_t oper = it_client_start(&f->it.ps, f->it.srv.port, op, "operator", f->it.dir, oargs);
+    pid_t ground = it_client_start(&f->it.ps, f->it.srv.port, sig, "ground", f->it.dir, sargs);
     if (oper <= 0 || ground <= 0)
         return -1;
     /* the operator leaves when the lift is complete (or at its duration) */
-    if (it_wait(&f->ps, oper, 90.0) != 0 || !it_file_wait_for(err, "event", 1)) {
-        fprintf(stderr, "the live lift did not end well; see %s\n", f->dir);
+    if (it_wait(&f->it.ps, oper, 90.0) != 0 || !it_file_wait_for(err, "event", 1)) {
+        fprintf(stderr, "the live lift did not end well; see %s\n", f->it.dir);
         return -1;
     }
-    it_wait(&f->ps, ground, 60.0);
-    if (it_server_stop(&f->ps, &f->live, 60.0) != 0 || find_recording(f) != 0) {
+    it_wait(&f->it.ps, ground, 60.0);
+    if (it_server_stop(&f->it.ps, &f->it.srv, 60.0) != 0 || find_recording(f) != 0) {
         fprintf(stderr, "no recording in %s\n", f->data);
         return -1;
     }
@@ -163,23 +161,23 @@ static int setup(void **state)
     }
     for (int i = 0; i < f->n_ded; i++)
         fprintf(stderr, "debrief: deduction %d at step %llu\n", i + 1, f->step[i]);
-    snprintf(err, sizeof err, "%s/replay.err", f->dir);
+    snprintf(err, sizeof err, "%s/replay.err", f->it.dir);
     const char *rargs[] = {"--replay", f->rec, "--no-record", NULL};
-    if (it_server_start(&f->ps, &f->replay, rargs, err, 30.0) != 0 || read_steps(f) != 0)
+    if (it_server_start(&f->it.ps, &f->replay, rargs, err, 30.0) != 0 || read_steps(f) != 0)
         return -1;
     fprintf(stderr, "replay: steps %llu..%llu\n", (unsigned long long)f->first,
             (unsigned long long)f->last);
-    *state = f;
     return 0;
 }
 
-static int teardown(void **state)
+static int setup(void **state)
 {
-    fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
+    fixture *f = it_fixture_open(sizeof *f, "render-deductions");
+    if (!f || prepare(f) != 0) {
+        it_fixture_destroy(f); /* cmocka runs no teardown after a failed set-up */
+        return -1;
     }
+    *state = f;
     return 0;
 }
 
@@ -224,12 +222,12 @@ static void test_the_d_list_shows_the_deductions_and_enter_seeks_to_one(void **s
                           "--name", "inst",      "--size",   size,       "--msaa",
                           "0",      "--mute",    "--camera", "overview", "--screenshot",
                           png,      "--after",   "8",        NULL};
-    pid_t p = it_spawn(&f->ps, argv, NULL, err);
+    pid_t p = it_spawn(&f->it.ps, argv, NULL, err);
     assert_int_gt(p, 0);
     assert_int_equal(it_file_wait_for(err, "joined session", 60), 1);
     it_sleep(2.0); /* the first snapshots and the replay's marks */
     rk_press(p, "d Down Return");
-    int st = it_wait(&f->ps, p, 120.0);
+    int st = it_wait(&f->it.ps, p, 120.0);
     if (st != 0)
         fprintf(stderr, "the windowed instructor exited with %d; see %s\n", st, err);
     assert_int_equal(st, 0);
@@ -277,5 +275,5 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_the_d_list_shows_the_deductions_and_enter_seeks_to_one),
     };
-    return cmocka_run_group_tests(tests, setup, teardown);
+    return cmocka_run_group_tests(tests, setup, it_fixture_teardown);
 }

@@ -47,9 +47,7 @@
 #define H 540
 
 typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
+    it_fixture it;    /* the folder and the server */
     int n_lib;        /* the library as the server lists it */
     char second[256]; /* its second file */
     int xdotool;      /* xdotool is installed (scripts/deps.sh) */
@@ -61,7 +59,7 @@ static int read_library(fixture *f)
     char err[512];
     cl_client *cl = NULL;
     if (cl_client_create(&(cl_config){.host = "127.0.0.1",
-                                      .port = f->srv.port,
+                                      .port = f->it.srv.port,
                                       .code = ADMIN,
                                       .name = "setup",
                                       .welcome_timeout_s = 60,
@@ -91,35 +89,24 @@ static int read_library(fixture *f)
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "render-lobby") != 0)
+    fixture *f = it_fixture_open(sizeof *f, "render-lobby");
+    if (!f)
         return -1;
     mkdir(IMG_DIR, 0755);
     f->xdotool = rk_have_xdotool();
-    char err[512];
-    snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", SCENARIO,       "--scenarios", LIBRARY,
                           "--codes",    "admin=" ADMIN, "--no-record", NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err, 30.0) != 0) {
-        fprintf(stderr, "crane-server did not start; see %s\n", err);
+    if (it_fixture_serve(&f->it, args, 30.0) != 0) {
+        it_fixture_destroy(f);
         return -1;
     }
     if (read_library(f) != 0) {
         fprintf(stderr, "the server listed no library of two files or more\n");
+        it_fixture_destroy(f);
         return -1;
     }
     fprintf(stderr, "library: %d files, the second %s\n", f->n_lib, f->second);
     *state = f;
-    return 0;
-}
-
-static int teardown(void **state)
-{
-    fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
-    }
     return 0;
 }
 
@@ -129,13 +116,13 @@ static pid_t admin_window(fixture *f, const char *name, const char *png, const c
 {
     char bin[512], conn[64], size[32];
     it_bin(bin, sizeof bin, "crane-client");
-    snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->srv.port);
+    snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->it.srv.port);
     snprintf(size, sizeof size, "%dx%d", W, H);
     snprintf(err, n, "%s.err", png);
     const char *argv[] = {
         bin,      "--connect", conn,     "--code",       ADMIN, "--name",  name,  "--size", size,
         "--msaa", "0",         "--mute", "--screenshot", png,   "--after", after, NULL};
-    pid_t p = it_spawn(&f->ps, argv, NULL, err);
+    pid_t p = it_spawn(&f->it.ps, argv, NULL, err);
     assert_int_gt(p, 0);
     return p;
 }
@@ -181,12 +168,13 @@ test_the_lobby_opens_a_library_session_and_the_picker_stops_at_real_sessions(voi
     snprintf(png, sizeof png, "%s/lobby-admin.png", IMG_DIR);
     /* --after is long: the keys and the joins happen before it */
     pid_t p = admin_window(f, "adm", png, "60", err, sizeof err);
-    assert_int_equal(it_file_wait_for(f->srv.err_path, "'adm' joined as the admin (lobby)", 60), 1);
+    assert_int_equal(it_file_wait_for(f->it.srv.err_path, "'adm' joined as the admin (lobby)", 60),
+                     1);
     assert_int_equal(joined(err, 0, 60), 1);
     it_sleep(2.0); /* the library's list arrives (asked on the lobby's first frame) */
     rk_press(p, "Down Return");
     snprintf(needle, sizeof needle, "session 2: opened from %s/%s by adm", LIBRARY, f->second);
-    assert_int_equal(it_file_wait_for(f->srv.err_path, needle, 30), 1);
+    assert_int_equal(it_file_wait_for(f->it.srv.err_path, needle, 30), 1);
     it_sleep(1.0); /* the session's info (its join codes) reaches the lobby */
     rk_press(p, "j");
     assert_int_equal(joined(err, 2, 30), 1);
@@ -207,9 +195,9 @@ test_the_lobby_opens_a_library_session_and_the_picker_stops_at_real_sessions(voi
             it_sleep(0.2);
     }
     assert_int_equal(twice, 1);
-    assert_int_equal(it_file_wait_for(f->srv.err_path, "session -1", 0.1), 0);
+    assert_int_equal(it_file_wait_for(f->it.srv.err_path, "session -1", 0.1), 0);
     it_term(p);
-    it_wait(&f->ps, p, 30.0);
+    it_wait(&f->it.ps, p, 30.0);
 }
 
 static void test_a_lobby_window_takes_its_screenshot_and_shows_the_library(void **state)
@@ -223,7 +211,7 @@ static void test_a_lobby_window_takes_its_screenshot_and_shows_the_library(void 
         it_sleep(2.0); /* the library's list arrives */
         rk_press(p, "Down");
     }
-    int st = it_wait(&f->ps, p, 60.0);
+    int st = it_wait(&f->it.ps, p, 60.0);
     if (st != 0)
         fprintf(stderr, "the lobby window exited with %d; see %s\n", st, err);
     assert_int_equal(st, 0);
@@ -263,5 +251,5 @@ int main(void)
             test_the_lobby_opens_a_library_session_and_the_picker_stops_at_real_sessions),
         cmocka_unit_test(test_a_lobby_window_takes_its_screenshot_and_shows_the_library),
     };
-    return cmocka_run_group_tests(tests, setup, teardown);
+    return cmocka_run_group_tests(tests, setup, it_fixture_teardown);
 }

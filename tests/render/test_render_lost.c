@@ -53,22 +53,9 @@ typedef it_fixture fixture;
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    const char *args[] = {"--scenario", SCENARIO, NULL};
-    if (!f || it_fixture_start(f, "render-lost", args) != 0) {
-        free(f);
-        return -1;
-    }
+    *state = it_fixture_create(sizeof(fixture), "render-lost", SCENARIO);
     mkdir(IMG_DIR, 0755);
-    *state = f;
-    return 0;
-}
-
-static int teardown(void **state)
-{
-    it_fixture_stop(*state);
-    free(*state);
-    return 0;
+    return *state ? 0 : -1;
 }
 
 /* A windowed observer that writes IMG_DIR/name.png `after` seconds after its first frame,
@@ -197,10 +184,7 @@ static void a_dead_server_s_last_state_stays_on_screen_with_the_reason(void **st
     /* The operator slews (lever 1 for about 5 s) and stops. */
     char script_path[512];
     snprintf(script_path, sizeof script_path, "%s/op.script", f->dir);
-    FILE *sf = fopen(script_path, "w");
-    assert_non_null(sf);
-    fputs("0 ramp TC1 slew 1 1\n5 ramp TC1 slew 0 1\n", sf);
-    fclose(sf);
+    assert_int_equal(it_write_file(script_path, "0 ramp TC1 slew 1 1\n5 ramp TC1 slew 0 1\n"), 0);
     const char *code = it_server_code(&f->srv, "operator", "TC1");
     assert_non_null(code);
     const char *extra[] = {"--script", script_path, "--rate", "30", "--quiet", NULL};
@@ -275,7 +259,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(a_dead_server_s_last_state_stays_on_screen_with_the_reason,
-                                        setup, teardown),
+                                        setup, it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -41,9 +41,7 @@
 #define MAX_EVENTS 64
 
 typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
+    it_fixture it; /* the folder and the server */
     char rec[512];
     it_event ev[MAX_EVENTS]; /* crane-sim's own event log of the recorded run */
     int n_ev;
@@ -51,52 +49,40 @@ typedef struct {
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "render-replay") != 0)
+    fixture *f = it_fixture_open(sizeof *f, "render-replay");
+    if (!f)
         return -1;
     mkdir(IMG_DIR, 0755);
     char bin[512], events[512], out[512], err[512];
     it_bin(bin, sizeof bin, "crane-sim");
-    snprintf(f->rec, sizeof f->rec, "%s/lift.crec", f->dir);
-    snprintf(events, sizeof events, "%s/sim.jsonl", f->dir);
-    snprintf(out, sizeof out, "%s/sim.out", f->dir);
-    snprintf(err, sizeof err, "%s/sim.err", f->dir);
+    snprintf(f->rec, sizeof f->rec, "%s/lift.crec", f->it.dir);
+    snprintf(events, sizeof events, "%s/sim.jsonl", f->it.dir);
+    snprintf(out, sizeof out, "%s/sim.out", f->it.dir);
+    snprintf(err, sizeof err, "%s/sim.err", f->it.dir);
     const char *argv[] = {bin,    SCENARIO,   "--script", SCRIPT, "--record",
                           f->rec, "--events", events,     NULL};
-    pid_t p = it_spawn(&f->ps, argv, out, err);
-    if (p < 0 || it_wait(&f->ps, p, 120.0) != 0) {
+    pid_t p = it_spawn(&f->it.ps, argv, out, err);
+    if (p < 0 || it_wait(&f->it.ps, p, 120.0) != 0) {
         fprintf(stderr, "crane-sim did not record; see %s\n", err);
+        it_fixture_destroy(f);
         return -1;
     }
     f->n_ev = it_read_events(events, f->ev, MAX_EVENTS);
-    if (f->n_ev <= 0)
-        return -1;
-    snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", SCENARIO, "--replay", f->rec, "--no-record", NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err, 30.0) != 0) {
-        fprintf(stderr, "crane-server did not start; see %s\n", err);
+    if (f->n_ev <= 0 || it_fixture_serve(&f->it, args, 30.0) != 0) {
+        it_fixture_destroy(f);
         return -1;
     }
     *state = f;
     return 0;
 }
 
-static int teardown(void **state)
-{
-    fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
-    }
-    return 0;
-}
-
 /* The code of a role's seat in one session. */
 static const char *seat_code(const fixture *f, uint32_t session, const char *role)
 {
-    for (int i = 0; i < f->srv.n_seats; i++)
-        if (f->srv.seats[i].session == session && strcmp(f->srv.seats[i].role, role) == 0)
-            return f->srv.seats[i].code;
+    for (int i = 0; i < f->it.srv.n_seats; i++)
+        if (f->it.srv.seats[i].session == session && strcmp(f->it.srv.seats[i].role, role) == 0)
+            return f->it.srv.seats[i].code;
     return NULL;
 }
 
@@ -129,7 +115,7 @@ static where prepare_replay(fixture *f, uint32_t session)
     char err[512];
     cl_client *cl = NULL;
     assert_int_equal(cl_client_create(&(cl_config){.host = "127.0.0.1",
-                                                   .port = f->srv.port,
+                                                   .port = f->it.srv.port,
                                                    .code = seat_code(f, session, "instructor"),
                                                    .name = "setup",
                                                    .welcome_timeout_s = 60,
@@ -159,8 +145,8 @@ static where prepare_replay(fixture *f, uint32_t session)
     }
     cl_client_disconnect(cl, 500);
     cl_client_destroy(cl);
-    assert_true(it_file_wait_for(f->srv.err_path, "'setup'", 30.0));
-    assert_true(it_file_wait_for(f->srv.err_path, "disconnected", 30.0));
+    assert_true(it_file_wait_for(f->it.srv.err_path, "'setup'", 30.0));
+    assert_true(it_file_wait_for(f->it.srv.err_path, "disconnected", 30.0));
     return w;
 }
 
@@ -169,7 +155,7 @@ static void shoot(fixture *f, uint32_t session, const char *png)
 {
     char bin[512], conn[64], size[32], err[600];
     it_bin(bin, sizeof bin, "crane-client");
-    snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->srv.port);
+    snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->it.srv.port);
     snprintf(size, sizeof size, "%dx%d", W, H);
     snprintf(err, sizeof err, "%s.err", png);
     const char *code = seat_code(f, session, "instructor");
@@ -177,9 +163,9 @@ static void shoot(fixture *f, uint32_t session, const char *png)
     const char *argv[] = {bin,        "--connect",    conn, "--code",  code,  "--name",
                           "inst",     "--size",       size, "--msaa",  "0",   "--camera",
                           "overview", "--screenshot", png,  "--after", "2.5", NULL};
-    pid_t p = it_spawn(&f->ps, argv, NULL, err);
+    pid_t p = it_spawn(&f->it.ps, argv, NULL, err);
     assert_true(p > 0);
-    int st = it_wait(&f->ps, p, 180.0);
+    int st = it_wait(&f->it.ps, p, 180.0);
     if (st != 0)
         fprintf(stderr, "windowed instructor exited with %d; see %s\n", st, err);
     assert_int_equal(st, 0);
@@ -357,7 +343,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_the_replay_timeline_shows_the_playhead_and_the_marks,
-                                        setup, teardown),
+                                        setup, it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
