@@ -306,8 +306,8 @@ static void events_are_written_as_json_lines_with_their_sequence(void **state)
     assert_dbl_eq(ev[0].point[2], 3);
     assert_string_equal(ev[1].type, "operator_lost");
     char *text = it_read_file(path, NULL);
-    assert_non_null(strstr(text, "\"t\":2,"));
-    assert_non_null(strstr(text, "\"speed_mps\":0.5"));
+    assert_contains(text, "\"t\":2,");
+    assert_contains(text, "\"speed_mps\":0.5");
     free(text);
     remove(path);
     remove(dir);

@@ -289,25 +289,25 @@ static void assert_debrief_text(const char *html, const want_ded *w, int n, doub
             fail_msg("the debrief lacks the row %s", row);
         char pts[64];
         snprintf(pts, sizeof pts, "−%.4g</td></tr>", w[i].points);
-        assert_non_null(strstr(html, pts));
+        assert_contains(html, pts);
     }
     char sc[64];
     snprintf(sc, sizeof sc, "%.1f / 100</span>", score);
     if (!strstr(html, sc))
         fail_msg("the debrief lacks the score %s", sc);
     /* the three plots, the plan view and the signal timeline are drawn */
-    assert_non_null(strstr(html, "id=\"plot-sway\""));
-    assert_non_null(strstr(html, "id=\"plot-capacity\""));
-    assert_non_null(strstr(html, "id=\"plot-height\""));
-    assert_non_null(strstr(html, "id=\"plan\""));
-    assert_non_null(strstr(html, "id=\"signals\""));
-    assert_non_null(strstr(html, ">operator/TC1</td><td>operator</td>"));
-    assert_non_null(strstr(html, ">signal</td><td>ground</td>"));
-    assert_non_null(strstr(html, ">instructor</td><td>instructor</td>"));
+    assert_contains(html, "id=\"plot-sway\"");
+    assert_contains(html, "id=\"plot-capacity\"");
+    assert_contains(html, "id=\"plot-height\"");
+    assert_contains(html, "id=\"plan\"");
+    assert_contains(html, "id=\"signals\"");
+    assert_contains(html, ">operator/TC1</td><td>operator</td>");
+    assert_contains(html, ">signal</td><td>ground</td>");
+    assert_contains(html, ">instructor</td><td>instructor</td>");
     /* self-contained: nothing is fetched */
-    assert_null(strstr(html, "http://"));
-    assert_null(strstr(html, "https://"));
-    assert_null(strstr(html, "<script"));
+    assert_not_contains(html, "http://");
+    assert_not_contains(html, "https://");
+    assert_not_contains(html, "<script");
 }
 
 /* A browser binary on PATH, or NULL. */
@@ -483,7 +483,7 @@ static void check_scored_recording(fixture *f, scored *s)
     char *text = it_read_file(s->html, &len);
     assert_non_null(text);
     assert_debrief_text(text, s->want, s->n, s->dt, s->score);
-    assert_null(strstr(text, "id=\"incomplete\"")); /* the session ended as sessions do */
+    assert_not_contains(text, "id=\"incomplete\""); /* the session ended as sessions do */
 
     /* --debrief writes the same file again */
     assert_int_equal(unlink(s->html), 0);
@@ -701,8 +701,8 @@ static void assert_incomplete_debrief(const char *file, const char *html)
         !strstr(page, step) || !strstr(page, "(incomplete)</h1>"))
         fail_msg("the debrief of the crashed session is not marked incomplete to %s:\n%.2000s",
                  step, page);
-    assert_non_null(strstr(page, "<td>collision</td>"));
-    assert_non_null(strstr(page, "<td>stop_response</td>"));
+    assert_contains(page, "<td>collision</td>");
+    assert_contains(page, "<td>stop_response</td>");
     free(page);
 }
 
@@ -744,7 +744,7 @@ static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
     assert_non_null(page);
     char want[64];
     snprintf(want, sizeof want, "%.1f / 100</span>", score);
-    assert_non_null(strstr(page, want));
+    assert_contains(page, want);
     int rows = count_of(page, "<tr class=\"deduction\">");
     free(page);
     assert_in_range(rows, 2, MAX_DED); /* the lamp post and the STOP at least */

@@ -366,8 +366,8 @@ static void an_operator_cannot_open_or_end_sessions_and_a_wrong_admin_code_count
     /* nothing was opened and nothing ended */
     log = it_read_file(f.srv.err_path, NULL);
     assert_non_null(log);
-    assert_null(strstr(log, "session 2"));
-    assert_null(strstr(log, "session_ended"));
+    assert_not_contains(log, "session 2");
+    assert_not_contains(log, "session_ended");
     free(log);
 
     assert_int_equal(it_server_stop(&f.ps, &f.srv, 10), 0);
@@ -385,7 +385,7 @@ static void the_recording(const char *log_path, char *out, size_t cap)
     size_t n = strcspn(at, " \n");
     snprintf(out, cap, "%.*s", (int)n, at);
     free(log);
-    assert_non_null(strstr(out, ".crec"));
+    assert_contains(out, ".crec");
 }
 
 /* The ticks of the events of this type in a JSON-lines file, in order; their count. */
@@ -464,7 +464,7 @@ static void a_live_session_with_pause_and_reset_replays_in_crane_sim_to_its_hash
     }
     char *text = it_read_file(err, NULL);
     assert_non_null(text);
-    assert_null(strstr(text, "DIVERGED"));
+    assert_not_contains(text, "DIVERGED");
     free(text);
 
     /* the live session's events, as the instructor got them, and the replay's */

@@ -20,6 +20,8 @@
 #include "client.h"
 #include "harness.h"
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -27,16 +29,6 @@
 
 #define QUICK CRANE_SOURCE_DIR "/tests/integration/data/quick-lift.json"
 #define GANTRY CRANE_SOURCE_DIR "/scenarios/s2-gantry-travel.json"
-
-/* cmocka 1.1.5 has no double assertion: this one prints both sides and the tolerance. */
-#define assert_near(a, b, tol)                                                                     \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b), t_ = (tol);                                                     \
-        if (!(a_ - b_ <= t_ && b_ - a_ <= t_)) {                                                   \
-            print_error("%s = %.6g, %s = %.6g, differ by more than %g\n", #a, a_, #b, b_, t_);     \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
 
 /* Services the client until pred holds (1) or timeout_s passes (0, with what it lacked). */
 static int service_for(cl_client *cl, double timeout_s, int (*pred)(cl_client *), const char *what)
@@ -149,7 +141,7 @@ static void an_instructor_moves_to_another_session_and_follows_it(void **state)
     assert_int_equal(service_for(cl, 5.0, has_two_sessions, "listing two sessions"), 1);
     const msg_session_list *sl = cl_client_sessions(cl, NULL);
     assert_int_equal(sl->s[1].session_id, 2);
-    assert_non_null(strstr(sl->s[1].scenario, "Gantry"));
+    assert_contains(sl->s[1].scenario, "Gantry");
     assert_int_equal(sl->s[1].paused, 1);
     assert_int_equal(sl->s[1].tick, paused_tick);
     assert_int_equal(sl->s[0].paused, 0);
@@ -184,7 +176,7 @@ static void an_instructor_moves_to_another_session_and_follows_it(void **state)
            (unsigned)cl_client_welcome(cl)->session_id, s->name, s->cranes[0].id,
            (unsigned)first.tick, (unsigned)old.tick, first.n_ropes, first.body[0].x[0] / 1000.0,
            first.paused);
-    assert_non_null(strstr(s->name, "Gantry"));
+    assert_contains(s->name, "Gantry");
     assert_string_equal(s->cranes[0].id, "G");
     assert_int_equal(cl_client_welcome(cl)->tick, paused_tick);
     /* The two sessions can be told apart by these, so the checks below mean something. */

@@ -190,8 +190,8 @@ static void a_late_viewer_sees_the_signal_in_force_and_the_targets_done(void **s
 
     /* Before anything happened: no signal, nothing done. */
     char *early = observe(&f, obs, "early");
-    assert_non_null(strstr(early, "no signal; targets done: none (0 of 2)"));
-    assert_null(strstr(early, "task complete"));
+    assert_contains(early, "no signal; targets done: none (0 of 2)");
+    assert_not_contains(early, "task complete");
     free(early);
 
     /* The lift: HOIST at 1 s, STOP at 17 s (the levers are at neutral from 15 s). */
@@ -213,9 +213,9 @@ static void a_late_viewer_sees_the_signal_in_force_and_the_targets_done(void **s
         sscanf(late, "catch-up at tick %u: signal STOP from ground at tick %u", &at, &given), 2);
     assert_int_gt(given, 0);
     assert_int_ge(at, given);
-    assert_non_null(strstr(late, "(answered)"));
-    assert_non_null(strstr(late, "targets done: pad_set (1 of 2)"));
-    assert_null(strstr(late, "task complete"));
+    assert_contains(late, "(answered)");
+    assert_contains(late, "targets done: pad_set (1 of 2)");
+    assert_not_contains(late, "task complete");
     free(late);
     assert_true(it_alive(ground));
     uint32_t hoist = signal_tick_in_log(f.srv.err_path, "HOIST");

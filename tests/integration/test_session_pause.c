@@ -352,7 +352,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
             fprintf(stderr, "%s exited with %d:\n%s\n", bot_names[b], st, text ? text : "");
         assert_int_equal(st, 0);
         assert_non_null(text);
-        assert_null(strstr(text, "timeout"));
+        assert_not_contains(text, "timeout");
         free(text);
         assert_ge(it_file_stat(path, "same_tick"), 2);
 

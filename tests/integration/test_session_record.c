@@ -86,21 +86,24 @@ static cJSON *list_recordings(fixture *f, const char *data_dir)
     if (!j)
         fail_msg("--list-recordings --json printed no JSON:\n%s", text);
     free(text);
-    assert_true(cJSON_IsArray(j));
+    if (!cJSON_IsArray(j))
+        fail_msg("--list-recordings --json printed no array (type %d)", j->type);
     return j;
 }
 
 static const char *str_of(const cJSON *o, const char *key)
 {
     const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
-    assert_true(cJSON_IsString(v));
+    if (!cJSON_IsString(v))
+        fail_msg("the catalog row's \"%s\" is not a string", key);
     return v->valuestring;
 }
 
 static double num_of(const cJSON *o, const char *key)
 {
     const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
-    assert_true(cJSON_IsNumber(v));
+    if (!cJSON_IsNumber(v))
+        fail_msg("the catalog row's \"%s\" is not a number", key);
     return v->valuedouble;
 }
 
@@ -185,8 +188,8 @@ static void a_recorded_session_replays_bit_identically_and_as_the_crew_saw_it(vo
     assert_int_equal(cJSON_GetArraySize(rows), 1);
     const cJSON *row = cJSON_GetArrayItem(rows, 0);
     assert_string_equal(str_of(row, "result"), "completed");
-    assert_non_null(strstr(str_of(row, "seats"), "operator"));
-    assert_non_null(strstr(str_of(row, "seats"), "ground"));
+    assert_contains(str_of(row, "seats"), "operator");
+    assert_contains(str_of(row, "seats"), "ground");
     assert_in_range((long)num_of(row, "duration_s"), 10, 120);
     char file[512];
     snprintf(file, sizeof file, "%s", str_of(row, "file"));
@@ -333,7 +336,7 @@ a_data_directory_that_cannot_be_used_leaves_the_session_running_and_says_so(void
         while (cl_client_next_event(obs, &e))
             if (e.type == PEV_RECORDING_STOPPED) {
                 told = 1;
-                assert_non_null(strstr(e.b, "/dev/null/crane-data"));
+                assert_contains(e.b, "/dev/null/crane-data");
             }
     }
     assert_int_equal(told, 1);

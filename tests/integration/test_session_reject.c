@@ -33,15 +33,8 @@ static int group_setup(void **state)
     return *state ? 0 : -1;
 }
 
-static int file_has(const char *path, const char *needle)
-{
-    char *t = it_read_file(path, NULL);
-    int r = t && strstr(t, needle);
-    if (!r)
-        fprintf(stderr, "%s does not contain '%s':\n%s\n", path, needle, t ? t : "(none)");
-    free(t);
-    return r;
-}
+/* One look, no wait: the client has exited, or the line holding the text was waited for. */
+#define assert_file_has(path, needle) it_assert_file_wait_for(path, needle, 0)
 
 static void a_wrong_code_is_rejected_and_the_client_exits_3(void **state)
 {
@@ -51,7 +44,7 @@ static void a_wrong_code_is_rejected_and_the_client_exits_3(void **state)
     assert_int_equal(it_wait(&f->ps, p, WAIT_S), 3);
     char path[512];
     it_client_file(path, sizeof path, f->dir, "wrong", "err");
-    assert_true(file_has(path, "rejected (bad_code)"));
+    assert_file_has(path, "rejected (bad_code)");
 }
 
 /* The operator code from a second client takes the seat over at once: the first is told
@@ -71,10 +64,10 @@ static void the_same_operator_code_takes_the_seat_over(void **state)
 
     pid_t second = it_client_start(&f->ps, f->srv.port, op, "second", f->dir, args);
     assert_int_equal(it_wait(&f->ps, first, WAIT_S), 5);
-    assert_true(file_has(path, "rejected (taken_over)"));
+    assert_file_has(path, "rejected (taken_over)");
     it_client_file(path, sizeof path, f->dir, "second", "err");
     it_assert_file_wait_for(path, "joined session", WAIT_S);
-    assert_true(file_has(path, "as operator"));
+    assert_file_has(path, "as operator");
     it_term(second);
     assert_int_equal(it_wait(&f->ps, second, WAIT_S), 0);
 }
@@ -90,7 +83,7 @@ static void an_ipv6_address_is_refused_with_the_reason(void **state)
     pid_t p = it_spawn(&f->ps, argv, NULL, err);
     assert_int_gt(p, 0);
     assert_int_equal(it_wait(&f->ps, p, WAIT_S), 2);
-    assert_true(file_has(err, "an IPv6 address; ENet 1.3 speaks IPv4 only"));
+    assert_file_has(err, "an IPv6 address; ENet 1.3 speaks IPv4 only");
 }
 
 /* Services clients until pred(cl) holds for the first one or the time is up. */

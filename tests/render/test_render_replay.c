@@ -27,6 +27,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -96,7 +98,7 @@ static const msg_replay_status *wait_status(cl_client *cl, uint64_t step, float 
         if (cl_client_state(cl) == CL_STATE_JOINED && rs &&
             (step == UINT64_MAX || (rs->step == step && rs->speed == speed && !rs->playing)))
             return rs;
-        assert_true(cl_client_state(cl) <= CL_STATE_JOINED);
+        assert_int_le(cl_client_state(cl), CL_STATE_JOINED);
     }
     fail_msg("no replay status as wanted");
     return NULL;
@@ -126,7 +128,7 @@ static where prepare_replay(fixture *f, uint32_t session)
     where w = {.first = rs->first_step, .last = rs->last_step, .dt = rs->dt};
     fprintf(stderr, "replay: steps %llu..%llu, dt %.6f s\n", (unsigned long long)w.first,
             (unsigned long long)w.last, w.dt);
-    assert_true(w.last > w.first + 1000);
+    assert_cmp(w.last, >, w.first + 1000);
     w.step = w.first + (uint64_t)llround(0.4 * (double)(w.last - w.first));
     msg_instructor m = {.cmd = ICMD_SEEK, .session_id = session, .arg = w.step};
     assert_int_equal(cl_client_send_instructor(cl, &m), 0);
@@ -141,12 +143,14 @@ static where prepare_replay(fixture *f, uint32_t session)
         int found = 0;
         for (int k = 0; k < mk->n; k++)
             found |= mk->m[k].step == f->ev[i].tick;
-        assert_true(found);
+        if (!found)
+            fail_msg("no mark at step %u, where crane-sim logged a %s", f->ev[i].tick,
+                     f->ev[i].type);
     }
     cl_client_disconnect(cl, 500);
     cl_client_destroy(cl);
-    assert_true(it_file_wait_for(f->it.srv.err_path, "'setup'", 30.0));
-    assert_true(it_file_wait_for(f->it.srv.err_path, "disconnected", 30.0));
+    it_assert_file_wait_for(f->it.srv.err_path, "'setup'", 30.0);
+    it_assert_file_wait_for(f->it.srv.err_path, "disconnected", 30.0);
     return w;
 }
 
@@ -164,7 +168,7 @@ static void shoot(fixture *f, uint32_t session, const char *png)
                           "inst",     "--size",       size, "--msaa",  "0",   "--camera",
                           "overview", "--screenshot", png,  "--after", "2.5", NULL};
     pid_t p = it_spawn(&f->it.ps, argv, NULL, err);
-    assert_true(p > 0);
+    assert_int_gt(p, 0);
     int st = it_wait(&f->it.ps, p, 180.0);
     if (st != 0)
         fprintf(stderr, "windowed instructor exited with %d; see %s\n", st, err);
@@ -263,12 +267,14 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
     hud_timeline_rect(s.w, s.h, &bx, &by, &bw, &bh);
     int ym = (int)(by + bh * 0.5f), y0 = (int)by + 2, y1 = (int)(by + bh) - 2;
     fprintf(stderr, "bar %.0f,%.0f %.0fx%.0f\n", bx, by, bw, bh);
-    assert_true(bw > 0.8f * W && by > H - 80 && by + bh < H);
+    assert_cmp(bw, >, 0.8f * W);
+    assert_cmp(by, >, H - 80);
+    assert_cmp(by + bh, <, H);
 
     /* the bar: played left of the playhead, the dark track right of it */
     double spots[100];
     int n = quiet_spots(f, &w, bx, bw, 0.02, 0.38, spots, 100);
-    assert_true(n >= 5);
+    assert_int_ge(n, 5);
     for (int i = 0; i < n; i++) {
         const uint8_t *c = px(&s, (int)lround(spots[i]), ym);
         if (!is_played(c))
@@ -276,7 +282,7 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
         assert_true(is_played(c));
     }
     n = quiet_spots(f, &w, bx, bw, 0.42, 0.99, spots, 100);
-    assert_true(n >= 10);
+    assert_int_ge(n, 10);
     for (int i = 0; i < n; i++) {
         const uint8_t *c = px(&s, (int)lround(spots[i]), ym);
         if (!is_track(c))
@@ -288,7 +294,7 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
     double hx = step_x(&w, (double)w.step, bx, bw);
     int white = count(&s, hx, 2, y0, y1, is_white);
     fprintf(stderr, "playhead at x %.1f: %d white pixels\n", hx, white);
-    assert_true(white >= y1 - y0 + 1);
+    assert_int_ge(white, y1 - y0 + 1);
     assert_int_equal(count(&s, hx + 20, 2, y0, y1, is_white), 0);
 
     /* the marks: each logged signal blue, the completion green, at its step's x */
@@ -308,14 +314,18 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
         int k = count(&s, x, 2, y0, y1, sig ? is_blue : is_green);
         fprintf(stderr, "%s at step %u -> x %.1f: %d pixels in its colour\n", f->ev[i].type,
                 f->ev[i].tick, x, k);
-        assert_true(k >= y1 - y0 + 1);
+        assert_int_ge(k, y1 - y0 + 1);
         /* and the bar 8 px beside it is not in that colour */
-        assert_true(count(&s, x + 8, 0, y0, y1, sig ? is_blue : is_green) == 0 ||
-                    count(&s, x - 8, 0, y0, y1, sig ? is_blue : is_green) == 0);
+        int right = count(&s, x + 8, 0, y0, y1, sig ? is_blue : is_green);
+        int left = count(&s, x - 8, 0, y0, y1, sig ? is_blue : is_green);
+        if (right != 0 && left != 0)
+            fail_msg("8 px either side of the mark at x %.1f: %d and %d pixels in its colour, "
+                     "want 0 on one side",
+                     x, left, right);
         signals += sig;
         completes += done;
     }
-    assert_true(signals >= 4);
+    assert_int_ge(signals, 4);
     assert_int_equal(completes, 1);
 
     /* PAUSED in yellow in the top row's right end */
@@ -324,7 +334,7 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
         for (int x = (int)(bx + bw) - 110; x < (int)(bx + bw); x++)
             yellow += is_yellow(px(&s, x, y));
     fprintf(stderr, "PAUSED: %d yellow pixels\n", yellow);
-    assert_true(yellow > 40);
+    assert_int_gt(yellow, 40);
     free(s.rgb);
 
     /* the live session's window: no timeline, so no blue marks along that row */
@@ -335,7 +345,7 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
     for (int x = (int)bx; x < (int)(bx + bw); x++)
         blue += is_blue(px(&l, x, ym));
     fprintf(stderr, "live session: %d blue pixels along the bar's row\n", blue);
-    assert_true(blue < 3);
+    assert_int_lt(blue, 3);
     free(l.rgb);
 }
 

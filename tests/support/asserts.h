@@ -137,4 +137,13 @@
             fail_msg("%s = \"%s\" does not contain \"%s\"", #s, s_, n_);                           \
     } while (0)
 
+/* The string s does not contain needle; both are printed, with where it stands, when it
+ * does. */
+#define assert_not_contains(s, needle)                                                             \
+    do {                                                                                           \
+        const char *s_ = (s), *n_ = (needle), *at_ = strstr(s_, n_);                               \
+        if (at_)                                                                                   \
+            fail_msg("%s = \"%s\" contains \"%s\" at offset %td", #s, s_, n_, at_ - s_);           \
+    } while (0)
+
 #endif

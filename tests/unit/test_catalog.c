@@ -282,7 +282,7 @@ static void opening_in_a_missing_directory_is_eio_naming_the_path(void **state)
     if (strncmp(err, path, strlen(path)) != 0)
         print_error("err = \"%s\"\n", err);
     assert_prefix(err, path);
-    assert_non_null(strstr(err, "No such file or directory"));
+    assert_contains(err, "No such file or directory");
     assert_int_equal(access(dir, F_OK), -1); /* nothing created */
 }
 
@@ -306,7 +306,7 @@ static void a_file_that_is_not_a_database_is_eio_and_left_alone(void **state)
     if (!strstr(err, "not a database"))
         print_error("err = \"%s\"\n", err);
     assert_prefix(err, f->file);
-    assert_non_null(strstr(err, "not a database"));
+    assert_contains(err, "not a database");
 
     char back[sizeof text + 16] = "";
     FILE *fp = fopen(f->file, "rb");
@@ -344,8 +344,8 @@ static void a_catalog_from_a_newer_server_is_refused(void **state)
     if (!strstr(err, "version 3"))
         print_error("err = \"%s\"\n", err);
     assert_prefix(err, f->file);
-    assert_non_null(strstr(err, "version 3"));
-    assert_non_null(strstr(err, "newer"));
+    assert_contains(err, "version 3");
+    assert_contains(err, "newer");
 }
 
 /* A name that fills its buffer without a terminator is stored whole (up to the buffer's
@@ -442,19 +442,19 @@ static void the_table_has_one_header_line_and_aligned_columns(void **state)
     }
 
     /* Row 1: running, no parent. Row 2: h:mm:ss. Row 3: mm:ss, a parent, UTF-8. */
-    assert_non_null(strstr(lines[1], "2026-12-18 07:57:53"));
-    assert_non_null(strstr(lines[1], "running"));
-    assert_non_null(strstr(lines[1], "00:12"));
-    assert_non_null(strstr(lines[1], "Tower lift 1"));
-    assert_non_null(strstr(lines[1], "operator C1: Ann; signal: Bo, Cy"));
-    assert_non_null(strstr(lines[1], "/var/lib/crane/rec/1.crec"));
-    assert_non_null(strstr(lines[1], "4000000001"));
-    assert_non_null(strstr(lines[2], "1:01:02"));
-    assert_non_null(strstr(lines[2], "completed"));
-    assert_non_null(strstr(lines[2], "2-closed.crec"));
-    assert_non_null(strstr(lines[3], "01:05"));
-    assert_non_null(strstr(lines[3], "incomplete"));
-    assert_non_null(strstr(lines[3], "Hub über Dach"));
+    assert_contains(lines[1], "2026-12-18 07:57:53");
+    assert_contains(lines[1], "running");
+    assert_contains(lines[1], "00:12");
+    assert_contains(lines[1], "Tower lift 1");
+    assert_contains(lines[1], "operator C1: Ann; signal: Bo, Cy");
+    assert_contains(lines[1], "/var/lib/crane/rec/1.crec");
+    assert_contains(lines[1], "4000000001");
+    assert_contains(lines[2], "1:01:02");
+    assert_contains(lines[2], "completed");
+    assert_contains(lines[2], "2-closed.crec");
+    assert_contains(lines[3], "01:05");
+    assert_contains(lines[3], "incomplete");
+    assert_contains(lines[3], "Hub über Dach");
 
     /* Left-aligned columns start where their title does, counted in characters. */
     int col_start = column_of(lines[0], strstr(lines[0], "start"));
@@ -483,7 +483,7 @@ static void an_empty_table_prints_its_header_and_no_recordings(void **state)
     const char *nl = strchr(text, '\n');
     assert_non_null(nl);
     assert_prefix(text, "id");
-    assert_non_null(strstr(text, "file"));
+    assert_contains(text, "file");
     assert_int_lt(strstr(text, "file") - text, nl - text); /* on the header line */
     assert_string_equal(nl + 1, "(no recordings)\n");
     free(text);
@@ -519,11 +519,13 @@ static void json_carries_every_field_with_strings_escaped(void **state)
     for (const char *p = text; (p = strstr(p, "{\"id\": ")) != NULL; p++)
         objects++;
     assert_int_equal(objects, 3);
-    assert_non_null(strstr(text, "},\n"));
+    assert_contains(text, "},\n");
     /* No raw control characters inside the strings: only the newlines between rows. */
     int newlines = 0;
     for (const char *p = text; *p; p++) {
-        assert_false((unsigned char)*p < 0x20 && *p != '\n');
+        if ((unsigned char)*p < 0x20 && *p != '\n')
+            fail_msg("control byte 0x%02x at offset %td of the listing", (unsigned char)*p,
+                     p - text);
         newlines += *p == '\n';
     }
     assert_int_equal(newlines, 5);
@@ -555,7 +557,7 @@ static void json_carries_every_field_with_strings_escaped(void **state)
     for (size_t i = 0; i < sizeof want_text / sizeof want_text[0]; i++) {
         if (!strstr(text, want_text[i]))
             print_error("JSON lacks %s:\n%s", want_text[i], text);
-        assert_non_null(strstr(text, want_text[i]));
+        assert_contains(text, want_text[i]);
     }
     free(text);
 }

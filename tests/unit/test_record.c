@@ -732,7 +732,7 @@ static int open_damaged(const uint8_t *b, size_t n, const run *r, rec_info *out,
     if (rc) {
         assert_null(rd);
         assert_in_range(rc, REC_ECORRUPT, REC_EFORMAT); /* -6 .. -4 */
-        assert_non_null(strstr(err, "damaged.rec: offset "));
+        assert_contains(err, "damaged.rec: offset ");
         return rc;
     }
     const rec_info *info = rec_reader_info(rd);
@@ -740,7 +740,7 @@ static int open_damaged(const uint8_t *b, size_t n, const run *r, rec_info *out,
     assert_int_equal(info->closed, 0);
     assert_in_range(info->last_step, 0, (uint64_t)r->n);
     if (info->damaged)
-        assert_non_null(strstr(info->damage, "offset "));
+        assert_contains(info->damage, "offset ");
     rec_player *p = NULL;
     char perr[512];
     int prc = rec_player_create(&p, rd, perr, sizeof perr);
@@ -859,7 +859,7 @@ static void test_a_wrong_format_version_is_refused_with_its_offset(void **state)
     assert_int_equal(rec_reader_open_mem(&rd, (const uint8_t *)"{\"name\": 1}", 11, "x.json", NULL,
                                          err, sizeof err),
                      REC_EFORMAT);
-    assert_non_null(strstr(err, "x.json: offset 0: not a recording"));
+    assert_contains(err, "x.json: offset 0: not a recording");
     assert_int_equal(rec_reader_open_mem(&rd, b, 0, "empty.rec", NULL, err, sizeof err),
                      REC_EFORMAT);
     free(b);
@@ -1055,7 +1055,7 @@ static void test_another_builds_state_layout_replays_from_tick_0_or_is_refused(v
             /* Starting at step 500, there is no initial state to start from. */
             assert_int_equal(rc, REC_ESTATE);
             assert_null(p);
-            assert_non_null(strstr(err, "other.rec: the keyframes hold another build's"));
+            assert_contains(err, "other.rec: the keyframes hold another build's");
         } else {
             /* From tick 0 the scenario's initial state is the start: replayed without the
              * keyframes, and seeks go by the player's own marks. */
@@ -1100,13 +1100,13 @@ static void test_a_writer_under_a_missing_directory_says_why(void **state)
     rec_writer *wr = (rec_writer *)&h; /* must be set to NULL */
     assert_int_equal(rec_writer_open(&wr, path, &h, w, NULL, err, sizeof err), REC_EIO);
     assert_null(wr);
-    assert_non_null(strstr(err, path));
-    assert_non_null(strstr(err, strerror(ENOENT)));
+    assert_contains(err, path);
+    assert_contains(err, strerror(ENOENT));
     /* An existing file is never overwritten. */
     new_path(path, sizeof path, "exists");
     write_all(path, (const uint8_t *)"keep", 4);
     assert_int_equal(rec_writer_open(&wr, path, &h, w, NULL, err, sizeof err), REC_EIO);
-    assert_non_null(strstr(err, strerror(EEXIST)));
+    assert_contains(err, strerror(EEXIST));
     size_t len;
     uint8_t *b = read_all(path, &len);
     assert_int_equal(len, 4);
@@ -1174,7 +1174,9 @@ static void test_a_write_error_mid_recording_is_sticky_and_keeps_what_was_writte
         _exit(child_write_until_the_limit(path));
     int status = 0;
     assert_int_equal(waitpid(pid, &status, 0), pid);
-    assert_true(WIFEXITED(status));
+    if (!WIFEXITED(status))
+        fail_msg("the writing child did not exit (wait status 0x%x, signal %d)", status,
+                 WIFSIGNALED(status) ? WTERMSIG(status) : 0);
     assert_int_equal(WEXITSTATUS(status), 0);
     /* What reached the disk opens and replays. */
     rec_reader *rd = NULL;
@@ -1249,7 +1251,7 @@ static void test_records_out_of_step_order_stop_the_writer(void **state)
     in.crane[0].lever[0] = 1;
     rec_writer_inputs(wr, 3, &in); /* step 3 after steps up to 10 were written */
     assert_int_equal(rec_writer_error(wr, err, sizeof err), REC_EINVAL);
-    assert_non_null(strstr(err, "step 3 is before step 10"));
+    assert_contains(err, "step 3 is before step 10");
     assert_int_equal(rec_writer_close(wr, 10), REC_EINVAL);
     world_destroy(w);
     assert_string_equal(rec_strerror(REC_ESTATE), "keyframes of another build's state layout");

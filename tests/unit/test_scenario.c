@@ -150,8 +150,8 @@ static void test_each_bad_file_is_refused_with_its_file_and_path(void **state)
             print_error("%s: rc %d, message \"%s\", expected \"%s\"\n", path, rc, err,
                         BAD[i].where);
         assert_int_equal(rc, BAD[i].code);
-        assert_non_null(strstr(err, path));
-        assert_non_null(strstr(err, BAD[i].where));
+        assert_contains(err, path);
+        assert_contains(err, BAD[i].where);
         assert_null(json); /* nothing handed out on failure */
     }
     free(s);
@@ -259,11 +259,11 @@ static void test_unknown_key_is_refused_with_its_path(void **state)
     free(t);
     t = mini_with("\"ea_n\": 1e7", "\"ea_n\": 1e7, \"lenght_m\": 3");
     assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "unknown key 'lenght_m' (did you mean 'length_m'?)"));
+    assert_contains(err, "unknown key 'lenght_m' (did you mean 'length_m'?)");
     free(t);
     t = mini_with("\"model\": \"post\"", "\"model\": \"post\", \"modle\": 1");
     assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "mini.json: /cranes/0/definition/modle: unknown key"));
+    assert_contains(err, "mini.json: /cranes/0/definition/modle: unknown key");
     free(t);
     free(s);
 }
@@ -275,7 +275,7 @@ static void test_a_duplicated_key_is_refused_not_silently_dropped(void **state)
     char err[256];
     char *t = mini_with("\"mass_kg\": 1000", "\"mass_kg\": 1000, \"mass_kg\": 2000");
     assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "/loads/0/mass_kg: duplicate key"));
+    assert_contains(err, "/loads/0/mass_kg: duplicate key");
     free(t);
     free(s);
 }
@@ -288,13 +288,13 @@ static void test_malformed_json_reports_line_and_column(void **state)
     /* Line 10 of MINI holds the load; drop the comma after its mass. */
     char *t = mini_with("\"mass_kg\": 1000,", "\"mass_kg\": 1000");
     assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_EPARSE);
-    assert_non_null(strstr(err, "mini.json:10:"));
+    assert_contains(err, "mini.json:10:");
     free(t);
     const char *trunc = "{\"name\": \"x\",\n \"cranes\": [";
     assert_int_equal(scenario_load_string(s, trunc, strlen(trunc), "t.json", NULL, NULL, 0, NULL,
                                           err, sizeof err),
                      SIM_EPARSE);
-    assert_non_null(strstr(err, "t.json:2:"));
+    assert_contains(err, "t.json:2:");
     free(s);
 }
 
@@ -312,7 +312,7 @@ static void test_text_is_read_by_length_and_a_nul_byte_is_refused(void **state)
     t[20] = '\0';
     assert_int_equal(scenario_load_string(s, t, n, "m", NULL, NULL, 0, NULL, err, sizeof err),
                      SIM_EPARSE);
-    assert_non_null(strstr(err, "NUL byte at byte offset 20"));
+    assert_contains(err, "NUL byte at byte offset 20");
     free(t);
     free(s);
 }
@@ -355,31 +355,31 @@ static void test_bad_set_overrides_are_refused_with_the_override_text(void **sta
     char err[256];
     const char *bad_index[] = {"/cranes/3/position/0=1"};
     assert_int_equal(load_mini(s, MINI, bad_index, 1, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "/cranes/3"));
-    assert_non_null(strstr(err, "override '/cranes/3/position/0=1'"));
+    assert_contains(err, "/cranes/3");
+    assert_contains(err, "override '/cranes/3/position/0=1'");
 
     const char *unknown[] = {"/physics/dtt=0.01"};
     assert_int_equal(load_mini(s, MINI, unknown, 1, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "/physics/dtt"));
-    assert_non_null(strstr(err, "unknown key 'dtt'"));
+    assert_contains(err, "/physics/dtt");
+    assert_contains(err, "unknown key 'dtt'");
 
     const char *no_eq[] = {"/physics/dt"};
     assert_int_equal(load_mini(s, MINI, no_eq, 1, err, sizeof err), SIM_EINVAL);
-    assert_non_null(strstr(err, "override '/physics/dt'"));
+    assert_contains(err, "override '/physics/dt'");
 
     const char *through_number[] = {"/loads/0/mass_kg/x=1"};
     assert_int_equal(load_mini(s, MINI, through_number, 1, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "/loads/0/mass_kg"));
+    assert_contains(err, "/loads/0/mass_kg");
 
     /* A known key in the wrong object passes the override and is caught by validation. */
     const char *wrong_place[] = {"/physics/mass_kg=3"};
     assert_int_equal(load_mini(s, MINI, wrong_place, 1, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "/physics/mass_kg: unknown key"));
+    assert_contains(err, "/physics/mass_kg: unknown key");
 
     /* A bare word is a string; a string where a number belongs is a type error. */
     const char *word[] = {"/physics/dt=fast"};
     assert_int_equal(load_mini(s, MINI, word, 1, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "/physics/dt: expected a number"));
+    assert_contains(err, "/physics/dt: expected a number");
     free(s);
 }
 
@@ -400,13 +400,13 @@ static void test_conditions_are_script_lines_checked_with_their_index(void **sta
 
     const char *bad_crane[] = {"/conditions=[\"1 gust 8 0.5 2\",\"2 fault nosuch clear\"]"};
     assert_int_equal(load_mini(s, MINI, bad_crane, 1, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "/conditions/1: unknown crane 'nosuch'"));
+    assert_contains(err, "/conditions/1: unknown crane 'nosuch'");
     const char *lever[] = {"/conditions=[\"0 pause\"]"};
     assert_int_equal(load_mini(s, MINI, lever, 1, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "/conditions/0: a condition is a wind, turbulence, gust or fault"));
+    assert_contains(err, "/conditions/0: a condition is a wind, turbulence, gust or fault");
     const char *not_array[] = {"/conditions=\"1 gust 8 0.5 2\""};
     assert_int_equal(load_mini(s, MINI, not_array, 1, err, sizeof err), SIM_ESCHEMA);
-    assert_non_null(strstr(err, "/conditions: expected an array"));
+    assert_contains(err, "/conditions: expected an array");
     free(s);
 }
 
@@ -430,7 +430,7 @@ static void test_errors_inside_a_definition_file_name_that_file(void **state)
     assert_int_equal(
         scenario_load_file(s, "scenarios/s0-tower-lift.json", ov, 1, NULL, err, sizeof err),
         SIM_ESCHEMA);
-    assert_non_null(strstr(err, "data/cranes/tower.json: /axes/1/v_max: must be > 0"));
+    assert_contains(err, "data/cranes/tower.json: /axes/1/v_max: must be > 0");
     free(s);
 }
 
@@ -513,8 +513,8 @@ static void test_a_load_on_more_supports_than_its_anchors_is_refused_with_its_pa
     rc = load_mini(s, t, NULL, 0, err, sizeof err);
     print_message("%s\n", err);
     assert_int_equal(rc, SIM_ELIMIT);
-    assert_non_null(strstr(err, "mini.json: /loads/0: 'beam' could rest on 6 supports at once"));
-    assert_non_null(strstr(err, "28 contact points, more than the 24 friction anchors"));
+    assert_contains(err, "mini.json: /loads/0: 'beam' could rest on 6 supports at once");
+    assert_contains(err, "28 contact points, more than the 24 friction anchors");
     free(t);
     free(s);
 }
@@ -529,9 +529,9 @@ static void test_a_site_with_more_touching_pairs_than_a_world_keeps_is_refused(v
     int rc = load_mini(s, t, NULL, 0, err, sizeof err);
     print_message("%s\n", err);
     assert_int_equal(rc, SIM_ELIMIT);
-    assert_non_null(strstr(err, "mini.json: /loads/0: up to "));
-    assert_non_null(strstr(err, "collision pairs could touch at once"));
-    assert_non_null(strstr(err, "more than the 128 a world keeps"));
+    assert_contains(err, "mini.json: /loads/0: up to ");
+    assert_contains(err, "collision pairs could touch at once");
+    assert_contains(err, "more than the 128 a world keeps");
     free(t);
     free(s);
 }
@@ -626,7 +626,7 @@ static void test_limits_are_refused_with_elimit_and_the_path(void **state)
     snprintf(over, sizeof over, "/name=\"%s\"", name);
     const char *ov[] = {over};
     assert_int_equal(load_mini(s, MINI, ov, 1, err, sizeof err), SIM_ELIMIT);
-    assert_non_null(strstr(err, "mini.json: /name: longer than 95 characters"));
+    assert_contains(err, "mini.json: /name: longer than 95 characters");
 
     char *t = mini_with("[[5, 3000], [10, 2000], [15, 1000]]",
                         "[[1,1],[2,1],[3,1],[4,1],[5,1],[6,1],[7,1],[8,1],[9,1],[10,1],"
@@ -635,7 +635,7 @@ static void test_limits_are_refused_with_elimit_and_the_path(void **state)
                         "[31,1],[32,1],[33,1],[34,1],[35,1],[36,1],[37,1],[38,1],[39,1],[40,1],"
                         "[41,1],[42,1],[43,1],[44,1],[45,1],[46,1],[47,1],[48,1],[49,1]]");
     assert_int_equal(load_mini(s, t, NULL, 0, err, sizeof err), SIM_ELIMIT);
-    assert_non_null(strstr(err, "/cranes/0/definition/charts/0/rows: 49 entries"));
+    assert_contains(err, "/cranes/0/definition/charts/0/rows: 49 entries");
     free(t);
     free(s);
 }
@@ -755,7 +755,7 @@ static void test_resolved_json_reloads_to_the_same_scenario(void **state)
         char err[256], *json = NULL;
         assert_int_equal(scenario_load_file(a, files[i], NULL, 0, &json, err, sizeof err), 0);
         assert_non_null(json);
-        assert_null(strstr(json, "\"definition\":\"")); /* definitions are inlined */
+        assert_not_contains(json, "\"definition\":\""); /* definitions are inlined */
         assert_int_equal(scenario_load_string(b, json, strlen(json), "resolved", NULL, NULL, 0,
                                               NULL, err, sizeof err),
                          0);

@@ -255,7 +255,7 @@ static void test_an_unknown_axis_is_refused_with_its_line_and_crane(void **state
     assert_parse_fails(f, "0 lever tc1 slew 0\n\n1 lever tc1 trolly 0.5\n",
                        "t.script:3: unknown axis 'trolly' on crane 'tc1'");
     /* and the message lists the axes that exist */
-    assert_non_null(strstr(f->err, "trolley"));
+    assert_contains(f->err, "trolley");
 }
 
 static void test_an_unknown_crane_is_refused_with_its_line(void **state)

@@ -295,10 +295,10 @@ static void codes_spec_errors_name_the_item(void **state)
     int n;
     char err[256];
     assert_int_equal(sv_codes_parse("pilot=1234", cs, 8, &n, err, sizeof err), SV_ECODES);
-    assert_non_null(strstr(err, "unknown role 'pilot'"));
+    assert_contains(err, "unknown role 'pilot'");
     assert_int_equal(sv_codes_parse("signal=1234,observer=1234", cs, 8, &n, err, sizeof err),
                      SV_ECODES);
-    assert_non_null(strstr(err, "given twice"));
+    assert_contains(err, "given twice");
     assert_int_equal(sv_codes_parse("signal=1234,signal=5678", cs, 8, &n, err, sizeof err),
                      SV_ECODES);
     assert_int_equal(sv_codes_parse("signal=12 4", cs, 8, &n, err, sizeof err), SV_ECODES);
@@ -323,7 +323,8 @@ static void random_codes_are_eight_letters_without_look_alikes(void **state)
         assert_int_equal(sv_codes_random(c), 0);
         assert_int_equal(strlen(c), 9);
         assert_int_equal(c[4], '-');
-        assert_true(sv_codes_valid(c));
+        if (!sv_codes_valid(c))
+            fail_msg("sv_codes_random made '%s', which sv_codes_valid refuses", c);
         for (int k = 0; k < 9; k++) {
             if (k == 4)
                 continue;
@@ -404,7 +405,7 @@ static void the_server_budget_of_wrong_codes_spares_clean_addresses(void **state
     char line[256] = "";
     assert_non_null(fgets(line, sizeof line, log));
     assert_int_equal((long)strlen(line), size);
-    assert_non_null(strstr(line, "join limiter: 31 wrong codes, 3 joins refused"));
+    assert_contains(line, "join limiter: 31 wrong codes, 3 joins refused");
     fclose(log);
 }
 
@@ -461,10 +462,10 @@ static void operator_code_without_crane_is_refused_for_two_cranes(void **state)
     int ec;
     assert_null(sv_server_create(&cfg, NULL, err, sizeof err, &ec));
     assert_int_equal(ec, SV_EXIT_USAGE);
-    assert_non_null(strstr(err, "name the crane"));
+    assert_contains(err, "name the crane");
     cfg.codes = "operator:Z=1111";
     assert_null(sv_server_create(&cfg, NULL, err, sizeof err, &ec));
-    assert_non_null(strstr(err, "no crane 'Z'"));
+    assert_contains(err, "no crane 'Z'");
 }
 
 static void bad_scenario_names_the_file(void **state)
@@ -478,7 +479,7 @@ static void bad_scenario_names_the_file(void **state)
     int ec;
     assert_null(sv_server_create(&cfg, NULL, err, sizeof err, &ec));
     assert_int_equal(ec, SV_EXIT_USAGE);
-    assert_non_null(strstr(err, "no-such-file.json"));
+    assert_contains(err, "no-such-file.json");
 }
 
 /* The message sv_args_parse() refuses argv (NULL-terminated) with, valid until the next
@@ -646,8 +647,10 @@ static void zero_rate_passes_everything(void **state)
     (void)state;
     sv_limiter *l = malloc(sizeof *l);
     sv_limiter_init(l, 0, 0);
+    int passed = 0;
     for (int i = 0; i < 10000; i++)
-        assert_true(sv_limiter_allow(l, 1, 0));
+        passed += sv_limiter_allow(l, 1, 0);
+    assert_int_equal(passed, 10000);
     free(l);
 }
 
@@ -1802,7 +1805,7 @@ static void a_full_disk_stops_the_recording_not_the_session(void **state)
     }
     msg_event ev;
     assert_int_equal(count_events(fx, 0, PEV_RECORDING_STOPPED, &ev), 1);
-    assert_non_null(strstr(ev.b, "No space left on device"));
+    assert_contains(ev.b, "No space left on device");
     assert_int_equal(count_events(fx, 1, PEV_RECORDING_STOPPED, NULL), 1);
     assert_in_range(sv_session_tick_now(s), tick0 + 300, tick0 + 400); /* still stepping */
     fake_clear(&fx->net);

@@ -194,8 +194,9 @@ static void test_a_swinging_load_reports_one_collision_and_its_end(void **state)
     assert_int_ge(ends, 1);
     assert_int_le(hits - ends, 1);
     assert_int_ge(hits - ends, 0);
-    assert_true((strcmp(a, "wall") == 0 && strcmp(bname, "load0") == 0) ||
-                (strcmp(a, "load0") == 0 && strcmp(bname, "wall") == 0));
+    if (!((strcmp(a, "wall") == 0 && strcmp(bname, "load0") == 0) ||
+          (strcmp(a, "load0") == 0 && strcmp(bname, "wall") == 0)))
+        fail_msg("the collision is between '%s' and '%s', want 'wall' and 'load0'", a, bname);
     assert_gt(speed, 0.5);
     world_destroy(w);
     free(s);
