@@ -10,6 +10,7 @@
 #include <getopt.h>
 #include <limits.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -128,10 +129,86 @@ static const struct option long_options[] = {
     {NULL, 0, NULL, 0},
 };
 
+/* The options that take a number: its range, where it goes, and how a refusal names what
+ * it wanted: "--tick: '0' is not " WHAT LO SEP HI UNIT, "a rate in 1..1000 Hz". */
+typedef struct {
+    int opt;
+    int whole; /* an int field, the value a whole number */
+    double lo, hi;
+    size_t offset; /* of the int or double in sv_config */
+    const char *what, *sep, *unit;
+} number_option;
+
+static const number_option number_options[] = {
+    {OPT_PORT, 1, 0, 65535, offsetof(sv_config, port), "a port number (", "-", ")"},
+    {OPT_TICK, 0, 1, 1000, offsetof(sv_config, tick_hz), "a rate in ", "..", " Hz"},
+    {OPT_SNAPSHOT_HZ, 0, 1, 1000, offsetof(sv_config, snapshot_hz), "a rate in ", "..", " Hz"},
+    {OPT_OPERATOR_HZ, 0, 1, 1000, offsetof(sv_config, operator_hz), "a rate in ", "..", " Hz"},
+    {OPT_MAX_SESSIONS, 1, 1, SV_MAX_SCENARIOS, offsetof(sv_config, max_sessions), "in ", "..", ""},
+    {OPT_MAX_CLIENTS, 1, 1, 4095, offsetof(sv_config, max_clients), "in ", "..", ""},
+    {OPT_MAX_PER_ADDRESS, 1, 1, 4095, offsetof(sv_config, max_per_address), "in ", "..", ""},
+    {OPT_RATE_LIMIT, 0, 0, 1e6, offsetof(sv_config, rate_limit), "in ", "..", ""},
+    {OPT_TIME_SCALE, 0, 0.1, 64, offsetof(sv_config, time_scale), "a factor in ", "..", ""},
+    {OPT_STATS, 0, 0, 3600, offsetof(sv_config, stats_s), "a number of seconds in ", "..", ""},
+};
+
+static const char *option_name(int opt)
+{
+    for (const struct option *lo = long_options; lo->name; lo++)
+        if (lo->val == opt)
+            return lo->name;
+    return "?";
+}
+
+/* A numeric option's value into its field: 0, or -1 with err filled. */
+static int apply_number(sv_config *cfg, const number_option *no, const char *v, char *err,
+                        size_t errlen)
+{
+    char *field = (char *)cfg + no->offset;
+    int rc;
+    if (no->whole) {
+        long l;
+        rc = parse_long(v, (long)no->lo, (long)no->hi, &l);
+        if (rc == 0)
+            *(int *)(void *)field = (int)l;
+    } else {
+        rc = parse_hz(v, no->lo, no->hi, (double *)(void *)field);
+    }
+    if (rc == 0)
+        return 0;
+    snprintf(err, errlen, "--%s: '%s' is not %s%.10g%s%.10g%s", option_name(no->opt), v, no->what,
+             no->lo, no->sep, no->hi, no->unit);
+    return -1;
+}
+
+/* A repeatable file option (--scenario, --replay): v appended to files[*n]. */
+static int add_file(const char **files, int *n, int opt, const char *v, char *err, size_t errlen)
+{
+    if (*n >= SV_MAX_SCENARIOS) {
+        snprintf(err, errlen, "--%s: at most %d", option_name(opt), SV_MAX_SCENARIOS);
+        return -1;
+    }
+    files[(*n)++] = v;
+    return 0;
+}
+
+/* A path option that must not be empty. */
+static int set_path(const char **path, int opt, const char *v, char *err, size_t errlen)
+{
+    if (!v[0]) {
+        snprintf(err, errlen, "--%s: empty path", option_name(opt));
+        return -1;
+    }
+    *path = v;
+    return 0;
+}
+
 /* One option with its value v (NULL for a flag). 0, or -1 with err filled. */
 static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errlen)
 {
-    long l;
+    for (size_t i = 0; i < sizeof number_options / sizeof number_options[0]; i++)
+        if (number_options[i].opt == opt)
+            return apply_number(cfg, &number_options[i], v, err, errlen);
     switch (opt) {
     case OPT_NO_RECORD:
         cfg->record = 0;
@@ -155,77 +232,10 @@ static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errle
         }
         cfg->bind = v;
         break;
-    case OPT_PORT:
-        if (parse_long(v, 0, 65535, &l) < 0) {
-            snprintf(err, errlen, "--port: '%s' is not a port number (0-65535)", v);
-            return -1;
-        }
-        cfg->port = (int)l;
-        break;
     case OPT_SCENARIO:
-        if (cfg->n_scenarios >= SV_MAX_SCENARIOS) {
-            snprintf(err, errlen, "--scenario: at most %d", SV_MAX_SCENARIOS);
-            return -1;
-        }
-        cfg->scenarios[cfg->n_scenarios++] = v;
-        break;
-    case OPT_TICK:
-        if (parse_hz(v, 1, 1000, &cfg->tick_hz) < 0) {
-            snprintf(err, errlen, "--tick: '%s' is not a rate in 1..1000 Hz", v);
-            return -1;
-        }
-        break;
-    case OPT_SNAPSHOT_HZ:
-        if (parse_hz(v, 1, 1000, &cfg->snapshot_hz) < 0) {
-            snprintf(err, errlen, "--snapshot-hz: '%s' is not a rate in 1..1000 Hz", v);
-            return -1;
-        }
-        break;
-    case OPT_OPERATOR_HZ:
-        if (parse_hz(v, 1, 1000, &cfg->operator_hz) < 0) {
-            snprintf(err, errlen, "--operator-hz: '%s' is not a rate in 1..1000 Hz", v);
-            return -1;
-        }
-        break;
-    case OPT_MAX_SESSIONS:
-        if (parse_long(v, 1, SV_MAX_SCENARIOS, &l) < 0) {
-            snprintf(err, errlen, "--max-sessions: '%s' is not in 1..%d", v, SV_MAX_SCENARIOS);
-            return -1;
-        }
-        cfg->max_sessions = (int)l;
-        break;
-    case OPT_MAX_CLIENTS:
-        if (parse_long(v, 1, 4095, &l) < 0) {
-            snprintf(err, errlen, "--max-clients: '%s' is not in 1..4095", v);
-            return -1;
-        }
-        cfg->max_clients = (int)l;
-        break;
-    case OPT_MAX_PER_ADDRESS:
-        if (parse_long(v, 1, 4095, &l) < 0) {
-            snprintf(err, errlen, "--max-per-address: '%s' is not in 1..4095", v);
-            return -1;
-        }
-        cfg->max_per_address = (int)l;
-        break;
-    case OPT_RATE_LIMIT:
-        if (parse_hz(v, 0, 1e6, &cfg->rate_limit) < 0) {
-            snprintf(err, errlen, "--rate-limit: '%s' is not in 0..1000000", v);
-            return -1;
-        }
-        break;
-    case OPT_TIME_SCALE:
-        if (parse_hz(v, 0.1, 64, &cfg->time_scale) < 0) {
-            snprintf(err, errlen, "--time-scale: '%s' is not a factor in 0.1..64", v);
-            return -1;
-        }
-        break;
-    case OPT_STATS:
-        if (parse_hz(v, 0, 3600, &cfg->stats_s) < 0) {
-            snprintf(err, errlen, "--stats: '%s' is not a number of seconds in 0..3600", v);
-            return -1;
-        }
-        break;
+        return add_file(cfg->scenarios, &cfg->n_scenarios, opt, v, err, errlen);
+    case OPT_REPLAY:
+        return add_file(cfg->replays, &cfg->n_replays, opt, v, err, errlen);
     case OPT_UDP_BATCH:
         if (strcmp(v, "on") != 0 && strcmp(v, "off") != 0) {
             snprintf(err, errlen, "--udp-batch: '%s' is not on or off", v);
@@ -234,26 +244,9 @@ static int apply(sv_config *cfg, int opt, const char *v, char *err, size_t errle
         cfg->udp_batch = strcmp(v, "on") == 0;
         break;
     case OPT_DATA_DIR:
-        if (!v[0]) {
-            snprintf(err, errlen, "--data-dir: empty path");
-            return -1;
-        }
-        cfg->data_dir = v;
-        break;
-    case OPT_REPLAY:
-        if (cfg->n_replays >= SV_MAX_SCENARIOS) {
-            snprintf(err, errlen, "--replay: at most %d", SV_MAX_SCENARIOS);
-            return -1;
-        }
-        cfg->replays[cfg->n_replays++] = v;
-        break;
+        return set_path(&cfg->data_dir, opt, v, err, errlen);
     case OPT_DEBRIEF:
-        if (!v[0]) {
-            snprintf(err, errlen, "--debrief: empty path");
-            return -1;
-        }
-        cfg->debrief = v;
-        break;
+        return set_path(&cfg->debrief, opt, v, err, errlen);
     case OPT_CODES: {
         sv_code_spec specs[SV_MAX_CODE_SPECS];
         char rest[1024], admin[PROTO_CODE_LEN + 1];
