@@ -9,6 +9,7 @@
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -153,6 +154,126 @@ static const struct option long_options[] = {
     {NULL, 0, NULL, 0},
 };
 
+/* The options that only fill a field of app_options: a flag (set to 1), a string (the
+ * argument, owned by argv) or a number in [lo, hi] (parse_seconds()). */
+enum { FIELD_FLAG, FIELD_STRING, FIELD_NUMBER };
+
+typedef struct {
+    int opt, kind;
+    size_t offset; /* of the int, const char * or double in app_options */
+    double lo, hi;
+} field_option;
+
+#define FLAG(o, f)                                                                                 \
+    {                                                                                              \
+        .opt = (o), .kind = FIELD_FLAG, .offset = offsetof(app_options, f)                         \
+    }
+#define STRING(o, f)                                                                               \
+    {                                                                                              \
+        .opt = (o), .kind = FIELD_STRING, .offset = offsetof(app_options, f)                       \
+    }
+#define NUMBER(o, f, l, h)                                                                         \
+    {                                                                                              \
+        .opt = (o), .kind = FIELD_NUMBER, .offset = offsetof(app_options, f), .lo = (l), .hi = (h) \
+    }
+
+static const field_option field_options[] = {
+    FLAG(OPT_HEADLESS, headless),
+    FLAG(OPT_QUIET, quiet),
+    FLAG(OPT_FULLSCREEN, fullscreen),
+    FLAG(OPT_MUTE, mute),
+    STRING(OPT_NAME, name),
+    STRING(OPT_SCRIPT, script_path),
+    STRING(OPT_EVENTS, events_path),
+    STRING(OPT_CSV, csv_path),
+    STRING(OPT_CAMERA, camera),
+    STRING(OPT_SCREENSHOT, screenshot_path),
+    STRING(OPT_GAMEPAD, gamepad_path),
+    NUMBER(OPT_DURATION, duration_s, 1e-3, 1e7),
+    NUMBER(OPT_RATE, rate_hz, 0.01, 1000),
+    NUMBER(OPT_LINGER, linger_s, 0, 3600),
+    NUMBER(OPT_AFTER, after_s, 0, 3600),
+    NUMBER(OPT_DELAY, delay_s, 0.001, 5),
+    NUMBER(OPT_TIME_SCALE, time_scale, 0.1, 64),
+};
+
+#undef FLAG
+#undef STRING
+#undef NUMBER
+
+/* The field option c, or NULL when c needs more than a field. */
+static const field_option *field_option_of(int c)
+{
+    for (size_t i = 0; i < sizeof field_options / sizeof field_options[0]; i++)
+        if (field_options[i].opt == c)
+            return &field_options[i];
+    return NULL;
+}
+
+/* 0, or -1 after the message. */
+static int set_field(app_options *o, const field_option *fo, const char *v)
+{
+    char *field = (char *)o + fo->offset;
+    switch (fo->kind) {
+    case FIELD_FLAG:
+        *(int *)(void *)field = 1;
+        return 0;
+    case FIELD_STRING:
+        *(const char **)(void *)field = v;
+        return 0;
+    default: {
+        char name[40] = "--?";
+        for (const struct option *lo = long_options; lo->name; lo++)
+            if (lo->val == fo->opt)
+                snprintf(name, sizeof name, "--%s", lo->name);
+        return parse_seconds(name, v, fo->lo, fo->hi, (double *)(void *)field);
+    }
+    }
+}
+
+/* An option that is more than a field. 0, 1 after --help, -1 on a usage error. */
+static int apply_option(app_options *o, int c, const char *v, char **argv)
+{
+    double n = 0;
+    switch (c) {
+    case 'h':
+        fputs(usage_text, stdout);
+        return 1;
+    case OPT_CONNECT:
+        return parse_connect(v, o) ? -1 : 0;
+    case OPT_CODE:
+        o->code = v;
+        if (strlen(o->code) > PROTO_CODE_LEN) {
+            fprintf(stderr, "crane-client: --code: at most %d characters\n", PROTO_CODE_LEN);
+            return -1;
+        }
+        return 0;
+    case OPT_MSAA:
+        if (parse_seconds("--msaa", v, 0, 16, &n))
+            return -1;
+        o->msaa = n == 0 ? -1 : (int)n;
+        return 0;
+    case OPT_SIZE: {
+        int w = 0, h = 0;
+        char tail = 0;
+        if (sscanf(v, "%dx%d%c", &w, &h, &tail) != 2 || w < 64 || h < 64 || w > 8192 || h > 8192) {
+            fprintf(stderr, "crane-client: --size '%s': expected WxH, e.g. 1280x720\n", v);
+            return -1;
+        }
+        o->width = w;
+        o->height = h;
+        return 0;
+    }
+    default: {
+        char msg[160];
+        sim_option_error(msg, sizeof msg, "crane-client", long_options, c, optopt,
+                         argv[optind - 1]);
+        fprintf(stderr, "%s\n", msg);
+        return -1;
+    }
+    }
+}
+
 /* Returns 0 to run, 1 after --help, -1 on a usage error. */
 static int parse_args(int argc, char **argv, app_options *o)
 {
@@ -161,106 +282,11 @@ static int parse_args(int argc, char **argv, app_options *o)
     o->after_s = 3.0;
     opterr = 0; /* the messages are ours, in the format of the others */
     int c;
-    double n = 0;
     while ((c = getopt_long(argc, argv, ":h", long_options, NULL)) != -1) {
-        const char *v = optarg;
-        switch (c) {
-        case 'h':
-            fputs(usage_text, stdout);
-            return 1;
-        case OPT_HEADLESS:
-            o->headless = 1;
-            break;
-        case OPT_QUIET:
-            o->quiet = 1;
-            break;
-        case OPT_CONNECT:
-            if (parse_connect(v, o))
-                return -1;
-            break;
-        case OPT_CODE:
-            o->code = v;
-            if (strlen(o->code) > PROTO_CODE_LEN) {
-                fprintf(stderr, "crane-client: --code: at most %d characters\n", PROTO_CODE_LEN);
-                return -1;
-            }
-            break;
-        case OPT_NAME:
-            o->name = v;
-            break;
-        case OPT_SCRIPT:
-            o->script_path = v;
-            break;
-        case OPT_EVENTS:
-            o->events_path = v;
-            break;
-        case OPT_CSV:
-            o->csv_path = v;
-            break;
-        case OPT_DURATION:
-            if (parse_seconds("--duration", v, 1e-3, 1e7, &o->duration_s))
-                return -1;
-            break;
-        case OPT_RATE:
-            if (parse_seconds("--rate", v, 0.01, 1000, &o->rate_hz))
-                return -1;
-            break;
-        case OPT_LINGER:
-            if (parse_seconds("--linger", v, 0, 3600, &o->linger_s))
-                return -1;
-            break;
-        case OPT_FULLSCREEN:
-            o->fullscreen = 1;
-            break;
-        case OPT_MSAA:
-            if (parse_seconds("--msaa", v, 0, 16, &n))
-                return -1;
-            o->msaa = n == 0 ? -1 : (int)n;
-            break;
-        case OPT_CAMERA:
-            o->camera = v;
-            break;
-        case OPT_SCREENSHOT:
-            o->screenshot_path = v;
-            break;
-        case OPT_GAMEPAD:
-            o->gamepad_path = v;
-            break;
-        case OPT_MUTE:
-            o->mute = 1;
-            break;
-        case OPT_AFTER:
-            if (parse_seconds("--after", v, 0, 3600, &o->after_s))
-                return -1;
-            break;
-        case OPT_SIZE: {
-            int w = 0, h = 0;
-            char tail = 0;
-            if (sscanf(v, "%dx%d%c", &w, &h, &tail) != 2 || w < 64 || h < 64 || w > 8192 ||
-                h > 8192) {
-                fprintf(stderr, "crane-client: --size '%s': expected WxH, e.g. 1280x720\n", v);
-                return -1;
-            }
-            o->width = w;
-            o->height = h;
-            break;
-        }
-        case OPT_DELAY:
-            if (parse_seconds("--delay", v, 0.001, 5, &o->delay_s))
-                return -1;
-            break;
-        case OPT_TIME_SCALE:
-            if (parse_seconds("--time-scale", v, 0.1, 64, &o->time_scale))
-                return -1;
-            break;
-        default: {
-            char msg[160];
-            sim_option_error(msg, sizeof msg, "crane-client", long_options, c, optopt,
-                             argv[optind - 1]);
-            fprintf(stderr, "%s\n", msg);
-            return -1;
-        }
-        }
+        const field_option *fo = field_option_of(c);
+        int r = fo ? set_field(o, fo, optarg) : apply_option(o, c, optarg, argv);
+        if (r != 0)
+            return r;
     }
     if (optind < argc) {
         fprintf(stderr, "crane-client: unexpected argument '%s' (see --help)\n", argv[optind]);
