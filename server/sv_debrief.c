@@ -368,7 +368,9 @@ static void plot(FILE *f, const db_ctx *c, series which, const char *id, const c
 
 /* Plan view: the obstacles, targets and cranes as they stand, the hook's path over them,
  * the deductions where they happened (those with a place). North (+y) is up. */
-static void plan(FILE *f, const db_ctx *c)
+/* The plan's extent (b: x0, y0, x1, y1): the hooks' paths, the cranes, the targets and the
+ * obstacles, with a margin; 20 m around the origin when there is nothing finite. */
+static void plan_bounds(const db_ctx *c, double b[4])
 {
     const scenario *sc = c->sc;
     double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
@@ -399,7 +401,15 @@ static void plan(FILE *f, const db_ctx *c)
     if (!(x1 >= x0))
         x0 = y0 = -10, x1 = y1 = 10;
     double m = 0.06 * fmax(x1 - x0, y1 - y0) + 1;
-    x0 -= m, y0 -= m, x1 += m, y1 += m;
+    b[0] = x0 - m, b[1] = y0 - m, b[2] = x1 + m, b[3] = y1 + m;
+}
+
+static void plan(FILE *f, const db_ctx *c)
+{
+    const scenario *sc = c->sc;
+    double b[4];
+    plan_bounds(c, b);
+    double x0 = b[0], y0 = b[1], x1 = b[2], y1 = b[3];
     fprintf(f,
             "<figure class=\"plan\" id=\"plan\"><figcaption>Plan view: the hook's path over "
             "the site (north up, m)</figcaption><svg viewBox=\"%.2f %.2f %.2f %.2f\" "
@@ -576,14 +586,13 @@ static const char CSS[] =
     "@media print{body{margin:0;max-width:none;font-size:11px}svg{border:none}"
     "figure,table,tr{page-break-inside:avoid}h2{page-break-after:avoid}}";
 
-static int write_html(FILE *f, const db_ctx *c, const char *recording)
+/* The title, what was recorded when, and the warnings a reader must see before the score. */
+static void header_section(FILE *f, const db_ctx *c, const char *recording)
 {
     const scenario *sc = c->sc;
-    const as_rules *r = assess_rules(c->exam);
     int n = 0;
-    const as_deduction *d = assess_deductions(c->exam, &n);
+    assess_deductions(c->exam, &n);
     double score = assess_score(c->exam);
-    int pass = assess_passed(c->exam);
     /* A recording not closed is a session whose server died (crash, kill -9): its report
      * covers the intact part, and says so where a reader cannot miss it. */
     const char *incomplete = c->info->closed ? "" : " (incomplete)";
@@ -624,7 +633,17 @@ static int write_html(FILE *f, const db_ctx *c, const char *recording)
                 "<p class=\"warning\">The live session scored %.1f with %d deductions; this "
                 "re-run of its recording scores %.1f with %d.</p>\n",
                 c->live_score, c->live_deductions, score, n);
+}
 
+/* The score, the completion and the table of deductions. */
+static void score_section(FILE *f, const db_ctx *c)
+{
+    const as_rules *r = assess_rules(c->exam);
+    int n = 0;
+    const as_deduction *d = assess_deductions(c->exam, &n);
+    double score = assess_score(c->exam);
+    int pass = assess_passed(c->exam);
+    char a[32];
     fprintf(f,
             "<section id=\"score\"><h2>Score</h2><p><span class=\"score %s\" id=\"score-value\">"
             "%.1f / %.0f</span> <span class=\"score %s\">%s</span> (pass mark %.0f; %d "
@@ -635,7 +654,7 @@ static int write_html(FILE *f, const db_ctx *c, const char *recording)
     if (done) {
         clock_text(a, sizeof a, (double)done * c->dt);
         fprintf(f, "<p>The lift was completed at %s (step %" PRIu64 ").</p>\n", a, done);
-    } else if (sc->n_targets > 0) {
+    } else if (c->sc->n_targets > 0) {
         fputs("<p>The lift was not completed.</p>\n", f);
     }
     fputs("<table class=\"deductions\" id=\"deductions\"><thead><tr><th>#</th><th>replay time"
@@ -655,7 +674,12 @@ static int write_html(FILE *f, const db_ctx *c, const char *recording)
           "windowed client's replay timeline: an instructor jumps there from its deduction list "
           "(D).</p></section>\n",
           f);
+}
 
+/* The time series, one line per crane. */
+static void plots_section(FILE *f, const db_ctx *c)
+{
+    const scenario *sc = c->sc;
     fputs("<h2>Over time</h2>\n<p class=\"note\">Red lines: deductions (numbered as above); "
           "orange: collisions; dashed blue: hand signals. One line per crane:",
           f);
@@ -668,6 +692,13 @@ static int write_html(FILE *f, const db_ctx *c, const char *recording)
     plot(f, c, SERIES_SWAY, "plot-sway", "Sway angle of the hoist rope", "deg", 0, 2);
     plot(f, c, SERIES_CAP, "plot-capacity", "Capacity (LMI)", "%", 0, 100);
     plot(f, c, SERIES_HEIGHT, "plot-height", "Hook height", "m", INFINITY, -INFINITY);
+}
+
+static int write_html(FILE *f, const db_ctx *c, const char *recording)
+{
+    header_section(f, c, recording);
+    score_section(f, c);
+    plots_section(f, c);
     plan(f, c);
     signals_section(f, c);
     seats_section(f, c);
