@@ -174,6 +174,19 @@ void it_client_file(char *out, size_t n, const char *dir, const char *name, cons
     snprintf(out, n, "%s/%s.%s", dir, name, ext);
 }
 
+int it_client_wait(it_procs *ps, pid_t pid, const char *dir, const char *name, double timeout_s)
+{
+    int st = it_wait(ps, pid, timeout_s);
+    if (st != 0) {
+        char path[512];
+        it_client_file(path, sizeof path, dir, name, "err");
+        char *t = it_read_file(path, NULL);
+        fprintf(stderr, "%s exited with %d:\n%s\n", name, st, t ? t : "");
+        free(t);
+    }
+    return st;
+}
+
 pid_t it_client_join(it_procs *ps, uint16_t port, const char *code, const char *name,
                      const char *dir, const char *const *extra, double timeout_s)
 {

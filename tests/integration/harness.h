@@ -119,6 +119,9 @@ pid_t it_client_join(it_procs *ps, uint16_t port, const char *code, const char *
                      const char *dir, const char *const *extra, double timeout_s);
 /* DIR/NAME.EXT into out. */
 void it_client_file(char *out, size_t n, const char *dir, const char *name, const char *ext);
+/* it_wait() for the client NAME that it_client_start() started in dir; when its status is
+ * not 0, prints it with its stderr (DIR/NAME.err). Returns the status. */
+int it_client_wait(it_procs *ps, pid_t pid, const char *dir, const char *name, double timeout_s);
 
 /* Runs argv (argv[0] a path, NULL-terminated) to completion, at most timeout_s, with stdout
  * to out_path (NULL: /dev/null) and stderr to err_path; returns its exit status, after

@@ -151,14 +151,7 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
     pid_t pid[3] = {oper, impaired, clean};
     const char *names[3] = {"operator", "impaired", "direct"};
     for (int i = 0; i < 3; i++) {
-        int st = it_wait(&f->it.ps, pid[i], 150.0);
-        if (st != 0) {
-            it_client_file(path, sizeof path, f->it.dir, names[i], "err");
-            char *t = it_read_file(path, NULL);
-            fprintf(stderr, "%s exited with %d:\n%s\n", names[i], st, t ? t : "");
-            free(t);
-        }
-        assert_int_equal(st, 0);
+        assert_int_equal(it_client_wait(&f->it.ps, pid[i], f->it.dir, names[i], 150.0), 0);
     }
     double lift_s = it_now() - t_join;
 

@@ -90,14 +90,7 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
     pid[3] = it_client_start(&f->ps, f->srv.port, op, names[3], f->dir, script_args);
     assert_int_gt(pid[3], 0);
     for (int i = 3; i >= 0; i--) {
-        int st = it_wait(&f->ps, pid[i], 150.0);
-        if (st != 0) {
-            it_client_file(path, sizeof path, f->dir, names[i], "err");
-            char *t = it_read_file(path, NULL);
-            fprintf(stderr, "%s exited with %d:\n%s\n", names[i], st, t ? t : "");
-            free(t);
-        }
-        assert_int_equal(st, 0);
+        assert_int_equal(it_client_wait(&f->ps, pid[i], f->dir, names[i], 150.0), 0);
     }
     double wall = it_now() - t0;
 

@@ -346,11 +346,8 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
         it_term(f->bot[b]);
         char path[512];
         it_client_file(path, sizeof path, f->it.dir, bot_names[b], "err");
-        int st = it_wait(&f->it.ps, f->bot[b], WAIT_S);
+        assert_int_equal(it_client_wait(&f->it.ps, f->bot[b], f->it.dir, bot_names[b], WAIT_S), 0);
         char *text = it_read_file(path, NULL);
-        if (st != 0)
-            fprintf(stderr, "%s exited with %d:\n%s\n", bot_names[b], st, text ? text : "");
-        assert_int_equal(st, 0);
         assert_non_null(text);
         assert_not_contains(text, "timeout");
         free(text);
