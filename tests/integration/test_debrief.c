@@ -97,14 +97,6 @@ static int setup(void **state)
     return 0;
 }
 
-static int teardown(void **state)
-{
-    fixture *f = *state;
-    it_fixture_stop(&f->it);
-    free(f);
-    return 0;
-}
-
 /* Starts crane-server on debrief-lift.json with its data directory in the test's folder,
  * and the server arguments `extra` (NULL-terminated; may be NULL). */
 static void start(fixture *f, const char *const *extra)
@@ -297,25 +289,25 @@ static void assert_debrief_text(const char *html, const want_ded *w, int n, doub
             fail_msg("the debrief lacks the row %s", row);
         char pts[64];
         snprintf(pts, sizeof pts, "−%.4g</td></tr>", w[i].points);
-        assert_non_null(strstr(html, pts));
+        assert_contains(html, pts);
     }
     char sc[64];
     snprintf(sc, sizeof sc, "%.1f / 100</span>", score);
     if (!strstr(html, sc))
         fail_msg("the debrief lacks the score %s", sc);
     /* the three plots, the plan view and the signal timeline are drawn */
-    assert_non_null(strstr(html, "id=\"plot-sway\""));
-    assert_non_null(strstr(html, "id=\"plot-capacity\""));
-    assert_non_null(strstr(html, "id=\"plot-height\""));
-    assert_non_null(strstr(html, "id=\"plan\""));
-    assert_non_null(strstr(html, "id=\"signals\""));
-    assert_non_null(strstr(html, ">operator/TC1</td><td>operator</td>"));
-    assert_non_null(strstr(html, ">signal</td><td>ground</td>"));
-    assert_non_null(strstr(html, ">instructor</td><td>instructor</td>"));
+    assert_contains(html, "id=\"plot-sway\"");
+    assert_contains(html, "id=\"plot-capacity\"");
+    assert_contains(html, "id=\"plot-height\"");
+    assert_contains(html, "id=\"plan\"");
+    assert_contains(html, "id=\"signals\"");
+    assert_contains(html, ">operator/TC1</td><td>operator</td>");
+    assert_contains(html, ">signal</td><td>ground</td>");
+    assert_contains(html, ">instructor</td><td>instructor</td>");
     /* self-contained: nothing is fetched */
-    assert_null(strstr(html, "http://"));
-    assert_null(strstr(html, "https://"));
-    assert_null(strstr(html, "<script"));
+    assert_not_contains(html, "http://");
+    assert_not_contains(html, "https://");
+    assert_not_contains(html, "<script");
 }
 
 /* A browser binary on PATH, or NULL. */
@@ -491,7 +483,7 @@ static void check_scored_recording(fixture *f, scored *s)
     char *text = it_read_file(s->html, &len);
     assert_non_null(text);
     assert_debrief_text(text, s->want, s->n, s->dt, s->score);
-    assert_null(strstr(text, "id=\"incomplete\"")); /* the session ended as sessions do */
+    assert_not_contains(text, "id=\"incomplete\""); /* the session ended as sessions do */
 
     /* --debrief writes the same file again */
     assert_int_equal(unlink(s->html), 0);
@@ -574,15 +566,12 @@ static void a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_t
     start(f, extra);
     char spath[400];
     snprintf(spath, sizeof spath, "%s/instructor.script", f->it.dir);
-    FILE *fp = fopen(spath, "w");
-    assert_non_null(fp);
-    fputs("# the conditions of the day, then two faults\n"
-          "0.5  gust 3 0.5 2\n"
-          "0.5  fault TC1 lmi_drift 100\n"
-          "6.5  fault all signal_drop\n"
-          "7    end\n",
-          fp);
-    fclose(fp);
+    assert_int_equal(it_write_file(spath, "# the conditions of the day, then two faults\n"
+                                          "0.5  gust 3 0.5 2\n"
+                                          "0.5  fault TC1 lmi_drift 100\n"
+                                          "6.5  fault all signal_drop\n"
+                                          "7    end\n"),
+                     0);
     const char *const ins_args[] = {"--time-scale", COURSE_SCALE, "--script", spath, NULL};
     pid_t ins =
         it_client_start(&f->it.ps, f->it.srv.port, it_server_code(&f->it.srv, "instructor", NULL),
@@ -599,10 +588,7 @@ static void a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_t
         fail_msg("the lift was not completed (%s)", ground);
     it_sleep(0.25);
     snprintf(spath, sizeof spath, "%s/admin.script", f->it.dir);
-    fp = fopen(spath, "w");
-    assert_non_null(fp);
-    fputs("0 end_session 1\n0.5 end\n", fp);
-    fclose(fp);
+    assert_int_equal(it_write_file(spath, "0 end_session 1\n0.5 end\n"), 0);
     const char *const admin_args[] = {"--time-scale", COURSE_SCALE, "--script", spath, NULL};
     pid_t admin =
         it_client_start(&f->it.ps, f->it.srv.port, "ADMIN42", "admin", f->it.dir, admin_args);
@@ -715,8 +701,8 @@ static void assert_incomplete_debrief(const char *file, const char *html)
         !strstr(page, step) || !strstr(page, "(incomplete)</h1>"))
         fail_msg("the debrief of the crashed session is not marked incomplete to %s:\n%.2000s",
                  step, page);
-    assert_non_null(strstr(page, "<td>collision</td>"));
-    assert_non_null(strstr(page, "<td>stop_response</td>"));
+    assert_contains(page, "<td>collision</td>");
+    assert_contains(page, "<td>stop_response</td>");
     free(page);
 }
 
@@ -758,7 +744,7 @@ static void debrief_of_a_crashed_session_scores_its_catalog_row(void **state)
     assert_non_null(page);
     char want[64];
     snprintf(want, sizeof want, "%.1f / 100</span>", score);
-    assert_non_null(strstr(page, want));
+    assert_contains(page, want);
     int rows = count_of(page, "<tr class=\"deduction\">");
     free(page);
     assert_in_range(rows, 2, MAX_DED); /* the lamp post and the STOP at least */
@@ -831,16 +817,18 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(debrief_of_a_broken_recording_names_the_file, setup,
-                                        teardown),
+                                        it_fixture_teardown),
         cmocka_unit_test_setup_teardown(debrief_of_a_crashed_session_scores_its_catalog_row, setup,
-                                        teardown),
+                                        it_fixture_teardown),
         cmocka_unit_test_setup_teardown(
-            a_server_starting_after_a_crash_writes_the_crashed_sessions_debrief, setup, teardown),
+            a_server_starting_after_a_crash_writes_the_crashed_sessions_debrief, setup,
+            it_fixture_teardown),
         cmocka_unit_test_setup_teardown(
-            a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser, setup, teardown),
+            a_scripted_session_is_scored_and_its_debrief_renders_in_a_browser, setup,
+            it_fixture_teardown),
         cmocka_unit_test_setup_teardown(
             a_scripted_course_has_exactly_its_deductions_and_its_debrief_holds_them, setup,
-            teardown),
+            it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -190,17 +190,14 @@ static void a_late_viewer_sees_the_signal_in_force_and_the_targets_done(void **s
 
     /* Before anything happened: no signal, nothing done. */
     char *early = observe(&f, obs, "early");
-    assert_non_null(strstr(early, "no signal; targets done: none (0 of 2)"));
-    assert_null(strstr(early, "task complete"));
+    assert_contains(early, "no signal; targets done: none (0 of 2)");
+    assert_not_contains(early, "task complete");
     free(early);
 
     /* The lift: HOIST at 1 s, STOP at 17 s (the levers are at neutral from 15 s). */
     char sp[512];
     snprintf(sp, sizeof sp, "%s/ground.script", f.dir);
-    FILE *s = fopen(sp, "w");
-    assert_non_null(s);
-    fputs("1 signal HOIST\n17 signal STOP\n60 end\n", s);
-    assert_int_equal(fclose(s), 0);
+    assert_int_equal(it_write_file(sp, "1 signal HOIST\n17 signal STOP\n60 end\n"), 0);
     const char *oargs[] = {"--time-scale", "4", "--script", SCRIPT, NULL};
     const char *sargs[] = {"--time-scale", "4", "--script", sp, NULL};
     assert_int_gt(it_client_start(&f.ps, f.srv.port, op, "operator", f.dir, oargs), 0);
@@ -216,9 +213,9 @@ static void a_late_viewer_sees_the_signal_in_force_and_the_targets_done(void **s
         sscanf(late, "catch-up at tick %u: signal STOP from ground at tick %u", &at, &given), 2);
     assert_int_gt(given, 0);
     assert_int_ge(at, given);
-    assert_non_null(strstr(late, "(answered)"));
-    assert_non_null(strstr(late, "targets done: pad_set (1 of 2)"));
-    assert_null(strstr(late, "task complete"));
+    assert_contains(late, "(answered)");
+    assert_contains(late, "targets done: pad_set (1 of 2)");
+    assert_not_contains(late, "task complete");
     free(late);
     assert_true(it_alive(ground));
     uint32_t hoist = signal_tick_in_log(f.srv.err_path, "HOIST");

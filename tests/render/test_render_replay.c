@@ -27,6 +27,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "../support/asserts.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -41,9 +43,7 @@
 #define MAX_EVENTS 64
 
 typedef struct {
-    it_procs ps;
-    it_server srv;
-    char dir[256];
+    it_fixture it; /* the folder and the server */
     char rec[512];
     it_event ev[MAX_EVENTS]; /* crane-sim's own event log of the recorded run */
     int n_ev;
@@ -51,52 +51,40 @@ typedef struct {
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    if (!f || it_tmpdir(f->dir, sizeof f->dir, "render-replay") != 0)
+    fixture *f = it_fixture_open(sizeof *f, "render-replay");
+    if (!f)
         return -1;
     mkdir(IMG_DIR, 0755);
     char bin[512], events[512], out[512], err[512];
     it_bin(bin, sizeof bin, "crane-sim");
-    snprintf(f->rec, sizeof f->rec, "%s/lift.crec", f->dir);
-    snprintf(events, sizeof events, "%s/sim.jsonl", f->dir);
-    snprintf(out, sizeof out, "%s/sim.out", f->dir);
-    snprintf(err, sizeof err, "%s/sim.err", f->dir);
+    snprintf(f->rec, sizeof f->rec, "%s/lift.crec", f->it.dir);
+    snprintf(events, sizeof events, "%s/sim.jsonl", f->it.dir);
+    snprintf(out, sizeof out, "%s/sim.out", f->it.dir);
+    snprintf(err, sizeof err, "%s/sim.err", f->it.dir);
     const char *argv[] = {bin,    SCENARIO,   "--script", SCRIPT, "--record",
                           f->rec, "--events", events,     NULL};
-    pid_t p = it_spawn(&f->ps, argv, out, err);
-    if (p < 0 || it_wait(&f->ps, p, 120.0) != 0) {
+    pid_t p = it_spawn(&f->it.ps, argv, out, err);
+    if (p < 0 || it_wait(&f->it.ps, p, 120.0) != 0) {
         fprintf(stderr, "crane-sim did not record; see %s\n", err);
+        it_fixture_destroy(f);
         return -1;
     }
     f->n_ev = it_read_events(events, f->ev, MAX_EVENTS);
-    if (f->n_ev <= 0)
-        return -1;
-    snprintf(err, sizeof err, "%s/server.err", f->dir);
     const char *args[] = {"--scenario", SCENARIO, "--replay", f->rec, "--no-record", NULL};
-    if (it_server_start(&f->ps, &f->srv, args, err, 30.0) != 0) {
-        fprintf(stderr, "crane-server did not start; see %s\n", err);
+    if (f->n_ev <= 0 || it_fixture_serve(&f->it, args, 30.0) != 0) {
+        it_fixture_destroy(f);
         return -1;
     }
     *state = f;
     return 0;
 }
 
-static int teardown(void **state)
-{
-    fixture *f = *state;
-    if (f) {
-        it_procs_kill_all(&f->ps);
-        free(f);
-    }
-    return 0;
-}
-
 /* The code of a role's seat in one session. */
 static const char *seat_code(const fixture *f, uint32_t session, const char *role)
 {
-    for (int i = 0; i < f->srv.n_seats; i++)
-        if (f->srv.seats[i].session == session && strcmp(f->srv.seats[i].role, role) == 0)
-            return f->srv.seats[i].code;
+    for (int i = 0; i < f->it.srv.n_seats; i++)
+        if (f->it.srv.seats[i].session == session && strcmp(f->it.srv.seats[i].role, role) == 0)
+            return f->it.srv.seats[i].code;
     return NULL;
 }
 
@@ -110,7 +98,7 @@ static const msg_replay_status *wait_status(cl_client *cl, uint64_t step, float 
         if (cl_client_state(cl) == CL_STATE_JOINED && rs &&
             (step == UINT64_MAX || (rs->step == step && rs->speed == speed && !rs->playing)))
             return rs;
-        assert_true(cl_client_state(cl) <= CL_STATE_JOINED);
+        assert_int_le(cl_client_state(cl), CL_STATE_JOINED);
     }
     fail_msg("no replay status as wanted");
     return NULL;
@@ -129,7 +117,7 @@ static where prepare_replay(fixture *f, uint32_t session)
     char err[512];
     cl_client *cl = NULL;
     assert_int_equal(cl_client_create(&(cl_config){.host = "127.0.0.1",
-                                                   .port = f->srv.port,
+                                                   .port = f->it.srv.port,
                                                    .code = seat_code(f, session, "instructor"),
                                                    .name = "setup",
                                                    .welcome_timeout_s = 60,
@@ -140,7 +128,7 @@ static where prepare_replay(fixture *f, uint32_t session)
     where w = {.first = rs->first_step, .last = rs->last_step, .dt = rs->dt};
     fprintf(stderr, "replay: steps %llu..%llu, dt %.6f s\n", (unsigned long long)w.first,
             (unsigned long long)w.last, w.dt);
-    assert_true(w.last > w.first + 1000);
+    assert_cmp(w.last, >, w.first + 1000);
     w.step = w.first + (uint64_t)llround(0.4 * (double)(w.last - w.first));
     msg_instructor m = {.cmd = ICMD_SEEK, .session_id = session, .arg = w.step};
     assert_int_equal(cl_client_send_instructor(cl, &m), 0);
@@ -155,12 +143,14 @@ static where prepare_replay(fixture *f, uint32_t session)
         int found = 0;
         for (int k = 0; k < mk->n; k++)
             found |= mk->m[k].step == f->ev[i].tick;
-        assert_true(found);
+        if (!found)
+            fail_msg("no mark at step %u, where crane-sim logged a %s", f->ev[i].tick,
+                     f->ev[i].type);
     }
     cl_client_disconnect(cl, 500);
     cl_client_destroy(cl);
-    assert_true(it_file_wait_for(f->srv.err_path, "'setup'", 30.0));
-    assert_true(it_file_wait_for(f->srv.err_path, "disconnected", 30.0));
+    it_assert_file_wait_for(f->it.srv.err_path, "'setup'", 30.0);
+    it_assert_file_wait_for(f->it.srv.err_path, "disconnected", 30.0);
     return w;
 }
 
@@ -169,7 +159,7 @@ static void shoot(fixture *f, uint32_t session, const char *png)
 {
     char bin[512], conn[64], size[32], err[600];
     it_bin(bin, sizeof bin, "crane-client");
-    snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->srv.port);
+    snprintf(conn, sizeof conn, "127.0.0.1:%u", (unsigned)f->it.srv.port);
     snprintf(size, sizeof size, "%dx%d", W, H);
     snprintf(err, sizeof err, "%s.err", png);
     const char *code = seat_code(f, session, "instructor");
@@ -177,9 +167,9 @@ static void shoot(fixture *f, uint32_t session, const char *png)
     const char *argv[] = {bin,        "--connect",    conn, "--code",  code,  "--name",
                           "inst",     "--size",       size, "--msaa",  "0",   "--camera",
                           "overview", "--screenshot", png,  "--after", "2.5", NULL};
-    pid_t p = it_spawn(&f->ps, argv, NULL, err);
-    assert_true(p > 0);
-    int st = it_wait(&f->ps, p, 180.0);
+    pid_t p = it_spawn(&f->it.ps, argv, NULL, err);
+    assert_int_gt(p, 0);
+    int st = it_wait(&f->it.ps, p, 180.0);
     if (st != 0)
         fprintf(stderr, "windowed instructor exited with %d; see %s\n", st, err);
     assert_int_equal(st, 0);
@@ -277,12 +267,14 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
     hud_timeline_rect(s.w, s.h, &bx, &by, &bw, &bh);
     int ym = (int)(by + bh * 0.5f), y0 = (int)by + 2, y1 = (int)(by + bh) - 2;
     fprintf(stderr, "bar %.0f,%.0f %.0fx%.0f\n", bx, by, bw, bh);
-    assert_true(bw > 0.8f * W && by > H - 80 && by + bh < H);
+    assert_cmp(bw, >, 0.8f * W);
+    assert_cmp(by, >, H - 80);
+    assert_cmp(by + bh, <, H);
 
     /* the bar: played left of the playhead, the dark track right of it */
     double spots[100];
     int n = quiet_spots(f, &w, bx, bw, 0.02, 0.38, spots, 100);
-    assert_true(n >= 5);
+    assert_int_ge(n, 5);
     for (int i = 0; i < n; i++) {
         const uint8_t *c = px(&s, (int)lround(spots[i]), ym);
         if (!is_played(c))
@@ -290,7 +282,7 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
         assert_true(is_played(c));
     }
     n = quiet_spots(f, &w, bx, bw, 0.42, 0.99, spots, 100);
-    assert_true(n >= 10);
+    assert_int_ge(n, 10);
     for (int i = 0; i < n; i++) {
         const uint8_t *c = px(&s, (int)lround(spots[i]), ym);
         if (!is_track(c))
@@ -302,7 +294,7 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
     double hx = step_x(&w, (double)w.step, bx, bw);
     int white = count(&s, hx, 2, y0, y1, is_white);
     fprintf(stderr, "playhead at x %.1f: %d white pixels\n", hx, white);
-    assert_true(white >= y1 - y0 + 1);
+    assert_int_ge(white, y1 - y0 + 1);
     assert_int_equal(count(&s, hx + 20, 2, y0, y1, is_white), 0);
 
     /* the marks: each logged signal blue, the completion green, at its step's x */
@@ -322,14 +314,18 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
         int k = count(&s, x, 2, y0, y1, sig ? is_blue : is_green);
         fprintf(stderr, "%s at step %u -> x %.1f: %d pixels in its colour\n", f->ev[i].type,
                 f->ev[i].tick, x, k);
-        assert_true(k >= y1 - y0 + 1);
+        assert_int_ge(k, y1 - y0 + 1);
         /* and the bar 8 px beside it is not in that colour */
-        assert_true(count(&s, x + 8, 0, y0, y1, sig ? is_blue : is_green) == 0 ||
-                    count(&s, x - 8, 0, y0, y1, sig ? is_blue : is_green) == 0);
+        int right = count(&s, x + 8, 0, y0, y1, sig ? is_blue : is_green);
+        int left = count(&s, x - 8, 0, y0, y1, sig ? is_blue : is_green);
+        if (right != 0 && left != 0)
+            fail_msg("8 px either side of the mark at x %.1f: %d and %d pixels in its colour, "
+                     "want 0 on one side",
+                     x, left, right);
         signals += sig;
         completes += done;
     }
-    assert_true(signals >= 4);
+    assert_int_ge(signals, 4);
     assert_int_equal(completes, 1);
 
     /* PAUSED in yellow in the top row's right end */
@@ -338,7 +334,7 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
         for (int x = (int)(bx + bw) - 110; x < (int)(bx + bw); x++)
             yellow += is_yellow(px(&s, x, y));
     fprintf(stderr, "PAUSED: %d yellow pixels\n", yellow);
-    assert_true(yellow > 40);
+    assert_int_gt(yellow, 40);
     free(s.rgb);
 
     /* the live session's window: no timeline, so no blue marks along that row */
@@ -349,7 +345,7 @@ static void test_the_replay_timeline_shows_the_playhead_and_the_marks(void **sta
     for (int x = (int)bx; x < (int)(bx + bw); x++)
         blue += is_blue(px(&l, x, ym));
     fprintf(stderr, "live session: %d blue pixels along the bar's row\n", blue);
-    assert_true(blue < 3);
+    assert_int_lt(blue, 3);
     free(l.rgb);
 }
 
@@ -357,7 +353,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_the_replay_timeline_shows_the_playhead_and_the_marks,
-                                        setup, teardown),
+                                        setup, it_fixture_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
