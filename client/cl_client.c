@@ -88,6 +88,13 @@ struct cl_client {
     proto_input_frame hist[PROTO_INPUT_REDUNDANCY]; /* newest first */
     int n_hist;
     double input_period, next_input;
+    /* Ticked input (cl_client_queue_input()): the frames queued and not yet sent, oldest
+     * first, and the tick of the newest queued. hist then holds ticked frames. */
+    int ticked;
+    proto_input_frame plan[CL_INPUT_PLAN];
+    int plan_head, plan_n;
+    uint32_t plan_tick;
+    double last_input_at;
 
     /* snapshot loss from the gaps in the server's sequence byte: the last CL_LOSS_WINDOW
      * gaps (1: none lost), their sum, and the newest sequence byte */
@@ -307,6 +314,9 @@ static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double no
     /* The first input goes out before the caller sets one: the operator's knobs start where
      * the scenario does (docs/protocol.md 4.4), so it changes no switch. */
     memset(&cl->input, 0, sizeof cl->input);
+    cl->ticked = 0; /* a new seat starts without ticks: nothing queued is meant for it */
+    cl->plan_n = 0;
+    cl->n_hist = 0;
     if (cl->welcome.role == ROLE_OPERATOR && cl->welcome.crane >= 0)
         cl->input.switches = script_initial_switches(cl->scn, cl->welcome.crane);
 }
@@ -645,14 +655,10 @@ static int16_t lever_q(double v)
     return (int16_t)lround(v * 32767.0);
 }
 
-static void send_input(cl_client *cl)
+/* Sends frame f (its seq is set here) with up to PROTO_INPUT_REDUNDANCY - 1 frames before it. */
+static void send_frame(cl_client *cl, proto_input_frame f, double now)
 {
-    proto_input_frame f;
-    memset(&f, 0, sizeof f);
     f.seq = ++cl->input_seq;
-    for (int k = 0; k < SIM_MAX_AXES; k++)
-        f.lever[k] = lever_q(cl->input.lever[k]);
-    f.switches = cl->input.switches;
     memmove(&cl->hist[1], &cl->hist[0], sizeof cl->hist[0] * (PROTO_INPUT_REDUNDANCY - 1));
     cl->hist[0] = f;
     if (cl->n_hist < PROTO_INPUT_REDUNDANCY)
@@ -663,9 +669,39 @@ static void send_input(cl_client *cl)
     m.ack_tick = cl->have_latest ? cl->latest.tick : 0;
     m.n_axes = (uint8_t)cl->scn->cranes[cl->welcome.crane].n_axes;
     m.n_frames = (uint8_t)cl->n_hist;
+    m.ticked = (uint8_t)cl->ticked;
     memcpy(m.frames, cl->hist, sizeof m.frames);
     if (send_msg(cl, PROTO_CH_STATE, proto_encode_input(cl->out, sizeof cl->out, &m), 0) == 0)
         cl->stats.inputs_sent++;
+    cl->last_input_at = now;
+}
+
+/* The operator's input when it is due. Without ticks: the current levers, one frame a period.
+ * Ticked: every queued frame, each in a message of its own with the ones before it, so a
+ * burst after the caller was held up keeps the redundancy of one frame a period; a period
+ * with nothing queued sends an ACK now and then instead, as the acknowledgement. */
+static void send_input(cl_client *cl, double now)
+{
+    if (!cl->ticked) {
+        proto_input_frame f;
+        memset(&f, 0, sizeof f);
+        for (int k = 0; k < SIM_MAX_AXES; k++)
+            f.lever[k] = lever_q(cl->input.lever[k]);
+        f.switches = cl->input.switches;
+        send_frame(cl, f, now);
+        return;
+    }
+    if (cl->plan_n == 0) {
+        if (cl->have_latest && now - cl->last_input_at >= ACK_KEEPALIVE_S * cl->cfg.time_scale &&
+            now - cl->last_ack_at >= ACK_KEEPALIVE_S * cl->cfg.time_scale)
+            send_ack(cl, cl->latest.tick, now);
+        return;
+    }
+    while (cl->plan_n > 0) {
+        send_frame(cl, cl->plan[cl->plan_head], now);
+        cl->plan_head = (cl->plan_head + 1) % CL_INPUT_PLAN;
+        cl->plan_n--;
+    }
 }
 
 /* A connect attempt that has not connected after this long starts again with a new cookie
@@ -718,7 +754,7 @@ static void housekeeping(cl_client *cl, double now)
     }
     if (cl->state == CL_STATE_JOINED && cl->welcome.role == ROLE_OPERATOR &&
         cl->welcome.crane >= 0 && now >= cl->next_input) {
-        send_input(cl);
+        send_input(cl, now);
         cl->next_input += cl->input_period;
         if (cl->next_input < now - 0.1) /* we were not called for a while: no burst */
             cl->next_input = now + cl->input_period;
@@ -842,6 +878,38 @@ int cl_client_set_input(cl_client *cl, const crane_input *in)
         return CL_ESTATE;
     if (cl->welcome.role != ROLE_OPERATOR || cl->welcome.crane < 0)
         return CL_EROLE;
+    cl->input = *in;
+    cl->input_set = 1;
+    /* Levers for now: whatever was queued for later is dropped, here and (by the untimed
+     * frame) at the server. */
+    if (cl->ticked)
+        cl->n_hist = 0;
+    cl->ticked = 0;
+    cl->plan_n = 0;
+    return 0;
+}
+
+int cl_client_queue_input(cl_client *cl, const crane_input *in, uint32_t tick)
+{
+    if (!cl->joined)
+        return CL_ESTATE;
+    if (cl->welcome.role != ROLE_OPERATOR || cl->welcome.crane < 0)
+        return CL_EROLE;
+    if ((cl->ticked && (int32_t)(tick - cl->plan_tick) < 0) || cl->plan_n >= CL_INPUT_PLAN)
+        return CL_EINVAL;
+    if (!cl->ticked) {
+        /* The redundant copies of one message are all ticked or all not. */
+        cl->n_hist = 0;
+        cl->ticked = 1;
+    }
+    proto_input_frame *f = &cl->plan[(cl->plan_head + cl->plan_n) % CL_INPUT_PLAN];
+    memset(f, 0, sizeof *f);
+    f->tick = tick;
+    for (int k = 0; k < SIM_MAX_AXES; k++)
+        f->lever[k] = lever_q(in->lever[k]);
+    f->switches = in->switches;
+    cl->plan_n++;
+    cl->plan_tick = tick;
     cl->input = *in;
     cl->input_set = 1;
     return 0;

@@ -273,8 +273,20 @@ int cl_client_request_list(cl_client *cl);
 double cl_client_now(const cl_client *cl);
 
 /* Operator: the lever frame to send from now on (copied). CL_EROLE for other roles,
- * CL_ESTATE before the welcome. Values outside [-1, 1] are clamped, NaN becomes 0. */
+ * CL_ESTATE before the welcome. Values outside [-1, 1] are clamped, NaN becomes 0. The
+ * server applies it when it arrives; frames queued with cl_client_queue_input() and not yet
+ * applied are dropped. */
 int cl_client_set_input(cl_client *cl, const crane_input *in);
+/* Operator: the lever frame meant for the step from world tick `tick` on (the snapshots'
+ * ticks), sent at the next input time as a ticked INPUT (docs/protocol.md 4.4): the server
+ * applies it at that tick however early it came, and releases the levers at a tick that no
+ * frame was sent for (after a 250 ms grace). A caller that knows its levers ahead (a script)
+ * queues them ahead; at most CL_INPUT_PLAN frames wait to be sent, and the server takes a
+ * frame at most its deadman time (250 ms; N s at --time-scale N > 1) ahead of its tick.
+ * Ticks must not decrease from one call to the next. Returns 0, CL_EINVAL (a tick before
+ * the previous one's, or CL_INPUT_PLAN frames unsent), CL_EROLE, CL_ESTATE. */
+int cl_client_queue_input(cl_client *cl, const crane_input *in, uint32_t tick);
+#define CL_INPUT_PLAN 256
 /* Signal person: sends a hand signal (sim_signal number) to every crane. */
 int cl_client_send_signal(cl_client *cl, int signal, int move_slowly);
 /* As cl_client_send_signal, to the crane of index `crane` of the session's scenario only

@@ -25,6 +25,12 @@
 #include <string.h>
 
 #define MAX_SIGNALS_PER_STEP 16
+/* An operator's script sends its levers this far ahead (wall seconds, so N times as much
+ * session time at --time-scale N), ticked for the tick they are meant for: a bot the machine
+ * does not run for up to this long still moves its crane on time. Below the server's deadman
+ * time (250 ms, 1 s of wall time at N > 1), which bounds how far ahead it takes them. */
+#define PLAN_LEAD_WALL_S 0.2
+#define PLAN_MAX_FRAMES 200 /* and never more frames ahead than this (CL_INPUT_PLAN) */
 /* How long an admin's open waits for its session before the script goes on. */
 #define OPEN_WAIT_S 3.0
 
@@ -47,6 +53,11 @@ typedef struct {
      * is the newest operator join seen, our own join until another comes. */
     int have_crew;
     uint32_t crew_tick, last_operator_join;
+    /* An operator's plan: the tick of the next frame to queue (valid once planning), and
+     * the script's end time (INFINITY without an end line). */
+    int planning;
+    uint32_t plan_tick;
+    double end_t;
     uint64_t n_lagged; /* events that arrived with the server clock running */
     double event_lag_max, event_lag_sum; /* server time now - event time, at arrival */
     proto_view view;
@@ -133,6 +144,9 @@ static int on_joined(bot *b)
             return APP_EXIT_RUNTIME;
         }
         b->have_script = 1;
+        b->end_t = b->sc.n > 0 && b->sc.cmd[b->sc.n - 1].kind == SCMD_END
+                       ? b->sc.cmd[b->sc.n - 1].t
+                       : INFINITY;
     }
     if (w->role == ROLE_OPERATOR && w->crane >= 0) {
         /* The knobs start where the scenario does, so the first input (sent before the
@@ -250,6 +264,34 @@ static int crew_complete(bot *b)
     return 1;
 }
 
+/* An operator's levers, queued ahead for the ticks they are meant for (cl_client_queue_input):
+ * one frame per input period up to PLAN_LEAD_WALL_S ahead of the newest snapshot's tick, each
+ * sampled in the middle of its first step as crane-sim samples every step. The script's
+ * levers are a function of its time alone (docs/script-format.md, "Playback"), so sampling
+ * them ahead gives what playing them then would. */
+static void plan_levers(bot *b, uint32_t latest_tick)
+{
+    const cl_welcome *w = cl_client_welcome(b->cl);
+    double k = b->o->time_scale > 0 ? b->o->time_scale : 1.0;
+    double period = 1.0 / (w->tick_hz > 0 ? w->tick_hz : 60);
+    uint32_t step = (uint32_t)fmax(1.0, round(period / w->dt));
+    double frames = fmin(PLAN_LEAD_WALL_S * k / period, PLAN_MAX_FRAMES);
+    uint32_t horizon = latest_tick + step * (uint32_t)frames;
+    if (!b->planning) {
+        b->planning = 1;
+        b->plan_tick = latest_tick > b->crew_tick ? latest_tick : b->crew_tick;
+    }
+    while ((int32_t)(horizon - b->plan_tick) >= 0) {
+        double t = (double)((int64_t)b->plan_tick - (int64_t)b->crew_tick) * w->dt + 0.5 * w->dt;
+        world_inputs in;
+        memset(&in, 0, sizeof in);
+        script_play(&b->sc, t, &in, NULL, NULL, 0);
+        if (cl_client_queue_input(b->cl, &in.crane[w->crane], b->plan_tick) != 0)
+            break; /* the queue is full: the rest next time */
+        b->plan_tick += step;
+    }
+}
+
 /* Plays the script up to the session time of the newest snapshot, counted from the tick at
  * which the crew became complete. Returns 1 when the script has ended.
  *
@@ -279,16 +321,16 @@ static int play_script(bot *b)
     if (!latest || !b->have_crew || (int64_t)latest->tick < (int64_t)b->crew_tick)
         return 0;
     double t = (double)((int64_t)latest->tick - (int64_t)b->crew_tick) * w->dt;
+    if (w->role == ROLE_OPERATOR && w->crane >= 0) {
+        plan_levers(b, latest->tick);
+        return t >= b->end_t;
+    }
     /* script_play rewinds on an earlier time, which would repeat hand signals. */
     if (t < b->script_t)
         t = b->script_t;
     b->script_t = t;
-    world_inputs in;
-    memset(&in, 0, sizeof in);
     script_cmd sigs[MAX_SIGNALS_PER_STEP];
-    int n = script_play(&b->sc, t, &in, NULL, sigs, MAX_SIGNALS_PER_STEP);
-    if (w->role == ROLE_OPERATOR && w->crane >= 0)
-        cl_client_set_input(b->cl, &in.crane[w->crane]);
+    int n = script_play(&b->sc, t, NULL, NULL, sigs, MAX_SIGNALS_PER_STEP);
     if (w->role == ROLE_SIGNAL)
         for (int i = 0; i < n; i++)
             cl_client_send_signal_to(b->cl, sigs[i].axis, sigs[i].on, sigs[i].crane);

@@ -14,8 +14,9 @@
  *  WELCOME 2:  u32 client_id | u8 role | i8 crane | u32 session_id | u16 tick_hz |
  *              u16 snapshot_hz | f64 dt | u32 tick | var scenario_len | scenario bytes
  *  REJECT 3:   u8 reason | str(127) text
- *  INPUT 4:    var ack_tick | u8 n_axes | u8 n_frames |
+ *  INPUT 4:    var ack_tick | u8 n_axes | u8 n_frames (bit 7: ticked, bits 0-6: 1..4) |
  *              n_frames x { var seq (frame 0) or var gap = previous seq - seq (>= 1) |
+ *                           [ticked: var tick (frame 0) or var previous tick - tick (>= 0)] |
  *                           n_axes x i16 lever | var switches (SIM_SW_KNOWN bits only,
  *                           heave field 0..2) }
  *  ACK 5:      var ack_tick
@@ -201,6 +202,8 @@ static int input_ok(const msg_input *m)
     for (int f = 0; f < m->n_frames; f++) {
         if (f > 0 && m->frames[f].seq >= m->frames[f - 1].seq)
             return 0; /* newest first, strictly decreasing */
+        if (m->ticked && f > 0 && m->frames[f].tick > m->frames[f - 1].tick)
+            return 0; /* a newer frame is never meant for an earlier tick */
         for (int a = 0; a < m->n_axes; a++)
             if (m->frames[f].lever[a] < -32767)
                 return 0;
@@ -216,15 +219,17 @@ int proto_encode_input(uint8_t *buf, size_t cap, const msg_input *m)
     int rc = writer_open(&w, buf, cap, m);
     if (rc)
         return rc;
-    if (!input_ok(m))
+    if (!input_ok(m) || m->ticked > 1)
         return PROTO_EINVAL;
     proto__write_header(&w, MSG_INPUT);
     proto_write_varint(&w, m->ack_tick);
     proto__write_u8(&w, m->n_axes);
-    proto__write_u8(&w, m->n_frames);
+    proto__write_u8(&w, (uint8_t)(m->n_frames | (m->ticked ? PROTO_INPUT_TICKED : 0u)));
     for (int f = 0; f < m->n_frames; f++) {
         const proto_input_frame *fr = &m->frames[f];
         proto_write_varint(&w, f == 0 ? fr->seq : m->frames[f - 1].seq - fr->seq);
+        if (m->ticked)
+            proto_write_varint(&w, f == 0 ? fr->tick : m->frames[f - 1].tick - fr->tick);
         for (int a = 0; a < m->n_axes; a++)
             proto__write_u16(&w, (uint16_t)fr->lever[a]);
         proto_write_varint(&w, fr->switches);
@@ -243,7 +248,9 @@ int proto_decode_input(const uint8_t *buf, size_t len, msg_input *m)
         return rc;
     m->ack_tick = proto__read_varint_max(&r, UINT32_MAX);
     m->n_axes = proto__read_u8(&r);
-    m->n_frames = proto__read_u8(&r);
+    uint8_t nf = proto__read_u8(&r);
+    m->ticked = (uint8_t)((nf & PROTO_INPUT_TICKED) ? 1 : 0);
+    m->n_frames = (uint8_t)(nf & ~PROTO_INPUT_TICKED);
     if (!r.error &&
         (m->n_axes > SIM_MAX_AXES || m->n_frames < 1 || m->n_frames > PROTO_INPUT_REDUNDANCY))
         proto__reader_fail(&r, PROTO_ERANGE);
@@ -257,6 +264,15 @@ int proto_decode_input(const uint8_t *buf, size_t len, msg_input *m)
             if (!r.error && gap == 0)
                 proto__reader_fail(&r, PROTO_ERANGE);
             fr->seq = prev - gap;
+        }
+        if (m->ticked) {
+            /* Frame 0's tick, then each older frame's distance below the one before it (0 when
+             * two frames are meant for the same tick), never below tick 0. */
+            if (f == 0)
+                fr->tick = proto__read_varint_max(&r, UINT32_MAX);
+            else
+                fr->tick = m->frames[f - 1].tick -
+                           proto__read_varint_max(&r, m->frames[f - 1].tick);
         }
         for (int a = 0; a < m->n_axes; a++) {
             fr->lever[a] = (int16_t)proto__read_u16(&r);

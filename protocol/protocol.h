@@ -187,11 +187,18 @@ typedef struct {
 /* ------------------------------------------------------------------------------------------
  * Operator input: the current frame plus up to PROTO_INPUT_REDUNDANCY - 1 earlier ones, so
  * one lost packet loses nothing. Levers are quantised to 1/32767.
+ *
+ * A ticked input (ticked = 1, bit 7 of the n_frames byte on the wire) carries in every frame
+ * the world tick it is meant for: the server applies the frame at that tick, however early
+ * it came, and releases the levers when it reaches a tick that no frame was sent for
+ * (docs/protocol.md 4.4). An input without ticks is applied when it arrives.
  */
 #define PROTO_INPUT_REDUNDANCY 4
+#define PROTO_INPUT_TICKED 0x80u /* the n_frames byte's flag: the frames carry ticks */
 
 typedef struct {
     uint32_t seq;
+    uint32_t tick;               /* ticked inputs: the world tick it is meant for; else 0 */
     int16_t lever[SIM_MAX_AXES]; /* lever * 32767 */
     uint32_t switches;           /* SIM_SW_* */
 } proto_input_frame;
@@ -200,6 +207,7 @@ typedef struct {
     uint32_t ack_tick; /* last snapshot tick received */
     uint8_t n_axes;
     uint8_t n_frames; /* 1..PROTO_INPUT_REDUNDANCY, newest first */
+    uint8_t ticked;   /* 1: every frame's tick is sent (ticks do not rise from newest to oldest) */
     proto_input_frame frames[PROTO_INPUT_REDUNDANCY];
 } msg_input;
 
@@ -327,7 +335,8 @@ typedef enum {
     PEV_WIND_SET = 39, /* value = speed (m/s), point.x = direction (rad) */
     PEV_FAULT = 40,    /* b = fault name */
     PEV_SESSION_ENDED = 41,
-    PEV_DEADMAN = 42,           /* a = crane: no input for 250 ms, levers to neutral */
+    PEV_DEADMAN = 42,           /* a = crane: no input for 250 ms (ticked: none for the
+                                 * tick, 250 ms past the last one's), levers to neutral */
     PEV_RECORDING_STOPPED = 43, /* b = why (the session goes on unrecorded) */
     PEV_REPLAY_DIVERGED = 44,   /* replay: the re-simulated state's hash differs from the
                                  * recorded one at step value; a = "step N" */

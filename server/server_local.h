@@ -246,6 +246,20 @@ enum {
 #define SV_FAULT_SLEW_CREEP 0.03 /* slew lever while FAULT_SLEW_BRAKE and it is released */
 #define SV_SLEW_RELEASED 0.01    /* a slew lever within this of 0 is released */
 
+/* Ticked input (docs/protocol.md 4.4): frames wait in a ring per crane until their tick. A
+ * frame holds SV_INPUT_GRACE_MS of session time past its tick; at a tick later than that with
+ * no newer frame due, the levers go to neutral (the deadman, by the tick). A frame may be meant
+ * for at most the deadman time (deadman_ms) ahead of the tick it arrives at, so a station that
+ * stops keeps its crane moving no longer than an unticked one would. */
+#define SV_INPUT_QUEUE 256
+#define SV_INPUT_GRACE_MS 250
+
+typedef struct {
+    uint32_t tick;
+    uint32_t switches;
+    int16_t lever[SIM_MAX_AXES];
+} sv_input_frame;
+
 typedef struct {
     int n_axes;
     int hoist_axis;    /* first AXIS_HOIST, or -1 */
@@ -259,20 +273,33 @@ typedef struct {
     int deadman; /* tripped: levers neutral until input resumes */
     uint64_t last_input_ms;
     uint64_t deadman_ms; /* SV_DEADMAN_MS, times --time-scale (sv_session_tick sets it) */
+    uint32_t ahead_ticks; /* deadman_ms in world ticks: how far ahead a ticked frame may be */
     double lever[SIM_MAX_AXES]; /* held lever state from the newest frame */
     uint32_t switches;
     unsigned faults; /* SV_FAULT_* */
     double lmi_drift_pct; /* FAULT_LMI_DRIFT's error (%), re-applied after a reset */
     double slew_last; /* the sign of the last slew lever that moved it (+1 / -1) */
+    /* Ticked frames: ticked = 1 while the levers come from one (the deadman then goes by the
+     * tick: cur_tick + grace), have_tick once a ticked frame was taken (last_tick: the newest
+     * one's tick, queued or applied), and the frames not yet due, oldest first. */
+    int ticked, have_tick;
+    uint32_t cur_tick, last_tick;
+    int q_head, q_n;
+    sv_input_frame queue[SV_INPUT_QUEUE];
 } sv_crane_ctl;
 
 /* Results of sv_input_apply(). */
 typedef struct {
-    int applied; /* frames newer than the last applied one */
+    int applied; /* frames newer than the last applied one (ticked: taken into the queue) */
     int stale;   /* frames at or before it (redundant copies, duplicates, reordering) */
-    int invalid; /* frames with a lever of -32768 */
+    int invalid; /* frames with a lever of -32768; ticked: meant for a tick before the
+                  * previous frame's, or further ahead than the deadman time */
+    int dropped; /* ticked frames that found the queue full (not taken: a resend may come) */
     uint32_t switches_before; /* the switches before this message (compare: changed?) */
 } sv_input_result;
+
+/* What sv_input_due() did (bits). */
+enum { SV_DUE_APPLIED = 1, SV_DUE_DEADMAN = 2 };
 
 void sv_input_init(sv_crane_ctl *c, const crane_def *cd);
 /* The k-th switch that differs between before and after as "name=state" ("heave=crane",
@@ -283,11 +310,19 @@ int sv_input_switch_text(uint32_t before, uint32_t after, int k, char *out, size
 void sv_input_operator_joined(sv_crane_ctl *c, int slot, uint64_t now_ms);
 /* The operator left: the crane halts (brakes) and the levers go neutral. */
 void sv_input_operator_left(sv_crane_ctl *c);
-/* Applies a decoded input message from the crane's operator. Returns SV_EINVAL (nothing
- * applied) when n_axes does not match, else 0 and the counts in *res. */
-int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, sv_input_result *res);
+/* Applies a decoded input message from the crane's operator, which arrived at now_ms with the
+ * world at tick now_tick. Frames without ticks set the levers at once (and drop any ticked
+ * frames still waiting); ticked ones wait for their tick (sv_input_due()). Returns SV_EINVAL
+ * (nothing applied) when n_axes does not match, else 0 and the counts in *res. */
+int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, uint32_t now_tick,
+                   sv_input_result *res);
+/* Before the step from world tick `tick`: takes the ticked frames due by then (the newest sets
+ * the levers and switches; *switches_before gets the switches before them), then trips the
+ * deadman when the levers come from a ticked frame more than grace_ticks old. Returns
+ * SV_DUE_* bits: APPLIED when a frame was taken, DEADMAN when it tripped (once). */
+int sv_input_due(sv_crane_ctl *c, uint32_t tick, uint32_t grace_ticks, uint32_t *switches_before);
 /* The deadman at now_ms: returns 1 once when it trips (no input for c->deadman_ms from an
- * operator who has sent some), 0 otherwise. */
+ * operator who has sent some, while the levers come from a frame without a tick), 0 otherwise. */
 int sv_input_deadman(sv_crane_ctl *c, uint64_t now_ms);
 /* The crane's input for the next step: held levers, faults, HALT. */
 void sv_input_fill(const sv_crane_ctl *c, crane_input *out);

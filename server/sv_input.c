@@ -7,6 +7,12 @@
  * Instructor faults act here, between the operator's levers and the world. Times are
  * passed in (ms); nothing reads a clock.
  *
+ * Ticked frames (docs/protocol.md 4.4) carry the world tick they are meant for: they wait in
+ * a ring until the step from that tick (sv_input_due()), so a client the machine did not run
+ * for a moment, which had sent its levers ahead, moves its crane on time; and a client that
+ * has sent nothing for the tick the world is at gets its levers released after a short grace
+ * (SV_INPUT_GRACE_MS) rather than held, the deadman of a station that stalled.
+ *
  * Switches: the halt and the LMI key-switch are the operator's hands and go with them (to
  * neutral on a deadman or when the operator leaves), and so is the horn; the selectors (heave
  * compensation, configuration, hoist gear) stay where they were set, as the knobs in a cab do, so
@@ -31,6 +37,7 @@ void sv_input_init(sv_crane_ctl *c, const crane_def *cd)
     c->slew_axis = -1;
     c->operator_slot = -1;
     c->deadman_ms = SV_DEADMAN_MS;
+    c->ahead_ticks = 30;
     c->slew_last = 1.0;
     for (int a = 0; a < cd->n_axes; a++) {
         if (cd->axes[a].kind == AXIS_HOIST && c->hoist_axis < 0)
@@ -51,6 +58,8 @@ void sv_input_operator_joined(sv_crane_ctl *c, int slot, uint64_t now_ms)
     c->last_input_ms = now_ms;
     memset(c->lever, 0, sizeof c->lever);
     c->switches &= SW_SELECTORS;
+    c->ticked = c->have_tick = 0;
+    c->q_head = c->q_n = 0;
 }
 
 void sv_input_operator_left(sv_crane_ctl *c)
@@ -61,6 +70,8 @@ void sv_input_operator_left(sv_crane_ctl *c)
     c->deadman = 0;
     memset(c->lever, 0, sizeof c->lever);
     c->switches &= SW_SELECTORS;
+    c->ticked = c->have_tick = 0;
+    c->q_head = c->q_n = 0;
 }
 
 /* seq a is newer than b, modulo 2^32. */
@@ -69,7 +80,45 @@ static int seq_newer(uint32_t a, uint32_t b)
     return (int32_t)(a - b) > 0;
 }
 
-int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, sv_input_result *res)
+/* tick a is later than b, modulo 2^32 (the wire's ticks are the world's low 32 bits). */
+static int tick_after(uint32_t a, uint32_t b)
+{
+    return (int32_t)(a - b) > 0;
+}
+
+static void take_levers(sv_crane_ctl *c, const int16_t *lever, uint32_t switches)
+{
+    for (int a = 0; a < c->n_axes; a++)
+        c->lever[a] = (double)lever[a] / 32767.0;
+    if (c->slew_axis >= 0 && fabs(c->lever[c->slew_axis]) > SV_SLEW_RELEASED)
+        c->slew_last = c->lever[c->slew_axis] > 0 ? 1.0 : -1.0;
+    /* The decoder refuses unknown bits; the mask keeps a caller that skipped it safe. */
+    if (sim_switches_valid(switches))
+        c->switches = switches & SIM_SW_KNOWN;
+}
+
+/* A ticked frame into the queue; returns 0, or 1 (invalid: meant for a tick before the
+ * previous frame's, or too far ahead), or 2 (the queue is full). */
+static int queue_frame(sv_crane_ctl *c, const proto_input_frame *f, uint32_t now_tick)
+{
+    if (c->have_tick && tick_after(c->last_tick, f->tick))
+        return 1;
+    if (tick_after(f->tick, now_tick + c->ahead_ticks))
+        return 1;
+    if (c->q_n >= SV_INPUT_QUEUE)
+        return 2;
+    sv_input_frame *q = &c->queue[(c->q_head + c->q_n) % SV_INPUT_QUEUE];
+    q->tick = f->tick;
+    q->switches = f->switches;
+    memcpy(q->lever, f->lever, sizeof q->lever);
+    c->q_n++;
+    c->have_tick = 1;
+    c->last_tick = f->tick;
+    return 0;
+}
+
+int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, uint32_t now_tick,
+                   sv_input_result *res)
 {
     memset(res, 0, sizeof *res);
     if (m->n_axes != c->n_axes || m->n_frames < 1 || m->n_frames > PROTO_INPUT_REDUNDANCY)
@@ -101,30 +150,69 @@ int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, sv_inpu
             res->invalid++;
             continue;
         }
+        if (m->ticked) {
+            int q = queue_frame(c, f, now_tick);
+            if (q == 1) {
+                res->invalid++;
+                continue;
+            }
+            if (q == 2) {
+                /* The sequence stays where it was, so a resend of it and the newer ones can
+                 * still be taken once the queue has room. */
+                res->dropped += n - k;
+                break;
+            }
+        }
         c->have_seq = 1;
         c->last_seq = f->seq;
         res->applied++;
         newest = f;
     }
+    res->switches_before = c->switches;
     if (newest) {
-        for (int a = 0; a < c->n_axes; a++)
-            c->lever[a] = (double)newest->lever[a] / 32767.0;
-        if (c->slew_axis >= 0 && fabs(c->lever[c->slew_axis]) > SV_SLEW_RELEASED)
-            c->slew_last = c->lever[c->slew_axis] > 0 ? 1.0 : -1.0;
-        res->switches_before = c->switches;
-        /* The decoder refuses unknown bits; the mask keeps a caller that skipped it safe. */
-        if (sim_switches_valid(newest->switches))
-            c->switches = newest->switches & SIM_SW_KNOWN;
+        if (!m->ticked) {
+            take_levers(c, newest->lever, newest->switches);
+            /* Levers for now replace any meant for later. */
+            c->ticked = 0;
+            c->q_head = c->q_n = 0;
+            c->deadman = 0;
+        }
         c->last_input_ms = now_ms;
         c->armed = 1;
-        c->deadman = 0;
     }
     return 0;
 }
 
+int sv_input_due(sv_crane_ctl *c, uint32_t tick, uint32_t grace_ticks, uint32_t *switches_before)
+{
+    int r = 0;
+    *switches_before = c->switches;
+    const sv_input_frame *f = NULL;
+    while (c->q_n > 0 && !tick_after(c->queue[c->q_head].tick, tick)) {
+        f = &c->queue[c->q_head];
+        c->q_head = (c->q_head + 1) % SV_INPUT_QUEUE;
+        c->q_n--;
+    }
+    /* f stays valid: taking frames out of the ring writes nothing into it. */
+    if (f && c->operator_slot >= 0) {
+        take_levers(c, f->lever, f->switches);
+        c->ticked = 1;
+        c->cur_tick = f->tick;
+        c->deadman = 0;
+        r |= SV_DUE_APPLIED;
+    }
+    if (c->ticked && !c->deadman && c->operator_slot >= 0 &&
+        tick_after(tick, c->cur_tick + grace_ticks)) {
+        c->deadman = 1;
+        memset(c->lever, 0, sizeof c->lever);
+        r |= SV_DUE_DEADMAN;
+    }
+    return r;
+}
+
 int sv_input_deadman(sv_crane_ctl *c, uint64_t now_ms)
 {
-    if (c->operator_slot < 0 || !c->armed || c->deadman)
+    if (c->operator_slot < 0 || !c->armed || c->deadman || c->ticked)
         return 0;
     if (now_ms - c->last_input_ms < c->deadman_ms)
         return 0;

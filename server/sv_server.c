@@ -865,16 +865,20 @@ static void on_input(sv_server *srv, int slot, sv_session *s, const uint8_t *buf
         return;
     }
     sv_input_result res;
-    if (sv_input_apply(&s->crane[cl->crane], &m, now_ms, &res) != 0) {
+    if (sv_input_apply(&s->crane[cl->crane], &m, now_ms, sv_session_tick_now(s), &res) != 0) {
         note_bad(srv, slot, now_ms, "input (axis count)", PROTO_ERANGE);
         return;
     }
     /* Redundant copies of applied frames are expected; a message with nothing new
      * (a duplicate, or one overtaken by a later one) is what counts as stale. */
-    if (res.applied == 0 && res.stale > 0)
+    if (res.applied == 0 && (res.stale > 0 || res.dropped > 0))
         cl->n_stale++;
     for (int i = 0; i < res.invalid; i++)
-        note_bad(srv, slot, now_ms, "input (lever -32768)", PROTO_ERANGE);
+        note_bad(srv, slot, now_ms,
+                 m.ticked ? "input (lever -32768, or a tick before the previous frame's or "
+                            "beyond the deadman time ahead)"
+                          : "input (lever -32768)",
+                 PROTO_ERANGE);
     if (res.applied > 0 && res.switches_before != s->crane[cl->crane].switches)
         sv_input_announce(srv, s, cl->crane, res.switches_before);
 }

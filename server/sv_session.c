@@ -476,20 +476,35 @@ static void anemometer(sv_session *s, proto_state *st)
     proto_state_set_wind(st, s->anemo_mps, s->anemo_dir_rad);
 }
 
+/* Before the step from the world's current tick: the ticked frames due by then, the deadman
+ * by the tick, and every crane's input (recorded when it changed). Messages, faults and
+ * operator loss change inputs between ticks; ticked frames at any step. */
+static void inputs_for_step(sv_server *srv, sv_session *s)
+{
+    const scenario *sc = s->sc;
+    uint32_t tick = sv_session_tick_now(s);
+    uint32_t grace = (uint32_t)llround(SV_INPUT_GRACE_MS / 1000.0 / sc->dt);
+    for (int c = 0; c < sc->n_cranes; c++) {
+        uint32_t before;
+        int r = sv_input_due(&s->crane[c], tick, grace, &before);
+        if (r & SV_DUE_DEADMAN)
+            sv_session_emit(srv, s, PEV_DEADMAN, sc->cranes[c].id, "", v3(0, 0, 0),
+                            SV_INPUT_GRACE_MS / 1000.0);
+        if ((r & SV_DUE_APPLIED) && before != s->crane[c].switches)
+            sv_input_announce(srv, s, c, before);
+        sv_input_fill(&s->crane[c], &s->in.crane[c]);
+    }
+    sv_record_inputs(s);
+}
+
 static void step_world(sv_server *srv, sv_session *s)
 {
     const scenario *sc = s->sc;
     s->step_acc += srv->tick_s;
     /* The tolerance keeps 1/60 s in steps of 1/120 s at exactly two steps per tick. */
-    for (int first = 1; s->step_acc >= sc->dt * (1.0 - 1e-9); first = 0) {
+    while (s->step_acc >= sc->dt * (1.0 - 1e-9)) {
         s->step_acc -= sc->dt;
-        /* The inputs change only between ticks (messages, deadmen, faults, operator loss),
-         * so the steps of one tick use the same ones: fill and record them once a tick. */
-        if (first) {
-            for (int c = 0; c < sc->n_cranes; c++)
-                sv_input_fill(&s->crane[c], &s->in.crane[c]);
-            sv_record_inputs(s);
-        }
+        inputs_for_step(srv, s);
         world_step(s->w, &s->in, sc->dt);
         sv_record_after_step(s);
         s->steps++;
@@ -546,6 +561,7 @@ void sv_session_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
     } else {
         for (int c = 0; c < sc->n_cranes; c++) {
             s->crane[c].deadman_ms = srv->deadman_ms;
+            s->crane[c].ahead_ticks = (uint32_t)llround((double)srv->deadman_ms / 1000.0 / sc->dt);
             if (sv_input_deadman(&s->crane[c], now_ms))
                 sv_session_emit(srv, s, PEV_DEADMAN, sc->cranes[c].id, "", v3(0, 0, 0),
                                 (double)srv->deadman_ms / 1000.0);

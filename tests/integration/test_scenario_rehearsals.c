@@ -46,6 +46,10 @@ typedef struct {
     int targets;      /* `complete` events expected */
     const char *switched[4]; /* `switched` events expected, as "crane b [count]" (count 1
                               * when absent), NULL-terminated */
+    /* The operator's switches on time: "crane b t1 [t2 ...]", the script's times (s) of the
+     * first, second, ... `switched` of that kind; each must come at tick join + t / dt, within
+     * one input period (2 ticks), counted from the (only) operator's role_joined. */
+    const char *switched_at[2];
     double sim_s;            /* about how long the reference lift takes in session time */
     const char *time_scale;  /* --time-scale of the server and the clients; NULL: 12 */
     int no_warning;          /* 1: not even an LMI warning (90 %) */
@@ -232,6 +236,38 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
             fail_msg("%s: expected %d 'switched %s %s', got %d", r->name, want, crane, b,
                      count_type(evs, len, "switched", crane, b));
     }
+    /* Ticked input (docs/protocol.md 4.4): the operator's script acts at its own times in
+     * ticks, however late the loaded machine ran the bot. The times are the script file's,
+     * the join tick the server's event. */
+    for (int k = 0; k < 2 && r->switched_at[k]; k++) {
+        char crane[32], b[48];
+        int off = 0;
+        if (sscanf(r->switched_at[k], "%31s %47s %n", crane, b, &off) < 2)
+            fail_msg("bad expectation '%s'", r->switched_at[k]);
+        int join = -1;
+        for (int i = 0; i < len && join < 0; i++)
+            if (strcmp(evs[i].type, "role_joined") == 0 && strncmp(evs[i].b, "operator/", 9) == 0)
+                join = i;
+        assert_int_not_equal(join, -1);
+        const char *p = r->switched_at[k] + off;
+        int nth = 0;
+        for (double t; sscanf(p, "%lf%n", &t, &off) == 1; p += off, nth++) {
+            int seen = 0, at = -1;
+            for (int i = 0; i < len && at < 0; i++)
+                if (strcmp(evs[i].type, "switched") == 0 && strcmp(evs[i].a, crane) == 0 &&
+                    strcmp(evs[i].b, b) == 0 && seen++ == nth)
+                    at = i;
+            assert_int_not_equal(at, -1);
+            /* The frame meant for tick k carries the script at (k + 1/2) dt (crane-sim's
+             * sampling): the first at or after t is tick ceil(t / dt - 1/2), or the one after it
+             * when the bot's frames fall on the other ticks. */
+            double due = ceil(t * 120.0 - 0.5);
+            double got = (double)evs[at].tick - (double)evs[join].tick;
+            fprintf(stderr, "%s: %s %s at %.2f s: tick %.0f after the operator's join (due %.0f)\n",
+                    r->name, crane, b, t, got, due);
+            assert_in_range((uint64_t)got, (uint64_t)due, (uint64_t)due + 2);
+        }
+    }
     /* The operators joined last: the first seat (the instructor, who joined first) saw
      * each of them join (with two operators the common list starts at the last one's). A
      * signal person's own list has every signal it gave before the lift completed (it
@@ -288,9 +324,16 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
                 fail_msg("%s: %s of %s started at %.3f s, %s at %.3f s (at most %.2f s apart)",
                          r->name, r->sync_a, r->seats[i].name, ta, r->sync_b, tb, r->sync_max_s);
         }
-    uint32_t done_tick = ev[0][last_done[0]].tick;
-    fprintf(stderr, "%s: complete at tick %u, %.1f s wall (%.1fx real time)\n", r->name,
-            (unsigned)done_tick, wall, (double)done_tick / 120.0 / wall);
+    uint32_t done_tick = ev[0][last_done[0]].tick, op_tick = 0;
+    for (int i = len - 1; i >= 0; i--)
+        if (strcmp(evs[i].type, "role_joined") == 0 && strncmp(evs[i].b, "operator/", 9) == 0 &&
+            evs[i].tick <= done_tick)
+            op_tick = evs[i].tick;
+    fprintf(stderr,
+            "%s: complete at tick %u, %.2f s after the (last) operator's join, %.1f s wall "
+            "(%.1fx real time)\n",
+            r->name, (unsigned)done_tick, (double)(done_tick - op_tick) / 120.0, wall,
+            (double)done_tick / 120.0 / wall);
 
     /* The recording replays bit-identically: crane-sim exits 1 on a stored hash that the
      * re-simulation does not reproduce. */
@@ -333,6 +376,7 @@ static const rehearsal S3 = {
     .name = "s3-offshore-transfer",
     .targets = 1,
     .switched = {"KB heave=winch", NULL},
+    .switched_at = {"KB heave=winch 1", NULL},
     .sim_s = 60,
     .seats = {{"instructor", NULL, "instructor", NULL, 0},
               {"signal", NULL, "banksman", "s3-offshore-transfer.signal.script", 3},
@@ -369,13 +413,17 @@ static void the_two_cranes_set_the_girder_on_its_piers_level(void **state)
 
 /* Seed 000's erection cycle: three members from the storage onto the frame, one after
  * another, the empty hook back on the fast gear after each of the first two (the third
- * completes the task before its trip home). Its timed reference needs the script's clock
- * to be the session's tick (client/headless.c): on the estimated server clock a loaded
- * machine ran its commands early and set 2 of 3 members in 2 of 5 runs. */
+ * completes the task before its trip home). Its timed 400 s reference needs the script's
+ * clock to be the session's tick (client/headless.c: on the estimated server clock a
+ * loaded machine ran its commands early and set 2 of 3 members in 2 of 5 runs) and its
+ * levers to act on their ticks (ticked input: a bot the machine held up for 0.1 s held its
+ * lever 1.2 s of session time too long and missed the third hook-on now and then). The
+ * switch times are those of s0-tower-erection.script. */
 static const rehearsal S0 = {
     .name = "s0-tower-erection",
     .targets = 3,
     .switched = {"TC1 hoist_fast=on 2", "TC1 hoist_fast=off 2", NULL},
+    .switched_at = {"TC1 hoist_fast=on 87.32 241.30", "TC1 hoist_fast=off 145.05 302.95"},
     .sim_s = 390,
     .seats = {{"instructor", NULL, "instructor", NULL, 0},
               {"signal", NULL, "storage", "s0-tower-erection.ground.script", 15},
@@ -383,17 +431,8 @@ static const rehearsal S0 = {
               {"operator", "TC1", "operator", "s0-tower-erection.script", 0}},
 };
 
-/* Run only with CRANE_SCENARIO_S0=1 (skipped otherwise): on the loaded machine a client the
- * scheduler holds up for ~0.1 s holds its lever 1.2 s of session time longer, and this
- * open-loop 400 s script then misses its third hook-on (1 of 2 runs with two `yes` at load
- * 16, once in a full label run, and in ASan; 5 of 5 at load 12): docs/scenarios.md. */
 static void the_tower_crane_sets_three_members_on_the_frame_one_after_another(void **state)
 {
-    const char *on = getenv("CRANE_SCENARIO_S0");
-    if (!on || strcmp(on, "1") != 0) {
-        fprintf(stderr, "s0-tower-erection: skipped (CRANE_SCENARIO_S0=1 runs it)\n");
-        skip();
-    }
     run_rehearsal(*state, &S0);
 }
 

@@ -838,6 +838,19 @@ static void test_input_and_ack_round_trip(void **state)
     assert_between(n, 1, PROTO_MAX_CLIENT_MSG);
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
     assert_int_equal(in2.frames[3].seq, big.frames[3].seq);
+    /* Ticked, every tick varint at 5 bytes too: 4 x 5 more, 117 bytes. */
+    big.ticked = 1;
+    for (int f = 0; f < PROTO_INPUT_REDUNDANCY; f++)
+        big.frames[f].tick = UINT32_MAX - (uint32_t)f * (1u << 28);
+    n = proto_encode_input(buf, sizeof buf, &big);
+    printf("largest ticked input: %d bytes\n", n);
+    assert_int_equal(n, 117);
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
+    assert_int_equal(in2.frames[3].tick, big.frames[3].tick);
+    /* Ticks must not rise from a newer frame to an older one. */
+    big.frames[2].tick = big.frames[1].tick + 1;
+    assert_int_equal(proto_encode_input(buf, sizeof buf, &big), PROTO_EINVAL);
+    big.ticked = 0;
     /* Sequence numbers must fall, newest first. */
     big.frames[1].seq = big.frames[0].seq;
     assert_int_equal(proto_encode_input(buf, sizeof buf, &big), PROTO_EINVAL);
@@ -1154,6 +1167,26 @@ static void test_input_and_ack_match_the_documented_bytes(void **state)
             assert_int_equal(in2.frames[f].lever[a], in.frames[f].lever[a]);
     }
     assert_int_equal(in2.frames[0].switches, 0x25);
+    assert_int_equal(in2.ticked, 0);
+    assert_int_equal(in2.frames[0].tick, 0);
+
+    /* 4.4 INPUT, ticked: the same frames meant for ticks 1000 and 998 (n_frames 0x82; frame
+     * 0's tick 1000 as a varint e8 07, frame 1's 2 below it). */
+    static const uint8_t ticked[] = {0x43, 0x04, 0xac, 0x02, 0x03, 0x82, 0x29, 0xe8, 0x07,
+                                     0xff, 0x7f, 0x01, 0x80, 0x00, 0x00, 0x25, 0x01, 0x02,
+                                     0x00, 0x40, 0x00, 0x00, 0xff, 0xff, 0x00};
+    in.ticked = 1;
+    in.frames[0].tick = 1000;
+    in.frames[1].tick = 998;
+    n = proto_encode_input(buf, sizeof buf, &in);
+    assert_bytes("INPUT (ticked)", buf, n, ticked, sizeof ticked);
+    assert_int_equal(proto_decode_input(ticked, sizeof ticked, &in2), 0);
+    assert_int_equal(in2.ticked, 1);
+    assert_int_equal(in2.n_frames, 2);
+    assert_int_equal(in2.frames[0].tick, 1000);
+    assert_int_equal(in2.frames[1].tick, 998);
+    assert_int_equal(in2.frames[1].seq, 40);
+    assert_int_equal(in2.frames[1].lever[0], 16384);
 
     /* 4.5 ACK: ack_tick 100000. */
     static const uint8_t ack[] = {0x43, 0x05, 0xa0, 0x8d, 0x06};
@@ -1887,6 +1920,26 @@ static void test_out_of_range_counts_and_fields_are_refused(void **state)
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
     buf[5] = PROTO_INPUT_REDUNDANCY + 1;
     assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    buf[5] = PROTO_INPUT_TICKED; /* ticked, but no frames */
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    buf[5] = PROTO_INPUT_TICKED | (PROTO_INPUT_REDUNDANCY + 1);
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    buf[5] = 0x40 | 3; /* bits 4-6 are no flag */
+    assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    buf[5] = 3;
+    /* Ticked: an older frame's tick may not fall below 0 (frame 1's tick 3 below a frame 0
+     * meant for tick 2). Frame 1 starts after frame 0's seq, tick, 3 levers and switches. */
+    {
+        msg_input t = {.ack_tick = 1, .n_axes = 1, .n_frames = 2, .ticked = 1};
+        t.frames[0] = (proto_input_frame){.seq = 2, .tick = 2};
+        t.frames[1] = (proto_input_frame){.seq = 1, .tick = 0};
+        n = proto_encode_input(buf, sizeof buf, &t);
+        int gap_at = 2 + 1 + 1 + 1 + 1 + 1 + 2 + 1 + 1; /* ..., frame 1's seq gap, tick gap */
+        assert_int_equal(buf[gap_at], 2);
+        assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), 0);
+        buf[gap_at] = 3;
+        assert_int_equal(proto_decode_input(buf, (size_t)n, &in2), PROTO_ERANGE);
+    }
     in.n_axes = SIM_MAX_AXES + 1;
     assert_int_equal(proto_encode_input(buf, sizeof buf, &in), PROTO_EINVAL);
     in = sample_input();

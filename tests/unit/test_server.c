@@ -686,26 +686,26 @@ static void newest_frame_sets_the_levers_and_old_ones_are_stale(void **state)
     sv_input_operator_joined(&c, 3, 0);
     sv_input_result r;
     msg_input m = frames(3, (uint32_t[]){12, 11, 10}, (int16_t[]){32767, 100, 200});
-    assert_int_equal(sv_input_apply(&c, &m, 10, &r), 0);
+    assert_int_equal(sv_input_apply(&c, &m, 10, 0, &r), 0);
     assert_int_equal(r.applied, 3);
     assert_dbl_eq(c.lever[1], 1.0);
     assert_int_equal(c.last_seq, 12);
     /* The same message again: everything stale, nothing changes. */
     m.frames[0].lever[1] = -32767;
-    assert_int_equal(sv_input_apply(&c, &m, 20, &r), 0);
+    assert_int_equal(sv_input_apply(&c, &m, 20, 0, &r), 0);
     assert_int_equal(r.applied, 0);
     assert_int_equal(r.stale, 3);
     assert_dbl_eq(c.lever[1], 1.0);
     /* A later message whose redundant frames overlap: only 13 and 14 are new. */
     m = frames(3, (uint32_t[]){14, 13, 12}, (int16_t[]){-16384, 0, 0});
-    assert_int_equal(sv_input_apply(&c, &m, 30, &r), 0);
+    assert_int_equal(sv_input_apply(&c, &m, 30, 0, &r), 0);
     assert_int_equal(r.applied, 2);
     assert_int_equal(r.stale, 1);
     assert_lt(c.lever[1], -0.49);
     assert_gt(c.lever[1], -0.51);
     /* An older message arriving late changes nothing. */
     m = frames(1, (uint32_t[]){9}, (int16_t[]){32767});
-    assert_int_equal(sv_input_apply(&c, &m, 40, &r), 0);
+    assert_int_equal(sv_input_apply(&c, &m, 40, 0, &r), 0);
     assert_int_equal(r.stale, 1);
     assert_lt(c.lever[1], 0);
 }
@@ -719,9 +719,9 @@ static void sequence_numbers_wrap(void **state)
     sv_input_operator_joined(&c, 0, 0);
     sv_input_result r;
     msg_input m = frames(1, (uint32_t[]){0xfffffffeu}, (int16_t[]){1});
-    sv_input_apply(&c, &m, 0, &r);
+    sv_input_apply(&c, &m, 0, 0, &r);
     m = frames(1, (uint32_t[]){1}, (int16_t[]){2});
-    sv_input_apply(&c, &m, 0, &r);
+    sv_input_apply(&c, &m, 0, 0, &r);
     assert_int_equal(r.applied, 1);
     assert_int_equal(c.last_seq, 1);
 }
@@ -735,13 +735,13 @@ static void invalid_levers_and_axis_counts_are_refused(void **state)
     sv_input_operator_joined(&c, 0, 0);
     sv_input_result r;
     msg_input m = frames(1, (uint32_t[]){5}, (int16_t[]){INT16_MIN});
-    assert_int_equal(sv_input_apply(&c, &m, 0, &r), 0);
+    assert_int_equal(sv_input_apply(&c, &m, 0, 0, &r), 0);
     assert_int_equal(r.invalid, 1);
     assert_int_equal(r.applied, 0);
     assert_dbl_eq(c.lever[1], 0);
     m = frames(1, (uint32_t[]){6}, (int16_t[]){100});
     m.n_axes = 3;
-    assert_int_equal(sv_input_apply(&c, &m, 0, &r), SV_EINVAL);
+    assert_int_equal(sv_input_apply(&c, &m, 0, 0, &r), SV_EINVAL);
 }
 
 static void deadman_trips_once_after_250_ms_and_clears_on_input(void **state)
@@ -755,7 +755,7 @@ static void deadman_trips_once_after_250_ms_and_clears_on_input(void **state)
     assert_int_equal(sv_input_deadman(&c, 5000), 0);
     sv_input_result r;
     msg_input m = frames(1, (uint32_t[]){1}, (int16_t[]){32767});
-    sv_input_apply(&c, &m, 5000, &r);
+    sv_input_apply(&c, &m, 5000, 0, &r);
     assert_int_equal(sv_input_deadman(&c, 5249), 0);
     assert_int_equal(sv_input_deadman(&c, 5250), 1);
     assert_int_equal(sv_input_deadman(&c, 5300), 0); /* once */
@@ -763,10 +763,158 @@ static void deadman_trips_once_after_250_ms_and_clears_on_input(void **state)
     sv_input_fill(&c, &in);
     assert_dbl_eq(in.lever[1], 0);
     m = frames(1, (uint32_t[]){2}, (int16_t[]){32767});
-    sv_input_apply(&c, &m, 6000, &r);
+    sv_input_apply(&c, &m, 6000, 0, &r);
     sv_input_fill(&c, &in);
     assert_dbl_eq(in.lever[1], 1.0);
     assert_int_equal(sv_input_deadman(&c, 6100), 0);
+}
+
+/* Ticked frames: seq, tick and hoist lever of each, newest first. */
+/* A two-axis crane's control with its operator joined at time 0. */
+static void joined_ctl(sv_crane_ctl *c)
+{
+    crane_def cd = two_axis_crane();
+    sv_input_init(c, &cd);
+    sv_input_operator_joined(c, 0, 0);
+}
+
+static msg_input ticked_frames(int n, const uint32_t *seqs, const uint32_t *ticks,
+                               const int16_t *hoist)
+{
+    msg_input m = frames(n, seqs, hoist);
+    m.ticked = 1;
+    for (int i = 0; i < n; i++)
+        m.frames[i].tick = ticks[i];
+    return m;
+}
+
+/* The world's ticks from..to (inclusive) one step at a time, as the session's step loop
+ * does; returns the SV_DUE_* bits of the last one and counts the deadman trips. */
+static int run_ticks(sv_crane_ctl *c, uint32_t from, uint32_t to, int *trips)
+{
+    uint32_t before;
+    int r = 0;
+    for (uint32_t t = from; t <= to; t++) {
+        r = sv_input_due(c, t, 30, &before);
+        if (r & SV_DUE_DEADMAN)
+            (*trips)++;
+    }
+    return r;
+}
+
+static void a_ticked_frame_waits_for_its_tick_however_early_it_came(void **state)
+{
+    (void)state;
+    sv_crane_ctl c;
+    joined_ctl(&c);
+    sv_input_result r;
+    /* At tick 90: frames for 100, 102 and 104, sent ahead. */
+    msg_input m = ticked_frames(3, (uint32_t[]){3, 2, 1}, (uint32_t[]){104, 102, 100},
+                                (int16_t[]){32767, 16384, -32767});
+    assert_int_equal(sv_input_apply(&c, &m, 10, 90, &r), 0);
+    assert_int_equal(r.applied, 3);
+    assert_int_equal(c.q_n, 3);
+    assert_dbl_eq(c.lever[1], 0); /* nothing yet */
+    int trips = 0;
+    assert_int_equal(run_ticks(&c, 90, 99, &trips), 0);
+    assert_dbl_eq(c.lever[1], 0);
+    assert_int_equal(run_ticks(&c, 100, 100, &trips), SV_DUE_APPLIED);
+    assert_dbl_eq(c.lever[1], -1.0);
+    assert_int_equal(run_ticks(&c, 101, 101, &trips), 0); /* 100's holds */
+    assert_dbl_eq(c.lever[1], -1.0);
+    run_ticks(&c, 102, 103, &trips);
+    assert_near(c.lever[1], 16384 / 32767.0, 1e-12);
+    run_ticks(&c, 104, 104, &trips);
+    assert_dbl_eq(c.lever[1], 1.0);
+    assert_int_equal(c.q_n, 0);
+    /* A late frame (meant for a tick already past) is applied at the next step. */
+    m = ticked_frames(1, (uint32_t[]){4}, (uint32_t[]){105}, (int16_t[]){-16384});
+    sv_input_apply(&c, &m, 20, 110, &r);
+    assert_int_equal(run_ticks(&c, 110, 110, &trips), SV_DUE_APPLIED);
+    assert_near(c.lever[1], -16384 / 32767.0, 1e-12);
+    assert_int_equal(trips, 0);
+    /* The arrival deadman does not watch ticked levers: the tick does. */
+    c.deadman_ms = 250;
+    assert_int_equal(sv_input_deadman(&c, 20 + 10000), 0);
+}
+
+static void ticked_levers_are_released_past_the_grace_and_return_with_a_frame(void **state)
+{
+    (void)state;
+    sv_crane_ctl c;
+    joined_ctl(&c);
+    sv_input_result r;
+    msg_input m = ticked_frames(1, (uint32_t[]){1}, (uint32_t[]){200}, (int16_t[]){32767});
+    m.frames[0].switches = SIM_SW_LMI_BYPASS;
+    sv_input_apply(&c, &m, 0, 200, &r);
+    int trips = 0;
+    /* The frame for 200 holds through 200 + 30 (the grace run_ticks passes). */
+    run_ticks(&c, 200, 230, &trips);
+    assert_int_equal(trips, 0);
+    assert_dbl_eq(c.lever[1], 1.0);
+    assert_int_equal(run_ticks(&c, 231, 231, &trips), SV_DUE_DEADMAN);
+    run_ticks(&c, 232, 400, &trips);
+    assert_int_equal(trips, 1); /* once */
+    crane_input in;
+    sv_input_fill(&c, &in);
+    assert_dbl_eq(in.lever[1], 0);
+    assert_int_equal(in.switches & SIM_SW_LMI_BYPASS, 0); /* the hands go off */
+    /* A frame (late, for 395) brings the levers back. */
+    m = ticked_frames(1, (uint32_t[]){2}, (uint32_t[]){395}, (int16_t[]){-32767});
+    sv_input_apply(&c, &m, 0, 401, &r);
+    assert_int_equal(run_ticks(&c, 401, 401, &trips), SV_DUE_APPLIED);
+    sv_input_fill(&c, &in);
+    assert_dbl_eq(in.lever[1], -1.0);
+    assert_int_equal(c.deadman, 0);
+}
+
+static void ticked_frames_out_of_order_too_far_ahead_or_beyond_the_queue_are_refused(void **state)
+{
+    (void)state;
+    crane_def cd = two_axis_crane();
+    sv_crane_ctl c;
+    sv_input_init(&c, &cd);
+    sv_input_operator_joined(&c, 0, 0);
+    c.ahead_ticks = 1000;
+    sv_input_result r;
+    msg_input m = ticked_frames(1, (uint32_t[]){1}, (uint32_t[]){500}, (int16_t[]){100});
+    sv_input_apply(&c, &m, 0, 0, &r);
+    assert_int_equal(r.applied, 1);
+    /* A newer frame meant for an earlier tick. */
+    m = ticked_frames(1, (uint32_t[]){2}, (uint32_t[]){499}, (int16_t[]){200});
+    sv_input_apply(&c, &m, 0, 0, &r);
+    assert_int_equal(r.invalid, 1);
+    assert_int_equal(r.applied, 0);
+    /* Further ahead than the deadman time (1000 ticks from tick 0). */
+    m = ticked_frames(1, (uint32_t[]){3}, (uint32_t[]){1001}, (int16_t[]){200});
+    sv_input_apply(&c, &m, 0, 0, &r);
+    assert_int_equal(r.invalid, 1);
+    m = ticked_frames(1, (uint32_t[]){3}, (uint32_t[]){1000}, (int16_t[]){200});
+    sv_input_apply(&c, &m, 0, 0, &r);
+    assert_int_equal(r.applied, 1);
+    /* Fill the queue: the frame that finds it full is not taken, and its seq stays free. */
+    uint32_t seq = 4;
+    while (c.q_n < SV_INPUT_QUEUE) {
+        m = ticked_frames(1, (uint32_t[]){seq}, (uint32_t[]){1000}, (int16_t[]){300});
+        sv_input_apply(&c, &m, 0, 0, &r);
+        assert_int_equal(r.applied, 1);
+        seq++;
+    }
+    m = ticked_frames(1, (uint32_t[]){seq}, (uint32_t[]){1000}, (int16_t[]){400});
+    sv_input_apply(&c, &m, 0, 0, &r);
+    assert_int_equal(r.dropped, 1);
+    assert_int_equal(r.applied, 0);
+    assert_int_equal(c.last_seq, seq - 1);
+    /* A frame without a tick: levers now, and nothing queued is left. */
+    m = frames(1, (uint32_t[]){seq}, (int16_t[]){-32767});
+    sv_input_apply(&c, &m, 0, 0, &r);
+    assert_int_equal(r.applied, 1);
+    assert_int_equal(c.q_n, 0);
+    assert_dbl_eq(c.lever[1], -1.0);
+    int trips = 0;
+    assert_int_equal(run_ticks(&c, 0, 2000, &trips), 0);
+    assert_int_equal(trips, 0);
+    assert_dbl_eq(c.lever[1], -1.0);
 }
 
 static void operator_loss_halts_until_the_seat_is_retaken(void **state)
@@ -788,14 +936,12 @@ static void operator_loss_halts_until_the_seat_is_retaken(void **state)
 static void faults_act_between_levers_and_world(void **state)
 {
     (void)state;
-    crane_def cd = two_axis_crane();
     sv_crane_ctl c;
-    sv_input_init(&c, &cd);
-    sv_input_operator_joined(&c, 0, 0);
+    joined_ctl(&c);
     sv_input_result r;
     msg_input m = frames(1, (uint32_t[]){1}, (int16_t[]){0});
     m.frames[0].lever[0] = 32767;
-    sv_input_apply(&c, &m, 0, &r);
+    sv_input_apply(&c, &m, 0, 0, &r);
     c.faults = SV_FAULT_HOIST_BRAKE | SV_FAULT_SLEW_JAM | SV_FAULT_LMI_FAIL;
     crane_input in;
     sv_input_fill(&c, &in);
@@ -807,20 +953,18 @@ static void faults_act_between_levers_and_world(void **state)
 static void a_slew_brake_that_fails_to_hold_creeps_the_way_it_last_turned(void **state)
 {
     (void)state;
-    crane_def cd = two_axis_crane();
     sv_crane_ctl c;
-    sv_input_init(&c, &cd);
-    sv_input_operator_joined(&c, 0, 0);
+    joined_ctl(&c);
     sv_input_result r;
     msg_input m = frames(1, (uint32_t[]){1}, (int16_t[]){0});
     m.frames[0].lever[0] = -16384; /* slewing the negative way */
-    sv_input_apply(&c, &m, 0, &r);
+    sv_input_apply(&c, &m, 0, 0, &r);
     c.faults = SV_FAULT_SLEW_BRAKE;
     crane_input in;
     sv_input_fill(&c, &in);
     assert_near(in.lever[0], -16384 / 32767.0, 1e-12); /* a held lever is the operator's */
     m = frames(1, (uint32_t[]){2}, (int16_t[]){0}); /* released */
-    sv_input_apply(&c, &m, 10, &r);
+    sv_input_apply(&c, &m, 10, 0, &r);
     sv_input_fill(&c, &in);
     assert_near(in.lever[0], -SV_FAULT_SLEW_CREEP, 1e-12);
     c.faults = 0;
@@ -1943,6 +2087,9 @@ int main(void)
         cmocka_unit_test(sequence_numbers_wrap),
         cmocka_unit_test(invalid_levers_and_axis_counts_are_refused),
         cmocka_unit_test(deadman_trips_once_after_250_ms_and_clears_on_input),
+        cmocka_unit_test(a_ticked_frame_waits_for_its_tick_however_early_it_came),
+        cmocka_unit_test(ticked_levers_are_released_past_the_grace_and_return_with_a_frame),
+        cmocka_unit_test(ticked_frames_out_of_order_too_far_ahead_or_beyond_the_queue_are_refused),
         cmocka_unit_test(operator_loss_halts_until_the_seat_is_retaken),
         cmocka_unit_test(faults_act_between_levers_and_world),
         cmocka_unit_test_setup_teardown(wrong_code_is_rejected_without_detail, setup, teardown),

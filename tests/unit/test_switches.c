@@ -205,7 +205,7 @@ static void the_server_keeps_the_selectors_when_the_hands_leave(void **state)
     m.frames[0].seq = 1;
     m.frames[0].switches = SIM_SW_LMI_BYPASS | (2u << 2) | SIM_SW_HOIST_FAST;
     sv_input_result res;
-    assert_int_equal(sv_input_apply(&c, &m, 1000, &res), 0);
+    assert_int_equal(sv_input_apply(&c, &m, 1000, 0, &res), 0);
     assert_int_equal(res.switches_before, 0);
     crane_input out;
     sv_input_fill(&c, &out);
