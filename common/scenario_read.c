@@ -116,8 +116,10 @@ static const char *const K_ROPE[] = {"id",
 static const char *const K_END[] = {"crane", "tip", "body", "point", "notes", NULL};
 static const char *const K_OBST[] = {"id",      "kind",    "center", "position", "size",
                                      "yaw_deg", "on_deck", "notes",  NULL};
-static const char *const K_TARGET[] = {
-    "id", "load", "position", "yaw_deg", "tolerance_m", "tolerance_deg", "settle_s", "notes", NULL};
+static const char *const K_TARGET[] = {"id",       "load",    "position",
+                                       "yaw_deg",  "tolerance_m", "tolerance_deg",
+                                       "settle_s", "on_deck", "notes",
+                                       NULL};
 static const char *const K_VANTAGE[] = {"id", "role", "position", "look_at", "notes", NULL};
 static const char *const K_DECK[] = {"heave_amp_m",   "heave_period_s", "roll_amp_deg",
                                      "roll_period_s", "pitch_amp_deg",  "pitch_period_s",

@@ -259,6 +259,14 @@ static int load_target(ld_ctx *c, const cJSON *o, const char *path, const scenar
     t->yaw_tol_rad = tol_deg * SIM_DEG;
     t->settle_s = 1.0;
     TRY(scenario_read_nonneg(c, o, path, "settle_s", 0, &t->settle_s, 3600.0));
+    t->on_deck = 0;
+    TRY(scenario_read_bool(c, o, path, "on_deck", &t->on_deck));
+    if (t->on_deck && !s->deck.enabled) {
+        char q[PATH_LEN];
+        scenario_read_path_key(q, path, "on_deck");
+        return scenario_read_fail(c, SIM_ESCHEMA, q,
+                                  "the target is on a deck but the scenario has no /deck");
+    }
     return 0;
 }
 

@@ -317,6 +317,10 @@ typedef struct {
     double pos_tol_m;   /* horizontal and vertical tolerance (m) */
     double yaw_tol_rad; /* heading tolerance (rad), modulo pi for symmetric loads */
     double settle_s;    /* how long the load must rest inside the tolerances (s) */
+    /* 1: a place on the vessel's deck: position and yaw are given with the deck level (t = 0)
+     * and move with the deck, as an on_deck obstacle does; the load rests there when it moves
+     * with the deck (its speeds relative to the deck's under the rest speed). */
+    int on_deck;
 } target_def;
 
 typedef struct {

@@ -333,16 +333,28 @@ static void completion_update(world *w, double dt)
             continue;
         const body_state *bs = &w->st.body[td->load];
         const body_def *bd = &s->bodies[td->load];
-        vec3 d = v3sub(bs->x, td->position);
+        /* A place on the deck is where the deck has carried it, and a load rests there when it
+         * moves as the deck does at its centre. */
+        vec3 at = td->position, v = bs->v, om = bs->w;
+        double yaw = td->yaw;
+        if (td->on_deck && s->deck.enabled) {
+            sim_deck_motion dm;
+            sim_kin_deck_motion(s, w->st.t, &dm);
+            at = xapply(&dm.x, td->position);
+            yaw += atan2(dm.x.r[3], dm.x.r[0]);
+            v = v3sub(v, v3add(dm.v, v3cross(dm.w, v3sub(bs->x, dm.o))));
+            om = v3sub(om, dm.w);
+        }
+        vec3 d = v3sub(bs->x, at);
         double horiz = sqrt(d.x * d.x + d.y * d.y);
         /* A box looks the same turned half a revolution. */
-        double dyaw = wrap_pi(qheading(bs->q) - td->yaw);
+        double dyaw = wrap_pi(qheading(bs->q) - yaw);
         if (fabs(dyaw) > M_PI / 2)
             dyaw = wrap_pi(dyaw + M_PI);
         int inside =
             horiz <= td->pos_tol_m && fabs(d.z) <= td->pos_tol_m && fabs(dyaw) <= td->yaw_tol_rad;
-        int resting = bs->support_n >= 0.5 * bd->mass_kg * s->gravity &&
-                      v3len(bs->v) < REST_SPEED && v3len(bs->w) < REST_SPEED;
+        int resting = bs->support_n >= 0.5 * bd->mass_kg * s->gravity && v3len(v) < REST_SPEED &&
+                      v3len(om) < REST_SPEED;
         if (inside && resting) {
             w->st.settle_t[i] += dt;
             if (w->st.settle_t[i] + 1e-9 >= td->settle_s) {

@@ -383,6 +383,26 @@ static const rehearsal S3 = {
               {"operator", "KB", "operator", "s3-offshore-transfer.script", 0}},
 };
 
+/* Seed 003's crane lands on its own heaving deck: the winch compensation holds the basket
+ * still over the quay while it is hoisted clear, is switched off one heave period later
+ * (the basket then rides with the vessel), and the basket is slewed 180 deg and set on the
+ * deck spot, a target on the deck (on_deck) that heaves with it. */
+static const rehearsal S5 = {
+    .name = "s5-knuckle-heave",
+    .targets = 1,
+    .switched = {"KB heave=winch", "KB heave=off", NULL},
+    .switched_at = {"KB heave=winch 1", "KB heave=off 11"},
+    .sim_s = 90,
+    .seats = {{"instructor", NULL, "instructor", NULL, 0},
+              {"signal", NULL, "banksman", "s5-knuckle-heave.signal.script", 5},
+              {"operator", "KB", "operator", "s5-knuckle-heave.script", 0}},
+};
+
+static void the_knuckle_boom_lands_the_basket_on_its_own_heaving_deck(void **state)
+{
+    run_rehearsal(*state, &S5);
+}
+
 /* Seed 001's tandem lift: two operators on one lift plan (each plays its own crane's
  * lines), a lift director signalling both cranes and each one ("to A"); in a session of
  * two cranes every script's clock starts when the crew is complete, so the two hoists lift
@@ -501,6 +521,8 @@ int main(int argc, char **argv)
             the_lr1600_sets_the_module_between_the_units_at_88_percent, setup, teardown),
         cmocka_unit_test_setup_teardown(
             the_tower_crane_sets_three_members_on_the_frame_one_after_another, setup, teardown),
+        cmocka_unit_test_setup_teardown(the_knuckle_boom_lands_the_basket_on_its_own_heaving_deck,
+                                        setup, teardown),
         cmocka_unit_test_setup_teardown(the_two_cranes_set_the_girder_on_its_piers_level, setup,
                                         teardown),
     };

@@ -115,6 +115,7 @@ static const struct {
     {"part-on-hoist-frame.json", SIM_ESCHEMA, ": /cranes/0/definition/parts/0/frame: "},
     {"on-deck-without-deck.json", SIM_ESCHEMA, ": /cranes/0/on_deck: "},
     {"obstacle-on-deck-without-deck.json", SIM_ESCHEMA, ": /obstacles/0/on_deck: the obstacle is on a deck"},
+    {"target-on-deck-without-deck.json", SIM_ESCHEMA, ": /targets/0/on_deck: the target is on a deck"},
     {"two-stiffnesses.json", SIM_ESCHEMA, ": /ropes/1: give exactly one of"},
     {"rope-too-short.json", SIM_ESCHEMA, ": /ropes/1/length_m: the ends are 2.000 m apart"},
     {"unknown-chart.json", SIM_ESCHEMA, ": /cranes/0/chart: no chart 'superlift'"},
@@ -722,6 +723,9 @@ static void test_knuckle_crane_stands_on_a_heaving_deck(void **state)
     assert_near_lt(s->deck.heave_period_s, 10.0, 1e-15);
     assert_int_equal(s->heave_comp, HEAVE_COMP_OFF);
     assert_int_equal(s->cranes[0].family, CRANE_KNUCKLE);
+    /* The basket lands on a place on the deck, which heaves with it. */
+    assert_int_equal(s->n_targets, 1);
+    assert_int_equal(s->targets[0].on_deck, 1);
     free(s);
 }
 

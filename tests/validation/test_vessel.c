@@ -12,6 +12,10 @@
  *    fall against the heave, touchdown by bisection), with its speed relative to the deck's
  *    closed-form velocity there                                                     1e-9 m/s
  *  - two runs are bit-identical (state hashes)
+ *  - a target on the deck (on_deck) is where the deck carries it: a box resting on the deck
+ *    at the target completes it, and the complete event's point is the target's place by
+ *    the closed-form deck motion (heave, and heave with a 2 degree roll) within 5 mm, while
+ *    the same target fixed in the world, or on the deck 1 m from the box, never completes
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -21,7 +25,9 @@
 
 #include "../support/asserts.h"
 
+#include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "../support/fixtures.h"
 
@@ -66,6 +72,21 @@ static double zdd_deck(double t)
     return -HEAVE_A * om * om * sin(om * t);
 }
 
+/* The world of s with body b (the box at (0.5, -0.3, 0.5) on the slab) set down moving with the
+ * deck: at t = 0 the deck is level and turns at the roll's rate about the x axis through the
+ * origin 5 m down. */
+static world *aboard(const scenario *s, int b)
+{
+    world *w = world_create(s);
+    assert_non_null(w);
+    world_state st = *world_get_state(w);
+    double rolld = s->deck.roll_amp_rad * 2 * M_PI / 8.0;
+    st.body[b].v = v3(0, -rolld * (0.5 + 5.0), zd_deck(0) + rolld * -0.3);
+    st.body[b].w = v3(rolld, 0, 0);
+    world_set_state(w, &st);
+    return w;
+}
+
 /* A 2 t box set on the slab at t = 0 moving with it, stepped for 25 s; returns its hash. */
 static uint64_t ride(double roll_deg, int check)
 {
@@ -75,15 +96,7 @@ static uint64_t ride(double roll_deg, int check)
     const double m = 2000;
     int b = fx_body(s, BODY_LOAD, m, v3(1.0, 0.8, 0.5), v3(0.5, -0.3, 0.5));
     s->bodies[b].drag_cd = 0;
-    world *w = world_create(s);
-    assert_non_null(w);
-    world_state st = *world_get_state(w);
-    /* It came aboard moving with the deck: at t = 0 the deck is level and turns at the roll's
-     * rate about the x axis through the origin 5 m down. */
-    double rolld = s->deck.roll_amp_rad * 2 * M_PI / 8.0;
-    st.body[b].v = v3(0, -rolld * (0.5 + 5.0), zd_deck(0) + rolld * -0.3);
-    st.body[b].w = v3(rolld, 0, 0);
-    world_set_state(w, &st);
+    world *w = aboard(s, b);
     world_inputs in = {0};
     double gap_lo = INFINITY, gap_hi = -INFINITY, f_err = 0, slide = 0;
     while (world_get_state(w)->t < 25.0) {
@@ -201,6 +214,77 @@ static void test_the_rising_deck_meets_a_load_at_the_relative_speed(void **state
     free(s);
 }
 
+static void add_target(scenario *s, const char *id, int load, vec3 at, int on_deck)
+{
+    target_def *t = &s->targets[s->n_targets++];
+    snprintf(t->id, sizeof t->id, "%s", id);
+    t->load = load;
+    t->position = at;
+    t->pos_tol_m = 0.3;
+    t->yaw_tol_rad = 10 * M_PI / 180;
+    t->settle_s = 1.0;
+    t->on_deck = on_deck;
+}
+
+/* The box of ride() set on the slab at t = 0 with three targets at its centre's place: on
+ * the deck, the same fixed in the world, and on the deck 1 m off. Only the first completes,
+ * where the closed-form deck motion has carried it. */
+static void deck_target(double roll_deg)
+{
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    vessel(s, OBST_SUPPORT, roll_deg, v3(0, 0, -5.0));
+    int b = fx_body(s, BODY_LOAD, 2000, v3(1.0, 0.8, 0.5), v3(0.5, -0.3, 0.5));
+    s->bodies[b].drag_cd = 0;
+    add_target(s, "on_deck", b, v3(0.5, -0.3, 0.5), 1);
+    add_target(s, "fixed", b, v3(0.5, -0.3, 0.5), 0);
+    add_target(s, "on_deck_off", b, v3(1.5, -0.3, 0.5), 1);
+    world *w = aboard(s, b);
+    world_inputs in = {0};
+    int n_done = 0;
+    double t_done = -1;
+    vec3 at = {0, 0, 0};
+    while (world_get_state(w)->t < 25.0) {
+        world_step(w, &in, s->dt);
+        int n;
+        const sim_event *ev = world_events(w, &n);
+        for (int i = 0; i < n; i++)
+            if (ev[i].type == EV_COMPLETE) {
+                n_done++;
+                assert_string_equal(ev[i].b, "on_deck");
+                t_done = world_get_state(w)->t;
+                at = ev[i].point;
+            }
+    }
+    /* Where the deck has carried (0.5, -0.3, 0.5) at t_done: the roll about the x axis
+     * through the origin 5 m down, then the heave. */
+    double roll = s->deck.roll_amp_rad * sin(2 * M_PI * t_done / 8.0);
+    double y = -0.3, z = 0.5 + 5.0;
+    vec3 want = v3(0.5, cos(roll) * y - sin(roll) * z, sin(roll) * y + cos(roll) * z - 5.0);
+    want.z += z_deck(t_done);
+    printf("a target on a deck heaving 1 m (roll %.1f deg): complete at %.3f s at (%.4f, %.4f, "
+           "%.4f), the deck carried the target to (%.4f, %.4f, %.4f): %.2f mm apart\n",
+           roll_deg, t_done, at.x, at.y, at.z, want.x, want.y, want.z,
+           1e3 * fx_dist(at, want));
+    assert_int_equal(n_done, 1);
+    assert_in_range((uint64_t)(t_done * 1000), 1000, 2000); /* the settle time, plus a step */
+    assert_le(fx_dist(at, want), 5e-3);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_a_target_on_the_heaving_deck_is_where_the_deck_carries_it(void **state)
+{
+    (void)state;
+    deck_target(0);
+}
+
+static void test_a_target_on_the_rolling_deck_is_where_the_deck_carries_it(void **state)
+{
+    (void)state;
+    deck_target(2.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -208,6 +292,8 @@ int main(void)
         cmocka_unit_test(test_a_box_on_a_rolling_deck_stays_where_it_was_set),
         cmocka_unit_test(test_a_ride_on_the_deck_is_deterministic),
         cmocka_unit_test(test_the_rising_deck_meets_a_load_at_the_relative_speed),
+        cmocka_unit_test(test_a_target_on_the_heaving_deck_is_where_the_deck_carries_it),
+        cmocka_unit_test(test_a_target_on_the_rolling_deck_is_where_the_deck_carries_it),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
