@@ -293,7 +293,8 @@ static void plan_levers(bot *b, uint32_t latest_tick)
 }
 
 /* Plays the script up to the session time of the newest snapshot, counted from the tick at
- * which the crew became complete. Returns 1 when the script has ended.
+ * which the crew became complete (an operator's levers and switches are queued ahead of it,
+ * for the ticks they are meant for: plan_levers()). Returns 1 when the script has ended.
  *
  * The script's clock is the session's own tick, not the estimate of the server's clock
  * (cl_client_server_time(): the local clock minus an offset that follows the snapshots'
@@ -301,8 +302,9 @@ static void plan_levers(bot *b, uint32_t latest_tick)
  * (ticks owed and caught up, or skipped) leaves that estimate running ahead of the
  * session, so a timed script ran its commands early by as much as a second of session
  * time at 12x, and an open-loop lift landed off its target. The newest snapshot's tick is
- * where the world is: a command then takes effect a snapshot interval and the trip to the
- * server later than in crane-sim, the same every run. Before the first snapshot nothing
+ * where the world is: a hand signal then goes out a snapshot interval and the trip to the
+ * server later than in crane-sim, the same every run; an operator's command acts at its own
+ * tick, as in crane-sim from the join. Before the first snapshot nothing
  * plays; a paused session's tick stands still and so does the script.
  *
  * Time 0 is the join. With several cranes it is the tick of the join that completed the

@@ -284,6 +284,11 @@ typedef struct {
      * one's tick, queued or applied), and the frames not yet due, oldest first. */
     int ticked, have_tick;
     uint32_t cur_tick, last_tick;
+    /* Since the operator joined: ticked frames taken from the queue, those taken after their
+     * tick had passed (they came late), and the latest one's lateness (ticks). Logged when the
+     * operator leaves. */
+    uint64_t n_due, n_late;
+    uint32_t late_max;
     int q_head, q_n;
     sv_input_frame queue[SV_INPUT_QUEUE];
 } sv_crane_ctl;

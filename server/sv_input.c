@@ -60,6 +60,8 @@ void sv_input_operator_joined(sv_crane_ctl *c, int slot, uint64_t now_ms)
     c->switches &= SW_SELECTORS;
     c->ticked = c->have_tick = 0;
     c->q_head = c->q_n = 0;
+    c->n_due = c->n_late = 0;
+    c->late_max = 0;
 }
 
 void sv_input_operator_left(sv_crane_ctl *c)
@@ -190,6 +192,12 @@ int sv_input_due(sv_crane_ctl *c, uint32_t tick, uint32_t grace_ticks, uint32_t 
     const sv_input_frame *f = NULL;
     while (c->q_n > 0 && !tick_after(c->queue[c->q_head].tick, tick)) {
         f = &c->queue[c->q_head];
+        c->n_due++;
+        if (f->tick != tick) {
+            c->n_late++;
+            if (tick - f->tick > c->late_max)
+                c->late_max = tick - f->tick;
+        }
         c->q_head = (c->q_head + 1) % SV_INPUT_QUEUE;
         c->q_n--;
     }

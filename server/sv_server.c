@@ -429,6 +429,13 @@ static void detach(sv_server *srv, int slot, int announce)
         if (seat->occupied > 0)
             seat->occupied--;
         if (cl->role == ROLE_OPERATOR && hs->crane[cl->crane].operator_slot == slot) {
+            const sv_crane_ctl *cc = &hs->crane[cl->crane];
+            if (cc->n_due > 0)
+                fprintf(stderr,
+                        "client %" PRIu32 " '%s': crane %s: %" PRIu64 " ticked frames applied, %" PRIu64
+                        " after their tick (at most %" PRIu32 " ticks late)\n",
+                        cl->id, cl->name, hs->sc->cranes[cl->crane].id, cc->n_due, cc->n_late,
+                        cc->late_max);
             sv_input_operator_left(&hs->crane[cl->crane]);
             if (announce && hs->active) {
                 sv_session_remove_member(hs, slot);

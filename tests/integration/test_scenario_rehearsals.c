@@ -339,6 +339,14 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
      * re-simulation does not reproduce. */
     assert_int_equal(it_server_stop(&f.fx.ps, &f.fx.srv, 10.0), 0);
     char rec[512], bin[512], out[512], err[512];
+    /* How the operators' ticked frames came (printed, not checked: how late a loaded machine
+     * ran a bot is no property of the code). */
+    snprintf(err, sizeof err, "%s/server.err", f.fx.dir);
+    char *log = it_read_file(err, NULL);
+    for (char *line = log ? strtok(log, "\n") : NULL; line; line = strtok(NULL, "\n"))
+        if (strstr(line, "ticked frames applied"))
+            fprintf(stderr, "%s: %s\n", r->name, line);
+    free(log);
     if (find_recording(f.data, rec, sizeof rec) != 0)
         fail_msg("%s: no single recording in %s/recordings", r->name, f.data);
     it_bin(bin, sizeof bin, "crane-sim");

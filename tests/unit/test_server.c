@@ -833,6 +833,10 @@ static void a_ticked_frame_waits_for_its_tick_however_early_it_came(void **state
     assert_int_equal(run_ticks(&c, 110, 110, &trips), SV_DUE_APPLIED);
     assert_near(c.lever[1], -16384 / 32767.0, 1e-12);
     assert_int_equal(trips, 0);
+    /* What the operator's leaving logs: 4 frames applied, the last 5 ticks late. */
+    assert_int_equal(c.n_due, 4);
+    assert_int_equal(c.n_late, 1);
+    assert_int_equal(c.late_max, 5);
     /* The arrival deadman does not watch ticked levers: the tick does. */
     c.deadman_ms = 250;
     assert_int_equal(sv_input_deadman(&c, 20 + 10000), 0);
