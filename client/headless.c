@@ -265,18 +265,29 @@ static int crew_complete(bot *b)
 }
 
 /* An operator's levers, queued ahead for the ticks they are meant for (cl_client_queue_input):
- * one frame per input period up to PLAN_LEAD_WALL_S ahead of the newest snapshot's tick, each
- * sampled in the middle of its first step as crane-sim samples every step. The script's
- * levers are a function of its time alone (docs/script-format.md, "Playback"), so sampling
- * them ahead gives what playing them then would. */
+ * one frame per input period up to PLAN_LEAD_WALL_S ahead of the server's tick, each sampled
+ * in the middle of its first step as crane-sim samples every step. The script's levers are a
+ * function of its time alone (docs/script-format.md, "Playback"), so sampling them ahead
+ * gives what playing them then would.
+ *
+ * The server's tick is the newer of the newest snapshot's and the estimate of the server's
+ * clock: a still scene gets a snapshot only every 250 ms (docs/protocol.md 6.4), and a lead
+ * counted from the snapshots alone then ran out between two of them at 1x, and the deadman
+ * released the levers. The estimate may run ahead of a server that fell behind, so it counts
+ * for at most half a lead past the snapshot; the server drops a frame further ahead than its
+ * deadman time (the next messages repeat it). */
 static void plan_levers(bot *b, uint32_t latest_tick)
 {
     const cl_welcome *w = cl_client_welcome(b->cl);
     double k = b->o->time_scale > 0 ? b->o->time_scale : 1.0;
     double period = 1.0 / (w->tick_hz > 0 ? w->tick_hz : 60);
     uint32_t step = (uint32_t)fmax(1.0, round(period / w->dt));
-    double frames = fmin(PLAN_LEAD_WALL_S * k / period, PLAN_MAX_FRAMES);
-    uint32_t horizon = latest_tick + step * (uint32_t)frames;
+    uint32_t lead = step * (uint32_t)fmin(PLAN_LEAD_WALL_S * k / period, PLAN_MAX_FRAMES);
+    double est = floor(cl_client_server_time(b->cl) / w->dt);
+    uint32_t now = latest_tick;
+    if (est > (double)latest_tick)
+        now = est < (double)latest_tick + lead / 2 ? (uint32_t)est : latest_tick + lead / 2;
+    uint32_t horizon = now + lead;
     if (!b->planning) {
         b->planning = 1;
         b->plan_tick = latest_tick > b->crew_tick ? latest_tick : b->crew_tick;

@@ -298,8 +298,9 @@ typedef struct {
     int applied; /* frames newer than the last applied one (ticked: taken into the queue) */
     int stale;   /* frames at or before it (redundant copies, duplicates, reordering) */
     int invalid; /* frames with a lever of -32768; ticked: meant for a tick before the
-                  * previous frame's, or further ahead than the deadman time */
-    int dropped; /* ticked frames that found the queue full (not taken: a resend may come) */
+                  * previous frame's */
+    int dropped; /* ticked frames not taken, a resend may bring them: the queue was full, or
+                  * the frame was further ahead than the deadman time (and those after it) */
     uint32_t switches_before; /* the switches before this message (compare: changed?) */
 } sv_input_result;
 

@@ -100,13 +100,14 @@ static void take_levers(sv_crane_ctl *c, const int16_t *lever, uint32_t switches
 }
 
 /* A ticked frame into the queue; returns 0, or 1 (invalid: meant for a tick before the
- * previous frame's, or too far ahead), or 2 (the queue is full). */
+ * previous frame's), 2 (the queue is full) or 3 (too far ahead: a client's estimate of the
+ * server's clock ran ahead, no fault of the protocol's). */
 static int queue_frame(sv_crane_ctl *c, const proto_input_frame *f, uint32_t now_tick)
 {
     if (c->have_tick && tick_after(c->last_tick, f->tick))
         return 1;
     if (tick_after(f->tick, now_tick + c->ahead_ticks))
-        return 1;
+        return 3;
     if (c->q_n >= SV_INPUT_QUEUE)
         return 2;
     sv_input_frame *q = &c->queue[(c->q_head + c->q_n) % SV_INPUT_QUEUE];
@@ -158,9 +159,9 @@ int sv_input_apply(sv_crane_ctl *c, const msg_input *m, uint64_t now_ms, uint32_
                 res->invalid++;
                 continue;
             }
-            if (q == 2) {
+            if (q == 2 || q == 3) {
                 /* The sequence stays where it was, so a resend of it and the newer ones can
-                 * still be taken once the queue has room. */
+                 * still be taken once the queue has room, or the world has come nearer. */
                 res->dropped += n - k;
                 break;
             }

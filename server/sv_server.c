@@ -882,8 +882,7 @@ static void on_input(sv_server *srv, int slot, sv_session *s, const uint8_t *buf
         cl->n_stale++;
     for (int i = 0; i < res.invalid; i++)
         note_bad(srv, slot, now_ms,
-                 m.ticked ? "input (lever -32768, or a tick before the previous frame's or "
-                            "beyond the deadman time ahead)"
+                 m.ticked ? "input (lever -32768, or a tick before the previous frame's)"
                           : "input (lever -32768)",
                  PROTO_ERANGE);
     if (res.applied > 0 && res.switches_before != s->crane[cl->crane].switches)

@@ -889,23 +889,25 @@ static void ticked_frames_out_of_order_too_far_ahead_or_beyond_the_queue_are_ref
     sv_input_apply(&c, &m, 0, 0, &r);
     assert_int_equal(r.invalid, 1);
     assert_int_equal(r.applied, 0);
-    /* Further ahead than the deadman time (1000 ticks from tick 0). */
+    /* Further ahead than the deadman time (1000 ticks from tick 0): not taken, not counted
+     * against the client, and its seq stays free for a resend once the world has come nearer. */
     m = ticked_frames(1, (uint32_t[]){3}, (uint32_t[]){1001}, (int16_t[]){200});
     sv_input_apply(&c, &m, 0, 0, &r);
-    assert_int_equal(r.invalid, 1);
-    m = ticked_frames(1, (uint32_t[]){3}, (uint32_t[]){1000}, (int16_t[]){200});
-    sv_input_apply(&c, &m, 0, 0, &r);
+    assert_int_equal(r.dropped, 1);
+    assert_int_equal(r.invalid, 0);
+    assert_int_equal(r.applied, 0);
+    sv_input_apply(&c, &m, 0, 1, &r); /* the same at tick 1 */
     assert_int_equal(r.applied, 1);
     /* Fill the queue: the frame that finds it full is not taken, and its seq stays free. */
     uint32_t seq = 4;
     while (c.q_n < SV_INPUT_QUEUE) {
-        m = ticked_frames(1, (uint32_t[]){seq}, (uint32_t[]){1000}, (int16_t[]){300});
-        sv_input_apply(&c, &m, 0, 0, &r);
+        m = ticked_frames(1, (uint32_t[]){seq}, (uint32_t[]){1001}, (int16_t[]){300});
+        sv_input_apply(&c, &m, 0, 1, &r);
         assert_int_equal(r.applied, 1);
         seq++;
     }
-    m = ticked_frames(1, (uint32_t[]){seq}, (uint32_t[]){1000}, (int16_t[]){400});
-    sv_input_apply(&c, &m, 0, 0, &r);
+    m = ticked_frames(1, (uint32_t[]){seq}, (uint32_t[]){1001}, (int16_t[]){400});
+    sv_input_apply(&c, &m, 0, 1, &r);
     assert_int_equal(r.dropped, 1);
     assert_int_equal(r.applied, 0);
     assert_int_equal(c.last_seq, seq - 1);
