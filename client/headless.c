@@ -318,18 +318,24 @@ static void plan_levers(bot *b, uint32_t latest_tick)
  * tick, as in crane-sim from the join. Before the first snapshot nothing
  * plays; a paused session's tick stands still and so does the script.
  *
- * Time 0 is the join. With several cranes it is the tick of the join that completed the
- * crew instead (the role_joined of the last operator: the same tick in every client's
- * events, and its own welcome's tick for that operator), so the two operators and the lift
- * director of a tandem lift run their scripts on one clock, however far apart they joined;
- * until every crane has its operator nothing plays. */
+ * Time 0 is the tick of the first snapshot after the join (the first tick the bot can act
+ * on: a bot the loaded machine ran late after its welcome lost the start of its script when
+ * time 0 was the welcome's tick). With several cranes it is the tick of the join that
+ * completed the crew instead (the role_joined of the last operator: the same tick in every
+ * client's events, and its own welcome's tick for that operator), so the two operators and
+ * the lift director of a tandem lift run their scripts on one clock, however far apart they
+ * joined; until every crane has its operator nothing plays. The bot says on stderr which
+ * tick its time 0 is. */
 static int play_script(bot *b)
 {
     const cl_welcome *w = cl_client_welcome(b->cl);
     const proto_state *latest = cl_client_latest(b->cl);
-    if (!b->have_crew && crew_complete(b)) {
+    if (!b->have_crew && latest && crew_complete(b)) {
         b->have_crew = 1;
-        b->crew_tick = cl_client_scenario(b->cl)->n_cranes < 2 ? w->tick : b->last_operator_join;
+        b->crew_tick =
+            cl_client_scenario(b->cl)->n_cranes < 2 ? latest->tick : b->last_operator_join;
+        if (!b->o->quiet)
+            fprintf(stderr, "crane-client: script time 0 at tick %u\n", (unsigned)b->crew_tick);
     }
     if (!latest || !b->have_crew || (int64_t)latest->tick < (int64_t)b->crew_tick)
         return 0;

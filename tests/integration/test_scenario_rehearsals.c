@@ -120,6 +120,24 @@ static int find_recording(const char *data, char *out, size_t n)
     return found == 1 ? 0 : -1;
 }
 
+/* The tick of the operators' script time 0, as the (last) operator's bot says it on stderr:
+ * its first snapshot's, or with several cranes the crew's (docs/client.md, "Script time"). */
+static unsigned script_zero(fixture *fp, const rehearsal *r)
+{
+    unsigned zero = 0;
+    char path[512];
+    for (int i = 0; i < MAX_SEATS && r->seats[i].role; i++)
+        if (strcmp(r->seats[i].role, "operator") == 0) {
+            it_client_file(path, sizeof path, fp->fx.dir, r->seats[i].name, "err");
+            char *txt = it_read_file(path, NULL);
+            const char *at = txt ? strstr(txt, "script time 0 at tick ") : NULL;
+            if (!at || sscanf(at, "script time 0 at tick %u", &zero) != 1)
+                fail_msg("%s: %s did not say its script's time 0", r->name, r->seats[i].name);
+            free(txt);
+        }
+    return zero;
+}
+
 static void run_rehearsal(fixture *fp, const rehearsal *r)
 {
 #define f (*fp) /* the fixture the teardown stops, whatever fails */
@@ -238,17 +256,13 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
     }
     /* Ticked input (docs/protocol.md 4.4): the operator's script acts at its own times in
      * ticks, however late the loaded machine ran the bot. The times are the script file's,
-     * the join tick the server's event. */
+     * time 0 the tick the operator's bot says (its first snapshot's). */
     for (int k = 0; k < 2 && r->switched_at[k]; k++) {
         char crane[32], b[48];
         int off = 0;
         if (sscanf(r->switched_at[k], "%31s %47s %n", crane, b, &off) < 2)
             fail_msg("bad expectation '%s'", r->switched_at[k]);
-        int join = -1;
-        for (int i = 0; i < len && join < 0; i++)
-            if (strcmp(evs[i].type, "role_joined") == 0 && strncmp(evs[i].b, "operator/", 9) == 0)
-                join = i;
-        assert_int_not_equal(join, -1);
+        unsigned zero_tick = script_zero(&f, r);
         const char *p = r->switched_at[k] + off;
         int nth = 0;
         for (double t; sscanf(p, "%lf%n", &t, &off) == 1; p += off, nth++) {
@@ -262,8 +276,8 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
              * sampling): the first at or after t is tick ceil(t / dt - 1/2), or the one after it
              * when the bot's frames fall on the other ticks. */
             double due = ceil(t * 120.0 - 0.5);
-            double got = (double)evs[at].tick - (double)evs[join].tick;
-            fprintf(stderr, "%s: %s %s at %.2f s: tick %.0f after the operator's join (due %.0f)\n",
+            double got = (double)evs[at].tick - (double)zero_tick;
+            fprintf(stderr, "%s: %s %s at %.2f s: tick %.0f after the script's time 0 (due %.0f)\n",
                     r->name, crane, b, t, got, due);
             assert_in_range((uint64_t)got, (uint64_t)due, (uint64_t)due + 2);
         }
@@ -324,13 +338,9 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
                 fail_msg("%s: %s of %s started at %.3f s, %s at %.3f s (at most %.2f s apart)",
                          r->name, r->sync_a, r->seats[i].name, ta, r->sync_b, tb, r->sync_max_s);
         }
-    uint32_t done_tick = ev[0][last_done[0]].tick, op_tick = 0;
-    for (int i = len - 1; i >= 0; i--)
-        if (strcmp(evs[i].type, "role_joined") == 0 && strncmp(evs[i].b, "operator/", 9) == 0 &&
-            evs[i].tick <= done_tick)
-            op_tick = evs[i].tick;
+    uint32_t done_tick = ev[0][last_done[0]].tick, op_tick = script_zero(&f, r);
     fprintf(stderr,
-            "%s: complete at tick %u, %.2f s after the (last) operator's join, %.1f s wall "
+            "%s: complete at tick %u, %.2f s of the operators' script time, %.1f s wall "
             "(%.1fx real time)\n",
             r->name, (unsigned)done_tick, (double)(done_tick - op_tick) / 120.0, wall,
             (double)done_tick / 120.0 / wall);
