@@ -429,6 +429,13 @@ static void detach(sv_server *srv, int slot, int announce)
         if (seat->occupied > 0)
             seat->occupied--;
         if (cl->role == ROLE_OPERATOR && hs->crane[cl->crane].operator_slot == slot) {
+            const sv_crane_ctl *cc = &hs->crane[cl->crane];
+            if (cc->n_due > 0)
+                fprintf(stderr,
+                        "client %" PRIu32 " '%s': crane %s: %" PRIu64 " ticked frames applied, %" PRIu64
+                        " after their tick (at most %" PRIu32 " ticks late)\n",
+                        cl->id, cl->name, hs->sc->cranes[cl->crane].id, cc->n_due, cc->n_late,
+                        cc->late_max);
             sv_input_operator_left(&hs->crane[cl->crane]);
             if (announce && hs->active) {
                 sv_session_remove_member(hs, slot);
@@ -865,16 +872,19 @@ static void on_input(sv_server *srv, int slot, sv_session *s, const uint8_t *buf
         return;
     }
     sv_input_result res;
-    if (sv_input_apply(&s->crane[cl->crane], &m, now_ms, &res) != 0) {
+    if (sv_input_apply(&s->crane[cl->crane], &m, now_ms, sv_session_tick_now(s), &res) != 0) {
         note_bad(srv, slot, now_ms, "input (axis count)", PROTO_ERANGE);
         return;
     }
     /* Redundant copies of applied frames are expected; a message with nothing new
      * (a duplicate, or one overtaken by a later one) is what counts as stale. */
-    if (res.applied == 0 && res.stale > 0)
+    if (res.applied == 0 && (res.stale > 0 || res.dropped > 0))
         cl->n_stale++;
     for (int i = 0; i < res.invalid; i++)
-        note_bad(srv, slot, now_ms, "input (lever -32768)", PROTO_ERANGE);
+        note_bad(srv, slot, now_ms,
+                 m.ticked ? "input (lever -32768, or a tick before the previous frame's)"
+                          : "input (lever -32768)",
+                 PROTO_ERANGE);
     if (res.applied > 0 && res.switches_before != s->crane[cl->crane].switches)
         sv_input_announce(srv, s, cl->crane, res.switches_before);
 }
