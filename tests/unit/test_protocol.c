@@ -1078,11 +1078,11 @@ static void test_handshake_messages_match_the_documented_bytes(void **state)
     uint8_t buf[BUF];
     int n;
 
-    /* 4.1 HELLO: version 6, code "K7Q2-M9XA", name "operator one". */
-    static const uint8_t hello[] = {0x43, 0x01, 0x06, 0x00, 0x09, 0x4b, 0x37, 0x51, 0x32,
+    /* 4.1 HELLO: version 7, code "K7Q2-M9XA", name "operator one". */
+    static const uint8_t hello[] = {0x43, 0x01, 0x07, 0x00, 0x09, 0x4b, 0x37, 0x51, 0x32,
                                     0x2d, 0x4d, 0x39, 0x58, 0x41, 0x0c, 0x6f, 0x70, 0x65,
                                     0x72, 0x61, 0x74, 0x6f, 0x72, 0x20, 0x6f, 0x6e, 0x65};
-    msg_hello h = {.version = 6}, h2;
+    msg_hello h = {.version = 7}, h2;
     snprintf(h.code, sizeof h.code, "K7Q2-M9XA");
     snprintf(h.name, sizeof h.name, "operator one");
     n = proto_encode_hello(buf, sizeof buf, &h);
