@@ -1088,7 +1088,7 @@ static void test_handshake_messages_match_the_documented_bytes(void **state)
     n = proto_encode_hello(buf, sizeof buf, &h);
     assert_bytes("HELLO", buf, n, hello, sizeof hello);
     assert_int_equal(proto_decode_hello(hello, sizeof hello, &h2), 0);
-    assert_int_equal(h2.version, 6);
+    assert_int_equal(h2.version, 7);
     assert_string_equal(h2.code, "K7Q2-M9XA");
     assert_string_equal(h2.name, "operator one");
 
