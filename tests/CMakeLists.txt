@@ -48,7 +48,7 @@ crane_add_test_dir(unit unit)
 target_link_libraries(test_server PRIVATE PkgConfig::CJSON)
 crane_add_test_dir(validation validation)
 crane_add_test_dir(integration integration)
-crane_test_costs(test_scenario_rehearsals:71 test_debrief:42 test_session_pause:33
+crane_test_costs(test_scenario_rehearsals:115 test_debrief:42 test_session_pause:33
                  test_session_lossy:32 test_instructor_course:24 test_session_impaired:17
                  test_record:13 test_pendulum:10 test_server_handshake:5 test_session_catch_up:5
                  test_session_record:4)
