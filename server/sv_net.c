@@ -291,7 +291,13 @@ static void drop_silent(sv_net *net, uint64_t wall)
             continue;
         if (t < net->heard_ms[i] + SV_SILENT_MS)
             continue;
-        fprintf(stderr, "peer %zu: nothing heard for %d ms: dropped\n", i, SV_SILENT_MS);
+        /* ENet's own last-receive time says whether its datagrams stopped coming (both
+         * old) or only this count missed them. */
+        fprintf(stderr,
+                "peer %zu: nothing heard for %d ms: dropped (ENet last took a datagram from it "
+                "%u ms ago)\n",
+                i, SV_SILENT_MS,
+                (unsigned)(host->serviceTime - p->lastReceiveTime));
         net->silent_dropped++;
         sv_server_on_disconnect(net->srv, (int)i, t);
         enet_peer_reset(p);

@@ -31,8 +31,11 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <arpa/inet.h>
 #include <math.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -242,9 +245,17 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
     double ack_at[N_VIEWERS], snap_at[N_VIEWERS], ack_gap[N_VIEWERS] = {0},
                                                     snap_gap[N_VIEWERS] = {0};
     uint64_t acks[N_VIEWERS], snaps[N_VIEWERS];
+    int service_errors[N_VIEWERS] = {0};
+    double wire_at[N_VIEWERS], wire_gap[N_VIEWERS] = {0}; /* datagrams on the wire (bytes out) */
+    uint64_t wire[N_VIEWERS];
+    double t_run0 = last_round, ended_at[N_VIEWERS]; /* when a viewer's state left JOINED */
+    for (int i = 0; i < N_VIEWERS; i++)
+        ended_at[i] = -1;
     for (int i = 0; i < N_VIEWERS; i++) {
         ack_at[i] = snap_at[i] = last_round;
         acks[i] = cl_client_stats(v[i])->acks_sent;
+        wire[i] = cl_client_stats(v[i])->wire_bytes_out;
+        wire_at[i] = last_round;
         snaps[i] = cl_client_stats(v[i])->snapshots;
     }
     while (it_now() < deadline) {
@@ -254,7 +265,7 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
         cl_client_service(direct, 1);
         drain_events(direct, &ld);
         for (int i = 0; i < N_VIEWERS; i++) {
-            cl_client_service(v[i], 1);
+            service_errors[i] += cl_client_service(v[i], 1) < 0;
             drain_events(v[i], &lv[i]);
             const cl_stats *st = cl_client_stats(v[i]);
             double now = it_now();
@@ -266,8 +277,17 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
                 snaps[i] = st->snapshots;
                 snap_at[i] = now;
             }
-            ack_gap[i] = fmax(ack_gap[i], now - ack_at[i]);
-            snap_gap[i] = fmax(snap_gap[i], now - snap_at[i]);
+            if (st->wire_bytes_out != wire[i]) {
+                wire[i] = st->wire_bytes_out;
+                wire_at[i] = now;
+            }
+            if (cl_client_state(v[i]) == CL_STATE_JOINED) {
+                wire_gap[i] = fmax(wire_gap[i], now - wire_at[i]);
+                ack_gap[i] = fmax(ack_gap[i], now - ack_at[i]);
+                snap_gap[i] = fmax(snap_gap[i], now - snap_at[i]);
+            } else if (ended_at[i] < 0) {
+                ended_at[i] = now - t_run0;
+            }
         }
         const proto_state *s = cl_client_latest(direct);
         if (s && !t0)
@@ -295,21 +315,43 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
     np_proxy_get_stats(f->px, &ps);
     fprintf(stderr,
             "%.0f s of server time: direct %d events; proxy up %llu in %llu lost, down %llu in "
-            "%llu lost; longest round of the clients' servicing %.0f ms\n",
+            "%llu lost; sends the kernel refused up %llu, down %llu; longest round of the "
+            "clients' servicing %.0f ms\n",
             run_s, ld.n, (unsigned long long)ps.up.dropped, (unsigned long long)ps.up.in,
             (unsigned long long)ps.down.dropped, (unsigned long long)ps.down.in,
+            (unsigned long long)ps.up.send_failed, (unsigned long long)ps.down.send_failed,
             1000 * longest_round);
     assert_int_gt(ld.n, 3);
     for (int i = 0; i < N_VIEWERS; i++) {
         const cl_stats *st = cl_client_stats(v[i]);
+        /* What the proxy got from this viewer's socket (for a drop: did it still send?). */
+        struct sockaddr_in me;
+        socklen_t ml = sizeof me;
+        uint16_t port = 0;
+        uint64_t up_in = 0;
+        double up_gap = -1;
+        if (getsockname(cl_client_socket(v[i]), (struct sockaddr *)&me, &ml) == 0)
+            for (int c = 0; np_proxy_client_port(f->px, c, &port, &up_in, &up_gap) == 0; c++)
+                if (port == ntohs(me.sin_port))
+                    break;
+        if (port != ntohs(me.sin_port))
+            up_in = 0, up_gap = -1;
+        fprintf(stderr,
+                "lossy-%d: longest without a datagram on the wire %.0f ms; the proxy got %llu "
+                "from it, longest between two %.0f ms\n",
+                i, 1000 * wire_gap[i], (unsigned long long)up_in, up_gap);
         fprintf(stderr,
                 "lossy-%d: %d events, %d dup, %d out of order; snapshots %llu (longest without "
-                "one %.0f ms), acks sent %llu (longest without one %.0f ms), rtt %u ms\n",
+                "one %.0f ms), acks sent %llu (longest without one %.0f ms), rtt %u ms, %d "
+                "failed services\n",
                 i, lv[i].n, lv[i].dups, lv[i].out_of_order, (unsigned long long)st->snapshots,
                 1000 * snap_gap[i], (unsigned long long)st->acks_sent, 1000 * ack_gap[i],
-                (unsigned)st->rtt_ms);
+                (unsigned)st->rtt_ms, service_errors[i]);
         if (cl_client_state(v[i]) != CL_STATE_JOINED)
-            fail_msg("lossy-%d dropped: %s", i, cl_client_reason(v[i]));
+            fail_msg("lossy-%d dropped: %s (at %.3f s of the run; its last ACK at %.3f s, its "
+                     "last snapshot at %.3f s)",
+                     i, cl_client_reason(v[i]), ended_at[i], ack_at[i] - t_run0,
+                     snap_at[i] - t_run0);
         assert_int_equal(lv[i].dups, 0);
         assert_int_equal(lv[i].out_of_order, 0);
         /* Every event the direct observer got after this viewer's first one, in order. */

@@ -54,6 +54,8 @@ typedef struct {
 typedef struct {
     struct sockaddr_in addr; /* the client as the proxy sees it */
     int fd;                  /* upstream socket, connected to the server */
+    uint64_t up_in;          /* datagrams it sent the proxy (under the lock) */
+    double up_last_ms, up_gap_ms; /* the last one's time, the longest time between two */
 } np_client;
 
 struct np_proxy {
@@ -206,8 +208,10 @@ static double flush_due(np_proxy *p)
                                                    (const struct sockaddr *)&e->to, sizeof e->to)
                                           : send(e->fd, e->data, e->len, 0);
         pthread_mutex_lock(&p->lock);
+        np_dir_stats *st = e->fd == p->listen_fd ? &p->stats.down : &p->stats.up;
+        if (r < 0)
+            st->send_failed++;
         if (r >= 0) {
-            np_dir_stats *st = e->fd == p->listen_fd ? &p->stats.down : &p->stats.up;
             if (e->rec) {
                 e->rec->sent_ms[e->copy] = now;
                 e->rec->sent_rank[e->copy] = st->out;
@@ -270,8 +274,16 @@ static void *proxy_main(void *arg)
                 if (r < 0)
                     break;
                 np_client *c = client_for(p, &from);
-                if (c)
-                    impair(p, 1, c->fd, &p->server, buf, (size_t)r);
+                if (!c)
+                    continue;
+                pthread_mutex_lock(&p->lock);
+                double t = now_ms(p);
+                if (c->up_in > 0 && t - c->up_last_ms > c->up_gap_ms)
+                    c->up_gap_ms = t - c->up_last_ms;
+                c->up_last_ms = t;
+                c->up_in++;
+                pthread_mutex_unlock(&p->lock);
+                impair(p, 1, c->fd, &p->server, buf, (size_t)r);
             }
         }
         int nc = p->n_clients; /* client_for() may have added one not in pfd */
@@ -367,6 +379,19 @@ void np_proxy_set(np_proxy *p, const np_impair *up, const np_impair *down)
     if (down)
         p->down = *down;
     pthread_mutex_unlock(&p->lock);
+}
+
+int np_proxy_client_port(np_proxy *p, int i, uint16_t *port, uint64_t *up_in, double *up_gap_ms)
+{
+    pthread_mutex_lock(&p->lock);
+    int ok = i >= 0 && i < p->n_clients;
+    if (ok) {
+        *port = ntohs(p->clients[i].addr.sin_port);
+        *up_in = p->clients[i].up_in;
+        *up_gap_ms = p->clients[i].up_gap_ms;
+    }
+    pthread_mutex_unlock(&p->lock);
+    return ok ? 0 : -1;
 }
 
 void np_proxy_get_stats(np_proxy *p, np_stats *out)

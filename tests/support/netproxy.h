@@ -40,6 +40,7 @@ typedef struct {
     uint64_t duplicated; /* datagrams that drew a second copy */
     uint64_t reordered;  /* copies that drew the extra 10..50 ms hold */
     uint64_t overflow;   /* copies dropped because the delay queue was full */
+    uint64_t send_failed; /* copies whose send() failed (the kernel refused them) */
     uint64_t bytes_in;
     /* Copies put in the delay queue, and the delays scheduled for them (jitter and reorder
      * hold included; min and max are 0 while scheduled is 0). */
@@ -92,6 +93,10 @@ uint16_t np_proxy_port(const np_proxy *p);
  * queued keep their release times. */
 void np_proxy_set(np_proxy *p, const np_impair *up, const np_impair *down);
 void np_proxy_get_stats(np_proxy *p, np_stats *out);
+/* The i-th client the proxy has seen (in the order their first datagrams came): its source
+ * port, the datagrams it sent the proxy and the longest time between two of them (ms).
+ * 0, or -1 when there is no such client. */
+int np_proxy_client_port(np_proxy *p, int i, uint16_t *port, uint64_t *up_in, double *up_gap_ms);
 /* Copies the decisions about datagrams first .. first + max - 1 of direction dir (numbered
  * from 0 in the order the proxy read them; only the first cfg->log_cap are kept) into out.
  * Returns how many it copied: fewer than max when fewer have been read or kept. A copy not
