@@ -315,12 +315,12 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
     np_proxy_get_stats(f->px, &ps);
     fprintf(stderr,
             "%.0f s of server time: direct %d events; proxy up %llu in %llu lost, down %llu in "
-            "%llu lost; sends the kernel refused up %llu, down %llu; longest round of the "
-            "clients' servicing %.0f ms\n",
+            "%llu lost; sends the kernel refused up %llu, down %llu, datagrams it dropped at the "
+            "proxy's socket %lld; longest round of the clients' servicing %.0f ms\n",
             run_s, ld.n, (unsigned long long)ps.up.dropped, (unsigned long long)ps.up.in,
             (unsigned long long)ps.down.dropped, (unsigned long long)ps.down.in,
             (unsigned long long)ps.up.send_failed, (unsigned long long)ps.down.send_failed,
-            1000 * longest_round);
+            ps.listen_drops, 1000 * longest_round);
     assert_int_gt(ld.n, 3);
     for (int i = 0; i < N_VIEWERS; i++) {
         const cl_stats *st = cl_client_stats(v[i]);

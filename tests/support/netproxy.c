@@ -13,11 +13,13 @@
  * release from the log alone.
  */
 #define _POSIX_C_SOURCE 200809L /* clock_gettime, poll */
+#define _DEFAULT_SOURCE         /* SO_MEMINFO */
 
 #include "netproxy.h"
 
 #include <arpa/inet.h>
 #include <errno.h>
+#include <linux/sock_diag.h> /* SK_MEMINFO_* */
 #include <netinet/in.h>
 #include <poll.h>
 #include <pthread.h>
@@ -399,6 +401,12 @@ void np_proxy_get_stats(np_proxy *p, np_stats *out)
     pthread_mutex_lock(&p->lock);
     *out = p->stats;
     pthread_mutex_unlock(&p->lock);
+    uint32_t mem[SK_MEMINFO_VARS];
+    socklen_t l = sizeof mem;
+    out->listen_drops = -1;
+    if (getsockopt(p->listen_fd, SOL_SOCKET, SO_MEMINFO, mem, &l) == 0 &&
+        l >= (socklen_t)((SK_MEMINFO_DROPS + 1) * sizeof mem[0]))
+        out->listen_drops = mem[SK_MEMINFO_DROPS];
 }
 
 size_t np_proxy_get_log(np_proxy *p, np_dir dir, size_t first, np_decision *out, size_t max)

@@ -52,6 +52,9 @@ typedef struct {
     np_dir_stats up;   /* client -> server */
     np_dir_stats down; /* server -> client */
     int clients;
+    /* Datagrams the kernel dropped at the proxy's listening socket (its buffer full: they
+     * never reached the proxy, so no impairment decided them); -1 unknown. */
+    long long listen_drops;
 } np_stats;
 
 typedef struct {
