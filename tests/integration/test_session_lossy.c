@@ -258,6 +258,7 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
         wire_at[i] = last_round;
         snaps[i] = cl_client_stats(v[i])->snapshots;
     }
+    np_proxy_reset_gaps(f->px); /* the gaps of the run, not of the joins */
     while (it_now() < deadline) {
         double t = it_now();
         longest_round = fmax(longest_round, t - last_round);
@@ -328,18 +329,21 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
         struct sockaddr_in me;
         socklen_t ml = sizeof me;
         uint16_t port = 0;
-        uint64_t up_in = 0;
-        double up_gap = -1;
+        uint64_t up_in = 0, up_out = 0;
+        double up_gap = -1, out_gap = -1;
         if (getsockname(cl_client_socket(v[i]), (struct sockaddr *)&me, &ml) == 0)
-            for (int c = 0; np_proxy_client_port(f->px, c, &port, &up_in, &up_gap) == 0; c++)
+            for (int c = 0; np_proxy_client_port(f->px, c, &port, &up_in, &up_gap, &up_out,
+                                                 &out_gap) == 0;
+                 c++)
                 if (port == ntohs(me.sin_port))
                     break;
         if (port != ntohs(me.sin_port))
-            up_in = 0, up_gap = -1;
+            up_in = up_out = 0, up_gap = out_gap = -1;
         fprintf(stderr,
                 "lossy-%d: longest without a datagram on the wire %.0f ms; the proxy got %llu "
-                "from it, longest between two %.0f ms\n",
-                i, 1000 * wire_gap[i], (unsigned long long)up_in, up_gap);
+                "from it (longest between two in the run %.0f ms) and forwarded %llu (%.0f ms)\n",
+                i, 1000 * wire_gap[i], (unsigned long long)up_in, up_gap,
+                (unsigned long long)up_out, out_gap);
         fprintf(stderr,
                 "lossy-%d: %d events, %d dup, %d out of order; snapshots %llu (longest without "
                 "one %.0f ms), acks sent %llu (longest without one %.0f ms), rtt %u ms, %d "

@@ -58,6 +58,8 @@ typedef struct {
     int fd;                  /* upstream socket, connected to the server */
     uint64_t up_in;          /* datagrams it sent the proxy (under the lock) */
     double up_last_ms, up_gap_ms; /* the last one's time, the longest time between two */
+    uint64_t up_out;              /* of them, copies forwarded to the server */
+    double out_last_ms, out_gap_ms; /* as up_last_ms and up_gap_ms, for those */
 } np_client;
 
 struct np_proxy {
@@ -213,6 +215,15 @@ static double flush_due(np_proxy *p)
         np_dir_stats *st = e->fd == p->listen_fd ? &p->stats.down : &p->stats.up;
         if (r < 0)
             st->send_failed++;
+        for (int k = 0; r >= 0 && e->fd != p->listen_fd && k < p->n_clients; k++) {
+            np_client *cl = &p->clients[k];
+            if (cl->fd != e->fd)
+                continue;
+            if (cl->up_out > 0 && now - cl->out_last_ms > cl->out_gap_ms)
+                cl->out_gap_ms = now - cl->out_last_ms;
+            cl->out_last_ms = now;
+            cl->up_out++;
+        }
         if (r >= 0) {
             if (e->rec) {
                 e->rec->sent_ms[e->copy] = now;
@@ -383,7 +394,8 @@ void np_proxy_set(np_proxy *p, const np_impair *up, const np_impair *down)
     pthread_mutex_unlock(&p->lock);
 }
 
-int np_proxy_client_port(np_proxy *p, int i, uint16_t *port, uint64_t *up_in, double *up_gap_ms)
+int np_proxy_client_port(np_proxy *p, int i, uint16_t *port, uint64_t *up_in, double *up_gap_ms,
+                         uint64_t *up_out, double *out_gap_ms)
 {
     pthread_mutex_lock(&p->lock);
     int ok = i >= 0 && i < p->n_clients;
@@ -391,9 +403,19 @@ int np_proxy_client_port(np_proxy *p, int i, uint16_t *port, uint64_t *up_in, do
         *port = ntohs(p->clients[i].addr.sin_port);
         *up_in = p->clients[i].up_in;
         *up_gap_ms = p->clients[i].up_gap_ms;
+        *up_out = p->clients[i].up_out;
+        *out_gap_ms = p->clients[i].out_gap_ms;
     }
     pthread_mutex_unlock(&p->lock);
     return ok ? 0 : -1;
+}
+
+void np_proxy_reset_gaps(np_proxy *p)
+{
+    pthread_mutex_lock(&p->lock);
+    for (int i = 0; i < p->n_clients; i++)
+        p->clients[i].up_gap_ms = p->clients[i].out_gap_ms = 0;
+    pthread_mutex_unlock(&p->lock);
 }
 
 void np_proxy_get_stats(np_proxy *p, np_stats *out)

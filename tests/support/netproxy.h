@@ -97,9 +97,13 @@ uint16_t np_proxy_port(const np_proxy *p);
 void np_proxy_set(np_proxy *p, const np_impair *up, const np_impair *down);
 void np_proxy_get_stats(np_proxy *p, np_stats *out);
 /* The i-th client the proxy has seen (in the order their first datagrams came): its source
- * port, the datagrams it sent the proxy and the longest time between two of them (ms).
- * 0, or -1 when there is no such client. */
-int np_proxy_client_port(np_proxy *p, int i, uint16_t *port, uint64_t *up_in, double *up_gap_ms);
+ * port, the datagrams it sent the proxy and the longest time between two of them (ms), the
+ * copies forwarded to the server and the longest time between two of those. 0, or -1 when
+ * there is no such client. */
+int np_proxy_client_port(np_proxy *p, int i, uint16_t *port, uint64_t *up_in, double *up_gap_ms,
+                         uint64_t *up_out, double *out_gap_ms);
+/* Starts the longest-gap measures of every client seen so far again from now on. */
+void np_proxy_reset_gaps(np_proxy *p);
 /* Copies the decisions about datagrams first .. first + max - 1 of direction dir (numbered
  * from 0 in the order the proxy read them; only the first cfg->log_cap are kept) into out.
  * Returns how many it copied: fewer than max when fewer have been read or kept. A copy not
