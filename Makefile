@@ -46,9 +46,9 @@ demo: build
 	@bash scripts/demo.sh $(BUILD)
 
 # The normal build, then the suite again under ASan+UBSan (render tests excepted: Mesa's
-# llvmpipe is not ours to leak-check; the rehearsals too: 80 s of the same server and client
-# paths the integration tests run, which would make the whole over 10 minutes), then short
-# fuzz runs, two at a time.
+# llvmpipe is not ours to leak-check; the rehearsals and the lossy-link test, label slow,
+# too: 115 s and 77 s of the same server and client paths the integration tests run, which
+# would make the whole over 10 minutes), then short fuzz runs, two at a time.
 test: build build-asan build-fuzz build-release
 	bash scripts/check-includes.sh
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)

@@ -52,6 +52,13 @@ crane_test_costs(test_scenario_rehearsals:115 test_debrief:42 test_session_pause
                  test_session_lossy:32 test_instructor_course:24 test_session_impaired:17
                  test_record:13 test_pendulum:10 test_server_handshake:5 test_session_catch_up:5
                  test_session_record:4)
+# The lossy-link test (six viewers through 20 % loss, 30 s of real time) runs in the normal
+# tree only, label slow: under ASan it took 77 s of the 10-minute budget, and the ASan tree's
+# test_session_impaired and test_netproxy drive the same proxy, loss and retransmit paths.
+# Its 10-minute soak is in `make bench`.
+if(TEST test_session_lossy)
+    set_tests_properties(test_session_lossy PROPERTIES LABELS "integration;slow")
+endif()
 # Helpers of the integration tests (proxy, harness), linked into them.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
     add_subdirectory(integration)
