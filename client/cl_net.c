@@ -12,6 +12,7 @@
 #include "cl_local.h"
 
 #include <enet/enet.h>
+#include <enet/time.h> /* ENET_TIME_LESS */
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,6 +21,11 @@
 #define CL_PING_MS 1000       /* ENet keep-alive ping interval (ENet: 500) */
 #define CL_COOKIE_RETRY_MS 200 /* a cookie request unanswered this long is sent again */
 #define CL_RTO_CAP_MS 1000     /* no reliable retransmit waits longer (see rto_cap()) */
+/* ENet drops the link when nothing it sent was acknowledged for this long. With a retransmit
+ * at least every CL_RTO_CAP_MS that is 20 tries of one command: at 20 % loss each way all of
+ * them fail with odds of 0.36^20, about once in 2 * 10^9 commands (a client sends about one
+ * a second). The core's snapshot timeout notices a dead server sooner once joined. */
+#define CL_ENET_TIMEOUT_MS 20000
 
 struct cl_net {
     ENetHost *host;
@@ -35,8 +41,10 @@ struct cl_net {
 static void peer_setup(ENetPeer *peer)
 {
     /* The handshake and snapshot timeouts are the core's; ENet's own should not fire first
-     * on a lossy link, nor linger for half a minute on a dead one. */
-    enet_peer_timeout(peer, 32, 5000, 10000);
+     * on a lossy link. Its minimum is its maximum: the minimum ends a link after 6 losses of
+     * one message in a row on a short link, where the 32-fold growth of the retransmit
+     * timeout stays under the cap (rto_cap()). */
+    enet_peer_timeout(peer, 32, CL_ENET_TIMEOUT_MS, CL_ENET_TIMEOUT_MS);
     /* ENet pings when no reliable data went out for this long; every ping and its
      * acknowledgement is a datagram of its own (44 bytes on the wire), and snapshots and
      * acks keep the link busy anyway: once a second instead of ENet's twice. */
@@ -48,8 +56,15 @@ static void peer_setup(ENetPeer *peer)
  * each way that ends a connection every few minutes (docs/client.md, "Lossy links"). The
  * server caps it the same way (server/sv_net.c); here for the one peer, before each
  * service, so a lost hello, acknowledgement or fragment of the welcome is retried at least
- * once a second and only the core's own timeouts (and ENet's 10 s without any
- * acknowledgement) end the connection. */
+ * once a second and only the core's own timeouts (and ENet's CL_ENET_TIMEOUT_MS without any
+ * acknowledgement) end the connection.
+ *
+ * Capping the commands is not enough by itself: ENet arms the peer's next retransmit check
+ * (nextTimeout) from the doubled timeout as it resends, before this runs again, so a capped
+ * command was still resent only every 2 s, and in ENet's 10 s a command lost seven times in
+ * a row (0.36^7 at 20 % loss each way: about once per 20 client-minutes) ended the link.
+ * The check is pulled in to the oldest command's capped timeout, as ENet itself computes it
+ * (protocol.c: the front of sentReliableCommands, sentTime + roundTripTimeout). */
 static void rto_cap(ENetPeer *peer)
 {
     ENetList *in_flight = &peer->sentReliableCommands, *queued = &peer->outgoingCommands;
@@ -61,6 +76,12 @@ static void rto_cap(ENetPeer *peer)
          it = enet_list_next(it))
         if (((ENetOutgoingCommand *)it)->roundTripTimeout > CL_RTO_CAP_MS)
             ((ENetOutgoingCommand *)it)->roundTripTimeout = CL_RTO_CAP_MS;
+    if (!enet_list_empty(in_flight)) {
+        const ENetOutgoingCommand *oldest = (ENetOutgoingCommand *)enet_list_front(in_flight);
+        enet_uint32 due = oldest->sentTime + oldest->roundTripTimeout;
+        if (ENET_TIME_LESS(due, peer->nextTimeout))
+            peer->nextTimeout = due;
+    }
 }
 
 static void cookie_ask(cl_net *n)

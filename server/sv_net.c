@@ -27,6 +27,7 @@
 #include "server_local.h"
 
 #include <enet/enet.h>
+#include <enet/time.h> /* ENET_TIME_LESS */
 #include <uv.h>
 
 #include <inttypes.h>
@@ -41,8 +42,7 @@
 #define SV_SHUTDOWN_MS 1000
 #define SV_UDP_BUFFER (4 << 20)      /* bytes of kernel buffer asked for, each way */
 #define SV_PING_MS 1000              /* ENet keep-alive ping interval (ENet: 500) */
-#define SV_PEER_TIMEOUT_MIN_MS 2000  /* ENet: 5000 */
-#define SV_PEER_TIMEOUT_MAX_MS 30000 /* ENet's */
+#define SV_PEER_TIMEOUT_MS 30000 /* ENet's maximum; see service() */
 #define SV_HALF_OPEN_PER_ADDRESS 16  /* peers an IPv4 address may have half-open */
 /* ENet doubles a reliable command's retransmit timeout at every loss without a bound, so on
  * a lossy link one message that is lost a few times in a row ends the connection (see
@@ -275,6 +275,16 @@ static void cap_retransmits(ENetHost *host)
                 if (c->roundTripTimeout > SV_RTO_CAP_MS)
                     c->roundTripTimeout = SV_RTO_CAP_MS;
             }
+        /* ENet arms the next retransmit check from the doubled timeout as it resends, before
+         * this runs again; pulled in to the oldest command's capped timeout, as ENet computes
+         * it, or a capped command is still resent only every 2 s. */
+        if (!enet_list_empty(&p->sentReliableCommands)) {
+            const ENetOutgoingCommand *oldest =
+                (ENetOutgoingCommand *)enet_list_front(&p->sentReliableCommands);
+            enet_uint32 due = oldest->sentTime + oldest->roundTripTimeout;
+            if (ENET_TIME_LESS(due, p->nextTimeout))
+                p->nextTimeout = due;
+        }
     }
 }
 
@@ -328,13 +338,14 @@ static void service(sv_net *net)
             /* ENet's keep-alive ping, once a second rather than twice (each costs the
              * client an acknowledgement datagram); see client/cl_net.c. */
             enet_peer_ping_interval(peer, SV_PING_MS);
-            /* ENet drops a peer once nothing it sent was acknowledged for
-             * SV_PEER_TIMEOUT_MAX_MS, or for SV_PEER_TIMEOUT_MIN_MS once a command's
-             * retransmit timeout has grown to 32 times its first value. cap_retransmits()
-             * keeps it under SV_RTO_CAP_MS, so the second rule only acts on a short link
-             * (first timeout under 1000/32 ms), whose dead peer (a killed client) then goes
-             * after about 2.5 s; drop_silent() takes any peer silent for SV_SILENT_MS. */
-            enet_peer_timeout(peer, 32, SV_PEER_TIMEOUT_MIN_MS, SV_PEER_TIMEOUT_MAX_MS);
+            /* ENet drops a peer once nothing it sent was acknowledged for its maximum, or
+             * for its minimum once a command's retransmit timeout has grown to 32 times its
+             * first value. cap_retransmits() keeps that under SV_RTO_CAP_MS, so the second
+             * rule would act only on a short link (first timeout under 1000/32 ms), and
+             * there it would end a lossy LAN link after 6 losses of one message in a row
+             * (0.36^6 at 20 % loss each way: every few minutes). Both are the maximum:
+             * drop_silent() takes a dead peer (a killed client) after SV_SILENT_MS. */
+            enet_peer_timeout(peer, 32, SV_PEER_TIMEOUT_MS, SV_PEER_TIMEOUT_MS);
             /* No packet throttle. ENet's default drops unreliable packets at the sender
              * while the round-trip time varies: on a link with 20 % loss and 100 +- 30 ms
              * it discarded a third of a viewer's snapshots before they were sent, on top

@@ -25,7 +25,7 @@ static const char usage_text[] =
     "usage: crane-udp-proxy --listen PORT --to HOST:PORT [--loss PCT] [--delay MS]\n"
     "                       [--jitter MS] [--dup PCT] [--reorder PCT] [--seed N]\n"
     "Forwards UDP between clients and a server on loopback, impairing both directions.\n"
-    "stdin commands: 'set loss=0,delay=0,jitter=0,dup=0,reorder=0', 'stats', 'quit'.\n";
+    "stdin commands: 'set loss=0,delay=0,jitter=0,dup=0,reorder=0,hold=0', 'stats', 'quit'.\n";
 
 static int num(const char *opt, const char *text, double lo, double hi, double *out)
 {
@@ -54,14 +54,16 @@ static void print_stats(np_proxy *p)
     printf("stats clients=%d up_in=%llu up_out=%llu up_dropped=%llu up_dup=%llu up_reordered=%llu "
            "down_in=%llu down_out=%llu down_dropped=%llu down_dup=%llu down_reordered=%llu "
            "up_delay_ms_avg=%.1f up_delay_ms_min=%.1f up_delay_ms_max=%.1f "
-           "down_delay_ms_avg=%.1f down_delay_ms_min=%.1f down_delay_ms_max=%.1f\n",
+           "down_delay_ms_avg=%.1f down_delay_ms_min=%.1f down_delay_ms_max=%.1f up_held=%llu "
+           "down_held=%llu\n",
            st.clients, (unsigned long long)st.up.in, (unsigned long long)st.up.out,
            (unsigned long long)st.up.dropped, (unsigned long long)st.up.duplicated,
            (unsigned long long)st.up.reordered, (unsigned long long)st.down.in,
            (unsigned long long)st.down.out, (unsigned long long)st.down.dropped,
            (unsigned long long)st.down.duplicated, (unsigned long long)st.down.reordered,
            delay_avg(&st.up), st.up.delay_min_ms, st.up.delay_max_ms, delay_avg(&st.down),
-           st.down.delay_min_ms, st.down.delay_max_ms);
+           st.down.delay_min_ms, st.down.delay_max_ms, (unsigned long long)st.up.held,
+           (unsigned long long)st.down.held);
     fflush(stdout);
 }
 

@@ -435,6 +435,79 @@ static void replies_go_back_to_the_client_that_asked(void **state)
     close(c2);
 }
 
+/* The next datagram on fd (the wait only guards against a hang); its length, -1 if none. */
+static ssize_t recv_one(int fd, uint8_t *b, size_t cap)
+{
+    struct pollfd pf = {.fd = fd, .events = POLLIN};
+    if (poll(&pf, 1, (int)(HANG_S * 1000)) != 1)
+        return -1;
+    return recv(fd, b, cap, 0);
+}
+
+/* hold_reliable loses each reliable ENet command the first N times it is sent and nothing
+ * else. The datagrams are framed by hand from ENet 1.3's protocol.h (not by ENet): a ping
+ * (command 5 | 0x80, channel 0xff, sequence 7) alone, then with an acknowledgement (command
+ * 1, 8 bytes) before it, an unreliable send (command 7, 8 bytes + payload) and a reliable
+ * send (command 6 | 0x80, 6 bytes + payload) of another sequence number. Each datagram is a
+ * marker datagram's successor: the proxy keeps the order (no delay), so what arrives after
+ * each marker says whether the datagram before it was let through. */
+static void held_reliable_commands_get_through_on_the_next_send(void **state)
+{
+    (void)state;
+    uint16_t sport = 0, cport = 0;
+    int srv = udp_socket(&sport), cl = udp_socket(&cport);
+    np_config cfg = {.to_host = "127.0.0.1", .to_port = sport, .up = {.hold_reliable = 2}};
+    np_proxy *p = NULL;
+    char err[256];
+    assert_int_equal(np_proxy_start(&cfg, &p, err, sizeof err), 0);
+    /* The sent-time flag (0x80 in byte 0) and its 2 bytes, then the commands. */
+    static const uint8_t ping[] = {0x80, 0x00, 0x12, 0x34, 0x85, 0xff, 0x00, 0x07};
+    static const uint8_t ack_ping[] = {0x80, 0x00, 0x12, 0x34, 0x01, 0xff, 0x00, 0x03,
+                                       0x00, 0x09, 0x12, 0x30, 0x85, 0xff, 0x00, 0x07};
+    static const uint8_t unreliable[] = {0x00, 0x00, 0x07, 0x01, 0x00, 0x00,
+                                         0x00, 0x01, 0x00, 0x02, 0xaa, 0xbb};
+    static const uint8_t reliable[] = {0x80, 0x00, 0x12, 0x34, 0x86, 0x01, 0x00,
+                                       0x08, 0x00, 0x03, 0x01, 0x02, 0x03};
+    static const uint8_t marker[] = {'m'};
+    struct {
+        const uint8_t *d;
+        size_t n;
+        int through; /* expected */
+    } seq[] = {
+        {ping, sizeof ping, 0},             /* send 1 of the ping: held */
+        {ack_ping, sizeof ack_ping, 0},     /* send 2 (behind an ack): held, ack and all */
+        {unreliable, sizeof unreliable, 1}, /* nothing reliable: through, every time */
+        {ping, sizeof ping, 1},             /* send 3: through */
+        {reliable, sizeof reliable, 0},     /* another command: its own count, send 1 */
+        {ack_ping, sizeof ack_ping, 1},     /* the ping's send 4 */
+        {reliable, sizeof reliable, 0},     /* send 2 */
+        {reliable, sizeof reliable, 1},     /* send 3 */
+        {unreliable, sizeof unreliable, 1},
+    };
+    int n = (int)(sizeof seq / sizeof seq[0]), held = 0;
+    for (int i = 0; i < n; i++) {
+        send_to(cl, np_proxy_port(p), seq[i].d, seq[i].n);
+        send_to(cl, np_proxy_port(p), marker, sizeof marker);
+        uint8_t b[64];
+        ssize_t r = recv_one(srv, b, sizeof b);
+        if (seq[i].through) {
+            assert_int_equal(r, (ssize_t)seq[i].n);
+            assert_memory_equal(b, seq[i].d, seq[i].n);
+            r = recv_one(srv, b, sizeof b);
+        } else {
+            held++;
+        }
+        assert_int_equal(r, 1); /* the marker, and nothing before it when held */
+    }
+    np_stats st;
+    np_proxy_get_stats(p, &st);
+    assert_int_equal(st.up.held, held);
+    assert_int_equal(st.up.dropped, 0);
+    np_proxy_stop(p);
+    close(srv);
+    close(cl);
+}
+
 static void impairment_specs_parse(void **state)
 {
     (void)state;
@@ -450,6 +523,9 @@ static void impairment_specs_parse(void **state)
     assert_dbl_eq(im.delay_ms, 100);
     assert_int_equal(np_impair_parse("loss=101", &im), -1);
     assert_int_equal(np_impair_parse("speed=3", &im), -1);
+    assert_int_equal(np_impair_parse("hold=12", &im), 0);
+    assert_int_equal(im.hold_reliable, 12);
+    assert_int_equal(np_impair_parse("hold=1.5", &im), -1);
     assert_int_equal(np_impair_parse("delay=-1", &im), -1);
 }
 
@@ -458,6 +534,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(the_proxy_loses_delays_duplicates_and_reorders_as_configured),
         cmocka_unit_test(replies_go_back_to_the_client_that_asked),
+        cmocka_unit_test(held_reliable_commands_get_through_on_the_next_send),
         cmocka_unit_test(impairment_specs_parse),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -10,6 +10,8 @@
  *    while the scripted lift runs: none is dropped, each gets every event the direct
  *    observer gets, once and in order. (`make bench`'s soak runs the same for 10 minutes:
  *    CRANE_LOSSY_SOAK_S=600.)
+ *  - Every reliable command is lost the first 14 times it is sent, each way: both ends resend
+ *    it once a second and wait long enough, so the link keeps its seat.
  *  - The server and its client are held up together for 4 s (a stall of the machine): nobody
  *    is dropped for the silence of the stall.
  *  - The server is killed: a viewer says the server stopped answering and keeps its last
@@ -106,6 +108,12 @@ static double view_age(cl_client *cl)
     return (double)latest->tick * cl_client_welcome(cl)->dt - rt;
 }
 
+/* Session ticks in `seconds` of server time (a tick is one physics step: the welcome's dt). */
+static uint32_t ticks_in(cl_client *cl, double seconds)
+{
+    return (uint32_t)lround(seconds / cl_client_welcome(cl)->dt);
+}
+
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -141,7 +149,7 @@ static void a_late_welcome_does_not_set_the_view_behind(void **state)
         cl_client_service(cl, 5);
     assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
 
-    /* From the first view on, for 5 s of server time (300 ticks at 60 Hz). */
+    /* From the first view on, for 5 s of server time. */
     static double ages[4096];
     double worst = 0, first = NAN, excess = -1;
     int samples = 0;
@@ -160,7 +168,7 @@ static void a_late_welcome_does_not_set_the_view_behind(void **state)
         excess = fmax(excess, age - cl_interp_delay(ip));
         if (samples < (int)(sizeof ages / sizeof ages[0]))
             ages[samples++] = age;
-        if (cl_client_latest(cl)->tick >= t0 + 300)
+        if (cl_client_latest(cl)->tick >= t0 + ticks_in(cl, 5.0))
             break;
     }
     assert_int_gt(samples, 0);
@@ -234,7 +242,7 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
                                op_args);
     assert_int_gt(op, 0);
     const char *soak = getenv("CRANE_LOSSY_SOAK_S");
-    double run_s = soak ? atof(soak) : 30.0;
+    double run_s = soak ? atof(soak) : 20.0;
     uint32_t t0 = 0;
     evlog ld = {0}, lv[N_VIEWERS];
     memset(lv, 0, sizeof lv);
@@ -293,7 +301,7 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
         const proto_state *s = cl_client_latest(direct);
         if (s && !t0)
             t0 = s->tick;
-        if (s && s->tick >= t0 + (uint32_t)(run_s * 60))
+        if (s && s->tick >= t0 + ticks_in(direct, run_s))
             break;
     }
     /* What is still on its way arrives: each viewer until it has the direct observer's last
@@ -317,11 +325,12 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
     fprintf(stderr,
             "%.0f s of server time: direct %d events; proxy up %llu in %llu lost, down %llu in "
             "%llu lost; sends the kernel refused up %llu, down %llu, datagrams it dropped at the "
-            "proxy's socket %lld; longest round of the clients' servicing %.0f ms\n",
+            "proxy's socket %lld; longest round of the clients' servicing %.0f ms, longest the "
+            "proxy's thread was held up %.0f ms\n",
             run_s, ld.n, (unsigned long long)ps.up.dropped, (unsigned long long)ps.up.in,
             (unsigned long long)ps.down.dropped, (unsigned long long)ps.down.in,
             (unsigned long long)ps.up.send_failed, (unsigned long long)ps.down.send_failed,
-            ps.listen_drops, 1000 * longest_round);
+            ps.listen_drops, 1000 * longest_round, ps.stall_max_ms);
     assert_int_gt(ld.n, 3);
     for (int i = 0; i < N_VIEWERS; i++) {
         const cl_stats *st = cl_client_stats(v[i]);
@@ -353,9 +362,10 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
                 (unsigned)st->rtt_ms, service_errors[i]);
         if (cl_client_state(v[i]) != CL_STATE_JOINED)
             fail_msg("lossy-%d dropped: %s (at %.3f s of the run; its last ACK at %.3f s, its "
-                     "last snapshot at %.3f s)",
+                     "last snapshot at %.3f s; the proxy's thread was held up for up to %.0f "
+                     "ms, and for that long the link was down, not lossy)",
                      i, cl_client_reason(v[i]), ended_at[i], ack_at[i] - t_run0,
-                     snap_at[i] - t_run0);
+                     snap_at[i] - t_run0, ps.stall_max_ms);
         assert_int_equal(lv[i].dups, 0);
         assert_int_equal(lv[i].out_of_order, 0);
         /* Every event the direct observer got after this viewer's first one, in order. */
@@ -383,6 +393,53 @@ static cl_client *direct_viewer_with_a_state(const fixture *f, const char *name)
         cl_client_service(cl, 5);
     assert_non_null(cl_client_latest(cl));
     return cl;
+}
+
+/* ENet's retransmission at its worst: every reliable command (a ping, an event) is lost the
+ * first HOLD times it is sent, each way, on a 200 ms round trip (ENet's first retransmit
+ * timeout about 250 ms: sends at 0, 0.3, 0.9 and 2.1 s, then the 1 s cap). The link
+ * survives only if both ends resend at least once a second and neither ENet gives up
+ * before the command's send HOLD + 1, about 13 s after its first: a resend every 2 s (ENet
+ * arming its next check from the doubled timeout, past the cap) reaches it after about
+ * 24 s, past the client's 20 s; ENet's 10 s of before would end it too. Random loss makes
+ * such runs far more rarely (0.36^14 at 20 % each way), but it makes them. */
+#define HOLD 14
+#define HOLD_RUN_S 23.0
+static void a_message_lost_fourteen_times_in_a_row_keeps_the_link(void **state)
+{
+    fixture *f = *state;
+    const np_impair slow = {.delay_ms = 100}, hold = {.delay_ms = 100, .hold_reliable = HOLD};
+    np_proxy_set(f->px, &slow, &slow);
+    cl_client *cl = viewer(f, np_proxy_port(f->px), "held", 0);
+    double deadline = it_now() + WAIT_S;
+    while (!cl_client_latest(cl) && it_now() < deadline)
+        cl_client_service(cl, 5);
+    assert_non_null(cl_client_latest(cl));
+    np_proxy_set(f->px, &hold, &hold);
+    /* Counted in the server's ticks as it runs; the deadline only guards a hang. */
+    uint32_t t0 = cl_client_latest(cl)->tick;
+    deadline = it_now() + HOLD_RUN_S * 3 + WAIT_S;
+    while (cl_client_state(cl) == CL_STATE_JOINED && it_now() < deadline &&
+           cl_client_latest(cl)->tick < t0 + ticks_in(cl, HOLD_RUN_S))
+        cl_client_service(cl, 5);
+    np_stats ps;
+    np_proxy_get_stats(f->px, &ps);
+    fprintf(stderr,
+            "held link: %llu datagrams held up, %llu down; rtt %u ms; ended at tick %u of %u\n",
+            (unsigned long long)ps.up.held, (unsigned long long)ps.down.held,
+            (unsigned)cl_client_stats(cl)->rtt_ms,
+            (unsigned)(cl_client_latest(cl)->tick - t0), (unsigned)ticks_in(cl, HOLD_RUN_S));
+    if (cl_client_state(cl) != CL_STATE_JOINED)
+        fail_msg("the held link was dropped: %s", cl_client_reason(cl));
+    /* Both ends' commands were held their HOLD sends and more came after (pings once a
+     * second): the run went past the first command's send HOLD + 1. */
+    assert_int_gt(ps.up.held, HOLD);
+    assert_int_gt(ps.down.held, HOLD);
+    char *log = it_read_file(f->it.srv.err_path, NULL);
+    assert_non_null(log);
+    assert_not_contains(log, "nothing heard");
+    free(log);
+    cl_client_destroy(cl);
 }
 
 /* The machine holds everything up at once (seen for 2.6 s on a loaded 2-core machine): the
@@ -435,6 +492,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(a_late_welcome_does_not_set_the_view_behind, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(six_viewers_through_twenty_percent_loss_keep_their_seats,
+                                        setup, teardown),
+        cmocka_unit_test_setup_teardown(a_message_lost_fourteen_times_in_a_row_keeps_the_link,
                                         setup, teardown),
         cmocka_unit_test_setup_teardown(a_stall_of_the_whole_machine_drops_nobody, setup,
                                         teardown),

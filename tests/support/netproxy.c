@@ -53,6 +53,16 @@ typedef struct {
     int copy;         /* which copy of it this is (0 or 1) */
 } np_entry;
 
+/* Sends seen of each reliable ENet command, per direction (np_impair.hold_reliable): an
+ * open-addressing table of keys channel << 24 | command << 16 | sequence number, cleared
+ * when it fills (a test's link has a few reliable commands in flight at a time). */
+#define NP_HOLD_SLOTS 4096
+typedef struct {
+    uint32_t key[NP_HOLD_SLOTS];
+    uint16_t sends[NP_HOLD_SLOTS]; /* 0: slot unused */
+    int used;
+} np_holds;
+
 typedef struct {
     struct sockaddr_in addr; /* the client as the proxy sees it */
     int fd;                  /* upstream socket, connected to the server */
@@ -73,6 +83,7 @@ struct np_proxy {
     np_impair up, down;
     np_stats stats;
     np_log log_up, log_down;
+    np_holds holds_up, holds_down;
     double t0; /* CLOCK_MONOTONIC ms at start: the zero of every time here */
 
     uint64_t rng;
@@ -145,6 +156,59 @@ static void enqueue(np_proxy *p, int fd, const struct sockaddr_in *to, const uin
     st->scheduled++;
 }
 
+/* ENet's framing (ENet 1.3 protocol.h, which both ends here speak): a 2-byte peer field
+ * whose top bit says a 2-byte sent time follows, then commands, each a 4-byte header
+ * (command number in the low 4 bits of byte 0, 0x80 = wants an acknowledgement; channel;
+ * big-endian reliable sequence number) and a fixed body, some with a payload whose length
+ * is a big-endian 16-bit field. Returns the fixed size of command number n and the offset
+ * of its payload length (0: none), or 0 for a number ENet does not have. */
+static size_t enet_command_size(unsigned n, size_t *len_at)
+{
+    static const unsigned char size[13] = {0, 8, 48, 44, 8, 4, 6, 8, 24, 8, 12, 16, 24};
+    static const unsigned char len_off[13] = {0, 0, 0, 0, 0, 0, 4, 6, 6, 6, 0, 0, 6};
+    if (n == 0 || n > 12)
+        return 0;
+    *len_at = len_off[n];
+    return size[n];
+}
+
+/* 1 when the datagram carries a send of a reliable command that hold_reliable still holds
+ * (and counts those sends); 0 otherwise, or when it cannot be parsed (compressed, cut).
+ * Called with the lock held. */
+static int held_reliable(np_holds *h, int hold, const uint8_t *d, size_t len)
+{
+    if (len < 2 || (d[0] & 0x40)) /* compressed: neither end here compresses */
+        return 0;
+    size_t at = (d[0] & 0x80) ? 4 : 2, n_keys = 0;
+    uint32_t keys[64];
+    while (at + 4 <= len && n_keys < 64) {
+        size_t len_at = 0, size = enet_command_size(d[at] & 0x0fu, &len_at);
+        if (size == 0 || at + size > len)
+            return 0;
+        size_t payload = len_at ? (size_t)d[at + len_at] << 8 | d[at + len_at + 1] : 0;
+        if (d[at] & 0x80)
+            keys[n_keys++] = (uint32_t)d[at + 1] << 24 | (uint32_t)(d[at] & 0x0fu) << 16 |
+                             (uint32_t)d[at + 2] << 8 | d[at + 3];
+        at += size + payload;
+    }
+    int held = 0;
+    for (size_t k = 0; k < n_keys; k++) {
+        if (h->used > NP_HOLD_SLOTS / 2)
+            memset(h, 0, sizeof *h);
+        size_t i = (keys[k] * 2654435761u) % NP_HOLD_SLOTS;
+        while (h->sends[i] && h->key[i] != keys[k])
+            i = (i + 1) % NP_HOLD_SLOTS;
+        if (!h->sends[i]) {
+            h->key[i] = keys[k];
+            h->used++;
+        }
+        if (h->sends[i] < UINT16_MAX)
+            h->sends[i]++;
+        held |= h->sends[i] <= hold;
+    }
+    return held;
+}
+
 /* Applies one direction's impairment to a received datagram. */
 static void impair(np_proxy *p, int dir_up, int fd, const struct sockaddr_in *to,
                    const uint8_t *data, size_t len)
@@ -162,6 +226,14 @@ static void impair(np_proxy *p, int dir_up, int fd, const struct sockaddr_in *to
                              .len = (uint32_t)len,
                              .sent_ms = {-1, -1},
                              .sent_rank = {NP_UNSENT, NP_UNSENT}};
+    if (im.hold_reliable > 0 &&
+        held_reliable(dir_up ? &p->holds_up : &p->holds_down, im.hold_reliable, data, len)) {
+        st->held++;
+        if (rec)
+            rec->dropped = 1;
+        pthread_mutex_unlock(&p->lock);
+        return;
+    }
     if (rng_unit(&p->rng) * 100.0 < im.loss_pct) {
         st->dropped++;
         if (rec)
@@ -269,7 +341,14 @@ static void *proxy_main(void *arg)
     np_proxy *p = arg;
     uint8_t buf[65536];
     struct pollfd pfd[NP_MAX_CLIENTS + 1];
+    double turn = now_ms(p);
     while (!atomic_load(&p->stop)) {
+        double t_turn = now_ms(p);
+        pthread_mutex_lock(&p->lock);
+        if (t_turn - turn > p->stats.stall_max_ms)
+            p->stats.stall_max_ms = t_turn - turn;
+        pthread_mutex_unlock(&p->lock);
+        turn = t_turn;
         double wait = flush_due(p);
         int timeout = wait < 0 ? 20 : wait > 20 ? 20 : (int)wait;
         pfd[0] = (struct pollfd){.fd = p->listen_fd, .events = POLLIN};
@@ -415,6 +494,7 @@ void np_proxy_reset_gaps(np_proxy *p)
     pthread_mutex_lock(&p->lock);
     for (int i = 0; i < p->n_clients; i++)
         p->clients[i].up_gap_ms = p->clients[i].out_gap_ms = 0;
+    p->stats.stall_max_ms = 0;
     pthread_mutex_unlock(&p->lock);
 }
 
@@ -490,6 +570,8 @@ int np_impair_parse(const char *spec, np_impair *out)
             im.dup_pct = v;
         else if (strcmp(key, "reorder") == 0 && v <= 100)
             im.reorder_pct = v;
+        else if (strcmp(key, "hold") == 0 && v <= 1000 && v == (int)v)
+            im.hold_reliable = (int)v;
         else
             return -1;
         if (*s == ',')

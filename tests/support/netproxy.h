@@ -32,11 +32,19 @@ typedef struct {
     double jitter_ms;   /* delay varies uniformly in [delay - jitter, delay + jitter] */
     double dup_pct;     /* datagrams sent twice (each copy with its own delay), % */
     double reorder_pct; /* datagrams held back 10..50 ms more, so later ones overtake, % */
+    /* Each reliable ENet command (one that asks for an acknowledgement: a reliable message,
+     * a ping, a disconnect; told apart by channel, sequence number and command) is lost the
+     * first hold_reliable times it is sent: every datagram that carries one of those sends
+     * is dropped, before the loss draw. A deterministic worst case of retransmission: the
+     * command gets through on send hold_reliable + 1, and a link survives it only if the
+     * sender retries often enough before its timeout. 0: off. */
+    int hold_reliable;
 } np_impair;
 
 typedef struct {
     uint64_t in, out;    /* datagrams received, datagrams sent (copies included) */
     uint64_t dropped;    /* by the loss draw */
+    uint64_t held;       /* by hold_reliable (not counted in dropped) */
     uint64_t duplicated; /* datagrams that drew a second copy */
     uint64_t reordered;  /* copies that drew the extra 10..50 ms hold */
     uint64_t overflow;   /* copies dropped because the delay queue was full */
@@ -55,6 +63,10 @@ typedef struct {
     /* Datagrams the kernel dropped at the proxy's listening socket (its buffer full: they
      * never reached the proxy, so no impairment decided them); -1 unknown. */
     long long listen_drops;
+    /* The longest time (ms) between two turns of the proxy's loop, which turns at least
+     * every 20 ms when it can run: longer means its thread was held up (a loaded machine
+     * not running it), and for that long the link was down, not impaired. */
+    double stall_max_ms;
 } np_stats;
 
 typedef struct {
@@ -102,7 +114,8 @@ void np_proxy_get_stats(np_proxy *p, np_stats *out);
  * there is no such client. */
 int np_proxy_client_port(np_proxy *p, int i, uint16_t *port, uint64_t *up_in, double *up_gap_ms,
                          uint64_t *up_out, double *out_gap_ms);
-/* Starts the longest-gap measures of every client seen so far again from now on. */
+/* Starts the longest-gap measures of every client seen so far, and stall_max_ms, again from
+ * now on. */
 void np_proxy_reset_gaps(np_proxy *p);
 /* Copies the decisions about datagrams first .. first + max - 1 of direction dir (numbered
  * from 0 in the order the proxy read them; only the first cfg->log_cap are kept) into out.
@@ -112,7 +125,7 @@ size_t np_proxy_get_log(np_proxy *p, np_dir dir, size_t first, np_decision *out,
 /* Stops the thread, drops what is queued, closes the sockets and frees. Accepts NULL. */
 void np_proxy_stop(np_proxy *p);
 
-/* Parses "loss=20,delay=100,jitter=30,dup=2,reorder=5" (any subset, any order) into *out
+/* Parses "loss=20,delay=100,jitter=30,dup=2,reorder=5,hold=12" (any subset, any order) into *out
  * (fields not named are left as they are). Returns 0, or -1 on a bad spec. */
 int np_impair_parse(const char *spec, np_impair *out);
 
