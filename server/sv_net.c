@@ -259,9 +259,9 @@ static uint32_t tr_rtt(void *ctx, int slot)
  * acknowledgement fail together 36 % of the time, six times in a row for 0.2 % of the
  * messages, and a live viewer was dropped about every six minutes. Capped, a message is
  * retried at least once a second for as long as the link lives, and ENet drops a peer only
- * after timeoutMaximum without an acknowledgement of anything (or, on a short link whose
- * timeout limit is below the cap, timeoutMinimum). ENet's structures are public; this only
- * lowers a number ENet itself would have reached later. */
+ * after timeoutMaximum without an acknowledgement of anything (service() sets the minimum
+ * to the maximum). ENet's structures are public; this only lowers numbers ENet itself
+ * would have reached later. */
 static void cap_retransmits(ENetHost *host)
 {
     for (ENetPeer *p = host->peers; p < host->peers + host->peerCount; p++) {
