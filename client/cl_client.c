@@ -66,7 +66,10 @@ struct cl_client {
     int net_up; /* ENet has connected at least once */
     cl_welcome welcome;
     scenario *scn;
-    double t_create, last_snapshot_at, last_connect;
+    double t_create, last_connect;
+    /* The awake clock (awake_at()): its reading, and the local time of its last look. The
+     * snapshot timeout counts on it, from the last snapshot's reading. */
+    double awake, awake_look, last_snapshot_at;
     uint64_t heard;  /* cl_net_heard() when it last changed */
     double heard_at; /* when it did: the join's timeout counts from there */
 
@@ -151,6 +154,27 @@ double cl_client_now(const cl_client *cl)
     return cl->cfg.time_scale == 1.0 ? t : t * cl->cfg.time_scale;
 }
 
+/* One gap between two looks at the clock counts this much at most on the awake clock
+ * (wall seconds). The service loop looks at least every CL_LOOK_S while it runs. */
+#define CL_AWAKE_STEP_S 0.25
+#define CL_LOOK_S 0.125
+
+/* The awake clock at local time now: the local clock, except that a gap between two looks
+ * longer than CL_AWAKE_STEP_S counts as that. A longer gap is this client's own stall (its
+ * machine did not run it, or its caller did not service it), during which it could hear
+ * nothing; the server's silence is counted on this clock, as the server counts a client's
+ * (server/sv_net.c), so a stall here is not blamed on the server. */
+static double awake_at(cl_client *cl, double now)
+{
+    double step = CL_AWAKE_STEP_S * cl->cfg.time_scale;
+    if (now > cl->awake_look) {
+        double d = now - cl->awake_look;
+        cl->awake += d < step ? d : step;
+        cl->awake_look = now;
+    }
+    return cl->awake;
+}
+
 static void set_end(cl_client *cl, cl_state s, const char *reason)
 {
     if (cl->state != CL_STATE_CONNECTING && cl->state != CL_STATE_JOINED)
@@ -218,7 +242,7 @@ int cl_client_create(const cl_config *cfg, cl_client **out, char *err, size_t er
         return r;
     }
     cl->state = CL_STATE_CONNECTING;
-    cl->t_create = cl->last_connect = cl_client_now(cl);
+    cl->t_create = cl->last_connect = cl->awake_look = cl_client_now(cl);
     *out = cl;
     return 0;
 }
@@ -303,7 +327,7 @@ static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double no
         cl->welcome.crane = cl->welcome.role == ROLE_OPERATOR ? -1 : w.crane;
     cl->joined = 1;
     cl->state = CL_STATE_JOINED;
-    cl->last_snapshot_at = now;
+    cl->last_snapshot_at = awake_at(cl, now);
     /* The welcome's tick is no clock sample: it is reliable, so on a lossy link it may
      * arrive a retransmission or several later than it was stamped, and as the first sample
      * it set the clock offset and the jitter (so the interpolation delay) from that. The
@@ -445,7 +469,7 @@ static int count_seq(cl_client *cl, uint8_t seq)
 static void on_same_tick(cl_client *cl, uint32_t base_tick, int seq_newer, double now)
 {
     cl->stats.snapshots_same_tick++;
-    cl->last_snapshot_at = now;
+    cl->last_snapshot_at = awake_at(cl, now);
     if (seq_newer && !state_equal(&cl->latest, &cl->snap.state)) {
         cl_ring_put(&cl->ring, &cl->snap.state); /* replaces the state of this tick */
         cl->latest = cl->snap.state;
@@ -514,7 +538,7 @@ static void on_snapshot(cl_client *cl, const uint8_t *data, size_t len, double n
     cl->latest = cl->snap.state;
     cl->have_latest = 1;
     cl->stats.newest_tick = cl->snap.tick;
-    cl->last_snapshot_at = now;
+    cl->last_snapshot_at = awake_at(cl, now);
     proto_state_to_view(&cl->snap.state, cl->scn, &cl->view);
     cl->view.tick = cl->snap.tick;
     double interval = cl->interp.interval;
@@ -746,7 +770,7 @@ static void housekeeping(cl_client *cl, double now)
         send_ack(cl, cl->latest.tick, now);
     /* The lobby sends no snapshots; ENet's own timeout notices a dead server there. */
     if (cl->state == CL_STATE_JOINED && !cl_client_in_lobby(cl) &&
-        now - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s * k) {
+        awake_at(cl, now) - cl->last_snapshot_at > cl->cfg.snapshot_timeout_s * k) {
         char msg[96];
         snprintf(msg, sizeof msg, "the server stopped answering (no snapshot for %.3g s)",
                  cl->cfg.snapshot_timeout_s);
@@ -772,6 +796,8 @@ int cl_client_service(cl_client *cl, int timeout_ms)
             cl->next_input < until)
             until = cl->next_input;
         int wait = until > now ? (int)ceil((until - now) * 1000.0 / k) : 0;
+        if (wait > (int)(CL_LOOK_S * 1000)) /* the awake clock's looks */
+            wait = (int)(CL_LOOK_S * 1000);
         cl_net_event ev;
         int r = cl_net_poll(cl->net, wait, &ev);
         if (r < 0)

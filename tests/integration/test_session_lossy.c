@@ -14,13 +14,15 @@
  *    it once a second and wait long enough, so the link keeps its seat.
  *  - The server and its client are held up together for 4 s (a stall of the machine): nobody
  *    is dropped for the silence of the stall.
+ *  - The client's clock jumps 8 s (its own stall) while the server is quiet: it does not say
+ *    the server stopped answering.
  *  - The server is killed: a viewer says the server stopped answering and keeps its last
  *    state.
  *
  * The checks are on what the code decided (views, events, states); the waits only guard
  * against a hang, and the run lengths are counted in server ticks.
  */
-#define _POSIX_C_SOURCE 200809L /* kill() */
+#define _POSIX_C_SOURCE 200809L /* kill(), clock_gettime() */
 
 #include "asserts.h"
 #include "client.h"
@@ -41,6 +43,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #define DATA CRANE_SOURCE_DIR "/tests/integration/data/"
 #define WAIT_S 60.0 /* only guards against a hang */
@@ -469,6 +472,53 @@ static void a_stall_of_the_whole_machine_drops_nobody(void **state)
     cl_client_destroy(cl);
 }
 
+/* A clock that can jump: the monotonic clock plus an offset. */
+static double jumping_clock(void *user)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec + *(const double *)user;
+}
+
+/* The client's machine holds the client up for 8 s while the server is quiet (stopped, so
+ * that nothing waits in the client's socket when it wakes): the client's clock jumps 8 s
+ * between two looks. Its silence clock (cl_client.c's awake clock) counts the jump as
+ * 0.25 s, so it does not say the server stopped answering (a wall-clock count says so at
+ * once: 8 s > 5 s), and it keeps its seat once the server answers again. */
+static void a_stall_of_the_client_is_not_the_servers_silence(void **state)
+{
+    fixture *f = *state;
+    static double offset = 0;
+    char err[256];
+    cl_client *cl = NULL;
+    cl_config cfg = {.host = "127.0.0.1",
+                     .port = f->it.srv.port,
+                     .code = it_server_code(&f->it.srv, "observer", NULL),
+                     .name = "frozen",
+                     .clock = jumping_clock,
+                     .clock_user = &offset};
+    assert_int_equal(cl_client_create(&cfg, &cl, err, sizeof err), 0);
+    double deadline = it_now() + WAIT_S;
+    while (!cl_client_latest(cl) && it_now() < deadline)
+        cl_client_service(cl, 5);
+    assert_non_null(cl_client_latest(cl));
+    assert_int_equal(kill(f->it.srv.pid, SIGSTOP), 0);
+    offset += 8.0;
+    double until = it_now() + 1.0;
+    while (it_now() < until)
+        cl_client_service(cl, 5);
+    assert_int_equal(kill(f->it.srv.pid, SIGCONT), 0);
+    if (cl_client_state(cl) != CL_STATE_JOINED)
+        fail_msg("the client blamed its own stall on the server: %s", cl_client_reason(cl));
+    uint64_t snaps = cl_client_stats(cl)->snapshots;
+    until = it_now() + 1.0;
+    while (it_now() < until)
+        cl_client_service(cl, 5);
+    assert_int_equal(cl_client_state(cl), CL_STATE_JOINED);
+    assert_int_gt(cl_client_stats(cl)->snapshots, snaps); /* the server answers again */
+    cl_client_destroy(cl);
+}
+
 static void a_dead_server_is_reported_and_the_last_state_kept(void **state)
 {
     fixture *f = *state;
@@ -496,6 +546,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(a_message_lost_fourteen_times_in_a_row_keeps_the_link,
                                         setup, teardown),
         cmocka_unit_test_setup_teardown(a_stall_of_the_whole_machine_drops_nobody, setup,
+                                        teardown),
+        cmocka_unit_test_setup_teardown(a_stall_of_the_client_is_not_the_servers_silence, setup,
                                         teardown),
         cmocka_unit_test_setup_teardown(a_dead_server_is_reported_and_the_last_state_kept, setup,
                                         teardown),
