@@ -143,8 +143,28 @@ int it_wait(it_procs *ps, pid_t pid, double timeout_s)
 
 int it_alive(pid_t pid)
 {
-    int st;
-    return pid > 0 && waitpid(pid, &st, WNOHANG) == 0;
+    return it_alive_why(pid, NULL, 0);
+}
+
+int it_alive_why(pid_t pid, char *why, size_t n)
+{
+    int st = 0;
+    pid_t r = pid > 0 ? waitpid(pid, &st, WNOHANG) : -1;
+    if (r == 0)
+        return 1;
+    if (why && n > 0) {
+        if (pid <= 0)
+            snprintf(why, n, "no process (pid %d)", (int)pid);
+        else if (r < 0)
+            snprintf(why, n, "not a child of the test (waitpid: %s)", strerror(errno));
+        else if (WIFEXITED(st))
+            snprintf(why, n, "exited with status %d", WEXITSTATUS(st));
+        else if (WIFSIGNALED(st))
+            snprintf(why, n, "killed by signal %d (%s)", WTERMSIG(st), strsignal(WTERMSIG(st)));
+        else
+            snprintf(why, n, "ended (wait status %#x)", (unsigned)st);
+    }
+    return 0;
 }
 
 void it_term(pid_t pid)

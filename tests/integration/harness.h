@@ -56,6 +56,23 @@ pid_t it_spawn(it_procs *ps, const char *const *argv, const char *out_path, cons
 int it_wait(it_procs *ps, pid_t pid, double timeout_s);
 /* 1 while pid runs. */
 int it_alive(pid_t pid);
+/* it_alive(), and when pid does not run, how it ended ("exited with status 2", "killed by
+ * signal 9 (Killed)") in why. The ended child is reaped: it_wait() cannot tell it again. */
+int it_alive_why(pid_t pid, char *why, size_t n);
+/* it_alive() as an assert (include <cmocka.h> first): fails naming what (a process's role
+ * in the test), its pid and how it ended, after printing the end of its stderr file
+ * err_path (NULL: none). */
+#define it_assert_alive(pid, what, err_path)                                                       \
+    do {                                                                                           \
+        pid_t pid_ = (pid);                                                                        \
+        const char *err_ = (err_path);                                                             \
+        char why_[96];                                                                             \
+        if (!it_alive_why(pid_, why_, sizeof why_)) {                                              \
+            if (err_)                                                                              \
+                it_file_print_tail(err_, 2000);                                                    \
+            fail_msg("%s (pid %d) is not running: %s", (what), (int)pid_, why_);                   \
+        }                                                                                          \
+    } while (0)
 /* Sends SIGTERM (a clean stop request) / SIGKILL (an abrupt end) to pid. */
 void it_term(pid_t pid);
 void it_kill(pid_t pid);

@@ -302,7 +302,7 @@ static void events_are_written_as_json_lines_with_their_sequence(void **state)
     assert_int_equal(ev[0].tick, 240);
     assert_string_equal(ev[0].type, "collision");
     assert_string_equal(ev[0].b, "truck_\"cab\"");
-    assert_true(ev[0].has_point);
+    assert_that(ev[0].has_point, "the collision read back from %s has no point", path);
     assert_dbl_eq(ev[0].point[2], 3);
     assert_string_equal(ev[1].type, "operator_lost");
     char *text = it_read_file(path, NULL);

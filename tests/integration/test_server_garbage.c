@@ -107,12 +107,18 @@ static int joined_with_snapshot(cl_client *cl)
     return cl_client_state(cl) == CL_STATE_JOINED && cl_client_latest(cl) != NULL;
 }
 
-static int wait_joined(cl_client *cl, double timeout_s)
+/* Services cl until it has joined and has a snapshot; fails with its state (and the
+ * server's reason, if it was refused) when timeout_s passes first. */
+static void wait_joined(cl_client *cl, const char *name, double timeout_s)
 {
     double end = it_now() + timeout_s;
     while (it_now() < end && !joined_with_snapshot(cl))
         cl_client_service(cl, 5);
-    return joined_with_snapshot(cl);
+    if (!joined_with_snapshot(cl)) {
+        const char *why = cl_client_reason(cl);
+        fail_msg("%s has no snapshot after %.0f s: %s%s%s", name, timeout_s,
+                 cl_state_name(cl_client_state(cl)), why && *why ? ": " : "", why ? why : "");
+    }
 }
 
 /* Sends every prefix of msg (length 0 .. len - 1) on both channels. */
@@ -146,7 +152,7 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     cl_client *bad = NULL;
     cl_config bc = {.host = "127.0.0.1", .port = f->srv.port, .code = sig, .name = "garbler"};
     assert_int_equal(cl_client_create(&bc, &bad, err, sizeof err), 0);
-    assert_true(wait_joined(bad, WAIT_S));
+    wait_joined(bad, "the garbler", WAIT_S);
 
     uint8_t m[PROTO_MAX_CLIENT_MSG * 2];
     int sent = 0, len;
@@ -195,7 +201,7 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     cl_client *fresh = NULL;
     cl_config fc = {.host = "127.0.0.1", .port = f->srv.port, .code = obs, .name = "fresh"};
     assert_int_equal(cl_client_create(&fc, &fresh, err, sizeof err), 0);
-    assert_true(wait_joined(fresh, WAIT_S));
+    wait_joined(fresh, "the fresh observer", WAIT_S);
     cl_client_destroy(fresh);
     /* Datagrams too long for ENet (the spray above overflows the socket's buffer, so these
      * come once it has drained). */
@@ -228,7 +234,7 @@ static void garbage_at_the_server_port_leaves_real_clients_unaffected(void **sta
     assert_cmp(span, >, 1.0);
     assert_cmp(snaps, >=, 0.8 * 4 * span);
 
-    assert_true(it_alive(f->srv.pid));
+    it_assert_alive(f->srv.pid, "crane-server", f->srv.err_path);
     assert_int_equal(it_server_stop(&f->ps, &f->srv, 10.0), 0);
     /* ... and it counted what it dropped. */
     char *log = it_read_file(f->srv.err_path, NULL);

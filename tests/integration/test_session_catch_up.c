@@ -217,7 +217,9 @@ static void a_late_viewer_sees_the_signal_in_force_and_the_targets_done(void **s
     assert_contains(late, "targets done: pad_set (1 of 2)");
     assert_not_contains(late, "task complete");
     free(late);
-    assert_true(it_alive(ground));
+    char gerr[512];
+    it_client_file(gerr, sizeof gerr, f.dir, "ground", "err");
+    it_assert_alive(ground, "the ground signal person's bot", gerr);
     uint32_t hoist = signal_tick_in_log(f.srv.err_path, "HOIST");
     uint32_t stop = signal_tick_in_log(f.srv.err_path, "STOP");
     assert_int_gt(hoist, 0);

@@ -123,7 +123,8 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
     /* Final states: every client's last row is the resting load where the server saw it
      * complete, within 5 cm, and the hooks agree with the operator's. */
     const it_event *complete = &ev[3][done[3]];
-    assert_true(complete->has_point);
+    assert_that(complete->has_point, "the complete event of tick %u (seq %u) has no point",
+                (unsigned)complete->tick, (unsigned)complete->seq);
     it_csv csv[4];
     for (int i = 0; i < 4; i++) {
         it_client_file(path, sizeof path, f->dir, names[i], "csv");

@@ -89,6 +89,24 @@ static void service_all(fixture *f)
 }
 
 /* Services until pred(f) holds (returns 1) or timeout_s passes (0). */
+static int service_until(fixture *f, double timeout_s, int (*pred)(fixture *));
+/* service_until() as an assert: when pred does not hold in time, prints what each
+ * in-process client has (state, newest tick, paused) and fails naming the predicate. */
+#define assert_serviced_until(f, timeout_s, pred) service_until_or_fail(f, timeout_s, pred, #pred)
+static void service_until_or_fail(fixture *f, double timeout_s, int (*pred)(fixture *),
+                                  const char *what)
+{
+    if (service_until(f, timeout_s, pred))
+        return;
+    for (int i = 0; i < N_CL; i++) {
+        const proto_state *st = f->cl[i] ? cl_client_latest(f->cl[i]) : NULL;
+        print_error("%s: %s, newest tick %ld%s\n", cl_names[i],
+                    f->cl[i] ? cl_state_name(cl_client_state(f->cl[i])) : "not created",
+                    st ? (long)st->tick : -1L, st && st->paused ? " (paused)" : "");
+    }
+    fail_msg("%s did not hold within %.0f s", what, timeout_s);
+}
+
 static int service_until(fixture *f, double timeout_s, int (*pred)(fixture *))
 {
     double deadline = it_now() + timeout_s;
@@ -182,7 +200,7 @@ static void run_for(fixture *f, double s)
 {
     uint32_t now = cl_client_latest(f->cl[OP])->tick;
     run_to_tick = now + (uint32_t)lround(s / cl_client_welcome(f->cl[OP])->dt);
-    assert_true(service_until(f, WAIT_S + s, all_reached_run_to_tick));
+    assert_serviced_until(f, WAIT_S + s, all_reached_run_to_tick);
 }
 
 static void instruct(fixture *f, int cmd, double wind)
@@ -198,10 +216,10 @@ static void instruct(fixture *f, int cmd, double wind)
 
 static void bots_alive(const fixture *f)
 {
+    char path[512];
     for (int b = 0; b < N_BOT; b++) {
-        if (!it_alive(f->bot[b]))
-            fprintf(stderr, "%s (headless) has exited\n", bot_names[b]);
-        assert_true(it_alive(f->bot[b]));
+        it_client_file(path, sizeof path, f->it.dir, bot_names[b], "err");
+        it_assert_alive(f->bot[b], bot_names[b], path);
     }
 }
 
@@ -232,7 +250,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
             .host = "127.0.0.1", .port = f->it.srv.port, .code = codes[i], .name = cl_names[i]};
         assert_int_equal(cl_client_create(&cfg, &f->cl[i], e, sizeof e), 0);
     }
-    assert_true(service_until(f, WAIT_S, clients_joined));
+    assert_serviced_until(f, WAIT_S, clients_joined);
 
     char script_path[512];
     write_signal_script(f, script_path, sizeof script_path);
@@ -245,8 +263,8 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
                                     f->it.dir, b == SIG ? sig_args : obs_args);
         assert_int_gt(f->bot[b], 0);
     }
-    assert_true(service_until(f, WAIT_S, bots_joined));
-    assert_true(service_until(f, WAIT_S, roster_of_four));
+    assert_serviced_until(f, WAIT_S, bots_joined);
+    assert_serviced_until(f, WAIT_S, roster_of_four);
 
     /* Running: the operator slews, the ticks advance. */
     crane_input in;
@@ -261,7 +279,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
     /* Pause: the flag comes in a snapshot of the tick the clients already have. */
     instruct(f, ICMD_PAUSE, 0);
     double t_pause = it_now();
-    assert_true(service_until(f, WAIT_S, all_paused));
+    assert_serviced_until(f, WAIT_S, all_paused);
     double seen_after = it_now() - t_pause;
     paused_tick = cl_client_latest(f->cl[OP])->tick;
     assert_int_equal(cl_client_latest(f->cl[INS])->tick, paused_tick);
@@ -308,11 +326,11 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
         bots_alive(f);
         if (!wind_sent && it_now() > pause_seen_at + PAUSE_S / 2) {
             instruct(f, ICMD_SET_WIND, 7.0);
-            assert_true(service_until(f, WAIT_S, wind_arrived));
+            assert_serviced_until(f, WAIT_S, wind_arrived);
             wind_sent = 1;
         }
     }
-    assert_true(wind_sent);
+    assert_that(wind_sent, "the wind was not set in the %.0f s pause", PAUSE_S);
     for (int i = 0; i < N_CL; i++) {
         const cl_stats *st = cl_client_stats(f->cl[i]);
         printf("%s during the pause: %llu same-tick snapshots, %llu newer, %llu old\n", cl_names[i],
@@ -329,7 +347,7 @@ static void a_paused_session_keeps_its_crew_and_shows_paused_to_everyone(void **
     /* Resume: the ticks advance again, the flag clears, everyone is still in. */
     double resume_sent_at = it_now();
     instruct(f, ICMD_RESUME, 0);
-    assert_true(service_until(f, WAIT_S, all_running_past_pause));
+    assert_serviced_until(f, WAIT_S, all_running_past_pause);
     uint32_t t_resumed = cl_client_latest(f->cl[OP])->tick;
     run_for(f, 2.0);
     for (int i = 0; i < N_CL; i++) {

@@ -99,6 +99,24 @@ static int service_until(cl_client **cls, int n, double timeout_s, int (*pred)(c
     return 0;
 }
 
+/* service_until() as an assert: when pred does not hold in time, prints each client's state
+ * and fails naming the predicate. */
+#define assert_serviced_until(cls, n, timeout_s, pred)                                             \
+    service_until_or_fail(cls, n, timeout_s, pred, #pred)
+static void service_until_or_fail(cl_client **cls, int n, double timeout_s,
+                                  int (*pred)(cl_client *), const char *what)
+{
+    if (service_until(cls, n, timeout_s, pred))
+        return;
+    for (int i = 0; i < n; i++) {
+        const char *why = cl_client_reason(cls[i]);
+        print_error("client %d of %d: %s%s%s, %s\n", i + 1, n,
+                    cl_state_name(cl_client_state(cls[i])), why && *why ? ": " : "", why ? why : "",
+                    cl_client_latest(cls[i]) ? "has snapshots" : "no snapshot yet");
+    }
+    fail_msg("%s did not hold for the first client within %.0f s", what, timeout_s);
+}
+
 static int is_ended(cl_client *cl)
 {
     cl_state s = cl_client_state(cl);
@@ -126,7 +144,7 @@ static void an_old_protocol_version_is_rejected(void **state)
         sent = cl_client_send_raw(cl, PROTO_CH_CONTROL, buf, (size_t)len, 1);
     }
     assert_int_equal(sent, 0);
-    assert_true(service_until(&cl, 1, WAIT_S, is_ended));
+    assert_serviced_until(&cl, 1, WAIT_S, is_ended);
     assert_int_equal(cl_client_state(cl), CL_STATE_REJECTED);
     const msg_reject *rj = cl_client_reject(cl);
     assert_non_null(rj);
@@ -156,9 +174,9 @@ static void a_signal_persons_forged_input_moves_nothing(void **state)
     assert_int_equal(cl_client_create(&wc, &watch, err, sizeof err), 0);
     assert_int_equal(cl_client_create(&sc, &sig, err, sizeof err), 0);
     cl_client *both[2] = {watch, sig};
-    assert_true(service_until(both, 2, WAIT_S, has_snapshot));
+    assert_serviced_until(both, 2, WAIT_S, has_snapshot);
     cl_client *rev[2] = {sig, watch};
-    assert_true(service_until(rev, 2, WAIT_S, has_snapshot));
+    assert_serviced_until(rev, 2, WAIT_S, has_snapshot);
     assert_int_equal(cl_client_welcome(sig)->role, ROLE_SIGNAL);
     /* Nobody holds the operator seat, and nobody has (the crane is not halted), so only
      * the forger could move the crane. */

@@ -146,4 +146,25 @@
             fail_msg("%s = \"%s\" contains \"%s\" at offset %td", #s, s_, n_, at_ - s_);           \
     } while (0)
 
+/* A genuine boolean (a flag, a predicate's answer) with the context a reader needs when it
+ * is false, as a printf format: assert_that(found, "%s has no entry in BAD[]", name). It
+ * prints the condition and the context. */
+#define assert_that(cond, ...)                                                                     \
+    do {                                                                                           \
+        if (!(cond)) {                                                                             \
+            print_error("ERROR: %s is false: ", #cond);                                            \
+            print_error(__VA_ARGS__);                                                              \
+            print_error("\n");                                                                     \
+            fail();                                                                                \
+        }                                                                                          \
+    } while (0)
+
+/* The bits of mask are set in value; both are printed in hex when they are not. */
+#define assert_bits_set(value, mask)                                                               \
+    do {                                                                                           \
+        uintmax_t v_ = (uintmax_t)(value), m_ = (uintmax_t)(mask);                                 \
+        if ((v_ & m_) != m_)                                                                       \
+            fail_msg("%s = %#jx lacks bits %#jx of %s", #value, v_, m_ & ~v_, #mask);              \
+    } while (0)
+
 #endif

@@ -171,9 +171,7 @@ static void test_every_bad_file_has_an_entry_in_the_table(void **state)
             continue;
         for (size_t i = 0; i < sizeof BAD / sizeof BAD[0]; i++)
             found |= strcmp(BAD[i].file, e->d_name) == 0;
-        if (!found)
-            print_error("tests/data/bad/%s has no entry in BAD[]\n", e->d_name);
-        assert_true(found);
+        assert_that(found, "tests/data/bad/%s has no entry in BAD[]", e->d_name);
         n++;
     }
     closedir(d);

@@ -936,7 +936,7 @@ static void operator_loss_halts_until_the_seat_is_retaken(void **state)
     sv_input_operator_left(&c);
     crane_input in;
     sv_input_fill(&c, &in);
-    assert_true(in.switches & SIM_SW_HALT);
+    assert_bits_set(in.switches, SIM_SW_HALT);
     sv_input_operator_joined(&c, 1, 10);
     sv_input_fill(&c, &in);
     assert_false(in.switches & SIM_SW_HALT);
@@ -954,9 +954,9 @@ static void faults_act_between_levers_and_world(void **state)
     c.faults = SV_FAULT_HOIST_BRAKE | SV_FAULT_SLEW_JAM | SV_FAULT_LMI_FAIL;
     crane_input in;
     sv_input_fill(&c, &in);
-    assert_dbl_eq(in.lever[0], 0);                /* slew jammed */
-    assert_dbl_eq(in.lever[1], SV_FAULT_CREEP);   /* hoist creeps down */
-    assert_true(in.switches & SIM_SW_LMI_BYPASS); /* LMI out of service */
+    assert_dbl_eq(in.lever[0], 0);                   /* slew jammed */
+    assert_dbl_eq(in.lever[1], SV_FAULT_CREEP);      /* hoist creeps down */
+    assert_bits_set(in.switches, SIM_SW_LMI_BYPASS); /* LMI out of service */
 }
 
 static void a_slew_brake_that_fails_to_hold_creeps_the_way_it_last_turned(void **state)
@@ -1275,7 +1275,7 @@ static void operator_lost_and_seat_retaken_after_disconnect(void **state)
     assert_int_ge(i, 0);
     msg_snapshot *snap = malloc(sizeof *snap);
     assert_int_equal(proto_decode_snapshot(fx->net.m[i].data, fx->net.m[i].len, NULL, snap), 0);
-    assert_true(snap->state.crane[0].flags & PROTO_CF_NO_OPERATOR);
+    assert_bits_set(snap->state.crane[0].flags, PROTO_CF_NO_OPERATOR);
     free(snap);
 
     join(fx, 3, "1111", "oscar");

@@ -140,7 +140,8 @@ static void test_extreme_ropes_and_loads_stay_stable_at_the_default_step(void **
             int finite = isfinite(ws->body[b].x.x) && isfinite(ws->body[b].v.z);
             printf("L=%6.1f m  m=%9.0f kg: finite %d, faults %u, energy growth %.2e of mgL\n", L, m,
                    finite, ws->faults, (emax - e0) / ref);
-            assert_true(finite);
+            assert_finite(ws->body[b].x.x);
+            assert_finite(ws->body[b].v.z);
             assert_int_equal(ws->faults, 0);
             assert_le((emax - e0) / ref, 1e-4);
             world_destroy(w);
