@@ -1,8 +1,8 @@
 /*
  * cl_format.c: what a client derives from a view (hook position, operating radius) and the
  * two text formats it shares with crane-sim, both formatted by common/: the CSV time
- * history (same stable columns, same extras, plus mono_s; docs/client.md) and the JSON-lines
- * events (plus "seq"; docs/crane-sim.md lists the fields of every type).
+ * history (same stable columns, same extras, plus mono_s and view_tick; docs/client.md) and
+ * the JSON-lines events (plus "seq"; docs/crane-sim.md lists the fields of every type).
  */
 #include "client.h"
 
@@ -123,7 +123,7 @@ int cl_csv_header(FILE *f, const scenario *s)
     if (sim_history_header(line, sizeof line, s) < 0)
         return -1;
     fputs(line, f);
-    fputs(",mono_s\n", f);
+    fputs(",mono_s,view_tick\n", f);
     return ferror(f) ? -1 : 0;
 }
 
@@ -149,7 +149,7 @@ int cl_csv_row(FILE *f, const scenario *s, const proto_view *v, double t, double
     char line[CL_LINE_MAX];
     if (sim_history_format(line, sizeof line, s, &row) < 0)
         return -1;
-    fprintf(f, "%s,%.6f\n", line, mono_s);
+    fprintf(f, "%s,%.6f,%u\n", line, mono_s, (unsigned)v->tick);
     return ferror(f) ? -1 : 0;
 }
 

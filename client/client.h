@@ -344,9 +344,10 @@ vec3 cl_view_tip(const scenario *s, const proto_view *v, int crane, int tip, dou
 
 /* CSV header: t, per crane C.radius_m C.capacity_pct C.hook_x C.hook_y C.hook_z, per rope
  * R.tension_n, per load L.x L.y L.z (the crane-sim columns), then the crane-sim extras (per
- * crane one column per axis, per load L.vx L.vy L.vz L.yaw_deg, per hook H.x H.y H.z) and
- * finally mono_s, the local CLOCK_MONOTONIC time of the row. Returns 0 or -1 on a stream
- * error. */
+ * crane one column per axis, per load L.vx L.vy L.vz L.yaw_deg, per hook H.x H.y H.z),
+ * mono_s, the local CLOCK_MONOTONIC time of the row, and view_tick, the tick of the newest
+ * snapshot the row's state comes from (t past view_tick x dt: extrapolated). Returns 0 or -1
+ * on a stream error. */
 int cl_csv_header(FILE *f, const scenario *s);
 /* One row of a view at server time t, written at local time mono_s. No allocation. */
 int cl_csv_row(FILE *f, const scenario *s, const proto_view *v, double t, double mono_s);
