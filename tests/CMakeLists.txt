@@ -1,5 +1,13 @@
+# The rehearsals of tests/integration/test_scenario_rehearsals.c (scenarios/, docs/
+# scenarios.md), one CTest entry each: test_scenario_rehearsals.NAME runs the program with
+# the argument NAME. The program refuses a name it has not (exit 2) and fails every run when
+# it has a rehearsal this list lacks, so neither list can drift from the other unseen.
+set(test_scenario_rehearsals_CASES s0-tower-erection s1-tandem-beam s2-gantry-setdown
+    s3-offshore-transfer s4-lr1600-critical-lift s5-knuckle-heave nccco-practice)
+
 # Every tests/unit/test_*.c and tests/validation/test_*.c is one cmocka program, registered
-# with CTest under its folder's label. Tests run from the source tree so they find data.
+# with CTest under its folder's label (a program with a NAME_CASES list: one entry per case,
+# NAME.CASE). Tests run from the source tree so they find data.
 function(crane_add_test_dir dir label)
     file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/test_*.c)
     foreach(src ${srcs})
@@ -18,14 +26,24 @@ function(crane_add_test_dir dir label)
             CRANE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
             CRANE_BINARY_DIR="${PROJECT_BINARY_DIR}"
             CRANE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-        add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
         # The rehearsals through the real server (tests/integration/test_scenario_*.c) are
         # the `scenario` label (ctest -L scenario), part of the normal run.
         set(lbl ${label})
         if(label STREQUAL "integration" AND name MATCHES "^test_scenario_")
             set(lbl scenario)
         endif()
-        set_tests_properties(${name} PROPERTIES LABELS "${lbl}" TIMEOUT 600)
+        if(DEFINED ${name}_CASES)
+            string(REPLACE ";" "," cases "${${name}_CASES}")
+            target_compile_definitions(${name} PRIVATE CRANE_TEST_CASES="${cases}")
+            foreach(case ${${name}_CASES})
+                add_test(NAME ${name}.${case} COMMAND ${name} ${case}
+                         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+                set_tests_properties(${name}.${case} PROPERTIES LABELS "${lbl}" TIMEOUT 600)
+            endforeach()
+        else()
+            add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+            set_tests_properties(${name} PROPERTIES LABELS "${lbl}" TIMEOUT 600)
+        endif()
     endforeach()
 endfunction()
 
@@ -48,8 +66,15 @@ crane_add_test_dir(unit unit)
 target_link_libraries(test_server PRIVATE PkgConfig::CJSON)
 crane_add_test_dir(validation validation)
 crane_add_test_dir(integration integration)
-crane_test_costs(test_scenario_rehearsals:115 test_debrief:42 test_session_pause:33
-                 test_session_lossy:32 test_instructor_course:24 test_session_impaired:17
+crane_test_costs(test_scenario_rehearsals.s4-lr1600-critical-lift:37
+                 test_scenario_rehearsals.s0-tower-erection:33
+                 test_scenario_rehearsals.nccco-practice:17
+                 test_scenario_rehearsals.s2-gantry-setdown:9
+                 test_scenario_rehearsals.s5-knuckle-heave:7
+                 test_scenario_rehearsals.s1-tandem-beam:7
+                 test_scenario_rehearsals.s3-offshore-transfer:5
+                 test_debrief:42 test_session_pause:33
+                 test_session_lossy:32 test_instructor_course:24 test_session_impaired:27
                  test_record:13 test_pendulum:10 test_server_handshake:5 test_session_catch_up:5
                  test_session_record:4)
 # The lossy-link test (six viewers through 20 % loss, 30 s of real time) runs in the normal

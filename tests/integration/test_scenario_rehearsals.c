@@ -42,19 +42,19 @@ typedef struct {
 } seat_plan;
 
 typedef struct {
-    const char *name; /* the scenario's file name without .json */
-    int targets;      /* `complete` events expected */
+    const char *name;        /* the scenario's file name without .json */
+    int targets;             /* `complete` events expected */
     const char *switched[4]; /* `switched` events expected, as "crane b [count]" (count 1
                               * when absent), NULL-terminated */
     /* The operator's switches on time: "crane b t1 [t2 ...]", the script's times (s) of the
      * first, second, ... `switched` of that kind; each must come at tick join + t / dt, within
      * one input period (2 ticks), counted from the (only) operator's role_joined. */
     const char *switched_at[2];
-    double sim_s;            /* about how long the reference lift takes in session time */
-    const char *time_scale;  /* --time-scale of the server and the clients; NULL: 12 */
-    int no_warning;          /* 1: not even an LMI warning (90 %) */
-    const char *col_max;     /* a CSV column whose every row of every client must stay ... */
-    double col_max_value;    /* ... at or below this (NULL: none) */
+    double sim_s;                /* about how long the reference lift takes in session time */
+    const char *time_scale;      /* --time-scale of the server and the clients; NULL: 12 */
+    int no_warning;              /* 1: not even an LMI warning (90 %) */
+    const char *col_max;         /* a CSV column whose every row of every client must stay ... */
+    double col_max_value;        /* ... at or below this (NULL: none) */
     const char *sync_a, *sync_b; /* two CSV columns (axes of two cranes) that must start */
     double sync_max_s;           /* moving within this many seconds of each other (NULL: none) */
     seat_plan seats[MAX_SEATS];
@@ -289,8 +289,7 @@ static void run_rehearsal(fixture *fp, const rehearsal *r)
     for (int i = 0; i < n_seats; i++) {
         const seat_plan *sp = &r->seats[i];
         if (strcmp(sp->role, "operator") == 0)
-            assert_int_equal(count_type(ev[0], last_done[0] + 1, "role_joined", sp->name, NULL),
-                             1);
+            assert_int_equal(count_type(ev[0], last_done[0] + 1, "role_joined", sp->name, NULL), 1);
         if (strcmp(sp->role, "signal") == 0)
             assert_int_equal(count_type(ev[i], last_done[i] + 1, "signal", sp->name, NULL),
                              sp->signals);
@@ -522,27 +521,84 @@ static void the_knuckle_boom_lands_10_t_from_the_heaving_vessel_on_the_quay(void
     run_rehearsal(*state, &S3);
 }
 
-/* An argument runs only the cases whose names match it (cmocka's filter, '*' a wildcard):
- * `build/bin/test_scenario_rehearsals '*tower*'`. */
+/* Every rehearsal, with its test. CTest runs each as an entry of its own (ctest -L scenario:
+ * test_scenario_rehearsals.NAME, tests/CMakeLists.txt), so that two run side by side with
+ * ctest -j2 instead of one 115 s entry that the suite's tail waits for. */
+static const struct {
+    const rehearsal *r;
+    CMUnitTestFunction fn;
+    const char *fn_name;
+} CASES[] = {
+#define CASE(r, fn)                                                                                \
+    {                                                                                              \
+        &r, fn, #fn                                                                                \
+    }
+    CASE(S2, the_gantry_sets_10_t_down_12_m_along_its_rails),
+    CASE(S3, the_knuckle_boom_lands_10_t_from_the_heaving_vessel_on_the_quay),
+    CASE(NCCCO, the_chain_is_dragged_through_the_nccco_corridor_touching_nothing),
+    CASE(S4, the_lr1600_sets_the_module_between_the_units_at_88_percent),
+    CASE(S0, the_tower_crane_sets_three_members_on_the_frame_one_after_another),
+    CASE(S5, the_knuckle_boom_lands_the_basket_on_its_own_heaving_deck),
+    CASE(S1, the_two_cranes_set_the_girder_on_its_piers_level),
+#undef CASE
+};
+#define N_CASES (sizeof CASES / sizeof CASES[0])
+
+/* CRANE_TEST_CASES (from tests/CMakeLists.txt, ','-separated) has name as an entry. */
+static int registered(const char *name)
+{
+#ifdef CRANE_TEST_CASES
+    const char *list = CRANE_TEST_CASES;
+    size_t n = strlen(name);
+    for (const char *p = list; *p;) {
+        const char *end = strchr(p, ',');
+        size_t l = end ? (size_t)(end - p) : strlen(p);
+        if (l == n && strncmp(p, name, n) == 0)
+            return 1;
+        p += l + (end != NULL);
+    }
+    return 0;
+#else
+    (void)name;
+    return 1;
+#endif
+}
+
+/* No argument: every rehearsal. An argument: the rehearsal of that scenario name
+ * (`build/bin/test_scenario_rehearsals s0-tower-erection`, as CTest runs it), or the cases
+ * whose function names match it as a cmocka filter ('*' a wildcard: '*tower*'); an argument
+ * that names nothing is an error (exit 2), so that a CTest entry cannot pass by running
+ * nothing. A rehearsal missing from CTest's list fails every run. */
 int main(int argc, char **argv)
 {
-    if (argc > 1)
+    int missing = 0;
+    for (size_t i = 0; i < N_CASES; i++)
+        if (!registered(CASES[i].r->name)) {
+            fprintf(stderr,
+                    "%s: rehearsal %s is not in CRANE_TEST_CASES of tests/CMakeLists.txt "
+                    "(CTest would not run it)\n",
+                    argv[0], CASES[i].r->name);
+            missing++;
+        }
+    if (missing)
+        return 2;
+    struct CMUnitTest tests[N_CASES];
+    size_t n = 0;
+    for (size_t i = 0; i < N_CASES; i++)
+        if (argc < 2 || strcmp(argv[1], CASES[i].r->name) == 0)
+            tests[n++] = (struct CMUnitTest){CASES[i].fn_name, CASES[i].fn, setup, teardown, NULL};
+    if (argc > 1 && n == 0) {
+        if (!strchr(argv[1], '*')) {
+            fprintf(stderr, "%s: no rehearsal is named '%s'; the rehearsals:", argv[0], argv[1]);
+            for (size_t i = 0; i < N_CASES; i++)
+                fprintf(stderr, " %s", CASES[i].r->name);
+            fprintf(stderr, "\n");
+            return 2;
+        }
         cmocka_set_test_filter(argv[1]);
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test_setup_teardown(the_gantry_sets_10_t_down_12_m_along_its_rails, setup,
-                                        teardown),
-        cmocka_unit_test_setup_teardown(
-            the_knuckle_boom_lands_10_t_from_the_heaving_vessel_on_the_quay, setup, teardown),
-        cmocka_unit_test_setup_teardown(
-            the_chain_is_dragged_through_the_nccco_corridor_touching_nothing, setup, teardown),
-        cmocka_unit_test_setup_teardown(
-            the_lr1600_sets_the_module_between_the_units_at_88_percent, setup, teardown),
-        cmocka_unit_test_setup_teardown(
-            the_tower_crane_sets_three_members_on_the_frame_one_after_another, setup, teardown),
-        cmocka_unit_test_setup_teardown(the_knuckle_boom_lands_the_basket_on_its_own_heaving_deck,
-                                        setup, teardown),
-        cmocka_unit_test_setup_teardown(the_two_cranes_set_the_girder_on_its_piers_level, setup,
-                                        teardown),
-    };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+        for (size_t i = 0; i < N_CASES; i++)
+            tests[n++] = (struct CMUnitTest){CASES[i].fn_name, CASES[i].fn, setup, teardown, NULL};
+    }
+    const char *group = argc > 1 ? argv[1] : "test_scenario_rehearsals";
+    return _cmocka_run_group_tests(group, tests, n, NULL, NULL);
 }
