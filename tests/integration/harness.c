@@ -731,6 +731,38 @@ int it_events_agree(const it_event *const *ev, const int *end, int n, int *start
     return len;
 }
 
+int it_count_events(const it_event *ev, int n, const char *type)
+{
+    int k = 0;
+    for (int i = 0; i < n; i++)
+        k += strcmp(ev[i].type, type) == 0;
+    return k;
+}
+
+int it_deadman_summary(const it_event *ev, int n, char *out, size_t len)
+{
+    int k = 0;
+    size_t at = 0;
+    out[0] = '\0';
+    for (int i = 0; i < n; i++) {
+        if (strcmp(ev[i].type, "deadman") != 0)
+            continue;
+        if (k++ == 0)
+            at = (size_t)snprintf(out, len, "; the deadman released %s's levers at tick %u",
+                                  ev[i].a, (unsigned)ev[i].tick);
+    }
+    if (k > 1 && at < len)
+        snprintf(out + at, len - at, " and %d times more", k - 1);
+    if (k > 0) {
+        size_t l = strlen(out);
+        snprintf(out + l, len - l,
+                 " (the operator's input stopped past its lead and the 250 ms grace: on a "
+                 "loaded machine, a bot or a proxy in front of it not run for about 0.45 s "
+                 "at 1x)");
+    }
+    return k;
+}
+
 int it_find_file(const char *dir, const char *suffix, char *out, size_t n)
 {
     DIR *d = opendir(dir);

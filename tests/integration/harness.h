@@ -190,6 +190,28 @@ int it_read_events(const char *path, it_event *out, int max);
  * common length, or -1 with the first difference in why. */
 int it_events_agree(const it_event *const *ev, const int *end, int n, int *start, char *why,
                     size_t whylen);
+/* Events of the type in ev[0..n). */
+int it_count_events(const it_event *ev, int n, const char *type);
+/* When ev[0..n) has `deadman` events (the server released an operator's levers: its
+ * station sent nothing for longer than its lead plus the 250 ms grace, at 1x a bot the
+ * machine did not run for about 0.45 s), a sentence saying how many, for which cranes and
+ * from which tick, into out (starting "; "); else "". Returns how many. */
+int it_deadman_summary(const it_event *ev, int n, char *out, size_t len);
+/* The client saw `want` complete events in ev[0..n), as an assert (include <cmocka.h> first):
+ * when it did not, fails naming the client and the deadman events it saw. A deadman stops
+ * the crane, as it must on a real site, so an open-loop script behind it misses its target:
+ * the message says so, since on a loaded machine that is the machine, not the lift. */
+#define it_assert_completes(ev, n, want, client)                                                   \
+    do {                                                                                           \
+        const it_event *ev_ = (ev);                                                                \
+        int n_ = (n), want_ = (want), got_ = it_count_events(ev_, n_, "complete");                 \
+        char dm_[256];                                                                             \
+        if (got_ != want_) {                                                                       \
+            it_deadman_summary(ev_, n_, dm_, sizeof dm_);                                          \
+            fail_msg("%s saw %d complete events, expected %d%s", (client), got_, want_, dm_);      \
+        }                                                                                          \
+    } while (0)
+
 /* The offset of the first byte of s[0..n) that is not well-formed UTF-8 (RFC 3629), or -1
  * when all are. cJSON takes any bytes in a string, so the tests check this apart. */
 long it_utf8_bad_offset(const char *s, size_t n);

@@ -283,13 +283,11 @@ static void the_lift_survives_loss_delay_duplicates_and_reordering(void **state)
         assert_int_gt(n[i], 0);
         for (int k = 1; k < n[i]; k++)
             assert_int_equal(ev[i][k].seq, ev[i][k - 1].seq + 1);
+        it_assert_completes(ev[i], n[i], 1, names[i]);
         done[i] = -1;
         for (int k = 0; k < n[i]; k++)
-            if (strcmp(ev[i][k].type, "complete") == 0) {
-                assert_int_equal(done[i], -1);
+            if (strcmp(ev[i][k].type, "complete") == 0)
                 done[i] = k;
-            }
-        assert_int_ge(done[i], 0);
         if (ev[i][0].seq > common)
             common = ev[i][0].seq;
     }

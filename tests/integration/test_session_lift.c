@@ -104,7 +104,7 @@ static void an_operator_two_signal_persons_and_an_instructor_share_one_lift(void
         assert_int_gt(n[i], 0);
         for (int k = 1; k < n[i]; k++)
             assert_int_equal(ev[i][k].seq, ev[i][k - 1].seq + 1);
-        assert_int_equal(count_type(ev[i], n[i], "complete", NULL), 1);
+        it_assert_completes(ev[i], n[i], 1, names[i]);
         done[i] = index_of_type(ev[i], n[i], "complete");
     }
     int start[4];
