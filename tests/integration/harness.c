@@ -143,8 +143,28 @@ int it_wait(it_procs *ps, pid_t pid, double timeout_s)
 
 int it_alive(pid_t pid)
 {
-    int st;
-    return pid > 0 && waitpid(pid, &st, WNOHANG) == 0;
+    return it_alive_why(pid, NULL, 0);
+}
+
+int it_alive_why(pid_t pid, char *why, size_t n)
+{
+    int st = 0;
+    pid_t r = pid > 0 ? waitpid(pid, &st, WNOHANG) : -1;
+    if (r == 0)
+        return 1;
+    if (why && n > 0) {
+        if (pid <= 0)
+            snprintf(why, n, "no process (pid %d)", (int)pid);
+        else if (r < 0)
+            snprintf(why, n, "not a child of the test (waitpid: %s)", strerror(errno));
+        else if (WIFEXITED(st))
+            snprintf(why, n, "exited with status %d", WEXITSTATUS(st));
+        else if (WIFSIGNALED(st))
+            snprintf(why, n, "killed by signal %d (%s)", WTERMSIG(st), strsignal(WTERMSIG(st)));
+        else
+            snprintf(why, n, "ended (wait status %#x)", (unsigned)st);
+    }
+    return 0;
 }
 
 void it_term(pid_t pid)
@@ -709,6 +729,38 @@ int it_events_agree(const it_event *const *ev, const int *end, int n, int *start
         }
     }
     return len;
+}
+
+int it_count_events(const it_event *ev, int n, const char *type)
+{
+    int k = 0;
+    for (int i = 0; i < n; i++)
+        k += strcmp(ev[i].type, type) == 0;
+    return k;
+}
+
+int it_deadman_summary(const it_event *ev, int n, char *out, size_t len)
+{
+    int k = 0;
+    size_t at = 0;
+    out[0] = '\0';
+    for (int i = 0; i < n; i++) {
+        if (strcmp(ev[i].type, "deadman") != 0)
+            continue;
+        if (k++ == 0)
+            at = (size_t)snprintf(out, len, "; the deadman released %s's levers at tick %u",
+                                  ev[i].a, (unsigned)ev[i].tick);
+    }
+    if (k > 1 && at < len)
+        snprintf(out + at, len - at, " and %d times more", k - 1);
+    if (k > 0) {
+        size_t l = strlen(out);
+        snprintf(out + l, len - l,
+                 " (the operator's input stopped past its lead and the 250 ms grace: on a "
+                 "loaded machine, a bot or a proxy in front of it not run for about 0.45 s "
+                 "at 1x)");
+    }
+    return k;
 }
 
 int it_find_file(const char *dir, const char *suffix, char *out, size_t n)
