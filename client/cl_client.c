@@ -50,6 +50,8 @@ struct cl_client {
     msg_replay_status replay;
     uint32_t replay_gen;
     msg_replay_marks marks;
+    int have_deductions; /* the replay's MSG_REPLAY_DEDUCTIONS came */
+    msg_replay_deductions deductions;
     msg_recording_list recordings;
     uint32_t recordings_gen;
     uint32_t roster_gen; /* rosters received */
@@ -270,6 +272,7 @@ static void on_welcome(cl_client *cl, const uint8_t *data, size_t len, double no
         cl->have_latest = 0;
         cl->have_replay = 0; /* the new session says so itself if it is a replay */
         cl->marks.n = 0;
+        cl->have_deductions = 0;
         memset(&cl->roster, 0, sizeof cl->roster);
     }
     cl->have_catch_up = 0; /* the new session's follows its welcome */
@@ -613,6 +616,11 @@ static void on_receive(cl_client *cl, const uint8_t *data, size_t len, double no
             cl->marks.n = 0;
             cl->stats.messages_bad++;
         }
+        break;
+    case MSG_REPLAY_DEDUCTIONS:
+        cl->have_deductions = proto_decode_replay_deductions(data, len, &cl->deductions) == 0;
+        if (!cl->have_deductions)
+            cl->stats.messages_bad++;
         break;
     case MSG_RECORDING_LIST:
         if (proto_decode_recording_list(data, len, &cl->recordings) == 0)
@@ -1010,6 +1018,11 @@ const msg_replay_status *cl_client_replay_status(const cl_client *cl, uint32_t *
 const msg_replay_marks *cl_client_replay_marks(const cl_client *cl)
 {
     return &cl->marks;
+}
+
+const msg_replay_deductions *cl_client_replay_deductions(const cl_client *cl)
+{
+    return cl->have_deductions ? &cl->deductions : NULL;
 }
 
 const msg_recording_list *cl_client_recordings(const cl_client *cl, uint32_t *generation)

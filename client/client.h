@@ -253,6 +253,10 @@ const msg_session_list *cl_client_sessions(const cl_client *cl, uint32_t *genera
 const msg_replay_status *cl_client_replay_status(const cl_client *cl, uint32_t *generation);
 /* The replay's timeline marks (n = 0 in a live session). */
 const msg_replay_marks *cl_client_replay_marks(const cl_client *cl);
+/* The replay's recorded deductions with their words (the server sends them once, with the
+ * marks, to every client joining a replay session), or NULL until they came and in a live
+ * session. Valid until the next cl_client_service(). */
+const msg_replay_deductions *cl_client_replay_deductions(const cl_client *cl);
 /* The last catalog of recordings the server sent (an instructor asks with
  * cl_client_send_instructor(ICMD_LIST_RECORDINGS)); n = 0 before the first. */
 const msg_recording_list *cl_client_recordings(const cl_client *cl, uint32_t *generation);

@@ -94,13 +94,9 @@ typedef struct {
     uint32_t rec_gen, rec_gen_asked;
     double rec_asked;
     uint32_t rec_sel_id;
-    /* the deduction list (D in a replay): open, the selected row; each row's words (rule,
-     * what, points) once the replay has passed it and sent its recorded event; and the step
-     * an Enter jumped to, for the event that jump brings (it comes before the new status) */
+    /* the deduction list (D in a replay): open, the selected row (the rows and their words
+     * are the server's MSG_REPLAY_DEDUCTIONS, cl_client_replay_deductions) */
     int ded_open, ded_sel;
-    char ded_text[PROTO_MAX_MARKS][160];
-    uint64_t ded_anchor_step;
-    double ded_anchor_t;
     int mouse_left_prev;
     int ended; /* the server stopped answering: the last state stays on screen */
     int lmi_failed[SIM_MAX_CRANES]; /* an instructor's LMI fault is on (fault events) */
@@ -345,8 +341,6 @@ static void note_horn(app *a, const char *crane, int on)
         a->horn_on[c] = on;
 }
 
-static void ded_note(app *a, const msg_event *e);
-
 static void on_event(app *a, const msg_event *e)
 {
     char na[2 * SIM_ID_LEN + 16], nb[2 * SIM_ID_LEN + 16];
@@ -489,7 +483,6 @@ static void on_event(app *a, const msg_event *e)
         break;
     case PEV_DEDUCTION:
         add_msg(a, 1, 0.55f, 0.2f, "DEDUCTION -%.3g (%s): %s", e->value, e->a, e->b);
-        ded_note(a, e);
         break;
     case PEV_SCORE:
         add_msg(a, strcmp(e->a, "pass") == 0 ? 0.3f : 1, strcmp(e->a, "pass") == 0 ? 1 : 0.4f, 0.3f,
@@ -562,8 +555,6 @@ static void build_scene(app *a)
     a->replay_gen = 0;
     a->replay_prev_step = 0;
     a->branch_armed = 0;
-    memset(a->ded_text, 0, sizeof a->ded_text);
-    a->ded_anchor_t = 0;
     clear_signal(a); /* the last session's */
     a->caught_up = 0;
     memset(a->horn_on, 0, sizeof a->horn_on);
@@ -660,52 +651,12 @@ static int mark_beyond(app *a, double step, int dir)
     return 0;
 }
 
-/* The recording's deductions, from its timeline marks: their steps in step order, which is
- * the order the debrief numbers them in, so row #3 here is deduction 3 of the debrief. */
-static int ded_steps(app *a, uint64_t *steps, int max)
+/* The recording's deductions as the server sent them with the marks (MSG_REPLAY_DEDUCTIONS):
+ * in step order, which is the order the debrief numbers them in, so row #3 here is deduction
+ * 3 of the debrief. NULL until they came (they follow the marks at the join). */
+static const msg_replay_deductions *ded_list(app *a)
 {
-    const msg_replay_marks *mk = cl_client_replay_marks(a->cl);
-    int n = 0;
-    for (int i = 0; mk && i < mk->n && n < max; i++)
-        if (mk->m[i].type == PEV_DEDUCTION)
-            steps[n++] = mk->m[i].step;
-    return n;
-}
-
-/* A replayed deduction event (its recorded words). The event carries no step of its own
- * (its tick is the replay's wire tick) and the marks carry no words, so a row gets its words
- * when the replay passes it: the row is the one nearest the step the replay stands at (the
- * step an Enter jumped to, for 2 s after it: that jump's event comes before the status that
- * says where it went); of several rows at that step, the first without words, unless one
- * already has these (the replay passing it again). */
-static void ded_note(app *a, const msg_event *e)
-{
-    double step;
-    const msg_replay_status *rs = replay_now(a, &step);
-    if (!rs)
-        return; /* live: the messages have it */
-    if (a->ded_anchor_t > 0 && mono_now() - a->ded_anchor_t < 2.0)
-        step = (double)a->ded_anchor_step;
-    static uint64_t steps[PROTO_MAX_MARKS];
-    int n = ded_steps(a, steps, PROTO_MAX_MARKS), near = -1;
-    for (int i = 0; i < n; i++)
-        if (near < 0 || fabs((double)steps[i] - step) < fabs((double)steps[near] - step))
-            near = i;
-    if (near < 0)
-        return;
-    char words[sizeof a->ded_text[0]];
-    snprintf(words, sizeof words, "-%.3g %s: %s", e->value, e->a, e->b);
-    int empty = -1;
-    for (int i = 0; i < n; i++) {
-        if (steps[i] != steps[near])
-            continue;
-        if (strcmp(a->ded_text[i], words) == 0)
-            return; /* passed again */
-        if (empty < 0 && !a->ded_text[i][0])
-            empty = i;
-    }
-    if (empty >= 0)
-        memcpy(a->ded_text[empty], words, sizeof words);
+    return cl_client_replay_deductions(a->cl);
 }
 
 /* The deduction list's keys while it is open: up and down select, Enter jumps the replay
@@ -716,8 +667,8 @@ static int ded_key(app *a, int k)
         return 0;
     double step;
     const msg_replay_status *rs = replay_now(a, &step);
-    uint64_t steps[PROTO_MAX_MARKS];
-    int n = ded_steps(a, steps, PROTO_MAX_MARKS);
+    const msg_replay_deductions *dl = ded_list(a);
+    int n = dl ? dl->n : 0;
     if (!rs) {
         a->ded_open = 0; /* not a replay any more */
         return 0;
@@ -734,9 +685,9 @@ static int ded_key(app *a, int k)
         if (a->ded_sel < 0)
             a->ded_sel = 0;
         /* Stand just before it and step onto it (paused), as ICMD_NEXT_EVENT does: the
-         * server then sends its recorded event, whose words the row shows. Playing, the
-         * replay runs onto it by itself. */
-        uint64_t to = steps[a->ded_sel];
+         * server then sends its recorded event, so the message log says it too. Playing,
+         * the replay runs onto it by itself. */
+        uint64_t to = dl->d[a->ded_sel].step;
         if (to > rs->first_step) {
             replay_seek(a, rs, (double)(to - 1));
             if (!rs->playing) {
@@ -748,12 +699,10 @@ static int ded_key(app *a, int k)
         } else {
             replay_seek(a, rs, (double)to);
         }
-        a->ded_anchor_step = to;
-        a->ded_anchor_t = mono_now();
         char at[24];
-        hud_format_clock(at, sizeof at, (double)steps[a->ded_sel] * rs->dt);
+        hud_format_clock(at, sizeof at, (double)to * rs->dt);
         add_msg(a, 0.8f, 0.9f, 1, "deduction %d: %s (step %llu)", a->ded_sel + 1, at,
-                (unsigned long long)steps[a->ded_sel]);
+                (unsigned long long)to);
     } else
         return 0;
     if (a->ded_sel > n - 1)
@@ -763,15 +712,16 @@ static int ded_key(app *a, int k)
     return 1;
 }
 
-/* The list, top right, over the scene: number, replay time and step of each deduction. */
+/* The list, top right, over the scene: number, replay time, step and words (points, rule,
+ * what) of each deduction, all of them from the start of the replay. */
 static void ded_draw(app *a, int win_w, int win_h)
 {
     double step;
     const msg_replay_status *rs = replay_now(a, &step);
     if (!a->ded_open || !rs)
         return;
-    uint64_t steps[PROTO_MAX_MARKS];
-    int n = ded_steps(a, steps, PROTO_MAX_MARKS);
+    const msg_replay_deductions *dl = ded_list(a);
+    int n = dl ? dl->n : 0;
     int first = a->ded_sel - DED_ROWS + 1 > 0 ? a->ded_sel - DED_ROWS + 1 : 0;
     int rows = n - first < DED_ROWS ? n - first : DED_ROWS;
     /* wide enough for the words, as the debrief's table has them, and clear of the LMI
@@ -780,27 +730,29 @@ static void ded_draw(app *a, int win_w, int win_h)
           x = (float)win_w - w - 16, y = hud_deduction_list_y(win_w, win_h);
     static const float back[3] = {0.06f, 0.07f, 0.09f};
     static const float head[4] = {1, 0.85f, 0.35f, 1}, text[4] = {0.92f, 0.92f, 0.92f, 1};
-    static const float sel[4] = {0.35f, 0.75f, 1, 1}, dim[4] = {0.5f, 0.52f, 0.55f, 1};
+    static const float sel[4] = {0.35f, 0.75f, 1, 1};
     hud_backdrop(a->batch, x - 8, y - 18, w + 16, line * (float)(rows + 2) + 10, back);
-    hud_text(a->batch, 1, x, y, head, n ? "Deductions: Enter jumps, D closes" : "No deductions");
+    hud_text(a->batch, 1, x, y, head,
+             !dl ? "Deductions: waiting for the server"
+             : n ? "Deductions: Enter jumps, D closes"
+                 : "No deductions");
     for (int i = 0; i < rows; i++) {
         int d = first + i;
-        char at[24], row[96], words[sizeof a->ded_text[0]];
-        hud_format_clock(at, sizeof at, (double)steps[d] * rs->dt);
+        char at[24], row[96], said[200], words[200];
+        hud_format_clock(at, sizeof at, (double)dl->d[d].step * rs->dt);
         snprintf(row, sizeof row, "%s#%-3d %s  step %llu", d == a->ded_sel ? "> " : "  ", d + 1, at,
-                 (unsigned long long)steps[d]);
+                 (unsigned long long)dl->d[d].step);
         float ry = y + line * (float)(i + 1);
         float rw = hud_text(a->batch, 1, x, ry, d == a->ded_sel ? sel : text, row) + 12;
-        /* its words once the replay has passed it; until then, where they will come from */
-        hud_fit_text(a->batch->font, 0, words, sizeof words,
-                     a->ded_text[d][0] ? a->ded_text[d] : "(its words when the replay passes it)",
-                     w - rw);
-        hud_text(a->batch, 0, x + rw, ry, a->ded_text[d][0] ? (d == a->ded_sel ? sel : text) : dim,
-                 words);
+        /* the points, the rule and what happened, as the debrief's table has them */
+        snprintf(said, sizeof said, "-%.3g %s: %s", (double)dl->d[d].points, dl->d[d].rule,
+                 dl->d[d].text);
+        hud_fit_text(a->batch->font, 0, words, sizeof words, said, w - rw);
+        hud_text(a->batch, 0, x + rw, ry, d == a->ded_sel ? sel : text, words);
     }
-    if (n == PROTO_MAX_MARKS)
+    if (n == PROTO_MAX_DEDUCTIONS)
         hud_text(a->batch, 1, x, y + line * (float)(rows + 1), text,
-                 "(the first marks only: the debrief has all)");
+                 "(the first ones only: the debrief has all)");
 }
 
 /* An instructor's key in a replay session. Returns 1 when it was a replay key. */

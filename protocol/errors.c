@@ -72,7 +72,7 @@ int proto_peek_type(const uint8_t *buf, size_t len)
         return PROTO_EMAGIC;
     if (len < 2)
         return PROTO_ETRUNC;
-    if (buf[1] < MSG_HELLO || buf[1] > MSG_CATCH_UP)
+    if (buf[1] < MSG_HELLO || buf[1] > MSG_REPLAY_DEDUCTIONS)
         return PROTO_ETYPE;
     return buf[1];
 }

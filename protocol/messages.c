@@ -37,6 +37,8 @@
  *                                  u8 type }
  *  RECORDINGS 15: u8 n | n x { var id | str(95) scenario | var start_unix_s |
  *                              f32 duration_s | u8 result }
+ *  REPLAY_DEDUCTIONS 19: var n | n x { var step gap (from the previous one, the first from
+ *                                       0) | f32 points | str(65) rule | str(65) text }
  */
 #include "protocol_local.h"
 
@@ -748,6 +750,18 @@ int proto_decode_replay_status(const uint8_t *buf, size_t len, msg_replay_status
     return reader_done(&r);
 }
 
+/* A recorded step written as the gap from the previous one (REPLAY_MARKS, REPLAY_DEDUCTIONS):
+ * *step moves on by the gap read, which may not take it past PROTO_MAX_STEP. */
+static uint64_t read_step(proto_reader *r, uint64_t *step)
+{
+    uint64_t gap = proto_read_varint(r);
+    if (!r->error && gap > PROTO_MAX_STEP - *step)
+        proto__reader_fail(r, PROTO_ERANGE);
+    else
+        *step += gap;
+    return *step;
+}
+
 int proto_encode_replay_marks(uint8_t *buf, size_t cap, const msg_replay_marks *m)
 {
     proto_writer w;
@@ -785,15 +799,67 @@ int proto_decode_replay_marks(const uint8_t *buf, size_t len, msg_replay_marks *
     m->n = (uint16_t)proto__read_varint_max(&r, PROTO_MAX_MARKS);
     uint64_t step = 0;
     for (int i = 0; i < m->n && !r.error; i++) {
-        uint64_t gap = proto_read_varint(&r);
-        if (!r.error && gap > PROTO_MAX_STEP - step)
-            proto__reader_fail(&r, PROTO_ERANGE);
-        step += gap;
-        m->m[i].step = step;
+        m->m[i].step = read_step(&r, &step);
         m->m[i].type = proto__read_u8(&r);
         if (!r.error && !event_type_ok(m->m[i].type))
             proto__reader_fail(&r, PROTO_ERANGE);
     }
+    return reader_done(&r);
+}
+
+static int points_ok(float p)
+{
+    return isfinite(p) && p >= 0.0f;
+}
+
+int proto_encode_replay_deductions(uint8_t *buf, size_t cap, const msg_replay_deductions *m)
+{
+    proto_writer w;
+    int rc = writer_open(&w, buf, cap, m);
+    if (rc)
+        return rc;
+    if (m->n > PROTO_MAX_DEDUCTIONS)
+        return PROTO_EINVAL;
+    uint64_t prev = 0;
+    for (int i = 0; i < m->n; i++) {
+        if (m->d[i].step < prev || m->d[i].step > PROTO_MAX_STEP || !points_ok(m->d[i].points))
+            return PROTO_EINVAL;
+        prev = m->d[i].step;
+    }
+    proto__write_header(&w, MSG_REPLAY_DEDUCTIONS);
+    proto_write_varint(&w, m->n);
+    prev = 0;
+    for (int i = 0; i < m->n; i++) {
+        proto_write_varint(&w, m->d[i].step - prev);
+        proto__write_f32(&w, m->d[i].points);
+        proto_write_string(&w, m->d[i].rule, PROTO_DEDUCTION_STR_MAX);
+        proto_write_string(&w, m->d[i].text, PROTO_DEDUCTION_STR_MAX);
+        prev = m->d[i].step;
+    }
+    return proto__writer_result(&w);
+}
+
+int proto_decode_replay_deductions(const uint8_t *buf, size_t len, msg_replay_deductions *m)
+{
+    proto_reader r;
+    if (!m)
+        return PROTO_EINVAL;
+    memset(m, 0, sizeof *m);
+    int rc = proto__read_header(&r, buf, len, MSG_REPLAY_DEDUCTIONS);
+    if (rc)
+        return rc;
+    m->n = (uint16_t)proto__read_varint_max(&r, PROTO_MAX_DEDUCTIONS);
+    uint64_t step = 0;
+    for (int i = 0; i < m->n && !r.error; i++) {
+        m->d[i].step = read_step(&r, &step);
+        m->d[i].points = proto__read_f32(&r);
+        if (!r.error && !points_ok(m->d[i].points))
+            proto__reader_fail(&r, PROTO_ERANGE);
+        proto_read_string(&r, m->d[i].rule, sizeof m->d[i].rule, PROTO_DEDUCTION_STR_MAX);
+        proto_read_string(&r, m->d[i].text, sizeof m->d[i].text, PROTO_DEDUCTION_STR_MAX);
+    }
+    if (r.error)
+        m->n = 0; /* nothing half-read is left for a caller that ignores the error */
     return reader_done(&r);
 }
 

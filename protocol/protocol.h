@@ -71,25 +71,27 @@ const char *proto_strerror(int err);
  * Message types: the second byte of every message, after PROTO_MAGIC.
  */
 typedef enum {
-    MSG_HELLO = 1,         /* client -> server, control */
-    MSG_WELCOME = 2,       /* server -> client, control */
-    MSG_REJECT = 3,        /* server -> client, control, then disconnect */
-    MSG_INPUT = 4,         /* operator -> server, state */
-    MSG_ACK = 5,           /* any client -> server, state: last snapshot received */
-    MSG_SNAPSHOT = 6,      /* server -> client, state */
-    MSG_EVENT = 7,         /* server -> client, control */
-    MSG_SIGNAL = 8,        /* signal person -> server, control; relayed as an event */
-    MSG_INSTRUCTOR = 9,    /* instructor -> server, control */
-    MSG_LIST_REQUEST = 10, /* instructor -> server, control */
-    MSG_SESSION_LIST = 11, /* server -> instructor, control */
-    MSG_ROSTER = 12,       /* server -> client, control: who is in the session */
-    MSG_REPLAY_STATUS = 13, /* server -> members of a replay session, control */
-    MSG_REPLAY_MARKS = 14,  /* server -> members of a replay session, control, once */
-    MSG_RECORDING_LIST = 15, /* server -> instructor, control: the catalog */
-    MSG_SCENARIO_LIST = 16,  /* server -> admin, control: the scenario library */
-    MSG_SESSION_INFO = 17,   /* server -> instructor, control: one session's seats and state */
-    MSG_CATCH_UP = 18,       /* server -> client, control: right after each WELCOME into a
-                              * session, the signal in force and the task's state */
+    MSG_HELLO = 1,              /* client -> server, control */
+    MSG_WELCOME = 2,            /* server -> client, control */
+    MSG_REJECT = 3,             /* server -> client, control, then disconnect */
+    MSG_INPUT = 4,              /* operator -> server, state */
+    MSG_ACK = 5,                /* any client -> server, state: last snapshot received */
+    MSG_SNAPSHOT = 6,           /* server -> client, state */
+    MSG_EVENT = 7,              /* server -> client, control */
+    MSG_SIGNAL = 8,             /* signal person -> server, control; relayed as an event */
+    MSG_INSTRUCTOR = 9,         /* instructor -> server, control */
+    MSG_LIST_REQUEST = 10,      /* instructor -> server, control */
+    MSG_SESSION_LIST = 11,      /* server -> instructor, control */
+    MSG_ROSTER = 12,            /* server -> client, control: who is in the session */
+    MSG_REPLAY_STATUS = 13,     /* server -> members of a replay session, control */
+    MSG_REPLAY_MARKS = 14,      /* server -> members of a replay session, control, once */
+    MSG_RECORDING_LIST = 15,    /* server -> instructor, control: the catalog */
+    MSG_SCENARIO_LIST = 16,     /* server -> admin, control: the scenario library */
+    MSG_SESSION_INFO = 17,      /* server -> instructor, control: one session's seats and state */
+    MSG_CATCH_UP = 18,          /* server -> client, control: right after each WELCOME into a
+                                 * session, the signal in force and the task's state */
+    MSG_REPLAY_DEDUCTIONS = 19, /* server -> a client joining a replay session, control, once:
+                                 * the recorded deductions with their words */
 } proto_msg_type;
 
 /* Returns the message type of a datagram (> 0), or a negative PROTO_E* code. */
@@ -489,6 +491,21 @@ typedef struct {
     } m[PROTO_MAX_MARKS];
 } msg_replay_marks;
 
+/* The recording's deductions (its `deduction` events as they were sent live: the step, the
+ * points, the rule and what happened), in step order; at most PROTO_MAX_DEDUCTIONS (the
+ * first ones). A replay's client lists each one's words before the replay reaches it. */
+#define PROTO_MAX_DEDUCTIONS 256
+#define PROTO_DEDUCTION_STR_MAX (2 * SIM_ID_LEN + 1) /* rule and text, as an event's a and b */
+typedef struct {
+    uint16_t n;
+    struct {
+        uint64_t step; /* recorded step, <= PROTO_MAX_STEP, not below the previous one's */
+        float points;  /* finite, >= 0 */
+        char rule[PROTO_DEDUCTION_STR_MAX + 1]; /* "collision", "stop_response", ... */
+        char text[PROTO_DEDUCTION_STR_MAX + 1]; /* "lamp_post/bundle 0.62 m/s", ... */
+    } d[PROTO_MAX_DEDUCTIONS];
+} msg_replay_deductions;
+
 #define PROTO_MAX_RECORDINGS_LISTED 32
 typedef struct {
     uint8_t n;
@@ -623,6 +640,13 @@ int proto_encode_session_info(uint8_t *buf, size_t cap, const msg_session_info *
 int proto_decode_session_info(const uint8_t *buf, size_t len, msg_session_info *m);
 int proto_encode_catch_up(uint8_t *buf, size_t cap, const msg_catch_up *m);
 int proto_decode_catch_up(const uint8_t *buf, size_t len, msg_catch_up *m);
+/* MSG_REPLAY_DEDUCTIONS is at most PROTO_MAX_DEDUCTIONS_MSG bytes: the header, n in two
+ * bytes, and per deduction a gap of at most 8 bytes (steps stay below 2^53), the points and
+ * two strings of one length byte and 65 bytes each. */
+#define PROTO_MAX_DEDUCTIONS_MSG                                                                   \
+    (4 + PROTO_MAX_DEDUCTIONS * (8 + 4 + 2 * (1 + PROTO_DEDUCTION_STR_MAX)))
+int proto_encode_replay_deductions(uint8_t *buf, size_t cap, const msg_replay_deductions *m);
+int proto_decode_replay_deductions(const uint8_t *buf, size_t len, msg_replay_deductions *m);
 
 #ifdef __cplusplus
 }

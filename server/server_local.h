@@ -783,7 +783,8 @@ void sv_replay_tick(sv_server *srv, sv_session *s, uint64_t now_ms);
 /* The replay commands (ICMD_SEEK ... ICMD_BRANCH); SV_EINVAL when not one of them or its
  * argument is out of range. */
 int sv_replay_instructor(sv_server *srv, sv_session *s, sv_client *cl, const msg_instructor *m);
-/* Sends the replay's status (slot -1: every member) and, to one slot, its timeline marks. */
+/* Sends the replay's status (slot -1: every member) and, to one slot, its timeline marks
+ * followed by its recorded deductions with their words (MSG_REPLAY_DEDUCTIONS). */
 void sv_replay_send_status(sv_server *srv, sv_session *s, int slot);
 void sv_replay_send_marks(sv_server *srv, sv_session *s, int slot);
 /* ICMD_OPEN_RECORDING: a replay of catalog row id as a new session; its index or -1. */

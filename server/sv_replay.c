@@ -174,6 +174,40 @@ static int is_mark(int type)
     }
 }
 
+/* The recorded deductions with their words (MSG_REPLAY_DEDUCTIONS), so that a client lists
+ * what each one was for before the replay reaches it: the marks carry steps only, and a
+ * recorded event's words otherwise arrive when the replay passes its step. The live
+ * examiner keeps at most AS_MAX_DEDUCTIONS, so the message has room for all of them. */
+_Static_assert(PROTO_MAX_DEDUCTIONS >= AS_MAX_DEDUCTIONS, "every live deduction fits");
+_Static_assert(sizeof(((rec_event *)0)->a) == PROTO_DEDUCTION_STR_MAX + 1 &&
+                   sizeof(((rec_event *)0)->b) == PROTO_DEDUCTION_STR_MAX + 1,
+               "a recorded event's words fit the message's strings whole");
+static void send_deductions(sv_server *srv, sv_session *s, int slot)
+{
+    static msg_replay_deductions m; /* 34 kB: off the stack; the loop's thread only */
+    static uint8_t buf[PROTO_MAX_DEDUCTIONS_MSG];
+    memset(&m, 0, sizeof m);
+    int n = 0;
+    const rec_event *ev = rec_reader_events(s->replay_reader, &n);
+    for (int i = 0; i < n && m.n < PROTO_MAX_DEDUCTIONS; i++) {
+        if (ev[i].type != PEV_DEDUCTION)
+            continue;
+        m.d[m.n].step = ev[i].tick;
+        /* a recording is a file: a value the wire cannot carry is sent as 0 points */
+        float pts = (float)ev[i].value;
+        m.d[m.n].points = isfinite(pts) && pts >= 0 ? pts : 0;
+        snprintf(m.d[m.n].rule, sizeof m.d[m.n].rule, "%s", ev[i].a);
+        snprintf(m.d[m.n].text, sizeof m.d[m.n].text, "%s", ev[i].b);
+        m.n++;
+    }
+    int len = proto_encode_replay_deductions(buf, sizeof buf, &m);
+    if (len > 0)
+        sv_server_send(srv, slot, PROTO_CH_CONTROL, buf, (size_t)len);
+    else
+        fprintf(stderr, "session %" PRIu32 ": cannot encode the replay's deductions: %s\n", s->id,
+                proto_strerror(len));
+}
+
 void sv_replay_send_marks(sv_server *srv, sv_session *s, int slot)
 {
     static msg_replay_marks m; /* 5 kB: off the stack; the loop's thread only */
@@ -190,6 +224,7 @@ void sv_replay_send_marks(sv_server *srv, sv_session *s, int slot)
     int len = proto_encode_replay_marks(buf, sizeof buf, &m);
     if (len > 0)
         sv_server_send(srv, slot, PROTO_CH_CONTROL, buf, (size_t)len);
+    send_deductions(srv, s, slot);
 }
 
 /* Index of the recorded event to jump to from the current step, or -1. */

@@ -233,6 +233,16 @@ static void fuzz_messages(const uint8_t *d, size_t n, uint8_t *out)
         }
     }
     {
+        static msg_replay_deductions a, b;
+        rc = proto_decode_replay_deductions(d, n, &a);
+        check_rc(rc);
+        if (rc == 0) {
+            len = proto_encode_replay_deductions(out, OUT_CAP, &a);
+            check(len > 0 && proto_decode_replay_deductions(out, (size_t)len, &b) == 0);
+            check(memcmp(&a, &b, sizeof a) == 0);
+        }
+    }
+    {
         static msg_recording_list a, b;
         rc = proto_decode_recording_list(d, n, &a);
         check_rc(rc);
@@ -365,7 +375,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_cookie(d, size, out);
 
     int t = proto_peek_type(d, size);
-    check(t > 0 ? (t >= MSG_HELLO && t <= MSG_CATCH_UP) : (t >= PROTO_EINVAL));
+    check(t > 0 ? (t >= MSG_HELLO && t <= MSG_REPLAY_DEDUCTIONS) : (t >= PROTO_EINVAL));
     fuzz_messages(d, size, out);
     fuzz_snapshots(d, size, out);
     free(d);

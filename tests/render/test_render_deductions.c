@@ -6,15 +6,16 @@
  * first STOP, the signal person gives debrief-signals.script) flies it to completion; the
  * server is stopped, which closes the recording and writes its debrief. The debrief's rows
  * (number, replay time, step) are the reference. A second crane-server hosts the recording
- * (--replay); a windowed instructor (pictures by F12 into the test's folder):
- *   - presses D (the list opens), Down and Enter (the replay steps onto the second
- *     deduction): the list's panel at the top right has its header and one line per
- *     deduction of the debrief, the second line in the selection's blue, the timeline's
- *     playhead at the second deduction's step, and only the rows at that step have their
- *     words (the rule and what happened, as the debrief's table has them: the recorded
- *     event that the step brought), the others a dim placeholder;
- *   - closes it, goes to the first step, plays the replay to its end at up to 16x (the
- *     server's log says replay_end) and opens it again: every row has its words.
+ * (--replay). A client core joining it as instructor gets the replay's deductions with
+ * their words (MSG_REPLAY_DEDUCTIONS) before anything was replayed: the same steps, rules,
+ * words and points as the debrief's table. Then a windowed instructor (pictures by F12 into
+ * the test's folder):
+ *   - presses D at the first step (the list opens): its panel at the top right has its
+ *     header and one line per deduction of the debrief, the first in the selection's blue,
+ *     and every row has its words (points, rule and what happened) from the start, though
+ *     the replay has passed none of them;
+ *   - presses Down and Enter (the replay steps onto the second deduction): the second line
+ *     is selected and the timeline's playhead stands at the second deduction's step.
  * No wall-clock upper bounds: every wait is long and only guards against a hang.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -48,6 +49,8 @@ typedef struct {
     it_server live, replay;
     char dir[256], data[400], rec[800];
     unsigned long long step[MAX_DED]; /* the debrief's deductions, in its order */
+    char rule[MAX_DED][80], what[MAX_DED][200];
+    double points[MAX_DED];
     int n_ded;
     uint64_t first, last; /* the replay's steps, as its status gives them */
 } fixture;
@@ -73,7 +76,30 @@ static int find_recording(fixture *f)
     return found == 1 ? 0 : -1;
 }
 
-/* The debrief's deduction rows: <tr class="deduction"><td>N</td><td>TIME</td><td>STEP</td>. */
+/* The HTML text of a cell up to its "</td>", with the debrief's escapes undone, into out. */
+static void cell_text(const char *p, char *out, size_t cap)
+{
+    static const struct {
+        const char *esc, *c;
+    } ents[] = {{"&amp;", "&"}, {"&lt;", "<"}, {"&gt;", ">"}, {"&quot;", "\""}, {"&#39;", "'"}};
+    size_t k = 0;
+    while (*p && strncmp(p, "</td>", 5) != 0 && k + 1 < cap) {
+        size_t e = 0;
+        for (; e < sizeof ents / sizeof ents[0]; e++)
+            if (strncmp(p, ents[e].esc, strlen(ents[e].esc)) == 0)
+                break;
+        if (e < sizeof ents / sizeof ents[0]) {
+            out[k++] = ents[e].c[0];
+            p += strlen(ents[e].esc);
+        } else {
+            out[k++] = *p++;
+        }
+    }
+    out[k] = '\0';
+}
+
+/* The debrief's deduction rows: <tr class="deduction"><td>N</td><td>TIME</td><td>STEP</td>
+ * <td>RULE</td><td>WHAT</td><td>−POINTS</td></tr>. */
 static int read_debrief(fixture *f)
 {
     char html[900];
@@ -91,14 +117,30 @@ static int read_debrief(fixture *f)
         if (sscanf(p + strlen(tag), "%d</td><td>%31[^<]</td><td>%llu", &num, when, &step) != 3 ||
             num != f->n_ded + 1)
             break;
+        const char *c = p + strlen(tag);
+        for (int k = 0; k < 3 && c; k++) /* past the number, time and step cells */
+            c = strstr(c + 1, "<td>");
+        if (!c)
+            break;
+        cell_text(c + 4, f->rule[f->n_ded], sizeof f->rule[0]);
+        c = strstr(c + 1, "<td>");
+        if (!c)
+            break;
+        cell_text(c + 4, f->what[f->n_ded], sizeof f->what[0]);
+        c = strstr(c + 1, "<td>");
+        /* the points after the minus sign (U+2212, 3 bytes in UTF-8) */
+        if (!c || sscanf(c + 4 + strlen("\xe2\x88\x92"), "%lf", &f->points[f->n_ded]) != 1)
+            break;
         f->step[f->n_ded++] = step;
     }
     free(text);
     return f->n_ded;
 }
 
-/* The replay's first and last steps, read as its instructor through the client core; the
- * seat is free again for the window afterwards. */
+/* The replay's first and last steps, and its deductions with their words as the server
+ * sends them at the join, read as its instructor through the client core, before anything
+ * was replayed: they must be the debrief's, row by row. The seat is free again for the
+ * window afterwards. */
 static int read_steps(fixture *f)
 {
     char err[512];
@@ -112,6 +154,7 @@ static int read_steps(fixture *f)
                          &cl, err, sizeof err) != 0)
         return -1;
     const msg_replay_status *rs = NULL;
+    const msg_replay_deductions *dl = NULL;
     double t0 = it_now();
     while (!rs && it_now() - t0 < 60.0) {
         cl_client_service(cl, 10);
@@ -121,6 +164,21 @@ static int read_steps(fixture *f)
     if (rs) {
         f->first = rs->first_step;
         f->last = rs->last_step;
+        /* REPLAY_DEDUCTIONS comes before the first REPLAY_STATUS (docs/protocol.md 2) */
+        dl = cl_client_replay_deductions(cl);
+        assert_non_null(dl);
+        assert_int_equal(rs->step, rs->first_step); /* nothing replayed yet */
+        assert_int_equal(dl->n, f->n_ded);
+        for (int i = 0; i < dl->n; i++) {
+            fprintf(stderr, "  sent at the join: %d: step %llu -%g %s: %s\n", i + 1,
+                    (unsigned long long)dl->d[i].step, (double)dl->d[i].points, dl->d[i].rule,
+                    dl->d[i].text);
+            assert_int_equal(dl->d[i].step, f->step[i]);
+            assert_string_equal(dl->d[i].rule, f->rule[i]);
+            assert_string_equal(dl->d[i].text, f->what[i]);
+            /* the debrief prints 4 significant digits, the wire has a float */
+            assert_near(dl->d[i].points, f->points[i], 5e-4 * f->points[i]);
+        }
     }
     cl_client_disconnect(cl, 500);
     cl_client_destroy(cl);
@@ -225,9 +283,10 @@ static int words_px(const rk_image *s, int x0, int x1, int i)
     return k;
 }
 
-/* The list: its header and one line per deduction, the second in the selection's blue, the
- * opaque panel behind; the replay's playhead at the second deduction's step. */
-static void check_list(const fixture *f, const rk_image *s, int x0, int x1)
+/* The list: its header and one line per deduction, row `chosen` (from 0) in the selection's
+ * blue, the opaque panel behind; with `seeked`, the replay's playhead at that deduction's
+ * step. */
+static void check_list(const fixture *f, const rk_image *s, int x0, int x1, int chosen, int seeked)
 {
     int first[32];
     int top = (int)hud_deduction_list_y(s->w, s->h); /* the header's baseline */
@@ -239,11 +298,13 @@ static void check_list(const fixture *f, const rk_image *s, int x0, int x1)
     int sel[8];
     int n_sel = rk_lines(s, x0, x1, top - 16, bottom, 6, is_blue, sel, 8);
     assert_int_equal(n_sel, 1);
-    assert_int_equal(sel[0], first[2]); /* the second deduction is selected */
+    assert_int_equal(sel[0], first[1 + chosen]);
     int panel = 0;
     for (int y = first[0]; y <= bottom; y++)
         panel += is_panel(rk_px(s, x0 - 4, y));
     assert_int_equal(panel, bottom - first[0] + 1);
+    if (!seeked)
+        return;
     float bx, by, bw, bh;
     hud_timeline_rect(s->w, s->h, &bx, &by, &bw, &bh);
     int best_x = -1, best = 0;
@@ -256,12 +317,12 @@ static void check_list(const fixture *f, const rk_image *s, int x0, int x1)
             best_x = x;
         }
     }
-    double want_x = bx + (double)(f->step[1] - f->first) / (double)(f->last - f->first) * bw;
-    fprintf(stderr, "playhead at x=%d, deduction 2 at x=%.1f\n", best_x, want_x);
+    double want_x = bx + (double)(f->step[chosen] - f->first) / (double)(f->last - f->first) * bw;
+    fprintf(stderr, "playhead at x=%d, deduction %d at x=%.1f\n", best_x, chosen + 1, want_x);
     assert_in_range(best_x, (int)(want_x - 3), (int)(want_x + 3));
 }
 
-static void test_the_d_list_shows_the_deductions_and_enter_seeks_to_one(void **state)
+static void test_the_d_list_has_every_deductions_words_from_the_start(void **state)
 {
     fixture *f = *state;
     if (!rk_have_xdotool()) {
@@ -285,43 +346,34 @@ static void test_the_d_list_shows_the_deductions_and_enter_seeks_to_one(void **s
     /* the list: 16 px from the right edge, clear of the LMI panel (12 .. 342 px) by 24 px */
     int x0 = W - 16 - (W - 382), x1 = W - 16;
 
-    /* At the first step nothing was replayed: Enter on the second deduction steps onto it,
-     * and its recorded event brings its words; the others wait for the replay. */
-    rk_press(p, "d Down Return");
+    /* At the first step nothing was replayed: the list has every row's words already. */
+    rk_press(p, "d");
     it_sleep(1.0);
     rk_image s = {0};
     rk_shoot(p, f->dir, err, 1, &s);
-    check_list(f, &s, x0, x1);
+    assert_int_equal(f->step[0] > f->first, 1); /* the playhead is at none of them */
+    check_list(f, &s, x0, x1, 0, 0);
     for (int i = 0; i < f->n_ded; i++) {
         int k = words_px(&s, x0, x1, i);
-        fprintf(stderr, "  before playing: row %d (step %llu): %d px of words\n", i + 1, f->step[i],
+        fprintf(stderr, "  at the start: row %d (step %llu): %d px of words\n", i + 1, f->step[i],
                 k);
-        if (f->step[i] == f->step[1])
-            assert_int_gt(k, 30);
-        else
-            assert_int_equal(k, 0);
-    }
-    free(s.rgb);
-
-    /* Played from the start to the end at 16x, every row has its words. */
-    rk_press(p, "d Home equal equal equal equal p");
-    it_assert_file_wait_for(f->replay.err_path, " replay_end ", 120);
-    rk_press(p, "d");
-    it_sleep(1.0);
-    rk_shoot(p, f->dir, err, 2, &s);
-    char keep[1200];
-    snprintf(keep, sizeof keep,
-             "cp '%s/crane-shot-1.png' '%s/replay-deductions.png' && "
-             "cp '%s/crane-shot-2.png' '%s/replay-deductions-played.png'",
-             f->dir, IMG_DIR, f->dir, IMG_DIR);
-    if (system(keep) != 0)
-        fprintf(stderr, "could not keep copies of the pictures in %s\n", f->dir);
-    for (int i = 0; i < f->n_ded; i++) {
-        int k = words_px(&s, x0, x1, i);
-        fprintf(stderr, "  played: row %d: %d px of words\n", i + 1, k);
         assert_int_gt(k, 30);
     }
     free(s.rgb);
+
+    /* Down and Enter: the replay steps onto the second deduction. */
+    rk_press(p, "Down Return");
+    it_sleep(1.0);
+    rk_shoot(p, f->dir, err, 2, &s);
+    check_list(f, &s, x0, x1, 1, 1);
+    free(s.rgb);
+    char keep[1200];
+    snprintf(keep, sizeof keep,
+             "cp '%s/crane-shot-1.png' '%s/replay-deductions.png' && "
+             "cp '%s/crane-shot-2.png' '%s/replay-deductions-seek.png'",
+             f->dir, IMG_DIR, f->dir, IMG_DIR);
+    if (system(keep) != 0)
+        fprintf(stderr, "could not keep copies of the pictures in %s\n", f->dir);
     rk_press(p, "Escape Escape");
     assert_int_equal(it_wait(&f->ps, p, 60.0), 0);
 }
@@ -329,7 +381,7 @@ static void test_the_d_list_shows_the_deductions_and_enter_seeks_to_one(void **s
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_the_d_list_shows_the_deductions_and_enter_seeks_to_one),
+        cmocka_unit_test(test_the_d_list_has_every_deductions_words_from_the_start),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

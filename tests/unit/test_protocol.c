@@ -267,6 +267,11 @@ static int dec_replay_marks(const uint8_t *b, size_t n)
     msg_replay_marks m;
     return proto_decode_replay_marks(b, n, &m);
 }
+static int dec_replay_deductions(const uint8_t *b, size_t n)
+{
+    static msg_replay_deductions m;
+    return proto_decode_replay_deductions(b, n, &m);
+}
 static int dec_recording_list(const uint8_t *b, size_t n)
 {
     msg_recording_list m;
@@ -384,6 +389,22 @@ static void sample_roster(msg_roster *m)
     }
 }
 
+/* The MSG_REPLAY_DEDUCTIONS of docs/protocol.md 4.19: 5 points for a collision at step 300,
+ * 3 for an LMI warning at step 1000. */
+static void sample_replay_deductions(msg_replay_deductions *m)
+{
+    memset(m, 0, sizeof *m);
+    m->n = 2;
+    m->d[0].step = 300;
+    m->d[0].points = 5;
+    snprintf(m->d[0].rule, sizeof m->d[0].rule, "collision");
+    snprintf(m->d[0].text, sizeof m->d[0].text, "post/bundle");
+    m->d[1].step = 1000;
+    m->d[1].points = 3;
+    snprintf(m->d[1].rule, sizeof m->d[1].rule, "lmi_warning");
+    snprintf(m->d[1].text, sizeof m->d[1].text, "TC1 90 %%");
+}
+
 typedef struct {
     const char *name;
     decode_fn decode;
@@ -391,7 +412,7 @@ typedef struct {
     int len;
 } sample;
 
-#define N_SAMPLES 29
+#define N_SAMPLES 30
 
 /* The MSG_SESSION_INFO of docs/protocol.md 4.17: session 3 "Lift", paused, tick 600; the
  * operator seat of TC1 (code 1111) held by Ana, the signal seat (2 places), empty. */
@@ -525,6 +546,11 @@ static void make_samples(sample *sm)
     mk.m[2].type = EV_COMPLETE;
     sm[k] = (sample){"replay marks", dec_replay_marks, {0}, 0};
     sm[k].len = proto_encode_replay_marks(sm[k].buf, BUF, &mk);
+    k++;
+    static msg_replay_deductions dd;
+    sample_replay_deductions(&dd);
+    sm[k] = (sample){"replay deductions", dec_replay_deductions, {0}, 0};
+    sm[k].len = proto_encode_replay_deductions(sm[k].buf, BUF, &dd);
     k++;
     msg_recording_list rl;
     memset(&rl, 0, sizeof rl);
@@ -1070,6 +1096,73 @@ static void assert_bytes(const char *what, const uint8_t *got, int n, const uint
                 "  documented %s\n",
                 what, n, n < 0 ? ": " : "", n < 0 ? proto_strerror(n) : "", want_n, g, w);
     fail();
+}
+
+/* 4.19 REPLAY_DEDUCTIONS against its documented bytes, its refusals and its largest size. */
+static void test_replay_deductions_match_the_documented_bytes(void **state)
+{
+    (void)state;
+    uint8_t buf[1024];
+    int n;
+    /* REPLAY_DEDUCTIONS (4.19): sample_replay_deductions(). 300 = ac 02 (section 3's worked
+     * example), 700 = 5 x 128 + 60 = bc 05, 5.0f = 0x40a00000, 3.0f = 0x40400000. */
+    static const uint8_t ded[] = {
+        0x43, 0x13, 0x02,                                                       /* type 19, n 2 */
+        0xac, 0x02, 0x00, 0x00, 0xa0, 0x40,                                     /* 300, 5 points */
+        0x09, 0x63, 0x6f, 0x6c, 0x6c, 0x69, 0x73, 0x69, 0x6f, 0x6e,             /* collision */
+        0x0b, 0x70, 0x6f, 0x73, 0x74, 0x2f, 0x62, 0x75, 0x6e, 0x64, 0x6c, 0x65, /* post/bundle */
+        0xbc, 0x05, 0x00, 0x00, 0x40, 0x40,                                     /* +700, 3 points */
+        0x0b, 0x6c, 0x6d, 0x69, 0x5f, 0x77, 0x61, 0x72, 0x6e, 0x69, 0x6e, 0x67, /* lmi_warning */
+        0x08, 0x54, 0x43, 0x31, 0x20, 0x39, 0x30, 0x20, 0x25};                  /* TC1 90 % */
+    static msg_replay_deductions dd, dd2;
+    sample_replay_deductions(&dd);
+    n = proto_encode_replay_deductions(buf, sizeof buf, &dd);
+    assert_bytes("REPLAY_DEDUCTIONS", buf, n, ded, sizeof ded);
+    assert_int_equal(proto_decode_replay_deductions(ded, sizeof ded, &dd2), 0);
+    assert_int_equal(dd2.n, 2);
+    assert_int_equal(dd2.d[0].step, 300);
+    assert_near(dd2.d[0].points, 5.0, 0.0);
+    assert_string_equal(dd2.d[0].rule, "collision");
+    assert_string_equal(dd2.d[0].text, "post/bundle");
+    assert_int_equal(dd2.d[1].step, 1000);
+    assert_near(dd2.d[1].points, 3.0, 0.0);
+    assert_string_equal(dd2.d[1].rule, "lmi_warning");
+    assert_string_equal(dd2.d[1].text, "TC1 90 %");
+    /* refused both ways: negative or NaN points, steps going back, more than the maximum */
+    uint8_t bad[sizeof ded];
+    memcpy(bad, ded, sizeof ded);
+    bad[8] = 0xc0; /* -5.0f */
+    assert_int_equal(proto_decode_replay_deductions(bad, sizeof bad, &dd2), PROTO_ERANGE);
+    assert_int_equal(dd2.n, 0);
+    bad[8] = 0x7f, bad[7] = 0xc0; /* 0x7fc00000: NaN */
+    assert_int_equal(proto_decode_replay_deductions(bad, sizeof bad, &dd2), PROTO_ERANGE);
+    dd.d[1].points = -1;
+    assert_int_equal(proto_encode_replay_deductions(buf, sizeof buf, &dd), PROTO_EINVAL);
+    dd.d[1].points = NAN;
+    assert_int_equal(proto_encode_replay_deductions(buf, sizeof buf, &dd), PROTO_EINVAL);
+    sample_replay_deductions(&dd);
+    dd.d[1].step = 299;
+    assert_int_equal(proto_encode_replay_deductions(buf, sizeof buf, &dd), PROTO_EINVAL);
+    sample_replay_deductions(&dd);
+    dd.n = PROTO_MAX_DEDUCTIONS + 1;
+    assert_int_equal(proto_encode_replay_deductions(buf, sizeof buf, &dd), PROTO_EINVAL);
+    static const uint8_t too_many[] = {0x43, 0x13, 0x81, 0x02}; /* n = 257 */
+    assert_int_equal(proto_decode_replay_deductions(too_many, sizeof too_many, &dd2), PROTO_ERANGE);
+    /* the largest: every deduction with 65-byte words, in PROTO_MAX_DEDUCTIONS_MSG bytes */
+    memset(&dd, 0, sizeof dd);
+    dd.n = PROTO_MAX_DEDUCTIONS;
+    for (int i = 0; i < dd.n; i++) {
+        dd.d[i].step = PROTO_MAX_STEP; /* the first gap in 8 bytes */
+        dd.d[i].points = 25;
+        memset(dd.d[i].rule, 'r', PROTO_DEDUCTION_STR_MAX);
+        memset(dd.d[i].text, 't', PROTO_DEDUCTION_STR_MAX);
+    }
+    static uint8_t big[PROTO_MAX_DEDUCTIONS_MSG];
+    n = proto_encode_replay_deductions(big, sizeof big, &dd);
+    assert_in_range(n, 1, sizeof big);
+    assert_int_equal(proto_decode_replay_deductions(big, (size_t)n, &dd2), 0);
+    assert_int_equal(dd2.n, PROTO_MAX_DEDUCTIONS);
+    assert_string_equal(dd2.d[255].text, dd.d[255].text);
 }
 
 static void test_handshake_messages_match_the_documented_bytes(void **state)
@@ -2789,6 +2882,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bits_fill_each_byte_from_its_least_significant_bit),
         cmocka_unit_test(test_cookie_datagrams_match_the_goldens),
+        cmocka_unit_test(test_replay_deductions_match_the_documented_bytes),
         cmocka_unit_test(
             test_a_load_turned_past_90_degrees_decodes_from_a_delta_as_from_a_full_snapshot),
         cmocka_unit_test(test_an_orientation_delta_across_a_change_of_the_largest_component),
