@@ -472,6 +472,18 @@ void hud_lmi_panel_clamp(int w, int h, float *dx, float *dy);
 /* Layout of the LMI capacity bar in window pixels (y down), at the panel's own place (the
  * instructor may move it: add panel_dx, panel_dy), for drawing and for tests. */
 void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *bh);
+/* The LMI panel's rows under the capacity bar, at the panel's own place (add panel_dx,
+ * panel_dy), as boxes {x, y, w, h} in window pixels (y down): HALT's on the left of the
+ * state row, the state word's on its right (LMI FAILED's frame is drawn within it), and the
+ * operator's switch slots under that row, two to a row (*n_slots of them, at most 4; 0 for
+ * the other roles). The panel is as tall as its switch rows need (hud_lmi_panel_rect). */
+void hud_lmi_rows_rect(const hud_info *hi, float halt[4], float state[4], float slot[][4],
+                       int *n_slots);
+/* The tandem panel (a load on two or more hooks, cl_view_share): 0 when hi has none, else 1
+ * and its rectangle (window pixels, y down): top right where that clears the signal banner,
+ * else (*stacked = 1) in the left column right under the LMI panel at its home place (it
+ * moves with the panel, and the load chart and the messages go under it). */
+int hud_tandem_rect(const hud_info *hi, float *x, float *y, float *w, float *h, int *stacked);
 /* The signal banner's rectangle (window pixels, y down). */
 void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *bh);
 /* The baseline (window pixels, y down) of line i (0 or 1) of the small text centred under

@@ -98,7 +98,29 @@ float hud_text(hud_batch *b, int size, float x, float y, const float c[4], const
 #define LMI_X 12.0f
 #define LMI_Y 12.0f
 #define LMI_W 330.0f
-#define LMI_H 262.0f
+#define LMI_H_BASE 262.0f /* without the operator's switch rows */
+#define LMI_SW_ROW_H 22.0f
+#define LMI_SW_ROWS_MAX 2 /* four switch slots, two to a row */
+#define TANDEM_W 250.0f
+
+/* The operator's switch slots: LMI bypass (kept even while off, so the panel does not
+ * change height when it is turned on), then heave, chart and hoist where the crane has
+ * them; two to a row under the state row. */
+static int switch_slots(const hud_info *hi)
+{
+    return hi->is_operator ? 1 + !!hi->has_heave + !!hi->has_config + !!hi->has_fast : 0;
+}
+
+static float lmi_h(const hud_info *hi)
+{
+    return LMI_H_BASE + LMI_SW_ROW_H * (float)((switch_slots(hi) + 1) / 2);
+}
+
+/* The LMI panel is drawn for an operator and for anyone following a crane. */
+static int lmi_shown(const hud_info *hi)
+{
+    return hi->role == ROLE_OPERATOR || hi->crane >= 0;
+}
 
 void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *bh)
 {
@@ -108,6 +130,32 @@ void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *b
     *y = LMI_Y + 178;
     *bw = LMI_W - 28;
     *bh = 28;
+}
+
+/* The state row's baseline: under the bar, HALT on its left, the state word on its right. */
+static float state_base(int w, int h)
+{
+    float bx, by, bw, bh;
+    hud_capacity_bar_rect(w, h, &bx, &by, &bw, &bh);
+    return by + bh + 26;
+}
+
+void hud_lmi_rows_rect(const hud_info *hi, float halt[4], float state[4], float slot[][4],
+                       int *n_slots)
+{
+    float bx, by, bw, bh;
+    hud_capacity_bar_rect(hi->w, hi->h, &bx, &by, &bw, &bh);
+    float base = state_base(hi->w, hi->h);
+    halt[0] = bx, halt[1] = base - 18, halt[2] = 80, halt[3] = 24;
+    /* the state word right-aligned in the rest of the row; LMI FAILED's frame is within */
+    state[0] = bx + 90, state[1] = base - 20, state[2] = bw - 90, state[3] = 26;
+    *n_slots = switch_slots(hi);
+    for (int i = 0; i < *n_slots; i++) {
+        slot[i][0] = bx + (float)(i % 2) * bw * 0.5f;
+        slot[i][1] = base + 8 + LMI_SW_ROW_H * (float)(i / 2);
+        slot[i][2] = bw * 0.5f - 6;
+        slot[i][3] = LMI_SW_ROW_H - 2;
+    }
 }
 
 void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *bh)
@@ -261,42 +309,49 @@ static void text_outlined(hud_batch *b, int size, float x, float y, const float 
     hud_text(b, size, x, y, c, s);
 }
 
-/* The operator's switches, one short line each, right of HALT: what their knobs are set to
- * (the server applies them; every client sees the change as a `switched` event). Only the
- * switches the crane has are shown. */
-static void hud_switch_lines(hud_batch *b, const hud_info *hi, float x, float y)
+/* The operator's switches, one slot each in the rows under the state row (never under the
+ * state word, whose LMI FAILED frame would cover them): what their knobs are set to (the
+ * server applies them; every client sees the change as a `switched` event). Only the
+ * switches the crane has get a slot; the bypass's stays empty while it is off. */
+static void hud_switch_lines(hud_batch *b, const hud_info *hi)
 {
-    if (!hi->is_operator)
+    float halt[4], state[4], slot[4][4];
+    int n = 0;
+    hud_lmi_rows_rect(hi, halt, state, slot, &n);
+    if (n == 0)
         return;
     static const char *const heave[4] = {"OFF", "CRANE", "WINCH", "?"};
     const float red[4] = {1, 0.2f, 0.1f, 1}, cyan[4] = {0.4f, 0.9f, 1, 1};
-    char t[96];
-    float dx = 0;
-    if (hi->switches & SIM_SW_LMI_BYPASS) {
-        hud_text(b, 0, x + dx, y, red, "LMI BYPASS (F4)");
-        dx += hud_text_width(b->font, 0, "LMI BYPASS (F4)") + 14;
-    }
+    char t[4][96];
+    const float *col[4];
+    int k = 0;
+    snprintf(t[k], sizeof t[k], "%s", (hi->switches & SIM_SW_LMI_BYPASS) ? "LMI BYPASS (F4)" : "");
+    col[k++] = red;
     if (hi->has_heave) {
-        snprintf(t, sizeof t, "HEAVE %s (E)",
+        snprintf(t[k], sizeof t[k], "HEAVE %s (E)",
                  heave[(hi->switches & SIM_SW_HEAVE_MASK) >> SIM_SW_HEAVE_SHIFT]);
-        hud_text(b, 0, x + dx, y, (hi->switches & SIM_SW_HEAVE_MASK) ? cyan : GREY, t);
-        dx += hud_text_width(b->font, 0, t) + 14;
+        col[k++] = (hi->switches & SIM_SW_HEAVE_MASK) ? cyan : GREY;
     }
     if (hi->has_config) {
-        snprintf(t, sizeof t, "CHART %s (F3)", hi->chart_id);
-        hud_text(b, 0, x + dx, y, (hi->switches & SIM_SW_CONFIG_ALT) ? cyan : GREY, t);
-        dx += hud_text_width(b->font, 0, t) + 14;
+        snprintf(t[k], sizeof t[k], "CHART %s (F3)", hi->chart_id);
+        col[k++] = (hi->switches & SIM_SW_CONFIG_ALT) ? cyan : GREY;
     }
     if (hi->has_fast) {
-        snprintf(t, sizeof t, "HOIST %s (Q)", (hi->switches & SIM_SW_HOIST_FAST) ? "FAST" : "SLOW");
-        hud_text(b, 0, x + dx, y, (hi->switches & SIM_SW_HOIST_FAST) ? cyan : GREY, t);
+        snprintf(t[k], sizeof t[k], "HOIST %s (Q)",
+                 (hi->switches & SIM_SW_HOIST_FAST) ? "FAST" : "SLOW");
+        col[k++] = (hi->switches & SIM_SW_HOIST_FAST) ? cyan : GREY;
+    }
+    for (int i = 0; i < k && i < n; i++) {
+        char fit[96];
+        hud_fit_text(b->font, 0, fit, sizeof fit, t[i], slot[i][2]);
+        hud_text(b, 0, slot[i][0], slot[i][1] + 16, col[i], fit);
     }
 }
 
 static void draw_lmi(hud_batch *b, const hud_info *hi)
 {
     char v[64];
-    hud_backdrop(b, LMI_X, LMI_Y, LMI_W, LMI_H, PANEL);
+    hud_backdrop(b, LMI_X, LMI_Y, LMI_W, lmi_h(hi), PANEL);
     const crane_def *c = hi->scn && hi->crane >= 0 && hi->crane < hi->scn->n_cranes
                              ? &hi->scn->cranes[hi->crane]
                              : NULL;
@@ -367,17 +422,21 @@ static void draw_lmi(hud_batch *b, const hud_info *hi)
     else if (state == HUD_LMI_FAILED || state == HUD_LMI_NONE)
         sc[0] = 0.95f, sc[1] = 0.95f, sc[2] = 0.95f;
     const char *word = hud_lmi_state_name(state);
-    float ww = hud_text_width(b->font, 1, word);
+    float ww = hud_text_width(b->font, 1, word), base = state_base(hi->w, hi->h);
+    float halt_box[4], state_box[4], slots[4][4];
+    int n_slots;
+    hud_lmi_rows_rect(hi, halt_box, state_box, slots, &n_slots);
     if (state == HUD_LMI_FAILED) { /* out of service: a framed warning, not a reading */
         const float frame[4] = {0.55f, 0.1f, 0.55f, 1};
-        hud_rect(b, bx + bw - ww - 12, by + bh + 6, ww + 12, 26, frame);
+        hud_rect(b, state_box[0] + state_box[2] - ww - 12, state_box[1], ww + 12, state_box[3],
+                 frame);
     }
-    hud_text(b, 1, bx + bw - ww - 6, by + bh + 26, sc, word);
+    hud_text(b, 1, bx + bw - ww - 6, base, sc, word);
     if (hi->halt) {
         const float red[4] = {1, 0.2f, 0.1f, 1};
-        hud_text(b, 0, bx, by + bh + 24, red, hi->halt_key ? "HALT (G)" : "HALT");
+        hud_text(b, 0, halt_box[0], base - 2, red, hi->halt_key ? "HALT (G)" : "HALT");
     }
-    hud_switch_lines(b, hi, bx + 90, by + bh + 24);
+    hud_switch_lines(b, hi);
     /* where the wind comes from as a compass bearing (x east, y north; the wind's direction
      * is where it blows to, counter-clockwise from east) */
     double from = fmod(90.0 - (hi->wind_dir_rad * 57.29578 + 180.0) + 1440.0, 360.0);
@@ -388,7 +447,7 @@ static void draw_lmi(hud_batch *b, const hud_info *hi)
                  from);
     else
         snprintf(v, sizeof v, "WIND %.1f m/s  from %s (%.0f deg)", hi->wind_mps, cw, from);
-    hud_text(b, 0, LMI_X + 14, LMI_Y + LMI_H - 12, GREY, v);
+    hud_text(b, 0, LMI_X + 14, LMI_Y + lmi_h(hi) - 12, GREY, v);
 }
 
 static void draw_signal(hud_batch *b, const hud_info *hi)
@@ -521,22 +580,61 @@ static void draw_status(hud_batch *b, const hud_info *hi, float inset)
         hud_text(b, 0, x + 10, yy, GREY, hi->status);
 }
 
-/* A tandem lift (a load on two or more cranes' hooks, cl_view_share()): each crane's share
- * of it in kN and % of its weight, and its tilt; top right, for every role. */
-static void draw_tandem(hud_batch *b, const hud_info *hi)
+/* The top of the left column under the LMI panel (or its collapsed line), at its home
+ * place: where the tandem panel stacks in a narrow window, and the load chart after it. */
+static float column_top(const hud_info *hi)
+{
+    if (hi->collapsed)
+        return LMI_Y + 34;
+    return lmi_shown(hi) ? LMI_Y + lmi_h(hi) + 8 : 8;
+}
+
+/* The tandem panel's lines (crane shares, then the load's tilt); 0 when there is no tandem
+ * lift in view. */
+static int tandem_lines(const hud_info *hi, char line[][96])
 {
     cl_share sh;
     if (!hi->scn || !hi->view || cl_view_share(hi->scn, hi->view, &sh) != 0)
-        return;
-    char line[SIM_MAX_CRANES + 1][96];
+        return 0;
     int n = 0;
     for (int c = 0; c < hi->scn->n_cranes && c < SIM_MAX_CRANES; c++)
-        snprintf(line[n++], sizeof line[0], "crane %s  %6.1f kN  %5.1f %%", hi->scn->cranes[c].id,
+        snprintf(line[n++], 96, "crane %s  %6.1f kN  %5.1f %%", hi->scn->cranes[c].id,
                  sh.share_n[c] / 1000.0, sh.share_pct[c]);
-    snprintf(line[n++], sizeof line[0], "%s tilt %.1f deg", hi->scn->bodies[sh.load].id,
-             sh.tilt_deg);
-    float pw = 250, ph = 12 + 18.0f * (float)n;
-    float x = (float)hi->w - 12 - pw, y = 8;
+    snprintf(line[n++], 96, "%s tilt %.1f deg", hi->scn->bodies[sh.load].id, sh.tilt_deg);
+    return n;
+}
+
+int hud_tandem_rect(const hud_info *hi, float *x, float *y, float *w, float *h, int *stacked)
+{
+    char line[SIM_MAX_CRANES + 1][96];
+    int n = tandem_lines(hi, line);
+    *stacked = 0;
+    if (n == 0)
+        return 0;
+    *w = TANDEM_W;
+    *h = 12 + 18.0f * (float)n;
+    float bx, by, bw, bh;
+    hud_signal_banner_rect(hi->w, hi->h, &bx, &by, &bw, &bh);
+    *x = (float)hi->w - 12 - TANDEM_W;
+    *y = 8;
+    if (*x < bx + bw + 16) { /* it would cover the banner's right end: under the LMI panel */
+        *x = LMI_X;
+        *y = column_top(hi);
+        *stacked = 1;
+    }
+    return 1;
+}
+
+/* A tandem lift (a load on two or more cranes' hooks, cl_view_share()): each crane's share
+ * of it in kN and % of its weight, and its tilt, for every role: top right, or in a window
+ * too narrow for that beside the banner, in the left column (hud_tandem_rect). */
+static void draw_tandem(hud_batch *b, const hud_info *hi)
+{
+    char line[SIM_MAX_CRANES + 1][96];
+    int n = tandem_lines(hi, line), stacked;
+    float x, y, pw, ph;
+    if (n == 0 || !hud_tandem_rect(hi, &x, &y, &pw, &ph, &stacked))
+        return;
     hud_backdrop(b, x, y, pw, ph, PANEL);
     for (int i = 0; i < n; i++)
         hud_text(b, 0, x + 10, y + 20 + 18.0f * (float)i, i < n - 1 ? WHITE : GREY, line[i]);
@@ -898,13 +996,24 @@ static int chart_readings(const hud_info *hi, char label[][28], char value[][40]
 
 #define CHART_HEAD_H 56.0f
 
+/* Where the load chart panel starts: under the LMI panel, and under the tandem panel when
+ * that stands in the left column. */
+static float chart_top(const hud_info *hi)
+{
+    float x, y, w, h;
+    int stacked;
+    if (hud_tandem_rect(hi, &x, &y, &w, &h, &stacked) && stacked)
+        return y + h + 8;
+    return column_top(hi);
+}
+
 /* The baseline of the first row line: under the heading, the readings and the column
  * heads of a panel that starts under the LMI panel. */
 static float chart_y0(const hud_info *hi)
 {
     char label[6][28], value[6][40];
     int nr = chart_readings(hi, label, value);
-    return LMI_Y + LMI_H + 8 + CHART_HEAD_H + (float)nr * HUD_CHART_ROW_H + HUD_CHART_ROW_H + 8;
+    return chart_top(hi) + CHART_HEAD_H + (float)nr * HUD_CHART_ROW_H + HUD_CHART_ROW_H + 8;
 }
 
 /* How many row lines fit above the window's bottom (at least 3, at most HUD_CHART_ROWS). */
@@ -950,7 +1059,7 @@ void hud_chart_rect(const hud_info *hi, float *x, float *y, float *w, float *h, 
     int first, marked;
     int nl = hud_chart_lines(hi, rows, HUD_CHART_ROWS, &first, &marked);
     *x = LMI_X;
-    *y = LMI_Y + LMI_H + 8; /* under the LMI panel, which it goes with */
+    *y = chart_top(hi); /* under the LMI panel, which it goes with */
     *w = LMI_W;
     *y0 = chart_y0(hi);
     *h = *y0 - *y + (float)(nl > 0 ? nl : 1) * HUD_CHART_ROW_H + 4;
@@ -1179,13 +1288,15 @@ void hud_lmi_panel_rect(const hud_info *hi, float *x, float *y, float *w, float 
     *x = LMI_X + hi->panel_dx;
     *y = LMI_Y + hi->panel_dy;
     *w = LMI_W;
-    *h = hi->collapsed ? 26 : LMI_H;
+    *h = hi->collapsed ? 26 : lmi_h(hi);
 }
 
 void hud_lmi_panel_next(int w, int h, float *dx, float *dy)
 {
     const float places[3][2] = {
-        {0, 0}, {(float)w - 2 * LMI_X - LMI_W, 0}, {0, (float)h - 2 * LMI_Y - LMI_H - 60}};
+        {0, 0},
+        {(float)w - 2 * LMI_X - LMI_W, 0},
+        {0, (float)h - 2 * LMI_Y - LMI_H_BASE - LMI_SW_ROWS_MAX * LMI_SW_ROW_H - 60}};
     int near = 0;
     float best = 1e30f;
     for (int i = 0; i < 3; i++) {
@@ -1219,7 +1330,7 @@ static void move_since(hud_batch *b, int n, int n_back, float dx, float dy)
 void hud_draw(hud_batch *b, const hud_info *hi)
 {
     hud_batch_clear(b);
-    int lmi = hi->role == ROLE_OPERATOR || hi->crane >= 0;
+    int lmi = lmi_shown(hi);
     float inset = hi->replay.on ? TL_INSET : 0;
     int n0 = b->n, nb0 = b->n_back;
     if (hi->collapsed) {
@@ -1228,7 +1339,13 @@ void hud_draw(hud_batch *b, const hud_info *hi)
     } else if (lmi) {
         draw_lmi(b, hi);
     }
-    float top = lmi ? LMI_Y + LMI_H + 8 : hi->collapsed ? LMI_Y + 34 : 8;
+    float top = column_top(hi);
+    float tan_x, tan_y, tan_w, tan_h;
+    int stacked = 0;
+    if (hud_tandem_rect(hi, &tan_x, &tan_y, &tan_w, &tan_h, &stacked) && stacked) {
+        draw_tandem(b, hi); /* in the column, it moves with the panel */
+        top = tan_y + tan_h + 8;
+    }
     if (hi->chartp.open && lmi)
         top = draw_chart(b, hi) + 8;
     if (hi->brief.open)
@@ -1250,7 +1367,8 @@ void hud_draw(hud_batch *b, const hud_info *hi)
         banner_line(b, hi, line++, cyan, hi->signal_to);
     if (hi->horn[0])
         banner_line(b, hi, line++, amber, hi->horn);
-    draw_tandem(b, hi);
+    if (!stacked)
+        draw_tandem(b, hi);
     draw_messages(b, hi, inset, top);
     if (!hi->collapsed)
         draw_status(b, hi, inset);

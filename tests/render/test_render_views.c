@@ -31,7 +31,14 @@
  *     under it at any window width from 640 px (the layout's rectangles), and at 640x480
  *     each box drawn has its own pixels: the banner's red, the label's grey on its frame;
  *   - the signal inset shows each signal person of s0 and s4 at least 80 pixels tall (the
- *     figure's feet and hard hat projected) and in view (its vest's colour there).
+ *     figure's feet and hard hat projected) and in view (its vest's colour there);
+ *   - on s1 (two cranes on one beam) the tandem panel, the signal banner and its lines, the
+ *     hook camera's label, the LMI panel and, inside it, HALT, the state word with LMI
+ *     FAILED's frame and each of the operator's four switch slots keep clear of each other
+ *     at every window width from 640 px (the layout's rectangles), and at 640x480 each box
+ *     drawn has its own pixels: the banner's red, the tandem panel's dark backing with its
+ *     white lines, the frame's purple only in the state word's box, each switch's colour
+ *     in its slot.
  * The images stay in the build folder (tests/render/images) as artifacts.
  */
 #include "client.h"
@@ -1246,6 +1253,48 @@ static int is_label_grey(const uint8_t *c) /* the label's letters */
     return c[0] > 120 && c[1] > 120 && c[2] > 120 && abs(c[0] - c[2]) < 40;
 }
 
+/* A small window's picture: the HUD of hi (and with hook_picture, the hook camera's
+ * inset) drawn in the lower left of the test's window (GL's rows count up), read into img
+ * (top row first, SMALL_W x SMALL_H) and saved as images/name.png. */
+enum { SMALL_W = 640, SMALL_H = 480 };
+static void draw_small(const hud_info *hi, int hook_picture, const char *name, uint8_t *img)
+{
+    hud_draw(R.batch, hi);
+    gfx_camera cam = hud_camera(0.6);
+    gfx_scene_update(R.scene, R.scn, R.view, 0.0);
+    gfx_renderer_draw(R.ren, R.scene, &cam, SMALL_W, SMALL_H, R.batch, SMALL_W, SMALL_H);
+    if (hook_picture) {
+        gfx_camera hc = gfx_camera_hook(R.scn, 0, R.view, 0.0);
+        gfx_renderer_draw_inset(R.ren, R.scene, &hc, hi->inset[0], hi->inset[1], hi->inset[2],
+                                hi->inset[3], SMALL_W, SMALL_H);
+    }
+    static uint8_t up[SMALL_W * SMALL_H * 3];
+    gfx_renderer_read(R.ren, SMALL_W, SMALL_H, up);
+    for (int y = 0; y < SMALL_H; y++)
+        memcpy(img + (size_t)y * SMALL_W * 3, up + (size_t)(SMALL_H - 1 - y) * SMALL_W * 3,
+               (size_t)SMALL_W * 3);
+    char png[512];
+    snprintf(png, sizeof png, "%s/%s.png", IMG_DIR, name);
+    gfx_png_write(png, img, SMALL_W, SMALL_H, 0);
+    win_swap(R.win);
+}
+
+/* Pixels of a small window's picture inside box {x, y, w, h} for which pred holds. */
+static int count_box(const uint8_t *img, const float box[4], int (*pred)(const uint8_t *))
+{
+    int k = 0;
+    for (int y = (int)box[1]; y < (int)(box[1] + box[3]); y++)
+        for (int x = (int)box[0]; x < (int)(box[0] + box[2]); x++)
+            k += pred(img + ((size_t)y * SMALL_W + (size_t)x) * 3);
+    return k;
+}
+
+static int is_any(const uint8_t *c)
+{
+    (void)c;
+    return 1;
+}
+
 static void test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px(void **state)
 {
     (void)state;
@@ -1261,45 +1310,27 @@ static void test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px(void
                          w, box[3][0], box[3][1], box[3][2], box[3][3], i, box[i][0], box[i][1],
                          box[i][2], box[i][3]);
     }
-    /* drawn at 640x480 (the lower left of the test's window: GL's rows count up) with a STOP
-     * on the operator's banner, the horn and the hook camera on */
-    enum { SW = 640, SH = 480 };
+    /* drawn at 640x480 with a STOP on the operator's banner, the horn and the hook camera on */
     load("s0-tower-lift.json");
     static hud_info hi;
     hud_for(&hi, 40, 0, 0, 0);
-    hi.w = SW;
-    hi.h = SH;
+    hi.w = SMALL_W;
+    hi.h = SMALL_H;
     snprintf(hi.signal, sizeof hi.signal, "STOP");
     snprintf(hi.signal_who, sizeof hi.signal_who, "from ground");
     snprintf(hi.horn, sizeof hi.horn, "HORN TC1");
-    gfx_hook_inset_rect(SW, SH, &hi.inset[0], &hi.inset[1], &hi.inset[2], &hi.inset[3]);
-    hud_draw(R.batch, &hi);
-    gfx_camera cam = hud_camera(0.6);
-    gfx_scene_update(R.scene, R.scn, R.view, 0.0);
-    gfx_renderer_draw(R.ren, R.scene, &cam, SW, SH, R.batch, SW, SH);
-    gfx_camera hc = gfx_camera_hook(R.scn, 0, R.view, 0.0);
-    gfx_renderer_draw_inset(R.ren, R.scene, &hc, hi.inset[0], hi.inset[1], hi.inset[2], hi.inset[3],
-                            SW, SH);
-    static uint8_t up[SW * SH * 3], img[SW * SH * 3];
-    gfx_renderer_read(R.ren, SW, SH, up);
-    for (int y = 0; y < SH; y++)
-        memcpy(img + (size_t)y * SW * 3, up + (size_t)(SH - 1 - y) * SW * 3, (size_t)SW * 3);
-    char png[512];
-    snprintf(png, sizeof png, "%s/hook-label-640.png", IMG_DIR);
-    gfx_png_write(png, img, SW, SH, 0);
-    win_swap(R.win);
+    gfx_hook_inset_rect(SMALL_W, SMALL_H, &hi.inset[0], &hi.inset[1], &hi.inset[2], &hi.inset[3]);
+    static uint8_t img[SMALL_W * SMALL_H * 3];
+    draw_small(&hi, 1, "hook-label-640", img);
     float box[4][4];
-    banner_boxes(SW, SH, box);
+    banner_boxes(SMALL_W, SMALL_H, box);
     int red[4] = {0}, frame[4] = {0}, grey[4] = {0}, n[4] = {0};
-    for (int i = 0; i < 4; i += 3) /* the banner and the label strip */
-        for (int y = (int)box[i][1]; y < (int)(box[i][1] + box[i][3]); y++)
-            for (int x = (int)box[i][0]; x < (int)(box[i][0] + box[i][2]); x++) {
-                const uint8_t *c = img + ((size_t)y * SW + (size_t)x) * 3;
-                red[i] += is_stop_red(c);
-                frame[i] += is_frame(c);
-                grey[i] += is_label_grey(c);
-                n[i]++;
-            }
+    for (int i = 0; i < 4; i += 3) { /* the banner and the label strip */
+        red[i] = count_box(img, box[i], is_stop_red);
+        frame[i] = count_box(img, box[i], is_frame);
+        grey[i] = count_box(img, box[i], is_label_grey);
+        n[i] = count_box(img, box[i], is_any);
+    }
     printf("640x480: banner %d of %d px red, %d frame; label strip %d of %d px frame, %d grey, "
            "%d red\n",
            red[0], n[0], frame[0], frame[3], n[3], grey[3], red[3]);
@@ -1308,6 +1339,143 @@ static void test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px(void
     assert_int_gt(frame[3], n[3] / 2);   /* the label strip: the frame */
     assert_int_gt(grey[3], 40);          /* with its letters */
     assert_int_equal(red[3], 0);         /* and nothing of the banner */
+}
+
+/* An operator of crane 0 of s1 (loaded) with every switch the HUD has a slot for, at w x h:
+ * the worst case for the LMI panel's rows; the view has the beam on both hooks. */
+static void tandem_operator(hud_info *hi, int w, int h)
+{
+    hud_for(hi, 110.9, 1, 1, 1); /* LMI FAILED: the frame */
+    hi->w = w;
+    hi->h = h;
+    hi->view = R.view;
+    hi->is_operator = 1;
+    hi->halt = 1;
+    hi->halt_key = 1;
+    hi->has_heave = hi->has_config = hi->has_fast = 1;
+    hi->switches =
+        SIM_SW_LMI_BYPASS | SIM_SW_CONFIG_ALT | SIM_SW_HOIST_FAST | (1u << SIM_SW_HEAVE_SHIFT);
+    snprintf(hi->chart_id, sizeof hi->chart_id, "alt");
+}
+
+/* The boxes that must not meet, for hi: 0 banner, 1-2 the lines under it, 3 the hook
+ * camera's label, 4 the tandem panel, 5 the LMI panel, 6 HALT, 7 the state word, 8.. the
+ * switch slots. Returns how many. */
+#define N_LAYOUT_BOXES 12
+static int layout_boxes(const hud_info *hi, float box[N_LAYOUT_BOXES][4], int *stacked)
+{
+    banner_boxes(hi->w, hi->h, box);
+    assert_int_equal(hud_tandem_rect(hi, &box[4][0], &box[4][1], &box[4][2], &box[4][3], stacked),
+                     1);
+    hud_lmi_panel_rect(hi, &box[5][0], &box[5][1], &box[5][2], &box[5][3]);
+    int n_slots = 0;
+    hud_lmi_rows_rect(hi, box[6], box[7], &box[8], &n_slots);
+    assert_int_equal(n_slots, 4);
+    return 8 + n_slots;
+}
+
+static const char *const layout_name[N_LAYOUT_BOXES] = {
+    "banner", "banner line 0", "banner line 1", "hook label",    "tandem panel",  "LMI panel",
+    "HALT",   "state word",    "switch slot 0", "switch slot 1", "switch slot 2", "switch slot 3"};
+
+/* 1 when box a lies inside box b. */
+static int box_inside(const float a[4], const float b[4])
+{
+    return a[0] >= b[0] && a[1] >= b[1] && a[0] + a[2] <= b[0] + b[2] && a[1] + a[3] <= b[1] + b[3];
+}
+
+static int is_frame_purple(const uint8_t *c) /* LMI FAILED's frame (0.55, 0.1, 0.55) */
+{
+    return c[0] > 110 && c[2] > 110 && c[1] < 60 && abs(c[0] - c[2]) < 30;
+}
+
+static int is_switch_cyan(const uint8_t *c) /* a switch that is on (0.4, 0.9, 1) */
+{
+    return c[1] > 150 && c[2] > 170 && c[0] < 0.75 * c[1];
+}
+
+static int is_halt_red(const uint8_t *c) /* HALT and LMI BYPASS (1, 0.2, 0.1) */
+{
+    return c[0] > 170 && c[1] < 90 && c[2] < 80;
+}
+
+static int is_white_text(const uint8_t *c)
+{
+    return c[0] > 200 && c[1] > 200 && c[2] > 200;
+}
+
+static void test_the_tandem_panel_and_the_lmi_rows_keep_clear_at_640_px(void **state)
+{
+    (void)state;
+    load("s1-tandem-beam.json");
+    static hud_info hi;
+    int top_right_from = 0;
+    for (int w = 640; w <= 3840; w++) {
+        float box[N_LAYOUT_BOXES][4];
+        int stacked = 0;
+        tandem_operator(&hi, w, 480);
+        int n = layout_boxes(&hi, box, &stacked);
+        if (!stacked && !top_right_from)
+            top_right_from = w;
+        for (int i = 0; i < n; i++)
+            for (int j = i + 1; j < n; j++) {
+                if ((i == 1 && j == 2) || (i >= 6 && j == 5) || (j >= 6 && i == 5))
+                    continue; /* the banner's lines are one column; the rows are in the panel */
+                if (boxes_meet(box[i], box[j]))
+                    fail_msg("at %d px the %s (%.0f, %.0f, %.0f x %.0f) meets the %s (%.0f, %.0f, "
+                             "%.0f x %.0f)",
+                             w, layout_name[i], box[i][0], box[i][1], box[i][2], box[i][3],
+                             layout_name[j], box[j][0], box[j][1], box[j][2], box[j][3]);
+            }
+        for (int i = 6; i < n; i++)
+            if (!box_inside(box[i], box[5]))
+                fail_msg("at %d px the %s (%.0f, %.0f, %.0f x %.0f) is not inside the LMI panel", w,
+                         layout_name[i], box[i][0], box[i][1], box[i][2], box[i][3]);
+    }
+    printf("the tandem panel stands top right from %d px, under the LMI panel below that\n",
+           top_right_from);
+    assert_int_gt(top_right_from, 640);
+    assert_int_le(top_right_from, 1280);
+
+    /* drawn at 640x480 with a STOP on the banner and the hook camera's frame */
+    tandem_operator(&hi, SMALL_W, SMALL_H);
+    snprintf(hi.signal, sizeof hi.signal, "STOP");
+    snprintf(hi.signal_who, sizeof hi.signal_who, "from ground");
+    snprintf(hi.horn, sizeof hi.horn, "HORN A");
+    gfx_hook_inset_rect(SMALL_W, SMALL_H, &hi.inset[0], &hi.inset[1], &hi.inset[2], &hi.inset[3]);
+    static uint8_t img[SMALL_W * SMALL_H * 3];
+    draw_small(&hi, 0, "tandem-lmi-640", img);
+    float box[N_LAYOUT_BOXES][4];
+    int stacked = 0, n = layout_boxes(&hi, box, &stacked);
+    assert_int_equal(stacked, 1);
+    int red[N_LAYOUT_BOXES] = {0}, dark[N_LAYOUT_BOXES] = {0}, white[N_LAYOUT_BOXES] = {0},
+        purple[N_LAYOUT_BOXES] = {0}, cyan[N_LAYOUT_BOXES] = {0}, all[N_LAYOUT_BOXES] = {0};
+    for (int i = 0; i < n; i++) {
+        red[i] = count_box(img, box[i], is_halt_red);
+        dark[i] = count_box(img, box[i], is_frame);
+        white[i] = count_box(img, box[i], is_white_text);
+        purple[i] = count_box(img, box[i], is_frame_purple);
+        cyan[i] = count_box(img, box[i], is_switch_cyan);
+        all[i] = count_box(img, box[i], is_any);
+        printf("640x480 %-13s (%3.0f, %3.0f, %3.0f x %3.0f): %5d px, red %4d, dark %5d, white "
+               "%4d, purple %4d, cyan %4d\n",
+               layout_name[i], box[i][0], box[i][1], box[i][2], box[i][3], all[i], red[i], dark[i],
+               white[i], purple[i], cyan[i]);
+    }
+    assert_int_gt(red[0], all[0] * 3 / 4); /* the banner: red but for its lettering */
+    assert_int_equal(dark[0], 0);          /* nothing dark over it: no panel */
+    assert_int_gt(dark[4], all[4] / 2);    /* the tandem panel: its backing */
+    assert_int_gt(white[4], 100);          /* with the cranes' lines */
+    assert_int_gt(red[6], 20);             /* HALT */
+    assert_int_equal(purple[6], 0);
+    assert_int_gt(purple[7], 400); /* the frame, in the state word's box */
+    assert_int_gt(white[7], 40);   /* with LMI FAILED on it */
+    assert_int_gt(red[8], 20);     /* LMI BYPASS (F4) */
+    for (int i = 8; i < n; i++) {
+        assert_int_equal(purple[i], 0); /* no frame over a switch */
+        if (i > 8)
+            assert_int_gt(cyan[i], 20); /* HEAVE CRANE, CHART alt, HOIST FAST */
+    }
 }
 
 int main(void)
@@ -1334,6 +1502,7 @@ int main(void)
         cmocka_unit_test(test_the_instructor_moves_the_lmi_panel),
         cmocka_unit_test(test_the_instructors_help_fits_the_window),
         cmocka_unit_test(test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px),
+        cmocka_unit_test(test_the_tandem_panel_and_the_lmi_rows_keep_clear_at_640_px),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
