@@ -131,6 +131,57 @@ static void compass_rose(gfx_scene *sc, const scenario *s)
     box(sc, rd, v3(p.x, p.y + 4.6, z), v3(0.1, 0.72, 0.02), 0.85f, 0.12f, 0.10f, 1.0f);
 }
 
+/* 1 for a target on the vessel's deck (`"on_deck": true` at sea): its position and yaw are
+ * given with the deck level and it moves with the deck, as the simulation has it. */
+static int target_moves(const scenario *s, const target_def *tg)
+{
+    return tg->on_deck && s->deck.enabled;
+}
+
+/* The half size of the box that lands on target tg (1 x 1 x 0.5 m without a load). */
+static vec3 target_half(const scenario *s, const target_def *tg)
+{
+    return tg->load >= 0 && tg->load < s->n_bodies ? s->bodies[tg->load].half : v3(1, 1, 0.5);
+}
+
+#define PAD_MARGIN 0.15 /* the pad's green reaches this far past the load's footprint (m) */
+
+/* The rotation of something turned by yaw about z and carried by the deck's transform dk
+ * (NULL: on land, the yaw alone). */
+static void deck_yaw_r9(const xform *dk, double yaw, double r9[9])
+{
+    double yr[9];
+    yaw_r9(yaw, yr);
+    if (!dk) {
+        memcpy(r9, yr, sizeof yr);
+        return;
+    }
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++)
+            r9[r * 3 + k] = dk->r[r * 3 + 0] * yr[0 * 3 + k] + dk->r[r * 3 + 1] * yr[1 * 3 + k] +
+                            dk->r[r * 3 + 2] * yr[2 * 3 + k];
+}
+
+/* A point given in a target's frame at the deck level, where it is drawn: moved by dk (the
+ * deck's transform at the frame's time) for a target on the deck, NULL: where it is given. */
+static vec3 target_at(const xform *dk, vec3 p)
+{
+    return dk ? gfx_xapply(dk, p) : p;
+}
+
+/* The target's green pad, under where its load's box rests, turned by its yaw (and by the
+ * deck's motion, dk; NULL for a fixed target). Returns the pad's centre as given. */
+static vec3 target_pad(gfx_scene *sc, const scenario *s, const target_def *tg, const xform *dk)
+{
+    vec3 h = target_half(s, tg), c = tg->position;
+    c.z = c.z - h.z + 0.012;
+    double r9[9];
+    deck_yaw_r9(dk, tg->yaw, r9);
+    box(sc, r9, target_at(dk, c), v3(h.x + PAD_MARGIN, h.y + PAD_MARGIN, 0.012), GFX_COLOR_TARGET,
+        1.0f);
+    return c;
+}
+
 void gfx_scene_build(gfx_scene *sc, const scenario *s)
 {
     sc->n = 0;
@@ -171,20 +222,15 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
     }
     for (int i = 0; i < s->n_targets; i++) {
         const target_def *tg = &s->targets[i];
-        vec3 h = v3(1, 1, 0.5);
-        if (tg->load >= 0 && tg->load < s->n_bodies)
-            h = s->bodies[tg->load].half;
-        double r9[9];
-        yaw_r9(tg->yaw, r9);
-        vec3 c = tg->position;
-        c.z = c.z - h.z + 0.012;
-        box(sc, r9, c, v3(h.x + 0.15, h.y + 0.15, 0.012), GFX_COLOR_TARGET, 1.0f);
+        if (target_moves(s, tg))
+            continue; /* a place on the vessel: drawn moving with the deck (deck()) */
+        vec3 c = target_pad(sc, s, tg, NULL), h = target_half(s, tg);
         if (sc->n_recv < GFX_MAX_RECV) { /* the green lies over its pad: it takes the shadow */
             gfx_recv *rv = &sc->recv[sc->n_recv++];
             *rv = (gfx_recv){.cx = c.x,
                              .cy = c.y,
-                             .hx = h.x + 0.15,
-                             .hy = h.y + 0.15,
+                             .hx = h.x + PAD_MARGIN,
+                             .hy = h.y + PAD_MARGIN,
                              .c = cos(tg->yaw),
                              .s = sin(tg->yaw),
                              .z = c.z + 0.012};
@@ -375,11 +421,11 @@ static void figure(gfx_scene *sc, const vantage_def *vp, int sig, int slowly)
 #undef DIR
 }
 
-/* The vessel at time t: the scenario's on_deck obstacles where the deck's motion puts them
- * (sim_kin_deck_at(), the simulation's own transform); a scenario at sea without them gets
- * a box under the deck-mounted cranes, its top at their base, moving as the deck does. That
- * box's pose is the first deck-mounted crane's base frame (deck motion x placement,
- * common/kinematics.c) with the placement taken off again, so the drawing follows the
+/* The vessel at time t: the scenario's on_deck obstacles and the pads of its on_deck targets
+ * where the deck's motion puts them (sim_kin_deck_at(), the simulation's own transform); a scenario
+ * at sea without them gets a box under the deck-mounted cranes, its top at their base, moving as
+ * the deck does. That box's pose is the first deck-mounted crane's base frame (deck motion x
+ * placement, common/kinematics.c) with the placement taken off again, so the drawing follows the
  * simulation's deck exactly. */
 static void deck(gfx_scene *sc, const scenario *s, const proto_view *v, double t)
 {
@@ -392,17 +438,16 @@ static void deck(gfx_scene *sc, const scenario *s, const proto_view *v, double t
         if (!o->on_deck)
             continue;
         given = 1;
-        double yr[9], r9[9];
-        yaw_r9(o->yaw, yr);
-        for (int r = 0; r < 3; r++)
-            for (int k = 0; k < 3; k++)
-                r9[r * 3 + k] = dk.r[r * 3 + 0] * yr[0 * 3 + k] + dk.r[r * 3 + 1] * yr[1 * 3 + k] +
-                                dk.r[r * 3 + 2] * yr[2 * 3 + k];
+        double r9[9];
+        deck_yaw_r9(&dk, o->yaw, r9);
         if (o->kind == OBST_STRUCTURE)
             box(sc, r9, gfx_xapply(&dk, o->center), o->half, GFX_COLOR_STRUCTURE_OBST, 1.0f);
         else
             box(sc, r9, gfx_xapply(&dk, o->center), o->half, GFX_COLOR_SUPPORT_OBST, 1.0f);
     }
+    for (int i = 0; i < s->n_targets; i++)
+        if (target_moves(s, &s->targets[i]))
+            target_pad(sc, s, &s->targets[i], &dk);
     if (given || !sc->sea)
         return;
     int first = -1, n = 0;
@@ -442,27 +487,34 @@ static void deck(gfx_scene *sc, const scenario *s, const proto_view *v, double t
 
 /* The target's tolerances on its pad: a ring of the position tolerance round its centre
  * and two lines at plus and minus the heading tolerance either side of its heading (both
- * ends: a symmetric load may lie either way round). */
-static void tolerance_marks(gfx_scene *sc, const scenario *s, const target_def *tg)
+ * ends: a symmetric load may lie either way round); on the deck's pad where the deck's
+ * motion has it at time t. */
+static void tolerance_marks(gfx_scene *sc, const scenario *s, const target_def *tg, double t)
 {
-    vec3 h = v3(1, 1, 0.5);
-    if (tg->load >= 0 && tg->load < s->n_bodies)
-        h = s->bodies[tg->load].half;
+    vec3 h = target_half(s, tg);
+    xform dkt;
+    const xform *dk = NULL;
+    if (target_moves(s, tg)) {
+        dkt = sim_kin_deck_at(s, t);
+        dk = &dkt;
+    }
     double z = tg->position.z - h.z + 0.04; /* just over the target pad */
     const float c[3] = {0.98f, 0.98f, 0.95f};
     double r = tg->pos_tol_m > 0 ? tg->pos_tol_m : 0.1;
     for (int k = 0; k < 24; k++) {
         double a0 = 2 * 3.14159265358979 * k / 24, a1 = 2 * 3.14159265358979 * (k + 1) / 24;
-        segment(sc, v3(tg->position.x + r * cos(a0), tg->position.y + r * sin(a0), z),
-                v3(tg->position.x + r * cos(a1), tg->position.y + r * sin(a1), z), 0.04, c[0], c[1],
-                c[2]);
+        segment(sc,
+                target_at(dk, v3(tg->position.x + r * cos(a0), tg->position.y + r * sin(a0), z)),
+                target_at(dk, v3(tg->position.x + r * cos(a1), tg->position.y + r * sin(a1), z)),
+                0.04, c[0], c[1], c[2]);
     }
     double len = fmax(h.x, h.y) + 0.5;
     for (int side = -1; side <= 1; side += 2) {
         double a = tg->yaw + side * tg->yaw_tol_rad;
         vec3 d = v3(cos(a) * len, sin(a) * len, 0);
-        segment(sc, v3(tg->position.x - d.x, tg->position.y - d.y, z),
-                v3(tg->position.x + d.x, tg->position.y + d.y, z), 0.04, c[0], c[1], c[2]);
+        segment(sc, target_at(dk, v3(tg->position.x - d.x, tg->position.y - d.y, z)),
+                target_at(dk, v3(tg->position.x + d.x, tg->position.y + d.y, z)), 0.04, c[0], c[1],
+                c[2]);
     }
 }
 
@@ -534,5 +586,5 @@ void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, dou
         if (strncmp(s->vantages[i].role, "signal", 6) == 0 && i != sc->hide_vantage)
             figure(sc, &s->vantages[i], sc->signal, sc->signal_slowly);
     if (sc->show_target >= 0 && sc->show_target < s->n_targets)
-        tolerance_marks(sc, s, &s->targets[sc->show_target]);
+        tolerance_marks(sc, s, &s->targets[sc->show_target], t);
 }

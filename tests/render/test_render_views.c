@@ -32,6 +32,11 @@
  *     each box drawn has its own pixels: the banner's red, the label's grey on its frame;
  *   - the signal inset shows each signal person of s0 and s4 at least 80 pixels tall (the
  *     figure's feet and hard hat projected) and in view (its vest's colour there);
+ *   - s5's deck target (`"on_deck": true`) is drawn where the heaving deck has it: its pad and
+ *     its tolerance marks 1 m up a quarter period into the 1 m / 10 s heave and 1 m down
+ *     three quarters in (A sin(2 pi t / T), written here), none left at the level deck's
+ *     place, and from the `deck` vantage point the pad's green is where the raised pad
+ *     projects;
  *   - on s1 (two cranes on one beam) the tandem panel, the signal banner and its lines, the
  *     hook camera's label, the LMI panel and, inside it, HALT, the state word with LMI
  *     FAILED's frame and each of the operator's four switch slots keep clear of each other
@@ -1047,6 +1052,65 @@ static void test_the_vessel_is_drawn_where_the_deck_has_heaved_it(void **state)
     assert_int_equal(still, -1);
 }
 
+/* s5's target on the vessel's deck heaves with it: at t = 2.5 s (a quarter of the 10 s
+ * period) the pad and the tolerance marks (whose heading lines meet at the target's centre)
+ * are 1 m above where they are given with the deck level, at 7.5 s 1 m below; and drawn from
+ * the `deck` signal vantage point at 2.5 s, the pad's green is where its raised centre
+ * projects (at the level deck's place it would lie inside the raised deck). */
+static void test_the_s5_deck_target_moves_with_the_heaving_deck(void **state)
+{
+    (void)state;
+    load("s5-knuckle-heave.json");
+    assert_int_equal(R.scn->n_targets, 1);
+    const target_def *tg = &R.scn->targets[0];
+    assert_int_equal(tg->on_deck, 1);
+    /* the reference motion: heave only, 1 m over 10 s (the scenario file's deck) */
+    assert_near(R.scn->deck.heave_amp_m, 1.0, 0.0);
+    assert_near(R.scn->deck.heave_period_s, 10.0, 0.0);
+    assert_near(R.scn->deck.roll_amp_rad, 0.0, 0.0);
+    assert_near(R.scn->deck.pitch_amp_rad, 0.0, 0.0);
+    vec3 h = R.scn->bodies[tg->load].half;
+    vec3 pad = v3(tg->position.x, tg->position.y, tg->position.z - h.z + 0.012);
+    vec3 mark = v3(tg->position.x, tg->position.y, tg->position.z - h.z + 0.04);
+    R.scene->show_target = 0;
+    const double ts[3] = {0.0, 2.5, 7.5};
+    for (int k = 0; k < 3; k++) {
+        double dz = 1.0 * sin(2 * 3.14159265358979323846 * ts[k] / 10.0);
+        gfx_scene_update(R.scene, R.scn, R.view, ts[k]);
+        vec3 p = pad, m = mark;
+        p.z += dz;
+        m.z += dz;
+        int at_pad = inst_at(p), at_mark = inst_at(m);
+        int level_pad = k ? inst_at(pad) : -1, level_mark = k ? inst_at(mark) : -1;
+        printf("deck target at t = %.1f s (deck %+.3f m): pad at z = %.3f instance %d, marks at "
+               "z = %.3f instance %d; at the level deck's place: %d, %d\n",
+               ts[k], dz, p.z, at_pad, m.z, at_mark, level_pad, level_mark);
+        assert_int_ge(at_pad, R.scene->n_static); /* drawn with the moving part */
+        assert_int_ge(at_mark, R.scene->n_static);
+        assert_int_equal(level_pad, -1);
+        assert_int_equal(level_mark, -1);
+    }
+    R.scene->show_target = -1;
+    /* from the deck's vantage point at 2.5 s */
+    static gfx_camlist cl;
+    gfx_camlist_init(&cl, R.scn);
+    double t = 2.5;
+    gfx_camera cam = gfx_cam_compute(&cl.cam[camera_index(&cl, "deck")], R.scn, R.view, t);
+    gfx_scene_update(R.scene, R.scn, R.view, t);
+    gfx_renderer_draw(R.ren, R.scene, &cam, W, H, NULL, W, H);
+    read_and_save("deck-target-heaved");
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+    double x, y;
+    vec3 up = v3(pad.x, pad.y, pad.z + 1.0 + 0.012); /* the raised pad's top */
+    int in = gfx_project(&vp, up, W, H, &x, &y);
+    int green = in ? count_in(is_target, x, y, 3) : 0;
+    printf("from the deck vantage point at t = %.1f s the raised pad projects to (%.0f, %.0f): "
+           "%d of 49 pixels the pad's green\n",
+           t, x, y, green);
+    assert_int_equal(in, 1);
+    assert_int_ge(green, 25);
+}
+
 /* The signal person's vest (0.70, 0.95, 0.10), lit or in shade. */
 static int is_vest(const uint8_t *c)
 {
@@ -1498,6 +1562,7 @@ int main(void)
         cmocka_unit_test(test_ropes_stay_continuous_at_a_distance),
         cmocka_unit_test(test_the_hook_block_is_drawn_with_its_own_yaw),
         cmocka_unit_test(test_the_vessel_is_drawn_where_the_deck_has_heaved_it),
+        cmocka_unit_test(test_the_s5_deck_target_moves_with_the_heaving_deck),
         cmocka_unit_test(test_the_signal_persons_figure_reads_from_the_cabs_of_s0_and_s4),
         cmocka_unit_test(test_the_instructor_moves_the_lmi_panel),
         cmocka_unit_test(test_the_instructors_help_fits_the_window),
