@@ -454,9 +454,11 @@ int hud_chart_lines(const hud_info *hi, char rows[][48], int max, int *first, in
 void hud_chart_rect(const hud_info *hi, float *x, float *y, float *w, float *h, float *y0);
 #define HUD_CHART_ROW_H 18.0f
 
-/* Fills the briefing's numbers for crane c from the scenario and the view v (the task text
- * points into s); leaves `open` alone. */
-void hud_briefing_fill(hud_briefing *br, const scenario *s, const proto_view *v, int crane);
+/* Fills the briefing's numbers for crane c from the scenario and the view v at time t (the
+ * view's: where a target on a moving deck is; the task text points into s); leaves `open`
+ * alone. */
+void hud_briefing_fill(hud_briefing *br, const scenario *s, const proto_view *v, int crane,
+                       double t);
 /* Appends a message to the HUD's log (oldest dropped when full); the same text as the
  * newest message raises its count and refreshes its time instead. */
 void hud_msg_add(hud_info *hi, double now, const float rgb[3], const char *text);

@@ -1128,7 +1128,7 @@ static float draw_chart(hud_batch *b, const hud_info *hi)
  * load's start) and at the set point (the target), both measured from the crane's base position
  * (its slew axis); the critical point is the longer radius, read with the chart rule the LMI uses.
  */
-void hud_briefing_fill(hud_briefing *br, const scenario *sc, const proto_view *v, int c)
+void hud_briefing_fill(hud_briefing *br, const scenario *sc, const proto_view *v, int c, double t)
 {
     br->task = sc->task;
     br->has_plan = br->has_target = 0;
@@ -1160,8 +1160,14 @@ void hud_briefing_fill(hud_briefing *br, const scenario *sc, const proto_view *v
     br->tol_deg = tg->yaw_tol_rad * (180.0 / 3.14159265358979323846);
     vec3 x = v->x[b];
     br->moving = hypot(x.x - pick.x, hypot(x.y - pick.y, x.z - pick.z)) > 0.2;
-    br->dist_m = hypot(x.x - tg->position.x, x.y - tg->position.y);
-    br->dz_m = x.z - tg->position.z;
+    /* a target on the vessel's deck is where the deck has it now, as its pad is drawn */
+    vec3 at = tg->position;
+    if (tg->on_deck && sc->deck.enabled) {
+        xform dk = sim_kin_deck_at(sc, t);
+        at = gfx_xapply(&dk, at);
+    }
+    br->dist_m = hypot(x.x - at.x, x.y - at.y);
+    br->dz_m = x.z - at.z;
     quat q = v->q_body[b];
     double yaw = atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z));
     double e = fmod(yaw - tg->yaw, 3.14159265358979323846); /* a box is the same turned 180 */

@@ -1510,7 +1510,7 @@ static void fill_hud(app *a, int ww, int wh, double fps)
             snprintf(h->horn + strlen(h->horn), sizeof h->horn - strlen(h->horn), "%s %s",
                      h->horn[0] ? "," : "HORN", a->scn->cranes[k].id);
     if (h->brief.open)
-        hud_briefing_fill(&h->brief, a->scn, &a->view, c >= 0 ? c : 0);
+        hud_briefing_fill(&h->brief, a->scn, &a->view, c >= 0 ? c : 0, a->render_t);
     double step;
     const msg_replay_status *rs = replay_now(a, &step);
     hud_replay *r = &h->replay;

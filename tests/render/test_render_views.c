@@ -35,8 +35,8 @@
  *   - s5's deck target (`"on_deck": true`) is drawn where the heaving deck has it: its pad and
  *     its tolerance marks 1 m up a quarter period into the 1 m / 10 s heave and 1 m down
  *     three quarters in (A sin(2 pi t / T), written here), none left at the level deck's
- *     place, and from the `deck` vantage point the pad's green is where the raised pad
- *     projects;
+ *     place, the briefing's height to it measured from there, and from the `deck` vantage
+ *     point the pad's green is where the raised pad projects;
  *   - on s1 (two cranes on one beam) the tandem panel, the signal banner and its lines, the
  *     hook camera's label, the LMI panel and, inside it, HALT, the state word with LMI
  *     FAILED's frame and each of the operator's four switch slots keep clear of each other
@@ -527,7 +527,7 @@ static void test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance(v
     static hud_info hi;
     hud_for(&hi, 88.4, 0, 0, 0);
     hi.brief.open = 1;
-    hud_briefing_fill(&hi.brief, R.scn, R.view, 0);
+    hud_briefing_fill(&hi.brief, R.scn, R.view, 0, 0.0);
     const hud_briefing *br = &hi.brief;
     printf("s4 plan: %.0f kg, pick %.2f m, set %.2f m, critical %.2f m: %.0f kg rated, %.2f %%; "
            "task '%s'\n",
@@ -1091,6 +1091,23 @@ static void test_the_s5_deck_target_moves_with_the_heaving_deck(void **state)
         assert_int_equal(level_mark, -1);
     }
     R.scene->show_target = -1;
+    /* the briefing's distance and height to the target: none for the basket set on the
+     * raised spot (1 m above where the target is given), 1 m for it at the given place */
+    static hud_briefing br;
+    int bk = tg->load;
+    vec3 was = R.view->x[bk];
+    R.view->x[bk] = v3(tg->position.x, tg->position.y, tg->position.z + 1.0);
+    hud_briefing_fill(&br, R.scn, R.view, 0, 2.5);
+    printf("the basket on the raised spot at t = 2.5 s: the briefing says %.3f m off, %+.3f m "
+           "in height\n",
+           br.dist_m, br.dz_m);
+    assert_int_equal(br.has_target, 1);
+    assert_near(br.dist_m, 0.0, 1e-9);
+    assert_near(br.dz_m, 0.0, 1e-9);
+    R.view->x[bk] = tg->position;
+    hud_briefing_fill(&br, R.scn, R.view, 0, 2.5);
+    assert_near(br.dz_m, -1.0, 1e-9);
+    R.view->x[bk] = was;
     /* from the deck's vantage point at 2.5 s */
     static gfx_camlist cl;
     gfx_camlist_init(&cl, R.scn);
