@@ -51,6 +51,7 @@
 
 struct gfx_renderer {
     GLuint prog_box, prog_ground, prog_shadow, prog_hud, prog_solid, prog_shadow_clip;
+    GLuint prog_shadow_wall;
     GLuint vao, vbo_cube, vbo_inst;
     GLuint vao_ground, vbo_ground;
     GLuint vao_hud, vbo_hud;
@@ -61,6 +62,7 @@ struct gfx_renderer {
     int n_ground_idx;
     GLint us_vp, us_sun, us_z, us_alpha;
     GLint uc_vp, uc_sun, uc_z, uc_alpha, uc_rect, uc_cs;
+    GLint uw_vp, uw_sun, uw_n, uw_d, uw_c, uw_e1, uw_e2, uw_alpha, uw_rect, uw_cs;
     GLint uh_screen, uh_atlas, uh_z;
     GLint uq_screen, uq_z;
     /* multisampled scene target (samples > 0) */
@@ -186,28 +188,35 @@ static const char *ground_fs =
     "  o_col = vec4(mix(c, vec3(FOG), v_fog), 1.0);\n"
     "}\n";
 
+/* What both shadow vertex shaders begin with: the cube's vertex and the instance's model
+ * matrix, the view-projection and the sun; then, in main, the model matrix M and its
+ * columns' squared lengths s2 (to turn a face's normal with it). */
+#define SHADOW_VS_HEAD                                                                             \
+    "#version 330 core\n"                                                                          \
+    "layout(location=0) in vec3 a_pos;\n"                                                          \
+    "layout(location=1) in vec3 a_nrm;\n"                                                          \
+    "layout(location=2) in vec4 i_m0;\n"                                                           \
+    "layout(location=3) in vec4 i_m1;\n"                                                           \
+    "layout(location=4) in vec4 i_m2;\n"                                                           \
+    "layout(location=5) in vec4 i_m3;\n"                                                           \
+    "uniform mat4 u_vp;\n"                                                                         \
+    "uniform vec3 u_sun;\n"
+#define SHADOW_VS_MODEL                                                                            \
+    "  mat4 M = mat4(i_m0, i_m1, i_m2, i_m3);\n"                                                   \
+    "  vec3 s2 = vec3(dot(i_m0.xyz, i_m0.xyz), dot(i_m1.xyz, i_m1.xyz), dot(i_m2.xyz, "            \
+    "i_m2.xyz));\n"
+
 /* A box squashed onto the plane z = u_z along the sun (as gfx_shadow_point does); a box that
  * does not rise above the plane casts nothing on it (the receiving roof itself). Only the
  * faces that look towards the sun are drawn (the others collapse to a point outside the
  * view): for a box their projections tile its shadow exactly once, so no pixel is
  * rasterized twice for one box. Points below the plane stay where they meet it. The shadow
  * fades with the fog so that distant shadows do not stand out of the haze. */
-static const char *shadow_vs =
-    "#version 330 core\n"
-    "layout(location=0) in vec3 a_pos;\n"
-    "layout(location=1) in vec3 a_nrm;\n"
-    "layout(location=2) in vec4 i_m0;\n"
-    "layout(location=3) in vec4 i_m1;\n"
-    "layout(location=4) in vec4 i_m2;\n"
-    "layout(location=5) in vec4 i_m3;\n"
-    "uniform mat4 u_vp;\n"
-    "uniform vec3 u_sun;\n"
+static const char *shadow_vs = SHADOW_VS_HEAD
     "uniform float u_z;\n"
     "uniform float u_alpha;\n"
     "out float v_a;\n"
-    "out vec2 v_xy;\n" GLSL_FOG "void main() {\n"
-    "  mat4 M = mat4(i_m0, i_m1, i_m2, i_m3);\n"
-    "  vec3 s2 = vec3(dot(i_m0.xyz, i_m0.xyz), dot(i_m1.xyz, i_m1.xyz), dot(i_m2.xyz, i_m2.xyz));\n"
+    "out vec2 v_xy;\n" GLSL_FOG "void main() {\n" SHADOW_VS_MODEL
     "  float top = i_m3.z + abs(i_m0.z) + abs(i_m1.z) + abs(i_m2.z);\n"
     "  if (top <= u_z + 1e-3 || dot(mat3(M) * (a_nrm / max(s2, vec3(1e-12))), u_sun) <= 0.0) {\n"
     "    gl_Position = vec4(0.0, 0.0, -2.0, 1.0); v_a = 0.0; v_xy = vec2(0.0); return;\n"
@@ -240,6 +249,32 @@ static const char *shadow_clip_fs =
     "  vec2 l = vec2(u_cs.x * d.x + u_cs.y * d.y, u_cs.x * d.y - u_cs.y * d.x);\n"
     "  if (any(greaterThan(abs(l), u_rect.zw))) discard;\n"
     "  o_col = vec4(0.0, 0.0, 0.0, v_a);\n"
+    "}\n";
+
+/* The same shadow on a face of any direction (a wall's side, a crane part's face): the plane
+ * n . x = u_d (just in front of the face) instead of z = u_z, points on the wrong side of it
+ * staying where they meet it; v_xy are the face's own coordinates (along u_e1, u_e2 from u_c)
+ * for shadow_clip_fs to keep its rectangle. */
+static const char *shadow_wall_vs = SHADOW_VS_HEAD
+    "uniform vec3 u_n;\n"
+    "uniform float u_d;\n"
+    "uniform vec3 u_c;\n"
+    "uniform vec3 u_e1;\n"
+    "uniform vec3 u_e2;\n"
+    "uniform float u_alpha;\n"
+    "out float v_a;\n"
+    "out vec2 v_xy;\n" GLSL_FOG "void main() {\n" SHADOW_VS_MODEL
+    "  float front = dot(u_n, i_m3.xyz) + abs(dot(u_n, i_m0.xyz)) + abs(dot(u_n, i_m1.xyz)) +\n"
+    "                abs(dot(u_n, i_m2.xyz));\n"
+    "  if (front <= u_d + 1e-3 || dot(mat3(M) * (a_nrm / max(s2, vec3(1e-12))), u_sun) <= 0.0) {\n"
+    "    gl_Position = vec4(0.0, 0.0, -2.0, 1.0); v_a = 0.0; v_xy = vec2(0.0); return;\n"
+    "  }\n"
+    "  vec3 wp = (M * vec4(a_pos, 1.0)).xyz;\n"
+    "  float h = max(dot(u_n, wp) - u_d, 0.0);\n"
+    "  vec3 p = wp - u_sun * (h / dot(u_n, u_sun));\n"
+    "  v_xy = vec2(dot(p - u_c, u_e1), dot(p - u_c, u_e2));\n"
+    "  gl_Position = u_vp * vec4(p, 1.0);\n"
+    "  v_a = u_alpha * (1.0 - fog_of(gl_Position.w));\n"
     "}\n";
 
 /* u_z: 0 for the overlay (no depth test), -1 (the near plane) for the backdrops */
@@ -442,7 +477,8 @@ gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
         !(r->prog_shadow = link(shadow_vs, shadow_fs, err, errlen)) ||
         !(r->prog_hud = link(hud_vs, hud_fs, err, errlen)) ||
         !(r->prog_solid = link(hud_vs, hud_solid_fs, err, errlen)) ||
-        !(r->prog_shadow_clip = link(shadow_vs, shadow_clip_fs, err, errlen))) {
+        !(r->prog_shadow_clip = link(shadow_vs, shadow_clip_fs, err, errlen)) ||
+        !(r->prog_shadow_wall = link(shadow_wall_vs, shadow_clip_fs, err, errlen))) {
         gfx_renderer_destroy(r);
         return NULL;
     }
@@ -467,6 +503,16 @@ gfx_renderer *gfx_renderer_create(int samples, char *err, size_t errlen)
     r->uc_alpha = glGetUniformLocation(r->prog_shadow_clip, "u_alpha");
     r->uc_rect = glGetUniformLocation(r->prog_shadow_clip, "u_rect");
     r->uc_cs = glGetUniformLocation(r->prog_shadow_clip, "u_cs");
+    r->uw_vp = glGetUniformLocation(r->prog_shadow_wall, "u_vp");
+    r->uw_sun = glGetUniformLocation(r->prog_shadow_wall, "u_sun");
+    r->uw_n = glGetUniformLocation(r->prog_shadow_wall, "u_n");
+    r->uw_d = glGetUniformLocation(r->prog_shadow_wall, "u_d");
+    r->uw_c = glGetUniformLocation(r->prog_shadow_wall, "u_c");
+    r->uw_e1 = glGetUniformLocation(r->prog_shadow_wall, "u_e1");
+    r->uw_e2 = glGetUniformLocation(r->prog_shadow_wall, "u_e2");
+    r->uw_alpha = glGetUniformLocation(r->prog_shadow_wall, "u_alpha");
+    r->uw_rect = glGetUniformLocation(r->prog_shadow_wall, "u_rect");
+    r->uw_cs = glGetUniformLocation(r->prog_shadow_wall, "u_cs");
     r->uh_screen = glGetUniformLocation(r->prog_hud, "u_screen");
     r->uh_atlas = glGetUniformLocation(r->prog_hud, "u_atlas");
     r->uh_z = glGetUniformLocation(r->prog_hud, "u_z");
@@ -591,9 +637,9 @@ void gfx_renderer_destroy(gfx_renderer *r)
 {
     if (!r)
         return;
-    GLuint progs[6] = {r->prog_box, r->prog_ground, r->prog_shadow,
-                       r->prog_hud, r->prog_solid,  r->prog_shadow_clip};
-    for (int i = 0; i < 6; i++)
+    GLuint progs[7] = {r->prog_box,   r->prog_ground,      r->prog_shadow,     r->prog_hud,
+                       r->prog_solid, r->prog_shadow_clip, r->prog_shadow_wall};
+    for (int i = 0; i < 7; i++)
         if (progs[i])
             glDeleteProgram(progs[i]);
     GLuint bufs[5] = {r->vbo_cube, r->vbo_inst, r->vbo_ground, r->ibo_ground, r->vbo_hud};
@@ -642,6 +688,67 @@ static void draw_hud(gfx_renderer *r, int first, int count, float z, int win_w, 
     glDrawArrays(GL_TRIANGLES, first, count);
 }
 
+/* The scissor (x, y, w, h in GL's window pixels) round the picture of the n points pts,
+ * within the bounds lo_x, lo_y .. hi_x, hi_y (the viewport, or an inset's scissor); the
+ * whole bounds when a point is behind the eye. 0 when it is off the picture. */
+static int points_scissor(const gfx_mat4 *vp, const GLint vpt[4], const int bound[4],
+                          const vec3 *pts, int n, int out[4])
+{
+    const float *m = vp->m;
+    double x0 = 1e30, y0 = 1e30, x1 = -1e30, y1 = -1e30;
+    int behind = 0;
+    for (int k = 0; k < n && !behind; k++) {
+        vec3 w = pts[k];
+        double cx = m[0] * w.x + m[4] * w.y + m[8] * w.z + m[12];
+        double cy = m[1] * w.x + m[5] * w.y + m[9] * w.z + m[13];
+        double cw = m[3] * w.x + m[7] * w.y + m[11] * w.z + m[15];
+        if (cw <= 1e-6) {
+            behind = 1; /* a corner behind the eye: no bound from the corners */
+            break;
+        }
+        double px = vpt[0] + (cx / cw + 1) * 0.5 * vpt[2];
+        double py = vpt[1] + (cy / cw + 1) * 0.5 * vpt[3];
+        x0 = px < x0 ? px : x0;
+        x1 = px > x1 ? px : x1;
+        y0 = py < y0 ? py : y0;
+        y1 = py > y1 ? py : y1;
+    }
+    int sx0 = bound[0], sy0 = bound[1], sx1 = bound[2], sy1 = bound[3];
+    if (!behind) {
+        sx0 = (int)floor(x0) - 1 > sx0 ? (int)floor(x0) - 1 : sx0;
+        sy0 = (int)floor(y0) - 1 > sy0 ? (int)floor(y0) - 1 : sy0;
+        sx1 = (int)ceil(x1) + 1 < sx1 ? (int)ceil(x1) + 1 : sx1;
+        sy1 = (int)ceil(y1) + 1 < sy1 ? (int)ceil(y1) + 1 : sy1;
+    }
+    if (sx1 <= sx0 || sy1 <= sy0)
+        return 0;
+    out[0] = sx0, out[1] = sy0, out[2] = sx1 - sx0, out[3] = sy1 - sy0;
+    return 1;
+}
+
+/* The bounds a receiver's scissor stays within: the viewport, and an inset's scissor. */
+static void scissor_bounds(GLint vpt[4], int bound[4], GLboolean *had, GLint sb[4])
+{
+    glGetIntegerv(GL_VIEWPORT, vpt);
+    *had = glIsEnabled(GL_SCISSOR_TEST);
+    glGetIntegerv(GL_SCISSOR_BOX, sb);
+    bound[0] = vpt[0], bound[1] = vpt[1], bound[2] = vpt[0] + vpt[2], bound[3] = vpt[1] + vpt[3];
+    if (*had) { /* the inset's scissor stays the outer bound */
+        bound[0] = sb[0] > bound[0] ? sb[0] : bound[0];
+        bound[1] = sb[1] > bound[1] ? sb[1] : bound[1];
+        bound[2] = sb[0] + sb[2] < bound[2] ? sb[0] + sb[2] : bound[2];
+        bound[3] = sb[1] + sb[3] < bound[3] ? sb[1] + sb[3] : bound[3];
+    }
+}
+
+static void scissor_restore(GLboolean had, const GLint sb[4])
+{
+    if (had)
+        glScissor(sb[0], sb[1], sb[2], sb[3]);
+    else
+        glDisable(GL_SCISSOR_TEST);
+}
+
 /* Step 3 on the receivers (roofs, pads, truck beds), with the ground's shadow state (blend,
  * stencil, no depth writes): every box squashed onto the plane just above each top that the
  * camera sees from above, in a scissor round the top's picture (llvmpipe then rasterizes
@@ -654,16 +761,9 @@ static void draw_recv_shadows(gfx_renderer *r, int n, const gfx_recv *recv, int 
     if (n_recv <= 0)
         return;
     GLint vpt[4], sb[4];
-    glGetIntegerv(GL_VIEWPORT, vpt);
-    GLboolean had_scissor = glIsEnabled(GL_SCISSOR_TEST);
-    glGetIntegerv(GL_SCISSOR_BOX, sb);
-    int lo_x = vpt[0], lo_y = vpt[1], hi_x = vpt[0] + vpt[2], hi_y = vpt[1] + vpt[3];
-    if (had_scissor) { /* the inset's scissor stays the outer bound */
-        lo_x = sb[0] > lo_x ? sb[0] : lo_x;
-        lo_y = sb[1] > lo_y ? sb[1] : lo_y;
-        hi_x = sb[0] + sb[2] < hi_x ? sb[0] + sb[2] : hi_x;
-        hi_y = sb[1] + sb[3] < hi_y ? sb[1] + sb[3] : hi_y;
-    }
+    int bound[4];
+    GLboolean had_scissor;
+    scissor_bounds(vpt, bound, &had_scissor, sb);
     glUseProgram(r->prog_shadow_clip);
     glUniformMatrix4fv(r->uc_vp, 1, GL_FALSE, vp->m);
     glUniform3f(r->uc_sun, (float)sun.x, (float)sun.y, (float)sun.z);
@@ -671,50 +771,119 @@ static void draw_recv_shadows(gfx_renderer *r, int n, const gfx_recv *recv, int 
     glEnable(GL_SCISSOR_TEST);
     glEnable(GL_POLYGON_OFFSET_FILL);
     glPolygonOffset(-1.0f, -4.0f);
-    const float *m = vp->m;
     for (int i = 0; i < n_recv; i++) {
         const gfx_recv *rv = &recv[i];
         if (cam->eye.z <= rv->z + 0.02)
             continue; /* seen from below or edge-on: its top is not in the picture */
-        double x0 = 1e30, y0 = 1e30, x1 = -1e30, y1 = -1e30;
-        int behind = 0;
+        vec3 pts[4];
         for (int k = 0; k < 4; k++) {
             double u = k & 1 ? rv->hx : -rv->hx, v = k & 2 ? rv->hy : -rv->hy;
-            double wx = rv->cx + rv->c * u - rv->s * v, wy = rv->cy + rv->s * u + rv->c * v;
-            double cx = m[0] * wx + m[4] * wy + m[8] * rv->z + m[12];
-            double cy = m[1] * wx + m[5] * wy + m[9] * rv->z + m[13];
-            double cw = m[3] * wx + m[7] * wy + m[11] * rv->z + m[15];
-            if (cw <= 1e-6) {
-                behind = 1; /* a corner behind the eye: no bound from the corners */
-                break;
-            }
-            double px = vpt[0] + (cx / cw + 1) * 0.5 * vpt[2];
-            double py = vpt[1] + (cy / cw + 1) * 0.5 * vpt[3];
-            x0 = px < x0 ? px : x0;
-            x1 = px > x1 ? px : x1;
-            y0 = py < y0 ? py : y0;
-            y1 = py > y1 ? py : y1;
+            pts[k] = v3(rv->cx + rv->c * u - rv->s * v, rv->cy + rv->s * u + rv->c * v, rv->z);
         }
-        int sx0 = lo_x, sy0 = lo_y, sx1 = hi_x, sy1 = hi_y;
-        if (!behind) {
-            sx0 = (int)floor(x0) - 1 > lo_x ? (int)floor(x0) - 1 : lo_x;
-            sy0 = (int)floor(y0) - 1 > lo_y ? (int)floor(y0) - 1 : lo_y;
-            sx1 = (int)ceil(x1) + 1 < hi_x ? (int)ceil(x1) + 1 : hi_x;
-            sy1 = (int)ceil(y1) + 1 < hi_y ? (int)ceil(y1) + 1 : hi_y;
-        }
-        if (sx1 <= sx0 || sy1 <= sy0)
+        int sc[4];
+        if (!points_scissor(vp, vpt, bound, pts, 4, sc))
             continue; /* off the picture */
-        glScissor(sx0, sy0, sx1 - sx0, sy1 - sy0);
+        glScissor(sc[0], sc[1], sc[2], sc[3]);
         glUniform1f(r->uc_z, (float)(rv->z + 0.01));
         glUniform4f(r->uc_rect, (float)rv->cx, (float)rv->cy, (float)rv->hx, (float)rv->hy);
         glUniform2f(r->uc_cs, (float)rv->c, (float)rv->s);
         glDrawArraysInstanced(GL_TRIANGLES, 0, 36, n);
     }
     glDisable(GL_POLYGON_OFFSET_FILL);
-    if (had_scissor)
-        glScissor(sb[0], sb[1], sb[2], sb[3]);
-    else
-        glDisable(GL_SCISSOR_TEST);
+    scissor_restore(had_scissor, sb);
+}
+
+/* 1 when a shadow of instance m (a box, the unit cube scaled and placed) falls on wall w
+ * along the sun: the bounding rectangle of its corners squashed onto the wall's plane meets
+ * the wall's rectangle (some corner in front of the plane). */
+static int casts_on(const float *m, const gfx_wall *w, vec3 sun)
+{
+    double ns = w->n.x * sun.x + w->n.y * sun.y + w->n.z * sun.z;
+    double u0 = 1e30, v0 = 1e30, u1 = -1e30, v1 = -1e30;
+    int front = 0;
+    for (int k = 0; k < 8; k++) {
+        double a = k & 1 ? 1 : -1, b = k & 2 ? 1 : -1, c = k & 4 ? 1 : -1;
+        vec3 p = v3(m[12] + a * m[0] + b * m[4] + c * m[8], m[13] + a * m[1] + b * m[5] + c * m[9],
+                    m[14] + a * m[2] + b * m[6] + c * m[10]);
+        vec3 d = v3(p.x - w->c.x, p.y - w->c.y, p.z - w->c.z);
+        double h = d.x * w->n.x + d.y * w->n.y + d.z * w->n.z;
+        front |= h > 0.01;
+        double t = h > 0 ? h / ns : 0;
+        d = v3(d.x - sun.x * t, d.y - sun.y * t, d.z - sun.z * t);
+        double u = d.x * w->e1.x + d.y * w->e1.y + d.z * w->e1.z;
+        double v = d.x * w->e2.x + d.y * w->e2.y + d.z * w->e2.z;
+        u0 = u < u0 ? u : u0, u1 = u > u1 ? u : u1;
+        v0 = v < v0 ? v : v0, v1 = v > v1 ? v : v1;
+    }
+    return front && u1 > -w->h1 && u0 < w->h1 && v1 > -w->h2 && v0 < w->h2;
+}
+
+/* Step 3 on the walls (the sun-facing sides of boxes, the cranes' faces), with the same
+ * state as the receivers: only the instances that cast on them (the hook blocks and loads),
+ * only on the walls the camera sees the front of and a shadow falls on (tested here, so most
+ * frames draw none), each in a scissor round the wall's picture. */
+static void draw_wall_shadows(gfx_renderer *r, const gfx_inst *inst, int n, const gfx_wall *walls,
+                              int n_walls, int cast_first, int cast_n, const gfx_camera *cam,
+                              const gfx_mat4 *vp, vec3 sun)
+{
+    if (n_walls <= 0 || cast_n <= 0 || cast_first < 0 || cast_first + cast_n > n)
+        return;
+    GLint vpt[4], sb[4];
+    int bound[4], drawn = 0;
+    GLboolean had_scissor;
+    scissor_bounds(vpt, bound, &had_scissor, sb);
+    for (int i = 0; i < n_walls; i++) {
+        const gfx_wall *w = &walls[i];
+        vec3 to_eye = v3(cam->eye.x - w->c.x, cam->eye.y - w->c.y, cam->eye.z - w->c.z);
+        if (to_eye.x * w->n.x + to_eye.y * w->n.y + to_eye.z * w->n.z <= 0.02)
+            continue; /* its back, or edge-on */
+        int hit = 0;
+        for (int k = 0; k < cast_n && !hit; k++)
+            hit = casts_on(inst[cast_first + k].model, w, sun);
+        if (!hit)
+            continue;
+        vec3 pts[4];
+        for (int k = 0; k < 4; k++) {
+            double u = k & 1 ? w->h1 : -w->h1, v = k & 2 ? w->h2 : -w->h2;
+            pts[k] = v3(w->c.x + u * w->e1.x + v * w->e2.x, w->c.y + u * w->e1.y + v * w->e2.y,
+                        w->c.z + u * w->e1.z + v * w->e2.z);
+        }
+        int sc[4];
+        if (!points_scissor(vp, vpt, bound, pts, 4, sc))
+            continue;
+        if (!drawn) { /* the casters' instances from their first one, the program once */
+            glUseProgram(r->prog_shadow_wall);
+            glUniformMatrix4fv(r->uw_vp, 1, GL_FALSE, vp->m);
+            glUniform3f(r->uw_sun, (float)sun.x, (float)sun.y, (float)sun.z);
+            glUniform1f(r->uw_alpha, SHADOW_ALPHA);
+            glUniform4f(r->uw_rect, 0, 0, 0, 0);
+            glUniform2f(r->uw_cs, 1, 0);
+            glEnable(GL_SCISSOR_TEST);
+            glEnable(GL_POLYGON_OFFSET_FILL);
+            glPolygonOffset(-1.0f, -4.0f);
+            glBindBuffer(GL_ARRAY_BUFFER, r->vbo_inst);
+            for (int a = 0; a < 4; a++)
+                glVertexAttribPointer((GLuint)(2 + a), 4, GL_FLOAT, GL_FALSE, sizeof(gfx_inst),
+                                      (void *)((size_t)cast_first * sizeof(gfx_inst) +
+                                               (size_t)a * 4 * sizeof(float)));
+            drawn = 1;
+        }
+        glScissor(sc[0], sc[1], sc[2], sc[3]);
+        glUniform3f(r->uw_n, (float)w->n.x, (float)w->n.y, (float)w->n.z);
+        glUniform1f(r->uw_d, (float)(w->c.x * w->n.x + w->c.y * w->n.y + w->c.z * w->n.z + 0.01));
+        glUniform3f(r->uw_c, (float)w->c.x, (float)w->c.y, (float)w->c.z);
+        glUniform3f(r->uw_e1, (float)w->e1.x, (float)w->e1.y, (float)w->e1.z);
+        glUniform3f(r->uw_e2, (float)w->e2.x, (float)w->e2.y, (float)w->e2.z);
+        glUniform4f(r->uw_rect, 0, 0, (float)w->h1, (float)w->h2);
+        glDrawArraysInstanced(GL_TRIANGLES, 0, 36, cast_n);
+    }
+    if (!drawn)
+        return;
+    for (int a = 0; a < 4; a++) /* back to instance 0 for the other draws */
+        glVertexAttribPointer((GLuint)(2 + a), 4, GL_FLOAT, GL_FALSE, sizeof(gfx_inst),
+                              (void *)((size_t)a * 4 * sizeof(float)));
+    glDisable(GL_POLYGON_OFFSET_FILL);
+    scissor_restore(had_scissor, sb);
 }
 
 /* One frame of n instances (ground: 0 no plane and no shadows, 1 the ground with its grid,
@@ -722,9 +891,15 @@ static void draw_recv_shadows(gfx_renderer *r, int n, const gfx_recv *recv, int 
  * the warm-up share it so that both use the same state. */
 /* Steps 1-3 of a frame (boxes, ground, shadows) into the current viewport, whose height in
  * pixels is view_h (the ground's footprint of a pixel depends on it). */
+/* The walls of a frame and the instances that cast on them (gfx_scene's). */
+typedef struct {
+    const gfx_wall *w;
+    int n, cast_first, cast_n;
+} wall_set;
+
 static void draw_scene(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
-                       double shadow_z, const gfx_recv *recv, int n_recv, const gfx_camera *cam,
-                       const gfx_mat4 *vpm, int view_h, vec3 sun)
+                       double shadow_z, const gfx_recv *recv, int n_recv, const wall_set *ws,
+                       const gfx_camera *cam, const gfx_mat4 *vpm, int view_h, vec3 sun)
 {
     gfx_mat4 vp = *vpm;
     int fb_h = view_h;
@@ -790,6 +965,8 @@ static void draw_scene(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glUniform1f(r->us_alpha, SHADOW_ALPHA);
         glDrawArraysInstanced(GL_TRIANGLES, 0, 36, n);
         draw_recv_shadows(r, n, recv, n_recv, cam, &vp, sun);
+        if (ws)
+            draw_wall_shadows(r, inst, n, ws->w, ws->n, ws->cast_first, ws->cast_n, cam, &vp, sun);
         glDisable(GL_STENCIL_TEST);
         glDepthMask(GL_TRUE);
         glDisable(GL_BLEND);
@@ -811,9 +988,9 @@ static void clear_to_sky(void)
 }
 
 static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground, double ground_z,
-                       double shadow_z, const gfx_recv *recv, int n_recv, const gfx_camera *cam,
-                       int fb_w, int fb_h, const hud_vert *hb, int nb, const hud_vert *hv, int nv,
-                       int win_w, int win_h)
+                       double shadow_z, const gfx_recv *recv, int n_recv, const wall_set *ws,
+                       const gfx_camera *cam, int fb_w, int fb_h, const hud_vert *hb, int nb,
+                       const hud_vert *hv, int nv, int win_w, int win_h)
 {
     vec3 sun = gfx_sun_dir();
     gfx_mat4 vp = gfx_camera_viewproj(cam, fb_h > 0 ? (double)fb_w / fb_h : 1.0);
@@ -839,7 +1016,7 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
         glDepthFunc(GL_LESS);
     }
 
-    draw_scene(r, inst, n, ground, ground_z, shadow_z, recv, n_recv, cam, &vp, fb_h, sun);
+    draw_scene(r, inst, n, ground, ground_z, shadow_z, recv, n_recv, ws, cam, &vp, fb_h, sun);
 
     if (r->samples > 0) { /* resolve into the window */
         glBindFramebuffer(GL_READ_FRAMEBUFFER, r->ms_fbo);
@@ -863,8 +1040,9 @@ static void draw_frame(gfx_renderer *r, const gfx_inst *inst, int n, int ground,
 void gfx_renderer_draw(gfx_renderer *r, const gfx_scene *sc, const gfx_camera *cam, int fb_w,
                        int fb_h, const hud_batch *b, int win_w, int win_h)
 {
+    const wall_set ws = {sc->walls, sc->n_walls, sc->cast_first, sc->cast_n};
     draw_frame(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
-               sc->recv, sc->n_recv, cam, fb_w, fb_h, b ? b->back : NULL, b ? b->n_back : 0,
+               sc->recv, sc->n_recv, &ws, cam, fb_w, fb_h, b ? b->back : NULL, b ? b->n_back : 0,
                b ? b->v : NULL, b ? b->n : 0, win_w, win_h);
 }
 
@@ -884,8 +1062,9 @@ void gfx_renderer_draw_inset(gfx_renderer *r, const gfx_scene *sc, const gfx_cam
     clear_to_sky();
     gfx_mat4 vp = gfx_camera_viewproj(cam, (double)w / h);
     glBindVertexArray(r->vao);
+    const wall_set ws = {sc->walls, sc->n_walls, sc->cast_first, sc->cast_n};
     draw_scene(r, sc->inst, sc->n, sc->ground ? (sc->sea ? 2 : 1) : 0, sc->ground_z, sc->shadow_z,
-               sc->recv, sc->n_recv, cam, &vp, h, gfx_sun_dir());
+               sc->recv, sc->n_recv, &ws, cam, &vp, h, gfx_sun_dir());
     glBindVertexArray(0);
     glDisable(GL_SCISSOR_TEST);
     glViewport(0, 0, fb_w, fb_h);
@@ -910,7 +1089,16 @@ void gfx_renderer_warm_up(gfx_renderer *r, int fb_w, int fb_h)
     memset(hv, 0, sizeof hv);
     /* a receiver in front of the camera, so its program is compiled too */
     const gfx_recv rv = {.cx = 30, .cy = 0, .hx = 2, .hy = 2, .c = 1, .s = 0, .z = 1};
-    draw_frame(r, &in, 1, 1, 0.0, 0.0, &rv, 1, &cam, fb_w, fb_h, hv, 6, hv, 6, fb_w, fb_h);
+    /* and a wall the box's shadow falls on: the wall program too */
+    vec3 sun = gfx_sun_dir();
+    const gfx_wall wall = {.c = v3(-50 - 3 * sun.x, -3 * sun.y, 10),
+                           .n = gfx_v3norm(v3(sun.x, sun.y, 0)),
+                           .e1 = gfx_v3norm(v3(-sun.y, sun.x, 0)),
+                           .e2 = v3(0, 0, 1),
+                           .h1 = 5,
+                           .h2 = 5};
+    const wall_set ws = {&wall, 1, 0, 1};
+    draw_frame(r, &in, 1, 1, 0.0, 0.0, &rv, 1, &ws, &cam, fb_w, fb_h, hv, 6, hv, 6, fb_w, fb_h);
     glFinish();
 }
 

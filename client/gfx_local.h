@@ -190,10 +190,25 @@ typedef struct {
 /* The shadow receivers a scene keeps: the first obstacles with a top above the ground. */
 #define GFX_MAX_RECV 32
 
+/* A face the suspended bodies' shadows fall on (a box's side that looks towards the sun, a
+ * crane part's face): a rectangle round c with unit axes e1, e2 and half sizes h1, h2, its
+ * outward normal n (n . sun > 0). */
+typedef struct {
+    vec3 c, n, e1, e2;
+    double h1, h2;
+} gfx_wall;
+#define GFX_MAX_WALLS 512
+
 typedef struct {
     int n;
     gfx_inst inst[GFX_MAX_INST];
     int n_static;    /* obstacles and targets come first and never change */
+    /* the faces shadows fall on besides the tops (the obstacles' first, n_static_walls of
+     * them, then the cranes' of this frame), and the instances that cast on them (the hook
+     * blocks and loads, cast_first .. cast_first + cast_n - 1) */
+    int n_walls, n_static_walls;
+    gfx_wall walls[GFX_MAX_WALLS];
+    int cast_first, cast_n;
     int ground;      /* 1: draw the ground plane (with the grid) and the shadows */
     int sea;         /* 1: the plane is the sea surface (plain water, no grid) */
     double ground_z; /* height of that plane (the sea: GFX_SEA_Z) */

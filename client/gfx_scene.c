@@ -33,6 +33,36 @@ static void box(gfx_scene *sc, const double *r9, vec3 c, vec3 h, float r, float 
     in->color[3] = a;
 }
 
+/* The faces of the box (rotation r9, NULL: none; centre c, half sizes h) that look towards
+ * the sun, as walls the suspended bodies' shadows fall on; with sides_only, its four sides
+ * only (an obstacle's top is a receiver of every box's shadow already, gfx_recv). A face
+ * that hardly faces the sun (grazing light) is left out. */
+static void add_walls(gfx_scene *sc, const double *r9, vec3 c, vec3 h, int sides_only)
+{
+    static const double ident[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const double *r = r9 ? r9 : ident;
+    vec3 sun = gfx_sun_dir();
+    double hs[3] = {h.x, h.y, h.z};
+    for (int ax = 0; ax < 3; ax++) {
+        vec3 a = v3(r[0 * 3 + ax], r[1 * 3 + ax], r[2 * 3 + ax]);
+        if (sides_only && fabs(a.z) > 0.5)
+            continue;
+        for (int sgn = -1; sgn <= 1; sgn += 2) {
+            vec3 n = gfx_v3scale(a, sgn);
+            if (gfx_v3dot(n, sun) < 0.05 || sc->n_walls >= GFX_MAX_WALLS)
+                continue;
+            int b1 = (ax + 1) % 3, b2 = (ax + 2) % 3;
+            gfx_wall *w = &sc->walls[sc->n_walls++];
+            w->c = gfx_v3add(c, gfx_v3scale(n, hs[ax]));
+            w->n = n;
+            w->e1 = v3(r[0 * 3 + b1], r[1 * 3 + b1], r[2 * 3 + b1]);
+            w->e2 = v3(r[0 * 3 + b2], r[1 * 3 + b2], r[2 * 3 + b2]);
+            w->h1 = hs[b1];
+            w->h2 = hs[b2];
+        }
+    }
+}
+
 static void yaw_r9(double yaw, double r[9])
 {
     double c = cos(yaw), s = sin(yaw);
@@ -196,6 +226,8 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
     sc->ground_z = sc->sea ? GFX_SEA_Z : s->ground_z;
     sc->shadow_z = sc->ground_z;
     sc->n_recv = 0;
+    sc->n_walls = 0;
+    sc->cast_first = sc->cast_n = 0;
     for (int i = 0; i < s->n_obstacles; i++) {
         const obstacle_def *o = &s->obstacles[i];
         if (o->on_deck && s->deck.enabled)
@@ -206,6 +238,7 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
             box(sc, r9, o->center, o->half, GFX_COLOR_STRUCTURE_OBST, 1.0f);
         else
             box(sc, r9, o->center, o->half, GFX_COLOR_SUPPORT_OBST, 1.0f);
+        add_walls(sc, r9, o->center, o->half, 1);
         /* its top receives shadows when it stands clear of the ground and is more than a
          * post (a pole's top is a few pixels) */
         double top = o->center.z + o->half.z;
@@ -238,6 +271,7 @@ void gfx_scene_build(gfx_scene *sc, const scenario *s)
     }
     compass_rose(sc, s);
     sc->n_static = sc->n;
+    sc->n_static_walls = sc->n_walls;
 }
 
 vec3 gfx_sun_dir(void)
@@ -444,6 +478,7 @@ static void deck(gfx_scene *sc, const scenario *s, const proto_view *v, double t
             box(sc, r9, gfx_xapply(&dk, o->center), o->half, GFX_COLOR_STRUCTURE_OBST, 1.0f);
         else
             box(sc, r9, gfx_xapply(&dk, o->center), o->half, GFX_COLOR_SUPPORT_OBST, 1.0f);
+        add_walls(sc, r9, gfx_xapply(&dk, o->center), o->half, 1);
     }
     for (int i = 0; i < s->n_targets; i++)
         if (target_moves(s, &s->targets[i]))
@@ -521,6 +556,7 @@ static void tolerance_marks(gfx_scene *sc, const scenario *s, const target_def *
 void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, double t)
 {
     sc->n = sc->n_static;
+    sc->n_walls = sc->n_static_walls;
     if (s->deck.enabled)
         deck(sc, s, v, t);
     for (int ci = 0; ci < s->n_cranes && ci < v->n_cranes; ci++) {
@@ -536,6 +572,7 @@ void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, dou
             }
             const xform *f = &fr[k + 1];
             vec3 centre = gfx_xapply(f, p->center);
+            add_walls(sc, f->r, centre, p->half, 0); /* the load's shadow falls on the crane */
             switch (p->kind) {
             case PART_COUNTERWEIGHT:
                 box(sc, f->r, centre, p->half, 0.42f, 0.42f, 0.44f, 1);
@@ -559,6 +596,8 @@ void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, dou
         float g = slack ? 0.35f : 0.12f;
         line_segment(sc, a, b, r->kind == ROPE_HOIST ? 0.06 : 0.04, g, g, g);
     }
+    /* the hook blocks and loads, one after the other: what casts shadows on the walls */
+    sc->cast_first = sc->n;
     for (int i = 0; i < s->n_bodies && i < v->n_bodies; i++) {
         const body_def *b = &s->bodies[i];
         double r9[9];
@@ -569,9 +608,17 @@ void gfx_scene_update(gfx_scene *sc, const scenario *s, const proto_view *v, dou
             box(sc, r9, v->x[i], v3(rad * 0.7, rad * 0.45, rad), 0.22f, 0.22f, 0.25f, 1);
             box(sc, r9, gfx_v3add(v->x[i], v3(0, 0, -rad * 1.15)),
                 v3(rad * 0.2, rad * 0.2, rad * 0.25), 0.90f, 0.75f, 0.10f, 1);
-            continue;
+        } else {
+            box(sc, r9, v->x[i], b->half, GFX_COLOR_LOAD, 1);
         }
-        box(sc, r9, v->x[i], b->half, GFX_COLOR_LOAD, 1);
+    }
+    sc->cast_n = sc->n - sc->cast_first;
+    for (int i = 0; i < s->n_bodies && i < v->n_bodies; i++) {
+        const body_def *b = &s->bodies[i];
+        if (b->kind == BODY_HOOK)
+            continue;
+        double r9[9];
+        gfx_quat_to_r9(v->q_body[i], r9);
         /* landing point: plumb line from the load's underside to the surface, and a cross */
         double hz = fabs(r9[6]) * b->half.x + fabs(r9[7]) * b->half.y + fabs(r9[8]) * b->half.z;
         vec3 bottom = v3(v->x[i].x, v->x[i].y, v->x[i].z - hz);

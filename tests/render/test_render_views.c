@@ -26,7 +26,8 @@
  *     cJSON) that the next-longer-radius rule picks, for both of the LR 1600's charts.
  *   - shadows fall on the tops of the building, the truck bed and the pad (a pixel where
  *     the load's shadow falls by a plane-and-ray computation here is darker with the load
- *     than without), and a rope 300 m away is a continuous line.
+ *     than without), and so does the load's shadow on the building's sunlit side and on the
+ *     tower crane's mast, and a rope 300 m away is a continuous line.
  *   - the hook camera's label strip does not overlap the signal banner or the two lines
  *     under it at any window width from 640 px (the layout's rectangles), and at 640x480
  *     each box drawn has its own pixels: the banner's red, the label's grey on its frame;
@@ -899,6 +900,28 @@ static double brightness(double x, double y)
     return sum / 25.0;
 }
 
+/* The brightness at the picture of spot from cam (looking at it, up given) with the first
+ * load at p and with it 400 m away: lit[1] and lit[0]; the pictures are name-load and
+ * name-none. */
+static void shadow_lit(const char *name, gfx_camera *cam, vec3 spot, vec3 p, double lit[2])
+{
+    cam->fovy_rad = 0.8;
+    cam->znear = 0.2;
+    cam->zfar = 3000;
+    cam->fwd = gfx_v3norm(gfx_v3sub(spot, cam->eye));
+    gfx_mat4 vp = gfx_camera_viewproj(cam, (double)W / H);
+    double sx, sy;
+    assert_int_equal(gfx_project(&vp, spot, W, H, &sx, &sy), 1);
+    int b = gfx_scene_first_load(R.scn);
+    for (int with = 0; with < 2; with++) {
+        R.view->x[b] = with ? p : v3(p.x + 400, p.y, p.z);
+        char png[64];
+        snprintf(png, sizeof png, "shadow-%s-%s", name, with ? "load" : "none");
+        draw(cam, NULL, png);
+        lit[with] = brightness(sx, sy);
+    }
+}
+
 /* Shadows fall on the tops of things, not only on the ground: the bundle of s0 held 4 m
  * above the roof of the existing building, the truck bed and the pad. Where its centre's
  * shadow falls on that top (the point p - d h / d_z along the sun's direction d, worked out
@@ -920,30 +943,89 @@ static void test_shadows_fall_on_roofs_pads_and_truck_beds(void **state)
         vec3 shadow = v3(o->center.x, o->center.y, top);
         vec3 p = v3(shadow.x + d.x * h / d.z, shadow.y + d.y * h / d.z, top + h);
         gfx_camera cam = {.eye = v3(shadow.x - 6 * d.x, shadow.y - 6 * d.y, top + 18),
-                          .up = v3(0, 1, 0),
-                          .fovy_rad = 0.8,
-                          .znear = 0.2,
-                          .zfar = 3000};
-        cam.fwd = gfx_v3norm(gfx_v3sub(shadow, cam.eye));
-        gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
-        double sx, sy;
-        assert_int_equal(gfx_project(&vp, shadow, W, H, &sx, &sy), 1);
+                          .up = v3(0, 1, 0)};
         double lit[2];
-        for (int with = 0; with < 2; with++) {
-            R.view->x[b] = with ? p : v3(p.x + 400, p.y, p.z);
-            char name[64];
-            snprintf(name, sizeof name, "shadow-%s-%s", tops[k], with ? "load" : "none");
-            draw(&cam, NULL, name);
-            lit[with] = brightness(sx, sy);
-        }
+        shadow_lit(tops[k], &cam, shadow, p, lit);
         printf("shadow on %s (top at %.2f m): the load at %.1f %.1f %.1f, its shadow's centre "
-               "at %.1f %.1f -> pixel (%.0f, %.0f): brightness %.0f with the load, %.0f "
-               "without (%.2f)\n",
-               tops[k], top, p.x, p.y, p.z, shadow.x, shadow.y, sx, sy, lit[1], lit[0],
-               lit[1] / lit[0]);
+               "at %.1f %.1f: brightness %.0f with the load, %.0f without (%.2f)\n",
+               tops[k], top, p.x, p.y, p.z, shadow.x, shadow.y, lit[1], lit[0], lit[1] / lit[0]);
         assert_gt(lit[0], 60); /* the top itself is in the picture, lit */
         assert_lt(lit[1], 0.75 * lit[0]);
     }
+}
+
+/* The load's shadow on a face of something (centre c, outward normal n, horizontal, facing
+ * the sun): the load placed on the ray from c towards the sun, 2 m out from the face plus
+ * its own half diagonal, and a camera 14 m out in front of the face at c's height, looking
+ * at c. The pixel at c is darker with the load there than with it 400 m away (at most 0.75
+ * of it, as on the tops). */
+static void check_shadow_on_face(const char *what, vec3 c, vec3 n)
+{
+    vec3 d = gfx_sun_dir();
+    double nd = gfx_v3dot(n, d);
+    assert_gt(nd, 0.05); /* the face looks towards the sun */
+    int b = gfx_scene_first_load(R.scn);
+    vec3 hb = R.scn->bodies[b].half;
+    double out = 2.0 + sqrt(hb.x * hb.x + hb.y * hb.y + hb.z * hb.z);
+    vec3 p = gfx_v3add(c, gfx_v3scale(d, out / nd));
+    gfx_camera cam = {.eye = gfx_v3add(c, gfx_v3scale(n, 14.0)), .up = v3(0, 0, 1)};
+    double lit[2];
+    shadow_lit(what, &cam, c, p, lit);
+    printf("shadow on %s: the face's centre %.2f %.2f %.2f (normal %.2f %.2f %.2f), the load at "
+           "%.1f %.1f %.1f: brightness %.0f with the load, %.0f without (%.2f)\n",
+           what, c.x, c.y, c.z, n.x, n.y, n.z, p.x, p.y, p.z, lit[1], lit[0], lit[1] / lit[0]);
+    assert_gt(lit[0], 60); /* the face itself is in the picture, lit */
+    assert_lt(lit[1], 0.75 * lit[0]);
+}
+
+/* Of a box turned by r9 (row-major; NULL: not turned) with half sizes h round c: the side
+ * (a horizontal normal) that faces the sun most, its centre and normal. */
+static void sunlit_side(const double *r9, vec3 c, vec3 h, vec3 *fc, vec3 *fn)
+{
+    static const double ident[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const double *r = r9 ? r9 : ident;
+    double hs[3] = {h.x, h.y, h.z}, best = -2;
+    vec3 d = gfx_sun_dir();
+    for (int ax = 0; ax < 3; ax++)
+        for (int sgn = -1; sgn <= 1; sgn += 2) {
+            vec3 n = v3(sgn * r[0 * 3 + ax], sgn * r[1 * 3 + ax], sgn * r[2 * 3 + ax]);
+            if (fabs(n.z) > 0.1 || gfx_v3dot(n, d) <= best)
+                continue;
+            best = gfx_v3dot(n, d);
+            *fn = n;
+            *fc = gfx_v3add(c, gfx_v3scale(n, hs[ax]));
+        }
+}
+
+/* The load's shadow falls on the sides of boxes and on the cranes too: on the sunlit side
+ * of s0's existing building, and on the sunlit side of its tower crane's mast (5 m below
+ * the mast's top, where nothing else stands). */
+static void test_shadows_fall_on_box_sides_and_on_the_crane(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    const obstacle_def *o = &R.scn->obstacles[obstacle_index("existing_building")];
+    double yr[9] = {cos(o->yaw), -sin(o->yaw), 0, sin(o->yaw), cos(o->yaw), 0, 0, 0, 1};
+    vec3 c, n;
+    sunlit_side(yr, o->center, o->half, &c, &n);
+    check_shadow_on_face("building-side", c, n);
+
+    load("s0-tower-lift.json");
+    const crane_def *cd = &R.scn->cranes[0];
+    const part_def *mast = NULL;
+    for (int i = 0; i < cd->n_parts && !mast; i++)
+        if (strstr(cd->parts[i].id, "mast"))
+            mast = &cd->parts[i];
+    assert_non_null(mast);
+    int k = mast->frame < -1 ? -1 : mast->frame >= cd->n_axes ? cd->n_axes - 1 : mast->frame;
+    xform f = sim_kin_frame_at(R.scn, 0, R.view->q[0], 0.0, k);
+    vec3 centre = gfx_xapply(&f, mast->center);
+    sunlit_side(f.r, centre, mast->half, &c, &n);
+    /* the mast's top is its centre's height plus its half height along its (vertical) axis */
+    double top = centre.z + fabs(f.r[2 * 3 + 0]) * mast->half.x +
+                 fabs(f.r[2 * 3 + 1]) * mast->half.y + fabs(f.r[2 * 3 + 2]) * mast->half.z;
+    c.z = top - 5.0;
+    check_shadow_on_face("crane-mast", c, n);
 }
 
 /* Ropes stay continuous at a distance: s0's hoist rope seen from 300 m against the sky,
@@ -1576,6 +1658,7 @@ int main(void)
         cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
         cmocka_unit_test(test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_with),
         cmocka_unit_test(test_shadows_fall_on_roofs_pads_and_truck_beds),
+        cmocka_unit_test(test_shadows_fall_on_box_sides_and_on_the_crane),
         cmocka_unit_test(test_ropes_stay_continuous_at_a_distance),
         cmocka_unit_test(test_the_hook_block_is_drawn_with_its_own_yaw),
         cmocka_unit_test(test_the_vessel_is_drawn_where_the_deck_has_heaved_it),
