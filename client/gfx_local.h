@@ -190,10 +190,25 @@ typedef struct {
 /* The shadow receivers a scene keeps: the first obstacles with a top above the ground. */
 #define GFX_MAX_RECV 32
 
+/* A face the suspended bodies' shadows fall on (a box's side that looks towards the sun, a
+ * crane part's face): a rectangle round c with unit axes e1, e2 and half sizes h1, h2, its
+ * outward normal n (n . sun > 0). */
+typedef struct {
+    vec3 c, n, e1, e2;
+    double h1, h2;
+} gfx_wall;
+#define GFX_MAX_WALLS 512
+
 typedef struct {
     int n;
     gfx_inst inst[GFX_MAX_INST];
     int n_static;    /* obstacles and targets come first and never change */
+    /* the faces shadows fall on besides the tops (the obstacles' first, n_static_walls of
+     * them, then the cranes' of this frame), and the instances that cast on them (the hook
+     * blocks and loads, cast_first .. cast_first + cast_n - 1) */
+    int n_walls, n_static_walls;
+    gfx_wall walls[GFX_MAX_WALLS];
+    int cast_first, cast_n;
     int ground;      /* 1: draw the ground plane (with the grid) and the shadows */
     int sea;         /* 1: the plane is the sea surface (plain water, no grid) */
     double ground_z; /* height of that plane (the sea: GFX_SEA_Z) */
@@ -454,9 +469,11 @@ int hud_chart_lines(const hud_info *hi, char rows[][48], int max, int *first, in
 void hud_chart_rect(const hud_info *hi, float *x, float *y, float *w, float *h, float *y0);
 #define HUD_CHART_ROW_H 18.0f
 
-/* Fills the briefing's numbers for crane c from the scenario and the view v (the task text
- * points into s); leaves `open` alone. */
-void hud_briefing_fill(hud_briefing *br, const scenario *s, const proto_view *v, int crane);
+/* Fills the briefing's numbers for crane c from the scenario and the view v at time t (the
+ * view's: where a target on a moving deck is; the task text points into s); leaves `open`
+ * alone. */
+void hud_briefing_fill(hud_briefing *br, const scenario *s, const proto_view *v, int crane,
+                       double t);
 /* Appends a message to the HUD's log (oldest dropped when full); the same text as the
  * newest message raises its count and refreshes its time instead. */
 void hud_msg_add(hud_info *hi, double now, const float rgb[3], const char *text);
@@ -472,6 +489,18 @@ void hud_lmi_panel_clamp(int w, int h, float *dx, float *dy);
 /* Layout of the LMI capacity bar in window pixels (y down), at the panel's own place (the
  * instructor may move it: add panel_dx, panel_dy), for drawing and for tests. */
 void hud_capacity_bar_rect(int w, int h, float *x, float *y, float *bw, float *bh);
+/* The LMI panel's rows under the capacity bar, at the panel's own place (add panel_dx,
+ * panel_dy), as boxes {x, y, w, h} in window pixels (y down): HALT's on the left of the
+ * state row, the state word's on its right (LMI FAILED's frame is drawn within it), and the
+ * operator's switch slots under that row, two to a row (*n_slots of them, at most 4; 0 for
+ * the other roles). The panel is as tall as its switch rows need (hud_lmi_panel_rect). */
+void hud_lmi_rows_rect(const hud_info *hi, float halt[4], float state[4], float slot[][4],
+                       int *n_slots);
+/* The tandem panel (a load on two or more hooks, cl_view_share): 0 when hi has none, else 1
+ * and its rectangle (window pixels, y down): top right where that clears the signal banner,
+ * else (*stacked = 1) in the left column right under the LMI panel at its home place (it
+ * moves with the panel, and the load chart and the messages go under it). */
+int hud_tandem_rect(const hud_info *hi, float *x, float *y, float *w, float *h, int *stacked);
 /* The signal banner's rectangle (window pixels, y down). */
 void hud_signal_banner_rect(int w, int h, float *x, float *y, float *bw, float *bh);
 /* The baseline (window pixels, y down) of line i (0 or 1) of the small text centred under

@@ -26,12 +26,25 @@
  *     cJSON) that the next-longer-radius rule picks, for both of the LR 1600's charts.
  *   - shadows fall on the tops of the building, the truck bed and the pad (a pixel where
  *     the load's shadow falls by a plane-and-ray computation here is darker with the load
- *     than without), and a rope 300 m away is a continuous line.
+ *     than without), and so does the load's shadow on the building's sunlit side and on the
+ *     tower crane's mast, and a rope 300 m away is a continuous line.
  *   - the hook camera's label strip does not overlap the signal banner or the two lines
  *     under it at any window width from 640 px (the layout's rectangles), and at 640x480
  *     each box drawn has its own pixels: the banner's red, the label's grey on its frame;
  *   - the signal inset shows each signal person of s0 and s4 at least 80 pixels tall (the
- *     figure's feet and hard hat projected) and in view (its vest's colour there).
+ *     figure's feet and hard hat projected) and in view (its vest's colour there);
+ *   - s5's deck target (`"on_deck": true`) is drawn where the heaving deck has it: its pad and
+ *     its tolerance marks 1 m up a quarter period into the 1 m / 10 s heave and 1 m down
+ *     three quarters in (A sin(2 pi t / T), written here), none left at the level deck's
+ *     place, the briefing's height to it measured from there, and from the `deck` vantage
+ *     point the pad's green is where the raised pad projects;
+ *   - on s1 (two cranes on one beam) the tandem panel, the signal banner and its lines, the
+ *     hook camera's label, the LMI panel and, inside it, HALT, the state word with LMI
+ *     FAILED's frame and each of the operator's four switch slots keep clear of each other
+ *     at every window width from 640 px (the layout's rectangles), and at 640x480 each box
+ *     drawn has its own pixels: the banner's red, the tandem panel's dark backing with its
+ *     white lines, the frame's purple only in the state word's box, each switch's colour
+ *     in its slot.
  * The images stay in the build folder (tests/render/images) as artifacts.
  */
 #include "client.h"
@@ -515,7 +528,7 @@ static void test_the_task_briefing_gives_the_lift_plan_and_draws_the_tolerance(v
     static hud_info hi;
     hud_for(&hi, 88.4, 0, 0, 0);
     hi.brief.open = 1;
-    hud_briefing_fill(&hi.brief, R.scn, R.view, 0);
+    hud_briefing_fill(&hi.brief, R.scn, R.view, 0, 0.0);
     const hud_briefing *br = &hi.brief;
     printf("s4 plan: %.0f kg, pick %.2f m, set %.2f m, critical %.2f m: %.0f kg rated, %.2f %%; "
            "task '%s'\n",
@@ -887,6 +900,28 @@ static double brightness(double x, double y)
     return sum / 25.0;
 }
 
+/* The brightness at the picture of spot from cam (looking at it, up given) with the first
+ * load at p and with it 400 m away: lit[1] and lit[0]; the pictures are name-load and
+ * name-none. */
+static void shadow_lit(const char *name, gfx_camera *cam, vec3 spot, vec3 p, double lit[2])
+{
+    cam->fovy_rad = 0.8;
+    cam->znear = 0.2;
+    cam->zfar = 3000;
+    cam->fwd = gfx_v3norm(gfx_v3sub(spot, cam->eye));
+    gfx_mat4 vp = gfx_camera_viewproj(cam, (double)W / H);
+    double sx, sy;
+    assert_int_equal(gfx_project(&vp, spot, W, H, &sx, &sy), 1);
+    int b = gfx_scene_first_load(R.scn);
+    for (int with = 0; with < 2; with++) {
+        R.view->x[b] = with ? p : v3(p.x + 400, p.y, p.z);
+        char png[64];
+        snprintf(png, sizeof png, "shadow-%s-%s", name, with ? "load" : "none");
+        draw(cam, NULL, png);
+        lit[with] = brightness(sx, sy);
+    }
+}
+
 /* Shadows fall on the tops of things, not only on the ground: the bundle of s0 held 4 m
  * above the roof of the existing building, the truck bed and the pad. Where its centre's
  * shadow falls on that top (the point p - d h / d_z along the sun's direction d, worked out
@@ -908,30 +943,89 @@ static void test_shadows_fall_on_roofs_pads_and_truck_beds(void **state)
         vec3 shadow = v3(o->center.x, o->center.y, top);
         vec3 p = v3(shadow.x + d.x * h / d.z, shadow.y + d.y * h / d.z, top + h);
         gfx_camera cam = {.eye = v3(shadow.x - 6 * d.x, shadow.y - 6 * d.y, top + 18),
-                          .up = v3(0, 1, 0),
-                          .fovy_rad = 0.8,
-                          .znear = 0.2,
-                          .zfar = 3000};
-        cam.fwd = gfx_v3norm(gfx_v3sub(shadow, cam.eye));
-        gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
-        double sx, sy;
-        assert_int_equal(gfx_project(&vp, shadow, W, H, &sx, &sy), 1);
+                          .up = v3(0, 1, 0)};
         double lit[2];
-        for (int with = 0; with < 2; with++) {
-            R.view->x[b] = with ? p : v3(p.x + 400, p.y, p.z);
-            char name[64];
-            snprintf(name, sizeof name, "shadow-%s-%s", tops[k], with ? "load" : "none");
-            draw(&cam, NULL, name);
-            lit[with] = brightness(sx, sy);
-        }
+        shadow_lit(tops[k], &cam, shadow, p, lit);
         printf("shadow on %s (top at %.2f m): the load at %.1f %.1f %.1f, its shadow's centre "
-               "at %.1f %.1f -> pixel (%.0f, %.0f): brightness %.0f with the load, %.0f "
-               "without (%.2f)\n",
-               tops[k], top, p.x, p.y, p.z, shadow.x, shadow.y, sx, sy, lit[1], lit[0],
-               lit[1] / lit[0]);
+               "at %.1f %.1f: brightness %.0f with the load, %.0f without (%.2f)\n",
+               tops[k], top, p.x, p.y, p.z, shadow.x, shadow.y, lit[1], lit[0], lit[1] / lit[0]);
         assert_gt(lit[0], 60); /* the top itself is in the picture, lit */
         assert_lt(lit[1], 0.75 * lit[0]);
     }
+}
+
+/* The load's shadow on a face of something (centre c, outward normal n, horizontal, facing
+ * the sun): the load placed on the ray from c towards the sun, 2 m out from the face plus
+ * its own half diagonal, and a camera 14 m out in front of the face at c's height, looking
+ * at c. The pixel at c is darker with the load there than with it 400 m away (at most 0.75
+ * of it, as on the tops). */
+static void check_shadow_on_face(const char *what, vec3 c, vec3 n)
+{
+    vec3 d = gfx_sun_dir();
+    double nd = gfx_v3dot(n, d);
+    assert_gt(nd, 0.05); /* the face looks towards the sun */
+    int b = gfx_scene_first_load(R.scn);
+    vec3 hb = R.scn->bodies[b].half;
+    double out = 2.0 + sqrt(hb.x * hb.x + hb.y * hb.y + hb.z * hb.z);
+    vec3 p = gfx_v3add(c, gfx_v3scale(d, out / nd));
+    gfx_camera cam = {.eye = gfx_v3add(c, gfx_v3scale(n, 14.0)), .up = v3(0, 0, 1)};
+    double lit[2];
+    shadow_lit(what, &cam, c, p, lit);
+    printf("shadow on %s: the face's centre %.2f %.2f %.2f (normal %.2f %.2f %.2f), the load at "
+           "%.1f %.1f %.1f: brightness %.0f with the load, %.0f without (%.2f)\n",
+           what, c.x, c.y, c.z, n.x, n.y, n.z, p.x, p.y, p.z, lit[1], lit[0], lit[1] / lit[0]);
+    assert_gt(lit[0], 60); /* the face itself is in the picture, lit */
+    assert_lt(lit[1], 0.75 * lit[0]);
+}
+
+/* Of a box turned by r9 (row-major; NULL: not turned) with half sizes h round c: the side
+ * (a horizontal normal) that faces the sun most, its centre and normal. */
+static void sunlit_side(const double *r9, vec3 c, vec3 h, vec3 *fc, vec3 *fn)
+{
+    static const double ident[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const double *r = r9 ? r9 : ident;
+    double hs[3] = {h.x, h.y, h.z}, best = -2;
+    vec3 d = gfx_sun_dir();
+    for (int ax = 0; ax < 3; ax++)
+        for (int sgn = -1; sgn <= 1; sgn += 2) {
+            vec3 n = v3(sgn * r[0 * 3 + ax], sgn * r[1 * 3 + ax], sgn * r[2 * 3 + ax]);
+            if (fabs(n.z) > 0.1 || gfx_v3dot(n, d) <= best)
+                continue;
+            best = gfx_v3dot(n, d);
+            *fn = n;
+            *fc = gfx_v3add(c, gfx_v3scale(n, hs[ax]));
+        }
+}
+
+/* The load's shadow falls on the sides of boxes and on the cranes too: on the sunlit side
+ * of s0's existing building, and on the sunlit side of its tower crane's mast (5 m below
+ * the mast's top, where nothing else stands). */
+static void test_shadows_fall_on_box_sides_and_on_the_crane(void **state)
+{
+    (void)state;
+    load("s0-tower-lift.json");
+    const obstacle_def *o = &R.scn->obstacles[obstacle_index("existing_building")];
+    double yr[9] = {cos(o->yaw), -sin(o->yaw), 0, sin(o->yaw), cos(o->yaw), 0, 0, 0, 1};
+    vec3 c, n;
+    sunlit_side(yr, o->center, o->half, &c, &n);
+    check_shadow_on_face("building-side", c, n);
+
+    load("s0-tower-lift.json");
+    const crane_def *cd = &R.scn->cranes[0];
+    const part_def *mast = NULL;
+    for (int i = 0; i < cd->n_parts && !mast; i++)
+        if (strstr(cd->parts[i].id, "mast"))
+            mast = &cd->parts[i];
+    assert_non_null(mast);
+    int k = mast->frame < -1 ? -1 : mast->frame >= cd->n_axes ? cd->n_axes - 1 : mast->frame;
+    xform f = sim_kin_frame_at(R.scn, 0, R.view->q[0], 0.0, k);
+    vec3 centre = gfx_xapply(&f, mast->center);
+    sunlit_side(f.r, centre, mast->half, &c, &n);
+    /* the mast's top is its centre's height plus its half height along its (vertical) axis */
+    double top = centre.z + fabs(f.r[2 * 3 + 0]) * mast->half.x +
+                 fabs(f.r[2 * 3 + 1]) * mast->half.y + fabs(f.r[2 * 3 + 2]) * mast->half.z;
+    c.z = top - 5.0;
+    check_shadow_on_face("crane-mast", c, n);
 }
 
 /* Ropes stay continuous at a distance: s0's hoist rope seen from 300 m against the sky,
@@ -1038,6 +1132,82 @@ static void test_the_vessel_is_drawn_where_the_deck_has_heaved_it(void **state)
            up.z, moved, c.z, still);
     assert_int_ge(moved, R.scene->n_static);
     assert_int_equal(still, -1);
+}
+
+/* s5's target on the vessel's deck heaves with it: at t = 2.5 s (a quarter of the 10 s
+ * period) the pad and the tolerance marks (whose heading lines meet at the target's centre)
+ * are 1 m above where they are given with the deck level, at 7.5 s 1 m below; and drawn from
+ * the `deck` signal vantage point at 2.5 s, the pad's green is where its raised centre
+ * projects (at the level deck's place it would lie inside the raised deck). */
+static void test_the_s5_deck_target_moves_with_the_heaving_deck(void **state)
+{
+    (void)state;
+    load("s5-knuckle-heave.json");
+    assert_int_equal(R.scn->n_targets, 1);
+    const target_def *tg = &R.scn->targets[0];
+    assert_int_equal(tg->on_deck, 1);
+    /* the reference motion: heave only, 1 m over 10 s (the scenario file's deck) */
+    assert_near(R.scn->deck.heave_amp_m, 1.0, 0.0);
+    assert_near(R.scn->deck.heave_period_s, 10.0, 0.0);
+    assert_near(R.scn->deck.roll_amp_rad, 0.0, 0.0);
+    assert_near(R.scn->deck.pitch_amp_rad, 0.0, 0.0);
+    vec3 h = R.scn->bodies[tg->load].half;
+    vec3 pad = v3(tg->position.x, tg->position.y, tg->position.z - h.z + 0.012);
+    vec3 mark = v3(tg->position.x, tg->position.y, tg->position.z - h.z + 0.04);
+    R.scene->show_target = 0;
+    const double ts[3] = {0.0, 2.5, 7.5};
+    for (int k = 0; k < 3; k++) {
+        double dz = 1.0 * sin(2 * 3.14159265358979323846 * ts[k] / 10.0);
+        gfx_scene_update(R.scene, R.scn, R.view, ts[k]);
+        vec3 p = pad, m = mark;
+        p.z += dz;
+        m.z += dz;
+        int at_pad = inst_at(p), at_mark = inst_at(m);
+        int level_pad = k ? inst_at(pad) : -1, level_mark = k ? inst_at(mark) : -1;
+        printf("deck target at t = %.1f s (deck %+.3f m): pad at z = %.3f instance %d, marks at "
+               "z = %.3f instance %d; at the level deck's place: %d, %d\n",
+               ts[k], dz, p.z, at_pad, m.z, at_mark, level_pad, level_mark);
+        assert_int_ge(at_pad, R.scene->n_static); /* drawn with the moving part */
+        assert_int_ge(at_mark, R.scene->n_static);
+        assert_int_equal(level_pad, -1);
+        assert_int_equal(level_mark, -1);
+    }
+    R.scene->show_target = -1;
+    /* the briefing's distance and height to the target: none for the basket set on the
+     * raised spot (1 m above where the target is given), 1 m for it at the given place */
+    static hud_briefing br;
+    int bk = tg->load;
+    vec3 was = R.view->x[bk];
+    R.view->x[bk] = v3(tg->position.x, tg->position.y, tg->position.z + 1.0);
+    hud_briefing_fill(&br, R.scn, R.view, 0, 2.5);
+    printf("the basket on the raised spot at t = 2.5 s: the briefing says %.3f m off, %+.3f m "
+           "in height\n",
+           br.dist_m, br.dz_m);
+    assert_int_equal(br.has_target, 1);
+    assert_near(br.dist_m, 0.0, 1e-9);
+    assert_near(br.dz_m, 0.0, 1e-9);
+    R.view->x[bk] = tg->position;
+    hud_briefing_fill(&br, R.scn, R.view, 0, 2.5);
+    assert_near(br.dz_m, -1.0, 1e-9);
+    R.view->x[bk] = was;
+    /* from the deck's vantage point at 2.5 s */
+    static gfx_camlist cl;
+    gfx_camlist_init(&cl, R.scn);
+    double t = 2.5;
+    gfx_camera cam = gfx_cam_compute(&cl.cam[camera_index(&cl, "deck")], R.scn, R.view, t);
+    gfx_scene_update(R.scene, R.scn, R.view, t);
+    gfx_renderer_draw(R.ren, R.scene, &cam, W, H, NULL, W, H);
+    read_and_save("deck-target-heaved");
+    gfx_mat4 vp = gfx_camera_viewproj(&cam, (double)W / H);
+    double x, y;
+    vec3 up = v3(pad.x, pad.y, pad.z + 1.0 + 0.012); /* the raised pad's top */
+    int in = gfx_project(&vp, up, W, H, &x, &y);
+    int green = in ? count_in(is_target, x, y, 3) : 0;
+    printf("from the deck vantage point at t = %.1f s the raised pad projects to (%.0f, %.0f): "
+           "%d of 49 pixels the pad's green\n",
+           t, x, y, green);
+    assert_int_equal(in, 1);
+    assert_int_ge(green, 25);
 }
 
 /* The signal person's vest (0.70, 0.95, 0.10), lit or in shade. */
@@ -1246,6 +1416,48 @@ static int is_label_grey(const uint8_t *c) /* the label's letters */
     return c[0] > 120 && c[1] > 120 && c[2] > 120 && abs(c[0] - c[2]) < 40;
 }
 
+/* A small window's picture: the HUD of hi (and with hook_picture, the hook camera's
+ * inset) drawn in the lower left of the test's window (GL's rows count up), read into img
+ * (top row first, SMALL_W x SMALL_H) and saved as images/name.png. */
+enum { SMALL_W = 640, SMALL_H = 480 };
+static void draw_small(const hud_info *hi, int hook_picture, const char *name, uint8_t *img)
+{
+    hud_draw(R.batch, hi);
+    gfx_camera cam = hud_camera(0.6);
+    gfx_scene_update(R.scene, R.scn, R.view, 0.0);
+    gfx_renderer_draw(R.ren, R.scene, &cam, SMALL_W, SMALL_H, R.batch, SMALL_W, SMALL_H);
+    if (hook_picture) {
+        gfx_camera hc = gfx_camera_hook(R.scn, 0, R.view, 0.0);
+        gfx_renderer_draw_inset(R.ren, R.scene, &hc, hi->inset[0], hi->inset[1], hi->inset[2],
+                                hi->inset[3], SMALL_W, SMALL_H);
+    }
+    static uint8_t up[SMALL_W * SMALL_H * 3];
+    gfx_renderer_read(R.ren, SMALL_W, SMALL_H, up);
+    for (int y = 0; y < SMALL_H; y++)
+        memcpy(img + (size_t)y * SMALL_W * 3, up + (size_t)(SMALL_H - 1 - y) * SMALL_W * 3,
+               (size_t)SMALL_W * 3);
+    char png[512];
+    snprintf(png, sizeof png, "%s/%s.png", IMG_DIR, name);
+    gfx_png_write(png, img, SMALL_W, SMALL_H, 0);
+    win_swap(R.win);
+}
+
+/* Pixels of a small window's picture inside box {x, y, w, h} for which pred holds. */
+static int count_box(const uint8_t *img, const float box[4], int (*pred)(const uint8_t *))
+{
+    int k = 0;
+    for (int y = (int)box[1]; y < (int)(box[1] + box[3]); y++)
+        for (int x = (int)box[0]; x < (int)(box[0] + box[2]); x++)
+            k += pred(img + ((size_t)y * SMALL_W + (size_t)x) * 3);
+    return k;
+}
+
+static int is_any(const uint8_t *c)
+{
+    (void)c;
+    return 1;
+}
+
 static void test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px(void **state)
 {
     (void)state;
@@ -1261,45 +1473,27 @@ static void test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px(void
                          w, box[3][0], box[3][1], box[3][2], box[3][3], i, box[i][0], box[i][1],
                          box[i][2], box[i][3]);
     }
-    /* drawn at 640x480 (the lower left of the test's window: GL's rows count up) with a STOP
-     * on the operator's banner, the horn and the hook camera on */
-    enum { SW = 640, SH = 480 };
+    /* drawn at 640x480 with a STOP on the operator's banner, the horn and the hook camera on */
     load("s0-tower-lift.json");
     static hud_info hi;
     hud_for(&hi, 40, 0, 0, 0);
-    hi.w = SW;
-    hi.h = SH;
+    hi.w = SMALL_W;
+    hi.h = SMALL_H;
     snprintf(hi.signal, sizeof hi.signal, "STOP");
     snprintf(hi.signal_who, sizeof hi.signal_who, "from ground");
     snprintf(hi.horn, sizeof hi.horn, "HORN TC1");
-    gfx_hook_inset_rect(SW, SH, &hi.inset[0], &hi.inset[1], &hi.inset[2], &hi.inset[3]);
-    hud_draw(R.batch, &hi);
-    gfx_camera cam = hud_camera(0.6);
-    gfx_scene_update(R.scene, R.scn, R.view, 0.0);
-    gfx_renderer_draw(R.ren, R.scene, &cam, SW, SH, R.batch, SW, SH);
-    gfx_camera hc = gfx_camera_hook(R.scn, 0, R.view, 0.0);
-    gfx_renderer_draw_inset(R.ren, R.scene, &hc, hi.inset[0], hi.inset[1], hi.inset[2], hi.inset[3],
-                            SW, SH);
-    static uint8_t up[SW * SH * 3], img[SW * SH * 3];
-    gfx_renderer_read(R.ren, SW, SH, up);
-    for (int y = 0; y < SH; y++)
-        memcpy(img + (size_t)y * SW * 3, up + (size_t)(SH - 1 - y) * SW * 3, (size_t)SW * 3);
-    char png[512];
-    snprintf(png, sizeof png, "%s/hook-label-640.png", IMG_DIR);
-    gfx_png_write(png, img, SW, SH, 0);
-    win_swap(R.win);
+    gfx_hook_inset_rect(SMALL_W, SMALL_H, &hi.inset[0], &hi.inset[1], &hi.inset[2], &hi.inset[3]);
+    static uint8_t img[SMALL_W * SMALL_H * 3];
+    draw_small(&hi, 1, "hook-label-640", img);
     float box[4][4];
-    banner_boxes(SW, SH, box);
+    banner_boxes(SMALL_W, SMALL_H, box);
     int red[4] = {0}, frame[4] = {0}, grey[4] = {0}, n[4] = {0};
-    for (int i = 0; i < 4; i += 3) /* the banner and the label strip */
-        for (int y = (int)box[i][1]; y < (int)(box[i][1] + box[i][3]); y++)
-            for (int x = (int)box[i][0]; x < (int)(box[i][0] + box[i][2]); x++) {
-                const uint8_t *c = img + ((size_t)y * SW + (size_t)x) * 3;
-                red[i] += is_stop_red(c);
-                frame[i] += is_frame(c);
-                grey[i] += is_label_grey(c);
-                n[i]++;
-            }
+    for (int i = 0; i < 4; i += 3) { /* the banner and the label strip */
+        red[i] = count_box(img, box[i], is_stop_red);
+        frame[i] = count_box(img, box[i], is_frame);
+        grey[i] = count_box(img, box[i], is_label_grey);
+        n[i] = count_box(img, box[i], is_any);
+    }
     printf("640x480: banner %d of %d px red, %d frame; label strip %d of %d px frame, %d grey, "
            "%d red\n",
            red[0], n[0], frame[0], frame[3], n[3], grey[3], red[3]);
@@ -1308,6 +1502,143 @@ static void test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px(void
     assert_int_gt(frame[3], n[3] / 2);   /* the label strip: the frame */
     assert_int_gt(grey[3], 40);          /* with its letters */
     assert_int_equal(red[3], 0);         /* and nothing of the banner */
+}
+
+/* An operator of crane 0 of s1 (loaded) with every switch the HUD has a slot for, at w x h:
+ * the worst case for the LMI panel's rows; the view has the beam on both hooks. */
+static void tandem_operator(hud_info *hi, int w, int h)
+{
+    hud_for(hi, 110.9, 1, 1, 1); /* LMI FAILED: the frame */
+    hi->w = w;
+    hi->h = h;
+    hi->view = R.view;
+    hi->is_operator = 1;
+    hi->halt = 1;
+    hi->halt_key = 1;
+    hi->has_heave = hi->has_config = hi->has_fast = 1;
+    hi->switches =
+        SIM_SW_LMI_BYPASS | SIM_SW_CONFIG_ALT | SIM_SW_HOIST_FAST | (1u << SIM_SW_HEAVE_SHIFT);
+    snprintf(hi->chart_id, sizeof hi->chart_id, "alt");
+}
+
+/* The boxes that must not meet, for hi: 0 banner, 1-2 the lines under it, 3 the hook
+ * camera's label, 4 the tandem panel, 5 the LMI panel, 6 HALT, 7 the state word, 8.. the
+ * switch slots. Returns how many. */
+#define N_LAYOUT_BOXES 12
+static int layout_boxes(const hud_info *hi, float box[N_LAYOUT_BOXES][4], int *stacked)
+{
+    banner_boxes(hi->w, hi->h, box);
+    assert_int_equal(hud_tandem_rect(hi, &box[4][0], &box[4][1], &box[4][2], &box[4][3], stacked),
+                     1);
+    hud_lmi_panel_rect(hi, &box[5][0], &box[5][1], &box[5][2], &box[5][3]);
+    int n_slots = 0;
+    hud_lmi_rows_rect(hi, box[6], box[7], &box[8], &n_slots);
+    assert_int_equal(n_slots, 4);
+    return 8 + n_slots;
+}
+
+static const char *const layout_name[N_LAYOUT_BOXES] = {
+    "banner", "banner line 0", "banner line 1", "hook label",    "tandem panel",  "LMI panel",
+    "HALT",   "state word",    "switch slot 0", "switch slot 1", "switch slot 2", "switch slot 3"};
+
+/* 1 when box a lies inside box b. */
+static int box_inside(const float a[4], const float b[4])
+{
+    return a[0] >= b[0] && a[1] >= b[1] && a[0] + a[2] <= b[0] + b[2] && a[1] + a[3] <= b[1] + b[3];
+}
+
+static int is_frame_purple(const uint8_t *c) /* LMI FAILED's frame (0.55, 0.1, 0.55) */
+{
+    return c[0] > 110 && c[2] > 110 && c[1] < 60 && abs(c[0] - c[2]) < 30;
+}
+
+static int is_switch_cyan(const uint8_t *c) /* a switch that is on (0.4, 0.9, 1) */
+{
+    return c[1] > 150 && c[2] > 170 && c[0] < 0.75 * c[1];
+}
+
+static int is_halt_red(const uint8_t *c) /* HALT and LMI BYPASS (1, 0.2, 0.1) */
+{
+    return c[0] > 170 && c[1] < 90 && c[2] < 80;
+}
+
+static int is_white_text(const uint8_t *c)
+{
+    return c[0] > 200 && c[1] > 200 && c[2] > 200;
+}
+
+static void test_the_tandem_panel_and_the_lmi_rows_keep_clear_at_640_px(void **state)
+{
+    (void)state;
+    load("s1-tandem-beam.json");
+    static hud_info hi;
+    int top_right_from = 0;
+    for (int w = 640; w <= 3840; w++) {
+        float box[N_LAYOUT_BOXES][4];
+        int stacked = 0;
+        tandem_operator(&hi, w, 480);
+        int n = layout_boxes(&hi, box, &stacked);
+        if (!stacked && !top_right_from)
+            top_right_from = w;
+        for (int i = 0; i < n; i++)
+            for (int j = i + 1; j < n; j++) {
+                if ((i == 1 && j == 2) || (i >= 6 && j == 5) || (j >= 6 && i == 5))
+                    continue; /* the banner's lines are one column; the rows are in the panel */
+                if (boxes_meet(box[i], box[j]))
+                    fail_msg("at %d px the %s (%.0f, %.0f, %.0f x %.0f) meets the %s (%.0f, %.0f, "
+                             "%.0f x %.0f)",
+                             w, layout_name[i], box[i][0], box[i][1], box[i][2], box[i][3],
+                             layout_name[j], box[j][0], box[j][1], box[j][2], box[j][3]);
+            }
+        for (int i = 6; i < n; i++)
+            if (!box_inside(box[i], box[5]))
+                fail_msg("at %d px the %s (%.0f, %.0f, %.0f x %.0f) is not inside the LMI panel", w,
+                         layout_name[i], box[i][0], box[i][1], box[i][2], box[i][3]);
+    }
+    printf("the tandem panel stands top right from %d px, under the LMI panel below that\n",
+           top_right_from);
+    assert_int_gt(top_right_from, 640);
+    assert_int_le(top_right_from, 1280);
+
+    /* drawn at 640x480 with a STOP on the banner and the hook camera's frame */
+    tandem_operator(&hi, SMALL_W, SMALL_H);
+    snprintf(hi.signal, sizeof hi.signal, "STOP");
+    snprintf(hi.signal_who, sizeof hi.signal_who, "from ground");
+    snprintf(hi.horn, sizeof hi.horn, "HORN A");
+    gfx_hook_inset_rect(SMALL_W, SMALL_H, &hi.inset[0], &hi.inset[1], &hi.inset[2], &hi.inset[3]);
+    static uint8_t img[SMALL_W * SMALL_H * 3];
+    draw_small(&hi, 0, "tandem-lmi-640", img);
+    float box[N_LAYOUT_BOXES][4];
+    int stacked = 0, n = layout_boxes(&hi, box, &stacked);
+    assert_int_equal(stacked, 1);
+    int red[N_LAYOUT_BOXES] = {0}, dark[N_LAYOUT_BOXES] = {0}, white[N_LAYOUT_BOXES] = {0},
+        purple[N_LAYOUT_BOXES] = {0}, cyan[N_LAYOUT_BOXES] = {0}, all[N_LAYOUT_BOXES] = {0};
+    for (int i = 0; i < n; i++) {
+        red[i] = count_box(img, box[i], is_halt_red);
+        dark[i] = count_box(img, box[i], is_frame);
+        white[i] = count_box(img, box[i], is_white_text);
+        purple[i] = count_box(img, box[i], is_frame_purple);
+        cyan[i] = count_box(img, box[i], is_switch_cyan);
+        all[i] = count_box(img, box[i], is_any);
+        printf("640x480 %-13s (%3.0f, %3.0f, %3.0f x %3.0f): %5d px, red %4d, dark %5d, white "
+               "%4d, purple %4d, cyan %4d\n",
+               layout_name[i], box[i][0], box[i][1], box[i][2], box[i][3], all[i], red[i], dark[i],
+               white[i], purple[i], cyan[i]);
+    }
+    assert_int_gt(red[0], all[0] * 3 / 4); /* the banner: red but for its lettering */
+    assert_int_equal(dark[0], 0);          /* nothing dark over it: no panel */
+    assert_int_gt(dark[4], all[4] / 2);    /* the tandem panel: its backing */
+    assert_int_gt(white[4], 100);          /* with the cranes' lines */
+    assert_int_gt(red[6], 20);             /* HALT */
+    assert_int_equal(purple[6], 0);
+    assert_int_gt(purple[7], 400); /* the frame, in the state word's box */
+    assert_int_gt(white[7], 40);   /* with LMI FAILED on it */
+    assert_int_gt(red[8], 20);     /* LMI BYPASS (F4) */
+    for (int i = 8; i < n; i++) {
+        assert_int_equal(purple[i], 0); /* no frame over a switch */
+        if (i > 8)
+            assert_int_gt(cyan[i], 20); /* HEAVE CRANE, CHART alt, HOIST FAST */
+    }
 }
 
 int main(void)
@@ -1327,13 +1658,16 @@ int main(void)
         cmocka_unit_test(test_the_bar_is_red_under_cut_out_and_its_text_readable),
         cmocka_unit_test(test_the_load_chart_panel_marks_the_row_the_chart_rates_the_radius_with),
         cmocka_unit_test(test_shadows_fall_on_roofs_pads_and_truck_beds),
+        cmocka_unit_test(test_shadows_fall_on_box_sides_and_on_the_crane),
         cmocka_unit_test(test_ropes_stay_continuous_at_a_distance),
         cmocka_unit_test(test_the_hook_block_is_drawn_with_its_own_yaw),
         cmocka_unit_test(test_the_vessel_is_drawn_where_the_deck_has_heaved_it),
+        cmocka_unit_test(test_the_s5_deck_target_moves_with_the_heaving_deck),
         cmocka_unit_test(test_the_signal_persons_figure_reads_from_the_cabs_of_s0_and_s4),
         cmocka_unit_test(test_the_instructor_moves_the_lmi_panel),
         cmocka_unit_test(test_the_instructors_help_fits_the_window),
         cmocka_unit_test(test_the_hook_cameras_label_keeps_clear_of_the_banner_at_640_px),
+        cmocka_unit_test(test_the_tandem_panel_and_the_lmi_rows_keep_clear_at_640_px),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
