@@ -192,7 +192,7 @@ static void obst_visit(int i, void *ctx)
     if (q->structures_only && o->kind != OBST_STRUCTURE)
         return;
     sim_obb ob = sim_collision_obstacle_box_at(q->w, i, q->dm);
-    if (!sim_collision_overlap(&q->box, &ob))
+    if (!sim_contact_overlap(&q->box, &ob))
         return;
     vec3 p1 = obb_closest(&ob, q->box.c);
     vec3 p = v3scale(v3add(p1, obb_closest(&q->box, p1)), 0.5);
@@ -203,7 +203,16 @@ static void query_obstacles(world *w, const sim_obb *b, int code, int structures
                             const sim_deck_motion *dm)
 {
     obst_query q = {w, *b, code, structures_only, ps, dm};
+    /* A big box (a 50 m jib, whose bounding sphere covers the site) is looked up by its own
+     * world-aligned bounds, a strip; a small one by its sphere's, which costs less to make.
+     * Every obstacle the box overlaps is in either. */
     vec3 e = v3(b->r, b->r, b->r);
+    if (b->r > 4.0) {
+        const vec3 *ax = b->ax;
+        e = v3(1e-9 + b->h.x * fabs(ax[0].x) + b->h.y * fabs(ax[1].x) + b->h.z * fabs(ax[2].x),
+               1e-9 + b->h.x * fabs(ax[0].y) + b->h.y * fabs(ax[1].y) + b->h.z * fabs(ax[2].y),
+               1e-9 + b->h.x * fabs(ax[0].z) + b->h.y * fabs(ax[1].z) + b->h.z * fabs(ax[2].z));
+    }
     sim_grid_query(&w->grid, v3sub(b->c, e), v3add(b->c, e), obst_visit, &q);
 }
 
@@ -310,7 +319,7 @@ void sim_collision_update(world *w, const sim_frameset *frames)
             if (frozen[i] || frozen[j] || rigged_together(w, i, j))
                 continue;
             sim_obb bj = obb_of_body(w, j);
-            if (sim_collision_overlap(&bi, &bj))
+            if (sim_contact_overlap(&bi, &bj))
                 pair_add(&ps, code, PCODE(P_BODY, 0, j), obb_closest(&bj, bi.c));
         }
     }

@@ -21,31 +21,45 @@ static double half_k(const sim_obb *b, int k)
     return k == 0 ? b->h.x : k == 1 ? b->h.y : b->h.z;
 }
 
+/* (k + 1) % 3 and (k + 2) % 3, which the edge axes' loops would otherwise divide for. */
+static const int next1[3] = {1, 2, 0}, next2[3] = {2, 0, 1};
+
 static double radius_along(const sim_obb *b, vec3 axis)
 {
     return b->h.x * fabs(v3dot(b->ax[0], axis)) + b->h.y * fabs(v3dot(b->ax[1], axis)) +
            b->h.z * fabs(v3dot(b->ax[2], axis));
 }
 
-/* Keeps the part of polygon in (n points) where dot(p - o, dir) <= lim; returns the count. */
+/* A vertex of the incident face in the reference face's frame: c[0] and c[1] along its two
+ * side axes, c[2] along its outward normal, all from the face's centre. */
+typedef struct {
+    double c[3];
+} face_pt;
+
+/* Keeps the part of polygon in (n points) where s * c[k] <= lim (s = +-1); returns the count.
+ * In the face's own coordinates each side plane is one coordinate against a constant, so a
+ * vertex's distance is a subtraction, not a dot product, and a crossing is exactly on it. */
 #define CLIP_MAX 16 /* a quad clipped by four planes has at most 8 vertices; room for rounding */
-static int clip_side(const vec3 *in, int n, vec3 o, vec3 dir, double lim, vec3 *out)
+static int clip_side(const face_pt *in, int n, int k, double s, double lim, face_pt *out)
 {
     if (n <= 0)
         return 0;
-    /* Each vertex's distance once: the end of one edge is the start of the next. */
     double d[CLIP_MAX];
     for (int i = 0; i < n; i++)
-        d[i] = v3dot(v3sub(in[i], o), dir) - lim;
+        d[i] = s * in[i].c[k] - lim;
     int m = 0;
     for (int i = 0; i < n && m < CLIP_MAX - 1; i++) {
         int j = i + 1 < n ? i + 1 : 0;
-        vec3 p = in[i], q = in[j];
         double dp = d[i], dq = d[j];
         if (dp <= 0)
-            out[m++] = p;
-        if ((dp < 0 && dq > 0) || (dp > 0 && dq < 0))
-            out[m++] = v3madd(p, v3sub(q, p), dp / (dp - dq));
+            out[m++] = in[i];
+        if ((dp < 0 && dq > 0) || (dp > 0 && dq < 0)) {
+            double f = dp / (dp - dq);
+            face_pt *o = &out[m++];
+            for (int c = 0; c < 3; c++)
+                o->c[c] = in[i].c[c] + (in[j].c[c] - in[i].c[c]) * f;
+            o->c[k] = s * lim;
+        }
     }
     return m;
 }
@@ -111,6 +125,7 @@ static void face_contact(const sim_obb *ref, int k, vec3 nref, const sim_obb *in
 {
     vec3 rc = v3madd(ref->c, nref, half_k(ref, k));
     int u = (k + 1) % 3, v = (k + 2) % 3;
+    vec3 au = ref->ax[u], av = ref->ax[v];
     int j = 0;
     double bj = -1;
     for (int i = 0; i < 3; i++) {
@@ -124,23 +139,43 @@ static void face_contact(const sim_obb *ref, int k, vec3 nref, const sim_obb *in
     vec3 ic = v3madd(inc->c, inc->ax[j], sj * half_k(inc, j));
     vec3 e1 = v3scale(inc->ax[(j + 1) % 3], half_k(inc, (j + 1) % 3));
     vec3 e2 = v3scale(inc->ax[(j + 2) % 3], half_k(inc, (j + 2) % 3));
-    vec3 a[CLIP_MAX], b[CLIP_MAX];
-    a[0] = v3add(v3add(ic, e1), e2);
-    a[1] = v3add(v3sub(ic, e1), e2);
-    a[2] = v3sub(v3sub(ic, e1), e2);
-    a[3] = v3sub(v3add(ic, e1), e2);
+    /* The incident face's centre and half sides in the reference face's frame (u, v, n):
+     * its corners are then sums, and the clipping below works on coordinates. */
+    vec3 dc = v3sub(ic, rc);
+    double c0[3] = {v3dot(dc, au), v3dot(dc, av), v3dot(dc, nref)};
+    double f1[3] = {v3dot(e1, au), v3dot(e1, av), v3dot(e1, nref)};
+    double f2[3] = {v3dot(e2, au), v3dot(e2, av), v3dot(e2, nref)};
+    static const double s1[4] = {1, -1, -1, 1}, s2[4] = {1, 1, -1, -1};
+    face_pt a[CLIP_MAX], b[CLIP_MAX];
+    for (int i = 0; i < 4; i++)
+        for (int c = 0; c < 3; c++)
+            a[i].c[c] = c0[c] + s1[i] * f1[c] + s2[i] * f2[c];
     int n = 4;
-    double hu = half_k(ref, u), hv = half_k(ref, v);
-    n = clip_side(a, n, rc, ref->ax[u], hu, b);
-    n = clip_side(b, n, rc, v3scale(ref->ax[u], -1), hu, a);
-    n = clip_side(a, n, rc, ref->ax[v], hv, b);
-    n = clip_side(b, n, rc, v3scale(ref->ax[v], -1), hv, a);
+    double lim[2] = {half_k(ref, u), half_k(ref, v)};
+    /* The four side planes in turn; a side the polygon lies wholly within leaves it as it
+     * is (a beam across a narrow pier is clipped along its length only). */
+    face_pt *cur = a, *nxt = b;
+    for (int side = 0; side < 4; side++) {
+        int k2 = side >> 1;
+        double sg = side & 1 ? -1.0 : 1.0;
+        int inside = 1;
+        for (int i = 0; i < n && inside; i++)
+            inside = sg * cur[i].c[k2] <= lim[k2];
+        if (inside)
+            continue;
+        n = clip_side(cur, n, k2, sg, lim[k2], nxt);
+        face_pt *t = cur;
+        cur = nxt;
+        nxt = t;
+    }
     m->np = 0;
     for (int i = 0; i < n && m->np < SIM_MANIFOLD_MAX; i++) {
-        double depth = -v3dot(v3sub(a[i], rc), nref);
+        double depth = -cur[i].c[2];
         if (depth <= 0)
             continue;
-        m->p[m->np] = v3madd(a[i], nref, 0.5 * depth);
+        /* midway between the two surfaces: half the depth above the incident point */
+        vec3 p = v3madd(v3madd(rc, au, cur[i].c[0]), av, cur[i].c[1]);
+        m->p[m->np] = v3madd(p, nref, -0.5 * depth);
         m->depth[m->np] = depth;
         m->np++;
     }
@@ -158,6 +193,44 @@ static vec3 edge_midpoint(vec3 p, vec3 d, double hp, vec3 q, vec3 e, double hq)
     double t = sim_clamp(b * s + f, -hq, hq);
     s = sim_clamp(b * t - c, -hp, hp);
     return v3scale(v3add(v3madd(p, d, s), v3madd(q, e, t)), 0.5);
+}
+
+/* The edge case: a's edge along ax[ia] nearest b against b's along ax[ib] nearest a, n from
+ * b towards a, depth along it; one point midway between the edges. */
+static void edge_contact(const sim_obb *a, int ia, const sim_obb *b, int ib, vec3 n, double depth,
+                         sim_manifold *m)
+{
+    vec3 pa = a->c, pb = b->c;
+    for (int k = 0; k < 3; k++) {
+        if (k != ia)
+            pa = v3madd(pa, a->ax[k], (v3dot(a->ax[k], n) > 0 ? -1.0 : 1.0) * half_k(a, k));
+        if (k != ib)
+            pb = v3madd(pb, b->ax[k], (v3dot(b->ax[k], n) > 0 ? 1.0 : -1.0) * half_k(b, k));
+    }
+    m->p[0] = edge_midpoint(pa, a->ax[ia], half_k(a, ia), pb, b->ax[ib], half_k(b, ib));
+    m->depth[0] = depth;
+    m->np = 1;
+}
+
+int sim_contact_box_box_edge(const sim_obb *a, int ia, const sim_obb *b, int ib, sim_manifold *m)
+{
+    m->np = 0;
+    m->ref = 3;
+    m->ref_axis = 3 * ia + ib;
+    vec3 l = v3cross(a->ax[ia], b->ax[ib]);
+    double l2 = v3dot(l, l);
+    if (!(l2 > 1e-12))
+        return 0;
+    vec3 n = v3scale(l, 1.0 / sqrt(l2));
+    vec3 d = v3sub(a->c, b->c);
+    if (v3dot(n, d) < 0)
+        n = v3scale(n, -1);
+    double depth = radius_along(a, n) + radius_along(b, n) - v3dot(d, n);
+    if (!(depth > 0))
+        return 0;
+    m->n = n;
+    edge_contact(a, ia, b, ib, n, depth, m);
+    return 1;
 }
 
 int sim_contact_overlap(const sim_obb *a, const sim_obb *b)
@@ -196,6 +269,7 @@ int sim_contact_overlap(const sim_obb *a, const sim_obb *b)
 int sim_contact_box_box(const sim_obb *a, const sim_obb *b, sim_manifold *m)
 {
     m->np = 0;
+    m->ref = 0;
     vec3 d = v3sub(a->c, b->c);
     if (v3dot(d, d) > (a->r + b->r) * (a->r + b->r))
         return 0;
@@ -239,9 +313,9 @@ int sim_contact_box_box(const sim_obb *a, const sim_obb *b, sim_manifold *m)
      * keeps its face contact through rounding (ODE and Box2D bias the same way). */
     double face_best = best;
     for (int i = 0; i < 3; i++) {
-        int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+        int i1 = next1[i], i2 = next2[i];
         for (int j = 0; j < 3; j++) {
-            int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+            int j1 = next1[j], j2 = next2[j];
             /* L = a_i x b_j, |L| = sqrt(1 - R_ij^2); parallel edges give no axis. */
             double l2 = 1.0 - R[i][j] * R[i][j];
             if (l2 < 1e-12)
@@ -265,24 +339,19 @@ int sim_contact_box_box(const sim_obb *a, const sim_obb *b, sim_manifold *m)
     if (v3dot(n, d) < 0)
         n = v3scale(n, -1);
     m->n = n; /* from b towards a */
+    m->ref = kind == 0 ? 1 : kind == 1 ? 2 : 0;
+    m->ref_axis = kind == 0 ? ia : ib;
     if (kind == 0) {
         face_contact(a, ia, v3scale(n, -1), b, m);
     } else if (kind == 1) {
         face_contact(b, ib, n, a, m);
     } else {
-        /* The edge of a nearest b and the edge of b nearest a. */
-        vec3 pa = a->c, pb = b->c;
-        for (int k = 0; k < 3; k++) {
-            if (k != ia)
-                pa = v3madd(pa, a->ax[k], (v3dot(a->ax[k], n) > 0 ? -1.0 : 1.0) * half_k(a, k));
-            if (k != ib)
-                pb = v3madd(pb, b->ax[k], (v3dot(b->ax[k], n) > 0 ? 1.0 : -1.0) * half_k(b, k));
-        }
-        m->p[0] = edge_midpoint(pa, a->ax[ia], half_k(a, ia), pb, b->ax[ib], half_k(b, ib));
-        m->depth[0] = best;
-        m->np = 1;
+        m->ref = 3;
+        m->ref_axis = 3 * ia + ib;
+        edge_contact(a, ia, b, ib, n, best, m);
     }
     if (m->np == 0) {
+        m->ref = 0;
         /* Touching along the axis but the clipped face lies just outside (rounding at a
          * grazing edge): one point at the centre of the overlap keeps the push. */
         vec3 pa = v3madd(a->c, n, -radius_along(a, n));

@@ -38,6 +38,11 @@
 #define SLEEP_SPEED 1e-4 /* m/s */
 #define SLEEP_FORCE 1e-3
 #define SLEEP_GAP 0.1 /* m */
+/* A contact of two boxes whose points cannot slide or turn more than MF_SLIDE against each
+ * other within the step (at the speeds when it was found) keeps, for the step's later
+ * substeps, its reference face and its points (fixed in the incident box), or its edge pair:
+ * only the depths are measured again (sim_dyn_box_box()). */
+#define MF_SLIDE 0.01 /* m */
 
 typedef struct {
     vec3 f[SIM_MAX_BODIES];
@@ -173,6 +178,12 @@ int sim_dyn_init(world *w)
         w->deck_obstacles += w->def.obstacles[i].on_deck && w->def.deck.enabled;
     w->cpts_cap = SIM_CONTACT_PER_PAIR * (1 + w->def.n_obstacles + parts);
     w->cpts = malloc(sizeof(sim_contact_pt) * (size_t)w->cpts_cap);
+    w->mf_obst = calloc((size_t)w->def.n_bodies * (size_t)w->def.n_obstacles + 1,
+                        sizeof(sim_mf_cache));
+    memset(w->mf_part, 0, sizeof w->mf_part);
+    memset(w->mf_body, 0, sizeof w->mf_body);
+    w->mf_epoch = 1;
+    w->mf_dt = -1;
     for (int i = 0; i < w->def.n_bodies; i++)
         for (int j = 0; j < w->def.n_bodies; j++)
             w->rigged[i][j] = 0;
@@ -183,7 +194,7 @@ int sim_dyn_init(world *w)
             w->rigged[rd->bottom.a][rd->top.a] = 1;
         }
     }
-    return w->reach.idx && w->cpts ? 0 : SIM_ENOMEM;
+    return w->reach.idx && w->cpts && w->mf_obst ? 0 : SIM_ENOMEM;
 }
 
 void sim_dyn_deinit(world *w)
@@ -196,6 +207,8 @@ void sim_dyn_deinit(world *w)
     w->reach.idx = NULL;
     free(w->cpts);
     w->cpts = NULL;
+    free(w->mf_obst);
+    w->mf_obst = NULL;
 }
 
 /* Half extents of a body's world-aligned bounding box: a sphere's radius for a hook, the
@@ -461,13 +474,89 @@ static void push_points(world *w, int *n, const sim_manifold *m, vec3 vo, vec3 o
     }
 }
 
+void sim_dyn_begin_step(world *w, double dt)
+{
+    w->mf_epoch++;
+    w->mf_dt = dt;
+}
+
+/* How far a point of body b can move within the step, at its speeds now (m/s). */
+static double body_reach_speed(const world *w, int b, const sim_obb *bb)
+{
+    const body_state *bs = &w->st.body[b];
+    return v3len(bs->v) + v3len(bs->w) * bb->r;
+}
+
+/* The kept face contact c of boxes a and b at their poses now: each incident point where its
+ * box has carried it, its depth under the reference face, and the midpoint, as face_contact()
+ * of contact.c puts it. */
+static int mf_replay(const sim_mf_cache *c, const sim_obb *a, const sim_obb *b, sim_manifold *m)
+{
+    const sim_obb *R = c->ref_is_a ? a : b, *I = c->ref_is_a ? b : a;
+    vec3 nref = v3scale(R->ax[c->k], c->s);
+    double hk = c->k == 0 ? R->h.x : c->k == 1 ? R->h.y : R->h.z;
+    vec3 rc = v3madd(R->c, nref, hk);
+    m->n = c->ref_is_a ? v3scale(nref, -1) : nref;
+    m->ref = c->ref_is_a ? 1 : 2;
+    m->ref_axis = c->k;
+    m->np = 0;
+    for (int i = 0; i < c->np; i++) {
+        vec3 l = c->l[i];
+        vec3 aw = v3madd(v3madd(v3madd(I->c, I->ax[0], l.x), I->ax[1], l.y), I->ax[2], l.z);
+        double depth = -v3dot(v3sub(aw, rc), nref);
+        if (depth <= 0)
+            continue;
+        m->p[m->np] = v3madd(aw, nref, 0.5 * depth);
+        m->depth[m->np] = depth;
+        m->np++;
+    }
+    return m->np;
+}
+
+/* sim_contact_box_box() of a and b, or within a step the contact it found at the first
+ * evaluation (c). A touching pair is kept when the boxes' relative travel over the step,
+ * speed times dt, stays under MF_SLIDE (speed is that bound, m/s): the kept points are
+ * material points of the incident box, so their depths are exact; only where the polygon was
+ * clipped at the reference face's sides, and a corner that would come into touch, can be off,
+ * by at most that travel, and only until the next step finds the contact afresh. Made anew
+ * each step from the step's own evaluations, so a restored state steps as the original did. */
+int sim_dyn_box_box(world *w, sim_mf_cache *c, const sim_obb *a, const sim_obb *b,
+                      double speed, sim_manifold *m)
+{
+    if (c->epoch == w->mf_epoch)
+        return c->ref_is_a < 0 ? sim_contact_box_box_edge(a, c->k / 3, b, c->k % 3, m)
+                               : mf_replay(c, a, b, m);
+    int np = sim_contact_box_box(a, b, m);
+    if (np == 0 || m->ref == 0 || !(w->mf_dt >= 0) || !(speed * w->mf_dt <= MF_SLIDE))
+        return np;
+    if (m->ref == 3) { /* an edge pair: only its axis is kept */
+        c->ref_is_a = -1;
+        c->k = m->ref_axis;
+        c->epoch = w->mf_epoch;
+        return np;
+    }
+    const sim_obb *R = m->ref == 1 ? a : b, *I = m->ref == 1 ? b : a;
+    vec3 nref = m->ref == 1 ? v3scale(m->n, -1) : m->n;
+    c->ref_is_a = m->ref == 1;
+    c->k = m->ref_axis;
+    c->s = v3dot(nref, R->ax[c->k]) > 0 ? 1.0 : -1.0;
+    c->np = np;
+    for (int i = 0; i < np; i++) {
+        vec3 d = v3sub(v3madd(m->p[i], nref, -0.5 * m->depth[i]), I->c);
+        c->l[i] = v3(v3dot(d, I->ax[0]), v3dot(d, I->ax[1]), v3dot(d, I->ax[2]));
+    }
+    c->epoch = w->mf_epoch;
+    return np;
+}
+
 /* Every point where body b touches the ground, an obstacle or a crane part, into w->cpts;
  * the parts of the vessel where the deck motion dm puts them, moving with it. */
-static int gather_contacts(world *w, int b, const sim_cand_list *cl, const sim_deck_motion *dm)
+static int gather_contacts(world *w, int b, const sim_obb *bbp, const sim_cand_list *cl,
+                           const sim_deck_motion *dm)
 {
     const body_def *bd = &w->def.bodies[b];
     const body_state *bs = &w->st.body[b];
-    sim_obb bb = body_obb(w, b);
+    sim_obb bb = *bbp;
     sim_manifold m;
     int n = 0;
     vec3 zero = v3(0, 0, 0);
@@ -485,11 +574,16 @@ static int gather_contacts(world *w, int b, const sim_cand_list *cl, const sim_d
         push_points(w, &n, &m, zero, zero, zero, fmin(bd->friction, w->def.ground_friction),
                     SIM_PCODE(SIM_P_GROUND, 0, 0), 1);
     }
+    /* A load's contacts with boxes that do not move with the deck may be kept (sim_dyn_box_box()). */
+    double speed = bd->kind == BODY_LOAD ? body_reach_speed(w, b, &bb) : 0;
     for (int c = 0; c < cl->n; c++) {
         int oi = cl->idx[c];
         int deck = w->def.obstacles[oi].on_deck && dm;
         sim_obb ob = sim_collision_obstacle_box_at(w, oi, dm);
-        if (manifold_vs_box(w, b, &bb, &ob, &m) > 0)
+        int got = bd->kind == BODY_LOAD && !w->def.obstacles[oi].on_deck
+                      ? sim_dyn_box_box(w, &w->mf_obst[b * w->def.n_obstacles + oi], &bb, &ob, speed, &m)
+                      : manifold_vs_box(w, b, &bb, &ob, &m);
+        if (got > 0)
             push_points(w, &n, &m, deck ? dm->v : zero, deck ? dm->w : zero, deck ? dm->o : zero,
                         bd->friction, SIM_PCODE(SIM_P_OBST, 0, oi),
                         w->def.obstacles[oi].kind == OBST_SUPPORT);
@@ -499,11 +593,31 @@ static int gather_contacts(world *w, int b, const sim_cand_list *cl, const sim_d
     for (int i = 0; i < w->n_pcand[b]; i++) {
         int c = w->pcand[b][i] >> 8, p = w->pcand[b][i] & 0xff;
         const sim_obb *pb = &w->parts.box[c][p];
-        if (manifold_vs_box(w, b, &bb, pb, &m) > 0)
+        int got = bd->kind == BODY_LOAD
+                      ? sim_dyn_box_box(w, &w->mf_part[b][i], &bb, pb,
+                                   speed + v3len(w->parts.v[c][p]) + v3len(w->parts.w[c][p]) * pb->r,
+                                   &m)
+                      : manifold_vs_box(w, b, &bb, pb, &m);
+        if (got > 0)
             push_points(w, &n, &m, w->parts.v[c][p], w->parts.w[c][p], pb->c, bd->friction,
                         SIM_PCODE(SIM_P_PART, c, p), 0);
     }
     return n;
+}
+
+/* The bodies' boxes of one force evaluation, each made when first asked for. */
+typedef struct {
+    sim_obb box[SIM_MAX_BODIES];
+    unsigned char ok[SIM_MAX_BODIES];
+} eval_boxes;
+
+static const sim_obb *eval_box(const world *w, eval_boxes *eb, int b)
+{
+    if (!eb->ok[b]) {
+        eb->box[b] = body_obb(w, b);
+        eb->ok[b] = 1;
+    }
+    return &eb->box[b];
 }
 
 /* Penalty force of one contact point on a body of mass m (stiffness kn, damping cn), with
@@ -577,8 +691,8 @@ static void clear_anchors(body_state *bs, int n)
     bs->n_contacts = n;
 }
 
-static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, int commit,
-                         const sim_deck_motion *dm)
+static void add_contacts(world *w, int b, eval_boxes *box, const sim_cand_list *cl, forces *F,
+                         int commit, const sim_deck_motion *dm)
 {
     const body_def *bd = &w->def.bodies[b];
     body_state *bs = &w->st.body[b];
@@ -591,7 +705,7 @@ static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, in
         }
         return;
     }
-    int np = gather_contacts(w, b, cl, dm);
+    int np = gather_contacts(w, b, eval_box(w, box, b), cl, dm);
     if (np == 0) {
         if (commit) {
             clear_anchors(bs, 0);
@@ -648,7 +762,7 @@ static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, in
 /* Bodies against each other (loads, and a hook against a load it does not carry): one
  * manifold per pair, equal and opposite forces with the pair's reduced mass, viscous
  * friction up to the Coulomb cap. Support from a load below counts in support_n. */
-static void add_body_contacts(world *w, forces *F, int commit)
+static void add_body_contacts(world *w, eval_boxes *box, forces *F, int commit)
 {
     const scenario *s = &w->def;
     for (int i = 0; i < s->n_bodies; i++)
@@ -660,7 +774,7 @@ static void add_body_contacts(world *w, forces *F, int commit)
             if (di->kind == BODY_HOOK && dj->kind == BODY_HOOK)
                 continue;
             body_state *si = &w->st.body[i], *sj = &w->st.body[j];
-            sim_obb bi = body_obb(w, i), bj = body_obb(w, j);
+            const sim_obb bi = *eval_box(w, box, i), bj = *eval_box(w, box, j);
             vec3 d = v3sub(bi.c, bj.c);
             if (v3dot(d, d) > (bi.r + bj.r) * (bi.r + bj.r))
                 continue;
@@ -672,7 +786,8 @@ static void add_body_contacts(world *w, forces *F, int commit)
                 np = sim_contact_sphere_box(bj.c, dj->half.x, &bi, &m);
                 m.n = v3scale(m.n, -1);
             } else
-                np = sim_contact_box_box(&bi, &bj, &m);
+                np = sim_dyn_box_box(w, &w->mf_body[i][j], &bi, &bj,
+                                body_reach_speed(w, i, &bi) + body_reach_speed(w, j, &bj), &m);
             if (np == 0)
                 continue;
             double mi = di->mass_kg, mj = dj->mass_kg;
@@ -781,6 +896,10 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
         wind.x += u * cos(w->st.wind.direction_rad);
         wind.y += u * sin(w->st.wind.direction_rad);
     }
+    /* The bodies' boxes, made once an evaluation when first needed, for the contacts with the
+     * ground, the obstacles, the crane parts and each other (no body moves within it). */
+    eval_boxes box;
+    memset(box.ok, 0, sizeof box.ok);
     for (int b = 0; b < s->n_bodies; b++) {
         const body_def *bd = &s->bodies[b];
         const body_state *bs = &w->st.body[b];
@@ -825,9 +944,9 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             double lim = bd->rotator_torque_nm > 0 ? bd->rotator_torque_nm : ROTATOR_TORQUE_DEFAULT;
             F->tau[b].z += sim_clamp(tq, -lim, lim);
         }
-        add_contacts(w, b, &w->cand[b], F, commit, deck_near ? &dm : NULL);
+        add_contacts(w, b, &box, &w->cand[b], F, commit, deck_near ? &dm : NULL);
     }
-    add_body_contacts(w, F, commit);
+    add_body_contacts(w, &box, F, commit);
     bridle_tops tops;
     if (w->n_bridles > 0)
         for (int b = 0; b < s->n_bodies; b++) {

@@ -257,7 +257,23 @@ typedef struct {
     int np;
     vec3 p[SIM_MANIFOLD_MAX];
     double depth[SIM_MANIFOLD_MAX];
+    /* Where the points came from (sim_contact_box_box()): 1 the first box's face ref_axis
+     * (clipped against it), 2 the second's, 3 the edge pair ref_axis = 3 ia + ib, 0 anything
+     * else. */
+    int ref, ref_axis;
 } sim_manifold;
+
+/* A contact of a box pair kept for the rest of a step (dynamics.c): the reference face (s
+ * times axis k of the first box, ref_is_a 1, or of the second, 0) and the incident box's
+ * points as fixed in its own axes from its centre; or (ref_is_a -1) the edge pair k = 3 ia +
+ * ib. epoch is w->mf_epoch when it was made; another value means none. */
+typedef struct {
+    uint64_t epoch;
+    int ref_is_a, k;
+    double s;
+    int np;
+    vec3 l[SIM_CONTACT_PER_PAIR];
+} sim_mf_cache;
 
 /* One contact point of a body, gathered before its forces are applied (dynamics.c). */
 typedef struct {
@@ -305,6 +321,14 @@ struct world {
      * part, SIM_CONTACT_PER_PAIR each), so none is ever dropped; sized by sim_dyn_init(). */
     sim_contact_pt *cpts;
     int cpts_cap;
+    /* Face contacts kept through a step (dynamics.c): per body, one per obstacle
+     * (mf_obst[b * n_obstacles + i]), per part candidate and per other body. mf_epoch
+     * counts the steps (world.c), so an entry never outlives the step that made it. */
+    sim_mf_cache *mf_obst;
+    sim_mf_cache mf_part[SIM_MAX_BODIES][SIM_MAX_CRANES * SIM_MAX_PARTS];
+    sim_mf_cache mf_body[SIM_MAX_BODIES][SIM_MAX_BODIES];
+    uint64_t mf_epoch;
+    double mf_dt; /* the step's dt; negative: keep none (world_reset()'s zero substep) */
     /* Pairs of bodies hung on each other by a sling: they do not push each other. */
     unsigned char rigged[SIM_MAX_BODIES][SIM_MAX_BODIES];
     /* Sway damping of this step (sim_dyn_sway()): per rope the coefficient across it (N s/m),
@@ -399,6 +423,15 @@ int sim_kin_ik_solve(const scenario *s, int crane, const double *q0, double t, i
 /* Allocates the contact scratch of a world whose def and grid are set; 0 or SIM_ENOMEM.
  * sim_dyn_deinit() frees it (and accepts a world whose init failed or never ran). */
 int sim_dyn_init(world *w);
+/* The contact of boxes a and b (sim_contact_box_box()), or the one c kept from earlier in
+ * the step, its depths measured again; speed bounds how fast the boxes' points move against
+ * each other (m/s), and a pair that can travel more than MF_SLIDE (dynamics.c) in
+ * the step is not kept. */
+int sim_dyn_box_box(world *w, sim_mf_cache *c, const sim_obb *a, const sim_obb *b, double speed,
+                    sim_manifold *m);
+/* Starts a step of dt: face contacts kept from before are dropped (see sim_dyn_box_box()); dt < 0
+ * keeps none through the evaluations that follow. */
+void sim_dyn_begin_step(world *w, double dt);
 void sim_dyn_deinit(world *w);
 /* The turbulent part of the wind speed at t (m/s) as the world applies it: wind.c's sum,
  * sampled at WIND_TURB_KNOT_HZ and interpolated linearly (cached in w). */
@@ -431,6 +464,10 @@ void sim_dyn_part_candidates(world *w, double dt);
 /* contact.c: contact manifolds. Each returns the number of points (0: apart), at most
  * SIM_CONTACT_PER_PAIR, and fills m (n from the first solid's partner towards it). */
 int sim_contact_box_box(const sim_obb *a, const sim_obb *b, sim_manifold *m);
+/* The edge contact of a's edges along ax[ia] and b's along ax[ib] alone (the axis
+ * sim_contact_box_box() found in m->ref 3, m->ref_axis 3 ia + ib): one point, or 0 when the
+ * boxes are apart along that axis or the edges are parallel. */
+int sim_contact_box_box_edge(const sim_obb *a, int ia, const sim_obb *b, int ib, sim_manifold *m);
 /* 1 when the boxes overlap: the same separating axes in a's frame (Gottschalk's test),
  * cheaper than sim_collision_overlap() for boxes that are close, dearer for far ones. */
 int sim_contact_overlap(const sim_obb *a, const sim_obb *b);

@@ -183,6 +183,7 @@ void world_reset(world *w)
     sim_dyn_sway(w, &k);
     /* One zero-length substep fills rope tensions and contact forces consistently. */
     sim_dyn_candidates(w, s->dt);
+    sim_dyn_begin_step(w, -1);
     sim_dyn_substep(w, &k, &k, 0.0);
     sim_dyn_slack_lengths(w, &k);
     sim_chart_lmi_start(w);
@@ -536,6 +537,8 @@ void world_step(world *w, const world_inputs *in, double dt)
     sim_dyn_candidates(w, dt);
     sim_dyn_sway(w, k0);
     int n = sim_dyn_substeps(w, k0, dt);
+    /* Contacts are kept from one substep to the next; a step of one substep keeps none. */
+    sim_dyn_begin_step(w, n > 1 ? dt : -1);
     double h = dt / n;
     for (int i = 0; i < n; i++) {
         actuate(w, in, h, limit_hit);

@@ -12,6 +12,10 @@
  *  - a load swinging into a structure, and into the crane's own post, is stopped by it: it
  *    never sinks in deeper than a critically damped contact spring allows, v / (omega e),
  *    with a margin of 1.5, and it swings back
+ *  - a contact kept through a step (dynamics.c, sim_dyn_box_box()) measures the depths of
+ *    the same material points of the moved box under the support's top plane (geometry,
+ *    1e-12 m), stays within the travel times the tilt of a fresh manifold's total depth, is
+ *    found afresh in the next step, and a pair moving faster than MF_SLIDE a step is not kept
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -189,6 +193,93 @@ static void test_two_crossing_edges_touch_in_one_point_at_the_geometric_depth(vo
     assert_int_equal(sim_contact_box_box(&upper, &lower, &m), 0);
 }
 
+/* A box of half extents h at c, turned by q. */
+static sim_obb box_at(vec3 c, quat q, vec3 h)
+{
+    sim_obb b;
+    b.c = c;
+    b.ax[0] = qrot(q, v3(1, 0, 0));
+    b.ax[1] = qrot(q, v3(0, 1, 0));
+    b.ax[2] = qrot(q, v3(0, 0, 1));
+    b.h = h;
+    b.r = v3len(h);
+    return b;
+}
+
+static void test_a_contact_kept_through_a_step_measures_its_depths_again(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    fx_body(s, BODY_LOAD, 1000, v3(0.5, 0.5, 0.5), v3(0, 0, 5));
+    world *w = world_create(s);
+    assert_non_null(w);
+    double dt = s->dt;
+    /* A 2 m beam across a 1 m pier (top at z = 0.5), 1 cm into it: clipped at the pier's two
+     * sides along x, so two of its four points are not corners of either box. */
+    sim_obb pier = box_at(v3(0, 0, 0), qident(), v3(0.5, 0.5, 0.5));
+    vec3 hb = v3(1.0, 0.2, 0.15);
+    quat q0 = qident();
+    vec3 c0 = v3(0.3, 0.1, 0.5 + 0.15 - 0.01);
+    sim_obb beam = box_at(c0, q0, hb);
+    sim_dyn_begin_step(w, dt);
+    sim_mf_cache kept;
+    memset(&kept, 0, sizeof kept);
+    sim_manifold m0, mk, mf;
+    /* 0.5 m/s: 4 mm a step, under MF_SLIDE. */
+    int n0 = sim_dyn_box_box(w, &kept, &beam, &pier, 0.5, &m0);
+    assert_int_equal(n0, 4);
+    assert_int_equal(kept.epoch, w->mf_epoch);
+    /* The beam's bottom points as fixed in it: the incident points under the midpoints. */
+    vec3 local[4];
+    for (int i = 0; i < n0; i++)
+        local[i] = qrotinv(q0, v3sub(v3madd(m0.p[i], v3(0, 0, 1), -0.5 * m0.depth[i]), c0));
+    /* Later in the step: 3 mm along x, 2 mm down and 2 mrad of tilt about y. */
+    quat q1 = qmul(qaxis(v3(0, 1, 0), 0.002), q0);
+    vec3 c1 = v3add(c0, v3(0.003, -0.001, -0.002));
+    sim_obb moved = box_at(c1, q1, hb);
+    int nk = sim_dyn_box_box(w, &kept, &moved, &pier, 0.5, &mk);
+    int nf = sim_contact_box_box(&moved, &pier, &mf);
+    printf("kept contact: %d points, fresh %d; depths", nk, nf);
+    assert_int_equal(nk, 4);
+    assert_int_equal(nf, 4);
+    double sum_k = 0, sum_f = 0;
+    for (int i = 0; i < nk; i++) {
+        vec3 a = v3add(c1, qrot(q1, local[i])); /* the same material point, moved */
+        double depth = 0.5 - a.z;
+        printf(" %.6f (geometry %.6f)", mk.depth[i], depth);
+        assert_near(mk.depth[i], depth, 1e-12);
+        assert_near(mk.p[i].z, a.z + 0.5 * depth, 1e-12);
+        sum_k += mk.depth[i];
+        sum_f += mf.depth[i];
+    }
+    printf("; sums kept %.7f fresh %.7f m\n", sum_k, sum_f);
+    assert_near(mk.n.z, 1.0, 1e-12);
+    /* The clipped points slid with the beam by at most 3.2 mm, on a 2 mrad slope. */
+    assert_near(sum_k, sum_f, 4 * 0.0032 * 0.002);
+    /* The next step finds the contact afresh. */
+    sim_dyn_begin_step(w, dt);
+    nk = sim_dyn_box_box(w, &kept, &moved, &pier, 0.5, &mk);
+    assert_int_equal(nk, nf);
+    for (int i = 0; i < nk; i++) {
+        assert_memory_equal(&mk.depth[i], &mf.depth[i], sizeof(double));
+        assert_memory_equal(&mk.p[i], &mf.p[i], sizeof(vec3));
+    }
+    /* 5 m/s, 4 cm a step: not kept, so every evaluation is a fresh one. */
+    sim_dyn_begin_step(w, dt);
+    memset(&kept, 0, sizeof kept);
+    sim_dyn_box_box(w, &kept, &beam, &pier, 5.0, &m0);
+    assert_int_not_equal(kept.epoch, w->mf_epoch);
+    nk = sim_dyn_box_box(w, &kept, &moved, &pier, 5.0, &mk);
+    assert_int_equal(nk, nf);
+    for (int i = 0; i < nk; i++) {
+        assert_memory_equal(&mk.depth[i], &mf.depth[i], sizeof(double));
+        assert_memory_equal(&mk.p[i], &mf.p[i], sizeof(vec3));
+    }
+    world_destroy(w);
+    free(s);
+}
+
 /* Deepest overlap of the load's box with box ob at the current state (0 when apart). */
 static double overlap(const world *w, int b, const sim_obb *ob)
 {
@@ -279,6 +370,7 @@ int main(void)
         cmocka_unit_test(test_the_s4_module_rests_on_its_narrower_trailer_bed),
         cmocka_unit_test(test_a_box_on_a_box_presses_with_its_weight),
         cmocka_unit_test(test_two_crossing_edges_touch_in_one_point_at_the_geometric_depth),
+        cmocka_unit_test(test_a_contact_kept_through_a_step_measures_its_depths_again),
         cmocka_unit_test(test_a_swinging_load_is_stopped_by_a_structure),
         cmocka_unit_test(test_a_swinging_load_is_stopped_by_the_cranes_own_post),
     };
