@@ -14,12 +14,12 @@
  * springs at the load's corners and the hook's sphere, critically damped, with sticking
  * friction anchors so that a resting load neither jitters nor creeps.
  *
- * A load at rest on the ground or on static supports, with nothing that could reach it within
- * the step, sleeps through the step (sim_dyn_sleep()): it is neither integrated nor evaluated,
- * and keeps its state bit for bit. The rule is a function of the state at the step's start,
- * so it is deterministic; the substep count still counts it, so the bodies that are awake
- * move exactly as they would if it were awake too (nothing reaches it, so nothing it does
- * can reach them).
+ * A load or hook at rest on the ground or on static supports, or hung from a crane that holds
+ * still, with nothing that could reach it within the step, sleeps through the step
+ * (sim_dyn_sleep()): it is neither integrated nor evaluated, and keeps its state bit for bit.
+ * The rule is a function of the state and the step's levers at its start, so it is
+ * deterministic; the substep count still counts it, so the bodies that are awake move exactly
+ * as they would if it were awake too (nothing reaches it, so nothing it does can reach them).
  */
 #include "sim_local.h"
 
@@ -31,10 +31,11 @@
  * drive whose scenario gives none. */
 #define ROTATOR_OMEGA 30.0
 #define ROTATOR_TORQUE_DEFAULT 50000.0
-/* Sleeping (sim_dyn_sleep()): a load sleeps when its points move slower than SLEEP_SPEED, its
+/* Sleeping (sim_dyn_sleep()): a body sleeps when its points move slower than SLEEP_SPEED, its
  * net force and torque are under SLEEP_FORCE of its weight (times its half diagonal), and
  * nothing can come within SLEEP_GAP of it during the step; the drag of the strongest wind
- * the step can bring must be under SLEEP_FORCE of what friction holds. */
+ * the step can bring must be under SLEEP_FORCE of what friction holds (zero for a body that
+ * only ropes hold). */
 #define SLEEP_SPEED 1e-4 /* m/s */
 #define SLEEP_FORCE 1e-3
 #define SLEEP_GAP 0.1 /* m */
@@ -309,29 +310,56 @@ static vec3 sleep_extent(const world *w, int j, vec3 *ext, unsigned char *ext_ok
     return ext[j];
 }
 
-static int can_sleep(world *w, int b, double dt, vec3 *ext, unsigned char *ext_ok)
+/* Does sling r between two bodies stay slack through a step of dt, whatever its end `other`
+ * (on body os) does at its speeds now? Longer than its span by SLEEP_GAP and twice that
+ * end's travel in the step. */
+static int slack_stays(const world *w, int r, const body_state *os, const rope_end *other,
+                       double dt)
+{
+    const rope_def *rd = &w->def.ropes[r];
+    double travel = 2.0 * dt * (v3len(os->v) + v3len(os->w) * v3len(other->point));
+    double l = v3len(v3sub(body_point_world(w, rd->top.a, rd->top.point),
+                           body_point_world(w, rd->bottom.a, rd->bottom.point)));
+    return rope_length0(w, r) - l > SLEEP_GAP + travel;
+}
+
+/* Can body b sleep through a step of dt, as far as it alone goes? See sim_dyn_sleep(): all
+ * but its ropes to other bodies, which need[b] marks for the second pass. */
+static int can_sleep(world *w, int b, double dt, const unsigned char *still, int any_still,
+                     vec3 *ext, unsigned char *ext_ok, unsigned char *need)
 {
     const scenario *s = &w->def;
     const body_def *bd = &s->bodies[b];
     const body_state *bs = &w->st.body[b];
     double hl = v3len(bd->half), mg = bd->mass_kg * s->gravity;
-    /* At rest on the ground or on supports (their friction anchors hold it), in balance. */
-    if (!is_load(w, b) || bs->n_contacts == 0 || !(mg > 0) || !(bd->friction > 0))
+    need[b] = 0;
+    /* Held by friction, or possibly hung from a crane that holds still (which is what a body
+     * in balance without contacts hangs from): the common case of a load in the air under a
+     * moving crane is decided here. */
+    int held = bs->n_contacts > 0 && bd->friction > 0;
+    if (!(mg > 0) || (!held && !any_still))
         return 0;
+    /* At rest and in balance: on the ground or on supports, their friction anchors holding it,
+     * or hung on ropes that hold still. */
     if (!(v3len(bs->v) <= SLEEP_SPEED && v3len(bs->w) * hl <= SLEEP_SPEED &&
           v3len(bs->f) <= SLEEP_FORCE * mg && v3len(bs->tau) <= SLEEP_FORCE * mg * hl))
         return 0;
     /* No crane part within the step's reach (the candidates' margin covers a part's travel). */
     if (w->n_pcand[b] > 0)
         return 0;
-    /* Wind that could move it: the drag of the strongest wind on its largest projected area. */
+    /* Wind that could move it: the drag of the strongest wind on its largest projected area,
+     * against what friction holds; a body that friction does not hold swings in any wind. */
     double u = wind_bound(&w->st.wind);
-    double area =
-        4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z + bd->half.x * bd->half.y);
-    if (0.5 * w->st.wind.air_density * bd->drag_cd * area * u * u > SLEEP_FORCE * bd->friction * mg)
+    double area = bd->kind == BODY_HOOK ? M_PI * bd->half.x * bd->half.x
+                                        : 4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z +
+                                                 bd->half.x * bd->half.y);
+    double drag = 0.5 * w->st.wind.air_density * bd->drag_cd * area * u * u;
+    if (held ? drag > SLEEP_FORCE * bd->friction * mg : drag > 0)
         return 0;
-    /* Every rope on it stays slack through the step: off the hook, or hung from a body (not a
-     * crane tip, whose motion is not known yet) that cannot close the slack within the step. */
+    /* Every rope on it stays as it is through the step: off the hook; hung from a crane tip
+     * that holds still (its crane's axes at rest and commanded to stay, nothing moving it);
+     * or to a body that cannot close the slack within the step (not a crane tip's, whose
+     * motion is not known yet), or that sleeps too (the second pass). */
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_def *rd = &s->ropes[r];
         int top = rd->top.kind == END_BODY && rd->top.a == b;
@@ -339,14 +367,16 @@ static int can_sleep(world *w, int b, double dt, vec3 *ext, unsigned char *ext_o
         if ((!top && !bottom) || w->st.rope[r].off_hook)
             continue;
         const rope_end *other = top ? &rd->bottom : &rd->top;
-        if (other->kind != END_BODY || rd->kind == ROPE_HOIST)
+        if (other->kind == END_TIP) {
+            if (!still[other->a])
+                return 0;
+            continue;
+        }
+        if (rd->kind == ROPE_HOIST && !(rd->crane >= 0 && still[rd->crane]))
             return 0;
         const body_state *os = &w->st.body[other->a];
-        double travel = 2.0 * dt * (v3len(os->v) + v3len(os->w) * v3len(other->point));
-        double l = v3len(v3sub(body_point_world(w, rd->top.a, rd->top.point),
-                               body_point_world(w, rd->bottom.a, rd->bottom.point)));
-        if (!(rope_length0(w, r) - l > SLEEP_GAP + travel))
-            return 0;
+        if (!slack_stays(w, r, os, other, dt))
+            need[b] = 1; /* taut, or may go taut: only if that body sleeps too */
     }
     /* No other body (but those slung to it, which never push it) can come within SLEEP_GAP:
      * their boxes, grown by twice their travel in the step (a turn moves a point by at most
@@ -374,13 +404,47 @@ static int can_sleep(world *w, int b, double dt, vec3 *ext, unsigned char *ext_o
     return 1;
 }
 
-int sim_dyn_sleep(world *w, double dt)
+/* The second pass of sim_dyn_sleep(): body b, which passed can_sleep(), keeps its rope to
+ * another body only if that body cannot pull it (the slack stays) or sleeps too. */
+static int ropes_rest(const world *w, int b, double dt, const unsigned char *asleep)
 {
-    int n = 0;
+    const scenario *s = &w->def;
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        if (rd->top.kind != END_BODY || rd->bottom.kind != END_BODY || w->st.rope[r].off_hook)
+            continue;
+        int o = rd->top.a == b ? rd->bottom.a : rd->bottom.a == b ? rd->top.a : -1;
+        if (o < 0 || asleep[o])
+            continue;
+        const rope_end *other = rd->top.a == b ? &rd->bottom : &rd->top;
+        if (!slack_stays(w, r, &w->st.body[o], other, dt))
+            return 0;
+    }
+    return 1;
+}
+
+int sim_dyn_sleep(world *w, double dt, const unsigned char *still)
+{
+    int n = 0, nb = w->def.n_bodies;
     vec3 ext[SIM_MAX_BODIES];
-    unsigned char ext_ok[SIM_MAX_BODIES] = {0};
-    for (int b = 0; b < w->def.n_bodies; b++) {
-        w->asleep[b] = (unsigned char)can_sleep(w, b, dt, ext, ext_ok);
+    unsigned char ext_ok[SIM_MAX_BODIES] = {0}, need[SIM_MAX_BODIES];
+    int any_still = 0;
+    for (int c = 0; c < w->def.n_cranes; c++)
+        any_still |= still[c];
+    for (int b = 0; b < nb; b++)
+        w->asleep[b] = (unsigned char)can_sleep(w, b, dt, still, any_still, ext, ext_ok, need);
+    /* A hook and the load on its taut slings sleep together or not at all: wake, until none
+     * changes, each whose rope to a body that is awake could pull it (a fixed point, in
+     * index order, so a function of the state). */
+    for (int changed = 1; changed;) {
+        changed = 0;
+        for (int b = 0; b < nb; b++)
+            if (w->asleep[b] && need[b] && !ropes_rest(w, b, dt, w->asleep)) {
+                w->asleep[b] = 0;
+                changed = 1;
+            }
+    }
+    for (int b = 0; b < nb; b++) {
         if (w->asleep[b]) {
             /* A sleeping body is at rest (it was moving slower than SLEEP_SPEED). */
             w->st.body[b].v = v3(0, 0, 0);

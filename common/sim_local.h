@@ -364,9 +364,10 @@ struct world {
     vec3 part_c_prev[SIM_MAX_CRANES][SIM_MAX_PARTS];          /* box centres a substep before */
     int n_parts_total;
     /* Bodies that sleep through this step (sim_dyn_sleep(), at its start): at rest on the
-     * ground or static supports with nothing that could reach them within the step, so they
-     * are neither integrated nor evaluated. A function of the state alone, made afresh every
-     * step, so a restored state sleeps the same bodies. */
+     * ground or static supports, or hung from a crane that holds still, with nothing that
+     * could reach them within the step, so they are neither integrated nor evaluated. A
+     * function of the state and the step's levers, made afresh every step, so a restored
+     * state sleeps the same bodies. */
     unsigned char asleep[SIM_MAX_BODIES];
     /* The bodies' poses at the last collision update (collision.c), so a sleeping load that
      * has not moved since and touched nothing then is not tested again; coll_valid is
@@ -441,9 +442,10 @@ void sim_dyn_substep(world *w, const sim_kin *k0, const sim_kin *k1, double h);
  * nothing): measured at k, the tips of the step's end, with tension 0 and slack. */
 void sim_dyn_slack_lengths(world *w, const sim_kin *k);
 /* Marks the bodies that sleep through the coming step of dt (w->asleep) and brings them to
- * rest (v = w = 0); needs the step's part candidates (sim_dyn_part_candidates()). Returns
- * how many sleep. */
-int sim_dyn_sleep(world *w, double dt);
+ * rest (v = w = 0); needs the step's part candidates (sim_dyn_part_candidates()) and, per
+ * crane, whether it holds still through the step (still[c], world.c), which lets a hook
+ * hung from it, and the load on the hook, sleep. Returns how many sleep. */
+int sim_dyn_sleep(world *w, double dt, const unsigned char *still);
 /* The obstacles each body that is awake can touch within the coming step of dt (w->cand),
  * in index order; after sim_dyn_sleep(). */
 void sim_dyn_candidates(world *w, double dt);

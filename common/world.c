@@ -502,6 +502,30 @@ static void rigging_update(world *w)
     }
 }
 
+/* Does crane c hold still through the coming step with these inputs? Every axis at rest and
+ * its lever at zero (or the halt switch on), no prescribed profile driving one, and not on
+ * a moving deck: then actuate() leaves its axes, and so its tips and parts, where they are. */
+static int crane_still(const world *w, int c, const world_inputs *in)
+{
+    const scenario *s = &w->def;
+    const crane_def *cd = &s->cranes[c];
+    const crane_state *cs = &w->st.crane[c];
+    if (cd->on_deck && s->deck.enabled)
+        return 0;
+    for (int i = 0; i < s->n_profiles; i++)
+        if (s->profiles[i].enabled && s->profiles[i].crane == c)
+            return 0;
+    int halt = (in->crane[c].switches & SIM_SW_HALT) != 0;
+    for (int a = 0; a < cd->n_axes; a++) {
+        double lever = in->crane[c].lever[a];
+        if (!isfinite(lever) || halt)
+            lever = 0;
+        if (cs->qd[a] != 0 || lever != 0)
+            return 0;
+    }
+    return 1;
+}
+
 void world_step(world *w, const world_inputs *in, double dt)
 {
     sim_event_clear(&w->events);
@@ -533,7 +557,10 @@ void world_step(world *w, const world_inputs *in, double dt)
         for (int p = 0; p < s->cranes[c].n_parts; p++)
             w->parts.v[c][p] = v3(0, 0, 0); /* parts_motion() sets it after each substep */
     sim_dyn_part_candidates(w, dt);
-    sim_dyn_sleep(w, dt);
+    unsigned char still[SIM_MAX_CRANES];
+    for (int c = 0; c < s->n_cranes; c++)
+        still[c] = (unsigned char)crane_still(w, c, in);
+    sim_dyn_sleep(w, dt, still);
     sim_dyn_candidates(w, dt);
     sim_dyn_sway(w, k0);
     int n = sim_dyn_substeps(w, k0, dt);

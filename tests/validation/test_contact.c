@@ -10,6 +10,15 @@
  *    weight (+-1 %); it wakes when its sling goes taut (lifted, the sling stretched at
  *    lift-off no more than twice its static stretch) and when another load slides into it
  *    (pushed, never passed through)
+ *  - a hook and the load on its taut slings, hung from a crane that holds still, sleep
+ *    together bit for bit (the legs carrying m g, +-0.5 %); a lever wakes both in that step
+ *  - a sleeping load wakes before a hook lowered onto it touches it, within the rule's gap
+ *    (0.1 m plus twice the hook's travel in the step), and is pressed by it
+ *  - a sleeping load wakes before a slewing crane part reaches it (within its 0.5 m margin)
+ *    and is pushed by it
+ *  - wind: a load on the ground sleeps under 0.9 of the documented limit (the drag of the
+ *    wind on its three face areas, 4 (hy hz + hx hz + hx hy), under 0.1 % of mu m g) and
+ *    never at 1.1 of it; a hook and load hung from a still crane never sleep in any wind
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -23,6 +32,11 @@
 #include <string.h>
 
 #include "../support/fixtures.h"
+#include "sim_local.h"
+
+/* dynamics.c's sleeping rule (SLEEP_FORCE, SLEEP_GAP), as docs/architecture.md states it. */
+#define RULE_FORCE 1e-3
+#define RULE_GAP 0.1
 
 static void test_a_load_set_on_the_ground_rests_within_1_mm_for_60_s(void **state)
 {
@@ -339,6 +353,228 @@ static void test_a_sleeping_load_wakes_when_another_slides_into_it(void **state)
     free(s);
 }
 
+/* A 400 kg hook 10 m under a still tower crane's trolley and a 4 t load 4 m under it on
+ * four taut slings (prestretched to hold it), no damping of any kind. */
+static world *hung_world(scenario *s, double wind, int *h_out, int *b_out)
+{
+    fx_defaults(s);
+    s->ground_z = 0;
+    fx_tower_crane(s, 40, 20);
+    int h = fx_body(s, BODY_HOOK, 400, v3(0.3, 0, 0), v3(0, 20, 30));
+    int b = fx_body(s, BODY_LOAD, 4000, v3(1.5, 0.6, 0.4), v3(0, 20, 25.6));
+    fx_hoist_rope(s, 0, 2, h, v3(0, 0, 0), v3(0, 20, 40), fx_wire_ea(0.02));
+    for (int i = 0; i < 4; i++) {
+        vec3 corner = {(i & 1) ? 1.5 : -1.5, (i & 2) ? 0.6 : -0.6, 0.4};
+        fx_rope(s, ROPE_SLING, fx_at(h, v3(0, 0, 0)), fx_at(b, corner), fx_wire_ea(0.02));
+    }
+    s->wind.speed_mps = wind;
+    *h_out = h;
+    *b_out = b;
+    return world_create(s);
+}
+
+static void test_a_hook_and_its_load_sleep_under_a_still_crane(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    int h, b;
+    world *w = hung_world(s, 0, &h, &b);
+    assert_non_null(w);
+    world_inputs in = {0};
+    for (int i = 0; i < fx_steps(s, 1); i++)
+        world_step(w, &in, s->dt);
+    world_state before = *world_get_state(w);
+    for (int i = 0; i < fx_steps(s, 10); i++)
+        world_step(w, &in, s->dt);
+    const world_state *st = world_get_state(w);
+    double legs = 0;
+    for (int r = 1; r <= 4; r++)
+        legs += st->rope[r].tension_n * (st->body[h].x.z - st->body[b].x.z - 0.4) /
+                st->rope[r].length_m;
+    double mg = 4000 * s->gravity;
+    printf("hung and asleep: hook %d, load %d; legs carry %.1f N vertically (m g %.1f N); "
+           "hook moved %.3g m, load %.3g m in 10 s\n",
+           w->asleep[h], w->asleep[b], legs, mg, fx_dist(st->body[h].x, before.body[h].x),
+           fx_dist(st->body[b].x, before.body[b].x));
+    assert_int_equal(w->asleep[h], 1);
+    assert_int_equal(w->asleep[b], 1);
+    assert_int_equal(memcmp(&before.body[h], &st->body[h], sizeof before.body[h]), 0);
+    assert_int_equal(memcmp(&before.body[b], &st->body[b], sizeof before.body[b]), 0);
+    assert_near(legs, mg, 0.005 * mg);
+    /* The slew lever: the crane moves in this step, so both wake in it and move. */
+    in.crane[0].lever[0] = 0.5;
+    world_step(w, &in, s->dt);
+    assert_int_equal(w->asleep[h], 0);
+    assert_int_equal(w->asleep[b], 0);
+    for (int i = 0; i < fx_steps(s, 1); i++)
+        world_step(w, &in, s->dt);
+    printf("slewed 1 s: hook moved %.3f m, load %.3f m\n",
+           fx_dist(world_get_state(w)->body[h].x, before.body[h].x),
+           fx_dist(world_get_state(w)->body[b].x, before.body[b].x));
+    assert_gt(fx_dist(world_get_state(w)->body[h].x, before.body[h].x), 0.01);
+    assert_gt(fx_dist(world_get_state(w)->body[b].x, before.body[b].x), 0.001);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_a_hung_hook_and_load_stay_awake_in_any_wind(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    int h, b;
+    world *w = hung_world(s, 0.05, &h, &b);
+    assert_non_null(w);
+    world_inputs in = {0};
+    int slept = 0;
+    for (int i = 0; i < fx_steps(s, 5); i++) {
+        world_step(w, &in, s->dt);
+        slept += w->asleep[h] + w->asleep[b];
+    }
+    printf("hung in a 0.05 m/s wind: %d body-steps asleep of %d\n", slept, 2 * fx_steps(s, 5));
+    assert_int_equal(slept, 0);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_a_sleeping_load_wakes_before_a_hook_lowered_onto_it(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    s->ground_z = 0;
+    int c = fx_tower_crane(s, 40, 20);
+    int b = fx_body(s, BODY_LOAD, 4000, v3(1.5, 0.6, 0.4), v3(0, 20, 0.4));
+    int h = fx_body(s, BODY_HOOK, 400, v3(0.3, 0, 0), v3(0, 20, 4.0));
+    fx_hoist_rope(s, c, 2, h, v3(0, 0, 0), v3(0, 20, 40), fx_wire_ea(0.02));
+    world *w = world_create(s);
+    assert_non_null(w);
+    world_inputs in = {0};
+    for (int i = 0; i < fx_steps(s, 3); i++)
+        world_step(w, &in, s->dt);
+    assert_int_equal(w->asleep[b], 1);
+    double support0 = world_get_state(w)->body[b].support_n;
+    /* Lower the hook at 0.5 m/s onto the load's top (z 0.8 m). */
+    in.crane[c].lever[2] = 0.5;
+    double gap_wake = -1, travel = 0;
+    while (world_get_state(w)->t < 12.0) {
+        const world_state *st = world_get_state(w);
+        double gap = st->body[h].x.z - 0.3 - 0.8, v = fx_dist(st->body[h].v, v3(0, 0, 0));
+        world_step(w, &in, s->dt);
+        if (gap_wake < 0 && !w->asleep[b]) {
+            gap_wake = gap;
+            travel = 2.0 * s->dt * v;
+        }
+    }
+    const body_state *bs = &world_get_state(w)->body[b];
+    printf("hook lowered onto a sleeping load: woken %.4f m above it (rule %.4f m); support "
+           "%.0f N before, %.0f N with the hook on it\n",
+           gap_wake, RULE_GAP + travel, support0, bs->support_n);
+    assert_gt(gap_wake, 0.0);
+    assert_lt(gap_wake, RULE_GAP + travel + 1e-9);
+    assert_gt(bs->support_n, support0 + 100 * s->gravity);
+    world_destroy(w);
+    free(s);
+}
+
+static void test_a_sleeping_load_wakes_before_a_slewing_crane_part_reaches_it(void **state)
+{
+    (void)state;
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    s->ground_z = 0;
+    int c = fx_tower_crane(s, 1.0, 5);
+    crane_def *cd = &s->cranes[c];
+    /* A 2 m cube on the slewing frame, its foot on the ground, 8 m out. */
+    part_def *pd = &cd->parts[cd->n_parts++];
+    memset(pd, 0, sizeof *pd);
+    snprintf(pd->id, sizeof pd->id, "arm");
+    pd->kind = PART_STRUCTURE;
+    pd->frame = 0;
+    pd->half = v3(1, 1, 1);
+    world *probe = world_create(s);
+    assert_non_null(probe);
+    /* Where frame 0 puts a point 8 m out along its y axis at the ground, at slew 0. */
+    xform f0 = sim_kin_frame(&probe->def, c, probe->st.crane[c].q, 0, 0);
+    world_destroy(probe);
+    vec3 out = xrotv(&f0, v3(0, 8, 0));
+    pd->center = v3(0, 8, 1.0 - f0.p.z); /* frame 0's z is the slew axis, up */
+    double r = sqrt(out.x * out.x + out.y * out.y), a0 = atan2(out.y, out.x);
+    /* The load 40 degrees ahead on the same circle (the slew lever turns it positively). */
+    int b = fx_body(s, BODY_LOAD, 2000, v3(0.5, 0.5, 0.5),
+                    v3(r * cos(a0 + 0.7), r * sin(a0 + 0.7), 0.5));
+    world *w = world_create(s);
+    assert_non_null(w);
+    world_inputs in = {0};
+    for (int i = 0; i < fx_steps(s, 3); i++)
+        world_step(w, &in, s->dt);
+    assert_int_equal(w->asleep[b], 1);
+    vec3 x0 = world_get_state(w)->body[b].x;
+    in.crane[c].lever[0] = 1.0;
+    int touched_asleep = 0, woke = 0;
+    double gap_wake = -1;
+    while (world_get_state(w)->t < 12.0) {
+        world_step(w, &in, s->dt);
+        const body_state *bs = &world_get_state(w)->body[b];
+        sim_obb lb = sim_collision_body_box(&s->bodies[b], bs->x, bs->q);
+        sim_manifold m;
+        int touching = sim_contact_box_box(&lb, &w->parts.box[c][0], &m) > 0;
+        if (!woke && !w->asleep[b]) {
+            woke = 1;
+            gap_wake = fx_dist(lb.c, w->parts.box[c][0].c);
+        }
+        touched_asleep += touching && w->asleep[b];
+    }
+    double pushed = fx_dist(world_get_state(w)->body[b].x, x0);
+    printf("slewing part: woken with the centres %.3f m apart, steps touching it asleep %d, "
+           "pushed %.3f m\n",
+           gap_wake, touched_asleep, pushed);
+    assert_int_equal(woke, 1);
+    assert_int_equal(touched_asleep, 0);
+    assert_gt(pushed, 0.1);
+    world_destroy(w);
+    free(s);
+}
+
+/* A 4 t load, 3 x 1.2 x 0.8 m, on the ground in a steady wind of `frac` of the sleeping
+ * rule's limit; returns the body-steps it slept in 5 s after 3 s to settle. */
+static int sleeps_in_wind(double frac, double *u_limit)
+{
+    scenario *s = calloc(1, sizeof *s);
+    fx_defaults(s);
+    s->ground_z = 0;
+    int b = fx_body(s, BODY_LOAD, 4000, v3(1.5, 0.6, 0.4), v3(0, 0, 0.4));
+    const body_def *bd = &s->bodies[b];
+    double area = 4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z +
+                         bd->half.x * bd->half.y);
+    double mg = bd->mass_kg * s->gravity;
+    double u = sqrt(RULE_FORCE * bd->friction * mg / (0.5 * s->wind.air_density * bd->drag_cd * area));
+    *u_limit = u;
+    s->wind.speed_mps = frac * u;
+    world *w = world_create(s);
+    world_inputs in = {0};
+    for (int i = 0; i < fx_steps(s, 3); i++)
+        world_step(w, &in, s->dt);
+    int slept = 0;
+    for (int i = 0; i < fx_steps(s, 5); i++) {
+        world_step(w, &in, s->dt);
+        slept += w->asleep[b];
+    }
+    world_destroy(w);
+    free(s);
+    return slept;
+}
+
+static void test_a_load_on_the_ground_sleeps_only_in_wind_under_its_rule(void **state)
+{
+    (void)state;
+    double u;
+    int under = sleeps_in_wind(0.9, &u), over = sleeps_in_wind(1.1, &u);
+    printf("wind limit %.3f m/s: asleep %d of 600 steps at 0.9 of it, %d at 1.1\n", u, under,
+           over);
+    assert_int_equal(under, 600); /* 5 s at 1/120 s */
+    assert_int_equal(over, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -350,6 +586,11 @@ int main(void)
         cmocka_unit_test(test_a_load_at_rest_sleeps_bit_for_bit_on_its_supports),
         cmocka_unit_test(test_a_sleeping_load_wakes_when_its_sling_goes_taut),
         cmocka_unit_test(test_a_sleeping_load_wakes_when_another_slides_into_it),
+        cmocka_unit_test(test_a_hook_and_its_load_sleep_under_a_still_crane),
+        cmocka_unit_test(test_a_hung_hook_and_load_stay_awake_in_any_wind),
+        cmocka_unit_test(test_a_sleeping_load_wakes_before_a_hook_lowered_onto_it),
+        cmocka_unit_test(test_a_sleeping_load_wakes_before_a_slewing_crane_part_reaches_it),
+        cmocka_unit_test(test_a_load_on_the_ground_sleeps_only_in_wind_under_its_rule),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
