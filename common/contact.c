@@ -323,10 +323,17 @@ int sim_contact_box_box(const sim_obb *a, const sim_obb *b, sim_manifold *m)
             double ra = ha[i1] * AR[i2][j] + ha[i2] * AR[i1][j];
             double rb = hb[j1] * AR[i][j2] + hb[j2] * AR[i][j1];
             double tl = t[i2] * R[i1][j] - t[i1] * R[i2][j];
-            double inv = 1.0 / sqrt(l2);
-            double pen = (ra + rb - fabs(tl)) * inv;
-            if (pen < 0)
+            /* pen = num / |L|: its sign is num's, and it can win only when num^2 < thr^2 |L|^2,
+             * so the root and the division are taken for a winner alone. */
+            double num = ra + rb - fabs(tl);
+            if (num < 0)
                 return 0;
+            double thr = 0.95 * face_best - 1e-5;
+            if (best < thr)
+                thr = best;
+            if (!(thr > 0) || !(num * num < thr * thr * l2))
+                continue;
+            double pen = num * (1.0 / sqrt(l2));
             if (pen < 0.95 * face_best - 1e-5 && pen < best) {
                 best = pen;
                 kind = 2;
