@@ -179,8 +179,8 @@ int sim_dyn_init(world *w)
         w->deck_obstacles += w->def.obstacles[i].on_deck && w->def.deck.enabled;
     w->cpts_cap = SIM_CONTACT_PER_PAIR * (1 + w->def.n_obstacles + parts);
     w->cpts = malloc(sizeof(sim_contact_pt) * (size_t)w->cpts_cap);
-    w->mf_obst = calloc((size_t)w->def.n_bodies * (size_t)w->def.n_obstacles + 1,
-                        sizeof(sim_mf_cache));
+    w->mf_obst =
+        calloc((size_t)w->def.n_bodies * (size_t)w->def.n_obstacles + 1, sizeof(sim_mf_cache));
     memset(w->mf_part, 0, sizeof w->mf_part);
     memset(w->mf_body, 0, sizeof w->mf_body);
     w->mf_epoch = 1;
@@ -350,9 +350,10 @@ static int can_sleep(world *w, int b, double dt, const unsigned char *still, int
     /* Wind that could move it: the drag of the strongest wind on its largest projected area,
      * against what friction holds; a body that friction does not hold swings in any wind. */
     double u = wind_bound(&w->st.wind);
-    double area = bd->kind == BODY_HOOK ? M_PI * bd->half.x * bd->half.x
-                                        : 4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z +
-                                                 bd->half.x * bd->half.y);
+    double area =
+        bd->kind == BODY_HOOK
+            ? M_PI * bd->half.x * bd->half.x
+            : 4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z + bd->half.x * bd->half.y);
     double drag = 0.5 * w->st.wind.air_density * bd->drag_cd * area * u * u;
     if (held ? drag > SLEEP_FORCE * bd->friction * mg : drag > 0)
         return 0;
@@ -544,11 +545,12 @@ void sim_dyn_begin_step(world *w, double dt)
     w->mf_dt = dt;
 }
 
-/* How far a point of body b can move within the step, at its speeds now (m/s). */
-static double body_reach_speed(const world *w, int b, const sim_obb *bb)
+/* A bound on how fast a point of box a (centre velocity va, angular velocity wa) moves
+ * against the point of box b where it is (vb, wb), within both boxes' spheres (m/s): two
+ * members carried side by side move little against each other. */
+static double pair_speed(vec3 va, vec3 wa, const sim_obb *a, vec3 vb, vec3 wb, const sim_obb *b)
 {
-    const body_state *bs = &w->st.body[b];
-    return v3len(bs->v) + v3len(bs->w) * bb->r;
+    return v3len(v3sub(va, vb)) + v3len(wa) * a->r + v3len(wb) * b->r;
 }
 
 /* The kept face contact c of boxes a and b at their poses now: each incident point where its
@@ -584,8 +586,8 @@ static int mf_replay(const sim_mf_cache *c, const sim_obb *a, const sim_obb *b, 
  * clipped at the reference face's sides, and a corner that would come into touch, can be off,
  * by at most that travel, and only until the next step finds the contact afresh. Made anew
  * each step from the step's own evaluations, so a restored state steps as the original did. */
-int sim_dyn_box_box(world *w, sim_mf_cache *c, const sim_obb *a, const sim_obb *b,
-                      double speed, sim_manifold *m)
+int sim_dyn_box_box(world *w, sim_mf_cache *c, const sim_obb *a, const sim_obb *b, double speed,
+                    sim_manifold *m)
 {
     if (c->epoch == w->mf_epoch)
         return c->ref_is_a < 0 ? sim_contact_box_box_edge(a, c->k / 3, b, c->k % 3, m)
@@ -638,14 +640,17 @@ static int gather_contacts(world *w, int b, const sim_obb *bbp, const sim_cand_l
         push_points(w, &n, &m, zero, zero, zero, fmin(bd->friction, w->def.ground_friction),
                     SIM_PCODE(SIM_P_GROUND, 0, 0), 1);
     }
-    /* A load's contacts with boxes that do not move with the deck may be kept (sim_dyn_box_box()). */
-    double speed = bd->kind == BODY_LOAD ? body_reach_speed(w, b, &bb) : 0;
+    /* A load's contacts with boxes that do not move with the deck may be kept (sim_dyn_box_box()).
+     */
+    vec3 zero3 = v3(0, 0, 0);
+    double speed = bd->kind == BODY_LOAD ? pair_speed(bs->v, bs->w, &bb, zero3, zero3, &bb) : 0;
     for (int c = 0; c < cl->n; c++) {
         int oi = cl->idx[c];
         int deck = w->def.obstacles[oi].on_deck && dm;
         sim_obb ob = sim_collision_obstacle_box_at(w, oi, dm);
+        sim_mf_cache *kept = &w->mf_obst[b * w->def.n_obstacles + oi];
         int got = bd->kind == BODY_LOAD && !w->def.obstacles[oi].on_deck
-                      ? sim_dyn_box_box(w, &w->mf_obst[b * w->def.n_obstacles + oi], &bb, &ob, speed, &m)
+                      ? sim_dyn_box_box(w, kept, &bb, &ob, speed, &m)
                       : manifold_vs_box(w, b, &bb, &ob, &m);
         if (got > 0)
             push_points(w, &n, &m, deck ? dm->v : zero, deck ? dm->w : zero, deck ? dm->o : zero,
@@ -657,11 +662,9 @@ static int gather_contacts(world *w, int b, const sim_obb *bbp, const sim_cand_l
     for (int i = 0; i < w->n_pcand[b]; i++) {
         int c = w->pcand[b][i] >> 8, p = w->pcand[b][i] & 0xff;
         const sim_obb *pb = &w->parts.box[c][p];
-        int got = bd->kind == BODY_LOAD
-                      ? sim_dyn_box_box(w, &w->mf_part[b][i], &bb, pb,
-                                   speed + v3len(w->parts.v[c][p]) + v3len(w->parts.w[c][p]) * pb->r,
-                                   &m)
-                      : manifold_vs_box(w, b, &bb, pb, &m);
+        double sp = pair_speed(bs->v, bs->w, &bb, w->parts.v[c][p], w->parts.w[c][p], pb);
+        int got = bd->kind == BODY_LOAD ? sim_dyn_box_box(w, &w->mf_part[b][i], &bb, pb, sp, &m)
+                                        : manifold_vs_box(w, b, &bb, pb, &m);
         if (got > 0)
             push_points(w, &n, &m, w->parts.v[c][p], w->parts.w[c][p], pb->c, bd->friction,
                         SIM_PCODE(SIM_P_PART, c, p), 0);
@@ -851,7 +854,7 @@ static void add_body_contacts(world *w, eval_boxes *box, forces *F, int commit)
                 m.n = v3scale(m.n, -1);
             } else
                 np = sim_dyn_box_box(w, &w->mf_body[i][j], &bi, &bj,
-                                body_reach_speed(w, i, &bi) + body_reach_speed(w, j, &bj), &m);
+                                     pair_speed(si->v, si->w, &bi, sj->v, sj->w, &bj), &m);
             if (np == 0)
                 continue;
             double mi = di->mass_kg, mj = dj->mass_kg;

@@ -544,10 +544,11 @@ static int sleeps_in_wind(double frac, double *u_limit)
     s->ground_z = 0;
     int b = fx_body(s, BODY_LOAD, 4000, v3(1.5, 0.6, 0.4), v3(0, 0, 0.4));
     const body_def *bd = &s->bodies[b];
-    double area = 4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z +
-                         bd->half.x * bd->half.y);
+    double area =
+        4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z + bd->half.x * bd->half.y);
     double mg = bd->mass_kg * s->gravity;
-    double u = sqrt(RULE_FORCE * bd->friction * mg / (0.5 * s->wind.air_density * bd->drag_cd * area));
+    double u =
+        sqrt(RULE_FORCE * bd->friction * mg / (0.5 * s->wind.air_density * bd->drag_cd * area));
     *u_limit = u;
     s->wind.speed_mps = frac * u;
     world *w = world_create(s);
@@ -569,8 +570,7 @@ static void test_a_load_on_the_ground_sleeps_only_in_wind_under_its_rule(void **
     (void)state;
     double u;
     int under = sleeps_in_wind(0.9, &u), over = sleeps_in_wind(1.1, &u);
-    printf("wind limit %.3f m/s: asleep %d of 600 steps at 0.9 of it, %d at 1.1\n", u, under,
-           over);
+    printf("wind limit %.3f m/s: asleep %d of 600 steps at 0.9 of it, %d at 1.1\n", u, under, over);
     assert_int_equal(under, 600); /* 5 s at 1/120 s */
     assert_int_equal(over, 0);
 }
