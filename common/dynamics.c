@@ -662,9 +662,13 @@ static int gather_contacts(world *w, int b, const sim_obb *bbp, const sim_cand_l
     for (int i = 0; i < w->n_pcand[b]; i++) {
         int c = w->pcand[b][i] >> 8, p = w->pcand[b][i] & 0xff;
         const sim_obb *pb = &w->parts.box[c][p];
-        double sp = pair_speed(bs->v, bs->w, &bb, w->parts.v[c][p], w->parts.w[c][p], pb);
-        int got = bd->kind == BODY_LOAD ? sim_dyn_box_box(w, &w->mf_part[b][i], &bb, pb, sp, &m)
-                                        : manifold_vs_box(w, b, &bb, pb, &m);
+        int got;
+        if (bd->kind == BODY_LOAD) {
+            double sp = pair_speed(bs->v, bs->w, &bb, w->parts.v[c][p], w->parts.w[c][p], pb);
+            got = sim_dyn_box_box(w, &w->mf_part[b][i], &bb, pb, sp, &m);
+        } else {
+            got = manifold_vs_box(w, b, &bb, pb, &m);
+        }
         if (got > 0)
             push_points(w, &n, &m, w->parts.v[c][p], w->parts.w[c][p], pb->c, bd->friction,
                         SIM_PCODE(SIM_P_PART, c, p), 0);
