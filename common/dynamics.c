@@ -14,12 +14,12 @@
  * springs at the load's corners and the hook's sphere, critically damped, with sticking
  * friction anchors so that a resting load neither jitters nor creeps.
  *
- * A load at rest on the ground or on static supports, with nothing that could reach it within
- * the step, sleeps through the step (sim_dyn_sleep()): it is neither integrated nor evaluated,
- * and keeps its state bit for bit. The rule is a function of the state at the step's start,
- * so it is deterministic; the substep count still counts it, so the bodies that are awake
- * move exactly as they would if it were awake too (nothing reaches it, so nothing it does
- * can reach them).
+ * A load or hook at rest on the ground or on static supports, or hung from a crane that holds
+ * still, with nothing that could reach it within the step, sleeps through the step
+ * (sim_dyn_sleep()): it is neither integrated nor evaluated, and keeps its state bit for bit.
+ * The rule is a function of the state and the step's levers at its start, so it is
+ * deterministic; the substep count still counts it, so the bodies that are awake move exactly
+ * as they would if it were awake too (nothing reaches it, so nothing it does can reach them).
  */
 #include "sim_local.h"
 
@@ -31,13 +31,19 @@
  * drive whose scenario gives none. */
 #define ROTATOR_OMEGA 30.0
 #define ROTATOR_TORQUE_DEFAULT 50000.0
-/* Sleeping (sim_dyn_sleep()): a load sleeps when its points move slower than SLEEP_SPEED, its
+/* Sleeping (sim_dyn_sleep()): a body sleeps when its points move slower than SLEEP_SPEED, its
  * net force and torque are under SLEEP_FORCE of its weight (times its half diagonal), and
  * nothing can come within SLEEP_GAP of it during the step; the drag of the strongest wind
- * the step can bring must be under SLEEP_FORCE of what friction holds. */
+ * the step can bring must be under SLEEP_FORCE of what friction holds (zero for a body that
+ * only ropes hold). */
 #define SLEEP_SPEED 1e-4 /* m/s */
 #define SLEEP_FORCE 1e-3
 #define SLEEP_GAP 0.1 /* m */
+/* A contact of two boxes whose points cannot slide or turn more than MF_SLIDE against each
+ * other within the step (at the speeds when it was found) keeps, for the step's later
+ * substeps, its reference face and its points (fixed in the incident box), or its edge pair:
+ * only the depths are measured again (sim_dyn_box_box()). */
+#define MF_SLIDE 0.01 /* m */
 
 typedef struct {
     vec3 f[SIM_MAX_BODIES];
@@ -173,6 +179,12 @@ int sim_dyn_init(world *w)
         w->deck_obstacles += w->def.obstacles[i].on_deck && w->def.deck.enabled;
     w->cpts_cap = SIM_CONTACT_PER_PAIR * (1 + w->def.n_obstacles + parts);
     w->cpts = malloc(sizeof(sim_contact_pt) * (size_t)w->cpts_cap);
+    w->mf_obst =
+        calloc((size_t)w->def.n_bodies * (size_t)w->def.n_obstacles + 1, sizeof(sim_mf_cache));
+    memset(w->mf_part, 0, sizeof w->mf_part);
+    memset(w->mf_body, 0, sizeof w->mf_body);
+    w->mf_epoch = 1;
+    w->mf_dt = -1;
     for (int i = 0; i < w->def.n_bodies; i++)
         for (int j = 0; j < w->def.n_bodies; j++)
             w->rigged[i][j] = 0;
@@ -183,7 +195,7 @@ int sim_dyn_init(world *w)
             w->rigged[rd->bottom.a][rd->top.a] = 1;
         }
     }
-    return w->reach.idx && w->cpts ? 0 : SIM_ENOMEM;
+    return w->reach.idx && w->cpts && w->mf_obst ? 0 : SIM_ENOMEM;
 }
 
 void sim_dyn_deinit(world *w)
@@ -196,6 +208,8 @@ void sim_dyn_deinit(world *w)
     w->reach.idx = NULL;
     free(w->cpts);
     w->cpts = NULL;
+    free(w->mf_obst);
+    w->mf_obst = NULL;
 }
 
 /* Half extents of a body's world-aligned bounding box: a sphere's radius for a hook, the
@@ -296,29 +310,57 @@ static vec3 sleep_extent(const world *w, int j, vec3 *ext, unsigned char *ext_ok
     return ext[j];
 }
 
-static int can_sleep(world *w, int b, double dt, vec3 *ext, unsigned char *ext_ok)
+/* Does sling r between two bodies stay slack through a step of dt, whatever its end `other`
+ * (on body os) does at its speeds now? Longer than its span by SLEEP_GAP and twice that
+ * end's travel in the step. */
+static int slack_stays(const world *w, int r, const body_state *os, const rope_end *other,
+                       double dt)
+{
+    const rope_def *rd = &w->def.ropes[r];
+    double travel = 2.0 * dt * (v3len(os->v) + v3len(os->w) * v3len(other->point));
+    double l = v3len(v3sub(body_point_world(w, rd->top.a, rd->top.point),
+                           body_point_world(w, rd->bottom.a, rd->bottom.point)));
+    return rope_length0(w, r) - l > SLEEP_GAP + travel;
+}
+
+/* Can body b sleep through a step of dt, as far as it alone goes? See sim_dyn_sleep(): all
+ * but its ropes to other bodies, which need[b] marks for the second pass. */
+static int can_sleep(world *w, int b, double dt, const unsigned char *still, int any_still,
+                     vec3 *ext, unsigned char *ext_ok, unsigned char *need)
 {
     const scenario *s = &w->def;
     const body_def *bd = &s->bodies[b];
     const body_state *bs = &w->st.body[b];
     double hl = v3len(bd->half), mg = bd->mass_kg * s->gravity;
-    /* At rest on the ground or on supports (their friction anchors hold it), in balance. */
-    if (!is_load(w, b) || bs->n_contacts == 0 || !(mg > 0) || !(bd->friction > 0))
+    need[b] = 0;
+    /* Held by friction, or possibly hung from a crane that holds still (which is what a body
+     * in balance without contacts hangs from): the common case of a load in the air under a
+     * moving crane is decided here. */
+    int held = bs->n_contacts > 0 && bd->friction > 0;
+    if (!(mg > 0) || (!held && !any_still))
         return 0;
+    /* At rest and in balance: on the ground or on supports, their friction anchors holding it,
+     * or hung on ropes that hold still. */
     if (!(v3len(bs->v) <= SLEEP_SPEED && v3len(bs->w) * hl <= SLEEP_SPEED &&
           v3len(bs->f) <= SLEEP_FORCE * mg && v3len(bs->tau) <= SLEEP_FORCE * mg * hl))
         return 0;
     /* No crane part within the step's reach (the candidates' margin covers a part's travel). */
     if (w->n_pcand[b] > 0)
         return 0;
-    /* Wind that could move it: the drag of the strongest wind on its largest projected area. */
+    /* Wind that could move it: the drag of the strongest wind on its largest projected area,
+     * against what friction holds; a body that friction does not hold swings in any wind. */
     double u = wind_bound(&w->st.wind);
     double area =
-        4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z + bd->half.x * bd->half.y);
-    if (0.5 * w->st.wind.air_density * bd->drag_cd * area * u * u > SLEEP_FORCE * bd->friction * mg)
+        bd->kind == BODY_HOOK
+            ? M_PI * bd->half.x * bd->half.x
+            : 4.0 * (bd->half.y * bd->half.z + bd->half.x * bd->half.z + bd->half.x * bd->half.y);
+    double drag = 0.5 * w->st.wind.air_density * bd->drag_cd * area * u * u;
+    if (held ? drag > SLEEP_FORCE * bd->friction * mg : drag > 0)
         return 0;
-    /* Every rope on it stays slack through the step: off the hook, or hung from a body (not a
-     * crane tip, whose motion is not known yet) that cannot close the slack within the step. */
+    /* Every rope on it stays as it is through the step: off the hook; hung from a crane tip
+     * that holds still (its crane's axes at rest and commanded to stay, nothing moving it);
+     * or to a body that cannot close the slack within the step (not a crane tip's, whose
+     * motion is not known yet), or that sleeps too (the second pass). */
     for (int r = 0; r < s->n_ropes; r++) {
         const rope_def *rd = &s->ropes[r];
         int top = rd->top.kind == END_BODY && rd->top.a == b;
@@ -326,14 +368,16 @@ static int can_sleep(world *w, int b, double dt, vec3 *ext, unsigned char *ext_o
         if ((!top && !bottom) || w->st.rope[r].off_hook)
             continue;
         const rope_end *other = top ? &rd->bottom : &rd->top;
-        if (other->kind != END_BODY || rd->kind == ROPE_HOIST)
+        if (other->kind == END_TIP) {
+            if (!still[other->a])
+                return 0;
+            continue;
+        }
+        if (rd->kind == ROPE_HOIST && !(rd->crane >= 0 && still[rd->crane]))
             return 0;
         const body_state *os = &w->st.body[other->a];
-        double travel = 2.0 * dt * (v3len(os->v) + v3len(os->w) * v3len(other->point));
-        double l = v3len(v3sub(body_point_world(w, rd->top.a, rd->top.point),
-                               body_point_world(w, rd->bottom.a, rd->bottom.point)));
-        if (!(rope_length0(w, r) - l > SLEEP_GAP + travel))
-            return 0;
+        if (!slack_stays(w, r, os, other, dt))
+            need[b] = 1; /* taut, or may go taut: only if that body sleeps too */
     }
     /* No other body (but those slung to it, which never push it) can come within SLEEP_GAP:
      * their boxes, grown by twice their travel in the step (a turn moves a point by at most
@@ -361,13 +405,47 @@ static int can_sleep(world *w, int b, double dt, vec3 *ext, unsigned char *ext_o
     return 1;
 }
 
-int sim_dyn_sleep(world *w, double dt)
+/* The second pass of sim_dyn_sleep(): body b, which passed can_sleep(), keeps its rope to
+ * another body only if that body cannot pull it (the slack stays) or sleeps too. */
+static int ropes_rest(const world *w, int b, double dt, const unsigned char *asleep)
 {
-    int n = 0;
+    const scenario *s = &w->def;
+    for (int r = 0; r < s->n_ropes; r++) {
+        const rope_def *rd = &s->ropes[r];
+        if (rd->top.kind != END_BODY || rd->bottom.kind != END_BODY || w->st.rope[r].off_hook)
+            continue;
+        int o = rd->top.a == b ? rd->bottom.a : rd->bottom.a == b ? rd->top.a : -1;
+        if (o < 0 || asleep[o])
+            continue;
+        const rope_end *other = rd->top.a == b ? &rd->bottom : &rd->top;
+        if (!slack_stays(w, r, &w->st.body[o], other, dt))
+            return 0;
+    }
+    return 1;
+}
+
+int sim_dyn_sleep(world *w, double dt, const unsigned char *still)
+{
+    int n = 0, nb = w->def.n_bodies;
     vec3 ext[SIM_MAX_BODIES];
-    unsigned char ext_ok[SIM_MAX_BODIES] = {0};
-    for (int b = 0; b < w->def.n_bodies; b++) {
-        w->asleep[b] = (unsigned char)can_sleep(w, b, dt, ext, ext_ok);
+    unsigned char ext_ok[SIM_MAX_BODIES] = {0}, need[SIM_MAX_BODIES];
+    int any_still = 0;
+    for (int c = 0; c < w->def.n_cranes; c++)
+        any_still |= still[c];
+    for (int b = 0; b < nb; b++)
+        w->asleep[b] = (unsigned char)can_sleep(w, b, dt, still, any_still, ext, ext_ok, need);
+    /* A hook and the load on its taut slings sleep together or not at all: wake, until none
+     * changes, each whose rope to a body that is awake could pull it (a fixed point, in
+     * index order, so a function of the state). */
+    for (int changed = 1; changed;) {
+        changed = 0;
+        for (int b = 0; b < nb; b++)
+            if (w->asleep[b] && need[b] && !ropes_rest(w, b, dt, w->asleep)) {
+                w->asleep[b] = 0;
+                changed = 1;
+            }
+    }
+    for (int b = 0; b < nb; b++) {
         if (w->asleep[b]) {
             /* A sleeping body is at rest (it was moving slower than SLEEP_SPEED). */
             w->st.body[b].v = v3(0, 0, 0);
@@ -461,13 +539,90 @@ static void push_points(world *w, int *n, const sim_manifold *m, vec3 vo, vec3 o
     }
 }
 
+void sim_dyn_begin_step(world *w, double dt)
+{
+    w->mf_epoch++;
+    w->mf_dt = dt;
+}
+
+/* A bound on how fast a point of box a (centre velocity va, angular velocity wa) moves
+ * against the point of box b where it is (vb, wb), within both boxes' spheres (m/s): two
+ * members carried side by side move little against each other. */
+static double pair_speed(vec3 va, vec3 wa, const sim_obb *a, vec3 vb, vec3 wb, const sim_obb *b)
+{
+    return v3len(v3sub(va, vb)) + v3len(wa) * a->r + v3len(wb) * b->r;
+}
+
+/* The kept face contact c of boxes a and b at their poses now: each incident point where its
+ * box has carried it, its depth under the reference face, and the midpoint, as face_contact()
+ * of contact.c puts it. */
+static int mf_replay(const sim_mf_cache *c, const sim_obb *a, const sim_obb *b, sim_manifold *m)
+{
+    const sim_obb *R = c->ref_is_a ? a : b, *I = c->ref_is_a ? b : a;
+    vec3 nref = v3scale(R->ax[c->k], c->s);
+    double hk = c->k == 0 ? R->h.x : c->k == 1 ? R->h.y : R->h.z;
+    vec3 rc = v3madd(R->c, nref, hk);
+    m->n = c->ref_is_a ? v3scale(nref, -1) : nref;
+    m->ref = c->ref_is_a ? 1 : 2;
+    m->ref_axis = c->k;
+    m->np = 0;
+    for (int i = 0; i < c->np; i++) {
+        vec3 l = c->l[i];
+        vec3 aw = v3madd(v3madd(v3madd(I->c, I->ax[0], l.x), I->ax[1], l.y), I->ax[2], l.z);
+        double depth = -v3dot(v3sub(aw, rc), nref);
+        if (depth <= 0)
+            continue;
+        m->p[m->np] = v3madd(aw, nref, 0.5 * depth);
+        m->depth[m->np] = depth;
+        m->np++;
+    }
+    return m->np;
+}
+
+/* sim_contact_box_box() of a and b, or within a step the contact it found at the first
+ * evaluation (c). A touching pair is kept when the boxes' relative travel over the step,
+ * speed times dt, stays under MF_SLIDE (speed is that bound, m/s): the kept points are
+ * material points of the incident box, so their depths are exact; only where the polygon was
+ * clipped at the reference face's sides, and a corner that would come into touch, can be off,
+ * by at most that travel, and only until the next step finds the contact afresh. Made anew
+ * each step from the step's own evaluations, so a restored state steps as the original did. */
+int sim_dyn_box_box(world *w, sim_mf_cache *c, const sim_obb *a, const sim_obb *b, double speed,
+                    sim_manifold *m)
+{
+    if (c->epoch == w->mf_epoch)
+        return c->ref_is_a < 0 ? sim_contact_box_box_edge(a, c->k / 3, b, c->k % 3, m)
+                               : mf_replay(c, a, b, m);
+    int np = sim_contact_box_box(a, b, m);
+    if (np == 0 || m->ref == 0 || !(w->mf_dt >= 0) || !(speed * w->mf_dt <= MF_SLIDE))
+        return np;
+    if (m->ref == 3) { /* an edge pair: only its axis is kept */
+        c->ref_is_a = -1;
+        c->k = m->ref_axis;
+        c->epoch = w->mf_epoch;
+        return np;
+    }
+    const sim_obb *R = m->ref == 1 ? a : b, *I = m->ref == 1 ? b : a;
+    vec3 nref = m->ref == 1 ? v3scale(m->n, -1) : m->n;
+    c->ref_is_a = m->ref == 1;
+    c->k = m->ref_axis;
+    c->s = v3dot(nref, R->ax[c->k]) > 0 ? 1.0 : -1.0;
+    c->np = np;
+    for (int i = 0; i < np; i++) {
+        vec3 d = v3sub(v3madd(m->p[i], nref, -0.5 * m->depth[i]), I->c);
+        c->l[i] = v3(v3dot(d, I->ax[0]), v3dot(d, I->ax[1]), v3dot(d, I->ax[2]));
+    }
+    c->epoch = w->mf_epoch;
+    return np;
+}
+
 /* Every point where body b touches the ground, an obstacle or a crane part, into w->cpts;
  * the parts of the vessel where the deck motion dm puts them, moving with it. */
-static int gather_contacts(world *w, int b, const sim_cand_list *cl, const sim_deck_motion *dm)
+static int gather_contacts(world *w, int b, const sim_obb *bbp, const sim_cand_list *cl,
+                           const sim_deck_motion *dm)
 {
     const body_def *bd = &w->def.bodies[b];
     const body_state *bs = &w->st.body[b];
-    sim_obb bb = body_obb(w, b);
+    sim_obb bb = *bbp;
     sim_manifold m;
     int n = 0;
     vec3 zero = v3(0, 0, 0);
@@ -485,11 +640,19 @@ static int gather_contacts(world *w, int b, const sim_cand_list *cl, const sim_d
         push_points(w, &n, &m, zero, zero, zero, fmin(bd->friction, w->def.ground_friction),
                     SIM_PCODE(SIM_P_GROUND, 0, 0), 1);
     }
+    /* A load's contacts with boxes that do not move with the deck may be kept (sim_dyn_box_box()).
+     */
+    vec3 zero3 = v3(0, 0, 0);
+    double speed = bd->kind == BODY_LOAD ? pair_speed(bs->v, bs->w, &bb, zero3, zero3, &bb) : 0;
     for (int c = 0; c < cl->n; c++) {
         int oi = cl->idx[c];
         int deck = w->def.obstacles[oi].on_deck && dm;
         sim_obb ob = sim_collision_obstacle_box_at(w, oi, dm);
-        if (manifold_vs_box(w, b, &bb, &ob, &m) > 0)
+        sim_mf_cache *kept = &w->mf_obst[b * w->def.n_obstacles + oi];
+        int got = bd->kind == BODY_LOAD && !w->def.obstacles[oi].on_deck
+                      ? sim_dyn_box_box(w, kept, &bb, &ob, speed, &m)
+                      : manifold_vs_box(w, b, &bb, &ob, &m);
+        if (got > 0)
             push_points(w, &n, &m, deck ? dm->v : zero, deck ? dm->w : zero, deck ? dm->o : zero,
                         bd->friction, SIM_PCODE(SIM_P_OBST, 0, oi),
                         w->def.obstacles[oi].kind == OBST_SUPPORT);
@@ -499,11 +662,33 @@ static int gather_contacts(world *w, int b, const sim_cand_list *cl, const sim_d
     for (int i = 0; i < w->n_pcand[b]; i++) {
         int c = w->pcand[b][i] >> 8, p = w->pcand[b][i] & 0xff;
         const sim_obb *pb = &w->parts.box[c][p];
-        if (manifold_vs_box(w, b, &bb, pb, &m) > 0)
+        int got;
+        if (bd->kind == BODY_LOAD) {
+            double sp = pair_speed(bs->v, bs->w, &bb, w->parts.v[c][p], w->parts.w[c][p], pb);
+            got = sim_dyn_box_box(w, &w->mf_part[b][i], &bb, pb, sp, &m);
+        } else {
+            got = manifold_vs_box(w, b, &bb, pb, &m);
+        }
+        if (got > 0)
             push_points(w, &n, &m, w->parts.v[c][p], w->parts.w[c][p], pb->c, bd->friction,
                         SIM_PCODE(SIM_P_PART, c, p), 0);
     }
     return n;
+}
+
+/* The bodies' boxes of one force evaluation, each made when first asked for. */
+typedef struct {
+    sim_obb box[SIM_MAX_BODIES];
+    unsigned char ok[SIM_MAX_BODIES];
+} eval_boxes;
+
+static const sim_obb *eval_box(const world *w, eval_boxes *eb, int b)
+{
+    if (!eb->ok[b]) {
+        eb->box[b] = body_obb(w, b);
+        eb->ok[b] = 1;
+    }
+    return &eb->box[b];
 }
 
 /* Penalty force of one contact point on a body of mass m (stiffness kn, damping cn), with
@@ -577,8 +762,8 @@ static void clear_anchors(body_state *bs, int n)
     bs->n_contacts = n;
 }
 
-static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, int commit,
-                         const sim_deck_motion *dm)
+static void add_contacts(world *w, int b, eval_boxes *box, const sim_cand_list *cl, forces *F,
+                         int commit, const sim_deck_motion *dm)
 {
     const body_def *bd = &w->def.bodies[b];
     body_state *bs = &w->st.body[b];
@@ -591,7 +776,7 @@ static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, in
         }
         return;
     }
-    int np = gather_contacts(w, b, cl, dm);
+    int np = gather_contacts(w, b, eval_box(w, box, b), cl, dm);
     if (np == 0) {
         if (commit) {
             clear_anchors(bs, 0);
@@ -648,7 +833,7 @@ static void add_contacts(world *w, int b, const sim_cand_list *cl, forces *F, in
 /* Bodies against each other (loads, and a hook against a load it does not carry): one
  * manifold per pair, equal and opposite forces with the pair's reduced mass, viscous
  * friction up to the Coulomb cap. Support from a load below counts in support_n. */
-static void add_body_contacts(world *w, forces *F, int commit)
+static void add_body_contacts(world *w, eval_boxes *box, forces *F, int commit)
 {
     const scenario *s = &w->def;
     for (int i = 0; i < s->n_bodies; i++)
@@ -660,7 +845,7 @@ static void add_body_contacts(world *w, forces *F, int commit)
             if (di->kind == BODY_HOOK && dj->kind == BODY_HOOK)
                 continue;
             body_state *si = &w->st.body[i], *sj = &w->st.body[j];
-            sim_obb bi = body_obb(w, i), bj = body_obb(w, j);
+            const sim_obb bi = *eval_box(w, box, i), bj = *eval_box(w, box, j);
             vec3 d = v3sub(bi.c, bj.c);
             if (v3dot(d, d) > (bi.r + bj.r) * (bi.r + bj.r))
                 continue;
@@ -672,7 +857,8 @@ static void add_body_contacts(world *w, forces *F, int commit)
                 np = sim_contact_sphere_box(bj.c, dj->half.x, &bi, &m);
                 m.n = v3scale(m.n, -1);
             } else
-                np = sim_contact_box_box(&bi, &bj, &m);
+                np = sim_dyn_box_box(w, &w->mf_body[i][j], &bi, &bj,
+                                     pair_speed(si->v, si->w, &bi, sj->v, sj->w, &bj), &m);
             if (np == 0)
                 continue;
             double mi = di->mass_kg, mj = dj->mass_kg;
@@ -781,6 +967,10 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
         wind.x += u * cos(w->st.wind.direction_rad);
         wind.y += u * sin(w->st.wind.direction_rad);
     }
+    /* The bodies' boxes, made once an evaluation when first needed, for the contacts with the
+     * ground, the obstacles, the crane parts and each other (no body moves within it). */
+    eval_boxes box;
+    memset(box.ok, 0, sizeof box.ok);
     for (int b = 0; b < s->n_bodies; b++) {
         const body_def *bd = &s->bodies[b];
         const body_state *bs = &w->st.body[b];
@@ -825,9 +1015,9 @@ static void eval_forces(world *w, const sim_kin *k, double t, forces *F, int com
             double lim = bd->rotator_torque_nm > 0 ? bd->rotator_torque_nm : ROTATOR_TORQUE_DEFAULT;
             F->tau[b].z += sim_clamp(tq, -lim, lim);
         }
-        add_contacts(w, b, &w->cand[b], F, commit, deck_near ? &dm : NULL);
+        add_contacts(w, b, &box, &w->cand[b], F, commit, deck_near ? &dm : NULL);
     }
-    add_body_contacts(w, F, commit);
+    add_body_contacts(w, &box, F, commit);
     bridle_tops tops;
     if (w->n_bridles > 0)
         for (int b = 0; b < s->n_bodies; b++) {
