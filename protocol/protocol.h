@@ -27,7 +27,7 @@
 extern "C" {
 #endif
 
-#define PROTO_VERSION 7
+#define PROTO_VERSION 8
 #define PROTO_DEFAULT_PORT 7771
 #define PROTO_MAGIC 0x43 /* 'C': first byte of every message */
 

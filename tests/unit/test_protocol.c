@@ -1171,17 +1171,17 @@ static void test_handshake_messages_match_the_documented_bytes(void **state)
     uint8_t buf[BUF];
     int n;
 
-    /* 4.1 HELLO: version 7, code "K7Q2-M9XA", name "operator one". */
-    static const uint8_t hello[] = {0x43, 0x01, 0x07, 0x00, 0x09, 0x4b, 0x37, 0x51, 0x32,
+    /* 4.1 HELLO: version 8, code "K7Q2-M9XA", name "operator one". */
+    static const uint8_t hello[] = {0x43, 0x01, 0x08, 0x00, 0x09, 0x4b, 0x37, 0x51, 0x32,
                                     0x2d, 0x4d, 0x39, 0x58, 0x41, 0x0c, 0x6f, 0x70, 0x65,
                                     0x72, 0x61, 0x74, 0x6f, 0x72, 0x20, 0x6f, 0x6e, 0x65};
-    msg_hello h = {.version = 7}, h2;
+    msg_hello h = {.version = 8}, h2;
     snprintf(h.code, sizeof h.code, "K7Q2-M9XA");
     snprintf(h.name, sizeof h.name, "operator one");
     n = proto_encode_hello(buf, sizeof buf, &h);
     assert_bytes("HELLO", buf, n, hello, sizeof hello);
     assert_int_equal(proto_decode_hello(hello, sizeof hello, &h2), 0);
-    assert_int_equal(h2.version, 7);
+    assert_int_equal(h2.version, 8);
     assert_string_equal(h2.code, "K7Q2-M9XA");
     assert_string_equal(h2.name, "operator one");
 

@@ -1045,11 +1045,11 @@ static void old_protocol_version_is_rejected(void **state)
     /* Issue 17 item 2: the version is read before the body, so a hello of another version
      * whose body is not this version's is still told about the version. */
     sv_server_on_connect(fx->srv, 1, "x", fx->now);
-    const uint8_t v8[] = {0x43, 0x01, 0x08, 0x00, 0xff};
-    sv_server_on_receive(fx->srv, 1, PROTO_CH_CONTROL, v8, sizeof v8, fx->now);
+    const uint8_t v9[] = {0x43, 0x01, 0x09, 0x00, 0xff};
+    sv_server_on_receive(fx->srv, 1, PROTO_CH_CONTROL, v9, sizeof v9, fx->now);
     r = last_reject(fx, 1);
     assert_int_equal(r.reason, REJECT_VERSION);
-    assert_string_equal(r.text, "protocol version 8 not supported; this server accepts 7");
+    assert_string_equal(r.text, "protocol version 9 not supported; this server accepts 8");
 }
 
 /* Issue 17 item 14: a display name that is not UTF-8 is repaired (U+FFFD) before it is
