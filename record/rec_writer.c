@@ -9,6 +9,16 @@
  * after the records before them, so the file is in step order. rec_writer_close() adds the index
  * and the trailer.
  *
+ * The calls made at every step are kept to what must happen then. rec_writer_inputs()
+ * copies the inputs, step and all, into a log, and rec_writer_after_step() only compares the
+ * tick with the next one that carries a hash or a keyframe; the log is encoded into records
+ * (the comparison with the inputs in effect, the lever coding) at the next flush, hash,
+ * keyframe, operation or event, or when it fills, in the order of the calls, so the file's
+ * bytes are those of encoding each call at once. A server steps hundreds of sessions
+ * between two steps of one of them, so each session's recorder state has left the CPU's
+ * caches by its next step: the per-step path touches one cache line of it (the first of
+ * struct rec_writer) and writes the log, where encoding each step touched about a dozen.
+ *
  * Everything is allocated in rec_writer_open(), zstd's workspace included (rec_zstd.c), so
  * a session's tick never allocates. The file is written with plain write(): the page cache
  * survives kill -9, so a killed server loses at most what it had not flushed, and no fsync
@@ -37,6 +47,12 @@
 #define WR_RECORD_MAX 256  /* the largest record (an event with two full strings) */
 #define WR_KEYFRAMES 3072  /* keyframes listed in the index (more are counted only) */
 #define WR_CHUNK_HEAD (1 + 4 * REC_VARINT_MAX)
+/* The inputs log: entries of a u64 step, a u8 count n of cranes and padding to WR_LOG_HEAD
+ * bytes, then the first n crane_inputs of the step's world_inputs (the ones after them are
+ * all zero bytes). 16 kB holds 186 steps of one crane, 1.5 s at 120 steps a second. */
+#define WR_LOG (16u << 10)
+#define WR_LOG_HEAD 16u
+#define WR_LOG_ENTRY_MAX (WR_LOG_HEAD + SIM_MAX_CRANES * sizeof(crane_input))
 #define WR_KF_INPUTS (1 + REC_VARINT_MAX + SIM_MAX_CRANES * (1 + SIM_MAX_AXES * 10 + 5))
 
 typedef struct {
@@ -44,19 +60,33 @@ typedef struct {
 } wr_kf;
 
 struct rec_writer {
+    /* The per-step path's fields, the first cache line (the writer is allocated aligned):
+     * log_used: bytes of the log below, the inputs not yet encoded. log_floor: no step
+     * before it may be logged; at least prev_step (below), and equal to it once the log is
+     * encoded. A call before it takes the slow path, which encodes the log first and so
+     * decides exactly. A tick strictly between quiet_after and quiet_before carries
+     * neither a hash nor a keyframe. */
+    _Alignas(64) size_t log_used;
+    size_t log_last; /* offset of the newest entry (log_used 0: none) */
+    uint64_t log_floor;
+    uint64_t now; /* the tick after_step() last saw */
+    uint64_t quiet_after, quiet_before;
+    int error; /* sticky REC_E* */
+    /* The log itself, right after them: a step's entry is in the same pages. */
+    _Alignas(64) uint8_t log[WR_LOG];
+
     int fd;
     char *path;
     uint64_t offset; /* bytes in the file */
-    int error;       /* sticky REC_E* */
     char msg[512];
     rec_zstd *z;  /* the header's JSON, keyframes */
     rec_zstd *zs; /* the data stream */
     uint32_t keyframe_steps, hash_steps;
 
-    /* Steps. now: the tick after_step() last saw. last_end: the end step of the last chunk
-     * written. prev_step: the step the next record's delta is taken from (the last record's,
-     * or last_end when the buffer is empty). No record may go before it. */
-    uint64_t now, last_end, prev_step;
+    /* Steps. last_end: the end step of the last chunk written. prev_step: the step the next
+     * record's delta is taken from (the last record's, or last_end when the buffer is
+     * empty). No record may go before it. */
+    uint64_t last_end, prev_step;
     uint64_t hashed_tick, keyed_tick; /* after_step() acts once per tick */
     int hashed, keyed;
     uint32_t prev_seq;
@@ -93,6 +123,7 @@ struct rec_writer {
 /* The index (seven counts and the listed keyframes, each at most two 10-byte varints) is
  * built in the record buffer. */
 _Static_assert((8 + 2 * WR_KEYFRAMES) * REC_VARINT_MAX <= WR_BUF, "the index fits the buffer");
+_Static_assert(WR_LOG_ENTRY_MAX <= WR_LOG && SIM_MAX_CRANES <= 255, "a log entry fits the log");
 
 static void fail(rec_writer *wr, int code, const char *fmt, ...) WR_PRINTF(3, 4);
 static void fail(rec_writer *wr, int code, const char *fmt, ...)
@@ -260,12 +291,10 @@ static uint8_t *put_lever_wide(uint8_t *p, double v)
     return rec__put_f64(p, v);
 }
 
-void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
+/* The inputs of one step as records: those that differ from the inputs in effect. */
+static void encode_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
 {
-    if (!wr || !in)
-        return;
-    /* Called before every step of every recorded session: most steps change nothing (a
-     * server's inputs change at most once a tick), and they cost one memcmp. */
+    /* Most steps change nothing (a server's inputs change at most once a tick). */
     if (memcmp(in, &wr->last, sizeof *in) == 0)
         return;
     if (!step_ok(wr, step, "rec_writer_inputs"))
@@ -345,9 +374,69 @@ void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
     }
 }
 
+/* Encodes the logged inputs, in order; the log is then empty and log_floor exact. */
+static void log_drain(rec_writer *wr)
+{
+    world_inputs in;
+    for (size_t at = 0; at < wr->log_used && !wr->error;) {
+        const uint8_t *e = wr->log + at;
+        uint64_t step;
+        memcpy(&step, e, sizeof step);
+        size_t n = e[8];
+        memcpy(in.crane, e + WR_LOG_HEAD, n * sizeof in.crane[0]);
+        memset(in.crane + n, 0, (SIM_MAX_CRANES - n) * sizeof in.crane[0]);
+        encode_inputs(wr, step, &in);
+        at += WR_LOG_HEAD + n * sizeof in.crane[0];
+    }
+    wr->log_used = 0;
+    wr->log_floor = wr->prev_step;
+}
+
+void rec_writer_inputs(rec_writer *wr, uint64_t step, const world_inputs *in)
+{
+    if (!wr || !in || wr->error)
+        return;
+    if (step < wr->log_floor) {
+        /* Perhaps before a record already written (an error), perhaps only before an
+         * unchanged step's entry: encoding the log first tells which. */
+        log_drain(wr);
+        encode_inputs(wr, step, in);
+        wr->log_floor = wr->prev_step;
+        return;
+    }
+    /* The cranes up to the last one with a byte that is not zero (crane 0 always). */
+    static const crane_input zero;
+    size_t n = SIM_MAX_CRANES;
+    while (n > 1 && memcmp(&in->crane[n - 1], &zero, sizeof zero) == 0)
+        n--;
+    /* The same inputs as the newest entry encode to nothing (they are the inputs in effect
+     * by then): not logged. A server's second step of a tick is usually such a step, and
+     * the entry it compares with is the one its first step wrote. */
+    if (wr->log_used) {
+        const uint8_t *last = wr->log + wr->log_last;
+        if (last[8] == n && memcmp(last + WR_LOG_HEAD, in->crane, n * sizeof in->crane[0]) == 0)
+            return;
+    }
+    size_t len = WR_LOG_HEAD + n * sizeof in->crane[0];
+    if (wr->log_used + len > WR_LOG)
+        log_drain(wr);
+    uint8_t *e = wr->log + wr->log_used;
+    memcpy(e, &step, sizeof step);
+    e[8] = (uint8_t)n;
+    for (size_t c = 0; c < n; c++) /* whole crane_inputs: a fixed-size copy each */
+        memcpy(e + WR_LOG_HEAD + c * sizeof in->crane[0], &in->crane[c], sizeof in->crane[0]);
+    wr->log_last = wr->log_used;
+    wr->log_used += len;
+    if (step > wr->log_floor)
+        wr->log_floor = step;
+}
+
 void rec_writer_op(rec_writer *wr, uint64_t step, const rec_op *op)
 {
-    if (!wr || !op || !step_ok(wr, step, "rec_writer_op"))
+    if (!wr || !op || wr->error)
+        return;
+    log_drain(wr);
+    if (!step_ok(wr, step, "rec_writer_op"))
         return;
     if (op->kind < REC_OP_WIND || (op->kind > REC_OP_RESET && op->kind != REC_OP_LMI_DRIFT)) {
         fail(wr, REC_EINVAL, "rec_writer_op: unknown operation %d", (int)op->kind);
@@ -392,7 +481,7 @@ void rec_writer_op(rec_writer *wr, uint64_t step, const rec_op *op)
         break;
     }
     wr->rb_used = (size_t)(p - wr->rb);
-    wr->prev_step = step;
+    wr->prev_step = wr->log_floor = step;
     wr->n_ops++;
 }
 
@@ -422,7 +511,10 @@ static uint8_t *put_text(uint8_t *p, rec_texts *t, const char *s)
 
 void rec_writer_event(rec_writer *wr, const rec_event *ev)
 {
-    if (!wr || !ev || !room(wr))
+    if (!wr || !ev || wr->error)
+        return;
+    log_drain(wr);
+    if (!room(wr))
         return;
     /* An event may carry a tick before records already written (a server event stamped
      * earlier): it is filed at the current step with the difference, so steps never go
@@ -450,7 +542,7 @@ void rec_writer_event(rec_writer *wr, const rec_event *ev)
     if (back)
         p = rec__put_varint(p, back);
     wr->rb_used = (size_t)(p - wr->rb);
-    wr->prev_step = step;
+    wr->prev_step = wr->log_floor = step;
     wr->prev_seq = ev->seq;
     wr->n_events++;
 }
@@ -518,6 +610,17 @@ static void write_keyframe(rec_writer *wr, const world *w, uint64_t step)
     wr->n_keyframes++;
 }
 
+/* The steps a tick t that is not a multiple of hash_steps or keyframe_steps lies between
+ * (the multiples of either before and after it), as quiet_after and quiet_before. */
+static void set_quiet(rec_writer *wr, uint64_t t)
+{
+    uint64_t h = t - t % wr->hash_steps, k = t - t % wr->keyframe_steps;
+    wr->quiet_after = h > k ? h : k;
+    uint64_t hn = UINT64_MAX - h < wr->hash_steps ? UINT64_MAX : h + wr->hash_steps;
+    uint64_t kn = UINT64_MAX - k < wr->keyframe_steps ? UINT64_MAX : k + wr->keyframe_steps;
+    wr->quiet_before = hn < kn ? hn : kn;
+}
+
 void rec_writer_after_step(rec_writer *wr, const world *w)
 {
     if (!wr || !w || wr->error)
@@ -525,6 +628,15 @@ void rec_writer_after_step(rec_writer *wr, const world *w)
     const uint64_t t = world_get_state(w)->tick;
     if (t > wr->now)
         wr->now = t;
+    if (t > wr->quiet_after && t < wr->quiet_before)
+        return;
+    if (t % wr->hash_steps != 0 && t % wr->keyframe_steps != 0) {
+        set_quiet(wr, t);
+        return;
+    }
+    /* A hash or a keyframe is due (t is a multiple): after the inputs logged before it. */
+    log_drain(wr);
+    wr->quiet_after = wr->quiet_before = 0;
     /* A tick before a record already written cannot carry a hash or a keyframe. */
     if (t < wr->prev_step)
         return;
@@ -546,13 +658,16 @@ void rec_writer_after_step(rec_writer *wr, const world *w)
         if (!wr->error && wr->last_end <= t)
             write_keyframe(wr, w, t);
     }
+    wr->log_floor = wr->prev_step;
 }
 
 int rec_writer_flush(rec_writer *wr)
 {
     if (!wr)
         return REC_EINVAL;
+    log_drain(wr);
     flush_records(wr, wr->now > wr->prev_step ? wr->now : wr->prev_step);
+    wr->log_floor = wr->prev_step;
     return wr->error;
 }
 
@@ -730,7 +845,10 @@ int rec_writer_open(rec_writer **out, const char *path, const rec_header *h, con
                 path, h->dt, h->n_seats, REC_MAX_SEATS);
         return REC_EINVAL;
     }
-    rec_writer *wr = calloc(1, sizeof *wr);
+    /* Aligned, so the per-step fields share one cache line. */
+    rec_writer *wr = aligned_alloc(64, (sizeof *wr + 63) / 64 * 64);
+    if (wr)
+        memset(wr, 0, sizeof *wr);
     if (!wr) {
         set_err(err, errlen, "%s: %s", path, rec_strerror(REC_ENOMEM));
         return REC_ENOMEM;
@@ -786,6 +904,7 @@ int rec_writer_open(rec_writer **out, const char *path, const rec_header *h, con
     wr->now = wr->prev_step = t;
     wr->last_end = 0;
     write_keyframe(wr, w, t);
+    wr->log_floor = wr->prev_step;
     wr->keyed = 1;
     wr->keyed_tick = t;
     if (wr->error) {

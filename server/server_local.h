@@ -479,6 +479,10 @@ typedef struct {
     world_state scratch; /* ICMD_RESET keeps the tick going forward through it */
     /* Recording (live sessions, sv_record.c). */
     struct sv_recorder *rec; /* NULL: not recorded */
+    /* rec's writer while it records (else NULL) and when it was last flushed, here beside
+     * rec and exam, which every step reads: a recorded step touches no line of rec. */
+    rec_writer *rec_wr;
+    uint64_t rec_flush_ms;
     /* The examiner (live sessions, sv_assess.c); NULL in a replay. */
     assess *exam;
     int exam_sent;           /* deductions sent as events so far */

@@ -36,9 +36,8 @@
 #define FLUSH_MS 1000
 
 struct sv_recorder {
-    rec_writer *wr;
+    rec_writer *wr; /* also in the session's rec_wr, which the steps use */
     sv_rec_entry row;
-    uint64_t last_flush_ms;
     int stopped; /* the writer failed and was closed */
     int told;    /* recording_stopped has been sent */
     char why[256];
@@ -119,6 +118,7 @@ static void stop(sv_session *s, const char *why)
     uint64_t tick = world_get_state(s->w)->tick;
     rec_writer_close(r->wr, tick);
     r->wr = NULL;
+    s->rec_wr = NULL;
 }
 
 static int ensure_dir(const char *path, char *err, size_t errlen)
@@ -199,6 +199,8 @@ void sv_record_start(sv_server *srv, sv_session *s, int64_t parent_id, const cha
         fprintf(stderr, "session %" PRIu32 ": not recorded: %s\n", s->id, err);
         return;
     }
+    s->rec_wr = r->wr;
+    s->rec_flush_ms = 0;
     if (sv_catalog_begin(srv->catalog, row) != 0)
         fprintf(stderr, "session %" PRIu32 ": recording %s is not in the catalog\n", s->id,
                 row->file);
@@ -206,16 +208,19 @@ void sv_record_start(sv_server *srv, sv_session *s, int64_t parent_id, const cha
             row->file, row->id);
 }
 
+/* The two calls of every step, and sv_record_tick's of every tick, read only the session's
+ * rec_wr and rec_flush_ms: a server steps hundreds of sessions between two steps of one, and
+ * each line of a session's recorder that a step touches is a miss by then. */
 void sv_record_inputs(sv_session *s)
 {
-    if (s->rec && s->rec->wr)
-        rec_writer_inputs(s->rec->wr, world_get_state(s->w)->tick, &s->in);
+    if (s->rec_wr)
+        rec_writer_inputs(s->rec_wr, world_get_state(s->w)->tick, &s->in);
 }
 
 void sv_record_after_step(sv_session *s)
 {
-    if (s->rec && s->rec->wr)
-        rec_writer_after_step(s->rec->wr, s->w);
+    if (s->rec_wr)
+        rec_writer_after_step(s->rec_wr, s->w);
 }
 
 void sv_record_op(sv_session *s, const rec_op *op)
@@ -285,17 +290,19 @@ void sv_record_tell(sv_server *srv, sv_session *s, int slot)
 
 void sv_record_tick(sv_server *srv, sv_session *s, uint64_t now_ms)
 {
+    if (s->rec_wr) {
+        if (now_ms - s->rec_flush_ms < FLUSH_MS)
+            return;
+        s->rec_flush_ms = now_ms;
+        char msg[256];
+        if (rec_writer_flush(s->rec_wr) == 0)
+            return;
+        rec_writer_error(s->rec_wr, msg, sizeof msg);
+        stop(s, msg);
+    }
     struct sv_recorder *r = s->rec;
     if (!r)
         return;
-    if (r->wr && now_ms - r->last_flush_ms >= FLUSH_MS) {
-        r->last_flush_ms = now_ms;
-        char msg[256];
-        if (rec_writer_flush(r->wr) != 0) {
-            rec_writer_error(r->wr, msg, sizeof msg);
-            stop(s, msg);
-        }
-    }
     if (r->stopped && !r->told && s->n_members > 0) {
         r->told = 1;
         char b[REC_TEXT_LEN];
@@ -337,6 +344,7 @@ void sv_record_finish(sv_server *srv, sv_session *s)
         if (rec_writer_close(r->wr, st->tick) != 0)
             fprintf(stderr, "session %" PRIu32 ": closing %s failed\n", s->id, row->file);
         r->wr = NULL;
+        s->rec_wr = NULL;
     }
     if (row->id > 0 && srv->catalog) {
         struct stat sb;

@@ -18,6 +18,10 @@
  *     steps them, with bench_net's lever motions, with a writer each and without (the
  *     figure bench_net measures in the server, without the network's share).
  * Times are CPU time of this process. The recordings go to a temporary folder, removed.
+ * BENCH_RECORD_ONLY=cost runs figure 3 alone; BENCH_RECORD_COST_N (300) and
+ * BENCH_RECORD_COST_SECONDS (20) set its worlds and seconds per round, and
+ * BENCH_RECORD_COST_ROUNDS=on or off makes every round one with writers or without, for a
+ * profiler to compare (its ratio then compares like with like).
  */
 #define _POSIX_C_SOURCE 200809L
 #include "record.h"
@@ -186,9 +190,10 @@ static double bot_lever(const crane_def *cd, int a, double t, double phase)
     return q((int)lround(amp * sin(0.6 * t + phase + 1.3 * a) * FULL));
 }
 
-/* CPU seconds to run n worlds for secs simulated seconds round robin, tick by tick (60 Hz,
- * the server's order: inputs, steps, a flush a second), with a writer each when dir is
- * given (opened and closed outside the time measured). *bytes gets the files' sizes. */
+/* CPU seconds to run n worlds for secs simulated seconds round robin (after 2 s not timed),
+ * tick by tick (60 Hz, the server's order: inputs, steps, a flush a second), with a writer
+ * each when dir is given (opened and closed outside the time measured). *bytes gets the
+ * files' sizes. */
 static double recorder_round(const scenario *sc, const char *json, world **w, int n,
                              double secs, const char *dir, uint64_t *bytes)
 {
@@ -212,8 +217,13 @@ static double recorder_round(const scenario *sc, const char *json, world **w, in
         per_tick = 1;
     const crane_def *cd = &sc->cranes[0];
     uint32_t seed = 99;
-    double t0 = cpu_seconds();
-    for (int t = 0; t < ticks; t++) {
+    /* The first 2 s are not timed, as bench_net warms up before it measures: a writer's
+     * first data flush makes zstd lay out its tables, once a session. */
+    const int warm = 120;
+    double t0 = 0;
+    for (int t = 0; t < warm + ticks; t++) {
+        if (t == warm)
+            t0 = cpu_seconds();
         for (int i = 0; i < n; i++) {
             const world_state *st = world_get_state(w[i]);
             seed = seed * 1664525u + 1013904223u;
@@ -246,10 +256,59 @@ out:
     return cpu;
 }
 
+static double env_num(const char *name, double dflt)
+{
+    const char *v = getenv(name);
+    return v && *v ? atof(v) : dflt;
+}
+
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
     return (x > y) - (x < y);
+}
+
+/* Figure 3; returns 1 when it could not run. */
+static int cost_figure(const scenario *sc, const char *json, const char *dir)
+{
+    /* 3. The recorder's cost, in one process: what bench_net's recorder figure measures in
+     * the server, without the network's share of the server's CPU (so the ratio is larger
+     * here); rounds with and without writers alternate so the machine's drifts fall on both. */
+    enum { COST_ROUNDS = 3 };
+    const int COST_N = (int)env_num("BENCH_RECORD_COST_N", 300);
+    const double cost_s = env_num("BENCH_RECORD_COST_SECONDS", 20);
+    int failures = 0;
+    world **ws = COST_N > 0 ? calloc((size_t)COST_N, sizeof *ws) : NULL;
+    int made = 0;
+    while (ws && made < COST_N && (ws[made] = world_create(sc)))
+        made++;
+    double on = 0, off = 0;
+    uint64_t cost_bytes = 0;
+    for (int round = 0; made == COST_N && round < 2 * COST_ROUNDS && on >= 0 && off >= 0;
+         round++) {
+        const char *mode = getenv("BENCH_RECORD_COST_ROUNDS");
+        int on_round = mode && strcmp(mode, "on") == 0    ? 1
+                       : mode && strcmp(mode, "off") == 0 ? 0
+                                                          : round % 2;
+        double c = recorder_round(sc, json, ws, COST_N, cost_s, on_round ? dir : NULL,
+                                  &cost_bytes);
+        *(round % 2 ? &on : &off) += c < 0 ? -1e9 : c;
+    }
+    if (made != COST_N || on <= 0 || off <= 0) {
+        printf("3. recorder cost in one process: the worlds or the writers failed\n");
+        failures++;
+    } else {
+        printf("3. recorder cost in one process, %d worlds of s0 round robin, every lever moving "
+               "(bench_net's bots), %d x %.0f s with writers and without: CPU per "
+               "session-second %.1f us / %.1f us = %.3f; %.0f B recorded per session-hour\n",
+               COST_N, COST_ROUNDS, cost_s, 1e6 * on / (COST_N * COST_ROUNDS * cost_s),
+               1e6 * off / (COST_N * COST_ROUNDS * cost_s), on / off,
+               (double)cost_bytes / (COST_N * COST_ROUNDS * cost_s) * 3600);
+    }
+    for (int i = 0; i < made; i++)
+        world_destroy(ws[i]);
+    free(ws);
+    return failures;
 }
 
 int main(int argc, char **argv)
@@ -269,6 +328,14 @@ int main(int argc, char **argv)
     if (!mkdtemp(dir)) {
         perror("mkdtemp");
         return 1;
+    }
+    const char *only = getenv("BENCH_RECORD_ONLY");
+    if (only && strcmp(only, "cost") == 0) {
+        int bad = cost_figure(sc, json, dir);
+        rmdir(dir);
+        free(json);
+        free(sc);
+        return bad;
     }
     char kb[600], gp[600];
     snprintf(kb, sizeof kb, "%s/keyboard.crec", dir);
@@ -351,37 +418,7 @@ int main(int argc, char **argv)
            SEEKS, 1e3 * p50, 1e3 * p99, 1e3 * max, 1e3 * p99 / 50.0,
            1e3 * p99 <= 50 ? "MET" : "NOT MET", BASELINE, 1e3 * base, base / p50);
 
-    /* 3. The recorder's cost, in one process: what bench_net's recorder figure measures in
-     * the server, without the network's share of the server's CPU (so the ratio is larger
-     * here); rounds with and without writers alternate so the machine's drifts fall on both. */
-    enum { COST_N = 300, COST_ROUNDS = 3 };
-    const double cost_s = 20;
-    world **ws = calloc(COST_N, sizeof *ws);
-    int made = 0;
-    while (ws && made < COST_N && (ws[made] = world_create(sc)))
-        made++;
-    double on = 0, off = 0;
-    uint64_t cost_bytes = 0;
-    for (int round = 0; made == COST_N && round < 2 * COST_ROUNDS && on >= 0 && off >= 0;
-         round++) {
-        double c = recorder_round(sc, json, ws, COST_N, cost_s, round % 2 ? dir : NULL,
-                                  &cost_bytes);
-        *(round % 2 ? &on : &off) += c < 0 ? -1e9 : c;
-    }
-    if (made != COST_N || on <= 0 || off <= 0) {
-        printf("3. recorder cost in one process: the worlds or the writers failed\n");
-        failures++;
-    } else {
-        printf("3. recorder cost in one process, %d worlds of s0 round robin, every lever moving "
-               "(bench_net's bots), %d x %.0f s with writers and without: CPU per "
-               "session-second %.1f us / %.1f us = %.3f; %.0f B recorded per session-hour\n",
-               COST_N, COST_ROUNDS, cost_s, 1e6 * on / (COST_N * COST_ROUNDS * cost_s),
-               1e6 * off / (COST_N * COST_ROUNDS * cost_s), on / off,
-               (double)cost_bytes / (COST_N * COST_ROUNDS * cost_s) * 3600);
-    }
-    for (int i = 0; i < made; i++)
-        world_destroy(ws[i]);
-    free(ws);
+    failures += cost_figure(sc, json, dir);
 
     rec_player_destroy(p);
     rec_reader_close(r);

@@ -1195,6 +1195,99 @@ static void test_a_write_error_mid_recording_is_sticky_and_keeps_what_was_writte
     rec_reader_close(rd);
 }
 
+/* The writer logs each step's inputs and encodes them later (at a flush, a hash, an event,
+ * or when its log fills): four cranes whose levers change at some steps and not at others,
+ * the last cranes going back to neutral (shorter log entries) and out again, raw doubles
+ * and -0.0, events between the inputs (one stamped 5 steps late), and 1,500 steps with one
+ * flush in the middle, so the log fills many times. Every step replays with exactly the
+ * inputs it was given, and the world with the original's hash. */
+static void test_logged_inputs_of_four_cranes_replay_step_by_step(void **state)
+{
+    (void)state;
+    enum { N = 1500 };
+    char path[256], err[512];
+    new_path(path, sizeof path, "log");
+    world *w = world_create(fx.s);
+    assert_non_null(w);
+    rec_header h = s0_header(50, 600);
+    rec_writer *wr = NULL;
+    assert_int_equal(rec_writer_open(&wr, path, &h, w, NULL, err, sizeof err), 0);
+    world_inputs *fed = calloc(N, sizeof *fed);
+    uint64_t *hash = calloc(N + 1, sizeof *hash);
+    assert_non_null(fed);
+    assert_non_null(hash);
+    world_inputs in;
+    memset(&in, 0, sizeof in);
+    int n_events = 0;
+    for (int i = 0; i < N; i++) {
+        const uint64_t step = world_get_state(w)->tick;
+        for (int c = 0; c < SIM_MAX_CRANES; c++) {
+            int neutral = (c == 3 && i >= 400 && i < 700) || (c >= 2 && i >= 450 && i < 650);
+            for (int a = 0; a < 3; a++) {
+                double v = i % (2 + c + a) == 0
+                               ? (double)((i * 37 + c * 11 + a) % 20001 - 10000) / 32767.0
+                               : in.crane[c].lever[a];
+                if (c == 1 && a == 2 && i % 97 == 0)
+                    v = 0.25 * sin(0.01 * i); /* not a multiple of 1/32767 */
+                if (c == 2 && a == 0 && i % 89 == 0)
+                    v = -0.0;
+                in.crane[c].lever[a] = neutral ? 0.0 : v;
+            }
+            in.crane[c].switches = neutral ? 0u : (uint32_t)((i / 60 + c) % 4);
+        }
+        fed[i] = in;
+        hash[i] = world_hash(w);
+        rec_writer_inputs(wr, step, &in);
+        if (i % 37 == 1) /* (an event at tick 0 is before the first step a player makes) */
+            rec_writer_event(wr, &(rec_event){.tick = step,
+                                              .seq = (uint32_t)++n_events,
+                                              .type = 32,
+                                              .a = "ground",
+                                              .b = "HOIST"});
+        if (i % 111 == 0 && step >= 5)
+            rec_writer_event(
+                wr, &(rec_event){
+                        .tick = step - 5, .seq = (uint32_t)++n_events, .type = 40, .a = "late"});
+        world_step(w, &in, fx.s->dt);
+        rec_writer_after_step(wr, w);
+        if (i == N / 2)
+            assert_int_equal(rec_writer_flush(wr), 0);
+    }
+    hash[N] = world_hash(w);
+    assert_int_equal(rec_writer_close(wr, N), 0);
+    world_destroy(w);
+
+    rec_reader *rd = open_ok(path);
+    const rec_info *info = rec_reader_info(rd);
+    assert_int_equal(info->closed, 1);
+    assert_int_equal(info->n_events, n_events);
+    assert_int_equal(info->n_hashes, N / 50);
+    rec_player *p = player_ok(rd);
+    rec_step_result res;
+    int events = 0;
+    for (int i = 0; i < N; i++) {
+        assert_int_equal(world_hash(rec_player_world(p)), hash[i]);
+        assert_int_equal(rec_player_advance(p, &res), 0);
+        for (int c = 0; c < SIM_MAX_CRANES; c++) {
+            const crane_input *got = &rec_player_inputs(p)->crane[c], *want = &fed[i].crane[c];
+            for (int a = 0; a < SIM_MAX_AXES; a++)
+                if (memcmp(&got->lever[a], &want->lever[a], sizeof got->lever[a]) != 0)
+                    fail_msg("step %d, crane %d, lever %d: %a, fed %a", i, c, a, got->lever[a],
+                             want->lever[a]);
+            assert_int_equal(got->switches, want->switches);
+        }
+        assert_int_equal(res.diverged, 0);
+        events += res.n_events;
+    }
+    assert_int_equal(world_hash(rec_player_world(p)), hash[N]);
+    assert_int_equal(rec_player_divergences(p), 0);
+    assert_int_equal(events, n_events);
+    rec_player_destroy(p);
+    rec_reader_close(rd);
+    free(fed);
+    free(hash);
+}
+
 /* The heap's in-use bytes do not move while a writer records: no allocation after open
  * (zstd's workspace included). Under ASan mallinfo2() reports nothing, which passes. */
 static void test_the_writer_allocates_nothing_after_open(void **state)
@@ -1380,6 +1473,7 @@ int main(void)
         cmocka_unit_test(test_another_builds_state_layout_replays_from_tick_0_or_is_refused),
         cmocka_unit_test(test_a_writer_under_a_missing_directory_says_why),
         cmocka_unit_test(test_a_write_error_mid_recording_is_sticky_and_keeps_what_was_written),
+        cmocka_unit_test(test_logged_inputs_of_four_cranes_replay_step_by_step),
         cmocka_unit_test(test_the_writer_allocates_nothing_after_open),
         cmocka_unit_test(test_records_out_of_step_order_stop_the_writer),
         cmocka_unit_test(test_the_worked_example_of_the_format_document_decodes),
