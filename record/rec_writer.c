@@ -39,11 +39,12 @@
 #include <unistd.h>
 
 #define WR_BUF (64u << 10) /* records of one chunk */
-/* The data stream's runs of plain chunks (flush_records): it must save 1/16 of a chunk. */
-#define WR_PLAIN_GAIN 16u
+/* The data stream's runs of plain chunks (flush_records): it must save a quarter of a
+ * chunk of WR_PLAIN_MIN bytes or more. */
+#define WR_PLAIN_GAIN 4u
 #define WR_PLAIN_FIRST 4u
 #define WR_PLAIN_MAX 64u
-#define WR_PLAIN_MIN 256u
+#define WR_PLAIN_MIN 128u
 #define WR_RECORD_MAX 256  /* the largest record (an event with two full strings) */
 #define WR_KEYFRAMES 3072  /* keyframes listed in the index (more are counted only) */
 #define WR_CHUNK_HEAD (1 + 4 * REC_VARINT_MAX)
@@ -230,9 +231,10 @@ static void flush_records(rec_writer *wr, uint64_t end)
      * for good. A chunk of WR_PLAIN_MIN bytes or more that the stream shrinks by less than
      * 1/WR_PLAIN_GAIN starts a run of plain chunks of that size (4, then 8, ... up to
      * WR_PLAIN_MAX while it keeps not paying), after which one tries the stream again; one
-     * that pays ends the runs. Smaller chunks cost zstd little and always go through it. At the bench_net
-     * load (every lever moving, read at jittered moments) zstd saves nothing, and the stream
-     * took a third of the simulation's CPU; a smooth stick's records shrink 3x and stay in it. */
+     * that pays ends the runs. Smaller chunks cost zstd little and always go through it. At
+     * the bench_net load (every lever moving, read at jittered moments, 150-350 bytes a
+     * second) zstd saves 0-14 % for about 30 us a flush at level 16, the largest part of
+     * the recorder's CPU; a smooth stick's records shrink 3x and stay in it. */
     int big = wr->rb_used >= WR_PLAIN_MIN;
     int z = wr->rb_used >= REC_STREAM_MIN && !(big && wr->plain_left > 0);
     if (big && wr->plain_left > 0)

@@ -110,7 +110,7 @@ static void write_all(const char *path, const uint8_t *b, size_t n)
 /* ------------------------------------------------------------------------------------------
  * A recorded run: s0 driven by its script, as a session would feed a writer.
  */
-enum { LEVERS_SCRIPT = 0, LEVERS_GAMEPAD = 1, LEVERS_WIRE = 2, LEVERS_JITTER = 3 };
+enum { LEVERS_SCRIPT = 0, LEVERS_GAMEPAD = 1, LEVERS_WIRE = 2, LEVERS_JITTER = 3, LEVERS_TICK = 4 };
 
 typedef struct {
     uint32_t hash_steps, keyframe_steps; /* 0: the defaults */
@@ -187,6 +187,7 @@ static void record_run(const char *path, run *r)
     assert_int_equal(rc, 0);
     r->hash[0] = world_hash(w);
     uint32_t seq = 0, rnd = 12345;
+    double held[3] = {0, 0, 0}; /* the jittered sticks' last reading */
     for (int i = 0; i < n; i++) {
         const uint64_t step = world_get_state(w)->tick;
         if ((int64_t)i == r->wind_step) {
@@ -222,13 +223,18 @@ static void record_run(const char *path, run *r)
             in.crane[0].lever[1] = (double)(int)(9000 * sin(i * 0.007 + 1)) / 32767.0;
             in.crane[0].lever[2] = (double)(int)(32767 * sin(i * 0.02)) / 32767.0;
         }
-        if (r->levers == LEVERS_JITTER) {
-            /* bench_net's bots: slow sticks that the server reads 0-16 ms late. */
+        if (r->levers == LEVERS_JITTER || (r->levers == LEVERS_TICK && i % 2 == 0)) {
+            /* bench_net's bots: slow sticks that the server reads 0-16 ms late (TICK: one
+             * stick, read once a 60 Hz tick, every other step, as a server reads them). */
             rnd = rnd * 1664525u + 1013904223u;
             double t = i * dt - (double)(rnd >> 8) / 16777216.0 * 0.016;
             for (int a = 0; a < 3; a++)
-                in.crane[0].lever[a] = (double)lround(16383 * sin(0.6 * t + 1.3 * a)) / 32767.0;
+                held[a] = (double)lround(16383 * sin(0.6 * t + 1.3 * a)) / 32767.0;
         }
+        if (r->levers == LEVERS_JITTER || r->levers == LEVERS_TICK)
+            for (int a = 0; a < SIM_MAX_AXES; a++)
+                in.crane[0].lever[a] = a == 0 || (a < 3 && r->levers == LEVERS_JITTER) ? held[a]
+                                                                                       : 0.0;
         if (r->levers == LEVERS_WIRE) /* the script as a client would send it */
             for (int a = 0; a < SIM_MAX_AXES; a++)
                 in.crane[0].lever[a] = (double)lround(in.crane[0].lever[a] * 32767) / 32767.0;
@@ -622,23 +628,29 @@ static void test_gamepad_levers_and_raw_doubles_replay_exactly(void **state)
 static void test_chunks_that_do_not_compress_skip_the_data_stream(void **state)
 {
     (void)state;
-    for (int mode = 0; mode < 2; mode++) {
+    static const char *const names[] = {"jittered", "smooth", "jittered once a tick"};
+    for (int mode = 0; mode < 3; mode++) {
         run r;
         run_defaults(&r);
-        r.levers = mode ? LEVERS_GAMEPAD : LEVERS_JITTER;
+        r.levers = mode == 0 ? LEVERS_JITTER : mode == 1 ? LEVERS_GAMEPAD : LEVERS_TICK;
         r.steps = 14400; /* 120 s, a chunk a second */
         char path[256];
-        new_path(path, sizeof path, mode ? "smooth" : "jitter");
+        new_path(path, sizeof path, mode == 1 ? "smooth" : "jitter");
         record_run(path, &r);
         rec_reader *rd = open_ok(path);
         const rec_info *info = rec_reader_info(rd);
         /* Every chunk but the keyframes and the index is a data chunk of one second. */
         int n_data = info->n_chunks - info->n_keyframes - 1;
-        printf("%s levers: %" PRIu64 " bytes, %d data chunks, %d of them plain\n",
-               mode ? "smooth" : "jittered", r.bytes, n_data, info->n_plain_data);
+        printf("%s levers: %" PRIu64 " bytes, %d data chunks, %d of them plain\n", names[mode],
+               r.bytes, n_data, info->n_plain_data);
         assert_int_equal(n_data, r.steps / r.flush_every);
-        if (mode) {
+        if (mode == 1) {
             assert_int_equal(info->n_plain_data, 0);
+        } else if (mode == 2) {
+            /* A server's chunks of such levers, about 250 bytes: the stream saves a tenth of
+             * them (less than the quarter it must), so after the first few they skip it as
+             * the larger ones do. */
+            assert_in_range(info->n_plain_data, n_data / 2, n_data - 1);
         } else {
             /* Runs of 4, 8, ... plain chunks after the first and after each retry that does
              * not pay (a retry that pays starts the runs again): most chunks skip the
