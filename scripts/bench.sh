@@ -27,7 +27,7 @@ if [ -x "$root/$build/bin/bench_net" ]; then
     "$root/$build/bin/bench_net" "$root/$build/bin" "$root/scenarios"
 fi
 # Lossy links (docs/benchmarks.md, L2): test_session_lossy with its six viewers through 20 %
-# loss for BENCH_LOSSY_SOAK_S seconds of server time (600) instead of make test's 20.
+# loss for BENCH_LOSSY_SOAK_S seconds of server time (600) instead of make test's 12.
 if [ -x "$root/$build/bin/test_session_lossy" ]; then
     CRANE_LOSSY_SOAK_S=${BENCH_LOSSY_SOAK_S:-600} "$root/$build/bin/test_session_lossy"
 fi

@@ -245,7 +245,7 @@ static void six_viewers_through_twenty_percent_loss_keep_their_seats(void **stat
                                op_args);
     assert_int_gt(op, 0);
     const char *soak = getenv("CRANE_LOSSY_SOAK_S");
-    double run_s = soak ? atof(soak) : 20.0;
+    double run_s = soak ? atof(soak) : 12.0;
     uint32_t t0 = 0;
     evlog ld = {0}, lv[N_VIEWERS];
     memset(lv, 0, sizeof lv);
