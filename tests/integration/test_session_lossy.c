@@ -400,9 +400,9 @@ static cl_client *direct_viewer_with_a_state(const fixture *f, const char *name)
 
 /* ENet's retransmission at its worst: every reliable command (a ping, an event) is lost the
  * first HOLD times it is sent, each way, on a 200 ms round trip (ENet's first retransmit
- * timeout about 250 ms: sends at 0, 0.3, 0.9 and 2.1 s, then the 1 s cap). The link
+ * timeout 500-600 ms here: sends at 0, about 0.6 and 1.6 s, then the 1 s cap). The link
  * survives only if both ends resend at least once a second and neither ENet gives up
- * before the command's send HOLD + 1, about 13 s after its first: a resend every 2 s (ENet
+ * before the command's send HOLD + 1, about 14 s after its first: a resend every 2 s (ENet
  * arming its next check from the doubled timeout, past the cap) reaches it after about
  * 24 s, past the client's 20 s; ENet's 10 s of before would end it too. Random loss makes
  * such runs far more rarely (0.36^14 at 20 % each way), but it makes them. */
